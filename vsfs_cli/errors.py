@@ -1,0 +1,27 @@
+"""The project's error types: the only exceptions the CLI turns into exit codes."""
+
+from __future__ import annotations
+
+
+class VsfsError(Exception):
+    """Base class. The message is one line: what is wrong, where, and how to fix it."""
+
+    exit_code = 3
+
+
+class ConfigError(VsfsError):
+    """A usage or configuration problem (exit 2): a bad flag, key or value."""
+
+    exit_code = 2
+
+
+class InputError(VsfsError):
+    """A log that cannot be analysed (exit 3): unreadable, missing channels, bad data."""
+
+    exit_code = 3
+
+
+class CheckFailed(VsfsError):
+    """A check rule failed or a batch had failures (exit 1)."""
+
+    exit_code = 1

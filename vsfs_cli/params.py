@@ -1,0 +1,64 @@
+"""Parameters of the method: plain frozen dataclasses, shared by the core and the config loader."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from vsfs_cli.signals import GRAVITY
+
+Split = Literal["alpha", "fz"]
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    mass: float  # kg
+    com_height: float  # z_c, m
+    c_ymax: float | None = None  # m; None: recorded as |ĉ_lat| at each single-support start
+
+
+@dataclass(frozen=True)
+class FilterParams:
+    q: float = 1e-10  # Q = q·I4
+    r: float = 1e-4  # R = r
+    tau1: float = 1.0  # s, offset low-pass (τ1 > τ2)
+    tau2: float = 0.05  # s, acceleration low-pass
+    bias_lock: bool = True
+    walking_line_window: float = 3.0  # s, centred window that defines the walking line and heading
+
+
+@dataclass(frozen=True)
+class DetectParams:
+    slip_threshold: float = 15.0  # N, |F_slip| that starts an event
+    slip_release: float | None = None  # N, |F_slip| that ends it; None: half the threshold
+    min_slip_duration: float = 0.02  # s
+    split: Split = "fz"
+    contact_on: float | None = None  # N of F_z; None: 8 % of the robot's weight
+    contact_off: float | None = None  # N of F_z; None: 4 % of the robot's weight
+    contact_debounce: float = 0.005  # s
+
+    def release(self) -> float:
+        return 0.5 * self.slip_threshold if self.slip_release is None else self.slip_release
+
+    def contact_levels(self, mass: float) -> tuple[float, float]:
+        weight = mass * GRAVITY
+        on = 0.08 * weight if self.contact_on is None else self.contact_on
+        off = 0.04 * weight if self.contact_off is None else self.contact_off
+        return on, off
+
+
+TimeSource = Literal["header", "log"]
+
+
+@dataclass(frozen=True)
+class ChannelParams:
+    """Which log channel feeds each role. None: mapped automatically (DESIGN.md §2)."""
+
+    imu: str | None = None
+    left: str | None = None
+    right: str | None = None
+    zmp: str | None = None
+    time_source: TimeSource = "header"
+    # CSV only: our column name (e.g. "left_fx") -> the file's column name.
+    columns: tuple[tuple[str, str], ...] = ()
+    max_gap: float = 0.02  # s; longer gaps split the log into segments

@@ -1,0 +1,180 @@
+"""The shared vocabulary: decoded channels, signals on the grid, and results.
+
+Times are int64 nanoseconds throughout; values are float64 arrays. Nothing here knows a file format.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+Bool = NDArray[np.bool_]
+
+GRID_PERIOD_NS = 1_000_000
+GRAVITY = 9.806
+
+Role = Literal["imu", "left", "right", "zmp"]
+ROLES: tuple[Role, ...] = ("imu", "left", "right", "zmp")
+
+# Field names a reader fills per role. Optional fields may be absent from Channel.fields.
+ROLE_FIELDS: dict[str, tuple[str, ...]] = {
+    "imu": ("ax", "ay", "az", "qw", "qx", "qy", "qz"),
+    "left": ("fx", "fy", "fz", "tx", "ty", "tz"),
+    "right": ("fx", "fy", "fz", "tx", "ty", "tz"),
+    "zmp": ("x", "y"),
+}
+REQUIRED_FIELDS: dict[str, tuple[str, ...]] = {
+    "imu": ("ax", "ay", "az"),
+    "left": ("fx", "fy", "fz"),
+    "right": ("fx", "fy", "fz"),
+    "zmp": ("x", "y"),
+}
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One channel of a log as `vsfs info` lists it."""
+
+    topic: str
+    msgtype: str
+    count: int
+    start_ns: int
+    end_ns: int
+    role: str | None = None  # the role it was mapped to
+    reason: str = ""  # why it was (not) mapped
+
+    @property
+    def rate_hz(self) -> float:
+        span = (self.end_ns - self.start_ns) / 1e9
+        return (self.count - 1) / span if self.count > 1 and span > 0 else 0.0
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One decoded channel, samples in the order read (not yet sorted or resampled).
+
+    header_ns: the message's own stamp (equal to log_ns where the message has none), shape (n,).
+    log_ns:    the time the log recorded it, shape (n,).
+    fields:    field name (see ROLE_FIELDS) -> values, shape (n,) each.
+    """
+
+    topic: str
+    msgtype: str
+    header_ns: I64
+    log_ns: I64
+    fields: dict[str, F64]
+
+    def __len__(self) -> int:
+        return len(self.log_ns)
+
+
+@dataclass(frozen=True)
+class RawLog:
+    """What a reader hands on: the channels chosen for each role, plus log metadata."""
+
+    path: str
+    channels: dict[str, Channel]  # role -> channel; "imu", "left", "right" and optionally "zmp"
+    metadata: dict[str, str] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Signals:
+    """Inputs resampled onto the grid. Row k is at stamp_ns[k].
+
+    Rows are contiguous within each segment; between segments lie gaps whose rows are absent.
+    imu_acc:    (N, 3) specific force in the IMU frame, m/s², gravity included.
+    imu_quat:   (N, 4) orientation w, x, y, z (IMU frame to world), or None if the log has none.
+    left_force, right_force: (N, 3) ground reaction force on the robot, world frame, N.
+    zmp:        (N, 2) measured ZMP, world frame, m.
+    inertial_left, inertial_right: (N, 2) optional horizontal inertial forces (eq. 15), N.
+    segments:   [start, stop) row ranges of contiguous data.
+    """
+
+    stamp_ns: I64
+    imu_acc: F64
+    imu_quat: F64 | None
+    left_force: F64
+    right_force: F64
+    zmp: F64
+    left_torque: F64 | None = None
+    right_torque: F64 | None = None
+    inertial_left: F64 | None = None
+    inertial_right: F64 | None = None
+    segments: tuple[tuple[int, int], ...] = ()
+    period_ns: int = GRID_PERIOD_NS
+    warnings: tuple[str, ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.stamp_ns)
+
+    @property
+    def period_s(self) -> float:
+        return self.period_ns / 1e9
+
+    def segment_ranges(self) -> tuple[tuple[int, int], ...]:
+        return self.segments or ((0, len(self.stamp_ns)),)
+
+
+# Support phase codes, one per row.
+DOUBLE, LEFT, RIGHT, FLIGHT = 0, 1, 2, 3
+PHASE_NAMES = {DOUBLE: "double", LEFT: "left", RIGHT: "right", FLIGHT: "flight"}
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Per-row outputs of the VSFS pipeline, aligned with Signals.stamp_ns. All world frame.
+
+    com: corrected CoM ĉ (N, 2); com_vel, com_acc: filter ċ, c̈ (N, 2); com_offset: Δc (N, 2);
+    ext_force: m·Δc̈ (N, 2); zmp: measured ZMP (N, 2); alpha: (N,); contact: (N, 2) bool, [left, right];
+    phase: (N,) int8 support phase codes; est_*, meas_*, slip_*: (N, 2) horizontal forces, N;
+    slipping: (N, 2) bool, [left, right], inside a detected slip event.
+    """
+
+    stamp_ns: I64
+    com: F64
+    com_vel: F64
+    com_acc: F64
+    com_offset: F64
+    ext_force: F64
+    zmp: F64
+    alpha: F64
+    contact: Bool
+    phase: NDArray[np.int8]
+    est_left: F64
+    est_right: F64
+    meas_left: F64
+    meas_right: F64
+    slip_left: F64
+    slip_right: F64
+    slipping: Bool
+
+
+@dataclass(frozen=True)
+class SlipEvent:
+    """A slip on one leg: |F_slip| above threshold, in contact, long enough. end_ns is the last row in it."""
+
+    leg: Literal["left", "right"]
+    start_ns: int
+    end_ns: int
+    peak_n: float
+
+    @property
+    def duration_s(self) -> float:
+        return (self.end_ns - self.start_ns) / 1e9
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Everything the writers need: per-row estimate, events, and facts for the summary."""
+
+    estimate: Estimate
+    events: tuple[SlipEvent, ...]
+    bias: F64  # (2,) world-frame horizontal acceleration bias removed, m/s² (zeros if none)
+    c_ymax: float | None
+    warnings: tuple[str, ...] = ()
