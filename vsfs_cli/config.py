@@ -1,0 +1,382 @@
+"""Configuration: `vsfs.toml` loading, validation, discovery and precedence.
+
+Precedence, highest first: command-line flags > config file > log metadata (robot only) > defaults.
+Channels, filter and detection parameters are settled before the log is read (`Config.with_overrides`);
+the robot's mass and CoM height may still come from the log's metadata afterwards (`Config.robot_params`).
+
+Every problem is a `ConfigError` whose message names the file, the key and the fix.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from vsfs_cli.errors import ConfigError
+from vsfs_cli.params import ChannelParams, DetectParams, FilterParams, RobotParams
+
+CONFIG_NAME = "vsfs.toml"
+SPLITS = ("alpha", "fz")
+TIME_SOURCES = ("header", "log")
+
+# Column names the CSV reader understands; `[channels.columns]` maps them to a file's own names.
+CSV_COLUMNS: tuple[str, ...] = (
+    "time_s",
+    "stamp_ns",
+    *(f"imu_{k}" for k in ("ax", "ay", "az", "qw", "qx", "qy", "qz")),
+    *(f"{leg}_{k}" for leg in ("left", "right") for k in ("fx", "fy", "fz", "tx", "ty", "tz")),
+    "zmp_x",
+    "zmp_y",
+)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Robot parameters as far as flags and the config file know them; None: not given (yet)."""
+
+    mass: float | None = None  # kg
+    com_height: float | None = None  # m
+    c_ymax: float | None = None  # m; None: recorded at each single-support start
+
+
+@dataclass(frozen=True)
+class Config:
+    """Everything an analysis needs besides the log. `source` is the file it came from, if any."""
+
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    filter: FilterParams = field(default_factory=FilterParams)
+    detect: DetectParams = field(default_factory=DetectParams)
+    channels: ChannelParams = field(default_factory=ChannelParams)
+    source: Path | None = None
+
+    def with_overrides(self, overrides: Overrides) -> Config:
+        """Apply command-line flags (non-None fields of `overrides`) on top of this config."""
+        where = "command line"
+        robot = _replace_given(
+            self.robot,
+            mass=_check_flag(overrides.mass, "--mass", where, _positive),
+            com_height=_check_flag(overrides.com_height, "--com-height", where, _positive),
+            c_ymax=_check_flag(overrides.c_ymax, "--c-ymax", where, _positive),
+        )
+        detect = _replace_given(
+            self.detect,
+            slip_threshold=_check_flag(overrides.slip_threshold, "--slip-threshold", where, _positive),
+            min_slip_duration=_check_flag(
+                overrides.min_slip_duration, "--min-slip-duration", where, _non_negative
+            ),
+            split=_check_choice(overrides.split, "--split", SPLITS),
+        )
+        release = detect.slip_release
+        if release is not None and release > detect.slip_threshold:
+            raise ConfigError(
+                f"slip_release {release:g} N exceeds slip_threshold {detect.slip_threshold:g} N"
+                f" (from {self._where()} and the command line); lower [detect] slip_release"
+                " or raise --slip-threshold"
+            )
+        channels = _replace_given(
+            self.channels,
+            imu=overrides.imu,
+            left=overrides.left,
+            right=overrides.right,
+            zmp=overrides.zmp,
+            time_source=_check_choice(overrides.time_source, "--time-source", TIME_SOURCES),
+        )
+        return replace(self, robot=robot, detect=detect, channels=channels)
+
+    def robot_params(self, metadata: Mapping[str, str] | None = None, log: str = "the log") -> RobotParams:
+        """Resolve the robot: flags/config first, then the log's metadata; mass and CoM height required."""
+        metadata = metadata or {}
+        values: dict[str, float | None] = {}
+        for key in ("mass", "com_height", "c_ymax"):
+            value = getattr(self.robot, key)
+            if value is None and key in metadata:
+                value = _metadata_number(metadata[key], key, log)
+            values[key] = value
+        missing = [k for k in ("mass", "com_height") if values[k] is None]
+        if missing:
+            flags = " / ".join("--" + k.replace("_", "-") for k in missing)
+            keys = " and ".join(missing)
+            raise ConfigError(
+                f"robot {keys} unknown for {log}: pass {flags}, or set [robot] {keys} in {CONFIG_NAME}"
+                " next to the log"
+            )
+        mass, com_height = values["mass"], values["com_height"]
+        assert mass is not None and com_height is not None
+        return RobotParams(mass=mass, com_height=com_height, c_ymax=values["c_ymax"])
+
+    def _where(self) -> str:
+        return str(self.source) if self.source else "defaults"
+
+
+@dataclass(frozen=True)
+class Overrides:
+    """Command-line flags that override the config file. None: not given."""
+
+    mass: float | None = None
+    com_height: float | None = None
+    c_ymax: float | None = None
+    slip_threshold: float | None = None
+    min_slip_duration: float | None = None
+    split: str | None = None
+    imu: str | None = None
+    left: str | None = None
+    right: str | None = None
+    zmp: str | None = None
+    time_source: str | None = None
+
+
+# --- discovery ------------------------------------------------------------------------------------
+
+
+def find_config(log: Path, explicit: Path | None = None, cwd: Path | None = None) -> Path | None:
+    """The config file to use: `explicit` (must exist), else `vsfs.toml` next to the log, else in cwd.
+
+    For a ROS 2 bag directory, "next to" means inside the directory or in its parent.
+    """
+    if explicit is not None:
+        if not explicit.is_file():
+            raise ConfigError(f"config file {explicit} not found; check the --config path")
+        return explicit
+    log = Path(log)
+    candidates = [log / CONFIG_NAME, log.parent / CONFIG_NAME] if log.is_dir() else [log.parent / CONFIG_NAME]
+    candidates.append(Path(cwd if cwd is not None else Path.cwd()) / CONFIG_NAME)
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def load_config(path: Path | None) -> Config:
+    """Load and validate a config file; None gives the defaults."""
+    if path is None:
+        return Config()
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as err:
+        raise ConfigError(f"cannot read config file {path}: {err.strerror or err}") from err
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path}: invalid TOML: {err}; fix the syntax") from err
+    return parse_config(data, Path(path))
+
+
+# --- parsing and validation -----------------------------------------------------------------------
+
+Check = Callable[[Any, str], Any]  # (value, "where [section] key") -> converted value, or raises
+
+
+def _fail(where: str, value: Any, problem: str) -> ConfigError:
+    return ConfigError(f"{where} = {_show(value)}: {problem}")
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise _fail(where, value, "must be a number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise _fail(where, value, "must be a finite number")
+    return value
+
+
+def _positive(value: Any, where: str) -> float:
+    number = _number(value, where)
+    if number <= 0:
+        raise _fail(where, value, "must be greater than 0")
+    return number
+
+
+def _non_negative(value: Any, where: str) -> float:
+    number = _number(value, where)
+    if number < 0:
+        raise _fail(where, value, "must be 0 or greater")
+    return number
+
+
+def _boolean(value: Any, where: str) -> bool:
+    if not isinstance(value, bool):
+        raise _fail(where, value, "must be true or false")
+    return value
+
+
+def _string(value: Any, where: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise _fail(where, value, "must be a non-empty string (a topic or channel name)")
+    return value
+
+
+def _choice(options: tuple[str, ...]) -> Check:
+    def check(value: Any, where: str) -> str:
+        if value not in options:
+            raise _fail(where, value, "must be one of " + ", ".join(repr(o) for o in options))
+        return str(value)
+
+    return check
+
+
+def _columns(value: Any, where: str) -> tuple[tuple[str, str], ...]:
+    if not isinstance(value, dict):
+        raise _fail(where, value, 'must be a table, e.g. [channels.columns] left_fx = "lf_x"')
+    pairs = []
+    for ours, theirs in value.items():
+        key_where = f"{where}.{ours}"
+        if ours not in CSV_COLUMNS:
+            raise ConfigError(f"{key_where}: unknown column{_suggest(ours, CSV_COLUMNS)}; known columns: "
+                              + ", ".join(CSV_COLUMNS))
+        pairs.append((ours, _string(theirs, key_where)))
+    return tuple(sorted(pairs))
+
+
+SCHEMA: dict[str, dict[str, Check]] = {
+    "robot": {"mass": _positive, "com_height": _positive, "c_ymax": _positive},
+    "channels": {
+        "imu": _string,
+        "left": _string,
+        "right": _string,
+        "zmp": _string,
+        "time_source": _choice(TIME_SOURCES),
+        "max_gap": _positive,
+        "columns": _columns,
+    },
+    "filter": {
+        "q": _positive,
+        "r": _positive,
+        "tau1": _positive,
+        "tau2": _positive,
+        "bias_lock": _boolean,
+        "walking_line_window": _positive,
+    },
+    "detect": {
+        "slip_threshold": _positive,
+        "slip_release": _non_negative,
+        "min_slip_duration": _non_negative,
+        "split": _choice(SPLITS),
+        "contact_on": _positive,
+        "contact_off": _non_negative,
+        "contact_debounce": _non_negative,
+    },
+}
+
+
+def _suggest(name: str, known: Any) -> str:
+    close = difflib.get_close_matches(name, list(known), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def parse_config(data: Mapping[str, Any], source: Path | None = None) -> Config:
+    """Validate a parsed TOML document into a Config."""
+    name = str(source) if source else "config"
+    sections: dict[str, dict[str, Any]] = {}
+    for section, table in data.items():
+        if section not in SCHEMA:
+            raise ConfigError(
+                f"{name}: unknown section [{section}]{_suggest(section, SCHEMA)}; known sections: "
+                + ", ".join(f"[{s}]" for s in SCHEMA)
+            )
+        if not isinstance(table, dict):
+            raise ConfigError(f"{name}: {section} must be a table: write [{section}] on its own line")
+        checks = SCHEMA[section]
+        values = {}
+        for key, value in table.items():
+            if key not in checks:
+                raise ConfigError(
+                    f"{name}: unknown key {key!r} in [{section}]{_suggest(key, checks)}; known keys: "
+                    + ", ".join(checks)
+                )
+            values[key] = checks[key](value, f"{name}: [{section}] {key}")
+        sections[section] = values
+
+    filt = FilterParams(**sections.get("filter", {}))
+    if filt.tau1 <= filt.tau2:
+        raise ConfigError(
+            f"{name}: [filter] tau1 = {filt.tau1:g} must be greater than tau2 = {filt.tau2:g}"
+            " (tau1 is the slow offset filter); swap or change them"
+        )
+    detect = DetectParams(**sections.get("detect", {}))
+    if detect.slip_release is not None and detect.slip_release > detect.slip_threshold:
+        raise ConfigError(
+            f"{name}: [detect] slip_release = {detect.slip_release:g} must not exceed slip_threshold"
+            f" = {detect.slip_threshold:g}; lower slip_release"
+        )
+    if detect.contact_on is not None and detect.contact_off is not None and detect.contact_off > detect.contact_on:
+        raise ConfigError(
+            f"{name}: [detect] contact_off = {detect.contact_off:g} must not exceed contact_on"
+            f" = {detect.contact_on:g}; lower contact_off"
+        )
+    return Config(
+        robot=RobotConfig(**sections.get("robot", {})),
+        filter=filt,
+        detect=detect,
+        channels=ChannelParams(**sections.get("channels", {})),
+        source=source,
+    )
+
+
+# --- helpers for overrides ------------------------------------------------------------------------
+
+
+def _replace_given(obj: Any, **changes: Any) -> Any:
+    given = {k: v for k, v in changes.items() if v is not None}
+    return replace(obj, **given) if given else obj
+
+
+def _check_flag(value: float | None, flag: str, where: str, check: Check) -> float | None:
+    if value is None:
+        return None
+    try:
+        return check(value, flag)
+    except ConfigError as err:
+        raise ConfigError(f"{err} (on the {where})") from None
+
+
+def _check_choice(value: str | None, flag: str, options: tuple[str, ...]) -> str | None:
+    if value is None:
+        return None
+    if value not in options:
+        raise ConfigError(f"{flag} {value!r}: choose one of " + ", ".join(options))
+    return value
+
+
+def _metadata_number(text: str, key: str, log: str) -> float:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not math.isfinite(value) or value <= 0:
+        flag = "--" + key.replace("_", "-")
+        raise ConfigError(
+            f"{log}: metadata {key} = {text!r} is not a positive number; pass {flag} or set [robot] {key}"
+            f" in {CONFIG_NAME}"
+        )
+    return value
+
+
+def as_dict(config: Config) -> dict[str, Any]:
+    """The parameters as plain data, for the summary JSON."""
+
+    def plain(obj: Any) -> dict[str, Any]:
+        out = {}
+        for f in fields(obj):
+            value = getattr(obj, f.name)
+            out[f.name] = dict(value) if f.name == "columns" else value
+        return out
+
+    return {
+        "config_file": str(config.source) if config.source else None,
+        "robot": plain(config.robot),
+        "filter": plain(config.filter),
+        "detect": plain(config.detect),
+        "channels": plain(config.channels),
+    }

@@ -1,0 +1,79 @@
+"""Output writers: one module per format, chosen from a plain dict.
+
+A format module provides `OUTPUTS` (the file-name suffixes it writes after the log's stem) and
+`write(job: OutputJob) -> list[Path]`. Modules are imported only when their format is used, so a
+format whose optional dependency is missing fails only when asked for. The summary JSON is written
+for every analysis, whatever the formats (see `summary.py`).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING
+
+from vsfs_cli.errors import ConfigError
+
+if TYPE_CHECKING:
+    from vsfs_cli.signals import Analysis, Signals
+
+# format name -> module. Later: "mcap", "rrd", "png", "parquet", one module each.
+FORMATS: dict[str, str] = {
+    "csv": "vsfs_cli.writers.csv_writer",
+}
+DEFAULT_FORMATS: tuple[str, ...] = ("csv",)
+
+
+@dataclass(frozen=True)
+class OutputJob:
+    """What a format writer gets: the results, where to put them and the name to give them."""
+
+    analysis: Analysis
+    out_dir: Path
+    stem: str
+    log_path: Path
+    signals: Signals | None = None  # the gridded inputs, for writers that want them
+
+
+def output_stem(log: Path | str) -> str:
+    """Outputs are named by the log's stem; a ROS 2 bag directory by its name."""
+    log = Path(log)
+    return log.name if log.is_dir() else log.stem
+
+
+def parse_formats(spec: str | Iterable[str]) -> tuple[str, ...]:
+    """'csv,mcap' (or repeated values) -> ('csv', 'mcap'), validated; ConfigError lists the available."""
+    items = [spec] if isinstance(spec, str) else list(spec)
+    names: list[str] = []
+    for item in items:
+        for name in item.split(","):
+            name = name.strip().lower()
+            if name and name not in names:
+                names.append(name)
+    if not names:
+        raise ConfigError("--format is empty; choose from " + ", ".join(FORMATS))
+    for name in names:
+        if name not in FORMATS:
+            raise ConfigError(f"unknown or unavailable output format {name!r}; available: " + ", ".join(FORMATS))
+    return tuple(names)
+
+
+def writer_module(name: str) -> ModuleType:
+    """The module of a format; ConfigError when it is unknown or its dependencies are missing."""
+    if name not in FORMATS:
+        raise ConfigError(f"unknown or unavailable output format {name!r}; available: " + ", ".join(FORMATS))
+    try:
+        return importlib.import_module(FORMATS[name])
+    except ModuleNotFoundError as err:
+        raise ConfigError(
+            f"output format {name!r} needs the Python package {err.name!r}, which is not installed;"
+            " install it or choose another --format"
+        ) from err
+
+
+def planned_outputs(formats: Iterable[str], out_dir: Path, stem: str) -> list[Path]:
+    """The files the given formats will write (without the summary)."""
+    return [out_dir / f"{stem}{suffix}" for name in formats for suffix in writer_module(name).OUTPUTS]

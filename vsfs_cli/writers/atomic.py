@@ -1,0 +1,58 @@
+"""Atomic file writes: write a temporary file in the target directory, then rename it into place.
+
+A crash or exception leaves no half-written output; an existing file is replaced only on success.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import secrets
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+
+@contextlib.contextmanager
+def atomic_path(target: Path | str) -> Iterator[Path]:
+    """Yield a fresh temporary path beside `target`; on success it replaces `target`, on error it goes.
+
+    For libraries that want a path to write to (mcap, rerun). The file exists (empty) when yielded,
+    created with the usual permissions (0666 minus umask), so a writer opening it keeps them.
+    """
+    target = Path(target)
+    directory = target.parent
+    directory.mkdir(parents=True, exist_ok=True)
+    while True:
+        tmp = directory / f".{target.name}.{secrets.token_hex(4)}.tmp"
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        except FileExistsError:  # pragma: no cover - 32 random bits collided
+            continue
+        os.close(fd)
+        break
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        raise
+
+
+@contextlib.contextmanager
+def atomic_write(target: Path | str, mode: str = "w", **open_kwargs: Any) -> Iterator[IO[Any]]:
+    """Open a temporary file beside `target` for writing; rename it to `target` when the block succeeds.
+
+    `mode` is "w" (text, utf-8, newline="" unless given) or "wb". The data is flushed and fsynced
+    before the rename, so after a crash one finds either the old file or the complete new one.
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"atomic_write mode must be 'w' or 'wb', not {mode!r}")
+    if mode == "w":
+        open_kwargs.setdefault("encoding", "utf-8")
+        open_kwargs.setdefault("newline", "")
+    with atomic_path(target) as tmp, open(tmp, mode, **open_kwargs) as f:
+        yield f
+        f.flush()
+        os.fsync(f.fileno())

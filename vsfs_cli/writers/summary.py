@@ -1,0 +1,115 @@
+"""`<stem>.summary.json`: the facts of one analysis, for people and for scripts (`vsfs analyze --json`)."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vsfs_cli import __version__
+from vsfs_cli.signals import GRID_PERIOD_NS, Analysis
+
+SUFFIX = ".summary.json"
+LEGS = ("left", "right")
+
+
+def build_summary(
+    analysis: Analysis,
+    *,
+    log_path: Path | str,
+    parameters: dict[str, Any] | None = None,
+    segments: Sequence[tuple[int, int]] = (),
+    period_ns: int = GRID_PERIOD_NS,
+    split: str | None = None,
+    outputs: Sequence[Path | str] = (),
+    warnings: Sequence[str] = (),
+) -> dict[str, Any]:
+    """A JSON-ready dict. Times in s, forces in N, bias in m/s². `segments` are [start, stop) rows."""
+    est = analysis.estimate
+    stamp = np.asarray(est.stamp_ns, dtype=np.int64)
+    n = len(stamp)
+    t0 = int(stamp[0]) if n else 0
+    period_s = period_ns / 1e9
+    segs = list(segments) or ([(0, n)] if n else [])
+    contact = np.asarray(est.contact, dtype=bool).reshape(n, 2)
+    slipping = np.asarray(est.slipping, dtype=bool).reshape(n, 2)
+
+    legs: dict[str, Any] = {}
+    for i, leg in enumerate(LEGS):
+        events = [e for e in analysis.events if e.leg == leg]
+        slip = np.asarray(getattr(est, f"slip_{leg}"), dtype=np.float64).reshape(n, 2)
+        magnitude = np.hypot(slip[:, 0], slip[:, 1])
+        in_contact = magnitude[contact[:, i]]
+        legs[leg] = {
+            "events": len(events),
+            "peak_slip_n": _num(max(e.peak_n for e in events)) if events else None,
+            # the largest |F_slip| in contact, event or not: what a threshold could be compared with
+            "max_slip_force_in_contact_n": (
+                _num(np.nanmax(in_contact)) if np.isfinite(in_contact).any() else None
+            ),
+            "time_in_contact_s": _num(int(contact[:, i].sum()) * period_s),
+            "slip_time_s": _num(int(slipping[:, i].sum()) * period_s),
+        }
+
+    bias = np.asarray(analysis.bias, dtype=np.float64).ravel()
+    return {
+        "vsfs_version": __version__,
+        "log": str(log_path),
+        "start_stamp_ns": t0,
+        "duration_s": _num((int(stamp[-1]) - t0) / 1e9) if n else 0.0,
+        "samples": n,
+        "period_s": period_s,
+        "segments": [
+            {
+                "start_s": _num((int(stamp[a]) - t0) / 1e9),
+                "end_s": _num((int(stamp[b - 1]) - t0) / 1e9),
+                "samples": int(b - a),
+            }
+            for a, b in segs
+            if b > a
+        ],
+        "legs": legs,
+        "events": [
+            {**asdict(e), "start_s": _num((e.start_ns - t0) / 1e9), "duration_s": _num(e.duration_s)}
+            for e in sorted(analysis.events, key=lambda e: (e.start_ns, e.leg))
+        ],
+        "bias": {"x": _num(bias[0]) if bias.size > 0 else 0.0, "y": _num(bias[1]) if bias.size > 1 else 0.0},
+        "c_ymax": _num(analysis.c_ymax) if analysis.c_ymax is not None else None,
+        "split": split,
+        "parameters": parameters or {},
+        "outputs": [str(p) for p in outputs],
+        "warnings": list(warnings),
+    }
+
+
+def write_summary(path: Path, summary: dict[str, Any]) -> Path:
+    from vsfs_cli.writers.atomic import atomic_write
+
+    with atomic_write(path) as f:
+        f.write(dumps(summary) + "\n")
+    return path
+
+
+def dumps(summary: dict[str, Any]) -> str:
+    return json.dumps(summary, indent=2, allow_nan=False, default=_default)
+
+
+def _num(value: Any) -> float | None:
+    """A float for JSON; NaN/inf become null (JSON has neither)."""
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _default(obj: Any) -> Any:
+    if isinstance(obj, Path):
+        return str(obj)
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, tuple | set):
+        return list(obj)
+    raise TypeError(f"cannot write {type(obj).__name__} to the summary JSON")
