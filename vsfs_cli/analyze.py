@@ -1,0 +1,170 @@
+"""The library function behind `vsfs analyze`: read → align → estimate → write.
+
+    result = analyze_log(Path("walk.mcap"), AnalyzeOptions(overrides=Overrides(mass=42.0)))
+    result.summary["legs"]["left"]["events"]
+
+Raises only VsfsError subclasses for problems it can explain (ConfigError, InputError); the CLI turns
+them into exit codes. Readers, aligner and core are imported when first used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from vsfs_cli.config import Config, Overrides, as_dict, find_config, load_config
+from vsfs_cli.errors import ConfigError, InputError
+from vsfs_cli.params import ChannelParams, DetectParams, FilterParams, RobotParams
+from vsfs_cli.writers import (
+    DEFAULT_FORMATS,
+    OutputJob,
+    output_stem,
+    parse_formats,
+    planned_outputs,
+    writer_module,
+)
+from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
+from vsfs_cli.writers.summary import build_summary, write_summary
+
+if TYPE_CHECKING:
+    from vsfs_cli.signals import Analysis, RawLog, Signals, TopicInfo
+
+
+@dataclass(frozen=True)
+class AnalyzeOptions:
+    """How to analyse: output place and formats, config file, and flag overrides."""
+
+    out_dir: Path = Path("vsfs_out")
+    formats: Sequence[str] = DEFAULT_FORMATS
+    config_path: Path | None = None  # None: discovered next to the log or in cwd
+    overrides: Overrides = field(default_factory=Overrides)
+    cwd: Path | None = None  # where to look for vsfs.toml last; None: the process's cwd
+
+
+@dataclass(frozen=True)
+class AnalyzeResult:
+    log_path: Path
+    config: Config  # after flags; robot values as given (see `robot` for the resolved ones)
+    robot: RobotParams
+    analysis: Analysis
+    summary: dict[str, Any]  # what <stem>.summary.json holds
+    outputs: tuple[Path, ...]  # every file written, the summary last
+    warnings: tuple[str, ...]
+
+
+def resolve_config(log: Path, options: AnalyzeOptions) -> Config:
+    """Config file (explicit or discovered) with the command-line flags on top."""
+    path = find_config(log, options.config_path, options.cwd)
+    return load_config(path).with_overrides(options.overrides)
+
+
+def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> AnalyzeResult:
+    options = options or AnalyzeOptions()
+    log = Path(log)
+    _require_log(log)
+    formats = parse_formats(options.formats)
+    config = resolve_config(log, options)
+    out_dir = Path(options.out_dir)
+    stem = output_stem(log)
+    summary_path = out_dir / f"{stem}{SUMMARY_SUFFIX}"
+    _refuse_overwriting_input(log, [*planned_outputs(formats, out_dir, stem), summary_path])
+
+    raw = _read_log(log, config.channels)
+    robot = config.robot_params(raw.metadata, log=str(log))
+    signals = _to_grid(raw, config.channels)
+    if len(signals) == 0:
+        raise InputError(f"{log}: no samples left after aligning the channels; check the log and --time-source")
+    analysis = _analyze_signals(signals, robot, config.filter, config.detect)
+    warnings = _unique([*raw.warnings, *signals.warnings, *analysis.warnings])
+
+    job = OutputJob(analysis=analysis, out_dir=out_dir, stem=stem, log_path=log, signals=signals)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        written: list[Path] = []
+        for name in formats:
+            written.extend(writer_module(name).write(job))
+        parameters = as_dict(config)
+        parameters["robot"] = {"mass": robot.mass, "com_height": robot.com_height, "c_ymax": robot.c_ymax}
+        summary = build_summary(
+            analysis,
+            log_path=log,
+            parameters=parameters,
+            segments=signals.segment_ranges(),
+            period_ns=signals.period_ns,
+            split=config.detect.split,
+            outputs=[*written, summary_path],
+            warnings=warnings,
+        )
+        write_summary(summary_path, summary)
+    except OSError as err:
+        raise ConfigError(
+            f"cannot write outputs to {out_dir}: {err.strerror or err}; choose another --out"
+        ) from err
+    return AnalyzeResult(
+        log_path=log,
+        config=config,
+        robot=robot,
+        analysis=analysis,
+        summary=summary,
+        outputs=(*written, summary_path),
+        warnings=tuple(warnings),
+    )
+
+
+def log_inventory(log: Path | str, options: AnalyzeOptions | None = None) -> list[TopicInfo]:
+    """Every channel of a log with the role it maps to (or why not), for `vsfs info`."""
+    options = options or AnalyzeOptions()
+    log = Path(log)
+    _require_log(log)
+    config = resolve_config(log, options)
+    return _inventory(log, config.channels)
+
+
+# --- the stages, imported lazily (and replaceable in tests) -------------------------------------
+
+
+def _read_log(log: Path, channels: ChannelParams) -> RawLog:
+    from vsfs_cli.readers import read_log
+
+    return read_log(log, channels)
+
+
+def _inventory(log: Path, channels: ChannelParams) -> list[TopicInfo]:
+    from vsfs_cli.readers import inventory
+
+    return list(inventory(log, channels))
+
+
+def _to_grid(raw: RawLog, channels: ChannelParams) -> Signals:
+    from vsfs_cli.align import to_grid
+    from vsfs_cli.signals import GRID_PERIOD_NS
+
+    return to_grid(raw, channels.time_source, period_ns=GRID_PERIOD_NS, max_gap_s=channels.max_gap)
+
+
+def _analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams) -> Analysis:
+    from vsfs_cli.core.pipeline import analyze_signals
+
+    return analyze_signals(sig, robot, filt, detect)
+
+
+# --- checks ---------------------------------------------------------------------------------------
+
+
+def _require_log(log: Path) -> None:
+    if not log.exists():
+        raise InputError(f"log {log} not found; check the path")
+
+
+def _refuse_overwriting_input(log: Path, outputs: Sequence[Path]) -> None:
+    source = log.resolve()
+    for out in outputs:
+        target = out.resolve()
+        if target == source:
+            raise ConfigError(f"output {out} would overwrite the input log {log}; choose another --out")
+
+
+def _unique(items: Sequence[str]) -> list[str]:
+    return list(dict.fromkeys(items))

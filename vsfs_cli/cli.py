@@ -1,0 +1,390 @@
+"""The `vsfs` command line: thin typer commands over the library, and the only place errors become
+exit codes (0 ok, 1 check failed, 2 usage or configuration, 3 input that cannot be analysed).
+
+Heavy modules (numpy, pandas, readers, writers) are imported inside the commands, so `vsfs --help`
+stays fast.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import traceback
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any, Optional
+
+import typer
+
+from vsfs_cli import __version__
+from vsfs_cli.errors import ConfigError, VsfsError
+
+if TYPE_CHECKING:
+    from vsfs_cli.analyze import AnalyzeResult
+    from vsfs_cli.signals import TopicInfo
+
+app = typer.Typer(
+    name="vsfs",
+    help="Virtual Slip Force Sensor: find foot slip in walking-biped logs (MCAP, ROS 1/2 bags, CSV).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+    epilog="Exit codes: 0 ok, 1 a check failed, 2 usage or configuration error, 3 input that cannot be"
+    " analysed. Add --debug (before or after the command) to see the traceback of an error.",
+)
+
+# --- shared options ---------------------------------------------------------------------------------
+
+LogArg = Annotated[Path, typer.Argument(help="Log: .mcap, ROS 1 .bag, ROS 2 bag directory or .csv.")]
+ConfigOpt = Annotated[
+    Optional[Path],  # noqa: UP045 - typer reads the annotation at runtime
+    typer.Option("--config", help="vsfs.toml to use (default: next to the log, else in the working dir)."),
+]
+DebugOpt = Annotated[bool, typer.Option("--debug", help="Show the traceback of an error.")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON instead of text.")]
+ImuOpt = Annotated[Optional[str], typer.Option("--imu", metavar="TOPIC", help="IMU channel.")]  # noqa: UP045
+LeftOpt = Annotated[Optional[str], typer.Option("--left", metavar="TOPIC", help="Left foot wrench.")]  # noqa: UP045
+RightOpt = Annotated[Optional[str], typer.Option("--right", metavar="TOPIC", help="Right foot wrench.")]  # noqa: UP045
+ZmpOpt = Annotated[Optional[str], typer.Option("--zmp", metavar="TOPIC", help="Measured ZMP channel.")]  # noqa: UP045
+TimeSourceOpt = Annotated[
+    Optional[str],  # noqa: UP045
+    typer.Option("--time-source", metavar="header|log", help="Message header stamps or log receive times."),
+]
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"vsfs {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    ctx: typer.Context,
+    debug: DebugOpt = False,
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")
+    ] = False,
+) -> None:
+    ctx.obj = {"debug": debug}
+
+
+# --- error handling ---------------------------------------------------------------------------------
+
+
+def _error(message: str) -> None:
+    line = " ".join(message.split()) or "failed"
+    typer.echo(f"vsfs: error: {line}", err=True)
+
+
+def _warn(message: str) -> None:
+    typer.echo(f"vsfs: warning: {' '.join(message.split())}", err=True)
+
+
+@contextlib.contextmanager
+def _handled(ctx: typer.Context, debug: bool, unexpected_code: int = 3) -> Iterator[None]:
+    """VsfsError -> its exit code with one line on stderr; anything else -> one line and exit 3."""
+    debug = debug or bool((ctx.obj or {}).get("debug"))
+    try:
+        yield
+    except (typer.Exit, typer.Abort, BrokenPipeError):
+        raise
+    except VsfsError as err:
+        if debug:
+            traceback.print_exc(file=sys.stderr)
+        _error(str(err))
+        raise typer.Exit(err.exit_code) from None
+    except KeyboardInterrupt:
+        _error("interrupted")
+        raise typer.Exit(130) from None
+    except Exception as err:
+        if debug:
+            traceback.print_exc(file=sys.stderr)
+            _error(f"unexpected {type(err).__name__}: {err}")
+        else:
+            _error(f"unexpected {type(err).__name__}: {err} (rerun with --debug for the traceback)")
+        raise typer.Exit(unexpected_code) from None
+
+
+# --- analyze --------------------------------------------------------------------------------------
+
+
+@app.command()
+def analyze(
+    ctx: typer.Context,
+    log: LogArg,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("vsfs_out"),
+    config: ConfigOpt = None,
+    mass: Annotated[Optional[float], typer.Option("--mass", metavar="KG", help="Robot mass.")] = None,  # noqa: UP045
+    com_height: Annotated[
+        Optional[float],  # noqa: UP045
+        typer.Option("--com-height", metavar="M", help="CoM height z_c of the inverted pendulum."),
+    ] = None,
+    formats: Annotated[
+        Optional[list[str]],  # noqa: UP045
+        typer.Option("--format", "-f", metavar="FMT[,FMT]", help="Output formats (available: csv)."),
+    ] = None,
+    slip_threshold: Annotated[
+        Optional[float],  # noqa: UP045
+        typer.Option("--slip-threshold", metavar="N", help="|F_slip| that starts a slip event."),
+    ] = None,
+    min_slip_duration: Annotated[
+        Optional[float],  # noqa: UP045
+        typer.Option("--min-slip-duration", metavar="S", help="Shortest slip event kept."),
+    ] = None,
+    split: Annotated[
+        Optional[str],  # noqa: UP045
+        typer.Option("--split", metavar="alpha|fz", help="How m·c̈ is shared between the legs."),
+    ] = None,
+    imu: ImuOpt = None,
+    left: LeftOpt = None,
+    right: RightOpt = None,
+    zmp: ZmpOpt = None,
+    time_source: TimeSourceOpt = None,
+    as_json: JsonOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Estimate the slip force of each foot and write the results (CSV tables and a summary JSON)."""
+    with _handled(ctx, debug):
+        from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+        from vsfs_cli.config import Overrides
+        from vsfs_cli.writers import DEFAULT_FORMATS
+
+        options = AnalyzeOptions(
+            out_dir=out,
+            formats=tuple(formats) if formats else DEFAULT_FORMATS,
+            config_path=config,
+            overrides=Overrides(
+                mass=mass,
+                com_height=com_height,
+                slip_threshold=slip_threshold,
+                min_slip_duration=min_slip_duration,
+                split=split,
+                imu=imu,
+                left=left,
+                right=right,
+                zmp=zmp,
+                time_source=time_source,
+            ),
+        )
+        result = analyze_log(log, options)
+        for warning in result.warnings:
+            _warn(warning)
+        if as_json:
+            from vsfs_cli.writers.summary import dumps
+
+            typer.echo(dumps(result.summary))
+        else:
+            typer.echo(_analysis_text(result))
+
+
+def _analysis_text(result: AnalyzeResult) -> str:
+    s = result.summary
+    segments = len(s["segments"])
+    bias = s["bias"]
+    lines = [
+        f"{result.log_path}: {s['duration_s']:.2f} s, {s['samples']} samples in {segments} segment"
+        f"{'s' if segments != 1 else ''}; split {s['split']}, mass {result.robot.mass:g} kg,"
+        f" CoM height {result.robot.com_height:g} m, bias ({bias['x']:.3g}, {bias['y']:.3g}) m/s²",
+    ]
+    for leg, facts in s["legs"].items():
+        n = facts["events"]
+        peak = f"peak {facts['peak_slip_n']:.1f} N" if facts["peak_slip_n"] is not None else "no slip"
+        lines.append(
+            f"  {leg:<5} {n:>3} slip event{'s' if n != 1 else ' '}  {peak:<15}"
+            f"  in contact {facts['time_in_contact_s']:.2f} s, slipping {facts['slip_time_s']:.3f} s"
+        )
+    lines.append("wrote:")
+    lines.extend(f"  {p}" for p in result.outputs)
+    return "\n".join(lines)
+
+
+# --- info -----------------------------------------------------------------------------------------
+
+
+@app.command()
+def info(
+    ctx: typer.Context,
+    log: LogArg,
+    config: ConfigOpt = None,
+    imu: ImuOpt = None,
+    left: LeftOpt = None,
+    right: RightOpt = None,
+    zmp: ZmpOpt = None,
+    as_json: JsonOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """List every channel of a log: type, count, rate, span, and the role it maps to (or why not)."""
+    with _handled(ctx, debug):
+        from vsfs_cli.analyze import AnalyzeOptions, log_inventory
+        from vsfs_cli.config import Overrides
+
+        options = AnalyzeOptions(config_path=config, overrides=Overrides(imu=imu, left=left, right=right, zmp=zmp))
+        topics = log_inventory(log, options)
+        if as_json:
+            import json
+
+            typer.echo(json.dumps([_topic_dict(t) for t in topics], indent=2))
+        else:
+            typer.echo(_topics_table(topics))
+
+
+def _topic_dict(t: TopicInfo) -> dict[str, Any]:
+    return {
+        "topic": t.topic,
+        "msgtype": t.msgtype,
+        "count": t.count,
+        "rate_hz": round(t.rate_hz, 3),
+        "start_ns": t.start_ns,
+        "end_ns": t.end_ns,
+        "span_s": (t.end_ns - t.start_ns) / 1e9,
+        "role": t.role,
+        "reason": t.reason,
+    }
+
+
+def _topics_table(topics: list[TopicInfo]) -> str:
+    if not topics:
+        return "no channels"
+    header = ("CHANNEL", "TYPE", "COUNT", "RATE Hz", "SPAN s", "ROLE", "WHY")
+    rows = [
+        (
+            t.topic,
+            t.msgtype,
+            str(t.count),
+            f"{t.rate_hz:.1f}",
+            f"{(t.end_ns - t.start_ns) / 1e9:.2f}",
+            t.role or "-",
+            t.reason,
+        )
+        for t in topics
+    ]
+    widths = [max(len(r[i]) for r in (header, *rows)) for i in range(len(header))]
+    right_aligned = {2, 3, 4}
+
+    def fmt(row: tuple[str, ...]) -> str:
+        cells = [c.rjust(w) if i in right_aligned else c.ljust(w) for i, (c, w) in enumerate(zip(row, widths))]
+        return "  ".join(cells).rstrip()
+
+    return "\n".join(fmt(r) for r in (header, *rows))
+
+
+# --- simulate -------------------------------------------------------------------------------------
+
+
+@app.command()
+def simulate(
+    ctx: typer.Context,
+    out: Annotated[Path, typer.Argument(help="Log to write, format by suffix: .mcap or .csv.")],
+    clean: Annotated[bool, typer.Option("--clean", help="No slips at all.")] = False,
+    slips: Annotated[
+        Optional[list[str]],  # noqa: UP045
+        typer.Option(
+            "--slip",
+            metavar="LEG:START:DUR:N[:DEG]",
+            help="Inject a slip (repeatable): leg, start s, duration s, force N, direction deg.",
+        ),
+    ] = None,
+    heading_deg: Annotated[Optional[float], typer.Option("--heading-deg", help="Walking direction.")] = None,  # noqa: UP045
+    imu_bias: Annotated[
+        Optional[str],  # noqa: UP045
+        typer.Option("--imu-bias", metavar="AX,AY,AZ", help="IMU accelerometer bias, m/s²."),
+    ] = None,
+    steps: Annotated[Optional[int], typer.Option("--steps", help="Number of steps.")] = None,  # noqa: UP045
+    mass: Annotated[Optional[float], typer.Option("--mass", metavar="KG", help="Robot mass.")] = None,  # noqa: UP045
+    com_height: Annotated[
+        Optional[float], typer.Option("--com-height", metavar="M", help="CoM height.")  # noqa: UP045
+    ] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Noise seed.")] = None,  # noqa: UP045
+    debug: DebugOpt = False,
+) -> None:
+    """Write a simulated walking log with known slips, its ground truth and a vsfs.toml.
+
+    Without --clean or --slip, one slip is injected in each single support of the first four steps.
+    """
+    with _handled(ctx, debug):
+        if clean and slips:
+            raise ConfigError("--clean and --slip contradict each other; use one")
+        changes: dict[str, Any] = {}
+        if imu_bias is not None:
+            changes["imu_bias"] = _triple(imu_bias, "--imu-bias")
+        for name, value, positive in (
+            ("heading_deg", heading_deg, False),
+            ("steps", steps, True),
+            ("mass", mass, True),
+            ("com_height", com_height, True),
+            ("seed", seed, False),
+        ):
+            if value is not None:
+                if positive and value <= 0:
+                    raise ConfigError(f"--{name.replace('_', '-')} {value}: must be greater than 0")
+                changes[name] = value
+        from dataclasses import replace
+
+        from vsfs_cli.simlogs import LOG_WRITERS, write_simulation
+        from vsfs_cli.simulate import GaitSpec, parse_slip
+        from vsfs_cli.simulate import simulate as run_simulation
+
+        if out.suffix.lower() not in LOG_WRITERS:
+            raise ConfigError(
+                f"cannot simulate into {out.name!r}: name OUT with one of {', '.join(sorted(LOG_WRITERS))}"
+            )
+        if slips:
+            changes["slips"] = tuple(_slip(text, parse_slip) for text in slips)
+        try:
+            spec = replace(GaitSpec(), **changes)
+            if not clean and not slips:
+                spec = replace(spec, slips=tuple(parse_slip(t) for t in default_slips(spec)))
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f"invalid simulation settings: {err}") from err
+        paths = write_simulation(run_simulation(spec), out)
+        typer.echo("wrote:")
+        for p in paths:
+            typer.echo(f"  {p}")
+        typer.echo(f"analyse it with: vsfs analyze {out}")
+
+
+def default_slips(spec: Any) -> list[str]:
+    """Slips for `vsfs simulate` without --clean or --slip: one in each single-support phase of the
+    first four steps (two per leg), alternating forward and sideways, 4 % of the robot's weight.
+
+    Step j (1-based) swings the left foot when j is odd, so the right foot is the stance foot; its
+    single support starts at stand_start + double_support + (j - 1)·(single_support + double_support).
+    """
+    from vsfs_cli.signals import GRAVITY
+
+    force = max(30.0, round(0.04 * spec.mass * GRAVITY))
+    cycle = spec.single_support + spec.double_support
+    out = []
+    for j in range(1, min(spec.steps, 4) + 1):
+        start = spec.stand_start + spec.double_support + (j - 1) * cycle + 0.2 * spec.single_support
+        leg = "right" if j % 2 else "left"
+        direction = 0 if j <= 2 else 90
+        out.append(f"{leg}:{start:.3f}:{0.5 * spec.single_support:.3f}:{force:g}:{direction}")
+    return out
+
+
+def _triple(text: str, flag: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise ConfigError(f"{flag} {text!r}: give three numbers separated by commas, e.g. 0.05,-0.02,0")
+    return values[0], values[1], values[2]
+
+
+def _slip(text: str, parse: Any) -> Any:
+    try:
+        return parse(text)
+    except VsfsError:
+        raise
+    except (TypeError, ValueError) as err:
+        raise ConfigError(
+            f"--slip {text!r}: {err}; write leg:start_s:duration_s:force_n[:direction_deg], e.g. left:3.2:0.1:40"
+        ) from err
+
+
+def main() -> None:
+    app(prog_name="vsfs")
