@@ -1,0 +1,86 @@
+"""Reading logs: one module per format behind `base.OpenLog`, chosen from the `READERS` dict.
+
+The CLI calls `inventory` (what is in a log and how it maps) and `read_log` (the mapped channels).
+Adding a format (ROS 1 .bag, ROS 2 bag directories) is one module and one `READERS` entry.
+"""
+
+from __future__ import annotations
+
+from contextlib import closing
+from dataclasses import dataclass
+from pathlib import Path
+
+from vsfs_cli.errors import InputError
+from vsfs_cli.params import ChannelParams
+from vsfs_cli.readers.base import Opener, OpenLog, detect_format
+from vsfs_cli.readers.csv_reader import open_csv
+from vsfs_cli.readers.mapping import ChannelMap, plan_mapping
+from vsfs_cli.readers.mcap_reader import open_mcap
+from vsfs_cli.signals import RawLog, TopicInfo
+
+READERS: dict[str, Opener] = {
+    "mcap": open_mcap,
+    "csv": open_csv,
+}
+
+_LATER = {"rosbag1": "ROS 1 .bag", "rosbag2": "ROS 2 bag"}
+
+__all__ = [
+    "READERS",
+    "ChannelMap",
+    "Inspection",
+    "OpenLog",
+    "detect_format",
+    "inspect",
+    "inventory",
+    "open_log",
+    "read_log",
+]
+
+
+def open_log(path: str | Path, channels: ChannelParams) -> OpenLog:
+    """Open a log with the reader of its format. InputError if the format is unknown or unsupported."""
+    path = Path(path)
+    fmt = detect_format(path)
+    opener = READERS.get(fmt)
+    if opener is None:
+        kind = _LATER.get(fmt, fmt)
+        raise InputError(
+            f"{path}: {kind} logs are not supported yet; convert the log to MCAP "
+            "(e.g. with rosbags-convert or ros2 bag convert)"
+            if fmt in _LATER
+            else f"{path}: no reader for format {fmt!r}"
+        )
+    return opener(path, channels)
+
+
+@dataclass(frozen=True)
+class Inspection:
+    """What `vsfs info` shows: the format, every topic annotated with its role or why not, and the
+    problems that would stop `read_log` (empty when the log can be analysed)."""
+
+    path: str
+    format: str
+    topics: tuple[TopicInfo, ...]
+    roles: dict[str, str]
+    problems: tuple[str, ...]
+
+
+def inspect(path: str | Path, channels: ChannelParams) -> Inspection:
+    """Inventory plus mapping outcome, without decoding any message. Raises only if the file
+    cannot be opened at all."""
+    with closing(open_log(path, channels)) as log:
+        plan = plan_mapping(log.topics(), channels, str(path))
+    return Inspection(str(path), detect_format(Path(path)), plan.topics, plan.roles, plan.problems)
+
+
+def inventory(path: str | Path, channels: ChannelParams) -> list[TopicInfo]:
+    """Every topic/channel with type, count, span, and the role it was mapped to or why not."""
+    return list(inspect(path, channels).topics)
+
+
+def read_log(path: str | Path, channels: ChannelParams) -> RawLog:
+    """Decode the channels of the roles (flags, then auto-mapping). InputError on any mapping problem."""
+    with closing(open_log(path, channels)) as log:
+        mapping = plan_mapping(log.topics(), channels, str(path)).require()
+        return log.read(mapping)

@@ -1,0 +1,203 @@
+"""Topic -> role auto-mapping (DESIGN.md §2), format-neutral.
+
+`plan_mapping` never raises: it annotates every topic with the role it got or why not, and collects
+one problem per role it could not fill, so `vsfs info` can show all of it. `ChannelMap.require()`
+turns the problems into one InputError for `read_log`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from vsfs_cli.errors import InputError
+from vsfs_cli.params import ChannelParams
+from vsfs_cli.readers.messages import IMU, POINT, ROLE_TYPES, WRENCH, normalize_msgtype
+from vsfs_cli.signals import TopicInfo
+
+# Roles a log must provide. ZMP is required until it can be computed from the foot wrenches.
+REQUIRED_ROLES: tuple[str, ...] = ("imu", "left", "right", "zmp")
+CSV_TYPE = "csv"  # CSV "topics" are csv:<role>; the reader already knows their role
+
+ROLE_LABEL = {"imu": "IMU", "left": "left-foot wrench", "right": "right-foot wrench", "zmp": "ZMP"}
+
+_FOOT_WORDS = frozenset({"f", "ft", "fs", "foot", "sole", "ankle", "leg", "wrench", "cop", "zmp"})
+_ARM_WORDS = frozenset({"hand", "arm", "wrist", "gripper", "elbow", "shoulder", "finger"})
+_NOT_MEASURED = frozenset(
+    {"ref", "reference", "des", "desired", "target", "cmd", "command", "plan", "planned", "goal",
+     "setpoint", "est", "estimate", "estimated"}
+)  # fmt: skip
+_MAX_LISTED = 12
+
+
+def tokens(name: str) -> list[str]:
+    """'/LeftFoot/ft_sensor' -> ['left', 'foot', 'ft', 'sensor']."""
+    name = re.sub(r"([a-z0-9])([A-Z])", r"\1_\2", name)
+    return [t for t in re.split(r"[^a-z0-9]+", name.lower()) if t]
+
+
+def _side_token(tok: str, letter: str, word: str) -> bool:
+    # 'left', 'leftfoot', 'l', 'lf', 'lfoot', 'l_sole' (split), 'foot_l' (split)
+    return tok.startswith(word) or tok == letter or (tok[:1] == letter and tok[1:] in _FOOT_WORDS)
+
+
+def side(name: str) -> str | None:
+    """'left', 'right', 'both' or None, judged from the topic name."""
+    toks = tokens(name)
+    left = any(_side_token(t, "l", "left") for t in toks)
+    right = any(_side_token(t, "r", "right") for t in toks)
+    if left and right:
+        return "both"
+    return "left" if left else "right" if right else None
+
+
+def _has_word(toks: list[str], words: frozenset[str]) -> bool:
+    return any(t in words or (t[:1] in "lr" and t[1:] in words) for t in toks)
+
+
+def _looks_like_zmp(toks: list[str]) -> bool:
+    joined = "".join(toks)
+    return (
+        any("zmp" in t or t == "cop" or t.endswith("cop") for t in toks)
+        or "centerofpressure" in joined
+        or "centreofpressure" in joined
+    )
+
+
+def classify(topic: TopicInfo) -> tuple[str | None, str]:
+    """The role a topic would get by auto-mapping, or None, and why."""
+    msgtype = normalize_msgtype(topic.msgtype)
+    toks = tokens(topic.topic)
+    if msgtype == CSV_TYPE:
+        role = topic.topic.partition(":")[2]
+        return (role, "csv columns") if role in ROLE_TYPES else (None, "unknown csv channel")
+    if topic.count == 0:
+        return None, "no messages"
+    if msgtype == IMU:
+        return "imu", f"auto: {IMU}"
+    if msgtype == WRENCH:
+        if _has_word(toks, _ARM_WORDS):
+            return None, "wrench named like an arm or hand, not a foot"
+        if _has_word(toks, _NOT_MEASURED):
+            return None, "wrench named like a reference or estimate, not a measurement"
+        where = side(topic.topic)
+        if where in ("left", "right"):
+            return where, f"auto: {WRENCH} named like {where}"
+        if where == "both":
+            return None, "wrench name says both left and right; use --left/--right"
+        return None, "wrench name says neither left nor right; use --left/--right"
+    if msgtype == POINT:
+        if not _looks_like_zmp(toks):
+            return None, "point not named like zmp/cop; use --zmp"
+        if _has_word(toks, _NOT_MEASURED):
+            return None, "zmp named like a reference or estimate, not a measurement; use --zmp"
+        if side(topic.topic) is not None:
+            return None, "per-foot CoP, not the ZMP of the robot; use --zmp"
+        return "zmp", f"auto: {POINT} named like zmp/cop"
+    return None, "type not used"
+
+
+@dataclass(frozen=True)
+class ChannelMap:
+    """The outcome of mapping: role -> topic, every topic annotated, and what could not be mapped."""
+
+    roles: dict[str, str]
+    topics: tuple[TopicInfo, ...]
+    problems: tuple[str, ...]
+
+    def require(self) -> dict[str, str]:
+        """role -> topic, or InputError with every problem on one line."""
+        if self.problems:
+            raise InputError("; ".join(self.problems))
+        return self.roles
+
+
+def _listing(topics: Sequence[TopicInfo]) -> str:
+    shown = [f"{t.topic} [{t.msgtype or 'no schema'}]" for t in topics[:_MAX_LISTED]]
+    if len(topics) > _MAX_LISTED:
+        shown.append(f"... ({len(topics) - _MAX_LISTED} more)")
+    return ", ".join(shown) if shown else "none"
+
+
+def _missing(role: str, topics: Sequence[TopicInfo], source: str) -> str:
+    wanted = ROLE_TYPES[role]
+    of_type = [t for t in topics if normalize_msgtype(t.msgtype) in wanted]
+    if any(normalize_msgtype(t.msgtype) == CSV_TYPE for t in topics):
+        return f"{source}: no {ROLE_LABEL[role]} columns"
+    hint = {"left": " named like left (left, l_, _l, lf, lfoot)",
+            "right": " named like right (right, r_, _r, rf, rfoot)",
+            "zmp": " named like zmp/cop", "imu": ""}[role]  # fmt: skip
+    seen = f"{wanted[0]} topics seen: {_listing(of_type)}" if of_type else f"topics seen: {_listing(topics)}"
+    return f"{source}: no {ROLE_LABEL[role]} ({wanted[0]}{hint}); {seen}; name one with --{role} TOPIC"
+
+
+def _override(role: str, name: str, by_name: dict[str, TopicInfo], source: str) -> str | None:
+    """A problem with `--role name`, or None."""
+    topic = by_name.get(name)
+    if topic is None:
+        return (
+            f"--{role} {name!r}: no such topic in {source}; topics seen: {_listing(list(by_name.values()))}"
+        )
+    msgtype = normalize_msgtype(topic.msgtype)
+    if msgtype != CSV_TYPE and msgtype not in ROLE_TYPES[role]:
+        return f"--{role} {name!r} is {topic.msgtype}, the {ROLE_LABEL[role]} needs {ROLE_TYPES[role][0]}"
+    if topic.count == 0:
+        return f"--{role} {name!r} has no messages in {source}"
+    return None
+
+
+def plan_mapping(topics: Sequence[TopicInfo], channels: ChannelParams, source: str) -> ChannelMap:
+    """Map roles to topics: flags first, then auto-mapping among the topics the flags left."""
+    by_name = {t.topic: t for t in topics}
+    roles: dict[str, str] = {}
+    reasons: dict[str, tuple[str | None, str]] = {}
+    problems: list[str] = []
+
+    for role in ROLE_TYPES:
+        name = getattr(channels, role)
+        if name is None:
+            continue
+        problem = _override(role, name, by_name, source)
+        if problem is None and name in roles.values():
+            other = next(r for r, t in roles.items() if t == name)
+            problem = f"--{role} and --{other} both name {name!r}; each role needs its own topic"
+        if problem:
+            problems.append(problem)
+        else:
+            roles[role] = name
+            reasons[name] = (role, f"--{role}")
+
+    candidates: dict[str, list[TopicInfo]] = {role: [] for role in ROLE_TYPES}
+    for topic in topics:
+        if topic.topic in reasons:
+            continue
+        role, why = classify(topic)
+        reasons[topic.topic] = (None, why)
+        if role is not None and getattr(channels, role) is None:
+            candidates[role].append(topic)
+        elif role is not None:
+            reasons[topic.topic] = (None, f"{role} chosen by --{role}")
+
+    for role, found in candidates.items():
+        if role in roles or getattr(channels, role) is not None:
+            continue
+        if len(found) == 1:
+            roles[role] = found[0].topic
+            reasons[found[0].topic] = (role, classify(found[0])[1])
+        elif len(found) > 1:
+            names = ", ".join(t.topic for t in found)
+            problems.append(
+                f"{source}: {len(found)} candidates for the {ROLE_LABEL[role]}: {names}; "
+                f"choose one with --{role} TOPIC"
+            )
+            for t in found:
+                reasons[t.topic] = (None, f"ambiguous {role} candidate; choose with --{role}")
+        elif role in REQUIRED_ROLES:
+            problems.append(_missing(role, topics, source))
+
+    annotated = tuple(
+        dataclasses.replace(t, role=reasons[t.topic][0], reason=reasons[t.topic][1]) for t in topics
+    )
+    return ChannelMap(roles=roles, topics=annotated, problems=tuple(problems))

@@ -1,0 +1,258 @@
+"""MCAP, ROS 2 profile: ros2msg/ros2idl schemas, CDR messages.
+
+The `mcap` package reads the records; decoding goes through `cdr.decoder_for`. `topics()` uses the
+summary section (counts from the statistics, exact spans from the first and last chunk's message
+index); a file without one (e.g. a recorder that crashed) is scanned instead, keeping every message
+up to the point where the file ends.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections import defaultdict
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+from mcap.exceptions import McapError
+from mcap.reader import SeekingReader
+from mcap.records import Channel as McapChannel
+from mcap.records import ChunkIndex, Message, MessageIndex, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.summary import Summary
+
+from vsfs_cli.errors import InputError
+from vsfs_cli.params import ChannelParams
+from vsfs_cli.readers.cdr import decoder_for
+from vsfs_cli.readers.messages import fill_missing_stamps, normalize_msgtype
+from vsfs_cli.signals import Channel, RawLog, TopicInfo
+
+# What a damaged or truncated file raises from inside the mcap package (zstd/lz4 raise their own
+# error types, which we cannot name without importing them: they are caught as Exception there).
+_READ_ERRORS = (McapError, struct.error, EOFError, OSError, ValueError, KeyError)
+METADATA_NAME = "vsfs"  # keys of this metadata record go into RawLog.metadata unprefixed
+
+
+@dataclass
+class _Scan:
+    """Everything a linear pass over a file without a usable summary found."""
+
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, McapChannel] = field(default_factory=dict)
+    counts: dict[int, int] = field(default_factory=lambda: defaultdict(int))
+    first: dict[int, int] = field(default_factory=dict)
+    last: dict[int, int] = field(default_factory=dict)
+    metadata: list[Metadata] = field(default_factory=list)
+    warning: str = ""
+
+
+class McapLog:
+    """An opened MCAP file (the `OpenLog` of this format)."""
+
+    def __init__(self, path: Path, channels: ChannelParams | None = None) -> None:
+        self.path = path
+        try:
+            self._file: IO[bytes] = path.open("rb")
+        except OSError as err:
+            raise InputError(f"{path}: cannot open: {err.strerror}") from err
+        try:
+            self._reader = SeekingReader(self._file)
+        except (McapError, struct.error) as err:
+            self._file.close()
+            raise InputError(f"{path}: not an MCAP file ({err}); check the file or its suffix") from err
+        self._summary = self._read_summary()
+        self._scan: _Scan | None = None
+
+    def close(self) -> None:
+        self._file.close()
+
+    # --- summary or scan -------------------------------------------------------------------------
+
+    def _read_summary(self) -> Summary | None:
+        """The summary if it can serve both topics() and read(), else None (then we scan)."""
+        try:
+            summary = self._reader.get_summary()
+        except _READ_ERRORS:
+            return None  # no footer: truncated
+        if summary is None or summary.statistics is None or not summary.chunk_indexes:
+            return None
+        return summary
+
+    def _scanned(self, topics: set[str] | None = None) -> tuple[_Scan, dict[int, list[Message]]]:
+        """One linear pass: channels, counts, spans, metadata, and the messages of `topics`."""
+        scan, kept = _Scan(), defaultdict(list)
+        self._file.seek(0)
+        records = StreamReader(self._file, skip_magic=False).records
+        n = 0
+        try:
+            for record in records:
+                if isinstance(record, Message):
+                    cid, t = record.channel_id, record.log_time
+                    scan.counts[cid] += 1
+                    scan.first[cid] = min(scan.first.get(cid, t), t)
+                    scan.last[cid] = max(scan.last.get(cid, t), t)
+                    channel = scan.channels.get(cid)
+                    if topics is not None and channel is not None and channel.topic in topics:
+                        kept[cid].append(record)
+                    n += 1
+                elif isinstance(record, Schema):
+                    scan.schemas[record.id] = record
+                elif isinstance(record, McapChannel):
+                    scan.channels[record.id] = record
+                elif isinstance(record, Metadata):
+                    scan.metadata.append(record)
+        except Exception as err:  # noqa: BLE001 - decompressors raise their own types; see _READ_ERRORS
+            if n == 0:
+                raise InputError(
+                    f"{self.path}: cannot read MCAP records ({type(err).__name__}: {err}); "
+                    "the file is damaged or not MCAP"
+                ) from err
+            scan.warning = (
+                f"{self.path}: file ends early or is damaged after {n} messages "
+                f"({type(err).__name__}); analysing what was read"
+            )
+        return scan, kept
+
+    def _message_index_span(self, chunks: list[ChunkIndex], cid: int) -> tuple[int, int] | None:
+        """Exact first/last log time of a channel from the message index of its first and last chunk."""
+        first = min(chunks, key=lambda c: c.message_start_time)
+        last = max(chunks, key=lambda c: c.message_end_time)
+        times = []
+        for chunk in (first, last):
+            offset = chunk.message_index_offsets[cid]
+            self._file.seek(offset)
+            record = next(StreamReader(self._file, skip_magic=True).records)
+            if not isinstance(record, MessageIndex) or not record.records:
+                return None
+            stamps = [t for t, _ in record.records]
+            times.append((min(stamps), max(stamps)))
+        return times[0][0], times[1][1]
+
+    # --- OpenLog ---------------------------------------------------------------------------------
+
+    def topics(self) -> list[TopicInfo]:
+        try:
+            return self._topics()
+        except _READ_ERRORS as err:
+            raise InputError(f"{self.path}: cannot read the MCAP index ({err}); the file is damaged") from err
+
+    def _topics(self) -> list[TopicInfo]:
+        if self._summary is None:
+            if self._scan is None:
+                self._scan = self._scanned()[0]
+            s = self._scan
+            return _topic_infos(s.channels, s.schemas, s.counts, lambda c: (s.first[c], s.last[c]))
+        summary = self._summary
+        assert summary.statistics is not None
+        counts = summary.statistics.channel_message_counts
+        by_channel: dict[int, list[ChunkIndex]] = defaultdict(list)
+        for chunk in summary.chunk_indexes:
+            for cid in chunk.message_index_offsets:
+                by_channel[cid].append(chunk)
+
+        def span(cid: int) -> tuple[int, int]:
+            chunks = by_channel.get(cid)
+            exact = self._message_index_span(chunks, cid) if chunks else None
+            if exact is not None:
+                return exact
+            return summary.statistics.message_start_time, summary.statistics.message_end_time  # type: ignore[union-attr]
+
+        return _topic_infos(summary.channels, summary.schemas, counts, span)
+
+    def read(self, mapping: Mapping[str, str]) -> RawLog:
+        wanted = set(mapping.values())
+        warnings: list[str] = []
+        if self._summary is None:
+            scan, kept = self._scanned(wanted)
+            schemas, channels, meta = scan.schemas, scan.channels, scan.metadata
+            if scan.warning:
+                warnings.append(scan.warning)
+        else:
+            schemas, channels = self._summary.schemas, self._summary.channels
+            kept = self._messages(wanted)
+            meta = self._metadata()
+        by_topic: dict[str, list[int]] = defaultdict(list)
+        for cid, ch in channels.items():
+            by_topic[ch.topic].append(cid)
+        out: dict[str, Channel] = {}
+        for role, topic in mapping.items():
+            msgs = [m for cid in by_topic.get(topic, []) for m in kept.get(cid, [])]
+            if not msgs:
+                raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
+            ch = channels[by_topic[topic][0]]
+            schema = schemas.get(ch.schema_id)
+            out[role], warning = self._decode(topic, ch, schema, msgs)
+            if warning:
+                warnings.append(warning)
+        return RawLog(path=str(self.path), channels=out, metadata=_flatten(meta), warnings=tuple(warnings))
+
+    def _messages(self, topics: set[str]) -> dict[int, list[Message]]:
+        kept: dict[int, list[Message]] = defaultdict(list)
+        try:
+            for _, channel, message in self._reader.iter_messages(topics=topics, log_time_order=False):
+                kept[channel.id].append(message)
+        except Exception as err:  # noqa: BLE001 - decompressors raise their own types
+            raise InputError(
+                f"{self.path}: cannot read MCAP messages ({type(err).__name__}: {err}); the file is damaged"
+            ) from err
+        return kept
+
+    def _metadata(self) -> list[Metadata]:
+        try:
+            return list(self._reader.iter_metadata())
+        except _READ_ERRORS as err:
+            raise InputError(f"{self.path}: cannot read MCAP metadata ({err}); the file is damaged") from err
+
+    def _decode(
+        self, topic: str, ch: McapChannel, schema: Schema | None, msgs: list[Message]
+    ) -> tuple[Channel, str]:
+        if schema is None:
+            raise InputError(f"{self.path}: topic {topic!r} has no schema; vsfs needs ros2msg schemas")
+        try:
+            decode = decoder_for(ch.message_encoding, schema.name, schema.encoding, schema.data)
+            header_ns, fields = decode([m.data for m in msgs])
+        except InputError as err:
+            raise InputError(f"{self.path}: topic {topic!r}: {err}") from err
+        log_ns = np.fromiter((m.log_time for m in msgs), dtype=np.int64, count=len(msgs))
+        header_ns, filled = fill_missing_stamps(header_ns, log_ns)
+        warning = f"{topic}: messages without header stamp use the log time" if filled else ""
+        channel = Channel(topic, normalize_msgtype(schema.name), header_ns, log_ns, fields)
+        return channel, warning
+
+
+def _topic_infos(
+    channels: Mapping[int, McapChannel],
+    schemas: Mapping[int, Schema],
+    counts: Mapping[int, int],
+    span: Callable[[int], tuple[int, int]],
+) -> list[TopicInfo]:
+    infos: dict[str, TopicInfo] = {}
+    for cid, ch in sorted(channels.items()):
+        schema = schemas.get(ch.schema_id)
+        msgtype = normalize_msgtype(schema.name) if schema else ""
+        count = counts.get(cid, 0)
+        start, end = span(cid) if count else (0, 0)
+        if ch.topic in infos:  # the same topic on several channels: merge
+            prev = infos[ch.topic]
+            if count and prev.count:
+                start, end = min(start, prev.start_ns), max(end, prev.end_ns)
+            elif prev.count:
+                start, end = prev.start_ns, prev.end_ns
+            count += prev.count
+        infos[ch.topic] = TopicInfo(ch.topic, msgtype, count, start, end)
+    return list(infos.values())
+
+
+def _flatten(records: list[Metadata]) -> dict[str, str]:
+    """Metadata records -> one dict: keys of the "vsfs" record as they are, others as "<name>.<key>"."""
+    out: dict[str, str] = {}
+    for record in records:
+        for key, value in record.metadata.items():
+            out[key if record.name == METADATA_NAME else f"{record.name}.{key}"] = value
+    return out
+
+
+def open_mcap(path: Path, channels: ChannelParams) -> McapLog:
+    return McapLog(path, channels)
