@@ -1,0 +1,230 @@
+"""Alignment onto the 1 ms grid: known answers, rates, offsets, jitter, duplicates, gaps, quaternions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vsfs_cli.align import MIN_ROWS, to_grid
+from vsfs_cli.errors import InputError
+from vsfs_cli.signals import Channel, RawLog
+
+MS = 1_000_000
+T0 = 1_700_000_000_000_000_000
+
+
+def ramp(t_ns: np.ndarray, slope: float, offset: float = 0.0) -> np.ndarray:
+    """A linear signal of time in seconds since T0: what linear interpolation must reproduce exactly."""
+    return offset + slope * (t_ns - T0) / 1e9
+
+
+def channel(role: str, t: np.ndarray, log: np.ndarray | None = None, **fields: np.ndarray) -> Channel:
+    t = np.asarray(t, dtype=np.int64)
+    if not fields:
+        names = {"imu": ("ax", "ay", "az"), "zmp": ("x", "y")}.get(role, ("fx", "fy", "fz"))
+        fields = {f: ramp(t, 10.0 * (i + 1), i) for i, f in enumerate(names)}
+    return Channel(f"/{role}", "test", t, t.copy() if log is None else np.asarray(log, np.int64), fields)
+
+
+def log(n: int = 1000, rates: dict[str, int] | None = None, starts: dict[str, int] | None = None, **chs) -> RawLog:
+    """Four ramp channels; rates in Hz, starts in ns after T0. Channels given as kwargs replace defaults."""
+    rates, starts = rates or {}, starts or {}
+    out = {}
+    for role in ("imu", "left", "right", "zmp"):
+        if role in chs:
+            out[role] = chs[role]
+            continue
+        step = 1_000_000_000 // rates.get(role, 1000)
+        out[role] = channel(role, T0 + starts.get(role, 0) + np.arange(n * MS // step) * step)
+    return RawLog(path="test.mcap", channels=out)
+
+
+def test_known_answer_interpolation_off_grid() -> None:
+    # samples 0.3 ms off the grid: the grid values are the ramp at the grid stamps, exactly
+    sig = to_grid(log(starts=dict.fromkeys(("imu", "left", "right", "zmp"), 300_000)))
+    assert sig.stamp_ns[0] == T0 + MS and sig.stamp_ns[-1] == T0 + 999 * MS
+    np.testing.assert_allclose(sig.imu_acc[:, 0], ramp(sig.stamp_ns, 10.0), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sig.imu_acc[:, 2], ramp(sig.stamp_ns, 30.0, 2), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sig.left_force[:, 1], ramp(sig.stamp_ns, 20.0, 1), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sig.zmp[:, 1], ramp(sig.stamp_ns, 20.0, 1), rtol=0, atol=1e-9)
+    assert sig.segments == ((0, len(sig)),)
+    assert sig.imu_quat is None and sig.left_torque is None
+    assert sig.warnings == ()
+
+
+def test_grid_on_multiples_of_the_period_within_the_common_span() -> None:
+    starts = {"imu": 123_457, "left": 2 * MS + 1, "right": 0, "zmp": 999_999}
+    raw = log(starts=starts)
+    sig = to_grid(raw)
+    assert (sig.stamp_ns % MS == 0).all()
+    assert (np.diff(sig.stamp_ns) == MS).all()
+    assert sig.stamp_ns[0] == T0 + 3 * MS  # first multiple at or after the latest start
+    latest_end = min(int(c.header_ns[-1]) for c in raw.channels.values())
+    assert sig.stamp_ns[-1] <= latest_end < sig.stamp_ns[-1] + MS
+    assert to_grid(raw, period_ns=2 * MS).stamp_ns[0] % (2 * MS) == 0
+
+
+def test_different_rates_and_start_offsets() -> None:
+    # IMU 1 kHz, forces 1 kHz, ZMP 500 Hz starting 20 ms late, a sine that interpolation must follow
+    t_imu = T0 + np.arange(2000) * MS + 400_000
+    t_zmp = T0 + 20 * MS + np.arange(1000) * 2 * MS
+    sine = lambda t: np.sin(2 * np.pi * 2.0 * (t - T0) / 1e9)  # noqa: E731
+    imu = channel("imu", t_imu, ax=sine(t_imu), ay=sine(t_imu), az=sine(t_imu) + 9.8)
+    zmp = channel("zmp", t_zmp, x=sine(t_zmp), y=-sine(t_zmp))
+    sig = to_grid(log(2000, imu=imu, zmp=zmp))
+    assert sig.stamp_ns[0] == T0 + 20 * MS
+    np.testing.assert_allclose(sig.imu_acc[:, 0], sine(sig.stamp_ns), atol=1e-4)
+    np.testing.assert_allclose(sig.zmp[:, 0], sine(sig.stamp_ns), atol=4e-4)  # 2 ms chords of a 2 Hz sine
+    assert sig.warnings == ()  # 20 ms is below the clock-offset warning
+
+
+def test_jitter() -> None:
+    rng = np.random.default_rng(1)
+    t = T0 + np.arange(1000) * MS + rng.integers(-300_000, 300_000, 1000)
+    chs = {r: channel(r, t) for r in ("imu", "left", "right", "zmp")}
+    sig = to_grid(log(**chs))
+    np.testing.assert_allclose(sig.right_force[:, 2], ramp(sig.stamp_ns, 30.0, 2), atol=1e-9)
+    assert sig.segments == ((0, len(sig)),)
+
+
+def test_duplicates_and_out_of_order_are_counted_and_fixed() -> None:
+    t = T0 + np.arange(500) * MS
+    clean = to_grid(log(500))
+    messy_t = np.concatenate([t[:100], t[95:100], t[200:300], t[100:200], t[300:]])  # 5 dups, one jump back
+    sig = to_grid(log(500, left=channel("left", messy_t)))
+    np.testing.assert_array_equal(sig.stamp_ns, clean.stamp_ns)
+    np.testing.assert_allclose(sig.left_force, clean.left_force)
+    warnings = "\n".join(sig.warnings)
+    assert "left (/left): 2 samples out of order (header time), sorted" in warnings
+    assert "left (/left): 5 duplicate header stamps" in warnings
+
+
+def test_nan_short_gap_is_interpolated() -> None:
+    t = T0 + np.arange(500) * MS
+    fx = ramp(t, 10.0)
+    fx[100:110] = np.nan  # 11 ms between good samples: below max_gap (20 ms)
+    sig = to_grid(log(500, left=channel("left", t, fx=fx, fy=fx * 0, fz=fx * 0 + 1)))
+    assert len(sig) == 500 and sig.segments == ((0, 500),)
+    np.testing.assert_allclose(sig.left_force[:, 0], ramp(sig.stamp_ns, 10.0), atol=1e-9)
+    assert any("10 samples with NaN/inf treated as missing" in w for w in sig.warnings)
+
+
+def test_long_gap_splits_into_segments() -> None:
+    t = T0 + np.arange(1000) * MS
+    keep = (t < T0 + 400 * MS) | (t >= T0 + 450 * MS)  # 50 ms hole in the IMU
+    sig = to_grid(log(imu=channel("imu", t[keep])))
+    assert sig.segments == ((0, 400), (400, 950))
+    assert sig.stamp_ns[399] == T0 + 399 * MS and sig.stamp_ns[400] == T0 + 450 * MS
+    assert not ((sig.stamp_ns > T0 + 399 * MS) & (sig.stamp_ns < T0 + 450 * MS)).any()
+    np.testing.assert_allclose(sig.imu_acc[:, 0], ramp(sig.stamp_ns, 10.0), atol=1e-9)
+    assert any("50 of 1000 grid rows fall in gaps longer than 20 ms (in imu)" in w for w in sig.warnings)
+    # max_gap decides: with 60 ms the same hole is interpolated over
+    assert to_grid(log(imu=channel("imu", t[keep])), max_gap_s=0.06).segments == ((0, 1000),)
+
+
+def test_nan_long_gap_and_short_segment_dropped() -> None:
+    t = T0 + np.arange(1000) * MS
+    x = ramp(t, 1.0)
+    x[300:330] = np.nan
+    x[335:370] = np.nan  # leaves a 5-row island between two long gaps: too short to analyse
+    sig = to_grid(log(zmp=channel("zmp", t, x=x, y=x)))
+    assert len(sig.segments) == 2 and all(b - a >= MIN_ROWS for a, b in sig.segments)
+    assert not ((sig.stamp_ns >= T0 + 300 * MS) & (sig.stamp_ns < T0 + 370 * MS)).any()
+
+
+def test_quaternion_nlerp_with_sign_continuity() -> None:
+    t = T0 + np.arange(200) * 2 * MS  # 500 Hz IMU: every other grid row is interpolated
+    yaw = np.linspace(0, np.pi / 2, 200)
+    q = np.column_stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)])
+    q[1::2] *= -1  # the same rotations, every other one with the opposite sign
+    imu = channel("imu", t, ax=yaw, ay=yaw, az=yaw, qw=q[:, 0], qx=q[:, 1], qy=q[:, 2], qz=q[:, 3])
+    sig = to_grid(log(400, imu=imu))
+    assert sig.imu_quat is not None
+    np.testing.assert_allclose(np.linalg.norm(sig.imu_quat, axis=1), 1.0)
+    # consecutive rows close: no sign jumps, and the yaw follows the interpolated ramp
+    assert (np.einsum("ij,ij->i", sig.imu_quat[1:], sig.imu_quat[:-1]) > 0.999).all()
+    got_yaw = 2 * np.arctan2(sig.imu_quat[:, 3], sig.imu_quat[:, 0])
+    got_yaw = np.where(got_yaw < -np.pi / 2, got_yaw + 2 * np.pi, got_yaw)  # sign of q is arbitrary
+    got_yaw = np.where(got_yaw > 3 * np.pi / 2, got_yaw - 2 * np.pi, got_yaw)
+    wrapped = np.angle(np.exp(1j * (got_yaw - sig.imu_acc[:, 0])))
+    np.testing.assert_allclose(wrapped, 0, atol=1e-6)
+
+
+def test_invalid_orientation_samples_are_bridged() -> None:
+    t = T0 + np.arange(300) * MS
+    qw = np.ones(300)
+    qw[50:60] = np.nan
+    z = np.zeros(300)
+    imu = channel("imu", t, ax=z, ay=z, az=z + 9.8, qw=qw, qx=z, qy=z, qz=z)
+    sig = to_grid(log(300, imu=imu))
+    assert sig.imu_quat is not None and np.isfinite(sig.imu_quat).all() and len(sig) == 300
+    assert any("10 samples without valid orientation, interpolated" in w for w in sig.warnings)
+
+
+def test_torques_pass_through() -> None:
+    t = T0 + np.arange(100) * MS
+    left = channel("left", t, fx=t * 0.0, fy=t * 0.0, fz=t * 0.0 + 1, tx=ramp(t, 1), ty=ramp(t, 2), tz=ramp(t, 3))
+    sig = to_grid(log(100, left=left))
+    assert sig.left_torque is not None and sig.right_torque is None
+    np.testing.assert_allclose(sig.left_torque[:, 2], ramp(sig.stamp_ns, 3), atol=1e-12)
+
+
+def test_time_source_header_or_log() -> None:
+    t = T0 + np.arange(500) * MS
+    chs = {r: channel(r, t, log=t + 5 * MS + 250_000) for r in ("imu", "left", "right", "zmp")}
+    header = to_grid(log(**chs))
+    by_log = to_grid(log(**chs), time_source="log")
+    assert header.stamp_ns[0] == T0 and by_log.stamp_ns[0] == T0 + 6 * MS
+    np.testing.assert_allclose(by_log.imu_acc[:, 0], ramp(by_log.stamp_ns - 5 * MS - 250_000, 10.0), atol=1e-9)
+
+
+def test_clock_offset_warnings() -> None:
+    sig = to_grid(log(starts={"zmp": 120 * MS}))
+    assert any("channel start times differ by up to 120 ms (zmp starts last)" in w for w in sig.warnings)
+    t = T0 + np.arange(500) * MS
+    chs = {r: channel(r, t, log=t + (200 * MS if r == "imu" else MS)) for r in ("imu", "left", "right", "zmp")}
+    sig = to_grid(log(**chs))
+    assert any("differs between channels (imu 200 ms, left 1 ms" in w and "--time-source log" in w
+               for w in sig.warnings)  # fmt: skip
+    chs = {r: channel(r, t, log=t + 80 * MS) for r in ("imu", "left", "right", "zmp")}
+    assert any("disagree consistently (imu 80 ms" in w for w in to_grid(log(**chs)).warnings)
+
+
+def test_raw_warnings_come_first() -> None:
+    raw = log(100)
+    raw = RawLog(raw.path, raw.channels, warnings=("from the reader",))
+    assert to_grid(raw).warnings[0] == "from the reader"
+
+
+def test_too_short_or_not_overlapping() -> None:
+    with pytest.raises(InputError, match=r"test.mcap: the channels share only 5 grid steps of 1 ms"):
+        to_grid(log(5))
+    with pytest.raises(InputError, match=r"share only 0 grid steps.*try --time-source"):
+        to_grid(log(100, starts={"zmp": 10**9}))
+
+
+def test_missing_channel_or_field() -> None:
+    raw = log(100)
+    channels = dict(raw.channels)
+    del channels["zmp"]
+    with pytest.raises(InputError, match="no zmp channel"):
+        to_grid(RawLog("x.mcap", channels))
+    t = T0 + np.arange(100) * MS
+    with pytest.raises(InputError, match=r"/left \(left\): no field\(s\) fz"):
+        to_grid(log(100, left=channel("left", t, fx=t * 0.0, fy=t * 0.0)))
+
+
+def test_slow_channel_everywhere_a_gap() -> None:
+    t = T0 + np.arange(20) * 50 * MS  # 20 Hz ZMP, slower than max_gap allows
+    with pytest.raises(InputError, match=r"zmp every 50 ms.*raise max_gap"):
+        to_grid(log(1000, zmp=channel("zmp", t)))
+
+
+def test_vectorized_speed() -> None:
+    import time
+
+    raw = log(200_000)  # 200 s at 1 kHz
+    start = time.perf_counter()
+    sig = to_grid(raw)
+    assert len(sig) == 200_000
+    assert time.perf_counter() - start < 2.0

@@ -1,0 +1,247 @@
+"""Resampling a RawLog onto the grid: one stamp every period_ns, on multiples of period_ns.
+
+Per channel: pick header or log stamps, sort, drop duplicate stamps and non-finite samples, then
+interpolate linearly (quaternions: normalized linear interpolation, signs made continuous first).
+Grid rows farther than max_gap from real samples of any required channel are dropped; the rows that
+remain form contiguous segments. Everything is vectorized (searchsorted + one weighted blend).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vsfs_cli.errors import ConfigError, InputError
+from vsfs_cli.params import TimeSource
+from vsfs_cli.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
+
+MIN_ROWS = 10  # fewer rows than this (a segment or the whole log) cannot be analysed
+OFFSET_WARN_NS = 50_000_000  # start/end or header-vs-log differences above this get a warning
+ALIGN_ROLES = ("imu", "left", "right", "zmp")
+_REQUIRED = {"imu": ("ax", "ay", "az"), "left": ("fx", "fy", "fz"), "right": ("fx", "fy", "fz"),
+             "zmp": ("x", "y")}  # fmt: skip
+_OPTIONAL = {"imu": ("qw", "qx", "qy", "qz"), "left": ("tx", "ty", "tz"), "right": ("tx", "ty", "tz")}
+
+
+@dataclass(frozen=True)
+class _Series:
+    """One channel's samples, sorted, unique, finite: t (n,), v (n, k)."""
+
+    t: I64
+    v: F64
+
+
+@dataclass(frozen=True)
+class _Cleaned:
+    role: str
+    topic: str
+    required: _Series
+    optional: _Series | None  # None: the channel has no such fields, or none finite
+    warnings: tuple[str, ...]
+
+
+def _ms(ns: float) -> str:
+    return f"{ns / 1e6:.0f} ms"
+
+
+def _series(t: I64, v: F64) -> tuple[_Series, int, int]:
+    """Finite rows of (t, v), sorted by t (stable), first sample of each stamp kept.
+    Returns the series, the number of non-finite rows, the number of duplicates dropped."""
+    finite = np.isfinite(v).all(axis=1)
+    t, v = t[finite], v[finite]
+    order = np.argsort(t, kind="stable")
+    t, v = t[order], v[order]
+    first = np.ones(len(t), dtype=bool)
+    first[1:] = t[1:] != t[:-1]
+    return _Series(t[first], v[first]), int((~finite).sum()), int((~first).sum())
+
+
+def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
+    t = np.asarray(ch.header_ns if time_source == "header" else ch.log_ns, dtype=np.int64)
+    missing = [f for f in _REQUIRED[role] if f not in ch.fields]
+    if missing:
+        raise InputError(f"{ch.topic} ({role}): no field(s) {', '.join(missing)}")
+    label = f"{role} ({ch.topic})"
+    warnings = []
+    backwards = int((np.diff(t) < 0).sum())
+    if backwards:
+        warnings.append(f"{label}: {backwards} samples out of order ({time_source} time), sorted")
+    req, nonfinite, dups = _series(t, np.column_stack([ch.fields[f] for f in _REQUIRED[role]]))
+    if dups:
+        warnings.append(f"{label}: {dups} duplicate {time_source} stamps, the later samples dropped")
+    if nonfinite:
+        warnings.append(f"{label}: {nonfinite} samples with NaN/inf treated as missing")
+    opt = None
+    names = _OPTIONAL.get(role, ())
+    if names and all(f in ch.fields for f in names):
+        opt, bad, _ = _series(t, np.column_stack([ch.fields[f] for f in names]))
+        what = "orientation" if role == "imu" else "torque"
+        if len(opt.t) == 0:
+            opt = None
+            warnings.append(f"{label}: no valid {what} in any sample, ignored")
+        elif bad:
+            warnings.append(f"{label}: {bad} samples without valid {what}, interpolated from neighbours")
+    return _Cleaned(role, ch.topic, req, opt, tuple(warnings))
+
+
+def _locate(t: I64, grid: I64) -> tuple[I64, I64, F64]:
+    """For each grid stamp: the sample at or before it, the one after, and the blend weight."""
+    i = np.clip(np.searchsorted(t, grid, side="right") - 1, 0, len(t) - 1)
+    j = np.minimum(i + 1, len(t) - 1)
+    span = (t[j] - t[i]).astype(np.float64)
+    w = np.divide((grid - t[i]).astype(np.float64), span, out=np.zeros(len(grid)), where=span > 0)
+    return i, j, np.clip(w, 0.0, 1.0)
+
+
+def _interp(s: _Series, grid: I64) -> F64:
+    """Linear interpolation of every column of s onto grid; held constant beyond the ends. (N, k)"""
+    i, j, w = _locate(s.t, grid)
+    return s.v[i] + w[:, None] * (s.v[j] - s.v[i])
+
+
+def _covered(s: _Series, grid: I64, max_gap_ns: int) -> Bool:
+    """Grid stamps on a sample or between two samples at most max_gap_ns apart."""
+    i, j, _ = _locate(s.t, grid)
+    inside = (s.t[i] <= grid) & (grid <= s.t[j])
+    return (s.t[i] == grid) | (inside & (s.t[j] - s.t[i] <= max_gap_ns))
+
+
+def _slerp_ready(q: F64) -> F64:
+    """Unit quaternions with signs flipped so that neighbours have a non-negative dot product."""
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    dots = np.einsum("ij,ij->i", q[1:], q[:-1])
+    flips = np.concatenate(([1.0], np.cumprod(np.where(dots < 0, -1.0, 1.0))))
+    return q * flips[:, None]
+
+
+def _interp_quat(s: _Series, grid: I64) -> F64:
+    """Normalized linear interpolation (nlerp) of quaternions w, x, y, z onto grid. (N, 4)"""
+    q = _interp(_Series(s.t, _slerp_ready(s.v)), grid)
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def _segments(rows: I64, min_rows: int) -> tuple[Bool, tuple[tuple[int, int], ...]]:
+    """Contiguous runs of grid indices; runs shorter than min_rows are dropped.
+    Returns the mask of rows kept and the [start, stop) ranges in the kept rows."""
+    breaks = np.flatnonzero(np.diff(rows) > 1) + 1
+    starts = np.concatenate(([0], breaks))
+    stops = np.concatenate((breaks, [len(rows)]))
+    long_enough = (stops - starts) >= min_rows
+    keep = np.repeat(long_enough, stops - starts)
+    lengths = (stops - starts)[long_enough]
+    ends = np.cumsum(lengths)
+    return keep, tuple((int(e - n), int(e)) for e, n in zip(ends, lengths, strict=True))
+
+
+def _clock_warnings(raw: RawLog, cleaned: list[_Cleaned], time_source: TimeSource) -> list[str]:
+    out = []
+    starts = {c.role: int(c.required.t[0]) for c in cleaned}
+    ends = {c.role: int(c.required.t[-1]) for c in cleaned}
+    for what, stamps, pick in (("start", starts, max), ("end", ends, min)):
+        spread = max(stamps.values()) - min(stamps.values())
+        if spread > OFFSET_WARN_NS:
+            worst = pick(stamps, key=lambda r: stamps[r])
+            out.append(
+                f"channel {what} times differ by up to {_ms(spread)} ({worst} {what}s "
+                f"{'last' if what == 'start' else 'first'}): a clock offset or a late sensor; "
+                "the grid covers only the span all channels share"
+            )
+    lag = {}
+    for role, ch in raw.channels.items():
+        d = ch.log_ns - ch.header_ns
+        if role in starts and len(d) and d.any():
+            lag[role] = float(np.median(d))
+    if lag and max(lag.values()) - min(lag.values()) > OFFSET_WARN_NS:
+        listed = ", ".join(f"{r} {_ms(v)}" for r, v in lag.items())
+        fix = "try --time-source log" if time_source == "header" else "log time is used, as it should be"
+        out.append(f"log time minus header stamp differs between channels ({listed}): "
+                   f"the sensors' clocks disagree; {fix}")  # fmt: skip
+    elif lag and max(abs(v) for v in lag.values()) > OFFSET_WARN_NS:
+        listed = ", ".join(f"{r} {_ms(v)}" for r, v in lag.items())
+        out.append(f"header stamps and log time disagree consistently ({listed}): "
+                   "the robot's and the recorder's clocks differ; output stamps use the "
+                   f"{time_source} time")  # fmt: skip
+    return out
+
+
+def _grid(cleaned: list[_Cleaned], period_ns: int, path: str, time_source: TimeSource) -> I64:
+    start = max(int(c.required.t[0]) for c in cleaned)
+    end = min(int(c.required.t[-1]) for c in cleaned)
+    first = -(-start // period_ns) * period_ns  # first multiple of the period at or after start
+    last = (end // period_ns) * period_ns
+    n = (last - first) // period_ns + 1 if last >= first else 0
+    if n < MIN_ROWS:
+        spans = ", ".join(
+            f"{c.role} {c.required.t[0] / 1e9:.3f}..{c.required.t[-1] / 1e9:.3f} s" for c in cleaned
+        )
+        raise InputError(
+            f"{path}: the channels share only {max(n, 0)} grid steps of {_ms(period_ns)} ({spans}); "
+            f"need at least {MIN_ROWS}: a log too short, or {time_source} stamps on different clocks "
+            "(try --time-source log|header)"
+        )
+    return np.arange(first, last + 1, period_ns, dtype=np.int64)
+
+
+def to_grid(
+    raw: RawLog,
+    time_source: TimeSource = "header",
+    period_ns: int = GRID_PERIOD_NS,
+    max_gap_s: float = 0.02,
+) -> Signals:
+    """Resample the channels of `raw` onto multiples of period_ns over the span they all cover.
+
+    Signals.warnings holds raw.warnings first, then what alignment found. InputError if a required
+    channel is missing or empty, or fewer than MIN_ROWS rows remain.
+    """
+    if period_ns <= 0 or max_gap_s <= 0:
+        raise ConfigError(f"period and max_gap must be positive (got {period_ns} ns, {max_gap_s} s)")
+    if time_source not in ("header", "log"):
+        raise ConfigError(f"time source {time_source!r}: use header or log")
+    absent = [r for r in ALIGN_ROLES if r not in raw.channels]
+    if absent:
+        raise InputError(f"{raw.path}: no {', '.join(absent)} channel to align")
+    cleaned = [_clean(role, raw.channels[role], time_source) for role in ALIGN_ROLES]
+    for c in cleaned:
+        if len(c.required.t) < 2:
+            raise InputError(f"{raw.path}: {c.role} ({c.topic}) has {len(c.required.t)} usable samples")
+    warnings = [*raw.warnings, *(w for c in cleaned for w in c.warnings)]
+    warnings += _clock_warnings(raw, cleaned, time_source)
+
+    grid = _grid(cleaned, period_ns, raw.path, time_source)
+    max_gap_ns = round(max_gap_s * 1e9)
+    covered = {c.role: _covered(c.required, grid, max_gap_ns) for c in cleaned}
+    ok = np.logical_and.reduce(list(covered.values()))
+    rows = np.flatnonzero(ok)
+    keep, segments = _segments(rows, MIN_ROWS)
+    if not segments:
+        slow = [f"{c.role} every {_ms(float(np.median(np.diff(c.required.t))))}" for c in cleaned]
+        raise InputError(
+            f"{raw.path}: no stretch of {MIN_ROWS} rows without a gap longer than max_gap "
+            f"{_ms(max_gap_ns)} (median sample intervals: {', '.join(slow)}); raise max_gap in [channels]"
+        )
+    dropped = len(grid) - int(keep.sum())
+    if dropped:
+        gappy = [r for r, m in covered.items() if not m.all()]
+        warnings.append(
+            f"{dropped} of {len(grid)} grid rows fall in gaps longer than {_ms(max_gap_ns)} "
+            f"(in {', '.join(gappy) or 'short segments'}); analysed as {len(segments)} segment(s)"
+        )
+    stamps = grid[rows[keep]]
+
+    by_role = {c.role: c for c in cleaned}
+    imu_opt = by_role["imu"].optional
+    left_opt, right_opt = by_role["left"].optional, by_role["right"].optional
+    return Signals(
+        stamp_ns=stamps,
+        imu_acc=_interp(by_role["imu"].required, stamps),
+        imu_quat=_interp_quat(imu_opt, stamps) if imu_opt is not None else None,
+        left_force=_interp(by_role["left"].required, stamps),
+        right_force=_interp(by_role["right"].required, stamps),
+        zmp=_interp(by_role["zmp"].required, stamps),
+        left_torque=_interp(left_opt, stamps) if left_opt is not None else None,
+        right_torque=_interp(right_opt, stamps) if right_opt is not None else None,
+        segments=segments,
+        period_ns=period_ns,
+        warnings=tuple(warnings),
+    )
