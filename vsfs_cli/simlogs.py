@@ -1,0 +1,266 @@
+"""Files for simulations: the log (format by suffix), its truth beside it, and a `vsfs.toml`.
+
+    <stem>.mcap | <stem>.csv      the sensor log
+    <stem>.truth.csv              one row per 1 ms grid step (see TRUTH_COLUMNS)
+    <stem>.truth_events.csv       the injected slips
+    vsfs.toml                     [robot] mass, com_height (only if the directory has none)
+
+One writer function per log format in `LOG_WRITERS`; the ROS ones share `_ros_messages`, which builds
+format-neutral (topic, msgtype, log_ns, message) tuples from any rosbags typestore, so a ROS 1 `.bag`
+(`serialize_ros1`, Stores.ROS1_NOETIC) or a ROS 2 bag directory is one more function each.
+Every file is written atomically: a temporary file in the same directory, then os.replace.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vsfs_cli.errors import ConfigError
+from vsfs_cli.signals import F64, Channel
+from vsfs_cli.simulate import ACC_LSB, LEGS, Simulation
+
+# DESIGN.md §2, CSV input columns, in this order.
+CSV_COLUMNS = (
+    "stamp_ns",
+    *(f"imu_{k}" for k in ("ax", "ay", "az", "qw", "qx", "qy", "qz")),
+    *(f"{leg}_{k}" for leg in LEGS for k in ("fx", "fy", "fz", "tx", "ty", "tz")),
+    "zmp_x",
+    "zmp_y",
+)
+TRUTH_COLUMNS = (
+    "stamp_ns", "time_s", "com_x", "com_y", "com_ax", "com_ay", "zmp_x", "zmp_y",
+    "applied_left_x", "applied_left_y", "applied_right_x", "applied_right_y",
+    "slip_left_x", "slip_left_y", "slip_right_x", "slip_right_y", "contact_left", "contact_right",
+)  # fmt: skip
+EVENT_COLUMNS = ("leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "duration_s", "peak_slip_n")
+
+# Decimals in CSV files: about the sensors' resolution, well below their noise.
+_DECIMALS = {"imu_a": 3, "imu_q": 5, "force": 1, "torque": 2, "zmp": 4}
+IMU_FRAME_ID = "imu_link"
+WORLD_FRAME_ID = "world"
+
+
+def write_simulation(sim: Simulation, path: Path) -> list[Path]:
+    """Write the log at `path` (its suffix chooses the format), the truth files beside it and a
+    `vsfs.toml` if the directory has none. Returns the paths written, the log first."""
+    path = Path(path)
+    writer = LOG_WRITERS.get(path.suffix.lower())
+    if writer is None:
+        known = ", ".join(sorted(LOG_WRITERS))
+        raise ConfigError(f"cannot write a simulation to {path}: unknown suffix; use one of {known}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer(sim, path)
+    stem = path.parent / path.stem
+    written = [path, Path(f"{stem}.truth.csv"), Path(f"{stem}.truth_events.csv")]
+    _write_truth(sim, written[1])
+    _write_truth_events(sim, written[2])
+    toml = path.parent / "vsfs.toml"
+    if not toml.exists():
+        robot = f"mass = {sim.spec.mass!r}\ncom_height = {sim.spec.com_height!r}\n"
+        text = f"# Robot parameters for the logs in this directory (written by vsfs simulate).\n[robot]\n{robot}"
+        with _atomic(toml) as tmp:
+            tmp.write_text(text, encoding="utf-8")
+        written.append(toml)
+    return written
+
+
+@contextlib.contextmanager
+def _atomic(path: Path) -> Iterator[Path]:
+    """A temporary path in the same directory, renamed onto `path` if the block succeeds."""
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# CSV
+
+
+def _fmt(values: F64, decimals: int) -> Any:
+    """Fixed-point text without trailing zeros ("1.25", "0", "-3"): small files, exact to `decimals`."""
+    rounded = np.round(np.asarray(values, dtype=float), decimals) + 0.0  # + 0.0 turns −0 into 0
+    text = np.char.mod(f"%.{decimals}f", rounded)
+    if decimals:
+        text = np.char.rstrip(np.char.rstrip(text, "0"), ".")
+    return np.where(text == "-0", "0", text)
+
+
+def _write_table(path: Path, header: tuple[str, ...], columns: list[Any]) -> None:
+    rows = np.stack(columns, axis=1) if columns else np.empty((0, len(header)), dtype=str)
+    lines = [",".join(header)] + [",".join(row) for row in rows.tolist()]
+    with _atomic(path) as tmp:
+        tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _interp(channel: Channel, name: str, at_ns: np.ndarray) -> F64:
+    t0 = channel.header_ns[0]
+    return np.interp((at_ns - t0).astype(float), (channel.header_ns - t0).astype(float), channel.fields[name])
+
+
+def _write_csv(sim: Simulation, path: Path) -> None:
+    """The DESIGN.md CSV input: one row per IMU sample (its header stamp), the others interpolated."""
+    imu = sim.channels["imu"]
+    stamp = imu.header_ns
+    cols: list[Any] = [stamp.astype(str)]
+    cols += [_fmt(imu.fields[k], _DECIMALS["imu_a"]) for k in ("ax", "ay", "az")]
+    cols += [_fmt(imu.fields[k], _DECIMALS["imu_q"]) for k in ("qw", "qx", "qy", "qz")]
+    for leg in LEGS:
+        ch = sim.channels[leg]
+        cols += [_fmt(_interp(ch, k, stamp), _DECIMALS["force"]) for k in ("fx", "fy", "fz")]
+        cols += [_fmt(_interp(ch, k, stamp), _DECIMALS["torque"]) for k in ("tx", "ty", "tz")]
+    cols += [_fmt(_interp(sim.channels["zmp"], k, stamp), _DECIMALS["zmp"]) for k in ("x", "y")]
+    _write_table(path, CSV_COLUMNS, cols)
+
+
+def _write_truth(sim: Simulation, path: Path) -> None:
+    tr = sim.truth
+    pairs = [(tr.com, 5), (tr.com_acc, 4), (tr.zmp, 5)]
+    pairs += [(tr.applied_left, 2), (tr.applied_right, 2), (tr.slip_left, 2), (tr.slip_right, 2)]
+    cols: list[Any] = [tr.stamp_ns.astype(str), _fmt(tr.time_s, 3)]
+    for values, decimals in pairs:
+        cols += [_fmt(values[:, 0], decimals), _fmt(values[:, 1], decimals)]
+    cols += [tr.contact[:, 0].astype(int).astype(str), tr.contact[:, 1].astype(int).astype(str)]
+    _write_table(path, TRUTH_COLUMNS, cols)
+
+
+def _write_truth_events(sim: Simulation, path: Path) -> None:
+    t0 = int(sim.truth.stamp_ns[0])
+    rows = [
+        [
+            e.leg,
+            str(e.start_ns),
+            str(e.end_ns),
+            f"{(e.start_ns - t0) / 1e9:.3f}",
+            f"{(e.end_ns - t0) / 1e9:.3f}",
+            f"{e.duration_s:.3f}",
+            f"{e.peak_n:.2f}",
+        ]
+        for e in sim.events
+    ]
+    columns = [np.array(c) for c in zip(*rows, strict=True)] if rows else []
+    _write_table(path, EVENT_COLUMNS, columns)
+
+
+# ---------------------------------------------------------------------------------------------
+# ROS messages, shared by the ROS log writers
+
+
+def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, Any]]:
+    """(topic, msgtype, log_ns, message object of `store`) for every sample, in log-time order."""
+    types = store.types
+    header_t, time_t = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
+    vec_t, quat_t = types["geometry_msgs/msg/Vector3"], types["geometry_msgs/msg/Quaternion"]
+    has_seq = "seq" in header_t.__dataclass_fields__  # ROS 1 headers carry a sequence number
+
+    def header(stamp_ns: int, frame_id: str, seq: int) -> Any:
+        stamp = time_t(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+        if has_seq:
+            return header_t(seq=seq, stamp=stamp, frame_id=frame_id)
+        return header_t(stamp=stamp, frame_id=frame_id)
+
+    acc_var = max(sim.spec.imu_noise**2, ACC_LSB**2)
+    acc_cov = np.diag([acc_var] * 3).ravel()
+    no_gyro = np.array([-1.0] + [0.0] * 8)  # ROS convention: covariance[0] = −1, field not provided
+    ori_cov = np.diag([1e-6] * 3).ravel()
+
+    def imu(ch: Channel, i: int) -> Any:
+        f = ch.fields
+        return types["sensor_msgs/msg/Imu"](
+            header=header(int(ch.header_ns[i]), IMU_FRAME_ID, i),
+            orientation=quat_t(x=f["qx"][i], y=f["qy"][i], z=f["qz"][i], w=f["qw"][i]),
+            orientation_covariance=ori_cov,
+            angular_velocity=vec_t(x=0.0, y=0.0, z=0.0),
+            angular_velocity_covariance=no_gyro,
+            linear_acceleration=vec_t(x=f["ax"][i], y=f["ay"][i], z=f["az"][i]),
+            linear_acceleration_covariance=acc_cov,
+        )
+
+    def wrench(ch: Channel, i: int) -> Any:
+        f = ch.fields
+        return types["geometry_msgs/msg/WrenchStamped"](
+            header=header(int(ch.header_ns[i]), WORLD_FRAME_ID, i),
+            wrench=types["geometry_msgs/msg/Wrench"](
+                force=vec_t(x=f["fx"][i], y=f["fy"][i], z=f["fz"][i]),
+                torque=vec_t(x=f["tx"][i], y=f["ty"][i], z=f["tz"][i]),
+            ),
+        )
+
+    def point(ch: Channel, i: int) -> Any:
+        f = ch.fields
+        return types["geometry_msgs/msg/PointStamped"](
+            header=header(int(ch.header_ns[i]), WORLD_FRAME_ID, i),
+            point=types["geometry_msgs/msg/Point"](x=f["x"][i], y=f["y"][i], z=0.0),
+        )
+
+    build: dict[str, Callable[[Channel, int], Any]] = {
+        "imu": imu, "left": wrench, "right": wrench, "zmp": point
+    }  # fmt: skip
+    roles = list(sim.channels)
+    order_role = np.concatenate([np.full(len(sim.channels[r]), k) for k, r in enumerate(roles)])
+    order_idx = np.concatenate([np.arange(len(sim.channels[r])) for r in roles])
+    order_log = np.concatenate([sim.channels[r].log_ns for r in roles])
+    for j in np.lexsort((order_idx, order_role, order_log)):
+        role = roles[order_role[j]]
+        ch, i = sim.channels[role], int(order_idx[j])
+        yield ch.topic, ch.msgtype, int(ch.log_ns[i]), build[role](ch, i)
+
+
+def _simulation_metadata(sim: Simulation) -> dict[str, str]:
+    s = sim.spec
+    return {
+        "generator": "vsfs simulate",
+        "seed": str(s.seed),
+        "heading_deg": f"{s.heading_deg:g}",
+        "imu_bias": ",".join(f"{b:g}" for b in s.imu_bias),
+        "slips": " ".join(slip.describe() for slip in s.slips),
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# MCAP (ROS 2 profile)
+
+
+def _write_mcap(sim: Simulation, path: Path) -> None:
+    from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
+    from mcap.writer import CompressionType, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    with _atomic(path) as tmp, tmp.open("wb") as stream:
+        writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer.start(profile=Profile.ROS2, library="vsfs simulate")
+        schemas: dict[str, int] = {}
+        channels: dict[str, int] = {}
+        for role, ch in sim.channels.items():
+            if ch.msgtype not in schemas:
+                msgdef, _ = store.generate_msgdef(ch.msgtype, ros_version=2)
+                schemas[ch.msgtype] = writer.register_schema(ch.msgtype, SchemaEncoding.ROS2, msgdef.encode())
+            channels[role] = writer.register_channel(ch.topic, MessageEncoding.CDR, schemas[ch.msgtype])
+        by_topic = {ch.topic: channels[role] for role, ch in sim.channels.items()}
+        sequence = dict.fromkeys(by_topic, 0)
+        for topic, msgtype, log_ns, msg in _ros_messages(sim, store):
+            data = bytes(store.serialize_cdr(msg, msgtype))
+            writer.add_message(by_topic[topic], log_time=log_ns, data=data, publish_time=log_ns,
+                               sequence=sequence[topic])  # fmt: skip
+            sequence[topic] += 1
+        writer.add_metadata("vsfs", sim.metadata)
+        writer.add_metadata("vsfs_simulation", _simulation_metadata(sim))
+        writer.finish()
+
+
+LOG_WRITERS: dict[str, Callable[[Simulation, Path], None]] = {
+    ".mcap": _write_mcap,
+    ".csv": _write_csv,
+}
