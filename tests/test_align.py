@@ -26,7 +26,9 @@ def channel(role: str, t: np.ndarray, log: np.ndarray | None = None, **fields: n
     return Channel(f"/{role}", "test", t, t.copy() if log is None else np.asarray(log, np.int64), fields)
 
 
-def log(n: int = 1000, rates: dict[str, int] | None = None, starts: dict[str, int] | None = None, **chs) -> RawLog:
+def log(
+    n: int = 1000, rates: dict[str, int] | None = None, starts: dict[str, int] | None = None, **chs
+) -> RawLog:
     """Four ramp channels; rates in Hz, starts in ns after T0. Channels given as kwargs replace defaults."""
     rates, starts = rates or {}, starts or {}
     out = {}
@@ -42,13 +44,15 @@ def log(n: int = 1000, rates: dict[str, int] | None = None, starts: dict[str, in
 def test_known_answer_interpolation_off_grid() -> None:
     # samples 0.3 ms off the grid: the grid values are the ramp at the grid stamps, exactly
     sig = to_grid(log(starts=dict.fromkeys(("imu", "left", "right", "zmp"), 300_000)))
-    assert sig.stamp_ns[0] == T0 + MS and sig.stamp_ns[-1] == T0 + 999 * MS
+    assert sig.stamp_ns[0] == T0 + MS
+    assert sig.stamp_ns[-1] == T0 + 999 * MS
     np.testing.assert_allclose(sig.imu_acc[:, 0], ramp(sig.stamp_ns, 10.0), rtol=0, atol=1e-9)
     np.testing.assert_allclose(sig.imu_acc[:, 2], ramp(sig.stamp_ns, 30.0, 2), rtol=0, atol=1e-9)
     np.testing.assert_allclose(sig.left_force[:, 1], ramp(sig.stamp_ns, 20.0, 1), rtol=0, atol=1e-9)
     np.testing.assert_allclose(sig.zmp[:, 1], ramp(sig.stamp_ns, 20.0, 1), rtol=0, atol=1e-9)
     assert sig.segments == ((0, len(sig)),)
-    assert sig.imu_quat is None and sig.left_torque is None
+    assert sig.imu_quat is None
+    assert sig.left_torque is None
     assert sig.warnings == ()
 
 
@@ -104,7 +108,8 @@ def test_nan_short_gap_is_interpolated() -> None:
     fx = ramp(t, 10.0)
     fx[100:110] = np.nan  # 11 ms between good samples: below max_gap (20 ms)
     sig = to_grid(log(500, left=channel("left", t, fx=fx, fy=fx * 0, fz=fx * 0 + 1)))
-    assert len(sig) == 500 and sig.segments == ((0, 500),)
+    assert len(sig) == 500
+    assert sig.segments == ((0, 500),)
     np.testing.assert_allclose(sig.left_force[:, 0], ramp(sig.stamp_ns, 10.0), atol=1e-9)
     assert any("10 samples with NaN/inf treated as missing" in w for w in sig.warnings)
 
@@ -114,7 +119,8 @@ def test_long_gap_splits_into_segments() -> None:
     keep = (t < T0 + 400 * MS) | (t >= T0 + 450 * MS)  # 50 ms hole in the IMU
     sig = to_grid(log(imu=channel("imu", t[keep])))
     assert sig.segments == ((0, 400), (400, 950))
-    assert sig.stamp_ns[399] == T0 + 399 * MS and sig.stamp_ns[400] == T0 + 450 * MS
+    assert sig.stamp_ns[399] == T0 + 399 * MS
+    assert sig.stamp_ns[400] == T0 + 450 * MS
     assert not ((sig.stamp_ns > T0 + 399 * MS) & (sig.stamp_ns < T0 + 450 * MS)).any()
     np.testing.assert_allclose(sig.imu_acc[:, 0], ramp(sig.stamp_ns, 10.0), atol=1e-9)
     assert any("50 of 1000 grid rows fall in gaps longer than 20 ms (in imu)" in w for w in sig.warnings)
@@ -128,7 +134,8 @@ def test_nan_long_gap_and_short_segment_dropped() -> None:
     x[300:330] = np.nan
     x[335:370] = np.nan  # leaves a 5-row island between two long gaps: too short to analyse
     sig = to_grid(log(zmp=channel("zmp", t, x=x, y=x)))
-    assert len(sig.segments) == 2 and all(b - a >= MIN_ROWS for a, b in sig.segments)
+    assert len(sig.segments) == 2
+    assert all(b - a >= MIN_ROWS for a, b in sig.segments)
     assert not ((sig.stamp_ns >= T0 + 300 * MS) & (sig.stamp_ns < T0 + 370 * MS)).any()
 
 
@@ -157,15 +164,20 @@ def test_invalid_orientation_samples_are_bridged() -> None:
     z = np.zeros(300)
     imu = channel("imu", t, ax=z, ay=z, az=z + 9.8, qw=qw, qx=z, qy=z, qz=z)
     sig = to_grid(log(300, imu=imu))
-    assert sig.imu_quat is not None and np.isfinite(sig.imu_quat).all() and len(sig) == 300
+    assert sig.imu_quat is not None
+    assert np.isfinite(sig.imu_quat).all()
+    assert len(sig) == 300
     assert any("10 samples without valid orientation, interpolated" in w for w in sig.warnings)
 
 
 def test_torques_pass_through() -> None:
     t = T0 + np.arange(100) * MS
-    left = channel("left", t, fx=t * 0.0, fy=t * 0.0, fz=t * 0.0 + 1, tx=ramp(t, 1), ty=ramp(t, 2), tz=ramp(t, 3))
+    left = channel(
+        "left", t, fx=t * 0.0, fy=t * 0.0, fz=t * 0.0 + 1, tx=ramp(t, 1), ty=ramp(t, 2), tz=ramp(t, 3)
+    )
     sig = to_grid(log(100, left=left))
-    assert sig.left_torque is not None and sig.right_torque is None
+    assert sig.left_torque is not None
+    assert sig.right_torque is None
     np.testing.assert_allclose(sig.left_torque[:, 2], ramp(sig.stamp_ns, 3), atol=1e-12)
 
 
@@ -174,15 +186,20 @@ def test_time_source_header_or_log() -> None:
     chs = {r: channel(r, t, log=t + 5 * MS + 250_000) for r in ("imu", "left", "right", "zmp")}
     header = to_grid(log(**chs))
     by_log = to_grid(log(**chs), time_source="log")
-    assert header.stamp_ns[0] == T0 and by_log.stamp_ns[0] == T0 + 6 * MS
-    np.testing.assert_allclose(by_log.imu_acc[:, 0], ramp(by_log.stamp_ns - 5 * MS - 250_000, 10.0), atol=1e-9)
+    assert header.stamp_ns[0] == T0
+    assert by_log.stamp_ns[0] == T0 + 6 * MS
+    np.testing.assert_allclose(
+        by_log.imu_acc[:, 0], ramp(by_log.stamp_ns - 5 * MS - 250_000, 10.0), atol=1e-9
+    )
 
 
 def test_clock_offset_warnings() -> None:
     sig = to_grid(log(starts={"zmp": 120 * MS}))
     assert any("channel start times differ by up to 120 ms (zmp starts last)" in w for w in sig.warnings)
     t = T0 + np.arange(500) * MS
-    chs = {r: channel(r, t, log=t + (200 * MS if r == "imu" else MS)) for r in ("imu", "left", "right", "zmp")}
+    chs = {
+        r: channel(r, t, log=t + (200 * MS if r == "imu" else MS)) for r in ("imu", "left", "right", "zmp")
+    }
     sig = to_grid(log(**chs))
     assert any("differs between channels (imu 200 ms, left 1 ms" in w and "--time-source log" in w
                for w in sig.warnings)  # fmt: skip

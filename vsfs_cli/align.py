@@ -104,7 +104,8 @@ def _covered(s: _Series, grid: I64, max_gap_ns: int) -> Bool:
     """Grid stamps on a sample or between two samples at most max_gap_ns apart."""
     i, j, _ = _locate(s.t, grid)
     inside = (s.t[i] <= grid) & (grid <= s.t[j])
-    return (s.t[i] == grid) | (inside & (s.t[j] - s.t[i] <= max_gap_ns))
+    covered: Bool = (s.t[i] == grid) | (inside & (s.t[j] - s.t[i] <= max_gap_ns))
+    return covered
 
 
 def _slerp_ready(q: F64) -> F64:
@@ -118,7 +119,8 @@ def _slerp_ready(q: F64) -> F64:
 def _interp_quat(s: _Series, grid: I64) -> F64:
     """Normalized linear interpolation (nlerp) of quaternions w, x, y, z onto grid. (N, 4)"""
     q = _interp(_Series(s.t, _slerp_ready(s.v)), grid)
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
+    unit: F64 = q / np.linalg.norm(q, axis=1, keepdims=True)
+    return unit
 
 
 def _segments(rows: I64, min_rows: int) -> tuple[Bool, tuple[tuple[int, int], ...]]:

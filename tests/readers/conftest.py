@@ -28,7 +28,9 @@ def _vec(x: float, y: float, z: float) -> Any:
     return T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=float(z))
 
 
-def imu_msg(stamp_ns: int, acc: Sequence[float], quat: Sequence[float] = (1, 0, 0, 0), cov0: float = 0.0) -> Any:
+def imu_msg(
+    stamp_ns: int, acc: Sequence[float], quat: Sequence[float] = (1, 0, 0, 0), cov0: float = 0.0
+) -> Any:
     w, x, y, z = (float(v) for v in quat)
     cov = np.zeros(9)
     cov[0] = cov0
@@ -49,7 +51,9 @@ def wrench_msg(stamp_ns: int, force: Sequence[float], torque: Sequence[float] = 
 
 
 def point_msg(stamp_ns: int, x: float, y: float) -> Any:
-    return T[POINT](header=_header(stamp_ns), point=T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0))
+    return T[POINT](
+        header=_header(stamp_ns), point=T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0)
+    )
 
 
 @dataclass
@@ -98,12 +102,16 @@ T0 = 1_700_000_000_000_000_000  # an absolute epoch, so int64 ns precision matte
 def biped_topics(n: int = 200, period_ns: int = 1_000_000, lag_ns: int = 300_000) -> dict[str, Topic]:
     """A standard four-topic log: header stamps on the period, log times `lag_ns` later."""
     stamps = [T0 + k * period_ns for k in range(n)]
+
+    def topic(msgtype: str, make: Callable[[int, int], Any]) -> Topic:
+        return Topic(msgtype, [(s + lag_ns, make(k, s)) for k, s in enumerate(stamps)])
+
     return {
-        "/imu/data": Topic(IMU, [(s + lag_ns, imu_msg(s, (k, -k, 9.8 + k), (1, 0, 0, 0))) for k, s in enumerate(stamps)]),
-        "/left_foot/wrench": Topic(WRENCH, [(s + lag_ns, wrench_msg(s, (k, 2 * k, 300), (1, 2, 3))) for k, s in enumerate(stamps)]),
-        "/right_foot/wrench": Topic(WRENCH, [(s + lag_ns, wrench_msg(s, (-k, 0, 100), (4, 5, 6))) for k, s in enumerate(stamps)]),
-        "/zmp": Topic(POINT, [(s + lag_ns, point_msg(s, 0.001 * k, -0.002 * k)) for k, s in enumerate(stamps)]),
-    }  # fmt: skip
+        "/imu/data": topic(IMU, lambda k, s: imu_msg(s, (k, -k, 9.8 + k), (1, 0, 0, 0))),
+        "/left_foot/wrench": topic(WRENCH, lambda k, s: wrench_msg(s, (k, 2 * k, 300), (1, 2, 3))),
+        "/right_foot/wrench": topic(WRENCH, lambda k, s: wrench_msg(s, (-k, 0, 100), (4, 5, 6))),
+        "/zmp": topic(POINT, lambda k, s: point_msg(s, 0.001 * k, -0.002 * k)),
+    }
 
 
 @pytest.fixture

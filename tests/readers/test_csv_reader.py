@@ -35,7 +35,8 @@ def test_design_columns_become_channels(tmp_path) -> None:
     raw = readers.read_log(write(tmp_path, frame()), P)
     assert set(raw.channels) == {"imu", "left", "right", "zmp"}
     imu = raw.channels["imu"]
-    assert imu.topic == "csv:imu" and imu.msgtype == "csv"
+    assert imu.topic == "csv:imu"
+    assert imu.msgtype == "csv"
     np.testing.assert_array_equal(imu.header_ns, np.arange(50) * 1_000_000)
     np.testing.assert_array_equal(imu.log_ns, imu.header_ns)
     assert set(imu.fields) == {"ax", "ay", "az"}
@@ -56,7 +57,8 @@ def test_optional_quaternion_and_torques(tmp_path) -> None:
     raw = readers.read_log(write(tmp_path, df), P)
     imu = raw.channels["imu"]
     assert {"qw", "qx", "qy", "qz"} <= set(imu.fields)
-    assert np.isnan(imu.fields["qw"][3]) and imu.fields["qw"][4] == 1
+    assert np.isnan(imu.fields["qw"][3])
+    assert imu.fields["qw"][4] == 1
     assert set(raw.channels["left"].fields) == {"fx", "fy", "fz", "tx", "ty", "tz"}
     assert "tx" not in raw.channels["right"].fields
 
@@ -83,7 +85,8 @@ def test_empty_cells_are_missing_samples(tmp_path) -> None:
     lines[5] = ",".join(cells)
     path.write_text("\n".join(lines) + "\n")
     ax = readers.read_log(path, P).channels["imu"].fields["ax"]
-    assert np.isnan(ax[4]) and np.isfinite(np.delete(ax, 4)).all()
+    assert np.isnan(ax[4])
+    assert np.isfinite(np.delete(ax, 4)).all()
 
 
 def test_inventory(tmp_path) -> None:
@@ -100,7 +103,8 @@ def test_missing_columns_named_with_the_config_key(tmp_path) -> None:
         readers.read_log(write(tmp_path, df), P)
     msg = str(err.value)
     assert "log.csv: missing column(s) zmp_x, zmp_y" in msg
-    assert "columns found: time_s, imu_ax" in msg and "[channels.columns]" in msg
+    assert "columns found: time_s, imu_ax" in msg
+    assert "[channels.columns]" in msg
 
 
 def test_missing_mapped_column_says_what_it_was_mapped_to(tmp_path) -> None:
@@ -130,7 +134,9 @@ def test_non_numeric_in_a_mapped_column(tmp_path) -> None:
 def test_missing_time_in_a_row(tmp_path) -> None:
     df = frame(time="stamp_ns").astype({"stamp_ns": object})
     df.loc[2, "stamp_ns"] = ""
-    with pytest.raises(InputError, match=r"column 'stamp_ns', line 4: '' is not a number; every row needs a time"):
+    with pytest.raises(
+        InputError, match=r"column 'stamp_ns', line 4: '' is not a number; every row needs a time"
+    ):
         readers.read_log(write(tmp_path, df), P)
 
 

@@ -44,7 +44,7 @@ def test_unknown_and_missing(tmp_path) -> None:
     with pytest.raises(InputError, match="no such file or directory"):
         detect_format(tmp_path / "nope.mcap")
     (tmp_path / "d").mkdir()
-    with pytest.raises(InputError, match="without metadata.yaml"):
+    with pytest.raises(InputError, match=r"without metadata\.yaml"):
         detect_format(tmp_path / "d")
 
 

@@ -24,12 +24,12 @@ def standard(**names: str) -> list[TopicInfo]:
     return [topic("/imu/data", IMU), topic(left, WRENCH), topic(right, WRENCH), topic(zmp, POINT)]
 
 
-def plan(topics: list[TopicInfo], **flags: str):  # noqa: ANN201
+def plan(topics: list[TopicInfo], **flags: str):
     return plan_mapping(topics, ChannelParams(**flags), "log.mcap")
 
 
 def test_standard_names_map_every_role() -> None:
-    result = plan(standard() + [topic("/joint_states", "sensor_msgs/msg/JointState")])
+    result = plan([*standard(), topic("/joint_states", "sensor_msgs/msg/JointState")])
     assert result.require() == {
         "imu": "/imu/data",
         "left": "/left_foot/wrench",
@@ -65,7 +65,9 @@ def test_foot_name_variants(left: str, right: str) -> None:
     assert (roles["left"], roles["right"]) == (left, right)
 
 
-@pytest.mark.parametrize("name", ["/zmp", "/zmp_measured", "/measured/zmp", "/cop", "/center_of_pressure", "/ZMP"])
+@pytest.mark.parametrize(
+    "name", ["/zmp", "/zmp_measured", "/measured/zmp", "/cop", "/center_of_pressure", "/ZMP"]
+)
 def test_zmp_name_variants(name: str) -> None:
     assert plan(standard(zmp=name)).require()["zmp"] == name
 
@@ -95,7 +97,7 @@ def test_ros1_type_names_map_too() -> None:
     ],
 )
 def test_lookalikes_are_not_mapped_and_say_why(extra: str, msgtype: str, reason: str) -> None:
-    result = plan(standard() + [topic(extra, msgtype)])
+    result = plan([*standard(), topic(extra, msgtype)])
     assert result.problems == ()
     info = next(t for t in result.topics if t.topic == extra)
     assert info.role is None
@@ -103,28 +105,32 @@ def test_lookalikes_are_not_mapped_and_say_why(extra: str, msgtype: str, reason:
 
 
 def test_empty_topic_is_not_a_candidate() -> None:
-    result = plan(standard() + [topic("/imu/raw", IMU, count=0)])
+    result = plan([*standard(), topic("/imu/raw", IMU, count=0)])
     assert result.require()["imu"] == "/imu/data"
     assert next(t for t in result.topics if t.topic == "/imu/raw").reason == "no messages"
 
 
 def test_two_imus_are_ambiguous_listing_candidates_and_flag() -> None:
-    result = plan(standard() + [topic("/imu/raw", IMU)])
+    result = plan([*standard(), topic("/imu/raw", IMU)])
     assert len(result.problems) == 1
     with pytest.raises(InputError) as err:
         result.require()
     msg = str(err.value)
-    assert "log.mcap" in msg and "/imu/data" in msg and "/imu/raw" in msg and "--imu TOPIC" in msg
+    assert "log.mcap" in msg
+    assert "/imu/data" in msg
+    assert "/imu/raw" in msg
+    assert "--imu TOPIC" in msg
     assert all(t.role != "imu" for t in result.topics)
     assert "ambiguous" in next(t for t in result.topics if t.topic == "/imu/raw").reason
 
 
 def test_override_resolves_ambiguity() -> None:
-    result = plan(standard() + [topic("/imu/raw", IMU)], imu="/imu/raw")
+    result = plan([*standard(), topic("/imu/raw", IMU)], imu="/imu/raw")
     assert result.require()["imu"] == "/imu/raw"
     by_name = {t.topic: t for t in result.topics}
     assert by_name["/imu/raw"].reason == "--imu"
-    assert by_name["/imu/data"].role is None and "--imu" in by_name["/imu/data"].reason
+    assert by_name["/imu/data"].role is None
+    assert "--imu" in by_name["/imu/data"].reason
 
 
 def test_overrides_for_unnamed_feet() -> None:
@@ -155,8 +161,10 @@ def test_missing_foot_lists_wrench_topics() -> None:
     with pytest.raises(InputError) as err:
         plan(topics).require()
     msg = str(err.value)
-    assert "no right-foot wrench" in msg and "WrenchStamped topics seen: /left_foot" in msg
-    assert "/ft_x" in msg and "--right TOPIC" in msg
+    assert "no right-foot wrench" in msg
+    assert "WrenchStamped topics seen: /left_foot" in msg
+    assert "/ft_x" in msg
+    assert "--right TOPIC" in msg
 
 
 def test_all_problems_in_one_message() -> None:

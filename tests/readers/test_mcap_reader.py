@@ -22,9 +22,11 @@ def test_round_trip_every_field(mcap_file, ros) -> None:
     for ch in raw.channels.values():
         np.testing.assert_array_equal(ch.header_ns, header)  # exact int64 ns at an absolute epoch
         np.testing.assert_array_equal(ch.log_ns, header + 300_000)
-        assert ch.header_ns.dtype == np.int64 and len(ch) == N
+        assert ch.header_ns.dtype == np.int64
+        assert len(ch) == N
     imu, left, right, zmp = (raw.channels[r] for r in ("imu", "left", "right", "zmp"))
-    assert imu.topic == "/imu/data" and imu.msgtype == "sensor_msgs/msg/Imu"
+    assert imu.topic == "/imu/data"
+    assert imu.msgtype == "sensor_msgs/msg/Imu"
     np.testing.assert_array_equal(imu.fields["ax"], k)
     np.testing.assert_array_equal(imu.fields["ay"], -k)
     np.testing.assert_array_equal(imu.fields["az"], 9.8 + k)
@@ -45,7 +47,9 @@ def test_round_trip_every_field(mcap_file, ros) -> None:
 def test_quaternion_fields_in_order(mcap_file, ros) -> None:
     q = (0.5, 0.5, -0.5, 0.5)  # w, x, y, z
     topics = ros.biped_topics(20)
-    topics["/imu/data"] = ros.Topic(ros.IMU, [(ros.T0 + i, ros.imu(ros.T0 + i, (0, 0, 9.8), q)) for i in range(20)])
+    topics["/imu/data"] = ros.Topic(
+        ros.IMU, [(ros.T0 + i, ros.imu(ros.T0 + i, (0, 0, 9.8), q)) for i in range(20)]
+    )
     imu = readers.read_log(mcap_file(topics), P).channels["imu"]
     assert [imu.fields[f][3] for f in ("qw", "qx", "qy", "qz")] == list(q)
 
@@ -66,10 +70,13 @@ def test_imu_without_orientation_has_no_quaternion_fields(mcap_file, ros, quat, 
 def test_partly_invalid_orientation_is_nan_there(mcap_file, ros) -> None:
     topics = ros.biped_topics(20)
     stamps = [ros.T0 + i * 1_000_000 for i in range(20)]
-    msgs = [(s, ros.imu(s, (0, 0, 9.8), (1, 0, 0, 0) if i >= 5 else (0, 0, 0, 0))) for i, s in enumerate(stamps)]
+    msgs = [
+        (s, ros.imu(s, (0, 0, 9.8), (1, 0, 0, 0) if i >= 5 else (0, 0, 0, 0))) for i, s in enumerate(stamps)
+    ]
     topics["/imu/data"] = ros.Topic(ros.IMU, msgs)
     qw = readers.read_log(mcap_file(topics), P).channels["imu"].fields["qw"]
-    assert np.isnan(qw[:5]).all() and (qw[5:] == 1).all()
+    assert np.isnan(qw[:5]).all()
+    assert (qw[5:] == 1).all()
 
 
 def test_metadata_records(mcap_file) -> None:
@@ -87,9 +94,11 @@ def test_inventory_counts_and_exact_spans_across_chunks(mcap_file, ros) -> None:
     assert infos["/imu/data"].start_ns == ros.T0 + 300_000
     assert infos["/imu/data"].end_ns == ros.T0 + 399 * 1_000_000 + 300_000
     zmp = infos["/zmp"]
-    assert zmp.count == 190 and zmp.start_ns == ros.T0 + 20_000_000 + 300_000
+    assert zmp.count == 190
+    assert zmp.start_ns == ros.T0 + 20_000_000 + 300_000
     assert zmp.rate_hz == pytest.approx(500.0)
-    assert zmp.role == "zmp" and zmp.reason.startswith("auto")
+    assert zmp.role == "zmp"
+    assert zmp.reason.startswith("auto")
 
 
 @pytest.mark.parametrize(
@@ -98,9 +107,11 @@ def test_inventory_counts_and_exact_spans_across_chunks(mcap_file, ros) -> None:
 def test_files_without_a_usable_summary_are_scanned(mcap_file, ros, options) -> None:
     path = mcap_file(metadata={"vsfs": {"mass": "40"}}, **options)
     infos = {t.topic: t for t in readers.inventory(path, P)}
-    assert infos["/zmp"].count == N and infos["/zmp"].start_ns == ros.T0 + 300_000
+    assert infos["/zmp"].count == N
+    assert infos["/zmp"].start_ns == ros.T0 + 300_000
     raw = readers.read_log(path, P)
-    assert len(raw.channels["imu"]) == N and raw.metadata == {"mass": "40"}
+    assert len(raw.channels["imu"]) == N
+    assert raw.metadata == {"mass": "40"}
 
 
 def test_truncated_file_keeps_what_was_read(mcap_file, ros) -> None:
@@ -117,13 +128,20 @@ def test_only_mapped_topics_are_decoded(mcap_file, ros) -> None:
     topics = ros.biped_topics(20)
     topics["/left_hand/wrench"] = ros.Topic(ros.WRENCH, [(ros.T0, b"\x00\x01garbage")])
     raw = readers.read_log(mcap_file(topics), P)
-    assert {c.topic for c in raw.channels.values()} == {"/imu/data", "/left_foot/wrench", "/right_foot/wrench", "/zmp"}
+    assert {c.topic for c in raw.channels.values()} == {
+        "/imu/data",
+        "/left_foot/wrench",
+        "/right_foot/wrench",
+        "/zmp",
+    }
 
 
 def test_damaged_payload_of_a_mapped_topic(mcap_file, ros) -> None:
     topics = ros.biped_topics(20)
     topics["/zmp"].messages[3] = (topics["/zmp"].messages[3][0], b"\x00\x01\x00\x00\x01")
-    with pytest.raises(InputError, match=r"log.mcap: topic '/zmp': a geometry_msgs/msg/PointStamped message cannot"):
+    with pytest.raises(
+        InputError, match=r"log.mcap: topic '/zmp': a geometry_msgs/msg/PointStamped message cannot"
+    ):
         readers.read_log(mcap_file(topics), P)
 
 
@@ -138,14 +156,20 @@ def test_missing_header_stamp_falls_back_to_log_time(mcap_file, ros) -> None:
 
 def test_overrides_and_ambiguity_through_read_log(mcap_file, ros) -> None:
     topics = ros.biped_topics(20)
-    topics["/imu/raw"] = ros.Topic(ros.IMU, [(t, ros.imu(t, (7, 7, 7))) for t, _ in topics["/imu/data"].messages])
+    topics["/imu/raw"] = ros.Topic(
+        ros.IMU, [(t, ros.imu(t, (7, 7, 7))) for t, _ in topics["/imu/data"].messages]
+    )
     path = mcap_file(topics)
-    with pytest.raises(InputError, match=r"2 candidates for the IMU: /imu/data, /imu/raw; choose one with --imu"):
+    with pytest.raises(
+        InputError, match=r"2 candidates for the IMU: /imu/data, /imu/raw; choose one with --imu"
+    ):
         readers.read_log(path, P)
     raw = readers.read_log(path, ChannelParams(imu="/imu/raw"))
     assert raw.channels["imu"].fields["ax"][0] == 7
     inspection = readers.inspect(path, P)
-    assert inspection.format == "mcap" and len(inspection.problems) == 1 and "zmp" in inspection.roles
+    assert inspection.format == "mcap"
+    assert len(inspection.problems) == 1
+    assert "zmp" in inspection.roles
 
 
 def test_unsupported_encoding(mcap_file, ros) -> None:

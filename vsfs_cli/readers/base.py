@@ -66,6 +66,4 @@ def detect_format(path: Path) -> str:
     first_line = head.split(b"\n", 1)[0]
     if b"," in first_line and (b"time_s" in first_line or b"stamp_ns" in first_line):
         return "csv"
-    raise InputError(
-        f"{path}: unknown log format; give a .mcap, .bag, .csv file or a ROS 2 bag directory"
-    )
+    raise InputError(f"{path}: unknown log format; give a .mcap, .bag, .csv file or a ROS 2 bag directory")

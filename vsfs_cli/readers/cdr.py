@@ -10,8 +10,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+from rosbags.interfaces.typing import Typesdict
 from rosbags.serde import SerdeError
-from rosbags.typesys import Stores, TypesysError, get_types_from_idl, get_types_from_msg, get_typestore
+from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.readers.messages import EXTRACTORS, extract, normalize_msgtype
@@ -20,14 +21,15 @@ from vsfs_cli.signals import F64, I64
 Payload = bytes | memoryview
 ChannelDecoder = Callable[[Sequence[Payload]], tuple[I64, dict[str, F64]]]
 
-_PARSERS = {"ros2msg": get_types_from_msg, "ros2idl": get_types_from_idl}
+# ros2idl (rare in MCAP files) could be added here through get_types_from_idl once tested.
+_PARSERS: dict[str, Callable[[str, str], Typesdict]] = {"ros2msg": get_types_from_msg}
 
 
 def decoder_for(
     message_encoding: str, schema_name: str, schema_encoding: str, schema_data: bytes
 ) -> ChannelDecoder:
     """A decoder for one channel's payloads. Raises InputError (with no file name: the caller adds
-    it) if the encoding is not CDR, the schema is not ros2msg/ros2idl or cannot be parsed, or the
+    it) if the encoding is not CDR, the schema is not ros2msg or cannot be parsed, or the
     type is not one vsfs reads.
     """
     msgtype = normalize_msgtype(schema_name)
@@ -35,7 +37,7 @@ def decoder_for(
         raise InputError(f"message encoding {message_encoding!r} is not supported (need cdr, ROS 2)")
     parse = _PARSERS.get(schema_encoding)
     if parse is None:
-        raise InputError(f"schema encoding {schema_encoding!r} is not supported (need ros2msg or ros2idl)")
+        raise InputError(f"schema encoding {schema_encoding!r} is not supported (need ros2msg)")
     if msgtype not in EXTRACTORS:
         raise InputError(f"message type {schema_name!r} is not one vsfs reads")
     # A fresh store per channel: schemas in one file may disagree on shared dependencies.

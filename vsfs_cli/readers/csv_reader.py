@@ -61,7 +61,9 @@ class CsvLog:
         self._time = next((c for c in TIME_COLUMNS if self._file(c) in present), None)
         if self._time is None:
             self._fail_missing(["time_s or stamp_ns"], header)
-        missing = [c for role in REQUIRED_ROLES for c in REQUIRED_COLUMNS[role] if self._file(c) not in present]
+        missing = [
+            c for role in REQUIRED_ROLES for c in REQUIRED_COLUMNS[role] if self._file(c) not in present
+        ]
         if missing:
             self._fail_missing(missing, header)
         self._optional: list[str] = []
@@ -91,7 +93,7 @@ class CsvLog:
         found = ", ".join(header[:20]) + (", ..." if len(header) > 20 else "")
         raise InputError(
             f"{self.path}: missing column(s) {', '.join(named)}; columns found: {found}; "
-            f"map other names under {CONFIG_KEY} in the config, e.g. left_fx = \"Fx_left\""
+            f'map other names under {CONFIG_KEY} in the config, e.g. left_fx = "Fx_left"'
         )
 
     def _columns(self) -> list[str]:
@@ -133,8 +135,8 @@ class CsvLog:
     def _stamp_ns(self) -> I64:
         col = self._data[self._time]
         if self._time == "stamp_ns":
-            return col.to_numpy(dtype=np.int64)
-        seconds = col.to_numpy(dtype=np.float64)
+            return np.asarray(col.to_numpy(dtype=np.int64), dtype=np.int64)
+        seconds = np.asarray(col.to_numpy(dtype=np.float64), dtype=np.float64)
         if not np.isfinite(seconds).all():
             row = int(np.argmax(~np.isfinite(seconds)))
             raise InputError(f"{self.path}: {self._file('time_s')!r}, line {row + 2}: every row needs a time")

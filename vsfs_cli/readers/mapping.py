@@ -173,12 +173,12 @@ def plan_mapping(topics: Sequence[TopicInfo], channels: ChannelParams, source: s
     for topic in topics:
         if topic.topic in reasons:
             continue
-        role, why = classify(topic)
+        got, why = classify(topic)
         reasons[topic.topic] = (None, why)
-        if role is not None and getattr(channels, role) is None:
-            candidates[role].append(topic)
-        elif role is not None:
-            reasons[topic.topic] = (None, f"{role} chosen by --{role}")
+        if got is not None and getattr(channels, got) is None:
+            candidates[got].append(topic)
+        elif got is not None:
+            reasons[topic.topic] = (None, f"{got} chosen by --{got}")
 
     for role, found in candidates.items():
         if role in roles or getattr(channels, role) is not None:

@@ -1,4 +1,4 @@
-"""MCAP, ROS 2 profile: ros2msg/ros2idl schemas, CDR messages.
+"""MCAP, ROS 2 profile: ros2msg schemas, CDR messages.
 
 The `mcap` package reads the records; decoding goes through `cdr.decoder_for`. `topics()` uses the
 summary section (counts from the statistics, exact spans from the first and last chunk's message
@@ -103,7 +103,7 @@ class McapLog:
                     scan.channels[record.id] = record
                 elif isinstance(record, Metadata):
                     scan.metadata.append(record)
-        except Exception as err:  # noqa: BLE001 - decompressors raise their own types; see _READ_ERRORS
+        except Exception as err:
             if n == 0:
                 raise InputError(
                     f"{self.path}: cannot read MCAP records ({type(err).__name__}: {err}); "
@@ -145,8 +145,9 @@ class McapLog:
             s = self._scan
             return _topic_infos(s.channels, s.schemas, s.counts, lambda c: (s.first[c], s.last[c]))
         summary = self._summary
-        assert summary.statistics is not None
-        counts = summary.statistics.channel_message_counts
+        stats = summary.statistics
+        assert stats is not None
+        counts = stats.channel_message_counts
         by_channel: dict[int, list[ChunkIndex]] = defaultdict(list)
         for chunk in summary.chunk_indexes:
             for cid in chunk.message_index_offsets:
@@ -157,7 +158,7 @@ class McapLog:
             exact = self._message_index_span(chunks, cid) if chunks else None
             if exact is not None:
                 return exact
-            return summary.statistics.message_start_time, summary.statistics.message_end_time  # type: ignore[union-attr]
+            return stats.message_start_time, stats.message_end_time
 
         return _topic_infos(summary.channels, summary.schemas, counts, span)
 
@@ -193,7 +194,7 @@ class McapLog:
         try:
             for _, channel, message in self._reader.iter_messages(topics=topics, log_time_order=False):
                 kept[channel.id].append(message)
-        except Exception as err:  # noqa: BLE001 - decompressors raise their own types
+        except Exception as err:
             raise InputError(
                 f"{self.path}: cannot read MCAP messages ({type(err).__name__}: {err}); the file is damaged"
             ) from err

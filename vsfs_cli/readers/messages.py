@@ -11,6 +11,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from vsfs_cli.signals import F64, I64
 
@@ -27,7 +28,7 @@ def normalize_msgtype(name: str) -> str:
     return name.strip()
 
 
-def stamps_ns(secs: Sequence[int], nsecs: Sequence[int]) -> I64:
+def stamps_ns(secs: ArrayLike, nsecs: ArrayLike) -> I64:
     return np.asarray(secs, dtype=np.int64) * 1_000_000_000 + np.asarray(nsecs, dtype=np.int64)
 
 
