@@ -254,3 +254,12 @@ def test_default_slips_lie_in_single_support() -> None:
     assert default_slips(spec) == [
         "right:3.020:0.300:45:0", "left:4.520:0.300:45:0", "right:6.020:0.300:45:90", "left:7.520:0.300:45:90",
     ]  # fmt: skip
+
+
+def test_unwritable_out_exit_2(stages: dict[str, object], log: Path, tmp_path: Path) -> None:
+    blocker = tmp_path / "afile"
+    blocker.write_text("")
+    result = runner.invoke(app, ["analyze", str(log), "--mass", "40", "--com-height", "0.8", "--out", str(blocker)])
+    assert result.exit_code == 2
+    (line,) = _stderr_lines(result)
+    assert "cannot write outputs" in line and "--out" in line

@@ -70,6 +70,7 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
     stem = output_stem(log)
     summary_path = out_dir / f"{stem}{SUMMARY_SUFFIX}"
     _refuse_overwriting_input(log, [*planned_outputs(formats, out_dir, stem), summary_path])
+    _writable(out_dir)  # before the (long) analysis, not after it
 
     raw = _read_log(log, config.channels)
     robot = config.robot_params(raw.metadata, log=str(log))
@@ -81,7 +82,6 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
 
     job = OutputJob(analysis=analysis, out_dir=out_dir, stem=stem, log_path=log, signals=signals)
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
         written: list[Path] = []
         for name in formats:
             written.extend(writer_module(name).write(job))
@@ -99,9 +99,7 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
         )
         write_summary(summary_path, summary)
     except OSError as err:
-        raise ConfigError(
-            f"cannot write outputs to {out_dir}: {err.strerror or err}; choose another --out"
-        ) from err
+        raise _unwritable(out_dir, err) from err
     return AnalyzeResult(
         log_path=log,
         config=config,
@@ -164,6 +162,17 @@ def _refuse_overwriting_input(log: Path, outputs: Sequence[Path]) -> None:
         target = out.resolve()
         if target == source:
             raise ConfigError(f"output {out} would overwrite the input log {log}; choose another --out")
+
+
+def _writable(out_dir: Path) -> None:
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise _unwritable(out_dir, err) from err
+
+
+def _unwritable(out_dir: Path, err: OSError) -> ConfigError:
+    return ConfigError(f"cannot write outputs to {out_dir}: {err.strerror or err}; choose another --out")
 
 
 def _unique(items: Sequence[str]) -> list[str]:
