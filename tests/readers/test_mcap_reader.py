@@ -185,6 +185,9 @@ def test_not_an_mcap(tmp_path) -> None:
     with pytest.raises(InputError, match=r"x.mcap: not an MCAP file") as err:
         readers.read_log(bad, P)
     assert err.value.__cause__ is not None
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    with pytest.raises(InputError, match=r"empty.mcap: not an MCAP file \(empty or too short\)"):
+        readers.read_log(tmp_path / "empty.mcap", P)
     with pytest.raises(InputError, match="no such file"):
         readers.read_log(tmp_path / "missing.mcap", P)
 

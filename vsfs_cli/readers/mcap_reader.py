@@ -61,7 +61,8 @@ class McapLog:
             self._reader = SeekingReader(self._file)
         except (McapError, struct.error) as err:
             self._file.close()
-            raise InputError(f"{path}: not an MCAP file ({err}); check the file or its suffix") from err
+            why = str(err) or "empty or too short"
+            raise InputError(f"{path}: not an MCAP file ({why}); check the file or its suffix") from err
         self._summary = self._read_summary()
         self._scan: _Scan | None = None
 
