@@ -114,8 +114,8 @@ class ChannelMap:
         return self.roles
 
 
-def _listing(topics: Sequence[TopicInfo]) -> str:
-    shown = [f"{t.topic} [{t.msgtype or 'no schema'}]" for t in topics[:_MAX_LISTED]]
+def _listing(topics: Sequence[TopicInfo], types: bool = True) -> str:
+    shown = [f"{t.topic} [{t.msgtype or 'no schema'}]" if types else t.topic for t in topics[:_MAX_LISTED]]
     if len(topics) > _MAX_LISTED:
         shown.append(f"... ({len(topics) - _MAX_LISTED} more)")
     return ", ".join(shown) if shown else "none"
@@ -129,7 +129,11 @@ def _missing(role: str, topics: Sequence[TopicInfo], source: str) -> str:
     hint = {"left": " named like left (left, l_, _l, lf, lfoot)",
             "right": " named like right (right, r_, _r, rf, rfoot)",
             "zmp": " named like zmp/cop", "imu": ""}[role]  # fmt: skip
-    seen = f"{wanted[0]} topics seen: {_listing(of_type)}" if of_type else f"topics seen: {_listing(topics)}"
+    seen = (
+        f"{wanted[0]} topics seen: {_listing(of_type, types=False)}"
+        if of_type
+        else f"topics seen: {_listing(topics)}"
+    )
     return f"{source}: no {ROLE_LABEL[role]} ({wanted[0]}{hint}); {seen}; name one with --{role} TOPIC"
 
 
