@@ -87,15 +87,19 @@ def test_help_lists_commands() -> None:
 
 def test_version() -> None:
     result = runner.invoke(app, ["--version"])
-    assert result.exit_code == 0 and result.stdout.startswith("vsfs ")
+    assert result.exit_code == 0
+    assert result.stdout.startswith("vsfs ")
 
 
 def test_analyze_text(stages: dict[str, object], log: Path) -> None:
     result = runner.invoke(app, ["analyze", str(log), "--mass", "40", "--com-height", "0.8"])
     assert result.exit_code == 0, result.output
     out = result.stdout
-    assert "left" in out and "1 slip event" in out and "peak 42.0 N" in out
-    assert "right" in out and "0 slip events" in out
+    assert "left" in out
+    assert "1 slip event" in out
+    assert "peak 42.0 N" in out
+    assert "right" in out
+    assert "0 slip events" in out
     assert "in contact 0.50 s" in out
     for name in ("walk.slip.csv", "walk.events.csv", "walk.summary.json"):
         assert name in out
@@ -104,7 +108,9 @@ def test_analyze_text(stages: dict[str, object], log: Path) -> None:
 
 
 def test_analyze_json_and_flags(stages: dict[str, object], log: Path, tmp_path: Path) -> None:
-    (log.parent / "vsfs.toml").write_text("[robot]\nmass = 40\ncom_height = 0.8\n[detect]\nslip_threshold = 9\n")
+    (log.parent / "vsfs.toml").write_text(
+        "[robot]\nmass = 40\ncom_height = 0.8\n[detect]\nslip_threshold = 9\n"
+    )
     args = ["analyze", str(log), "--out", str(tmp_path / "o"), "--json", "--mass", "55", "--split", "alpha",
             "--imu", "/my/imu", "--time-source", "log", "--min-slip-duration", "0.05"]  # fmt: skip
     result = runner.invoke(app, args)
@@ -133,7 +139,9 @@ def test_missing_mass_exit_2_one_line(stages: dict[str, object], log: Path) -> N
     assert result.exit_code == 2
     lines = _stderr_lines(result)
     assert len(lines) == 1
-    assert lines[0].startswith("vsfs: error: ") and "--mass" in lines[0] and "[robot] mass" in lines[0]
+    assert lines[0].startswith("vsfs: error: ")
+    assert "--mass" in lines[0]
+    assert "[robot] mass" in lines[0]
     assert "Traceback" not in result.output
 
 
@@ -151,7 +159,9 @@ def test_missing_channel_exit_3(monkeypatch: pytest.MonkeyPatch, log: Path) -> N
     result = runner.invoke(app, ["analyze", str(log), "--mass", "40", "--com-height", "0.8"])
     assert result.exit_code == 3
     lines = _stderr_lines(result)
-    assert len(lines) == 1 and "no IMU channel" in lines[0] and lines[0].startswith("vsfs: error: ")
+    assert len(lines) == 1
+    assert "no IMU channel" in lines[0]
+    assert lines[0].startswith("vsfs: error: ")
 
 
 def test_unexpected_error_one_line_and_debug_traceback(monkeypatch: pytest.MonkeyPatch, log: Path) -> None:
@@ -185,7 +195,8 @@ def test_usage_errors_exit_2(stages: dict[str, object], log: Path, extra: list[s
     result = runner.invoke(app, ["analyze", str(log), "--com-height", "0.8", *extra])
     assert result.exit_code == 2
     lines = _stderr_lines(result)
-    assert len(lines) == 1 and message in lines[0]
+    assert len(lines) == 1
+    assert message in lines[0]
 
 
 def test_bad_config_file_exit_2(stages: dict[str, object], log: Path) -> None:
@@ -193,7 +204,8 @@ def test_bad_config_file_exit_2(stages: dict[str, object], log: Path) -> None:
     result = runner.invoke(app, ["analyze", str(log)])
     assert result.exit_code == 2
     (line,) = _stderr_lines(result)
-    assert "vsfs.toml" in line and "tau1" in line
+    assert "vsfs.toml" in line
+    assert "tau1" in line
 
 
 def test_typer_usage_error_is_2() -> None:
@@ -221,12 +233,14 @@ def test_info(monkeypatch: pytest.MonkeyPatch, log: Path) -> None:
     assert "not a VSFS input" in cam
     assert seen["channels"].imu == "/imu"  # type: ignore[attr-defined]
     data = json.loads(runner.invoke(app, ["info", str(log), "--json"]).stdout)
-    assert data[0]["rate_hz"] == 1000.0 and data[1]["role"] is None
+    assert data[0]["rate_hz"] == 1000.0
+    assert data[1]["role"] is None
 
 
 def test_info_missing_file(tmp_path: Path) -> None:
     result = runner.invoke(app, ["info", str(tmp_path / "none.bag")])
-    assert result.exit_code == 3 and len(_stderr_lines(result)) == 1
+    assert result.exit_code == 3
+    assert len(_stderr_lines(result)) == 1
 
 
 @pytest.mark.parametrize(
@@ -252,14 +266,32 @@ def test_default_slips_lie_in_single_support() -> None:
 
     spec = SimpleNamespace(mass=114.0, steps=4, stand_start=2.0, double_support=0.9, single_support=0.6)
     assert default_slips(spec) == [
-        "right:3.020:0.300:45:0", "left:4.520:0.300:45:0", "right:6.020:0.300:45:90", "left:7.520:0.300:45:90",
-    ]  # fmt: skip
+        "right:3.020:0.300:45:0",
+        "left:4.520:0.300:45:0",
+        "right:6.020:0.300:45:90",
+        "left:7.520:0.300:45:90",
+    ]
+
+
+@pytest.mark.parametrize("steps", [1, 2, 5])
+def test_default_slips_accepted_by_simulator(steps: int) -> None:
+    from dataclasses import replace
+
+    from vsfs_cli.cli import default_slips
+
+    sim = pytest.importorskip("vsfs_cli.simulate")
+    spec = replace(sim.GaitSpec(), steps=steps, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0)
+    slips = tuple(sim.parse_slip(t) for t in default_slips(spec))
+    sim.simulate(replace(spec, slips=slips))  # raises if a slip is outside a stance
 
 
 def test_unwritable_out_exit_2(stages: dict[str, object], log: Path, tmp_path: Path) -> None:
     blocker = tmp_path / "afile"
     blocker.write_text("")
-    result = runner.invoke(app, ["analyze", str(log), "--mass", "40", "--com-height", "0.8", "--out", str(blocker)])
+    result = runner.invoke(
+        app, ["analyze", str(log), "--mass", "40", "--com-height", "0.8", "--out", str(blocker)]
+    )
     assert result.exit_code == 2
     (line,) = _stderr_lines(result)
-    assert "cannot write outputs" in line and "--out" in line
+    assert "cannot write outputs" in line
+    assert "--out" in line

@@ -53,12 +53,16 @@ def write(path: Path, text: str) -> Path:
 
 def test_full_file_loads(tmp_path: Path) -> None:
     cfg = load_config(write(tmp_path / "vsfs.toml", FULL))
-    assert cfg.robot.mass == 42.5 and cfg.robot.com_height == 0.8 and cfg.robot.c_ymax == 0.09
+    assert cfg.robot.mass == 42.5
+    assert cfg.robot.com_height == 0.8
+    assert cfg.robot.c_ymax == 0.09
     assert cfg.channels == ChannelParams(
         imu="/imu/data", left="/ft/left", right="/ft/right", zmp="/zmp", time_source="log",
         columns=(("left_fx", "lf_x"), ("time_s", "t")), max_gap=0.05,
     )  # fmt: skip
-    assert cfg.filter == FilterParams(q=1e-9, r=2e-4, tau1=2.0, tau2=0.1, bias_lock=False, walking_line_window=4.0)
+    assert cfg.filter == FilterParams(
+        q=1e-9, r=2e-4, tau1=2.0, tau2=0.1, bias_lock=False, walking_line_window=4.0
+    )
     assert cfg.detect == DetectParams(
         slip_threshold=20.0, slip_release=8.0, min_slip_duration=0.03, split="alpha",
         contact_on=40.0, contact_off=20.0, contact_debounce=0.01,
@@ -70,7 +74,8 @@ def test_full_file_loads(tmp_path: Path) -> None:
 def test_defaults_without_file() -> None:
     cfg = load_config(None)
     assert cfg == Config()
-    assert cfg.robot.mass is None and cfg.detect.split == "fz"
+    assert cfg.robot.mass is None
+    assert cfg.detect.split == "fz"
 
 
 @pytest.mark.parametrize(
@@ -79,18 +84,21 @@ def test_defaults_without_file() -> None:
         ("[robots]\nmass = 1\n", r"unknown section \[robots\] \(did you mean 'robot'\?\)"),
         ("[filter]\ntua1 = 1\n", r"unknown key 'tua1' in \[filter\] \(did you mean 'tau1'\?\)"),
         ("[robot]\nmass = -3\n", r"\[robot\] mass = -3: must be greater than 0"),
-        ("[robot]\nmass = \"heavy\"\n", r"\[robot\] mass = 'heavy': must be a number"),
+        ('[robot]\nmass = "heavy"\n', r"\[robot\] mass = 'heavy': must be a number"),
         ("[robot]\nmass = true\n", r"\[robot\] mass = true: must be a number"),
         ("[filter]\ntau1 = 0.05\ntau2 = 0.05\n", r"tau1 = 0.05 must be greater than tau2 = 0.05"),
         ("[filter]\ntau1 = 0.01\n", r"tau1 = 0.01 must be greater than tau2 = 0.05"),
         ("[filter]\nbias_lock = 1\n", r"\[filter\] bias_lock = 1: must be true or false"),
-        ("[detect]\nsplit = \"beta\"\n", r"\[detect\] split = 'beta': must be one of 'alpha', 'fz'"),
+        ('[detect]\nsplit = "beta"\n', r"\[detect\] split = 'beta': must be one of 'alpha', 'fz'"),
         ("[detect]\nslip_threshold = 10\nslip_release = 12\n", r"slip_release = 12 must not exceed"),
         ("[detect]\ncontact_on = 10\ncontact_off = 12\n", r"contact_off = 12 must not exceed"),
         ("[detect]\nmin_slip_duration = -1\n", r"min_slip_duration = -1: must be 0 or greater"),
-        ("[channels]\ntime_source = \"wall\"\n", r"time_source = 'wall': must be one of 'header', 'log'"),
+        ('[channels]\ntime_source = "wall"\n', r"time_source = 'wall': must be one of 'header', 'log'"),
         ("[channels]\nimu = 3\n", r"\[channels\] imu = 3: must be a non-empty string"),
-        ("[channels.columns]\nleft_fxx = \"a\"\n", r"columns.left_fxx: unknown column \(did you mean 'left_fx'\?\)"),
+        (
+            '[channels.columns]\nleft_fxx = "a"\n',
+            r"columns.left_fxx: unknown column \(did you mean 'left_fx'\?\)",
+        ),
         ("robot = 3\n", r"robot must be a table"),
         ("[robot\nmass = 1\n", r"invalid TOML"),
     ],
@@ -144,7 +152,8 @@ def test_precedence_flags_over_file_over_metadata(tmp_path: Path) -> None:
     flagged = cfg.with_overrides(Overrides(mass=50.0, com_height=0.9, split="alpha", imu="/i"))
     robot = flagged.robot_params(meta)
     assert (robot.mass, robot.com_height) == (50.0, 0.9)
-    assert flagged.detect.slip_threshold == 25.0 and flagged.detect.split == "alpha"
+    assert flagged.detect.slip_threshold == 25.0
+    assert flagged.detect.split == "alpha"
     assert flagged.channels.imu == "/i"
     again = flagged.with_overrides(Overrides(slip_threshold=30.0))
     assert again.detect.slip_threshold == 30.0

@@ -76,7 +76,9 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
     robot = config.robot_params(raw.metadata, log=str(log))
     signals = _to_grid(raw, config.channels)
     if len(signals) == 0:
-        raise InputError(f"{log}: no samples left after aligning the channels; check the log and --time-source")
+        raise InputError(
+            f"{log}: no samples left after aligning the channels; check the log and --time-source"
+        )
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
     warnings = _unique([*raw.warnings, *signals.warnings, *analysis.warnings])
 

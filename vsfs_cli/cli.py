@@ -220,7 +220,9 @@ def info(
         from vsfs_cli.analyze import AnalyzeOptions, log_inventory
         from vsfs_cli.config import Overrides
 
-        options = AnalyzeOptions(config_path=config, overrides=Overrides(imu=imu, left=left, right=right, zmp=zmp))
+        options = AnalyzeOptions(
+            config_path=config, overrides=Overrides(imu=imu, left=left, right=right, zmp=zmp)
+        )
         topics = log_inventory(log, options)
         if as_json:
             import json
@@ -264,7 +266,10 @@ def _topics_table(topics: list[TopicInfo]) -> str:
     right_aligned = {2, 3, 4}
 
     def fmt(row: tuple[str, ...]) -> str:
-        cells = [c.rjust(w) if i in right_aligned else c.ljust(w) for i, (c, w) in enumerate(zip(row, widths))]
+        cells = [
+            c.rjust(w) if i in right_aligned else c.ljust(w)
+            for i, (c, w) in enumerate(zip(row, widths, strict=True))
+        ]
         return "  ".join(cells).rstrip()
 
     return "\n".join(fmt(r) for r in (header, *rows))
@@ -382,7 +387,8 @@ def _slip(text: str, parse: Any) -> Any:
         raise
     except (TypeError, ValueError) as err:
         raise ConfigError(
-            f"--slip {text!r}: {err}; write leg:start_s:duration_s:force_n[:direction_deg], e.g. left:3.2:0.1:40"
+            f"--slip {text!r}: {err}; write leg:start_s:duration_s:force_n[:direction_deg],"
+            " e.g. left:3.2:0.1:40"
         ) from err
 
 

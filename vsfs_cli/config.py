@@ -106,7 +106,8 @@ class Config:
                 " next to the log"
             )
         mass, com_height = values["mass"], values["com_height"]
-        assert mass is not None and com_height is not None
+        assert mass is not None
+        assert com_height is not None
         return RobotParams(mass=mass, com_height=com_height, c_ymax=values["c_ymax"])
 
     def _where(self) -> str:
@@ -185,10 +186,10 @@ def _show(value: Any) -> str:
 def _number(value: Any, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise _fail(where, value, "must be a number")
-    value = float(value)
-    if not math.isfinite(value):
+    number = float(value)
+    if not math.isfinite(number):
         raise _fail(where, value, "must be a finite number")
-    return value
+    return number
 
 
 def _positive(value: Any, where: str) -> float:
@@ -233,8 +234,10 @@ def _columns(value: Any, where: str) -> tuple[tuple[str, str], ...]:
     for ours, theirs in value.items():
         key_where = f"{where}.{ours}"
         if ours not in CSV_COLUMNS:
-            raise ConfigError(f"{key_where}: unknown column{_suggest(ours, CSV_COLUMNS)}; known columns: "
-                              + ", ".join(CSV_COLUMNS))
+            raise ConfigError(
+                f"{key_where}: unknown column{_suggest(ours, CSV_COLUMNS)}; known columns: "
+                + ", ".join(CSV_COLUMNS)
+            )
         pairs.append((ours, _string(theirs, key_where)))
     return tuple(sorted(pairs))
 
@@ -310,7 +313,11 @@ def parse_config(data: Mapping[str, Any], source: Path | None = None) -> Config:
             f"{name}: [detect] slip_release = {detect.slip_release:g} must not exceed slip_threshold"
             f" = {detect.slip_threshold:g}; lower slip_release"
         )
-    if detect.contact_on is not None and detect.contact_off is not None and detect.contact_off > detect.contact_on:
+    if (
+        detect.contact_on is not None
+        and detect.contact_off is not None
+        and detect.contact_off > detect.contact_on
+    ):
         raise ConfigError(
             f"{name}: [detect] contact_off = {detect.contact_off:g} must not exceed contact_on"
             f" = {detect.contact_on:g}; lower contact_off"
@@ -336,7 +343,7 @@ def _check_flag(value: float | None, flag: str, where: str, check: Check) -> flo
     if value is None:
         return None
     try:
-        return check(value, flag)
+        return float(check(value, flag))
     except ConfigError as err:
         raise ConfigError(f"{err} (on the {where})") from None
 

@@ -17,20 +17,24 @@ def test_success_replaces_and_leaves_no_temp(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
 
 
+def _crash_mid_write(target: Path, mode: str, data: str | bytes, exc: BaseException) -> None:
+    with atomic_write(target, mode) as f:
+        f.write(data)
+        raise exc
+
+
 def test_exception_mid_write_leaves_no_file(tmp_path: Path) -> None:
     target = tmp_path / "out.csv"
-    with pytest.raises(RuntimeError), atomic_write(target) as f:
-        f.write("half a row,")
-        raise RuntimeError("boom")
+    with pytest.raises(RuntimeError, match="boom"):
+        _crash_mid_write(target, "w", "half a row,", RuntimeError("boom"))
     assert list(tmp_path.iterdir()) == []
 
 
 def test_exception_keeps_old_file_intact(tmp_path: Path) -> None:
     target = tmp_path / "out.csv"
     target.write_bytes(b"complete old content\n")
-    with pytest.raises(KeyboardInterrupt), atomic_write(target, "wb") as f:
-        f.write(b"partial")
-        raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt):
+        _crash_mid_write(target, "wb", b"partial", KeyboardInterrupt())
     assert target.read_bytes() == b"complete old content\n"
     assert [p.name for p in tmp_path.iterdir()] == ["out.csv"]
 
@@ -38,12 +42,18 @@ def test_exception_keeps_old_file_intact(tmp_path: Path) -> None:
 def test_atomic_path_for_libraries(tmp_path: Path) -> None:
     target = tmp_path / "sub" / "x.bin"
     with atomic_path(target) as tmp:
-        assert tmp.parent == target.parent and tmp.exists()
+        assert tmp.parent == target.parent
+        assert tmp.exists()
         tmp.write_bytes(b"abc")
     assert target.read_bytes() == b"abc"
-    with pytest.raises(ValueError), atomic_path(target) as tmp:
-        tmp.write_bytes(b"zz")
-        raise ValueError
+
+    def crash() -> None:
+        with atomic_path(target) as tmp:
+            tmp.write_bytes(b"zz")
+            raise ValueError("library failed")
+
+    with pytest.raises(ValueError, match="library failed"):
+        crash()
     assert target.read_bytes() == b"abc"
     assert [p.name for p in target.parent.iterdir()] == ["x.bin"]
 

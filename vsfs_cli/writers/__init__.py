@@ -57,7 +57,9 @@ def parse_formats(spec: str | Iterable[str]) -> tuple[str, ...]:
         raise ConfigError("--format is empty; choose from " + ", ".join(FORMATS))
     for name in names:
         if name not in FORMATS:
-            raise ConfigError(f"unknown or unavailable output format {name!r}; available: " + ", ".join(FORMATS))
+            raise ConfigError(
+                f"unknown or unavailable output format {name!r}; available: " + ", ".join(FORMATS)
+            )
     return tuple(names)
 
 

@@ -88,7 +88,7 @@ def slip_columns(est: Estimate) -> dict[str, np.ndarray]:
 
 
 def write_slip_csv(path: Path, est: Estimate) -> Path:
-    import pyarrow as pa
+    import pyarrow as pa  # type: ignore[import-untyped]
 
     cols = slip_columns(est)
     arrays = []
@@ -107,14 +107,15 @@ def write_slip_csv(path: Path, est: Estimate) -> Path:
 def _format_chunks(table: Any) -> Iterator[bytes]:
     """CSV bytes of `table` without header, chunk by chunk in order; pyarrow releases the GIL."""
     import pyarrow as pa
-    import pyarrow.csv as pacsv
+    import pyarrow.csv as pacsv  # type: ignore[import-untyped]
 
     options = pacsv.WriteOptions(include_header=False, quoting_style="none")
 
     def render(start: int) -> bytes:
         sink = pa.BufferOutputStream()
         pacsv.write_csv(table.slice(start, _CHUNK_ROWS), sink, options)
-        return sink.getvalue().to_pybytes()
+        data: bytes = sink.getvalue().to_pybytes()
+        return data
 
     starts = range(0, table.num_rows, _CHUNK_ROWS)
     if len(starts) <= 1:
