@@ -12,7 +12,7 @@ Truth conventions (what `Simulation.truth` means):
   A foot out of contact carries nothing. Each foot's CoP is its sole centre, so the ZMP is exactly the
   F_z-weighted mean of the feet and the torques about the sole centres are zero (we write zero torques).
 - Horizontal applied force per leg in proportion to the vertical forces: F_L = λ_L·m·c̈ (the core's
-  `fz` split reproduces it exactly; the paper's `alpha` split is an approximation of it).
+  `fz` split applies the same rule to measured forces; the paper's `alpha` split approximates it).
 - A slip is a friction deficit: measured force = applied force − slip (horizontal, world frame). The
   CoM motion is not changed by it, just as the paper's eq. (15) assumes: F_slip = F̂ + F_inertia − F_meas.
 - The IMU sits at the CoM. Its orientation q = yaw(heading) · pitch · roll, with a small trunk sway
@@ -221,6 +221,23 @@ class Simulation:
 
 
 @dataclass(frozen=True)
+class GaitPhase:
+    """One phase of the walk, seconds from the log's start. kind: "stand" (both feet, ZMP still or
+    shifting to the first stance foot), "double" (double support), "left"/"right" (single support on
+    that foot). `step` is the step it belongs to (0 for the stands)."""
+
+    kind: Literal["stand", "double", "left", "right"]
+    start_s: float
+    end_s: float
+    step: int = 0
+
+
+def gait_phases(spec: GaitSpec) -> tuple[GaitPhase, ...]:
+    """The phases of `spec`'s walk in time order, e.g. to place slips in single support."""
+    return _plan(spec).phases
+
+
+@dataclass(frozen=True)
 class _Plan:
     """Knots in seconds (on the grid) and heading-frame positions; contact intervals per leg."""
 
@@ -229,6 +246,7 @@ class _Plan:
     foot_t: dict[str, F64]  # leg -> (J,) knot times of the sole-centre path
     foot_p: dict[str, F64]  # leg -> (J, 2)
     contact: dict[str, tuple[tuple[float, float], ...]]  # leg -> [(t0, t1)] in contact
+    phases: tuple[GaitPhase, ...]
 
 
 def _on_grid(t: float) -> float:
@@ -261,6 +279,7 @@ def _plan(spec: GaitSpec) -> _Plan:
     foot_p = {leg: [feet[leg].copy()] for leg in LEGS}
     contact: dict[str, list[tuple[float, float]]] = {leg: [] for leg in LEGS}
     since = dict.fromkeys(LEGS, 0.0)
+    phases = [GaitPhase("stand", 0.0, t)]
     for j in range(1, spec.steps + 1):
         swing: Leg = "left" if j % 2 else "right"
         stance: Leg = "right" if swing == "left" else "left"
@@ -272,9 +291,12 @@ def _plan(spec: GaitSpec) -> _Plan:
         foot_p[swing].append(feet[swing].copy())
         knot(t_land, feet[stance])
         since[swing] = t_land
+        phases.append(GaitPhase(stance, t, t_land, j))
         t = _on_grid(t_land + spec.double_support)
+        phases.append(GaitPhase("double", t_land, t, j))
         knot(t, feet[swing] if j < spec.steps else (feet["left"] + feet["right"]) / 2)
     end = _on_grid(t + spec.stand_end)
+    phases.append(GaitPhase("stand", t, end))
     knot(end, zmp_p[-1])
     for leg in LEGS:
         contact[leg].append((since[leg], end))
@@ -286,6 +308,7 @@ def _plan(spec: GaitSpec) -> _Plan:
         foot_t={leg: np.array(v) for leg, v in foot_t.items()},
         foot_p={leg: np.array(v) for leg, v in foot_p.items()},
         contact={leg: tuple(v) for leg, v in contact.items()},
+        phases=tuple(p for p in phases if p.end_s > p.start_s),
     )
 
 
