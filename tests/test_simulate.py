@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import itertools
 import math
+import os
+import stat
 from dataclasses import replace
 from pathlib import Path
 
@@ -16,6 +19,7 @@ from vsfs_cli.simulate import (
     FORCE_LSB,
     GaitSpec,
     InjectedSlip,
+    gait_phases,
     Simulation,
     parse_slip,
     quat_matrix,
@@ -80,6 +84,19 @@ def test_zmp_is_the_load_weighted_mean_of_the_feet(sim: Simulation) -> None:
     tr = sim.truth
     w = tr.fz / tr.fz.sum(axis=1, keepdims=True)
     np.testing.assert_allclose(w[:, :1] * tr.foot_left + w[:, 1:] * tr.foot_right, tr.zmp, atol=1e-9)
+
+
+def test_gait_phases_tile_the_walk_and_match_the_contacts(sim: Simulation) -> None:
+    phases = gait_phases(sim.spec)
+    assert phases[0].start_s == 0.0 and phases[-1].end_s == pytest.approx(sim.spec.duration_s)
+    assert all(a.end_s == pytest.approx(b.start_s) for a, b in zip(phases, phases[1:], strict=False))
+    singles = [p.kind for p in phases if p.kind in ("left", "right")]
+    assert singles == ["right", "left"][: sim.spec.steps]  # the left foot lifts first
+    t = sim.truth.time_s
+    for p in phases:
+        rows = (t > p.start_s + 1e-4) & (t < p.end_s - 1e-4)
+        want = {"stand": (True, True), "double": (True, True), "left": (True, False), "right": (False, True)}
+        assert np.all(sim.truth.contact[rows] == want[p.kind]), p
 
 
 # --- slips -----------------------------------------------------------------------------------
@@ -261,21 +278,14 @@ def test_mcap_is_a_readable_ros2_log(tmp_path: Path, sim: Simulation) -> None:
     assert left[0][2].header.frame_id == "world"
     np.testing.assert_array_equal([m.wrench.force.x for _, _, m in left], sim.channels["left"].fields["fx"])
     assert len(seen["/zmp"]) == len(sim.channels["zmp"])
-
-
-def test_mcap_decodes_with_mcap_ros2_support(tmp_path: Path, sim: Simulation) -> None:
-    pytest.importorskip("mcap_ros2")
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-
-    write_simulation(sim, tmp_path / "walk.mcap")
+    # mcap-ros2-support decodes it too (the schemas are complete ros2msg text).
+    decoder = pytest.importorskip("mcap_ros2.decoder")
     with (tmp_path / "walk.mcap").open("rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for _, channel, _, msg in reader.iter_decoded_messages(topics=["/zmp"]):
-            assert channel.topic == "/zmp" and msg.header.stamp.sec > 1_700_000_000
-            break
-        else:
-            pytest.fail("no /zmp messages")
+        reader = make_reader(f, decoder_factories=[decoder.DecoderFactory()])
+        decoded = reader.iter_decoded_messages(topics=["/imu/data", "/zmp"])
+        topics = {channel.topic: msg for _, channel, _, msg in itertools.islice(decoded, 20)}
+    assert topics["/zmp"].header.stamp.sec > 1_700_000_000
+    assert topics["/imu/data"].linear_acceleration.z == pytest.approx(GRAVITY, abs=0.2)
 
 
 def test_csv_has_the_design_columns_on_the_imu_times(tmp_path: Path, sim: Simulation) -> None:
@@ -306,11 +316,14 @@ def test_truth_files_and_config_beside_the_log(tmp_path: Path, sim: Simulation) 
     paths = write_simulation(sim, tmp_path / "walk.csv")
     assert [p.name for p in paths] == ["walk.csv", "walk.truth.csv", "walk.truth_events.csv"]
     assert "99.0" in (tmp_path / "vsfs.toml").read_text()  # an existing config is left alone
+    umask = os.umask(0)
+    os.umask(umask)
+    assert all(stat.S_IMODE(p.stat().st_mode) == 0o666 & ~umask for p in paths)  # not mkstemp's 0600
     truth = pd.read_csv(tmp_path / "walk.truth.csv")
     assert tuple(truth.columns) == TRUTH_COLUMNS
     assert len(truth) == len(sim.truth)
     np.testing.assert_array_equal(truth["stamp_ns"].to_numpy(), sim.truth.stamp_ns)
-    np.testing.assert_allclose(truth["slip_left_x"], sim.truth.slip_left[:, 0], atol=0.005)
+    np.testing.assert_allclose(truth["slip_left_x"], sim.truth.slip_left[:, 0], atol=0.051)
     np.testing.assert_allclose(truth["com_y"], sim.truth.com[:, 1], atol=1e-5)
     assert set(truth["contact_left"]) == {0, 1}
     events = pd.read_csv(tmp_path / "walk.truth_events.csv")

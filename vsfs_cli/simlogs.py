@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import secrets
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -74,9 +74,8 @@ def write_simulation(sim: Simulation, path: Path) -> list[Path]:
 @contextlib.contextmanager
 def _atomic(path: Path) -> Iterator[Path]:
     """A temporary path in the same directory, renamed onto `path` if the block succeeds."""
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp = Path(name)
+    # Not mkstemp: its files are mode 0600; ours should get the usual permissions (umask).
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
     try:
         yield tmp
         os.replace(tmp, path)
@@ -127,7 +126,7 @@ def _write_csv(sim: Simulation, path: Path) -> None:
 def _write_truth(sim: Simulation, path: Path) -> None:
     tr = sim.truth
     pairs = [(tr.com, 5), (tr.com_acc, 4), (tr.zmp, 5)]
-    pairs += [(tr.applied_left, 2), (tr.applied_right, 2), (tr.slip_left, 2), (tr.slip_right, 2)]
+    pairs += [(tr.applied_left, 1), (tr.applied_right, 1), (tr.slip_left, 1), (tr.slip_right, 1)]
     cols: list[Any] = [tr.stamp_ns.astype(str), _fmt(tr.time_s, 3)]
     for values, decimals in pairs:
         cols += [_fmt(values[:, 0], decimals), _fmt(values[:, 1], decimals)]
