@@ -1,0 +1,51 @@
+"""IMU bias lock at a standing start."""
+# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
+
+from __future__ import annotations
+
+import numpy as np
+from core_gait import MASS, ZC, gait
+
+from vsfs_cli.core.bias import standing_bias
+from vsfs_cli.core.pipeline import analyze_signals
+from vsfs_cli.params import DetectParams, FilterParams, RobotParams
+
+
+def test_bias_lock_removes_a_known_world_bias() -> None:
+    bias = (0.08, -0.05)  # m/s², world x, y; the IMU is yawed 40° and tilted, so it is not IMU-axis aligned
+    g = gait(duration=5.0, stand=1.5, acc_bias=bias, acc_noise=0.01, yaw=np.radians(40), roll=0.03)
+    an = analyze_signals(g.sig, RobotParams(MASS, ZC), FilterParams(), DetectParams())
+    np.testing.assert_allclose(an.bias, bias, atol=0.003)
+    assert not any("bias" in w for w in an.warnings)
+    off = analyze_signals(g.sig, RobotParams(MASS, ZC), FilterParams(bias_lock=False), DetectParams())
+    np.testing.assert_array_equal(off.bias, 0.0)
+    # with the bias removed the filter's c̈ follows the truth; without, it is off by about the bias
+    walking = g.t > 2.5
+    err_on = np.abs(an.estimate.com_acc - g.com_acc)[walking].mean(axis=0)
+    err_off = np.abs(off.estimate.com_acc - g.com_acc)[walking].mean(axis=0)
+    assert np.all(err_on < 0.01)
+    assert np.all(err_off > 0.03)
+
+
+def test_bias_lock_skipped_when_the_log_does_not_start_standing() -> None:
+    g = gait(duration=3.0, stand=0.0, ramp=0.2)
+    an = analyze_signals(g.sig, RobotParams(MASS, ZC), FilterParams(), DetectParams())
+    np.testing.assert_array_equal(an.bias, 0.0)
+    assert any("no standing period at the start" in w and "bias lock skipped" in w for w in an.warnings)
+
+
+def test_standing_still_needs_low_variance_not_only_contact() -> None:
+    rng = np.random.default_rng(0)
+    n = 2000
+    contact = np.ones((n, 2), dtype=bool)
+    still = np.column_stack([0.1 + rng.normal(0, 0.01, n), rng.normal(0, 0.01, n)])
+    lock = standing_bias(still, contact, 1e-3)
+    assert lock.locked
+    assert lock.rows == n
+    np.testing.assert_allclose(lock.bias, [0.1, 0.0], atol=0.002)
+    swaying = still + np.column_stack([np.zeros(n), 0.5 * np.sin(np.arange(n) * 1e-3 * 2 * np.pi)])
+    lock = standing_bias(swaying, contact, 1e-3)
+    assert not lock.locked
+    assert "moving" in lock.reason
+    contact[300:, 1] = False
+    assert not standing_bias(still, contact, 1e-3).locked

@@ -1,0 +1,80 @@
+"""IMU frame to world, heading, heading-frame lateral offset."""
+# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
+
+from __future__ import annotations
+
+import numpy as np
+from core_gait import quat_zyx, rot_zyx
+
+from vsfs_cli.core import frames
+from vsfs_cli.signals import GRAVITY
+
+
+def test_known_rotation_gives_the_world_acceleration_back() -> None:
+    yaw, pitch, roll = np.radians(30), np.radians(-3), np.radians(5)
+    R = rot_zyx(yaw, pitch, roll)
+    a_world = np.array([[0.3, -0.2, 0.1], [-1.0, 0.5, 0.0]])
+    f_imu = (a_world + np.array([0.0, 0.0, GRAVITY])) @ R  # Rᵀ (a + g e_z)
+    q = np.tile(quat_zyx(yaw, pitch, roll), (2, 1))
+    q[1] *= -2.0  # not unit, and the other sign: the same rotation
+    a, warnings = frames.world_acceleration(f_imu, q)
+    np.testing.assert_allclose(a, a_world, atol=1e-12)
+    assert warnings == ()
+    # e.g. the first row by hand: without the tilt the horizontal part would be wrong by ~g·sin 5°
+    a_flat, _ = frames.world_acceleration(f_imu, np.tile(quat_zyx(yaw), (2, 1)))
+    assert np.abs(a_flat[0, 1] - a_world[0, 1]) > 0.5
+
+
+def test_rotate_matches_the_rotation_matrix() -> None:
+    rng = np.random.default_rng(0)
+    angles = rng.uniform(-3, 3, (20, 3))
+    q = np.array([quat_zyx(*a) for a in angles])
+    v = rng.normal(size=(20, 3))
+    expect = np.array([rot_zyx(*a) @ x for a, x in zip(angles, v, strict=True)])
+    np.testing.assert_allclose(frames.rotate(v, q), expect, atol=1e-12)
+
+
+def test_missing_or_invalid_orientation_is_world_aligned_with_a_warning() -> None:
+    f = np.array([[0.1, 0.2, GRAVITY + 0.3]] * 3)
+    a, w = frames.world_acceleration(f, None)
+    np.testing.assert_allclose(a, [[0.1, 0.2, 0.3]] * 3)
+    assert w == (frames.NO_ORIENTATION,)
+    q = np.array([quat_zyx(np.pi / 2), [0, 0, 0, 0], [np.nan, 0, 0, 1]])
+    a, w = frames.world_acceleration(f, q)
+    np.testing.assert_allclose(a[0], [-0.2, 0.1, 0.3], atol=1e-12)  # rotated by yaw 90°
+    np.testing.assert_allclose(a[1:], [[0.1, 0.2, 0.3]] * 2)  # identity on the bad rows
+    assert len(w) == 1
+    assert "2 of 3 rows" in w[0]
+    _, w = frames.world_acceleration(f, np.zeros((3, 4)))
+    assert frames.NO_ORIENTATION in w[0]
+
+
+def test_heading_yaw_unwraps_ignores_tilt_and_fills_bad_rows() -> None:
+    yaw = np.linspace(2.5, 4.5, 9)  # crosses +π
+    q = quat_zyx(yaw, 0.1, -0.2)
+    np.testing.assert_allclose(frames.heading_yaw(q, 9), yaw, atol=1e-12)
+    q[4] = np.nan
+    np.testing.assert_allclose(frames.heading_yaw(q, 9), yaw, atol=1e-12)  # linear: interpolation exact
+    np.testing.assert_array_equal(frames.heading_yaw(None, 5), np.zeros(5))
+
+
+def test_moving_average_is_centred_and_shrinks_at_the_ends() -> None:
+    x = np.arange(6, dtype=float)
+    np.testing.assert_allclose(frames.moving_average(x, 3), [0.5, 1, 2, 3, 4, 4.5])
+    np.testing.assert_allclose(
+        frames.moving_average(np.column_stack([x, -x]), 3)[:, 1], -frames.moving_average(x, 3)
+    )
+
+
+def test_lateral_offset_in_the_heading_frame() -> None:
+    t = np.arange(4000) * 1e-3
+    psi = np.radians(30)
+    forward, left = 0.3 * t, 0.04 * np.sin(2 * np.pi * t)  # 1 s sway, walking straight along ψ
+    com = np.column_stack(
+        [np.cos(psi) * forward - np.sin(psi) * left, np.sin(psi) * forward + np.cos(psi) * left]
+    )
+    c_lat = frames.lateral_offset(com, np.full(len(t), psi), 2001)  # two sway periods
+    mid = slice(1000, 3000)
+    np.testing.assert_allclose(c_lat[mid], left[mid], atol=1e-4)
+    fh = frames.to_heading_frame(com, np.full(len(t), psi))
+    np.testing.assert_allclose(fh, np.column_stack([forward, left]), atol=1e-12)

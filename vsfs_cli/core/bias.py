@@ -1,0 +1,61 @@
+"""IMU bias lock: a robot standing still has zero CoM acceleration, so what the IMU reads then, in
+world-frame horizontal terms, is bias (sensor offset plus orientation error times g)."""
+# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vsfs_cli.signals import F64, Bool
+
+MIN_STILL_S = 0.5  # s of standing needed before a lock is trusted
+BLOCK_S = 0.1  # s; stillness is judged per block
+STILL_STD = 0.05  # m/s²; a block is still if each horizontal axis varies less than this ...
+STILL_DRIFT = 0.05  # m/s²; ... and its mean stays this close to the first block's (no slow sway)
+
+
+@dataclass(frozen=True)
+class BiasLock:
+    """bias: (2,) world horizontal acceleration to subtract (zeros if none); rows: standing rows used;
+    reason: why no lock was made ("" if one was)."""
+
+    bias: F64
+    rows: int
+    reason: str = ""
+
+    @property
+    def locked(self) -> bool:
+        return not self.reason
+
+
+def standing_bias(acc_h: F64, contact: Bool, T: float) -> BiasLock:
+    """Bias from the standing start of a segment. acc_h: (N, 2) world horizontal acceleration,
+    contact: (N, 2) [left, right], T: period (s)."""
+    block = max(1, round(BLOCK_S / T))
+    need = max(1, round(MIN_STILL_S / T))
+    both = contact[:, 0] & contact[:, 1]
+    n_both = len(both) if both.all() else int(np.argmin(both))  # leading rows with both feet down
+    if n_both < need:
+        return BiasLock(
+            np.zeros(2),
+            0,
+            f"no standing period at the start ({n_both * T:.2f} s with both "
+            f"feet in contact, {MIN_STILL_S} s needed): bias lock skipped",
+        )
+    nb = n_both // block
+    blocks = acc_h[: nb * block].reshape(nb, block, 2)
+    mean = blocks.mean(axis=1)
+    std = blocks.std(axis=1)
+    still = (std < STILL_STD).all(axis=1) & (np.abs(mean - mean[0]) < STILL_DRIFT).all(axis=1)
+    n_still = nb if still.all() else int(np.argmin(still))  # leading still blocks
+    rows = n_still * block
+    if rows < need:
+        return BiasLock(
+            np.zeros(2),
+            0,
+            f"no standing period at the start (robot moving within "
+            f"{max(rows, block) * T:.2f} s, {MIN_STILL_S} s of stillness needed): bias lock skipped",
+        )
+    return BiasLock(acc_h[:rows].mean(axis=0), rows)

@@ -1,0 +1,110 @@
+"""IMU frame to world, heading, and the robot's heading frame. Vectorized over rows."""
+# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
+
+from __future__ import annotations
+
+import numpy as np
+
+from vsfs_cli.signals import F64, GRAVITY, Bool
+
+NO_ORIENTATION = "no orientation: IMU frame taken as world-aligned"
+
+
+def valid_quaternions(quat: F64) -> Bool:
+    """Rows (N, 4) that can be normalized to a rotation: finite and of non-zero norm. -> (N,) bool."""
+    norm2: F64 = np.einsum("ij,ij->i", quat, quat)
+    ok: Bool = np.isfinite(norm2) & (norm2 > 1e-12)
+    return ok
+
+
+def rotate(vec: F64, quat: F64) -> F64:
+    """Rotate rows of vec (N, 3) by unit quaternions (N, 4) w, x, y, z: v' = q v q*. -> (N, 3)."""
+    w = quat[:, :1]
+    u = quat[:, 1:]
+    t = 2.0 * np.cross(u, vec)  # t = 2 u × v
+    return vec + w * t + np.cross(u, t)  # v' = v + w t + u × t  (Rodrigues, quaternion form)
+
+
+def world_acceleration(imu_acc: F64, imu_quat: F64 | None, g: float = GRAVITY) -> tuple[F64, tuple[str, ...]]:
+    """World-frame acceleration a = R(q) f − [0, 0, g] from specific force f (N, 3) in the IMU frame.
+
+    Rows without a usable orientation (no quaternion channel, NaN or zero quaternions) take the IMU
+    frame as world-aligned; a warning says so. Returns (a (N, 3), warnings).
+    """
+    f = np.asarray(imu_acc, dtype=float)
+    warnings: list[str] = []
+    if imu_quat is None:
+        a = f.copy()
+        warnings.append(NO_ORIENTATION)
+    else:
+        q = np.asarray(imu_quat, dtype=float)
+        ok = valid_quaternions(q)
+        qn = np.zeros_like(q)
+        qn[:, 0] = 1.0  # identity where invalid
+        qn[ok] = q[ok] / np.linalg.norm(q[ok], axis=1, keepdims=True)
+        a = rotate(f, qn)
+        bad = int(np.count_nonzero(~ok))
+        if bad == len(q) and bad:
+            warnings.append(f"{NO_ORIENTATION} (all {bad} quaternions zero or NaN)")
+        elif bad:
+            warnings.append(
+                f"{bad} of {len(q)} rows with zero or NaN orientation: IMU frame taken as world-aligned there"
+            )
+    a[:, 2] -= g
+    return a, tuple(warnings)
+
+
+def heading_yaw(imu_quat: F64 | None, n: int) -> F64:
+    """Heading ψ (rad, about world z, unwrapped) of the IMU x axis, shape (n,).
+
+    ψ = atan2(2(wz + xy), 1 − 2(y² + z²)), the Z of Z-Y-X Euler angles. Rows without a valid quaternion
+    are interpolated from their neighbours; with none at all the heading is world x (ψ = 0).
+    """
+    if imu_quat is None or n == 0:
+        return np.zeros(n)
+    q = np.asarray(imu_quat, dtype=float)
+    ok = valid_quaternions(q)
+    if not ok.any():
+        return np.zeros(n)
+    w, x, y, z = (q[ok, i] for i in range(4))  # atan2 is scale-invariant: no need to normalize
+    yaw: F64 = np.unwrap(np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z))
+    if ok.all():
+        return yaw
+    rows = np.arange(n)
+    filled: F64 = np.interp(rows, rows[ok], yaw)
+    return filled
+
+
+def moving_average(x: F64, window: int) -> F64:
+    """Centred moving average over `window` rows along axis 0, the mean of the rows available near
+    the ends. x: (N,) or (N, m) -> same shape."""
+    n = len(x)
+    if n == 0 or window <= 1:
+        return np.array(x, dtype=float, copy=True)
+    half = window // 2
+    cs = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(x, axis=0)])
+    idx = np.arange(n)
+    lo = np.maximum(idx - half, 0)
+    hi = np.minimum(idx + half + 1, n)
+    count = (hi - lo).reshape(-1, *([1] * (x.ndim - 1)))
+    mean: F64 = (cs[hi] - cs[lo]) / count
+    return mean
+
+
+def to_heading_frame(xy: F64, yaw: F64) -> F64:
+    """World horizontal vectors (N, 2) into the heading frame (forward, left) of yaw (N,). -> (N, 2)."""
+    cs, sn = np.cos(yaw), np.sin(yaw)
+    forward = cs * xy[:, 0] + sn * xy[:, 1]  # R(ψ)ᵀ [x, y]
+    left = -sn * xy[:, 0] + cs * xy[:, 1]
+    return np.column_stack([forward, left])
+
+
+def lateral_offset(com: F64, yaw: F64, window: int) -> F64:
+    """ĉ_lat (N,): the CoM's lateral distance from the walking line, +y = the robot's left.
+
+    Offline, the walking line and the heading are the centred moving averages of the CoM (N, 2) and of
+    the unwrapped yaw (N,) over `window` rows: sway averages out, steady walking and turning do not.
+    """
+    line = moving_average(com, window)
+    heading = moving_average(yaw, window)
+    return to_heading_frame(com - line, heading)[:, 1]
