@@ -1,0 +1,175 @@
+"""The core's one entry point: Signals on the grid in, Analysis out.
+
+frames → contact → bias lock → Kalman filter → observer → forces → events, each segment on its own
+(the filter, the latches and the moving averages restart after every gap).
+"""
+# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from vsfs_cli.core import frames
+from vsfs_cli.core.bias import standing_bias
+from vsfs_cli.core.contact import contact_states, single_support_starts, support_phase
+from vsfs_cli.core.events import slip_events
+from vsfs_cli.core.forces import alpha, applied_forces, recorded_c_ymax, shares_alpha, shares_fz, slip_force
+from vsfs_cli.core.kalman import filter_fast
+from vsfs_cli.core.observer import observe
+from vsfs_cli.errors import ConfigError, InputError
+from vsfs_cli.params import DetectParams, FilterParams, RobotParams
+from vsfs_cli.signals import F64, Analysis, Estimate, Signals, SlipEvent
+
+
+def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams) -> Analysis:
+    """Run the VSFS on aligned signals. Returns one Estimate row per Signals row, the slip events, the
+    bias removed, the c_ymax used (the given one, or the latest recorded) and the core's warnings
+    (Signals.warnings are not repeated)."""
+    _check(sig, robot, filt, detect)
+    n, T, segs = len(sig), sig.period_s, sig.segment_ranges()
+    warnings: list[str] = []
+
+    acc_w, w = frames.world_acceleration(sig.imu_acc, sig.imu_quat)
+    warnings += w
+    yaw = np.zeros(n)
+    contact = np.zeros((n, 2), dtype=bool)
+    on, off = detect.contact_levels(robot.mass)
+    for a, b in segs:
+        yaw[a:b] = frames.heading_yaw(None if sig.imu_quat is None else sig.imu_quat[a:b], b - a)
+        contact[a:b] = contact_states(
+            sig.left_force[a:b, 2], sig.right_force[a:b, 2], on, off, round(detect.contact_debounce / T)
+        )
+    phase = support_phase(contact)
+
+    bias = np.zeros(2)
+    if filt.bias_lock:  # the log's start; a bias is the sensor's, so it holds for every segment
+        a, b = segs[0]
+        lock = standing_bias(acc_w[a:b, :2], contact[a:b], T)
+        bias = lock.bias
+        if not lock.locked:
+            warnings.append(lock.reason)
+    acc_h = acc_w[:, :2] - bias
+
+    com, vel, acc, offset, acc_err = (np.empty((n, 2)) for _ in range(5))
+    c_lat = np.empty(n)
+    window = max(1, round(filt.walking_line_window / T))
+    for a, b in segs:
+        for ax in range(2):
+            s = filter_fast(sig.zmp[a:b, ax], acc_h[a:b, ax], T, robot.com_height, filt.q, filt.r)
+            o = observe(s, robot.com_height, T, filt.tau1, filt.tau2)
+            com[a:b, ax], vel[a:b, ax], acc[a:b, ax] = o.com, s.cd, s.cdd
+            offset[a:b, ax], acc_err[a:b, ax] = o.com_offset, o.acc_error
+        c_lat[a:b] = frames.lateral_offset(com[a:b], yaw[a:b], window)
+
+    c_ymax: float | None = robot.c_ymax
+    if detect.split == "fz":
+        share = shares_fz(contact, sig.left_force[:, 2], sig.right_force[:, 2])
+        alpha_col = share[:, 0] - share[:, 1]  # the α for which ½(1 ± α) gives these shares
+    else:
+        cy, c_ymax, w_cy = _c_ymax(robot, c_lat, phase, segs)
+        warnings += w_cy
+        alpha_col = alpha(c_lat, cy)
+        share = shares_alpha(contact, alpha_col)
+
+    est_l, est_r = applied_forces(share, robot.mass, acc)
+    slip_l = slip_force(est_l, sig.left_force, contact[:, 0], sig.inertial_left)
+    slip_r = slip_force(est_r, sig.right_force, contact[:, 1], sig.inertial_right)
+
+    events: list[SlipEvent] = []
+    slipping = np.zeros((n, 2), dtype=bool)
+    for a, b in segs:
+        legs: tuple[tuple[Literal["left", "right"], F64], ...] = (("left", slip_l), ("right", slip_r))
+        for j, (leg, slip) in enumerate(legs):
+            ev, mask = slip_events(
+                leg,
+                slip[a:b],
+                contact[a:b, j],
+                sig.stamp_ns[a:b],
+                detect.slip_threshold,
+                detect.release(),
+                detect.min_slip_duration,
+            )
+            events += ev
+            slipping[a:b, j] = mask
+    events.sort(key=lambda e: (e.start_ns, e.leg))
+
+    est = Estimate(
+        stamp_ns=sig.stamp_ns,
+        com=com,
+        com_vel=vel,
+        com_acc=acc,
+        com_offset=offset,
+        ext_force=robot.mass * acc_err,
+        zmp=np.asarray(sig.zmp, dtype=float),
+        alpha=alpha_col,
+        contact=contact,
+        phase=phase,
+        est_left=est_l,
+        est_right=est_r,
+        meas_left=np.asarray(sig.left_force[:, :2], dtype=float),
+        meas_right=np.asarray(sig.right_force[:, :2], dtype=float),
+        slip_left=slip_l,
+        slip_right=slip_r,
+        slipping=slipping,
+    )
+    return Analysis(est, tuple(events), bias, c_ymax, tuple(warnings))
+
+
+def _c_ymax(
+    robot: RobotParams, c_lat: F64, phase: np.ndarray, segs: tuple[tuple[int, int], ...]
+) -> tuple[F64 | float, float | None, list[str]]:
+    """c_ymax per row for the alpha split, the value to report, and warnings."""
+    if robot.c_ymax is not None:
+        return robot.c_ymax, robot.c_ymax, []
+    starts = np.concatenate([a + single_support_starts(phase[a:b]) for a, b in segs]).astype(np.intp)
+    rec = recorded_c_ymax(c_lat, starts)
+    if rec is not None:
+        return rec, float(rec[-1]), []
+    fallback = float(np.max(np.abs(c_lat))) if len(c_lat) else 0.0
+    return (
+        fallback,
+        fallback,
+        [f"no single-support start to record c_ymax: using max |ĉ_lat| = {fallback:.4f} m"],
+    )
+
+
+def _check(sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams) -> None:
+    """Refuse what the method cannot handle, with the fix in the message."""
+    if not (robot.mass > 0 and robot.com_height > 0):
+        raise ConfigError(f"mass and com_height must be positive (got {robot.mass} kg, {robot.com_height} m)")
+    if robot.c_ymax is not None and not robot.c_ymax > 0:
+        raise ConfigError(f"c_ymax must be positive or unset (got {robot.c_ymax} m)")
+    if not (filt.q > 0 and filt.r > 0):
+        raise ConfigError(f"filter q and r must be positive (got q={filt.q}, r={filt.r})")
+    if not filt.tau1 > filt.tau2 > 0:
+        raise ConfigError(f"observer needs tau1 > tau2 > 0 (got tau1={filt.tau1}, tau2={filt.tau2})")
+    on, off = detect.contact_levels(robot.mass)
+    if not on >= off:
+        raise ConfigError(f"contact_on ({on} N) must not be below contact_off ({off} N)")
+    if not detect.slip_threshold >= detect.release() >= 0:
+        raise ConfigError(
+            f"slip release ({detect.release()} N) must lie between 0 and the threshold "
+            f"({detect.slip_threshold} N)"
+        )
+    n = len(sig)
+    if n == 0:
+        raise InputError("no samples to analyse: the signals are empty")
+    shapes = {"imu_acc": 3, "left_force": 3, "right_force": 3, "zmp": 2}
+    arrays = {k: getattr(sig, k) for k in shapes}
+    for name, width in (("imu_quat", 4), ("inertial_left", 2), ("inertial_right", 2)):
+        if getattr(sig, name) is not None:
+            shapes[name] = width
+            arrays[name] = getattr(sig, name)
+    for name, arr in arrays.items():
+        if np.shape(arr) != (n, shapes[name]):
+            raise InputError(f"signals.{name} has shape {np.shape(arr)}, expected ({n}, {shapes[name]})")
+        if name != "imu_quat" and not np.isfinite(arr).all():
+            bad = int(np.count_nonzero(~np.isfinite(arr).all(axis=1)))
+            raise InputError(
+                f"signals.{name} has {bad} rows with NaN or inf: fill or cut them before analysis"
+            )
+    for a, b in sig.segment_ranges():
+        if not 0 <= a < b <= n:
+            raise InputError(f"segment [{a}, {b}) lies outside the {n} rows of the signals")
