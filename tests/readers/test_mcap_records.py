@@ -1,0 +1,121 @@
+"""The record walker finds exactly the messages mcap's own reader finds, chunked or not, indexed or not."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, IndexType, Writer
+
+from vsfs_cli.errors import InputError
+from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
+
+
+def write_file(path: Path, *, compression: CompressionType, chunked: bool, index: IndexType,
+               chunk_size: int = 4000, n: int = 3000) -> None:
+    rng = np.random.default_rng(0)
+    with path.open("wb") as f:
+        w = Writer(f, chunk_size=chunk_size, compression=compression, index_types=index, use_chunking=chunked)
+        w.start("ros2", "test")
+        sid = w.register_schema("pkg/msg/T", "ros2msg", b"float64 x")
+        cids = [w.register_channel(f"/t{i}", "cdr", sid) for i in range(3)]
+        w.add_metadata("vsfs", {"mass": "30"})
+        for k in range(n):
+            cid = cids[int(rng.integers(0, 3))]
+            size = int(rng.integers(0, 60))
+            # non-monotonic log times on purpose: output must stay in file order
+            w.add_message(cid, log_time=int(rng.integers(1, 10**12)), data=rng.bytes(size),
+                          publish_time=k, sequence=k)
+        w.finish()
+
+
+def expected(path: Path, topics: set[str]) -> dict[str, tuple[list[int], list[bytes]]]:
+    out: dict[str, tuple[list[int], list[bytes]]] = {}
+    with path.open("rb") as f:
+        for _, ch, m in make_reader(f).iter_messages(log_time_order=False):
+            if ch.topic in topics:
+                times, datas = out.setdefault(ch.topic, ([], []))
+                times.append(m.log_time)
+                datas.append(m.data)
+    return out
+
+
+def got(path: Path, topics: set[str]) -> tuple[dict[str, tuple[list[int], list[bytes]]], Inventory]:
+    inv = Inventory()
+    out: dict[str, tuple[list[int], list[bytes]]] = {}
+    for chunk in iter_chunks(path, lambda ch: ch.topic in topics, inv):
+        for cid, (log_ns, offs, lens) in chunk.channels.items():
+            times, datas = out.setdefault(inv.channels[cid].topic, ([], []))
+            times += log_ns.tolist()
+            datas += [chunk.data[o : o + n] for o, n in zip(offs.tolist(), lens.tolist(), strict=True)]
+    return out, inv
+
+
+CASES = [
+    (CompressionType.ZSTD, True, IndexType.ALL),
+    (CompressionType.LZ4, True, IndexType.ALL),
+    (CompressionType.NONE, True, IndexType.ALL),
+    (CompressionType.ZSTD, True, IndexType.NONE),  # chunks without message indexes: full walk
+    (CompressionType.ZSTD, False, IndexType.ALL),  # unchunked
+]
+
+
+@pytest.mark.parametrize(("compression", "chunked", "index"), CASES)
+def test_same_messages_as_mcap_reader(tmp_path: Path, compression: CompressionType, chunked: bool,
+                                      index: IndexType) -> None:
+    path = tmp_path / "t.mcap"
+    write_file(path, compression=compression, chunked=chunked, index=index)
+    topics = {"/t0", "/t2"}
+    out, inv = got(path, topics)
+    assert out == expected(path, topics)
+    assert {c.topic for c in inv.channels.values()} == {"/t0", "/t1", "/t2"}
+    assert inv.metadata[0].metadata == {"mass": "30"}
+
+
+def test_truncated_file_keeps_complete_chunks(tmp_path: Path) -> None:
+    path = tmp_path / "t.mcap"
+    write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL)
+    full = expected(path, {"/t0"})["/t0"][0]
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    out, _ = got(cut, {"/t0"})
+    assert 0 < len(out["/t0"][0]) < len(full)
+    assert out["/t0"][0] == full[: len(out["/t0"][0])]
+
+
+def test_damaged_index_falls_back_to_walk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A message index pointing at the wrong byte is detected; the chunk is walked instead."""
+    from vsfs_cli.readers import mcap_records
+
+    path = tmp_path / "t.mcap"
+    write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL)
+    real = mcap_records._Reader.chunk_messages
+
+    def corrupt(self, data, index):  # noqa: ANN001, ANN202
+        index = [(cid, offs + 1) for cid, offs in index]
+        return real(self, data, index)
+
+    monkeypatch.setattr(mcap_records._Reader, "chunk_messages", corrupt)
+    out, _ = got(path, {"/t0", "/t1"})
+    assert out == expected(path, {"/t0", "/t1"})
+
+
+def test_not_mcap(tmp_path: Path) -> None:
+    path = tmp_path / "x.mcap"
+    path.write_bytes(b"hello world, not mcap")
+    with pytest.raises(InputError, match="not an MCAP"):
+        list(iter_chunks(path, lambda ch: True))
+
+
+def test_damaged_chunk_is_input_error(tmp_path: Path) -> None:
+    path = tmp_path / "t.mcap"
+    write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL, chunk_size=10**6)
+    data = bytearray(path.read_bytes())
+    mid = len(data) // 2
+    data[mid : mid + 64] = b"\xff" * 64
+    path.write_bytes(bytes(data))
+    with pytest.raises(InputError):
+        list(iter_chunks(path, lambda ch: True))

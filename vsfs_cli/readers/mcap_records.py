@@ -1,0 +1,271 @@
+"""MCAP message records without a Python object per message: the fast path under the MCAP reader.
+
+The mcap package's reader builds a `Message` object per record (≈116k msg/s here). This module walks
+the file's top-level records itself (a Python loop over chunks and indexes: hundreds per file), lets
+zstandard / lz4 decompress each chunk as mcap does, and finds the message records inside a chunk with
+numpy: the MessageIndex records that follow a chunk give every message's offset; they are checked
+against the chunk (opcode, channel id, record bounds, no overlap) and the bytes they do not cover are
+walked record by record, so a chunk without indexes, or with indexes for only some channels, is still
+read completely. Anything inconsistent makes that chunk fall back to a full record-by-record walk.
+
+Output per chunk: the decompressed chunk bytes and, per wanted channel id, the log times, payload
+offsets and lengths into those bytes, in file order: exactly what `fastcdr.decode_batch` takes.
+Memory stays bounded: one chunk is alive at a time.
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import Channel as McapChannel
+from mcap.records import Metadata, Schema
+from numpy.typing import NDArray
+
+from vsfs_cli.errors import InputError
+
+MAGIC = b"\x89MCAP0\r\n"
+_OPLEN = struct.Struct("<BQ")
+_CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression string length
+_MSG_HEAD = 31  # opcode 1 + length 8 + channel 2 + sequence 4 + log_time 8 + publish_time 8
+_MSG_MIN = 22  # a message record's content without data
+
+I64 = NDArray[np.int64]
+
+
+@dataclass(frozen=True)
+class ChunkMessages:
+    """The messages of wanted channels in one chunk (or in the unchunked top level).
+
+    data: the bytes the offsets point into; per channel id: (log_ns, offsets, lengths), int64 (n,) each.
+    """
+
+    data: bytes
+    channels: dict[int, tuple[I64, I64, I64]]
+
+
+@dataclass
+class Inventory:
+    """Schemas, channels and metadata records seen so far (they precede their messages in MCAP)."""
+
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, McapChannel] = field(default_factory=dict)
+    metadata: list[Metadata] = field(default_factory=list)
+
+
+Want = Callable[[McapChannel], bool]
+
+
+def _decompress(compression: str, data: memoryview, size: int) -> bytes:
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(data)  # type: ignore[no-any-return]
+    if compression == "":
+        return bytes(data)
+    raise InputError(f"chunk compression {compression!r} is not supported (zstd, lz4 or none)")
+
+
+class _Reader:
+    def __init__(self, f: IO[bytes], want: Want, inventory: Inventory, path: str) -> None:
+        self.f, self.want, self.inv, self.path = f, want, inventory, path
+        self.wanted: dict[int, bool] = {}
+
+    # --- schema/channel records --------------------------------------------------------------------
+
+    def _meta_record(self, op: int, content: bytes | memoryview) -> None:
+        stream = ReadDataStream(io.BytesIO(bytes(content)))
+        if op == Opcode.SCHEMA:
+            schema = Schema.read(stream)
+            self.inv.schemas[schema.id] = schema
+        elif op == Opcode.CHANNEL:
+            channel = McapChannel.read(stream)
+            self.inv.channels[channel.id] = channel
+            self.wanted[channel.id] = bool(self.want(channel))
+        elif op == Opcode.METADATA:
+            self.inv.metadata.append(Metadata.read(stream))
+
+    def _is_wanted(self, cid: int) -> bool:
+        return self.wanted.get(cid, False)
+
+    # --- record walks --------------------------------------------------------------------------
+
+    def walk(self, data: bytes, start: int, stop: int) -> list[int] | None:
+        """Record-by-record walk of data[start:stop]: the positions of message records. Schema and
+        channel records are registered on the way. None if records do not tile the range exactly."""
+        positions: list[int] = []
+        append = positions.append
+        unpack = _OPLEN.unpack_from
+        pos = start
+        while pos < stop:
+            if pos + 9 > stop:
+                return None
+            op, length = unpack(data, pos)
+            end = pos + 9 + length
+            if end > stop:
+                return None
+            if op == Opcode.MESSAGE:
+                if length < _MSG_MIN:
+                    return None
+                append(pos)
+            elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
+                self._meta_record(op, memoryview(data)[pos + 9 : end])
+            pos = end
+        return positions
+
+    def chunk_messages(self, data: bytes, index: list[tuple[int, I64]]) -> ChunkMessages:
+        """Message positions from the chunk's message indexes, verified; the rest walked."""
+        arr = np.frombuffer(data, dtype=np.uint8)
+        pos = self._indexed_positions(data, arr, index)
+        if pos is None:
+            found = self.walk(data, 0, len(data))
+            if found is None:
+                raise InputError(f"{self.path}: a chunk's records are damaged (lengths do not add up)")
+            pos = np.asarray(found, dtype=np.int64)
+        return self._select(data, arr, pos)
+
+    def _indexed_positions(self, data: bytes, arr: NDArray[np.uint8], index: list[tuple[int, I64]]) -> I64 | None:
+        size = len(data)
+        if not index or size < _MSG_HEAD:
+            return None
+        offs = np.concatenate([o for _, o in index])
+        cids = np.concatenate([np.full(len(o), c, dtype=np.int64) for c, o in index])
+        if len(offs) == 0:
+            return None
+        order = np.argsort(offs, kind="stable")
+        offs, cids = offs[order], cids[order]
+        if offs[0] < 0 or offs[-1] > size - _MSG_HEAD:
+            return None
+        u64 = np.ndarray((size - 7,), dtype="<u8", buffer=arr, strides=(1,))
+        u16 = np.ndarray((size - 1,), dtype="<u2", buffer=arr, strides=(1,))
+        if not np.all(arr[offs] == Opcode.MESSAGE) or not np.array_equal(u16[offs + 9], cids):
+            return None
+        lengths = u64[offs + 1]
+        if np.any(lengths < _MSG_MIN) or np.any(lengths > size):
+            return None
+        ends = offs + 9 + lengths.astype(np.int64)
+        if ends[-1] > size or np.any(ends[:-1] > offs[1:]):
+            return None
+        # Bytes the index does not cover: schema/channel records, or messages of unindexed channels.
+        gap_starts = np.concatenate([[0], ends])
+        gap_stops = np.concatenate([offs, [size]])
+        gaps = np.flatnonzero(gap_starts < gap_stops)
+        extra: list[int] = []
+        for g in gaps.tolist():
+            found = self.walk(data, int(gap_starts[g]), int(gap_stops[g]))
+            if found is None:
+                return None
+            extra += found
+        if extra:
+            offs = np.sort(np.concatenate([offs, np.asarray(extra, dtype=np.int64)]))
+        return offs.astype(np.int64)
+
+    def _select(self, data: bytes, arr: NDArray[np.uint8], pos: I64) -> ChunkMessages:
+        out: dict[int, tuple[I64, I64, I64]] = {}
+        if len(pos) == 0:
+            return ChunkMessages(data, out)
+        size = len(data)
+        u16 = np.ndarray((size - 1,), dtype="<u2", buffer=arr, strides=(1,))
+        u64 = np.ndarray((size - 7,), dtype="<u8", buffer=arr, strides=(1,))
+        cids = u16[pos + 9].astype(np.int64)
+        uniq = np.unique(cids).tolist()
+        single = len(uniq) == 1
+        for cid in uniq:
+            if not self._is_wanted(cid):
+                continue
+            p = pos if single else pos[cids == cid]
+            log_ns = u64[p + 15].astype(np.int64)
+            lengths = u64[p + 1].astype(np.int64) - _MSG_MIN
+            out[cid] = (log_ns, p + _MSG_HEAD, lengths)
+        return ChunkMessages(data, out)
+
+    # --- top level -----------------------------------------------------------------------------
+
+    def records(self) -> Iterator[ChunkMessages]:
+        f = self.f
+        if f.read(8) != MAGIC:
+            raise InputError(f"{self.path}: not an MCAP file (bad magic); check the file or its suffix")
+        pending: tuple[bytes, list[tuple[int, I64]]] | None = None
+        loose: list[tuple[int, bytes]] = []  # unchunked message records, batched
+        while True:
+            head = f.read(9)
+            if len(head) < 9:
+                break  # truncated: keep what was read (like the scanning reader)
+            op, length = _OPLEN.unpack(head)
+            if op == Opcode.MESSAGE_INDEX and pending is not None:
+                content = f.read(length)
+                if len(content) < length:
+                    break
+                cid, nbytes = struct.unpack_from("<HI", content, 0)
+                entries = np.frombuffer(content, dtype="<u8", count=nbytes // 8, offset=6)
+                pending[1].append((cid, entries[1::2].astype(np.int64)))
+                continue
+            if pending is not None:
+                yield self.chunk_messages(*pending)
+                pending = None
+            if op in (Opcode.DATA_END, Opcode.FOOTER):
+                break
+            content = f.read(length)
+            if len(content) < length:
+                break
+            if op == Opcode.CHUNK:
+                pending = (self._chunk_data(content), [])
+            elif op == Opcode.MESSAGE:
+                loose.append((op, head + content))
+                if len(loose) >= 65536:
+                    yield self._loose(loose)
+                    loose = []
+            elif op in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.METADATA):
+                if loose:
+                    yield self._loose(loose)
+                    loose = []
+                self._meta_record(op, content)
+        if pending is not None:
+            yield self.chunk_messages(*pending)
+        if loose:
+            yield self._loose(loose)
+
+    def _chunk_data(self, content: bytes) -> bytes:
+        _, _, usize, _, clen = _CHUNK_HEAD.unpack_from(content, 0)
+        view = memoryview(content)
+        compression = bytes(view[32 : 32 + clen]).decode()
+        (rlen,) = struct.unpack_from("<Q", content, 32 + clen)
+        body = view[40 + clen : 40 + clen + rlen]
+        try:
+            data = _decompress(compression, body, usize)
+        except InputError:
+            raise
+        except Exception as err:  # noqa: BLE001 - zstandard/lz4 raise their own error types
+            raise InputError(f"{self.path}: a chunk cannot be decompressed ({type(err).__name__}: {err})") from err
+        if len(data) != usize:
+            raise InputError(f"{self.path}: a chunk decompressed to {len(data)} bytes, expected {usize}")
+        return data
+
+    def _loose(self, loose: list[tuple[int, bytes]]) -> ChunkMessages:
+        data = b"".join(r for _, r in loose)
+        pos = np.cumsum([0] + [len(r) for _, r in loose[:-1]]).astype(np.int64)
+        return self._select(data, np.frombuffer(data, dtype=np.uint8), pos)
+
+
+def iter_chunks(
+    path: str | Path, want: Want, inventory: Inventory | None = None
+) -> Iterator[ChunkMessages]:
+    """Per chunk, the messages of the channels `want` accepts (decided at each Channel record).
+
+    inventory, if given, is filled with the schemas, channels and metadata met on the way.
+    A file that ends early yields what was complete; a damaged chunk raises InputError.
+    """
+    inv = inventory if inventory is not None else Inventory()
+    with open(path, "rb", buffering=1 << 20) as f:
+        yield from _Reader(f, want, inv, str(path)).records()
