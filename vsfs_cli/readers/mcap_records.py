@@ -127,15 +127,18 @@ class _Reader:
     def chunk_messages(self, data: bytes, index: list[tuple[int, I64]]) -> ChunkMessages:
         """Message positions from the chunk's message indexes, verified; the rest walked."""
         arr = np.frombuffer(data, dtype=np.uint8)
-        pos = self._indexed_positions(data, arr, index)
-        if pos is None:
+        got = self._indexed_positions(data, arr, index)
+        if got is None:
             found = self.walk(data, 0, len(data))
             if found is None:
                 raise InputError(f"{self.path}: a chunk's records are damaged (lengths do not add up)")
-            pos = np.asarray(found, dtype=np.int64)
-        return self._select(data, arr, pos)
+            return self._select(data, arr, np.asarray(found, dtype=np.int64))
+        return self._select(data, arr, *got)
 
-    def _indexed_positions(self, data: bytes, arr: NDArray[np.uint8], index: list[tuple[int, I64]]) -> I64 | None:
+    def _indexed_positions(
+        self, data: bytes, arr: NDArray[np.uint8], index: list[tuple[int, I64]]
+    ) -> tuple[I64, I64 | None, list[int] | None] | None:
+        """(positions, their channel ids, the distinct ids) from the index, or None to walk the chunk."""
         size = len(data)
         if not index or size < _MSG_HEAD:
             return None
@@ -169,17 +172,21 @@ class _Reader:
             extra += found
         if extra:
             offs = np.sort(np.concatenate([offs, np.asarray(extra, dtype=np.int64)]))
-        return offs.astype(np.int64)
+            return offs.astype(np.int64), None, None
+        return offs.astype(np.int64), cids, sorted({c for c, _ in index})
 
-    def _select(self, data: bytes, arr: NDArray[np.uint8], pos: I64) -> ChunkMessages:
+    def _select(
+        self, data: bytes, arr: NDArray[np.uint8], pos: I64, cids: I64 | None = None, uniq: list[int] | None = None
+    ) -> ChunkMessages:
         out: dict[int, tuple[I64, I64, I64]] = {}
         if len(pos) == 0:
             return ChunkMessages(data, out)
         size = len(data)
-        u16 = np.ndarray((size - 1,), dtype="<u2", buffer=arr, strides=(1,))
         u64 = np.ndarray((size - 7,), dtype="<u8", buffer=arr, strides=(1,))
-        cids = u16[pos + 9].astype(np.int64)
-        uniq = np.unique(cids).tolist()
+        if cids is None or uniq is None:
+            u16 = np.ndarray((size - 1,), dtype="<u2", buffer=arr, strides=(1,))
+            cids = u16[pos + 9].astype(np.int64)
+            uniq = np.unique(cids).tolist()
         single = len(uniq) == 1
         for cid in uniq:
             if not self._is_wanted(cid):
