@@ -1,0 +1,328 @@
+"""vsfs analyze vs the peer script vs the file-read floor, side by side (issue 6).
+
+    python benchmarks/bench_analyze.py                 # 5-minute logs: MCAP, ROS 1 bag, ROS 2 sqlite3 bag
+    python benchmarks/bench_analyze.py --hour          # also the 1-hour MCAP: time and peak RSS
+    python benchmarks/bench_analyze.py --no-peer       # skip (b), which takes about a minute
+
+(a) `vsfs analyze LOG --format csv` in a fresh process (what a user waits for, imports included);
+(b) the peer script (benchmarks/peer_script.py): mcap-ros2-support + pandas + filterpy;
+(c) the floor (benchmarks/floors.py): read and decompress every chunk / fetch every row, parse nothing.
+Times are the best of --repeat runs with a warm page cache; peak RSS from /usr/bin/time -v.
+Logs are generated with the project's simulator and cached in --work.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import shutil
+import struct
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import floors  # noqa: E402
+
+TOPICS = {"imu": "/imu", "left": "/left_foot/wrench", "right": "/right_foot/wrench", "zmp": "/zmp"}
+
+
+def best(fn: Callable[[], object], repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+# --- logs ---------------------------------------------------------------------------------------
+
+
+def steps_for(minutes: float) -> int:
+    from vsfs_cli.simulate import GaitSpec
+
+    spec = GaitSpec()
+    per_step = spec.single_support + spec.double_support
+    fixed = spec.stand_start + spec.double_support + spec.stand_end
+    return max(1, round((minutes * 60 - fixed) / per_step))
+
+
+def make_mcap(work: Path, minutes: float) -> Path:
+    from vsfs_cli.simlogs import write_simulation
+    from vsfs_cli.simulate import GaitSpec, simulate
+
+    path = work / f"walk{minutes:g}min" / "walk.mcap"
+    if path.exists():
+        return path
+    t = time.perf_counter()
+    sim = simulate(GaitSpec(steps=steps_for(minutes), seed=6))
+    write_simulation(sim, path)
+    print(f"  simulated {path} in {time.perf_counter() - t:.1f} s", flush=True)
+    return path
+
+
+def _mcap_messages(path: Path):  # noqa: ANN202
+    """(topic, msgtype, log_ns, cdr payload) in file order, through the fast record walker."""
+    from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
+
+    inv = Inventory()
+    for chunk in iter_chunks(path, lambda ch: True, inv):
+        for cid, (log_ns, offs, lens) in chunk.channels.items():
+            ch = inv.channels[cid]
+            msgtype = inv.schemas[ch.schema_id].name
+            data = chunk.data
+            for t, o, n in zip(log_ns.tolist(), offs.tolist(), lens.tolist(), strict=True):
+                yield ch.topic, msgtype, t, data[o : o + n]
+
+
+def _cdr_to_ros1(payload: bytes, nbody: int, seq: int) -> bytes:
+    """Fixed-layout stamped message, CDR LE -> ROS 1 (seq, stamp, frame_id without NUL, packed body)."""
+    sec, nsec, slen = struct.unpack_from("<iII", payload, 4)
+    frame = payload[16 : 16 + slen - 1]
+    return struct.pack("<IiII", seq, sec, nsec, slen - 1) + frame + payload[len(payload) - 8 * nbody :]
+
+
+NBODY = {
+    "sensor_msgs/msg/Imu": 37,
+    "geometry_msgs/msg/WrenchStamped": 6,
+    "geometry_msgs/msg/PointStamped": 3,
+}
+
+
+def make_bags(mcap: Path) -> tuple[Path, Path]:
+    """The same messages as a ROS 1 bag (uncompressed chunks, as `rosbag record` writes by default)
+    and a ROS 2 sqlite3 bag, with rosbags' writers."""
+    from rosbags.rosbag1 import Writer as Writer1
+    from rosbags.rosbag2 import Writer as Writer2
+    from rosbags.typesys import Stores, get_typestore
+
+    bag1, bag2 = mcap.with_suffix(".bag"), mcap.parent / "walk_ros2"
+    if not bag1.exists():
+        t = time.perf_counter()
+        store = get_typestore(Stores.ROS1_NOETIC)
+        tmp = bag1.with_suffix(".tmp.bag")
+        tmp.unlink(missing_ok=True)
+        with Writer1(tmp) as w:
+            conns: dict[str, object] = {}
+            seqs: dict[str, int] = {}
+            for topic, msgtype, t_ns, payload in _mcap_messages(mcap):
+                if topic not in conns:
+                    conns[topic] = w.add_connection(topic, msgtype, typestore=store)
+                    seqs[topic] = 0
+                w.write(conns[topic], t_ns, _cdr_to_ros1(payload, NBODY[msgtype], seqs[topic]))
+                seqs[topic] += 1
+        tmp.rename(bag1)
+        print(f"  wrote {bag1} in {time.perf_counter() - t:.1f} s", flush=True)
+    if not bag2.exists():
+        t = time.perf_counter()
+        store = get_typestore(Stores.ROS2_HUMBLE)
+        tmp = bag2.with_name("walk_ros2.tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        with Writer2(tmp, version=8) as w:
+            conns = {}
+            for topic, msgtype, t_ns, payload in _mcap_messages(mcap):
+                if topic not in conns:
+                    conns[topic] = w.add_connection(topic, msgtype, typestore=store)
+                w.write(conns[topic], t_ns, payload)
+        tmp.rename(bag2)
+        for f in bag2.glob("walk_ros2.tmp*"):  # rosbags names the db after the directory
+            f.rename(bag2 / f.name.replace("walk_ros2.tmp", "walk_ros2"))
+        meta = bag2 / "metadata.yaml"
+        meta.write_text(meta.read_text().replace("walk_ros2.tmp", "walk_ros2"))
+        print(f"  wrote {bag2} in {time.perf_counter() - t:.1f} s", flush=True)
+    return bag1, bag2
+
+
+# --- (a): vsfs analyze in a fresh process --------------------------------------------------------
+
+
+def run_vsfs(args: list[str], out: Path | None = None) -> tuple[float, float, str]:
+    """(wall s, peak RSS MiB, stderr) of `python -m vsfs_cli ARGS` under /usr/bin/time -v."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    cmd = ["/usr/bin/time", "-v", sys.executable, "-m", "vsfs_cli", *args]
+    if out is not None:
+        shutil.rmtree(out, ignore_errors=True)
+    t = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
+    wall = time.perf_counter() - t
+    match = re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr)
+    rss = int(match.group(1)) / 1024 if match else float("nan")
+    err = proc.stderr.split("\tCommand being timed")[0].strip()
+    if proc.returncode != 0:
+        raise RuntimeError(f"vsfs {' '.join(args)} exited {proc.returncode}: {err[-400:]}")
+    return wall, rss, err
+
+
+def analyze(log: Path, out: Path, formats: str, repeat: int) -> tuple[float, float]:
+    runs = [run_vsfs(["analyze", str(log), "--out", str(out), "--format", formats], out) for _ in range(repeat)]
+    return min(r[0] for r in runs), max(r[1] for r in runs)
+
+
+# --- estimator core --------------------------------------------------------------------------------
+
+
+def bench_kalman(n: int = 2_000_000) -> dict[str, float] | str:
+    """Samples/s per axis of the core's Kalman filter, and its largest relative deviation from a plain
+    time-varying Kalman filter stepped per sample (numpy, float64) on the first 20k samples."""
+    try:
+        from vsfs_cli.core import kalman
+    except ImportError as err:
+        return f"core not available ({err})"
+    from benchmarks_kalman import compare
+
+    return compare(kalman, n)
+
+
+# --- main ----------------------------------------------------------------------------------------
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--work", type=Path, default=Path("/tmp/vsfs_bench"))
+    ap.add_argument("--minutes", type=float, default=5.0)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--no-peer", action="store_true")
+    ap.add_argument("--hour", action="store_true", help="also the 60-minute MCAP (time, peak RSS)")
+    ap.add_argument("--json", type=Path, help="write all figures to this file")
+    args = ap.parse_args()
+    args.work.mkdir(parents=True, exist_ok=True)
+    res: dict[str, object] = {
+        "machine": f"{platform.node()} {platform.machine()} {os.cpu_count()} cores, "
+        f"{platform.platform()}, Python {platform.python_version()}",
+        "cpu": _cpu_name(),
+    }
+    print("logs:", flush=True)
+    mcap = make_mcap(args.work, args.minutes)
+    bag1, bag2 = make_bags(mcap)
+    res["messages"] = _count(mcap)
+    res["sizes_mb"] = {
+        "mcap": mcap.stat().st_size / 2**20,
+        "bag": bag1.stat().st_size / 2**20,
+        "ros2": sum(f.stat().st_size for f in bag2.iterdir()) / 2**20,
+    }
+    out = args.work / "out"
+
+    # warm the page cache, then floors
+    for fn, p in ((floors.floor_mcap, mcap), (floors.floor_rosbag1, bag1), (floors.floor_rosbag2_sqlite, bag2)):
+        fn(p)
+    floor = {
+        "mcap": best(lambda: floors.floor_mcap(mcap), args.repeat),
+        "bag": best(lambda: floors.floor_rosbag1(bag1), args.repeat),
+        "ros2": best(lambda: floors.floor_rosbag2_sqlite(bag2), args.repeat),
+    }
+    res["floor_s"] = floor
+    print(f"(c) floor: {_fmt(floor)}", flush=True)
+
+    res["reader_mcap"] = bench_reader(mcap, args.repeat)
+    print(f"    fast MCAP read+decode of the 4 channels: {res['reader_mcap']}", flush=True)
+
+    a: dict[str, object] = {}
+    rss: dict[str, object] = {}
+    for name, log in (("mcap", mcap), ("bag", bag1), ("ros2", bag2)):
+        try:
+            a[name], rss[name] = analyze(log, out, "csv", args.repeat)
+        except RuntimeError as err:
+            a[name] = rss[name] = f"failed: {str(err).splitlines()[-1][:200]}"
+    res["analyze_csv_s"], res["analyze_csv_rss_mib"] = a, rss
+    print(f"(a) vsfs analyze --format csv: {_fmt(a)}  peak RSS MiB: {_fmt(rss)}", flush=True)
+    res["a_over_c"] = {k: a[k] / floor[k] for k in a if isinstance(a[k], float)}
+    print(f"    a/c: {_fmt(res['a_over_c'])}  (goal <= 3)", flush=True)
+
+    for fmt, extra in (("mcap", "csv,mcap"), ("rrd", "csv,rrd")):
+        try:
+            t, r = analyze(mcap, out, extra, args.repeat)
+            res[f"analyze_{fmt}_added_s"] = t - a["mcap"]  # type: ignore[operator]
+            print(f"    --format {extra}: {t:.2f} s (+{t - a['mcap']:.2f} s), RSS {r:.0f} MiB", flush=True)
+        except (RuntimeError, TypeError) as err:
+            res[f"analyze_{fmt}_added_s"] = f"failed: {str(err).splitlines()[-1][:200]}"
+            print(f"    --format {extra}: {res[f'analyze_{fmt}_added_s']}", flush=True)
+
+    helps = [run_vsfs(["--help"])[0] for _ in range(5)]
+    res["help_s"] = min(helps)
+    print(f"    vsfs --help: {min(helps):.3f} s (goal <= 0.5)", flush=True)
+
+    res["kalman"] = bench_kalman()
+    print(f"    kalman core: {res['kalman']}", flush=True)
+
+    if not args.no_peer:
+        import peer_script
+
+        t = time.perf_counter()
+        peer_script.run(mcap, TOPICS, z_c=0.8)
+        b = time.perf_counter() - t
+        res["peer_s"] = b
+        if isinstance(a["mcap"], float):
+            res["b_over_a"] = b / a["mcap"]
+        print(f"(b) peer script: {b:.1f} s; b/a = {res.get('b_over_a', float('nan')):.1f} (goal >= 30)", flush=True)
+
+    if args.hour:
+        hour = make_mcap(args.work, 60.0)
+        res["hour_messages"] = _count(hour)
+        res["hour_floor_s"] = best(lambda: floors.floor_mcap(hour), 1)
+        t, r = analyze(hour, out, "csv", 1)
+        res["hour_analyze_s"], res["hour_peak_rss_mib"] = t, r
+        print(f"    1 h: {res['hour_messages']} msgs, floor {res['hour_floor_s']:.2f} s, analyze {t:.1f} s, "
+              f"peak RSS {r:.0f} MiB (goal <= 2560)", flush=True)
+
+    text = json.dumps(res, indent=2, default=float)
+    if args.json:
+        args.json.write_text(text + "\n")
+    print(text)
+
+
+def bench_reader(mcap: Path, repeat: int) -> dict[str, float]:
+    """The fast MCAP path alone: walk + decode of the four channels, in this process."""
+    from vsfs_cli.readers.fastcdr import decode_batch
+    from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
+
+    count = 0
+
+    def run() -> None:
+        nonlocal count
+        inv = Inventory()
+        count = 0
+        for chunk in iter_chunks(mcap, lambda ch: ch.topic in TOPICS.values(), inv):
+            for cid, (_, offs, lens) in chunk.channels.items():
+                ch = inv.channels[cid]
+                decoded = decode_batch(inv.schemas[ch.schema_id].name, (chunk.data, offs, lens))
+                assert decoded is not None
+                count += len(offs)
+
+    t = best(run, repeat)
+    return {"s": t, "msgs": count, "msg_per_s": count / t}
+
+
+def _count(mcap: Path) -> int:
+    from vsfs_cli.readers.mcap_records import iter_chunks
+
+    return sum(len(v[0]) for c in iter_chunks(mcap, lambda ch: True) for v in c.channels.values())
+
+
+def _fmt(d: dict[str, object]) -> str:
+    return ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}" for k, v in d.items())
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
+if __name__ == "__main__":
+    np.seterr(all="ignore")
+    main()
