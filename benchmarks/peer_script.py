@@ -21,16 +21,16 @@ def _model(period: float, z_c: float, q: float, r: float):  # noqa: ANN202
     T = period  # noqa: N806
     kf = KalmanFilter(dim_x=4, dim_z=1, dim_u=1)
     w2 = GRAVITY / z_c
-    # Jerk integrator for c, ċ, c̈, with the ZMP coupling of eq. (7): c̈ = ω²(c − p^f) in the long run.
+    # The paper's eq. (7) A and B (DESIGN.md §1), as the user would type them from the paper.
     kf.F = np.array(
         [
             [1.0, T, T * T / 2, 0.0],
             [0.0, 1.0, T, 0.0],
-            [w2 * T, 0.0, 1.0, -w2 * T],
+            [0.0, w2 * T, 1.0, 0.0],
             [0.0, 0.0, 0.0, 1.0],
         ]
     )
-    kf.B = np.array([[0.0], [0.0], [0.0], [T]])
+    kf.B = np.array([[0.0], [0.0], [-w2 * T], [T]])
     kf.H = np.array([[0.0, 0.0, 1.0, 0.0]])
     kf.Q = np.eye(4) * q
     kf.R = np.array([[r]])
