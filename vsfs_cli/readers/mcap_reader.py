@@ -4,6 +4,10 @@ The `mcap` package reads the records; decoding goes through `cdr.decoder_for`. `
 summary section (counts from the statistics, exact spans from the first and last chunk's message
 index); a file without one (e.g. a recorder that crashed) is scanned instead, keeping every message
 up to the point where the file ends.
+
+`read()` with a summary tries the numpy fast path first (`mcap_fast`: own record walk + fixed-layout CDR
+decode, ≈10× the mcap package's per-message loop); topics it declines (other layouts, big-endian,
+damage) are read here as before, so results are identical either way (tests/readers/test_mcap_fast.py).
 """
 
 from __future__ import annotations
@@ -26,8 +30,9 @@ from mcap.summary import Summary
 from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers.cdr import decoder_for
+from vsfs_cli.readers.mcap_fast import Decoded, read_fast
 from vsfs_cli.readers.messages import fill_missing_stamps, normalize_msgtype
-from vsfs_cli.signals import Channel, RawLog, TopicInfo
+from vsfs_cli.signals import F64, I64, Channel, RawLog, TopicInfo
 
 # What a damaged or truncated file raises from inside the mcap package (zstd/lz4 raise their own
 # error types, which we cannot name without importing them: they are caught as Exception there).
@@ -51,8 +56,9 @@ class _Scan:
 class McapLog:
     """An opened MCAP file (the `OpenLog` of this format)."""
 
-    def __init__(self, path: Path, channels: ChannelParams | None = None) -> None:
+    def __init__(self, path: Path, channels: ChannelParams | None = None, *, fast: bool = True) -> None:
         self.path = path
+        self.fast = fast  # False: decode every topic with the generic decoder (tests compare both)
         try:
             self._file: IO[bytes] = path.open("rb")
         except OSError as err:
@@ -166,6 +172,7 @@ class McapLog:
     def read(self, mapping: Mapping[str, str]) -> RawLog:
         wanted = set(mapping.values())
         warnings: list[str] = []
+        fast: dict[str, Decoded | None] = {}
         if self._summary is None:
             scan, kept = self._scanned(wanted)
             schemas, channels, meta = scan.schemas, scan.channels, scan.metadata
@@ -173,13 +180,24 @@ class McapLog:
                 warnings.append(scan.warning)
         else:
             schemas, channels = self._summary.schemas, self._summary.channels
-            kept = self._messages(wanted)
+            fast = self._read_fast(sorted(wanted), channels, schemas)
+            generic = {t for t in wanted if fast.get(t) is None}
+            kept = self._messages(generic) if generic else {}
             meta = self._metadata()
         by_topic: dict[str, list[int]] = defaultdict(list)
         for cid, ch in channels.items():
             by_topic[ch.topic].append(cid)
         out: dict[str, Channel] = {}
         for role, topic in mapping.items():
+            decoded = fast.get(topic)
+            if decoded is not None:
+                if len(decoded[1]) == 0:
+                    raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
+                schema = schemas[channels[by_topic[topic][0]].schema_id]
+                out[role], warning = self._channel(topic, schema, *decoded)
+                if warning:
+                    warnings.append(warning)
+                continue
             msgs = [m for cid in by_topic.get(topic, []) for m in kept.get(cid, [])]
             if not msgs:
                 raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
@@ -189,6 +207,17 @@ class McapLog:
             if warning:
                 warnings.append(warning)
         return RawLog(path=str(self.path), channels=out, metadata=_flatten(meta), warnings=tuple(warnings))
+
+    def _read_fast(
+        self, topics: list[str], channels: Mapping[int, McapChannel], schemas: Mapping[int, Schema]
+    ) -> dict[str, Decoded | None]:
+        """The numpy path (mcap_fast) for the topics it can take; None marks the ones it cannot."""
+        if not self.fast:
+            return {}
+        try:
+            return read_fast(self.path, topics, channels, schemas)
+        except Exception:  # noqa: BLE001 - anything odd: the generic path reads it and reports the error
+            return {}
 
     def _messages(self, topics: set[str]) -> dict[int, list[Message]]:
         kept: dict[int, list[Message]] = defaultdict(list)
@@ -218,6 +247,11 @@ class McapLog:
         except InputError as err:
             raise InputError(f"{self.path}: topic {topic!r}: {err}") from err
         log_ns = np.fromiter((m.log_time for m in msgs), dtype=np.int64, count=len(msgs))
+        return self._channel(topic, schema, header_ns, log_ns, fields)
+
+    def _channel(
+        self, topic: str, schema: Schema, header_ns: I64, log_ns: I64, fields: dict[str, F64]
+    ) -> tuple[Channel, str]:
         header_ns, filled = fill_missing_stamps(header_ns, log_ns)
         warning = f"{topic}: messages without header stamp use the log time" if filled else ""
         channel = Channel(topic, normalize_msgtype(schema.name), header_ns, log_ns, fields)

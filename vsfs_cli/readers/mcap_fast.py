@@ -1,0 +1,115 @@
+"""The MCAP reader's fast path: `mcap_records` finds the payloads, `fastcdr` decodes them in batches.
+
+A topic is read here only if every one of its channels is CDR with a ros2msg/ros2idl schema whose
+field layout is the standard one (checked by parsing the schema, not trusting its name), and every
+batch of it decodes through the fixed-layout path. Otherwise the topic comes back as None and the
+caller reads it with the generic decoder, so the result never depends on which path ran: the fields
+are built exactly as `messages.extract` builds them (tested side by side).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+from mcap.records import Channel as McapChannel
+from mcap.records import Schema
+
+from vsfs_cli.readers import fastcdr
+from vsfs_cli.readers.mcap_records import iter_chunks
+from vsfs_cli.readers.messages import EXTRACTORS, IMU, POINT, WRENCH, normalize_msgtype, orientation_fields
+from vsfs_cli.signals import F64, I64
+
+Decoded = tuple[I64, I64, dict[str, F64]]  # header_ns (0 where unset), log_ns, fields
+
+
+@lru_cache(maxsize=64)
+def standard_layout(schema_name: str, schema_encoding: str, schema_data: bytes) -> bool:
+    """True if the schema defines `schema_name` (and what it nests) exactly as ROS 2 Humble does."""
+    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+
+    msgtype = normalize_msgtype(schema_name)
+    if msgtype not in EXTRACTORS or not fastcdr.supports(msgtype):
+        return False
+    parse = {"ros2msg": get_types_from_msg, "ros2idl": get_types_from_idl}.get(schema_encoding)
+    if parse is None:
+        return False
+    try:
+        types = parse(schema_data.decode("utf-8"), msgtype)
+    except Exception:  # noqa: BLE001 - any parse failure: let the generic path report it
+        return False
+    standard = get_typestore(Stores.ROS2_HUMBLE).fielddefs
+    if msgtype not in types:
+        return False
+    return all(name in standard and fields == standard[name][1] for name, (_, fields) in types.items())
+
+
+def role_fields(msgtype: str, decoded: Mapping[str, np.ndarray]) -> dict[str, F64]:
+    """fastcdr's output -> the fields `messages.extract` gives for the same messages."""
+    if msgtype == IMU:
+        quat = np.column_stack([decoded[k] for k in ("qw", "qx", "qy", "qz")])
+        fields = {k: decoded[k] for k in ("ax", "ay", "az")}
+        fields.update(orientation_fields(quat, decoded["orientation_cov0"]))
+        return fields
+    if msgtype == WRENCH:
+        return {k: decoded[k] for k in ("fx", "fy", "fz", "tx", "ty", "tz")}
+    if msgtype == POINT:
+        return {"x": decoded["x"], "y": decoded["y"]}
+    raise KeyError(msgtype)
+
+
+def read_fast(
+    path: Path,
+    topics: Sequence[str],
+    channels: Mapping[int, McapChannel],
+    schemas: Mapping[int, Schema],
+) -> dict[str, Decoded | None]:
+    """Decode `topics` (channels and schemas from the summary). topic -> Decoded, or None where the
+    generic decoder must be used. Messages in file order, channels of one topic in `channels` order."""
+    by_topic: dict[str, list[int]] = {t: [] for t in topics}
+    for cid, ch in channels.items():
+        if ch.topic in by_topic:
+            by_topic[ch.topic].append(cid)
+    msgtypes: dict[int, str] = {}
+    fallback: set[str] = set()
+    for topic, cids in by_topic.items():
+        for cid in cids:
+            ch = channels[cid]
+            schema = schemas.get(ch.schema_id)
+            if (
+                schema is None
+                or ch.message_encoding != "cdr"
+                or not standard_layout(schema.name, schema.encoding, bytes(schema.data))
+            ):
+                fallback.add(topic)
+            else:
+                msgtypes[cid] = normalize_msgtype(schema.name)
+    wanted = {cid for topic, cids in by_topic.items() if topic not in fallback for cid in cids}
+    pieces: dict[int, list[tuple[I64, dict[str, np.ndarray]]]] = {cid: [] for cid in wanted}
+    failed: set[int] = set()
+    for chunk in iter_chunks(path, lambda ch: ch.id in wanted):
+        for cid, (log_ns, offs, lens) in chunk.channels.items():
+            if cid in failed or cid not in wanted:
+                continue
+            decoded = fastcdr.decode_batch(msgtypes[cid], (chunk.data, offs, lens))
+            if decoded is None:
+                failed.add(cid)
+                pieces[cid] = []
+                continue
+            pieces[cid].append((log_ns, decoded))
+    out: dict[str, Decoded | None] = {}
+    for topic, cids in by_topic.items():
+        if topic in fallback or any(c in failed for c in cids) or not cids:
+            out[topic] = None
+            continue
+        parts = [p for cid in cids for p in pieces[cid]]
+        if not parts:
+            out[topic] = (np.empty(0, np.int64), np.empty(0, np.int64), {})
+            continue
+        log_ns = np.concatenate([p[0] for p in parts])
+        merged = {k: np.concatenate([p[1][k] for p in parts]) for k in parts[0][1]}
+        header_ns = merged.pop("header_ns").astype(np.int64)
+        out[topic] = (header_ns, log_ns, role_fields(msgtypes[cids[0]], merged))
+    return out
