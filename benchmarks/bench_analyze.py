@@ -34,7 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import floors  # noqa: E402
 
-TOPICS = {"imu": "/imu", "left": "/left_foot/wrench", "right": "/right_foot/wrench", "zmp": "/zmp"}
+TOPICS = {"imu": "/imu/data", "left": "/left_foot/wrench", "right": "/right_foot/wrench", "zmp": "/zmp"}
 
 
 def best(fn: Callable[[], object], repeat: int) -> float:

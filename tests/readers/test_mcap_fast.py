@@ -169,3 +169,11 @@ def test_multiple_channels_one_topic(mcap_file, ros, tmp_path, monkeypatch) -> N
     fast = read(path, fast=True)
     assert seen["/zmp"] is not None
     assert_same(fast, read(path, fast=False))
+
+
+def test_flat_layouts_are_ros2_humbles() -> None:
+    from rosbags.typesys import Stores, get_typestore
+
+    defs = get_typestore(Stores.ROS2_HUMBLE).fielddefs
+    for msgtype, flat in mcap_fast.FLAT_LAYOUTS.items():
+        assert mcap_fast.flatten(defs, msgtype) == flat

@@ -25,25 +25,55 @@ from vsfs_cli.signals import F64, I64
 Decoded = tuple[I64, I64, dict[str, F64]]  # header_ns (0 where unset), log_ns, fields
 
 
+_HEADER = ("int32", "uint32", "string")  # header.stamp.sec, header.stamp.nanosec, header.frame_id
+# Each type flattened to its primitive fields in wire order: what fastcdr's layouts assume.
+FLAT_LAYOUTS: dict[str, tuple[str, ...]] = {
+    IMU: (*_HEADER, *("float64",) * 4, "float64[9]", *("float64",) * 3, "float64[9]", *("float64",) * 3, "float64[9]"),
+    WRENCH: (*_HEADER, *("float64",) * 6),
+    POINT: (*_HEADER, *("float64",) * 3),
+}
+
+
+def flatten(types: Mapping[str, object], name: str) -> tuple[str, ...] | None:
+    """rosbags field definitions -> primitive types in wire order ("float64[9]" for arrays); None for
+    anything with sequences or unknown nested types."""
+    out: list[str] = []
+    entry = types.get(name)
+    if entry is None:
+        return None
+    for _, (node, desc) in entry[1]:  # type: ignore[index]
+        kind = node.name
+        if kind == "BASE":
+            out.append(desc[0] if desc[0] != "string" or desc[1] == 0 else "bounded string")
+        elif kind == "NAME":
+            sub = flatten(types, desc)
+            if sub is None:
+                return None
+            out += sub
+        elif kind == "ARRAY" and desc[0][0].name == "BASE":
+            out.append(f"{desc[0][1][0]}[{desc[1]}]")
+        else:
+            return None
+    return tuple(out)
+
+
 @lru_cache(maxsize=64)
 def standard_layout(schema_name: str, schema_encoding: str, schema_data: bytes) -> bool:
-    """True if the schema defines `schema_name` (and what it nests) exactly as ROS 2 Humble does."""
-    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+    """True if the schema's wire layout for `schema_name` is the one fastcdr decodes (checked by
+    parsing the schema text, not trusting its name)."""
+    from rosbags.typesys import get_types_from_idl, get_types_from_msg
 
     msgtype = normalize_msgtype(schema_name)
-    if msgtype not in EXTRACTORS or not fastcdr.supports(msgtype):
+    if msgtype not in FLAT_LAYOUTS or msgtype not in EXTRACTORS:
         return False
     parse = {"ros2msg": get_types_from_msg, "ros2idl": get_types_from_idl}.get(schema_encoding)
     if parse is None:
         return False
     try:
         types = parse(schema_data.decode("utf-8"), msgtype)
-    except Exception:  # noqa: BLE001 - any parse failure: let the generic path report it
+    except Exception:  # noqa: BLE001 - any parse failure: the generic path reports it
         return False
-    standard = get_typestore(Stores.ROS2_HUMBLE).fielddefs
-    if msgtype not in types:
-        return False
-    return all(name in standard and fields == standard[name][1] for name, (_, fields) in types.items())
+    return flatten(types, msgtype) == FLAT_LAYOUTS[msgtype]
 
 
 def role_fields(msgtype: str, decoded: Mapping[str, np.ndarray]) -> dict[str, F64]:
