@@ -179,7 +179,7 @@ def bench_kalman(n: int = 2_000_000) -> dict[str, float] | str:
         from vsfs_cli.core import kalman
     except ImportError as err:
         return f"core not available ({err})"
-    from benchmarks_kalman import compare
+    from kalman_check import compare
 
     return compare(kalman, n)
 
