@@ -158,7 +158,8 @@ def run_vsfs(args: list[str], out: Path | None = None) -> tuple[float, float, st
     wall = time.perf_counter() - t
     match = re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr)
     rss = int(match.group(1)) / 1024 if match else float("nan")
-    err = proc.stderr.split("\tCommand being timed")[0].strip()
+    err = proc.stderr.split("\tCommand being timed")[0]
+    err = "\n".join(line for line in err.splitlines() if not line.startswith("Command exited")).strip()
     if proc.returncode != 0:
         raise RuntimeError(f"vsfs {' '.join(args)} exited {proc.returncode}: {err[-400:]}")
     return wall, rss, err
