@@ -71,7 +71,7 @@ def standard_layout(schema_name: str, schema_encoding: str, schema_data: bytes) 
         return False
     try:
         types = parse(schema_data.decode("utf-8"), msgtype)
-    except Exception:  # noqa: BLE001 - any parse failure: the generic path reports it
+    except Exception:
         return False
     return flatten(types, msgtype) == FLAT_LAYOUTS[msgtype]
 

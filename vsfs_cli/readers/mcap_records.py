@@ -253,7 +253,7 @@ class _Reader:
             data = _decompress(compression, body, usize)
         except InputError:
             raise
-        except Exception as err:  # noqa: BLE001 - zstandard/lz4 raise their own error types
+        except Exception as err:
             raise InputError(f"{self.path}: a chunk cannot be decompressed ({type(err).__name__}: {err})") from err
         if len(data) != usize:
             raise InputError(f"{self.path}: a chunk decompressed to {len(data)} bytes, expected {usize}")
