@@ -1,0 +1,64 @@
+"""Speed and accuracy of the fast Kalman path (not a test: run `python tests/core/bench_kalman.py`).
+
+Prints samples/s per axis for a few lengths (best of several runs, gains already cached) and the
+largest difference from the reference loop on a 100k-sample noisy LIPM gait, relative to each state's
+largest magnitude.
+"""
+# ruff: noqa: RUF001
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from core_gait import ZC, T, gait
+
+from vsfs_cli.core import kalman as kf
+
+Q, R = 1e-10, 1e-4
+
+
+def speed(n: int, repeat: int = 7) -> float:
+    rng = np.random.default_rng(0)
+    pf, acc = rng.normal(0, 0.01, n), rng.normal(0, 1.0, n)
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        kf.filter_fast(pf, acc, T, ZC, Q, R)
+        best = min(best, time.perf_counter() - t0)
+    return n / best
+
+
+def match(n: int = 100_000) -> dict[str, float]:
+    g = gait(duration=n * T, acc_noise=0.02)
+    zmp = g.sig.zmp + np.random.default_rng(1).normal(0, 0.002, g.sig.zmp.shape)
+    out = {}
+    for ax in range(2):
+        ref = kf.filter_reference(zmp[:, ax], g.sig.imu_acc[:, ax], T, ZC, Q, R)
+        fast = kf.filter_fast(zmp[:, ax], g.sig.imu_acc[:, ax], T, ZC, Q, R)
+        for name in kf.States._fields:
+            a, b = getattr(fast, name), getattr(ref, name)
+            key = f"{'xy'[ax]}.{name}"
+            out[key] = float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+    return out
+
+
+if __name__ == "__main__":
+    t0 = time.perf_counter()
+    kf.gain_schedule(T, ZC, Q, R)
+    print(
+        f"gain schedule: {len(kf.gain_schedule(T, ZC, Q, R).K)} transient steps, "
+        f"{time.perf_counter() - t0:.3f} s once per process"
+    )
+    for n in (10_000, 100_000, 1_000_000, 10_000_000):
+        print(f"N = {n:>10,}: {speed(n) / 1e6:6.1f} M samples/s per axis")
+    if "--no-match" not in sys.argv:
+        worst = match()
+        print(
+            "max |fast − ref| / max |ref| over 100k samples:",
+            ", ".join(f"{k} {v:.1e}" for k, v in worst.items()),
+        )
