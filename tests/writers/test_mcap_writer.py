@@ -1,0 +1,194 @@
+"""`<stem>.slip.mcap` reads back, through rosbags and mcap-ros2-support, as the values written."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from vsfs_cli.signals import Analysis, Channel, RawLog, Signals
+from vsfs_cli.writers import mcap_writer
+from vsfs_cli.writers._outputs import OutputContext
+
+
+TOPICS = {
+    "/vsfs/slip/left", "/vsfs/slip/right", "/vsfs/estimated/left", "/vsfs/estimated/right",
+    "/vsfs/measured/left", "/vsfs/measured/right", "/vsfs/com", "/vsfs/zmp", "/vsfs/external_force",
+    "/vsfs/contact", "/vsfs/events",
+}
+
+
+def _decoded(path: Path) -> dict[str, list[tuple[int, object]]]:
+    out: dict[str, list[tuple[int, object]]] = {}
+    with open(path, "rb") as f:
+        for _, channel, message, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            out.setdefault(channel.topic, []).append((message.log_time, msg))
+    return out
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory: pytest.TempPathFactory, analysis: Analysis, signals: Signals, robot) -> Path:
+    path = tmp_path_factory.mktemp("mcap") / "walk.slip.mcap"
+    mcap_writer.write(analysis, path, OutputContext(signals=signals, robot=robot))
+    return path
+
+
+def test_profile_schemas_and_topics(written: Path, analysis: Analysis) -> None:
+    with open(written, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert reader.get_header().profile == "ros2"
+    assert summary is not None
+    assert {c.topic for c in summary.channels.values()} == TOPICS
+    assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+    assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
+    assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    n = len(analysis.estimate.stamp_ns)
+    assert counts == {t: (len(analysis.events) if t == "/vsfs/events" else n) for t in TOPICS}
+
+
+def test_mcap_ros2_support_decodes_the_values(written: Path, analysis: Analysis, signals: Signals) -> None:
+    e = analysis.estimate
+    got = _decoded(written)
+    for topic, want in (("/vsfs/slip/left", e.slip_left), ("/vsfs/estimated/right", e.est_right),
+                        ("/vsfs/external_force", e.ext_force)):
+        stamps = np.array([t for t, _ in got[topic]])
+        np.testing.assert_array_equal(stamps, e.stamp_ns)
+        np.testing.assert_array_equal(np.array([[m.wrench.force.x, m.wrench.force.y] for _, m in got[topic]]), want)
+    meas = got["/vsfs/measured/left"]
+    np.testing.assert_array_equal([m.wrench.force.z for _, m in meas], signals.left_force[:, 2])
+    np.testing.assert_array_equal([[m.point.x, m.point.y] for _, m in got["/vsfs/zmp"]], e.zmp)
+    contact = got["/vsfs/contact"]
+    np.testing.assert_array_equal([[m.left, m.right] for _, m in contact], e.contact)
+    np.testing.assert_array_equal([m.phase for _, m in contact], e.phase)
+    events = got["/vsfs/events"]
+    assert [(m.leg, t, m.peak_force) for t, m in events] == [(ev.leg, ev.start_ns, ev.peak_n) for ev in analysis.events]
+    assert events[0][1].end.sec * 10**9 + events[0][1].end.nanosec == analysis.events[0].end_ns
+
+
+def test_rosbags_anyreader_decodes_the_values(written: Path, analysis: Analysis) -> None:
+    e = analysis.estimate
+    with AnyReader([written]) as reader:
+        by_topic: dict[str, list] = {}
+        for conn, t, raw in reader.messages():
+            by_topic.setdefault(conn.topic, []).append((t, reader.deserialize(raw, conn.msgtype)))
+    assert set(by_topic) == TOPICS
+    com = by_topic["/vsfs/com"]
+    np.testing.assert_array_equal([[m.point.x, m.point.y] for _, m in com], e.com)
+    assert {m.point.z for _, m in com} == {0.8}
+    slip = by_topic["/vsfs/slip/right"]
+    assert [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in slip] == e.stamp_ns.tolist()
+    np.testing.assert_array_equal([[m.wrench.force.x, m.wrench.force.y] for _, m in slip], e.slip_right)
+    contact = by_topic["/vsfs/contact"]
+    np.testing.assert_array_equal([[m.slip_left, m.slip_right] for _, m in contact], e.slipping)
+    np.testing.assert_array_equal([m.alpha for _, m in contact], e.alpha)
+    assert contact[0][1].FLIGHT == 3
+
+
+def test_messages_are_in_log_time_order_in_the_file(written: Path) -> None:
+    with open(written, "rb") as f:
+        times = [m.log_time for _, c, m in make_reader(f).iter_messages(log_time_order=False)
+                 if c.topic != "/vsfs/events"]  # the few events have a chunk of their own
+    assert times == sorted(times)
+    assert min(times) > 0
+
+
+@pytest.mark.parametrize("compression", ["lz4", "none"])
+def test_compression_choices(tmp_path: Path, compression: str, gait_factory) -> None:
+    analysis, _ = gait_factory(300)
+    path = mcap_writer.write(analysis, tmp_path / "a.slip.mcap", OutputContext(compression=compression))
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None
+        assert {c.compression for c in summary.chunk_indexes} == {"" if compression == "none" else compression}
+        assert sum(1 for _ in reader.iter_messages()) == 10 * 300 + len(analysis.events)
+
+
+def test_unknown_compression_is_refused(tmp_path: Path, analysis: Analysis) -> None:
+    with pytest.raises(ValueError, match="zstd, lz4, none"):
+        mcap_writer.write(analysis, tmp_path / "a.slip.mcap", OutputContext(compression="gzip"))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_zero_based_stamps_are_shifted_never_zero(tmp_path: Path, gait_factory) -> None:
+    analysis, _ = gait_factory(200)
+    e = analysis.estimate
+    zero = replace(analysis, estimate=replace(e, stamp_ns=e.stamp_ns - e.stamp_ns[0]), events=())
+    path = mcap_writer.write(zero, tmp_path / "z.slip.mcap")
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        times = [m.log_time for _, _, m in reader.iter_messages()]
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert min(times) == 1
+    assert meta["vsfs"]["stamp_offset_ns"] == "1"
+
+
+def test_include_input_copies_an_mcap_input_as_is(tmp_path: Path, analysis: Analysis) -> None:
+    from mcap.writer import Writer
+
+    src = tmp_path / "in.mcap"
+    with open(src, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2")
+        sid = w.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        cid = w.register_channel("/chatter", "cdr", sid, {"k": "v"})
+        for i in range(50):
+            w.add_message(cid, log_time=1_700_000_000_000_000_000 + i, publish_time=5 + i, sequence=i,
+                          data=b"\x00\x01\x00\x00\x03\x00\x00\x00hi\x00")
+        w.add_metadata("robot", {"mass": "60"})
+        w.finish()
+    out = mcap_writer.write(analysis, tmp_path / "in.slip.mcap",
+                            OutputContext(include_input=True, input_path=src))
+    with open(out, "rb") as f:
+        reader = make_reader(f)
+        copied = [(c.topic, c.metadata, s.name, m.sequence, m.log_time, m.publish_time, m.data)
+                  for s, c, m in reader.iter_messages() if c.topic == "/chatter"]
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert len(copied) == 50
+    assert copied[3] == ("/chatter", {"k": "v"}, "std_msgs/msg/String", 3, 1_700_000_000_000_000_003, 8,
+                         b"\x00\x01\x00\x00\x03\x00\x00\x00hi\x00")
+    assert meta["robot"] == {"mass": "60"}
+    assert set(_decoded(out)) >= TOPICS | {"/chatter"}
+
+
+def test_include_input_serializes_decoded_channels(tmp_path: Path, analysis: Analysis) -> None:
+    n = 20
+    t = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) * 1_000_000
+    ramp = np.linspace(0, 1, n)
+    raw = RawLog("walk.csv", {
+        "imu": Channel("imu", "csv", t, t + 7, {"ax": ramp, "ay": -ramp, "az": 9.8 + ramp}),
+        "left": Channel("/left_foot/wrench", "csv", t, t, {"fx": ramp, "fy": ramp, "fz": 300 + ramp}),
+        "zmp": Channel("zmp", "csv", t, t, {"x": ramp, "y": -ramp}),
+    })
+    out = mcap_writer.write(analysis, tmp_path / "walk.slip.mcap", OutputContext(include_input=True, raw=raw))
+    with AnyReader([out]) as reader:
+        got: dict[str, list] = {}
+        for conn, stamp, data in reader.messages():
+            if not conn.topic.startswith("/vsfs"):
+                got.setdefault(conn.topic, []).append((conn.msgtype, stamp, reader.deserialize(data, conn.msgtype)))
+    assert set(got) == {"/input/imu", "/left_foot/wrench", "/input/zmp"}
+    imu = got["/input/imu"]
+    assert imu[0][0] == "sensor_msgs/msg/Imu"
+    assert [s for _, s, _ in imu] == (t + 7).tolist()
+    np.testing.assert_array_equal([m.linear_acceleration.z for _, _, m in imu], 9.8 + ramp)
+    assert imu[0][2].orientation_covariance[0] == -1.0
+    np.testing.assert_array_equal([m.wrench.force.z for _, _, m in got["/left_foot/wrench"]], 300 + ramp)
+    np.testing.assert_array_equal([m.point.y for _, _, m in got["/input/zmp"]], -ramp)
+
+
+def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory) -> None:
+    """A 5-minute 1 kHz log: 300k steps x 10 topics must add at most 2 s."""
+    analysis, signals = gait_factory(300_000)
+    t0 = time.perf_counter()
+    path = mcap_writer.write(analysis, tmp_path / "big.slip.mcap", OutputContext(signals=signals))
+    elapsed = time.perf_counter() - t0
+    print(f"mcap 300k steps: {elapsed:.2f} s, {path.stat().st_size / 1e6:.1f} MB")
+    assert elapsed < 2.0

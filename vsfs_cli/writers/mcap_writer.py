@@ -1,0 +1,433 @@
+"""`<stem>.slip.mcap`: the estimates as ROS 2 messages (ros2 profile, ros2msg schemas, CDR).
+
+Each series is one message per grid step, stamped with the input's time base. The messages are built
+as numpy arrays (`cdr.py`) and written a chunk at a time: a chunk interleaves all series row by row, so
+messages are in log-time order and a reader streams them without sorting. Foxglove, PlotJuggler,
+Rerun, rosbags' AnyReader and mcap-ros2-support read the result.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vsfs_cli.signals import Analysis
+from vsfs_cli.writers import cdr
+from vsfs_cli.writers._outputs import OutputContext, atomic_target
+
+FRAME = "world"
+CHUNK_BYTES = 4 << 20  # uncompressed chunk size to aim for
+COMPRESSIONS = ("zstd", "lz4", "none")
+
+CONTACT_TYPE = "vsfs_msgs/msg/Contact"
+CONTACT_MSG = """\
+# Foot contact and support phase at one grid step, as vsfs detected them.
+uint8 DOUBLE=0
+uint8 LEFT=1
+uint8 RIGHT=2
+uint8 FLIGHT=3
+std_msgs/Header header
+bool left
+bool right
+uint8 phase
+bool slip_left
+bool slip_right
+float64 alpha
+"""
+EVENT_TYPE = "vsfs_msgs/msg/SlipEvent"
+EVENT_MSG = """\
+# One slip: |F_slip| above the threshold on a leg in contact for at least the minimum duration.
+# header.stamp is the start; end is the last grid step inside the event.
+std_msgs/Header header
+string leg
+builtin_interfaces/Time start
+builtin_interfaces/Time end
+float64 duration
+float64 peak_force
+"""
+WRENCH = "geometry_msgs/msg/WrenchStamped"
+POINT = "geometry_msgs/msg/PointStamped"
+IMU = "sensor_msgs/msg/Imu"
+
+_MSG_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log time, publish time
+_OP_MESSAGE = 0x05
+_OP_MESSAGE_INDEX = 0x07
+
+
+def typestore() -> Any:
+    """rosbags' Humble typestore with the two vsfs message types registered."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    types = get_types_from_msg(CONTACT_MSG, CONTACT_TYPE)
+    types.update(get_types_from_msg(EVENT_MSG, EVENT_TYPE))
+    store.register(types)
+    return store
+
+
+@dataclass(frozen=True)
+class Series:
+    """One topic of fixed-layout stamped messages: row k is logged at log_ns[k], stamped stamp_ns[k].
+
+    values: body field (see cdr.*_BODY) -> (n,) or (n, count) array; absent fields stay zero.
+    """
+
+    topic: str
+    msgtype: str
+    log_ns: NDArray[np.int64]
+    stamp_ns: NDArray[np.int64]
+    frame_id: str
+    body: cdr.Body
+    values: dict[str, Any]
+    metadata: tuple[tuple[str, str], ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.log_ns)
+
+
+def stamp_offset(stamp_ns: NDArray[np.int64]) -> int:
+    """Shift that keeps every MCAP time positive: tools read a zero log time as 'unset'."""
+    return 0 if len(stamp_ns) == 0 or int(stamp_ns.min()) > 0 else 1 - int(stamp_ns.min())
+
+
+def series(analysis: Analysis, ctx: OutputContext, offset: int = 0) -> list[Series]:
+    """The per-step topics of DESIGN.md / issue 4."""
+    e = analysis.estimate
+    stamp = e.stamp_ns + offset
+    sig = ctx.signals
+    fz: dict[str, Any] = {"left": 0.0, "right": 0.0}
+    if sig is not None and len(sig) == len(stamp) and np.array_equal(sig.stamp_ns, e.stamp_ns):
+        fz = {"left": sig.left_force[:, 2], "right": sig.right_force[:, 2]}
+    com_z = ctx.robot.com_height if ctx.robot else 0.0
+    newton = (("unit", "N"), ("frame", FRAME))
+
+    def w(topic: str, force: NDArray[np.float64], note: str) -> Series:
+        return Series(topic, WRENCH, stamp, stamp, FRAME, cdr.WRENCH_BODY, {"force": force},
+                      (*newton, ("content", note)))
+
+    out = []
+    for leg, slip, est, meas in (
+        ("left", e.slip_left, e.est_left, e.meas_left),
+        ("right", e.slip_right, e.est_right, e.meas_right),
+    ):
+        out.append(w(f"/vsfs/slip/{leg}", cdr.xyz(slip), "slip force F_slip (x, y)"))
+        out.append(w(f"/vsfs/estimated/{leg}", cdr.xyz(est), "estimated applied force F_hat (x, y)"))
+        out.append(w(f"/vsfs/measured/{leg}", cdr.xyz(meas, fz[leg]), "measured ground reaction force"))
+    pos = (("unit", "m"), ("frame", FRAME))
+    out.append(Series("/vsfs/com", POINT, stamp, stamp, FRAME, cdr.POINT_BODY, {"point": cdr.xyz(e.com, com_z)},
+                      (*pos, ("content", "corrected CoM c_hat; z is the model's CoM height"))))
+    out.append(Series("/vsfs/zmp", POINT, stamp, stamp, FRAME, cdr.POINT_BODY, {"point": cdr.xyz(e.zmp)},
+                      (*pos, ("content", "measured ZMP"))))
+    out.append(w("/vsfs/external_force", cdr.xyz(e.ext_force), "external force estimate m*dc_ddot"))
+    contact = {"left": e.contact[:, 0], "right": e.contact[:, 1], "phase": e.phase,
+               "slip_left": e.slipping[:, 0], "slip_right": e.slipping[:, 1], "alpha": e.alpha}
+    out.append(Series("/vsfs/contact", CONTACT_TYPE, stamp, stamp, FRAME, cdr.CONTACT_BODY, contact,
+                      (("content", "contact per foot, support phase 0 double 1 left 2 right 3 flight"),)))
+    return out
+
+
+def event_messages(analysis: Analysis, store: Any, offset: int = 0) -> list[tuple[int, bytes]]:
+    """(log time, CDR) per slip event, stamped at its start, serialized by rosbags (few messages)."""
+    Time = store.types["builtin_interfaces/msg/Time"]
+    Header = store.types["std_msgs/msg/Header"]
+    Event = store.types[EVENT_TYPE]
+
+    def t(ns: int) -> Any:
+        sec, nsec = divmod(ns, 1_000_000_000)
+        return Time(sec=sec, nanosec=nsec)
+
+    out = []
+    for ev in sorted(analysis.events, key=lambda ev: (ev.start_ns, ev.leg)):
+        start, end = ev.start_ns + offset, ev.end_ns + offset
+        msg = Event(header=Header(stamp=t(start), frame_id=FRAME), leg=ev.leg, start=t(start), end=t(end),
+                    duration=ev.duration_s, peak_force=float(ev.peak_n))
+        out.append((start, bytes(store.serialize_cdr(msg, EVENT_TYPE))))
+    return out
+
+
+def raw_series(ctx: OutputContext, offset: int) -> list[Series]:
+    """The decoded input channels of a non-MCAP log as ROS 2 messages (`--mcap-include-input`)."""
+    if ctx.raw is None:
+        return []
+    out = []
+    for role, ch in ctx.raw.channels.items():
+        f, n = ch.fields, len(ch)
+
+        def col(name: str, f: dict[str, Any] = f, n: int = n) -> Any:
+            return f.get(name, np.zeros(n))
+
+        stamp = np.asarray(ch.header_ns, dtype=np.int64) + offset
+        log = np.asarray(ch.log_ns, dtype=np.int64) + offset
+        topic = ch.topic if ch.topic.startswith("/") else f"/input/{role}"
+        meta = (("source", ch.topic), ("role", role))
+        if role == "imu":
+            unset = np.zeros((n, 9))
+            unset[:, 0] = -1.0  # REP 145: covariance[0] = -1 means "no such estimate"
+            values = {"angular_velocity_covariance": unset,
+                      "linear_acceleration": np.column_stack([col("ax"), col("ay"), col("az")])}
+            if all(k in f for k in ("qw", "qx", "qy", "qz")):
+                values["orientation"] = np.column_stack([f["qx"], f["qy"], f["qz"], f["qw"]])
+            else:
+                values |= {"orientation": np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)), "orientation_covariance": unset}
+            out.append(Series(topic, IMU, log, stamp, "imu", cdr.IMU_BODY, values, meta))
+        elif role in ("left", "right"):
+            values = {"force": np.column_stack([col("fx"), col("fy"), col("fz")]),
+                      "torque": np.column_stack([col("tx"), col("ty"), col("tz")])}
+            out.append(Series(topic, WRENCH, log, stamp, FRAME, cdr.WRENCH_BODY, values, meta))
+        else:
+            values = {"point": np.column_stack([col("x"), col("y"), np.zeros(n)])}
+            out.append(Series(topic, POINT, log, stamp, FRAME, cdr.POINT_BODY, values, meta))
+    return out
+
+
+def write(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
+    """Write `<stem>.slip.mcap` atomically; returns `path`."""
+    ctx = ctx or OutputContext()
+    if ctx.compression not in COMPRESSIONS:
+        raise ValueError(f"unknown MCAP compression {ctx.compression!r}; use one of {', '.join(COMPRESSIONS)}")
+    store = typestore()
+    offset = stamp_offset(analysis.estimate.stamp_ns)
+    rows = series(analysis, ctx, offset)
+    events = event_messages(analysis, store, offset)
+    mcap_input = (
+        ctx.include_input and ctx.input_path is not None and Path(ctx.input_path).suffix.lower() == ".mcap"
+    )
+    raw = raw_series(ctx, offset) if ctx.include_input and not mcap_input else []
+    with atomic_target(Path(path)) as tmp, open(tmp, "wb") as f:
+        w = BulkWriter(f, ctx.compression)
+        w.start()
+        meta = {"stamp_offset_ns": str(offset), "timeline": ctx.timeline, "events": str(len(analysis.events)),
+                "slip_threshold_n": str(ctx.threshold())}
+        if ctx.robot is not None:
+            meta |= {"mass_kg": str(ctx.robot.mass), "com_height_m": str(ctx.robot.com_height)}
+        w.add_metadata("vsfs", meta)
+        ids = [w.channel(s.topic, s.msgtype, _msgdef(store, s.msgtype), dict(s.metadata)) for s in rows]
+        w.write_rows(ids, rows)
+        ev_id = w.channel("/vsfs/events", EVENT_TYPE, _msgdef(store, EVENT_TYPE),
+                          {"content": "one message per slip event, stamped at its start"})
+        w.write_messages((ev_id, i, t, t, data) for i, (t, data) in enumerate(events))
+        for s in raw:
+            w.write_rows([w.channel(s.topic, s.msgtype, _msgdef(store, s.msgtype), dict(s.metadata))], [s])
+        if mcap_input:
+            assert ctx.input_path is not None
+            _copy_mcap(w, Path(ctx.input_path))
+        w.finish()
+    return Path(path)
+
+
+def _msgdef(store: Any, msgtype: str) -> bytes:
+    text, _ = store.generate_msgdef(msgtype, ros_version=2)
+    return text.encode()
+
+
+def _copy_mcap(w: BulkWriter, src: Path) -> None:
+    """Copy an MCAP input's schemas, channels, messages and metadata as they are."""
+    from mcap.reader import make_reader
+
+    with open(src, "rb") as f:
+        reader = make_reader(f)
+        schema_ids: dict[int, int] = {}
+        channel_ids: dict[int, int] = {}
+
+        def messages() -> Iterator[tuple[int, int, int, int, bytes]]:
+            for schema, channel, msg in reader.iter_messages(log_time_order=True):
+                if channel.id not in channel_ids:
+                    sid = 0
+                    if schema is not None:
+                        if schema.id not in schema_ids:
+                            schema_ids[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
+                        sid = schema_ids[schema.id]
+                    channel_ids[channel.id] = w.register_channel(
+                        channel.topic, channel.message_encoding, sid, dict(channel.metadata))
+                yield channel_ids[channel.id], msg.sequence, msg.log_time, msg.publish_time, msg.data
+
+        w.write_messages(messages())
+        for meta in reader.iter_metadata():
+            w.add_metadata(meta.name, dict(meta.metadata))
+
+
+_WRITER_STATE = ("_Writer__statistics", "_Writer__record_builder", "_Writer__stream", "_Writer__flush",
+                 "_Writer__chunk_indices")
+
+
+def _import_writer() -> type:
+    from mcap.writer import Writer
+
+    return Writer
+
+
+class BulkWriter(_import_writer()):  # type: ignore[misc]
+    """mcap's Writer plus chunks built in bulk.
+
+    Schemas and channels go to the data section unchunked (use_chunking=False); messages only ever go
+    in chunks written here, each followed by its message indexes and listed in the chunk index, so
+    indexed and streaming readers both see everything. The Writer's header, metadata, statistics and
+    summary code is reused as is.
+    """
+
+    def __init__(self, stream: BinaryIO, compression: str = "zstd") -> None:
+        from mcap.writer import CompressionType
+
+        super().__init__(stream, compression=CompressionType.NONE, use_chunking=False)
+        missing = [a for a in _WRITER_STATE if not hasattr(self, a)]
+        if missing:  # mcap changed its Writer's internals: fail loudly rather than write a bad file
+            raise RuntimeError(f"mcap.writer.Writer lacks {missing}; pin mcap to a version vsfs supports")
+        self.compression = "" if compression == "none" else compression
+        self._schemas: dict[str, int] = {}
+        if self.compression == "zstd":
+            import zstandard
+
+            self._compress = zstandard.ZstdCompressor(level=1, threads=-1).compress
+        elif self.compression == "lz4":
+            import lz4.frame
+
+            self._compress = lambda b: lz4.frame.compress(b)
+        else:
+            self._compress = bytes
+
+    def start(self, profile: str = "ros2", library: str = "vsfs") -> None:
+        super().start(profile=profile, library=library)
+
+    def channel(self, topic: str, msgtype: str, msgdef: bytes, metadata: dict[str, str]) -> int:
+        if msgtype not in self._schemas:
+            self._schemas[msgtype] = self.register_schema(msgtype, "ros2msg", msgdef)
+        return self.register_channel(topic, "cdr", self._schemas[msgtype], metadata)
+
+    def write_rows(self, channel_ids: list[int], rows: list[Series]) -> None:
+        """Series of equal length interleaved row by row: row k holds message k of every series.
+
+        One reusable buffer of `step` rows is laid out with a structured dtype covering all message
+        records of a row; constant bytes (opcodes, lengths, encapsulation, frame ids) are set once,
+        and each chunk only overwrites the stamps and values.
+        """
+        if not rows or len(rows[0]) == 0:
+            return
+        n = len(rows[0])
+        layout, width, constant = _row_layout(channel_ids, rows)
+        step = max(1, CHUNK_BYTES // width)
+        buf = np.empty(min(step, n), dtype=layout)
+        buf.view(np.uint8).reshape(len(buf), width)[:] = constant
+        secs = {}
+        for i, s in enumerate(rows):
+            key = id(s.stamp_ns)
+            if key not in secs:
+                secs[key] = np.divmod(s.stamp_ns, 1_000_000_000)
+        for a in range(0, n, step):
+            b = min(n, a + step)
+            view = buf[: b - a]
+            index = {}
+            for i, (cid, s) in enumerate(zip(channel_ids, rows, strict=True)):
+                sec, nsec = secs[id(s.stamp_ns)]
+                view[f"{i}seq"] = np.arange(a, b, dtype=np.uint32)
+                view[f"{i}log"] = s.log_ns[a:b]
+                view[f"{i}pub"] = s.log_ns[a:b]
+                view[f"{i}sec"] = sec[a:b]
+                view[f"{i}nanosec"] = nsec[a:b]
+                for name, v in s.values.items():
+                    view[f"{i}{name}"] = v[a:b] if np.ndim(v) else v
+                offset = layout.fields[f"{i}op"][1]
+                index[cid] = (s.log_ns[a:b], np.arange(b - a, dtype=np.uint64) * width + offset)
+            lo = min(int(s.log_ns[a:b].min()) for s in rows)
+            hi = max(int(s.log_ns[a:b].max()) for s in rows)
+            self.add_chunk(view.view(np.uint8).reshape(-1), lo, hi, index)
+
+    def write_messages(self, msgs: Iterable[tuple[int, int, int, int, bytes]]) -> None:
+        """Variable-size messages (channel, sequence, log, publish, data), packed into chunks."""
+        parts: list[bytes] = []
+        size = 0
+        index: dict[int, tuple[list[int], list[int]]] = {}
+        for cid, seq, log, pub, data in msgs:
+            parts.append(_MSG_HEADER.pack(_OP_MESSAGE, 22 + len(data), cid, seq, log, pub))
+            parts.append(data)
+            times, offs = index.setdefault(cid, ([], []))
+            times.append(log)
+            offs.append(size)
+            size += _MSG_HEADER.size + len(data)
+            if size >= CHUNK_BYTES:
+                self._flush_parts(parts, index)
+                parts, size, index = [], 0, {}
+        if parts:
+            self._flush_parts(parts, index)
+
+    def _flush_parts(self, parts: list[bytes], index: dict[int, tuple[list[int], list[int]]]) -> None:
+        arrays = {c: (np.asarray(t, dtype=np.int64), np.asarray(o, dtype=np.uint64)) for c, (t, o) in index.items()}
+        lo = min(int(t.min()) for t, _ in arrays.values())
+        hi = max(int(t.max()) for t, _ in arrays.values())
+        self.add_chunk(b"".join(parts), lo, hi, arrays)
+
+    def add_chunk(self, records: Any, start: int, end: int,
+                  index: dict[int, tuple[NDArray[np.int64], NDArray[np.uint64]]]) -> None:
+        """Write one chunk of message records plus its message indexes, and account for it."""
+        from mcap.records import Chunk, ChunkIndex
+
+        data = memoryview(records).cast("B") if not isinstance(records, bytes) else records
+        compressed = self._compress(data) if self.compression else bytes(data)
+        stats = self._Writer__statistics
+        if stats.message_count == 0:
+            stats.message_start_time = start
+        stats.message_start_time = min(stats.message_start_time, start)
+        stats.message_end_time = max(stats.message_end_time, end)
+        stats.chunk_count += 1
+        builder, stream = self._Writer__record_builder, self._Writer__stream
+        self._Writer__flush()
+        chunk_start = stream.tell()
+        Chunk(compression=self.compression, data=compressed, message_start_time=start, message_end_time=end,
+              uncompressed_crc=zlib.crc32(data), uncompressed_size=len(data)).write(builder)
+        chunk_length = builder.count
+        self._Writer__flush()
+        index_start = stream.tell()
+        offsets, blobs, pos = {}, [], 0
+        for cid, (times, offs) in index.items():
+            stats.channel_message_counts[cid] += len(times)
+            stats.message_count += len(times)
+            pairs = np.empty((len(times), 2), dtype="<u8")
+            pairs[:, 0], pairs[:, 1] = times, offs
+            blob = struct.pack("<BQHI", _OP_MESSAGE_INDEX, 6 + pairs.nbytes, cid, pairs.nbytes) + pairs.tobytes()
+            offsets[cid] = index_start + pos
+            blobs.append(blob)
+            pos += len(blob)
+        stream.write(b"".join(blobs))
+        self._Writer__chunk_indices.append(ChunkIndex(
+            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_start,
+            chunk_length=chunk_length, message_index_offsets=offsets, message_index_length=pos,
+            compression=self.compression, compressed_size=len(compressed), uncompressed_size=len(data)))
+
+
+def _row_layout(channel_ids: list[int], rows: list[Series]) -> tuple[np.dtype, int, NDArray[np.uint8]]:
+    """Structured dtype of one row of message records (fields prefixed by series index), its width
+    in bytes, and the row's constant bytes."""
+    names: list[str] = []
+    formats: list[Any] = []
+    offsets: list[int] = []
+    base = 0
+    for i, s in enumerate(rows):
+        msg = cdr.stamped_dtype(s.frame_id, s.body)
+        header = (("op", "u1", 0), ("len", "<u8", 1), ("ch", "<u2", 9), ("seq", "<u4", 11),
+                  ("log", "<u8", 15), ("pub", "<u8", 23))
+        for name, fmt, off in header:
+            names.append(f"{i}{name}")
+            formats.append(fmt)
+            offsets.append(base + off)
+        for name, (dt, off) in msg.fields.items():
+            names.append(f"{i}{name}")
+            formats.append(dt)
+            offsets.append(base + _MSG_HEADER.size + off)
+        base += _MSG_HEADER.size + msg.itemsize
+    layout = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": base})
+    row = np.zeros(1, dtype=layout)
+    for i, (cid, s) in enumerate(zip(channel_ids, rows, strict=True)):
+        msg = cdr.stamped_dtype(s.frame_id, s.body)
+        row[f"{i}op"] = _OP_MESSAGE
+        row[f"{i}len"] = _MSG_HEADER.size - 9 + msg.itemsize
+        row[f"{i}ch"] = cid
+        row[f"{i}encap"] = cdr.CDR_LE
+        row[f"{i}frame_len"] = len(s.frame_id.encode()) + 1
+        row[f"{i}frame_id"] = s.frame_id.encode()
+    return layout, base, row.view(np.uint8)
