@@ -1,0 +1,98 @@
+"""`<stem>.rrd` verifies with Rerun's own CLI and holds the entities and rows we logged."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from vsfs_cli.signals import Analysis, Signals
+from vsfs_cli.writers import rerun_writer
+from vsfs_cli.writers._outputs import OutputContext
+
+RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
+CHUNK = re.compile(r"with (\d+) rows .* - (/\S+) - data columns: \[(.*)\]")
+
+
+def rows_by_entity(path: Path) -> Counter[tuple[str, str]]:
+    """(entity, first data column) -> rows, summed over the recording's chunks (blueprint excluded)."""
+    out = subprocess.run([RERUN, "rrd", "print", str(path)], capture_output=True, text=True, check=True).stdout
+    rows: Counter[tuple[str, str]] = Counter()
+    for n, entity, cols in CHUNK.findall(out):
+        if not entity.startswith(("/view", "/container", "/viewport", "/time_panel", "/blueprint_panel",
+                                  "/selection_panel", "/top_panel")):
+            rows[(entity, cols.split()[0])] += int(n)
+    return rows
+
+
+@pytest.fixture(scope="module")
+def rrd(tmp_path_factory: pytest.TempPathFactory, analysis: Analysis, signals: Signals) -> Path:
+    path = tmp_path_factory.mktemp("rrd") / "walk.rrd"
+    rerun_writer.write(analysis, path, OutputContext(signals=signals, timeline="header_time"))
+    return path
+
+
+def test_rrd_verifies(rrd: Path) -> None:
+    result = subprocess.run([RERUN, "rrd", "verify", str(rrd)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert "verified without error" in result.stdout + result.stderr
+
+
+def test_entities_and_row_counts(rrd: Path, analysis: Analysis) -> None:
+    n = len(analysis.estimate.stamp_ns)
+    rows = rows_by_entity(rrd)
+    for leg in ("left", "right"):
+        assert rows[(f"/forces/{leg}/estimated", "Scalars:scalars")] == n
+        assert rows[(f"/forces/{leg}/measured", "Scalars:scalars")] == n
+        assert rows[(f"/forces/{leg}/slip", "Scalars:scalars")] == n
+        assert rows[(f"/forces/{leg}/threshold", "Scalars:scalars")] == 2
+        assert rows[(f"/forces/{leg}/events", "Scalars:scalars")] == sum(ev.leg == leg for ev in analysis.events)
+        assert rows[(f"/top/feet/{leg}", "Boxes3D:centers")] == n
+        assert rows[(f"/top/force/{leg}", "Arrows3D:origins")] == n
+        assert rows[(f"/contact/{leg}", "StateChange:state")] > 2
+    assert rows[("/top/com", "Points3D:positions")] == n
+    assert rows[("/top/zmp", "Points3D:positions")] == n
+    assert rows[("/events", "TextLog:level")] == len(analysis.events)
+    assert rows[("/phase", "StateChange:state")] > 4
+
+
+def test_events_are_warnings_with_the_peak(rrd: Path, analysis: Analysis) -> None:
+    out = subprocess.run([RERUN, "rrd", "print", "-vvv", str(rrd)], capture_output=True, text=True).stdout
+    ev = analysis.events[0]
+    assert f"{ev.leg} foot slip" in out
+    assert f"peak {ev.peak_n:.1f} N" in out
+    assert "WARN" in out
+
+
+def test_timeline_is_named_after_the_time_base(rrd: Path) -> None:
+    out = subprocess.run([RERUN, "rrd", "print", "-vv", str(rrd)], capture_output=True, text=True).stdout
+    assert "header_time" in out
+
+
+def test_log_time_is_refused_as_a_timeline(tmp_path: Path, analysis: Analysis) -> None:
+    with pytest.raises(ValueError, match="log_time"):
+        rerun_writer.write(analysis, tmp_path / "x.rrd", OutputContext(timeline="log_time"))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_footprints_follow_single_support(analysis: Analysis) -> None:
+    left, right = rerun_writer.footprints(analysis.estimate)
+    assert left.shape == right.shape == analysis.estimate.zmp.shape
+    assert (left[:, 1] > 0.05).mean() > 0.9  # the left foot lies left of the walking line
+    assert (right[:, 1] < -0.05).mean() > 0.9
+
+
+def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory) -> None:
+    """A 5-minute 1 kHz log writes in at most 3 s (including importing rerun)."""
+    analysis, signals = gait_factory(300_000)
+    t0 = time.perf_counter()
+    path = rerun_writer.write(analysis, tmp_path / "big.rrd", OutputContext(signals=signals))
+    elapsed = time.perf_counter() - t0
+    print(f"rrd 300k steps: {elapsed:.2f} s, {path.stat().st_size / 1e6:.1f} MB")
+    assert elapsed < 3.0

@@ -1,0 +1,241 @@
+"""`<stem>.rrd`: a Rerun recording of the analysis with a default blueprint.
+
+The only module that imports rerun (lazily, inside functions: `vsfs --help` stays fast). Everything
+per-step goes in with `send_columns`, one call per entity, on a timeline named after the input's time
+base (`OutputContext.timeline`), never Rerun's own `log_time`.
+
+Entities:
+  top/com, top/zmp, top/feet/{left,right}, top/force/{left,right}, top/slip/{left,right}, top/path/com
+  forces/{left,right}/{estimated,measured,slip,threshold,events}
+  lateral/{com_y,zmp_y}, contact/{left,right}, phase, events (text log)
+The footprints are estimated: the ZMP averaged over each single support of that foot, held until the
+foot's next single support (the log carries no foot poses).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vsfs_cli.signals import DOUBLE, FLIGHT, LEFT, PHASE_NAMES, RIGHT, Analysis, Estimate
+from vsfs_cli.writers._outputs import OutputContext, atomic_target
+
+APP_ID = "vsfs"
+LEG_COLORS = {"left": (31, 119, 180), "right": (255, 127, 14)}
+SLIP_COLOR = (214, 39, 40)
+COM_COLOR = (40, 40, 40)
+ZMP_COLOR = (44, 160, 44)
+SWING_COLOR = (170, 170, 170)
+ARROW_M_PER_N = 0.004  # top-down arrows: 100 N draws 0.4 m
+FOOT_HALF_SIZE = (0.11, 0.05, 0.005)
+ABSOLUTE_AFTER_NS = 10**17  # stamps beyond ~1973: an epoch time base, shown as dates
+PATH_POINTS = 20_000  # decimated static CoM path in the top view
+
+
+def footprints(e: Estimate) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Estimated foot positions (N, 2) each, from the ZMP during that foot's single supports."""
+    out = []
+    for code in (LEFT, RIGHT):
+        mask = e.phase == code
+        pos = np.full((len(mask), 2), np.nan)
+        edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+            pos[a] = np.median(e.zmp[a:b], axis=0)
+        filled = _ffill(pos)
+        if np.isnan(filled).all():  # never in single support: put the foot under the ZMP
+            filled = e.zmp.copy()
+        out.append(_bfill_first(filled))
+    return out[0], out[1]
+
+
+def _ffill(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    idx = np.where(~np.isnan(a[:, 0]), np.arange(len(a)), 0)
+    np.maximum.accumulate(idx, out=idx)
+    return a[idx]
+
+
+def _bfill_first(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    good = np.flatnonzero(~np.isnan(a[:, 0]))
+    if len(good):
+        a[: good[0]] = a[good[0]]
+    return a
+
+
+def _time_column(rr: Any, timeline: str, stamp_ns: NDArray[np.int64]) -> Any:
+    if len(stamp_ns) and int(stamp_ns[0]) > ABSOLUTE_AFTER_NS:
+        return rr.TimeColumn(timeline, timestamp=stamp_ns.astype("datetime64[ns]"))
+    return rr.TimeColumn(timeline, duration=stamp_ns.astype("timedelta64[ns]"))
+
+
+def _xyz(xy: NDArray[np.float64], z: float = 0.0) -> NDArray[np.float32]:
+    out = np.empty((len(xy), 3), dtype=np.float32)
+    out[:, :2] = xy
+    out[:, 2] = z
+    return out
+
+
+def _range(*arrays: NDArray[np.float64], floor: float = 1.0) -> tuple[float, float]:
+    """A symmetric y range that holds every finite value, with a margin."""
+    peak = max([floor, *(float(np.nanmax(np.abs(a))) for a in arrays if a.size)])
+    return (-1.1 * peak, 1.1 * peak)
+
+
+def blueprint(ctx: OutputContext, threshold: float, analysis: Analysis | None = None) -> Any:
+    """The default layout. Plot y ranges are set explicitly so the threshold is always in view."""
+    import rerun.blueprint as rrb
+
+    legs = []
+    e = analysis.estimate if analysis is not None else None
+    for leg in ("left", "right"):
+        force_axis = slip_axis = None
+        if e is not None and len(e.stamp_ns):
+            force_axis = rrb.ScalarAxis(range=_range(getattr(e, f"est_{leg}"), getattr(e, f"meas_{leg}")))
+            slip = getattr(e, f"slip_{leg}")
+            top = max(1.6 * threshold, 1.15 * float(np.nanmax(np.hypot(slip[:, 0], slip[:, 1]))))
+            slip_axis = rrb.ScalarAxis(range=(0.0, top))
+        legs.append(rrb.TimeSeriesView(
+            name=f"{leg} foot: estimated vs measured force (N)", origin=f"forces/{leg}",
+            contents=[f"forces/{leg}/estimated", f"forces/{leg}/measured"], axis_y=force_axis))
+        legs.append(rrb.TimeSeriesView(
+            name=f"{leg} foot: |slip force| (N), threshold {threshold:g} N", origin=f"forces/{leg}",
+            contents=[f"forces/{leg}/slip", f"forces/{leg}/threshold", f"forces/{leg}/events"],
+            axis_y=slip_axis))
+    top = rrb.Spatial3DView(
+        name="top-down: CoM, ZMP, feet, forces", origin="top",
+        eye_controls=rrb.EyeControls3D(position=(0.0, 0.0, 2.5), look_target=(0.0, 0.0, 0.0),
+                                       eye_up=(1.0, 0.0, 0.0), tracking_entity="top/com"),
+        line_grid=rrb.LineGrid3D(visible=True, spacing=0.1))
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                top,
+                rrb.TimeSeriesView(name="lateral CoM and ZMP (m)", origin="lateral",
+                                   axis_y=rrb.ScalarAxis(range=_range(e.com[:, 1], e.zmp[:, 1], floor=0.01))
+                                   if e is not None and len(e.stamp_ns) else None),
+                rrb.StateTimelineView(name="contact and support phase", contents=["contact/**", "phase"]),
+                rrb.TextLogView(name="slip events", origin="events"),
+                row_shares=[2.2, 1.2, 1.3, 0.9],
+            ),
+            rrb.Vertical(*legs),
+            column_shares=[1, 1.4],
+        ),
+        rrb.TimePanel(timeline=ctx.timeline, state="collapsed"),
+        collapse_panels=True,
+    )
+
+
+def write(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
+    """Write `<stem>.rrd` atomically; returns `path`."""
+    import rerun as rr
+
+    ctx = ctx or OutputContext()
+    if ctx.timeline == "log_time":
+        raise ValueError("the Rerun timeline may not be named log_time (Rerun adds its own)")
+    threshold = ctx.threshold()
+    with atomic_target(Path(path)) as tmp:
+        rec = rr.RecordingStream(APP_ID, send_properties=True)
+        rec.save(tmp, default_blueprint=blueprint(ctx, threshold, analysis))
+        rec.send_recording_name(ctx.title or Path(path).name.removesuffix(".rrd"))
+        _log_all(rr, rec, analysis, ctx, threshold)
+        rec.flush()
+        rec.disconnect()
+    return Path(path)
+
+
+def _log_all(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, threshold: float) -> None:
+    e = analysis.estimate
+    n = len(e.stamp_ns)
+    if n == 0:
+        return
+    t = [_time_column(rr, ctx.timeline, e.stamp_ns)]
+
+    def send(entity: str, *columns: Any, times: Any = t) -> None:
+        rec.send_columns(entity, indexes=times, columns=[c for cols in columns for c in cols])
+
+    rec.log("top", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    step = max(1, n // PATH_POINTS)
+    rec.log("top/path/com", rr.LineStrips3D([_xyz(e.com[::step], -0.002)], colors=[(120, 120, 120)],
+                                             radii=[0.003]), static=True)
+    rec.log("top/com", rr.Points3D.from_fields(radii=[0.025], colors=[COM_COLOR], labels=["CoM"]), static=True)
+    send("top/com", rr.Points3D.columns(positions=_xyz(e.com, 0.01)))
+    rec.log("top/zmp", rr.Points3D.from_fields(radii=[0.018], colors=[ZMP_COLOR], labels=["ZMP"]), static=True)
+    send("top/zmp", rr.Points3D.columns(positions=_xyz(e.zmp, 0.012)))
+
+    feet = dict(zip(("left", "right"), footprints(e), strict=True))
+    sig = ctx.signals
+    for i, leg in enumerate(("left", "right")):
+        color = np.array(LEG_COLORS[leg], dtype=np.uint8)
+        colors = np.where(e.contact[:, i, None], color, np.array(SWING_COLOR, dtype=np.uint8))
+        rec.log(f"top/feet/{leg}", rr.Boxes3D.from_fields(half_sizes=[FOOT_HALF_SIZE], labels=[leg],
+                                                          fill_mode="solid"), static=True)
+        send(f"top/feet/{leg}", rr.Boxes3D.columns(centers=_xyz(feet[leg]), colors=colors))
+        meas = getattr(e, f"meas_{leg}")
+        slip = getattr(e, f"slip_{leg}")
+        rec.log(f"top/force/{leg}", rr.Arrows3D.from_fields(colors=[LEG_COLORS[leg]], radii=[0.006]), static=True)
+        send(f"top/force/{leg}", rr.Arrows3D.columns(vectors=_xyz(meas * ARROW_M_PER_N), origins=_xyz(feet[leg], 0.02)))
+        rec.log(f"top/slip/{leg}", rr.Arrows3D.from_fields(colors=[SLIP_COLOR], radii=[0.008]), static=True)
+        send(f"top/slip/{leg}", rr.Arrows3D.columns(vectors=_xyz(slip * ARROW_M_PER_N), origins=_xyz(feet[leg], 0.03)))
+
+        base = f"forces/{leg}"
+        rec.log(f"{base}/estimated", rr.SeriesLines(names=["estimated x", "estimated y"],
+                                                    colors=[color, _lighter(color)], widths=[2.0, 2.0]),
+                static=True)
+        send(f"{base}/estimated", rr.Scalars.columns(scalars=getattr(e, f"est_{leg}")))
+        rec.log(f"{base}/measured", rr.SeriesLines(names=["measured x", "measured y"],
+                                                   colors=[(150, 150, 150), (220, 220, 220)], widths=[1.0, 1.0]),
+                static=True)
+        send(f"{base}/measured", rr.Scalars.columns(scalars=meas))
+        rec.log(f"{base}/slip", rr.SeriesLines(names=["|slip force|"], colors=[SLIP_COLOR], widths=[1.5]), static=True)
+        send(f"{base}/slip", rr.Scalars.columns(scalars=np.hypot(slip[:, 0], slip[:, 1])))
+        rec.log(f"{base}/threshold", rr.SeriesLines(names=["threshold"], colors=[(120, 120, 120)]), static=True)
+        ends = e.stamp_ns[[0, -1]]
+        send(f"{base}/threshold", rr.Scalars.columns(scalars=[threshold, threshold]),
+             times=[_time_column(rr, ctx.timeline, ends)])
+        if sig is not None and len(sig) == n:
+            rec.log(f"{base}/vertical", rr.SeriesLines(names=["vertical force"], colors=[(150, 150, 150)]), static=True)
+            send(f"{base}/vertical", rr.Scalars.columns(scalars=getattr(sig, f"{leg}_force")[:, 2]))
+
+        events = [ev for ev in analysis.events if ev.leg == leg]
+        rec.log(f"{base}/events", rr.SeriesPoints(names=["slip event (peak)"], colors=[SLIP_COLOR],
+                                                  markers=["cross"], marker_sizes=[6.0]), static=True)
+        if events:
+            send(f"{base}/events", rr.Scalars.columns(scalars=[ev.peak_n for ev in events]),
+                 times=[_time_column(rr, ctx.timeline, _peak_stamps(e, events))])
+        _states(rr, rec, ctx, e.stamp_ns, np.where(e.contact[:, i], "stance", "swing"), f"contact/{leg}")
+
+    rec.log("lateral/com_y", rr.SeriesLines(names=["CoM y"], colors=[COM_COLOR]), static=True)
+    send("lateral/com_y", rr.Scalars.columns(scalars=e.com[:, 1]))
+    rec.log("lateral/zmp_y", rr.SeriesLines(names=["ZMP y"], colors=[ZMP_COLOR]), static=True)
+    send("lateral/zmp_y", rr.Scalars.columns(scalars=e.zmp[:, 1]))
+    names = np.array([PHASE_NAMES[c] for c in (DOUBLE, LEFT, RIGHT, FLIGHT)])
+    _states(rr, rec, ctx, e.stamp_ns, names[np.clip(e.phase, 0, 3)], "phase")
+
+    if analysis.events:
+        evs = sorted(analysis.events, key=lambda ev: ev.start_ns)
+        texts = [f"{ev.leg} foot slip: {ev.duration_s * 1e3:.0f} ms, peak {ev.peak_n:.1f} N" for ev in evs]
+        send("events", rr.TextLog.columns(text=texts, level=["WARN"] * len(evs)),
+             times=[_time_column(rr, ctx.timeline, np.array([ev.start_ns for ev in evs], dtype=np.int64))])
+
+
+def _lighter(color: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    return (color + 0.5 * (255 - color.astype(np.float64))).astype(np.uint8)
+
+
+def _peak_stamps(e: Estimate, events: list[Any]) -> NDArray[np.int64]:
+    out = []
+    for ev in events:
+        a, b = np.searchsorted(e.stamp_ns, [ev.start_ns, ev.end_ns + 1])
+        slip = getattr(e, f"slip_{ev.leg}")[a:b]
+        out.append(e.stamp_ns[a + int(np.argmax(np.hypot(slip[:, 0], slip[:, 1])))] if b > a else ev.start_ns)
+    return np.array(out, dtype=np.int64)
+
+
+def _states(rr: Any, rec: Any, ctx: OutputContext, stamp: NDArray[np.int64], states: NDArray[np.str_],
+            entity: str) -> None:
+    """Only the transitions: a state timeline needs one row per change, not per step."""
+    change = np.flatnonzero(np.concatenate([[True], states[1:] != states[:-1]]))
+    rec.send_columns(entity, indexes=[_time_column(rr, ctx.timeline, stamp[change])],
+                     columns=rr.StateChange.columns(state=states[change].tolist()))
