@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -184,11 +183,10 @@ def test_include_input_serializes_decoded_channels(tmp_path: Path, analysis: Ana
     np.testing.assert_array_equal([m.point.y for _, _, m in got["/input/zmp"]], -ramp)
 
 
-def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory) -> None:
+def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory, budget) -> None:
     """A 5-minute 1 kHz log: 300k steps x 10 topics must add at most 2 s."""
     analysis, signals = gait_factory(300_000)
-    t0 = time.perf_counter()
-    path = mcap_writer.write(analysis, tmp_path / "big.slip.mcap", OutputContext(signals=signals))
-    elapsed = time.perf_counter() - t0
-    print(f"mcap 300k steps: {elapsed:.2f} s, {path.stat().st_size / 1e6:.1f} MB")
-    assert elapsed < 2.0
+    path = tmp_path / "big.slip.mcap"
+    elapsed = budget(lambda: mcap_writer.write(analysis, path, OutputContext(signals=signals)), 2.0,
+                            "mcap 300k steps")
+    assert elapsed <= 2.0

@@ -6,7 +6,6 @@ import re
 import shutil
 import subprocess
 import sys
-import time
 from collections import Counter
 from pathlib import Path
 
@@ -88,11 +87,10 @@ def test_footprints_follow_single_support(analysis: Analysis) -> None:
     assert (right[:, 1] < -0.05).mean() > 0.9
 
 
-def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory) -> None:
+def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory, budget) -> None:
     """A 5-minute 1 kHz log writes in at most 3 s (including importing rerun)."""
     analysis, signals = gait_factory(300_000)
-    t0 = time.perf_counter()
-    path = rerun_writer.write(analysis, tmp_path / "big.rrd", OutputContext(signals=signals))
-    elapsed = time.perf_counter() - t0
-    print(f"rrd 300k steps: {elapsed:.2f} s, {path.stat().st_size / 1e6:.1f} MB")
-    assert elapsed < 3.0
+    path = tmp_path / "big.rrd"
+    elapsed = budget(lambda: rerun_writer.write(analysis, path, OutputContext(signals=signals)), 3.0,
+                            "rrd 300k steps")
+    assert elapsed <= 3.0

@@ -1,0 +1,130 @@
+"""`<stem>.png`: a static report for CI artifacts and issue threads (matplotlib, Agg, imported lazily).
+
+Three panels sharing the time axis: lateral CoM and ZMP with single supports shaded; |slip force| per
+leg with the threshold and the events shaded; vertical foot forces with contact shaded.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vsfs_cli.signals import LEFT, RIGHT, Analysis
+from vsfs_cli.writers._outputs import OutputContext, atomic_target
+
+LEG_COLORS = {"left": "#1f77b4", "right": "#ff7f0e"}
+COM_COLOR, ZMP_COLOR, THRESHOLD_COLOR = "#222222", "#2ca02c", "#d62728"
+MAX_POINTS = 40_000  # per line; more than the pixels, keeps huge logs quick
+
+
+def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """[start, stop) row ranges where mask is true."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
+
+
+def _shade(ax: Any, t: NDArray[np.float64], mask: NDArray[np.bool_], y0: float, y1: float, **kw: Any) -> None:
+    """Shade the spans where mask holds, as one artist (thousands of axvspans are slow)."""
+    tt, m = _decimate(t, mask.astype(np.float64))
+    ax.fill_between(tt, y0, y1, where=m > 0.5, transform=ax.get_xaxis_transform(), lw=0, step="post", **kw)
+
+
+def _decimate(t: NDArray[np.float64], *ys: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """Min/max per bucket, so spikes (slips) survive decimation."""
+    n = len(t)
+    if n <= MAX_POINTS:
+        return (t, *ys)
+    b = n // (MAX_POINTS // 2)
+    m = (n // b) * b
+    tt = np.repeat(t[:m:b], 2)
+    out = []
+    for y in ys:
+        blocks = y[:m].reshape(-1, b)
+        out.append(np.column_stack([blocks.min(axis=1), blocks.max(axis=1)]).ravel())
+    return (tt, *out)
+
+
+def write(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
+    """Write `<stem>.png` atomically; returns `path`."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    ctx = ctx or OutputContext()
+    fig = figure(analysis, ctx, plt)
+    with atomic_target(Path(path)) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
+    e = analysis.estimate
+    t = (e.stamp_ns - e.stamp_ns[0]) / 1e9 if len(e.stamp_ns) else np.zeros(0)
+    thr = ctx.threshold()
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(13, 8.5), sharex=True,
+                                        gridspec_kw={"height_ratios": [1, 1.3, 1]}, layout="constrained")
+    title = ctx.title or "vsfs"
+    peak = max((ev.peak_n for ev in analysis.events), default=0.0)
+    counts = {leg: sum(ev.leg == leg for ev in analysis.events) for leg in ("left", "right")}
+    fig.suptitle(f"{title} — {len(analysis.events)} slip events (left {counts['left']}, right {counts['right']})"
+                 + (f", peak {peak:.1f} N" if analysis.events else "")
+                 + f"; threshold {thr:g} N; {t[-1] if len(t) else 0:.1f} s", fontsize=12, x=0.01, ha="left")
+
+    # 1: lateral CoM and ZMP, single supports shaded by foot
+    for code, leg in ((LEFT, "left"), (RIGHT, "right")):
+        _shade(ax1, t, e.phase == code, 0.0, 1.0, color=LEG_COLORS[leg], alpha=0.08)
+    tt, zy, cy = _decimate(t, e.zmp[:, 1], e.com[:, 1])
+    ax1.plot(tt, zy, color=ZMP_COLOR, lw=0.9, label="ZMP y (measured)")
+    ax1.plot(tt, cy, color=COM_COLOR, lw=1.6, label="CoM y (ĉ)")
+    ax1.set_ylabel("lateral position (m)")
+    ax1.set_title("CoM and ZMP, lateral — shading: single support (blue left, orange right)", loc="left", fontsize=10)
+    ax1.legend(loc="upper right", fontsize=8, ncols=2)
+
+    # 2: |slip force| per leg, threshold, events shaded
+    for ev in analysis.events:
+        a, b = (ev.start_ns - e.stamp_ns[0]) / 1e9, (ev.end_ns - e.stamp_ns[0]) / 1e9
+        ax2.axvspan(a, max(b, a + 1e-3), color=LEG_COLORS[ev.leg], alpha=0.25, lw=0)
+        ax2.annotate(f"{ev.leg} {ev.peak_n:.1f} N", (max(b, a + 1e-3), ev.peak_n), xytext=(3, -3),
+                     textcoords="offset points", fontsize=8, color=LEG_COLORS[ev.leg], va="top")
+    for leg in ("left", "right"):
+        slip = getattr(e, f"slip_{leg}")
+        tt, mag = _decimate(t, np.hypot(slip[:, 0], slip[:, 1]))
+        ax2.plot(tt, mag, color=LEG_COLORS[leg], lw=0.9, label=f"|F_slip| {leg}")
+    ax2.axhline(thr, color=THRESHOLD_COLOR, ls="--", lw=1.2, label=f"threshold {thr:g} N")
+    ax2.set_ylim(bottom=0, top=max(1.6 * thr, 1.15 * peak, ax2.get_ylim()[1]))
+    ax2.set_ylabel("slip force (N)")
+    ax2.set_title("slip force per leg — shading: detected slip events", loc="left", fontsize=10)
+    ax2.legend(loc="upper right", fontsize=8, ncols=3)
+
+    # 3: vertical forces with contact
+    sig = ctx.signals
+    have_fz = sig is not None and len(sig) == len(t)
+    for i, leg in enumerate(("left", "right")):
+        if have_fz:
+            assert sig is not None
+            fz = getattr(sig, f"{leg}_force")[:, 2]
+            tt, fzd = _decimate(t, fz)
+            ax3.plot(tt, fzd, color=LEG_COLORS[leg], lw=1.0, label=f"F_z {leg}")
+            top = float(np.nanmax(fz)) if len(fz) else 1.0
+        else:
+            top = 1.0
+        lo, hi = (-0.10, -0.04) if leg == "left" else (-0.17, -0.11)
+        ax3.set_ylim(bottom=min(ax3.get_ylim()[0], -0.2 * top))
+        tt, mask = _decimate(t, e.contact[:, i].astype(np.float64))
+        ax3.fill_between(tt, lo * top, hi * top, where=mask > 0.5, color=LEG_COLORS[leg], lw=0, step="post")
+        ax3.text(0.003, (lo + hi) / 2 * top, f"{leg} contact", transform=ax3.get_yaxis_transform(), fontsize=7,
+                 va="center", color="black", bbox={"facecolor": "white", "edgecolor": "none", "pad": 1, "alpha": 0.8})
+    ax3.set_ylabel("vertical force (N)" if have_fz else "contact")
+    ax3.set_title("vertical foot forces — bars: contact per foot", loc="left", fontsize=10)
+    if have_fz:
+        ax3.legend(loc="upper right", fontsize=8, ncols=2)
+    ax3.set_xlabel(f"time since start (s) — {ctx.timeline}")
+    for ax in (ax1, ax2, ax3):
+        ax.grid(True, alpha=0.3)
+        ax.margins(x=0)
+    return fig
