@@ -16,7 +16,9 @@ FRAMES = ["", "w", "world", "abcdefg", "abcdefgh", "base_link_frame"]
 
 def header(ns: int, frame: str):
     sec, nsec = divmod(int(ns), 1_000_000_000)
-    return T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec), frame_id=frame)
+    return T["std_msgs/msg/Header"](
+        stamp=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec), frame_id=frame
+    )
 
 
 def vec(cls: str, v) -> object:
@@ -32,8 +34,11 @@ def test_wrench_matches_rosbags(frame: str) -> None:
     for k, row in enumerate(cdr.as_bytes(msgs)):
         ref = T["geometry_msgs/msg/WrenchStamped"](
             header=header(STAMPS[k], frame),
-            wrench=T["geometry_msgs/msg/Wrench"](force=vec("geometry_msgs/msg/Vector3", force[k]),
-                                                 torque=vec("geometry_msgs/msg/Vector3", torque[k])))
+            wrench=T["geometry_msgs/msg/Wrench"](
+                force=vec("geometry_msgs/msg/Vector3", force[k]),
+                torque=vec("geometry_msgs/msg/Vector3", torque[k]),
+            ),
+        )
         assert row.tobytes() == bytes(STORE.serialize_cdr(ref, "geometry_msgs/msg/WrenchStamped"))
 
 
@@ -41,8 +46,9 @@ def test_wrench_matches_rosbags(frame: str) -> None:
 def test_point_matches_rosbags(frame: str) -> None:
     p = np.random.default_rng(2).normal(size=(len(STAMPS), 3))
     for k, row in enumerate(cdr.as_bytes(cdr.point(STAMPS, frame, p))):
-        ref = T["geometry_msgs/msg/PointStamped"](header=header(STAMPS[k], frame),
-                                                  point=vec("geometry_msgs/msg/Point", p[k]))
+        ref = T["geometry_msgs/msg/PointStamped"](
+            header=header(STAMPS[k], frame), point=vec("geometry_msgs/msg/Point", p[k])
+        )
         assert row.tobytes() == bytes(STORE.serialize_cdr(ref, "geometry_msgs/msg/PointStamped"))
 
 
@@ -76,9 +82,15 @@ def test_contact_matches_rosbags(frame: str) -> None:
     msgs["left"], msgs["right"], msgs["slip_left"], msgs["slip_right"] = flags.T
     msgs["phase"], msgs["alpha"] = phase, alpha
     for k, row in enumerate(cdr.as_bytes(msgs)):
-        ref = T[CONTACT_TYPE](header=header(STAMPS[k], frame), left=bool(flags[k, 0]), right=bool(flags[k, 1]),
-                              phase=int(phase[k]), slip_left=bool(flags[k, 2]), slip_right=bool(flags[k, 3]),
-                              alpha=float(alpha[k]))
+        ref = T[CONTACT_TYPE](
+            header=header(STAMPS[k], frame),
+            left=bool(flags[k, 0]),
+            right=bool(flags[k, 1]),
+            phase=int(phase[k]),
+            slip_left=bool(flags[k, 2]),
+            slip_right=bool(flags[k, 3]),
+            alpha=float(alpha[k]),
+        )
         assert row.tobytes() == bytes(STORE.serialize_cdr(ref, CONTACT_TYPE))
 
 

@@ -15,18 +15,38 @@ from vsfs_cli.signals import Analysis, Channel, RawLog, Signals
 from vsfs_cli.writers import mcap_writer
 from vsfs_cli.writers._outputs import OutputContext
 
-
 TOPICS = {
-    "/vsfs/slip/left", "/vsfs/slip/right", "/vsfs/estimated/left", "/vsfs/estimated/right",
-    "/vsfs/measured/left", "/vsfs/measured/right", "/vsfs/com", "/vsfs/zmp", "/vsfs/external_force",
-    "/vsfs/contact", "/vsfs/events",
+    "/vsfs/slip/left",
+    "/vsfs/slip/right",
+    "/vsfs/estimated/left",
+    "/vsfs/estimated/right",
+    "/vsfs/measured/left",
+    "/vsfs/measured/right",
+    "/vsfs/com",
+    "/vsfs/zmp",
+    "/vsfs/external_force",
+    "/vsfs/contact",
+    "/vsfs/events",
 }
+
+
+@pytest.fixture(scope="module")
+def analysis(gait_analysis: Analysis) -> Analysis:
+    """The walking gait of conftest.make_gait (not the random table of make_analysis)."""
+    return gait_analysis
+
+
+@pytest.fixture(scope="module")
+def signals(gait_signals: Signals) -> Signals:
+    return gait_signals
 
 
 def _decoded(path: Path) -> dict[str, list[tuple[int, object]]]:
     out: dict[str, list[tuple[int, object]]] = {}
     with open(path, "rb") as f:
-        for _, channel, message, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+        for _, channel, message, msg in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages():
             out.setdefault(channel.topic, []).append((message.log_time, msg))
     return out
 
@@ -34,7 +54,7 @@ def _decoded(path: Path) -> dict[str, list[tuple[int, object]]]:
 @pytest.fixture(scope="module")
 def written(tmp_path_factory: pytest.TempPathFactory, analysis: Analysis, signals: Signals, robot) -> Path:
     path = tmp_path_factory.mktemp("mcap") / "walk.slip.mcap"
-    mcap_writer.write(analysis, path, OutputContext(signals=signals, robot=robot))
+    mcap_writer.write_file(analysis, path, OutputContext(signals=signals, robot=robot))
     return path
 
 
@@ -56,11 +76,16 @@ def test_profile_schemas_and_topics(written: Path, analysis: Analysis) -> None:
 def test_mcap_ros2_support_decodes_the_values(written: Path, analysis: Analysis, signals: Signals) -> None:
     e = analysis.estimate
     got = _decoded(written)
-    for topic, want in (("/vsfs/slip/left", e.slip_left), ("/vsfs/estimated/right", e.est_right),
-                        ("/vsfs/external_force", e.ext_force)):
+    for topic, want in (
+        ("/vsfs/slip/left", e.slip_left),
+        ("/vsfs/estimated/right", e.est_right),
+        ("/vsfs/external_force", e.ext_force),
+    ):
         stamps = np.array([t for t, _ in got[topic]])
         np.testing.assert_array_equal(stamps, e.stamp_ns)
-        np.testing.assert_array_equal(np.array([[m.wrench.force.x, m.wrench.force.y] for _, m in got[topic]]), want)
+        np.testing.assert_array_equal(
+            np.array([[m.wrench.force.x, m.wrench.force.y] for _, m in got[topic]]), want
+        )
     meas = got["/vsfs/measured/left"]
     np.testing.assert_array_equal([m.wrench.force.z for _, m in meas], signals.left_force[:, 2])
     np.testing.assert_array_equal([[m.point.x, m.point.y] for _, m in got["/vsfs/zmp"]], e.zmp)
@@ -68,7 +93,9 @@ def test_mcap_ros2_support_decodes_the_values(written: Path, analysis: Analysis,
     np.testing.assert_array_equal([[m.left, m.right] for _, m in contact], e.contact)
     np.testing.assert_array_equal([m.phase for _, m in contact], e.phase)
     events = got["/vsfs/events"]
-    assert [(m.leg, t, m.peak_force) for t, m in events] == [(ev.leg, ev.start_ns, ev.peak_n) for ev in analysis.events]
+    assert [(m.leg, t, m.peak_force) for t, m in events] == [
+        (ev.leg, ev.start_ns, ev.peak_n) for ev in analysis.events
+    ]
     assert events[0][1].end.sec * 10**9 + events[0][1].end.nanosec == analysis.events[0].end_ns
 
 
@@ -93,8 +120,11 @@ def test_rosbags_anyreader_decodes_the_values(written: Path, analysis: Analysis)
 
 def test_messages_are_in_log_time_order_in_the_file(written: Path) -> None:
     with open(written, "rb") as f:
-        times = [m.log_time for _, c, m in make_reader(f).iter_messages(log_time_order=False)
-                 if c.topic != "/vsfs/events"]  # the few events have a chunk of their own
+        times = [
+            m.log_time
+            for _, c, m in make_reader(f).iter_messages(log_time_order=False)
+            if c.topic != "/vsfs/events"
+        ]  # the few events have a chunk of their own
     assert times == sorted(times)
     assert min(times) > 0
 
@@ -102,18 +132,20 @@ def test_messages_are_in_log_time_order_in_the_file(written: Path) -> None:
 @pytest.mark.parametrize("compression", ["lz4", "none"])
 def test_compression_choices(tmp_path: Path, compression: str, gait_factory) -> None:
     analysis, _ = gait_factory(300)
-    path = mcap_writer.write(analysis, tmp_path / "a.slip.mcap", OutputContext(compression=compression))
+    path = mcap_writer.write_file(analysis, tmp_path / "a.slip.mcap", OutputContext(compression=compression))
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
         assert summary is not None
-        assert {c.compression for c in summary.chunk_indexes} == {"" if compression == "none" else compression}
+        assert {c.compression for c in summary.chunk_indexes} == {
+            "" if compression == "none" else compression
+        }
         assert sum(1 for _ in reader.iter_messages()) == 10 * 300 + len(analysis.events)
 
 
 def test_unknown_compression_is_refused(tmp_path: Path, analysis: Analysis) -> None:
     with pytest.raises(ValueError, match="zstd, lz4, none"):
-        mcap_writer.write(analysis, tmp_path / "a.slip.mcap", OutputContext(compression="gzip"))
+        mcap_writer.write_file(analysis, tmp_path / "a.slip.mcap", OutputContext(compression="gzip"))
     assert list(tmp_path.iterdir()) == []
 
 
@@ -121,7 +153,7 @@ def test_zero_based_stamps_are_shifted_never_zero(tmp_path: Path, gait_factory) 
     analysis, _ = gait_factory(200)
     e = analysis.estimate
     zero = replace(analysis, estimate=replace(e, stamp_ns=e.stamp_ns - e.stamp_ns[0]), events=())
-    path = mcap_writer.write(zero, tmp_path / "z.slip.mcap")
+    path = mcap_writer.write_file(zero, tmp_path / "z.slip.mcap")
     with open(path, "rb") as f:
         reader = make_reader(f)
         times = [m.log_time for _, _, m in reader.iter_messages()]
@@ -140,20 +172,36 @@ def test_include_input_copies_an_mcap_input_as_is(tmp_path: Path, analysis: Anal
         sid = w.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
         cid = w.register_channel("/chatter", "cdr", sid, {"k": "v"})
         for i in range(50):
-            w.add_message(cid, log_time=1_700_000_000_000_000_000 + i, publish_time=5 + i, sequence=i,
-                          data=b"\x00\x01\x00\x00\x03\x00\x00\x00hi\x00")
+            w.add_message(
+                cid,
+                log_time=1_700_000_000_000_000_000 + i,
+                publish_time=5 + i,
+                sequence=i,
+                data=b"\x00\x01\x00\x00\x03\x00\x00\x00hi\x00",
+            )
         w.add_metadata("robot", {"mass": "60"})
         w.finish()
-    out = mcap_writer.write(analysis, tmp_path / "in.slip.mcap",
-                            OutputContext(include_input=True, input_path=src))
+    out = mcap_writer.write_file(
+        analysis, tmp_path / "in.slip.mcap", OutputContext(include_input=True, input_path=src)
+    )
     with open(out, "rb") as f:
         reader = make_reader(f)
-        copied = [(c.topic, c.metadata, s.name, m.sequence, m.log_time, m.publish_time, m.data)
-                  for s, c, m in reader.iter_messages() if c.topic == "/chatter"]
+        copied = [
+            (c.topic, c.metadata, s.name, m.sequence, m.log_time, m.publish_time, m.data)
+            for s, c, m in reader.iter_messages()
+            if c.topic == "/chatter"
+        ]
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     assert len(copied) == 50
-    assert copied[3] == ("/chatter", {"k": "v"}, "std_msgs/msg/String", 3, 1_700_000_000_000_000_003, 8,
-                         b"\x00\x01\x00\x00\x03\x00\x00\x00hi\x00")
+    assert copied[3] == (
+        "/chatter",
+        {"k": "v"},
+        "std_msgs/msg/String",
+        3,
+        1_700_000_000_000_000_003,
+        8,
+        b"\x00\x01\x00\x00\x03\x00\x00\x00hi\x00",
+    )
     assert meta["robot"] == {"mass": "60"}
     assert set(_decoded(out)) >= TOPICS | {"/chatter"}
 
@@ -162,17 +210,24 @@ def test_include_input_serializes_decoded_channels(tmp_path: Path, analysis: Ana
     n = 20
     t = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) * 1_000_000
     ramp = np.linspace(0, 1, n)
-    raw = RawLog("walk.csv", {
-        "imu": Channel("imu", "csv", t, t + 7, {"ax": ramp, "ay": -ramp, "az": 9.8 + ramp}),
-        "left": Channel("/left_foot/wrench", "csv", t, t, {"fx": ramp, "fy": ramp, "fz": 300 + ramp}),
-        "zmp": Channel("zmp", "csv", t, t, {"x": ramp, "y": -ramp}),
-    })
-    out = mcap_writer.write(analysis, tmp_path / "walk.slip.mcap", OutputContext(include_input=True, raw=raw))
+    raw = RawLog(
+        "walk.csv",
+        {
+            "imu": Channel("imu", "csv", t, t + 7, {"ax": ramp, "ay": -ramp, "az": 9.8 + ramp}),
+            "left": Channel("/left_foot/wrench", "csv", t, t, {"fx": ramp, "fy": ramp, "fz": 300 + ramp}),
+            "zmp": Channel("zmp", "csv", t, t, {"x": ramp, "y": -ramp}),
+        },
+    )
+    out = mcap_writer.write_file(
+        analysis, tmp_path / "walk.slip.mcap", OutputContext(include_input=True, raw=raw)
+    )
     with AnyReader([out]) as reader:
         got: dict[str, list] = {}
         for conn, stamp, data in reader.messages():
             if not conn.topic.startswith("/vsfs"):
-                got.setdefault(conn.topic, []).append((conn.msgtype, stamp, reader.deserialize(data, conn.msgtype)))
+                got.setdefault(conn.topic, []).append(
+                    (conn.msgtype, stamp, reader.deserialize(data, conn.msgtype))
+                )
     assert set(got) == {"/input/imu", "/left_foot/wrench", "/input/zmp"}
     imu = got["/input/imu"]
     assert imu[0][0] == "sensor_msgs/msg/Imu"
@@ -187,6 +242,7 @@ def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory, budget) ->
     """A 5-minute 1 kHz log: 300k steps x 10 topics must add at most 2 s."""
     analysis, signals = gait_factory(300_000)
     path = tmp_path / "big.slip.mcap"
-    elapsed = budget(lambda: mcap_writer.write(analysis, path, OutputContext(signals=signals)), 2.0,
-                            "mcap 300k steps")
+    elapsed = budget(
+        lambda: mcap_writer.write_file(analysis, path, OutputContext(signals=signals)), 2.0, "mcap 300k steps"
+    )
     assert elapsed <= 2.0

@@ -8,42 +8,89 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
+import pytest
 
 from vsfs_cli.signals import Analysis, Signals
 from vsfs_cli.writers import parquet_writer, png_writer
 from vsfs_cli.writers._outputs import OutputContext
 
-CSV_COLUMNS = (
-    "stamp_ns time_s com_x com_y com_vx com_vy com_ax com_ay com_offset_x com_offset_y ext_force_x ext_force_y "
-    "zmp_x zmp_y alpha contact_left contact_right est_left_x est_left_y est_right_x est_right_y meas_left_x "
-    "meas_left_y meas_right_x meas_right_y slip_left_x slip_left_y slip_right_x slip_right_y slip_left slip_right"
-).split()
+CSV_COLUMNS = [
+    "stamp_ns",
+    "time_s",
+    "com_x",
+    "com_y",
+    "com_vx",
+    "com_vy",
+    "com_ax",
+    "com_ay",
+    "com_offset_x",
+    "com_offset_y",
+    "ext_force_x",
+    "ext_force_y",
+    "zmp_x",
+    "zmp_y",
+    "alpha",
+    "contact_left",
+    "contact_right",
+    "est_left_x",
+    "est_left_y",
+    "est_right_x",
+    "est_right_y",
+    "meas_left_x",
+    "meas_left_y",
+    "meas_right_x",
+    "meas_right_y",
+    "slip_left_x",
+    "slip_left_y",
+    "slip_right_x",
+    "slip_right_y",
+    "slip_left",
+    "slip_right",
+]
+
+
+@pytest.fixture(scope="module")
+def analysis(gait_analysis: Analysis) -> Analysis:
+    """The walking gait of conftest.make_gait (not the random table of make_analysis)."""
+    return gait_analysis
+
+
+@pytest.fixture(scope="module")
+def signals(gait_signals: Signals) -> Signals:
+    return gait_signals
 
 
 def test_png_is_a_nonblank_image(tmp_path: Path, analysis: Analysis, signals: Signals) -> None:
     import matplotlib.image as mpimg
 
-    path = png_writer.write(analysis, tmp_path / "walk.png", OutputContext(signals=signals, title="walk"))
+    path = png_writer.write_file(
+        analysis, tmp_path / "walk.png", OutputContext(signals=signals, title="walk")
+    )
     img = mpimg.imread(path)
-    assert img.shape[0] > 700 and img.shape[1] > 1200
+    assert img.shape[0] > 700
+    assert img.shape[1] > 1200
     assert img[..., :3].std() > 0.05  # not a blank canvas
     assert [p.name for p in tmp_path.iterdir()] == ["walk.png"]  # no temp file left
 
 
 def test_png_without_signals_still_draws(tmp_path: Path, analysis: Analysis) -> None:
-    assert png_writer.write(analysis, tmp_path / "a.png").stat().st_size > 10_000
+    assert png_writer.write_file(analysis, tmp_path / "a.png").stat().st_size > 10_000
 
 
 def test_writers_do_not_import_heavy_libraries_at_import_time() -> None:
-    code = ("import sys, vsfs_cli.writers.png_writer, vsfs_cli.writers.rerun_writer, "
-            "vsfs_cli.writers.parquet_writer, vsfs_cli.writers.mcap_writer; "
-            "print([m for m in ('matplotlib', 'rerun', 'pyarrow') if m in sys.modules])")
+    code = (
+        "import sys, vsfs_cli.writers.png_writer, vsfs_cli.writers.rerun_writer, "
+        "vsfs_cli.writers.parquet_writer, vsfs_cli.writers.mcap_writer; "
+        "print([m for m in ('matplotlib', 'rerun', 'pyarrow') if m in sys.modules])"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
 
 
 def test_parquet_has_the_csv_columns_and_values(tmp_path: Path, analysis: Analysis) -> None:
-    path = parquet_writer.write(analysis, tmp_path / "walk.slip.parquet", OutputContext(timeline="header_time"))
+    path = parquet_writer.write_file(
+        analysis, tmp_path / "walk.slip.parquet", OutputContext(timeline="header_time")
+    )
     table = pq.read_table(path)
     assert table.column_names == CSV_COLUMNS
     e = analysis.estimate

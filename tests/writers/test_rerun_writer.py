@@ -19,13 +19,35 @@ RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
 CHUNK = re.compile(r"with (\d+) rows .* - (/\S+) - data columns: \[(.*)\]")
 
 
+@pytest.fixture(scope="module")
+def analysis(gait_analysis: Analysis) -> Analysis:
+    """The walking gait of conftest.make_gait (not the random table of make_analysis)."""
+    return gait_analysis
+
+
+@pytest.fixture(scope="module")
+def signals(gait_signals: Signals) -> Signals:
+    return gait_signals
+
+
 def rows_by_entity(path: Path) -> Counter[tuple[str, str]]:
     """(entity, first data column) -> rows, summed over the recording's chunks (blueprint excluded)."""
-    out = subprocess.run([RERUN, "rrd", "print", str(path)], capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [RERUN, "rrd", "print", str(path)], capture_output=True, text=True, check=True
+    ).stdout
     rows: Counter[tuple[str, str]] = Counter()
     for n, entity, cols in CHUNK.findall(out):
-        if not entity.startswith(("/view", "/container", "/viewport", "/time_panel", "/blueprint_panel",
-                                  "/selection_panel", "/top_panel")):
+        if not entity.startswith(
+            (
+                "/view",
+                "/container",
+                "/viewport",
+                "/time_panel",
+                "/blueprint_panel",
+                "/selection_panel",
+                "/top_panel",
+            )
+        ):
             rows[(entity, cols.split()[0])] += int(n)
     return rows
 
@@ -33,7 +55,7 @@ def rows_by_entity(path: Path) -> Counter[tuple[str, str]]:
 @pytest.fixture(scope="module")
 def rrd(tmp_path_factory: pytest.TempPathFactory, analysis: Analysis, signals: Signals) -> Path:
     path = tmp_path_factory.mktemp("rrd") / "walk.rrd"
-    rerun_writer.write(analysis, path, OutputContext(signals=signals, timeline="header_time"))
+    rerun_writer.write_file(analysis, path, OutputContext(signals=signals, timeline="header_time"))
     return path
 
 
@@ -51,7 +73,9 @@ def test_entities_and_row_counts(rrd: Path, analysis: Analysis) -> None:
         assert rows[(f"/forces/{leg}/measured", "Scalars:scalars")] == n
         assert rows[(f"/forces/{leg}/slip", "Scalars:scalars")] == n
         assert rows[(f"/forces/{leg}/threshold", "Scalars:scalars")] == 2
-        assert rows[(f"/forces/{leg}/events", "Scalars:scalars")] == sum(ev.leg == leg for ev in analysis.events)
+        assert rows[(f"/forces/{leg}/events", "Scalars:scalars")] == sum(
+            ev.leg == leg for ev in analysis.events
+        )
         assert rows[(f"/top/feet/{leg}", "Boxes3D:centers")] == n
         assert rows[(f"/top/force/{leg}", "Arrows3D:origins")] == n
         assert rows[(f"/contact/{leg}", "StateChange:state")] > 2
@@ -76,7 +100,7 @@ def test_timeline_is_named_after_the_time_base(rrd: Path) -> None:
 
 def test_log_time_is_refused_as_a_timeline(tmp_path: Path, analysis: Analysis) -> None:
     with pytest.raises(ValueError, match="log_time"):
-        rerun_writer.write(analysis, tmp_path / "x.rrd", OutputContext(timeline="log_time"))
+        rerun_writer.write_file(analysis, tmp_path / "x.rrd", OutputContext(timeline="log_time"))
     assert list(tmp_path.iterdir()) == []
 
 
@@ -91,6 +115,7 @@ def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory, budget) ->
     """A 5-minute 1 kHz log writes in at most 3 s (including importing rerun)."""
     analysis, signals = gait_factory(300_000)
     path = tmp_path / "big.rrd"
-    elapsed = budget(lambda: rerun_writer.write(analysis, path, OutputContext(signals=signals)), 3.0,
-                            "rrd 300k steps")
+    elapsed = budget(
+        lambda: rerun_writer.write_file(analysis, path, OutputContext(signals=signals)), 3.0, "rrd 300k steps"
+    )
     assert elapsed <= 3.0

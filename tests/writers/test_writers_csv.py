@@ -110,11 +110,14 @@ def test_registry() -> None:
     assert parse_formats("csv") == ("csv",)
     assert parse_formats(["CSV", "csv"]) == ("csv",)
     assert writer_module("csv").OUTPUTS == (".slip.csv", ".events.csv")
-    with pytest.raises(ConfigError, match=r"'rrd'.*available: csv"):
-        parse_formats("csv,rrd")
+    assert parse_formats("csv,mcap,rrd,png,parquet") == ("csv", "mcap", "rrd", "png", "parquet")
+    with pytest.raises(ConfigError, match=r"'xlsx'.*available: csv, mcap, rrd, png, parquet"):
+        parse_formats("csv,xlsx")
     with pytest.raises(ConfigError, match="available"):
         writer_module("xlsx")
     assert [p.name for p in planned_outputs(["csv"], Path("o"), "w")] == ["w.slip.csv", "w.events.csv"]
+    assert [p.name for p in planned_outputs(["mcap", "rrd", "png", "parquet"], Path("o"), "w")] == [
+        "w.slip.mcap", "w.rrd", "w.png", "w.slip.parquet"]
 
 
 def test_output_stem(tmp_path: Path) -> None:

@@ -18,13 +18,19 @@ from typing import TYPE_CHECKING
 from vsfs_cli.errors import ConfigError
 
 if TYPE_CHECKING:
-    from vsfs_cli.signals import Analysis, Signals
+    from vsfs_cli.params import DetectParams, RobotParams
+    from vsfs_cli.signals import Analysis, RawLog, Signals
 
-# format name -> module. Later: "mcap", "rrd", "png", "parquet", one module each.
+# format name -> module
 FORMATS: dict[str, str] = {
     "csv": "vsfs_cli.writers.csv_writer",
+    "mcap": "vsfs_cli.writers.mcap_writer",
+    "rrd": "vsfs_cli.writers.rerun_writer",
+    "png": "vsfs_cli.writers.png_writer",
+    "parquet": "vsfs_cli.writers.parquet_writer",
 }
-DEFAULT_FORMATS: tuple[str, ...] = ("csv",)
+DEFAULT_FORMATS: tuple[str, ...] = ("csv", "mcap", "rrd")
+MCAP_COMPRESSIONS: tuple[str, ...] = ("zstd", "lz4", "none")
 
 
 @dataclass(frozen=True)
@@ -36,6 +42,12 @@ class OutputJob:
     stem: str
     log_path: Path
     signals: Signals | None = None  # the gridded inputs, for writers that want them
+    raw: RawLog | None = None  # the decoded input channels (mcap --mcap-include-input of non-MCAP logs)
+    robot: RobotParams | None = None
+    detect: DetectParams | None = None  # threshold lines in plots
+    timeline: str = "stamp"  # the input's time base as users know it; never "log_time"
+    compression: str = "zstd"  # MCAP chunks: zstd | lz4 | none
+    include_input: bool = False  # MCAP: copy the input's channels too
 
 
 def output_stem(log: Path | str) -> str:

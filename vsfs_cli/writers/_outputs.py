@@ -1,19 +1,18 @@
-"""What the issue-4 writers share: the context they write in, and atomic replacement of a file.
-
-Kept private to the writers package; once the team's atomic write helper lands on main this can
-delegate to it.
-"""
+"""What the mcap, rrd, png and parquet writers share: the context they write in (built from the
+registry's OutputJob) and atomic replacement of a file (writers/atomic.py)."""
 
 from __future__ import annotations
 
-import contextlib
-import os
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from vsfs_cli.params import DetectParams, RobotParams
 from vsfs_cli.signals import RawLog, Signals
+from vsfs_cli.writers.atomic import atomic_path
+
+if TYPE_CHECKING:
+    from vsfs_cli.writers import OutputJob
 
 
 @dataclass(frozen=True)
@@ -46,16 +45,19 @@ def timeline_name(time_source: str) -> str:
     return {"header": "header_time", "log": "log_stamp"}.get(time_source, "stamp")
 
 
-@contextlib.contextmanager
-def atomic_target(path: Path) -> Iterator[Path]:
-    """Yield a temporary path next to `path`; on success move it over `path`, on failure remove it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
+def context(job: OutputJob) -> OutputContext:
+    """The registry's OutputJob as the context these writers take."""
+    return OutputContext(
+        timeline=job.timeline,
+        signals=job.signals,
+        raw=job.raw,
+        robot=job.robot,
+        detect=job.detect,
+        input_path=Path(job.log_path),
+        compression=job.compression,
+        include_input=job.include_input,
+        title=job.stem,
+    )
+
+
+atomic_target = atomic_path  # the team's helper: temp file beside the target, then os.replace

@@ -1,7 +1,7 @@
 """Vectorized CDR for fixed-layout stamped ROS 2 messages.
 
 A message whose only variable part is `header.frame_id` has a fixed layout once the frame id is known,
-so a whole series serializes as one numpy structured array (≈ 100× faster than a per-message
+so a whole series serializes as one numpy structured array (about 100 times faster than a per-message
 serializer). The layouts follow XCDR1 little endian as rclcpp and rosbags write it: a 4-byte
 encapsulation header, then each primitive aligned to min(size, 8) relative to the end of that header.
 `tests/writers/test_cdr.py` checks every layout byte for byte against rosbags' `serialize_cdr`.

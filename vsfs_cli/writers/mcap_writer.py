@@ -19,8 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vsfs_cli.signals import Analysis
-from vsfs_cli.writers import cdr
-from vsfs_cli.writers._outputs import OutputContext, atomic_target
+from vsfs_cli.writers import OutputJob, cdr
+from vsfs_cli.writers._outputs import OutputContext, atomic_target, context
 
 FRAME = "world"
 CHUNK_BYTES = 4 << 20  # uncompressed chunk size to aim for
@@ -109,8 +109,16 @@ def series(analysis: Analysis, ctx: OutputContext, offset: int = 0) -> list[Seri
     newton = (("unit", "N"), ("frame", FRAME))
 
     def w(topic: str, force: NDArray[np.float64], note: str) -> Series:
-        return Series(topic, WRENCH, stamp, stamp, FRAME, cdr.WRENCH_BODY, {"force": force},
-                      (*newton, ("content", note)))
+        return Series(
+            topic,
+            WRENCH,
+            stamp,
+            stamp,
+            FRAME,
+            cdr.WRENCH_BODY,
+            {"force": force},
+            (*newton, ("content", note)),
+        )
 
     out = []
     for leg, slip, est, meas in (
@@ -121,15 +129,51 @@ def series(analysis: Analysis, ctx: OutputContext, offset: int = 0) -> list[Seri
         out.append(w(f"/vsfs/estimated/{leg}", cdr.xyz(est), "estimated applied force F_hat (x, y)"))
         out.append(w(f"/vsfs/measured/{leg}", cdr.xyz(meas, fz[leg]), "measured ground reaction force"))
     pos = (("unit", "m"), ("frame", FRAME))
-    out.append(Series("/vsfs/com", POINT, stamp, stamp, FRAME, cdr.POINT_BODY, {"point": cdr.xyz(e.com, com_z)},
-                      (*pos, ("content", "corrected CoM c_hat; z is the model's CoM height"))))
-    out.append(Series("/vsfs/zmp", POINT, stamp, stamp, FRAME, cdr.POINT_BODY, {"point": cdr.xyz(e.zmp)},
-                      (*pos, ("content", "measured ZMP"))))
+    out.append(
+        Series(
+            "/vsfs/com",
+            POINT,
+            stamp,
+            stamp,
+            FRAME,
+            cdr.POINT_BODY,
+            {"point": cdr.xyz(e.com, com_z)},
+            (*pos, ("content", "corrected CoM c_hat; z is the model's CoM height")),
+        )
+    )
+    out.append(
+        Series(
+            "/vsfs/zmp",
+            POINT,
+            stamp,
+            stamp,
+            FRAME,
+            cdr.POINT_BODY,
+            {"point": cdr.xyz(e.zmp)},
+            (*pos, ("content", "measured ZMP")),
+        )
+    )
     out.append(w("/vsfs/external_force", cdr.xyz(e.ext_force), "external force estimate m*dc_ddot"))
-    contact = {"left": e.contact[:, 0], "right": e.contact[:, 1], "phase": e.phase,
-               "slip_left": e.slipping[:, 0], "slip_right": e.slipping[:, 1], "alpha": e.alpha}
-    out.append(Series("/vsfs/contact", CONTACT_TYPE, stamp, stamp, FRAME, cdr.CONTACT_BODY, contact,
-                      (("content", "contact per foot, support phase 0 double 1 left 2 right 3 flight"),)))
+    contact = {
+        "left": e.contact[:, 0],
+        "right": e.contact[:, 1],
+        "phase": e.phase,
+        "slip_left": e.slipping[:, 0],
+        "slip_right": e.slipping[:, 1],
+        "alpha": e.alpha,
+    }
+    out.append(
+        Series(
+            "/vsfs/contact",
+            CONTACT_TYPE,
+            stamp,
+            stamp,
+            FRAME,
+            cdr.CONTACT_BODY,
+            contact,
+            (("content", "contact per foot, support phase 0 double 1 left 2 right 3 flight"),),
+        )
+    )
     return out
 
 
@@ -146,8 +190,14 @@ def event_messages(analysis: Analysis, store: Any, offset: int = 0) -> list[tupl
     out = []
     for ev in sorted(analysis.events, key=lambda ev: (ev.start_ns, ev.leg)):
         start, end = ev.start_ns + offset, ev.end_ns + offset
-        msg = Event(header=Header(stamp=t(start), frame_id=FRAME), leg=ev.leg, start=t(start), end=t(end),
-                    duration=ev.duration_s, peak_force=float(ev.peak_n))
+        msg = Event(
+            header=Header(stamp=t(start), frame_id=FRAME),
+            leg=ev.leg,
+            start=t(start),
+            end=t(end),
+            duration=ev.duration_s,
+            peak_force=float(ev.peak_n),
+        )
         out.append((start, bytes(store.serialize_cdr(msg, EVENT_TYPE))))
     return out
 
@@ -170,16 +220,23 @@ def raw_series(ctx: OutputContext, offset: int) -> list[Series]:
         if role == "imu":
             unset = np.zeros((n, 9))
             unset[:, 0] = -1.0  # REP 145: covariance[0] = -1 means "no such estimate"
-            values = {"angular_velocity_covariance": unset,
-                      "linear_acceleration": np.column_stack([col("ax"), col("ay"), col("az")])}
+            values = {
+                "angular_velocity_covariance": unset,
+                "linear_acceleration": np.column_stack([col("ax"), col("ay"), col("az")]),
+            }
             if all(k in f for k in ("qw", "qx", "qy", "qz")):
                 values["orientation"] = np.column_stack([f["qx"], f["qy"], f["qz"], f["qw"]])
             else:
-                values |= {"orientation": np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)), "orientation_covariance": unset}
+                values |= {
+                    "orientation": np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)),
+                    "orientation_covariance": unset,
+                }
             out.append(Series(topic, IMU, log, stamp, "imu", cdr.IMU_BODY, values, meta))
         elif role in ("left", "right"):
-            values = {"force": np.column_stack([col("fx"), col("fy"), col("fz")]),
-                      "torque": np.column_stack([col("tx"), col("ty"), col("tz")])}
+            values = {
+                "force": np.column_stack([col("fx"), col("fy"), col("fz")]),
+                "torque": np.column_stack([col("tx"), col("ty"), col("tz")]),
+            }
             out.append(Series(topic, WRENCH, log, stamp, FRAME, cdr.WRENCH_BODY, values, meta))
         else:
             values = {"point": np.column_stack([col("x"), col("y"), np.zeros(n)])}
@@ -187,11 +244,22 @@ def raw_series(ctx: OutputContext, offset: int) -> list[Series]:
     return out
 
 
-def write(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
+SUFFIX = ".slip.mcap"
+OUTPUTS = (SUFFIX,)
+
+
+def write(job: OutputJob) -> list[Path]:
+    """The mcap format for the writer registry: `<stem>.slip.mcap` in the output directory."""
+    return [write_file(job.analysis, job.out_dir / f"{job.stem}{SUFFIX}", context(job))]
+
+
+def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
     """Write `<stem>.slip.mcap` atomically; returns `path`."""
     ctx = ctx or OutputContext()
     if ctx.compression not in COMPRESSIONS:
-        raise ValueError(f"unknown MCAP compression {ctx.compression!r}; use one of {', '.join(COMPRESSIONS)}")
+        raise ValueError(
+            f"unknown MCAP compression {ctx.compression!r}; use one of {', '.join(COMPRESSIONS)}"
+        )
     store = typestore()
     offset = stamp_offset(analysis.estimate.stamp_ns)
     rows = series(analysis, ctx, offset)
@@ -203,15 +271,23 @@ def write(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> P
     with atomic_target(Path(path)) as tmp, open(tmp, "wb") as f:
         w = BulkWriter(f, ctx.compression)
         w.start()
-        meta = {"stamp_offset_ns": str(offset), "timeline": ctx.timeline, "events": str(len(analysis.events)),
-                "slip_threshold_n": str(ctx.threshold())}
+        meta = {
+            "stamp_offset_ns": str(offset),
+            "timeline": ctx.timeline,
+            "events": str(len(analysis.events)),
+            "slip_threshold_n": str(ctx.threshold()),
+        }
         if ctx.robot is not None:
             meta |= {"mass_kg": str(ctx.robot.mass), "com_height_m": str(ctx.robot.com_height)}
         w.add_metadata("vsfs", meta)
         ids = [w.channel(s.topic, s.msgtype, _msgdef(store, s.msgtype), dict(s.metadata)) for s in rows]
         w.write_rows(ids, rows)
-        ev_id = w.channel("/vsfs/events", EVENT_TYPE, _msgdef(store, EVENT_TYPE),
-                          {"content": "one message per slip event, stamped at its start"})
+        ev_id = w.channel(
+            "/vsfs/events",
+            EVENT_TYPE,
+            _msgdef(store, EVENT_TYPE),
+            {"content": "one message per slip event, stamped at its start"},
+        )
         w.write_messages((ev_id, i, t, t, data) for i, (t, data) in enumerate(events))
         for s in raw:
             w.write_rows([w.channel(s.topic, s.msgtype, _msgdef(store, s.msgtype), dict(s.metadata))], [s])
@@ -242,10 +318,13 @@ def _copy_mcap(w: BulkWriter, src: Path) -> None:
                     sid = 0
                     if schema is not None:
                         if schema.id not in schema_ids:
-                            schema_ids[schema.id] = w.register_schema(schema.name, schema.encoding, schema.data)
+                            schema_ids[schema.id] = w.register_schema(
+                                schema.name, schema.encoding, schema.data
+                            )
                         sid = schema_ids[schema.id]
                     channel_ids[channel.id] = w.register_channel(
-                        channel.topic, channel.message_encoding, sid, dict(channel.metadata))
+                        channel.topic, channel.message_encoding, sid, dict(channel.metadata)
+                    )
                 yield channel_ids[channel.id], msg.sequence, msg.log_time, msg.publish_time, msg.data
 
         w.write_messages(messages())
@@ -253,8 +332,13 @@ def _copy_mcap(w: BulkWriter, src: Path) -> None:
             w.add_metadata(meta.name, dict(meta.metadata))
 
 
-_WRITER_STATE = ("_Writer__statistics", "_Writer__record_builder", "_Writer__stream", "_Writer__flush",
-                 "_Writer__chunk_indices")
+_WRITER_STATE = (
+    "_Writer__statistics",
+    "_Writer__record_builder",
+    "_Writer__stream",
+    "_Writer__flush",
+    "_Writer__chunk_indices",
+)
 
 
 def _import_writer() -> type:
@@ -315,7 +399,7 @@ class BulkWriter(_import_writer()):  # type: ignore[misc]
         buf = np.empty(min(step, n), dtype=layout)
         buf.view(np.uint8).reshape(len(buf), width)[:] = constant
         secs = {}
-        for i, s in enumerate(rows):
+        for s in rows:
             key = id(s.stamp_ns)
             if key not in secs:
                 secs[key] = np.divmod(s.stamp_ns, 1_000_000_000)
@@ -357,13 +441,20 @@ class BulkWriter(_import_writer()):  # type: ignore[misc]
             self._flush_parts(parts, index)
 
     def _flush_parts(self, parts: list[bytes], index: dict[int, tuple[list[int], list[int]]]) -> None:
-        arrays = {c: (np.asarray(t, dtype=np.int64), np.asarray(o, dtype=np.uint64)) for c, (t, o) in index.items()}
+        arrays = {
+            c: (np.asarray(t, dtype=np.int64), np.asarray(o, dtype=np.uint64)) for c, (t, o) in index.items()
+        }
         lo = min(int(t.min()) for t, _ in arrays.values())
         hi = max(int(t.max()) for t, _ in arrays.values())
         self.add_chunk(b"".join(parts), lo, hi, arrays)
 
-    def add_chunk(self, records: Any, start: int, end: int,
-                  index: dict[int, tuple[NDArray[np.int64], NDArray[np.uint64]]]) -> None:
+    def add_chunk(
+        self,
+        records: Any,
+        start: int,
+        end: int,
+        index: dict[int, tuple[NDArray[np.int64], NDArray[np.uint64]]],
+    ) -> None:
         """Write one chunk of message records plus its message indexes, and account for it."""
         from mcap.records import Chunk, ChunkIndex
 
@@ -378,8 +469,14 @@ class BulkWriter(_import_writer()):  # type: ignore[misc]
         builder, stream = self._Writer__record_builder, self._Writer__stream
         self._Writer__flush()
         chunk_start = stream.tell()
-        Chunk(compression=self.compression, data=compressed, message_start_time=start, message_end_time=end,
-              uncompressed_crc=zlib.crc32(data), uncompressed_size=len(data)).write(builder)
+        Chunk(
+            compression=self.compression,
+            data=compressed,
+            message_start_time=start,
+            message_end_time=end,
+            uncompressed_crc=zlib.crc32(data),
+            uncompressed_size=len(data),
+        ).write(builder)
         chunk_length = builder.count
         self._Writer__flush()
         index_start = stream.tell()
@@ -389,15 +486,26 @@ class BulkWriter(_import_writer()):  # type: ignore[misc]
             stats.message_count += len(times)
             pairs = np.empty((len(times), 2), dtype="<u8")
             pairs[:, 0], pairs[:, 1] = times, offs
-            blob = struct.pack("<BQHI", _OP_MESSAGE_INDEX, 6 + pairs.nbytes, cid, pairs.nbytes) + pairs.tobytes()
+            blob = (
+                struct.pack("<BQHI", _OP_MESSAGE_INDEX, 6 + pairs.nbytes, cid, pairs.nbytes) + pairs.tobytes()
+            )
             offsets[cid] = index_start + pos
             blobs.append(blob)
             pos += len(blob)
         stream.write(b"".join(blobs))
-        self._Writer__chunk_indices.append(ChunkIndex(
-            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_start,
-            chunk_length=chunk_length, message_index_offsets=offsets, message_index_length=pos,
-            compression=self.compression, compressed_size=len(compressed), uncompressed_size=len(data)))
+        self._Writer__chunk_indices.append(
+            ChunkIndex(
+                message_start_time=start,
+                message_end_time=end,
+                chunk_start_offset=chunk_start,
+                chunk_length=chunk_length,
+                message_index_offsets=offsets,
+                message_index_length=pos,
+                compression=self.compression,
+                compressed_size=len(compressed),
+                uncompressed_size=len(data),
+            )
+        )
 
 
 def _row_layout(channel_ids: list[int], rows: list[Series]) -> tuple[np.dtype, int, NDArray[np.uint8]]:
@@ -409,8 +517,14 @@ def _row_layout(channel_ids: list[int], rows: list[Series]) -> tuple[np.dtype, i
     base = 0
     for i, s in enumerate(rows):
         msg = cdr.stamped_dtype(s.frame_id, s.body)
-        header = (("op", "u1", 0), ("len", "<u8", 1), ("ch", "<u2", 9), ("seq", "<u4", 11),
-                  ("log", "<u8", 15), ("pub", "<u8", 23))
+        header = (
+            ("op", "u1", 0),
+            ("len", "<u8", 1),
+            ("ch", "<u2", 9),
+            ("seq", "<u4", 11),
+            ("log", "<u8", 15),
+            ("pub", "<u8", 23),
+        )
         for name, fmt, off in header:
             names.append(f"{i}{name}")
             formats.append(fmt)

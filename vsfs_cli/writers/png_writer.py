@@ -13,7 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vsfs_cli.signals import LEFT, RIGHT, Analysis
-from vsfs_cli.writers._outputs import OutputContext, atomic_target
+from vsfs_cli.writers import OutputJob
+from vsfs_cli.writers._outputs import OutputContext, atomic_target, context
 
 LEG_COLORS = {"left": "#1f77b4", "right": "#ff7f0e"}
 COM_COLOR, ZMP_COLOR, THRESHOLD_COLOR = "#222222", "#2ca02c", "#d62728"
@@ -47,7 +48,16 @@ def _decimate(t: NDArray[np.float64], *ys: NDArray[np.float64]) -> tuple[NDArray
     return (tt, *out)
 
 
-def write(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
+SUFFIX = ".png"
+OUTPUTS = (SUFFIX,)
+
+
+def write(job: OutputJob) -> list[Path]:
+    """The png format for the writer registry: `<stem>.png` in the output directory."""
+    return [write_file(job.analysis, job.out_dir / f"{job.stem}{SUFFIX}", context(job))]
+
+
+def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
     """Write `<stem>.png` atomically; returns `path`."""
     import matplotlib
 
@@ -66,14 +76,20 @@ def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
     e = analysis.estimate
     t = (e.stamp_ns - e.stamp_ns[0]) / 1e9 if len(e.stamp_ns) else np.zeros(0)
     thr = ctx.threshold()
-    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(13, 8.5), sharex=True,
-                                        gridspec_kw={"height_ratios": [1, 1.3, 1]}, layout="constrained")
+    fig, (ax1, ax2, ax3) = plt.subplots(
+        3, 1, figsize=(13, 8.5), sharex=True, gridspec_kw={"height_ratios": [1, 1.3, 1]}, layout="constrained"
+    )
     title = ctx.title or "vsfs"
     peak = max((ev.peak_n for ev in analysis.events), default=0.0)
     counts = {leg: sum(ev.leg == leg for ev in analysis.events) for leg in ("left", "right")}
-    fig.suptitle(f"{title} — {len(analysis.events)} slip events (left {counts['left']}, right {counts['right']})"
-                 + (f", peak {peak:.1f} N" if analysis.events else "")
-                 + f"; threshold {thr:g} N; {t[-1] if len(t) else 0:.1f} s", fontsize=12, x=0.01, ha="left")
+    fig.suptitle(
+        f"{title} — {len(analysis.events)} slip events (left {counts['left']}, right {counts['right']})"
+        + (f", peak {peak:.1f} N" if analysis.events else "")
+        + f"; threshold {thr:g} N; {t[-1] if len(t) else 0:.1f} s",
+        fontsize=12,
+        x=0.01,
+        ha="left",
+    )
 
     # 1: lateral CoM and ZMP, single supports shaded by foot
     for code, leg in ((LEFT, "left"), (RIGHT, "right")):
@@ -82,15 +98,24 @@ def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
     ax1.plot(tt, zy, color=ZMP_COLOR, lw=0.9, label="ZMP y (measured)")
     ax1.plot(tt, cy, color=COM_COLOR, lw=1.6, label="CoM y (ĉ)")
     ax1.set_ylabel("lateral position (m)")
-    ax1.set_title("CoM and ZMP, lateral — shading: single support (blue left, orange right)", loc="left", fontsize=10)
+    ax1.set_title(
+        "CoM and ZMP, lateral — shading: single support (blue left, orange right)", loc="left", fontsize=10
+    )
     ax1.legend(loc="upper right", fontsize=8, ncols=2)
 
     # 2: |slip force| per leg, threshold, events shaded
     for ev in analysis.events:
         a, b = (ev.start_ns - e.stamp_ns[0]) / 1e9, (ev.end_ns - e.stamp_ns[0]) / 1e9
         ax2.axvspan(a, max(b, a + 1e-3), color=LEG_COLORS[ev.leg], alpha=0.25, lw=0)
-        ax2.annotate(f"{ev.leg} {ev.peak_n:.1f} N", (max(b, a + 1e-3), ev.peak_n), xytext=(3, -3),
-                     textcoords="offset points", fontsize=8, color=LEG_COLORS[ev.leg], va="top")
+        ax2.annotate(
+            f"{ev.leg} {ev.peak_n:.1f} N",
+            (max(b, a + 1e-3), ev.peak_n),
+            xytext=(3, -3),
+            textcoords="offset points",
+            fontsize=8,
+            color=LEG_COLORS[ev.leg],
+            va="top",
+        )
     for leg in ("left", "right"):
         slip = getattr(e, f"slip_{leg}")
         tt, mag = _decimate(t, np.hypot(slip[:, 0], slip[:, 1]))
@@ -117,8 +142,16 @@ def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
         ax3.set_ylim(bottom=min(ax3.get_ylim()[0], -0.2 * top))
         tt, mask = _decimate(t, e.contact[:, i].astype(np.float64))
         ax3.fill_between(tt, lo * top, hi * top, where=mask > 0.5, color=LEG_COLORS[leg], lw=0, step="post")
-        ax3.text(0.003, (lo + hi) / 2 * top, f"{leg} contact", transform=ax3.get_yaxis_transform(), fontsize=7,
-                 va="center", color="black", bbox={"facecolor": "white", "edgecolor": "none", "pad": 1, "alpha": 0.8})
+        ax3.text(
+            0.003,
+            (lo + hi) / 2 * top,
+            f"{leg} contact",
+            transform=ax3.get_yaxis_transform(),
+            fontsize=7,
+            va="center",
+            color="black",
+            bbox={"facecolor": "white", "edgecolor": "none", "pad": 1, "alpha": 0.8},
+        )
     ax3.set_ylabel("vertical force (N)" if have_fz else "contact")
     ax3.set_title("vertical foot forces — bars: contact per foot", loc="left", fontsize=10)
     if have_fz:

@@ -21,7 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vsfs_cli.signals import DOUBLE, FLIGHT, LEFT, PHASE_NAMES, RIGHT, Analysis, Estimate
-from vsfs_cli.writers._outputs import OutputContext, atomic_target
+from vsfs_cli.writers import OutputJob
+from vsfs_cli.writers._outputs import OutputContext, atomic_target, context
 
 APP_ID = "vsfs"
 LEG_COLORS = {"left": (31, 119, 180), "right": (255, 127, 14)}
@@ -96,25 +97,44 @@ def blueprint(ctx: OutputContext, threshold: float, analysis: Analysis | None = 
             slip = getattr(e, f"slip_{leg}")
             top = max(1.6 * threshold, 1.15 * float(np.nanmax(np.hypot(slip[:, 0], slip[:, 1]))))
             slip_axis = rrb.ScalarAxis(range=(0.0, top))
-        legs.append(rrb.TimeSeriesView(
-            name=f"{leg} foot: estimated vs measured force (N)", origin=f"forces/{leg}",
-            contents=[f"forces/{leg}/estimated", f"forces/{leg}/measured"], axis_y=force_axis))
-        legs.append(rrb.TimeSeriesView(
-            name=f"{leg} foot: |slip force| (N), threshold {threshold:g} N", origin=f"forces/{leg}",
-            contents=[f"forces/{leg}/slip", f"forces/{leg}/threshold", f"forces/{leg}/events"],
-            axis_y=slip_axis))
+        legs.append(
+            rrb.TimeSeriesView(
+                name=f"{leg} foot: estimated vs measured force (N)",
+                origin=f"forces/{leg}",
+                contents=[f"forces/{leg}/estimated", f"forces/{leg}/measured"],
+                axis_y=force_axis,
+            )
+        )
+        legs.append(
+            rrb.TimeSeriesView(
+                name=f"{leg} foot: |slip force| (N), threshold {threshold:g} N",
+                origin=f"forces/{leg}",
+                contents=[f"forces/{leg}/slip", f"forces/{leg}/threshold", f"forces/{leg}/events"],
+                axis_y=slip_axis,
+            )
+        )
     top = rrb.Spatial3DView(
-        name="top-down: CoM, ZMP, feet, forces", origin="top",
-        eye_controls=rrb.EyeControls3D(position=(0.0, 0.0, 2.5), look_target=(0.0, 0.0, 0.0),
-                                       eye_up=(1.0, 0.0, 0.0), tracking_entity="top/com"),
-        line_grid=rrb.LineGrid3D(visible=True, spacing=0.1))
+        name="top-down: CoM, ZMP, feet, forces",
+        origin="top",
+        eye_controls=rrb.EyeControls3D(
+            position=(0.0, 0.0, 2.5),
+            look_target=(0.0, 0.0, 0.0),
+            eye_up=(1.0, 0.0, 0.0),
+            tracking_entity="top/com",
+        ),
+        line_grid=rrb.LineGrid3D(visible=True, spacing=0.1),
+    )
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
                 top,
-                rrb.TimeSeriesView(name="lateral CoM and ZMP (m)", origin="lateral",
-                                   axis_y=rrb.ScalarAxis(range=_range(e.com[:, 1], e.zmp[:, 1], floor=0.01))
-                                   if e is not None and len(e.stamp_ns) else None),
+                rrb.TimeSeriesView(
+                    name="lateral CoM and ZMP (m)",
+                    origin="lateral",
+                    axis_y=rrb.ScalarAxis(range=_range(e.com[:, 1], e.zmp[:, 1], floor=0.01))
+                    if e is not None and len(e.stamp_ns)
+                    else None,
+                ),
                 rrb.StateTimelineView(name="contact and support phase", contents=["contact/**", "phase"]),
                 rrb.TextLogView(name="slip events", origin="events"),
                 row_shares=[2.2, 1.2, 1.3, 0.9],
@@ -127,7 +147,16 @@ def blueprint(ctx: OutputContext, threshold: float, analysis: Analysis | None = 
     )
 
 
-def write(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
+SUFFIX = ".rrd"
+OUTPUTS = (SUFFIX,)
+
+
+def write(job: OutputJob) -> list[Path]:
+    """The rrd format for the writer registry: `<stem>.rrd` in the output directory."""
+    return [write_file(job.analysis, job.out_dir / f"{job.stem}{SUFFIX}", context(job))]
+
+
+def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
     """Write `<stem>.rrd` atomically; returns `path`."""
     import rerun as rr
 
@@ -157,11 +186,18 @@ def _log_all(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, threshol
 
     rec.log("top", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     step = max(1, n // PATH_POINTS)
-    rec.log("top/path/com", rr.LineStrips3D([_xyz(e.com[::step], -0.002)], colors=[(120, 120, 120)],
-                                             radii=[0.003]), static=True)
-    rec.log("top/com", rr.Points3D.from_fields(radii=[0.025], colors=[COM_COLOR], labels=["CoM"]), static=True)
+    rec.log(
+        "top/path/com",
+        rr.LineStrips3D([_xyz(e.com[::step], -0.002)], colors=[(120, 120, 120)], radii=[0.003]),
+        static=True,
+    )
+    rec.log(
+        "top/com", rr.Points3D.from_fields(radii=[0.025], colors=[COM_COLOR], labels=["CoM"]), static=True
+    )
     send("top/com", rr.Points3D.columns(positions=_xyz(e.com, 0.01)))
-    rec.log("top/zmp", rr.Points3D.from_fields(radii=[0.018], colors=[ZMP_COLOR], labels=["ZMP"]), static=True)
+    rec.log(
+        "top/zmp", rr.Points3D.from_fields(radii=[0.018], colors=[ZMP_COLOR], labels=["ZMP"]), static=True
+    )
     send("top/zmp", rr.Points3D.columns(positions=_xyz(e.zmp, 0.012)))
 
     feet = dict(zip(("left", "right"), footprints(e), strict=True))
@@ -169,41 +205,83 @@ def _log_all(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, threshol
     for i, leg in enumerate(("left", "right")):
         color = np.array(LEG_COLORS[leg], dtype=np.uint8)
         colors = np.where(e.contact[:, i, None], color, np.array(SWING_COLOR, dtype=np.uint8))
-        rec.log(f"top/feet/{leg}", rr.Boxes3D.from_fields(half_sizes=[FOOT_HALF_SIZE], labels=[leg],
-                                                          fill_mode="solid"), static=True)
+        rec.log(
+            f"top/feet/{leg}",
+            rr.Boxes3D.from_fields(half_sizes=[FOOT_HALF_SIZE], labels=[leg], fill_mode="solid"),
+            static=True,
+        )
         send(f"top/feet/{leg}", rr.Boxes3D.columns(centers=_xyz(feet[leg]), colors=colors))
         meas = getattr(e, f"meas_{leg}")
         slip = getattr(e, f"slip_{leg}")
-        rec.log(f"top/force/{leg}", rr.Arrows3D.from_fields(colors=[LEG_COLORS[leg]], radii=[0.006]), static=True)
-        send(f"top/force/{leg}", rr.Arrows3D.columns(vectors=_xyz(meas * ARROW_M_PER_N), origins=_xyz(feet[leg], 0.02)))
+        rec.log(
+            f"top/force/{leg}", rr.Arrows3D.from_fields(colors=[LEG_COLORS[leg]], radii=[0.006]), static=True
+        )
+        send(
+            f"top/force/{leg}",
+            rr.Arrows3D.columns(vectors=_xyz(meas * ARROW_M_PER_N), origins=_xyz(feet[leg], 0.02)),
+        )
         rec.log(f"top/slip/{leg}", rr.Arrows3D.from_fields(colors=[SLIP_COLOR], radii=[0.008]), static=True)
-        send(f"top/slip/{leg}", rr.Arrows3D.columns(vectors=_xyz(slip * ARROW_M_PER_N), origins=_xyz(feet[leg], 0.03)))
+        send(
+            f"top/slip/{leg}",
+            rr.Arrows3D.columns(vectors=_xyz(slip * ARROW_M_PER_N), origins=_xyz(feet[leg], 0.03)),
+        )
 
         base = f"forces/{leg}"
-        rec.log(f"{base}/estimated", rr.SeriesLines(names=["estimated x", "estimated y"],
-                                                    colors=[color, _lighter(color)], widths=[2.0, 2.0]),
-                static=True)
+        rec.log(
+            f"{base}/estimated",
+            rr.SeriesLines(
+                names=["estimated x", "estimated y"], colors=[color, _lighter(color)], widths=[2.0, 2.0]
+            ),
+            static=True,
+        )
         send(f"{base}/estimated", rr.Scalars.columns(scalars=getattr(e, f"est_{leg}")))
-        rec.log(f"{base}/measured", rr.SeriesLines(names=["measured x", "measured y"],
-                                                   colors=[(150, 150, 150), (220, 220, 220)], widths=[1.0, 1.0]),
-                static=True)
+        rec.log(
+            f"{base}/measured",
+            rr.SeriesLines(
+                names=["measured x", "measured y"],
+                colors=[(150, 150, 150), (220, 220, 220)],
+                widths=[1.0, 1.0],
+            ),
+            static=True,
+        )
         send(f"{base}/measured", rr.Scalars.columns(scalars=meas))
-        rec.log(f"{base}/slip", rr.SeriesLines(names=["|slip force|"], colors=[SLIP_COLOR], widths=[1.5]), static=True)
+        rec.log(
+            f"{base}/slip",
+            rr.SeriesLines(names=["|slip force|"], colors=[SLIP_COLOR], widths=[1.5]),
+            static=True,
+        )
         send(f"{base}/slip", rr.Scalars.columns(scalars=np.hypot(slip[:, 0], slip[:, 1])))
-        rec.log(f"{base}/threshold", rr.SeriesLines(names=["threshold"], colors=[(120, 120, 120)]), static=True)
+        rec.log(
+            f"{base}/threshold", rr.SeriesLines(names=["threshold"], colors=[(120, 120, 120)]), static=True
+        )
         ends = e.stamp_ns[[0, -1]]
-        send(f"{base}/threshold", rr.Scalars.columns(scalars=[threshold, threshold]),
-             times=[_time_column(rr, ctx.timeline, ends)])
+        send(
+            f"{base}/threshold",
+            rr.Scalars.columns(scalars=[threshold, threshold]),
+            times=[_time_column(rr, ctx.timeline, ends)],
+        )
         if sig is not None and len(sig) == n:
-            rec.log(f"{base}/vertical", rr.SeriesLines(names=["vertical force"], colors=[(150, 150, 150)]), static=True)
+            rec.log(
+                f"{base}/vertical",
+                rr.SeriesLines(names=["vertical force"], colors=[(150, 150, 150)]),
+                static=True,
+            )
             send(f"{base}/vertical", rr.Scalars.columns(scalars=getattr(sig, f"{leg}_force")[:, 2]))
 
         events = [ev for ev in analysis.events if ev.leg == leg]
-        rec.log(f"{base}/events", rr.SeriesPoints(names=["slip event (peak)"], colors=[SLIP_COLOR],
-                                                  markers=["cross"], marker_sizes=[6.0]), static=True)
+        rec.log(
+            f"{base}/events",
+            rr.SeriesPoints(
+                names=["slip event (peak)"], colors=[SLIP_COLOR], markers=["cross"], marker_sizes=[6.0]
+            ),
+            static=True,
+        )
         if events:
-            send(f"{base}/events", rr.Scalars.columns(scalars=[ev.peak_n for ev in events]),
-                 times=[_time_column(rr, ctx.timeline, _peak_stamps(e, events))])
+            send(
+                f"{base}/events",
+                rr.Scalars.columns(scalars=[ev.peak_n for ev in events]),
+                times=[_time_column(rr, ctx.timeline, _peak_stamps(e, events))],
+            )
         _states(rr, rec, ctx, e.stamp_ns, np.where(e.contact[:, i], "stance", "swing"), f"contact/{leg}")
 
     rec.log("lateral/com_y", rr.SeriesLines(names=["CoM y"], colors=[COM_COLOR]), static=True)
@@ -216,8 +294,11 @@ def _log_all(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, threshol
     if analysis.events:
         evs = sorted(analysis.events, key=lambda ev: ev.start_ns)
         texts = [f"{ev.leg} foot slip: {ev.duration_s * 1e3:.0f} ms, peak {ev.peak_n:.1f} N" for ev in evs]
-        send("events", rr.TextLog.columns(text=texts, level=["WARN"] * len(evs)),
-             times=[_time_column(rr, ctx.timeline, np.array([ev.start_ns for ev in evs], dtype=np.int64))])
+        send(
+            "events",
+            rr.TextLog.columns(text=texts, level=["WARN"] * len(evs)),
+            times=[_time_column(rr, ctx.timeline, np.array([ev.start_ns for ev in evs], dtype=np.int64))],
+        )
 
 
 def _lighter(color: NDArray[np.uint8]) -> NDArray[np.uint8]:
@@ -233,9 +314,13 @@ def _peak_stamps(e: Estimate, events: list[Any]) -> NDArray[np.int64]:
     return np.array(out, dtype=np.int64)
 
 
-def _states(rr: Any, rec: Any, ctx: OutputContext, stamp: NDArray[np.int64], states: NDArray[np.str_],
-            entity: str) -> None:
+def _states(
+    rr: Any, rec: Any, ctx: OutputContext, stamp: NDArray[np.int64], states: NDArray[np.str_], entity: str
+) -> None:
     """Only the transitions: a state timeline needs one row per change, not per step."""
     change = np.flatnonzero(np.concatenate([[True], states[1:] != states[:-1]]))
-    rec.send_columns(entity, indexes=[_time_column(rr, ctx.timeline, stamp[change])],
-                     columns=rr.StateChange.columns(state=states[change].tolist()))
+    rec.send_columns(
+        entity,
+        indexes=[_time_column(rr, ctx.timeline, stamp[change])],
+        columns=rr.StateChange.columns(state=states[change].tolist()),
+    )
