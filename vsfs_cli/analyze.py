@@ -19,12 +19,14 @@ from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.writers import (
     DEFAULT_FORMATS,
+    MCAP_COMPRESSIONS,
     OutputJob,
     output_stem,
     parse_formats,
     planned_outputs,
     writer_module,
 )
+from vsfs_cli.writers._outputs import timeline_name
 from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
 from vsfs_cli.writers.summary import build_summary, write_summary
 
@@ -41,6 +43,8 @@ class AnalyzeOptions:
     config_path: Path | None = None  # None: discovered next to the log or in cwd
     overrides: Overrides = field(default_factory=Overrides)
     cwd: Path | None = None  # where to look for vsfs.toml last; None: the process's cwd
+    compression: str = "zstd"  # MCAP chunk compression: zstd | lz4 | none
+    mcap_include_input: bool = False  # copy the input's channels into <stem>.slip.mcap
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,10 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
     log = Path(log)
     _require_log(log)
     formats = parse_formats(options.formats)
+    if options.compression not in MCAP_COMPRESSIONS:
+        raise ConfigError(
+            f"--compression {options.compression!r} is not one of " + ", ".join(MCAP_COMPRESSIONS)
+        )
     config = resolve_config(log, options)
     out_dir = Path(options.out_dir)
     stem = output_stem(log)
@@ -82,7 +90,19 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
     warnings = _unique([*raw.warnings, *signals.warnings, *analysis.warnings])
 
-    job = OutputJob(analysis=analysis, out_dir=out_dir, stem=stem, log_path=log, signals=signals)
+    job = OutputJob(
+        analysis=analysis,
+        out_dir=out_dir,
+        stem=stem,
+        log_path=log,
+        signals=signals,
+        raw=raw,
+        robot=robot,
+        detect=config.detect,
+        timeline=timeline_name(config.channels.time_source),
+        compression=options.compression,
+        include_input=options.mcap_include_input,
+    )
     try:
         written: list[Path] = []
         for name in formats:

@@ -123,8 +123,22 @@ def analyze(
     ] = None,
     formats: Annotated[
         Optional[list[str]],  # noqa: UP045
-        typer.Option("--format", "-f", metavar="FMT[,FMT]", help="Output formats (available: csv)."),
+        typer.Option(
+            "--format",
+            "-f",
+            metavar="FMT[,FMT]",
+            help="Output formats, any of csv,mcap,rrd,png,parquet (default: csv,mcap,rrd).",
+        ),
     ] = None,
+    compression: Annotated[
+        str, typer.Option("--compression", metavar="zstd|lz4|none", help="MCAP chunk compression.")
+    ] = "zstd",
+    mcap_include_input: Annotated[
+        bool,
+        typer.Option(
+            "--mcap-include-input", help="Copy the input's channels into the .slip.mcap with the estimates."
+        ),
+    ] = False,
     slip_threshold: Annotated[
         Optional[float],  # noqa: UP045
         typer.Option("--slip-threshold", metavar="N", help="|F_slip| that starts a slip event."),
@@ -155,6 +169,8 @@ def analyze(
             out_dir=out,
             formats=tuple(formats) if formats else DEFAULT_FORMATS,
             config_path=config,
+            compression=compression,
+            mcap_include_input=mcap_include_input,
             overrides=Overrides(
                 mass=mass,
                 com_height=com_height,
@@ -390,6 +406,59 @@ def _slip(text: str, parse: Any) -> Any:
             f"--slip {text!r}: {err}; write leg:start_s:duration_s:force_n[:direction_deg],"
             " e.g. left:3.2:0.1:40"
         ) from err
+
+
+# --- view -----------------------------------------------------------------------------------------
+
+
+@app.command()
+def view(
+    ctx: typer.Context,
+    target: Annotated[
+        Path, typer.Argument(help="A log (analysed first unless its .rrd is up to date) or a .rrd.")
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("vsfs_out"),
+    config: ConfigOpt = None,
+    mass: Annotated[Optional[float], typer.Option("--mass", metavar="KG", help="Robot mass.")] = None,  # noqa: UP045
+    com_height: Annotated[
+        Optional[float],  # noqa: UP045
+        typer.Option("--com-height", metavar="M", help="CoM height z_c of the inverted pendulum."),
+    ] = None,
+    web: Annotated[
+        bool, typer.Option("--web", help="Serve the web viewer on 127.0.0.1 for a browser.")
+    ] = False,
+    web_port: Annotated[
+        Optional[int],  # noqa: UP045
+        typer.Option("--web-port", metavar="PORT", help="Port of the web viewer (default: a free one)."),
+    ] = None,
+    no_open: Annotated[bool, typer.Option("--no-open", help="Only write the .rrd; open no viewer.")] = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Open the analysis of a log in the Rerun viewer (servers bind 127.0.0.1 only)."""
+    with _handled(ctx, debug):
+        from vsfs_cli import view as viewing
+        from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+        from vsfs_cli.config import Overrides
+
+        def run_analysis(log: Path) -> Path:
+            options = AnalyzeOptions(
+                out_dir=out,
+                formats=("rrd",),
+                config_path=config,
+                overrides=Overrides(mass=mass, com_height=com_height),
+            )
+            result = analyze_log(log, options)
+            for warning in result.warnings:
+                _warn(warning)
+            return next(p for p in result.outputs if p.suffix == ".rrd")
+
+        p = viewing.plan(
+            target, out, run_analysis, web=web, open_viewer=not no_open, config_path=config, web_port=web_port
+        )
+        typer.echo(f"{'reusing' if p.reused else 'wrote'} {p.rrd}")
+        if p.url:
+            typer.echo(f"web viewer: {p.url}  (Ctrl-C to stop)", err=False)
+        raise typer.Exit(viewing.run(p))
 
 
 def main() -> None:
