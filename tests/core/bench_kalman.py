@@ -22,15 +22,18 @@ from vsfs_cli.core import kalman as kf
 Q, R = 1e-10, 1e-4
 
 
-def speed(n: int, repeat: int = 7) -> float:
+def speed(n: int, repeat: int = 7) -> tuple[float, float]:
+    """(wall, CPU) samples/s per axis, best of `repeat`. CPU time sums both threads, so it shows the
+    work per sample whatever else loads the machine."""
     rng = np.random.default_rng(0)
     pf, acc = rng.normal(0, 0.01, n), rng.normal(0, 1.0, n)
-    best = np.inf
+    wall = cpu = np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         kf.filter_fast(pf, acc, T, ZC, Q, R)
-        best = min(best, time.perf_counter() - t0)
-    return n / best
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return n / wall, n / cpu
 
 
 def match(n: int = 100_000) -> dict[str, float]:
@@ -55,7 +58,8 @@ if __name__ == "__main__":
         f"{time.perf_counter() - t0:.3f} s once per process"
     )
     for n in (10_000, 100_000, 1_000_000, 10_000_000):
-        print(f"N = {n:>10,}: {speed(n) / 1e6:6.1f} M samples/s per axis")
+        wall, cpu = speed(n)
+        print(f"N = {n:>10,}: {wall / 1e6:6.1f} M samples/s per axis (wall), {cpu / 1e6:6.1f} M/s of CPU")
     if "--no-match" not in sys.argv:
         worst = match()
         print(

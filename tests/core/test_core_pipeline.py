@@ -106,3 +106,21 @@ def test_refuses_bad_input_and_parameters(walk) -> None:
         analyze_signals(walk.sig, ROBOT, FilterParams(tau1=0.01, tau2=0.05), DetectParams())
     with pytest.raises(ConfigError):
         analyze_signals(walk.sig, RobotParams(0.0, ZC), FilterParams(), DetectParams())
+
+
+def test_tiny_segments_and_a_single_row() -> None:
+    g = gait(duration=0.5)
+    sig = replace(g.sig, segments=((0, 1), (1, 3), (3, 500)))
+    an = analyze_signals(sig, ROBOT, FilterParams(), DetectParams())
+    assert an.estimate.com.shape == (500, 2)
+    assert np.isfinite(an.estimate.com).all()
+    assert np.isfinite(an.estimate.slip_left).all()
+    assert any("bias lock skipped" in w for w in an.warnings)  # the first segment is one row long
+    one = replace(
+        g.sig,
+        **{
+            k: getattr(g.sig, k)[:1]
+            for k in ("stamp_ns", "imu_acc", "imu_quat", "left_force", "right_force", "zmp")
+        },
+    )
+    assert len(analyze_signals(one, ROBOT, FilterParams(), DetectParams(split="alpha")).estimate.alpha) == 1
