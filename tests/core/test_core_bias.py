@@ -1,5 +1,5 @@
 """IMU bias lock at a standing start."""
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
+# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 
@@ -49,3 +49,17 @@ def test_standing_still_needs_low_variance_not_only_contact() -> None:
     assert "moving" in lock.reason
     contact[300:, 1] = False
     assert not standing_bias(still, contact, 1e-3).locked
+
+
+def test_bias_lock_ignores_the_lipm_preview_before_the_first_step() -> None:
+    """Before the first step the CoM starts moving towards the stance foot with both feet loaded: the
+    lateral acceleration grows like e^{ω(t − t1)}, far below the noise at first. It must not leak in."""
+    rng = np.random.default_rng(1)
+    T, n, t1, w = 1e-3, 2000, 2.0, 3.5
+    t = np.arange(n) * T
+    acc = np.column_stack([0.08 + rng.normal(0, 0.015, n), -0.06 - 0.3 * np.exp(w * (t - t1))])
+    acc[:, 1] += rng.normal(0, 0.015, n)
+    lock = standing_bias(acc, np.ones((n, 2), dtype=bool), T)
+    assert lock.locked
+    np.testing.assert_allclose(lock.bias, [0.08, -0.06], atol=0.004)
+    assert lock.rows < 1500  # it stopped before the sway got large

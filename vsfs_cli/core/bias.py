@@ -13,7 +13,11 @@ from vsfs_cli.signals import F64, Bool
 MIN_STILL_S = 0.5  # s of standing needed before a lock is trusted
 BLOCK_S = 0.1  # s; stillness is judged per block
 STILL_STD = 0.05  # m/s²; a block is still if each horizontal axis varies less than this ...
-STILL_DRIFT = 0.05  # m/s²; ... and its mean stays this close to the first block's (no slow sway)
+# ... and its mean stays within DRIFT_SIGMAS standard errors (at least STILL_DRIFT) of the level of the
+# first MIN_STILL_S. Tight on purpose: before a first step the LIPM CoM starts accelerating towards the
+# stance foot while both feet are still loaded, growing like e^{ωt} from well below the noise.
+STILL_DRIFT = 0.005  # m/s²
+DRIFT_SIGMAS = 5.0
 
 
 @dataclass(frozen=True)
@@ -48,7 +52,10 @@ def standing_bias(acc_h: F64, contact: Bool, T: float) -> BiasLock:
     blocks = acc_h[: nb * block].reshape(nb, block, 2)
     mean = blocks.mean(axis=1)
     std = blocks.std(axis=1)
-    still = (std < STILL_STD).all(axis=1) & (np.abs(mean - mean[0]) < STILL_DRIFT).all(axis=1)
+    first = max(1, need // block)
+    level = np.median(mean[:first], axis=0)  # (2,)
+    tol = np.maximum(STILL_DRIFT, DRIFT_SIGMAS * np.median(std[:first], axis=0) / np.sqrt(block))
+    still = (std < STILL_STD).all(axis=1) & (np.abs(mean - level) < tol).all(axis=1)
     n_still = nb if still.all() else int(np.argmin(still))  # leading still blocks
     rows = n_still * block
     if rows < need:
