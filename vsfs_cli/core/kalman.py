@@ -35,7 +35,7 @@ from vsfs_cli.signals import F64, GRAVITY
 # iteration converges geometrically (≈ 0.998/step at T = 1 ms); 1e-15 is at the rounding floor.
 _GAIN_RTOL = 1e-15
 _CHUNK = 1 << 15  # samples per pass over the steady-state part (256 kB per array: stays in L2)
-_THREAD_MIN = 1 << 15  # samples; below this a thread costs more than it saves
+_THREAD_MIN = 1 << 18  # samples; below this a thread costs more than it saves (start-up ~0.1–3 ms)
 _MAX_TRANSIENT = 400_000  # steps; only a pathological (q, r, T) would get near this
 
 
