@@ -52,8 +52,8 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
             warnings.append(lock.reason)
     acc_h = acc_w[:, :2] - bias
 
-    com, vel, acc, offset, acc_err = (np.empty((n, 2)) for _ in range(5))
-    c_lat = np.empty(n)
+    com, vel, acc, offset, acc_err = (np.zeros((n, 2)) for _ in range(5))  # zeros: rows in no segment
+    c_lat = np.zeros(n)
     window = max(1, round(filt.walking_line_window / T))
     for a, b in segs:
         for ax in range(2):
