@@ -15,6 +15,7 @@ class RobotParams:
     mass: float  # kg
     com_height: float  # z_c, m
     c_ymax: float | None = None  # m; None: recorded as |ĉ_lat| at each single-support start
+    ft_sensor_height: float = 0.0  # m, F/T sensor origin above the sole (for a ZMP from the wrenches)
 
 
 @dataclass(frozen=True)
@@ -62,3 +63,22 @@ class ChannelParams:
     # CSV only: our column name (e.g. "left_fx") -> the file's column name.
     columns: tuple[tuple[str, str], ...] = ()
     max_gap: float = 0.02  # s; longer gaps split the log into segments
+    # Foot positions when the log has no ZMP channel: pose topics, or TF frames (see feet.py).
+    left_pose: str | None = None
+    right_pose: str | None = None
+    tf: str | None = None
+    tf_static: str | None = None
+    left_frame: str | None = None  # None: the frame_id of the foot's wrench, if TF knows it
+    right_frame: str | None = None
+    world_frame: str | None = None  # None: the root of the TF tree that holds the feet
+    # role -> ((key, path), ...): where a custom message keeps its fields (messages.PATH_KEYS).
+    paths: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = ()
+    # role -> "header" | "log", overriding time_source for that channel.
+    time_sources: tuple[tuple[str, str], ...] = ()
+
+    def paths_of(self, role: str) -> dict[str, str]:
+        return dict(dict(self.paths).get(role, ()))
+
+    def time_source_of(self, role: str) -> TimeSource:
+        chosen = dict(self.time_sources).get(role, self.time_source)
+        return "log" if chosen == "log" else "header"

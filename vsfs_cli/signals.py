@@ -68,9 +68,31 @@ class Channel:
     header_ns: I64
     log_ns: I64
     fields: dict[str, F64]
+    frame_id: str = ""  # the header's frame_id of the first message ('' if none)
 
     def __len__(self) -> int:
         return len(self.log_ns)
+
+
+@dataclass(frozen=True)
+class Transforms:
+    """TF edges as logged (tf2_msgs/TFMessage), one row per transform, in the order read.
+
+    Row i: the pose of frame child[i] in frame parent[i] at stamp_ns[i] (header or log time, as the
+    reader was told): translation (n, 3) m, rotation (n, 4) w, x, y, z. static[i]: from /tf_static,
+    valid at all times.
+    """
+
+    stamp_ns: I64
+    log_ns: I64
+    parent: tuple[str, ...]
+    child: tuple[str, ...]
+    translation: F64
+    rotation: F64
+    static: Bool
+
+    def __len__(self) -> int:
+        return len(self.stamp_ns)
 
 
 @dataclass(frozen=True)
@@ -81,6 +103,7 @@ class RawLog:
     channels: dict[str, Channel]  # role -> channel; "imu", "left", "right" and optionally "zmp"
     metadata: dict[str, str] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
+    transforms: Transforms | None = None  # every TF edge of the log's TF topics, if any were mapped
 
 
 @dataclass(frozen=True)

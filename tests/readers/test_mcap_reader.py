@@ -140,7 +140,7 @@ def test_damaged_payload_of_a_mapped_topic(mcap_file, ros) -> None:
     topics = ros.biped_topics(20)
     topics["/zmp"].messages[3] = (topics["/zmp"].messages[3][0], b"\x00\x01\x00\x00\x01")
     with pytest.raises(
-        InputError, match=r"log.mcap: topic '/zmp': a geometry_msgs/msg/PointStamped message cannot"
+        InputError, match=r"log.mcap: topic '/zmp' \(zmp\): a geometry_msgs/msg/PointStamped message cannot"
     ):
         readers.read_log(mcap_file(topics), P)
 
@@ -174,8 +174,11 @@ def test_overrides_and_ambiguity_through_read_log(mcap_file, ros) -> None:
 
 def test_unsupported_encoding(mcap_file, ros) -> None:
     topics = ros.biped_topics(20)
-    topics["/zmp"].encoding = "json"
-    with pytest.raises(InputError, match=r"topic '/zmp': message encoding 'json' is not supported"):
+    topics["/zmp"].encoding = "protobuf"
+    with pytest.raises(InputError, match=r"topic '/zmp' \(zmp\): message encoding 'protobuf' is not supported"):
+        readers.read_log(mcap_file(topics), P)
+    topics["/zmp"].encoding = "json"  # with a ros2msg schema
+    with pytest.raises(InputError, match=r"schema encoding 'ros2msg' does not go with json messages"):
         readers.read_log(mcap_file(topics), P)
 
 

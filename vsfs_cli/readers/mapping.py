@@ -14,14 +14,28 @@ from dataclasses import dataclass
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
-from vsfs_cli.readers.messages import IMU, POINT, ROLE_TYPES, WRENCH, normalize_msgtype
+from vsfs_cli.readers.messages import (
+    IMU,
+    POINT,
+    POSE,
+    ROLE_TYPES,
+    TF,
+    VECTOR,
+    WRENCH,
+    WRENCH_UNSTAMPED,
+    normalize_msgtype,
+)
 from vsfs_cli.signals import TopicInfo
 
-# Roles a log must provide. ZMP is required until it can be computed from the foot wrenches.
+# Roles a log must provide. The ZMP may instead come from the foot wrenches and foot positions
+# (TF or pose topics): see `_zmp_problem`.
 REQUIRED_ROLES: tuple[str, ...] = ("imu", "left", "right", "zmp")
 CSV_TYPE = "csv"  # CSV "topics" are csv:<role>; the reader already knows their role
 
-ROLE_LABEL = {"imu": "IMU", "left": "left-foot wrench", "right": "right-foot wrench", "zmp": "ZMP"}
+ROLE_LABEL = {
+    "imu": "IMU", "left": "left-foot wrench", "right": "right-foot wrench", "zmp": "ZMP",
+    "left_pose": "left-foot pose", "right_pose": "right-foot pose", "tf": "TF", "tf_static": "static TF",
+}  # fmt: skip
 
 _FOOT_WORDS = frozenset({"f", "ft", "fs", "foot", "sole", "ankle", "leg", "wrench", "cop", "zmp"})
 _ARM_WORDS = frozenset({"hand", "arm", "wrist", "gripper", "elbow", "shoulder", "finger"})
@@ -77,25 +91,34 @@ def classify(topic: TopicInfo) -> tuple[str | None, str]:
         return None, "no messages"
     if msgtype == IMU:
         return "imu", f"auto: {IMU}"
-    if msgtype == WRENCH:
+    if msgtype in (WRENCH, WRENCH_UNSTAMPED):
         if _has_word(toks, _ARM_WORDS):
             return None, "wrench named like an arm or hand, not a foot"
         if _has_word(toks, _NOT_MEASURED):
             return None, "wrench named like a reference or estimate, not a measurement"
         where = side(topic.topic)
         if where in ("left", "right"):
-            return where, f"auto: {WRENCH} named like {where}"
+            return where, f"auto: {msgtype} named like {where}"
         if where == "both":
             return None, "wrench name says both left and right; use --left/--right"
         return None, "wrench name says neither left nor right; use --left/--right"
-    if msgtype == POINT:
+    if msgtype in (POINT, VECTOR):
         if not _looks_like_zmp(toks):
             return None, "point not named like zmp/cop; use --zmp"
         if _has_word(toks, _NOT_MEASURED):
             return None, "zmp named like a reference or estimate, not a measurement; use --zmp"
         if side(topic.topic) is not None:
             return None, "per-foot CoP, not the ZMP of the robot; use --zmp"
-        return "zmp", f"auto: {POINT} named like zmp/cop"
+        return "zmp", f"auto: {msgtype} named like zmp/cop"
+    if msgtype == POSE:
+        if _has_word(toks, _NOT_MEASURED) or _has_word(toks, _ARM_WORDS):
+            return None, "pose named like a reference, estimate or arm, not a foot"
+        where = side(topic.topic)
+        if where in ("left", "right") and _has_word(toks, _FOOT_WORDS):
+            return f"{where}_pose", f"auto: {POSE} named like a {where} foot"
+        return None, "pose not named like a left/right foot; set [channels] left_pose/right_pose"
+    if msgtype == TF:
+        return ("tf_static", f"auto: {TF} named like static") if "static" in toks else ("tf", f"auto: {TF}")
     return None, "type not used"
 
 
@@ -137,7 +160,9 @@ def _missing(role: str, topics: Sequence[TopicInfo], source: str) -> str:
     return f"{source}: no {ROLE_LABEL[role]} ({wanted[0]}{hint}); {seen}; name one with --{role} TOPIC"
 
 
-def _override(role: str, name: str, by_name: dict[str, TopicInfo], source: str) -> str | None:
+def _override(
+    role: str, name: str, by_name: dict[str, TopicInfo], source: str, custom: bool = False
+) -> str | None:
     """A problem with `--role name`, or None."""
     topic = by_name.get(name)
     if topic is None:
@@ -145,11 +170,27 @@ def _override(role: str, name: str, by_name: dict[str, TopicInfo], source: str) 
             f"--{role} {name!r}: no such topic in {source}; topics seen: {_listing(list(by_name.values()))}"
         )
     msgtype = normalize_msgtype(topic.msgtype)
-    if msgtype != CSV_TYPE and msgtype not in ROLE_TYPES[role]:
-        return f"--{role} {name!r} is {topic.msgtype}, the {ROLE_LABEL[role]} needs {ROLE_TYPES[role][0]}"
+    if msgtype != CSV_TYPE and msgtype not in ROLE_TYPES[role] and not custom:
+        return (
+            f"--{role} {name!r} is {topic.msgtype}, the {ROLE_LABEL[role]} needs {ROLE_TYPES[role][0]}; "
+            f'or give field paths: [channels] {role} = {{ topic = "{name}", ... }}'
+        )
     if topic.count == 0:
         return f"--{role} {name!r} has no messages in {source}"
     return None
+
+
+def _zmp_problem(roles: dict[str, str], topics: Sequence[TopicInfo], source: str, ambiguous: bool) -> str:
+    """Without a ZMP channel the ZMP is computed from the feet: that needs TF or both foot poses."""
+    if ambiguous:
+        return ""  # the ambiguity is already a problem
+    if "tf" in roles or "tf_static" in roles or ("left_pose" in roles and "right_pose" in roles):
+        return ""
+    return (
+        _missing("zmp", topics, source)
+        + ", or let vsfs compute it from the foot wrenches: log /tf (foot frames) or foot poses "
+        "(geometry_msgs/msg/PoseStamped, [channels] left_pose/right_pose)"
+    )
 
 
 def plan_mapping(topics: Sequence[TopicInfo], channels: ChannelParams, source: str) -> ChannelMap:
@@ -163,7 +204,7 @@ def plan_mapping(topics: Sequence[TopicInfo], channels: ChannelParams, source: s
         name = getattr(channels, role)
         if name is None:
             continue
-        problem = _override(role, name, by_name, source)
+        problem = _override(role, name, by_name, source, bool(channels.paths_of(role)))
         if problem is None and name in roles.values():
             other = next(r for r, t in roles.items() if t == name)
             problem = f"--{role} and --{other} both name {name!r}; each role needs its own topic"
@@ -198,8 +239,12 @@ def plan_mapping(topics: Sequence[TopicInfo], channels: ChannelParams, source: s
             )
             for t in found:
                 reasons[t.topic] = (None, f"ambiguous {role} candidate; choose with --{role}")
-        elif role in REQUIRED_ROLES:
+        elif role in REQUIRED_ROLES and role != "zmp":
             problems.append(_missing(role, topics, source))
+    if "zmp" not in roles and channels.zmp is None:
+        problem = _zmp_problem(roles, topics, source, ambiguous=bool(candidates["zmp"]))
+        if problem:
+            problems.append(problem)
 
     annotated = tuple(
         dataclasses.replace(t, role=reasons[t.topic][0], reason=reasons[t.topic][1]) for t in topics

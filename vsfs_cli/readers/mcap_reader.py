@@ -1,4 +1,4 @@
-"""MCAP, ROS 2 profile: ros2msg schemas, CDR messages.
+"""MCAP: ROS 2 profile (ros2msg/ros2idl, CDR), ROS 1 profile (ros1msg, ros1) and JSON channels.
 
 The `mcap` package reads the records; decoding goes through `cdr.decoder_for`. `topics()` uses the
 summary section (counts from the statistics, exact spans from the first and last chunk's message
@@ -29,10 +29,10 @@ from mcap.summary import Summary
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
-from vsfs_cli.readers.cdr import decoder_for
+from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.mcap_fast import Decoded, read_fast
-from vsfs_cli.readers.messages import fill_missing_stamps, normalize_msgtype
-from vsfs_cli.signals import F64, I64, Channel, RawLog, TopicInfo
+from vsfs_cli.readers.messages import normalize_msgtype
+from vsfs_cli.signals import RawLog, TopicInfo
 
 # What a damaged or truncated file raises from inside the mcap package (zstd/lz4 raise their own
 # error types, which we cannot name without importing them: they are caught as Exception there).
@@ -59,6 +59,7 @@ class McapLog:
     def __init__(self, path: Path, channels: ChannelParams | None = None, *, fast: bool = True) -> None:
         self.path = path
         self.fast = fast  # False: decode every topic with the generic decoder (tests compare both)
+        self.channels = channels or ChannelParams()
         try:
             self._file: IO[bytes] = path.open("rb")
         except OSError as err:
@@ -180,33 +181,32 @@ class McapLog:
                 warnings.append(scan.warning)
         else:
             schemas, channels = self._summary.schemas, self._summary.channels
-            fast = self._read_fast(sorted(wanted), channels, schemas)
+            # the numpy path takes the known types at their default paths, not TF or custom paths
+            plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
+            fast = self._read_fast(sorted(plain), channels, schemas)
             generic = {t for t in wanted if fast.get(t) is None}
             kept = self._messages(generic) if generic else {}
             meta = self._metadata()
         by_topic: dict[str, list[int]] = defaultdict(list)
         for cid, ch in channels.items():
             by_topic[ch.topic].append(cid)
-        out: dict[str, Channel] = {}
+        raws: dict[str, RawTopic] = {}
+        decoded: dict[str, Decoded] = {}
         for role, topic in mapping.items():
-            decoded = fast.get(topic)
-            if decoded is not None:
-                if len(decoded[1]) == 0:
+            got = fast.get(topic)
+            if got is not None:
+                if len(got[1]) == 0:
                     raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
-                schema = schemas[channels[by_topic[topic][0]].schema_id]
-                out[role], warning = self._channel(topic, schema, *decoded)
-                if warning:
-                    warnings.append(warning)
+                decoded[topic] = got
+                first = self._messages({topic}, first_only=True)  # for the frame_id
+                msgs = [m for cid in by_topic[topic] for m in first.get(cid, [])][:1]
+                raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, msgs)
                 continue
             msgs = [m for cid in by_topic.get(topic, []) for m in kept.get(cid, [])]
             if not msgs:
                 raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
-            ch = channels[by_topic[topic][0]]
-            schema = schemas.get(ch.schema_id)
-            out[role], warning = self._decode(topic, ch, schema, msgs)
-            if warning:
-                warnings.append(warning)
-        return RawLog(path=str(self.path), channels=out, metadata=_flatten(meta), warnings=tuple(warnings))
+            raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, msgs)
+        return build_rawlog(str(self.path), mapping, raws, self.channels, _flatten(meta), warnings, decoded)
 
     def _read_fast(
         self, topics: list[str], channels: Mapping[int, McapChannel], schemas: Mapping[int, Schema]
@@ -219,11 +219,13 @@ class McapLog:
         except Exception:  # noqa: BLE001 - anything odd: the generic path reads it and reports the error
             return {}
 
-    def _messages(self, topics: set[str]) -> dict[int, list[Message]]:
+    def _messages(self, topics: set[str], first_only: bool = False) -> dict[int, list[Message]]:
         kept: dict[int, list[Message]] = defaultdict(list)
         try:
             for _, channel, message in self._reader.iter_messages(topics=topics, log_time_order=False):
                 kept[channel.id].append(message)
+                if first_only:
+                    break
         except Exception as err:
             raise InputError(
                 f"{self.path}: cannot read MCAP messages ({type(err).__name__}: {err}); the file is damaged"
@@ -236,26 +238,22 @@ class McapLog:
         except _READ_ERRORS as err:
             raise InputError(f"{self.path}: cannot read MCAP metadata ({err}); the file is damaged") from err
 
-    def _decode(
-        self, topic: str, ch: McapChannel, schema: Schema | None, msgs: list[Message]
-    ) -> tuple[Channel, str]:
-        if schema is None:
-            raise InputError(f"{self.path}: topic {topic!r} has no schema; vsfs needs ros2msg schemas")
-        try:
-            decode = decoder_for(ch.message_encoding, schema.name, schema.encoding, schema.data)
-            header_ns, fields = decode([m.data for m in msgs])
-        except InputError as err:
-            raise InputError(f"{self.path}: topic {topic!r}: {err}") from err
+    def _raw(
+        self, topic: str, ch: McapChannel, schemas: Mapping[int, Schema], msgs: list[Message]
+    ) -> RawTopic:
+        schema = schemas.get(ch.schema_id)
+        if schema is None and ch.message_encoding != "json":
+            raise InputError(f"{self.path}: topic {topic!r} has no schema; vsfs needs the message definition")
         log_ns = np.fromiter((m.log_time for m in msgs), dtype=np.int64, count=len(msgs))
-        return self._channel(topic, schema, header_ns, log_ns, fields)
-
-    def _channel(
-        self, topic: str, schema: Schema, header_ns: I64, log_ns: I64, fields: dict[str, F64]
-    ) -> tuple[Channel, str]:
-        header_ns, filled = fill_missing_stamps(header_ns, log_ns)
-        warning = f"{topic}: messages without header stamp use the log time" if filled else ""
-        channel = Channel(topic, normalize_msgtype(schema.name), header_ns, log_ns, fields)
-        return channel, warning
+        return RawTopic(
+            topic=topic,
+            msgtype=schema.name if schema else "",
+            message_encoding=ch.message_encoding,
+            schema_encoding=schema.encoding if schema else "",
+            schema_data=schema.data if schema else b"",
+            payloads=[m.data for m in msgs],
+            log_ns=log_ns,
+        )
 
 
 def _topic_infos(

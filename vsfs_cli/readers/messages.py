@@ -1,13 +1,19 @@
 """ROS message -> role fields, format-neutral: MCAP, ROS 1 and ROS 2 bag readers all use it.
 
-A decoded message is any object with the ROS field names as attributes (rosbags' generated classes).
-Extraction works on a whole channel at once and returns numpy arrays; the header stamp becomes
-`header_ns`, the caller supplies the log time.
+A decoded message is any object with the ROS field names as attributes (rosbags' generated classes,
+or JSON objects turned into namespaces). Extraction works on a whole channel at once and returns numpy
+arrays; the header stamp becomes `header_ns` (0 where a message has none), the caller supplies the log
+time.
+
+Every type is read through *field paths*: `force = "wrench.force"` says where the force vector is.
+The known types have default paths (`DEFAULT_PATHS`); any other type works through paths in the config,
+e.g. `[channels] left = { topic = "/robot/state", force = "feet[0].wrench.force" }`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import re
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -17,7 +23,57 @@ from vsfs_cli.signals import F64, I64
 
 IMU = "sensor_msgs/msg/Imu"
 WRENCH = "geometry_msgs/msg/WrenchStamped"
+WRENCH_UNSTAMPED = "geometry_msgs/msg/Wrench"
 POINT = "geometry_msgs/msg/PointStamped"
+VECTOR = "geometry_msgs/msg/Vector3Stamped"
+POSE = "geometry_msgs/msg/PoseStamped"
+TF = "tf2_msgs/msg/TFMessage"
+
+# Path keys: what each one points at, and the fields it fills.
+VECTOR_KEYS: dict[str, tuple[str, ...]] = {
+    "acceleration": ("ax", "ay", "az"),
+    "force": ("fx", "fy", "fz"),
+    "torque": ("tx", "ty", "tz"),
+    "point": ("x", "y"),
+    "position": ("x", "y", "z"),
+}
+QUAT_KEYS: dict[str, tuple[str, ...]] = {"orientation": ("qw", "qx", "qy", "qz")}
+PATH_KEYS: tuple[str, ...] = ("stamp", *VECTOR_KEYS, *QUAT_KEYS)
+
+# Which keys each role takes, the required ones first.
+ROLE_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "imu": (("acceleration",), ("orientation", "stamp")),
+    "left": (("force",), ("torque", "stamp")),
+    "right": (("force",), ("torque", "stamp")),
+    "zmp": (("point",), ("stamp",)),
+    "left_pose": (("position",), ("orientation", "stamp")),
+    "right_pose": (("position",), ("orientation", "stamp")),
+}
+
+DEFAULT_PATHS: dict[str, dict[str, str]] = {
+    IMU: {"stamp": "header.stamp", "acceleration": "linear_acceleration", "orientation": "orientation"},
+    WRENCH: {"stamp": "header.stamp", "force": "wrench.force", "torque": "wrench.torque"},
+    WRENCH_UNSTAMPED: {"force": "force", "torque": "torque"},
+    POINT: {"stamp": "header.stamp", "point": "point"},
+    VECTOR: {"stamp": "header.stamp", "point": "vector"},
+    POSE: {"stamp": "header.stamp", "position": "pose.position", "orientation": "pose.orientation"},
+}
+
+EXTRACTORS = DEFAULT_PATHS  # the types vsfs reads without field paths (name kept for mcap_fast)
+
+# Which message types can feed which role without field paths.
+ROLE_TYPES: dict[str, tuple[str, ...]] = {
+    "imu": (IMU,),
+    "left": (WRENCH, WRENCH_UNSTAMPED),
+    "right": (WRENCH, WRENCH_UNSTAMPED),
+    "zmp": (POINT, VECTOR),
+    "left_pose": (POSE,),
+    "right_pose": (POSE,),
+    "tf": (TF,),
+    "tf_static": (TF,),
+}
+
+_STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
 
 
 def normalize_msgtype(name: str) -> str:
@@ -32,33 +88,91 @@ def stamps_ns(secs: ArrayLike, nsecs: ArrayLike) -> I64:
     return np.asarray(secs, dtype=np.int64) * 1_000_000_000 + np.asarray(nsecs, dtype=np.int64)
 
 
-def _stamp(msg: Any) -> tuple[int, int]:
-    stamp = msg.header.stamp  # rosbags gives ROS 1 times the ROS 2 shape too: sec, nanosec
-    return stamp.sec, stamp.nanosec
+def parse_path(path: str) -> tuple[str | int, ...]:
+    """'feet[0].wrench.force' -> ('feet', 0, 'wrench', 'force'). ValueError if malformed."""
+    steps: list[str | int] = []
+    for part in path.strip().split("."):
+        m = _STEP.fullmatch(part)
+        if m is None:
+            raise ValueError(f"bad step {part!r}: use names and [index], e.g. feet[0].wrench.force")
+        steps.append(m.group(1))
+        steps += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
+    return tuple(steps)
 
 
-def _imu(msgs: Sequence[Any]) -> tuple[I64, dict[str, F64]]:
-    rows = np.array(
-        [
-            (
-                *_stamp(m),
-                m.linear_acceleration.x,
-                m.linear_acceleration.y,
-                m.linear_acceleration.z,
-                m.orientation.w,
-                m.orientation.x,
-                m.orientation.y,
-                m.orientation.z,
-                m.orientation_covariance[0],
-            )
-            for m in msgs
-        ],
-        dtype=np.float64,
-    ).reshape(-1, 10)
-    header = stamps_ns(rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64))
-    fields = {"ax": rows[:, 2], "ay": rows[:, 3], "az": rows[:, 4]}
-    fields.update(orientation_fields(rows[:, 5:9], rows[:, 9]))
+def getter(path: str) -> Callable[[Any], Any]:
+    """A function obj -> the value at `path` (attributes, [index] into sequences)."""
+    steps = parse_path(path)
+
+    def get(obj: Any) -> Any:
+        for step in steps:
+            obj = obj[step] if isinstance(step, int) else getattr(obj, step)
+        return obj
+
+    return get
+
+
+def _stamp_ns(stamp: Any) -> int:
+    """A Time (sec + nanosec; JSON: nsec; ROS 1 style: secs/nsecs) or an int of ns -> ns."""
+    if isinstance(stamp, int | np.integer):
+        return int(stamp)
+    sec = getattr(stamp, "sec", None)
+    if sec is None:
+        sec = stamp.secs
+    nsec = getattr(stamp, "nanosec", None)
+    if nsec is None:
+        nsec = getattr(stamp, "nsec", None)
+    if nsec is None:
+        nsec = stamp.nsecs
+    return int(sec) * 1_000_000_000 + int(nsec)
+
+
+def resolve_paths(msgtype: str, role: str, custom: Mapping[str, str] | None) -> dict[str, str]:
+    """The paths for one channel: custom ones over the type's defaults, only the role's keys.
+    KeyError naming the missing key if a required one is unknown."""
+    base = dict(DEFAULT_PATHS.get(normalize_msgtype(msgtype), {}))
+    base.update(custom or {})
+    required, optional = ROLE_KEYS[role]
+    for key in required:
+        if key not in base:
+            raise KeyError(key)
+    return {k: v for k, v in base.items() if k in required or k in optional}
+
+
+def extract(msgs: Sequence[Any], paths: Mapping[str, str]) -> tuple[I64, dict[str, F64]]:
+    """Decoded messages of one channel -> (header_ns (n,), {field: (n,)}).
+
+    header_ns is 0 where the type has no stamp; see `fill_missing_stamps`. AttributeError, IndexError
+    or TypeError if a path does not fit the messages.
+    """
+    n = len(msgs)
+    fields: dict[str, F64] = {}
+    header = np.zeros(n, dtype=np.int64)
+    for key, path in paths.items():
+        get = getter(path)
+        if key == "stamp":
+            header = np.fromiter((_stamp_ns(get(m)) for m in msgs), dtype=np.int64, count=n)
+        elif key in VECTOR_KEYS:
+            names = VECTOR_KEYS[key]
+            axes = "xyz"[: len(names)]
+            rows = np.array([[getattr(v, a) for a in axes] for v in map(get, msgs)], dtype=np.float64)
+            rows = rows.reshape(n, len(names))
+            fields.update({name: rows[:, i] for i, name in enumerate(names)})
+        else:
+            rows = np.array([(q.w, q.x, q.y, q.z) for q in map(get, msgs)], dtype=np.float64).reshape(n, 4)
+            cov0 = _cov0(msgs, path)
+            fields.update(orientation_fields(rows, cov0))
     return header, fields
+
+
+def _cov0(msgs: Sequence[Any], orientation_path: str) -> F64:
+    """orientation_covariance[0] beside the orientation (Imu), or zeros where there is none."""
+    parent = orientation_path.rpartition(".")[0]
+    get = getter(f"{parent}.orientation_covariance" if parent else "orientation_covariance")
+    try:
+        return np.fromiter((get(m)[0] for m in msgs), dtype=np.float64, count=len(msgs))
+    except (AttributeError, IndexError, TypeError):
+        return np.zeros(len(msgs))
 
 
 def orientation_fields(quat: F64, cov0: F64) -> dict[str, F64]:
@@ -75,53 +189,10 @@ def orientation_fields(quat: F64, cov0: F64) -> dict[str, F64]:
     return {"qw": quat[:, 0], "qx": quat[:, 1], "qy": quat[:, 2], "qz": quat[:, 3]}
 
 
-def _wrench(msgs: Sequence[Any]) -> tuple[I64, dict[str, F64]]:
-    rows = np.array(
-        [
-            (
-                *_stamp(m),
-                m.wrench.force.x,
-                m.wrench.force.y,
-                m.wrench.force.z,
-                m.wrench.torque.x,
-                m.wrench.torque.y,
-                m.wrench.torque.z,
-            )
-            for m in msgs
-        ],
-        dtype=np.float64,
-    ).reshape(-1, 8)
-    header = stamps_ns(rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64))
-    names = ("fx", "fy", "fz", "tx", "ty", "tz")
-    return header, {name: rows[:, 2 + i] for i, name in enumerate(names)}
-
-
-def _point(msgs: Sequence[Any]) -> tuple[I64, dict[str, F64]]:
-    rows = np.array([(*_stamp(m), m.point.x, m.point.y) for m in msgs], dtype=np.float64).reshape(-1, 4)
-    header = stamps_ns(rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64))
-    return header, {"x": rows[:, 2], "y": rows[:, 3]}
-
-
-Extractor = Callable[[Sequence[Any]], tuple[I64, dict[str, F64]]]
-
-# msgtype -> extractor of (header_ns, fields). Adding a type (e.g. geometry_msgs/msg/Wrench) is one entry.
-EXTRACTORS: dict[str, Extractor] = {IMU: _imu, WRENCH: _wrench, POINT: _point}
-
-# Which message types can feed which role.
-ROLE_TYPES: dict[str, tuple[str, ...]] = {
-    "imu": (IMU,),
-    "left": (WRENCH,),
-    "right": (WRENCH,),
-    "zmp": (POINT,),
-}
-
-
-def extract(msgtype: str, msgs: Sequence[Any]) -> tuple[I64, dict[str, F64]]:
-    """Decoded messages of one channel -> (header_ns (n,), {field: (n,)}).
-
-    header_ns is 0 where a message carries no stamp; see `fill_missing_stamps`.
-    """
-    return EXTRACTORS[normalize_msgtype(msgtype)](msgs)
+def frame_id(msg: Any) -> str:
+    """The header's frame_id, or '' for types without a header."""
+    header = getattr(msg, "header", None)
+    return str(getattr(header, "frame_id", "") or "") if header is not None else ""
 
 
 def fill_missing_stamps(header_ns: I64, log_ns: I64) -> tuple[I64, bool]:
