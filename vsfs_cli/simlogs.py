@@ -47,17 +47,18 @@ IMU_FRAME_ID = "imu_link"
 WORLD_FRAME_ID = "world"
 
 
-def write_simulation(sim: Simulation, path: Path) -> list[Path]:
-    """Write the log at `path` (its suffix chooses the format), the truth files beside it and a
-    `vsfs.toml` if the directory has none. Returns the paths written, the log first."""
+def write_simulation(sim: Simulation, path: Path, fmt: str | None = None) -> list[Path]:
+    """Write the log at `path` (`fmt`, a key of LOG_FORMATS, or else its suffix chooses the format),
+    the truth files beside it and a `vsfs.toml` if the directory has none. Returns the paths
+    written, the log first. A ROS 2 bag is a directory: `path` is its name."""
     path = Path(path)
-    writer = LOG_WRITERS.get(path.suffix.lower())
+    writer = LOG_FORMATS.get(fmt) if fmt else LOG_WRITERS.get(path.suffix.lower())
     if writer is None:
-        known = ", ".join(sorted(LOG_WRITERS))
-        raise ConfigError(f"cannot write a simulation to {path}: unknown suffix; use one of {known}")
+        known = ", ".join(sorted(LOG_WRITERS)) + "; formats: " + ", ".join(sorted(LOG_FORMATS))
+        raise ConfigError(f"cannot write a simulation to {path} ({fmt or 'by suffix'}): use one of {known}")
     path.parent.mkdir(parents=True, exist_ok=True)
     writer(sim, path)
-    stem = path.parent / path.stem
+    stem = path.parent / (path.name if path.is_dir() else path.stem)
     written = [path, Path(f"{stem}.truth.csv"), Path(f"{stem}.truth_events.csv")]
     _write_truth(sim, written[1])
     _write_truth_events(sim, written[2])
@@ -110,6 +111,8 @@ def _interp(channel: Channel, name: str, at_ns: np.ndarray) -> F64:
 
 def _write_csv(sim: Simulation, path: Path) -> None:
     """The DESIGN.md CSV input: one row per IMU sample (its header stamp), the others interpolated."""
+    if "zmp" not in sim.channels or sim.spec.wrench_frame != "world":
+        raise ConfigError(f"cannot write {path}: the CSV layout needs a ZMP channel and world-frame wrenches")
     imu = sim.channels["imu"]
     stamp = imu.header_ns
     cols: list[Any] = [stamp.astype(str)]
@@ -189,7 +192,7 @@ def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, 
     def wrench(ch: Channel, i: int) -> Any:
         f = ch.fields
         return types["geometry_msgs/msg/WrenchStamped"](
-            header=header(int(ch.header_ns[i]), WORLD_FRAME_ID, i),
+            header=header(int(ch.header_ns[i]), ch.frame_id or WORLD_FRAME_ID, i),
             wrench=types["geometry_msgs/msg/Wrench"](
                 force=vec_t(x=f["fx"][i], y=f["fy"][i], z=f["fz"][i]),
                 torque=vec_t(x=f["tx"][i], y=f["ty"][i], z=f["tz"][i]),
@@ -203,8 +206,13 @@ def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, 
             point=types["geometry_msgs/msg/Point"](x=f["x"][i], y=f["y"][i], z=0.0),
         )
 
+    def tf(role: str) -> Callable[[Channel, int], Any]:
+        from vsfs_cli.simtf import tf_message
+
+        return lambda ch, i: tf_message(sim, store, role, i, header)
+
     build: dict[str, Callable[[Channel, int], Any]] = {
-        "imu": imu, "left": wrench, "right": wrench, "zmp": point
+        "imu": imu, "left": wrench, "right": wrench, "zmp": point, "tf": tf("tf"), "tf_static": tf("tf_static"),
     }  # fmt: skip
     roles = list(sim.channels)
     order_role = np.concatenate([np.full(len(sim.channels[r]), k) for k, r in enumerate(roles)])
@@ -259,7 +267,31 @@ def _write_mcap(sim: Simulation, path: Path) -> None:
         writer.finish()
 
 
+def _bags(name: str) -> Callable[[Simulation, Path], None]:
+    def write(sim: Simulation, path: Path) -> None:
+        from vsfs_cli import simbags
+
+        getattr(simbags, name)(sim, path)
+
+    return write
+
+
 LOG_WRITERS: dict[str, Callable[[Simulation, Path], None]] = {
     ".mcap": _write_mcap,
     ".csv": _write_csv,
+    ".bag": _bags("write_rosbag1"),
+    ".db3": _bags("write_db3"),
+}
+# Every format by name (simbags.py has the ROS 1 / ROS 2 bag and the other MCAP profiles).
+LOG_FORMATS: dict[str, Callable[[Simulation, Path], None]] = {
+    "mcap": _write_mcap,
+    "csv": _write_csv,
+    "mcap-ros1": _bags("write_mcap_ros1"),
+    "mcap-json": _bags("write_mcap_json"),
+    "bag": _bags("write_rosbag1"),
+    "bag-bz2": _bags("write_rosbag1_bz2"),
+    "bag-plain": _bags("write_rosbag1_plain"),
+    "rosbag2-sqlite3": _bags("write_rosbag2_sqlite3"),
+    "rosbag2-mcap": _bags("write_rosbag2_mcap"),
+    "db3": _bags("write_db3"),
 }

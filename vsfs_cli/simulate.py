@@ -144,6 +144,12 @@ class GaitSpec:
     stamp_jitter_ns: int = 20_000  # std of the sampling clock jitter
     max_channel_offset_ns: int = 2_000_000  # each channel starts up to this much after start_ns
     transport_delay_ns: tuple[int, int] = (200_000, 2_000_000)  # log time − header stamp, uniform
+    # Additive log options (defaults give the logs of earlier versions, byte for byte):
+    publish_zmp: bool = True  # False: no ZMP channel; the ZMP must come from the feet
+    publish_tf: bool = False  # /tf: world -> l_sole, r_sole (tf_rate); /tf_static: *_sole -> *_ft
+    tf_rate: float = 100.0
+    ft_height: float = 0.0  # m, F/T sensor origin above the sole: torques τ = (d·f_y, −d·f_x, 0)
+    wrench_frame: Literal["world", "foot"] = "world"  # "foot": wrenches in l_ft / r_ft (foot yaw)
 
     def __post_init__(self) -> None:
         positive = {
@@ -160,6 +166,10 @@ class GaitSpec:
             raise ConfigError("gait: stand_start and stand_end must be >= 0 s")
         if self.start_ns % GRID_PERIOD_NS:
             raise ConfigError(f"gait: start_ns must be a whole number of ms (the grid), not {self.start_ns}")
+        if self.wrench_frame not in ("world", "foot"):
+            raise ConfigError(f"gait: wrench_frame must be 'world' or 'foot', not {self.wrench_frame!r}")
+        if not (math.isfinite(self.ft_height) and self.ft_height >= 0) or self.tf_rate <= 0:
+            raise ConfigError("gait: ft_height must be >= 0 m and tf_rate > 0 Hz")
         if len(self.imu_bias) != 3:
             raise ConfigError(f"gait: imu_bias needs 3 values (ax, ay, az), got {len(self.imu_bias)}")
 
@@ -213,7 +223,11 @@ class Simulation:
 
     def raw_log(self, path: str = "<simulation>") -> RawLog:
         """The channels as a reader would hand them on, for running the pipeline without files."""
-        return RawLog(path=path, channels=dict(self.channels), metadata=self.metadata)
+        from vsfs_cli.simtf import transforms  # the TF side of the simulation
+
+        chans = {r: c for r, c in self.channels.items() if r not in ("tf", "tf_static")}
+        tf = transforms(self) if "tf" in self.channels else None
+        return RawLog(path=path, channels=chans, metadata=self.metadata, transforms=tf)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -408,13 +422,19 @@ def simulate(spec: GaitSpec) -> Simulation:
     plan = _plan(spec)
     _check_slips(spec, plan)
     truth = _truth(spec, plan)
-    streams = np.random.SeedSequence(spec.seed).spawn(4)
+    streams = np.random.SeedSequence(spec.seed).spawn(5)
     channels = {
         "imu": _imu_channel(spec, truth, np.random.default_rng(streams[0])),
         "left": _wrench_channel(spec, truth, "left", np.random.default_rng(streams[1])),
         "right": _wrench_channel(spec, truth, "right", np.random.default_rng(streams[2])),
-        "zmp": _zmp_channel(spec, truth, np.random.default_rng(streams[3])),
     }
+    zmp = _zmp_channel(spec, truth, np.random.default_rng(streams[3]))
+    if spec.publish_zmp:
+        channels["zmp"] = zmp
+    if spec.publish_tf:
+        from vsfs_cli.simtf import tf_channels
+
+        channels.update(tf_channels(spec, truth, np.random.default_rng(streams[4])))
     events = tuple(
         SlipEvent(
             leg=s.leg,
@@ -586,7 +606,12 @@ def _wrench_channel(spec: GaitSpec, truth: Truth, leg: Leg, rng: np.random.Gener
         "ty": zeros.copy(),
         "tz": zeros.copy(),
     }
-    return Channel(TOPICS[leg], MSGTYPES[leg], header, log, fields)
+    frame = "world"
+    if spec.wrench_frame == "foot" or spec.ft_height:
+        from vsfs_cli.simtf import foot_wrench
+
+        fields, frame = foot_wrench(spec, leg, fields)
+    return Channel(TOPICS[leg], MSGTYPES[leg], header, log, fields, frame_id=frame)
 
 
 def _zmp_channel(spec: GaitSpec, truth: Truth, rng: np.random.Generator) -> Channel:

@@ -33,8 +33,17 @@ def test_detect_by_suffix_or_contents(tmp_path, name, head, fmt) -> None:
 def test_bag_directory(tmp_path) -> None:
     (tmp_path / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
     assert detect_format(tmp_path) == "rosbag2"
-    with pytest.raises(InputError, match=r"ROS 2 bag logs are not supported yet; convert the log to MCAP"):
+    with pytest.raises(InputError, match=r"not a readable ROS 2 bag .*; check metadata.yaml"):
         readers.read_log(tmp_path, ChannelParams())
+
+
+def test_damaged_bags(tmp_path) -> None:
+    (tmp_path / "x.bag").write_bytes(b"#ROSBAG V2.0\n" + b"\x00" * 40)
+    with pytest.raises(InputError, match=r"x.bag: not a readable ROS 1 bag"):
+        readers.read_log(tmp_path / "x.bag", ChannelParams())
+    (tmp_path / "y.db3").write_bytes(b"SQLite format 3\x00" + b"\x00" * 40)
+    with pytest.raises(InputError, match=r"y.db3: not a rosbag2 sqlite3 file"):
+        readers.read_log(tmp_path / "y.db3", ChannelParams())
 
 
 def test_unknown_and_missing(tmp_path) -> None:
@@ -49,4 +58,4 @@ def test_unknown_and_missing(tmp_path) -> None:
 
 
 def test_registry_is_a_plain_dict() -> None:
-    assert set(READERS) == {"mcap", "csv"}
+    assert set(READERS) == {"mcap", "csv", "rosbag1", "rosbag2"}

@@ -1,7 +1,8 @@
 """Reading logs: one module per format behind `base.OpenLog`, chosen from the `READERS` dict.
 
 The CLI calls `inventory` (what is in a log and how it maps) and `read_log` (the mapped channels).
-Adding a format (ROS 1 .bag, ROS 2 bag directories) is one module and one `READERS` entry.
+Formats: MCAP, ROS 1 .bag, ROS 2 bag directories and bare .db3 files, CSV. Adding one is one module
+and one `READERS` entry.
 """
 
 from __future__ import annotations
@@ -16,14 +17,16 @@ from vsfs_cli.readers.base import Opener, OpenLog, detect_format
 from vsfs_cli.readers.csv_reader import open_csv
 from vsfs_cli.readers.mapping import ChannelMap, plan_mapping
 from vsfs_cli.readers.mcap_reader import open_mcap
+from vsfs_cli.readers.rosbag1_reader import open_rosbag1
+from vsfs_cli.readers.rosbag2_reader import open_rosbag2
 from vsfs_cli.signals import RawLog, TopicInfo
 
 READERS: dict[str, Opener] = {
     "mcap": open_mcap,
     "csv": open_csv,
+    "rosbag1": open_rosbag1,
+    "rosbag2": open_rosbag2,
 }
-
-_LATER = {"rosbag1": "ROS 1 .bag", "rosbag2": "ROS 2 bag"}
 
 __all__ = [
     "READERS",
@@ -44,13 +47,7 @@ def open_log(path: str | Path, channels: ChannelParams) -> OpenLog:
     fmt = detect_format(path)
     opener = READERS.get(fmt)
     if opener is None:
-        kind = _LATER.get(fmt, fmt)
-        raise InputError(
-            f"{path}: {kind} logs are not supported yet; convert the log to MCAP "
-            "(e.g. with rosbags-convert or ros2 bag convert)"
-            if fmt in _LATER
-            else f"{path}: no reader for format {fmt!r}"
-        )
+        raise InputError(f"{path}: no reader for format {fmt!r}")
     return opener(path, channels)
 
 

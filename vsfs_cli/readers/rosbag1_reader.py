@@ -1,0 +1,87 @@
+"""ROS 1 `.bag` files (format 2.0, uncompressed or bz2/lz4 chunks), through rosbags' rosbag1 Reader.
+
+rosbags reads the records and the index; decoding goes through the one hook (`cdr.decoder_for`, with
+`ros1` encoding and the `ros1msg` definition every bag connection carries). `topics()` uses the index
+only (counts and exact spans), no message is read.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from rosbags.rosbag1 import Reader, ReaderError
+
+from vsfs_cli.errors import InputError
+from vsfs_cli.params import ChannelParams
+from vsfs_cli.readers.channels import RawTopic, build_rawlog
+from vsfs_cli.readers.messages import normalize_msgtype
+from vsfs_cli.signals import RawLog, TopicInfo
+
+# rosbags raises these for damaged bags besides its own ReaderError (struct, lz4/bz2, index errors).
+_READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError)
+
+
+class Rosbag1Log:
+    """An opened ROS 1 bag (the `OpenLog` of this format)."""
+
+    def __init__(self, path: Path, channels: ChannelParams | None = None) -> None:
+        self.path = path
+        self.channels = channels or ChannelParams()
+        self._reader = Reader(path)
+        try:
+            self._reader.open()
+        except _READ_ERRORS as err:
+            raise InputError(
+                f"{path}: not a readable ROS 1 bag ({type(err).__name__}: {err}); "
+                "check the file (a bag still being recorded needs `rosbag reindex`)"
+            ) from err
+
+    def close(self) -> None:
+        self._reader.close()
+
+    def topics(self) -> list[TopicInfo]:
+        by_topic: dict[str, list[int]] = defaultdict(list)
+        types: dict[str, str] = {}
+        for conn in self._reader.connections:
+            times = [i.time for i in self._reader.indexes.get(conn.id, [])]
+            by_topic[conn.topic] += times
+            types.setdefault(conn.topic, normalize_msgtype(conn.msgtype))
+        infos = []
+        for topic, times in by_topic.items():
+            start, end = (min(times), max(times)) if times else (0, 0)
+            infos.append(TopicInfo(topic, types[topic], len(times), start, end))
+        return infos
+
+    def read(self, mapping: Mapping[str, str]) -> RawLog:
+        wanted = set(mapping.values())
+        conns = [c for c in self._reader.connections if c.topic in wanted]
+        payloads: dict[str, list[bytes]] = defaultdict(list)
+        times: dict[str, list[int]] = defaultdict(list)
+        try:
+            for conn, t, data in self._reader.messages(connections=conns):
+                payloads[conn.topic].append(data)
+                times[conn.topic].append(t)
+        except _READ_ERRORS as err:
+            raise InputError(
+                f"{self.path}: cannot read the bag's messages ({type(err).__name__}: {err}); the bag is damaged"
+            ) from err
+        raws = {}
+        for topic in wanted:
+            conn = next(c for c in conns if c.topic == topic)
+            raws[topic] = RawTopic(
+                topic=topic,
+                msgtype=conn.msgtype,
+                message_encoding="ros1",
+                schema_encoding="ros1msg",
+                schema_data=conn.msgdef.data.encode(),
+                payloads=payloads.get(topic, []),
+                log_ns=np.array(times.get(topic, []), dtype=np.int64),
+            )
+        return build_rawlog(str(self.path), mapping, raws, self.channels)
+
+
+def open_rosbag1(path: Path, channels: ChannelParams) -> Rosbag1Log:
+    return Rosbag1Log(path, channels)

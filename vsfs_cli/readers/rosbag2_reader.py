@@ -1,0 +1,197 @@
+"""ROS 2 bags: a bag directory (metadata.yaml; sqlite3 or mcap storage, compressed or not) through
+rosbags' rosbag2 Reader, and a bare `.db3` file (no metadata.yaml) read with sqlite3 directly.
+
+Decoding goes through the one hook (`cdr.decoder_for`). The message definition comes from the bag
+(rosbag2 stores it since Iron), else from rosbags' Humble store for standard types.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from collections import defaultdict
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rosbags.interfaces import MessageDefinitionFormat
+from rosbags.rosbag2 import Reader, ReaderError
+
+from vsfs_cli.errors import InputError
+from vsfs_cli.params import ChannelParams
+from vsfs_cli.readers.cdr import default_schema
+from vsfs_cli.readers.channels import RawTopic, build_rawlog
+from vsfs_cli.readers.messages import normalize_msgtype
+from vsfs_cli.signals import RawLog, TopicInfo
+
+_READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, sqlite3.Error)
+
+
+@dataclass(frozen=True)
+class _Conn:
+    """A topic of the bag: type, serialization and message definition (encoding, text)."""
+
+    topic: str
+    msgtype: str
+    serialization: str
+    schema_encoding: str
+    schema: str
+
+
+def _schema(msgtype: str, encoding: str, text: str) -> tuple[str, str]:
+    if text and encoding in ("ros2msg", "ros2idl"):
+        return encoding, text
+    fallback = default_schema(msgtype, 2)
+    return ("ros2msg", fallback) if fallback else ("", "")
+
+
+class _Base:
+    path: Path
+    channels: ChannelParams
+
+    def _conns(self) -> dict[str, _Conn]:
+        raise NotImplementedError
+
+    def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
+        raise NotImplementedError
+
+    def topics(self) -> list[TopicInfo]:
+        times: dict[str, list[int]] = {t: [] for t in self._conns()}
+        self._collect(set(times), lambda topic, t, _: times[topic].append(t))
+        return [
+            TopicInfo(topic, normalize_msgtype(c.msgtype), len(times[topic]),
+                      min(times[topic], default=0), max(times[topic], default=0))
+            for topic, c in self._conns().items()
+        ]  # fmt: skip
+
+    def _collect(self, topics: set[str], keep: object) -> None:
+        try:
+            for topic, t, data in self._iter(topics):
+                keep(topic, t, data)  # type: ignore[operator]
+        except _READ_ERRORS as err:
+            raise InputError(
+                f"{self.path}: cannot read the bag's messages ({type(err).__name__}: {err}); the bag is damaged"
+            ) from err
+
+    def read(self, mapping: Mapping[str, str]) -> RawLog:
+        wanted = set(mapping.values())
+        payloads: dict[str, list[bytes]] = defaultdict(list)
+        times: dict[str, list[int]] = defaultdict(list)
+
+        def keep(topic: str, t: int, data: bytes) -> None:
+            payloads[topic].append(data)
+            times[topic].append(t)
+
+        self._collect(wanted, keep)
+        conns = self._conns()
+        raws = {}
+        for topic in wanted:
+            c = conns[topic]
+            if not c.schema:
+                raise InputError(
+                    f"{self.path}: topic {topic!r} is {c.msgtype} and the bag carries no definition of it; "
+                    "record with ROS 2 Iron or later (which stores definitions) or convert the bag to MCAP"
+                )
+            order = np.argsort(np.array(times[topic], dtype=np.int64), kind="stable")
+            raws[topic] = RawTopic(
+                topic=topic,
+                msgtype=c.msgtype,
+                message_encoding=c.serialization,
+                schema_encoding=c.schema_encoding,
+                schema_data=c.schema.encode(),
+                payloads=[payloads[topic][i] for i in order],
+                log_ns=np.array(times[topic], dtype=np.int64)[order],
+            )
+        return build_rawlog(str(self.path), mapping, raws, self.channels)
+
+
+class Rosbag2Log(_Base):
+    """A ROS 2 bag directory (the `OpenLog` of this format)."""
+
+    def __init__(self, path: Path, channels: ChannelParams | None = None) -> None:
+        self.path = path
+        self.channels = channels or ChannelParams()
+        try:
+            self._reader = Reader(path)
+            self._reader.open()
+        except (*_READ_ERRORS, FileNotFoundError) as err:
+            raise InputError(
+                f"{path}: not a readable ROS 2 bag ({type(err).__name__}: {err}); "
+                "check metadata.yaml and the storage files beside it"
+            ) from err
+        self._by_topic = {}
+        for conn in self._reader.connections:
+            msgdef = conn.msgdef
+            enc = {MessageDefinitionFormat.MSG: "ros2msg", MessageDefinitionFormat.IDL: "ros2idl"}.get(
+                msgdef.format, ""
+            )
+            schema_enc, schema = _schema(conn.msgtype, enc, msgdef.data)
+            serialization = getattr(conn.ext, "serialization_format", "cdr")
+            self._by_topic.setdefault(conn.topic, (_Conn(conn.topic, conn.msgtype, serialization,
+                                                        schema_enc, schema), []))[1].append(conn)  # fmt: skip
+
+    def close(self) -> None:
+        self._reader.close()
+
+    def _conns(self) -> dict[str, _Conn]:
+        return {topic: c for topic, (c, _) in self._by_topic.items()}
+
+    def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
+        conns = [c for topic in topics for c in self._by_topic[topic][1]]
+        if not conns:
+            return
+        for conn, t, data in self._reader.messages(connections=conns):
+            yield conn.topic, t, data
+
+
+class Db3Log(_Base):
+    """A bare rosbag2 sqlite3 file without its metadata.yaml."""
+
+    def __init__(self, path: Path, channels: ChannelParams | None = None) -> None:
+        self.path = path
+        self.channels = channels or ChannelParams()
+        try:
+            self._db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+            rows = self._db.execute("SELECT id, name, type, serialization_format FROM topics").fetchall()
+            tables = {r[0] for r in self._db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+            defs = {}
+            if "message_definitions" in tables:
+                q = "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions"
+                defs = {t: (e, d) for t, e, d in self._db.execute(q)}
+        except sqlite3.Error as err:
+            raise InputError(f"{path}: not a rosbag2 sqlite3 file ({err}); check the file") from err
+        self._ids = {name: tid for tid, name, _, _ in rows}
+        self._by_topic = {
+            name: _Conn(name, msgtype, fmt, *_schema(msgtype, *defs.get(msgtype, ("", ""))))
+            for _, name, msgtype, fmt in rows
+        }
+
+    def close(self) -> None:
+        self._db.close()
+
+    def _conns(self) -> dict[str, _Conn]:
+        return self._by_topic
+
+    def topics(self) -> list[TopicInfo]:
+        q = "SELECT topic_id, count(*), min(timestamp), max(timestamp) FROM messages GROUP BY topic_id"
+        try:
+            stats = {tid: (n, t0, t1) for tid, n, t0, t1 in self._db.execute(q)}
+        except sqlite3.Error as err:
+            raise InputError(f"{self.path}: cannot read the messages table ({err}); the file is damaged") from err
+        return [
+            TopicInfo(name, normalize_msgtype(c.msgtype), *map(int, stats.get(self._ids[name], (0, 0, 0))))
+            for name, c in self._by_topic.items()
+        ]
+
+    def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
+        names = {self._ids[t]: t for t in topics}
+        marks = ",".join("?" * len(names))
+        query = f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({marks}) ORDER BY timestamp"
+        for tid, t, data in self._db.execute(query, list(names)):
+            yield names[tid], int(t), bytes(data)
+
+
+def open_rosbag2(path: Path, channels: ChannelParams) -> Rosbag2Log | Db3Log:
+    if path.is_file():
+        return Db3Log(path, channels)
+    return Rosbag2Log(path, channels)

@@ -1,0 +1,167 @@
+"""Simulations as ROS bags and as MCAP with the ROS 1 profile or JSON channels, so every input
+format can be tested with the same data (simlogs.LOG_FORMATS names them).
+
+Bags are written with rosbags' writers (`rosbags.rosbag1.Writer`, `rosbags.rosbag2.Writer`), every
+log atomically: into a temporary name beside the target, then renamed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import os
+import secrets
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vsfs_cli.simlogs import _atomic, _ros_messages, _simulation_metadata
+from vsfs_cli.simulate import Simulation
+
+
+def _ros1_name(msgtype: str) -> str:
+    return msgtype.replace("/msg/", "/")
+
+
+@contextlib.contextmanager
+def _atomic_dir(path: Path) -> Iterator[Path]:
+    """A temporary directory name beside `path`, moved onto it (replacing it) if the block succeeds."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    try:
+        yield tmp
+        if path.exists():
+            shutil.rmtree(path)
+        os.replace(tmp, path)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+# --- ROS 1 bags -----------------------------------------------------------------------------------
+
+
+def _rosbag1(sim: Simulation, path: Path, compression: str | None) -> None:
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    with _atomic(path) as tmp:
+        writer = Writer(tmp)
+        if compression:
+            writer.set_compression(getattr(Writer.CompressionFormat, compression))
+        writer.open()
+        conns = {}
+        for ch in sim.channels.values():
+            conns[ch.topic] = writer.add_connection(ch.topic, ch.msgtype, typestore=store)
+        for topic, msgtype, log_ns, msg in _ros_messages(sim, store):
+            writer.write(conns[topic], log_ns, bytes(store.serialize_ros1(msg, msgtype)))
+        writer.close()
+
+
+def write_rosbag1(sim: Simulation, path: Path) -> None:
+    """ROS 1 bag with lz4 chunks."""
+    _rosbag1(sim, path, "LZ4")
+
+
+def write_rosbag1_bz2(sim: Simulation, path: Path) -> None:
+    _rosbag1(sim, path, "BZ2")
+
+
+def write_rosbag1_plain(sim: Simulation, path: Path) -> None:
+    _rosbag1(sim, path, None)
+
+
+# --- ROS 2 bags -----------------------------------------------------------------------------------
+
+
+def _rosbag2(sim: Simulation, path: Path, storage: str, compress: bool) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    with _atomic_dir(path) as tmp:
+        writer = Writer(tmp, version=9, storage_plugin=getattr(StoragePlugin, storage))
+        if compress:
+            writer.set_compression(Writer.CompressionMode.FILE, Writer.CompressionFormat.ZSTD)
+        writer.open()
+        conns = {}
+        for ch in sim.channels.values():
+            conns[ch.topic] = writer.add_connection(ch.topic, ch.msgtype, typestore=store)
+        for topic, msgtype, log_ns, msg in _ros_messages(sim, store):
+            writer.write(conns[topic], log_ns, bytes(store.serialize_cdr(msg, msgtype)))
+        writer.close()
+
+
+def write_rosbag2_sqlite3(sim: Simulation, path: Path) -> None:
+    _rosbag2(sim, path, "SQLITE3", compress=False)
+
+
+def write_rosbag2_mcap(sim: Simulation, path: Path) -> None:
+    _rosbag2(sim, path, "MCAP", compress=False)
+
+
+def write_db3(sim: Simulation, path: Path) -> None:
+    """A bare .db3 (the sqlite3 file of a ROS 2 bag, without its metadata.yaml)."""
+    bag = path.with_name(f".{path.stem}.{secrets.token_hex(4)}.bag2")
+    try:
+        _rosbag2(sim, bag, "SQLITE3", compress=False)
+        db3 = next(bag.glob("*.db3"))
+        os.replace(db3, path)
+    finally:
+        shutil.rmtree(bag, ignore_errors=True)
+
+
+# --- MCAP, ROS 1 profile and JSON -----------------------------------------------------------------
+
+
+def _mcap(sim: Simulation, path: Path, profile: str) -> None:
+    from mcap.writer import CompressionType, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ros1 = profile == "ros1"
+    store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
+    with _atomic(path) as tmp, tmp.open("wb") as stream:
+        writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer.start(profile="ros1" if ros1 else "", library="vsfs simulate")
+        ids: dict[str, int] = {}
+        for ch in sim.channels.values():
+            if ros1:
+                msgdef, _ = store.generate_msgdef(ch.msgtype, ros_version=1)
+                sid = writer.register_schema(_ros1_name(ch.msgtype), "ros1msg", msgdef.encode())
+                ids[ch.topic] = writer.register_channel(ch.topic, "ros1", sid)
+            else:
+                schema = json.dumps({"type": "object", "title": ch.msgtype}).encode()
+                sid = writer.register_schema(ch.msgtype, "jsonschema", schema)
+                ids[ch.topic] = writer.register_channel(ch.topic, "json", sid)
+        for topic, msgtype, log_ns, msg in _ros_messages(sim, store):
+            data = bytes(store.serialize_ros1(msg, msgtype)) if ros1 else _json(msg)
+            writer.add_message(ids[topic], log_time=log_ns, data=data, publish_time=log_ns)
+        writer.add_metadata("vsfs", sim.metadata)
+        writer.add_metadata("vsfs_simulation", _simulation_metadata(sim))
+        writer.finish()
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _json(msg: Any) -> bytes:
+    # repr-exact floats: json.dumps writes the shortest text that reads back to the same double
+    return json.dumps(_plain(msg), separators=(",", ":")).encode()
+
+
+def write_mcap_ros1(sim: Simulation, path: Path) -> None:
+    _mcap(sim, path, "ros1")
+
+
+def write_mcap_json(sim: Simulation, path: Path) -> None:
+    _mcap(sim, path, "json")
