@@ -60,7 +60,7 @@ def stages(monkeypatch: pytest.MonkeyPatch) -> dict[str, object]:
         return _analysis(sig)
 
     monkeypatch.setattr(analyze_mod, "_read_log", read)
-    monkeypatch.setattr(analyze_mod, "_to_grid", lambda raw, channels: _signals())
+    monkeypatch.setattr(analyze_mod, "_to_grid", lambda raw, channels, *a: _signals())
     monkeypatch.setattr(analyze_mod, "_analyze_signals", estimate)
     return seen
 

@@ -13,14 +13,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.params import TimeSource
+from vsfs_cli.params import ChannelParams, TimeSource
+from vsfs_cli.feet import Foot, world_feet
 from vsfs_cli.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
 
 MIN_ROWS = 10  # fewer rows than this (a segment or the whole log) cannot be analysed
 OFFSET_WARN_NS = 50_000_000  # start/end or header-vs-log differences above this get a warning
 ALIGN_ROLES = ("imu", "left", "right", "zmp")
 _REQUIRED = {"imu": ("ax", "ay", "az"), "left": ("fx", "fy", "fz"), "right": ("fx", "fy", "fz"),
-             "zmp": ("x", "y")}  # fmt: skip
+             "zmp": ("x", "y"), "left_pose": ("x", "y", "z"), "right_pose": ("x", "y", "z")}  # fmt: skip
 _OPTIONAL = {"imu": ("qw", "qx", "qy", "qz"), "left": ("tx", "ty", "tz"), "right": ("tx", "ty", "tz")}
 
 
@@ -190,9 +191,14 @@ def to_grid(
     time_source: TimeSource = "header",
     period_ns: int = GRID_PERIOD_NS,
     max_gap_s: float = 0.02,
+    channels: ChannelParams | None = None,
+    ft_sensor_height: float = 0.0,
 ) -> Signals:
     """Resample the channels of `raw` onto multiples of period_ns over the span they all cover.
 
+    `channels` (optional) gives per-channel time sources (overriding `time_source`) and the frames for
+    feet.py: wrenches are rotated into the world through TF, and a log without a ZMP channel gets the
+    ZMP computed from the foot wrenches and foot positions (pose topics or TF).
     Signals.warnings holds raw.warnings first, then what alignment found. InputError if a required
     channel is missing or empty, or fewer than MIN_ROWS rows remain.
     """
@@ -200,10 +206,18 @@ def to_grid(
         raise ConfigError(f"period and max_gap must be positive (got {period_ns} ns, {max_gap_s} s)")
     if time_source not in ("header", "log"):
         raise ConfigError(f"time source {time_source!r}: use header or log")
-    absent = [r for r in ALIGN_ROLES if r not in raw.channels]
+    chans = channels or ChannelParams(time_source=time_source)
+    need_zmp = "zmp" not in raw.channels
+    absent = [r for r in ALIGN_ROLES if r not in raw.channels and r != "zmp"]
+    if need_zmp and raw.transforms is None and not ("left_pose" in raw.channels and "right_pose" in raw.channels):
+        absent.append("zmp")
     if absent:
         raise InputError(f"{raw.path}: no {', '.join(absent)} channel to align")
-    cleaned = [_clean(role, raw.channels[role], time_source) for role in ALIGN_ROLES]
+    roles = [r for r in ALIGN_ROLES if r in raw.channels]
+    if need_zmp:
+        roles += [r for r in ("left_pose", "right_pose") if r in raw.channels]
+    sources = {role: chans.time_source_of(role) if channels else time_source for role in roles}
+    cleaned = [_clean(role, raw.channels[role], sources[role]) for role in roles]
     for c in cleaned:
         if len(c.required.t) < 2:
             raise InputError(f"{raw.path}: {c.role} ({c.topic}) has {len(c.required.t)} usable samples")
@@ -233,16 +247,27 @@ def to_grid(
 
     by_role = {c.role: c for c in cleaned}
     imu_opt = by_role["imu"].optional
-    left_opt, right_opt = by_role["left"].optional, by_role["right"].optional
+    feet = {}
+    for leg in ("left", "right"):
+        opt, pose = by_role[leg].optional, by_role.get(f"{leg}_pose")
+        feet[leg] = Foot(
+            force=_interp(by_role[leg].required, stamps),
+            torque=_interp(opt, stamps) if opt is not None else None,
+            frame_id=raw.channels[leg].frame_id,
+            position=_interp(pose.required, stamps) if pose is not None else None,
+        )
+    world = world_feet(stamps, feet, raw, chans, ft_sensor_height, need_zmp)
+    warnings += world.warnings
+    zmp = world.zmp if world.zmp is not None else _interp(by_role["zmp"].required, stamps)
     return Signals(
         stamp_ns=stamps,
         imu_acc=_interp(by_role["imu"].required, stamps),
         imu_quat=_interp_quat(imu_opt, stamps) if imu_opt is not None else None,
-        left_force=_interp(by_role["left"].required, stamps),
-        right_force=_interp(by_role["right"].required, stamps),
-        zmp=_interp(by_role["zmp"].required, stamps),
-        left_torque=_interp(left_opt, stamps) if left_opt is not None else None,
-        right_torque=_interp(right_opt, stamps) if right_opt is not None else None,
+        left_force=world.left.force,
+        right_force=world.right.force,
+        zmp=zmp,
+        left_torque=world.left.torque,
+        right_torque=world.right.torque,
         segments=segments,
         period_ns=period_ns,
         warnings=tuple(warnings),

@@ -82,7 +82,7 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
 
     raw = _read_log(log, config.channels)
     robot = config.robot_params(raw.metadata, log=str(log))
-    signals = _to_grid(raw, config.channels)
+    signals = _to_grid(raw, config.channels, robot.ft_sensor_height)
     if len(signals) == 0:
         raise InputError(
             f"{log}: no samples left after aligning the channels; check the log and --time-source"
@@ -157,11 +157,12 @@ def _inventory(log: Path, channels: ChannelParams) -> list[TopicInfo]:
     return list(inventory(log, channels))
 
 
-def _to_grid(raw: RawLog, channels: ChannelParams) -> Signals:
+def _to_grid(raw: RawLog, channels: ChannelParams, ft_sensor_height: float = 0.0) -> Signals:
     from vsfs_cli.align import to_grid
     from vsfs_cli.signals import GRID_PERIOD_NS
 
-    return to_grid(raw, channels.time_source, period_ns=GRID_PERIOD_NS, max_gap_s=channels.max_gap)
+    return to_grid(raw, channels.time_source, period_ns=GRID_PERIOD_NS, max_gap_s=channels.max_gap,
+                   channels=channels, ft_sensor_height=ft_sensor_height)  # fmt: skip
 
 
 def _analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams) -> Analysis:

@@ -42,6 +42,7 @@ class RobotConfig:
     mass: float | None = None  # kg
     com_height: float | None = None  # m
     c_ymax: float | None = None  # m; None: recorded at each single-support start
+    ft_sensor_height: float = 0.0  # m, F/T sensor origin above the sole (ZMP from the foot wrenches)
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,10 @@ class Config:
         mass, com_height = values["mass"], values["com_height"]
         assert mass is not None
         assert com_height is not None
-        return RobotParams(mass=mass, com_height=com_height, c_ymax=values["c_ymax"])
+        return RobotParams(
+            mass=mass, com_height=com_height, c_ymax=values["c_ymax"],
+            ft_sensor_height=self.robot.ft_sensor_height,
+        )  # fmt: skip
 
     def _where(self) -> str:
         return str(self.source) if self.source else "defaults"
@@ -243,7 +247,8 @@ def _columns(value: Any, where: str) -> tuple[tuple[str, str], ...]:
 
 
 SCHEMA: dict[str, dict[str, Check]] = {
-    "robot": {"mass": _positive, "com_height": _positive, "c_ymax": _positive},
+    "robot": {"mass": _positive, "com_height": _positive, "c_ymax": _positive,
+              "ft_sensor_height": _non_negative},  # fmt: skip
     "channels": {
         "imu": _string,
         "left": _string,

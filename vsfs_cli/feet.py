@@ -1,0 +1,140 @@
+"""Foot wrenches in the world frame, and the ZMP computed from them when a log has no ZMP channel.
+
+On the grid, after alignment (align.to_grid calls `world_feet`):
+- A wrench whose frame_id is in the log's TF (and is not the world frame) is rotated into the world.
+- Each foot's position is the pose topic of that foot, or from TF the frame `[channels] left_frame` /
+  `right_frame` (default: the wrench's own frame_id). That frame must be where the torques are measured
+  (the F/T sensor's origin); `[robot] ft_sensor_height` is its height d above the sole.
+- CoP of a foot on its sole, world frame: p = r + ((−τ_y − d·f_x)/f_z, (τ_x − d·f_y)/f_z), the point where
+  a pure force f and a free moment about z give the measured torque τ about r.
+- ZMP = F_z-weighted mean of the CoPs of the feet in contact (f_z above CONTACT_MIN_N and
+  CONTACT_MIN_SHARE of the total); rows with no foot in contact hold the last ZMP.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from vsfs_cli.errors import InputError
+from vsfs_cli.params import ChannelParams
+from vsfs_cli.signals import F64, I64, RawLog
+from vsfs_cli.tftree import TfTree, rotate
+
+CONTACT_MIN_N = 10.0
+CONTACT_MIN_SHARE = 0.03
+WORLD_NAMES = ("", "world", "map", "odom")  # frame ids taken as the world without TF
+
+
+@dataclass(frozen=True)
+class Foot:
+    """One foot on the grid: force (N, 3), torque (N, 3) or None, about its frame's origin."""
+
+    force: F64
+    torque: F64 | None
+    frame_id: str
+    position: F64 | None = None  # (N, 3) from a pose topic, world frame
+
+
+@dataclass(frozen=True)
+class WorldFeet:
+    left: Foot
+    right: Foot
+    zmp: F64 | None  # (N, 2) when computed
+    warnings: tuple[str, ...]
+
+
+def _world(tree: TfTree | None, channels: ChannelParams, frames: list[str]) -> str:
+    if channels.world_frame:
+        return channels.world_frame
+    for f in frames:
+        if tree is not None and f and tree.has(f):
+            return tree.root(f)
+    return "world"
+
+
+def world_feet(
+    stamps: I64,
+    feet: Mapping[str, Foot],
+    raw: RawLog,
+    channels: ChannelParams,
+    ft_sensor_height: float,
+    need_zmp: bool,
+) -> WorldFeet:
+    """Rotate the wrenches into the world and, if need_zmp, compute the ZMP. InputError naming what
+    is missing (frames, TF, pose topics) when it cannot."""
+    use_log = channels.time_source_of("tf") == "log"
+    tree = TfTree(raw.transforms, use_log) if raw.transforms is not None and len(raw.transforms) else None
+    warnings: list[str] = []
+    if tree is not None and tree.reparented:
+        warnings.append(f"TF frames with more than one parent (the last one used): {', '.join(tree.reparented)}")
+    foot_frame = {leg: getattr(channels, f"{leg}_frame") or feet[leg].frame_id for leg in ("left", "right")}
+    world = _world(tree, channels, [foot_frame["left"], foot_frame["right"]])
+    out: dict[str, Foot] = {}
+    for leg, foot in feet.items():
+        frame = foot.frame_id
+        if tree is not None and frame and frame != world and tree.has(frame):
+            _, q = _pose(tree, world, frame, stamps, raw.path)
+            torque = rotate(q, foot.torque) if foot.torque is not None else None
+            foot = Foot(rotate(q, foot.force), torque, frame, foot.position)
+        elif frame not in WORLD_NAMES and frame != world:
+            warnings.append(f"{leg} wrench is in frame {frame!r}, which the log's TF does not hold: taken as "
+                            "world-aligned; log /tf or /tf_static with that frame")  # fmt: skip
+        out[leg] = foot
+    zmp = None
+    if need_zmp:
+        pos = {leg: _position(leg, out[leg], foot_frame[leg], world, tree, stamps, raw.path) for leg in out}
+        zmp, w = _zmp(out, pos, ft_sensor_height)
+        warnings += w
+    return WorldFeet(out["left"], out["right"], zmp, tuple(warnings))
+
+
+def _pose(tree: TfTree, world: str, frame: str, stamps: I64, path: str) -> tuple[F64, F64]:
+    try:
+        return tree.pose(world, frame, stamps)
+    except InputError as err:
+        raise InputError(f"{path}: {err}; set [channels] world_frame / left_frame / right_frame") from err
+
+
+def _position(
+    leg: str, foot: Foot, frame: str, world: str, tree: TfTree | None, stamps: I64, path: str
+) -> F64:
+    if foot.position is not None:
+        return foot.position
+    if tree is None or not frame or frame == world:
+        raise InputError(
+            f"{path}: no ZMP channel, and the {leg} foot's position is unknown: log its pose "
+            f"(geometry_msgs/msg/PoseStamped, [channels] {leg}_pose) or its frame in /tf "
+            f'([channels] {leg}_frame = "..."), or give a ZMP topic with --zmp'
+        )
+    return _pose(tree, world, frame, stamps, path)[0]
+
+
+def _zmp(feet: Mapping[str, Foot], pos: Mapping[str, F64], d: float) -> tuple[F64, list[str]]:
+    fz = {leg: feet[leg].force[:, 2] for leg in feet}
+    total = np.maximum(fz["left"], 0) + np.maximum(fz["right"], 0)
+    num = np.zeros((len(total), 2))
+    den = np.zeros(len(total))
+    warnings = []
+    for leg, foot in feet.items():
+        f = foot.force
+        t = foot.torque if foot.torque is not None else np.zeros_like(f)
+        if foot.torque is None:
+            warnings.append(f"{leg} wrench has no torques: its CoP is taken at its frame's origin")
+        on = (fz[leg] > CONTACT_MIN_N) & (fz[leg] > CONTACT_MIN_SHARE * total)
+        moment = np.column_stack([-t[:, 1] - d * f[:, 0], t[:, 0] - d * f[:, 1]])  # f_z·(p − r)
+        num += np.where(on[:, None], fz[leg][:, None] * pos[leg][:, :2] + moment, 0.0)
+        den += np.where(on, fz[leg], 0.0)
+    zmp = np.full((len(den), 2), np.nan)
+    ok = den > 0
+    zmp[ok] = num[ok] / den[ok][:, None]
+    if not ok.all():
+        warnings.append(f"{int((~ok).sum())} rows with no foot in contact: the computed ZMP holds its last value")
+        idx = np.where(ok, np.arange(len(ok)), 0)
+        np.maximum.accumulate(idx, out=idx)
+        first = int(np.argmax(ok)) if ok.any() else 0
+        idx[: first] = first
+        zmp = zmp[idx] if ok.any() else np.zeros((len(den), 2))
+    return zmp, warnings

@@ -1,0 +1,125 @@
+"""Looking up poses in logged TF (tf2_msgs/TFMessage), vectorized over many stamps.
+
+The tree is taken as fixed (each child has one parent); each edge is interpolated at the query stamps
+(translation linearly, rotation by nlerp), held beyond its first and last sample; static edges are
+constant. Quaternions are w, x, y, z; a pose (p, q) maps child coordinates to parent: x_p = R(q) x_c + p.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vsfs_cli.errors import InputError
+from vsfs_cli.signals import F64, I64, Transforms
+
+
+@dataclass(frozen=True)
+class _Edge:
+    parent: str
+    t: I64  # (n,) sorted, unique
+    p: F64  # (n, 3)
+    q: F64  # (n, 4), signs continuous
+
+
+def quat_mul(a: F64, b: F64) -> F64:
+    """Hamilton product of (N, 4) w, x, y, z quaternions."""
+    w1, x1, y1, z1 = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    w2, x2, y2, z2 = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=-1)  # fmt: skip
+
+
+def rotate(q: F64, v: F64) -> F64:
+    """R(q) v for (N, 4) unit quaternions and (N, 3) vectors."""
+    u, w = q[..., 1:], q[..., :1]
+    t = 2.0 * np.cross(u, v)
+    out: F64 = v + w * t + np.cross(u, t)
+    return out
+
+
+def _conj(q: F64) -> F64:
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+class TfTree:
+    """Frames and their parents from a Transforms table; `pose(target, frame, stamps)` looks up."""
+
+    def __init__(self, tf: Transforms, use_log_time: bool = False) -> None:
+        stamps = tf.log_ns if use_log_time else tf.stamp_ns
+        self.edges: dict[str, _Edge] = {}
+        self.reparented: list[str] = []
+        rows: dict[str, list[int]] = {}
+        for i, child in enumerate(tf.child):
+            rows.setdefault(child, []).append(i)
+        for child, idx in rows.items():
+            parents = {tf.parent[i] for i in idx}
+            if len(parents) > 1:
+                self.reparented.append(child)
+            parent = tf.parent[idx[-1]]
+            sel = np.array([i for i in idx if tf.parent[i] == parent])
+            t = stamps[sel]
+            static = tf.static[sel]
+            if static.all():
+                t = np.zeros(1, dtype=np.int64)
+                sel = sel[-1:]
+            order = np.argsort(t, kind="stable")
+            t, sel = t[order], sel[order]
+            keep = np.ones(len(t), dtype=bool)
+            keep[1:] = t[1:] != t[:-1]
+            q = tf.rotation[sel[keep]]
+            q = q / np.linalg.norm(q, axis=1, keepdims=True)
+            flips = np.concatenate(([1.0], np.cumprod(np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1, 1))))
+            self.edges[child] = _Edge(parent, t[keep], tf.translation[sel[keep]], q * flips[:, None])
+
+    def has(self, frame: str) -> bool:
+        return frame in self.edges or any(e.parent == frame for e in self.edges.values())
+
+    def chain(self, frame: str) -> list[str]:
+        """frame, its parent, ..., the root."""
+        out = [frame]
+        while out[-1] in self.edges:
+            out.append(self.edges[out[-1]].parent)
+            if len(out) > 1000 or out[-1] in out[:-1]:
+                raise InputError(f"TF has a cycle through frame {frame!r}")
+        return out
+
+    def root(self, frame: str) -> str:
+        return self.chain(frame)[-1]
+
+    def _edge_at(self, child: str, stamps: I64) -> tuple[F64, F64]:
+        e = self.edges[child]
+        if len(e.t) == 1:
+            return np.repeat(e.p, len(stamps), axis=0), np.repeat(e.q, len(stamps), axis=0)
+        i = np.clip(np.searchsorted(e.t, stamps, side="right") - 1, 0, len(e.t) - 1)
+        j = np.minimum(i + 1, len(e.t) - 1)
+        span = (e.t[j] - e.t[i]).astype(np.float64)
+        w = np.divide((stamps - e.t[i]).astype(np.float64), span, out=np.zeros(len(stamps)), where=span > 0)
+        w = np.clip(w, 0.0, 1.0)[:, None]
+        q = e.q[i] + w * (e.q[j] - e.q[i])
+        return e.p[i] + w * (e.p[j] - e.p[i]), q / np.linalg.norm(q, axis=1, keepdims=True)
+
+    def _in_root(self, frame: str, stamps: I64) -> tuple[F64, F64]:
+        n = len(stamps)
+        p, q = np.zeros((n, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        for child in self.chain(frame)[:-1]:  # compose from the frame upwards: T = T_edge · T
+            pe, qe = self._edge_at(child, stamps)
+            p, q = rotate(qe, p) + pe, quat_mul(qe, q)
+        return p, q
+
+    def pose(self, target: str, frame: str, stamps: I64) -> tuple[F64, F64]:
+        """Pose of `frame` in `target` at each stamp: position (N, 3), rotation (N, 4).
+        InputError if the frames are not in one tree."""
+        for name in (target, frame):
+            if not self.has(name):
+                known = ", ".join(sorted(set(self.edges) | {e.parent for e in self.edges.values()})[:20])
+                raise InputError(f"frame {name!r} is not in the log's TF (frames: {known})")
+        if self.root(target) != self.root(frame):
+            raise InputError(f"frames {target!r} and {frame!r} are not connected in the log's TF")
+        pf, qf = self._in_root(frame, stamps)
+        if target == self.root(frame):
+            return pf, qf
+        pt, qt = self._in_root(target, stamps)
+        inv = _conj(qt)
+        return rotate(inv, pf - pt), quat_mul(inv, qf)
