@@ -7,8 +7,9 @@ On the grid, after alignment (align.to_grid calls `world_feet`):
   (the F/T sensor's origin); `[robot] ft_sensor_height` is its height d above the sole.
 - CoP of a foot on its sole, world frame: p = r + ((−τ_y − d·f_x)/f_z, (τ_x − d·f_y)/f_z), the point where
   a pure force f and a free moment about z give the measured torque τ about r.
-- ZMP = F_z-weighted mean of the CoPs of the feet in contact (f_z above CONTACT_MIN_N and
-  CONTACT_MIN_SHARE of the total); rows with no foot in contact hold the last ZMP.
+- ZMP = F_z-weighted mean of the CoPs of the feet in contact (f_z above CONTACT_MIN_N: a swing foot's
+  torque noise would otherwise enter unweighted); rows with no foot in contact hold the last ZMP.
+  A foot just below the threshold moves the ZMP by at most CONTACT_MIN_N / (m·g) of the foot spacing.
 """
 
 from __future__ import annotations
@@ -24,7 +25,6 @@ from vsfs_cli.signals import F64, I64, RawLog
 from vsfs_cli.tftree import TfTree, rotate
 
 CONTACT_MIN_N = 10.0
-CONTACT_MIN_SHARE = 0.03
 WORLD_NAMES = ("", "world", "map", "odom")  # frame ids taken as the world without TF
 
 
@@ -114,16 +114,16 @@ def _position(
 
 def _zmp(feet: Mapping[str, Foot], pos: Mapping[str, F64], d: float) -> tuple[F64, list[str]]:
     fz = {leg: feet[leg].force[:, 2] for leg in feet}
-    total = np.maximum(fz["left"], 0) + np.maximum(fz["right"], 0)
-    num = np.zeros((len(total), 2))
-    den = np.zeros(len(total))
+    n = len(fz["left"])
+    num = np.zeros((n, 2))
+    den = np.zeros(n)
     warnings = []
     for leg, foot in feet.items():
         f = foot.force
         t = foot.torque if foot.torque is not None else np.zeros_like(f)
         if foot.torque is None:
             warnings.append(f"{leg} wrench has no torques: its CoP is taken at its frame's origin")
-        on = (fz[leg] > CONTACT_MIN_N) & (fz[leg] > CONTACT_MIN_SHARE * total)
+        on = fz[leg] > CONTACT_MIN_N
         moment = np.column_stack([-t[:, 1] - d * f[:, 0], t[:, 0] - d * f[:, 1]])  # f_z·(p − r)
         num += np.where(on[:, None], fz[leg][:, None] * pos[leg][:, :2] + moment, 0.0)
         den += np.where(on, fz[leg], 0.0)

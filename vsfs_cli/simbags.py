@@ -23,6 +23,16 @@ from vsfs_cli.simlogs import _atomic, _ros_messages, _simulation_metadata
 from vsfs_cli.simulate import Simulation
 
 
+def _ros1_store() -> Any:
+    """Noetic's types plus tf2_msgs/TFMessage, which rosbags' Noetic store lacks."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    if "tf2_msgs/msg/TFMessage" not in store.types:
+        store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage"))
+    return store
+
+
 def _ros1_name(msgtype: str) -> str:
     return msgtype.replace("/msg/", "/")
 
@@ -45,9 +55,8 @@ def _atomic_dir(path: Path) -> Iterator[Path]:
 
 def _rosbag1(sim: Simulation, path: Path, compression: str | None) -> None:
     from rosbags.rosbag1 import Writer
-    from rosbags.typesys import Stores, get_typestore
 
-    store = get_typestore(Stores.ROS1_NOETIC)
+    store = _ros1_store()
     with _atomic(path) as tmp:
         writer = Writer(tmp)
         if compression:
@@ -122,7 +131,7 @@ def _mcap(sim: Simulation, path: Path, profile: str) -> None:
     from rosbags.typesys import Stores, get_typestore
 
     ros1 = profile == "ros1"
-    store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
+    store = _ros1_store() if ros1 else get_typestore(Stores.ROS2_HUMBLE)
     with _atomic(path) as tmp, tmp.open("wb") as stream:
         writer = Writer(stream, compression=CompressionType.ZSTD)
         writer.start(profile="ros1" if ros1 else "", library="vsfs simulate")
