@@ -246,14 +246,54 @@ def _columns(value: Any, where: str) -> tuple[tuple[str, str], ...]:
     return tuple(sorted(pairs))
 
 
+PATH_ROLES = ("imu", "left", "right", "zmp", "left_pose", "right_pose")
+
+
+def _role(role: str) -> Check:
+    """A topic name, or a table: { topic = "...", time_source = "log", force = "feet[0].wrench.force" }."""
+
+    def check(value: Any, where: str) -> Any:
+        if isinstance(value, str):
+            return _string(value, where)
+        if not isinstance(value, dict):
+            raise _fail(where, value, f'must be a topic name or a table, e.g. {{ topic = "/x", force = "a.b" }}')
+        from vsfs_cli.readers.messages import PATH_KEYS, ROLE_KEYS, parse_path
+
+        allowed = ("topic", "time_source", *(k for keys in ROLE_KEYS[role] for k in keys))
+        out: dict[str, Any] = {"paths": []}
+        for key, item in value.items():
+            key_where = f"{where}.{key}"
+            if key not in allowed:
+                raise ConfigError(f"{key_where}: unknown key{_suggest(key, allowed)}; {role} takes: "
+                                  + ", ".join(allowed))  # fmt: skip
+            if key == "topic":
+                out["topic"] = _string(item, key_where)
+            elif key == "time_source":
+                out["time_source"] = _choice(TIME_SOURCES)(item, key_where)
+            else:
+                assert key in PATH_KEYS
+                try:
+                    parse_path(_string(item, key_where))
+                except ValueError as err:
+                    raise _fail(key_where, item, str(err)) from None
+                out["paths"].append((key, item))
+        if out["paths"] and "topic" not in out:
+            raise ConfigError(f"{where}: field paths need the topic too: add topic = \"/your/topic\"")
+        return out
+
+    return check
+
+
 SCHEMA: dict[str, dict[str, Check]] = {
     "robot": {"mass": _positive, "com_height": _positive, "c_ymax": _positive,
               "ft_sensor_height": _non_negative},  # fmt: skip
     "channels": {
-        "imu": _string,
-        "left": _string,
-        "right": _string,
-        "zmp": _string,
+        **{role: _role(role) for role in PATH_ROLES},
+        "tf": _string,
+        "tf_static": _string,
+        "left_frame": _string,
+        "right_frame": _string,
+        "world_frame": _string,
         "time_source": _choice(TIME_SOURCES),
         "max_gap": _positive,
         "columns": _columns,
@@ -331,9 +371,23 @@ def parse_config(data: Mapping[str, Any], source: Path | None = None) -> Config:
         robot=RobotConfig(**sections.get("robot", {})),
         filter=filt,
         detect=detect,
-        channels=ChannelParams(**sections.get("channels", {})),
+        channels=_channel_params(sections.get("channels", {})),
         source=source,
     )
+
+
+def _channel_params(values: dict[str, Any]) -> ChannelParams:
+    """Role tables -> topic, per-role time source and field paths."""
+    paths, sources = [], []
+    for role in PATH_ROLES:
+        value = values.get(role)
+        if isinstance(value, dict):
+            values[role] = value.get("topic")
+            if value["paths"]:
+                paths.append((role, tuple(value["paths"])))
+            if "time_source" in value:
+                sources.append((role, value["time_source"]))
+    return ChannelParams(**values, paths=tuple(paths), time_sources=tuple(sources))
 
 
 # --- helpers for overrides ------------------------------------------------------------------------
