@@ -6,6 +6,7 @@ See README.md in this directory for what each file holds.
 
 from __future__ import annotations
 
+import os
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -13,8 +14,11 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # run from a checkout without installing
 
+import numpy as np  # noqa: E402
+
+from vsfs_cli.signals import Channel  # noqa: E402
 from vsfs_cli.simlogs import write_simulation  # noqa: E402
-from vsfs_cli.simulate import GaitSpec, InjectedSlip, simulate  # noqa: E402
+from vsfs_cli.simulate import GaitSpec, InjectedSlip, Simulation, simulate  # noqa: E402
 
 # The paper's slow gait (SURALP, 114 kg, SS 0.6 s, DS 0.9 s), three steps. The sensor rates are halved
 # from the simulator's defaults (IMU and F/T 500 Hz, ZMP 250 Hz) to keep the samples small; the
@@ -47,13 +51,60 @@ SAMPLES = {
 }
 FORMATS = (".mcap", ".csv")
 
+# ROS 2 bags (zstd file compression) of a short walk: one step, 200 Hz sensors, 100 Hz ZMP, one slip.
+SHORT = replace(
+    GAIT, steps=1, stand_start=0.8, stand_end=0.4, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0, seed=5,
+    slips=(InjectedSlip(leg="right", start_s=0.95, duration_s=0.3, force_n=40.0, direction_deg=0.0),),
+)
+ROS2_BAGS = {"rosbag2-sqlite3-zstd": "short_gait_ros2_sqlite3", "rosbag2-mcap-zstd": "short_gait_ros2_mcap"}
+
+# Feet known only through TF: no ZMP channel, wrenches in the sensor frames l_ft / r_ft (30° heading),
+# 0.1 m above the soles (so the torques are not zero); one step, sensors at 250 Hz, TF at 100 Hz.
+TF_FEET = replace(
+    GAIT, steps=1, stand_start=0.8, stand_end=0.3, imu_rate=250.0, ft_rate=250.0, heading_deg=30.0,
+    publish_zmp=False, publish_tf=True, ft_height=0.1, wrench_frame="foot", seed=7,
+    slips=(InjectedSlip(leg="right", start_s=0.9, duration_s=0.3, force_n=40.0, direction_deg=0.0),),
+)
+# A log with a 100 ms gap in every channel (a recorder stall) at 2.0 s: two segments.
+GAP = replace(GAIT, steps=1, stand_start=1.0, stand_end=0.3, imu_rate=250.0, ft_rate=250.0, seed=11)
+GAP_S = (1.6, 0.1)
+
+
+def with_gap(sim: Simulation, start_s: float, duration_s: float) -> Simulation:
+    """The simulation with every sample whose header stamp falls in the gap removed."""
+    t0 = sim.spec.start_ns + round(start_s * 1e9)
+    t1 = t0 + round(duration_s * 1e9)
+    channels = {}
+    for role, ch in sim.channels.items():
+        keep = (ch.header_ns < t0) | (ch.header_ns >= t1)
+        fields = {k: v[keep] for k, v in ch.fields.items()}
+        channels[role] = Channel(ch.topic, ch.msgtype, ch.header_ns[keep], ch.log_ns[keep], fields, ch.frame_id)
+    return replace(sim, channels=channels)
+
+
+def _show(paths: list[Path]) -> None:
+    for path in paths:
+        size = sum(f.stat().st_size for f in path.rglob("*")) if path.is_dir() else path.stat().st_size
+        print(f"{path.relative_to(HERE.parent)}  {size / 1e3:8.1f} kB")
+
 
 def main() -> None:
     for stem, spec in SAMPLES.items():
         sim = simulate(spec)
         for suffix in FORMATS:
-            for path in write_simulation(sim, HERE / f"{stem}{suffix}"):
-                print(f"{path.relative_to(HERE.parent)}  {path.stat().st_size / 1e3:8.1f} kB")
+            _show(write_simulation(sim, HERE / f"{stem}{suffix}"))
+    # ROS 1: the slip gait itself (lz4 chunks); its truth is slow_gait_slips.truth*.csv, rewritten unchanged
+    _show(write_simulation(simulate(SAMPLES["slow_gait_slips"]), HERE / "slow_gait_slips.bag")[:1])
+    short = simulate(SHORT)
+    for fmt, name in ROS2_BAGS.items():
+        written = write_simulation(short, HERE / name, fmt)
+        _show(written[:1])
+    for suffix in (".truth.csv", ".truth_events.csv"):  # one truth for both bags: short_gait.*
+        os.replace(HERE / f"short_gait_ros2_sqlite3{suffix}", HERE / f"short_gait{suffix}")
+        (HERE / f"short_gait_ros2_mcap{suffix}").unlink()
+    _show([HERE / "short_gait.truth.csv"])
+    _show(write_simulation(simulate(TF_FEET), HERE / "tf_feet.mcap"))
+    _show(write_simulation(with_gap(simulate(GAP), *GAP_S), HERE / "gap_gait.mcap"))
 
 
 if __name__ == "__main__":

@@ -39,15 +39,17 @@ def _ros1_name(msgtype: str) -> str:
 
 @contextlib.contextmanager
 def _atomic_dir(path: Path) -> Iterator[Path]:
-    """A temporary directory name beside `path`, moved onto it (replacing it) if the block succeeds."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    """A directory of the same name inside a temporary one beside `path` (rosbag2 names its storage
+    files after the directory), moved onto `path` (replacing it) if the block succeeds."""
+    parent = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    parent.mkdir()
     try:
-        yield tmp
+        yield parent / path.name
         if path.exists():
             shutil.rmtree(path)
-        os.replace(tmp, path)
+        os.replace(parent / path.name, path)
     finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        shutil.rmtree(parent, ignore_errors=True)
 
 
 # --- ROS 1 bags -----------------------------------------------------------------------------------
@@ -88,13 +90,14 @@ def write_rosbag1_plain(sim: Simulation, path: Path) -> None:
 
 def _rosbag2(sim: Simulation, path: Path, storage: str, compress: bool) -> None:
     from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.writer import CompressionFormat, CompressionMode
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_HUMBLE)
     with _atomic_dir(path) as tmp:
         writer = Writer(tmp, version=9, storage_plugin=getattr(StoragePlugin, storage))
         if compress:
-            writer.set_compression(Writer.CompressionMode.FILE, Writer.CompressionFormat.ZSTD)
+            writer.set_compression(CompressionMode.FILE, CompressionFormat.ZSTD)
         writer.open()
         conns = {}
         for ch in sim.channels.values():
@@ -110,6 +113,15 @@ def write_rosbag2_sqlite3(sim: Simulation, path: Path) -> None:
 
 def write_rosbag2_mcap(sim: Simulation, path: Path) -> None:
     _rosbag2(sim, path, "MCAP", compress=False)
+
+
+def write_rosbag2_sqlite3_zstd(sim: Simulation, path: Path) -> None:
+    """sqlite3 storage, the file zstd-compressed (rosbag2's file compression mode)."""
+    _rosbag2(sim, path, "SQLITE3", compress=True)
+
+
+def write_rosbag2_mcap_zstd(sim: Simulation, path: Path) -> None:
+    _rosbag2(sim, path, "MCAP", compress=True)
 
 
 def write_db3(sim: Simulation, path: Path) -> None:

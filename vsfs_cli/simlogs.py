@@ -293,5 +293,7 @@ LOG_FORMATS: dict[str, Callable[[Simulation, Path], None]] = {
     "bag-plain": _bags("write_rosbag1_plain"),
     "rosbag2-sqlite3": _bags("write_rosbag2_sqlite3"),
     "rosbag2-mcap": _bags("write_rosbag2_mcap"),
+    "rosbag2-sqlite3-zstd": _bags("write_rosbag2_sqlite3_zstd"),
+    "rosbag2-mcap-zstd": _bags("write_rosbag2_mcap_zstd"),
     "db3": _bags("write_db3"),
 }
