@@ -38,12 +38,14 @@ def test_zmp_from_tf_through_a_bag(tmp_path) -> None:
     sim = simulate(SPEC)
     path = write_simulation(sim, tmp_path / "tf_only.bag")[0]
     raw = readers.read_log(path, ChannelParams())
-    assert raw.transforms is not None and "zmp" not in raw.channels
+    assert raw.transforms is not None
+    assert "zmp" not in raw.channels
     assert raw.channels["left"].frame_id == "l_ft"
     sig = to_grid(raw, channels=ChannelParams(), ft_sensor_height=SPEC.ft_height)
     assert np.abs(sig.zmp - _truth_at(sim, sig.stamp_ns, sim.truth.zmp)).max() < 2e-3
     roles = {t.topic: t.role for t in readers.inventory(path, ChannelParams())}
-    assert roles["/tf"] == "tf" and roles["/tf_static"] == "tf_static"
+    assert roles["/tf"] == "tf"
+    assert roles["/tf_static"] == "tf_static"
 
 
 def test_without_zmp_or_feet_the_error_says_what_to_log(tmp_path) -> None:

@@ -44,7 +44,8 @@ def test_ros2_bags_find_the_slip(tmp_path, name) -> None:
 def test_ros2_bags_agree(tmp_path) -> None:
     a = _slip(_run("short_gait_ros2_sqlite3", tmp_path / "s"))
     b = _slip(_run("short_gait_ros2_mcap", tmp_path / "m"))
-    assert a.shape == b.shape and np.abs(a - b).max() <= 1e-6
+    assert a.shape == b.shape
+    assert np.abs(a - b).max() <= 1e-6
 
 
 def test_tf_feet_zmp_from_tf_against_truth(tmp_path) -> None:
@@ -54,7 +55,8 @@ def test_tf_feet_zmp_from_tf_against_truth(tmp_path) -> None:
     for k, axis in enumerate("xy"):
         want = np.interp(e.stamp_ns, truth.stamp_ns, truth[f"zmp_{axis}"])
         err = np.abs(e.zmp[:, k] - want)
-        assert np.percentile(err, 99) < 0.01 and np.median(err) < 0.003  # noise 2 N on F_z, 0.5 N horizontal
+        assert np.percentile(err, 99) < 0.01  # noise: 2 N on F_z, 0.5 N horizontal
+        assert np.median(err) < 0.003
     assert any(ev.leg == "right" for ev in result.analysis.events)
 
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.params import ChannelParams, TimeSource
 from vsfs_cli.feet import Foot, world_feet
+from vsfs_cli.params import ChannelParams, TimeSource
 from vsfs_cli.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
 
 MIN_ROWS = 10  # fewer rows than this (a segment or the whole log) cannot be analysed
@@ -209,7 +209,11 @@ def to_grid(
     chans = channels or ChannelParams(time_source=time_source)
     need_zmp = "zmp" not in raw.channels
     absent = [r for r in ALIGN_ROLES if r not in raw.channels and r != "zmp"]
-    if need_zmp and raw.transforms is None and not ("left_pose" in raw.channels and "right_pose" in raw.channels):
+    if (
+        need_zmp
+        and raw.transforms is None
+        and not ("left_pose" in raw.channels and "right_pose" in raw.channels)
+    ):
         absent.append("zmp")
     if absent:
         raise InputError(f"{raw.path}: no {', '.join(absent)} channel to align")

@@ -256,7 +256,9 @@ def _role(role: str) -> Check:
         if isinstance(value, str):
             return _string(value, where)
         if not isinstance(value, dict):
-            raise _fail(where, value, f'must be a topic name or a table, e.g. {{ topic = "/x", force = "a.b" }}')
+            raise _fail(
+                where, value, 'must be a topic name or a table, e.g. { topic = "/x", force = "a.b" }'
+            )
         from vsfs_cli.readers.messages import PATH_KEYS, ROLE_KEYS, parse_path
 
         allowed = ("topic", "time_source", *(k for keys in ROLE_KEYS[role] for k in keys))
@@ -278,15 +280,19 @@ def _role(role: str) -> Check:
                     raise _fail(key_where, item, str(err)) from None
                 out["paths"].append((key, item))
         if out["paths"] and "topic" not in out:
-            raise ConfigError(f"{where}: field paths need the topic too: add topic = \"/your/topic\"")
+            raise ConfigError(f'{where}: field paths need the topic too: add topic = "/your/topic"')
         return out
 
     return check
 
 
 SCHEMA: dict[str, dict[str, Check]] = {
-    "robot": {"mass": _positive, "com_height": _positive, "c_ymax": _positive,
-              "ft_sensor_height": _non_negative},  # fmt: skip
+    "robot": {
+        "mass": _positive,
+        "com_height": _positive,
+        "c_ymax": _positive,
+        "ft_sensor_height": _non_negative,
+    },
     "channels": {
         **{role: _role(role) for role in PATH_ROLES},
         "tf": _string,

@@ -11,6 +11,7 @@ On the grid, after alignment (align.to_grid calls `world_feet`):
   torque noise would otherwise enter unweighted); rows with no foot in contact hold the last ZMP.
   A foot just below the threshold moves the ZMP by at most CONTACT_MIN_N / (m·g) of the foot spacing.
 """
+# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ×)
 
 from __future__ import annotations
 
@@ -69,7 +70,9 @@ def world_feet(
     tree = TfTree(raw.transforms, use_log) if raw.transforms is not None and len(raw.transforms) else None
     warnings: list[str] = []
     if tree is not None and tree.reparented:
-        warnings.append(f"TF frames with more than one parent (the last one used): {', '.join(tree.reparented)}")
+        warnings.append(
+            f"TF frames with more than one parent (the last one used): {', '.join(tree.reparented)}"
+        )
     foot_frame = {leg: getattr(channels, f"{leg}_frame") or feet[leg].frame_id for leg in ("left", "right")}
     world = _world(tree, channels, [foot_frame["left"], foot_frame["right"]])
     out: dict[str, Foot] = {}
@@ -131,10 +134,12 @@ def _zmp(feet: Mapping[str, Foot], pos: Mapping[str, F64], d: float) -> tuple[F6
     ok = den > 0
     zmp[ok] = num[ok] / den[ok][:, None]
     if not ok.all():
-        warnings.append(f"{int((~ok).sum())} rows with no foot in contact: the computed ZMP holds its last value")
+        warnings.append(
+            f"{int((~ok).sum())} rows with no foot in contact: the computed ZMP holds its last value"
+        )
         idx = np.where(ok, np.arange(len(ok)), 0)
         np.maximum.accumulate(idx, out=idx)
         first = int(np.argmax(ok)) if ok.any() else 0
-        idx[: first] = first
+        idx[:first] = first
         zmp = zmp[idx] if ok.any() else np.zeros((len(den), 2))
     return zmp, warnings

@@ -5,6 +5,7 @@ Frames: `world -> l_sole, r_sole` (dynamic, /tf: the sole centres, yawed by the 
 `l_sole -> l_ft, r_sole -> r_ft` (static, /tf_static: the F/T sensors, ft_height above the soles).
 A foot's CoP is its sole centre, so the torque about the sensor is τ = (p − r) × f = (d·f_y, −d·f_x, 0).
 """
+# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ×)
 
 from __future__ import annotations
 

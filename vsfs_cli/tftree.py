@@ -27,8 +27,11 @@ def quat_mul(a: F64, b: F64) -> F64:
     """Hamilton product of (N, 4) w, x, y, z quaternions."""
     w1, x1, y1, z1 = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     w2, x2, y2, z2 = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=-1)  # fmt: skip
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    return np.stack([w, x, y, z], axis=-1)
 
 
 def rotate(q: F64, v: F64) -> F64:
@@ -70,7 +73,9 @@ class TfTree:
             keep[1:] = t[1:] != t[:-1]
             q = tf.rotation[sel[keep]]
             q = q / np.linalg.norm(q, axis=1, keepdims=True)
-            flips = np.concatenate(([1.0], np.cumprod(np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1, 1))))
+            flips = np.concatenate(
+                ([1.0], np.cumprod(np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1, 1)))
+            )
             self.edges[child] = _Edge(parent, t[keep], tf.translation[sel[keep]], q * flips[:, None])
 
     def has(self, frame: str) -> bool:

@@ -68,7 +68,9 @@ def _predecoded(raw: RawTopic, got: tuple[I64, I64, dict[str, F64]]) -> tuple[Ch
     warning = f"{raw.topic}: messages without header stamp use the log time" if filled else ""
     decode = message_decoder(raw.message_encoding, raw.msgtype, raw.schema_encoding, raw.schema_data)
     frame = first_frame_id(decode, raw.payloads[0])
-    return Channel(raw.topic, normalize_msgtype(raw.msgtype), header_ns, log_ns, fields, frame_id=frame), warning
+    return Channel(
+        raw.topic, normalize_msgtype(raw.msgtype), header_ns, log_ns, fields, frame_id=frame
+    ), warning
 
 
 def decode_transforms(raws: Sequence[tuple[RawTopic, bool]]) -> Transforms:

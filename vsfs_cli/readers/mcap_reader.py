@@ -6,7 +6,7 @@ index); a file without one (e.g. a recorder that crashed) is scanned instead, ke
 up to the point where the file ends.
 
 `read()` with a summary tries the numpy fast path first (`mcap_fast`: own record walk + fixed-layout CDR
-decode, ≈10× the mcap package's per-message loop); topics it declines (other layouts, big-endian,
+decode, ≈10 times the mcap package's per-message loop); topics it declines (other layouts, big-endian,
 damage) are read here as before, so results are identical either way (tests/readers/test_mcap_fast.py).
 """
 
@@ -216,7 +216,7 @@ class McapLog:
             return {}
         try:
             return read_fast(self.path, topics, channels, schemas)
-        except Exception:  # noqa: BLE001 - anything odd: the generic path reads it and reports the error
+        except Exception:
             return {}
 
     def _messages(self, topics: set[str], first_only: bool = False) -> dict[int, list[Message]]:

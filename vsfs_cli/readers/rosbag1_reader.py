@@ -66,7 +66,8 @@ class Rosbag1Log:
                 times[conn.topic].append(t)
         except _READ_ERRORS as err:
             raise InputError(
-                f"{self.path}: cannot read the bag's messages ({type(err).__name__}: {err}); the bag is damaged"
+                f"{self.path}: cannot read the bag's messages ({type(err).__name__}: {err}); "
+                "the bag is damaged"
             ) from err
         raws = {}
         for topic in wanted:

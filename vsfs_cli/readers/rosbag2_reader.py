@@ -70,7 +70,8 @@ class _Base:
                 keep(topic, t, data)  # type: ignore[operator]
         except _READ_ERRORS as err:
             raise InputError(
-                f"{self.path}: cannot read the bag's messages ({type(err).__name__}: {err}); the bag is damaged"
+                f"{self.path}: cannot read the bag's messages ({type(err).__name__}: {err}); "
+                "the bag is damaged"
             ) from err
 
     def read(self, mapping: Mapping[str, str]) -> RawLog:
@@ -177,7 +178,9 @@ class Db3Log(_Base):
         try:
             stats = {tid: (n, t0, t1) for tid, n, t0, t1 in self._db.execute(q)}
         except sqlite3.Error as err:
-            raise InputError(f"{self.path}: cannot read the messages table ({err}); the file is damaged") from err
+            raise InputError(
+                f"{self.path}: cannot read the messages table ({err}); the file is damaged"
+            ) from err
         return [
             TopicInfo(name, normalize_msgtype(c.msgtype), *map(int, stats.get(self._ids[name], (0, 0, 0))))
             for name, c in self._by_topic.items()
@@ -186,7 +189,9 @@ class Db3Log(_Base):
     def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
         names = {self._ids[t]: t for t in topics}
         marks = ",".join("?" * len(names))
-        query = f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({marks}) ORDER BY timestamp"
+        query = (
+            f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({marks}) ORDER BY timestamp"
+        )
         for tid, t, data in self._db.execute(query, list(names)):
             yield names[tid], int(t), bytes(data)
 
