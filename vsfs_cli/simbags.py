@@ -92,7 +92,7 @@ def write_rosbag1_plain(sim: Simulation, path: Path) -> None:
 
 def _rosbag2(sim: Simulation, path: Path, storage: str, compress: bool) -> None:
     from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.rosbag2.writer import CompressionFormat, CompressionMode
+    from rosbags.rosbag2.writer import CompressionFormat, CompressionMode  # type: ignore[attr-defined]
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_HUMBLE)
@@ -164,7 +164,7 @@ def _mcap(sim: Simulation, path: Path, profile: str) -> None:
             writer.add_message(ids[topic], log_time=log_ns, data=data, publish_time=log_ns)
         writer.add_metadata("vsfs", sim.metadata)
         writer.add_metadata("vsfs_simulation", _simulation_metadata(sim))
-        writer.finish()
+        writer.finish()  # type: ignore[no-untyped-call]
 
 
 def _plain(value: Any) -> Any:

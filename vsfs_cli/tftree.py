@@ -38,7 +38,7 @@ def rotate(q: F64, v: F64) -> F64:
     """R(q) v for (N, 4) unit quaternions and (N, 3) vectors."""
     u, w = q[..., 1:], q[..., :1]
     t = 2.0 * np.cross(u, v)
-    out: F64 = v + w * t + np.cross(u, t)
+    out: F64 = np.asarray(v + w * t + np.cross(u, t), dtype=np.float64)
     return out
 
 

@@ -32,7 +32,7 @@ MessageDecoder = Callable[[Payload], Any]
 _PARSERS: dict[str, Callable[[str, str], Typesdict]] = {
     "ros2msg": get_types_from_msg,
     "ros1msg": get_types_from_msg,  # rosbags' msg parser reads ROS 1 definitions (MSG: sections) too
-    "ros2idl": get_types_from_idl,
+    "ros2idl": lambda text, _name: get_types_from_idl(text),  # IDL names its own types
 }
 _SCHEMAS_OF = {"cdr": ("ros2msg", "ros2idl"), "ros1": ("ros1msg",), "json": ("jsonschema", "")}
 

@@ -12,6 +12,7 @@ from collections import defaultdict
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rosbags.interfaces import MessageDefinitionFormat
@@ -120,7 +121,7 @@ class Rosbag2Log(_Base):
                 f"{path}: not a readable ROS 2 bag ({type(err).__name__}: {err}); "
                 "check metadata.yaml and the storage files beside it"
             ) from err
-        self._by_topic = {}
+        self._by_topic: dict[str, tuple[_Conn, list[Any]]] = {}
         for conn in self._reader.connections:
             msgdef = conn.msgdef
             enc = {MessageDefinitionFormat.MSG: "ros2msg", MessageDefinitionFormat.IDL: "ros2idl"}.get(
@@ -182,7 +183,7 @@ class Db3Log(_Base):
                 f"{self.path}: cannot read the messages table ({err}); the file is damaged"
             ) from err
         return [
-            TopicInfo(name, normalize_msgtype(c.msgtype), *map(int, stats.get(self._ids[name], (0, 0, 0))))
+            TopicInfo(name, normalize_msgtype(c.msgtype), *_ints(stats.get(self._ids[name], (0, 0, 0))))
             for name, c in self._by_topic.items()
         ]
 
@@ -194,6 +195,10 @@ class Db3Log(_Base):
         )
         for tid, t, data in self._db.execute(query, list(names)):
             yield names[tid], int(t), bytes(data)
+
+
+def _ints(row: tuple[Any, ...]) -> tuple[int, int, int]:
+    return int(row[0]), int(row[1]), int(row[2])
 
 
 def open_rosbag2(path: Path, channels: ChannelParams) -> Rosbag2Log | Db3Log:
