@@ -7,7 +7,9 @@ config file), otherwise the log is analysed first. Every server binds 127.0.0.1:
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -106,10 +108,40 @@ def plan(
 
 
 def run(p: ViewPlan) -> int:
-    """Run the viewer in the foreground until it exits (or Ctrl-C)."""
+    """Run the viewer in the foreground until it exits, Ctrl-C or SIGTERM.
+
+    `rerun` from the wheel is a Python wrapper around the real binary, and a terminated parent does
+    not take its children along: the viewer runs in its own process group, which is ended with it,
+    so no server keeps listening after `vsfs view` has gone.
+    """
     if not p.command:
         return 0
+
+    def on_term(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    proc = subprocess.Popen(p.command, start_new_session=True)
     try:
-        return subprocess.run(p.command, check=False).returncode
+        return proc.wait()
     except KeyboardInterrupt:
         return 0
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        _stop_group(proc)
+
+
+def _stop_group(proc: subprocess.Popen[bytes]) -> None:
+    for sig, wait in ((signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(timeout=wait)
+        except subprocess.TimeoutExpired:
+            continue
+        try:  # the group may outlive its leader (the wrapper's child, the real binary)
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            return
