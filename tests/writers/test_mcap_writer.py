@@ -192,6 +192,7 @@ def test_include_input_copies_an_mcap_input_as_is(tmp_path: Path, analysis: Anal
             if c.topic == "/chatter"
         ]
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        summary = reader.get_summary()
     assert len(copied) == 50
     assert copied[3] == (
         "/chatter",
@@ -203,7 +204,9 @@ def test_include_input_copies_an_mcap_input_as_is(tmp_path: Path, analysis: Anal
         b"\x00\x01\x00\x00\x03\x00\x00\x00hi\x00",
     )
     assert meta["robot"] == {"mass": "60"}
-    assert set(_decoded(out)) >= TOPICS | {"/chatter"}
+    # the estimates' topics are there too (their values: the decode tests above)
+    assert summary is not None
+    assert {c.topic for c in summary.channels.values()} >= TOPICS | {"/chatter"}
 
 
 def test_include_input_serializes_decoded_channels(tmp_path: Path, analysis: Analysis) -> None:
@@ -238,6 +241,7 @@ def test_include_input_serializes_decoded_channels(tmp_path: Path, analysis: Ana
     np.testing.assert_array_equal([m.point.y for _, _, m in got["/input/zmp"]], -ramp)
 
 
+@pytest.mark.slow  # speed is measured by benchmarks; run with -m slow
 def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory, budget) -> None:
     """A 5-minute 1 kHz log: 300k steps x 10 topics must add at most 2 s."""
     analysis, signals = gait_factory(300_000)

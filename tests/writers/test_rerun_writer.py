@@ -111,6 +111,7 @@ def test_footprints_follow_single_support(analysis: Analysis) -> None:
     assert (right[:, 1] < -0.05).mean() > 0.9
 
 
+@pytest.mark.slow  # speed is measured by benchmarks; run with -m slow
 def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory, budget) -> None:
     """A 5-minute 1 kHz log writes in at most 3 s (including importing rerun)."""
     analysis, signals = gait_factory(300_000)

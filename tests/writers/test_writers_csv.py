@@ -94,6 +94,7 @@ def test_no_events_still_has_header(tmp_path: Path, build_analysis) -> None:  # 
     assert events.read_text() == ",".join(EVENT_COLUMNS) + "\n"
 
 
+@pytest.mark.slow  # speed is measured by benchmarks; run with -m slow
 def test_300k_rows_write_fast(tmp_path: Path, build_analysis) -> None:  # type: ignore[no-untyped-def]
     write_slip_csv(tmp_path / "warm.slip.csv", build_analysis(n=10).estimate)  # imports pyarrow
     analysis = build_analysis(n=300_000)  # random values: the widest numbers, the worst case
@@ -117,7 +118,11 @@ def test_registry() -> None:
         writer_module("xlsx")
     assert [p.name for p in planned_outputs(["csv"], Path("o"), "w")] == ["w.slip.csv", "w.events.csv"]
     assert [p.name for p in planned_outputs(["mcap", "rrd", "png", "parquet"], Path("o"), "w")] == [
-        "w.slip.mcap", "w.rrd", "w.png", "w.slip.parquet"]
+        "w.slip.mcap",
+        "w.rrd",
+        "w.png",
+        "w.slip.parquet",
+    ]
 
 
 def test_output_stem(tmp_path: Path) -> None:
