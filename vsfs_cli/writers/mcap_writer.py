@@ -332,6 +332,13 @@ def _copy_mcap(w: BulkWriter, src: Path) -> None:
             w.add_metadata(meta.name, dict(meta.metadata))
 
 
+# The private Writer state add_chunk touches (name-mangled). Left as is for now, deliberately: mcap's
+# public Writer only takes messages one by one (a Python call and record per message: 3M for a
+# 5-minute log, far over the 2 s budget), and building the whole file from the public record classes
+# (mcap.records + data_stream.RecordBuilder: header, schemas, channels, chunks, message indexes,
+# statistics, summary, summary offsets, footer) means re-implementing the summary section the Writer
+# already gets right. That is the cleaner end state, but it needs its own round-trip and speed
+# tests; until then mcap is pinned <2 and __init__ fails loudly if any of these names disappears.
 _WRITER_STATE = (
     "_Writer__statistics",
     "_Writer__record_builder",
