@@ -17,8 +17,14 @@ from vsfs_cli.view import rerun_executable
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "sample_logs"
 SAMPLE = SAMPLES / "slow_gait_slips.mcap"
-# every log in sample_logs/ (the *.truth*.csv files are ground truth, not logs)
-LOGS = sorted(p for p in SAMPLES.iterdir() if p.suffix in {".mcap", ".csv"} and ".truth" not in p.name)
+# every log in sample_logs/: MCAP, ROS 1 bags, CSV and ROS 2 bag directories (the *.truth*.csv files
+# are ground truth, not logs)
+LOGS = sorted(
+    p
+    for p in SAMPLES.iterdir()
+    if (p.suffix in {".mcap", ".bag", ".csv"} and ".truth" not in p.name)
+    or (p.is_dir() and (p / "metadata.yaml").is_file())
+)
 ALL_FORMATS = "csv,mcap,rrd,png,parquet"
 RTOL = 1e-6  # the CSV holds about 7 significant digits (float32 precision)
 runner = CliRunner()
@@ -159,7 +165,9 @@ def test_parquet_has_the_csv_columns(outputs: Path, slip_csv: pd.DataFrame) -> N
 
 
 def test_sample_logs_are_all_here() -> None:
-    assert {p.name for p in LOGS} >= {"slow_gait_slips.mcap", "slow_gait_slips.csv", "clean_gait.mcap"}
+    names = {p.name for p in LOGS}
+    assert names >= {"slow_gait_slips.mcap", "slow_gait_slips.csv", "slow_gait_slips.bag", "clean_gait.mcap"}
+    assert any(p.is_dir() for p in LOGS), "no ROS 2 bag directory among the sample logs"
 
 
 @pytest.mark.parametrize("log", LOGS, ids=[p.name for p in LOGS])
