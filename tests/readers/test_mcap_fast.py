@@ -177,3 +177,39 @@ def test_flat_layouts_are_ros2_humbles() -> None:
     defs = get_typestore(Stores.ROS2_HUMBLE).fielddefs
     for msgtype, flat in mcap_fast.FLAT_LAYOUTS.items():
         assert mcap_fast.flatten(defs, msgtype) == flat
+
+
+def test_vector3stamped_zmp_takes_the_fast_path(mcap_file, ros, monkeypatch) -> None:
+    """A Vector3Stamped ZMP is a fixed layout too: decoded by numpy, same values as the generic path."""
+    T = ros.write_mcap.__globals__["T"]
+    vector = "geometry_msgs/msg/Vector3Stamped"
+    topics = ros.biped_topics(60)
+    topics["/zmp"] = ros.Topic(vector, [
+        (t, T[vector](header=m.header, vector=T["geometry_msgs/msg/Vector3"](x=m.point.x, y=m.point.y, z=0.5)))
+        for t, m in topics["/zmp"].messages
+    ])  # fmt: skip
+    path = mcap_file(topics)
+    seen = spy(monkeypatch)
+    fast = read(path, fast=True)
+    assert set(seen) == set(topics) and all(v is not None for v in seen.values())
+    assert fast.channels["zmp"].msgtype == vector
+    assert_same(fast, read(path, fast=False))
+    np.testing.assert_array_equal(fast.channels["zmp"].fields["y"], [-0.002 * k for k in range(60)])
+
+
+def test_fast_path_failure_is_an_input_error_not_a_silent_fallback(mcap_file, monkeypatch) -> None:
+    """Only NotFastDecodable falls back to the generic decoder; any other failure names the file."""
+    path = mcap_file()
+
+    def broken(*_args, **_kw):  # noqa: ANN002, ANN003, ANN202
+        raise ValueError("bad record length")
+
+    monkeypatch.setattr("vsfs_cli.readers.mcap_fast.fastcdr.decode_batch", broken)
+    with pytest.raises(InputError, match=r"log\.mcap: cannot read MCAP chunks \(ValueError: bad record length\)"):
+        read(path, fast=True)
+
+    def declines(*_args, **_kw):  # noqa: ANN002, ANN003, ANN202
+        raise mcap_fast.NotFastDecodable("no layout")
+
+    monkeypatch.setattr("vsfs_cli.readers.mcap_reader.read_fast", declines)
+    assert_same(read(path, fast=True), read(path, fast=False))

@@ -19,7 +19,15 @@ from mcap.records import Schema
 
 from vsfs_cli.readers import fastcdr
 from vsfs_cli.readers.mcap_records import iter_chunks
-from vsfs_cli.readers.messages import EXTRACTORS, IMU, POINT, WRENCH, normalize_msgtype, orientation_fields
+from vsfs_cli.readers.messages import (
+    EXTRACTORS,
+    IMU,
+    POINT,
+    VECTOR,
+    WRENCH,
+    normalize_msgtype,
+    orientation_fields,
+)
 from vsfs_cli.signals import F64, I64
 
 Decoded = tuple[I64, I64, dict[str, F64]]  # header_ns (0 where unset), log_ns, fields
@@ -31,7 +39,14 @@ FLAT_LAYOUTS: dict[str, tuple[str, ...]] = {
     IMU: (*_HEADER, *("float64",) * 4, "float64[9]", *("float64",) * 3, "float64[9]", *("float64",) * 3, "float64[9]"),
     WRENCH: (*_HEADER, *("float64",) * 6),
     POINT: (*_HEADER, *("float64",) * 3),
+    VECTOR: (*_HEADER, *("float64",) * 3),
 }
+
+
+class NotFastDecodable(Exception):
+    """The fast path cannot take this read (a type it has no layout for); the generic decoder must.
+    The one condition `McapLog` falls back on: anything else is an error of the file."""
+
 
 
 def flatten(types: Mapping[str, object], name: str) -> tuple[str, ...] | None:
@@ -85,9 +100,9 @@ def role_fields(msgtype: str, decoded: Mapping[str, np.ndarray]) -> dict[str, F6
         return fields
     if msgtype == WRENCH:
         return {k: decoded[k] for k in ("fx", "fy", "fz", "tx", "ty", "tz")}
-    if msgtype == POINT:
+    if msgtype in (POINT, VECTOR):
         return {"x": decoded["x"], "y": decoded["y"]}
-    raise KeyError(msgtype)
+    raise NotFastDecodable(f"no fast layout for {msgtype}")
 
 
 def read_fast(

@@ -30,7 +30,7 @@ from mcap.summary import Summary
 from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
-from vsfs_cli.readers.mcap_fast import Decoded, read_fast
+from vsfs_cli.readers.mcap_fast import Decoded, NotFastDecodable, read_fast
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.signals import RawLog, TopicInfo
 
@@ -211,13 +211,20 @@ class McapLog:
     def _read_fast(
         self, topics: list[str], channels: Mapping[int, McapChannel], schemas: Mapping[int, Schema]
     ) -> dict[str, Decoded | None]:
-        """The numpy path (mcap_fast) for the topics it can take; None marks the ones it cannot."""
+        """The numpy path (mcap_fast) for the topics it can take; None marks the ones it cannot.
+        Only NotFastDecodable hands everything to the generic decoder; a damaged file is an InputError."""
         if not self.fast:
             return {}
         try:
             return read_fast(self.path, topics, channels, schemas)
-        except Exception:
+        except NotFastDecodable:
             return {}
+        except InputError:
+            raise
+        except (*_READ_ERRORS, IndexError, struct.error) as err:
+            raise InputError(
+                f"{self.path}: cannot read MCAP chunks ({type(err).__name__}: {err}); the file is damaged"
+            ) from err
 
     def _messages(self, topics: set[str], first_only: bool = False) -> dict[int, list[Message]]:
         kept: dict[int, list[Message]] = defaultdict(list)
