@@ -44,6 +44,17 @@ _NOT_MEASURED = frozenset(
      "setpoint", "est", "estimate", "estimated"}
 )  # fmt: skip
 _MAX_LISTED = 12
+FLAG_ROLES = ("imu", "left", "right", "zmp")  # the roles with a command-line flag (cli.py)
+
+
+def chooser(role: str, topic: str = "TOPIC") -> str:
+    """How a user names the topic of a role: `--left TOPIC`, or for config-only roles the vsfs.toml line."""
+    return f"--{role} {topic}" if role in FLAG_ROLES else f'[channels] {role} = "{topic}"'
+
+
+def _named(role: str) -> str:
+    """How a problem refers to a role's chosen topic: the flag, or the config key."""
+    return f"--{role}" if role in FLAG_ROLES else f"[channels] {role}"
 
 
 def tokens(name: str) -> list[str]:
@@ -157,7 +168,7 @@ def _missing(role: str, topics: Sequence[TopicInfo], source: str) -> str:
         if of_type
         else f"topics seen: {_listing(topics)}"
     )
-    return f"{source}: no {ROLE_LABEL[role]} ({wanted[0]}{hint}); {seen}; name one with --{role} TOPIC"
+    return f"{source}: no {ROLE_LABEL[role]} ({wanted[0]}{hint}); {seen}; name one with {chooser(role)}"
 
 
 def _override(
@@ -165,18 +176,21 @@ def _override(
 ) -> str | None:
     """A problem with `--role name`, or None."""
     topic = by_name.get(name)
+    flag = _named(role)
     if topic is None:
         return (
-            f"--{role} {name!r}: no such topic in {source}; topics seen: {_listing(list(by_name.values()))}"
+            f"{flag} {name!r}: no such topic in {source}; topics seen: {_listing(list(by_name.values()))}"
         )
     msgtype = normalize_msgtype(topic.msgtype)
     if msgtype != CSV_TYPE and msgtype not in ROLE_TYPES[role] and not custom:
-        return (
-            f"--{role} {name!r} is {topic.msgtype}, the {ROLE_LABEL[role]} needs {ROLE_TYPES[role][0]}; "
-            f'or give field paths: [channels] {role} = {{ topic = "{name}", ... }}'
+        fix = (
+            f'; or give field paths: [channels] {role} = {{ topic = "{name}", ... }}'
+            if role not in ("tf", "tf_static")
+            else ""
         )
+        return f"{flag} {name!r} is {topic.msgtype}, the {ROLE_LABEL[role]} needs {ROLE_TYPES[role][0]}{fix}"
     if topic.count == 0:
-        return f"--{role} {name!r} has no messages in {source}"
+        return f"{flag} {name!r} has no messages in {source}"
     return None
 
 
@@ -205,14 +219,23 @@ def plan_mapping(topics: Sequence[TopicInfo], channels: ChannelParams, source: s
         if name is None:
             continue
         problem = _override(role, name, by_name, source, bool(channels.paths_of(role)))
-        if problem is None and name in roles.values():
-            other = next(r for r, t in roles.items() if t == name)
-            problem = f"--{role} and --{other} both name {name!r}; each role needs its own topic"
+        other = next((r for r, t in roles.items() if t == name), None)
+        # One message may carry several roles (a robot-state type), each read by its own field paths.
+        shared = other is not None and bool(channels.paths_of(role)) and bool(channels.paths_of(other))
+        if problem is None and other is not None and not shared:
+            problem = (
+                f"{_named(role)} and {_named(other)} both name {name!r}; each role needs its own topic, "
+                "unless both give field paths"
+            )
         if problem:
             problems.append(problem)
+        elif shared:
+            roles[role] = name
+            first, why = reasons[name]
+            reasons[name] = (first, f"{why} + {_named(role)} (field paths)")
         else:
             roles[role] = name
-            reasons[name] = (role, f"--{role}")
+            reasons[name] = (role, _named(role))
 
     candidates: dict[str, list[TopicInfo]] = {role: [] for role in ROLE_TYPES}
     for topic in topics:
@@ -223,7 +246,7 @@ def plan_mapping(topics: Sequence[TopicInfo], channels: ChannelParams, source: s
         if got is not None and getattr(channels, got) is None:
             candidates[got].append(topic)
         elif got is not None:
-            reasons[topic.topic] = (None, f"{got} chosen by --{got}")
+            reasons[topic.topic] = (None, f"{got} chosen by {_named(got)}")
 
     for role, found in candidates.items():
         if role in roles or getattr(channels, role) is not None:
@@ -235,10 +258,10 @@ def plan_mapping(topics: Sequence[TopicInfo], channels: ChannelParams, source: s
             names = ", ".join(t.topic for t in found)
             problems.append(
                 f"{source}: {len(found)} candidates for the {ROLE_LABEL[role]}: {names}; "
-                f"choose one with --{role} TOPIC"
+                f"choose one with {chooser(role)}"
             )
             for t in found:
-                reasons[t.topic] = (None, f"ambiguous {role} candidate; choose with --{role}")
+                reasons[t.topic] = (None, f"ambiguous {role} candidate; choose with {chooser(role)}")
         elif role in REQUIRED_ROLES and role != "zmp":
             problems.append(_missing(role, topics, source))
     if "zmp" not in roles and channels.zmp is None:
