@@ -59,3 +59,34 @@ def test_wrong_foot_frame_names_the_frames() -> None:
     sim = simulate(SPEC)
     with pytest.raises(InputError, match=r"frame 'l_foot' is not in the log's TF \(frames: .*l_ft"):
         to_grid(sim.raw_log(), channels=ChannelParams(left_frame="l_foot"))
+
+
+def _tf_cut(raw, end_ns):
+    """The raw log with every dynamic TF sample after end_ns dropped (a TF publisher that died)."""
+    tf = raw.transforms
+    keep = tf.static | (tf.stamp_ns <= end_ns)
+    cut = replace(tf, stamp_ns=tf.stamp_ns[keep], log_ns=tf.log_ns[keep], translation=tf.translation[keep],
+                  rotation=tf.rotation[keep], static=tf.static[keep],
+                  parent=tuple(p for p, k in zip(tf.parent, keep, strict=True) if k),
+                  child=tuple(c for c, k in zip(tf.child, keep, strict=True) if k))  # fmt: skip
+    return replace(raw, transforms=cut)
+
+
+def test_tf_running_out_before_the_log_is_warned() -> None:
+    sim = simulate(SPEC)
+    raw = sim.raw_log()
+    full = to_grid(raw, channels=ChannelParams(), ft_sensor_height=SPEC.ft_height)
+    assert not [w for w in full.warnings if w.startswith("TF ")]  # TF covers the run: no warning
+    end = int(full.stamp_ns[-1]) - 500_000_000  # TF stops half a second before the other channels
+    cut = _tf_cut(raw, end)
+    sig = to_grid(cut, channels=ChannelParams(), ft_sensor_height=SPEC.ft_height)
+    held = [w for w in sig.warnings if w.startswith("TF ")]
+    assert len(held) == 2, sig.warnings  # world -> l_sole and world -> r_sole; /tf_static is constant
+    last = int(cut.transforms.stamp_ns[~cut.transforms.static].max())
+    rows = int((sig.stamp_ns > last).sum())
+    late = (int(sig.stamp_ns[-1]) - last) / 1e9
+    assert held[0] == (
+        f"TF world -> l_sole ends {late:.3f} s before the log ends: its last pose is held for {rows} rows: "
+        "foot positions and wrench rotations there are stale; log TF for the whole run, or trim the log"
+    )
+    assert held[1].startswith("TF world -> r_sole ends")

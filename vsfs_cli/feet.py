@@ -26,6 +26,7 @@ from vsfs_cli.signals import F64, I64, RawLog
 from vsfs_cli.tftree import TfTree, rotate
 
 CONTACT_MIN_N = 10.0
+TF_HOLD_WARN_NS = 50_000_000  # TF ending (or starting) this much beyond the grid gets a warning
 WORLD_NAMES = ("", "world", "map", "odom")  # frame ids taken as the world without TF
 
 
@@ -76,9 +77,11 @@ def world_feet(
     foot_frame = {leg: getattr(channels, f"{leg}_frame") or feet[leg].frame_id for leg in ("left", "right")}
     world = _world(tree, channels, [foot_frame["left"], foot_frame["right"]])
     out: dict[str, Foot] = {}
+    looked_up: list[str] = []  # frames whose TF the results depend on
     for leg, foot in feet.items():
         frame = foot.frame_id
         if tree is not None and frame and frame != world and tree.has(frame):
+            looked_up.append(frame)
             _, q = _pose(tree, world, frame, stamps, raw.path)
             torque = rotate(q, foot.torque) if foot.torque is not None else None
             foot = Foot(rotate(q, foot.force), torque, frame, foot.position)
@@ -89,8 +92,13 @@ def world_feet(
     zmp = None
     if need_zmp:
         pos = {leg: _position(leg, out[leg], foot_frame[leg], world, tree, stamps, raw.path) for leg in out}
+        looked_up += [foot_frame[leg] for leg in out if out[leg].position is None]
         zmp, w = _zmp(out, pos, ft_sensor_height)
         warnings += w
+    if tree is not None and looked_up:
+        held = tree.held([*looked_up, world], stamps, TF_HOLD_WARN_NS)
+        warnings += [f"{line}: foot positions and wrench rotations there are stale; log TF for the whole "
+                     "run, or trim the log" for line in held]  # fmt: skip
     return WorldFeet(out["left"], out["right"], zmp, tuple(warnings))
 
 

@@ -7,6 +7,7 @@ constant. Quaternions are w, x, y, z; a pose (p, q) maps child coordinates to pa
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,6 +113,27 @@ class TfTree:
             pe, qe = self._edge_at(child, stamps)
             p, q = rotate(qe, p) + pe, quat_mul(qe, q)
         return p, q
+
+    def held(self, frames: Sequence[str], stamps: I64, slack_ns: int) -> list[str]:
+        """Dynamic edges on the chains of `frames` that the stamps outrun by more than slack_ns (or two
+        of the edge's sample intervals), where `_edge_at` holds the first or last pose: one line each."""
+        out = []
+        children = dict.fromkeys(c for f in frames if self.has(f) for c in self.chain(f)[:-1])
+        for child in children:
+            e = self.edges[child]
+            if len(e.t) < 2 or not len(stamps):
+                continue  # static (or one sample): constant by design
+            slack = max(slack_ns, 2 * int(np.median(np.diff(e.t))))
+            for what, late, rows in (
+                ("ends", int(stamps[-1] - e.t[-1]), int((stamps > e.t[-1]).sum())),
+                ("starts", int(e.t[0] - stamps[0]), int((stamps < e.t[0]).sum())),
+            ):
+                if late > slack:
+                    side = "before the log ends" if what == "ends" else "after the log starts"
+                    held = "last" if what == "ends" else "first"
+                    out.append(f"TF {e.parent} -> {child} {what} {late / 1e9:.3f} s {side}: its {held} pose "
+                               f"is held for {rows} rows")  # fmt: skip
+        return out
 
     def pose(self, target: str, frame: str, stamps: I64) -> tuple[F64, F64]:
         """Pose of `frame` in `target` at each stamp: position (N, 3), rotation (N, 4).
