@@ -3,6 +3,10 @@ rosbags' rosbag2 Reader, and a bare `.db3` file (no metadata.yaml) read with sql
 
 Decoding goes through the one hook (`cdr.decoder_for`). The message definition comes from the bag
 (rosbag2 stores it since Iron), else from rosbags' Humble store for standard types.
+
+`topics()` reads no message: counts and spans come from SQL for sqlite3 storage and from the MCAP
+summary and message index for mcap storage (`_storage_stats`). Only if a storage file is neither does
+it fall back to reading every message's time.
 """
 
 from __future__ import annotations
@@ -10,6 +14,7 @@ from __future__ import annotations
 import sqlite3
 from collections import defaultdict
 from collections.abc import Iterator, Mapping
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -57,6 +62,10 @@ class _Base:
         raise NotImplementedError
 
     def topics(self) -> list[TopicInfo]:
+        return self._topics_by_reading()
+
+    def _topics_by_reading(self) -> list[TopicInfo]:
+        """Counts and spans from every message's log time (the slow way; tests compare against it)."""
         times: dict[str, list[int]] = {t: [] for t in self._conns()}
         self._collect(set(times), lambda topic, t, _: times[topic].append(t))
         return [
@@ -138,6 +147,36 @@ class Rosbag2Log(_Base):
     def _conns(self) -> dict[str, _Conn]:
         return {topic: c for topic, (c, _) in self._by_topic.items()}
 
+    def topics(self) -> list[TopicInfo]:
+        stats = self._indexed_stats()
+        if stats is None:
+            return self._topics_by_reading()
+        return [
+            TopicInfo(topic, normalize_msgtype(c.msgtype), *stats.get(topic, (0, 0, 0)))
+            for topic, c in self._conns().items()
+        ]
+
+    def _indexed_stats(self) -> dict[str, tuple[int, int, int]] | None:
+        """topic -> (count, first, last log time) from the storage files' indexes, or None if one of
+        them is not a local sqlite3 / mcap file (rosbags has decompressed file-compressed bags)."""
+        storages = getattr(getattr(self._reader, "storage", None), "storages", None)
+        if not storages:
+            return None
+        merged: dict[str, tuple[int, int, int]] = {}
+        for storage in storages:
+            path = getattr(storage, "path", None)
+            if not isinstance(path, Path) or not path.is_file():
+                return None
+            got = _storage_stats(path, self.path)
+            if got is None:
+                return None
+            for topic, (n, t0, t1) in got.items():
+                if n == 0:
+                    continue
+                m, s0, s1 = merged.get(topic, (0, t0, t1))
+                merged[topic] = (m + n, min(s0, t0), max(s1, t1))
+        return merged
+
     def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
         conns = [c for topic in topics for c in self._by_topic[topic][1]]
         if not conns:
@@ -175,15 +214,9 @@ class Db3Log(_Base):
         return self._by_topic
 
     def topics(self) -> list[TopicInfo]:
-        q = "SELECT topic_id, count(*), min(timestamp), max(timestamp) FROM messages GROUP BY topic_id"
-        try:
-            stats = {tid: (n, t0, t1) for tid, n, t0, t1 in self._db.execute(q)}
-        except sqlite3.Error as err:
-            raise InputError(
-                f"{self.path}: cannot read the messages table ({err}); the file is damaged"
-            ) from err
+        stats = _db3_stats(self._db, self.path)
         return [
-            TopicInfo(name, normalize_msgtype(c.msgtype), *_ints(stats.get(self._ids[name], (0, 0, 0))))
+            TopicInfo(name, normalize_msgtype(c.msgtype), *stats.get(name, (0, 0, 0)))
             for name, c in self._by_topic.items()
         ]
 
@@ -197,8 +230,35 @@ class Db3Log(_Base):
             yield names[tid], int(t), bytes(data)
 
 
-def _ints(row: tuple[Any, ...]) -> tuple[int, int, int]:
-    return int(row[0]), int(row[1]), int(row[2])
+def _db3_stats(db: sqlite3.Connection, where: Path) -> dict[str, tuple[int, int, int]]:
+    """topic name -> (count, first, last timestamp), by SQL over rosbag2's messages table."""
+    q = (
+        "SELECT t.name, count(*), min(m.timestamp), max(m.timestamp) "
+        "FROM messages AS m JOIN topics AS t ON t.id = m.topic_id GROUP BY t.name"
+    )
+    try:
+        return {name: (int(n), int(t0), int(t1)) for name, n, t0, t1 in db.execute(q)}
+    except sqlite3.Error as err:
+        raise InputError(f"{where}: cannot read the messages table ({err}); the file is damaged") from err
+
+
+def _storage_stats(path: Path, bag: Path) -> dict[str, tuple[int, int, int]] | None:
+    """Counts and spans of one storage file of a bag from its index: SQL or the MCAP summary."""
+    with path.open("rb") as f:
+        head = f.read(16)
+    if head.startswith(b"SQLite format 3\x00"):
+        try:
+            db = sqlite3.connect(f"file:{path}?mode=ro&immutable=1", uri=True)
+        except sqlite3.Error as err:
+            raise InputError(f"{bag}: cannot open {path.name} ({err}); the bag is damaged") from err
+        with closing(db):
+            return _db3_stats(db, bag)
+    if head.startswith(b"\x89MCAP0\r\n"):
+        from vsfs_cli.readers.mcap_reader import McapLog
+
+        with closing(McapLog(path)) as log:
+            return {t.topic: (t.count, t.start_ns, t.end_ns) for t in log.topics()}
+    return None
 
 
 def open_rosbag2(path: Path, channels: ChannelParams) -> Rosbag2Log | Db3Log:

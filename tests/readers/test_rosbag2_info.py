@@ -1,0 +1,47 @@
+"""`vsfs info` on ROS 2 bag directories reads no message: counts and spans from SQL or the MCAP index."""
+
+from __future__ import annotations
+
+from contextlib import closing
+
+import pytest
+
+from vsfs_cli import readers
+from vsfs_cli.params import ChannelParams
+from vsfs_cli.readers.rosbag2_reader import Db3Log, Rosbag2Log
+from vsfs_cli.simlogs import write_simulation
+from vsfs_cli.simulate import GaitSpec, simulate
+
+SPEC = GaitSpec(steps=1, stand_start=0.3, stand_end=0.3, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0,
+                seed=5, publish_tf=True)  # fmt: skip
+STORAGES = ["rosbag2-sqlite3", "rosbag2-mcap", "rosbag2-sqlite3-zstd", "rosbag2-mcap-zstd", "db3"]
+
+
+@pytest.fixture(scope="module")
+def bags(tmp_path_factory) -> dict:
+    sim = simulate(SPEC)
+    out = tmp_path_factory.mktemp("bags")
+    return {fmt: write_simulation(sim, out / (f"{fmt}.db3" if fmt == "db3" else fmt), fmt)[0] for fmt in STORAGES}
+
+
+@pytest.mark.parametrize("fmt", STORAGES)
+def test_info_figures_equal_a_full_read_without_reading_messages(bags, fmt, monkeypatch) -> None:
+    path = bags[fmt]
+    with closing(readers.open_log(path, ChannelParams())) as log:
+        slow = sorted(log._topics_by_reading(), key=lambda t: t.topic)
+
+    def no_messages(*_args, **_kw):  # noqa: ANN002, ANN003, ANN202
+        raise AssertionError("topics() read the messages")
+
+    monkeypatch.setattr(Rosbag2Log, "_iter", no_messages)
+    monkeypatch.setattr(Db3Log, "_iter", no_messages)
+    with closing(readers.open_log(path, ChannelParams())) as log:
+        fast = sorted(log.topics(), key=lambda t: t.topic)
+    assert fast == slow
+    assert len(fast) == 6 and all(t.count > 0 and t.end_ns >= t.start_ns > 0 for t in fast)
+    assert {t.topic: t.count for t in fast}["/imu/data"] == len(simulate(SPEC).channels["imu"])
+    inspected = readers.inspect(path, ChannelParams())  # what `vsfs info` shows
+    assert not inspected.problems
+    assert sorted((t.topic, t.count, t.start_ns, t.end_ns) for t in inspected.topics) == [
+        (t.topic, t.count, t.start_ns, t.end_ns) for t in slow
+    ]
