@@ -137,7 +137,7 @@ def _segments(rows: I64, min_rows: int) -> tuple[Bool, tuple[tuple[int, int], ..
     return keep, tuple((int(e - n), int(e)) for e, n in zip(ends, lengths, strict=True))
 
 
-def _clock_warnings(raw: RawLog, cleaned: list[_Cleaned], time_source: TimeSource) -> list[str]:
+def _clock_warnings(raw: RawLog, cleaned: list[_Cleaned], sources: dict[str, TimeSource]) -> list[str]:
     out = []
     starts = {c.role: int(c.required.t[0]) for c in cleaned}
     ends = {c.role: int(c.required.t[-1]) for c in cleaned}
@@ -155,17 +155,30 @@ def _clock_warnings(raw: RawLog, cleaned: list[_Cleaned], time_source: TimeSourc
         d = ch.log_ns - ch.header_ns
         if role in starts and len(d) and d.any():
             lag[role] = float(np.median(d))
+    used = ", ".join(sorted(set(sources.values())))
     if lag and max(lag.values()) - min(lag.values()) > OFFSET_WARN_NS:
         listed = ", ".join(f"{r} {_ms(v)}" for r, v in lag.items())
-        fix = "try --time-source log" if time_source == "header" else "log time is used, as it should be"
         out.append(f"log time minus header stamp differs between channels ({listed}): "
-                   f"the sensors' clocks disagree; {fix}")  # fmt: skip
+                   f"the sensors' clocks disagree; {_clock_fix(raw, lag, sources)}")  # fmt: skip
     elif lag and max(abs(v) for v in lag.values()) > OFFSET_WARN_NS:
         listed = ", ".join(f"{r} {_ms(v)}" for r, v in lag.items())
         out.append(f"header stamps and log time disagree consistently ({listed}): "
                    "the robot's and the recorder's clocks differ; output stamps use the "
-                   f"{time_source} time")  # fmt: skip
+                   f"{used} time")  # fmt: skip
     return out
+
+
+def _clock_fix(raw: RawLog, lag: dict[str, float], sources: dict[str, TimeSource]) -> str:
+    """The fix for disagreeing clocks: the log time for the channels off the others' clock."""
+    mid = float(np.median(list(lag.values())))
+    odd = [r for r, v in lag.items() if abs(v - mid) > OFFSET_WARN_NS] or list(lag)
+    on_header = [r for r in odd if sources.get(r) == "header"]
+    if not on_header:
+        return f"log time is used for {', '.join(odd)}, as it should be"
+    lines = "; ".join(
+        f'[channels] {r} = {{ topic = "{raw.channels[r].topic}", time_source = "log" }}' for r in on_header
+    )
+    return f"use the log time for {', '.join(on_header)}: {lines} (or --time-source log for all)"
 
 
 def _grid(cleaned: list[_Cleaned], period_ns: int, path: str, time_source: TimeSource) -> I64:
@@ -226,7 +239,7 @@ def to_grid(
         if len(c.required.t) < 2:
             raise InputError(f"{raw.path}: {c.role} ({c.topic}) has {len(c.required.t)} usable samples")
     warnings = [*raw.warnings, *(w for c in cleaned for w in c.warnings)]
-    warnings += _clock_warnings(raw, cleaned, time_source)
+    warnings += _clock_warnings(raw, cleaned, sources)
 
     grid = _grid(cleaned, period_ns, raw.path, time_source)
     max_gap_ns = round(max_gap_s * 1e9)
