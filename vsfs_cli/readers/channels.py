@@ -58,6 +58,9 @@ def decode_channel(raw: RawTopic, role: str, channels: ChannelParams) -> tuple[C
     warning = ""
     if filled and normalize_msgtype(raw.msgtype) not in UNSTAMPED_OK and "stamp" in paths:
         warning = f"{raw.topic}: messages without header stamp use the log time"
+    elif "stamp" not in paths and normalize_msgtype(raw.msgtype) not in UNSTAMPED_OK:
+        warning = (f"{where}: no stamp path, so the log time is used; if the message has a stamp, add "
+                   f'stamp = "header.stamp" (its path) to [channels] {role}')  # fmt: skip
     msgtype = normalize_msgtype(raw.msgtype)
     return Channel(raw.topic, msgtype, header_ns, raw.log_ns, fields, frame_id=frame), warning
 
