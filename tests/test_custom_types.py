@@ -30,13 +30,16 @@ CUSTOM = {
     STATE: "std_msgs/Header header\nmy_robot_msgs/ImuState imu\nmy_robot_msgs/FootState[] feet\n",
 }
 ROBOT = f"[robot]\nmass = {SPEC.mass}\ncom_height = {SPEC.com_height}\n"
-PATHS = ROBOT + """[channels]
+PATHS = (
+    ROBOT
+    + """[channels]
 imu = { topic = "/robot/state", acceleration = "imu.linear_acceleration", orientation = "imu.orientation", stamp = "header.stamp" }
 left = { topic = "/robot/state", force = "feet[0].wrench.force", torque = "feet[0].wrench.torque", stamp = "header.stamp" }
 right = { topic = "/robot/state", force = "feet[1].wrench.force", torque = "feet[1].wrench.torque", stamp = "header.stamp" }
 left_pose = { topic = "/robot/state", position = "feet[0].pose.position", stamp = "header.stamp" }
 right_pose = { topic = "/robot/state", position = "feet[1].pose.position", stamp = "header.stamp" }
-"""  # noqa: E501
+"""
+)  # noqa: E501
 
 
 def _store(which: Stores) -> Any:
@@ -80,27 +83,42 @@ class _Build:
 
     def wrench(self, leg: str, i: int) -> Any:
         f = self.s[leg]
-        return self.t["geometry_msgs/msg/Wrench"](force=self.vec(f, "fx fy fz", i), torque=self.vec(f, "tx ty tz", i))
+        return self.t["geometry_msgs/msg/Wrench"](
+            force=self.vec(f, "fx fy fz", i), torque=self.vec(f, "tx ty tz", i)
+        )
 
     def pose(self, leg: str, i: int) -> Any:
         x, y = (float(v) for v in self.s["feet"][leg][i])
-        return self.t["geometry_msgs/msg/Pose"](position=self.t["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
-                                                 orientation=self.t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))
+        return self.t["geometry_msgs/msg/Pose"](
+            position=self.t["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+            orientation=self.t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+        )
 
     def state(self, i: int) -> Any:
         imu = self.t["my_robot_msgs/msg/ImuState"](self.vec(self.s["imu"], "ax ay az", i), self.quat(i))
-        feet = [self.t["my_robot_msgs/msg/FootState"](self.wrench(leg, i), self.pose(leg, i)) for leg in ("left", "right")]
+        feet = [
+            self.t["my_robot_msgs/msg/FootState"](self.wrench(leg, i), self.pose(leg, i))
+            for leg in ("left", "right")
+        ]
         return self.t[STATE](header=self.header(i), imu=imu, feet=feet)
 
     def standard(self, i: int) -> dict[str, tuple[str, Any]]:
         T, h = self.t, self.header(i)
         cov = np.zeros(9)
         still = T["geometry_msgs/msg/Vector3"](0.0, 0.0, 0.0)
-        imu = T["sensor_msgs/msg/Imu"](h, self.quat(i), cov, still, cov, self.vec(self.s["imu"], "ax ay az", i), cov)
+        imu = T["sensor_msgs/msg/Imu"](
+            h, self.quat(i), cov, still, cov, self.vec(self.s["imu"], "ax ay az", i), cov
+        )
         out = {"/imu/data": ("sensor_msgs/msg/Imu", imu)}
         for leg in ("left", "right"):
-            out[f"/{leg}_foot/wrench"] = ("geometry_msgs/msg/WrenchStamped", T["geometry_msgs/msg/WrenchStamped"](h, self.wrench(leg, i)))
-            out[f"/{leg}_foot/pose"] = ("geometry_msgs/msg/PoseStamped", T["geometry_msgs/msg/PoseStamped"](h, self.pose(leg, i)))
+            out[f"/{leg}_foot/wrench"] = (
+                "geometry_msgs/msg/WrenchStamped",
+                T["geometry_msgs/msg/WrenchStamped"](h, self.wrench(leg, i)),
+            )
+            out[f"/{leg}_foot/pose"] = (
+                "geometry_msgs/msg/PoseStamped",
+                T["geometry_msgs/msg/PoseStamped"](h, self.pose(leg, i)),
+            )
         return out
 
 
@@ -115,9 +133,13 @@ def _write_mcap(path: Path, store: Any, s: dict[str, Any], standard: bool) -> No
             for topic, (msgtype, msg) in msgs.items():
                 if topic not in ids:
                     text = store.generate_msgdef(msgtype, ros_version=2)[0]
-                    ids[topic] = w.register_channel(topic, "cdr", w.register_schema(msgtype, "ros2msg", text.encode()))
+                    ids[topic] = w.register_channel(
+                        topic, "cdr", w.register_schema(msgtype, "ros2msg", text.encode())
+                    )
                 t = int(s["log"][i])
-                w.add_message(ids[topic], log_time=t, publish_time=t, data=bytes(store.serialize_cdr(msg, msgtype)))
+                w.add_message(
+                    ids[topic], log_time=t, publish_time=t, data=bytes(store.serialize_cdr(msg, msgtype))
+                )
         w.finish()
 
 
@@ -169,13 +191,17 @@ def test_custom_state_type_gives_the_standard_slip_csv(logs, which) -> None:
 
 def test_a_custom_channel_without_stamp_path_says_it_uses_log_time(logs, tmp_path) -> None:
     toml = tmp_path / "vsfs.toml"
-    toml.write_text(PATHS.replace(', torque = "feet[1].wrench.torque", stamp = "header.stamp"', ""), encoding="utf-8")
+    toml.write_text(
+        PATHS.replace(', torque = "feet[1].wrench.torque", stamp = "header.stamp"', ""), encoding="utf-8"
+    )
     out = tmp_path / "out"
     result = CliRunner().invoke(app, ["analyze", str(logs["custom_mcap"]), "--config", str(toml), "--out", str(out),
                                       "--format", "csv", "--json"])  # fmt: skip
     assert result.exit_code == 0, result.output
-    assert ("topic '/robot/state' (right): no stamp path, so the log time is used; if the message has a stamp, "
-            'add stamp = "header.stamp" (its path) to [channels] right') in result.output
+    assert (
+        "topic '/robot/state' (right): no stamp path, so the log time is used; if the message has a stamp, "
+        'add stamp = "header.stamp" (its path) to [channels] right'
+    ) in result.output
 
 
 def test_info_shows_the_roles_of_the_custom_topic(logs) -> None:

@@ -21,7 +21,9 @@ STORAGES = ["rosbag2-sqlite3", "rosbag2-mcap", "rosbag2-sqlite3-zstd", "rosbag2-
 def bags(tmp_path_factory) -> dict:
     sim = simulate(SPEC)
     out = tmp_path_factory.mktemp("bags")
-    return {fmt: write_simulation(sim, out / (f"{fmt}.db3" if fmt == "db3" else fmt), fmt)[0] for fmt in STORAGES}
+    return {
+        fmt: write_simulation(sim, out / (f"{fmt}.db3" if fmt == "db3" else fmt), fmt)[0] for fmt in STORAGES
+    }
 
 
 @pytest.mark.parametrize("fmt", STORAGES)
@@ -30,7 +32,7 @@ def test_info_figures_equal_a_full_read_without_reading_messages(bags, fmt, monk
     with closing(readers.open_log(path, ChannelParams())) as log:
         slow = sorted(log._topics_by_reading(), key=lambda t: t.topic)
 
-    def no_messages(*_args, **_kw):  # noqa: ANN002, ANN003, ANN202
+    def no_messages(*_args, **_kw):
         raise AssertionError("topics() read the messages")
 
     monkeypatch.setattr(Rosbag2Log, "_iter", no_messages)
