@@ -1,0 +1,286 @@
+"""`vsfs batch`: every log under some directories, analysed in parallel, with a table of the results.
+
+The work for one log is a `LogTask` (plain data, picklable) run by `run_task` in a worker process, local
+or on a Dask cluster. `run_task` never raises: a log that cannot be analysed comes back as a failed row
+with its reason, so one bad log never stops the batch. Each log's outputs are written into a private
+staging directory, renamed into place one by one, and a stamp is written last (stamp.py); an interrupted
+run leaves no half file, and the next run redoes only what has no fresh stamp.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import shutil
+import uuid
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from vsfs_cli.discover import LogRef, find_logs
+from vsfs_cli.errors import ConfigError, VsfsError
+from vsfs_cli.settings import BatchSettings, resolve
+from vsfs_cli.stamp import config_hash, content_hash, read_fresh_stamp, write_stamp, write_text_atomic
+
+# analyze(log, out_dir, settings) -> result dict; see runner.analyze_one for the keys.
+AnalyzeFn = Callable[[Path, Path, "TaskSettings"], dict[str, Any]]
+
+COLUMNS = (
+    "log",
+    "status",
+    "error",
+    "duration_s",
+    "events_left",
+    "events_right",
+    "peak_slip_left_n",
+    "peak_slip_right_n",
+    "slip_time_fraction",
+    "warnings",
+)
+RESULT_KEYS = COLUMNS[3:]
+STAGING_PREFIX = ".vsfs-partial-"
+SUMMARY_CSV = "batch_summary.csv"
+SUMMARY_JSON = "batch_summary.json"
+
+
+@dataclass(frozen=True)
+class TaskSettings:
+    """What the analysis of one log is given: its config file and the flags laid over it."""
+
+    config_file: Path | None
+    overrides: dict[str, dict[str, float]]
+    formats: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class LogTask:
+    log: str  # the `log` column: the path as the user gave it
+    path: Path
+    out_dir: Path
+    stem: str
+    settings: TaskSettings | None  # None: the configuration could not be resolved (see error)
+    cfg_hash: str
+    force: bool
+    error: str = ""  # set when the log is known to fail before any work
+
+
+@dataclass
+class TaskOutcome:
+    row: dict[str, Any]
+    skipped: bool = False  # up to date: reused, not analysed
+    extra: dict[str, Any] = field(default_factory=dict)  # e.g. channels, for `vsfs check`
+
+
+def failed_row(log: str, error: str) -> dict[str, Any]:
+    row: dict[str, Any] = dict.fromkeys(COLUMNS)
+    row.update(log=log, status="failed", error=error, warnings=[])
+    return row
+
+
+def ok_row(log: str, result: dict[str, Any]) -> dict[str, Any]:
+    row: dict[str, Any] = {"log": log, "status": "ok", "error": ""}
+    for key in RESULT_KEYS:
+        row[key] = result.get(key)
+    row["warnings"] = list(result.get("warnings") or [])
+    return row
+
+
+def run_task(task: LogTask, analyze: AnalyzeFn | None = None) -> TaskOutcome:
+    """Analyse one log, or reuse its fresh outputs. Never raises for a bad log."""
+    if task.error or task.settings is None:
+        return TaskOutcome(failed_row(task.log, task.error or "configuration could not be resolved"))
+    try:
+        input_hash = content_hash(task.path)
+        if not task.force:
+            stored = read_fresh_stamp(task.out_dir, task.stem, input_hash, task.cfg_hash)
+            if stored is not None:
+                row = ok_row(task.log, stored)
+                return TaskOutcome(row, skipped=True, extra=stored.get("extra") or {})
+        if analyze is None:
+            from vsfs_cli.runner import analyze_one as analyze
+        result = _analyze_staged(task, analyze)
+        row = ok_row(task.log, result)
+        stored = {**{k: row[k] for k in RESULT_KEYS}, "extra": result.get("extra") or {}}
+        write_stamp(task.out_dir, task.stem, input_hash, task.cfg_hash, result["_outputs"], stored)
+        return TaskOutcome(row, extra=stored["extra"])
+    except VsfsError as err:
+        return TaskOutcome(failed_row(task.log, str(err)))
+    except OSError as err:
+        return TaskOutcome(failed_row(task.log, f"{err.filename or task.path}: {err.strerror or err}"))
+    except Exception as err:  # a bug must not stop the batch either; the reason says what it was
+        return TaskOutcome(failed_row(task.log, f"internal error: {type(err).__name__}: {err}"))
+
+
+def _analyze_staged(task: LogTask, analyze: AnalyzeFn) -> dict[str, Any]:
+    """Run the analysis into a staging directory, then move each output into place."""
+    assert task.settings is not None
+    task.out_dir.mkdir(parents=True, exist_ok=True)
+    # The old stamp goes first: from here on the log is out of date until the new stamp lands.
+    from vsfs_cli.stamp import stamp_path
+
+    stamp_path(task.out_dir, task.stem).unlink(missing_ok=True)
+    staging = task.out_dir / f"{STAGING_PREFIX}{task.stem}-{uuid.uuid4().hex[:12]}"
+    staging.mkdir()
+    try:
+        result = dict(analyze(task.path, staging, task.settings))
+        outputs = []
+        for produced in sorted(p for p in staging.iterdir() if p.is_file() and not p.name.startswith(".")):
+            target = task.out_dir / produced.name
+            produced.replace(target)  # atomic per file; the stamp written after all of them vouches for the set
+            outputs.append(target)
+        if not outputs:
+            raise VsfsError(f"{task.path}: the analysis wrote no output")
+        result["_outputs"] = outputs
+        return result
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def clean_stale(out: Path) -> int:
+    """Remove what an interrupted run left behind: staging directories and orphaned temporary files."""
+    removed = 0
+    if not out.is_dir():
+        return 0
+    for path in sorted(out.rglob(f"{STAGING_PREFIX}*"), reverse=True):
+        if path.is_dir():
+            shutil.rmtree(path, ignore_errors=True)
+            removed += 1
+    for path in out.rglob(".*.tmp"):
+        if path.is_file():
+            path.unlink(missing_ok=True)
+            removed += 1
+    return removed
+
+
+def plan(
+    paths: list[Path], out: Path, settings: BatchSettings, glob: str | None = None, force: bool = False
+) -> list[LogTask]:
+    """One task per log found, in a stable order. Raises ConfigError if nothing is found."""
+    refs = find_logs(paths, glob=glob, out=out)
+    if not refs:
+        where = ", ".join(str(p) for p in paths)
+        hint = f" matching --glob {glob!r}" if glob else ""
+        raise ConfigError(
+            f"no logs{hint} under {where} (looked for .mcap, .bag, .csv, .db3 and ROS 2 bag directories); "
+            "check the path or --glob"
+        )
+    tasks: list[LogTask] = []
+    claimed: dict[tuple[Path, str], str] = {}
+    for ref in refs:
+        tasks.append(_task_for(ref, out, settings, force, claimed))
+    return tasks
+
+
+def _task_for(
+    ref: LogRef, out: Path, settings: BatchSettings, force: bool, claimed: dict[tuple[Path, str], str]
+) -> LogTask:
+    out_dir = ref.out_dir(out)
+    log = str(ref.path)
+    key = (out_dir, ref.stem)
+    base = {"log": log, "path": ref.path, "out_dir": out_dir, "stem": ref.stem, "force": force}
+    if key in claimed:
+        error = (
+            f"{log}: its outputs would overwrite those of {claimed[key]} (same name `{ref.stem}` in one "
+            "folder); rename one of them or narrow the batch with --glob"
+        )
+        return LogTask(**base, settings=None, cfg_hash="", error=error)
+    claimed[key] = log
+    try:
+        cfg = resolve(ref.path, settings)
+    except VsfsError as err:
+        return LogTask(**base, settings=None, cfg_hash="", error=str(err))
+    task_settings = TaskSettings(cfg.config_file, cfg.overrides, settings.formats)
+    return LogTask(**base, settings=task_settings, cfg_hash=config_hash(cfg.effective))
+
+
+@dataclass
+class BatchResult:
+    rows: list[dict[str, Any]]
+    outcomes: list[TaskOutcome]
+    skipped: int
+
+    @property
+    def failed(self) -> int:
+        return sum(1 for r in self.rows if r["status"] != "ok")
+
+    @property
+    def exit_code(self) -> int:
+        return 1 if self.failed else 0
+
+
+Runner = Callable[[list[LogTask], "Progress"], list[TaskOutcome]]
+
+
+class Progress:
+    """What the runners report to: a task started, a task finished. The CLI shows it with rich."""
+
+    def started(self, task: LogTask) -> None:  # noqa: B027 - optional hook
+        pass
+
+    def finished(self, task: LogTask, outcome: TaskOutcome) -> None:  # noqa: B027 - optional hook
+        pass
+
+
+def run_batch(
+    tasks: list[LogTask], out: Path, runner: Runner, progress: Progress | None = None
+) -> BatchResult:
+    """Run the tasks with `runner` (local processes or Dask), then write the batch summary tables."""
+    clean_stale(out)
+    outcomes = runner(tasks, progress or Progress())
+    rows = [o.row for o in outcomes]
+    write_summary(out, rows)
+    return BatchResult(rows=rows, outcomes=outcomes, skipped=sum(o.skipped for o in outcomes))
+
+
+def write_summary(out: Path, rows: Iterable[dict[str, Any]]) -> None:
+    rows = list(rows)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: _csv_cell(k, row.get(k)) for k in COLUMNS})
+    write_text_atomic(out / SUMMARY_CSV, buf.getvalue())
+    payload = {"columns": list(COLUMNS), "logs": [{k: row.get(k) for k in COLUMNS} for row in rows]}
+    write_text_atomic(out / SUMMARY_JSON, json.dumps(payload, indent=2) + "\n")
+
+
+def _csv_cell(key: str, value: Any) -> Any:
+    if value is None:
+        return ""
+    if key == "warnings":
+        return "; ".join(value)
+    if isinstance(value, float):
+        return repr(value)
+    return value
+
+
+def execute(
+    paths: list[Path],
+    out: Path,
+    settings: BatchSettings,
+    *,
+    glob: str | None = None,
+    force: bool = False,
+    jobs: int | None = None,
+    scheduler: str | None = None,
+    show_progress: bool = True,
+    analyze: AnalyzeFn | None = None,
+) -> BatchResult:
+    """Plan, run (local processes, or the Dask cluster at `scheduler`) and summarise a batch."""
+    from vsfs_cli.progress import RichProgress
+
+    if jobs is not None and jobs < 1:
+        raise ConfigError(f"--jobs {jobs}: must be at least 1")
+    tasks = plan(paths, out, settings, glob=glob, force=force)
+    if scheduler is not None:
+        from vsfs_cli.distributed import dask_runner
+
+        runner = dask_runner(scheduler, analyze)
+    else:
+        from vsfs_cli.pool import default_jobs, local_runner
+
+        runner = local_runner(min(jobs or default_jobs(), len(tasks)), analyze)
+    with RichProgress(len(tasks), enabled=show_progress) as progress:
+        return run_batch(tasks, out, runner, progress)

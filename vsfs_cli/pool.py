@@ -1,0 +1,82 @@
+"""Running batch tasks in local worker processes.
+
+At most `jobs` tasks are in flight, so "in work" is exactly what the progress bar shows. A worker that
+dies (a crash in a native library, the OOM killer) breaks the pool: the logs then in flight are retried
+once in a fresh pool, and a log that breaks it again is reported failed, so the rest of the batch goes on.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from functools import partial
+
+from vsfs_cli.batch import AnalyzeFn, LogTask, Progress, TaskOutcome, failed_row, run_task
+
+_MAX_ATTEMPTS = 2
+
+
+def default_jobs() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _executor(jobs: int) -> ProcessPoolExecutor:
+    # forkserver: children start clean, not forked from a parent whose progress thread may hold a lock.
+    method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context(method))
+
+
+def local_runner(jobs: int, analyze: AnalyzeFn | None = None):  # type: ignore[no-untyped-def]
+    """A batch runner (see batch.run_batch) over `jobs` local processes."""
+
+    def run(tasks: list[LogTask], progress: Progress) -> list[TaskOutcome]:
+        return run_local(tasks, progress, jobs, analyze)
+
+    return run
+
+
+def run_local(
+    tasks: list[LogTask], progress: Progress, jobs: int, analyze: AnalyzeFn | None = None
+) -> list[TaskOutcome]:
+    work = partial(run_task, analyze=analyze)
+    results: dict[int, TaskOutcome] = {}
+    pending = deque(range(len(tasks)))
+    attempts = [0] * len(tasks)
+    executor = _executor(jobs)
+    try:
+        inflight: dict[Future[TaskOutcome], int] = {}
+        while pending or inflight:
+            while pending and len(inflight) < jobs:
+                i = pending.popleft()
+                attempts[i] += 1
+                progress.started(tasks[i])
+                inflight[executor.submit(work, tasks[i])] = i
+            done, _ = wait(inflight, return_when=FIRST_COMPLETED)
+            if any(isinstance(f.exception(), BrokenProcessPool) for f in done):
+                # Every future of a broken pool fails: collect them all before starting a new pool.
+                done, _ = wait(inflight)
+            broken = False
+            for future in done:
+                i = inflight.pop(future)
+                try:
+                    results[i] = future.result()
+                except BrokenProcessPool:
+                    broken = True
+                    if attempts[i] < _MAX_ATTEMPTS:
+                        pending.appendleft(i)
+                        continue
+                    reason = "the worker process analysing it died (crash or out of memory)"
+                    results[i] = TaskOutcome(failed_row(tasks[i].log, f"{tasks[i].path}: {reason}"))
+                progress.finished(tasks[i], results[i])
+            if broken:
+                executor.shutdown(wait=False, cancel_futures=True)
+                executor = _executor(jobs)
+    finally:
+        executor.shutdown(wait=True, cancel_futures=True)
+    return [results[i] for i in range(len(tasks))]

@@ -1,0 +1,74 @@
+"""What a batch needs to know to analyse one log, and the effective configuration it is stamped with.
+
+Robot and detection parameters come from the nearest `vsfs.toml` up the tree from each log, then from
+flags (flags win). The effective configuration, hashed into each log's stamp, is that file's whole
+content with the flags laid over it, plus the output formats and the package version, so a change to any
+of them makes the log out of date.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from vsfs_cli import __version__
+from vsfs_cli.discover import nearest_config
+from vsfs_cli.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class BatchSettings:
+    """Flags shared by every log of a batch. None: not given on the command line."""
+
+    mass: float | None = None
+    com_height: float | None = None
+    slip_threshold: float | None = None
+    min_slip_duration: float | None = None
+    config: Path | None = None  # one file for every log instead of the nearest vsfs.toml
+    formats: tuple[str, ...] = ("csv",)
+
+    def overrides(self) -> dict[str, dict[str, float]]:
+        """The flags given, as TOML tables: {"robot": {...}, "detect": {...}}."""
+        robot = {k: v for k, v in (("mass", self.mass), ("com_height", self.com_height)) if v is not None}
+        detect = {
+            k: v
+            for k, v in (("slip_threshold", self.slip_threshold), ("min_slip_duration", self.min_slip_duration))
+            if v is not None
+        }
+        return {name: table for name, table in (("robot", robot), ("detect", detect)) if table}
+
+
+@dataclass(frozen=True)
+class LogConfig:
+    """The configuration one log is analysed with."""
+
+    config_file: Path | None  # the vsfs.toml that applies, if any
+    overrides: dict[str, dict[str, float]] = field(default_factory=dict)
+    effective: dict[str, Any] = field(default_factory=dict)  # file content with the flags laid over it
+
+
+def load_toml(path: Path) -> dict[str, Any]:
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read: {err.strerror}; check the path and permissions") from err
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path}: not valid TOML ({err}); fix the file") from err
+
+
+def resolve(log: Path, settings: BatchSettings) -> LogConfig:
+    """The configuration for `log`: the explicit --config, else the nearest vsfs.toml, then the flags."""
+    config_file = settings.config if settings.config is not None else nearest_config(log)
+    content = load_toml(config_file) if config_file is not None else {}
+    effective: dict[str, Any] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in content.items()}
+    overrides = settings.overrides()
+    for table, values in overrides.items():
+        current = effective.get(table)
+        if current is not None and not isinstance(current, dict):
+            raise ConfigError(f"{config_file}: `{table}` must be a table like [{table}]; fix the file")
+        effective[table] = {**(current or {}), **values}
+    effective["_vsfs"] = {"version": __version__, "formats": list(settings.formats)}
+    return LogConfig(config_file=config_file, overrides=overrides, effective=effective)
