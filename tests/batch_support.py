@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 import tomllib
 from pathlib import Path
@@ -38,7 +39,7 @@ def fake_analyze(log: Path, out_dir: Path, settings: Any) -> dict[str, Any]:
     right = sum(int(r[2]) for r in rows)
     (out_dir / f"{stem}.events.csv").write_text("leg,n\n" f"left,{left}\nright,{right}\n")
     duration = float(rows[-1][0]) - float(rows[0][0]) if rows else 0.0
-    summary = {"duration_s": duration, "mass": mass}
+    summary = {"duration_s": duration, "parameters": {"robot": {"mass": mass}}}
     (out_dir / f"{stem}.summary.json").write_text(json.dumps(summary))
     return {
         "duration_s": duration,
@@ -60,3 +61,38 @@ def fake_log(path: Path, slips: int = 0, rows: int = 10, broken: bool = False) -
         lines.append("BROKEN")
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+# --- the logs and the analysis the tests run on ----------------------------------------------------
+
+ANALYZE = fake_analyze  # replaced by None (the real seam) once vsfs_cli.analyze is on main
+
+
+def good_log(path: Path, slips: bool = False, write_config: bool = True) -> Path:
+    if write_config and not (path.parent / "vsfs.toml").exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        (path.parent / "vsfs.toml").write_text("[robot]\nmass = 114.0\ncom_height = 0.8\n")
+    return fake_log(path, slips=2 if slips else 0, rows=40)
+
+
+def broken_log(path: Path) -> Path:
+    return fake_log(path, broken=True)
+
+
+def crashing_log(path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("time_s,slip_left,slip_right\nCRASH\n")
+    return path
+
+
+def slow_batch_command(root: Path, out: Path) -> tuple[list[str], dict[str, str]]:
+    """A `vsfs batch` run slow enough to be killed in the middle."""
+    here = str(Path(__file__).parent)
+    code = (
+        "import sys; from pathlib import Path; from batch_support import fake_analyze;"
+        "from vsfs_cli.batch import execute; from vsfs_cli.settings import BatchSettings;"
+        f"sys.exit(execute([Path({str(root)!r})], Path({str(out)!r}), BatchSettings(), jobs=2,"
+        " analyze=fake_analyze).exit_code)"
+    )
+    env = {**os.environ, "VSFS_TEST_DELAY": "0.3", "PYTHONPATH": os.pathsep.join([here, *sys.path])}
+    return [sys.executable, "-c", code], env

@@ -95,8 +95,8 @@ def _root_prefixes(roots: list[Path]) -> list[str]:
 def find_logs(paths: list[Path], glob: str | None = None, out: Path | None = None) -> list[LogRef]:
     """Logs under `paths` (directories searched recursively, files taken as they are).
 
-    `glob` narrows the result: matched against the path relative to its root (posix), and
-    against the bare name, so both `*.mcap` and `robot_a/**/run_*.csv` work.
+    `glob` narrows the result: matched (case-sensitive, `*` also crossing folders) against the path
+    relative to its root (posix) and against the bare name, so both `*.mcap` and `robot_a/*run_*.csv` work.
     Raises ConfigError for a path that does not exist.
     """
     refs: list[LogRef] = []
@@ -119,11 +119,7 @@ def find_logs(paths: list[Path], glob: str | None = None, out: Path | None = Non
 
 def _matches(rel: str, pattern: str) -> bool:
     name = rel.rsplit("/", 1)[-1]
-    return (
-        fnmatch.fnmatchcase(rel, pattern)
-        or fnmatch.fnmatchcase(name, pattern)
-        or Path(rel).match(pattern)
-    )
+    return fnmatch.fnmatchcase(rel, pattern) or fnmatch.fnmatchcase(name, pattern)
 
 
 def nearest_config(log: Path) -> Path | None:

@@ -62,12 +62,13 @@ def run_dask(
     futures = client.map(run_task, tasks, analyze=analyze, pure=False, key=keys)
     index = {f.key: i for i, f in enumerate(futures)}
     results: dict[int, TaskOutcome] = {}
-    for future in as_completed(futures):
-        i = index[future.key]
-        try:
-            results[i] = future.result()
-        except Exception as err:  # e.g. KilledWorker: this log took workers down with it
-            reason = f"{tasks[i].path}: failed on the cluster ({type(err).__name__}: {err})"
-            results[i] = TaskOutcome(failed_row(tasks[i].log, reason))
-        progress.finished(tasks[i], results[i])
+    with client.as_current():  # as_completed looks for a current client
+        for future in as_completed(futures):
+            i = index[future.key]
+            try:
+                results[i] = future.result()
+            except Exception as err:  # e.g. KilledWorker: this log took workers down with it
+                reason = f"{tasks[i].path}: failed on the cluster ({type(err).__name__}: {err})"
+                results[i] = TaskOutcome(failed_row(tasks[i].log, reason))
+            progress.finished(tasks[i], results[i])
     return [results[i] for i in range(len(tasks))]

@@ -1,0 +1,167 @@
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from batch_support import ANALYZE, broken_log, good_log, slow_batch_command
+from vsfs_cli.batch import COLUMNS, execute
+from vsfs_cli.errors import ConfigError
+from vsfs_cli.settings import BatchSettings
+from vsfs_cli.stamp import STAMP_SUFFIX
+
+
+def run(paths, out, settings=None, **kw):
+    kw.setdefault("jobs", 2)
+    return execute(list(paths), out, settings or BatchSettings(), show_progress=False, analyze=ANALYZE, **kw)
+
+
+def table(out: Path) -> list[dict[str, str]]:
+    with (out / "batch_summary.csv").open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.fixture
+def tree(tmp_path: Path) -> Path:
+    root = tmp_path / "logs"
+    good_log(root / "robot_a" / "walk1.csv", slips=True)
+    good_log(root / "robot_a" / "day2" / "walk2.csv")
+    broken_log(root / "robot_b" / "bad.csv")
+    return root
+
+
+def test_good_and_broken_logs_give_the_table_and_exit_1(tree: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = run([tree], out)
+    assert result.exit_code == 1
+    rows = table(out)
+    assert [r["log"] for r in rows] == [
+        str(tree / "robot_a/day2/walk2.csv"), str(tree / "robot_a/walk1.csv"), str(tree / "robot_b/bad.csv"),
+    ]  # fmt: skip
+    assert list(rows[0]) == list(COLUMNS)
+    assert [r["status"] for r in rows] == ["ok", "ok", "failed"]
+    assert rows[2]["error"] and "bad.csv" in rows[2]["error"]
+    assert int(rows[1]["events_left"]) + int(rows[1]["events_right"]) > 0
+    doc = json.loads((out / "batch_summary.json").read_text())
+    assert [r["status"] for r in doc["logs"]] == ["ok", "ok", "failed"]
+    # the output tree mirrors the input tree
+    for rel in ("robot_a/walk1", "robot_a/day2/walk2"):
+        for suffix in (".slip.csv", ".events.csv", ".summary.json", STAMP_SUFFIX):
+            assert (out / f"{rel}{suffix}").is_file(), rel + suffix
+    assert not list(out.rglob("bad.*"))
+
+
+def test_up_to_date_logs_are_skipped_unless_forced(tree: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    first = run([tree], out)
+    assert first.skipped == 0
+    slip = out / "robot_a/walk1.slip.csv"
+    mtime = slip.stat().st_mtime_ns
+    second = run([tree], out)
+    assert second.skipped == 2  # the broken log is tried again: it has no stamp
+    assert slip.stat().st_mtime_ns == mtime
+    assert table(out) == [{**r} for r in table(out)]
+    assert [r["status"] for r in second.rows] == [r["status"] for r in first.rows]
+    forced = run([tree], out, force=True)
+    assert forced.skipped == 0
+    assert slip.stat().st_mtime_ns != mtime
+
+
+def test_changed_input_or_configuration_is_redone(tree: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    run([tree], out)
+    good_log(tree / "robot_a" / "day2" / "walk2.csv", slips=True)  # new content
+    assert run([tree], out).skipped == 1
+    assert run([tree], out, BatchSettings(slip_threshold=30.0)).skipped == 0
+    assert run([tree], out, BatchSettings(slip_threshold=30.0)).skipped == 2
+
+
+def test_glob_narrows_the_batch(tree: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = run([tree], out, glob="robot_a/*")
+    assert result.exit_code == 0
+    assert [Path(r["log"]).name for r in table(out)] == ["walk2.csv", "walk1.csv"]
+    with pytest.raises(ConfigError, match="--glob"):
+        run([tree], out, glob="*.mcap")
+
+
+def test_nearest_vsfs_toml_wins_per_subtree(tmp_path: Path) -> None:
+    root = tmp_path / "logs"
+    (root / "heavy").mkdir(parents=True)
+    (root / "vsfs.toml").write_text("[robot]\nmass = 114.0\ncom_height = 0.8\n")
+    (root / "heavy" / "vsfs.toml").write_text("[robot]\nmass = 150.0\ncom_height = 0.8\n")
+    good_log(root / "top.csv", write_config=False)
+    good_log(root / "heavy" / "deep" / "h.csv", write_config=False)
+    good_log(root / "heavy" / "h2.csv", write_config=False)
+    out = tmp_path / "out"
+    assert run([root], out).exit_code == 0
+    mass = {p.name: json.loads(p.read_text())["parameters"]["robot"]["mass"] for p in out.rglob("*.summary.json")}
+    assert mass == {"top.summary.json": 114.0, "h.summary.json": 150.0, "h2.summary.json": 150.0}
+    # flags win over every file
+    run([root], out, BatchSettings(mass=99.0))
+    mass = {json.loads(p.read_text())["parameters"]["robot"]["mass"] for p in out.rglob("*.summary.json")}
+    assert mass == {99.0}
+
+
+def test_same_stem_in_one_folder_fails_the_second_not_the_batch(tmp_path: Path) -> None:
+    root = tmp_path / "logs"
+    good_log(root / "walk.csv")
+    good_log(root / "walk.mcap")
+    result = run([root], tmp_path / "out")
+    assert [r["status"] for r in result.rows] == ["ok", "failed"]
+    assert "overwrite" in result.rows[1]["error"]
+
+
+def _outputs_valid(out: Path, logs: list[Path], root: Path) -> None:
+    assert not [p for p in out.rglob("*") if p.name.startswith(".")], "temporary files left behind"
+    for log in logs:
+        base = out / log.relative_to(root).with_suffix("")
+        stamp = json.loads(Path(f"{base}{STAMP_SUFFIX}").read_text())
+        for name, size in stamp["outputs"].items():
+            assert (base.parent / name).stat().st_size == size
+        with Path(f"{base}.slip.csv").open(newline="") as fh:
+            rows = list(csv.reader(fh))
+        assert len(rows) > 10 and all(len(r) == len(rows[0]) for r in rows)
+        json.loads(Path(f"{base}.summary.json").read_text())
+
+
+def test_a_killed_batch_resumes_cleanly(tmp_path: Path) -> None:
+    root = tmp_path / "logs"
+    logs = [good_log(root / f"g{i // 3}" / f"walk{i}.csv", slips=i % 2 == 0) for i in range(6)]
+    out = tmp_path / "out"
+    cmd, env = slow_batch_command(root, out)
+    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stderr=subprocess.PIPE, stdout=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    while not list(out.rglob(f"*{STAMP_SUFFIX}")):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "no log finished in time"
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)  # the whole job: the CLI and its workers, mid-run
+    proc.wait()
+    done_before = len(list(out.rglob(f"*{STAMP_SUFFIX}")))
+    assert done_before < len(logs), "the batch finished before it was killed"
+    assert not (out / "batch_summary.csv").exists()
+
+    result = run([root], out)
+    assert result.exit_code == 0
+    assert result.skipped >= done_before - 1  # a log may have finished between poll and kill
+    assert [r["status"] for r in table(out)] == ["ok"] * len(logs)
+    _outputs_valid(out, logs, root)
+
+
+def test_a_crashing_worker_fails_its_log_only(tmp_path: Path) -> None:
+    from batch_support import crashing_log, fake_analyze
+
+    root = tmp_path / "logs"
+    good_log(root / "a.csv")
+    crashing_log(root / "b.csv")
+    good_log(root / "c.csv")
+    result = execute([root], tmp_path / "out", BatchSettings(), jobs=2, show_progress=False, analyze=fake_analyze)
+    status = {Path(r["log"]).name: (r["status"], r["error"]) for r in result.rows}
+    assert status["a.csv"][0] == status["c.csv"][0] == "ok"
+    assert status["b.csv"][0] == "failed" and "died" in status["b.csv"][1]
