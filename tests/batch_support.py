@@ -49,6 +49,7 @@ def fake_analyze(log: Path, out_dir: Path, settings: Any) -> dict[str, Any]:
         "peak_slip_right_n": 10.0 * right,
         "slip_time_fraction": (left + right) / max(len(rows), 1),
         "warnings": [],
+        "outputs": [out_dir / f"{stem}{s}" for s in (".slip.csv", ".events.csv", ".summary.json")],
         "extra": {"channels": {"imu": "imu_ax", "left": "left_fx", "right": "right_fx"}},
     }
 

@@ -2,9 +2,10 @@
 
 The work for one log is a `LogTask` (plain data, picklable) run by `run_task` in a worker process, local
 or on a Dask cluster. `run_task` never raises: a log that cannot be analysed comes back as a failed row
-with its reason, so one bad log never stops the batch. Each log's outputs are written into a private
-staging directory, renamed into place one by one, and a stamp is written last (stamp.py); an interrupted
-run leaves no half file, and the next run redoes only what has no fresh stamp.
+with its reason, so one bad log never stops the batch. Each log's old stamp is removed first, its
+outputs are written in place (each atomically, by the writers), and a new stamp is written last
+(stamp.py): an interrupted run leaves no half file, and the next run redoes exactly the logs without a
+fresh stamp, after removing the temporary files a kill left behind.
 """
 
 from __future__ import annotations
@@ -12,8 +13,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import shutil
-import uuid
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +21,14 @@ from typing import Any
 from vsfs_cli.discover import LogRef, find_logs
 from vsfs_cli.errors import ConfigError, VsfsError
 from vsfs_cli.settings import BatchSettings, resolve
-from vsfs_cli.stamp import config_hash, content_hash, read_fresh_stamp, write_stamp, write_text_atomic
+from vsfs_cli.stamp import (
+    config_hash,
+    content_hash,
+    read_fresh_stamp,
+    stamp_path,
+    write_stamp,
+    write_text_atomic,
+)
 
 # analyze(log, out_dir, settings) -> result dict; see runner.analyze_one for the keys.
 AnalyzeFn = Callable[[Path, Path, "TaskSettings"], dict[str, Any]]
@@ -40,7 +46,6 @@ COLUMNS = (
     "warnings",
 )
 RESULT_KEYS = COLUMNS[3:]
-STAGING_PREFIX = ".vsfs-partial-"
 SUMMARY_CSV = "batch_summary.csv"
 SUMMARY_JSON = "batch_summary.json"
 
@@ -100,7 +105,7 @@ def run_task(task: LogTask, analyze: AnalyzeFn | None = None) -> TaskOutcome:
                 return TaskOutcome(row, skipped=True, extra=stored.get("extra") or {})
         if analyze is None:
             from vsfs_cli.runner import analyze_one as analyze
-        result = _analyze_staged(task, analyze)
+        result = _analyze_in_place(task, analyze)
         row = ok_row(task.log, result)
         stored = {**{k: row[k] for k in RESULT_KEYS}, "extra": result.get("extra") or {}}
         write_stamp(task.out_dir, task.stem, input_hash, task.cfg_hash, result["_outputs"], stored)
@@ -113,40 +118,25 @@ def run_task(task: LogTask, analyze: AnalyzeFn | None = None) -> TaskOutcome:
         return TaskOutcome(failed_row(task.log, f"internal error: {type(err).__name__}: {err}"))
 
 
-def _analyze_staged(task: LogTask, analyze: AnalyzeFn) -> dict[str, Any]:
-    """Run the analysis into a staging directory, then move each output into place."""
+def _analyze_in_place(task: LogTask, analyze: AnalyzeFn) -> dict[str, Any]:
+    """Run the analysis into the log's output directory; the stamp goes first and comes back last."""
     assert task.settings is not None
     task.out_dir.mkdir(parents=True, exist_ok=True)
-    # The old stamp goes first: from here on the log is out of date until the new stamp lands.
-    from vsfs_cli.stamp import stamp_path
-
+    # From here on the log is out of date until the new stamp lands: a kill in between means a redo.
     stamp_path(task.out_dir, task.stem).unlink(missing_ok=True)
-    staging = task.out_dir / f"{STAGING_PREFIX}{task.stem}-{uuid.uuid4().hex[:12]}"
-    staging.mkdir()
-    try:
-        result = dict(analyze(task.path, staging, task.settings))
-        outputs = []
-        for produced in sorted(p for p in staging.iterdir() if p.is_file() and not p.name.startswith(".")):
-            target = task.out_dir / produced.name
-            produced.replace(target)  # atomic per file; the stamp written after all of them vouches for the set
-            outputs.append(target)
-        if not outputs:
-            raise VsfsError(f"{task.path}: the analysis wrote no output")
-        result["_outputs"] = outputs
-        return result
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+    result = dict(analyze(task.path, task.out_dir, task.settings))
+    outputs = [Path(p) for p in result.get("outputs") or ()]
+    if not outputs:
+        raise VsfsError(f"{task.path}: the analysis wrote no output")
+    result["_outputs"] = outputs
+    return result
 
 
 def clean_stale(out: Path) -> int:
-    """Remove what an interrupted run left behind: staging directories and orphaned temporary files."""
+    """Remove the temporary files (`.NAME.XXXX.tmp`) of atomic writes that a kill interrupted."""
     removed = 0
     if not out.is_dir():
         return 0
-    for path in sorted(out.rglob(f"{STAGING_PREFIX}*"), reverse=True):
-        if path.is_dir():
-            shutil.rmtree(path, ignore_errors=True)
-            removed += 1
     for path in out.rglob(".*.tmp"):
         if path.is_file():
             path.unlink(missing_ok=True)

@@ -461,5 +461,177 @@ def view(
         raise typer.Exit(viewing.run(p))
 
 
+# --- batch and check ------------------------------------------------------------------------------
+
+PathsArg = Annotated[
+    list[Path], typer.Argument(help="Directories searched recursively for logs (or log files).")
+]
+BatchOutOpt = Annotated[
+    Path, typer.Option("--out", "-o", help="Output root: mirrors the input tree, plus batch_summary.csv/json.")
+]
+GlobOpt = Annotated[
+    Optional[str],  # noqa: UP045
+    typer.Option("--glob", metavar="PATTERN", help="Only logs whose path (relative to DIR) or name matches."),
+]
+JobsOpt = Annotated[
+    Optional[int],  # noqa: UP045
+    typer.Option("--jobs", "-j", metavar="N", help="Worker processes (default: all cores)."),
+]
+SchedulerOpt = Annotated[
+    Optional[str],  # noqa: UP045
+    typer.Option(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help='Run on a Dask cluster (pip install "vsfs-cli[dask]"); workers must see the same paths.',
+    ),
+]
+MassOpt = Annotated[Optional[float], typer.Option("--mass", metavar="KG", help="Robot mass.")]  # noqa: UP045
+ComHeightOpt = Annotated[
+    Optional[float],  # noqa: UP045
+    typer.Option("--com-height", metavar="M", help="CoM height z_c of the inverted pendulum."),
+]
+ThresholdOpt = Annotated[
+    Optional[float],  # noqa: UP045
+    typer.Option("--slip-threshold", metavar="N", help="|F_slip| that starts a slip event."),
+]
+MinSlipOpt = Annotated[
+    Optional[float],  # noqa: UP045
+    typer.Option("--min-slip-duration", metavar="S", help="Shortest slip event kept."),
+]
+NoProgressOpt = Annotated[bool, typer.Option("--no-progress", help="No progress bar on stderr.")]
+
+
+def _batch_settings(
+    config: Path | None,
+    mass: float | None,
+    com_height: float | None,
+    slip_threshold: float | None,
+    min_slip_duration: float | None,
+    formats: list[str] | None = None,
+) -> Any:
+    from vsfs_cli.settings import BatchSettings
+    from vsfs_cli.writers import DEFAULT_FORMATS, parse_formats
+
+    if config is not None and not config.is_file():
+        raise ConfigError(f"config file {config} not found; check the --config path")
+    for flag, value in (
+        ("--mass", mass),
+        ("--com-height", com_height),
+        ("--slip-threshold", slip_threshold),
+        ("--min-slip-duration", min_slip_duration),
+    ):
+        if value is not None and not value > 0:
+            raise ConfigError(f"{flag} {value}: must be greater than 0")
+    return BatchSettings(
+        mass=mass,
+        com_height=com_height,
+        slip_threshold=slip_threshold,
+        min_slip_duration=min_slip_duration,
+        config=config,
+        formats=parse_formats(formats) if formats else DEFAULT_FORMATS,
+    )
+
+
+@app.command()
+def batch(
+    ctx: typer.Context,
+    dirs: PathsArg,
+    out: BatchOutOpt = Path("vsfs_out"),
+    glob: GlobOpt = None,
+    jobs: JobsOpt = None,
+    force: Annotated[bool, typer.Option("--force", help="Analyse again even logs that are up to date.")] = False,
+    scheduler: SchedulerOpt = None,
+    config: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--config", help="One vsfs.toml for every log (default: the nearest up the tree)."),
+    ] = None,
+    mass: MassOpt = None,
+    com_height: ComHeightOpt = None,
+    slip_threshold: ThresholdOpt = None,
+    min_slip_duration: MinSlipOpt = None,
+    formats: Annotated[
+        Optional[list[str]],  # noqa: UP045
+        typer.Option("--format", "-f", metavar="FMT[,FMT]", help="Output formats per log (default: csv)."),
+    ] = None,
+    no_progress: NoProgressOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Analyse every log under DIRS in parallel; write per-log outputs and batch_summary.csv/json.
+
+    Logs: .mcap, .bag, .csv, bare .db3 and ROS 2 bag directories. Parameters come from the nearest
+    vsfs.toml up the tree from each log, then from the flags. Logs whose outputs are up to date (same
+    content, same configuration) are skipped unless --force. Exit 1 if any log failed.
+    """
+    with _handled(ctx, debug):
+        from vsfs_cli.batch import SUMMARY_CSV, execute
+
+        settings = _batch_settings(config, mass, com_height, slip_threshold, min_slip_duration, formats)
+        result = execute(
+            dirs, out, settings, glob=glob, force=force, jobs=jobs, scheduler=scheduler,
+            show_progress=not no_progress,
+        )  # fmt: skip
+        for row in result.rows:
+            if row["status"] != "ok":
+                _error(f"{row['log']}: {row['error']}" if not row["error"].startswith(row["log"]) else row["error"])
+        ok = len(result.rows) - result.failed
+        typer.echo(
+            f"{len(result.rows)} logs: {ok} ok ({result.skipped} up to date), {result.failed} failed;"
+            f" table: {out / SUMMARY_CSV}"
+        )
+        if result.exit_code:
+            raise typer.Exit(result.exit_code)
+
+
+@app.command()
+def check(
+    ctx: typer.Context,
+    paths: PathsArg,
+    rules: Annotated[Path, typer.Option("--rules", metavar="RULES.toml", help="The [rules] to apply.")],
+    junit: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--junit", metavar="FILE", help="Write JUnit XML: one testcase per log."),
+    ] = None,
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Where results are (re)used and written.")
+    ] = Path("vsfs_out"),
+    output_format: Annotated[
+        str, typer.Option("--format", metavar="text|github", help="github: workflow ::error annotations.")
+    ] = "text",
+    glob: GlobOpt = None,
+    jobs: JobsOpt = None,
+    scheduler: SchedulerOpt = None,
+    config: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--config", help="One vsfs.toml for every log (default: the nearest up the tree)."),
+    ] = None,
+    mass: MassOpt = None,
+    com_height: ComHeightOpt = None,
+    slip_threshold: ThresholdOpt = None,
+    min_slip_duration: MinSlipOpt = None,
+    no_progress: NoProgressOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Analyse the logs (or reuse up-to-date results in --out) and apply the rules: exit 1 if any log
+    breaks a rule or cannot be analysed, 0 otherwise. For CI."""
+    with _handled(ctx, debug):
+        from vsfs_cli.check import format_github, format_text, run_check
+        from vsfs_cli.junit import write_junit
+
+        if output_format not in ("text", "github"):
+            raise ConfigError(f"--format {output_format!r}: choose text or github")
+        settings = _batch_settings(config, mass, com_height, slip_threshold, min_slip_duration)
+        report = run_check(
+            paths, rules, out, settings, glob=glob, jobs=jobs, scheduler=scheduler,
+            show_progress=not no_progress,
+        )  # fmt: skip
+        if junit is not None:
+            write_junit(junit, report.verdicts)
+        lines = format_github(report.verdicts) if output_format == "github" else format_text(report.verdicts)
+        for line in lines:
+            typer.echo(line)
+        if report.exit_code:
+            raise typer.Exit(report.exit_code)
+
+
 def main() -> None:
     app(prog_name="vsfs")

@@ -1,0 +1,60 @@
+"""The one seam between `vsfs batch` and the analysis: `analyze_one(log, out_dir, settings) -> dict`.
+
+Everything batch.py and check.py know about an analysis goes through here, so they stay independent of
+the internals of analyze.py. The dict holds the result columns of the batch table (batch.RESULT_KEYS),
+`outputs` (the files written) and `extra` (facts kept in the stamp for `vsfs check`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from vsfs_cli.batch import TaskSettings
+
+
+def analyze_one(log: Path, out_dir: Path, settings: TaskSettings) -> dict[str, Any]:
+    import numpy as np
+
+    from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+    from vsfs_cli.config import Overrides
+
+    robot = settings.overrides.get("robot", {})
+    detect = settings.overrides.get("detect", {})
+    options = AnalyzeOptions(
+        out_dir=out_dir,
+        formats=settings.formats,
+        config_path=settings.config_file,
+        overrides=Overrides(
+            mass=robot.get("mass"),
+            com_height=robot.get("com_height"),
+            slip_threshold=detect.get("slip_threshold"),
+            min_slip_duration=detect.get("min_slip_duration"),
+        ),
+        # batch found the nearest vsfs.toml itself: never fall back to the process's working directory
+        cwd=log.parent,
+    )
+    result = analyze_log(log, options)
+    legs = result.summary["legs"]
+    slipping = np.asarray(result.analysis.estimate.slipping, dtype=bool)
+    fraction = float(slipping.any(axis=1).mean()) if slipping.size else 0.0
+    return {
+        "duration_s": result.summary["duration_s"],
+        "events_left": legs["left"]["events"],
+        "events_right": legs["right"]["events"],
+        # the largest peak of the leg's slip events; 0.0 when it had none
+        "peak_slip_left_n": legs["left"]["peak_slip_n"] or 0.0,
+        "peak_slip_right_n": legs["right"]["peak_slip_n"] or 0.0,
+        "slip_time_fraction": fraction,
+        "warnings": list(result.warnings),
+        "outputs": list(result.outputs),
+        "extra": {"channels": _channels(log, result)},
+    }
+
+
+def _channels(log: Path, result: Any) -> dict[str, str]:
+    """role -> channel that fed it, for the `required_channels` rule. Opens the log's index once more."""
+    from vsfs_cli.readers import inspect
+
+    return dict(inspect(log, result.config.channels).roles)
