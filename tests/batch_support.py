@@ -1,15 +1,18 @@
-"""Helpers for the batch/check tests: a stand-in for the analysis seam, and log trees to run on.
+"""Helpers for the batch/check tests: real simulated logs, and a stand-in for the analysis seam.
 
-The stand-in (`fake_analyze`) has the seam's signature, runner.analyze_one(log, out_dir, settings),
-and is used only where a test needs a log that behaves in a set way (slow, crashing); everything else
-runs the real analysis on simulated logs.
+Every test runs the real analysis on short simulated logs, except where a log must behave in a way no
+real log does: `fake_analyze` (the seam's signature, runner.analyze_one(log, out_dir, settings)) can
+kill its worker process, to test that a crashing worker fails only its own log.
 """
 
 from __future__ import annotations
 
+import atexit
 import json
 import os
+import shutil
 import sys
+import tempfile
 import time
 import tomllib
 from pathlib import Path
@@ -66,34 +69,50 @@ def fake_log(path: Path, slips: int = 0, rows: int = 10, broken: bool = False) -
 
 # --- the logs and the analysis the tests run on ----------------------------------------------------
 
-ANALYZE = fake_analyze  # replaced by None (the real seam) once vsfs_cli.analyze is on main
+ANALYZE = None  # the real seam, runner.analyze_one
+
+_CACHE = Path(tempfile.mkdtemp(prefix="vsfs-test-logs-"))
+atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)
+MASS, COM_HEIGHT = 114.0, 0.8
+
+
+def simulated(slips: bool, suffix: str) -> Path:
+    """A short simulated walk (4.5 s; one 60 N slip on the left foot, or none), made once per session."""
+    path = _CACHE / f"{'slippy' if slips else 'clean'}{suffix}"
+    if not path.exists():
+        from vsfs_cli.simlogs import write_simulation
+        from vsfs_cli.simulate import GaitSpec, InjectedSlip, simulate
+
+        injected = (InjectedSlip("left", 2.5, 0.2, 60.0),) if slips else ()
+        spec = GaitSpec(mass=MASS, com_height=COM_HEIGHT, steps=2, stand_start=1.0, stand_end=0.5, slips=injected)
+        write_simulation(simulate(spec), path)
+    return path
 
 
 def good_log(path: Path, slips: bool = False, write_config: bool = True) -> Path:
+    """A real simulated log at `path` (.mcap or .csv), with a vsfs.toml beside it unless told not to."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     if write_config and not (path.parent / "vsfs.toml").exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        (path.parent / "vsfs.toml").write_text("[robot]\nmass = 114.0\ncom_height = 0.8\n")
-    return fake_log(path, slips=2 if slips else 0, rows=40)
+        (path.parent / "vsfs.toml").write_text(f"[robot]\nmass = {MASS}\ncom_height = {COM_HEIGHT}\n")
+    shutil.copyfile(simulated(slips, path.suffix.lower()), path)
+    return path
 
 
 def broken_log(path: Path) -> Path:
-    return fake_log(path, broken=True)
+    """A CSV log without the channels the analysis needs."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("time_s,temperature\n0.0,20.1\n0.001,20.1\n")
+    return path
 
 
 def crashing_log(path: Path) -> Path:
+    """For the stand-in only: a log whose analysis kills its worker process."""
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("time_s,slip_left,slip_right\nCRASH\n")
     return path
 
 
-def slow_batch_command(root: Path, out: Path) -> tuple[list[str], dict[str, str]]:
-    """A `vsfs batch` run slow enough to be killed in the middle."""
-    here = str(Path(__file__).parent)
-    code = (
-        "import sys; from pathlib import Path; from batch_support import fake_analyze;"
-        "from vsfs_cli.batch import execute; from vsfs_cli.settings import BatchSettings;"
-        f"sys.exit(execute([Path({str(root)!r})], Path({str(out)!r}), BatchSettings(), jobs=2,"
-        " analyze=fake_analyze).exit_code)"
-    )
-    env = {**os.environ, "VSFS_TEST_DELAY": "0.3", "PYTHONPATH": os.pathsep.join([here, *sys.path])}
-    return [sys.executable, "-c", code], env
+def batch_command(root: Path, out: Path) -> tuple[list[str], dict[str, str]]:
+    """`vsfs batch ROOT --out OUT --jobs 2` as a subprocess, importing this checkout."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    return [sys.executable, "-m", "vsfs_cli", "batch", str(root), "--out", str(out), "--jobs", "2"], env

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from batch_support import ANALYZE, broken_log, good_log, slow_batch_command
+from batch_support import ANALYZE, batch_command, broken_log, good_log
 from vsfs_cli.batch import COLUMNS, execute
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.settings import BatchSettings
@@ -132,9 +132,10 @@ def _outputs_valid(out: Path, logs: list[Path], root: Path) -> None:
 
 def test_a_killed_batch_resumes_cleanly(tmp_path: Path) -> None:
     root = tmp_path / "logs"
-    logs = [good_log(root / f"g{i // 3}" / f"walk{i}.csv", slips=i % 2 == 0) for i in range(6)]
+    logs = [good_log(root / f"g{i // 4}" / f"walk{i}.{'mcap' if i % 2 else 'csv'}", slips=i % 3 == 0)
+            for i in range(8)]  # fmt: skip
     out = tmp_path / "out"
-    cmd, env = slow_batch_command(root, out)
+    cmd, env = batch_command(root, out)
     proc = subprocess.Popen(cmd, env=env, start_new_session=True, stderr=subprocess.PIPE, stdout=subprocess.PIPE)
     deadline = time.monotonic() + 60
     while not list(out.rglob(f"*{STAMP_SUFFIX}")):
@@ -155,12 +156,12 @@ def test_a_killed_batch_resumes_cleanly(tmp_path: Path) -> None:
 
 
 def test_a_crashing_worker_fails_its_log_only(tmp_path: Path) -> None:
-    from batch_support import crashing_log, fake_analyze
+    from batch_support import crashing_log, fake_analyze, fake_log
 
     root = tmp_path / "logs"
-    good_log(root / "a.csv")
+    fake_log(root / "a.csv")
     crashing_log(root / "b.csv")
-    good_log(root / "c.csv")
+    fake_log(root / "c.csv")
     result = execute([root], tmp_path / "out", BatchSettings(), jobs=2, show_progress=False, analyze=fake_analyze)
     status = {Path(r["log"]).name: (r["status"], r["error"]) for r in result.rows}
     assert status["a.csv"][0] == status["c.csv"][0] == "ok"

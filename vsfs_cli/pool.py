@@ -15,6 +15,7 @@ from concurrent.futures.process import BrokenProcessPool
 from functools import partial
 
 from vsfs_cli.batch import AnalyzeFn, LogTask, Progress, TaskOutcome, failed_row, run_task
+from vsfs_cli.runner import PRELOAD
 
 _MAX_ATTEMPTS = 2
 
@@ -28,8 +29,12 @@ def default_jobs() -> int:
 
 def _executor(jobs: int) -> ProcessPoolExecutor:
     # forkserver: children start clean, not forked from a parent whose progress thread may hold a lock.
-    method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-    return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context(method))
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload([*PRELOAD, "vsfs_cli.runner"])
+    else:
+        context = multiprocessing.get_context("spawn")
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=context)
 
 
 def local_runner(jobs: int, analyze: AnalyzeFn | None = None):  # type: ignore[no-untyped-def]

@@ -13,6 +13,15 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from vsfs_cli.batch import TaskSettings
 
+# What an analysis imports on first use (about 1 s). Local workers are forked from a server that has
+# imported these once (pool.py), so a worker's first log costs no more than its others. A name that
+# is missing is skipped.
+PRELOAD = (
+    "numpy", "pandas", "scipy.signal", "pyarrow", "pyarrow.csv", "mcap.reader", "vsfs_cli.batch",
+    "vsfs_cli.analyze", "vsfs_cli.readers", "vsfs_cli.align", "vsfs_cli.core.pipeline",
+    "vsfs_cli.writers.csv_writer", "vsfs_cli.writers.summary",
+)  # fmt: skip
+
 
 def analyze_one(log: Path, out_dir: Path, settings: TaskSettings) -> dict[str, Any]:
     import numpy as np
