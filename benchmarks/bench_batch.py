@@ -43,23 +43,39 @@ def make_logs(root: Path, n: int, steps: int) -> float:
     return total
 
 
+REPEAT = 3
+
+
 def timed(label: str, logs: Path, out: Path, **kw: object) -> tuple[str, float, int]:
-    t0 = time.perf_counter()
-    result = execute([logs], out, BatchSettings(), show_progress=False, **kw)  # type: ignore[arg-type]
-    wall = time.perf_counter() - t0
-    if result.failed:
-        bad = next(r for r in result.rows if r["status"] != "ok")
-        raise SystemExit(f"bench: {label}: {result.failed} logs failed, e.g. {bad['log']}: {bad['error']}")
-    return label, wall, result.skipped
+    """Best of REPEAT runs: the machine may be shared, and the minimum is the least disturbed."""
+    walls = []
+    for _ in range(REPEAT):
+        t0 = time.perf_counter()
+        result = execute([logs], out, BatchSettings(), show_progress=False, **kw)  # type: ignore[arg-type]
+        walls.append(time.perf_counter() - t0)
+        if result.failed:
+            bad = next(r for r in result.rows if r["status"] != "ok")
+            raise SystemExit(
+                f"bench: {label}: {result.failed} logs failed, e.g. {bad['log']}: {bad['error']}"
+            )
+    print(f"  {label}: " + ", ".join(f"{w:.2f}" for w in walls) + " s", file=sys.stderr)
+    return label, min(walls), result.skipped
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--logs", type=int, default=40)
     parser.add_argument("--steps", type=int, default=2, help="steps per simulated walk (2: a 4 s log)")
     parser.add_argument("--record", action="store_true", help="write the table into benchmarks/RESULTS.md")
     parser.add_argument("--no-dask", action="store_true")
+    parser.add_argument(
+        "--repeat", type=int, default=REPEAT, help="runs per configuration; the best is shown"
+    )
     args = parser.parse_args()
+    globals()["REPEAT"] = max(1, args.repeat)
+    load_before = os.getloadavg()[0]
 
     with tempfile.TemporaryDirectory(prefix="vsfs-bench-") as tmp:
         work = Path(tmp)
@@ -85,7 +101,9 @@ def main() -> None:
     lines = [
         f"{args.logs} simulated logs ({total_s / args.logs:.1f} s of walking each, 1 kHz IMU and F/T, "
         f"half MCAP, half CSV; generated in {gen:.1f} s), `--format csv`. "
-        f"Machine: {os.cpu_count()} cores, Python {platform.python_version()}, {platform.machine()}.",
+        f"Machine: {os.cpu_count()} cores, Python {platform.python_version()}, {platform.machine()}; "
+        f"1-min load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after (a shared machine "
+        f"inflates and scatters the times). Best of {REPEAT} runs each.",
         "",
         "| run | wall s | logs/s | speed-up vs 1 job | skipped |",
         "| --- | ---: | ---: | ---: | ---: |",

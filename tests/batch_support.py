@@ -37,10 +37,12 @@ def fake_analyze(log: Path, out_dir: Path, settings: Any) -> dict[str, Any]:
         mass = tomllib.loads(Path(settings.config_file).read_text()).get("robot", {}).get("mass")
     mass = settings.overrides.get("robot", {}).get("mass", mass)
     stem = log.stem
-    (out_dir / f"{stem}.slip.csv").write_text("time_s,slip_left,slip_right\n" + "\n".join(",".join(r) for r in rows) + "\n")
+    (out_dir / f"{stem}.slip.csv").write_text(
+        "time_s,slip_left,slip_right\n" + "\n".join(",".join(r) for r in rows) + "\n"
+    )
     left = sum(int(r[1]) for r in rows)
     right = sum(int(r[2]) for r in rows)
-    (out_dir / f"{stem}.events.csv").write_text("leg,n\n" f"left,{left}\nright,{right}\n")
+    (out_dir / f"{stem}.events.csv").write_text(f"leg,n\nleft,{left}\nright,{right}\n")
     duration = float(rows[-1][0]) - float(rows[0][0]) if rows else 0.0
     summary = {"duration_s": duration, "parameters": {"robot": {"mass": mass}}}
     (out_dir / f"{stem}.summary.json").write_text(json.dumps(summary))
@@ -84,7 +86,9 @@ def simulated(slips: bool, suffix: str) -> Path:
         from vsfs_cli.simulate import GaitSpec, InjectedSlip, simulate
 
         injected = (InjectedSlip("left", 2.5, 0.2, 60.0),) if slips else ()
-        spec = GaitSpec(mass=MASS, com_height=COM_HEIGHT, steps=2, stand_start=1.0, stand_end=0.5, slips=injected)
+        spec = GaitSpec(
+            mass=MASS, com_height=COM_HEIGHT, steps=2, stand_start=1.0, stand_end=0.5, slips=injected
+        )
         write_simulation(simulate(spec), path)
     return path
 

@@ -3,13 +3,12 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-
 from batch_support import ANALYZE, batch_command, broken_log, good_log
+
 from vsfs_cli.batch import COLUMNS, execute
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.settings import BatchSettings
@@ -45,7 +44,7 @@ def test_good_and_broken_logs_give_the_table_and_exit_1(tree: Path, tmp_path: Pa
     ]  # fmt: skip
     assert list(rows[0]) == list(COLUMNS)
     assert [r["status"] for r in rows] == ["ok", "ok", "failed"]
-    assert rows[2]["error"] and "bad.csv" in rows[2]["error"]
+    assert "bad.csv" in rows[2]["error"]
     assert int(rows[1]["events_left"]) + int(rows[1]["events_right"]) > 0
     doc = json.loads((out / "batch_summary.json").read_text())
     assert [r["status"] for r in doc["logs"]] == ["ok", "ok", "failed"]
@@ -100,7 +99,9 @@ def test_nearest_vsfs_toml_wins_per_subtree(tmp_path: Path) -> None:
     good_log(root / "heavy" / "h2.csv", write_config=False)
     out = tmp_path / "out"
     assert run([root], out).exit_code == 0
-    mass = {p.name: json.loads(p.read_text())["parameters"]["robot"]["mass"] for p in out.rglob("*.summary.json")}
+    mass = {
+        p.name: json.loads(p.read_text())["parameters"]["robot"]["mass"] for p in out.rglob("*.summary.json")
+    }
     assert mass == {"top.summary.json": 114.0, "h.summary.json": 150.0, "h2.summary.json": 150.0}
     # flags win over every file
     run([root], out, BatchSettings(mass=99.0))
@@ -126,7 +127,8 @@ def _outputs_valid(out: Path, logs: list[Path], root: Path) -> None:
             assert (base.parent / name).stat().st_size == size
         with Path(f"{base}.slip.csv").open(newline="") as fh:
             rows = list(csv.reader(fh))
-        assert len(rows) > 10 and all(len(r) == len(rows[0]) for r in rows)
+        assert len(rows) > 10
+        assert all(len(r) == len(rows[0]) for r in rows)
         json.loads(Path(f"{base}.summary.json").read_text())
 
 
@@ -136,7 +138,9 @@ def test_a_killed_batch_resumes_cleanly(tmp_path: Path) -> None:
             for i in range(8)]  # fmt: skip
     out = tmp_path / "out"
     cmd, env = batch_command(root, out)
-    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stderr=subprocess.PIPE, stdout=subprocess.PIPE)
+    proc = subprocess.Popen(
+        cmd, env=env, start_new_session=True, stderr=subprocess.PIPE, stdout=subprocess.PIPE
+    )
     deadline = time.monotonic() + 60
     while not list(out.rglob(f"*{STAMP_SUFFIX}")):
         assert proc.poll() is None, proc.communicate()
@@ -162,7 +166,10 @@ def test_a_crashing_worker_fails_its_log_only(tmp_path: Path) -> None:
     fake_log(root / "a.csv")
     crashing_log(root / "b.csv")
     fake_log(root / "c.csv")
-    result = execute([root], tmp_path / "out", BatchSettings(), jobs=2, show_progress=False, analyze=fake_analyze)
+    result = execute(
+        [root], tmp_path / "out", BatchSettings(), jobs=2, show_progress=False, analyze=fake_analyze
+    )
     status = {Path(r["log"]).name: (r["status"], r["error"]) for r in result.rows}
     assert status["a.csv"][0] == status["c.csv"][0] == "ok"
-    assert status["b.csv"][0] == "failed" and "died" in status["b.csv"][1]
+    assert status["b.csv"][0] == "failed"
+    assert "died" in status["b.csv"][1]

@@ -2,8 +2,8 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-
 from batch_support import ANALYZE, broken_log, good_log
+
 from vsfs_cli.check import format_github, format_text, load_rules, parse_rules, run_check
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.junit import junit_xml, write_junit
@@ -27,7 +27,9 @@ def tree(tmp_path: Path) -> Path:
 
 def check(tree: Path, tmp_path: Path, text: str):
     rules = rules_file(tmp_path, text)
-    return run_check([tree], rules, tmp_path / "out", BatchSettings(), jobs=2, show_progress=False, analyze=ANALYZE)
+    return run_check(
+        [tree], rules, tmp_path / "out", BatchSettings(), jobs=2, show_progress=False, analyze=ANALYZE
+    )
 
 
 def test_rule_breaks_and_unreadable_logs_exit_1_and_go_to_junit(tree: Path, tmp_path: Path) -> None:
@@ -47,7 +49,8 @@ def test_rule_breaks_and_unreadable_logs_exit_1_and_go_to_junit(tree: Path, tmp_
     assert (suite.get("tests"), suite.get("failures"), suite.get("errors")) == ("3", "1", "1")
     cases = {Path(c.get("name", "")).name: c for c in suite.iter("testcase")}
     failure = cases["slippy.csv"].find("failure")
-    assert failure is not None and "max_slip_events" in failure.get("message", "")
+    assert failure is not None
+    assert "max_slip_events" in failure.get("message", "")
     assert cases["bad.csv"].find("error") is not None
     assert not list(cases["clean.csv"])
 
@@ -73,9 +76,13 @@ def test_every_rule_can_fail_and_says_by_how_much(tree: Path, tmp_path: Path) ->
     }  # fmt: skip
     assert all(("by" in x.message) or ("missing" in x.message) for x in slippy.violations)
     text = "\n".join(format_text(report.verdicts))
-    assert "FAIL" in text and "ERROR" in text
+    assert "FAIL" in text
+    assert "ERROR" in text
     gh = format_github(report.verdicts)
-    assert any(line.startswith(f"::error file={tree}/slippy.csv,title=vsfs check%3A max_slip_events::") for line in gh)
+    assert any(
+        line.startswith(f"::error file={tree}/slippy.csv,title=vsfs check%3A max_slip_events::")
+        for line in gh
+    )
 
 
 @pytest.mark.parametrize(

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import builtins
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from batch_support import good_log
 from typer.testing import CliRunner
 
-from batch_support import broken_log, good_log
 from vsfs_cli.cli import app
 
 runner = CliRunner()
@@ -35,7 +34,9 @@ def test_bad_rule_value_is_exit_2_before_any_analysis(tmp_path: Path) -> None:
     rules = tmp_path / "rules.toml"
     rules.write_text("[rules]\nmax_slip_time_fraction = 1.5\n")
     good_log(tmp_path / "logs" / "a.csv")
-    result = runner.invoke(app, ["check", str(tmp_path / "logs"), "--rules", str(rules), "--out", str(tmp_path / "o")])
+    result = runner.invoke(
+        app, ["check", str(tmp_path / "logs"), "--rules", str(rules), "--out", str(tmp_path / "o")]
+    )
     assert result.exit_code == 2
     one_line_error(result, "rules.max_slip_time_fraction", "1.5")
     assert not (tmp_path / "o").exists()

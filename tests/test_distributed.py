@@ -3,8 +3,8 @@ import csv
 from pathlib import Path
 
 import pytest
-
 from batch_support import ANALYZE, broken_log, good_log
+
 from vsfs_cli.batch import execute
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.settings import BatchSettings

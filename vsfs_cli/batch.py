@@ -14,7 +14,7 @@ import csv
 import io
 import json
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -104,7 +104,9 @@ def run_task(task: LogTask, analyze: AnalyzeFn | None = None) -> TaskOutcome:
                 row = ok_row(task.log, stored)
                 return TaskOutcome(row, skipped=True, extra=stored.get("extra") or {})
         if analyze is None:
-            from vsfs_cli.runner import analyze_one as analyze
+            from vsfs_cli.runner import analyze_one
+
+            analyze = analyze_one
         result = _analyze_in_place(task, analyze)
         row = ok_row(task.log, result)
         stored = {**{k: row[k] for k in RESULT_KEYS}, "extra": result.get("extra") or {}}
@@ -169,20 +171,22 @@ def _task_for(
     out_dir = ref.out_dir(out)
     log = str(ref.path)
     key = (out_dir, ref.stem)
-    base = {"log": log, "path": ref.path, "out_dir": out_dir, "stem": ref.stem, "force": force}
+    base = LogTask(
+        log=log, path=ref.path, out_dir=out_dir, stem=ref.stem, settings=None, cfg_hash="", force=force
+    )
     if key in claimed:
         error = (
             f"{log}: its outputs would overwrite those of {claimed[key]} (same name `{ref.stem}` in one "
             "folder); rename one of them or narrow the batch with --glob"
         )
-        return LogTask(**base, settings=None, cfg_hash="", error=error)
+        return replace(base, error=error)
     claimed[key] = log
     try:
         cfg = resolve(ref.path, settings)
     except VsfsError as err:
-        return LogTask(**base, settings=None, cfg_hash="", error=str(err))
+        return replace(base, error=str(err))
     task_settings = TaskSettings(cfg.config_file, cfg.overrides, settings.formats)
-    return LogTask(**base, settings=task_settings, cfg_hash=config_hash(cfg.effective))
+    return replace(base, settings=task_settings, cfg_hash=config_hash(cfg.effective))
 
 
 @dataclass
@@ -206,10 +210,10 @@ Runner = Callable[[list[LogTask], "Progress"], list[TaskOutcome]]
 class Progress:
     """What the runners report to: a task started, a task finished. The CLI shows it with rich."""
 
-    def started(self, task: LogTask) -> None:  # noqa: B027 - optional hook
+    def started(self, task: LogTask) -> None:
         pass
 
-    def finished(self, task: LogTask, outcome: TaskOutcome) -> None:  # noqa: B027 - optional hook
+    def finished(self, task: LogTask, outcome: TaskOutcome) -> None:
         pass
 
 

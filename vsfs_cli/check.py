@@ -111,8 +111,15 @@ def evaluate(outcome: TaskOutcome, rules: Rules) -> LogVerdict:
     if rules.max_slip_events_per_minute is not None:
         rate = events / (duration / 60.0) if duration > 0 else (math.inf if events else 0.0)
         if rate > rules.max_slip_events_per_minute:
-            out.append(_over("max_slip_events_per_minute", rate, rules.max_slip_events_per_minute,
-                             "slip events per minute", "{:.3g}"))
+            out.append(
+                _over(
+                    "max_slip_events_per_minute",
+                    rate,
+                    rules.max_slip_events_per_minute,
+                    "slip events per minute",
+                    "{:.3g}",
+                )
+            )
     if rules.max_peak_slip_n is not None:
         peak = max(float(row["peak_slip_left_n"] or 0.0), float(row["peak_slip_right_n"] or 0.0))
         if peak > rules.max_peak_slip_n:
@@ -120,17 +127,34 @@ def evaluate(outcome: TaskOutcome, rules: Rules) -> LogVerdict:
     if rules.max_slip_time_fraction is not None:
         frac = float(row["slip_time_fraction"] or 0.0)
         if frac > rules.max_slip_time_fraction:
-            out.append(_over("max_slip_time_fraction", frac, rules.max_slip_time_fraction,
-                             "of the time slipping", "{:.4g}"))
+            out.append(
+                _over(
+                    "max_slip_time_fraction",
+                    frac,
+                    rules.max_slip_time_fraction,
+                    "of the time slipping",
+                    "{:.4g}",
+                )
+            )
     if rules.min_duration_s is not None and duration < rules.min_duration_s:
-        out.append(Violation("min_duration_s", f"log lasts {duration:.3f} s < {rules.min_duration_s:g} s "
-                             f"required (short by {rules.min_duration_s - duration:.3f} s)"))
+        out.append(
+            Violation(
+                "min_duration_s",
+                f"log lasts {duration:.3f} s < {rules.min_duration_s:g} s "
+                f"required (short by {rules.min_duration_s - duration:.3f} s)",
+            )
+        )
     if rules.required_channels:
         missing = _missing_channels(outcome.extra.get("channels") or {}, rules.required_channels)
         if missing:
             have = ", ".join(f"{k}={v}" for k, v in sorted((outcome.extra.get("channels") or {}).items()))
-            out.append(Violation("required_channels", f"missing {', '.join(missing)} "
-                                 f"({len(missing)} of {len(rules.required_channels)} required; has: {have})"))
+            out.append(
+                Violation(
+                    "required_channels",
+                    f"missing {', '.join(missing)} "
+                    f"({len(missing)} of {len(rules.required_channels)} required; has: {have})",
+                )
+            )
     return LogVerdict(row["log"], "", tuple(out), duration)
 
 
@@ -163,9 +187,13 @@ def format_github(verdicts: list[LogVerdict]) -> list[str]:
     lines = []
     for v in verdicts:
         if v.error:
-            lines.append(f"::error file={_prop(v.log)},title={_prop('vsfs check: cannot analyse')}::{_data(v.error)}")
+            lines.append(
+                f"::error file={_prop(v.log)},title={_prop('vsfs check: cannot analyse')}::{_data(v.error)}"
+            )
         for x in v.violations:
-            lines.append(f"::error file={_prop(v.log)},title={_prop('vsfs check: ' + x.rule)}::{_data(x.message)}")
+            lines.append(
+                f"::error file={_prop(v.log)},title={_prop('vsfs check: ' + x.rule)}::{_data(x.message)}"
+            )
     lines.append(summary_line(verdicts))
     return lines
 
@@ -173,7 +201,10 @@ def format_github(verdicts: list[LogVerdict]) -> list[str]:
 def summary_line(verdicts: list[LogVerdict]) -> str:
     errors = sum(1 for v in verdicts if v.error)
     failures = sum(1 for v in verdicts if v.violations)
-    return f"vsfs check: {len(verdicts)} logs, {len(verdicts) - errors - failures} ok, {failures} broke a rule, {errors} could not be analysed"
+    ok = len(verdicts) - errors - failures
+    return (
+        f"vsfs check: {len(verdicts)} logs, {ok} ok, {failures} broke a rule, {errors} could not be analysed"
+    )
 
 
 def _data(text: str) -> str:

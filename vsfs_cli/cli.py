@@ -467,11 +467,12 @@ PathsArg = Annotated[
     list[Path], typer.Argument(help="Directories searched recursively for logs (or log files).")
 ]
 BatchOutOpt = Annotated[
-    Path, typer.Option("--out", "-o", help="Output root: mirrors the input tree, plus batch_summary.csv/json.")
+    Path,
+    typer.Option("--out", "-o", help="Output root: the input tree mirrored, and batch_summary.csv/json."),
 ]
 GlobOpt = Annotated[
     Optional[str],  # noqa: UP045
-    typer.Option("--glob", metavar="PATTERN", help="Only logs whose path (relative to DIR) or name matches."),
+    typer.Option("--glob", metavar="PATTERN", help="Only logs whose path (under DIR) or name matches."),
 ]
 JobsOpt = Annotated[
     Optional[int],  # noqa: UP045
@@ -539,7 +540,9 @@ def batch(
     out: BatchOutOpt = Path("vsfs_out"),
     glob: GlobOpt = None,
     jobs: JobsOpt = None,
-    force: Annotated[bool, typer.Option("--force", help="Analyse again even logs that are up to date.")] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Analyse even the logs that are up to date.")
+    ] = False,
     scheduler: SchedulerOpt = None,
     config: Annotated[
         Optional[Path],  # noqa: UP045
@@ -572,7 +575,8 @@ def batch(
         )  # fmt: skip
         for row in result.rows:
             if row["status"] != "ok":
-                _error(f"{row['log']}: {row['error']}" if not row["error"].startswith(row["log"]) else row["error"])
+                error = row["error"]
+                _error(error if error.startswith(row["log"]) else f"{row['log']}: {error}")
         ok = len(result.rows) - result.failed
         typer.echo(
             f"{len(result.rows)} logs: {ok} ok ({result.skipped} up to date), {result.failed} failed;"
@@ -591,9 +595,9 @@ def check(
         Optional[Path],  # noqa: UP045
         typer.Option("--junit", metavar="FILE", help="Write JUnit XML: one testcase per log."),
     ] = None,
-    out: Annotated[
-        Path, typer.Option("--out", "-o", help="Where results are (re)used and written.")
-    ] = Path("vsfs_out"),
+    out: Annotated[Path, typer.Option("--out", "-o", help="Where results are (re)used and written.")] = Path(
+        "vsfs_out"
+    ),
     output_format: Annotated[
         str, typer.Option("--format", metavar="text|github", help="github: workflow ::error annotations.")
     ] = "text",

@@ -28,7 +28,7 @@ def _client(scheduler: str) -> Any:
     if "://" not in scheduler:
         raise ConfigError(f"--scheduler {scheduler!r}: give an address like tcp://HOST:PORT")
     try:
-        return Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+        return Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)  # type: ignore[no-untyped-call]
     except (OSError, TimeoutError, ValueError) as err:
         raise ConfigError(
             f"--scheduler {scheduler}: cannot reach the Dask scheduler ({err}); "
@@ -63,7 +63,7 @@ def run_dask(
     index = {f.key: i for i, f in enumerate(futures)}
     results: dict[int, TaskOutcome] = {}
     with client.as_current():  # as_completed looks for a current client
-        for future in as_completed(futures):
+        for future in as_completed(futures):  # type: ignore[no-untyped-call]
             i = index[future.key]
             try:
                 results[i] = future.result()

@@ -18,10 +18,18 @@ SUITE = "vsfs check"
 def junit_xml(verdicts: list[LogVerdict]) -> str:
     failures = sum(1 for v in verdicts if v.violations)
     errors = sum(1 for v in verdicts if v.error)
-    suites = ET.Element("testsuites", name=SUITE, tests=str(len(verdicts)),
-                        failures=str(failures), errors=str(errors))
-    suite = ET.SubElement(suites, "testsuite", name=SUITE, tests=str(len(verdicts)),
-                          failures=str(failures), errors=str(errors), skipped="0")
+    suites = ET.Element(
+        "testsuites", name=SUITE, tests=str(len(verdicts)), failures=str(failures), errors=str(errors)
+    )
+    suite = ET.SubElement(
+        suites,
+        "testsuite",
+        name=SUITE,
+        tests=str(len(verdicts)),
+        failures=str(failures),
+        errors=str(errors),
+        skipped="0",
+    )
     for v in verdicts:
         case = ET.SubElement(suite, "testcase", classname="vsfs.check", name=v.log, file=v.log)
         if v.error:

@@ -13,6 +13,7 @@ from collections import deque
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from functools import partial
+from multiprocessing.context import BaseContext
 
 from vsfs_cli.batch import AnalyzeFn, LogTask, Progress, TaskOutcome, failed_row, run_task
 from vsfs_cli.runner import PRELOAD
@@ -29,9 +30,11 @@ def default_jobs() -> int:
 
 def _executor(jobs: int) -> ProcessPoolExecutor:
     # forkserver: children start clean, not forked from a parent whose progress thread may hold a lock.
+    context: BaseContext
     if "forkserver" in multiprocessing.get_all_start_methods():
-        context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload([*PRELOAD, "vsfs_cli.runner"])
+        server = multiprocessing.get_context("forkserver")
+        server.set_forkserver_preload([*PRELOAD, "vsfs_cli.runner"])
+        context = server
     else:
         context = multiprocessing.get_context("spawn")
     return ProcessPoolExecutor(max_workers=jobs, mp_context=context)

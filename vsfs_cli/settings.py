@@ -34,7 +34,10 @@ class BatchSettings:
         robot = {k: v for k, v in (("mass", self.mass), ("com_height", self.com_height)) if v is not None}
         detect = {
             k: v
-            for k, v in (("slip_threshold", self.slip_threshold), ("min_slip_duration", self.min_slip_duration))
+            for k, v in (
+                ("slip_threshold", self.slip_threshold),
+                ("min_slip_duration", self.min_slip_duration),
+            )
             if v is not None
         }
         return {name: table for name, table in (("robot", robot), ("detect", detect)) if table}
