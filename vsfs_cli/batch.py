@@ -10,10 +10,13 @@ fresh stamp, after removing the temporary files a kill left behind.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
-from collections.abc import Callable, Iterable
+import signal
+import threading
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -276,5 +279,22 @@ def execute(
         from vsfs_cli.pool import default_jobs, local_runner
 
         runner = local_runner(min(jobs or default_jobs(), len(tasks)), analyze)
-    with RichProgress(len(tasks), enabled=show_progress) as progress:
+    with _terminate_as_interrupt(), RichProgress(len(tasks), enabled=show_progress) as progress:
         return run_batch(tasks, out, runner, progress)
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """`kill PID` (SIGTERM) ends a batch like Ctrl-C: the workers are stopped, not left running."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -37,7 +38,22 @@ def _executor(jobs: int) -> ProcessPoolExecutor:
         context = server
     else:
         context = multiprocessing.get_context("spawn")
-    return ProcessPoolExecutor(max_workers=jobs, mp_context=context)
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_ignore_sigint)
+
+
+def _ignore_sigint() -> None:
+    """Ctrl-C reaches the whole process group; only the parent handles it (and ends the workers)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _terminate(executor: ProcessPoolExecutor) -> None:
+    """End the workers now, mid-log if need be: the stamps make the next run redo what they were doing."""
+    processes = list((getattr(executor, "_processes", None) or {}).values())
+    for process in processes:
+        process.terminate()
+    executor.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.join(timeout=5)
 
 
 def local_runner(jobs: int, analyze: AnalyzeFn | None = None):  # type: ignore[no-untyped-def]
@@ -85,6 +101,8 @@ def run_local(
             if broken:
                 executor.shutdown(wait=False, cancel_futures=True)
                 executor = _executor(jobs)
-    finally:
-        executor.shutdown(wait=True, cancel_futures=True)
+    except BaseException:  # Ctrl-C, SIGTERM turned into an exception, or a bug: do not wait for the logs
+        _terminate(executor)
+        raise
+    executor.shutdown(wait=True)
     return [results[i] for i in range(len(tasks))]
