@@ -132,7 +132,8 @@ def _outputs_valid(out: Path, logs: list[Path], root: Path) -> None:
         json.loads(Path(f"{base}.summary.json").read_text())
 
 
-def test_a_killed_batch_resumes_cleanly(tmp_path: Path) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["kill-9", "ctrl-c"])
+def test_a_killed_batch_resumes_cleanly(tmp_path: Path, sig: signal.Signals) -> None:
     root = tmp_path / "logs"
     logs = [good_log(root / f"g{i // 4}" / f"walk{i}.{'mcap' if i % 2 else 'csv'}", slips=i % 3 == 0)
             for i in range(8)]  # fmt: skip
@@ -146,8 +147,12 @@ def test_a_killed_batch_resumes_cleanly(tmp_path: Path) -> None:
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline, "no log finished in time"
         time.sleep(0.02)
-    os.killpg(proc.pid, signal.SIGKILL)  # the whole job: the CLI and its workers, mid-run
-    proc.wait()
+    # The whole job, mid-run: the CLI and its workers (as kill -9 -PGID, or Ctrl-C in a terminal).
+    os.killpg(proc.pid, sig)
+    _, stderr = proc.communicate(timeout=30)
+    if sig == signal.SIGINT:
+        assert proc.returncode == 130
+        assert b"vsfs: error: interrupted" in stderr
     done_before = len(list(out.rglob(f"*{STAMP_SUFFIX}")))
     assert done_before < len(logs), "the batch finished before it was killed"
     assert not (out / "batch_summary.csv").exists()
