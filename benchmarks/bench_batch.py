@@ -46,8 +46,10 @@ def make_logs(root: Path, n: int, steps: int) -> float:
 REPEAT = 3
 
 
-def timed(label: str, logs: Path, out: Path, **kw: object) -> tuple[str, float, int]:
-    """Best of REPEAT runs: the machine may be shared, and the minimum is the least disturbed."""
+def timed(label: str, logs: Path, out: Path, **kw: object) -> tuple[str, float, float, int]:
+    """(label, first run, best of the others, skipped). The first run pays for starting the workers
+    and their imports, as one `vsfs batch` command does; the best of the others is the least
+    disturbed measurement of the analysis itself (the machine may be shared)."""
     walls = []
     for _ in range(REPEAT):
         t0 = time.perf_counter()
@@ -59,7 +61,7 @@ def timed(label: str, logs: Path, out: Path, **kw: object) -> tuple[str, float, 
                 f"bench: {label}: {result.failed} logs failed, e.g. {bad['log']}: {bad['error']}"
             )
     print(f"  {label}: " + ", ".join(f"{w:.2f}" for w in walls) + " s", file=sys.stderr)
-    return label, min(walls), result.skipped
+    return label, walls[0], min(walls[1:] or walls), result.skipped
 
 
 def main() -> None:
@@ -67,7 +69,7 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--logs", type=int, default=40)
-    parser.add_argument("--steps", type=int, default=2, help="steps per simulated walk (2: a 4 s log)")
+    parser.add_argument("--steps", type=int, default=12, help="steps per simulated walk (12: a 19 s log)")
     parser.add_argument("--record", action="store_true", help="write the table into benchmarks/RESULTS.md")
     parser.add_argument("--no-dask", action="store_true")
     parser.add_argument(
@@ -97,19 +99,22 @@ def main() -> None:
                                   scheduler=cluster.scheduler_address, force=True))  # fmt: skip
         rows.append(timed("local, --jobs 2, all up to date", work / "logs", work / "out2", jobs=2))
 
-    base = rows[0][1]
+    cold, warm = rows[0][1], rows[0][2]
     lines = [
         f"{args.logs} simulated logs ({total_s / args.logs:.1f} s of walking each, 1 kHz IMU and F/T, "
         f"half MCAP, half CSV; generated in {gen:.1f} s), `--format csv`. "
         f"Machine: {os.cpu_count()} cores, Python {platform.python_version()}, {platform.machine()}; "
         f"1-min load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after (a shared machine "
-        f"inflates and scatters the times). Best of {REPEAT} runs each.",
+        f"inflates and scatters the times). {REPEAT} runs each; speed-ups against 1 local job.",
         "",
-        "| run | wall s | logs/s | speed-up vs 1 job | skipped |",
-        "| --- | ---: | ---: | ---: | ---: |",
+        "| run | first run, s | speed-up | best of the others, s | logs/s | speed-up | skipped |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
-    lines += [f"| {label} | {wall:.2f} | {args.logs / wall:.1f} | {base / wall:.2f}x | {skipped} |"
-              for label, wall, skipped in rows]  # fmt: skip
+    lines += [
+        f"| {label} | {first:.2f} | {cold / first:.2f}x | {best:.2f} | {args.logs / best:.1f}"
+        f" | {warm / best:.2f}x | {skipped} |"
+        for label, first, best, skipped in rows
+    ]
     table = "\n".join(lines)
     print(table)
     if args.record:

@@ -76,3 +76,15 @@ def test_unreachable_scheduler_is_a_usage_error(tmp_path: Path) -> None:
                     show_progress=False)  # fmt: skip
     finally:
         d.CONNECT_TIMEOUT_S = old
+
+
+def test_relative_paths_work_on_workers_with_another_cwd(
+    tmp_path: Path, cluster, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The cluster's workers started in another working directory, as remote workers would.
+    monkeypatch.chdir(tmp_path)
+    good_log(Path("logs") / "walk.csv", slips=True)
+    result = execute([Path("logs")], Path("out"), BatchSettings(), scheduler=cluster.scheduler_address,
+                     show_progress=False, analyze=ANALYZE)  # fmt: skip
+    assert [(r["log"], r["status"]) for r in result.rows] == [("logs/walk.csv", "ok")]
+    assert (tmp_path / "out" / "walk.slip.csv").is_file()

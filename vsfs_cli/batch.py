@@ -171,11 +171,19 @@ def plan(
 def _task_for(
     ref: LogRef, out: Path, settings: BatchSettings, force: bool, claimed: dict[tuple[Path, str], str]
 ) -> LogTask:
-    out_dir = ref.out_dir(out)
+    # Absolute paths: a Dask worker's working directory is not ours. The `log` column keeps the
+    # path as the user gave it.
+    out_dir = ref.out_dir(out).absolute()
     log = str(ref.path)
     key = (out_dir, ref.stem)
     base = LogTask(
-        log=log, path=ref.path, out_dir=out_dir, stem=ref.stem, settings=None, cfg_hash="", force=force
+        log=log,
+        path=ref.path.absolute(),
+        out_dir=out_dir,
+        stem=ref.stem,
+        settings=None,
+        cfg_hash="",
+        force=force,
     )
     if key in claimed:
         error = (
@@ -188,7 +196,8 @@ def _task_for(
         cfg = resolve(ref.path, settings)
     except VsfsError as err:
         return replace(base, error=str(err))
-    task_settings = TaskSettings(cfg.config_file, cfg.overrides, settings.formats)
+    config_file = cfg.config_file.absolute() if cfg.config_file is not None else None
+    task_settings = TaskSettings(config_file, cfg.overrides, settings.formats)
     return replace(base, settings=task_settings, cfg_hash=config_hash(cfg.effective))
 
 
