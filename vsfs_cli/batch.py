@@ -83,7 +83,7 @@ class TaskOutcome:
 
 def failed_row(log: str, error: str) -> dict[str, Any]:
     row: dict[str, Any] = dict.fromkeys(COLUMNS)
-    row.update(log=log, status="failed", error=error, warnings=[])
+    row.update(log=log, status="failed", error=" ".join(error.split()) or "failed", warnings=[])
     return row
 
 

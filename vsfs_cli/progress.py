@@ -1,46 +1,50 @@
-"""The batch progress bar on stderr: overall progress, and the logs in work."""
+"""The batch progress display on stderr: an overall bar, and a line naming the logs in work."""
 
 from __future__ import annotations
 
 from types import TracebackType
 
-from rich.console import Console
+from rich.console import Console, Group
+from rich.live import Live
 from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.progress import Progress as RichBar
+from rich.text import Text
 
 from vsfs_cli.batch import LogTask, Progress, TaskOutcome
 
 
 class RichProgress(Progress):
-    """Two lines: the overall bar (done / total, failures, time), and the file(s) being analysed."""
+    """`vsfs batch ━━━━╺━━━ 12/44 1 failed 0:00:06 0:00:03` and `in work: a.mcap, b.csv`."""
 
     def __init__(self, total: int, enabled: bool = True) -> None:
         self.console = Console(stderr=True)
+        self.enabled = enabled
         self._bar = RichBar(
-            TextColumn("[bold]{task.description}"),
+            TextColumn("[bold]vsfs batch"),
             BarColumn(),
             MofNCompleteColumn(),
             TextColumn("{task.fields[status]}"),
             TimeElapsedColumn(),
             TimeRemainingColumn(),
             console=self.console,
-            disable=not enabled,
-            transient=False,
         )
-        self._overall = self._bar.add_task("vsfs batch", total=total, status="")
-        self._current = self._bar.add_task("in work", total=None, status="", start=False)
+        self._overall = self._bar.add_task("batch", total=total, status="")
+        self._current = Text("in work: -", overflow="ellipsis", no_wrap=True)
+        self._live = Live(Group(self._bar, self._current), console=self.console, refresh_per_second=8)
         self._inflight: dict[str, None] = {}
         self._failed = self._skipped = 0
 
     def __enter__(self) -> RichProgress:
-        self._bar.start()
+        if self.enabled:
+            self._live.start()
         return self
 
     def __exit__(
         self, kind: type[BaseException] | None, err: BaseException | None, tb: TracebackType | None
     ) -> None:
-        self._bar.update(self._current, visible=False)
-        self._bar.stop()
+        if self.enabled:
+            self._current.plain = ""
+            self._live.stop()
 
     def started(self, task: LogTask) -> None:
         self._inflight[task.log] = None
@@ -59,4 +63,4 @@ class RichProgress(Progress):
         status = f"[red]{self._failed} failed[/] " if self._failed else ""
         status += f"{self._skipped} up to date " if self._skipped else ""
         self._bar.update(self._overall, status=status)
-        self._bar.update(self._current, description=f"in work: {shown}" if names else "in work: -")
+        self._current.plain = f"in work: {shown}" if names else "in work: -"
