@@ -168,13 +168,16 @@ def test_a_crashing_worker_fails_its_log_only(tmp_path: Path) -> None:
     from batch_support import crashing_log, fake_analyze, fake_log
 
     root = tmp_path / "logs"
-    fake_log(root / "a.csv")
+    for name in ("a", "c", "e", "f"):
+        fake_log(root / f"{name}.csv")
     crashing_log(root / "b.csv")
-    fake_log(root / "c.csv")
+    crashing_log(root / "d.csv")
     result = execute(
         [root], tmp_path / "out", BatchSettings(), jobs=2, show_progress=False, analyze=fake_analyze
     )
-    status = {Path(r["log"]).name: (r["status"], r["error"]) for r in result.rows}
-    assert status["a.csv"][0] == status["c.csv"][0] == "ok"
-    assert status["b.csv"][0] == "failed"
-    assert "died" in status["b.csv"][1]
+    status = {Path(r["log"]).stem: (r["status"], r["error"]) for r in result.rows}
+    assert {k: v[0] for k, v in status.items()} == {
+        "a": "ok", "b": "failed", "c": "ok", "d": "failed", "e": "ok", "f": "ok"
+    }  # fmt: skip
+    assert "died" in status["b"][1]
+    assert "died" in status["d"][1]

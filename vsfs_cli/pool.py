@@ -2,7 +2,8 @@
 
 At most `jobs` tasks are in flight, so "in work" is exactly what the progress bar shows. A worker that
 dies (a crash in a native library, the OOM killer) breaks the pool: the logs then in flight are retried
-once in a fresh pool, and a log that breaks it again is reported failed, so the rest of the batch goes on.
+one at a time in a fresh pool, and the log that breaks it alone is reported failed, so the rest of the
+batch goes on.
 """
 
 from __future__ import annotations
@@ -18,8 +19,6 @@ from multiprocessing.context import BaseContext
 
 from vsfs_cli.batch import AnalyzeFn, LogTask, Progress, TaskOutcome, failed_row, run_task
 from vsfs_cli.runner import PRELOAD
-
-_MAX_ATTEMPTS = 2
 
 
 def default_jobs() -> int:
@@ -71,16 +70,23 @@ def run_local(
     work = partial(run_task, analyze=analyze)
     results: dict[int, TaskOutcome] = {}
     pending = deque(range(len(tasks)))
-    attempts = [0] * len(tasks)
+    # Logs in flight when a worker died: each is retried alone, so only the one that kills a
+    # worker by itself is failed, not the logs that happened to share the pool with it.
+    suspects: deque[int] = deque()
     executor = _executor(jobs)
     try:
         inflight: dict[Future[TaskOutcome], int] = {}
-        while pending or inflight:
-            while pending and len(inflight) < jobs:
+        alone = False  # the only task in flight is a suspect
+        while pending or suspects or inflight:
+            if suspects and not inflight:
+                i = suspects.popleft()
+                inflight[executor.submit(work, tasks[i])] = i
+                alone = True
+            while not suspects and pending and len(inflight) < jobs:
                 i = pending.popleft()
-                attempts[i] += 1
                 progress.started(tasks[i])
                 inflight[executor.submit(work, tasks[i])] = i
+                alone = False
             done, _ = wait(inflight, return_when=FIRST_COMPLETED)
             if any(isinstance(f.exception(), BrokenProcessPool) for f in done):
                 # Every future of a broken pool fails: collect them all before starting a new pool.
@@ -92,10 +98,10 @@ def run_local(
                     results[i] = future.result()
                 except BrokenProcessPool:
                     broken = True
-                    if attempts[i] < _MAX_ATTEMPTS:
-                        pending.appendleft(i)
+                    if not alone:
+                        suspects.append(i)
                         continue
-                    reason = "the worker process analysing it died (crash or out of memory)"
+                    reason = "the worker process analysing it died (a crash or out of memory)"
                     results[i] = TaskOutcome(failed_row(tasks[i].log, f"{tasks[i].path}: {reason}"))
                 progress.finished(tasks[i], results[i])
             if broken:
