@@ -50,7 +50,7 @@ def test_bad_rule_value_is_exit_2_before_any_analysis(tmp_path: Path) -> None:
         (["batch", "{tmp}/logs", "--out", "{tmp}/o", "--glob", "*.bag"], "--glob"),
         (["batch", "{tmp}/logs", "--out", "{tmp}/o", "--jobs", "0"], "--jobs"),
         (["batch", "{tmp}/logs", "--out", "{tmp}/o", "--mass", "-3"], "--mass"),
-        (["batch", "{tmp}/logs", "--out", "{tmp}/o", "--format", "png"], "png"),
+        (["batch", "{tmp}/logs", "--out", "{tmp}/o", "--format", "docx"], "docx"),
         (["check", "{tmp}/logs", "--rules", "{tmp}/r.toml", "--format", "html"], "--format"),
         (["check", "{tmp}/logs", "--rules", "{tmp}/missing.toml"], "missing.toml"),
     ],
