@@ -115,6 +115,13 @@ def main() -> None:
         f" | {warm / best:.2f}x | {skipped} |"
         for label, first, best, skipped in rows
     ]
+    if max(load_before, os.getloadavg()[0]) > (os.cpu_count() or 1):
+        lines += [
+            "",
+            "The machine was busy with other work (load average above its core count), so a second job or "
+            "worker found little free CPU: these speed-ups are a lower bound, not the scaling of an idle "
+            "machine. Rerun there with `--record`.",
+        ]
     table = "\n".join(lines)
     print(table)
     if args.record:
