@@ -12,6 +12,7 @@ damage) are read here as before, so results are identical either way (tests/read
 
 from __future__ import annotations
 
+import io
 import struct
 from collections import defaultdict
 from collections.abc import Callable, Mapping
@@ -39,6 +40,15 @@ from vsfs_cli.signals import RawLog, TopicInfo
 _READ_ERRORS = (McapError, struct.error, EOFError, OSError, ValueError, KeyError)
 METADATA_NAME = "vsfs"  # keys of this metadata record go into RawLog.metadata unprefixed
 
+# A chunk may claim at most this many bytes uncompressed: the mcap package allocates what a chunk
+# claims before decompressing it, so a damaged or hostile size field would exhaust memory. Recorders
+# write chunks of a few MB; real sensor data compresses far less than 1000:1.
+MAX_CHUNK_BYTES = 1 << 30
+MAX_CHUNK_RATIO = 1000
+_MIN_CHUNK_LIMIT = 64 << 20
+_OP_FOOTER, _OP_CHUNK, _OP_DATA_END = 0x02, 0x06, 0x0F
+_MAGIC_SIZE = 8
+
 
 @dataclass
 class _Scan:
@@ -65,11 +75,16 @@ class McapLog:
         except OSError as err:
             raise InputError(f"{path}: cannot open: {err.strerror}") from err
         try:
-            self._reader = SeekingReader(self._file)
+            self._reader = SeekingReader(self._file, validate_crcs=True)
         except (McapError, struct.error) as err:
             self._file.close()
             why = str(err) or "empty or too short"
             raise InputError(f"{path}: not an MCAP file ({why}); check the file or its suffix") from err
+        try:
+            check_chunk_sizes(self._file, path)
+        except BaseException:
+            self._file.close()
+            raise
         self._summary = self._read_summary()
         self._scan: _Scan | None = None
 
@@ -92,7 +107,7 @@ class McapLog:
         """One linear pass: channels, counts, spans, metadata, and the messages of `topics`."""
         scan, kept = _Scan(), defaultdict(list)
         self._file.seek(0)
-        records = StreamReader(self._file, skip_magic=False).records
+        records = StreamReader(self._file, skip_magic=False, validate_crcs=True).records
         n = 0
         try:
             for record in records:
@@ -117,9 +132,11 @@ class McapLog:
                     f"{self.path}: cannot read MCAP records ({type(err).__name__}: {err}); "
                     "the file is damaged or not MCAP"
                 ) from err
+            why = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
             scan.warning = (
-                f"{self.path}: file ends early or is damaged after {n} messages "
-                f"({type(err).__name__}); analysing what was read"
+                f"{self.path}: no summary section (the recording was cut off, e.g. by power loss, "
+                f"or damaged): the file ends early or breaks after {n} messages ({why}); "
+                "analysing what was read"
             )
         return scan, kept
 
@@ -293,6 +310,64 @@ def _flatten(records: list[Metadata]) -> dict[str, str]:
         for key, value in record.metadata.items():
             out[key if record.name == METADATA_NAME else f"{record.name}.{key}"] = value
     return out
+
+
+def check_chunk_sizes(f: IO[bytes], path: Path) -> None:
+    """InputError if a compressed chunk claims (in its header or its zstd/lz4 frame) an uncompressed
+    size beyond MAX_CHUNK_BYTES or MAX_CHUNK_RATIO times its compressed size.
+
+    Walks the top-level records by their lengths (seeking past the data) up to the data end, so it
+    costs one small read per record; a record running past the end of the file ends the walk (the
+    readers then report the truncation).
+    """
+    size = f.seek(0, io.SEEK_END)
+    pos = _MAGIC_SIZE
+    while pos + 9 <= size:
+        f.seek(pos)
+        opcode, length = struct.unpack("<BQ", f.read(9))
+        if opcode in (_OP_DATA_END, _OP_FOOTER) or pos + 9 + length > size:
+            break
+        if opcode == _OP_CHUNK:
+            _check_chunk(f.read(min(length, 512)), pos, path)
+        pos += 9 + length
+    f.seek(0)
+
+
+def _check_chunk(head: bytes, offset: int, path: Path) -> None:
+    # start u64, end u64, uncompressed size u64, crc u32, compression (u32 length + text), records u64 + data
+    if len(head) < 32:
+        return  # too short to hold a chunk header: the mcap package reports it
+    claimed, _crc, name_len = struct.unpack_from("<QII", head, 16)
+    compression = head[32 : 32 + name_len].decode("utf-8", "replace")
+    data_at = 32 + name_len + 8
+    if compression not in ("zstd", "lz4") or len(head) < data_at + 8:
+        return  # uncompressed chunks allocate nothing beyond what the file holds
+    (stored,) = struct.unpack_from("<Q", head, data_at - 8)
+    limit = min(MAX_CHUNK_BYTES, max(_MIN_CHUNK_LIMIT, MAX_CHUNK_RATIO * stored))
+    framed = _frame_content_size(compression, head[data_at:])
+    for what, value in (("header", claimed), (f"{compression} frame", framed)):
+        if value is not None and value > limit:
+            raise InputError(
+                f"{path}: the chunk at byte {offset} claims {value} bytes uncompressed (its {what}) from "
+                f"{stored} compressed, over the limit of {limit}; the file is damaged, vsfs refuses to "
+                "decompress it (try `mcap recover` on a copy)"
+            )
+
+
+def _frame_content_size(compression: str, frame: bytes) -> int | None:
+    """The content size a zstd or lz4 frame header declares, None if it declares none or is unreadable."""
+    try:
+        if compression == "zstd":
+            import zstandard
+
+            n = zstandard.frame_content_size(frame)
+            return n if n >= 0 else None
+        import lz4.frame
+
+        n = lz4.frame.get_frame_info(frame).get("content_size", 0)
+        return n if n > 0 else None
+    except Exception:  # a garbled frame header: the decompressor reports it
+        return None
 
 
 def open_mcap(path: Path, channels: ChannelParams) -> McapLog:
