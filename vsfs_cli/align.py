@@ -23,6 +23,11 @@ ALIGN_ROLES = ("imu", "left", "right", "zmp")
 _REQUIRED = {"imu": ("ax", "ay", "az"), "left": ("fx", "fy", "fz"), "right": ("fx", "fy", "fz"),
              "zmp": ("x", "y"), "left_pose": ("x", "y", "z"), "right_pose": ("x", "y", "z")}  # fmt: skip
 _OPTIONAL = {"imu": ("qw", "qx", "qy", "qz"), "left": ("tx", "ty", "tz"), "right": ("tx", "ty", "tz")}
+# Magnitudes no sensor of a walking robot reports (a 100-tonne foot force, 10 000 g, a ZMP 100 km away):
+# such samples are glitches, bit flips or unit mix-ups, treated like NaN (missing) with a warning.
+# Below these limits values are trusted; a whole channel beyond them leaves no usable samples.
+ABSURD: dict[str, float] = {"imu": 1e5, "left": 1e6, "right": 1e6, "zmp": 1e5}
+_ABSURD_OPTIONAL: dict[str, float] = {"imu": 1e3, "left": 1e6, "right": 1e6}  # quaternion, torques
 
 
 @dataclass(frozen=True)
@@ -44,6 +49,13 @@ class _Cleaned:
 
 def _ms(ns: float) -> str:
     return f"{ns / 1e6:.0f} ms"
+
+
+def _absurd(v: F64, limit: float) -> Bool:
+    """Rows of v with a finite value beyond ±limit."""
+    with np.errstate(invalid="ignore"):
+        rows: Bool = (np.isfinite(v) & (np.abs(v) > limit)).any(axis=1)
+    return rows
 
 
 def _series(t: I64, v: F64) -> tuple[_Series, int, int]:
@@ -68,7 +80,20 @@ def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
     backwards = int((np.diff(t) < 0).sum())
     if backwards:
         warnings.append(f"{label}: {backwards} samples out of order ({time_source} time), sorted")
-    req, nonfinite, dups = _series(t, np.column_stack([ch.fields[f] for f in _REQUIRED[role]]))
+    values = np.column_stack([np.asarray(ch.fields[f], dtype=np.float64) for f in _REQUIRED[role]])
+    if len(values) != len(t):
+        raise InputError(f"{label}: {len(t)} stamps but {len(values)} samples; the reader is inconsistent")
+    absurd = _absurd(values, ABSURD[role])
+    if absurd.any():
+        worst = float(np.max(np.abs(values[absurd][np.isfinite(values[absurd])])))
+        first = int(np.flatnonzero(absurd)[0])
+        warnings.append(
+            f"{label}: {int(absurd.sum())} samples with |value| above {ABSURD[role]:g} (up to {worst:.3g}, "
+            f"first at {t[first] / 1e9:.3f} s) treated as missing: a sensor glitch or wrong units?"
+        )
+        values = np.where(absurd[:, None], np.nan, values)
+    req, nonfinite, dups = _series(t, values)
+    nonfinite -= int(absurd.sum())
     if dups:
         warnings.append(f"{label}: {dups} duplicate {time_source} stamps, the later samples dropped")
     if nonfinite:
@@ -76,7 +101,9 @@ def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
     opt = None
     names = _OPTIONAL.get(role, ())
     if names and all(f in ch.fields for f in names):
-        opt, bad, _ = _series(t, np.column_stack([ch.fields[f] for f in names]))
+        extra = np.column_stack([np.asarray(ch.fields[f], dtype=np.float64) for f in names])
+        extra = np.where(_absurd(extra, _ABSURD_OPTIONAL[role])[:, None], np.nan, extra)
+        opt, bad, _ = _series(t, extra)
         what = "orientation" if role == "imu" else "torque"
         if len(opt.t) == 0:
             opt = None
@@ -237,7 +264,12 @@ def to_grid(
     cleaned = [_clean(role, raw.channels[role], sources[role]) for role in roles]
     for c in cleaned:
         if len(c.required.t) < 2:
-            raise InputError(f"{raw.path}: {c.role} ({c.topic}) has {len(c.required.t)} usable samples")
+            why = "; ".join(c.warnings)
+            raise InputError(
+                f"{raw.path}: {c.role} ({c.topic}) has {len(c.required.t)} usable samples"
+                + (f" ({why})" if why else "")
+                + "; a channel needs at least 2 finite samples"
+            )
     warnings = [*raw.warnings, *(w for c in cleaned for w in c.warnings)]
     warnings += _clock_warnings(raw, cleaned, sources)
 
