@@ -86,7 +86,10 @@ class CsvLog:
         try:
             return [str(c) for c in pd.read_csv(self.path, nrows=0).columns]
         except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as err:
-            raise InputError(f"{self.path}: cannot read as CSV: {err}") from err
+            raise InputError(
+                f"{self.path}: cannot read as CSV ({_reason(err)}); give a comma-separated text file "
+                "with a header row (see README, CSV input)"
+            ) from err
 
     def _fail_missing(self, missing: list[str], header: list[str]) -> None:
         named = [f"{c} (as {self._names[c]!r})" if c in self._names else c for c in missing]
@@ -111,7 +114,10 @@ class CsvLog:
             frame = pd.read_csv(self.path, usecols=theirs, dtype=str, keep_default_na=False)
             self._fail_non_numeric(frame, ours, theirs)
         except (OSError, pd.errors.ParserError) as err:
-            raise InputError(f"{self.path}: cannot read as CSV: {err}") from err
+            raise InputError(
+                f"{self.path}: cannot read as CSV ({_reason(err)}); give a comma-separated text file "
+                "with a header row (see README, CSV input)"
+            ) from err
         return frame.rename(columns=dict(zip(theirs, ours, strict=True)))
 
     def _fail_non_numeric(self, frame: pd.DataFrame, ours: list[str], theirs: list[str]) -> None:
@@ -169,6 +175,14 @@ class CsvLog:
 
     def close(self) -> None:
         self._data = pd.DataFrame()
+
+
+def _reason(err: Exception) -> str:
+    if isinstance(err, pd.errors.EmptyDataError):
+        return "the file is empty"
+    if isinstance(err, UnicodeDecodeError):
+        return f"not UTF-8 text: byte {err.object[err.start]:#04x} at offset {err.start}"
+    return str(err).strip() or type(err).__name__
 
 
 def open_csv(path: Path, channels: ChannelParams) -> CsvLog:

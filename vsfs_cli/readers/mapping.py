@@ -149,7 +149,10 @@ class ChannelMap:
 
 
 def _listing(topics: Sequence[TopicInfo], types: bool = True) -> str:
-    shown = [f"{t.topic} [{t.msgtype or 'no schema'}]" if types else t.topic for t in topics[:_MAX_LISTED]]
+    shown = [
+        (f"{t.topic} [{t.msgtype or 'no schema'}]" if types else t.topic) + ("" if t.count else " (no messages)")
+        for t in topics[:_MAX_LISTED]
+    ]
     if len(topics) > _MAX_LISTED:
         shown.append(f"... ({len(topics) - _MAX_LISTED} more)")
     return ", ".join(shown) if shown else "none"
