@@ -9,6 +9,7 @@ them into exit codes. Readers, aligner and core are imported when first used.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -88,7 +89,7 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
             f"{log}: no samples left after aligning the channels; check the log and --time-source"
         )
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
-    warnings = _unique([*raw.warnings, *signals.warnings, *analysis.warnings])
+    warnings = _unique([*raw.warnings, *signals.warnings, *_short_log(signals, config), *analysis.warnings])
 
     job = OutputJob(
         analysis=analysis,
@@ -180,11 +181,56 @@ def _require_log(log: Path) -> None:
 
 
 def _refuse_overwriting_input(log: Path, outputs: Sequence[Path]) -> None:
+    """No output may replace the input (also through a symlink or hard link), nor another log that
+    happens to carry an output's name (e.g. a CSV log `walk.slip.csv` beside `walk.mcap`)."""
     source = log.resolve()
     for out in outputs:
         target = out.resolve()
-        if target == source:
+        if target == source or _same_file(out, log):
             raise ConfigError(f"output {out} would overwrite the input log {log}; choose another --out")
+        if _looks_like_log(out):
+            raise ConfigError(
+                f"output {out} would overwrite {out.name}, which is a log, not a vsfs output;"
+                " choose another --out or rename that file"
+            )
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+_LOG_MAGIC = (b"\x89MCAP0\r\n", b"#ROSBAG V2.0", b"SQLite format 3\x00")
+_CSV_LOG_COLUMNS = {"imu_ax", "left_fx", "right_fx"}  # in every CSV log, in no vsfs output
+
+
+def _looks_like_log(path: Path) -> bool:
+    """A file that is a recording, not something vsfs wrote (MCAP outputs are not told apart yet)."""
+    try:
+        if not path.is_file() or path.suffix.lower() == ".mcap":
+            return False
+        with path.open("rb") as f:
+            head = f.read(4096)
+    except OSError:
+        return False
+    if head.startswith(_LOG_MAGIC):
+        return True
+    columns = {c.strip().strip('"') for c in head.split(b"\n", 1)[0].decode("utf-8", "replace").split(",")}
+    return _CSV_LOG_COLUMNS <= columns
+
+
+def _short_log(signals: Signals, config: Config) -> list[str]:
+    """A warning when the analysed span is shorter than the slow offset filter needs to settle."""
+    span_s = (int(signals.stamp_ns[-1]) - int(signals.stamp_ns[0])) / 1e9
+    tau1 = config.filter.tau1
+    if span_s >= tau1:
+        return []
+    return [
+        f"the log covers only {span_s:.2f} s, shorter than tau1 = {tau1:g} s: the CoM offset filter has"
+        " not settled, so CoM and slip estimates are rough; record a few seconds, standing first"
+    ]
 
 
 def _writable(out_dir: Path) -> None:

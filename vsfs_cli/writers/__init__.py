@@ -9,6 +9,7 @@ for every analysis, whatever the formats (see `summary.py`).
 from __future__ import annotations
 
 import importlib
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,9 +52,25 @@ class OutputJob:
 
 
 def output_stem(log: Path | str) -> str:
-    """Outputs are named by the log's stem; a ROS 2 bag directory by its name."""
+    """Outputs are named by the log's stem; a ROS 2 bag directory by its name (`.` too)."""
     log = Path(log)
-    return log.name if log.is_dir() else log.stem
+    return safe_name(log.resolve().name if log.is_dir() else log.stem)
+
+
+_UNSAFE = re.compile(r'[\x00-\x1f\x7f/\\<>:"|?*]+')
+_MAX_NAME_BYTES = 200  # leaves room for the longest suffix within NAME_MAX (255)
+
+
+def safe_name(name: str) -> str:
+    """`name` as one harmless file-name component: separators, control and Windows-reserved characters
+    become "_", leading dots and spaces go (no `..`, no hidden files), at most 200 bytes; "log" if
+    nothing is left. Everything built from log or topic names goes through here, so no output can
+    land outside --out."""
+    clean = _UNSAFE.sub("_", name).lstrip(". ").rstrip(" ")
+    encoded = clean.encode("utf-8", "replace")
+    if len(encoded) > _MAX_NAME_BYTES:
+        clean = encoded[:_MAX_NAME_BYTES].decode("utf-8", "ignore")
+    return clean or "log"
 
 
 def parse_formats(spec: str | Iterable[str]) -> tuple[str, ...]:
