@@ -1,0 +1,69 @@
+"""Every corpus case through `vsfs analyze`: the expected exit code, one clear stderr line, no
+traceback, and outputs written completely or not at all (no temporary files left either)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from make_corpus import CASES, Case
+from typer.testing import CliRunner
+
+from vsfs_cli.cli import app
+
+runner = CliRunner()
+OUTPUT_SUFFIXES = (".slip.csv", ".events.csv", ".summary.json")
+
+
+def _param(case: Case) -> object:
+    marks = [pytest.mark.xfail(strict=True, reason=case.xfail)] if case.xfail else []
+    return pytest.param(case, id=case.name, marks=marks)
+
+
+@pytest.mark.parametrize("case", [_param(c) for c in CASES])
+def test_corpus_case(case: Case, corpus: dict[str, Path], tmp_path: Path) -> None:
+    log = corpus[case.name]
+    out = tmp_path / "out"
+    before = {p: p.stat().st_mtime_ns for p in log.parent.rglob("*")}
+    result = runner.invoke(app, ["analyze", str(log), "--out", str(out)])
+    err = result.stderr
+    assert result.exit_code == case.exit_code, err
+    assert case.stderr.lower() in err.lower(), err
+    assert "Traceback" not in err
+    assert "unexpected" not in err, "only VsfsError may reach the CLI"
+    assert "not supported yet" not in err, "the reader for this format has not landed"
+    errors = [line for line in err.splitlines() if line.startswith("vsfs: error:")]
+    if case.exit_code:
+        assert len(errors) == 1, err
+        assert str(log.name) in errors[0] or case.config is not None, "the error names the file"
+        assert err.count("\n") == 1, "one line on stderr"
+    else:
+        assert not errors
+    files = sorted(p.name for p in out.iterdir()) if out.exists() else []
+    assert not [f for f in files if f.endswith(".tmp")], files
+    stem = log.stem if log.is_file() else log.name
+    expected = sorted(stem + s for s in OUTPUT_SUFFIXES) if case.outputs else []
+    assert files == expected
+    if case.outputs:
+        summary = json.loads((out / f"{stem}.summary.json").read_text())
+        assert summary["samples"] > 0
+        assert case.stderr.lower() in " ".join(summary["warnings"]).lower(), "warnings in the summary"
+    # the input is untouched
+    assert {p: p.stat().st_mtime_ns for p in log.parent.rglob("*")} == before
+
+
+@pytest.mark.parametrize("case", [_param(c) for c in CASES if c.exit_code], ids=lambda c: c.name)
+def test_debug_shows_the_traceback(case: Case, corpus: dict[str, Path], tmp_path: Path) -> None:
+    result = runner.invoke(app, ["--debug", "analyze", str(corpus[case.name]), "--out", str(tmp_path)])
+    assert result.exit_code == case.exit_code
+    assert "Traceback" in result.stderr
+    assert "not supported yet" not in result.stderr
+
+
+def test_healthy_base_logs_analyse_cleanly(corpus_base, tmp_path: Path) -> None:
+    for log in (corpus_base.mcap, corpus_base.csv):
+        (log.parent / "vsfs.toml").write_text("[robot]\nmass = 114.0\ncom_height = 0.8\n")
+        result = runner.invoke(app, ["analyze", str(log), "--out", str(tmp_path)])
+        assert result.exit_code == 0, result.stderr
+        assert "error" not in result.stderr
