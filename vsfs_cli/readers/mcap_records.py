@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import io
 import struct
+import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -244,7 +245,7 @@ class _Reader:
             yield self._loose(loose)
 
     def _chunk_data(self, content: bytes) -> bytes:
-        _, _, usize, _, clen = _CHUNK_HEAD.unpack_from(content, 0)
+        _, _, usize, crc, clen = _CHUNK_HEAD.unpack_from(content, 0)
         view = memoryview(content)
         compression = bytes(view[32 : 32 + clen]).decode()
         (rlen,) = struct.unpack_from("<Q", content, 32 + clen)
@@ -257,6 +258,11 @@ class _Reader:
             raise InputError(f"{self.path}: a chunk cannot be decompressed ({type(err).__name__}: {err})") from err
         if len(data) != usize:
             raise InputError(f"{self.path}: a chunk decompressed to {len(data)} bytes, expected {usize}")
+        if crc and zlib.crc32(data) != crc:  # 0: the writer computed none
+            raise InputError(
+                f"{self.path}: a chunk fails its CRC check (crc validation failed, expected {crc}, calculated "
+                f"{zlib.crc32(data)}); the file is damaged (try `mcap recover` on a copy)"
+            )
         return data
 
     def _loose(self, loose: list[tuple[int, bytes]]) -> ChunkMessages:
