@@ -11,9 +11,11 @@ from make_corpus import CASES, Case
 from typer.testing import CliRunner
 
 from vsfs_cli.cli import app
+from vsfs_cli.writers import DEFAULT_FORMATS, writer_module
 
 runner = CliRunner()
-OUTPUT_SUFFIXES = (".slip.csv", ".events.csv", ".summary.json")
+# every default format's files, and the summary
+OUTPUT_SUFFIXES = (*(s for f in DEFAULT_FORMATS for s in writer_module(f).OUTPUTS), ".summary.json")
 
 
 def _param(case: Case) -> object:

@@ -15,12 +15,13 @@ import time
 from pathlib import Path
 
 import pytest
+from mcap.reader import SeekingReader
 
 from vsfs_cli.writers.csv_writer import EVENT_COLUMNS, SLIP_COLUMNS
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLE = REPO / "sample_logs" / "slow_gait_slips.mcap"  # 10 s at 1 kHz: a write takes a moment
-OUTPUTS = ("slip.csv", "events.csv", "summary.json")
+OUTPUTS = ("slip.csv", "events.csv", "slip.mcap", "rrd", "summary.json")  # the default formats
 
 
 def _start(log: Path, out: Path) -> subprocess.Popen[bytes]:
@@ -64,6 +65,16 @@ def _check_outputs(out: Path, stem: str) -> set[str]:
         if kind == "summary.json":
             json.loads(path.read_text())  # complete JSON
             continue
+        if kind == "slip.mcap":  # complete: footer and summary there, every chunk readable
+            with path.open("rb") as f:
+                reader = SeekingReader(f, validate_crcs=True)
+                assert reader.get_summary() is not None, f"{name} has no summary"
+                assert sum(1 for _ in reader.iter_messages()) > 0
+            continue
+        if kind == "rrd":  # Rerun's file header and footer magic
+            data = path.read_bytes()
+            assert data.startswith(b"RRF2") and b"RRF2FOOT" in data[-16:], f"{name} is cut off"
+            continue
         text = path.read_text()
         assert text.endswith("\n"), f"{name} is cut off"
         rows = list(csv.reader(text.splitlines()))
@@ -72,7 +83,7 @@ def _check_outputs(out: Path, stem: str) -> set[str]:
         assert all(len(r) == len(columns) for r in rows[1:]), f"{name} has a short row"
     if "summary.json" in present:  # written last: the others are there, and agree with it
         summary = json.loads((out / f"{stem}.summary.json").read_text())
-        assert {"slip.csv", "events.csv"} <= present
+        assert set(OUTPUTS) <= present
         n_rows = sum(1 for _ in (out / f"{stem}.slip.csv").open()) - 1
         assert n_rows == summary["samples"]
     return present

@@ -127,7 +127,10 @@ def test_rerunning_replaces_own_outputs(corpus_base, tmp_path: Path) -> None:
     log = _copy(corpus_base.csv, tmp_path / "walk.csv")
     for _ in range(2):
         result = analyze_log(log, AnalyzeOptions(out_dir=tmp_path, overrides=ROBOT))
-    assert [p.name for p in result.outputs] == ["walk.slip.csv", "walk.events.csv", "walk.summary.json"]
+    names = [p.name for p in result.outputs]
+    assert names[-1] == "walk.summary.json"
+    assert {"walk.slip.csv", "walk.events.csv"} <= set(names)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*names, "walk.csv"])
 
 
 def app_() -> object:
