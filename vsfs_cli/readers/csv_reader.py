@@ -37,6 +37,7 @@ KNOWN_COLUMNS = frozenset(
     + tuple(c for cols in OPTIONAL_COLUMNS.values() for c in cols)
 )
 CONFIG_KEY = "[channels.columns]"
+_MAX_TIME_S = 9.2e9  # int64 nanoseconds reach ±292 years
 
 
 def _field(column: str) -> str:
@@ -146,6 +147,13 @@ class CsvLog:
         if not np.isfinite(seconds).all():
             row = int(np.argmax(~np.isfinite(seconds)))
             raise InputError(f"{self.path}: {self._file('time_s')!r}, line {row + 2}: every row needs a time")
+        too_big = np.abs(seconds) > _MAX_TIME_S
+        if too_big.any():
+            row = int(np.argmax(too_big))
+            raise InputError(
+                f"{self.path}: {self._file('time_s')!r}, line {row + 2}: {seconds[row]:.6g} s is out of range"
+                f" (at most {_MAX_TIME_S:.3g} s); nanosecond stamps belong in a stamp_ns column"
+            )
         return np.round(seconds * 1e9).astype(np.int64)
 
     # --- OpenLog ---------------------------------------------------------------------------------
