@@ -69,3 +69,15 @@ def test_healthy_base_logs_analyse_cleanly(corpus_base, tmp_path: Path) -> None:
         result = runner.invoke(app, ["analyze", str(log), "--out", str(tmp_path)])
         assert result.exit_code == 0, result.stderr
         assert "error" not in result.stderr
+
+
+@pytest.mark.parametrize("case", [_param(c) for c in CASES], ids=lambda c: c.name)
+def test_info_explains_or_lists(case: Case, corpus: dict[str, Path]) -> None:
+    """`vsfs info` on the same inputs: a listing (exit 0) or one error line, never a crash."""
+    result = runner.invoke(app, ["info", str(corpus[case.name])])
+    assert result.exit_code in (0, 2, 3), result.stderr
+    assert "Traceback" not in result.stderr
+    assert "unexpected" not in result.stderr
+    assert "not supported yet" not in result.stderr
+    if result.exit_code:
+        assert result.stderr.count("\n") == 1, result.stderr
