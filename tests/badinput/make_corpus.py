@@ -251,6 +251,23 @@ def _csv_text(name: str, edit: Callable[[list[str]], list[str]]) -> Callable[[Pa
     return build
 
 
+def _csv_bytes(name: str, edit: Callable[[bytes], bytes]) -> Callable[[Path, Base], Path]:
+    def build(d: Path, base: Base) -> Path:
+        path = d / name
+        path.write_bytes(edit(base.csv.read_bytes()))
+        return path
+
+    return build
+
+
+def _row_edit(data: bytes, row: int, first_cell: bytes) -> bytes:
+    """Replace the first cell of a data row."""
+    lines = data.split(b"\n")
+    cells = lines[row].split(b",")
+    lines[row] = b",".join([first_cell, *cells[1:]])
+    return b"\n".join(lines)
+
+
 def _drop_columns(*names: str) -> Callable[[list[str]], list[str]]:
     def edit(lines: list[str]) -> list[str]:
         header = lines[0].split(",")
@@ -350,6 +367,12 @@ CASES: tuple[Case, ...] = (
     Case("ns_in_time_s.csv", _csv_text("ns_in_time_s.csv", lambda lines: [lines[0].replace("stamp_ns", "time_s"),
                                                                         *lines[1:]]),
          3, "nanosecond stamps belong in a stamp_ns column", False),
+    Case("truncated.csv", _csv_bytes("truncated.csv", lambda data: data[: len(data) // 2 + 7]), 0,
+         "samples with nan/inf treated as missing", True),
+    Case("unclosed_quote.csv", _csv_bytes("unclosed_quote.csv", lambda d: _row_edit(d, 40, b'"1.0')), 3,
+         "eof inside string", False),
+    Case("bad_utf8_row.csv", _csv_bytes("bad_utf8_row.csv", lambda d: _row_edit(d, 2000, b"\xff\xfe")), 3,
+         "not utf-8", False),
     Case("time_backwards.csv", _csv_text("time_backwards.csv", _shuffled_time), 0, "out of order", True),
     Case("single_row.csv", _csv_text("single_row.csv", lambda lines: lines[:2]), 3, "1 usable samples", False),
     Case("header_only.csv", _csv_text("header_only.csv", lambda lines: lines[:1]), 3, "0 usable samples", False),

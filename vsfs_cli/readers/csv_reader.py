@@ -109,12 +109,17 @@ class CsvLog:
         ours = self._columns()
         theirs = [self._file(c) for c in ours]
         dtypes = {t: ("int64" if c == "stamp_ns" else "float64") for c, t in zip(ours, theirs, strict=True)}
+        # ParserError and UnicodeDecodeError are ValueErrors too: they must not reach the text fallback.
+        unreadable = (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError)
         try:
-            frame = pd.read_csv(self.path, usecols=theirs, dtype=dtypes)  # fast path: all numeric
-        except (ValueError, TypeError, OverflowError):
-            frame = pd.read_csv(self.path, usecols=theirs, dtype=str, keep_default_na=False)
-            self._fail_non_numeric(frame, ours, theirs)
-        except (OSError, pd.errors.ParserError) as err:
+            try:
+                frame = pd.read_csv(self.path, usecols=theirs, dtype=dtypes)  # fast path: all numeric
+            except unreadable:
+                raise
+            except (ValueError, TypeError, OverflowError):
+                frame = pd.read_csv(self.path, usecols=theirs, dtype=str, keep_default_na=False)
+                self._fail_non_numeric(frame, ours, theirs)
+        except unreadable as err:
             raise InputError(
                 f"{self.path}: cannot read as CSV ({_reason(err)}); give a comma-separated text file "
                 "with a header row (see README, CSV input)"
