@@ -218,7 +218,7 @@ def _looks_like_log(path: Path) -> bool:
     if head.startswith(_LOG_MAGIC):
         return True
     columns = {c.strip().strip('"') for c in head.split(b"\n", 1)[0].decode("utf-8", "replace").split(",")}
-    return _CSV_LOG_COLUMNS <= columns
+    return _CSV_LOG_COLUMNS.issubset(columns)
 
 
 def _short_log(signals: Signals, config: Config) -> list[str]:

@@ -9,7 +9,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import make_corpus  # noqa: E402
+import make_corpus
 
 
 @pytest.fixture(scope="session")

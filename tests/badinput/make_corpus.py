@@ -105,7 +105,9 @@ def write_csv(sim: object, path: Path) -> Path:
 def make_base(directory: Path) -> Base:
     directory.mkdir(parents=True, exist_ok=True)
     sim = _simulation()
-    return Base(directory, write_mcap(sim, directory / "healthy.mcap"), write_csv(sim, directory / "healthy.csv"))
+    return Base(
+        directory, write_mcap(sim, directory / "healthy.mcap"), write_csv(sim, directory / "healthy.csv")
+    )
 
 
 def with_channels(sim: object, drop: tuple[str, ...] = (), **fields: Callable[[dict], dict]) -> object:
@@ -139,8 +141,6 @@ def chunks(data: bytes) -> list[tuple[int, int]]:
     return [(off, n) for off, op, n in mcap_records(data) if op == OP_CHUNK]
 
 
-
-
 def _bytes(name: str, data: bytes) -> Callable[[Path, Base], Path]:
     def build(d: Path, base: Base) -> Path:
         path = d / name
@@ -170,7 +170,9 @@ def _mcap_no_summary(d: Path, base: Base) -> Path:
     return path
 
 
-def _mcap_chunk_patch(name: str, patch: Callable[[bytearray, int, int], None]) -> Callable[[Path, Base], Path]:
+def _mcap_chunk_patch(
+    name: str, patch: Callable[[bytearray, int, int], None]
+) -> Callable[[Path, Base], Path]:
     def build(d: Path, base: Base) -> Path:
         data = bytearray(base.mcap.read_bytes())
         off, n = chunks(bytes(data))[1]
@@ -351,63 +353,165 @@ CASES: tuple[Case, ...] = (
     Case("truncated_in_chunk.mcap", _mcap_truncated_in_chunk, 0, "analysing what was read", True),
     Case("no_summary.mcap", _mcap_no_summary, 0, "no summary section", True),
     Case("bad_crc.mcap", _mcap_chunk_patch("bad_crc.mcap", _bad_crc), 3, "crc", False),
-    Case("bad_compression.mcap", _mcap_chunk_patch("bad_compression.mcap", _bad_compression), 3,
-         "damaged", False),
-    Case("absurd_chunk_size.mcap", _mcap_chunk_patch("absurd_chunk_size.mcap", _absurd_size), 3,
-         "uncompressed", False),
+    Case(
+        "bad_compression.mcap",
+        _mcap_chunk_patch("bad_compression.mcap", _bad_compression),
+        3,
+        "damaged",
+        False,
+    ),
+    Case(
+        "absurd_chunk_size.mcap",
+        _mcap_chunk_patch("absurd_chunk_size.mcap", _absurd_size),
+        3,
+        "uncompressed",
+        False,
+    ),
     # ROS bags (reader: issue 3)
     Case("truncated.bag", _ros1_bag, 3, "truncated.bag", False, xfail=ROSBAG_XFAIL),
-    Case("ros2_no_metadata", lambda d, b: _ros2_bag(d, b, "metadata.yaml"), 3, "without metadata.yaml", False),
+    Case(
+        "ros2_no_metadata", lambda d, b: _ros2_bag(d, b, "metadata.yaml"), 3, "without metadata.yaml", False
+    ),
     Case("ros2_no_db3", lambda d, b: _ros2_bag(d, b, ".db3"), 3, ".db3", False, xfail=ROSBAG_XFAIL),
     # CSV
-    Case("missing_columns.csv", _csv_text("missing_columns.csv", _drop_columns("right_fz", "zmp_y")), 3,
-         "missing column(s) right_fz, zmp_y", False),
-    Case("text_in_numbers.csv", _csv_text("text_in_numbers.csv", _text_cell), 3,
-         "'FAULT' is not a number", False),
-    Case("ns_in_time_s.csv", _csv_text("ns_in_time_s.csv", lambda lines: [lines[0].replace("stamp_ns", "time_s"),
-                                                                        *lines[1:]]),
-         3, "nanosecond stamps belong in a stamp_ns column", False),
-    Case("truncated.csv", _csv_bytes("truncated.csv", lambda data: data[: len(data) // 2 + 7]), 0,
-         "samples with nan/inf treated as missing", True),
-    Case("unclosed_quote.csv", _csv_bytes("unclosed_quote.csv", lambda d: _row_edit(d, 40, b'"1.0')), 3,
-         "eof inside string", False),
-    Case("bad_utf8_row.csv", _csv_bytes("bad_utf8_row.csv", lambda d: _row_edit(d, 2000, b"\xff\xfe")), 3,
-         "not utf-8", False),
+    Case(
+        "missing_columns.csv",
+        _csv_text("missing_columns.csv", _drop_columns("right_fz", "zmp_y")),
+        3,
+        "missing column(s) right_fz, zmp_y",
+        False,
+    ),
+    Case(
+        "text_in_numbers.csv",
+        _csv_text("text_in_numbers.csv", _text_cell),
+        3,
+        "'FAULT' is not a number",
+        False,
+    ),
+    Case(
+        "ns_in_time_s.csv",
+        _csv_text("ns_in_time_s.csv", lambda lines: [lines[0].replace("stamp_ns", "time_s"), *lines[1:]]),
+        3,
+        "nanosecond stamps belong in a stamp_ns column",
+        False,
+    ),
+    Case(
+        "truncated.csv",
+        _csv_bytes("truncated.csv", lambda data: data[: len(data) // 2 + 7]),
+        0,
+        "samples with nan/inf treated as missing",
+        True,
+    ),
+    Case(
+        "unclosed_quote.csv",
+        _csv_bytes("unclosed_quote.csv", lambda d: _row_edit(d, 40, b'"1.0')),
+        3,
+        "eof inside string",
+        False,
+    ),
+    Case(
+        "bad_utf8_row.csv",
+        _csv_bytes("bad_utf8_row.csv", lambda d: _row_edit(d, 2000, b"\xff\xfe")),
+        3,
+        "not utf-8",
+        False,
+    ),
     Case("time_backwards.csv", _csv_text("time_backwards.csv", _shuffled_time), 0, "out of order", True),
-    Case("single_row.csv", _csv_text("single_row.csv", lambda lines: lines[:2]), 3, "1 usable samples", False),
-    Case("header_only.csv", _csv_text("header_only.csv", lambda lines: lines[:1]), 3, "0 usable samples", False),
-    Case("nan_run.csv", _csv_of("nan_run.csv", lambda b: with_channels(b.sim(), left=_nan_run("fx", 1500, 1800))),
-         0, "nan/inf treated as missing", True),
+    Case(
+        "single_row.csv", _csv_text("single_row.csv", lambda lines: lines[:2]), 3, "1 usable samples", False
+    ),
+    Case(
+        "header_only.csv", _csv_text("header_only.csv", lambda lines: lines[:1]), 3, "0 usable samples", False
+    ),
+    Case(
+        "nan_run.csv",
+        _csv_of("nan_run.csv", lambda b: with_channels(b.sim(), left=_nan_run("fx", 1500, 1800))),
+        0,
+        "nan/inf treated as missing",
+        True,
+    ),
     # channels missing, empty, absurd, short
-    Case("no_right_foot.mcap", _mcap_of("no_right_foot.mcap", lambda b: with_channels(b.sim(), ("right",))), 3,
-         "right", False),
-    Case("imu_only.mcap", _mcap_of("imu_only.mcap", lambda b: with_channels(b.sim(), ("left", "right", "zmp"))),
-         3, "left", False),
+    Case(
+        "no_right_foot.mcap",
+        _mcap_of("no_right_foot.mcap", lambda b: with_channels(b.sim(), ("right",))),
+        3,
+        "right",
+        False,
+    ),
+    Case(
+        "imu_only.mcap",
+        _mcap_of("imu_only.mcap", lambda b: with_channels(b.sim(), ("left", "right", "zmp"))),
+        3,
+        "left",
+        False,
+    ),
     Case("empty_topics.mcap", _empty_topics, 3, "no messages", False),
-    Case("absurd_force.mcap", _mcap_of("absurd_force.mcap",
-                                       lambda b: with_channels(b.sim(), left=_nan_run("fz", 2000, 2003, _ABSURD))),
-         0, "left (/left_foot/wrench): 3 samples with |value| above", True),
-    Case("absurd_force_all.mcap", _mcap_of("absurd_force_all.mcap",
-                                           lambda b: with_channels(b.sim(), right=_all(("fx",), _ABSURD))),
-         3, "right (/right_foot/wrench) has 0 usable samples", False),
-    Case("nan_quaternion.mcap", _mcap_of("nan_quaternion.mcap",
-                                         lambda b: with_channels(b.sim(), imu=_nan_run("qw", 1000, 1200))),
-         0, "without valid orientation", True),
-    Case("nan_quaternion_all.mcap", _mcap_of("nan_quaternion_all.mcap",
-                                             lambda b: with_channels(b.sim(), imu=_all(("qw",), np.nan))),
-         0, "no valid orientation", True),
+    Case(
+        "absurd_force.mcap",
+        _mcap_of(
+            "absurd_force.mcap", lambda b: with_channels(b.sim(), left=_nan_run("fz", 2000, 2003, _ABSURD))
+        ),
+        0,
+        "left (/left_foot/wrench): 3 samples with |value| above",
+        True,
+    ),
+    Case(
+        "absurd_force_all.mcap",
+        _mcap_of("absurd_force_all.mcap", lambda b: with_channels(b.sim(), right=_all(("fx",), _ABSURD))),
+        3,
+        "right (/right_foot/wrench) has 0 usable samples",
+        False,
+    ),
+    Case(
+        "nan_quaternion.mcap",
+        _mcap_of("nan_quaternion.mcap", lambda b: with_channels(b.sim(), imu=_nan_run("qw", 1000, 1200))),
+        0,
+        "without valid orientation",
+        True,
+    ),
+    Case(
+        "nan_quaternion_all.mcap",
+        _mcap_of("nan_quaternion_all.mcap", lambda b: with_channels(b.sim(), imu=_all(("qw",), np.nan))),
+        0,
+        "no valid orientation",
+        True,
+    ),
     Case("short_0.5s.mcap", _mcap_of("short_0.5s.mcap", lambda b: _short(b, 0.5)), 0, "shorter than", True),
     Case("short_5ms.csv", _csv_of("short_5ms.csv", lambda b: _short(b, 0.005)), 3, "need at least", False),
     # configuration
-    Case("config_unknown_key", _with_config("log.mcap"), 2, "unknown key 'mas'", False,
-         config="[robot]\nmas = 40\ncom_height = 0.8\n"),
-    Case("config_wrong_type", _with_config("log.mcap"), 2, "[robot] mass = '40': must be a number", False,
-         config="[robot]\nmass = \"40\"\ncom_height = 0.8\n"),
-    Case("config_negative_mass", _with_config("log.mcap"), 2, "must be greater than 0", False,
-         config="[robot]\nmass = -40\ncom_height = 0.8\n"),
+    Case(
+        "config_unknown_key",
+        _with_config("log.mcap"),
+        2,
+        "unknown key 'mas'",
+        False,
+        config="[robot]\nmas = 40\ncom_height = 0.8\n",
+    ),
+    Case(
+        "config_wrong_type",
+        _with_config("log.mcap"),
+        2,
+        "[robot] mass = '40': must be a number",
+        False,
+        config='[robot]\nmass = "40"\ncom_height = 0.8\n',
+    ),
+    Case(
+        "config_negative_mass",
+        _with_config("log.mcap"),
+        2,
+        "must be greater than 0",
+        False,
+        config="[robot]\nmass = -40\ncom_height = 0.8\n",
+    ),
     Case("config_bad_toml", _with_config("log.mcap"), 2, "invalid toml", False, config="[robot\nmass = 4\n"),
-    Case("config_unknown_section", _with_config("log.mcap"), 2, "unknown section [robt]", False,
-         config="[robt]\nmass = 4\n"),
+    Case(
+        "config_unknown_section",
+        _with_config("log.mcap"),
+        2,
+        "unknown section [robt]",
+        False,
+        config="[robt]\nmass = 4\n",
+    ),
 )
 
 
@@ -448,7 +552,10 @@ def main(argv: list[str]) -> int:
     print(f"{'case':<28} {'exit':>4}  {'outputs':<7}  stderr contains")
     for case in CASES:
         note = f"   [xfail: {case.xfail}]" if case.xfail else ""
-        print(f"{case.name:<28} {case.exit_code:>4}  {'yes' if case.outputs else 'no':<7}  {case.stderr!r}{note}")
+        print(
+            f"{case.name:<28} {case.exit_code:>4}  {'yes' if case.outputs else 'no':<7}"
+            f"  {case.stderr!r}{note}"
+        )
     print(f"\n{len(paths)} cases in {os.fspath(root)}")
     return 0
 

@@ -73,7 +73,8 @@ def _check_outputs(out: Path, stem: str) -> set[str]:
             continue
         if kind == "rrd":  # Rerun's file header and footer magic
             data = path.read_bytes()
-            assert data.startswith(b"RRF2") and b"RRF2FOOT" in data[-16:], f"{name} is cut off"
+            assert data.startswith(b"RRF2"), name
+            assert b"RRF2FOOT" in data[-16:], f"{name} is cut off"
             continue
         text = path.read_text()
         assert text.endswith("\n"), f"{name} is cut off"

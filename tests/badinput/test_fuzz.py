@@ -37,7 +37,9 @@ def _analyze(log: Path, out: Path) -> None:
     try:
         result = analyze_log(log, AnalyzeOptions(out_dir=out, overrides=ROBOT))
     except VsfsError as err:
-        assert str(err) and "\n" not in str(err).strip(), "one line"
+        message = str(err)
+        assert message.strip()
+        assert "\n" not in message.strip(), "one line"
         left = sorted(p.name for p in out.iterdir()) if out.exists() else []
         assert left == [], left
         return
@@ -57,7 +59,9 @@ cells = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
     st.floats(-2000, 2000).map(lambda v: f"{v:.3f}"),
     st.integers(-(2**70), 2**70).map(str),
-    st.sampled_from(["", "nan", "NaN", "inf", "-inf", "1e309", "0x10", "FAULT", "1,5", '"2"', " 3 ", "—", "\t"]),
+    st.sampled_from(
+        ["", "nan", "NaN", "inf", "-inf", "1e309", "0x10", "FAULT", "1,5", '"2"', " 3 ", "—", "\t"]
+    ),
     st.text(max_size=4),
 )
 

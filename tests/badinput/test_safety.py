@@ -18,9 +18,9 @@ from vsfs_cli import analyze as analyze_mod
 from vsfs_cli.analyze import AnalyzeOptions, analyze_log
 from vsfs_cli.config import Overrides
 from vsfs_cli.errors import ConfigError, InputError
+from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers import read_log
 from vsfs_cli.readers.mcap_reader import MAX_CHUNK_BYTES, check_chunk_sizes
-from vsfs_cli.params import ChannelParams
 from vsfs_cli.writers import output_stem, safe_name
 
 runner = CliRunner()
@@ -68,7 +68,7 @@ def test_a_zstd_frame_claiming_a_huge_size_is_refused(corpus_base, tmp_path: Pat
     import zstandard
 
     data = bytearray(corpus_base.mcap.read_bytes())
-    off, n = mc.chunks(bytes(data))[0]
+    off, _ = mc.chunks(bytes(data))[0]
     frame_at = off + 9 + 32 + 4 + 8  # "zstd" is 4 bytes
     frame = zstandard.ZstdCompressor().compress(b"\0" * 1000)
     fake = bytes(frame[:4]) + bytes([0xC0]) + struct.pack("<Q", 1 << 40)  # FCS 8 bytes, windowed
@@ -161,7 +161,8 @@ def app_() -> object:
 def test_safe_name(name: str, expected: str) -> None:
     got = safe_name(name)
     assert got == expected
-    assert "/" not in got and got not in ("", ".", "..")
+    assert "/" not in got
+    assert got not in ("", ".", "..")
     assert len(got.encode()) <= 200
 
 
@@ -190,7 +191,12 @@ def test_odd_log_names_write_only_inside_out(corpus_base, tmp_path: Path, name: 
 
 def test_topic_names_with_path_parts_stay_inside_out(corpus_base, tmp_path: Path) -> None:
     sim = corpus_base.sim()
-    topics = {"imu": "../../imu", "left": "/../left/../../x", "right": "right\\..\\..", "zmp": "/zmp/../../.."}
+    topics = {
+        "imu": "../../imu",
+        "left": "/../left/../../x",
+        "right": "right\\..\\..",
+        "zmp": "/zmp/../../..",
+    }
     renamed = {r: dataclasses.replace(ch, topic=topics[r]) for r, ch in sim.channels.items()}
     (tmp_path / "logs").mkdir()
     log = mc.write_mcap(dataclasses.replace(sim, channels=renamed), tmp_path / "logs" / "t.mcap")
@@ -227,9 +233,12 @@ def _findings(path: Path) -> list[str]:
             f = node.func
             if isinstance(f, ast.Name) and f.id in _BANNED_CALLS:
                 found.append(f"{where}: calls {f.id}()")
-            if isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name):
-                if (f.value.id, f.attr) in _BANNED_ATTRS:
-                    found.append(f"{where}: calls {f.value.id}.{f.attr}()")
+            if (
+                isinstance(f, ast.Attribute)
+                and isinstance(f.value, ast.Name)
+                and (f.value.id, f.attr) in _BANNED_ATTRS
+            ):
+                found.append(f"{where}: calls {f.value.id}.{f.attr}()")
             for kw in node.keywords:
                 if kw.arg in ("allow_pickle", "shell") and not (
                     isinstance(kw.value, ast.Constant) and kw.value.value is False

@@ -150,7 +150,8 @@ class ChannelMap:
 
 def _listing(topics: Sequence[TopicInfo], types: bool = True) -> str:
     shown = [
-        (f"{t.topic} [{t.msgtype or 'no schema'}]" if types else t.topic) + ("" if t.count else " (no messages)")
+        (f"{t.topic} [{t.msgtype or 'no schema'}]" if types else t.topic)
+        + ("" if t.count else " (no messages)")
         for t in topics[:_MAX_LISTED]
     ]
     if len(topics) > _MAX_LISTED:

@@ -258,10 +258,11 @@ class _Reader:
             raise InputError(f"{self.path}: a chunk cannot be decompressed ({type(err).__name__}: {err})") from err
         if len(data) != usize:
             raise InputError(f"{self.path}: a chunk decompressed to {len(data)} bytes, expected {usize}")
-        if crc and zlib.crc32(data) != crc:  # 0: the writer computed none
+        actual = zlib.crc32(data) if crc else 0  # 0: the writer computed none
+        if actual != crc:
             raise InputError(
-                f"{self.path}: a chunk fails its CRC check (crc validation failed, expected {crc}, calculated "
-                f"{zlib.crc32(data)}); the file is damaged (try `mcap recover` on a copy)"
+                f"{self.path}: a chunk fails its crc validation (expected {crc}, calculated {actual});"
+                " the file is damaged (try `mcap recover` on a copy)"
             )
         return data
 
