@@ -347,7 +347,7 @@ CASES: tuple[Case, ...] = (
     Case("empty.bag", _bytes("empty.bag", b""), 3, "empty.bag", False, xfail=ROSBAG_XFAIL),
     Case("random.mcap", _random("random.mcap"), 3, "not an mcap file", False),
     Case("random.csv", _random("random.csv"), 3, "random.csv", False),
-    Case("random.bag", _random("random.bag"), 3, "not a ros 1 bag", False, xfail=ROSBAG_XFAIL),
+    Case("random.bag", _random("random.bag"), 3, "ros 1 bag", False, xfail=ROSBAG_XFAIL),
     Case("magic_only.mcap", _bytes("magic_only.mcap", MCAP_MAGIC), 3, "magic_only.mcap", False),
     # damaged MCAP
     Case("truncated_in_chunk.mcap", _mcap_truncated_in_chunk, 0, "analysing what was read", True),

@@ -6,6 +6,7 @@ Empty cells are missing samples (gaps for the aligner); text where a number belo
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -113,7 +114,10 @@ class CsvLog:
         unreadable = (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError)
         try:
             try:
-                frame = pd.read_csv(self.path, usecols=theirs, dtype=dtypes)  # fast path: all numeric
+                # a float in stamp_ns warns, then fails: the fallback says where
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    frame = pd.read_csv(self.path, usecols=theirs, dtype=dtypes)  # fast path: all numeric
             except unreadable:
                 raise
             except (ValueError, TypeError, OverflowError):
