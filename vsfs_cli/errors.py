@@ -8,6 +8,10 @@ class VsfsError(Exception):
 
     exit_code = 3
 
+    def __str__(self) -> str:
+        # One line whatever the cause embeds (parser messages often span lines).
+        return " ".join(super().__str__().split())
+
 
 class ConfigError(VsfsError):
     """A usage or configuration problem (exit 2): a bad flag, key or value."""

@@ -29,8 +29,6 @@ from pathlib import Path
 
 import numpy as np
 
-ROSBAG_XFAIL = "ROS bag readers land with issue 3"
-
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 OP_CHUNK, OP_DATA_END = 0x06, 0x0F
 
@@ -310,14 +308,14 @@ def _ros1_bag(d: Path, base: Base, truncate: bool = True) -> Path:
     return path
 
 
-def _ros2_bag(d: Path, base: Base, remove: str) -> Path:
+def _ros2_bag(d: Path, base: Base, remove: str, name: str = "") -> Path:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     from vsfs_cli import simlogs
 
     store = get_typestore(Stores.ROS2_HUMBLE)
-    path = d / ("ros2_no_metadata" if remove == "metadata.yaml" else "ros2_no_db3")
+    path = d / (name or ("ros2_no_metadata" if remove == "metadata.yaml" else "ros2_no_db3"))
     with Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
         conns: dict[str, object] = {}
         for topic, msgtype, log_ns, msg in simlogs._ros_messages(base.sim(), store):  # type: ignore[arg-type]
@@ -344,10 +342,10 @@ CASES: tuple[Case, ...] = (
     # files that are not logs at all
     Case("empty.mcap", _bytes("empty.mcap", b""), 3, "not an mcap file", False),
     Case("empty.csv", _bytes("empty.csv", b""), 3, "empty.csv: cannot read as csv", False),
-    Case("empty.bag", _bytes("empty.bag", b""), 3, "empty.bag", False, xfail=ROSBAG_XFAIL),
+    Case("empty.bag", _bytes("empty.bag", b""), 3, "empty.bag", False),
     Case("random.mcap", _random("random.mcap"), 3, "not an mcap file", False),
     Case("random.csv", _random("random.csv"), 3, "random.csv", False),
-    Case("random.bag", _random("random.bag"), 3, "ros 1 bag", False, xfail=ROSBAG_XFAIL),
+    Case("random.bag", _random("random.bag"), 3, "ros 1 bag", False),
     Case("magic_only.mcap", _bytes("magic_only.mcap", MCAP_MAGIC), 3, "magic_only.mcap", False),
     # damaged MCAP
     Case("truncated_in_chunk.mcap", _mcap_truncated_in_chunk, 0, "analysing what was read", True),
@@ -368,11 +366,11 @@ CASES: tuple[Case, ...] = (
         False,
     ),
     # ROS bags (reader: issue 3)
-    Case("truncated.bag", _ros1_bag, 3, "truncated.bag", False, xfail=ROSBAG_XFAIL),
+    Case("truncated.bag", _ros1_bag, 3, "truncated.bag", False),
     Case(
         "ros2_no_metadata", lambda d, b: _ros2_bag(d, b, "metadata.yaml"), 3, "without metadata.yaml", False
     ),
-    Case("ros2_no_db3", lambda d, b: _ros2_bag(d, b, ".db3"), 3, ".db3", False, xfail=ROSBAG_XFAIL),
+    Case("ros2_no_db3", lambda d, b: _ros2_bag(d, b, ".db3"), 3, ".db3", False),
     # CSV
     Case(
         "missing_columns.csv",

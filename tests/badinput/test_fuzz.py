@@ -1,12 +1,13 @@
 """Property tests: whatever the bytes, the library raises nothing but VsfsError.
 
 Generated CSVs (columns, cells, times), byte-mutated MCAP files (flips, truncations, insertions and
-records' length/size fields set to extreme values) and byte-mutated ROS 1 bags go through
+records' length/size fields set to extreme values), byte-mutated ROS 1 bags and ROS 2 bag directories
+(the .db3 or the metadata.yaml mutated) go through
 `vsfs_cli.readers.read_log` and `vsfs_cli.analyze.analyze_log`. A run that succeeds leaves every
 output complete; one that fails leaves none, and no temporary file.
 
-    pytest tests/badinput/test_fuzz.py             # ~80 cases, a few seconds
-    pytest -m slow tests/badinput/test_fuzz.py     # ~1,400 cases
+    pytest tests/badinput/test_fuzz.py             # 90 cases, a few seconds
+    pytest -m slow tests/badinput/test_fuzz.py     # 1,700 cases
 """
 
 from __future__ import annotations
@@ -130,8 +131,13 @@ def _seed(kind: str) -> bytes:
             sim = mc._short(mc.Base(Path(d), Path(d), Path(d)), 0.8)
             if kind == "mcap":
                 path = mc.write_mcap(sim, Path(d) / "seed.mcap", chunk_size=16 * 1024)
-            else:
+            elif kind == "bag":
                 path = mc._ros1_bag(Path(d), _BaseOf(sim), truncate=False)
+            else:  # a ROS 2 bag directory (sqlite3): its .db3 and its metadata.yaml
+                bag = mc._ros2_bag(Path(d), _BaseOf(sim), remove="\0", name="seed")
+                _SEEDS["db3"] = (bag / "seed.db3").read_bytes()
+                _SEEDS["metadata.yaml"] = (bag / "metadata.yaml").read_bytes()
+                return _SEEDS[kind]
             _SEEDS[kind] = path.read_bytes()
     return _SEEDS[kind]
 
@@ -188,6 +194,41 @@ def _bytes_case(kind: str, ops: list[tuple]) -> None:
 mutations = st.lists(mutation, min_size=1, max_size=4)
 
 
+def _ros2_case(target: str, ops: list[tuple]) -> None:
+    """A ROS 2 bag directory with its .db3 or its metadata.yaml mutated."""
+    with tempfile.TemporaryDirectory() as d:
+        bag = Path(d) / "fuzz_bag"
+        bag.mkdir()
+        for name in ("db3", "metadata.yaml"):
+            data = _seed(name)
+            if name == target:
+                data = _mutate(data, ops)
+            (bag / ("fuzz_bag.db3" if name == "db3" else name)).write_bytes(data)
+        if target == "metadata.yaml":  # the storage file is named in metadata.yaml
+            text = (bag / "metadata.yaml").read_bytes().replace(b"seed.db3", b"fuzz_bag.db3")
+            (bag / "metadata.yaml").write_bytes(text)
+        else:
+            meta = (bag / "metadata.yaml").read_bytes().replace(b"seed.db3", b"fuzz_bag.db3")
+            (bag / "metadata.yaml").write_bytes(meta)
+        _analyze(bag, Path(d) / "out")
+
+
+ros2_targets = st.sampled_from(["db3", "metadata.yaml"])
+
+
+@settings(FAST, max_examples=15)
+@given(ros2_targets, mutations)
+def test_fuzz_ros2_bag(target: str, ops: list[tuple]) -> None:
+    _ros2_case(target, ops)
+
+
+@pytest.mark.slow
+@settings(SLOW, max_examples=300)
+@given(ros2_targets, mutations)
+def test_fuzz_ros2_bag_slow(target: str, ops: list[tuple]) -> None:
+    _ros2_case(target, ops)
+
+
 @FAST
 @given(mutations)
 def test_fuzz_mcap(ops: list[tuple]) -> None:
@@ -216,9 +257,16 @@ def test_fuzz_bag_slow(ops: list[tuple]) -> None:
 
 def test_mutations_reach_the_reader() -> None:
     """The fuzzing is not vacuous: an unmutated seed analyses, and a mild mutation still parses."""
-    for kind in ("mcap",):
+    for kind in ("mcap", "bag"):
         with tempfile.TemporaryDirectory() as d:
             log = Path(d) / f"seed.{kind}"
             log.write_bytes(_seed(kind))
             result = analyze_log(log, AnalyzeOptions(out_dir=Path(d) / "out", overrides=ROBOT))
             assert result.summary["samples"] > 500
+    with tempfile.TemporaryDirectory() as d:
+        bag = Path(d) / "seed"
+        bag.mkdir()
+        (bag / "seed.db3").write_bytes(_seed("db3"))
+        (bag / "metadata.yaml").write_bytes(_seed("metadata.yaml"))
+        result = analyze_log(bag, AnalyzeOptions(out_dir=Path(d) / "out", overrides=ROBOT))
+        assert result.summary["samples"] > 500

@@ -7,11 +7,12 @@ and one `READERS` entry.
 
 from __future__ import annotations
 
-from contextlib import closing
+from collections.abc import Iterator
+from contextlib import closing, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from vsfs_cli.errors import InputError
+from vsfs_cli.errors import InputError, VsfsError
 from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers.base import Opener, OpenLog, detect_format
 from vsfs_cli.readers.csv_reader import open_csv
@@ -63,10 +64,27 @@ class Inspection:
     problems: tuple[str, ...]
 
 
+@contextmanager
+def _only_input_errors(path: str | Path) -> Iterator[None]:
+    """The readers' boundary: whatever a parser library raises on damaged bytes (rosbags, sqlite3,
+    zstd, pandas ... raise many types) leaves as InputError; VsfsError passes unchanged."""
+    try:
+        yield
+    except VsfsError:
+        raise
+    except MemoryError as err:
+        raise InputError(f"{path}: too large or damaged: reading it ran out of memory") from err
+    except Exception as err:
+        raise InputError(
+            f"{path}: cannot read the log ({type(err).__name__}: {err}); the file looks damaged"
+            " (if it is not, rerun with --debug and report the traceback)"
+        ) from err
+
+
 def inspect(path: str | Path, channels: ChannelParams) -> Inspection:
     """Inventory plus mapping outcome, without decoding any message. Raises only if the file
     cannot be opened at all."""
-    with closing(open_log(path, channels)) as log:
+    with _only_input_errors(path), closing(open_log(path, channels)) as log:
         plan = plan_mapping(log.topics(), channels, str(path))
     return Inspection(str(path), detect_format(Path(path)), plan.topics, plan.roles, plan.problems)
 
@@ -78,6 +96,6 @@ def inventory(path: str | Path, channels: ChannelParams) -> list[TopicInfo]:
 
 def read_log(path: str | Path, channels: ChannelParams) -> RawLog:
     """Decode the channels of the roles (flags, then auto-mapping). InputError on any mapping problem."""
-    with closing(open_log(path, channels)) as log:
+    with _only_input_errors(path), closing(open_log(path, channels)) as log:
         mapping = plan_mapping(log.topics(), channels, str(path)).require()
         return log.read(mapping)
