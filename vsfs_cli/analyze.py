@@ -10,6 +10,7 @@ them into exit codes. Readers, aligner and core are imported when first used.
 from __future__ import annotations
 
 import os
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -207,18 +208,37 @@ _CSV_LOG_COLUMNS = {"imu_ax", "left_fx", "right_fx"}  # in every CSV log, in no 
 
 
 def _looks_like_log(path: Path) -> bool:
-    """A file that is a recording, not something vsfs wrote (MCAP outputs are not told apart yet)."""
+    """A file that is a recording, not something vsfs wrote (vsfs's MCAP header names library "vsfs")."""
     try:
-        if not path.is_file() or path.suffix.lower() == ".mcap":
+        if not path.is_file():
             return False
         with path.open("rb") as f:
             head = f.read(4096)
     except OSError:
         return False
+    if head.startswith(_LOG_MAGIC[0]):
+        return _mcap_library(head) != OWN_MCAP_LIBRARY
     if head.startswith(_LOG_MAGIC):
         return True
     columns = {c.strip().strip('"') for c in head.split(b"\n", 1)[0].decode("utf-8", "replace").split(",")}
     return _CSV_LOG_COLUMNS.issubset(columns)
+
+
+OWN_MCAP_LIBRARY = "vsfs"  # writers/mcap_writer.py's Header.library
+
+
+def _mcap_library(head: bytes) -> str | None:
+    """The library string of an MCAP's Header record (opcode 1 right after the magic), if readable."""
+    try:
+        at = len(_LOG_MAGIC[0])
+        if head[at] != 0x01:
+            return None
+        (n,) = struct.unpack_from("<I", head, at + 9)  # profile
+        at += 9 + 4 + n
+        (m,) = struct.unpack_from("<I", head, at)
+        return head[at + 4 : at + 4 + m].decode("utf-8", "replace")
+    except (IndexError, struct.error):
+        return None
 
 
 def _short_log(signals: Signals, config: Config) -> list[str]:

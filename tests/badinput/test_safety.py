@@ -123,6 +123,20 @@ def test_out_is_the_log_dir_with_a_csv_log_named_like_an_output(corpus_base, tmp
     assert (logs / "walk.slip.slip.csv").is_file()
 
 
+def test_an_mcap_log_named_like_the_mcap_output_is_kept(corpus_base, tmp_path: Path) -> None:
+    """walk.csv and an MCAP log walk.slip.mcap (written by the simulator, not by vsfs analyze)."""
+    logs = tmp_path / "logs"
+    csv_log = _copy(corpus_base.csv, logs / "walk.csv")
+    mcap_log = _copy(corpus_base.mcap, logs / "walk.slip.mcap")
+    with pytest.raises(ConfigError, match=r"walk.slip.mcap, which is a log"):
+        analyze_log(csv_log, AnalyzeOptions(out_dir=logs, formats=("csv", "mcap"), overrides=ROBOT))
+    assert mcap_log.read_bytes() == corpus_base.mcap.read_bytes()
+    # its own earlier .slip.mcap is replaced without complaint
+    out = tmp_path / "out"
+    for _ in range(2):
+        analyze_log(csv_log, AnalyzeOptions(out_dir=out, formats=("csv", "mcap"), overrides=ROBOT))
+
+
 def test_rerunning_replaces_own_outputs(corpus_base, tmp_path: Path) -> None:
     log = _copy(corpus_base.csv, tmp_path / "walk.csv")
     for _ in range(2):
