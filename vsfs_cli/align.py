@@ -26,7 +26,8 @@ _OPTIONAL = {"imu": ("qw", "qx", "qy", "qz"), "left": ("tx", "ty", "tz"), "right
 # Magnitudes no sensor of a walking robot reports (a 100-tonne foot force, 10 000 g, a ZMP 100 km away):
 # such samples are glitches, bit flips or unit mix-ups, treated like NaN (missing) with a warning.
 # Below these limits values are trusted; a whole channel beyond them leaves no usable samples.
-ABSURD: dict[str, float] = {"imu": 1e5, "left": 1e6, "right": 1e6, "zmp": 1e5}
+ABSURD: dict[str, float] = {"imu": 1e5, "left": 1e6, "right": 1e6, "zmp": 1e5,
+                             "left_pose": 1e5, "right_pose": 1e5}  # fmt: skip
 _ABSURD_OPTIONAL: dict[str, float] = {"imu": 1e3, "left": 1e6, "right": 1e6}  # quaternion, torques
 
 
@@ -83,12 +84,13 @@ def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
     values = np.column_stack([np.asarray(ch.fields[f], dtype=np.float64) for f in _REQUIRED[role]])
     if len(values) != len(t):
         raise InputError(f"{label}: {len(t)} stamps but {len(values)} samples; the reader is inconsistent")
-    absurd = _absurd(values, ABSURD[role])
+    limit = ABSURD.get(role, 1e5)  # a role added later: positions-like
+    absurd = _absurd(values, limit)
     if absurd.any():
         worst = float(np.max(np.abs(values[absurd][np.isfinite(values[absurd])])))
         first = int(np.flatnonzero(absurd)[0])
         warnings.append(
-            f"{label}: {int(absurd.sum())} samples with |value| above {ABSURD[role]:g} (up to {worst:.3g}, "
+            f"{label}: {int(absurd.sum())} samples with |value| above {limit:g} (up to {worst:.3g}, "
             f"first at {t[first] / 1e9:.3f} s) treated as missing: a sensor glitch or wrong units?"
         )
         values = np.where(absurd[:, None], np.nan, values)
@@ -102,7 +104,7 @@ def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
     names = _OPTIONAL.get(role, ())
     if names and all(f in ch.fields for f in names):
         extra = np.column_stack([np.asarray(ch.fields[f], dtype=np.float64) for f in names])
-        extra = np.where(_absurd(extra, _ABSURD_OPTIONAL[role])[:, None], np.nan, extra)
+        extra = np.where(_absurd(extra, _ABSURD_OPTIONAL.get(role, 1e6))[:, None], np.nan, extra)
         opt, bad, _ = _series(t, extra)
         what = "orientation" if role == "imu" else "torque"
         if len(opt.t) == 0:

@@ -255,7 +255,10 @@ class _Reader:
         except InputError:
             raise
         except Exception as err:
-            raise InputError(f"{self.path}: a chunk cannot be decompressed ({type(err).__name__}: {err})") from err
+            raise InputError(
+                f"{self.path}: a chunk cannot be decompressed ({type(err).__name__}: {err});"
+                " the file is damaged (try `mcap recover` on a copy)"
+            ) from err
         if len(data) != usize:
             raise InputError(f"{self.path}: a chunk decompressed to {len(data)} bytes, expected {usize}")
         actual = zlib.crc32(data) if crc else 0  # 0: the writer computed none
