@@ -81,3 +81,33 @@ def test_info_explains_or_lists(case: Case, corpus: dict[str, Path]) -> None:
     assert "not supported yet" not in result.stderr
     if result.exit_code:
         assert result.stderr.count("\n") == 1, result.stderr
+
+
+BATCH_CASES = ("random.mcap", "truncated_in_chunk.mcap", "bad_crc.mcap", "empty.csv", "nan_run.csv",
+               "truncated.bag", "config_negative_mass", "absurd_force.mcap")  # fmt: skip
+
+
+def test_batch_over_bad_inputs_fails_each_bad_log_alone(corpus_base, tmp_path: Path) -> None:
+    """`vsfs batch` over a mix: exit 1, each bad log one failed row with a one-line error, the partly
+    usable ones ok with their warnings, and no traceback."""
+    import csv
+
+    from make_corpus import build_case
+
+    root = tmp_path / "logs"
+    cases = {c.name: c for c in CASES if c.name in BATCH_CASES}
+    logs = {name: build_case(case, root, corpus_base) for name, case in cases.items()}
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["batch", str(root), "--out", str(out), "--jobs", "2"])
+    assert result.exit_code == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    assert "unexpected" not in result.stderr
+    with (out / "batch_summary.csv").open(newline="") as f:
+        rows = {Path(r["log"]).name: r for r in csv.DictReader(f)}
+    assert len(rows) == len(cases)
+    for name, case in cases.items():
+        row = rows[logs[name].name]
+        assert row["status"] == ("ok" if case.outputs else "failed"), (name, row)
+        text = row["warnings"] if case.outputs else row["error"]
+        assert case.stderr.lower() in text.lower(), (name, text)
+        assert "\n" not in row["error"]
