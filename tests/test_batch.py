@@ -153,13 +153,16 @@ def test_a_killed_batch_resumes_cleanly(tmp_path: Path, sig: signal.Signals) -> 
     if sig == signal.SIGINT:
         assert proc.returncode == 130
         assert b"vsfs: error: interrupted" in stderr
-    done_before = len(list(out.rglob(f"*{STAMP_SUFFIX}")))
-    assert done_before < len(logs), "the batch finished before it was killed"
+    # The job is dead: a stamp here is final (written last, atomically), so its log is finished.
+    finished = {p: (p.read_bytes(), p.stat().st_mtime_ns) for p in out.rglob(f"*{STAMP_SUFFIX}")}
+    assert len(finished) < len(logs), "the batch finished before it was killed"
     assert not (out / "batch_summary.csv").exists()
 
+    # The rerun (in-process, default settings, as the CLI's) reuses exactly the finished logs.
     result = run([root], out)
     assert result.exit_code == 0
-    assert result.skipped >= done_before - 1  # a log may have finished between poll and kill
+    assert result.skipped == len(finished)
+    assert {p: (p.read_bytes(), p.stat().st_mtime_ns) for p in finished} == finished
     assert [r["status"] for r in table(out)] == ["ok"] * len(logs)
     _outputs_valid(out, logs, root)
 

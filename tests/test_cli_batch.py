@@ -78,3 +78,31 @@ def test_scheduler_without_dask_is_exit_2_saying_what_to_install(tmp_path: Path,
                                  "--scheduler", "tcp://127.0.0.1:8786"])  # fmt: skip
     assert result.exit_code == 2
     one_line_error(result, 'pip install "vsfs-cli[dask]"')
+
+
+def test_cli_defaults_are_the_batch_settings_defaults(tmp_path: Path, monkeypatch) -> None:
+    """The stamps hash the settings: `vsfs batch`/`vsfs check` and execute(BatchSettings()) must agree,
+    or a log finished by one is redone by the other (the formats once differed: csv,mcap,rrd vs csv)."""
+    import types
+
+    from vsfs_cli import batch, check
+    from vsfs_cli.settings import BatchSettings
+
+    seen = []
+
+    def fake_execute(paths, out, settings, **kw):
+        seen.append(settings)
+        return batch.BatchResult(rows=[], outcomes=[], skipped=0)
+
+    def fake_check(paths, rules, out, settings, **kw):
+        seen.append(settings)
+        return types.SimpleNamespace(verdicts=[], exit_code=0)
+
+    monkeypatch.setattr(batch, "execute", fake_execute)
+    monkeypatch.setattr(check, "run_check", fake_check)
+    (tmp_path / "r.toml").write_text("[rules]\n")
+    assert runner.invoke(app, ["batch", str(tmp_path), "--out", str(tmp_path / "o")]).exit_code == 0
+    args = ["check", str(tmp_path), "--rules", str(tmp_path / "r.toml"), "--out", str(tmp_path / "o")]
+    assert runner.invoke(app, args).exit_code == 0
+    assert seen == [BatchSettings(), BatchSettings()]
+    assert BatchSettings().formats == ("csv",)  # as `vsfs batch --help` says

@@ -510,8 +510,8 @@ def _batch_settings(
     min_slip_duration: float | None,
     formats: list[str] | None = None,
 ) -> Any:
-    from vsfs_cli.settings import BatchSettings
-    from vsfs_cli.writers import DEFAULT_FORMATS, parse_formats
+    from vsfs_cli.settings import BATCH_FORMATS, BatchSettings
+    from vsfs_cli.writers import parse_formats
 
     if config is not None and not config.is_file():
         raise ConfigError(f"config file {config} not found; check the --config path")
@@ -529,7 +529,7 @@ def _batch_settings(
         slip_threshold=slip_threshold,
         min_slip_duration=min_slip_duration,
         config=config,
-        formats=parse_formats(formats) if formats else DEFAULT_FORMATS,
+        formats=parse_formats(formats) if formats else BATCH_FORMATS,
     )
 
 

@@ -17,6 +17,11 @@ from vsfs_cli import __version__
 from vsfs_cli.discover import nearest_config
 from vsfs_cli.errors import ConfigError
 
+# What a batch writes per log without --format. Not analyze's default (csv, mcap, rrd): a batch is
+# for tables over many logs. One constant for the CLI and the API: the formats are part of the
+# stamped configuration, so a default that differed between them would make every log out of date.
+BATCH_FORMATS: tuple[str, ...] = ("csv",)
+
 
 @dataclass(frozen=True)
 class BatchSettings:
@@ -27,7 +32,7 @@ class BatchSettings:
     slip_threshold: float | None = None
     min_slip_duration: float | None = None
     config: Path | None = None  # one file for every log instead of the nearest vsfs.toml
-    formats: tuple[str, ...] = ("csv",)
+    formats: tuple[str, ...] = BATCH_FORMATS
 
     def overrides(self) -> dict[str, dict[str, float]]:
         """The flags given, as TOML tables: {"robot": {...}, "detect": {...}}."""
