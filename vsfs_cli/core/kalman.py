@@ -14,28 +14,26 @@ Two implementations of the same filter:
     * c is an unobservable integrator: P_cc grows without bound, but its cross-covariance with
       [ċ, c̈] obeys a stable linear recursion, so K_c converges too.
   Once K has converged to machine precision the filter is LTI: the transient is run exactly (an
-  associative scan of the affine recursion, vectorized), the rest by `scipy.signal.lfilter` on the
-  well-conditioned [ċ, c̈] subsystem, and c (and p^f) by cumulative sums of their exact increments.
+  associative scan of the affine recursion, vectorized), the rest by blocked matrix products
+  (`core.recurrence`) on the well-conditioned [ċ, c̈] subsystem, and c (and p^f) by cumulative sums of their exact increments.
 """
 # ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
-from scipy.signal import lfilter  # type: ignore[import-untyped]
 
+from vsfs_cli.core.recurrence import linear_recurrence
 from vsfs_cli.signals import F64, GRAVITY
 
 # Stop the gain recursion when no component changes by more than this, relative to |K|. The Riccati
 # iteration converges geometrically (≈ 0.998/step at T = 1 ms); 1e-15 is at the rounding floor.
 _GAIN_RTOL = 1e-15
-_CHUNK = 1 << 15  # samples per pass over the steady-state part (256 kB per array: stays in L2)
-_THREAD_MIN = 1 << 18  # samples; below this a thread costs more than it saves (start-up ~0.1–3 ms)
+_CHUNK = 1 << 15  # samples per pass of the c integration (256 kB per array: stays in L2)
 _MAX_TRANSIENT = 400_000  # steps; only a pathological (q, r, T) would get near this
 
 
@@ -245,52 +243,17 @@ def _transient(tab: _ScanTables, n: int, d: F64, z: F64, o0: F64, T: float) -> F
 def _steady(m: Model, K: F64, d: F64, z: F64, o_prev: F64, cd: F64, cdd: F64) -> None:
     """Constant-gain [ċ, c̈] from the state o_prev (2,), for inputs d, z: (n,); written into cd, cdd (n,).
 
-    o_k = F o_{k−1} + G u_k + K_o z_k is LTI: per output, a 2nd-order transfer function
-    adj(I − F z⁻¹) / det(I − F z⁻¹) of each input, run by lfilter in C. The initial state enters
-    through lfilter's zi, chosen so that the zero-input response is e_iᵀ F^k o_prev.
+    o_k = F o_{k−1} + G u_k + K_o z_k (u = d / T) is an LTI recurrence, solved in blocks by
+    `linear_recurrence` (matrix products; no scipy import at start-up).
     """
     F, G, Ko = (a[0] for a in _observable_parts(m, K[None, :]))
-    den = np.array([1.0, -(F[0, 0] + F[1, 1]), F[0, 0] * F[1, 1] - F[0, 1] * F[1, 0]])
-    # adj(I − F z⁻¹) = [[1 − f11 z⁻¹, f01 z⁻¹], [f10 z⁻¹, 1 − f00 z⁻¹]], as z⁻¹ coefficients
-    adj = (
-        (np.array([1.0, -F[1, 1]]), np.array([0.0, F[0, 1]])),
-        (np.array([0.0, F[1, 0]]), np.array([1.0, -F[0, 0]])),
-    )
-    Fo = F @ o_prev  # free response at the first step
-    F2o = F @ Fo  # ... and at the second
-
-    def run(i: int, out: F64) -> None:
-        b_u = (adj[i][0] * G[0] + adj[i][1] * G[1]) / m.T  # u = d / T folded into the numerator
-        b_z = adj[i][0] * Ko[0] + adj[i][1] * Ko[1]
-        # transposed direct form II with zero input: y_1 = zi_0, y_2 = zi_1 − a_1 y_1
-        zi_z = np.array([Fo[i], F2o[i] + den[1] * Fo[i]])
-        zi_u = np.zeros(2)
-        # in cache-sized chunks, the filter state carried exactly: memory traffic, not arithmetic,
-        # is what costs here
-        for a in range(0, len(d), _CHUNK):
-            y, zi_z = lfilter(b_z, den, z[a : a + _CHUNK], zi=zi_z)
-            y_u, zi_u = lfilter(b_u, den, d[a : a + _CHUNK], zi=zi_u)
-            np.add(y, y_u, out=out[a : a + _CHUNK])
-
-    if len(d) < _THREAD_MIN:
-        run(0, cd)
-        run(1, cdd)
-        return
-    # lfilter releases the GIL: ċ in a second thread, c̈ here (this machine class has 2 cores)
-    failed: list[BaseException] = []
-
-    def run_cd() -> None:
-        try:
-            run(0, cd)
-        except BaseException as err:  # re-raised below: a dead thread must not leave cd half-written
-            failed.append(err)
-
-    worker = threading.Thread(target=run_cd, name="vsfs-kalman")
-    worker.start()
-    run(1, cdd)
-    worker.join()
-    if failed:
-        raise failed[0]
+    v = np.empty((len(d), 2))
+    for i in range(2):
+        np.multiply(d, G[i] / m.T, out=v[:, i])
+        v[:, i] += Ko[i] * z
+    o = linear_recurrence(F, v, o_prev)
+    cd[:] = o[:, 0]
+    cdd[:] = o[:, 1]
 
 
 def filter_fast(
@@ -310,7 +273,7 @@ def filter_fast(
     """
     pf = np.asarray(pf, dtype=float)
     acc = np.asarray(acc, dtype=float)
-    if pf.ndim == 2:  # axis by axis: lfilter and the ufuncs are fastest on contiguous 1-D arrays
+    if pf.ndim == 2:  # axis by axis: the ufuncs are fastest on contiguous 1-D arrays
         n_ax = pf.shape[1]
         x0s = [None] * n_ax if x0 is None else list(np.asarray(x0, dtype=float).reshape(4, n_ax).T)
         cols = [filter_fast(pf[:, j], acc[:, j], T, com_height, q, r, P0, x0s[j]) for j in range(n_ax)]

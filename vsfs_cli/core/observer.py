@@ -7,9 +7,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from scipy.signal import lfilter  # type: ignore[import-untyped]
-
 from vsfs_cli.core.kalman import States
+from vsfs_cli.core.recurrence import first_order
 from vsfs_cli.signals import F64, GRAVITY
 
 
@@ -30,10 +29,7 @@ def lowpass(x: F64, tau: float, T: float) -> F64:
     if len(x) == 0:
         return x.copy()
     a = np.exp(-T / tau)
-    zi = (a * x[:1]).reshape(1, *x.shape[1:])  # y_{−1} = x_0  ⇒  DF2T state a·x_0
-    y: F64
-    y, _ = lfilter([1.0 - a], [1.0, -a], x, axis=0, zi=zi)
-    return y
+    return first_order(x, a, 1.0 - a, x[0])  # y_{−1} = x_0: starts in steady state
 
 
 def zmp_error(s: States, com_height: float, g: float = GRAVITY) -> F64:
