@@ -245,3 +245,26 @@ def test_vectorized_speed() -> None:
     sig = to_grid(raw)
     assert len(sig) == 200_000
     assert time.perf_counter() - start < 2.0
+
+
+def test_fast_paths_equal_the_generic_ones() -> None:
+    """_series skips sorting a clean channel, _interp uses np.interp: same results as the generic
+    sort-and-filter path and the row-gathering blend they replaced."""
+    from vsfs_cli.align import _interp, _locate, _series, _Series
+
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.integers(500_000, 1_500_000, size=5000)).astype(np.int64) + 1_700_000_000 * 10**9
+    v = rng.normal(size=(5000, 3)) * 100
+    fast, bad, dups = _series(t, v)
+    # the same samples, shuffled and with a NaN row added: the generic path must give the same series
+    order = rng.permutation(5001)
+    t2 = np.append(t, t[10] + 1)[order]
+    v2 = np.vstack([v, [np.nan, 1.0, 2.0]])[order]
+    generic, bad2, dups2 = _series(t2, v2)
+    assert (bad, dups, bad2, dups2) == (0, 0, 1, 0)
+    np.testing.assert_array_equal(fast.t, generic.t)
+    np.testing.assert_array_equal(fast.v, generic.v)
+    grid = np.arange(t[0] - 5_000_000, t[-1] + 5_000_000, 1_000_000, dtype=np.int64)
+    i, j, w = _locate(fast.t, grid)
+    blend = fast.v[i] + w[:, None] * (fast.v[j] - fast.v[i])
+    np.testing.assert_allclose(_interp(_Series(fast.t, fast.v), grid), blend, rtol=1e-15, atol=1e-12)

@@ -62,6 +62,10 @@ def _absurd(v: F64, limit: float) -> Bool:
 def _series(t: I64, v: F64) -> tuple[_Series, int, int]:
     """Finite rows of (t, v), sorted by t (stable), first sample of each stamp kept.
     Returns the series, the number of non-finite rows, the number of duplicates dropped."""
+    # the usual log: all finite (a NaN or inf anywhere makes the sum non-finite; one pass, where a
+    # per-row mask takes five) and strictly increasing: nothing to drop or sort, no copies
+    if np.isfinite(v.sum()) and (len(t) < 2 or bool((t[1:] > t[:-1]).all())):
+        return _Series(t, v), 0, 0
     finite = np.isfinite(v).all(axis=1)
     t, v = t[finite], v[finite]
     order = np.argsort(t, kind="stable")
@@ -125,9 +129,17 @@ def _locate(t: I64, grid: I64) -> tuple[I64, I64, F64]:
 
 
 def _interp(s: _Series, grid: I64) -> F64:
-    """Linear interpolation of every column of s onto grid; held constant beyond the ends. (N, k)"""
-    i, j, w = _locate(s.t, grid)
-    return s.v[i] + w[:, None] * (s.v[j] - s.v[i])
+    """Linear interpolation of every column of s onto grid; held constant beyond the ends. (N, k)
+
+    np.interp per column (one C pass each; gathering whole rows was 5x slower), on times relative to
+    the first sample so that float64 holds them exactly (to 2^53 ns, 104 days)."""
+    t0 = s.t[0]
+    x = (grid - t0).astype(np.float64)
+    xp = (s.t - t0).astype(np.float64)
+    out = np.empty((len(grid), s.v.shape[1]))
+    for k in range(s.v.shape[1]):
+        out[:, k] = np.interp(x, xp, s.v[:, k])
+    return out
 
 
 def _covered(s: _Series, grid: I64, max_gap_ns: int) -> Bool:
