@@ -9,15 +9,18 @@ from __future__ import annotations
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers.mapping import REQUIRED_ROLES
 from vsfs_cli.readers.messages import orientation_fields
 from vsfs_cli.signals import F64, I64, Channel, RawLog, TopicInfo
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 TIME_COLUMNS = ("stamp_ns", "time_s")  # first one present wins
 REQUIRED_COLUMNS: dict[str, tuple[str, ...]] = {
@@ -85,6 +88,8 @@ class CsvLog:
         return self._names.get(ours, ours)
 
     def _header(self) -> list[str]:
+        import pandas as pd  # here, not at module level: MCAP and bag reads never pay its ~0.3 s import
+
         try:
             return [str(c) for c in pd.read_csv(self.path, nrows=0).columns]
         except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as err:
@@ -107,6 +112,8 @@ class CsvLog:
         return ours
 
     def _parse(self) -> pd.DataFrame:
+        import pandas as pd
+
         ours = self._columns()
         theirs = [self._file(c) for c in ours]
         dtypes = {t: ("int64" if c == "stamp_ns" else "float64") for c, t in zip(ours, theirs, strict=True)}
@@ -131,6 +138,8 @@ class CsvLog:
         return frame.rename(columns=dict(zip(theirs, ours, strict=True)))
 
     def _fail_non_numeric(self, frame: pd.DataFrame, ours: list[str], theirs: list[str]) -> None:
+        import pandas as pd
+
         """Find the first cell that is not a number (empty is fine except for the time) and say where."""
         for c, t in zip(ours, theirs, strict=True):
             text = frame[t].str.strip()
@@ -191,6 +200,8 @@ class CsvLog:
         return Channel(topic, "csv", stamps, stamps.copy(), fields)
 
     def close(self) -> None:
+        import pandas as pd
+
         self._data = pd.DataFrame()
 
 
