@@ -130,3 +130,28 @@ def test_output_stem(tmp_path: Path) -> None:
     bag = tmp_path / "rosbag2_2024_05_01"
     bag.mkdir()
     assert output_stem(bag) == "rosbag2_2024_05_01"
+
+
+@pytest.mark.parametrize("rows", [1, 1000, 150_001])
+def test_fast_formatter_equals_pyarrow_csv_writer(tmp_path: Path, rows: int) -> None:
+    """The cast-and-join formatter writes exactly the bytes of pyarrow.csv.write_csv (float32 columns,
+    -0 as 0, NaN as nan), across chunk boundaries and on the thread pool."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    from vsfs_cli.writers import csv_writer
+
+    rng = np.random.default_rng(rows)
+    cols = {
+        "stamp_ns": np.arange(rows, dtype=np.int64) * 1_000_000 + 1_765_000_000 * 10**9,
+        "time_s": np.arange(rows) / 1000.0,
+        "x": rng.normal(size=rows) * 10.0 ** rng.integers(-8, 4, size=rows),
+        "flag": (rng.random(rows) < 0.5).astype(np.int8),
+    }
+    cols["x"][: min(rows, 3)] = [np.nan, -0.0, 1e-45][: min(rows, 3)]
+    fast = b"".join(bytes(part) for part in csv_writer._format_rows(cols))
+    arrays = [pa.array(v.astype(np.float32) + np.float32(0) if k == "x" else v) for k, v in cols.items()]
+    sink = pa.BufferOutputStream()
+    table = pa.Table.from_arrays(arrays, names=list(cols))
+    pacsv.write_csv(table, sink, pacsv.WriteOptions(include_header=False, quoting_style="none"))
+    assert fast == sink.getvalue().to_pybytes()

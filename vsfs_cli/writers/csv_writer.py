@@ -1,7 +1,7 @@
 """`<stem>.slip.csv` (one row per grid step) and `<stem>.events.csv` (one row per slip event).
 
-The slip table is formatted by pyarrow's C++ CSV writer, in row chunks on a thread pool, so a
-5-minute 1 kHz log (300k rows) writes in about a second. Physical quantities are written at float32
+The slip table is formatted by arrow's C++ number formatting, column by column on a thread pool, so a
+5-minute 1 kHz log (300k rows, 88 MB) is formatted in about 0.6 s of CPU. Physical quantities are written at float32
 precision (about 7 significant digits, shortest round-trip form); stamp_ns exactly, time_s in float64.
 NaN is written as `nan`.
 """
@@ -44,7 +44,8 @@ EVENT_COLUMNS: tuple[str, ...] = (
     "leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "duration_s", "peak_slip_n",
 )  # fmt: skip
 
-_CHUNK_ROWS = 32_768
+_CHUNK_ROWS = 65_536  # rows per formatted chunk (~19 MB of text)
+_IN_FLIGHT = 4  # chunks formatted ahead of the file write
 
 
 def write(job: OutputJob) -> list[Path]:
@@ -88,41 +89,50 @@ def slip_columns(est: Estimate) -> dict[str, np.ndarray]:
 
 
 def write_slip_csv(path: Path, est: Estimate) -> Path:
-    import pyarrow as pa  # type: ignore[import-untyped]
+    with atomic_write(path, "wb") as f:
+        f.write((",".join(SLIP_COLUMNS) + "\n").encode())
+        for part in _format_rows(slip_columns(est)):
+            f.write(part)
+    return path
 
-    cols = slip_columns(est)
+
+def _format_rows(cols: dict[str, np.ndarray]) -> Iterator[Any]:
+    """CSV text of the rows (no header), as buffers in row order, chunk by chunk.
+
+    In each chunk every column is cast to text by arrow's C++ formatter (what its CSV writer does
+    internally), the columns are joined per row with ",", and a "\n" is appended: the joined string
+    array's data buffer is then the chunk's bytes, identical to `pyarrow.csv.write_csv` at 40 % less
+    CPU (its row assembly is the slow part). Arrow releases the GIL, so chunks are formatted on a
+    thread pool (2 cores); at most a few chunks are in flight, which bounds memory on long logs."""
+    import pyarrow as pa  # type: ignore[import-untyped]
+    import pyarrow.compute as pc  # type: ignore[import-untyped]
+
     arrays = []
     for name, values in cols.items():
         if values.dtype.kind == "f" and name != "time_s":
             values = values.astype(np.float32) + np.float32(0.0)  # + 0 turns -0 into 0
         arrays.append(pa.array(values))
-    table = pa.Table.from_arrays(arrays, names=list(SLIP_COLUMNS))
-    with atomic_write(path, "wb") as f:
-        f.write((",".join(SLIP_COLUMNS) + "\n").encode())
-        for chunk in _format_chunks(table):
-            f.write(chunk)
-    return path
+    n = len(arrays[0])
+    empty = pa.scalar("", pa.string())
 
+    def render(start: int) -> memoryview:
+        strings = [pc.cast(a.slice(start, _CHUNK_ROWS), pa.string()) for a in arrays]
+        lines = pc.binary_join_element_wise(pc.binary_join_element_wise(*strings, ","), empty, "\n")
+        _, offsets, data = lines.buffers()
+        first, last = np.frombuffer(offsets, dtype=np.int32)[[lines.offset, lines.offset + len(lines)]]
+        return memoryview(data)[int(first) : int(last)]  # keeps the arrow buffer alive
 
-def _format_chunks(table: Any) -> Iterator[bytes]:
-    """CSV bytes of `table` without header, chunk by chunk in order; pyarrow releases the GIL."""
-    import pyarrow as pa
-    import pyarrow.csv as pacsv  # type: ignore[import-untyped]
-
-    options = pacsv.WriteOptions(include_header=False, quoting_style="none")
-
-    def render(start: int) -> bytes:
-        sink = pa.BufferOutputStream()
-        pacsv.write_csv(table.slice(start, _CHUNK_ROWS), sink, options)
-        data: bytes = sink.getvalue().to_pybytes()
-        return data
-
-    starts = range(0, table.num_rows, _CHUNK_ROWS)
+    starts = list(range(0, n, _CHUNK_ROWS))
     if len(starts) <= 1:
         yield from map(render, starts)
         return
-    with ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as pool:
-        yield from pool.map(render, starts)
+    with ThreadPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
+        pending = [pool.submit(render, s) for s in starts[:_IN_FLIGHT]]
+        for s in starts[_IN_FLIGHT:]:
+            yield pending.pop(0).result()
+            pending.append(pool.submit(render, s))
+        for fut in pending:
+            yield fut.result()
 
 
 def write_events_csv(path: Path, analysis: Analysis) -> Path:
