@@ -215,7 +215,10 @@ class McapLog:
                 if len(got[1]) == 0:
                     raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
                 decoded[topic] = got
-                first = self._messages({topic}, first_only=True)  # for the frame_id
+                # one message for the frame_id: only the chunk(s) at the topic's first log time (mcap
+                # reads every chunk of the topic otherwise, ~5 s per topic on a 5-minute 1 kHz log)
+                t0 = int(got[1].min())
+                first = self._messages({topic}, first_only=True, time_range=(t0, t0 + 1))
                 msgs = [m for cid in by_topic[topic] for m in first.get(cid, [])][:1]
                 raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, msgs)
                 continue
@@ -243,10 +246,16 @@ class McapLog:
                 f"{self.path}: cannot read MCAP chunks ({type(err).__name__}: {err}); the file is damaged"
             ) from err
 
-    def _messages(self, topics: set[str], first_only: bool = False) -> dict[int, list[Message]]:
+    def _messages(
+        self, topics: set[str], first_only: bool = False, time_range: tuple[int, int] | None = None
+    ) -> dict[int, list[Message]]:
         kept: dict[int, list[Message]] = defaultdict(list)
+        start, end = time_range or (None, None)
         try:
-            for _, channel, message in self._reader.iter_messages(topics=topics, log_time_order=False):
+            messages = self._reader.iter_messages(
+                topics=topics, start_time=start, end_time=end, log_time_order=False
+            )
+            for _, channel, message in messages:
                 kept[channel.id].append(message)
                 if first_only:
                     break
