@@ -206,6 +206,8 @@ class CsvLog:
 
 
 def _reason(err: Exception) -> str:
+    import pandas as pd  # already imported by the parse that raised err
+
     if isinstance(err, pd.errors.EmptyDataError):
         return "the file is empty"
     if isinstance(err, UnicodeDecodeError):
