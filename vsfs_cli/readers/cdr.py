@@ -88,14 +88,25 @@ def decoder_for(
     schema_encoding: str,
     schema_data: bytes,
     paths: Mapping[str, str],
+    fast: bool = False,
 ) -> ChannelDecoder:
     """The hook: a decoder for one channel's payloads, reading the fields at `paths` (see
     messages.resolve_paths). Raises InputError as `message_decoder` does, or when decoding fails or
-    a path does not fit the messages (naming the path)."""
+    a path does not fit the messages (naming the path).
+
+    fast: `paths` are the type's default ones, so fixed-layout cdr/ros1 batches may be decoded with
+    numpy (`mcap_fast.decode_payloads`); whatever that declines goes through the generic decoder,
+    with identical results (tests/readers/test_bag_fast.py)."""
     msgtype = normalize_msgtype(schema_name)
     decode = message_decoder(message_encoding, schema_name, schema_encoding, schema_data)
 
     def channel(payloads: Sequence[Payload]) -> tuple[I64, dict[str, F64]]:
+        if fast:
+            from vsfs_cli.readers.mcap_fast import decode_payloads
+
+            got = decode_payloads(message_encoding, schema_name, schema_encoding, schema_data, payloads)
+            if got is not None:
+                return got
         msgs = decode_all(decode, payloads, msgtype)
         try:
             return extract(msgs, paths)

@@ -34,8 +34,11 @@ class RawTopic:
     log_ns: I64
 
 
-def decode_channel(raw: RawTopic, role: str, channels: ChannelParams) -> tuple[Channel, str]:
-    """The channel of one role, and a warning ('' if none). InputError with the topic named."""
+def decode_channel(
+    raw: RawTopic, role: str, channels: ChannelParams, fast: bool = True
+) -> tuple[Channel, str]:
+    """The channel of one role, and a warning ('' if none). InputError with the topic named.
+    fast: allow the numpy decoder for fixed-layout types at their default paths (False: generic only)."""
     where = f"topic {raw.topic!r} ({role})"
     custom = channels.paths_of(role)
     try:
@@ -46,7 +49,8 @@ def decode_channel(raw: RawTopic, role: str, channels: ChannelParams) -> tuple[C
             f'[channels] {role} = {{ topic = "{raw.topic}", {err.args[0]} = "path.to.field" }}'
         ) from err
     try:
-        decode = decoder_for(raw.message_encoding, raw.msgtype, raw.schema_encoding, raw.schema_data, paths)
+        decode = decoder_for(raw.message_encoding, raw.msgtype, raw.schema_encoding, raw.schema_data, paths,
+                             fast=fast and not custom)  # fmt: skip
         header_ns, fields = decode(raw.payloads)
         frame = first_frame_id(
             message_decoder(raw.message_encoding, raw.msgtype, raw.schema_encoding, raw.schema_data),
@@ -125,11 +129,13 @@ def build_rawlog(
     metadata: Mapping[str, str] | None = None,
     warnings: Sequence[str] = (),
     decoded: Mapping[str, tuple[I64, I64, dict[str, F64]]] | None = None,
+    fast: bool = True,
 ) -> RawLog:
     """Decode the mapped topics (role -> topic) from their raw payloads. InputError naming the file.
 
     `decoded`: topics a fast path already decoded (header_ns, log_ns, fields at the default paths);
     their RawTopic needs only the first payload (for the frame_id).
+    `fast`: see `decode_channel` (readers pass False to compare against the generic decoder).
     """
     decoded = decoded or {}
     out: dict[str, Channel] = {}
@@ -146,7 +152,7 @@ def build_rawlog(
             if topic in decoded:
                 out[role], warning = _predecoded(raw, decoded[topic])
             else:
-                out[role], warning = decode_channel(raw, role, channels)
+                out[role], warning = decode_channel(raw, role, channels, fast)
             if warning:
                 notes.append(warning)
         transforms = decode_transforms(tf) if tf else None

@@ -49,19 +49,26 @@ class NotFastDecodable(Exception):
 
 
 
-def flatten(types: Mapping[str, object], name: str) -> tuple[str, ...] | None:
+# ROS 1 definitions leave `time` to rosbags' builtin Time (uint32 secs, uint32 nsecs on the wire).
+_ROS1_BUILTINS = {"builtin_interfaces/msg/Time": ("uint32", "uint32")}
+_ROS1_HEADER = ("uint32", "uint32", "uint32", "string")  # seq, stamp.secs, stamp.nsecs, frame_id
+
+
+def flatten(
+    types: Mapping[str, object], name: str, builtins: Mapping[str, tuple[str, ...]] | None = None
+) -> tuple[str, ...] | None:
     """rosbags field definitions -> primitive types in wire order ("float64[9]" for arrays); None for
-    anything with sequences or unknown nested types."""
+    anything with sequences or unknown nested types (`builtins`: types the definitions leave out)."""
     out: list[str] = []
     entry = types.get(name)
     if entry is None:
-        return None
+        return builtins.get(name) if builtins else None
     for _, (node, desc) in entry[1]:  # type: ignore[index]
         kind = node.name
         if kind == "BASE":
             out.append(desc[0] if desc[0] != "string" or desc[1] == 0 else "bounded string")
         elif kind == "NAME":
-            sub = flatten(types, desc)
+            sub = flatten(types, desc, builtins)
             if sub is None:
                 return None
             out += sub
@@ -81,14 +88,38 @@ def standard_layout(schema_name: str, schema_encoding: str, schema_data: bytes) 
     msgtype = normalize_msgtype(schema_name)
     if msgtype not in FLAT_LAYOUTS or msgtype not in EXTRACTORS:
         return False
-    parse = {"ros2msg": get_types_from_msg, "ros2idl": get_types_from_idl}.get(schema_encoding)
-    if parse is None:
+    if schema_encoding not in ("ros2msg", "ros2idl", "ros1msg"):
         return False
     try:
-        types = parse(schema_data.decode("utf-8"), msgtype)
+        text = schema_data.decode("utf-8")
+        types = get_types_from_idl(text) if schema_encoding == "ros2idl" else get_types_from_msg(text, msgtype)
     except Exception:
         return False
+    if schema_encoding == "ros1msg":
+        want = _ROS1_HEADER + FLAT_LAYOUTS[msgtype][len(_HEADER) :]
+        return flatten(types, msgtype, _ROS1_BUILTINS) == want
     return flatten(types, msgtype) == FLAT_LAYOUTS[msgtype]
+
+
+_SCHEMA_FOR = {"cdr": ("ros2msg", "ros2idl"), "ros1": ("ros1msg",)}
+
+
+def decode_payloads(
+    message_encoding: str, schema_name: str, schema_encoding: str, schema_data: bytes, payloads: object
+) -> tuple[I64, dict[str, F64]] | None:
+    """One channel's payloads (a sequence of bytes, or (buffer, offsets, lengths)) -> (header_ns,
+    fields at the default paths) as `messages.extract` gives them, or None where the generic decoder
+    must run (not cdr/ros1, a non-standard schema, a batch outside the fixed layout)."""
+    if schema_encoding not in _SCHEMA_FOR.get(message_encoding, ()):
+        return None
+    if not standard_layout(schema_name, schema_encoding, bytes(schema_data)):
+        return None
+    msgtype = normalize_msgtype(schema_name)
+    decoded = fastcdr.decode_batch(msgtype, payloads, message_encoding)  # type: ignore[arg-type]
+    if decoded is None:
+        return None
+    header_ns = decoded.pop("header_ns").astype(np.int64)
+    return header_ns, role_fields(msgtype, decoded)
 
 
 def role_fields(msgtype: str, decoded: Mapping[str, np.ndarray]) -> dict[str, F64]:

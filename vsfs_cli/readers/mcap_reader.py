@@ -226,7 +226,9 @@ class McapLog:
             if not msgs:
                 raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
             raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, msgs)
-        return build_rawlog(str(self.path), mapping, raws, self.channels, _flatten(meta), warnings, decoded)
+        # fast=False: the topics the numpy path can take went through mcap_fast already
+        return build_rawlog(str(self.path), mapping, raws, self.channels, _flatten(meta), warnings, decoded,
+                            fast=False)  # fmt: skip
 
     def _read_fast(
         self, topics: list[str], channels: Mapping[int, McapChannel], schemas: Mapping[int, Schema]

@@ -7,6 +7,7 @@ only (counts and exact spans), no message is read.
 
 from __future__ import annotations
 
+import struct
 from collections import defaultdict
 from collections.abc import Mapping
 from pathlib import Path
@@ -16,8 +17,10 @@ from rosbags.rosbag1 import Reader, ReaderError
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
-from vsfs_cli.readers.channels import RawTopic, build_rawlog
+from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
+from vsfs_cli.readers.mcap_fast import Decoded
 from vsfs_cli.readers.messages import normalize_msgtype
+from vsfs_cli.readers.rosbag1_fast import Declined, read_fast
 from vsfs_cli.signals import RawLog, TopicInfo
 
 # rosbags raises these for damaged bags besides its own ReaderError (struct, lz4/bz2, index errors).
@@ -27,8 +30,9 @@ _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError
 class Rosbag1Log:
     """An opened ROS 1 bag (the `OpenLog` of this format)."""
 
-    def __init__(self, path: Path, channels: ChannelParams | None = None) -> None:
+    def __init__(self, path: Path, channels: ChannelParams | None = None, *, fast: bool = True) -> None:
         self.path = path
+        self.fast = fast  # False: decode every topic with the generic decoder (tests compare both)
         self.channels = channels or ChannelParams()
         self._reader = Reader(path)
         try:
@@ -57,21 +61,32 @@ class Rosbag1Log:
 
     def read(self, mapping: Mapping[str, str]) -> RawLog:
         wanted = set(mapping.values())
+        # the numpy path takes the known types at their default paths, not TF or custom paths
+        plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
+        fast = self._read_fast(sorted(plain)) if self.fast else {}
+        generic = {t for t in wanted if fast.get(t) is None}
         conns = [c for c in self._reader.connections if c.topic in wanted]
         payloads: dict[str, list[bytes]] = defaultdict(list)
         times: dict[str, list[int]] = defaultdict(list)
         try:
-            for conn, t, data in self._reader.messages(connections=conns):
-                payloads[conn.topic].append(data)
-                times[conn.topic].append(t)
+            if generic:
+                todo = [c for c in conns if c.topic in generic]
+                for conn, t, data in self._reader.messages(connections=todo):
+                    payloads[conn.topic].append(data)
+                    times[conn.topic].append(t)
         except _READ_ERRORS as err:
             raise InputError(
                 f"{self.path}: cannot read the bag's messages ({type(err).__name__}: {err}); "
                 "the bag is damaged"
             ) from err
         raws = {}
+        decoded = {}
         for topic in wanted:
             conn = next(c for c in conns if c.topic == topic)
+            got = fast.get(topic)
+            if got is not None:
+                decoded[topic], first = got
+                payloads[topic], times[topic] = [first], [int(got[0][1][0])]
             raws[topic] = RawTopic(
                 topic=topic,
                 msgtype=conn.msgtype,
@@ -81,7 +96,20 @@ class Rosbag1Log:
                 payloads=payloads.get(topic, []),
                 log_ns=np.array(times.get(topic, []), dtype=np.int64),
             )
-        return build_rawlog(str(self.path), mapping, raws, self.channels)
+        return build_rawlog(str(self.path), mapping, raws, self.channels, decoded=decoded, fast=self.fast)
+
+    def _read_fast(self, topics: list[str]) -> dict[str, tuple[Decoded, bytes] | None]:
+        """The numpy chunk walk (rosbag1_fast) for the topics it can take; None for the others, and
+        for all of them if the bag is not laid out as its index says (the generic reader then
+        reports what is wrong)."""
+        try:
+            return read_fast(self._reader, topics)
+        except Declined:
+            return {}
+        except (*_READ_ERRORS, struct.error) as err:
+            raise InputError(
+                f"{self.path}: cannot read the bag's chunks ({type(err).__name__}: {err}); the bag is damaged"
+            ) from err
 
 
 def open_rosbag1(path: Path, channels: ChannelParams) -> Rosbag1Log:

@@ -84,6 +84,31 @@ class _Base:
                 "the bag is damaged"
             ) from err
 
+    fast: bool = True  # False: the generic path only (rosbags / one query for all topics, per-message decode)
+
+    def _sqlite_files(self) -> list[Path]:
+        """The sqlite3 files holding the messages, if every storage is one (else [])."""
+        return []
+
+    def _fetch_sql(self, topics: set[str]) -> tuple[dict[str, list[bytes]], dict[str, list[int]]]:
+        """One query per topic and file, straight from sqlite (no per-message Python beyond the row)."""
+        payloads: dict[str, list[bytes]] = defaultdict(list)
+        times: dict[str, list[int]] = defaultdict(list)
+        for path in self._sqlite_files():
+            db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+            with closing(db):
+                ids = dict(db.execute("SELECT name, id FROM topics"))
+                for topic in topics:
+                    if topic not in ids:
+                        continue
+                    q = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp"
+                    rows = db.execute(q, (ids[topic],)).fetchall()
+                    if rows:
+                        t, d = zip(*rows, strict=True)
+                        times[topic] += t
+                        payloads[topic] += d
+        return payloads, times
+
     def read(self, mapping: Mapping[str, str]) -> RawLog:
         wanted = set(mapping.values())
         payloads: dict[str, list[bytes]] = defaultdict(list)
@@ -93,7 +118,15 @@ class _Base:
             payloads[topic].append(data)
             times[topic].append(t)
 
-        self._collect(wanted, keep)
+        if self.fast and self._sqlite_files():
+            try:
+                payloads, times = self._fetch_sql(wanted)
+            except sqlite3.Error as err:
+                raise InputError(
+                    f"{self.path}: cannot read the bag's messages ({err}); the bag is damaged"
+                ) from err
+        else:
+            self._collect(wanted, keep)
         conns = self._conns()
         raws = {}
         for topic in wanted:
@@ -113,7 +146,7 @@ class _Base:
                 payloads=[payloads[topic][i] for i in order],
                 log_ns=np.array(times[topic], dtype=np.int64)[order],
             )
-        return build_rawlog(str(self.path), mapping, raws, self.channels)
+        return build_rawlog(str(self.path), mapping, raws, self.channels, fast=self.fast)
 
 
 class Rosbag2Log(_Base):
@@ -177,6 +210,13 @@ class Rosbag2Log(_Base):
                 merged[topic] = (m + n, min(s0, t0), max(s1, t1))
         return merged
 
+    def _sqlite_files(self) -> list[Path]:
+        storages = getattr(getattr(self._reader, "storage", None), "storages", None) or []
+        paths = [getattr(s, "path", None) for s in storages]
+        if not paths or not all(isinstance(p, Path) and p.is_file() and _is_sqlite(p) for p in paths):
+            return []
+        return paths  # type: ignore[return-value]
+
     def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
         conns = [c for topic in topics for c in self._by_topic[topic][1]]
         if not conns:
@@ -220,6 +260,9 @@ class Db3Log(_Base):
             for name, c in self._by_topic.items()
         ]
 
+    def _sqlite_files(self) -> list[Path]:
+        return [self.path]
+
     def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
         names = {self._ids[t]: t for t in topics}
         marks = ",".join("?" * len(names))
@@ -228,6 +271,11 @@ class Db3Log(_Base):
         )
         for tid, t, data in self._db.execute(query, list(names)):
             yield names[tid], int(t), bytes(data)
+
+
+def _is_sqlite(path: Path) -> bool:
+    with path.open("rb") as f:
+        return f.read(16) == b"SQLite format 3\x00"
 
 
 def _db3_stats(db: sqlite3.Connection, where: Path) -> dict[str, tuple[int, int, int]]:
