@@ -85,3 +85,12 @@ def test_same_slip_csv_from_fast_and_generic(
     fast_csv = (tmp_path / "fast" / f"{stem}.slip.csv").read_bytes()
     assert fast_csv == (tmp_path / "generic" / f"{stem}.slip.csv").read_bytes()
     assert len(fast_csv) > 1000
+
+
+def test_ros1_index_reader_gives_rosbags_topics() -> None:
+    from vsfs_cli.readers.rosbag1_reader import Rosbag1Log
+
+    path = SAMPLES / "slow_gait_slips.bag"
+    with closing(Rosbag1Log(path)) as fast, closing(Rosbag1Log(path, fast=False)) as generic:
+        assert fast._index is not None  # noqa: SLF001
+        assert fast.topics() == generic.topics()

@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rosbags.rosbag1 import Reader, ReaderError
 
 from vsfs_cli.readers import fastcdr
 from vsfs_cli.readers.mcap_fast import Decoded, role_fields, standard_layout
@@ -41,19 +43,44 @@ def _fields(header: bytes) -> dict[bytes, bytes]:
     return out
 
 
-def _index_records(f: Any, count: int) -> dict[int, np.ndarray]:
-    """The `count` index data records at f's position: conn id -> (secs, nsecs, offset) rows."""
-    out: dict[int, np.ndarray] = {}
-    dt = np.dtype([("secs", "<u4"), ("nsecs", "<u4"), ("offset", "<u4")])
-    for _ in range(count):
-        (hlen,) = struct.unpack("<I", f.read(4))
-        head = _fields(f.read(hlen))
-        (dlen,) = struct.unpack("<I", f.read(4))
-        if head.get(b"op") != bytes([_OP_INDEX_DATA]) or head.get(b"ver") != struct.pack("<I", 1):
-            raise Declined("not a version 1 index data record")
-        (conn,) = struct.unpack("<I", head[b"conn"])
-        out[conn] = np.frombuffer(f.read(dlen), dtype=dt)
-    return out
+_INDEX_DT = np.dtype([("secs", "<u4"), ("nsecs", "<u4"), ("offset", "<u4")])
+
+
+def _index_record(f: Any) -> tuple[int, np.ndarray]:
+    """The index data record at f's position: (conn id, (secs, nsecs, offset) rows)."""
+    (hlen,) = struct.unpack("<I", f.read(4))
+    head = _fields(f.read(hlen))
+    (dlen,) = struct.unpack("<I", f.read(4))
+    if head.get(b"op") != bytes([_OP_INDEX_DATA]) or head.get(b"ver") != struct.pack("<I", 1):
+        raise ReaderError("not a version 1 index data record")
+    (conn,) = struct.unpack("<I", head[b"conn"])
+    data = f.read(dlen)
+    if len(data) != dlen or dlen % 12:
+        raise ReaderError("index data record cut short")
+    return conn, np.frombuffer(data, dtype=_INDEX_DT)
+
+
+class IndexReader(Reader):  # type: ignore[misc]
+    """rosbags' rosbag1 Reader that keeps each chunk's index as numpy rows (`index_rows`: chunk pos ->
+    conn id -> rows) instead of one IndexData object per message (1.4 s for 1M messages). Its own
+    `indexes` stay empty, so it cannot iterate messages: the generic path opens a plain Reader."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(path)
+        self.index_rows: dict[int, dict[int, np.ndarray]] = {}
+
+    def read_index_data(self, pos: int, indexes: object) -> None:
+        conn, rows = _index_record(self.bio)
+        self.index_rows.setdefault(pos, {})[conn] = rows
+
+
+def conn_times(reader: IndexReader, conn: int) -> np.ndarray:
+    """Every log time (ns) of one connection, from the index."""
+    parts = [r[conn] for r in reader.index_rows.values() if conn in r]
+    if not parts:
+        return np.empty(0, np.int64)
+    rows = np.concatenate(parts)
+    return rows["secs"].astype(np.int64) * 1_000_000_000 + rows["nsecs"].astype(np.int64)
 
 
 def _u32(buf: np.ndarray, pos: np.ndarray) -> np.ndarray:
@@ -61,7 +88,7 @@ def _u32(buf: np.ndarray, pos: np.ndarray) -> np.ndarray:
     return b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16) | (b[:, 3] << 24)
 
 
-def read_fast(reader: Any, topics: Sequence[str]) -> dict[str, tuple[Decoded, bytes] | None]:
+def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Decoded, bytes] | None]:
     """Decode `topics` of an opened rosbags rosbag1 Reader. topic -> (Decoded, the first message's
     payload, for its frame_id), or None where the generic decoder must be used. Declined if the
     chunks are not laid out as the index says."""
@@ -88,7 +115,7 @@ def read_fast(reader: Any, topics: Sequence[str]) -> dict[str, tuple[Decoded, by
         chunk = reader.chunks[info.pos]
         f.seek(chunk.datapos)
         data = chunk.decompressor(f.read(chunk.datasize))
-        index = _index_records(f, len(info.connection_counts))
+        index = reader.index_rows.get(info.pos, {})
         buf = np.frombuffer(data, dtype=np.uint8)
         for cid, rows in index.items():
             if cid not in conns or cid in failed or len(rows) == 0:

@@ -20,7 +20,7 @@ from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.mcap_fast import Decoded
 from vsfs_cli.readers.messages import normalize_msgtype
-from vsfs_cli.readers.rosbag1_fast import Declined, read_fast
+from vsfs_cli.readers.rosbag1_fast import Declined, IndexReader, conn_times, read_fast
 from vsfs_cli.signals import RawLog, TopicInfo
 
 # rosbags raises these for damaged bags besides its own ReaderError (struct, lz4/bz2, index errors).
@@ -34,28 +34,50 @@ class Rosbag1Log:
         self.path = path
         self.fast = fast  # False: decode every topic with the generic decoder (tests compare both)
         self.channels = channels or ChannelParams()
-        self._reader = Reader(path)
-        try:
-            self._reader.open()
-        except _READ_ERRORS as err:
-            raise InputError(
-                f"{path}: not a readable ROS 1 bag ({type(err).__name__}: {err}); "
-                "check the file (a bag still being recorded needs `rosbag reindex`)"
-            ) from err
+        self._full: Reader | None = None  # rosbags' plain Reader, opened when the generic path needs it
+        self._index: IndexReader | None = None
+        if fast:
+            try:
+                self._index = IndexReader(path)
+                self._index.open()
+            except Exception:
+                self._index = None
+        if self._index is None:
+            self._open_full()
+        self._reader = self._index or self._full
+
+    def _open_full(self) -> Reader:
+        if self._full is None:
+            full = Reader(self.path)
+            try:
+                full.open()
+            except _READ_ERRORS as err:
+                raise InputError(
+                    f"{self.path}: not a readable ROS 1 bag ({type(err).__name__}: {err}); "
+                    "check the file (a bag still being recorded needs `rosbag reindex`)"
+                ) from err
+            self._full = full
+        return self._full
 
     def close(self) -> None:
-        self._reader.close()
+        for r in (self._index, self._full):
+            if r is not None:
+                r.close()
 
     def topics(self) -> list[TopicInfo]:
-        by_topic: dict[str, list[int]] = defaultdict(list)
+        by_topic: dict[str, list[np.ndarray]] = defaultdict(list)
         types: dict[str, str] = {}
         for conn in self._reader.connections:
-            times = [i.time for i in self._reader.indexes.get(conn.id, [])]
-            by_topic[conn.topic] += times
+            if self._index is not None:
+                times = conn_times(self._index, conn.id)
+            else:
+                times = np.array([i.time for i in self._reader.indexes.get(conn.id, [])], dtype=np.int64)
+            by_topic[conn.topic].append(times)
             types.setdefault(conn.topic, normalize_msgtype(conn.msgtype))
         infos = []
-        for topic, times in by_topic.items():
-            start, end = (min(times), max(times)) if times else (0, 0)
+        for topic, parts in by_topic.items():
+            times = np.concatenate(parts)
+            start, end = (int(times.min()), int(times.max())) if len(times) else (0, 0)
             infos.append(TopicInfo(topic, types[topic], len(times), start, end))
         return infos
 
@@ -63,7 +85,7 @@ class Rosbag1Log:
         wanted = set(mapping.values())
         # the numpy path takes the known types at their default paths, not TF or custom paths
         plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
-        fast = self._read_fast(sorted(plain)) if self.fast else {}
+        fast = self._read_fast(sorted(plain)) if self.fast and self._index is not None else {}
         generic = {t for t in wanted if fast.get(t) is None}
         conns = [c for c in self._reader.connections if c.topic in wanted]
         payloads: dict[str, list[bytes]] = defaultdict(list)
@@ -71,7 +93,7 @@ class Rosbag1Log:
         try:
             if generic:
                 todo = [c for c in conns if c.topic in generic]
-                for conn, t, data in self._reader.messages(connections=todo):
+                for conn, t, data in self._open_full().messages(connections=todo):
                     payloads[conn.topic].append(data)
                     times[conn.topic].append(t)
         except _READ_ERRORS as err:
@@ -103,7 +125,8 @@ class Rosbag1Log:
         for all of them if the bag is not laid out as its index says (the generic reader then
         reports what is wrong)."""
         try:
-            return read_fast(self._reader, topics)
+            assert self._index is not None
+            return read_fast(self._index, topics)
         except Declined:
             return {}
         except (*_READ_ERRORS, struct.error) as err:

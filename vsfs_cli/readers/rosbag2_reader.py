@@ -101,12 +101,13 @@ class _Base:
                 for topic in topics:
                     if topic not in ids:
                         continue
-                    q = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp"
+                    # rowid order is a plain table scan (ORDER BY timestamp walks the timestamp index
+                    # with a row lookup each: 2x slower); read() sorts by time, stably, so equal
+                    # timestamps stay in rowid order as in the index, like the generic query.
+                    q = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY id"
                     rows = db.execute(q, (ids[topic],)).fetchall()
-                    if rows:
-                        t, d = zip(*rows, strict=True)
-                        times[topic] += t
-                        payloads[topic] += d
+                    times[topic] += [r[0] for r in rows]
+                    payloads[topic] += [r[1] for r in rows]
         return payloads, times
 
     def read(self, mapping: Mapping[str, str]) -> RawLog:
@@ -136,15 +137,17 @@ class _Base:
                     f"{self.path}: topic {topic!r} is {c.msgtype} and the bag carries no definition of it; "
                     "record with ROS 2 Iron or later (which stores definitions) or convert the bag to MCAP"
                 )
-            order = np.argsort(np.array(times[topic], dtype=np.int64), kind="stable")
+            log_ns = np.array(times[topic], dtype=np.int64)
+            in_order = bool(np.all(log_ns[1:] >= log_ns[:-1]))
+            order = None if in_order else np.argsort(log_ns, kind="stable")
             raws[topic] = RawTopic(
                 topic=topic,
                 msgtype=c.msgtype,
                 message_encoding=c.serialization,
                 schema_encoding=c.schema_encoding,
                 schema_data=c.schema.encode(),
-                payloads=[payloads[topic][i] for i in order],
-                log_ns=np.array(times[topic], dtype=np.int64)[order],
+                payloads=payloads[topic] if order is None else [payloads[topic][i] for i in order],
+                log_ns=log_ns if order is None else log_ns[order],
             )
         return build_rawlog(str(self.path), mapping, raws, self.channels, fast=self.fast)
 
