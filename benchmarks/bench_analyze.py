@@ -100,30 +100,16 @@ NBODY = {
 }
 
 
-def make_bags(mcap: Path) -> tuple[Path, Path]:
-    """The same messages as a ROS 1 bag (uncompressed chunks, as `rosbag record` writes by default)
-    and a ROS 2 sqlite3 bag, with rosbags' writers."""
-    from rosbags.rosbag1 import Writer as Writer1
+def make_bags(mcap: Path) -> tuple[Path, Path, Path]:
+    """The same messages as a ROS 1 bag (uncompressed chunks, as `rosbag record` writes by default),
+    a ROS 1 bag with lz4 chunks (`rosbag record --lz4`) and a ROS 2 sqlite3 bag, with rosbags' writers."""
     from rosbags.rosbag2 import Writer as Writer2
     from rosbags.typesys import Stores, get_typestore
 
     bag1, bag2 = mcap.with_suffix(".bag"), mcap.parent / "walk_ros2"
-    if not bag1.exists():
-        t = time.perf_counter()
-        store = get_typestore(Stores.ROS1_NOETIC)
-        tmp = bag1.with_suffix(".tmp.bag")
-        tmp.unlink(missing_ok=True)
-        with Writer1(tmp) as w:
-            conns: dict[str, object] = {}
-            seqs: dict[str, int] = {}
-            for topic, msgtype, t_ns, payload in _mcap_messages(mcap):
-                if topic not in conns:
-                    conns[topic] = w.add_connection(topic, msgtype, typestore=store)
-                    seqs[topic] = 0
-                w.write(conns[topic], t_ns, _cdr_to_ros1(payload, NBODY[msgtype], seqs[topic]))
-                seqs[topic] += 1
-        tmp.rename(bag1)
-        print(f"  wrote {bag1} in {time.perf_counter() - t:.1f} s", flush=True)
+    bag_lz4 = mcap.with_name("walk_lz4.bag")
+    for bag, lz4 in ((bag1, False), (bag_lz4, True)):
+        _write_ros1(mcap, bag, lz4)
     if not bag2.exists():
         t = time.perf_counter()
         store = get_typestore(Stores.ROS2_HUMBLE)
@@ -141,7 +127,33 @@ def make_bags(mcap: Path) -> tuple[Path, Path]:
         meta = bag2 / "metadata.yaml"
         meta.write_text(meta.read_text().replace("walk_ros2.tmp", "walk_ros2"))
         print(f"  wrote {bag2} in {time.perf_counter() - t:.1f} s", flush=True)
-    return bag1, bag2
+    return bag1, bag_lz4, bag2
+
+
+def _write_ros1(mcap: Path, bag: Path, lz4: bool) -> None:
+    from rosbags.rosbag1 import Writer as Writer1
+    from rosbags.typesys import Stores, get_typestore
+
+    if bag.exists():
+        return
+    t = time.perf_counter()
+    store = get_typestore(Stores.ROS1_NOETIC)
+    tmp = bag.with_suffix(".tmp.bag")
+    tmp.unlink(missing_ok=True)
+    w = Writer1(tmp)
+    if lz4:
+        w.set_compression(Writer1.CompressionFormat.LZ4)
+    with w:
+        conns: dict[str, object] = {}
+        seqs: dict[str, int] = {}
+        for topic, msgtype, t_ns, payload in _mcap_messages(mcap):
+            if topic not in conns:
+                conns[topic] = w.add_connection(topic, msgtype, typestore=store)
+                seqs[topic] = 0
+            w.write(conns[topic], t_ns, _cdr_to_ros1(payload, NBODY[msgtype], seqs[topic]))
+            seqs[topic] += 1
+    tmp.rename(bag)
+    print(f"  wrote {bag} in {time.perf_counter() - t:.1f} s", flush=True)
 
 
 # --- (a): vsfs analyze in a fresh process --------------------------------------------------------
@@ -205,21 +217,24 @@ def main() -> None:
     }
     print("logs:", flush=True)
     mcap = make_mcap(args.work, args.minutes)
-    bag1, bag2 = make_bags(mcap)
+    bag1, bag_lz4, bag2 = make_bags(mcap)
     res["messages"] = _count(mcap)
     res["sizes_mb"] = {
         "mcap": mcap.stat().st_size / 2**20,
         "bag": bag1.stat().st_size / 2**20,
+        "bag_lz4": bag_lz4.stat().st_size / 2**20,
         "ros2": sum(f.stat().st_size for f in bag2.iterdir()) / 2**20,
     }
     out = args.work / "out"
 
     # warm the page cache, then floors
-    for fn, p in ((floors.floor_mcap, mcap), (floors.floor_rosbag1, bag1), (floors.floor_rosbag2_sqlite, bag2)):
+    for fn, p in ((floors.floor_mcap, mcap), (floors.floor_rosbag1, bag1), (floors.floor_rosbag1, bag_lz4),
+                  (floors.floor_rosbag2_sqlite, bag2)):  # fmt: skip
         fn(p)
     floor = {
         "mcap": best(lambda: floors.floor_mcap(mcap), args.repeat),
         "bag": best(lambda: floors.floor_rosbag1(bag1), args.repeat),
+        "bag_lz4": best(lambda: floors.floor_rosbag1(bag_lz4), args.repeat),
         "ros2": best(lambda: floors.floor_rosbag2_sqlite(bag2), args.repeat),
     }
     res["floor_s"] = floor
@@ -230,7 +245,7 @@ def main() -> None:
 
     a: dict[str, object] = {}
     rss: dict[str, object] = {}
-    for name, log in (("mcap", mcap), ("bag", bag1), ("ros2", bag2)):
+    for name, log in (("mcap", mcap), ("bag", bag1), ("bag_lz4", bag_lz4), ("ros2", bag2)):
         try:
             a[name], rss[name] = analyze(log, out, "csv", args.repeat)
         except RuntimeError as err:
