@@ -58,7 +58,7 @@ def _no_generic(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr("vsfs_cli.readers.rosbag2_reader._Base._collect", boom)
 
 
-@pytest.mark.parametrize("name", BAGS)
+@pytest.mark.parametrize("name", [*BAGS, "short_gait_ros2_mcap"])
 def test_fast_path_is_taken_on_the_sample_bags(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     _no_generic(monkeypatch)
     raw = _read(SAMPLES / name, fast=True)
@@ -92,5 +92,5 @@ def test_ros1_index_reader_gives_rosbags_topics() -> None:
 
     path = SAMPLES / "slow_gait_slips.bag"
     with closing(Rosbag1Log(path)) as fast, closing(Rosbag1Log(path, fast=False)) as generic:
-        assert fast._index is not None  # noqa: SLF001
+        assert fast._index is not None
         assert fast.topics() == generic.topics()

@@ -11,6 +11,7 @@ it fall back to reading every message's time.
 
 from __future__ import annotations
 
+import dataclasses
 import sqlite3
 from collections import defaultdict
 from collections.abc import Iterator, Mapping
@@ -212,6 +213,27 @@ class Rosbag2Log(_Base):
                 m, s0, s1 = merged.get(topic, (0, t0, t1))
                 merged[topic] = (m + n, min(s0, t0), max(s1, t1))
         return merged
+
+    def read(self, mapping: Mapping[str, str]) -> RawLog:
+        mcap = self._mcap_file() if self.fast else None
+        if mcap is None:
+            return super().read(mapping)
+        # mcap storage: the MCAP reader's fast path (record walk + numpy decode) on the storage file;
+        # the bag's own metadata is not the MCAP's, and the generic path gives none either
+        from vsfs_cli.readers.mcap_reader import McapLog
+
+        with closing(McapLog(mcap, self.channels)) as log:
+            raw = log.read(mapping)
+        return dataclasses.replace(raw, path=str(self.path), metadata={})
+
+    def _mcap_file(self) -> Path | None:
+        """The one storage file, if the bag has exactly one and it is an indexed MCAP file."""
+        storages = getattr(getattr(self._reader, "storage", None), "storages", None) or []
+        paths = [getattr(s, "path", None) for s in storages]
+        if len(paths) != 1 or not isinstance(paths[0], Path) or not paths[0].is_file():
+            return None
+        with paths[0].open("rb") as f:
+            return paths[0] if f.read(8) == b"\x89MCAP0\r\n" else None
 
     def _sqlite_files(self) -> list[Path]:
         storages = getattr(getattr(self._reader, "storage", None), "storages", None) or []
