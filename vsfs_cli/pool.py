@@ -28,8 +28,15 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+# The batch is parallel across processes already: a BLAS or OpenMP thread pool in every worker would
+# only oversubscribe the cores. Set before the forkserver starts, so its preloaded numpy sees them.
+_ONE_THREAD = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+
+
 def _executor(jobs: int) -> ProcessPoolExecutor:
     # forkserver: children start clean, not forked from a parent whose progress thread may hold a lock.
+    for name, value in _ONE_THREAD.items():
+        os.environ.setdefault(name, value)
     context: BaseContext
     if "forkserver" in multiprocessing.get_all_start_methods():
         server = multiprocessing.get_context("forkserver")
