@@ -255,7 +255,7 @@ class McapLog:
         start, end = time_range or (None, None)
         try:
             messages = self._reader.iter_messages(
-                topics=topics, start_time=start, end_time=end, log_time_order=False
+                topics=topics, starting_at=start, ending_before=end, log_time_order=False
             )
             for _, channel, message in messages:
                 kept[channel.id].append(message)
