@@ -14,8 +14,9 @@ Two implementations of the same filter:
     * c is an unobservable integrator: P_cc grows without bound, but its cross-covariance with
       [ċ, c̈] obeys a stable linear recursion, so K_c converges too.
   Once K has converged to machine precision the filter is LTI: the transient is run exactly (an
-  associative scan of the affine recursion, vectorized), the rest by blocked matrix products
-  (`core.recurrence`) on the well-conditioned [ċ, c̈] subsystem, and c (and p^f) by cumulative sums of their exact increments.
+  associative scan of the affine recursion, vectorized), the rest in modal form (`core.recurrence`:
+  one complex first-order recurrence for the well-conditioned [ċ, c̈] subsystem), and c (and p^f)
+  by cumulative sums of their exact increments.
 """
 # ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
@@ -27,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from vsfs_cli.core.recurrence import linear_recurrence
+from vsfs_cli.core.recurrence import solve
 from vsfs_cli.signals import F64, GRAVITY
 
 # Stop the gain recursion when no component changes by more than this, relative to |K|. The Riccati
@@ -243,17 +244,11 @@ def _transient(tab: _ScanTables, n: int, d: F64, z: F64, o0: F64, T: float) -> F
 def _steady(m: Model, K: F64, d: F64, z: F64, o_prev: F64, cd: F64, cdd: F64) -> None:
     """Constant-gain [ċ, c̈] from the state o_prev (2,), for inputs d, z: (n,); written into cd, cdd (n,).
 
-    o_k = F o_{k−1} + G u_k + K_o z_k (u = d / T) is an LTI recurrence, solved in blocks by
-    `linear_recurrence` (matrix products; no scipy import at start-up).
+    o_k = F o_{k−1} + (G / T) d_k + K_o z_k is an LTI recurrence; `recurrence.solve` runs it in modal
+    form (F's two modes are a complex-conjugate pair: one complex first-order recurrence; no scipy).
     """
     F, G, Ko = (a[0] for a in _observable_parts(m, K[None, :]))
-    v = np.empty((len(d), 2))
-    for i in range(2):
-        np.multiply(d, G[i] / m.T, out=v[:, i])
-        v[:, i] += Ko[i] * z
-    o = linear_recurrence(F, v, o_prev)
-    cd[:] = o[:, 0]
-    cdd[:] = o[:, 1]
+    solve(F, [(G / m.T, d), (Ko, z)], o_prev, [cd, cdd])
 
 
 def filter_fast(

@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+
 from vsfs_cli.core.kalman import States
 from vsfs_cli.core.recurrence import first_order
 from vsfs_cli.signals import F64, GRAVITY
