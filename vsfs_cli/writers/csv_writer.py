@@ -1,8 +1,9 @@
 """`<stem>.slip.csv` (one row per grid step) and `<stem>.events.csv` (one row per slip event).
 
-The slip table is formatted by arrow's C++ number formatting, column by column on a thread pool, so a
-5-minute 1 kHz log (300k rows, 88 MB) is formatted in about 0.6 s of CPU. Physical quantities are written at float32
-precision (about 7 significant digits, shortest round-trip form); stamp_ns exactly, time_s in float64.
+The slip table is formatted by arrow's C++ number formatting, column by column on a thread pool: a
+5-minute 1 kHz log (300k rows, 88 MB) takes about 1.2 s of CPU, ~0.6 s wall on 2 cores. Physical
+quantities are written at float32 precision (about 7 significant digits, shortest round-trip form);
+stamp_ns exactly, time_s in float64.
 NaN is written as `nan`.
 """
 
@@ -111,13 +112,24 @@ def _format_rows(cols: dict[str, np.ndarray]) -> Iterator[Any]:
     for name, values in cols.items():
         if values.dtype.kind == "f" and name != "time_s":
             values = values.astype(np.float32) + np.float32(0.0)  # + 0 turns -0 into 0
-        arrays.append(pa.array(values))
+        # from the buffer, not pa.array(values), which imports pandas (~0.15 s) to check for it
+        values = np.ascontiguousarray(values)
+        arrays.append(
+            pa.Array.from_buffers(
+                pa.from_numpy_dtype(values.dtype), len(values), [None, pa.py_buffer(values)]
+            )
+        )
     n = len(arrays[0])
-    empty = pa.scalar("", pa.string())
+    # the separators as string arrays built from buffers: a Python str (or pa.scalar, pa.array) here
+    # would make pyarrow import pandas (~0.15 s) to check whether it is a pandas object
+    rows_max = min(n, _CHUNK_ROWS)
+    empty, comma, newline = (_repeated(text, rows_max) for text in (b"", b",", b"\n"))
 
     def render(start: int) -> memoryview:
         strings = [pc.cast(a.slice(start, _CHUNK_ROWS), pa.string()) for a in arrays]
-        lines = pc.binary_join_element_wise(pc.binary_join_element_wise(*strings, ","), empty, "\n")
+        k = len(strings[0])
+        rows = pc.binary_join_element_wise(*strings, comma.slice(0, k))
+        lines = pc.binary_join_element_wise(rows, empty.slice(0, k), newline.slice(0, k))
         _, offsets, data = lines.buffers()
         first, last = np.frombuffer(offsets, dtype=np.int32)[[lines.offset, lines.offset + len(lines)]]
         return memoryview(data)[int(first) : int(last)]  # keeps the arrow buffer alive
@@ -133,6 +145,14 @@ def _format_rows(cols: dict[str, np.ndarray]) -> Iterator[Any]:
             pending.append(pool.submit(render, s))
         for fut in pending:
             yield fut.result()
+
+
+def _repeated(text: bytes, n: int) -> Any:
+    """A pyarrow string array of n copies of text, from its buffers."""
+    import pyarrow as pa
+
+    offsets = np.arange(n + 1, dtype=np.int32) * len(text)
+    return pa.Array.from_buffers(pa.string(), n, [None, pa.py_buffer(offsets), pa.py_buffer(text * n)])
 
 
 def write_events_csv(path: Path, analysis: Analysis) -> Path:
