@@ -154,25 +154,41 @@ def gain_schedule(T: float, com_height: float, q: float, r: float, P0: F64 | Non
 
 @lru_cache(maxsize=16)
 def _gain_schedule(T: float, com_height: float, q: float, r: float, P0: tuple[float, ...]) -> GainSchedule:
-    m = lipm_model(T, com_height)
-    A, C, Q = m.A, m.C, q * np.eye(4)
-    P = np.array(P0).reshape(4, 4)
-    zero = np.zeros(4)
-    gains: list[F64] = []
-    K_prev = None
+    # The recursion of `predict`/`update` (P⁻ = A P Aᵀ + Q, K = P⁻Cᵀ/S, P⁺ = P⁻ − K C P⁻) written out on
+    # Python floats with A's sparsity: ~6k steps at T = 1 ms, 5x faster than 4 × 4 numpy calls per step
+    # (0.19 → ~0.04 s, paid by every run). Same arithmetic, so the same gains to rounding.
+    h, w = 0.5 * T * T, lipm_model(T, com_height).omega2 * T
+    P = [list(P0[4 * i : 4 * i + 4]) for i in range(4)]
+    gains: list[list[float]] = []
+    K_prev: list[float] | None = None
     while True:
-        _, P = predict(zero, P, A, m.B, 0.0, Q)  # P⁻ = A P Aᵀ + Q; the data never enter P
-        _, P, K = update(zero, P, 0.0, C, r)
+        # M = A P (rows of A: [1, T, h, 0], [0, 1, T, 0], [0, w, 1, 0], [0, 0, 0, 1])
+        p0, p1, p2, p3 = P
+        M = [
+            [a + T * b + h * c for a, b, c in zip(p0, p1, p2, strict=True)],
+            [b + T * c for b, c in zip(p1, p2, strict=True)],
+            [w * b + c for b, c in zip(p1, p2, strict=True)],
+            p3,
+        ]
+        # P⁻ = M Aᵀ + q I (the same combinations, on the columns)
+        Pm = [[m0 + T * m1 + h * m2, m1 + T * m2, w * m1 + m2, m3] for m0, m1, m2, m3 in M]
+        for i in range(4):
+            Pm[i][i] += q
+        S = Pm[2][2] + r  # C = [0, 0, 1, 0]
+        K = [Pm[i][2] / S for i in range(4)]
+        P = [[Pm[i][j] - K[i] * Pm[2][j] for j in range(4)] for i in range(4)]
         # relax the stop only if rounding keeps K from settling (never seen at realistic q, r, T)
         rtol = _GAIN_RTOL if len(gains) < _MAX_TRANSIENT // 2 else 1e3 * _GAIN_RTOL
-        if K_prev is not None and np.max(np.abs(K - K_prev)) <= rtol * np.max(np.abs(K)):
+        if K_prev is not None and max(abs(a - b) for a, b in zip(K, K_prev, strict=True)) <= rtol * max(
+            abs(k) for k in K
+        ):
             break  # K_k == K_{k−1} to rounding: step k and all later ones use K_ss
         gains.append(K)
         K_prev = K
         if len(gains) > _MAX_TRANSIENT:
             raise ArithmeticError(f"Kalman gain did not converge for q={q}, r={r}, T={T}")
     Ks = np.array(gains)
-    return GainSchedule(K=Ks, K_ss=Ks[-1].copy(), P_last=P)
+    return GainSchedule(K=Ks, K_ss=Ks[-1].copy(), P_last=np.array(P))
 
 
 # ---------------------------------------------------------------- fast path
