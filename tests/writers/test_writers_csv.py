@@ -1,6 +1,8 @@
 from __future__ import annotations
 
 import csv
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -155,3 +157,20 @@ def test_fast_formatter_equals_pyarrow_csv_writer(tmp_path: Path, rows: int) -> 
     table = pa.Table.from_arrays(arrays, names=list(cols))
     pacsv.write_csv(table, sink, pacsv.WriteOptions(include_header=False, quoting_style="none"))
     assert fast == sink.getvalue().to_pybytes()
+
+
+def test_analyzing_an_mcap_imports_neither_pandas_nor_scipy(tmp_path: Path) -> None:
+    # pa.array, pa.scalar and str arguments to pyarrow.compute import pandas (~0.15 s);
+    # scipy.signal costs ~0.9 s
+    log = Path(__file__).parents[2] / "sample_logs" / "clean_gait.mcap"
+    code = (
+        "import sys, vsfs_cli.__main__ as m\n"
+        "sys.argv = ['vsfs', 'analyze', sys.argv[1], '--out', sys.argv[2], '--format', 'csv']\n"
+        "try:\n    m.main()\nexcept SystemExit:\n    pass\n"
+        "print([n for n in ('pandas', 'scipy') if n in sys.modules], file=sys.stderr)"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code, str(log), str(tmp_path)], capture_output=True, text=True
+    )
+    assert (tmp_path / "clean_gait.slip.csv").exists(), run.stderr
+    assert run.stderr.strip().splitlines()[-1] == "[]"
