@@ -45,8 +45,9 @@ EVENT_COLUMNS: tuple[str, ...] = (
     "leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "duration_s", "peak_slip_n",
 )  # fmt: skip
 
-_CHUNK_ROWS = 65_536  # rows per formatted chunk (~19 MB of text)
-_IN_FLIGHT = 4  # chunks formatted ahead of the file write
+_CHUNK_ROWS = 16_384  # rows per formatted chunk (~5 MB of text: stays in cache, and the 2 threads end
+# together; 65k-row chunks were ~10 % slower on 300k rows)
+_IN_FLIGHT = 8  # chunks formatted ahead of the file write
 
 
 def write(job: OutputJob) -> list[Path]:
