@@ -116,7 +116,8 @@ def crashing_log(path: Path) -> Path:
     return path
 
 
-def batch_command(root: Path, out: Path) -> tuple[list[str], dict[str, str]]:
-    """`vsfs batch ROOT --out OUT --jobs 2` as a subprocess, importing this checkout."""
+def batch_command(root: Path, out: Path, jobs: int = 2) -> tuple[list[str], dict[str, str]]:
+    """`vsfs batch ROOT --out OUT --jobs N` as a subprocess, importing this checkout."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    return [sys.executable, "-m", "vsfs_cli", "batch", str(root), "--out", str(out), "--jobs", "2"], env
+    cmd = [sys.executable, "-m", "vsfs_cli", "batch", str(root), "--out", str(out), "--jobs", str(jobs)]
+    return cmd, env

@@ -136,9 +136,11 @@ def _outputs_valid(out: Path, logs: list[Path], root: Path) -> None:
 def test_a_killed_batch_resumes_cleanly(tmp_path: Path, sig: signal.Signals) -> None:
     root = tmp_path / "logs"
     logs = [good_log(root / f"g{i // 4}" / f"walk{i}.{'mcap' if i % 2 else 'csv'}", slips=i % 3 == 0)
-            for i in range(8)]  # fmt: skip
+            for i in range(12)]  # fmt: skip
     out = tmp_path / "out"
-    cmd, env = batch_command(root, out)
+    # One job: after the first stamp eleven logs remain, one at a time, so a loaded machine that is
+    # slow to deliver the signal still kills the batch mid-run rather than after it finished.
+    cmd, env = batch_command(root, out, jobs=1)
     proc = subprocess.Popen(
         cmd, env=env, start_new_session=True, stderr=subprocess.PIPE, stdout=subprocess.PIPE
     )
