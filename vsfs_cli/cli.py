@@ -159,7 +159,7 @@ def analyze(
     as_json: JsonOpt = False,
     debug: DebugOpt = False,
 ) -> None:
-    """Estimate the slip force of each foot and write the results (CSV tables and a summary JSON)."""
+    """Estimate the slip force of each foot and write the results (by default CSV, MCAP and Rerun)."""
     with _handled(ctx, debug):
         from vsfs_cli.analyze import AnalyzeOptions, analyze_log
         from vsfs_cli.config import Overrides
@@ -615,8 +615,9 @@ def check(
     no_progress: NoProgressOpt = False,
     debug: DebugOpt = False,
 ) -> None:
-    """Analyse the logs (or reuse up-to-date results in --out) and apply the rules: exit 1 if any log
-    breaks a rule or cannot be analysed, 0 otherwise. For CI."""
+    """Apply slip rules to logs, for CI: exit 1 if any log breaks a rule or cannot be analysed.
+
+    Reuses up-to-date results in --out, analysing the rest."""
     with _handled(ctx, debug):
         from vsfs_cli.check import format_github, format_text, run_check
         from vsfs_cli.junit import write_junit
