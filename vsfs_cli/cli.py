@@ -42,6 +42,19 @@ ConfigOpt = Annotated[
     typer.Option("--config", help="vsfs.toml to use (default: next to the log, else in the working dir)."),
 ]
 DebugOpt = Annotated[bool, typer.Option("--debug", help="Show the traceback of an error.")]
+MassOpt = Annotated[Optional[float], typer.Option("--mass", metavar="KG", help="Robot mass.")]  # noqa: UP045
+ComHeightOpt = Annotated[
+    Optional[float],  # noqa: UP045
+    typer.Option("--com-height", metavar="M", help="CoM height z_c of the inverted pendulum."),
+]
+ThresholdOpt = Annotated[
+    Optional[float],  # noqa: UP045
+    typer.Option("--slip-threshold", metavar="N", help="|F_slip| that starts a slip event."),
+]
+MinSlipOpt = Annotated[
+    Optional[float],  # noqa: UP045
+    typer.Option("--min-slip-duration", metavar="S", help="Shortest slip event kept."),
+]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON instead of text.")]
 ImuOpt = Annotated[Optional[str], typer.Option("--imu", metavar="TOPIC", help="IMU channel.")]  # noqa: UP045
 LeftOpt = Annotated[Optional[str], typer.Option("--left", metavar="TOPIC", help="Left foot wrench.")]  # noqa: UP045
@@ -116,11 +129,8 @@ def analyze(
     log: LogArg,
     out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("vsfs_out"),
     config: ConfigOpt = None,
-    mass: Annotated[Optional[float], typer.Option("--mass", metavar="KG", help="Robot mass.")] = None,  # noqa: UP045
-    com_height: Annotated[
-        Optional[float],  # noqa: UP045
-        typer.Option("--com-height", metavar="M", help="CoM height z_c of the inverted pendulum."),
-    ] = None,
+    mass: MassOpt = None,
+    com_height: ComHeightOpt = None,
     formats: Annotated[
         Optional[list[str]],  # noqa: UP045
         typer.Option(
@@ -139,14 +149,8 @@ def analyze(
             "--mcap-include-input", help="Copy the input's channels into the .slip.mcap with the estimates."
         ),
     ] = False,
-    slip_threshold: Annotated[
-        Optional[float],  # noqa: UP045
-        typer.Option("--slip-threshold", metavar="N", help="|F_slip| that starts a slip event."),
-    ] = None,
-    min_slip_duration: Annotated[
-        Optional[float],  # noqa: UP045
-        typer.Option("--min-slip-duration", metavar="S", help="Shortest slip event kept."),
-    ] = None,
+    slip_threshold: ThresholdOpt = None,
+    min_slip_duration: MinSlipOpt = None,
     split: Annotated[
         Optional[str],  # noqa: UP045
         typer.Option("--split", metavar="alpha|fz", help="How m·c̈ is shared between the legs."),
@@ -419,11 +423,8 @@ def view(
     ],
     out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("vsfs_out"),
     config: ConfigOpt = None,
-    mass: Annotated[Optional[float], typer.Option("--mass", metavar="KG", help="Robot mass.")] = None,  # noqa: UP045
-    com_height: Annotated[
-        Optional[float],  # noqa: UP045
-        typer.Option("--com-height", metavar="M", help="CoM height z_c of the inverted pendulum."),
-    ] = None,
+    mass: MassOpt = None,
+    com_height: ComHeightOpt = None,
     web: Annotated[
         bool, typer.Option("--web", help="Serve the web viewer on 127.0.0.1 for a browser.")
     ] = False,
@@ -485,19 +486,6 @@ SchedulerOpt = Annotated[
         metavar="tcp://HOST:PORT",
         help='Run on a Dask cluster (pip install "vsfs-cli[dask]"); workers must see the same paths.',
     ),
-]
-MassOpt = Annotated[Optional[float], typer.Option("--mass", metavar="KG", help="Robot mass.")]  # noqa: UP045
-ComHeightOpt = Annotated[
-    Optional[float],  # noqa: UP045
-    typer.Option("--com-height", metavar="M", help="CoM height z_c of the inverted pendulum."),
-]
-ThresholdOpt = Annotated[
-    Optional[float],  # noqa: UP045
-    typer.Option("--slip-threshold", metavar="N", help="|F_slip| that starts a slip event."),
-]
-MinSlipOpt = Annotated[
-    Optional[float],  # noqa: UP045
-    typer.Option("--min-slip-duration", metavar="S", help="Shortest slip event kept."),
 ]
 NoProgressOpt = Annotated[bool, typer.Option("--no-progress", help="No progress bar on stderr.")]
 
