@@ -1,26 +1,27 @@
 """`<stem>.slip.csv` (one row per grid step) and `<stem>.events.csv` (one row per slip event).
 
-The slip table is formatted by arrow's C++ number formatting, column by column on a thread pool: a
-5-minute 1 kHz log (300k rows, 88 MB) takes about 1.2 s of CPU, ~0.6 s wall on 2 cores. Physical
-quantities are written at float32 precision (about 7 significant digits, shortest round-trip form);
-stamp_ns exactly, time_s in float64.
-NaN is written as `nan`.
+The slip table is written in fixed point, the same absolute resolution anywhere on the walk (float32
+would lose it away from the origin: its step at x = 150 m is 1.5e-5 m): metres, m/s, m/s² and alpha
+with 6 decimals, newtons with 4; stamp_ns, contact_* and slip_left/right as integers; time_s exactly,
+from the integer nanoseconds, with the fewest decimals (at least 3) that every row needs. Trailing
+zeros are kept: every value of a unit has the same decimals, and stripping would cost a pass per
+column. A value that rounds to zero is "0.000000", never "-0.000000"; NaN is `nan`, infinities
+`inf`/`-inf`. csv_format builds the text with integer numpy operations on 2 threads: a 5-minute
+1 kHz log (300k rows, 73 MB) takes ~0.4 s of CPU.
 """
 
 from __future__ import annotations
 
 import csv
-import os
-from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import IO, Any
+from typing import IO
 
 import numpy as np
 
 from vsfs_cli.signals import Analysis, Estimate, SlipEvent
 from vsfs_cli.writers import OutputJob
 from vsfs_cli.writers.atomic import atomic_write
+from vsfs_cli.writers.csv_format import format_rows
 
 SLIP_SUFFIX = ".slip.csv"
 EVENTS_SUFFIX = ".events.csv"
@@ -44,11 +45,6 @@ SLIP_COLUMNS: tuple[str, ...] = (
 EVENT_COLUMNS: tuple[str, ...] = (
     "leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "duration_s", "peak_slip_n",
 )  # fmt: skip
-
-_CHUNK_ROWS = 16_384  # rows per formatted chunk (~5 MB of text: stays in cache, and the 2 threads end
-# together; 65k-row chunks were ~10 % slower on 300k rows)
-_IN_FLIGHT = 8  # chunks formatted ahead of the file write
-
 
 def write(job: OutputJob) -> list[Path]:
     """The csv format: both tables, named after the log's stem in the output directory."""
@@ -91,69 +87,45 @@ def slip_columns(est: Estimate) -> dict[str, np.ndarray]:
 
 
 def write_slip_csv(path: Path, est: Estimate) -> Path:
+    cols = slip_columns(est)
     with atomic_write(path, "wb") as f:
         f.write((",".join(SLIP_COLUMNS) + "\n").encode())
-        for part in _format_rows(slip_columns(est)):
+        for part in format_rows(_fixed_point(cols)):
             f.write(part)
     return path
 
 
-def _format_rows(cols: dict[str, np.ndarray]) -> Iterator[Any]:
-    """CSV text of the rows (no header), as buffers in row order, chunk by chunk.
-
-    In each chunk every column is cast to text by arrow's C++ formatter (what its CSV writer does
-    internally), the columns are joined per row with ",", and a "\n" is appended: the joined string
-    array's data buffer is then the chunk's bytes, identical to `pyarrow.csv.write_csv` at 40 % less
-    CPU (its row assembly is the slow part). Arrow releases the GIL, so chunks are formatted on a
-    thread pool (2 cores); at most a few chunks are in flight, which bounds memory on long logs."""
-    import pyarrow as pa  # type: ignore[import-untyped]
-    import pyarrow.compute as pc  # type: ignore[import-untyped]
-
-    arrays = []
+def _fixed_point(cols: dict[str, np.ndarray]) -> list[tuple[np.ndarray, int]]:
+    """The slip table as (values, decimals) for csv_format, in SLIP_COLUMNS order."""
+    stamp = cols["stamp_ns"]
+    ns = stamp - stamp[0] if len(stamp) else stamp
+    digits = _time_decimals(ns)
+    out = []
     for name, values in cols.items():
-        if values.dtype.kind == "f" and name != "time_s":
-            values = values.astype(np.float32) + np.float32(0.0)  # + 0 turns -0 into 0
-        # from the buffer, not pa.array(values), which imports pandas (~0.15 s) to check for it
-        values = np.ascontiguousarray(values)
-        arrays.append(
-            pa.Array.from_buffers(
-                pa.from_numpy_dtype(values.dtype), len(values), [None, pa.py_buffer(values)]
-            )
-        )
-    n = len(arrays[0])
-    # the separators as string arrays built from buffers: a Python str (or pa.scalar, pa.array) here
-    # would make pyarrow import pandas (~0.15 s) to check whether it is a pandas object
-    rows_max = min(n, _CHUNK_ROWS)
-    empty, comma, newline = (_repeated(text, rows_max) for text in (b"", b",", b"\n"))
-
-    def render(start: int) -> memoryview:
-        strings = [pc.cast(a.slice(start, _CHUNK_ROWS), pa.string()) for a in arrays]
-        k = len(strings[0])
-        rows = pc.binary_join_element_wise(*strings, comma.slice(0, k))
-        lines = pc.binary_join_element_wise(rows, empty.slice(0, k), newline.slice(0, k))
-        _, offsets, data = lines.buffers()
-        first, last = np.frombuffer(offsets, dtype=np.int32)[[lines.offset, lines.offset + len(lines)]]
-        return memoryview(data)[int(first) : int(last)]  # keeps the arrow buffer alive
-
-    starts = list(range(0, n, _CHUNK_ROWS))
-    if len(starts) <= 1:
-        yield from map(render, starts)
-        return
-    with ThreadPoolExecutor(max_workers=min(2, os.cpu_count() or 1)) as pool:
-        pending = [pool.submit(render, s) for s in starts[:_IN_FLIGHT]]
-        for s in starts[_IN_FLIGHT:]:
-            yield pending.pop(0).result()
-            pending.append(pool.submit(render, s))
-        for fut in pending:
-            yield fut.result()
+        if name == "time_s":
+            out.append((ns // 10 ** (9 - digits), digits))  # exact: every row is a whole number of units
+        elif values.dtype.kind == "f":
+            out.append((values, _decimals(name)))
+        else:
+            out.append((values, 0))
+    return out
 
 
-def _repeated(text: bytes, n: int) -> Any:
-    """A pyarrow string array of n copies of text, from its buffers."""
-    import pyarrow as pa
+def _decimals(name: str) -> int:
+    """1 µm (m, m/s, m/s², alpha) or 0.1 mN (forces): the same resolution anywhere on the walk."""
+    if name.startswith(("com_", "zmp_")) or name == "alpha":
+        return 6
+    if name.startswith(("ext_force_", "est_", "meas_", "slip_")):
+        return 4
+    raise AssertionError(f"no precision for slip column {name!r}")
 
-    offsets = np.arange(n + 1, dtype=np.int32) * len(text)
-    return pa.Array.from_buffers(pa.string(), n, [None, pa.py_buffer(offsets), pa.py_buffer(text * n)])
+
+def _time_decimals(ns: np.ndarray) -> int:
+    """The fewest decimals (at least 3) that write every time_s exactly: 3 on a 1 ms grid."""
+    for digits in range(3, 9):
+        if not np.any(ns % 10 ** (9 - digits)):
+            return digits
+    return 9
 
 
 def write_events_csv(path: Path, analysis: Analysis) -> Path:
