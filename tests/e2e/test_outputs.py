@@ -26,7 +26,21 @@ LOGS = sorted(
     or (p.is_dir() and (p / "metadata.yaml").is_file())
 )
 ALL_FORMATS = "csv,mcap,rrd,png,parquet"
-RTOL = 1e-6  # the CSV holds about 7 significant digits (float32 precision)
+RTOL = 1e-6  # events.csv peak_slip_n: 6 decimals
+# the slip CSV's fixed decimals (MCAP and parquet hold float64): half a unit in the last place, plus
+# the float64 rounding of parsing the text
+HALF_UNIT = {"metre": 0.5e-6 * (1 + 1e-9), "newton": 0.5e-4 * (1 + 1e-9)}
+
+
+def csv_atol(name: str) -> float:
+    """How far a value of slip CSV column `name` may be from the float64 it was written from."""
+    if name.startswith(("ext_force_", "est_", "meas_", "slip_")) and name[-2:] in ("_x", "_y"):
+        return HALF_UNIT["newton"]
+    if name.startswith(("com_", "zmp_")) or name == "alpha":
+        return HALF_UNIT["metre"]
+    return 0.0  # integers
+
+
 runner = CliRunner()
 
 
@@ -119,7 +133,7 @@ def _assert_equals_csv(
     np.testing.assert_array_equal(cols.pop("stamp_ns"), csv["stamp_ns"].to_numpy())
     np.testing.assert_array_equal(cols.pop("log_time"), csv["stamp_ns"].to_numpy())
     for name, values in cols.items():
-        np.testing.assert_allclose(values, csv[name].to_numpy(), rtol=RTOL, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(values, csv[name].to_numpy(), rtol=0, atol=csv_atol(name), err_msg=name)
     got = [
         (m.leg, m.start.sec * 10**9 + m.start.nanosec, m.end.sec * 10**9 + m.end.nanosec, m.peak_force)
         for _, m in by_topic["/vsfs/events"]
@@ -161,7 +175,9 @@ def test_parquet_has_the_csv_columns(outputs: Path, slip_csv: pd.DataFrame) -> N
     assert list(table.columns) == list(slip_csv.columns)
     assert len(table) == len(slip_csv)
     np.testing.assert_array_equal(table["stamp_ns"].to_numpy(), slip_csv["stamp_ns"].to_numpy())
-    np.testing.assert_allclose(table["slip_left_x"], slip_csv["slip_left_x"], rtol=RTOL, atol=1e-9)
+    for name in table.columns:
+        np.testing.assert_allclose(table[name], slip_csv[name], rtol=0, atol=csv_atol(name), err_msg=name)
+    assert csv_atol("time_s") == 0.0  # exact decimals of the integer nanoseconds
 
 
 def test_sample_logs_are_all_here() -> None:

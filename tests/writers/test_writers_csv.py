@@ -46,13 +46,16 @@ def test_columns_exact_and_in_order(tmp_path: Path, analysis: Analysis) -> None:
 # plus the float64 rounding of parsing the text back
 HALF_UM, HALF_DN = 0.5e-6 * (1 + 1e-9), 0.5e-4 * (1 + 1e-9)
 METRE_COLUMNS = [c for c in DESIGN_COLUMNS if c.startswith(("com_", "zmp_")) or c == "alpha"]
-NEWTON_COLUMNS = [c for c in DESIGN_COLUMNS if c.startswith(("ext_force_", "est_", "meas_", "slip_")) and c[-2] == "_"]
+NEWTON_COLUMNS = [
+    c for c in DESIGN_COLUMNS if c.startswith(("ext_force_", "est_", "meas_", "slip_")) and c[-2] == "_"
+]
 INTEGER_COLUMNS = ["stamp_ns", "contact_left", "contact_right", "slip_left", "slip_right"]
 
 
 def test_every_column_has_one_precision() -> None:
     groups = METRE_COLUMNS + NEWTON_COLUMNS + INTEGER_COLUMNS + ["time_s"]
-    assert sorted(groups) == sorted(DESIGN_COLUMNS) and len(set(groups)) == len(groups)
+    assert sorted(groups) == sorted(DESIGN_COLUMNS)
+    assert len(set(groups)) == len(groups)
 
 
 def _expected_columns(est) -> dict[str, np.ndarray]:  # type: ignore[no-untyped-def]
@@ -110,7 +113,7 @@ def test_sizes_and_chunk_boundaries_read_back(tmp_path: Path, build_analysis, ro
     pandas and by the csv module as the right numbers."""
     from vsfs_cli.writers import csv_format
 
-    assert 3 * 4096 + 7 > 2 * csv_format._CHUNK_ROWS
+    assert 2 * csv_format._CHUNK_ROWS < 3 * 4096 + 7
     est = build_analysis(n=rows, seed=rows).estimate
     est.com[:, 0] += np.linspace(0, 150.0, rows)  # walking away from the origin: same resolution
     path = write_slip_csv(tmp_path / "walk.slip.csv", est)
@@ -152,7 +155,7 @@ def test_text_has_fixed_decimals_per_unit(tmp_path: Path, build_analysis) -> Non
 @pytest.mark.parametrize(
     ("step_ns", "decimals"), [(1_000_000, 3), (100_000, 4), (2_500_000, 4), (1, 9), (20_000_000, 3)]
 )
-def test_time_s_exact_with_fewest_decimals(tmp_path: Path, build_analysis, step_ns: int, decimals: int) -> None:  # type: ignore[no-untyped-def]
+def test_time_s_exact_fewest_decimals(tmp_path: Path, build_analysis, step_ns: int, decimals: int) -> None:  # type: ignore[no-untyped-def]
     est = build_analysis(n=50).estimate
     stamp = T0 + np.arange(50, dtype=np.int64) * step_ns
     est = dataclasses.replace(est, stamp_ns=stamp)
@@ -172,12 +175,14 @@ def test_nan_written_readably(tmp_path: Path, build_analysis) -> None:  # type: 
     lines = [line.split(",") for line in slip.read_text().splitlines()]
     column = {name: i for i, name in enumerate(lines[0])}
     assert lines[3][column["alpha"]] == "nan"
-    assert lines[2][column["com_x"]] == "inf" and lines[2][column["com_y"]] == "-inf"
+    assert lines[2][column["com_x"]] == "inf"
+    assert lines[2][column["com_y"]] == "-inf"
     assert lines[4][column["meas_left_y"]] == "nan"
     df = pd.read_csv(slip)
     assert np.isnan(df["alpha"].iloc[2])
     assert not np.isnan(df["alpha"].iloc[1])
-    assert df["com_x"].iloc[1] == np.inf and df["com_y"].iloc[1] == -np.inf
+    assert df["com_x"].iloc[1] == np.inf
+    assert df["com_y"].iloc[1] == -np.inf
 
 
 def test_events_csv(tmp_path: Path, analysis: Analysis) -> None:
@@ -253,8 +258,8 @@ def _assert_fixed_point(text: str, v: float, decimals: int) -> None:
     if distance_to_half > abs(exact) * Decimal(2) ** -52:
         assert text == python, (v, decimals)
     else:
-        error = abs(Decimal(text) - Decimal(v))
-        assert error <= Decimal("0.5") * Decimal(10) ** -decimals + abs(Decimal(v)) * Decimal(2) ** -53, (v, text)
+        limit = Decimal("0.5") * Decimal(10) ** -decimals + abs(Decimal(v)) * Decimal(2) ** -53
+        assert abs(Decimal(text) - Decimal(v)) <= limit, (v, text)
 
 
 def _format(columns: list[tuple[np.ndarray, int]]) -> list[list[str]]:
@@ -274,7 +279,7 @@ def test_fixed_point_matches_python_formatting(decimals: int) -> None:
     v = rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-9, 11, n)
     specials = [0.0, -0.0, np.nan, -np.nan, np.inf, -np.inf, 1e12, -1e12, 1e15, -3.5e20, 1e300, 5e-324]
     v[: len(specials)] = specials
-    halves = (rng.integers(-10**7, 10**7, 200) + 0.5) / 2**rng.integers(0, 6, 200)  # exact in binary
+    halves = (rng.integers(-(10**7), 10**7, 200) + 0.5) / 2 ** rng.integers(0, 6, 200)  # exact in binary
     v[100:300] = halves / 10**decimals  # k.5 units, as close to exact halves as float64 gets
     v[300:500] = rng.integers(-999, 1000, 200) + 0.5  # exact halves of the integer part
     v[500:700] = rng.choice([-1.0, 1.0], 200) * 0.5 * 10.0**-decimals  # round to 0 (half even)
@@ -289,7 +294,8 @@ def test_fixed_point_matches_python_formatting(decimals: int) -> None:
             else:
                 _assert_fixed_point(text, float(value), decimals)
                 assert not re.fullmatch(r"-0\.0*", text)
-    assert rows[6][0] == f"{1e12:.{decimals}f}" and rows[10][0] == f"{1e300:.{decimals}f}"
+    assert rows[6][0] == f"{1e12:.{decimals}f}"
+    assert rows[10][0] == f"{1e300:.{decimals}f}"
 
 
 def test_integers_exact() -> None:
@@ -300,7 +306,7 @@ def test_integers_exact() -> None:
     big[:5] = [np.iinfo(np.int64).min, np.iinfo(np.int64).max, 0, -1, 10**18]
     flags = (rng.random(n) < 0.5).astype(np.int8)
     small = rng.integers(-5, 5000, n)  # negatives and 4 digits: not the one-word path
-    scaled = rng.integers(-10**12, 10**12, n) // 10 ** rng.integers(0, 12, n)
+    scaled = rng.integers(-(10**12), 10**12, n) // 10 ** rng.integers(0, 12, n)
     rows = _format([(big, 0), (flags, 0), (small, 0), (scaled, 3), (scaled, 9), (flags, 0)])
     assert len(rows) == n
     for i, row in enumerate(rows):
@@ -309,7 +315,11 @@ def test_integers_exact() -> None:
         assert row[4] == f"{Decimal(int(scaled[i])).scaleb(-9):f}"
         assert row[5] == str(int(flags[i]))
     assert _format([(np.array([5, -5, 0, -1234, np.iinfo(np.int64).min]), 3)]) == [
-        ["0.005"], ["-0.005"], ["0.000"], ["-1.234"], ["-9223372036854775.808"]
+        ["0.005"],
+        ["-0.005"],
+        ["0.000"],
+        ["-1.234"],
+        ["-9223372036854775.808"],
     ]
 
 

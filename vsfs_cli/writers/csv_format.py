@@ -78,7 +78,8 @@ def format_rows(columns: Sequence[tuple[np.ndarray, int]]) -> Iterator[np.ndarra
     and 3 digits): floats are rounded to that many decimals; integers are exact, in units of
     10**-decimals (time_s from integer nanoseconds)."""
     for values, decimals in columns:
-        assert values.dtype.kind in "if" and (decimals == 0 or decimals >= 3), (values.dtype, decimals)
+        assert values.dtype.kind in "if", values.dtype
+        assert decimals == 0 or decimals >= 3, decimals
     n = len(columns[0][0]) if columns else 0
     starts = list(range(0, n, _CHUNK_ROWS))
 
@@ -179,7 +180,7 @@ def _integer_words(q: np.ndarray, neg: np.ndarray) -> list[np.ndarray | int]:
 
 
 def _fraction_words(f: np.ndarray, decimals: int, sep: bytes) -> list[np.ndarray | int]:
-    """"." and the decimals digits of f (0 <= f < 10**decimals), then the separator."""
+    """The "." and the decimals digits of f (0 <= f < 10**decimals), then the separator."""
     rest = decimals - 3
     head = f // 10**rest
     words: list[np.ndarray | int] = [_DOT3[head]]

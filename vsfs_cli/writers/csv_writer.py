@@ -46,6 +46,7 @@ EVENT_COLUMNS: tuple[str, ...] = (
     "leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "duration_s", "peak_slip_n",
 )  # fmt: skip
 
+
 def write(job: OutputJob) -> list[Path]:
     """The csv format: both tables, named after the log's stem in the output directory."""
     slip = job.out_dir / f"{job.stem}{SLIP_SUFFIX}"
