@@ -129,15 +129,18 @@ def _field(values: np.ndarray, decimals: int, sep: bytes) -> list[np.ndarray | i
     the same in every field)."""
     special = _special(values, decimals)
     numeric = values if special is None else np.where(special, 0, values)
+    # in place where possible: fresh temporaries cost page faults (~10 % of the time)
     if values.dtype.kind == "f":
-        n = np.rint(numeric * float(10**decimals)).astype(np.int64)
+        scaled = numeric * float(10**decimals)
+        n = np.rint(scaled, out=scaled).astype(np.int64)
     else:
-        n = numeric.astype(np.int64, copy=False)
+        n = numeric.astype(np.int64)  # a copy: changed in place below
     neg = n < 0
-    u = np.abs(n)
+    u = np.abs(n, out=n)
     if decimals:
         q = u // 10**decimals  # (np.divmod is 4x slower than these 3 operations)
-        words = _integer_words(q, neg) + _fraction_words(u - q * 10**decimals, decimals, sep)
+        f = np.subtract(u, q * 10**decimals, out=u)
+        words = _integer_words(q, neg) + _fraction_words(f, decimals, sep)
     elif u.max(initial=0) < 1000 and not neg.any():
         words = [_SMALL[sep][u]]
     else:
@@ -172,24 +175,24 @@ def _integer_words(q: np.ndarray, neg: np.ndarray) -> list[np.ndarray | int]:
         words.append(_TOP[groups[-1]])
     for k in range(count - 2, 0, -1):  # middle words: zeros shown when digits are above them
         words.append(_HIGHER[groups[k] + _G * (q >= 10 ** (4 * (k + 1)))])
-    units = groups[0] if own_sign else groups[0] + _G * neg
+    units = groups[0] if own_sign else np.add(groups[0], _G * neg)
     if count > 1:
-        units = units + 2 * _G * (q >= _G)
+        units += 2 * _G * (q >= _G)
     words.append(_UNITS[units])
     return words
 
 
 def _fraction_words(f: np.ndarray, decimals: int, sep: bytes) -> list[np.ndarray | int]:
-    """The "." and the decimals digits of f (0 <= f < 10**decimals), then the separator."""
+    """The "." and the decimals digits of f (0 <= f < 10**decimals; used up), then the separator."""
     rest = decimals - 3
     head = f // 10**rest
     words: list[np.ndarray | int] = [_DOT3[head]]
-    f = f - head * 10**rest
+    f -= head * 10**rest
     while rest >= 4:
         rest -= 4
         group = f // 10**rest
         words.append(_FULL[group])
-        f = f - group * 10**rest
+        f -= group * 10**rest
     words.append(_TAILS[rest, sep][f] if rest else int(_TAILS[0, sep][0]))
     return words
 
