@@ -283,6 +283,7 @@ def test_fixed_point_matches_python_formatting(decimals: int) -> None:
     v[100:300] = halves / 10**decimals  # k.5 units, as close to exact halves as float64 gets
     v[300:500] = rng.integers(-999, 1000, 200) + 0.5  # exact halves of the integer part
     v[500:700] = rng.choice([-1.0, 1.0], 200) * 0.5 * 10.0**-decimals  # round to 0 (half even)
+    v[700::5] = rng.choice(specials, len(v[700::5]))  # many, in every chunk: formatted once each
     rows = _format([(v, decimals), (v[::-1].copy(), decimals)])
     assert len(rows) == n
     for (first, second), a, b in zip(rows, v, v[::-1], strict=True):

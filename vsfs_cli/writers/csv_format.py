@@ -200,15 +200,18 @@ def _fraction_words(f: np.ndarray, decimals: int, sep: bytes) -> list[np.ndarray
 def _patch(
     words: list[np.ndarray | int], values: np.ndarray, special: np.ndarray, decimals: int, sep: bytes
 ) -> list[np.ndarray | int]:
-    """Overwrite the special values' fields with Python's text (the fields grow if they must)."""
+    """Overwrite the special values' fields with Python's text (the fields grow if they must).
+
+    Python formats each distinct value once: a column of NaN costs numpy operations, not a loop."""
     where = np.nonzero(special)
-    texts = [_python_text(v, decimals).encode() + sep for v in values[where]]
+    distinct, which = np.unique(values[where], return_inverse=True)  # all NaNs are one value
+    texts = [_python_text(v, decimals).encode() + sep for v in distinct]
     width = max(len(words), max((len(t) + 3) // 4 for t in texts))
     block = np.zeros((*values.shape, width), dtype=np.uint32)  # extra words in front: blank
     for j, w in enumerate(words):
         block[..., width - len(words) + j] = w
     padded = b"".join(t.ljust(4 * width, b"\0") for t in texts)
-    block[where] = np.frombuffer(padded, dtype=np.uint32).reshape(len(texts), width)
+    block[where] = np.frombuffer(padded, dtype=np.uint32).reshape(len(texts), width)[which]
     return [block[..., j] for j in range(width)]
 
 
