@@ -167,7 +167,13 @@ def _integer_words(q: np.ndarray, neg: np.ndarray) -> list[np.ndarray | int]:
     count = max(1, (len(str(top)) + 3) // 4)
     # the sign goes into the units word when there is room ("-999"), else into a word of its own
     own_sign = bool(top >= 1000 and np.any(neg & (q >= 1000)))
-    groups = [q // 10 ** (4 * k) % _G for k in range(count)] if count > 1 else [q]
+    groups: list[np.ndarray] = []
+    rest = q
+    for _ in range(count - 1):  # 4 digits at a time from the right: one division each
+        above = rest // _G
+        groups.append(rest - above * _G)
+        rest = above
+    groups.append(rest)
     words: list[np.ndarray | int] = []
     if own_sign:
         words.append(np.where(neg, np.uint32(ord("-")), np.uint32(0)))
