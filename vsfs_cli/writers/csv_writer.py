@@ -7,7 +7,8 @@ from the integer nanoseconds, with the fewest decimals (at least 3) that every r
 zeros are kept: every value of a unit has the same decimals, and stripping would cost a pass per
 column. A value that rounds to zero is "0.000000", never "-0.000000"; NaN is `nan`, infinities
 `inf`/`-inf`. csv_format builds the text with integer numpy operations on 2 threads: a 5-minute
-1 kHz log (300k rows, 73 MB) takes ~0.4 s of CPU.
+1 kHz log (300k rows, 73 MB) takes 0.35-0.45 s of CPU and ~0.3 s wall (arrow's float32 casts before
+it: 0.7-0.8 s of CPU, 88 MB).
 """
 
 from __future__ import annotations
