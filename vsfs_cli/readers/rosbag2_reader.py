@@ -22,13 +22,15 @@ from typing import Any
 
 import numpy as np
 from rosbags.interfaces import MessageDefinitionFormat
-from rosbags.rosbag2 import Reader, ReaderError
+from rosbags.rosbag2 import ReaderError
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers.cdr import default_schema
-from vsfs_cli.readers.channels import RawTopic, build_rawlog
+from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
+from vsfs_cli.readers.mcap_fast import Decoded
 from vsfs_cli.readers.messages import normalize_msgtype
+from vsfs_cli.readers.rosbag2_sqlite import QuickReader, read_fast
 from vsfs_cli.signals import RawLog, TopicInfo
 
 _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, sqlite3.Error)
@@ -113,6 +115,9 @@ class _Base:
 
     def read(self, mapping: Mapping[str, str]) -> RawLog:
         wanted = set(mapping.values())
+        files = self._sqlite_files() if self.fast else []
+        decoded = self._read_fast(files, mapping) if files else {}
+        rest = wanted - set(decoded)
         payloads: dict[str, list[bytes]] = defaultdict(list)
         times: dict[str, list[int]] = defaultdict(list)
 
@@ -120,15 +125,15 @@ class _Base:
             payloads[topic].append(data)
             times[topic].append(t)
 
-        if self.fast and self._sqlite_files():
+        if files:
             try:
-                payloads, times = self._fetch_sql(wanted)
+                payloads, times = self._fetch_sql(rest)
             except sqlite3.Error as err:
                 raise InputError(
                     f"{self.path}: cannot read the bag's messages ({err}); the bag is damaged"
                 ) from err
         else:
-            self._collect(wanted, keep)
+            self._collect(rest, keep)
         conns = self._conns()
         raws = {}
         for topic in wanted:
@@ -138,9 +143,13 @@ class _Base:
                     f"{self.path}: topic {topic!r} is {c.msgtype} and the bag carries no definition of it; "
                     "record with ROS 2 Iron or later (which stores definitions) or convert the bag to MCAP"
                 )
-            log_ns = np.array(times[topic], dtype=np.int64)
-            in_order = bool(np.all(log_ns[1:] >= log_ns[:-1]))
-            order = None if in_order else np.argsort(log_ns, kind="stable")
+            if topic in decoded:
+                got, first = decoded[topic]
+                payloads[topic], log_ns, order = [first], got[1], None
+            else:
+                log_ns = np.array(times[topic], dtype=np.int64)
+                in_order = bool(np.all(log_ns[1:] >= log_ns[:-1]))
+                order = None if in_order else np.argsort(log_ns, kind="stable")
             raws[topic] = RawTopic(
                 topic=topic,
                 msgtype=c.msgtype,
@@ -150,7 +159,22 @@ class _Base:
                 payloads=payloads[topic] if order is None else [payloads[topic][i] for i in order],
                 log_ns=log_ns if order is None else log_ns[order],
             )
-        return build_rawlog(str(self.path), mapping, raws, self.channels, fast=self.fast)
+        got_all = {t: d[0] for t, d in decoded.items()}
+        return build_rawlog(str(self.path), mapping, raws, self.channels, decoded=got_all, fast=self.fast)
+
+    def _read_fast(self, files: list[Path], mapping: Mapping[str, str]) -> dict[str, tuple[Decoded, bytes]]:
+        """The topics `rosbag2_sqlite.read_fast` decodes: CDR, with a definition, at the default paths
+        of every role they are mapped to (not TF, no custom field paths)."""
+        conns = self._conns()
+        other = {t for r, t in mapping.items() if r in TF_ROLES or self.channels.paths_of(r)}
+        plain = {t: (conns[t].msgtype, conns[t].schema_encoding, conns[t].schema)
+                 for t in set(mapping.values()) - other
+                 if conns[t].schema and conns[t].serialization == "cdr"}  # fmt: skip
+        try:
+            got = read_fast(files, plain)
+        except sqlite3.Error as err:
+            raise InputError(f"{self.path}: cannot read the bag's messages ({err}); the bag is damaged") from err
+        return {t: d for t, d in got.items() if d is not None}
 
 
 class Rosbag2Log(_Base):
@@ -160,7 +184,7 @@ class Rosbag2Log(_Base):
         self.path = path
         self.channels = channels or ChannelParams()
         try:
-            self._reader = Reader(path)
+            self._reader = QuickReader(path)
             self._reader.open()
         except (*_READ_ERRORS, FileNotFoundError) as err:
             raise InputError(
@@ -236,6 +260,8 @@ class Rosbag2Log(_Base):
             return paths[0] if f.read(8) == b"\x89MCAP0\r\n" else None
 
     def _sqlite_files(self) -> list[Path]:
+        if self._reader.compression_mode == "message":
+            return []  # the rows hold zstd frames: the generic path (rosbags) decompresses them
         storages = getattr(getattr(self._reader, "storage", None), "storages", None) or []
         paths = [getattr(s, "path", None) for s in storages]
         if not paths or not all(isinstance(p, Path) and p.is_file() and _is_sqlite(p) for p in paths):

@@ -1,0 +1,105 @@
+"""The ROS 2 sqlite3 fast paths (rosbag2_sqlite): the counting-free open gives rosbags' connections, and
+the batched fetch + numpy decode gives the generic path's RawLog bit for bit, on bags rewritten from
+the sample: uncompressed, file- and message-compressed, out of log-time order, with an empty topic,
+with a topic that is not in the standard layout, split over several batches."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, Writer
+from test_bag_fast import _assert_identical, _no_generic, _read
+
+from vsfs_cli.readers import rosbag2_sqlite
+from vsfs_cli.readers.rosbag2_sqlite import QuickReader
+
+SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "short_gait_ros2_sqlite3"
+
+
+def _rewrite(dst: Path, mode: str = "none", shuffle: bool = False, extra: bool = False) -> Path:
+    """The sample bag rewritten (rows shuffled with equal-time ties if `shuffle`; plus an empty
+    topic and a non-standard-layout topic if `extra`)."""
+    with Reader(SAMPLE) as r:
+        msgs = [(c.topic, t, d) for c, t, d in r.messages()]
+        conns_in = list(r.connections)
+    if shuffle:
+        rng = np.random.default_rng(7)
+        msgs = [msgs[i] for i in rng.permutation(len(msgs))]
+        msgs = [(topic, t - t % 5_000_000, d) for topic, t, d in msgs]  # many equal log times
+    w = Writer(dst, version=8)
+    if mode != "none":
+        w.set_compression(getattr(CompressionMode, mode.upper()), CompressionFormat.ZSTD)
+    with w:
+        conns = {c.topic: w.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, rihs01=c.digest)
+                 for c in conns_in}  # fmt: skip
+        if extra:
+            imu = next(c for c in conns_in if c.topic == "/imu/data")
+            w.add_connection("/imu/unused", imu.msgtype, msgdef=imu.msgdef.data, rihs01=imu.digest)
+        for topic, t, d in msgs:
+            w.write(conns[topic], t, d)
+    return dst
+
+
+@pytest.mark.parametrize("mode", ["none", "file", "message"])
+def test_quick_open_gives_rosbags_connections(tmp_path: Path, mode: str) -> None:
+    bag = _rewrite(tmp_path / "bag", mode, extra=True)
+    with Reader(bag) as full, QuickReader(bag) as quick:
+        assert len(quick.connections) == len(full.connections) == 5
+        for a, b in zip(quick.connections, full.connections, strict=True):
+            assert (a.id, a.topic, a.msgtype, a.msgdef, a.digest, a.ext) == (b.id, b.topic, b.msgtype, b.msgdef,
+                                                                             b.digest, b.ext)  # fmt: skip
+        for sa, sb in zip(quick.storage.storages, full.storage.storages, strict=True):
+            key = [(c.id, c.topic, c.msgtype, c.msgdef, c.digest, c.ext) for c in sa.connections]
+            assert key == [(c.id, c.topic, c.msgtype, c.msgdef, c.digest, c.ext) for c in sb.connections]
+            assert sa.schema == sb.schema
+
+
+@pytest.mark.parametrize(("mode", "shuffle"), [("none", False), ("file", True), ("message", False), ("none", True)])
+def test_fast_and_generic_identical(tmp_path: Path, mode: str, shuffle: bool) -> None:
+    bag = _rewrite(tmp_path / "bag", mode, shuffle=shuffle, extra=True)
+    _assert_identical(_read(bag, fast=True), _read(bag, fast=False))
+    _assert_identical(_read(bag / "bag.db3", fast=True) if mode == "none" else _read(bag, True),
+                      _read(bag, fast=False))  # fmt: skip
+
+
+@pytest.mark.parametrize("mode", ["none", "file"])
+def test_fast_path_takes_every_topic(tmp_path: Path, mode: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    bag = _rewrite(tmp_path / "bag", mode, shuffle=True)
+    _no_generic(monkeypatch)
+    monkeypatch.setattr("vsfs_cli.readers.rosbag2_reader._Base._fetch_sql", lambda *_a: ({}, {}))
+    assert {"imu", "left", "right", "zmp"} <= set(_read(bag, fast=True).channels)
+
+
+def test_many_batches_and_a_batch_that_declines(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    bag = _rewrite(tmp_path / "bag", shuffle=True)
+    generic = _read(bag, fast=False)
+    monkeypatch.setattr(rosbag2_sqlite, "BATCH", 97)
+    _assert_identical(_read(bag, fast=True), generic)
+    real = rosbag2_sqlite.fastcdr.decode_batch
+    calls: list[str] = []
+
+    def third_wrench_batch_declines(msgtype: str, batch: object) -> object:
+        calls.append(msgtype)
+        return None if calls.count(msgtype) == 3 and "Wrench" in msgtype else real(msgtype, batch)
+
+    monkeypatch.setattr(rosbag2_sqlite.fastcdr, "decode_batch", third_wrench_batch_declines)
+    got = rosbag2_sqlite.read_fast([bag / "bag.db3"], _topics(bag))
+    assert [got[t] is None for t in ("/left_foot/wrench", "/right_foot/wrench")].count(True) == 1
+    assert got["/imu/data"] is not None and got["/zmp"] is not None
+    _assert_identical(_read(bag, fast=True), generic)
+
+
+def test_non_standard_definition_is_declined(tmp_path: Path) -> None:
+    bag = _rewrite(tmp_path / "bag")
+    topics = _topics(bag)
+    msgtype, enc, text = topics["/zmp"]
+    topics["/zmp"] = (msgtype, enc, text.replace("Point point", "Point point\nfloat64 extra", 1))
+    got = rosbag2_sqlite.read_fast([bag / "bag.db3"], topics)
+    assert got["/zmp"] is None and got["/imu/data"] is not None
+
+
+def _topics(bag: Path) -> dict[str, tuple[str, str, str]]:
+    with QuickReader(bag) as r:
+        return {c.topic: (c.msgtype, "ros2msg", c.msgdef.data) for c in r.connections}

@@ -1,0 +1,154 @@
+"""The ROS 2 bag reader's sqlite3 fast paths: open without counting, fetch in batches, decode with numpy.
+
+rosbags' sqlite3 storage counts every topic's messages and the bag's time span when it opens (a join
+and a scan over every message: ~0.5 s per 1M messages) although vsfs takes counts and spans from
+its own query (`rosbag2_reader._db3_stats`). `QuickReader` is rosbags' rosbag2 Reader whose sqlite3
+storage reads only the topics and message definitions tables (`msgcount` 0, default metadata); its
+connections are otherwise rosbags' own (tested against it), and its `messages()` is rosbags'.
+
+`read_fast` fetches the wanted topics' rows in batches (one query per storage file, rowid order) and
+decodes each batch's payloads where they lie, joined into one buffer, with `fastcdr.decode_batch`:
+no Python object per message beyond the row sqlite3 hands over.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+from collections.abc import Mapping, Sequence
+from contextlib import closing
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition, MessageDefinitionFormat
+from rosbags.rosbag2 import Reader, ReaderError
+from rosbags.rosbag2.metadata import parse_qos
+from rosbags.rosbag2.reader import DirectoryReader
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
+
+from vsfs_cli.readers import fastcdr
+from vsfs_cli.readers.mcap_fast import Decoded, role_fields, standard_layout
+from vsfs_cli.readers.messages import normalize_msgtype
+
+_FORMATS = {"ros2msg": MessageDefinitionFormat.MSG, "ros2idl": MessageDefinitionFormat.IDL}
+
+
+class _QuickSqlite3(Sqlite3Reader):  # type: ignore[misc]
+    """rosbags' sqlite3 storage without the message counts (see the module docstring)."""
+
+    def _open(self) -> None:
+        assert self.dbconn is not None
+        db = self.dbconn
+        tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        if not {"messages", "topics"} <= tables:
+            raise ReaderError(f"Cannot open database {self.path} or database missing tables.")
+        columns = {r[1] for r in db.execute("PRAGMA table_info(topics)")}
+        # rosbags' schema detection: the schema table, else the topics table's columns
+        if "schema" in tables:
+            row = db.execute("SELECT schema_version FROM schema").fetchone()
+            schema = row[0] if row else -1
+        else:
+            schema = 2 if "offered_qos_profiles" in columns else 1
+        defs: dict[str, MessageDefinition] = {}
+        if schema >= 4:
+            q = "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions ORDER BY id"
+            for name, enc, text in db.execute(q):
+                defs.setdefault(name, MessageDefinition(_FORMATS[enc], text))
+        qos = "offered_qos_profiles" if schema >= 2 else "''"
+        digest = "type_description_hash" if schema >= 4 else "''"
+        q = f"SELECT id, name, type, serialization_format, {qos}, {digest} FROM topics ORDER BY id"
+        none = MessageDefinition(MessageDefinitionFormat.NONE, "")
+        self.schema = schema
+        self.connections = [
+            Connection(cid, topic, msgtype, defs.get(msgtype, none), digest_, 0,
+                       ConnectionExtRosbag2(fmt, parse_qos(profiles) if schema >= 2 else []), self)
+            for cid, topic, msgtype, fmt, profiles, digest_ in db.execute(q)
+        ]  # fmt: skip
+
+
+class _QuickDirectory(DirectoryReader):  # type: ignore[misc]
+    STORAGE_PLUGINS = {**DirectoryReader.STORAGE_PLUGINS, "sqlite3": _QuickSqlite3}
+
+
+class QuickReader(Reader):  # type: ignore[misc]
+    """rosbags' rosbag2 Reader of a bag directory whose sqlite3 storages open without counting."""
+
+    STORAGE_PLUGINS = {**Reader.STORAGE_PLUGINS, "dir": _QuickDirectory}
+
+
+BATCH = 8192  # rows per fetch: per-batch numpy work is noise, and the rows stay in the CPU caches
+
+
+def read_fast(
+    files: Sequence[Path], topics: Mapping[str, tuple[str, str, str]]
+) -> dict[str, tuple[Decoded, bytes] | None]:
+    """topics: name -> (msgtype, schema encoding, schema text). Returns name -> ((header_ns, log_ns,
+    fields), the first message's payload), messages by log time (stable: ties in file, then rowid
+    order, as the generic path gives them), or None where the generic decoder must run (a
+    non-standard definition, a batch outside the fixed layout, no message)."""
+    ok = {t: normalize_msgtype(m) for t, (m, enc, text) in topics.items()
+          if standard_layout(m, enc, text.encode())}  # fmt: skip
+    pieces: dict[str, list[tuple[np.ndarray, dict[str, np.ndarray]]]] = {t: [] for t in ok}
+    first: dict[str, tuple[int, bytes]] = {}
+    for path in files:
+        with closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True)) as db:
+            ids = {tid: name for name, tid in db.execute("SELECT name, id FROM topics") if name in ok}
+            _fetch_file(db, ids, ok, pieces, first)
+    out: dict[str, tuple[Decoded, bytes] | None] = {t: None for t in topics}
+    for topic, parts in pieces.items():
+        if parts and topic in ok and topic in first:
+            out[topic] = (_merge(ok[topic], parts), first[topic][1])
+    return out
+
+
+def _fetch_file(
+    db: sqlite3.Connection,
+    ids: dict[int, str],
+    ok: dict[str, str],
+    pieces: dict[str, list[tuple[np.ndarray, dict[str, np.ndarray]]]],
+    first: dict[str, tuple[int, bytes]],
+) -> None:
+    """Decode one file's rows of the topics `ids` (topic id -> name) into `pieces`; a topic whose
+    batch does not decode is dropped from `ok` (and `pieces`)."""
+    if not ids:
+        return
+    marks = ",".join("?" * len(ids))
+    # rowid order is a plain table scan (ORDER BY timestamp walks the timestamp index with a row
+    # lookup each: 2x slower); _merge sorts by time, stably, which gives the index's order
+    cur = db.execute(f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({marks}) ORDER BY id",
+                     list(ids))  # fmt: skip
+    while rows := cur.fetchmany(BATCH):
+        tids, stamps, datas = zip(*rows)
+        tid = np.array(tids, dtype=np.int64)
+        log_ns = np.array(stamps, dtype=np.int64)
+        lens = np.fromiter(map(len, datas), dtype=np.int64, count=len(datas))
+        offs = np.zeros_like(lens)
+        np.cumsum(lens[:-1], out=offs[1:])
+        buf = np.frombuffer(b"".join(datas), dtype=np.uint8)
+        for cid, topic in ids.items():
+            if topic not in ok:
+                continue
+            idx = np.flatnonzero(tid == cid)
+            if len(idx) == 0:
+                continue
+            got = fastcdr.decode_batch(ok[topic], (buf, offs[idx], lens[idx]))
+            if got is None:
+                del ok[topic]
+                pieces[topic] = []
+                continue
+            t = log_ns[idx]
+            pieces[topic].append((t, got))
+            k = int(np.argmin(t))  # the first of the earliest: where the stable sort puts it
+            if topic not in first or int(t[k]) < first[topic][0]:
+                first[topic] = (int(t[k]), bytes(datas[int(idx[k])]))
+
+
+def _merge(msgtype: str, parts: list[tuple[np.ndarray, dict[str, Any]]]) -> Decoded:
+    log_ns = np.concatenate([p[0] for p in parts])
+    merged = {k: np.concatenate([p[1][k] for p in parts]) for k in parts[0][1]}
+    if not bool(np.all(log_ns[1:] >= log_ns[:-1])):
+        order = np.argsort(log_ns, kind="stable")
+        log_ns = log_ns[order]
+        merged = {k: v[order] for k, v in merged.items()}
+    header_ns = merged.pop("header_ns").astype(np.int64)
+    return header_ns, log_ns, role_fields(msgtype, merged)
