@@ -9,13 +9,14 @@ data. So per chunk and connection a few numpy gathers find every payload, and `f
 
 A topic is taken here only if its definition has the standard layout (`mcap_fast.standard_layout`) and
 every batch decodes; otherwise it comes back None and the generic path (rosbags, message by message)
-reads it. Message order is rosbags': by log time, ties by chunk position then offset.
+reads it. Message order is rosbags': by log time, ties by connection (in the bag's order), chunk
+position, offset.
 """
 
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -84,14 +85,22 @@ def conn_times(reader: IndexReader, conn: int) -> np.ndarray:
 
 
 def _u32(buf: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    b = buf[pos[:, None] + np.arange(4)].astype(np.int64)
-    return b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16) | (b[:, 3] << 24)
+    """The little-endian u32 at each of `pos` (all <= len(buf) - 4): one gather from a view with a
+    u32 starting at every byte."""
+    at = np.ndarray((len(buf) - 3,), dtype="<u4", buffer=buf, strides=(1,))
+    return at[pos].astype(np.int64)
+
+
+GROUP_BYTES = 4 << 20  # chunk bytes decoded together: few numpy calls, and they stay in the CPU caches
 
 
 def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Decoded, bytes] | None]:
     """Decode `topics` of an opened rosbags rosbag1 Reader. topic -> (Decoded, the first message's
     payload, for its frame_id), or None where the generic decoder must be used. Declined if the
-    chunks are not laid out as the index says."""
+    chunks are not laid out as the index says.
+
+    The chunks holding wanted messages are read in position order, in groups of about GROUP_BYTES
+    joined into one buffer, and each connection's messages of a group are decoded in one batch."""
     conns: dict[int, Any] = {}
     out: dict[str, tuple[Decoded, bytes] | None] = {}
     for topic in topics:
@@ -103,47 +112,32 @@ def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Dec
             conns.update({c.id: c for c in mine})
         else:
             out[topic] = None
-    # per connection: pieces of (time ns, chunk pos, offset, decoded fields, first payload)
-    pieces: dict[int, list[tuple[np.ndarray, int, np.ndarray, dict[str, np.ndarray]]]]
+    positions = sorted(pos for pos, rows in reader.index_rows.items() if any(c in conns for c in rows))
+    entries = {cid: _entries(reader, positions, cid) for cid in conns}
+    # per connection: pieces of (time ns, chunk pos, offset, decoded fields)
+    pieces: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]]]
     pieces = {c: [] for c in conns}
     first: dict[int, tuple[int, int, int, bytes]] = {}  # conn -> (time, chunk pos, offset, payload)
     failed: set[int] = set()
-    f = reader.bio
-    for info in sorted(reader.chunk_infos, key=lambda i: i.pos):
-        if not any(c in conns and c not in failed for c in info.connection_counts):
-            continue
-        chunk = reader.chunks[info.pos]
-        f.seek(chunk.datapos)
-        data = chunk.decompressor(f.read(chunk.datasize))
-        index = reader.index_rows.get(info.pos, {})
-        buf = np.frombuffer(data, dtype=np.uint8)
-        for cid, rows in index.items():
-            if cid not in conns or cid in failed or len(rows) == 0:
+    for lo, hi, buf, base, end in _groups(reader, positions):
+        for cid, (chunk_no, offs, t) in entries.items():
+            if cid in failed:
                 continue
-            offs = np.sort(rows["offset"].astype(np.int64))  # (chunk pos, offset) order
-            order = np.argsort(rows["offset"], kind="stable")
-            rows = rows[order]
-            if int(offs.max()) + 8 > len(buf):
-                raise Declined("index offset beyond the chunk")
-            hlen = _u32(buf, offs)
-            if int((offs + 8 + hlen).max()) > len(buf):
-                raise Declined("record header beyond the chunk")
-            dlen = _u32(buf, offs + 4 + hlen)
-            start = offs + 8 + hlen
-            if int((start + dlen).max()) > len(buf):
-                raise Declined("record data beyond the chunk")
-            msgtype = normalize_msgtype(conns[cid].msgtype)
-            decoded = fastcdr.decode_batch(msgtype, (buf, start, dlen), "ros1")
-            if decoded is None:
+            a, b = np.searchsorted(chunk_no, [lo, hi])
+            if a == b:
+                continue
+            got = _decode_group(buf, base, end, chunk_no[a:b] - lo, offs[a:b], normalize_msgtype(conns[cid].msgtype))
+            if got is None:
                 failed.add(cid)
                 pieces[cid] = []
                 continue
-            t = rows["secs"].astype(np.int64) * 1_000_000_000 + rows["nsecs"].astype(np.int64)
-            pieces[cid].append((t, info.pos, offs, decoded))
-            k = int(np.argmin(t))  # first minimum: the earliest offset among equal times
-            cand = (int(t[k]), info.pos, int(offs[k]))
+            decoded, start, dlen = got
+            pos = np.asarray(positions, dtype=np.int64)[chunk_no[a:b]]
+            pieces[cid].append((t[a:b], pos, offs[a:b], decoded))
+            k = int(np.argmin(t[a:b]))  # first minimum: the earliest (chunk, offset) among equal times
+            cand = (int(t[a + k]), int(pos[k]), int(offs[a + k]))
             if cid not in first or cand < first[cid][:3]:
-                first[cid] = (*cand, bytes(data[int(start[k]) : int(start[k] + dlen[k])]))
+                first[cid] = (*cand, bytes(buf[int(start[k]) : int(start[k] + dlen[k])]))
     for topic in topics:
         if topic in out:
             continue
@@ -156,12 +150,82 @@ def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Dec
             out[topic] = None
             continue
         log_ns = np.concatenate([p[0] for p in parts])
-        pos = np.concatenate([np.full(len(p[0]), p[1], dtype=np.int64) for p in parts])
+        pos = np.concatenate([p[1] for p in parts])
         offs = np.concatenate([p[2] for p in parts])
-        order = np.lexsort((offs, pos, log_ns))
-        merged = {k: np.concatenate([p[3][k] for p in parts])[order] for k in parts[0][3]}
+        # rosbags merges the connections' indexes by time only: ties go to the earlier connection
+        rank = np.concatenate([np.full(len(p[0]), k) for k, c in enumerate(cids) for p in pieces[c]])
+        order = _order((offs, pos, rank, log_ns))
+        merged = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
+        if order is not None:
+            log_ns, merged = log_ns[order], {k: v[order] for k, v in merged.items()}
         header_ns = merged.pop("header_ns").astype(np.int64)
         msgtype = normalize_msgtype(conns[cids[0]].msgtype)
-        payload = min(first[c] for c in cids if c in first)[3]
-        out[topic] = ((header_ns, log_ns[order], role_fields(msgtype, merged)), payload)
+        payload = min((first[c][0], k, *first[c][1:]) for k, c in enumerate(cids) if c in first)[-1]
+        out[topic] = ((header_ns, log_ns, role_fields(msgtype, merged)), payload)
     return out
+
+
+def _entries(reader: IndexReader, positions: list[int], cid: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One connection's messages from the index: (chunk number in `positions`, offset in the chunk,
+    log time ns), ordered by chunk then offset."""
+    parts = [(k, reader.index_rows[p][cid]) for k, p in enumerate(positions) if cid in reader.index_rows[p]]
+    if not parts:
+        return np.empty(0, np.int64), np.empty(0, np.int64), np.empty(0, np.int64)
+    rows = np.concatenate([r for _, r in parts])
+    chunk_no = np.concatenate([np.full(len(r), k, dtype=np.int64) for k, r in parts])
+    offs = rows["offset"].astype(np.int64)
+    t = rows["secs"].astype(np.int64) * 1_000_000_000 + rows["nsecs"].astype(np.int64)
+    order = _order((offs, chunk_no))
+    return (chunk_no, offs, t) if order is None else (chunk_no[order], offs[order], t[order])
+
+
+def _order(keys: tuple[np.ndarray, ...]) -> np.ndarray | None:
+    """np.lexsort(keys) (last key primary), or None if the rows are in that order already (the
+    usual case: the index lists a chunk's messages by offset, a bag is written in time order)."""
+    if len(keys[0]) < 2:
+        return None
+    ahead = np.zeros(len(keys[0]) - 1, dtype=bool)  # decided: the next row is greater
+    for key in reversed(keys):
+        d = np.diff(key)
+        if bool(np.any(d[~ahead] < 0)):
+            return np.lexsort(keys)
+        ahead |= d > 0
+    return None
+
+
+def _groups(reader: IndexReader, positions: list[int]) -> Iterator[tuple[int, int, np.ndarray, np.ndarray, np.ndarray]]:
+    """The chunks at `positions` decompressed, in runs [lo, hi) of about GROUP_BYTES joined into one
+    buffer: (lo, hi, buffer, start and end of each chunk in it)."""
+    f = reader.bio
+    datas: list[bytes] = []
+    lo, size = 0, 0
+    for k, pos in enumerate(positions):
+        chunk = reader.chunks[pos]
+        f.seek(chunk.datapos)
+        datas.append(chunk.decompressor(f.read(chunk.datasize)))
+        size += len(datas[-1])
+        if size >= GROUP_BYTES or k == len(positions) - 1:
+            lens = np.fromiter(map(len, datas), dtype=np.int64, count=len(datas))
+            end = np.cumsum(lens)
+            buf = np.frombuffer(datas[0] if len(datas) == 1 else b"".join(datas), dtype=np.uint8)
+            yield lo, k + 1, buf, end - lens, end
+            datas, lo, size = [], k + 1, 0
+
+
+def _decode_group(
+    buf: np.ndarray, base: np.ndarray, end: np.ndarray, chunk: np.ndarray, offs: np.ndarray, msgtype: str
+) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray] | None:
+    """Decode the message data records at (chunk, offset): (fields, data start, data length), None if
+    fastcdr declines them. Declined if a record reaches past its chunk."""
+    at, limit = base[chunk] + offs, end[chunk]
+    if bool(np.any(at + 8 > limit)):
+        raise Declined("index offset beyond the chunk")
+    hlen = _u32(buf, at)
+    if bool(np.any(at + 8 + hlen > limit)):
+        raise Declined("record header beyond the chunk")
+    dlen = _u32(buf, at + 4 + hlen)
+    start = at + 8 + hlen
+    if bool(np.any(start + dlen > limit)):
+        raise Declined("record data beyond the chunk")
+    decoded = fastcdr.decode_batch(msgtype, (buf, start, dlen), "ros1")
+    return None if decoded is None else (decoded, start, dlen)
