@@ -103,3 +103,38 @@ def test_non_standard_definition_is_declined(tmp_path: Path) -> None:
 def _topics(bag: Path) -> dict[str, tuple[str, str, str]]:
     with QuickReader(bag) as r:
         return {c.topic: (c.msgtype, "ros2msg", c.msgdef.data) for c in r.connections}
+
+
+_PLAIN_STATS = (
+    "SELECT t.name, count(*), min(m.timestamp), max(m.timestamp) "
+    "FROM messages AS m JOIN topics AS t ON t.id = m.topic_id GROUP BY t.name"
+)
+
+
+@pytest.mark.parametrize("edge", [1, 3, 1000])
+def test_db3_stats_are_the_plain_group_by(tmp_path: Path, edge: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Topics only in the middle (absent from the index's ends), two topic ids of one name, messages
+    of no topic, a topic without messages, times out of rowid order."""
+    import sqlite3
+
+    monkeypatch.setattr(rosbag2_sqlite, "EDGE", edge)
+    db = sqlite3.connect(tmp_path / "x.db3")
+    db.executescript(
+        "CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL);"
+        "CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL,"
+        " timestamp INTEGER NOT NULL, data BLOB NOT NULL);"
+        "CREATE INDEX timestamp_idx ON messages (timestamp ASC);"
+    )
+    db.executemany("INSERT INTO topics VALUES (?, ?)", [(1, "/a"), (2, "/b"), (3, "/a"), (4, "/empty"), (5, "/mid")])
+    rng = np.random.default_rng(5)
+    rows = [(int(rng.choice([1, 2, 3, 9])), int(t)) for t in rng.integers(0, 10**6, 300)]
+    rows += [(5, int(t)) for t in rng.integers(4 * 10**5, 6 * 10**5, 4)]
+    rng.shuffle(rows)
+    db.executemany("INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, x'00')", rows)
+    db.commit()
+    want = {name: (n, t0, t1) for name, n, t0, t1 in db.execute(_PLAIN_STATS)}
+    assert rosbag2_sqlite.db3_stats(db) == want
+    assert set(want) == {"/a", "/b", "/mid"}
+    bag = _rewrite(tmp_path / "bag", shuffle=True, extra=True)
+    with sqlite3.connect(bag / "bag.db3") as db2:
+        assert rosbag2_sqlite.db3_stats(db2) == {n: (c, a, b) for n, c, a, b in db2.execute(_PLAIN_STATS)}

@@ -30,7 +30,7 @@ from vsfs_cli.readers.cdr import default_schema
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.mcap_fast import Decoded
 from vsfs_cli.readers.messages import normalize_msgtype
-from vsfs_cli.readers.rosbag2_sqlite import QuickReader, read_fast
+from vsfs_cli.readers.rosbag2_sqlite import QuickReader, db3_stats, read_fast
 from vsfs_cli.signals import RawLog, TopicInfo
 
 _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, sqlite3.Error)
@@ -331,12 +331,8 @@ def _is_sqlite(path: Path) -> bool:
 
 def _db3_stats(db: sqlite3.Connection, where: Path) -> dict[str, tuple[int, int, int]]:
     """topic name -> (count, first, last timestamp), by SQL over rosbag2's messages table."""
-    q = (
-        "SELECT t.name, count(*), min(m.timestamp), max(m.timestamp) "
-        "FROM messages AS m JOIN topics AS t ON t.id = m.topic_id GROUP BY t.name"
-    )
     try:
-        return {name: (int(n), int(t0), int(t1)) for name, n, t0, t1 in db.execute(q)}
+        return db3_stats(db)
     except sqlite3.Error as err:
         raise InputError(f"{where}: cannot read the messages table ({err}); the file is damaged") from err
 

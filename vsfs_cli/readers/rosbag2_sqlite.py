@@ -152,3 +152,32 @@ def _merge(msgtype: str, parts: list[tuple[np.ndarray, dict[str, Any]]]) -> Deco
         merged = {k: v[order] for k, v in merged.items()}
     header_ns = merged.pop("header_ns").astype(np.int64)
     return header_ns, log_ns, role_fields(msgtype, merged)
+
+
+EDGE = 1000  # index entries looked at from each end of the bag for the topics' first and last times
+
+
+def db3_stats(db: sqlite3.Connection) -> dict[str, tuple[int, int, int]]:
+    """topic name -> (count, first, last timestamp) of a rosbag2 sqlite3 file, as one
+    `count(*), min, max ... JOIN topics GROUP BY name` gives them (tested), in about half its time:
+    counts by topic id, and the first and last times from the timestamp index's first and last EDGE
+    entries; only topics absent there are scanned for their span."""
+    names = dict(db.execute("SELECT id, name FROM topics"))
+    q = "SELECT topic_id, count(*) FROM messages GROUP BY topic_id"
+    counts = {tid: n for tid, n in db.execute(q) if tid in names}
+    firsts, lasts = ({tid: t for tid, t in db.execute(
+        f"SELECT topic_id, {agg}(timestamp) FROM (SELECT topic_id, timestamp FROM messages "
+        f"ORDER BY timestamp {order} LIMIT ?) GROUP BY topic_id", (EDGE,))}
+        for agg, order in (("min", "ASC"), ("max", "DESC")))  # fmt: skip
+    rest = [tid for tid in counts if tid not in firsts or tid not in lasts]
+    if rest:
+        q = (f"SELECT topic_id, min(timestamp), max(timestamp) FROM messages "
+             f"WHERE topic_id IN ({','.join('?' * len(rest))}) GROUP BY topic_id")  # fmt: skip
+        for tid, t0, t1 in db.execute(q, rest):
+            firsts[tid], lasts[tid] = t0, t1
+    out: dict[str, tuple[int, int, int]] = {}
+    for tid, n in counts.items():
+        name, t0, t1 = names[tid], int(firsts[tid]), int(lasts[tid])
+        m, s0, s1 = out.get(name, (0, t0, t1))
+        out[name] = (m + int(n), min(s0, t0), max(s1, t1))
+    return out
