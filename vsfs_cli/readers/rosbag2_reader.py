@@ -30,10 +30,10 @@ from vsfs_cli.readers.cdr import default_schema
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.mcap_fast import Decoded
 from vsfs_cli.readers.messages import normalize_msgtype
-from vsfs_cli.readers.rosbag2_sqlite import QuickReader, db3_stats, read_fast
+from vsfs_cli.readers.rosbag2_sqlite import DB_ERRORS, QuickReader, db3_stats, read_fast
 from vsfs_cli.signals import RawLog, TopicInfo
 
-_READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, sqlite3.Error)
+_READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, *DB_ERRORS)
 
 
 @dataclass(frozen=True)
@@ -172,7 +172,7 @@ class _Base:
                  if conns[t].schema and conns[t].serialization == "cdr"}  # fmt: skip
         try:
             got = read_fast(files, plain)
-        except sqlite3.Error as err:
+        except DB_ERRORS as err:
             raise InputError(f"{self.path}: cannot read the bag's messages ({err}); the bag is damaged") from err
         return {t: d for t, d in got.items() if d is not None}
 

@@ -16,9 +16,11 @@ from __future__ import annotations
 import sqlite3
 from collections.abc import Mapping, Sequence
 from contextlib import closing
+from itertools import islice
 from pathlib import Path
 from typing import Any
 
+import apsw
 import numpy as np
 from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition, MessageDefinitionFormat
 from rosbags.rosbag2 import Reader, ReaderError
@@ -76,6 +78,8 @@ class QuickReader(Reader):  # type: ignore[misc]
     STORAGE_PLUGINS = {**Reader.STORAGE_PLUGINS, "dir": _QuickDirectory}
 
 
+DB_ERRORS = (sqlite3.Error, apsw.Error)  # what a damaged file raises from read_fast or db3_stats
+
 BATCH = 8192  # rows per fetch: per-batch numpy work is noise, and the rows stay in the CPU caches
 
 
@@ -91,7 +95,9 @@ def read_fast(
     pieces: dict[str, list[tuple[np.ndarray, dict[str, np.ndarray]]]] = {t: [] for t in ok}
     first: dict[str, tuple[int, bytes]] = {}
     for path in files:
-        with closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True)) as db:
+        # apsw (which rosbags reads sqlite3 with) hands over rows ~2x faster than the sqlite3 module
+        flags = apsw.SQLITE_OPEN_READONLY | apsw.SQLITE_OPEN_URI
+        with closing(apsw.Connection(f"file:{path}?immutable=1", flags=flags)) as db:
             ids = {tid: name for name, tid in db.execute("SELECT name, id FROM topics") if name in ok}
             _fetch_file(db, ids, ok, pieces, first)
     out: dict[str, tuple[Decoded, bytes] | None] = {t: None for t in topics}
@@ -102,7 +108,7 @@ def read_fast(
 
 
 def _fetch_file(
-    db: sqlite3.Connection,
+    db: apsw.Connection,
     ids: dict[int, str],
     ok: dict[str, str],
     pieces: dict[str, list[tuple[np.ndarray, dict[str, np.ndarray]]]],
@@ -117,7 +123,7 @@ def _fetch_file(
     # lookup each: 2x slower); _merge sorts by time, stably, which gives the index's order
     cur = db.execute(f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({marks}) ORDER BY id",
                      list(ids))  # fmt: skip
-    while rows := cur.fetchmany(BATCH):
+    while rows := list(islice(cur, BATCH)):
         tids, stamps, datas = zip(*rows)
         tid = np.array(tids, dtype=np.int64)
         log_ns = np.array(stamps, dtype=np.int64)
