@@ -138,3 +138,16 @@ def test_db3_stats_are_the_plain_group_by(tmp_path: Path, edge: int, monkeypatch
     bag = _rewrite(tmp_path / "bag", shuffle=True, extra=True)
     with sqlite3.connect(bag / "bag.db3") as db2:
         assert rosbag2_sqlite.db3_stats(db2) == {n: (c, a, b) for n, c, a, b in db2.execute(_PLAIN_STATS)}
+
+
+def test_rows_of_no_topic_are_ignored(tmp_path: Path) -> None:
+    """Every topic wanted: the fetch has no WHERE, so rows of an unknown topic id come along."""
+    import sqlite3
+
+    bag = _rewrite(tmp_path / "bag")
+    with sqlite3.connect(bag / "bag.db3") as db:
+        row = db.execute("SELECT timestamp, data FROM messages WHERE topic_id = 1 LIMIT 1").fetchone()
+        db.execute("INSERT INTO messages (topic_id, timestamp, data) VALUES (77, ?, ?)", (row[0] - 1, row[1]))
+    fast = _read(bag / "bag.db3", fast=True)
+    _assert_identical(fast, _read(bag / "bag.db3", fast=False))
+    assert set(fast.channels) == {"imu", "left", "right", "zmp"}

@@ -98,8 +98,9 @@ def read_fast(
         # apsw (which rosbags reads sqlite3 with) hands over rows ~2x faster than the sqlite3 module
         flags = apsw.SQLITE_OPEN_READONLY | apsw.SQLITE_OPEN_URI
         with closing(apsw.Connection(f"file:{path}?immutable=1", flags=flags)) as db:
-            ids = {tid: name for name, tid in db.execute("SELECT name, id FROM topics") if name in ok}
-            _fetch_file(db, ids, ok, pieces, first)
+            names = dict(db.execute("SELECT id, name FROM topics"))
+            ids = {tid: name for tid, name in names.items() if name in ok}
+            _fetch_file(db, ids, ok, pieces, first, every=len(ids) == len(names))
     out: dict[str, tuple[Decoded, bytes] | None] = {t: None for t in topics}
     for topic, parts in pieces.items():
         if parts and topic in ok and topic in first:
@@ -113,16 +114,18 @@ def _fetch_file(
     ok: dict[str, str],
     pieces: dict[str, list[tuple[np.ndarray, dict[str, np.ndarray]]]],
     first: dict[str, tuple[int, bytes]],
+    every: bool,
 ) -> None:
     """Decode one file's rows of the topics `ids` (topic id -> name) into `pieces`; a topic whose
-    batch does not decode is dropped from `ok` (and `pieces`)."""
+    batch does not decode is dropped from `ok` (and `pieces`). every: `ids` are all the file's topics."""
     if not ids:
         return
-    marks = ",".join("?" * len(ids))
+    # the IN test costs ~20% of the fetch: left out when every topic is wanted (rows of no topic
+    # are then fetched and ignored)
+    where = "" if every else f"WHERE topic_id IN ({','.join('?' * len(ids))})"
     # rowid order is a plain table scan (ORDER BY timestamp walks the timestamp index with a row
     # lookup each: 2x slower); _merge sorts by time, stably, which gives the index's order
-    cur = db.execute(f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({marks}) ORDER BY id",
-                     list(ids))  # fmt: skip
+    cur = db.execute(f"SELECT topic_id, timestamp, data FROM messages {where} ORDER BY id", [] if every else list(ids))
     while rows := list(islice(cur, BATCH)):
         tids, stamps, datas = zip(*rows)
         tid = np.array(tids, dtype=np.int64)
