@@ -61,7 +61,9 @@ CASES = [
 
 
 @pytest.mark.parametrize(("compression", "options"), CASES)
-def test_fast_and_generic_identical(tmp_path: Path, compression: str, options: dict, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_fast_and_generic_identical(
+    tmp_path: Path, compression: str, options: dict, monkeypatch: pytest.MonkeyPatch
+) -> None:
     bag = _rewrite(tmp_path / "x.bag", compression, **options)
     generic = _read(bag, fast=False)
     _assert_identical(_read(bag, fast=True), generic)

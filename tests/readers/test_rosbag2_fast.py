@@ -48,15 +48,17 @@ def test_quick_open_gives_rosbags_connections(tmp_path: Path, mode: str) -> None
     with Reader(bag) as full, QuickReader(bag) as quick:
         assert len(quick.connections) == len(full.connections) == 5
         for a, b in zip(quick.connections, full.connections, strict=True):
-            assert (a.id, a.topic, a.msgtype, a.msgdef, a.digest, a.ext) == (b.id, b.topic, b.msgtype, b.msgdef,
-                                                                             b.digest, b.ext)  # fmt: skip
+            key = (a.id, a.topic, a.msgtype, a.msgdef, a.digest, a.ext)
+            assert key == (b.id, b.topic, b.msgtype, b.msgdef, b.digest, b.ext)
         for sa, sb in zip(quick.storage.storages, full.storage.storages, strict=True):
             key = [(c.id, c.topic, c.msgtype, c.msgdef, c.digest, c.ext) for c in sa.connections]
             assert key == [(c.id, c.topic, c.msgtype, c.msgdef, c.digest, c.ext) for c in sb.connections]
             assert sa.schema == sb.schema
 
 
-@pytest.mark.parametrize(("mode", "shuffle"), [("none", False), ("file", True), ("message", False), ("none", True)])
+@pytest.mark.parametrize(
+    ("mode", "shuffle"), [("none", False), ("file", True), ("message", False), ("none", True)]
+)
 def test_fast_and_generic_identical(tmp_path: Path, mode: str, shuffle: bool) -> None:
     bag = _rewrite(tmp_path / "bag", mode, shuffle=shuffle, extra=True)
     _assert_identical(_read(bag, fast=True), _read(bag, fast=False))
@@ -87,7 +89,8 @@ def test_many_batches_and_a_batch_that_declines(tmp_path: Path, monkeypatch: pyt
     monkeypatch.setattr(rosbag2_sqlite.fastcdr, "decode_batch", third_wrench_batch_declines)
     got = rosbag2_sqlite.read_fast([bag / "bag.db3"], _topics(bag))
     assert [got[t] is None for t in ("/left_foot/wrench", "/right_foot/wrench")].count(True) == 1
-    assert got["/imu/data"] is not None and got["/zmp"] is not None
+    assert got["/imu/data"] is not None
+    assert got["/zmp"] is not None
     _assert_identical(_read(bag, fast=True), generic)
 
 
@@ -97,7 +100,8 @@ def test_non_standard_definition_is_declined(tmp_path: Path) -> None:
     msgtype, enc, text = topics["/zmp"]
     topics["/zmp"] = (msgtype, enc, text.replace("Point point", "Point point\nfloat64 extra", 1))
     got = rosbag2_sqlite.read_fast([bag / "bag.db3"], topics)
-    assert got["/zmp"] is None and got["/imu/data"] is not None
+    assert got["/zmp"] is None
+    assert got["/imu/data"] is not None
 
 
 def _topics(bag: Path) -> dict[str, tuple[str, str, str]]:
@@ -125,7 +129,8 @@ def test_db3_stats_are_the_plain_group_by(tmp_path: Path, edge: int, monkeypatch
         " timestamp INTEGER NOT NULL, data BLOB NOT NULL);"
         "CREATE INDEX timestamp_idx ON messages (timestamp ASC);"
     )
-    db.executemany("INSERT INTO topics VALUES (?, ?)", [(1, "/a"), (2, "/b"), (3, "/a"), (4, "/empty"), (5, "/mid")])
+    topics = [(1, "/a"), (2, "/b"), (3, "/a"), (4, "/empty"), (5, "/mid")]
+    db.executemany("INSERT INTO topics VALUES (?, ?)", topics)
     rng = np.random.default_rng(5)
     rows = [(int(rng.choice([1, 2, 3, 9])), int(t)) for t in rng.integers(0, 10**6, 300)]
     rows += [(5, int(t)) for t in rng.integers(4 * 10**5, 6 * 10**5, 4)]

@@ -105,9 +105,11 @@ def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Dec
     out: dict[str, tuple[Decoded, bytes] | None] = {}
     for topic in topics:
         mine = [c for c in reader.connections if c.topic == topic]
-        ok = bool(mine) and all(
-            standard_layout(c.msgtype, "ros1msg", c.msgdef.data.encode()) for c in mine
-        ) and len({normalize_msgtype(c.msgtype) for c in mine}) == 1
+        ok = (
+            bool(mine)
+            and all(standard_layout(c.msgtype, "ros1msg", c.msgdef.data.encode()) for c in mine)
+            and len({normalize_msgtype(c.msgtype) for c in mine}) == 1
+        )
         if ok:
             conns.update({c.id: c for c in mine})
         else:
@@ -126,7 +128,8 @@ def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Dec
             a, b = np.searchsorted(chunk_no, [lo, hi])
             if a == b:
                 continue
-            got = _decode_group(buf, base, end, chunk_no[a:b] - lo, offs[a:b], normalize_msgtype(conns[cid].msgtype))
+            msgtype = normalize_msgtype(conns[cid].msgtype)
+            got = _decode_group(buf, base, end, chunk_no[a:b] - lo, offs[a:b], msgtype)
             if got is None:
                 failed.add(cid)
                 pieces[cid] = []
@@ -165,7 +168,9 @@ def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Dec
     return out
 
 
-def _entries(reader: IndexReader, positions: list[int], cid: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _entries(
+    reader: IndexReader, positions: list[int], cid: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One connection's messages from the index: (chunk number in `positions`, offset in the chunk,
     log time ns), ordered by chunk then offset."""
     parts = [(k, reader.index_rows[p][cid]) for k, p in enumerate(positions) if cid in reader.index_rows[p]]
@@ -193,10 +198,13 @@ def _order(keys: tuple[np.ndarray, ...]) -> np.ndarray | None:
     return None
 
 
-def _groups(reader: IndexReader, positions: list[int]) -> Iterator[tuple[int, int, np.ndarray, np.ndarray, np.ndarray]]:
+def _groups(
+    reader: IndexReader, positions: list[int]
+) -> Iterator[tuple[int, int, np.ndarray, np.ndarray, np.ndarray]]:
     """The chunks at `positions` decompressed, in runs [lo, hi) of about GROUP_BYTES joined into one
     buffer: (lo, hi, buffer, start and end of each chunk in it)."""
     f = reader.bio
+    assert f is not None
     datas: list[bytes] = []
     lo, size = 0, 0
     for k, pos in enumerate(positions):

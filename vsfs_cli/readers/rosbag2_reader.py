@@ -2,7 +2,10 @@
 rosbags' rosbag2 Reader, and a bare `.db3` file (no metadata.yaml) read with sqlite3 directly.
 
 Decoding goes through the one hook (`cdr.decoder_for`). The message definition comes from the bag
-(rosbag2 stores it since Iron), else from rosbags' Humble store for standard types.
+(rosbag2 stores it since Iron), else from rosbags' Humble store for standard types. On sqlite3
+storage (not message-compressed) the mapped topics of the standard types are fetched in batches and
+decoded with numpy instead (`rosbag2_sqlite.read_fast`), and the bag is opened without rosbags'
+message counts (`rosbag2_sqlite.QuickReader`).
 
 `topics()` reads no message: counts and spans come from SQL for sqlite3 storage and from the MCAP
 summary and message index for mcap storage (`_storage_stats`). Only if a storage file is neither does
@@ -173,7 +176,9 @@ class _Base:
         try:
             got = read_fast(files, plain)
         except DB_ERRORS as err:
-            raise InputError(f"{self.path}: cannot read the bag's messages ({err}); the bag is damaged") from err
+            raise InputError(
+                f"{self.path}: cannot read the bag's messages ({err}); the bag is damaged"
+            ) from err
         return {t: d for t, d in got.items() if d is not None}
 
 

@@ -69,13 +69,13 @@ class _QuickSqlite3(Sqlite3Reader):  # type: ignore[misc]
 
 
 class _QuickDirectory(DirectoryReader):  # type: ignore[misc]
-    STORAGE_PLUGINS = {**DirectoryReader.STORAGE_PLUGINS, "sqlite3": _QuickSqlite3}
+    STORAGE_PLUGINS = {**DirectoryReader.STORAGE_PLUGINS, "sqlite3": _QuickSqlite3}  # noqa: RUF012 (rosbags' own)
 
 
 class QuickReader(Reader):  # type: ignore[misc]
     """rosbags' rosbag2 Reader of a bag directory whose sqlite3 storages open without counting."""
 
-    STORAGE_PLUGINS = {**Reader.STORAGE_PLUGINS, "dir": _QuickDirectory}
+    STORAGE_PLUGINS = {**Reader.STORAGE_PLUGINS, "dir": _QuickDirectory}  # noqa: RUF012 (rosbags' own)
 
 
 DB_ERRORS = (sqlite3.Error, apsw.Error)  # what a damaged file raises from read_fast or db3_stats
@@ -125,9 +125,10 @@ def _fetch_file(
     where = "" if every else f"WHERE topic_id IN ({','.join('?' * len(ids))})"
     # rowid order is a plain table scan (ORDER BY timestamp walks the timestamp index with a row
     # lookup each: 2x slower); _merge sorts by time, stably, which gives the index's order
-    cur = db.execute(f"SELECT topic_id, timestamp, data FROM messages {where} ORDER BY id", [] if every else list(ids))
+    query = f"SELECT topic_id, timestamp, data FROM messages {where} ORDER BY id"
+    cur = db.execute(query, [] if every else list(ids))
     while rows := list(islice(cur, BATCH)):
-        tids, stamps, datas = zip(*rows)
+        tids, stamps, datas = zip(*rows, strict=True)
         tid = np.array(tids, dtype=np.int64)
         log_ns = np.array(stamps, dtype=np.int64)
         lens = np.fromiter(map(len, datas), dtype=np.int64, count=len(datas))
