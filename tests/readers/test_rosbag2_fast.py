@@ -5,6 +5,7 @@ with a topic that is not in the standard layout, split over several batches."""
 
 from __future__ import annotations
 
+from contextlib import closing
 from pathlib import Path
 
 import numpy as np
@@ -42,9 +43,18 @@ def _rewrite(dst: Path, mode: str = "none", shuffle: bool = False, extra: bool =
     return dst
 
 
-@pytest.mark.parametrize("mode", ["none", "file", "message"])
+@pytest.mark.parametrize("mode", ["none", "file", "message", "odd definitions"])
 def test_quick_open_gives_rosbags_connections(tmp_path: Path, mode: str) -> None:
-    bag = _rewrite(tmp_path / "bag", mode, extra=True)
+    bag = _rewrite(tmp_path / "bag", "none" if mode == "odd definitions" else mode, extra=True)
+    if mode == "odd definitions":  # of a type no topic has; a second one of a type that has one
+        import sqlite3
+
+        with closing(sqlite3.connect(bag / "bag.db3")) as db:
+            q = ("INSERT INTO message_definitions (topic_type, encoding, encoded_message_definition, "
+                 "type_description_hash) VALUES (?, ?, ?, '')")  # fmt: skip
+            db.execute(q, ("x_msgs/msg/Unused", "bogus", "int32 a"))
+            db.execute(q, ("sensor_msgs/msg/Imu", "ros2msg", "int32 not_this_one"))
+            db.commit()
     with Reader(bag) as full, QuickReader(bag) as quick:
         assert len(quick.connections) == len(full.connections) == 5
         for a, b in zip(quick.connections, full.connections, strict=True):
@@ -156,3 +166,26 @@ def test_rows_of_no_topic_are_ignored(tmp_path: Path) -> None:
     fast = _read(bag / "bag.db3", fast=True)
     _assert_identical(fast, _read(bag / "bag.db3", fast=False))
     assert set(fast.channels) == {"imu", "left", "right", "zmp"}
+
+
+def test_two_storage_files(tmp_path: Path) -> None:
+    """A bag split over two .db3 files (rows alternating, shuffled times with ties across files): the
+    fast path orders by time, then file, then rowid, as rosbags' per-file time order then ours."""
+    import sqlite3
+
+    bag = _rewrite(tmp_path / "bag", shuffle=True)
+    one, two = bag / "bag.db3", bag / "bag_1.db3"
+    two.write_bytes(one.read_bytes())
+    for path, keep in ((one, 0), (two, 1)):
+        with closing(sqlite3.connect(path)) as db:
+            db.execute("DELETE FROM messages WHERE id % 2 != ?", (keep,))
+            db.commit()
+    meta = (bag / "metadata.yaml").read_text()
+    listed = "relative_file_paths:\n  - bag.db3\n"
+    assert listed in meta
+    (bag / "metadata.yaml").write_text(meta.replace(listed, listed + "  - bag_1.db3\n"))
+    with QuickReader(bag) as r:
+        assert len(r.storage.storages) == 2
+    fast = _read(bag, fast=True)
+    _assert_identical(fast, _read(bag, fast=False))
+    assert len(fast.channels["imu"].log_ns) == 540

@@ -51,18 +51,24 @@ class _QuickSqlite3(Sqlite3Reader):  # type: ignore[misc]
             schema = row[0] if row else -1
         else:
             schema = 2 if "offered_qos_profiles" in columns else 1
-        defs: dict[str, MessageDefinition] = {}
+        defs: dict[str, tuple[str, str]] = {}  # the first definition of each type, as rosbags takes it
         if schema >= 4:
             q = "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions ORDER BY id"
             for name, enc, text in db.execute(q):
-                defs.setdefault(name, MessageDefinition(_FORMATS[enc], text))
+                defs.setdefault(name, (enc, text))
+
+        def msgdef(msgtype: str) -> MessageDefinition:
+            if msgtype not in defs:
+                return MessageDefinition(MessageDefinitionFormat.NONE, "")
+            enc, text = defs[msgtype]
+            return MessageDefinition(_FORMATS[enc], text)  # KeyError on another encoding, as rosbags
+
         qos = "offered_qos_profiles" if schema >= 2 else "''"
         digest = "type_description_hash" if schema >= 4 else "''"
         q = f"SELECT id, name, type, serialization_format, {qos}, {digest} FROM topics ORDER BY id"
-        none = MessageDefinition(MessageDefinitionFormat.NONE, "")
         self.schema = schema
         self.connections = [
-            Connection(cid, topic, msgtype, defs.get(msgtype, none), digest_, 0,
+            Connection(cid, topic, msgtype, msgdef(msgtype), digest_, 0,
                        ConnectionExtRosbag2(fmt, parse_qos(profiles) if schema >= 2 else []), self)
             for cid, topic, msgtype, fmt, profiles, digest_ in db.execute(q)
         ]  # fmt: skip
