@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 # imported these once (pool.py), so a worker's first log costs no more than its others. A name that
 # is missing is skipped.
 PRELOAD = (
-    "numpy", "pandas", "scipy.signal", "pyarrow", "pyarrow.csv", "mcap.reader", "vsfs_cli.batch",
+    "numpy", "pandas", "mcap.reader", "vsfs_cli.batch",
     "vsfs_cli.analyze", "vsfs_cli.readers", "vsfs_cli.align", "vsfs_cli.core.pipeline",
     "vsfs_cli.writers.csv_writer", "vsfs_cli.writers.summary",
 )  # fmt: skip
