@@ -82,7 +82,25 @@ def floor_rosbag1(path: Path) -> int:
 
 
 def floor_rosbag2_sqlite(bag_dir: Path) -> int:
-    """Every row of every .db3 of a ROS 2 bag fetched (topic, timestamp, data). Returns data bytes."""
+    """Every row of every .db3 of a ROS 2 bag fetched (topic, timestamp, data), by apsw: the faster of
+    the two sqlite bindings here (the sqlite3 module takes ~2x as long), as vsfs's reader uses.
+    Returns data bytes."""
+    import apsw
+
+    total = 0
+    for db in sorted(bag_dir.glob("*.db3")):
+        flags = apsw.SQLITE_OPEN_READONLY | apsw.SQLITE_OPEN_URI
+        con = apsw.Connection(f"file:{db}?immutable=1", flags=flags)
+        try:
+            for _, _, data in con.execute("SELECT topic_id, timestamp, data FROM messages"):
+                total += len(data)
+        finally:
+            con.close()
+    return total
+
+
+def floor_rosbag2_sqlite3_module(bag_dir: Path) -> int:
+    """The same rows through Python's sqlite3 module (the floor of the previous rounds)."""
     total = 0
     for db in sorted(bag_dir.glob("*.db3")):
         con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
