@@ -91,8 +91,9 @@ def test_gain_converges_to_dare_and_unobservable_parts() -> None:
     X = a @ Pp @ Ao.T @ np.linalg.inv(np.eye(2) - M)
     np.testing.assert_allclose(sched.K_ss[0], X[0, 1] / S, rtol=1e-8)
     # P_cc only grows (by ~q per step and the ċ uncertainty it integrates): c is never observed
-    assert sched.P_last[0, 0] > kf.default_P0(R)[0, 0]
-    assert sched.P_last[3, 3] > kf.default_P0(R)[3, 3]  # nor is p^f
+    _, P_last = kf.riccati_reference(T, ZC, Q, R)
+    assert P_last[0, 0] > kf.default_P0(R)[0, 0]
+    assert P_last[3, 3] > kf.default_P0(R)[3, 3]  # nor is p^f
     # the sequence really converges (geometrically) and the transient is what the fast path runs exactly
     err = np.max(np.abs(sched.K - sched.K_ss), axis=1)
     assert err[0] > 1e3 * err[len(err) // 2] > 1e6 * err[-1]
@@ -132,3 +133,26 @@ def test_lipm_exact_solution(case) -> None:
     assert np.max(np.abs(s.cdd - cdd)[late]) < 0.005  # m/s², of ~0.4–0.6 peak
     assert np.max(np.abs(s.cd - cd)[late]) < 0.002  # m/s, of 0.1–0.3
     assert np.abs(s.cd[0] - cd[0]) > 0.05  # it did start wrong
+
+
+def _full_P0(seed: int) -> np.ndarray:
+    """A symmetric positive definite P0 with every entry non-zero (all columns coupled)."""
+    L = np.random.default_rng(seed).normal(0, 0.1, (4, 4)) + np.diag([0.2, 0.3, 0.05, 0.1])
+    return L @ L.T
+
+
+@pytest.mark.parametrize(
+    ("q", "r", "P0"),
+    [(Q, R, None), (1e-8, 1e-3, None), (Q, R, np.diag([1e-2, 1e-1, 1e-3, 1e-4])), (Q, R, _full_P0(0)),
+     (1e-6, 1e-2, _full_P0(1))],  # fmt: skip
+)
+def test_gain_schedule_bit_identical_to_full_recursion(q: float, r: float, P0: np.ndarray | None) -> None:
+    """The schedule tracks only the columns of P that K reads; the gains must be exactly those of the
+    plain 4 × 4 recursion, step for step, with the same stop."""
+    ref, _ = kf.riccati_reference(T, ZC, q, r, P0)
+    fast = kf.gain_schedule(T, ZC, q, r, P0)
+    assert len(ref.K) > 100
+    np.testing.assert_array_equal(fast.K, ref.K)
+    np.testing.assert_array_equal(fast.K_ss, ref.K_ss)
+    if P0 is not None and P0[3, 2] != 0:
+        assert np.all(fast.K[:, 3] != 0)  # the p^f row is really exercised

@@ -7,7 +7,7 @@ Two implementations of the same filter:
 
 - `filter_reference`: the plain loop over `predict` / `update` (pure functions returning new arrays).
 - `filter_fast`: what the pipeline runs. The gain sequence K_k does not depend on the data, so it is
-  computed once (`gain_schedule`, cached). Its structure, checked numerically (tests/core/test_kalman.py):
+  computed once (`gain_schedule`, cached). Its structure, checked numerically (tests/core/test_core_kalman.py):
     * K_pf ≡ 0: p^f neither drives nor is driven by the other states and P0 is diagonal, so its
       covariance never correlates with c̈; p^f_k is just the measured ZMP.
     * [ċ, c̈] is the observable subsystem; its gain converges to the DARE solution.
@@ -133,13 +133,11 @@ def filter_reference(
 class GainSchedule:
     """The data-independent gain sequence.
 
-    K: (n, 4) gains of steps 1..n, the transient; K_ss: (4,) the gain of every later step;
-    P_last: (4, 4) posterior covariance after step n (for tests and diagnostics).
+    K: (n, 4) gains of steps 1..n, the transient; K_ss: (4,) the gain of every later step.
     """
 
     K: F64
     K_ss: F64
-    P_last: F64
 
 
 def _key(P0: F64 | None, r: float) -> tuple[float, ...]:
@@ -152,17 +150,62 @@ def gain_schedule(T: float, com_height: float, q: float, r: float, P0: F64 | Non
     return _gain_schedule(float(T), float(com_height), float(q), float(r), _key(P0, r))
 
 
+def _converged(K: tuple[float, ...], K_prev: tuple[float, ...], steps: int) -> bool:
+    """K_k == K_{k−1} to rounding: step k and all later ones use K_ss."""
+    # relax the stop only if rounding keeps K from settling (never seen at realistic q, r, T)
+    rtol = _GAIN_RTOL if steps < _MAX_TRANSIENT // 2 else 1e3 * _GAIN_RTOL
+    return max(abs(a - b) for a, b in zip(K, K_prev, strict=True)) <= rtol * max(abs(k) for k in K)
+
+
 @lru_cache(maxsize=16)
 def _gain_schedule(T: float, com_height: float, q: float, r: float, P0: tuple[float, ...]) -> GainSchedule:
-    # The recursion of `predict`/`update` (P⁻ = A P Aᵀ + Q, K = P⁻Cᵀ/S, P⁺ = P⁻ − K C P⁻) written out on
-    # Python floats with A's sparsity: ~6k steps at T = 1 ms, 5x faster than 4 × 4 numpy calls per step
-    # (0.19 → ~0.04 s, paid by every run). Same arithmetic, so the same gains to rounding.
+    # The recursion of `riccati_reference` on Python floats, restricted to what K needs: with C = e₂
+    # and A's sparsity, K_k = P⁻[:, 2] / S depends only on columns 1 and 2 of P (ċ, c̈), whose update
+    # never reads columns 0 (c) or 3 (p^f). Same operations in the same order as the full recursion,
+    # so bit-identical gains (tests), in 8 of its 16 entries and without list building: ~6k steps at
+    # T = 1 ms in ~0.03 s instead of ~0.12 s, paid by every run.
     h, w = 0.5 * T * T, lipm_model(T, com_height).omega2 * T
-    P = [list(P0[4 * i : 4 * i + 4]) for i in range(4)]
+    a1, a2, b1, b2, c1, c2, d1, d2 = (P0[4 * i + j] for i in range(4) for j in (1, 2))  # rows c, ċ, c̈, p^f
+    gains: list[tuple[float, float, float, float]] = []
+    K_prev: tuple[float, ...] | None = None
+    while True:
+        # M = A P on columns 1, 2 (rows of A: [1, T, h, 0], [0, 1, T, 0], [0, w, 1, 0], [0, 0, 0, 1])
+        ma1, ma2 = a1 + T * b1 + h * c1, a2 + T * b2 + h * c2
+        mb1, mb2 = b1 + T * c1, b2 + T * c2
+        mc1, mc2 = w * b1 + c1, w * b2 + c2
+        # P⁻ = M Aᵀ + q I on columns 1, 2 (the M row 3 is P's row 3)
+        pa1, pa2 = ma1 + T * ma2, w * ma1 + ma2
+        pb1, pb2 = mb1 + T * mb2 + q, w * mb1 + mb2
+        pc1, pc2 = mc1 + T * mc2, w * mc1 + mc2 + q
+        pd1, pd2 = d1 + T * d2, w * d1 + d2
+        S = pc2 + r
+        K = (pa2 / S, pb2 / S, pc2 / S, pd2 / S)
+        if K_prev is not None and _converged(K, K_prev, len(gains)):
+            break
+        k0, k1, k2, k3 = K
+        a1, a2 = pa1 - k0 * pc1, pa2 - k0 * pc2  # P⁺ = P⁻ − K (row 2 of P⁻)
+        b1, b2 = pb1 - k1 * pc1, pb2 - k1 * pc2
+        c1, c2 = pc1 - k2 * pc1, pc2 - k2 * pc2
+        d1, d2 = pd1 - k3 * pc1, pd2 - k3 * pc2
+        gains.append(K)
+        K_prev = K
+        if len(gains) > _MAX_TRANSIENT:
+            raise ArithmeticError(f"Kalman gain did not converge for q={q}, r={r}, T={T}")
+    Ks = np.array(gains)
+    return GainSchedule(K=Ks, K_ss=Ks[-1].copy())
+
+
+def riccati_reference(
+    T: float, com_height: float, q: float, r: float, P0: F64 | None = None
+) -> tuple[GainSchedule, F64]:
+    """The full 4 × 4 recursion of `predict`/`update` with the same stop as `gain_schedule`: the
+    schedule and the posterior covariance P⁺ of the step that showed convergence (4, 4). For tests and diagnostics."""
+    h, w = 0.5 * T * T, lipm_model(T, com_height).omega2 * T
+    flat = _key(P0, r)
+    P = [list(flat[4 * i : 4 * i + 4]) for i in range(4)]
     gains: list[list[float]] = []
     K_prev: list[float] | None = None
     while True:
-        # M = A P (rows of A: [1, T, h, 0], [0, 1, T, 0], [0, w, 1, 0], [0, 0, 0, 1])
         p0, p1, p2, p3 = P
         M = [
             [a + T * b + h * c for a, b, c in zip(p0, p1, p2, strict=True)],
@@ -170,25 +213,20 @@ def _gain_schedule(T: float, com_height: float, q: float, r: float, P0: tuple[fl
             [w * b + c for b, c in zip(p1, p2, strict=True)],
             p3,
         ]
-        # P⁻ = M Aᵀ + q I (the same combinations, on the columns)
         Pm = [[m0 + T * m1 + h * m2, m1 + T * m2, w * m1 + m2, m3] for m0, m1, m2, m3 in M]
         for i in range(4):
             Pm[i][i] += q
         S = Pm[2][2] + r  # C = [0, 0, 1, 0]
         K = [Pm[i][2] / S for i in range(4)]
         P = [[Pm[i][j] - K[i] * Pm[2][j] for j in range(4)] for i in range(4)]
-        # relax the stop only if rounding keeps K from settling (never seen at realistic q, r, T)
-        rtol = _GAIN_RTOL if len(gains) < _MAX_TRANSIENT // 2 else 1e3 * _GAIN_RTOL
-        if K_prev is not None and max(abs(a - b) for a, b in zip(K, K_prev, strict=True)) <= rtol * max(
-            abs(k) for k in K
-        ):
-            break  # K_k == K_{k−1} to rounding: step k and all later ones use K_ss
+        if K_prev is not None and _converged(tuple(K), tuple(K_prev), len(gains)):
+            break
         gains.append(K)
         K_prev = K
         if len(gains) > _MAX_TRANSIENT:
             raise ArithmeticError(f"Kalman gain did not converge for q={q}, r={r}, T={T}")
     Ks = np.array(gains)
-    return GainSchedule(K=Ks, K_ss=Ks[-1].copy(), P_last=np.array(P))
+    return GainSchedule(K=Ks, K_ss=Ks[-1].copy()), np.array(P)
 
 
 # ---------------------------------------------------------------- fast path
