@@ -143,12 +143,17 @@ def _full_P0(seed: int) -> np.ndarray:
 
 @pytest.mark.parametrize(
     ("q", "r", "P0"),
-    [(Q, R, None), (1e-8, 1e-3, None), (Q, R, np.diag([1e-2, 1e-1, 1e-3, 1e-4])), (Q, R, _full_P0(0)),
-     (1e-6, 1e-2, _full_P0(1))],  # fmt: skip
+    [
+        (Q, R, None),
+        (1e-8, 1e-3, None),
+        (Q, R, np.diag([1e-2, 1e-1, 1e-3, 1e-4])),
+        (Q, R, _full_P0(0)),
+        (1e-6, 1e-2, _full_P0(1)),
+    ],
 )
 def test_gain_schedule_bit_identical_to_full_recursion(q: float, r: float, P0: np.ndarray | None) -> None:
     """The schedule tracks only the columns of P that K reads; the gains must be exactly those of the
-    plain 4 × 4 recursion, step for step, with the same stop."""
+    plain 4x4 recursion, step for step, with the same stop."""
     ref, _ = kf.riccati_reference(T, ZC, q, r, P0)
     fast = kf.gain_schedule(T, ZC, q, r, P0)
     assert len(ref.K) > 100

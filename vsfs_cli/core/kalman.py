@@ -7,7 +7,8 @@ Two implementations of the same filter:
 
 - `filter_reference`: the plain loop over `predict` / `update` (pure functions returning new arrays).
 - `filter_fast`: what the pipeline runs. The gain sequence K_k does not depend on the data, so it is
-  computed once (`gain_schedule`, cached). Its structure, checked numerically (tests/core/test_core_kalman.py):
+  computed once (`gain_schedule`, cached). Its structure, checked numerically
+  (tests/core/test_core_kalman.py):
     * K_pf ≡ 0: p^f neither drives nor is driven by the other states and P0 is diagonal, so its
       covariance never correlates with c̈; p^f_k is just the measured ZMP.
     * [ċ, c̈] is the observable subsystem; its gain converges to the DARE solution.
@@ -199,7 +200,8 @@ def riccati_reference(
     T: float, com_height: float, q: float, r: float, P0: F64 | None = None
 ) -> tuple[GainSchedule, F64]:
     """The full 4 × 4 recursion of `predict`/`update` with the same stop as `gain_schedule`: the
-    schedule and the posterior covariance P⁺ of the step that showed convergence (4, 4). For tests and diagnostics."""
+    schedule and the posterior covariance P⁺ of the step that showed convergence (4, 4).
+    For tests and diagnostics."""
     h, w = 0.5 * T * T, lipm_model(T, com_height).omega2 * T
     flat = _key(P0, r)
     P = [list(flat[4 * i : 4 * i + 4]) for i in range(4)]
