@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Optional
 import typer
 
 from vsfs_cli import __version__
+from vsfs_cli.cli_startup import FastGroup
 from vsfs_cli.errors import ConfigError, VsfsError
 
 if TYPE_CHECKING:
@@ -25,6 +26,7 @@ if TYPE_CHECKING:
 
 app = typer.Typer(
     name="vsfs",
+    cls=FastGroup,  # values coerced without importing pydantic: ~0.1 s off every start
     help="Virtual Slip Force Sensor: find foot slip in walking-biped logs (MCAP, ROS 1/2 bags, CSV).",
     no_args_is_help=True,
     add_completion=False,
