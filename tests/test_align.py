@@ -268,3 +268,34 @@ def test_fast_paths_equal_the_generic_ones() -> None:
     i, j, w = _locate(fast.t, grid)
     blend = fast.v[i] + w[:, None] * (fast.v[j] - fast.v[i])
     np.testing.assert_allclose(_interp(_Series(fast.t, fast.v), grid), blend, rtol=1e-15, atol=1e-12)
+
+
+def test_absurd_and_covered_shortcuts_equal_the_full_checks() -> None:
+    """_absurd's min/max shortcut and _covered (no blend weights) against the plain definitions."""
+    from vsfs_cli.align import _absurd, _covered, _locate, _Series
+
+    rng = np.random.default_rng(5)
+    limit = 1e3
+    base = rng.uniform(-limit, limit, size=(400, 3))
+    base[7, 1] = limit  # at the limit: not absurd
+    base[8, 2] = -limit
+    for row, value in [(None, 0.0), (3, np.nan), (4, np.inf), (5, -2e3), (6, 1e3 + 1e-9)]:
+        v = base.copy()
+        if row is not None:
+            v[row, 1] = value
+        with np.errstate(invalid="ignore"):
+            want = (np.isfinite(v) & (np.abs(v) > limit)).any(axis=1)
+        np.testing.assert_array_equal(_absurd(v, limit), want)
+    assert not _absurd(np.zeros((0, 3)), limit).any()
+
+    t = np.cumsum(rng.integers(1, 40_000_000, size=3000)).astype(np.int64) + 10**18
+    grid = np.arange(t[0] - 50_000_000, t[-1] + 50_000_000, 1_000_000, dtype=np.int64)
+    grid[::97] = t[: len(grid[::97])]  # some stamps exactly on samples (grid need not be regular here)
+    grid.sort()
+    for gap in (0, 5_000_000, 20_000_000):
+        i, j, _ = _locate(t, grid)
+        inside = (t[i] <= grid) & (grid <= t[j])
+        want = (t[i] == grid) | (inside & (t[j] - t[i] <= gap))
+        got = _covered(_Series(t, np.zeros((len(t), 1))), grid, gap)
+        np.testing.assert_array_equal(got, want)
+        assert 0 < got.sum() < len(grid)

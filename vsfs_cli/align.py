@@ -54,6 +54,8 @@ def _ms(ns: float) -> str:
 
 def _absurd(v: F64, limit: float) -> Bool:
     """Rows of v with a finite value beyond ±limit."""
+    if len(v) and -limit <= v.min() and v.max() <= limit:  # the usual log: two passes, no temporaries
+        return np.zeros(len(v), dtype=bool)  # (a NaN fails the comparisons and takes the full check)
     with np.errstate(invalid="ignore"):
         rows: Bool = (np.isfinite(v) & (np.abs(v) > limit)).any(axis=1)
     return rows
@@ -144,9 +146,11 @@ def _interp(s: _Series, grid: I64) -> F64:
 
 def _covered(s: _Series, grid: I64, max_gap_ns: int) -> Bool:
     """Grid stamps on a sample or between two samples at most max_gap_ns apart."""
-    i, j, _ = _locate(s.t, grid)
-    inside = (s.t[i] <= grid) & (grid <= s.t[j])
-    covered: Bool = (s.t[i] == grid) | (inside & (s.t[j] - s.t[i] <= max_gap_ns))
+    i = np.searchsorted(s.t, grid, side="right") - 1  # the sample at or before (as in _locate)
+    np.clip(i, 0, len(s.t) - 1, out=i)
+    ti, tj = s.t[i], s.t[np.minimum(i + 1, len(s.t) - 1)]
+    inside = (ti <= grid) & (grid <= tj)
+    covered: Bool = (ti == grid) | (inside & (tj - ti <= max_gap_ns))
     return covered
 
 
