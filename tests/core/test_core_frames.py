@@ -78,3 +78,20 @@ def test_lateral_offset_in_the_heading_frame() -> None:
     np.testing.assert_allclose(c_lat[mid], left[mid], atol=1e-4)
     fh = frames.to_heading_frame(com, np.full(len(t), psi))
     np.testing.assert_allclose(fh, np.column_stack([forward, left]), atol=1e-12)
+
+
+def test_all_valid_shortcut_equals_the_masked_path() -> None:
+    """With every quaternion valid, frames skips the masked copies: the valid rows of a log with one
+    bad row appended must come out bit-identical."""
+    rng = np.random.default_rng(11)
+    n = 2000
+    q = rng.normal(size=(n, 4)) * rng.uniform(0.5, 2.0, size=(n, 1))
+    acc = rng.normal(0, 3.0, size=(n, 3))
+    q_bad = np.vstack([q, [np.nan, 0.0, 0.0, 0.0]])
+    acc_bad = np.vstack([acc, [1.0, 2.0, 3.0]])
+    a, w = frames.world_acceleration(acc, q)
+    a_bad, w_bad = frames.world_acceleration(acc_bad, q_bad)
+    assert w == ()
+    assert len(w_bad) == 1
+    np.testing.assert_array_equal(a, a_bad[:n])
+    np.testing.assert_array_equal(frames.heading_yaw(q, n), frames.heading_yaw(q_bad, n + 1)[:n])

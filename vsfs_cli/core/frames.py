@@ -43,9 +43,12 @@ def world_acceleration(imu_acc: F64, imu_quat: F64 | None, g: float = GRAVITY) -
     else:
         q = np.asarray(imu_quat, dtype=float)
         ok = valid_quaternions(q)
-        qn = np.zeros_like(q)
-        qn[:, 0] = 1.0  # identity where invalid
-        qn[ok] = q[ok] / np.linalg.norm(q[ok], axis=1, keepdims=True)
+        if ok.all():  # the usual log: no masked copies (the same rows, so the same values)
+            qn = q / np.linalg.norm(q, axis=1, keepdims=True)
+        else:
+            qn = np.zeros_like(q)
+            qn[:, 0] = 1.0  # identity where invalid
+            qn[ok] = q[ok] / np.linalg.norm(q[ok], axis=1, keepdims=True)
         a = rotate(f, qn)
         bad = int(np.count_nonzero(~ok))
         if bad == len(q) and bad:
@@ -70,7 +73,8 @@ def heading_yaw(imu_quat: F64 | None, n: int) -> F64:
     ok = valid_quaternions(q)
     if not ok.any():
         return np.zeros(n)
-    w, x, y, z = (q[ok, i] for i in range(4))  # atan2 is scale-invariant: no need to normalize
+    good = q if ok.all() else q[ok]  # (no masked copy in the usual log)
+    w, x, y, z = (good[:, i] for i in range(4))  # atan2 is scale-invariant: no need to normalize
     yaw: F64 = np.unwrap(np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z))
     if ok.all():
         return yaw
