@@ -77,6 +77,13 @@ def _series(t: I64, v: F64) -> tuple[_Series, int, int]:
     return _Series(t[first], v[first]), int((~finite).sum()), int((~first).sum())
 
 
+def _columns(ch: Channel, names: tuple[str, ...]) -> F64:
+    """The fields as an (n, k) array whose columns are contiguous (Fortran order): np.interp reads
+    each column without copying it first, and stacking rows is faster than interleaving them."""
+    cols: F64 = np.stack([np.asarray(ch.fields[f], dtype=np.float64) for f in names]).T
+    return cols
+
+
 def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
     t = np.asarray(ch.header_ns if time_source == "header" else ch.log_ns, dtype=np.int64)
     missing = [f for f in _REQUIRED[role] if f not in ch.fields]
@@ -87,7 +94,7 @@ def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
     backwards = int((np.diff(t) < 0).sum())
     if backwards:
         warnings.append(f"{label}: {backwards} samples out of order ({time_source} time), sorted")
-    values = np.column_stack([np.asarray(ch.fields[f], dtype=np.float64) for f in _REQUIRED[role]])
+    values = _columns(ch, _REQUIRED[role])
     if len(values) != len(t):
         raise InputError(f"{label}: {len(t)} stamps but {len(values)} samples; the reader is inconsistent")
     limit = ABSURD.get(role, 1e5)  # a role added later: positions-like
@@ -109,8 +116,10 @@ def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
     opt = None
     names = _OPTIONAL.get(role, ())
     if names and all(f in ch.fields for f in names):
-        extra = np.column_stack([np.asarray(ch.fields[f], dtype=np.float64) for f in names])
-        extra = np.where(_absurd(extra, _ABSURD_OPTIONAL.get(role, 1e6))[:, None], np.nan, extra)
+        extra = _columns(ch, names)
+        absurd = _absurd(extra, _ABSURD_OPTIONAL.get(role, 1e6))
+        if absurd.any():
+            extra = np.where(absurd[:, None], np.nan, extra)
         opt, bad, _ = _series(t, extra)
         what = "orientation" if role == "imu" else "torque"
         if len(opt.t) == 0:
@@ -145,12 +154,21 @@ def _interp(s: _Series, grid: I64) -> F64:
 
 
 def _covered(s: _Series, grid: I64, max_gap_ns: int) -> Bool:
-    """Grid stamps on a sample or between two samples at most max_gap_ns apart."""
-    i = np.searchsorted(s.t, grid, side="right") - 1  # the sample at or before (as in _locate)
-    np.clip(i, 0, len(s.t) - 1, out=i)
-    ti, tj = s.t[i], s.t[np.minimum(i + 1, len(s.t) - 1)]
-    inside = (ti <= grid) & (grid <= tj)
-    covered: Bool = (ti == grid) | (inside & (tj - ti <= max_gap_ns))
+    """Grid stamps (sorted) on a sample or between two samples at most max_gap_ns apart.
+
+    Found from the other side: all stamps within the samples' span, except those strictly inside a
+    longer gap (few, so no per-stamp search)."""
+    t = s.t
+    covered: Bool = (grid >= t[0]) & (grid <= t[-1])
+    gaps = np.flatnonzero(np.diff(t) > max_gap_ns)
+    if not len(gaps):
+        return covered
+    starts = np.searchsorted(grid, t[gaps], side="right")  # first stamp after the gap's first sample
+    stops = np.searchsorted(grid, t[gaps + 1], side="left")  # first stamp on or after its last one
+    inside = np.zeros(len(grid) + 1, dtype=np.int64)
+    np.add.at(inside, starts, 1)
+    np.add.at(inside, stops, -1)
+    covered &= np.cumsum(inside[:-1]) == 0
     return covered
 
 
