@@ -95,3 +95,37 @@ def test_all_valid_shortcut_equals_the_masked_path() -> None:
     assert len(w_bad) == 1
     np.testing.assert_array_equal(a, a_bad[:n])
     np.testing.assert_array_equal(frames.heading_yaw(q, n), frames.heading_yaw(q_bad, n + 1)[:n])
+
+
+def test_world_acceleration_in_blocks_equals_one_pass() -> None:
+    """world_acceleration works in blocks of rows; the result must be bit-identical to rotating
+    all rows at once (blocks plus a one-row tail, some invalid rows)."""
+    rng = np.random.default_rng(12)
+    n = 3 * frames._BLOCK + 1
+    q = rng.normal(size=(n, 4))
+    q[[5, frames._BLOCK + 3, n - 1]] = [0.0, 0.0, 0.0, 0.0]
+    acc = rng.normal(0, 3.0, size=(n, 3))
+    a, _ = frames.world_acceleration(acc, q)
+    ok = frames.valid_quaternions(q)
+    qn = np.zeros_like(q)
+    qn[:, 0] = 1.0
+    qn[ok] = q[ok] / np.linalg.norm(q[ok], axis=1, keepdims=True)
+    want = frames.rotate(acc, qn)
+    want[:, 2] -= GRAVITY
+    np.testing.assert_array_equal(a, want)
+
+
+def test_heading_yaw_and_lateral_offset_equal_their_one_pass_definitions() -> None:
+    """heading_yaw evaluates atan2 in blocks and lateral_offset computes only the left component:
+    both bit-identical to the whole-array formulas."""
+    rng = np.random.default_rng(13)
+    n = 2 * frames._BLOCK + 5
+    q = rng.normal(size=(n, 4))
+    w, x, y, z = q.T
+    want = np.unwrap(np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z))
+    np.testing.assert_array_equal(frames.heading_yaw(q, n), want)
+    com = np.cumsum(rng.normal(0, 0.01, size=(n, 2)), axis=0)
+    window = 301
+    off = com - frames.moving_average(com, window)
+    left = frames.to_heading_frame(off, frames.moving_average(want, window))[:, 1]
+    np.testing.assert_array_equal(frames.lateral_offset(com, want, window), left)

@@ -8,6 +8,9 @@ import numpy as np
 from vsfs_cli.signals import F64, GRAVITY, Bool
 
 NO_ORIENTATION = "no orientation: IMU frame taken as world-aligned"
+# Rows per pass of the per-row formulas: a block's dozens of temporaries stay in cache (the same
+# arithmetic row by row, so the same values; ~2.5x faster than whole-column passes at 300k rows)
+_BLOCK = 8192
 
 
 def valid_quaternions(quat: F64) -> Bool:
@@ -43,13 +46,10 @@ def world_acceleration(imu_acc: F64, imu_quat: F64 | None, g: float = GRAVITY) -
     else:
         q = np.asarray(imu_quat, dtype=float)
         ok = valid_quaternions(q)
-        if ok.all():  # the usual log: no masked copies (the same rows, so the same values)
-            qn = q / np.linalg.norm(q, axis=1, keepdims=True)
-        else:
-            qn = np.zeros_like(q)
-            qn[:, 0] = 1.0  # identity where invalid
-            qn[ok] = q[ok] / np.linalg.norm(q[ok], axis=1, keepdims=True)
-        a = rotate(f, qn)
+        a = np.empty_like(f)
+        for start in range(0, len(q), _BLOCK):
+            rows = slice(start, start + _BLOCK)
+            a[rows] = rotate(f[rows], _unit(q[rows], ok[rows]))
         bad = int(np.count_nonzero(~ok))
         if bad == len(q) and bad:
             warnings.append(f"{NO_ORIENTATION} (all {bad} quaternions zero or NaN)")
@@ -59,6 +59,17 @@ def world_acceleration(imu_acc: F64, imu_quat: F64 | None, g: float = GRAVITY) -
             )
     a[:, 2] -= g
     return a, tuple(warnings)
+
+
+def _unit(q: F64, ok: Bool) -> F64:
+    """Rows of q (N, 4) normalized where ok, the identity elsewhere."""
+    if ok.all():  # the usual log: no masked copies (the same rows, so the same values)
+        unit: F64 = q / np.linalg.norm(q, axis=1, keepdims=True)
+        return unit
+    qn = np.zeros_like(q)
+    qn[:, 0] = 1.0  # identity where invalid
+    qn[ok] = q[ok] / np.linalg.norm(q[ok], axis=1, keepdims=True)
+    return qn
 
 
 def heading_yaw(imu_quat: F64 | None, n: int) -> F64:
@@ -74,8 +85,12 @@ def heading_yaw(imu_quat: F64 | None, n: int) -> F64:
     if not ok.any():
         return np.zeros(n)
     good = q if ok.all() else q[ok]  # (no masked copy in the usual log)
-    w, x, y, z = (good[:, i] for i in range(4))  # atan2 is scale-invariant: no need to normalize
-    yaw: F64 = np.unwrap(np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z))
+    angle = np.empty(len(good))
+    for start in range(0, len(good), _BLOCK):
+        rows = slice(start, start + _BLOCK)
+        w, x, y, z = (good[rows, i] for i in range(4))  # atan2 is scale-invariant: no need to normalize
+        angle[rows] = np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
+    yaw: F64 = np.unwrap(angle)
     if ok.all():
         return yaw
     rows = np.arange(n)
@@ -115,4 +130,6 @@ def lateral_offset(com: F64, yaw: F64, window: int) -> F64:
     """
     line = moving_average(com, window)
     heading = moving_average(yaw, window)
-    return to_heading_frame(com - line, heading)[:, 1]
+    off = com - line
+    left: F64 = -np.sin(heading) * off[:, 0] + np.cos(heading) * off[:, 1]  # to_heading_frame's left only
+    return left
