@@ -163,12 +163,13 @@ def _gain_schedule(T: float, com_height: float, q: float, r: float, P0: tuple[fl
     # The recursion of `riccati_reference` on Python floats, restricted to what K needs: with C = e₂
     # and A's sparsity, K_k = P⁻[:, 2] / S depends only on columns 1 and 2 of P (ċ, c̈), whose update
     # never reads columns 0 (c) or 3 (p^f). Same operations in the same order as the full recursion,
-    # so bit-identical gains (tests), in 8 of its 16 entries and without list building: ~6k steps at
-    # T = 1 ms in ~0.03 s instead of ~0.12 s, paid by every run.
+    # so bit-identical gains (tests), in 8 of its 16 entries and without list building: ~6.7k steps at
+    # T = 1 ms in ~0.009 s instead of ~0.02 s, paid by every run.
     h, w = 0.5 * T * T, lipm_model(T, com_height).omega2 * T
     a1, a2, b1, b2, c1, c2, d1, d2 = (P0[4 * i + j] for i in range(4) for j in (1, 2))  # rows c, ċ, c̈, p^f
     gains: list[tuple[float, float, float, float]] = []
-    K_prev: tuple[float, ...] | None = None
+    j0 = j1 = j2 = j3 = np.inf  # the previous K: none before step 1, so step 1 never stops
+    steps, rtol = 0, _GAIN_RTOL
     while True:
         # M = A P on columns 1, 2 (rows of A: [1, T, h, 0], [0, 1, T, 0], [0, w, 1, 0], [0, 0, 0, 1])
         ma1, ma2 = a1 + T * b1 + h * c1, a2 + T * b2 + h * c2
@@ -180,17 +181,21 @@ def _gain_schedule(T: float, com_height: float, q: float, r: float, P0: tuple[fl
         pc1, pc2 = mc1 + T * mc2, w * mc1 + mc2 + q
         pd1, pd2 = d1 + T * d2, w * d1 + d2
         S = pc2 + r
-        K = (pa2 / S, pb2 / S, pc2 / S, pd2 / S)
-        if K_prev is not None and _converged(K, K_prev, len(gains)):
+        k0, k1, k2, k3 = pa2 / S, pb2 / S, pc2 / S, pd2 / S
+        # `_converged`, written out (a third of the loop's time as a call over generators)
+        change = max(abs(k0 - j0), abs(k1 - j1), abs(k2 - j2), abs(k3 - j3))
+        if change <= rtol * max(abs(k0), abs(k1), abs(k2), abs(k3)):
             break
-        k0, k1, k2, k3 = K
         a1, a2 = pa1 - k0 * pc1, pa2 - k0 * pc2  # P⁺ = P⁻ − K (row 2 of P⁻)
         b1, b2 = pb1 - k1 * pc1, pb2 - k1 * pc2
         c1, c2 = pc1 - k2 * pc1, pc2 - k2 * pc2
         d1, d2 = pd1 - k3 * pc1, pd2 - k3 * pc2
-        gains.append(K)
-        K_prev = K
-        if len(gains) > _MAX_TRANSIENT:
+        gains.append((k0, k1, k2, k3))
+        j0, j1, j2, j3 = k0, k1, k2, k3
+        steps += 1
+        if steps == _MAX_TRANSIENT // 2:
+            rtol = 1e3 * _GAIN_RTOL  # as in `_converged`
+        if steps > _MAX_TRANSIENT:
             raise ArithmeticError(f"Kalman gain did not converge for q={q}, r={r}, T={T}")
     Ks = np.array(gains)
     return GainSchedule(K=Ks, K_ss=Ks[-1].copy())
