@@ -59,3 +59,22 @@ def test_applied_and_slip_force_signs_and_axes() -> None:
     np.testing.assert_allclose(
         slip_force(est_l, meas_l, np.array([True, True]), inertial), [[11.0, 2.0], [10.0, 0.0]], atol=1e-12
     )
+
+
+def test_shares_fz_equals_the_two_column_form() -> None:
+    """shares_fz works leg by leg; the (N, 2) form it replaced must give bit-identical shares,
+    including flight, one leg, both legs, negative F_z and the even split."""
+    rng = np.random.default_rng(21)
+    n = 5000
+    left, right = rng.normal(300, 400, n), rng.normal(300, 400, n)
+    left[:50] = right[:50] = -1.0  # both in contact with F_z <= 0: the even split
+    contact = rng.random((n, 2)) < 0.7
+    contact[:50] = True
+    fz = np.column_stack([left, right]).clip(min=0.0) * contact
+    total = fz.sum(axis=1, keepdims=True)
+    want = np.divide(fz, total, out=np.zeros_like(fz), where=total > 0)
+    want[contact.all(axis=1) & (total[:, 0] <= 0)] = 0.5
+    got = shares_fz(contact, left, right)
+    np.testing.assert_array_equal(got, want)
+    assert np.any(got == 0.5)
+    assert np.any((got > 0) & (got < 1) & (got != 0.5))

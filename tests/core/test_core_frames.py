@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from core_gait import quat_zyx, rot_zyx
 
 from vsfs_cli.core import frames
@@ -129,3 +130,17 @@ def test_heading_yaw_and_lateral_offset_equal_their_one_pass_definitions() -> No
     off = com - frames.moving_average(com, window)
     left = frames.to_heading_frame(off, frames.moving_average(want, window))[:, 1]
     np.testing.assert_array_equal(frames.lateral_offset(com, want, window), left)
+
+
+@pytest.mark.parametrize("shape", [(1,), (5,), (40,), (1001,), (1001, 2), (7, 3)])
+@pytest.mark.parametrize("window", [2, 3, 4, 9, 40, 41, 5000])
+def test_moving_average_equals_the_gathered_sums(shape: tuple[int, ...], window: int) -> None:
+    """moving_average slices the cumulative sum; the plain gather of cs[hi] - cs[lo] must agree bit
+    for bit, for windows shorter and longer than the data, odd and even."""
+    x = np.random.default_rng(window).normal(size=shape)
+    n, half = len(x), window // 2
+    cs = np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(x, axis=0)])
+    idx = np.arange(n)
+    lo, hi = np.maximum(idx - half, 0), np.minimum(idx + half + 1, n)
+    want = (cs[hi] - cs[lo]) / (hi - lo).reshape(-1, *([1] * (x.ndim - 1)))
+    np.testing.assert_array_equal(frames.moving_average(x, window), want)

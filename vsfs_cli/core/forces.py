@@ -16,11 +16,15 @@ def shares_fz(contact: Bool, left_fz: F64, right_fz: F64) -> F64:
 
     A leg out of contact has share 0 and the other takes all; flight: both 0.
     """
-    fz = np.column_stack([left_fz, right_fz]).clip(min=0.0) * contact
-    total = fz.sum(axis=1, keepdims=True)
-    share: F64 = np.divide(fz, total, out=np.zeros_like(fz), where=total > 0)
+    # leg by leg on 1-D arrays (a sum over rows of two is slow in numpy; l + r is the same sum)
+    fl = np.asarray(left_fz, dtype=float).clip(min=0.0) * contact[:, 0]
+    fr = np.asarray(right_fz, dtype=float).clip(min=0.0) * contact[:, 1]
+    total = fl + fr
+    share: F64 = np.zeros((len(total), 2))
+    np.divide(fl, total, out=share[:, 0], where=total > 0)
+    np.divide(fr, total, out=share[:, 1], where=total > 0)
     # both in contact but both F_z ≤ 0 (only possible with odd contact levels): split evenly
-    even = contact.all(axis=1) & (total[:, 0] <= 0)
+    even = contact[:, 0] & contact[:, 1] & (total <= 0)
     share[even] = 0.5
     return share
 

@@ -110,7 +110,15 @@ def moving_average(x: F64, window: int) -> F64:
     lo = np.maximum(idx - half, 0)
     hi = np.minimum(idx + half + 1, n)
     count = (hi - lo).reshape(-1, *([1] * (x.ndim - 1)))
-    mean: F64 = (cs[hi] - cs[lo]) / count
+    # cs[hi] − cs[lo] without gathering rows: hi and lo are ranges shifted by ±half, clamped at the ends
+    mean: F64 = np.empty_like(cs[:n])
+    m = max(n - half, 0)  # rows whose window ends inside
+    mean[:m] = cs[half + 1 : half + 1 + m]
+    mean[m:] = cs[n]
+    p = min(half, n)  # rows whose window starts at row 0
+    mean[:p] -= cs[0]
+    mean[p:] -= cs[: n - p]
+    mean /= count
     return mean
 
 
