@@ -4,9 +4,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from vsfs_cli.core.contact import contact_states, debounce, foot_contact, single_support_starts, support_phase
-from vsfs_cli.core.runs import runs, schmitt
+from vsfs_cli.core.runs import hold_last, runs, schmitt
 from vsfs_cli.signals import DOUBLE, FLIGHT, LEFT, RIGHT
 
 
@@ -62,3 +63,23 @@ def test_runs() -> None:
     starts, stops = runs(np.array([1, 1, 0, 1, 0, 0, 1], dtype=bool))
     np.testing.assert_array_equal(starts, [0, 3, 6])
     np.testing.assert_array_equal(stops, [2, 4, 7])
+
+
+def _hold_last_by_index(decided: np.ndarray, value: np.ndarray, initial: bool) -> np.ndarray:
+    """The running-index form hold_last replaced: row k takes value[max decided row <= k]."""
+    idx = np.where(decided, np.arange(len(decided)), -1)
+    np.maximum.accumulate(idx, out=idx)
+    return np.where(idx >= 0, value[np.maximum(idx, 0)], initial).astype(bool)
+
+
+@pytest.mark.parametrize("density", [0.0, 0.001, 0.3, 0.99, 1.0])
+@pytest.mark.parametrize("initial", [False, True])
+def test_hold_last_equals_the_running_index_form(density: float, initial: bool) -> None:
+    rng = np.random.default_rng(int(density * 1000) + initial)
+    for n, flip_rate in [(0, 0.5), (1, 0.5), (2, 0.5), (5000, 0.5), (5000, 0.002)]:
+        decided = rng.random(n) < density
+        value = np.cumsum(rng.random(n) < flip_rate) % 2 == 1  # runs, like a trigger's output
+        got = hold_last(decided, value, initial)
+        assert got.dtype == bool
+        assert got.shape == (n,)
+        np.testing.assert_array_equal(got, _hold_last_by_index(decided, value, initial))
