@@ -299,3 +299,48 @@ def test_absurd_and_covered_shortcuts_equal_the_full_checks() -> None:
         got = _covered(_Series(t, np.zeros((len(t), 1))), grid, gap)
         np.testing.assert_array_equal(got, want)
         assert 0 < got.sum() < len(grid)
+
+
+def _all_medians(raw: RawLog, roles: set[str]) -> dict[str, float]:
+    """The lags as computed before the shortcut: every channel's median."""
+    out = {}
+    for role, ch in raw.channels.items():
+        d = ch.log_ns - ch.header_ns
+        if role in roles and len(d) and d.any():
+            out[role] = float(np.median(d))
+    return out
+
+
+@pytest.mark.parametrize(
+    "lags_ms",
+    [
+        {"imu": 1, "left": 2, "right": 1, "zmp": 0},  # the usual log: the shortcut, no warning
+        {"imu": 0, "left": 0, "right": 0, "zmp": 0},  # no lag at all
+        {"imu": 30, "left": -30, "right": 0, "zmp": 0},  # spread 60 ms: the channels disagree
+        {"imu": 60, "left": 60, "right": 60, "zmp": 60},  # consistent 60 ms: robot vs recorder
+        {"imu": 49, "left": 0, "right": 0, "zmp": 0},  # close to the limit: no warning
+        {"imu": 1, "left": 1, "right": 1, "zmp": "spikes"},  # outliers widen the range, not the median
+    ],
+)
+def test_clock_warnings_shortcut_equals_every_median(monkeypatch, lags_ms: dict) -> None:
+    """_lags skips the medians when no warning can come of them; the warnings must be exactly those of
+    computing every median."""
+    from vsfs_cli import align
+
+    rng = np.random.default_rng(len(str(lags_ms)))
+    chans = {}
+    for role in ("imu", "left", "right", "zmp"):
+        t = T0 + np.arange(2000, dtype=np.int64) * MS
+        lag = lags_ms[role]
+        if lag == "spikes":
+            d = np.full(len(t), MS, dtype=np.int64)
+            d[::97] = 400 * MS
+        else:
+            d = lag * MS + rng.integers(-200_000, 200_000, len(t)) if lag else np.zeros(len(t), np.int64)
+        chans[role] = channel(role, t, log=t + d)
+    raw = RawLog(path="test.mcap", channels=chans)
+    got = to_grid(raw).warnings
+    monkeypatch.setattr(align, "_lags", _all_medians)
+    assert to_grid(raw).warnings == got
+    warned = any("clock" in w for w in got)
+    assert warned == (lags_ms["imu"] in (30, 60))

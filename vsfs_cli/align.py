@@ -213,11 +213,7 @@ def _clock_warnings(raw: RawLog, cleaned: list[_Cleaned], sources: dict[str, Tim
                 f"{'last' if what == 'start' else 'first'}): a clock offset or a late sensor; "
                 "the grid covers only the span all channels share"
             )
-    lag = {}
-    for role, ch in raw.channels.items():
-        d = ch.log_ns - ch.header_ns
-        if role in starts and len(d) and d.any():
-            lag[role] = float(np.median(d))
+    lag = _lags(raw, set(starts))
     used = ", ".join(sorted(set(sources.values())))
     if lag and max(lag.values()) - min(lag.values()) > OFFSET_WARN_NS:
         listed = ", ".join(f"{r} {_ms(v)}" for r, v in lag.items())
@@ -229,6 +225,24 @@ def _clock_warnings(raw: RawLog, cleaned: list[_Cleaned], sources: dict[str, Tim
                    "the robot's and the recorder's clocks differ; output stamps use the "
                    f"{used} time")  # fmt: skip
     return out
+
+
+def _lags(raw: RawLog, roles: set[str]) -> dict[str, float]:
+    """Median log time minus header stamp (ns) of the channels of `roles` that have one; {} when no
+    clock warning could come of them."""
+    ranges = {}
+    for role, ch in raw.channels.items():
+        d = ch.log_ns - ch.header_ns
+        if role in roles and len(d) and d.any():
+            ranges[role] = (int(d.min()), int(d.max()))
+    if not ranges:
+        return {}
+    # each median lies within its channel's range: when all ranges fit in one window of
+    # OFFSET_WARN_NS around 0 and each other, neither warning can fire (skips a partition per channel)
+    low, high = min(r[0] for r in ranges.values()), max(r[1] for r in ranges.values())
+    if high - low <= OFFSET_WARN_NS and max(-low, high) <= OFFSET_WARN_NS:
+        return {}
+    return {r: float(np.median(raw.channels[r].log_ns - raw.channels[r].header_ns)) for r in ranges}
 
 
 def _clock_fix(raw: RawLog, lag: dict[str, float], sources: dict[str, TimeSource]) -> str:
