@@ -144,3 +144,23 @@ def test_moving_average_equals_the_gathered_sums(shape: tuple[int, ...], window:
     lo, hi = np.maximum(idx - half, 0), np.minimum(idx + half + 1, n)
     want = (cs[hi] - cs[lo]) / (hi - lo).reshape(-1, *([1] * (x.ndim - 1)))
     np.testing.assert_array_equal(frames.moving_average(x, window), want)
+
+
+@pytest.mark.parametrize("case", ["straight", "negative_zeros", "crossing", "short"])
+def test_unwrap_shortcut_equals_numpy(case: str) -> None:
+    """heading_yaw's unwrap skips the modulo pass when no step reaches π; bit-identical to np.unwrap
+    either way (signed zeros included)."""
+    rng = np.random.default_rng(len(case))
+    angle = np.cumsum(rng.normal(0, 0.01, 5000)) + 0.3
+    if case == "negative_zeros":
+        angle[::7] = -0.0
+        angle[1::7] = 0.0
+    elif case == "crossing":  # a heading turning past ±π wraps: the full np.unwrap
+        angle = np.angle(np.exp(1j * np.linspace(0, 6 * np.pi, 5000)))
+    elif case == "short":
+        angle = angle[:1]
+    got, want = frames._unwrap(angle), np.unwrap(angle)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(np.signbit(got), np.signbit(want))
+    if case == "crossing":
+        assert np.ptp(got) > 6 * np.pi - 0.1

@@ -90,12 +90,24 @@ def heading_yaw(imu_quat: F64 | None, n: int) -> F64:
         rows = slice(start, start + _BLOCK)
         w, x, y, z = (good[rows, i] for i in range(4))  # atan2 is scale-invariant: no need to normalize
         angle[rows] = np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
-    yaw: F64 = np.unwrap(angle)
+    yaw: F64 = _unwrap(angle)
     if ok.all():
         return yaw
     rows = np.arange(n)
     filled: F64 = np.interp(rows, rows[ok], yaw)
     return filled
+
+
+def _unwrap(angle: F64) -> F64:
+    """np.unwrap(angle), without its modulo pass when no step reaches π (a heading that never
+    crosses ±π): then np.unwrap adds a cumulative correction of exactly 0.0 to angle[1:]."""
+    step = np.diff(angle)
+    if not (len(step) and np.abs(step).max() < np.pi):
+        unwrapped: F64 = np.unwrap(angle)
+        return unwrapped
+    out = angle.copy()
+    out[1:] += 0.0  # as np.unwrap does (turns −0.0 into 0.0)
+    return out
 
 
 def moving_average(x: F64, window: int) -> F64:
