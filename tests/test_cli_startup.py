@@ -105,3 +105,14 @@ def test_bad_value_still_gets_typers_message() -> None:
     assert done.returncode == 2
     assert "Invalid value for '--mass'" in done.stderr
     assert "valid number" in done.stderr  # pydantic's wording: typer's own coercion ran
+
+
+def test_without_typer_internals_nothing_is_changed(monkeypatch) -> None:
+    """If a typer release drops the internals used, FastGroup leaves typer's coercion alone."""
+    from typer.testing import CliRunner
+
+    monkeypatch.setattr(cli_startup, "_coercion", None)
+    assert not any(isinstance(p._runtime_param, cli_startup._FastRuntimeParam) for _, p in _params())
+    done = CliRunner().invoke(app, ["analyze", "x.mcap", "--mass", "heavy"])
+    assert done.exit_code == 2
+    assert "valid number" in done.output

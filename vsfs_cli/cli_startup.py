@@ -22,7 +22,9 @@ from typer.core import TyperGroup
 
 try:
     from typer import _coercion, _param_types
-except ImportError:  # another typer: keep its own coercion
+
+    _coercion.RuntimeParam, _coercion.build_runtime_param, _param_types.coerce_cli_path  # noqa: B018
+except (ImportError, AttributeError):  # another typer: keep its own coercion
     _coercion = _param_types = None  # type: ignore[assignment]
 
 # Spellings on which Python and pydantic agree exactly (pydantic also takes "1_0", " 1", "0.0" as an
