@@ -344,3 +344,19 @@ def test_clock_warnings_shortcut_equals_every_median(monkeypatch, lags_ms: dict)
     assert to_grid(raw).warnings == got
     warned = any("clock" in w for w in got)
     assert warned == (lags_ms["imu"] in (30, 60))
+
+
+def test_since_subtracts_in_int64_then_casts() -> None:
+    """_since must equal (t - t0).astype(float64): exact int64 differences, one rounding each, also
+    for differences beyond 2^53 ns and negative ones."""
+    from vsfs_cli.align import _since
+
+    rng = np.random.default_rng(8)
+    t = np.sort(rng.integers(0, 2**62, 10_000, dtype=np.int64))
+    t0 = t[5000]
+    big = np.array([2**53 - 1, 2**53 + 1, 2**60 + 3, -(2**53) - 1], dtype=np.int64) + t0
+    for arr in (t, big):
+        got = _since(arr, t0)
+        assert got.dtype == np.float64
+        np.testing.assert_array_equal(got, (arr - t0).astype(np.float64))
+    assert _since(big, t0)[1] == float(2**53 + 1)  # rounded once, from the exact difference

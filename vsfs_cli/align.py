@@ -139,14 +139,19 @@ def _locate(t: I64, grid: I64) -> tuple[I64, I64, F64]:
     return i, j, np.clip(w, 0.0, 1.0)
 
 
+def _since(t: I64, t0: np.int64) -> F64:
+    """t - t0 as float64: subtracted in int64 (exact), cast on the way out (no int64 temporary)."""
+    out: F64 = np.subtract(t, t0, out=np.empty(len(t)), casting="unsafe")
+    return out
+
+
 def _interp(s: _Series, grid: I64) -> F64:
     """Linear interpolation of every column of s onto grid; held constant beyond the ends. (N, k)
 
     np.interp per column (one C pass each; gathering whole rows was 5x slower), on times relative to
     the first sample so that float64 holds them exactly (to 2^53 ns, 104 days)."""
     t0 = s.t[0]
-    x = (grid - t0).astype(np.float64)
-    xp = (s.t - t0).astype(np.float64)
+    x, xp = _since(grid, t0), _since(s.t, t0)
     out = np.empty((len(grid), s.v.shape[1]))
     for k in range(s.v.shape[1]):
         out[:, k] = np.interp(x, xp, s.v[:, k])
