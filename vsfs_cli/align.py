@@ -349,24 +349,31 @@ def to_grid(
         )
     stamps = grid[rows[keep]]
 
+    # each channel's cleaned copy is dropped as soon as it is interpolated: on the 1-hour log the
+    # copies of the channels done first (~0.4 GB) would otherwise still be held at align's peak
     by_role = {c.role: c for c in cleaned}
-    imu_opt = by_role["imu"].optional
+    del cleaned
     feet = {}
     for leg in ("left", "right"):
-        opt, pose = by_role[leg].optional, by_role.get(f"{leg}_pose")
+        ch, pose = by_role.pop(leg), by_role.pop(f"{leg}_pose", None)
         feet[leg] = Foot(
-            force=_interp(by_role[leg].required, stamps),
-            torque=_interp(opt, stamps) if opt is not None else None,
+            force=_interp(ch.required, stamps),
+            torque=_interp(ch.optional, stamps) if ch.optional is not None else None,
             frame_id=raw.channels[leg].frame_id,
             position=_interp(pose.required, stamps) if pose is not None else None,
         )
+        del ch, pose
     world = world_feet(stamps, feet, raw, chans, ft_sensor_height, need_zmp)
     warnings += world.warnings
-    zmp = world.zmp if world.zmp is not None else _interp(by_role["zmp"].required, stamps)
+    zmp = world.zmp if world.zmp is not None else _interp(by_role.pop("zmp").required, stamps)
+    imu = by_role.pop("imu")
+    imu_acc = _interp(imu.required, stamps)
+    imu_quat = _interp_quat(imu.optional, stamps) if imu.optional is not None else None
+    del imu
     return Signals(
         stamp_ns=stamps,
-        imu_acc=_interp(by_role["imu"].required, stamps),
-        imu_quat=_interp_quat(imu_opt, stamps) if imu_opt is not None else None,
+        imu_acc=imu_acc,
+        imu_quat=imu_quat,
         left_force=world.left.force,
         right_force=world.right.force,
         zmp=zmp,
