@@ -268,3 +268,95 @@ def test_fast_paths_equal_the_generic_ones() -> None:
     i, j, w = _locate(fast.t, grid)
     blend = fast.v[i] + w[:, None] * (fast.v[j] - fast.v[i])
     np.testing.assert_allclose(_interp(_Series(fast.t, fast.v), grid), blend, rtol=1e-15, atol=1e-12)
+
+
+def test_absurd_and_covered_shortcuts_equal_the_full_checks() -> None:
+    """_absurd's min/max shortcut and _covered (no blend weights) against the plain definitions."""
+    from vsfs_cli.align import _absurd, _covered, _locate, _Series
+
+    rng = np.random.default_rng(5)
+    limit = 1e3
+    base = rng.uniform(-limit, limit, size=(400, 3))
+    base[7, 1] = limit  # at the limit: not absurd
+    base[8, 2] = -limit
+    for row, value in [(None, 0.0), (3, np.nan), (4, np.inf), (5, -2e3), (6, 1e3 + 1e-9)]:
+        v = base.copy()
+        if row is not None:
+            v[row, 1] = value
+        with np.errstate(invalid="ignore"):
+            want = (np.isfinite(v) & (np.abs(v) > limit)).any(axis=1)
+        np.testing.assert_array_equal(_absurd(v, limit), want)
+    assert not _absurd(np.zeros((0, 3)), limit).any()
+
+    t = np.cumsum(rng.integers(1, 40_000_000, size=3000)).astype(np.int64) + 10**18
+    grid = np.arange(t[0] - 50_000_000, t[-1] + 50_000_000, 1_000_000, dtype=np.int64)
+    grid[::97] = t[: len(grid[::97])]  # some stamps exactly on samples (grid need not be regular here)
+    grid.sort()
+    for gap in (0, 5_000_000, 20_000_000):
+        i, j, _ = _locate(t, grid)
+        inside = (t[i] <= grid) & (grid <= t[j])
+        want = (t[i] == grid) | (inside & (t[j] - t[i] <= gap))
+        got = _covered(_Series(t, np.zeros((len(t), 1))), grid, gap)
+        np.testing.assert_array_equal(got, want)
+        assert 0 < got.sum() < len(grid)
+
+
+def _all_medians(raw: RawLog, roles: set[str]) -> dict[str, float]:
+    """The lags as computed before the shortcut: every channel's median."""
+    out = {}
+    for role, ch in raw.channels.items():
+        d = ch.log_ns - ch.header_ns
+        if role in roles and len(d) and d.any():
+            out[role] = float(np.median(d))
+    return out
+
+
+@pytest.mark.parametrize(
+    "lags_ms",
+    [
+        {"imu": 1, "left": 2, "right": 1, "zmp": 0},  # the usual log: the shortcut, no warning
+        {"imu": 0, "left": 0, "right": 0, "zmp": 0},  # no lag at all
+        {"imu": 30, "left": -30, "right": 0, "zmp": 0},  # spread 60 ms: the channels disagree
+        {"imu": 60, "left": 60, "right": 60, "zmp": 60},  # consistent 60 ms: robot vs recorder
+        {"imu": 49, "left": 0, "right": 0, "zmp": 0},  # close to the limit: no warning
+        {"imu": 1, "left": 1, "right": 1, "zmp": "spikes"},  # outliers widen the range, not the median
+    ],
+)
+def test_clock_warnings_shortcut_equals_every_median(monkeypatch, lags_ms: dict) -> None:
+    """_lags skips the medians when no warning can come of them; the warnings must be exactly those of
+    computing every median."""
+    from vsfs_cli import align
+
+    rng = np.random.default_rng(len(str(lags_ms)))
+    chans = {}
+    for role in ("imu", "left", "right", "zmp"):
+        t = T0 + np.arange(2000, dtype=np.int64) * MS
+        lag = lags_ms[role]
+        if lag == "spikes":
+            d = np.full(len(t), MS, dtype=np.int64)
+            d[::97] = 400 * MS
+        else:
+            d = lag * MS + rng.integers(-200_000, 200_000, len(t)) if lag else np.zeros(len(t), np.int64)
+        chans[role] = channel(role, t, log=t + d)
+    raw = RawLog(path="test.mcap", channels=chans)
+    got = to_grid(raw).warnings
+    monkeypatch.setattr(align, "_lags", _all_medians)
+    assert to_grid(raw).warnings == got
+    warned = any("clock" in w for w in got)
+    assert warned == (lags_ms["imu"] in (30, 60))
+
+
+def test_since_subtracts_in_int64_then_casts() -> None:
+    """_since must equal (t - t0).astype(float64): exact int64 differences, one rounding each, also
+    for differences beyond 2^53 ns and negative ones."""
+    from vsfs_cli.align import _since
+
+    rng = np.random.default_rng(8)
+    t = np.sort(rng.integers(0, 2**62, 10_000, dtype=np.int64))
+    t0 = t[5000]
+    big = np.array([2**53 - 1, 2**53 + 1, 2**60 + 3, -(2**53) - 1], dtype=np.int64) + t0
+    for arr in (t, big):
+        got = _since(arr, t0)
+        assert got.dtype == np.float64
+        np.testing.assert_array_equal(got, (arr - t0).astype(np.float64))
+    assert _since(big, t0)[1] == float(2**53 + 1)  # rounded once, from the exact difference

@@ -54,6 +54,8 @@ def _ms(ns: float) -> str:
 
 def _absurd(v: F64, limit: float) -> Bool:
     """Rows of v with a finite value beyond ±limit."""
+    if len(v) and -limit <= v.min() and v.max() <= limit:  # the usual log: two passes, no temporaries
+        return np.zeros(len(v), dtype=bool)  # (a NaN fails the comparisons and takes the full check)
     with np.errstate(invalid="ignore"):
         rows: Bool = (np.isfinite(v) & (np.abs(v) > limit)).any(axis=1)
     return rows
@@ -75,6 +77,13 @@ def _series(t: I64, v: F64) -> tuple[_Series, int, int]:
     return _Series(t[first], v[first]), int((~finite).sum()), int((~first).sum())
 
 
+def _columns(ch: Channel, names: tuple[str, ...]) -> F64:
+    """The fields as an (n, k) array whose columns are contiguous (Fortran order): np.interp reads
+    each column without copying it first, and stacking rows is faster than interleaving them."""
+    cols: F64 = np.stack([np.asarray(ch.fields[f], dtype=np.float64) for f in names]).T
+    return cols
+
+
 def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
     t = np.asarray(ch.header_ns if time_source == "header" else ch.log_ns, dtype=np.int64)
     missing = [f for f in _REQUIRED[role] if f not in ch.fields]
@@ -85,7 +94,7 @@ def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
     backwards = int((np.diff(t) < 0).sum())
     if backwards:
         warnings.append(f"{label}: {backwards} samples out of order ({time_source} time), sorted")
-    values = np.column_stack([np.asarray(ch.fields[f], dtype=np.float64) for f in _REQUIRED[role]])
+    values = _columns(ch, _REQUIRED[role])
     if len(values) != len(t):
         raise InputError(f"{label}: {len(t)} stamps but {len(values)} samples; the reader is inconsistent")
     limit = ABSURD.get(role, 1e5)  # a role added later: positions-like
@@ -107,8 +116,10 @@ def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
     opt = None
     names = _OPTIONAL.get(role, ())
     if names and all(f in ch.fields for f in names):
-        extra = np.column_stack([np.asarray(ch.fields[f], dtype=np.float64) for f in names])
-        extra = np.where(_absurd(extra, _ABSURD_OPTIONAL.get(role, 1e6))[:, None], np.nan, extra)
+        extra = _columns(ch, names)
+        absurd = _absurd(extra, _ABSURD_OPTIONAL.get(role, 1e6))
+        if absurd.any():
+            extra = np.where(absurd[:, None], np.nan, extra)
         opt, bad, _ = _series(t, extra)
         what = "orientation" if role == "imu" else "torque"
         if len(opt.t) == 0:
@@ -128,14 +139,19 @@ def _locate(t: I64, grid: I64) -> tuple[I64, I64, F64]:
     return i, j, np.clip(w, 0.0, 1.0)
 
 
+def _since(t: I64, t0: np.int64) -> F64:
+    """t - t0 as float64: subtracted in int64 (exact), cast on the way out (no int64 temporary)."""
+    out: F64 = np.subtract(t, t0, out=np.empty(len(t)), casting="unsafe")
+    return out
+
+
 def _interp(s: _Series, grid: I64) -> F64:
     """Linear interpolation of every column of s onto grid; held constant beyond the ends. (N, k)
 
     np.interp per column (one C pass each; gathering whole rows was 5x slower), on times relative to
     the first sample so that float64 holds them exactly (to 2^53 ns, 104 days)."""
     t0 = s.t[0]
-    x = (grid - t0).astype(np.float64)
-    xp = (s.t - t0).astype(np.float64)
+    x, xp = _since(grid, t0), _since(s.t, t0)
     out = np.empty((len(grid), s.v.shape[1]))
     for k in range(s.v.shape[1]):
         out[:, k] = np.interp(x, xp, s.v[:, k])
@@ -143,10 +159,21 @@ def _interp(s: _Series, grid: I64) -> F64:
 
 
 def _covered(s: _Series, grid: I64, max_gap_ns: int) -> Bool:
-    """Grid stamps on a sample or between two samples at most max_gap_ns apart."""
-    i, j, _ = _locate(s.t, grid)
-    inside = (s.t[i] <= grid) & (grid <= s.t[j])
-    covered: Bool = (s.t[i] == grid) | (inside & (s.t[j] - s.t[i] <= max_gap_ns))
+    """Grid stamps (sorted) on a sample or between two samples at most max_gap_ns apart.
+
+    Found from the other side: all stamps within the samples' span, except those strictly inside a
+    longer gap (few, so no per-stamp search)."""
+    t = s.t
+    covered: Bool = (grid >= t[0]) & (grid <= t[-1])
+    gaps = np.flatnonzero(np.diff(t) > max_gap_ns)
+    if not len(gaps):
+        return covered
+    starts = np.searchsorted(grid, t[gaps], side="right")  # first stamp after the gap's first sample
+    stops = np.searchsorted(grid, t[gaps + 1], side="left")  # first stamp on or after its last one
+    inside = np.zeros(len(grid) + 1, dtype=np.int64)
+    np.add.at(inside, starts, 1)
+    np.add.at(inside, stops, -1)
+    covered &= np.cumsum(inside[:-1]) == 0
     return covered
 
 
@@ -191,11 +218,7 @@ def _clock_warnings(raw: RawLog, cleaned: list[_Cleaned], sources: dict[str, Tim
                 f"{'last' if what == 'start' else 'first'}): a clock offset or a late sensor; "
                 "the grid covers only the span all channels share"
             )
-    lag = {}
-    for role, ch in raw.channels.items():
-        d = ch.log_ns - ch.header_ns
-        if role in starts and len(d) and d.any():
-            lag[role] = float(np.median(d))
+    lag = _lags(raw, set(starts))
     used = ", ".join(sorted(set(sources.values())))
     if lag and max(lag.values()) - min(lag.values()) > OFFSET_WARN_NS:
         listed = ", ".join(f"{r} {_ms(v)}" for r, v in lag.items())
@@ -207,6 +230,24 @@ def _clock_warnings(raw: RawLog, cleaned: list[_Cleaned], sources: dict[str, Tim
                    "the robot's and the recorder's clocks differ; output stamps use the "
                    f"{used} time")  # fmt: skip
     return out
+
+
+def _lags(raw: RawLog, roles: set[str]) -> dict[str, float]:
+    """Median log time minus header stamp (ns) of the channels of `roles` that have one; {} when no
+    clock warning could come of them."""
+    ranges = {}
+    for role, ch in raw.channels.items():
+        d = ch.log_ns - ch.header_ns
+        if role in roles and len(d) and d.any():
+            ranges[role] = (int(d.min()), int(d.max()))
+    if not ranges:
+        return {}
+    # each median lies within its channel's range: when all ranges fit in one window of
+    # OFFSET_WARN_NS around 0 and each other, neither warning can fire (skips a partition per channel)
+    low, high = min(r[0] for r in ranges.values()), max(r[1] for r in ranges.values())
+    if high - low <= OFFSET_WARN_NS and max(-low, high) <= OFFSET_WARN_NS:
+        return {}
+    return {r: float(np.median(raw.channels[r].log_ns - raw.channels[r].header_ns)) for r in ranges}
 
 
 def _clock_fix(raw: RawLog, lag: dict[str, float], sources: dict[str, TimeSource]) -> str:
@@ -308,24 +349,31 @@ def to_grid(
         )
     stamps = grid[rows[keep]]
 
+    # each channel's cleaned copy is dropped as soon as it is interpolated: on the 1-hour log the
+    # copies of the channels done first (~0.4 GB) would otherwise still be held at align's peak
     by_role = {c.role: c for c in cleaned}
-    imu_opt = by_role["imu"].optional
+    del cleaned
     feet = {}
     for leg in ("left", "right"):
-        opt, pose = by_role[leg].optional, by_role.get(f"{leg}_pose")
+        ch, pose = by_role.pop(leg), by_role.pop(f"{leg}_pose", None)
         feet[leg] = Foot(
-            force=_interp(by_role[leg].required, stamps),
-            torque=_interp(opt, stamps) if opt is not None else None,
+            force=_interp(ch.required, stamps),
+            torque=_interp(ch.optional, stamps) if ch.optional is not None else None,
             frame_id=raw.channels[leg].frame_id,
             position=_interp(pose.required, stamps) if pose is not None else None,
         )
+        del ch, pose
     world = world_feet(stamps, feet, raw, chans, ft_sensor_height, need_zmp)
     warnings += world.warnings
-    zmp = world.zmp if world.zmp is not None else _interp(by_role["zmp"].required, stamps)
+    zmp = world.zmp if world.zmp is not None else _interp(by_role.pop("zmp").required, stamps)
+    imu = by_role.pop("imu")
+    imu_acc = _interp(imu.required, stamps)
+    imu_quat = _interp_quat(imu.optional, stamps) if imu.optional is not None else None
+    del imu
     return Signals(
         stamp_ns=stamps,
-        imu_acc=_interp(by_role["imu"].required, stamps),
-        imu_quat=_interp_quat(imu_opt, stamps) if imu_opt is not None else None,
+        imu_acc=imu_acc,
+        imu_quat=imu_quat,
         left_force=world.left.force,
         right_force=world.right.force,
         zmp=zmp,

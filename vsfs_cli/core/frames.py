@@ -8,6 +8,9 @@ import numpy as np
 from vsfs_cli.signals import F64, GRAVITY, Bool
 
 NO_ORIENTATION = "no orientation: IMU frame taken as world-aligned"
+# Rows per pass of the per-row formulas: a block's dozens of temporaries stay in cache (the same
+# arithmetic row by row, so the same values; ~2.5x faster than whole-column passes at 300k rows)
+_BLOCK = 8192
 
 
 def valid_quaternions(quat: F64) -> Bool:
@@ -43,10 +46,10 @@ def world_acceleration(imu_acc: F64, imu_quat: F64 | None, g: float = GRAVITY) -
     else:
         q = np.asarray(imu_quat, dtype=float)
         ok = valid_quaternions(q)
-        qn = np.zeros_like(q)
-        qn[:, 0] = 1.0  # identity where invalid
-        qn[ok] = q[ok] / np.linalg.norm(q[ok], axis=1, keepdims=True)
-        a = rotate(f, qn)
+        a = np.empty_like(f)
+        for start in range(0, len(q), _BLOCK):
+            rows = slice(start, start + _BLOCK)
+            a[rows] = rotate(f[rows], _unit(q[rows], ok[rows]))
         bad = int(np.count_nonzero(~ok))
         if bad == len(q) and bad:
             warnings.append(f"{NO_ORIENTATION} (all {bad} quaternions zero or NaN)")
@@ -56,6 +59,17 @@ def world_acceleration(imu_acc: F64, imu_quat: F64 | None, g: float = GRAVITY) -
             )
     a[:, 2] -= g
     return a, tuple(warnings)
+
+
+def _unit(q: F64, ok: Bool) -> F64:
+    """Rows of q (N, 4) normalized where ok, the identity elsewhere."""
+    if ok.all():  # the usual log: no masked copies (the same rows, so the same values)
+        unit: F64 = q / np.linalg.norm(q, axis=1, keepdims=True)
+        return unit
+    qn = np.zeros_like(q)
+    qn[:, 0] = 1.0  # identity where invalid
+    qn[ok] = q[ok] / np.linalg.norm(q[ok], axis=1, keepdims=True)
+    return qn
 
 
 def heading_yaw(imu_quat: F64 | None, n: int) -> F64:
@@ -70,13 +84,30 @@ def heading_yaw(imu_quat: F64 | None, n: int) -> F64:
     ok = valid_quaternions(q)
     if not ok.any():
         return np.zeros(n)
-    w, x, y, z = (q[ok, i] for i in range(4))  # atan2 is scale-invariant: no need to normalize
-    yaw: F64 = np.unwrap(np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z))
+    good = q if ok.all() else q[ok]  # (no masked copy in the usual log)
+    angle = np.empty(len(good))
+    for start in range(0, len(good), _BLOCK):
+        rows = slice(start, start + _BLOCK)
+        w, x, y, z = (good[rows, i] for i in range(4))  # atan2 is scale-invariant: no need to normalize
+        angle[rows] = np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
+    yaw: F64 = _unwrap(angle)
     if ok.all():
         return yaw
     rows = np.arange(n)
     filled: F64 = np.interp(rows, rows[ok], yaw)
     return filled
+
+
+def _unwrap(angle: F64) -> F64:
+    """np.unwrap(angle), without its modulo pass when no step reaches π (a heading that never
+    crosses ±π): then np.unwrap adds a cumulative correction of exactly 0.0 to angle[1:]."""
+    step = np.diff(angle)
+    if not (len(step) and np.abs(step).max() < np.pi):
+        unwrapped: F64 = np.unwrap(angle)
+        return unwrapped
+    out = angle.copy()
+    out[1:] += 0.0  # as np.unwrap does (turns −0.0 into 0.0)
+    return out
 
 
 def moving_average(x: F64, window: int) -> F64:
@@ -91,7 +122,15 @@ def moving_average(x: F64, window: int) -> F64:
     lo = np.maximum(idx - half, 0)
     hi = np.minimum(idx + half + 1, n)
     count = (hi - lo).reshape(-1, *([1] * (x.ndim - 1)))
-    mean: F64 = (cs[hi] - cs[lo]) / count
+    # cs[hi] − cs[lo] without gathering rows: hi and lo are ranges shifted by ±half, clamped at the ends
+    mean: F64 = np.empty_like(cs[:n])
+    m = max(n - half, 0)  # rows whose window ends inside
+    mean[:m] = cs[half + 1 : half + 1 + m]
+    mean[m:] = cs[n]
+    p = min(half, n)  # rows whose window starts at row 0
+    mean[:p] -= cs[0]
+    mean[p:] -= cs[: n - p]
+    mean /= count
     return mean
 
 
@@ -111,4 +150,6 @@ def lateral_offset(com: F64, yaw: F64, window: int) -> F64:
     """
     line = moving_average(com, window)
     heading = moving_average(yaw, window)
-    return to_heading_frame(com - line, heading)[:, 1]
+    off = com - line
+    left: F64 = -np.sin(heading) * off[:, 0] + np.cos(heading) * off[:, 1]  # to_heading_frame's left only
+    return left
