@@ -163,3 +163,28 @@ def test_empty_batch() -> None:
     out = decode_batch("geometry_msgs/msg/PointStamped", [])
     assert out is not None
     assert all(len(v) == 0 for v in out.values())
+
+
+@pytest.mark.parametrize("msgtype", TYPES)
+def test_out_arrays_are_written_in_place(msgtype: str) -> None:
+    """out=: the same values, written into the given slices (here the middle of bigger arrays);
+    a declined batch leaves them untouched."""
+    rng = np.random.default_rng(8)
+    msgs = [make_msg(ROS2, msgtype, rng, fid) for fid in frame_ids(rng, 40)]
+    raw = [bytes(ROS2.serialize_cdr(m, msgtype)) for m in msgs]
+    names = ("header_ns", *field_names(msgtype))
+    big = {k: np.full(60, 7, np.int64 if k == "header_ns" else np.float64) for k in names}
+    got = decode_batch(msgtype, raw, out={k: a[10:50] for k, a in big.items()})
+    check(got, msgs, msgtype)
+    for k, a in big.items():
+        np.testing.assert_array_equal(a[10:50], decode_batch(msgtype, raw)[k])
+        assert (a[:10] == 7).all()
+        assert (a[50:] == 7).all()
+        assert np.shares_memory(got[k], a)
+    before = {k: a.copy() for k, a in big.items()}
+    be = bytes(ROS2.serialize_cdr(msgs[0], msgtype, little_endian=False))
+    assert decode_batch(msgtype, [*raw[:39], be], out={k: a[10:50] for k, a in big.items()}) is None
+    for k in names:
+        np.testing.assert_array_equal(big[k], before[k])
+    with pytest.raises(ValueError, match="shape"):
+        decode_batch(msgtype, raw, out={k: a[:39] for k, a in big.items()})

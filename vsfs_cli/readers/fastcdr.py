@@ -17,7 +17,7 @@ uint32 string length (no NUL), chars; then the float64 body.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Literal, Union
 
 import numpy as np
@@ -100,7 +100,10 @@ def _u32_at(buf: NDArray[np.uint8], pos: NDArray[np.int64]) -> NDArray[np.int64]
 
 
 def decode_batch(
-    msgtype: str, payloads: Batch, encoding: Encoding = "cdr"
+    msgtype: str,
+    payloads: Batch,
+    encoding: Encoding = "cdr",
+    out: Mapping[str, np.ndarray] | None = None,  # type: ignore[type-arg]
 ) -> dict[str, NDArray[np.float64] | NDArray[np.int64]] | None:
     """Decode many messages of one type at once.
 
@@ -109,6 +112,8 @@ def decode_batch(
     Returns {"header_ns": int64 (n,), <field>: float64 (n,), ...} in input order, field names as in
     `field_names(msgtype)` (signals.ROLE_FIELDS names, plus `orientation_cov0` and `z`), or None when the
     batch is not in the fixed layout this module knows (the caller must then use the generic decoder).
+    out: arrays of length n (at least those keys) to write the result into instead of new ones, e.g.
+    slices of a reader's preallocated columns; untouched when the batch is declined.
     """
     layout = LAYOUTS.get(normalize_msgtype(msgtype))
     if layout is None or encoding not in ("cdr", "ros1"):
@@ -120,12 +125,8 @@ def decode_batch(
     n = len(offs)
     nbody: int = layout["n"]  # type: ignore[assignment]
     fields: dict[str, int] = layout["fields"]  # type: ignore[assignment]
-    out: dict[str, NDArray[np.float64] | NDArray[np.int64]] = {
-        "header_ns": np.empty(n, dtype=np.int64),
-        **{name: np.empty(n, dtype=np.float64) for name in fields},
-    }
     if n == 0:
-        return out
+        return _output(fields, 0, out)
     if int(lens.min()) < 16:
         return None
     if encoding == "cdr":
@@ -142,6 +143,7 @@ def decode_batch(
         expected = _ROS1_PREFIX + strlen + 8 * nbody
     if not np.array_equal(expected, lens):
         return None
+    out = _output(fields, n, out)
     uniq = np.unique(strlen)
     single = len(uniq) == 1
     for slen in uniq.tolist():
@@ -170,6 +172,17 @@ def decode_batch(
             for name in fields:
                 out[name][idx] = rows[name]
     return out
+
+
+def _output(
+    fields: Mapping[str, int], n: int, out: Mapping[str, np.ndarray] | None  # type: ignore[type-arg]
+) -> dict[str, NDArray[np.float64] | NDArray[np.int64]]:
+    if out is not None:
+        if any(out[k].shape != (n,) for k in ("header_ns", *fields)):
+            raise ValueError(f"decode_batch: out arrays must have shape ({n},)")
+        return {k: out[k] for k in ("header_ns", *fields)}
+    new = {name: np.empty(n, dtype=np.float64) for name in fields}
+    return {"header_ns": np.empty(n, dtype=np.int64), **new}
 
 
 def _rows(buf: NDArray[np.uint8], offs: NDArray[np.int64], itemsize: int, dt: np.dtype) -> NDArray:  # type: ignore[type-arg]
