@@ -24,11 +24,12 @@ def read(path: Path, *, fast: bool) -> RawLog:
         return log.read(plan_mapping(log.topics(), P, str(path)).require())
 
 
-def assert_same(a: RawLog, b: RawLog) -> None:
+def assert_same(a: RawLog, b: RawLog, frame_id: bool = True) -> None:
     assert a.channels.keys() == b.channels.keys()
     for role in a.channels:
         x, y = a.channels[role], b.channels[role]
         assert (x.topic, x.msgtype) == (y.topic, y.msgtype)
+        assert x.frame_id == y.frame_id or not frame_id
         np.testing.assert_array_equal(x.header_ns, y.header_ns)
         np.testing.assert_array_equal(x.log_ns, y.log_ns)
         assert x.header_ns.dtype == y.header_ns.dtype == np.int64
@@ -213,3 +214,112 @@ def test_fast_path_failure_is_an_input_error_not_a_silent_fallback(mcap_file, mo
 
     monkeypatch.setattr("vsfs_cli.readers.mcap_reader.read_fast", declines)
     assert_same(read(path, fast=True), read(path, fast=False))
+
+
+def write_unsorted(path: Path, ros, messages, chunk_size: int) -> Path:
+    """(channel name, topic, log_ns, message) in the order given (not log time order), one channel per
+    distinct name, so a topic can have several channels."""
+    from mcap.writer import Writer
+
+    store = ros.write_mcap.__globals__["STORE"]
+    types = {ros.IMU: "/imu/data", ros.WRENCH: "wrench", ros.POINT: "/zmp"}
+    with path.open("wb") as f:
+        w = Writer(f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        w.start("ros2", "t")
+        text = {m: store.generate_msgdef(m, ros_version=2)[0].encode() for m in types}
+        sids = {m: w.register_schema(m, "ros2msg", text[m]) for m in types}
+        ids: dict[str, int] = {}
+        for name, topic, t, (msgtype, msg) in messages:
+            if name not in ids:
+                ids[name] = w.register_channel(topic, "cdr", sids[msgtype])
+            data = bytes(store.serialize_cdr(msg, msgtype))
+            w.add_message(ids[name], log_time=t, data=data, publish_time=t)
+        w.finish()
+    return path
+
+
+def first_by_mcap(path: Path, topic: str) -> tuple[bytes, int]:
+    """What McapLog fetched through mcap before the fast path kept it: the first message, in file order,
+    at the topic's minimum log time."""
+    from mcap.reader import make_reader
+
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        t0 = min(m.log_time for _, _, m in reader.iter_messages(topics=[topic]))
+        it = reader.iter_messages(topics=[topic], starting_at=t0, ending_before=t0 + 1, log_time_order=False)
+        _, _, msg = next(iter(it))
+    return msg.data, t0
+
+
+def frame_ided_topics(ros):
+    """Several messages at each topic's minimum log time, with other frame_ids, in other chunks and
+    channels, after later messages in the file: only the first of them in file order is the right one."""
+    out = []
+    for k in range(120):
+        t = ros.T0 + (0 if k % 40 == 3 else 1_000_000 * (1 + k % 40))  # minimum at k = 3, 43, 83
+        for name, topic, msgtype, make in (
+            ("imu", "/imu/data", ros.IMU, lambda s: ros.imu(s, (1, 2, 3))),
+            ("left", "/left_foot/wrench", ros.WRENCH, lambda s: ros.wrench(s, (1, 2, 300))),
+            ("right", "/right_foot/wrench", ros.WRENCH, lambda s: ros.wrench(s, (3, 2, 100))),
+            (f"zmp{k % 2}", "/zmp", ros.POINT, lambda s: ros.point(s, 0.1, 0.2)),  # two channels
+        ):
+            msg = make(t)
+            msg.header.frame_id = f"{name}_{k}"
+            out.append((name, topic, t, (msgtype, msg)))
+    return out
+
+
+@pytest.mark.parametrize("chunk_size", [300, 4096, 1 << 20])
+def test_first_payload_is_the_message_mcap_gave(tmp_path, ros, monkeypatch, chunk_size) -> None:
+    """The RawTopic of a fast-decoded topic (its one payload gives the frame_id) is exactly the one
+    McapLog built from mcap's iter_messages at the topic's first log time."""
+    path = write_unsorted(tmp_path / "f.mcap", ros, frame_ided_topics(ros), chunk_size)
+    raws: dict = {}
+    real = __import__("vsfs_cli.readers.mcap_reader", fromlist=["build_rawlog"]).build_rawlog
+
+    def capture(path, mapping, got, *args, **kw):
+        raws.update(got)
+        return real(path, mapping, got, *args, **kw)
+
+    monkeypatch.setattr("vsfs_cli.readers.mcap_reader.build_rawlog", capture)
+    seen = spy(monkeypatch)
+    fast = read(path, fast=True)
+    assert len(seen) == 4
+    assert all(v is not None for v in seen.values())
+    for topic, raw in raws.items():
+        data, t0 = first_by_mcap(path, topic)
+        assert raw.payloads == [data], topic
+        assert type(raw.payloads[0]) is bytes
+        assert raw.log_ns.dtype == np.int64
+        assert raw.log_ns.tolist() == [t0]
+        assert (raw.topic, raw.message_encoding, raw.schema_encoding) == (topic, "cdr", "ros2msg")
+    assert fast.channels["zmp"].frame_id == "zmp1_3"  # not zmp1_43 nor zmp1_83, not zmp0_*
+    # Known and kept: in a file not in log time order the generic path takes the frame_id of the
+    # first message in file order ("zmp0_0" here), the fast path that of the first at the minimum log time.
+    generic = read(path, fast=False)
+    assert generic.channels["zmp"].frame_id == "zmp0_0"
+    assert_same(fast, generic, frame_id=False)
+
+
+@pytest.mark.parametrize("counts", [None, {}, {1: 1, 2: 7, 3: 0, 4: 10**6}])
+def test_output_arrays_grow_when_the_summary_count_is_wrong(mcap_file, ros, counts) -> None:
+    """Preallocated from the summary's message counts, but a wrong count changes nothing."""
+    from mcap.reader import make_reader
+
+    path = mcap_file(random_topics(ros, 300, 2), chunk_size=4096)
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    topics = sorted({c.topic for c in summary.channels.values()})
+    args = (path, topics, summary.channels, summary.schemas)
+    want = mcap_fast.read_fast(*args, summary.statistics.channel_message_counts)
+    got = mcap_fast.read_fast(*args, counts)
+    for topic in topics:
+        (wh, wl, wf), wfirst = want[topic]
+        (gh, gl, gf), gfirst = got[topic]
+        assert len(wl) > 0
+        np.testing.assert_array_equal(gh, wh)
+        np.testing.assert_array_equal(gl, wl)
+        assert gf.keys() == wf.keys()
+        assert gfirst == wfirst
+        for k in wf:
+            np.testing.assert_array_equal(gf[k], wf[k])

@@ -136,14 +136,67 @@ def role_fields(msgtype: str, decoded: Mapping[str, np.ndarray]) -> dict[str, F6
     raise NotFastDecodable(f"no fast layout for {msgtype}")
 
 
+FastTopic = tuple[Decoded, bytes]  # a topic's messages, and the payload of its first one (frame_id)
+
+
+class _Column:
+    """One channel's decoded messages, written straight into arrays sized from the summary's count
+    (grown if that count is short): no per-chunk pieces and no concatenation, so the read's output is
+    in memory once. Also keeps the payload of the channel's first message at its minimum log time."""
+
+    def __init__(self, msgtype: str, capacity: int) -> None:
+        self.msgtype, self.n = msgtype, 0
+        names = ("log_ns", "header_ns", *fastcdr.field_names(msgtype))
+        size = max(capacity, 1)
+        self.arrays = {k: np.empty(size, np.int64 if k.endswith("_ns") else np.float64) for k in names}
+        self.first: tuple[int, int, int, bytes] | None = None  # log_ns, chunk number, offset, payload
+
+    def add(self, chunk: int, data: bytes, log_ns: I64, offs: I64, lens: I64) -> bool:
+        """Decode one chunk's messages of this channel; False if fastcdr declines them."""
+        n, start = len(log_ns), self.n
+        if n == 0:
+            return True
+        self._reserve(start + n)
+        view = {k: a[start : start + n] for k, a in self.arrays.items()}
+        if fastcdr.decode_batch(self.msgtype, (data, offs, lens), out=view) is None:
+            return False
+        view["log_ns"][:] = log_ns
+        self.n += n
+        # The generic reader takes the topic's first message (file order) at its minimum log time.
+        i = int(np.argmin(log_ns))
+        key = (int(log_ns[i]), chunk, int(offs[i]))
+        if self.first is None or key < self.first[:3]:
+            self.first = (*key, data[offs[i] : offs[i] + lens[i]])
+        return True
+
+    def _reserve(self, size: int) -> None:
+        cap = len(self.arrays["log_ns"])
+        if size > cap:  # the summary's count was short (a damaged or odd file): grow geometrically
+            cap = max(size, 2 * cap)
+            self.arrays = {k: _resized(a, self.n, cap) for k, a in self.arrays.items()}
+
+    def result(self) -> dict[str, np.ndarray]:
+        n = self.n
+        return {k: a if len(a) == n else a[:n].copy() for k, a in self.arrays.items()}
+
+
+def _resized(a: np.ndarray, n: int, cap: int) -> np.ndarray:
+    out = np.empty(cap, a.dtype)
+    out[:n] = a[:n]
+    return out
+
+
 def read_fast(
     path: Path,
     topics: Sequence[str],
     channels: Mapping[int, McapChannel],
     schemas: Mapping[int, Schema],
-) -> dict[str, Decoded | None]:
-    """Decode `topics` (channels and schemas from the summary). topic -> Decoded, or None where the
-    generic decoder must be used. Messages in file order, channels of one topic in `channels` order."""
+    counts: Mapping[int, int] | None = None,
+) -> dict[str, FastTopic | None]:
+    """Decode `topics` (channels, schemas and message counts from the summary). topic -> FastTopic, or
+    None where the generic decoder must be used. Messages in file order, channels of one topic in
+    `channels` order. The first payload is that of the first message in file order at the topic's
+    minimum log time: the one `McapLog` used to fetch through mcap's iter_messages."""
     by_topic: dict[str, list[int]] = {t: [] for t in topics}
     for cid, ch in channels.items():
         if ch.topic in by_topic:
@@ -163,29 +216,31 @@ def read_fast(
             else:
                 msgtypes[cid] = normalize_msgtype(schema.name)
     wanted = {cid for topic, cids in by_topic.items() if topic not in fallback for cid in cids}
-    pieces: dict[int, list[tuple[I64, dict[str, np.ndarray]]]] = {cid: [] for cid in wanted}
+    columns = {cid: _Column(msgtypes[cid], (counts or {}).get(cid, 0)) for cid in wanted}
     failed: set[int] = set()
-    for chunk in iter_chunks(path, lambda ch: ch.id in wanted):
+    for k, chunk in enumerate(iter_chunks(path, lambda ch: ch.id in wanted)):
         for cid, (log_ns, offs, lens) in chunk.channels.items():
             if cid in failed or cid not in wanted:
                 continue
-            decoded = fastcdr.decode_batch(msgtypes[cid], (chunk.data, offs, lens))
-            if decoded is None:
+            if not columns[cid].add(k, chunk.data, log_ns, offs, lens):
                 failed.add(cid)
-                pieces[cid] = []
-                continue
-            pieces[cid].append((log_ns, decoded))
-    out: dict[str, Decoded | None] = {}
+                columns[cid] = _Column(msgtypes[cid], 0)  # free its arrays
+    out: dict[str, FastTopic | None] = {}
     for topic, cids in by_topic.items():
         if topic in fallback or any(c in failed for c in cids) or not cids:
             out[topic] = None
-            continue
-        parts = [p for cid in cids for p in pieces[cid]]
-        if not parts:
-            out[topic] = (np.empty(0, np.int64), np.empty(0, np.int64), {})
-            continue
-        log_ns = np.concatenate([p[0] for p in parts])
-        merged = {k: np.concatenate([p[1][k] for p in parts]) for k in parts[0][1]}
-        header_ns = merged.pop("header_ns").astype(np.int64)
-        out[topic] = (header_ns, log_ns, role_fields(msgtypes[cids[0]], merged))
+        else:
+            out[topic] = _merged(msgtypes[cids[0]], [columns[c] for c in cids])
     return out
+
+
+def _merged(msgtype: str, columns: list[_Column]) -> FastTopic:
+    """The channels of one topic, one after the other (as the generic path merges them)."""
+    filled = [c for c in columns if c.n]
+    if not filled:
+        return (np.empty(0, np.int64), np.empty(0, np.int64), {}), b""
+    parts = [c.result() for c in filled]
+    merged = parts[0] if len(parts) == 1 else {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    first = min(c.first for c in filled if c.first is not None)
+    log_ns, header_ns = merged.pop("log_ns"), merged.pop("header_ns")
+    return (header_ns, log_ns, role_fields(msgtype, merged)), first[3]

@@ -31,9 +31,9 @@ from mcap.summary import Summary
 from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
-from vsfs_cli.readers.mcap_fast import Decoded, NotFastDecodable, read_fast
+from vsfs_cli.readers.mcap_fast import Decoded, FastTopic, NotFastDecodable, read_fast
 from vsfs_cli.readers.messages import normalize_msgtype
-from vsfs_cli.signals import RawLog, TopicInfo
+from vsfs_cli.signals import I64, RawLog, TopicInfo
 
 # What a damaged or truncated file raises from inside the mcap package (zstd/lz4 raise their own
 # error types, which we cannot name without importing them: they are caught as Exception there).
@@ -190,7 +190,7 @@ class McapLog:
     def read(self, mapping: Mapping[str, str]) -> RawLog:
         wanted = set(mapping.values())
         warnings: list[str] = []
-        fast: dict[str, Decoded | None] = {}
+        fast: dict[str, FastTopic | None] = {}
         if self._summary is None:
             scan, kept = self._scanned(wanted)
             schemas, channels, meta = scan.schemas, scan.channels, scan.metadata
@@ -212,33 +212,36 @@ class McapLog:
         for role, topic in mapping.items():
             got = fast.get(topic)
             if got is not None:
-                if len(got[1]) == 0:
+                (header_ns, log_ns, fields), first = got
+                if len(log_ns) == 0:
                     raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
-                decoded[topic] = got
-                # one message for the frame_id: only the chunk(s) at the topic's first log time (mcap
-                # reads every chunk of the topic otherwise, ~5 s per topic on a 5-minute 1 kHz log)
-                t0 = int(got[1].min())
-                first = self._messages({topic}, first_only=True, time_range=(t0, t0 + 1))
-                msgs = [m for cid in by_topic[topic] for m in first.get(cid, [])][:1]
-                raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, msgs)
+                decoded[topic] = (header_ns, log_ns, fields)
+                # one payload for the frame_id: the first message at the topic's first log time
+                t0 = np.array([log_ns.min()], dtype=np.int64)
+                raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, [first], t0)
                 continue
             msgs = [m for cid in by_topic.get(topic, []) for m in kept.get(cid, [])]
             if not msgs:
                 raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
-            raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, msgs)
+            log_times = np.fromiter((m.log_time for m in msgs), dtype=np.int64, count=len(msgs))
+            payloads = [m.data for m in msgs]
+            raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, payloads, log_times)
         # fast=False: the topics the numpy path can take went through mcap_fast already
         return build_rawlog(str(self.path), mapping, raws, self.channels, _flatten(meta), warnings, decoded,
                             fast=False)  # fmt: skip
 
     def _read_fast(
         self, topics: list[str], channels: Mapping[int, McapChannel], schemas: Mapping[int, Schema]
-    ) -> dict[str, Decoded | None]:
+    ) -> dict[str, FastTopic | None]:
         """The numpy path (mcap_fast) for the topics it can take; None marks the ones it cannot.
         Only NotFastDecodable hands everything to the generic decoder; a damaged file is an InputError."""
         if not self.fast:
             return {}
+        assert self._summary is not None
+        assert self._summary.statistics is not None
+        counts = self._summary.statistics.channel_message_counts  # sizes the output arrays
         try:
-            return read_fast(self.path, topics, channels, schemas)
+            return read_fast(self.path, topics, channels, schemas, counts)
         except NotFastDecodable:
             return {}
         except InputError:
@@ -248,19 +251,11 @@ class McapLog:
                 f"{self.path}: cannot read MCAP chunks ({type(err).__name__}: {err}); the file is damaged"
             ) from err
 
-    def _messages(
-        self, topics: set[str], first_only: bool = False, time_range: tuple[int, int] | None = None
-    ) -> dict[int, list[Message]]:
+    def _messages(self, topics: set[str]) -> dict[int, list[Message]]:
         kept: dict[int, list[Message]] = defaultdict(list)
-        start, end = time_range or (None, None)
         try:
-            messages = self._reader.iter_messages(
-                topics=topics, starting_at=start, ending_before=end, log_time_order=False
-            )
-            for _, channel, message in messages:
+            for _, channel, message in self._reader.iter_messages(topics=topics, log_time_order=False):
                 kept[channel.id].append(message)
-                if first_only:
-                    break
         except Exception as err:
             raise InputError(
                 f"{self.path}: cannot read MCAP messages ({type(err).__name__}: {err}); the file is damaged"
@@ -274,19 +269,18 @@ class McapLog:
             raise InputError(f"{self.path}: cannot read MCAP metadata ({err}); the file is damaged") from err
 
     def _raw(
-        self, topic: str, ch: McapChannel, schemas: Mapping[int, Schema], msgs: list[Message]
+        self, topic: str, ch: McapChannel, schemas: Mapping[int, Schema], payloads: list[bytes], log_ns: I64
     ) -> RawTopic:
         schema = schemas.get(ch.schema_id)
         if schema is None and ch.message_encoding != "json":
             raise InputError(f"{self.path}: topic {topic!r} has no schema; vsfs needs the message definition")
-        log_ns = np.fromiter((m.log_time for m in msgs), dtype=np.int64, count=len(msgs))
         return RawTopic(
             topic=topic,
             msgtype=schema.name if schema else "",
             message_encoding=ch.message_encoding,
             schema_encoding=schema.encoding if schema else "",
             schema_data=schema.data if schema else b"",
-            payloads=[m.data for m in msgs],
+            payloads=payloads,
             log_ns=log_ns,
         )
 
