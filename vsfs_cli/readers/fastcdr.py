@@ -95,8 +95,16 @@ def _as_buffer(payloads: Batch) -> tuple[NDArray[np.uint8], NDArray[np.int64], N
 
 
 def _u32_at(buf: NDArray[np.uint8], pos: NDArray[np.int64]) -> NDArray[np.int64]:
-    b = buf[pos[:, None] + np.arange(4)].astype(np.int64)
-    return b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16) | (b[:, 3] << 24)
+    """Little-endian uint32 at each position (a view with one u32 starting at every byte: one gather)."""
+    u32 = np.ndarray((len(buf) - 3,), dtype="<u4", buffer=buf, strides=(1,))
+    return u32[pos].astype(np.int64)
+
+
+def _distinct(values: NDArray[np.int64]) -> list[int]:
+    """np.unique(values) as a list; the common case, all equal, without its sort."""
+    if values.min() == values.max():
+        return [int(values[0])]
+    return np.unique(values).tolist()  # type: ignore[no-any-return]
 
 
 def decode_batch(
@@ -131,7 +139,8 @@ def decode_batch(
         return None
     if encoding == "cdr":
         # 0x00 0x01: CDR little-endian (0x00 0x00 would be big-endian; anything else: not plain CDR).
-        if not (np.all(buf[offs] == 0) and np.all(buf[offs + 1] == 1)):
+        u16 = np.ndarray((len(buf) - 1,), dtype=">u2", buffer=buf, strides=(1,))
+        if not np.all(u16[offs] == 0x0001):
             return None
         strlen = _u32_at(buf, offs + 12)
         # The body starts at (12 + strlen) relative to the data start, aligned to 8.
@@ -144,9 +153,9 @@ def decode_batch(
     if not np.array_equal(expected, lens):
         return None
     out = _output(fields, n, out)
-    uniq = np.unique(strlen)
+    uniq = _distinct(strlen)
     single = len(uniq) == 1
-    for slen in uniq.tolist():
+    for slen in uniq:
         idx = None if single else np.flatnonzero(strlen == slen)
         group_offs = offs if idx is None else offs[idx]
         ppad = int(pad[0] if idx is None else pad[idx[0]])
