@@ -110,6 +110,41 @@ def test_damaged_index_falls_back_to_walk(tmp_path: Path, monkeypatch: pytest.Mo
     assert out == expected(path, {"/t0", "/t1"})
 
 
+@pytest.mark.parametrize("how", ["reversed", "split", "shuffled channels"])
+def test_index_out_of_file_order_gives_the_same_messages(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, how: str
+) -> None:
+    """A valid index whose entries are not in file order, or that lists a channel twice, is still
+    used (sorted) rather than taken as it is: messages stay in file order."""
+    from vsfs_cli.readers import mcap_records
+
+    path = tmp_path / "t.mcap"
+    write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL)
+    real = mcap_records._Reader.chunk_messages
+    walked = []
+    real_walk = mcap_records._Reader.walk
+
+    def reorder(self, data, index):
+        if how == "reversed":
+            index = [(cid, offs[::-1].copy()) for cid, offs in index]
+        elif how == "split":
+            index = [part for cid, offs in index for part in ((cid, offs[1::2]), (cid, offs[::2]))]
+        else:
+            index = index[::-1]
+        return real(self, data, index)
+
+    def walk(self, data, start, stop):
+        walked.append((start, stop))
+        return real_walk(self, data, start, stop)
+
+    monkeypatch.setattr(mcap_records._Reader, "chunk_messages", reorder)
+    monkeypatch.setattr(mcap_records._Reader, "walk", walk)
+    out, _ = got(path, {"/t0", "/t1"})
+    assert out == expected(path, {"/t0", "/t1"})
+    assert len(out["/t0"][0]) > 100
+    assert all(stop - start < 1000 for start, stop in walked)  # the gaps (channel records), no full walks
+
+
 def test_not_mcap(tmp_path: Path) -> None:
     path = tmp_path / "x.mcap"
     path.write_bytes(b"hello world, not mcap")

@@ -40,6 +40,10 @@ _OPLEN = struct.Struct("<BQ")
 _CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression string length
 _MSG_HEAD = 31  # opcode 1 + length 8 + channel 2 + sequence 4 + log_time 8 + publish_time 8
 _MSG_MIN = 22  # a message record's content without data
+_HEAD = np.dtype(
+    {"names": ["op", "length", "channel", "log_time"], "formats": ["u1", "<u8", "<u2", "<u8"],
+     "offsets": [0, 1, 9, 15], "itemsize": _MSG_HEAD}
+)  # fmt: skip
 
 I64 = NDArray[np.int64]
 
@@ -150,41 +154,44 @@ class _Reader:
         """Message positions from the chunk's message indexes, verified; the rest walked."""
         arr = np.frombuffer(data, dtype=np.uint8)
         got = self._indexed_positions(data, arr, index)
+        if isinstance(got, ChunkMessages):
+            return got
         if got is None:
             found = self.walk(data, 0, len(data))
             if found is None:
                 raise InputError(f"{self.path}: a chunk's records are damaged (lengths do not add up)")
-            return self._select(data, arr, np.asarray(found, dtype=np.int64))
-        return self._select(data, arr, *got)
+            got = np.asarray(found, dtype=np.int64)
+        return self._select(data, arr, got)
 
     def _indexed_positions(
         self, data: bytes, arr: NDArray[np.uint8], index: list[tuple[int, I64]]
-    ) -> tuple[I64, I64 | None, list[int] | None] | None:
-        """(positions, their channel ids, the distinct ids) from the index, or None to walk the chunk."""
+    ) -> ChunkMessages | I64 | None:
+        """The chunk's messages straight from its message indexes (verified); or the sorted positions
+        of all its messages if the index leaves bytes to walk or is not in file order; or None to
+        walk the whole chunk."""
         size = len(data)
         if not index or size < _MSG_HEAD:
             return None
-        offs = np.concatenate([o for _, o in index])
-        cids = np.concatenate([np.full(len(o), c, dtype=np.int64) for c, o in index])
+        offs = np.concatenate([o for _, o in index])  # channel after channel, as indexed
         if len(offs) == 0:
             return None
-        order = np.argsort(offs, kind="stable")
-        offs, cids = offs[order], cids[order]
-        if offs[0] < 0 or offs[-1] > size - _MSG_HEAD:
+        if offs.min() < 0 or offs.max() > size - _MSG_HEAD:
             return None
-        u64 = np.ndarray((size - 7,), dtype="<u8", buffer=arr, strides=(1,))
-        u16 = np.ndarray((size - 1,), dtype="<u2", buffer=arr, strides=(1,))
-        if not np.all(arr[offs] == Opcode.MESSAGE) or not np.array_equal(u16[offs + 9], cids):
+        head = _heads(arr, offs)
+        cids = np.repeat(np.array([c for c, _ in index], dtype=np.int64), [len(o) for _, o in index])
+        if not np.all(head["op"] == Opcode.MESSAGE) or not np.array_equal(head["channel"], cids):
             return None
-        lengths = u64[offs + 1]
+        lengths = head["length"]
         if np.any(lengths < _MSG_MIN) or np.any(lengths > size):
             return None
-        ends = offs + 9 + lengths.astype(np.int64)
-        if ends[-1] > size or np.any(ends[:-1] > offs[1:]):
+        order = np.argsort(offs, kind="stable")
+        starts = offs[order]
+        ends = starts + 9 + lengths[order].astype(np.int64)
+        if ends[-1] > size or np.any(ends[:-1] > starts[1:]):
             return None
         # Bytes the index does not cover: schema/channel records, or messages of unindexed channels.
         gap_starts = np.concatenate([[0], ends])
-        gap_stops = np.concatenate([offs, [size]])
+        gap_stops = np.concatenate([starts, [size]])
         gaps = np.flatnonzero(gap_starts < gap_stops)
         extra: list[int] = []
         for g in gaps.tolist():
@@ -193,22 +200,42 @@ class _Reader:
                 return None
             extra += found
         if extra:
-            offs = np.sort(np.concatenate([offs, np.asarray(extra, dtype=np.int64)]))
-            return offs.astype(np.int64), None, None
-        return offs.astype(np.int64), cids, sorted({c for c, _ in index})
+            return np.sort(np.concatenate([starts, np.asarray(extra, dtype=np.int64)])).astype(np.int64)
+        by_channel = self._by_channel(data, index, offs, head)
+        return by_channel if by_channel is not None else starts.astype(np.int64)
 
-    def _select(
-        self, data: bytes, arr: NDArray[np.uint8], pos: I64, cids: I64 | None = None, uniq: list[int] | None = None
-    ) -> ChunkMessages:
+    def _by_channel(
+        self, data: bytes, index: list[tuple[int, I64]], offs: I64, head: NDArray[np.void]
+    ) -> ChunkMessages | None:
+        """Per wanted channel, its part of the verified index as it is (no sort, no masks), or None
+        if a channel is indexed twice or out of file order."""
+        bounds = np.cumsum([0] + [len(o) for _, o in index]).tolist()
+        ranges = {cid: (bounds[k], bounds[k + 1]) for k, (cid, _) in enumerate(index)}
+        if len(ranges) < len(index):
+            return None
+        log_all = head["log_time"].astype(np.int64)
+        len_all = head["length"].astype(np.int64) - _MSG_MIN
+        out: dict[int, tuple[I64, I64, I64]] = {}
+        for cid in sorted(ranges):
+            if not self._is_wanted(cid):
+                continue
+            s, e = ranges[cid]
+            p = offs[s:e]
+            if np.any(p[1:] <= p[:-1]):
+                return None
+            out[cid] = (log_all[s:e], p + _MSG_HEAD, len_all[s:e])
+        return ChunkMessages(data, out)
+
+    def _select(self, data: bytes, arr: NDArray[np.uint8], pos: I64) -> ChunkMessages:
+        """Per wanted channel id: (log_ns, payload offsets, payload lengths) of the records at pos."""
         out: dict[int, tuple[I64, I64, I64]] = {}
         if len(pos) == 0:
             return ChunkMessages(data, out)
         size = len(data)
         u64 = np.ndarray((size - 7,), dtype="<u8", buffer=arr, strides=(1,))
-        if cids is None or uniq is None:
-            u16 = np.ndarray((size - 1,), dtype="<u2", buffer=arr, strides=(1,))
-            cids = u16[pos + 9].astype(np.int64)
-            uniq = np.unique(cids).tolist()
+        u16 = np.ndarray((size - 1,), dtype="<u2", buffer=arr, strides=(1,))
+        cids = u16[pos + 9].astype(np.int64)
+        uniq = np.unique(cids).tolist()
         single = len(uniq) == 1
         for cid in uniq:
             if not self._is_wanted(cid):
@@ -336,6 +363,14 @@ class _Ahead:
         job, index, claimed = self.pending.popleft()
         self.size -= max(claimed, 1)
         return (job.result() if isinstance(job, Future) else job), index
+
+
+def _heads(arr: NDArray[np.uint8], offs: I64) -> NDArray[np.void]:
+    """The heads (_HEAD fields) of the message records at offs, each offs <= len(arr) - _MSG_HEAD.
+    One gather of whole heads: numpy reads unaligned u16/u64 one by one (~30 ns each)."""
+    void = np.dtype((np.void, _MSG_HEAD))
+    rows = np.ndarray((len(arr) - _MSG_HEAD + 1,), dtype=void, buffer=arr, strides=(1,))
+    return rows[offs].view(_HEAD)
 
 
 def iter_chunks(
