@@ -10,7 +10,8 @@ read completely. Anything inconsistent makes that chunk fall back to a full reco
 
 Output per chunk: the decompressed chunk bytes and, per wanted channel id, the log times, payload
 offsets and lengths into those bytes, in file order: exactly what `fastcdr.decode_batch` takes.
-Memory stays bounded: one chunk is alive at a time.
+Memory stays bounded: one chunk is handed out at a time, and a worker thread decompresses at most
+READ_AHEAD_BYTES of the next ones meanwhile.
 """
 
 from __future__ import annotations
