@@ -101,6 +101,30 @@ def test_inventory_counts_and_exact_spans_across_chunks(mcap_file, ros) -> None:
     assert zmp.reason.startswith("auto")
 
 
+def test_spans_from_message_indexes_read_with_numpy_as_with_mcap(mcap_file, ros, monkeypatch) -> None:
+    """The exact spans come from the first and last chunk's message index, read with numpy: the same
+    TopicInfos as when the mcap package parses those records."""
+    topics = ros.biped_topics(300)
+    zmp = topics["/zmp"].messages
+    topics["/zmp"] = ros.Topic(ros.POINT, [(t + 7 * (k % 3), m) for k, (t, m) in enumerate(zmp)])  # unsorted
+    path = mcap_file(topics, chunk_size=3000)
+    calls = []
+    real = McapLog._index_log_times
+
+    def spy(self, offset):
+        got = real(self, offset)
+        calls.append(got is not None)
+        return got
+
+    monkeypatch.setattr(McapLog, "_index_log_times", spy)
+    fast = readers.inventory(path, P)
+    assert len(calls) == 8
+    assert all(calls)
+    monkeypatch.setattr(McapLog, "_index_log_times", lambda self, offset: None)
+    assert readers.inventory(path, P) == fast
+    assert {t.topic: t.start_ns for t in fast}["/zmp"] == ros.T0 + 300_000
+
+
 @pytest.mark.parametrize(
     "options", [{"use_chunking": False}, {"use_statistics": False}], ids=["unchunked", "no statistics"]
 )

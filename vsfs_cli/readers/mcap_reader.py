@@ -27,6 +27,7 @@ from mcap.records import Channel as McapChannel
 from mcap.records import ChunkIndex, Message, MessageIndex, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
+from numpy.typing import NDArray
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
@@ -46,7 +47,8 @@ METADATA_NAME = "vsfs"  # keys of this metadata record go into RawLog.metadata u
 MAX_CHUNK_BYTES = 1 << 30
 MAX_CHUNK_RATIO = 1000
 _MIN_CHUNK_LIMIT = 64 << 20
-_OP_FOOTER, _OP_CHUNK, _OP_DATA_END = 0x02, 0x06, 0x0F
+_OP_FOOTER, _OP_CHUNK, _OP_MESSAGE_INDEX, _OP_DATA_END = 0x02, 0x06, 0x07, 0x0F
+_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel id, byte length of the entries
 _MAGIC_SIZE = 8
 
 
@@ -147,13 +149,33 @@ class McapLog:
         times = []
         for chunk in (first, last):
             offset = chunk.message_index_offsets[cid]
-            self._file.seek(offset)
-            record = next(StreamReader(self._file, skip_magic=True).records)
-            if not isinstance(record, MessageIndex) or not record.records:
+            stamps = self._index_log_times(offset)
+            if stamps is None:
+                self._file.seek(offset)
+                record = next(StreamReader(self._file, skip_magic=True).records)
+                if not isinstance(record, MessageIndex):
+                    return None
+                stamps = np.array([t for t, _ in record.records], dtype=np.uint64)
+            if len(stamps) == 0:
                 return None
-            stamps = [t for t, _ in record.records]
-            times.append((min(stamps), max(stamps)))
+            times.append((int(stamps.min()), int(stamps.max())))
         return times[0][0], times[1][1]
+
+    def _index_log_times(self, offset: int) -> NDArray[np.uint64] | None:
+        """The log times of the MessageIndex record at offset, read with numpy (mcap parses each entry
+        in Python: ~30 ms for a 5-minute 1 kHz log); None unless the record is exactly a plain message
+        index (then mcap reads it, with its errors)."""
+        self._file.seek(offset)
+        head = self._file.read(_INDEX_HEAD.size)
+        if len(head) < _INDEX_HEAD.size:
+            return None
+        opcode, length, _channel, nbytes = _INDEX_HEAD.unpack(head)
+        if opcode != _OP_MESSAGE_INDEX or nbytes % 16 or length != 6 + nbytes:
+            return None
+        entries = self._file.read(nbytes)
+        if len(entries) < nbytes:
+            return None
+        return np.frombuffer(entries, dtype="<u8")[0::2]  # (log_time, offset) pairs
 
     # --- OpenLog ---------------------------------------------------------------------------------
 
