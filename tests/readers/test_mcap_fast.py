@@ -301,7 +301,7 @@ def test_first_payload_is_the_message_mcap_gave(tmp_path, ros, monkeypatch, chun
     assert_same(fast, generic, frame_id=False)
 
 
-@pytest.mark.parametrize("counts", [None, {}, {1: 1, 2: 7, 3: 0, 4: 10**6}])
+@pytest.mark.parametrize("counts", [None, {}, {1: 1, 2: 7, 3: 0, 4: 10**6}, {1: 2**63, 2: 10**15}])
 def test_output_arrays_grow_when_the_summary_count_is_wrong(mcap_file, ros, counts) -> None:
     """Preallocated from the summary's message counts, but a wrong count changes nothing."""
     from mcap.reader import make_reader

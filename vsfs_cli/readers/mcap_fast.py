@@ -216,7 +216,10 @@ def read_fast(
             else:
                 msgtypes[cid] = normalize_msgtype(schema.name)
     wanted = {cid for topic, cids in by_topic.items() if topic not in fallback for cid in cids}
-    columns = {cid: _Column(msgtypes[cid], (counts or {}).get(cid, 0)) for cid in wanted}
+    # A damaged summary's count must not allocate without bound: at most one message per 16 bytes
+    # of file up front (messages beyond that, e.g. extremely well compressed ones, grow the arrays).
+    most = Path(path).stat().st_size // 16
+    columns = {cid: _Column(msgtypes[cid], min((counts or {}).get(cid, 0), most)) for cid in wanted}
     failed: set[int] = set()
     for k, chunk in enumerate(iter_chunks(path, lambda ch: ch.id in wanted)):
         for cid, (log_ns, offs, lens) in chunk.channels.items():
