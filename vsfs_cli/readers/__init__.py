@@ -2,11 +2,13 @@
 
 The CLI calls `inventory` (what is in a log and how it maps) and `read_log` (the mapped channels).
 Formats: MCAP, ROS 1 .bag, ROS 2 bag directories and bare .db3 files, CSV. Adding one is one module
-and one `READERS` entry.
+and one `READERS` entry. A reader module is imported when a log of its format is opened: rosbags'
+rosbag2 package alone takes ~0.1 s to import, which an MCAP or CSV log need not pay.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Iterator
 from contextlib import closing, contextmanager
 from dataclasses import dataclass
@@ -15,18 +17,15 @@ from pathlib import Path
 from vsfs_cli.errors import InputError, VsfsError
 from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers.base import Opener, OpenLog, detect_format
-from vsfs_cli.readers.csv_reader import open_csv
 from vsfs_cli.readers.mapping import ChannelMap, plan_mapping
-from vsfs_cli.readers.mcap_reader import open_mcap
-from vsfs_cli.readers.rosbag1_reader import open_rosbag1
-from vsfs_cli.readers.rosbag2_reader import open_rosbag2
 from vsfs_cli.signals import RawLog, TopicInfo
 
-READERS: dict[str, Opener] = {
-    "mcap": open_mcap,
-    "csv": open_csv,
-    "rosbag1": open_rosbag1,
-    "rosbag2": open_rosbag2,
+# format -> "module:opener"
+READERS: dict[str, str] = {
+    "mcap": "vsfs_cli.readers.mcap_reader:open_mcap",
+    "csv": "vsfs_cli.readers.csv_reader:open_csv",
+    "rosbag1": "vsfs_cli.readers.rosbag1_reader:open_rosbag1",
+    "rosbag2": "vsfs_cli.readers.rosbag2_reader:open_rosbag2",
 }
 
 __all__ = [
@@ -46,9 +45,11 @@ def open_log(path: str | Path, channels: ChannelParams) -> OpenLog:
     """Open a log with the reader of its format. InputError if the format is unknown or unsupported."""
     path = Path(path)
     fmt = detect_format(path)
-    opener = READERS.get(fmt)
-    if opener is None:
+    entry = READERS.get(fmt)
+    if entry is None:
         raise InputError(f"{path}: no reader for format {fmt!r}")
+    module, name = entry.split(":")
+    opener: Opener = getattr(importlib.import_module(module), name)
     return opener(path, channels)
 
 
