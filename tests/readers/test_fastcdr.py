@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from vsfs_cli.readers.fastcdr import decode_batch, field_names
+from vsfs_cli.readers.fastcdr import decode_batch, field_names, header_frame_id
 
 ROS2 = get_typestore(Stores.ROS2_HUMBLE)
 ROS1 = get_typestore(Stores.ROS1_NOETIC)
@@ -188,3 +188,29 @@ def test_out_arrays_are_written_in_place(msgtype: str) -> None:
         np.testing.assert_array_equal(big[k], before[k])
     with pytest.raises(ValueError, match="shape"):
         decode_batch(msgtype, raw, out={k: a[:39] for k, a in big.items()})
+
+
+@pytest.mark.parametrize("msgtype", TYPES)
+@pytest.mark.parametrize("frame", ["", "imu", "base_link/ä", "x" * 37])
+def test_header_frame_id_is_the_decoders(msgtype: str, frame: str) -> None:
+    """The frame_id read at its fixed place equals rosbags' decoded header.frame_id, CDR and ROS 1."""
+    rng = np.random.default_rng(3)
+    for ts, encoding, serialize, deserialize in (
+        (ROS2, "cdr", ROS2.serialize_cdr, ROS2.deserialize_cdr),
+        (ROS1, "ros1", ROS1.serialize_ros1, ROS1.deserialize_ros1),
+    ):
+        raw = bytes(serialize(make_msg(ts, msgtype, rng, frame), msgtype))
+        assert header_frame_id(raw, encoding) == deserialize(raw, msgtype).header.frame_id == frame
+
+
+def test_header_frame_id_declines_what_it_cannot_read() -> None:
+    msgtype = "geometry_msgs/msg/PointStamped"
+    msg = make_msg(ROS2, msgtype, np.random.default_rng(4), "zmp")
+    le = bytes(ROS2.serialize_cdr(msg, msgtype))
+    assert header_frame_id(bytes(ROS2.serialize_cdr(msg, msgtype, little_endian=False))) is None
+    assert header_frame_id(le[:18]) is None  # the string leaves the payload
+    assert header_frame_id(le[:19] + b"x" + le[20:]) is None  # no NUL where the length says
+    assert header_frame_id(le, "json") is None  # type: ignore[arg-type]
+    bad = bytearray(le)
+    bad[16] = 0xFF  # not UTF-8
+    assert header_frame_id(bytes(bad)) is None

@@ -13,6 +13,7 @@ import numpy as np
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
+from vsfs_cli.readers import fastcdr
 from vsfs_cli.readers.cdr import Payload, decode_all, decoder_for, first_frame_id, message_decoder
 from vsfs_cli.readers.messages import fill_missing_stamps, normalize_msgtype, resolve_paths
 from vsfs_cli.signals import F64, I64, Channel, RawLog, Transforms
@@ -73,8 +74,11 @@ def _predecoded(raw: RawTopic, got: tuple[I64, I64, dict[str, F64]]) -> tuple[Ch
     header_ns, log_ns, fields = got
     header_ns, filled = fill_missing_stamps(header_ns, log_ns)
     warning = f"{raw.topic}: messages without header stamp use the log time" if filled else ""
-    decode = message_decoder(raw.message_encoding, raw.msgtype, raw.schema_encoding, raw.schema_data)
-    frame = first_frame_id(decode, raw.payloads[0])
+    # the fast paths take only stamped fixed-layout types, whose frame_id sits at a known place
+    frame = fastcdr.header_frame_id(bytes(raw.payloads[0]), raw.message_encoding)  # type: ignore[arg-type]
+    if frame is None:
+        decode = message_decoder(raw.message_encoding, raw.msgtype, raw.schema_encoding, raw.schema_data)
+        frame = first_frame_id(decode, raw.payloads[0])
     return Channel(
         raw.topic, normalize_msgtype(raw.msgtype), header_ns, log_ns, fields, frame_id=frame
     ), warning

@@ -205,3 +205,24 @@ def _rows(buf: NDArray[np.uint8], offs: NDArray[np.int64], itemsize: int, dt: np
     void = np.dtype((np.void, itemsize))
     starts = np.ndarray((len(buf) - itemsize + 1,), dtype=void, buffer=buf, strides=(1,))
     return starts[offs].view(dt)
+
+
+def header_frame_id(payload: bytes, encoding: Encoding = "cdr") -> str | None:
+    """`header.frame_id` of one stamped message, read at its fixed place (None where the generic
+    decoder must read it: big-endian or other CDR, a length that leaves the payload, bad UTF-8).
+    Building a generic decoder only for this costs ~10 ms per topic."""
+    if encoding not in ("cdr", "ros1") or (encoding == "cdr" and payload[:2] != b"\x00\x01"):
+        return None
+    if len(payload) < 16:
+        return None
+    size = int.from_bytes(payload[12:16], "little")
+    if encoding == "cdr":
+        if size < 1 or 16 + size > len(payload) or payload[15 + size] != 0:
+            return None
+        size -= 1  # CDR strings end with a NUL
+    elif 16 + size > len(payload):
+        return None
+    try:
+        return payload[16 : 16 + size].decode("utf-8")
+    except UnicodeDecodeError:
+        return None
