@@ -323,3 +323,28 @@ def test_output_arrays_grow_when_the_summary_count_is_wrong(mcap_file, ros, coun
         assert gfirst == wfirst
         for k in wf:
             np.testing.assert_array_equal(gf[k], wf[k])
+
+
+def test_orientation_fields_rows_and_columns_agree() -> None:
+    """The columns the fast paths hand over give what the (n, 4) rows of the generic path give:
+    invalid samples (covariance -1, all-zero quaternion) NaN, NaN samples kept, the input untouched."""
+    from vsfs_cli.readers.messages import orientation_fields
+
+    rng = np.random.default_rng(5)
+    quat = rng.normal(size=(50, 4))
+    quat[3] = 0.0
+    quat[7, 2] = np.nan
+    cov0 = rng.normal(size=50)
+    cov0[11] = -1.0
+    before = quat.copy()
+    rows = orientation_fields(quat, cov0)
+    cols = orientation_fields([quat[:, i].copy() for i in range(4)], cov0)
+    np.testing.assert_array_equal(quat, before)
+    assert list(rows) == list(cols) == ["qw", "qx", "qy", "qz"]
+    for k, i in zip(rows, range(4), strict=True):
+        np.testing.assert_array_equal(rows[k], cols[k])
+        expected = before[:, i].copy()
+        expected[[3, 11]] = np.nan
+        np.testing.assert_array_equal(rows[k], expected)
+    assert orientation_fields(np.zeros((5, 4)), np.zeros(5)) == {}
+    assert orientation_fields([np.ones(5)] * 4, np.full(5, -1.0)) == {}

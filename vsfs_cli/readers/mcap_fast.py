@@ -125,8 +125,8 @@ def decode_payloads(
 def role_fields(msgtype: str, decoded: Mapping[str, np.ndarray]) -> dict[str, F64]:
     """fastcdr's output -> the fields `messages.extract` gives for the same messages."""
     if msgtype == IMU:
-        quat = np.column_stack([decoded[k] for k in ("qw", "qx", "qy", "qz")])
         fields = {k: decoded[k] for k in ("ax", "ay", "az")}
+        quat = [decoded[k] for k in ("qw", "qx", "qy", "qz")]
         fields.update(orientation_fields(quat, decoded["orientation_cov0"]))
         return fields
     if msgtype == WRENCH:

@@ -175,18 +175,21 @@ def _cov0(msgs: Sequence[Any], orientation_path: str) -> F64:
         return np.zeros(len(msgs))
 
 
-def orientation_fields(quat: F64, cov0: F64) -> dict[str, F64]:
+def orientation_fields(quat: F64 | Sequence[F64], cov0: F64) -> dict[str, F64]:
     """qw..qz, with NaN where the orientation is invalid; {} when no sample has one.
 
+    quat: (n, 4) rows w, x, y, z, or the four columns (the fast paths decode columns: no stacking).
     sensor_msgs/Imu says orientation_covariance[0] == -1 means "no orientation"; an all-zero
     quaternion is what drivers without an orientation estimate publish in practice.
     """
-    invalid = (cov0 == -1.0) | ~np.any(quat != 0.0, axis=1)
+    cols = [quat[:, i] for i in range(4)] if isinstance(quat, np.ndarray) else list(quat)
+    invalid = cov0 == -1.0
+    invalid |= (cols[0] == 0.0) & (cols[1] == 0.0) & (cols[2] == 0.0) & (cols[3] == 0.0)
     if invalid.all():
         return {}
-    quat = quat.copy()
-    quat[invalid] = np.nan
-    return {"qw": quat[:, 0], "qx": quat[:, 1], "qy": quat[:, 2], "qz": quat[:, 3]}
+    if invalid.any():
+        cols = [np.where(invalid, np.nan, c) for c in cols]  # new arrays: the input stays as it was
+    return dict(zip(("qw", "qx", "qy", "qz"), cols, strict=True))
 
 
 def frame_id(msg: Any) -> str:
