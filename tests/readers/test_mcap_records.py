@@ -62,9 +62,16 @@ CASES = [
 ]
 
 
+@pytest.fixture(params=[0, 1, 16 << 20], ids=["no-read-ahead", "one-chunk-ahead", "default-read-ahead"])
+def read_ahead(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> int:
+    """READ_AHEAD_BYTES: 0 decompresses in the calling thread, others in the worker."""
+    monkeypatch.setattr("vsfs_cli.readers.mcap_records.READ_AHEAD_BYTES", request.param)
+    return int(request.param)
+
+
 @pytest.mark.parametrize(("compression", "chunked", "index"), CASES)
 def test_same_messages_as_mcap_reader(tmp_path: Path, compression: CompressionType, chunked: bool,
-                                      index: IndexType) -> None:
+                                      index: IndexType, read_ahead: int) -> None:
     path = tmp_path / "t.mcap"
     write_file(path, compression=compression, chunked=chunked, index=index)
     topics = {"/t0", "/t2"}
@@ -74,7 +81,7 @@ def test_same_messages_as_mcap_reader(tmp_path: Path, compression: CompressionTy
     assert inv.metadata[0].metadata == {"mass": "30"}
 
 
-def test_truncated_file_keeps_complete_chunks(tmp_path: Path) -> None:
+def test_truncated_file_keeps_complete_chunks(tmp_path: Path, read_ahead: int) -> None:
     path = tmp_path / "t.mcap"
     write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL)
     full = expected(path, {"/t0"})["/t0"][0]
@@ -145,7 +152,7 @@ def test_not_mcap(tmp_path: Path) -> None:
         list(iter_chunks(path, lambda ch: True))
 
 
-def test_damaged_chunk_is_input_error(tmp_path: Path) -> None:
+def test_damaged_chunk_is_input_error(tmp_path: Path, read_ahead: int) -> None:
     path = tmp_path / "t.mcap"
     write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL, chunk_size=10**6)
     data = bytearray(path.read_bytes())
@@ -154,3 +161,61 @@ def test_damaged_chunk_is_input_error(tmp_path: Path) -> None:
     path.write_bytes(bytes(data))
     with pytest.raises(InputError, match=r"crc validation|cannot be decompressed|damaged"):
         list(iter_chunks(path, lambda ch: True))
+
+
+def chunk_sequence(path: Path) -> list[tuple[bytes, dict[int, list[list[int]]]]]:
+    return [
+        (c.data, {cid: [a.tolist() for a in arrays] for cid, arrays in c.channels.items()})
+        for c in iter_chunks(path, lambda ch: ch.topic != "/t1")
+    ]
+
+
+@pytest.mark.parametrize(("compression", "chunked", "index"), CASES)
+def test_read_ahead_hands_out_the_same_chunks_in_the_same_order(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    compression: CompressionType,
+    chunked: bool,
+    index: IndexType,
+) -> None:
+    from vsfs_cli.readers import mcap_records
+
+    path = tmp_path / "t.mcap"
+    write_file(path, compression=compression, chunked=chunked, index=index, chunk_size=1000)
+    sequences = []
+    for budget in (0, 1, 5000, 16 << 20):
+        monkeypatch.setattr(mcap_records, "READ_AHEAD_BYTES", budget)
+        sequences.append(chunk_sequence(path))
+    assert len(sequences[0]) > (20 if chunked else 0)
+    assert all(s == sequences[0] for s in sequences[1:])
+
+
+def test_read_ahead_is_bounded_and_stops_with_the_reader(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """At most READ_AHEAD_BYTES (+ one chunk) are decompressed ahead; closing the reader ends its worker."""
+    import threading
+
+    from vsfs_cli.readers import mcap_records
+
+    path = tmp_path / "t.mcap"
+    write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL, chunk_size=1000)
+    monkeypatch.setattr(mcap_records, "READ_AHEAD_BYTES", 3000)
+    most = []
+    real = mcap_records._Ahead.add
+
+    def add(self, content):
+        real(self, content)
+        most.append((len(self.pending), self.size))
+
+    monkeypatch.setattr(mcap_records._Ahead, "add", add)
+    before = threading.active_count()
+    chunks = iter_chunks(path, lambda ch: True)
+    next(chunks)
+    assert threading.active_count() == before + 1
+    chunks.close()
+    assert threading.active_count() == before
+    list(iter_chunks(path, lambda ch: True))
+    assert len(most) > 20
+    assert max(n for n, _ in most) <= 4  # chunks of ~1000 bytes uncompressed: 3 ahead, plus the new one
+    assert max(size for _, size in most) <= 3000 + 2000

@@ -10,7 +10,8 @@ read completely. Anything inconsistent makes that chunk fall back to a full reco
 
 Output per chunk: the decompressed chunk bytes and, per wanted channel id, the log times, payload
 offsets and lengths into those bytes, in file order: exactly what `fastcdr.decode_batch` takes.
-Memory stays bounded: one chunk is alive at a time.
+Memory stays bounded: one chunk is handed out at a time, and a worker thread decompresses at most
+READ_AHEAD_BYTES of the next ones meanwhile.
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ from __future__ import annotations
 import io
 import struct
 import zlib
+from collections import deque
 from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -33,6 +36,7 @@ from numpy.typing import NDArray
 from vsfs_cli.errors import InputError
 
 MAGIC = b"\x89MCAP0\r\n"
+READ_AHEAD_BYTES = 16 << 20  # uncompressed chunk bytes decompressed ahead of the decoder; 0: no thread
 _OPLEN = struct.Struct("<BQ")
 _CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression string length
 _MSG_HEAD = 31  # opcode 1 + length 8 + channel 2 + sequence 4 + log_time 8 + publish_time 8
@@ -70,7 +74,7 @@ Want = Callable[[McapChannel], bool]
 
 class _Decompress:
     """Chunk bodies -> bytes. One zstd context for all chunks of a file (zstandard.decompress builds
-    one per call: ~0.3 ms, a third of decompressing a 1 MB chunk). Not for use by several threads."""
+    one per call: ~0.3 ms, a third of decompressing a 1 MB chunk). Not shared between threads."""
 
     def __init__(self) -> None:
         self._zstd: Any = None
@@ -103,7 +107,7 @@ class _Reader:
     def __init__(self, f: IO[bytes], want: Want, inventory: Inventory, path: str) -> None:
         self.f, self.want, self.inv, self.path = f, want, inventory, path
         self.wanted: dict[int, bool] = {}
-        self._decompress = _Decompress()
+        self._decompress = _Decompress()  # used by one thread at a time: the read-ahead worker
 
     # --- schema/channel records --------------------------------------------------------------------
 
@@ -246,34 +250,49 @@ class _Reader:
     # --- top level -----------------------------------------------------------------------------
 
     def records(self) -> Iterator[ChunkMessages]:
+        # zstd/lz4 and crc32 release the GIL: one worker decompresses the next chunks while this
+        # thread decodes the current one (READ_AHEAD_BYTES bounds what it holds).
+        pool = ThreadPoolExecutor(max_workers=1) if READ_AHEAD_BYTES > 0 else None
+        try:
+            yield from self._records(pool)
+        finally:
+            if pool is not None:
+                pool.shutdown(wait=True, cancel_futures=True)
+
+    def _records(self, pool: ThreadPoolExecutor | None) -> Iterator[ChunkMessages]:
         f = self.f
         if f.read(8) != MAGIC:
             raise InputError(f"{self.path}: not an MCAP file (bad magic); check the file or its suffix")
-        pending: tuple[bytes, list[tuple[int, I64]]] | None = None
+        ahead = _Ahead(self._chunk_data, pool)  # chunks read, in file order, with their message indexes
+        indexing = False  # the last record was a chunk or one of its message indexes
         loose: list[tuple[int, bytes]] = []  # unchunked message records, batched
         while True:
             head = f.read(9)
             if len(head) < 9:
                 break  # truncated: keep what was read (like the scanning reader)
             op, length = _OPLEN.unpack(head)
-            if op == Opcode.MESSAGE_INDEX and pending is not None:
+            if op == Opcode.MESSAGE_INDEX and indexing:
                 content = f.read(length)
                 if len(content) < length:
                     break
                 cid, nbytes = struct.unpack_from("<HI", content, 0)
                 entries = np.frombuffer(content, dtype="<u8", count=nbytes // 8, offset=6)
-                pending[1].append((cid, entries[1::2].astype(np.int64)))
+                ahead.index(cid, entries[1::2].astype(np.int64))
                 continue
-            if pending is not None:
-                yield self.chunk_messages(*pending)
-                pending = None
+            indexing = False
+            if op != Opcode.CHUNK:
+                # everything else is handled in file order after the chunks before it (a channel
+                # record decides which channels later chunks are decoded for)
+                yield from self._ready(ahead, 0)
             if op in (Opcode.DATA_END, Opcode.FOOTER):
                 break
             content = f.read(length)
             if len(content) < length:
                 break
             if op == Opcode.CHUNK:
-                pending = (self._chunk_data(content), [])
+                yield from self._ready(ahead, READ_AHEAD_BYTES)
+                ahead.add(content)
+                indexing = True
             elif op == Opcode.MESSAGE:
                 loose.append((op, head + content))
                 if len(loose) >= 65536:
@@ -284,10 +303,14 @@ class _Reader:
                     yield self._loose(loose)
                     loose = []
                 self._meta_record(op, content)
-        if pending is not None:
-            yield self.chunk_messages(*pending)
+        yield from self._ready(ahead, 0)
         if loose:
             yield self._loose(loose)
+
+    def _ready(self, ahead: _Ahead, keep_bytes: int) -> Iterator[ChunkMessages]:
+        """The oldest chunks, decoded, until at most keep_bytes (uncompressed) stay ahead."""
+        while ahead.pending and ahead.size > keep_bytes:
+            yield self.chunk_messages(*ahead.pop())
 
     def _chunk_data(self, content: bytes) -> bytes:
         _, _, usize, crc, clen = _CHUNK_HEAD.unpack_from(content, 0)
@@ -318,6 +341,29 @@ class _Reader:
         data = b"".join(r for _, r in loose)
         pos = np.cumsum([0] + [len(r) for _, r in loose[:-1]]).astype(np.int64)
         return self._select(data, np.frombuffer(data, dtype=np.uint8), pos)
+
+
+class _Ahead:
+    """Chunks read from the file but not yet handed out: decompressed by `pool` (if any) meanwhile."""
+
+    def __init__(self, decompress: Callable[[bytes], bytes], pool: ThreadPoolExecutor | None) -> None:
+        self.decompress, self.pool = decompress, pool
+        self.pending: deque[tuple[Future[bytes] | bytes, list[tuple[int, I64]], int]] = deque()
+        self.size = 0  # uncompressed bytes pending, as the chunk headers claim
+
+    def add(self, content: bytes) -> None:
+        claimed = _CHUNK_HEAD.unpack_from(content, 0)[2] if len(content) >= _CHUNK_HEAD.size else 0
+        job = self.pool.submit(self.decompress, content) if self.pool else self.decompress(content)
+        self.pending.append((job, [], claimed))
+        self.size += max(claimed, 1)
+
+    def index(self, cid: int, offsets: I64) -> None:
+        self.pending[-1][1].append((cid, offsets))
+
+    def pop(self) -> tuple[bytes, list[tuple[int, I64]]]:
+        job, index, claimed = self.pending.popleft()
+        self.size -= max(claimed, 1)
+        return (job.result() if isinstance(job, Future) else job), index
 
 
 def _heads(arr: NDArray[np.uint8], offs: I64) -> NDArray[np.void]:
