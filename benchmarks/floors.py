@@ -81,29 +81,20 @@ def floor_rosbag1(path: Path) -> int:
     return total
 
 
-def floor_rosbag2_sqlite(bag_dir: Path) -> int:
-    """Every row of every .db3 of a ROS 2 bag fetched (topic, timestamp, data), by apsw: the faster of
-    the two sqlite bindings here (the sqlite3 module takes ~2x as long), as vsfs's reader uses.
-    Returns data bytes."""
-    import apsw
+def floor_rosbag2_sqlite(bag_dir: Path, binding: str = "apsw") -> int:
+    """Every row of every .db3 of a ROS 2 bag fetched (topic, timestamp, data). Returns data bytes.
 
+    binding "apsw" (default): the faster of the two sqlite bindings here, which vsfs's reader uses;
+    "sqlite3": Python's module, ~2x slower (the floor of the previous rounds)."""
     total = 0
     for db in sorted(bag_dir.glob("*.db3")):
-        flags = apsw.SQLITE_OPEN_READONLY | apsw.SQLITE_OPEN_URI
-        con = apsw.Connection(f"file:{db}?immutable=1", flags=flags)
-        try:
-            for _, _, data in con.execute("SELECT topic_id, timestamp, data FROM messages"):
-                total += len(data)
-        finally:
-            con.close()
-    return total
+        if binding == "apsw":
+            import apsw
 
-
-def floor_rosbag2_sqlite3_module(bag_dir: Path) -> int:
-    """The same rows through Python's sqlite3 module (the floor of the previous rounds)."""
-    total = 0
-    for db in sorted(bag_dir.glob("*.db3")):
-        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+            flags = apsw.SQLITE_OPEN_READONLY | apsw.SQLITE_OPEN_URI
+            con = apsw.Connection(f"file:{db}?immutable=1", flags=flags)
+        else:
+            con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
         try:
             for _, _, data in con.execute("SELECT topic_id, timestamp, data FROM messages"):
                 total += len(data)
