@@ -237,6 +237,7 @@ def test_slow_channel_everywhere_a_gap() -> None:
         to_grid(log(1000, zmp=channel("zmp", t)))
 
 
+@pytest.mark.slow  # speed is measured by benchmarks; run with -m slow
 def test_vectorized_speed() -> None:
     import time
 
@@ -250,7 +251,7 @@ def test_vectorized_speed() -> None:
 def test_fast_paths_equal_the_generic_ones() -> None:
     """_series skips sorting a clean channel, _interp uses np.interp: same results as the generic
     sort-and-filter path and the row-gathering blend they replaced."""
-    from vsfs_cli.align import _interp, _locate, _series, _Series
+    from vsfs_cli.align import _interp, _Series, _series
 
     rng = np.random.default_rng(3)
     t = np.cumsum(rng.integers(500_000, 1_500_000, size=5000)).astype(np.int64) + 1_700_000_000 * 10**9
@@ -272,7 +273,7 @@ def test_fast_paths_equal_the_generic_ones() -> None:
 
 def test_absurd_and_covered_shortcuts_equal_the_full_checks() -> None:
     """_absurd's min/max shortcut and _covered (no blend weights) against the plain definitions."""
-    from vsfs_cli.align import _absurd, _covered, _locate, _Series
+    from vsfs_cli.align import _absurd, _covered, _Series
 
     rng = np.random.default_rng(5)
     limit = 1e3
@@ -299,6 +300,16 @@ def test_absurd_and_covered_shortcuts_equal_the_full_checks() -> None:
         got = _covered(_Series(t, np.zeros((len(t), 1))), grid, gap)
         np.testing.assert_array_equal(got, want)
         assert 0 < got.sum() < len(grid)
+
+
+def _locate(t: np.ndarray, grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plain definition the fast paths are checked against: for each grid stamp, the sample at or
+    before it, the one after, and the blend weight."""
+    i = np.clip(np.searchsorted(t, grid, side="right") - 1, 0, len(t) - 1)
+    j = np.minimum(i + 1, len(t) - 1)
+    span = (t[j] - t[i]).astype(np.float64)
+    w = np.divide((grid - t[i]).astype(np.float64), span, out=np.zeros(len(grid)), where=span > 0)
+    return i, j, np.clip(w, 0.0, 1.0)
 
 
 def _all_medians(raw: RawLog, roles: set[str]) -> dict[str, float]:

@@ -130,15 +130,6 @@ def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
     return _Cleaned(role, ch.topic, req, opt, tuple(warnings))
 
 
-def _locate(t: I64, grid: I64) -> tuple[I64, I64, F64]:
-    """For each grid stamp: the sample at or before it, the one after, and the blend weight."""
-    i = np.clip(np.searchsorted(t, grid, side="right") - 1, 0, len(t) - 1)
-    j = np.minimum(i + 1, len(t) - 1)
-    span = (t[j] - t[i]).astype(np.float64)
-    w = np.divide((grid - t[i]).astype(np.float64), span, out=np.zeros(len(grid)), where=span > 0)
-    return i, j, np.clip(w, 0.0, 1.0)
-
-
 def _since(t: I64, t0: np.int64) -> F64:
     """t - t0 as float64: subtracted in int64 (exact), cast on the way out (no int64 temporary)."""
     out: F64 = np.subtract(t, t0, out=np.empty(len(t)), casting="unsafe")
