@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from vsfs_cli.align import to_grid
+from vsfs_cli.align.grid import to_grid
 from vsfs_cli.core.pipeline import analyze_signals
-from vsfs_cli.params import ChannelParams, DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.readers import read_log
-from vsfs_cli.simlogs import write_simulation
-from vsfs_cli.simulate import GaitSpec, InjectedSlip, simulate
+from vsfs_cli.sim.logfiles import write_simulation
+from vsfs_cli.sim.lipm import GaitSpec, InjectedSlip, simulate
 
 SLIPS = (
     InjectedSlip(leg="left", start_s=3.0, duration_s=0.2, force_n=40.0, direction_deg=0.0),

@@ -50,7 +50,7 @@ def best(fn: Callable[[], object], repeat: int) -> float:
 
 
 def steps_for(minutes: float) -> int:
-    from vsfs_cli.simulate import GaitSpec
+    from vsfs_cli.sim.lipm import GaitSpec
 
     spec = GaitSpec()
     per_step = spec.single_support + spec.double_support
@@ -59,8 +59,8 @@ def steps_for(minutes: float) -> int:
 
 
 def make_mcap(work: Path, minutes: float) -> Path:
-    from vsfs_cli.simlogs import write_simulation
-    from vsfs_cli.simulate import GaitSpec, simulate
+    from vsfs_cli.sim.logfiles import write_simulation
+    from vsfs_cli.sim.lipm import GaitSpec, simulate
 
     path = work / f"walk{minutes:g}min" / "walk.mcap"
     if path.exists():
@@ -74,7 +74,7 @@ def make_mcap(work: Path, minutes: float) -> Path:
 
 def _mcap_messages(path: Path):  # noqa: ANN202
     """(topic, msgtype, log_ns, cdr payload) in file order, through the fast record walker."""
-    from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
+    from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 
     inv = Inventory()
     for chunk in iter_chunks(path, lambda ch: True, inv):
@@ -299,8 +299,8 @@ def main() -> None:
 
 def bench_reader(mcap: Path, repeat: int) -> dict[str, float]:
     """The fast MCAP path alone: walk + decode of the four channels, in this process."""
-    from vsfs_cli.readers.fastcdr import decode_batch
-    from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
+    from vsfs_cli.readers.fast.fastcdr import decode_batch
+    from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 
     count = 0
 
@@ -320,7 +320,7 @@ def bench_reader(mcap: Path, repeat: int) -> dict[str, float]:
 
 
 def _count(mcap: Path) -> int:
-    from vsfs_cli.readers.mcap_records import iter_chunks
+    from vsfs_cli.readers.fast.mcap_records import iter_chunks
 
     return sum(len(v[0]) for c in iter_chunks(mcap, lambda ch: True) for v in c.channels.values())
 

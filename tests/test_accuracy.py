@@ -13,12 +13,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from vsfs_cli.align import to_grid
+from vsfs_cli.align.grid import to_grid
 from vsfs_cli.core.pipeline import analyze_signals
-from vsfs_cli.params import ChannelParams, DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.readers import read_log
-from vsfs_cli.simlogs import write_simulation
-from vsfs_cli.simulate import GaitSpec, InjectedSlip, simulate
+from vsfs_cli.sim.logfiles import write_simulation
+from vsfs_cli.sim.lipm import GaitSpec, InjectedSlip, simulate
 
 RMSE_LIMIT_N = 3.0
 START_TOLERANCE_S = 0.05

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vsfs_cli.align import MIN_ROWS, to_grid
+from vsfs_cli.align.grid import MIN_ROWS, to_grid
 from vsfs_cli.errors import InputError
-from vsfs_cli.signals import Channel, RawLog
+from vsfs_cli.model.signals import Channel, RawLog
 
 MS = 1_000_000
 T0 = 1_700_000_000_000_000_000
@@ -251,7 +251,7 @@ def test_vectorized_speed() -> None:
 def test_fast_paths_equal_the_generic_ones() -> None:
     """_series skips sorting a clean channel, _interp uses np.interp: same results as the generic
     sort-and-filter path and the row-gathering blend they replaced."""
-    from vsfs_cli.align import _interp, _Series, _series
+    from vsfs_cli.align.grid import _interp, _Series, _series
 
     rng = np.random.default_rng(3)
     t = np.cumsum(rng.integers(500_000, 1_500_000, size=5000)).astype(np.int64) + 1_700_000_000 * 10**9
@@ -273,7 +273,7 @@ def test_fast_paths_equal_the_generic_ones() -> None:
 
 def test_absurd_and_covered_shortcuts_equal_the_full_checks() -> None:
     """_absurd's min/max shortcut and _covered (no blend weights) against the plain definitions."""
-    from vsfs_cli.align import _absurd, _covered, _Series
+    from vsfs_cli.align.grid import _absurd, _covered, _Series
 
     rng = np.random.default_rng(5)
     limit = 1e3
@@ -336,7 +336,7 @@ def _all_medians(raw: RawLog, roles: set[str]) -> dict[str, float]:
 def test_clock_warnings_shortcut_equals_every_median(monkeypatch, lags_ms: dict) -> None:
     """_lags skips the medians when no warning can come of them; the warnings must be exactly those of
     computing every median."""
-    from vsfs_cli import align
+    from vsfs_cli.align import grid as align
 
     rng = np.random.default_rng(len(str(lags_ms)))
     chans = {}
@@ -360,7 +360,7 @@ def test_clock_warnings_shortcut_equals_every_median(monkeypatch, lags_ms: dict)
 def test_since_subtracts_in_int64_then_casts() -> None:
     """_since must equal (t - t0).astype(float64): exact int64 differences, one rounding each, also
     for differences beyond 2^53 ns and negative ones."""
-    from vsfs_cli.align import _since
+    from vsfs_cli.align.grid import _since
 
     rng = np.random.default_rng(8)
     t = np.sort(rng.integers(0, 2**62, 10_000, dtype=np.int64))

@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 from batch_support import ANALYZE, batch_command, broken_log, good_log
 
-from vsfs_cli.batch import COLUMNS, execute
+from vsfs_cli.batch.tasks import COLUMNS, execute
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.settings import BatchSettings
-from vsfs_cli.stamp import STAMP_SUFFIX
+from vsfs_cli.batch.settings import BatchSettings
+from vsfs_cli.batch.stamp import STAMP_SUFFIX
 
 
 def run(paths, out, settings=None, **kw):

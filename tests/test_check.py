@@ -4,10 +4,10 @@ from pathlib import Path
 import pytest
 from batch_support import ANALYZE, broken_log, good_log
 
-from vsfs_cli.check import format_github, format_text, load_rules, parse_rules, run_check
+from vsfs_cli.batch.check import format_github, format_text, load_rules, parse_rules, run_check
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.junit import junit_xml, write_junit
-from vsfs_cli.settings import BatchSettings
+from vsfs_cli.batch.junit import junit_xml, write_junit
+from vsfs_cli.batch.settings import BatchSettings
 
 
 def rules_file(tmp_path: Path, text: str) -> Path:
@@ -112,7 +112,7 @@ def test_empty_rules_table_checks_only_that_logs_analyse() -> None:
 
 
 def test_junit_is_well_formed_with_awkward_names() -> None:
-    from vsfs_cli.check import LogVerdict, Violation
+    from vsfs_cli.batch.check import LogVerdict, Violation
 
     verdicts = [LogVerdict('a "&<b>.mcap', "", (Violation("max_slip_events", "3 > 1 <over>"),), 1.0)]
     root = ET.fromstring(junit_xml(verdicts))

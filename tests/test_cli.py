@@ -10,9 +10,9 @@ import pytest
 from typer.testing import CliRunner
 
 from vsfs_cli import analyze as analyze_mod
-from vsfs_cli.cli import app
+from vsfs_cli.cli.app import app
 from vsfs_cli.errors import InputError
-from vsfs_cli.signals import Analysis, Channel, Estimate, RawLog, Signals, SlipEvent, TopicInfo
+from vsfs_cli.model.signals import Analysis, Channel, Estimate, RawLog, Signals, SlipEvent, TopicInfo
 
 runner = CliRunner()
 T0 = 1_765_000_000_000_000_000
@@ -262,7 +262,7 @@ def test_simulate_usage_errors(tmp_path: Path, args: list[str], message: str) ->
 def test_default_slips_lie_in_single_support() -> None:
     from types import SimpleNamespace
 
-    from vsfs_cli.cli import default_slips
+    from vsfs_cli.cli.app import default_slips
 
     spec = SimpleNamespace(mass=114.0, steps=4, stand_start=2.0, double_support=0.9, single_support=0.6)
     assert default_slips(spec) == [
@@ -277,9 +277,9 @@ def test_default_slips_lie_in_single_support() -> None:
 def test_default_slips_accepted_by_simulator(steps: int) -> None:
     from dataclasses import replace
 
-    from vsfs_cli.cli import default_slips
+    from vsfs_cli.cli.app import default_slips
 
-    sim = pytest.importorskip("vsfs_cli.simulate")
+    sim = pytest.importorskip("vsfs_cli.sim.lipm")
     spec = replace(sim.GaitSpec(), steps=steps, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0)
     slips = tuple(sim.parse_slip(t) for t in default_slips(spec))
     sim.simulate(replace(spec, slips=slips))  # raises if a slip is outside a stance

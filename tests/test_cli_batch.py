@@ -9,7 +9,7 @@ import pytest
 from batch_support import good_log
 from typer.testing import CliRunner
 
-from vsfs_cli.cli import app
+from vsfs_cli.cli.app import app
 
 runner = CliRunner()
 
@@ -85,8 +85,9 @@ def test_cli_defaults_are_the_batch_settings_defaults(tmp_path: Path, monkeypatc
     or a log finished by one is redone by the other (the formats once differed: csv,mcap,rrd vs csv)."""
     import types
 
-    from vsfs_cli import batch, check
-    from vsfs_cli.settings import BatchSettings
+    from vsfs_cli.batch import check
+    from vsfs_cli.batch import tasks as batch
+    from vsfs_cli.batch.settings import BatchSettings
 
     seen = []
 

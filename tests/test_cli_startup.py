@@ -12,8 +12,8 @@ import typer
 from typer import _coercion
 from typer._click.exceptions import BadParameter
 
-from vsfs_cli import cli_startup
-from vsfs_cli.cli import app
+from vsfs_cli.cli import startup as cli_startup
+from vsfs_cli.cli.app import app
 
 ROOT = Path(__file__).resolve().parents[1]
 VALUES = ["1", "1.5", "-2", "+3", "1e3", "1E-3", ".5", "5.", "1e999", "-0", "0.0", "1_0", "inf", "nan",
@@ -88,7 +88,7 @@ def stop(log, options):
     print("pydantic" in sys.modules, options.overrides.mass, options.out_dir, options.formats)
     raise SystemExit(0)
 A.analyze_log = stop
-from vsfs_cli.cli import main
+from vsfs_cli.cli.app import main
 sys.argv = ["vsfs", "analyze", {str(log)!r}, "--out", "o", "-f", "csv", "--mass", "3.5", "--debug"]
 main()
 """
@@ -99,7 +99,7 @@ main()
 
 def test_bad_value_still_gets_typers_message() -> None:
     done = _run(
-        "import sys; from vsfs_cli.cli import main; "
+        "import sys; from vsfs_cli.cli.app import main; "
         "sys.argv = ['vsfs', 'analyze', 'x.mcap', '--mass', 'heavy']; main()"
     )
     assert done.returncode == 2

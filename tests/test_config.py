@@ -4,9 +4,9 @@ from pathlib import Path
 
 import pytest
 
-from vsfs_cli.config import Config, Overrides, as_dict, find_config, load_config, parse_config
+from vsfs_cli.config.loading import Config, Overrides, as_dict, find_config, load_config, parse_config
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.params import ChannelParams, DetectParams, FilterParams
+from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams
 
 FULL = """
 [robot]

@@ -2,7 +2,7 @@ from pathlib import Path
 
 import pytest
 
-from vsfs_cli.discover import find_logs, nearest_config
+from vsfs_cli.config.discover import find_logs, nearest_config
 from vsfs_cli.errors import ConfigError
 
 

@@ -5,9 +5,9 @@ from pathlib import Path
 import pytest
 from batch_support import ANALYZE, broken_log, good_log
 
-from vsfs_cli.batch import execute
+from vsfs_cli.batch.tasks import execute
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.settings import BatchSettings
+from vsfs_cli.batch.settings import BatchSettings
 
 distributed = pytest.importorskip("distributed", reason="the dask extra is not installed")
 
@@ -67,7 +67,7 @@ def test_without_dask_the_error_says_how_to_install(tmp_path: Path, monkeypatch:
 
 def test_unreachable_scheduler_is_a_usage_error(tmp_path: Path) -> None:
     good_log(tmp_path / "logs" / "a.csv")
-    import vsfs_cli.distributed as d
+    import vsfs_cli.batch.distributed as d
 
     old, d.CONNECT_TIMEOUT_S = d.CONNECT_TIMEOUT_S, 1
     try:

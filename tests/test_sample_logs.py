@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from vsfs_cli.cli import app
+from vsfs_cli.cli.app import app
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
 START_TOLERANCE_NS = 50_000_000

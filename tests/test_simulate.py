@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.signals import GRAVITY
-from vsfs_cli.simlogs import CSV_COLUMNS, EVENT_COLUMNS, TRUTH_COLUMNS, write_simulation
-from vsfs_cli.simulate import (
+from vsfs_cli.model.signals import GRAVITY
+from vsfs_cli.sim.logfiles import CSV_COLUMNS, EVENT_COLUMNS, TRUTH_COLUMNS, write_simulation
+from vsfs_cli.sim.lipm import (
     FORCE_LSB,
     GaitSpec,
     InjectedSlip,

@@ -1,6 +1,6 @@
 """python -m vsfs_cli: the same as the vsfs command."""
 
-from vsfs_cli.cli import main
+from vsfs_cli.cli.app import main
 
 if __name__ == "__main__":
     main()

@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from vsfs_cli.config import Config, Overrides, as_dict, find_config, load_config
+from vsfs_cli.config.loading import Config, Overrides, as_dict, find_config, load_config
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.params import ChannelParams, DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.writers import (
     DEFAULT_FORMATS,
     MCAP_COMPRESSIONS,
@@ -28,12 +28,12 @@ from vsfs_cli.writers import (
     planned_outputs,
     writer_module,
 )
-from vsfs_cli.writers._outputs import timeline_name
+from vsfs_cli.writers.base import timeline_name
 from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
 from vsfs_cli.writers.summary import build_summary, write_summary
 
 if TYPE_CHECKING:
-    from vsfs_cli.signals import Analysis, RawLog, Signals, TopicInfo
+    from vsfs_cli.model.signals import Analysis, RawLog, Signals, TopicInfo
 
 
 @dataclass(frozen=True)
@@ -165,8 +165,8 @@ def _inventory(log: Path, channels: ChannelParams) -> list[TopicInfo]:
 
 
 def _to_grid(raw: RawLog, channels: ChannelParams, ft_sensor_height: float = 0.0) -> Signals:
-    from vsfs_cli.align import to_grid
-    from vsfs_cli.signals import GRID_PERIOD_NS
+    from vsfs_cli.align.grid import to_grid
+    from vsfs_cli.model.signals import GRID_PERIOD_NS
 
     return to_grid(raw, channels.time_source, period_ns=GRID_PERIOD_NS, max_gap_s=channels.max_gap,
                    channels=channels, ft_sensor_height=ft_sensor_height)  # fmt: skip

@@ -65,7 +65,7 @@ _SIM_CACHE: dict[tuple[tuple[str, object], ...], object] = {}
 
 
 def _simulation(**changes: object) -> object:
-    from vsfs_cli.simulate import GaitSpec, simulate
+    from vsfs_cli.sim.lipm import GaitSpec, simulate
 
     key = tuple(sorted({**_SPEC, **changes}.items()))
     if key not in _SIM_CACHE:
@@ -77,7 +77,7 @@ def write_mcap(sim: object, path: Path, chunk_size: int = 256 * 1024) -> Path:
     """The simulator's MCAP writer, with small chunks so that a file has several."""
     from mcap import writer as mcap_writer
 
-    from vsfs_cli import simlogs
+    from vsfs_cli.sim import logfiles as simlogs
 
     original = mcap_writer.Writer.__init__
 
@@ -94,7 +94,7 @@ def write_mcap(sim: object, path: Path, chunk_size: int = 256 * 1024) -> Path:
 
 
 def write_csv(sim: object, path: Path) -> Path:
-    from vsfs_cli import simlogs
+    from vsfs_cli.sim import logfiles as simlogs
 
     simlogs._write_csv(sim, path)  # type: ignore[arg-type]
     return path
@@ -292,7 +292,7 @@ def _ros1_bag(d: Path, base: Base, truncate: bool = True) -> Path:
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
-    from vsfs_cli import simlogs
+    from vsfs_cli.sim import logfiles as simlogs
 
     store = get_typestore(Stores.ROS1_NOETIC)
     path = d / "truncated.bag"
@@ -312,7 +312,7 @@ def _ros2_bag(d: Path, base: Base, remove: str, name: str = "") -> Path:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
-    from vsfs_cli import simlogs
+    from vsfs_cli.sim import logfiles as simlogs
 
     store = get_typestore(Stores.ROS2_HUMBLE)
     path = d / (name or ("ros2_no_metadata" if remove == "metadata.yaml" else "ros2_no_db3"))

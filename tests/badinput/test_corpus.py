@@ -10,7 +10,7 @@ import pytest
 from make_corpus import CASES, Case
 from typer.testing import CliRunner
 
-from vsfs_cli.cli import app
+from vsfs_cli.cli.app import app
 from vsfs_cli.writers import DEFAULT_FORMATS, writer_module
 
 runner = CliRunner()

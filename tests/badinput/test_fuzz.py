@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from vsfs_cli.analyze import AnalyzeOptions, analyze_log
-from vsfs_cli.config import Overrides
+from vsfs_cli.config.loading import Overrides
 from vsfs_cli.errors import VsfsError
 
 ROBOT = Overrides(mass=60.0, com_height=0.7)

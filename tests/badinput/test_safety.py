@@ -16,9 +16,9 @@ from typer.testing import CliRunner
 
 from vsfs_cli import analyze as analyze_mod
 from vsfs_cli.analyze import AnalyzeOptions, analyze_log
-from vsfs_cli.config import Overrides
+from vsfs_cli.config.loading import Overrides
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.params import ChannelParams
+from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers import read_log
 from vsfs_cli.readers.mcap_reader import MAX_CHUNK_BYTES, check_chunk_sizes
 from vsfs_cli.writers import output_stem, safe_name
@@ -148,7 +148,7 @@ def test_rerunning_replaces_own_outputs(corpus_base, tmp_path: Path) -> None:
 
 
 def app_() -> object:
-    from vsfs_cli.cli import app
+    from vsfs_cli.cli.app import app
 
     return app
 

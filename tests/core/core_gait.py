@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from vsfs_cli.signals import GRAVITY, Signals
+from vsfs_cli.model.signals import GRAVITY, Signals
 
 T = 1e-3
 ZC = 0.8

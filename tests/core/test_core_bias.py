@@ -8,7 +8,7 @@ from core_gait import MASS, ZC, gait
 
 from vsfs_cli.core.bias import standing_bias
 from vsfs_cli.core.pipeline import analyze_signals
-from vsfs_cli.params import DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams
 
 
 def test_bias_lock_removes_a_known_world_bias() -> None:

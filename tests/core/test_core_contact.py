@@ -8,7 +8,7 @@ import pytest
 
 from vsfs_cli.core.contact import contact_states, debounce, foot_contact, single_support_starts, support_phase
 from vsfs_cli.core.runs import hold_last, runs, schmitt
-from vsfs_cli.signals import DOUBLE, FLIGHT, LEFT, RIGHT
+from vsfs_cli.model.signals import DOUBLE, FLIGHT, LEFT, RIGHT
 
 
 def test_schmitt_trigger_hysteresis() -> None:

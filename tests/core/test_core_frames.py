@@ -8,7 +8,7 @@ import pytest
 from core_gait import quat_zyx, rot_zyx
 
 from vsfs_cli.core import frames
-from vsfs_cli.signals import GRAVITY
+from vsfs_cli.model.signals import GRAVITY
 
 
 def test_known_rotation_gives_the_world_acceleration_back() -> None:

@@ -12,8 +12,8 @@ from core_gait import MASS, ZC, gait, with_slip
 
 from vsfs_cli.core.pipeline import analyze_signals
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.params import DetectParams, FilterParams, RobotParams
-from vsfs_cli.signals import DOUBLE, LEFT, RIGHT
+from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.signals import DOUBLE, LEFT, RIGHT
 
 ROBOT = RobotParams(MASS, ZC)
 

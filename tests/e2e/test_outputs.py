@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from vsfs_cli.cli import app
-from vsfs_cli.view import rerun_executable
+from vsfs_cli.cli.app import app
+from vsfs_cli.cli.view import rerun_executable
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "sample_logs"

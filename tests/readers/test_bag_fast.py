@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from vsfs_cli.analyze import AnalyzeOptions, analyze_log
-from vsfs_cli.params import ChannelParams
+from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers import open_log
 from vsfs_cli.readers.mapping import plan_mapping
 
@@ -68,7 +68,7 @@ def test_fast_path_is_taken_on_the_sample_bags(name: str, monkeypatch: pytest.Mo
 @pytest.mark.parametrize("name", BAGS)
 def test_declined_batches_fall_back_with_the_same_result(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     fast = _read(SAMPLES / name, fast=True)
-    monkeypatch.setattr("vsfs_cli.readers.fastcdr.decode_batch", lambda *_a, **_k: None)
+    monkeypatch.setattr("vsfs_cli.readers.fast.fastcdr.decode_batch", lambda *_a, **_k: None)
     _assert_identical(_read(SAMPLES / name, fast=True), fast)
 
 
@@ -79,7 +79,7 @@ def test_same_slip_csv_from_fast_and_generic(
     stem = name.removesuffix(".bag")
     opts = AnalyzeOptions(out_dir=tmp_path / "fast", formats=("csv",))
     analyze_log(SAMPLES / name, opts)
-    monkeypatch.setattr("vsfs_cli.readers.fastcdr.decode_batch", lambda *_a, **_k: None)
+    monkeypatch.setattr("vsfs_cli.readers.fast.fastcdr.decode_batch", lambda *_a, **_k: None)
     monkeypatch.setattr("vsfs_cli.readers.rosbag2_reader._Base.fast", False)
     analyze_log(SAMPLES / name, AnalyzeOptions(out_dir=tmp_path / "generic", formats=("csv",)))
     fast_csv = (tmp_path / "fast" / f"{stem}.slip.csv").read_bytes()

@@ -10,7 +10,7 @@ import pytest
 
 from vsfs_cli import readers
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.params import ChannelParams
+from vsfs_cli.model.params import ChannelParams
 
 P = ChannelParams()
 BASE = ["imu_ax", "imu_ay", "imu_az", "left_fx", "left_fy", "left_fz", "right_fx", "right_fy", "right_fz",

@@ -6,7 +6,7 @@ import pytest
 
 from vsfs_cli import readers
 from vsfs_cli.errors import InputError
-from vsfs_cli.params import ChannelParams
+from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers import READERS, detect_format
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from vsfs_cli.readers.fastcdr import decode_batch, field_names, header_frame_id
+from vsfs_cli.readers.fast.fastcdr import decode_batch, field_names, header_frame_id
 
 ROS2 = get_typestore(Stores.ROS2_HUMBLE)
 ROS1 = get_typestore(Stores.ROS1_NOETIC)

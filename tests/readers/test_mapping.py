@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from vsfs_cli.errors import InputError
-from vsfs_cli.params import ChannelParams
+from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers.mapping import plan_mapping, side
-from vsfs_cli.signals import TopicInfo
+from vsfs_cli.model.signals import TopicInfo
 
 IMU = "sensor_msgs/msg/Imu"
 WRENCH = "geometry_msgs/msg/WrenchStamped"

@@ -10,11 +10,11 @@ import pytest
 from mcap.writer import CompressionType, IndexType
 
 from vsfs_cli.errors import InputError
-from vsfs_cli.params import ChannelParams
-from vsfs_cli.readers import mcap_fast
+from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.readers.fast import mcap_fast
 from vsfs_cli.readers.mapping import plan_mapping
 from vsfs_cli.readers.mcap_reader import McapLog
-from vsfs_cli.signals import RawLog
+from vsfs_cli.model.signals import RawLog
 
 P = ChannelParams()
 
@@ -205,7 +205,7 @@ def test_fast_path_failure_is_an_input_error_not_a_silent_fallback(mcap_file, mo
     def broken(*_args, **_kw):  # noqa: ANN002, ANN003, ANN202
         raise ValueError("bad record length")
 
-    monkeypatch.setattr("vsfs_cli.readers.mcap_fast.fastcdr.decode_batch", broken)
+    monkeypatch.setattr("vsfs_cli.readers.fast.mcap_fast.fastcdr.decode_batch", broken)
     with pytest.raises(InputError, match=r"log\.mcap: cannot read MCAP chunks \(ValueError: bad record length\)"):
         read(path, fast=True)
 

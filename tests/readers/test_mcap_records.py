@@ -10,7 +10,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, IndexType, Writer
 
 from vsfs_cli.errors import InputError
-from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
+from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 
 
 def write_file(path: Path, *, compression: CompressionType, chunked: bool, index: IndexType,
@@ -65,7 +65,7 @@ CASES = [
 @pytest.fixture(params=[0, 1, 16 << 20], ids=["no-read-ahead", "one-chunk-ahead", "default-read-ahead"])
 def read_ahead(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> int:
     """READ_AHEAD_BYTES: 0 decompresses in the calling thread, others in the worker."""
-    monkeypatch.setattr("vsfs_cli.readers.mcap_records.READ_AHEAD_BYTES", request.param)
+    monkeypatch.setattr("vsfs_cli.readers.fast.mcap_records.READ_AHEAD_BYTES", request.param)
     return int(request.param)
 
 
@@ -95,7 +95,7 @@ def test_truncated_file_keeps_complete_chunks(tmp_path: Path, read_ahead: int) -
 
 def test_damaged_index_falls_back_to_walk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A message index pointing at the wrong byte is detected; the chunk is walked instead."""
-    from vsfs_cli.readers import mcap_records
+    from vsfs_cli.readers.fast import mcap_records
 
     path = tmp_path / "t.mcap"
     write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL)
@@ -116,7 +116,7 @@ def test_index_out_of_file_order_gives_the_same_messages(
 ) -> None:
     """A valid index whose entries are not in file order, or that lists a channel twice, is still
     used (sorted) rather than taken as it is: messages stay in file order."""
-    from vsfs_cli.readers import mcap_records
+    from vsfs_cli.readers.fast import mcap_records
 
     path = tmp_path / "t.mcap"
     write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL)
@@ -178,7 +178,7 @@ def test_read_ahead_hands_out_the_same_chunks_in_the_same_order(
     chunked: bool,
     index: IndexType,
 ) -> None:
-    from vsfs_cli.readers import mcap_records
+    from vsfs_cli.readers.fast import mcap_records
 
     path = tmp_path / "t.mcap"
     write_file(path, compression=compression, chunked=chunked, index=index, chunk_size=1000)
@@ -196,7 +196,7 @@ def test_read_ahead_is_bounded_and_stops_with_the_reader(
     """At most READ_AHEAD_BYTES (+ one chunk) are decompressed ahead; closing the reader ends its worker."""
     import threading
 
-    from vsfs_cli.readers import mcap_records
+    from vsfs_cli.readers.fast import mcap_records
 
     path = tmp_path / "t.mcap"
     write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL, chunk_size=1000)

@@ -12,7 +12,7 @@ import pytest
 from rosbags.rosbag1 import Reader, Writer
 from test_bag_fast import _assert_identical, _no_generic, _read
 
-from vsfs_cli.readers import rosbag1_fast
+from vsfs_cli.readers.fast import rosbag1_fast
 
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "slow_gait_slips.bag"
 

@@ -12,8 +12,8 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from vsfs_cli.params import DetectParams, RobotParams
-from vsfs_cli.signals import DOUBLE, FLIGHT, LEFT, RIGHT, Analysis, Estimate, Signals, SlipEvent
+from vsfs_cli.model.params import DetectParams, RobotParams
+from vsfs_cli.model.signals import DOUBLE, FLIGHT, LEFT, RIGHT, Analysis, Estimate, Signals, SlipEvent
 
 T0 = 1_700_000_000_123_000_000
 

@@ -11,9 +11,9 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
-from vsfs_cli.signals import Analysis, Channel, RawLog, Signals
+from vsfs_cli.model.signals import Analysis, Channel, RawLog, Signals
 from vsfs_cli.writers import mcap_writer
-from vsfs_cli.writers._outputs import OutputContext
+from vsfs_cli.writers.base import OutputContext
 
 TOPICS = {
     "/vsfs/slip/left",

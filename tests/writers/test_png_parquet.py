@@ -10,9 +10,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from vsfs_cli.signals import Analysis, Signals
+from vsfs_cli.model.signals import Analysis, Signals
 from vsfs_cli.writers import parquet_writer, png_writer
-from vsfs_cli.writers._outputs import OutputContext
+from vsfs_cli.writers.base import OutputContext
 
 CSV_COLUMNS = [
     "stamp_ns",

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from vsfs_cli.signals import Analysis, Signals
+from vsfs_cli.model.signals import Analysis, Signals
 from vsfs_cli.writers import rerun_writer
-from vsfs_cli.writers._outputs import OutputContext
+from vsfs_cli.writers.base import OutputContext
 
 RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
 CHUNK = re.compile(r"with (\d+) rows .* - (/\S+) - data columns: \[(.*)\]")

@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.signals import Analysis
+from vsfs_cli.model.signals import Analysis
 from vsfs_cli.writers import OutputJob, output_stem, parse_formats, planned_outputs, writer_module
 from vsfs_cli.writers.csv_writer import EVENT_COLUMNS, SLIP_COLUMNS, write, write_slip_csv
 

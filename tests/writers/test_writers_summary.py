@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vsfs_cli.signals import Analysis
+from vsfs_cli.model.signals import Analysis
 from vsfs_cli.writers.summary import build_summary, write_summary
 
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vsfs_cli.signals import F64, Bool
+from vsfs_cli.model.signals import F64, Bool
 
 MIN_STILL_S = 0.5  # s of standing needed before a lock is trusted
 BLOCK_S = 0.1  # s; stillness is judged per block

@@ -7,7 +7,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vsfs_cli.core.runs import hold_last, runs, schmitt
-from vsfs_cli.signals import DOUBLE, F64, FLIGHT, LEFT, RIGHT, Bool
+from vsfs_cli.model.signals import DOUBLE, F64, FLIGHT, LEFT, RIGHT, Bool
 
 
 def debounce(state: Bool, min_rows: int) -> Bool:

@@ -8,7 +8,7 @@ from typing import Literal
 import numpy as np
 
 from vsfs_cli.core.runs import runs, schmitt
-from vsfs_cli.signals import F64, I64, Bool, SlipEvent
+from vsfs_cli.model.signals import F64, I64, Bool, SlipEvent
 
 
 def slip_events(

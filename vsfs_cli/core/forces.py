@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from vsfs_cli.signals import F64, Bool
+from vsfs_cli.model.signals import F64, Bool
 
 _TINY = 1e-9  # m; a c_ymax below this cannot scale α
 

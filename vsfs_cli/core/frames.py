@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vsfs_cli.signals import F64, GRAVITY, Bool
+from vsfs_cli.model.signals import F64, GRAVITY, Bool
 
 NO_ORIENTATION = "no orientation: IMU frame taken as world-aligned"
 # Rows per pass of the per-row formulas: a block's dozens of temporaries stay in cache (the same

@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from vsfs_cli.core.recurrence import solve
-from vsfs_cli.signals import F64, GRAVITY
+from vsfs_cli.model.signals import F64, GRAVITY
 
 # Stop the gain recursion when no component changes by more than this, relative to |K|. The Riccati
 # iteration converges geometrically (≈ 0.998/step at T = 1 ms); 1e-15 is at the rounding floor.

@@ -10,7 +10,7 @@ import numpy as np
 
 from vsfs_cli.core.kalman import States
 from vsfs_cli.core.recurrence import first_order
-from vsfs_cli.signals import F64, GRAVITY
+from vsfs_cli.model.signals import F64, GRAVITY
 
 
 class Observed(NamedTuple):

@@ -19,8 +19,8 @@ from vsfs_cli.core.forces import alpha, applied_forces, recorded_c_ymax, shares_
 from vsfs_cli.core.kalman import filter_fast
 from vsfs_cli.core.observer import observe
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.params import DetectParams, FilterParams, RobotParams
-from vsfs_cli.signals import F64, Analysis, Estimate, Signals, SlipEvent
+from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.signals import F64, Analysis, Estimate, Signals, SlipEvent
 
 
 def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams) -> Analysis:

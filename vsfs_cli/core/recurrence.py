@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vsfs_cli.signals import F64
+from vsfs_cli.model.signals import F64
 
 _BLOCK = 64  # blocked products: steps per block (2·L·m² flops per sample; 64 was fastest measured)
 _GROWTH = 1e3  # largest |λ|^{−j} inside a block

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vsfs_cli.signals import F64, I64, Bool
+from vsfs_cli.model.signals import F64, I64, Bool
 
 
 def runs(mask: Bool) -> tuple[I64, I64]:

@@ -11,8 +11,8 @@ from pathlib import Path
 from typing import Protocol
 
 from vsfs_cli.errors import InputError
-from vsfs_cli.params import ChannelParams
-from vsfs_cli.signals import RawLog, TopicInfo
+from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import RawLog, TopicInfo
 
 
 class OpenLog(Protocol):

@@ -23,7 +23,7 @@ from rosbags.typesys import Stores, TypesysError, get_types_from_idl, get_types_
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.readers.messages import extract, frame_id, normalize_msgtype
-from vsfs_cli.signals import F64, I64
+from vsfs_cli.model.signals import F64, I64
 
 Payload = bytes | memoryview
 ChannelDecoder = Callable[[Sequence[Payload]], tuple[I64, dict[str, F64]]]
@@ -102,7 +102,7 @@ def decoder_for(
 
     def channel(payloads: Sequence[Payload]) -> tuple[I64, dict[str, F64]]:
         if fast:
-            from vsfs_cli.readers.mcap_fast import decode_payloads
+            from vsfs_cli.readers.fast.mcap_fast import decode_payloads
 
             got = decode_payloads(message_encoding, schema_name, schema_encoding, schema_data, payloads)
             if got is not None:

@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING
 from vsfs_cli.errors import ConfigError
 
 if TYPE_CHECKING:
-    from vsfs_cli.params import DetectParams, RobotParams
-    from vsfs_cli.signals import Analysis, RawLog, Signals
+    from vsfs_cli.model.params import DetectParams, RobotParams
+    from vsfs_cli.model.signals import Analysis, RawLog, Signals
 
 # format name -> module
 FORMATS: dict[str, str] = {

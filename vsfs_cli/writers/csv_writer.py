@@ -19,7 +19,7 @@ from typing import IO
 
 import numpy as np
 
-from vsfs_cli.signals import Analysis, Estimate, SlipEvent
+from vsfs_cli.model.signals import Analysis, Estimate, SlipEvent
 from vsfs_cli.writers import OutputJob
 from vsfs_cli.writers.atomic import atomic_write
 from vsfs_cli.writers.csv_format import format_rows

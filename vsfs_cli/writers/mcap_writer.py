@@ -18,9 +18,9 @@ from typing import Any, BinaryIO
 import numpy as np
 from numpy.typing import NDArray
 
-from vsfs_cli.signals import Analysis
+from vsfs_cli.model.signals import Analysis
 from vsfs_cli.writers import OutputJob, cdr
-from vsfs_cli.writers._outputs import OutputContext, atomic_target, context
+from vsfs_cli.writers.base import OutputContext, atomic_target, context
 
 FRAME = "world"
 CHUNK_BYTES = 4 << 20  # uncompressed chunk size to aim for

@@ -12,9 +12,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from vsfs_cli.signals import LEFT, RIGHT, Analysis
+from vsfs_cli.model.signals import LEFT, RIGHT, Analysis
 from vsfs_cli.writers import OutputJob
-from vsfs_cli.writers._outputs import OutputContext, atomic_target, context
+from vsfs_cli.writers.base import OutputContext, atomic_target, context
 
 LEG_COLORS = {"left": "#1f77b4", "right": "#ff7f0e"}
 COM_COLOR, ZMP_COLOR, THRESHOLD_COLOR = "#222222", "#2ca02c", "#d62728"

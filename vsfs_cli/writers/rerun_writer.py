@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from vsfs_cli.signals import DOUBLE, FLIGHT, LEFT, PHASE_NAMES, RIGHT, Analysis, Estimate
+from vsfs_cli.model.signals import DOUBLE, FLIGHT, LEFT, PHASE_NAMES, RIGHT, Analysis, Estimate
 from vsfs_cli.writers import OutputJob
-from vsfs_cli.writers._outputs import OutputContext, atomic_target, context
+from vsfs_cli.writers.base import OutputContext, atomic_target, context
 
 APP_ID = "vsfs"
 LEG_COLORS = {"left": (31, 119, 180), "right": (255, 127, 14)}

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from vsfs_cli import __version__
-from vsfs_cli.signals import GRID_PERIOD_NS, Analysis
+from vsfs_cli.model.signals import GRID_PERIOD_NS, Analysis
 
 SUFFIX = ".summary.json"
 LEGS = ("left", "right")

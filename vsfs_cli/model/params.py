@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from vsfs_cli.signals import GRAVITY
+from vsfs_cli.model.signals import GRAVITY
 
 Split = Literal["alpha", "fz"]
 

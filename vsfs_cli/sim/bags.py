@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from vsfs_cli.simlogs import _atomic, _ros_messages, _simulation_metadata
-from vsfs_cli.simulate import Simulation
+from vsfs_cli.sim.logfiles import _atomic, _ros_messages, _simulation_metadata
+from vsfs_cli.sim.lipm import Simulation
 
 
 def _ros1_store() -> Any:

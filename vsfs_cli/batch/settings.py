@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from vsfs_cli import __version__
-from vsfs_cli.discover import nearest_config
+from vsfs_cli.config.discover import nearest_config
 from vsfs_cli.errors import ConfigError
 
 # What a batch writes per log without --format. Not analyze's default (csv, mcap, rrd): a batch is

@@ -9,8 +9,8 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from vsfs_cli.check import LogVerdict
-from vsfs_cli.stamp import write_text_atomic
+from vsfs_cli.batch.check import LogVerdict
+from vsfs_cli.batch.stamp import write_text_atomic
 
 SUITE = "vsfs check"
 

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from vsfs_cli.signals import F64, Channel, Transforms
-from vsfs_cli.simulate import GaitSpec, Leg, Simulation, Truth, _at, _clock
+from vsfs_cli.model.signals import F64, Channel, Transforms
+from vsfs_cli.sim.lipm import GaitSpec, Leg, Simulation, Truth, _at, _clock
 
 TF_TYPE = "tf2_msgs/msg/TFMessage"
 SOLE = {"left": "l_sole", "right": "r_sole"}

@@ -17,12 +17,12 @@ from typing import TYPE_CHECKING, Annotated, Any, Optional
 import typer
 
 from vsfs_cli import __version__
-from vsfs_cli.cli_startup import FastGroup
+from vsfs_cli.cli.startup import FastGroup
 from vsfs_cli.errors import ConfigError, VsfsError
 
 if TYPE_CHECKING:
     from vsfs_cli.analyze import AnalyzeResult
-    from vsfs_cli.signals import TopicInfo
+    from vsfs_cli.model.signals import TopicInfo
 
 app = typer.Typer(
     name="vsfs",
@@ -168,7 +168,7 @@ def analyze(
     """Estimate the slip force of each foot and write the results (by default CSV, MCAP and Rerun)."""
     with _handled(ctx, debug):
         from vsfs_cli.analyze import AnalyzeOptions, analyze_log
-        from vsfs_cli.config import Overrides
+        from vsfs_cli.config.loading import Overrides
         from vsfs_cli.writers import DEFAULT_FORMATS
 
         options = AnalyzeOptions(
@@ -240,7 +240,7 @@ def info(
     """List every channel of a log: type, count, rate, span, and the role it maps to (or why not)."""
     with _handled(ctx, debug):
         from vsfs_cli.analyze import AnalyzeOptions, log_inventory
-        from vsfs_cli.config import Overrides
+        from vsfs_cli.config.loading import Overrides
 
         options = AnalyzeOptions(
             config_path=config, overrides=Overrides(imu=imu, left=left, right=right, zmp=zmp)
@@ -349,9 +349,9 @@ def simulate(
                 changes[name] = value
         from dataclasses import replace
 
-        from vsfs_cli.simlogs import LOG_WRITERS, write_simulation
-        from vsfs_cli.simulate import GaitSpec, parse_slip
-        from vsfs_cli.simulate import simulate as run_simulation
+        from vsfs_cli.sim.logfiles import LOG_WRITERS, write_simulation
+        from vsfs_cli.sim.lipm import GaitSpec, parse_slip
+        from vsfs_cli.sim.lipm import simulate as run_simulation
 
         if out.suffix.lower() not in LOG_WRITERS:
             raise ConfigError(
@@ -379,7 +379,7 @@ def default_slips(spec: Any) -> list[str]:
     Step j (1-based) swings the left foot when j is odd, so the right foot is the stance foot; its
     single support starts at stand_start + double_support + (j - 1)·(single_support + double_support).
     """
-    from vsfs_cli.signals import GRAVITY
+    from vsfs_cli.model.signals import GRAVITY
 
     force = max(30.0, round(0.04 * spec.mass * GRAVITY))
     cycle = spec.single_support + spec.double_support
@@ -439,9 +439,9 @@ def view(
 ) -> None:
     """Open the analysis of a log in the Rerun viewer (servers bind 127.0.0.1 only)."""
     with _handled(ctx, debug):
-        from vsfs_cli import view as viewing
+        from vsfs_cli.cli import view as viewing
         from vsfs_cli.analyze import AnalyzeOptions, analyze_log
-        from vsfs_cli.config import Overrides
+        from vsfs_cli.config.loading import Overrides
 
         def run_analysis(log: Path) -> Path:
             options = AnalyzeOptions(
@@ -500,7 +500,7 @@ def _batch_settings(
     min_slip_duration: float | None,
     formats: list[str] | None = None,
 ) -> Any:
-    from vsfs_cli.settings import BATCH_FORMATS, BatchSettings
+    from vsfs_cli.batch.settings import BATCH_FORMATS, BatchSettings
     from vsfs_cli.writers import parse_formats
 
     if config is not None and not config.is_file():
@@ -556,7 +556,7 @@ def batch(
     content, same configuration) are skipped unless --force. Exit 1 if any log failed.
     """
     with _handled(ctx, debug):
-        from vsfs_cli.batch import SUMMARY_CSV, execute
+        from vsfs_cli.batch.tasks import SUMMARY_CSV, execute
 
         settings = _batch_settings(config, mass, com_height, slip_threshold, min_slip_duration, formats)
         result = execute(
@@ -609,8 +609,8 @@ def check(
 
     Reuses up-to-date results in --out, analysing the rest."""
     with _handled(ctx, debug):
-        from vsfs_cli.check import format_github, format_text, run_check
-        from vsfs_cli.junit import write_junit
+        from vsfs_cli.batch.check import format_github, format_text, run_check
+        from vsfs_cli.batch.junit import write_junit
 
         if output_format not in ("text", "github"):
             raise ConfigError(f"--format {output_format!r}: choose text or github")

@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.signals import F64, Channel
-from vsfs_cli.simulate import ACC_LSB, LEGS, Simulation
+from vsfs_cli.model.signals import F64, Channel
+from vsfs_cli.sim.lipm import ACC_LSB, LEGS, Simulation
 
 # DESIGN.md §2, CSV input columns, in this order.
 CSV_COLUMNS = (
@@ -207,7 +207,7 @@ def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, 
         )
 
     def tf(role: str) -> Callable[[Channel, int], Any]:
-        from vsfs_cli.simtf import tf_message
+        from vsfs_cli.sim.tf import tf_message
 
         return lambda ch, i: tf_message(sim, store, role, i, header)
 
@@ -269,7 +269,7 @@ def _write_mcap(sim: Simulation, path: Path) -> None:
 
 def _bags(name: str) -> Callable[[Simulation, Path], None]:
     def write(sim: Simulation, path: Path) -> None:
-        from vsfs_cli import simbags
+        from vsfs_cli.sim import bags as simbags
 
         getattr(simbags, name)(sim, path)
 

@@ -37,7 +37,7 @@ from typing import Literal
 import numpy as np
 
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.signals import GRAVITY, GRID_PERIOD_NS, F64, I64, Bool, Channel, RawLog, SlipEvent
+from vsfs_cli.model.signals import GRAVITY, GRID_PERIOD_NS, F64, I64, Bool, Channel, RawLog, SlipEvent
 
 Leg = Literal["left", "right"]
 LEGS: tuple[Leg, Leg] = ("left", "right")
@@ -223,7 +223,7 @@ class Simulation:
 
     def raw_log(self, path: str = "<simulation>") -> RawLog:
         """The channels as a reader would hand them on, for running the pipeline without files."""
-        from vsfs_cli.simtf import transforms  # the TF side of the simulation
+        from vsfs_cli.sim.tf import transforms  # the TF side of the simulation
 
         chans = {r: c for r, c in self.channels.items() if r not in ("tf", "tf_static")}
         tf = transforms(self) if "tf" in self.channels else None
@@ -432,7 +432,7 @@ def simulate(spec: GaitSpec) -> Simulation:
     if spec.publish_zmp:
         channels["zmp"] = zmp
     if spec.publish_tf:
-        from vsfs_cli.simtf import tf_channels
+        from vsfs_cli.sim.tf import tf_channels
 
         channels.update(tf_channels(spec, truth, np.random.default_rng(streams[4])))
     events = tuple(
@@ -608,7 +608,7 @@ def _wrench_channel(spec: GaitSpec, truth: Truth, leg: Leg, rng: np.random.Gener
     }
     frame = "world"
     if spec.wrench_frame == "foot" or spec.ft_height:
-        from vsfs_cli.simtf import foot_wrench
+        from vsfs_cli.sim.tf import foot_wrench
 
         fields, frame = foot_wrench(spec, leg, fields)
     return Channel(TOPICS[leg], MSGTYPES[leg], header, log, fields, frame_id=frame)

@@ -21,10 +21,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from vsfs_cli.discover import LogRef, find_logs
+from vsfs_cli.config.discover import LogRef, find_logs
 from vsfs_cli.errors import ConfigError, VsfsError
-from vsfs_cli.settings import BatchSettings, resolve
-from vsfs_cli.stamp import (
+from vsfs_cli.batch.settings import BatchSettings, resolve
+from vsfs_cli.batch.stamp import (
     config_hash,
     content_hash,
     read_fresh_stamp,
@@ -107,7 +107,7 @@ def run_task(task: LogTask, analyze: AnalyzeFn | None = None) -> TaskOutcome:
                 row = ok_row(task.log, stored)
                 return TaskOutcome(row, skipped=True, extra=stored.get("extra") or {})
         if analyze is None:
-            from vsfs_cli.runner import analyze_one
+            from vsfs_cli.batch.runner import analyze_one
 
             analyze = analyze_one
         result = _analyze_in_place(task, analyze)
@@ -275,17 +275,17 @@ def execute(
     analyze: AnalyzeFn | None = None,
 ) -> BatchResult:
     """Plan, run (local processes, or the Dask cluster at `scheduler`) and summarise a batch."""
-    from vsfs_cli.progress import RichProgress
+    from vsfs_cli.batch.progress import RichProgress
 
     if jobs is not None and jobs < 1:
         raise ConfigError(f"--jobs {jobs}: must be at least 1")
     tasks = plan(paths, out, settings, glob=glob, force=force)
     if scheduler is not None:
-        from vsfs_cli.distributed import dask_runner
+        from vsfs_cli.batch.distributed import dask_runner
 
         runner = dask_runner(scheduler, analyze)
     else:
-        from vsfs_cli.pool import default_jobs, local_runner
+        from vsfs_cli.batch.pool import default_jobs, local_runner
 
         runner = local_runner(min(jobs or default_jobs(), len(tasks)), analyze)
     with _terminate_as_interrupt(), RichProgress(len(tasks), enabled=show_progress) as progress:

@@ -10,7 +10,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsed
 from rich.progress import Progress as RichBar
 from rich.text import Text
 
-from vsfs_cli.batch import LogTask, Progress, TaskOutcome
+from vsfs_cli.batch.tasks import LogTask, Progress, TaskOutcome
 
 
 class RichProgress(Progress):

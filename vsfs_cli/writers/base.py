@@ -7,8 +7,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from vsfs_cli.params import DetectParams, RobotParams
-from vsfs_cli.signals import RawLog, Signals
+from vsfs_cli.model.params import DetectParams, RobotParams
+from vsfs_cli.model.signals import RawLog, Signals
 from vsfs_cli.writers.atomic import atomic_path
 
 if TYPE_CHECKING:

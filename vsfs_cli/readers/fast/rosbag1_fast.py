@@ -23,8 +23,8 @@ from typing import Any
 import numpy as np
 from rosbags.rosbag1 import Reader, ReaderError
 
-from vsfs_cli.readers import fastcdr
-from vsfs_cli.readers.mcap_fast import Decoded, role_fields, standard_layout
+from vsfs_cli.readers.fast import fastcdr
+from vsfs_cli.readers.fast.mcap_fast import Decoded, role_fields, standard_layout
 from vsfs_cli.readers.messages import normalize_msgtype
 
 _OP_INDEX_DATA = 0x04

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.params import ChannelParams, DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 
 CONFIG_NAME = "vsfs.toml"
 SPLITS = ("alpha", "fz")

@@ -11,14 +11,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from vsfs_cli.batch import TaskSettings
+    from vsfs_cli.batch.tasks import TaskSettings
 
 # What an analysis imports on first use (about 1 s). Local workers are forked from a server that has
 # imported these once (pool.py), so a worker's first log costs no more than its others. A name that
 # is missing is skipped.
 PRELOAD = (
-    "numpy", "pandas", "mcap.reader", "vsfs_cli.batch",
-    "vsfs_cli.analyze", "vsfs_cli.readers", "vsfs_cli.align", "vsfs_cli.core.pipeline",
+    "numpy", "pandas", "mcap.reader", "vsfs_cli.batch.tasks",
+    "vsfs_cli.analyze", "vsfs_cli.readers", "vsfs_cli.align.grid", "vsfs_cli.core.pipeline",
     "vsfs_cli.writers.csv_writer", "vsfs_cli.writers.summary",
 )  # fmt: skip
 
@@ -27,7 +27,7 @@ def analyze_one(log: Path, out_dir: Path, settings: TaskSettings) -> dict[str, A
     import numpy as np
 
     from vsfs_cli.analyze import AnalyzeOptions, analyze_log
-    from vsfs_cli.config import Overrides
+    from vsfs_cli.config.loading import Overrides
 
     robot = settings.overrides.get("robot", {})
     detect = settings.overrides.get("detect", {})

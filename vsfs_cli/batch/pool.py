@@ -17,8 +17,8 @@ from concurrent.futures.process import BrokenProcessPool
 from functools import partial
 from multiprocessing.context import BaseContext
 
-from vsfs_cli.batch import AnalyzeFn, LogTask, Progress, TaskOutcome, failed_row, run_task
-from vsfs_cli.runner import PRELOAD
+from vsfs_cli.batch.tasks import AnalyzeFn, LogTask, Progress, TaskOutcome, failed_row, run_task
+from vsfs_cli.batch.runner import PRELOAD
 
 
 def default_jobs() -> int:
@@ -40,7 +40,7 @@ def _executor(jobs: int) -> ProcessPoolExecutor:
     context: BaseContext
     if "forkserver" in multiprocessing.get_all_start_methods():
         server = multiprocessing.get_context("forkserver")
-        server.set_forkserver_preload([*PRELOAD, "vsfs_cli.runner"])
+        server.set_forkserver_preload([*PRELOAD, "vsfs_cli.batch.runner"])
         context = server
     else:
         context = multiprocessing.get_context("spawn")

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.feet import Foot, world_feet
-from vsfs_cli.params import ChannelParams, TimeSource
-from vsfs_cli.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
+from vsfs_cli.align.feet import Foot, world_feet
+from vsfs_cli.model.params import ChannelParams, TimeSource
+from vsfs_cli.model.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
 
 MIN_ROWS = 10  # fewer rows than this (a segment or the whole log) cannot be analysed
 OFFSET_WARN_NS = 50_000_000  # start/end or header-vs-log differences above this get a warning

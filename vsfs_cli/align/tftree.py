@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsfs_cli.errors import InputError
-from vsfs_cli.signals import F64, I64, Transforms
+from vsfs_cli.model.signals import F64, I64, Transforms
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import uuid
 from typing import Any
 
-from vsfs_cli.batch import AnalyzeFn, LogTask, Progress, TaskOutcome, failed_row, run_task
+from vsfs_cli.batch.tasks import AnalyzeFn, LogTask, Progress, TaskOutcome, failed_row, run_task
 from vsfs_cli.errors import ConfigError
 
 INSTALL_HINT = 'pip install "vsfs-cli[dask]"'

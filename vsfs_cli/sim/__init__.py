@@ -1,0 +1,2 @@
+"""The simulators: a synthetic walking biped (LIPM), its truth, sensor clocks, TF, and its logs in every
+input format (docs/ARCHITECTURE.md)."""
