@@ -50,7 +50,7 @@ def best(fn: Callable[[], object], repeat: int) -> float:
 
 
 def steps_for(minutes: float) -> int:
-    from vsfs_cli.sim.lipm import GaitSpec
+    from vsfs_cli.sim.gait import GaitSpec
 
     spec = GaitSpec()
     per_step = spec.single_support + spec.double_support
@@ -59,8 +59,9 @@ def steps_for(minutes: float) -> int:
 
 
 def make_mcap(work: Path, minutes: float) -> Path:
+    from vsfs_cli.sim.gait import GaitSpec
+    from vsfs_cli.sim.lipm import simulate
     from vsfs_cli.sim.logfiles import write_simulation
-    from vsfs_cli.sim.lipm import GaitSpec, simulate
 
     path = work / f"walk{minutes:g}min" / "walk.mcap"
     if path.exists():

@@ -82,8 +82,9 @@ def simulated(slips: bool, suffix: str) -> Path:
     """A short simulated walk (4.5 s; one 60 N slip on the left foot, or none), made once per session."""
     path = _CACHE / f"{'slippy' if slips else 'clean'}{suffix}"
     if not path.exists():
+        from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
+        from vsfs_cli.sim.lipm import simulate
         from vsfs_cli.sim.logfiles import write_simulation
-        from vsfs_cli.sim.lipm import GaitSpec, InjectedSlip, simulate
 
         injected = (InjectedSlip("left", 2.5, 0.2, 60.0),) if slips else ()
         spec = GaitSpec(

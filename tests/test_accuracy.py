@@ -17,8 +17,9 @@ from vsfs_cli.align.grid import to_grid
 from vsfs_cli.core.pipeline import analyze_signals
 from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.readers import read_log
+from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
+from vsfs_cli.sim.lipm import simulate
 from vsfs_cli.sim.logfiles import write_simulation
-from vsfs_cli.sim.lipm import GaitSpec, InjectedSlip, simulate
 
 RMSE_LIMIT_N = 3.0
 START_TOLERANCE_S = 0.05

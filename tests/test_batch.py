@@ -9,10 +9,11 @@ from pathlib import Path
 import pytest
 from batch_support import ANALYZE, batch_command, broken_log, good_log
 
-from vsfs_cli.batch.tasks import COLUMNS, execute
-from vsfs_cli.errors import ConfigError
+from vsfs_cli.batch.run import execute
 from vsfs_cli.batch.settings import BatchSettings
 from vsfs_cli.batch.stamp import STAMP_SUFFIX
+from vsfs_cli.batch.tasks import COLUMNS
+from vsfs_cli.errors import ConfigError
 
 
 def run(paths, out, settings=None, **kw):

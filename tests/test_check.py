@@ -5,9 +5,9 @@ import pytest
 from batch_support import ANALYZE, broken_log, good_log
 
 from vsfs_cli.batch.check import format_github, format_text, load_rules, parse_rules, run_check
-from vsfs_cli.errors import ConfigError
 from vsfs_cli.batch.junit import junit_xml, write_junit
 from vsfs_cli.batch.settings import BatchSettings
+from vsfs_cli.errors import ConfigError
 
 
 def rules_file(tmp_path: Path, text: str) -> Path:

@@ -280,8 +280,9 @@ def test_default_slips_accepted_by_simulator(steps: int) -> None:
     from vsfs_cli.cli.app import default_slips
 
     sim = pytest.importorskip("vsfs_cli.sim.lipm")
-    spec = replace(sim.GaitSpec(), steps=steps, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0)
-    slips = tuple(sim.parse_slip(t) for t in default_slips(spec))
+    gait = pytest.importorskip("vsfs_cli.sim.gait")
+    spec = replace(gait.GaitSpec(), steps=steps, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0)
+    slips = tuple(gait.parse_slip(t) for t in default_slips(spec))
     sim.simulate(replace(spec, slips=slips))  # raises if a slip is outside a stance
 
 

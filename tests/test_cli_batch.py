@@ -85,7 +85,7 @@ def test_cli_defaults_are_the_batch_settings_defaults(tmp_path: Path, monkeypatc
     or a log finished by one is redone by the other (the formats once differed: csv,mcap,rrd vs csv)."""
     import types
 
-    from vsfs_cli.batch import check
+    from vsfs_cli.batch import check, run
     from vsfs_cli.batch import tasks as batch
     from vsfs_cli.batch.settings import BatchSettings
 
@@ -99,7 +99,7 @@ def test_cli_defaults_are_the_batch_settings_defaults(tmp_path: Path, monkeypatc
         seen.append(settings)
         return types.SimpleNamespace(verdicts=[], exit_code=0)
 
-    monkeypatch.setattr(batch, "execute", fake_execute)
+    monkeypatch.setattr(run, "execute", fake_execute)
     monkeypatch.setattr(check, "run_check", fake_check)
     (tmp_path / "r.toml").write_text("[rules]\n")
     assert runner.invoke(app, ["batch", str(tmp_path), "--out", str(tmp_path / "o")]).exit_code == 0

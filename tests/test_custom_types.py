@@ -19,7 +19,9 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from typer.testing import CliRunner
 
 from vsfs_cli.cli.app import app
-from vsfs_cli.sim.lipm import GaitSpec, InjectedSlip, _at, simulate
+from vsfs_cli.sim.clocks import truth_at as _at
+from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
+from vsfs_cli.sim.lipm import simulate
 
 SPEC = GaitSpec(steps=1, stand_start=0.6, stand_end=0.4, imu_rate=500.0, ft_rate=500.0, seed=4,
                 publish_zmp=False, slips=(InjectedSlip("right", 0.75, 0.2, 40.0),))  # fmt: skip

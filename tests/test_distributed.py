@@ -5,9 +5,9 @@ from pathlib import Path
 import pytest
 from batch_support import ANALYZE, broken_log, good_log
 
-from vsfs_cli.batch.tasks import execute
-from vsfs_cli.errors import ConfigError
+from vsfs_cli.batch.run import execute
 from vsfs_cli.batch.settings import BatchSettings
+from vsfs_cli.errors import ConfigError
 
 distributed = pytest.importorskip("distributed", reason="the dask extra is not installed")
 

@@ -11,8 +11,9 @@ from vsfs_cli import readers
 from vsfs_cli.align.grid import to_grid
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.sim.gait import GaitSpec
+from vsfs_cli.sim.lipm import simulate
 from vsfs_cli.sim.logfiles import write_simulation
-from vsfs_cli.sim.lipm import GaitSpec, simulate
 
 SPEC = GaitSpec(steps=1, stand_start=0.6, stand_end=0.4, imu_rate=250.0, ft_rate=250.0, zmp_rate=125.0,
                 seed=3, heading_deg=30.0, origin=(1.0, -2.0), publish_zmp=False, publish_tf=True,

@@ -14,17 +14,9 @@ import pytest
 
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.signals import GRAVITY
+from vsfs_cli.sim.gait import FORCE_LSB, GaitSpec, InjectedSlip, parse_slip
+from vsfs_cli.sim.lipm import Simulation, gait_phases, quat_matrix, simulate
 from vsfs_cli.sim.logfiles import CSV_COLUMNS, EVENT_COLUMNS, TRUTH_COLUMNS, write_simulation
-from vsfs_cli.sim.lipm import (
-    FORCE_LSB,
-    GaitSpec,
-    InjectedSlip,
-    gait_phases,
-    Simulation,
-    parse_slip,
-    quat_matrix,
-    simulate,
-)
 
 # Two steps keep the suite fast; the physics does not depend on the number of steps.
 SHORT = GaitSpec(steps=2, seed=11)

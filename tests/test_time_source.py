@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
+from vsfs_cli.sim.lipm import simulate
 from vsfs_cli.sim.logfiles import write_simulation
-from vsfs_cli.sim.lipm import GaitSpec, InjectedSlip, simulate
 
 SPEC = GaitSpec(steps=1, stand_start=0.6, stand_end=0.4, imu_rate=500.0, ft_rate=500.0, zmp_rate=250.0,
                 seed=11, slips=(InjectedSlip("right", 0.75, 0.2, 40.0),))  # fmt: skip

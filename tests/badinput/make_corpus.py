@@ -65,7 +65,8 @@ _SIM_CACHE: dict[tuple[tuple[str, object], ...], object] = {}
 
 
 def _simulation(**changes: object) -> object:
-    from vsfs_cli.sim.lipm import GaitSpec, simulate
+    from vsfs_cli.sim.gait import GaitSpec
+    from vsfs_cli.sim.lipm import simulate
 
     key = tuple(sorted({**_SPEC, **changes}.items()))
     if key not in _SIM_CACHE:
@@ -292,13 +293,13 @@ def _ros1_bag(d: Path, base: Base, truncate: bool = True) -> Path:
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
-    from vsfs_cli.sim import logfiles as simlogs
+    from vsfs_cli.sim import rosmsgs
 
     store = get_typestore(Stores.ROS1_NOETIC)
     path = d / "truncated.bag"
     with Writer(path) as w:
         conns: dict[str, object] = {}
-        for topic, msgtype, log_ns, msg in simlogs._ros_messages(base.sim(), store):  # type: ignore[arg-type]
+        for topic, msgtype, log_ns, msg in rosmsgs.ros_messages(base.sim(), store):  # type: ignore[arg-type]
             if topic not in conns:
                 conns[topic] = w.add_connection(topic, msgtype, typestore=store)
             w.write(conns[topic], log_ns, store.serialize_ros1(msg, msgtype))  # type: ignore[arg-type]
@@ -312,13 +313,13 @@ def _ros2_bag(d: Path, base: Base, remove: str, name: str = "") -> Path:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
-    from vsfs_cli.sim import logfiles as simlogs
+    from vsfs_cli.sim import rosmsgs
 
     store = get_typestore(Stores.ROS2_HUMBLE)
     path = d / (name or ("ros2_no_metadata" if remove == "metadata.yaml" else "ros2_no_db3"))
     with Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
         conns: dict[str, object] = {}
-        for topic, msgtype, log_ns, msg in simlogs._ros_messages(base.sim(), store):  # type: ignore[arg-type]
+        for topic, msgtype, log_ns, msg in rosmsgs.ros_messages(base.sim(), store):  # type: ignore[arg-type]
             if topic not in conns:
                 conns[topic] = w.add_connection(topic, msgtype, typestore=store)
             w.write(conns[topic], log_ns, bytes(store.serialize_cdr(msg, msgtype)))  # type: ignore[arg-type]

@@ -11,8 +11,9 @@ from vsfs_cli import readers
 from vsfs_cli.align.grid import to_grid
 from vsfs_cli.core.pipeline import analyze_signals
 from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
+from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
+from vsfs_cli.sim.lipm import simulate
 from vsfs_cli.sim.logfiles import write_simulation
-from vsfs_cli.sim.lipm import GaitSpec, InjectedSlip, simulate
 
 SPEC = GaitSpec(steps=2, stand_start=0.8, stand_end=0.5, imu_rate=500.0, ft_rate=500.0, zmp_rate=250.0,
                 seed=7, slips=(InjectedSlip("right", 0.9, 0.2, 40.0),))  # fmt: skip

@@ -6,8 +6,8 @@ import pytest
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
-from vsfs_cli.readers.mapping import plan_mapping, side
 from vsfs_cli.model.signals import TopicInfo
+from vsfs_cli.readers.mapping import plan_mapping, side
 
 IMU = "sensor_msgs/msg/Imu"
 WRENCH = "geometry_msgs/msg/WrenchStamped"

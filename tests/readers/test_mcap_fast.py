@@ -11,10 +11,10 @@ from mcap.writer import CompressionType, IndexType
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import RawLog
 from vsfs_cli.readers.fast import mcap_fast
 from vsfs_cli.readers.mapping import plan_mapping
 from vsfs_cli.readers.mcap_reader import McapLog
-from vsfs_cli.model.signals import RawLog
 
 P = ChannelParams()
 

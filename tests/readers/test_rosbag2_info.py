@@ -9,8 +9,9 @@ import pytest
 from vsfs_cli import readers
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers.rosbag2_reader import Db3Log, Rosbag2Log
+from vsfs_cli.sim.gait import GaitSpec
+from vsfs_cli.sim.lipm import simulate
 from vsfs_cli.sim.logfiles import write_simulation
-from vsfs_cli.sim.lipm import GaitSpec, simulate
 
 SPEC = GaitSpec(steps=1, stand_start=0.3, stand_end=0.3, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0,
                 seed=5, publish_tf=True)  # fmt: skip

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vsfs_cli.align.tftree import TfTree, rotate
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import F64, I64, RawLog
-from vsfs_cli.align.tftree import TfTree, rotate
 
 CONTACT_MIN_N = 10.0
 TF_HOLD_WARN_NS = 50_000_000  # TF ending (or starting) this much beyond the grid gets a warning

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.align.feet import Foot, world_feet
+from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams, TimeSource
 from vsfs_cli.model.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
 

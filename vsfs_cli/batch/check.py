@@ -20,9 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from vsfs_cli.batch.tasks import AnalyzeFn, BatchResult, TaskOutcome, execute
-from vsfs_cli.errors import ConfigError
+from vsfs_cli.batch.run import execute
 from vsfs_cli.batch.settings import BatchSettings, load_toml
+from vsfs_cli.batch.tasks import AnalyzeFn, BatchResult, TaskOutcome
+from vsfs_cli.errors import ConfigError
 
 _NUMBER_RULES: dict[str, tuple[type, float, float]] = {
     # name: (type, lowest allowed, highest allowed)

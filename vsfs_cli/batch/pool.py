@@ -17,8 +17,8 @@ from concurrent.futures.process import BrokenProcessPool
 from functools import partial
 from multiprocessing.context import BaseContext
 
-from vsfs_cli.batch.tasks import AnalyzeFn, LogTask, Progress, TaskOutcome, failed_row, run_task
 from vsfs_cli.batch.runner import PRELOAD
+from vsfs_cli.batch.tasks import AnalyzeFn, LogTask, Progress, TaskOutcome, failed_row, run_task
 
 
 def default_jobs() -> int:

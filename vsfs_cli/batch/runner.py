@@ -7,11 +7,9 @@ the internals of analyze.py. The dict holds the result columns of the batch tabl
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    from vsfs_cli.batch.tasks import TaskSettings
+from typing import Any
 
 # What an analysis imports on first use (about 1 s). Local workers are forked from a server that has
 # imported these once (pool.py), so a worker's first log costs no more than its others. A name that
@@ -21,6 +19,15 @@ PRELOAD = (
     "vsfs_cli.analyze", "vsfs_cli.readers", "vsfs_cli.align.grid", "vsfs_cli.core.pipeline",
     "vsfs_cli.writers.csv_writer", "vsfs_cli.writers.summary",
 )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TaskSettings:
+    """What the analysis of one log is given: its config file and the flags laid over it."""
+
+    config_file: Path | None
+    overrides: dict[str, dict[str, float]]
+    formats: tuple[str, ...]
 
 
 def analyze_one(log: Path, out_dir: Path, settings: TaskSettings) -> dict[str, Any]:

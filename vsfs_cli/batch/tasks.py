@@ -10,19 +10,15 @@ fresh stamp, after removing the temporary files a kill left behind.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import io
 import json
-import signal
-import threading
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from vsfs_cli.config.discover import LogRef, find_logs
-from vsfs_cli.errors import ConfigError, VsfsError
+from vsfs_cli.batch.runner import TaskSettings, analyze_one
 from vsfs_cli.batch.settings import BatchSettings, resolve
 from vsfs_cli.batch.stamp import (
     config_hash,
@@ -32,9 +28,11 @@ from vsfs_cli.batch.stamp import (
     write_stamp,
     write_text_atomic,
 )
+from vsfs_cli.config.discover import LogRef, find_logs
+from vsfs_cli.errors import ConfigError, VsfsError
 
 # analyze(log, out_dir, settings) -> result dict; see runner.analyze_one for the keys.
-AnalyzeFn = Callable[[Path, Path, "TaskSettings"], dict[str, Any]]
+AnalyzeFn = Callable[[Path, Path, TaskSettings], dict[str, Any]]
 
 COLUMNS = (
     "log",
@@ -51,15 +49,6 @@ COLUMNS = (
 RESULT_KEYS = COLUMNS[3:]
 SUMMARY_CSV = "batch_summary.csv"
 SUMMARY_JSON = "batch_summary.json"
-
-
-@dataclass(frozen=True)
-class TaskSettings:
-    """What the analysis of one log is given: its config file and the flags laid over it."""
-
-    config_file: Path | None
-    overrides: dict[str, dict[str, float]]
-    formats: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -107,8 +96,6 @@ def run_task(task: LogTask, analyze: AnalyzeFn | None = None) -> TaskOutcome:
                 row = ok_row(task.log, stored)
                 return TaskOutcome(row, skipped=True, extra=stored.get("extra") or {})
         if analyze is None:
-            from vsfs_cli.batch.runner import analyze_one
-
             analyze = analyze_one
         result = _analyze_in_place(task, analyze)
         row = ok_row(task.log, result)
@@ -260,50 +247,3 @@ def _csv_cell(key: str, value: Any) -> Any:
     if isinstance(value, float):
         return repr(value)
     return value
-
-
-def execute(
-    paths: list[Path],
-    out: Path,
-    settings: BatchSettings,
-    *,
-    glob: str | None = None,
-    force: bool = False,
-    jobs: int | None = None,
-    scheduler: str | None = None,
-    show_progress: bool = True,
-    analyze: AnalyzeFn | None = None,
-) -> BatchResult:
-    """Plan, run (local processes, or the Dask cluster at `scheduler`) and summarise a batch."""
-    from vsfs_cli.batch.progress import RichProgress
-
-    if jobs is not None and jobs < 1:
-        raise ConfigError(f"--jobs {jobs}: must be at least 1")
-    tasks = plan(paths, out, settings, glob=glob, force=force)
-    if scheduler is not None:
-        from vsfs_cli.batch.distributed import dask_runner
-
-        runner = dask_runner(scheduler, analyze)
-    else:
-        from vsfs_cli.batch.pool import default_jobs, local_runner
-
-        runner = local_runner(min(jobs or default_jobs(), len(tasks)), analyze)
-    with _terminate_as_interrupt(), RichProgress(len(tasks), enabled=show_progress) as progress:
-        return run_batch(tasks, out, runner, progress)
-
-
-@contextlib.contextmanager
-def _terminate_as_interrupt() -> Iterator[None]:
-    """`kill PID` (SIGTERM) ends a batch like Ctrl-C: the workers are stopped, not left running."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def interrupt(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)

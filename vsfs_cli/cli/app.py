@@ -349,9 +349,9 @@ def simulate(
                 changes[name] = value
         from dataclasses import replace
 
-        from vsfs_cli.sim.logfiles import LOG_WRITERS, write_simulation
-        from vsfs_cli.sim.lipm import GaitSpec, parse_slip
+        from vsfs_cli.sim.gait import GaitSpec, parse_slip
         from vsfs_cli.sim.lipm import simulate as run_simulation
+        from vsfs_cli.sim.logfiles import LOG_WRITERS, write_simulation
 
         if out.suffix.lower() not in LOG_WRITERS:
             raise ConfigError(
@@ -439,8 +439,8 @@ def view(
 ) -> None:
     """Open the analysis of a log in the Rerun viewer (servers bind 127.0.0.1 only)."""
     with _handled(ctx, debug):
-        from vsfs_cli.cli import view as viewing
         from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+        from vsfs_cli.cli import view as viewing
         from vsfs_cli.config.loading import Overrides
 
         def run_analysis(log: Path) -> Path:
@@ -556,7 +556,8 @@ def batch(
     content, same configuration) are skipped unless --force. Exit 1 if any log failed.
     """
     with _handled(ctx, debug):
-        from vsfs_cli.batch.tasks import SUMMARY_CSV, execute
+        from vsfs_cli.batch.run import execute
+        from vsfs_cli.batch.tasks import SUMMARY_CSV
 
         settings = _batch_settings(config, mass, com_height, slip_threshold, min_slip_duration, formats)
         result = execute(

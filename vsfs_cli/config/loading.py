@@ -15,14 +15,16 @@ import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams, Split, TimeSource
+from vsfs_cli.model.roles import PATH_KEYS, ROLE_KEYS, parse_path
 
 CONFIG_NAME = "vsfs.toml"
-SPLITS = ("alpha", "fz")
-TIME_SOURCES = ("header", "log")
+# The choices are the parameters' own Literals: one list of names, not two.
+SPLITS: tuple[str, ...] = get_args(Split)
+TIME_SOURCES: tuple[str, ...] = get_args(TimeSource)
 
 # Column names the CSV reader understands; `[channels.columns]` maps them to a file's own names.
 CSV_COLUMNS: tuple[str, ...] = (
@@ -246,7 +248,7 @@ def _columns(value: Any, where: str) -> tuple[tuple[str, str], ...]:
     return tuple(sorted(pairs))
 
 
-PATH_ROLES = ("imu", "left", "right", "zmp", "left_pose", "right_pose")
+PATH_ROLES: tuple[str, ...] = tuple(ROLE_KEYS)  # the roles that take field paths
 
 
 def _role(role: str) -> Check:
@@ -259,8 +261,6 @@ def _role(role: str) -> Check:
             raise _fail(
                 where, value, 'must be a topic name or a table, e.g. { topic = "/x", force = "a.b" }'
             )
-        from vsfs_cli.readers.messages import PATH_KEYS, ROLE_KEYS, parse_path
-
         allowed = ("topic", "time_source", *(k for keys in ROLE_KEYS[role] for k in keys))
         out: dict[str, Any] = {"paths": []}
         for key, item in value.items():

@@ -16,9 +16,9 @@ from pathlib import Path
 
 from vsfs_cli.errors import InputError, VsfsError
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import RawLog, TopicInfo
 from vsfs_cli.readers.base import Opener, OpenLog, detect_format
 from vsfs_cli.readers.mapping import ChannelMap, plan_mapping
-from vsfs_cli.model.signals import RawLog, TopicInfo
 
 # format -> "module:opener"
 READERS: dict[str, str] = {

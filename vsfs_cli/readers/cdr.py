@@ -22,8 +22,8 @@ from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, TypesysError, get_types_from_idl, get_types_from_msg, get_typestore
 
 from vsfs_cli.errors import InputError
-from vsfs_cli.readers.messages import extract, frame_id, normalize_msgtype
 from vsfs_cli.model.signals import F64, I64
+from vsfs_cli.readers.messages import extract, frame_id, normalize_msgtype
 
 Payload = bytes | memoryview
 ChannelDecoder = Callable[[Sequence[Payload]], tuple[I64, dict[str, F64]]]

@@ -13,10 +13,10 @@ import numpy as np
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
-from vsfs_cli.readers.fast import fastcdr
-from vsfs_cli.readers.cdr import Payload, decode_all, decoder_for, first_frame_id, message_decoder
-from vsfs_cli.readers.messages import fill_missing_stamps, normalize_msgtype, resolve_paths
 from vsfs_cli.model.signals import F64, I64, Channel, RawLog, Transforms
+from vsfs_cli.readers.cdr import Payload, decode_all, decoder_for, first_frame_id, message_decoder
+from vsfs_cli.readers.fast import fastcdr
+from vsfs_cli.readers.messages import fill_missing_stamps, normalize_msgtype, resolve_paths
 
 TF_ROLES = ("tf", "tf_static")
 UNSTAMPED_OK = ("geometry_msgs/msg/Wrench",)  # types without a header: log time is expected

@@ -15,9 +15,9 @@ import numpy as np
 
 from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import F64, I64, Channel, RawLog, TopicInfo
 from vsfs_cli.readers.mapping import REQUIRED_ROLES
 from vsfs_cli.readers.messages import orientation_fields
-from vsfs_cli.model.signals import F64, I64, Channel, RawLog, TopicInfo
 
 if TYPE_CHECKING:
     import pandas as pd

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import TopicInfo
 from vsfs_cli.readers.messages import (
     IMU,
     POINT,
@@ -25,7 +26,6 @@ from vsfs_cli.readers.messages import (
     WRENCH_UNSTAMPED,
     normalize_msgtype,
 )
-from vsfs_cli.model.signals import TopicInfo
 
 # Roles a log must provide. The ZMP may instead come from the foot wrenches and foot positions
 # (TF or pose topics): see `_zmp_problem`.

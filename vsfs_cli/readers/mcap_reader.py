@@ -31,10 +31,10 @@ from numpy.typing import NDArray
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import I64, RawLog, TopicInfo
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded, FastTopic, NotFastDecodable, read_fast
 from vsfs_cli.readers.messages import normalize_msgtype
-from vsfs_cli.model.signals import I64, RawLog, TopicInfo
 
 # What a damaged or truncated file raises from inside the mcap package (zstd/lz4 raise their own
 # error types, which we cannot name without importing them: they are caught as Exception there).

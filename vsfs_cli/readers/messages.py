@@ -12,13 +12,13 @@ e.g. `[channels] left = { topic = "/robot/state", force = "feet[0].wrench.force"
 
 from __future__ import annotations
 
-import re
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from vsfs_cli.model.roles import ROLE_KEYS, VECTOR_KEYS, parse_path
 from vsfs_cli.model.signals import F64, I64
 
 IMU = "sensor_msgs/msg/Imu"
@@ -28,27 +28,6 @@ POINT = "geometry_msgs/msg/PointStamped"
 VECTOR = "geometry_msgs/msg/Vector3Stamped"
 POSE = "geometry_msgs/msg/PoseStamped"
 TF = "tf2_msgs/msg/TFMessage"
-
-# Path keys: what each one points at, and the fields it fills.
-VECTOR_KEYS: dict[str, tuple[str, ...]] = {
-    "acceleration": ("ax", "ay", "az"),
-    "force": ("fx", "fy", "fz"),
-    "torque": ("tx", "ty", "tz"),
-    "point": ("x", "y"),
-    "position": ("x", "y", "z"),
-}
-QUAT_KEYS: dict[str, tuple[str, ...]] = {"orientation": ("qw", "qx", "qy", "qz")}
-PATH_KEYS: tuple[str, ...] = ("stamp", *VECTOR_KEYS, *QUAT_KEYS)
-
-# Which keys each role takes, the required ones first.
-ROLE_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "imu": (("acceleration",), ("orientation", "stamp")),
-    "left": (("force",), ("torque", "stamp")),
-    "right": (("force",), ("torque", "stamp")),
-    "zmp": (("point",), ("stamp",)),
-    "left_pose": (("position",), ("orientation", "stamp")),
-    "right_pose": (("position",), ("orientation", "stamp")),
-}
 
 DEFAULT_PATHS: dict[str, dict[str, str]] = {
     IMU: {"stamp": "header.stamp", "acceleration": "linear_acceleration", "orientation": "orientation"},
@@ -73,9 +52,6 @@ ROLE_TYPES: dict[str, tuple[str, ...]] = {
     "tf_static": (TF,),
 }
 
-_STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
-
-
 def normalize_msgtype(name: str) -> str:
     """'sensor_msgs/Imu' (ROS 1) or 'sensor_msgs/msg/Imu' (ROS 2) -> 'sensor_msgs/msg/Imu'."""
     parts = name.strip().split("/")
@@ -86,18 +62,6 @@ def normalize_msgtype(name: str) -> str:
 
 def stamps_ns(secs: ArrayLike, nsecs: ArrayLike) -> I64:
     return np.asarray(secs, dtype=np.int64) * 1_000_000_000 + np.asarray(nsecs, dtype=np.int64)
-
-
-def parse_path(path: str) -> tuple[str | int, ...]:
-    """'feet[0].wrench.force' -> ('feet', 0, 'wrench', 'force'). ValueError if malformed."""
-    steps: list[str | int] = []
-    for part in path.strip().split("."):
-        m = _STEP.fullmatch(part)
-        if m is None:
-            raise ValueError(f"bad step {part!r}: use names and [index], e.g. feet[0].wrench.force")
-        steps.append(m.group(1))
-        steps += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
-    return tuple(steps)
 
 
 def getter(path: str) -> Callable[[Any], Any]:

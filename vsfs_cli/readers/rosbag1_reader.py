@@ -17,11 +17,11 @@ from rosbags.rosbag1 import Reader, ReaderError
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import RawLog, TopicInfo
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded
-from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.fast.rosbag1_fast import Declined, IndexReader, conn_times, read_fast
-from vsfs_cli.model.signals import RawLog, TopicInfo
+from vsfs_cli.readers.messages import normalize_msgtype
 
 # rosbags raises these for damaged bags besides its own ReaderError (struct, lz4/bz2, index errors).
 _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError)

@@ -29,12 +29,12 @@ from rosbags.rosbag2 import ReaderError
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import RawLog, TopicInfo
 from vsfs_cli.readers.cdr import default_schema
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded
-from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.fast.rosbag2_sqlite import DB_ERRORS, QuickReader, db3_stats, read_fast
-from vsfs_cli.model.signals import RawLog, TopicInfo
+from vsfs_cli.readers.messages import normalize_msgtype
 
 _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, *DB_ERRORS)
 

@@ -1,5 +1,5 @@
 """Simulations as ROS bags and as MCAP with the ROS 1 profile or JSON channels, so every input
-format can be tested with the same data (simlogs.LOG_FORMATS names them).
+format can be tested with the same data (logfiles.LOG_FORMATS names them).
 
 Bags are written with rosbags' writers (`rosbags.rosbag1.Writer`, `rosbags.rosbag2.Writer`), every
 log atomically: into a temporary name beside the target, then renamed.
@@ -19,8 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from vsfs_cli.sim.logfiles import _atomic, _ros_messages, _simulation_metadata
 from vsfs_cli.sim.lipm import Simulation
+from vsfs_cli.sim.rosmsgs import ros_messages, simulation_metadata
+from vsfs_cli.writers.atomic import atomic_path
 
 
 def _ros1_store() -> Any:
@@ -61,7 +62,7 @@ def _rosbag1(sim: Simulation, path: Path, compression: str | None) -> None:
     from rosbags.rosbag1 import Writer
 
     store = _ros1_store()
-    with _atomic(path) as tmp:
+    with atomic_path(path, create=False) as tmp:
         writer = Writer(tmp)
         if compression:
             writer.set_compression(getattr(Writer.CompressionFormat, compression))
@@ -69,7 +70,7 @@ def _rosbag1(sim: Simulation, path: Path, compression: str | None) -> None:
         conns = {}
         for ch in sim.channels.values():
             conns[ch.topic] = writer.add_connection(ch.topic, ch.msgtype, typestore=store)
-        for topic, msgtype, log_ns, msg in _ros_messages(sim, store):
+        for topic, msgtype, log_ns, msg in ros_messages(sim, store):
             writer.write(conns[topic], log_ns, bytes(store.serialize_ros1(msg, msgtype)))
         writer.close()
 
@@ -104,7 +105,7 @@ def _rosbag2(sim: Simulation, path: Path, storage: str, compress: bool) -> None:
         conns = {}
         for ch in sim.channels.values():
             conns[ch.topic] = writer.add_connection(ch.topic, ch.msgtype, typestore=store)
-        for topic, msgtype, log_ns, msg in _ros_messages(sim, store):
+        for topic, msgtype, log_ns, msg in ros_messages(sim, store):
             writer.write(conns[topic], log_ns, bytes(store.serialize_cdr(msg, msgtype)))
         writer.close()
 
@@ -146,7 +147,7 @@ def _mcap(sim: Simulation, path: Path, profile: str) -> None:
 
     ros1 = profile == "ros1"
     store = _ros1_store() if ros1 else get_typestore(Stores.ROS2_HUMBLE)
-    with _atomic(path) as tmp, tmp.open("wb") as stream:
+    with atomic_path(path, create=False) as tmp, tmp.open("wb") as stream:
         writer = Writer(stream, compression=CompressionType.ZSTD)
         writer.start(profile="ros1" if ros1 else "", library="vsfs simulate")
         ids: dict[str, int] = {}
@@ -159,11 +160,11 @@ def _mcap(sim: Simulation, path: Path, profile: str) -> None:
                 schema = json.dumps({"type": "object", "title": ch.msgtype}).encode()
                 sid = writer.register_schema(ch.msgtype, "jsonschema", schema)
                 ids[ch.topic] = writer.register_channel(ch.topic, "json", sid)
-        for topic, msgtype, log_ns, msg in _ros_messages(sim, store):
+        for topic, msgtype, log_ns, msg in ros_messages(sim, store):
             data = bytes(store.serialize_ros1(msg, msgtype)) if ros1 else _json(msg)
             writer.add_message(ids[topic], log_time=log_ns, data=data, publish_time=log_ns)
         writer.add_metadata("vsfs", sim.metadata)
-        writer.add_metadata("vsfs_simulation", _simulation_metadata(sim))
+        writer.add_metadata("vsfs_simulation", simulation_metadata(sim))
         writer.finish()  # type: ignore[no-untyped-call]
 
 

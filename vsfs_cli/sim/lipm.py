@@ -37,173 +37,22 @@ from typing import Literal
 import numpy as np
 
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.model.signals import GRAVITY, GRID_PERIOD_NS, F64, I64, Bool, Channel, RawLog, SlipEvent
-
-Leg = Literal["left", "right"]
-LEGS: tuple[Leg, Leg] = ("left", "right")
-
-# Where a simulation's channels go in a ROS log (simlogs uses these; readers auto-map them).
-TOPICS = {"imu": "/imu/data", "left": "/left_foot/wrench", "right": "/right_foot/wrench", "zmp": "/zmp"}
-MSGTYPES = {
-    "imu": "sensor_msgs/msg/Imu",
-    "left": "geometry_msgs/msg/WrenchStamped",
-    "right": "geometry_msgs/msg/WrenchStamped",
-    "zmp": "geometry_msgs/msg/PointStamped",
-}
-
-# Sensor resolutions (LSB). Far below the noise, so they cost no accuracy.
-ACC_LSB = 2.0**-10  # m/s², ≈ 1 mm/s² (a 16-bit ±32 m/s² accelerometer)
-QUAT_LSB = 2.0**-16  # ≈ 1.5e-5, ≈ 0.002°
-FORCE_LSB = 2.0**-4  # N, 0.0625 N (a typical 6-axis F/T sensor)
-ZMP_LSB = 2.0**-14  # m, ≈ 0.06 mm
-
-
-@dataclass(frozen=True)
-class InjectedSlip:
-    """A slip on one leg: a friction deficit of `force_n` newtons for `duration_s` from `start_s`.
-
-    `start_s` is from the start of the log. `direction_deg` is in the robot's heading frame
-    (0 = forward, 90 = the robot's left). The deficit rises linearly over `rise_s` and falls over
-    `rise_s` before the end, so it lies within [start_s, start_s + duration_s].
-    """
-
-    leg: Leg
-    start_s: float
-    duration_s: float
-    force_n: float
-    direction_deg: float = 0.0
-    rise_s: float = 0.01
-
-    def __post_init__(self) -> None:
-        where = f"slip {self.describe()}"
-        if self.leg not in LEGS:
-            raise ConfigError(f"{where}: leg must be 'left' or 'right', not {self.leg!r}")
-        values = (self.start_s, self.duration_s, self.force_n, self.direction_deg, self.rise_s)
-        if not all(math.isfinite(v) for v in values):
-            raise ConfigError(f"{where}: all numbers must be finite")
-        if self.start_s < 0:
-            raise ConfigError(f"{where}: start must be >= 0 s (time from the log's start)")
-        if self.force_n <= 0:
-            raise ConfigError(f"{where}: force must be > 0 N (the direction gives its sign)")
-        if self.rise_s < 0 or self.duration_s < 2 * self.rise_s or self.duration_s <= 0:
-            raise ConfigError(
-                f"{where}: duration must be > 0 and at least twice the rise time ({self.rise_s:g} s)"
-            )
-
-    @property
-    def end_s(self) -> float:
-        return self.start_s + self.duration_s
-
-    def describe(self) -> str:
-        return f"{self.leg}:{self.start_s:g}:{self.duration_s:g}:{self.force_n:g}:{self.direction_deg:g}"
-
-
-def parse_slip(text: str) -> InjectedSlip:
-    """Parse "leg:start_s:duration_s:force_n[:direction_deg]", e.g. "left:4.2:0.2:40:90"."""
-    parts = [p.strip() for p in text.strip().split(":")]
-    usage = "expected leg:start_s:duration_s:force_n[:direction_deg], e.g. left:4.2:0.2:40:90"
-    if len(parts) not in (4, 5):
-        raise ConfigError(f"bad slip {text!r}: {usage}")
-    leg = parts[0].lower()
-    if leg not in LEGS:
-        raise ConfigError(f"bad slip {text!r}: leg must be 'left' or 'right'; {usage}")
-    try:
-        numbers = [float(p) for p in parts[1:]]
-    except ValueError:
-        raise ConfigError(f"bad slip {text!r}: not a number; {usage}") from None
-    return InjectedSlip(leg, *numbers)  # type: ignore[arg-type]
-
-
-@dataclass(frozen=True)
-class GaitSpec:
-    """A slow LIPM walk like the paper's (SURALP, 114 kg). Lengths m, times s, rates Hz."""
-
-    mass: float = 114.0
-    com_height: float = 0.8
-    steps: int = 4
-    step_length: float = 0.15
-    step_width: float = 0.18  # feet at ±step_width/2 from the walking line
-    single_support: float = 0.6
-    double_support: float = 0.9
-    stand_start: float = 2.0
-    stand_end: float = 1.5
-    heading_deg: float = 0.0  # walking direction in the world, from x towards y
-    origin: tuple[float, float] = (0.0, 0.0)  # world position of the walking line's start
-    imu_rate: float = 1000.0
-    ft_rate: float = 1000.0
-    zmp_rate: float = 500.0
-    imu_noise: float = 0.02  # m/s², std per axis
-    force_noise: float = 0.5  # N, std, horizontal
-    fz_noise: float = 2.0  # N, std
-    zmp_noise: float = 0.001  # m, std
-    imu_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m/s², IMU frame
-    trunk_sway_deg: float = 1.0  # amplitude of roll and pitch
-    slips: tuple[InjectedSlip, ...] = ()
-    seed: int = 0
-    start_ns: int = 1_765_000_000_000_000_000  # absolute epoch of the first truth row
-    stamp_jitter_ns: int = 20_000  # std of the sampling clock jitter
-    max_channel_offset_ns: int = 2_000_000  # each channel starts up to this much after start_ns
-    transport_delay_ns: tuple[int, int] = (200_000, 2_000_000)  # log time − header stamp, uniform
-    # Additive log options (defaults give the logs of earlier versions, byte for byte):
-    publish_zmp: bool = True  # False: no ZMP channel; the ZMP must come from the feet
-    publish_tf: bool = False  # /tf: world -> l_sole, r_sole (tf_rate); /tf_static: *_sole -> *_ft
-    tf_rate: float = 100.0
-    ft_height: float = 0.0  # m, F/T sensor origin above the sole: torques τ = (d·f_y, −d·f_x, 0)
-    wrench_frame: Literal["world", "foot"] = "world"  # "foot": wrenches in l_ft / r_ft (foot yaw)
-
-    def __post_init__(self) -> None:
-        positive = {
-            "mass": self.mass, "com_height": self.com_height, "step_width": self.step_width,
-            "single_support": self.single_support, "double_support": self.double_support,
-            "imu_rate": self.imu_rate, "ft_rate": self.ft_rate, "zmp_rate": self.zmp_rate,
-        }  # fmt: skip
-        for name, value in positive.items():
-            if not (math.isfinite(value) and value > 0):
-                raise ConfigError(f"gait: {name} must be > 0, not {value!r}")
-        if self.steps < 1:
-            raise ConfigError(f"gait: steps must be >= 1, not {self.steps}")
-        if self.stand_start < 0 or self.stand_end < 0:
-            raise ConfigError("gait: stand_start and stand_end must be >= 0 s")
-        if self.start_ns % GRID_PERIOD_NS:
-            raise ConfigError(f"gait: start_ns must be a whole number of ms (the grid), not {self.start_ns}")
-        if self.wrench_frame not in ("world", "foot"):
-            raise ConfigError(f"gait: wrench_frame must be 'world' or 'foot', not {self.wrench_frame!r}")
-        if not (math.isfinite(self.ft_height) and self.ft_height >= 0) or self.tf_rate <= 0:
-            raise ConfigError("gait: ft_height must be >= 0 m and tf_rate > 0 Hz")
-        if len(self.imu_bias) != 3:
-            raise ConfigError(f"gait: imu_bias needs 3 values (ax, ay, az), got {len(self.imu_bias)}")
-
-    @property
-    def duration_s(self) -> float:
-        """Length of the log: stand (ending with the weight shift), steps × (SS + DS), stand."""
-        return self.stand_start + self.steps * (self.single_support + self.double_support) + self.stand_end
-
-
-@dataclass(frozen=True)
-class Truth:
-    """The simulator's truth on the 1 ms grid. World frame; [:, 0] = x, [:, 1] = y; contact [left, right]."""
-
-    stamp_ns: I64  # (N,)
-    com: F64  # (N, 2) m
-    com_vel: F64  # (N, 2) m/s
-    com_acc: F64  # (N, 2) m/s², = (g/z_c)(com − zmp)
-    zmp: F64  # (N, 2) m
-    fz: F64  # (N, 2) N, vertical force per leg [left, right]
-    applied_left: F64  # (N, 2) N, horizontal force the left leg must transmit
-    applied_right: F64  # (N, 2) N
-    slip_left: F64  # (N, 2) N, friction deficit; measured = applied − slip
-    slip_right: F64  # (N, 2) N
-    contact: Bool  # (N, 2)
-    foot_left: F64  # (N, 2) m, sole centre
-    foot_right: F64  # (N, 2) m
-    imu_quat: F64  # (N, 4) w, x, y, z, IMU frame to world
-
-    @property
-    def time_s(self) -> F64:
-        return (self.stamp_ns - self.stamp_ns[0]) / 1e9
-
-    def __len__(self) -> int:
-        return len(self.stamp_ns)
+from vsfs_cli.model.signals import F64, GRAVITY, GRID_PERIOD_NS, Bool, Channel, RawLog, SlipEvent
+from vsfs_cli.sim.clocks import quantise, sample_clock, truth_at
+from vsfs_cli.sim.gait import (
+    ACC_LSB,
+    FORCE_LSB,
+    LEGS,
+    MSGTYPES,
+    QUAT_LSB,
+    TOPICS,
+    ZMP_LSB,
+    GaitSpec,
+    InjectedSlip,
+    Leg,
+    Truth,
+)
+from vsfs_cli.sim.tf import foot_wrench, tf_channels, transforms
 
 
 @dataclass(frozen=True)
@@ -223,10 +72,8 @@ class Simulation:
 
     def raw_log(self, path: str = "<simulation>") -> RawLog:
         """The channels as a reader would hand them on, for running the pipeline without files."""
-        from vsfs_cli.sim.tf import transforms  # the TF side of the simulation
-
         chans = {r: c for r, c in self.channels.items() if r not in ("tf", "tf_static")}
-        tf = transforms(self) if "tf" in self.channels else None
+        tf = transforms(self.spec, self.channels) if "tf" in self.channels else None
         return RawLog(path=path, channels=chans, metadata=self.metadata, transforms=tf)
 
 
@@ -432,8 +279,6 @@ def simulate(spec: GaitSpec) -> Simulation:
     if spec.publish_zmp:
         channels["zmp"] = zmp
     if spec.publish_tf:
-        from vsfs_cli.sim.tf import tf_channels
-
         channels.update(tf_channels(spec, truth, np.random.default_rng(streams[4])))
     events = tuple(
         SlipEvent(
@@ -540,82 +385,46 @@ def _slip_profile(t: F64, slips: list[InjectedSlip], spec: GaitSpec) -> F64:
 # Sensor channels
 
 
-def _clock(spec: GaitSpec, truth: Truth, rate: float, rng: np.random.Generator) -> tuple[I64, I64]:
-    """Header stamps (sampling instants, with jitter) and log times (+ transport delay, FIFO order)."""
-    period = round(1e9 / rate)
-    offset = int(rng.integers(0, spec.max_channel_offset_ns + 1))
-    span = int(truth.stamp_ns[-1] - truth.stamp_ns[0])
-    jitter_cap = 3 * spec.stamp_jitter_ns
-    count = (span - offset - jitter_cap) // period + 1
-    k = np.arange(count, dtype=np.int64)
-    jitter = np.clip(rng.normal(0.0, spec.stamp_jitter_ns, count), -jitter_cap, jitter_cap)
-    header = spec.start_ns + offset + k * period + np.round(jitter).astype(np.int64)
-    # The transport delay wanders (a random walk folded into [lo, hi]) rather than jumping, so the
-    # log times keep the sampling order; the FIFO guard below only matters at very high rates.
-    lo, hi = spec.transport_delay_ns
-    width = max(hi - lo, 1)
-    walk = rng.uniform(0, width) + np.cumsum(rng.normal(0.0, width / 60, count))
-    folded = width - np.abs(np.mod(walk, 2 * width) - width)
-    raw = header + lo + np.round(folded).astype(np.int64)
-    step = 1_000  # ns; a FIFO transport delivers in order, at least 1 µs apart
-    log = np.maximum.accumulate(raw - k * step) + k * step
-    return header, log
-
-
-def _at(truth: Truth, header: I64, values: F64) -> F64:
-    """Truth values (N, ...) linearly interpolated at the header stamps."""
-    x = (header - truth.stamp_ns[0]).astype(float)
-    xp = (truth.stamp_ns - truth.stamp_ns[0]).astype(float)
-    flat = values.reshape(len(values), -1)
-    out = np.stack([np.interp(x, xp, flat[:, i]) for i in range(flat.shape[1])], axis=-1)
-    return out.reshape((len(header),) + values.shape[1:])
-
-
-def _quantise(x: F64, lsb: float) -> F64:
-    return np.round(x / lsb) * lsb
-
 
 def _imu_channel(spec: GaitSpec, truth: Truth, rng: np.random.Generator) -> Channel:
-    header, log = _clock(spec, truth, spec.imu_rate, rng)
-    acc = _at(truth, header, truth.com_acc)
-    quat = _at(truth, header, truth.imu_quat)
+    header, log = sample_clock(spec, truth, spec.imu_rate, rng)
+    acc = truth_at(truth, header, truth.com_acc)
+    quat = truth_at(truth, header, truth.imu_quat)
     quat /= np.linalg.norm(quat, axis=-1, keepdims=True)
     a_world = np.column_stack([acc, np.full(len(header), GRAVITY)])  # constant height: a_z = 0
     f_imu = np.einsum("nji,nj->ni", quat_matrix(quat), a_world)  # Rᵀ·(a + g)
     f_imu += np.asarray(spec.imu_bias) + rng.normal(0.0, spec.imu_noise, f_imu.shape)
-    f_imu = _quantise(f_imu, ACC_LSB)
-    quat = _quantise(quat, QUAT_LSB)
+    f_imu = quantise(f_imu, ACC_LSB)
+    quat = quantise(quat, QUAT_LSB)
     fields = {name: f_imu[:, i] for i, name in enumerate(("ax", "ay", "az"))}
     fields |= {name: quat[:, i] for i, name in enumerate(("qw", "qx", "qy", "qz"))}
     return Channel(TOPICS["imu"], MSGTYPES["imu"], header, log, fields)
 
 
 def _wrench_channel(spec: GaitSpec, truth: Truth, leg: Leg, rng: np.random.Generator) -> Channel:
-    header, log = _clock(spec, truth, spec.ft_rate, rng)
+    header, log = sample_clock(spec, truth, spec.ft_rate, rng)
     applied = truth.applied_left if leg == "left" else truth.applied_right
     slip = truth.slip_left if leg == "left" else truth.slip_right
     fz = truth.fz[:, 0 if leg == "left" else 1]
-    horiz = _at(truth, header, applied - slip) + rng.normal(0.0, spec.force_noise, (len(header), 2))
-    vert = _at(truth, header, fz) + rng.normal(0.0, spec.fz_noise, len(header))
+    horiz = truth_at(truth, header, applied - slip) + rng.normal(0.0, spec.force_noise, (len(header), 2))
+    vert = truth_at(truth, header, fz) + rng.normal(0.0, spec.fz_noise, len(header))
     zeros = np.zeros(len(header))
     fields = {
-        "fx": _quantise(horiz[:, 0], FORCE_LSB),
-        "fy": _quantise(horiz[:, 1], FORCE_LSB),
-        "fz": _quantise(vert, FORCE_LSB),
+        "fx": quantise(horiz[:, 0], FORCE_LSB),
+        "fy": quantise(horiz[:, 1], FORCE_LSB),
+        "fz": quantise(vert, FORCE_LSB),
         "tx": zeros,
         "ty": zeros.copy(),
         "tz": zeros.copy(),
     }
     frame = "world"
     if spec.wrench_frame == "foot" or spec.ft_height:
-        from vsfs_cli.sim.tf import foot_wrench
-
         fields, frame = foot_wrench(spec, leg, fields)
     return Channel(TOPICS[leg], MSGTYPES[leg], header, log, fields, frame_id=frame)
 
 
 def _zmp_channel(spec: GaitSpec, truth: Truth, rng: np.random.Generator) -> Channel:
-    header, log = _clock(spec, truth, spec.zmp_rate, rng)
-    p = _at(truth, header, truth.zmp) + rng.normal(0.0, spec.zmp_noise, (len(header), 2))
-    p = _quantise(p, ZMP_LSB)
+    header, log = sample_clock(spec, truth, spec.zmp_rate, rng)
+    p = truth_at(truth, header, truth.zmp) + rng.normal(0.0, spec.zmp_noise, (len(header), 2))
+    p = quantise(p, ZMP_LSB)
     return Channel(TOPICS["zmp"], MSGTYPES["zmp"], header, log, {"x": p[:, 0], "y": p[:, 1]})

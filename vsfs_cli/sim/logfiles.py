@@ -5,7 +5,7 @@
     <stem>.truth_events.csv       the injected slips
     vsfs.toml                     [robot] mass, com_height (only if the directory has none)
 
-One writer function per log format in `LOG_WRITERS`; the ROS ones share `_ros_messages`, which builds
+One writer function per log format in `LOG_WRITERS`; the ROS ones share `rosmsgs.ros_messages`, which builds
 format-neutral (topic, msgtype, log_ns, message) tuples from any rosbags typestore, so a ROS 1 `.bag`
 (`serialize_ros1`, Stores.ROS1_NOETIC) or a ROS 2 bag directory is one more function each.
 Every file is written atomically: a temporary file in the same directory, then os.replace.
@@ -13,10 +13,7 @@ Every file is written atomically: a temporary file in the same directory, then o
 
 from __future__ import annotations
 
-import contextlib
-import os
-import secrets
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +21,11 @@ import numpy as np
 
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.signals import F64, Channel
-from vsfs_cli.sim.lipm import ACC_LSB, LEGS, Simulation
+from vsfs_cli.sim import bags
+from vsfs_cli.sim.gait import LEGS
+from vsfs_cli.sim.lipm import Simulation
+from vsfs_cli.sim.rosmsgs import ros_messages, simulation_metadata
+from vsfs_cli.writers.atomic import atomic_path
 
 # DESIGN.md §2, CSV input columns, in this order.
 CSV_COLUMNS = (
@@ -43,8 +44,6 @@ EVENT_COLUMNS = ("leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "d
 
 # Decimals in CSV files: about the sensors' resolution, well below their noise.
 _DECIMALS = {"imu_a": 3, "imu_q": 5, "force": 1, "torque": 2, "zmp": 4}
-IMU_FRAME_ID = "imu_link"
-WORLD_FRAME_ID = "world"
 
 
 def write_simulation(sim: Simulation, path: Path, fmt: str | None = None) -> list[Path]:
@@ -66,22 +65,10 @@ def write_simulation(sim: Simulation, path: Path, fmt: str | None = None) -> lis
     if not toml.exists():
         robot = f"mass = {sim.spec.mass!r}\ncom_height = {sim.spec.com_height!r}\n"
         text = f"# Robot parameters for the logs in this directory (written by vsfs simulate).\n[robot]\n{robot}"
-        with _atomic(toml) as tmp:
+        with atomic_path(toml) as tmp:
             tmp.write_text(text, encoding="utf-8")
         written.append(toml)
     return written
-
-
-@contextlib.contextmanager
-def _atomic(path: Path) -> Iterator[Path]:
-    """A temporary path in the same directory, renamed onto `path` if the block succeeds."""
-    # Not mkstemp: its files are mode 0600; ours should get the usual permissions (umask).
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -100,7 +87,7 @@ def _fmt(values: F64, decimals: int) -> Any:
 def _write_table(path: Path, header: tuple[str, ...], columns: list[Any]) -> None:
     rows = np.stack(columns, axis=1) if columns else np.empty((0, len(header)), dtype=str)
     lines = [",".join(header)] + [",".join(row) for row in rows.tolist()]
-    with _atomic(path) as tmp:
+    with atomic_path(path) as tmp:
         tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
@@ -156,86 +143,6 @@ def _write_truth_events(sim: Simulation, path: Path) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# ROS messages, shared by the ROS log writers
-
-
-def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, Any]]:
-    """(topic, msgtype, log_ns, message object of `store`) for every sample, in log-time order."""
-    types = store.types
-    header_t, time_t = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
-    vec_t, quat_t = types["geometry_msgs/msg/Vector3"], types["geometry_msgs/msg/Quaternion"]
-    has_seq = "seq" in header_t.__dataclass_fields__  # ROS 1 headers carry a sequence number
-
-    def header(stamp_ns: int, frame_id: str, seq: int) -> Any:
-        stamp = time_t(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
-        if has_seq:
-            return header_t(seq=seq, stamp=stamp, frame_id=frame_id)
-        return header_t(stamp=stamp, frame_id=frame_id)
-
-    acc_var = max(sim.spec.imu_noise**2, ACC_LSB**2)
-    acc_cov = np.diag([acc_var] * 3).ravel()
-    no_gyro = np.array([-1.0] + [0.0] * 8)  # ROS convention: covariance[0] = −1, field not provided
-    ori_cov = np.diag([1e-6] * 3).ravel()
-
-    def imu(ch: Channel, i: int) -> Any:
-        f = ch.fields
-        return types["sensor_msgs/msg/Imu"](
-            header=header(int(ch.header_ns[i]), IMU_FRAME_ID, i),
-            orientation=quat_t(x=f["qx"][i], y=f["qy"][i], z=f["qz"][i], w=f["qw"][i]),
-            orientation_covariance=ori_cov,
-            angular_velocity=vec_t(x=0.0, y=0.0, z=0.0),
-            angular_velocity_covariance=no_gyro,
-            linear_acceleration=vec_t(x=f["ax"][i], y=f["ay"][i], z=f["az"][i]),
-            linear_acceleration_covariance=acc_cov,
-        )
-
-    def wrench(ch: Channel, i: int) -> Any:
-        f = ch.fields
-        return types["geometry_msgs/msg/WrenchStamped"](
-            header=header(int(ch.header_ns[i]), ch.frame_id or WORLD_FRAME_ID, i),
-            wrench=types["geometry_msgs/msg/Wrench"](
-                force=vec_t(x=f["fx"][i], y=f["fy"][i], z=f["fz"][i]),
-                torque=vec_t(x=f["tx"][i], y=f["ty"][i], z=f["tz"][i]),
-            ),
-        )
-
-    def point(ch: Channel, i: int) -> Any:
-        f = ch.fields
-        return types["geometry_msgs/msg/PointStamped"](
-            header=header(int(ch.header_ns[i]), WORLD_FRAME_ID, i),
-            point=types["geometry_msgs/msg/Point"](x=f["x"][i], y=f["y"][i], z=0.0),
-        )
-
-    def tf(role: str) -> Callable[[Channel, int], Any]:
-        from vsfs_cli.sim.tf import tf_message
-
-        return lambda ch, i: tf_message(sim, store, role, i, header)
-
-    build: dict[str, Callable[[Channel, int], Any]] = {
-        "imu": imu, "left": wrench, "right": wrench, "zmp": point, "tf": tf("tf"), "tf_static": tf("tf_static"),
-    }  # fmt: skip
-    roles = list(sim.channels)
-    order_role = np.concatenate([np.full(len(sim.channels[r]), k) for k, r in enumerate(roles)])
-    order_idx = np.concatenate([np.arange(len(sim.channels[r])) for r in roles])
-    order_log = np.concatenate([sim.channels[r].log_ns for r in roles])
-    for j in np.lexsort((order_idx, order_role, order_log)):
-        role = roles[order_role[j]]
-        ch, i = sim.channels[role], int(order_idx[j])
-        yield ch.topic, ch.msgtype, int(ch.log_ns[i]), build[role](ch, i)
-
-
-def _simulation_metadata(sim: Simulation) -> dict[str, str]:
-    s = sim.spec
-    return {
-        "generator": "vsfs simulate",
-        "seed": str(s.seed),
-        "heading_deg": f"{s.heading_deg:g}",
-        "imu_bias": ",".join(f"{b:g}" for b in s.imu_bias),
-        "slips": " ".join(slip.describe() for slip in s.slips),
-    }
-
-
-# ---------------------------------------------------------------------------------------------
 # MCAP (ROS 2 profile)
 
 
@@ -245,7 +152,7 @@ def _write_mcap(sim: Simulation, path: Path) -> None:
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_HUMBLE)
-    with _atomic(path) as tmp, tmp.open("wb") as stream:
+    with atomic_path(path) as tmp, tmp.open("wb") as stream:
         writer = Writer(stream, compression=CompressionType.ZSTD)
         writer.start(profile=Profile.ROS2, library="vsfs simulate")
         schemas: dict[str, int] = {}
@@ -257,21 +164,19 @@ def _write_mcap(sim: Simulation, path: Path) -> None:
             channels[role] = writer.register_channel(ch.topic, MessageEncoding.CDR, schemas[ch.msgtype])
         by_topic = {ch.topic: channels[role] for role, ch in sim.channels.items()}
         sequence = dict.fromkeys(by_topic, 0)
-        for topic, msgtype, log_ns, msg in _ros_messages(sim, store):
+        for topic, msgtype, log_ns, msg in ros_messages(sim, store):
             data = bytes(store.serialize_cdr(msg, msgtype))
             writer.add_message(by_topic[topic], log_time=log_ns, data=data, publish_time=log_ns,
                                sequence=sequence[topic])  # fmt: skip
             sequence[topic] += 1
         writer.add_metadata("vsfs", sim.metadata)
-        writer.add_metadata("vsfs_simulation", _simulation_metadata(sim))
+        writer.add_metadata("vsfs_simulation", simulation_metadata(sim))
         writer.finish()
 
 
 def _bags(name: str) -> Callable[[Simulation, Path], None]:
     def write(sim: Simulation, path: Path) -> None:
-        from vsfs_cli.sim import bags as simbags
-
-        getattr(simbags, name)(sim, path)
+        getattr(bags, name)(sim, path)
 
     return write
 
@@ -282,7 +187,7 @@ LOG_WRITERS: dict[str, Callable[[Simulation, Path], None]] = {
     ".bag": _bags("write_rosbag1"),
     ".db3": _bags("write_db3"),
 }
-# Every format by name (simbags.py has the ROS 1 / ROS 2 bag and the other MCAP profiles).
+# Every format by name (bags.py has the ROS 1 / ROS 2 bag and the other MCAP profiles).
 LOG_FORMATS: dict[str, Callable[[Simulation, Path], None]] = {
     "mcap": _write_mcap,
     "csv": _write_csv,

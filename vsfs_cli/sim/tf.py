@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from vsfs_cli.model.signals import F64, Channel, Transforms
-from vsfs_cli.sim.lipm import GaitSpec, Leg, Simulation, Truth, _at, _clock
+from vsfs_cli.sim.clocks import sample_clock, truth_at
+from vsfs_cli.sim.gait import GaitSpec, Leg, Truth
 
 TF_TYPE = "tf2_msgs/msg/TFMessage"
 SOLE = {"left": "l_sole", "right": "r_sole"}
@@ -40,8 +41,8 @@ def foot_wrench(spec: GaitSpec, leg: Leg, fields: dict[str, F64]) -> tuple[dict[
 
 
 def tf_channels(spec: GaitSpec, truth: Truth, rng: np.random.Generator) -> dict[str, Channel]:
-    header, log = _clock(spec, truth, spec.tf_rate, rng)
-    feet = {leg: _at(truth, header, getattr(truth, f"foot_{leg}")) for leg in ("left", "right")}
+    header, log = sample_clock(spec, truth, spec.tf_rate, rng)
+    feet = {leg: truth_at(truth, header, getattr(truth, f"foot_{leg}")) for leg in ("left", "right")}
     fields = {"lx": feet["left"][:, 0], "ly": feet["left"][:, 1],
               "rx": feet["right"][:, 0], "ry": feet["right"][:, 1]}  # fmt: skip
     static = {"ft_height": np.array([spec.ft_height])}
@@ -56,14 +57,14 @@ def _yaw_quat(spec: GaitSpec) -> tuple[float, float, float, float]:
     return math.cos(half), 0.0, 0.0, math.sin(half)
 
 
-def edges(sim: Simulation, role: str, i: int) -> list[tuple[int, str, str, tuple[float, ...]]]:
+def edges(spec: GaitSpec, channels: dict[str, Channel], role: str, i: int) -> list[tuple[int, str, str, tuple[float, ...]]]:
     """(stamp_ns, parent, child, (x, y, z, qw, qx, qy, qz)) of message i of the tf / tf_static channel."""
-    ch = sim.channels[role]
+    ch = channels[role]
     stamp = int(ch.header_ns[i])
     if role == "tf_static":
         d = float(ch.fields["ft_height"][0])
         return [(stamp, SOLE[leg], SENSOR[leg], (0.0, 0.0, d, 1.0, 0.0, 0.0, 0.0)) for leg in SOLE]
-    q = _yaw_quat(sim.spec)
+    q = _yaw_quat(spec)
     f = ch.fields
     return [
         (stamp, "world", SOLE["left"], (float(f["lx"][i]), float(f["ly"][i]), 0.0, *q)),
@@ -71,13 +72,13 @@ def edges(sim: Simulation, role: str, i: int) -> list[tuple[int, str, str, tuple
     ]
 
 
-def transforms(sim: Simulation) -> Transforms:
+def transforms(spec: GaitSpec, channels: dict[str, Channel]) -> Transforms:
     """Every TF edge of the simulation, as a reader hands them on."""
     rows = []
     for role in ("tf", "tf_static"):
-        ch = sim.channels[role]
+        ch = channels[role]
         for i in range(len(ch)):
-            rows += [(e, int(ch.log_ns[i]), role == "tf_static") for e in edges(sim, role, i)]
+            rows += [(e, int(ch.log_ns[i]), role == "tf_static") for e in edges(spec, channels, role, i)]
     values = np.array([e[3] for e, _, _ in rows], dtype=np.float64)
     return Transforms(
         stamp_ns=np.array([e[0] for e, _, _ in rows], dtype=np.int64),
@@ -90,11 +91,13 @@ def transforms(sim: Simulation) -> Transforms:
     )
 
 
-def tf_message(sim: Simulation, store: Any, role: str, i: int, header: Any) -> Any:
+def tf_message(
+    spec: GaitSpec, channels: dict[str, Channel], store: Any, role: str, i: int, header: Any
+) -> Any:
     """Message i of the tf / tf_static channel as a TFMessage of `store`; header(stamp, frame, seq)."""
     types = store.types
     out = []
-    for stamp, parent, child, (x, y, z, qw, qx, qy, qz) in edges(sim, role, i):
+    for stamp, parent, child, (x, y, z, qw, qx, qy, qz) in edges(spec, channels, role, i):
         out.append(
             types["geometry_msgs/msg/TransformStamped"](
                 header=header(stamp, parent, i),

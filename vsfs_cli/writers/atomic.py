@@ -14,17 +14,22 @@ from typing import IO, Any
 
 
 @contextlib.contextmanager
-def atomic_path(target: Path | str) -> Iterator[Path]:
+def atomic_path(target: Path | str, *, create: bool = True) -> Iterator[Path]:
     """Yield a fresh temporary path beside `target`; on success it replaces `target`, on error it goes.
 
     For libraries that want a path to write to (mcap, rerun). The file exists (empty) when yielded,
     created with the usual permissions (0666 minus umask), so a writer opening it keeps them.
+    `create=False` yields a name only, for writers that refuse an existing path (rosbags' Writer).
     """
     target = Path(target)
     directory = target.parent
     directory.mkdir(parents=True, exist_ok=True)
     while True:
         tmp = directory / f".{target.name}.{secrets.token_hex(4)}.tmp"
+        if not create:
+            if tmp.exists():  # pragma: no cover - 32 random bits collided
+                continue
+            break
         try:
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         except FileExistsError:  # pragma: no cover - 32 random bits collided

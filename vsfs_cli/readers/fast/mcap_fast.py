@@ -17,6 +17,7 @@ import numpy as np
 from mcap.records import Channel as McapChannel
 from mcap.records import Schema
 
+from vsfs_cli.model.signals import F64, I64
 from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.fast.mcap_records import iter_chunks
 from vsfs_cli.readers.messages import (
@@ -28,7 +29,6 @@ from vsfs_cli.readers.messages import (
     normalize_msgtype,
     orientation_fields,
 )
-from vsfs_cli.model.signals import F64, I64
 
 Decoded = tuple[I64, I64, dict[str, F64]]  # header_ns (0 where unset), log_ns, fields
 
