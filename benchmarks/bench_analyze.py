@@ -73,7 +73,7 @@ def make_mcap(work: Path, minutes: float) -> Path:
     return path
 
 
-def _mcap_messages(path: Path):  # noqa: ANN202
+def _mcap_messages(path: Path):
     """(topic, msgtype, log_ns, cdr payload) in file order, through the fast record walker."""
     from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 
@@ -179,7 +179,9 @@ def run_vsfs(args: list[str], out: Path | None = None) -> tuple[float, float, st
 
 
 def analyze(log: Path, out: Path, formats: str, repeat: int) -> tuple[float, float]:
-    runs = [run_vsfs(["analyze", str(log), "--out", str(out), "--format", formats], out) for _ in range(repeat)]
+    runs = [
+        run_vsfs(["analyze", str(log), "--out", str(out), "--format", formats], out) for _ in range(repeat)
+    ]
     return min(r[0] for r in runs), max(r[1] for r in runs)
 
 
@@ -281,7 +283,10 @@ def main() -> None:
         res["peer_s"] = b
         if isinstance(a["mcap"], float):
             res["b_over_a"] = b / a["mcap"]
-        print(f"(b) peer script: {b:.1f} s; b/a = {res.get('b_over_a', float('nan')):.1f} (goal >= 30)", flush=True)
+        print(
+            f"(b) peer script: {b:.1f} s; b/a = {res.get('b_over_a', float('nan')):.1f} (goal >= 30)",
+            flush=True,
+        )
 
     if args.hour:
         hour = make_mcap(args.work, 60.0)
@@ -289,8 +294,11 @@ def main() -> None:
         res["hour_floor_s"] = best(lambda: floors.floor_mcap(hour), 1)
         t, r = analyze(hour, out, "csv", 1)
         res["hour_analyze_s"], res["hour_peak_rss_mib"] = t, r
-        print(f"    1 h: {res['hour_messages']} msgs, floor {res['hour_floor_s']:.2f} s, analyze {t:.1f} s, "
-              f"peak RSS {r:.0f} MiB (goal <= 2560)", flush=True)
+        print(
+            f"    1 h: {res['hour_messages']} msgs, floor {res['hour_floor_s']:.2f} s, analyze {t:.1f} s, "
+            f"peak RSS {r:.0f} MiB (goal <= 2560)",
+            flush=True,
+        )
 
     text = json.dumps(res, indent=2, default=float)
     if args.json:

@@ -23,10 +23,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from vsfs_cli.batch.run import execute
+from vsfs_cli.batch.run import execute  # noqa: E402
 from vsfs_cli.batch.settings import BatchSettings  # noqa: E402
-from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
-from vsfs_cli.sim.lipm import simulate
+from vsfs_cli.sim.gait import GaitSpec, InjectedSlip  # noqa: E402
+from vsfs_cli.sim.lipm import simulate  # noqa: E402
 from vsfs_cli.sim.logfiles import write_simulation  # noqa: E402
 
 HEADING = "## Batch scaling"

@@ -15,10 +15,10 @@ import numpy as np
 GRAVITY = 9.806
 
 
-def _model(period: float, z_c: float, q: float, r: float):  # noqa: ANN202
+def _model(period: float, z_c: float, q: float, r: float):
     from filterpy.kalman import KalmanFilter
 
-    T = period  # noqa: N806
+    T = period
     kf = KalmanFilter(dim_x=4, dim_z=1, dim_u=1)
     w2 = GRAVITY / z_c
     # The paper's eq. (7) A and B (DESIGN.md §1), as the user would type them from the paper.
@@ -58,7 +58,12 @@ def run(path: Path, topics: dict[str, str], z_c: float = 0.8) -> dict[str, np.nd
             else:
                 fz = msg.wrench.force
                 rows[role].append((t, fz.x, fz.y, fz.z))
-    names = {"imu": ["ax", "ay", "az"], "zmp": ["x", "y"], "left": ["fx", "fy", "fz"], "right": ["fx", "fy", "fz"]}
+    names = {
+        "imu": ["ax", "ay", "az"],
+        "zmp": ["x", "y"],
+        "left": ["fx", "fy", "fz"],
+        "right": ["fx", "fy", "fz"],
+    }
     frames = []
     for role, data in rows.items():
         df = pd.DataFrame(data, columns=["t", *names[role]])

@@ -14,7 +14,6 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # run from a checkout without installing
 
-import numpy as np  # noqa: E402
 
 from vsfs_cli.signals import Channel  # noqa: E402
 from vsfs_cli.simlogs import write_simulation  # noqa: E402
@@ -53,7 +52,14 @@ FORMATS = (".mcap", ".csv")
 
 # ROS 2 bags (zstd file compression) of a short walk: one step, 200 Hz sensors, 100 Hz ZMP, one slip.
 SHORT = replace(
-    GAIT, steps=1, stand_start=0.8, stand_end=0.4, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0, seed=5,
+    GAIT,
+    steps=1,
+    stand_start=0.8,
+    stand_end=0.4,
+    imu_rate=200.0,
+    ft_rate=200.0,
+    zmp_rate=100.0,
+    seed=5,
     slips=(InjectedSlip(leg="right", start_s=0.95, duration_s=0.3, force_n=40.0, direction_deg=0.0),),
 )
 ROS2_BAGS = {"rosbag2-sqlite3-zstd": "short_gait_ros2_sqlite3", "rosbag2-mcap-zstd": "short_gait_ros2_mcap"}
@@ -61,8 +67,18 @@ ROS2_BAGS = {"rosbag2-sqlite3-zstd": "short_gait_ros2_sqlite3", "rosbag2-mcap-zs
 # Feet known only through TF: no ZMP channel, wrenches in the sensor frames l_ft / r_ft (30° heading),
 # 0.1 m above the soles (so the torques are not zero); one step, sensors at 250 Hz, TF at 100 Hz.
 TF_FEET = replace(
-    GAIT, steps=1, stand_start=0.8, stand_end=0.3, imu_rate=250.0, ft_rate=250.0, heading_deg=30.0,
-    publish_zmp=False, publish_tf=True, ft_height=0.1, wrench_frame="foot", seed=7,
+    GAIT,
+    steps=1,
+    stand_start=0.8,
+    stand_end=0.3,
+    imu_rate=250.0,
+    ft_rate=250.0,
+    heading_deg=30.0,
+    publish_zmp=False,
+    publish_tf=True,
+    ft_height=0.1,
+    wrench_frame="foot",
+    seed=7,
     slips=(InjectedSlip(leg="right", start_s=0.9, duration_s=0.3, force_n=40.0, direction_deg=0.0),),
 )
 # A log with a 100 ms gap in every channel (a recorder stall) at 2.0 s: two segments.
@@ -78,7 +94,9 @@ def with_gap(sim: Simulation, start_s: float, duration_s: float) -> Simulation:
     for role, ch in sim.channels.items():
         keep = (ch.header_ns < t0) | (ch.header_ns >= t1)
         fields = {k: v[keep] for k, v in ch.fields.items()}
-        channels[role] = Channel(ch.topic, ch.msgtype, ch.header_ns[keep], ch.log_ns[keep], fields, ch.frame_id)
+        channels[role] = Channel(
+            ch.topic, ch.msgtype, ch.header_ns[keep], ch.log_ns[keep], fields, ch.frame_id
+        )
     return replace(sim, channels=channels)
 
 

@@ -74,7 +74,9 @@ def assert_events_match(analysis, events: pd.DataFrame) -> None:
         starts = np.array([e.start_ns for e in same_leg], dtype=np.int64)
         assert len(starts), f"no event on the {want['leg']} leg"
         err_s = np.min(np.abs(starts - int(want["start_stamp_ns"]))) / 1e9
-        assert err_s <= START_TOLERANCE_S, f"{want['leg']} slip at {want['start_s']} s found {err_s:.3f} s off"
+        assert err_s <= START_TOLERANCE_S, (
+            f"{want['leg']} slip at {want['start_s']} s found {err_s:.3f} s off"
+        )
 
 
 @pytest.mark.parametrize("suffix", [".mcap", ".csv"])

@@ -95,7 +95,10 @@ def test_defaults_without_file() -> None:
         ("[detect]\nmin_slip_duration = -1\n", r"min_slip_duration = -1: must be 0 or greater"),
         ('[channels]\ntime_source = "wall"\n', r"time_source = 'wall': must be one of 'header', 'log'"),
         ("[channels]\nimu = 3\n", r"\[channels\] imu = 3: must be a topic name or a table"),
-        ('[channels]\nleft = { topic = "/a", forse = "x" }\n', r"left.forse: unknown key \(did you mean 'force'\?\)"),
+        (
+            '[channels]\nleft = { topic = "/a", forse = "x" }\n',
+            r"left.forse: unknown key \(did you mean 'force'\?\)",
+        ),
         ('[channels]\nleft = { topic = "/a", force = "x..y" }\n', r"left.force = 'x..y': bad step"),
         ('[channels]\nleft = { force = "a.b" }\n', r"\[channels\] left: field paths need the topic too"),
         (

@@ -41,7 +41,7 @@ right = { topic = "/robot/state", force = "feet[1].wrench.force", torque = "feet
 left_pose = { topic = "/robot/state", position = "feet[0].pose.position", stamp = "header.stamp" }
 right_pose = { topic = "/robot/state", position = "feet[1].pose.position", stamp = "header.stamp" }
 """
-)  # noqa: E501
+)
 
 
 def _store(which: Stores) -> Any:
@@ -183,7 +183,8 @@ def _analyze(path: Path) -> pd.DataFrame:
 @pytest.mark.parametrize("which", ["custom_mcap", "custom_bag"])
 def test_custom_state_type_gives_the_standard_slip_csv(logs, which) -> None:
     ref, got = _analyze(logs["standard"]), _analyze(logs[which])
-    assert list(got.columns) == list(ref.columns) and len(got) == len(ref) > 1000
+    assert list(got.columns) == list(ref.columns)
+    assert len(got) == len(ref) > 1000
     np.testing.assert_array_equal(got["stamp_ns"], ref["stamp_ns"])
     slip = [c for c in ref.columns if c.startswith(("slip_", "est_", "meas_"))]
     assert np.abs(got[slip].to_numpy() - ref[slip].to_numpy()).max() <= 1e-6
@@ -197,8 +198,8 @@ def test_a_custom_channel_without_stamp_path_says_it_uses_log_time(logs, tmp_pat
         PATHS.replace(', torque = "feet[1].wrench.torque", stamp = "header.stamp"', ""), encoding="utf-8"
     )
     out = tmp_path / "out"
-    result = CliRunner().invoke(app, ["analyze", str(logs["custom_mcap"]), "--config", str(toml), "--out", str(out),
-                                      "--format", "csv", "--json"])  # fmt: skip
+    args = ["analyze", str(logs["custom_mcap"]), "--config", str(toml), "--out", str(out), "--format", "csv"]
+    result = CliRunner().invoke(app, [*args, "--json"])
     assert result.exit_code == 0, result.output
     assert (
         "topic '/robot/state' (right): no stamp path, so the log time is used; if the message has a stamp, "
@@ -209,4 +210,5 @@ def test_a_custom_channel_without_stamp_path_says_it_uses_log_time(logs, tmp_pat
 def test_info_shows_the_roles_of_the_custom_topic(logs) -> None:
     result = CliRunner().invoke(app, ["info", str(logs["custom_mcap"])])
     assert result.exit_code == 0, result.output
-    assert "/robot/state" in result.output and STATE in result.output
+    assert "/robot/state" in result.output
+    assert STATE in result.output

@@ -1,4 +1,5 @@
-"""`vsfs analyze sample_logs/<log>` needs no flags, writes its outputs and finds exactly the injected slips."""
+"""`vsfs analyze sample_logs/<log>` needs no flags, writes its outputs and finds exactly the injected
+slips."""
 
 from __future__ import annotations
 
@@ -56,7 +57,8 @@ def test_sample_log_gives_exactly_the_injected_slips(log: Path, truth_events: Pa
     for _, slip in want.iterrows():
         same_leg = found[found["leg"] == slip["leg"]]
         offsets = (same_leg["start_stamp_ns"] - slip["start_stamp_ns"]).abs()
-        assert len(offsets) and offsets.min() <= START_TOLERANCE_NS, (slip.to_dict(), found.to_dict("records"))
+        assert len(offsets), (slip.to_dict(), found.to_dict("records"))
+        assert offsets.min() <= START_TOLERANCE_NS, (slip.to_dict(), found.to_dict("records"))
 
     summary = json.loads((tmp_path / f"{stem}.summary.json").read_text())
     assert summary["samples"] == len(pd.read_csv(tmp_path / f"{stem}.slip.csv"))

@@ -65,7 +65,8 @@ def test_forces_add_up_to_the_lipm(sim: Simulation) -> None:
     for i, applied in enumerate((tr.applied_left, tr.applied_right)):
         off = ~tr.contact[:, i]
         assert off.any()
-        assert np.all(tr.fz[off, i] == 0) and np.all(applied[off] == 0)
+        assert np.all(tr.fz[off, i] == 0)
+        assert np.all(applied[off] == 0)
         np.testing.assert_allclose(tr.fz[off, 1 - i], m * GRAVITY)
     # Horizontal split in proportion to the vertical forces (the simulator's truth convention).
     share = tr.fz[:, 0] / (m * GRAVITY)
@@ -80,8 +81,9 @@ def test_zmp_is_the_load_weighted_mean_of_the_feet(sim: Simulation) -> None:
 
 def test_gait_phases_tile_the_walk_and_match_the_contacts(sim: Simulation) -> None:
     phases = gait_phases(sim.spec)
-    assert phases[0].start_s == 0.0 and phases[-1].end_s == pytest.approx(sim.spec.duration_s)
-    assert all(a.end_s == pytest.approx(b.start_s) for a, b in zip(phases, phases[1:], strict=False))
+    assert phases[0].start_s == 0.0
+    assert phases[-1].end_s == pytest.approx(sim.spec.duration_s)
+    assert all(a.end_s == pytest.approx(b.start_s) for a, b in itertools.pairwise(phases))
     singles = [p.kind for p in phases if p.kind in ("left", "right")]
     assert singles == ["right", "left"][: sim.spec.steps]  # the left foot lifts first
     t = sim.truth.time_s
@@ -119,14 +121,15 @@ def test_a_left_slip_changes_only_the_left_force_along_its_direction(
     assert np.all(np.abs(diff[outside]) <= FORCE_LSB)
     # The truth says the same.
     tr = slipping.truth
-    k = int(round((slip.start_s + slip.duration_s / 2) * 1000))
+    k = round((slip.start_s + slip.duration_s / 2) * 1000)
     np.testing.assert_allclose(tr.slip_left[k], -want, atol=1e-9)
     assert not np.any(tr.slip_right)
 
 
 def test_slip_events_are_listed_in_the_truth(sim: Simulation) -> None:
     (event,) = sim.events
-    assert event.leg == "left" and event.peak_n == 40.0
+    assert event.leg == "left"
+    assert event.peak_n == 40.0
     assert event.start_ns == sim.spec.start_ns + 3_000_000_000
     assert event.end_ns == sim.spec.start_ns + 3_200_000_000
     peak = np.max(np.linalg.norm(sim.truth.slip_left, axis=1))
@@ -195,11 +198,13 @@ def test_channel_clocks_are_realistic(sim: Simulation) -> None:
     for role, ch in sim.channels.items():
         assert set(ch.fields) >= {"fx", "fy", "fz"} or role in ("imu", "zmp")
         dt = np.diff(ch.header_ns)
-        assert np.all(dt > 0) and np.all(np.diff(ch.log_ns) > 0)
+        assert np.all(dt > 0)
+        assert np.all(np.diff(ch.log_ns) > 0)
         assert np.median(dt) == pytest.approx(1e9 / rates[role], rel=1e-3)
         assert 5_000 < np.std(dt) < 60_000  # stamp jitter, ~20 µs
         delay = ch.log_ns - ch.header_ns
-        assert delay.min() >= 200_000 and delay.max() <= 2_100_000
+        assert delay.min() >= 200_000
+        assert delay.max() <= 2_100_000
         assert sim.spec.start_ns <= ch.header_ns[0] <= sim.spec.start_ns + 2_100_000
         assert ch.header_ns[-1] <= sim.truth.stamp_ns[-1]
     starts = {int(ch.header_ns[0]) for ch in sim.channels.values()}
@@ -254,7 +259,8 @@ def test_mcap_is_a_readable_ros2_log(tmp_path: Path, sim: Simulation) -> None:
         assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
         assert all(c.compression == "zstd" for c in summary.chunk_indexes)
         for schema, channel, message in reader.iter_messages():
-            assert message.log_time > 0 and message.publish_time == message.log_time
+            assert message.log_time > 0
+            assert message.publish_time == message.log_time
             msg = store.deserialize_cdr(message.data, schema.name)
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             assert 0 < stamp < message.log_time
@@ -265,7 +271,8 @@ def test_mcap_is_a_readable_ros2_log(tmp_path: Path, sim: Simulation) -> None:
     assert [s for s, _, _ in seen["/imu/data"]] == imu.header_ns.tolist()
     assert [t for _, t, _ in seen["/imu/data"]] == imu.log_ns.tolist()
     first = seen["/imu/data"][0][2]
-    assert first.linear_acceleration.z == imu.fields["az"][0] and first.orientation.w == imu.fields["qw"][0]
+    assert first.linear_acceleration.z == imu.fields["az"][0]
+    assert first.orientation.w == imu.fields["qw"][0]
     left = seen["/left_foot/wrench"]
     assert left[0][2].header.frame_id == "world"
     np.testing.assert_array_equal([m.wrench.force.x for _, _, m in left], sim.channels["left"].fields["fx"])
@@ -321,8 +328,10 @@ def test_truth_files_and_config_beside_the_log(tmp_path: Path, sim: Simulation) 
     events = pd.read_csv(tmp_path / "walk.truth_events.csv")
     assert tuple(events.columns) == EVENT_COLUMNS
     row = events.iloc[0]
-    assert row["leg"] == "left" and row["start_stamp_ns"] == sim.events[0].start_ns
-    assert row["duration_s"] == pytest.approx(0.2) and row["peak_slip_n"] == pytest.approx(40.0)
+    assert row["leg"] == "left"
+    assert row["start_stamp_ns"] == sim.events[0].start_ns
+    assert row["duration_s"] == pytest.approx(0.2)
+    assert row["peak_slip_n"] == pytest.approx(40.0)
 
 
 def test_vsfs_toml_is_written_when_missing(tmp_path: Path) -> None:

@@ -50,7 +50,8 @@ def test_the_offset_is_warned_with_the_per_channel_fix(runs) -> None:
     ref, _ = runs["reference"]
     got, warnings = runs["offset"]
     (clock,) = _clock(warnings)
-    assert "left -200 ms" in clock and "the sensors' clocks disagree" in clock
+    assert "left -200 ms" in clock
+    assert "the sensors' clocks disagree" in clock
     assert clock.endswith(
         'use the log time for left: [channels] left = { topic = "/left_foot/wrench", time_source = "log" } '
         "(or --time-source log for all)"

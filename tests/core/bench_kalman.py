@@ -4,7 +4,6 @@ Prints samples/s per axis for a few lengths (best of several runs, gains already
 largest difference from the reference loop on a 100k-sample noisy LIPM gait, relative to each state's
 largest magnitude.
 """
-# ruff: noqa: RUF001
 
 from __future__ import annotations
 

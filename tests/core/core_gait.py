@@ -3,7 +3,6 @@
 Not a simulator: the CoM is chosen analytically and the ZMP follows from the LIPM, p = c − c̈/ω², so the
 filter's model holds exactly; forces are split between the feet by F_z, so a correct core sees no slip.
 """
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

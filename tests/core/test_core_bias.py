@@ -1,5 +1,4 @@
 """IMU bias lock at a standing start."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

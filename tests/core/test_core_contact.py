@@ -1,5 +1,4 @@
 """Contact: Schmitt trigger with hysteresis and debounce; support phases."""
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
 """Slip events: threshold, hysteresis, contact gating, minimum duration, peak."""
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

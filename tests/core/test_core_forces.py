@@ -1,5 +1,4 @@
 """Force splits, α, c_ymax recording, slip force (eq. 15)."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
 """IMU frame to world, heading, heading-frame lateral offset."""
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

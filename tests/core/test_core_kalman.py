@@ -1,6 +1,5 @@
 """The Kalman filter of eq. (7): the fast path against the plain loop, the gain sequence against the
 DARE, and the LIPM's exact solutions."""
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
 """Disturbance observer: exact low-pass, and recovery of a CoM offset the filter cannot see."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

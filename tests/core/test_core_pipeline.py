@@ -1,6 +1,5 @@
 """analyze_signals end to end on a LIPM gait: no slip where there is none, slips on the right leg and
 axis, heading invariance of α, segments, warnings and refusals."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

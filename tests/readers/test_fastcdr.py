@@ -18,7 +18,7 @@ TYPES = [
 ]
 
 
-def make_msg(ts, msgtype: str, rng: np.random.Generator, frame_id: str):  # noqa: ANN001, ANN201
+def make_msg(ts, msgtype: str, rng: np.random.Generator, frame_id: str):
     t = ts.types
     sec = int(rng.integers(0, 2**31 - 1))
     nsec = int(rng.integers(0, 1_000_000_000))
@@ -29,7 +29,7 @@ def make_msg(ts, msgtype: str, rng: np.random.Generator, frame_id: str):  # noqa
         header = t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame_id)
     v3 = t["geometry_msgs/msg/Vector3"]
 
-    def vec():  # noqa: ANN202
+    def vec():
         return v3(*rng.normal(size=3))
 
     if msgtype.endswith("Imu"):
@@ -49,7 +49,7 @@ def make_msg(ts, msgtype: str, rng: np.random.Generator, frame_id: str):  # noqa
     return t[msgtype](header=header, vector=vec())
 
 
-def expected(msg, msgtype: str) -> dict[str, float]:  # noqa: ANN001
+def expected(msg, msgtype: str) -> dict[str, float]:
     stamp = msg.header.stamp
     out = {"header_ns": stamp.sec * 1_000_000_000 + stamp.nanosec}
     if msgtype.endswith("Imu"):
@@ -69,7 +69,7 @@ def frame_ids(rng: np.random.Generator, n: int) -> list[str]:
     return ["f" * int(k) for k in rng.integers(0, 13, size=n)]
 
 
-def check(decoded, msgs, msgtype: str) -> None:  # noqa: ANN001
+def check(decoded, msgs, msgtype: str) -> None:
     assert decoded is not None
     assert set(decoded) == {"header_ns", *field_names(msgtype)}
     for i, m in enumerate(msgs):
@@ -138,7 +138,9 @@ def test_big_endian_declines() -> None:
     assert be[1] == 0
     assert decode_batch(msgtype, [be]) is None
     le = bytes(ROS2.serialize_cdr(msg, msgtype))
-    assert decode_batch(msgtype, [le, be]) is None  # one odd message sends the whole batch to the generic path
+    assert (
+        decode_batch(msgtype, [le, be]) is None
+    )  # one odd message sends the whole batch to the generic path
 
 
 @pytest.mark.parametrize("cut", [1, 5, 8, 17, 30])

@@ -200,10 +200,14 @@ def test_config_only_roles_name_the_config_key_not_a_flag() -> None:
     msg = plan(topics, left_pose="/nope").problems[0]
     assert msg.startswith("[channels] left_pose '/nope': no such topic in log.mcap")
     msg = plan(topics, right_pose="/imu/data").problems[0]
-    assert msg.startswith("[channels] right_pose '/imu/data' is sensor_msgs/msg/Imu, the right-foot pose needs")
+    assert msg.startswith(
+        "[channels] right_pose '/imu/data' is sensor_msgs/msg/Imu, the right-foot pose needs"
+    )
     assert '[channels] right_pose = { topic = "/imu/data", ... }' in msg
     msg = plan(topics, tf="/zmp").problems[0]
-    assert msg == "[channels] tf '/zmp' is geometry_msgs/msg/PointStamped, the TF needs tf2_msgs/msg/TFMessage"
+    assert (
+        msg == "[channels] tf '/zmp' is geometry_msgs/msg/PointStamped, the TF needs tf2_msgs/msg/TFMessage"
+    )
     two = [*standard(), topic("/left_foot/pose", POSE), topic("/l_foot/pose", POSE)]
     msg = plan(two).problems[0]
     assert msg.endswith('choose one with [channels] left_pose = "TOPIC"')
@@ -212,7 +216,8 @@ def test_config_only_roles_name_the_config_key_not_a_flag() -> None:
     assert why["/l_foot/pose"] == "[channels] left_pose"
     assert why["/left_foot/pose"] == "left_pose chosen by [channels] left_pose"
     for problem in (*plan(topics, left_pose="/nope").problems, *plan(two).problems):
-        assert "--left_pose" not in problem and "--tf" not in problem
+        assert "--left_pose" not in problem
+        assert "--tf" not in problem
 
 
 def test_one_topic_feeds_several_roles_through_field_paths() -> None:
@@ -220,8 +225,15 @@ def test_one_topic_feeds_several_roles_through_field_paths() -> None:
     paths = (("left", (("force", "feet[0].wrench.force"),)), ("right", (("force", "feet[1].wrench.force"),)))
     topics = [topic("/imu/data", IMU), state, topic("/zmp", POINT)]
     result = plan_mapping(topics, ChannelParams(left="/robot/state", right="/robot/state", paths=paths), "x")
-    assert result.require() == {"left": "/robot/state", "right": "/robot/state", "imu": "/imu/data", "zmp": "/zmp"}
+    assert result.require() == {
+        "left": "/robot/state",
+        "right": "/robot/state",
+        "imu": "/imu/data",
+        "zmp": "/zmp",
+    }
     assert {t.topic: t.reason for t in result.topics}["/robot/state"] == "--left + --right (field paths)"
     one = ChannelParams(left="/left_foot/wrench", right="/left_foot/wrench", paths=paths[:1])
-    with pytest.raises(InputError, match="both name '/left_foot/wrench'; each role needs its own topic, unless"):
+    with pytest.raises(
+        InputError, match="both name '/left_foot/wrench'; each role needs its own topic, unless"
+    ):
         plan_mapping(standard(), one, "x").require()

@@ -46,7 +46,7 @@ def spy(monkeypatch: pytest.MonkeyPatch) -> dict[str, object]:
     seen: dict[str, object] = {}
     real = mcap_fast.read_fast
 
-    def wrapped(*args, **kw):  # noqa: ANN002, ANN003, ANN202
+    def wrapped(*args, **kw):
         out = real(*args, **kw)
         seen.update(out)
         return out
@@ -55,13 +55,13 @@ def spy(monkeypatch: pytest.MonkeyPatch) -> dict[str, object]:
     return seen
 
 
-def random_topics(ros, n: int, seed: int):  # noqa: ANN001, ANN201
+def random_topics(ros, n: int, seed: int):
     """Random values, varying frame_id lengths, partly invalid orientations, a few zero stamps."""
     rng = np.random.default_rng(seed)
     T = ros.Topic
     stamps = ros.T0 + np.cumsum(rng.integers(900_000, 1_100_000, size=n))
 
-    def hdr(msg, k):  # noqa: ANN001, ANN202
+    def hdr(msg, k):
         msg.header.frame_id = "f" * int(rng.integers(0, 11))
         if k % 37 == 5:
             msg.header.stamp.sec, msg.header.stamp.nanosec = 0, 0
@@ -88,7 +88,11 @@ OPTIONS = [
     {"compression": CompressionType.ZSTD, "chunk_size": 4096},
     {"compression": CompressionType.LZ4, "chunk_size": 20_000},
     {"compression": CompressionType.NONE},
-    {"compression": CompressionType.ZSTD, "chunk_size": 4096, "index_types": IndexType.ALL & ~IndexType.MESSAGE},
+    {
+        "compression": CompressionType.ZSTD,
+        "chunk_size": 4096,
+        "index_types": IndexType.ALL & ~IndexType.MESSAGE,
+    },
 ]
 
 
@@ -98,13 +102,16 @@ def test_fast_equals_generic(mcap_file, ros, monkeypatch, options, seed) -> None
     path = mcap_file(random_topics(ros, 600, seed), metadata={"vsfs": {"mass": "30"}}, **options)
     seen = spy(monkeypatch)
     fast = read(path, fast=True)
-    assert len(seen) == 4 and all(v is not None for v in seen.values())  # the fast path did the work
+    assert len(seen) == 4
+    assert all(v is not None for v in seen.values())
     assert_same(fast, read(path, fast=False))
 
 
 def test_imu_all_orientations_invalid(mcap_file, ros, monkeypatch) -> None:
     topics = ros.biped_topics(50)
-    topics["/imu/data"] = ros.Topic(ros.IMU, [(t, ros.imu(t, (1, 2, 3), (1, 0, 0, 0), -1.0)) for t, _ in topics["/zmp"].messages])
+    topics["/imu/data"] = ros.Topic(
+        ros.IMU, [(t, ros.imu(t, (1, 2, 3), (1, 0, 0, 0), -1.0)) for t, _ in topics["/zmp"].messages]
+    )
     path = mcap_file(topics)
     seen = spy(monkeypatch)
     fast = read(path, fast=True)
@@ -123,16 +130,21 @@ def test_big_endian_topic_goes_generic(mcap_file, ros, monkeypatch) -> None:
     path = mcap_file(topics)
     seen = spy(monkeypatch)
     fast = read(path, fast=True)
-    assert seen["/left_foot/wrench"] is None and seen["/imu/data"] is not None
+    assert seen["/left_foot/wrench"] is None
+    assert seen["/imu/data"] is not None
     assert_same(fast, read(path, fast=False))
 
 
 def test_same_name_other_layout_goes_generic(mcap_file, ros, tmp_path, monkeypatch) -> None:
     """A schema called geometry_msgs/msg/PointStamped with other fields is not trusted by its name."""
-    assert not mcap_fast.standard_layout("geometry_msgs/msg/PointStamped", "ros2msg", b"float64 y\nfloat64 x\n")
+    assert not mcap_fast.standard_layout(
+        "geometry_msgs/msg/PointStamped", "ros2msg", b"float64 y\nfloat64 x\n"
+    )
     text = ros.write_mcap.__globals__["STORE"].generate_msgdef(ros.POINT, ros_version=2)[0]
     assert mcap_fast.standard_layout(ros.POINT, "ros2msg", text.encode())
-    assert not mcap_fast.standard_layout(ros.POINT, "ros2msg", text.replace("float64 x", "float32 x").encode())
+    assert not mcap_fast.standard_layout(
+        ros.POINT, "ros2msg", text.replace("float64 x", "float32 x").encode()
+    )
 
 
 def test_damaged_payload_same_error(mcap_file, ros) -> None:
@@ -159,12 +171,16 @@ def test_multiple_channels_one_topic(mcap_file, ros, tmp_path, monkeypatch) -> N
         w.start("ros2", "t")
         ids = {}
         for name, topic in topics.items():
-            sid = w.register_schema(topic.msgtype, "ros2msg", store.generate_msgdef(topic.msgtype, ros_version=2)[0].encode())
+            sid = w.register_schema(
+                topic.msgtype, "ros2msg", store.generate_msgdef(topic.msgtype, ros_version=2)[0].encode()
+            )
             ids[name] = [w.register_channel(name, "cdr", sid) for _ in range(2 if name == "/zmp" else 1)]
         for name, topic in topics.items():
             for i, (t, m) in enumerate(topic.messages):
                 cid = ids[name][i % len(ids[name])]
-                w.add_message(cid, log_time=t, data=bytes(store.serialize_cdr(m, topic.msgtype)), publish_time=t)
+                w.add_message(
+                    cid, log_time=t, data=bytes(store.serialize_cdr(m, topic.msgtype)), publish_time=t
+                )
         w.finish()
     seen = spy(monkeypatch)
     fast = read(path, fast=True)
@@ -185,14 +201,16 @@ def test_vector3stamped_zmp_takes_the_fast_path(mcap_file, ros, monkeypatch) -> 
     T = ros.write_mcap.__globals__["T"]
     vector = "geometry_msgs/msg/Vector3Stamped"
     topics = ros.biped_topics(60)
+    vec3 = T["geometry_msgs/msg/Vector3"]
     topics["/zmp"] = ros.Topic(vector, [
-        (t, T[vector](header=m.header, vector=T["geometry_msgs/msg/Vector3"](x=m.point.x, y=m.point.y, z=0.5)))
+        (t, T[vector](header=m.header, vector=vec3(x=m.point.x, y=m.point.y, z=0.5)))
         for t, m in topics["/zmp"].messages
     ])  # fmt: skip
     path = mcap_file(topics)
     seen = spy(monkeypatch)
     fast = read(path, fast=True)
-    assert set(seen) == set(topics) and all(v is not None for v in seen.values())
+    assert set(seen) == set(topics)
+    assert all(v is not None for v in seen.values())
     assert fast.channels["zmp"].msgtype == vector
     assert_same(fast, read(path, fast=False))
     np.testing.assert_array_equal(fast.channels["zmp"].fields["y"], [-0.002 * k for k in range(60)])
@@ -202,14 +220,16 @@ def test_fast_path_failure_is_an_input_error_not_a_silent_fallback(mcap_file, mo
     """Only NotFastDecodable falls back to the generic decoder; any other failure names the file."""
     path = mcap_file()
 
-    def broken(*_args, **_kw):  # noqa: ANN002, ANN003, ANN202
+    def broken(*_args, **_kw):
         raise ValueError("bad record length")
 
     monkeypatch.setattr("vsfs_cli.readers.fast.mcap_fast.fastcdr.decode_batch", broken)
-    with pytest.raises(InputError, match=r"log\.mcap: cannot read MCAP chunks \(ValueError: bad record length\)"):
+    with pytest.raises(
+        InputError, match=r"log\.mcap: cannot read MCAP chunks \(ValueError: bad record length\)"
+    ):
         read(path, fast=True)
 
-    def declines(*_args, **_kw):  # noqa: ANN002, ANN003, ANN202
+    def declines(*_args, **_kw):
         raise mcap_fast.NotFastDecodable("no layout")
 
     monkeypatch.setattr("vsfs_cli.readers.mcap_reader.read_fast", declines)

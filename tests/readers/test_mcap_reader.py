@@ -199,7 +199,9 @@ def test_overrides_and_ambiguity_through_read_log(mcap_file, ros) -> None:
 def test_unsupported_encoding(mcap_file, ros) -> None:
     topics = ros.biped_topics(20)
     topics["/zmp"].encoding = "protobuf"
-    with pytest.raises(InputError, match=r"topic '/zmp' \(zmp\): message encoding 'protobuf' is not supported"):
+    with pytest.raises(
+        InputError, match=r"topic '/zmp' \(zmp\): message encoding 'protobuf' is not supported"
+    ):
         readers.read_log(mcap_file(topics), P)
     topics["/zmp"].encoding = "json"  # with a ros2msg schema
     with pytest.raises(InputError, match=r"schema encoding 'ros2msg' does not go with json messages"):

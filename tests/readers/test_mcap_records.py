@@ -13,8 +13,15 @@ from vsfs_cli.errors import InputError
 from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 
 
-def write_file(path: Path, *, compression: CompressionType, chunked: bool, index: IndexType,
-               chunk_size: int = 4000, n: int = 3000) -> None:
+def write_file(
+    path: Path,
+    *,
+    compression: CompressionType,
+    chunked: bool,
+    index: IndexType,
+    chunk_size: int = 4000,
+    n: int = 3000,
+) -> None:
     rng = np.random.default_rng(0)
     with path.open("wb") as f:
         w = Writer(f, chunk_size=chunk_size, compression=compression, index_types=index, use_chunking=chunked)
@@ -26,8 +33,9 @@ def write_file(path: Path, *, compression: CompressionType, chunked: bool, index
             cid = cids[int(rng.integers(0, 3))]
             size = int(rng.integers(0, 60))
             # non-monotonic log times on purpose: output must stay in file order
-            w.add_message(cid, log_time=int(rng.integers(1, 10**12)), data=rng.bytes(size),
-                          publish_time=k, sequence=k)
+            w.add_message(
+                cid, log_time=int(rng.integers(1, 10**12)), data=rng.bytes(size), publish_time=k, sequence=k
+            )
         w.finish()
 
 
@@ -70,8 +78,9 @@ def read_ahead(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) 
 
 
 @pytest.mark.parametrize(("compression", "chunked", "index"), CASES)
-def test_same_messages_as_mcap_reader(tmp_path: Path, compression: CompressionType, chunked: bool,
-                                      index: IndexType, read_ahead: int) -> None:
+def test_same_messages_as_mcap_reader(
+    tmp_path: Path, compression: CompressionType, chunked: bool, index: IndexType, read_ahead: int
+) -> None:
     path = tmp_path / "t.mcap"
     write_file(path, compression=compression, chunked=chunked, index=index)
     topics = {"/t0", "/t2"}
@@ -101,7 +110,7 @@ def test_damaged_index_falls_back_to_walk(tmp_path: Path, monkeypatch: pytest.Mo
     write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL)
     real = mcap_records._Reader.chunk_messages
 
-    def corrupt(self, data, index):  # noqa: ANN001, ANN202
+    def corrupt(self, data, index):
         index = [(cid, offs + 1) for cid, offs in index]
         return real(self, data, index)
 

@@ -41,7 +41,8 @@ def test_info_figures_equal_a_full_read_without_reading_messages(bags, fmt, monk
     with closing(readers.open_log(path, ChannelParams())) as log:
         fast = sorted(log.topics(), key=lambda t: t.topic)
     assert fast == slow
-    assert len(fast) == 6 and all(t.count > 0 and t.end_ns >= t.start_ns > 0 for t in fast)
+    assert len(fast) == 6
+    assert all(t.count > 0 and t.end_ns >= t.start_ns > 0 for t in fast)
     assert {t.topic: t.count for t in fast}["/imu/data"] == len(simulate(SPEC).channels["imu"])
     inspected = readers.inspect(path, ChannelParams())  # what `vsfs info` shows
     assert not inspected.problems

@@ -11,7 +11,6 @@ On the grid, after alignment (align.to_grid calls `world_feet`):
   torque noise would otherwise enter unweighted); rows with no foot in contact hold the last ZMP.
   A foot just below the threshold moves the ZMP by at most CONTACT_MIN_N / (m·g) of the foot spacing.
 """
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ×)
 
 from __future__ import annotations
 

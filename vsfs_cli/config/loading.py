@@ -258,9 +258,7 @@ def _role(role: str) -> Check:
         if isinstance(value, str):
             return _string(value, where)
         if not isinstance(value, dict):
-            raise _fail(
-                where, value, 'must be a topic name or a table, e.g. { topic = "/x", force = "a.b" }'
-            )
+            raise _fail(where, value, 'must be a topic name or a table, e.g. { topic = "/x", force = "a.b" }')
         allowed = ("topic", "time_source", *(k for keys in ROLE_KEYS[role] for k in keys))
         out: dict[str, Any] = {"paths": []}
         for key, item in value.items():

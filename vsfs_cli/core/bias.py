@@ -1,6 +1,5 @@
 """IMU bias lock: a robot standing still has zero CoM acceleration, so what the IMU reads then, in
 world-frame horizontal terms, is bias (sensor offset plus orientation error times g)."""
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

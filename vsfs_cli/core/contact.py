@@ -1,5 +1,4 @@
 """Foot contact from vertical force: Schmitt trigger plus debounce, and the support phase."""
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

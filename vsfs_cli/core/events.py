@@ -1,5 +1,4 @@
 """Slip events per leg: |F_slip| with hysteresis, only in contact, long enough."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

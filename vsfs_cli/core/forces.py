@@ -1,5 +1,4 @@
 """Per-leg applied force from the CoM acceleration (fz or alpha split) and the slip force, eq. (15)."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
 """IMU frame to world, heading, and the robot's heading frame. Vectorized over rows."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

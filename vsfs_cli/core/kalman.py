@@ -19,7 +19,6 @@ Two implementations of the same filter:
   one complex first-order recurrence for the well-conditioned [ċ, c̈] subsystem), and c (and p^f)
   by cumulative sums of their exact increments.
 """
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

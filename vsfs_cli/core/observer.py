@@ -1,6 +1,5 @@
 """Disturbance observer (paper Fig. 2, DESIGN §1): splits the ZMP error into a CoM offset and an
 acceleration error with two first-order low-pass filters, τ1 > τ2."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

@@ -3,7 +3,6 @@
 frames → contact → bias lock → Kalman filter → observer → forces → events, each segment on its own
 (the filter, the latches and the moving averages restart after every gap).
 """
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

@@ -11,7 +11,6 @@ A real F's complex modes come in conjugate pairs: only one of each pair is run, 
 The result equals the step-by-step loop to rounding (≈ cond(V)·1e-16 relative). When V is ill
 conditioned (nearly repeated eigenvalues) the blocked matrix products below are used instead.
 """
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·)
 
 from __future__ import annotations
 

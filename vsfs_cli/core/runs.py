@@ -1,5 +1,4 @@
 """Vectorized building blocks for per-row state machines: runs of equal values, a Schmitt trigger."""
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 

@@ -182,9 +182,7 @@ def _override(
     topic = by_name.get(name)
     flag = _named(role)
     if topic is None:
-        return (
-            f"{flag} {name!r}: no such topic in {source}; topics seen: {_listing(list(by_name.values()))}"
-        )
+        return f"{flag} {name!r}: no such topic in {source}; topics seen: {_listing(list(by_name.values()))}"
     msgtype = normalize_msgtype(topic.msgtype)
     if msgtype != CSV_TYPE and msgtype not in ROLE_TYPES[role] and not custom:
         fix = (

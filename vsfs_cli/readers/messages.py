@@ -52,6 +52,7 @@ ROLE_TYPES: dict[str, tuple[str, ...]] = {
     "tf_static": (TF,),
 }
 
+
 def normalize_msgtype(name: str) -> str:
     """'sensor_msgs/Imu' (ROS 1) or 'sensor_msgs/msg/Imu' (ROS 2) -> 'sensor_msgs/msg/Imu'."""
     parts = name.strip().split("/")

@@ -37,7 +37,7 @@ def truth_at(truth: Truth, header: I64, values: F64) -> F64:
     xp = (truth.stamp_ns - truth.stamp_ns[0]).astype(float)
     flat = values.reshape(len(values), -1)
     out = np.stack([np.interp(x, xp, flat[:, i]) for i in range(flat.shape[1])], axis=-1)
-    return out.reshape((len(header),) + values.shape[1:])
+    return out.reshape((len(header), *values.shape[1:]))
 
 
 def quantise(x: F64, lsb: float) -> F64:

@@ -385,7 +385,6 @@ def _slip_profile(t: F64, slips: list[InjectedSlip], spec: GaitSpec) -> F64:
 # Sensor channels
 
 
-
 def _imu_channel(spec: GaitSpec, truth: Truth, rng: np.random.Generator) -> Channel:
     header, log = sample_clock(spec, truth, spec.imu_rate, rng)
     acc = truth_at(truth, header, truth.com_acc)

@@ -64,7 +64,9 @@ def write_simulation(sim: Simulation, path: Path, fmt: str | None = None) -> lis
     toml = path.parent / "vsfs.toml"
     if not toml.exists():
         robot = f"mass = {sim.spec.mass!r}\ncom_height = {sim.spec.com_height!r}\n"
-        text = f"# Robot parameters for the logs in this directory (written by vsfs simulate).\n[robot]\n{robot}"
+        text = (
+            f"# Robot parameters for the logs in this directory (written by vsfs simulate).\n[robot]\n{robot}"
+        )
         with atomic_path(toml) as tmp:
             tmp.write_text(text, encoding="utf-8")
         written.append(toml)

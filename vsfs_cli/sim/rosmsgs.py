@@ -17,8 +17,6 @@ IMU_FRAME_ID = "imu_link"
 WORLD_FRAME_ID = "world"
 
 
-
-
 def ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, Any]]:
     """(topic, msgtype, log_ns, message object of `store`) for every sample, in log-time order."""
     types = store.types
@@ -69,9 +67,8 @@ def ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, A
     def tf(role: str) -> Callable[[Channel, int], Any]:
         return lambda ch, i: tf_message(sim.spec, sim.channels, store, role, i, header)
 
-    build: dict[str, Callable[[Channel, int], Any]] = {
-        "imu": imu, "left": wrench, "right": wrench, "zmp": point, "tf": tf("tf"), "tf_static": tf("tf_static"),
-    }  # fmt: skip
+    build: dict[str, Callable[[Channel, int], Any]] = {"imu": imu, "left": wrench, "right": wrench}
+    build |= {"zmp": point, "tf": tf("tf"), "tf_static": tf("tf_static")}
     roles = list(sim.channels)
     order_role = np.concatenate([np.full(len(sim.channels[r]), k) for k, r in enumerate(roles)])
     order_idx = np.concatenate([np.arange(len(sim.channels[r])) for r in roles])

@@ -5,7 +5,6 @@ Frames: `world -> l_sole, r_sole` (dynamic, /tf: the sole centres, yawed by the 
 `l_sole -> l_ft, r_sole -> r_ft` (static, /tf_static: the F/T sensors, ft_height above the soles).
 A foot's CoP is its sole centre, so the torque about the sensor is τ = (p − r) × f = (d·f_y, −d·f_x, 0).
 """
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ×)
 
 from __future__ import annotations
 
@@ -57,7 +56,9 @@ def _yaw_quat(spec: GaitSpec) -> tuple[float, float, float, float]:
     return math.cos(half), 0.0, 0.0, math.sin(half)
 
 
-def edges(spec: GaitSpec, channels: dict[str, Channel], role: str, i: int) -> list[tuple[int, str, str, tuple[float, ...]]]:
+def edges(
+    spec: GaitSpec, channels: dict[str, Channel], role: str, i: int
+) -> list[tuple[int, str, str, tuple[float, ...]]]:
     """(stamp_ns, parent, child, (x, y, z, qw, qx, qy, qz)) of message i of the tf / tf_static channel."""
     ch = channels[role]
     stamp = int(ch.header_ns[i])

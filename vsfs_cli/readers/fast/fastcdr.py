@@ -18,13 +18,13 @@ uint32 string length (no NUL), chars; then the float64 body.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Literal, Union
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 Encoding = Literal["cdr", "ros1"]
-Batch = Union[Sequence[bytes], tuple[object, NDArray[np.integer], NDArray[np.integer]]]
+Batch = Sequence[bytes] | tuple[object, NDArray[np.integer], NDArray[np.integer]]
 
 # Per type: number of float64 in the body after the header, and output name -> float64 index in it.
 _IMU = {
@@ -184,7 +184,9 @@ def decode_batch(
 
 
 def _output(
-    fields: Mapping[str, int], n: int, out: Mapping[str, np.ndarray] | None  # type: ignore[type-arg]
+    fields: Mapping[str, int],
+    n: int,
+    out: Mapping[str, np.ndarray] | None,  # type: ignore[type-arg]
 ) -> dict[str, NDArray[np.float64] | NDArray[np.int64]]:
     if out is not None:
         if any(out[k].shape != (n,) for k in ("header_ns", *fields)):

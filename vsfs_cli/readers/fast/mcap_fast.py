@@ -36,7 +36,15 @@ Decoded = tuple[I64, I64, dict[str, F64]]  # header_ns (0 where unset), log_ns, 
 _HEADER = ("int32", "uint32", "string")  # header.stamp.sec, header.stamp.nanosec, header.frame_id
 # Each type flattened to its primitive fields in wire order: what fastcdr's layouts assume.
 FLAT_LAYOUTS: dict[str, tuple[str, ...]] = {
-    IMU: (*_HEADER, *("float64",) * 4, "float64[9]", *("float64",) * 3, "float64[9]", *("float64",) * 3, "float64[9]"),
+    IMU: (
+        *_HEADER,
+        *("float64",) * 4,
+        "float64[9]",
+        *("float64",) * 3,
+        "float64[9]",
+        *("float64",) * 3,
+        "float64[9]",
+    ),
     WRENCH: (*_HEADER, *("float64",) * 6),
     POINT: (*_HEADER, *("float64",) * 3),
     VECTOR: (*_HEADER, *("float64",) * 3),
@@ -46,7 +54,6 @@ FLAT_LAYOUTS: dict[str, tuple[str, ...]] = {
 class NotFastDecodable(Exception):
     """The fast path cannot take this read (a type it has no layout for); the generic decoder must.
     The one condition `McapLog` falls back on: anything else is an error of the file."""
-
 
 
 # ROS 1 definitions leave `time` to rosbags' builtin Time (uint32 secs, uint32 nsecs on the wire).
@@ -92,7 +99,9 @@ def standard_layout(schema_name: str, schema_encoding: str, schema_data: bytes) 
         return False
     try:
         text = schema_data.decode("utf-8")
-        types = get_types_from_idl(text) if schema_encoding == "ros2idl" else get_types_from_msg(text, msgtype)
+        types = (
+            get_types_from_idl(text) if schema_encoding == "ros2idl" else get_types_from_msg(text, msgtype)
+        )
     except Exception:
         return False
     if schema_encoding == "ros1msg":

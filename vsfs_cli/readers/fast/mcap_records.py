@@ -374,9 +374,7 @@ def _heads(arr: NDArray[np.uint8], offs: I64) -> NDArray[np.void]:
     return rows[offs].view(_HEAD)
 
 
-def iter_chunks(
-    path: str | Path, want: Want, inventory: Inventory | None = None
-) -> Iterator[ChunkMessages]:
+def iter_chunks(path: str | Path, want: Want, inventory: Inventory | None = None) -> Iterator[ChunkMessages]:
     """Per chunk, the messages of the channels `want` accepts (decided at each Channel record).
 
     inventory, if given, is filled with the schemas, channels and metadata met on the way.
