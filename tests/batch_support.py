@@ -73,14 +73,21 @@ def fake_log(path: Path, slips: int = 0, rows: int = 10, broken: bool = False) -
 
 ANALYZE = None  # the real seam, runner.analyze_one
 
-_CACHE = Path(tempfile.mkdtemp(prefix="vsfs-test-logs-"))
-atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)
 MASS, COM_HEIGHT = 114.0, 0.8
+_CACHE: list[Path] = []  # made on first use, so the pool's workers (which import this module) make none
+
+
+def _cache() -> Path:
+    """The session's folder of simulated logs, removed when the process that made it exits."""
+    if not _CACHE:
+        _CACHE.append(Path(tempfile.mkdtemp(prefix="vsfs-test-logs-")))
+        atexit.register(shutil.rmtree, _CACHE[0], ignore_errors=True)
+    return _CACHE[0]
 
 
 def simulated(slips: bool, suffix: str) -> Path:
     """A short simulated walk (4.5 s; one 60 N slip on the left foot, or none), made once per session."""
-    path = _CACHE / f"{'slippy' if slips else 'clean'}{suffix}"
+    path = _cache() / f"{'slippy' if slips else 'clean'}{suffix}"
     if not path.exists():
         from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
         from vsfs_cli.sim.lipm import simulate
