@@ -1,4 +1,4 @@
-"""The fast command-line coercion (vsfs_cli/cli_startup.py) against typer's own, and that a normal
+"""The fast command-line coercion (vsfs_cli/cli/compat_typer.py) against typer's own, and that a normal
 `vsfs analyze` start no longer imports pydantic."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import typer
 from typer import _coercion
 from typer._click.exceptions import BadParameter
 
-from vsfs_cli.cli import startup as cli_startup
+from vsfs_cli.cli import compat_typer as cli_startup
 from vsfs_cli.cli.app import app
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -116,3 +116,14 @@ def test_without_typer_internals_nothing_is_changed(monkeypatch) -> None:
     done = CliRunner().invoke(app, ["analyze", "x.mcap", "--mass", "heavy"])
     assert done.exit_code == 2
     assert "valid number" in done.output
+
+
+def test_contract_typer_internals_are_there() -> None:
+    """compat_typer's contract: the typer internals it builds on exist (else it silently falls back)."""
+    assert cli_startup._coercion is not None
+    assert cli_startup._param_types is not None
+    assert callable(cli_startup._coercion.build_runtime_param)
+    assert callable(cli_startup._param_types.coerce_cli_path)
+    assert hasattr(typer.core._TyperParameter, "_runtime_param") or any(
+        hasattr(p, "_runtime_param") for _, p in _params()
+    )

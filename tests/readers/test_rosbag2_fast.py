@@ -13,8 +13,8 @@ import pytest
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, Writer
 from test_bag_fast import _assert_identical, _no_generic, _read
 
+from vsfs_cli.readers.compat_rosbags import QuickReader
 from vsfs_cli.readers.fast import rosbag2_sqlite
-from vsfs_cli.readers.fast.rosbag2_sqlite import QuickReader
 
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "short_gait_ros2_sqlite3"
 

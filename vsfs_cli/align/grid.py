@@ -57,7 +57,7 @@ def _absurd(v: F64, limit: float) -> Bool:
     if len(v) and -limit <= v.min() and v.max() <= limit:  # the usual log: two passes, no temporaries
         return np.zeros(len(v), dtype=bool)  # (a NaN fails the comparisons and takes the full check)
     with np.errstate(invalid="ignore"):
-        rows: Bool = (np.isfinite(v) & (np.abs(v) > limit)).any(axis=1)
+        rows: Bool = np.asarray((np.isfinite(v) & (np.abs(v) > limit)).any(axis=1))
     return rows
 
 

@@ -44,7 +44,8 @@ def rotate(q: F64, v: F64) -> F64:
 
 
 def _conj(q: F64) -> F64:
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
+    conj: F64 = q * np.array([1.0, -1.0, -1.0, -1.0])
+    return conj
 
 
 class TfTree:

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Optional
 import typer
 
 from vsfs_cli import __version__
-from vsfs_cli.cli.startup import FastGroup
+from vsfs_cli.cli.compat_typer import FastGroup
 from vsfs_cli.errors import ConfigError, VsfsError
 
 if TYPE_CHECKING:

@@ -7,8 +7,10 @@ handles the plain spellings directly (the same result the adapter gives; tests/t
 compares them) and hands everything else (odd spellings, bad values) to typer's own coercion, so
 results and error messages stay typer's. Parameters of any other kind keep typer's coercion.
 
-This leans on typer internals (`_TyperParameter._runtime_param`, `typer._coercion`); when they are
-not there, nothing is changed and typer works as usual, only slower.
+This is vsfs's one compat module for typer: the only place that uses typer internals
+(`_TyperParameter._runtime_param`, `typer._coercion`, `typer._param_types`; typer pinned <0.30). When
+they are not there, nothing is changed and typer works as usual, only slower; the contract test in
+tests/test_cli_startup.py fails loudly in that case, so a typer upgrade cannot slow vsfs down unseen.
 """
 
 from __future__ import annotations
@@ -57,7 +59,8 @@ if _coercion is not None:
         """Plain values directly; the rest through the coercion typer would have used."""
 
         def _coerce_value(self, value: Any, param: Any, ctx: Any) -> Any:
-            if get_origin(self.annotation) is list:
+            origin: Any = get_origin(self.annotation)
+            if origin is list:
                 items = value if isinstance(value, (list, tuple)) else [value]
                 done = [self._one(get_args(self.annotation)[0], item, param, ctx) for item in items]
                 if all(d is not _NO for d in done):

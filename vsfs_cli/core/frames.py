@@ -92,8 +92,8 @@ def heading_yaw(imu_quat: F64 | None, n: int) -> F64:
     yaw: F64 = _unwrap(angle)
     if ok.all():
         return yaw
-    rows = np.arange(n)
-    filled: F64 = np.interp(rows, rows[ok], yaw)
+    at = np.arange(n)
+    filled: F64 = np.interp(at, at[ok], yaw)
     return filled
 
 

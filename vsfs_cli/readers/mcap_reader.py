@@ -389,7 +389,7 @@ def _frame_content_size(compression: str, frame: bytes) -> int | None:
 
             n = zstandard.frame_content_size(frame)
             return n if n >= 0 else None
-        import lz4.frame  # type: ignore[import-untyped]
+        import lz4.frame
 
         n = lz4.frame.get_frame_info(frame).get("content_size", 0)
         return n if n > 0 else None

@@ -42,9 +42,7 @@ class Rosbag1Log:
                 self._index.open()
             except Exception:
                 self._index = None
-        if self._index is None:
-            self._open_full()
-        self._reader = self._index or self._full
+        self._reader: Reader = self._index if self._index is not None else self._open_full()
 
     def _open_full(self) -> Reader:
         if self._full is None:

@@ -5,7 +5,7 @@ Decoding goes through the one hook (`cdr.decoder_for`). The message definition c
 (rosbag2 stores it since Iron), else from rosbags' Humble store for standard types. On sqlite3
 storage (not message-compressed) the mapped topics of the standard types are fetched in batches and
 decoded with numpy instead (`rosbag2_sqlite.read_fast`), and the bag is opened without rosbags'
-message counts (`rosbag2_sqlite.QuickReader`).
+message counts (`compat_rosbags.QuickReader`).
 
 `topics()` reads no message: counts and spans come from SQL for sqlite3 storage and from the MCAP
 summary and message index for mcap storage (`_storage_stats`). Only if a storage file is neither does
@@ -32,8 +32,9 @@ from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import RawLog, TopicInfo
 from vsfs_cli.readers.cdr import default_schema
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
+from vsfs_cli.readers.compat_rosbags import QuickReader
 from vsfs_cli.readers.fast.mcap_fast import Decoded
-from vsfs_cli.readers.fast.rosbag2_sqlite import DB_ERRORS, QuickReader, db3_stats, read_fast
+from vsfs_cli.readers.fast.rosbag2_sqlite import DB_ERRORS, db3_stats, read_fast
 from vsfs_cli.readers.messages import normalize_msgtype
 
 _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, *DB_ERRORS)

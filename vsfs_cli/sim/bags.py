@@ -165,7 +165,7 @@ def _mcap(sim: Simulation, path: Path, profile: str) -> None:
             writer.add_message(ids[topic], log_time=log_ns, data=data, publish_time=log_ns)
         writer.add_metadata("vsfs", sim.metadata)
         writer.add_metadata("vsfs_simulation", simulation_metadata(sim))
-        writer.finish()  # type: ignore[no-untyped-call]
+        writer.finish()
 
 
 def _plain(value: Any) -> Any:

@@ -84,7 +84,7 @@ def parse_slip(text: str) -> InjectedSlip:
         numbers = [float(p) for p in parts[1:]]
     except ValueError:
         raise ConfigError(f"bad slip {text!r}: not a number; {usage}") from None
-    return InjectedSlip(leg, *numbers)  # type: ignore[arg-type]
+    return InjectedSlip(leg, *numbers)
 
 
 @dataclass(frozen=True)
@@ -173,7 +173,8 @@ class Truth:
 
     @property
     def time_s(self) -> F64:
-        return (self.stamp_ns - self.stamp_ns[0]) / 1e9
+        seconds: F64 = (self.stamp_ns - self.stamp_ns[0]) / 1e9
+        return seconds
 
     def __len__(self) -> int:
         return len(self.stamp_ns)

@@ -175,7 +175,8 @@ def _plan(spec: GaitSpec) -> _Plan:
 
 def _to_world(p_heading: F64, spec: GaitSpec) -> F64:
     """(..., 2) heading-frame positions to world: rotate by the heading, then translate."""
-    return p_heading @ _rot2(spec.heading_deg).T + np.asarray(spec.origin, dtype=float)
+    world: F64 = p_heading @ _rot2(spec.heading_deg).T + np.asarray(spec.origin, dtype=float)
+    return world
 
 
 def _rot2(deg: float) -> F64:

@@ -95,7 +95,10 @@ def _write_table(path: Path, header: tuple[str, ...], columns: list[Any]) -> Non
 
 def _interp(channel: Channel, name: str, at_ns: np.ndarray) -> F64:
     t0 = channel.header_ns[0]
-    return np.interp((at_ns - t0).astype(float), (channel.header_ns - t0).astype(float), channel.fields[name])
+    values: F64 = np.interp(
+        (at_ns - t0).astype(float), (channel.header_ns - t0).astype(float), channel.fields[name]
+    )
+    return values
 
 
 def _write_csv(sim: Simulation, path: Path) -> None:

@@ -121,7 +121,7 @@ def format_chunk(columns: Sequence[tuple[np.ndarray, int]]) -> np.ndarray:
         for j, w in enumerate(words):
             matrix[:, first + j] = w.T if isinstance(w, np.ndarray) else w
     text = matrix.view(np.uint8)
-    return text[text != 0]
+    return np.asarray(text[text != 0])
 
 
 def _field(values: np.ndarray, decimals: int, sep: bytes) -> list[np.ndarray | int]:
@@ -156,7 +156,7 @@ def _special(values: np.ndarray, decimals: int) -> np.ndarray | None:
         large = float(10 ** (_INT_DIGITS - decimals))
         if values.max(initial=0.0) < large and values.min(initial=0.0) > -large:  # False if NaN
             return None
-        return ~(np.abs(values) < large)
+        return np.asarray(~(np.abs(values) < large))
     low = np.iinfo(np.int64).min
     return None if values.min(initial=0) > low else values == low
 

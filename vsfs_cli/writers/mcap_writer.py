@@ -10,17 +10,19 @@ from __future__ import annotations
 
 import struct
 import zlib
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
+from mcap.writer import CompressionType, Writer
 from numpy.typing import NDArray
 
 from vsfs_cli.model.signals import Analysis
 from vsfs_cli.writers import OutputJob, cdr
 from vsfs_cli.writers.base import OutputContext, atomic_target, context
+from vsfs_cli.writers.compat_mcap import writer_state
 
 FRAME = "world"
 CHUNK_BYTES = 4 << 20  # uncompressed chunk size to aim for
@@ -298,8 +300,15 @@ def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None)
     return Path(path)
 
 
+def _fields(dtype: np.dtype[Any]) -> Mapping[str, tuple[Any, ...]]:
+    """name -> (dtype, offset[, title]) of a structured dtype."""
+    fields = dtype.fields
+    assert fields is not None, "a structured dtype"
+    return fields
+
+
 def _msgdef(store: Any, msgtype: str) -> bytes:
-    text, _ = store.generate_msgdef(msgtype, ros_version=2)
+    text: str = store.generate_msgdef(msgtype, ros_version=2)[0]
     return text.encode()
 
 
@@ -332,46 +341,28 @@ def _copy_mcap(w: BulkWriter, src: Path) -> None:
             w.add_metadata(meta.name, dict(meta.metadata))
 
 
-# The private Writer state add_chunk touches (name-mangled). Left as is for now, deliberately: mcap's
-# public Writer only takes messages one by one (a Python call and record per message: 3M for a
-# 5-minute log, far over the 2 s budget), and building the whole file from the public record classes
-# (mcap.records + data_stream.RecordBuilder: header, schemas, channels, chunks, message indexes,
-# statistics, summary, summary offsets, footer) means re-implementing the summary section the Writer
-# already gets right. That is the cleaner end state, but it needs its own round-trip and speed
-# tests; until then mcap is pinned <2 and __init__ fails loudly if any of these names disappears.
-_WRITER_STATE = (
-    "_Writer__statistics",
-    "_Writer__record_builder",
-    "_Writer__stream",
-    "_Writer__flush",
-    "_Writer__chunk_indices",
-)
-
-
-def _import_writer() -> type:
-    from mcap.writer import Writer
-
-    return Writer
-
-
-class BulkWriter(_import_writer()):  # type: ignore[misc]
+class BulkWriter(Writer):
     """mcap's Writer plus chunks built in bulk.
 
     Schemas and channels go to the data section unchunked (use_chunking=False); messages only ever go
     in chunks written here, each followed by its message indexes and listed in the chunk index, so
     indexed and streaming readers both see everything. The Writer's header, metadata, statistics and
-    summary code is reused as is.
+    summary code is reused as is; the private Writer state it updates is reached only through
+    `compat_mcap.writer_state`. The message indexes go straight to the stream, outside the Writer's
+    data-section CRC, so `enable_data_crcs` is refused: the DataEnd CRC would be wrong.
     """
 
-    def __init__(self, stream: BinaryIO, compression: str = "zstd") -> None:
-        from mcap.writer import CompressionType
-
-        super().__init__(stream, compression=CompressionType.NONE, use_chunking=False)
-        missing = [a for a in _WRITER_STATE if not hasattr(self, a)]
-        if missing:  # mcap changed its Writer's internals: fail loudly rather than write a bad file
-            raise RuntimeError(f"mcap.writer.Writer lacks {missing}; pin mcap to a version vsfs supports")
+    def __init__(self, stream: BinaryIO, compression: str = "zstd", enable_data_crcs: bool = False) -> None:
+        if enable_data_crcs:
+            raise ValueError(
+                "BulkWriter: enable_data_crcs is not supported (bulk-written message indexes bypass the "
+                "Writer's data CRC, so the DataEnd CRC would be wrong); leave it off"
+            )
+        super().__init__(stream, compression=CompressionType.NONE, use_chunking=False, enable_data_crcs=False)
+        self._state = writer_state(self)
         self.compression = "" if compression == "none" else compression
         self._schemas: dict[str, int] = {}
+        self._compress: Callable[[bytes | memoryview], bytes]
         if self.compression == "zstd":
             import zstandard
 
@@ -379,17 +370,21 @@ class BulkWriter(_import_writer()):  # type: ignore[misc]
         elif self.compression == "lz4":
             import lz4.frame
 
-            self._compress = lambda b: lz4.frame.compress(b)
+            self._compress = lambda b: bytes(lz4.frame.compress(b))
         else:
             self._compress = bytes
 
     def start(self, profile: str = "ros2", library: str = "vsfs") -> None:
         super().start(profile=profile, library=library)
 
+    def finish(self) -> None:
+        Writer.finish(self)  # through mcap's own class: it is unannotated (see untyped_calls_exclude)
+
     def channel(self, topic: str, msgtype: str, msgdef: bytes, metadata: dict[str, str]) -> int:
         if msgtype not in self._schemas:
             self._schemas[msgtype] = self.register_schema(msgtype, "ros2msg", msgdef)
-        return self.register_channel(topic, "cdr", self._schemas[msgtype], metadata)
+        cid: int = self.register_channel(topic, "cdr", self._schemas[msgtype], metadata)
+        return cid
 
     def write_rows(self, channel_ids: list[int], rows: list[Series]) -> None:
         """Series of equal length interleaved row by row: row k holds message k of every series.
@@ -423,7 +418,7 @@ class BulkWriter(_import_writer()):  # type: ignore[misc]
                 view[f"{i}nanosec"] = nsec[a:b]
                 for name, v in s.values.items():
                     view[f"{i}{name}"] = v[a:b] if np.ndim(v) else v
-                offset = layout.fields[f"{i}op"][1]
+                offset = _fields(layout)[f"{i}op"][1]
                 index[cid] = (s.log_ns[a:b], np.arange(b - a, dtype=np.uint64) * width + offset)
             lo = min(int(s.log_ns[a:b].min()) for s in rows)
             hi = max(int(s.log_ns[a:b].max()) for s in rows)
@@ -467,14 +462,15 @@ class BulkWriter(_import_writer()):  # type: ignore[misc]
 
         data = memoryview(records).cast("B") if not isinstance(records, bytes) else records
         compressed = self._compress(data) if self.compression else bytes(data)
-        stats = self._Writer__statistics
+        state = self._state
+        stats = state.statistics
         if stats.message_count == 0:
             stats.message_start_time = start
         stats.message_start_time = min(stats.message_start_time, start)
         stats.message_end_time = max(stats.message_end_time, end)
         stats.chunk_count += 1
-        builder, stream = self._Writer__record_builder, self._Writer__stream
-        self._Writer__flush()
+        builder, stream = state.record_builder, state.stream
+        state.flush()
         chunk_start = stream.tell()
         Chunk(
             compression=self.compression,
@@ -485,7 +481,7 @@ class BulkWriter(_import_writer()):  # type: ignore[misc]
             uncompressed_size=len(data),
         ).write(builder)
         chunk_length = builder.count
-        self._Writer__flush()
+        state.flush()
         index_start = stream.tell()
         offsets, blobs, pos = {}, [], 0
         for cid, (times, offs) in index.items():
@@ -500,7 +496,7 @@ class BulkWriter(_import_writer()):  # type: ignore[misc]
             blobs.append(blob)
             pos += len(blob)
         stream.write(b"".join(blobs))
-        self._Writer__chunk_indices.append(
+        state.chunk_indices.append(
             ChunkIndex(
                 message_start_time=start,
                 message_end_time=end,
@@ -536,7 +532,7 @@ def _row_layout(channel_ids: list[int], rows: list[Series]) -> tuple[np.dtype, i
             names.append(f"{i}{name}")
             formats.append(fmt)
             offsets.append(base + off)
-        for name, (dt, off) in msg.fields.items():
+        for name, (dt, off, *_title) in _fields(msg).items():
             names.append(f"{i}{name}")
             formats.append(dt)
             offsets.append(base + _MSG_HEADER.size + off)

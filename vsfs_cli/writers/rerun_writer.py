@@ -95,8 +95,8 @@ def blueprint(ctx: OutputContext, threshold: float, analysis: Analysis | None = 
         if e is not None and len(e.stamp_ns):
             force_axis = rrb.ScalarAxis(range=_range(getattr(e, f"est_{leg}"), getattr(e, f"meas_{leg}")))
             slip = getattr(e, f"slip_{leg}")
-            top = max(1.6 * threshold, 1.15 * float(np.nanmax(np.hypot(slip[:, 0], slip[:, 1]))))
-            slip_axis = rrb.ScalarAxis(range=(0.0, top))
+            y_max = max(1.6 * threshold, 1.15 * float(np.nanmax(np.hypot(slip[:, 0], slip[:, 1]))))
+            slip_axis = rrb.ScalarAxis(range=(0.0, y_max))
         legs.append(
             rrb.TimeSeriesView(
                 name=f"{leg} foot: estimated vs measured force (N)",

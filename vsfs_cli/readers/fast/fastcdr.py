@@ -76,7 +76,7 @@ def _as_buffer(payloads: Batch) -> tuple[NDArray[np.uint8], NDArray[np.int64], N
     ):
         buffer, offsets, lengths = payloads
     else:
-        seq = list(payloads)  # type: ignore[arg-type]
+        seq = list(payloads)
         lengths = np.fromiter((len(p) for p in seq), dtype=np.int64, count=len(seq))
         offsets = np.zeros(len(seq), dtype=np.int64)
         np.cumsum(lengths[:-1], out=offsets[1:])
@@ -111,7 +111,7 @@ def decode_batch(
     msgtype: str,
     payloads: Batch,
     encoding: Encoding = "cdr",
-    out: Mapping[str, np.ndarray] | None = None,  # type: ignore[type-arg]
+    out: Mapping[str, np.ndarray] | None = None,
 ) -> dict[str, NDArray[np.float64] | NDArray[np.int64]] | None:
     """Decode many messages of one type at once.
 
@@ -186,7 +186,7 @@ def decode_batch(
 def _output(
     fields: Mapping[str, int],
     n: int,
-    out: Mapping[str, np.ndarray] | None,  # type: ignore[type-arg]
+    out: Mapping[str, np.ndarray] | None,
 ) -> dict[str, NDArray[np.float64] | NDArray[np.int64]]:
     if out is not None:
         if any(out[k].shape != (n,) for k in ("header_ns", *fields)):

@@ -21,8 +21,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rosbags.rosbag1 import Reader, ReaderError
+from rosbags.rosbag1 import ReaderError
 
+from vsfs_cli.readers.compat_rosbags import IndexingReader, stream
 from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.fast.mcap_fast import Decoded, role_fields, standard_layout
 from vsfs_cli.readers.messages import normalize_msgtype
@@ -61,7 +62,7 @@ def _index_record(f: Any) -> tuple[int, np.ndarray]:
     return conn, np.frombuffer(data, dtype=_INDEX_DT)
 
 
-class IndexReader(Reader):  # type: ignore[misc]
+class IndexReader(IndexingReader):
     """rosbags' rosbag1 Reader that keeps each chunk's index as numpy rows (`index_rows`: chunk pos ->
     conn id -> rows) instead of one IndexData object per message (1.4 s for 1M messages). Its own
     `indexes` stay empty, so it cannot iterate messages: the generic path opens a plain Reader."""
@@ -70,8 +71,8 @@ class IndexReader(Reader):  # type: ignore[misc]
         super().__init__(path)
         self.index_rows: dict[int, dict[int, np.ndarray]] = {}
 
-    def read_index_data(self, pos: int, indexes: object) -> None:
-        conn, rows = _index_record(self.bio)
+    def on_index_data(self, pos: int, stream: Any) -> None:
+        conn, rows = _index_record(stream)
         self.index_rows.setdefault(pos, {})[conn] = rows
 
 
@@ -88,7 +89,8 @@ def _u32(buf: np.ndarray, pos: np.ndarray) -> np.ndarray:
     """The little-endian u32 at each of `pos` (all <= len(buf) - 4): one gather from a view with a
     u32 starting at every byte."""
     at = np.ndarray((len(buf) - 3,), dtype="<u4", buffer=buf, strides=(1,))
-    return at[pos].astype(np.int64)
+    u32: np.ndarray = at[pos].astype(np.int64)
+    return u32
 
 
 GROUP_BYTES = 4 << 20  # chunk bytes decoded together: few numpy calls, and they stay in the CPU caches
@@ -203,7 +205,7 @@ def _groups(
 ) -> Iterator[tuple[int, int, np.ndarray, np.ndarray, np.ndarray]]:
     """The chunks at `positions` decompressed, in runs [lo, hi) of about GROUP_BYTES joined into one
     buffer: (lo, hi, buffer, start and end of each chunk in it)."""
-    f = reader.bio
+    f = stream(reader)
     assert f is not None
     datas: list[bytes] = []
     lo, size = 0, 0

@@ -2,9 +2,10 @@
 
 rosbags' sqlite3 storage counts every topic's messages and the bag's time span when it opens (a join
 and a scan over every message: ~0.5 s per 1M messages) although vsfs takes counts and spans from
-its own query (`rosbag2_reader._db3_stats`). `QuickReader` is rosbags' rosbag2 Reader whose sqlite3
-storage reads only the topics and message definitions tables (`msgcount` 0, default metadata); its
-connections are otherwise rosbags' own (tested against it), and its `messages()` is rosbags'.
+its own query (`rosbag2_reader._db3_stats`). `compat_rosbags.QuickReader` is rosbags' rosbag2 Reader
+whose sqlite3 storage reads only the topics and message definitions tables (`msgcount` 0, default
+metadata); its connections are otherwise rosbags' own (tested against it), and its `messages()` is
+rosbags'.
 
 `read_fast` fetches the wanted topics' rows in batches (one query per storage file, rowid order) and
 decodes each batch's payloads where they lie, joined into one buffer, with `fastcdr.decode_batch`:
@@ -22,67 +23,10 @@ from typing import Any
 
 import apsw
 import numpy as np
-from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition, MessageDefinitionFormat
-from rosbags.rosbag2 import Reader, ReaderError
-from rosbags.rosbag2.metadata import parse_qos
-from rosbags.rosbag2.reader import DirectoryReader
-from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 
 from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.fast.mcap_fast import Decoded, role_fields, standard_layout
 from vsfs_cli.readers.messages import normalize_msgtype
-
-_FORMATS = {"ros2msg": MessageDefinitionFormat.MSG, "ros2idl": MessageDefinitionFormat.IDL}
-
-
-class _QuickSqlite3(Sqlite3Reader):  # type: ignore[misc]
-    """rosbags' sqlite3 storage without the message counts (see the module docstring)."""
-
-    def _open(self) -> None:
-        assert self.dbconn is not None
-        db = self.dbconn
-        tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-        if not {"messages", "topics"} <= tables:
-            raise ReaderError(f"Cannot open database {self.path} or database missing tables.")
-        columns = {r[1] for r in db.execute("PRAGMA table_info(topics)")}
-        # rosbags' schema detection: the schema table, else the topics table's columns
-        if "schema" in tables:
-            row = db.execute("SELECT schema_version FROM schema").fetchone()
-            schema = row[0] if row else -1
-        else:
-            schema = 2 if "offered_qos_profiles" in columns else 1
-        defs: dict[str, tuple[str, str]] = {}  # the first definition of each type, as rosbags takes it
-        if schema >= 4:
-            q = "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions ORDER BY id"
-            for name, enc, text in db.execute(q):
-                defs.setdefault(name, (enc, text))
-
-        def msgdef(msgtype: str) -> MessageDefinition:
-            if msgtype not in defs:
-                return MessageDefinition(MessageDefinitionFormat.NONE, "")
-            enc, text = defs[msgtype]
-            return MessageDefinition(_FORMATS[enc], text)  # KeyError on another encoding, as rosbags
-
-        qos = "offered_qos_profiles" if schema >= 2 else "''"
-        digest = "type_description_hash" if schema >= 4 else "''"
-        q = f"SELECT id, name, type, serialization_format, {qos}, {digest} FROM topics ORDER BY id"
-        self.schema = schema
-        self.connections = [
-            Connection(cid, topic, msgtype, msgdef(msgtype), digest_, 0,
-                       ConnectionExtRosbag2(fmt, parse_qos(profiles) if schema >= 2 else []), self)
-            for cid, topic, msgtype, fmt, profiles, digest_ in db.execute(q)
-        ]  # fmt: skip
-
-
-class _QuickDirectory(DirectoryReader):  # type: ignore[misc]
-    STORAGE_PLUGINS = {**DirectoryReader.STORAGE_PLUGINS, "sqlite3": _QuickSqlite3}  # noqa: RUF012 (rosbags' own)
-
-
-class QuickReader(Reader):  # type: ignore[misc]
-    """rosbags' rosbag2 Reader of a bag directory whose sqlite3 storages open without counting."""
-
-    STORAGE_PLUGINS = {**Reader.STORAGE_PLUGINS, "dir": _QuickDirectory}  # noqa: RUF012 (rosbags' own)
-
 
 DB_ERRORS = (sqlite3.Error, apsw.Error)  # what a damaged file raises from read_fast or db3_stats
 
