@@ -44,7 +44,7 @@ def score(analysis, truth: pd.DataFrame, events: pd.DataFrame) -> dict[str, floa
     _, i_est, i_truth = np.intersect1d(est.stamp_ns, truth["stamp_ns"].to_numpy(), return_indices=True)
     rmse = 0.0
     for leg in ("left", "right"):
-        mine = getattr(est, f"slip_{leg}")[i_est]
+        mine = est.leg(leg).slip[i_est]
         for j, axis in enumerate("xy"):
             err = mine[:, j] - truth[f"slip_{leg}_{axis}"].to_numpy()[i_truth]
             rmse = max(rmse, float(np.sqrt(np.mean(err**2))))

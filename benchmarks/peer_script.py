@@ -21,7 +21,7 @@ def _model(period: float, z_c: float, q: float, r: float):
     T = period
     kf = KalmanFilter(dim_x=4, dim_z=1, dim_u=1)
     w2 = GRAVITY / z_c
-    # The paper's eq. (7) A and B (DESIGN.md §1), as the user would type them from the paper.
+    # The paper's eq. (7) A and B (README), as the user would type them from the paper.
     kf.F = np.array(
         [
             [1.0, T, T * T / 2, 0.0],

@@ -59,7 +59,7 @@ def slip_errors(analysis, truth: pd.DataFrame) -> dict[str, float]:
     assert len(common) > 0.9 * len(truth), "estimate and truth grids should overlap almost fully"
     out = {}
     for leg in ("left", "right"):
-        mine = getattr(est, f"slip_{leg}")[i_est]
+        mine = est.leg(leg).slip[i_est]
         for j, axis in enumerate("xy"):
             theirs = truth[f"slip_{leg}_{axis}"].to_numpy()[i_truth]
             out[f"{leg}_{axis}"] = float(np.sqrt(np.mean((mine[:, j] - theirs) ** 2)))

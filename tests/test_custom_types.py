@@ -57,7 +57,7 @@ def _samples() -> dict[str, Any]:
     imu, left, right = (sim.channels[r] for r in ("imu", "left", "right"))
     n = min(len(imu), len(left), len(right))
     header = imu.header_ns[:n]
-    feet = {leg: _at(sim.truth, header, getattr(sim.truth, f"foot_{leg}")) for leg in ("left", "right")}
+    feet = {leg: _at(sim.truth, header, sim.truth.foot(leg)) for leg in ("left", "right")}
     return {"header": header, "log": imu.log_ns[:n], "imu": {k: v[:n] for k, v in imu.fields.items()},
             "left": {k: v[:n] for k, v in left.fields.items()},
             "right": {k: v[:n] for k, v in right.fields.items()}, "feet": feet}  # fmt: skip

@@ -1,4 +1,4 @@
-"""CSV reader: DESIGN columns, column map, optional groups, and errors that say where and how to fix."""
+"""CSV reader: the README's columns, column map, optional groups, and errors that say where and how to fix."""
 
 from __future__ import annotations
 

@@ -20,7 +20,7 @@ from vsfs_cli.writers.csv_writer import EVENT_COLUMNS, SLIP_COLUMNS, write, writ
 
 T0 = 1_700_000_000_123_000_000  # the first stamp of conftest.make_analysis
 
-# DESIGN.md §2, written out again on purpose (not imported), in order.
+# The README's slip CSV columns, written out again on purpose (not imported), in order.
 DESIGN_COLUMNS = [
     "stamp_ns", "time_s", "com_x", "com_y", "com_vx", "com_vy", "com_ax", "com_ay",
     "com_offset_x", "com_offset_y", "ext_force_x", "ext_force_y", "zmp_x", "zmp_y", "alpha",

@@ -31,7 +31,7 @@ class LogRef:
 
     @property
     def stem(self) -> str:
-        """Name the outputs are given (DESIGN.md §2): a bag directory's name, else the file's stem."""
+        """Name the outputs are given (README, Outputs): a bag directory's name, else the file's stem."""
         return self.path.name if self.path.is_dir() else self.path.stem
 
     def out_dir(self, out: Path) -> Path:

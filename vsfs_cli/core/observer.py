@@ -1,4 +1,4 @@
-"""Disturbance observer (paper Fig. 2, DESIGN §1): splits the ZMP error into a CoM offset and an
+"""Disturbance observer (paper Fig. 2; docs/ARCHITECTURE.md): splits the ZMP error into a CoM offset and an
 acceleration error with two first-order low-pass filters, τ1 > τ2."""
 
 from __future__ import annotations

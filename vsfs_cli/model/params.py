@@ -53,7 +53,7 @@ TimeSource = Literal["header", "log"]
 
 @dataclass(frozen=True)
 class ChannelParams:
-    """Which log channel feeds each role. None: mapped automatically (DESIGN.md §2)."""
+    """Which log channel feeds each role. None: mapped automatically (README, Inputs)."""
 
     imu: str | None = None
     left: str | None = None

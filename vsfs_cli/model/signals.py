@@ -6,7 +6,7 @@ Times are int64 nanoseconds throughout; values are float64 arrays. Nothing here 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,6 +17,9 @@ Bool = NDArray[np.bool_]
 
 GRID_PERIOD_NS = 1_000_000
 GRAVITY = 9.806
+
+Leg = Literal["left", "right"]
+LEGS: tuple[Leg, Leg] = ("left", "right")
 
 Role = Literal["imu", "left", "right", "zmp"]
 ROLES: tuple[Role, ...] = ("imu", "left", "right", "zmp")
@@ -143,10 +146,30 @@ class Signals:
     def segment_ranges(self) -> tuple[tuple[int, int], ...]:
         return self.segments or ((0, len(self.stamp_ns)),)
 
+    def force(self, leg: str) -> F64:
+        """One foot's ground reaction force (N, 3), world frame, N."""
+        return _of_leg(leg, self.left_force, self.right_force)
+
+
+def _of_leg(leg: str, left: F64, right: F64) -> F64:
+    if leg == "left":
+        return left
+    if leg == "right":
+        return right
+    raise ValueError(f"leg must be 'left' or 'right', not {leg!r}")
+
 
 # Support phase codes, one per row.
 DOUBLE, LEFT, RIGHT, FLIGHT = 0, 1, 2, 3
 PHASE_NAMES = {DOUBLE: "double", LEFT: "left", RIGHT: "right", FLIGHT: "flight"}
+
+
+class LegForces(NamedTuple):
+    """One leg's horizontal forces, world frame, N, each (N, 2): estimated applied, measured, slip."""
+
+    est: F64
+    meas: F64
+    slip: F64
 
 
 @dataclass(frozen=True)
@@ -176,6 +199,14 @@ class Estimate:
     slip_left: F64
     slip_right: F64
     slipping: Bool
+
+    def leg(self, leg: str) -> LegForces:
+        """The forces of one leg, "left" or "right"."""
+        return LegForces(
+            _of_leg(leg, self.est_left, self.est_right),
+            _of_leg(leg, self.meas_left, self.meas_right),
+            _of_leg(leg, self.slip_left, self.slip_right),
+        )
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""CSV logs (DESIGN.md §2): one row per sample, one time column, our column names or a column map.
+"""CSV logs (README, Inputs): one row per sample, one time column, our column names or a column map.
 
 Each role becomes a channel "csv:<role>" of type "csv"; header and log time are both the row time.
 Empty cells are missing samples (gaps for the aligner); text where a number belongs is an error.

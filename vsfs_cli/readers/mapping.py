@@ -1,4 +1,4 @@
-"""Topic -> role auto-mapping (DESIGN.md §2), format-neutral.
+"""Topic -> role auto-mapping (README, Inputs), format-neutral.
 
 `plan_mapping` never raises: it annotates every topic with the role it got or why not, and collects
 one problem per role it could not fill, so `vsfs info` can show all of it. `ChannelMap.require()`

@@ -178,3 +178,7 @@ class Truth:
 
     def __len__(self) -> int:
         return len(self.stamp_ns)
+
+    def foot(self, leg: str) -> F64:
+        """One sole centre (N, 2), m."""
+        return self.foot_left if leg == "left" else self.foot_right

@@ -27,7 +27,7 @@ from vsfs_cli.sim.lipm import Simulation
 from vsfs_cli.sim.rosmsgs import ros_messages, simulation_metadata
 from vsfs_cli.writers.atomic import atomic_path
 
-# DESIGN.md §2, CSV input columns, in this order.
+# The CSV input columns (README, Inputs), in this order.
 CSV_COLUMNS = (
     "stamp_ns",
     *(f"imu_{k}" for k in ("ax", "ay", "az", "qw", "qx", "qy", "qz")),
@@ -102,7 +102,7 @@ def _interp(channel: Channel, name: str, at_ns: np.ndarray) -> F64:
 
 
 def _write_csv(sim: Simulation, path: Path) -> None:
-    """The DESIGN.md CSV input: one row per IMU sample (its header stamp), the others interpolated."""
+    """The CSV input of the README: one row per IMU sample (its header stamp), the others interpolated."""
     if "zmp" not in sim.channels or sim.spec.wrench_frame != "world":
         raise ConfigError(f"cannot write {path}: the CSV layout needs a ZMP channel and world-frame wrenches")
     imu = sim.channels["imu"]

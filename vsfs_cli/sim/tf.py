@@ -41,7 +41,7 @@ def foot_wrench(spec: GaitSpec, leg: Leg, fields: dict[str, F64]) -> tuple[dict[
 
 def tf_channels(spec: GaitSpec, truth: Truth, rng: np.random.Generator) -> dict[str, Channel]:
     header, log = sample_clock(spec, truth, spec.tf_rate, rng)
-    feet = {leg: truth_at(truth, header, getattr(truth, f"foot_{leg}")) for leg in ("left", "right")}
+    feet = {leg: truth_at(truth, header, truth.foot(leg)) for leg in ("left", "right")}
     fields = {"lx": feet["left"][:, 0], "ly": feet["left"][:, 1],
               "rx": feet["right"][:, 0], "ry": feet["right"][:, 1]}  # fmt: skip
     static = {"ft_height": np.array([spec.ft_height])}

@@ -11,16 +11,24 @@ from __future__ import annotations
 import importlib
 import re
 from collections.abc import Iterable
-from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING
 
 from vsfs_cli.errors import ConfigError
+from vsfs_cli.writers.base import OutputJob
 
-if TYPE_CHECKING:
-    from vsfs_cli.model.params import DetectParams, RobotParams
-    from vsfs_cli.model.signals import Analysis, RawLog, Signals
+__all__ = [
+    "DEFAULT_FORMATS",
+    "FORMATS",
+    "MCAP_COMPRESSIONS",
+    "OutputJob",
+    "output_stem",
+    "parse_formats",
+    "planned_outputs",
+    "safe_name",
+    "writer_module",
+]
+
 
 # format name -> module
 FORMATS: dict[str, str] = {
@@ -32,23 +40,6 @@ FORMATS: dict[str, str] = {
 }
 DEFAULT_FORMATS: tuple[str, ...] = ("csv", "mcap", "rrd")
 MCAP_COMPRESSIONS: tuple[str, ...] = ("zstd", "lz4", "none")
-
-
-@dataclass(frozen=True)
-class OutputJob:
-    """What a format writer gets: the results, where to put them and the name to give them."""
-
-    analysis: Analysis
-    out_dir: Path
-    stem: str
-    log_path: Path
-    signals: Signals | None = None  # the gridded inputs, for writers that want them
-    raw: RawLog | None = None  # the decoded input channels (mcap --mcap-include-input of non-MCAP logs)
-    robot: RobotParams | None = None
-    detect: DetectParams | None = None  # threshold lines in plots
-    timeline: str = "stamp"  # the input's time base as users know it; never "log_time"
-    compression: str = "zstd"  # MCAP chunks: zstd | lz4 | none
-    include_input: bool = False  # MCAP: copy the input's channels too
 
 
 def output_stem(log: Path | str) -> str:

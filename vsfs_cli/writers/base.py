@@ -1,18 +1,32 @@
-"""What the mcap, rrd, png and parquet writers share: the context they write in (built from the
-registry's OutputJob) and atomic replacement of a file (writers/atomic.py)."""
+"""What every writer shares: the job a format writer gets (`OutputJob`), the context the file-level
+`write_file` functions of the mcap, rrd, png and parquet writers take (`OutputContext`, built from the job),
+and atomic replacement of a file (writers/atomic.py)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from vsfs_cli.model.params import DetectParams, RobotParams
-from vsfs_cli.model.signals import RawLog, Signals
+from vsfs_cli.model.signals import Analysis, RawLog, Signals
 from vsfs_cli.writers.atomic import atomic_path
 
-if TYPE_CHECKING:
-    from vsfs_cli.writers import OutputJob
+
+@dataclass(frozen=True)
+class OutputJob:
+    """What a format writer gets: the results, where to put them and the name to give them."""
+
+    analysis: Analysis
+    out_dir: Path
+    stem: str
+    log_path: Path
+    signals: Signals | None = None  # the gridded inputs, for writers that want them
+    raw: RawLog | None = None  # the decoded input channels (mcap --mcap-include-input of non-MCAP logs)
+    robot: RobotParams | None = None
+    detect: DetectParams | None = None  # threshold lines in plots
+    timeline: str = "stamp"  # the input's time base as users know it; never "log_time"
+    compression: str = "zstd"  # MCAP chunks: zstd | lz4 | none
+    include_input: bool = False  # MCAP: copy the input's channels too
 
 
 @dataclass(frozen=True)

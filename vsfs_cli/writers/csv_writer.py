@@ -19,9 +19,9 @@ from typing import IO
 
 import numpy as np
 
-from vsfs_cli.model.signals import Analysis, Estimate, SlipEvent
-from vsfs_cli.writers import OutputJob
+from vsfs_cli.model.signals import LEGS, Analysis, Estimate, LegForces, SlipEvent
 from vsfs_cli.writers.atomic import atomic_write
+from vsfs_cli.writers.base import OutputJob
 from vsfs_cli.writers.csv_format import format_rows
 
 SLIP_SUFFIX = ".slip.csv"
@@ -78,9 +78,9 @@ def slip_columns(est: Estimate) -> dict[str, np.ndarray]:
     contact = np.asarray(est.contact, dtype=bool)
     cols["contact_left"] = contact[:, 0].astype(np.int8)
     cols["contact_right"] = contact[:, 1].astype(np.int8)
-    for kind in ("est", "meas", "slip"):
-        for leg in ("left", "right"):
-            xy(f"{kind}_{leg}_", getattr(est, f"{kind}_{leg}"))
+    for kind in LegForces._fields:
+        for leg in LEGS:
+            xy(f"{kind}_{leg}_", est.leg(leg)._asdict()[kind])
     slipping = np.asarray(est.slipping, dtype=bool)
     cols["slip_left"] = slipping[:, 0].astype(np.int8)
     cols["slip_right"] = slipping[:, 1].astype(np.int8)

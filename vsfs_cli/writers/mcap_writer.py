@@ -20,8 +20,8 @@ from mcap.writer import CompressionType, Writer
 from numpy.typing import NDArray
 
 from vsfs_cli.model.signals import Analysis
-from vsfs_cli.writers import OutputJob, cdr
-from vsfs_cli.writers.base import OutputContext, atomic_target, context
+from vsfs_cli.writers import cdr
+from vsfs_cli.writers.base import OutputContext, OutputJob, atomic_target, context
 from vsfs_cli.writers.compat_mcap import writer_state
 
 FRAME = "world"
@@ -100,7 +100,7 @@ def stamp_offset(stamp_ns: NDArray[np.int64]) -> int:
 
 
 def series(analysis: Analysis, ctx: OutputContext, offset: int = 0) -> list[Series]:
-    """The per-step topics of DESIGN.md / issue 4."""
+    """The per-step topics (README, Outputs)."""
     e = analysis.estimate
     stamp = e.stamp_ns + offset
     sig = ctx.signals

@@ -8,8 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vsfs_cli.model.signals import Analysis
-from vsfs_cli.writers import OutputJob
-from vsfs_cli.writers.base import OutputContext, atomic_target, context
+from vsfs_cli.writers.base import OutputContext, OutputJob, atomic_target, context
 
 
 def slip_columns(analysis: Analysis) -> dict[str, NDArray[np.generic]]:

@@ -13,8 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vsfs_cli.model.signals import LEFT, RIGHT, Analysis
-from vsfs_cli.writers import OutputJob
-from vsfs_cli.writers.base import OutputContext, atomic_target, context
+from vsfs_cli.writers.base import OutputContext, OutputJob, atomic_target, context
 
 LEG_COLORS = {"left": "#1f77b4", "right": "#ff7f0e"}
 COM_COLOR, ZMP_COLOR, THRESHOLD_COLOR = "#222222", "#2ca02c", "#d62728"
@@ -117,7 +116,7 @@ def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
             va="top",
         )
     for leg in ("left", "right"):
-        slip = getattr(e, f"slip_{leg}")
+        slip = e.leg(leg).slip
         tt, mag = _decimate(t, np.hypot(slip[:, 0], slip[:, 1]))
         ax2.plot(tt, mag, color=LEG_COLORS[leg], lw=0.9, label=f"|F_slip| {leg}")
     ax2.axhline(thr, color=THRESHOLD_COLOR, ls="--", lw=1.2, label=f"threshold {thr:g} N")
@@ -132,7 +131,7 @@ def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
     for i, leg in enumerate(("left", "right")):
         if have_fz:
             assert sig is not None
-            fz = getattr(sig, f"{leg}_force")[:, 2]
+            fz = sig.force(leg)[:, 2]
             tt, fzd = _decimate(t, fz)
             ax3.plot(tt, fzd, color=LEG_COLORS[leg], lw=1.0, label=f"F_z {leg}")
             top = float(np.nanmax(fz)) if len(fz) else 1.0

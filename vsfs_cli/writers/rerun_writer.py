@@ -21,8 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vsfs_cli.model.signals import DOUBLE, FLIGHT, LEFT, PHASE_NAMES, RIGHT, Analysis, Estimate
-from vsfs_cli.writers import OutputJob
-from vsfs_cli.writers.base import OutputContext, atomic_target, context
+from vsfs_cli.writers.base import OutputContext, OutputJob, atomic_target, context
 
 APP_ID = "vsfs"
 LEG_COLORS = {"left": (31, 119, 180), "right": (255, 127, 14)}
@@ -93,8 +92,8 @@ def blueprint(ctx: OutputContext, threshold: float, analysis: Analysis | None = 
     for leg in ("left", "right"):
         force_axis = slip_axis = None
         if e is not None and len(e.stamp_ns):
-            force_axis = rrb.ScalarAxis(range=_range(getattr(e, f"est_{leg}"), getattr(e, f"meas_{leg}")))
-            slip = getattr(e, f"slip_{leg}")
+            force_axis = rrb.ScalarAxis(range=_range(e.leg(leg).est, e.leg(leg).meas))
+            slip = e.leg(leg).slip
             y_max = max(1.6 * threshold, 1.15 * float(np.nanmax(np.hypot(slip[:, 0], slip[:, 1]))))
             slip_axis = rrb.ScalarAxis(range=(0.0, y_max))
         legs.append(
@@ -211,8 +210,8 @@ def _log_all(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, threshol
             static=True,
         )
         send(f"top/feet/{leg}", rr.Boxes3D.columns(centers=_xyz(feet[leg]), colors=colors))
-        meas = getattr(e, f"meas_{leg}")
-        slip = getattr(e, f"slip_{leg}")
+        meas = e.leg(leg).meas
+        slip = e.leg(leg).slip
         rec.log(
             f"top/force/{leg}", rr.Arrows3D.from_fields(colors=[LEG_COLORS[leg]], radii=[0.006]), static=True
         )
@@ -234,7 +233,7 @@ def _log_all(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, threshol
             ),
             static=True,
         )
-        send(f"{base}/estimated", rr.Scalars.columns(scalars=getattr(e, f"est_{leg}")))
+        send(f"{base}/estimated", rr.Scalars.columns(scalars=e.leg(leg).est))
         rec.log(
             f"{base}/measured",
             rr.SeriesLines(
@@ -266,7 +265,7 @@ def _log_all(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, threshol
                 rr.SeriesLines(names=["vertical force"], colors=[(150, 150, 150)]),
                 static=True,
             )
-            send(f"{base}/vertical", rr.Scalars.columns(scalars=getattr(sig, f"{leg}_force")[:, 2]))
+            send(f"{base}/vertical", rr.Scalars.columns(scalars=sig.force(leg)[:, 2]))
 
         events = [ev for ev in analysis.events if ev.leg == leg]
         rec.log(
@@ -309,7 +308,7 @@ def _peak_stamps(e: Estimate, events: list[Any]) -> NDArray[np.int64]:
     out = []
     for ev in events:
         a, b = np.searchsorted(e.stamp_ns, [ev.start_ns, ev.end_ns + 1])
-        slip = getattr(e, f"slip_{ev.leg}")[a:b]
+        slip = e.leg(ev.leg).slip[a:b]
         out.append(e.stamp_ns[a + int(np.argmax(np.hypot(slip[:, 0], slip[:, 1])))] if b > a else ev.start_ns)
     return np.array(out, dtype=np.int64)
 

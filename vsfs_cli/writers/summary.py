@@ -42,7 +42,7 @@ def build_summary(
     legs: dict[str, Any] = {}
     for i, leg in enumerate(LEGS):
         events = [e for e in analysis.events if e.leg == leg]
-        slip = np.asarray(getattr(est, f"slip_{leg}"), dtype=np.float64).reshape(n, 2)
+        slip = np.asarray(est.leg(leg).slip, dtype=np.float64).reshape(n, 2)
         magnitude = np.hypot(slip[:, 0], slip[:, 1])
         in_contact = magnitude[contact[:, i]]
         legs[leg] = {

@@ -23,6 +23,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from vsfs_cli.readers.messages import normalize_msgtype
+
 Encoding = Literal["cdr", "ros1"]
 Batch = Sequence[bytes] | tuple[object, NDArray[np.integer], NDArray[np.integer]]
 
@@ -49,14 +51,6 @@ LAYOUTS: dict[str, dict[str, object]] = {
 
 _CDR_PREFIX = 16  # encapsulation (4) + sec (4) + nanosec (4) + string length (4)
 _ROS1_PREFIX = 16  # seq (4) + secs (4) + nsecs (4) + string length (4)
-
-
-def normalize_msgtype(msgtype: str) -> str:
-    """`sensor_msgs/Imu` (ROS 1 spelling) -> `sensor_msgs/msg/Imu`."""
-    parts = msgtype.split("/")
-    if len(parts) == 2:
-        return f"{parts[0]}/msg/{parts[1]}"
-    return msgtype
 
 
 def supports(msgtype: str) -> bool:
