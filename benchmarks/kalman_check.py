@@ -1,17 +1,23 @@
 """Estimator core: throughput of `filter_fast` and its agreement with a time-varying Kalman filter.
 
-Agreement is measured against two per-sample filters on the first `n_ref` samples: the core's own
-`filter_reference` loop and filterpy's KalmanFilter (independent code, the peer's tool). Deviation per
-state is max|fast − ref| / max|ref| (relative to the state's range: element-wise ratios are meaningless
-at zero crossings); the figure reported is the largest over the four states.
+Agreement is measured against two per-sample filters on the first `n_ref` samples: the tests' oracle
+(`filter_reference`, tests/core/kalman_reference.py) and filterpy's KalmanFilter (independent code, the
+peer's tool). Deviation per state is max|fast − ref| / max|ref| (relative to the state's range:
+element-wise ratios are meaningless at zero crossings); the figure reported is the largest over the
+four states.
 """
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 from types import ModuleType
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "core"))
+import kalman_reference
 
 T, Z_C, Q, R = 1e-3, 0.8, 1e-10, 1e-4
 
@@ -59,7 +65,7 @@ def compare(kalman: ModuleType, n: int = 2_000_000, n_ref: int = 20_000) -> dict
         kalman.filter_fast(pf, acc, T, Z_C, Q, R)
         times.append(time.perf_counter() - t)
     fast = np.column_stack(kalman.filter_fast(pf[:n_ref], acc[:n_ref], T, Z_C, Q, R))
-    ref = np.column_stack(kalman.filter_reference(pf[:n_ref], acc[:n_ref], T, Z_C, Q, R))
+    ref = np.column_stack(kalman_reference.filter_reference(pf[:n_ref], acc[:n_ref], T, Z_C, Q, R))
     fpy = filterpy_states(pf[:n_ref], acc[:n_ref], kalman)
     return {
         "samples": n,

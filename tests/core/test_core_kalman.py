@@ -3,6 +3,7 @@ DARE, and the LIPM's exact solutions."""
 
 from __future__ import annotations
 
+import kalman_reference as oracle
 import numpy as np
 import pytest
 from core_gait import ZC, T, W, gait, lipm_stable, lipm_sway
@@ -32,7 +33,7 @@ def _assert_states_close(fast: kf.States, ref: kf.States, rel: float = 1e-9) -> 
 def test_fast_matches_reference_to_1e9(axis: int) -> None:
     n = 30_000  # several times the ~6.7k-step gain transient, so the lfilter part is exercised
     zmp, acc = _signal(n)
-    ref = kf.filter_reference(zmp[:, axis], acc[:, axis], T, ZC, Q, R)
+    ref = oracle.filter_reference(zmp[:, axis], acc[:, axis], T, ZC, Q, R)
     fast = kf.filter_fast(zmp[:, axis], acc[:, axis], T, ZC, Q, R)
     assert len(kf.gain_schedule(T, ZC, Q, R).K) < n // 3
     _assert_states_close(fast, ref)
@@ -43,7 +44,7 @@ def test_fast_matches_reference_short_and_custom_start() -> None:
     x0 = np.array([zmp[0, 1] + 0.03, 0.1, acc[0, 1], zmp[0, 1]])
     P0 = np.diag([1e-2, 1e-1, 1e-3, 1e-4])
     for n in (1, 2, 3, 100, 4000):  # all inside the transient
-        ref = kf.filter_reference(zmp[:n, 1], acc[:n, 1], T, ZC, Q, R, P0=P0, x0=x0)
+        ref = oracle.filter_reference(zmp[:n, 1], acc[:n, 1], T, ZC, Q, R, P0=P0, x0=x0)
         fast = kf.filter_fast(zmp[:n, 1], acc[:n, 1], T, ZC, Q, R, P0=P0, x0=x0)
         _assert_states_close(fast, ref)
 
@@ -56,7 +57,7 @@ def test_fast_matches_reference_with_correlated_P0() -> None:
     assert np.any(kf.gain_schedule(T, ZC, Q, R, P0).K[:, 3] != 0)
     _assert_states_close(
         kf.filter_fast(zmp[:, 0], acc[:, 0], T, ZC, Q, R, P0=P0),
-        kf.filter_reference(zmp[:, 0], acc[:, 0], T, ZC, Q, R, P0=P0),
+        oracle.filter_reference(zmp[:, 0], acc[:, 0], T, ZC, Q, R, P0=P0),
     )
 
 
@@ -90,7 +91,7 @@ def test_gain_converges_to_dare_and_unobservable_parts() -> None:
     X = a @ Pp @ Ao.T @ np.linalg.inv(np.eye(2) - M)
     np.testing.assert_allclose(sched.K_ss[0], X[0, 1] / S, rtol=1e-8)
     # P_cc only grows (by ~q per step and the ċ uncertainty it integrates): c is never observed
-    _, P_last = kf.riccati_reference(T, ZC, Q, R)
+    _, P_last = oracle.riccati_reference(T, ZC, Q, R)
     assert P_last[0, 0] > kf.default_P0(R)[0, 0]
     assert P_last[3, 3] > kf.default_P0(R)[3, 3]  # nor is p^f
     # the sequence really converges (geometrically) and the transient is what the fast path runs exactly
@@ -153,7 +154,7 @@ def _full_P0(seed: int) -> np.ndarray:
 def test_gain_schedule_bit_identical_to_full_recursion(q: float, r: float, P0: np.ndarray | None) -> None:
     """The schedule tracks only the columns of P that K reads; the gains must be exactly those of the
     plain 4x4 recursion, step for step, with the same stop."""
-    ref, _ = kf.riccati_reference(T, ZC, q, r, P0)
+    ref, _ = oracle.riccati_reference(T, ZC, q, r, P0)
     fast = kf.gain_schedule(T, ZC, q, r, P0)
     assert len(ref.K) > 100
     np.testing.assert_array_equal(fast.K, ref.K)

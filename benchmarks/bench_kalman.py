@@ -1,4 +1,4 @@
-"""Speed and accuracy of the fast Kalman path (not a test: run `python tests/core/bench_kalman.py`).
+"""Speed and accuracy of the fast Kalman path (run `python benchmarks/bench_kalman.py`).
 
 Prints samples/s per axis for a few lengths (best of several runs, gains already cached) and the
 largest difference from the reference loop on a 100k-sample noisy LIPM gait, relative to each state's
@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "core"))  # the gait and the oracle
+import kalman_reference as oracle
 from core_gait import ZC, T, gait
 
 from vsfs_cli.core import kalman as kf
@@ -40,7 +41,7 @@ def match(n: int = 100_000) -> dict[str, float]:
     zmp = g.sig.zmp + np.random.default_rng(1).normal(0, 0.002, g.sig.zmp.shape)
     out = {}
     for ax in range(2):
-        ref = kf.filter_reference(zmp[:, ax], g.sig.imu_acc[:, ax], T, ZC, Q, R)
+        ref = oracle.filter_reference(zmp[:, ax], g.sig.imu_acc[:, ax], T, ZC, Q, R)
         fast = kf.filter_fast(zmp[:, ax], g.sig.imu_acc[:, ax], T, ZC, Q, R)
         for name in kf.States._fields:
             a, b = getattr(fast, name), getattr(ref, name)
