@@ -272,6 +272,86 @@ def _grid(cleaned: list[_Cleaned], period_ns: int, path: str, time_source: TimeS
     return np.arange(first, last + 1, period_ns, dtype=np.int64)
 
 
+def _check_grid_args(period_ns: int, max_gap_s: float, time_source: str) -> None:
+    if period_ns <= 0 or max_gap_s <= 0:
+        raise ConfigError(f"period and max_gap must be positive (got {period_ns} ns, {max_gap_s} s)")
+    if time_source not in ("header", "log"):
+        raise ConfigError(f"time source {time_source!r}: use header or log")
+
+
+def _roles_to_align(raw: RawLog, need_zmp: bool) -> list[str]:
+    """The roles to resample: the required ones, and the foot poses when the ZMP must be computed.
+    InputError naming what is missing."""
+    absent = [r for r in ALIGN_ROLES if r not in raw.channels and r != "zmp"]
+    if (
+        need_zmp
+        and raw.transforms is None
+        and not ("left_pose" in raw.channels and "right_pose" in raw.channels)
+    ):
+        absent.append("zmp")
+    if absent:
+        raise InputError(f"{raw.path}: no {', '.join(absent)} channel to align")
+    roles = [r for r in ALIGN_ROLES if r in raw.channels]
+    if need_zmp:
+        roles += [r for r in ("left_pose", "right_pose") if r in raw.channels]
+    return roles
+
+
+def _cleaned(raw: RawLog, roles: list[str], sources: dict[str, TimeSource]) -> list[_Cleaned]:
+    """Each role's channel cleaned; InputError if one has fewer than 2 usable samples."""
+    cleaned = [_clean(role, raw.channels[role], sources[role]) for role in roles]
+    for c in cleaned:
+        if len(c.required.t) < 2:
+            why = "; ".join(c.warnings)
+            raise InputError(
+                f"{raw.path}: {c.role} ({c.topic}) has {len(c.required.t)} usable samples"
+                + (f" ({why})" if why else "")
+                + "; a channel needs at least 2 finite samples"
+            )
+    return cleaned
+
+
+def _rows_without_gaps(
+    grid: I64, cleaned: list[_Cleaned], max_gap_ns: int, path: str
+) -> tuple[I64, tuple[tuple[int, int], ...], list[str]]:
+    """The grid stamps every channel covers (no gap longer than max_gap), in segments of at least
+    MIN_ROWS rows, and a warning if rows were dropped. InputError if no segment is left."""
+    covered = {c.role: _covered(c.required, grid, max_gap_ns) for c in cleaned}
+    ok = np.logical_and.reduce(list(covered.values()))
+    rows = np.flatnonzero(ok)
+    keep, segments = _segments(rows, MIN_ROWS)
+    if not segments:
+        slow = [f"{c.role} every {_ms(float(np.median(np.diff(c.required.t))))}" for c in cleaned]
+        raise InputError(
+            f"{path}: no stretch of {MIN_ROWS} rows without a gap longer than max_gap "
+            f"{_ms(max_gap_ns)} (median sample intervals: {', '.join(slow)}); raise max_gap in [channels]"
+        )
+    warnings = []
+    dropped = len(grid) - int(keep.sum())
+    if dropped:
+        gappy = [r for r, m in covered.items() if not m.all()]
+        warnings.append(
+            f"{dropped} of {len(grid)} grid rows fall in gaps longer than {_ms(max_gap_ns)} "
+            f"(in {', '.join(gappy) or 'short segments'}); analysed as {len(segments)} segment(s)"
+        )
+    return grid[rows[keep]], segments, warnings
+
+
+def _feet(by_role: dict[str, _Cleaned], stamps: I64, raw: RawLog) -> dict[str, Foot]:
+    """Both feet on the grid; each foot's cleaned channels leave `by_role` as they are interpolated."""
+    feet = {}
+    for leg in ("left", "right"):
+        ch, pose = by_role.pop(leg), by_role.pop(f"{leg}_pose", None)
+        feet[leg] = Foot(
+            force=_interp(ch.required, stamps),
+            torque=_interp(ch.optional, stamps) if ch.optional is not None else None,
+            frame_id=raw.channels[leg].frame_id,
+            position=_interp(pose.required, stamps) if pose is not None else None,
+        )
+        del ch, pose
+    return feet
+
+
 def to_grid(
     raw: RawLog,
     time_source: TimeSource = "header",
@@ -288,72 +368,24 @@ def to_grid(
     Signals.warnings holds raw.warnings first, then what alignment found. InputError if a required
     channel is missing or empty, or fewer than MIN_ROWS rows remain.
     """
-    if period_ns <= 0 or max_gap_s <= 0:
-        raise ConfigError(f"period and max_gap must be positive (got {period_ns} ns, {max_gap_s} s)")
-    if time_source not in ("header", "log"):
-        raise ConfigError(f"time source {time_source!r}: use header or log")
+    _check_grid_args(period_ns, max_gap_s, time_source)
     chans = channels or ChannelParams(time_source=time_source)
     need_zmp = "zmp" not in raw.channels
-    absent = [r for r in ALIGN_ROLES if r not in raw.channels and r != "zmp"]
-    if (
-        need_zmp
-        and raw.transforms is None
-        and not ("left_pose" in raw.channels and "right_pose" in raw.channels)
-    ):
-        absent.append("zmp")
-    if absent:
-        raise InputError(f"{raw.path}: no {', '.join(absent)} channel to align")
-    roles = [r for r in ALIGN_ROLES if r in raw.channels]
-    if need_zmp:
-        roles += [r for r in ("left_pose", "right_pose") if r in raw.channels]
+    roles = _roles_to_align(raw, need_zmp)
     sources = {role: chans.time_source_of(role) if channels else time_source for role in roles}
-    cleaned = [_clean(role, raw.channels[role], sources[role]) for role in roles]
-    for c in cleaned:
-        if len(c.required.t) < 2:
-            why = "; ".join(c.warnings)
-            raise InputError(
-                f"{raw.path}: {c.role} ({c.topic}) has {len(c.required.t)} usable samples"
-                + (f" ({why})" if why else "")
-                + "; a channel needs at least 2 finite samples"
-            )
+    cleaned = _cleaned(raw, roles, sources)
     warnings = [*raw.warnings, *(w for c in cleaned for w in c.warnings)]
     warnings += _clock_warnings(raw, cleaned, sources)
 
     grid = _grid(cleaned, period_ns, raw.path, time_source)
-    max_gap_ns = round(max_gap_s * 1e9)
-    covered = {c.role: _covered(c.required, grid, max_gap_ns) for c in cleaned}
-    ok = np.logical_and.reduce(list(covered.values()))
-    rows = np.flatnonzero(ok)
-    keep, segments = _segments(rows, MIN_ROWS)
-    if not segments:
-        slow = [f"{c.role} every {_ms(float(np.median(np.diff(c.required.t))))}" for c in cleaned]
-        raise InputError(
-            f"{raw.path}: no stretch of {MIN_ROWS} rows without a gap longer than max_gap "
-            f"{_ms(max_gap_ns)} (median sample intervals: {', '.join(slow)}); raise max_gap in [channels]"
-        )
-    dropped = len(grid) - int(keep.sum())
-    if dropped:
-        gappy = [r for r, m in covered.items() if not m.all()]
-        warnings.append(
-            f"{dropped} of {len(grid)} grid rows fall in gaps longer than {_ms(max_gap_ns)} "
-            f"(in {', '.join(gappy) or 'short segments'}); analysed as {len(segments)} segment(s)"
-        )
-    stamps = grid[rows[keep]]
+    stamps, segments, gap_warnings = _rows_without_gaps(grid, cleaned, round(max_gap_s * 1e9), raw.path)
+    warnings += gap_warnings
 
     # each channel's cleaned copy is dropped as soon as it is interpolated: on the 1-hour log the
     # copies of the channels done first (~0.4 GB) would otherwise still be held at align's peak
     by_role = {c.role: c for c in cleaned}
     del cleaned
-    feet = {}
-    for leg in ("left", "right"):
-        ch, pose = by_role.pop(leg), by_role.pop(f"{leg}_pose", None)
-        feet[leg] = Foot(
-            force=_interp(ch.required, stamps),
-            torque=_interp(ch.optional, stamps) if ch.optional is not None else None,
-            frame_id=raw.channels[leg].frame_id,
-            position=_interp(pose.required, stamps) if pose is not None else None,
-        )
-        del ch, pose
+    feet = _feet(by_role, stamps, raw)
     world = world_feet(stamps, feet, raw, chans, ft_sensor_height, need_zmp)
     warnings += world.warnings
     zmp = world.zmp if world.zmp is not None else _interp(by_role.pop("zmp").required, stamps)

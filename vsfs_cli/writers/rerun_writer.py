@@ -14,13 +14,14 @@ foot's next single support (the log carries no foot poses).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from vsfs_cli.model.signals import DOUBLE, FLIGHT, LEFT, PHASE_NAMES, RIGHT, Analysis, Estimate
+from vsfs_cli.model.signals import DOUBLE, F64, FLIGHT, LEFT, PHASE_NAMES, RIGHT, Analysis, Estimate
 from vsfs_cli.writers.base import OutputContext, OutputJob, atomic_target, context
 
 APP_ID = "vsfs"
@@ -173,131 +174,152 @@ def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None)
     return Path(path)
 
 
+@dataclass(frozen=True)
+class _Sink:
+    """One recording and the timeline every column is sent on."""
+
+    rr: Any
+    rec: Any
+    ctx: OutputContext
+    times: list[Any]
+
+    def at(self, stamps: NDArray[np.int64]) -> list[Any]:
+        return [_time_column(self.rr, self.ctx.timeline, stamps)]
+
+    def static(self, entity: str, archetype: Any) -> None:
+        self.rec.log(entity, archetype, static=True)
+
+    def send(self, entity: str, *columns: Any, times: list[Any] | None = None) -> None:
+        self.rec.send_columns(
+            entity,
+            indexes=self.times if times is None else times,
+            columns=[c for cols in columns for c in cols],
+        )
+
+
 def _log_all(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, threshold: float) -> None:
     e = analysis.estimate
-    n = len(e.stamp_ns)
-    if n == 0:
+    if len(e.stamp_ns) == 0:
         return
-    t = [_time_column(rr, ctx.timeline, e.stamp_ns)]
+    sink = _Sink(rr, rec, ctx, [_time_column(rr, ctx.timeline, e.stamp_ns)])
+    _log_top(sink, e)
+    feet = dict(zip(("left", "right"), footprints(e), strict=True))
+    for i, leg in enumerate(("left", "right")):
+        _log_foot(sink, e, leg, i, feet[leg])
+        _log_forces(sink, analysis, leg, threshold)
+        _states(rr, rec, ctx, e.stamp_ns, np.where(e.contact[:, i], "stance", "swing"), f"contact/{leg}")
+    _log_lateral(sink, e)
+    _log_events(sink, analysis)
 
-    def send(entity: str, *columns: Any, times: Any = t) -> None:
-        rec.send_columns(entity, indexes=times, columns=[c for cols in columns for c in cols])
 
-    rec.log("top", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    step = max(1, n // PATH_POINTS)
-    rec.log(
+def _log_top(sink: _Sink, e: Estimate) -> None:
+    """The top-down view: the CoM's path, the CoM and the ZMP."""
+    rr = sink.rr
+    sink.static("top", rr.ViewCoordinates.RIGHT_HAND_Z_UP)
+    step = max(1, len(e.stamp_ns) // PATH_POINTS)
+    sink.static(
         "top/path/com",
         rr.LineStrips3D([_xyz(e.com[::step], -0.002)], colors=[(120, 120, 120)], radii=[0.003]),
-        static=True,
     )
-    rec.log(
-        "top/com", rr.Points3D.from_fields(radii=[0.025], colors=[COM_COLOR], labels=["CoM"]), static=True
+    sink.static("top/com", rr.Points3D.from_fields(radii=[0.025], colors=[COM_COLOR], labels=["CoM"]))
+    sink.send("top/com", rr.Points3D.columns(positions=_xyz(e.com, 0.01)))
+    sink.static("top/zmp", rr.Points3D.from_fields(radii=[0.018], colors=[ZMP_COLOR], labels=["ZMP"]))
+    sink.send("top/zmp", rr.Points3D.columns(positions=_xyz(e.zmp, 0.012)))
+
+
+def _log_foot(sink: _Sink, e: Estimate, leg: str, i: int, foot: F64) -> None:
+    """One foot from above: its box (coloured while in contact), measured force and slip arrows."""
+    rr = sink.rr
+    color = np.array(LEG_COLORS[leg], dtype=np.uint8)
+    colors = np.where(e.contact[:, i, None], color, np.array(SWING_COLOR, dtype=np.uint8))
+    sink.static(
+        f"top/feet/{leg}",
+        rr.Boxes3D.from_fields(half_sizes=[FOOT_HALF_SIZE], labels=[leg], fill_mode="solid"),
     )
-    send("top/com", rr.Points3D.columns(positions=_xyz(e.com, 0.01)))
-    rec.log(
-        "top/zmp", rr.Points3D.from_fields(radii=[0.018], colors=[ZMP_COLOR], labels=["ZMP"]), static=True
+    sink.send(f"top/feet/{leg}", rr.Boxes3D.columns(centers=_xyz(foot), colors=colors))
+    forces = e.leg(leg)
+    sink.static(f"top/force/{leg}", rr.Arrows3D.from_fields(colors=[LEG_COLORS[leg]], radii=[0.006]))
+    sink.send(
+        f"top/force/{leg}",
+        rr.Arrows3D.columns(vectors=_xyz(forces.meas * ARROW_M_PER_N), origins=_xyz(foot, 0.02)),
     )
-    send("top/zmp", rr.Points3D.columns(positions=_xyz(e.zmp, 0.012)))
+    sink.static(f"top/slip/{leg}", rr.Arrows3D.from_fields(colors=[SLIP_COLOR], radii=[0.008]))
+    sink.send(
+        f"top/slip/{leg}",
+        rr.Arrows3D.columns(vectors=_xyz(forces.slip * ARROW_M_PER_N), origins=_xyz(foot, 0.03)),
+    )
 
-    feet = dict(zip(("left", "right"), footprints(e), strict=True))
-    sig = ctx.signals
-    for i, leg in enumerate(("left", "right")):
-        color = np.array(LEG_COLORS[leg], dtype=np.uint8)
-        colors = np.where(e.contact[:, i, None], color, np.array(SWING_COLOR, dtype=np.uint8))
-        rec.log(
-            f"top/feet/{leg}",
-            rr.Boxes3D.from_fields(half_sizes=[FOOT_HALF_SIZE], labels=[leg], fill_mode="solid"),
-            static=True,
-        )
-        send(f"top/feet/{leg}", rr.Boxes3D.columns(centers=_xyz(feet[leg]), colors=colors))
-        meas = e.leg(leg).meas
-        slip = e.leg(leg).slip
-        rec.log(
-            f"top/force/{leg}", rr.Arrows3D.from_fields(colors=[LEG_COLORS[leg]], radii=[0.006]), static=True
-        )
-        send(
-            f"top/force/{leg}",
-            rr.Arrows3D.columns(vectors=_xyz(meas * ARROW_M_PER_N), origins=_xyz(feet[leg], 0.02)),
-        )
-        rec.log(f"top/slip/{leg}", rr.Arrows3D.from_fields(colors=[SLIP_COLOR], radii=[0.008]), static=True)
-        send(
-            f"top/slip/{leg}",
-            rr.Arrows3D.columns(vectors=_xyz(slip * ARROW_M_PER_N), origins=_xyz(feet[leg], 0.03)),
-        )
 
-        base = f"forces/{leg}"
-        rec.log(
-            f"{base}/estimated",
-            rr.SeriesLines(
-                names=["estimated x", "estimated y"], colors=[color, _lighter(color)], widths=[2.0, 2.0]
-            ),
-            static=True,
-        )
-        send(f"{base}/estimated", rr.Scalars.columns(scalars=e.leg(leg).est))
-        rec.log(
-            f"{base}/measured",
-            rr.SeriesLines(
-                names=["measured x", "measured y"],
-                colors=[(150, 150, 150), (220, 220, 220)],
-                widths=[1.0, 1.0],
-            ),
-            static=True,
-        )
-        send(f"{base}/measured", rr.Scalars.columns(scalars=meas))
-        rec.log(
-            f"{base}/slip",
-            rr.SeriesLines(names=["|slip force|"], colors=[SLIP_COLOR], widths=[1.5]),
-            static=True,
-        )
-        send(f"{base}/slip", rr.Scalars.columns(scalars=np.hypot(slip[:, 0], slip[:, 1])))
-        rec.log(
-            f"{base}/threshold", rr.SeriesLines(names=["threshold"], colors=[(120, 120, 120)]), static=True
-        )
-        ends = e.stamp_ns[[0, -1]]
-        send(
-            f"{base}/threshold",
-            rr.Scalars.columns(scalars=[threshold, threshold]),
-            times=[_time_column(rr, ctx.timeline, ends)],
-        )
-        if sig is not None and len(sig) == n:
-            rec.log(
-                f"{base}/vertical",
-                rr.SeriesLines(names=["vertical force"], colors=[(150, 150, 150)]),
-                static=True,
-            )
-            send(f"{base}/vertical", rr.Scalars.columns(scalars=sig.force(leg)[:, 2]))
-
-        events = [ev for ev in analysis.events if ev.leg == leg]
-        rec.log(
+def _log_forces(sink: _Sink, analysis: Analysis, leg: str, threshold: float) -> None:
+    """One leg's plots: estimated and measured force, |slip force| with the threshold, the vertical
+    force (when the signals are there) and the slip events' peaks."""
+    rr, e = sink.rr, analysis.estimate
+    forces = e.leg(leg)
+    color = np.array(LEG_COLORS[leg], dtype=np.uint8)
+    base = f"forces/{leg}"
+    sink.static(
+        f"{base}/estimated",
+        rr.SeriesLines(
+            names=["estimated x", "estimated y"], colors=[color, _lighter(color)], widths=[2.0, 2.0]
+        ),
+    )
+    sink.send(f"{base}/estimated", rr.Scalars.columns(scalars=forces.est))
+    sink.static(
+        f"{base}/measured",
+        rr.SeriesLines(
+            names=["measured x", "measured y"], colors=[(150, 150, 150), (220, 220, 220)], widths=[1.0, 1.0]
+        ),
+    )
+    sink.send(f"{base}/measured", rr.Scalars.columns(scalars=forces.meas))
+    sink.static(f"{base}/slip", rr.SeriesLines(names=["|slip force|"], colors=[SLIP_COLOR], widths=[1.5]))
+    sink.send(f"{base}/slip", rr.Scalars.columns(scalars=np.hypot(forces.slip[:, 0], forces.slip[:, 1])))
+    sink.static(f"{base}/threshold", rr.SeriesLines(names=["threshold"], colors=[(120, 120, 120)]))
+    sink.send(
+        f"{base}/threshold",
+        rr.Scalars.columns(scalars=[threshold, threshold]),
+        times=sink.at(e.stamp_ns[[0, -1]]),
+    )
+    sig = sink.ctx.signals
+    if sig is not None and len(sig) == len(e.stamp_ns):
+        sink.static(f"{base}/vertical", rr.SeriesLines(names=["vertical force"], colors=[(150, 150, 150)]))
+        sink.send(f"{base}/vertical", rr.Scalars.columns(scalars=sig.force(leg)[:, 2]))
+    events = [ev for ev in analysis.events if ev.leg == leg]
+    sink.static(
+        f"{base}/events",
+        rr.SeriesPoints(
+            names=["slip event (peak)"], colors=[SLIP_COLOR], markers=["cross"], marker_sizes=[6.0]
+        ),
+    )
+    if events:
+        sink.send(
             f"{base}/events",
-            rr.SeriesPoints(
-                names=["slip event (peak)"], colors=[SLIP_COLOR], markers=["cross"], marker_sizes=[6.0]
-            ),
-            static=True,
+            rr.Scalars.columns(scalars=[ev.peak_n for ev in events]),
+            times=sink.at(_peak_stamps(e, events)),
         )
-        if events:
-            send(
-                f"{base}/events",
-                rr.Scalars.columns(scalars=[ev.peak_n for ev in events]),
-                times=[_time_column(rr, ctx.timeline, _peak_stamps(e, events))],
-            )
-        _states(rr, rec, ctx, e.stamp_ns, np.where(e.contact[:, i], "stance", "swing"), f"contact/{leg}")
 
-    rec.log("lateral/com_y", rr.SeriesLines(names=["CoM y"], colors=[COM_COLOR]), static=True)
-    send("lateral/com_y", rr.Scalars.columns(scalars=e.com[:, 1]))
-    rec.log("lateral/zmp_y", rr.SeriesLines(names=["ZMP y"], colors=[ZMP_COLOR]), static=True)
-    send("lateral/zmp_y", rr.Scalars.columns(scalars=e.zmp[:, 1]))
+
+def _log_lateral(sink: _Sink, e: Estimate) -> None:
+    """Lateral CoM and ZMP, and the support phase."""
+    rr = sink.rr
+    sink.static("lateral/com_y", rr.SeriesLines(names=["CoM y"], colors=[COM_COLOR]))
+    sink.send("lateral/com_y", rr.Scalars.columns(scalars=e.com[:, 1]))
+    sink.static("lateral/zmp_y", rr.SeriesLines(names=["ZMP y"], colors=[ZMP_COLOR]))
+    sink.send("lateral/zmp_y", rr.Scalars.columns(scalars=e.zmp[:, 1]))
     names = np.array([PHASE_NAMES[c] for c in (DOUBLE, LEFT, RIGHT, FLIGHT)])
-    _states(rr, rec, ctx, e.stamp_ns, names[np.clip(e.phase, 0, 3)], "phase")
+    _states(rr, sink.rec, sink.ctx, e.stamp_ns, names[np.clip(e.phase, 0, 3)], "phase")
 
-    if analysis.events:
-        evs = sorted(analysis.events, key=lambda ev: ev.start_ns)
-        texts = [f"{ev.leg} foot slip: {ev.duration_s * 1e3:.0f} ms, peak {ev.peak_n:.1f} N" for ev in evs]
-        send(
-            "events",
-            rr.TextLog.columns(text=texts, level=["WARN"] * len(evs)),
-            times=[_time_column(rr, ctx.timeline, np.array([ev.start_ns for ev in evs], dtype=np.int64))],
-        )
+
+def _log_events(sink: _Sink, analysis: Analysis) -> None:
+    """The slip events as a text log, one warning each at its start."""
+    if not analysis.events:
+        return
+    evs = sorted(analysis.events, key=lambda ev: ev.start_ns)
+    texts = [f"{ev.leg} foot slip: {ev.duration_s * 1e3:.0f} ms, peak {ev.peak_n:.1f} N" for ev in evs]
+    sink.send(
+        "events",
+        sink.rr.TextLog.columns(text=texts, level=["WARN"] * len(evs)),
+        times=sink.at(np.array([ev.start_ns for ev in evs], dtype=np.int64)),
+    )
 
 
 def _lighter(color: NDArray[np.uint8]) -> NDArray[np.uint8]:

@@ -96,6 +96,12 @@ def _u32(buf: np.ndarray, pos: np.ndarray) -> np.ndarray:
 GROUP_BYTES = 4 << 20  # chunk bytes decoded together: few numpy calls, and they stay in the CPU caches
 
 
+_Piece = tuple[
+    np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]
+]  # time ns, chunk pos, offset, fields
+_First = tuple[int, int, int, bytes]  # a connection's first message: time, chunk pos, offset, payload
+
+
 def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Decoded, bytes] | None]:
     """Decode `topics` of an opened rosbags rosbag1 Reader. topic -> (Decoded, the first message's
     payload, for its frame_id), or None where the generic decoder must be used. Declined if the
@@ -103,6 +109,24 @@ def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Dec
 
     The chunks holding wanted messages are read in position order, in groups of about GROUP_BYTES
     joined into one buffer, and each connection's messages of a group are decoded in one batch."""
+    conns, out = _standard_connections(reader, topics)
+    pieces, first, failed = _decode_chunks(reader, conns)
+    for topic in topics:
+        if topic in out:
+            continue
+        cids = [c for c in conns if conns[c].topic == topic]
+        if any(c in failed for c in cids) or not any(pieces[c] for c in cids):
+            out[topic] = None
+            continue
+        out[topic] = _merged(cids, pieces, first, normalize_msgtype(conns[cids[0]].msgtype))
+    return out
+
+
+def _standard_connections(
+    reader: IndexReader, topics: Sequence[str]
+) -> tuple[dict[int, Any], dict[str, tuple[Decoded, bytes] | None]]:
+    """The connections of the topics whose definitions have the standard layout (one type per topic),
+    and None for every other topic."""
     conns: dict[int, Any] = {}
     out: dict[str, tuple[Decoded, bytes] | None] = {}
     for topic in topics:
@@ -116,12 +140,18 @@ def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Dec
             conns.update({c.id: c for c in mine})
         else:
             out[topic] = None
+    return conns, out
+
+
+def _decode_chunks(
+    reader: IndexReader, conns: dict[int, Any]
+) -> tuple[dict[int, list[_Piece]], dict[int, _First], set[int]]:
+    """Every wanted connection's messages decoded group by group: per connection its pieces, its first
+    message, and the connections some batch of which did not decode (their pieces are dropped)."""
     positions = sorted(pos for pos, rows in reader.index_rows.items() if any(c in conns for c in rows))
     entries = {cid: _entries(reader, positions, cid) for cid in conns}
-    # per connection: pieces of (time ns, chunk pos, offset, decoded fields)
-    pieces: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]]]
-    pieces = {c: [] for c in conns}
-    first: dict[int, tuple[int, int, int, bytes]] = {}  # conn -> (time, chunk pos, offset, payload)
+    pieces: dict[int, list[_Piece]] = {c: [] for c in conns}
+    first: dict[int, _First] = {}
     failed: set[int] = set()
     for lo, hi, buf, base, end in _groups(reader, positions):
         for cid, (chunk_no, offs, t) in entries.items():
@@ -143,31 +173,26 @@ def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Dec
             cand = (int(t[a + k]), int(pos[k]), int(offs[a + k]))
             if cid not in first or cand < first[cid][:3]:
                 first[cid] = (*cand, bytes(buf[int(start[k]) : int(start[k] + dlen[k])]))
-    for topic in topics:
-        if topic in out:
-            continue
-        cids = [c for c in conns if conns[c].topic == topic]
-        if any(c in failed for c in cids):
-            out[topic] = None
-            continue
-        parts = [p for c in cids for p in pieces[c]]
-        if not parts:
-            out[topic] = None
-            continue
-        log_ns = np.concatenate([p[0] for p in parts])
-        pos = np.concatenate([p[1] for p in parts])
-        offs = np.concatenate([p[2] for p in parts])
-        # rosbags merges the connections' indexes by time only: ties go to the earlier connection
-        rank = np.concatenate([np.full(len(p[0]), k) for k, c in enumerate(cids) for p in pieces[c]])
-        order = _order((offs, pos, rank, log_ns))
-        merged = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
-        if order is not None:
-            log_ns, merged = log_ns[order], {k: v[order] for k, v in merged.items()}
-        header_ns = merged.pop("header_ns").astype(np.int64)
-        msgtype = normalize_msgtype(conns[cids[0]].msgtype)
-        payload = min((first[c][0], k, *first[c][1:]) for k, c in enumerate(cids) if c in first)[-1]
-        out[topic] = ((header_ns, log_ns, role_fields(msgtype, merged)), payload)
-    return out
+    return pieces, first, failed
+
+
+def _merged(
+    cids: list[int], pieces: dict[int, list[_Piece]], first: dict[int, _First], msgtype: str
+) -> tuple[Decoded, bytes]:
+    """One topic's connections merged in rosbags' message order, and the first message's payload."""
+    parts = [p for c in cids for p in pieces[c]]
+    log_ns = np.concatenate([p[0] for p in parts])
+    pos = np.concatenate([p[1] for p in parts])
+    offs = np.concatenate([p[2] for p in parts])
+    # rosbags merges the connections' indexes by time only: ties go to the earlier connection
+    rank = np.concatenate([np.full(len(p[0]), k) for k, c in enumerate(cids) for p in pieces[c]])
+    order = _order((offs, pos, rank, log_ns))
+    merged = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
+    if order is not None:
+        log_ns, merged = log_ns[order], {k: v[order] for k, v in merged.items()}
+    header_ns = merged.pop("header_ns").astype(np.int64)
+    payload = min((first[c][0], k, *first[c][1:]) for k, c in enumerate(cids) if c in first)[-1]
+    return (header_ns, log_ns, role_fields(msgtype, merged)), payload
 
 
 def _entries(
