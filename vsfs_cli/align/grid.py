@@ -15,14 +15,14 @@ import numpy as np
 from vsfs_cli.align.feet import Foot, world_feet
 from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams, TimeSource
+from vsfs_cli.model.roles import OPTIONAL_FIELDS, POSE_FIELDS, REQUIRED_FIELDS, SIGNAL_ROLES
 from vsfs_cli.model.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
 
 MIN_ROWS = 10  # fewer rows than this (a segment or the whole log) cannot be analysed
 OFFSET_WARN_NS = 50_000_000  # start/end or header-vs-log differences above this get a warning
-ALIGN_ROLES = ("imu", "left", "right", "zmp")
-_REQUIRED = {"imu": ("ax", "ay", "az"), "left": ("fx", "fy", "fz"), "right": ("fx", "fy", "fz"),
-             "zmp": ("x", "y"), "left_pose": ("x", "y", "z"), "right_pose": ("x", "y", "z")}  # fmt: skip
-_OPTIONAL = {"imu": ("qw", "qx", "qy", "qz"), "left": ("tx", "ty", "tz"), "right": ("tx", "ty", "tz")}
+ALIGN_ROLES = SIGNAL_ROLES
+_REQUIRED = {**REQUIRED_FIELDS, "left_pose": POSE_FIELDS, "right_pose": POSE_FIELDS}
+_OPTIONAL = OPTIONAL_FIELDS
 # Magnitudes no sensor of a walking robot reports (a 100-tonne foot force, 10 000 g, a ZMP 100 km away):
 # such samples are glitches, bit flips or unit mix-ups, treated like NaN (missing) with a warning.
 # Below these limits values are trusted; a whole channel beyond them leaves no usable samples.

@@ -19,7 +19,7 @@ from typing import Any, get_args
 
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams, Split, TimeSource
-from vsfs_cli.model.roles import PATH_KEYS, ROLE_KEYS, parse_path
+from vsfs_cli.model.roles import CSV_ROLE_COLUMNS, CSV_TIME_COLUMNS, PATH_KEYS, ROLE_KEYS, parse_path
 
 CONFIG_NAME = "vsfs.toml"
 # The choices are the parameters' own Literals: one list of names, not two.
@@ -27,14 +27,7 @@ SPLITS: tuple[str, ...] = get_args(Split)
 TIME_SOURCES: tuple[str, ...] = get_args(TimeSource)
 
 # Column names the CSV reader understands; `[channels.columns]` maps them to a file's own names.
-CSV_COLUMNS: tuple[str, ...] = (
-    "time_s",
-    "stamp_ns",
-    *(f"imu_{k}" for k in ("ax", "ay", "az", "qw", "qx", "qy", "qz")),
-    *(f"{leg}_{k}" for leg in ("left", "right") for k in ("fx", "fy", "fz", "tx", "ty", "tz")),
-    "zmp_x",
-    "zmp_y",
-)
+CSV_COLUMNS: tuple[str, ...] = (*CSV_TIME_COLUMNS, *CSV_ROLE_COLUMNS)
 
 
 @dataclass(frozen=True)

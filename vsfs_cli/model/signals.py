@@ -24,20 +24,6 @@ LEGS: tuple[Leg, Leg] = ("left", "right")
 Role = Literal["imu", "left", "right", "zmp"]
 ROLES: tuple[Role, ...] = ("imu", "left", "right", "zmp")
 
-# Field names a reader fills per role. Optional fields may be absent from Channel.fields.
-ROLE_FIELDS: dict[str, tuple[str, ...]] = {
-    "imu": ("ax", "ay", "az", "qw", "qx", "qy", "qz"),
-    "left": ("fx", "fy", "fz", "tx", "ty", "tz"),
-    "right": ("fx", "fy", "fz", "tx", "ty", "tz"),
-    "zmp": ("x", "y"),
-}
-REQUIRED_FIELDS: dict[str, tuple[str, ...]] = {
-    "imu": ("ax", "ay", "az"),
-    "left": ("fx", "fy", "fz"),
-    "right": ("fx", "fy", "fz"),
-    "zmp": ("x", "y"),
-}
-
 
 @dataclass(frozen=True)
 class TopicInfo:
@@ -63,7 +49,7 @@ class Channel:
 
     header_ns: the message's own stamp (equal to log_ns where the message has none), shape (n,).
     log_ns:    the time the log recorded it, shape (n,).
-    fields:    field name (see ROLE_FIELDS) -> values, shape (n,) each.
+    fields:    field name (see roles.ROLE_FIELDS) -> values, shape (n,) each.
     """
 
     topic: str

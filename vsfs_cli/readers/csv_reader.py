@@ -15,6 +15,7 @@ import numpy as np
 
 from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.roles import CSV_OPTIONAL_COLUMNS, CSV_REQUIRED_COLUMNS
 from vsfs_cli.model.signals import F64, I64, Channel, RawLog, TopicInfo
 from vsfs_cli.readers.mapping import REQUIRED_ROLES
 from vsfs_cli.readers.messages import orientation_fields
@@ -23,18 +24,9 @@ if TYPE_CHECKING:
     import pandas as pd
 
 TIME_COLUMNS = ("stamp_ns", "time_s")  # first one present wins
-REQUIRED_COLUMNS: dict[str, tuple[str, ...]] = {
-    "imu": ("imu_ax", "imu_ay", "imu_az"),
-    "left": ("left_fx", "left_fy", "left_fz"),
-    "right": ("right_fx", "right_fy", "right_fz"),
-    "zmp": ("zmp_x", "zmp_y"),
-}
+REQUIRED_COLUMNS = CSV_REQUIRED_COLUMNS
 # Optional groups: all columns of a group or none.
-OPTIONAL_COLUMNS: dict[str, tuple[str, ...]] = {
-    "imu": ("imu_qw", "imu_qx", "imu_qy", "imu_qz"),
-    "left": ("left_tx", "left_ty", "left_tz"),
-    "right": ("right_tx", "right_ty", "right_tz"),
-}
+OPTIONAL_COLUMNS = CSV_OPTIONAL_COLUMNS
 KNOWN_COLUMNS = frozenset(
     TIME_COLUMNS
     + tuple(c for cols in REQUIRED_COLUMNS.values() for c in cols)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.roles import SIGNAL_ROLES
 from vsfs_cli.model.signals import TopicInfo
 from vsfs_cli.readers.messages import (
     IMU,
@@ -29,7 +30,7 @@ from vsfs_cli.readers.messages import (
 
 # Roles a log must provide. The ZMP may instead come from the foot wrenches and foot positions
 # (TF or pose topics): see `_zmp_problem`.
-REQUIRED_ROLES: tuple[str, ...] = ("imu", "left", "right", "zmp")
+REQUIRED_ROLES: tuple[str, ...] = SIGNAL_ROLES
 CSV_TYPE = "csv"  # CSV "topics" are csv:<role>; the reader already knows their role
 
 ROLE_LABEL = {

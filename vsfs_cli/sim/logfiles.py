@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from vsfs_cli.errors import ConfigError
+from vsfs_cli.model.roles import CSV_ROLE_COLUMNS
 from vsfs_cli.model.signals import F64, Channel
 from vsfs_cli.sim import bags
 from vsfs_cli.sim.gait import LEGS
@@ -28,13 +29,7 @@ from vsfs_cli.sim.rosmsgs import ros_messages, simulation_metadata
 from vsfs_cli.writers.atomic import atomic_path
 
 # The CSV input columns (README, Inputs), in this order.
-CSV_COLUMNS = (
-    "stamp_ns",
-    *(f"imu_{k}" for k in ("ax", "ay", "az", "qw", "qx", "qy", "qz")),
-    *(f"{leg}_{k}" for leg in LEGS for k in ("fx", "fy", "fz", "tx", "ty", "tz")),
-    "zmp_x",
-    "zmp_y",
-)
+CSV_COLUMNS = ("stamp_ns", *CSV_ROLE_COLUMNS)
 TRUTH_COLUMNS = (
     "stamp_ns", "time_s", "com_x", "com_y", "com_ax", "com_ay", "zmp_x", "zmp_y",
     "applied_left_x", "applied_left_y", "applied_right_x", "applied_right_y",
