@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 from vsfs_cli import analyze as analyze_mod
 from vsfs_cli.cli import app
 from vsfs_cli.errors import InputError
+from vsfs_cli.readers import Inspection
 from vsfs_cli.signals import Analysis, Channel, Estimate, RawLog, Signals, SlipEvent, TopicInfo
 
 runner = CliRunner()
@@ -220,11 +221,11 @@ def test_info(monkeypatch: pytest.MonkeyPatch, log: Path) -> None:
     ]
     seen = {}
 
-    def inventory(path: Path, channels: object) -> list[TopicInfo]:
+    def inspect(path: Path, channels: object) -> Inspection:
         seen["channels"] = channels
-        return topics
+        return Inspection(str(path), "mcap", tuple(topics), {}, ())
 
-    monkeypatch.setattr(analyze_mod, "_inventory", inventory)
+    monkeypatch.setattr(analyze_mod, "_inspect", inspect)
     result = runner.invoke(app, ["info", str(log), "--imu", "/imu"])
     assert result.exit_code == 0, result.output
     header, imu, cam = result.stdout.strip().splitlines()

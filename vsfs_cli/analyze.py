@@ -33,6 +33,7 @@ from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
 from vsfs_cli.writers.summary import build_summary, write_summary
 
 if TYPE_CHECKING:
+    from vsfs_cli.readers import Inspection
     from vsfs_cli.signals import Analysis, RawLog, Signals, TopicInfo
 
 
@@ -91,7 +92,9 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
         )
     # The raw channels are needed after aligning only to copy them into the MCAP output; dropping
     # them here frees about a third of the peak memory (1-hour log: ~0.9 GB) before the core runs.
-    raw_warnings = raw.warnings
+    raw_warnings, salvage = raw.warnings, raw.salvage
+    if salvage is not None:
+        _enough_salvaged(log, signals, config)
     kept_raw = raw if options.mcap_include_input and "mcap" in formats else None
     del raw
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
@@ -125,6 +128,7 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
             split=config.detect.split,
             outputs=[*written, summary_path],
             warnings=warnings,
+            salvage=salvage,
         )
         write_summary(summary_path, summary)
     except OSError as err:
@@ -142,11 +146,16 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
 
 def log_inventory(log: Path | str, options: AnalyzeOptions | None = None) -> list[TopicInfo]:
     """Every channel of a log with the role it maps to (or why not), for `vsfs info`."""
+    return list(log_inspection(log, options).topics)
+
+
+def log_inspection(log: Path | str, options: AnalyzeOptions | None = None) -> Inspection:
+    """What `vsfs info` shows: the channels and their roles, and what was salvaged of a cut-off log."""
     options = options or AnalyzeOptions()
     log = Path(log)
     _require_log(log)
     config = resolve_config(log, options)
-    return _inventory(log, config.channels)
+    return _inspect(log, config.channels)
 
 
 # --- the stages, imported lazily (and replaceable in tests) -------------------------------------
@@ -158,10 +167,10 @@ def _read_log(log: Path, channels: ChannelParams) -> RawLog:
     return read_log(log, channels)
 
 
-def _inventory(log: Path, channels: ChannelParams) -> list[TopicInfo]:
-    from vsfs_cli.readers import inventory
+def _inspect(log: Path, channels: ChannelParams) -> Inspection:
+    from vsfs_cli.readers import inspect
 
-    return list(inventory(log, channels))
+    return inspect(log, channels)
 
 
 def _to_grid(raw: RawLog, channels: ChannelParams, ft_sensor_height: float = 0.0) -> Signals:
@@ -244,6 +253,19 @@ def _mcap_library(head: bytes) -> str | None:
         return head[at + 4 : at + 4 + m].decode("utf-8", "replace")
     except (IndexError, struct.error):
         return None
+
+
+def _enough_salvaged(log: Path, signals: Signals, config: Config) -> None:
+    """A cut-off recording is analysed only if at least tau1 (the offset filter's settling time) of
+    all channels together survived: less than that is the tail of a recorder that barely started,
+    whose estimates would not mean anything (an intact short log gets a warning instead)."""
+    span_s = (int(signals.stamp_ns[-1]) - int(signals.stamp_ns[0])) / 1e9
+    if span_s < config.filter.tau1:
+        raise InputError(
+            f"{log}: the recording was cut off and what could be read covers only {span_s:.2f} s of all"
+            f" channels together, less than tau1 = {config.filter.tau1:g} s; nothing to analyse"
+            " (check that the recorder wrote the file to the end)"
+        )
 
 
 def _short_log(signals: Signals, config: Config) -> list[str]:

@@ -9,6 +9,7 @@ Rules live in a `[rules]` table, each optional:
     max_slip_time_fraction = 0.05     # share of rows with either foot slipping
     min_duration_s = 10.0
     required_channels = ["zmp"]       # roles (imu, left, right, zmp) or topic / column names
+    allow_salvaged = false            # fail a log recovered from a cut-off recording
 
 A log breaks a rule (a failure) or cannot be analysed (an error); either makes the check exit 1.
 """
@@ -32,7 +33,7 @@ _NUMBER_RULES: dict[str, tuple[type, float, float]] = {
     "max_slip_time_fraction": (float, 0, 1),
     "min_duration_s": (float, 0, math.inf),
 }
-RULE_NAMES = (*_NUMBER_RULES, "required_channels")
+RULE_NAMES = (*_NUMBER_RULES, "required_channels", "allow_salvaged")
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,7 @@ class Rules:
     max_slip_time_fraction: float | None = None
     min_duration_s: float | None = None
     required_channels: tuple[str, ...] = ()
+    allow_salvaged: bool = True
 
 
 @dataclass(frozen=True)
@@ -85,6 +87,11 @@ def parse_rules(table: dict[str, Any], where: str = "rules") -> Rules:
                     f'e.g. ["imu", "zmp"]; got {value!r}'
                 )
             values[key] = tuple(value)
+            continue
+        if key == "allow_salvaged":
+            if not isinstance(value, bool):
+                raise ConfigError(f"{where}: rules.allow_salvaged must be true or false; got {value!r}")
+            values[key] = value
             continue
         if key not in _NUMBER_RULES:
             known = ", ".join(RULE_NAMES)
@@ -155,6 +162,16 @@ def evaluate(outcome: TaskOutcome, rules: Rules) -> LogVerdict:
                     f"({len(missing)} of {len(rules.required_channels)} required; has: {have})",
                 )
             )
+    salvage = outcome.extra.get("salvage")
+    if not rules.allow_salvaged and salvage:
+        out.append(
+            Violation(
+                "allow_salvaged",
+                f"the log was cut off mid-write and salvaged ({salvage['reason']}): "
+                f"{salvage['messages']} messages from {salvage['bytes_read']} of "
+                f"{salvage['bytes_present']} bytes, ending at log time {salvage['last_good_stamp_ns']} ns",
+            )
+        )
     return LogVerdict(row["log"], "", tuple(out), duration)
 
 

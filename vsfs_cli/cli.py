@@ -239,19 +239,23 @@ def info(
 ) -> None:
     """List every channel of a log: type, count, rate, span, and the role it maps to (or why not)."""
     with _handled(ctx, debug):
-        from vsfs_cli.analyze import AnalyzeOptions, log_inventory
+        from vsfs_cli.analyze import AnalyzeOptions, log_inspection
         from vsfs_cli.config import Overrides
 
         options = AnalyzeOptions(
             config_path=config, overrides=Overrides(imu=imu, left=left, right=right, zmp=zmp)
         )
-        topics = log_inventory(log, options)
+        found = log_inspection(log, options)
+        topics = list(found.topics)
         if as_json:
             import json
 
             typer.echo(json.dumps([_topic_dict(t) for t in topics], indent=2))
         else:
             typer.echo(_topics_table(topics))
+        if found.salvage is not None:
+            # stdout keeps its shape (the table, or the JSON list): the salvage note goes beside it
+            typer.echo(f"{log}: {found.salvage.describe()}", err=as_json)
 
 
 def _topic_dict(t: TopicInfo) -> dict[str, Any]:

@@ -58,7 +58,8 @@ def analyze_one(log: Path, out_dir: Path, settings: TaskSettings) -> dict[str, A
         "slip_time_fraction": fraction,
         "warnings": list(result.warnings),
         "outputs": list(result.outputs),
-        "extra": {"channels": _channels(log, result)},
+        # the summary's "salvage" (null if intact), for the allow_salvaged rule
+        "extra": {"channels": _channels(log, result), "salvage": result.summary["salvage"]},
     }
 
 

@@ -96,6 +96,44 @@ class Transforms:
 
 
 @dataclass(frozen=True)
+class Salvage:
+    """What was recovered of a recording that was cut off mid-write (no index, summary or metadata).
+
+    reason:        what was missing or cut, in a few words ("no index", "cut inside a chunk" ...).
+    bytes_read:    bytes of the input, from its start, that the recovered records occupy.
+    bytes_present: the input's size (a bag directory: its storage files together).
+    messages:      messages recovered, every topic counted.
+    last_good_ns:  log time of the last message recovered (0 if none).
+    """
+
+    reason: str
+    bytes_read: int
+    bytes_present: int
+    messages: int
+    last_good_ns: int
+
+    def describe(self) -> str:
+        """One line for people: what was read of what, and where the readable part ends."""
+        share = self.bytes_read / self.bytes_present if self.bytes_present else 0.0
+        return (
+            f"salvaged ({self.reason}): {self.messages} messages from {self.bytes_read} of "
+            f"{self.bytes_present} bytes ({share:.0%}); the readable part ends at byte {self.bytes_read}, "
+            f"log time {format_stamp(self.last_good_ns)}"
+        )
+
+
+def format_stamp(ns: int) -> str:
+    """An absolute time in ns as seconds and, if it looks like an epoch time, UTC."""
+    import datetime
+
+    text = f"{ns / 1e9:.3f} s"
+    if ns > 10**17:  # after 1973: a wall-clock time, not time since boot
+        utc = datetime.datetime.fromtimestamp(ns // 10**6 / 1e3, tz=datetime.UTC)
+        text += f" ({utc:%Y-%m-%d %H:%M:%S}.{ns // 10**6 % 1000:03d} UTC)"
+    return text
+
+
+@dataclass(frozen=True)
 class RawLog:
     """What a reader hands on: the channels chosen for each role, plus log metadata."""
 
@@ -104,6 +142,7 @@ class RawLog:
     metadata: dict[str, str] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     transforms: Transforms | None = None  # every TF edge of the log's TF topics, if any were mapped
+    salvage: Salvage | None = None  # set when the log was recovered from a cut-off recording
 
 
 @dataclass(frozen=True)

@@ -154,8 +154,16 @@ def _random(name: str, n: int = 4096, seed: int = 1) -> Callable[[Path, Base], P
 
 def _mcap_truncated_in_chunk(d: Path, base: Base) -> Path:
     data = base.mcap.read_bytes()
-    off, n = chunks(data)[1]  # the second chunk: the first one is readable
+    off, n = chunks(data)[-1]  # the last chunk: the ones before and half of it are readable
     path = d / "truncated_in_chunk.mcap"
+    path.write_bytes(data[: off + n // 2])
+    return path
+
+
+def _mcap_truncated_early(d: Path, base: Base) -> Path:
+    data = base.mcap.read_bytes()
+    off, n = chunks(data)[1]  # the second chunk: less than a second of all channels is readable
+    path = d / "truncated_early.mcap"
     path.write_bytes(data[: off + n // 2])
     return path
 
@@ -349,6 +357,7 @@ CASES: tuple[Case, ...] = (
     Case("magic_only.mcap", _bytes("magic_only.mcap", MCAP_MAGIC), 3, "magic_only.mcap", False),
     # damaged MCAP
     Case("truncated_in_chunk.mcap", _mcap_truncated_in_chunk, 0, "analysing what was read", True),
+    Case("truncated_early.mcap", _mcap_truncated_early, 3, "less than tau1", False),
     Case("no_summary.mcap", _mcap_no_summary, 0, "no summary section", True),
     Case("bad_crc.mcap", _mcap_chunk_patch("bad_crc.mcap", _bad_crc), 3, "crc", False),
     Case(
@@ -366,9 +375,10 @@ CASES: tuple[Case, ...] = (
         False,
     ),
     # ROS bags (reader: issue 3)
-    Case("truncated.bag", _ros1_bag, 3, "truncated.bag", False),
+    # ROS bags cut off mid-write are salvaged (issue 16)
+    Case("truncated.bag", _ros1_bag, 0, "no usable index", True),
     Case(
-        "ros2_no_metadata", lambda d, b: _ros2_bag(d, b, "metadata.yaml"), 3, "without metadata.yaml", False
+        "ros2_no_metadata", lambda d, b: _ros2_bag(d, b, "metadata.yaml"), 0, "storage files alone", True
     ),
     Case("ros2_no_db3", lambda d, b: _ros2_bag(d, b, ".db3"), 3, ".db3", False),
     # CSV

@@ -145,7 +145,8 @@ def test_truncated_file_keeps_what_was_read(mcap_file, ros) -> None:
     raw = readers.read_log(path, P)
     n = len(raw.channels["imu"])
     assert 0 < n < 2000
-    assert any("ends early" in w for w in raw.warnings)
+    assert any("no summary section" in w and "readable part ends at byte" in w for w in raw.warnings)
+    assert raw.salvage is not None and raw.salvage.bytes_present == len(data) // 2
 
 
 def test_only_mapped_topics_are_decoded(mcap_file, ros) -> None:

@@ -204,8 +204,8 @@ def test_read_ahead_is_bounded_and_stops_with_the_reader(
     most = []
     real = mcap_records._Ahead.add
 
-    def add(self, content):
-        real(self, content)
+    def add(self, content, end):
+        real(self, content, end)
         most.append((len(self.pending), self.size))
 
     monkeypatch.setattr(mcap_records._Ahead, "add", add)

@@ -18,7 +18,7 @@ from vsfs_cli.errors import InputError, VsfsError
 from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers.base import Opener, OpenLog, detect_format
 from vsfs_cli.readers.mapping import ChannelMap, plan_mapping
-from vsfs_cli.signals import RawLog, TopicInfo
+from vsfs_cli.signals import RawLog, Salvage, TopicInfo
 
 # format -> "module:opener"
 READERS: dict[str, str] = {
@@ -63,6 +63,7 @@ class Inspection:
     topics: tuple[TopicInfo, ...]
     roles: dict[str, str]
     problems: tuple[str, ...]
+    salvage: Salvage | None = None  # the log is a cut-off recording: what of it could be read
 
 
 @contextmanager
@@ -87,7 +88,9 @@ def inspect(path: str | Path, channels: ChannelParams) -> Inspection:
     cannot be opened at all."""
     with _only_input_errors(path), closing(open_log(path, channels)) as log:
         plan = plan_mapping(log.topics(), channels, str(path))
-    return Inspection(str(path), detect_format(Path(path)), plan.topics, plan.roles, plan.problems)
+        salvage = log.salvage()
+    fmt = detect_format(Path(path))
+    return Inspection(str(path), fmt, plan.topics, plan.roles, plan.problems, salvage)
 
 
 def inventory(path: str | Path, channels: ChannelParams) -> list[TopicInfo]:

@@ -1,7 +1,7 @@
 """The one Protocol every format implements, and format detection.
 
 A reader opens a log once (`Opener`), lists its channels (`topics`) and decodes only the channels
-chosen for the roles (`read`). Mapping topics to roles is not the reader's business (mapping.py).
+chosen for the roles (`read`); a recording cut off mid-write is read as far as it goes (`salvage`). Mapping topics to roles is not the reader's business (mapping.py).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from typing import Protocol
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
-from vsfs_cli.signals import RawLog, TopicInfo
+from vsfs_cli.signals import RawLog, Salvage, TopicInfo
 
 
 class OpenLog(Protocol):
@@ -24,6 +24,11 @@ class OpenLog(Protocol):
 
     def read(self, mapping: Mapping[str, str]) -> RawLog:
         """Decode the channels in mapping (role -> topic) into a RawLog keyed by role."""
+        ...
+
+    def salvage(self) -> Salvage | None:
+        """What was recovered if the log is a cut-off recording read without its index, summary or
+        metadata (known after `topics` or `read`); None for an intact log."""
         ...
 
     def close(self) -> None: ...
@@ -49,7 +54,12 @@ def detect_format(path: Path) -> str:
     if path.is_dir():
         if (path / "metadata.yaml").is_file():
             return "rosbag2"
-        raise InputError(f"{path}: a directory without metadata.yaml is not a ROS 2 bag; give a log file")
+        if any(p.suffix in (".db3", ".mcap") for p in path.iterdir()):
+            return "rosbag2"  # its metadata.yaml was never written: read from the storage files
+        raise InputError(
+            f"{path}: a directory without metadata.yaml or .db3/.mcap storage files is not a ROS 2 bag;"
+            " give a log file"
+        )
     suffixes = [s.lower() for s in path.suffixes]
     if suffixes and suffixes[-1] in _SUFFIX:
         return _SUFFIX[suffixes[-1]]

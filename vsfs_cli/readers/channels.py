@@ -16,7 +16,7 @@ from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers import fastcdr
 from vsfs_cli.readers.cdr import Payload, decode_all, decoder_for, first_frame_id, message_decoder
 from vsfs_cli.readers.messages import fill_missing_stamps, normalize_msgtype, resolve_paths
-from vsfs_cli.signals import F64, I64, Channel, RawLog, Transforms
+from vsfs_cli.signals import F64, I64, Channel, RawLog, Salvage, Transforms
 
 TF_ROLES = ("tf", "tf_static")
 UNSTAMPED_OK = ("geometry_msgs/msg/Wrench",)  # types without a header: log time is expected
@@ -134,12 +134,14 @@ def build_rawlog(
     warnings: Sequence[str] = (),
     decoded: Mapping[str, tuple[I64, I64, dict[str, F64]]] | None = None,
     fast: bool = True,
+    salvage: Salvage | None = None,
 ) -> RawLog:
     """Decode the mapped topics (role -> topic) from their raw payloads. InputError naming the file.
 
     `decoded`: topics a fast path already decoded (header_ns, log_ns, fields at the default paths);
     their RawTopic needs only the first payload (for the frame_id).
     `fast`: see `decode_channel` (readers pass False to compare against the generic decoder).
+    `salvage`: what was recovered, if the log was cut off mid-write (see signals.Salvage).
     """
     decoded = decoded or {}
     out: dict[str, Channel] = {}
@@ -162,4 +164,4 @@ def build_rawlog(
         transforms = decode_transforms(tf) if tf else None
     except InputError as err:
         raise InputError(f"{path}: {err}") from err
-    return RawLog(path, out, dict(metadata or {}), tuple(notes), transforms)
+    return RawLog(path, out, dict(metadata or {}), tuple(notes), transforms, salvage)

@@ -199,6 +199,9 @@ class CsvLog:
         stamps = self._stamps.copy()
         return Channel(topic, "csv", stamps, stamps.copy(), fields)
 
+    def salvage(self) -> None:
+        return None  # a CSV has no index to lose: a cut row is a missing sample (align.py)
+
     def close(self) -> None:
         import pandas as pd
 

@@ -36,7 +36,15 @@ Decoded = tuple[I64, I64, dict[str, F64]]  # header_ns (0 where unset), log_ns, 
 _HEADER = ("int32", "uint32", "string")  # header.stamp.sec, header.stamp.nanosec, header.frame_id
 # Each type flattened to its primitive fields in wire order: what fastcdr's layouts assume.
 FLAT_LAYOUTS: dict[str, tuple[str, ...]] = {
-    IMU: (*_HEADER, *("float64",) * 4, "float64[9]", *("float64",) * 3, "float64[9]", *("float64",) * 3, "float64[9]"),
+    IMU: (
+        *_HEADER,
+        *("float64",) * 4,
+        "float64[9]",
+        *("float64",) * 3,
+        "float64[9]",
+        *("float64",) * 3,
+        "float64[9]",
+    ),
     WRENCH: (*_HEADER, *("float64",) * 6),
     POINT: (*_HEADER, *("float64",) * 3),
     VECTOR: (*_HEADER, *("float64",) * 3),
@@ -46,7 +54,6 @@ FLAT_LAYOUTS: dict[str, tuple[str, ...]] = {
 class NotFastDecodable(Exception):
     """The fast path cannot take this read (a type it has no layout for); the generic decoder must.
     The one condition `McapLog` falls back on: anything else is an error of the file."""
-
 
 
 # ROS 1 definitions leave `time` to rosbags' builtin Time (uint32 secs, uint32 nsecs on the wire).
@@ -92,7 +99,9 @@ def standard_layout(schema_name: str, schema_encoding: str, schema_data: bytes) 
         return False
     try:
         text = schema_data.decode("utf-8")
-        types = get_types_from_idl(text) if schema_encoding == "ros2idl" else get_types_from_msg(text, msgtype)
+        types = (
+            get_types_from_idl(text) if schema_encoding == "ros2idl" else get_types_from_msg(text, msgtype)
+        )
     except Exception:
         return False
     if schema_encoding == "ros1msg":
@@ -192,11 +201,13 @@ def read_fast(
     channels: Mapping[int, McapChannel],
     schemas: Mapping[int, Schema],
     counts: Mapping[int, int] | None = None,
+    salvage: bool = False,
 ) -> dict[str, FastTopic | None]:
     """Decode `topics` (channels, schemas and message counts from the summary). topic -> FastTopic, or
     None where the generic decoder must be used. Messages in file order, channels of one topic in
     `channels` order. The first payload is that of the first message in file order at the topic's
-    minimum log time: the one `McapLog` used to fetch through mcap's iter_messages."""
+    minimum log time: the one `McapLog` used to fetch through mcap's iter_messages.
+    salvage: a damaged chunk ends the read instead of raising (see `mcap_records.iter_chunks`)."""
     by_topic: dict[str, list[int]] = {t: [] for t in topics}
     for cid, ch in channels.items():
         if ch.topic in by_topic:
@@ -221,7 +232,7 @@ def read_fast(
     most = Path(path).stat().st_size // 16
     columns = {cid: _Column(msgtypes[cid], min((counts or {}).get(cid, 0), most)) for cid in wanted}
     failed: set[int] = set()
-    for k, chunk in enumerate(iter_chunks(path, lambda ch: ch.id in wanted)):
+    for k, chunk in enumerate(iter_chunks(path, lambda ch: ch.id in wanted, salvage=salvage)):
         for cid, (log_ns, offs, lens) in chunk.channels.items():
             if cid in failed or cid not in wanted:
                 continue

@@ -33,8 +33,10 @@ from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.mcap_fast import Decoded, FastTopic, NotFastDecodable, read_fast
+from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
 from vsfs_cli.readers.messages import normalize_msgtype
-from vsfs_cli.signals import I64, RawLog, TopicInfo
+from vsfs_cli.readers.salvage import Tally
+from vsfs_cli.signals import I64, RawLog, Salvage, TopicInfo
 
 # What a damaged or truncated file raises from inside the mcap package (zstd/lz4 raise their own
 # error types, which we cannot name without importing them: they are caught as Exception there).
@@ -63,6 +65,7 @@ class _Scan:
     last: dict[int, int] = field(default_factory=dict)
     metadata: list[Metadata] = field(default_factory=list)
     warning: str = ""
+    salvage: Salvage | None = None  # set when the file has no readable summary (cut off)
 
 
 class McapLog:
@@ -96,51 +99,74 @@ class McapLog:
     # --- summary or scan -------------------------------------------------------------------------
 
     def _read_summary(self) -> Summary | None:
-        """The summary if it can serve both topics() and read(), else None (then we scan)."""
+        """The summary if it can serve both topics() and read(), else None (then we scan; without a
+        readable footer the file was cut off, and the scan is a salvage)."""
+        self._footerless = False
+        self._partial_summary: Summary | None = None
         try:
             summary = self._reader.get_summary()
         except _READ_ERRORS:
+            self._footerless = True
             return None  # no footer: truncated
+        self._partial_summary = summary  # channels a file without messages lists only here
         if summary is None or summary.statistics is None or not summary.chunk_indexes:
             return None
         return summary
 
-    def _scanned(self, topics: set[str] | None = None) -> tuple[_Scan, dict[int, list[Message]]]:
-        """One linear pass: channels, counts, spans, metadata, and the messages of `topics`."""
-        scan, kept = _Scan(), defaultdict(list)
-        self._file.seek(0)
-        records = StreamReader(self._file, skip_magic=False, validate_crcs=True).records
-        n = 0
+    def _scanned(self) -> _Scan:
+        """One linear pass over every record (mcap_records, as far as the file goes): channels,
+        counts, spans, metadata, and how far the readable part reaches."""
+        if self._scan is not None:
+            return self._scan
+        scan, inv = _Scan(), Inventory()
+        tally = Tally(self.path.stat().st_size)
         try:
-            for record in records:
-                if isinstance(record, Message):
-                    cid, t = record.channel_id, record.log_time
-                    scan.counts[cid] += 1
-                    scan.first[cid] = min(scan.first.get(cid, t), t)
-                    scan.last[cid] = max(scan.last.get(cid, t), t)
-                    channel = scan.channels.get(cid)
-                    if topics is not None and channel is not None and channel.topic in topics:
-                        kept[cid].append(record)
-                    n += 1
-                elif isinstance(record, Schema):
-                    scan.schemas[record.id] = record
-                elif isinstance(record, McapChannel):
-                    scan.channels[record.id] = record
-                elif isinstance(record, Metadata):
-                    scan.metadata.append(record)
-        except Exception as err:
-            if n == 0:
+            for chunk in iter_chunks(self.path, lambda ch: True, inv, salvage=True):
+                for cid, (log_ns, _, _) in chunk.channels.items():
+                    if len(log_ns):
+                        scan.counts[cid] += len(log_ns)
+                        scan.first[cid] = min(scan.first.get(cid, int(log_ns.min())), int(log_ns.min()))
+                        scan.last[cid] = max(scan.last.get(cid, int(log_ns.max())), int(log_ns.max()))
+                        tally.count(log_ns)
+                tally.good_end = inv.good_end
+        except InputError as err:  # not an MCAP at all (bad magic)
+            raise InputError(
+                f"{self.path}: cannot read MCAP records ({err}); the file is damaged or not MCAP"
+            ) from err
+        scan.schemas, scan.channels, scan.metadata = inv.schemas, inv.channels, inv.metadata
+        if self._partial_summary is not None:
+            for sid, schema in self._partial_summary.schemas.items():
+                scan.schemas.setdefault(sid, schema)
+            for cid, channel in self._partial_summary.channels.items():
+                scan.channels.setdefault(cid, channel)
+        tally.good_end = inv.good_end
+        if self._footerless:
+            reason = inv.cut or "summary section cut off"
+            if tally.messages == 0:
                 raise InputError(
-                    f"{self.path}: cannot read MCAP records ({type(err).__name__}: {err}); "
-                    "the file is damaged or not MCAP"
-                ) from err
-            why = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
+                    f"{self.path}: cannot read MCAP records: the file has no summary and no complete "
+                    f"message ({reason}); the file is damaged or was cut off before anything was written"
+                )
+            scan.salvage = tally.salvage(reason)
             scan.warning = (
-                f"{self.path}: no summary section (the recording was cut off, e.g. by power loss, "
-                f"or damaged): the file ends early or breaks after {n} messages ({why}); "
-                "analysing what was read"
+                f"{self.path}: no summary section (the recording was cut off, e.g. by power loss, or "
+                f"damaged): {scan.salvage.describe()}; analysing what was read"
             )
-        return scan, kept
+        self._scan = scan
+        return scan
+
+    def _scanned_payloads(self, topics: set[str]) -> dict[int, tuple[list[int], list[bytes]]]:
+        """The log times and payloads of `topics`, walking the file as far as `_scanned` did."""
+        kept: dict[int, tuple[list[int], list[bytes]]] = {}
+        for chunk in iter_chunks(self.path, lambda ch: ch.topic in topics, salvage=True):
+            for cid, (log_ns, offs, lens) in chunk.channels.items():
+                times, datas = kept.setdefault(cid, ([], []))
+                times += log_ns.tolist()
+                datas += [chunk.data[o : o + n] for o, n in zip(offs.tolist(), lens.tolist(), strict=True)]
+        return kept
+
+    def salvage(self) -> Salvage | None:
+        return self._scanned().salvage if self._summary is None else None
 
     def _message_index_span(self, chunks: list[ChunkIndex], cid: int) -> tuple[int, int] | None:
         """Exact first/last log time of a channel from the message index of its first and last chunk."""
@@ -187,9 +213,7 @@ class McapLog:
 
     def _topics(self) -> list[TopicInfo]:
         if self._summary is None:
-            if self._scan is None:
-                self._scan = self._scanned()[0]
-            s = self._scan
+            s = self._scanned()
             return _topic_infos(s.channels, s.schemas, s.counts, lambda c: (s.first[c], s.last[c]))
         summary = self._summary
         stats = summary.statistics
@@ -213,16 +237,22 @@ class McapLog:
         wanted = set(mapping.values())
         warnings: list[str] = []
         fast: dict[str, FastTopic | None] = {}
+        # the numpy path takes the known types at their default paths, not TF or custom paths
+        plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
+        salvage = None
         if self._summary is None:
-            scan, kept = self._scanned(wanted)
-            schemas, channels, meta = scan.schemas, scan.channels, scan.metadata
+            scan = self._scanned()
+            schemas, channels, meta, salvage = scan.schemas, scan.channels, scan.metadata, scan.salvage
             if scan.warning:
                 warnings.append(scan.warning)
+            fast = self._read_fast(sorted(plain), channels, schemas, scan.counts)
+            generic = {t for t in wanted if fast.get(t) is None}
+            kept = self._scanned_payloads(generic) if generic else {}
         else:
             schemas, channels = self._summary.schemas, self._summary.channels
-            # the numpy path takes the known types at their default paths, not TF or custom paths
-            plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
-            fast = self._read_fast(sorted(plain), channels, schemas)
+            assert self._summary.statistics is not None
+            counts = self._summary.statistics.channel_message_counts  # sizes the output arrays
+            fast = self._read_fast(sorted(plain), channels, schemas, counts)
             generic = {t for t in wanted if fast.get(t) is None}
             kept = self._messages(generic) if generic else {}
             meta = self._metadata()
@@ -242,28 +272,30 @@ class McapLog:
                 t0 = np.array([log_ns.min()], dtype=np.int64)
                 raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, [first], t0)
                 continue
-            msgs = [m for cid in by_topic.get(topic, []) for m in kept.get(cid, [])]
-            if not msgs:
+            times = [t for cid in by_topic.get(topic, []) for t in kept.get(cid, ([], []))[0]]
+            payloads = [d for cid in by_topic.get(topic, []) for d in kept.get(cid, ([], []))[1]]
+            if not payloads:
                 raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
-            log_times = np.fromiter((m.log_time for m in msgs), dtype=np.int64, count=len(msgs))
-            payloads = [m.data for m in msgs]
+            log_times = np.array(times, dtype=np.int64)
             raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, payloads, log_times)
         # fast=False: the topics the numpy path can take went through mcap_fast already
         return build_rawlog(str(self.path), mapping, raws, self.channels, _flatten(meta), warnings, decoded,
-                            fast=False)  # fmt: skip
+                            fast=False, salvage=salvage)  # fmt: skip
 
     def _read_fast(
-        self, topics: list[str], channels: Mapping[int, McapChannel], schemas: Mapping[int, Schema]
+        self,
+        topics: list[str],
+        channels: Mapping[int, McapChannel],
+        schemas: Mapping[int, Schema],
+        counts: Mapping[int, int],
     ) -> dict[str, FastTopic | None]:
         """The numpy path (mcap_fast) for the topics it can take; None marks the ones it cannot.
-        Only NotFastDecodable hands everything to the generic decoder; a damaged file is an InputError."""
+        Only NotFastDecodable hands everything to the generic decoder; a damaged file is an InputError
+        (without a summary the walk stops at the damage instead, as `_scanned` does)."""
         if not self.fast:
             return {}
-        assert self._summary is not None
-        assert self._summary.statistics is not None
-        counts = self._summary.statistics.channel_message_counts  # sizes the output arrays
         try:
-            return read_fast(self.path, topics, channels, schemas, counts)
+            return read_fast(self.path, topics, channels, schemas, counts, salvage=self._summary is None)
         except NotFastDecodable:
             return {}
         except InputError:
@@ -273,11 +305,14 @@ class McapLog:
                 f"{self.path}: cannot read MCAP chunks ({type(err).__name__}: {err}); the file is damaged"
             ) from err
 
-    def _messages(self, topics: set[str]) -> dict[int, list[Message]]:
-        kept: dict[int, list[Message]] = defaultdict(list)
+    def _messages(self, topics: set[str]) -> dict[int, tuple[list[int], list[bytes]]]:
+        """Per channel id, the log times and payloads of `topics`, through mcap's reader and the index."""
+        kept: dict[int, tuple[list[int], list[bytes]]] = {}
         try:
             for _, channel, message in self._reader.iter_messages(topics=topics, log_time_order=False):
-                kept[channel.id].append(message)
+                times, datas = kept.setdefault(channel.id, ([], []))
+                times.append(message.log_time)
+                datas.append(message.data)
         except Exception as err:
             raise InputError(
                 f"{self.path}: cannot read MCAP messages ({type(err).__name__}: {err}); the file is damaged"

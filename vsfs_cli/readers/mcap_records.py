@@ -34,8 +34,12 @@ from mcap.records import Metadata, Schema
 from numpy.typing import NDArray
 
 from vsfs_cli.errors import InputError
+from vsfs_cli.readers.salvage import partial_decompress
 
 MAGIC = b"\x89MCAP0\r\n"
+# A cut chunk is decompressed to at most this (its claimed size cannot be checked against a whole
+# compressed size, as complete chunks are in mcap_reader.check_chunk_sizes): mcap_reader.MAX_CHUNK_BYTES
+MAX_CUT_CHUNK_BYTES = 1 << 30
 READ_AHEAD_BYTES = 16 << 20  # uncompressed chunk bytes decompressed ahead of the decoder; 0: no thread
 _OPLEN = struct.Struct("<BQ")
 _CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, compression string length
@@ -67,6 +71,9 @@ class Inventory:
     schemas: dict[int, Schema] = field(default_factory=dict)
     channels: dict[int, McapChannel] = field(default_factory=dict)
     metadata: list[Metadata] = field(default_factory=list)
+    # How the walk ended: "" at the data end record; else what cut it short ("cut inside a chunk" ...)
+    cut: str = ""
+    good_end: int = 0  # file offset where the last record handed out (or registered) ends
 
 
 Want = Callable[[McapChannel], bool]
@@ -104,8 +111,9 @@ def _decompress(compression: str, data: memoryview, size: int) -> bytes:
 
 
 class _Reader:
-    def __init__(self, f: IO[bytes], want: Want, inventory: Inventory, path: str) -> None:
+    def __init__(self, f: IO[bytes], want: Want, inventory: Inventory, path: str, salvage: bool) -> None:
         self.f, self.want, self.inv, self.path = f, want, inventory, path
+        self.salvage = salvage  # stop at a damaged record (noted in inv.cut) instead of raising
         self.wanted: dict[int, bool] = {}
         self._decompress = _Decompress()  # used by one thread at a time: the read-ahead worker
 
@@ -255,6 +263,11 @@ class _Reader:
         pool = ThreadPoolExecutor(max_workers=1) if READ_AHEAD_BYTES > 0 else None
         try:
             yield from self._records(pool)
+        except Exception as err:
+            if not self.salvage:
+                raise
+            why = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
+            self.inv.cut = f"damaged after byte {self.inv.good_end} ({why})"
         finally:
             if pool is not None:
                 pool.shutdown(wait=True, cancel_futures=True)
@@ -266,18 +279,24 @@ class _Reader:
         ahead = _Ahead(self._chunk_data, pool)  # chunks read, in file order, with their message indexes
         indexing = False  # the last record was a chunk or one of its message indexes
         loose: list[tuple[int, bytes]] = []  # unchunked message records, batched
+        at = len(MAGIC)  # file offset of the record being read
         while True:
             head = f.read(9)
             if len(head) < 9:
-                break  # truncated: keep what was read (like the scanning reader)
+                # truncated: keep what was read (a file cut exactly between records has no data end)
+                self.inv.cut = "cut inside a record" if head else "ends without its data end record"
+                break
             op, length = _OPLEN.unpack(head)
+            end = at + 9 + length
             if op == Opcode.MESSAGE_INDEX and indexing:
                 content = f.read(length)
                 if len(content) < length:
+                    self.inv.cut = "cut inside a message index"
                     break
                 cid, nbytes = struct.unpack_from("<HI", content, 0)
                 entries = np.frombuffer(content, dtype="<u8", count=nbytes // 8, offset=6)
-                ahead.index(cid, entries[1::2].astype(np.int64))
+                ahead.index(cid, entries[1::2].astype(np.int64), end)
+                at = end
                 continue
             indexing = False
             if op != Opcode.CHUNK:
@@ -288,29 +307,63 @@ class _Reader:
                 break
             content = f.read(length)
             if len(content) < length:
+                yield from self._ready(ahead, 0)
+                if loose:
+                    yield self._loose(loose, at)
+                    loose = []
+                self.inv.cut = "cut inside a chunk" if op == Opcode.CHUNK else "cut inside a record"
+                if op == Opcode.CHUNK:
+                    part = self._cut_chunk(content, at + 9)
+                    if part is not None:
+                        yield part
                 break
             if op == Opcode.CHUNK:
                 yield from self._ready(ahead, READ_AHEAD_BYTES)
-                ahead.add(content)
+                ahead.add(content, end)
                 indexing = True
             elif op == Opcode.MESSAGE:
                 loose.append((op, head + content))
                 if len(loose) >= 65536:
-                    yield self._loose(loose)
+                    yield self._loose(loose, end)
                     loose = []
             elif op in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.METADATA):
                 if loose:
-                    yield self._loose(loose)
+                    yield self._loose(loose, at)
                     loose = []
                 self._meta_record(op, content)
+                self.inv.good_end = end
+            at = end
         yield from self._ready(ahead, 0)
         if loose:
-            yield self._loose(loose)
+            yield self._loose(loose, at)
+
+    def _cut_chunk(self, content: bytes, at: int) -> ChunkMessages | None:
+        """The complete records at the start of the chunk the end of the file cut: `content` is what
+        the file holds of it, from file offset `at`. They cannot be checked against the chunk's crc
+        (it covers the whole chunk); their lengths must tile the recovered bytes."""
+        if len(content) < _CHUNK_HEAD.size:
+            return None
+        usize, clen = _CHUNK_HEAD.unpack_from(content, 0)[2], _CHUNK_HEAD.unpack_from(content, 0)[4]
+        body_at = _CHUNK_HEAD.size + clen + 8  # compression string, then the records' byte length
+        if len(content) <= body_at:
+            return None
+        compression = bytes(content[_CHUNK_HEAD.size : _CHUNK_HEAD.size + clen]).decode("utf-8", "replace")
+        part = partial_decompress(compression, memoryview(content)[body_at:], min(usize, MAX_CUT_CHUNK_BYTES))
+        data = part.data
+        stop = _complete_prefix(data)
+        positions = self.walk(data, 0, stop) if stop else None
+        if not positions:
+            return None
+        self.inv.good_end = at + body_at + part.bytes_for(stop)
+        return self._select(data, np.frombuffer(data, dtype=np.uint8), np.asarray(positions, dtype=np.int64))
 
     def _ready(self, ahead: _Ahead, keep_bytes: int) -> Iterator[ChunkMessages]:
         """The oldest chunks, decoded, until at most keep_bytes (uncompressed) stay ahead."""
         while ahead.pending and ahead.size > keep_bytes:
-            yield self.chunk_messages(*ahead.pop())
+            data, index, end = ahead.pop()
+            messages = self.chunk_messages(data, index)
+            self.inv.good_end = end
+            yield messages
 
     def _chunk_data(self, content: bytes) -> bytes:
         _, _, usize, crc, clen = _CHUNK_HEAD.unpack_from(content, 0)
@@ -337,7 +390,9 @@ class _Reader:
             )
         return data
 
-    def _loose(self, loose: list[tuple[int, bytes]]) -> ChunkMessages:
+    def _loose(self, loose: list[tuple[int, bytes]], end: int) -> ChunkMessages:
+        """Unchunked message records (ending at file offset `end`) as one ChunkMessages."""
+        self.inv.good_end = end
         data = b"".join(r for _, r in loose)
         pos = np.cumsum([0] + [len(r) for _, r in loose[:-1]]).astype(np.int64)
         return self._select(data, np.frombuffer(data, dtype=np.uint8), pos)
@@ -348,22 +403,24 @@ class _Ahead:
 
     def __init__(self, decompress: Callable[[bytes], bytes], pool: ThreadPoolExecutor | None) -> None:
         self.decompress, self.pool = decompress, pool
-        self.pending: deque[tuple[Future[bytes] | bytes, list[tuple[int, I64]], int]] = deque()
+        # per chunk: its bytes (or the job making them), its message indexes, claimed size, file end
+        self.pending: deque[tuple[Future[bytes] | bytes, list[tuple[int, I64]], int, list[int]]] = deque()
         self.size = 0  # uncompressed bytes pending, as the chunk headers claim
 
-    def add(self, content: bytes) -> None:
+    def add(self, content: bytes, end: int) -> None:
         claimed = _CHUNK_HEAD.unpack_from(content, 0)[2] if len(content) >= _CHUNK_HEAD.size else 0
         job = self.pool.submit(self.decompress, content) if self.pool else self.decompress(content)
-        self.pending.append((job, [], claimed))
+        self.pending.append((job, [], claimed, [end]))
         self.size += max(claimed, 1)
 
-    def index(self, cid: int, offsets: I64) -> None:
+    def index(self, cid: int, offsets: I64, end: int) -> None:
         self.pending[-1][1].append((cid, offsets))
+        self.pending[-1][3][0] = end
 
-    def pop(self) -> tuple[bytes, list[tuple[int, I64]]]:
-        job, index, claimed = self.pending.popleft()
+    def pop(self) -> tuple[bytes, list[tuple[int, I64]], int]:
+        job, index, claimed, end = self.pending.popleft()
         self.size -= max(claimed, 1)
-        return (job.result() if isinstance(job, Future) else job), index
+        return (job.result() if isinstance(job, Future) else job), index, end[0]
 
 
 def _heads(arr: NDArray[np.uint8], offs: I64) -> NDArray[np.void]:
@@ -375,13 +432,26 @@ def _heads(arr: NDArray[np.uint8], offs: I64) -> NDArray[np.void]:
 
 
 def iter_chunks(
-    path: str | Path, want: Want, inventory: Inventory | None = None
+    path: str | Path, want: Want, inventory: Inventory | None = None, salvage: bool = False
 ) -> Iterator[ChunkMessages]:
     """Per chunk, the messages of the channels `want` accepts (decided at each Channel record).
 
-    inventory, if given, is filled with the schemas, channels and metadata met on the way.
-    A file that ends early yields what was complete; a damaged chunk raises InputError.
+    inventory, if given, is filled with the schemas, channels and metadata met on the way, and with
+    how the walk ended (`cut`, `good_end`). A file that ends early yields what was complete,
+    including the complete records of a chunk it cuts (as far as its compression allows); a damaged
+    chunk raises InputError, or with `salvage` ends the walk (noted in `cut`).
     """
     inv = inventory if inventory is not None else Inventory()
     with open(path, "rb", buffering=1 << 20) as f:
-        yield from _Reader(f, want, inv, str(path)).records()
+        yield from _Reader(f, want, inv, str(path), salvage).records()
+
+
+def _complete_prefix(data: bytes) -> int:
+    """The end of the last whole record at the start of data (records tiled by their lengths)."""
+    pos, size = 0, len(data)
+    while pos + 9 <= size:
+        (length,) = struct.unpack_from("<Q", data, pos + 1)
+        if pos + 9 + length > size:
+            break
+        pos += 9 + length
+    return pos

@@ -2,7 +2,9 @@
 
 rosbags reads the records and the index; decoding goes through the one hook (`cdr.decoder_for`, with
 `ros1` encoding and the `ros1msg` definition every bag connection carries). `topics()` uses the index
-only (counts and exact spans), no message is read.
+only (counts and exact spans), no message is read. A bag whose index is missing or cut (a recorder
+killed while recording) is salvaged instead: its records are walked from the start
+(`rosbag1_salvage`), with a warning saying where the readable part ends.
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.mcap_fast import Decoded
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.rosbag1_fast import Declined, IndexReader, conn_times, read_fast
-from vsfs_cli.signals import RawLog, TopicInfo
+from vsfs_cli.readers.rosbag1_salvage import ScannedBag, scan_bag
+from vsfs_cli.signals import RawLog, Salvage, TopicInfo
 
 # rosbags raises these for damaged bags besides its own ReaderError (struct, lz4/bz2, index errors).
 _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError)
@@ -36,6 +39,7 @@ class Rosbag1Log:
         self.channels = channels or ChannelParams()
         self._full: Reader | None = None  # rosbags' plain Reader, opened when the generic path needs it
         self._index: IndexReader | None = None
+        self._scan: ScannedBag | None = None  # the records walked, when the index is unusable
         if fast:
             try:
                 self._index = IndexReader(path)
@@ -43,7 +47,10 @@ class Rosbag1Log:
             except Exception:
                 self._index = None
         if self._index is None:
-            self._open_full()
+            try:
+                self._open_full()
+            except InputError as err:
+                self._scan = self._salvaged(err)
         self._reader = self._index or self._full
 
     def _open_full(self) -> Reader:
@@ -53,11 +60,20 @@ class Rosbag1Log:
                 full.open()
             except _READ_ERRORS as err:
                 raise InputError(
-                    f"{self.path}: not a readable ROS 1 bag ({type(err).__name__}: {err}); "
-                    "check the file (a bag still being recorded needs `rosbag reindex`)"
+                    f"{self.path}: not a readable ROS 1 bag ({type(err).__name__}: {err}); check the file"
                 ) from err
             self._full = full
         return self._full
+
+    def _salvaged(self, why: InputError) -> ScannedBag:
+        """The records walked from the start, for a bag rosbags cannot open (no index, or cut)."""
+        try:
+            return scan_bag(self.path)
+        except InputError as err:
+            raise err from why
+
+    def salvage(self) -> Salvage | None:
+        return self._scan.salvage if self._scan is not None else None
 
     def close(self) -> None:
         for r in (self._index, self._full):
@@ -67,7 +83,11 @@ class Rosbag1Log:
     def topics(self) -> list[TopicInfo]:
         by_topic: dict[str, list[np.ndarray]] = defaultdict(list)
         types: dict[str, str] = {}
-        for conn in self._reader.connections:
+        if self._scan is not None:
+            for cid, c in self._scan.connections.items():
+                by_topic[c.topic].append(np.array(self._scan.times[cid], dtype=np.int64))
+                types.setdefault(c.topic, normalize_msgtype(c.msgtype))
+        for conn in self._reader.connections if self._scan is None else ():
             if self._index is not None:
                 times = conn_times(self._index, conn.id)
             else:
@@ -82,6 +102,8 @@ class Rosbag1Log:
         return infos
 
     def read(self, mapping: Mapping[str, str]) -> RawLog:
+        if self._scan is not None:
+            return self._read_scanned(mapping, self._scan)
         wanted = set(mapping.values())
         # the numpy path takes the known types at their default paths, not TF or custom paths
         plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
@@ -119,6 +141,33 @@ class Rosbag1Log:
                 log_ns=np.array(times.get(topic, []), dtype=np.int64),
             )
         return build_rawlog(str(self.path), mapping, raws, self.channels, decoded=decoded, fast=self.fast)
+
+    def _read_scanned(self, mapping: Mapping[str, str], scan: ScannedBag) -> RawLog:
+        """The mapped topics from the walked records, merged by log time as rosbags merges them (ties
+        by connection, then file order)."""
+        assert scan.salvage is not None
+        raws = {}
+        for topic in set(mapping.values()):
+            conns = [c for c in scan.connections.values() if c.topic == topic]
+            times = np.array([t for c in conns for t in scan.times[c.id]], dtype=np.int64)
+            rank = np.concatenate([np.full(len(scan.times[c.id]), k) for k, c in enumerate(conns)])
+            order = np.lexsort((np.arange(len(times)), rank, times))
+            payloads = [p for c in conns for p in scan.payloads[c.id]]
+            raws[topic] = RawTopic(
+                topic=topic,
+                msgtype=conns[0].msgtype,
+                message_encoding="ros1",
+                schema_encoding="ros1msg",
+                schema_data=conns[0].msgdef.encode(),
+                payloads=[payloads[i] for i in order],
+                log_ns=times[order],
+            )
+        warning = (
+            f"{self.path}: the bag has no usable index (the recording was cut off, e.g. by power loss): "
+            f"{scan.salvage.describe()}; analysing what was read (nothing was written into the bag)"
+        )
+        return build_rawlog(str(self.path), mapping, raws, self.channels, warnings=[warning], fast=self.fast,
+                            salvage=scan.salvage)  # fmt: skip
 
     def _read_fast(self, topics: list[str]) -> dict[str, tuple[Decoded, bytes] | None]:
         """The numpy chunk walk (rosbag1_fast) for the topics it can take; None for the others, and

@@ -15,6 +15,7 @@ it fall back to reading every message's time.
 from __future__ import annotations
 
 import dataclasses
+import re
 import sqlite3
 from collections import defaultdict
 from collections.abc import Iterator, Mapping
@@ -33,8 +34,16 @@ from vsfs_cli.readers.cdr import default_schema
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.mcap_fast import Decoded
 from vsfs_cli.readers.messages import normalize_msgtype
-from vsfs_cli.readers.rosbag2_sqlite import DB_ERRORS, QuickReader, db3_stats, read_fast
-from vsfs_cli.signals import RawLog, TopicInfo
+from vsfs_cli.readers.rosbag2_sqlite import (
+    DB_ERRORS,
+    QuickReader,
+    db3_stats,
+    declared_size,
+    read_fast,
+    salvage_rows,
+)
+from vsfs_cli.readers.salvage import Tally
+from vsfs_cli.signals import RawLog, Salvage, TopicInfo
 
 _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, *DB_ERRORS)
 
@@ -210,6 +219,9 @@ class Rosbag2Log(_Base):
     def close(self) -> None:
         self._reader.close()
 
+    def salvage(self) -> Salvage | None:
+        return None  # read through its metadata.yaml: as recorded
+
     def _conns(self) -> dict[str, _Conn]:
         return {topic: c for topic, (c, _) in self._by_topic.items()}
 
@@ -306,6 +318,9 @@ class Db3Log(_Base):
     def close(self) -> None:
         self._db.close()
 
+    def salvage(self) -> Salvage | None:
+        return None  # a whole bare .db3 (a cut one is a RowsLog)
+
     def _conns(self) -> dict[str, _Conn]:
         return self._by_topic
 
@@ -327,6 +342,133 @@ class Db3Log(_Base):
         )
         for tid, t, data in self._db.execute(query, list(names)):
             yield names[tid], int(t), bytes(data)
+
+
+class RowsLog(_Base):
+    """A ROS 2 bag read from its sqlite3 storage files alone, as far as sqlite can read them: a bag
+    directory whose metadata.yaml was never written (the recorder was killed), or a .db3 cut short."""
+
+    def __init__(
+        self, path: Path, files: list[Path], reason: str, channels: ChannelParams | None = None
+    ) -> None:
+        self.path = path
+        self.channels = channels or ChannelParams()
+        self.fast = False  # the rows are in memory: decoded by build_rawlog's batch decoder
+        self._by_topic: dict[str, _Conn] = {}
+        self._rows: dict[str, tuple[list[int], list[bytes]]] = {}
+        tally = Tally(sum(f.stat().st_size for f in files))
+        stops: list[str] = []
+        for file in files:
+            try:
+                topics, defs, rows, why = salvage_rows(file)
+            except (*DB_ERRORS, OSError) as err:
+                raise InputError(
+                    f"{path}: cannot read {file.name} as rosbag2 sqlite3 storage ({err})"
+                ) from err
+            names = {}
+            for tid, name, msgtype, fmt in topics:
+                names[tid] = name
+                self._by_topic.setdefault(
+                    name, _Conn(name, msgtype, fmt, *_schema(msgtype, *defs.get(msgtype, ("", ""))))
+                )
+                self._rows.setdefault(name, ([], []))
+            for tid, stamp, data in rows:
+                if tid in names:
+                    times, datas = self._rows[names[tid]]
+                    times.append(stamp)
+                    datas.append(data)
+            tally.count(np.array([r[1] for r in rows], dtype=np.int64))
+            if why:
+                stops.append(f"{file.name} unreadable after {len(rows)} messages ({why})")
+                tally.good_end += min(file.stat().st_size, declared_size(file))
+                break  # the files after a damaged one are not the bag's continuation as recorded
+            tally.good_end += file.stat().st_size
+        if tally.messages == 0:
+            raise InputError(
+                f"{path}: no message could be read from {', '.join(f.name for f in files)} ({reason})"
+            )
+        self._salvage = tally.salvage("; ".join([reason, *stops]))
+
+    def close(self) -> None:
+        self._rows = {}
+
+    def salvage(self) -> Salvage | None:
+        return self._salvage
+
+    def _conns(self) -> dict[str, _Conn]:
+        return self._by_topic
+
+    def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
+        for topic in topics:
+            times, datas = self._rows.get(topic, ([], []))
+            for t, d in zip(times, datas, strict=True):
+                yield topic, t, d
+
+    def read(self, mapping: Mapping[str, str]) -> RawLog:
+        raw = super().read(mapping)
+        warning = (f"{self.path}: read from its storage files alone ({self._salvage.reason}): "
+                   f"{self._salvage.describe()}; analysing what was read")  # fmt: skip
+        return dataclasses.replace(raw, warnings=(warning, *raw.warnings), salvage=self._salvage)
+
+
+class McapStorageLog:
+    """A bag directory without metadata.yaml whose storage is one MCAP file: read as that MCAP."""
+
+    def __init__(self, path: Path, file: Path, reason: str, channels: ChannelParams) -> None:
+        from vsfs_cli.readers.mcap_reader import McapLog
+
+        self.path, self.reason = path, reason
+        self._log = McapLog(file, channels)
+        self._size = file.stat().st_size
+
+    def topics(self) -> list[TopicInfo]:
+        return self._log.topics()
+
+    def salvage(self) -> Salvage | None:
+        inner = self._log.salvage()
+        if inner is not None:
+            return dataclasses.replace(inner, reason=f"{self.reason}; {inner.reason}")
+        infos = self._log.topics()
+        return Salvage(self.reason, self._size, self._size, sum(t.count for t in infos),
+                       max((t.end_ns for t in infos if t.count), default=0))  # fmt: skip
+
+    def read(self, mapping: Mapping[str, str]) -> RawLog:
+        raw = self._log.read(mapping)
+        salvage = self.salvage()
+        assert salvage is not None
+        warning = (
+            f"{self.path}: read from its storage file alone: {salvage.describe()}; analysing what was read"
+        )
+        return dataclasses.replace(raw, path=str(self.path), metadata={}, salvage=salvage,
+                                   warnings=(warning, *raw.warnings))  # fmt: skip
+
+    def close(self) -> None:
+        self._log.close()
+
+
+def storage_files(bag: Path) -> list[Path]:
+    """The storage files of a bag directory, in file-name order with numbers compared as numbers
+    (rosbag2 splits into <name>_0, <name>_1 ... <name>_10)."""
+
+    def key(p: Path) -> list[tuple[int, int | str]]:
+        return [(0, int(x)) if x.isdigit() else (1, x) for x in re.split(r"(\d+)", p.name) if x]
+
+    return sorted((p for p in bag.iterdir() if p.suffix in (".db3", ".mcap") and p.is_file()), key=key)
+
+
+def _open_without_metadata(path: Path, channels: ChannelParams) -> RowsLog | McapStorageLog:
+    files = storage_files(path)
+    reason = "no metadata.yaml"
+    mcaps = [f for f in files if f.suffix == ".mcap"]
+    if mcaps and len(files) == 1:
+        return McapStorageLog(path, mcaps[0], reason, channels)
+    if mcaps:
+        raise InputError(
+            f"{path}: no metadata.yaml, and the storage is {len(files)} files with MCAP among them; vsfs"
+            " reads such a directory only if its storage is sqlite3 files or one MCAP file: give the"
+            " MCAP file itself"
+        )
+    return RowsLog(path, files, reason, channels)
 
 
 def _is_sqlite(path: Path) -> bool:
@@ -361,7 +503,11 @@ def _storage_stats(path: Path, bag: Path) -> dict[str, tuple[int, int, int]] | N
     return None
 
 
-def open_rosbag2(path: Path, channels: ChannelParams) -> Rosbag2Log | Db3Log:
+def open_rosbag2(path: Path, channels: ChannelParams) -> Rosbag2Log | Db3Log | RowsLog | McapStorageLog:
     if path.is_file():
+        if path.stat().st_size < declared_size(path):  # cut short: what sqlite can read of it
+            return RowsLog(path, [path], "the file is cut short", channels)
         return Db3Log(path, channels)
+    if not (path / "metadata.yaml").is_file():
+        return _open_without_metadata(path, channels)
     return Rosbag2Log(path, channels)

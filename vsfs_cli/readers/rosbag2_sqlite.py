@@ -197,3 +197,71 @@ def db3_stats(db: sqlite3.Connection) -> dict[str, tuple[int, int, int]]:
         m, s0, s1 = out.get(name, (0, t0, t1))
         out[name] = (m + int(n), min(s0, t0), max(s1, t1))
     return out
+
+
+# --- salvage: a .db3 cut short --------------------------------------------------------------------
+
+_SALVAGE_VFS = "vsfs-salvage"
+
+
+class _PaddedFile(apsw.VFSFile):  # type: ignore[misc]
+    """A database file as long as its header says: sqlite refuses a file shorter than its declared
+    page count, and reads past the end of this one come back as zeros (sqlite's short-read rule),
+    so every page that is there stays readable. Opened read-only: nothing is written."""
+
+    def __init__(self, vfs: str, name: Any, flags: list[int], size: int) -> None:
+        super().__init__(vfs, name, flags)
+        self.size = size
+
+    def xFileSize(self) -> int:  # noqa: N802 (apsw's name)
+        return max(int(super().xFileSize()), self.size)
+
+
+class _PaddedVfs(apsw.VFS):  # type: ignore[misc]
+    def __init__(self) -> None:
+        super().__init__(_SALVAGE_VFS, "")
+
+    def xOpen(self, name: Any, flags: list[int]) -> _PaddedFile:  # noqa: N802 (apsw's name)
+        path = name.filename() if isinstance(name, apsw.URIFilename) else name
+        return _PaddedFile("", name, flags, declared_size(Path(path)))
+
+
+_vfs: list[_PaddedVfs] = []  # registered once per process, kept alive here
+
+
+def declared_size(path: Path) -> int:
+    """The size a sqlite3 file's header declares (page size × page count); 0 if unreadable."""
+    with path.open("rb") as f:
+        head = f.read(100)
+    if len(head) < 32:
+        return 0
+    page = int.from_bytes(head[16:18], "big")
+    page = 65536 if page == 1 else page
+    return page * int.from_bytes(head[28:32], "big")
+
+
+def salvage_rows(
+    path: Path,
+) -> tuple[list[tuple[int, str, str, str]], dict[str, tuple[str, str]], list[tuple[int, int, bytes]], str]:
+    """What sqlite can read of a rosbag2 sqlite3 file that may be cut short: its topics (id, name,
+    type, serialization), message definitions (type -> encoding, text), the messages in rowid order
+    up to the first page it cannot read, and why it stopped ("" if it read them all)."""
+    if not _vfs:
+        _vfs.append(_PaddedVfs())
+    flags = apsw.SQLITE_OPEN_READONLY | apsw.SQLITE_OPEN_URI
+    with closing(apsw.Connection(f"file:{path}?immutable=1", flags=flags, vfs=_SALVAGE_VFS)) as db:
+        topics = list(db.execute("SELECT id, name, type, serialization_format FROM topics"))
+        tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        defs: dict[str, tuple[str, str]] = {}
+        if "message_definitions" in tables:
+            q = "SELECT topic_type, encoding, encoded_message_definition FROM message_definitions"
+            for t, e, d in db.execute(q):
+                defs.setdefault(t, (e, d))
+        rows: list[tuple[int, int, bytes]] = []
+        why = ""
+        try:
+            for tid, stamp, data in db.execute("SELECT topic_id, timestamp, data FROM messages ORDER BY id"):
+                rows.append((int(tid), int(stamp), bytes(data)))
+        except apsw.Error as err:
+            why = f"{type(err).__name__}: {err}"
+    return topics, defs, rows, why

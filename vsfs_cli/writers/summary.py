@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from vsfs_cli import __version__
-from vsfs_cli.signals import GRID_PERIOD_NS, Analysis
+from vsfs_cli.signals import GRID_PERIOD_NS, Analysis, Salvage
 
 SUFFIX = ".summary.json"
 LEGS = ("left", "right")
@@ -28,8 +28,10 @@ def build_summary(
     split: str | None = None,
     outputs: Sequence[Path | str] = (),
     warnings: Sequence[str] = (),
+    salvage: Salvage | None = None,
 ) -> dict[str, Any]:
-    """A JSON-ready dict. Times in s, forces in N, bias in m/s². `segments` are [start, stop) rows."""
+    """A JSON-ready dict. Times in s, forces in N, bias in m/s². `segments` are [start, stop) rows.
+    `salvage`: what the reader recovered of a cut-off recording (the summary's "salvage"; null if intact)."""
     est = analysis.estimate
     stamp = np.asarray(est.stamp_ns, dtype=np.int64)
     n = len(stamp)
@@ -83,7 +85,23 @@ def build_summary(
         "split": split,
         "parameters": parameters or {},
         "outputs": [str(p) for p in outputs],
+        "salvage": salvage_dict(salvage, t0),
         "warnings": list(warnings),
+    }
+
+
+def salvage_dict(salvage: Salvage | None, t0: int = 0) -> dict[str, Any] | None:
+    """The summary's "salvage": bytes read of bytes present, messages recovered, the last good time
+    (absolute, and in s from the analysis' first row when t0 is given). None for an intact log."""
+    if salvage is None:
+        return None
+    return {
+        "reason": salvage.reason,
+        "bytes_read": salvage.bytes_read,
+        "bytes_present": salvage.bytes_present,
+        "messages": salvage.messages,
+        "last_good_stamp_ns": salvage.last_good_ns,
+        "last_good_s": _num((salvage.last_good_ns - t0) / 1e9) if t0 else None,
     }
 
 
