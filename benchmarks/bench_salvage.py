@@ -21,7 +21,8 @@ from vsfs_cli.simulate import GaitSpec, InjectedSlip, simulate
 
 SPEC = GaitSpec(stand_start=0.6, seed=16, slips=(InjectedSlip("left", 3.0, 0.2, 40.0, 0.0),))
 FORMATS = {"mcap (zstd)": ("mcap", "walk.mcap"), "ROS 1 bag (lz4)": ("bag", "walk.bag"),
-           "ROS 1 bag (bz2)": ("bag-bz2", "walk_bz2.bag"), "ROS 1 bag (none)": ("bag-plain", "walk_plain.bag"),
+           "ROS 1 bag (bz2)": ("bag-bz2", "walk_bz2.bag"),
+           "ROS 1 bag (none)": ("bag-plain", "walk_plain.bag"),
            "ROS 2 sqlite3, no metadata.yaml": ("rosbag2-sqlite3", "walk_ros2"),
            "ROS 2 mcap, no metadata.yaml": ("rosbag2-mcap", "walk_ros2mcap")}  # fmt: skip
 

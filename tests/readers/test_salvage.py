@@ -18,8 +18,8 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from vsfs_cli.check import Rules, evaluate, parse_rules
 from vsfs_cli.batch import TaskOutcome, ok_row
+from vsfs_cli.check import Rules, evaluate, parse_rules
 from vsfs_cli.cli import app
 from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.params import ChannelParams, DetectParams, FilterParams
@@ -125,8 +125,10 @@ def check_cut(walks: dict, fmt: str, fraction: float, tmp_path: Path) -> None:
     stem = cut.name if cut.is_dir() else cut.stem
     summary = json.loads((out / f"{stem}.summary.json").read_text())
     salvage = summary["salvage"]
-    assert salvage is not None and 0 < salvage["bytes_read"] <= salvage["bytes_present"]
-    assert salvage["messages"] > 0 and salvage["last_good_stamp_ns"] > 0
+    assert salvage is not None
+    assert 0 < salvage["bytes_read"] <= salvage["bytes_present"]
+    assert salvage["messages"] > 0
+    assert salvage["last_good_stamp_ns"] > 0
     assert any("salvaged" in w for w in summary["warnings"])
     assert summary["bias"] == summary0["bias"]
     rows = pd.read_csv(out / f"{stem}.slip.csv", dtype=str)
@@ -166,7 +168,8 @@ def test_bag_without_index_is_read_whole(walks: dict, tmp_path: Path) -> None:
     cut = tmp_path / "noindex.bag"
     cut.write_bytes(bytes(data[:index]))  # every chunk, no index section
     found = inspect(cut, ChannelParams())
-    assert found.salvage is not None and found.salvage.reason == "no index"
+    assert found.salvage is not None
+    assert found.salvage.reason == "no index"
     whole = inspect(log, ChannelParams())
     assert [(t.topic, t.count, t.start_ns, t.end_ns) for t in found.topics] == [
         (t.topic, t.count, t.start_ns, t.end_ns) for t in whole.topics
@@ -186,7 +189,8 @@ def test_mcap_cut_chunk_gives_its_complete_records(walks: dict, tmp_path: Path) 
     before.write_bytes(data[:start])
     got = inspect(cut, ChannelParams()).salvage
     complete = inspect(before, ChannelParams()).salvage
-    assert got is not None and complete is not None
+    assert got is not None
+    assert complete is not None
     assert got.messages > complete.messages
     assert got.last_good_ns > complete.last_good_ns
     assert start < got.bytes_read <= len(data[: start + 9 + length // 2])
@@ -211,8 +215,11 @@ def test_ros2_directory_without_metadata(walks: dict, tmp_path: Path) -> None:
     (bag / "metadata.yaml").unlink()
     found = inspect(bag, ChannelParams())
     whole = inspect(log, ChannelParams())
-    assert found.salvage is not None and found.salvage.reason == "no metadata.yaml"
-    assert sorted((t.topic, t.count) for t in found.topics) == sorted((t.topic, t.count) for t in whole.topics)
+    assert found.salvage is not None
+    assert found.salvage.reason == "no metadata.yaml"
+    assert sorted((t.topic, t.count) for t in found.topics) == sorted(
+        (t.topic, t.count) for t in whole.topics
+    )
     assert found.salvage.messages == sum(t.count for t in whole.topics)
     res = runner.invoke(app, ["info", str(bag)])
     assert res.exit_code == 0

@@ -1,7 +1,8 @@
 """The one Protocol every format implements, and format detection.
 
 A reader opens a log once (`Opener`), lists its channels (`topics`) and decodes only the channels
-chosen for the roles (`read`); a recording cut off mid-write is read as far as it goes (`salvage`). Mapping topics to roles is not the reader's business (mapping.py).
+chosen for the roles (`read`); a recording cut off mid-write is read as far as it goes (`salvage`).
+Mapping topics to roles is not the reader's business (mapping.py).
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Channel as McapChannel
-from mcap.records import ChunkIndex, Message, MessageIndex, Metadata, Schema
+from mcap.records import ChunkIndex, MessageIndex, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
 from numpy.typing import NDArray

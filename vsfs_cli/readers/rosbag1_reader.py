@@ -51,7 +51,8 @@ class Rosbag1Log:
                 self._open_full()
             except InputError as err:
                 self._scan = self._salvaged(err)
-        self._reader = self._index or self._full
+        # rosbags' reader of the index; unused when the bag is salvaged (self._scan)
+        self._reader: Reader = self._index or self._full or Reader(path)
 
     def _open_full(self) -> Reader:
         if self._full is None:

@@ -201,7 +201,7 @@ def _decompress(head: dict[bytes, bytes], body: memoryview) -> bytes:
         raise ValueError(f"chunk compression {compression!r} is not supported")
     if len(data) != size:
         raise ValueError(f"a chunk decompressed to {len(data)} bytes, its header says {size}")
-    return data  # type: ignore[no-any-return]
+    return data
 
 
 def scan_bag(path: Path) -> ScannedBag:

@@ -213,7 +213,7 @@ class _PaddedFile(apsw.VFSFile):  # type: ignore[misc]
         super().__init__(vfs, name, flags)
         self.size = size
 
-    def xFileSize(self) -> int:  # noqa: N802 (apsw's name)
+    def xFileSize(self) -> int:  # apsw's name
         return max(int(super().xFileSize()), self.size)
 
 
@@ -221,7 +221,7 @@ class _PaddedVfs(apsw.VFS):  # type: ignore[misc]
     def __init__(self) -> None:
         super().__init__(_SALVAGE_VFS, "")
 
-    def xOpen(self, name: Any, flags: list[int]) -> _PaddedFile:  # noqa: N802 (apsw's name)
+    def xOpen(self, name: Any, flags: list[int]) -> _PaddedFile:  # apsw's name
         path = name.filename() if isinstance(name, apsw.URIFilename) else name
         return _PaddedFile("", name, flags, declared_size(Path(path)))
 
@@ -230,7 +230,7 @@ _vfs: list[_PaddedVfs] = []  # registered once per process, kept alive here
 
 
 def declared_size(path: Path) -> int:
-    """The size a sqlite3 file's header declares (page size × page count); 0 if unreadable."""
+    """The size a sqlite3 file's header declares (page size times page count); 0 if unreadable."""
     with path.open("rb") as f:
         head = f.read(100)
     if len(head) < 32:
