@@ -81,7 +81,10 @@ class Config:
             right=overrides.right,
             zmp=overrides.zmp,
             time_source=_check_choice(overrides.time_source, "--time-source", TIME_SOURCES),
+            start=overrides.start,
+            end=overrides.end,
         )
+        channels.window()  # a bound that is not a time fails here, before any log is opened
         return replace(self, robot=robot, detect=detect, channels=channels)
 
     def robot_params(self, metadata: Mapping[str, str] | None = None, log: str = "the log") -> RobotParams:
@@ -128,6 +131,8 @@ class Overrides:
     right: str | None = None
     zmp: str | None = None
     time_source: str | None = None
+    start: str | None = None  # --start / --end (model/window.py)
+    end: str | None = None
 
 
 # --- discovery ------------------------------------------------------------------------------------

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from vsfs_cli.model.signals import GRAVITY
+from vsfs_cli.model.window import Window
 
 Split = Literal["alpha", "fz"]
 
@@ -75,6 +76,12 @@ class ChannelParams:
     paths: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = ()
     # role -> "header" | "log", overriding time_source for that channel.
     time_sources: tuple[tuple[str, str], ...] = ()
+    # --start / --end as given (model/window.py): the part of the log that is read; None: all of it.
+    start: str | None = None
+    end: str | None = None
+
+    def window(self) -> Window:
+        return Window.parse(self.start, self.end)
 
     def paths_of(self, role: str) -> dict[str, str]:
         return dict(dict(self.paths).get(role, ()))

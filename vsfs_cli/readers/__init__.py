@@ -9,16 +9,22 @@ rosbag2 package alone takes ~0.1 s to import, which an MCAP or CSV log need not 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import closing, contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from vsfs_cli.errors import InputError, VsfsError
+from vsfs_cli.errors import ConfigError, InputError, VsfsError
 from vsfs_cli.model.params import ChannelParams
-from vsfs_cli.model.signals import RawLog, Salvage, TopicInfo
+from vsfs_cli.model.signals import Channel, RawLog, Salvage, TopicInfo
+from vsfs_cli.model.window import LogWindow, Window
 from vsfs_cli.readers.base import Opener, OpenLog, detect_format
+from vsfs_cli.readers.channels import TF_ROLES
 from vsfs_cli.readers.mapping import ChannelMap, plan_mapping
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 # format -> "module:opener"
 READERS: dict[str, str] = {
@@ -37,6 +43,7 @@ __all__ = [
     "inspect",
     "inventory",
     "open_log",
+    "read_frame",
     "read_log",
 ]
 
@@ -99,7 +106,71 @@ def inventory(path: str | Path, channels: ChannelParams) -> list[TopicInfo]:
 
 
 def read_log(path: str | Path, channels: ChannelParams) -> RawLog:
-    """Decode the channels of the roles (flags, then auto-mapping). InputError on any mapping problem."""
+    """Decode the channels of the roles (flags, then auto-mapping). InputError on any mapping problem.
+
+    With a time window (`channels.start` / `end`) the readers skip the chunks outside it and every
+    channel is then cut to it exactly; TF topics are read whole (a static transform is published
+    once, often before the window). ConfigError if the window holds none of a mapped channel."""
     with _only_input_errors(path), closing(open_log(path, channels)) as log:
-        mapping = plan_mapping(log.topics(), channels, str(path)).require()
+        return _read_mapped(log, channels, str(path))
+
+
+def read_frame(frame: pd.DataFrame, channels: ChannelParams, name: str = "frame") -> RawLog:
+    """`read_log` for a pandas DataFrame in the CSV input layout (README, Inputs), or another one
+    through `channels.columns`; `name` stands for the file name in messages."""
+    from vsfs_cli.readers.csv_reader import CsvLog
+
+    with _only_input_errors(name), closing(CsvLog(Path(name), channels, frame=frame)) as log:
+        return _read_mapped(log, channels, name)
+
+
+def _read_mapped(log: OpenLog, channels: ChannelParams, path: str) -> RawLog:
+    window = channels.window()
+    topics = log.topics()
+    mapping = plan_mapping(topics, channels, path).require()
+    if window.whole:
         return log.read(mapping)
+    on_log = resolve_window(window, topics, mapping, path)
+    return cut_to_window(log.read(mapping, on_log), on_log, window, path)
+
+
+def resolve_window(
+    window: Window, topics: list[TopicInfo], mapping: Mapping[str, str], path: str
+) -> LogWindow:
+    """The window on this log (relative bounds from its first message); ConfigError when it misses the
+    log or one of the mapped channels."""
+    counted = [t for t in topics if t.count > 0] or topics
+    if not counted:
+        raise InputError(f"{path}: the log has no messages")
+    on_log = window.resolve(min(t.start_ns for t in counted), max(t.end_ns for t in counted), path)
+    spans = {t.topic: t for t in topics}
+    for role, topic in mapping.items():
+        info = spans.get(topic)
+        if role in TF_ROLES or info is None or info.count == 0:
+            continue
+        if not on_log.overlaps(info.start_ns, info.end_ns):
+            lo, hi = ((t - on_log.start_ns) / 1e9 for t in (info.start_ns, info.end_ns))
+            raise ConfigError(
+                f"{path}: topic {topic!r} ({role}) has no messages in {window.describe()} (it spans"
+                f" {lo:+.3f} to {hi:+.3f} s from the window's start); choose a window where every"
+                " channel has data"
+            )
+    return on_log
+
+
+def cut_to_window(raw: RawLog, on_log: LogWindow, window: Window, path: str) -> RawLog:
+    """Every channel cut to the window exactly (readers skip whole chunks; a chunk can straddle an end)."""
+    out: dict[str, Channel] = {}
+    for role, ch in raw.channels.items():
+        keep = on_log.mask(ch.log_ns)
+        if not keep.any():
+            raise ConfigError(
+                f"{path}: topic {ch.topic!r} ({role}) has no messages in {window.describe()};"
+                " choose a window where every channel has data"
+            )
+        if keep.all():
+            out[role] = ch
+            continue
+        fields = {k: v[keep] for k, v in ch.fields.items()}
+        out[role] = replace(ch, header_ns=ch.header_ns[keep], log_ns=ch.log_ns[keep], fields=fields)
+    return replace(raw, channels=out)

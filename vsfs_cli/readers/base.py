@@ -14,6 +14,7 @@ from typing import Protocol
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import RawLog, Salvage, TopicInfo
+from vsfs_cli.model.window import LogWindow
 
 
 class OpenLog(Protocol):
@@ -23,8 +24,9 @@ class OpenLog(Protocol):
         """Every channel with type, message count and log-time span; role and reason left empty."""
         ...
 
-    def read(self, mapping: Mapping[str, str]) -> RawLog:
-        """Decode the channels in mapping (role -> topic) into a RawLog keyed by role."""
+    def read(self, mapping: Mapping[str, str], window: LogWindow | None = None) -> RawLog:
+        """Decode the channels in mapping (role -> topic) into a RawLog keyed by role. With a window,
+        chunks (rows) wholly outside it may be skipped; what is kept is cut to it by `read_log`."""
         ...
 
     def salvage(self) -> Salvage | None:

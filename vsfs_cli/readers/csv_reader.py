@@ -17,6 +17,7 @@ from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.roles import CSV_OPTIONAL_COLUMNS, CSV_REQUIRED_COLUMNS
 from vsfs_cli.model.signals import F64, I64, Channel, RawLog, TopicInfo
+from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.mapping import REQUIRED_ROLES
 from vsfs_cli.readers.messages import orientation_fields
 
@@ -42,10 +43,12 @@ def _field(column: str) -> str:
 
 
 class CsvLog:
-    """An opened CSV log (the `OpenLog` of this format). Parses the file once, on open."""
+    """An opened CSV log (the `OpenLog` of this format). Parses the file once, on open. With `frame`,
+    the same for a pandas DataFrame in the CSV layout already in memory (`path` only names it)."""
 
-    def __init__(self, path: Path, channels: ChannelParams) -> None:
+    def __init__(self, path: Path, channels: ChannelParams, frame: pd.DataFrame | None = None) -> None:
         self.path = path
+        self._frame = frame
         self._names = dict(channels.columns)  # ours -> file's
         unknown = sorted(set(self._names) - KNOWN_COLUMNS)
         if unknown:
@@ -82,6 +85,8 @@ class CsvLog:
     def _header(self) -> list[str]:
         import pandas as pd  # here, not at module level: MCAP and bag reads never pay its ~0.3 s import
 
+        if self._frame is not None:
+            return [str(c) for c in self._frame.columns]
         try:
             return [str(c) for c in pd.read_csv(self.path, nrows=0).columns]
         except (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as err:
@@ -109,6 +114,13 @@ class CsvLog:
         ours = self._columns()
         theirs = [self._file(c) for c in ours]
         dtypes = {t: ("int64" if c == "stamp_ns" else "float64") for c, t in zip(ours, theirs, strict=True)}
+        if self._frame is not None:
+            frame = self._frame.rename(columns=str)[theirs]
+            try:
+                frame = frame.astype(dtypes)
+            except (ValueError, TypeError, OverflowError):
+                self._fail_non_numeric(frame.astype(str).replace("nan", ""), ours, theirs)
+            return frame.rename(columns=dict(zip(theirs, ours, strict=True))).reset_index(drop=True)
         # ParserError and UnicodeDecodeError are ValueErrors too: they must not reach the text fallback.
         unreadable = (OSError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError)
         try:
@@ -173,7 +185,8 @@ class CsvLog:
         start, end = (int(self._stamps.min()), int(self._stamps.max())) if n else (0, 0)
         return [TopicInfo(f"csv:{role}", "csv", n, start, end) for role in REQUIRED_COLUMNS]
 
-    def read(self, mapping: Mapping[str, str]) -> RawLog:
+    def read(self, mapping: Mapping[str, str], window: LogWindow | None = None) -> RawLog:
+        # a text file has no index to skip by: the rows are parsed on open, read_log cuts them
         out = {role: self._channel(topic) for role, topic in mapping.items()}
         return RawLog(path=str(self.path), channels=out)
 

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import I64, RawLog, Salvage, TopicInfo
+from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded, FastTopic, NotFastDecodable, read_fast
 from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
@@ -233,8 +234,10 @@ class McapLog:
 
         return _topic_infos(summary.channels, summary.schemas, counts, span)
 
-    def read(self, mapping: Mapping[str, str]) -> RawLog:
+    def read(self, mapping: Mapping[str, str], window: LogWindow | None = None) -> RawLog:
         wanted = set(mapping.values())
+        # TF is read whole (a static transform may be published once, before the window)
+        untimed = {t for r, t in mapping.items() if r in TF_ROLES}
         warnings: list[str] = []
         fast: dict[str, FastTopic | None] = {}
         # the numpy path takes the known types at their default paths, not TF or custom paths
@@ -245,16 +248,17 @@ class McapLog:
             schemas, channels, meta, salvage = scan.schemas, scan.channels, scan.metadata, scan.salvage
             if scan.warning:
                 warnings.append(scan.warning)
-            fast = self._read_fast(sorted(plain), channels, schemas, scan.counts)
+            fast = self._read_fast(sorted(plain), channels, schemas, scan.counts, window)
             generic = {t for t in wanted if fast.get(t) is None}
             kept = self._scanned_payloads(generic) if generic else {}
         else:
             schemas, channels = self._summary.schemas, self._summary.channels
             assert self._summary.statistics is not None
             counts = self._summary.statistics.channel_message_counts  # sizes the output arrays
-            fast = self._read_fast(sorted(plain), channels, schemas, counts)
+            fast = self._read_fast(sorted(plain), channels, schemas, counts, window)
             generic = {t for t in wanted if fast.get(t) is None}
-            kept = self._messages(generic) if generic else {}
+            kept = self._messages(generic - untimed, window) if generic - untimed else {}
+            kept |= self._messages(generic & untimed) if generic & untimed else {}
             meta = self._metadata()
         by_topic: dict[str, list[int]] = defaultdict(list)
         for cid, ch in channels.items():
@@ -288,6 +292,7 @@ class McapLog:
         channels: Mapping[int, McapChannel],
         schemas: Mapping[int, Schema],
         counts: Mapping[int, int],
+        window: LogWindow | None = None,
     ) -> dict[str, FastTopic | None]:
         """The numpy path (mcap_fast) for the topics it can take; None marks the ones it cannot.
         Only NotFastDecodable hands everything to the generic decoder; a damaged file is an InputError
@@ -295,7 +300,9 @@ class McapLog:
         if not self.fast:
             return {}
         try:
-            return read_fast(self.path, topics, channels, schemas, counts, salvage=self._summary is None)
+            return read_fast(
+                self.path, topics, channels, schemas, counts, salvage=self._summary is None, window=window
+            )
         except NotFastDecodable:
             return {}
         except InputError:
@@ -305,11 +312,17 @@ class McapLog:
                 f"{self.path}: cannot read MCAP chunks ({type(err).__name__}: {err}); the file is damaged"
             ) from err
 
-    def _messages(self, topics: set[str]) -> dict[int, tuple[list[int], list[bytes]]]:
-        """Per channel id, the log times and payloads of `topics`, through mcap's reader and the index."""
+    def _messages(
+        self, topics: set[str], window: LogWindow | None = None
+    ) -> dict[int, tuple[list[int], list[bytes]]]:
+        """Per channel id, the log times and payloads of `topics`, through mcap's reader and the index
+        (which skips the chunks outside the window)."""
         kept: dict[int, tuple[list[int], list[bytes]]] = {}
+        start, end = (None, None) if window is None else (window.start_ns, window.end_ns)
         try:
-            for _, channel, message in self._reader.iter_messages(topics=topics, log_time_order=False):
+            for _, channel, message in self._reader.iter_messages(
+                topics=topics, starting_at=start, ending_at=end, log_time_order=False
+            ):
                 times, datas = kept.setdefault(channel.id, ([], []))
                 times.append(message.log_time)
                 datas.append(message.data)

@@ -20,6 +20,7 @@ from rosbags.rosbag1 import Reader, ReaderError
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import RawLog, Salvage, TopicInfo
+from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded
 from vsfs_cli.readers.fast.rosbag1_fast import Declined, IndexReader, conn_times, read_fast
@@ -102,23 +103,29 @@ class Rosbag1Log:
             infos.append(TopicInfo(topic, types[topic], len(times), start, end))
         return infos
 
-    def read(self, mapping: Mapping[str, str]) -> RawLog:
+    def read(self, mapping: Mapping[str, str], window: LogWindow | None = None) -> RawLog:
         if self._scan is not None:
-            return self._read_scanned(mapping, self._scan)
+            return self._read_scanned(mapping, self._scan)  # no index to skip by: read_log cuts it
         wanted = set(mapping.values())
         # the numpy path takes the known types at their default paths, not TF or custom paths
         plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
-        fast = self._read_fast(sorted(plain)) if self.fast and self._index is not None else {}
+        fast = self._read_fast(sorted(plain), window) if self.fast and self._index is not None else {}
+        untimed = {t for r, t in mapping.items() if r in TF_ROLES}  # TF is read whole
         generic = {t for t in wanted if fast.get(t) is None}
         conns = [c for c in self._reader.connections if c.topic in wanted]
         payloads: dict[str, list[bytes]] = defaultdict(list)
         times: dict[str, list[int]] = defaultdict(list)
         try:
             if generic:
-                todo = [c for c in conns if c.topic in generic]
-                for conn, t, data in self._open_full().messages(connections=todo):
-                    payloads[conn.topic].append(data)
-                    times[conn.topic].append(t)
+                full = self._open_full()
+                timed = [c for c in conns if c.topic in generic - untimed]
+                whole = [c for c in conns if c.topic in generic & untimed]
+                # rosbags decompresses only the chunks holding messages of [start, stop)
+                span = {} if window is None else {"start": window.start_ns, "stop": window.end_ns + 1}
+                for todo, kw in ((timed, span), (whole, {})):
+                    for conn, t, data in full.messages(connections=todo, **kw) if todo else ():
+                        payloads[conn.topic].append(data)
+                        times[conn.topic].append(t)
         except _READ_ERRORS as err:
             raise InputError(
                 f"{self.path}: cannot read the bag's messages ({type(err).__name__}: {err}); "
@@ -170,13 +177,15 @@ class Rosbag1Log:
         return build_rawlog(str(self.path), mapping, raws, self.channels, warnings=[warning], fast=self.fast,
                             salvage=scan.salvage)  # fmt: skip
 
-    def _read_fast(self, topics: list[str]) -> dict[str, tuple[Decoded, bytes] | None]:
+    def _read_fast(
+        self, topics: list[str], window: LogWindow | None = None
+    ) -> dict[str, tuple[Decoded, bytes] | None]:
         """The numpy chunk walk (rosbag1_fast) for the topics it can take; None for the others, and
         for all of them if the bag is not laid out as its index says (the generic reader then
         reports what is wrong)."""
         try:
             assert self._index is not None
-            return read_fast(self._index, topics)
+            return read_fast(self._index, topics, window)
         except Declined:
             return {}
         except (*_READ_ERRORS, struct.error) as err:

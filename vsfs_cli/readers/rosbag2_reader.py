@@ -31,6 +31,7 @@ from rosbags.rosbag2 import ReaderError
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import RawLog, Salvage, TopicInfo
+from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.cdr import default_schema
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.compat_rosbags import QuickReader
@@ -67,7 +68,7 @@ class _Base:
     def _conns(self) -> dict[str, _Conn]:
         raise NotImplementedError
 
-    def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
+    def _iter(self, topics: set[str], window: LogWindow | None = None) -> Iterator[tuple[str, int, bytes]]:
         raise NotImplementedError
 
     def topics(self) -> list[TopicInfo]:
@@ -83,9 +84,9 @@ class _Base:
             for topic, c in self._conns().items()
         ]  # fmt: skip
 
-    def _collect(self, topics: set[str], keep: object) -> None:
+    def _collect(self, topics: set[str], keep: object, window: LogWindow | None = None) -> None:
         try:
-            for topic, t, data in self._iter(topics):
+            for topic, t, data in self._iter(topics, window):
                 keep(topic, t, data)  # type: ignore[operator]
         except _READ_ERRORS as err:
             raise InputError(
@@ -99,8 +100,11 @@ class _Base:
         """The sqlite3 files holding the messages, if every storage is one (else [])."""
         return []
 
-    def _fetch_sql(self, topics: set[str]) -> tuple[dict[str, list[bytes]], dict[str, list[int]]]:
-        """One query per topic and file, straight from sqlite (no per-message Python beyond the row)."""
+    def _fetch_sql(
+        self, topics: set[str], windows: Mapping[str, LogWindow | None]
+    ) -> tuple[dict[str, list[bytes]], dict[str, list[int]]]:
+        """One query per topic and file, straight from sqlite (no per-message Python beyond the row);
+        a topic with a window fetches only its rows (WHERE on the indexed timestamp)."""
         payloads: dict[str, list[bytes]] = defaultdict(list)
         times: dict[str, list[int]] = defaultdict(list)
         for path in self._sqlite_files():
@@ -113,17 +117,23 @@ class _Base:
                     # rowid order is a plain table scan (ORDER BY timestamp walks the timestamp index
                     # with a row lookup each: 2x slower); read() sorts by time, stably, so equal
                     # timestamps stay in rowid order as in the index, like the generic query.
-                    q = "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY id"
-                    rows = db.execute(q, (ids[topic],)).fetchall()
+                    window = windows.get(topic)
+                    q = "SELECT timestamp, data FROM messages WHERE topic_id = ?"
+                    args: tuple[int, ...] = (ids[topic],)
+                    if window is not None:
+                        q += " AND timestamp BETWEEN ? AND ?"
+                        args += (window.start_ns, window.end_ns)
+                    rows = db.execute(q + " ORDER BY id", args).fetchall()
                     times[topic] += [r[0] for r in rows]
                     payloads[topic] += [r[1] for r in rows]
         return payloads, times
 
-    def read(self, mapping: Mapping[str, str]) -> RawLog:
+    def read(self, mapping: Mapping[str, str], window: LogWindow | None = None) -> RawLog:
         wanted = set(mapping.values())
         files = self._sqlite_files() if self.fast else []
-        decoded = self._read_fast(files, mapping) if files else {}
+        decoded = self._read_fast(files, mapping, window) if files else {}
         rest = wanted - set(decoded)
+        untimed = {t for r, t in mapping.items() if r in TF_ROLES}  # TF is read whole
         payloads: dict[str, list[bytes]] = defaultdict(list)
         times: dict[str, list[int]] = defaultdict(list)
 
@@ -133,13 +143,14 @@ class _Base:
 
         if files:
             try:
-                payloads, times = self._fetch_sql(rest)
+                payloads, times = self._fetch_sql(rest, {t: window for t in rest - untimed})
             except sqlite3.Error as err:
                 raise InputError(
                     f"{self.path}: cannot read the bag's messages ({err}); the bag is damaged"
                 ) from err
         else:
-            self._collect(rest, keep)
+            self._collect(rest - untimed, keep, window)
+            self._collect(rest & untimed, keep)
         conns = self._conns()
         raws = {}
         for topic in wanted:
@@ -168,7 +179,9 @@ class _Base:
         got_all = {t: d[0] for t, d in decoded.items()}
         return build_rawlog(str(self.path), mapping, raws, self.channels, decoded=got_all, fast=self.fast)
 
-    def _read_fast(self, files: list[Path], mapping: Mapping[str, str]) -> dict[str, tuple[Decoded, bytes]]:
+    def _read_fast(
+        self, files: list[Path], mapping: Mapping[str, str], window: LogWindow | None = None
+    ) -> dict[str, tuple[Decoded, bytes]]:
         """The topics `rosbag2_sqlite.read_fast` decodes: CDR, with a definition, at the default paths
         of every role they are mapped to (not TF, no custom field paths)."""
         conns = self._conns()
@@ -177,7 +190,7 @@ class _Base:
                  for t in set(mapping.values()) - other
                  if conns[t].schema and conns[t].serialization == "cdr"}  # fmt: skip
         try:
-            got = read_fast(files, plain)
+            got = read_fast(files, plain, window)
         except DB_ERRORS as err:
             raise InputError(
                 f"{self.path}: cannot read the bag's messages ({err}); the bag is damaged"
@@ -249,16 +262,16 @@ class Rosbag2Log(_Base):
                 merged[topic] = (m + n, min(s0, t0), max(s1, t1))
         return merged
 
-    def read(self, mapping: Mapping[str, str]) -> RawLog:
+    def read(self, mapping: Mapping[str, str], window: LogWindow | None = None) -> RawLog:
         mcap = self._mcap_file() if self.fast else None
         if mcap is None:
-            return super().read(mapping)
+            return super().read(mapping, window)
         # mcap storage: the MCAP reader's fast path (record walk + numpy decode) on the storage file;
         # the bag's own metadata is not the MCAP's, and the generic path gives none either
         from vsfs_cli.readers.mcap_reader import McapLog
 
         with closing(McapLog(mcap, self.channels)) as log:
-            raw = log.read(mapping)
+            raw = log.read(mapping, window)
         return dataclasses.replace(raw, path=str(self.path), metadata={})
 
     def _mcap_file(self) -> Path | None:
@@ -279,11 +292,13 @@ class Rosbag2Log(_Base):
             return []
         return paths  # type: ignore[return-value]
 
-    def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
+    def _iter(self, topics: set[str], window: LogWindow | None = None) -> Iterator[tuple[str, int, bytes]]:
         conns = [c for topic in topics for c in self._by_topic[topic][1]]
         if not conns:
             return
-        for conn, t, data in self._reader.messages(connections=conns):
+        # rosbags' storages select by time themselves (sqlite: WHERE on the timestamp; mcap: chunk index)
+        span = {} if window is None else {"start": window.start_ns, "stop": window.end_ns + 1}
+        for conn, t, data in self._reader.messages(connections=conns, **span):
             yield conn.topic, t, data
 
 
@@ -328,13 +343,18 @@ class Db3Log(_Base):
     def _sqlite_files(self) -> list[Path]:
         return [self.path]
 
-    def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
+    def _iter(self, topics: set[str], window: LogWindow | None = None) -> Iterator[tuple[str, int, bytes]]:
         names = {self._ids[t]: t for t in topics}
         marks = ",".join("?" * len(names))
+        args: list[int] = list(names)
+        within = ""
+        if window is not None:
+            within, args = " AND timestamp BETWEEN ? AND ?", [*args, window.start_ns, window.end_ns]
         query = (
-            f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({marks}) ORDER BY timestamp"
+            f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({marks}){within}"
+            " ORDER BY timestamp"
         )
-        for tid, t, data in self._db.execute(query, list(names)):
+        for tid, t, data in self._db.execute(query, args):
             yield names[tid], int(t), bytes(data)
 
 
@@ -392,14 +412,15 @@ class RowsLog(_Base):
     def _conns(self) -> dict[str, _Conn]:
         return self._by_topic
 
-    def _iter(self, topics: set[str]) -> Iterator[tuple[str, int, bytes]]:
+    def _iter(self, topics: set[str], window: LogWindow | None = None) -> Iterator[tuple[str, int, bytes]]:
         for topic in topics:
             times, datas = self._rows.get(topic, ([], []))
             for t, d in zip(times, datas, strict=True):
-                yield topic, t, d
+                if window is None or window.start_ns <= t <= window.end_ns:
+                    yield topic, t, d
 
-    def read(self, mapping: Mapping[str, str]) -> RawLog:
-        raw = super().read(mapping)
+    def read(self, mapping: Mapping[str, str], window: LogWindow | None = None) -> RawLog:
+        raw = super().read(mapping, window)
         warning = (f"{self.path}: read from its storage files alone ({self._salvage.reason}): "
                    f"{self._salvage.describe()}; analysing what was read")  # fmt: skip
         return dataclasses.replace(raw, warnings=(warning, *raw.warnings), salvage=self._salvage)
@@ -426,8 +447,8 @@ class McapStorageLog:
         return Salvage(self.reason, self._size, self._size, sum(t.count for t in infos),
                        max((t.end_ns for t in infos if t.count), default=0))  # fmt: skip
 
-    def read(self, mapping: Mapping[str, str]) -> RawLog:
-        raw = self._log.read(mapping)
+    def read(self, mapping: Mapping[str, str], window: LogWindow | None = None) -> RawLog:
+        raw = self._log.read(mapping, window)
         salvage = self.salvage()
         assert salvage is not None
         warning = (

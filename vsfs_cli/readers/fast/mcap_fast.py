@@ -18,6 +18,7 @@ from mcap.records import Channel as McapChannel
 from mcap.records import Schema
 
 from vsfs_cli.model.signals import F64, I64
+from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.fast.mcap_records import iter_chunks
 from vsfs_cli.readers.messages import (
@@ -202,12 +203,14 @@ def read_fast(
     schemas: Mapping[int, Schema],
     counts: Mapping[int, int] | None = None,
     salvage: bool = False,
+    window: LogWindow | None = None,
 ) -> dict[str, FastTopic | None]:
     """Decode `topics` (channels, schemas and message counts from the summary). topic -> FastTopic, or
     None where the generic decoder must be used. Messages in file order, channels of one topic in
     `channels` order. The first payload is that of the first message in file order at the topic's
     minimum log time: the one `McapLog` used to fetch through mcap's iter_messages.
-    salvage: a damaged chunk ends the read instead of raising (see `mcap_records.iter_chunks`)."""
+    salvage: a damaged chunk ends the read instead of raising (see `mcap_records.iter_chunks`).
+    window: chunks whose messages all lie outside it are skipped unread (the caller cuts the rest)."""
     by_topic: dict[str, list[int]] = {t: [] for t in topics}
     for cid, ch in channels.items():
         if ch.topic in by_topic:
@@ -232,7 +235,9 @@ def read_fast(
     most = Path(path).stat().st_size // 16
     columns = {cid: _Column(msgtypes[cid], min((counts or {}).get(cid, 0), most)) for cid in wanted}
     failed: set[int] = set()
-    for k, chunk in enumerate(iter_chunks(path, lambda ch: ch.id in wanted, salvage=salvage)):
+    for k, chunk in enumerate(
+        iter_chunks(path, lambda ch: ch.id in wanted, salvage=salvage, window=window, channels=channels)
+    ):
         for cid, (log_ns, offs, lens) in chunk.channels.items():
             if cid in failed or cid not in wanted:
                 continue

@@ -20,7 +20,7 @@ import io
 import struct
 import zlib
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +34,7 @@ from mcap.records import Metadata, Schema
 from numpy.typing import NDArray
 
 from vsfs_cli.errors import InputError
+from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.salvage import partial_decompress
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -111,10 +112,22 @@ def _decompress(compression: str, data: memoryview, size: int) -> bytes:
 
 
 class _Reader:
-    def __init__(self, f: IO[bytes], want: Want, inventory: Inventory, path: str, salvage: bool) -> None:
+    def __init__(
+        self,
+        f: IO[bytes],
+        want: Want,
+        inventory: Inventory,
+        path: str,
+        salvage: bool,
+        window: LogWindow | None = None,
+        channels: Mapping[int, McapChannel] | None = None,
+    ) -> None:
         self.f, self.want, self.inv, self.path = f, want, inventory, path
+        # chunks wholly outside the window are skipped by the times in their header; only when every
+        # channel is known beforehand, as writers often put the Channel records inside the chunks
+        self.window = window if channels is not None else None
         self.salvage = salvage  # stop at a damaged record (noted in inv.cut) instead of raising
-        self.wanted: dict[int, bool] = {}
+        self.wanted: dict[int, bool] = {cid: bool(want(ch)) for cid, ch in (channels or {}).items()}
         self._decompress = _Decompress()  # used by one thread at a time: the read-ahead worker
 
     # --- schema/channel records --------------------------------------------------------------------
@@ -278,6 +291,7 @@ class _Reader:
             raise InputError(f"{self.path}: not an MCAP file (bad magic); check the file or its suffix")
         ahead = _Ahead(self._chunk_data, pool)  # chunks read, in file order, with their message indexes
         indexing = False  # the last record was a chunk or one of its message indexes
+        skipping = False  # the last record was a chunk outside the window, or one of its indexes
         loose: list[tuple[int, bytes]] = []  # unchunked message records, batched
         at = len(MAGIC)  # file offset of the record being read
         while True:
@@ -288,6 +302,11 @@ class _Reader:
                 break
             op, length = _OPLEN.unpack(head)
             end = at + 9 + length
+            if op == Opcode.MESSAGE_INDEX and skipping:
+                f.seek(end)  # the index of a chunk that was skipped
+                at = end
+                continue
+            skipping = False
             if op == Opcode.MESSAGE_INDEX and indexing:
                 content = f.read(length)
                 if len(content) < length:
@@ -305,7 +324,15 @@ class _Reader:
                 yield from self._ready(ahead, 0)
             if op in (Opcode.DATA_END, Opcode.FOOTER):
                 break
-            content = f.read(length)
+            if op == Opcode.CHUNK and self.window is not None and length >= _CHUNK_HEAD.size:
+                times = f.read(16)  # the chunk's first and last message log time
+                if len(times) == 16 and not self.window.overlaps(*struct.unpack("<QQ", times)):
+                    f.seek(end)  # wholly outside the window: neither read nor decompressed
+                    skipping, at = True, end
+                    continue
+                content = times + f.read(length - len(times))
+            else:
+                content = f.read(length)
             if len(content) < length:
                 yield from self._ready(ahead, 0)
                 if loose:
@@ -432,18 +459,26 @@ def _heads(arr: NDArray[np.uint8], offs: I64) -> NDArray[np.void]:
 
 
 def iter_chunks(
-    path: str | Path, want: Want, inventory: Inventory | None = None, salvage: bool = False
+    path: str | Path,
+    want: Want,
+    inventory: Inventory | None = None,
+    salvage: bool = False,
+    window: LogWindow | None = None,
+    channels: Mapping[int, McapChannel] | None = None,
 ) -> Iterator[ChunkMessages]:
     """Per chunk, the messages of the channels `want` accepts (decided at each Channel record).
 
     inventory, if given, is filled with the schemas, channels and metadata met on the way, and with
     how the walk ended (`cut`, `good_end`). A file that ends early yields what was complete,
     including the complete records of a chunk it cuts (as far as its compression allows); a damaged
-    chunk raises InputError, or with `salvage` ends the walk (noted in `cut`).
+    chunk raises InputError, or with `salvage` ends the walk (noted in `cut`). With `window` and
+    `channels` (every channel of the file, from its summary or a scan), a chunk whose message time
+    range (its header) misses the window is skipped with a seek, unread; unchunked messages and the
+    messages of straddling chunks are yielded all the same (the caller cuts them).
     """
     inv = inventory if inventory is not None else Inventory()
     with open(path, "rb", buffering=1 << 20) as f:
-        yield from _Reader(f, want, inv, str(path), salvage).records()
+        yield from _Reader(f, want, inv, str(path), salvage, window, channels).records()
 
 
 def _complete_prefix(data: bytes) -> int:

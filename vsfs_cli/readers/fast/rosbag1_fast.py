@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from rosbags.rosbag1 import ReaderError
 
+from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.compat_rosbags import IndexingReader, stream
 from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.fast.mcap_fast import Decoded, role_fields, standard_layout
@@ -102,15 +103,19 @@ _Piece = tuple[
 _First = tuple[int, int, int, bytes]  # a connection's first message: time, chunk pos, offset, payload
 
 
-def read_fast(reader: IndexReader, topics: Sequence[str]) -> dict[str, tuple[Decoded, bytes] | None]:
+def read_fast(
+    reader: IndexReader, topics: Sequence[str], window: LogWindow | None = None
+) -> dict[str, tuple[Decoded, bytes] | None]:
     """Decode `topics` of an opened rosbags rosbag1 Reader. topic -> (Decoded, the first message's
     payload, for its frame_id), or None where the generic decoder must be used. Declined if the
     chunks are not laid out as the index says.
 
     The chunks holding wanted messages are read in position order, in groups of about GROUP_BYTES
-    joined into one buffer, and each connection's messages of a group are decoded in one batch."""
+    joined into one buffer, and each connection's messages of a group are decoded in one batch.
+    window: chunks whose time range (the bag's chunk info) misses it are not read (the caller cuts
+    the messages of the chunks that straddle its ends)."""
     conns, out = _standard_connections(reader, topics)
-    pieces, first, failed = _decode_chunks(reader, conns)
+    pieces, first, failed = _decode_chunks(reader, conns, window)
     for topic in topics:
         if topic in out:
             continue
@@ -144,11 +149,18 @@ def _standard_connections(
 
 
 def _decode_chunks(
-    reader: IndexReader, conns: dict[int, Any]
+    reader: IndexReader, conns: dict[int, Any], window: LogWindow | None = None
 ) -> tuple[dict[int, list[_Piece]], dict[int, _First], set[int]]:
     """Every wanted connection's messages decoded group by group: per connection its pieces, its first
     message, and the connections some batch of which did not decode (their pieces are dropped)."""
-    positions = sorted(pos for pos, rows in reader.index_rows.items() if any(c in conns for c in rows))
+    inside = None
+    if window is not None:
+        inside = {c.pos for c in reader.chunk_infos if window.overlaps(c.start_time, c.end_time)}
+    positions = sorted(
+        pos
+        for pos, rows in reader.index_rows.items()
+        if any(c in conns for c in rows) and (inside is None or pos in inside)
+    )
     entries = {cid: _entries(reader, positions, cid) for cid in conns}
     pieces: dict[int, list[_Piece]] = {c: [] for c in conns}
     first: dict[int, _First] = {}

@@ -24,6 +24,7 @@ from typing import Any
 import apsw
 import numpy as np
 
+from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.fast.mcap_fast import Decoded, role_fields, standard_layout
 from vsfs_cli.readers.messages import normalize_msgtype
@@ -34,12 +35,13 @@ BATCH = 8192  # rows per fetch: per-batch numpy work is noise, and the rows stay
 
 
 def read_fast(
-    files: Sequence[Path], topics: Mapping[str, tuple[str, str, str]]
+    files: Sequence[Path], topics: Mapping[str, tuple[str, str, str]], window: LogWindow | None = None
 ) -> dict[str, tuple[Decoded, bytes] | None]:
     """topics: name -> (msgtype, schema encoding, schema text). Returns name -> ((header_ns, log_ns,
     fields), the first message's payload), messages by log time (stable: ties in file, then rowid
     order, as the generic path gives them), or None where the generic decoder must run (a
-    non-standard definition, a batch outside the fixed layout, no message)."""
+    non-standard definition, a batch outside the fixed layout, no message). window: only the rows
+    stamped inside it are fetched (a WHERE on the bag's timestamp column, which rosbag2 indexes)."""
     ok = {t: normalize_msgtype(m) for t, (m, enc, text) in topics.items()
           if standard_layout(m, enc, text.encode())}  # fmt: skip
     pieces: dict[str, list[tuple[np.ndarray, dict[str, np.ndarray]]]] = {t: [] for t in ok}
@@ -50,7 +52,7 @@ def read_fast(
         with closing(apsw.Connection(f"file:{path}?immutable=1", flags=flags)) as db:
             names = dict(db.execute("SELECT id, name FROM topics"))
             ids = {tid: name for tid, name in names.items() if name in ok}
-            _fetch_file(db, ids, ok, pieces, first, every=len(ids) == len(names))
+            _fetch_file(db, ids, ok, pieces, first, every=len(ids) == len(names), window=window)
     out: dict[str, tuple[Decoded, bytes] | None] = {t: None for t in topics}
     for topic, parts in pieces.items():
         if parts and topic in ok and topic in first:
@@ -65,6 +67,7 @@ def _fetch_file(
     pieces: dict[str, list[tuple[np.ndarray, dict[str, np.ndarray]]]],
     first: dict[str, tuple[int, bytes]],
     every: bool,
+    window: LogWindow | None = None,
 ) -> None:
     """Decode one file's rows of the topics `ids` (topic id -> name) into `pieces`; a topic whose
     batch does not decode is dropped from `ok` (and `pieces`). every: `ids` are all the file's topics."""
@@ -72,11 +75,15 @@ def _fetch_file(
         return
     # the IN test costs ~20% of the fetch: left out when every topic is wanted (rows of no topic
     # are then fetched and ignored)
-    where = "" if every else f"WHERE topic_id IN ({','.join('?' * len(ids))})"
+    clauses, args = ([], []) if every else ([f"topic_id IN ({','.join('?' * len(ids))})"], list(ids))
+    if window is not None:
+        clauses.append("timestamp BETWEEN ? AND ?")
+        args += [window.start_ns, window.end_ns]
+    where = f"WHERE {' AND '.join(clauses)}" if clauses else ""
     # rowid order is a plain table scan (ORDER BY timestamp walks the timestamp index with a row
     # lookup each: 2x slower); _merge sorts by time, stably, which gives the index's order
     query = f"SELECT topic_id, timestamp, data FROM messages {where} ORDER BY id"
-    cur = db.execute(query, [] if every else list(ids))
+    cur = db.execute(query, args)
     while rows := list(islice(cur, BATCH)):
         tids, stamps, datas = zip(*rows, strict=True)
         tid = np.array(tids, dtype=np.int64)
