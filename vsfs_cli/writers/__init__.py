@@ -37,7 +37,11 @@ FORMATS: dict[str, str] = {
     "rrd": "vsfs_cli.writers.rerun_writer",
     "png": "vsfs_cli.writers.png_writer",
     "parquet": "vsfs_cli.writers.parquet_writer",
+    "foxglove": "vsfs_cli.writers.foxglove_writer",
+    "plotjuggler": "vsfs_cli.writers.plotjuggler_writer",
 }
+# formats that describe another format's file of the same run (a viewer layout names the MCAP's topics)
+REQUIRES: dict[str, tuple[str, ...]] = {"foxglove": ("mcap",), "plotjuggler": ("mcap",)}
 DEFAULT_FORMATS: tuple[str, ...] = ("csv", "mcap", "rrd")
 MCAP_COMPRESSIONS: tuple[str, ...] = ("zstd", "lz4", "none")
 
@@ -79,6 +83,12 @@ def parse_formats(spec: str | Iterable[str]) -> tuple[str, ...]:
         if name not in FORMATS:
             raise ConfigError(
                 f"unknown or unavailable output format {name!r}; available: " + ", ".join(FORMATS)
+            )
+        missing = [need for need in REQUIRES.get(name, ()) if need not in names]
+        if missing:
+            raise ConfigError(
+                f"--format {name} describes the {missing[0]} output of the same run; add it, e.g."
+                f" --format {','.join([*names, *missing])}"
             )
     return tuple(names)
 

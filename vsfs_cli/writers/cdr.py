@@ -38,13 +38,23 @@ CONTACT_BODY: Body = (
 )
 
 
-def stamped_dtype(frame_id: str, body: Body) -> np.dtype:
-    """The packed dtype of one `std_msgs/Header header` + `body` message, itemsize = message length."""
-    frame = frame_id.encode() + b"\0"
-    names = ["encap", "sec", "nanosec", "frame_len", "frame_id"]
-    formats: list[object] = [("u1", 4), "<i4", "<u4", "<u4", f"S{len(frame)}"]
-    offsets = [0, 4, 8, 12, 16]
-    pos = 12 + len(frame)  # relative to the end of the encapsulation header
+# std_msgs/msg/Float64: no header, so a plot of `.data` needs no transform
+FLOAT64_BODY: Body = (("data", "<f8", 1),)
+
+
+def stamped_dtype(frame_id: str | None, body: Body) -> np.dtype:
+    """The packed dtype of one `std_msgs/Header header` + `body` message, itemsize = message length.
+    frame_id None: a message without a header (just the body, e.g. std_msgs/msg/Float64)."""
+    names: list[str]
+    formats: list[object]
+    if frame_id is None:
+        names, formats, offsets, pos = ["encap"], [("u1", 4)], [0], 0
+    else:
+        frame = frame_id.encode() + b"\0"
+        names = ["encap", "sec", "nanosec", "frame_len", "frame_id"]
+        formats = [("u1", 4), "<i4", "<u4", "<u4", f"S{len(frame)}"]
+        offsets = [0, 4, 8, 12, 16]
+        pos = 12 + len(frame)  # relative to the end of the encapsulation header
     for name, fmt, count in body:
         size = np.dtype(fmt).itemsize
         align = min(size, 8)

@@ -57,6 +57,12 @@ float64 peak_force
 WRENCH = "geometry_msgs/msg/WrenchStamped"
 POINT = "geometry_msgs/msg/PointStamped"
 IMU = "sensor_msgs/msg/Imu"
+FLOAT64 = "std_msgs/msg/Float64"
+MAGNITUDE_TOPIC = "/vsfs/slip_magnitude/{leg}"
+SCORE_TOPIC = "/vsfs/slip_score/{leg}"
+SPEED_TOPIC = "/vsfs/slip_speed/{leg}"
+THRESHOLD_TOPIC = "/vsfs/slip_threshold"
+THRESHOLD_PERIOD_NS = 100_000_000  # 10 Hz: enough for a constant line, few messages
 
 _MSG_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log time, publish time
 _OP_MESSAGE = 0x05
@@ -85,7 +91,7 @@ class Series:
     msgtype: str
     log_ns: NDArray[np.int64]
     stamp_ns: NDArray[np.int64]
-    frame_id: str
+    frame_id: str | None  # None: a message type without a header (std_msgs/msg/Float64)
     body: cdr.Body
     values: dict[str, Any]
     metadata: tuple[tuple[str, str], ...] = ()
@@ -156,6 +162,7 @@ def series(analysis: Analysis, ctx: OutputContext, offset: int = 0) -> list[Seri
         )
     )
     out.append(w("/vsfs/external_force", cdr.xyz(e.ext_force), "external force estimate m*dc_ddot"))
+    out += magnitude_series(analysis, stamp)
     contact = {
         "left": e.contact[:, 0],
         "right": e.contact[:, 1],
@@ -177,6 +184,45 @@ def series(analysis: Analysis, ctx: OutputContext, offset: int = 0) -> list[Seri
         )
     )
     return out
+
+
+def magnitude_series(analysis: Analysis, stamp: NDArray[np.int64]) -> list[Series]:
+    """Per leg, scalars on std_msgs/msg/Float64 (a viewer plots `.data` as is, no transform):
+    |F_slip| (N) on MAGNITUDE_TOPIC, and where the detector made them, the slip score (0-1) on
+    SCORE_TOPIC and the contact point's horizontal speed (m/s) on SPEED_TOPIC."""
+    e = analysis.estimate
+    out = []
+
+    def scalar(topic: str, values: NDArray[np.float64], unit: str, note: str) -> Series:
+        meta = (("unit", unit), ("content", note))
+        return Series(topic, FLOAT64, stamp, stamp, None, cdr.FLOAT64_BODY, {"data": values}, meta)
+
+    score = getattr(e, "score", None)  # the fused detector's (issue 13); absent on the paper's
+    for i, leg in enumerate(("left", "right")):
+        slip = np.asarray(e.leg(leg).slip, dtype=np.float64)
+        out.append(scalar(MAGNITUDE_TOPIC.format(leg=leg), np.hypot(slip[:, 0], slip[:, 1]), "N",
+                          "|F_slip|, horizontal slip force magnitude"))  # fmt: skip
+        if score is not None:
+            out.append(scalar(SCORE_TOPIC.format(leg=leg), np.asarray(score[:, i], dtype=np.float64), "1",
+                              "slip score in [0, 1]"))  # fmt: skip
+        vel = getattr(e, f"vel_{leg}", None)
+        if vel is not None:
+            vel = np.asarray(vel, dtype=np.float64)
+            out.append(scalar(SPEED_TOPIC.format(leg=leg), np.hypot(vel[:, 0], vel[:, 1]), "m/s",
+                              "horizontal speed of the contact point"))  # fmt: skip
+    return out
+
+
+def threshold_messages(analysis: Analysis, threshold: float, offset: int = 0) -> list[tuple[int, bytes]]:
+    """The slip threshold (N) as std_msgs/msg/Float64 every THRESHOLD_PERIOD_NS and at the last row,
+    so a plot of |F_slip| can draw it as a line beside the data."""
+    stamp = analysis.estimate.stamp_ns
+    if len(stamp) == 0:
+        return []
+    first, last = int(stamp[0]) + offset, int(stamp[-1]) + offset
+    times = [*range(first, last, THRESHOLD_PERIOD_NS), last]
+    data = bytes(cdr.CDR_LE) + struct.pack("<d", float(threshold))
+    return [(t, data) for t in times]
 
 
 def event_messages(analysis: Analysis, store: Any, offset: int = 0) -> list[tuple[int, bytes]]:
@@ -291,6 +337,14 @@ def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None)
             {"content": "one message per slip event, stamped at its start"},
         )
         w.write_messages((ev_id, i, t, t, data) for i, (t, data) in enumerate(events))
+        th_id = w.channel(
+            THRESHOLD_TOPIC,
+            FLOAT64,
+            _msgdef(store, FLOAT64),
+            {"unit": "N", "content": "the slip threshold, for plots of |F_slip|"},
+        )
+        level = threshold_messages(analysis, ctx.threshold(), offset)
+        w.write_messages((th_id, i, t, t, data) for i, (t, data) in enumerate(level))
         for s in raw:
             w.write_rows([w.channel(s.topic, s.msgtype, _msgdef(store, s.msgtype), dict(s.metadata))], [s])
         if mcap_input:
@@ -414,8 +468,9 @@ class BulkWriter(Writer):
                 view[f"{i}seq"] = np.arange(a, b, dtype=np.uint32)
                 view[f"{i}log"] = s.log_ns[a:b]
                 view[f"{i}pub"] = s.log_ns[a:b]
-                view[f"{i}sec"] = sec[a:b]
-                view[f"{i}nanosec"] = nsec[a:b]
+                if s.frame_id is not None:
+                    view[f"{i}sec"] = sec[a:b]
+                    view[f"{i}nanosec"] = nsec[a:b]
                 for name, v in s.values.items():
                     view[f"{i}{name}"] = v[a:b] if np.ndim(v) else v
                 offset = _fields(layout)[f"{i}op"][1]
@@ -545,6 +600,7 @@ def _row_layout(channel_ids: list[int], rows: list[Series]) -> tuple[np.dtype, i
         row[f"{i}len"] = _MSG_HEADER.size - 9 + msg.itemsize
         row[f"{i}ch"] = cid
         row[f"{i}encap"] = cdr.CDR_LE
-        row[f"{i}frame_len"] = len(s.frame_id.encode()) + 1
-        row[f"{i}frame_id"] = s.frame_id.encode()
+        if s.frame_id is not None:
+            row[f"{i}frame_len"] = len(s.frame_id.encode()) + 1
+            row[f"{i}frame_id"] = s.frame_id.encode()
     return layout, base, row.view(np.uint8)

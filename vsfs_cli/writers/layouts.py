@@ -1,0 +1,139 @@
+"""The panels of the viewer layouts for `<stem>.slip.mcap`, once, for the Foxglove and PlotJuggler writers.
+
+A panel is a title and its series; a series is one field of one topic of the MCAP (`mcap_writer`), named
+by its topic and its field path (`("wrench", "force", "x")`). Each tool spells a path its own way:
+Foxglove's message path is `/topic.wrench.force.x`, PlotJuggler's curve `/topic/wrench/force/x`.
+Only topics the MCAP of this analysis holds are listed (the slip score and speed exist only where the
+detector made them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vsfs_cli.model.signals import LEGS, Analysis
+from vsfs_cli.writers.mcap_writer import (
+    MAGNITUDE_TOPIC,
+    SCORE_TOPIC,
+    SPEED_TOPIC,
+    SUFFIX,
+    THRESHOLD_TOPIC,
+    magnitude_series,
+)
+
+LEG_COLORS = {"left": ("#1f77b4", "#aec7e8"), "right": ("#ff7f0e", "#ffbb78")}  # dark, light
+THRESHOLD_COLOR = "#d62728"
+MEASURED_COLORS = {"x": "#525252", "y": "#bdbdbd"}
+OTHER_COLORS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2")
+
+
+@dataclass(frozen=True)
+class Line:
+    """One plotted field: `topic`, `path` inside its message, a legend label and a colour."""
+
+    topic: str
+    path: tuple[str, ...]
+    label: str
+    color: str
+
+
+@dataclass(frozen=True)
+class Panel:
+    title: str
+    lines: tuple[Line, ...]
+    states: bool = False  # discrete values (contact, slip flags): a state panel where the tool has one
+
+
+def mcap_name(stem: str) -> str:
+    """The MCAP a layout of `stem` belongs to; layouts are written beside it and name it relatively."""
+    return f"{stem}{SUFFIX}"
+
+
+def panels(analysis: Analysis) -> list[Panel]:
+    """The issue's views: per leg estimated vs measured force; |F_slip| with the threshold (and the
+    slip score and contact speed when the MCAP has them); lateral CoM and ZMP; contact state."""
+    out: list[Panel] = []
+    for leg in LEGS:
+        dark, light = LEG_COLORS[leg]
+        lines = []
+        for axis, shade in (("x", dark), ("y", light)):
+            lines.append(
+                Line(f"/vsfs/estimated/{leg}", ("wrench", "force", axis), f"estimated {axis}", shade)
+            )
+            lines.append(
+                Line(f"/vsfs/measured/{leg}", ("wrench", "force", axis), f"measured {axis}", "#7f7f7f")
+            )
+        out.append(Panel(f"{leg} foot: estimated vs measured force (N)", tuple(lines)))
+    scalars = {s.topic for s in magnitude_series(analysis, np.zeros(0, dtype=np.int64))}
+    mags = [
+        Line(MAGNITUDE_TOPIC.format(leg=leg), ("data",), f"|F_slip| {leg}", LEG_COLORS[leg][0])
+        for leg in LEGS
+    ]
+    mags.append(Line(THRESHOLD_TOPIC, ("data",), "threshold", THRESHOLD_COLOR))
+    out.append(Panel("|F_slip| and the slip threshold (N)", tuple(mags)))
+    for topic, title in ((SCORE_TOPIC, "slip score (0-1)"), (SPEED_TOPIC, "contact point speed (m/s)")):
+        lines = [
+            Line(topic.format(leg=leg), ("data",), f"{leg}", LEG_COLORS[leg][0])
+            for leg in LEGS
+            if topic.format(leg=leg) in scalars
+        ]
+        if lines:
+            out.append(Panel(title, tuple(lines)))
+    out.append(
+        Panel(
+            "lateral CoM and ZMP, world y (m)",
+            (
+                Line("/vsfs/com", ("point", "y"), "CoM y (corrected)", OTHER_COLORS[0]),
+                Line("/vsfs/zmp", ("point", "y"), "ZMP y (measured)", OTHER_COLORS[1]),
+            ),
+        )
+    )
+    out.append(
+        Panel(
+            "contact and slip (1 = yes)",
+            tuple(
+                Line("/vsfs/contact", (field,), field.replace("_", " "), color)
+                for field, color in (
+                    ("left", LEG_COLORS["left"][0]),
+                    ("right", LEG_COLORS["right"][0]),
+                    ("slip_left", LEG_COLORS["left"][1]),
+                    ("slip_right", LEG_COLORS["right"][1]),
+                )
+            ),
+            states=True,
+        )
+    )
+    return out
+
+
+def extent(analysis: Analysis, panel: Panel, threshold: float | None) -> tuple[float, float]:
+    """The y range a panel's lines span (for a tool that saves a starting view), with a 5 % margin."""
+    if panel.states:
+        return -0.1, 1.1
+    e = analysis.estimate
+    parts: list[NDArray[np.float64]] = []
+    for line in panel.lines:
+        leg = line.topic.rsplit("/", 1)[-1]
+        axis = {"x": 0, "y": 1}.get(line.path[-1], 0)
+        if line.topic.startswith(("/vsfs/estimated/", "/vsfs/measured/")):
+            forces = e.leg(leg)
+            parts.append((forces.est if "estimated" in line.topic else forces.meas)[:, axis])
+        elif line.topic.startswith(MAGNITUDE_TOPIC.split("{")[0]):
+            slip = e.leg(leg).slip
+            parts.append(np.hypot(slip[:, 0], slip[:, 1]))
+        elif line.topic == "/vsfs/com":
+            parts.append(e.com[:, 1])
+        elif line.topic == "/vsfs/zmp":
+            parts.append(e.zmp[:, 1])
+    if threshold is not None and any(line.topic == THRESHOLD_TOPIC for line in panel.lines):
+        parts.append(np.array([0.0, threshold]))
+    values = np.concatenate(parts) if parts else np.zeros(0)
+    values = values[np.isfinite(values)]
+    if len(values) == 0:
+        return (0.0, 1.0)
+    lo, hi = float(values.min()), float(values.max())
+    pad = 0.05 * (hi - lo) or 1.0
+    return lo - pad, hi + pad
