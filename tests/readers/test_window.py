@@ -63,7 +63,9 @@ def test_end_before_start_is_refused() -> None:
 
 def test_resolve_relative_and_absolute_bounds() -> None:
     first, last = 1_765_000_100 * S, 1_765_000_160 * S
-    assert Window.parse("2", "3.5").resolve(first, last, "x") == LogWindow(first + 2 * S, first + 3 * S + S // 2)
+    assert Window.parse("2", "3.5").resolve(first, last, "x") == LogWindow(
+        first + 2 * S, first + 3 * S + S // 2
+    )
     at = 1_765_000_110 * S
     assert Window.parse(str(at), None).resolve(first, last, "x") == LogWindow(at, last)
     assert Window.parse(None, "1000").resolve(first, last, "x") == LogWindow(first, last)  # clipped
@@ -74,7 +76,8 @@ def test_resolve_relative_and_absolute_bounds() -> None:
 def test_window_outside_the_log_says_where_the_log_is(start: str | None, end: str | None, says: str) -> None:
     with pytest.raises(ConfigError, match=says) as err:
         Window.parse(start, end).resolve(1_765_000_100 * S, 1_765_000_160 * S, "walk.mcap")
-    assert "walk.mcap" in str(err.value) and "span 0 to 60.000 s" in str(err.value)
+    assert "walk.mcap" in str(err.value)
+    assert "span 0 to 60.000 s" in str(err.value)
 
 
 # --- the readers -----------------------------------------------------------------------------------
@@ -106,7 +109,9 @@ def _first_message(log: Path) -> int:
 
 @pytest.mark.parametrize("fmt", FORMATS)
 @pytest.mark.parametrize("fast", [True, False])
-def test_windowed_read_is_the_whole_read_cut_to_the_window(logs: dict[str, Path], fmt: str, fast: bool) -> None:
+def test_windowed_read_is_the_whole_read_cut_to_the_window(
+    logs: dict[str, Path], fmt: str, fast: bool
+) -> None:
     log = logs[fmt]
     whole = _read(log, ChannelParams(), fast)
     first = _first_message(log)
@@ -131,7 +136,8 @@ def test_absolute_and_iso_bounds_read_the_same_rows(logs: dict[str, Path]) -> No
     by_iso = _read(log, ChannelParams(start=iso, end=f"{lo + 2 * S}ns"))
     for role in by_seconds:
         np.testing.assert_array_equal(by_seconds[role][0], by_iso[role][0])
-        assert by_iso[role][0][0] >= lo and by_iso[role][0][-1] <= lo + 2 * S
+        assert by_iso[role][0][0] >= lo
+        assert by_iso[role][0][-1] <= lo + 2 * S
 
 
 def test_window_outside_the_log_fails_before_reading(logs: dict[str, Path]) -> None:
@@ -145,7 +151,7 @@ def test_mcap_fast_path_skips_the_chunks_outside(logs: dict[str, Path], monkeypa
     seen: list[int] = []
     real = mcap_records._Reader._chunk_data
 
-    def counting(self, content):  # noqa: ANN001, ANN202 - a spy
+    def counting(self, content):
         seen.append(len(content))
         return real(self, content)
 
@@ -164,7 +170,7 @@ def test_rosbag1_fast_path_reads_only_the_chunks_inside(logs: dict[str, Path], m
     seen: list[int] = []
     real = rosbag1_fast._groups
 
-    def counting(reader, positions):  # noqa: ANN001, ANN202 - a spy
+    def counting(reader, positions):
         seen.append(len(positions))
         return real(reader, positions)
 
@@ -183,7 +189,7 @@ def test_rosbag2_fast_path_fetches_only_the_rows_inside(logs: dict[str, Path], m
     rows: list[int] = []
     real = rosbag2_sqlite.fastcdr.decode_batch
 
-    def counting(msgtype, batch, *args):  # noqa: ANN001, ANN202 - a spy
+    def counting(msgtype, batch, *args):
         rows.append(len(batch[1]))
         return real(msgtype, batch, *args)
 
@@ -204,5 +210,6 @@ def test_salvaged_mcap_reads_a_window_too(logs: dict[str, Path], tmp_path: Path)
     assert raw.salvage is not None
     first = _first_message(logs["mcap"])
     for ch in raw.channels.values():
-        assert ch.log_ns.min() >= first + 2 * S and ch.log_ns.max() <= first + 5 * S
+        assert ch.log_ns.min() >= first + 2 * S
+        assert ch.log_ns.max() <= first + 5 * S
         assert len(ch) > 1000

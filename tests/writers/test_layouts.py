@@ -16,8 +16,7 @@ from mcap_ros2.reader import read_ros2_messages
 
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.params import DetectParams, RobotParams
-from vsfs_cli.writers import OutputJob, parse_formats, writer_module
-from vsfs_cli.writers import cdr
+from vsfs_cli.writers import OutputJob, cdr, parse_formats, writer_module
 from vsfs_cli.writers.mcap_writer import THRESHOLD_PERIOD_NS, typestore
 
 FORMATS = ("mcap", "foxglove", "plotjuggler")
@@ -70,7 +69,7 @@ def written(
 
 
 def test_magnitudes_are_float64_with_the_slip_force_norm(written) -> None:
-    out, messages, analysis = written
+    _out, messages, analysis = written
     for leg in ("left", "right"):
         msgs = messages[f"/vsfs/slip_magnitude/{leg}"]
         assert msgs[0].schema.name == "std_msgs/msg/Float64"
@@ -90,7 +89,8 @@ def test_threshold_is_a_line_over_the_whole_log(written) -> None:
     assert {m.ros_msg.data for m in msgs} == {15.0}
     stamps = analysis.estimate.stamp_ns
     times = [m.log_time_ns for m in msgs]
-    assert times[0] == stamps[0] and times[-1] == stamps[-1]
+    assert times[0] == stamps[0]
+    assert times[-1] == stamps[-1]
     assert max(np.diff(times)) <= THRESHOLD_PERIOD_NS
 
 
@@ -137,7 +137,8 @@ def _check_foxglove(path: Path, messages: dict[str, list[Any]]) -> int:
     def leaves(node: Any) -> list[str]:
         if isinstance(node, str):
             return [node]
-        assert node["direction"] in ("row", "column") and 0 < node["splitPercentage"] < 100
+        assert node["direction"] in ("row", "column")
+        assert 0 < node["splitPercentage"] < 100
         return leaves(node["first"]) + leaves(node["second"])
 
     assert sorted(leaves(layout["layout"])) == sorted(layout["configById"])
@@ -157,7 +158,8 @@ def _check_plotjuggler(path: Path, messages: dict[str, list[Any]], mcap_name: st
         _resolve(messages, topic, fields)
         checked += 1
     info = root.find("previouslyLoaded_Datafiles/fileInfo")
-    assert info is not None and info.get("filename") == mcap_name
+    assert info is not None
+    assert info.get("filename") == mcap_name
     params = info.find("plugin[@ID='DataLoad MCAP']/parameters")
     assert params is not None
     selected = set(params.get("selected_topics", "").split(";"))
