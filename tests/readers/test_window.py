@@ -71,8 +71,10 @@ def test_resolve_relative_and_absolute_bounds() -> None:
     assert Window.parse(None, "1000").resolve(first, last, "x") == LogWindow(first, last)  # clipped
 
 
-@pytest.mark.parametrize(("start", "end", "says"), [("61", None, "after the log's end"),
-                                                     (None, "1765000000000000000", "before the log's first")])  # fmt: skip
+OUTSIDE = [("61", None, "after the log's end"), (None, "1765000000000000000", "before the log's first")]
+
+
+@pytest.mark.parametrize(("start", "end", "says"), OUTSIDE)
 def test_window_outside_the_log_says_where_the_log_is(start: str | None, end: str | None, says: str) -> None:
     with pytest.raises(ConfigError, match=says) as err:
         Window.parse(start, end).resolve(1_765_000_100 * S, 1_765_000_160 * S, "walk.mcap")
