@@ -266,7 +266,7 @@ def test_simulate_usage_errors(tmp_path: Path, args: list[str], message: str) ->
 def test_default_slips_lie_in_single_support() -> None:
     from types import SimpleNamespace
 
-    from vsfs_cli.cli.app import default_slips
+    from vsfs_cli.cli.simulate import default_slips
 
     spec = SimpleNamespace(mass=114.0, steps=4, stand_start=2.0, double_support=0.9, single_support=0.6)
     assert default_slips(spec) == [
@@ -281,7 +281,7 @@ def test_default_slips_lie_in_single_support() -> None:
 def test_default_slips_accepted_by_simulator(steps: int) -> None:
     from dataclasses import replace
 
-    from vsfs_cli.cli.app import default_slips
+    from vsfs_cli.cli.simulate import default_slips
 
     sim = pytest.importorskip("vsfs_cli.sim.lipm")
     gait = pytest.importorskip("vsfs_cli.sim.gait")

@@ -12,7 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 from vsfs_cli.cli.app import app
-from vsfs_cli.cli.view import rerun_executable
+from vsfs_cli.cli.viewer import rerun_executable
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "sample_logs"

@@ -49,7 +49,7 @@ def _wait_for(port: int, timeout: float = 60.0) -> None:
 
 def _recording_id(rrd: Path) -> str:
     """The recording's store id, as `rerun rrd print` shows it."""
-    from vsfs_cli.cli.view import rerun_executable
+    from vsfs_cli.cli.viewer import rerun_executable
 
     out = subprocess.run(
         [rerun_executable(), "rrd", "print", str(rrd)], capture_output=True, text=True, check=True

@@ -1,147 +1,63 @@
-"""`vsfs view LOG|RRD`: open an analysis in the Rerun viewer (native, or the web viewer in a browser).
-
-Given a log, the `.rrd` in the output directory is reused when it is newer than the log (and its
-config file), otherwise the log is analysed first. Every server binds 127.0.0.1: Rerun's default,
-0.0.0.0, would publish the recording to the network.
-"""
+"""`vsfs view LOG|RRD`: open the analysis of a log in the Rerun viewer (the viewer itself: viewer.py)."""
 
 from __future__ import annotations
 
-import os
-import shutil
-import signal
-import socket
-import subprocess
-import sys
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated, Optional
 
-from vsfs_cli.errors import ConfigError, InputError
+import typer
 
-BIND = "127.0.0.1"
+from vsfs_cli.cli.common import (
+    ComHeightOpt,
+    ConfigOpt,
+    DebugOpt,
+    MassOpt,
+    echo_warning,
+    handled,
+)
 
 
-@dataclass(frozen=True)
-class ViewPlan:
-    rrd: Path
-    reused: bool  # an up-to-date .rrd was found, no analysis ran
-    command: tuple[str, ...]  # the rerun invocation (empty with open_viewer=False)
-    url: str | None = None  # the web viewer's address (web=True)
+def view(
+    ctx: typer.Context,
+    target: Annotated[
+        Path, typer.Argument(help="A log (analysed first unless its .rrd is up to date) or a .rrd.")
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("vsfs_out"),
+    config: ConfigOpt = None,
+    mass: MassOpt = None,
+    com_height: ComHeightOpt = None,
+    web: Annotated[
+        bool, typer.Option("--web", help="Serve the web viewer on 127.0.0.1 for a browser.")
+    ] = False,
+    web_port: Annotated[
+        Optional[int],  # noqa: UP045
+        typer.Option("--web-port", metavar="PORT", help="Port of the web viewer (default: a free one)."),
+    ] = None,
+    no_open: Annotated[bool, typer.Option("--no-open", help="Only write the .rrd; open no viewer.")] = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Open the analysis of a log in the Rerun viewer (servers bind 127.0.0.1 only)."""
+    with handled(ctx, debug):
+        from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+        from vsfs_cli.cli import viewer
+        from vsfs_cli.config.loading import Overrides
 
+        def run_analysis(log: Path) -> Path:
+            options = AnalyzeOptions(
+                out_dir=out,
+                formats=("rrd",),
+                config_path=config,
+                overrides=Overrides(mass=mass, com_height=com_height),
+            )
+            result = analyze_log(log, options)
+            for warning in result.warnings:
+                echo_warning(warning)
+            return next(p for p in result.outputs if p.suffix == ".rrd")
 
-def rerun_executable() -> str:
-    """The `rerun` binary of the rerun-sdk wheel installed beside this Python, else from PATH."""
-    found = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
-    if not found:
-        raise ConfigError(
-            "the `rerun` viewer binary was not found; install rerun-sdk==0.41.0 in this environment"
+        p = viewer.plan(
+            target, out, run_analysis, web=web, open_viewer=not no_open, config_path=config, web_port=web_port
         )
-    return found
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind((BIND, 0))
-        return int(s.getsockname()[1])
-
-
-def up_to_date(rrd: Path, inputs: list[Path]) -> bool:
-    """The .rrd exists and is at least as new as every input (the log, its config file)."""
-    if not rrd.is_file():
-        return False
-    newest = max((p.stat().st_mtime for p in inputs if p.exists()), default=0.0)
-    return rrd.stat().st_mtime >= newest
-
-
-def viewer_command(
-    rrd: Path, *, web: bool, web_port: int | None = None, grpc_port: int | None = None
-) -> tuple[tuple[str, ...], str | None]:
-    exe = rerun_executable()
-    if not web:
-        return (exe, str(rrd), "--bind", BIND, "--port", str(grpc_port or free_port())), None
-    web_port = web_port or free_port()
-    grpc_port = grpc_port or free_port()
-    cmd = (
-        exe,
-        str(rrd),
-        "--serve-web",
-        "--bind",
-        BIND,
-        "--web-viewer-port",
-        str(web_port),
-        "--port",
-        str(grpc_port),
-    )
-    url = f"http://{BIND}:{web_port}/?url=rerun%2Bhttp%3A%2F%2F{BIND}%3A{grpc_port}%2Fproxy"
-    return cmd, url
-
-
-def plan(
-    target: Path,
-    out_dir: Path,
-    analyze: Callable[[Path], Path],
-    *,
-    web: bool = False,
-    open_viewer: bool = True,
-    config_path: Path | None = None,
-    web_port: int | None = None,
-) -> ViewPlan:
-    """Find or make the .rrd for `target`; `analyze(log) -> rrd` runs the analysis when needed."""
-    target = Path(target)
-    if not target.exists():
-        raise InputError(f"{target}: no such log or recording")
-    if target.suffix == ".rrd":
-        rrd, reused = target, True
-    else:
-        from vsfs_cli.writers import output_stem
-
-        rrd = Path(out_dir) / f"{output_stem(target)}.rrd"
-        inputs = [target, *([config_path] if config_path else [])]
-        reused = up_to_date(rrd, inputs)
-        if not reused:
-            rrd = analyze(target)
-    if not open_viewer:
-        return ViewPlan(rrd, reused, ())
-    cmd, url = viewer_command(rrd, web=web, web_port=web_port)
-    return ViewPlan(rrd, reused, cmd, url)
-
-
-def run(p: ViewPlan) -> int:
-    """Run the viewer in the foreground until it exits, Ctrl-C or SIGTERM.
-
-    `rerun` from the wheel is a Python wrapper around the real binary, and a terminated parent does
-    not take its children along: the viewer runs in its own process group, which is ended with it,
-    so no server keeps listening after `vsfs view` has gone.
-    """
-    if not p.command:
-        return 0
-
-    def on_term(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, on_term)
-    proc = subprocess.Popen(p.command, start_new_session=True)
-    try:
-        return proc.wait()
-    except KeyboardInterrupt:
-        return 0
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        _stop_group(proc)
-
-
-def _stop_group(proc: subprocess.Popen[bytes]) -> None:
-    for sig, wait in ((signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(timeout=wait)
-        except subprocess.TimeoutExpired:
-            continue
-        try:  # the group may outlive its leader (the wrapper's child, the real binary)
-            os.killpg(proc.pid, 0)
-        except ProcessLookupError:
-            return
+        typer.echo(f"{'reusing' if p.reused else 'wrote'} {p.rrd}")
+        if p.url:
+            typer.echo(f"web viewer: {p.url}  (Ctrl-C to stop)", err=False)
+        raise typer.Exit(viewer.run(p))

@@ -1,0 +1,125 @@
+"""`vsfs analyze LOG`: estimate the slip forces of one log and write them in the chosen formats."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Optional
+
+import typer
+
+from vsfs_cli.cli.common import (
+    ComHeightOpt,
+    ConfigOpt,
+    DebugOpt,
+    ImuOpt,
+    JsonOpt,
+    LeftOpt,
+    LogArg,
+    MassOpt,
+    MinSlipOpt,
+    RightOpt,
+    ThresholdOpt,
+    TimeSourceOpt,
+    ZmpOpt,
+    echo_warning,
+    handled,
+)
+
+if TYPE_CHECKING:
+    from vsfs_cli.analyze import AnalyzeResult
+
+
+def analyze(
+    ctx: typer.Context,
+    log: LogArg,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("vsfs_out"),
+    config: ConfigOpt = None,
+    mass: MassOpt = None,
+    com_height: ComHeightOpt = None,
+    formats: Annotated[
+        Optional[list[str]],  # noqa: UP045
+        typer.Option(
+            "--format",
+            "-f",
+            metavar="FMT[,FMT]",
+            help="Output formats, any of csv,mcap,rrd,png,parquet (default: csv,mcap,rrd).",
+        ),
+    ] = None,
+    compression: Annotated[
+        str, typer.Option("--compression", metavar="zstd|lz4|none", help="MCAP chunk compression.")
+    ] = "zstd",
+    mcap_include_input: Annotated[
+        bool,
+        typer.Option(
+            "--mcap-include-input", help="Copy the input's channels into the .slip.mcap with the estimates."
+        ),
+    ] = False,
+    slip_threshold: ThresholdOpt = None,
+    min_slip_duration: MinSlipOpt = None,
+    split: Annotated[
+        Optional[str],  # noqa: UP045
+        typer.Option("--split", metavar="alpha|fz", help="How m·c̈ is shared between the legs."),
+    ] = None,
+    imu: ImuOpt = None,
+    left: LeftOpt = None,
+    right: RightOpt = None,
+    zmp: ZmpOpt = None,
+    time_source: TimeSourceOpt = None,
+    as_json: JsonOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Estimate the slip force of each foot and write the results (by default CSV, MCAP and Rerun)."""
+    with handled(ctx, debug):
+        from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+        from vsfs_cli.config.loading import Overrides
+        from vsfs_cli.writers import DEFAULT_FORMATS
+
+        options = AnalyzeOptions(
+            out_dir=out,
+            formats=tuple(formats) if formats else DEFAULT_FORMATS,
+            config_path=config,
+            compression=compression,
+            mcap_include_input=mcap_include_input,
+            overrides=Overrides(
+                mass=mass,
+                com_height=com_height,
+                slip_threshold=slip_threshold,
+                min_slip_duration=min_slip_duration,
+                split=split,
+                imu=imu,
+                left=left,
+                right=right,
+                zmp=zmp,
+                time_source=time_source,
+            ),
+        )
+        result = analyze_log(log, options)
+        for warning in result.warnings:
+            echo_warning(warning)
+        if as_json:
+            from vsfs_cli.writers.summary import dumps
+
+            typer.echo(dumps(result.summary))
+        else:
+            typer.echo(_analysis_text(result))
+
+
+def _analysis_text(result: AnalyzeResult) -> str:
+    s = result.summary
+    segments = len(s["segments"])
+    bias = s["bias"]
+    lines = [
+        f"{result.log_path}: {s['duration_s']:.2f} s, {s['samples']} samples in {segments} segment"
+        f"{'s' if segments != 1 else ''}; split {s['split']}, mass {result.robot.mass:g} kg,"
+        f" CoM height {result.robot.com_height:g} m, bias ({bias['x']:.3g}, {bias['y']:.3g}) m/s²",
+    ]
+    for leg, facts in s["legs"].items():
+        n = facts["events"]
+        peak = f"peak {facts['peak_slip_n']:.1f} N" if facts["peak_slip_n"] is not None else "no slip"
+        lines.append(
+            f"  {leg:<5} {n:>3} slip event{'s' if n != 1 else ' '}  {peak:<15}"
+            f"  in contact {facts['time_in_contact_s']:.2f} s, slipping {facts['slip_time_s']:.3f} s"
+        )
+    lines.append("wrote:")
+    lines.extend(f"  {p}" for p in result.outputs)
+    return "\n".join(lines)

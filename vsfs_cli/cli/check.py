@@ -1,0 +1,75 @@
+"""`vsfs check PATHS --rules RULES.toml`: apply slip rules to logs, for CI (exit 1 if one breaks)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from vsfs_cli.cli.common import (
+    ComHeightOpt,
+    DebugOpt,
+    GlobOpt,
+    JobsOpt,
+    MassOpt,
+    MinSlipOpt,
+    NoProgressOpt,
+    PathsArg,
+    SchedulerOpt,
+    ThresholdOpt,
+    batch_settings,
+    handled,
+)
+from vsfs_cli.errors import ConfigError
+
+
+def check(
+    ctx: typer.Context,
+    paths: PathsArg,
+    rules: Annotated[Path, typer.Option("--rules", metavar="RULES.toml", help="The [rules] to apply.")],
+    junit: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--junit", metavar="FILE", help="Write JUnit XML: one testcase per log."),
+    ] = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Where results are (re)used and written.")] = Path(
+        "vsfs_out"
+    ),
+    output_format: Annotated[
+        str, typer.Option("--format", metavar="text|github", help="github: workflow ::error annotations.")
+    ] = "text",
+    glob: GlobOpt = None,
+    jobs: JobsOpt = None,
+    scheduler: SchedulerOpt = None,
+    config: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--config", help="One vsfs.toml for every log (default: the nearest up the tree)."),
+    ] = None,
+    mass: MassOpt = None,
+    com_height: ComHeightOpt = None,
+    slip_threshold: ThresholdOpt = None,
+    min_slip_duration: MinSlipOpt = None,
+    no_progress: NoProgressOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """Apply slip rules to logs, for CI: exit 1 if any log breaks a rule or cannot be analysed.
+
+    Reuses up-to-date results in --out, analysing the rest."""
+    with handled(ctx, debug):
+        from vsfs_cli.batch.check import format_github, format_text, run_check
+        from vsfs_cli.batch.junit import write_junit
+
+        if output_format not in ("text", "github"):
+            raise ConfigError(f"--format {output_format!r}: choose text or github")
+        settings = batch_settings(config, mass, com_height, slip_threshold, min_slip_duration)
+        report = run_check(
+            paths, rules, out, settings, glob=glob, jobs=jobs, scheduler=scheduler,
+            show_progress=not no_progress,
+        )  # fmt: skip
+        if junit is not None:
+            write_junit(junit, report.verdicts)
+        lines = format_github(report.verdicts) if output_format == "github" else format_text(report.verdicts)
+        for line in lines:
+            typer.echo(line)
+        if report.exit_code:
+            raise typer.Exit(report.exit_code)

@@ -1,0 +1,97 @@
+"""`vsfs info LOG`: every channel of a log and the role it maps to (or why it does not)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import typer
+
+from vsfs_cli.cli.common import (
+    ConfigOpt,
+    DebugOpt,
+    ImuOpt,
+    JsonOpt,
+    LeftOpt,
+    LogArg,
+    RightOpt,
+    ZmpOpt,
+    handled,
+)
+
+if TYPE_CHECKING:
+    from vsfs_cli.model.signals import TopicInfo
+
+
+def info(
+    ctx: typer.Context,
+    log: LogArg,
+    config: ConfigOpt = None,
+    imu: ImuOpt = None,
+    left: LeftOpt = None,
+    right: RightOpt = None,
+    zmp: ZmpOpt = None,
+    as_json: JsonOpt = False,
+    debug: DebugOpt = False,
+) -> None:
+    """List every channel of a log: type, count, rate, span, and the role it maps to (or why not)."""
+    with handled(ctx, debug):
+        from vsfs_cli.analyze import AnalyzeOptions, log_inspection
+        from vsfs_cli.config.loading import Overrides
+
+        options = AnalyzeOptions(
+            config_path=config, overrides=Overrides(imu=imu, left=left, right=right, zmp=zmp)
+        )
+        found = log_inspection(log, options)
+        topics = list(found.topics)
+        if as_json:
+            import json
+
+            typer.echo(json.dumps([_topic_dict(t) for t in topics], indent=2))
+        else:
+            typer.echo(_topics_table(topics))
+        if found.salvage is not None:
+            # stdout keeps its shape (the table, or the JSON list): the salvage note goes beside it
+            typer.echo(f"{log}: {found.salvage.describe()}", err=as_json)
+
+
+def _topic_dict(t: TopicInfo) -> dict[str, Any]:
+    return {
+        "topic": t.topic,
+        "msgtype": t.msgtype,
+        "count": t.count,
+        "rate_hz": round(t.rate_hz, 3),
+        "start_ns": t.start_ns,
+        "end_ns": t.end_ns,
+        "span_s": (t.end_ns - t.start_ns) / 1e9,
+        "role": t.role,
+        "reason": t.reason,
+    }
+
+
+def _topics_table(topics: list[TopicInfo]) -> str:
+    if not topics:
+        return "no channels"
+    header = ("CHANNEL", "TYPE", "COUNT", "RATE Hz", "SPAN s", "ROLE", "WHY")
+    rows = [
+        (
+            t.topic,
+            t.msgtype,
+            str(t.count),
+            f"{t.rate_hz:.1f}",
+            f"{(t.end_ns - t.start_ns) / 1e9:.2f}",
+            t.role or "-",
+            t.reason,
+        )
+        for t in topics
+    ]
+    widths = [max(len(r[i]) for r in (header, *rows)) for i in range(len(header))]
+    right_aligned = {2, 3, 4}
+
+    def fmt(row: tuple[str, ...]) -> str:
+        cells = [
+            c.rjust(w) if i in right_aligned else c.ljust(w)
+            for i, (c, w) in enumerate(zip(row, widths, strict=True))
+        ]
+        return "  ".join(cells).rstrip()
+
+    return "\n".join(fmt(r) for r in (header, *rows))

@@ -1,0 +1,127 @@
+"""`vsfs simulate OUT`: a simulated walking log with known slips, its ground truth and a vsfs.toml."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+
+from vsfs_cli.cli.common import (
+    DebugOpt,
+    handled,
+)
+from vsfs_cli.errors import ConfigError, VsfsError
+
+
+def simulate(
+    ctx: typer.Context,
+    out: Annotated[Path, typer.Argument(help="Log to write, format by suffix: .mcap or .csv.")],
+    clean: Annotated[bool, typer.Option("--clean", help="No slips at all.")] = False,
+    slips: Annotated[
+        Optional[list[str]],  # noqa: UP045
+        typer.Option(
+            "--slip",
+            metavar="LEG:START:DUR:N[:DEG]",
+            help="Inject a slip (repeatable): leg, start s, duration s, force N, direction deg.",
+        ),
+    ] = None,
+    heading_deg: Annotated[Optional[float], typer.Option("--heading-deg", help="Walking direction.")] = None,  # noqa: UP045
+    imu_bias: Annotated[
+        Optional[str],  # noqa: UP045
+        typer.Option("--imu-bias", metavar="AX,AY,AZ", help="IMU accelerometer bias, m/s²."),
+    ] = None,
+    steps: Annotated[Optional[int], typer.Option("--steps", help="Number of steps.")] = None,  # noqa: UP045
+    mass: Annotated[Optional[float], typer.Option("--mass", metavar="KG", help="Robot mass.")] = None,  # noqa: UP045
+    com_height: Annotated[
+        Optional[float], typer.Option("--com-height", metavar="M", help="CoM height.")  # noqa: UP045
+    ] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Noise seed.")] = None,  # noqa: UP045
+    debug: DebugOpt = False,
+) -> None:
+    """Write a simulated walking log with known slips, its ground truth and a vsfs.toml.
+
+    Without --clean or --slip, one slip is injected in each single support of the first four steps.
+    """
+    with handled(ctx, debug):
+        if clean and slips:
+            raise ConfigError("--clean and --slip contradict each other; use one")
+        changes: dict[str, Any] = {}
+        if imu_bias is not None:
+            changes["imu_bias"] = _triple(imu_bias, "--imu-bias")
+        for name, value, positive in (
+            ("heading_deg", heading_deg, False),
+            ("steps", steps, True),
+            ("mass", mass, True),
+            ("com_height", com_height, True),
+            ("seed", seed, False),
+        ):
+            if value is not None:
+                if positive and value <= 0:
+                    raise ConfigError(f"--{name.replace('_', '-')} {value}: must be greater than 0")
+                changes[name] = value
+        from dataclasses import replace
+
+        from vsfs_cli.sim.gait import GaitSpec, parse_slip
+        from vsfs_cli.sim.lipm import simulate as run_simulation
+        from vsfs_cli.sim.logfiles import LOG_WRITERS, write_simulation
+
+        if out.suffix.lower() not in LOG_WRITERS:
+            raise ConfigError(
+                f"cannot simulate into {out.name!r}: name OUT with one of {', '.join(sorted(LOG_WRITERS))}"
+            )
+        if slips:
+            changes["slips"] = tuple(_slip(text, parse_slip) for text in slips)
+        try:
+            spec = replace(GaitSpec(), **changes)
+            if not clean and not slips:
+                spec = replace(spec, slips=tuple(parse_slip(t) for t in default_slips(spec)))
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f"invalid simulation settings: {err}") from err
+        paths = write_simulation(run_simulation(spec), out)
+        typer.echo("wrote:")
+        for p in paths:
+            typer.echo(f"  {p}")
+        typer.echo(f"analyse it with: vsfs analyze {out}")
+
+
+def default_slips(spec: Any) -> list[str]:
+    """Slips for `vsfs simulate` without --clean or --slip: one in each single-support phase of the
+    first four steps (two per leg), alternating forward and sideways, 4 % of the robot's weight.
+
+    Step j (1-based) swings the left foot when j is odd, so the right foot is the stance foot; its
+    single support starts at stand_start + double_support + (j - 1)·(single_support + double_support).
+    """
+    from vsfs_cli.model.signals import GRAVITY
+
+    force = max(30.0, round(0.04 * spec.mass * GRAVITY))
+    cycle = spec.single_support + spec.double_support
+    out = []
+    for j in range(1, min(spec.steps, 4) + 1):
+        start = spec.stand_start + spec.double_support + (j - 1) * cycle + 0.2 * spec.single_support
+        leg = "right" if j % 2 else "left"
+        direction = 0 if j <= 2 else 90
+        out.append(f"{leg}:{start:.3f}:{0.5 * spec.single_support:.3f}:{force:g}:{direction}")
+    return out
+
+
+def _triple(text: str, flag: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise ConfigError(f"{flag} {text!r}: give three numbers separated by commas, e.g. 0.05,-0.02,0")
+    return values[0], values[1], values[2]
+
+
+def _slip(text: str, parse: Any) -> Any:
+    try:
+        return parse(text)
+    except VsfsError:
+        raise
+    except (TypeError, ValueError) as err:
+        raise ConfigError(
+            f"--slip {text!r}: {err}; write leg:start_s:duration_s:force_n[:direction_deg],"
+            " e.g. left:3.2:0.1:40"
+        ) from err
