@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from vsfs_cli import analyze as analyze_mod
+from vsfs_cli import engine as analyze_mod
 from vsfs_cli.cli.app import app
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.signals import Analysis, Channel, Estimate, RawLog, Signals, SlipEvent, TopicInfo

@@ -83,7 +83,7 @@ def test_analyze_starts_without_pydantic(tmp_path: Path) -> None:
     log.write_bytes(b"x")
     code = f"""
 import sys
-import vsfs_cli.analyze as A
+import vsfs_cli.api as A
 def stop(log, options):
     print("pydantic" in sys.modules, options.overrides.mass, options.out_dir, options.formats)
     raise SystemExit(0)

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+from vsfs_cli.api import AnalyzeOptions, analyze_log
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
 

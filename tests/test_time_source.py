@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+from vsfs_cli.api import AnalyzeOptions, analyze_log
 from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
 from vsfs_cli.sim.lipm import simulate
 from vsfs_cli.sim.logfiles import write_simulation

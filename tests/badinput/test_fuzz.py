@@ -3,7 +3,7 @@
 Generated CSVs (columns, cells, times), byte-mutated MCAP files (flips, truncations, insertions and
 records' length/size fields set to extreme values), byte-mutated ROS 1 bags and ROS 2 bag directories
 (the .db3 or the metadata.yaml mutated) go through
-`vsfs_cli.readers.read_log` and `vsfs_cli.analyze.analyze_log`. A run that succeeds leaves every
+`vsfs_cli.readers.read_log` and `vsfs_cli.api.analyze_log`. A run that succeeds leaves every
 output complete; one that fails leaves none, and no temporary file.
 
     pytest tests/badinput/test_fuzz.py             # 90 cases, a few seconds
@@ -22,7 +22,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+from vsfs_cli.api import AnalyzeOptions, analyze_log
 from vsfs_cli.config.loading import Overrides
 from vsfs_cli.errors import VsfsError
 

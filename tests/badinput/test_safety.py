@@ -14,8 +14,8 @@ import make_corpus as mc
 import pytest
 from typer.testing import CliRunner
 
-from vsfs_cli import analyze as analyze_mod
-from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+from vsfs_cli import engine as analyze_mod
+from vsfs_cli.api import AnalyzeOptions, analyze_log
 from vsfs_cli.config.loading import Overrides
 from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+from vsfs_cli.api import AnalyzeOptions, analyze_log
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers import open_log
 from vsfs_cli.readers.mapping import plan_mapping

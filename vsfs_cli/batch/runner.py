@@ -33,7 +33,7 @@ class TaskSettings:
 def analyze_one(log: Path, out_dir: Path, settings: TaskSettings) -> dict[str, Any]:
     import numpy as np
 
-    from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+    from vsfs_cli.api import AnalyzeOptions, analyze_log
     from vsfs_cli.config.loading import Overrides
 
     robot = settings.overrides.get("robot", {})

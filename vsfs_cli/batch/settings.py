@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vsfs_cli import __version__
 from vsfs_cli.config.discover import nearest_config
 from vsfs_cli.errors import ConfigError
+from vsfs_cli.version import __version__
 
 # What a batch writes per log without --format. Not analyze's default (csv, mcap, rrd): a batch is
 # for tables over many logs. One constant for the CLI and the API: the formats are part of the

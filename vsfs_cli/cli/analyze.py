@@ -26,7 +26,7 @@ from vsfs_cli.cli.common import (
 )
 
 if TYPE_CHECKING:
-    from vsfs_cli.analyze import AnalyzeResult
+    from vsfs_cli.api import Result
 
 
 def analyze(
@@ -70,7 +70,7 @@ def analyze(
 ) -> None:
     """Estimate the slip force of each foot and write the results (by default CSV, MCAP and Rerun)."""
     with handled(ctx, debug):
-        from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+        from vsfs_cli.api import AnalyzeOptions, analyze_log
         from vsfs_cli.config.loading import Overrides
         from vsfs_cli.writers import DEFAULT_FORMATS
 
@@ -104,7 +104,7 @@ def analyze(
             typer.echo(_analysis_text(result))
 
 
-def _analysis_text(result: AnalyzeResult) -> str:
+def _analysis_text(result: Result) -> str:
     s = result.summary
     segments = len(s["segments"])
     bias = s["bias"]

@@ -13,10 +13,10 @@ from typing import Annotated
 
 import typer
 
-from vsfs_cli import __version__
 from vsfs_cli.cli import analyze, batch, check, info, simulate, view
 from vsfs_cli.cli.common import DebugOpt
 from vsfs_cli.cli.compat_typer import FastGroup
+from vsfs_cli.version import __version__
 
 app = typer.Typer(
     name="vsfs",

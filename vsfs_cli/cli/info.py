@@ -35,7 +35,7 @@ def info(
 ) -> None:
     """List every channel of a log: type, count, rate, span, and the role it maps to (or why not)."""
     with handled(ctx, debug):
-        from vsfs_cli.analyze import AnalyzeOptions, log_inspection
+        from vsfs_cli.api import AnalyzeOptions, log_inspection
         from vsfs_cli.config.loading import Overrides
 
         options = AnalyzeOptions(

@@ -38,7 +38,7 @@ def view(
 ) -> None:
     """Open the analysis of a log in the Rerun viewer (servers bind 127.0.0.1 only)."""
     with handled(ctx, debug):
-        from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+        from vsfs_cli.api import AnalyzeOptions, analyze_log
         from vsfs_cli.cli import viewer
         from vsfs_cli.config.loading import Overrides
 

@@ -202,3 +202,19 @@ LOG_FORMATS: dict[str, Callable[[Simulation, Path], None]] = {
     "rosbag2-mcap-zstd": _bags("write_rosbag2_mcap_zstd"),
     "db3": _bags("write_db3"),
 }
+
+
+def example_log(directory: Path | str | None = None, suffix: str = ".csv") -> Path:
+    """A short simulated walk (2 steps, about 7 s; 114 kg, CoM at 0.8 m, with its `vsfs.toml`) written
+    as `walk<suffix>` into `directory` (None: a new temporary folder): for examples and quick tries.
+
+        >>> example_log().name
+        'walk.csv'
+    """
+    import tempfile
+
+    from vsfs_cli.sim.gait import GaitSpec
+    from vsfs_cli.sim.lipm import simulate
+
+    folder = Path(tempfile.mkdtemp(prefix="vsfs-example-") if directory is None else directory)
+    return write_simulation(simulate(GaitSpec(steps=2)), folder / f"walk{suffix}")[0]

@@ -174,6 +174,26 @@ def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None)
     return Path(path)
 
 
+def log_into(analysis: Analysis, ctx: OutputContext | None = None, recording: Any = None) -> Any:
+    """Log the recording `write_file` saves, blueprint included, into a live Rerun recording: the
+    given one, else the current one (`rr.init`), else a new "vsfs" one made current, so that
+    `rr.notebook_show()` shows it. Returns the recording used."""
+    import rerun as rr
+
+    ctx = ctx or OutputContext()
+    rec = recording if recording is not None else rr.get_data_recording()
+    if rec is None:
+        rr.init(APP_ID)
+        rec = rr.get_global_data_recording()
+    assert rec is not None
+    threshold = ctx.threshold()
+    rec.send_blueprint(blueprint(ctx, threshold, analysis))
+    if ctx.title:
+        rec.send_recording_name(ctx.title)
+    _log_all(rr, rec, analysis, ctx, threshold)
+    return rec
+
+
 @dataclass(frozen=True)
 class _Sink:
     """One recording and the timeline every column is sent on."""

@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from vsfs_cli import __version__
 from vsfs_cli.model.signals import GRID_PERIOD_NS, Analysis, Salvage
+from vsfs_cli.version import __version__
 
 SUFFIX = ".summary.json"
 LEGS = ("left", "right")

@@ -1,7 +1,7 @@
-"""The library function behind `vsfs analyze`: read → align → estimate → write.
-
-    result = analyze_log(Path("walk.mcap"), AnalyzeOptions(overrides=Overrides(mass=42.0)))
-    result.summary["legs"]["left"]["events"]
+"""The engine behind `vsfs analyze` and the Python API (api.py): read → align → estimate → detect,
+then write. `compute` runs a log (or a RawLog already in memory) through the stages and keeps the
+result in memory; `check_outputs` vets an output directory before the (long) analysis;
+`write_outputs` writes what `--format` asks for and the summary.
 
 Raises only VsfsError subclasses for problems it can explain (ConfigError, InputError); the CLI turns
 them into exit codes. Readers, aligner and core are imported when first used.
@@ -33,7 +33,7 @@ from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
 from vsfs_cli.writers.summary import build_summary, write_summary
 
 if TYPE_CHECKING:
-    from vsfs_cli.model.signals import Analysis, RawLog, Signals, TopicInfo
+    from vsfs_cli.model.signals import Analysis, RawLog, Salvage, Signals, TopicInfo
     from vsfs_cli.readers import Inspection
 
 
@@ -51,14 +51,19 @@ class AnalyzeOptions:
 
 
 @dataclass(frozen=True)
-class AnalyzeResult:
-    log_path: Path
+class Computed:
+    """One log through the stages, nothing written yet."""
+
+    log_path: Path  # the log, or a name for a table analysed in memory
+    stem: str  # what its outputs are named after
     config: Config  # after flags; robot values as given (see `robot` for the resolved ones)
     robot: RobotParams
+    signals: Signals
     analysis: Analysis
-    summary: dict[str, Any]  # what <stem>.summary.json holds
-    outputs: tuple[Path, ...]  # every file written, the summary last
     warnings: tuple[str, ...]
+    salvage: Salvage | None = None
+    raw: RawLog | None = None  # the decoded channels, kept only to copy them into the MCAP output
+    from_file: bool = True  # False: a table in memory (nothing on disk to protect or copy)
 
 
 def resolve_config(log: Path, options: AnalyzeOptions) -> Config:
@@ -67,23 +72,17 @@ def resolve_config(log: Path, options: AnalyzeOptions) -> Config:
     return load_config(path).with_overrides(options.overrides)
 
 
-def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> AnalyzeResult:
-    options = options or AnalyzeOptions()
+def compute(log: Path | str, config: Config, *, keep_raw: bool = False) -> Computed:
+    """Read, align, estimate and detect one log file."""
     log = Path(log)
-    _require_log(log)
-    formats = parse_formats(options.formats)
-    if options.compression not in MCAP_COMPRESSIONS:
-        raise ConfigError(
-            f"--compression {options.compression!r} is not one of " + ", ".join(MCAP_COMPRESSIONS)
-        )
-    config = resolve_config(log, options)
-    out_dir = Path(options.out_dir)
-    stem = output_stem(log)
-    summary_path = out_dir / f"{stem}{SUMMARY_SUFFIX}"
-    _refuse_overwriting_input(log, [*planned_outputs(formats, out_dir, stem), summary_path])
-    _writable(out_dir)  # before the (long) analysis, not after it
+    require_log(log)
+    return compute_raw(_read_log(log, config.channels), config, log, output_stem(log), keep_raw=keep_raw)
 
-    raw = _read_log(log, config.channels)
+
+def compute_raw(
+    raw: RawLog, config: Config, log: Path, stem: str, *, keep_raw: bool = False, from_file: bool = True
+) -> Computed:
+    """Align, estimate and detect what a reader (or a table in memory) gave."""
     robot = config.robot_params(raw.metadata, log=str(log))
     signals = _to_grid(raw, config.channels, robot.ft_sensor_height)
     if len(signals) == 0:
@@ -95,53 +94,90 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
     raw_warnings, salvage = raw.warnings, raw.salvage
     if salvage is not None:
         _enough_salvaged(log, signals, config)
-    kept_raw = raw if options.mcap_include_input and "mcap" in formats else None
+    kept_raw = raw if keep_raw else None
     del raw
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
     warnings = _unique([*raw_warnings, *signals.warnings, *_short_log(signals, config), *analysis.warnings])
-
-    job = OutputJob(
-        analysis=analysis,
-        out_dir=out_dir,
-        stem=stem,
-        log_path=log,
-        signals=signals,
-        raw=kept_raw,
-        robot=robot,
-        detect=config.detect,
-        timeline=timeline_name(config.channels.time_source),
-        compression=options.compression,
-        include_input=options.mcap_include_input,
+    return Computed(
+        log, stem, config, robot, signals, analysis, tuple(warnings), salvage, kept_raw, from_file
     )
+
+
+def check_outputs(
+    log: Path | None, out_dir: Path, stem: str, formats: Sequence[str] | str, compression: str = "zstd"
+) -> tuple[str, ...]:
+    """The formats, validated, once out_dir exists and no output would replace a log; ConfigError
+    otherwise. Cheap: the CLI runs it before the analysis, `write_outputs` again before writing."""
+    names = parse_formats(formats)
+    if compression not in MCAP_COMPRESSIONS:
+        raise ConfigError(f"--compression {compression!r} is not one of " + ", ".join(MCAP_COMPRESSIONS))
+    summary_path = Path(out_dir) / f"{stem}{SUMMARY_SUFFIX}"
+    outputs = [*planned_outputs(names, Path(out_dir), stem), summary_path]
+    if log is not None:
+        _refuse_overwriting_input(log, outputs)
+    else:
+        _refuse_overwriting_logs(outputs)
+    _writable(Path(out_dir))
+    return names
+
+
+def write_outputs(
+    c: Computed,
+    out_dir: Path | str,
+    formats: Sequence[str] | str = DEFAULT_FORMATS,
+    *,
+    compression: str = "zstd",
+    include_input: bool = False,
+) -> tuple[dict[str, Any], list[Path]]:
+    """Write the files of `formats` and `<stem>.summary.json` (last) into out_dir: (summary, files)."""
+    out_dir = Path(out_dir)
+    names = check_outputs(c.log_path if c.from_file else None, out_dir, c.stem, formats, compression)
+    if include_input and "mcap" in names and c.raw is None and not _is_mcap(c):
+        raise ConfigError("--mcap-include-input needs the input's channels: analyse with keep_input=True")
+    job = OutputJob(
+        analysis=c.analysis,
+        out_dir=out_dir,
+        stem=c.stem,
+        log_path=c.log_path,
+        signals=c.signals,
+        raw=c.raw if include_input else None,
+        robot=c.robot,
+        detect=c.config.detect,
+        timeline=timeline_name(c.config.channels.time_source),
+        compression=compression,
+        include_input=include_input,
+    )
+    summary_path = out_dir / f"{c.stem}{SUMMARY_SUFFIX}"
     try:
         written: list[Path] = []
-        for name in formats:
+        for name in names:
             written.extend(writer_module(name).write(job))
-        parameters = as_dict(config)
-        parameters["robot"] = {"mass": robot.mass, "com_height": robot.com_height, "c_ymax": robot.c_ymax}
-        summary = build_summary(
-            analysis,
-            log_path=log,
-            parameters=parameters,
-            segments=signals.segment_ranges(),
-            period_ns=signals.period_ns,
-            split=config.detect.split,
-            outputs=[*written, summary_path],
-            warnings=warnings,
-            salvage=salvage,
-        )
+        summary = summary_of(c, [*written, summary_path])
         write_summary(summary_path, summary)
     except OSError as err:
         raise _unwritable(out_dir, err) from err
-    return AnalyzeResult(
-        log_path=log,
-        config=config,
-        robot=robot,
-        analysis=analysis,
-        summary=summary,
-        outputs=(*written, summary_path),
-        warnings=tuple(warnings),
+    return summary, [*written, summary_path]
+
+
+def summary_of(c: Computed, outputs: Sequence[Path] = ()) -> dict[str, Any]:
+    """What `<stem>.summary.json` holds, listing `outputs` as the files written."""
+    parameters = as_dict(c.config)
+    parameters["robot"] = {"mass": c.robot.mass, "com_height": c.robot.com_height, "c_ymax": c.robot.c_ymax}
+    return build_summary(
+        c.analysis,
+        log_path=c.log_path,
+        parameters=parameters,
+        segments=c.signals.segment_ranges(),
+        period_ns=c.signals.period_ns,
+        split=c.config.detect.split,
+        outputs=list(outputs),
+        warnings=c.warnings,
+        salvage=c.salvage,
     )
+
+
+def _is_mcap(c: Computed) -> bool:
+    return c.from_file and c.log_path.suffix.lower() == ".mcap"
 
 
 def log_inventory(log: Path | str, options: AnalyzeOptions | None = None) -> list[TopicInfo]:
@@ -153,7 +189,7 @@ def log_inspection(log: Path | str, options: AnalyzeOptions | None = None) -> In
     """What `vsfs info` shows: the channels and their roles, and what was salvaged of a cut-off log."""
     options = options or AnalyzeOptions()
     log = Path(log)
-    _require_log(log)
+    require_log(log)
     config = resolve_config(log, options)
     return _inspect(log, config.channels)
 
@@ -190,7 +226,8 @@ def _analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detec
 # --- checks ---------------------------------------------------------------------------------------
 
 
-def _require_log(log: Path) -> None:
+def require_log(log: Path) -> None:
+    """InputError if the log does not exist."""
     if not log.exists():
         raise InputError(f"log {log} not found; check the path")
 
@@ -203,6 +240,16 @@ def _refuse_overwriting_input(log: Path, outputs: Sequence[Path]) -> None:
         target = out.resolve()
         if target == source or _same_file(out, log):
             raise ConfigError(f"output {out} would overwrite the input log {log}; choose another --out")
+        if _looks_like_log(out):
+            raise ConfigError(
+                f"output {out} would overwrite {out.name}, which is a log, not a vsfs output;"
+                " choose another --out or rename that file"
+            )
+
+
+def _refuse_overwriting_logs(outputs: Sequence[Path]) -> None:
+    """No output may replace a log that happens to carry its name (a table in memory has no file)."""
+    for out in outputs:
         if _looks_like_log(out):
             raise ConfigError(
                 f"output {out} would overwrite {out.name}, which is a log, not a vsfs output;"

@@ -1,0 +1,361 @@
+"""vsfs from Python: analyse a log or a DataFrame in memory, look at the result, write what the CLI writes.
+
+    import vsfs_cli
+
+    result = vsfs_cli.analyze("walk.mcap", mass=42.0, com_height=0.8, start=10, end=70)
+    result.events                   # one row per slip event
+    result.slip["slip_left_x"]      # per grid step, indexed by time_s
+    result.write("vsfs_out")        # the CLI's files, byte for byte
+
+`vsfs analyze` runs exactly this: `analyze_log` below is `analyze` then `Result.write`. Errors are the
+CLI's: `ConfigError` (a bad option or config file: exit 2 in the CLI) and `InputError` (a log that
+cannot be analysed: exit 3), both `VsfsError`s with the same one-line messages. Nothing here prints
+or exits.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+from collections.abc import Mapping, Sequence
+from datetime import datetime
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from vsfs_cli.config.loading import Config, Overrides, load_config
+from vsfs_cli.engine import (
+    AnalyzeOptions,
+    Computed,
+    check_outputs,
+    compute,
+    compute_raw,
+    log_inspection,
+    require_log,
+    resolve_config,
+    summary_of,
+    write_outputs,
+)
+from vsfs_cli.writers import DEFAULT_FORMATS, output_stem, writer_module
+from vsfs_cli.writers.base import OutputContext, timeline_name
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from vsfs_cli.model.params import RobotParams
+    from vsfs_cli.model.signals import Analysis, Signals
+
+__all__ = ["AnalyzeOptions", "Result", "analyze", "analyze_frame", "analyze_log", "log_inspection"]
+
+TimeLike = str | float | int | datetime
+# the keyword options of analyze / analyze_frame beyond the robot and the window: Overrides' fields
+OPTIONS: tuple[str, ...] = tuple(
+    f.name for f in dataclasses.fields(Overrides) if f.name not in ("mass", "com_height", "start", "end")
+)
+
+
+class Result:
+    """One analysed log, in memory. Nothing is written until `write`.
+
+    Tables (pandas; forces in N, positions in m, velocities in m/s, accelerations in m/s², times in s,
+    world frame, x and y horizontal):
+
+    - `slip`: one row per grid step (1 ms), indexed by `time_s` (s since the first row); its columns are
+      those of `<stem>.slip.csv` after `time_s` (`reset_index()` gives the CSV's columns in order), at
+      full float64 precision where the CSV is fixed point. See README, Outputs, for each column.
+    - `events`: `<stem>.events.csv` (one row per slip event, by start).
+    - `steps`: `<stem>.steps.csv` when the analysis has per-step tables, else None.
+
+    Example (a simulated log, made on the spot):
+
+        >>> import tempfile, vsfs_cli
+        >>> from vsfs_cli.sim.logfiles import write_sample_csv
+        >>> log = write_sample_csv(tempfile.mkdtemp(), duration=4.0)
+        >>> r = vsfs_cli.analyze(log, mass=30.0, com_height=0.6)
+        >>> list(r.events.columns)[:3], r.slip.index.name
+        (['leg', 'start_stamp_ns', 'end_stamp_ns'], 'time_s')
+    """
+
+    def __init__(self, computed: Computed) -> None:
+        self._c = computed
+        self._outputs: tuple[Path, ...] = ()
+        self._written: dict[str, Any] | None = None
+
+    def __repr__(self) -> str:
+        n = len(self._c.analysis.events)
+        return f"<vsfs Result {self._c.stem}: {len(self._c.signals)} rows, {n} slip events>"
+
+    # --- what went in --------------------------------------------------------------------------
+
+    @property
+    def log_path(self) -> Path:
+        return self._c.log_path
+
+    @property
+    def stem(self) -> str:
+        """The name the output files carry (`<stem>.slip.csv`, ...)."""
+        return self._c.stem
+
+    @property
+    def config(self) -> Config:
+        """The configuration used (file, then options); robot values as given."""
+        return self._c.config
+
+    @property
+    def robot(self) -> RobotParams:
+        """Mass (kg), CoM height (m), c_ymax: as resolved (options, config, then the log's metadata)."""
+        return self._c.robot
+
+    # --- what came out -------------------------------------------------------------------------
+
+    @property
+    def analysis(self) -> Analysis:
+        """The numpy result the writers take (`vsfs_cli.model.signals.Analysis`)."""
+        return self._c.analysis
+
+    @property
+    def signals(self) -> Signals:
+        """The inputs on the 1 ms grid (`vsfs_cli.model.signals.Signals`)."""
+        return self._c.signals
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """What the CLI prints as warnings (clock trouble, gaps, a short log, ...)."""
+        return self._c.warnings
+
+    @property
+    def outputs(self) -> tuple[Path, ...]:
+        """The files the last `write` wrote, the summary last; () before."""
+        return self._outputs
+
+    @cached_property
+    def slip(self) -> pd.DataFrame:
+        """The slip table (see the class docstring), indexed by `time_s`."""
+        import pandas as pd
+
+        from vsfs_cli.writers.csv_writer import slip_columns
+
+        frame = pd.DataFrame(slip_columns(self._c.analysis.estimate))
+        return frame.set_index("time_s")
+
+    @cached_property
+    def events(self) -> pd.DataFrame:
+        """The slip events as `<stem>.events.csv` holds them (empty, with its columns, if none)."""
+        import pandas as pd
+
+        from vsfs_cli.writers.csv_writer import write_events
+
+        stamps = self._c.analysis.estimate.stamp_ns
+        text = io.StringIO()
+        write_events(text, self._c.analysis.events, int(stamps[0]) if len(stamps) else 0)
+        text.seek(0)
+        return pd.read_csv(text, dtype={"leg": str})
+
+    @cached_property
+    def steps(self) -> pd.DataFrame | None:
+        """One row per stance of each leg as `<stem>.steps.csv` has it, when the analysis made per-step
+        tables (the fused detector); None otherwise."""
+        steps = getattr(self._c.analysis, "steps", None)
+        if steps is None:
+            return None
+        import pandas as pd
+
+        from vsfs_cli.writers import csv_writer
+
+        stamps = self._c.analysis.estimate.stamp_ns
+        t0 = int(stamps[0]) if len(stamps) else 0
+        rows = []
+        for step in steps:
+            row = dataclasses.asdict(step)
+            row["start_stamp_ns"], row["end_stamp_ns"] = row.pop("start_ns"), row.pop("end_ns")
+            row["start_s"] = (row["start_stamp_ns"] - t0) / 1e9
+            row["end_s"] = (row["end_stamp_ns"] - t0) / 1e9
+            rows.append(row)
+        columns = getattr(csv_writer, "STEP_COLUMNS", None)
+        return pd.DataFrame(rows, columns=list(columns) if columns else None)
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        """What `<stem>.summary.json` holds; its `outputs` are those of the last `write` ([] before)."""
+        if self._written is not None:
+            return self._written
+        return summary_of(self._c)
+
+    # --- views ---------------------------------------------------------------------------------
+
+    def plot(self) -> Figure:
+        """The PNG report's figure (`--format png`) as a matplotlib Figure, e.g. for a notebook.
+
+        >>> fig = vsfs_cli.analyze(log, mass=30.0, com_height=0.6).plot()  # doctest: +SKIP
+        >>> fig.savefig("report.svg")  # doctest: +SKIP
+        """
+        import matplotlib.pyplot as plt
+
+        from vsfs_cli.writers.png_writer import figure
+
+        fig: Figure = figure(self._c.analysis, self._context(), plt)
+        return fig
+
+    def to_rerun(self, recording: Any = None) -> Any:
+        """Log the `.rrd` recording (blueprint included) into a live Rerun recording: `recording`, else
+        the current one, else a new one named "vsfs". Returns the recording used.
+
+            >>> import rerun as rr  # doctest: +SKIP
+            >>> rr.init("walks"); result.to_rerun(); rr.notebook_show()  # doctest: +SKIP
+        """
+        # through the writer registry, as every output: only the rrd writer knows rerun
+        return writer_module("rrd").log_into(self._c.analysis, self._context(), recording)
+
+    def write(
+        self,
+        out_dir: Path | str = "vsfs_out",
+        formats: Sequence[str] | str = DEFAULT_FORMATS,
+        *,
+        compression: str = "zstd",
+        include_input: bool = False,
+    ) -> list[Path]:
+        """Write the CLI's files for `formats` (csv, mcap, rrd, png, parquet, foxglove, plotjuggler) and
+        `<stem>.summary.json` into out_dir; the same bytes as `vsfs analyze --format ...`. Returns the
+        files, the summary last. `include_input` is `--mcap-include-input`.
+
+            >>> r.write(tempfile.mkdtemp(), formats=("csv",))[-1].name  # doctest: +SKIP
+            'walk.summary.json'
+        """
+        summary, files = write_outputs(
+            self._c, out_dir, formats, compression=compression, include_input=include_input
+        )
+        self._written, self._outputs = summary, tuple(files)
+        return files
+
+    def _context(self) -> OutputContext:
+        c = self._c
+        return OutputContext(
+            timeline=timeline_name(c.config.channels.time_source),
+            signals=c.signals,
+            robot=c.robot,
+            detect=c.config.detect,
+            input_path=c.log_path if c.from_file else None,
+            title=c.stem,
+        )
+
+
+def analyze(
+    log: Path | str,
+    *,
+    mass: float | None = None,
+    com_height: float | None = None,
+    config: Path | str | None = None,
+    start: TimeLike | None = None,
+    end: TimeLike | None = None,
+    keep_input: bool = False,
+    **options: Any,
+) -> Result:
+    """Analyse one log (.mcap, .bag, ROS 2 bag directory, .csv) in memory; write nothing.
+
+    mass (kg) and com_height (m) may also come from the config file or the log's metadata. config: a
+    vsfs.toml (None: the one beside the log, else in the working directory). start / end: the time
+    window, seconds since the log's first message or an absolute time (ns since the epoch, ISO 8601,
+    a datetime), as `--start` / `--end`. options: the other flags of `vsfs analyze` as keywords
+    (slip_threshold, min_slip_duration, split, c_ymax, imu, left, right, zmp, time_source).
+    keep_input: keep the decoded channels for `write(..., include_input=True)`.
+
+        >>> import tempfile, vsfs_cli
+        >>> from vsfs_cli.sim.logfiles import write_sample_csv
+        >>> log = write_sample_csv(tempfile.mkdtemp(), duration=4.0)
+        >>> r = vsfs_cli.analyze(log, mass=30.0, com_height=0.6, start=1.0, slip_threshold=20.0)
+        >>> round(float(r.slip.index[-1]), 3) <= 3.0
+        True
+    """
+    opts = AnalyzeOptions(
+        config_path=None if config is None else Path(config),
+        overrides=_overrides(mass, com_height, start, end, options),
+    )
+    return _analyze(Path(log), opts, keep_input=keep_input)
+
+
+def analyze_frame(
+    df: pd.DataFrame,
+    *,
+    mass: float,
+    com_height: float,
+    time_column: str = "time_s",
+    columns: Mapping[str, str] | None = None,
+    config: Path | str | None = None,
+    start: TimeLike | None = None,
+    end: TimeLike | None = None,
+    name: str = "frame",
+    **options: Any,
+) -> Result:
+    """`analyze` on a pandas DataFrame in memory, in the CSV input layout (README, Inputs).
+
+    time_column: the time in seconds (or "stamp_ns", integer nanoseconds), a column or the index.
+    columns: vsfs names to the frame's (e.g. {"left_fx": "Fx_L"}), as `[channels.columns]`. name: what
+    the outputs are named after (`<name>.slip.csv`). config: a vsfs.toml (None: the defaults; a frame
+    has no folder to find one in). The other keywords are those of `analyze`.
+
+        >>> import pandas as pd, tempfile, vsfs_cli
+        >>> from vsfs_cli.sim.logfiles import write_sample_csv
+        >>> df = pd.read_csv(write_sample_csv(tempfile.mkdtemp(), duration=4.0))
+        >>> vsfs_cli.analyze_frame(df, mass=30.0, com_height=0.6).slip.shape[0] > 3000
+        True
+    """
+    frame = df
+    if time_column not in frame.columns and frame.index.name == time_column:
+        frame = frame.reset_index()
+    mapped = dict(columns or {})
+    if time_column != "stamp_ns" and time_column != "time_s":
+        mapped.setdefault("time_s", time_column)
+    overrides = _overrides(mass, com_height, start, end, options)
+    base = load_config(None if config is None else Path(config))
+    if mapped:
+        merged = {**dict(base.channels.columns), **mapped}
+        base = dataclasses.replace(
+            base, channels=dataclasses.replace(base.channels, columns=tuple(sorted(merged.items())))
+        )
+    cfg = base.with_overrides(overrides)
+    from vsfs_cli.readers import read_frame
+
+    raw = read_frame(frame, cfg.channels, name)
+    return Result(compute_raw(raw, cfg, Path(name), output_stem(name), from_file=False))
+
+
+def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Result:
+    """What `vsfs analyze` (and each log of `vsfs batch`) does: the outputs are checked first (formats,
+    --out writable, no log overwritten), then `analyze`, then `Result.write`."""
+    options = options or AnalyzeOptions()
+    log = Path(log)
+    if log.exists():
+        check_outputs(log, Path(options.out_dir), output_stem(log), options.formats, options.compression)
+    keep = options.mcap_include_input
+    result = _analyze(log, options, keep_input=keep)
+    result.write(options.out_dir, options.formats, compression=options.compression, include_input=keep)
+    return result
+
+
+def _analyze(log: Path, options: AnalyzeOptions, *, keep_input: bool) -> Result:
+    require_log(log)  # before looking for its vsfs.toml
+    config = resolve_config(log, options)
+    return Result(compute(log, config, keep_raw=keep_input))
+
+
+def _overrides(
+    mass: float | None,
+    com_height: float | None,
+    start: TimeLike | None,
+    end: TimeLike | None,
+    options: Mapping[str, Any],
+) -> Overrides:
+    unknown = sorted(set(options) - set(OPTIONS))
+    if unknown:
+        raise TypeError(f"unknown option(s) {', '.join(unknown)}; the options are: {', '.join(OPTIONS)}")
+    return Overrides(mass=mass, com_height=com_height, start=_bound(start), end=_bound(end), **options)
+
+
+def _bound(value: TimeLike | None) -> str | None:
+    """A window bound as `--start` / `--end` take it."""
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, datetime):
+        return value.isoformat()
+    return repr(value) if isinstance(value, float) else str(value)
