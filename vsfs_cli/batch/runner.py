@@ -1,7 +1,8 @@
 """The one seam between `vsfs batch` and the analysis: `analyze_one(log, out_dir, settings) -> dict`.
 
 Everything batch.py and check.py know about an analysis goes through here, so they stay independent of
-the internals of analyze.py. The dict holds the result columns of the batch table (batch.RESULT_KEYS),
+the internals of api.py and engine.py. The dict holds the result columns of the batch table
+(batch.RESULT_KEYS),
 `outputs` (the files written) and `extra` (facts kept in the stamp for `vsfs check`).
 """
 
@@ -16,7 +17,7 @@ from typing import Any
 # is missing is skipped.
 PRELOAD = (
     "numpy", "pandas", "mcap.reader", "vsfs_cli.batch.tasks",
-    "vsfs_cli.analyze", "vsfs_cli.readers", "vsfs_cli.align.grid", "vsfs_cli.core.pipeline",
+    "vsfs_cli.api", "vsfs_cli.engine", "vsfs_cli.readers", "vsfs_cli.align.grid", "vsfs_cli.core.pipeline",
     "vsfs_cli.writers.csv_writer", "vsfs_cli.writers.summary",
 )  # fmt: skip
 
@@ -26,7 +27,7 @@ class TaskSettings:
     """What the analysis of one log is given: its config file and the flags laid over it."""
 
     config_file: Path | None
-    overrides: dict[str, dict[str, float]]
+    overrides: dict[str, dict[str, Any]]  # TOML tables: robot, detect, channels (the window)
     formats: tuple[str, ...]
 
 
@@ -38,6 +39,7 @@ def analyze_one(log: Path, out_dir: Path, settings: TaskSettings) -> dict[str, A
 
     robot = settings.overrides.get("robot", {})
     detect = settings.overrides.get("detect", {})
+    window = settings.overrides.get("channels", {})
     options = AnalyzeOptions(
         out_dir=out_dir,
         formats=settings.formats,
@@ -47,6 +49,8 @@ def analyze_one(log: Path, out_dir: Path, settings: TaskSettings) -> dict[str, A
             com_height=robot.get("com_height"),
             slip_threshold=detect.get("slip_threshold"),
             min_slip_duration=detect.get("min_slip_duration"),
+            start=window.get("start"),
+            end=window.get("end"),
         ),
         # batch found the nearest vsfs.toml itself: never fall back to the process's working directory
         cwd=log.parent,

@@ -33,9 +33,11 @@ class BatchSettings:
     min_slip_duration: float | None = None
     config: Path | None = None  # one file for every log instead of the nearest vsfs.toml
     formats: tuple[str, ...] = BATCH_FORMATS
+    start: str | None = None  # --start / --end as given (model/window.py), the same for every log
+    end: str | None = None
 
-    def overrides(self) -> dict[str, dict[str, float]]:
-        """The flags given, as TOML tables: {"robot": {...}, "detect": {...}}."""
+    def overrides(self) -> dict[str, dict[str, Any]]:
+        """The flags given, as TOML tables: {"robot": {...}, "detect": {...}, "channels": {...}}."""
         robot = {k: v for k, v in (("mass", self.mass), ("com_height", self.com_height)) if v is not None}
         detect = {
             k: v
@@ -45,7 +47,9 @@ class BatchSettings:
             )
             if v is not None
         }
-        return {name: table for name, table in (("robot", robot), ("detect", detect)) if table}
+        window = {k: v for k, v in (("start", self.start), ("end", self.end)) if v is not None}
+        tables = (("robot", robot), ("detect", detect), ("channels", window))
+        return {name: table for name, table in tables if table}
 
 
 @dataclass(frozen=True)
@@ -53,7 +57,7 @@ class LogConfig:
     """The configuration one log is analysed with."""
 
     config_file: Path | None  # the vsfs.toml that applies, if any
-    overrides: dict[str, dict[str, float]] = field(default_factory=dict)
+    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     effective: dict[str, Any] = field(default_factory=dict)  # file content with the flags laid over it
 
 

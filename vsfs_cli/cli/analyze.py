@@ -11,6 +11,7 @@ from vsfs_cli.cli.common import (
     ComHeightOpt,
     ConfigOpt,
     DebugOpt,
+    EndOpt,
     ImuOpt,
     JsonOpt,
     LeftOpt,
@@ -18,6 +19,7 @@ from vsfs_cli.cli.common import (
     MassOpt,
     MinSlipOpt,
     RightOpt,
+    StartOpt,
     ThresholdOpt,
     TimeSourceOpt,
     ZmpOpt,
@@ -42,7 +44,8 @@ def analyze(
             "--format",
             "-f",
             metavar="FMT[,FMT]",
-            help="Output formats, any of csv,mcap,rrd,png,parquet (default: csv,mcap,rrd).",
+            help="Output formats, any of csv,mcap,rrd,png,parquet,foxglove,plotjuggler"
+            " (default: csv,mcap,rrd; foxglove and plotjuggler need mcap).",
         ),
     ] = None,
     compression: Annotated[
@@ -65,6 +68,8 @@ def analyze(
     right: RightOpt = None,
     zmp: ZmpOpt = None,
     time_source: TimeSourceOpt = None,
+    start: StartOpt = None,
+    end: EndOpt = None,
     as_json: JsonOpt = False,
     debug: DebugOpt = False,
 ) -> None:
@@ -91,6 +96,8 @@ def analyze(
                 right=right,
                 zmp=zmp,
                 time_source=time_source,
+                start=start,
+                end=end,
             ),
         )
         result = analyze_log(log, options)

@@ -11,6 +11,7 @@ from vsfs_cli.cli.common import (
     BatchOutOpt,
     ComHeightOpt,
     DebugOpt,
+    EndOpt,
     GlobOpt,
     JobsOpt,
     MassOpt,
@@ -18,6 +19,7 @@ from vsfs_cli.cli.common import (
     NoProgressOpt,
     PathsArg,
     SchedulerOpt,
+    StartOpt,
     ThresholdOpt,
     batch_settings,
     echo_error,
@@ -43,6 +45,8 @@ def batch(
     com_height: ComHeightOpt = None,
     slip_threshold: ThresholdOpt = None,
     min_slip_duration: MinSlipOpt = None,
+    start: StartOpt = None,
+    end: EndOpt = None,
     formats: Annotated[
         Optional[list[str]],  # noqa: UP045
         typer.Option("--format", "-f", metavar="FMT[,FMT]", help="Output formats per log (default: csv)."),
@@ -60,7 +64,9 @@ def batch(
         from vsfs_cli.batch.run import execute
         from vsfs_cli.batch.tasks import SUMMARY_CSV
 
-        settings = batch_settings(config, mass, com_height, slip_threshold, min_slip_duration, formats)
+        settings = batch_settings(
+            config, mass, com_height, slip_threshold, min_slip_duration, formats, start=start, end=end
+        )
         result = execute(
             dirs, out, settings, glob=glob, force=force, jobs=jobs, scheduler=scheduler,
             show_progress=not no_progress,

@@ -10,6 +10,7 @@ import typer
 from vsfs_cli.cli.common import (
     ComHeightOpt,
     DebugOpt,
+    EndOpt,
     GlobOpt,
     JobsOpt,
     MassOpt,
@@ -17,6 +18,7 @@ from vsfs_cli.cli.common import (
     NoProgressOpt,
     PathsArg,
     SchedulerOpt,
+    StartOpt,
     ThresholdOpt,
     batch_settings,
     handled,
@@ -49,6 +51,8 @@ def check(
     com_height: ComHeightOpt = None,
     slip_threshold: ThresholdOpt = None,
     min_slip_duration: MinSlipOpt = None,
+    start: StartOpt = None,
+    end: EndOpt = None,
     no_progress: NoProgressOpt = False,
     debug: DebugOpt = False,
 ) -> None:
@@ -61,7 +65,9 @@ def check(
 
         if output_format not in ("text", "github"):
             raise ConfigError(f"--format {output_format!r}: choose text or github")
-        settings = batch_settings(config, mass, com_height, slip_threshold, min_slip_duration)
+        settings = batch_settings(
+            config, mass, com_height, slip_threshold, min_slip_duration, start=start, end=end
+        )
         report = run_check(
             paths, rules, out, settings, glob=glob, jobs=jobs, scheduler=scheduler,
             show_progress=not no_progress,

@@ -45,6 +45,19 @@ TimeSourceOpt = Annotated[
     typer.Option("--time-source", metavar="header|log", help="Message header stamps or log receive times."),
 ]
 
+StartOpt = Annotated[
+    Optional[str],  # noqa: UP045
+    typer.Option(
+        "--start",
+        metavar="TIME",
+        help="Read from here: seconds since the log's first message, ns since the epoch, or ISO 8601.",
+    ),
+]
+EndOpt = Annotated[
+    Optional[str],  # noqa: UP045
+    typer.Option("--end", metavar="TIME", help="Read up to here (inclusive); the same forms as --start."),
+]
+
 # --- options of batch and check ---------------------------------------------------------------------
 
 PathsArg = Annotated[
@@ -80,10 +93,14 @@ def batch_settings(
     slip_threshold: float | None,
     min_slip_duration: float | None,
     formats: list[str] | None = None,
+    start: str | None = None,
+    end: str | None = None,
 ) -> Any:
     from vsfs_cli.batch.settings import BATCH_FORMATS, BatchSettings
+    from vsfs_cli.model.window import Window
     from vsfs_cli.writers import parse_formats
 
+    Window.parse(start, end)  # a bound that is not a time fails before any log is looked at
     if config is not None and not config.is_file():
         raise ConfigError(f"config file {config} not found; check the --config path")
     for flag, value in (
@@ -101,6 +118,8 @@ def batch_settings(
         min_slip_duration=min_slip_duration,
         config=config,
         formats=parse_formats(formats) if formats else BATCH_FORMATS,
+        start=start,
+        end=end,
     )
 
 

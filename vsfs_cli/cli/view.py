@@ -11,7 +11,9 @@ from vsfs_cli.cli.common import (
     ComHeightOpt,
     ConfigOpt,
     DebugOpt,
+    EndOpt,
     MassOpt,
+    StartOpt,
     echo_warning,
     handled,
 )
@@ -26,6 +28,8 @@ def view(
     config: ConfigOpt = None,
     mass: MassOpt = None,
     com_height: ComHeightOpt = None,
+    start: StartOpt = None,
+    end: EndOpt = None,
     web: Annotated[
         bool, typer.Option("--web", help="Serve the web viewer on 127.0.0.1 for a browser.")
     ] = False,
@@ -47,16 +51,18 @@ def view(
                 out_dir=out,
                 formats=("rrd",),
                 config_path=config,
-                overrides=Overrides(mass=mass, com_height=com_height),
+                overrides=Overrides(mass=mass, com_height=com_height, start=start, end=end),
             )
             result = analyze_log(log, options)
             for warning in result.warnings:
                 echo_warning(warning)
             return next(p for p in result.outputs if p.suffix == ".rrd")
 
+        windowed = start is not None or end is not None
         p = viewer.plan(
-            target, out, run_analysis, web=web, open_viewer=not no_open, config_path=config, web_port=web_port
-        )
+            target, out, run_analysis, web=web, open_viewer=not no_open, config_path=config,
+            web_port=web_port, reuse=not windowed,
+        )  # fmt: skip
         typer.echo(f"{'reusing' if p.reused else 'wrote'} {p.rrd}")
         if p.url:
             typer.echo(f"web viewer: {p.url}  (Ctrl-C to stop)", err=False)

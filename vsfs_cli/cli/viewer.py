@@ -86,8 +86,10 @@ def plan(
     open_viewer: bool = True,
     config_path: Path | None = None,
     web_port: int | None = None,
+    reuse: bool = True,
 ) -> ViewPlan:
-    """Find or make the .rrd for `target`; `analyze(log) -> rrd` runs the analysis when needed."""
+    """Find or make the .rrd for `target`; `analyze(log) -> rrd` runs the analysis when needed
+    (always with reuse=False: e.g. a time window, which an existing .rrd may not have been made with)."""
     target = Path(target)
     if not target.exists():
         raise InputError(f"{target}: no such log or recording")
@@ -98,7 +100,7 @@ def plan(
 
         rrd = Path(out_dir) / f"{output_stem(target)}.rrd"
         inputs = [target, *([config_path] if config_path else [])]
-        reused = up_to_date(rrd, inputs)
+        reused = reuse and up_to_date(rrd, inputs)
         if not reused:
             rrd = analyze(target)
     if not open_viewer:
