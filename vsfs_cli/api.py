@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import json
 from collections.abc import Mapping, Sequence
 from datetime import datetime
 from functools import cached_property
@@ -62,19 +63,20 @@ class Result:
     world frame, x and y horizontal):
 
     - `slip`: one row per grid step (1 ms), indexed by `time_s` (s since the first row); its columns are
-      those of `<stem>.slip.csv` after `time_s` (`reset_index()` gives the CSV's columns in order), at
-      full float64 precision where the CSV is fixed point. See README, Outputs, for each column.
+      the other columns of `<stem>.slip.csv`, in its order, at full float64 precision where the CSV
+      is fixed point. See README, Outputs, for each column.
     - `events`: `<stem>.events.csv` (one row per slip event, by start).
     - `steps`: `<stem>.steps.csv` when the analysis has per-step tables, else None.
 
-    Example (a simulated log, made on the spot):
+    Example (a short simulated walk, made on the spot):
 
-        >>> import tempfile, vsfs_cli
-        >>> from vsfs_cli.sim.logfiles import write_sample_csv
-        >>> log = write_sample_csv(tempfile.mkdtemp(), duration=4.0)
-        >>> r = vsfs_cli.analyze(log, mass=30.0, com_height=0.6)
-        >>> list(r.events.columns)[:3], r.slip.index.name
-        (['leg', 'start_stamp_ns', 'end_stamp_ns'], 'time_s')
+        >>> import vsfs_cli
+        >>> from vsfs_cli.sim.logfiles import example_log
+        >>> r = vsfs_cli.analyze(example_log(), mass=114.0, com_height=0.8)
+        >>> r.slip.index.name, list(r.slip.reset_index().columns[:3])
+        ('time_s', ['time_s', 'stamp_ns', 'com_x'])
+        >>> list(r.events.columns[:3]), r.steps is None
+        (['leg', 'start_stamp_ns', 'end_stamp_ns'], True)
     """
 
     def __init__(self, computed: Computed) -> None:
@@ -178,17 +180,20 @@ class Result:
     @property
     def summary(self) -> dict[str, Any]:
         """What `<stem>.summary.json` holds; its `outputs` are those of the last `write` ([] before)."""
-        if self._written is not None:
-            return self._written
-        return summary_of(self._c)
+        if self._written is None:
+            return _plain(summary_of(self._c))
+        return self._written
 
     # --- views ---------------------------------------------------------------------------------
 
     def plot(self) -> Figure:
         """The PNG report's figure (`--format png`) as a matplotlib Figure, e.g. for a notebook.
 
-        >>> fig = vsfs_cli.analyze(log, mass=30.0, com_height=0.6).plot()  # doctest: +SKIP
-        >>> fig.savefig("report.svg")  # doctest: +SKIP
+        >>> import vsfs_cli
+        >>> from vsfs_cli.sim.logfiles import example_log
+        >>> fig = vsfs_cli.analyze(example_log(), mass=114.0, com_height=0.8).plot()
+        >>> len(fig.axes)
+        3
         """
         import matplotlib.pyplot as plt
 
@@ -199,10 +204,17 @@ class Result:
 
     def to_rerun(self, recording: Any = None) -> Any:
         """Log the `.rrd` recording (blueprint included) into a live Rerun recording: `recording`, else
-        the current one, else a new one named "vsfs". Returns the recording used.
+        the current one (`rr.init`), else a new one named "vsfs"; in a notebook `rr.notebook_show()` then
+        shows it. Returns the recording used.
 
-            >>> import rerun as rr  # doctest: +SKIP
-            >>> rr.init("walks"); result.to_rerun(); rr.notebook_show()  # doctest: +SKIP
+            >>> import rerun as rr, vsfs_cli
+            >>> from vsfs_cli.sim.logfiles import example_log
+            >>> rec = rr.RecordingStream("walks")
+            >>> memory = rec.memory_recording()  # in a notebook: rr.init("walks"), then rr.notebook_show()
+            >>> vsfs_cli.analyze(example_log(), mass=114.0, com_height=0.8).to_rerun(rec) is rec
+            True
+            >>> len(memory.drain_as_bytes()) > 100_000
+            True
         """
         # through the writer registry, as every output: only the rrd writer knows rerun
         return writer_module("rrd").log_into(self._c.analysis, self._context(), recording)
@@ -219,13 +231,16 @@ class Result:
         `<stem>.summary.json` into out_dir; the same bytes as `vsfs analyze --format ...`. Returns the
         files, the summary last. `include_input` is `--mcap-include-input`.
 
-            >>> r.write(tempfile.mkdtemp(), formats=("csv",))[-1].name  # doctest: +SKIP
-            'walk.summary.json'
+            >>> import tempfile, vsfs_cli
+            >>> from vsfs_cli.sim.logfiles import example_log
+            >>> r = vsfs_cli.analyze(example_log(), mass=114.0, com_height=0.8)
+            >>> [p.name for p in r.write(tempfile.mkdtemp(), formats="csv,mcap,foxglove")][-3:]
+            ['walk.slip.mcap', 'walk.foxglove.json', 'walk.summary.json']
         """
         summary, files = write_outputs(
             self._c, out_dir, formats, compression=compression, include_input=include_input
         )
-        self._written, self._outputs = summary, tuple(files)
+        self._written, self._outputs = _plain(summary), tuple(files)
         return files
 
     def _context(self) -> OutputContext:
@@ -260,12 +275,12 @@ def analyze(
     (slip_threshold, min_slip_duration, split, c_ymax, imu, left, right, zmp, time_source).
     keep_input: keep the decoded channels for `write(..., include_input=True)`.
 
-        >>> import tempfile, vsfs_cli
-        >>> from vsfs_cli.sim.logfiles import write_sample_csv
-        >>> log = write_sample_csv(tempfile.mkdtemp(), duration=4.0)
-        >>> r = vsfs_cli.analyze(log, mass=30.0, com_height=0.6, start=1.0, slip_threshold=20.0)
-        >>> round(float(r.slip.index[-1]), 3) <= 3.0
-        True
+        >>> import vsfs_cli
+        >>> from vsfs_cli.sim.logfiles import example_log
+        >>> r = vsfs_cli.analyze(example_log(), mass=114.0, com_height=0.8, start=1.0, end=4.0,
+        ...                      slip_threshold=20.0)
+        >>> float(r.slip.index[-1]) <= 3.0, r.summary["parameters"]["detect"]["slip_threshold"]
+        (True, 20.0)
     """
     opts = AnalyzeOptions(
         config_path=None if config is None else Path(config),
@@ -294,18 +309,19 @@ def analyze_frame(
     the outputs are named after (`<name>.slip.csv`). config: a vsfs.toml (None: the defaults; a frame
     has no folder to find one in). The other keywords are those of `analyze`.
 
-        >>> import pandas as pd, tempfile, vsfs_cli
-        >>> from vsfs_cli.sim.logfiles import write_sample_csv
-        >>> df = pd.read_csv(write_sample_csv(tempfile.mkdtemp(), duration=4.0))
-        >>> vsfs_cli.analyze_frame(df, mass=30.0, com_height=0.6).slip.shape[0] > 3000
-        True
+        >>> import pandas as pd, vsfs_cli
+        >>> from vsfs_cli.sim.logfiles import example_log
+        >>> df = pd.read_csv(example_log()).rename(columns={"left_fx": "Fx_L"})
+        >>> r = vsfs_cli.analyze_frame(df, mass=114.0, com_height=0.8, columns={"left_fx": "Fx_L"})
+        >>> r.stem, len(r.slip) > 6000
+        ('frame', True)
     """
     frame = df
     if time_column not in frame.columns and frame.index.name == time_column:
         frame = frame.reset_index()
     mapped = dict(columns or {})
-    if time_column != "stamp_ns" and time_column != "time_s":
-        mapped.setdefault("time_s", time_column)
+    if time_column not in ("stamp_ns", "time_s") and time_column not in mapped.values():
+        mapped.setdefault("time_s", time_column)  # seconds; a ns column: columns={"stamp_ns": name}
     overrides = _overrides(mass, com_height, start, end, options)
     base = load_config(None if config is None else Path(config))
     if mapped:
@@ -322,7 +338,15 @@ def analyze_frame(
 
 def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Result:
     """What `vsfs analyze` (and each log of `vsfs batch`) does: the outputs are checked first (formats,
-    --out writable, no log overwritten), then `analyze`, then `Result.write`."""
+    --out writable, no log overwritten), then `analyze`, then `Result.write`.
+
+        >>> import tempfile
+        >>> from vsfs_cli.sim.logfiles import example_log
+        >>> window = Overrides(start="1")
+        >>> options = AnalyzeOptions(out_dir=tempfile.mkdtemp(), formats=("csv",), overrides=window)
+        >>> [p.name for p in analyze_log(example_log(), options).outputs]
+        ['walk.slip.csv', 'walk.events.csv', 'walk.summary.json']
+    """
     options = options or AnalyzeOptions()
     log = Path(log)
     if log.exists():
@@ -350,6 +374,14 @@ def _overrides(
     if unknown:
         raise TypeError(f"unknown option(s) {', '.join(unknown)}; the options are: {', '.join(OPTIONS)}")
     return Overrides(mass=mass, com_height=com_height, start=_bound(start), end=_bound(end), **options)
+
+
+def _plain(summary: dict[str, Any]) -> dict[str, Any]:
+    """The summary as its JSON file holds it (lists, not tuples; no NaN)."""
+    from vsfs_cli.writers.summary import dumps
+
+    plain: dict[str, Any] = json.loads(dumps(summary))
+    return plain
 
 
 def _bound(value: TimeLike | None) -> str | None:

@@ -1,4 +1,14 @@
-"""The project's error types: the only exceptions the CLI turns into exit codes."""
+"""The project's error types: the only exceptions the CLI turns into exit codes.
+
+The Python API raises them with the CLI's messages, one line each:
+
+    >>> import vsfs_cli
+    >>> try:
+    ...     vsfs_cli.analyze("missing.mcap", mass=42.0, com_height=0.8)
+    ... except vsfs_cli.InputError as err:
+    ...     print(err, err.exit_code)
+    log missing.mcap not found; check the path 3
+"""
 
 from __future__ import annotations
 
