@@ -215,3 +215,16 @@ def test_salvaged_mcap_reads_a_window_too(logs: dict[str, Path], tmp_path: Path)
         assert ch.log_ns.min() >= first + 2 * S
         assert ch.log_ns.max() <= first + 5 * S
         assert len(ch) > 1000
+
+
+def test_salvaged_bag_reads_a_window_too(logs: dict[str, Path], tmp_path: Path) -> None:
+    data = logs["bag"].read_bytes()
+    cut = tmp_path / "cut.bag"
+    cut.write_bytes(data[: int(len(data) * 0.7)])
+    raw = readers.read_log(cut, ChannelParams(start="2", end="5"))
+    assert raw.salvage is not None
+    first = _first_message(logs["bag"])
+    for ch in raw.channels.values():
+        assert ch.log_ns.min() >= first + 2 * S
+        assert ch.log_ns.max() <= first + 5 * S
+        assert len(ch) > 1000

@@ -123,7 +123,8 @@ class _Base:
                     if window is not None:
                         q += " AND timestamp BETWEEN ? AND ?"
                         args += (window.start_ns, window.end_ns)
-                    rows = db.execute(q + " ORDER BY id", args).fetchall()
+                    order = " ORDER BY timestamp, id" if window is not None else " ORDER BY id"
+                    rows = db.execute(q + order, args).fetchall()
                     times[topic] += [r[0] for r in rows]
                     payloads[topic] += [r[1] for r in rows]
         return payloads, times

@@ -80,9 +80,11 @@ def _fetch_file(
         clauses.append("timestamp BETWEEN ? AND ?")
         args += [window.start_ns, window.end_ns]
     where = f"WHERE {' AND '.join(clauses)}" if clauses else ""
-    # rowid order is a plain table scan (ORDER BY timestamp walks the timestamp index with a row
-    # lookup each: 2x slower); _merge sorts by time, stably, which gives the index's order
-    query = f"SELECT topic_id, timestamp, data FROM messages {where} ORDER BY id"
+    # Whole: rowid order is a plain table scan (ORDER BY timestamp walks the timestamp index with a row
+    # lookup each: 2x slower); _merge sorts by time, stably, which gives the index's order. A window:
+    # the index finds its rows, already in that order (ORDER BY id would sort them in a temp B-tree).
+    order = "timestamp, id" if window is not None else "id"
+    query = f"SELECT topic_id, timestamp, data FROM messages {where} ORDER BY {order}"
     cur = db.execute(query, args)
     while rows := list(islice(cur, BATCH)):
         tids, stamps, datas = zip(*rows, strict=True)
