@@ -13,7 +13,7 @@ from rosbags.highlevel import AnyReader
 
 from vsfs_cli.model.signals import Analysis, Channel, RawLog, Signals
 from vsfs_cli.writers import mcap_writer
-from vsfs_cli.writers.base import OutputContext
+from vsfs_cli.writers.base import OutputJob
 
 TOPICS = {
     "/vsfs/slip/left",
@@ -53,8 +53,8 @@ def _decoded(path: Path) -> dict[str, list[tuple[int, object]]]:
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory: pytest.TempPathFactory, analysis: Analysis, signals: Signals, robot) -> Path:
-    path = tmp_path_factory.mktemp("mcap") / "walk.slip.mcap"
-    mcap_writer.write_file(analysis, path, OutputContext(signals=signals, robot=robot))
+    out_dir = tmp_path_factory.mktemp("mcap")
+    [path] = mcap_writer.write(OutputJob(analysis, out_dir, "walk", signals=signals, robot=robot))
     return path
 
 
@@ -132,7 +132,7 @@ def test_messages_are_in_log_time_order_in_the_file(written: Path) -> None:
 @pytest.mark.parametrize("compression", ["lz4", "none"])
 def test_compression_choices(tmp_path: Path, compression: str, gait_factory) -> None:
     analysis, _ = gait_factory(300)
-    path = mcap_writer.write_file(analysis, tmp_path / "a.slip.mcap", OutputContext(compression=compression))
+    [path] = mcap_writer.write(OutputJob(analysis, tmp_path, "a", compression=compression))
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -145,7 +145,7 @@ def test_compression_choices(tmp_path: Path, compression: str, gait_factory) -> 
 
 def test_unknown_compression_is_refused(tmp_path: Path, analysis: Analysis) -> None:
     with pytest.raises(ValueError, match="zstd, lz4, none"):
-        mcap_writer.write_file(analysis, tmp_path / "a.slip.mcap", OutputContext(compression="gzip"))
+        mcap_writer.write(OutputJob(analysis, tmp_path, "a", compression="gzip"))
     assert list(tmp_path.iterdir()) == []
 
 
@@ -153,7 +153,7 @@ def test_zero_based_stamps_are_shifted_never_zero(tmp_path: Path, gait_factory) 
     analysis, _ = gait_factory(200)
     e = analysis.estimate
     zero = replace(analysis, estimate=replace(e, stamp_ns=e.stamp_ns - e.stamp_ns[0]), events=())
-    path = mcap_writer.write_file(zero, tmp_path / "z.slip.mcap")
+    [path] = mcap_writer.write(OutputJob(zero, tmp_path, "z"))
     with open(path, "rb") as f:
         reader = make_reader(f)
         times = [m.log_time for _, _, m in reader.iter_messages()]
@@ -181,9 +181,7 @@ def test_include_input_copies_an_mcap_input_as_is(tmp_path: Path, analysis: Anal
             )
         w.add_metadata("robot", {"mass": "60"})
         w.finish()
-    out = mcap_writer.write_file(
-        analysis, tmp_path / "in.slip.mcap", OutputContext(include_input=True, input_path=src)
-    )
+    [out] = mcap_writer.write(OutputJob(analysis, tmp_path, "in", log_path=src, include_input=True))
     with open(out, "rb") as f:
         reader = make_reader(f)
         copied = [
@@ -221,9 +219,7 @@ def test_include_input_serializes_decoded_channels(tmp_path: Path, analysis: Ana
             "zmp": Channel("zmp", "csv", t, t, {"x": ramp, "y": -ramp}),
         },
     )
-    out = mcap_writer.write_file(
-        analysis, tmp_path / "walk.slip.mcap", OutputContext(include_input=True, raw=raw)
-    )
+    [out] = mcap_writer.write(OutputJob(analysis, tmp_path, "walk", raw=raw, include_input=True))
     with AnyReader([out]) as reader:
         got: dict[str, list] = {}
         for conn, stamp, data in reader.messages():
@@ -245,8 +241,6 @@ def test_include_input_serializes_decoded_channels(tmp_path: Path, analysis: Ana
 def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory, budget) -> None:
     """A 5-minute 1 kHz log: 300k steps x 10 topics must add at most 2 s."""
     analysis, signals = gait_factory(300_000)
-    path = tmp_path / "big.slip.mcap"
-    elapsed = budget(
-        lambda: mcap_writer.write_file(analysis, path, OutputContext(signals=signals)), 2.0, "mcap 300k steps"
-    )
+    job = OutputJob(analysis, tmp_path, "big", signals=signals)
+    elapsed = budget(lambda: mcap_writer.write(job), 2.0, "mcap 300k steps")
     assert elapsed <= 2.0

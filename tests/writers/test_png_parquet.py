@@ -12,7 +12,7 @@ import pytest
 
 from vsfs_cli.model.signals import Analysis, Signals
 from vsfs_cli.writers import parquet_writer, png_writer
-from vsfs_cli.writers.base import OutputContext
+from vsfs_cli.writers.base import OutputJob
 
 CSV_COLUMNS = [
     "stamp_ns",
@@ -63,9 +63,7 @@ def signals(gait_signals: Signals) -> Signals:
 def test_png_is_a_nonblank_image(tmp_path: Path, analysis: Analysis, signals: Signals) -> None:
     import matplotlib.image as mpimg
 
-    path = png_writer.write_file(
-        analysis, tmp_path / "walk.png", OutputContext(signals=signals, title="walk")
-    )
+    [path] = png_writer.write(OutputJob(analysis, tmp_path, "walk", signals=signals))
     img = mpimg.imread(path)
     assert img.shape[0] > 700
     assert img.shape[1] > 1200
@@ -74,7 +72,8 @@ def test_png_is_a_nonblank_image(tmp_path: Path, analysis: Analysis, signals: Si
 
 
 def test_png_without_signals_still_draws(tmp_path: Path, analysis: Analysis) -> None:
-    assert png_writer.write_file(analysis, tmp_path / "a.png").stat().st_size > 10_000
+    [path] = png_writer.write(OutputJob(analysis, tmp_path, "a"))
+    assert path.stat().st_size > 10_000
 
 
 def test_writers_do_not_import_heavy_libraries_at_import_time() -> None:
@@ -88,9 +87,7 @@ def test_writers_do_not_import_heavy_libraries_at_import_time() -> None:
 
 
 def test_parquet_has_the_csv_columns_and_values(tmp_path: Path, analysis: Analysis) -> None:
-    path = parquet_writer.write_file(
-        analysis, tmp_path / "walk.slip.parquet", OutputContext(timeline="header_time")
-    )
+    [path] = parquet_writer.write(OutputJob(analysis, tmp_path, "walk", timeline="header_time"))
     table = pq.read_table(path)
     assert table.column_names == CSV_COLUMNS
     e = analysis.estimate

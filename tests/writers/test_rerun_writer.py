@@ -13,7 +13,7 @@ import pytest
 
 from vsfs_cli.model.signals import Analysis, Signals
 from vsfs_cli.writers import rerun_writer
-from vsfs_cli.writers.base import OutputContext
+from vsfs_cli.writers.base import OutputJob
 
 RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or "rerun"
 CHUNK = re.compile(r"with (\d+) rows .* - (/\S+) - data columns: \[(.*)\]")
@@ -54,8 +54,8 @@ def rows_by_entity(path: Path) -> Counter[tuple[str, str]]:
 
 @pytest.fixture(scope="module")
 def rrd(tmp_path_factory: pytest.TempPathFactory, analysis: Analysis, signals: Signals) -> Path:
-    path = tmp_path_factory.mktemp("rrd") / "walk.rrd"
-    rerun_writer.write_file(analysis, path, OutputContext(signals=signals, timeline="header_time"))
+    out_dir = tmp_path_factory.mktemp("rrd")
+    [path] = rerun_writer.write(OutputJob(analysis, out_dir, "walk", signals=signals, timeline="header_time"))
     return path
 
 
@@ -100,7 +100,7 @@ def test_timeline_is_named_after_the_time_base(rrd: Path) -> None:
 
 def test_log_time_is_refused_as_a_timeline(tmp_path: Path, analysis: Analysis) -> None:
     with pytest.raises(ValueError, match="log_time"):
-        rerun_writer.write_file(analysis, tmp_path / "x.rrd", OutputContext(timeline="log_time"))
+        rerun_writer.write(OutputJob(analysis, tmp_path, "x", timeline="log_time"))
     assert list(tmp_path.iterdir()) == []
 
 
@@ -115,8 +115,6 @@ def test_footprints_follow_single_support(analysis: Analysis) -> None:
 def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory, budget) -> None:
     """A 5-minute 1 kHz log writes in at most 3 s (including importing rerun)."""
     analysis, signals = gait_factory(300_000)
-    path = tmp_path / "big.rrd"
-    elapsed = budget(
-        lambda: rerun_writer.write_file(analysis, path, OutputContext(signals=signals)), 3.0, "rrd 300k steps"
-    )
+    job = OutputJob(analysis, tmp_path, "big", signals=signals)
+    elapsed = budget(lambda: rerun_writer.write(job), 3.0, "rrd 300k steps")
     assert elapsed <= 3.0

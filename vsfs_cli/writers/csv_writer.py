@@ -50,8 +50,8 @@ EVENT_COLUMNS: tuple[str, ...] = (
 
 def write(job: OutputJob) -> list[Path]:
     """The csv format: both tables, named after the log's stem in the output directory."""
-    slip = job.out_dir / f"{job.stem}{SLIP_SUFFIX}"
-    events = job.out_dir / f"{job.stem}{EVENTS_SUFFIX}"
+    slip = job.path(SLIP_SUFFIX)
+    events = job.path(EVENTS_SUFFIX)
     write_slip_csv(slip, job.analysis.estimate)
     write_events_csv(events, job.analysis)
     return [slip, events]

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from vsfs_cli.model.signals import Analysis
 from vsfs_cli.writers import cdr
-from vsfs_cli.writers.base import OutputContext, OutputJob, atomic_target, context
+from vsfs_cli.writers.base import OutputJob, atomic_target
 from vsfs_cli.writers.compat_mcap import writer_state
 
 FRAME = "world"
@@ -99,15 +99,16 @@ def stamp_offset(stamp_ns: NDArray[np.int64]) -> int:
     return 0 if len(stamp_ns) == 0 or int(stamp_ns.min()) > 0 else 1 - int(stamp_ns.min())
 
 
-def series(analysis: Analysis, ctx: OutputContext, offset: int = 0) -> list[Series]:
+def series(job: OutputJob, offset: int = 0) -> list[Series]:
     """The per-step topics (README, Outputs)."""
+    analysis = job.analysis
     e = analysis.estimate
     stamp = e.stamp_ns + offset
-    sig = ctx.signals
+    sig = job.signals
     fz: dict[str, Any] = {"left": 0.0, "right": 0.0}
     if sig is not None and len(sig) == len(stamp) and np.array_equal(sig.stamp_ns, e.stamp_ns):
         fz = {"left": sig.left_force[:, 2], "right": sig.right_force[:, 2]}
-    com_z = ctx.robot.com_height if ctx.robot else 0.0
+    com_z = job.robot.com_height if job.robot else 0.0
     newton = (("unit", "N"), ("frame", FRAME))
 
     def w(topic: str, force: NDArray[np.float64], note: str) -> Series:
@@ -204,12 +205,12 @@ def event_messages(analysis: Analysis, store: Any, offset: int = 0) -> list[tupl
     return out
 
 
-def raw_series(ctx: OutputContext, offset: int) -> list[Series]:
+def raw_series(job: OutputJob, offset: int) -> list[Series]:
     """The decoded input channels of a non-MCAP log as ROS 2 messages (`--mcap-include-input`)."""
-    if ctx.raw is None:
+    if job.raw is None:
         return []
     out = []
-    for role, ch in ctx.raw.channels.items():
+    for role, ch in job.raw.channels.items():
         f, n = ch.fields, len(ch)
 
         def col(name: str, f: dict[str, Any] = f, n: int = n) -> Any:
@@ -251,36 +252,30 @@ OUTPUTS = (SUFFIX,)
 
 
 def write(job: OutputJob) -> list[Path]:
-    """The mcap format for the writer registry: `<stem>.slip.mcap` in the output directory."""
-    return [write_file(job.analysis, job.out_dir / f"{job.stem}{SUFFIX}", context(job))]
-
-
-def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
-    """Write `<stem>.slip.mcap` atomically; returns `path`."""
-    ctx = ctx or OutputContext()
-    if ctx.compression not in COMPRESSIONS:
+    """`<stem>.slip.mcap` in the output directory, written atomically."""
+    if job.compression not in COMPRESSIONS:
         raise ValueError(
-            f"unknown MCAP compression {ctx.compression!r}; use one of {', '.join(COMPRESSIONS)}"
+            f"unknown MCAP compression {job.compression!r}; use one of {', '.join(COMPRESSIONS)}"
         )
+    analysis = job.analysis
+    path = job.path(SUFFIX)
     store = typestore()
     offset = stamp_offset(analysis.estimate.stamp_ns)
-    rows = series(analysis, ctx, offset)
+    rows = series(job, offset)
     events = event_messages(analysis, store, offset)
-    mcap_input = (
-        ctx.include_input and ctx.input_path is not None and Path(ctx.input_path).suffix.lower() == ".mcap"
-    )
-    raw = raw_series(ctx, offset) if ctx.include_input and not mcap_input else []
-    with atomic_target(Path(path)) as tmp, open(tmp, "wb") as f:
-        w = BulkWriter(f, ctx.compression)
+    mcap_input = job.include_input and job.log_path is not None and job.log_path.suffix.lower() == ".mcap"
+    raw = raw_series(job, offset) if job.include_input and not mcap_input else []
+    with atomic_target(path) as tmp, open(tmp, "wb") as f:
+        w = BulkWriter(f, job.compression)
         w.start()
         meta = {
             "stamp_offset_ns": str(offset),
-            "timeline": ctx.timeline,
+            "timeline": job.timeline,
             "events": str(len(analysis.events)),
-            "slip_threshold_n": str(ctx.threshold()),
+            "slip_threshold_n": str(job.threshold()),
         }
-        if ctx.robot is not None:
-            meta |= {"mass_kg": str(ctx.robot.mass), "com_height_m": str(ctx.robot.com_height)}
+        if job.robot is not None:
+            meta |= {"mass_kg": str(job.robot.mass), "com_height_m": str(job.robot.com_height)}
         w.add_metadata("vsfs", meta)
         ids = [w.channel(s.topic, s.msgtype, _msgdef(store, s.msgtype), dict(s.metadata)) for s in rows]
         w.write_rows(ids, rows)
@@ -294,10 +289,10 @@ def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None)
         for s in raw:
             w.write_rows([w.channel(s.topic, s.msgtype, _msgdef(store, s.msgtype), dict(s.metadata))], [s])
         if mcap_input:
-            assert ctx.input_path is not None
-            _copy_mcap(w, Path(ctx.input_path))
+            assert job.log_path is not None
+            _copy_mcap(w, job.log_path)
         w.finish()
-    return Path(path)
+    return [path]
 
 
 def _fields(dtype: np.dtype[Any]) -> Mapping[str, tuple[Any, ...]]:

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vsfs_cli.model.signals import Analysis
-from vsfs_cli.writers.base import OutputContext, OutputJob, atomic_target, context
+from vsfs_cli.writers.base import OutputJob, atomic_target
 
 
 def slip_columns(analysis: Analysis) -> dict[str, NDArray[np.generic]]:
@@ -23,20 +23,16 @@ OUTPUTS = (SUFFIX,)
 
 
 def write(job: OutputJob) -> list[Path]:
-    """The parquet format for the writer registry: `<stem>.slip.parquet` in the output directory."""
-    return [write_file(job.analysis, job.out_dir / f"{job.stem}{SUFFIX}", context(job))]
-
-
-def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
-    """Write `<stem>.slip.parquet` atomically (zstd), with the time base in the file metadata."""
+    """`<stem>.slip.parquet` in the output directory, written atomically (zstd), with the time base in
+    the file metadata."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    ctx = ctx or OutputContext()
-    table = pa.table(slip_columns(analysis))
+    path = job.path(SUFFIX)
+    table = pa.table(slip_columns(job.analysis))
     table = table.replace_schema_metadata(
-        {"vsfs.timeline": ctx.timeline, "vsfs.slip_threshold_n": str(ctx.threshold())}
+        {"vsfs.timeline": job.timeline, "vsfs.slip_threshold_n": str(job.threshold())}
     )
-    with atomic_target(Path(path)) as tmp:
+    with atomic_target(path) as tmp:
         pq.write_table(table, tmp, compression="zstd")
-    return Path(path)
+    return [path]

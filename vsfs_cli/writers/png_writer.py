@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from vsfs_cli.model.signals import LEFT, RIGHT, Analysis
-from vsfs_cli.writers.base import OutputContext, OutputJob, atomic_target, context
+from vsfs_cli.model.signals import LEFT, RIGHT
+from vsfs_cli.writers.base import OutputJob, atomic_target
 
 LEG_COLORS = {"left": "#1f77b4", "right": "#ff7f0e"}
 COM_COLOR, ZMP_COLOR, THRESHOLD_COLOR = "#222222", "#2ca02c", "#d62728"
@@ -52,33 +52,29 @@ OUTPUTS = (SUFFIX,)
 
 
 def write(job: OutputJob) -> list[Path]:
-    """The png format for the writer registry: `<stem>.png` in the output directory."""
-    return [write_file(job.analysis, job.out_dir / f"{job.stem}{SUFFIX}", context(job))]
-
-
-def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
-    """Write `<stem>.png` atomically; returns `path`."""
+    """`<stem>.png` in the output directory, written atomically."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    ctx = ctx or OutputContext()
-    fig = figure(analysis, ctx, plt)
-    with atomic_target(Path(path)) as tmp:
+    path = job.path(SUFFIX)
+    fig = figure(job, plt)
+    with atomic_target(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
     plt.close(fig)
-    return Path(path)
+    return [path]
 
 
-def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
+def figure(job: OutputJob, plt: Any) -> Any:
+    analysis = job.analysis
     e = analysis.estimate
     t = (e.stamp_ns - e.stamp_ns[0]) / 1e9 if len(e.stamp_ns) else np.zeros(0)
-    thr = ctx.threshold()
+    thr = job.threshold()
     fig, (ax1, ax2, ax3) = plt.subplots(
         3, 1, figsize=(13, 8.5), sharex=True, gridspec_kw={"height_ratios": [1, 1.3, 1]}, layout="constrained"
     )
-    title = ctx.title or "vsfs"
+    title = job.stem or "vsfs"
     peak = max((ev.peak_n for ev in analysis.events), default=0.0)
     counts = {leg: sum(ev.leg == leg for ev in analysis.events) for leg in ("left", "right")}
     fig.suptitle(
@@ -126,7 +122,7 @@ def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
     ax2.legend(loc="upper right", fontsize=8, ncols=3)
 
     # 3: vertical forces with contact
-    sig = ctx.signals
+    sig = job.signals
     have_fz = sig is not None and len(sig) == len(t)
     for i, leg in enumerate(("left", "right")):
         if have_fz:
@@ -155,7 +151,7 @@ def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
     ax3.set_title("vertical foot forces — bars: contact per foot", loc="left", fontsize=10)
     if have_fz:
         ax3.legend(loc="upper right", fontsize=8, ncols=2)
-    ax3.set_xlabel(f"time since start (s) — {ctx.timeline}")
+    ax3.set_xlabel(f"time since start (s) — {job.timeline}")
     for ax in (ax1, ax2, ax3):
         ax.grid(True, alpha=0.3)
         ax.margins(x=0)

@@ -2,7 +2,7 @@
 
 The only module that imports rerun (lazily, inside functions: `vsfs --help` stays fast). Everything
 per-step goes in with `send_columns`, one call per entity, on a timeline named after the input's time
-base (`OutputContext.timeline`), never Rerun's own `log_time`.
+base (`OutputJob.timeline`), never Rerun's own `log_time`.
 
 Entities:
   top/com, top/zmp, top/feet/{left,right}, top/force/{left,right}, top/slip/{left,right}, top/path/com
@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vsfs_cli.model.signals import DOUBLE, F64, FLIGHT, LEFT, PHASE_NAMES, RIGHT, Analysis, Estimate
-from vsfs_cli.writers.base import OutputContext, OutputJob, atomic_target, context
+from vsfs_cli.writers.base import OutputJob, atomic_target
 
 APP_ID = "vsfs"
 LEG_COLORS = {"left": (31, 119, 180), "right": (255, 127, 14)}
@@ -84,15 +84,15 @@ def _range(*arrays: NDArray[np.float64], floor: float = 1.0) -> tuple[float, flo
     return (-1.1 * peak, 1.1 * peak)
 
 
-def blueprint(ctx: OutputContext, threshold: float, analysis: Analysis | None = None) -> Any:
+def blueprint(job: OutputJob, threshold: float) -> Any:
     """The default layout. Plot y ranges are set explicitly so the threshold is always in view."""
     import rerun.blueprint as rrb
 
     legs = []
-    e = analysis.estimate if analysis is not None else None
+    e = job.analysis.estimate
     for leg in ("left", "right"):
         force_axis = slip_axis = None
-        if e is not None and len(e.stamp_ns):
+        if len(e.stamp_ns):
             force_axis = rrb.ScalarAxis(range=_range(e.leg(leg).est, e.leg(leg).meas))
             slip = e.leg(leg).slip
             y_max = max(1.6 * threshold, 1.15 * float(np.nanmax(np.hypot(slip[:, 0], slip[:, 1]))))
@@ -142,7 +142,7 @@ def blueprint(ctx: OutputContext, threshold: float, analysis: Analysis | None = 
             rrb.Vertical(*legs),
             column_shares=[1, 1.4],
         ),
-        rrb.TimePanel(timeline=ctx.timeline, state="collapsed"),
+        rrb.TimePanel(timeline=job.timeline, state="collapsed"),
         collapse_panels=True,
     )
 
@@ -152,26 +152,21 @@ OUTPUTS = (SUFFIX,)
 
 
 def write(job: OutputJob) -> list[Path]:
-    """The rrd format for the writer registry: `<stem>.rrd` in the output directory."""
-    return [write_file(job.analysis, job.out_dir / f"{job.stem}{SUFFIX}", context(job))]
-
-
-def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None) -> Path:
-    """Write `<stem>.rrd` atomically; returns `path`."""
+    """`<stem>.rrd` in the output directory, written atomically."""
     import rerun as rr
 
-    ctx = ctx or OutputContext()
-    if ctx.timeline == "log_time":
+    if job.timeline == "log_time":
         raise ValueError("the Rerun timeline may not be named log_time (Rerun adds its own)")
-    threshold = ctx.threshold()
-    with atomic_target(Path(path)) as tmp:
+    path = job.path(SUFFIX)
+    threshold = job.threshold()
+    with atomic_target(path) as tmp:
         rec = rr.RecordingStream(APP_ID, send_properties=True)
-        rec.save(tmp, default_blueprint=blueprint(ctx, threshold, analysis))
-        rec.send_recording_name(ctx.title or Path(path).name.removesuffix(".rrd"))
-        _log_all(rr, rec, analysis, ctx, threshold)
+        rec.save(tmp, default_blueprint=blueprint(job, threshold))
+        rec.send_recording_name(job.stem)
+        _log_all(rr, rec, job, threshold)
         rec.flush()
         rec.disconnect()
-    return Path(path)
+    return [path]
 
 
 @dataclass(frozen=True)
@@ -180,11 +175,11 @@ class _Sink:
 
     rr: Any
     rec: Any
-    ctx: OutputContext
+    job: OutputJob
     times: list[Any]
 
     def at(self, stamps: NDArray[np.int64]) -> list[Any]:
-        return [_time_column(self.rr, self.ctx.timeline, stamps)]
+        return [_time_column(self.rr, self.job.timeline, stamps)]
 
     def static(self, entity: str, archetype: Any) -> None:
         self.rec.log(entity, archetype, static=True)
@@ -197,17 +192,18 @@ class _Sink:
         )
 
 
-def _log_all(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, threshold: float) -> None:
+def _log_all(rr: Any, rec: Any, job: OutputJob, threshold: float) -> None:
+    analysis = job.analysis
     e = analysis.estimate
     if len(e.stamp_ns) == 0:
         return
-    sink = _Sink(rr, rec, ctx, [_time_column(rr, ctx.timeline, e.stamp_ns)])
+    sink = _Sink(rr, rec, job, [_time_column(rr, job.timeline, e.stamp_ns)])
     _log_top(sink, e)
     feet = dict(zip(("left", "right"), footprints(e), strict=True))
     for i, leg in enumerate(("left", "right")):
         _log_foot(sink, e, leg, i, feet[leg])
         _log_forces(sink, analysis, leg, threshold)
-        _states(rr, rec, ctx, e.stamp_ns, np.where(e.contact[:, i], "stance", "swing"), f"contact/{leg}")
+        _states(rr, rec, job, e.stamp_ns, np.where(e.contact[:, i], "stance", "swing"), f"contact/{leg}")
     _log_lateral(sink, e)
     _log_events(sink, analysis)
 
@@ -279,7 +275,7 @@ def _log_forces(sink: _Sink, analysis: Analysis, leg: str, threshold: float) -> 
         rr.Scalars.columns(scalars=[threshold, threshold]),
         times=sink.at(e.stamp_ns[[0, -1]]),
     )
-    sig = sink.ctx.signals
+    sig = sink.job.signals
     if sig is not None and len(sig) == len(e.stamp_ns):
         sink.static(f"{base}/vertical", rr.SeriesLines(names=["vertical force"], colors=[(150, 150, 150)]))
         sink.send(f"{base}/vertical", rr.Scalars.columns(scalars=sig.force(leg)[:, 2]))
@@ -306,7 +302,7 @@ def _log_lateral(sink: _Sink, e: Estimate) -> None:
     sink.static("lateral/zmp_y", rr.SeriesLines(names=["ZMP y"], colors=[ZMP_COLOR]))
     sink.send("lateral/zmp_y", rr.Scalars.columns(scalars=e.zmp[:, 1]))
     names = np.array([PHASE_NAMES[c] for c in (DOUBLE, LEFT, RIGHT, FLIGHT)])
-    _states(rr, sink.rec, sink.ctx, e.stamp_ns, names[np.clip(e.phase, 0, 3)], "phase")
+    _states(rr, sink.rec, sink.job, e.stamp_ns, names[np.clip(e.phase, 0, 3)], "phase")
 
 
 def _log_events(sink: _Sink, analysis: Analysis) -> None:
@@ -336,12 +332,12 @@ def _peak_stamps(e: Estimate, events: list[Any]) -> NDArray[np.int64]:
 
 
 def _states(
-    rr: Any, rec: Any, ctx: OutputContext, stamp: NDArray[np.int64], states: NDArray[np.str_], entity: str
+    rr: Any, rec: Any, job: OutputJob, stamp: NDArray[np.int64], states: NDArray[np.str_], entity: str
 ) -> None:
     """Only the transitions: a state timeline needs one row per change, not per step."""
     change = np.flatnonzero(np.concatenate([[True], states[1:] != states[:-1]]))
     rec.send_columns(
         entity,
-        indexes=[_time_column(rr, ctx.timeline, stamp[change])],
+        indexes=[_time_column(rr, job.timeline, stamp[change])],
         columns=rr.StateChange.columns(state=states[change].tolist()),
     )
