@@ -9,20 +9,19 @@ Rerun, rosbags' AnyReader and mcap-ros2-support read the result.
 from __future__ import annotations
 
 import struct
-import zlib
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
-from mcap.writer import CompressionType, Writer
+from mcap.opcode import Opcode
 from numpy.typing import NDArray
 
 from vsfs_cli.model.signals import Analysis
 from vsfs_cli.writers import cdr
 from vsfs_cli.writers.base import OutputJob, atomic_target
-from vsfs_cli.writers.compat_mcap import writer_state
+from vsfs_cli.writers.mcap_file import ChunkMessageIndex, McapFile
 
 FRAME = "world"
 CHUNK_BYTES = 4 << 20  # uncompressed chunk size to aim for
@@ -59,8 +58,7 @@ POINT = "geometry_msgs/msg/PointStamped"
 IMU = "sensor_msgs/msg/Imu"
 
 _MSG_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log time, publish time
-_OP_MESSAGE = 0x05
-_OP_MESSAGE_INDEX = 0x07
+_OP_MESSAGE = Opcode.MESSAGE
 
 
 def typestore() -> Any:
@@ -336,27 +334,18 @@ def _copy_mcap(w: BulkWriter, src: Path) -> None:
             w.add_metadata(meta.name, dict(meta.metadata))
 
 
-class BulkWriter(Writer):
-    """mcap's Writer plus chunks built in bulk.
+class BulkWriter(McapFile):
+    """An MCAP file whose messages go in chunks built in bulk (the file itself: mcap_file.py).
 
-    Schemas and channels go to the data section unchunked (use_chunking=False); messages only ever go
-    in chunks written here, each followed by its message indexes and listed in the chunk index, so
-    indexed and streaming readers both see everything. The Writer's header, metadata, statistics and
-    summary code is reused as is; the private Writer state it updates is reached only through
-    `compat_mcap.writer_state`. The message indexes go straight to the stream, outside the Writer's
-    data-section CRC, so `enable_data_crcs` is refused: the DataEnd CRC would be wrong.
+    Schemas and channels go to the data section unchunked; messages only ever go in chunks written
+    here, each followed by its message indexes and listed in the chunk index, so indexed and streaming
+    readers both see everything. `enable_data_crcs`: the data section's CRC in DataEnd.
     """
 
     def __init__(self, stream: BinaryIO, compression: str = "zstd", enable_data_crcs: bool = False) -> None:
-        if enable_data_crcs:
-            raise ValueError(
-                "BulkWriter: enable_data_crcs is not supported (bulk-written message indexes bypass the "
-                "Writer's data CRC, so the DataEnd CRC would be wrong); leave it off"
-            )
-        super().__init__(stream, compression=CompressionType.NONE, use_chunking=False, enable_data_crcs=False)
-        self._state = writer_state(self)
+        super().__init__(stream, data_crc=enable_data_crcs)
         self.compression = "" if compression == "none" else compression
-        self._schemas: dict[str, int] = {}
+        self._schemas_by_type: dict[str, int] = {}
         self._compress: Callable[[bytes | memoryview], bytes]
         if self.compression == "zstd":
             import zstandard
@@ -369,17 +358,10 @@ class BulkWriter(Writer):
         else:
             self._compress = bytes
 
-    def start(self, profile: str = "ros2", library: str = "vsfs") -> None:
-        super().start(profile=profile, library=library)
-
-    def finish(self) -> None:
-        Writer.finish(self)  # through mcap's own class: it is unannotated (see untyped_calls_exclude)
-
     def channel(self, topic: str, msgtype: str, msgdef: bytes, metadata: dict[str, str]) -> int:
-        if msgtype not in self._schemas:
-            self._schemas[msgtype] = self.register_schema(msgtype, "ros2msg", msgdef)
-        cid: int = self.register_channel(topic, "cdr", self._schemas[msgtype], metadata)
-        return cid
+        if msgtype not in self._schemas_by_type:
+            self._schemas_by_type[msgtype] = self.register_schema(msgtype, "ros2msg", msgdef)
+        return self.register_channel(topic, "cdr", self._schemas_by_type[msgtype], metadata)
 
     def write_rows(self, channel_ids: list[int], rows: list[Series]) -> None:
         """Series of equal length interleaved row by row: row k holds message k of every series.
@@ -417,7 +399,7 @@ class BulkWriter(Writer):
                 index[cid] = (s.log_ns[a:b], np.arange(b - a, dtype=np.uint64) * width + offset)
             lo = min(int(s.log_ns[a:b].min()) for s in rows)
             hi = max(int(s.log_ns[a:b].max()) for s in rows)
-            self.add_chunk(view.view(np.uint8).reshape(-1), lo, hi, index)
+            self.write_chunk(view.view(np.uint8).reshape(-1), lo, hi, index)
 
     def write_messages(self, msgs: Iterable[tuple[int, int, int, int, bytes]]) -> None:
         """Variable-size messages (channel, sequence, log, publish, data), packed into chunks."""
@@ -443,67 +425,13 @@ class BulkWriter(Writer):
         }
         lo = min(int(t.min()) for t, _ in arrays.values())
         hi = max(int(t.max()) for t, _ in arrays.values())
-        self.add_chunk(b"".join(parts), lo, hi, arrays)
+        self.write_chunk(b"".join(parts), lo, hi, arrays)
 
-    def add_chunk(
-        self,
-        records: Any,
-        start: int,
-        end: int,
-        index: dict[int, tuple[NDArray[np.int64], NDArray[np.uint64]]],
-    ) -> None:
-        """Write one chunk of message records plus its message indexes, and account for it."""
-        from mcap.records import Chunk, ChunkIndex
-
+    def write_chunk(self, records: Any, start: int, end: int, index: ChunkMessageIndex) -> None:
+        """Compress one chunk of message records and write it with its message indexes."""
         data = memoryview(records).cast("B") if not isinstance(records, bytes) else records
         compressed = self._compress(data) if self.compression else bytes(data)
-        state = self._state
-        stats = state.statistics
-        if stats.message_count == 0:
-            stats.message_start_time = start
-        stats.message_start_time = min(stats.message_start_time, start)
-        stats.message_end_time = max(stats.message_end_time, end)
-        stats.chunk_count += 1
-        builder, stream = state.record_builder, state.stream
-        state.flush()
-        chunk_start = stream.tell()
-        Chunk(
-            compression=self.compression,
-            data=compressed,
-            message_start_time=start,
-            message_end_time=end,
-            uncompressed_crc=zlib.crc32(data),
-            uncompressed_size=len(data),
-        ).write(builder)
-        chunk_length = builder.count
-        state.flush()
-        index_start = stream.tell()
-        offsets, blobs, pos = {}, [], 0
-        for cid, (times, offs) in index.items():
-            stats.channel_message_counts[cid] += len(times)
-            stats.message_count += len(times)
-            pairs = np.empty((len(times), 2), dtype="<u8")
-            pairs[:, 0], pairs[:, 1] = times, offs
-            blob = (
-                struct.pack("<BQHI", _OP_MESSAGE_INDEX, 6 + pairs.nbytes, cid, pairs.nbytes) + pairs.tobytes()
-            )
-            offsets[cid] = index_start + pos
-            blobs.append(blob)
-            pos += len(blob)
-        stream.write(b"".join(blobs))
-        state.chunk_indices.append(
-            ChunkIndex(
-                message_start_time=start,
-                message_end_time=end,
-                chunk_start_offset=chunk_start,
-                chunk_length=chunk_length,
-                message_index_offsets=offsets,
-                message_index_length=pos,
-                compression=self.compression,
-                compressed_size=len(compressed),
-                uncompressed_size=len(data),
-            )
-        )
+        self.add_chunk(data, compressed, self.compression, start, end, index)
 
 
 def _row_layout(channel_ids: list[int], rows: list[Series]) -> tuple[np.dtype, int, NDArray[np.uint8]]:
