@@ -32,13 +32,13 @@ from vsfs_cli.engine import (
     compute,
     compute_raw,
     log_inspection,
+    output_job,
     require_log,
     resolve_config,
     summary_of,
     write_outputs,
 )
 from vsfs_cli.writers import DEFAULT_FORMATS, output_stem, writer_module
-from vsfs_cli.writers.base import OutputContext, timeline_name
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -199,7 +199,7 @@ class Result:
 
         from vsfs_cli.writers.png_writer import figure
 
-        fig: Figure = figure(self._c.analysis, self._context(), plt)
+        fig: Figure = figure(output_job(self._c, Path(".")), plt)
         return fig
 
     def to_rerun(self, recording: Any = None) -> Any:
@@ -217,7 +217,7 @@ class Result:
             True
         """
         # through the writer registry, as every output: only the rrd writer knows rerun
-        return writer_module("rrd").log_into(self._c.analysis, self._context(), recording)
+        return writer_module("rrd").log_into(output_job(self._c, Path(".")), recording)
 
     def write(
         self,
@@ -242,17 +242,6 @@ class Result:
         )
         self._written, self._outputs = _plain(summary), tuple(files)
         return files
-
-    def _context(self) -> OutputContext:
-        c = self._c
-        return OutputContext(
-            timeline=timeline_name(c.config.channels.time_source),
-            signals=c.signals,
-            robot=c.robot,
-            detect=c.config.detect,
-            input_path=c.log_path if c.from_file else None,
-            title=c.stem,
-        )
 
 
 def analyze(

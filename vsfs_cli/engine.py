@@ -134,19 +134,7 @@ def write_outputs(
     names = check_outputs(c.log_path if c.from_file else None, out_dir, c.stem, formats, compression)
     if include_input and "mcap" in names and c.raw is None and not _is_mcap(c):
         raise ConfigError("--mcap-include-input needs the input's channels: analyse with keep_input=True")
-    job = OutputJob(
-        analysis=c.analysis,
-        out_dir=out_dir,
-        stem=c.stem,
-        log_path=c.log_path,
-        signals=c.signals,
-        raw=c.raw if include_input else None,
-        robot=c.robot,
-        detect=c.config.detect,
-        timeline=timeline_name(c.config.channels.time_source),
-        compression=compression,
-        include_input=include_input,
-    )
+    job = output_job(c, out_dir, compression=compression, include_input=include_input)
     summary_path = out_dir / f"{c.stem}{SUMMARY_SUFFIX}"
     try:
         written: list[Path] = []
@@ -157,6 +145,25 @@ def write_outputs(
     except OSError as err:
         raise _unwritable(out_dir, err) from err
     return summary, [*written, summary_path]
+
+
+def output_job(
+    c: Computed, out_dir: Path, *, compression: str = "zstd", include_input: bool = False
+) -> OutputJob:
+    """What the writers get for one computed log (also for the views that write no file)."""
+    return OutputJob(
+        analysis=c.analysis,
+        out_dir=out_dir,
+        stem=c.stem,
+        log_path=c.log_path if c.from_file else None,
+        signals=c.signals,
+        raw=c.raw if include_input else None,
+        robot=c.robot,
+        detect=c.config.detect,
+        timeline=timeline_name(c.config.channels.time_source),
+        compression=compression,
+        include_input=include_input,
+    )
 
 
 def summary_of(c: Computed, outputs: Sequence[Path] = ()) -> dict[str, Any]:

@@ -13,9 +13,12 @@ from rosbags.highlevel import AnyReader
 
 from vsfs_cli.model.signals import Analysis, Channel, RawLog, Signals
 from vsfs_cli.writers import mcap_writer
-from vsfs_cli.writers.base import OutputContext
+from vsfs_cli.writers.base import OutputJob
 
 TOPICS = {
+    "/vsfs/slip_magnitude/left",
+    "/vsfs/slip_magnitude/right",
+    "/vsfs/slip_threshold",
     "/vsfs/slip/left",
     "/vsfs/slip/right",
     "/vsfs/estimated/left",
@@ -53,8 +56,8 @@ def _decoded(path: Path) -> dict[str, list[tuple[int, object]]]:
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory: pytest.TempPathFactory, analysis: Analysis, signals: Signals, robot) -> Path:
-    path = tmp_path_factory.mktemp("mcap") / "walk.slip.mcap"
-    mcap_writer.write_file(analysis, path, OutputContext(signals=signals, robot=robot))
+    out_dir = tmp_path_factory.mktemp("mcap")
+    [path] = mcap_writer.write(OutputJob(analysis, out_dir, "walk", signals=signals, robot=robot))
     return path
 
 
@@ -70,7 +73,11 @@ def test_profile_schemas_and_topics(written: Path, analysis: Analysis) -> None:
     assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
     counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
     n = len(analysis.estimate.stamp_ns)
-    assert counts == {t: (len(analysis.events) if t == "/vsfs/events" else n) for t in TOPICS}
+    threshold_rows = (
+        len(range(0, int(analysis.estimate.stamp_ns[-1] - analysis.estimate.stamp_ns[0]), 10**8)) + 1
+    )
+    fewer = {"/vsfs/events": len(analysis.events), "/vsfs/slip_threshold": threshold_rows}
+    assert counts == {t: fewer.get(t, n) for t in TOPICS}
 
 
 def test_mcap_ros2_support_decodes_the_values(written: Path, analysis: Analysis, signals: Signals) -> None:
@@ -123,8 +130,8 @@ def test_messages_are_in_log_time_order_in_the_file(written: Path) -> None:
         times = [
             m.log_time
             for _, c, m in make_reader(f).iter_messages(log_time_order=False)
-            if c.topic != "/vsfs/events"
-        ]  # the few events have a chunk of their own
+            if c.topic not in ("/vsfs/events", "/vsfs/slip_threshold")
+        ]  # the few events and threshold levels have chunks of their own
     assert times == sorted(times)
     assert min(times) > 0
 
@@ -132,7 +139,7 @@ def test_messages_are_in_log_time_order_in_the_file(written: Path) -> None:
 @pytest.mark.parametrize("compression", ["lz4", "none"])
 def test_compression_choices(tmp_path: Path, compression: str, gait_factory) -> None:
     analysis, _ = gait_factory(300)
-    path = mcap_writer.write_file(analysis, tmp_path / "a.slip.mcap", OutputContext(compression=compression))
+    [path] = mcap_writer.write(OutputJob(analysis, tmp_path, "a", compression=compression))
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -140,12 +147,14 @@ def test_compression_choices(tmp_path: Path, compression: str, gait_factory) -> 
         assert {c.compression for c in summary.chunk_indexes} == {
             "" if compression == "none" else compression
         }
-        assert sum(1 for _ in reader.iter_messages()) == 10 * 300 + len(analysis.events)
+        # 10 topics per grid step, 2 magnitudes, the events, the threshold every 100 ms and at the end
+        levels = len(range(0, int(analysis.estimate.stamp_ns[-1] - analysis.estimate.stamp_ns[0]), 10**8)) + 1
+        assert sum(1 for _ in reader.iter_messages()) == 12 * 300 + len(analysis.events) + levels
 
 
 def test_unknown_compression_is_refused(tmp_path: Path, analysis: Analysis) -> None:
     with pytest.raises(ValueError, match="zstd, lz4, none"):
-        mcap_writer.write_file(analysis, tmp_path / "a.slip.mcap", OutputContext(compression="gzip"))
+        mcap_writer.write(OutputJob(analysis, tmp_path, "a", compression="gzip"))
     assert list(tmp_path.iterdir()) == []
 
 
@@ -153,7 +162,7 @@ def test_zero_based_stamps_are_shifted_never_zero(tmp_path: Path, gait_factory) 
     analysis, _ = gait_factory(200)
     e = analysis.estimate
     zero = replace(analysis, estimate=replace(e, stamp_ns=e.stamp_ns - e.stamp_ns[0]), events=())
-    path = mcap_writer.write_file(zero, tmp_path / "z.slip.mcap")
+    [path] = mcap_writer.write(OutputJob(zero, tmp_path, "z"))
     with open(path, "rb") as f:
         reader = make_reader(f)
         times = [m.log_time for _, _, m in reader.iter_messages()]
@@ -181,9 +190,7 @@ def test_include_input_copies_an_mcap_input_as_is(tmp_path: Path, analysis: Anal
             )
         w.add_metadata("robot", {"mass": "60"})
         w.finish()
-    out = mcap_writer.write_file(
-        analysis, tmp_path / "in.slip.mcap", OutputContext(include_input=True, input_path=src)
-    )
+    [out] = mcap_writer.write(OutputJob(analysis, tmp_path, "in", log_path=src, include_input=True))
     with open(out, "rb") as f:
         reader = make_reader(f)
         copied = [
@@ -221,9 +228,7 @@ def test_include_input_serializes_decoded_channels(tmp_path: Path, analysis: Ana
             "zmp": Channel("zmp", "csv", t, t, {"x": ramp, "y": -ramp}),
         },
     )
-    out = mcap_writer.write_file(
-        analysis, tmp_path / "walk.slip.mcap", OutputContext(include_input=True, raw=raw)
-    )
+    [out] = mcap_writer.write(OutputJob(analysis, tmp_path, "walk", raw=raw, include_input=True))
     with AnyReader([out]) as reader:
         got: dict[str, list] = {}
         for conn, stamp, data in reader.messages():
@@ -245,8 +250,6 @@ def test_include_input_serializes_decoded_channels(tmp_path: Path, analysis: Ana
 def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory, budget) -> None:
     """A 5-minute 1 kHz log: 300k steps x 10 topics must add at most 2 s."""
     analysis, signals = gait_factory(300_000)
-    path = tmp_path / "big.slip.mcap"
-    elapsed = budget(
-        lambda: mcap_writer.write_file(analysis, path, OutputContext(signals=signals)), 2.0, "mcap 300k steps"
-    )
+    job = OutputJob(analysis, tmp_path, "big", signals=signals)
+    elapsed = budget(lambda: mcap_writer.write(job), 2.0, "mcap 300k steps")
     assert elapsed <= 2.0
