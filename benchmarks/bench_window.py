@@ -6,7 +6,7 @@ ROS 1 bag and ROS 2 sqlite3 bag. For each format and each window share (centred 
 prints the time, its ratio to the whole read, and the messages kept. The baseline is the whole read:
 what reading everything and dropping the rest outside the window would cost at least.
 
-Run: python benchmarks/bench_window.py [--minutes 10] [--repeat 3]
+Run: python benchmarks/bench_window.py [--minutes 10] [--repeat 3] [--formats mcap,bag,rosbag2-sqlite3]
 """
 
 from __future__ import annotations
@@ -42,11 +42,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--minutes", type=float, default=10.0, help="length of the simulated walk")
     ap.add_argument("--repeat", type=int, default=3, help="reads per point; the best is kept")
+    ap.add_argument("--formats", default=",".join(f for f, _ in FORMATS.values()),
+                    help="comma-separated, of: " + ", ".join(f for f, _ in FORMATS.values()))  # fmt: skip
     args = ap.parse_args()
+    chosen = set(args.formats.split(","))
     steps = max(2, round(args.minutes * 60 / STEP_S))
     sim = simulate(GaitSpec(steps=steps, stand_start=2.0))
     with tempfile.TemporaryDirectory(prefix="vsfs-bench-window-") as tmp:
         for label, (fmt, name) in FORMATS.items():
+            if fmt not in chosen:
+                continue
             log = write_simulation(sim, Path(tmp) / name, fmt)[0]
             size = sum(p.stat().st_size for p in log.rglob("*")) if log.is_dir() else log.stat().st_size
             whole_s, whole_n = timed_read(log, ChannelParams(), args.repeat)
