@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from vsfs_cli.errors import InputError
+from vsfs_cli.writers import output_stem
 
 
 def fake_analyze(log: Path, out_dir: Path, settings: Any) -> dict[str, Any]:
@@ -36,7 +37,7 @@ def fake_analyze(log: Path, out_dir: Path, settings: Any) -> dict[str, Any]:
     if settings.config_file is not None:
         mass = tomllib.loads(Path(settings.config_file).read_text()).get("robot", {}).get("mass")
     mass = settings.overrides.get("robot", {}).get("mass", mass)
-    stem = log.stem
+    stem = output_stem(log)
     (out_dir / f"{stem}.slip.csv").write_text(
         "time_s,slip_left,slip_right\n" + "\n".join(",".join(r) for r in rows) + "\n"
     )

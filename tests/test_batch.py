@@ -110,13 +110,14 @@ def test_nearest_vsfs_toml_wins_per_subtree(tmp_path: Path) -> None:
     assert mass == {99.0}
 
 
-def test_same_stem_in_one_folder_fails_the_second_not_the_batch(tmp_path: Path) -> None:
+def test_same_stem_in_one_folder_gets_names_that_keep_the_format(tmp_path: Path) -> None:
     root = tmp_path / "logs"
     good_log(root / "walk.csv")
     good_log(root / "walk.mcap")
     result = run([root], tmp_path / "out")
-    assert [r["status"] for r in result.rows] == ["ok", "failed"]
-    assert "overwrite" in result.rows[1]["error"]
+    assert [r["status"] for r in result.rows] == ["ok", "ok"]
+    assert (tmp_path / "out" / "walk.slip.csv").is_file()  # the MCAP keeps the stem
+    assert (tmp_path / "out" / "walk.csv.slip.csv").is_file()
 
 
 def _outputs_valid(out: Path, logs: list[Path], root: Path) -> None:

@@ -199,3 +199,22 @@ def test_threshold_flag_below_file_release(tmp_path: Path) -> None:
     cfg = load_config(write(tmp_path / "vsfs.toml", "[detect]\nslip_release = 10\n"))
     with pytest.raises(ConfigError, match="slip_release 10 N exceeds slip_threshold 5 N"):
         cfg.with_overrides(Overrides(slip_threshold=5.0))
+
+
+def test_analyze_finds_the_nearest_vsfs_toml_up_the_tree_as_batch_does(tmp_path, monkeypatch) -> None:
+    """Issue 14, item 5: one discovery rule for every command."""
+    from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+    from vsfs_cli.batch.settings import BatchSettings, resolve
+
+    sample = Path(__file__).resolve().parent.parent / "sample_logs" / "slow_gait_slips.csv"
+    log = tmp_path / "tree" / "robot_a" / "day1" / "log.csv"
+    log.parent.mkdir(parents=True)
+    log.write_bytes(sample.read_bytes())
+    (tmp_path / "tree" / ".git").mkdir()  # the search stops at a repository's top
+    toml = tmp_path / "tree" / "robot_a" / "vsfs.toml"
+    toml.write_text("[robot]\nmass = 114.0\ncom_height = 0.8\n")
+    monkeypatch.chdir(tmp_path)
+    result = analyze_log(log, AnalyzeOptions(out_dir=tmp_path / "out", formats=("csv",)))
+    assert result.robot.mass == 114.0
+    assert result.config.source == toml
+    assert resolve(log, BatchSettings()).config_file == toml

@@ -11,6 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from vsfs_cli.cli.app import app
+from vsfs_cli.writers import output_stem
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
 START_TOLERANCE_NS = 50_000_000
@@ -47,7 +48,7 @@ def test_every_format_has_a_sample() -> None:
 def test_sample_log_gives_exactly_the_injected_slips(log: Path, truth_events: Path, tmp_path: Path) -> None:
     result = CliRunner().invoke(app, ["analyze", str(log), "--out", str(tmp_path), "--format", "csv"])
     assert result.exit_code == 0, result.output
-    stem = log.stem if log.is_file() else log.name
+    stem = output_stem(log)  # README, Output names: slow_gait_slips.csv -> slow_gait_slips.csv.*
     for suffix in (".slip.csv", ".events.csv", ".summary.json"):
         assert (tmp_path / f"{stem}{suffix}").stat().st_size > 0
 

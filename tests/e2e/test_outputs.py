@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 
 from vsfs_cli.cli.app import app
 from vsfs_cli.cli.view import rerun_executable
+from vsfs_cli.writers import output_stem
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "sample_logs"
@@ -189,7 +190,7 @@ def test_sample_logs_are_all_here() -> None:
 @pytest.mark.parametrize("log", LOGS, ids=[p.name for p in LOGS])
 def test_rrd_of_every_sample_log_verifies(tmp_path: Path, log: Path) -> None:
     _analyze(log, tmp_path, "--format", "rrd")
-    rrd = tmp_path / f"{log.stem}.rrd"
+    rrd = tmp_path / f"{output_stem(log)}.rrd"
     done = subprocess.run(
         [rerun_executable(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120
     )

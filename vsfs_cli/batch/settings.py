@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from vsfs_cli import __version__
-from vsfs_cli.config.discover import nearest_config
+from vsfs_cli.config.loading import find_config
 from vsfs_cli.errors import ConfigError
 
 # What a batch writes per log without --format. Not analyze's default (csv, mcap, rrd): a batch is
@@ -68,8 +68,10 @@ def load_toml(path: Path) -> dict[str, Any]:
 
 
 def resolve(log: Path, settings: BatchSettings) -> LogConfig:
-    """The configuration for `log`: the explicit --config, else the nearest vsfs.toml, then the flags."""
-    config_file = settings.config if settings.config is not None else nearest_config(log)
+    """The configuration for `log`: the explicit --config, else the one discovery rule of every command
+    (config.loading.find_config: the nearest vsfs.toml up the tree, else the working directory's),
+    then the flags."""
+    config_file = find_config(log, settings.config)
     content = load_toml(config_file) if config_file is not None else {}
     effective: dict[str, Any] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in content.items()}
     overrides = settings.overrides()

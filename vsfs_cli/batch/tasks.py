@@ -30,6 +30,7 @@ from vsfs_cli.batch.stamp import (
 )
 from vsfs_cli.config.discover import LogRef, find_logs
 from vsfs_cli.errors import ConfigError, VsfsError
+from vsfs_cli.writers import output_stem
 
 # analyze(log, out_dir, settings) -> result dict; see runner.analyze_one for the keys.
 AnalyzeFn = Callable[[Path, Path, TaskSettings], dict[str, Any]]
@@ -162,19 +163,20 @@ def _task_for(
     # path as the user gave it.
     out_dir = ref.out_dir(out).absolute()
     log = str(ref.path)
-    key = (out_dir, ref.stem)
+    stem = output_stem(ref.path)
+    key = (out_dir, stem)
     base = LogTask(
         log=log,
         path=ref.path.absolute(),
         out_dir=out_dir,
-        stem=ref.stem,
+        stem=stem,
         settings=None,
         cfg_hash="",
         force=force,
     )
     if key in claimed:
         error = (
-            f"{log}: its outputs would overwrite those of {claimed[key]} (same name `{ref.stem}` in one "
+            f"{log}: its outputs would overwrite those of {claimed[key]} (same name `{stem}` in one "
             "folder); rename one of them or narrow the batch with --glob"
         )
         return replace(base, error=error)

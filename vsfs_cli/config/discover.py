@@ -31,13 +31,59 @@ class LogRef:
 
     @property
     def stem(self) -> str:
-        """Name the outputs are given (README, Outputs): a bag directory's name, else the file's stem."""
-        return self.path.name if self.path.is_dir() else self.path.stem
+        """Name the outputs are given: `output_name` (README, "Output names")."""
+        return output_name(self.path)
 
     def out_dir(self, out: Path) -> Path:
         """Where this log's outputs go: the input tree mirrored under `out`."""
         parent = Path(self.rel).parent
         return out / parent
+
+
+# Which of the logs sharing a stem in one folder keeps the stem alone (README, "Output names").
+# A ROS 2 bag directory comes first: its name is its stem, it has no format suffix to keep.
+_NAME_PRIORITY = ("", ".mcap", ".bag", ".db3", ".csv")  # "": a ROS 2 bag directory
+
+
+def _bare_stem(log: Path) -> str:
+    return log.name if log.is_dir() else log.stem
+
+
+def _priority(log: Path) -> int:
+    suffix = "" if log.is_dir() else log.suffix.lower()
+    return _NAME_PRIORITY.index(suffix) if suffix in _NAME_PRIORITY else len(_NAME_PRIORITY)
+
+
+def logs_beside(log: Path) -> list[Path]:
+    """The other logs in the folder of `log` (files by suffix, ROS 2 bag directories), sorted."""
+    log = Path(log)
+    folder = log.resolve().parent if log.is_dir() else log.parent
+    name = log.resolve().name if log.is_dir() else log.name
+    try:
+        entries = sorted(folder.iterdir())
+    except OSError:
+        return []
+    return [
+        p for p in entries if p.name != name and ((p.is_file() and _is_input_file(p.name)) or is_bag_dir(p))
+    ]
+
+
+def output_name(log: Path) -> str:
+    """The name a log's outputs get (`<name>.slip.csv`, ...), by the one rule of the README's
+    "Output names": the log's stem (a bag directory: its name); when other logs in its folder share
+    that stem, the first of them in the order bag directory, .mcap, .bag, .db3, .csv keeps the stem
+    and the others keep their format, i.e. their full file name (`walk.bag` -> `walk.bag`). A stem
+    that equals another log's file name is never used alone either. File names are unique in a folder,
+    so two logs of one folder never get one name, whatever command writes their outputs."""
+    log = Path(log)
+    name = log.resolve().name if log.is_dir() else log.name
+    stem = _bare_stem(log.resolve()) if log.is_dir() else log.stem
+    for other in logs_beside(log):
+        if other.name == stem:
+            return name
+        if _bare_stem(other) == stem and _priority(other) <= _priority(log):
+            return name
+    return stem
 
 
 def is_bag_dir(path: Path) -> bool:

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, get_args
 
+from vsfs_cli.config.discover import nearest_config
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams, Split, TimeSource
 from vsfs_cli.model.roles import CSV_ROLE_COLUMNS, CSV_TIME_COLUMNS, PATH_KEYS, ROLE_KEYS, parse_path
@@ -134,21 +135,19 @@ class Overrides:
 
 
 def find_config(log: Path, explicit: Path | None = None, cwd: Path | None = None) -> Path | None:
-    """The config file to use: `explicit` (must exist), else `vsfs.toml` next to the log, else in cwd.
-
-    For a ROS 2 bag directory, "next to" means inside the directory or in its parent.
-    """
+    """The config file to use, by the one discovery rule of every command (README, Parameters):
+    `explicit` (must exist), else the nearest `vsfs.toml` at or above the log's folder (a ROS 2 bag
+    directory counts as its own folder; the search stops at the top of a git repository), else the one
+    in the working directory `cwd`."""
     if explicit is not None:
         if not explicit.is_file():
             raise ConfigError(f"config file {explicit} not found; check the --config path")
         return explicit
-    log = Path(log)
-    candidates = [log / CONFIG_NAME, log.parent / CONFIG_NAME] if log.is_dir() else [log.parent / CONFIG_NAME]
-    candidates.append(Path(cwd if cwd is not None else Path.cwd()) / CONFIG_NAME)
-    for candidate in candidates:
-        if candidate.is_file():
-            return candidate
-    return None
+    found = nearest_config(Path(log))
+    if found is not None:
+        return found
+    candidate = Path(cwd if cwd is not None else Path.cwd()) / CONFIG_NAME
+    return candidate if candidate.is_file() else None
 
 
 def load_config(path: Path | None) -> Config:

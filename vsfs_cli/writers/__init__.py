@@ -14,6 +14,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from types import ModuleType
 
+from vsfs_cli.config.discover import output_name
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.writers.base import OutputJob
 
@@ -43,9 +44,8 @@ MCAP_COMPRESSIONS: tuple[str, ...] = ("zstd", "lz4", "none")
 
 
 def output_stem(log: Path | str) -> str:
-    """Outputs are named by the log's stem; a ROS 2 bag directory by its name (`.` too)."""
-    log = Path(log)
-    return safe_name(log.resolve().name if log.is_dir() else log.stem)
+    """The name of a log's outputs (config.discover.output_name: README, "Output names"), made safe."""
+    return safe_name(output_name(Path(log)))
 
 
 _UNSAFE = re.compile(r'[\x00-\x1f\x7f/\\<>:"|?*]+')
