@@ -311,10 +311,11 @@ def test_csv_has_the_design_columns_on_the_imu_times(tmp_path: Path, sim: Simula
 def test_truth_files_and_config_beside_the_log(tmp_path: Path, sim: Simulation) -> None:
     import pandas as pd
 
-    (tmp_path / "vsfs.toml").write_text("[robot]\nmass = 99.0\ncom_height = 0.7\n")
+    text = f"# mine\n[robot]\nmass = {sim.spec.mass}\ncom_height = {sim.spec.com_height}\n"
+    (tmp_path / "vsfs.toml").write_text(text)
     paths = write_simulation(sim, tmp_path / "walk.csv")
     assert [p.name for p in paths] == ["walk.csv", "walk.truth.csv", "walk.truth_events.csv"]
-    assert "99.0" in (tmp_path / "vsfs.toml").read_text()  # an existing config is left alone
+    assert (tmp_path / "vsfs.toml").read_text() == text  # an existing config that agrees is left alone
     umask = os.umask(0)
     os.umask(umask)
     assert all(stat.S_IMODE(p.stat().st_mode) == 0o666 & ~umask for p in paths)  # not mkstemp's 0600
@@ -348,3 +349,13 @@ def test_unknown_suffix_is_a_config_error(tmp_path: Path, sim: Simulation) -> No
     with pytest.raises(ConfigError, match=r"\.mcap"):
         write_simulation(sim, tmp_path / "walk.txt")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_vsfs_toml_that_disagrees_with_the_simulated_robot_is_refused(
+    tmp_path: Path, sim: Simulation
+) -> None:
+    """Issue 14, item 2: never leave a config that disagrees with the log just written."""
+    (tmp_path / "vsfs.toml").write_text("[robot]\nmass = 99.0\ncom_height = 0.7\n")
+    with pytest.raises(ConfigError, match=r"vsfs.toml sets \[robot\] mass 99 \(the simulation: 114\)"):
+        write_simulation(sim, tmp_path / "walk.csv")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["vsfs.toml"]  # nothing written

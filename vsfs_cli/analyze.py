@@ -21,6 +21,7 @@ from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.writers import (
     DEFAULT_FORMATS,
+    FORMATS,
     MCAP_COMPRESSIONS,
     OutputJob,
     output_stem,
@@ -29,6 +30,17 @@ from vsfs_cli.writers import (
     writer_module,
 )
 from vsfs_cli.writers.base import timeline_name
+from vsfs_cli.writers.csv_writer import OUTPUTS as CSV_OUTPUTS
+from vsfs_cli.writers.csv_writer import write_events_csv
+from vsfs_cli.writers.stamp import (
+    config_hash,
+    content_hash,
+    intact_outputs,
+    read_record,
+    record_path,
+    same_run,
+    write_record,
+)
 from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
 from vsfs_cli.writers.summary import build_summary, write_summary
 
@@ -67,6 +79,37 @@ def resolve_config(log: Path, options: AnalyzeOptions) -> Config:
     return load_config(path).with_overrides(options.overrides)
 
 
+def run_fingerprint(log: Path, config: Config, options: AnalyzeOptions) -> tuple[str, str]:
+    """(input hash, configuration hash) of a run: outputs of one name are of one run only when both
+    match (writers/stamp.py). The robot values the log's metadata gives are covered by the input hash;
+    the configuration is what the file and the flags settle, with the package version."""
+    from vsfs_cli import __version__
+
+    effective = as_dict(config)
+    effective.pop("config_file", None)  # the content counts, not where it came from
+    effective["_vsfs"] = {
+        "version": __version__,
+        "compression": options.compression,
+        "mcap_include_input": options.mcap_include_input,
+    }
+    return content_hash(log), config_hash(effective)
+
+
+def fresh_outputs(log: Path | str, options: AnalyzeOptions | None = None) -> list[Path] | None:
+    """The outputs in `options.out_dir` of the last run of this log, if that run had the same input
+    and effective configuration and every output is still intact (what `vsfs view` may reuse)."""
+    options = options or AnalyzeOptions()
+    log = Path(log)
+    _require_log(log)
+    config = resolve_config(log, options)
+    out_dir = Path(options.out_dir)
+    record = read_record(out_dir, output_stem(log))
+    if not same_run(record, *run_fingerprint(log, config, options)):
+        return None
+    assert record is not None
+    return intact_outputs(record, out_dir)
+
+
 def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> AnalyzeResult:
     options = options or AnalyzeOptions()
     log = Path(log)
@@ -80,11 +123,16 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
     out_dir = Path(options.out_dir)
     stem = output_stem(log)
     summary_path = out_dir / f"{stem}{SUMMARY_SUFFIX}"
-    _refuse_overwriting_input(log, [*planned_outputs(formats, out_dir, stem), summary_path])
+    # The events table and the summary are written whatever the formats (README, Outputs).
+    tables = [out_dir / f"{stem}{suffix}" for suffix in CSV_OUTPUTS]
+    _refuse_overwriting_input(log, [*planned_outputs(formats, out_dir, stem), *tables, summary_path])
     _writable(out_dir)  # before the (long) analysis, not after it
+    fingerprint = run_fingerprint(log, config, options)
 
     raw = _read_log(log, config.channels)
     robot = config.robot_params(raw.metadata, log=str(log))
+    disagreements = _metadata_disagreements(config, options.overrides, raw.metadata)
+    topics = {role: channel.topic for role, channel in raw.channels.items()}
     signals = _to_grid(raw, config.channels, robot.ft_sensor_height)
     if len(signals) == 0:
         raise InputError(
@@ -98,7 +146,9 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
     kept_raw = raw if options.mcap_include_input and "mcap" in formats else None
     del raw
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
-    warnings = _unique([*raw_warnings, *signals.warnings, *_short_log(signals, config), *analysis.warnings])
+    warnings = _unique(
+        [*disagreements, *raw_warnings, *signals.warnings, *_short_log(signals, config), *analysis.warnings]
+    )
 
     job = OutputJob(
         analysis=analysis,
@@ -114,23 +164,31 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
         include_input=options.mcap_include_input,
     )
     try:
+        previous = read_record(out_dir, stem)
+        # From here on the outputs of this name are of no known run until the new record lands.
+        record_path(out_dir, stem).unlink(missing_ok=True)
         written: list[Path] = []
         for name in formats:
             written.extend(writer_module(name).write(job))
-        parameters = as_dict(config)
-        parameters["robot"] = {"mass": robot.mass, "com_height": robot.com_height, "c_ymax": robot.c_ymax}
+        if "csv" not in formats:
+            written.append(write_events_csv(tables[1], analysis))
+        kept, stale_warnings = _earlier_outputs(previous, fingerprint, log, out_dir, stem, written)
+        warnings = _unique([*warnings, *stale_warnings])
         summary = build_summary(
             analysis,
             log_path=log,
-            parameters=parameters,
+            parameters=_parameters_used(config, robot, topics),
             segments=signals.segment_ranges(),
             period_ns=signals.period_ns,
             split=config.detect.split,
-            outputs=[*written, summary_path],
+            outputs=[*written, *kept, summary_path],
             warnings=warnings,
             salvage=salvage,
         )
         write_summary(summary_path, summary)
+        outputs = [*written, *kept, summary_path]
+        record = {"log": str(log), "input_sha256": fingerprint[0], "config_sha256": fingerprint[1]}
+        write_record(out_dir, stem, record, outputs)
     except OSError as err:
         raise _unwritable(out_dir, err) from err
     return AnalyzeResult(
@@ -139,9 +197,92 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
         robot=robot,
         analysis=analysis,
         summary=summary,
-        outputs=(*written, summary_path),
+        outputs=tuple(outputs),
         warnings=tuple(warnings),
     )
+
+
+def _parameters_used(config: Config, robot: RobotParams, topics: dict[str, str]) -> dict[str, Any]:
+    """Every parameter as the analysis used it: defaults resolved (release level, contact levels),
+    the robot from wherever it came, the topic (or CSV table) that fed each role."""
+    parameters = as_dict(config)
+    parameters["robot"] = {
+        "mass": robot.mass,
+        "com_height": robot.com_height,
+        "c_ymax": robot.c_ymax,
+        "ft_sensor_height": robot.ft_sensor_height,
+    }
+    contact_on, contact_off = config.detect.contact_levels(robot.mass)
+    parameters["detect"].update(
+        slip_release=config.detect.release(), contact_on=contact_on, contact_off=contact_off
+    )
+    parameters["channels"].update(topics)
+    return parameters
+
+
+_METADATA_TOLERANCE = 0.03  # a few percent: more than rounding, less than a different robot
+
+
+def _metadata_disagreements(config: Config, overrides: Overrides, metadata: dict[str, str]) -> list[str]:
+    """Warnings for a mass or CoM height given by a flag or a config file that differs from the log's
+    own metadata by more than a few percent: one of them describes another robot."""
+    out = []
+    for key, flag, unit in (("mass", "--mass", "kg"), ("com_height", "--com-height", "m")):
+        given = getattr(config.robot, key)
+        if given is None or key not in metadata:
+            continue
+        try:
+            logged = float(metadata[key])
+        except ValueError:
+            continue
+        if logged > 0 and abs(given - logged) > _METADATA_TOLERANCE * logged:
+            source = flag if getattr(overrides, key) is not None else str(config.source or "the config")
+            out.append(
+                f"{key} {given:g} {unit} from {source} disagrees with the log's metadata ({logged:g} {unit});"
+                f" the analysis uses {given:g} {unit}: check that the config belongs to this robot"
+            )
+    return out
+
+
+def _earlier_outputs(
+    previous: dict[str, Any] | None,
+    fingerprint: tuple[str, str],
+    log: Path,
+    out_dir: Path,
+    stem: str,
+    written: list[Path],
+) -> tuple[list[Path], list[str]]:
+    """Outputs of this name that this run did not rewrite. Those of an earlier run of the same input
+    and configuration are kept (and listed in the new record); those of another run are removed, so
+    outputs of one name never mix runs; files of this name without any record are warned about."""
+    rewritten = {p.name for p in written} | {f"{stem}{SUMMARY_SUFFIX}"}
+    recorded = previous.get("outputs", {}) if previous is not None else {}
+    kept: list[Path] = []
+    warnings: list[str] = []
+    if previous is not None and previous.get("input_sha256") != fingerprint[0]:
+        warnings.append(
+            f"replaced the outputs of {previous.get('log', 'another log')} in {out_dir} (same name {stem})"
+        )
+    for name in sorted(set(recorded) - rewritten):
+        path = out_dir / name
+        if not path.is_file():
+            continue
+        if same_run(previous, *fingerprint) and path.stat().st_size == recorded[name]:
+            kept.append(path)
+        else:
+            path.unlink()
+            warnings.append(f"removed {path}: from an earlier run with another input or configuration")
+    for path in _all_outputs(out_dir, stem):
+        if path.name not in rewritten and path.name not in recorded and path.is_file():
+            warnings.append(
+                f"{path} is not from this run (no record of it); remove it or rerun with its --format"
+            )
+    return kept, warnings
+
+
+def _all_outputs(out_dir: Path, stem: str) -> list[Path]:
+    suffixes = {s for name in FORMATS for s in writer_module(name).OUTPUTS}
+    return [out_dir / f"{stem}{suffix}" for suffix in sorted(suffixes)]
 
 
 def log_inventory(log: Path | str, options: AnalyzeOptions | None = None) -> list[TopicInfo]:

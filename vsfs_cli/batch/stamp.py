@@ -8,45 +8,23 @@ after every output is, an interrupted run leaves either no stamp or a stale one:
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 from typing import Any
 
+from vsfs_cli.writers.stamp import config_hash, content_hash, write_text_atomic
+
+# The hashes are those of every analysis' own record (writers/stamp.py).
+__all__ = [
+    "config_hash", "content_hash", "read_fresh_stamp", "stamp_path", "write_stamp", "write_text_atomic",
+]  # fmt: skip
+
 STAMP_SUFFIX = ".vsfs-stamp.json"
 STAMP_FORMAT = 1
-_CHUNK = 1 << 20
-
-
-def content_hash(log: Path) -> str:
-    """sha256 over the log's bytes; for a bag directory, over every file in it (name and bytes, sorted)."""
-    digest = hashlib.sha256()
-    files = sorted(p for p in log.rglob("*") if p.is_file()) if log.is_dir() else [log]
-    for path in files:
-        if log.is_dir():
-            digest.update(path.relative_to(log).as_posix().encode() + b"\0")
-        with path.open("rb") as fh:
-            while chunk := fh.read(_CHUNK):
-                digest.update(chunk)
-    return digest.hexdigest()
-
-
-def config_hash(effective: dict[str, Any]) -> str:
-    """Hash of a JSON-able configuration, independent of key order."""
-    text = json.dumps(effective, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def stamp_path(out_dir: Path, stem: str) -> Path:
     return out_dir / f"{stem}{STAMP_SUFFIX}"
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write via a temporary file beside `path`, then rename (writers.atomic): never a half file."""
-    from vsfs_cli.writers.atomic import atomic_write
-
-    with atomic_write(path) as fh:
-        fh.write(text)
 
 
 def write_stamp(

@@ -3,7 +3,8 @@
     <stem>.mcap | <stem>.csv      the sensor log
     <stem>.truth.csv              one row per 1 ms grid step (see TRUTH_COLUMNS)
     <stem>.truth_events.csv       the injected slips
-    vsfs.toml                     [robot] mass, com_height (only if the directory has none)
+    vsfs.toml                     [robot] mass, com_height (if the directory has none; one that
+                                  disagrees with the simulated robot is refused, never kept)
 
 One writer function per log format in `LOG_WRITERS`; the ROS ones share `rosmsgs.ros_messages`, which builds
 format-neutral (topic, msgtype, log_ns, message) tuples from any rosbags typestore, so a ROS 1 `.bag`
@@ -13,12 +14,14 @@ Every file is written atomically: a temporary file in the same directory, then o
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from vsfs_cli.config.loading import CONFIG_NAME, load_config
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.roles import CSV_ROLE_COLUMNS
 from vsfs_cli.model.signals import F64, Channel
@@ -50,13 +53,14 @@ def write_simulation(sim: Simulation, path: Path, fmt: str | None = None) -> lis
     if writer is None:
         known = ", ".join(sorted(LOG_WRITERS)) + "; formats: " + ", ".join(sorted(LOG_FORMATS))
         raise ConfigError(f"cannot write a simulation to {path} ({fmt or 'by suffix'}): use one of {known}")
+    toml = path.parent / CONFIG_NAME
+    _refuse_disagreeing_config(toml, sim, path)
     path.parent.mkdir(parents=True, exist_ok=True)
     writer(sim, path)
     stem = path.parent / (path.name if path.is_dir() else path.stem)
     written = [path, Path(f"{stem}.truth.csv"), Path(f"{stem}.truth_events.csv")]
     _write_truth(sim, written[1])
     _write_truth_events(sim, written[2])
-    toml = path.parent / "vsfs.toml"
     if not toml.exists():
         robot = f"mass = {sim.spec.mass!r}\ncom_height = {sim.spec.com_height!r}\n"
         text = (
@@ -66,6 +70,28 @@ def write_simulation(sim: Simulation, path: Path, fmt: str | None = None) -> lis
             tmp.write_text(text, encoding="utf-8")
         written.append(toml)
     return written
+
+
+def _refuse_disagreeing_config(toml: Path, sim: Simulation, log: Path) -> None:
+    """A `vsfs.toml` already beside the log applies to it (config discovery): if its robot is not the
+    simulated one, the log would be analysed with the wrong mass or CoM height, silently. Refuse
+    before writing anything; the user moves the log or edits the file."""
+    if not toml.is_file():
+        return
+    robot = load_config(toml).robot
+    wrong = [
+        f"{key} {given:g} (the simulation: {want:g})"
+        for key, given, want in (
+            ("mass", robot.mass, sim.spec.mass),
+            ("com_height", robot.com_height, sim.spec.com_height),
+        )
+        if given is not None and not math.isclose(given, want, rel_tol=1e-9)
+    ]
+    if wrong:
+        raise ConfigError(
+            f"{toml} sets [robot] {', '.join(wrong)} and would apply to {log.name}; simulate into"
+            " another folder, or edit or remove that vsfs.toml"
+        )
 
 
 # ---------------------------------------------------------------------------------------------

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -76,8 +75,17 @@ def build_summary(
             if b > a
         ],
         "legs": legs,
+        # the columns of <stem>.events.csv, by the same names
         "events": [
-            {**asdict(e), "start_s": _num((e.start_ns - t0) / 1e9), "duration_s": _num(e.duration_s)}
+            {
+                "leg": e.leg,
+                "start_stamp_ns": int(e.start_ns),
+                "end_stamp_ns": int(e.end_ns),
+                "start_s": _num((e.start_ns - t0) / 1e9),
+                "end_s": _num((e.end_ns - t0) / 1e9),
+                "duration_s": _num(e.duration_s),
+                "peak_slip_n": _num(e.peak_n),
+            }
             for e in sorted(analysis.events, key=lambda e: (e.start_ns, e.leg))
         ],
         "bias": {"x": _num(bias[0]) if bias.size > 0 else 0.0, "y": _num(bias[1]) if bias.size > 1 else 0.0},
