@@ -15,10 +15,14 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # run from a checkout without installing
 
 
-from vsfs_cli.signals import Channel  # noqa: E402
-from vsfs_cli.simlogs import write_simulation  # noqa: E402
-from vsfs_cli.simulate import GaitSpec, InjectedSlip, Simulation, simulate  # noqa: E402
+from vsfs_cli.model.signals import Channel  # noqa: E402
+from vsfs_cli.sim.gait import GaitSpec, InjectedSlip  # noqa: E402
+from vsfs_cli.sim.lipm import Simulation, simulate  # noqa: E402
+from vsfs_cli.sim.logfiles import write_simulation  # noqa: E402
 
+# Every sample starts with the robot standing still long enough for the IMU bias lock (0.5 s of
+# stillness before the exact LIPM's CoM starts to lean into the first weight shift), so a first
+# analysis gives no warning.
 # The paper's slow gait (SURALP, 114 kg, SS 0.6 s, DS 0.9 s), three steps. The sensor rates are halved
 # from the simulator's defaults (IMU and F/T 500 Hz, ZMP 250 Hz) to keep the samples small; the
 # analysis grid stays 1 ms. For full-rate samples drop the three rate arguments (about twice the size).
@@ -28,8 +32,8 @@ GAIT = GaitSpec(
     steps=3,
     single_support=0.6,
     double_support=0.9,
-    stand_start=1.5,
-    stand_end=1.0,
+    stand_start=2.0,
+    stand_end=0.5,
     imu_rate=500.0,
     ft_rate=500.0,
     zmp_rate=250.0,
@@ -38,10 +42,10 @@ GAIT = GaitSpec(
 
 # Friction deficits during stance, on both legs, along x and y of the heading frame.
 SLIPS = (
-    InjectedSlip(leg="right", start_s=1.65, duration_s=0.3, force_n=25.0, direction_deg=-90.0),
-    InjectedSlip(leg="left", start_s=3.1, duration_s=0.2, force_n=40.0, direction_deg=0.0),
-    InjectedSlip(leg="right", start_s=4.6, duration_s=0.25, force_n=35.0, direction_deg=90.0),
-    InjectedSlip(leg="left", start_s=5.6, duration_s=0.12, force_n=50.0, direction_deg=180.0),
+    InjectedSlip(leg="right", start_s=2.15, duration_s=0.3, force_n=25.0, direction_deg=-90.0),
+    InjectedSlip(leg="left", start_s=3.6, duration_s=0.2, force_n=40.0, direction_deg=0.0),
+    InjectedSlip(leg="right", start_s=5.1, duration_s=0.25, force_n=35.0, direction_deg=90.0),
+    InjectedSlip(leg="left", start_s=6.1, duration_s=0.12, force_n=50.0, direction_deg=180.0),
 )
 
 SAMPLES = {
@@ -54,13 +58,13 @@ FORMATS = (".mcap", ".csv")
 SHORT = replace(
     GAIT,
     steps=1,
-    stand_start=0.8,
-    stand_end=0.4,
+    stand_start=1.5,
+    stand_end=0.2,
     imu_rate=200.0,
     ft_rate=200.0,
     zmp_rate=100.0,
     seed=5,
-    slips=(InjectedSlip(leg="right", start_s=0.95, duration_s=0.3, force_n=40.0, direction_deg=0.0),),
+    slips=(InjectedSlip(leg="right", start_s=1.65, duration_s=0.3, force_n=40.0, direction_deg=0.0),),
 )
 ROS2_BAGS = {"rosbag2-sqlite3-zstd": "short_gait_ros2_sqlite3", "rosbag2-mcap-zstd": "short_gait_ros2_mcap"}
 
@@ -69,7 +73,7 @@ ROS2_BAGS = {"rosbag2-sqlite3-zstd": "short_gait_ros2_sqlite3", "rosbag2-mcap-zs
 TF_FEET = replace(
     GAIT,
     steps=1,
-    stand_start=0.8,
+    stand_start=1.3,
     stand_end=0.3,
     imu_rate=250.0,
     ft_rate=250.0,
@@ -79,11 +83,11 @@ TF_FEET = replace(
     ft_height=0.1,
     wrench_frame="foot",
     seed=7,
-    slips=(InjectedSlip(leg="right", start_s=0.9, duration_s=0.3, force_n=40.0, direction_deg=0.0),),
+    slips=(InjectedSlip(leg="right", start_s=1.4, duration_s=0.3, force_n=40.0, direction_deg=0.0),),
 )
-# A log with a 100 ms gap in every channel (a recorder stall) at 2.0 s: two segments.
-GAP = replace(GAIT, steps=1, stand_start=1.0, stand_end=0.3, imu_rate=250.0, ft_rate=250.0, seed=11)
-GAP_S = (1.6, 0.1)
+# A log with a 100 ms gap in every channel (a recorder stall) at 2.1 s: two segments.
+GAP = replace(GAIT, steps=1, stand_start=1.5, stand_end=0.3, imu_rate=250.0, ft_rate=250.0, seed=11)
+GAP_S = (2.1, 0.1)
 
 
 def with_gap(sim: Simulation, start_s: float, duration_s: float) -> Simulation:

@@ -62,3 +62,30 @@ def test_bias_lock_ignores_the_lipm_preview_before_the_first_step() -> None:
     assert lock.locked
     np.testing.assert_allclose(lock.bias, [0.08, -0.06], atol=0.004)
     assert lock.rows < 1500  # it stopped before the sway got large
+
+
+def test_a_skipped_lock_says_what_the_user_can_do() -> None:
+    """Issue 14, item 7: the message names the remedy, not only the fact."""
+    n = 2000
+    acc = np.zeros((n, 2))
+    acc[:, 0] = np.linspace(0.0, 1.0, n)  # moving from the start
+    lock = standing_bias(acc, np.ones((n, 2), dtype=bool), 1e-3)
+    assert not lock.locked
+    assert "standing still" in lock.reason
+    assert "bias_lock = false" in lock.reason
+
+
+def test_a_slow_sensor_interpolated_onto_the_grid_still_locks() -> None:
+    """Standing still, IMU at 200 Hz linearly interpolated to 1 kHz: correlated rows are not motion."""
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 2.0, 1e-3)
+    raw_t = np.arange(0, 2.0 + 5e-3, 5e-3)
+    locks = []
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        raw = 0.02 * rng.standard_normal((len(raw_t), 2)) + [0.03, -0.02]
+        acc = np.column_stack([np.interp(t, raw_t, raw[:, i]) for i in range(2)])
+        locks.append(standing_bias(acc, np.ones((len(t), 2), dtype=bool), 1e-3))
+    assert all(lock.locked for lock in locks), [lock.reason for lock in locks if not lock.locked]
+    for lock in locks:
+        np.testing.assert_allclose(lock.bias, [0.03, -0.02], atol=0.01)

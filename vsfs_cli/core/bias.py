@@ -17,6 +17,10 @@ STILL_STD = 0.05  # m/s²; a block is still if each horizontal axis varies less 
 # stance foot while both feet are still loaded, growing like e^{ωt} from well below the noise.
 STILL_DRIFT = 0.005  # m/s²
 DRIFT_SIGMAS = 5.0
+_HINT = (
+    "an IMU bias, if any, stays in the estimates: record the robot standing still for 1 s before it"
+    " moves, or set [filter] bias_lock = false if the IMU has no bias"
+)
 
 
 @dataclass(frozen=True)
@@ -45,7 +49,7 @@ def standing_bias(acc_h: F64, contact: Bool, T: float) -> BiasLock:
             np.zeros(2),
             0,
             f"no standing period at the start ({n_both * T:.2f} s with both "
-            f"feet in contact, {MIN_STILL_S} s needed): bias lock skipped",
+            f"feet in contact, {MIN_STILL_S} s needed): bias lock skipped; {_HINT}",
         )
     nb = n_both // block
     blocks = acc_h[: nb * block].reshape(nb, block, 2)
@@ -53,7 +57,15 @@ def standing_bias(acc_h: F64, contact: Bool, T: float) -> BiasLock:
     std = blocks.std(axis=1)
     first = max(1, need // block)
     level = np.median(mean[:first], axis=0)  # (2,)
-    tol = np.maximum(STILL_DRIFT, DRIFT_SIGMAS * np.median(std[:first], axis=0) / np.sqrt(block))
+    # The standard error of a block mean counts independent samples, not grid rows: a sensor slower
+    # than the grid is interpolated, so neighbouring rows are correlated (AR(1) estimate of the
+    # effective count from the standing start's lag-1 correlation; 1 for white noise on the grid).
+    head = blocks[:first] - mean[:first, None, :]
+    lag = (head[:, 1:, :] * head[:, :-1, :]).sum(axis=(0, 1))
+    power = (head[:, :-1, :] ** 2).sum(axis=(0, 1))
+    rho = np.clip(np.divide(lag, power, out=np.zeros(2), where=power > 0), 0.0, 0.95)
+    n_eff = np.maximum(1.0, block * (1.0 - rho) / (1.0 + rho))
+    tol = np.maximum(STILL_DRIFT, DRIFT_SIGMAS * np.median(std[:first], axis=0) / np.sqrt(n_eff))
     still = (std < STILL_STD).all(axis=1) & (np.abs(mean - level) < tol).all(axis=1)
     n_still = nb if still.all() else int(np.argmin(still))  # leading still blocks
     rows = n_still * block
@@ -62,6 +74,6 @@ def standing_bias(acc_h: F64, contact: Bool, T: float) -> BiasLock:
             np.zeros(2),
             0,
             f"no standing period at the start (robot moving within "
-            f"{max(rows, block) * T:.2f} s, {MIN_STILL_S} s of stillness needed): bias lock skipped",
+            f"{max(rows, block) * T:.2f} s, {MIN_STILL_S} s of stillness needed): bias lock skipped; {_HINT}",
         )
     return BiasLock(acc_h[:rows].mean(axis=0), rows)
