@@ -126,3 +126,50 @@ def test_summary_events_use_the_events_csv_names(alone: Path, tmp_path: Path) ->
         assert tuple(event) == EVENT_COLUMNS
         for key in EVENT_COLUMNS:
             assert event[key] == pytest.approx(row[key]) if key != "leg" else event[key] == row[key]
+
+
+# --- the CLI side of items 3 and 4 -------------------------------------------------------------------
+
+
+def _vsfs(*args: str):
+    from typer.testing import CliRunner
+
+    from vsfs_cli.cli.app import app
+
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def test_view_reuses_a_recording_only_for_the_same_input_and_config(alone: Path, tmp_path: Path) -> None:
+    """Item 3: `vsfs view LOG --mass 100`, an edited vsfs.toml, another log of the same name all said
+    `reusing …rrd`."""
+    out = tmp_path / "o"
+    view = ("view", "--no-open", "--out", out)
+    assert _vsfs(*view, alone).stdout.startswith("wrote ")
+    assert _vsfs(*view, alone).stdout.startswith("reusing ")
+    assert _vsfs(*view, alone, "--mass", "100").stdout.startswith("wrote ")
+    (alone.parent / "vsfs.toml").write_text("[detect]\nslip_threshold = 30.0\n")
+    assert _vsfs(*view, alone).stdout.startswith("wrote ")
+    assert _vsfs(*view, alone).stdout.startswith("reusing ")
+    other = alone.parent / "elsewhere" / "walk.mcap"
+    other.parent.mkdir()
+    shutil.copy(SAMPLES / "clean_gait.mcap", other)
+    assert _vsfs(*view, other).stdout.startswith("wrote ")
+
+
+@pytest.mark.parametrize(
+    ("flag", "topic", "says"),
+    [
+        ("--imu", "/imu/dat", "/imu/dat"),
+        ("--left", "/right_foot/wrench", "right"),
+        ("--zmp", "/imu/data", "ZMP"),
+    ],
+)
+def test_info_checks_the_mapping_as_analyze_does(alone: Path, flag: str, topic: str, says: str) -> None:
+    """Item 4: a mistyped or wrong channel flag made `info` exit 0 showing no problem."""
+    info = _vsfs("info", alone, flag, topic)
+    analyze = _vsfs("analyze", alone, flag, topic, "--format", "csv", "--out", alone.parent / "o")
+    assert analyze.exit_code == 3
+    assert info.exit_code == 3, info.output
+    assert "CHANNEL" in info.stdout  # the table is still shown
+    [line] = [x for x in info.stderr.splitlines() if x.startswith("vsfs: error:")]
+    assert says in line

@@ -52,6 +52,11 @@ def info(
         if found.salvage is not None:
             # stdout keeps its shape (the table, or the JSON list): the salvage note goes beside it
             typer.echo(f"{log}: {found.salvage.describe()}", err=as_json)
+        if found.problems:
+            # the mapping is checked exactly as `vsfs analyze` checks it (readers.read_log), same exit code
+            from vsfs_cli.errors import InputError
+
+            raise InputError("; ".join(found.problems))
 
 
 def _topic_dict(t: TopicInfo) -> dict[str, Any]:

@@ -38,24 +38,28 @@ def view(
 ) -> None:
     """Open the analysis of a log in the Rerun viewer (servers bind 127.0.0.1 only)."""
     with handled(ctx, debug):
-        from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+        from vsfs_cli.analyze import AnalyzeOptions, analyze_log, fresh_outputs
         from vsfs_cli.cli import viewer
         from vsfs_cli.config.loading import Overrides
 
+        options = AnalyzeOptions(
+            out_dir=out,
+            formats=("rrd",),
+            config_path=config,
+            overrides=Overrides(mass=mass, com_height=com_height),
+        )
+
+        def fresh_rrd(log: Path) -> Path | None:
+            return next((p for p in fresh_outputs(log, options) or () if p.suffix == ".rrd"), None)
+
         def run_analysis(log: Path) -> Path:
-            options = AnalyzeOptions(
-                out_dir=out,
-                formats=("rrd",),
-                config_path=config,
-                overrides=Overrides(mass=mass, com_height=com_height),
-            )
             result = analyze_log(log, options)
             for warning in result.warnings:
                 echo_warning(warning)
             return next(p for p in result.outputs if p.suffix == ".rrd")
 
         p = viewer.plan(
-            target, out, run_analysis, web=web, open_viewer=not no_open, config_path=config, web_port=web_port
+            target, out, run_analysis, fresh=fresh_rrd, web=web, open_viewer=not no_open, web_port=web_port
         )
         typer.echo(f"{'reusing' if p.reused else 'wrote'} {p.rrd}")
         if p.url:

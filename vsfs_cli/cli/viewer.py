@@ -1,7 +1,8 @@
 """The Rerun viewer behind `vsfs view`: open an analysis in it (native, or the web viewer in a browser).
 
-Given a log, the `.rrd` in the output directory is reused when it is newer than the log (and its
-config file), otherwise the log is analysed first. Every server binds 127.0.0.1: Rerun's default,
+Given a log, the `.rrd` in the output directory is reused only when the record of the run that wrote
+it (writers/stamp.py) has the log's content hash and the effective configuration of this call;
+otherwise the log is analysed first. Every server binds 127.0.0.1: Rerun's default,
 0.0.0.0, would publish the recording to the network.
 """
 
@@ -46,14 +47,6 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def up_to_date(rrd: Path, inputs: list[Path]) -> bool:
-    """The .rrd exists and is at least as new as every input (the log, its config file)."""
-    if not rrd.is_file():
-        return False
-    newest = max((p.stat().st_mtime for p in inputs if p.exists()), default=0.0)
-    return rrd.stat().st_mtime >= newest
-
-
 def viewer_command(
     rrd: Path, *, web: bool, web_port: int | None = None, grpc_port: int | None = None
 ) -> tuple[tuple[str, ...], str | None]:
@@ -82,25 +75,22 @@ def plan(
     out_dir: Path,
     analyze: Callable[[Path], Path],
     *,
+    fresh: Callable[[Path], Path | None] = lambda log: None,
     web: bool = False,
     open_viewer: bool = True,
-    config_path: Path | None = None,
     web_port: int | None = None,
 ) -> ViewPlan:
-    """Find or make the .rrd for `target`; `analyze(log) -> rrd` runs the analysis when needed."""
+    """Find or make the .rrd for `target`: `fresh(log)` is the .rrd of a run with this input and
+    configuration, if there is one; `analyze(log) -> rrd` runs the analysis otherwise."""
     target = Path(target)
     if not target.exists():
         raise InputError(f"{target}: no such log or recording")
     if target.suffix == ".rrd":
         rrd, reused = target, True
     else:
-        from vsfs_cli.writers import output_stem
-
-        rrd = Path(out_dir) / f"{output_stem(target)}.rrd"
-        inputs = [target, *([config_path] if config_path else [])]
-        reused = up_to_date(rrd, inputs)
-        if not reused:
-            rrd = analyze(target)
+        found = fresh(target)
+        reused = found is not None
+        rrd = found if found is not None else analyze(target)
     if not open_viewer:
         return ViewPlan(rrd, reused, ())
     cmd, url = viewer_command(rrd, web=web, web_port=web_port)
