@@ -334,6 +334,22 @@ def _analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detec
 def _require_log(log: Path) -> None:
     if not log.exists():
         raise InputError(f"log {log} not found; check the path")
+    if log.is_dir() and not (log / "metadata.yaml").is_file():
+        files = [p for p in log.iterdir() if p.is_file()]
+        mcaps = [p for p in files if p.suffix.lower() == ".mcap"]
+        others = [p for p in files if p.suffix.lower() in (".bag", ".csv")]
+        storage = mcaps or [p for p in files if p.suffix.lower() == ".db3"]
+        if others or len(mcaps) > 1 or not storage:
+            # a bag directory without metadata.yaml (a cut-off recording) has only its storage files
+            raise ConfigError(
+                f"{log} is a folder, not one log; analyse every log in it with `vsfs batch {log}"
+                " --out OUT`, or give one log file"
+            )
+    if log.is_file() and log.suffix.lower() == ".zstd" and (log.parent / "metadata.yaml").is_file():
+        raise ConfigError(
+            f"{log} is a compressed storage file of the ROS 2 bag {log.parent}; pass the bag folder:"
+            f" vsfs analyze {log.parent}"
+        )
 
 
 def _refuse_overwriting_input(log: Path, outputs: Sequence[Path]) -> None:

@@ -14,8 +14,12 @@ from vsfs_cli.cli.app import app
 from vsfs_cli.writers import DEFAULT_FORMATS, writer_module
 
 runner = CliRunner()
-# every default format's files, and the summary
-OUTPUT_SUFFIXES = (*(s for f in DEFAULT_FORMATS for s in writer_module(f).OUTPUTS), ".summary.json")
+# every default format's files, the summary and the record of the run (writers/stamp.py)
+OUTPUT_SUFFIXES = (
+    *(s for f in DEFAULT_FORMATS for s in writer_module(f).OUTPUTS),
+    ".summary.json",
+    ".vsfs-run.json",
+)
 
 
 def _param(case: Case) -> object:

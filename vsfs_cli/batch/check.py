@@ -23,7 +23,7 @@ from typing import Any
 
 from vsfs_cli.batch.run import execute
 from vsfs_cli.batch.settings import BatchSettings, load_toml
-from vsfs_cli.batch.tasks import AnalyzeFn, BatchResult, TaskOutcome
+from vsfs_cli.batch.tasks import AnalyzeFn, BatchResult, TaskOutcome, plural
 from vsfs_cli.errors import ConfigError
 
 _NUMBER_RULES: dict[str, tuple[type, float, float]] = {
@@ -221,7 +221,8 @@ def summary_line(verdicts: list[LogVerdict]) -> str:
     failures = sum(1 for v in verdicts if v.violations)
     ok = len(verdicts) - errors - failures
     return (
-        f"vsfs check: {len(verdicts)} logs, {ok} ok, {failures} broke a rule, {errors} could not be analysed"
+        f"vsfs check: {plural(len(verdicts), 'log')}, {ok} ok, {failures} broke a rule,"
+        f" {errors} could not be analysed"
     )
 
 
@@ -259,6 +260,6 @@ def run_check(
     rules = load_rules(rules_path)
     result = execute(
         paths, out, settings, glob=glob, jobs=jobs, scheduler=scheduler,
-        show_progress=show_progress, analyze=analyze,
+        show_progress=show_progress, analyze=analyze, label="vsfs check",
     )  # fmt: skip
     return CheckReport([evaluate(o, rules) for o in result.outcomes], result)

@@ -16,11 +16,11 @@ from vsfs_cli.batch.tasks import LogTask, Progress, TaskOutcome
 class RichProgress(Progress):
     """`vsfs batch ━━━━╺━━━ 12/44 1 failed 0:00:06 0:00:03` and `in work: a.mcap, b.csv`."""
 
-    def __init__(self, total: int, enabled: bool = True) -> None:
+    def __init__(self, total: int, enabled: bool = True, label: str = "vsfs batch") -> None:
         self.console = Console(stderr=True)
         self.enabled = enabled
         self._bar = RichBar(
-            TextColumn("[bold]vsfs batch"),
+            TextColumn(f"[bold]{label}"),
             BarColumn(),
             MofNCompleteColumn(),
             TextColumn("{task.fields[status]}"),

@@ -29,6 +29,7 @@ def execute(
     scheduler: str | None = None,
     show_progress: bool = True,
     analyze: AnalyzeFn | None = None,
+    label: str = "vsfs batch",
 ) -> BatchResult:
     """Plan, run (local processes, or the Dask cluster at `scheduler`) and summarise a batch."""
     if jobs is not None and jobs < 1:
@@ -38,7 +39,7 @@ def execute(
         runner = dask_runner(scheduler, analyze)
     else:
         runner = local_runner(min(jobs or default_jobs(), len(tasks)), analyze)
-    with _terminate_as_interrupt(), RichProgress(len(tasks), enabled=show_progress) as progress:
+    with _terminate_as_interrupt(), RichProgress(len(tasks), show_progress, label) as progress:
         return run_batch(tasks, out, runner, progress)
 
 

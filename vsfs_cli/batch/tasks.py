@@ -249,3 +249,8 @@ def _csv_cell(key: str, value: Any) -> Any:
     if isinstance(value, float):
         return repr(value)
     return value
+
+
+def plural(n: int, word: str) -> str:
+    """`1 log`, `2 logs`."""
+    return f"{n} {word}{'' if n == 1 else 's'}"

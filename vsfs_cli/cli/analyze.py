@@ -32,7 +32,9 @@ if TYPE_CHECKING:
 def analyze(
     ctx: typer.Context,
     log: LogArg,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("vsfs_out"),
+    out: Annotated[Path, typer.Option("--out", "-o", metavar="DIR", help="Output directory.")] = Path(
+        "vsfs_out"
+    ),
     config: ConfigOpt = None,
     mass: MassOpt = None,
     com_height: ComHeightOpt = None,
@@ -46,7 +48,10 @@ def analyze(
         ),
     ] = None,
     compression: Annotated[
-        str, typer.Option("--compression", metavar="zstd|lz4|none", help="MCAP chunk compression.")
+        str,
+        typer.Option(
+            "--compression", metavar="zstd|lz4|none", help="MCAP chunk compression.", show_default=True
+        ),
     ] = "zstd",
     mcap_include_input: Annotated[
         bool,
@@ -58,7 +63,7 @@ def analyze(
     min_slip_duration: MinSlipOpt = None,
     split: Annotated[
         Optional[str],  # noqa: UP045
-        typer.Option("--split", metavar="alpha|fz", help="How m·c̈ is shared between the legs."),
+        typer.Option("--split", metavar="alpha|fz", help="How m·c̈ is shared between the legs (default: fz)."),
     ] = None,
     imu: ImuOpt = None,
     left: LeftOpt = None,
@@ -104,6 +109,9 @@ def analyze(
             typer.echo(_analysis_text(result))
 
 
+MAX_EVENTS_SHOWN = 20  # more go to the events table only, not the terminal
+
+
 def _analysis_text(result: AnalyzeResult) -> str:
     s = result.summary
     segments = len(s["segments"])
@@ -120,6 +128,16 @@ def _analysis_text(result: AnalyzeResult) -> str:
             f"  {leg:<5} {n:>3} slip event{'s' if n != 1 else ' '}  {peak:<15}"
             f"  in contact {facts['time_in_contact_s']:.2f} s, slipping {facts['slip_time_s']:.3f} s"
         )
+    events = s["events"]
+    if events:
+        lines.append("events:" if len(events) <= MAX_EVENTS_SHOWN else f"events (first {MAX_EVENTS_SHOWN}):")
+        lines.append(f"  {'leg':<5}  {'start s':>8}  {'duration s':>10}  {'peak N':>7}")
+        lines.extend(
+            f"  {e['leg']:<5}  {e['start_s']:>8.3f}  {e['duration_s']:>10.3f}  {e['peak_slip_n']:>7.1f}"
+            for e in events[:MAX_EVENTS_SHOWN]
+        )
+        if len(events) > MAX_EVENTS_SHOWN:
+            lines.append(f"  ... {len(events) - MAX_EVENTS_SHOWN} more in the events table")
     lines.append("wrote:")
     lines.extend(f"  {p}" for p in result.outputs)
     return "\n".join(lines)

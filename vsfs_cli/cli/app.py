@@ -25,6 +25,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # plain help: no word taken for markup, no boxes around errors
     context_settings={"help_option_names": ["-h", "--help"]},
     epilog="Exit codes: 0 ok, 1 a check failed, 2 usage or configuration error, 3 input that cannot be"
     " analysed. Add --debug (before or after the command) to see the traceback of an error.",

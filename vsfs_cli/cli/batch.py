@@ -37,7 +37,9 @@ def batch(
     scheduler: SchedulerOpt = None,
     config: Annotated[
         Optional[Path],  # noqa: UP045
-        typer.Option("--config", help="One vsfs.toml for every log (default: the nearest up the tree)."),
+        typer.Option(
+            "--config", metavar="FILE", help="One vsfs.toml for every log (default: the nearest up the tree)."
+        ),
     ] = None,
     mass: MassOpt = None,
     com_height: ComHeightOpt = None,
@@ -58,7 +60,7 @@ def batch(
     """
     with handled(ctx, debug):
         from vsfs_cli.batch.run import execute
-        from vsfs_cli.batch.tasks import SUMMARY_CSV
+        from vsfs_cli.batch.tasks import SUMMARY_CSV, plural
 
         settings = batch_settings(config, mass, com_height, slip_threshold, min_slip_duration, formats)
         result = execute(
@@ -71,7 +73,8 @@ def batch(
                 echo_error(error if error.startswith(row["log"]) else f"{row['log']}: {error}")
         ok = len(result.rows) - result.failed
         typer.echo(
-            f"{len(result.rows)} logs: {ok} ok ({result.skipped} up to date), {result.failed} failed;"
+            f"{plural(len(result.rows), 'log')}: {ok} ok ({result.skipped} up to date),"
+            f" {result.failed} failed;"
             f" table: {out / SUMMARY_CSV}"
         )
         if result.exit_code:

@@ -27,23 +27,35 @@ from vsfs_cli.errors import ConfigError
 def check(
     ctx: typer.Context,
     paths: PathsArg,
-    rules: Annotated[Path, typer.Option("--rules", metavar="RULES.toml", help="The [rules] to apply.")],
+    rules: Annotated[
+        Path,
+        typer.Option("--rules", metavar="RULES.toml", help="The rules file to apply (its [rules] table)."),
+    ],
     junit: Annotated[
         Optional[Path],  # noqa: UP045
         typer.Option("--junit", metavar="FILE", help="Write JUnit XML: one testcase per log."),
     ] = None,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Where results are (re)used and written.")] = Path(
-        "vsfs_out"
-    ),
-    output_format: Annotated[
-        str, typer.Option("--format", metavar="text|github", help="github: workflow ::error annotations.")
-    ] = "text",
+    out: Annotated[
+        Path, typer.Option("--out", "-o", metavar="DIR", help="Where results are (re)used and written.")
+    ] = Path("vsfs_out"),
+    report_style: Annotated[
+        Optional[str],  # noqa: UP045
+        typer.Option(
+            "--report",
+            metavar="text|github",
+            help="How verdicts are printed: text, or github workflow ::error annotations (default: text).",
+        ),
+    ] = None,
+    # the old name of --report, kept working; hidden, since analyze's --format means output files
+    old_format: Annotated[Optional[str], typer.Option("--format", hidden=True)] = None,  # noqa: UP045
     glob: GlobOpt = None,
     jobs: JobsOpt = None,
     scheduler: SchedulerOpt = None,
     config: Annotated[
         Optional[Path],  # noqa: UP045
-        typer.Option("--config", help="One vsfs.toml for every log (default: the nearest up the tree)."),
+        typer.Option(
+            "--config", metavar="FILE", help="One vsfs.toml for every log (default: the nearest up the tree)."
+        ),
     ] = None,
     mass: MassOpt = None,
     com_height: ComHeightOpt = None,
@@ -59,8 +71,9 @@ def check(
         from vsfs_cli.batch.check import format_github, format_text, run_check
         from vsfs_cli.batch.junit import write_junit
 
+        output_format = report_style or old_format or "text"
         if output_format not in ("text", "github"):
-            raise ConfigError(f"--format {output_format!r}: choose text or github")
+            raise ConfigError(f"--report {output_format!r}: choose text or github")
         settings = batch_settings(config, mass, com_height, slip_threshold, min_slip_duration)
         report = run_check(
             paths, rules, out, settings, glob=glob, jobs=jobs, scheduler=scheduler,

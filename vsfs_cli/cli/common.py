@@ -16,43 +16,84 @@ from vsfs_cli.errors import ConfigError, VsfsError
 
 # --- options of analyze, info, simulate and view ----------------------------------------------------
 
-LogArg = Annotated[Path, typer.Argument(help="Log: .mcap, ROS 1 .bag, ROS 2 bag directory or .csv.")]
+LogArg = Annotated[
+    Path, typer.Argument(metavar="LOG", help="Log: .mcap, ROS 1 .bag, ROS 2 bag directory or .csv.")
+]
 ConfigOpt = Annotated[
     Optional[Path],  # noqa: UP045 - typer reads the annotation at runtime
-    typer.Option("--config", help="vsfs.toml to use (default: next to the log, else in the working dir)."),
+    typer.Option(
+        "--config",
+        metavar="FILE",
+        help="vsfs.toml to use (default: the nearest at or above the log's folder, else the working dir's).",
+    ),
 ]
 DebugOpt = Annotated[bool, typer.Option("--debug", help="Show the traceback of an error.")]
-MassOpt = Annotated[Optional[float], typer.Option("--mass", metavar="KG", help="Robot mass.")]  # noqa: UP045
+MassOpt = Annotated[
+    Optional[float],  # noqa: UP045
+    typer.Option(
+        "--mass", metavar="KG", help="Robot mass, kg (default: [robot] mass, else the log's metadata)."
+    ),
+]
 ComHeightOpt = Annotated[
     Optional[float],  # noqa: UP045
-    typer.Option("--com-height", metavar="M", help="CoM height z_c of the inverted pendulum."),
+    typer.Option(
+        "--com-height",
+        metavar="M",
+        help="CoM height z_c of the inverted pendulum, m (default: [robot] com_height, else the log's"
+        " metadata).",
+    ),
 ]
 ThresholdOpt = Annotated[
     Optional[float],  # noqa: UP045
-    typer.Option("--slip-threshold", metavar="N", help="|F_slip| that starts a slip event."),
+    typer.Option(
+        "--slip-threshold", metavar="N", help="|F_slip| that starts a slip event, newtons (default: 15)."
+    ),
 ]
 MinSlipOpt = Annotated[
     Optional[float],  # noqa: UP045
-    typer.Option("--min-slip-duration", metavar="S", help="Shortest slip event kept."),
+    typer.Option(
+        "--min-slip-duration", metavar="S", help="Shortest slip event kept, seconds (default: 0.02)."
+    ),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON instead of text.")]
-ImuOpt = Annotated[Optional[str], typer.Option("--imu", metavar="TOPIC", help="IMU channel.")]  # noqa: UP045
-LeftOpt = Annotated[Optional[str], typer.Option("--left", metavar="TOPIC", help="Left foot wrench.")]  # noqa: UP045
-RightOpt = Annotated[Optional[str], typer.Option("--right", metavar="TOPIC", help="Right foot wrench.")]  # noqa: UP045
-ZmpOpt = Annotated[Optional[str], typer.Option("--zmp", metavar="TOPIC", help="Measured ZMP channel.")]  # noqa: UP045
+ImuOpt = Annotated[
+    Optional[str],  # noqa: UP045
+    typer.Option("--imu", metavar="TOPIC", help="IMU channel (default: mapped automatically)."),
+]
+LeftOpt = Annotated[
+    Optional[str],  # noqa: UP045
+    typer.Option("--left", metavar="TOPIC", help="Left foot wrench (default: mapped automatically)."),
+]
+RightOpt = Annotated[
+    Optional[str],  # noqa: UP045
+    typer.Option("--right", metavar="TOPIC", help="Right foot wrench (default: mapped automatically)."),
+]
+ZmpOpt = Annotated[
+    Optional[str],  # noqa: UP045
+    typer.Option(
+        "--zmp", metavar="TOPIC", help="Measured ZMP channel (default: mapped, else from the foot wrenches)."
+    ),
+]
 TimeSourceOpt = Annotated[
     Optional[str],  # noqa: UP045
-    typer.Option("--time-source", metavar="header|log", help="Message header stamps or log receive times."),
+    typer.Option(
+        "--time-source",
+        metavar="header|log",
+        help="Message header stamps or log receive times (default: header).",
+    ),
 ]
 
 # --- options of batch and check ---------------------------------------------------------------------
 
 PathsArg = Annotated[
-    list[Path], typer.Argument(help="Directories searched recursively for logs (or log files).")
+    list[Path],
+    typer.Argument(metavar="DIR...", help="Directories searched recursively for logs (or log files)."),
 ]
 BatchOutOpt = Annotated[
     Path,
-    typer.Option("--out", "-o", help="Output root: the input tree mirrored, and batch_summary.csv/json."),
+    typer.Option(
+        "--out", "-o", metavar="DIR", help="Output root: the input tree mirrored, and batch_summary.csv/json."
+    ),
 ]
 GlobOpt = Annotated[
     Optional[str],  # noqa: UP045
@@ -110,6 +151,32 @@ def batch_settings(
 def echo_error(message: str) -> None:
     line = " ".join(message.split()) or "failed"
     typer.echo(f"vsfs: error: {line}", err=True)
+
+
+def usage_error_line(err: Any, args: list[str]) -> str:
+    """A click usage error as the one documented line: the flag, the value given, what is wrong,
+    and where the help is (click prints a usage block and typer a box instead)."""
+    ctx = getattr(err, "ctx", None)
+    where = f"; see `{ctx.command_path} --help`" if ctx is not None else "; see `vsfs --help`"
+    param = getattr(err, "param", None)
+    message = " ".join(str(err.format_message()).split()).rstrip(".")
+    if param is not None and getattr(param, "opts", None) and message.startswith("Invalid value"):
+        flag = max(param.opts, key=len)
+        given = _given(args, param.opts)
+        reason = message.split(":", 1)[1].strip() if ":" in message else message
+        value = f" {given!r}" if given is not None else ""
+        return f"{flag}{value}: {reason}{where}"
+    return f"{message}{where}"
+
+
+def _given(args: list[str], opts: list[str]) -> str | None:
+    """The value the command line gave an option (`--mass 114kg` or `--mass=114kg`), the last one."""
+    found = None
+    for i, arg in enumerate(args):
+        name, eq, value = arg.partition("=")
+        if name in opts:
+            found = value if eq else (args[i + 1] if i + 1 < len(args) else None)
+    return found
 
 
 def echo_warning(message: str) -> None:

@@ -7,8 +7,11 @@ handles the plain spellings directly (the same result the adapter gives; tests/t
 compares them) and hands everything else (odd spellings, bad values) to typer's own coercion, so
 results and error messages stay typer's. Parameters of any other kind keep typer's coercion.
 
+It also shows arguments in the help as their metavar (`LOG`), as click does.
+
 This is vsfs's one compat module for typer: the only place that uses typer internals
-(`_TyperParameter._runtime_param`, `typer._coercion`, `typer._param_types`; typer pinned <0.30). When
+(`_TyperParameter._runtime_param`, `typer._coercion`, `typer._param_types`,
+`TyperArgument._usage_display_name` and `display_type_rich`; typer pinned <0.30). When
 they are not there, nothing is changed and typer works as usual, only slower; the contract test in
 tests/test_cli_startup.py fails loudly in that case, so a typer upgrade cannot slow vsfs down unseen.
 """
@@ -20,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, get_args, get_origin
 
+import typer
 from typer.core import TyperGroup
 
 try:
@@ -101,11 +105,22 @@ def _install_one(param: Any) -> None:
     param._runtime_param = _FastRuntimeParam(parameter_info=desc.parameter_info, annotation=desc.annotation)
 
 
+def _plain_argument_help(param: Any) -> None:
+    """An argument shown as its metavar, like click's (`LOG`, `DIR...`): typer 0.29 writes `{LOG}` in
+    the usage line and a type label (`<path>`, `<list[Path]>`) beside it, neither of which a user types."""
+    if getattr(param, "param_type_name", "") != "argument" or not hasattr(param, "_usage_display_name"):
+        return
+    name = param.metavar or param.name.upper()
+    param._usage_display_name = lambda: name if param.required else f"[{name}]"
+    param.display_type_rich = lambda ctx: None
+
+
 def install(command: Any) -> None:
-    """Give every plain parameter of command and its subcommands the fast coercion."""
+    """Give every plain parameter of command and its subcommands the fast coercion and plain help."""
     for param in command.params:
         if _fast(param):
             _install_one(param)
+        _plain_argument_help(param)
     for sub in getattr(command, "commands", {}).values():
         install(sub)
 
@@ -116,6 +131,42 @@ class FastGroup(TyperGroup):
     def __init__(self, **attrs: Any) -> None:
         super().__init__(**attrs)
         install(self)
+
+    def main(
+        self,
+        args: Any = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        windows_expand_args: bool = True,
+        **extra: Any,
+    ) -> Any:
+        """Usage errors as the documented one line `vsfs: error: ...` and exit 2 (typer: a box).
+        typer vendors click as `typer._click`: its exceptions are caught here, nowhere else."""
+        import sys
+
+        from typer._click import exceptions as cx
+
+        from vsfs_cli.cli.common import echo_error, usage_error_line
+
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, False, windows_expand_args, **extra)
+        argv = list(sys.argv[1:] if args is None else args)
+        try:
+            code = super().main(argv, prog_name, complete_var, False, windows_expand_args, **extra)
+        except cx.NoArgsIsHelpError as err:
+            err.show()  # `vsfs` alone: the help
+            sys.exit(0)
+        except cx.UsageError as err:
+            echo_error(usage_error_line(err, argv))
+            sys.exit(2)
+        except cx.ClickException as err:
+            echo_error(err.format_message())
+            sys.exit(err.exit_code)
+        except typer.Abort:
+            echo_error("aborted")
+            sys.exit(1)
+        sys.exit(code if isinstance(code, int) else 0)
 
     # --help is made per command when first needed (it depends on the context), and coerced too
     def parse_args(self, ctx: Any, args: list[str]) -> list[str]:

@@ -16,7 +16,12 @@ from vsfs_cli.errors import ConfigError, VsfsError
 
 def simulate(
     ctx: typer.Context,
-    out: Annotated[Path, typer.Argument(help="Log to write, format by suffix: .mcap or .csv.")],
+    out: Annotated[
+        Path,
+        typer.Argument(
+            metavar="OUT", help="Log to write, format by suffix: .mcap, .csv, .bag (ROS 1) or .db3 (ROS 2)."
+        ),
+    ],
     clean: Annotated[bool, typer.Option("--clean", help="No slips at all.")] = False,
     slips: Annotated[
         Optional[list[str]],  # noqa: UP045
@@ -26,17 +31,28 @@ def simulate(
             help="Inject a slip (repeatable): leg, start s, duration s, force N, direction deg.",
         ),
     ] = None,
-    heading_deg: Annotated[Optional[float], typer.Option("--heading-deg", help="Walking direction.")] = None,  # noqa: UP045
+    heading_deg: Annotated[
+        float | None,
+        typer.Option(
+            "--heading-deg", metavar="DEG", help="Walking direction, degrees from world x (default: 0)."
+        ),
+    ] = None,
     imu_bias: Annotated[
         Optional[str],  # noqa: UP045
-        typer.Option("--imu-bias", metavar="AX,AY,AZ", help="IMU accelerometer bias, m/s²."),
+        typer.Option("--imu-bias", metavar="AX,AY,AZ", help="IMU accelerometer bias, m/s² (default: 0,0,0)."),
     ] = None,
-    steps: Annotated[Optional[int], typer.Option("--steps", help="Number of steps.")] = None,  # noqa: UP045
-    mass: Annotated[Optional[float], typer.Option("--mass", metavar="KG", help="Robot mass.")] = None,  # noqa: UP045
+    steps: Annotated[
+        int | None, typer.Option("--steps", metavar="N", help="Number of steps (default: 4).")
+    ] = None,
+    mass: Annotated[
+        float | None, typer.Option("--mass", metavar="KG", help="Robot mass, kg (default: 114).")
+    ] = None,
     com_height: Annotated[
-        Optional[float], typer.Option("--com-height", metavar="M", help="CoM height.")  # noqa: UP045
+        Optional[float], typer.Option("--com-height", metavar="M", help="CoM height, m (default: 0.8).")  # noqa: UP045
     ] = None,
-    seed: Annotated[Optional[int], typer.Option("--seed", help="Noise seed.")] = None,  # noqa: UP045
+    seed: Annotated[
+        int | None, typer.Option("--seed", metavar="SEED", help="Noise seed (default: 0).")
+    ] = None,
     debug: DebugOpt = False,
 ) -> None:
     """Write a simulated walking log with known slips, its ground truth and a vsfs.toml.

@@ -20,9 +20,15 @@ from vsfs_cli.cli.common import (
 def view(
     ctx: typer.Context,
     target: Annotated[
-        Path, typer.Argument(help="A log (analysed first unless its .rrd is up to date) or a .rrd.")
+        Path,
+        typer.Argument(
+            metavar="LOG|RRD",
+            help="A log (analysed first unless its .rrd is of this log and configuration) or a .rrd.",
+        ),
     ],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("vsfs_out"),
+    out: Annotated[Path, typer.Option("--out", "-o", metavar="DIR", help="Output directory.")] = Path(
+        "vsfs_out"
+    ),
     config: ConfigOpt = None,
     mass: MassOpt = None,
     com_height: ComHeightOpt = None,
@@ -42,6 +48,7 @@ def view(
         from vsfs_cli.cli import viewer
         from vsfs_cli.config.loading import Overrides
 
+        viewer.require_display(web, open_viewer=not no_open)
         options = AnalyzeOptions(
             out_dir=out,
             formats=("rrd",),

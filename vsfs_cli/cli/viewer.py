@@ -70,6 +70,23 @@ def viewer_command(
     return cmd, url
 
 
+def require_display(web: bool, open_viewer: bool) -> None:
+    """The native viewer needs a display: without one Rerun fails with a raw windowing error. Checked
+    before any analysis, so the user learns it at once (exit 2, a usage problem)."""
+    if web or not open_viewer or not sys.platform.startswith("linux"):
+        return
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError(
+            "no display to open the Rerun viewer on (DISPLAY and WAYLAND_DISPLAY are unset); use --web"
+            " to serve the viewer to a browser, or --no-open to only write the .rrd"
+        )
+
+
+# Rerun's own INFO lines (and the second, `localhost` address they give) are not for vsfs's users:
+# `vsfs view --web` prints the one address to open. Warnings and errors still come through.
+VIEWER_ENV = {"RUST_LOG": "warn"}
+
+
 def plan(
     target: Path,
     out_dir: Path,
@@ -111,7 +128,7 @@ def run(p: ViewPlan) -> int:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, on_term)
-    proc = subprocess.Popen(p.command, start_new_session=True)
+    proc = subprocess.Popen(p.command, start_new_session=True, env={**os.environ, **VIEWER_ENV})
     try:
         return proc.wait()
     except KeyboardInterrupt:
