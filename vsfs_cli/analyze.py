@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -60,6 +60,8 @@ class AnalyzeOptions:
     cwd: Path | None = None  # where to look for vsfs.toml last; None: the process's cwd
     compression: str = "zstd"  # MCAP chunk compression: zstd | lz4 | none
     mcap_include_input: bool = False  # copy the input's channels into <stem>.slip.mcap
+    # told each stage as it starts ("reading", "aligning", ...), e.g. for a progress display
+    progress: Callable[[str], None] | None = None
 
 
 @dataclass(frozen=True)
@@ -127,12 +129,16 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
     tables = [out_dir / f"{stem}{suffix}" for suffix in CSV_OUTPUTS]
     _refuse_overwriting_input(log, [*planned_outputs(formats, out_dir, stem), *tables, summary_path])
     _writable(out_dir)  # before the (long) analysis, not after it
+    stage = options.progress or (lambda name: None)
+    stage("hashing the log")
     fingerprint = run_fingerprint(log, config, options)
 
+    stage(f"reading {log.name} ({_size_mb(log):.1f} MB)")
     raw = _read_log(log, config.channels)
     robot = config.robot_params(raw.metadata, log=str(log))
     disagreements = _metadata_disagreements(config, options.overrides, raw.metadata)
     topics = {role: channel.topic for role, channel in raw.channels.items()}
+    stage("aligning the channels")
     signals = _to_grid(raw, config.channels, robot.ft_sensor_height)
     if len(signals) == 0:
         raise InputError(
@@ -145,6 +151,7 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
         _enough_salvaged(log, signals, config)
     kept_raw = raw if options.mcap_include_input and "mcap" in formats else None
     del raw
+    stage("estimating the slip forces")
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
     warnings = _unique(
         [*disagreements, *raw_warnings, *signals.warnings, *_short_log(signals, config), *analysis.warnings]
@@ -169,6 +176,7 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
         record_path(out_dir, stem).unlink(missing_ok=True)
         written: list[Path] = []
         for name in formats:
+            stage(f"writing {name}")
             written.extend(writer_module(name).write(job))
         if "csv" not in formats:
             written.append(write_events_csv(tables[1], analysis))
@@ -200,6 +208,11 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
         outputs=tuple(outputs),
         warnings=tuple(warnings),
     )
+
+
+def _size_mb(log: Path) -> float:
+    files = [p for p in log.rglob("*") if p.is_file()] if log.is_dir() else [log]
+    return sum(p.stat().st_size for p in files) / 1e6
 
 
 def _parameters_used(config: Config, robot: RobotParams, topics: dict[str, str]) -> dict[str, Any]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Optional
 
@@ -17,6 +18,7 @@ from vsfs_cli.cli.common import (
     LogArg,
     MassOpt,
     MinSlipOpt,
+    NoProgressOpt,
     RightOpt,
     ThresholdOpt,
     TimeSourceOpt,
@@ -71,11 +73,13 @@ def analyze(
     zmp: ZmpOpt = None,
     time_source: TimeSourceOpt = None,
     as_json: JsonOpt = False,
+    no_progress: NoProgressOpt = False,
     debug: DebugOpt = False,
 ) -> None:
     """Estimate the slip force of each foot and write the results (by default CSV, MCAP and Rerun)."""
     with handled(ctx, debug):
         from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+        from vsfs_cli.cli.progress import StageProgress
         from vsfs_cli.config.loading import Overrides
         from vsfs_cli.writers import DEFAULT_FORMATS
 
@@ -98,7 +102,8 @@ def analyze(
                 time_source=time_source,
             ),
         )
-        result = analyze_log(log, options)
+        with StageProgress(enabled=not no_progress) as progress:
+            result = analyze_log(log, replace(options, progress=progress))
         for warning in result.warnings:
             echo_warning(warning)
         if as_json:
