@@ -82,3 +82,13 @@ def test_check_takes_report_and_the_old_format_name(tmp_path: Path) -> None:
     assert new.exit_code == old.exit_code == 0, new.output + old.output
     assert "1 log," in new.stdout
     assert "--format" not in _vsfs("check", "--help").stdout
+
+
+def test_info_opens_with_a_header_like_mcap_info() -> None:
+    out = _vsfs("info", SAMPLES / "slow_gait_slips.mcap").stdout
+    head = dict(line.split(":", 1) for line in out.split("\n\n", 1)[0].splitlines())
+    assert head["format"].strip() == "mcap, compression zstd"
+    assert head["start"].strip().startswith("2025-12-06 05:46:40.001 UTC")
+    assert head["duration"].strip() == "7.000 s"
+    assert head["messages"].strip() == "12250"
+    assert head["metadata"].strip() == "mass 114, com_height 0.8"

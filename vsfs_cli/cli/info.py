@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import typer
@@ -48,6 +49,7 @@ def info(
 
             typer.echo(json.dumps([_topic_dict(t) for t in topics], indent=2))
         else:
+            typer.echo(_header(log, found.format, topics))
             typer.echo(_topics_table(topics))
         if found.salvage is not None:
             # stdout keeps its shape (the table, or the JSON list): the salvage note goes beside it
@@ -57,6 +59,43 @@ def info(
             from vsfs_cli.errors import InputError
 
             raise InputError("; ".join(found.problems))
+
+
+def _header(log: Path, fmt: str, topics: list[TopicInfo]) -> str:
+    """The opening lines, as `mcap info` and `ros2 bag info` give them."""
+    from datetime import UTC, datetime
+
+    from vsfs_cli.readers.facts import container_facts
+
+    compression, metadata = container_facts(log)
+    files = [p for p in log.rglob("*") if p.is_file()] if log.is_dir() else [log]
+    size = sum(p.stat().st_size for p in files)
+    timed = [t for t in topics if t.count]
+    lines = [
+        f"file:         {log}",
+        f"size:         {_size(size)}",
+        f"format:       {fmt}" + (f", compression {compression}" if compression else ""),
+    ]
+    if timed:
+        start, end = min(t.start_ns for t in timed), max(t.end_ns for t in timed)
+
+        def date(ns: int) -> str:
+            when = datetime.fromtimestamp(ns / 1e9, tz=UTC)
+            return f"{when:%Y-%m-%d %H:%M:%S}.{when.microsecond // 1000:03d} UTC ({ns} ns)"
+
+        lines += [
+            f"start:        {date(start)}",
+            f"end:          {date(end)}",
+            f"duration:     {(end - start) / 1e9:.3f} s",
+        ]
+    lines.append(f"messages:     {sum(t.count for t in topics)}")
+    robot = [f"{key} {metadata[key]}" for key in ("mass", "com_height") if key in metadata]
+    lines.append(f"metadata:     {', '.join(robot) if robot else 'no robot parameters'}")
+    return "\n".join(lines) + "\n"
+
+
+def _size(n: int) -> str:
+    return f"{n / 1e6:.2f} MB" if n >= 1e6 else f"{n / 1e3:.1f} kB"
 
 
 def _topic_dict(t: TopicInfo) -> dict[str, Any]:
