@@ -103,7 +103,7 @@ def test_bad_value_still_gets_typers_message() -> None:
         "sys.argv = ['vsfs', 'analyze', 'x.mcap', '--mass', 'heavy']; main()"
     )
     assert done.returncode == 2
-    assert "Invalid value for '--mass'" in done.stderr
+    assert done.stderr.startswith("vsfs: error: --mass 'heavy': ")  # one line, flag and value
     assert "valid number" in done.stderr  # pydantic's wording: typer's own coercion ran
 
 

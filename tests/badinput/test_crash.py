@@ -21,7 +21,8 @@ from vsfs_cli.writers.csv_writer import EVENT_COLUMNS, SLIP_COLUMNS
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLE = REPO / "sample_logs" / "slow_gait_slips.mcap"  # 10 s at 1 kHz: a write takes a moment
-OUTPUTS = ("slip.csv", "events.csv", "slip.mcap", "rrd", "summary.json")  # the default formats
+# the default formats, the summary and the record of the run
+OUTPUTS = ("slip.csv", "events.csv", "slip.mcap", "rrd", "summary.json", "vsfs-run.json")
 
 
 def _start(log: Path, out: Path) -> subprocess.Popen[bytes]:
@@ -62,7 +63,7 @@ def _check_outputs(out: Path, stem: str) -> set[str]:
         kind = name.removeprefix(f"{stem}.")
         assert kind in OUTPUTS, f"unexpected file {name}"
         present.add(kind)
-        if kind == "summary.json":
+        if kind in ("summary.json", "vsfs-run.json"):
             json.loads(path.read_text())  # complete JSON
             continue
         if kind == "slip.mcap":  # complete: footer and summary there, every chunk readable
@@ -84,7 +85,7 @@ def _check_outputs(out: Path, stem: str) -> set[str]:
         assert all(len(r) == len(columns) for r in rows[1:]), f"{name} has a short row"
     if "summary.json" in present:  # written last: the others are there, and agree with it
         summary = json.loads((out / f"{stem}.summary.json").read_text())
-        assert set(OUTPUTS) <= present
+        assert set(OUTPUTS) - {"vsfs-run.json"} <= present  # the record comes after the summary
         n_rows = sum(1 for _ in (out / f"{stem}.slip.csv").open()) - 1
         assert n_rows == summary["samples"]
     return present

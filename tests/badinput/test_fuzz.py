@@ -44,7 +44,7 @@ def _analyze(log: Path, out: Path) -> None:
         left = sorted(p.name for p in out.iterdir()) if out.exists() else []
         assert left == [], left
         return
-    names = sorted(p.name for p in out.iterdir())
+    names = sorted(p.name for p in out.iterdir() if not p.name.endswith(".vsfs-run.json"))
     assert names == sorted(p.name for p in result.outputs)
     assert all(p.stat().st_size > 0 for p in result.outputs)
 

@@ -144,7 +144,7 @@ def test_rerunning_replaces_own_outputs(corpus_base, tmp_path: Path) -> None:
     names = [p.name for p in result.outputs]
     assert names[-1] == "walk.summary.json"
     assert {"walk.slip.csv", "walk.events.csv"} <= set(names)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*names, "walk.csv"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*names, "walk.csv", "walk.vsfs-run.json"])
 
 
 def app_() -> object:

@@ -78,6 +78,7 @@ def test_every_format_is_written(outputs: Path) -> None:
         f"{stem}.rrd",
         f"{stem}.png",
         f"{stem}.slip.parquet",
+        f"{stem}.vsfs-run.json",  # the record of the run (README, Outputs of one name ...)
     }
     written = {p.name: p.stat().st_size for p in outputs.iterdir()}
     assert set(written) == expected  # and no temporary file left behind
@@ -93,6 +94,7 @@ def test_default_formats_are_csv_mcap_rrd(tmp_path: Path) -> None:
         f"{stem}.summary.json",
         f"{stem}.slip.mcap",
         f"{stem}.rrd",
+        f"{stem}.vsfs-run.json",
     }
 
 

@@ -14,6 +14,7 @@ from vsfs_cli.analyze import AnalyzeOptions, analyze_log
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers import open_log
 from vsfs_cli.readers.mapping import plan_mapping
+from vsfs_cli.writers import output_stem
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 BAGS = ["slow_gait_slips.bag", "short_gait_ros2_sqlite3"]
@@ -76,7 +77,7 @@ def test_declined_batches_fall_back_with_the_same_result(name: str, monkeypatch:
 def test_same_slip_csv_from_fast_and_generic(
     name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    stem = name.removesuffix(".bag")
+    stem = output_stem(SAMPLES / name)
     opts = AnalyzeOptions(out_dir=tmp_path / "fast", formats=("csv",))
     analyze_log(SAMPLES / name, opts)
     monkeypatch.setattr("vsfs_cli.readers.fast.fastcdr.decode_batch", lambda *_a, **_k: None)

@@ -188,4 +188,4 @@ def test_two_storage_files(tmp_path: Path) -> None:
         assert len(r.storage.storages) == 2
     fast = _read(bag, fast=True)
     _assert_identical(fast, _read(bag, fast=False))
-    assert len(fast.channels["imu"].log_ns) == 540
+    assert len(fast.channels["imu"].log_ns) == 640  # the sample: 3.2 s of IMU at 200 Hz

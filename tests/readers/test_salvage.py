@@ -27,6 +27,7 @@ from vsfs_cli.readers import inspect
 from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
 from vsfs_cli.sim.lipm import simulate
 from vsfs_cli.sim.logfiles import write_simulation
+from vsfs_cli.writers import output_stem
 
 runner = CliRunner()
 
@@ -60,7 +61,7 @@ def walks(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, pd.
         write_simulation(sim, log, fmt)
         res = runner.invoke(app, ["analyze", str(log), "--out", str(root / f"out_{fmt}"), "--format", "csv"])
         assert res.exit_code == 0, res.output
-        stem = log.name if log.is_dir() else log.stem
+        stem = output_stem(log)
         csv = pd.read_csv(root / f"out_{fmt}" / f"{stem}.slip.csv", dtype=str)
         summary = json.loads((root / f"out_{fmt}" / f"{stem}.summary.json").read_text())
         assert summary["salvage"] is None
@@ -123,7 +124,7 @@ def check_cut(walks: dict, fmt: str, fraction: float, tmp_path: Path) -> None:
         assert len(res.stderr.strip().splitlines()) == 1, res.stderr
         return
     assert res.exit_code == 0, (fraction, span, res.output)
-    stem = cut.name if cut.is_dir() else cut.stem
+    stem = output_stem(cut)
     summary = json.loads((out / f"{stem}.summary.json").read_text())
     salvage = summary["salvage"]
     assert salvage is not None

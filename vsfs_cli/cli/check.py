@@ -73,7 +73,8 @@ def check(
 
         output_format = report_style or old_format or "text"
         if output_format not in ("text", "github"):
-            raise ConfigError(f"--report {output_format!r}: choose text or github")
+            flag = "--report" if report_style else "--format"
+            raise ConfigError(f"{flag} {output_format!r}: choose text or github")
         settings = batch_settings(config, mass, com_height, slip_threshold, min_slip_duration)
         report = run_check(
             paths, rules, out, settings, glob=glob, jobs=jobs, scheduler=scheduler,
