@@ -113,17 +113,18 @@ def blueprint(ctx: OutputContext, threshold: float, analysis: Analysis | None = 
                 axis_y=slip_axis,
             )
         )
+    (cx, cy), height = _frame_on_feet(e)
     top = rrb.Spatial3DView(
         name="top-down: CoM, ZMP, feet, forces",
         origin="top",
         eye_controls=rrb.EyeControls3D(
-            position=(0.0, 0.0, 2.5),
-            look_target=(0.0, 0.0, 0.0),
-            eye_up=(1.0, 0.0, 0.0),
-            tracking_entity="top/com",
+            position=(cx, cy, height), look_target=(cx, cy, 0.0), eye_up=(0.0, 1.0, 0.0)
         ),
         line_grid=rrb.LineGrid3D(visible=True, spacing=0.1),
     )
+    # the events as a table (one static document: readable at any time cursor); the time-stamped
+    # WARN log entries of each event are on `events` too
+    events = rrb.TextDocumentView(name="slip events", origin="events_table")
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
@@ -136,16 +137,34 @@ def blueprint(ctx: OutputContext, threshold: float, analysis: Analysis | None = 
                     else None,
                 ),
                 rrb.StateTimelineView(name="contact and support phase", contents=["contact/**", "phase"]),
-                rrb.TextLogView(name="slip events", origin="events"),
-                row_shares=[2.2, 1.2, 1.3, 0.9],
+                events,
+                row_shares=[2.2, 1.1, 1.3, 1.2],
             ),
             rrb.Vertical(*legs),
-            column_shares=[1, 1.4],
+            column_shares=[1.15, 1.4],
         ),
         rrb.TimePanel(timeline=ctx.timeline, state="collapsed"),
         collapse_panels=True,
     )
 
+
+def _frame_on_feet(e: Estimate | None) -> tuple[tuple[float, float], float]:
+    """Where the top-down camera looks, and from how high, so that both feet over the whole walk
+    (their footprints, else the ZMP's path) fill the view with a margin: a ~60° field of view sees
+    about its height across."""
+    if e is None or not len(e.stamp_ns):
+        return (0.0, 0.0), 2.5
+    points = np.vstack([*footprints(e), e.zmp, e.com])
+    points = points[np.isfinite(points).all(axis=1)]
+    if not len(points):
+        return (0.0, 0.0), 2.5
+    low, high = points.min(axis=0), points.max(axis=0)
+    center = (low + high) / 2
+    extent = float(max(high[0] - low[0], 1.6 * (high[1] - low[1]))) + 2 * FOOT_MARGIN_M
+    return (float(center[0]), float(center[1])), max(0.3, 0.75 * extent)
+
+
+FOOT_MARGIN_M = 0.15  # around the feet in the top-down view: a foot's length
 
 SUFFIX = ".rrd"
 OUTPUTS = (SUFFIX,)
@@ -310,11 +329,24 @@ def _log_lateral(sink: _Sink, e: Estimate) -> None:
 
 
 def _log_events(sink: _Sink, analysis: Analysis) -> None:
-    """The slip events as a text log, one warning each at its start."""
-    if not analysis.events:
-        return
+    """The slip events as a table (a markdown document) and as a text log, one warning at each start."""
     evs = sorted(analysis.events, key=lambda ev: ev.start_ns)
-    texts = [f"{ev.leg} foot slip: {ev.duration_s * 1e3:.0f} ms, peak {ev.peak_n:.1f} N" for ev in evs]
+    t0 = int(analysis.estimate.stamp_ns[0]) if len(analysis.estimate.stamp_ns) else 0
+    rows = [
+        f"| {ev.leg} | {(ev.start_ns - t0) / 1e9:.3f} | {ev.duration_s:.3f} | {ev.peak_n:.1f} |" for ev in evs
+    ]
+    table = "\n".join(["| leg | start s | duration s | peak N |", "|---|---:|---:|---:|", *rows])
+    sink.static(
+        "events_table",
+        sink.rr.TextDocument(table if evs else "no slip events", media_type=sink.rr.MediaType.MARKDOWN),
+    )
+    if not evs:
+        return
+    texts = [
+        f"{ev.leg} foot slip at {(ev.start_ns - t0) / 1e9:.3f} s: {ev.duration_s * 1e3:.0f} ms,"
+        f" peak {ev.peak_n:.1f} N"
+        for ev in evs
+    ]
     sink.send(
         "events",
         sink.rr.TextLog.columns(text=texts, level=["WARN"] * len(evs)),
