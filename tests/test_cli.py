@@ -231,7 +231,10 @@ def test_info(monkeypatch: pytest.MonkeyPatch, log: Path) -> None:
     monkeypatch.setattr(analyze_mod, "_inspect", inspect)
     result = runner.invoke(app, ["info", str(log), "--imu", "/imu"])
     assert result.exit_code == 0, result.output
-    header, imu, cam = result.stdout.strip().splitlines()
+    facts, table = result.stdout.split("\n\n", 1)  # the log's facts first (mcap info style)
+    assert facts.startswith(f"file:         {log}")
+    assert "messages:     1032" in facts
+    header, imu, cam = table.strip().splitlines()
     assert header.split()[:3] == ["CHANNEL", "TYPE", "COUNT"]
     assert imu.split()[:6] == ["/imu", "sensor_msgs/msg/Imu", "1001", "1000.0", "1.00", "imu"]
     assert "not a VSFS input" in cam
