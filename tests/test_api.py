@@ -79,8 +79,9 @@ def test_api_and_cli_write_the_same_bytes(log: Path, tmp_path: Path, monkeypatch
     r = vsfs_cli.analyze(log, **ROBOT, start=0.5, end="6", slip_threshold=12.0)
     written = r.write("out", formats=formats)
     names = sorted(p.name for p in (tmp_path / "cli" / "out").iterdir())
-    assert names == sorted(p.name for p in written)
-    assert len(names) == 8  # slip, events, mcap, png, parquet, two layouts, summary
+    assert names == sorted(p.name for p in (tmp_path / "py" / "out").iterdir())
+    assert sorted(p.name for p in written) == [n for n in names if n != "walk.vsfs-run.json"]
+    assert len(names) == 9  # slip, events, mcap, png, parquet, two layouts, summary, run record
     for name in names:
         a, b = (tmp_path / side / "out" / name for side in ("cli", "py"))
         assert a.read_bytes() == b.read_bytes(), name

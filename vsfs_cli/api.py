@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
+import uuid
 from collections.abc import Mapping, Sequence
 from datetime import datetime
 from functools import cached_property
@@ -28,9 +29,11 @@ from vsfs_cli.config.loading import Config, Overrides, load_config
 from vsfs_cli.engine import (
     AnalyzeOptions,
     Computed,
+    Stage,
     check_outputs,
     compute,
     compute_raw,
+    fresh_outputs,
     log_inspection,
     output_job,
     require_log,
@@ -47,7 +50,15 @@ if TYPE_CHECKING:
     from vsfs_cli.model.params import RobotParams
     from vsfs_cli.model.signals import Analysis, Signals
 
-__all__ = ["AnalyzeOptions", "Result", "analyze", "analyze_frame", "analyze_log", "log_inspection"]
+__all__ = [
+    "AnalyzeOptions",
+    "Result",
+    "analyze",
+    "analyze_frame",
+    "analyze_log",
+    "fresh_outputs",
+    "log_inspection",
+]
 
 TimeLike = str | float | int | datetime
 # the keyword options of analyze / analyze_frame beyond the robot and the window: Overrides' fields
@@ -79,8 +90,10 @@ class Result:
         (['leg', 'start_stamp_ns', 'end_stamp_ns'], True)
     """
 
-    def __init__(self, computed: Computed) -> None:
+    def __init__(self, computed: Computed, stage: Stage | None = None) -> None:
         self._c = computed
+        self._stage = stage  # told each stage of writing, as of computing (AnalyzeOptions.progress)
+        self._warnings = computed.warnings
         self._outputs: tuple[Path, ...] = ()
         self._written: dict[str, Any] | None = None
 
@@ -123,8 +136,9 @@ class Result:
 
     @property
     def warnings(self) -> tuple[str, ...]:
-        """What the CLI prints as warnings (clock trouble, gaps, a short log, ...)."""
-        return self._c.warnings
+        """What the CLI prints as warnings (clock trouble, gaps, a short log, ...; after `write`, also
+        what it found of earlier runs in the output folder)."""
+        return self._warnings
 
     @property
     def outputs(self) -> tuple[Path, ...]:
@@ -237,10 +251,10 @@ class Result:
             >>> [p.name for p in r.write(tempfile.mkdtemp(), formats="csv,mcap,foxglove")][-3:]
             ['walk.slip.mcap', 'walk.foxglove.json', 'walk.summary.json']
         """
-        summary, files = write_outputs(
-            self._c, out_dir, formats, compression=compression, include_input=include_input
+        summary, files, warnings = write_outputs(
+            self._c, out_dir, formats, compression=compression, include_input=include_input, stage=self._stage
         )
-        self._written, self._outputs = _plain(summary), tuple(files)
+        self._written, self._outputs, self._warnings = _plain(summary), tuple(files), warnings
         return files
 
 
@@ -322,7 +336,11 @@ def analyze_frame(
     from vsfs_cli.readers import read_frame
 
     raw = read_frame(frame, cfg.channels, name)
-    return Result(compute_raw(raw, cfg, Path(name), output_stem(name), from_file=False))
+    # a table has no file to hash: a fresh id, so its outputs never count as those of an earlier run
+    unique = uuid.uuid4().hex
+    return Result(
+        compute_raw(raw, cfg, Path(name), output_stem(name), unique, from_file=False, overrides=overrides)
+    )
 
 
 def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Result:
@@ -349,7 +367,8 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Resul
 def _analyze(log: Path, options: AnalyzeOptions, *, keep_input: bool) -> Result:
     require_log(log)  # before looking for its vsfs.toml
     config = resolve_config(log, options)
-    return Result(compute(log, config, keep_raw=keep_input))
+    computed = compute(log, config, keep_raw=keep_input, overrides=options.overrides, stage=options.progress)
+    return Result(computed, options.progress)
 
 
 def _overrides(

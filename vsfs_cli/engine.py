@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -21,6 +21,7 @@ from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.writers import (
     DEFAULT_FORMATS,
+    FORMATS,
     MCAP_COMPRESSIONS,
     OutputJob,
     output_stem,
@@ -29,6 +30,17 @@ from vsfs_cli.writers import (
     writer_module,
 )
 from vsfs_cli.writers.base import timeline_name
+from vsfs_cli.writers.csv_writer import OUTPUTS as CSV_OUTPUTS
+from vsfs_cli.writers.csv_writer import write_events_csv
+from vsfs_cli.writers.stamp import (
+    config_hash,
+    content_hash,
+    intact_outputs,
+    read_record,
+    record_path,
+    same_run,
+    write_record,
+)
 from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
 from vsfs_cli.writers.summary import build_summary, write_summary
 
@@ -48,6 +60,11 @@ class AnalyzeOptions:
     cwd: Path | None = None  # where to look for vsfs.toml last; None: the process's cwd
     compression: str = "zstd"  # MCAP chunk compression: zstd | lz4 | none
     mcap_include_input: bool = False  # copy the input's channels into <stem>.slip.mcap
+    # told each stage as it starts ("reading", "aligning", ...), e.g. for a progress display
+    progress: Callable[[str], None] | None = None
+
+
+Stage = Callable[[str], None]  # told each stage as it starts ("reading", "aligning", ...)
 
 
 @dataclass(frozen=True)
@@ -61,6 +78,8 @@ class Computed:
     signals: Signals
     analysis: Analysis
     warnings: tuple[str, ...]
+    input_sha256: str  # the log's content hash (a table in memory: a fresh random one)
+    topics: dict[str, str] = field(default_factory=dict)  # role -> the channel that fed it
     salvage: Salvage | None = None
     raw: RawLog | None = None  # the decoded channels, kept only to copy them into the MCAP output
     from_file: bool = True  # False: a table in memory (nothing on disk to protect or copy)
@@ -72,18 +91,69 @@ def resolve_config(log: Path, options: AnalyzeOptions) -> Config:
     return load_config(path).with_overrides(options.overrides)
 
 
-def compute(log: Path | str, config: Config, *, keep_raw: bool = False) -> Computed:
+def config_fingerprint(config: Config, compression: str, include_input: bool) -> str:
+    """The configuration hash of a run: what the file and the flags settle, the output options that
+    change a file's bytes, and the package version (the robot values the log's metadata gives are
+    covered by the input hash)."""
+    from vsfs_cli.version import __version__
+
+    effective = as_dict(config)
+    effective.pop("config_file", None)  # the content counts, not where it came from
+    effective["_vsfs"] = {
+        "version": __version__,
+        "compression": compression,
+        "mcap_include_input": include_input,
+    }
+    return config_hash(effective)
+
+
+def run_fingerprint(log: Path, config: Config, options: AnalyzeOptions) -> tuple[str, str]:
+    """(input hash, configuration hash) of a run: outputs of one name are of one run only when both
+    match (writers/stamp.py)."""
+    return content_hash(log), config_fingerprint(config, options.compression, options.mcap_include_input)
+
+
+def fresh_outputs(log: Path | str, options: AnalyzeOptions | None = None) -> list[Path] | None:
+    """The outputs in `options.out_dir` of the last run of this log, if that run had the same input
+    and effective configuration and every output is still intact (what `vsfs view` may reuse)."""
+    options = options or AnalyzeOptions()
+    log = Path(log)
+    require_log(log)
+    config = resolve_config(log, options)
+    out_dir = Path(options.out_dir)
+    record = read_record(out_dir, output_stem(log))
+    if not same_run(record, *run_fingerprint(log, config, options)):
+        return None
+    assert record is not None
+    return intact_outputs(record, out_dir)
+
+
+def compute(
+    log: Path | str, config: Config, *, keep_raw: bool = False, overrides: Overrides | None = None,
+    stage: Stage | None = None,
+) -> Computed:  # fmt: skip
     """Read, align, estimate and detect one log file."""
     log = Path(log)
     require_log(log)
-    return compute_raw(_read_log(log, config.channels), config, log, output_stem(log), keep_raw=keep_raw)
+    stage = stage or (lambda name: None)
+    stage("hashing the log")
+    input_sha256 = content_hash(log)
+    stage(f"reading {log.name} ({_size_mb(log):.1f} MB)")
+    raw = _read_log(log, config.channels)
+    return compute_raw(raw, config, log, output_stem(log), input_sha256, keep_raw=keep_raw,
+                       overrides=overrides, stage=stage)  # fmt: skip
 
 
 def compute_raw(
-    raw: RawLog, config: Config, log: Path, stem: str, *, keep_raw: bool = False, from_file: bool = True
-) -> Computed:
+    raw: RawLog, config: Config, log: Path, stem: str, input_sha256: str, *, keep_raw: bool = False,
+    from_file: bool = True, overrides: Overrides | None = None, stage: Stage | None = None,
+) -> Computed:  # fmt: skip
     """Align, estimate and detect what a reader (or a table in memory) gave."""
+    stage = stage or (lambda name: None)
     robot = config.robot_params(raw.metadata, log=str(log))
+    disagreements = _metadata_disagreements(config, overrides or Overrides(), raw.metadata)
+    topics = {role: channel.topic for role, channel in raw.channels.items()}
+    stage("aligning the channels")
     signals = _to_grid(raw, config.channels, robot.ft_sensor_height)
     if len(signals) == 0:
         raise InputError(
@@ -96,11 +166,13 @@ def compute_raw(
         _enough_salvaged(log, signals, config)
     kept_raw = raw if keep_raw else None
     del raw
+    stage("estimating the slip forces")
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
-    warnings = _unique([*raw_warnings, *signals.warnings, *_short_log(signals, config), *analysis.warnings])
-    return Computed(
-        log, stem, config, robot, signals, analysis, tuple(warnings), salvage, kept_raw, from_file
+    warnings = _unique(
+        [*disagreements, *raw_warnings, *signals.warnings, *_short_log(signals, config), *analysis.warnings]
     )
+    return Computed(log, stem, config, robot, signals, analysis, tuple(warnings), input_sha256, topics,
+                    salvage, kept_raw, from_file)  # fmt: skip
 
 
 def check_outputs(
@@ -111,13 +183,15 @@ def check_outputs(
     names = parse_formats(formats)
     if compression not in MCAP_COMPRESSIONS:
         raise ConfigError(f"--compression {compression!r} is not one of " + ", ".join(MCAP_COMPRESSIONS))
-    summary_path = Path(out_dir) / f"{stem}{SUMMARY_SUFFIX}"
-    outputs = [*planned_outputs(names, Path(out_dir), stem), summary_path]
+    out_dir = Path(out_dir)
+    # The events table and the summary are written whatever the formats (README, Outputs).
+    tables = [out_dir / f"{stem}{suffix}" for suffix in CSV_OUTPUTS]
+    outputs = [*planned_outputs(names, out_dir, stem), *tables, out_dir / f"{stem}{SUMMARY_SUFFIX}"]
     if log is not None:
         _refuse_overwriting_input(log, outputs)
     else:
         _refuse_overwriting_logs(outputs)
-    _writable(Path(out_dir))
+    _writable(out_dir)
     return names
 
 
@@ -128,23 +202,39 @@ def write_outputs(
     *,
     compression: str = "zstd",
     include_input: bool = False,
-) -> tuple[dict[str, Any], list[Path]]:
-    """Write the files of `formats` and `<stem>.summary.json` (last) into out_dir: (summary, files)."""
+    stage: Stage | None = None,
+) -> tuple[dict[str, Any], list[Path], tuple[str, ...]]:
+    """Write the files of `formats`, the events table and `<stem>.summary.json` (last) into out_dir,
+    then the run record: (summary, files, warnings: the computation's and the outputs')."""
     out_dir = Path(out_dir)
+    stage = stage or (lambda name: None)
     names = check_outputs(c.log_path if c.from_file else None, out_dir, c.stem, formats, compression)
     if include_input and "mcap" in names and c.raw is None and not _is_mcap(c):
         raise ConfigError("--mcap-include-input needs the input's channels: analyse with keep_input=True")
     job = output_job(c, out_dir, compression=compression, include_input=include_input)
-    summary_path = out_dir / f"{c.stem}{SUMMARY_SUFFIX}"
+    stem = c.stem
+    summary_path = out_dir / f"{stem}{SUMMARY_SUFFIX}"
+    fingerprint = (c.input_sha256, config_fingerprint(c.config, compression, include_input))
     try:
+        previous = read_record(out_dir, stem)
+        # From here on the outputs of this name are of no known run until the new record lands.
+        record_path(out_dir, stem).unlink(missing_ok=True)
         written: list[Path] = []
         for name in names:
+            stage(f"writing {name}")
             written.extend(writer_module(name).write(job))
-        summary = summary_of(c, [*written, summary_path])
+        if "csv" not in names:
+            written.append(write_events_csv(out_dir / f"{stem}{CSV_OUTPUTS[1]}", c.analysis))
+        kept, stale_warnings = _earlier_outputs(previous, fingerprint, c.log_path, out_dir, stem, written)
+        warnings = _unique([*c.warnings, *stale_warnings])
+        outputs = [*written, *kept, summary_path]
+        summary = summary_of(c, outputs, warnings)
         write_summary(summary_path, summary)
+        record = {"log": str(c.log_path), "input_sha256": fingerprint[0], "config_sha256": fingerprint[1]}
+        write_record(out_dir, stem, record, outputs)
     except OSError as err:
         raise _unwritable(out_dir, err) from err
-    return summary, [*written, summary_path]
+    return summary, outputs, tuple(warnings)
 
 
 def output_job(
@@ -166,25 +256,113 @@ def output_job(
     )
 
 
-def summary_of(c: Computed, outputs: Sequence[Path] = ()) -> dict[str, Any]:
+def summary_of(
+    c: Computed, outputs: Sequence[Path] = (), warnings: Sequence[str] | None = None
+) -> dict[str, Any]:
     """What `<stem>.summary.json` holds, listing `outputs` as the files written."""
-    parameters = as_dict(c.config)
-    parameters["robot"] = {"mass": c.robot.mass, "com_height": c.robot.com_height, "c_ymax": c.robot.c_ymax}
     return build_summary(
         c.analysis,
         log_path=c.log_path,
-        parameters=parameters,
+        parameters=_parameters_used(c.config, c.robot, c.topics),
         segments=c.signals.segment_ranges(),
         period_ns=c.signals.period_ns,
         split=c.config.detect.split,
         outputs=list(outputs),
-        warnings=c.warnings,
+        warnings=c.warnings if warnings is None else warnings,
         salvage=c.salvage,
     )
 
 
 def _is_mcap(c: Computed) -> bool:
     return c.from_file and c.log_path.suffix.lower() == ".mcap"
+
+
+def _size_mb(log: Path) -> float:
+    files = [p for p in log.rglob("*") if p.is_file()] if log.is_dir() else [log]
+    return sum(p.stat().st_size for p in files) / 1e6
+
+
+def _parameters_used(config: Config, robot: RobotParams, topics: dict[str, str]) -> dict[str, Any]:
+    """Every parameter as the analysis used it: defaults resolved (release level, contact levels),
+    the robot from wherever it came, the topic (or CSV table) that fed each role."""
+    parameters = as_dict(config)
+    parameters["robot"] = {
+        "mass": robot.mass,
+        "com_height": robot.com_height,
+        "c_ymax": robot.c_ymax,
+        "ft_sensor_height": robot.ft_sensor_height,
+    }
+    contact_on, contact_off = config.detect.contact_levels(robot.mass)
+    parameters["detect"].update(
+        slip_release=config.detect.release(), contact_on=contact_on, contact_off=contact_off
+    )
+    parameters["channels"].update(topics)
+    return parameters
+
+
+_METADATA_TOLERANCE = 0.03  # a few percent: more than rounding, less than a different robot
+
+
+def _metadata_disagreements(config: Config, overrides: Overrides, metadata: dict[str, str]) -> list[str]:
+    """Warnings for a mass or CoM height given by a flag or a config file that differs from the log's
+    own metadata by more than a few percent: one of them describes another robot."""
+    out = []
+    for key, flag, unit in (("mass", "--mass", "kg"), ("com_height", "--com-height", "m")):
+        given = getattr(config.robot, key)
+        if given is None or key not in metadata:
+            continue
+        try:
+            logged = float(metadata[key])
+        except ValueError:
+            continue
+        if logged > 0 and abs(given - logged) > _METADATA_TOLERANCE * logged:
+            source = flag if getattr(overrides, key) is not None else str(config.source or "the config")
+            out.append(
+                f"{key} {given:g} {unit} from {source} disagrees with the log's metadata ({logged:g} {unit});"
+                f" the analysis uses {given:g} {unit}: check that the config belongs to this robot"
+            )
+    return out
+
+
+def _earlier_outputs(
+    previous: dict[str, Any] | None,
+    fingerprint: tuple[str, str],
+    log: Path,
+    out_dir: Path,
+    stem: str,
+    written: list[Path],
+) -> tuple[list[Path], list[str]]:
+    """Outputs of this name that this run did not rewrite. Those of an earlier run of the same input
+    and configuration are kept (and listed in the new record); those of another run are removed, so
+    outputs of one name never mix runs; files of this name without any record are warned about."""
+    rewritten = {p.name for p in written} | {f"{stem}{SUMMARY_SUFFIX}"}
+    recorded = previous.get("outputs", {}) if previous is not None else {}
+    kept: list[Path] = []
+    warnings: list[str] = []
+    if previous is not None and previous.get("input_sha256") != fingerprint[0]:
+        warnings.append(
+            f"replaced the outputs of {previous.get('log', 'another log')} in {out_dir} (same name {stem})"
+        )
+    for name in sorted(set(recorded) - rewritten):
+        path = out_dir / name
+        if not path.is_file():
+            continue
+        if same_run(previous, *fingerprint) and path.stat().st_size == recorded[name]:
+            kept.append(path)
+        else:
+            path.unlink()
+            warnings.append(f"removed {path}: from an earlier run with another input or configuration")
+    for path in _all_outputs(out_dir, stem):
+        if path.name not in rewritten and path.name not in recorded and path.is_file():
+            warnings.append(
+                f"{path} is not from this run (no record of it); remove it or rerun with its --format"
+            )
+    return kept, warnings
+
+
+def _all_outputs(out_dir: Path, stem: str) -> list[Path]:
+    suffixes = {s for name in FORMATS for s in writer_module(name).OUTPUTS}
+    return [out_dir / f"{stem}{suffix}" for suffix in sorted(suffixes)]
 
 
 def log_inventory(log: Path | str, options: AnalyzeOptions | None = None) -> list[TopicInfo]:
@@ -234,9 +412,25 @@ def _analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detec
 
 
 def require_log(log: Path) -> None:
-    """InputError if the log does not exist."""
+    """InputError if the log does not exist; ConfigError for a folder of logs or a bag's storage file."""
     if not log.exists():
         raise InputError(f"log {log} not found; check the path")
+    if log.is_dir() and not (log / "metadata.yaml").is_file():
+        files = [p for p in log.iterdir() if p.is_file()]
+        mcaps = [p for p in files if p.suffix.lower() == ".mcap"]
+        others = [p for p in files if p.suffix.lower() in (".bag", ".csv")]
+        storage = mcaps or [p for p in files if p.suffix.lower() == ".db3"]
+        if others or len(mcaps) > 1 or not storage:
+            # a bag directory without metadata.yaml (a cut-off recording) has only its storage files
+            raise ConfigError(
+                f"{log} is a folder, not one log; analyse every log in it with `vsfs batch {log}"
+                " --out OUT`, or give one log file"
+            )
+    if log.is_file() and log.suffix.lower() == ".zstd" and (log.parent / "metadata.yaml").is_file():
+        raise ConfigError(
+            f"{log} is a compressed storage file of the ROS 2 bag {log.parent}; pass the bag folder:"
+            f" vsfs analyze {log.parent}"
+        )
 
 
 def _refuse_overwriting_input(log: Path, outputs: Sequence[Path]) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Optional
 
@@ -18,6 +19,7 @@ from vsfs_cli.cli.common import (
     LogArg,
     MassOpt,
     MinSlipOpt,
+    NoProgressOpt,
     RightOpt,
     StartOpt,
     ThresholdOpt,
@@ -34,7 +36,9 @@ if TYPE_CHECKING:
 def analyze(
     ctx: typer.Context,
     log: LogArg,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("vsfs_out"),
+    out: Annotated[Path, typer.Option("--out", "-o", metavar="DIR", help="Output directory.")] = Path(
+        "vsfs_out"
+    ),
     config: ConfigOpt = None,
     mass: MassOpt = None,
     com_height: ComHeightOpt = None,
@@ -49,7 +53,10 @@ def analyze(
         ),
     ] = None,
     compression: Annotated[
-        str, typer.Option("--compression", metavar="zstd|lz4|none", help="MCAP chunk compression.")
+        str,
+        typer.Option(
+            "--compression", metavar="zstd|lz4|none", help="MCAP chunk compression.", show_default=True
+        ),
     ] = "zstd",
     mcap_include_input: Annotated[
         bool,
@@ -61,7 +68,7 @@ def analyze(
     min_slip_duration: MinSlipOpt = None,
     split: Annotated[
         Optional[str],  # noqa: UP045
-        typer.Option("--split", metavar="alpha|fz", help="How m·c̈ is shared between the legs."),
+        typer.Option("--split", metavar="alpha|fz", help="How m·c̈ is shared between the legs (default: fz)."),
     ] = None,
     imu: ImuOpt = None,
     left: LeftOpt = None,
@@ -71,11 +78,13 @@ def analyze(
     start: StartOpt = None,
     end: EndOpt = None,
     as_json: JsonOpt = False,
+    no_progress: NoProgressOpt = False,
     debug: DebugOpt = False,
 ) -> None:
     """Estimate the slip force of each foot and write the results (by default CSV, MCAP and Rerun)."""
     with handled(ctx, debug):
         from vsfs_cli.api import AnalyzeOptions, analyze_log
+        from vsfs_cli.cli.progress import StageProgress
         from vsfs_cli.config.loading import Overrides
         from vsfs_cli.writers import DEFAULT_FORMATS
 
@@ -100,7 +109,8 @@ def analyze(
                 end=end,
             ),
         )
-        result = analyze_log(log, options)
+        with StageProgress(enabled=not no_progress) as progress:
+            result = analyze_log(log, replace(options, progress=progress))
         for warning in result.warnings:
             echo_warning(warning)
         if as_json:
@@ -109,6 +119,9 @@ def analyze(
             typer.echo(dumps(result.summary))
         else:
             typer.echo(_analysis_text(result))
+
+
+MAX_EVENTS_SHOWN = 20  # more go to the events table only, not the terminal
 
 
 def _analysis_text(result: Result) -> str:
@@ -127,6 +140,16 @@ def _analysis_text(result: Result) -> str:
             f"  {leg:<5} {n:>3} slip event{'s' if n != 1 else ' '}  {peak:<15}"
             f"  in contact {facts['time_in_contact_s']:.2f} s, slipping {facts['slip_time_s']:.3f} s"
         )
+    events = s["events"]
+    if events:
+        lines.append("events:" if len(events) <= MAX_EVENTS_SHOWN else f"events (first {MAX_EVENTS_SHOWN}):")
+        lines.append(f"  {'leg':<5}  {'start s':>8}  {'duration s':>10}  {'peak N':>7}")
+        lines.extend(
+            f"  {e['leg']:<5}  {e['start_s']:>8.3f}  {e['duration_s']:>10.3f}  {e['peak_slip_n']:>7.1f}"
+            for e in events[:MAX_EVENTS_SHOWN]
+        )
+        if len(events) > MAX_EVENTS_SHOWN:
+            lines.append(f"  ... {len(events) - MAX_EVENTS_SHOWN} more in the events table")
     lines.append("wrote:")
     lines.extend(f"  {p}" for p in result.outputs)
     return "\n".join(lines)
