@@ -13,9 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.feet import Foot, world_feet
+from vsfs_cli.feet import Foot, log_tree, world_feet
 from vsfs_cli.params import ChannelParams, TimeSource
 from vsfs_cli.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
+from vsfs_cli.tftree import TfTree
 
 MIN_ROWS = 10  # fewer rows than this (a segment or the whole log) cannot be analysed
 OFFSET_WARN_NS = 50_000_000  # start/end or header-vs-log differences above this get a warning
@@ -23,6 +24,8 @@ ALIGN_ROLES = ("imu", "left", "right", "zmp")
 _REQUIRED = {"imu": ("ax", "ay", "az"), "left": ("fx", "fy", "fz"), "right": ("fx", "fy", "fz"),
              "zmp": ("x", "y"), "left_pose": ("x", "y", "z"), "right_pose": ("x", "y", "z")}  # fmt: skip
 _OPTIONAL = {"imu": ("qw", "qx", "qy", "qz"), "left": ("tx", "ty", "tz"), "right": ("tx", "ty", "tz")}
+_GYRO = ("wx", "wy", "wz")  # the IMU's angular velocity, rad/s: optional, for the fused detector
+_ABSURD_GYRO = 1e3  # rad/s
 # Magnitudes no sensor of a walking robot reports (a 100-tonne foot force, 10 000 g, a ZMP 100 km away):
 # such samples are glitches, bit flips or unit mix-ups, treated like NaN (missing) with a warning.
 # Below these limits values are trusted; a whole channel beyond them leaves no usable samples.
@@ -279,12 +282,15 @@ def to_grid(
     max_gap_s: float = 0.02,
     channels: ChannelParams | None = None,
     ft_sensor_height: float = 0.0,
+    kinematics: bool = False,
 ) -> Signals:
     """Resample the channels of `raw` onto multiples of period_ns over the span they all cover.
 
     `channels` (optional) gives per-channel time sources (overriding `time_source`) and the frames for
     feet.py: wrenches are rotated into the world through TF, and a log without a ZMP channel gets the
     ZMP computed from the foot wrenches and foot positions (pose topics or TF).
+    kinematics: also the IMU's angular velocity and the feet's contact points in the IMU frame from
+    the encoders' TF (kinematics.py), for the fused detector; absent (None) when the log has none.
     Signals.warnings holds raw.warnings first, then what alignment found. InputError if a required
     channel is missing or empty, or fewer than MIN_ROWS rows remain.
     """
@@ -354,13 +360,18 @@ def to_grid(
             position=_interp(pose.required, stamps) if pose is not None else None,
         )
         del ch, pose
-    world = world_feet(stamps, feet, raw, chans, ft_sensor_height, need_zmp)
+    tree = log_tree(raw, chans)
+    world = world_feet(stamps, feet, raw, chans, ft_sensor_height, need_zmp, tree)
     warnings += world.warnings
     zmp = world.zmp if world.zmp is not None else _interp(by_role.pop("zmp").required, stamps)
     imu = by_role.pop("imu")
     imu_acc = _interp(imu.required, stamps)
     imu_quat = _interp_quat(imu.optional, stamps) if imu.optional is not None else None
     del imu
+    extra: dict[str, object] = {}
+    if kinematics:
+        extra, more = _kinematics(raw, chans, tree, stamps, sources["imu"], ft_sensor_height)
+        warnings += more
     return Signals(
         stamp_ns=stamps,
         imu_acc=imu_acc,
@@ -373,4 +384,33 @@ def to_grid(
         segments=segments,
         period_ns=period_ns,
         warnings=tuple(warnings),
+        **extra,  # type: ignore[arg-type]
     )
+
+
+def _kinematics(
+    raw: RawLog, chans: ChannelParams, tree: TfTree | None, stamps: I64, source: TimeSource, d: float
+) -> tuple[dict[str, object], list[str]]:
+    """Signals fields of the fused detector's inputs: imu_gyro, left/right_in_imu, kinematics."""
+    from vsfs_cli.kinematics import foot_kinematics
+
+    out: dict[str, object] = {}
+    warnings: list[str] = []
+    ch = raw.channels["imu"]
+    if all(f in ch.fields for f in _GYRO):
+        t = np.asarray(ch.header_ns if source == "header" else ch.log_ns, dtype=np.int64)
+        v = _columns(ch, _GYRO)
+        v = np.where(_absurd(v, _ABSURD_GYRO)[:, None], np.nan, v)
+        gyro, _, _ = _series(t, v)
+        if len(gyro.t) >= 2:
+            out["imu_gyro"] = _interp(gyro, stamps)
+        else:
+            warnings.append(f"imu ({ch.topic}): no valid angular velocity, ignored")
+    if tree is None:
+        return out, ["kinematic evidence not used: the log has no TF (base -> foot transforms)"]
+    frames = {leg: raw.channels[leg].frame_id for leg in ("left", "right")}
+    kin, more = foot_kinematics(tree, stamps, chans, ch.frame_id, frames, d)
+    warnings += more
+    if kin is not None:
+        out.update(left_in_imu=kin.left, right_in_imu=kin.right, kinematics=kin.frames)
+    return out, warnings

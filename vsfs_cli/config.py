@@ -28,7 +28,7 @@ TIME_SOURCES = ("header", "log")
 CSV_COLUMNS: tuple[str, ...] = (
     "time_s",
     "stamp_ns",
-    *(f"imu_{k}" for k in ("ax", "ay", "az", "qw", "qx", "qy", "qz")),
+    *(f"imu_{k}" for k in ("ax", "ay", "az", "qw", "qx", "qy", "qz", "wx", "wy", "wz")),
     *(f"{leg}_{k}" for leg in ("left", "right") for k in ("fx", "fy", "fz", "tx", "ty", "tz")),
     "zmp_x",
     "zmp_y",

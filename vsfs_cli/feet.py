@@ -64,11 +64,11 @@ def world_feet(
     channels: ChannelParams,
     ft_sensor_height: float,
     need_zmp: bool,
+    tree: TfTree | None = None,
 ) -> WorldFeet:
     """Rotate the wrenches into the world and, if need_zmp, compute the ZMP. InputError naming what
-    is missing (frames, TF, pose topics) when it cannot."""
-    use_log = channels.time_source_of("tf") == "log"
-    tree = TfTree(raw.transforms, use_log) if raw.transforms is not None and len(raw.transforms) else None
+    is missing (frames, TF, pose topics) when it cannot. `tree`: the log's TF (see `log_tree`)."""
+    tree = tree if tree is not None else log_tree(raw, channels)
     warnings: list[str] = []
     if tree is not None and tree.reparented:
         warnings.append(
@@ -100,6 +100,13 @@ def world_feet(
         warnings += [f"{line}: foot positions and wrench rotations there are stale; log TF for the whole "
                      "run, or trim the log" for line in held]  # fmt: skip
     return WorldFeet(out["left"], out["right"], zmp, tuple(warnings))
+
+
+def log_tree(raw: RawLog, channels: ChannelParams) -> TfTree | None:
+    """The log's TF as a tree (None if it has none), on the time source chosen for TF."""
+    if raw.transforms is None or not len(raw.transforms):
+        return None
+    return TfTree(raw.transforms, channels.time_source_of("tf") == "log")
 
 
 def _pose(tree: TfTree, world: str, frame: str, stamps: I64, path: str) -> tuple[F64, F64]:

@@ -8,6 +8,7 @@ from typing import Literal
 from vsfs_cli.signals import GRAVITY
 
 Split = Literal["alpha", "fz"]
+Detector = Literal["auto", "paper", "fused"]
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,10 @@ class DetectParams:
     contact_on: float | None = None  # N of F_z; None: 8 % of the robot's weight
     contact_off: float | None = None  # N of F_z; None: 4 % of the robot's weight
     contact_debounce: float = 0.005  # s
+    # auto: fused when the log has kinematics (base -> foot TF and an IMU orientation), else paper
+    detector: Detector = "auto"
+    slip_speed: float = 0.05  # m/s, contact-point speed that makes the kinematic score 0.5
+    slip_speed_release: float = 0.02  # m/s, the slip label's own speed: an event extends down to it
 
     def release(self) -> float:
         return 0.5 * self.slip_threshold if self.slip_release is None else self.slip_release
@@ -71,6 +76,9 @@ class ChannelParams:
     left_frame: str | None = None  # None: the frame_id of the foot's wrench, if TF knows it
     right_frame: str | None = None
     world_frame: str | None = None  # None: the root of the TF tree that holds the feet
+    # The fused detector's kinematics (kinematics.py): None: found from the tree.
+    base_frame: str | None = None
+    imu_frame: str | None = None  # None: the IMU message's frame_id
     # role -> ((key, path), ...): where a custom message keeps its fields (messages.PATH_KEYS).
     paths: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = ()
     # role -> "header" | "log", overriding time_source for that channel.

@@ -23,7 +23,7 @@ ROLES: tuple[Role, ...] = ("imu", "left", "right", "zmp")
 
 # Field names a reader fills per role. Optional fields may be absent from Channel.fields.
 ROLE_FIELDS: dict[str, tuple[str, ...]] = {
-    "imu": ("ax", "ay", "az", "qw", "qx", "qy", "qz"),
+    "imu": ("ax", "ay", "az", "qw", "qx", "qy", "qz", "wx", "wy", "wz"),
     "left": ("fx", "fy", "fz", "tx", "ty", "tz"),
     "right": ("fx", "fy", "fz", "tx", "ty", "tz"),
     "zmp": ("x", "y"),
@@ -117,6 +117,10 @@ class Signals:
     zmp:        (N, 2) measured ZMP, world frame, m.
     inertial_left, inertial_right: (N, 2) optional horizontal inertial forces (eq. 15), N.
     segments:   [start, stop) row ranges of contiguous data.
+    imu_gyro:   (N, 3) angular velocity, IMU frame, rad/s, or None.
+    left_in_imu, right_in_imu: (N, 3) each foot's contact point (the sole below its frame) in the IMU
+                frame, m, from the encoders' TF (base -> foot), or None: the kinematic evidence.
+    kinematics: the TF frames they came from, as "base: imu, left, right" ('' when none).
     """
 
     stamp_ns: I64
@@ -132,9 +136,18 @@ class Signals:
     segments: tuple[tuple[int, int], ...] = ()
     period_ns: int = GRID_PERIOD_NS
     warnings: tuple[str, ...] = ()
+    imu_gyro: F64 | None = None
+    left_in_imu: F64 | None = None
+    right_in_imu: F64 | None = None
+    kinematics: str = ""
 
     def __len__(self) -> int:
         return len(self.stamp_ns)
+
+    @property
+    def has_kinematics(self) -> bool:
+        """Foot positions from TF and an IMU orientation: what the contact-point velocity needs."""
+        return self.left_in_imu is not None and self.right_in_imu is not None and self.imu_quat is not None
 
     @property
     def period_s(self) -> float:
@@ -157,6 +170,8 @@ class Estimate:
     ext_force: m·Δc̈ (N, 2); zmp: measured ZMP (N, 2); alpha: (N,); contact: (N, 2) bool, [left, right];
     phase: (N,) int8 support phase codes; est_*, meas_*, slip_*: (N, 2) horizontal forces, N;
     slipping: (N, 2) bool, [left, right], inside a detected slip event.
+    vel_left, vel_right: (N, 2) horizontal world velocity of the contact point, m/s (NaN: no kinematics);
+    traction: (N, 2) |F_t|/F_n per foot (NaN out of contact); score: (N, 2) slip score in [0, 1].
     """
 
     stamp_ns: I64
@@ -176,16 +191,27 @@ class Estimate:
     slip_left: F64
     slip_right: F64
     slipping: Bool
+    vel_left: F64 | None = None
+    vel_right: F64 | None = None
+    traction: F64 | None = None
+    score: F64 | None = None
 
 
 @dataclass(frozen=True)
 class SlipEvent:
-    """A slip on one leg: |F_slip| above threshold, in contact, long enough. end_ns is the last row in it."""
+    """A slip on one leg, in contact, long enough; end_ns is the last row in it. The paper's detector:
+    |F_slip| above threshold; the fused one: the slip score (core/score.py). peak_n: max |F_slip| in it.
+    distance_m, peak_speed_mps: of the contact point (NaN without kinematics); direction_deg: of its
+    velocity at the peak speed, in the heading frame (0 forward, 90 left); phase: support phase at start."""
 
     leg: Literal["left", "right"]
     start_ns: int
     end_ns: int
     peak_n: float
+    distance_m: float = float("nan")
+    peak_speed_mps: float = float("nan")
+    direction_deg: float = float("nan")
+    phase: str = ""
 
     @property
     def duration_s(self) -> float:
@@ -201,3 +227,39 @@ class Analysis:
     bias: F64  # (2,) world-frame horizontal acceleration bias removed, m/s² (zeros if none)
     c_ymax: float | None
     warnings: tuple[str, ...] = ()
+    detector: str = "paper"  # which detector made the events: paper | fused
+    evidence: tuple[str, ...] = ("vsfs",)  # what the fused score used: kinematic, friction, vsfs
+    steps: tuple[Step, ...] = ()
+    friction: dict[str, Friction] = field(default_factory=dict)  # per leg
+    odometry_noise: float | None = None  # m/s, leg-odometry noise measured in double support (fused)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One stance of one leg (a contact run). Traction over its loaded rows; slip values over its
+    slipping rows (distance, speed: NaN without kinematics); mu_kinetic: median traction while the
+    contact point slides (NaN if it does not, or without kinematics)."""
+
+    leg: Literal["left", "right"]
+    step: int  # per leg, from 0
+    start_ns: int
+    end_ns: int  # the last row in contact
+    mean_fz_n: float
+    peak_traction: float
+    slipped: bool
+    distance_m: float
+    peak_speed_mps: float
+    peak_slip_n: float
+    mu_kinetic: float
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Per foot: kinetic μ (median traction while sliding) and the static-μ lower bound (largest
+    traction held without slipping), each with a 1-sigma uncertainty; NaN where the log cannot tell."""
+
+    mu_kinetic: float
+    mu_kinetic_sd: float
+    mu_kinetic_samples: int
+    mu_static_min: float
+    mu_static_min_sd: float

@@ -135,6 +135,27 @@ class TfTree:
                                f"is held for {rows} rows")  # fmt: skip
         return out
 
+    def ancestors(self, frame: str) -> list[str]:
+        """The frames above `frame`, nearest first ([] for a root or an unknown frame)."""
+        return self.chain(frame)[1:] if self.has(frame) else []
+
+    def pose_below(self, ancestor: str, frame: str, stamps: I64) -> tuple[F64, F64]:
+        """Pose of `frame` in `ancestor`, composed only from the edges between them (never an edge
+        above `ancestor`, e.g. the robot's own odom -> base_link estimate). (N, 3), (N, 4).
+        InputError if `ancestor` is not above `frame`."""
+        if frame == ancestor:
+            n = len(stamps)
+            return np.zeros((n, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        chain = self.chain(frame)
+        if ancestor not in chain:
+            raise InputError(f"frame {ancestor!r} is not above {frame!r} in the log's TF")
+        n = len(stamps)
+        p, q = np.zeros((n, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        for child in chain[: chain.index(ancestor)]:
+            pe, qe = self._edge_at(child, stamps)
+            p, q = rotate(qe, p) + pe, quat_mul(qe, q)
+        return p, q
+
     def pose(self, target: str, frame: str, stamps: I64) -> tuple[F64, F64]:
         """Pose of `frame` in `target` at each stamp: position (N, 3), rotation (N, 4).
         InputError if the frames are not in one tree."""

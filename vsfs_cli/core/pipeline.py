@@ -16,6 +16,7 @@ from vsfs_cli.core.bias import standing_bias
 from vsfs_cli.core.contact import contact_states, single_support_starts, support_phase
 from vsfs_cli.core.events import slip_events
 from vsfs_cli.core.forces import alpha, applied_forces, recorded_c_ymax, shares_alpha, shares_fz, slip_force
+from vsfs_cli.core.fused import fuse
 from vsfs_cli.core.kalman import filter_fast
 from vsfs_cli.core.observer import observe
 from vsfs_cli.errors import ConfigError, InputError
@@ -94,6 +95,11 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
             events += ev
             slipping[a:b, j] = mask
     events.sort(key=lambda e: (e.start_ns, e.leg))
+    heading = np.zeros(n)
+    for a, b in segs:
+        heading[a:b] = frames.moving_average(yaw[a:b], window)
+    fz = fuse(sig, acc_w, bias, contact, phase, heading, (slip_l, slip_r), tuple(events), slipping,
+              robot.mass, detect)  # fmt: skip
 
     est = Estimate(
         stamp_ns=sig.stamp_ns,
@@ -112,9 +118,14 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
         meas_right=np.asarray(sig.right_force[:, :2], dtype=float),
         slip_left=slip_l,
         slip_right=slip_r,
-        slipping=slipping,
+        slipping=fz.slipping,
+        vel_left=fz.vel[:, 0],
+        vel_right=fz.vel[:, 1],
+        traction=fz.traction,
+        score=fz.score,
     )
-    return Analysis(est, tuple(events), bias, c_ymax, tuple(warnings))
+    return Analysis(est, fz.events, bias, c_ymax, tuple(warnings), detector=fz.detector, evidence=fz.evidence,
+                    steps=fz.steps, friction=fz.friction, odometry_noise=fz.odometry_noise)  # fmt: skip
 
 
 def _c_ymax(

@@ -29,9 +29,10 @@ REQUIRED_COLUMNS: dict[str, tuple[str, ...]] = {
     "right": ("right_fx", "right_fy", "right_fz"),
     "zmp": ("zmp_x", "zmp_y"),
 }
-# Optional groups: all columns of a group or none.
+# Optional groups: all columns of a group or none. Each group belongs to the role its name starts with.
 OPTIONAL_COLUMNS: dict[str, tuple[str, ...]] = {
     "imu": ("imu_qw", "imu_qx", "imu_qy", "imu_qz"),
+    "imu_gyro": ("imu_wx", "imu_wy", "imu_wz"),  # rad/s, IMU frame
     "left": ("left_tx", "left_ty", "left_tz"),
     "right": ("right_tx", "right_ty", "right_tz"),
 }
@@ -196,6 +197,9 @@ class CsvLog:
             fields.update(orientation_fields(quat, np.zeros(len(quat))))
         else:
             fields.update({_field(c): self._data[c].to_numpy(dtype=np.float64) for c in optional})
+        if source == "imu":
+            gyro = [c for c in OPTIONAL_COLUMNS["imu_gyro"] if c in self._optional]
+            fields.update({_field(c): self._data[c].to_numpy(dtype=np.float64) for c in gyro})
         stamps = self._stamps.copy()
         return Channel(topic, "csv", stamps, stamps.copy(), fields)
 

@@ -33,6 +33,7 @@ _IMU = {
     "n": 37,
     "fields": {
         "ax": 25, "ay": 26, "az": 27,
+        "wx": 13, "wy": 14, "wz": 15,
         "qw": 3, "qx": 0, "qy": 1, "qz": 2,
         "orientation_cov0": 4,
     },

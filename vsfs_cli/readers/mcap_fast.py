@@ -125,7 +125,7 @@ def decode_payloads(
 def role_fields(msgtype: str, decoded: Mapping[str, np.ndarray]) -> dict[str, F64]:
     """fastcdr's output -> the fields `messages.extract` gives for the same messages."""
     if msgtype == IMU:
-        fields = {k: decoded[k] for k in ("ax", "ay", "az")}
+        fields = {k: decoded[k] for k in ("ax", "ay", "az", "wx", "wy", "wz")}
         quat = [decoded[k] for k in ("qw", "qx", "qy", "qz")]
         fields.update(orientation_fields(quat, decoded["orientation_cov0"]))
         return fields

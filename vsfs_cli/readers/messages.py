@@ -36,13 +36,14 @@ VECTOR_KEYS: dict[str, tuple[str, ...]] = {
     "torque": ("tx", "ty", "tz"),
     "point": ("x", "y"),
     "position": ("x", "y", "z"),
+    "angular_velocity": ("wx", "wy", "wz"),
 }
 QUAT_KEYS: dict[str, tuple[str, ...]] = {"orientation": ("qw", "qx", "qy", "qz")}
 PATH_KEYS: tuple[str, ...] = ("stamp", *VECTOR_KEYS, *QUAT_KEYS)
 
 # Which keys each role takes, the required ones first.
 ROLE_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "imu": (("acceleration",), ("orientation", "stamp")),
+    "imu": (("acceleration",), ("orientation", "angular_velocity", "stamp")),
     "left": (("force",), ("torque", "stamp")),
     "right": (("force",), ("torque", "stamp")),
     "zmp": (("point",), ("stamp",)),
@@ -51,7 +52,12 @@ ROLE_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 }
 
 DEFAULT_PATHS: dict[str, dict[str, str]] = {
-    IMU: {"stamp": "header.stamp", "acceleration": "linear_acceleration", "orientation": "orientation"},
+    IMU: {
+        "stamp": "header.stamp",
+        "acceleration": "linear_acceleration",
+        "orientation": "orientation",
+        "angular_velocity": "angular_velocity",
+    },
     WRENCH: {"stamp": "header.stamp", "force": "wrench.force", "torque": "wrench.torque"},
     WRENCH_UNSTAMPED: {"force": "force", "torque": "torque"},
     POINT: {"stamp": "header.stamp", "point": "point"},

@@ -1,0 +1,198 @@
+"""The fused detector, and what both detectors report beyond the paper: slip speed and distance,
+traction, scores, the step table and μ per foot.
+
+Given the paper's results (contact, |F_slip|, its events), per foot and row:
+- with kinematics: the contact point's world velocity (motion.py), the score from kinematic, friction
+  and VSFS evidence (score.py), and events where the score stays above ½, extended on both sides down
+  to the release score (offline: the slip's start is where the speed left the label's 2 cm/s, not
+  where it reached the trigger's speed);
+- without: the paper's events, unchanged, and the VSFS score; there is nothing to fuse them with
+  (the traction ratio alone does not say whether a foot slides).
+`detector = "paper"` keeps the paper's events and skips the kinematics altogether.
+"""
+# ruff: noqa: RUF003  (the maths is written as maths: −, ·, ½)
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+
+from vsfs_cli.core.friction import LOADED_SHARE, foot_friction, stance_steps, traction_ratio
+from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity
+from vsfs_cli.core.runs import runs, schmitt
+from vsfs_cli.core.score import (
+    LEVELS,
+    friction_odds,
+    kinematic_odds,
+    slip_score,
+    vsfs_odds,
+)
+from vsfs_cli.params import DetectParams
+from vsfs_cli.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals, SlipEvent, Step
+
+LEGS: tuple[Literal["left", "right"], Literal["left", "right"]] = ("left", "right")
+
+
+@dataclass(frozen=True)
+class Fused:
+    """What the fused stage adds to an Analysis. vel: (N, 2, 2) horizontal contact-point velocity
+    [left, right] (NaN without kinematics); traction, score: (N, 2)."""
+
+    detector: str
+    evidence: tuple[str, ...]
+    events: tuple[SlipEvent, ...]
+    slipping: Bool
+    vel: F64
+    traction: F64
+    score: F64
+    steps: tuple[Step, ...]
+    friction: dict[str, Friction]
+    odometry_noise: float | None
+
+
+def choose_detector(detect: DetectParams, sig: Signals) -> str:
+    """auto: fused when the log has kinematics, else paper (then both give the same events)."""
+    if detect.detector == "auto":
+        return "fused" if sig.has_kinematics else "paper"
+    return detect.detector
+
+
+def fuse(
+    sig: Signals,
+    acc_w: F64,
+    bias: F64,
+    contact: Bool,
+    phase: np.ndarray,
+    heading: F64,
+    slip: tuple[F64, F64],
+    paper_events: tuple[SlipEvent, ...],
+    paper_slipping: Bool,
+    mass: float,
+    detect: DetectParams,
+    motion: MotionParams | None = None,
+) -> Fused:
+    """acc_w (N, 3): world acceleration, gravity removed; bias (2,): the standing lock's; heading (N,)
+    rad; slip: the paper's F_slip per leg (N, 2); paper_events/paper_slipping: its events, mask (N, 2)."""
+    n, T = len(sig), sig.period_s
+    detector = choose_detector(detect, sig)
+    weight = mass * GRAVITY
+    forces = (sig.left_force, sig.right_force)
+    traction = np.column_stack([traction_ratio(forces[j], contact[:, j]) for j in range(2)])
+    mags = [np.hypot(s[:, 0], s[:, 1]) for s in slip]
+    vel = np.full((n, 2, 2), np.nan)
+    kinematic = detector == "fused" and sig.has_kinematics
+    noise: float | None = None
+    if kinematic:
+        acc = np.column_stack([acc_w[:, :2] - bias, acc_w[:, 2]])
+        vel, noise = _velocities(sig, acc, contact, T, motion)
+        speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
+        odds = np.zeros((n, 2))
+        for j in range(2):
+            odds[:, j] = (
+                kinematic_odds(speed[:, j], detect.slip_speed, detect.slip_speed_release)
+                + friction_odds(forces[j][:, :2], vel[:, j], forces[j][:, 2], weight)
+                + vsfs_odds(mags[j], detect.slip_threshold, detect.release(), bounded=True)
+            )
+        score = np.column_stack([slip_score(odds[:, j], contact[:, j]) for j in range(2)])
+        events, slipping = _score_events(sig, score, contact, mags, detect.min_slip_duration)
+        evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
+    else:
+        alone = [vsfs_odds(m, detect.slip_threshold, detect.release(), bounded=False) for m in mags]
+        score = np.column_stack([slip_score(alone[j], contact[:, j]) for j in range(2)])
+        events, slipping = list(paper_events), paper_slipping
+        evidence = ("vsfs",)
+    speed_or_none = np.hypot(vel[:, :, 0], vel[:, :, 1]) if kinematic else None
+    events = [_describe(e, sig, vel, speed_or_none, phase, heading) for e in events]
+    steps: list[Step] = []
+    friction: dict[str, Friction] = {}
+    loaded = np.column_stack([f[:, 2] >= LOADED_SHARE * weight for f in forces])
+    for j, leg in enumerate(LEGS):
+        leg_steps: list[Step] = []
+        for a, b in sig.segment_ranges():
+            leg_steps += stance_steps(
+                leg, sig.stamp_ns[a:b], contact[a:b, j], forces[j][a:b, 2], traction[a:b, j], mags[j][a:b],
+                slipping[a:b, j], None if speed_or_none is None else speed_or_none[a:b, j], weight,
+                detect.slip_speed_release, T, first_step=len(leg_steps),
+            )  # fmt: skip
+        sliding = (
+            slipping[:, j] & (speed_or_none[:, j] > detect.slip_speed_release)
+            if speed_or_none is not None
+            else np.zeros(n, dtype=bool)
+        )
+        friction[leg] = foot_friction(traction[:, j], loaded[:, j], sliding, leg_steps)
+        steps += leg_steps
+    steps.sort(key=lambda s: (s.start_ns, s.leg))
+    events.sort(key=lambda e: (e.start_ns, e.leg))
+    return Fused(
+        detector, evidence, tuple(events), slipping, vel, traction, score, tuple(steps), friction, noise
+    )
+
+
+def _velocities(
+    sig: Signals, acc_w: F64, contact: Bool, T: float, motion: MotionParams | None
+) -> tuple[F64, float]:
+    """Horizontal contact-point velocities (N, 2, 2), segment by segment, and the largest measured
+    leg-odometry noise (m/s)."""
+    p = motion or MotionParams()
+    assert sig.imu_quat is not None
+    assert sig.left_in_imu is not None
+    assert sig.right_in_imu is not None
+    quat = sig.imu_quat / np.linalg.norm(sig.imu_quat, axis=1, keepdims=True)
+    vel = np.full((len(sig), 2, 2), np.nan)
+    noise = 0.0
+    for a, b in sig.segment_ranges():
+        gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
+        feet = (sig.left_in_imu[a:b], sig.right_in_imu[a:b])
+        u = np.stack([relative_velocity(quat[a:b], gyro, r, T, p.rate_rows) for r in feet], axis=1)
+        m = estimate_motion(acc_w[a:b], u, contact[a:b], T, p)
+        vel[a:b] = m.contact_vel[:, :, :2]
+        noise = max(noise, m.odometry_noise)
+    return vel, noise
+
+
+def _score_events(
+    sig: Signals, score: F64, contact: Bool, mags: list[F64], min_duration_s: float
+) -> tuple[list[SlipEvent], Bool]:
+    """Events where the score reaches LEVELS.on, extended both ways while it stays above LEVELS.off,
+    in contact; kept if they last min_duration_s. Peak: max |F_slip| in the event."""
+    events: list[SlipEvent] = []
+    slipping = np.zeros(score.shape, dtype=bool)
+    min_ns = round(min_duration_s * 1e9)
+    for a, b in sig.segment_ranges():
+        stamps = sig.stamp_ns[a:b]
+        for j, leg in enumerate(LEGS):
+            s, off = score[a:b, j], ~contact[a:b, j]
+            fwd = schmitt(s, LEVELS.on, LEVELS.off, initial=False, force_off=off)
+            bwd = schmitt(s[::-1], LEVELS.on, LEVELS.off, initial=False, force_off=off[::-1])[::-1]
+            starts, stops = runs(fwd | bwd)
+            for r0, r1 in zip(starts.tolist(), stops.tolist(), strict=True):
+                if stamps[r1 - 1] - stamps[r0] < min_ns:
+                    continue
+                slipping[a + r0 : a + r1, j] = True
+                events.append(
+                    SlipEvent(
+                        leg, int(stamps[r0]), int(stamps[r1 - 1]), float(mags[j][a + r0 : a + r1].max())
+                    )
+                )
+    return events, slipping
+
+
+def _describe(
+    ev: SlipEvent, sig: Signals, vel: F64, speed: F64 | None, phase: np.ndarray, heading: F64
+) -> SlipEvent:
+    """The event with its support phase, and with kinematics its distance, peak speed and direction."""
+    a = int(np.searchsorted(sig.stamp_ns, ev.start_ns))
+    b = int(np.searchsorted(sig.stamp_ns, ev.end_ns)) + 1
+    out = replace(ev, phase=PHASE_NAMES[int(phase[a])])
+    if speed is None:
+        return out
+    j = LEGS.index(ev.leg)
+    s = speed[a:b, j]
+    k = a + int(np.argmax(s))
+    v = vel[k, j]
+    c, sn = np.cos(heading[k]), np.sin(heading[k])
+    direction = float(np.degrees(np.arctan2(-sn * v[0] + c * v[1], c * v[0] + sn * v[1])))
+    T = sig.period_s
+    return replace(out, distance_m=float(s.sum() * T), peak_speed_mps=float(s.max()), direction_deg=direction)

@@ -1,0 +1,220 @@
+"""Base velocity in the world, offline, from the IMU and the leg odometry of the feet in contact; and
+the world velocity of each foot's contact point.
+
+A foot's contact point moves, relative to the IMU, at u_i = R(ω × r_i + ṙ_i) (r_i: the point in the IMU
+frame from the encoders' TF, R: IMU to world, ω: the gyro). Its world velocity is v_i = v_b + u_i, v_b the
+velocity of the IMU. A foot that holds still measures v_b = −u_i: leg odometry.
+
+v_b comes from a linear Kalman filter and an RTS smoother, given R, on knots every `knot_rows` rows
+(10 ms): state per world axis [v, b] (b: the world-frame acceleration bias, which also takes up slow
+orientation error), v_k = v_{k−1} + ∫(a − b) dt between the knots, with the IMU's world acceleration a.
+Each foot in contact over a knot's window measures the window mean of −u_i. A foot whose innovation fails
+a chi-square test (3 dof) is left out: that is the slipping foot. With no foot accepted the IMU alone
+carries v_b. Offline, the smoother is run twice: the second pass leaves out every foot whose residual
+against the first smoothed estimate fails the test (one knot either side too), so the gradual start of
+a slip, which the forward gate lets in, is kept out as well. Between the knots the 1 kHz velocity
+follows the IMU's integral from the neighbouring knots, blended linearly.
+
+The axes share one covariance (same noise on each), so the filter runs on 2 × 2 matrices with the three
+axes as columns; the loop is over knots (N / 10), in plain floats.
+"""
+# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, ω, ×)
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vsfs_cli.core.frames import rotate
+from vsfs_cli.signals import F64, Bool
+
+
+@dataclass(frozen=True)
+class MotionParams:
+    knot_rows: int = 10  # rows per filter step (10 ms on the 1 ms grid); even
+    accel_noise: float = 0.02  # m/s^1.5: white acceleration error density (IMU noise, tilt jitter)
+    bias_walk: float = 0.01  # m/s^2.5: random walk of the world-frame acceleration bias
+    gate: float = 11.34  # chi-square (3 dof, 99 %) a foot's innovation must stay below
+    min_odometry_noise: float = 0.005  # m/s, floor of the measured leg-odometry noise
+    default_odometry_noise: float = 0.02  # m/s, when the log has no double support to measure it
+    rate_rows: int = 5  # ṙ and ω × r averaged over ±rate_rows rows (10 ms): encoder and gyro noise
+
+
+@dataclass(frozen=True)
+class Motion:
+    """base_vel (N, 3) world velocity of the IMU, m/s; contact_vel (N, 2, 3) world velocity of each
+    contact point [left, right]; used (N, 2) bool: the foot was taken as fixed by the estimator;
+    odometry_noise: the measured leg-odometry noise per axis (m/s) of one knot."""
+
+    base_vel: F64
+    contact_vel: F64
+    used: Bool
+    odometry_noise: float
+
+
+def relative_velocity(quat: F64, gyro: F64 | None, r: F64, T: float, rate_rows: int) -> F64:
+    """u = R(ω × r + ṙ), (N, 3) world frame, from the IMU orientation (N, 4), gyro (N, 3) or None and
+    the contact point r (N, 3) in the IMU frame. ṙ and ω × r are averaged over ±rate_rows rows.
+    Without a gyro, d(R r)/dt by central differences (orientation noise then enters directly)."""
+    if gyro is None:
+        return _central_rate(rotate(r, quat), T, rate_rows)
+    turn = _moving_mean(rotate(np.cross(gyro, r), quat), rate_rows)
+    return turn + rotate(_central_rate(r, T, rate_rows), quat)
+
+
+def _central_rate(x: F64, T: float, h: int) -> F64:
+    """(x[k + h] − x[k − h]) / (2 h T), one-sided (shorter) at the ends. (N, k) -> (N, k)."""
+    n = len(x)
+    if n < 2:
+        return np.zeros_like(x)
+    idx = np.arange(n)
+    hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
+    out: F64 = (x[hi] - x[lo]) / ((hi - lo)[:, None] * T)
+    return out
+
+
+def _moving_mean(x: F64, h: int) -> F64:
+    """Centred mean over ±h rows (fewer at the ends). (N, k) -> (N, k)."""
+    n = len(x)
+    c = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0)])
+    idx = np.arange(n)
+    hi, lo = np.minimum(idx + h + 1, n), np.maximum(idx - h, 0)
+    out: F64 = (c[hi] - c[lo]) / (hi - lo)[:, None]
+    return out
+
+
+def estimate_motion(
+    acc_w: F64, u: F64, contact: Bool, T: float, params: MotionParams | None = None
+) -> Motion:
+    """Base and contact-point velocities of one contiguous segment.
+
+    acc_w (N, 3): world acceleration of the IMU, gravity removed, m/s²; u (N, 2, 3): each foot's
+    contact-point velocity relative to the IMU (`relative_velocity`), world frame; contact (N, 2) bool.
+    """
+    p = params or MotionParams()
+    n = len(acc_w)
+    W = max(2, p.knot_rows + p.knot_rows % 2)
+    K = (n - 1) // W
+    if K < 2:  # too short for the filter: the IMU's integral from rest
+        vb = np.cumsum(acc_w, axis=0) * T
+        return Motion(vb, vb[:, None, :] + u, np.zeros((n, 2), dtype=bool), p.default_odometry_noise)
+    # trapezoid integral of a at every row, and the knots at the windows' centres
+    integ = np.zeros((n, 3))
+    integ[1:] = np.cumsum(0.5 * T * (acc_w[1:] + acc_w[:-1]), axis=0)
+    centre = np.arange(K) * W + W // 2
+    steps = np.diff(integ[centre], axis=0, prepend=integ[centre[:1]])  # (K, 3); the first is zero
+    # leg odometry: −(window mean of u) where the foot is in contact over the whole window
+    cu = np.concatenate([np.zeros((1, 2, 3)), np.cumsum(u, axis=0)])
+    lo, hi = np.arange(K) * W, np.arange(K) * W + W + 1
+    meas = -(cu[hi] - cu[lo]) / (W + 1)  # (K, 2, 3)
+    cc = np.concatenate([np.zeros((1, 2), dtype=np.int64), np.cumsum(contact, axis=0)])
+    has = (cc[hi] - cc[lo]) == (W + 1)  # (K, 2)
+    sigma = _odometry_noise(meas, has, p)
+    dt = W * T
+    v1, pf = _pass(steps, meas, has, dt, sigma, p)
+    resid = np.linalg.norm(meas - v1[:, None, :3], axis=2) ** 2 / sigma**2
+    bad = has & (resid > p.gate)
+    bad[1:] |= bad[:-1].copy()
+    bad[:-1] |= bad[1:].copy()
+    x, _ = _pass(steps, meas, has & ~bad, dt, sigma, p)
+    del pf
+    vb = _rows(x, integ, centre, W, T, n)
+    used_k = has & ~bad & (np.linalg.norm(meas - x[:, None, :3], axis=2) ** 2 / sigma**2 <= p.gate)
+    used = np.zeros((n, 2), dtype=bool)
+    for j in range(2):
+        used[: K * W, j] = np.repeat(used_k[:, j], W)
+    return Motion(vb, vb[:, None, :] + u, used, sigma)
+
+
+def _odometry_noise(meas: F64, has: Bool, p: MotionParams) -> float:
+    """Leg-odometry noise per axis, measured where both feet are down: their two measurements of
+    one v_b differ by noise only (σ√2 per axis) unless one slips (robust: median absolute deviation)."""
+    both = has[:, 0] & has[:, 1]
+    if both.sum() < 20:
+        return p.default_odometry_noise
+    d = (meas[both, 0] - meas[both, 1]).ravel()
+    mad = float(np.median(np.abs(d - np.median(d))))
+    return max(p.min_odometry_noise, 1.4826 * mad / np.sqrt(2.0))
+
+
+def _pass(steps: F64, meas: F64, allowed: Bool, dt: float, sigma: float, p: MotionParams) -> tuple[F64, F64]:
+    """Gated Kalman filter over the knots, then the RTS smoother. Returns the smoothed states (K, 6)
+    [v_xyz, b_xyz] and the filtered covariances (K, 3) [P_vv, P_vb, P_bb]."""
+    K = len(steps)
+    qv, qb = p.accel_noise**2 * dt, p.bias_walk**2 * dt
+    r = sigma**2
+    gate = p.gate
+    st, ms, ok = steps.tolist(), meas.tolist(), allowed.tolist()
+    xf = [[0.0] * 6 for _ in range(K)]
+    xp = [[0.0] * 6 for _ in range(K)]
+    Pf = [(0.0, 0.0, 0.0)] * K
+    Pp = [(0.0, 0.0, 0.0)] * K
+    # start: v from the first knot's feet (or rest), unknown to 1 m/s; bias unknown to 0.2 m/s²
+    first = [m for m, a in zip(ms[0], ok[0], strict=True) if a]
+    v = [sum(c) / len(first) for c in zip(*first, strict=True)] if first else [0.0, 0.0, 0.0]
+    x = [*v, 0.0, 0.0, 0.0]
+    a, b, c = 1.0, 0.0, 0.04  # P_vv, P_vb, P_bb
+    for k in range(K):
+        if k:
+            s = st[k]
+            x = [x[0] + s[0] - dt * x[3], x[1] + s[1] - dt * x[4], x[2] + s[2] - dt * x[5], x[3], x[4], x[5]]
+            a, b = a - 2 * dt * b + dt * dt * c + qv, b - dt * c
+            c = c + qb
+        xp[k] = x
+        Pp[k] = (a, b, c)
+        for j in (0, 1):
+            if not ok[k][j]:
+                continue
+            m = ms[k][j]
+            y0, y1, y2 = m[0] - x[0], m[1] - x[1], m[2] - x[2]
+            S = a + r
+            if (y0 * y0 + y1 * y1 + y2 * y2) / S > gate:
+                continue
+            kv, kb = a / S, b / S
+            x = [
+                x[0] + kv * y0,
+                x[1] + kv * y1,
+                x[2] + kv * y2,
+                x[3] + kb * y0,
+                x[4] + kb * y1,
+                x[5] + kb * y2,
+            ]
+            a, b, c = a - kv * a, b - kv * b, c - kb * b
+        xf[k] = x
+        Pf[k] = (a, b, c)
+    # RTS: C_k = P_f,k Fᵀ P_p,k+1⁻¹ (2 × 2, batched), then x_s,k = x_f,k + C_k (x_s,k+1 − x_p,k+1)
+    pf, pp = np.array(Pf), np.array(Pp)
+    Pfm = np.stack([pf[:, 0], pf[:, 1], pf[:, 1], pf[:, 2]], axis=1).reshape(K, 2, 2)
+    Ppm = np.stack([pp[:, 0], pp[:, 1], pp[:, 1], pp[:, 2]], axis=1).reshape(K, 2, 2)
+    Ft = np.array([[1.0, 0.0], [-dt, 1.0]])
+    C = (Pfm[:-1] @ Ft @ np.linalg.inv(Ppm[1:])).tolist()
+    xs = [row[:] for row in xf]
+    for k in range(K - 2, -1, -1):
+        (c00, c01), (c10, c11) = C[k]
+        nxt, pred, cur = xs[k + 1], xp[k + 1], xs[k]
+        for ax in range(3):
+            dv, db = nxt[ax] - pred[ax], nxt[ax + 3] - pred[ax + 3]
+            cur[ax] += c00 * dv + c01 * db
+            cur[ax + 3] += c10 * dv + c11 * db
+    return np.array(xs), pf
+
+
+def _rows(x: F64, integ: F64, centre: np.ndarray, W: int, T: float, n: int) -> F64:
+    """v_b on every row: from the knots either side along the IMU's integral, blended linearly."""
+    K = len(centre)
+    rows = np.arange(n)
+    k = np.clip((rows - centre[0]) // W, 0, K - 2)  # the knot at or before the row (clipped at ends)
+    c0, c1 = centre[k], centre[k + 1]
+    w = np.clip((rows - c0) / W, 0.0, 1.0)[:, None]
+    fwd = x[k, :3] + (integ - integ[c0]) - x[k, 3:] * ((rows - c0) * T)[:, None]
+    bwd = x[k + 1, :3] - (integ[c1] - integ) + x[k + 1, 3:] * ((c1 - rows) * T)[:, None]
+    before, after = rows < centre[0], rows > centre[-1]
+    out: F64 = (1.0 - w) * fwd + w * bwd
+    out[before] = bwd[before]  # k = 0 there: the integral back from the first knot
+    out[after] = (
+        fwd[after]
+        if K < 2
+        else (x[-1, :3] + (integ - integ[centre[-1]]) - x[-1, 3:] * ((rows - centre[-1]) * T)[:, None])[after]
+    )
+    return out

@@ -1,0 +1,93 @@
+"""The slip score of each foot in [0, 1]: the evidence a log has, fused as log-odds.
+
+- kinematic: the contact point's world speed s. L_kin = (s − v_on) / v_scale, with v_on the speed
+  that makes the score ½ (`slip_speed`) and v_scale = (v_on − v_rel) / 2 so that at the release speed
+  v_rel (the slip label's own 2 cm/s) the kinematic odds are e⁻² (score 0.12).
+- friction (with kinematics only): Coulomb friction on a sliding foot opposes its sliding, so the
+  horizontal force on the robot points against the contact point's velocity. L_fric = w·cos(angle
+  between F_t and −v), weighted by how loaded the foot is; a stuck foot's velocity is noise, its cos
+  anything. Without kinematics the traction ratio alone cannot tell a slide (it sits at a μ nobody
+  knows) from a firm push: no friction evidence then.
+- vsfs: the paper's |F_slip| against its threshold F_thr. Alone (forces-only logs) L_vsfs is
+  ln(|F_slip| / F_thr) scaled so that the score crosses ½ at F_thr and the release score at the paper's
+  release: events from it are the paper's events. Beside kinematics it is bounded to ±W_VSFS: the
+  residual stays small while a foot slides in single support (Newton's law holds), so it can nudge the
+  decision but never make or veto one.
+Out of contact the score is 0.
+"""
+# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, ½)
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vsfs_cli.signals import F64, Bool
+
+W_FRICTION = 1.0  # largest friction log-odds (e¹: moves v_on by half a v_scale)
+W_VSFS = 0.5  # largest VSFS log-odds beside kinematics
+RELEASE_ODDS = -2.0  # log-odds at the release level (score 0.12)
+MIN_SPEED_FOR_DIRECTION = 0.01  # m/s: below it the velocity's direction is noise
+
+
+@dataclass(frozen=True)
+class Levels:
+    """Score levels of the event trigger: on at `on`, off below `off`."""
+
+    on: float
+    off: float
+
+
+def sigmoid(x: F64) -> F64:
+    out: F64 = 0.5 * (1.0 + np.tanh(0.5 * x))  # = 1 / (1 + e^−x), without overflow
+    return out
+
+
+def logit(p: float) -> float:
+    return float(np.log(p / (1.0 - p)))
+
+
+LEVELS = Levels(on=0.5, off=float(sigmoid(np.array(RELEASE_ODDS))))
+
+
+def kinematic_odds(speed: F64, v_on: float, v_release: float) -> F64:
+    """L_kin (N,) from the contact-point speed (N,) m/s."""
+    scale = (v_on - v_release) / -RELEASE_ODDS
+    out: F64 = (speed - v_on) / scale
+    return out
+
+
+def friction_odds(force_h: F64, vel_h: F64, fz: F64, weight: float) -> F64:
+    """L_fric (N,) from the horizontal force on the robot (N, 2), the contact point's horizontal
+    velocity (N, 2) and the vertical force (N,): w·cos(F_t, −v)·min(1, F_z / (½ m g)). Zero where the
+    foot barely moves or carries nothing."""
+    ft = np.hypot(force_h[:, 0], force_h[:, 1])
+    sp = np.hypot(vel_h[:, 0], vel_h[:, 1])
+    dot = -(force_h[:, 0] * vel_h[:, 0] + force_h[:, 1] * vel_h[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = np.where((sp > MIN_SPEED_FOR_DIRECTION) & (ft > 0), dot / (ft * sp), 0.0)
+    load = np.clip(fz / (0.5 * weight), 0.0, 1.0)
+    out: F64 = W_FRICTION * np.nan_to_num(cos) * load
+    return out
+
+
+def vsfs_odds(slip_mag: F64, threshold: float, release: float, bounded: bool) -> F64:
+    """L_vsfs (N,) from |F_slip| (N,): 0 at the threshold, RELEASE_ODDS at the release (log scale);
+    bounded to ±W_VSFS beside kinematics."""
+    if release <= 0 or release >= threshold:  # no log scale: linear, 0 at the threshold
+        span = threshold - release if threshold > release else threshold
+        odds = (slip_mag - threshold) / span * -RELEASE_ODDS
+    else:
+        with np.errstate(divide="ignore"):
+            odds = (
+                np.log(np.maximum(slip_mag, 1e-300) / threshold) / np.log(threshold / release) * -RELEASE_ODDS
+            )
+    out: F64 = np.clip(odds, -W_VSFS, W_VSFS) if bounded else odds
+    return out
+
+
+def slip_score(odds: F64, in_contact: Bool) -> F64:
+    """Score (N,) in [0, 1] from summed log-odds (N,); 0 out of contact."""
+    out: F64 = np.where(in_contact, sigmoid(odds), 0.0)
+    return out
