@@ -185,7 +185,8 @@ def test_custom_state_type_gives_the_standard_slip_csv(logs, which) -> None:
     np.testing.assert_array_equal(got["stamp_ns"], ref["stamp_ns"])
     slip = [c for c in ref.columns if c.startswith(("slip_", "est_", "meas_"))]
     assert np.abs(got[slip].to_numpy() - ref[slip].to_numpy()).max() <= 1e-6
-    assert np.abs(got.to_numpy() - ref.to_numpy()).max() <= 1e-6  # every column, the ZMP from the poses too
+    # every column, the ZMP from the poses too (NaN where both are: no kinematics in either)
+    np.testing.assert_allclose(got.to_numpy(), ref.to_numpy(), rtol=0, atol=1e-6, equal_nan=True)
     assert ref["slip_right"].sum() > 0  # the injected slip is found
 
 

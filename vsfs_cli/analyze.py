@@ -84,7 +84,8 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
 
     raw = _read_log(log, config.channels)
     robot = config.robot_params(raw.metadata, log=str(log))
-    signals = _to_grid(raw, config.channels, robot.ft_sensor_height)
+    kinematic = config.detect.detector != "paper"
+    signals = _to_grid(raw, config.channels, robot.ft_sensor_height, kinematic)
     if len(signals) == 0:
         raise InputError(
             f"{log}: no samples left after aligning the channels; check the log and --time-source"
@@ -95,7 +96,12 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
     kept_raw = raw if options.mcap_include_input and "mcap" in formats else None
     del raw
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
-    warnings = _unique([*raw_warnings, *signals.warnings, *_short_log(signals, config), *analysis.warnings])
+    sig_warnings = signals.warnings
+    if config.detect.detector == "auto":  # the quiet fallback to the paper's detector is no warning
+        from vsfs_cli.kinematics import NO_KINEMATICS
+
+        sig_warnings = tuple(w for w in sig_warnings if not w.startswith(NO_KINEMATICS))
+    warnings = _unique([*raw_warnings, *sig_warnings, *_short_log(signals, config), *analysis.warnings])
 
     job = OutputJob(
         analysis=analysis,
@@ -123,6 +129,7 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
             segments=signals.segment_ranges(),
             period_ns=signals.period_ns,
             split=config.detect.split,
+            kinematics=signals.kinematics,
             outputs=[*written, summary_path],
             warnings=warnings,
         )
@@ -164,12 +171,14 @@ def _inventory(log: Path, channels: ChannelParams) -> list[TopicInfo]:
     return list(inventory(log, channels))
 
 
-def _to_grid(raw: RawLog, channels: ChannelParams, ft_sensor_height: float = 0.0) -> Signals:
+def _to_grid(
+    raw: RawLog, channels: ChannelParams, ft_sensor_height: float = 0.0, kinematics: bool = False
+) -> Signals:
     from vsfs_cli.align import to_grid
     from vsfs_cli.signals import GRID_PERIOD_NS
 
     return to_grid(raw, channels.time_source, period_ns=GRID_PERIOD_NS, max_gap_s=channels.max_gap,
-                   channels=channels, ft_sensor_height=ft_sensor_height)  # fmt: skip
+                   channels=channels, ft_sensor_height=ft_sensor_height, kinematics=kinematics)  # fmt: skip
 
 
 def _analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams) -> Analysis:

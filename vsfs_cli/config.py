@@ -22,6 +22,7 @@ from vsfs_cli.params import ChannelParams, DetectParams, FilterParams, RobotPara
 
 CONFIG_NAME = "vsfs.toml"
 SPLITS = ("alpha", "fz")
+DETECTORS = ("auto", "paper", "fused")
 TIME_SOURCES = ("header", "log")
 
 # Column names the CSV reader understands; `[channels.columns]` maps them to a file's own names.
@@ -71,6 +72,7 @@ class Config:
                 overrides.min_slip_duration, "--min-slip-duration", where, _non_negative
             ),
             split=_check_choice(overrides.split, "--split", SPLITS),
+            detector=_check_choice(overrides.detector, "--detector", DETECTORS),
         )
         release = detect.slip_release
         if release is not None and release > detect.slip_threshold:
@@ -128,6 +130,7 @@ class Overrides:
     slip_threshold: float | None = None
     min_slip_duration: float | None = None
     split: str | None = None
+    detector: str | None = None
     imu: str | None = None
     left: str | None = None
     right: str | None = None
@@ -300,6 +303,8 @@ SCHEMA: dict[str, dict[str, Check]] = {
         "left_frame": _string,
         "right_frame": _string,
         "world_frame": _string,
+        "base_frame": _string,
+        "imu_frame": _string,
         "time_source": _choice(TIME_SOURCES),
         "max_gap": _positive,
         "columns": _columns,
@@ -320,6 +325,9 @@ SCHEMA: dict[str, dict[str, Check]] = {
         "contact_on": _positive,
         "contact_off": _non_negative,
         "contact_debounce": _non_negative,
+        "detector": _choice(DETECTORS),
+        "slip_speed": _positive,
+        "slip_speed_release": _non_negative,
     },
 }
 
@@ -359,6 +367,11 @@ def parse_config(data: Mapping[str, Any], source: Path | None = None) -> Config:
             " (tau1 is the slow offset filter); swap or change them"
         )
     detect = DetectParams(**sections.get("detect", {}))
+    if detect.slip_speed_release >= detect.slip_speed:
+        raise ConfigError(
+            f"{name}: [detect] slip_speed_release = {detect.slip_speed_release:g} must be below slip_speed"
+            f" = {detect.slip_speed:g}; lower slip_speed_release"
+        )
     if detect.slip_release is not None and detect.slip_release > detect.slip_threshold:
         raise ConfigError(
             f"{name}: [detect] slip_release = {detect.slip_release:g} must not exceed slip_threshold"

@@ -27,6 +27,7 @@ from vsfs_cli.params import ChannelParams
 from vsfs_cli.signals import F64, I64
 from vsfs_cli.tftree import TfTree, rotate
 
+NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
 WORLD_FRAMES = ("", "world", "map", "odom", "earth")
 TF_HOLD_WARN_NS = 50_000_000
 COARSE_TF_NS = 12_000_000  # TF slower than ~80 Hz: the contact-point velocity is smoothed over its period

@@ -17,11 +17,11 @@ from pathlib import Path
 import pytest
 from mcap.reader import SeekingReader
 
-from vsfs_cli.writers.csv_writer import EVENT_COLUMNS, SLIP_COLUMNS
+from vsfs_cli.writers.csv_writer import EVENT_COLUMNS, SLIP_COLUMNS, STEP_COLUMNS
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLE = REPO / "sample_logs" / "slow_gait_slips.mcap"  # 10 s at 1 kHz: a write takes a moment
-OUTPUTS = ("slip.csv", "events.csv", "slip.mcap", "rrd", "summary.json")  # the default formats
+OUTPUTS = ("slip.csv", "events.csv", "steps.csv", "slip.mcap", "rrd", "summary.json")  # the default formats
 
 
 def _start(log: Path, out: Path) -> subprocess.Popen[bytes]:
@@ -79,7 +79,7 @@ def _check_outputs(out: Path, stem: str) -> set[str]:
         text = path.read_text()
         assert text.endswith("\n"), f"{name} is cut off"
         rows = list(csv.reader(text.splitlines()))
-        columns = SLIP_COLUMNS if kind == "slip.csv" else EVENT_COLUMNS
+        columns = {"slip.csv": SLIP_COLUMNS, "steps.csv": STEP_COLUMNS}.get(kind, EVENT_COLUMNS)
         assert tuple(rows[0]) == columns
         assert all(len(r) == len(columns) for r in rows[1:]), f"{name} has a short row"
     if "summary.json" in present:  # written last: the others are there, and agree with it

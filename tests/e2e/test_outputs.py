@@ -36,7 +36,7 @@ def csv_atol(name: str) -> float:
     """How far a value of slip CSV column `name` may be from the float64 it was written from."""
     if name.startswith(("ext_force_", "est_", "meas_", "slip_")) and name[-2:] in ("_x", "_y"):
         return HALF_UNIT["newton"]
-    if name.startswith(("com_", "zmp_")) or name == "alpha":
+    if name.startswith(("com_", "zmp_", "vel_", "traction_", "score_")) or name == "alpha":
         return HALF_UNIT["metre"]
     return 0.0  # integers
 
@@ -72,6 +72,7 @@ def test_every_format_is_written(outputs: Path) -> None:
     expected = {
         f"{stem}.slip.csv",
         f"{stem}.events.csv",
+        f"{stem}.steps.csv",
         f"{stem}.summary.json",
         f"{stem}.slip.mcap",
         f"{stem}.rrd",
@@ -89,6 +90,7 @@ def test_default_formats_are_csv_mcap_rrd(tmp_path: Path) -> None:
     assert names == {
         f"{stem}.slip.csv",
         f"{stem}.events.csv",
+        f"{stem}.steps.csv",
         f"{stem}.summary.json",
         f"{stem}.slip.mcap",
         f"{stem}.rrd",

@@ -64,7 +64,7 @@ def test_imu_without_orientation_has_no_quaternion_fields(mcap_file, ros, quat, 
     stamps = [ros.T0 + i * 1_000_000 for i in range(20)]
     topics["/imu/data"] = ros.Topic(ros.IMU, [(s, ros.imu(s, (0, 0, 9.8), quat, cov0)) for s in stamps])
     imu = readers.read_log(mcap_file(topics), P).channels["imu"]
-    assert set(imu.fields) == {"ax", "ay", "az"}
+    assert set(imu.fields) == {"ax", "ay", "az", "wx", "wy", "wz"}  # the gyro is read all the same
 
 
 def test_partly_invalid_orientation_is_nan_there(mcap_file, ros) -> None:

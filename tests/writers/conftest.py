@@ -6,6 +6,8 @@ make_gait: a plausible walking gait with two slips, plus its Signals (mcap, rrd,
 
 from __future__ import annotations
 
+import dataclasses
+
 import time
 from collections.abc import Callable
 
@@ -13,7 +15,7 @@ import numpy as np
 import pytest
 
 from vsfs_cli.params import DetectParams, RobotParams
-from vsfs_cli.signals import DOUBLE, FLIGHT, LEFT, RIGHT, Analysis, Estimate, Signals, SlipEvent
+from vsfs_cli.signals import DOUBLE, FLIGHT, LEFT, RIGHT, Analysis, Estimate, Signals, SlipEvent, Step
 
 T0 = 1_700_000_000_123_000_000
 
@@ -50,15 +52,32 @@ def make_analysis(n: int = 200, seed: int = 1) -> Analysis:
         slip_right=xy(),
         slipping=slipping,
     )
+    # drawn after the others, so that those keep their values
+    est = dataclasses.replace(
+        est,
+        vel_left=rng.normal(scale=0.1, size=(n, 2)),
+        vel_right=rng.normal(scale=0.1, size=(n, 2)),
+        traction=np.where(contact, rng.uniform(0, 0.5, size=(n, 2)), np.nan),
+        score=np.where(contact, rng.uniform(0, 1, size=(n, 2)), 0.0),
+    )
     events = (
         (
-            SlipEvent("right", int(stamp[120]), int(stamp[124]), 33.25),
-            SlipEvent("left", int(stamp[10]), int(stamp[29]), 41.5),
+            SlipEvent("right", int(stamp[120]), int(stamp[124]), 33.25, 0.0125, 0.21, -35.5, "double"),
+            SlipEvent("left", int(stamp[10]), int(stamp[29]), 41.5, 0.03, 0.4, 170.25, "left"),
         )
         if n > 124
         else ()
     )
-    return Analysis(estimate=est, events=events, bias=np.array([0.01, -0.02]), c_ymax=0.08, warnings=("w1",))
+    steps = (
+        (
+            Step("left", 0, int(stamp[0]), int(stamp[n // 2 - 1]), 350.5, 0.25, True, 0.03, 0.4, 41.5, 0.08),
+            Step("right", 0, int(stamp[n // 4]), int(stamp[-1]), 300.25, 0.12, False, 0.0, 0.0, 12.0, np.nan),
+        )
+        if n > 124
+        else ()
+    )
+    return Analysis(estimate=est, events=events, bias=np.array([0.01, -0.02]), c_ymax=0.08, warnings=("w1",),
+                    steps=steps)  # fmt: skip
 
 
 @pytest.fixture

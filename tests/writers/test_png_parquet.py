@@ -46,6 +46,14 @@ CSV_COLUMNS = [
     "slip_right_y",
     "slip_left",
     "slip_right",
+    "vel_left_x",
+    "vel_left_y",
+    "vel_right_x",
+    "vel_right_y",
+    "traction_left",
+    "traction_right",
+    "score_left",
+    "score_right",
 ]
 
 

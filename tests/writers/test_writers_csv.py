@@ -27,6 +27,9 @@ DESIGN_COLUMNS = [
     "contact_left", "contact_right", "est_left_x", "est_left_y", "est_right_x", "est_right_y",
     "meas_left_x", "meas_left_y", "meas_right_x", "meas_right_y",
     "slip_left_x", "slip_left_y", "slip_right_x", "slip_right_y", "slip_left", "slip_right",
+    # §5: the fused detector's evidence
+    "vel_left_x", "vel_left_y", "vel_right_x", "vel_right_y", "traction_left", "traction_right",
+    "score_left", "score_right",
 ]  # fmt: skip
 
 
@@ -36,7 +39,7 @@ def _write(tmp_path: Path, analysis: Analysis) -> list[Path]:
 
 
 def test_columns_exact_and_in_order(tmp_path: Path, analysis: Analysis) -> None:
-    slip, _ = _write(tmp_path, analysis)
+    slip, _, _ = _write(tmp_path, analysis)
     assert slip.name == "walk.slip.csv"
     header = slip.read_text().splitlines()[0]
     assert header.split(",") == DESIGN_COLUMNS == list(SLIP_COLUMNS)
@@ -45,7 +48,9 @@ def test_columns_exact_and_in_order(tmp_path: Path, analysis: Analysis) -> None:
 # the written precision: 6 decimals (m, m/s, m/s², alpha), 4 (N); half a unit in the last place,
 # plus the float64 rounding of parsing the text back
 HALF_UM, HALF_DN = 0.5e-6 * (1 + 1e-9), 0.5e-4 * (1 + 1e-9)
-METRE_COLUMNS = [c for c in DESIGN_COLUMNS if c.startswith(("com_", "zmp_")) or c == "alpha"]
+METRE_COLUMNS = [
+    c for c in DESIGN_COLUMNS if c.startswith(("com_", "zmp_", "vel_", "traction_", "score_")) or c == "alpha"
+]
 NEWTON_COLUMNS = [
     c for c in DESIGN_COLUMNS if c.startswith(("ext_force_", "est_", "meas_", "slip_")) and c[-2] == "_"
 ]
@@ -67,7 +72,9 @@ def _expected_columns(est) -> dict[str, np.ndarray]:  # type: ignore[no-untyped-
         "zmp_": (est.zmp, "x", "y"), "est_left_": (est.est_left, "x", "y"),
         "est_right_": (est.est_right, "x", "y"), "meas_left_": (est.meas_left, "x", "y"),
         "meas_right_": (est.meas_right, "x", "y"), "slip_left_": (est.slip_left, "x", "y"),
-        "slip_right_": (est.slip_right, "x", "y"),
+        "slip_right_": (est.slip_right, "x", "y"), "vel_left_": (est.vel_left, "x", "y"),
+        "vel_right_": (est.vel_right, "x", "y"), "traction_": (est.traction, "left", "right"),
+        "score_": (est.score, "left", "right"),
     }  # fmt: skip
     for prefix, (values, *axes) in pairs.items():
         for i, axis in enumerate(axes):
@@ -97,7 +104,7 @@ def _assert_table(df: pd.DataFrame, est) -> None:  # type: ignore[no-untyped-def
 
 
 def test_values_round_trip(tmp_path: Path, analysis: Analysis) -> None:
-    slip, _ = _write(tmp_path, analysis)
+    slip, _, _ = _write(tmp_path, analysis)
     df = pd.read_csv(slip)
     est = analysis.estimate
     assert df["stamp_ns"].dtype == np.int64
@@ -128,7 +135,7 @@ def test_sizes_and_chunk_boundaries_read_back(tmp_path: Path, build_analysis, ro
         assert int(row[0]) == est.stamp_ns[r]
         assert abs(float(row[2]) - expected["com_x"][r]) <= HALF_UM
         assert abs(float(row[17]) - expected["est_left_x"][r]) <= HALF_DN
-        assert int(row[-1]) == expected["slip_right"][r]
+        assert int(row[DESIGN_COLUMNS.index("slip_right")]) == expected["slip_right"][r]
 
 
 def test_text_has_fixed_decimals_per_unit(tmp_path: Path, build_analysis) -> None:  # type: ignore[no-untyped-def]
@@ -139,8 +146,11 @@ def test_text_has_fixed_decimals_per_unit(tmp_path: Path, build_analysis) -> Non
     names = header.split(",")
     for line in lines:
         for name, text in zip(names, line.split(","), strict=True):
-            if name in METRE_COLUMNS:
-                assert re.fullmatch(r"-?\d+\.\d{6}", text), (name, text)
+            if name in METRE_COLUMNS:  # traction: nan out of contact
+                assert re.fullmatch(r"-?\d+\.\d{6}", text) or (name.startswith("traction") and text == "nan"), (
+                    name,
+                    text,
+                )
             elif name in NEWTON_COLUMNS:
                 assert re.fullmatch(r"-?\d+\.\d{4}", text), (name, text)
             elif name == "time_s":
@@ -171,7 +181,7 @@ def test_nan_written_readably(tmp_path: Path, build_analysis) -> None:  # type: 
     analysis.estimate.alpha[2] = np.nan
     analysis.estimate.com[1] = [np.inf, -np.inf]
     analysis.estimate.meas_left[3, 1] = -np.nan
-    slip, _ = _write(tmp_path, analysis)
+    slip, _, _ = _write(tmp_path, analysis)
     lines = [line.split(",") for line in slip.read_text().splitlines()]
     column = {name: i for i, name in enumerate(lines[0])}
     assert lines[3][column["alpha"]] == "nan"
@@ -186,7 +196,7 @@ def test_nan_written_readably(tmp_path: Path, build_analysis) -> None:  # type: 
 
 
 def test_events_csv(tmp_path: Path, analysis: Analysis) -> None:
-    _, events = _write(tmp_path, analysis)
+    _, events, _ = _write(tmp_path, analysis)
     assert events.name == "walk.events.csv"
     rows = list(csv.reader(events.open()))
     assert tuple(rows[0]) == EVENT_COLUMNS
@@ -203,7 +213,7 @@ def test_events_csv(tmp_path: Path, analysis: Analysis) -> None:
 def test_no_events_still_has_header(tmp_path: Path, build_analysis) -> None:  # type: ignore[no-untyped-def]
     a = build_analysis(n=10)
     a = Analysis(estimate=a.estimate, events=(), bias=a.bias, c_ymax=None)
-    _, events = _write(tmp_path, a)
+    _, events, _ = _write(tmp_path, a)
     assert events.read_text() == ",".join(EVENT_COLUMNS) + "\n"
 
 
@@ -223,13 +233,13 @@ def test_300k_rows_write_fast(tmp_path: Path, build_analysis) -> None:  # type: 
 def test_registry() -> None:
     assert parse_formats("csv") == ("csv",)
     assert parse_formats(["CSV", "csv"]) == ("csv",)
-    assert writer_module("csv").OUTPUTS == (".slip.csv", ".events.csv")
+    assert writer_module("csv").OUTPUTS == (".slip.csv", ".events.csv", ".steps.csv")
     assert parse_formats("csv,mcap,rrd,png,parquet") == ("csv", "mcap", "rrd", "png", "parquet")
     with pytest.raises(ConfigError, match=r"'xlsx'.*available: csv, mcap, rrd, png, parquet"):
         parse_formats("csv,xlsx")
     with pytest.raises(ConfigError, match="available"):
         writer_module("xlsx")
-    assert [p.name for p in planned_outputs(["csv"], Path("o"), "w")] == ["w.slip.csv", "w.events.csv"]
+    assert [p.name for p in planned_outputs(["csv"], Path("o"), "w")] == ["w.slip.csv", "w.events.csv", "w.steps.csv"]
     assert [p.name for p in planned_outputs(["mcap", "rrd", "png", "parquet"], Path("o"), "w")] == [
         "w.slip.mcap",
         "w.rrd",

@@ -26,7 +26,8 @@ from vsfs_cli.writers.csv_format import format_rows
 
 SLIP_SUFFIX = ".slip.csv"
 EVENTS_SUFFIX = ".events.csv"
-OUTPUTS = (SLIP_SUFFIX, EVENTS_SUFFIX)
+STEPS_SUFFIX = ".steps.csv"
+OUTPUTS = (SLIP_SUFFIX, EVENTS_SUFFIX, STEPS_SUFFIX)
 
 SLIP_COLUMNS: tuple[str, ...] = (
     "stamp_ns", "time_s",
@@ -41,20 +42,31 @@ SLIP_COLUMNS: tuple[str, ...] = (
     "meas_left_x", "meas_left_y", "meas_right_x", "meas_right_y",
     "slip_left_x", "slip_left_y", "slip_right_x", "slip_right_y",
     "slip_left", "slip_right",
+    "vel_left_x", "vel_left_y", "vel_right_x", "vel_right_y",
+    "traction_left", "traction_right",
+    "score_left", "score_right",
 )  # fmt: skip
 
 EVENT_COLUMNS: tuple[str, ...] = (
     "leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "duration_s", "peak_slip_n",
+    "distance_m", "peak_speed_mps", "direction_deg", "phase",
+)  # fmt: skip
+
+STEP_COLUMNS: tuple[str, ...] = (
+    "leg", "step", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "mean_fz_n",
+    "peak_traction", "slipped", "distance_m", "peak_speed_mps", "peak_slip_n", "mu_kinetic",
 )  # fmt: skip
 
 
 def write(job: OutputJob) -> list[Path]:
-    """The csv format: both tables, named after the log's stem in the output directory."""
+    """The csv format: the three tables, named after the log's stem in the output directory."""
     slip = job.out_dir / f"{job.stem}{SLIP_SUFFIX}"
     events = job.out_dir / f"{job.stem}{EVENTS_SUFFIX}"
+    steps = job.out_dir / f"{job.stem}{STEPS_SUFFIX}"
     write_slip_csv(slip, job.analysis.estimate)
     write_events_csv(events, job.analysis)
-    return [slip, events]
+    write_steps_csv(steps, job.analysis)
+    return [slip, events, steps]
 
 
 def slip_columns(est: Estimate) -> dict[str, np.ndarray]:
@@ -84,6 +96,14 @@ def slip_columns(est: Estimate) -> dict[str, np.ndarray]:
     slipping = np.asarray(est.slipping, dtype=bool)
     cols["slip_left"] = slipping[:, 0].astype(np.int8)
     cols["slip_right"] = slipping[:, 1].astype(np.int8)
+    n = len(stamp)
+    for leg in ("left", "right"):
+        vel = getattr(est, f"vel_{leg}")
+        xy(f"vel_{leg}_", np.full((n, 2), np.nan) if vel is None else vel)
+    for name in ("traction", "score"):
+        values = getattr(est, name)
+        values = np.full((n, 2), np.nan) if values is None else np.asarray(values, dtype=np.float64)
+        cols[f"{name}_left"], cols[f"{name}_right"] = values[:, 0], values[:, 1]
     assert tuple(cols) == SLIP_COLUMNS, "slip_columns out of step with SLIP_COLUMNS"
     return cols
 
@@ -115,7 +135,7 @@ def _fixed_point(cols: dict[str, np.ndarray]) -> list[tuple[np.ndarray, int]]:
 
 def _decimals(name: str) -> int:
     """1 µm (m, m/s, m/s², alpha) or 0.1 mN (forces): the same resolution anywhere on the walk."""
-    if name.startswith(("com_", "zmp_")) or name == "alpha":
+    if name.startswith(("com_", "zmp_", "vel_", "traction_", "score_")) or name == "alpha":
         return 6
     if name.startswith(("ext_force_", "est_", "meas_", "slip_")):
         return 4
@@ -152,8 +172,33 @@ def write_events(f: IO[str], events: tuple[SlipEvent, ...], t0_ns: int) -> None:
                 _seconds(ev.end_ns - t0_ns),
                 _seconds(ev.end_ns - ev.start_ns),
                 repr(round(float(ev.peak_n), 6)),
+                _value(ev.distance_m),
+                _value(ev.peak_speed_mps),
+                _value(ev.direction_deg, 2),
+                ev.phase,
             ]
         )
+
+
+def write_steps_csv(path: Path, analysis: Analysis) -> Path:
+    """One row per stance (core/friction.py), in time order; NaN where the log cannot tell."""
+    stamps = analysis.estimate.stamp_ns
+    t0 = int(stamps[0]) if len(stamps) else 0
+    with atomic_write(path) as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(STEP_COLUMNS)
+        for s in analysis.steps:
+            writer.writerow(
+                [s.leg, s.step, s.start_ns, s.end_ns, _seconds(s.start_ns - t0), _seconds(s.end_ns - t0),
+                 _value(s.mean_fz_n, 4), _value(s.peak_traction), int(s.slipped), _value(s.distance_m),
+                 _value(s.peak_speed_mps), _value(s.peak_slip_n, 4), _value(s.mu_kinetic)]
+            )  # fmt: skip
+    return path
+
+
+def _value(x: float, decimals: int = 6) -> str:
+    """A float rounded to `decimals`; NaN as nan, as in the slip table."""
+    return repr(round(float(x), decimals))
 
 
 def _seconds(ns: int) -> str:

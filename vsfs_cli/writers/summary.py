@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from vsfs_cli import __version__
-from vsfs_cli.signals import GRID_PERIOD_NS, Analysis
+from vsfs_cli.signals import GRID_PERIOD_NS, Analysis, Step
 
 SUFFIX = ".summary.json"
 LEGS = ("left", "right")
@@ -26,6 +26,7 @@ def build_summary(
     segments: Sequence[tuple[int, int]] = (),
     period_ns: int = GRID_PERIOD_NS,
     split: str | None = None,
+    kinematics: str = "",
     outputs: Sequence[Path | str] = (),
     warnings: Sequence[str] = (),
 ) -> dict[str, Any]:
@@ -54,6 +55,7 @@ def build_summary(
             ),
             "time_in_contact_s": _num(int(contact[:, i].sum()) * period_s),
             "slip_time_s": _num(int(slipping[:, i].sum()) * period_s),
+            **_friction(analysis, leg),
         }
 
     bias = np.asarray(analysis.bias, dtype=np.float64).ravel()
@@ -75,16 +77,61 @@ def build_summary(
         ],
         "legs": legs,
         "events": [
-            {**asdict(e), "start_s": _num((e.start_ns - t0) / 1e9), "duration_s": _num(e.duration_s)}
+            {**_nums(asdict(e)), "start_s": _num((e.start_ns - t0) / 1e9), "duration_s": _num(e.duration_s)}
             for e in sorted(analysis.events, key=lambda e: (e.start_ns, e.leg))
         ],
         "bias": {"x": _num(bias[0]) if bias.size > 0 else 0.0, "y": _num(bias[1]) if bias.size > 1 else 0.0},
         "c_ymax": _num(analysis.c_ymax) if analysis.c_ymax is not None else None,
         "split": split,
+        "detector": analysis.detector,
+        "evidence": list(analysis.evidence),
+        "kinematics": kinematics or None,
+        "odometry_noise_mps": _num(analysis.odometry_noise) if analysis.odometry_noise is not None else None,
+        "steps": [_step(s, t0) for s in analysis.steps],
         "parameters": parameters or {},
         "outputs": [str(p) for p in outputs],
         "warnings": list(warnings),
     }
+
+
+def _friction(analysis: Analysis, leg: str) -> dict[str, Any]:
+    """μ of one foot (None where the log cannot tell; see core/friction.py)."""
+    f = analysis.friction.get(leg)
+    if f is None:
+        return {}
+    return {
+        "mu_kinetic": _num(f.mu_kinetic),
+        "mu_kinetic_sd": _num(f.mu_kinetic_sd),
+        "mu_kinetic_samples": f.mu_kinetic_samples,
+        "mu_static_min": _num(f.mu_static_min),
+        "mu_static_min_sd": _num(f.mu_static_min_sd),
+        "steps": sum(1 for s in analysis.steps if s.leg == leg),
+        "slipped_steps": sum(1 for s in analysis.steps if s.leg == leg and s.slipped),
+    }
+
+
+def _step(step: Step, t0: int) -> dict[str, Any]:
+    """One row of <stem>.steps.csv."""
+    return {
+        "leg": step.leg,
+        "step": step.step,
+        "start_stamp_ns": step.start_ns,
+        "end_stamp_ns": step.end_ns,
+        "start_s": _num((step.start_ns - t0) / 1e9),
+        "end_s": _num((step.end_ns - t0) / 1e9),
+        "mean_fz_n": _num(step.mean_fz_n),
+        "peak_traction": _num(step.peak_traction),
+        "slipped": step.slipped,
+        "distance_m": _num(step.distance_m),
+        "peak_speed_mps": _num(step.peak_speed_mps),
+        "peak_slip_n": _num(step.peak_slip_n),
+        "mu_kinetic": _num(step.mu_kinetic),
+    }
+
+
+def _nums(d: dict[str, Any]) -> dict[str, Any]:
+    """Floats that JSON can hold (NaN -> null)."""
+    return {k: _num(v) if isinstance(v, float) else v for k, v in d.items()}
 
 
 def write_summary(path: Path, summary: dict[str, Any]) -> Path:
