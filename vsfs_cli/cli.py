@@ -324,18 +324,40 @@ def simulate(
         Optional[float], typer.Option("--com-height", metavar="M", help="CoM height.")  # noqa: UP045
     ] = None,
     seed: Annotated[Optional[int], typer.Option("--seed", help="Noise seed.")] = None,  # noqa: UP045
+    engine: Annotated[
+        str, typer.Option("--engine", help="lipm (slips injected as force deficits) or physics (MuJoCo).")
+    ] = "lipm",
+    scenario: Annotated[
+        Optional[str],  # noqa: UP045
+        typer.Option("--scenario", help="physics: a scenario of --scenarios (default: one low-μ patch)."),
+    ] = None,
+    scenarios: Annotated[
+        Path, typer.Option("--scenarios", help="physics: the scenario file.")
+    ] = Path("benchmarks/physics/scenarios.toml"),
     debug: DebugOpt = False,
 ) -> None:
     """Write a simulated walking log with known slips, its ground truth and a vsfs.toml.
 
-    Without --clean or --slip, one slip is injected in each single support of the first four steps.
+    lipm: without --clean or --slip, one slip is injected in each single support of the first four
+    steps. physics: the slips come from MuJoCo's contact physics (low-μ patches, pushes); without
+    --clean or --scenario, one patch of μ = 0.05 lies under the right foot's first stance.
     """
     with _handled(ctx, debug):
         if clean and slips:
             raise ConfigError("--clean and --slip contradict each other; use one")
+        if engine not in ("lipm", "physics"):
+            raise ConfigError(f"--engine {engine!r}: use lipm or physics")
         changes: dict[str, Any] = {}
         if imu_bias is not None:
             changes["imu_bias"] = _triple(imu_bias, "--imu-bias")
+        if engine == "physics":
+            if slips or com_height is not None:
+                raise ConfigError("--slip and --com-height are for --engine lipm; physics slips come from --scenario")
+            for name, value in (("heading_deg", heading_deg), ("steps", steps), ("mass", mass), ("seed", seed)):
+                if value is not None:
+                    changes[name] = value
+            _simulate_physics(out, clean, scenario, scenarios, changes)
+            return
         for name, value, positive in (
             ("heading_deg", heading_deg, False),
             ("steps", steps, True),
@@ -370,6 +392,37 @@ def simulate(
         for p in paths:
             typer.echo(f"  {p}")
         typer.echo(f"analyse it with: vsfs analyze {out}")
+
+
+def _simulate_physics(out: Path, clean: bool, scenario: str | None, path: Path, changes: dict[str, Any]) -> None:
+    from dataclasses import replace
+
+    from vsfs_cli.sim.physics import PatchSpec, Scenario, simulate_physics, write_physics
+    from vsfs_cli.sim.physics.scenarios import load_scenario
+    from vsfs_cli.simlogs import LOG_WRITERS
+
+    if out.suffix.lower() not in LOG_WRITERS:
+        raise ConfigError(f"cannot simulate into {out.name!r}: name OUT with one of {', '.join(sorted(LOG_WRITERS))}")
+    if clean and scenario:
+        raise ConfigError("--clean and --scenario contradict each other; use one")
+    if scenario:
+        scn = load_scenario(path, scenario)
+    elif clean:
+        scn = Scenario(name="clean", expect_slip=False)
+    else:
+        scn = Scenario(name="patch", patches=(PatchSpec(mu=0.05, stance=-1),))
+    try:
+        scn = replace(scn, **changes)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"invalid simulation settings: {err}") from err
+    sim = simulate_physics(scn)
+    paths = write_physics(sim, out)
+    typer.echo(f"simulated {scn.name}: {len(sim.events)} slips, {sim.generation_s:.1f} s" +
+               (" (the robot fell)" if sim.record.fell else ""))  # fmt: skip
+    typer.echo("wrote:")
+    for p in paths:
+        typer.echo(f"  {p}")
+    typer.echo(f"analyse it with: vsfs analyze {out}")
 
 
 def default_slips(spec: Any) -> list[str]:

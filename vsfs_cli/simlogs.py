@@ -177,14 +177,18 @@ def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, 
     no_gyro = np.array([-1.0] + [0.0] * 8)  # ROS convention: covariance[0] = −1, field not provided
     ori_cov = np.diag([1e-6] * 3).ravel()
 
+    gyro_noise = getattr(sim.spec, "gyro_noise", 0.0)
+    gyro_cov = np.diag([max(gyro_noise, 1e-4) ** 2] * 3).ravel()
+
     def imu(ch: Channel, i: int) -> Any:
         f = ch.fields
+        has_gyro = "gx" in f  # the physics simulator's IMU has a gyro; the LIPM one does not
         return types["sensor_msgs/msg/Imu"](
             header=header(int(ch.header_ns[i]), IMU_FRAME_ID, i),
             orientation=quat_t(x=f["qx"][i], y=f["qy"][i], z=f["qz"][i], w=f["qw"][i]),
             orientation_covariance=ori_cov,
-            angular_velocity=vec_t(x=0.0, y=0.0, z=0.0),
-            angular_velocity_covariance=no_gyro,
+            angular_velocity=vec_t(x=f["gx"][i], y=f["gy"][i], z=f["gz"][i]) if has_gyro else vec_t(x=0.0, y=0.0, z=0.0),
+            angular_velocity_covariance=gyro_cov if has_gyro else no_gyro,
             linear_acceleration=vec_t(x=f["ax"][i], y=f["ay"][i], z=f["az"][i]),
             linear_acceleration_covariance=acc_cov,
         )
@@ -206,6 +210,15 @@ def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, 
             point=types["geometry_msgs/msg/Point"](x=f["x"][i], y=f["y"][i], z=0.0),
         )
 
+    def joint_states(ch: Channel, i: int) -> Any:
+        # fields "position:<joint>", "velocity:<joint>", "effort:<joint>", joints in insertion order
+        names = [k.split(":", 1)[1] for k in ch.fields if k.startswith("position:")]
+        return types["sensor_msgs/msg/JointState"](
+            header=header(int(ch.header_ns[i]), ch.frame_id, i),
+            name=names,
+            **{kind: np.array([ch.fields[f"{kind}:{n}"][i] for n in names]) for kind in ("position", "velocity", "effort")},
+        )
+
     def tf(role: str) -> Callable[[Channel, int], Any]:
         from vsfs_cli.simtf import tf_message
 
@@ -213,6 +226,7 @@ def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, 
 
     build: dict[str, Callable[[Channel, int], Any]] = {
         "imu": imu, "left": wrench, "right": wrench, "zmp": point, "tf": tf("tf"), "tf_static": tf("tf_static"),
+        "joint_states": joint_states,
     }  # fmt: skip
     roles = list(sim.channels)
     order_role = np.concatenate([np.full(len(sim.channels[r]), k) for k, r in enumerate(roles)])
@@ -226,8 +240,9 @@ def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, 
 
 def _simulation_metadata(sim: Simulation) -> dict[str, str]:
     s = sim.spec
-    return {
-        "generator": "vsfs simulate",
+    extra: dict[str, str] = getattr(sim, "extra_metadata", {})  # e.g. the physics engine's scenario
+    return extra | {
+        "generator": extra.get("generator", "vsfs simulate"),
         "seed": str(s.seed),
         "heading_deg": f"{s.heading_deg:g}",
         "imu_bias": ",".join(f"{b:g}" for b in s.imu_bias),

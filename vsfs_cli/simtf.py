@@ -58,6 +58,8 @@ def _yaw_quat(spec: GaitSpec) -> tuple[float, float, float, float]:
 
 def edges(sim: Simulation, role: str, i: int) -> list[tuple[int, str, str, tuple[float, ...]]]:
     """(stamp_ns, parent, child, (x, y, z, qw, qx, qy, qz)) of message i of the tf / tf_static channel."""
+    if hasattr(sim, "tf_edges"):  # a simulation with its own frames (the physics engine's)
+        return sim.tf_edges(role, i)  # type: ignore[no-any-return]
     ch = sim.channels[role]
     stamp = int(ch.header_ns[i])
     if role == "tf_static":

@@ -1,0 +1,210 @@
+"""What the robot logs, built from the recording: every channel on its own clock, with noise.
+
+- /imu/data (sensor_msgs/Imu, 1 kHz): specific force (+ bias + noise), gyro (+ noise), orientation
+  (+ noise), frame imu_link (aligned with base_link).
+- /left_foot/wrench, /right_foot/wrench (WrenchStamped, 1 kHz): the ankle F/T sensors, in their own
+  frames l_foot / r_foot.
+- /zmp (PointStamped, 500 Hz, optional): the CoP the robot computes from its F/T sensors and its own
+  kinematics (odometry), as a robot's balance controller would.
+- /tf (100 Hz... here 200 Hz): odom -> base_link from leg odometry (below), base_link -> l_foot, r_foot
+  from the joint encoders (forward kinematics, as robot_state_publisher would publish them).
+- /joint_states (200 Hz): positions, velocities, efforts.
+
+Leg odometry, the robot's own state estimator: the stance foot (the one carrying more measured force,
+switching with hysteresis) is assumed not to move; base = stance foot − R·r_stance, with R from the
+IMU's orientation and r from the encoders. It starts at the true pose (odom = world at t = 0) and is
+fooled by exactly the slips the bench is about.
+"""
+# ruff: noqa: RUF002, RUF003
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vsfs_cli.sim.physics.model import FT_HEIGHT
+from vsfs_cli.sim.physics.run import Record
+from vsfs_cli.signals import Channel
+from vsfs_cli.simulate import ACC_LSB, FORCE_LSB, MSGTYPES, QUAT_LSB, TOPICS, ZMP_LSB, _at, _clock, quat_matrix
+
+F64 = np.ndarray
+FRAMES = {"left": "l_foot", "right": "r_foot"}
+TF_TYPE = "tf2_msgs/msg/TFMessage"
+JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
+RATES = {"imu": 1000.0, "ft": 1000.0, "zmp": 500.0, "tf": 200.0, "joints": 200.0}
+TORQUE_LSB = 2.0**-8
+STANCE_SWITCH = 0.6  # the other foot becomes the stance foot when it carries this share of the force
+CONTACT_N = 10.0  # N, a foot's force counts in the CoP above this
+
+
+@dataclass(frozen=True)
+class LogSpec:
+    """The log's settings, in the names the project's writers and sensor clocks read."""
+
+    mass: float
+    com_height: float
+    imu_noise: float
+    gyro_noise: float
+    force_noise: float
+    imu_bias: tuple[float, float, float]
+    heading_deg: float
+    seed: int
+    publish_zmp: bool
+    slips: tuple[()] = ()  # no injected slips: they come from the physics
+    wrench_frame: str = "foot"
+    start_ns: int = 1_765_000_000_000_000_000
+    stamp_jitter_ns: int = 20_000
+    max_channel_offset_ns: int = 2_000_000
+    transport_delay_ns: tuple[int, int] = (200_000, 2_000_000)
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The recording's time base, as _clock and _at expect it."""
+
+    stamp_ns: F64
+
+
+def _q(x: F64, lsb: float) -> F64:
+    return np.round(x / lsb) * lsb + 0.0
+
+
+def _mat2quat(r: F64) -> F64:
+    """(N, 3, 3) rotation matrices to (N, 4) w, x, y, z (Shepperd's method, w >= 0 branch first)."""
+    w = np.sqrt(np.maximum(1 + r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2], 1e-12)) / 2
+    q = np.column_stack(
+        [w, (r[:, 2, 1] - r[:, 1, 2]) / (4 * w), (r[:, 0, 2] - r[:, 2, 0]) / (4 * w), (r[:, 1, 0] - r[:, 0, 1]) / (4 * w)]
+    )
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def _nquat(q: F64) -> F64:
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[:, :1] < 0, -q, q)
+
+
+def leg_odometry(rec: Record, quat: F64, fz: F64) -> tuple[F64, F64]:
+    """Base position (N, 3) and the stance foot (N,) 0/1, from orientation `quat` (N, 4), the encoders
+    and the measured vertical forces `fz` (2, N)."""
+    rot = quat_matrix(quat)
+    n = len(rec)
+    base = np.zeros((n, 3))
+    stance = np.zeros(n, dtype=int)
+    s = 0 if fz[0, 0] >= fz[1, 0] else 1
+    anchor = rec.base_pos[0] + rot[0] @ rec.fk_pos[s, 0]
+    for k in range(n):
+        total = fz[0, k] + fz[1, k]
+        other = 1 - s
+        if total > 0 and fz[other, k] > STANCE_SWITCH * total:
+            anchor = base[k - 1] + rot[k] @ rec.fk_pos[other, k] if k else anchor
+            s = other
+        base[k] = anchor - rot[k] @ rec.fk_pos[s, k]
+        stance[k] = s
+    return base, stance
+
+
+def build_channels(rec: Record, spec: LogSpec) -> tuple[dict[str, Channel], dict[str, Channel], F64]:
+    """(channels of the ROS logs, the CSV's channels: world-frame wrenches and a ZMP, odom base (N, 3))."""
+    grid = Grid(spec.start_ns + np.arange(len(rec), dtype=np.int64) * 1_000_000)
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(spec.seed).spawn(8)]
+    # The robot's own orientation estimate (what its IMU reports), on the grid.
+    quat = _nquat(rec.quat + streams[0].normal(0.0, 5e-4, rec.quat.shape))
+    imu = _imu(rec, spec, grid, quat, streams[1])
+    feet = {leg: _wrench(rec, spec, grid, i, leg, streams[2 + i]) for i, leg in enumerate(("left", "right"))}
+    fz = rec.force[:, :, 2] + streams[4].normal(0.0, 2.0, (2, len(rec)))
+    base, _ = leg_odometry(rec, quat, fz)
+    foot_rot = [quat_matrix(quat) @ quat_matrix(rec.fk_quat[i]) for i in (0, 1)]
+    foot_pos = [base + np.einsum("nij,nj->ni", quat_matrix(quat), rec.fk_pos[i]) for i in (0, 1)]
+    zmp = _zmp(rec, spec, grid, foot_pos, foot_rot, streams[5])
+    channels: dict[str, Channel] = {"imu": imu, **feet}
+    if spec.publish_zmp:
+        channels["zmp"] = zmp
+    channels["tf"] = _tf(rec, spec, grid, base, quat, streams[6])
+    channels["joint_states"] = _joints(rec, spec, grid, streams[7])
+    world = {leg: _to_world(ch, foot_rot[i], grid) for i, (leg, ch) in enumerate(feet.items())}
+    return channels, {"imu": imu, **world, "zmp": zmp}, base
+
+
+def _imu(rec: Record, spec: LogSpec, grid: Grid, quat: F64, rng: np.random.Generator) -> Channel:
+    header, log = _clock(spec, grid, RATES["imu"], rng)  # type: ignore[arg-type]
+    acc = _at(grid, header, rec.acc) + np.asarray(spec.imu_bias) + rng.normal(0, spec.imu_noise, (len(header), 3))  # type: ignore[arg-type]
+    gyro = _at(grid, header, rec.gyro) + rng.normal(0, spec.gyro_noise, (len(header), 3))  # type: ignore[arg-type]
+    q = _q(_nquat(_at(grid, header, quat)), QUAT_LSB)  # type: ignore[arg-type]
+    acc = _q(acc, ACC_LSB)
+    fields = {k: acc[:, j] for j, k in enumerate(("ax", "ay", "az"))}
+    fields |= {k: q[:, j] for j, k in enumerate(("qw", "qx", "qy", "qz"))}
+    fields |= {k: _q(gyro[:, j], 2.0**-14) for j, k in enumerate(("gx", "gy", "gz"))}
+    return Channel(TOPICS["imu"], MSGTYPES["imu"], header, log, fields, frame_id="imu_link")
+
+
+def _wrench(rec: Record, spec: LogSpec, grid: Grid, i: int, leg: str, rng: np.random.Generator) -> Channel:
+    header, log = _clock(spec, grid, RATES["ft"], rng)  # type: ignore[arg-type]
+    f = _at(grid, header, rec.force[i]) + rng.normal(0, spec.force_noise, (len(header), 3))  # type: ignore[arg-type]
+    t = _at(grid, header, rec.torque[i]) + rng.normal(0, 0.05, (len(header), 3))  # type: ignore[arg-type]
+    f, t = _q(f, FORCE_LSB), _q(t, TORQUE_LSB)
+    fields = {k: f[:, j] for j, k in enumerate(("fx", "fy", "fz"))} | {k: t[:, j] for j, k in enumerate(("tx", "ty", "tz"))}
+    return Channel(TOPICS[leg], MSGTYPES[leg], header, log, fields, frame_id=FRAMES[leg])
+
+
+def _nearest(grid: Grid, header: F64) -> F64:
+    return np.clip(np.round((header - grid.stamp_ns[0]) / 1e6).astype(int), 0, len(grid.stamp_ns) - 1)
+
+
+def _to_world(ch: Channel, rot: F64, grid: Grid) -> Channel:
+    """The wrench rotated into the world by the robot's own estimate of the foot's orientation."""
+    r = rot[_nearest(grid, ch.header_ns)]
+    f = np.einsum("nij,nj->ni", r, np.column_stack([ch.fields[k] for k in ("fx", "fy", "fz")]))
+    t = np.einsum("nij,nj->ni", r, np.column_stack([ch.fields[k] for k in ("tx", "ty", "tz")]))
+    fields = {k: f[:, j] for j, k in enumerate(("fx", "fy", "fz"))} | {k: t[:, j] for j, k in enumerate(("tx", "ty", "tz"))}
+    return Channel(ch.topic, ch.msgtype, ch.header_ns, ch.log_ns, fields, frame_id="world")
+
+
+def _zmp(rec: Record, spec: LogSpec, grid: Grid, pos: list[F64], rot: list[F64], rng: np.random.Generator) -> Channel:
+    """CoP of the feet in contact, from the (noise-free) F/T readings and the robot's kinematics."""
+    num, den = np.zeros((len(rec), 2)), np.zeros(len(rec))
+    for i in (0, 1):
+        f = np.einsum("nij,nj->ni", rot[i], rec.force[i])
+        t = np.einsum("nij,nj->ni", rot[i], rec.torque[i])
+        fz = np.maximum(f[:, 2], 1e-9)
+        cop = pos[i][:, :2] + np.column_stack([(-t[:, 1] - FT_HEIGHT * f[:, 0]) / fz, (t[:, 0] - FT_HEIGHT * f[:, 1]) / fz])
+        w = np.where(f[:, 2] > CONTACT_N, f[:, 2], 0.0)
+        num += cop * w[:, None]
+        den += w
+    zmp = num / np.maximum(den, 1e-9)[:, None]
+    header, log = _clock(spec, grid, RATES["zmp"], rng)  # type: ignore[arg-type]
+    p = _q(_at(grid, header, zmp) + rng.normal(0, 0.001, (len(header), 2)), ZMP_LSB)  # type: ignore[arg-type]
+    return Channel(TOPICS["zmp"], MSGTYPES["zmp"], header, log, {"x": p[:, 0], "y": p[:, 1]}, frame_id="odom")
+
+
+def _tf(rec: Record, spec: LogSpec, grid: Grid, base: F64, quat: F64, rng: np.random.Generator) -> Channel:
+    header, log = _clock(spec, grid, RATES["tf"], rng)  # type: ignore[arg-type]
+    k = _nearest(grid, header)
+    fields: dict[str, F64] = {}
+    for name, p, q in (("base", base, quat), ("l", rec.fk_pos[0], rec.fk_quat[0]), ("r", rec.fk_pos[1], rec.fk_quat[1])):
+        qn = _nquat(q[k])
+        for j, axis in enumerate("xyz"):
+            fields[f"{name}_{axis}"] = p[k, j]
+        for j, axis in enumerate(("qw", "qx", "qy", "qz")):
+            fields[f"{name}_{axis}"] = qn[:, j]
+    return Channel("/tf", TF_TYPE, header, log, fields, frame_id="odom")
+
+
+TF_EDGES = (("base", "odom", "base_link"), ("l", "base_link", FRAMES["left"]), ("r", "base_link", FRAMES["right"]))
+
+
+def tf_edges(ch: Channel, i: int) -> list[tuple[int, str, str, tuple[float, ...]]]:
+    """(stamp_ns, parent, child, (x, y, z, qw, qx, qy, qz)) of /tf message i."""
+    f, stamp = ch.fields, int(ch.header_ns[i])
+    keys = ("x", "y", "z", "qw", "qx", "qy", "qz")
+    return [(stamp, parent, child, tuple(float(f[f"{name}_{k}"][i]) for k in keys)) for name, parent, child in TF_EDGES]
+
+
+def _joints(rec: Record, spec: LogSpec, grid: Grid, rng: np.random.Generator) -> Channel:
+    header, log = _clock(spec, grid, RATES["joints"], rng)  # type: ignore[arg-type]
+    k = _nearest(grid, header)
+    fields: dict[str, F64] = {}
+    for kind, values in (("position", rec.joints), ("velocity", rec.joint_vel), ("effort", rec.joint_effort)):
+        for j, name in enumerate(rec.joint_names):
+            fields[f"{kind}:{name}"] = values[k, j]
+    return Channel("/joint_states", JOINT_STATE_TYPE, header, log, fields, frame_id="")

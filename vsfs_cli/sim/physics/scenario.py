@@ -1,0 +1,88 @@
+"""A physics scenario: the robot, the gait, the ground and the pushes (a row of scenarios.toml)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from vsfs_cli.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class PatchSpec:
+    """A low-μ patch under the planned footstep number `stance` (1 = the first step's landing; 0 and −1
+    = the left and right feet where they stand at the start), or at world (x, y) when both are given."""
+
+    mu: float
+    stance: int | None = None
+    x: float | None = None
+    y: float | None = None
+    length: float = 0.40  # m, along the walking line
+    width: float = 0.16  # m, across it
+
+    def __post_init__(self) -> None:
+        if not (0 < self.mu <= 2):
+            raise ConfigError(f"patch: mu must be in (0, 2], not {self.mu!r}")
+        if (self.stance is None) == (self.x is None or self.y is None):
+            raise ConfigError("patch: give either stance = N or both x and y (m, world)")
+        if self.length <= 0 or self.width <= 0:
+            raise ConfigError("patch: length and width must be > 0 m")
+
+
+@dataclass(frozen=True)
+class PushSpec:
+    """A force on the torso, N, in the heading frame (x forward, y left), for `duration_s` from `start_s`."""
+
+    start_s: float
+    duration_s: float
+    fx: float = 0.0
+    fy: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.start_s < 0 or self.duration_s <= 0:
+            raise ConfigError("push: start_s must be >= 0 s and duration_s > 0 s")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str = "clean"
+    description: str = ""
+    mass: float = 60.0  # kg
+    mu: float = 0.8  # floor
+    steps: int = 8
+    step_length: float = 0.15
+    step_width: float = 0.18
+    single_support: float = 0.6
+    double_support: float = 0.3
+    stand_start: float = 1.0
+    stand_end: float = 1.0
+    heading_deg: float = 0.0
+    lift: float = 0.05  # m, swing foot height at mid-swing
+    patches: tuple[PatchSpec, ...] = ()
+    pushes: tuple[PushSpec, ...] = ()
+    imu_noise: float = 0.02  # m/s², std per axis
+    gyro_noise: float = 0.002  # rad/s
+    imu_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m/s², IMU frame
+    force_noise: float = 0.5  # N
+    publish_zmp: bool = True  # False: no /zmp, the analysis must build the CoP from TF and the wrenches
+    seed: int = 0
+    expect_slip: bool = True  # does the scenario mean to make a foot slide (the tests check it does)
+    tags: tuple[str, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "mu", "step_width", "single_support", "double_support", "lift"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"scenario {self.name}: {name} must be > 0, not {value!r}")
+        if self.steps < 1:
+            raise ConfigError(f"scenario {self.name}: steps must be >= 1")
+        if self.duration_s > 20.0:
+            raise ConfigError(
+                f"scenario {self.name}: {self.duration_s:.1f} s simulated, more than 20 s; use fewer steps"
+            )
+        if len(self.imu_bias) != 3:
+            raise ConfigError(f"scenario {self.name}: imu_bias needs 3 values")
+
+    @property
+    def duration_s(self) -> float:
+        return self.stand_start + self.steps * (self.single_support + self.double_support) + self.stand_end
