@@ -22,6 +22,11 @@ from vsfs_cli.simulate import GaitSpec
 F64 = np.ndarray
 HIP_HEIGHT = 0.69  # m, torso origin above the floor while walking (knees bent)
 CONTACT_MIN_FRACTION = 0.01  # a foot is in contact when the ground pushes it with > 1 % of the weight
+STEP_GAIN = 1.0  # capture-point stepping: the swing foot moves by the DCM error
+MAX_STEP_ADJUST = 0.08  # m
+LATCH_AT = 1.0  # share of the swing after which the step adjustment is held (1: never; holding it
+# earlier delays the feedback and makes the walk unstable)
+DCM_FILTER = 1 / 50  # per step: a 50 ms low-pass (touchdown impacts shake the CoM velocity)
 SETTLE_STEPS = 500  # 0.5 s standing, not recorded
 FELL_BELOW = 0.5  # m, torso origin height below which the robot has fallen
 
@@ -135,6 +140,8 @@ class _Stepper:
         self.joint_names = tuple(model.actuator(i).name for i in range(model.nu))
         self.qadr = ctl.qadr
         self.dadr = np.array([model.jnt_dofadr[model.joint(n).id] for n in self.joint_names])
+        self.omega = math.sqrt(9.806 / zc)
+        self.plan_vel = np.gradient(ctl.ref.com, 0.001, axis=0)
 
     def go(self) -> Record:
         m, d, ctl, ref = self.m, self.d, self.ctl, self.ctl.ref
@@ -154,10 +161,13 @@ class _Stepper:
         anchor = _Anchors(ref)
         push_rot = np.array([[math.cos(ref.heading), -math.sin(ref.heading)],
                              [math.sin(ref.heading), math.cos(ref.heading)]])  # fmt: skip
+        dcm = np.zeros(2)
         for k in range(n):
             if anchor.touchdown(k):
                 anchor.reanchor(k, np.array([self._sole(i)[:2] for i in (0, 1)]))
             torso, feet = anchor.targets(k, ctl.torso[k], ref.feet[:, k])
+            dcm += (self._dcm_error(k, anchor) - dcm) * DCM_FILTER  # low-pass: impacts shake the velocity
+            feet[:, :2] += anchor.step_adjustment(k, dcm)
             d.ctrl[:] = ctl.joints(torso, feet)
             push = np.zeros(2)
             for p in self.scn.pushes:
@@ -168,6 +178,13 @@ class _Stepper:
             self._record(out, k, push)
         return Record(**out, joint_names=self.joint_names, com_height=self.zc,
                       mass=float(m.body_subtreemass[self.base]))  # fmt: skip
+
+    def _dcm_error(self, k: int, anchor: _Anchors) -> F64:
+        """Divergent component of motion, measured minus planned (re-anchored), horizontal."""
+        com, vel = self.d.subtree_com[self.base, :2], self.d.subtree_linvel[self.base, :2]
+        plan = self.ctl.ref.com[k] + anchor.torso_offset(k)
+        plan_vel = self.plan_vel[k]
+        return np.asarray((com - plan) + (vel - plan_vel) / self.omega)
 
     def _sole(self, i: int) -> F64:
         return self.d.site_xpos[self.sites[i]] - self.d.site_xmat[self.sites[i]].reshape(3, 3)[:, 2] * FT_HEIGHT
@@ -228,8 +245,10 @@ class _Anchors:
         self.ref = ref
         self.offset = np.zeros((2, 2))  # per foot: actual − planned sole position at its last anchoring
         self.lift_offset = np.zeros((2, 2))
+        self.adjust = np.zeros(2)
         n = len(ref)
-        self.touchdowns = {b for i in (0, 1) for _, b in ref.swings[i] if b < n}
+        # Touchdowns, and lift-offs too: a foot that slid in double support is taken where it is.
+        self.touchdowns = {k for i in (0, 1) for run in ref.swings[i] for k in run if k < n}
         self.swing_of = np.full(n, -1)
         self.swing_s = np.zeros(n)
         for i in (0, 1):
@@ -255,10 +274,25 @@ class _Anchors:
             if i == swing:
                 s = self.swing_s[k]
                 blend = s**3 * (10 - 15 * s + 6 * s**2)
-                if s <= self.swing_s[k - 1] or k == 0:  # first sample of this swing
+                if k == 0 or self.swing_of[k - 1] != i:  # first sample of this swing
                     self.lift_offset[i] = self.offset[i]
                 feet[i, :2] += self.lift_offset[i] + (self.offset[1 - i] - self.lift_offset[i]) * blend
             else:
                 feet[i, :2] += self.offset[i]
+        return torso + self.torso_offset(k), feet
+
+    def torso_offset(self, k: int) -> F64:
         w = self.w_left[k]
-        return torso + w * self.offset[0] + (1 - w) * self.offset[1], feet
+        return np.asarray(w * self.offset[0] + (1 - w) * self.offset[1])
+
+    def step_adjustment(self, k: int, dcm_error: F64) -> F64:
+        """(2, 2) extra sole displacement: the swing foot steps towards the capture point's error
+        (gain STEP_GAIN, at most MAX_STEP_ADJUST), blended in over the swing."""
+        out = np.zeros((2, 2))
+        i = self.swing_of[k]
+        if i >= 0:
+            s = self.swing_s[k]
+            if s <= LATCH_AT:  # then held, so the foot arrives at rest
+                self.adjust = np.clip(STEP_GAIN * dcm_error, -MAX_STEP_ADJUST, MAX_STEP_ADJUST)
+            out[i] = self.adjust * s**3 * (10 - 15 * s + 6 * s**2)
+        return out

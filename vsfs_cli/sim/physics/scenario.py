@@ -17,8 +17,8 @@ class PatchSpec:
     stance: int | None = None
     x: float | None = None
     y: float | None = None
-    length: float = 0.40  # m, along the walking line
-    width: float = 0.16  # m, across it
+    length: float = 0.30  # m, along the walking line
+    width: float = 0.14  # m, across it (the sole is 0.22 × 0.12)
 
     def __post_init__(self) -> None:
         if not (0 < self.mu <= 2):
