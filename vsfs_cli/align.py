@@ -370,7 +370,7 @@ def to_grid(
     del imu
     extra: dict[str, object] = {}
     if kinematics:
-        extra, more = _kinematics(raw, chans, tree, stamps, sources["imu"], ft_sensor_height)
+        extra, more = _kinematics(raw, chans, tree, stamps, sources["imu"], ft_sensor_height, feet, imu_quat)
         warnings += more
     return Signals(
         stamp_ns=stamps,
@@ -389,10 +389,12 @@ def to_grid(
 
 
 def _kinematics(
-    raw: RawLog, chans: ChannelParams, tree: TfTree | None, stamps: I64, source: TimeSource, d: float
-) -> tuple[dict[str, object], list[str]]:
-    """Signals fields of the fused detector's inputs: imu_gyro, left/right_in_imu, kinematics."""
-    from vsfs_cli.kinematics import foot_kinematics
+    raw: RawLog, chans: ChannelParams, tree: TfTree | None, stamps: I64, source: TimeSource, d: float,
+    feet: dict[str, Foot], imu_quat: F64 | None,
+) -> tuple[dict[str, object], list[str]]:  # fmt: skip
+    """Signals fields of the fused detector's inputs: imu_gyro, left/right_in_imu, their rates and
+    `kinematics`; `feet`: the wrenches on the grid as the sensors gave them."""
+    from vsfs_cli.kinematics import Wrench, foot_kinematics
 
     out: dict[str, object] = {}
     warnings: list[str] = []
@@ -408,9 +410,10 @@ def _kinematics(
             warnings.append(f"imu ({ch.topic}): no valid angular velocity, ignored")
     if tree is None:
         return out, ["kinematic evidence not used: the log has no TF (base -> foot transforms)"]
-    frames = {leg: raw.channels[leg].frame_id for leg in ("left", "right")}
-    kin, more = foot_kinematics(tree, stamps, chans, ch.frame_id, frames, d)
+    wrenches = {leg: Wrench(f.force, f.torque, f.frame_id) for leg, f in feet.items()}
+    kin, more = foot_kinematics(tree, stamps, chans, ch.frame_id, wrenches, imu_quat, d)
     warnings += more
     if kin is not None:
-        out.update(left_in_imu=kin.left, right_in_imu=kin.right, kinematics=kin.frames)
+        out.update(left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
+                   right_rate_in_imu=kin.right_rate, kinematics=kin.frames)  # fmt: skip
     return out, warnings

@@ -10,7 +10,9 @@ Frames (each can be set under [channels]; the defaults are found from the tree):
   contact-point velocity).
 Only the edges below the base are used. odom -> base_link is the robot's own estimate, often leg
 odometry that assumes the stance foot is fixed: the very slips we look for fool it, so it is never read.
-The contact point is the sole below the foot frame: r + R_foot·(0, 0, −ft_sensor_height).
+The contact point is the foot's centre of pressure, on the sole ft_sensor_height below the foot frame
+(from the wrench's torques; without them the point below the frame), and its velocity that of the
+foot's material point there: a stuck foot that rolls onto its toe has a still toe and a moving heel.
 """
 # ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, ω)
 
@@ -25,11 +27,14 @@ import numpy as np
 from vsfs_cli.errors import InputError
 from vsfs_cli.params import ChannelParams
 from vsfs_cli.signals import F64, I64
-from vsfs_cli.tftree import TfTree, rotate
+from vsfs_cli.tftree import TfTree, quat_mul, rotate
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
 WORLD_FRAMES = ("", "world", "map", "odom", "earth")
 TF_HOLD_WARN_NS = 50_000_000
+RATE_ROWS = 5  # foot velocities by central differences over at least ±5 rows (10 ms)
+CONTACT_MIN_N = 10.0  # N of F_z: below it the centre of pressure is noise
+MAX_COP_M = 0.3  # a centre of pressure farther than this from the foot frame is noise too
 COARSE_TF_NS = 12_000_000  # TF slower than ~80 Hz: the contact-point velocity is smoothed over its period
 _SIDE = {"left": re.compile(r"(^|[_/])(l|left|lf)([_/]|$)|^left|^l(?=[a-z]*foot)", re.I),
          "right": re.compile(r"(^|[_/])(r|right|rf)([_/]|$)|^right|^r(?=[a-z]*foot)", re.I)}  # fmt: skip
@@ -37,12 +42,25 @@ _FOOT_WORDS = ("sole", "foot", "ankle", "ft")  # in order of preference
 
 
 @dataclass(frozen=True)
+class Wrench:
+    """A foot's wrench on the grid as the sensor gave it: force, torque (N, 3) or None, its frame."""
+
+    force: F64
+    torque: F64 | None
+    frame: str
+
+
+@dataclass(frozen=True)
 class Kinematics:
-    left: F64  # (N, 3) contact point in the IMU frame, m
+    """Per foot, in the IMU frame: the contact point (N, 3), m, and the velocity of the foot's material
+    point there (N, 3), m/s."""
+
+    left: F64
     right: F64
+    left_rate: F64
+    right_rate: F64
     frames: str  # "base: imu, left, right"
-    tf_period_ns: int  # median interval of the foot edges' samples (0: static)
-    warnings: tuple[str, ...]
+    tf_period_ns: int  # the longest median interval of the base -> foot edges' samples (0: static)
 
 
 def _is_world(frame: str) -> bool:
@@ -98,12 +116,14 @@ def foot_kinematics(
     stamps: I64,
     channels: ChannelParams,
     imu_frame_id: str,
-    wrench_frames: Mapping[str, str],
+    wrenches: Mapping[str, Wrench],
+    imu_quat: F64 | None,
     ft_sensor_height: float,
 ) -> tuple[Kinematics | None, list[str]]:
     """The contact points on the grid `stamps`, or None (with the reason as a warning) when the tree
-    holds no base -> foot transforms. InputError when a configured frame does not fit the tree."""
-    feet = {leg: _foot_frame(tree, leg, channels, wrench_frames.get(leg, "")) for leg in ("left", "right")}
+    holds no base -> foot transforms. InputError when a configured frame does not fit the tree.
+    wrenches: per leg, on the grid, in the sensor's frame; imu_quat (N, 4): for wrenches in the world."""
+    feet = {leg: _foot_frame(tree, leg, channels, wrenches[leg].frame) for leg in ("left", "right")}
     base = channels.base_frame
     if base and not tree.has(base):
         raise InputError(f"[channels] base_frame = {base!r} is not in the log's TF")
@@ -136,16 +156,18 @@ def foot_kinematics(
                         "the IMU sits elsewhere")  # fmt: skip
         imu = base
     p_imu, q_imu = tree.pose_below(base, imu, stamps)
-    inv = q_imu * np.array([1.0, -1.0, -1.0, -1.0])
-    out = {}
-    down = np.array([0.0, 0.0, -ft_sensor_height])
+    inv = _conj(q_imu)
+    period = _tf_period(tree, base, [feet["left"], feet["right"], imu])
+    step_ns = int(np.median(np.diff(stamps))) if len(stamps) > 1 else 1
+    h = max(RATE_ROWS, round(period / step_ns)) if period else RATE_ROWS
+    points, rates = {}, {}
     for leg in ("left", "right"):
         p, q = tree.pose_below(base, feet[leg], stamps)
-        sole = p + rotate(q, np.broadcast_to(down, p.shape))
-        out[leg] = rotate(inv, sole - p_imu)
+        p, q = rotate(inv, p - p_imu), quat_mul(inv, q)  # the foot frame in the IMU frame
+        w = wrenches[leg]
+        c = _contact_offset(tree, base, feet[leg], w, q, imu_quat, ft_sensor_height, stamps)
+        points[leg], rates[leg] = _material_point(p, q, c, h, step_ns / 1e9)
     edges = [c for f in (feet["left"], feet["right"], imu) for c in _edges_between(tree, base, f)]
-    periods = [int(np.median(np.diff(tree.edges[c].t))) for c in edges if len(tree.edges[c].t) > 2]
-    period = max(periods) if periods else 0
     if period > COARSE_TF_NS:
         warnings.append(f"base -> foot TF at {1e9 / period:.0f} Hz: contact-point velocities are smoothed "
                         f"over {period / 1e6:.0f} ms")  # fmt: skip
@@ -158,4 +180,70 @@ def foot_kinematics(
             warnings.append(f"TF {tree.edges[c].parent} -> {c} covers only {span} of the log: the foot "
                             "kinematics beyond it are held, stale")  # fmt: skip
     described = f"{base}: imu {imu}, left {feet['left']}, right {feet['right']}"
-    return Kinematics(out["left"], out["right"], described, period, tuple(warnings)), warnings
+    kin = Kinematics(points["left"], points["right"], rates["left"], rates["right"], described, period)
+    return kin, warnings
+
+
+def _conj(q: F64) -> F64:
+    out: F64 = q * np.array([1.0, -1.0, -1.0, -1.0])
+    return out
+
+
+def _tf_period(tree: TfTree, base: str, frames: list[str]) -> int:
+    """The longest median sample interval (ns) of the dynamic edges between base and the frames."""
+    edges = [c for f in frames for c in _edges_between(tree, base, f)]
+    periods = [int(np.median(np.diff(tree.edges[c].t))) for c in edges if len(tree.edges[c].t) > 2]
+    return max(periods) if periods else 0
+
+
+def _contact_offset(
+    tree: TfTree, base: str, foot: str, wrench: Wrench, q_foot: F64, imu_quat: F64 | None, d: float,
+    stamps: I64,
+) -> F64:  # fmt: skip
+    """The centre of pressure in the foot frame (N, 3): on the sole, d below the frame's origin, where
+    a pure force and a free moment about z give the measured torque. Without torques, or with too
+    little load to tell (F_z below CONTACT_MIN_N), the point below the origin. The wrench is brought
+    into the foot frame through TF (a sensor frame) or, given in the world, through the IMU's
+    orientation and the kinematics (never through odom)."""
+    n = len(stamps)
+    below = np.tile([0.0, 0.0, -d], (n, 1))
+    if wrench.torque is None:
+        return below
+    f, t = wrench.force, wrench.torque
+    if wrench.frame == foot:
+        pass
+    elif wrench.frame and tree.has(wrench.frame) and _below(tree, wrench.frame, base):
+        pf, qf = tree.pose_below(base, foot, stamps)
+        pw, qw = tree.pose_below(base, wrench.frame, stamps)
+        qfw = quat_mul(_conj(qf), qw)  # the wrench frame in the foot frame
+        offset = rotate(_conj(qf), pw - pf)
+        f = rotate(qfw, f)
+        t = rotate(qfw, t) + np.cross(offset, f)
+    elif imu_quat is not None:  # world-aligned axes, torque about the foot frame's origin
+        to_foot = _conj(quat_mul(imu_quat, q_foot))
+        f, t = rotate(to_foot, f), rotate(to_foot, t)
+    else:
+        return below
+    fz = f[:, 2]
+    ok = fz > CONTACT_MIN_N
+    safe = np.where(ok, fz, 1.0)
+    cx = np.clip((-t[:, 1] - d * f[:, 0]) / safe, -MAX_COP_M, MAX_COP_M)
+    cy = np.clip((t[:, 0] - d * f[:, 1]) / safe, -MAX_COP_M, MAX_COP_M)
+    out: F64 = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(n, -d)])
+    return out
+
+
+def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]:
+    """The foot's material point at the contact point c (N, 3, foot frame) in the IMU frame, r = p + R c,
+    and its velocity there, ṙ = ṗ + Ṙ c with c held: central differences over ±h rows (the CoP moving
+    across the sole is not motion of the foot). p (N, 3), q (N, 4): the foot frame in the IMU frame."""
+    n = len(p)
+    r = p + rotate(q, c)
+    if n < 2:
+        return r, np.zeros_like(r)
+    idx = np.arange(n)
+    hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
+    ahead = p[hi] + rotate(q[hi], c)
+    behind = p[lo] + rotate(q[lo], c)
+    rate: F64 = (ahead - behind) / ((hi - lo)[:, None] * T)
+    return r, rate

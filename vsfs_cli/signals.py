@@ -118,8 +118,10 @@ class Signals:
     inertial_left, inertial_right: (N, 2) optional horizontal inertial forces (eq. 15), N.
     segments:   [start, stop) row ranges of contiguous data.
     imu_gyro:   (N, 3) angular velocity, IMU frame, rad/s, or None.
-    left_in_imu, right_in_imu: (N, 3) each foot's contact point (the sole below its frame) in the IMU
+    left_in_imu, right_in_imu: (N, 3) each foot's contact point (its centre of pressure) in the IMU
                 frame, m, from the encoders' TF (base -> foot), or None: the kinematic evidence.
+    left_rate_in_imu, right_rate_in_imu: (N, 3) the velocity of the foot's material point there, IMU
+                frame, m/s (ṙ of v = v_b + R(ω × r + ṙ)).
     kinematics: the TF frames they came from, as "base: imu, left, right" ('' when none).
     """
 
@@ -139,6 +141,8 @@ class Signals:
     imu_gyro: F64 | None = None
     left_in_imu: F64 | None = None
     right_in_imu: F64 | None = None
+    left_rate_in_imu: F64 | None = None
+    right_rate_in_imu: F64 | None = None
     kinematics: str = ""
 
     def __len__(self) -> int:

@@ -27,7 +27,11 @@ TOPICS = {
     "/vsfs/external_force",
     "/vsfs/contact",
     "/vsfs/events",
+    "/vsfs/foot/left",
+    "/vsfs/foot/right",
+    "/vsfs/steps",
 }
+FEW = {"/vsfs/events", "/vsfs/steps"}  # one message per event / stance, not per grid step
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +74,8 @@ def test_profile_schemas_and_topics(written: Path, analysis: Analysis) -> None:
     assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
     counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
     n = len(analysis.estimate.stamp_ns)
-    assert counts == {t: (len(analysis.events) if t == "/vsfs/events" else n) for t in TOPICS}
+    few = {"/vsfs/events": len(analysis.events), "/vsfs/steps": len(analysis.steps)}
+    assert counts == {t: few.get(t, n) for t in TOPICS if few.get(t, n)}  # (no count for 0 messages)
 
 
 def test_mcap_ros2_support_decodes_the_values(written: Path, analysis: Analysis, signals: Signals) -> None:
@@ -105,7 +110,7 @@ def test_rosbags_anyreader_decodes_the_values(written: Path, analysis: Analysis)
         by_topic: dict[str, list] = {}
         for conn, t, raw in reader.messages():
             by_topic.setdefault(conn.topic, []).append((t, reader.deserialize(raw, conn.msgtype)))
-    assert set(by_topic) == TOPICS
+    assert set(by_topic) == {t for t in TOPICS if t != "/vsfs/steps" or analysis.steps}
     com = by_topic["/vsfs/com"]
     np.testing.assert_array_equal([[m.point.x, m.point.y] for _, m in com], e.com)
     assert {m.point.z for _, m in com} == {0.8}
@@ -140,7 +145,8 @@ def test_compression_choices(tmp_path: Path, compression: str, gait_factory) -> 
         assert {c.compression for c in summary.chunk_indexes} == {
             "" if compression == "none" else compression
         }
-        assert sum(1 for _ in reader.iter_messages()) == 10 * 300 + len(analysis.events)
+        per_step = len(TOPICS - FEW)
+        assert sum(1 for _ in reader.iter_messages()) == per_step * 300 + len(analysis.events) + len(analysis.steps)
 
 
 def test_unknown_compression_is_refused(tmp_path: Path, analysis: Analysis) -> None:

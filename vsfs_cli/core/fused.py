@@ -32,6 +32,9 @@ from vsfs_cli.core.score import (
 from vsfs_cli.params import DetectParams
 from vsfs_cli.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals, SlipEvent, Step
 
+# The slip label's own definition (physically: what counts as a slip), not a tuned threshold.
+JOIN_GAP_S = 0.03  # sliding runs closer than this are one slip
+MIN_SLIP_DISTANCE_M = 0.003  # a slip travels at least 3 mm (touch-down chatter of < 1 mm does not)
 LEGS: tuple[Literal["left", "right"], Literal["left", "right"]] = ("left", "right")
 
 
@@ -96,7 +99,7 @@ def fuse(
                 + vsfs_odds(mags[j], detect.slip_threshold, detect.release(), bounded=True)
             )
         score = np.column_stack([slip_score(odds[:, j], contact[:, j]) for j in range(2)])
-        events, slipping = _score_events(sig, score, contact, mags, detect.min_slip_duration)
+        events, slipping = _score_events(sig, score, contact, mags, speed, detect.min_slip_duration)
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
         alone = [vsfs_odds(m, detect.slip_threshold, detect.release(), bounded=False) for m in mags]
@@ -144,8 +147,12 @@ def _velocities(
     noise = 0.0
     for a, b in sig.segment_ranges():
         gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
-        feet = (sig.left_in_imu[a:b], sig.right_in_imu[a:b])
-        u = np.stack([relative_velocity(quat[a:b], gyro, r, T, p.rate_rows) for r in feet], axis=1)
+        feet = ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
+        u = np.stack(
+            [relative_velocity(quat[a:b], gyro, r[a:b], None if rr is None else rr[a:b], T, p.rate_rows)
+             for r, rr in feet],
+            axis=1,
+        )  # fmt: skip
         m = estimate_motion(acc_w[a:b], u, contact[a:b], T, p)
         vel[a:b] = m.contact_vel[:, :, :2]
         noise = max(noise, m.odometry_noise)
@@ -153,22 +160,31 @@ def _velocities(
 
 
 def _score_events(
-    sig: Signals, score: F64, contact: Bool, mags: list[F64], min_duration_s: float
+    sig: Signals, score: F64, contact: Bool, mags: list[F64], speed: F64, min_duration_s: float
 ) -> tuple[list[SlipEvent], Bool]:
     """Events where the score reaches LEVELS.on, extended both ways while it stays above LEVELS.off,
-    in contact; kept if they last min_duration_s. Peak: max |F_slip| in the event."""
+    in contact; runs less than JOIN_GAP_S apart are one slip; kept if they last min_duration_s and the
+    contact point travels MIN_SLIP_DISTANCE_M. Peak: max |F_slip| in the event."""
     events: list[SlipEvent] = []
     slipping = np.zeros(score.shape, dtype=bool)
     min_ns = round(min_duration_s * 1e9)
+    gap = round(JOIN_GAP_S / sig.period_s)
     for a, b in sig.segment_ranges():
         stamps = sig.stamp_ns[a:b]
         for j, leg in enumerate(LEGS):
             s, off = score[a:b, j], ~contact[a:b, j]
             fwd = schmitt(s, LEVELS.on, LEVELS.off, initial=False, force_off=off)
             bwd = schmitt(s[::-1], LEVELS.on, LEVELS.off, initial=False, force_off=off[::-1])[::-1]
-            starts, stops = runs(fwd | bwd)
+            on = fwd | bwd
+            starts, stops = runs(on)
+            short = np.flatnonzero(starts[1:] - stops[:-1] < gap)
+            for k in short:  # join: the rows between are the same slip (still in contact: checked)
+                if not off[stops[k] : starts[k + 1]].any():
+                    on[stops[k] : starts[k + 1]] = True
+            starts, stops = runs(on)
             for r0, r1 in zip(starts.tolist(), stops.tolist(), strict=True):
-                if stamps[r1 - 1] - stamps[r0] < min_ns:
+                travelled = float(speed[a + r0 : a + r1, j].sum() * sig.period_s)
+                if stamps[r1 - 1] - stamps[r0] < min_ns or travelled < MIN_SLIP_DISTANCE_M:
                     continue
                 slipping[a + r0 : a + r1, j] = True
                 events.append(

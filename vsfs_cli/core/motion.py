@@ -33,10 +33,10 @@ from vsfs_cli.signals import F64, Bool
 @dataclass(frozen=True)
 class MotionParams:
     knot_rows: int = 10  # rows per filter step (10 ms on the 1 ms grid); even
-    accel_noise: float = 0.02  # m/s^1.5: white acceleration error density (IMU noise, tilt jitter)
+    accel_noise: float = 0.07  # m/s^1.5: white acceleration error density (IMU noise, tilt jitter)
     bias_walk: float = 0.01  # m/s^2.5: random walk of the world-frame acceleration bias
     gate: float = 11.34  # chi-square (3 dof, 99 %) a foot's innovation must stay below
-    min_odometry_noise: float = 0.005  # m/s, floor of the measured leg-odometry noise
+    min_odometry_noise: float = 0.01  # m/s, floor of the measured leg-odometry noise
     default_odometry_noise: float = 0.02  # m/s, when the log has no double support to measure it
     rate_rows: int = 5  # ṙ and ω × r averaged over ±rate_rows rows (10 ms): encoder and gyro noise
 
@@ -53,14 +53,20 @@ class Motion:
     odometry_noise: float
 
 
-def relative_velocity(quat: F64, gyro: F64 | None, r: F64, T: float, rate_rows: int) -> F64:
-    """u = R(ω × r + ṙ), (N, 3) world frame, from the IMU orientation (N, 4), gyro (N, 3) or None and
-    the contact point r (N, 3) in the IMU frame. ṙ and ω × r are averaged over ±rate_rows rows.
+def relative_velocity(
+    quat: F64, gyro: F64 | None, r: F64, r_rate: F64 | None, T: float, rate_rows: int
+) -> F64:
+    """u = R(ω × r + ṙ), (N, 3) world frame, from the IMU orientation (N, 4), gyro (N, 3) or None, the
+    contact point r (N, 3) in the IMU frame and its material velocity ṙ (N, 3) there (None: central
+    differences of r over ±rate_rows rows). ω × r is averaged over ±rate_rows rows (gyro noise).
     Without a gyro, d(R r)/dt by central differences (orientation noise then enters directly)."""
+    rate = _central_rate(r, T, rate_rows) if r_rate is None else r_rate
     if gyro is None:
-        return _central_rate(rotate(r, quat), T, rate_rows)
+        return _central_rate(rotate(r, quat), T, rate_rows) + rotate(rate, quat) - rotate(
+            _central_rate(r, T, rate_rows), quat
+        )
     turn = _moving_mean(rotate(np.cross(gyro, r), quat), rate_rows)
-    return turn + rotate(_central_rate(r, T, rate_rows), quat)
+    return turn + rotate(rate, quat)
 
 
 def _central_rate(x: F64, T: float, h: int) -> F64:
@@ -110,7 +116,7 @@ def estimate_motion(
     meas = -(cu[hi] - cu[lo]) / (W + 1)  # (K, 2, 3)
     cc = np.concatenate([np.zeros((1, 2), dtype=np.int64), np.cumsum(contact, axis=0)])
     has = (cc[hi] - cc[lo]) == (W + 1)  # (K, 2)
-    sigma = _odometry_noise(meas, has, p)
+    sigma = _odometry_noise(meas, has, steps, p)
     dt = W * T
     v1, pf = _pass(steps, meas, has, dt, sigma, p)
     resid = np.linalg.norm(meas - v1[:, None, :3], axis=2) ** 2 / sigma**2
@@ -127,13 +133,15 @@ def estimate_motion(
     return Motion(vb, vb[:, None, :] + u, used, sigma)
 
 
-def _odometry_noise(meas: F64, has: Bool, p: MotionParams) -> float:
-    """Leg-odometry noise per axis, measured where both feet are down: their two measurements of
-    one v_b differ by noise only (σ√2 per axis) unless one slips (robust: median absolute deviation)."""
-    both = has[:, 0] & has[:, 1]
+def _odometry_noise(meas: F64, has: Bool, steps: F64, p: MotionParams) -> float:
+    """Leg-odometry noise per axis and knot, measured: a foot down over two neighbouring knots sees v_b
+    change by what the IMU integrated in between, so the rest of the change is noise (σ√2), or a slip
+    (few knots: the median absolute deviation ignores them). Both feet's errors from the gyro are
+    alike, which is why they are not compared with each other."""
+    both = has[1:] & has[:-1]  # (K - 1, 2)
     if both.sum() < 20:
         return p.default_odometry_noise
-    d = (meas[both, 0] - meas[both, 1]).ravel()
+    d = (meas[1:] - meas[:-1] - steps[1:, None, :])[both].ravel()
     mad = float(np.median(np.abs(d - np.median(d))))
     return max(p.min_odometry_noise, 1.4826 * mad / np.sqrt(2.0))
 

@@ -37,6 +37,15 @@ CONTACT_BODY: Body = (
     ("alpha", "<f8", 1),
 )
 
+# vsfs_msgs/msg/FootSlip: the fused detector's evidence of one foot at one grid step
+FOOT_SLIP_BODY: Body = (
+    ("velocity", "<f8", 3),
+    ("speed", "<f8", 1),
+    ("traction", "<f8", 1),
+    ("score", "<f8", 1),
+    ("slipping", "u1", 1),
+)
+
 
 def stamped_dtype(frame_id: str, body: Body) -> np.dtype:
     """The packed dtype of one `std_msgs/Header header` + `body` message, itemsize = message length."""

@@ -43,14 +43,47 @@ float64 alpha
 """
 EVENT_TYPE = "vsfs_msgs/msg/SlipEvent"
 EVENT_MSG = """\
-# One slip: |F_slip| above the threshold on a leg in contact for at least the minimum duration.
-# header.stamp is the start; end is the last grid step inside the event.
+# One slip on a leg in contact for at least the minimum duration (paper detector: |F_slip| above the
+# threshold; fused: the slip score). header.stamp is the start; end is the last grid step inside it.
+# distance, peak_speed, direction: of the contact point (NaN without kinematics); direction in the
+# heading frame, deg (0 forward, 90 left); phase: support phase at the start.
 std_msgs/Header header
 string leg
 builtin_interfaces/Time start
 builtin_interfaces/Time end
 float64 duration
 float64 peak_force
+float64 distance
+float64 peak_speed
+float64 direction
+string phase
+"""
+FOOT_SLIP_TYPE = "vsfs_msgs/msg/FootSlip"
+FOOT_SLIP_MSG = """\
+# One foot at one grid step: its contact point's world velocity (m/s; NaN without kinematics), the
+# traction ratio |F_t|/F_n (NaN out of contact), the slip score in [0, 1] and the event flag.
+std_msgs/Header header
+geometry_msgs/Vector3 velocity
+float64 speed
+float64 traction
+float64 score
+bool slipping
+"""
+STEP_TYPE = "vsfs_msgs/msg/Step"
+STEP_MSG = """\
+# One stance of one leg (a row of <stem>.steps.csv); header.stamp is its start.
+std_msgs/Header header
+string leg
+uint32 step
+builtin_interfaces/Time start
+builtin_interfaces/Time end
+float64 mean_fz
+float64 peak_traction
+bool slipped
+float64 distance
+float64 peak_speed
+float64 peak_slip_force
+float64 mu_kinetic
 """
 WRENCH = "geometry_msgs/msg/WrenchStamped"
 POINT = "geometry_msgs/msg/PointStamped"
@@ -68,6 +101,8 @@ def typestore() -> Any:
     store = get_typestore(Stores.ROS2_HUMBLE)
     types = get_types_from_msg(CONTACT_MSG, CONTACT_TYPE)
     types.update(get_types_from_msg(EVENT_MSG, EVENT_TYPE))
+    types.update(get_types_from_msg(FOOT_SLIP_MSG, FOOT_SLIP_TYPE))
+    types.update(get_types_from_msg(STEP_MSG, STEP_TYPE))
     store.register(types)
     return store
 
@@ -174,6 +209,19 @@ def series(analysis: Analysis, ctx: OutputContext, offset: int = 0) -> list[Seri
             (("content", "contact per foot, support phase 0 double 1 left 2 right 3 flight"),),
         )
     )
+    nan2 = np.full((len(stamp), 2), np.nan)
+    for j, leg in enumerate(("left", "right")):
+        vel = getattr(e, f"vel_{leg}")
+        vel = nan2 if vel is None else vel
+        traction = nan2[:, 0] if e.traction is None else e.traction[:, j]
+        score = nan2[:, 0] if e.score is None else e.score[:, j]
+        values = {"velocity": cdr.xyz(vel), "speed": np.hypot(vel[:, 0], vel[:, 1]), "traction": traction,
+                  "score": score, "slipping": e.slipping[:, j]}  # fmt: skip
+        out.append(
+            Series(f"/vsfs/foot/{leg}", FOOT_SLIP_TYPE, stamp, stamp, FRAME, cdr.FOOT_SLIP_BODY, values,
+                   (("content", "contact-point velocity, traction ratio, slip score"),
+                    ("detector", analysis.detector), ("evidence", ",".join(analysis.evidence))))
+        )  # fmt: skip
     return out
 
 
@@ -197,8 +245,34 @@ def event_messages(analysis: Analysis, store: Any, offset: int = 0) -> list[tupl
             end=t(end),
             duration=ev.duration_s,
             peak_force=float(ev.peak_n),
+            distance=float(ev.distance_m),
+            peak_speed=float(ev.peak_speed_mps),
+            direction=float(ev.direction_deg),
+            phase=ev.phase,
         )
         out.append((start, bytes(store.serialize_cdr(msg, EVENT_TYPE))))
+    return out
+
+
+def step_messages(analysis: Analysis, store: Any, offset: int = 0) -> list[tuple[int, bytes]]:
+    """(log time, CDR) per stance (the step table), stamped at its start."""
+    Time = store.types["builtin_interfaces/msg/Time"]
+    Header = store.types["std_msgs/msg/Header"]
+    Step = store.types[STEP_TYPE]
+
+    def t(ns: int) -> Any:
+        sec, nsec = divmod(ns, 1_000_000_000)
+        return Time(sec=sec, nanosec=nsec)
+
+    out = []
+    for s in analysis.steps:
+        start = s.start_ns + offset
+        msg = Step(header=Header(stamp=t(start), frame_id=FRAME), leg=s.leg, step=s.step, start=t(start),
+                   end=t(s.end_ns + offset), mean_fz=s.mean_fz_n, peak_traction=s.peak_traction,
+                   slipped=s.slipped, distance=s.distance_m, peak_speed=s.peak_speed_mps,
+                   peak_slip_force=s.peak_slip_n, mu_kinetic=s.mu_kinetic)  # fmt: skip
+        out.append((start, bytes(store.serialize_cdr(msg, STEP_TYPE))))
+    out.sort(key=lambda m: m[0])
     return out
 
 
@@ -275,6 +349,8 @@ def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None)
             "stamp_offset_ns": str(offset),
             "timeline": ctx.timeline,
             "events": str(len(analysis.events)),
+            "detector": analysis.detector,
+            "evidence": ",".join(analysis.evidence),
             "slip_threshold_n": str(ctx.threshold()),
         }
         if ctx.robot is not None:
@@ -289,6 +365,11 @@ def write_file(analysis: Analysis, path: Path, ctx: OutputContext | None = None)
             {"content": "one message per slip event, stamped at its start"},
         )
         w.write_messages((ev_id, i, t, t, data) for i, (t, data) in enumerate(events))
+        step_id = w.channel(
+            "/vsfs/steps", STEP_TYPE, _msgdef(store, STEP_TYPE), {"content": "one message per stance"}
+        )
+        steps = step_messages(analysis, store, offset)
+        w.write_messages((step_id, i, t, t, data) for i, (t, data) in enumerate(steps))
         for s in raw:
             w.write_rows([w.channel(s.topic, s.msgtype, _msgdef(store, s.msgtype), dict(s.metadata))], [s])
         if mcap_input:
