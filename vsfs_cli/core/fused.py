@@ -35,6 +35,7 @@ from vsfs_cli.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals,
 # The slip label's own definition (physically: what counts as a slip), not a tuned threshold.
 JOIN_GAP_S = 0.03  # sliding runs closer than this are one slip
 MIN_SLIP_DISTANCE_M = 0.003  # a slip travels at least 3 mm (touch-down chatter of < 1 mm does not)
+TOUCH_SHARE = 0.02  # of m·g: a foot carrying this much touches the ground (its slips count)
 LEGS: tuple[Literal["left", "right"], Literal["left", "right"]] = ("left", "right")
 
 
@@ -98,8 +99,11 @@ def fuse(
                 + friction_odds(forces[j][:, :2], vel[:, j], forces[j][:, 2], weight)
                 + vsfs_odds(mags[j], detect.slip_threshold, detect.release(), bounded=True)
             )
-        score = np.column_stack([slip_score(odds[:, j], contact[:, j]) for j in range(2)])
-        events, slipping = _score_events(sig, score, contact, mags, speed, detect.min_slip_duration)
+        # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
+        # trigger's level, since a foot that lands moving skids while it is still lightly loaded
+        touch = np.column_stack([f[:, 2] > TOUCH_SHARE * weight for f in forces]) | contact
+        score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
+        events, slipping = _score_events(sig, score, touch, mags, speed, detect.min_slip_duration)
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
         alone = [vsfs_odds(m, detect.slip_threshold, detect.release(), bounded=False) for m in mags]
@@ -178,9 +182,8 @@ def _score_events(
             on = fwd | bwd
             starts, stops = runs(on)
             short = np.flatnonzero(starts[1:] - stops[:-1] < gap)
-            for k in short:  # join: the rows between are the same slip (still in contact: checked)
-                if not off[stops[k] : starts[k + 1]].any():
-                    on[stops[k] : starts[k + 1]] = True
+            for k in short:  # join: the rows between are the same slip
+                on[stops[k] : starts[k + 1]] = True
             starts, stops = runs(on)
             for r0, r1 in zip(starts.tolist(), stops.tolist(), strict=True):
                 travelled = float(speed[a + r0 : a + r1, j].sum() * sig.period_s)
