@@ -1,0 +1,278 @@
+"""The detector scored against physics: every scenario of benchmarks/physics/scenarios.toml, simulated
+in MuJoCo (vsfs_cli.sim.physics), written in every log format, analysed by `vsfs analyze`, scored
+against the contact-point-velocity truth.
+
+    python benchmarks/bench_physics.py [--detector paper,fused] [--only clean,patch_one]
+                                       [--formats mcap,ros1,ros2,csv] [--out DIR] [--no-results]
+
+Per scenario, format and detector: truth and detected events, precision / recall / F1 (same leg,
+overlapping with 50 ms slack), median and worst onset latency, the per-sample ROC AUC of the per-leg
+|F_slip| against the slip label, and the false events. Then, from the MCAP runs, what |F_slip| does on
+a sliding foot in single versus double support. Tables are printed and written into
+benchmarks/RESULTS.md between the physics-bench markers.
+
+`--detector` is passed to `vsfs analyze` when it has that option; without it only `paper` (today's
+detector, §1 of the design) can run, and the others are reported as not available.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from vsfs_cli.sim.physics import simulate_physics, write_physics
+from vsfs_cli.sim.physics.logs import PhysicsSimulation
+from vsfs_cli.sim.physics.scenarios import load_scenarios
+from vsfs_cli.sim.physics.score import Event, EventScore, on_truth_grid, roc_auc, score_events
+from vsfs_cli.sim.physics.truth import slip_labels
+
+HERE = Path(__file__).resolve().parent
+SCENARIOS = HERE / "physics" / "scenarios.toml"
+RESULTS = HERE / "RESULTS.md"
+START, END = "<!-- physics-bench:start -->", "<!-- physics-bench:end -->"
+# name -> (simlogs format, file name suffix; "" = a ROS 2 bag directory)
+FORMATS = {"mcap": ("mcap", ".mcap"), "ros1": ("bag", ".bag"), "ros2": ("rosbag2-sqlite3", ""), "csv": ("csv", ".csv")}
+
+
+@dataclass(frozen=True)
+class Run:
+    scenario: str
+    fmt: str
+    detector: str
+    score: EventScore
+    auc: float
+    analyze_s: float
+    slip_csv: Path
+
+
+def analyze_has_detector() -> bool:
+    out = subprocess.run([sys.executable, "-m", "vsfs_cli", "analyze", "--help"], capture_output=True, text=True)
+    return "--detector" in out.stdout
+
+
+def read_events(path: Path, t0_ns: int) -> list[Event]:
+    table = pd.read_csv(path)
+    return [
+        Event(str(r.leg), (int(r.start_stamp_ns) - t0_ns) / 1e9, (int(r.end_stamp_ns) - t0_ns) / 1e9)
+        for r in table.itertuples()
+    ]
+
+
+def slip_magnitude(slip_csv: Path, truth_ns: np.ndarray) -> np.ndarray:
+    """(2, N) |F_slip| per leg on the truth's grid."""
+    table = pd.read_csv(slip_csv, usecols=["stamp_ns", "slip_left_x", "slip_left_y", "slip_right_x", "slip_right_y"])
+    ns = table["stamp_ns"].to_numpy(np.int64)
+    return np.stack([
+        on_truth_grid(truth_ns, ns, np.hypot(table[f"slip_{leg}_x"], table[f"slip_{leg}_y"]).to_numpy())
+        for leg in ("left", "right")
+    ])  # fmt: skip
+
+
+def run_one(sim: PhysicsSimulation, fmt: str, detector: str, root: Path, pass_detector: bool) -> Run:
+    kind, suffix = FORMATS[fmt]
+    name = sim.scenario.name
+    folder = root / name / fmt
+    log = folder / (f"{name}{suffix}" if suffix else name)
+    write_physics(sim, log, kind)
+    out = folder / f"vsfs_{detector}"
+    cmd = [sys.executable, "-m", "vsfs_cli", "analyze", str(log), "--out", str(out), "--format", "csv"]
+    if pass_detector:
+        cmd += ["--detector", detector]
+    t = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    elapsed = time.perf_counter() - t
+    if done.returncode != 0:
+        raise SystemExit(f"vsfs analyze failed on {log}: {done.stderr.strip()}")
+    t0 = int(sim.stamp_ns[0])
+    truth = [Event(e.leg, e.start / 1000, e.end / 1000) for e in sim.events]
+    detected = read_events(out / f"{log.name if not suffix else log.stem}.events.csv", t0)
+    slip_csv = out / f"{log.name if not suffix else log.stem}.slip.csv"
+    mag = slip_magnitude(slip_csv, sim.stamp_ns)
+    labels = slip_labels(sim.record)
+    ok = ~np.isnan(mag)
+    return Run(name, fmt, detector, score_events(truth, detected), roc_auc(labels[ok], mag[ok]), elapsed, slip_csv)
+
+
+def _f(x: float, digits: int = 2) -> str:
+    return "–" if math.isnan(x) else f"{x:.{digits}f}"
+
+
+def _ms(x: float) -> str:
+    return "–" if math.isnan(x) else f"{x * 1000:.0f}"
+
+
+def scenario_table(sims: dict[str, PhysicsSimulation]) -> list[str]:
+    lines = ["| scenario | simulated s | generated s | fell | truth events (single/double) | longest slide mm | total slide mm L / R |",
+             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for name, sim in sims.items():
+        ev = sim.events
+        total = {leg: 1000 * sum(e.distance for e in ev if e.leg == leg) for leg in ("left", "right")}
+        single = sum(e.phase == "single" for e in ev)
+        lines.append(
+            f"| {name} | {sim.scenario.duration_s:.1f} | {sim.generation_s:.1f} | {'yes' if sim.record.fell else 'no'} | "
+            f"{len(ev)} ({single}/{len(ev) - single}) | {1000 * max((e.distance for e in ev), default=0):.1f} | "
+            f"{total['left']:.0f} / {total['right']:.0f} |"
+        )
+    return lines
+
+
+def detector_table(runs: list[Run], detector: str, no_slip: set[str]) -> list[str]:
+    lines = [f"Detector `{detector}`:", "",
+             "| scenario | format | truth | detected | precision | recall | F1 | onset median / worst ms | AUC | false events | analyze s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in (r for r in runs if r.detector == detector):
+        s = r.score
+        lines.append(
+            f"| {r.scenario}{' (no slip)' if r.scenario in no_slip else ''} | {r.fmt} | {s.truth} | {s.detected} | "
+            f"{_f(s.precision)} | {_f(s.recall)} | {_f(s.f1)} | {_ms(s.median_latency_s)} / {_ms(s.worst_latency_s)} | "
+            f"{_f(r.auc)} | {s.false_events} | {r.analyze_s:.1f} |"
+        )
+    mine = [r for r in runs if r.detector == detector]
+    if mine:
+        tp = sum(r.score.true_positives for r in mine)
+        det = sum(r.score.detected for r in mine)
+        found = sum(r.score.found for r in mine)
+        truth = sum(r.score.truth for r in mine)
+        p = tp / det if det else math.nan
+        rc = found / truth if truth else math.nan
+        f1 = 2 * p * rc / (p + rc) if det and truth and p + rc > 0 else math.nan
+        aucs = [r.auc for r in mine if not math.isnan(r.auc)]
+        false_no_slip = sum(r.score.detected for r in mine if r.scenario in no_slip)
+        lines += ["", f"All runs pooled: precision {_f(p)}, recall {_f(rc)}, F1 {_f(f1)}, median AUC "
+                  f"{_f(float(np.median(aucs)) if aucs else math.nan)}, events on the no-slip cases {false_no_slip} "
+                  f"(over {sum(1 for r in mine if r.scenario in no_slip)} runs)."]  # fmt: skip
+    return lines
+
+
+def phase_table(runs: list[Run], sims: dict[str, PhysicsSimulation], detector: str) -> list[str]:
+    """|F_slip| of a foot while it slides, in single vs double support, against the same support phase
+    without any slip (MCAP runs of the slip scenarios)."""
+    groups: dict[str, list[np.ndarray]] = {k: [] for k in ("slide_single", "slide_double", "other_double",
+                                                           "still_single", "still_double")}  # fmt: skip
+    found = {"single": [0, 0], "double": [0, 0]}
+    for r in runs:
+        if r.detector != detector or r.fmt != "mcap":
+            continue
+        sim = sims[r.scenario]
+        rec = sim.record
+        mag = slip_magnitude(r.slip_csv, sim.stamp_ns)
+        labels = slip_labels(rec)
+        contact = rec.contact.T > 0
+        double = contact[0] & contact[1]
+        any_slip = labels[0] | labels[1]
+        for i in (0, 1):
+            groups["slide_single"].append(mag[i][labels[i] & ~double])
+            groups["slide_double"].append(mag[i][labels[i] & double])
+            groups["other_double"].append(mag[1 - i][labels[i] & double & ~labels[1 - i]])
+            groups["still_single"].append(mag[i][contact[i] & ~double & ~any_slip])
+            groups["still_double"].append(mag[i][double & ~any_slip])
+        detected = read_events(r.slip_csv.with_name(r.slip_csv.name.replace(".slip.csv", ".events.csv")), int(sim.stamp_ns[0]))
+        for e in sim.events:
+            hit = any(d.leg == e.leg and d.start_s - 0.05 <= e.end / 1000 and e.start / 1000 - 0.05 <= d.end_s for d in detected)
+            found[e.phase][0] += hit
+            found[e.phase][1] += 1
+    names = {
+        "slide_single": "the sliding foot, single support",
+        "slide_double": "the sliding foot, double support",
+        "other_double": "the other (still) foot while one slides in double support",
+        "still_single": "stance foot, single support, no slip anywhere",
+        "still_double": "either foot, double support, no slip anywhere",
+    }
+    lines = [f"|F_slip| (N) on the 1 ms truth grid, detector `{detector}`, MCAP runs, all scenarios:", "",
+             "| samples | n | median | 90th pct |", "|---|---|---|---|"]  # fmt: skip
+    for key, label in names.items():
+        v = np.concatenate(groups[key]) if groups[key] else np.zeros(0)
+        v = v[~np.isnan(v)]
+        med = float(np.median(v)) if len(v) else math.nan
+        p90 = float(np.percentile(v, 90)) if len(v) else math.nan
+        lines.append(f"| {label} | {len(v)} | {_f(med, 1)} | {_f(p90, 1)} |")
+    for phase, (hit, total) in found.items():
+        lines.append("")
+        lines.append(f"Truth events starting in {phase} support found: {hit} of {total}.")
+    return lines
+
+
+def write_results(text: str) -> None:
+    old = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else ""
+    block = f"{START}\n{text}\n{END}"
+    if START in old and END in old:
+        new = old[: old.index(START)] + block + old[old.index(END) + len(END) :]
+    else:
+        new = old.rstrip("\n") + "\n\n" + block + "\n"
+    tmp = RESULTS.with_suffix(".md.tmp")
+    tmp.write_text(new, encoding="utf-8")
+    tmp.replace(RESULTS)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenarios", type=Path, default=SCENARIOS)
+    ap.add_argument("--only", default="", help="comma-separated scenario names (default: all)")
+    ap.add_argument("--formats", default=",".join(FORMATS))
+    ap.add_argument("--detector", default="paper", help="comma-separated: paper, fused")
+    ap.add_argument("--out", type=Path, default=None, help="keep the logs and results here (default: a temp dir)")
+    ap.add_argument("--no-results", action="store_true", help="do not write benchmarks/RESULTS.md")
+    args = ap.parse_args()
+    scenarios = load_scenarios(args.scenarios)
+    if args.only:
+        wanted = args.only.split(",")
+        missing = [n for n in wanted if n not in scenarios]
+        if missing:
+            raise SystemExit(f"no scenario {', '.join(missing)} in {args.scenarios}; have {', '.join(scenarios)}")
+        scenarios = {n: scenarios[n] for n in wanted}
+    formats = args.formats.split(",")
+    bad = [f for f in formats if f not in FORMATS]
+    if bad:
+        raise SystemExit(f"unknown format {', '.join(bad)}; use any of {', '.join(FORMATS)}")
+    detectors = args.detector.split(",")
+    has_flag = analyze_has_detector()
+    runnable = [d for d in detectors if has_flag or d == "paper"]
+    skipped = [d for d in detectors if d not in runnable]
+    with tempfile.TemporaryDirectory() as tmp:
+        root = args.out or Path(tmp)
+        sims: dict[str, PhysicsSimulation] = {}
+        runs: list[Run] = []
+        for name, scn in scenarios.items():
+            sims[name] = simulate_physics(scn)
+            print(f"{name}: simulated in {sims[name].generation_s:.1f} s, {len(sims[name].events)} truth events", flush=True)
+            for fmt in formats:
+                for det in runnable:
+                    runs.append(run_one(sims[name], fmt, det, root, has_flag))
+        no_slip = {n for n, s in scenarios.items() if not s.expect_slip}
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=HERE).stdout.strip()
+        lines = [
+            "## Physics bench (issue 12): the detector against MuJoCo slips",
+            "",
+            f"`python benchmarks/bench_physics.py --detector {','.join(detectors)}` at {commit or 'this checkout'}, "
+            f"{time.strftime('%Y-%m-%d')}; formats {', '.join(formats)}. Truth: a foot slips while in contact and its "
+            "contact point moves faster than 2 cm/s; events join gaps < 30 ms and travel >= 3 mm. A detection matches a "
+            "truth event on the same leg overlapping it with 50 ms slack. AUC: per-sample ROC AUC of |F_slip| per leg "
+            "against the label, both legs pooled.",
+            "",
+            "Scenarios:",
+            "",
+            *scenario_table(sims),
+            "",
+        ]
+        for det in runnable:
+            lines += [*detector_table(runs, det, no_slip), "", *phase_table(runs, sims, det), ""]
+        for det in skipped:
+            lines += [f"Detector `{det}`: not run (`vsfs analyze` has no --detector option in this checkout).", ""]
+        text = "\n".join(lines)
+        print(text)
+        if not args.no_results:
+            write_results(text)
+            print(f"wrote {RESULTS}")
+
+
+if __name__ == "__main__":
+    main()
