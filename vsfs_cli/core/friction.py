@@ -17,7 +17,9 @@ from vsfs_cli.core.runs import runs
 from vsfs_cli.signals import F64, I64, Bool, Friction, Step
 
 LOADED_SHARE = 0.2  # of m·g
-PEAK_ROWS = 5  # the peak traction of a stance is that of a 5-row moving mean: one noisy row is no peak
+PEAK_ROWS = 20  # the peak traction of a stance is that of a 20-row (20 ms) moving mean: the load
+# transients at touch-down and lift-off (the foot's own inertia below the sensor) are no friction held
+STANCE_GAP_S = 0.05  # contact gaps shorter than this (touch-down chatter) do not end a stance
 MIN_SLIDING_ROWS = 10  # a μ_kinetic needs at least 10 ms of sliding
 
 
@@ -60,8 +62,12 @@ def stance_steps(
     Slip distance and peak speed over the rows in a slip event; μ_kinetic: median u over the loaded rows
     in a slip event where the contact point moves faster than v_release."""
     starts, stops = runs(contact)
+    keep = np.ones(len(starts), dtype=bool)  # a stance flickering out of contact for < STANCE_GAP_S
+    keep[1:] = (starts[1:] - stops[:-1]) * T >= STANCE_GAP_S  # (touch-down chatter) stays one stance
+    starts, stops = starts[keep], np.append(stops[np.flatnonzero(keep)[1:] - 1], stops[-1:])
     loaded = fz >= LOADED_SHARE * weight
-    smooth = _mean_of(np.where(loaded, traction, np.nan), PEAK_ROWS)
+    held = loaded if speed is None else loaded & (speed <= v_release)  # friction held: the foot is still
+    smooth = _mean_of(np.where(held, traction, np.nan), PEAK_ROWS)
     out = []
     for i, (a, b) in enumerate(zip(starts.tolist(), stops.tolist(), strict=True)):
         rows = slice(a, b)

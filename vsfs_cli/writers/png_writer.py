@@ -76,14 +76,15 @@ def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
     e = analysis.estimate
     t = (e.stamp_ns - e.stamp_ns[0]) / 1e9 if len(e.stamp_ns) else np.zeros(0)
     thr = ctx.threshold()
-    fig, (ax1, ax2, ax3) = plt.subplots(
-        3, 1, figsize=(13, 8.5), sharex=True, gridspec_kw={"height_ratios": [1, 1.3, 1]}, layout="constrained"
-    )
+    fig, (ax1, ax2, ax_speed, ax_mu, ax3) = plt.subplots(
+        5, 1, figsize=(13, 13), sharex=True, gridspec_kw={"height_ratios": [1, 1.3, 1.1, 1, 1]},
+        layout="constrained",
+    )  # fmt: skip
     title = ctx.title or "vsfs"
     peak = max((ev.peak_n for ev in analysis.events), default=0.0)
     counts = {leg: sum(ev.leg == leg for ev in analysis.events) for leg in ("left", "right")}
     fig.suptitle(
-        f"{title} — {len(analysis.events)} slip events (left {counts['left']}, right {counts['right']})"
+        f"{title} — detector {analysis.detector} ({', '.join(analysis.evidence)}): {len(analysis.events)} slip events (left {counts['left']}, right {counts['right']})"
         + (f", peak {peak:.1f} N" if analysis.events else "")
         + f"; threshold {thr:g} N; {t[-1] if len(t) else 0:.1f} s",
         fontsize=12,
@@ -126,6 +127,9 @@ def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
     ax2.set_title("slip force per leg — shading: detected slip events", loc="left", fontsize=10)
     ax2.legend(loc="upper right", fontsize=8, ncols=3)
 
+    _speed_panel(ax_speed, analysis, t)
+    _friction_panel(ax_mu, analysis, t)
+
     # 3: vertical forces with contact
     sig = ctx.signals
     have_fz = sig is not None and len(sig) == len(t)
@@ -157,7 +161,56 @@ def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
     if have_fz:
         ax3.legend(loc="upper right", fontsize=8, ncols=2)
     ax3.set_xlabel(f"time since start (s) — {ctx.timeline}")
-    for ax in (ax1, ax2, ax3):
+    for ax in (ax1, ax2, ax_speed, ax_mu, ax3):
         ax.grid(True, alpha=0.3)
         ax.margins(x=0)
     return fig
+
+
+def _speed_panel(ax: Any, analysis: Analysis, t: np.ndarray) -> None:
+    """Contact-point speed per leg (the kinematic evidence) beside the slip force panel above it."""
+    e = analysis.estimate
+    drawn = False
+    for leg in ("left", "right"):
+        vel = getattr(e, f"vel_{leg}")
+        if vel is None or not np.isfinite(vel).any():
+            continue
+        j = 0 if leg == "left" else 1
+        tt, sp = _decimate(t, np.where(e.contact[:, j], np.hypot(vel[:, 0], vel[:, 1]), np.nan))
+        ax.plot(tt, sp, color=LEG_COLORS[leg], lw=0.9, label=f"contact-point speed {leg} (in contact)")
+        drawn = True
+    for ev in analysis.events:
+        a, b = (ev.start_ns - e.stamp_ns[0]) / 1e9, (ev.end_ns - e.stamp_ns[0]) / 1e9
+        ax.axvspan(a, max(b, a + 1e-3), color=LEG_COLORS[ev.leg], alpha=0.2, lw=0)
+    if drawn:
+        ax.set_ylim(bottom=0)
+        ax.legend(loc="upper right", fontsize=8, ncols=2)
+        ax.set_title(
+            "slip speed: the contact point's world velocity (kinematics + IMU)", loc="left", fontsize=10
+        )
+    else:
+        ax.text(0.5, 0.5, "no kinematics in this log (/tf base -> foot): slip speed unknown",
+                transform=ax.transAxes, ha="center", va="center", fontsize=9)  # fmt: skip
+        ax.set_title("slip speed", loc="left", fontsize=10)
+    ax.set_ylabel("speed (m/s)")
+
+
+def _friction_panel(ax: Any, analysis: Analysis, t: np.ndarray) -> None:
+    """Friction used, |F_t|/F_n in contact, against the μ estimates of each foot."""
+    e = analysis.estimate
+    if e.traction is None:
+        return
+    for j, leg in enumerate(("left", "right")):
+        tt, u = _decimate(t, e.traction[:, j])
+        ax.plot(tt, u, color=LEG_COLORS[leg], lw=0.8, label=f"|F_t|/F_n {leg}")
+        f = analysis.friction.get(leg)
+        if f is not None and np.isfinite(f.mu_kinetic):
+            ax.axhline(f.mu_kinetic, color=LEG_COLORS[leg], ls="--", lw=1.0,
+                       label=f"μ kinetic {leg} {f.mu_kinetic:.3f} ± {f.mu_kinetic_sd:.3f}")  # fmt: skip
+        if f is not None and np.isfinite(f.mu_static_min):
+            ax.axhline(f.mu_static_min, color=LEG_COLORS[leg], ls=":", lw=1.0,
+                       label=f"μ static ≥ {f.mu_static_min:.2f} {leg}")  # fmt: skip
+    ax.set_ylim(0, 1.0)
+    ax.set_ylabel("|F_t| / F_n")
+    ax.set_title("friction used against the μ estimates", loc="left", fontsize=10)
+    ax.legend(loc="upper right", fontsize=7, ncols=3)

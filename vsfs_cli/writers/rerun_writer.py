@@ -113,6 +113,27 @@ def blueprint(ctx: OutputContext, threshold: float, analysis: Analysis | None = 
                 axis_y=slip_axis,
             )
         )
+    physical = []  # the fused detector's evidence: slip speed beside |F_slip|, friction used vs μ
+    for leg in ("left", "right"):
+        physical.append(
+            rrb.TimeSeriesView(
+                name=f"{leg} foot: contact-point speed (m/s) and slip score",
+                origin=f"motion/{leg}",
+                contents=[f"motion/{leg}/speed", f"motion/{leg}/score", f"motion/{leg}/events"],
+            )
+        )
+        physical.append(
+            rrb.TimeSeriesView(
+                name=f"{leg} foot: friction used |F_t|/F_n vs the μ estimates",
+                origin=f"friction/{leg}",
+                contents=[
+                    f"friction/{leg}/traction",
+                    f"friction/{leg}/mu_kinetic",
+                    f"friction/{leg}/mu_static_min",
+                ],
+                axis_y=rrb.ScalarAxis(range=(0.0, 1.0)),
+            )
+        )
     top = rrb.Spatial3DView(
         name="top-down: CoM, ZMP, feet, forces",
         origin="top",
@@ -137,10 +158,12 @@ def blueprint(ctx: OutputContext, threshold: float, analysis: Analysis | None = 
                 ),
                 rrb.StateTimelineView(name="contact and support phase", contents=["contact/**", "phase"]),
                 rrb.TextLogView(name="slip events", origin="events"),
-                row_shares=[2.2, 1.2, 1.3, 0.9],
+                rrb.TextLogView(name="steps", origin="steps"),
+                row_shares=[2.2, 1.2, 1.3, 0.9, 0.9],
             ),
             rrb.Vertical(*legs),
-            column_shares=[1, 1.4],
+            rrb.Vertical(*physical),
+            column_shares=[1, 1.3, 1.3],
         ),
         rrb.TimePanel(timeline=ctx.timeline, state="collapsed"),
         collapse_panels=True,
@@ -291,14 +314,66 @@ def _log_all(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, threshol
     names = np.array([PHASE_NAMES[c] for c in (DOUBLE, LEFT, RIGHT, FLIGHT)])
     _states(rr, rec, ctx, e.stamp_ns, names[np.clip(e.phase, 0, 3)], "phase")
 
+    _log_physical(rr, rec, analysis, ctx, send)
     if analysis.events:
         evs = sorted(analysis.events, key=lambda ev: ev.start_ns)
-        texts = [f"{ev.leg} foot slip: {ev.duration_s * 1e3:.0f} ms, peak {ev.peak_n:.1f} N" for ev in evs]
+        texts = [f"{ev.leg} foot slip ({ev.phase or '?'} support): {ev.duration_s * 1e3:.0f} ms, peak "
+                 f"{ev.peak_n:.1f} N" + (f", {ev.distance_m * 1e3:.1f} mm at up to {ev.peak_speed_mps:.2f} m/s"
+                 if np.isfinite(ev.distance_m) else "") for ev in evs]  # fmt: skip
         send(
             "events",
             rr.TextLog.columns(text=texts, level=["WARN"] * len(evs)),
             times=[_time_column(rr, ctx.timeline, np.array([ev.start_ns for ev in evs], dtype=np.int64))],
         )
+
+
+def _log_physical(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, send: Any) -> None:
+    """Contact-point speed and slip score, friction used against the μ estimates, the step table."""
+    e = analysis.estimate
+    n = len(e.stamp_ns)
+    ends = [_time_column(rr, ctx.timeline, e.stamp_ns[[0, -1]])]
+    for i, leg in enumerate(("left", "right")):
+        color = np.array(LEG_COLORS[leg], dtype=np.uint8)
+        vel = getattr(e, f"vel_{leg}")
+        if vel is not None and np.isfinite(vel).any():
+            rec.log(f"motion/{leg}/speed", rr.SeriesLines(names=["contact-point speed"], colors=[color]),
+                    static=True)  # fmt: skip
+            send(f"motion/{leg}/speed", rr.Scalars.columns(scalars=np.hypot(vel[:, 0], vel[:, 1])))
+        if e.score is not None:
+            rec.log(
+                f"motion/{leg}/score", rr.SeriesLines(names=["slip score"], colors=[SLIP_COLOR]), static=True
+            )
+            send(f"motion/{leg}/score", rr.Scalars.columns(scalars=e.score[:, i]))
+        events = [ev for ev in analysis.events if ev.leg == leg and np.isfinite(ev.peak_speed_mps)]
+        if events:
+            rec.log(f"motion/{leg}/events", rr.SeriesPoints(names=["slip (peak speed)"], colors=[SLIP_COLOR],
+                    markers=["cross"], marker_sizes=[6.0]), static=True)  # fmt: skip
+            peaks = np.array([ev.start_ns for ev in events], dtype=np.int64)
+            send(f"motion/{leg}/events", rr.Scalars.columns(scalars=[ev.peak_speed_mps for ev in events]),
+                 times=[_time_column(rr, ctx.timeline, peaks)])  # fmt: skip
+        if e.traction is not None and n:
+            rec.log(
+                f"friction/{leg}/traction", rr.SeriesLines(names=["|F_t|/F_n"], colors=[color]), static=True
+            )
+            send(f"friction/{leg}/traction", rr.Scalars.columns(scalars=e.traction[:, i]))
+        f = analysis.friction.get(leg)
+        for name, value, shade in (("mu_kinetic", f.mu_kinetic if f else np.nan, (200, 60, 60)),
+                                   ("mu_static_min", f.mu_static_min if f else np.nan, (60, 60, 200))):  # fmt: skip
+            if np.isfinite(value):
+                rec.log(f"friction/{leg}/{name}", rr.SeriesLines(names=[name.replace("_", " ")], colors=[shade]),
+                        static=True)  # fmt: skip
+                send(f"friction/{leg}/{name}", rr.Scalars.columns(scalars=[value, value]), times=ends)
+    if analysis.steps:
+        steps = analysis.steps
+        texts = [
+            f"{s.leg} step {s.step}: {(s.end_ns - s.start_ns) / 1e6:.0f} ms, mean Fz {s.mean_fz_n:.0f} N, "
+            f"peak traction {s.peak_traction:.2f}"
+            + (f", SLIPPED {s.distance_m * 1e3:.1f} mm" if s.slipped else "")
+            + (f", mu_k {s.mu_kinetic:.3f}" if np.isfinite(s.mu_kinetic) else "")
+            for s in steps
+        ]
+        send("steps", rr.TextLog.columns(text=texts, level=["WARN" if s.slipped else "INFO" for s in steps]),
+             times=[_time_column(rr, ctx.timeline, np.array([s.start_ns for s in steps], dtype=np.int64))])  # fmt: skip
 
 
 def _lighter(color: NDArray[np.uint8]) -> NDArray[np.uint8]:
