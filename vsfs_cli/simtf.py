@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from vsfs_cli.signals import F64, Channel, Transforms
+from vsfs_cli.tftree import quat_mul, rotate
 from vsfs_cli.simulate import GaitSpec, Leg, Simulation, Truth, _at, _clock
 
 TF_TYPE = "tf2_msgs/msg/TFMessage"
@@ -44,6 +45,10 @@ def tf_channels(spec: GaitSpec, truth: Truth, rng: np.random.Generator) -> dict[
     feet = {leg: _at(truth, header, getattr(truth, f"foot_{leg}")) for leg in ("left", "right")}
     fields = {"lx": feet["left"][:, 0], "ly": feet["left"][:, 1],
               "rx": feet["right"][:, 0], "ry": feet["right"][:, 1]}  # fmt: skip
+    if spec.tf_base:  # base_link at the CoM, turned as the IMU: the soles as the encoders would see them
+        fields |= {"bx": _at(truth, header, truth.com)[:, 0], "by": _at(truth, header, truth.com)[:, 1]}
+        quat = _at(truth, header, truth.imu_quat)
+        fields |= {k: quat[:, i] / np.linalg.norm(quat, axis=1) for i, k in enumerate(("qw", "qx", "qy", "qz"))}
     static = {"ft_height": np.array([spec.ft_height])}
     return {
         "tf": Channel("/tf", TF_TYPE, header, log, fields, frame_id="world"),
@@ -67,10 +72,28 @@ def edges(sim: Simulation, role: str, i: int) -> list[tuple[int, str, str, tuple
         return [(stamp, SOLE[leg], SENSOR[leg], (0.0, 0.0, d, 1.0, 0.0, 0.0, 0.0)) for leg in SOLE]
     q = _yaw_quat(sim.spec)
     f = ch.fields
+    if "bx" in f:
+        return _base_edges(sim, stamp, i, q)
     return [
         (stamp, "world", SOLE["left"], (float(f["lx"][i]), float(f["ly"][i]), 0.0, *q)),
         (stamp, "world", SOLE["right"], (float(f["rx"][i]), float(f["ry"][i]), 0.0, *q)),
     ]
+
+
+def _base_edges(
+    sim: Simulation, stamp: int, i: int, yaw: tuple[float, float, float, float]
+) -> list[tuple[int, str, str, tuple[float, ...]]]:
+    """world -> base_link -> l_sole, r_sole: the soles in the base frame, R_baseᵀ (sole − base)."""
+    f = sim.channels["tf"].fields
+    qb = np.array([f[k][i] for k in ("qw", "qx", "qy", "qz")])
+    base = np.array([f["bx"][i], f["by"][i], sim.spec.com_height])
+    inv = qb * np.array([1.0, -1.0, -1.0, -1.0])
+    out = [(stamp, "world", "base_link", (*base.tolist(), *qb.tolist()))]
+    q_sole = quat_mul(inv[None], np.array([yaw]))[0]
+    for leg, (x, y) in (("left", (f["lx"][i], f["ly"][i])), ("right", (f["rx"][i], f["ry"][i]))):
+        r = rotate(inv[None], (np.array([x, y, 0.0]) - base)[None])[0]
+        out.append((stamp, "base_link", SOLE[leg], (*r.tolist(), *q_sole.tolist())))
+    return out
 
 
 def transforms(sim: Simulation) -> Transforms:

@@ -148,6 +148,7 @@ class GaitSpec:
     publish_zmp: bool = True  # False: no ZMP channel; the ZMP must come from the feet
     publish_tf: bool = False  # /tf: world -> l_sole, r_sole (tf_rate); /tf_static: *_sole -> *_ft
     tf_rate: float = 100.0
+    tf_base: bool = False  # /tf through base_link: world -> base_link (the CoM, IMU orientation) -> soles
     ft_height: float = 0.0  # m, F/T sensor origin above the sole: torques τ = (d·f_y, −d·f_x, 0)
     wrench_frame: Literal["world", "foot"] = "world"  # "foot": wrenches in l_ft / r_ft (foot yaw)
 
@@ -587,6 +588,14 @@ def _imu_channel(spec: GaitSpec, truth: Truth, rng: np.random.Generator) -> Chan
     quat = _quantise(quat, QUAT_LSB)
     fields = {name: f_imu[:, i] for i, name in enumerate(("ax", "ay", "az"))}
     fields |= {name: quat[:, i] for i, name in enumerate(("qw", "qx", "qy", "qz"))}
+    if spec.tf_base:  # the kinematic log: a gyro consistent with the trunk's sway, ω = 2 (q* ⊗ q̇)_xyz
+        q = truth.imu_quat / np.linalg.norm(truth.imu_quat, axis=-1, keepdims=True)
+        dq = np.gradient(q, GRID_PERIOD_NS / 1e9, axis=0)
+        w, v = q[:, :1], q[:, 1:]
+        dw, dv = dq[:, :1], dq[:, 1:]
+        omega = 2.0 * (w * dv - dw * v - np.cross(v, dv))
+        gyro = _at(truth, header, omega)
+        fields |= {name: gyro[:, i] for i, name in enumerate(("gx", "gy", "gz"))}
     return Channel(TOPICS["imu"], MSGTYPES["imu"], header, log, fields)
 
 
