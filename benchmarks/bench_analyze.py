@@ -3,10 +3,13 @@
     python benchmarks/bench_analyze.py                 # 5-minute logs: MCAP, ROS 1 bag, ROS 2 sqlite3 bag
     python benchmarks/bench_analyze.py --hour          # also the 1-hour MCAP: time and peak RSS
     python benchmarks/bench_analyze.py --no-peer       # skip (b), which takes about a minute
+    python benchmarks/bench_analyze.py --fused-only    # only the fused detector vs paper on the TF log
 
 (a) `vsfs analyze LOG --format csv` in a fresh process (what a user waits for, imports included);
 (b) the peer script (benchmarks/peer_script.py): mcap-ros2-support + pandas + filterpy;
 (c) the floor (benchmarks/floors.py): read and decompress every chunk / fetch every row, parse nothing.
+(d) the fused detector's cost: the 5-minute log with base -> foot TF at 500 Hz (and a gyro), analysed
+    with `--detector paper` and `--detector fused`, interleaved; the ratio fused / paper.
 Times are the best of --repeat runs with a warm page cache; peak RSS from /usr/bin/time -v.
 Logs are generated with the project's simulator and cached in --work.
 """
@@ -70,6 +73,35 @@ def make_mcap(work: Path, minutes: float) -> Path:
     write_simulation(sim, path)
     print(f"  simulated {path} in {time.perf_counter() - t:.1f} s", flush=True)
     return path
+
+
+def make_tf_mcap(work: Path, minutes: float, tf_rate: float = 500.0) -> Path:
+    """The 5-minute walk with the encoders' TF (world -> base_link -> soles) at tf_rate and a gyro."""
+    from vsfs_cli.simlogs import write_simulation
+    from vsfs_cli.simulate import GaitSpec, simulate
+
+    path = work / f"walk{minutes:g}min_tf{tf_rate:g}" / "walk_tf.mcap"
+    if path.exists():
+        return path
+    t = time.perf_counter()
+    spec = GaitSpec(steps=steps_for(minutes), seed=6, publish_tf=True, tf_rate=tf_rate, tf_base=True)
+    write_simulation(simulate(spec), path)
+    print(f"  simulated {path} in {time.perf_counter() - t:.1f} s", flush=True)
+    return path
+
+
+def bench_detectors(work: Path, minutes: float, repeat: int) -> dict[str, object]:
+    """(d): vsfs analyze --format csv with --detector paper and fused on the TF log, interleaved runs."""
+    log = make_tf_mcap(work, minutes)
+    out = work / "out_detector"
+    times: dict[str, list[float]] = {"paper": [], "fused": []}
+    for _ in range(repeat):
+        for det in ("paper", "fused"):
+            args = ["analyze", str(log), "--out", str(out), "--format", "csv", "--detector", det]
+            times[det].append(run_vsfs(args, out)[0])
+    best_of = {k: min(v) for k, v in times.items()}
+    return {"log": str(log), "messages": _count(log), "paper_s": best_of["paper"], "fused_s": best_of["fused"],
+            "fused_over_paper": best_of["fused"] / best_of["paper"], "runs": times}  # fmt: skip
 
 
 def _mcap_messages(path: Path):  # noqa: ANN202
@@ -178,7 +210,9 @@ def run_vsfs(args: list[str], out: Path | None = None) -> tuple[float, float, st
 
 
 def analyze(log: Path, out: Path, formats: str, repeat: int) -> tuple[float, float]:
-    runs = [run_vsfs(["analyze", str(log), "--out", str(out), "--format", formats], out) for _ in range(repeat)]
+    runs = [
+        run_vsfs(["analyze", str(log), "--out", str(out), "--format", formats], out) for _ in range(repeat)
+    ]
     return min(r[0] for r in runs), max(r[1] for r in runs)
 
 
@@ -208,8 +242,18 @@ def main() -> None:
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--hour", action="store_true", help="also the 60-minute MCAP (time, peak RSS)")
     ap.add_argument("--json", type=Path, help="write all figures to this file")
+    ap.add_argument("--fused-only", action="store_true", help="only (d): fused vs paper on the TF log")
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
+    if args.fused_only:
+        d = bench_detectors(args.work, args.minutes, args.repeat)
+        print(f"(d) TF log, --detector paper {d['paper_s']:.2f} s, fused {d['fused_s']:.2f} s: "
+              f"fused / paper = {d['fused_over_paper']:.3f} (goal <= 1.25)", flush=True)  # fmt: skip
+        text = json.dumps(d, indent=2, default=float)
+        if args.json:
+            args.json.write_text(text + "\n")
+        print(text)
+        return
     res: dict[str, object] = {
         "machine": f"{platform.node()} {platform.machine()} {os.cpu_count()} cores, "
         f"{platform.platform()}, Python {platform.python_version()}",
@@ -271,6 +315,11 @@ def main() -> None:
     res["kalman"] = bench_kalman()
     print(f"    kalman core: {res['kalman']}", flush=True)
 
+    d = bench_detectors(args.work, args.minutes, args.repeat)
+    res["detectors_tf500"] = d
+    print(f"(d) TF log, --detector paper {d['paper_s']:.2f} s, fused {d['fused_s']:.2f} s: "
+          f"fused / paper = {d['fused_over_paper']:.3f} (goal <= 1.25)", flush=True)  # fmt: skip
+
     if not args.no_peer:
         import peer_script
 
@@ -280,7 +329,10 @@ def main() -> None:
         res["peer_s"] = b
         if isinstance(a["mcap"], float):
             res["b_over_a"] = b / a["mcap"]
-        print(f"(b) peer script: {b:.1f} s; b/a = {res.get('b_over_a', float('nan')):.1f} (goal >= 30)", flush=True)
+        print(
+            f"(b) peer script: {b:.1f} s; b/a = {res.get('b_over_a', float('nan')):.1f} (goal >= 30)",
+            flush=True,
+        )
 
     if args.hour:
         hour = make_mcap(args.work, 60.0)
@@ -288,8 +340,11 @@ def main() -> None:
         res["hour_floor_s"] = best(lambda: floors.floor_mcap(hour), 1)
         t, r = analyze(hour, out, "csv", 1)
         res["hour_analyze_s"], res["hour_peak_rss_mib"] = t, r
-        print(f"    1 h: {res['hour_messages']} msgs, floor {res['hour_floor_s']:.2f} s, analyze {t:.1f} s, "
-              f"peak RSS {r:.0f} MiB (goal <= 2560)", flush=True)
+        print(
+            f"    1 h: {res['hour_messages']} msgs, floor {res['hour_floor_s']:.2f} s, analyze {t:.1f} s, "
+            f"peak RSS {r:.0f} MiB (goal <= 2560)",
+            flush=True,
+        )
 
     text = json.dumps(res, indent=2, default=float)
     if args.json:

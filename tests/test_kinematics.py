@@ -1,0 +1,113 @@
+"""Foot contact points from TF (kinematics.py, through align.to_grid): frames found from the tree, the
+rules for odd logs, and the LIPM simulator's kinematic log at 100 and 1000 Hz."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vsfs_cli.align import to_grid
+from vsfs_cli.errors import InputError
+from vsfs_cli.kinematics import Wrench, foot_kinematics
+from vsfs_cli.params import ChannelParams
+from vsfs_cli.signals import Transforms
+from vsfs_cli.simulate import GaitSpec, simulate
+from vsfs_cli.tftree import TfTree
+
+N = 200
+STAMPS = 10**18 + np.arange(N, dtype=np.int64) * 1_000_000
+IDENTITY = (1.0, 0.0, 0.0, 0.0)
+
+
+def _tree(edges: list[tuple[str, str, tuple[float, float, float], bool]], odom_jumps: bool = False) -> TfTree:
+    """Edges (parent, child, translation, static), each sampled at every stamp (static: once)."""
+    stamp, par, chi, tr, rot, st = [], [], [], [], [], []
+    rng = np.random.default_rng(0)
+    for parent, child, xyz, static in edges:
+        times = STAMPS[:1] if static else STAMPS
+        for t in times:
+            p = np.array(xyz, dtype=float)
+            if odom_jumps and child == "base_link":
+                p = p + rng.normal(0, 5.0, 3)  # an estimator that is nowhere near the truth
+            stamp.append(int(t)), par.append(parent), chi.append(child), tr.append(p), rot.append(IDENTITY)
+            st.append(static)
+    tf = Transforms(np.array(stamp), np.array(stamp), tuple(par), tuple(chi), np.array(tr), np.array(rot),
+                    np.array(st))  # fmt: skip
+    return TfTree(tf)
+
+
+def _wrenches(frame: str = "") -> dict[str, Wrench]:
+    f = np.tile([0.0, 0.0, 300.0], (N, 1))
+    return {leg: Wrench(f, None, frame.replace("*", leg[0])) for leg in ("left", "right")}
+
+
+ROBOT = [("odom", "base_link", (1.0, 2.0, 0.9), False), ("base_link", "l_foot", (0.0, 0.1, -0.8), False),
+         ("base_link", "r_foot", (0.0, -0.1, -0.8), False)]  # fmt: skip
+
+
+def test_defaults_from_the_tree_and_the_imu_missing_from_tf() -> None:
+    kin, warnings = foot_kinematics(
+        _tree(ROBOT), STAMPS, ChannelParams(), "imu_link", _wrenches("*_foot"), None, 0.04
+    )
+    assert kin is not None
+    assert kin.frames == "base_link: imu base_link, left l_foot, right r_foot"
+    np.testing.assert_allclose(kin.left, np.tile([0.0, 0.1, -0.84], (N, 1)))  # the sole, 4 cm below
+    np.testing.assert_allclose(kin.right_rate, 0.0, atol=1e-12)
+    assert any("imu_link" in w and "taken as the base frame" in w for w in warnings)
+
+
+def test_odom_to_base_link_is_never_read() -> None:
+    good, _ = foot_kinematics(_tree(ROBOT), STAMPS, ChannelParams(), "", _wrenches("*_foot"), None, 0.0)
+    bad, _ = foot_kinematics(
+        _tree(ROBOT, odom_jumps=True), STAMPS, ChannelParams(), "", _wrenches("*_foot"), None, 0.0
+    )
+    assert good is not None and bad is not None
+    np.testing.assert_array_equal(good.left, bad.left)
+    np.testing.assert_array_equal(good.left_rate, bad.left_rate)
+
+
+def test_feet_found_by_name_and_imu_frame_used_when_in_tf() -> None:
+    edges = [*ROBOT, ("base_link", "imu_link", (0.1, 0.0, 0.2), True)]
+    kin, warnings = foot_kinematics(
+        _tree(edges), STAMPS, ChannelParams(), "imu_link", _wrenches("world"), None, 0.0
+    )
+    assert kin is not None and kin.frames == "base_link: imu imu_link, left l_foot, right r_foot"
+    np.testing.assert_allclose(kin.left[0], [-0.1, 0.1, -1.0])  # relative to the IMU
+    assert not any("taken as the base frame" in w for w in warnings)
+
+
+def test_feet_hanging_from_the_world_are_no_kinematics() -> None:
+    edges = [("world", "l_sole", (0.0, 0.1, 0.0), False), ("world", "r_sole", (0.0, -0.1, 0.0), False)]
+    kin, warnings = foot_kinematics(_tree(edges), STAMPS, ChannelParams(), "", _wrenches(), None, 0.0)
+    assert kin is None
+    assert warnings and warnings[0].startswith("kinematic evidence not used")
+
+
+def test_configured_frames_must_be_in_tf() -> None:
+    with pytest.raises(InputError, match="base_frame"):
+        foot_kinematics(_tree(ROBOT), STAMPS, ChannelParams(base_frame="pelvis"), "", _wrenches(), None, 0.0)
+    with pytest.raises(InputError, match="left_frame"):
+        foot_kinematics(_tree(ROBOT), STAMPS, ChannelParams(left_frame="lf"), "", _wrenches(), None, 0.0)
+
+
+@pytest.mark.parametrize("rate", [100.0, 1000.0])
+def test_lipm_kinematic_log_still_feet_at_any_tf_rate(rate: float) -> None:
+    """The LIPM walk (no slips move its feet) with base -> foot TF at 100 and 1000 Hz, wrenches in the
+    foot frames: every stance foot's contact point stays still, and the truth's sole is where it is."""
+    spec = GaitSpec(steps=2, stand_start=0.6, stand_end=0.4, seed=3, heading_deg=30.0, publish_tf=True,
+                    tf_rate=rate, tf_base=True, ft_height=0.05, wrench_frame="foot")  # fmt: skip
+    sim = simulate(spec)
+    sig = to_grid(sim.raw_log(), channels=ChannelParams(), ft_sensor_height=0.05, kinematics=True)
+    assert sig.has_kinematics and sig.kinematics.startswith("base_link:")
+    assert sig.left_rate_in_imu is not None
+    k = np.searchsorted(sim.truth.stamp_ns, sig.stamp_ns)
+    stance = sim.truth.contact[k, 0]
+    # in the IMU frame the foot moves only as the body does: its material rate is the body's motion
+    assert np.abs(sig.left_in_imu[stance, 2] + spec.com_height).max() < 0.02
+    from vsfs_cli.core.frames import rotate
+
+    q = sig.imu_quat / np.linalg.norm(sig.imu_quat, axis=1, keepdims=True)
+    world_rate = rotate(sig.left_rate_in_imu, q)[:, :2]
+    # v_foot = v_b + d(R r)/dt = 0 in stance; with the trunk turning slowly d(R r)/dt ≈ R ṙ
+    v = sim.truth.com_vel[k] + world_rate
+    assert np.median(np.abs(v[stance])) < 0.01
