@@ -61,7 +61,8 @@ def test_odom_to_base_link_is_never_read() -> None:
     bad, _ = foot_kinematics(
         _tree(ROBOT, odom_jumps=True), STAMPS, ChannelParams(), "", _wrenches("*_foot"), None, 0.0
     )
-    assert good is not None and bad is not None
+    assert good is not None
+    assert bad is not None
     np.testing.assert_array_equal(good.left, bad.left)
     np.testing.assert_array_equal(good.left_rate, bad.left_rate)
 
@@ -71,7 +72,8 @@ def test_feet_found_by_name_and_imu_frame_used_when_in_tf() -> None:
     kin, warnings = foot_kinematics(
         _tree(edges), STAMPS, ChannelParams(), "imu_link", _wrenches("world"), None, 0.0
     )
-    assert kin is not None and kin.frames == "base_link: imu imu_link, left l_foot, right r_foot"
+    assert kin is not None
+    assert kin.frames == "base_link: imu imu_link, left l_foot, right r_foot"
     np.testing.assert_allclose(kin.left[0], [-0.1, 0.1, -1.0])  # relative to the IMU
     assert not any("taken as the base frame" in w for w in warnings)
 
@@ -80,7 +82,8 @@ def test_feet_hanging_from_the_world_are_no_kinematics() -> None:
     edges = [("world", "l_sole", (0.0, 0.1, 0.0), False), ("world", "r_sole", (0.0, -0.1, 0.0), False)]
     kin, warnings = foot_kinematics(_tree(edges), STAMPS, ChannelParams(), "", _wrenches(), None, 0.0)
     assert kin is None
-    assert warnings and warnings[0].startswith("kinematic evidence not used")
+    assert warnings
+    assert warnings[0].startswith("kinematic evidence not used")
 
 
 def test_configured_frames_must_be_in_tf() -> None:
@@ -98,7 +101,8 @@ def test_lipm_kinematic_log_still_feet_at_any_tf_rate(rate: float) -> None:
                     tf_rate=rate, tf_base=True, ft_height=0.05, wrench_frame="foot")  # fmt: skip
     sim = simulate(spec)
     sig = to_grid(sim.raw_log(), channels=ChannelParams(), ft_sensor_height=0.05, kinematics=True)
-    assert sig.has_kinematics and sig.kinematics.startswith("base_link:")
+    assert sig.has_kinematics
+    assert sig.kinematics.startswith("base_link:")
     assert sig.left_rate_in_imu is not None
     k = np.searchsorted(sim.truth.stamp_ns, sig.stamp_ns)
     stance = sim.truth.contact[k, 0]

@@ -90,7 +90,8 @@ def test_fused_without_kinematics_keeps_every_injected_slip() -> None:
     sig = with_slip(gait(), "right", 2.0, 2.2, (60.0, 0.0)).sig
     paper = _run(sig, "paper")
     fused = _run(sig, "fused")
-    assert fused.detector == "fused" and fused.evidence == ("vsfs",)
+    assert fused.detector == "fused"
+    assert fused.evidence == ("vsfs",)
     assert [(e.leg, e.start_ns, e.end_ns, e.peak_n) for e in fused.events] == [
         (e.leg, e.start_ns, e.end_ns, e.peak_n) for e in paper.events
     ]

@@ -1,10 +1,11 @@
+# ruff: noqa: RUF003
 """Base and contact-point velocities against a synthetic log whose answer is known (kin_gait.py)."""
 
 from __future__ import annotations
 
 import numpy as np
-
 from kin_gait import Slide, kin_log
+
 from vsfs_cli.core.frames import world_acceleration
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity
 

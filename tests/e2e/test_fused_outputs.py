@@ -17,7 +17,8 @@ from vsfs_cli.simulate import GaitSpec, InjectedSlip, simulate
 
 runner = CliRunner()
 STEP_COLUMNS = ["leg", "step", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "mean_fz_n",
-                "peak_traction", "slipped", "distance_m", "peak_speed_mps", "peak_slip_n", "mu_kinetic"]  # fmt: skip
+                "peak_traction", "slipped", "distance_m", "peak_speed_mps", "peak_slip_n",
+                "mu_kinetic"]  # fmt: skip
 EVENT_COLUMNS = ["leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "duration_s", "peak_slip_n",
                  "distance_m", "peak_speed_mps", "direction_deg", "phase"]  # fmt: skip
 NEW_SLIP = ["vel_left_x", "vel_left_y", "vel_right_x", "vel_right_y", "traction_left", "traction_right",
@@ -26,7 +27,7 @@ NEW_SLIP = ["vel_left_x", "vel_left_y", "vel_right_x", "vel_right_y", "traction_
 
 @pytest.fixture(scope="module")
 def tf_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A LIPM walk with base -> foot TF at 200 Hz and one injected force-deficit slip (the feet never move)."""
+    """A LIPM walk with base -> foot TF at 200 Hz and an injected force-deficit slip (no foot moves)."""
     spec = GaitSpec(steps=3, stand_start=1.0, stand_end=0.5, seed=4, publish_tf=True, tf_rate=200.0,
                     tf_base=True, slips=(InjectedSlip("right", 3.4, 0.25, 60.0),))  # fmt: skip
     return write_simulation(simulate(spec), tmp_path_factory.mktemp("tf") / "walk_tf.mcap")[0]
@@ -62,7 +63,8 @@ def test_fused_is_the_default_with_kinematics(tf_log: Path, tmp_path: Path) -> N
 
 def test_paper_detector_on_the_same_log(tf_log: Path, tmp_path: Path) -> None:
     s = _analyze(tf_log, tmp_path, "--detector", "paper")
-    assert s["detector"] == "paper" and s["evidence"] == ["vsfs"]
+    assert s["detector"] == "paper"
+    assert s["evidence"] == ["vsfs"]
     assert s["legs"]["right"]["events"] >= 1  # the injected deficit is what the paper's method sees
     slip = pd.read_csv(tmp_path / "walk_tf.slip.csv")
     assert slip["vel_left_x"].isna().all()
