@@ -101,7 +101,9 @@ def fuse(
             )
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
         # trigger's level, since a foot that lands moving skids while it is still lightly loaded
-        touch = np.column_stack([f[:, 2] > TOUCH_SHARE * weight for f in forces]) | contact
+        touch = np.column_stack(
+            [_touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j]) for j, f in enumerate(forces)]
+        )
         score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
         events, slipping = _score_events(sig, score, touch, mags, speed, detect.min_slip_duration)
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
@@ -135,6 +137,17 @@ def fuse(
     return Fused(
         detector, evidence, tuple(events), slipping, vel, traction, score, tuple(steps), friction, noise
     )
+
+
+def _touching(light: Bool, contact: Bool) -> Bool:
+    """Rows of the runs of `light` load that reach a contact run: the touch-down and lift-off around a
+    stance. A run that never reaches contact is the swing foot's own inertia on the sensor, not ground."""
+    out = np.array(contact, dtype=bool)
+    starts, stops = runs(light | contact)
+    for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
+        if contact[a:b].any():
+            out[a:b] = True
+    return out
 
 
 def _velocities(

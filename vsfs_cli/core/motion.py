@@ -33,10 +33,10 @@ from vsfs_cli.signals import F64, Bool
 @dataclass(frozen=True)
 class MotionParams:
     knot_rows: int = 10  # rows per filter step (10 ms on the 1 ms grid); even
-    accel_noise: float = 0.03  # m/s^1.5: white acceleration error density (IMU noise, tilt jitter)
+    accel_noise: float = 0.035  # m/s^1.5: white acceleration error density (IMU noise, tilt jitter)
     bias_walk: float = 0.01  # m/s^2.5: random walk of the world-frame acceleration bias
     gate: float = 11.34  # chi-square (3 dof, 99 %) a foot's innovation must stay below
-    min_odometry_noise: float = 0.02  # m/s, floor of the measured leg-odometry noise (with the IMU jitter)
+    min_odometry_noise: float = 0.007  # m/s, floor of the measured leg-odometry noise
     default_odometry_noise: float = 0.02  # m/s, when the log has no double support to measure it
     rate_rows: int = 5  # ṙ and ω × r averaged over ±rate_rows rows (10 ms): encoder and gyro noise
 

@@ -1,0 +1,227 @@
+"""The fused detector's goals (issue 13), measured on the physics bench beside `--detector paper`.
+
+    python benchmarks/bench_fused.py [--only clean,patch_one] [--formats mcap,ros1,ros2,csv]
+                                     [--out DIR] [--no-results]
+
+Every scenario of benchmarks/physics/scenarios.toml is simulated once, written in every format and run
+through `vsfs analyze --detector paper` and `--detector fused` (bench_physics.run_one). MCAP and the two
+bag formats carry /tf (base -> foot from the encoders): the kinematic goals are measured on them. The
+CSV log carries what CSV can hold, no TF: the forces-only goal (fused never worse than paper).
+Per scenario, over the TF formats (worst of the three) and the CSV:
+- event F1 (same leg, overlapping with 50 ms slack), false events on the no-slip cases, median onset
+  latency of the found events (bench_physics / sim.physics.score);
+- slip speed: RMS of |v| (slip.csv vel_<leg>) minus the truth's contact-point speed over the samples the
+  truth labels as sliding and vsfs has in contact;
+- kinetic μ: per slipped stance of steps.csv with a mu_kinetic, |mu_kinetic − μ of the ground under the
+  foot's centre of pressure at mid-stance| (a patch's μ, else the floor's).
+The goals table goes into benchmarks/RESULTS.md between the fused-goals markers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import bench_physics as bp
+from vsfs_cli.sim.physics import simulate_physics
+from vsfs_cli.sim.physics.logs import PhysicsSimulation
+from vsfs_cli.sim.physics.run import _patches
+from vsfs_cli.sim.physics.scenarios import load_scenarios
+from vsfs_cli.sim.physics.score import on_truth_grid
+from vsfs_cli.sim.physics.truth import slip_labels, speeds
+
+START, END = "<!-- fused-goals:start -->", "<!-- fused-goals:end -->"
+TF_FORMATS = ("mcap", "ros1", "ros2")
+MU_TOLERANCE = 0.03
+
+
+@dataclass(frozen=True)
+class Measured:
+    run: bp.Run
+    speed_rms: float  # m/s, while sliding
+    mu_errors: tuple[float, ...]  # per slipped stance with a mu_kinetic
+
+    @property
+    def mu_error(self) -> float:
+        return float(np.median(self.mu_errors)) if self.mu_errors else math.nan
+
+
+def ground_mu(sim: PhysicsSimulation, xy: np.ndarray) -> float:
+    """μ of the ground at a world point: the patch it lies on, else the floor."""
+    for p in _patches(sim.scenario, sim.reference):
+        c, s = math.cos(math.radians(p.yaw_deg)), math.sin(math.radians(p.yaw_deg))
+        dx, dy = xy[0] - p.x, xy[1] - p.y
+        if abs(c * dx + s * dy) <= p.length / 2 and abs(-s * dx + c * dy) <= p.width / 2:
+            return float(p.mu)
+    return float(sim.scenario.mu)
+
+
+def measure(sim: PhysicsSimulation, run: bp.Run) -> Measured:
+    table = pd.read_csv(run.slip_csv)
+    ns = table["stamp_ns"].to_numpy(np.int64)
+    labels = slip_labels(sim.record)
+    truth_speed = speeds(sim.record)
+    errors = []
+    for i, leg in enumerate(("left", "right")):
+        v = np.hypot(table[f"vel_{leg}_x"], table[f"vel_{leg}_y"]).to_numpy()
+        contact = table[f"contact_{leg}"].to_numpy(np.float64)
+        sp = on_truth_grid(sim.stamp_ns, ns, v)
+        ok = labels[i] & np.isfinite(sp) & (on_truth_grid(sim.stamp_ns, ns, contact) > 0.5)
+        errors.append(sp[ok] - truth_speed[i][ok])
+    e = np.concatenate(errors)
+    rms = float(np.sqrt(np.mean(e**2))) if len(e) else math.nan
+    steps = pd.read_csv(run.slip_csv.with_name(run.slip_csv.name.replace(".slip.csv", ".steps.csv")))
+    mu_err = []
+    t0 = int(sim.stamp_ns[0])
+    for s in steps.itertuples():
+        if not (s.slipped and np.isfinite(s.mu_kinetic)):
+            continue
+        k = int(np.clip(((int(s.start_stamp_ns) + int(s.end_stamp_ns)) // 2 - t0) // 1_000_000, 0, len(sim.stamp_ns) - 1))
+        i = 0 if s.leg == "left" else 1
+        mu_err.append(abs(float(s.mu_kinetic) - ground_mu(sim, sim.record.cop[i, k, :2])))
+    return Measured(run, rms, tuple(mu_err))
+
+
+def _f(x: float, digits: int = 2) -> str:
+    return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def goals_table(measured: list[Measured], no_slip: set[str], sims: dict[str, PhysicsSimulation]) -> list[str]:
+    by = {(m.run.scenario, m.run.fmt, m.run.detector): m for m in measured}
+    lines = [
+        "| scenario | truth events | paper F1 (TF logs) | fused F1 (TF logs) | false events paper / fused | "
+        "onset median ms fused | slip speed RMS cm/s fused | kinetic μ error fused (stances) | "
+        "forces only (CSV) F1 paper / fused |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, sim in sims.items():
+        tf = [f for f in TF_FORMATS if (name, f, "fused") in by]
+
+        def worst(det: str, fmts: list[str] = tf, key: str = "f1") -> float:
+            vals = [getattr(by[name, f, det].run.score, key) for f in fmts]
+            vals = [v for v in vals if not math.isnan(v)]
+            return min(vals) if vals else math.nan
+
+        def span(det: str) -> str:
+            vals = [by[name, f, det].run.score.f1 for f in tf]
+            lo, hi = min(vals), max(vals)
+            return _f(lo) if math.isnan(lo) or abs(hi - lo) < 5e-3 else f"{_f(lo)}–{_f(hi)}"
+
+        false = {d: max(by[name, f, d].run.score.false_events for f in tf) for d in ("paper", "fused")}
+        lat = [by[name, f, "fused"].run.score.median_latency_s for f in tf]
+        lat = [x for x in lat if not math.isnan(x)]
+        rms = max(by[name, f, "fused"].speed_rms for f in tf)
+        mu = [e for f in tf[:1] for e in by[name, f, "fused"].mu_errors]
+        csv = ("csv", "csv")
+        forces = (
+            f"{_f(by[name, 'csv', 'paper'].run.score.f1)} / {_f(by[name, 'csv', 'fused'].run.score.f1)}"
+            if all((name, c, d) in by for c, d in zip(csv, ("paper", "fused"), strict=True))
+            else "–"
+        )
+        tag = " (no slip)" if name in no_slip else ""
+        lines.append(
+            f"| {name}{tag} | {len(sim.events)} | {span('paper')} | {span('fused')} | {false['paper']} / {false['fused']} | "
+            f"{_f(1000 * max(lat), 0) if lat else '–'} | {_f(100 * rms, 1)} | "
+            f"{_f(float(np.median(mu)), 3) if mu else '–'} ({len(mu)}) | {forces} |"
+        )
+    return lines
+
+
+def verdicts(measured: list[Measured], no_slip: set[str]) -> list[str]:
+    fused_tf = [m for m in measured if m.run.detector == "fused" and m.run.fmt in TF_FORMATS]
+    slip = [m for m in fused_tf if m.run.scenario not in no_slip]
+    f1 = [m.run.score.f1 for m in slip]
+    false = sum(m.run.score.false_events for m in fused_tf if m.run.scenario in no_slip)
+    lats = [x for m in slip for x in m.run.score.latencies_s]
+    rms = [m.speed_rms for m in slip if not math.isnan(m.speed_rms)]
+    mu = [e for m in slip if m.run.fmt == "mcap" for e in m.mu_errors]
+    by = {(m.run.scenario, m.run.fmt, m.run.detector): m for m in measured}
+    worse = [s for (s, f, d) in by if f == "csv" and d == "fused" and (s, f, "paper") in by
+             and _worse(by[s, f, "fused"].run.score, by[s, f, "paper"].run.score)]  # fmt: skip
+    met = lambda ok: "met" if ok else "NOT met"  # noqa: E731
+    return [
+        f"- event F1 >= 0.95 on every slip scenario (TF logs): worst {_f(min(f1))}, "
+        f"{sum(v >= 0.95 for v in f1)} of {len(f1)} runs: {met(min(f1) >= 0.95)}",
+        f"- no false events on the no-slip cases: {false}: {met(false == 0)}",
+        f"- median onset latency <= 20 ms: {_f(1000 * float(np.median(lats)), 0)} ms over {len(lats)} found "
+        f"events: {met(float(np.median(lats)) <= 0.02)}",
+        f"- slip speed within 2 cm/s RMS while sliding: worst scenario {_f(100 * max(rms), 1)} cm/s, median "
+        f"{_f(100 * float(np.median(rms)), 1)} cm/s: {met(max(rms) <= 0.02)}",
+        f"- kinetic μ within {MU_TOLERANCE} of the ground's: median error {_f(float(np.median(mu)), 3)}, "
+        f"{sum(e <= MU_TOLERANCE for e in mu)} of {len(mu)} slipped stances within: "
+        f"{met(bool(mu) and float(np.median(mu)) <= MU_TOLERANCE)}",
+        f"- forces only (CSV), fused never worse than paper: {'worse on ' + ', '.join(worse) if worse else 'never worse'}: "
+        f"{met(not worse)}",
+    ]
+
+
+def _worse(fused: object, paper: object) -> bool:
+    f, p = fused.f1, paper.f1  # type: ignore[attr-defined]
+    if math.isnan(f) or math.isnan(p):
+        return fused.false_events > paper.false_events  # type: ignore[attr-defined]
+    return f < p - 1e-9
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenarios", type=Path, default=bp.SCENARIOS)
+    ap.add_argument("--only", default="")
+    ap.add_argument("--formats", default=",".join(bp.FORMATS))
+    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--no-results", action="store_true")
+    args = ap.parse_args()
+    scenarios = load_scenarios(args.scenarios)
+    if args.only:
+        scenarios = {n: scenarios[n] for n in args.only.split(",")}
+    formats = args.formats.split(",")
+    t_start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        root = args.out or Path(tmp)
+        sims: dict[str, PhysicsSimulation] = {}
+        measured: list[Measured] = []
+        for name, scn in scenarios.items():
+            sims[name] = sim = simulate_physics(scn)
+            for fmt in formats:
+                for det in ("paper", "fused"):
+                    measured.append(measure(sim, bp.run_one(sim, fmt, det, root, True)))
+            print(f"{name}: done ({time.perf_counter() - t_start:.0f} s)", flush=True)
+        no_slip = {n for n, s in scenarios.items() if not s.expect_slip}
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                cwd=bp.HERE).stdout.strip()  # fmt: skip
+        lines = [
+            "## The fused detector's goals (issue 13)",
+            "",
+            f"`python benchmarks/bench_fused.py` at {commit}, {time.strftime('%Y-%m-%d')}; formats {', '.join(formats)}; "
+            "one configuration (the defaults) for every scenario. F1 over the TF logs is given as the range over "
+            "MCAP, ROS 1 and ROS 2 (identical inputs, so nearly always one value); false events, latency and "
+            "speed RMS are the worst of the three. CSV logs carry no TF: the forces-only column.",
+            "",
+            *goals_table(measured, no_slip, sims),
+            "",
+            "Goals:",
+            "",
+            *verdicts(measured, no_slip),
+        ]
+        text = "\n".join(lines)
+        print(text)
+        if not args.no_results:
+            old = bp.RESULTS.read_text(encoding="utf-8") if bp.RESULTS.exists() else ""
+            block = f"{START}\n{text}\n{END}"
+            new = (old[: old.index(START)] + block + old[old.index(END) + len(END) :]) if START in old else (
+                old.rstrip("\n") + "\n\n" + block + "\n")  # fmt: skip
+            tmp_path = bp.RESULTS.with_suffix(".md.tmp")
+            tmp_path.write_text(new, encoding="utf-8")
+            tmp_path.replace(bp.RESULTS)
+            print(f"wrote {bp.RESULTS}")
+
+
+if __name__ == "__main__":
+    main()
