@@ -1,3 +1,4 @@
+# ruff: noqa: RUF001, RUF002, E501  (tables are wide; en dashes mark "not measured")
 """The fused detector's goals (issue 13), measured on the physics bench beside `--detector paper`.
 
     python benchmarks/bench_fused.py [--only clean,patch_one] [--formats mcap,ros1,ros2,csv]
@@ -27,10 +28,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import bench_physics as bp
 import numpy as np
 import pandas as pd
 
-import bench_physics as bp
 from vsfs_cli.sim.physics import simulate_physics
 from vsfs_cli.sim.physics.logs import PhysicsSimulation
 from vsfs_cli.sim.physics.run import _patches
@@ -84,7 +85,13 @@ def measure(sim: PhysicsSimulation, run: bp.Run) -> Measured:
     for s in steps.itertuples():
         if not (s.slipped and np.isfinite(s.mu_kinetic)):
             continue
-        k = int(np.clip(((int(s.start_stamp_ns) + int(s.end_stamp_ns)) // 2 - t0) // 1_000_000, 0, len(sim.stamp_ns) - 1))
+        k = int(
+            np.clip(
+                ((int(s.start_stamp_ns) + int(s.end_stamp_ns)) // 2 - t0) // 1_000_000,
+                0,
+                len(sim.stamp_ns) - 1,
+            )
+        )
         i = 0 if s.leg == "left" else 1
         mu_err.append(abs(float(s.mu_kinetic) - ground_mu(sim, sim.record.cop[i, k, :2])))
     return Measured(run, rms, tuple(mu_err))
@@ -105,12 +112,7 @@ def goals_table(measured: list[Measured], no_slip: set[str], sims: dict[str, Phy
     for name, sim in sims.items():
         tf = [f for f in TF_FORMATS if (name, f, "fused") in by]
 
-        def worst(det: str, fmts: list[str] = tf, key: str = "f1") -> float:
-            vals = [getattr(by[name, f, det].run.score, key) for f in fmts]
-            vals = [v for v in vals if not math.isnan(v)]
-            return min(vals) if vals else math.nan
-
-        def span(det: str) -> str:
+        def span(det: str, name: str = name, tf: list[str] = tf) -> str:
             vals = [by[name, f, det].run.score.f1 for f in tf]
             lo, hi = min(vals), max(vals)
             return _f(lo) if math.isnan(lo) or abs(hi - lo) < 5e-3 else f"{_f(lo)}–{_f(hi)}"

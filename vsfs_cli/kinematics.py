@@ -148,6 +148,7 @@ def foot_kinematics(
                 return None, [f"kinematic evidence not used: no {leg} foot frame below {base!r} in TF; "
                               f"set [channels] {leg}_frame"]  # fmt: skip
             feet[leg] = named
+    frames = {leg: str(feet[leg]) for leg in ("left", "right")}  # all found by now
     warnings: list[str] = []
     imu = channels.imu_frame or imu_frame_id
     if not imu or not _below(tree, imu, base):
@@ -157,17 +158,17 @@ def foot_kinematics(
         imu = base
     p_imu, q_imu = tree.pose_below(base, imu, stamps)
     inv = _conj(q_imu)
-    period = _tf_period(tree, base, [feet["left"], feet["right"], imu])
+    period = _tf_period(tree, base, [frames["left"], frames["right"], imu])
     step_ns = int(np.median(np.diff(stamps))) if len(stamps) > 1 else 1
     h = max(RATE_ROWS, round(period / step_ns)) if period else RATE_ROWS
     points, rates = {}, {}
     for leg in ("left", "right"):
-        p, q = tree.pose_below(base, feet[leg], stamps)
+        p, q = tree.pose_below(base, frames[leg], stamps)
         p, q = rotate(inv, p - p_imu), quat_mul(inv, q)  # the foot frame in the IMU frame
         w = wrenches[leg]
-        c = _contact_offset(tree, base, feet[leg], w, q, imu_quat, ft_sensor_height, stamps)
-        points[leg], rates[leg] = _material_point(p, q, c, h, step_ns / 1e9)
-    edges = [c for f in (feet["left"], feet["right"], imu) for c in _edges_between(tree, base, f)]
+        cop = _contact_offset(tree, base, frames[leg], w, q, imu_quat, ft_sensor_height, stamps)
+        points[leg], rates[leg] = _material_point(p, q, cop, h, step_ns / 1e9)
+    edges = [e for f in (frames["left"], frames["right"], imu) for e in _edges_between(tree, base, f)]
     if period > COARSE_TF_NS:
         warnings.append(f"base -> foot TF at {1e9 / period:.0f} Hz: contact-point velocities are smoothed "
                         f"over {period / 1e6:.0f} ms")  # fmt: skip
@@ -179,7 +180,7 @@ def foot_kinematics(
             span = f"{t[0] / 1e9:.3f}..{t[-1] / 1e9:.3f} s"
             warnings.append(f"TF {tree.edges[c].parent} -> {c} covers only {span} of the log: the foot "
                             "kinematics beyond it are held, stale")  # fmt: skip
-    described = f"{base}: imu {imu}, left {feet['left']}, right {feet['right']}"
+    described = f"{base}: imu {imu}, left {frames['left']}, right {frames['right']}"
     kin = Kinematics(points["left"], points["right"], rates["left"], rates["right"], described, period)
     return kin, warnings
 

@@ -143,7 +143,7 @@ def _odometry_noise(meas: F64, has: Bool, steps: F64, p: MotionParams) -> float:
         return p.default_odometry_noise
     d = (meas[1:] - meas[:-1] - steps[1:, None, :])[both].ravel()
     mad = float(np.median(np.abs(d - np.median(d))))
-    return max(p.min_odometry_noise, 1.4826 * mad / np.sqrt(2.0))
+    return max(p.min_odometry_noise, 1.4826 * mad / float(np.sqrt(2.0)))
 
 
 def _pass(steps: F64, meas: F64, allowed: Bool, dt: float, sigma: float, p: MotionParams) -> tuple[F64, F64]:
