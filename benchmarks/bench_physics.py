@@ -40,7 +40,12 @@ SCENARIOS = HERE / "physics" / "scenarios.toml"
 RESULTS = HERE / "RESULTS.md"
 START, END = "<!-- physics-bench:start -->", "<!-- physics-bench:end -->"
 # name -> (simlogs format, file name suffix; "" = a ROS 2 bag directory)
-FORMATS = {"mcap": ("mcap", ".mcap"), "ros1": ("bag", ".bag"), "ros2": ("rosbag2-sqlite3", ""), "csv": ("csv", ".csv")}
+FORMATS = {
+    "mcap": ("mcap", ".mcap"),
+    "ros1": ("bag", ".bag"),
+    "ros2": ("rosbag2-sqlite3", ""),
+    "csv": ("csv", ".csv"),
+}
 
 
 @dataclass(frozen=True)
@@ -55,7 +60,9 @@ class Run:
 
 
 def analyze_has_detector() -> bool:
-    out = subprocess.run([sys.executable, "-m", "vsfs_cli", "analyze", "--help"], capture_output=True, text=True)
+    out = subprocess.run(
+        [sys.executable, "-m", "vsfs_cli", "analyze", "--help"], capture_output=True, text=True
+    )
     return "--detector" in out.stdout
 
 
@@ -69,7 +76,9 @@ def read_events(path: Path, t0_ns: int) -> list[Event]:
 
 def slip_magnitude(slip_csv: Path, truth_ns: np.ndarray) -> np.ndarray:
     """(2, N) |F_slip| per leg on the truth's grid."""
-    table = pd.read_csv(slip_csv, usecols=["stamp_ns", "slip_left_x", "slip_left_y", "slip_right_x", "slip_right_y"])
+    table = pd.read_csv(
+        slip_csv, usecols=["stamp_ns", "slip_left_x", "slip_left_y", "slip_right_x", "slip_right_y"]
+    )
     ns = table["stamp_ns"].to_numpy(np.int64)
     return np.stack([
         on_truth_grid(truth_ns, ns, np.hypot(table[f"slip_{leg}_x"], table[f"slip_{leg}_y"]).to_numpy())
@@ -99,42 +108,71 @@ def run_one(sim: PhysicsSimulation, fmt: str, detector: str, root: Path, pass_de
     mag = slip_magnitude(slip_csv, sim.stamp_ns)
     labels = slip_labels(sim.record)
     ok = ~np.isnan(mag)
-    return Run(name, fmt, detector, score_events(truth, detected), roc_auc(labels[ok], mag[ok]), elapsed, slip_csv)
+    return Run(
+        name, fmt, detector, score_events(truth, detected), roc_auc(labels[ok], mag[ok]), elapsed, slip_csv
+    )
 
 
 def _f(x: float, digits: int = 2) -> str:
-    return "–" if math.isnan(x) else f"{x:.{digits}f}"
+    return "-" if math.isnan(x) else f"{x:.{digits}f}"
 
 
 def _ms(x: float) -> str:
-    return "–" if math.isnan(x) else f"{x * 1000:.0f}"
+    return "-" if math.isnan(x) else f"{x * 1000:.0f}"
+
+
+def _row(*cells: object) -> str:
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def _header(*names: str) -> list[str]:
+    return [_row(*names), _row(*["---"] * len(names))]
 
 
 def scenario_table(sims: dict[str, PhysicsSimulation]) -> list[str]:
-    lines = ["| scenario | simulated s | generated s | fell | truth events (single/double) | longest slide mm | total slide mm L / R |",
-             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = _header("scenario", "simulated s", "generated s", "fell", "truth events (single/double)",
+                    "longest slide mm", "total slide mm L / R")  # fmt: skip
     for name, sim in sims.items():
         ev = sim.events
         total = {leg: 1000 * sum(e.distance for e in ev if e.leg == leg) for leg in ("left", "right")}
         single = sum(e.phase == "single" for e in ev)
+        longest = 1000 * max((e.distance for e in ev), default=0)
         lines.append(
-            f"| {name} | {sim.scenario.duration_s:.1f} | {sim.generation_s:.1f} | {'yes' if sim.record.fell else 'no'} | "
-            f"{len(ev)} ({single}/{len(ev) - single}) | {1000 * max((e.distance for e in ev), default=0):.1f} | "
-            f"{total['left']:.0f} / {total['right']:.0f} |"
+            _row(
+                name,
+                f"{sim.scenario.duration_s:.1f}",
+                f"{sim.generation_s:.1f}",
+                "yes" if sim.record.fell else "no",
+                f"{len(ev)} ({single}/{len(ev) - single})",
+                f"{longest:.1f}",
+                f"{total['left']:.0f} / {total['right']:.0f}",
+            )
         )
     return lines
 
 
 def detector_table(runs: list[Run], detector: str, no_slip: set[str]) -> list[str]:
-    lines = [f"Detector `{detector}`:", "",
-             "| scenario | format | truth | detected | precision | recall | F1 | onset median / worst ms | AUC | false events | analyze s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [f"Detector `{detector}`:", ""]
+    lines += _header("scenario", "format", "truth", "detected", "precision", "recall", "F1",
+                     "onset median / worst ms", "AUC", "false events", "analyze s")  # fmt: skip
     for r in (r for r in runs if r.detector == detector):
         s = r.score
+        name = r.scenario + (" (no slip)" if r.scenario in no_slip else "")
+        onset = f"{_ms(s.median_latency_s)} / {_ms(s.worst_latency_s)}"
         lines.append(
-            f"| {r.scenario}{' (no slip)' if r.scenario in no_slip else ''} | {r.fmt} | {s.truth} | {s.detected} | "
-            f"{_f(s.precision)} | {_f(s.recall)} | {_f(s.f1)} | {_ms(s.median_latency_s)} / {_ms(s.worst_latency_s)} | "
-            f"{_f(r.auc)} | {s.false_events} | {r.analyze_s:.1f} |"
+            _row(
+                name,
+                r.fmt,
+                s.truth,
+                s.detected,
+                _f(s.precision),
+                _f(s.recall),
+                _f(s.f1),
+                onset,
+                _f(r.auc),
+                s.false_events,
+                f"{r.analyze_s:.1f}",
+            )
         )
     mine = [r for r in runs if r.detector == detector]
     if mine:
@@ -147,9 +185,13 @@ def detector_table(runs: list[Run], detector: str, no_slip: set[str]) -> list[st
         f1 = 2 * p * rc / (p + rc) if det and truth and p + rc > 0 else math.nan
         aucs = [r.auc for r in mine if not math.isnan(r.auc)]
         false_no_slip = sum(r.score.detected for r in mine if r.scenario in no_slip)
-        lines += ["", f"All runs pooled: precision {_f(p)}, recall {_f(rc)}, F1 {_f(f1)}, median AUC "
-                  f"{_f(float(np.median(aucs)) if aucs else math.nan)}, events on the no-slip cases {false_no_slip} "
-                  f"(over {sum(1 for r in mine if r.scenario in no_slip)} runs)."]  # fmt: skip
+        median_auc = _f(float(np.median(aucs)) if aucs else math.nan)
+        no_slip_runs = sum(1 for r in mine if r.scenario in no_slip)
+        pooled = (
+            f"All runs pooled: precision {_f(p)}, recall {_f(rc)}, F1 {_f(f1)}, median AUC {median_auc}, "
+            f"events on the no-slip cases {false_no_slip} (over {no_slip_runs} runs)."
+        )
+        lines += ["", pooled]
     return lines
 
 
@@ -175,10 +217,15 @@ def phase_table(runs: list[Run], sims: dict[str, PhysicsSimulation], detector: s
             groups["other_double"].append(mag[1 - i][labels[i] & double & ~labels[1 - i]])
             groups["still_single"].append(mag[i][contact[i] & ~double & ~any_slip])
             groups["still_double"].append(mag[i][double & ~any_slip])
-        detected = read_events(r.slip_csv.with_name(r.slip_csv.name.replace(".slip.csv", ".events.csv")), int(sim.stamp_ns[0]))
+        detected = read_events(
+            r.slip_csv.with_name(r.slip_csv.name.replace(".slip.csv", ".events.csv")), int(sim.stamp_ns[0])
+        )
         for e in sim.events:
-            hit = any(d.leg == e.leg and d.start_s - 0.05 <= e.end / 1000 and e.start / 1000 - 0.05 <= d.end_s for d in detected)
-            found[e.phase][0] += hit
+            hit = any(
+                d.leg == e.leg and d.start_s - 0.05 <= e.end / 1000 and e.start / 1000 - 0.05 <= d.end_s
+                for d in detected
+            )
+            found[e.phase][0] += int(hit)
             found[e.phase][1] += 1
     names = {
         "slide_single": "the sliding foot, single support",
@@ -219,7 +266,9 @@ def main() -> None:
     ap.add_argument("--only", default="", help="comma-separated scenario names (default: all)")
     ap.add_argument("--formats", default=",".join(FORMATS))
     ap.add_argument("--detector", default="paper", help="comma-separated: paper, fused")
-    ap.add_argument("--out", type=Path, default=None, help="keep the logs and results here (default: a temp dir)")
+    ap.add_argument(
+        "--out", type=Path, default=None, help="keep the logs and results here (default: a temp dir)"
+    )
     ap.add_argument("--no-results", action="store_true", help="do not write benchmarks/RESULTS.md")
     args = ap.parse_args()
     scenarios = load_scenarios(args.scenarios)
@@ -227,7 +276,9 @@ def main() -> None:
         wanted = args.only.split(",")
         missing = [n for n in wanted if n not in scenarios]
         if missing:
-            raise SystemExit(f"no scenario {', '.join(missing)} in {args.scenarios}; have {', '.join(scenarios)}")
+            raise SystemExit(
+                f"no scenario {', '.join(missing)} in {args.scenarios}; have {', '.join(scenarios)}"
+            )
         scenarios = {n: scenarios[n] for n in wanted}
     formats = args.formats.split(",")
     bad = [f for f in formats if f not in FORMATS]
@@ -243,19 +294,25 @@ def main() -> None:
         runs: list[Run] = []
         for name, scn in scenarios.items():
             sims[name] = simulate_physics(scn)
-            print(f"{name}: simulated in {sims[name].generation_s:.1f} s, {len(sims[name].events)} truth events", flush=True)
+            sim = sims[name]
+            print(
+                f"{name}: simulated in {sim.generation_s:.1f} s, {len(sim.events)} truth events", flush=True
+            )
             for fmt in formats:
                 for det in runnable:
                     runs.append(run_one(sims[name], fmt, det, root, has_flag))
         no_slip = {n for n, s in scenarios.items() if not s.expect_slip}
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=HERE).stdout.strip()
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=HERE
+        ).stdout.strip()
         lines = [
             "## Physics bench (issue 12): the detector against MuJoCo slips",
             "",
-            f"`python benchmarks/bench_physics.py --detector {','.join(detectors)}` at {commit or 'this checkout'}, "
-            f"{time.strftime('%Y-%m-%d')}; formats {', '.join(formats)}. Truth: a foot slips while in contact and its "
-            "contact point moves faster than 2 cm/s; events join gaps < 30 ms and travel >= 3 mm. A detection matches a "
-            "truth event on the same leg overlapping it with 50 ms slack. AUC: per-sample ROC AUC of |F_slip| per leg "
+            f"`python benchmarks/bench_physics.py --detector {','.join(detectors)}` at "
+            f"{commit or 'this checkout'}, {time.strftime('%Y-%m-%d')}; formats {', '.join(formats)}. "
+            "Truth: a foot slips while in contact and its contact point moves faster than 2 cm/s; events "
+            "join gaps < 30 ms and travel >= 3 mm. A detection matches a truth event on the same leg "
+            "overlapping it with 50 ms slack. AUC: per-sample ROC AUC of |F_slip| per leg "
             "against the label, both legs pooled.",
             "",
             "Scenarios:",
@@ -266,7 +323,10 @@ def main() -> None:
         for det in runnable:
             lines += [*detector_table(runs, det, no_slip), "", *phase_table(runs, sims, det), ""]
         for det in skipped:
-            lines += [f"Detector `{det}`: not run (`vsfs analyze` has no --detector option in this checkout).", ""]
+            lines += [
+                f"Detector `{det}`: not run (`vsfs analyze` has no --detector option in this checkout).",
+                "",
+            ]
         text = "\n".join(lines)
         print(text)
         if not args.no_results:

@@ -331,9 +331,9 @@ def simulate(
         Optional[str],  # noqa: UP045
         typer.Option("--scenario", help="physics: a scenario of --scenarios (default: one low-μ patch)."),
     ] = None,
-    scenarios: Annotated[
-        Path, typer.Option("--scenarios", help="physics: the scenario file.")
-    ] = Path("benchmarks/physics/scenarios.toml"),
+    scenarios: Annotated[Path, typer.Option("--scenarios", help="physics: the scenario file.")] = Path(
+        "benchmarks/physics/scenarios.toml"
+    ),
     debug: DebugOpt = False,
 ) -> None:
     """Write a simulated walking log with known slips, its ground truth and a vsfs.toml.
@@ -352,8 +352,15 @@ def simulate(
             changes["imu_bias"] = _triple(imu_bias, "--imu-bias")
         if engine == "physics":
             if slips or com_height is not None:
-                raise ConfigError("--slip and --com-height are for --engine lipm; physics slips come from --scenario")
-            for name, value in (("heading_deg", heading_deg), ("steps", steps), ("mass", mass), ("seed", seed)):
+                raise ConfigError(
+                    "--slip and --com-height are for --engine lipm; physics slips come from --scenario"
+                )
+            for name, value in (
+                ("heading_deg", heading_deg),
+                ("steps", steps),
+                ("mass", mass),
+                ("seed", seed),
+            ):
                 if value is not None:
                     changes[name] = value
             _simulate_physics(out, clean, scenario, scenarios, changes)
@@ -394,7 +401,9 @@ def simulate(
         typer.echo(f"analyse it with: vsfs analyze {out}")
 
 
-def _simulate_physics(out: Path, clean: bool, scenario: str | None, path: Path, changes: dict[str, Any]) -> None:
+def _simulate_physics(
+    out: Path, clean: bool, scenario: str | None, path: Path, changes: dict[str, Any]
+) -> None:
     from dataclasses import replace
 
     from vsfs_cli.sim.physics import PatchSpec, Scenario, simulate_physics, write_physics
@@ -402,7 +411,9 @@ def _simulate_physics(out: Path, clean: bool, scenario: str | None, path: Path, 
     from vsfs_cli.simlogs import LOG_WRITERS
 
     if out.suffix.lower() not in LOG_WRITERS:
-        raise ConfigError(f"cannot simulate into {out.name!r}: name OUT with one of {', '.join(sorted(LOG_WRITERS))}")
+        raise ConfigError(
+            f"cannot simulate into {out.name!r}: name OUT with one of {', '.join(sorted(LOG_WRITERS))}"
+        )
     if clean and scenario:
         raise ConfigError("--clean and --scenario contradict each other; use one")
     if scenario:

@@ -180,6 +180,8 @@ def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, 
     gyro_noise = getattr(sim.spec, "gyro_noise", 0.0)
     gyro_cov = np.diag([max(gyro_noise, 1e-4) ** 2] * 3).ravel()
 
+    zero = vec_t(x=0.0, y=0.0, z=0.0)
+
     def imu(ch: Channel, i: int) -> Any:
         f = ch.fields
         has_gyro = "gx" in f  # the physics simulator's IMU has a gyro; the LIPM one does not
@@ -187,7 +189,7 @@ def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, 
             header=header(int(ch.header_ns[i]), IMU_FRAME_ID, i),
             orientation=quat_t(x=f["qx"][i], y=f["qy"][i], z=f["qz"][i], w=f["qw"][i]),
             orientation_covariance=ori_cov,
-            angular_velocity=vec_t(x=f["gx"][i], y=f["gy"][i], z=f["gz"][i]) if has_gyro else vec_t(x=0.0, y=0.0, z=0.0),
+            angular_velocity=vec_t(x=f["gx"][i], y=f["gy"][i], z=f["gz"][i]) if has_gyro else zero,
             angular_velocity_covariance=gyro_cov if has_gyro else no_gyro,
             linear_acceleration=vec_t(x=f["ax"][i], y=f["ay"][i], z=f["az"][i]),
             linear_acceleration_covariance=acc_cov,
@@ -216,7 +218,10 @@ def _ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, 
         return types["sensor_msgs/msg/JointState"](
             header=header(int(ch.header_ns[i]), ch.frame_id, i),
             name=names,
-            **{kind: np.array([ch.fields[f"{kind}:{n}"][i] for n in names]) for kind in ("position", "velocity", "effort")},
+            **{
+                kind: np.array([ch.fields[f"{kind}:{n}"][i] for n in names])
+                for kind in ("position", "velocity", "effort")
+            },
         )
 
     def tf(role: str) -> Callable[[Channel, int], Any]:

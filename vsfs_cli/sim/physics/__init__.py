@@ -11,7 +11,6 @@ physics (low-μ patches, pushes, fast gaits) and are labelled from the contact-p
     logs.py        files: the log through vsfs_cli.simlogs' writers, the truth beside it
     scenarios.py   scenarios from TOML
 """
-# ruff: noqa: RUF002
 
 from vsfs_cli.sim.physics.logs import PhysicsSimulation, simulate_physics, write_physics
 from vsfs_cli.sim.physics.scenario import PatchSpec, PushSpec, Scenario

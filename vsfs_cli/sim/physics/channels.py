@@ -15,18 +15,29 @@ switching with hysteresis) is assumed not to move; base = stance foot − R·r_s
 IMU's orientation and r from the encoders. It starts at the true pose (odom = world at t = 0) and is
 fooled by exactly the slips the bench is about.
 """
-# ruff: noqa: RUF002, RUF003
+# ruff: noqa: RUF002
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 
+from vsfs_cli.signals import Channel
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.run import Record
-from vsfs_cli.signals import Channel
-from vsfs_cli.simulate import ACC_LSB, FORCE_LSB, MSGTYPES, QUAT_LSB, TOPICS, ZMP_LSB, _at, _clock, quat_matrix
+from vsfs_cli.simulate import (
+    ACC_LSB,
+    FORCE_LSB,
+    MSGTYPES,
+    QUAT_LSB,
+    TOPICS,
+    ZMP_LSB,
+    _at,
+    _clock,
+    quat_matrix,
+)
 
 F64 = np.ndarray
 FRAMES = {"left": "l_foot", "right": "r_foot"}
@@ -66,6 +77,16 @@ class Grid:
     stamp_ns: F64
 
 
+def _sampled(spec: LogSpec, grid: Grid, rate: float, rng: np.random.Generator) -> tuple[F64, F64]:
+    """Header stamps and log times of a channel: the LIPM simulator's sensor clock (it reads only the
+    timing fields of the spec and the grid's stamps)."""
+    return _clock(cast(Any, spec), cast(Any, grid), rate, rng)
+
+
+def _value(grid: Grid, header: F64, values: F64) -> F64:
+    return _at(cast(Any, grid), header, values)
+
+
 def _q(x: F64, lsb: float) -> F64:
     return np.round(x / lsb) * lsb + 0.0
 
@@ -74,9 +95,14 @@ def _mat2quat(r: F64) -> F64:
     """(N, 3, 3) rotation matrices to (N, 4) w, x, y, z (Shepperd's method, w >= 0 branch first)."""
     w = np.sqrt(np.maximum(1 + r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2], 1e-12)) / 2
     q = np.column_stack(
-        [w, (r[:, 2, 1] - r[:, 1, 2]) / (4 * w), (r[:, 0, 2] - r[:, 2, 0]) / (4 * w), (r[:, 1, 0] - r[:, 0, 1]) / (4 * w)]
+        [
+            w,
+            (r[:, 2, 1] - r[:, 1, 2]) / (4 * w),
+            (r[:, 0, 2] - r[:, 2, 0]) / (4 * w),
+            (r[:, 1, 0] - r[:, 0, 1]) / (4 * w),
+        ]
     )
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
+    return np.asarray(q / np.linalg.norm(q, axis=1, keepdims=True))
 
 
 def _nquat(q: F64) -> F64:
@@ -127,10 +153,14 @@ def build_channels(rec: Record, spec: LogSpec) -> tuple[dict[str, Channel], dict
 
 
 def _imu(rec: Record, spec: LogSpec, grid: Grid, quat: F64, rng: np.random.Generator) -> Channel:
-    header, log = _clock(spec, grid, RATES["imu"], rng)  # type: ignore[arg-type]
-    acc = _at(grid, header, rec.acc) + np.asarray(spec.imu_bias) + rng.normal(0, spec.imu_noise, (len(header), 3))  # type: ignore[arg-type]
-    gyro = _at(grid, header, rec.gyro) + rng.normal(0, spec.gyro_noise, (len(header), 3))  # type: ignore[arg-type]
-    q = _q(_nquat(_at(grid, header, quat)), QUAT_LSB)  # type: ignore[arg-type]
+    header, log = _sampled(spec, grid, RATES["imu"], rng)
+    acc = (
+        _value(grid, header, rec.acc)
+        + np.asarray(spec.imu_bias)
+        + rng.normal(0, spec.imu_noise, (len(header), 3))
+    )
+    gyro = _value(grid, header, rec.gyro) + rng.normal(0, spec.gyro_noise, (len(header), 3))
+    q = _q(_nquat(_value(grid, header, quat)), QUAT_LSB)
     acc = _q(acc, ACC_LSB)
     fields = {k: acc[:, j] for j, k in enumerate(("ax", "ay", "az"))}
     fields |= {k: q[:, j] for j, k in enumerate(("qw", "qx", "qy", "qz"))}
@@ -139,16 +169,20 @@ def _imu(rec: Record, spec: LogSpec, grid: Grid, quat: F64, rng: np.random.Gener
 
 
 def _wrench(rec: Record, spec: LogSpec, grid: Grid, i: int, leg: str, rng: np.random.Generator) -> Channel:
-    header, log = _clock(spec, grid, RATES["ft"], rng)  # type: ignore[arg-type]
-    f = _at(grid, header, rec.force[i]) + rng.normal(0, spec.force_noise, (len(header), 3))  # type: ignore[arg-type]
-    t = _at(grid, header, rec.torque[i]) + rng.normal(0, 0.05, (len(header), 3))  # type: ignore[arg-type]
+    header, log = _sampled(spec, grid, RATES["ft"], rng)
+    f = _value(grid, header, rec.force[i]) + rng.normal(0, spec.force_noise, (len(header), 3))
+    t = _value(grid, header, rec.torque[i]) + rng.normal(0, 0.05, (len(header), 3))
     f, t = _q(f, FORCE_LSB), _q(t, TORQUE_LSB)
-    fields = {k: f[:, j] for j, k in enumerate(("fx", "fy", "fz"))} | {k: t[:, j] for j, k in enumerate(("tx", "ty", "tz"))}
+    fields = {k: f[:, j] for j, k in enumerate(("fx", "fy", "fz"))} | {
+        k: t[:, j] for j, k in enumerate(("tx", "ty", "tz"))
+    }
     return Channel(TOPICS[leg], MSGTYPES[leg], header, log, fields, frame_id=FRAMES[leg])
 
 
 def _nearest(grid: Grid, header: F64) -> F64:
-    return np.clip(np.round((header - grid.stamp_ns[0]) / 1e6).astype(int), 0, len(grid.stamp_ns) - 1)
+    return np.asarray(
+        np.clip(np.round((header - grid.stamp_ns[0]) / 1e6).astype(int), 0, len(grid.stamp_ns) - 1)
+    )
 
 
 def _to_world(ch: Channel, rot: F64, grid: Grid) -> Channel:
@@ -156,32 +190,42 @@ def _to_world(ch: Channel, rot: F64, grid: Grid) -> Channel:
     r = rot[_nearest(grid, ch.header_ns)]
     f = np.einsum("nij,nj->ni", r, np.column_stack([ch.fields[k] for k in ("fx", "fy", "fz")]))
     t = np.einsum("nij,nj->ni", r, np.column_stack([ch.fields[k] for k in ("tx", "ty", "tz")]))
-    fields = {k: f[:, j] for j, k in enumerate(("fx", "fy", "fz"))} | {k: t[:, j] for j, k in enumerate(("tx", "ty", "tz"))}
+    fields = {k: f[:, j] for j, k in enumerate(("fx", "fy", "fz"))} | {
+        k: t[:, j] for j, k in enumerate(("tx", "ty", "tz"))
+    }
     return Channel(ch.topic, ch.msgtype, ch.header_ns, ch.log_ns, fields, frame_id="world")
 
 
-def _zmp(rec: Record, spec: LogSpec, grid: Grid, pos: list[F64], rot: list[F64], rng: np.random.Generator) -> Channel:
+def _zmp(
+    rec: Record, spec: LogSpec, grid: Grid, pos: list[F64], rot: list[F64], rng: np.random.Generator
+) -> Channel:
     """CoP of the feet in contact, from the (noise-free) F/T readings and the robot's kinematics."""
     num, den = np.zeros((len(rec), 2)), np.zeros(len(rec))
     for i in (0, 1):
         f = np.einsum("nij,nj->ni", rot[i], rec.force[i])
         t = np.einsum("nij,nj->ni", rot[i], rec.torque[i])
         fz = np.maximum(f[:, 2], 1e-9)
-        cop = pos[i][:, :2] + np.column_stack([(-t[:, 1] - FT_HEIGHT * f[:, 0]) / fz, (t[:, 0] - FT_HEIGHT * f[:, 1]) / fz])
+        cop = pos[i][:, :2] + np.column_stack(
+            [(-t[:, 1] - FT_HEIGHT * f[:, 0]) / fz, (t[:, 0] - FT_HEIGHT * f[:, 1]) / fz]
+        )
         w = np.where(f[:, 2] > CONTACT_N, f[:, 2], 0.0)
         num += cop * w[:, None]
         den += w
     zmp = num / np.maximum(den, 1e-9)[:, None]
-    header, log = _clock(spec, grid, RATES["zmp"], rng)  # type: ignore[arg-type]
-    p = _q(_at(grid, header, zmp) + rng.normal(0, 0.001, (len(header), 2)), ZMP_LSB)  # type: ignore[arg-type]
+    header, log = _sampled(spec, grid, RATES["zmp"], rng)
+    p = _q(_value(grid, header, zmp) + rng.normal(0, 0.001, (len(header), 2)), ZMP_LSB)
     return Channel(TOPICS["zmp"], MSGTYPES["zmp"], header, log, {"x": p[:, 0], "y": p[:, 1]}, frame_id="odom")
 
 
 def _tf(rec: Record, spec: LogSpec, grid: Grid, base: F64, quat: F64, rng: np.random.Generator) -> Channel:
-    header, log = _clock(spec, grid, RATES["tf"], rng)  # type: ignore[arg-type]
+    header, log = _sampled(spec, grid, RATES["tf"], rng)
     k = _nearest(grid, header)
     fields: dict[str, F64] = {}
-    for name, p, q in (("base", base, quat), ("l", rec.fk_pos[0], rec.fk_quat[0]), ("r", rec.fk_pos[1], rec.fk_quat[1])):
+    for name, p, q in (
+        ("base", base, quat),
+        ("l", rec.fk_pos[0], rec.fk_quat[0]),
+        ("r", rec.fk_pos[1], rec.fk_quat[1]),
+    ):
         qn = _nquat(q[k])
         for j, axis in enumerate("xyz"):
             fields[f"{name}_{axis}"] = p[k, j]
@@ -190,18 +234,25 @@ def _tf(rec: Record, spec: LogSpec, grid: Grid, base: F64, quat: F64, rng: np.ra
     return Channel("/tf", TF_TYPE, header, log, fields, frame_id="odom")
 
 
-TF_EDGES = (("base", "odom", "base_link"), ("l", "base_link", FRAMES["left"]), ("r", "base_link", FRAMES["right"]))
+TF_EDGES = (
+    ("base", "odom", "base_link"),
+    ("l", "base_link", FRAMES["left"]),
+    ("r", "base_link", FRAMES["right"]),
+)
 
 
 def tf_edges(ch: Channel, i: int) -> list[tuple[int, str, str, tuple[float, ...]]]:
     """(stamp_ns, parent, child, (x, y, z, qw, qx, qy, qz)) of /tf message i."""
     f, stamp = ch.fields, int(ch.header_ns[i])
     keys = ("x", "y", "z", "qw", "qx", "qy", "qz")
-    return [(stamp, parent, child, tuple(float(f[f"{name}_{k}"][i]) for k in keys)) for name, parent, child in TF_EDGES]
+    return [
+        (stamp, parent, child, tuple(float(f[f"{name}_{k}"][i]) for k in keys))
+        for name, parent, child in TF_EDGES
+    ]
 
 
 def _joints(rec: Record, spec: LogSpec, grid: Grid, rng: np.random.Generator) -> Channel:
-    header, log = _clock(spec, grid, RATES["joints"], rng)  # type: ignore[arg-type]
+    header, log = _sampled(spec, grid, RATES["joints"], rng)
     k = _nearest(grid, header)
     fields: dict[str, F64] = {}
     for kind, values in (("position", rec.joints), ("velocity", rec.joint_vel), ("effort", rec.joint_effort)):

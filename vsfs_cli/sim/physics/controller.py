@@ -6,13 +6,12 @@ touchdown: where the landing foot really is minus where the plan put it. After a
 walking from where it is, and the balance feedback (CoM error against the re-anchored plan, fed into the
 torso target) never tries to undo a slip.
 """
-# ruff: noqa: RUF002, RUF003
 
 from __future__ import annotations
 
 import math
 
-import mujoco
+import mujoco  # type: ignore[import-untyped]
 import numpy as np
 
 from vsfs_cli.sim.physics.ik import leg_ik

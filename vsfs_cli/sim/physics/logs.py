@@ -1,10 +1,11 @@
 """A physics simulation as files: the log through the project's simulate writers, and the truth.
 
-    <stem>.mcap | .bag | .csv | <dir>   the log (simlogs.LOG_FORMATS / LOG_WRITERS)
-    <stem>.truth.csv                    per 1 ms step: CoM, per foot contact, slip label, contact-point
-                                        velocity, ground force, CoP; the push; the base and its odometry
-    <stem>.truth_events.csv             the slips (truth.py): leg, start, end, peak speed, distance, phase
-    vsfs.toml                           [robot] mass, com_height, ft_sensor_height (if the folder has none)
+<stem>.mcap | .bag | .csv | <dir>   the log (simlogs.LOG_FORMATS / LOG_WRITERS)
+<stem>.truth.csv                    per 1 ms step: CoM, per foot contact, slip label, contact-point
+                                    velocity and speed, ground force, CoP, sole centre; the push; the
+                                    base (truth) and the leg odometry's base (what the log's /tf says)
+<stem>.truth_events.csv             the slips (truth.py): leg, start, end, peak speed, distance, phase
+vsfs.toml                           [robot] mass, com_height, ft_sensor_height (if the folder has none)
 """
 
 from __future__ import annotations
@@ -17,13 +18,13 @@ from typing import Any
 import numpy as np
 
 from vsfs_cli.errors import ConfigError
+from vsfs_cli.signals import Channel
 from vsfs_cli.sim.physics.channels import LogSpec, build_channels, tf_edges
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.plan import Reference
 from vsfs_cli.sim.physics.run import Record, run
 from vsfs_cli.sim.physics.scenario import Scenario
 from vsfs_cli.sim.physics.truth import LEGS, TruthEvent, slip_events, slip_labels, speeds
-from vsfs_cli.signals import Channel
 from vsfs_cli.simlogs import LOG_FORMATS, LOG_WRITERS, _atomic, _fmt, _write_table
 
 EVENT_COLUMNS = ("leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "duration_s",
@@ -88,7 +89,9 @@ def write_physics(sim: PhysicsSimulation, path: Path, fmt: str | None = None) ->
     path.parent.mkdir(parents=True, exist_ok=True)
     is_csv = fmt == "csv" or (fmt is None and path.suffix.lower() == ".csv")
     view = (
-        dataclasses.replace(sim, channels=sim.csv_channels, spec=dataclasses.replace(sim.spec, wrench_frame="world"))
+        dataclasses.replace(
+            sim, channels=sim.csv_channels, spec=dataclasses.replace(sim.spec, wrench_frame="world")
+        )
         if is_csv
         else sim
     )
@@ -114,7 +117,8 @@ def truth_columns() -> tuple[str, ...]:
     cols = ["stamp_ns", "time_s", "com_x", "com_y", "com_z", "com_vx", "com_vy"]
     for leg in LEGS:
         cols += [f"contact_{leg}", f"slip_{leg}", f"vel_{leg}_x", f"vel_{leg}_y", f"speed_{leg}",
-                 f"grf_{leg}_x", f"grf_{leg}_y", f"grf_{leg}_z", f"cop_{leg}_x", f"cop_{leg}_y"]  # fmt: skip
+                 f"grf_{leg}_x", f"grf_{leg}_y", f"grf_{leg}_z", f"cop_{leg}_x", f"cop_{leg}_y",
+                 f"sole_{leg}_x", f"sole_{leg}_y"]  # fmt: skip
     return (*cols, "push_x", "push_y", "base_x", "base_y", "base_z", "odom_x", "odom_y", "odom_z")
 
 
@@ -128,6 +132,7 @@ def write_truth(sim: PhysicsSimulation, path: Path) -> None:
         cols += [rec.contact[:, i].astype(int).astype(str), labels[i].astype(int).astype(str)]
         cols += [_fmt(rec.point_vel[i, :, j], 4) for j in range(2)] + [_fmt(speed[i], 4)]
         cols += [_fmt(rec.grf[i, :, j], 1) for j in range(3)] + [_fmt(rec.cop[i, :, j], 4) for j in range(2)]
+        cols += [_fmt(rec.sole[i, :, j], 5) for j in range(2)]
     cols += [_fmt(rec.push[:, j], 1) for j in range(2)]
     cols += [_fmt(rec.base_pos[:, j], 5) for j in range(3)] + [_fmt(sim.odom[:, j], 5) for j in range(3)]
     _write_table(path, truth_columns(), cols)

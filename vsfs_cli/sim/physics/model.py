@@ -56,6 +56,7 @@ def _leg(side: str, scale: float) -> str:
     y = HIP_WIDTH if side == "left" else -HIP_WIDTH
     m = {k: v * scale for k, v in _LINK_MASS.items()}
     sole = ANKLE_HEIGHT - FOOT[2] / 2
+    half = [size / 2 for size in FOOT]
     return f"""
     <body name="{p}hip_yaw_link" pos="0 {y} 0">
       <joint name="{p}hip_yaw" axis="0 0 1"/>
@@ -75,7 +76,7 @@ def _leg(side: str, scale: float) -> str:
               <body name="{p}foot_link">
                 <joint name="{p}ankle_roll" axis="1 0 0"/>
                 <site name="{p}foot" pos="0 0 -{ANKLE_HEIGHT - FT_HEIGHT}"/>
-                <geom name="{p}sole" type="box" pos="0 0 -{sole}" size="{FOOT[0] / 2} {FOOT[1] / 2} {FOOT[2] / 2}"
+                <geom name="{p}sole" type="box" pos="0 0 -{sole}" size="{half[0]} {half[1]} {half[2]}"
                       mass="{m["foot"]}" contype="1" conaffinity="1" condim="3" friction="0 0 0"
                       rgba="0.3 0.3 0.8 1"/>
               </body>

@@ -33,7 +33,7 @@ class Reference:
 
 
 def _quintic(s: F64) -> F64:
-    return s**3 * (10 - 15 * s + 6 * s**2)
+    return np.asarray(s**3 * (10 - 15 * s + 6 * s**2))
 
 
 def _intervals(flags: F64) -> tuple[tuple[int, int], ...]:

@@ -3,14 +3,14 @@ what really happened (contacts, ground forces, contact-point velocities, CoM, pu
 
 Nothing here adds noise or picks rates: that is the log's business (channels.py).
 """
-# ruff: noqa: RUF002, RUF003
+# ruff: noqa: RUF003
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
-import mujoco
+import mujoco  # type: ignore[import-untyped]
 import numpy as np
 
 from vsfs_cli.sim.physics.controller import Controller
@@ -40,7 +40,8 @@ class Record:
     base_link, from the joint angles.
     Truth, world frame: base_pos (N, 3), base_quat (N, 4); com, com_vel (N, 3); contact (N, 2);
     grf (2, N, 3) ground force on each foot; cop (2, N, 3) its centre of pressure; point_vel (2, N, 3)
-    velocity of the foot's material point at the CoP (the sole centre when airborne); push (N, 3)."""
+    velocity of the foot's material point at the CoP (the sole centre when airborne); sole (2, N, 3) the
+    sole centre's position; push (N, 3)."""
 
     acc: F64
     gyro: F64
@@ -60,6 +61,7 @@ class Record:
     grf: F64
     cop: F64
     point_vel: F64
+    sole: F64
     push: F64
     joint_names: tuple[str, ...]
     com_height: float
@@ -150,7 +152,8 @@ class _Stepper:
             "acc": (n, 3), "gyro": (n, 3), "quat": (n, 4), "force": (2, n, 3), "torque": (2, n, 3),
             "joints": (n, 12), "joint_vel": (n, 12), "joint_effort": (n, 12), "fk_pos": (2, n, 3),
             "fk_quat": (2, n, 4), "base_pos": (n, 3), "base_quat": (n, 4), "com": (n, 3), "com_vel": (n, 3),
-            "contact": (n, 2), "grf": (2, n, 3), "cop": (2, n, 3), "point_vel": (2, n, 3), "push": (n, 3),
+            "contact": (n, 2), "grf": (2, n, 3), "cop": (2, n, 3), "point_vel": (2, n, 3), "sole": (2, n, 3),
+            "push": (n, 3),
         }.items()}  # fmt: skip
         d.qpos[:] = ctl.qpos(ctl.torso[0], ref.feet[:, 0])
         d.qpos[2] += 0.0005
@@ -187,10 +190,12 @@ class _Stepper:
         return np.asarray((com - plan) + (vel - plan_vel) / self.omega)
 
     def _sole(self, i: int) -> F64:
-        return self.d.site_xpos[self.sites[i]] - self.d.site_xmat[self.sites[i]].reshape(3, 3)[:, 2] * FT_HEIGHT
+        return np.asarray(
+            self.d.site_xpos[self.sites[i]] - self.d.site_xmat[self.sites[i]].reshape(3, 3)[:, 2] * FT_HEIGHT
+        )
 
     def _record(self, out: dict[str, F64], k: int, push: F64) -> None:
-        m, d, s = self.m, self.d, self.sensor
+        d, s = self.d, self.sensor
         out["acc"][k] = d.sensordata[s["imu_acc"] : s["imu_acc"] + 3]
         out["gyro"][k] = d.sensordata[s["imu_gyro"] : s["imu_gyro"] + 3]
         out["quat"][k] = d.sensordata[s["imu_quat"] : s["imu_quat"] + 4]
@@ -234,6 +239,7 @@ class _Stepper:
             out["contact"][k, i] = touching
             out["grf"][i, k] = grf[i]
             out["cop"][i, k] = point
+            out["sole"][i, k] = self._sole(i)
             out["point_vel"][i, k] = jacp @ d.qvel
         out["com_vel"][k] = d.subtree_linvel[self.base]
 

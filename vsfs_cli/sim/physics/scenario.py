@@ -10,7 +10,7 @@ from vsfs_cli.errors import ConfigError
 
 @dataclass(frozen=True)
 class PatchSpec:
-    """A low-μ patch under the planned footstep number `stance` (1 = the first step's landing; 0 and −1
+    """A low-μ patch under the planned footstep number `stance` (1 = the first step's landing; 0 and -1
     = the left and right feet where they stand at the start), or at world (x, y) when both are given."""
 
     mu: float
@@ -18,7 +18,7 @@ class PatchSpec:
     x: float | None = None
     y: float | None = None
     length: float = 0.30  # m, along the walking line
-    width: float = 0.14  # m, across it (the sole is 0.22 × 0.12)
+    width: float = 0.14  # m, across it (the sole is 0.22 x 0.12)
 
     def __post_init__(self) -> None:
         if not (0 < self.mu <= 2):
@@ -54,7 +54,7 @@ class Scenario:
     step_width: float = 0.18
     single_support: float = 0.6
     double_support: float = 0.3
-    stand_start: float = 1.0
+    stand_start: float = 2.0  # s standing first: the analysis locks the IMU bias there
     stand_end: float = 1.0
     heading_deg: float = 0.0
     lift: float = 0.05  # m, swing foot height at mid-swing

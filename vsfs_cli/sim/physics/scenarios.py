@@ -16,7 +16,9 @@ def _build(name: str, table: dict[str, Any], where: str) -> Scenario:
     known = {f.name for f in dataclasses.fields(Scenario)} - {"name"}
     unknown = sorted(set(table) - known)
     if unknown:
-        raise ConfigError(f"{where}: scenario {name}: unknown keys {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+        raise ConfigError(
+            f"{where}: scenario {name}: unknown keys {', '.join(unknown)}; known: {', '.join(sorted(known))}"
+        )
     values = dict(table)
     try:
         values["patches"] = tuple(PatchSpec(**p) for p in table.get("patches", ()))

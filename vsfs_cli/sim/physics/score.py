@@ -76,7 +76,7 @@ def score_events(truth: Sequence[Event], detected: Sequence[Event], slack: float
 
 
 def roc_auc(labels: np.ndarray, scores: np.ndarray) -> float:
-    """Area under the ROC curve (Mann–Whitney U with mid-ranks); NaN without both classes."""
+    """Area under the ROC curve (Mann-Whitney U with mid-ranks); NaN without both classes."""
     y = np.asarray(labels, dtype=bool).ravel()
     s = np.asarray(scores, dtype=float).ravel()
     n_pos, n_neg = int(y.sum()), int((~y).sum())
