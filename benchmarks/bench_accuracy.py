@@ -16,12 +16,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from vsfs_cli.align import to_grid
+from vsfs_cli.align.grid import to_grid
 from vsfs_cli.core.pipeline import analyze_signals
-from vsfs_cli.params import ChannelParams, DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.readers import read_log
-from vsfs_cli.simlogs import write_simulation
-from vsfs_cli.simulate import GaitSpec, InjectedSlip, simulate
+from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
+from vsfs_cli.sim.lipm import simulate
+from vsfs_cli.sim.logfiles import write_simulation
 
 SLIPS = (
     InjectedSlip(leg="left", start_s=3.0, duration_s=0.2, force_n=40.0, direction_deg=0.0),
@@ -43,7 +44,7 @@ def score(analysis, truth: pd.DataFrame, events: pd.DataFrame) -> dict[str, floa
     _, i_est, i_truth = np.intersect1d(est.stamp_ns, truth["stamp_ns"].to_numpy(), return_indices=True)
     rmse = 0.0
     for leg in ("left", "right"):
-        mine = getattr(est, f"slip_{leg}")[i_est]
+        mine = est.leg(leg).slip[i_est]
         for j, axis in enumerate("xy"):
             err = mine[:, j] - truth[f"slip_{leg}_{axis}"].to_numpy()[i_truth]
             rmse = max(rmse, float(np.sqrt(np.mean(err**2))))

@@ -53,7 +53,7 @@ def best(fn: Callable[[], object], repeat: int) -> float:
 
 
 def steps_for(minutes: float) -> int:
-    from vsfs_cli.simulate import GaitSpec
+    from vsfs_cli.sim.gait import GaitSpec
 
     spec = GaitSpec()
     per_step = spec.single_support + spec.double_support
@@ -62,8 +62,9 @@ def steps_for(minutes: float) -> int:
 
 
 def make_mcap(work: Path, minutes: float) -> Path:
-    from vsfs_cli.simlogs import write_simulation
-    from vsfs_cli.simulate import GaitSpec, simulate
+    from vsfs_cli.sim.gait import GaitSpec
+    from vsfs_cli.sim.lipm import simulate
+    from vsfs_cli.sim.logfiles import write_simulation
 
     path = work / f"walk{minutes:g}min" / "walk.mcap"
     if path.exists():
@@ -77,8 +78,9 @@ def make_mcap(work: Path, minutes: float) -> Path:
 
 def make_tf_mcap(work: Path, minutes: float, tf_rate: float = 500.0) -> Path:
     """The 5-minute walk with the encoders' TF (world -> base_link -> soles) at tf_rate and a gyro."""
-    from vsfs_cli.simlogs import write_simulation
-    from vsfs_cli.simulate import GaitSpec, simulate
+    from vsfs_cli.sim.gait import GaitSpec
+    from vsfs_cli.sim.lipm import simulate
+    from vsfs_cli.sim.logfiles import write_simulation
 
     path = work / f"walk{minutes:g}min_tf{tf_rate:g}" / "walk_tf.mcap"
     if path.exists():
@@ -104,9 +106,9 @@ def bench_detectors(work: Path, minutes: float, repeat: int) -> dict[str, object
             "fused_over_paper": best_of["fused"] / best_of["paper"], "runs": times}  # fmt: skip
 
 
-def _mcap_messages(path: Path):  # noqa: ANN202
+def _mcap_messages(path: Path):
     """(topic, msgtype, log_ns, cdr payload) in file order, through the fast record walker."""
-    from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
+    from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 
     inv = Inventory()
     for chunk in iter_chunks(path, lambda ch: True, inv):
@@ -354,8 +356,8 @@ def main() -> None:
 
 def bench_reader(mcap: Path, repeat: int) -> dict[str, float]:
     """The fast MCAP path alone: walk + decode of the four channels, in this process."""
-    from vsfs_cli.readers.fastcdr import decode_batch
-    from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
+    from vsfs_cli.readers.fast.fastcdr import decode_batch
+    from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 
     count = 0
 
@@ -375,7 +377,7 @@ def bench_reader(mcap: Path, repeat: int) -> dict[str, float]:
 
 
 def _count(mcap: Path) -> int:
-    from vsfs_cli.readers.mcap_records import iter_chunks
+    from vsfs_cli.readers.fast.mcap_records import iter_chunks
 
     return sum(len(v[0]) for c in iter_chunks(mcap, lambda ch: True) for v in c.channels.values())
 

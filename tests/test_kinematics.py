@@ -6,13 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vsfs_cli.align import to_grid
+from vsfs_cli.align.grid import to_grid
 from vsfs_cli.errors import InputError
-from vsfs_cli.kinematics import Wrench, foot_kinematics
-from vsfs_cli.params import ChannelParams
-from vsfs_cli.signals import Transforms
-from vsfs_cli.simulate import GaitSpec, simulate
-from vsfs_cli.tftree import TfTree
+from vsfs_cli.align.kinematics import Wrench, foot_kinematics
+from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import Transforms
+from vsfs_cli.sim.gait import GaitSpec
+from vsfs_cli.sim.lipm import simulate
+from vsfs_cli.align.tftree import TfTree
 
 N = 200
 STAMPS = 10**18 + np.arange(N, dtype=np.int64) * 1_000_000

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from vsfs_cli.analyze import AnalyzeOptions, analyze_log
-from vsfs_cli.simlogs import write_simulation
-from vsfs_cli.simulate import GaitSpec, InjectedSlip, simulate
+from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
+from vsfs_cli.sim.lipm import simulate
+from vsfs_cli.sim.logfiles import write_simulation
 
 SPEC = GaitSpec(steps=1, stand_start=0.6, stand_end=0.4, imu_rate=500.0, ft_rate=500.0, zmp_rate=250.0,
                 seed=11, slips=(InjectedSlip("right", 0.75, 0.2, 40.0),))  # fmt: skip
@@ -49,7 +50,8 @@ def test_the_offset_is_warned_with_the_per_channel_fix(runs) -> None:
     ref, _ = runs["reference"]
     got, warnings = runs["offset"]
     (clock,) = _clock(warnings)
-    assert "left -200 ms" in clock and "the sensors' clocks disagree" in clock
+    assert "left -200 ms" in clock
+    assert "the sensors' clocks disagree" in clock
     assert clock.endswith(
         'use the log time for left: [channels] left = { topic = "/left_foot/wrench", time_source = "log" } '
         "(or --time-source log for all)"

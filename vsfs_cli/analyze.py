@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from vsfs_cli.config import Config, Overrides, as_dict, find_config, load_config
+from vsfs_cli.config.loading import Config, Overrides, as_dict, find_config, load_config
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.params import ChannelParams, DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.writers import (
     DEFAULT_FORMATS,
     MCAP_COMPRESSIONS,
@@ -28,12 +28,13 @@ from vsfs_cli.writers import (
     planned_outputs,
     writer_module,
 )
-from vsfs_cli.writers._outputs import timeline_name
+from vsfs_cli.writers.base import timeline_name
 from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
 from vsfs_cli.writers.summary import build_summary, write_summary
 
 if TYPE_CHECKING:
-    from vsfs_cli.signals import Analysis, RawLog, Signals, TopicInfo
+    from vsfs_cli.model.signals import Analysis, RawLog, Signals, TopicInfo
+    from vsfs_cli.readers import Inspection
 
 
 @dataclass(frozen=True)
@@ -92,13 +93,15 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
         )
     # The raw channels are needed after aligning only to copy them into the MCAP output; dropping
     # them here frees about a third of the peak memory (1-hour log: ~0.9 GB) before the core runs.
-    raw_warnings = raw.warnings
+    raw_warnings, salvage = raw.warnings, raw.salvage
+    if salvage is not None:
+        _enough_salvaged(log, signals, config)
     kept_raw = raw if options.mcap_include_input and "mcap" in formats else None
     del raw
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
     sig_warnings = signals.warnings
     if config.detect.detector == "auto":  # the quiet fallback to the paper's detector is no warning
-        from vsfs_cli.kinematics import NO_KINEMATICS
+        from vsfs_cli.align.kinematics import NO_KINEMATICS
 
         sig_warnings = tuple(w for w in sig_warnings if not w.startswith(NO_KINEMATICS))
     warnings = _unique([*raw_warnings, *sig_warnings, *_short_log(signals, config), *analysis.warnings])
@@ -132,6 +135,7 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
             kinematics=signals.kinematics,
             outputs=[*written, summary_path],
             warnings=warnings,
+            salvage=salvage,
         )
         write_summary(summary_path, summary)
     except OSError as err:
@@ -149,11 +153,16 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
 
 def log_inventory(log: Path | str, options: AnalyzeOptions | None = None) -> list[TopicInfo]:
     """Every channel of a log with the role it maps to (or why not), for `vsfs info`."""
+    return list(log_inspection(log, options).topics)
+
+
+def log_inspection(log: Path | str, options: AnalyzeOptions | None = None) -> Inspection:
+    """What `vsfs info` shows: the channels and their roles, and what was salvaged of a cut-off log."""
     options = options or AnalyzeOptions()
     log = Path(log)
     _require_log(log)
     config = resolve_config(log, options)
-    return _inventory(log, config.channels)
+    return _inspect(log, config.channels)
 
 
 # --- the stages, imported lazily (and replaceable in tests) -------------------------------------
@@ -165,17 +174,17 @@ def _read_log(log: Path, channels: ChannelParams) -> RawLog:
     return read_log(log, channels)
 
 
-def _inventory(log: Path, channels: ChannelParams) -> list[TopicInfo]:
-    from vsfs_cli.readers import inventory
+def _inspect(log: Path, channels: ChannelParams) -> Inspection:
+    from vsfs_cli.readers import inspect
 
-    return list(inventory(log, channels))
+    return inspect(log, channels)
 
 
 def _to_grid(
     raw: RawLog, channels: ChannelParams, ft_sensor_height: float = 0.0, kinematics: bool = False
 ) -> Signals:
-    from vsfs_cli.align import to_grid
-    from vsfs_cli.signals import GRID_PERIOD_NS
+    from vsfs_cli.align.grid import to_grid
+    from vsfs_cli.model.signals import GRID_PERIOD_NS
 
     return to_grid(raw, channels.time_source, period_ns=GRID_PERIOD_NS, max_gap_s=channels.max_gap,
                    channels=channels, ft_sensor_height=ft_sensor_height, kinematics=kinematics)  # fmt: skip
@@ -253,6 +262,19 @@ def _mcap_library(head: bytes) -> str | None:
         return head[at + 4 : at + 4 + m].decode("utf-8", "replace")
     except (IndexError, struct.error):
         return None
+
+
+def _enough_salvaged(log: Path, signals: Signals, config: Config) -> None:
+    """A cut-off recording is analysed only if at least tau1 (the offset filter's settling time) of
+    all channels together survived: less than that is the tail of a recorder that barely started,
+    whose estimates would not mean anything (an intact short log gets a warning instead)."""
+    span_s = (int(signals.stamp_ns[-1]) - int(signals.stamp_ns[0])) / 1e9
+    if span_s < config.filter.tau1:
+        raise InputError(
+            f"{log}: the recording was cut off and what could be read covers only {span_s:.2f} s of all"
+            f" channels together, less than tau1 = {config.filter.tau1:g} s; nothing to analyse"
+            " (check that the recorder wrote the file to the end)"
+        )
 
 
 def _short_log(signals: Signals, config: Config) -> list[str]:

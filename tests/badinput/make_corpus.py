@@ -65,7 +65,8 @@ _SIM_CACHE: dict[tuple[tuple[str, object], ...], object] = {}
 
 
 def _simulation(**changes: object) -> object:
-    from vsfs_cli.simulate import GaitSpec, simulate
+    from vsfs_cli.sim.gait import GaitSpec
+    from vsfs_cli.sim.lipm import simulate
 
     key = tuple(sorted({**_SPEC, **changes}.items()))
     if key not in _SIM_CACHE:
@@ -77,7 +78,7 @@ def write_mcap(sim: object, path: Path, chunk_size: int = 256 * 1024) -> Path:
     """The simulator's MCAP writer, with small chunks so that a file has several."""
     from mcap import writer as mcap_writer
 
-    from vsfs_cli import simlogs
+    from vsfs_cli.sim import logfiles as simlogs
 
     original = mcap_writer.Writer.__init__
 
@@ -94,7 +95,7 @@ def write_mcap(sim: object, path: Path, chunk_size: int = 256 * 1024) -> Path:
 
 
 def write_csv(sim: object, path: Path) -> Path:
-    from vsfs_cli import simlogs
+    from vsfs_cli.sim import logfiles as simlogs
 
     simlogs._write_csv(sim, path)  # type: ignore[arg-type]
     return path
@@ -154,8 +155,16 @@ def _random(name: str, n: int = 4096, seed: int = 1) -> Callable[[Path, Base], P
 
 def _mcap_truncated_in_chunk(d: Path, base: Base) -> Path:
     data = base.mcap.read_bytes()
-    off, n = chunks(data)[1]  # the second chunk: the first one is readable
+    off, n = chunks(data)[-1]  # the last chunk: the ones before and half of it are readable
     path = d / "truncated_in_chunk.mcap"
+    path.write_bytes(data[: off + n // 2])
+    return path
+
+
+def _mcap_truncated_early(d: Path, base: Base) -> Path:
+    data = base.mcap.read_bytes()
+    off, n = chunks(data)[1]  # the second chunk: less than a second of all channels is readable
+    path = d / "truncated_early.mcap"
     path.write_bytes(data[: off + n // 2])
     return path
 
@@ -292,13 +301,13 @@ def _ros1_bag(d: Path, base: Base, truncate: bool = True) -> Path:
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
-    from vsfs_cli import simlogs
+    from vsfs_cli.sim import rosmsgs
 
     store = get_typestore(Stores.ROS1_NOETIC)
     path = d / "truncated.bag"
     with Writer(path) as w:
         conns: dict[str, object] = {}
-        for topic, msgtype, log_ns, msg in simlogs._ros_messages(base.sim(), store):  # type: ignore[arg-type]
+        for topic, msgtype, log_ns, msg in rosmsgs.ros_messages(base.sim(), store):  # type: ignore[arg-type]
             if topic not in conns:
                 conns[topic] = w.add_connection(topic, msgtype, typestore=store)
             w.write(conns[topic], log_ns, store.serialize_ros1(msg, msgtype))  # type: ignore[arg-type]
@@ -312,13 +321,13 @@ def _ros2_bag(d: Path, base: Base, remove: str, name: str = "") -> Path:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
-    from vsfs_cli import simlogs
+    from vsfs_cli.sim import rosmsgs
 
     store = get_typestore(Stores.ROS2_HUMBLE)
     path = d / (name or ("ros2_no_metadata" if remove == "metadata.yaml" else "ros2_no_db3"))
     with Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
         conns: dict[str, object] = {}
-        for topic, msgtype, log_ns, msg in simlogs._ros_messages(base.sim(), store):  # type: ignore[arg-type]
+        for topic, msgtype, log_ns, msg in rosmsgs.ros_messages(base.sim(), store):  # type: ignore[arg-type]
             if topic not in conns:
                 conns[topic] = w.add_connection(topic, msgtype, typestore=store)
             w.write(conns[topic], log_ns, bytes(store.serialize_cdr(msg, msgtype)))  # type: ignore[arg-type]
@@ -349,6 +358,7 @@ CASES: tuple[Case, ...] = (
     Case("magic_only.mcap", _bytes("magic_only.mcap", MCAP_MAGIC), 3, "magic_only.mcap", False),
     # damaged MCAP
     Case("truncated_in_chunk.mcap", _mcap_truncated_in_chunk, 0, "analysing what was read", True),
+    Case("truncated_early.mcap", _mcap_truncated_early, 3, "less than tau1", False),
     Case("no_summary.mcap", _mcap_no_summary, 0, "no summary section", True),
     Case("bad_crc.mcap", _mcap_chunk_patch("bad_crc.mcap", _bad_crc), 3, "crc", False),
     Case(
@@ -366,10 +376,9 @@ CASES: tuple[Case, ...] = (
         False,
     ),
     # ROS bags (reader: issue 3)
-    Case("truncated.bag", _ros1_bag, 3, "truncated.bag", False),
-    Case(
-        "ros2_no_metadata", lambda d, b: _ros2_bag(d, b, "metadata.yaml"), 3, "without metadata.yaml", False
-    ),
+    # ROS bags cut off mid-write are salvaged (issue 16)
+    Case("truncated.bag", _ros1_bag, 0, "no usable index", True),
+    Case("ros2_no_metadata", lambda d, b: _ros2_bag(d, b, "metadata.yaml"), 0, "storage files alone", True),
     Case("ros2_no_db3", lambda d, b: _ros2_bag(d, b, ".db3"), 3, ".db3", False),
     # CSV
     Case(

@@ -3,7 +3,6 @@
 Not a simulator: the CoM is chosen analytically and the ZMP follows from the LIPM, p = c − c̈/ω², so the
 filter's model holds exactly; forces are split between the feet by F_z, so a correct core sees no slip.
 """
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 
@@ -11,7 +10,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from vsfs_cli.signals import GRAVITY, Signals
+from vsfs_cli.model.signals import GRAVITY, Signals
 
 T = 1e-3
 ZC = 0.8

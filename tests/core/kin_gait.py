@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vsfs_cli.signals import GRAVITY
+from vsfs_cli.model.signals import GRAVITY
 
 F64 = np.ndarray
 
@@ -78,7 +78,7 @@ MU = 0.1  # the sliding feet's kinetic friction
 def kin_signals(log: KinLog, kinematics: bool = True, stamp0_ns: int = 10**18):
     """Signals of the log for the core: each foot carries half the weight (all of it while the other
     swings); a sliding foot gets Coulomb friction MU·F_z against its sliding; a held one 0.05·F_z."""
-    from vsfs_cli.signals import Signals
+    from vsfs_cli.model.signals import Signals
 
     n = len(log.t)
     share = np.where(log.contact[:, [1, 0]], 0.5, 1.0) * log.contact

@@ -1,5 +1,4 @@
 """IMU frame to world, heading, heading-frame lateral offset."""
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 
@@ -8,7 +7,7 @@ import pytest
 from core_gait import quat_zyx, rot_zyx
 
 from vsfs_cli.core import frames
-from vsfs_cli.signals import GRAVITY
+from vsfs_cli.model.signals import GRAVITY
 
 
 def test_known_rotation_gives_the_world_acceleration_back() -> None:

@@ -13,7 +13,7 @@ from kin_gait import MASS, MU, Slide, kin_log, kin_signals
 
 from vsfs_cli.core.pipeline import analyze_signals
 from vsfs_cli.core.score import LEVELS, kinematic_odds, sigmoid, vsfs_odds
-from vsfs_cli.params import DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams
 
 ROBOT = RobotParams(MASS, 0.9)
 T0 = 10**18

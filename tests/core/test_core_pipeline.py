@@ -1,6 +1,5 @@
 """analyze_signals end to end on a LIPM gait: no slip where there is none, slips on the right leg and
 axis, heading invariance of α, segments, warnings and refusals."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 
@@ -12,8 +11,8 @@ from core_gait import MASS, ZC, gait, with_slip
 
 from vsfs_cli.core.pipeline import analyze_signals
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.params import DetectParams, FilterParams, RobotParams
-from vsfs_cli.signals import DOUBLE, LEFT, RIGHT
+from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.signals import DOUBLE, LEFT, RIGHT
 
 ROBOT = RobotParams(MASS, ZC)
 

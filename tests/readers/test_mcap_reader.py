@@ -7,7 +7,7 @@ import pytest
 
 from vsfs_cli import readers
 from vsfs_cli.errors import InputError
-from vsfs_cli.params import ChannelParams
+from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers.mcap_reader import McapLog
 
 P = ChannelParams()
@@ -145,7 +145,9 @@ def test_truncated_file_keeps_what_was_read(mcap_file, ros) -> None:
     raw = readers.read_log(path, P)
     n = len(raw.channels["imu"])
     assert 0 < n < 2000
-    assert any("ends early" in w for w in raw.warnings)
+    assert any("no summary section" in w and "readable part ends at byte" in w for w in raw.warnings)
+    assert raw.salvage is not None
+    assert raw.salvage.bytes_present == len(data) // 2
 
 
 def test_only_mapped_topics_are_decoded(mcap_file, ros) -> None:
@@ -199,7 +201,9 @@ def test_overrides_and_ambiguity_through_read_log(mcap_file, ros) -> None:
 def test_unsupported_encoding(mcap_file, ros) -> None:
     topics = ros.biped_topics(20)
     topics["/zmp"].encoding = "protobuf"
-    with pytest.raises(InputError, match=r"topic '/zmp' \(zmp\): message encoding 'protobuf' is not supported"):
+    with pytest.raises(
+        InputError, match=r"topic '/zmp' \(zmp\): message encoding 'protobuf' is not supported"
+    ):
         readers.read_log(mcap_file(topics), P)
     topics["/zmp"].encoding = "json"  # with a ros2msg schema
     with pytest.raises(InputError, match=r"schema encoding 'ros2msg' does not go with json messages"):

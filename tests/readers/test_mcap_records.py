@@ -10,11 +10,18 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, IndexType, Writer
 
 from vsfs_cli.errors import InputError
-from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
+from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 
 
-def write_file(path: Path, *, compression: CompressionType, chunked: bool, index: IndexType,
-               chunk_size: int = 4000, n: int = 3000) -> None:
+def write_file(
+    path: Path,
+    *,
+    compression: CompressionType,
+    chunked: bool,
+    index: IndexType,
+    chunk_size: int = 4000,
+    n: int = 3000,
+) -> None:
     rng = np.random.default_rng(0)
     with path.open("wb") as f:
         w = Writer(f, chunk_size=chunk_size, compression=compression, index_types=index, use_chunking=chunked)
@@ -26,8 +33,9 @@ def write_file(path: Path, *, compression: CompressionType, chunked: bool, index
             cid = cids[int(rng.integers(0, 3))]
             size = int(rng.integers(0, 60))
             # non-monotonic log times on purpose: output must stay in file order
-            w.add_message(cid, log_time=int(rng.integers(1, 10**12)), data=rng.bytes(size),
-                          publish_time=k, sequence=k)
+            w.add_message(
+                cid, log_time=int(rng.integers(1, 10**12)), data=rng.bytes(size), publish_time=k, sequence=k
+            )
         w.finish()
 
 
@@ -65,13 +73,14 @@ CASES = [
 @pytest.fixture(params=[0, 1, 16 << 20], ids=["no-read-ahead", "one-chunk-ahead", "default-read-ahead"])
 def read_ahead(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> int:
     """READ_AHEAD_BYTES: 0 decompresses in the calling thread, others in the worker."""
-    monkeypatch.setattr("vsfs_cli.readers.mcap_records.READ_AHEAD_BYTES", request.param)
+    monkeypatch.setattr("vsfs_cli.readers.fast.mcap_records.READ_AHEAD_BYTES", request.param)
     return int(request.param)
 
 
 @pytest.mark.parametrize(("compression", "chunked", "index"), CASES)
-def test_same_messages_as_mcap_reader(tmp_path: Path, compression: CompressionType, chunked: bool,
-                                      index: IndexType, read_ahead: int) -> None:
+def test_same_messages_as_mcap_reader(
+    tmp_path: Path, compression: CompressionType, chunked: bool, index: IndexType, read_ahead: int
+) -> None:
     path = tmp_path / "t.mcap"
     write_file(path, compression=compression, chunked=chunked, index=index)
     topics = {"/t0", "/t2"}
@@ -95,13 +104,13 @@ def test_truncated_file_keeps_complete_chunks(tmp_path: Path, read_ahead: int) -
 
 def test_damaged_index_falls_back_to_walk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A message index pointing at the wrong byte is detected; the chunk is walked instead."""
-    from vsfs_cli.readers import mcap_records
+    from vsfs_cli.readers.fast import mcap_records
 
     path = tmp_path / "t.mcap"
     write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL)
     real = mcap_records._Reader.chunk_messages
 
-    def corrupt(self, data, index):  # noqa: ANN001, ANN202
+    def corrupt(self, data, index):
         index = [(cid, offs + 1) for cid, offs in index]
         return real(self, data, index)
 
@@ -116,7 +125,7 @@ def test_index_out_of_file_order_gives_the_same_messages(
 ) -> None:
     """A valid index whose entries are not in file order, or that lists a channel twice, is still
     used (sorted) rather than taken as it is: messages stay in file order."""
-    from vsfs_cli.readers import mcap_records
+    from vsfs_cli.readers.fast import mcap_records
 
     path = tmp_path / "t.mcap"
     write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL)
@@ -178,7 +187,7 @@ def test_read_ahead_hands_out_the_same_chunks_in_the_same_order(
     chunked: bool,
     index: IndexType,
 ) -> None:
-    from vsfs_cli.readers import mcap_records
+    from vsfs_cli.readers.fast import mcap_records
 
     path = tmp_path / "t.mcap"
     write_file(path, compression=compression, chunked=chunked, index=index, chunk_size=1000)
@@ -196,7 +205,7 @@ def test_read_ahead_is_bounded_and_stops_with_the_reader(
     """At most READ_AHEAD_BYTES (+ one chunk) are decompressed ahead; closing the reader ends its worker."""
     import threading
 
-    from vsfs_cli.readers import mcap_records
+    from vsfs_cli.readers.fast import mcap_records
 
     path = tmp_path / "t.mcap"
     write_file(path, compression=CompressionType.ZSTD, chunked=True, index=IndexType.ALL, chunk_size=1000)
@@ -204,8 +213,8 @@ def test_read_ahead_is_bounded_and_stops_with_the_reader(
     most = []
     real = mcap_records._Ahead.add
 
-    def add(self, content):
-        real(self, content)
+    def add(self, content, end):
+        real(self, content, end)
         most.append((len(self.pending), self.size))
 
     monkeypatch.setattr(mcap_records._Ahead, "add", add)

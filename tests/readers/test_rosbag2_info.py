@@ -7,10 +7,11 @@ from contextlib import closing
 import pytest
 
 from vsfs_cli import readers
-from vsfs_cli.params import ChannelParams
+from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers.rosbag2_reader import Db3Log, Rosbag2Log
-from vsfs_cli.simlogs import write_simulation
-from vsfs_cli.simulate import GaitSpec, simulate
+from vsfs_cli.sim.gait import GaitSpec
+from vsfs_cli.sim.lipm import simulate
+from vsfs_cli.sim.logfiles import write_simulation
 
 SPEC = GaitSpec(steps=1, stand_start=0.3, stand_end=0.3, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0,
                 seed=5, publish_tf=True)  # fmt: skip
@@ -40,7 +41,8 @@ def test_info_figures_equal_a_full_read_without_reading_messages(bags, fmt, monk
     with closing(readers.open_log(path, ChannelParams())) as log:
         fast = sorted(log.topics(), key=lambda t: t.topic)
     assert fast == slow
-    assert len(fast) == 6 and all(t.count > 0 and t.end_ns >= t.start_ns > 0 for t in fast)
+    assert len(fast) == 6
+    assert all(t.count > 0 and t.end_ns >= t.start_ns > 0 for t in fast)
     assert {t.topic: t.count for t in fast}["/imu/data"] == len(simulate(SPEC).channels["imu"])
     inspected = readers.inspect(path, ChannelParams())  # what `vsfs info` shows
     assert not inspected.problems

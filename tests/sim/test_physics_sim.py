@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from vsfs_cli.params import ChannelParams
+from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers import read_log
 from vsfs_cli.sim.physics import PatchSpec, PhysicsSimulation, Scenario, simulate_physics, write_physics
 from vsfs_cli.sim.physics.scenarios import load_scenarios

@@ -1,6 +1,5 @@
 """IMU bias lock: a robot standing still has zero CoM acceleration, so what the IMU reads then, in
 world-frame horizontal terms, is bias (sensor offset plus orientation error times g)."""
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 
@@ -8,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vsfs_cli.signals import F64, Bool
+from vsfs_cli.model.signals import F64, Bool
 
 MIN_STILL_S = 0.5  # s of standing needed before a lock is trusted
 BLOCK_S = 0.1  # s; stillness is judged per block

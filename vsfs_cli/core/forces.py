@@ -1,12 +1,11 @@
 """Per-leg applied force from the CoM acceleration (fz or alpha split) and the slip force, eq. (15)."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
 
-from vsfs_cli.signals import F64, Bool
+from vsfs_cli.model.signals import F64, Bool
 
 _TINY = 1e-9  # m; a c_ymax below this cannot scale α
 

@@ -14,7 +14,7 @@ from typing import Literal
 import numpy as np
 
 from vsfs_cli.core.runs import runs
-from vsfs_cli.signals import F64, I64, Bool, Friction, Step
+from vsfs_cli.model.signals import F64, I64, Bool, Friction, Step
 
 LOADED_SHARE = 0.2  # of m·g
 PEAK_ROWS = 20  # the peak traction of a stance is that of a 20-row (20 ms) moving mean: the load

@@ -29,8 +29,8 @@ from vsfs_cli.core.score import (
     slip_score,
     vsfs_odds,
 )
-from vsfs_cli.params import DetectParams
-from vsfs_cli.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals, SlipEvent, Step
+from vsfs_cli.model.params import DetectParams
+from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals, SlipEvent, Step
 
 # The slip label's own definition (physically: what counts as a slip), not a tuned threshold.
 JOIN_GAP_S = 0.03  # sliding runs closer than this are one slip

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsfs_cli.core.frames import rotate
-from vsfs_cli.signals import F64, Bool
+from vsfs_cli.model.signals import F64, Bool
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,5 @@
-"""Disturbance observer (paper Fig. 2, DESIGN §1): splits the ZMP error into a CoM offset and an
+"""Disturbance observer (paper Fig. 2; docs/ARCHITECTURE.md): splits the ZMP error into a CoM offset and an
 acceleration error with two first-order low-pass filters, τ1 > τ2."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 
@@ -10,7 +9,7 @@ import numpy as np
 
 from vsfs_cli.core.kalman import States
 from vsfs_cli.core.recurrence import first_order
-from vsfs_cli.signals import F64, GRAVITY
+from vsfs_cli.model.signals import F64, GRAVITY
 
 
 class Observed(NamedTuple):

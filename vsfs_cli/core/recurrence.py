@@ -11,13 +11,12 @@ A real F's complex modes come in conjugate pairs: only one of each pair is run, 
 The result equals the step-by-step loop to rounding (≈ cond(V)·1e-16 relative). When V is ill
 conditioned (nearly repeated eigenvalues) the blocked matrix products below are used instead.
 """
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·)
 
 from __future__ import annotations
 
 import numpy as np
 
-from vsfs_cli.signals import F64
+from vsfs_cli.model.signals import F64
 
 _BLOCK = 64  # blocked products: steps per block (2·L·m² flops per sample; 64 was fastest measured)
 _GROWTH = 1e3  # largest |λ|^{−j} inside a block

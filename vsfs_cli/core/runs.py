@@ -1,11 +1,10 @@
 """Vectorized building blocks for per-row state machines: runs of equal values, a Schmitt trigger."""
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 
 import numpy as np
 
-from vsfs_cli.signals import F64, I64, Bool
+from vsfs_cli.model.signals import F64, I64, Bool
 
 
 def runs(mask: Bool) -> tuple[I64, I64]:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vsfs_cli.signals import F64, Bool
+from vsfs_cli.model.signals import F64, Bool
 
 W_FRICTION = 1.0  # largest friction log-odds (e¹: moves v_on by half a v_scale)
 W_VSFS = 0.5  # largest VSFS log-odds beside kinematics

@@ -1,1 +1,2 @@
-"""The simulators: `physics/` is the MuJoCo walking biped (the LIPM one is vsfs_cli.simulate)."""
+"""The simulators: a synthetic walking biped (LIPM), its truth, sensor clocks, TF, and its logs in every
+input format; `physics/` the MuJoCo walking biped with real contact (docs/ARCHITECTURE.md)."""

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from vsfs_cli import __version__
-from vsfs_cli.signals import GRID_PERIOD_NS, Analysis, Step
+from vsfs_cli.model.signals import GRID_PERIOD_NS, Analysis, Salvage, Step
 
 SUFFIX = ".summary.json"
 LEGS = ("left", "right")
@@ -29,8 +29,10 @@ def build_summary(
     kinematics: str = "",
     outputs: Sequence[Path | str] = (),
     warnings: Sequence[str] = (),
+    salvage: Salvage | None = None,
 ) -> dict[str, Any]:
-    """A JSON-ready dict. Times in s, forces in N, bias in m/s². `segments` are [start, stop) rows."""
+    """A JSON-ready dict. Times in s, forces in N, bias in m/s². `segments` are [start, stop) rows.
+    `salvage`: what the reader recovered of a cut-off recording (the summary's "salvage"; null if intact)."""
     est = analysis.estimate
     stamp = np.asarray(est.stamp_ns, dtype=np.int64)
     n = len(stamp)
@@ -43,7 +45,7 @@ def build_summary(
     legs: dict[str, Any] = {}
     for i, leg in enumerate(LEGS):
         events = [e for e in analysis.events if e.leg == leg]
-        slip = np.asarray(getattr(est, f"slip_{leg}"), dtype=np.float64).reshape(n, 2)
+        slip = np.asarray(est.leg(leg).slip, dtype=np.float64).reshape(n, 2)
         magnitude = np.hypot(slip[:, 0], slip[:, 1])
         in_contact = magnitude[contact[:, i]]
         legs[leg] = {
@@ -90,6 +92,7 @@ def build_summary(
         "steps": [_step(s, t0) for s in analysis.steps],
         "parameters": parameters or {},
         "outputs": [str(p) for p in outputs],
+        "salvage": salvage_dict(salvage, t0),
         "warnings": list(warnings),
     }
 
@@ -132,6 +135,21 @@ def _step(step: Step, t0: int) -> dict[str, Any]:
 def _nums(d: dict[str, Any]) -> dict[str, Any]:
     """Floats that JSON can hold (NaN -> null)."""
     return {k: _num(v) if isinstance(v, float) else v for k, v in d.items()}
+
+
+def salvage_dict(salvage: Salvage | None, t0: int = 0) -> dict[str, Any] | None:
+    """The summary's "salvage": bytes read of bytes present, messages recovered, the last good time
+    (absolute, and in s from the analysis' first row when t0 is given). None for an intact log."""
+    if salvage is None:
+        return None
+    return {
+        "reason": salvage.reason,
+        "bytes_read": salvage.bytes_read,
+        "bytes_present": salvage.bytes_present,
+        "messages": salvage.messages,
+        "last_good_stamp_ns": salvage.last_good_ns,
+        "last_good_s": _num((salvage.last_good_ns - t0) / 1e9) if t0 else None,
+    }
 
 
 def write_summary(path: Path, summary: dict[str, Any]) -> Path:

@@ -24,20 +24,13 @@ from typing import Any, cast
 
 import numpy as np
 
-from vsfs_cli.signals import Channel
+from vsfs_cli.model.signals import Channel
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.run import Record
-from vsfs_cli.simulate import (
-    ACC_LSB,
-    FORCE_LSB,
-    MSGTYPES,
-    QUAT_LSB,
-    TOPICS,
-    ZMP_LSB,
-    _at,
-    _clock,
-    quat_matrix,
-)
+from vsfs_cli.sim.clocks import sample_clock as _clock
+from vsfs_cli.sim.clocks import truth_at as _at
+from vsfs_cli.sim.gait import ACC_LSB, FORCE_LSB, MSGTYPES, QUAT_LSB, TOPICS, ZMP_LSB
+from vsfs_cli.sim.lipm import quat_matrix
 
 F64 = np.ndarray
 FRAMES = {"left": "l_foot", "right": "r_foot"}

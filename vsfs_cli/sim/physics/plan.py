@@ -1,4 +1,4 @@
-"""The walking reference: the LIPM footstep plan of vsfs_cli.simulate, with swing-foot lifts.
+"""The walking reference: the LIPM footstep plan of vsfs_cli.sim.lipm, with swing-foot lifts.
 
 The LIPM simulator gives, on the 1 ms grid, the CoM that its ZMP plan asks for and the sole centres
 (moving in a straight line during swing). Here each swing gets a smooth profile (quintic in the
@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vsfs_cli.simulate import GaitSpec, simulate
+from vsfs_cli.sim.gait import GaitSpec
+from vsfs_cli.sim.lipm import simulate
 
 F64 = np.ndarray
 

@@ -1,0 +1,250 @@
+"""Each foot's contact point in the IMU frame, from the encoders' TF: the fused detector's kinematics.
+
+Frames (each can be set under [channels]; the defaults are found from the tree):
+- base: `base_frame`, else the nearest frame above both feet that is not a world frame (world, map,
+  odom): robot_state_publisher's root link, usually base_link.
+- feet: `left_frame` / `right_frame`, else the wrench's frame_id when TF holds it below the base, else
+  the one frame below the base named like that foot (l_sole, left_foot, r_ankle, ...).
+- IMU: `imu_frame`, else the IMU message's frame_id. Missing from TF, or not below the base: taken as
+  the base frame, with a warning (an IMU mounted away from the base link then adds ω × offset to every
+  contact-point velocity).
+Only the edges below the base are used. odom -> base_link is the robot's own estimate, often leg
+odometry that assumes the stance foot is fixed: the very slips we look for fool it, so it is never read.
+The contact point is the foot's centre of pressure, on the sole ft_sensor_height below the foot frame
+(from the wrench's torques; without them the point below the frame), and its velocity that of the
+foot's material point there: a stuck foot that rolls onto its toe has a still toe and a moving heel.
+"""
+# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, ω)
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from vsfs_cli.errors import InputError
+from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import F64, I64
+from vsfs_cli.align.tftree import TfTree, quat_mul, rotate
+
+NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
+WORLD_FRAMES = ("", "world", "map", "odom", "earth")
+TF_HOLD_WARN_NS = 50_000_000
+RATE_ROWS = 5  # foot velocities by central differences over at least ±5 rows (10 ms)
+CONTACT_MIN_N = 10.0  # N of F_z: below it the centre of pressure is noise
+MAX_COP_M = 0.3  # a centre of pressure farther than this from the foot frame is noise too
+COARSE_TF_NS = 12_000_000  # TF slower than ~80 Hz: the contact-point velocity is smoothed over its period
+_SIDE = {"left": re.compile(r"(^|[_/])(l|left|lf)([_/]|$)|^left|^l(?=[a-z]*foot)", re.I),
+         "right": re.compile(r"(^|[_/])(r|right|rf)([_/]|$)|^right|^r(?=[a-z]*foot)", re.I)}  # fmt: skip
+_FOOT_WORDS = ("sole", "foot", "ankle", "ft")  # in order of preference
+
+
+@dataclass(frozen=True)
+class Wrench:
+    """A foot's wrench on the grid as the sensor gave it: force, torque (N, 3) or None, its frame."""
+
+    force: F64
+    torque: F64 | None
+    frame: str
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Per foot, in the IMU frame: the contact point (N, 3), m, and the velocity of the foot's material
+    point there (N, 3), m/s."""
+
+    left: F64
+    right: F64
+    left_rate: F64
+    right_rate: F64
+    frames: str  # "base: imu, left, right"
+    tf_period_ns: int  # the longest median interval of the base -> foot edges' samples (0: static)
+
+
+def _is_world(frame: str) -> bool:
+    return frame.lower().lstrip("/") in WORLD_FRAMES
+
+
+def _below(tree: TfTree, frame: str, base: str) -> bool:
+    return tree.has(frame) and (frame == base or base in tree.ancestors(frame))
+
+
+def _edges_between(tree: TfTree, base: str, frame: str) -> list[str]:
+    """The children of the edges from `frame` up to `base`."""
+    chain = tree.chain(frame)
+    return chain[: chain.index(base)]
+
+
+def _default_base(tree: TfTree, left: str, right: str) -> str | None:
+    above_right = set(tree.chain(right))
+    for frame in tree.chain(left):
+        if frame in above_right:
+            return None if _is_world(frame) else frame
+    return None
+
+
+def _named_foot(tree: TfTree, leg: str, base: str, exclude: str = "") -> str | None:
+    """The frame below `base` named like the foot of `leg`, by _FOOT_WORDS preference; None if none or
+    several of the best kind."""
+    frames = sorted(set(tree.edges) | {e.parent for e in tree.edges.values()})
+    below = [f for f in frames if f != exclude and f != base and _below(tree, f, base)]
+    for word in _FOOT_WORDS:
+        found = [f for f in below if word in f.lower() and _SIDE[leg].search(f.rsplit("/", 1)[-1])]
+        if len(found) == 1:
+            return found[0]
+        if len(found) > 1:  # l_foot above l_sole: the lowest one is the contact
+            lowest = [f for f in found if not any(f in tree.ancestors(g) for g in found)]
+            return lowest[0] if len(lowest) == 1 else None
+    return None
+
+
+def _foot_frame(tree: TfTree, leg: str, channels: ChannelParams, wrench_frame: str) -> str | None:
+    given = getattr(channels, f"{leg}_frame")
+    if given:
+        if not tree.has(given):
+            raise InputError(f"[channels] {leg}_frame = {given!r} is not in the log's TF")
+        return str(given)
+    if wrench_frame and tree.has(wrench_frame) and not _is_world(wrench_frame):
+        return wrench_frame
+    return None
+
+
+def foot_kinematics(
+    tree: TfTree,
+    stamps: I64,
+    channels: ChannelParams,
+    imu_frame_id: str,
+    wrenches: Mapping[str, Wrench],
+    imu_quat: F64 | None,
+    ft_sensor_height: float,
+) -> tuple[Kinematics | None, list[str]]:
+    """The contact points on the grid `stamps`, or None (with the reason as a warning) when the tree
+    holds no base -> foot transforms. InputError when a configured frame does not fit the tree.
+    wrenches: per leg, on the grid, in the sensor's frame; imu_quat (N, 4): for wrenches in the world."""
+    feet = {leg: _foot_frame(tree, leg, channels, wrenches[leg].frame) for leg in ("left", "right")}
+    base = channels.base_frame
+    if base and not tree.has(base):
+        raise InputError(f"[channels] base_frame = {base!r} is not in the log's TF")
+    if not base and feet["left"] and feet["right"]:
+        base = _default_base(tree, feet["left"], feet["right"])
+    if not base:  # find the feet by name below each candidate base: the root links of the robot
+        for cand in sorted({e.parent for e in tree.edges.values()}):
+            if _is_world(cand):
+                continue
+            left, right = _named_foot(tree, "left", cand), _named_foot(tree, "right", cand)
+            if left and right and _default_base(tree, left, right) == cand:
+                base, feet = cand, {"left": left, "right": right}
+                break
+    if not base:
+        return None, ["kinematic evidence not used: the log's TF has no base -> foot transforms (set "
+                      "[channels] base_frame, left_frame, right_frame if it does)"]  # fmt: skip
+    for leg in ("left", "right"):
+        frame = feet[leg]
+        if not frame or not _below(tree, frame, base):
+            named = _named_foot(tree, leg, base)
+            if named is None:
+                return None, [f"kinematic evidence not used: no {leg} foot frame below {base!r} in TF; "
+                              f"set [channels] {leg}_frame"]  # fmt: skip
+            feet[leg] = named
+    frames = {leg: str(feet[leg]) for leg in ("left", "right")}  # all found by now
+    warnings: list[str] = []
+    imu = channels.imu_frame or imu_frame_id
+    if not imu or not _below(tree, imu, base):
+        why = "has no frame_id" if not imu else f"frame {imu!r} is not below {base!r} in the log's TF"
+        warnings.append(f"the IMU {why}: taken as the base frame {base!r}; set [channels] imu_frame if "
+                        "the IMU sits elsewhere")  # fmt: skip
+        imu = base
+    p_imu, q_imu = tree.pose_below(base, imu, stamps)
+    inv = _conj(q_imu)
+    period = _tf_period(tree, base, [frames["left"], frames["right"], imu])
+    step_ns = int(np.median(np.diff(stamps))) if len(stamps) > 1 else 1
+    h = max(RATE_ROWS, round(period / step_ns)) if period else RATE_ROWS
+    points, rates = {}, {}
+    for leg in ("left", "right"):
+        p, q = tree.pose_below(base, frames[leg], stamps)
+        p, q = rotate(inv, p - p_imu), quat_mul(inv, q)  # the foot frame in the IMU frame
+        w = wrenches[leg]
+        cop = _contact_offset(tree, base, frames[leg], w, q, imu_quat, ft_sensor_height, stamps)
+        points[leg], rates[leg] = _material_point(p, q, cop, h, step_ns / 1e9)
+    edges = [e for f in (frames["left"], frames["right"], imu) for e in _edges_between(tree, base, f)]
+    if period > COARSE_TF_NS:
+        warnings.append(f"base -> foot TF at {1e9 / period:.0f} Hz: contact-point velocities are smoothed "
+                        f"over {period / 1e6:.0f} ms")  # fmt: skip
+    for c in dict.fromkeys(edges):
+        t = tree.edges[c].t
+        if len(t) > 1 and max(int(stamps[-1] - t[-1]), int(t[0] - stamps[0])) > max(
+            TF_HOLD_WARN_NS, 2 * period
+        ):
+            span = f"{t[0] / 1e9:.3f}..{t[-1] / 1e9:.3f} s"
+            warnings.append(f"TF {tree.edges[c].parent} -> {c} covers only {span} of the log: the foot "
+                            "kinematics beyond it are held, stale")  # fmt: skip
+    described = f"{base}: imu {imu}, left {frames['left']}, right {frames['right']}"
+    kin = Kinematics(points["left"], points["right"], rates["left"], rates["right"], described, period)
+    return kin, warnings
+
+
+def _conj(q: F64) -> F64:
+    out: F64 = q * np.array([1.0, -1.0, -1.0, -1.0])
+    return out
+
+
+def _tf_period(tree: TfTree, base: str, frames: list[str]) -> int:
+    """The longest median sample interval (ns) of the dynamic edges between base and the frames."""
+    edges = [c for f in frames for c in _edges_between(tree, base, f)]
+    periods = [int(np.median(np.diff(tree.edges[c].t))) for c in edges if len(tree.edges[c].t) > 2]
+    return max(periods) if periods else 0
+
+
+def _contact_offset(
+    tree: TfTree, base: str, foot: str, wrench: Wrench, q_foot: F64, imu_quat: F64 | None, d: float,
+    stamps: I64,
+) -> F64:  # fmt: skip
+    """The centre of pressure in the foot frame (N, 3): on the sole, d below the frame's origin, where
+    a pure force and a free moment about z give the measured torque. Without torques, or with too
+    little load to tell (F_z below CONTACT_MIN_N), the point below the origin. The wrench is brought
+    into the foot frame through TF (a sensor frame) or, given in the world, through the IMU's
+    orientation and the kinematics (never through odom)."""
+    n = len(stamps)
+    below = np.tile([0.0, 0.0, -d], (n, 1))
+    if wrench.torque is None:
+        return below
+    f, t = wrench.force, wrench.torque
+    if wrench.frame == foot:
+        pass
+    elif wrench.frame and tree.has(wrench.frame) and _below(tree, wrench.frame, base):
+        pf, qf = tree.pose_below(base, foot, stamps)
+        pw, qw = tree.pose_below(base, wrench.frame, stamps)
+        qfw = quat_mul(_conj(qf), qw)  # the wrench frame in the foot frame
+        offset = rotate(_conj(qf), pw - pf)
+        f = rotate(qfw, f)
+        t = rotate(qfw, t) + np.cross(offset, f)
+    elif imu_quat is not None:  # world-aligned axes, torque about the foot frame's origin
+        to_foot = _conj(quat_mul(imu_quat, q_foot))
+        f, t = rotate(to_foot, f), rotate(to_foot, t)
+    else:
+        return below
+    fz = f[:, 2]
+    ok = fz > CONTACT_MIN_N
+    safe = np.where(ok, fz, 1.0)
+    cx = np.clip((-t[:, 1] - d * f[:, 0]) / safe, -MAX_COP_M, MAX_COP_M)
+    cy = np.clip((t[:, 0] - d * f[:, 1]) / safe, -MAX_COP_M, MAX_COP_M)
+    out: F64 = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(n, -d)])
+    return out
+
+
+def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]:
+    """The foot's material point at the contact point c (N, 3, foot frame) in the IMU frame, r = p + R c,
+    and its velocity there, ṙ = ṗ + Ṙ c with c held: central differences over ±h rows (the CoP moving
+    across the sole is not motion of the foot). p (N, 3), q (N, 4): the foot frame in the IMU frame."""
+    n = len(p)
+    r = p + rotate(q, c)
+    if n < 2:
+        return r, np.zeros_like(r)
+    idx = np.arange(n)
+    hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
+    ahead = p[hi] + rotate(q[hi], c)
+    behind = p[lo] + rotate(q[lo], c)
+    rate: F64 = (ahead - behind) / ((hi - lo)[:, None] * T)
+    return r, rate

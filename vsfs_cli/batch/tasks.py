@@ -1,0 +1,249 @@
+"""`vsfs batch`: every log under some directories, analysed in parallel, with a table of the results.
+
+The work for one log is a `LogTask` (plain data, picklable) run by `run_task` in a worker process, local
+or on a Dask cluster. `run_task` never raises: a log that cannot be analysed comes back as a failed row
+with its reason, so one bad log never stops the batch. Each log's old stamp is removed first, its
+outputs are written in place (each atomically, by the writers), and a new stamp is written last
+(stamp.py): an interrupted run leaves no half file, and the next run redoes exactly the logs without a
+fresh stamp, after removing the temporary files a kill left behind.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from vsfs_cli.batch.runner import TaskSettings, analyze_one
+from vsfs_cli.batch.settings import BatchSettings, resolve
+from vsfs_cli.batch.stamp import (
+    config_hash,
+    content_hash,
+    read_fresh_stamp,
+    stamp_path,
+    write_stamp,
+    write_text_atomic,
+)
+from vsfs_cli.config.discover import LogRef, find_logs
+from vsfs_cli.errors import ConfigError, VsfsError
+
+# analyze(log, out_dir, settings) -> result dict; see runner.analyze_one for the keys.
+AnalyzeFn = Callable[[Path, Path, TaskSettings], dict[str, Any]]
+
+COLUMNS = (
+    "log",
+    "status",
+    "error",
+    "duration_s",
+    "events_left",
+    "events_right",
+    "peak_slip_left_n",
+    "peak_slip_right_n",
+    "slip_time_fraction",
+    "warnings",
+)
+RESULT_KEYS = COLUMNS[3:]
+SUMMARY_CSV = "batch_summary.csv"
+SUMMARY_JSON = "batch_summary.json"
+
+
+@dataclass(frozen=True)
+class LogTask:
+    log: str  # the `log` column: the path as the user gave it
+    path: Path
+    out_dir: Path
+    stem: str
+    settings: TaskSettings | None  # None: the configuration could not be resolved (see error)
+    cfg_hash: str
+    force: bool
+    error: str = ""  # set when the log is known to fail before any work
+
+
+@dataclass
+class TaskOutcome:
+    row: dict[str, Any]
+    skipped: bool = False  # up to date: reused, not analysed
+    extra: dict[str, Any] = field(default_factory=dict)  # e.g. channels, for `vsfs check`
+
+
+def failed_row(log: str, error: str) -> dict[str, Any]:
+    row: dict[str, Any] = dict.fromkeys(COLUMNS)
+    row.update(log=log, status="failed", error=" ".join(error.split()) or "failed", warnings=[])
+    return row
+
+
+def ok_row(log: str, result: dict[str, Any]) -> dict[str, Any]:
+    row: dict[str, Any] = {"log": log, "status": "ok", "error": ""}
+    for key in RESULT_KEYS:
+        row[key] = result.get(key)
+    row["warnings"] = list(result.get("warnings") or [])
+    return row
+
+
+def run_task(task: LogTask, analyze: AnalyzeFn | None = None) -> TaskOutcome:
+    """Analyse one log, or reuse its fresh outputs. Never raises for a bad log."""
+    if task.error or task.settings is None:
+        return TaskOutcome(failed_row(task.log, task.error or "configuration could not be resolved"))
+    try:
+        input_hash = content_hash(task.path)
+        if not task.force:
+            stored = read_fresh_stamp(task.out_dir, task.stem, input_hash, task.cfg_hash)
+            if stored is not None:
+                row = ok_row(task.log, stored)
+                return TaskOutcome(row, skipped=True, extra=stored.get("extra") or {})
+        if analyze is None:
+            analyze = analyze_one
+        result = _analyze_in_place(task, analyze)
+        row = ok_row(task.log, result)
+        stored = {**{k: row[k] for k in RESULT_KEYS}, "extra": result.get("extra") or {}}
+        write_stamp(task.out_dir, task.stem, input_hash, task.cfg_hash, result["_outputs"], stored)
+        return TaskOutcome(row, extra=stored["extra"])
+    except VsfsError as err:
+        return TaskOutcome(failed_row(task.log, str(err)))
+    except OSError as err:
+        return TaskOutcome(failed_row(task.log, f"{err.filename or task.path}: {err.strerror or err}"))
+    except Exception as err:  # a bug must not stop the batch either; the reason says what it was
+        return TaskOutcome(failed_row(task.log, f"internal error: {type(err).__name__}: {err}"))
+
+
+def _analyze_in_place(task: LogTask, analyze: AnalyzeFn) -> dict[str, Any]:
+    """Run the analysis into the log's output directory; the stamp goes first and comes back last."""
+    assert task.settings is not None
+    task.out_dir.mkdir(parents=True, exist_ok=True)
+    # From here on the log is out of date until the new stamp lands: a kill in between means a redo.
+    stamp_path(task.out_dir, task.stem).unlink(missing_ok=True)
+    result = dict(analyze(task.path, task.out_dir, task.settings))
+    outputs = [Path(p) for p in result.get("outputs") or ()]
+    if not outputs:
+        raise VsfsError(f"{task.path}: the analysis wrote no output")
+    result["_outputs"] = outputs
+    return result
+
+
+def clean_stale(out: Path) -> int:
+    """Remove the temporary files (`.NAME.XXXX.tmp`) of atomic writes that a kill interrupted."""
+    removed = 0
+    if not out.is_dir():
+        return 0
+    for path in out.rglob(".*.tmp"):
+        if path.is_file():
+            path.unlink(missing_ok=True)
+            removed += 1
+    return removed
+
+
+def plan(
+    paths: list[Path], out: Path, settings: BatchSettings, glob: str | None = None, force: bool = False
+) -> list[LogTask]:
+    """One task per log found, in a stable order. Raises ConfigError if nothing is found."""
+    refs = find_logs(paths, glob=glob, out=out)
+    if not refs:
+        where = ", ".join(str(p) for p in paths)
+        hint = f" matching --glob {glob!r}" if glob else ""
+        raise ConfigError(
+            f"no logs{hint} under {where} (looked for .mcap, .bag, .csv, .db3 and ROS 2 bag directories); "
+            "check the path or --glob"
+        )
+    tasks: list[LogTask] = []
+    claimed: dict[tuple[Path, str], str] = {}
+    for ref in refs:
+        tasks.append(_task_for(ref, out, settings, force, claimed))
+    return tasks
+
+
+def _task_for(
+    ref: LogRef, out: Path, settings: BatchSettings, force: bool, claimed: dict[tuple[Path, str], str]
+) -> LogTask:
+    # Absolute paths: a Dask worker's working directory is not ours. The `log` column keeps the
+    # path as the user gave it.
+    out_dir = ref.out_dir(out).absolute()
+    log = str(ref.path)
+    key = (out_dir, ref.stem)
+    base = LogTask(
+        log=log,
+        path=ref.path.absolute(),
+        out_dir=out_dir,
+        stem=ref.stem,
+        settings=None,
+        cfg_hash="",
+        force=force,
+    )
+    if key in claimed:
+        error = (
+            f"{log}: its outputs would overwrite those of {claimed[key]} (same name `{ref.stem}` in one "
+            "folder); rename one of them or narrow the batch with --glob"
+        )
+        return replace(base, error=error)
+    claimed[key] = log
+    try:
+        cfg = resolve(ref.path, settings)
+    except VsfsError as err:
+        return replace(base, error=str(err))
+    config_file = cfg.config_file.absolute() if cfg.config_file is not None else None
+    task_settings = TaskSettings(config_file, cfg.overrides, settings.formats)
+    return replace(base, settings=task_settings, cfg_hash=config_hash(cfg.effective))
+
+
+@dataclass
+class BatchResult:
+    rows: list[dict[str, Any]]
+    outcomes: list[TaskOutcome]
+    skipped: int
+
+    @property
+    def failed(self) -> int:
+        return sum(1 for r in self.rows if r["status"] != "ok")
+
+    @property
+    def exit_code(self) -> int:
+        return 1 if self.failed else 0
+
+
+Runner = Callable[[list[LogTask], "Progress"], list[TaskOutcome]]
+
+
+class Progress:
+    """What the runners report to: a task started, a task finished. The CLI shows it with rich."""
+
+    def started(self, task: LogTask) -> None:
+        pass
+
+    def finished(self, task: LogTask, outcome: TaskOutcome) -> None:
+        pass
+
+
+def run_batch(
+    tasks: list[LogTask], out: Path, runner: Runner, progress: Progress | None = None
+) -> BatchResult:
+    """Run the tasks with `runner` (local processes or Dask), then write the batch summary tables."""
+    clean_stale(out)
+    outcomes = runner(tasks, progress or Progress())
+    rows = [o.row for o in outcomes]
+    write_summary(out, rows)
+    return BatchResult(rows=rows, outcomes=outcomes, skipped=sum(o.skipped for o in outcomes))
+
+
+def write_summary(out: Path, rows: Iterable[dict[str, Any]]) -> None:
+    rows = list(rows)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: _csv_cell(k, row.get(k)) for k in COLUMNS})
+    write_text_atomic(out / SUMMARY_CSV, buf.getvalue())
+    payload = {"columns": list(COLUMNS), "logs": [{k: row.get(k) for k in COLUMNS} for row in rows]}
+    write_text_atomic(out / SUMMARY_JSON, json.dumps(payload, indent=2) + "\n")
+
+
+def _csv_cell(key: str, value: Any) -> Any:
+    if value is None:
+        return ""
+    if key == "warnings":
+        return "; ".join(value)
+    if isinstance(value, float):
+        return repr(value)
+    return value

@@ -1,0 +1,92 @@
+"""Parameters of the method: plain frozen dataclasses, shared by the core and the config loader."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from vsfs_cli.model.signals import GRAVITY
+
+Split = Literal["alpha", "fz"]
+Detector = Literal["auto", "paper", "fused"]
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    mass: float  # kg
+    com_height: float  # z_c, m
+    c_ymax: float | None = None  # m; None: recorded as |ĉ_lat| at each single-support start
+    ft_sensor_height: float = 0.0  # m, F/T sensor origin above the sole (for a ZMP from the wrenches)
+
+
+@dataclass(frozen=True)
+class FilterParams:
+    q: float = 1e-10  # Q = q·I4
+    r: float = 1e-4  # R = r
+    tau1: float = 1.0  # s, offset low-pass (τ1 > τ2)
+    tau2: float = 0.05  # s, acceleration low-pass
+    bias_lock: bool = True
+    walking_line_window: float = 3.0  # s, centred window that defines the walking line and heading
+
+
+@dataclass(frozen=True)
+class DetectParams:
+    slip_threshold: float = 15.0  # N, |F_slip| that starts an event
+    slip_release: float | None = None  # N, |F_slip| that ends it; None: half the threshold
+    min_slip_duration: float = 0.02  # s
+    split: Split = "fz"
+    contact_on: float | None = None  # N of F_z; None: 8 % of the robot's weight
+    contact_off: float | None = None  # N of F_z; None: 4 % of the robot's weight
+    contact_debounce: float = 0.005  # s
+    # auto: fused when the log has kinematics (base -> foot TF and an IMU orientation), else paper
+    detector: Detector = "auto"
+    slip_speed: float = 0.05  # m/s, contact-point speed that makes the kinematic score 0.5
+    slip_speed_release: float = 0.02  # m/s, the slip label's own speed: an event extends down to it
+
+    def release(self) -> float:
+        return 0.5 * self.slip_threshold if self.slip_release is None else self.slip_release
+
+    def contact_levels(self, mass: float) -> tuple[float, float]:
+        weight = mass * GRAVITY
+        on = 0.08 * weight if self.contact_on is None else self.contact_on
+        off = 0.04 * weight if self.contact_off is None else self.contact_off
+        return on, off
+
+
+TimeSource = Literal["header", "log"]
+
+
+@dataclass(frozen=True)
+class ChannelParams:
+    """Which log channel feeds each role. None: mapped automatically (README, Inputs)."""
+
+    imu: str | None = None
+    left: str | None = None
+    right: str | None = None
+    zmp: str | None = None
+    time_source: TimeSource = "header"
+    # CSV only: our column name (e.g. "left_fx") -> the file's column name.
+    columns: tuple[tuple[str, str], ...] = ()
+    max_gap: float = 0.02  # s; longer gaps split the log into segments
+    # Foot positions when the log has no ZMP channel: pose topics, or TF frames (see feet.py).
+    left_pose: str | None = None
+    right_pose: str | None = None
+    tf: str | None = None
+    tf_static: str | None = None
+    left_frame: str | None = None  # None: the frame_id of the foot's wrench, if TF knows it
+    right_frame: str | None = None
+    world_frame: str | None = None  # None: the root of the TF tree that holds the feet
+    # The fused detector's kinematics (kinematics.py): None: found from the tree.
+    base_frame: str | None = None
+    imu_frame: str | None = None  # None: the IMU message's frame_id
+    # role -> ((key, path), ...): where a custom message keeps its fields (messages.PATH_KEYS).
+    paths: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = ()
+    # role -> "header" | "log", overriding time_source for that channel.
+    time_sources: tuple[tuple[str, str], ...] = ()
+
+    def paths_of(self, role: str) -> dict[str, str]:
+        return dict(dict(self.paths).get(role, ()))
+
+    def time_source_of(self, role: str) -> TimeSource:
+        chosen = dict(self.time_sources).get(role, self.time_source)
+        return "log" if chosen == "log" else "header"
