@@ -340,7 +340,7 @@ def simulate(
 
     lipm: without --clean or --slip, one slip is injected in each single support of the first four
     steps. physics: the slips come from MuJoCo's contact physics (low-μ patches, pushes); without
-    --clean or --scenario, one patch of μ = 0.05 lies under the right foot's first stance.
+    --clean or --scenario, the left foot starts on a patch of μ = 0.04 (it slides in the second step).
     """
     with _handled(ctx, debug):
         if clean and slips:
@@ -421,7 +421,7 @@ def _simulate_physics(
     elif clean:
         scn = Scenario(name="clean", expect_slip=False)
     else:
-        scn = Scenario(name="patch", patches=(PatchSpec(mu=0.05, stance=-1),))
+        scn = Scenario(name="patch", patches=(PatchSpec(mu=0.04, stance=0),))
     try:
         scn = replace(scn, **changes)
     except (TypeError, ValueError) as err:

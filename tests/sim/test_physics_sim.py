@@ -52,7 +52,10 @@ def test_slip_distance_is_the_soles_displacement(sim: PhysicsSimulation) -> None
         i = 0 if e.leg == "left" else 1
         travelled = rec.point_vel[i, e.start : e.end, :2].sum(axis=0) / 1000
         moved = rec.sole[i, e.end - 1, :2] - rec.sole[i, e.start, :2]
-        np.testing.assert_allclose(travelled, moved, atol=max(0.003, 0.15 * np.linalg.norm(moved)))
+        # Not exact: the sole centre also moves when the foot yaws about its centre of pressure.
+        np.testing.assert_allclose(travelled, moved, atol=0.005 + 0.3 * np.linalg.norm(moved))
+        cosine = travelled @ moved / (np.linalg.norm(travelled) * np.linalg.norm(moved))
+        assert cosine > 0.9  # same direction: no sign or axis mix-up
 
 
 def test_ground_forces_carry_the_weight(sim: PhysicsSimulation) -> None:

@@ -3,7 +3,6 @@ what really happened (contacts, ground forces, contact-point velocities, CoM, pu
 
 Nothing here adds noise or picks rates: that is the log's business (channels.py).
 """
-# ruff: noqa: RUF003
 
 from __future__ import annotations
 
@@ -13,7 +12,7 @@ from dataclasses import dataclass
 import mujoco  # type: ignore[import-untyped]
 import numpy as np
 
-from vsfs_cli.sim.physics.controller import Controller
+from vsfs_cli.sim.physics.controller import Anchors, Controller
 from vsfs_cli.sim.physics.model import FT_HEIGHT, PREFIX, ModelSpec, Patch, build_xml
 from vsfs_cli.sim.physics.plan import Reference, reference
 from vsfs_cli.sim.physics.scenario import Scenario
@@ -22,10 +21,7 @@ from vsfs_cli.simulate import GaitSpec
 F64 = np.ndarray
 HIP_HEIGHT = 0.69  # m, torso origin above the floor while walking (knees bent)
 CONTACT_MIN_FRACTION = 0.01  # a foot is in contact when the ground pushes it with > 1 % of the weight
-STEP_GAIN = 1.0  # capture-point stepping: the swing foot moves by the DCM error
-MAX_STEP_ADJUST = 0.08  # m
-LATCH_AT = 1.0  # share of the swing after which the step adjustment is held (1: never; holding it
-# earlier delays the feedback and makes the walk unstable)
+VEL_GAIN = 0.3  # share of the CoM velocity error in the balance error (see _dcm_error)
 DCM_FILTER = 1 / 50  # per step: a 50 ms low-pass (touchdown impacts shake the CoM velocity)
 SETTLE_STEPS = 500  # 0.5 s standing, not recorded
 FELL_BELOW = 0.5  # m, torso origin height below which the robot has fallen
@@ -161,7 +157,7 @@ class _Stepper:
         for _ in range(SETTLE_STEPS):  # let the feet settle onto the floor before the log starts
             d.ctrl[:] = q0
             mujoco.mj_step(m, d)
-        anchor = _Anchors(ref)
+        anchor = Anchors(ref)
         push_rot = np.array([[math.cos(ref.heading), -math.sin(ref.heading)],
                              [math.sin(ref.heading), math.cos(ref.heading)]])  # fmt: skip
         dcm = np.zeros(2)
@@ -178,16 +174,17 @@ class _Stepper:
                     push += push_rot @ np.array([p.fx, p.fy])
             d.xfrc_applied[self.base, :2] = push
             mujoco.mj_step(m, d)
+            mujoco.mj_subtreeVel(m, d)  # MuJoCo fills subtree_linvel only on request
             self._record(out, k, push)
         return Record(**out, joint_names=self.joint_names, com_height=self.zc,
                       mass=float(m.body_subtreemass[self.base]))  # fmt: skip
 
-    def _dcm_error(self, k: int, anchor: _Anchors) -> F64:
-        """Divergent component of motion, measured minus planned (re-anchored), horizontal."""
+    def _dcm_error(self, k: int, anchor: Anchors) -> F64:
+        """Balance error, horizontal: the CoM against the re-anchored plan, plus VEL_GAIN times its
+        velocity error over ω (a damped capture point: the full one, gain 1, made slides worse)."""
         com, vel = self.d.subtree_com[self.base, :2], self.d.subtree_linvel[self.base, :2]
-        plan = self.ctl.ref.com[k] + anchor.torso_offset(k)
-        plan_vel = self.plan_vel[k]
-        return np.asarray((com - plan) + (vel - plan_vel) / self.omega)
+        position = com - (self.ctl.ref.com[k] + anchor.torso_offset(k))
+        return np.asarray(position + VEL_GAIN * (vel - self.plan_vel[k]) / self.omega)
 
     def _sole(self, i: int) -> F64:
         return np.asarray(
@@ -242,63 +239,3 @@ class _Stepper:
             out["sole"][i, k] = self._sole(i)
             out["point_vel"][i, k] = jacp @ d.qvel
         out["com_vel"][k] = d.subtree_linvel[self.base]
-
-
-class _Anchors:
-    """The plan's offsets: re-measured at each touchdown from where the feet really are (see controller)."""
-
-    def __init__(self, ref: Reference) -> None:
-        self.ref = ref
-        self.offset = np.zeros((2, 2))  # per foot: actual − planned sole position at its last anchoring
-        self.lift_offset = np.zeros((2, 2))
-        self.adjust = np.zeros(2)
-        n = len(ref)
-        # Touchdowns, and lift-offs too: a foot that slid in double support is taken where it is.
-        self.touchdowns = {k for i in (0, 1) for run in ref.swings[i] for k in run if k < n}
-        self.swing_of = np.full(n, -1)
-        self.swing_s = np.zeros(n)
-        for i in (0, 1):
-            for a, b in ref.swings[i]:
-                self.swing_of[a:b] = i
-                self.swing_s[a:b] = np.linspace(0, 1, b - a + 2)[1:-1]
-        # Weight of the left foot's offset in the torso's: 1 / 0 in single support, a ramp in double.
-        single = ref.contact[:, 0] != ref.contact[:, 1]
-        idx = np.flatnonzero(single)
-        w = ref.contact[idx, 0].astype(float)
-        self.w_left = np.interp(np.arange(n), idx, w) if len(idx) else np.full(n, 0.5)
-
-    def touchdown(self, k: int) -> bool:
-        return k in self.touchdowns
-
-    def reanchor(self, k: int, soles: F64) -> None:
-        self.offset = soles - self.ref.feet[:, k, :2]
-
-    def targets(self, k: int, torso: F64, feet: F64) -> tuple[F64, F64]:
-        feet = feet.copy()
-        swing = self.swing_of[k]
-        for i in (0, 1):
-            if i == swing:
-                s = self.swing_s[k]
-                blend = s**3 * (10 - 15 * s + 6 * s**2)
-                if k == 0 or self.swing_of[k - 1] != i:  # first sample of this swing
-                    self.lift_offset[i] = self.offset[i]
-                feet[i, :2] += self.lift_offset[i] + (self.offset[1 - i] - self.lift_offset[i]) * blend
-            else:
-                feet[i, :2] += self.offset[i]
-        return torso + self.torso_offset(k), feet
-
-    def torso_offset(self, k: int) -> F64:
-        w = self.w_left[k]
-        return np.asarray(w * self.offset[0] + (1 - w) * self.offset[1])
-
-    def step_adjustment(self, k: int, dcm_error: F64) -> F64:
-        """(2, 2) extra sole displacement: the swing foot steps towards the capture point's error
-        (gain STEP_GAIN, at most MAX_STEP_ADJUST), blended in over the swing."""
-        out = np.zeros((2, 2))
-        i = self.swing_of[k]
-        if i >= 0:
-            s = self.swing_s[k]
-            if s <= LATCH_AT:  # then held, so the foot arrives at rest
-                self.adjust = np.clip(STEP_GAIN * dcm_error, -MAX_STEP_ADJUST, MAX_STEP_ADJUST)
-            out[i] = self.adjust * s**3 * (10 - 15 * s + 6 * s**2)
-        return out
