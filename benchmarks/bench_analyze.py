@@ -102,8 +102,14 @@ def bench_detectors(work: Path, minutes: float, repeat: int) -> dict[str, object
             args = ["analyze", str(log), "--out", str(out), "--format", "csv", "--detector", det]
             times[det].append(run_vsfs(args, out)[0])
     best_of = {k: min(v) for k, v in times.items()}
-    return {"log": str(log), "messages": _count(log), "paper_s": best_of["paper"], "fused_s": best_of["fused"],
-            "fused_over_paper": best_of["fused"] / best_of["paper"], "runs": times}  # fmt: skip
+    return {
+        "log": str(log),
+        "messages": _count(log),
+        "paper_s": best_of["paper"],
+        "fused_s": best_of["fused"],
+        "fused_over_paper": best_of["fused"] / best_of["paper"],
+        "runs": times,
+    }
 
 
 def _mcap_messages(path: Path):

@@ -1,4 +1,4 @@
-# ruff: noqa: RUF001, RUF002, E501  (tables are wide; en dashes mark "not measured")
+# ruff: noqa: E501  (tables are wide; en dashes mark "not measured")
 """The fused detector's goals (issue 13), measured on the physics bench beside `--detector paper`.
 
     python benchmarks/bench_fused.py [--only clean,patch_one] [--formats mcap,ros1,ros2,csv]

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from vsfs_cli.align.grid import to_grid
-from vsfs_cli.errors import InputError
 from vsfs_cli.align.kinematics import Wrench, foot_kinematics
+from vsfs_cli.align.tftree import TfTree
+from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import Transforms
 from vsfs_cli.sim.gait import GaitSpec
 from vsfs_cli.sim.lipm import simulate
-from vsfs_cli.align.tftree import TfTree
 
 N = 200
 STAMPS = 10**18 + np.arange(N, dtype=np.int64) * 1_000_000

@@ -1,4 +1,3 @@
-# ruff: noqa: RUF003
 """Base and contact-point velocities against a synthetic log whose answer is known (kin_gait.py)."""
 
 from __future__ import annotations

@@ -12,9 +12,9 @@ import pytest
 from typer.testing import CliRunner
 
 from vsfs_cli.cli.app import app
-from vsfs_cli.sim.logfiles import write_simulation
 from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
 from vsfs_cli.sim.lipm import simulate
+from vsfs_cli.sim.logfiles import write_simulation
 
 runner = CliRunner()
 STEP_COLUMNS = ["leg", "step", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "mean_fz_n",

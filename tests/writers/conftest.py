@@ -7,7 +7,6 @@ make_gait: a plausible walking gait with two slips, plus its Signals (mcap, rrd,
 from __future__ import annotations
 
 import dataclasses
-
 import time
 from collections.abc import Callable
 

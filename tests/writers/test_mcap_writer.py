@@ -146,7 +146,9 @@ def test_compression_choices(tmp_path: Path, compression: str, gait_factory) -> 
             "" if compression == "none" else compression
         }
         per_step = len(TOPICS - FEW)
-        assert sum(1 for _ in reader.iter_messages()) == per_step * 300 + len(analysis.events) + len(analysis.steps)
+        assert sum(1 for _ in reader.iter_messages()) == per_step * 300 + len(analysis.events) + len(
+            analysis.steps
+        )
 
 
 def test_unknown_compression_is_refused(tmp_path: Path, analysis: Analysis) -> None:

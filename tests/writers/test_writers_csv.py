@@ -147,7 +147,9 @@ def test_text_has_fixed_decimals_per_unit(tmp_path: Path, build_analysis) -> Non
     for line in lines:
         for name, text in zip(names, line.split(","), strict=True):
             if name in METRE_COLUMNS:  # traction: nan out of contact
-                assert re.fullmatch(r"-?\d+\.\d{6}", text) or (name.startswith("traction") and text == "nan"), (
+                assert re.fullmatch(r"-?\d+\.\d{6}", text) or (
+                    name.startswith("traction") and text == "nan"
+                ), (
                     name,
                     text,
                 )
@@ -239,7 +241,11 @@ def test_registry() -> None:
         parse_formats("csv,xlsx")
     with pytest.raises(ConfigError, match="available"):
         writer_module("xlsx")
-    assert [p.name for p in planned_outputs(["csv"], Path("o"), "w")] == ["w.slip.csv", "w.events.csv", "w.steps.csv"]
+    assert [p.name for p in planned_outputs(["csv"], Path("o"), "w")] == [
+        "w.slip.csv",
+        "w.events.csv",
+        "w.steps.csv",
+    ]
     assert [p.name for p in planned_outputs(["mcap", "rrd", "png", "parquet"], Path("o"), "w")] == [
         "w.slip.mcap",
         "w.rrd",

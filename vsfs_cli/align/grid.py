@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsfs_cli.align.feet import Foot, log_tree, world_feet
-from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.align.tftree import TfTree
+from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams, TimeSource
 from vsfs_cli.model.roles import GYRO_FIELDS, OPTIONAL_FIELDS, POSE_FIELDS, REQUIRED_FIELDS, SIGNAL_ROLES
 from vsfs_cli.model.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals

@@ -14,7 +14,6 @@ The contact point is the foot's centre of pressure, on the sole ft_sensor_height
 (from the wrench's torques; without them the point below the frame), and its velocity that of the
 foot's material point there: a stuck foot that rolls onto its toe has a still toe and a moving heel.
 """
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, ω)
 
 from __future__ import annotations
 
@@ -24,10 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vsfs_cli.align.tftree import TfTree, quat_mul, rotate
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import F64, I64
-from vsfs_cli.align.tftree import TfTree, quat_mul, rotate
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
 WORLD_FRAMES = ("", "world", "map", "odom", "earth")

@@ -217,7 +217,8 @@ def _analysis_text(result: AnalyzeResult) -> str:
     bias = s["bias"]
     lines = [
         f"{result.log_path}: {s['duration_s']:.2f} s, {s['samples']} samples in {segments} segment"
-        f"{'s' if segments != 1 else ''}; detector {s['detector']}, split {s['split']}, mass {result.robot.mass:g} kg,"
+        f"{'s' if segments != 1 else ''}; detector {s['detector']}, split {s['split']},"
+        f" mass {result.robot.mass:g} kg,"
         f" CoM height {result.robot.com_height:g} m, bias ({bias['x']:.3g}, {bias['y']:.3g}) m/s²",
     ]
     for leg, facts in s["legs"].items():
@@ -420,9 +421,9 @@ def _simulate_physics(
 ) -> None:
     from dataclasses import replace
 
+    from vsfs_cli.sim.logfiles import LOG_WRITERS
     from vsfs_cli.sim.physics import PatchSpec, Scenario, simulate_physics, write_physics
     from vsfs_cli.sim.physics.scenarios import load_scenario
-    from vsfs_cli.sim.logfiles import LOG_WRITERS
 
     if out.suffix.lower() not in LOG_WRITERS:
         raise ConfigError(

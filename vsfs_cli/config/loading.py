@@ -20,8 +20,8 @@ from typing import Any, get_args
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.params import (
     ChannelParams,
-    DetectParams,
     Detector,
+    DetectParams,
     FilterParams,
     RobotParams,
     Split,

@@ -5,7 +5,7 @@ The traction ratio u = |F_t| / F_n of a foot in contact. Under Coulomb friction 
 Only loaded rows count (F_z at least LOADED_SHARE of the weight): at touch-down and lift-off F_n is
 small and u is the ratio of two noises.
 """
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, μ)
+# ruff: noqa: RUF002  (the maths is written as maths: −, ·, μ)
 
 from __future__ import annotations
 

@@ -10,7 +10,6 @@ Given the paper's results (contact, |F_slip|, its events), per foot and row:
   (the traction ratio alone does not say whether a foot slides).
 `detector = "paper"` keeps the paper's events and skips the kinematics altogether.
 """
-# ruff: noqa: RUF003  (the maths is written as maths: −, ·, ½)
 
 from __future__ import annotations
 

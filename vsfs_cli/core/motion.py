@@ -18,7 +18,7 @@ follows the IMU's integral from the neighbouring knots, blended linearly.
 The axes share one covariance (same noise on each), so the filter runs on 2 × 2 matrices with the three
 axes as columns; the loop is over knots (N / 10), in plain floats.
 """
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, ω, ×)
+# ruff: noqa: RUF002  (the maths is written as maths: −, ·, ω, ×)
 
 from __future__ import annotations
 
@@ -62,8 +62,10 @@ def relative_velocity(
     Without a gyro, d(R r)/dt by central differences (orientation noise then enters directly)."""
     rate = _central_rate(r, T, rate_rows) if r_rate is None else r_rate
     if gyro is None:
-        return _central_rate(rotate(r, quat), T, rate_rows) + rotate(rate, quat) - rotate(
-            _central_rate(r, T, rate_rows), quat
+        return (
+            _central_rate(rotate(r, quat), T, rate_rows)
+            + rotate(rate, quat)
+            - rotate(_central_rate(r, T, rate_rows), quat)
         )
     turn = _moving_mean(rotate(np.cross(gyro, r), quat), rate_rows)
     return turn + rotate(rate, quat)

@@ -15,7 +15,6 @@
   decision but never make or veto one.
 Out of contact the score is 0.
 """
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, ½)
 
 from __future__ import annotations
 

@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from vsfs_cli.align.tftree import quat_mul, rotate
 from vsfs_cli.model.signals import F64, Channel, Transforms
 from vsfs_cli.sim.clocks import sample_clock, truth_at
 from vsfs_cli.sim.gait import GaitSpec, Leg, Truth
-from vsfs_cli.align.tftree import quat_mul, rotate
 
 TF_TYPE = "tf2_msgs/msg/TFMessage"
 SOLE = {"left": "l_sole", "right": "r_sole"}
@@ -49,7 +49,9 @@ def tf_channels(spec: GaitSpec, truth: Truth, rng: np.random.Generator) -> dict[
         com = truth_at(truth, header, truth.com)
         fields |= {"bx": com[:, 0], "by": com[:, 1]}
         quat = truth_at(truth, header, truth.imu_quat)
-        fields |= {k: quat[:, i] / np.linalg.norm(quat, axis=1) for i, k in enumerate(("qw", "qx", "qy", "qz"))}
+        fields |= {
+            k: quat[:, i] / np.linalg.norm(quat, axis=1) for i, k in enumerate(("qw", "qx", "qy", "qz"))
+        }
     static = {"ft_height": np.array([spec.ft_height])}
     return {
         "tf": Channel("/tf", TF_TYPE, header, log, fields, frame_id="world"),

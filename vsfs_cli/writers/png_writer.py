@@ -83,7 +83,8 @@ def figure(analysis: Analysis, ctx: OutputContext, plt: Any) -> Any:
     peak = max((ev.peak_n for ev in analysis.events), default=0.0)
     counts = {leg: sum(ev.leg == leg for ev in analysis.events) for leg in ("left", "right")}
     fig.suptitle(
-        f"{title} — detector {analysis.detector} ({', '.join(analysis.evidence)}): {len(analysis.events)} slip events (left {counts['left']}, right {counts['right']})"
+        f"{title} — detector {analysis.detector} ({', '.join(analysis.evidence)}): "
+        f"{len(analysis.events)} slip events (left {counts['left']}, right {counts['right']})"
         + (f", peak {peak:.1f} N" if analysis.events else "")
         + f"; threshold {thr:g} N; {t[-1] if len(t) else 0:.1f} s",
         fontsize=12,

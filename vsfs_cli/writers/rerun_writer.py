@@ -378,11 +378,14 @@ def _log_physical(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, sen
             )
             send(f"friction/{leg}/traction", rr.Scalars.columns(scalars=e.traction[:, i]))
         f = analysis.friction.get(leg)
-        for name, value, shade in (("mu_kinetic", f.mu_kinetic if f else np.nan, (200, 60, 60)),
-                                   ("mu_static_min", f.mu_static_min if f else np.nan, (60, 60, 200))):  # fmt: skip
+        estimates = (
+            ("mu_kinetic", f.mu_kinetic if f else np.nan, (200, 60, 60)),
+            ("mu_static_min", f.mu_static_min if f else np.nan, (60, 60, 200)),
+        )
+        for name, value, shade in estimates:
             if np.isfinite(value):
-                rec.log(f"friction/{leg}/{name}", rr.SeriesLines(names=[name.replace("_", " ")], colors=[shade]),
-                        static=True)  # fmt: skip
+                line = rr.SeriesLines(names=[name.replace("_", " ")], colors=[shade])
+                rec.log(f"friction/{leg}/{name}", line, static=True)
                 send(f"friction/{leg}/{name}", rr.Scalars.columns(scalars=[value, value]), times=ends)
     if analysis.steps:
         steps = analysis.steps
@@ -393,8 +396,13 @@ def _log_physical(rr: Any, rec: Any, analysis: Analysis, ctx: OutputContext, sen
             + (f", mu_k {s.mu_kinetic:.3f}" if np.isfinite(s.mu_kinetic) else "")
             for s in steps
         ]
-        send("steps", rr.TextLog.columns(text=texts, level=["WARN" if s.slipped else "INFO" for s in steps]),
-             times=[_time_column(rr, ctx.timeline, np.array([s.start_ns for s in steps], dtype=np.int64))])  # fmt: skip
+        starts = np.array([s.start_ns for s in steps], dtype=np.int64)
+        levels = ["WARN" if s.slipped else "INFO" for s in steps]
+        send(
+            "steps",
+            rr.TextLog.columns(text=texts, level=levels),
+            times=[_time_column(rr, ctx.timeline, starts)],
+        )
 
 
 def _lighter(color: NDArray[np.uint8]) -> NDArray[np.uint8]:

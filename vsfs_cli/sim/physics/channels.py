@@ -15,7 +15,6 @@ switching with hysteresis) is assumed not to move; base = stance foot − R·r_s
 IMU's orientation and r from the encoders. It starts at the true pose (odom = world at t = 0) and is
 fooled by exactly the slips the bench is about.
 """
-# ruff: noqa: RUF002
 
 from __future__ import annotations
 
@@ -25,12 +24,12 @@ from typing import Any, cast
 import numpy as np
 
 from vsfs_cli.model.signals import Channel
-from vsfs_cli.sim.physics.model import FT_HEIGHT
-from vsfs_cli.sim.physics.run import Record
 from vsfs_cli.sim.clocks import sample_clock as _clock
 from vsfs_cli.sim.clocks import truth_at as _at
 from vsfs_cli.sim.gait import ACC_LSB, FORCE_LSB, MSGTYPES, QUAT_LSB, TOPICS, ZMP_LSB
 from vsfs_cli.sim.lipm import quat_matrix
+from vsfs_cli.sim.physics.model import FT_HEIGHT
+from vsfs_cli.sim.physics.run import Record
 
 F64 = np.ndarray
 FRAMES = {"left": "l_foot", "right": "r_foot"}

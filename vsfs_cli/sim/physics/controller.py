@@ -9,8 +9,6 @@ Balance: the swing foot steps by the balance error (CoM against the re-anchored 
 run._dcm_error), at most MAX_STEP_ADJUST, never closer than MIN_STEP_WIDTH beside the stance foot.
 """
 
-# ruff: noqa: RUF003
-
 from __future__ import annotations
 
 import math

@@ -4,7 +4,6 @@ The foot is kept parallel to the ground. Input: the ankle position relative to t
 torso's frame (torso upright), and the foot's yaw relative to the torso. Output: the six joint angles in
 model.JOINTS order. Checked against MuJoCo's forward kinematics in the tests.
 """
-# ruff: noqa: RUF003
 
 from __future__ import annotations
 

@@ -19,13 +19,13 @@ import numpy as np
 
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.signals import Channel
+from vsfs_cli.sim.logfiles import LOG_FORMATS, LOG_WRITERS, _fmt, _write_table
 from vsfs_cli.sim.physics.channels import LogSpec, build_channels, tf_edges
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.plan import Reference
 from vsfs_cli.sim.physics.run import Record, run
 from vsfs_cli.sim.physics.scenario import Scenario
 from vsfs_cli.sim.physics.truth import LEGS, TruthEvent, slip_events, slip_labels, speeds
-from vsfs_cli.sim.logfiles import LOG_FORMATS, LOG_WRITERS, _fmt, _write_table
 from vsfs_cli.writers.atomic import atomic_path as _atomic
 
 EVENT_COLUMNS = ("leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "duration_s",
