@@ -64,11 +64,11 @@ def test_one_sliding_foot_one_event_with_its_facts() -> None:
 
 
 def test_both_feet_sliding_are_both_found() -> None:
-    slides = (Slide(0, 3.0, 3.4, (0.1, 0.0)), Slide(1, 3.0, 3.4, (0.1, 0.0)))
+    slides = (Slide(0, 3.0, 3.4, (0.2, 0.0)), Slide(1, 3.0, 3.4, (0.2, 0.0)))
     an = _run(kin_signals(kin_log(slides=slides), stamp0_ns=T0))
     assert sorted(e.leg for e in an.events) == ["left", "right"]
     for e in an.events:
-        assert e.peak_speed_mps == pytest.approx(0.1, abs=0.01)
+        assert e.peak_speed_mps == pytest.approx(0.2, abs=0.01)
 
 
 def test_paper_detector_ignores_the_kinematics() -> None:

@@ -63,14 +63,14 @@ def test_a_sliding_foot_is_gated_out_and_its_speed_measured() -> None:
 
 
 def test_both_feet_sliding_the_imu_carries_the_base() -> None:
-    slides = (Slide(0, 3.0, 3.4, (0.1, 0.0)), Slide(1, 3.0, 3.4, (0.1, 0.0)))
+    slides = (Slide(0, 3.0, 3.4, (0.2, 0.0)), Slide(1, 3.0, 3.4, (0.2, 0.0)))
     log = kin_log(slides=slides)
     m = _motion(log)
     inside = _inside(log, slides[0])
     assert not m.used[inside].any()
     assert np.abs(m.base_vel[inside] - log.base_vel[inside]).max() < 5e-3
     for j in range(2):
-        np.testing.assert_allclose(m.contact_vel[inside, j, 0], 0.1, atol=5e-3)
+        np.testing.assert_allclose(m.contact_vel[inside, j, 0], 0.2, atol=5e-3)
 
 
 def test_leg_odometry_noise_is_measured() -> None:

@@ -20,7 +20,7 @@ LOADED_SHARE = 0.2  # of m·g
 PEAK_ROWS = 20  # the peak traction of a stance is that of a 20-row (20 ms) moving mean: the load
 # transients at touch-down and lift-off (the foot's own inertia below the sensor) are no friction held
 STANCE_GAP_S = 0.05  # contact gaps shorter than this (touch-down chatter) do not end a stance
-MIN_SLIDING_ROWS = 10  # a μ_kinetic needs at least 10 ms of sliding
+MIN_SLIDING_ROWS = 20  # a μ_kinetic needs at least 20 ms of sliding
 
 
 def traction_ratio(force: F64, in_contact: Bool) -> F64:
@@ -57,10 +57,13 @@ def stance_steps(
     v_release: float,
     T: float,
     first_step: int = 0,
+    v_slide: float | None = None,
 ) -> list[Step]:
     """One Step per contact run of one leg in one segment (arrays (N,), speed None without kinematics).
     Slip distance and peak speed over the rows in a slip event; μ_kinetic: median u over the loaded rows
-    in a slip event where the contact point moves faster than v_release."""
+    in a slip event where the contact point moves faster than v_slide (default v_release): a foot that
+    clearly slides, whose friction is Coulomb's, not a stuck foot's speed noise."""
+    v_slide = v_release if v_slide is None else v_slide
     starts, stops = runs(contact)
     keep = np.ones(len(starts), dtype=bool)  # a stance flickering out of contact for < STANCE_GAP_S
     keep[1:] = (starts[1:] - stops[:-1]) * T >= STANCE_GAP_S  # (touch-down chatter) stays one stance
@@ -82,7 +85,7 @@ def stance_steps(
             sl = slipping[rows]
             dist = float(s[sl].sum() * T) if slipped else 0.0
             speed_peak = float(s[sl].max()) if slipped else 0.0
-            sliding = sl & ld & (s > v_release) & np.isfinite(traction[rows])
+            sliding = sl & ld & (s > v_slide) & np.isfinite(traction[rows])
             if sliding.sum() >= MIN_SLIDING_ROWS:
                 mu = float(np.median(traction[rows][sliding]))
         out.append(

@@ -122,10 +122,10 @@ def fuse(
             leg_steps += stance_steps(
                 leg, sig.stamp_ns[a:b], contact[a:b, j], forces[j][a:b, 2], traction[a:b, j], mags[j][a:b],
                 slipping[a:b, j], None if speed_or_none is None else speed_or_none[a:b, j], weight,
-                detect.slip_speed_release, T, first_step=len(leg_steps),
+                detect.slip_speed_release, T, first_step=len(leg_steps), v_slide=detect.slip_speed,
             )  # fmt: skip
         sliding = (
-            slipping[:, j] & (speed_or_none[:, j] > detect.slip_speed_release)
+            slipping[:, j] & (speed_or_none[:, j] > detect.slip_speed)
             if speed_or_none is not None
             else np.zeros(n, dtype=bool)
         )

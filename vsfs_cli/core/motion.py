@@ -22,7 +22,7 @@ axes as columns; the loop is over knots (N / 10), in plain floats.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -30,13 +30,16 @@ from vsfs_cli.core.frames import rotate
 from vsfs_cli.model.signals import F64, Bool
 
 
+TRIM = 6.0  # robust sigmas: a knot's odometry change beyond it is a slip, not noise
+
+
 @dataclass(frozen=True)
 class MotionParams:
     knot_rows: int = 10  # rows per filter step (10 ms on the 1 ms grid); even
-    accel_noise: float = 0.035  # m/s^1.5: white acceleration error density (IMU noise, tilt jitter)
+    accel_noise: float = 0.07  # m/s^1.5, floor of the IMU's measured acceleration noise density
     bias_walk: float = 0.01  # m/s^2.5: random walk of the world-frame acceleration bias
     gate: float = 11.34  # chi-square (3 dof, 99 %) a foot's innovation must stay below
-    min_odometry_noise: float = 0.007  # m/s, floor of the measured leg-odometry noise
+    min_odometry_noise: float = 0.005  # m/s, floor of the measured leg-odometry noise per knot
     default_odometry_noise: float = 0.02  # m/s, when the log has no double support to measure it
     rate_rows: int = 5  # ṙ and ω × r averaged over ±rate_rows rows (10 ms): encoder and gyro noise
 
@@ -45,12 +48,14 @@ class MotionParams:
 class Motion:
     """base_vel (N, 3) world velocity of the IMU, m/s; contact_vel (N, 2, 3) world velocity of each
     contact point [left, right]; used (N, 2) bool: the foot was taken as fixed by the estimator;
-    odometry_noise: the measured leg-odometry noise per axis (m/s) of one knot."""
+    odometry_noise: the measured leg-odometry noise per axis (m/s) of one knot; accel_noise: the IMU's
+    measured acceleration noise density (m/s^1.5) the filter used."""
 
     base_vel: F64
     contact_vel: F64
     used: Bool
     odometry_noise: float
+    accel_noise: float = 0.0
 
 
 def relative_velocity(
@@ -118,8 +123,9 @@ def estimate_motion(
     meas = -(cu[hi] - cu[lo]) / (W + 1)  # (K, 2, 3)
     cc = np.concatenate([np.zeros((1, 2), dtype=np.int64), np.cumsum(contact, axis=0)])
     has = (cc[hi] - cc[lo]) == (W + 1)  # (K, 2)
-    sigma = _odometry_noise(meas, has, steps, p)
     dt = W * T
+    sigma, accel = _noise_levels(meas, has, steps, dt, p)
+    p = replace(p, accel_noise=accel)
     v1, pf = _pass(steps, meas, has, dt, sigma, p)
     resid = np.linalg.norm(meas - v1[:, None, :3], axis=2) ** 2 / sigma**2
     bad = has & (resid > p.gate)
@@ -132,20 +138,34 @@ def estimate_motion(
     used = np.zeros((n, 2), dtype=bool)
     for j in range(2):
         used[: K * W, j] = np.repeat(used_k[:, j], W)
-    return Motion(vb, vb[:, None, :] + u, used, sigma)
+    return Motion(vb, vb[:, None, :] + u, used, sigma, p.accel_noise)
 
 
-def _odometry_noise(meas: F64, has: Bool, steps: F64, p: MotionParams) -> float:
-    """Leg-odometry noise per axis and knot, measured: a foot down over two neighbouring knots sees v_b
-    change by what the IMU integrated in between, so the rest of the change is noise (σ√2), or a slip
-    (few knots: the median absolute deviation ignores them). Both feet's errors from the gyro are
-    alike, which is why they are not compared with each other."""
-    both = has[1:] & has[:-1]  # (K - 1, 2)
+def _noise_levels(meas: F64, has: Bool, steps: F64, dt: float, p: MotionParams) -> tuple[float, float]:
+    """(leg-odometry noise per axis and knot, IMU acceleration noise density), both measured. A foot
+    down over neighbouring knots sees v_b change by what the IMU integrated in between: the rest of the
+    change over one knot, d1, has variance 2σ_m² + σ_a²·dt (σ_m the odometry's, σ_a the IMU's), over two
+    knots, d2, 2σ_m² + 2σ_a²·dt; a slip shows in few knots, so the median absolute deviations ignore it.
+    Both feet's errors from the gyro are alike, which is why the feet are not compared with each other.
+    Floors: p.min_odometry_noise and p.accel_noise."""
+    both = has[2:] & has[1:-1] & has[:-2]  # (K - 2, 2)
     if both.sum() < 20:
-        return p.default_odometry_noise
-    d = (meas[1:] - meas[:-1] - steps[1:, None, :])[both].ravel()
-    mad = float(np.median(np.abs(d - np.median(d))))
-    return max(p.min_odometry_noise, 1.4826 * mad / float(np.sqrt(2.0)))
+        return p.default_odometry_noise, p.accel_noise
+    d1 = (meas[2:] - meas[1:-1] - steps[2:, None, :])[both].ravel()
+    d2 = (meas[2:] - meas[:-2] - (steps[2:] + steps[1:-1])[:, None, :])[both].ravel()
+    v1, v2 = _robust_var(d1), _robust_var(d2)
+    imu = max(v2 - v1, 0.0)
+    sigma = max(p.min_odometry_noise, float(np.sqrt(max(v1 - imu, 0.0) / 2.0)))
+    return sigma, max(p.accel_noise, float(np.sqrt(imu / dt)))
+
+
+def _robust_var(d: F64) -> float:
+    """The variance of d without its outliers (beyond TRIM robust sigmas of the median: slips), the
+    heavy but real tails of an IMU's error (its bursts at touch-downs) kept."""
+    med = float(np.median(d))
+    sigma = 1.4826 * float(np.median(np.abs(d - med)))
+    bulk = d[np.abs(d - med) <= TRIM * sigma] if sigma > 0 else d
+    return float(np.mean((bulk - med) ** 2)) if len(bulk) else 0.0
 
 
 def _pass(steps: F64, meas: F64, allowed: Bool, dt: float, sigma: float, p: MotionParams) -> tuple[F64, F64]:
