@@ -29,7 +29,6 @@ import numpy as np
 from vsfs_cli.core.frames import rotate
 from vsfs_cli.model.signals import F64, Bool
 
-
 TRIM = 6.0  # robust sigmas: a knot's odometry change beyond it is a slip, not noise
 
 
