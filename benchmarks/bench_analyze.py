@@ -50,7 +50,7 @@ def best(fn: Callable[[], object], repeat: int) -> float:
 
 
 def steps_for(minutes: float) -> int:
-    from vsfs_cli.simulate import GaitSpec
+    from vsfs_cli.sim.gait import GaitSpec
 
     spec = GaitSpec()
     per_step = spec.single_support + spec.double_support
@@ -59,8 +59,9 @@ def steps_for(minutes: float) -> int:
 
 
 def make_mcap(work: Path, minutes: float) -> Path:
-    from vsfs_cli.simlogs import write_simulation
-    from vsfs_cli.simulate import GaitSpec, simulate
+    from vsfs_cli.sim.gait import GaitSpec
+    from vsfs_cli.sim.lipm import simulate
+    from vsfs_cli.sim.logfiles import write_simulation
 
     path = work / f"walk{minutes:g}min" / "walk.mcap"
     if path.exists():
@@ -72,9 +73,9 @@ def make_mcap(work: Path, minutes: float) -> Path:
     return path
 
 
-def _mcap_messages(path: Path):  # noqa: ANN202
+def _mcap_messages(path: Path):
     """(topic, msgtype, log_ns, cdr payload) in file order, through the fast record walker."""
-    from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
+    from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 
     inv = Inventory()
     for chunk in iter_chunks(path, lambda ch: True, inv):
@@ -178,7 +179,9 @@ def run_vsfs(args: list[str], out: Path | None = None) -> tuple[float, float, st
 
 
 def analyze(log: Path, out: Path, formats: str, repeat: int) -> tuple[float, float]:
-    runs = [run_vsfs(["analyze", str(log), "--out", str(out), "--format", formats], out) for _ in range(repeat)]
+    runs = [
+        run_vsfs(["analyze", str(log), "--out", str(out), "--format", formats], out) for _ in range(repeat)
+    ]
     return min(r[0] for r in runs), max(r[1] for r in runs)
 
 
@@ -280,7 +283,10 @@ def main() -> None:
         res["peer_s"] = b
         if isinstance(a["mcap"], float):
             res["b_over_a"] = b / a["mcap"]
-        print(f"(b) peer script: {b:.1f} s; b/a = {res.get('b_over_a', float('nan')):.1f} (goal >= 30)", flush=True)
+        print(
+            f"(b) peer script: {b:.1f} s; b/a = {res.get('b_over_a', float('nan')):.1f} (goal >= 30)",
+            flush=True,
+        )
 
     if args.hour:
         hour = make_mcap(args.work, 60.0)
@@ -288,8 +294,11 @@ def main() -> None:
         res["hour_floor_s"] = best(lambda: floors.floor_mcap(hour), 1)
         t, r = analyze(hour, out, "csv", 1)
         res["hour_analyze_s"], res["hour_peak_rss_mib"] = t, r
-        print(f"    1 h: {res['hour_messages']} msgs, floor {res['hour_floor_s']:.2f} s, analyze {t:.1f} s, "
-              f"peak RSS {r:.0f} MiB (goal <= 2560)", flush=True)
+        print(
+            f"    1 h: {res['hour_messages']} msgs, floor {res['hour_floor_s']:.2f} s, analyze {t:.1f} s, "
+            f"peak RSS {r:.0f} MiB (goal <= 2560)",
+            flush=True,
+        )
 
     text = json.dumps(res, indent=2, default=float)
     if args.json:
@@ -299,8 +308,8 @@ def main() -> None:
 
 def bench_reader(mcap: Path, repeat: int) -> dict[str, float]:
     """The fast MCAP path alone: walk + decode of the four channels, in this process."""
-    from vsfs_cli.readers.fastcdr import decode_batch
-    from vsfs_cli.readers.mcap_records import Inventory, iter_chunks
+    from vsfs_cli.readers.fast.fastcdr import decode_batch
+    from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 
     count = 0
 
@@ -320,7 +329,7 @@ def bench_reader(mcap: Path, repeat: int) -> dict[str, float]:
 
 
 def _count(mcap: Path) -> int:
-    from vsfs_cli.readers.mcap_records import iter_chunks
+    from vsfs_cli.readers.fast.mcap_records import iter_chunks
 
     return sum(len(v[0]) for c in iter_chunks(mcap, lambda ch: True) for v in c.channels.values())
 

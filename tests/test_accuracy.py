@@ -13,12 +13,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from vsfs_cli.align import to_grid
+from vsfs_cli.align.grid import to_grid
 from vsfs_cli.core.pipeline import analyze_signals
-from vsfs_cli.params import ChannelParams, DetectParams, FilterParams, RobotParams
+from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.readers import read_log
-from vsfs_cli.simlogs import write_simulation
-from vsfs_cli.simulate import GaitSpec, InjectedSlip, simulate
+from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
+from vsfs_cli.sim.lipm import simulate
+from vsfs_cli.sim.logfiles import write_simulation
 
 RMSE_LIMIT_N = 3.0
 START_TOLERANCE_S = 0.05
@@ -58,7 +59,7 @@ def slip_errors(analysis, truth: pd.DataFrame) -> dict[str, float]:
     assert len(common) > 0.9 * len(truth), "estimate and truth grids should overlap almost fully"
     out = {}
     for leg in ("left", "right"):
-        mine = getattr(est, f"slip_{leg}")[i_est]
+        mine = est.leg(leg).slip[i_est]
         for j, axis in enumerate("xy"):
             theirs = truth[f"slip_{leg}_{axis}"].to_numpy()[i_truth]
             out[f"{leg}_{axis}"] = float(np.sqrt(np.mean((mine[:, j] - theirs) ** 2)))
@@ -73,7 +74,9 @@ def assert_events_match(analysis, events: pd.DataFrame) -> None:
         starts = np.array([e.start_ns for e in same_leg], dtype=np.int64)
         assert len(starts), f"no event on the {want['leg']} leg"
         err_s = np.min(np.abs(starts - int(want["start_stamp_ns"]))) / 1e9
-        assert err_s <= START_TOLERANCE_S, f"{want['leg']} slip at {want['start_s']} s found {err_s:.3f} s off"
+        assert err_s <= START_TOLERANCE_S, (
+            f"{want['leg']} slip at {want['start_s']} s found {err_s:.3f} s off"
+        )
 
 
 @pytest.mark.parametrize("suffix", [".mcap", ".csv"])

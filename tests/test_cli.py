@@ -10,9 +10,10 @@ import pytest
 from typer.testing import CliRunner
 
 from vsfs_cli import analyze as analyze_mod
-from vsfs_cli.cli import app
+from vsfs_cli.cli.app import app
 from vsfs_cli.errors import InputError
-from vsfs_cli.signals import Analysis, Channel, Estimate, RawLog, Signals, SlipEvent, TopicInfo
+from vsfs_cli.model.signals import Analysis, Channel, Estimate, RawLog, Signals, SlipEvent, TopicInfo
+from vsfs_cli.readers import Inspection
 
 runner = CliRunner()
 T0 = 1_765_000_000_000_000_000
@@ -185,7 +186,10 @@ def test_unexpected_error_one_line_and_debug_traceback(monkeypatch: pytest.Monke
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
-        (["--format", "pdf"], "unknown or unavailable output format 'pdf'; available: csv, mcap, rrd, png, parquet"),
+        (
+            ["--format", "pdf"],
+            "unknown or unavailable output format 'pdf'; available: csv, mcap, rrd, png, parquet",
+        ),
         (["--split", "beta"], "--split 'beta': choose one of alpha, fz"),
         (["--mass", "-2"], "--mass = -2.0: must be greater than 0"),
         (["--config", "missing.toml"], "config file missing.toml not found"),
@@ -220,11 +224,11 @@ def test_info(monkeypatch: pytest.MonkeyPatch, log: Path) -> None:
     ]
     seen = {}
 
-    def inventory(path: Path, channels: object) -> list[TopicInfo]:
+    def inspect(path: Path, channels: object) -> Inspection:
         seen["channels"] = channels
-        return topics
+        return Inspection(str(path), "mcap", tuple(topics), {}, ())
 
-    monkeypatch.setattr(analyze_mod, "_inventory", inventory)
+    monkeypatch.setattr(analyze_mod, "_inspect", inspect)
     result = runner.invoke(app, ["info", str(log), "--imu", "/imu"])
     assert result.exit_code == 0, result.output
     header, imu, cam = result.stdout.strip().splitlines()
@@ -262,7 +266,7 @@ def test_simulate_usage_errors(tmp_path: Path, args: list[str], message: str) ->
 def test_default_slips_lie_in_single_support() -> None:
     from types import SimpleNamespace
 
-    from vsfs_cli.cli import default_slips
+    from vsfs_cli.cli.app import default_slips
 
     spec = SimpleNamespace(mass=114.0, steps=4, stand_start=2.0, double_support=0.9, single_support=0.6)
     assert default_slips(spec) == [
@@ -277,11 +281,12 @@ def test_default_slips_lie_in_single_support() -> None:
 def test_default_slips_accepted_by_simulator(steps: int) -> None:
     from dataclasses import replace
 
-    from vsfs_cli.cli import default_slips
+    from vsfs_cli.cli.app import default_slips
 
-    sim = pytest.importorskip("vsfs_cli.simulate")
-    spec = replace(sim.GaitSpec(), steps=steps, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0)
-    slips = tuple(sim.parse_slip(t) for t in default_slips(spec))
+    sim = pytest.importorskip("vsfs_cli.sim.lipm")
+    gait = pytest.importorskip("vsfs_cli.sim.gait")
+    spec = replace(gait.GaitSpec(), steps=steps, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0)
+    slips = tuple(gait.parse_slip(t) for t in default_slips(spec))
     sim.simulate(replace(spec, slips=slips))  # raises if a slip is outside a stance
 
 

@@ -1,4 +1,4 @@
-"""The fast command-line coercion (vsfs_cli/cli_startup.py) against typer's own, and that a normal
+"""The fast command-line coercion (vsfs_cli/cli/compat_typer.py) against typer's own, and that a normal
 `vsfs analyze` start no longer imports pydantic."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import typer
 from typer import _coercion
 from typer._click.exceptions import BadParameter
 
-from vsfs_cli import cli_startup
-from vsfs_cli.cli import app
+from vsfs_cli.cli import compat_typer as cli_startup
+from vsfs_cli.cli.app import app
 
 ROOT = Path(__file__).resolve().parents[1]
 VALUES = ["1", "1.5", "-2", "+3", "1e3", "1E-3", ".5", "5.", "1e999", "-0", "0.0", "1_0", "inf", "nan",
@@ -88,7 +88,7 @@ def stop(log, options):
     print("pydantic" in sys.modules, options.overrides.mass, options.out_dir, options.formats)
     raise SystemExit(0)
 A.analyze_log = stop
-from vsfs_cli.cli import main
+from vsfs_cli.cli.app import main
 sys.argv = ["vsfs", "analyze", {str(log)!r}, "--out", "o", "-f", "csv", "--mass", "3.5", "--debug"]
 main()
 """
@@ -99,7 +99,7 @@ main()
 
 def test_bad_value_still_gets_typers_message() -> None:
     done = _run(
-        "import sys; from vsfs_cli.cli import main; "
+        "import sys; from vsfs_cli.cli.app import main; "
         "sys.argv = ['vsfs', 'analyze', 'x.mcap', '--mass', 'heavy']; main()"
     )
     assert done.returncode == 2
@@ -116,3 +116,14 @@ def test_without_typer_internals_nothing_is_changed(monkeypatch) -> None:
     done = CliRunner().invoke(app, ["analyze", "x.mcap", "--mass", "heavy"])
     assert done.exit_code == 2
     assert "valid number" in done.output
+
+
+def test_contract_typer_internals_are_there() -> None:
+    """compat_typer's contract: the typer internals it builds on exist (else it silently falls back)."""
+    assert cli_startup._coercion is not None
+    assert cli_startup._param_types is not None
+    assert callable(cli_startup._coercion.build_runtime_param)
+    assert callable(cli_startup._param_types.coerce_cli_path)
+    assert hasattr(typer.core._TyperParameter, "_runtime_param") or any(
+        hasattr(p, "_runtime_param") for _, p in _params()
+    )

@@ -18,8 +18,10 @@ from mcap.writer import CompressionType, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from typer.testing import CliRunner
 
-from vsfs_cli.cli import app
-from vsfs_cli.simulate import GaitSpec, InjectedSlip, _at, simulate
+from vsfs_cli.cli.app import app
+from vsfs_cli.sim.clocks import truth_at as _at
+from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
+from vsfs_cli.sim.lipm import simulate
 
 SPEC = GaitSpec(steps=1, stand_start=0.6, stand_end=0.4, imu_rate=500.0, ft_rate=500.0, seed=4,
                 publish_zmp=False, slips=(InjectedSlip("right", 0.75, 0.2, 40.0),))  # fmt: skip
@@ -39,7 +41,7 @@ right = { topic = "/robot/state", force = "feet[1].wrench.force", torque = "feet
 left_pose = { topic = "/robot/state", position = "feet[0].pose.position", stamp = "header.stamp" }
 right_pose = { topic = "/robot/state", position = "feet[1].pose.position", stamp = "header.stamp" }
 """
-)  # noqa: E501
+)
 
 
 def _store(which: Stores) -> Any:
@@ -55,7 +57,7 @@ def _samples() -> dict[str, Any]:
     imu, left, right = (sim.channels[r] for r in ("imu", "left", "right"))
     n = min(len(imu), len(left), len(right))
     header = imu.header_ns[:n]
-    feet = {leg: _at(sim.truth, header, getattr(sim.truth, f"foot_{leg}")) for leg in ("left", "right")}
+    feet = {leg: _at(sim.truth, header, sim.truth.foot(leg)) for leg in ("left", "right")}
     return {"header": header, "log": imu.log_ns[:n], "imu": {k: v[:n] for k, v in imu.fields.items()},
             "left": {k: v[:n] for k, v in left.fields.items()},
             "right": {k: v[:n] for k, v in right.fields.items()}, "feet": feet}  # fmt: skip
@@ -181,7 +183,8 @@ def _analyze(path: Path) -> pd.DataFrame:
 @pytest.mark.parametrize("which", ["custom_mcap", "custom_bag"])
 def test_custom_state_type_gives_the_standard_slip_csv(logs, which) -> None:
     ref, got = _analyze(logs["standard"]), _analyze(logs[which])
-    assert list(got.columns) == list(ref.columns) and len(got) == len(ref) > 1000
+    assert list(got.columns) == list(ref.columns)
+    assert len(got) == len(ref) > 1000
     np.testing.assert_array_equal(got["stamp_ns"], ref["stamp_ns"])
     slip = [c for c in ref.columns if c.startswith(("slip_", "est_", "meas_"))]
     assert np.abs(got[slip].to_numpy() - ref[slip].to_numpy()).max() <= 1e-6
@@ -195,8 +198,8 @@ def test_a_custom_channel_without_stamp_path_says_it_uses_log_time(logs, tmp_pat
         PATHS.replace(', torque = "feet[1].wrench.torque", stamp = "header.stamp"', ""), encoding="utf-8"
     )
     out = tmp_path / "out"
-    result = CliRunner().invoke(app, ["analyze", str(logs["custom_mcap"]), "--config", str(toml), "--out", str(out),
-                                      "--format", "csv", "--json"])  # fmt: skip
+    args = ["analyze", str(logs["custom_mcap"]), "--config", str(toml), "--out", str(out), "--format", "csv"]
+    result = CliRunner().invoke(app, [*args, "--json"])
     assert result.exit_code == 0, result.output
     assert (
         "topic '/robot/state' (right): no stamp path, so the log time is used; if the message has a stamp, "
@@ -207,4 +210,5 @@ def test_a_custom_channel_without_stamp_path_says_it_uses_log_time(logs, tmp_pat
 def test_info_shows_the_roles_of_the_custom_topic(logs) -> None:
     result = CliRunner().invoke(app, ["info", str(logs["custom_mcap"])])
     assert result.exit_code == 0, result.output
-    assert "/robot/state" in result.output and STATE in result.output
+    assert "/robot/state" in result.output
+    assert STATE in result.output

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from vsfs_cli.cli import app
+from vsfs_cli.cli.app import app
 
 runner = CliRunner()
 SCENARIOS = Path(__file__).resolve().parents[2] / "benchmarks" / "physics" / "scenarios.toml"

@@ -14,13 +14,13 @@ import pandas as pd
 import pytest
 
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.signals import Analysis
+from vsfs_cli.model.signals import Analysis
 from vsfs_cli.writers import OutputJob, output_stem, parse_formats, planned_outputs, writer_module
 from vsfs_cli.writers.csv_writer import EVENT_COLUMNS, SLIP_COLUMNS, write, write_slip_csv
 
 T0 = 1_700_000_000_123_000_000  # the first stamp of conftest.make_analysis
 
-# DESIGN.md §2, written out again on purpose (not imported), in order.
+# The README's slip CSV columns, written out again on purpose (not imported), in order.
 DESIGN_COLUMNS = [
     "stamp_ns", "time_s", "com_x", "com_y", "com_vx", "com_vy", "com_ax", "com_ay",
     "com_offset_x", "com_offset_y", "ext_force_x", "ext_force_y", "zmp_x", "zmp_y", "alpha",

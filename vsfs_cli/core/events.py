@@ -1,5 +1,4 @@
 """Slip events per leg: |F_slip| with hysteresis, only in contact, long enough."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 
@@ -8,7 +7,7 @@ from typing import Literal
 import numpy as np
 
 from vsfs_cli.core.runs import runs, schmitt
-from vsfs_cli.signals import F64, I64, Bool, SlipEvent
+from vsfs_cli.model.signals import F64, I64, Bool, SlipEvent
 
 
 def slip_events(

@@ -1,11 +1,10 @@
 """IMU frame to world, heading, and the robot's heading frame. Vectorized over rows."""
-# ruff: noqa: RUF002, RUF003  (the maths is written as maths: −, ·, α, ċ …)
 
 from __future__ import annotations
 
 import numpy as np
 
-from vsfs_cli.signals import F64, GRAVITY, Bool
+from vsfs_cli.model.signals import F64, GRAVITY, Bool
 
 NO_ORIENTATION = "no orientation: IMU frame taken as world-aligned"
 # Rows per pass of the per-row formulas: a block's dozens of temporaries stay in cache (the same
@@ -93,8 +92,8 @@ def heading_yaw(imu_quat: F64 | None, n: int) -> F64:
     yaw: F64 = _unwrap(angle)
     if ok.all():
         return yaw
-    rows = np.arange(n)
-    filled: F64 = np.interp(rows, rows[ok], yaw)
+    at = np.arange(n)
+    filled: F64 = np.interp(at, at[ok], yaw)
     return filled
 
 

@@ -1,4 +1,4 @@
-"""CSV logs (DESIGN.md §2): one row per sample, one time column, our column names or a column map.
+"""CSV logs (README, Inputs): one row per sample, one time column, our column names or a column map.
 
 Each role becomes a channel "csv:<role>" of type "csv"; header and log time are both the row time.
 Empty cells are missing samples (gaps for the aligner); text where a number belongs is an error.
@@ -14,27 +14,19 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.params import ChannelParams
+from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.roles import CSV_OPTIONAL_COLUMNS, CSV_REQUIRED_COLUMNS
+from vsfs_cli.model.signals import F64, I64, Channel, RawLog, TopicInfo
 from vsfs_cli.readers.mapping import REQUIRED_ROLES
 from vsfs_cli.readers.messages import orientation_fields
-from vsfs_cli.signals import F64, I64, Channel, RawLog, TopicInfo
 
 if TYPE_CHECKING:
     import pandas as pd
 
 TIME_COLUMNS = ("stamp_ns", "time_s")  # first one present wins
-REQUIRED_COLUMNS: dict[str, tuple[str, ...]] = {
-    "imu": ("imu_ax", "imu_ay", "imu_az"),
-    "left": ("left_fx", "left_fy", "left_fz"),
-    "right": ("right_fx", "right_fy", "right_fz"),
-    "zmp": ("zmp_x", "zmp_y"),
-}
+REQUIRED_COLUMNS = CSV_REQUIRED_COLUMNS
 # Optional groups: all columns of a group or none.
-OPTIONAL_COLUMNS: dict[str, tuple[str, ...]] = {
-    "imu": ("imu_qw", "imu_qx", "imu_qy", "imu_qz"),
-    "left": ("left_tx", "left_ty", "left_tz"),
-    "right": ("right_tx", "right_ty", "right_tz"),
-}
+OPTIONAL_COLUMNS = CSV_OPTIONAL_COLUMNS
 KNOWN_COLUMNS = frozenset(
     TIME_COLUMNS
     + tuple(c for cols in REQUIRED_COLUMNS.values() for c in cols)
@@ -198,6 +190,9 @@ class CsvLog:
             fields.update({_field(c): self._data[c].to_numpy(dtype=np.float64) for c in optional})
         stamps = self._stamps.copy()
         return Channel(topic, "csv", stamps, stamps.copy(), fields)
+
+    def salvage(self) -> None:
+        return None  # a CSV has no index to lose: a cut row is a missing sample (align.py)
 
     def close(self) -> None:
         import pandas as pd

@@ -1,4 +1,4 @@
-"""Topic -> role auto-mapping (DESIGN.md §2), format-neutral.
+"""Topic -> role auto-mapping (README, Inputs), format-neutral.
 
 `plan_mapping` never raises: it annotates every topic with the role it got or why not, and collects
 one problem per role it could not fill, so `vsfs info` can show all of it. `ChannelMap.require()`
@@ -13,7 +13,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from vsfs_cli.errors import InputError
-from vsfs_cli.params import ChannelParams
+from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.roles import SIGNAL_ROLES
+from vsfs_cli.model.signals import TopicInfo
 from vsfs_cli.readers.messages import (
     IMU,
     POINT,
@@ -25,11 +27,10 @@ from vsfs_cli.readers.messages import (
     WRENCH_UNSTAMPED,
     normalize_msgtype,
 )
-from vsfs_cli.signals import TopicInfo
 
 # Roles a log must provide. The ZMP may instead come from the foot wrenches and foot positions
 # (TF or pose topics): see `_zmp_problem`.
-REQUIRED_ROLES: tuple[str, ...] = ("imu", "left", "right", "zmp")
+REQUIRED_ROLES: tuple[str, ...] = SIGNAL_ROLES
 CSV_TYPE = "csv"  # CSV "topics" are csv:<role>; the reader already knows their role
 
 ROLE_LABEL = {
@@ -182,9 +183,7 @@ def _override(
     topic = by_name.get(name)
     flag = _named(role)
     if topic is None:
-        return (
-            f"{flag} {name!r}: no such topic in {source}; topics seen: {_listing(list(by_name.values()))}"
-        )
+        return f"{flag} {name!r}: no such topic in {source}; topics seen: {_listing(list(by_name.values()))}"
     msgtype = normalize_msgtype(topic.msgtype)
     if msgtype != CSV_TYPE and msgtype not in ROLE_TYPES[role] and not custom:
         fix = (

@@ -1,1 +1,2 @@
-"""The simulators: `physics/` is the MuJoCo walking biped (the LIPM one is vsfs_cli.simulate)."""
+"""The simulators: a synthetic walking biped (LIPM), its truth, sensor clocks, TF, and its logs in every
+input format (docs/ARCHITECTURE.md); `physics/` is the MuJoCo walking biped of the physics bench."""

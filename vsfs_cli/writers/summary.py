@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from vsfs_cli import __version__
-from vsfs_cli.signals import GRID_PERIOD_NS, Analysis
+from vsfs_cli.model.signals import GRID_PERIOD_NS, Analysis, Salvage
 
 SUFFIX = ".summary.json"
 LEGS = ("left", "right")
@@ -28,8 +28,10 @@ def build_summary(
     split: str | None = None,
     outputs: Sequence[Path | str] = (),
     warnings: Sequence[str] = (),
+    salvage: Salvage | None = None,
 ) -> dict[str, Any]:
-    """A JSON-ready dict. Times in s, forces in N, bias in m/s². `segments` are [start, stop) rows."""
+    """A JSON-ready dict. Times in s, forces in N, bias in m/s². `segments` are [start, stop) rows.
+    `salvage`: what the reader recovered of a cut-off recording (the summary's "salvage"; null if intact)."""
     est = analysis.estimate
     stamp = np.asarray(est.stamp_ns, dtype=np.int64)
     n = len(stamp)
@@ -42,7 +44,7 @@ def build_summary(
     legs: dict[str, Any] = {}
     for i, leg in enumerate(LEGS):
         events = [e for e in analysis.events if e.leg == leg]
-        slip = np.asarray(getattr(est, f"slip_{leg}"), dtype=np.float64).reshape(n, 2)
+        slip = np.asarray(est.leg(leg).slip, dtype=np.float64).reshape(n, 2)
         magnitude = np.hypot(slip[:, 0], slip[:, 1])
         in_contact = magnitude[contact[:, i]]
         legs[leg] = {
@@ -83,7 +85,23 @@ def build_summary(
         "split": split,
         "parameters": parameters or {},
         "outputs": [str(p) for p in outputs],
+        "salvage": salvage_dict(salvage, t0),
         "warnings": list(warnings),
+    }
+
+
+def salvage_dict(salvage: Salvage | None, t0: int = 0) -> dict[str, Any] | None:
+    """The summary's "salvage": bytes read of bytes present, messages recovered, the last good time
+    (absolute, and in s from the analysis' first row when t0 is given). None for an intact log."""
+    if salvage is None:
+        return None
+    return {
+        "reason": salvage.reason,
+        "bytes_read": salvage.bytes_read,
+        "bytes_present": salvage.bytes_present,
+        "messages": salvage.messages,
+        "last_good_stamp_ns": salvage.last_good_ns,
+        "last_good_s": _num((salvage.last_good_ns - t0) / 1e9) if t0 else None,
     }
 
 

@@ -15,7 +15,6 @@ switching with hysteresis) is assumed not to move; base = stance foot − R·r_s
 IMU's orientation and r from the encoders. It starts at the true pose (odom = world at t = 0) and is
 fooled by exactly the slips the bench is about.
 """
-# ruff: noqa: RUF002
 
 from __future__ import annotations
 
@@ -24,20 +23,12 @@ from typing import Any, cast
 
 import numpy as np
 
-from vsfs_cli.signals import Channel
+from vsfs_cli.model.signals import Channel
+from vsfs_cli.sim.clocks import sample_clock, truth_at
+from vsfs_cli.sim.gait import ACC_LSB, FORCE_LSB, MSGTYPES, QUAT_LSB, TOPICS, ZMP_LSB
+from vsfs_cli.sim.lipm import quat_matrix
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.run import Record
-from vsfs_cli.simulate import (
-    ACC_LSB,
-    FORCE_LSB,
-    MSGTYPES,
-    QUAT_LSB,
-    TOPICS,
-    ZMP_LSB,
-    _at,
-    _clock,
-    quat_matrix,
-)
 
 F64 = np.ndarray
 FRAMES = {"left": "l_foot", "right": "r_foot"}
@@ -80,11 +71,11 @@ class Grid:
 def _sampled(spec: LogSpec, grid: Grid, rate: float, rng: np.random.Generator) -> tuple[F64, F64]:
     """Header stamps and log times of a channel: the LIPM simulator's sensor clock (it reads only the
     timing fields of the spec and the grid's stamps)."""
-    return _clock(cast(Any, spec), cast(Any, grid), rate, rng)
+    return sample_clock(cast(Any, spec), cast(Any, grid), rate, rng)
 
 
 def _value(grid: Grid, header: F64, values: F64) -> F64:
-    return _at(cast(Any, grid), header, values)
+    return truth_at(cast(Any, grid), header, values)
 
 
 def _q(x: F64, lsb: float) -> F64:

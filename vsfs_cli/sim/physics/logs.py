@@ -1,6 +1,6 @@
 """A physics simulation as files: the log through the project's simulate writers, and the truth.
 
-<stem>.mcap | .bag | .csv | <dir>   the log (simlogs.LOG_FORMATS / LOG_WRITERS)
+<stem>.mcap | .bag | .csv | <dir>   the log (sim.logfiles.LOG_FORMATS / LOG_WRITERS)
 <stem>.truth.csv                    per 1 ms step: CoM, per foot contact, slip label, contact-point
                                     velocity and speed, ground force, CoP, sole centre; the push; the
                                     base (truth) and the leg odometry's base (what the log's /tf says)
@@ -18,14 +18,15 @@ from typing import Any
 import numpy as np
 
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.signals import Channel
+from vsfs_cli.model.signals import Channel
+from vsfs_cli.sim.logfiles import LOG_FORMATS, LOG_WRITERS, _fmt, _write_table
 from vsfs_cli.sim.physics.channels import LogSpec, build_channels, tf_edges
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.plan import Reference
 from vsfs_cli.sim.physics.run import Record, run
 from vsfs_cli.sim.physics.scenario import Scenario
 from vsfs_cli.sim.physics.truth import LEGS, TruthEvent, slip_events, slip_labels, speeds
-from vsfs_cli.simlogs import LOG_FORMATS, LOG_WRITERS, _atomic, _fmt, _write_table
+from vsfs_cli.writers.atomic import atomic_path
 
 EVENT_COLUMNS = ("leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "duration_s",
                  "peak_speed_mps", "distance_m", "phase")  # fmt: skip
@@ -33,7 +34,7 @@ EVENT_COLUMNS = ("leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "d
 
 @dataclass(frozen=True)
 class PhysicsSimulation:
-    """A simulated log (`channels`, as simlogs' writers take them), its recording and its truth."""
+    """A simulated log (`channels`, as sim.logfiles' writers take them), its recording and its truth."""
 
     scenario: Scenario
     spec: LogSpec
@@ -79,7 +80,7 @@ def simulate_physics(scn: Scenario) -> PhysicsSimulation:
 
 
 def write_physics(sim: PhysicsSimulation, path: Path, fmt: str | None = None) -> list[Path]:
-    """Write the log at `path` (format `fmt` of simlogs.LOG_FORMATS, else by suffix), the truth beside
+    """Write the log at `path` (format `fmt` of sim.logfiles.LOG_FORMATS, else by suffix), the truth beside
     it and a vsfs.toml if the folder has none. Returns the paths, the log first."""
     path = Path(path)
     writer = LOG_FORMATS.get(fmt) if fmt else LOG_WRITERS.get(path.suffix.lower())
@@ -107,7 +108,7 @@ def write_physics(sim: PhysicsSimulation, path: Path, fmt: str | None = None) ->
             f"[robot]\nmass = {sim.spec.mass:g}\ncom_height = {sim.spec.com_height:.4f}\n"
             f"ft_sensor_height = {FT_HEIGHT:g}\n"
         )
-        with _atomic(toml) as tmp:
+        with atomic_path(toml) as tmp:
             tmp.write_text(text, encoding="utf-8")
         written.append(toml)
     return written

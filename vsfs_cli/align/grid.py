@@ -1,0 +1,408 @@
+"""Resampling a RawLog onto the grid: one stamp every period_ns, on multiples of period_ns.
+
+Per channel: pick header or log stamps, sort, drop duplicate stamps and non-finite samples, then
+interpolate linearly (quaternions: normalized linear interpolation, signs made continuous first).
+Grid rows farther than max_gap from real samples of any required channel are dropped; the rows that
+remain form contiguous segments. Everything is vectorized (searchsorted + one weighted blend).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vsfs_cli.align.feet import Foot, world_feet
+from vsfs_cli.errors import ConfigError, InputError
+from vsfs_cli.model.params import ChannelParams, TimeSource
+from vsfs_cli.model.roles import OPTIONAL_FIELDS, POSE_FIELDS, REQUIRED_FIELDS, SIGNAL_ROLES
+from vsfs_cli.model.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
+
+MIN_ROWS = 10  # fewer rows than this (a segment or the whole log) cannot be analysed
+OFFSET_WARN_NS = 50_000_000  # start/end or header-vs-log differences above this get a warning
+ALIGN_ROLES = SIGNAL_ROLES
+_REQUIRED = {**REQUIRED_FIELDS, "left_pose": POSE_FIELDS, "right_pose": POSE_FIELDS}
+_OPTIONAL = OPTIONAL_FIELDS
+# Magnitudes no sensor of a walking robot reports (a 100-tonne foot force, 10 000 g, a ZMP 100 km away):
+# such samples are glitches, bit flips or unit mix-ups, treated like NaN (missing) with a warning.
+# Below these limits values are trusted; a whole channel beyond them leaves no usable samples.
+ABSURD: dict[str, float] = {"imu": 1e5, "left": 1e6, "right": 1e6, "zmp": 1e5,
+                             "left_pose": 1e5, "right_pose": 1e5}  # fmt: skip
+_ABSURD_OPTIONAL: dict[str, float] = {"imu": 1e3, "left": 1e6, "right": 1e6}  # quaternion, torques
+
+
+@dataclass(frozen=True)
+class _Series:
+    """One channel's samples, sorted, unique, finite: t (n,), v (n, k)."""
+
+    t: I64
+    v: F64
+
+
+@dataclass(frozen=True)
+class _Cleaned:
+    role: str
+    topic: str
+    required: _Series
+    optional: _Series | None  # None: the channel has no such fields, or none finite
+    warnings: tuple[str, ...]
+
+
+def _ms(ns: float) -> str:
+    return f"{ns / 1e6:.0f} ms"
+
+
+def _absurd(v: F64, limit: float) -> Bool:
+    """Rows of v with a finite value beyond ±limit."""
+    if len(v) and -limit <= v.min() and v.max() <= limit:  # the usual log: two passes, no temporaries
+        return np.zeros(len(v), dtype=bool)  # (a NaN fails the comparisons and takes the full check)
+    with np.errstate(invalid="ignore"):
+        rows: Bool = np.asarray((np.isfinite(v) & (np.abs(v) > limit)).any(axis=1))
+    return rows
+
+
+def _series(t: I64, v: F64) -> tuple[_Series, int, int]:
+    """Finite rows of (t, v), sorted by t (stable), first sample of each stamp kept.
+    Returns the series, the number of non-finite rows, the number of duplicates dropped."""
+    # the usual log: all finite (a NaN or inf anywhere makes the sum non-finite; one pass, where a
+    # per-row mask takes five) and strictly increasing: nothing to drop or sort, no copies
+    if np.isfinite(v.sum()) and (len(t) < 2 or bool((t[1:] > t[:-1]).all())):
+        return _Series(t, v), 0, 0
+    finite = np.isfinite(v).all(axis=1)
+    t, v = t[finite], v[finite]
+    order = np.argsort(t, kind="stable")
+    t, v = t[order], v[order]
+    first = np.ones(len(t), dtype=bool)
+    first[1:] = t[1:] != t[:-1]
+    return _Series(t[first], v[first]), int((~finite).sum()), int((~first).sum())
+
+
+def _columns(ch: Channel, names: tuple[str, ...]) -> F64:
+    """The fields as an (n, k) array whose columns are contiguous (Fortran order): np.interp reads
+    each column without copying it first, and stacking rows is faster than interleaving them."""
+    cols: F64 = np.stack([np.asarray(ch.fields[f], dtype=np.float64) for f in names]).T
+    return cols
+
+
+def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
+    t = np.asarray(ch.header_ns if time_source == "header" else ch.log_ns, dtype=np.int64)
+    missing = [f for f in _REQUIRED[role] if f not in ch.fields]
+    if missing:
+        raise InputError(f"{ch.topic} ({role}): no field(s) {', '.join(missing)}")
+    label = f"{role} ({ch.topic})"
+    warnings = []
+    backwards = int((np.diff(t) < 0).sum())
+    if backwards:
+        warnings.append(f"{label}: {backwards} samples out of order ({time_source} time), sorted")
+    values = _columns(ch, _REQUIRED[role])
+    if len(values) != len(t):
+        raise InputError(f"{label}: {len(t)} stamps but {len(values)} samples; the reader is inconsistent")
+    limit = ABSURD.get(role, 1e5)  # a role added later: positions-like
+    absurd = _absurd(values, limit)
+    if absurd.any():
+        worst = float(np.max(np.abs(values[absurd][np.isfinite(values[absurd])])))
+        first = int(np.flatnonzero(absurd)[0])
+        warnings.append(
+            f"{label}: {int(absurd.sum())} samples with |value| above {limit:g} (up to {worst:.3g}, "
+            f"first at {t[first] / 1e9:.3f} s) treated as missing: a sensor glitch or wrong units?"
+        )
+        values = np.where(absurd[:, None], np.nan, values)
+    req, nonfinite, dups = _series(t, values)
+    nonfinite -= int(absurd.sum())
+    if dups:
+        warnings.append(f"{label}: {dups} duplicate {time_source} stamps, the later samples dropped")
+    if nonfinite:
+        warnings.append(f"{label}: {nonfinite} samples with NaN/inf treated as missing")
+    opt = None
+    names = _OPTIONAL.get(role, ())
+    if names and all(f in ch.fields for f in names):
+        extra = _columns(ch, names)
+        absurd = _absurd(extra, _ABSURD_OPTIONAL.get(role, 1e6))
+        if absurd.any():
+            extra = np.where(absurd[:, None], np.nan, extra)
+        opt, bad, _ = _series(t, extra)
+        what = "orientation" if role == "imu" else "torque"
+        if len(opt.t) == 0:
+            opt = None
+            warnings.append(f"{label}: no valid {what} in any sample, ignored")
+        elif bad:
+            warnings.append(f"{label}: {bad} samples without valid {what}, interpolated from neighbours")
+    return _Cleaned(role, ch.topic, req, opt, tuple(warnings))
+
+
+def _since(t: I64, t0: np.int64) -> F64:
+    """t - t0 as float64: subtracted in int64 (exact), cast on the way out (no int64 temporary)."""
+    out: F64 = np.subtract(t, t0, out=np.empty(len(t)), casting="unsafe")
+    return out
+
+
+def _interp(s: _Series, grid: I64) -> F64:
+    """Linear interpolation of every column of s onto grid; held constant beyond the ends. (N, k)
+
+    np.interp per column (one C pass each; gathering whole rows was 5x slower), on times relative to
+    the first sample so that float64 holds them exactly (to 2^53 ns, 104 days)."""
+    t0 = s.t[0]
+    x, xp = _since(grid, t0), _since(s.t, t0)
+    out = np.empty((len(grid), s.v.shape[1]))
+    for k in range(s.v.shape[1]):
+        out[:, k] = np.interp(x, xp, s.v[:, k])
+    return out
+
+
+def _covered(s: _Series, grid: I64, max_gap_ns: int) -> Bool:
+    """Grid stamps (sorted) on a sample or between two samples at most max_gap_ns apart.
+
+    Found from the other side: all stamps within the samples' span, except those strictly inside a
+    longer gap (few, so no per-stamp search)."""
+    t = s.t
+    covered: Bool = (grid >= t[0]) & (grid <= t[-1])
+    gaps = np.flatnonzero(np.diff(t) > max_gap_ns)
+    if not len(gaps):
+        return covered
+    starts = np.searchsorted(grid, t[gaps], side="right")  # first stamp after the gap's first sample
+    stops = np.searchsorted(grid, t[gaps + 1], side="left")  # first stamp on or after its last one
+    inside = np.zeros(len(grid) + 1, dtype=np.int64)
+    np.add.at(inside, starts, 1)
+    np.add.at(inside, stops, -1)
+    covered &= np.cumsum(inside[:-1]) == 0
+    return covered
+
+
+def _slerp_ready(q: F64) -> F64:
+    """Unit quaternions with signs flipped so that neighbours have a non-negative dot product."""
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    dots = np.einsum("ij,ij->i", q[1:], q[:-1])
+    flips = np.concatenate(([1.0], np.cumprod(np.where(dots < 0, -1.0, 1.0))))
+    return q * flips[:, None]
+
+
+def _interp_quat(s: _Series, grid: I64) -> F64:
+    """Normalized linear interpolation (nlerp) of quaternions w, x, y, z onto grid. (N, 4)"""
+    q = _interp(_Series(s.t, _slerp_ready(s.v)), grid)
+    unit: F64 = q / np.linalg.norm(q, axis=1, keepdims=True)
+    return unit
+
+
+def _segments(rows: I64, min_rows: int) -> tuple[Bool, tuple[tuple[int, int], ...]]:
+    """Contiguous runs of grid indices; runs shorter than min_rows are dropped.
+    Returns the mask of rows kept and the [start, stop) ranges in the kept rows."""
+    breaks = np.flatnonzero(np.diff(rows) > 1) + 1
+    starts = np.concatenate(([0], breaks))
+    stops = np.concatenate((breaks, [len(rows)]))
+    long_enough = (stops - starts) >= min_rows
+    keep = np.repeat(long_enough, stops - starts)
+    lengths = (stops - starts)[long_enough]
+    ends = np.cumsum(lengths)
+    return keep, tuple((int(e - n), int(e)) for e, n in zip(ends, lengths, strict=True))
+
+
+def _clock_warnings(raw: RawLog, cleaned: list[_Cleaned], sources: dict[str, TimeSource]) -> list[str]:
+    out = []
+    starts = {c.role: int(c.required.t[0]) for c in cleaned}
+    ends = {c.role: int(c.required.t[-1]) for c in cleaned}
+    for what, stamps, pick in (("start", starts, max), ("end", ends, min)):
+        spread = max(stamps.values()) - min(stamps.values())
+        if spread > OFFSET_WARN_NS:
+            worst = pick(stamps, key=lambda r: stamps[r])
+            out.append(
+                f"channel {what} times differ by up to {_ms(spread)} ({worst} {what}s "
+                f"{'last' if what == 'start' else 'first'}): a clock offset or a late sensor; "
+                "the grid covers only the span all channels share"
+            )
+    lag = _lags(raw, set(starts))
+    used = ", ".join(sorted(set(sources.values())))
+    if lag and max(lag.values()) - min(lag.values()) > OFFSET_WARN_NS:
+        listed = ", ".join(f"{r} {_ms(v)}" for r, v in lag.items())
+        out.append(f"log time minus header stamp differs between channels ({listed}): "
+                   f"the sensors' clocks disagree; {_clock_fix(raw, lag, sources)}")  # fmt: skip
+    elif lag and max(abs(v) for v in lag.values()) > OFFSET_WARN_NS:
+        listed = ", ".join(f"{r} {_ms(v)}" for r, v in lag.items())
+        out.append(f"header stamps and log time disagree consistently ({listed}): "
+                   "the robot's and the recorder's clocks differ; output stamps use the "
+                   f"{used} time")  # fmt: skip
+    return out
+
+
+def _lags(raw: RawLog, roles: set[str]) -> dict[str, float]:
+    """Median log time minus header stamp (ns) of the channels of `roles` that have one; {} when no
+    clock warning could come of them."""
+    ranges = {}
+    for role, ch in raw.channels.items():
+        d = ch.log_ns - ch.header_ns
+        if role in roles and len(d) and d.any():
+            ranges[role] = (int(d.min()), int(d.max()))
+    if not ranges:
+        return {}
+    # each median lies within its channel's range: when all ranges fit in one window of
+    # OFFSET_WARN_NS around 0 and each other, neither warning can fire (skips a partition per channel)
+    low, high = min(r[0] for r in ranges.values()), max(r[1] for r in ranges.values())
+    if high - low <= OFFSET_WARN_NS and max(-low, high) <= OFFSET_WARN_NS:
+        return {}
+    return {r: float(np.median(raw.channels[r].log_ns - raw.channels[r].header_ns)) for r in ranges}
+
+
+def _clock_fix(raw: RawLog, lag: dict[str, float], sources: dict[str, TimeSource]) -> str:
+    """The fix for disagreeing clocks: the log time for the channels off the others' clock."""
+    mid = float(np.median(list(lag.values())))
+    odd = [r for r, v in lag.items() if abs(v - mid) > OFFSET_WARN_NS] or list(lag)
+    on_header = [r for r in odd if sources.get(r) == "header"]
+    if not on_header:
+        return f"log time is used for {', '.join(odd)}, as it should be"
+    lines = "; ".join(
+        f'[channels] {r} = {{ topic = "{raw.channels[r].topic}", time_source = "log" }}' for r in on_header
+    )
+    return f"use the log time for {', '.join(on_header)}: {lines} (or --time-source log for all)"
+
+
+def _grid(cleaned: list[_Cleaned], period_ns: int, path: str, time_source: TimeSource) -> I64:
+    start = max(int(c.required.t[0]) for c in cleaned)
+    end = min(int(c.required.t[-1]) for c in cleaned)
+    first = -(-start // period_ns) * period_ns  # first multiple of the period at or after start
+    last = (end // period_ns) * period_ns
+    n = (last - first) // period_ns + 1 if last >= first else 0
+    if n < MIN_ROWS:
+        spans = ", ".join(
+            f"{c.role} {c.required.t[0] / 1e9:.3f}..{c.required.t[-1] / 1e9:.3f} s" for c in cleaned
+        )
+        raise InputError(
+            f"{path}: the channels share only {max(n, 0)} grid steps of {_ms(period_ns)} ({spans}); "
+            f"need at least {MIN_ROWS}: a log too short, or {time_source} stamps on different clocks "
+            "(try --time-source log|header)"
+        )
+    return np.arange(first, last + 1, period_ns, dtype=np.int64)
+
+
+def _check_grid_args(period_ns: int, max_gap_s: float, time_source: str) -> None:
+    if period_ns <= 0 or max_gap_s <= 0:
+        raise ConfigError(f"period and max_gap must be positive (got {period_ns} ns, {max_gap_s} s)")
+    if time_source not in ("header", "log"):
+        raise ConfigError(f"time source {time_source!r}: use header or log")
+
+
+def _roles_to_align(raw: RawLog, need_zmp: bool) -> list[str]:
+    """The roles to resample: the required ones, and the foot poses when the ZMP must be computed.
+    InputError naming what is missing."""
+    absent = [r for r in ALIGN_ROLES if r not in raw.channels and r != "zmp"]
+    if (
+        need_zmp
+        and raw.transforms is None
+        and not ("left_pose" in raw.channels and "right_pose" in raw.channels)
+    ):
+        absent.append("zmp")
+    if absent:
+        raise InputError(f"{raw.path}: no {', '.join(absent)} channel to align")
+    roles = [r for r in ALIGN_ROLES if r in raw.channels]
+    if need_zmp:
+        roles += [r for r in ("left_pose", "right_pose") if r in raw.channels]
+    return roles
+
+
+def _cleaned(raw: RawLog, roles: list[str], sources: dict[str, TimeSource]) -> list[_Cleaned]:
+    """Each role's channel cleaned; InputError if one has fewer than 2 usable samples."""
+    cleaned = [_clean(role, raw.channels[role], sources[role]) for role in roles]
+    for c in cleaned:
+        if len(c.required.t) < 2:
+            why = "; ".join(c.warnings)
+            raise InputError(
+                f"{raw.path}: {c.role} ({c.topic}) has {len(c.required.t)} usable samples"
+                + (f" ({why})" if why else "")
+                + "; a channel needs at least 2 finite samples"
+            )
+    return cleaned
+
+
+def _rows_without_gaps(
+    grid: I64, cleaned: list[_Cleaned], max_gap_ns: int, path: str
+) -> tuple[I64, tuple[tuple[int, int], ...], list[str]]:
+    """The grid stamps every channel covers (no gap longer than max_gap), in segments of at least
+    MIN_ROWS rows, and a warning if rows were dropped. InputError if no segment is left."""
+    covered = {c.role: _covered(c.required, grid, max_gap_ns) for c in cleaned}
+    ok = np.logical_and.reduce(list(covered.values()))
+    rows = np.flatnonzero(ok)
+    keep, segments = _segments(rows, MIN_ROWS)
+    if not segments:
+        slow = [f"{c.role} every {_ms(float(np.median(np.diff(c.required.t))))}" for c in cleaned]
+        raise InputError(
+            f"{path}: no stretch of {MIN_ROWS} rows without a gap longer than max_gap "
+            f"{_ms(max_gap_ns)} (median sample intervals: {', '.join(slow)}); raise max_gap in [channels]"
+        )
+    warnings = []
+    dropped = len(grid) - int(keep.sum())
+    if dropped:
+        gappy = [r for r, m in covered.items() if not m.all()]
+        warnings.append(
+            f"{dropped} of {len(grid)} grid rows fall in gaps longer than {_ms(max_gap_ns)} "
+            f"(in {', '.join(gappy) or 'short segments'}); analysed as {len(segments)} segment(s)"
+        )
+    return grid[rows[keep]], segments, warnings
+
+
+def _feet(by_role: dict[str, _Cleaned], stamps: I64, raw: RawLog) -> dict[str, Foot]:
+    """Both feet on the grid; each foot's cleaned channels leave `by_role` as they are interpolated."""
+    feet = {}
+    for leg in ("left", "right"):
+        ch, pose = by_role.pop(leg), by_role.pop(f"{leg}_pose", None)
+        feet[leg] = Foot(
+            force=_interp(ch.required, stamps),
+            torque=_interp(ch.optional, stamps) if ch.optional is not None else None,
+            frame_id=raw.channels[leg].frame_id,
+            position=_interp(pose.required, stamps) if pose is not None else None,
+        )
+        del ch, pose
+    return feet
+
+
+def to_grid(
+    raw: RawLog,
+    time_source: TimeSource = "header",
+    period_ns: int = GRID_PERIOD_NS,
+    max_gap_s: float = 0.02,
+    channels: ChannelParams | None = None,
+    ft_sensor_height: float = 0.0,
+) -> Signals:
+    """Resample the channels of `raw` onto multiples of period_ns over the span they all cover.
+
+    `channels` (optional) gives per-channel time sources (overriding `time_source`) and the frames for
+    feet.py: wrenches are rotated into the world through TF, and a log without a ZMP channel gets the
+    ZMP computed from the foot wrenches and foot positions (pose topics or TF).
+    Signals.warnings holds raw.warnings first, then what alignment found. InputError if a required
+    channel is missing or empty, or fewer than MIN_ROWS rows remain.
+    """
+    _check_grid_args(period_ns, max_gap_s, time_source)
+    chans = channels or ChannelParams(time_source=time_source)
+    need_zmp = "zmp" not in raw.channels
+    roles = _roles_to_align(raw, need_zmp)
+    sources = {role: chans.time_source_of(role) if channels else time_source for role in roles}
+    cleaned = _cleaned(raw, roles, sources)
+    warnings = [*raw.warnings, *(w for c in cleaned for w in c.warnings)]
+    warnings += _clock_warnings(raw, cleaned, sources)
+
+    grid = _grid(cleaned, period_ns, raw.path, time_source)
+    stamps, segments, gap_warnings = _rows_without_gaps(grid, cleaned, round(max_gap_s * 1e9), raw.path)
+    warnings += gap_warnings
+
+    # each channel's cleaned copy is dropped as soon as it is interpolated: on the 1-hour log the
+    # copies of the channels done first (~0.4 GB) would otherwise still be held at align's peak
+    by_role = {c.role: c for c in cleaned}
+    del cleaned
+    feet = _feet(by_role, stamps, raw)
+    world = world_feet(stamps, feet, raw, chans, ft_sensor_height, need_zmp)
+    warnings += world.warnings
+    zmp = world.zmp if world.zmp is not None else _interp(by_role.pop("zmp").required, stamps)
+    imu = by_role.pop("imu")
+    imu_acc = _interp(imu.required, stamps)
+    imu_quat = _interp_quat(imu.optional, stamps) if imu.optional is not None else None
+    del imu
+    return Signals(
+        stamp_ns=stamps,
+        imu_acc=imu_acc,
+        imu_quat=imu_quat,
+        left_force=world.left.force,
+        right_force=world.right.force,
+        zmp=zmp,
+        left_torque=world.left.torque,
+        right_torque=world.right.torque,
+        segments=segments,
+        period_ns=period_ns,
+        warnings=tuple(warnings),
+    )

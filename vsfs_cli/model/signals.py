@@ -1,0 +1,259 @@
+"""The shared vocabulary: decoded channels, signals on the grid, and results.
+
+Times are int64 nanoseconds throughout; values are float64 arrays. Nothing here knows a file format.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+Bool = NDArray[np.bool_]
+
+GRID_PERIOD_NS = 1_000_000
+GRAVITY = 9.806
+
+Leg = Literal["left", "right"]
+LEGS: tuple[Leg, Leg] = ("left", "right")
+
+Role = Literal["imu", "left", "right", "zmp"]
+ROLES: tuple[Role, ...] = ("imu", "left", "right", "zmp")
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One channel of a log as `vsfs info` lists it."""
+
+    topic: str
+    msgtype: str
+    count: int
+    start_ns: int
+    end_ns: int
+    role: str | None = None  # the role it was mapped to
+    reason: str = ""  # why it was (not) mapped
+
+    @property
+    def rate_hz(self) -> float:
+        span = (self.end_ns - self.start_ns) / 1e9
+        return (self.count - 1) / span if self.count > 1 and span > 0 else 0.0
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One decoded channel, samples in the order read (not yet sorted or resampled).
+
+    header_ns: the message's own stamp (equal to log_ns where the message has none), shape (n,).
+    log_ns:    the time the log recorded it, shape (n,).
+    fields:    field name (see roles.ROLE_FIELDS) -> values, shape (n,) each.
+    """
+
+    topic: str
+    msgtype: str
+    header_ns: I64
+    log_ns: I64
+    fields: dict[str, F64]
+    frame_id: str = ""  # the header's frame_id of the first message ('' if none)
+
+    def __len__(self) -> int:
+        return len(self.log_ns)
+
+
+@dataclass(frozen=True)
+class Transforms:
+    """TF edges as logged (tf2_msgs/TFMessage), one row per transform, in the order read.
+
+    Row i: the pose of frame child[i] in frame parent[i] at stamp_ns[i] (header or log time, as the
+    reader was told): translation (n, 3) m, rotation (n, 4) w, x, y, z. static[i]: from /tf_static,
+    valid at all times.
+    """
+
+    stamp_ns: I64
+    log_ns: I64
+    parent: tuple[str, ...]
+    child: tuple[str, ...]
+    translation: F64
+    rotation: F64
+    static: Bool
+
+    def __len__(self) -> int:
+        return len(self.stamp_ns)
+
+
+@dataclass(frozen=True)
+class Salvage:
+    """What was recovered of a recording that was cut off mid-write (no index, summary or metadata).
+
+    reason:        what was missing or cut, in a few words ("no index", "cut inside a chunk" ...).
+    bytes_read:    bytes of the input, from its start, that the recovered records occupy.
+    bytes_present: the input's size (a bag directory: its storage files together).
+    messages:      messages recovered, every topic counted.
+    last_good_ns:  log time of the last message recovered (0 if none).
+    """
+
+    reason: str
+    bytes_read: int
+    bytes_present: int
+    messages: int
+    last_good_ns: int
+
+    def describe(self) -> str:
+        """One line for people: what was read of what, and where the readable part ends."""
+        share = self.bytes_read / self.bytes_present if self.bytes_present else 0.0
+        return (
+            f"salvaged ({self.reason}): {self.messages} messages from {self.bytes_read} of "
+            f"{self.bytes_present} bytes ({share:.0%}); the readable part ends at byte {self.bytes_read}, "
+            f"log time {format_stamp(self.last_good_ns)}"
+        )
+
+
+def format_stamp(ns: int) -> str:
+    """An absolute time in ns as seconds and, if it looks like an epoch time, UTC."""
+    import datetime
+
+    text = f"{ns / 1e9:.3f} s"
+    if ns > 10**17:  # after 1973: a wall-clock time, not time since boot
+        utc = datetime.datetime.fromtimestamp(ns // 10**6 / 1e3, tz=datetime.UTC)
+        text += f" ({utc:%Y-%m-%d %H:%M:%S}.{ns // 10**6 % 1000:03d} UTC)"
+    return text
+
+
+@dataclass(frozen=True)
+class RawLog:
+    """What a reader hands on: the channels chosen for each role, plus log metadata."""
+
+    path: str
+    channels: dict[str, Channel]  # role -> channel; "imu", "left", "right" and optionally "zmp"
+    metadata: dict[str, str] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    transforms: Transforms | None = None  # every TF edge of the log's TF topics, if any were mapped
+    salvage: Salvage | None = None  # set when the log was recovered from a cut-off recording
+
+
+@dataclass(frozen=True)
+class Signals:
+    """Inputs resampled onto the grid. Row k is at stamp_ns[k].
+
+    Rows are contiguous within each segment; between segments lie gaps whose rows are absent.
+    imu_acc:    (N, 3) specific force in the IMU frame, m/s², gravity included.
+    imu_quat:   (N, 4) orientation w, x, y, z (IMU frame to world), or None if the log has none.
+    left_force, right_force: (N, 3) ground reaction force on the robot, world frame, N.
+    zmp:        (N, 2) measured ZMP, world frame, m.
+    inertial_left, inertial_right: (N, 2) optional horizontal inertial forces (eq. 15), N.
+    segments:   [start, stop) row ranges of contiguous data.
+    """
+
+    stamp_ns: I64
+    imu_acc: F64
+    imu_quat: F64 | None
+    left_force: F64
+    right_force: F64
+    zmp: F64
+    left_torque: F64 | None = None
+    right_torque: F64 | None = None
+    inertial_left: F64 | None = None
+    inertial_right: F64 | None = None
+    segments: tuple[tuple[int, int], ...] = ()
+    period_ns: int = GRID_PERIOD_NS
+    warnings: tuple[str, ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.stamp_ns)
+
+    @property
+    def period_s(self) -> float:
+        return self.period_ns / 1e9
+
+    def segment_ranges(self) -> tuple[tuple[int, int], ...]:
+        return self.segments or ((0, len(self.stamp_ns)),)
+
+    def force(self, leg: str) -> F64:
+        """One foot's ground reaction force (N, 3), world frame, N."""
+        return _of_leg(leg, self.left_force, self.right_force)
+
+
+def _of_leg(leg: str, left: F64, right: F64) -> F64:
+    if leg == "left":
+        return left
+    if leg == "right":
+        return right
+    raise ValueError(f"leg must be 'left' or 'right', not {leg!r}")
+
+
+# Support phase codes, one per row.
+DOUBLE, LEFT, RIGHT, FLIGHT = 0, 1, 2, 3
+PHASE_NAMES = {DOUBLE: "double", LEFT: "left", RIGHT: "right", FLIGHT: "flight"}
+
+
+class LegForces(NamedTuple):
+    """One leg's horizontal forces, world frame, N, each (N, 2): estimated applied, measured, slip."""
+
+    est: F64
+    meas: F64
+    slip: F64
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Per-row outputs of the VSFS pipeline, aligned with Signals.stamp_ns. All world frame.
+
+    com: corrected CoM ĉ (N, 2); com_vel, com_acc: filter ċ, c̈ (N, 2); com_offset: Δc (N, 2);
+    ext_force: m·Δc̈ (N, 2); zmp: measured ZMP (N, 2); alpha: (N,); contact: (N, 2) bool, [left, right];
+    phase: (N,) int8 support phase codes; est_*, meas_*, slip_*: (N, 2) horizontal forces, N;
+    slipping: (N, 2) bool, [left, right], inside a detected slip event.
+    """
+
+    stamp_ns: I64
+    com: F64
+    com_vel: F64
+    com_acc: F64
+    com_offset: F64
+    ext_force: F64
+    zmp: F64
+    alpha: F64
+    contact: Bool
+    phase: NDArray[np.int8]
+    est_left: F64
+    est_right: F64
+    meas_left: F64
+    meas_right: F64
+    slip_left: F64
+    slip_right: F64
+    slipping: Bool
+
+    def leg(self, leg: str) -> LegForces:
+        """The forces of one leg, "left" or "right"."""
+        return LegForces(
+            _of_leg(leg, self.est_left, self.est_right),
+            _of_leg(leg, self.meas_left, self.meas_right),
+            _of_leg(leg, self.slip_left, self.slip_right),
+        )
+
+
+@dataclass(frozen=True)
+class SlipEvent:
+    """A slip on one leg: |F_slip| above threshold, in contact, long enough. end_ns is the last row in it."""
+
+    leg: Literal["left", "right"]
+    start_ns: int
+    end_ns: int
+    peak_n: float
+
+    @property
+    def duration_s(self) -> float:
+        return (self.end_ns - self.start_ns) / 1e9
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Everything the writers need: per-row estimate, events, and facts for the summary."""
+
+    estimate: Estimate
+    events: tuple[SlipEvent, ...]
+    bias: F64  # (2,) world-frame horizontal acceleration bias removed, m/s² (zeros if none)
+    c_ymax: float | None
+    warnings: tuple[str, ...] = ()
