@@ -18,10 +18,10 @@ from vsfs_cli.sim.physics.scenarios import load_scenarios
 from vsfs_cli.sim.physics.truth import SLIP_SPEED
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "benchmarks" / "physics" / "scenarios.toml"
-# The right foot stands on ice (mu 0.03) through the first single support, [2.0, 2.6] s; the left foot
-# lands at 2.6 s (a little early: the slide carried it) and skids, which is a real slip too.
+# The right foot stands on ice (mu 0.03) through the first single support, [3.0, 3.6] s; the left foot
+# lands at 3.6 s (a little early: the slide carried it) and skids, which is a real slip too.
 SHORT = Scenario(name="short_patch", steps=2, patches=(PatchSpec(mu=0.03, stance=-1),), seed=4)
-FIRST_SS = (2.0, 2.55)
+FIRST_SS = (3.0, 3.55)
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +117,7 @@ def test_leg_odometry_is_fooled_by_the_slide(sim: PhysicsSimulation) -> None:
     """The log's odom -> base_link is the robot's own estimate, not the truth: a slide moves the robot
     while the estimator believes the stance foot stood still."""
     drift = np.linalg.norm(sim.odom[:, :2] - sim.record.base_pos[:, :2], axis=1)
-    assert drift[1900] < 0.005  # before the first single support: right
+    assert drift[2900] < 0.005  # before the first single support: right
     slid = sum(e.distance for e in sim.events)
     assert drift[-1] > 0.5 * min(slid, 0.03)
 

@@ -23,7 +23,7 @@ HIP_HEIGHT = 0.69  # m, torso origin above the floor while walking (knees bent)
 CONTACT_MIN_FRACTION = 0.01  # a foot is in contact when the ground pushes it with > 1 % of the weight
 VEL_GAIN = 0.3  # share of the CoM velocity error in the balance error (see _dcm_error)
 DCM_FILTER = 1 / 50  # per step: a 50 ms low-pass (touchdown impacts shake the CoM velocity)
-SETTLE_STEPS = 500  # 0.5 s standing, not recorded
+SETTLE_STEPS = 1500  # 1.5 s standing, not recorded: the servos and contacts settle first
 FELL_BELOW = 0.5  # m, torso origin height below which the robot has fallen
 
 

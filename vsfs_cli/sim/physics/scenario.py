@@ -54,7 +54,8 @@ class Scenario:
     step_width: float = 0.18
     single_support: float = 0.6
     double_support: float = 0.3
-    stand_start: float = 2.0  # s standing first: the analysis locks the IMU bias there
+    stand_start: float = 3.0  # s standing first: the analysis locks the IMU bias there (the LIPM's
+    # weight shift starts growing ~e^{ωt} well before the first step; 2 s left it above the lock's tolerance)
     stand_end: float = 1.0
     heading_deg: float = 0.0
     lift: float = 0.05  # m, swing foot height at mid-swing
