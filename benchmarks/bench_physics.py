@@ -39,7 +39,7 @@ HERE = Path(__file__).resolve().parent
 SCENARIOS = HERE / "physics" / "scenarios.toml"
 RESULTS = HERE / "RESULTS.md"
 START, END = "<!-- physics-bench:start -->", "<!-- physics-bench:end -->"
-# name -> (simlogs format, file name suffix; "" = a ROS 2 bag directory)
+# name -> (sim.logfiles format, file name suffix; "" = a ROS 2 bag directory)
 FORMATS = {
     "mcap": ("mcap", ".mcap"),
     "ros1": ("bag", ".bag"),

@@ -1,2 +1,2 @@
 """The simulators: a synthetic walking biped (LIPM), its truth, sensor clocks, TF, and its logs in every
-input format; `physics/` the MuJoCo walking biped with real contact (docs/ARCHITECTURE.md)."""
+input format (docs/ARCHITECTURE.md); `physics/` is the MuJoCo walking biped of the physics bench."""

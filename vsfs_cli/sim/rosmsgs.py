@@ -11,10 +11,11 @@ import numpy as np
 from vsfs_cli.model.signals import Channel
 from vsfs_cli.sim.gait import ACC_LSB
 from vsfs_cli.sim.lipm import Simulation
-from vsfs_cli.sim.tf import tf_message, tf_message_of
+from vsfs_cli.sim.tf import edges_message, tf_message
 
 IMU_FRAME_ID = "imu_link"
 WORLD_FRAME_ID = "world"
+JOINT_FIELDS = ("position", "velocity", "effort")  # of a /joint_states channel (the physics engine's)
 
 
 def ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, Any]]:
@@ -34,13 +35,12 @@ def ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, A
     acc_cov = np.diag([acc_var] * 3).ravel()
     no_gyro = np.array([-1.0] + [0.0] * 8)  # ROS convention: covariance[0] = −1, field not provided
     ori_cov = np.diag([1e-6] * 3).ravel()
-    gyro_noise = getattr(sim.spec, "gyro_noise", 0.0)
-    gyro_cov = np.diag([max(gyro_noise, 1e-4) ** 2] * 3).ravel()
+    gyro_cov = np.diag([max(getattr(sim.spec, "gyro_noise", 0.0), 1e-4) ** 2] * 3).ravel()
     zero = vec_t(x=0.0, y=0.0, z=0.0)
 
     def imu(ch: Channel, i: int) -> Any:
         f = ch.fields
-        has_gyro = "gx" in f  # the physics simulator's IMU, and the LIPM's with tf_base, have a gyro
+        has_gyro = "gx" in f  # the physics simulator's IMU has a gyro; the LIPM one does not
         return types["sensor_msgs/msg/Imu"](
             header=header(int(ch.header_ns[i]), IMU_FRAME_ID, i),
             orientation=quat_t(x=f["qx"][i], y=f["qy"][i], z=f["qz"][i], w=f["qw"][i]),
@@ -71,18 +71,15 @@ def ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, A
     def joint_states(ch: Channel, i: int) -> Any:
         # fields "position:<joint>", "velocity:<joint>", "effort:<joint>", joints in insertion order
         names = [k.split(":", 1)[1] for k in ch.fields if k.startswith("position:")]
+        values = {kind: np.array([ch.fields[f"{kind}:{n}"][i] for n in names]) for kind in JOINT_FIELDS}
         return types["sensor_msgs/msg/JointState"](
-            header=header(int(ch.header_ns[i]), ch.frame_id, i),
-            name=names,
-            **{
-                kind: np.array([ch.fields[f"{kind}:{n}"][i] for n in names])
-                for kind in ("position", "velocity", "effort")
-            },
+            header=header(int(ch.header_ns[i]), ch.frame_id, i), name=names, **values
         )
 
     def tf(role: str) -> Callable[[Channel, int], Any]:
-        if hasattr(sim, "tf_edges"):  # a simulation with its own frames (the physics engine's)
-            return lambda ch, i: tf_message_of(store, sim.tf_edges(role, i), i, header)
+        own = getattr(sim, "tf_edges", None)  # a simulation with its own frames (the physics engine's)
+        if own is not None:
+            return lambda ch, i: edges_message(store, own(role, i), i, header)
         return lambda ch, i: tf_message(sim.spec, sim.channels, store, role, i, header)
 
     build: dict[str, Callable[[Channel, int], Any]] = {"imu": imu, "left": wrench, "right": wrench}

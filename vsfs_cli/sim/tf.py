@@ -121,16 +121,16 @@ def tf_message(
     spec: GaitSpec, channels: dict[str, Channel], store: Any, role: str, i: int, header: Any
 ) -> Any:
     """Message i of the tf / tf_static channel as a TFMessage of `store`; header(stamp, frame, seq)."""
-    return tf_message_of(store, edges(spec, channels, role, i), i, header)
+    return edges_message(store, edges(spec, channels, role, i), i, header)
 
 
-def tf_message_of(
-    store: Any, edge_list: list[tuple[int, str, str, tuple[float, ...]]], i: int, header: Any
+def edges_message(
+    store: Any, rows: list[tuple[int, str, str, tuple[float, ...]]], i: int, header: Any
 ) -> Any:
-    """A TFMessage of `store` holding the edges (stamp_ns, parent, child, (x, y, z, qw, qx, qy, qz))."""
+    """A TFMessage of `store` from (stamp_ns, parent, child, (x, y, z, qw, qx, qy, qz)) rows."""
     types = store.types
     out = []
-    for stamp, parent, child, (x, y, z, qw, qx, qy, qz) in edge_list:
+    for stamp, parent, child, (x, y, z, qw, qx, qy, qz) in rows:
         out.append(
             types["geometry_msgs/msg/TransformStamped"](
                 header=header(stamp, parent, i),

@@ -60,9 +60,9 @@ STEP_COLUMNS: tuple[str, ...] = (
 
 def write(job: OutputJob) -> list[Path]:
     """The csv format: the three tables, named after the log's stem in the output directory."""
-    slip = job.out_dir / f"{job.stem}{SLIP_SUFFIX}"
-    events = job.out_dir / f"{job.stem}{EVENTS_SUFFIX}"
-    steps = job.out_dir / f"{job.stem}{STEPS_SUFFIX}"
+    slip = job.path(SLIP_SUFFIX)
+    events = job.path(EVENTS_SUFFIX)
+    steps = job.path(STEPS_SUFFIX)
     write_slip_csv(slip, job.analysis.estimate)
     write_events_csv(events, job.analysis)
     write_steps_csv(steps, job.analysis)

@@ -24,8 +24,7 @@ from typing import Any, cast
 import numpy as np
 
 from vsfs_cli.model.signals import Channel
-from vsfs_cli.sim.clocks import sample_clock as _clock
-from vsfs_cli.sim.clocks import truth_at as _at
+from vsfs_cli.sim.clocks import sample_clock, truth_at
 from vsfs_cli.sim.gait import ACC_LSB, FORCE_LSB, MSGTYPES, QUAT_LSB, TOPICS, ZMP_LSB
 from vsfs_cli.sim.lipm import quat_matrix
 from vsfs_cli.sim.physics.model import FT_HEIGHT
@@ -72,11 +71,11 @@ class Grid:
 def _sampled(spec: LogSpec, grid: Grid, rate: float, rng: np.random.Generator) -> tuple[F64, F64]:
     """Header stamps and log times of a channel: the LIPM simulator's sensor clock (it reads only the
     timing fields of the spec and the grid's stamps)."""
-    return _clock(cast(Any, spec), cast(Any, grid), rate, rng)
+    return sample_clock(cast(Any, spec), cast(Any, grid), rate, rng)
 
 
 def _value(grid: Grid, header: F64, values: F64) -> F64:
-    return _at(cast(Any, grid), header, values)
+    return truth_at(cast(Any, grid), header, values)
 
 
 def _q(x: F64, lsb: float) -> F64:

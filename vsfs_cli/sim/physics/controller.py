@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-import mujoco  # type: ignore[import-untyped]
+import mujoco
 import numpy as np
 
 from vsfs_cli.sim.physics.ik import leg_ik
