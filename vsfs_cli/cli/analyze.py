@@ -60,6 +60,15 @@ def analyze(
         Optional[str],  # noqa: UP045
         typer.Option("--split", metavar="alpha|fz", help="How m·c̈ is shared between the legs."),
     ] = None,
+    detector: Annotated[
+        Optional[str],  # noqa: UP045
+        typer.Option(
+            "--detector",
+            metavar="paper|fused",
+            help="paper: the VSFS slip force alone; fused: with the feet's kinematics (/tf) and friction."
+            " Default: fused when the log has base -> foot TF, else paper.",
+        ),
+    ] = None,
     imu: ImuOpt = None,
     left: LeftOpt = None,
     right: RightOpt = None,
@@ -86,6 +95,7 @@ def analyze(
                 slip_threshold=slip_threshold,
                 min_slip_duration=min_slip_duration,
                 split=split,
+                detector=detector,
                 imu=imu,
                 left=left,
                 right=right,
@@ -110,7 +120,8 @@ def _analysis_text(result: AnalyzeResult) -> str:
     bias = s["bias"]
     lines = [
         f"{result.log_path}: {s['duration_s']:.2f} s, {s['samples']} samples in {segments} segment"
-        f"{'s' if segments != 1 else ''}; split {s['split']}, mass {result.robot.mass:g} kg,"
+        f"{'s' if segments != 1 else ''}; detector {s['detector']}, split {s['split']},"
+        f" mass {result.robot.mass:g} kg,"
         f" CoM height {result.robot.com_height:g} m, bias ({bias['x']:.3g}, {bias['y']:.3g}) m/s²",
     ]
     for leg, facts in s["legs"].items():

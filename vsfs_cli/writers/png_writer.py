@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from vsfs_cli.model.signals import LEFT, RIGHT
+from vsfs_cli.model.signals import LEFT, RIGHT, Analysis
 from vsfs_cli.writers.base import OutputJob, atomic_target
 
 LEG_COLORS = {"left": "#1f77b4", "right": "#ff7f0e"}
