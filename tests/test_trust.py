@@ -125,7 +125,12 @@ def test_summary_events_use_the_events_csv_names(alone: Path, tmp_path: Path) ->
     for row, event in zip(table.to_dict("records"), events, strict=True):
         assert tuple(event) == EVENT_COLUMNS
         for key in EVENT_COLUMNS:
-            assert event[key] == pytest.approx(row[key]) if key != "leg" else event[key] == row[key]
+            if key in ("leg", "phase"):
+                assert event[key] == row[key]
+            elif row[key] != row[key]:  # NaN in the table (no kinematics): null in the JSON
+                assert event[key] is None
+            else:
+                assert event[key] == pytest.approx(row[key])
 
 
 # --- the CLI side of items 3 and 4 -------------------------------------------------------------------

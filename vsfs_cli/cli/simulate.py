@@ -54,15 +54,24 @@ def simulate(
         int | None, typer.Option("--seed", metavar="SEED", help="Noise seed (default: 0).")
     ] = None,
     engine: Annotated[
-        str, typer.Option("--engine", help="lipm (slips injected as force deficits) or physics (MuJoCo).")
+        str,
+        typer.Option(
+            "--engine",
+            metavar="lipm|physics",
+            help="lipm (slips injected as force deficits) or physics (MuJoCo).",
+        ),
     ] = "lipm",
     scenario: Annotated[
         Optional[str],  # noqa: UP045
-        typer.Option("--scenario", help="physics: a scenario of --scenarios (default: one low-μ patch)."),
+        typer.Option(
+            "--scenario",
+            metavar="NAME",
+            help="physics: a scenario of --scenarios (default: one low-μ patch).",
+        ),
     ] = None,
-    scenarios: Annotated[Path, typer.Option("--scenarios", help="physics: the scenario file.")] = Path(
-        "benchmarks/physics/scenarios.toml"
-    ),
+    scenarios: Annotated[
+        Path, typer.Option("--scenarios", metavar="FILE", help="physics: the scenario file.")
+    ] = Path("benchmarks/physics/scenarios.toml"),
     debug: DebugOpt = False,
 ) -> None:
     """Write a simulated walking log with known slips, its ground truth and a vsfs.toml.
