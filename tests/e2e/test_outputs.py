@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 
 from vsfs_cli.cli.app import app
 from vsfs_cli.cli.viewer import rerun_executable
+from vsfs_cli.writers import output_stem
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "sample_logs"
@@ -77,6 +78,7 @@ def test_every_format_is_written(outputs: Path) -> None:
         f"{stem}.rrd",
         f"{stem}.png",
         f"{stem}.slip.parquet",
+        f"{stem}.vsfs-run.json",  # the record of the run (README, Outputs of one name ...)
     }
     written = {p.name: p.stat().st_size for p in outputs.iterdir()}
     assert set(written) == expected  # and no temporary file left behind
@@ -92,6 +94,7 @@ def test_default_formats_are_csv_mcap_rrd(tmp_path: Path) -> None:
         f"{stem}.summary.json",
         f"{stem}.slip.mcap",
         f"{stem}.rrd",
+        f"{stem}.vsfs-run.json",
     }
 
 
@@ -189,7 +192,7 @@ def test_sample_logs_are_all_here() -> None:
 @pytest.mark.parametrize("log", LOGS, ids=[p.name for p in LOGS])
 def test_rrd_of_every_sample_log_verifies(tmp_path: Path, log: Path) -> None:
     _analyze(log, tmp_path, "--format", "rrd")
-    rrd = tmp_path / f"{log.stem}.rrd"
+    rrd = tmp_path / f"{output_stem(log)}.rrd"
     done = subprocess.run(
         [rerun_executable(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=120
     )

@@ -1,7 +1,8 @@
 """The Rerun viewer behind `vsfs view`: open an analysis in it (native, or the web viewer in a browser).
 
-Given a log, the `.rrd` in the output directory is reused when it is newer than the log (and its
-config file), otherwise the log is analysed first. Every server binds 127.0.0.1: Rerun's default,
+Given a log, the `.rrd` in the output directory is reused only when the record of the run that wrote
+it (writers/stamp.py) has the log's content hash and the effective configuration of this call;
+otherwise the log is analysed first. Every server binds 127.0.0.1: Rerun's default,
 0.0.0.0, would publish the recording to the network.
 """
 
@@ -46,14 +47,6 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def up_to_date(rrd: Path, inputs: list[Path]) -> bool:
-    """The .rrd exists and is at least as new as every input (the log, its config file)."""
-    if not rrd.is_file():
-        return False
-    newest = max((p.stat().st_mtime for p in inputs if p.exists()), default=0.0)
-    return rrd.stat().st_mtime >= newest
-
-
 def viewer_command(
     rrd: Path, *, web: bool, web_port: int | None = None, grpc_port: int | None = None
 ) -> tuple[tuple[str, ...], str | None]:
@@ -77,30 +70,44 @@ def viewer_command(
     return cmd, url
 
 
+def require_display(web: bool, open_viewer: bool) -> None:
+    """The native viewer needs a display: without one Rerun fails with a raw windowing error. Checked
+    before any analysis, so the user learns it at once (exit 2, a usage problem)."""
+    if web or not open_viewer or not sys.platform.startswith("linux"):
+        return
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError(
+            "no display to open the Rerun viewer on (DISPLAY and WAYLAND_DISPLAY are unset); use --web"
+            " to serve the viewer to a browser, or --no-open to only write the .rrd"
+        )
+
+
+# Rerun's own INFO lines (and the second, `localhost` address they give) are not for vsfs's users:
+# `vsfs view --web` prints the one address to open. Warnings and errors still come through.
+VIEWER_ENV = {"RUST_LOG": "warn"}
+
+
 def plan(
     target: Path,
     out_dir: Path,
     analyze: Callable[[Path], Path],
     *,
+    fresh: Callable[[Path], Path | None] = lambda log: None,
     web: bool = False,
     open_viewer: bool = True,
-    config_path: Path | None = None,
     web_port: int | None = None,
 ) -> ViewPlan:
-    """Find or make the .rrd for `target`; `analyze(log) -> rrd` runs the analysis when needed."""
+    """Find or make the .rrd for `target`: `fresh(log)` is the .rrd of a run with this input and
+    configuration, if there is one; `analyze(log) -> rrd` runs the analysis otherwise."""
     target = Path(target)
     if not target.exists():
         raise InputError(f"{target}: no such log or recording")
     if target.suffix == ".rrd":
         rrd, reused = target, True
     else:
-        from vsfs_cli.writers import output_stem
-
-        rrd = Path(out_dir) / f"{output_stem(target)}.rrd"
-        inputs = [target, *([config_path] if config_path else [])]
-        reused = up_to_date(rrd, inputs)
-        if not reused:
-            rrd = analyze(target)
+        found = fresh(target)
+        reused = found is not None
+        rrd = found if found is not None else analyze(target)
     if not open_viewer:
         return ViewPlan(rrd, reused, ())
     cmd, url = viewer_command(rrd, web=web, web_port=web_port)
@@ -121,7 +128,7 @@ def run(p: ViewPlan) -> int:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, on_term)
-    proc = subprocess.Popen(p.command, start_new_session=True)
+    proc = subprocess.Popen(p.command, start_new_session=True, env={**os.environ, **VIEWER_ENV})
     try:
         return proc.wait()
     except KeyboardInterrupt:
