@@ -42,10 +42,12 @@ def simulate(
         typer.Option("--imu-bias", metavar="AX,AY,AZ", help="IMU accelerometer bias, m/s² (default: 0,0,0)."),
     ] = None,
     steps: Annotated[
-        int | None, typer.Option("--steps", metavar="N", help="Number of steps (default: 4).")
+        int | None,
+        typer.Option("--steps", metavar="N", help="Number of steps (default: 4; physics: the scenario's)."),
     ] = None,
     mass: Annotated[
-        float | None, typer.Option("--mass", metavar="KG", help="Robot mass, kg (default: 114).")
+        float | None,
+        typer.Option("--mass", metavar="KG", help="Robot mass, kg (default: 114; physics: the scenario's)."),
     ] = None,
     com_height: Annotated[
         Optional[float], typer.Option("--com-height", metavar="M", help="CoM height, m (default: 0.8).")  # noqa: UP045
@@ -57,20 +59,27 @@ def simulate(
         str,
         typer.Option(
             "--engine",
-            metavar="lipm|physics",
-            help="lipm (slips injected as force deficits) or physics (MuJoCo).",
+            metavar="ENGINE",
+            show_default=False,
+            help="lipm (slips injected as force deficits) or physics (MuJoCo contacts) (default: lipm).",
         ),
     ] = "lipm",
     scenario: Annotated[
-        Optional[str],  # noqa: UP045
+        str | None,
         typer.Option(
             "--scenario",
             metavar="NAME",
-            help="physics: a scenario of --scenarios (default: one low-μ patch).",
+            help="physics: a scenario of --scenarios (default: the left foot starts on a mu 0.04 patch).",
         ),
     ] = None,
     scenarios: Annotated[
-        Path, typer.Option("--scenarios", metavar="FILE", help="physics: the scenario file.")
+        Path,
+        typer.Option(
+            "--scenarios",
+            metavar="FILE",
+            show_default=False,
+            help="physics: the scenario file (default: benchmarks/physics/scenarios.toml).",
+        ),
     ] = Path("benchmarks/physics/scenarios.toml"),
     debug: DebugOpt = False,
 ) -> None:
