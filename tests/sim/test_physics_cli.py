@@ -58,3 +58,18 @@ def test_simulate_then_analyze(tmp_path: Path) -> None:
     assert summary  # the analysis ran through the TF path (no /zmp in this log)
     slip = pd.read_csv(out / "walk.slip.csv")
     assert slip["zmp_x"].abs().max() > 0.1  # a CoP built from the feet, moving along the walk
+
+
+@pytest.mark.slow
+def test_a_vsfs_toml_for_another_robot_is_not_overridden(tmp_path: Path) -> None:
+    first = runner.invoke(app, ["simulate", str(tmp_path / "a.mcap"), "--engine", "physics", "--clean",
+                                "--steps", "1"])  # fmt: skip
+    assert first.exit_code == 0, first.output
+    again = runner.invoke(app, ["simulate", str(tmp_path / "b.mcap"), "--engine", "physics", "--clean",
+                                "--steps", "1"])  # fmt: skip
+    assert again.exit_code == 0, again.output  # the same robot: its vsfs.toml agrees
+    heavier = runner.invoke(app, ["simulate", str(tmp_path / "c.mcap"), "--engine", "physics", "--clean",
+                                  "--steps", "1", "--mass", "80"])  # fmt: skip
+    assert heavier.exit_code == 2
+    assert "mass 60 (the simulation: 80)" in heavier.output
+    assert not (tmp_path / "c.mcap").exists()

@@ -19,7 +19,7 @@ import numpy as np
 
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.signals import Channel
-from vsfs_cli.sim.logfiles import LOG_FORMATS, LOG_WRITERS, _fmt, _write_table
+from vsfs_cli.sim.logfiles import LOG_FORMATS, LOG_WRITERS, _fmt, _refuse_disagreeing_config, _write_table
 from vsfs_cli.sim.physics.channels import LogSpec, build_channels, tf_edges
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.plan import Reference
@@ -87,6 +87,8 @@ def write_physics(sim: PhysicsSimulation, path: Path, fmt: str | None = None) ->
     if writer is None:
         known = ", ".join(sorted(LOG_WRITERS)) + "; formats: " + ", ".join(sorted(LOG_FORMATS))
         raise ConfigError(f"cannot write a simulation to {path} ({fmt or 'by suffix'}): use one of {known}")
+    toml = path.parent / "vsfs.toml"
+    _refuse_disagreeing_config(toml, sim, path)  # type: ignore[arg-type]  # reads spec.mass, com_height
     path.parent.mkdir(parents=True, exist_ok=True)
     is_csv = fmt == "csv" or (fmt is None and path.suffix.lower() == ".csv")
     view = (
@@ -101,11 +103,10 @@ def write_physics(sim: PhysicsSimulation, path: Path, fmt: str | None = None) ->
     written = [path, Path(f"{stem}.truth.csv"), Path(f"{stem}.truth_events.csv")]
     write_truth(sim, written[1])
     write_truth_events(sim, written[2])
-    toml = path.parent / "vsfs.toml"
     if not toml.exists():
         text = (
             "# Robot parameters for the logs in this directory (written by vsfs simulate --engine physics).\n"
-            f"[robot]\nmass = {sim.spec.mass:g}\ncom_height = {sim.spec.com_height:.4f}\n"
+            f"[robot]\nmass = {sim.spec.mass!r}\ncom_height = {sim.spec.com_height!r}\n"
             f"ft_sensor_height = {FT_HEIGHT:g}\n"
         )
         with atomic_path(toml) as tmp:
