@@ -12,7 +12,6 @@ import importlib
 import json
 import os
 import re
-from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +23,6 @@ import vsfs_cli
 from vsfs_cli import api
 from vsfs_cli.cli.app import app
 from vsfs_cli.errors import ConfigError, InputError
-from vsfs_cli.model.signals import Analysis
 from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
 from vsfs_cli.sim.lipm import simulate
 from vsfs_cli.sim.logfiles import write_simulation
@@ -81,7 +79,7 @@ def test_api_and_cli_write_the_same_bytes(log: Path, tmp_path: Path, monkeypatch
     names = sorted(p.name for p in (tmp_path / "cli" / "out").iterdir())
     assert names == sorted(p.name for p in (tmp_path / "py" / "out").iterdir())
     assert sorted(p.name for p in written) == [n for n in names if n != "walk.vsfs-run.json"]
-    assert len(names) == 9  # slip, events, mcap, png, parquet, two layouts, summary, run record
+    assert len(names) == 10  # slip, events, steps, mcap, png, parquet, two layouts, summary, run record
     for name in names:
         a, b = (tmp_path / side / "out" / name for side in ("cli", "py"))
         assert a.read_bytes() == b.read_bytes(), name
@@ -161,51 +159,22 @@ def test_summary_before_writing_lists_no_outputs(log: Path) -> None:
     assert r.summary["legs"]["left"]["events"] == len(r.events[r.events["leg"] == "left"])
 
 
-def test_steps_without_a_step_table_is_none(result: api.Result) -> None:
-    assert result.steps is None
-
-
-@dataclass(frozen=True)
-class _Step:  # the fields of the fused detector's Step (issue 13)
-    leg: str
-    step: int
-    start_ns: int
-    end_ns: int
-    mean_fz_n: float
-    peak_traction: float
-    slipped: bool
-    distance_m: float
-    peak_speed_mps: float
-    peak_slip_n: float
-    mu_kinetic: float
-
-
-@dataclass(frozen=True)
-class _WithSteps(Analysis):
-    steps: tuple[_Step, ...] = ()
-
-
-def test_steps_when_the_analysis_has_them(result: api.Result) -> None:
-    a = result.analysis
-    t0 = int(a.estimate.stamp_ns[0])
-    steps = (_Step("left", 0, t0 + 10**9, t0 + 2 * 10**9, 500.0, 0.2, False, 0.0, 0.1, 3.0, float("nan")),)
-    with_steps = _WithSteps(**{f: getattr(a, f) for f in a.__dataclass_fields__}, steps=steps)
-    table = api.Result(replace(result._c, analysis=with_steps)).steps
-    assert table is not None
-    assert table.loc[0, "start_s"] == 1.0
-    assert table.loc[0, "end_s"] == 2.0
-    assert table.loc[0, "start_stamp_ns"] == t0 + 10**9
-    assert table.loc[0, "leg"] == "left"
-    empty = api.Result(
-        replace(result._c, analysis=_WithSteps(**{f: getattr(a, f) for f in a.__dataclass_fields__}))
-    )
-    assert empty.steps is not None
-    assert len(empty.steps) == 0
+def test_steps_are_the_steps_csv(result: api.Result, tmp_path: Path) -> None:
+    result.write(tmp_path, formats="csv")
+    [written] = tmp_path.glob("*.steps.csv")
+    on_disk = pd.read_csv(written, dtype={"leg": str})
+    table = result.steps
+    assert len(table) > 0
+    assert list(table.columns) == list(on_disk.columns)
+    assert table["leg"].tolist() == on_disk["leg"].tolist()
+    assert table["start_stamp_ns"].tolist() == on_disk["start_stamp_ns"].tolist()
+    np.testing.assert_allclose(table["mean_fz_n"], on_disk["mean_fz_n"], atol=1e-4)
+    np.testing.assert_allclose(table["start_s"], on_disk["start_s"], atol=1e-9)
 
 
 def test_plot_is_the_png_reports_figure(result: api.Result, tmp_path: Path) -> None:
     fig = result.plot()
-    assert len(fig.axes) == 3
+    assert len(fig.axes) == 5  # lateral CoM/ZMP, slip, slip speed, friction used, vertical forces
     fig.savefig(tmp_path / "api.png", format="png", dpi=110)
     result.write(tmp_path, formats="png")
     assert (tmp_path / "api.png").read_bytes() == (tmp_path / "walk.png").read_bytes()

@@ -77,7 +77,7 @@ class Result:
       the other columns of `<stem>.slip.csv`, in its order, at full float64 precision where the CSV
       is fixed point. See README, Outputs, for each column.
     - `events`: `<stem>.events.csv` (one row per slip event, by start).
-    - `steps`: `<stem>.steps.csv` when the analysis has per-step tables, else None.
+    - `steps`: `<stem>.steps.csv` (one row per stance of each leg, by start).
 
     Example (a short simulated walk, made on the spot):
 
@@ -86,8 +86,8 @@ class Result:
         >>> r = vsfs_cli.analyze(example_log(), mass=114.0, com_height=0.8)
         >>> r.slip.index.name, list(r.slip.reset_index().columns[:3])
         ('time_s', ['time_s', 'stamp_ns', 'com_x'])
-        >>> list(r.events.columns[:3]), r.steps is None
-        (['leg', 'start_stamp_ns', 'end_stamp_ns'], True)
+        >>> list(r.events.columns[:3]), list(r.steps.columns[:2])
+        (['leg', 'start_stamp_ns', 'end_stamp_ns'], ['leg', 'step'])
     """
 
     def __init__(self, computed: Computed, stage: Stage | None = None) -> None:
@@ -169,12 +169,8 @@ class Result:
         return pd.read_csv(text, dtype={"leg": str})
 
     @cached_property
-    def steps(self) -> pd.DataFrame | None:
-        """One row per stance of each leg as `<stem>.steps.csv` has it, when the analysis made per-step
-        tables (the fused detector); None otherwise."""
-        steps = getattr(self._c.analysis, "steps", None)
-        if steps is None:
-            return None
+    def steps(self) -> pd.DataFrame:
+        """One row per stance of each leg, as `<stem>.steps.csv` has it."""
         import pandas as pd
 
         from vsfs_cli.writers import csv_writer
@@ -182,14 +178,13 @@ class Result:
         stamps = self._c.analysis.estimate.stamp_ns
         t0 = int(stamps[0]) if len(stamps) else 0
         rows = []
-        for step in steps:
+        for step in self._c.analysis.steps:
             row = dataclasses.asdict(step)
             row["start_stamp_ns"], row["end_stamp_ns"] = row.pop("start_ns"), row.pop("end_ns")
             row["start_s"] = (row["start_stamp_ns"] - t0) / 1e9
             row["end_s"] = (row["end_stamp_ns"] - t0) / 1e9
             rows.append(row)
-        columns = getattr(csv_writer, "STEP_COLUMNS", None)
-        return pd.DataFrame(rows, columns=list(columns) if columns else None)
+        return pd.DataFrame(rows, columns=list(csv_writer.STEP_COLUMNS))
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -207,7 +202,7 @@ class Result:
         >>> from vsfs_cli.sim.logfiles import example_log
         >>> fig = vsfs_cli.analyze(example_log(), mass=114.0, com_height=0.8).plot()
         >>> len(fig.axes)
-        3
+        5
         """
         import matplotlib.pyplot as plt
 
@@ -352,7 +347,7 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Resul
         >>> window = Overrides(start="1")
         >>> options = AnalyzeOptions(out_dir=tempfile.mkdtemp(), formats=("csv",), overrides=window)
         >>> [p.name for p in analyze_log(example_log(), options).outputs]
-        ['walk.slip.csv', 'walk.events.csv', 'walk.summary.json']
+        ['walk.slip.csv', 'walk.events.csv', 'walk.steps.csv', 'walk.summary.json']
     """
     options = options or AnalyzeOptions()
     log = Path(log)

@@ -154,7 +154,8 @@ def compute_raw(
     disagreements = _metadata_disagreements(config, overrides or Overrides(), raw.metadata)
     topics = {role: channel.topic for role, channel in raw.channels.items()}
     stage("aligning the channels")
-    signals = _to_grid(raw, config.channels, robot.ft_sensor_height)
+    kinematic = config.detect.detector != "paper"
+    signals = _to_grid(raw, config.channels, robot.ft_sensor_height, kinematic)
     if len(signals) == 0:
         raise InputError(
             f"{log}: no samples left after aligning the channels; check the log and --time-source"
@@ -168,8 +169,13 @@ def compute_raw(
     del raw
     stage("estimating the slip forces")
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
+    sig_warnings = signals.warnings
+    if config.detect.detector == "auto":  # the quiet fallback to the paper's detector is no warning
+        from vsfs_cli.align.kinematics import NO_KINEMATICS
+
+        sig_warnings = tuple(w for w in sig_warnings if not w.startswith(NO_KINEMATICS))
     warnings = _unique(
-        [*disagreements, *raw_warnings, *signals.warnings, *_short_log(signals, config), *analysis.warnings]
+        [*disagreements, *raw_warnings, *sig_warnings, *_short_log(signals, config), *analysis.warnings]
     )
     return Computed(log, stem, config, robot, signals, analysis, tuple(warnings), input_sha256, topics,
                     salvage, kept_raw, from_file)  # fmt: skip
@@ -267,6 +273,7 @@ def summary_of(
         segments=c.signals.segment_ranges(),
         period_ns=c.signals.period_ns,
         split=c.config.detect.split,
+        kinematics=c.signals.kinematics,
         outputs=list(outputs),
         warnings=c.warnings if warnings is None else warnings,
         salvage=c.salvage,
@@ -394,12 +401,14 @@ def _inspect(log: Path, channels: ChannelParams) -> Inspection:
     return inspect(log, channels)
 
 
-def _to_grid(raw: RawLog, channels: ChannelParams, ft_sensor_height: float = 0.0) -> Signals:
+def _to_grid(
+    raw: RawLog, channels: ChannelParams, ft_sensor_height: float = 0.0, kinematics: bool = False
+) -> Signals:
     from vsfs_cli.align.grid import to_grid
     from vsfs_cli.model.signals import GRID_PERIOD_NS
 
     return to_grid(raw, channels.time_source, period_ns=GRID_PERIOD_NS, max_gap_s=channels.max_gap,
-                   channels=channels, ft_sensor_height=ft_sensor_height)  # fmt: skip
+                   channels=channels, ft_sensor_height=ft_sensor_height, kinematics=kinematics)  # fmt: skip
 
 
 def _analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams) -> Analysis:

@@ -95,18 +95,17 @@ def test_threshold_is_a_line_over_the_whole_log(written) -> None:
 
 
 def test_optional_score_and_speed_get_topics_and_panels(tmp_path: Path, gait_analysis, gait_signals) -> None:
-    """Where the analysis carries a slip score and contact-point velocities, they are published and
-    plotted (the fused detector's; stand-ins here, as subclasses add fields the paper's lacks)."""
+    """Where the analysis carries a slip score and contact-point velocities (the fused detector's),
+    they are published and plotted."""
     analysis, signals = gait_analysis, gait_signals
     n = len(analysis.estimate.stamp_ns)
     rng = np.random.default_rng(2)
-
-    class WithEvidence(type(analysis.estimate)):  # type: ignore[misc]
-        score = rng.uniform(0, 1, size=(n, 2))
-        vel_left = rng.normal(size=(n, 2))
-        vel_right = rng.normal(size=(n, 2))
-
-    est = WithEvidence(**{f: getattr(analysis.estimate, f) for f in analysis.estimate.__dataclass_fields__})
+    est = replace(
+        analysis.estimate,
+        score=rng.uniform(0, 1, size=(n, 2)),
+        vel_left=rng.normal(size=(n, 2)),
+        vel_right=rng.normal(size=(n, 2)),
+    )
     rich = replace(analysis, estimate=est)
     _write(tmp_path, rich, signals)
     messages = _messages(tmp_path / "walk.slip.mcap")

@@ -30,7 +30,11 @@ TOPICS = {
     "/vsfs/external_force",
     "/vsfs/contact",
     "/vsfs/events",
+    "/vsfs/foot/left",
+    "/vsfs/foot/right",
+    "/vsfs/steps",
 }
+FEW = {"/vsfs/events", "/vsfs/steps"}  # one message per event / stance, not per grid step
 
 
 @pytest.fixture(scope="module")
@@ -76,8 +80,9 @@ def test_profile_schemas_and_topics(written: Path, analysis: Analysis) -> None:
     threshold_rows = (
         len(range(0, int(analysis.estimate.stamp_ns[-1] - analysis.estimate.stamp_ns[0]), 10**8)) + 1
     )
-    fewer = {"/vsfs/events": len(analysis.events), "/vsfs/slip_threshold": threshold_rows}
-    assert counts == {t: fewer.get(t, n) for t in TOPICS}
+    few = {"/vsfs/events": len(analysis.events), "/vsfs/steps": len(analysis.steps),
+           "/vsfs/slip_threshold": threshold_rows}  # fmt: skip
+    assert counts == {t: few.get(t, n) for t in TOPICS if few.get(t, n)}  # (no count for 0 messages)
 
 
 def test_mcap_ros2_support_decodes_the_values(written: Path, analysis: Analysis, signals: Signals) -> None:
@@ -112,7 +117,7 @@ def test_rosbags_anyreader_decodes_the_values(written: Path, analysis: Analysis)
         by_topic: dict[str, list] = {}
         for conn, t, raw in reader.messages():
             by_topic.setdefault(conn.topic, []).append((t, reader.deserialize(raw, conn.msgtype)))
-    assert set(by_topic) == TOPICS
+    assert set(by_topic) == {t for t in TOPICS if t != "/vsfs/steps" or analysis.steps}
     com = by_topic["/vsfs/com"]
     np.testing.assert_array_equal([[m.point.x, m.point.y] for _, m in com], e.com)
     assert {m.point.z for _, m in com} == {0.8}
@@ -147,9 +152,12 @@ def test_compression_choices(tmp_path: Path, compression: str, gait_factory) -> 
         assert {c.compression for c in summary.chunk_indexes} == {
             "" if compression == "none" else compression
         }
-        # 10 topics per grid step, 2 magnitudes, the events, the threshold every 100 ms and at the end
+        # per grid step: the per-step topics; then the events, the stances, and the threshold every
+        # 100 ms and at the end
         levels = len(range(0, int(analysis.estimate.stamp_ns[-1] - analysis.estimate.stamp_ns[0]), 10**8)) + 1
-        assert sum(1 for _ in reader.iter_messages()) == 12 * 300 + len(analysis.events) + levels
+        per_step = len(TOPICS - FEW - {"/vsfs/slip_threshold"})
+        n_few = len(analysis.events) + len(analysis.steps) + levels
+        assert sum(1 for _ in reader.iter_messages()) == per_step * 300 + n_few
 
 
 def test_unknown_compression_is_refused(tmp_path: Path, analysis: Analysis) -> None:

@@ -42,10 +42,12 @@ def simulate(
         typer.Option("--imu-bias", metavar="AX,AY,AZ", help="IMU accelerometer bias, m/s² (default: 0,0,0)."),
     ] = None,
     steps: Annotated[
-        int | None, typer.Option("--steps", metavar="N", help="Number of steps (default: 4).")
+        int | None,
+        typer.Option("--steps", metavar="N", help="Number of steps (default: 4; physics: the scenario's)."),
     ] = None,
     mass: Annotated[
-        float | None, typer.Option("--mass", metavar="KG", help="Robot mass, kg (default: 114).")
+        float | None,
+        typer.Option("--mass", metavar="KG", help="Robot mass, kg (default: 114; physics: the scenario's)."),
     ] = None,
     com_height: Annotated[
         Optional[float], typer.Option("--com-height", metavar="M", help="CoM height, m (default: 0.8).")  # noqa: UP045
@@ -53,18 +55,63 @@ def simulate(
     seed: Annotated[
         int | None, typer.Option("--seed", metavar="SEED", help="Noise seed (default: 0).")
     ] = None,
+    engine: Annotated[
+        str,
+        typer.Option(
+            "--engine",
+            metavar="ENGINE",
+            show_default=False,
+            help="lipm (slips injected as force deficits) or physics (MuJoCo contacts) (default: lipm).",
+        ),
+    ] = "lipm",
+    scenario: Annotated[
+        str | None,
+        typer.Option(
+            "--scenario",
+            metavar="NAME",
+            help="physics: a scenario of --scenarios (default: the left foot starts on a mu 0.04 patch).",
+        ),
+    ] = None,
+    scenarios: Annotated[
+        Path,
+        typer.Option(
+            "--scenarios",
+            metavar="FILE",
+            show_default=False,
+            help="physics: the scenario file (default: benchmarks/physics/scenarios.toml).",
+        ),
+    ] = Path("benchmarks/physics/scenarios.toml"),
     debug: DebugOpt = False,
 ) -> None:
     """Write a simulated walking log with known slips, its ground truth and a vsfs.toml.
 
-    Without --clean or --slip, one slip is injected in each single support of the first four steps.
+    lipm: without --clean or --slip, one slip is injected in each single support of the first four
+    steps. physics: the slips come from MuJoCo's contact physics (low-μ patches, pushes); without
+    --clean or --scenario, the left foot starts on a patch of μ = 0.04 (it slides in the second step).
     """
     with handled(ctx, debug):
         if clean and slips:
             raise ConfigError("--clean and --slip contradict each other; use one")
+        if engine not in ("lipm", "physics"):
+            raise ConfigError(f"--engine {engine!r}: use lipm or physics")
         changes: dict[str, Any] = {}
         if imu_bias is not None:
             changes["imu_bias"] = _triple(imu_bias, "--imu-bias")
+        if engine == "physics":
+            if slips or com_height is not None:
+                raise ConfigError(
+                    "--slip and --com-height are for --engine lipm; physics slips come from --scenario"
+                )
+            for name, value in (
+                ("heading_deg", heading_deg),
+                ("steps", steps),
+                ("mass", mass),
+                ("seed", seed),
+            ):
+                if value is not None:
+                    changes[name] = value
+            _simulate_physics(out, clean, scenario, scenarios, changes)
+            return
         for name, value, positive in (
             ("heading_deg", heading_deg, False),
             ("steps", steps, True),
@@ -99,6 +146,41 @@ def simulate(
         for p in paths:
             typer.echo(f"  {p}")
         typer.echo(f"analyse it with: vsfs analyze {out}")
+
+
+def _simulate_physics(
+    out: Path, clean: bool, scenario: str | None, path: Path, changes: dict[str, Any]
+) -> None:
+    from dataclasses import replace
+
+    from vsfs_cli.sim.logfiles import LOG_WRITERS
+    from vsfs_cli.sim.physics import PatchSpec, Scenario, simulate_physics, write_physics
+    from vsfs_cli.sim.physics.scenarios import load_scenario
+
+    if out.suffix.lower() not in LOG_WRITERS:
+        raise ConfigError(
+            f"cannot simulate into {out.name!r}: name OUT with one of {', '.join(sorted(LOG_WRITERS))}"
+        )
+    if clean and scenario:
+        raise ConfigError("--clean and --scenario contradict each other; use one")
+    if scenario:
+        scn = load_scenario(path, scenario)
+    elif clean:
+        scn = Scenario(name="clean", expect_slip=False)
+    else:
+        scn = Scenario(name="patch", patches=(PatchSpec(mu=0.04, stance=0),))
+    try:
+        scn = replace(scn, **changes)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"invalid simulation settings: {err}") from err
+    sim = simulate_physics(scn)
+    paths = write_physics(sim, out)
+    fell = " (the robot fell)" if sim.record.fell else ""
+    typer.echo(f"simulated {scn.name}: {len(sim.events)} slips, {sim.generation_s:.1f} s{fell}")
+    typer.echo("wrote:")
+    for p in paths:
+        typer.echo(f"  {p}")
+    typer.echo(f"analyse it with: vsfs analyze {out}")
 
 
 def default_slips(spec: Any) -> list[str]:

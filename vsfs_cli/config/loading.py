@@ -19,16 +19,32 @@ from typing import Any, get_args
 
 from vsfs_cli.config.discover import nearest_config
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams, Split, TimeSource
-from vsfs_cli.model.roles import CSV_ROLE_COLUMNS, CSV_TIME_COLUMNS, PATH_KEYS, ROLE_KEYS, parse_path
+from vsfs_cli.model.params import (
+    ChannelParams,
+    Detector,
+    DetectParams,
+    FilterParams,
+    RobotParams,
+    Split,
+    TimeSource,
+)
+from vsfs_cli.model.roles import (
+    CSV_GYRO_COLUMNS,
+    CSV_ROLE_COLUMNS,
+    CSV_TIME_COLUMNS,
+    PATH_KEYS,
+    ROLE_KEYS,
+    parse_path,
+)
 
 CONFIG_NAME = "vsfs.toml"
 # The choices are the parameters' own Literals: one list of names, not two.
 SPLITS: tuple[str, ...] = get_args(Split)
 TIME_SOURCES: tuple[str, ...] = get_args(TimeSource)
+DETECTORS: tuple[str, ...] = get_args(Detector)
 
 # Column names the CSV reader understands; `[channels.columns]` maps them to a file's own names.
-CSV_COLUMNS: tuple[str, ...] = (*CSV_TIME_COLUMNS, *CSV_ROLE_COLUMNS)
+CSV_COLUMNS: tuple[str, ...] = (*CSV_TIME_COLUMNS, *CSV_ROLE_COLUMNS, *CSV_GYRO_COLUMNS)
 
 
 @dataclass(frozen=True)
@@ -67,6 +83,7 @@ class Config:
                 overrides.min_slip_duration, "--min-slip-duration", where, _non_negative
             ),
             split=_check_choice(overrides.split, "--split", SPLITS),
+            detector=_check_choice(overrides.detector, "--detector", DETECTORS),
         )
         release = detect.slip_release
         if release is not None and release > detect.slip_threshold:
@@ -127,6 +144,7 @@ class Overrides:
     slip_threshold: float | None = None
     min_slip_duration: float | None = None
     split: str | None = None
+    detector: str | None = None
     imu: str | None = None
     left: str | None = None
     right: str | None = None
@@ -295,6 +313,8 @@ SCHEMA: dict[str, dict[str, Check]] = {
         "left_frame": _string,
         "right_frame": _string,
         "world_frame": _string,
+        "base_frame": _string,
+        "imu_frame": _string,
         "time_source": _choice(TIME_SOURCES),
         "max_gap": _positive,
         "columns": _columns,
@@ -315,6 +335,9 @@ SCHEMA: dict[str, dict[str, Check]] = {
         "contact_on": _positive,
         "contact_off": _non_negative,
         "contact_debounce": _non_negative,
+        "detector": _choice(DETECTORS),
+        "slip_speed": _positive,
+        "slip_speed_release": _non_negative,
     },
 }
 
@@ -354,6 +377,11 @@ def parse_config(data: Mapping[str, Any], source: Path | None = None) -> Config:
             " (tau1 is the slow offset filter); swap or change them"
         )
     detect = DetectParams(**sections.get("detect", {}))
+    if detect.slip_speed_release >= detect.slip_speed:
+        raise ConfigError(
+            f"{name}: [detect] slip_speed_release = {detect.slip_speed_release:g} must be below slip_speed"
+            f" = {detect.slip_speed:g}; lower slip_speed_release"
+        )
     if detect.slip_release is not None and detect.slip_release > detect.slip_threshold:
         raise ConfigError(
             f"{name}: [detect] slip_release = {detect.slip_release:g} must not exceed slip_threshold"

@@ -30,6 +30,8 @@ OPTIONAL_FIELDS: dict[str, tuple[str, ...]] = {
     if len(fields) > len(REQUIRED_FIELDS[role])
 }
 POSE_FIELDS: tuple[str, ...] = ("x", "y", "z")  # left_pose, right_pose: a foot's position
+# The IMU's angular velocity (rad/s, IMU frame), a group of its own: only the fused detector reads it.
+GYRO_FIELDS: tuple[str, ...] = ("wx", "wy", "wz")
 
 # The CSV input: one column per role field, named <role>_<field>, after the time column.
 CSV_TIME_COLUMNS: tuple[str, ...] = ("time_s", "stamp_ns")
@@ -39,6 +41,7 @@ CSV_REQUIRED_COLUMNS: dict[str, tuple[str, ...]] = {
 CSV_OPTIONAL_COLUMNS: dict[str, tuple[str, ...]] = {
     role: tuple(f"{role}_{f}" for f in fields) for role, fields in OPTIONAL_FIELDS.items()
 }
+CSV_GYRO_COLUMNS: tuple[str, ...] = tuple(f"imu_{f}" for f in GYRO_FIELDS)
 CSV_ROLE_COLUMNS: tuple[str, ...] = tuple(f"{r}_{f}" for r, fields in ROLE_FIELDS.items() for f in fields)
 
 # Path keys: what each one points at, and the fields it fills.
@@ -48,13 +51,14 @@ VECTOR_KEYS: dict[str, tuple[str, ...]] = {
     "torque": ("tx", "ty", "tz"),
     "point": ("x", "y"),
     "position": ("x", "y", "z"),
+    "angular_velocity": GYRO_FIELDS,
 }
 QUAT_KEYS: dict[str, tuple[str, ...]] = {"orientation": ("qw", "qx", "qy", "qz")}
 PATH_KEYS: tuple[str, ...] = ("stamp", *VECTOR_KEYS, *QUAT_KEYS)
 
 # Which keys each role takes, the required ones first.
 ROLE_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "imu": (("acceleration",), ("orientation", "stamp")),
+    "imu": (("acceleration",), ("orientation", "angular_velocity", "stamp")),
     "left": (("force",), ("torque", "stamp")),
     "right": (("force",), ("torque", "stamp")),
     "zmp": (("point",), ("stamp",)),

@@ -15,7 +15,7 @@ import numpy as np
 
 from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams
-from vsfs_cli.model.roles import CSV_OPTIONAL_COLUMNS, CSV_REQUIRED_COLUMNS
+from vsfs_cli.model.roles import CSV_GYRO_COLUMNS, CSV_OPTIONAL_COLUMNS, CSV_REQUIRED_COLUMNS
 from vsfs_cli.model.signals import F64, I64, Channel, RawLog, TopicInfo
 from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.mapping import REQUIRED_ROLES
@@ -26,8 +26,8 @@ if TYPE_CHECKING:
 
 TIME_COLUMNS = ("stamp_ns", "time_s")  # first one present wins
 REQUIRED_COLUMNS = CSV_REQUIRED_COLUMNS
-# Optional groups: all columns of a group or none.
-OPTIONAL_COLUMNS = CSV_OPTIONAL_COLUMNS
+# Optional groups: all columns of a group or none; the gyro is a group of its own.
+OPTIONAL_COLUMNS = {**CSV_OPTIONAL_COLUMNS, "imu_gyro": CSV_GYRO_COLUMNS}
 KNOWN_COLUMNS = frozenset(
     TIME_COLUMNS
     + tuple(c for cols in REQUIRED_COLUMNS.values() for c in cols)
@@ -201,6 +201,9 @@ class CsvLog:
             fields.update(orientation_fields(quat, np.zeros(len(quat))))
         else:
             fields.update({_field(c): self._data[c].to_numpy(dtype=np.float64) for c in optional})
+        if source == "imu":
+            gyro = [c for c in OPTIONAL_COLUMNS["imu_gyro"] if c in self._optional]
+            fields.update({_field(c): self._data[c].to_numpy(dtype=np.float64) for c in gyro})
         stamps = self._stamps.copy()
         return Channel(topic, "csv", stamps, stamps.copy(), fields)
 

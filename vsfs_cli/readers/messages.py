@@ -30,7 +30,12 @@ POSE = "geometry_msgs/msg/PoseStamped"
 TF = "tf2_msgs/msg/TFMessage"
 
 DEFAULT_PATHS: dict[str, dict[str, str]] = {
-    IMU: {"stamp": "header.stamp", "acceleration": "linear_acceleration", "orientation": "orientation"},
+    IMU: {
+        "stamp": "header.stamp",
+        "acceleration": "linear_acceleration",
+        "orientation": "orientation",
+        "angular_velocity": "angular_velocity",
+    },
     WRENCH: {"stamp": "header.stamp", "force": "wrench.force", "torque": "wrench.torque"},
     WRENCH_UNSTAMPED: {"force": "force", "torque": "torque"},
     POINT: {"stamp": "header.stamp", "point": "point"},

@@ -121,6 +121,7 @@ class GaitSpec:
     publish_zmp: bool = True  # False: no ZMP channel; the ZMP must come from the feet
     publish_tf: bool = False  # /tf: world -> l_sole, r_sole (tf_rate); /tf_static: *_sole -> *_ft
     tf_rate: float = 100.0
+    tf_base: bool = False  # /tf through base_link: world -> base_link (the CoM, IMU orientation) -> soles
     ft_height: float = 0.0  # m, F/T sensor origin above the sole: torques τ = (d·f_y, −d·f_x, 0)
     wrench_frame: Literal["world", "foot"] = "world"  # "foot": wrenches in l_ft / r_ft (foot yaw)
 

@@ -398,6 +398,14 @@ def _imu_channel(spec: GaitSpec, truth: Truth, rng: np.random.Generator) -> Chan
     quat = quantise(quat, QUAT_LSB)
     fields = {name: f_imu[:, i] for i, name in enumerate(("ax", "ay", "az"))}
     fields |= {name: quat[:, i] for i, name in enumerate(("qw", "qx", "qy", "qz"))}
+    if spec.tf_base:  # the kinematic log: a gyro consistent with the trunk's sway, ω = 2 (q* ⊗ q̇)_xyz
+        q = truth.imu_quat / np.linalg.norm(truth.imu_quat, axis=-1, keepdims=True)
+        dq = np.gradient(q, GRID_PERIOD_NS / 1e9, axis=0)
+        w, v = q[:, :1], q[:, 1:]
+        dw, dv = dq[:, :1], dq[:, 1:]
+        omega = 2.0 * (w * dv - dw * v - np.cross(v, dv))
+        gyro = truth_at(truth, header, omega)
+        fields |= {name: gyro[:, i] for i, name in enumerate(("gx", "gy", "gz"))}
     return Channel(TOPICS["imu"], MSGTYPES["imu"], header, log, fields)
 
 

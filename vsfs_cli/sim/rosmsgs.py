@@ -11,10 +11,11 @@ import numpy as np
 from vsfs_cli.model.signals import Channel
 from vsfs_cli.sim.gait import ACC_LSB
 from vsfs_cli.sim.lipm import Simulation
-from vsfs_cli.sim.tf import tf_message
+from vsfs_cli.sim.tf import edges_message, tf_message
 
 IMU_FRAME_ID = "imu_link"
 WORLD_FRAME_ID = "world"
+JOINT_FIELDS = ("position", "velocity", "effort")  # of a /joint_states channel (the physics engine's)
 
 
 def ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, Any]]:
@@ -34,15 +35,18 @@ def ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, A
     acc_cov = np.diag([acc_var] * 3).ravel()
     no_gyro = np.array([-1.0] + [0.0] * 8)  # ROS convention: covariance[0] = −1, field not provided
     ori_cov = np.diag([1e-6] * 3).ravel()
+    gyro_cov = np.diag([max(getattr(sim.spec, "gyro_noise", 0.0), 1e-4) ** 2] * 3).ravel()
+    zero = vec_t(x=0.0, y=0.0, z=0.0)
 
     def imu(ch: Channel, i: int) -> Any:
         f = ch.fields
+        has_gyro = "gx" in f  # the physics simulator's IMU has a gyro; the LIPM one does not
         return types["sensor_msgs/msg/Imu"](
             header=header(int(ch.header_ns[i]), IMU_FRAME_ID, i),
             orientation=quat_t(x=f["qx"][i], y=f["qy"][i], z=f["qz"][i], w=f["qw"][i]),
             orientation_covariance=ori_cov,
-            angular_velocity=vec_t(x=0.0, y=0.0, z=0.0),
-            angular_velocity_covariance=no_gyro,
+            angular_velocity=vec_t(x=f["gx"][i], y=f["gy"][i], z=f["gz"][i]) if has_gyro else zero,
+            angular_velocity_covariance=gyro_cov if has_gyro else no_gyro,
             linear_acceleration=vec_t(x=f["ax"][i], y=f["ay"][i], z=f["az"][i]),
             linear_acceleration_covariance=acc_cov,
         )
@@ -64,11 +68,22 @@ def ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, A
             point=types["geometry_msgs/msg/Point"](x=f["x"][i], y=f["y"][i], z=0.0),
         )
 
+    def joint_states(ch: Channel, i: int) -> Any:
+        # fields "position:<joint>", "velocity:<joint>", "effort:<joint>", joints in insertion order
+        names = [k.split(":", 1)[1] for k in ch.fields if k.startswith("position:")]
+        values = {kind: np.array([ch.fields[f"{kind}:{n}"][i] for n in names]) for kind in JOINT_FIELDS}
+        return types["sensor_msgs/msg/JointState"](
+            header=header(int(ch.header_ns[i]), ch.frame_id, i), name=names, **values
+        )
+
     def tf(role: str) -> Callable[[Channel, int], Any]:
+        own = getattr(sim, "tf_edges", None)  # a simulation with its own frames (the physics engine's)
+        if own is not None:
+            return lambda ch, i: edges_message(store, own(role, i), i, header)
         return lambda ch, i: tf_message(sim.spec, sim.channels, store, role, i, header)
 
     build: dict[str, Callable[[Channel, int], Any]] = {"imu": imu, "left": wrench, "right": wrench}
-    build |= {"zmp": point, "tf": tf("tf"), "tf_static": tf("tf_static")}
+    build |= {"zmp": point, "tf": tf("tf"), "tf_static": tf("tf_static"), "joint_states": joint_states}
     roles = list(sim.channels)
     order_role = np.concatenate([np.full(len(sim.channels[r]), k) for k, r in enumerate(roles)])
     order_idx = np.concatenate([np.arange(len(sim.channels[r])) for r in roles])
@@ -81,8 +96,9 @@ def ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, A
 
 def simulation_metadata(sim: Simulation) -> dict[str, str]:
     s = sim.spec
-    return {
-        "generator": "vsfs simulate",
+    extra: dict[str, str] = getattr(sim, "extra_metadata", {})  # e.g. the physics engine's scenario
+    return extra | {
+        "generator": extra.get("generator", "vsfs simulate"),
         "seed": str(s.seed),
         "heading_deg": f"{s.heading_deg:g}",
         "imu_bias": ",".join(f"{b:g}" for b in s.imu_bias),

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from vsfs_cli.align.tftree import quat_mul, rotate
 from vsfs_cli.model.signals import F64, Channel, Transforms
 from vsfs_cli.sim.clocks import sample_clock, truth_at
 from vsfs_cli.sim.gait import GaitSpec, Leg, Truth
@@ -44,6 +45,13 @@ def tf_channels(spec: GaitSpec, truth: Truth, rng: np.random.Generator) -> dict[
     feet = {leg: truth_at(truth, header, truth.foot(leg)) for leg in ("left", "right")}
     fields = {"lx": feet["left"][:, 0], "ly": feet["left"][:, 1],
               "rx": feet["right"][:, 0], "ry": feet["right"][:, 1]}  # fmt: skip
+    if spec.tf_base:  # base_link at the CoM, turned as the IMU: the soles as the encoders would see them
+        com = truth_at(truth, header, truth.com)
+        fields |= {"bx": com[:, 0], "by": com[:, 1]}
+        quat = truth_at(truth, header, truth.imu_quat)
+        fields |= {
+            k: quat[:, i] / np.linalg.norm(quat, axis=1) for i, k in enumerate(("qw", "qx", "qy", "qz"))
+        }
     static = {"ft_height": np.array([spec.ft_height])}
     return {
         "tf": Channel("/tf", TF_TYPE, header, log, fields, frame_id="world"),
@@ -67,10 +75,27 @@ def edges(
         return [(stamp, SOLE[leg], SENSOR[leg], (0.0, 0.0, d, 1.0, 0.0, 0.0, 0.0)) for leg in SOLE]
     q = _yaw_quat(spec)
     f = ch.fields
+    if "bx" in f:
+        return _base_edges(spec, f, stamp, i, q)
     return [
         (stamp, "world", SOLE["left"], (float(f["lx"][i]), float(f["ly"][i]), 0.0, *q)),
         (stamp, "world", SOLE["right"], (float(f["rx"][i]), float(f["ry"][i]), 0.0, *q)),
     ]
+
+
+def _base_edges(
+    spec: GaitSpec, f: dict[str, F64], stamp: int, i: int, yaw: tuple[float, float, float, float]
+) -> list[tuple[int, str, str, tuple[float, ...]]]:
+    """world -> base_link -> l_sole, r_sole: the soles in the base frame, R_baseᵀ (sole − base)."""
+    qb = np.array([f[k][i] for k in ("qw", "qx", "qy", "qz")])
+    base = np.array([f["bx"][i], f["by"][i], spec.com_height])
+    inv = qb * np.array([1.0, -1.0, -1.0, -1.0])
+    out = [(stamp, "world", "base_link", (*base.tolist(), *qb.tolist()))]
+    q_sole = quat_mul(inv[None], np.array([yaw]))[0]
+    for leg, (x, y) in (("left", (f["lx"][i], f["ly"][i])), ("right", (f["rx"][i], f["ry"][i]))):
+        r = rotate(inv[None], (np.array([x, y, 0.0]) - base)[None])[0]
+        out.append((stamp, "base_link", SOLE[leg], (*r.tolist(), *q_sole.tolist())))
+    return out
 
 
 def transforms(spec: GaitSpec, channels: dict[str, Channel]) -> Transforms:
@@ -96,9 +121,16 @@ def tf_message(
     spec: GaitSpec, channels: dict[str, Channel], store: Any, role: str, i: int, header: Any
 ) -> Any:
     """Message i of the tf / tf_static channel as a TFMessage of `store`; header(stamp, frame, seq)."""
+    return edges_message(store, edges(spec, channels, role, i), i, header)
+
+
+def edges_message(
+    store: Any, rows: list[tuple[int, str, str, tuple[float, ...]]], i: int, header: Any
+) -> Any:
+    """A TFMessage of `store` from (stamp_ns, parent, child, (x, y, z, qw, qx, qy, qz)) rows."""
     types = store.types
     out = []
-    for stamp, parent, child, (x, y, z, qw, qx, qy, qz) in edges(spec, channels, role, i):
+    for stamp, parent, child, (x, y, z, qw, qx, qy, qz) in rows:
         out.append(
             types["geometry_msgs/msg/TransformStamped"](
                 header=header(stamp, parent, i),

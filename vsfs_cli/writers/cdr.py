@@ -37,6 +37,15 @@ CONTACT_BODY: Body = (
     ("alpha", "<f8", 1),
 )
 
+# vsfs_msgs/msg/FootSlip: the fused detector's evidence of one foot at one grid step
+FOOT_SLIP_BODY: Body = (
+    ("velocity", "<f8", 3),
+    ("speed", "<f8", 1),
+    ("traction", "<f8", 1),
+    ("score", "<f8", 1),
+    ("slipping", "u1", 1),
+)
+
 
 # std_msgs/msg/Float64: no header, so a plot of `.data` needs no transform
 FLOAT64_BODY: Body = (("data", "<f8", 1),)
