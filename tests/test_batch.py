@@ -188,3 +188,38 @@ def test_a_crashing_worker_fails_its_log_only(tmp_path: Path) -> None:
     }  # fmt: skip
     assert "died" in status["b"][1]
     assert "died" in status["d"][1]
+
+
+def test_a_pool_that_breaks_as_a_task_is_submitted_is_replaced(tmp_path: Path, monkeypatch) -> None:
+    # A worker that dies between two waits can leave the pool closing its pipes: its next submit
+    # raises OSError ("handle is closed") rather than BrokenProcessPool. The batch must go on.
+    from batch_support import fake_analyze, fake_log
+
+    from vsfs_cli.batch import pool
+
+    made: list[object] = []
+    real = pool._executor
+
+    class ClosingPool:
+        def __init__(self, jobs: int) -> None:
+            self.inner = real(jobs)
+            self.closing = not made  # the first pool is the broken one
+            made.append(self)
+
+        def submit(self, *args, **kwargs):
+            if self.closing:
+                raise OSError("handle is closed")
+            return self.inner.submit(*args, **kwargs)
+
+        def shutdown(self, **kwargs) -> None:
+            self.inner.shutdown(**kwargs)
+
+    monkeypatch.setattr(pool, "_executor", ClosingPool)
+    root = tmp_path / "logs"
+    for name in ("a", "b", "c"):
+        fake_log(root / f"{name}.csv", slips=1)
+    result = execute(
+        [root], tmp_path / "out", BatchSettings(), jobs=2, show_progress=False, analyze=fake_analyze
+    )
+    assert [row["status"] for row in result.rows] == ["ok", "ok", "ok"]
+    assert len(made) == 2

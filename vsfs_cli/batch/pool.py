@@ -81,19 +81,37 @@ def run_local(
     # worker by itself is failed, not the logs that happened to share the pool with it.
     suspects: deque[int] = deque()
     executor = _executor(jobs)
+    inflight: dict[Future[TaskOutcome], int] = {}
+
+    def submitted(i: int) -> bool:
+        """False when the pool broke before it took the task: a worker died since the last wait, and
+        the pool can already be closing its pipes (then submit raises OSError, not BrokenProcessPool)."""
+        try:
+            inflight[executor.submit(work, tasks[i])] = i
+        except (BrokenProcessPool, OSError):
+            return False
+        return True
+
     try:
-        inflight: dict[Future[TaskOutcome], int] = {}
         alone = False  # the only task in flight is a suspect
         while pending or suspects or inflight:
             if suspects and not inflight:
                 i = suspects.popleft()
-                inflight[executor.submit(work, tasks[i])] = i
-                alone = True
+                if submitted(i):
+                    alone = True
+                else:
+                    suspects.appendleft(i)
             while not suspects and pending and len(inflight) < jobs:
-                i = pending.popleft()
+                i = pending[0]
+                if not submitted(i):
+                    break
+                pending.popleft()
                 progress.started(tasks[i])
-                inflight[executor.submit(work, tasks[i])] = i
                 alone = False
+            if not inflight:  # the pool broke with nothing in flight: a new one takes the tasks
+                executor.shutdown(wait=False, cancel_futures=True)
+                executor = _executor(jobs)
+                continue
             done, _ = wait(inflight, return_when=FIRST_COMPLETED)
             if any(isinstance(f.exception(), BrokenProcessPool) for f in done):
                 # Every future of a broken pool fails: collect them all before starting a new pool.
