@@ -28,7 +28,10 @@ BASELINE = "ecaadf1"
 
 def worker(log: Path, out: Path, repeat: int) -> None:
     """In a fresh process: analyse `log`, keep the mcap writer's job, time writing it `repeat` times."""
-    from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+    try:
+        from vsfs_cli.api import AnalyzeOptions, analyze_log
+    except ImportError:  # the baseline checkout, before the library module became engine.py + api.py
+        from vsfs_cli.analyze import AnalyzeOptions, analyze_log  # type: ignore[no-redef]
     from vsfs_cli.writers import mcap_writer
 
     real, jobs = mcap_writer.write, []

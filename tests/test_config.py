@@ -203,7 +203,7 @@ def test_threshold_flag_below_file_release(tmp_path: Path) -> None:
 
 def test_analyze_finds_the_nearest_vsfs_toml_up_the_tree_as_batch_does(tmp_path, monkeypatch) -> None:
     """Issue 14, item 5: one discovery rule for every command."""
-    from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+    from vsfs_cli.api import AnalyzeOptions, analyze_log
     from vsfs_cli.batch.settings import BatchSettings, resolve
 
     sample = Path(__file__).resolve().parent.parent / "sample_logs" / "slow_gait_slips.csv"

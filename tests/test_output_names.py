@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+from vsfs_cli.api import AnalyzeOptions, analyze_log
 from vsfs_cli.batch.run import execute
 from vsfs_cli.batch.settings import BatchSettings
 from vsfs_cli.config.discover import find_logs

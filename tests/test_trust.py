@@ -10,8 +10,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from vsfs_cli.analyze import AnalyzeOptions, analyze_log, fresh_outputs
+from vsfs_cli.api import AnalyzeOptions, analyze_log
 from vsfs_cli.config.loading import Overrides
+from vsfs_cli.engine import fresh_outputs
 from vsfs_cli.writers.csv_writer import EVENT_COLUMNS
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"

@@ -16,6 +16,9 @@ from vsfs_cli.writers import mcap_writer
 from vsfs_cli.writers.base import OutputJob
 
 TOPICS = {
+    "/vsfs/slip_magnitude/left",
+    "/vsfs/slip_magnitude/right",
+    "/vsfs/slip_threshold",
     "/vsfs/slip/left",
     "/vsfs/slip/right",
     "/vsfs/estimated/left",
@@ -70,7 +73,11 @@ def test_profile_schemas_and_topics(written: Path, analysis: Analysis) -> None:
     assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
     counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
     n = len(analysis.estimate.stamp_ns)
-    assert counts == {t: (len(analysis.events) if t == "/vsfs/events" else n) for t in TOPICS}
+    threshold_rows = (
+        len(range(0, int(analysis.estimate.stamp_ns[-1] - analysis.estimate.stamp_ns[0]), 10**8)) + 1
+    )
+    fewer = {"/vsfs/events": len(analysis.events), "/vsfs/slip_threshold": threshold_rows}
+    assert counts == {t: fewer.get(t, n) for t in TOPICS}
 
 
 def test_mcap_ros2_support_decodes_the_values(written: Path, analysis: Analysis, signals: Signals) -> None:
@@ -123,8 +130,8 @@ def test_messages_are_in_log_time_order_in_the_file(written: Path) -> None:
         times = [
             m.log_time
             for _, c, m in make_reader(f).iter_messages(log_time_order=False)
-            if c.topic != "/vsfs/events"
-        ]  # the few events have a chunk of their own
+            if c.topic not in ("/vsfs/events", "/vsfs/slip_threshold")
+        ]  # the few events and threshold levels have chunks of their own
     assert times == sorted(times)
     assert min(times) > 0
 
@@ -140,7 +147,9 @@ def test_compression_choices(tmp_path: Path, compression: str, gait_factory) -> 
         assert {c.compression for c in summary.chunk_indexes} == {
             "" if compression == "none" else compression
         }
-        assert sum(1 for _ in reader.iter_messages()) == 10 * 300 + len(analysis.events)
+        # 10 topics per grid step, 2 magnitudes, the events, the threshold every 100 ms and at the end
+        levels = len(range(0, int(analysis.estimate.stamp_ns[-1] - analysis.estimate.stamp_ns[0]), 10**8)) + 1
+        assert sum(1 for _ in reader.iter_messages()) == 12 * 300 + len(analysis.events) + levels
 
 
 def test_unknown_compression_is_refused(tmp_path: Path, analysis: Analysis) -> None:

@@ -12,6 +12,7 @@ from vsfs_cli.cli.common import (
     ComHeightOpt,
     ConfigOpt,
     DebugOpt,
+    EndOpt,
     ImuOpt,
     JsonOpt,
     LeftOpt,
@@ -20,6 +21,7 @@ from vsfs_cli.cli.common import (
     MinSlipOpt,
     NoProgressOpt,
     RightOpt,
+    StartOpt,
     ThresholdOpt,
     TimeSourceOpt,
     ZmpOpt,
@@ -28,7 +30,7 @@ from vsfs_cli.cli.common import (
 )
 
 if TYPE_CHECKING:
-    from vsfs_cli.analyze import AnalyzeResult
+    from vsfs_cli.api import Result
 
 
 def analyze(
@@ -46,7 +48,8 @@ def analyze(
             "--format",
             "-f",
             metavar="FMT[,FMT]",
-            help="Output formats, any of csv,mcap,rrd,png,parquet (default: csv,mcap,rrd).",
+            help="Output formats, any of csv,mcap,rrd,png,parquet,foxglove,plotjuggler"
+            " (default: csv,mcap,rrd; foxglove and plotjuggler need mcap).",
         ),
     ] = None,
     compression: Annotated[
@@ -72,13 +75,15 @@ def analyze(
     right: RightOpt = None,
     zmp: ZmpOpt = None,
     time_source: TimeSourceOpt = None,
+    start: StartOpt = None,
+    end: EndOpt = None,
     as_json: JsonOpt = False,
     no_progress: NoProgressOpt = False,
     debug: DebugOpt = False,
 ) -> None:
     """Estimate the slip force of each foot and write the results (by default CSV, MCAP and Rerun)."""
     with handled(ctx, debug):
-        from vsfs_cli.analyze import AnalyzeOptions, analyze_log
+        from vsfs_cli.api import AnalyzeOptions, analyze_log
         from vsfs_cli.cli.progress import StageProgress
         from vsfs_cli.config.loading import Overrides
         from vsfs_cli.writers import DEFAULT_FORMATS
@@ -100,6 +105,8 @@ def analyze(
                 right=right,
                 zmp=zmp,
                 time_source=time_source,
+                start=start,
+                end=end,
             ),
         )
         with StageProgress(enabled=not no_progress) as progress:
@@ -117,7 +124,7 @@ def analyze(
 MAX_EVENTS_SHOWN = 20  # more go to the events table only, not the terminal
 
 
-def _analysis_text(result: AnalyzeResult) -> str:
+def _analysis_text(result: Result) -> str:
     s = result.summary
     segments = len(s["segments"])
     bias = s["bias"]

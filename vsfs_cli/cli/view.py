@@ -11,7 +11,9 @@ from vsfs_cli.cli.common import (
     ComHeightOpt,
     ConfigOpt,
     DebugOpt,
+    EndOpt,
     MassOpt,
+    StartOpt,
     echo_warning,
     handled,
 )
@@ -32,6 +34,8 @@ def view(
     config: ConfigOpt = None,
     mass: MassOpt = None,
     com_height: ComHeightOpt = None,
+    start: StartOpt = None,
+    end: EndOpt = None,
     web: Annotated[
         bool, typer.Option("--web", help="Serve the web viewer on 127.0.0.1 for a browser.")
     ] = False,
@@ -44,7 +48,7 @@ def view(
 ) -> None:
     """Open the analysis of a log in the Rerun viewer (servers bind 127.0.0.1 only)."""
     with handled(ctx, debug):
-        from vsfs_cli.analyze import AnalyzeOptions, analyze_log, fresh_outputs
+        from vsfs_cli.api import AnalyzeOptions, analyze_log, fresh_outputs
         from vsfs_cli.cli import viewer
         from vsfs_cli.config.loading import Overrides
 
@@ -53,7 +57,7 @@ def view(
             out_dir=out,
             formats=("rrd",),
             config_path=config,
-            overrides=Overrides(mass=mass, com_height=com_height),
+            overrides=Overrides(mass=mass, com_height=com_height, start=start, end=end),
         )
 
         def fresh_rrd(log: Path) -> Path | None:

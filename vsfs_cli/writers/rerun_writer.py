@@ -188,6 +188,26 @@ def write(job: OutputJob) -> list[Path]:
     return [path]
 
 
+def log_into(job: OutputJob, recording: Any = None) -> Any:
+    """Log what `write` saves, blueprint included, into a live Rerun recording instead of a file: the
+    given one, else the current one (`rr.init`), else a new "vsfs" one made current, so that
+    `rr.notebook_show()` shows it. Returns the recording used. (job.out_dir is not used.)"""
+    import rerun as rr
+
+    if job.timeline == "log_time":
+        raise ValueError("the Rerun timeline may not be named log_time (Rerun adds its own)")
+    rec = recording if recording is not None else rr.get_data_recording()
+    if rec is None:
+        rr.init(APP_ID)
+        rec = rr.get_global_data_recording()
+    assert rec is not None
+    threshold = job.threshold()
+    rec.send_blueprint(blueprint(job, threshold))
+    rec.send_recording_name(job.stem)
+    _log_all(rr, rec, job, threshold)
+    return rec
+
+
 @dataclass(frozen=True)
 class _Sink:
     """One recording and the timeline every column is sent on."""

@@ -1,7 +1,7 @@
-"""The library function behind `vsfs analyze`: read → align → estimate → write.
-
-    result = analyze_log(Path("walk.mcap"), AnalyzeOptions(overrides=Overrides(mass=42.0)))
-    result.summary["legs"]["left"]["events"]
+"""The engine behind `vsfs analyze` and the Python API (api.py): read → align → estimate → detect,
+then write. `compute` runs a log (or a RawLog already in memory) through the stages and keeps the
+result in memory; `check_outputs` vets an output directory before the (long) analysis;
+`write_outputs` writes what `--format` asks for and the summary.
 
 Raises only VsfsError subclasses for problems it can explain (ConfigError, InputError); the CLI turns
 them into exit codes. Readers, aligner and core are imported when first used.
@@ -45,7 +45,7 @@ from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
 from vsfs_cli.writers.summary import build_summary, write_summary
 
 if TYPE_CHECKING:
-    from vsfs_cli.model.signals import Analysis, RawLog, Signals, TopicInfo
+    from vsfs_cli.model.signals import Analysis, RawLog, Salvage, Signals, TopicInfo
     from vsfs_cli.readers import Inspection
 
 
@@ -64,15 +64,25 @@ class AnalyzeOptions:
     progress: Callable[[str], None] | None = None
 
 
+Stage = Callable[[str], None]  # told each stage as it starts ("reading", "aligning", ...)
+
+
 @dataclass(frozen=True)
-class AnalyzeResult:
-    log_path: Path
+class Computed:
+    """One log through the stages, nothing written yet."""
+
+    log_path: Path  # the log, or a name for a table analysed in memory
+    stem: str  # what its outputs are named after
     config: Config  # after flags; robot values as given (see `robot` for the resolved ones)
     robot: RobotParams
+    signals: Signals
     analysis: Analysis
-    summary: dict[str, Any]  # what <stem>.summary.json holds
-    outputs: tuple[Path, ...]  # every file written, the summary last
     warnings: tuple[str, ...]
+    input_sha256: str  # the log's content hash (a table in memory: a fresh random one)
+    topics: dict[str, str] = field(default_factory=dict)  # role -> the channel that fed it
+    salvage: Salvage | None = None
+    raw: RawLog | None = None  # the decoded channels, kept only to copy them into the MCAP output
+    from_file: bool = True  # False: a table in memory (nothing on disk to protect or copy)
 
 
 def resolve_config(log: Path, options: AnalyzeOptions) -> Config:
@@ -81,20 +91,26 @@ def resolve_config(log: Path, options: AnalyzeOptions) -> Config:
     return load_config(path).with_overrides(options.overrides)
 
 
-def run_fingerprint(log: Path, config: Config, options: AnalyzeOptions) -> tuple[str, str]:
-    """(input hash, configuration hash) of a run: outputs of one name are of one run only when both
-    match (writers/stamp.py). The robot values the log's metadata gives are covered by the input hash;
-    the configuration is what the file and the flags settle, with the package version."""
-    from vsfs_cli import __version__
+def config_fingerprint(config: Config, compression: str, include_input: bool) -> str:
+    """The configuration hash of a run: what the file and the flags settle, the output options that
+    change a file's bytes, and the package version (the robot values the log's metadata gives are
+    covered by the input hash)."""
+    from vsfs_cli.version import __version__
 
     effective = as_dict(config)
     effective.pop("config_file", None)  # the content counts, not where it came from
     effective["_vsfs"] = {
         "version": __version__,
-        "compression": options.compression,
-        "mcap_include_input": options.mcap_include_input,
+        "compression": compression,
+        "mcap_include_input": include_input,
     }
-    return content_hash(log), config_hash(effective)
+    return config_hash(effective)
+
+
+def run_fingerprint(log: Path, config: Config, options: AnalyzeOptions) -> tuple[str, str]:
+    """(input hash, configuration hash) of a run: outputs of one name are of one run only when both
+    match (writers/stamp.py)."""
+    return content_hash(log), config_fingerprint(config, options.compression, options.mcap_include_input)
 
 
 def fresh_outputs(log: Path | str, options: AnalyzeOptions | None = None) -> list[Path] | None:
@@ -102,7 +118,7 @@ def fresh_outputs(log: Path | str, options: AnalyzeOptions | None = None) -> lis
     and effective configuration and every output is still intact (what `vsfs view` may reuse)."""
     options = options or AnalyzeOptions()
     log = Path(log)
-    _require_log(log)
+    require_log(log)
     config = resolve_config(log, options)
     out_dir = Path(options.out_dir)
     record = read_record(out_dir, output_stem(log))
@@ -112,31 +128,30 @@ def fresh_outputs(log: Path | str, options: AnalyzeOptions | None = None) -> lis
     return intact_outputs(record, out_dir)
 
 
-def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> AnalyzeResult:
-    options = options or AnalyzeOptions()
+def compute(
+    log: Path | str, config: Config, *, keep_raw: bool = False, overrides: Overrides | None = None,
+    stage: Stage | None = None,
+) -> Computed:  # fmt: skip
+    """Read, align, estimate and detect one log file."""
     log = Path(log)
-    _require_log(log)
-    formats = parse_formats(options.formats)
-    if options.compression not in MCAP_COMPRESSIONS:
-        raise ConfigError(
-            f"--compression {options.compression!r} is not one of " + ", ".join(MCAP_COMPRESSIONS)
-        )
-    config = resolve_config(log, options)
-    out_dir = Path(options.out_dir)
-    stem = output_stem(log)
-    summary_path = out_dir / f"{stem}{SUMMARY_SUFFIX}"
-    # The events table and the summary are written whatever the formats (README, Outputs).
-    tables = [out_dir / f"{stem}{suffix}" for suffix in CSV_OUTPUTS]
-    _refuse_overwriting_input(log, [*planned_outputs(formats, out_dir, stem), *tables, summary_path])
-    _writable(out_dir)  # before the (long) analysis, not after it
-    stage = options.progress or (lambda name: None)
+    require_log(log)
+    stage = stage or (lambda name: None)
     stage("hashing the log")
-    fingerprint = run_fingerprint(log, config, options)
-
+    input_sha256 = content_hash(log)
     stage(f"reading {log.name} ({_size_mb(log):.1f} MB)")
     raw = _read_log(log, config.channels)
+    return compute_raw(raw, config, log, output_stem(log), input_sha256, keep_raw=keep_raw,
+                       overrides=overrides, stage=stage)  # fmt: skip
+
+
+def compute_raw(
+    raw: RawLog, config: Config, log: Path, stem: str, input_sha256: str, *, keep_raw: bool = False,
+    from_file: bool = True, overrides: Overrides | None = None, stage: Stage | None = None,
+) -> Computed:  # fmt: skip
+    """Align, estimate and detect what a reader (or a table in memory) gave."""
+    stage = stage or (lambda name: None)
     robot = config.robot_params(raw.metadata, log=str(log))
-    disagreements = _metadata_disagreements(config, options.overrides, raw.metadata)
+    disagreements = _metadata_disagreements(config, overrides or Overrides(), raw.metadata)
     topics = {role: channel.topic for role, channel in raw.channels.items()}
     stage("aligning the channels")
     signals = _to_grid(raw, config.channels, robot.ft_sensor_height)
@@ -149,65 +164,117 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Analy
     raw_warnings, salvage = raw.warnings, raw.salvage
     if salvage is not None:
         _enough_salvaged(log, signals, config)
-    kept_raw = raw if options.mcap_include_input and "mcap" in formats else None
+    kept_raw = raw if keep_raw else None
     del raw
     stage("estimating the slip forces")
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
     warnings = _unique(
         [*disagreements, *raw_warnings, *signals.warnings, *_short_log(signals, config), *analysis.warnings]
     )
+    return Computed(log, stem, config, robot, signals, analysis, tuple(warnings), input_sha256, topics,
+                    salvage, kept_raw, from_file)  # fmt: skip
 
-    job = OutputJob(
-        analysis=analysis,
-        out_dir=out_dir,
-        stem=stem,
-        log_path=log,
-        signals=signals,
-        raw=kept_raw,
-        robot=robot,
-        detect=config.detect,
-        timeline=timeline_name(config.channels.time_source),
-        compression=options.compression,
-        include_input=options.mcap_include_input,
-    )
+
+def check_outputs(
+    log: Path | None, out_dir: Path, stem: str, formats: Sequence[str] | str, compression: str = "zstd"
+) -> tuple[str, ...]:
+    """The formats, validated, once out_dir exists and no output would replace a log; ConfigError
+    otherwise. Cheap: the CLI runs it before the analysis, `write_outputs` again before writing."""
+    names = parse_formats(formats)
+    if compression not in MCAP_COMPRESSIONS:
+        raise ConfigError(f"--compression {compression!r} is not one of " + ", ".join(MCAP_COMPRESSIONS))
+    out_dir = Path(out_dir)
+    # The events table and the summary are written whatever the formats (README, Outputs).
+    tables = [out_dir / f"{stem}{suffix}" for suffix in CSV_OUTPUTS]
+    outputs = [*planned_outputs(names, out_dir, stem), *tables, out_dir / f"{stem}{SUMMARY_SUFFIX}"]
+    if log is not None:
+        _refuse_overwriting_input(log, outputs)
+    else:
+        _refuse_overwriting_logs(outputs)
+    _writable(out_dir)
+    return names
+
+
+def write_outputs(
+    c: Computed,
+    out_dir: Path | str,
+    formats: Sequence[str] | str = DEFAULT_FORMATS,
+    *,
+    compression: str = "zstd",
+    include_input: bool = False,
+    stage: Stage | None = None,
+) -> tuple[dict[str, Any], list[Path], tuple[str, ...]]:
+    """Write the files of `formats`, the events table and `<stem>.summary.json` (last) into out_dir,
+    then the run record: (summary, files, warnings: the computation's and the outputs')."""
+    out_dir = Path(out_dir)
+    stage = stage or (lambda name: None)
+    names = check_outputs(c.log_path if c.from_file else None, out_dir, c.stem, formats, compression)
+    if include_input and "mcap" in names and c.raw is None and not _is_mcap(c):
+        raise ConfigError("--mcap-include-input needs the input's channels: analyse with keep_input=True")
+    job = output_job(c, out_dir, compression=compression, include_input=include_input)
+    stem = c.stem
+    summary_path = out_dir / f"{stem}{SUMMARY_SUFFIX}"
+    fingerprint = (c.input_sha256, config_fingerprint(c.config, compression, include_input))
     try:
         previous = read_record(out_dir, stem)
         # From here on the outputs of this name are of no known run until the new record lands.
         record_path(out_dir, stem).unlink(missing_ok=True)
         written: list[Path] = []
-        for name in formats:
+        for name in names:
             stage(f"writing {name}")
             written.extend(writer_module(name).write(job))
-        if "csv" not in formats:
-            written.append(write_events_csv(tables[1], analysis))
-        kept, stale_warnings = _earlier_outputs(previous, fingerprint, log, out_dir, stem, written)
-        warnings = _unique([*warnings, *stale_warnings])
-        summary = build_summary(
-            analysis,
-            log_path=log,
-            parameters=_parameters_used(config, robot, topics),
-            segments=signals.segment_ranges(),
-            period_ns=signals.period_ns,
-            split=config.detect.split,
-            outputs=[*written, *kept, summary_path],
-            warnings=warnings,
-            salvage=salvage,
-        )
-        write_summary(summary_path, summary)
+        if "csv" not in names:
+            written.append(write_events_csv(out_dir / f"{stem}{CSV_OUTPUTS[1]}", c.analysis))
+        kept, stale_warnings = _earlier_outputs(previous, fingerprint, c.log_path, out_dir, stem, written)
+        warnings = _unique([*c.warnings, *stale_warnings])
         outputs = [*written, *kept, summary_path]
-        record = {"log": str(log), "input_sha256": fingerprint[0], "config_sha256": fingerprint[1]}
+        summary = summary_of(c, outputs, warnings)
+        write_summary(summary_path, summary)
+        record = {"log": str(c.log_path), "input_sha256": fingerprint[0], "config_sha256": fingerprint[1]}
         write_record(out_dir, stem, record, outputs)
     except OSError as err:
         raise _unwritable(out_dir, err) from err
-    return AnalyzeResult(
-        log_path=log,
-        config=config,
-        robot=robot,
-        analysis=analysis,
-        summary=summary,
-        outputs=tuple(outputs),
-        warnings=tuple(warnings),
+    return summary, outputs, tuple(warnings)
+
+
+def output_job(
+    c: Computed, out_dir: Path, *, compression: str = "zstd", include_input: bool = False
+) -> OutputJob:
+    """What the writers get for one computed log (also for the views that write no file)."""
+    return OutputJob(
+        analysis=c.analysis,
+        out_dir=out_dir,
+        stem=c.stem,
+        log_path=c.log_path if c.from_file else None,
+        signals=c.signals,
+        raw=c.raw if include_input else None,
+        robot=c.robot,
+        detect=c.config.detect,
+        timeline=timeline_name(c.config.channels.time_source),
+        compression=compression,
+        include_input=include_input,
     )
+
+
+def summary_of(
+    c: Computed, outputs: Sequence[Path] = (), warnings: Sequence[str] | None = None
+) -> dict[str, Any]:
+    """What `<stem>.summary.json` holds, listing `outputs` as the files written."""
+    return build_summary(
+        c.analysis,
+        log_path=c.log_path,
+        parameters=_parameters_used(c.config, c.robot, c.topics),
+        segments=c.signals.segment_ranges(),
+        period_ns=c.signals.period_ns,
+        split=c.config.detect.split,
+        outputs=list(outputs),
+        warnings=c.warnings if warnings is None else warnings,
+        salvage=c.salvage,
+    )
+
+
+def _is_mcap(c: Computed) -> bool:
+    return c.from_file and c.log_path.suffix.lower() == ".mcap"
 
 
 def _size_mb(log: Path) -> float:
@@ -307,7 +374,7 @@ def log_inspection(log: Path | str, options: AnalyzeOptions | None = None) -> In
     """What `vsfs info` shows: the channels and their roles, and what was salvaged of a cut-off log."""
     options = options or AnalyzeOptions()
     log = Path(log)
-    _require_log(log)
+    require_log(log)
     config = resolve_config(log, options)
     return _inspect(log, config.channels)
 
@@ -344,7 +411,8 @@ def _analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detec
 # --- checks ---------------------------------------------------------------------------------------
 
 
-def _require_log(log: Path) -> None:
+def require_log(log: Path) -> None:
+    """InputError if the log does not exist; ConfigError for a folder of logs or a bag's storage file."""
     if not log.exists():
         raise InputError(f"log {log} not found; check the path")
     if log.is_dir() and not (log / "metadata.yaml").is_file():
@@ -373,6 +441,16 @@ def _refuse_overwriting_input(log: Path, outputs: Sequence[Path]) -> None:
         target = out.resolve()
         if target == source or _same_file(out, log):
             raise ConfigError(f"output {out} would overwrite the input log {log}; choose another --out")
+        if _looks_like_log(out):
+            raise ConfigError(
+                f"output {out} would overwrite {out.name}, which is a log, not a vsfs output;"
+                " choose another --out or rename that file"
+            )
+
+
+def _refuse_overwriting_logs(outputs: Sequence[Path]) -> None:
+    """No output may replace a log that happens to carry its name (a table in memory has no file)."""
+    for out in outputs:
         if _looks_like_log(out):
             raise ConfigError(
                 f"output {out} would overwrite {out.name}, which is a log, not a vsfs output;"
