@@ -141,3 +141,19 @@ def test_every_scenario_does_what_it_says(name: str) -> None:
         assert max(e.distance for e in sim.events) > 0.02
     else:
         assert sim.events == ()
+
+
+def test_the_imu_measures_the_motion(sim: PhysicsSimulation) -> None:
+    """The IMU's specific force, rotated to the world and gravity removed, integrates to the base's
+    velocity change over 100 ms within 0.5 cm/s: MuJoCo's own accelerometer, taken before the implicit
+    integrator's damping and contact correction, was 3 to 7 cm/s off, which the fused detector's
+    gate read as slips of a holding foot."""
+    from vsfs_cli.sim.lipm import quat_matrix
+
+    rec = sim.record
+    acc = np.einsum("nij,nj->ni", quat_matrix(rec.quat), rec.acc) - np.array([0.0, 0.0, 9.806])
+    integral = np.concatenate([np.zeros((1, 3)), np.cumsum(acc, axis=0) / 1000])
+    vel = np.gradient(rec.base_pos, 0.001, axis=0)
+    w = 100
+    err = (integral[w + 1 :] - integral[1:-w]) - (vel[w:] - vel[:-w])
+    assert float(np.sqrt((err**2).mean())) < 0.005

@@ -132,6 +132,7 @@ class _Stepper:
         self.base = model.body("base_link").id
         self.feet = [model.body(PREFIX[s] + "foot_link").id for s in ("left", "right")]
         self.sites = [model.site(PREFIX[s] + "foot").id for s in ("left", "right")]
+        self.imu_site = model.site("imu").id
         self.soles = [model.geom(PREFIX[s] + "sole").id for s in ("left", "right")]
         self.sensor = {name: model.sensor_adr[model.sensor(name).id] for name in (
             "imu_acc", "imu_gyro", "imu_quat", "l_force", "l_torque", "r_force", "r_torque")}  # fmt: skip
@@ -173,9 +174,10 @@ class _Stepper:
                 if p.start_s <= k / 1000 < p.start_s + p.duration_s:
                     push += push_rot @ np.array([p.fx, p.fy])
             d.xfrc_applied[self.base, :2] = push
+            v0 = d.qvel[:3].copy()
             mujoco.mj_step(m, d)
             mujoco.mj_subtreeVel(m, d)  # MuJoCo fills subtree_linvel only on request
-            self._record(out, k, push)
+            self._record(out, k, push, (d.qvel[:3] - v0) / m.opt.timestep - m.opt.gravity)
         return Record(**out, joint_names=self.joint_names, com_height=self.zc,
                       mass=float(m.body_subtreemass[self.base]))  # fmt: skip
 
@@ -191,9 +193,13 @@ class _Stepper:
             self.d.site_xpos[self.sites[i]] - self.d.site_xmat[self.sites[i]].reshape(3, 3)[:, 2] * FT_HEIGHT
         )
 
-    def _record(self, out: dict[str, F64], k: int, push: F64) -> None:
+    def _record(self, out: dict[str, F64], k: int, push: F64, specific_force: F64) -> None:
+        """specific_force (3,), world: the base's velocity change over the step, less gravity. MuJoCo's
+        accelerometer gives the acceleration before the implicit integrator's damping and contact
+        correction, which the motion does not follow (its 100 ms integral is off by 3 to 7 cm/s); a real
+        IMU measures the motion. The IMU site sits at the base's origin, whose world velocity qvel[:3] is."""
         d, s = self.d, self.sensor
-        out["acc"][k] = d.sensordata[s["imu_acc"] : s["imu_acc"] + 3]
+        out["acc"][k] = d.site_xmat[self.imu_site].reshape(3, 3).T @ specific_force
         out["gyro"][k] = d.sensordata[s["imu_gyro"] : s["imu_gyro"] + 3]
         out["quat"][k] = d.sensordata[s["imu_quat"] : s["imu_quat"] + 4]
         rb = d.xmat[self.base].reshape(3, 3)
