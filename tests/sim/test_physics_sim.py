@@ -137,8 +137,12 @@ def test_every_scenario_does_what_it_says(name: str) -> None:
     scn = load_scenarios(SCENARIOS)[name]
     sim = simulate_physics(scn)
     assert not sim.record.fell
+    # Truth contacts are ground contacts: their centre of pressure lies on the floor or a 1 mm patch.
+    # In the fast gait the swing toe clips the stance foot; that contact once counted as a slip.
+    rec = sim.record
+    assert np.abs(rec.cop[:, :, 2][rec.contact.T > 0]).max() < 0.002
     if scn.expect_slip:
-        assert max(e.distance for e in sim.events) > 0.02
+        assert max(e.distance for e in sim.events) > 0.01  # the fast gait's landings skid 6 to 15 mm
     else:
         assert sim.events == ()
 

@@ -5,7 +5,7 @@ origin, axes aligned); `l_foot` / `r_foot` are the ankle F/T sensor sites on the
 above the sole, so the foot's own mass lies below the sensor as on a real robot. The sole centre is
 straight below the sensor site.
 
-Only the feet collide, with the floor and with the friction patches. MuJoCo mixes the friction of two
+Only the feet collide: with the floor, the friction patches and each other. MuJoCo mixes the friction of two
 geoms by taking the larger, so the feet carry none of their own: each ground geom's μ is the contact's.
 """
 

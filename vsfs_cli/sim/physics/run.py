@@ -134,6 +134,10 @@ class _Stepper:
         self.sites = [model.site(PREFIX[s] + "foot").id for s in ("left", "right")]
         self.imu_site = model.site("imu").id
         self.soles = [model.geom(PREFIX[s] + "sole").id for s in ("left", "right")]
+        # the feet also collide with each other (a swing toe clipping the stance foot): only the floor
+        # and the patches are ground, so only their contacts make truth contacts, forces and slips
+        names = (model.geom(g).name or "" for g in range(model.ngeom))
+        self.ground = {g for g, name in enumerate(names) if name.startswith(("floor", "patch"))}
         self.sensor = {name: model.sensor_adr[model.sensor(name).id] for name in (
             "imu_acc", "imu_gyro", "imu_quat", "l_force", "l_torque", "r_force", "r_torque")}  # fmt: skip
         self.joint_names = tuple(model.actuator(i).name for i in range(model.nu))
@@ -228,7 +232,7 @@ class _Stepper:
         for j in range(d.ncon):
             c = d.contact[j]
             for i, g in enumerate(self.soles):
-                if g in (c.geom1, c.geom2):
+                if g in (c.geom1, c.geom2) and (c.geom1 if c.geom2 == g else c.geom2) in self.ground:
                     mujoco.mj_contactForce(m, d, j, wrench)
                     f = c.frame.reshape(3, 3).T @ wrench[:3] * (1.0 if c.geom2 == g else -1.0)
                     grf[i] += f
