@@ -8,11 +8,10 @@ velocity of the IMU. A foot that holds still measures v_b = −u_i: leg odometry
 v_b comes from a linear Kalman filter and an RTS smoother, given R, on knots every `knot_rows` rows
 (10 ms): state per world axis [v, b] (b: the world-frame acceleration bias, which also takes up slow
 orientation error), v_k = v_{k−1} + ∫(a − b) dt between the knots, with the IMU's world acceleration a.
-Each foot in contact over a knot's window measures the window mean of −u_i. A foot whose innovation fails
-a chi-square test (3 dof) is left out: that is the slipping foot. With no foot accepted the IMU alone
-carries v_b. Offline, the smoother is run twice: the second pass leaves out every foot whose residual
-against the first smoothed estimate fails the test (one knot either side too), so the gradual start of
-a slip, which the forward gate lets in, is kept out as well. Between the knots the 1 kHz velocity
+Each foot in contact over a knot's window measures the window mean of −u_i. A slipping foot's odometry
+is an outlier: the smoother is reweighted with Huber's loss, which is convex, so no early mistake locks
+good feet out, and then every foot whose residual fails a chi-square test (3 dof) is left out for a last
+pass (`_robust_smooth`). With no foot accepted the IMU alone carries v_b. Between the knots the 1 kHz velocity
 follows the IMU's integral from the neighbouring knots, blended linearly.
 
 The axes share one covariance (same noise on each), so the filter runs on 2 × 2 matrices with the three
@@ -29,15 +28,18 @@ import numpy as np
 from vsfs_cli.core.frames import rotate
 from vsfs_cli.model.signals import F64, Bool
 
+GATE_ROUNDS = 4  # drop-and-resmooth rounds at most (each drops only feet the last estimate fails)
 TRIM = 6.0  # robust sigmas: a knot's odometry change beyond it is a slip, not noise
 
 
 @dataclass(frozen=True)
 class MotionParams:
     knot_rows: int = 10  # rows per filter step (10 ms on the 1 ms grid); even
-    accel_noise: float = 0.07  # m/s^1.5, floor of the IMU's measured acceleration noise density
+    accel_noise: float = 0.01  # m/s^1.5, floor of the IMU's measured acceleration noise density
     bias_walk: float = 0.01  # m/s^2.5: random walk of the world-frame acceleration bias
-    gate: float = 11.34  # chi-square (3 dof, 99 %) a foot's innovation must stay below
+    gate: float = 11.34  # chi-square (3 dof, 99 %) a foot's residual must stay below to be kept
+    huber: float = 1.0  # residual (in odometry sigmas) beyond which a foot's weight falls as 1 / residual
+    iterations: int = 6  # reweighting passes at most (they stop once the weights settle)
     min_odometry_noise: float = 0.005  # m/s, floor of the measured leg-odometry noise per knot
     default_odometry_noise: float = 0.02  # m/s, when the log has no double support to measure it
     rate_rows: int = 5  # ṙ and ω × r averaged over ±rate_rows rows (10 ms): encoder and gyro noise
@@ -125,19 +127,43 @@ def estimate_motion(
     dt = W * T
     sigma, accel = _noise_levels(meas, has, steps, dt, p)
     p = replace(p, accel_noise=accel)
-    v1, pf = _pass(steps, meas, has, dt, sigma, p)
-    resid = np.linalg.norm(meas - v1[:, None, :3], axis=2) ** 2 / sigma**2
-    bad = has & (resid > p.gate)
-    bad[1:] |= bad[:-1].copy()
-    bad[:-1] |= bad[1:].copy()
-    x, _ = _pass(steps, meas, has & ~bad, dt, sigma, p)
-    del pf
+    x = _robust_smooth(steps, meas, has, dt, sigma, p)
     vb = _rows(x, integ, centre, W, T, n)
-    used_k = has & ~bad & (np.linalg.norm(meas - x[:, None, :3], axis=2) ** 2 / sigma**2 <= p.gate)
+    used_k = has & (np.linalg.norm(meas - x[:, None, :3], axis=2) ** 2 / sigma**2 <= p.gate)
     used = np.zeros((n, 2), dtype=bool)
     for j in range(2):
         used[: K * W, j] = np.repeat(used_k[:, j], W)
     return Motion(vb, vb[:, None, :] + u, used, sigma, p.accel_noise)
+
+
+def _robust_smooth(steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p: MotionParams) -> F64:
+    """The smoothed knots (K, 6) with the slipping feet left out. A slipping foot's odometry is an
+    outlier, so the smoother is reweighted (Huber: a foot's weight is min(1, huber / residual), the
+    residual against the last smoothed estimate in odometry sigmas). Huber's loss is convex, so the
+    answer does not depend on which foot was believed first: a forward gate, once the estimate has
+    drifted, rejects every foot from then on. Then every foot whose residual fails the chi-square gate
+    (one knot either side too: a slip starts and ends gradually) is dropped and the smoother run once
+    more, so that no part of a slide is averaged into v_b."""
+    w = has.astype(np.float64)
+    x = _pass(steps, meas, w, dt, sigma, p)
+    for _ in range(p.iterations):
+        e = np.linalg.norm(meas - x[:, None, :3], axis=2) / sigma
+        new = np.where(has, np.minimum(1.0, p.huber / np.maximum(e, 1e-12)), 0.0)
+        settled = float(np.abs(new - w).max()) < 0.01
+        w = new
+        x = _pass(steps, meas, w, dt, sigma, p)
+        if settled:
+            break
+    bad = np.zeros_like(has)
+    for _ in range(GATE_ROUNDS):
+        fails = has & (np.linalg.norm(meas - x[:, None, :3], axis=2) ** 2 / sigma**2 > p.gate)
+        fails[1:] |= fails[:-1].copy()
+        fails[:-1] |= fails[1:].copy()
+        if not (fails & ~bad).any():
+            break
+        bad |= fails
+        x = _pass(steps, meas, (has & ~bad).astype(np.float64), dt, sigma, p)
+    return x
 
 
 def _noise_levels(meas: F64, has: Bool, steps: F64, dt: float, p: MotionParams) -> tuple[float, float]:
@@ -167,20 +193,19 @@ def _robust_var(d: F64) -> float:
     return float(np.mean((bulk - med) ** 2)) if len(bulk) else 0.0
 
 
-def _pass(steps: F64, meas: F64, allowed: Bool, dt: float, sigma: float, p: MotionParams) -> tuple[F64, F64]:
-    """Gated Kalman filter over the knots, then the RTS smoother. Returns the smoothed states (K, 6)
-    [v_xyz, b_xyz] and the filtered covariances (K, 3) [P_vv, P_vb, P_bb]."""
+def _pass(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, p: MotionParams) -> F64:
+    """Kalman filter over the knots, each foot's odometry with variance σ² / weight (weight 0: left
+    out), then the RTS smoother. Returns the smoothed states (K, 6) [v_xyz, b_xyz]."""
     K = len(steps)
     qv, qb = p.accel_noise**2 * dt, p.bias_walk**2 * dt
     r = sigma**2
-    gate = p.gate
-    st, ms, ok = steps.tolist(), meas.tolist(), allowed.tolist()
+    st, ms, ok = steps.tolist(), meas.tolist(), weight.tolist()
     xf = [[0.0] * 6 for _ in range(K)]
     xp = [[0.0] * 6 for _ in range(K)]
     Pf = [(0.0, 0.0, 0.0)] * K
     Pp = [(0.0, 0.0, 0.0)] * K
     # start: v from the first knot's feet (or rest), unknown to 1 m/s; bias unknown to 0.2 m/s²
-    first = [m for m, a in zip(ms[0], ok[0], strict=True) if a]
+    first = [m for m, a in zip(ms[0], ok[0], strict=True) if a > 0]
     v = [sum(c) / len(first) for c in zip(*first, strict=True)] if first else [0.0, 0.0, 0.0]
     x = [*v, 0.0, 0.0, 0.0]
     a, b, c = 1.0, 0.0, 0.04  # P_vv, P_vb, P_bb
@@ -193,13 +218,12 @@ def _pass(steps: F64, meas: F64, allowed: Bool, dt: float, sigma: float, p: Moti
         xp[k] = x
         Pp[k] = (a, b, c)
         for j in (0, 1):
-            if not ok[k][j]:
+            wj = ok[k][j]
+            if wj <= 0.0:
                 continue
             m = ms[k][j]
             y0, y1, y2 = m[0] - x[0], m[1] - x[1], m[2] - x[2]
-            S = a + r
-            if (y0 * y0 + y1 * y1 + y2 * y2) / S > gate:
-                continue
+            S = a + r / wj
             kv, kb = a / S, b / S
             x = [
                 x[0] + kv * y0,
@@ -226,7 +250,7 @@ def _pass(steps: F64, meas: F64, allowed: Bool, dt: float, sigma: float, p: Moti
             dv, db = nxt[ax] - pred[ax], nxt[ax + 3] - pred[ax + 3]
             cur[ax] += c00 * dv + c01 * db
             cur[ax + 3] += c10 * dv + c11 * db
-    return np.array(xs), pf
+    return np.array(xs)
 
 
 def _rows(x: F64, integ: F64, centre: np.ndarray, W: int, T: float, n: int) -> F64:

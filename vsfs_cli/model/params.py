@@ -41,7 +41,7 @@ class DetectParams:
     contact_debounce: float = 0.005  # s
     # auto: fused when the log has kinematics (base -> foot TF and an IMU orientation), else paper
     detector: Detector = "auto"
-    slip_speed: float = 0.05  # m/s, contact-point speed that makes the kinematic score 0.5
+    slip_speed: float = 0.035  # m/s, contact-point speed that makes the kinematic score 0.5
     slip_speed_release: float = 0.02  # m/s, the slip label's own speed: an event extends down to it
 
     def release(self) -> float:
