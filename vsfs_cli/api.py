@@ -362,7 +362,8 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Resul
 def _analyze(log: Path, options: AnalyzeOptions, *, keep_input: bool) -> Result:
     require_log(log)  # before looking for its vsfs.toml
     config = resolve_config(log, options)
-    computed = compute(log, config, keep_raw=keep_input, overrides=options.overrides, stage=options.progress)
+    computed = compute(log, config, keep_raw=keep_input, overrides=options.overrides, stage=options.progress,
+                       meter=options.read_meter)  # fmt: skip
     return Result(computed, options.progress)
 
 

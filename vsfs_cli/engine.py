@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from vsfs_cli.config.loading import Config, Overrides, as_dict, find_config, load_config
 from vsfs_cli.errors import ConfigError, InputError
+from vsfs_cli.model.meter import ReadMeter
 from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.writers import (
     DEFAULT_FORMATS,
@@ -62,6 +63,7 @@ class AnalyzeOptions:
     mcap_include_input: bool = False  # copy the input's channels into <stem>.slip.mcap
     # told each stage as it starts ("reading", "aligning", ...), e.g. for a progress display
     progress: Callable[[str], None] | None = None
+    read_meter: ReadMeter | None = None  # counts the bytes read of the log, e.g. for a progress bar
 
 
 Stage = Callable[[str], None]  # told each stage as it starts ("reading", "aligning", ...)
@@ -130,16 +132,16 @@ def fresh_outputs(log: Path | str, options: AnalyzeOptions | None = None) -> lis
 
 def compute(
     log: Path | str, config: Config, *, keep_raw: bool = False, overrides: Overrides | None = None,
-    stage: Stage | None = None,
+    stage: Stage | None = None, meter: ReadMeter | None = None,
 ) -> Computed:  # fmt: skip
-    """Read, align, estimate and detect one log file."""
+    """Read, align, estimate and detect one log file; `meter` counts the bytes read."""
     log = Path(log)
     require_log(log)
     stage = stage or (lambda name: None)
     stage("hashing the log")
     input_sha256 = content_hash(log)
     stage(f"reading {log.name} ({_size_mb(log):.1f} MB)")
-    raw = _read_log(log, config.channels)
+    raw = _read_log(log, config.channels, meter)
     return compute_raw(raw, config, log, output_stem(log), input_sha256, keep_raw=keep_raw,
                        overrides=overrides, stage=stage)  # fmt: skip
 
@@ -389,10 +391,10 @@ def log_inspection(log: Path | str, options: AnalyzeOptions | None = None) -> In
 # --- the stages, imported lazily (and replaceable in tests) -------------------------------------
 
 
-def _read_log(log: Path, channels: ChannelParams) -> RawLog:
+def _read_log(log: Path, channels: ChannelParams, meter: ReadMeter | None = None) -> RawLog:
     from vsfs_cli.readers import read_log
 
-    return read_log(log, channels)
+    return read_log(log, channels, meter)
 
 
 def _inspect(log: Path, channels: ChannelParams) -> Inspection:

@@ -31,6 +31,9 @@ def test_rosbag1_private_hooks_are_there() -> None:
     params = list(inspect.signature(Rosbag1Reader.read_index_data).parameters)
     assert params == ["self", "pos", "indexes"]
     assert "bio" in inspect.getsource(Rosbag1Reader.open)
+    # the read meter counts a bag's bytes by handing rosbags a path whose open("rb") counts
+    # (readers/metering.opened_by_us): rosbags must open the bag through the path it is given
+    assert "self.path.open('rb')" in inspect.getsource(Rosbag1Reader.open)
 
 
 def test_quick_reader_connections_are_rosbags_own() -> None:

@@ -16,12 +16,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from vsfs_cli.errors import ConfigError, InputError, VsfsError
+from vsfs_cli.model.meter import ReadMeter
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import Channel, RawLog, Salvage, TopicInfo
 from vsfs_cli.model.window import LogWindow, Window
 from vsfs_cli.readers.base import Opener, OpenLog, detect_format
 from vsfs_cli.readers.channels import TF_ROLES
 from vsfs_cli.readers.mapping import ChannelMap, plan_mapping
+from vsfs_cli.readers.metering import metered
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -105,13 +107,14 @@ def inventory(path: str | Path, channels: ChannelParams) -> list[TopicInfo]:
     return list(inspect(path, channels).topics)
 
 
-def read_log(path: str | Path, channels: ChannelParams) -> RawLog:
+def read_log(path: str | Path, channels: ChannelParams, meter: ReadMeter | None = None) -> RawLog:
     """Decode the channels of the roles (flags, then auto-mapping). InputError on any mapping problem.
+    `meter`, if given, counts the bytes read as the reader reads them (for a progress display).
 
     With a time window (`channels.start` / `end`) the readers skip the chunks outside it and every
     channel is then cut to it exactly; TF topics are read whole (a static transform is published
     once, often before the window). ConfigError if the window holds none of a mapped channel."""
-    with _only_input_errors(path), closing(open_log(path, channels)) as log:
+    with metered(meter, Path(path)), _only_input_errors(path), closing(open_log(path, channels)) as log:
         return _read_mapped(log, channels, str(path))
 
 

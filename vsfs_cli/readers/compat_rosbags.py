@@ -7,7 +7,8 @@
 - ROS 1: `IndexingReader` is rosbags' rosbag1 `Reader` whose `read_index_data(pos, indexes)` hook (called
   for every index data record while it opens) hands the record to `on_index_data(pos, stream)`, with the
   reader's private stream `bio` at the record; `stream(reader)` and `chunk_positions(reader)` give the
-  fast path the stream and the chunks rosbags found.
+  fast path the stream and the chunks rosbags found. The read meter (metering.opened_by_us) relies on
+  rosbags opening the bag by `path.open("rb")` on the path it is given, so a counting path counts.
 
 tests/readers/test_compat_rosbags.py checks every one of these names and signatures, and that
 QuickReader's connections equal rosbags' own, so a rosbags upgrade that changes them fails loudly.

@@ -20,6 +20,7 @@ from vsfs_cli.model.signals import F64, I64, Channel, RawLog, TopicInfo
 from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.mapping import REQUIRED_ROLES
 from vsfs_cli.readers.messages import orientation_fields
+from vsfs_cli.readers.metering import open_read
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -128,7 +129,8 @@ class CsvLog:
                 # a float in stamp_ns warns, then fails: the fallback says where
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", RuntimeWarning)
-                    frame = pd.read_csv(self.path, usecols=theirs, dtype=dtypes)  # fast path: all numeric
+                    with open_read(self.path) as f:  # fast path: all numeric
+                        frame = pd.read_csv(f, usecols=theirs, dtype=dtypes)
             except unreadable:
                 raise
             except (ValueError, TypeError, OverflowError):

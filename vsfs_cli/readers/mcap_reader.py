@@ -37,6 +37,7 @@ from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded, FastTopic, NotFastDecodable, read_fast
 from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 from vsfs_cli.readers.messages import normalize_msgtype
+from vsfs_cli.readers.metering import open_read
 from vsfs_cli.readers.salvage import Tally
 
 # What a damaged or truncated file raises from inside the mcap package (zstd/lz4 raise their own
@@ -77,7 +78,7 @@ class McapLog:
         self.fast = fast  # False: decode every topic with the generic decoder (tests compare both)
         self.channels = channels or ChannelParams()
         try:
-            self._file: IO[bytes] = path.open("rb")
+            self._file: IO[bytes] = open_read(path)
         except OSError as err:
             raise InputError(f"{path}: cannot open: {err.strerror}") from err
         try:

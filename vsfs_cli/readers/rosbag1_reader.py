@@ -21,6 +21,7 @@ from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import RawLog, Salvage, TopicInfo
 from vsfs_cli.model.window import LogWindow
+from vsfs_cli.readers import metering
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded
 from vsfs_cli.readers.fast.rosbag1_fast import Declined, IndexReader, conn_times, read_fast
@@ -43,7 +44,7 @@ class Rosbag1Log:
         self._scan: ScannedBag | None = None  # the records walked, when the index is unusable
         if fast:
             try:
-                self._index = IndexReader(path)
+                self._index = IndexReader(metering.opened_by_us(path))
                 self._index.open()
             except Exception:
                 self._index = None
@@ -57,7 +58,7 @@ class Rosbag1Log:
 
     def _open_full(self) -> Reader:
         if self._full is None:
-            full = Reader(self.path)
+            full = Reader(metering.opened_by_us(self.path))
             try:
                 full.open()
             except _READ_ERRORS as err:

@@ -20,6 +20,7 @@ import numpy as np
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.signals import Salvage
+from vsfs_cli.readers.metering import open_read
 from vsfs_cli.readers.salvage import Tally, partial_decompress
 
 MAGIC = b"#ROSBAG V2.0\n"
@@ -126,7 +127,7 @@ class _Walk:
         return end
 
     def run(self) -> ScannedBag:
-        with self.path.open("rb") as f:
+        with open_read(self.path) as f:
             if f.read(len(MAGIC)) != MAGIC:
                 raise InputError(f"{self.path}: not a ROS 1 bag (no `#ROSBAG V2.0` line); check the file")
             raw = f.read()  # one read: the walk needs every byte once, in order

@@ -32,6 +32,7 @@ from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import RawLog, Salvage, TopicInfo
 from vsfs_cli.model.window import LogWindow
+from vsfs_cli.readers import metering
 from vsfs_cli.readers.cdr import default_schema
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.compat_rosbags import QuickReader
@@ -86,13 +87,21 @@ class _Base:
 
     def _collect(self, topics: set[str], keep: object, window: LogWindow | None = None) -> None:
         try:
+            share = self._bytes_per_message() if metering.active() else None
             for topic, t, data in self._iter(topics, window):
+                # rosbags reads the storage files itself: each message stands for its share of them
+                metering.count(len(data) if share is None else share)
                 keep(topic, t, data)  # type: ignore[operator]
         except _READ_ERRORS as err:
             raise InputError(
                 f"{self.path}: cannot read the bag's messages ({type(err).__name__}: {err}); "
                 "the bag is damaged"
             ) from err
+
+    def _bytes_per_message(self) -> float | None:
+        """The log's bytes over its message count, where the count is known without reading (else
+        each message counts its payload's length)."""
+        return None
 
     fast: bool = True  # False: the generic path only (rosbags / one query for all topics, per-message decode)
 
@@ -125,6 +134,7 @@ class _Base:
                         args += (window.start_ns, window.end_ns)
                     order = " ORDER BY timestamp, id" if window is not None else " ORDER BY id"
                     rows = db.execute(q + order, args).fetchall()
+                    metering.count(sum(len(r[1]) for r in rows))  # the payloads stand for sqlite's pages
                     times[topic] += [r[0] for r in rows]
                     payloads[topic] += [r[1] for r in rows]
         return payloads, times
@@ -208,6 +218,7 @@ class Rosbag2Log(_Base):
         try:
             self._reader = QuickReader(path)
             self._reader.open()
+            metering.reading(self._storage_paths())  # the data files, not metadata.yaml
         except (*_READ_ERRORS, FileNotFoundError) as err:
             raise InputError(
                 f"{path}: not a readable ROS 2 bag ({type(err).__name__}: {err}); "
@@ -232,6 +243,11 @@ class Rosbag2Log(_Base):
 
     def _conns(self) -> dict[str, _Conn]:
         return {topic: c for topic, (c, _) in self._by_topic.items()}
+
+    def _bytes_per_message(self) -> float | None:
+        # metadata.yaml's count; rosbags may read a decompressed copy, so payloads would overshoot
+        n = self._reader.message_count
+        return metering.data_size(self.path) / n if n > 0 else None
 
     def topics(self) -> list[TopicInfo]:
         stats = self._indexed_stats()
@@ -274,6 +290,12 @@ class Rosbag2Log(_Base):
         with closing(McapLog(mcap, self.channels)) as log:
             raw = log.read(mapping, window)
         return dataclasses.replace(raw, path=str(self.path), metadata={})
+
+    def _storage_paths(self) -> list[Path]:
+        """The storage files rosbags reads (for a file-compressed bag, its decompressed copies)."""
+        storages = getattr(getattr(self._reader, "storage", None), "storages", None) or []
+        paths = [getattr(s, "path", None) for s in storages]
+        return [p for p in paths if isinstance(p, Path) and p.is_file()]
 
     def _mcap_file(self) -> Path | None:
         """The one storage file, if the bag has exactly one and it is an indexed MCAP file."""

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.window import LogWindow
+from vsfs_cli.readers.metering import open_read
 from vsfs_cli.readers.salvage import partial_decompress
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -477,7 +478,7 @@ def iter_chunks(
     messages of straddling chunks are yielded all the same (the caller cuts them).
     """
     inv = inventory if inventory is not None else Inventory()
-    with open(path, "rb", buffering=1 << 20) as f:
+    with open_read(path, buffering=1 << 20) as f:
         yield from _Reader(f, want, inv, str(path), salvage, window, channels).records()
 
 

@@ -28,6 +28,7 @@ from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.fast.mcap_fast import Decoded, role_fields, standard_layout
 from vsfs_cli.readers.messages import normalize_msgtype
+from vsfs_cli.readers.metering import count
 
 DB_ERRORS = (sqlite3.Error, apsw.Error)  # what a damaged file raises from read_fast or db3_stats
 
@@ -94,6 +95,7 @@ def _fetch_file(
         offs = np.zeros_like(lens)
         np.cumsum(lens[:-1], out=offs[1:])
         buf = np.frombuffer(b"".join(datas), dtype=np.uint8)
+        count(len(buf))  # sqlite reads the pages itself: the payload bytes fetched stand for them
         for cid, topic in ids.items():
             if topic not in ok:
                 continue
