@@ -120,7 +120,7 @@ def analyze(
             ),
         )
         with StageProgress(enabled=not no_progress) as progress:
-            result = analyze_log(log, replace(options, progress=progress))
+            result = analyze_log(log, replace(options, progress=progress, read_meter=progress.meter))
         for warning in result.warnings:
             echo_warning(warning)
         if as_json:

@@ -1,39 +1,57 @@
-"""A progress line on stderr for one long analysis: the stage it is in and the time so far.
+"""The progress display on stderr for one long analysis: while the log is read, a bar of the bytes
+read (of the log's size, with the rate and the time left); then the stage it is in.
 
 Shown only when stderr is a terminal and the work has taken longer than `DELAY_S`, so short runs,
-pipes and CI logs stay as they are; `--no-progress` turns it off.
+pipes and CI logs stay as they are; `--no-progress` turns it off. Transient: cleared when the work
+ends, so no line of it is left above what the command prints. rich is imported only when shown.
 """
 
 from __future__ import annotations
 
 import sys
 import threading
+from collections.abc import Iterable
 from types import TracebackType
 from typing import TYPE_CHECKING
 
+from vsfs_cli.model.meter import ReadMeter
+
 if TYPE_CHECKING:
-    from rich.status import Status
+    from rich.console import Console, RenderableType
+    from rich.progress import Progress
 
 DELAY_S = 1.5
+LABEL = "vsfs analyze"
 
 
 class StageProgress:
-    def __init__(self, enabled: bool = True) -> None:
-        self.enabled = enabled and sys.stderr.isatty()
+    """Told each stage (`AnalyzeOptions.progress`); its `meter` goes to `AnalyzeOptions.read_meter`.
+
+    `delay` and `console` are for tests: a console forced onto a fake terminal, shown at once."""
+
+    def __init__(
+        self, enabled: bool = True, *, delay: float = DELAY_S, console: Console | None = None
+    ) -> None:
+        self.enabled = enabled and (console.is_terminal if console is not None else sys.stderr.isatty())
+        self.meter = ReadMeter()
+        self._console = console
+        self._delay = delay
         self._stage = "starting"
-        self._status: Status | None = None
+        self._bar: Progress | None = None
         self._lock = threading.Lock()
-        self._timer = threading.Timer(DELAY_S, self._show)
+        self._timer = threading.Timer(delay, self._show)
         self._timer.daemon = True
 
     def __call__(self, stage: str) -> None:
         with self._lock:
             self._stage = stage
-            if self._status is not None:
-                self._status.update(f"vsfs analyze: {stage}")
+            if self._bar is not None:
+                self._bar.update(self._bar.task_ids[0], description=stage)
 
     def __enter__(self) -> StageProgress:
-        if self.enabled:
+        if self.enabled and self._delay <= 0:
+            self._show()
+        elif self.enabled:
             self._timer.start()
         return self
 
@@ -42,14 +60,65 @@ class StageProgress:
     ) -> None:
         self._timer.cancel()
         with self._lock:
-            if self._status is not None:
-                self._status.stop()
-                self._status = None
+            if self._bar is not None:
+                self._bar.stop()
+                self._bar = None
+
+    def refresh(self) -> None:
+        """Draw it now (rich redraws it 10 times a second by itself)."""
+        with self._lock:
+            if self._bar is not None:
+                self._bar.refresh()
 
     def _show(self) -> None:
-        from rich.console import Console
-        from rich.status import Status
-
         with self._lock:
-            self._status = Status(f"vsfs analyze: {self._stage}", console=Console(stderr=True))
-            self._status.start()
+            self._bar = _bar(self.meter, self._console)
+            self._bar.add_task(self._stage, total=None)
+            self._bar.start()
+
+
+def _bar(meter: ReadMeter, console: Console | None) -> Progress:
+    """`vsfs analyze: reading walk.mcap (480.0 MB) ━━━━╺━━━ 212.4/480.0 MB 95.1 MB/s 0:00:03 0:00:02`,
+    then `vsfs analyze: estimating the slip forces 0:00:09`."""
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        DownloadColumn,
+        Progress,
+        ProgressColumn,
+        Task,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+        TransferSpeedColumn,
+    )
+    from rich.text import Text
+
+    class WhileReading(ProgressColumn):
+        """A column shown only while the log is read (the bytes mean nothing after)."""
+
+        def __init__(self, column: ProgressColumn) -> None:
+            super().__init__()
+            self.column = column
+
+        def render(self, task: Task) -> RenderableType:
+            return self.column(task) if meter.reading else Text("")
+
+    class MeterProgress(Progress):
+        """Takes the bytes read from the meter at each redraw: the readers only count."""
+
+        def get_renderables(self) -> Iterable[RenderableType]:
+            if meter.reading and meter.total > 0:
+                self.update(self.task_ids[0], completed=meter.done, total=meter.total)
+            yield from super().get_renderables()
+
+    return MeterProgress(
+        TextColumn(f"[bold]{LABEL}:[/] {{task.description}}", markup=True),
+        WhileReading(BarColumn()),
+        WhileReading(DownloadColumn()),
+        WhileReading(TransferSpeedColumn()),
+        WhileReading(TimeRemainingColumn()),
+        TimeElapsedColumn(),
+        console=console or Console(stderr=True),
+        transient=True,
+    )

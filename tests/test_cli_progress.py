@@ -1,0 +1,113 @@
+"""The progress display of `vsfs analyze` on stderr: bytes read, then the stages; only on a terminal,
+never with --no-progress, never on stdout, and cleared when the work ends."""
+
+from __future__ import annotations
+
+from io import StringIO
+from pathlib import Path
+
+import pytest
+from rich.console import Console
+from typer.testing import CliRunner
+
+from vsfs_cli.cli import progress as progress_mod
+from vsfs_cli.cli.app import app
+from vsfs_cli.cli.progress import StageProgress
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_logs" / "slow_gait_slips.mcap"
+ERASE_LINE = "\x1b[2K"
+runner = CliRunner()
+
+
+def _terminal() -> tuple[StringIO, Console]:
+    buf = StringIO()
+    return buf, Console(file=buf, force_terminal=True, width=120)
+
+
+def test_bytes_while_reading_then_the_stage() -> None:
+    buf, console = _terminal()
+    with StageProgress(console=console, delay=0) as p:
+        p("reading log.mcap")
+        p.meter.total, p.meter.reading = 2_000_000, True
+        p.meter.read("log.mcap", 0, 500_000)
+        p.refresh()
+        quarter = buf.getvalue()
+        p.meter.read("log.mcap", 500_000, 1_000_000)
+        p.refresh()
+        three_quarters = buf.getvalue()[len(quarter) :]
+        p.meter.reading = False  # as read_log leaves it
+        p("aligning the channels")
+        p.refresh()
+        aligning = buf.getvalue()[len(quarter) + len(three_quarters) :]
+    assert "reading log.mcap" in quarter
+    assert "0.5/2.0 MB" in quarter
+    assert "1.5/2.0 MB" in three_quarters
+    assert "aligning the channels" in aligning
+    assert "MB" not in aligning  # the bytes columns go with the reading
+    assert buf.getvalue().endswith(ERASE_LINE)  # cleared: the last thing written erases its line
+
+
+@pytest.mark.parametrize(("enabled", "terminal"), [(False, True), (True, False)])
+def test_nothing_without_a_terminal_or_with_no_progress(enabled, terminal) -> None:
+    buf = StringIO()
+    console = Console(file=buf, force_terminal=terminal, width=120)
+    with StageProgress(enabled, console=console, delay=0) as p:
+        p("reading log.mcap")
+        p.refresh()
+    assert buf.getvalue() == ""
+
+
+def test_not_shown_before_the_delay() -> None:
+    buf, console = _terminal()
+    with StageProgress(console=console, delay=60) as p:
+        p("reading log.mcap")
+        p.refresh()
+    assert buf.getvalue() == ""
+
+
+class _OnTerminal(StageProgress):
+    """What `vsfs analyze` shows, as if stderr were a terminal and the work slow."""
+
+    made: list[_OnTerminal] = []  # noqa: RUF012
+
+    def __init__(self, enabled: bool = True) -> None:
+        self.buf, console = _terminal()
+        super().__init__(enabled, delay=0, console=console)
+        self.made.append(self)
+
+
+@pytest.fixture
+def on_terminal(monkeypatch) -> list[_OnTerminal]:
+    _OnTerminal.made = []
+    monkeypatch.setattr(progress_mod, "StageProgress", _OnTerminal)
+    return _OnTerminal.made
+
+
+def test_analyze_feeds_the_bar_the_bytes_read(tmp_path, on_terminal) -> None:
+    r = runner.invoke(app, ["analyze", str(SAMPLE), "--out", str(tmp_path), "--format", "csv"])
+    assert r.exit_code == 0, r.output
+    (shown,) = on_terminal
+    size = SAMPLE.stat().st_size
+    assert shown.meter.total == size
+    assert shown.meter.done == size
+    assert not shown.meter.reading
+    drawn = shown.buf.getvalue()
+    assert "vsfs analyze:" in drawn
+    assert drawn.endswith(ERASE_LINE)  # cleared when done
+    assert "vsfs analyze:" not in r.stdout  # nothing of it on stdout
+
+
+def test_no_progress_draws_nothing(tmp_path, on_terminal) -> None:
+    args = ["analyze", str(SAMPLE), "--out", str(tmp_path), "--format", "csv", "--no-progress"]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    (shown,) = on_terminal
+    assert shown.buf.getvalue() == ""
+
+
+def test_not_a_terminal_prints_nothing_on_stderr(tmp_path) -> None:
+    """CliRunner's stderr is no terminal (as a pipe or CI): stderr stays empty for a clean sample."""
+    r = runner.invoke(app, ["analyze", str(SAMPLE), "--out", str(tmp_path), "--format", "csv"])
+    assert r.exit_code == 0, r.output
+    assert r.stderr == ""
+    assert "events" in r.stdout or "slip" in r.stdout
