@@ -47,6 +47,18 @@ def test_bytes_while_reading_then_the_stage() -> None:
     assert buf.getvalue().endswith(ERASE_LINE)  # cleared: the last thing written erases its line
 
 
+def test_shown_in_the_middle_of_a_read() -> None:
+    """The usual case: the delay ends while the reader reads."""
+    buf, console = _terminal()
+    p = StageProgress(console=console, delay=0)
+    p("reading log.mcap")
+    p.meter.total, p.meter.reading = 4_000_000, True
+    p.meter.read("log.mcap", 0, 1_000_000)
+    with p:
+        p.refresh()
+    assert "1.0/4.0 MB" in buf.getvalue()
+
+
 @pytest.mark.parametrize(("enabled", "terminal"), [(False, True), (True, False)])
 def test_nothing_without_a_terminal_or_with_no_progress(enabled, terminal) -> None:
     buf = StringIO()

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import sys
 import threading
+import time
 from collections.abc import Iterable
+from datetime import timedelta
 from types import TracebackType
 from typing import TYPE_CHECKING
 
@@ -37,6 +39,7 @@ class StageProgress:
         self._console = console
         self._delay = delay
         self._stage = "starting"
+        self._started = time.monotonic()
         self._bar: Progress | None = None
         self._lock = threading.Lock()
         self._timer = threading.Timer(delay, self._show)
@@ -49,6 +52,7 @@ class StageProgress:
                 self._bar.update(self._bar.task_ids[0], description=stage)
 
     def __enter__(self) -> StageProgress:
+        self._started = time.monotonic()
         if self.enabled and self._delay <= 0:
             self._show()
         elif self.enabled:
@@ -72,12 +76,12 @@ class StageProgress:
 
     def _show(self) -> None:
         with self._lock:
-            self._bar = _bar(self.meter, self._console)
+            self._bar = _bar(self.meter, self._started, self._console)
             self._bar.add_task(self._stage, total=None)
             self._bar.start()
 
 
-def _bar(meter: ReadMeter, console: Console | None) -> Progress:
+def _bar(meter: ReadMeter, started: float, console: Console | None) -> Progress:
     """`vsfs analyze: reading walk.mcap (480.0 MB) ━━━━╺━━━ 212.4/480.0 MB 95.1 MB/s 0:00:03 0:00:02`,
     then `vsfs analyze: estimating the slip forces 0:00:09`."""
     from rich.console import Console
@@ -88,7 +92,6 @@ def _bar(meter: ReadMeter, console: Console | None) -> Progress:
         ProgressColumn,
         Task,
         TextColumn,
-        TimeElapsedColumn,
         TimeRemainingColumn,
         TransferSpeedColumn,
     )
@@ -104,11 +107,17 @@ def _bar(meter: ReadMeter, console: Console | None) -> Progress:
         def render(self, task: Task) -> RenderableType:
             return self.column(task) if meter.reading else Text("")
 
+    class Elapsed(ProgressColumn):
+        """The time since the work began, not since the bar appeared."""
+
+        def render(self, task: Task) -> RenderableType:
+            return Text(str(timedelta(seconds=int(time.monotonic() - started))), style="progress.elapsed")
+
     class MeterProgress(Progress):
         """Takes the bytes read from the meter at each redraw: the readers only count."""
 
         def get_renderables(self) -> Iterable[RenderableType]:
-            if meter.reading and meter.total > 0:
+            if self.task_ids and meter.reading and meter.total > 0:  # none yet while rich sets up
                 self.update(self.task_ids[0], completed=meter.done, total=meter.total)
             yield from super().get_renderables()
 
@@ -118,7 +127,7 @@ def _bar(meter: ReadMeter, console: Console | None) -> Progress:
         WhileReading(DownloadColumn()),
         WhileReading(TransferSpeedColumn()),
         WhileReading(TimeRemainingColumn()),
-        TimeElapsedColumn(),
+        Elapsed(),
         console=console or Console(stderr=True),
         transient=True,
     )
