@@ -52,7 +52,7 @@ def stages(monkeypatch: pytest.MonkeyPatch) -> dict[str, object]:
     """Replace read/align/estimate by stubs; returns what the stubs saw."""
     seen: dict[str, object] = {"metadata": {}}
 
-    def read(path: Path, channels: object) -> RawLog:
+    def read(path: Path, channels: object, meter: object = None) -> RawLog:
         seen["channels"] = channels
         return _raw(path, seen["metadata"])  # type: ignore[arg-type]
 
@@ -153,7 +153,7 @@ def test_missing_file_exit_3_one_line(tmp_path: Path) -> None:
 
 
 def test_missing_channel_exit_3(monkeypatch: pytest.MonkeyPatch, log: Path) -> None:
-    def read(path: Path, channels: object) -> RawLog:
+    def read(path: Path, channels: object, meter: object = None) -> RawLog:
         raise InputError(f"{path}: no IMU channel (sensor_msgs/msg/Imu); choose one with --imu TOPIC")
 
     monkeypatch.setattr(analyze_mod, "_read_log", read)
@@ -166,7 +166,7 @@ def test_missing_channel_exit_3(monkeypatch: pytest.MonkeyPatch, log: Path) -> N
 
 
 def test_unexpected_error_one_line_and_debug_traceback(monkeypatch: pytest.MonkeyPatch, log: Path) -> None:
-    def read(path: Path, channels: object) -> RawLog:
+    def read(path: Path, channels: object, meter: object = None) -> RawLog:
         raise ZeroDivisionError("oops\nsecond line")
 
     monkeypatch.setattr(analyze_mod, "_read_log", read)

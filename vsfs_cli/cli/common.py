@@ -124,7 +124,9 @@ SchedulerOpt = Annotated[
         help='Run on a Dask cluster (pip install "vsfs-cli[dask]"); workers must see the same paths.',
     ),
 ]
-NoProgressOpt = Annotated[bool, typer.Option("--no-progress", help="No progress bar on stderr.")]
+NoProgressOpt = Annotated[
+    bool, typer.Option("--no-progress", help="No progress bar on stderr (shown only on a terminal).")
+]
 
 
 def batch_settings(
