@@ -35,12 +35,12 @@ TRIM = 6.0  # robust sigmas: a knot's odometry change beyond it is a slip, not n
 @dataclass(frozen=True)
 class MotionParams:
     knot_rows: int = 10  # rows per filter step (10 ms on the 1 ms grid); even
-    accel_noise: float = 0.01  # m/s^1.5, floor of the IMU's measured acceleration noise density
+    accel_noise: float = 0.005  # m/s^1.5, floor of the IMU's measured acceleration noise density
     bias_walk: float = 0.01  # m/s^2.5: random walk of the world-frame acceleration bias
     gate: float = 11.34  # chi-square (3 dof, 99 %) a foot's residual must stay below to be kept
     huber: float = 1.0  # residual (in odometry sigmas) beyond which a foot's weight falls as 1 / residual
     iterations: int = 6  # reweighting passes at most (they stop once the weights settle)
-    min_odometry_noise: float = 0.005  # m/s, floor of the measured leg-odometry noise per knot
+    min_odometry_noise: float = 0.003  # m/s, floor of the measured leg-odometry noise per knot
     default_odometry_noise: float = 0.02  # m/s, when the log has no double support to measure it
     rate_rows: int = 5  # ṙ and ω × r averaged over ±rate_rows rows (10 ms): encoder and gyro noise
 
