@@ -28,7 +28,6 @@ import numpy as np
 from vsfs_cli.core.frames import rotate
 from vsfs_cli.model.signals import F64, Bool
 
-GATE_ROUNDS = 4  # drop-and-resmooth rounds at most (each drops only feet the last estimate fails)
 TRIM = 6.0  # robust sigmas: a knot's odometry change beyond it is a slip, not noise
 
 
@@ -40,6 +39,7 @@ class MotionParams:
     gate: float = 11.34  # chi-square (3 dof, 99 %) a foot's residual must stay below to be kept
     huber: float = 1.0  # residual (in odometry sigmas) beyond which a foot's weight falls as 1 / residual
     iterations: int = 6  # reweighting passes at most (they stop once the weights settle)
+    drop_rounds: int = 4  # passes at most that drop the feet failing the gate (until none is new)
     min_odometry_noise: float = 0.003  # m/s, floor of the measured leg-odometry noise per knot
     default_odometry_noise: float = 0.02  # m/s, when the log has no double support to measure it
     rate_rows: int = 5  # ṙ and ω × r averaged over ±rate_rows rows (10 ms): encoder and gyro noise
@@ -129,7 +129,7 @@ def estimate_motion(
     p = replace(p, accel_noise=accel)
     x = _robust_smooth(steps, meas, has, dt, sigma, p)
     vb = _rows(x, integ, centre, W, T, n)
-    used_k = has & (np.linalg.norm(meas - x[:, None, :3], axis=2) ** 2 / sigma**2 <= p.gate)
+    used_k = has & (_residual(meas, x, sigma) ** 2 <= p.gate)
     used = np.zeros((n, 2), dtype=bool)
     for j in range(2):
         used[: K * W, j] = np.repeat(used_k[:, j], W)
@@ -142,12 +142,12 @@ def _robust_smooth(steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p:
     residual against the last smoothed estimate in odometry sigmas). Huber's loss is convex, so the
     answer does not depend on which foot was believed first: a forward gate, once the estimate has
     drifted, rejects every foot from then on. Then every foot whose residual fails the chi-square gate
-    (one knot either side too: a slip starts and ends gradually) is dropped and the smoother run once
-    more, so that no part of a slide is averaged into v_b."""
+    (one knot either side too: a slip starts and ends gradually) is dropped and the smoother run again,
+    until no foot fails anew, so that no part of a slide is averaged into v_b."""
     w = has.astype(np.float64)
     x = _pass(steps, meas, w, dt, sigma, p)
     for _ in range(p.iterations):
-        e = np.linalg.norm(meas - x[:, None, :3], axis=2) / sigma
+        e = _residual(meas, x, sigma)
         new = np.where(has, np.minimum(1.0, p.huber / np.maximum(e, 1e-12)), 0.0)
         settled = float(np.abs(new - w).max()) < 0.01
         w = new
@@ -155,8 +155,8 @@ def _robust_smooth(steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p:
         if settled:
             break
     bad = np.zeros_like(has)
-    for _ in range(GATE_ROUNDS):
-        fails = has & (np.linalg.norm(meas - x[:, None, :3], axis=2) ** 2 / sigma**2 > p.gate)
+    for _ in range(p.drop_rounds):
+        fails = has & (_residual(meas, x, sigma) ** 2 > p.gate)
         fails[1:] |= fails[:-1].copy()
         fails[:-1] |= fails[1:].copy()
         if not (fails & ~bad).any():
@@ -164,6 +164,12 @@ def _robust_smooth(steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p:
         bad |= fails
         x = _pass(steps, meas, (has & ~bad).astype(np.float64), dt, sigma, p)
     return x
+
+
+def _residual(meas: F64, x: F64, sigma: float) -> F64:
+    """(K, 2): each foot's odometry against the smoothed base velocity, in odometry sigmas."""
+    out: F64 = np.linalg.norm(meas - x[:, None, :3], axis=2) / sigma
+    return out
 
 
 def _noise_levels(meas: F64, has: Bool, steps: F64, dt: float, p: MotionParams) -> tuple[float, float]:
@@ -199,13 +205,13 @@ def _pass(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, p: Motion
     K = len(steps)
     qv, qb = p.accel_noise**2 * dt, p.bias_walk**2 * dt
     r = sigma**2
-    st, ms, ok = steps.tolist(), meas.tolist(), weight.tolist()
+    st, ms, wt = steps.tolist(), meas.tolist(), weight.tolist()
     xf = [[0.0] * 6 for _ in range(K)]
     xp = [[0.0] * 6 for _ in range(K)]
     Pf = [(0.0, 0.0, 0.0)] * K
     Pp = [(0.0, 0.0, 0.0)] * K
     # start: v from the first knot's feet (or rest), unknown to 1 m/s; bias unknown to 0.2 m/s²
-    first = [m for m, a in zip(ms[0], ok[0], strict=True) if a > 0]
+    first = [m for m, a in zip(ms[0], wt[0], strict=True) if a > 0]
     v = [sum(c) / len(first) for c in zip(*first, strict=True)] if first else [0.0, 0.0, 0.0]
     x = [*v, 0.0, 0.0, 0.0]
     a, b, c = 1.0, 0.0, 0.04  # P_vv, P_vb, P_bb
@@ -218,7 +224,7 @@ def _pass(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, p: Motion
         xp[k] = x
         Pp[k] = (a, b, c)
         for j in (0, 1):
-            wj = ok[k][j]
+            wj = wt[k][j]
             if wj <= 0.0:
                 continue
             m = ms[k][j]
