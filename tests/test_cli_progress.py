@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 from rich.console import Console
+from rich.text import Text
 from typer.testing import CliRunner
 
 from vsfs_cli.cli import progress as progress_mod
@@ -123,3 +124,26 @@ def test_not_a_terminal_prints_nothing_on_stderr(tmp_path) -> None:
     assert r.exit_code == 0, r.output
     assert r.stderr == ""
     assert "events" in r.stdout or "slip" in r.stdout
+
+
+def test_a_pass_over_the_messages_then_fits_80_columns() -> None:
+    """Once the bytes are read, a decoding pass shows its messages; one line of at most 80 columns,
+    the counts whole (the description gives way)."""
+    buf = StringIO()
+    console = Console(file=buf, force_terminal=True, width=80)
+    with StageProgress(console=console, delay=0) as p:
+        p("reading a_log_with_a_rather_long_name_from_the_robot_fleet.mcap")
+        p.meter.total, p.meter.reading = 70_700_000, True
+        p.meter.read("log.mcap", 0, 70_700_000)
+        p.refresh()
+        bytes_drawn = buf.getvalue()
+        p.meter.begin("decoding /tf", 149_502)
+        p.meter.advance(48_000)
+        p.refresh()
+        decoding = buf.getvalue()[len(bytes_drawn) :]
+    assert "70.7/70.7 MB" in bytes_drawn
+    assert "decoding /tf" in decoding and "48000/149502" in decoding
+    assert "MB" not in decoding
+    plain = Text.from_ansi(buf.getvalue()).plain
+    lines = [line for chunk in plain.split("\r") for line in chunk.split("\n") if line.strip()]
+    assert lines and max(len(line) for line in lines) <= 80

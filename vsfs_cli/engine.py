@@ -140,7 +140,7 @@ def compute(
     stage = stage or (lambda name: None)
     stage("hashing the log")
     input_sha256 = content_hash(log)
-    stage(f"reading {log.name} ({_size_mb(log):.1f} MB)")
+    stage(f"reading {log.name}")  # the display shows the bytes read of its size
     raw = _read_log(log, config.channels, meter)
     return compute_raw(raw, config, log, output_stem(log), input_sha256, keep_raw=keep_raw,
                        overrides=overrides, stage=stage)  # fmt: skip
@@ -284,11 +284,6 @@ def summary_of(
 
 def _is_mcap(c: Computed) -> bool:
     return c.from_file and c.log_path.suffix.lower() == ".mcap"
-
-
-def _size_mb(log: Path) -> float:
-    files = [p for p in log.rglob("*") if p.is_file()] if log.is_dir() else [log]
-    return sum(p.stat().st_size for p in files) / 1e6
 
 
 def _parameters_used(config: Config, robot: RobotParams, topics: dict[str, str]) -> dict[str, Any]:

@@ -140,3 +140,41 @@ def test_without_a_meter_files_are_plain(tmp_path) -> None:
             assert counted.read() == b"c"
         assert metering.opened_by_us(f).read_bytes() == b"abc"  # a Path, counted when opened "rb"
     assert (meter.total, meter.done) == (3, 3)
+
+
+class Phases(ReadMeter):
+    """A meter that keeps each pass over messages it was told of, with where its count ended."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.passes: list[tuple[str, int, int]] = []
+
+    def begin(self, phase: str, total: int) -> None:
+        self._close()
+        super().begin(phase, total)
+
+    def _close(self) -> None:
+        if self.phase:
+            self.passes.append((self.phase, self.phase_done, self.phase_total))
+
+
+def test_passes_over_the_tf_messages_are_counted(tmp_path) -> None:
+    """After its bytes, an MCAP with TF is read once more by mcap's reader and decoded by the generic
+    decoder: both passes count every TF message, so the bar goes on moving while they run."""
+    from mcap.reader import make_reader
+
+    sim = simulate(GaitSpec(steps=2, stand_start=0.8, stand_end=0.5, seed=3, publish_tf=True, tf_base=True))
+    path = write_simulation(sim, tmp_path / "tf.mcap", "mcap")[0]
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.statistics is not None
+    counts = summary.statistics.channel_message_counts
+    n = {ch.topic: counts[cid] for cid, ch in summary.channels.items()}
+    meter = Phases()
+    readers.read_log(path, load_config(find_config(path, None, None)).channels, meter)
+    meter._close()
+    tf_topics = sorted(t for t in n if t.startswith("/tf"))
+    read_pass = (f"reading {', '.join(tf_topics)}", sum(n[t] for t in tf_topics), sum(n[t] for t in tf_topics))
+    assert read_pass in meter.passes
+    assert ("decoding /tf", n["/tf"], n["/tf"]) in meter.passes
+    assert meter.done == meter.total  # and the bytes were all read first

@@ -1,5 +1,7 @@
 """The progress display on stderr for one long analysis: while the log is read, a bar of the bytes
-read (of the log's size, with the rate and the time left); then the stage it is in.
+read (of the log's size, with the time left), then of the messages of any pass over what was read
+(mcap's generic reader, the generic decoder: "decoding /tf 45,000/150,000"); then the stage it is in.
+It fits an 80-column terminal.
 
 Shown only when stderr is a terminal and the work has taken longer than `DELAY_S`, so short runs,
 pipes and CI logs stay as they are; `--no-progress` turns it off. Transient: cleared when the work
@@ -11,7 +13,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from datetime import timedelta
 from types import TracebackType
 from typing import TYPE_CHECKING
@@ -24,6 +26,12 @@ if TYPE_CHECKING:
 
 DELAY_S = 1.5
 LABEL = "vsfs analyze"
+BAR_WIDTH = 12
+AMOUNT_WIDTH = 13  # "148000/149502", "212.4/480.0 MB"
+ELAPSED_WIDTH = 8  # " 0:00:09"
+IDLE_WIDTH = 3 + ELAPSED_WIDTH  # after the reading: the three empty columns' spaces and the time
+# the columns right of the description while reading, with the spaces between them
+COUNTS_WIDTH = 1 + BAR_WIDTH + 1 + AMOUNT_WIDTH + 1 + 7 + ELAPSED_WIDTH
 
 
 class StageProgress:
@@ -76,29 +84,33 @@ class StageProgress:
 
     def _show(self) -> None:
         with self._lock:
-            self._bar = _bar(self.meter, self._started, self._console)
+            self._bar = _bar(self.meter, self._started, self._console, lambda: self._stage)
             self._bar.add_task(self._stage, total=None)
             self._bar.start()
 
 
-def _bar(meter: ReadMeter, started: float, console: Console | None) -> Progress:
-    """`vsfs analyze: reading walk.mcap (480.0 MB) ━━━━╺━━━ 212.4/480.0 MB 95.1 MB/s 0:00:03 0:00:02`,
-    then `vsfs analyze: estimating the slip forces 0:00:09`."""
+def _bar(meter: ReadMeter, started: float, console: Console | None, stage: Callable[[], str]) -> Progress:
+    """`vsfs analyze: reading walk.mcap ━━━━━╺━━━━━━━ 212.4/480.0 MB 0:00:02 0:00:03`, then
+    `vsfs analyze: decoding /tf ━━━━╺━━━━━━━━ 45,000/150,000 0:00:08 0:00:05`, then
+    `vsfs analyze: estimating the slip forces 0:00:09`."""
     from rich.console import Console
     from rich.progress import (
         BarColumn,
         DownloadColumn,
+        MofNCompleteColumn,
         Progress,
         ProgressColumn,
         Task,
         TextColumn,
         TimeRemainingColumn,
-        TransferSpeedColumn,
     )
+    from rich.table import Column
     from rich.text import Text
 
+    download, items = DownloadColumn(), MofNCompleteColumn()
+
     class WhileReading(ProgressColumn):
-        """A column shown only while the log is read (the bytes mean nothing after)."""
+        """A column shown only while the log is read (the counts mean nothing after)."""
 
         def __init__(self, column: ProgressColumn) -> None:
             super().__init__()
@@ -107,6 +119,14 @@ def _bar(meter: ReadMeter, started: float, console: Console | None) -> Progress:
         def render(self, task: Task) -> RenderableType:
             return self.column(task) if meter.reading else Text("")
 
+    class Amount(ProgressColumn):
+        """Bytes, or the messages of a pass over them."""
+
+        def render(self, task: Task) -> RenderableType:
+            if not meter.reading:
+                return Text("")
+            return items(task) if meter.phase else download(task)
+
     class Elapsed(ProgressColumn):
         """The time since the work began, not since the bar appeared."""
 
@@ -114,18 +134,29 @@ def _bar(meter: ReadMeter, started: float, console: Console | None) -> Progress:
             return Text(str(timedelta(seconds=int(time.monotonic() - started))), style="progress.elapsed")
 
     class MeterProgress(Progress):
-        """Takes the bytes read from the meter at each redraw: the readers only count."""
+        """Takes the counts from the meter at each redraw: the readers only count."""
 
         def get_renderables(self) -> Iterable[RenderableType]:
-            if self.task_ids and meter.reading and meter.total > 0:  # none yet while rich sets up
-                self.update(self.task_ids[0], completed=meter.done, total=meter.total)
+            if self.task_ids:  # none yet while rich sets up
+                task = self.task_ids[0]
+                if meter.reading and meter.phase and meter.phase_total > 0:
+                    self.update(task, description=self._fit(meter.phase), completed=meter.phase_done,
+                                total=meter.phase_total)  # fmt: skip
+                elif meter.reading and meter.total > 0:
+                    self.update(task, description=self._fit(stage()), completed=meter.done, total=meter.total)
+                else:
+                    self.update(task, description=self._fit(stage()))
             yield from super().get_renderables()
 
+        def _fit(self, text: str) -> str:
+            """The description cut (…) so that the line fits the terminal: the counts stay whole."""
+            room = self.console.width - len(LABEL) - 2 - (COUNTS_WIDTH if meter.reading else IDLE_WIDTH)
+            return text if len(text) <= room else text[: max(room - 1, 1)] + "…"
+
     return MeterProgress(
-        TextColumn(f"[bold]{LABEL}:[/] {{task.description}}", markup=True),
-        WhileReading(BarColumn()),
-        WhileReading(DownloadColumn()),
-        WhileReading(TransferSpeedColumn()),
+        TextColumn(f"[bold]{LABEL}:[/] {{task.description}}", markup=True, table_column=Column(no_wrap=True)),
+        WhileReading(BarColumn(bar_width=BAR_WIDTH)),
+        Amount(table_column=Column(no_wrap=True)),
         WhileReading(TimeRemainingColumn()),
         Elapsed(),
         console=console or Console(stderr=True),

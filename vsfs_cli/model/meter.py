@@ -19,6 +19,11 @@ class ReadMeter:
     _spans: dict[str, list[int]] = field(default_factory=dict)  # file -> [start, end, start, end ...]
     _covered: int = 0  # bytes in the spans
     _counted: float = 0.0  # bytes reported without a place in a file (sqlite rows, rosbags' messages)
+    # after the bytes, a reader may go through what it read once more (mcap's generic reader over the
+    # chunks, the generic decoder over TF): that pass's name, its messages done and their number
+    phase: str = ""
+    phase_done: int = 0
+    phase_total: int = 0
 
     @property
     def done(self) -> int:
@@ -42,6 +47,13 @@ class ReadMeter:
         before = sum(merged[i + 1] - merged[i] for i in range(0, len(merged), 2))
         spans[lo:hi] = [start, end]
         self._covered += (end - start) - before
+
+    def begin(self, phase: str, total: int) -> None:
+        """A pass over `total` messages starts (`advance` counts them)."""
+        self.phase, self.phase_done, self.phase_total = phase, 0, total
+
+    def advance(self, n: int) -> None:
+        self.phase_done = min(self.phase_total, self.phase_done + n)
 
     def add(self, n: float) -> None:
         """`n` bytes' worth was read where no file position is known."""

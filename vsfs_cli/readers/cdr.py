@@ -23,6 +23,7 @@ from rosbags.typesys import Stores, TypesysError, get_types_from_idl, get_types_
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.signals import F64, I64
+from vsfs_cli.readers import metering
 from vsfs_cli.readers.messages import extract, frame_id, normalize_msgtype
 
 Payload = bytes | memoryview
@@ -35,6 +36,7 @@ _PARSERS: dict[str, Callable[[str, str], Typesdict]] = {
     "ros2idl": lambda text, _name: get_types_from_idl(text),  # IDL names its own types
 }
 _SCHEMAS_OF = {"cdr": ("ros2msg", "ros2idl"), "ros1": ("ros1msg",), "json": ("jsonschema", "")}
+DECODE_BATCH = 2000  # messages between two counts for the progress display
 
 
 def message_decoder(
@@ -75,9 +77,17 @@ def _json_message(payload: Payload) -> Any:
     return json.loads(bytes(payload), object_hook=lambda d: SimpleNamespace(**d))
 
 
-def decode_all(decode: MessageDecoder, payloads: Sequence[Payload], msgtype: str) -> list[Any]:
+def decode_all(
+    decode: MessageDecoder, payloads: Sequence[Payload], msgtype: str, what: str = ""
+) -> list[Any]:
+    """Every payload decoded, counted for the progress display as the pass "decoding <what>"."""
+    metering.begin(f"decoding {what or msgtype}", len(payloads))
+    out: list[Any] = []
     try:
-        return [decode(p) for p in payloads]
+        for a in range(0, len(payloads), DECODE_BATCH):
+            out += [decode(p) for p in payloads[a : a + DECODE_BATCH]]
+            metering.advance(min(DECODE_BATCH, len(payloads) - a))
+        return out
     except (SerdeError, TypesysError, ValueError, TypeError, IndexError, KeyError) as err:
         raise InputError(f"a {msgtype} message cannot be decoded: {err}") from err
 

@@ -94,7 +94,7 @@ def decode_transforms(raws: Sequence[tuple[RawTopic, bool]]) -> Transforms:
     static: list[bool] = []
     for raw, is_static in raws:
         decode = message_decoder(raw.message_encoding, raw.msgtype, raw.schema_encoding, raw.schema_data)
-        msgs = decode_all(decode, raw.payloads, raw.msgtype)
+        msgs = decode_all(decode, raw.payloads, raw.msgtype, raw.topic)
         try:
             for msg, t_log in zip(msgs, raw.log_ns.tolist(), strict=True):
                 for tr in msg.transforms:

@@ -33,6 +33,7 @@ from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import I64, RawLog, Salvage, TopicInfo
 from vsfs_cli.model.window import LogWindow
+from vsfs_cli.readers import metering
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded, FastTopic, NotFastDecodable, read_fast
 from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
@@ -44,6 +45,7 @@ from vsfs_cli.readers.salvage import Tally
 # error types, which we cannot name without importing them: they are caught as Exception there).
 _READ_ERRORS = (McapError, struct.error, EOFError, OSError, ValueError, KeyError)
 METADATA_NAME = "vsfs"  # keys of this metadata record go into RawLog.metadata unprefixed
+COUNT_EVERY = 2000  # messages between two counts for the progress display
 
 # A chunk may claim at most this many bytes uncompressed: the mcap package allocates what a chunk
 # claims before decompressing it, so a damaged or hostile size field would exhaust memory. Recorders
@@ -320,18 +322,31 @@ class McapLog:
         (which skips the chunks outside the window)."""
         kept: dict[int, tuple[list[int], list[bytes]]] = {}
         start, end = (None, None) if window is None else (window.start_ns, window.end_ns)
+        metering.begin(f"reading {', '.join(sorted(topics))}", self._message_count(topics))
         try:
-            for _, channel, message in self._reader.iter_messages(
+            messages = self._reader.iter_messages(
                 topics=topics, starting_at=start, ending_at=end, log_time_order=False
-            ):
+            )
+            n = 0
+            for n, (_, channel, message) in enumerate(messages, 1):
                 times, datas = kept.setdefault(channel.id, ([], []))
                 times.append(message.log_time)
                 datas.append(message.data)
+                if n % COUNT_EVERY == 0:
+                    metering.advance(COUNT_EVERY)
+            metering.advance(n % COUNT_EVERY)
         except Exception as err:
             raise InputError(
                 f"{self.path}: cannot read MCAP messages ({type(err).__name__}: {err}); the file is damaged"
             ) from err
         return kept
+
+    def _message_count(self, topics: set[str]) -> int:
+        """The messages on `topics` in the summary's statistics (0: not known)."""
+        if self._summary is None or self._summary.statistics is None:
+            return 0
+        counts = self._summary.statistics.channel_message_counts
+        return sum(counts.get(cid, 0) for cid, ch in self._summary.channels.items() if ch.topic in topics)
 
     def _metadata(self) -> list[Metadata]:
         try:

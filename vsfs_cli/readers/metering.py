@@ -3,7 +3,8 @@
 `read_log` sets the meter for the reading thread (`metered`); the readers open their files with
 `open_read`, whose raw file reports where and how much the OS read (through the buffer, after any
 seek), or, where no file object of ours reads (sqlite3 rows, rosbags' own storages), `count` what
-they fetched in bytes' worth. Without a meter `open_read` is plain `open(path, "rb")` and `count`
+they fetched in bytes' worth. A pass over messages already read (`begin`, `advance`) is counted in
+messages. Without a meter `open_read` is plain `open(path, "rb")` and `count`
 does nothing.
 """
 
@@ -91,6 +92,20 @@ def open_read(path: str | Path, buffering: int = -1) -> BinaryIO:
         return open(path, "rb", buffering=buffering)
     size = buffering if buffering > 1 else io.DEFAULT_BUFFER_SIZE
     return io.BufferedReader(_CountingFile(path, meter), buffer_size=size)
+
+
+def begin(phase: str, total: int) -> None:
+    """A pass over `total` messages starts ("decoding /tf"), shown once the bytes are read."""
+    meter = _METER.get()
+    if meter is not None:
+        meter.begin(phase, total)
+
+
+def advance(n: int) -> None:
+    """`n` more messages of the current pass are done."""
+    meter = _METER.get()
+    if meter is not None:
+        meter.advance(n)
 
 
 def count(n: float) -> None:
