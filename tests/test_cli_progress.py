@@ -142,8 +142,10 @@ def test_a_pass_over_the_messages_then_fits_80_columns() -> None:
         p.refresh()
         decoding = buf.getvalue()[len(bytes_drawn) :]
     assert "70.7/70.7 MB" in bytes_drawn
-    assert "decoding /tf" in decoding and "48000/149502" in decoding
+    assert "decoding /tf" in decoding
+    assert "48000/149502" in decoding
     assert "MB" not in decoding
     plain = Text.from_ansi(buf.getvalue()).plain
     lines = [line for chunk in plain.split("\r") for line in chunk.split("\n") if line.strip()]
-    assert lines and max(len(line) for line in lines) <= 80
+    assert lines
+    assert max(len(line) for line in lines) <= 80

@@ -167,14 +167,15 @@ def test_passes_over_the_tf_messages_are_counted(tmp_path) -> None:
     path = write_simulation(sim, tmp_path / "tf.mcap", "mcap")[0]
     with path.open("rb") as f:
         summary = make_reader(f).get_summary()
-    assert summary is not None and summary.statistics is not None
+    assert summary is not None
+    assert summary.statistics is not None
     counts = summary.statistics.channel_message_counts
     n = {ch.topic: counts[cid] for cid, ch in summary.channels.items()}
     meter = Phases()
     readers.read_log(path, load_config(find_config(path, None, None)).channels, meter)
     meter._close()
     tf_topics = sorted(t for t in n if t.startswith("/tf"))
-    read_pass = (f"reading {', '.join(tf_topics)}", sum(n[t] for t in tf_topics), sum(n[t] for t in tf_topics))
-    assert read_pass in meter.passes
+    on_tf = sum(n[t] for t in tf_topics)
+    assert (f"reading {', '.join(tf_topics)}", on_tf, on_tf) in meter.passes
     assert ("decoding /tf", n["/tf"], n["/tf"]) in meter.passes
     assert meter.done == meter.total  # and the bytes were all read first
