@@ -109,7 +109,7 @@ def run_local(
                 progress.started(tasks[i])
                 alone = False
             if not inflight:  # the pool broke with nothing in flight: a new one takes the tasks
-                executor.shutdown(wait=False, cancel_futures=True)
+                _terminate(executor)
                 executor = _executor(jobs)
                 continue
             done, _ = wait(inflight, return_when=FIRST_COMPLETED)
@@ -130,7 +130,9 @@ def run_local(
                     results[i] = TaskOutcome(failed_row(tasks[i].log, f"{tasks[i].path}: {reason}"))
                 progress.finished(tasks[i], results[i])
             if broken:
-                executor.shutdown(wait=False, cancel_futures=True)
+                # End its workers ourselves: a worker the pool started while it was breaking is never
+                # told to stop, and its manager thread, joining it, hangs the interpreter's exit
+                _terminate(executor)
                 executor = _executor(jobs)
     except BaseException:  # Ctrl-C, SIGTERM turned into an exception, or a bug: do not wait for the logs
         _terminate(executor)
