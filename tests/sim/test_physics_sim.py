@@ -161,3 +161,24 @@ def test_the_imu_measures_the_motion(sim: PhysicsSimulation) -> None:
     w = 100
     err = (integral[w + 1 :] - integral[1:-w]) - (vel[w:] - vel[:-w])
     assert float(np.sqrt((err**2).mean())) < 0.005
+
+
+def test_the_smoothers_one_solve_gives_the_filter_and_smoothers_events(
+    files: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The fused detector on the physics log, with the smoother solved at once (core/motion.py) and
+    with its oracle, the Kalman filter + RTS smoother as loops: the same events, and contact-point
+    velocities within 1e-6 m/s (benchmarks/bench_smoother.py does every bench scenario)."""
+    import vsfs_cli
+    from tests.core.motion_reference import robust_smooth_reference
+    from vsfs_cli.core import motion
+
+    new = vsfs_cli.analyze(files / "short.mcap")
+    monkeypatch.setattr(motion, "_robust_smooth", robust_smooth_reference)
+    old = vsfs_cli.analyze(files / "short.mcap")
+    assert new.summary["detector"] == "fused"
+    assert len(new.events) > 0
+    assert new.events.equals(old.events)
+    cols = [c for c in new.slip.columns if "vel" in c]
+    assert cols
+    assert float((new.slip[cols] - old.slip[cols]).abs().max().max()) < 1e-6

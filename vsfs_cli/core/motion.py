@@ -14,8 +14,9 @@ good feet out, and then every foot whose residual fails a chi-square test (3 dof
 pass (`_robust_smooth`). With no foot accepted the IMU alone carries v_b. Between the knots the 1 kHz velocity
 follows the IMU's integral from the neighbouring knots, blended linearly.
 
-The axes share one covariance (same noise on each), so the filter runs on 2 × 2 matrices with the three
-axes as columns; the loop is over knots (N / 10), in plain floats.
+The smoother's estimate is a linear least-squares solution; its normal matrix is block tridiagonal, and
+the axes share it (same noise on each), so each pass is one block-tridiagonal solve with the three axes
+as right-hand sides (`_pass`; the filter and smoother as loops are the tests' oracle).
 """
 # ruff: noqa: RUF002  (the maths is written as maths: −, ·, ω, ×)
 
@@ -200,63 +201,77 @@ def _robust_var(d: F64) -> float:
 
 
 def _pass(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, p: MotionParams) -> F64:
-    """Kalman filter over the knots, each foot's odometry with variance σ² / weight (weight 0: left
-    out), then the RTS smoother. Returns the smoothed states (K, 6) [v_xyz, b_xyz]."""
+    """The smoothed states (K, 6) [v_xyz, b_xyz] of the Kalman filter and RTS smoother over the knots,
+    each foot's odometry with variance σ² / weight (weight 0: left out). The smoother's estimate is the
+    least-squares solution of the linear model, so it is solved as one: the prior on the first knot,
+    each step's process residual x_k − F x_{k−1} − [s_k, 0] weighed by Q⁻¹ and each foot's odometry
+    weighed by weight / σ² give normal equations H x = g whose H is block tridiagonal in the knots'
+    states [v_k, b_k] (2 × 2 blocks); the axes share H, so they are three columns of g."""
     K = len(steps)
-    qv, qb = p.accel_noise**2 * dt, p.bias_walk**2 * dt
-    r = sigma**2
-    st, ms, wt = steps.tolist(), meas.tolist(), weight.tolist()
-    xf = [[0.0] * 6 for _ in range(K)]
-    xp = [[0.0] * 6 for _ in range(K)]
-    Pf = [(0.0, 0.0, 0.0)] * K
-    Pp = [(0.0, 0.0, 0.0)] * K
-    # start: v from the first knot's feet (or rest), unknown to 1 m/s; bias unknown to 0.2 m/s²
-    first = [m for m, a in zip(ms[0], wt[0], strict=True) if a > 0]
-    v = [sum(c) / len(first) for c in zip(*first, strict=True)] if first else [0.0, 0.0, 0.0]
-    x = [*v, 0.0, 0.0, 0.0]
-    a, b, c = 1.0, 0.0, 0.04  # P_vv, P_vb, P_bb
-    for k in range(K):
-        if k:
-            s = st[k]
-            x = [x[0] + s[0] - dt * x[3], x[1] + s[1] - dt * x[4], x[2] + s[2] - dt * x[5], x[3], x[4], x[5]]
-            a, b = a - 2 * dt * b + dt * dt * c + qv, b - dt * c
-            c = c + qb
-        xp[k] = x
-        Pp[k] = (a, b, c)
-        for j in (0, 1):
-            wj = wt[k][j]
-            if wj <= 0.0:
-                continue
-            m = ms[k][j]
-            y0, y1, y2 = m[0] - x[0], m[1] - x[1], m[2] - x[2]
-            S = a + r / wj
-            kv, kb = a / S, b / S
-            x = [
-                x[0] + kv * y0,
-                x[1] + kv * y1,
-                x[2] + kv * y2,
-                x[3] + kb * y0,
-                x[4] + kb * y1,
-                x[5] + kb * y2,
-            ]
-            a, b, c = a - kv * a, b - kv * b, c - kb * b
-        xf[k] = x
-        Pf[k] = (a, b, c)
-    # RTS: C_k = P_f,k Fᵀ P_p,k+1⁻¹ (2 × 2, batched), then x_s,k = x_f,k + C_k (x_s,k+1 − x_p,k+1)
-    pf, pp = np.array(Pf), np.array(Pp)
-    Pfm = np.stack([pf[:, 0], pf[:, 1], pf[:, 1], pf[:, 2]], axis=1).reshape(K, 2, 2)
-    Ppm = np.stack([pp[:, 0], pp[:, 1], pp[:, 1], pp[:, 2]], axis=1).reshape(K, 2, 2)
-    Ft = np.array([[1.0, 0.0], [-dt, 1.0]])
-    C = (Pfm[:-1] @ Ft @ np.linalg.inv(Ppm[1:])).tolist()
-    xs = [row[:] for row in xf]
-    for k in range(K - 2, -1, -1):
-        (c00, c01), (c10, c11) = C[k]
-        nxt, pred, cur = xs[k + 1], xp[k + 1], xs[k]
-        for ax in range(3):
-            dv, db = nxt[ax] - pred[ax], nxt[ax + 3] - pred[ax + 3]
-            cur[ax] += c00 * dv + c01 * db
-            cur[ax + 3] += c10 * dv + c11 * db
-    return np.array(xs)
+    iv, ib = 1.0 / (p.accel_noise**2 * dt), 1.0 / (p.bias_walk**2 * dt)  # Q⁻¹ = diag(iv, ib)
+    F = np.array([[1.0, -dt], [0.0, 1.0]])
+    Qi = np.diag([iv, ib])
+    diag = np.zeros((K, 2, 2))
+    diag[1:] += Qi  # step k's residual on x_k ...
+    diag[:-1] += F.T @ Qi @ F  # ... and on x_{k−1}
+    diag[:, 0, 0] += weight.sum(axis=1) / sigma**2
+    # the prior: v from the first knot's feet (or rest), unknown to 1 m/s; bias 0, unknown to 0.2 m/s²
+    diag[0] += np.diag([1.0, 1.0 / 0.04])
+    first = weight[0] > 0
+    g = np.zeros((K, 2, 3))
+    g[0, 0] = meas[0, first].mean(axis=0) if first.any() else 0.0
+    g[:, 0] += np.einsum("kj,kja->ka", weight, meas) / sigma**2
+    s = steps[1:, None, :] * np.array([[iv], [0.0]])  # Q⁻¹ [s_k, 0]: on x_k, and −Fᵀ of it on x_{k−1}
+    g[1:] += s
+    g[:-1] -= _matmul(np.broadcast_to(F.T, (K - 1, 2, 2)), s)
+    upper = np.broadcast_to(-F.T @ Qi, (K - 1, 2, 2))  # H's block (k − 1, k)
+    return solve_block_tridiagonal(diag, upper, g).reshape(K, 6)
+
+
+def solve_block_tridiagonal(diag: F64, upper: F64, g: F64) -> F64:
+    """x (n, 2, m) of H x = g, H symmetric positive definite and block tridiagonal: diag (n, 2, 2) its
+    diagonal blocks, upper (n − 1, 2, 2) the blocks (k, k + 1) (those below are their transposes).
+
+    Cyclic reduction: the odd blocks are eliminated from the even blocks' equations, which leaves a
+    block-tridiagonal system half the size; solved the same way, and the odd blocks follow from their
+    neighbours. That is Cholesky of H with its blocks in odd-even order, so, H being positive definite,
+    it needs no pivoting; each of the log2(n) levels is a few vectorised numpy operations (no Python
+    loop over the knots, and no scipy import: solveh_banded cost ~0.5 s of imports for ~0.05 s of work)."""
+    n = len(diag)
+    if n == 1:
+        return _matmul(_inverse(diag), g)
+    ne, no = (n + 1) // 2, n // 2
+    d_odd = _inverse(diag[1::2])
+    left = upper[0::2][:no]  # (o − 1, o) for the odd blocks o = 1, 3, ...
+    right = np.concatenate([upper[1::2], np.zeros((no - len(upper[1::2]), 2, 2))])  # (o, o + 1); 0 at n − 1
+    pl = _matmul(left, d_odd)  # the odd block's share in its left even neighbour's equation
+    pr = _matmul(np.swapaxes(right, 1, 2), d_odd)[: ne - 1]  # ... in its right one's
+    d2, g2 = diag[0::2].copy(), g[0::2].copy()
+    d2[:no] -= _matmul(pl, np.swapaxes(left, 1, 2))
+    d2[1:] -= _matmul(pr, right[: ne - 1])
+    g2[:no] -= _matmul(pl, g[1::2])
+    g2[1:] -= _matmul(pr, g[1::2][: ne - 1])
+    x_even = solve_block_tridiagonal(d2, -_matmul(pl, right)[: ne - 1], g2)
+    after = np.concatenate([x_even[1:], np.zeros((no - (ne - 1), *g.shape[1:]))])
+    x = np.empty_like(g)
+    x[0::2] = x_even
+    x[1::2] = _matmul(d_odd, g[1::2] - _matmul(np.swapaxes(left, 1, 2), x_even[:no]) - _matmul(right, after))
+    return x
+
+
+def _matmul(a: F64, b: F64) -> F64:
+    """a @ b for stacks of 2 × 2 matrices a (n, 2, 2) and b (n, 2, m), as two broadcast products
+    (numpy's matmul loops per matrix: twice as slow on 2 × 2)."""
+    out: F64 = a[:, :, :1] * b[:, None, 0] + a[:, :, 1:] * b[:, None, 1]
+    return out
+
+
+def _inverse(a: F64) -> F64:
+    """The inverses of a stack of 2 × 2 matrices (n, 2, 2), by the adjugate."""
+    det = a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] * a[:, 1, 0]
+    adj = np.stack([a[:, 1, 1], -a[:, 0, 1], -a[:, 1, 0], a[:, 0, 0]], axis=1).reshape(-1, 2, 2)
+    out: F64 = adj / det[:, None, None]
+    return out
 
 
 def _rows(x: F64, integ: F64, centre: np.ndarray, W: int, T: float, n: int) -> F64:

@@ -1,0 +1,98 @@
+"""The test oracle of core/motion.py's smoother, kept apart from the production code: the base-velocity
+Kalman filter and RTS smoother as plain loops over the knots (the implementation the banded solve
+replaced), with the same Huber reweighting and chi-square drop rounds. Used by
+tests/core/test_core_motion_solve.py and benchmarks/bench_smoother.py."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vsfs_cli.core.motion import MotionParams, _residual
+from vsfs_cli.model.signals import F64, Bool
+
+
+def robust_smooth_reference(
+    steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p: MotionParams
+) -> F64:
+    """The smoothed knots (K, 6) with the slipping feet left out: Huber reweighting until the weights
+    settle, then drop rounds of the feet failing the gate (one knot either side too)."""
+    w = has.astype(np.float64)
+    x = pass_reference(steps, meas, w, dt, sigma, p)
+    for _ in range(p.iterations):
+        e = _residual(meas, x, sigma)
+        new = np.where(has, np.minimum(1.0, p.huber / np.maximum(e, 1e-12)), 0.0)
+        settled = float(np.abs(new - w).max()) < 0.01
+        w = new
+        x = pass_reference(steps, meas, w, dt, sigma, p)
+        if settled:
+            break
+    bad = np.zeros_like(has)
+    for _ in range(p.drop_rounds):
+        fails = has & (_residual(meas, x, sigma) ** 2 > p.gate)
+        fails[1:] |= fails[:-1].copy()
+        fails[:-1] |= fails[1:].copy()
+        if not (fails & ~bad).any():
+            break
+        bad |= fails
+        x = pass_reference(steps, meas, (has & ~bad).astype(np.float64), dt, sigma, p)
+    return x
+
+
+def pass_reference(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, p: MotionParams) -> F64:
+    """Kalman filter over the knots, each foot's odometry with variance σ² / weight (weight 0: left
+    out), then the RTS smoother. Returns the smoothed states (K, 6) [v_xyz, b_xyz]."""
+    K = len(steps)
+    qv, qb = p.accel_noise**2 * dt, p.bias_walk**2 * dt
+    r = sigma**2
+    st, ms, wt = steps.tolist(), meas.tolist(), weight.tolist()
+    xf = [[0.0] * 6 for _ in range(K)]
+    xp = [[0.0] * 6 for _ in range(K)]
+    Pf = [(0.0, 0.0, 0.0)] * K
+    Pp = [(0.0, 0.0, 0.0)] * K
+    # start: v from the first knot's feet (or rest), unknown to 1 m/s; bias unknown to 0.2 m/s²
+    first = [m for m, a in zip(ms[0], wt[0], strict=True) if a > 0]
+    v = [sum(c) / len(first) for c in zip(*first, strict=True)] if first else [0.0, 0.0, 0.0]
+    x = [*v, 0.0, 0.0, 0.0]
+    a, b, c = 1.0, 0.0, 0.04  # P_vv, P_vb, P_bb
+    for k in range(K):
+        if k:
+            s = st[k]
+            x = [x[0] + s[0] - dt * x[3], x[1] + s[1] - dt * x[4], x[2] + s[2] - dt * x[5], x[3], x[4], x[5]]
+            a, b = a - 2 * dt * b + dt * dt * c + qv, b - dt * c
+            c = c + qb
+        xp[k] = x
+        Pp[k] = (a, b, c)
+        for j in (0, 1):
+            wj = wt[k][j]
+            if wj <= 0.0:
+                continue
+            m = ms[k][j]
+            y0, y1, y2 = m[0] - x[0], m[1] - x[1], m[2] - x[2]
+            S = a + r / wj
+            kv, kb = a / S, b / S
+            x = [
+                x[0] + kv * y0,
+                x[1] + kv * y1,
+                x[2] + kv * y2,
+                x[3] + kb * y0,
+                x[4] + kb * y1,
+                x[5] + kb * y2,
+            ]
+            a, b, c = a - kv * a, b - kv * b, c - kb * b
+        xf[k] = x
+        Pf[k] = (a, b, c)
+    # RTS: C_k = P_f,k Fᵀ P_p,k+1⁻¹ (2 × 2, batched), then x_s,k = x_f,k + C_k (x_s,k+1 − x_p,k+1)
+    pf, pp = np.array(Pf), np.array(Pp)
+    Pfm = np.stack([pf[:, 0], pf[:, 1], pf[:, 1], pf[:, 2]], axis=1).reshape(K, 2, 2)
+    Ppm = np.stack([pp[:, 0], pp[:, 1], pp[:, 1], pp[:, 2]], axis=1).reshape(K, 2, 2)
+    Ft = np.array([[1.0, 0.0], [-dt, 1.0]])
+    C = (Pfm[:-1] @ Ft @ np.linalg.inv(Ppm[1:])).tolist()
+    xs = [row[:] for row in xf]
+    for k in range(K - 2, -1, -1):
+        (c00, c01), (c10, c11) = C[k]
+        nxt, pred, cur = xs[k + 1], xp[k + 1], xs[k]
+        for ax in range(3):
+            dv, db = nxt[ax] - pred[ax], nxt[ax + 3] - pred[ax + 3]
+            cur[ax] += c00 * dv + c01 * db
+            cur[ax + 3] += c10 * dv + c11 * db
+    return np.array(xs)

@@ -1,0 +1,116 @@
+"""The smoother's one-solve form (core/motion.py `_pass`, `solve_block_tridiagonal`) against its oracle,
+the Kalman filter + RTS smoother as plain loops (motion_reference.py), and the block-tridiagonal solve
+against a dense one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from kin_gait import Slide, kin_log
+from motion_reference import pass_reference, robust_smooth_reference
+
+from vsfs_cli.core import motion
+from vsfs_cli.core.frames import world_acceleration
+from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity, solve_block_tridiagonal
+
+T = 1e-3
+TOL = 1e-7  # m/s; the issue asks for 1e-6: ~1e-14 with feet, ~3e-9 with the IMU alone (only the prior pins v)
+
+
+def _inputs(log, noise: float = 0.0):  # type: ignore[no-untyped-def]
+    a, _ = world_acceleration(log.acc, log.quat)
+    u = np.stack([relative_velocity(log.quat, log.gyro, log.feet_imu[:, j], None, T, 5) for j in range(2)], 1)
+    if noise:
+        u = u + np.random.default_rng(1).normal(0.0, noise, u.shape)
+    return a, u, log.contact
+
+
+def _both(monkeypatch: pytest.MonkeyPatch, acc, u, contact, params=None):  # type: ignore[no-untyped-def]
+    """estimate_motion with today's smoother and with the oracle in its place; and the oracle's calls."""
+    calls: list[tuple[object, ...]] = []
+
+    def oracle(*args):  # type: ignore[no-untyped-def]
+        calls.append(args)
+        return robust_smooth_reference(*args)
+
+    new = estimate_motion(acc, u, contact, T, params)
+    monkeypatch.setattr(motion, "_robust_smooth", oracle)
+    old = estimate_motion(acc, u, contact, T, params)
+    monkeypatch.undo()
+    return new, old, calls
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 8, 33, 64, 257])
+def test_block_tridiagonal_solve_matches_a_dense_solve(n: int) -> None:
+    rng = np.random.default_rng(n)
+    upper = rng.normal(size=(n - 1, 2, 2))
+    H = np.zeros((2 * n, 2 * n))
+    for k in range(n - 1):
+        H[2 * k : 2 * k + 2, 2 * k + 2 : 2 * k + 4] = upper[k]
+        H[2 * k + 2 : 2 * k + 4, 2 * k : 2 * k + 2] = upper[k].T
+    # diagonally dominant blocks: H is symmetric positive definite
+    diag = np.zeros((n, 2, 2))
+    for k in range(n):
+        m = rng.normal(size=(2, 2))
+        diag[k] = m @ m.T + 5.0 * np.eye(2)
+        H[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = diag[k]
+    g = rng.normal(size=(n, 2, 3))
+    want = np.linalg.solve(H, g.reshape(2 * n, 3)).reshape(n, 2, 3)
+    np.testing.assert_allclose(solve_block_tridiagonal(diag, upper, g), want, rtol=0, atol=1e-12)
+
+
+def test_one_pass_with_any_weights_matches_the_filter_and_smoother() -> None:
+    """Fractional (Huber) weights, left-out feet and the first knot's prior from the kept feet only."""
+    rng = np.random.default_rng(3)
+    K, dt = 150, 0.01
+    steps = rng.normal(0.0, 1e-3, (K, 3))
+    meas = rng.normal(0.3, 0.02, (K, 2, 3))
+    weight = rng.uniform(0.0, 1.0, (K, 2)) * (rng.uniform(size=(K, 2)) > 0.3)
+    weight[0] = [0.0, 0.7]
+    p = MotionParams(accel_noise=0.02)
+    new = motion._pass(steps, meas, weight, dt, 0.004, p)
+    old = pass_reference(steps, meas, weight, dt, 0.004, p)
+    assert np.abs(new - old).max() < TOL
+    assert np.abs(new[:, :3] - 0.3).max() < 0.1  # a real estimate, not zeros on both sides
+
+
+def test_clean_walk_agrees_with_the_oracle(monkeypatch: pytest.MonkeyPatch) -> None:
+    new, old, calls = _both(monkeypatch, *_inputs(kin_log(), noise=0.01))
+    assert len(calls) == 1
+    assert np.abs(new.base_vel - old.base_vel).max() < TOL
+    np.testing.assert_array_equal(new.used, old.used)
+
+
+@pytest.mark.parametrize(
+    "slides",
+    [
+        (Slide(0, 3.0, 3.3, (0.2, 0.05)),),
+        (Slide(0, 3.0, 3.4, (0.2, 0.0)), Slide(1, 3.0, 3.4, (0.2, 0.0))),
+        (Slide(0, 0.0, 0.2, (0.3, 0.0)), Slide(1, 0.0, 0.2, (0.3, 0.0))),  # from the first knot
+    ],
+)
+def test_huber_weights_and_dropped_feet_agree_with_the_oracle(
+    monkeypatch: pytest.MonkeyPatch, slides: tuple[Slide, ...]
+) -> None:
+    new, old, _ = _both(monkeypatch, *_inputs(kin_log(slides=slides), noise=0.005))
+    assert np.abs(new.base_vel - old.base_vel).max() < TOL
+    np.testing.assert_array_equal(new.used, old.used)
+    contact = kin_log(slides=slides).contact
+    assert (contact & ~new.used).any()  # feet were dropped: the drop rounds ran
+
+
+def test_no_foot_the_imu_alone_agrees_with_the_oracle(monkeypatch: pytest.MonkeyPatch) -> None:
+    a, u, contact = _inputs(kin_log(duration=3.0))
+    new, old, _ = _both(monkeypatch, a, u, np.zeros_like(contact))
+    assert np.abs(new.base_vel - old.base_vel).max() < TOL
+    assert not new.used.any()
+
+
+@pytest.mark.parametrize("rows", [21, 22, 31, 32, 45, 64])
+def test_short_segments_agree_with_the_oracle(monkeypatch: pytest.MonkeyPatch, rows: int) -> None:
+    """2 to 6 knots: the smallest systems the filter runs on (fewer: the IMU's integral)."""
+    a, u, contact = _inputs(kin_log(duration=0.2))
+    new, old, calls = _both(monkeypatch, a[:rows], u[:rows], contact[:rows])
+    assert len(calls) == 1
+    assert np.abs(new.base_vel - old.base_vel).max() < TOL
+    np.testing.assert_array_equal(new.used, old.used)
