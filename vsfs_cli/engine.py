@@ -141,9 +141,9 @@ def compute(
     stage("hashing the log")
     input_sha256 = content_hash(log)
     stage(f"reading {log.name}")  # the display shows the bytes read of its size
-    raw = _read_log(log, config.channels, meter)
-    return compute_raw(raw, config, log, output_stem(log), input_sha256, keep_raw=keep_raw,
-                       overrides=overrides, stage=stage)  # fmt: skip
+    # the raw log is passed on, not kept here: compute_raw frees it once the channels are aligned
+    return compute_raw(_read_log(log, config.channels, meter), config, log, output_stem(log),
+                       input_sha256, keep_raw=keep_raw, overrides=overrides, stage=stage)  # fmt: skip
 
 
 def compute_raw(

@@ -69,5 +69,6 @@ def slip_force(est: F64, meas: F64, in_contact: Bool, inertial: F64 | None = Non
     """
     f = est - meas[:, :2]
     if inertial is not None:
-        f = f + inertial[:, :2]
-    return np.where(in_contact[:, None], f, 0.0)
+        f += inertial[:, :2]
+    f[~in_contact] = 0.0  # (in place: a grid-sized copy less)
+    return f

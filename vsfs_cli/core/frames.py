@@ -20,15 +20,22 @@ def valid_quaternions(quat: F64) -> Bool:
 
 
 def rotate(vec: F64, quat: F64) -> F64:
-    """Rotate rows of vec (N, 3) by unit quaternions (N, 4) w, x, y, z: v' = R(q) v. -> (N, 3)."""
+    """Rotate rows of vec (N, 3) by unit quaternions (N, 4) w, x, y, z: v' = R(q) v. -> (N, 3).
+    In blocks of rows: the dozen temporaries of a block stay small on an hour's grid."""
+    out = np.empty_like(vec, dtype=float)
+    for start in range(0, len(vec), _BLOCK):
+        rows = slice(start, start + _BLOCK)
+        _rotate_rows(vec[rows], quat[rows], out[rows])
+    return out
+
+
+def _rotate_rows(vec: F64, quat: F64, out: F64) -> None:
     w, x, y, z = (np.ascontiguousarray(quat[:, i]) for i in range(4))
     vx, vy, vz = (np.ascontiguousarray(vec[:, i]) for i in range(3))
-    out = np.empty_like(vec, dtype=float)
     # R(q) = I + 2w[u]× + 2[u]×², u = (x, y, z), written out row by row
     out[:, 0] = (1 - 2 * (y * y + z * z)) * vx + 2 * (x * y - w * z) * vy + 2 * (x * z + w * y) * vz
     out[:, 1] = 2 * (x * y + w * z) * vx + (1 - 2 * (x * x + z * z)) * vy + 2 * (y * z - w * x) * vz
     out[:, 2] = 2 * (x * z - w * y) * vx + 2 * (y * z + w * x) * vy + (1 - 2 * (x * x + y * y)) * vz
-    return out
 
 
 def world_acceleration(imu_acc: F64, imu_quat: F64 | None, g: float = GRAVITY) -> tuple[F64, tuple[str, ...]]:

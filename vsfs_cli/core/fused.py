@@ -88,8 +88,10 @@ def fuse(
     kinematic = detector == "fused" and sig.has_kinematics
     noise: float | None = None
     if kinematic:
-        acc = np.column_stack([acc_w[:, :2] - bias, acc_w[:, 2]])
+        acc = acc_w.copy()
+        acc[:, :2] -= bias
         vel, noise = _velocities(sig, acc, contact, T, motion)
+        del acc
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
         odds = np.zeros((n, 2))
         for j in range(2):
@@ -111,7 +113,7 @@ def fuse(
         score = np.column_stack([slip_score(alone[j], contact[:, j]) for j in range(2)])
         events, slipping = list(paper_events), paper_slipping
         evidence = ("vsfs",)
-    speed_or_none = np.hypot(vel[:, :, 0], vel[:, :, 1]) if kinematic else None
+    speed_or_none = speed if kinematic else None
     events = [_describe(e, sig, vel, speed_or_none, phase, heading) for e in events]
     steps: list[Step] = []
     friction: dict[str, Friction] = {}
@@ -158,20 +160,20 @@ def _velocities(
     assert sig.imu_quat is not None
     assert sig.left_in_imu is not None
     assert sig.right_in_imu is not None
-    quat = sig.imu_quat / np.linalg.norm(sig.imu_quat, axis=1, keepdims=True)
     vel = np.full((len(sig), 2, 2), np.nan)
     noise = 0.0
-    for a, b in sig.segment_ranges():
+    for a, b in sig.segment_ranges():  # segment by segment: the (N, 2, 3) temporaries only of one
+        quat = sig.imu_quat[a:b] / np.linalg.norm(sig.imu_quat[a:b], axis=1, keepdims=True)
         gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
         feet = ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
-        u = np.stack(
-            [relative_velocity(quat[a:b], gyro, r[a:b], None if rr is None else rr[a:b], T, p.rate_rows)
-             for r, rr in feet],
-            axis=1,
-        )  # fmt: skip
+        u = np.empty((b - a, 2, 3))
+        for j, (r, rr) in enumerate(feet):
+            u[:, j] = relative_velocity(quat, gyro, r[a:b], None if rr is None else rr[a:b], T, p.rate_rows)
+        del quat
         m = estimate_motion(acc_w[a:b], u, contact[a:b], T, p)
-        vel[a:b] = m.contact_vel[:, :, :2]
+        np.add(m.base_vel[:, None, :2], u[:, :, :2], out=vel[a:b])  # the contact points', horizontal
         noise = max(noise, m.odometry_noise)
+        del m, u
     return vel, noise
 
 

@@ -29,6 +29,7 @@ import numpy as np
 from vsfs_cli.core.frames import rotate
 from vsfs_cli.model.signals import F64, Bool
 
+_ROWS_BLOCK = 65536  # rows per block of the per-row interpolation (`_rows`)
 TRIM = 6.0  # robust sigmas: a knot's odometry change beyond it is a slip, not noise
 
 
@@ -48,16 +49,23 @@ class MotionParams:
 
 @dataclass(frozen=True)
 class Motion:
-    """base_vel (N, 3) world velocity of the IMU, m/s; contact_vel (N, 2, 3) world velocity of each
-    contact point [left, right]; used (N, 2) bool: the foot was taken as fixed by the estimator;
-    odometry_noise: the measured leg-odometry noise per axis (m/s) of one knot; accel_noise: the IMU's
-    measured acceleration noise density (m/s^1.5) the filter used."""
+    """base_vel (N, 3) world velocity of the IMU, m/s; relative (N, 2, 3) each contact point's velocity
+    relative to the IMU (the `u` given); used (N, 2) bool: the foot was taken as fixed by the
+    estimator; odometry_noise: the measured leg-odometry noise per axis (m/s) of one knot; accel_noise:
+    the IMU's measured acceleration noise density (m/s^1.5) the filter used."""
 
     base_vel: F64
-    contact_vel: F64
+    relative: F64
     used: Bool
     odometry_noise: float
     accel_noise: float = 0.0
+
+    @property
+    def contact_vel(self) -> F64:
+        """(N, 2, 3) world velocity of each contact point [left, right], v_b + u: made on request (on
+        an hour's grid it is 170 MB; the fused detector adds only the horizontal part in place)."""
+        out: F64 = self.base_vel[:, None, :] + self.relative
+        return out
 
 
 def relative_velocity(
@@ -75,7 +83,8 @@ def relative_velocity(
             - rotate(_central_rate(r, T, rate_rows), quat)
         )
     turn = _moving_mean(rotate(np.cross(gyro, r), quat), rate_rows)
-    return turn + rotate(rate, quat)
+    turn += rotate(rate, quat)
+    return turn
 
 
 def _central_rate(x: F64, T: float, h: int) -> F64:
@@ -83,9 +92,13 @@ def _central_rate(x: F64, T: float, h: int) -> F64:
     n = len(x)
     if n < 2:
         return np.zeros_like(x)
-    idx = np.arange(n)
-    hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
-    out: F64 = (x[hi] - x[lo]) / ((hi - lo)[:, None] * T)
+    out: F64 = np.empty(x.shape)
+    inner = max(n - 2 * h, 0)  # rows with h either side: shifted slices, no index arrays (long logs)
+    np.subtract(x[2 * h :], x[: n - 2 * h], out=out[h : h + inner])
+    out[h : h + inner] /= 2 * h * T
+    ends = np.r_[0 : min(h, n), max(h + inner, min(h, n)) : n]
+    hi, lo = np.minimum(ends + h, n - 1), np.maximum(ends - h, 0)
+    out[ends] = (x[hi] - x[lo]) / ((hi - lo)[:, None] * T)
     return out
 
 
@@ -93,9 +106,13 @@ def _moving_mean(x: F64, h: int) -> F64:
     """Centred mean over ±h rows (fewer at the ends). (N, k) -> (N, k)."""
     n = len(x)
     c = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0)])
-    idx = np.arange(n)
-    hi, lo = np.minimum(idx + h + 1, n), np.maximum(idx - h, 0)
-    out: F64 = (c[hi] - c[lo]) / (hi - lo)[:, None]
+    out: F64 = np.empty(x.shape)
+    inner = max(n - 2 * h, 0)  # rows with h either side, as shifted slices
+    np.subtract(c[2 * h + 1 :], c[: n - 2 * h], out=out[h : h + inner])
+    out[h : h + inner] /= 2 * h + 1
+    ends = np.r_[0 : min(h, n), max(h + inner, min(h, n)) : n]
+    hi, lo = np.minimum(ends + h + 1, n), np.maximum(ends - h, 0)
+    out[ends] = (c[hi] - c[lo]) / (hi - lo)[:, None]
     return out
 
 
@@ -113,18 +130,24 @@ def estimate_motion(
     K = (n - 1) // W
     if K < 2:  # too short for the filter: the IMU's integral from rest
         vb = np.cumsum(acc_w, axis=0) * T
-        return Motion(vb, vb[:, None, :] + u, np.zeros((n, 2), dtype=bool), p.default_odometry_noise)
+        return Motion(vb, u, np.zeros((n, 2), dtype=bool), p.default_odometry_noise)
     # trapezoid integral of a at every row, and the knots at the windows' centres
-    integ = np.zeros((n, 3))
-    integ[1:] = np.cumsum(0.5 * T * (acc_w[1:] + acc_w[:-1]), axis=0)
+    integ = np.zeros((n, 3))  # (in place: every (N, 3) temporary is 86 MB on an hour's grid)
+    np.add(acc_w[1:], acc_w[:-1], out=integ[1:])
+    integ[1:] *= 0.5 * T
+    np.cumsum(integ[1:], axis=0, out=integ[1:])
     centre = np.arange(K) * W + W // 2
     steps = np.diff(integ[centre], axis=0, prepend=integ[centre[:1]])  # (K, 3); the first is zero
     # leg odometry: −(window mean of u) where the foot is in contact over the whole window
-    cu = np.concatenate([np.zeros((1, 2, 3)), np.cumsum(u, axis=0)])
     lo, hi = np.arange(K) * W, np.arange(K) * W + W + 1
+    cu = np.zeros((n + 1, 2, 3))
+    np.cumsum(u, axis=0, out=cu[1:])
     meas = -(cu[hi] - cu[lo]) / (W + 1)  # (K, 2, 3)
-    cc = np.concatenate([np.zeros((1, 2), dtype=np.int64), np.cumsum(contact, axis=0)])
+    del cu
+    cc = np.zeros((n + 1, 2), dtype=np.int64)
+    np.cumsum(contact, axis=0, out=cc[1:])
     has = (cc[hi] - cc[lo]) == (W + 1)  # (K, 2)
+    del cc
     dt = W * T
     sigma, accel = _noise_levels(meas, has, steps, dt, p)
     p = replace(p, accel_noise=accel)
@@ -134,7 +157,7 @@ def estimate_motion(
     used = np.zeros((n, 2), dtype=bool)
     for j in range(2):
         used[: K * W, j] = np.repeat(used_k[:, j], W)
-    return Motion(vb, vb[:, None, :] + u, used, sigma, p.accel_noise)
+    return Motion(vb, u, used, sigma, p.accel_noise)
 
 
 def _robust_smooth(steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p: MotionParams) -> F64:
@@ -275,20 +298,29 @@ def _inverse(a: F64) -> F64:
 
 
 def _rows(x: F64, integ: F64, centre: np.ndarray, W: int, T: float, n: int) -> F64:
-    """v_b on every row: from the knots either side along the IMU's integral, blended linearly."""
+    """v_b on every row: from the knots either side along the IMU's integral, blended linearly. In
+    blocks of rows, so that the formula's temporaries stay small on long segments."""
+    out: F64 = np.empty((n, 3))
+    for start in range(0, n, _ROWS_BLOCK):
+        rows = np.arange(start, min(n, start + _ROWS_BLOCK))
+        out[rows] = _rows_of(x, integ, centre, W, T, rows)
+    return out
+
+
+def _rows_of(x: F64, integ: F64, centre: np.ndarray, W: int, T: float, rows: np.ndarray) -> F64:
     K = len(centre)
-    rows = np.arange(n)
+    at = integ[rows]
     k = np.clip((rows - centre[0]) // W, 0, K - 2)  # the knot at or before the row (clipped at ends)
     c0, c1 = centre[k], centre[k + 1]
     w = np.clip((rows - c0) / W, 0.0, 1.0)[:, None]
-    fwd = x[k, :3] + (integ - integ[c0]) - x[k, 3:] * ((rows - c0) * T)[:, None]
-    bwd = x[k + 1, :3] - (integ[c1] - integ) + x[k + 1, 3:] * ((c1 - rows) * T)[:, None]
+    fwd = x[k, :3] + (at - integ[c0]) - x[k, 3:] * ((rows - c0) * T)[:, None]
+    bwd = x[k + 1, :3] - (integ[c1] - at) + x[k + 1, 3:] * ((c1 - rows) * T)[:, None]
     before, after = rows < centre[0], rows > centre[-1]
     out: F64 = (1.0 - w) * fwd + w * bwd
     out[before] = bwd[before]  # k = 0 there: the integral back from the first knot
     out[after] = (
         fwd[after]
         if K < 2
-        else (x[-1, :3] + (integ - integ[centre[-1]]) - x[-1, 3:] * ((rows - centre[-1]) * T)[:, None])[after]
+        else (x[-1, :3] + (at - integ[centre[-1]]) - x[-1, 3:] * ((rows - centre[-1]) * T)[:, None])[after]
     )
     return out

@@ -50,18 +50,23 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
         bias = lock.bias
         if not lock.locked:
             warnings.append(lock.reason)
-    acc_h = acc_w[:, :2] - bias
-
-    com, vel, acc, offset, acc_err = (np.zeros((n, 2)) for _ in range(5))  # zeros: rows in no segment
+    # Each grid-sized array is 29 MB an axis on an hour's log: the loops below keep only one
+    # segment's temporaries alive, and arrays are freed once used (the peak memory is the core's).
+    com, vel, acc, offset, ext_force = (np.zeros((n, 2)) for _ in range(5))  # zeros: rows in no segment
     c_lat = np.zeros(n)
     window = max(1, round(filt.walking_line_window / T))
     for a, b in segs:
         for ax in range(2):
-            s = filter_fast(sig.zmp[a:b, ax], acc_h[a:b, ax], T, robot.com_height, filt.q, filt.r)
+            acc_h = acc_w[a:b, ax] - bias[ax]
+            s = filter_fast(sig.zmp[a:b, ax], acc_h, T, robot.com_height, filt.q, filt.r)
             o = observe(s, robot.com_height, T, filt.tau1, filt.tau2)
             com[a:b, ax], vel[a:b, ax], acc[a:b, ax] = o.com, s.cd, s.cdd
-            offset[a:b, ax], acc_err[a:b, ax] = o.com_offset, o.acc_error
+            offset[a:b, ax], ext_force[a:b, ax] = o.com_offset, o.acc_error
+            del acc_h, s, o
         c_lat[a:b] = frames.lateral_offset(com[a:b], yaw[a:b], window)
+        yaw[a:b] = frames.moving_average(yaw[a:b], window)  # from here on the heading
+    heading = yaw
+    ext_force *= robot.mass  # m · the acceleration error
 
     c_ymax: float | None = robot.c_ymax
     if detect.split == "fz":
@@ -73,7 +78,9 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
         alpha_col = alpha(c_lat, cy)
         share = shares_alpha(contact, alpha_col)
 
+    del c_lat
     est_l, est_r = applied_forces(share, robot.mass, acc)
+    del share
     slip_l = slip_force(est_l, sig.left_force, contact[:, 0], sig.inertial_left)
     slip_r = slip_force(est_r, sig.right_force, contact[:, 1], sig.inertial_right)
 
@@ -94,9 +101,6 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
             events += ev
             slipping[a:b, j] = mask
     events.sort(key=lambda e: (e.start_ns, e.leg))
-    heading = np.zeros(n)
-    for a, b in segs:
-        heading[a:b] = frames.moving_average(yaw[a:b], window)
     fz = fuse(sig, acc_w, bias, contact, phase, heading, (slip_l, slip_r), tuple(events), slipping,
               robot.mass, detect)  # fmt: skip
 
@@ -106,7 +110,7 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
         com_vel=vel,
         com_acc=acc,
         com_offset=offset,
-        ext_force=robot.mass * acc_err,
+        ext_force=ext_force,
         zmp=np.asarray(sig.zmp, dtype=float),
         alpha=alpha_col,
         contact=contact,
