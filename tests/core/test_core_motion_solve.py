@@ -114,3 +114,17 @@ def test_short_segments_agree_with_the_oracle(monkeypatch: pytest.MonkeyPatch, r
     assert len(calls) == 1
     assert np.abs(new.base_vel - old.base_vel).max() < TOL
     np.testing.assert_array_equal(new.used, old.used)
+
+
+@pytest.mark.parametrize("gyro", [True, False])
+def test_relative_velocity_in_blocks_is_one_pass(monkeypatch: pytest.MonkeyPatch, gyro: bool) -> None:
+    """Blocks of 97 rows (with their overlap) give the rows of one pass over the log, to rounding."""
+    log = kin_log(duration=1.0)
+    rng = np.random.default_rng(5)
+    r = log.feet_imu[:, 0] + rng.normal(0.0, 1e-3, (len(log.t), 3))
+    args = (log.quat, log.gyro if gyro else None, r, None, T, 5)
+    monkeypatch.setattr(motion, "_ROWS_BLOCK", len(r))
+    whole = relative_velocity(*args)
+    monkeypatch.setattr(motion, "_ROWS_BLOCK", 97)
+    np.testing.assert_allclose(relative_velocity(*args), whole, rtol=0, atol=1e-12)
+    assert np.abs(whole).max() > 0.1

@@ -74,14 +74,37 @@ def relative_velocity(
     """u = R(ω × r + ṙ), (N, 3) world frame, from the IMU orientation (N, 4), gyro (N, 3) or None, the
     contact point r (N, 3) in the IMU frame and its material velocity ṙ (N, 3) there (None: central
     differences of r over ±rate_rows rows). ω × r is averaged over ±rate_rows rows (gyro noise).
-    Without a gyro, d(R r)/dt by central differences (orientation noise then enters directly)."""
+    Without a gyro, d(R r)/dt by central differences (orientation noise then enters directly).
+
+    In blocks of rows, each with rate_rows rows more either side (as far as the differences and means
+    reach): the rows of one pass over the whole segment, without a dozen (N, 3) temporaries."""
+    n = len(r)
+    out: F64 = np.empty((n, 3))
+    h = rate_rows
+    for start in range(0, n, _ROWS_BLOCK):
+        stop = min(n, start + _ROWS_BLOCK)
+        lo, hi = max(0, start - h), min(n, stop + h)
+        part = _relative_rows(
+            quat[lo:hi],
+            None if gyro is None else gyro[lo:hi],
+            r[lo:hi],
+            None if r_rate is None else r_rate[lo:hi],
+            T,
+            h,
+        )
+        out[start:stop] = part[start - lo : stop - lo]
+    return out
+
+
+def _relative_rows(quat: F64, gyro: F64 | None, r: F64, r_rate: F64 | None, T: float, rate_rows: int) -> F64:
     rate = _central_rate(r, T, rate_rows) if r_rate is None else r_rate
     if gyro is None:
-        return (
+        out: F64 = (
             _central_rate(rotate(r, quat), T, rate_rows)
             + rotate(rate, quat)
             - rotate(_central_rate(r, T, rate_rows), quat)
         )
+        return out
     turn = _moving_mean(rotate(np.cross(gyro, r), quat), rate_rows)
     turn += rotate(rate, quat)
     return turn
@@ -139,15 +162,9 @@ def estimate_motion(
     centre = np.arange(K) * W + W // 2
     steps = np.diff(integ[centre], axis=0, prepend=integ[centre[:1]])  # (K, 3); the first is zero
     # leg odometry: −(window mean of u) where the foot is in contact over the whole window
-    lo, hi = np.arange(K) * W, np.arange(K) * W + W + 1
-    cu = np.zeros((n + 1, 2, 3))
-    np.cumsum(u, axis=0, out=cu[1:])
-    meas = -(cu[hi] - cu[lo]) / (W + 1)  # (K, 2, 3)
-    del cu
-    cc = np.zeros((n + 1, 2), dtype=np.int64)
-    np.cumsum(contact, axis=0, out=cc[1:])
-    has = (cc[hi] - cc[lo]) == (W + 1)  # (K, 2)
-    del cc
+    # (knot k's window: rows kW to kW + W, W + 1 of them; sums of reshaped rows: no (N, 2, 3) cumsum)
+    meas = -(u[: K * W].reshape(K, W, 2, 3).sum(axis=1) + u[W : K * W + 1 : W]) / (W + 1)  # (K, 2, 3)
+    has = contact[: K * W].reshape(K, W, 2).all(axis=1) & contact[W : K * W + 1 : W]  # (K, 2)
     dt = W * T
     sigma, accel = _noise_levels(meas, has, steps, dt, p)
     p = replace(p, accel_noise=accel)
