@@ -35,12 +35,17 @@ def traction_ratio(force: F64, in_contact: Bool) -> F64:
 def _mean_of(x: F64, h: int) -> F64:
     """Moving mean over h rows ending at each row (NaN kept out: fewer rows count)."""
     ok = np.isfinite(x)
-    c = np.concatenate([[0.0], np.cumsum(np.where(ok, x, 0.0))])
-    n = np.concatenate([[0], np.cumsum(ok)])
-    idx = np.arange(1, len(x) + 1)
-    lo = np.maximum(idx - h, 0)
+    n = len(x)
+    c = np.zeros(n + 1)
+    np.cumsum(np.where(ok, x, 0.0), out=c[1:])
+    count = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(ok, out=count[1:])
+    # c[i] − c[max(i − h, 0)] for the rows i = 1..n, as shifted slices (no index arrays: long logs)
+    first = min(h, n)
+    c[1 + first :] -= c[1 : n + 1 - first].copy()
+    count[1 + first :] -= count[1 : n + 1 - first].copy()
     with np.errstate(invalid="ignore", divide="ignore"):
-        out: F64 = (c[idx] - c[lo]) / (n[idx] - n[lo])
+        out: F64 = c[1:] / count[1:]
     return out
 
 

@@ -84,7 +84,6 @@ def fuse(
     forces = (sig.left_force, sig.right_force)
     traction = np.column_stack([traction_ratio(forces[j], contact[:, j]) for j in range(2)])
     mags = [np.hypot(s[:, 0], s[:, 1]) for s in slip]
-    vel = np.full((n, 2, 2), np.nan)
     kinematic = detector == "fused" and sig.has_kinematics
     noise: float | None = None
     if kinematic:
@@ -109,6 +108,7 @@ def fuse(
         events, slipping = _score_events(sig, score, touch, mags, speed, detect.min_slip_duration)
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
+        vel = np.full((n, 2, 2), np.nan)
         alone = [vsfs_odds(m, detect.slip_threshold, detect.release(), bounded=False) for m in mags]
         score = np.column_stack([slip_score(alone[j], contact[:, j]) for j in range(2)])
         events, slipping = list(paper_events), paper_slipping
