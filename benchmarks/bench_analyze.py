@@ -140,16 +140,17 @@ NBODY = {
 }
 
 
-def make_bags(mcap: Path) -> tuple[Path, Path, Path]:
+def make_bags(mcap: Path, lz4: bool = True) -> tuple[Path, Path, Path]:
     """The same messages as a ROS 1 bag (uncompressed chunks, as `rosbag record` writes by default),
-    a ROS 1 bag with lz4 chunks (`rosbag record --lz4`) and a ROS 2 sqlite3 bag, with rosbags' writers."""
+    a ROS 1 bag with lz4 chunks (`rosbag record --lz4`; not written if not lz4) and a ROS 2 sqlite3
+    bag, with rosbags' writers."""
     from rosbags.rosbag2 import Writer as Writer2
     from rosbags.typesys import Stores, get_typestore
 
     bag1, bag2 = mcap.with_suffix(".bag"), mcap.parent / "walk_ros2"
     bag_lz4 = mcap.with_name("walk_lz4.bag")
-    for bag, lz4 in ((bag1, False), (bag_lz4, True)):
-        _write_ros1(mcap, bag, lz4)
+    for bag, compress in ((bag1, False), (bag_lz4, True))[: 2 if lz4 else 1]:
+        _write_ros1(mcap, bag, compress)
     if not bag2.exists():
         t = time.perf_counter()
         store = get_typestore(Stores.ROS2_HUMBLE)
@@ -177,7 +178,10 @@ def _write_ros1(mcap: Path, bag: Path, lz4: bool) -> None:
     if bag.exists():
         return
     t = time.perf_counter()
-    store = get_typestore(Stores.ROS1_NOETIC)
+    from vsfs_cli.sim.bags import _ros1_store  # Noetic's types with tf2_msgs/TFMessage
+
+    store = _ros1_store()
+    cdr = get_typestore(Stores.ROS2_HUMBLE)  # messages of other layouts (TF, joint states): rosbags converts
     tmp = bag.with_suffix(".tmp.bag")
     tmp.unlink(missing_ok=True)
     w = Writer1(tmp)
@@ -190,7 +194,11 @@ def _write_ros1(mcap: Path, bag: Path, lz4: bool) -> None:
             if topic not in conns:
                 conns[topic] = w.add_connection(topic, msgtype, typestore=store)
                 seqs[topic] = 0
-            w.write(conns[topic], t_ns, _cdr_to_ros1(payload, NBODY[msgtype], seqs[topic]))
+            if msgtype in NBODY:
+                data = _cdr_to_ros1(payload, NBODY[msgtype], seqs[topic])
+            else:
+                data = bytes(cdr.cdr_to_ros1(bytes(payload), msgtype))
+            w.write(conns[topic], t_ns, data)
             seqs[topic] += 1
     tmp.rename(bag)
     print(f"  wrote {bag} in {time.perf_counter() - t:.1f} s", flush=True)

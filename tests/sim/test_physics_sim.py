@@ -108,7 +108,8 @@ def test_the_log_reads_back_with_its_frames(sim: PhysicsSimulation, files: Path)
     assert raw.metadata["mass"] == "60"
     assert raw.transforms is not None
     edges = set(zip(raw.transforms.parent, raw.transforms.child, strict=True))
-    assert edges == {("odom", "base_link"), ("base_link", "l_foot"), ("base_link", "r_foot")}
+    assert edges == {("odom", "base_link"), ("base_link", "l_foot"), ("base_link", "r_foot"),
+                     ("base_link", "imu_link")}  # fmt: skip
     toml = (files / "vsfs.toml").read_text()
     assert "ft_sensor_height = 0.04" in toml
 

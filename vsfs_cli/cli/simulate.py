@@ -81,6 +81,25 @@ def simulate(
             help="physics: the scenario file (default: benchmarks/physics/scenarios.toml).",
         ),
     ] = Path("benchmarks/physics/scenarios.toml"),
+    tf_layout: Annotated[
+        str,
+        typer.Option(
+            "--tf-layout",
+            metavar="LAYOUT",
+            show_default=False,
+            help="physics: simple (base -> feet on /tf) or robot (as robot_state_publisher: joint chains, "
+            "turned IMU and F/T frames) (default: simple).",
+        ),
+    ] = "simple",
+    tf_transforms: Annotated[
+        int,
+        typer.Option(
+            "--tf-transforms",
+            metavar="N",
+            help="physics, --tf-layout robot: transforms a /tf message (at least 11; more add arm, "
+            "finger and camera links).",
+        ),
+    ] = 11,
     debug: DebugOpt = False,
 ) -> None:
     """Write a simulated walking log with known slips, its ground truth and a vsfs.toml.
@@ -97,6 +116,8 @@ def simulate(
         changes: dict[str, Any] = {}
         if imu_bias is not None:
             changes["imu_bias"] = _triple(imu_bias, "--imu-bias")
+        if engine != "physics" and (tf_layout != "simple" or tf_transforms != 11):
+            raise ConfigError("--tf-layout and --tf-transforms are for --engine physics")
         if engine == "physics":
             if slips or com_height is not None:
                 raise ConfigError(
@@ -110,7 +131,7 @@ def simulate(
             ):
                 if value is not None:
                     changes[name] = value
-            _simulate_physics(out, clean, scenario, scenarios, changes)
+            _simulate_physics(out, clean, scenario, scenarios, changes, (tf_layout, tf_transforms))
             return
         for name, value, positive in (
             ("heading_deg", heading_deg, False),
@@ -149,12 +170,14 @@ def simulate(
 
 
 def _simulate_physics(
-    out: Path, clean: bool, scenario: str | None, path: Path, changes: dict[str, Any]
+    out: Path, clean: bool, scenario: str | None, path: Path, changes: dict[str, Any], tf: tuple[str, int]
 ) -> None:
     from dataclasses import replace
 
     from vsfs_cli.sim.logfiles import LOG_WRITERS
     from vsfs_cli.sim.physics import PatchSpec, Scenario, simulate_physics, write_physics
+    from vsfs_cli.sim.physics.channels import TF_LAYOUTS
+    from vsfs_cli.sim.physics.robot import MIN_TRANSFORMS
     from vsfs_cli.sim.physics.scenarios import load_scenario
 
     if out.suffix.lower() not in LOG_WRITERS:
@@ -173,7 +196,12 @@ def _simulate_physics(
         scn = replace(scn, **changes)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"invalid simulation settings: {err}") from err
-    sim = simulate_physics(scn)
+    layout, transforms = tf
+    if layout not in TF_LAYOUTS:
+        raise ConfigError(f"--tf-layout {layout!r}: use one of {', '.join(TF_LAYOUTS)}")
+    if layout == "robot" and transforms < MIN_TRANSFORMS:
+        raise ConfigError(f"--tf-transforms {transforms}: the robot layout has at least {MIN_TRANSFORMS}")
+    sim = simulate_physics(scn, layout, transforms)
     paths = write_physics(sim, out)
     fell = " (the robot fell)" if sim.record.fell else ""
     typer.echo(f"simulated {scn.name}: {len(sim.events)} slips, {sim.generation_s:.1f} s{fell}")

@@ -42,7 +42,7 @@ def ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, A
         f = ch.fields
         has_gyro = "gx" in f  # the physics simulator's IMU has a gyro; the LIPM one does not
         return types["sensor_msgs/msg/Imu"](
-            header=header(int(ch.header_ns[i]), IMU_FRAME_ID, i),
+            header=header(int(ch.header_ns[i]), ch.frame_id or IMU_FRAME_ID, i),
             orientation=quat_t(x=f["qx"][i], y=f["qy"][i], z=f["qz"][i], w=f["qw"][i]),
             orientation_covariance=ori_cov,
             angular_velocity=vec_t(x=f["gx"][i], y=f["gy"][i], z=f["gz"][i]) if has_gyro else zero,

@@ -1,14 +1,20 @@
 """What the robot logs, built from the recording: every channel on its own clock, with noise.
 
+Two TF layouts (LogSpec.tf_layout). `simple`, the default:
 - /imu/data (sensor_msgs/Imu, 1 kHz): specific force (+ bias + noise), gyro (+ noise), orientation
-  (+ noise), frame imu_link (aligned with base_link).
+  (+ noise), frame imu_link (aligned with base_link, at its origin: /tf_static says so).
 - /left_foot/wrench, /right_foot/wrench (WrenchStamped, 1 kHz): the ankle F/T sensors, in their own
   frames l_foot / r_foot.
 - /zmp (PointStamped, 500 Hz, optional): the CoP the robot computes from its F/T sensors and its own
   kinematics (odometry), as a robot's balance controller would.
 - /tf (100 Hz... here 200 Hz): odom -> base_link from leg odometry (below), base_link -> l_foot, r_foot
   from the joint encoders (forward kinematics, as robot_state_publisher would publish them).
+- /tf_static: base_link -> imu_link (identity).
 - /joint_states (200 Hz): positions, velocities, efforts.
+`robot` (robot.py): the frames as a real robot publishes them: the IMU turned and offset (its readings
+in its own axes, the specific force at its point), each leg a chain of joint links on /tf (with arms
+and a head, LogSpec.tf_transforms a message, one message per /joint_states tick, LogSpec.tf_rate), the
+hip, sole and turned F/T frames on /tf_static, the wrenches in the F/T frames l_ft / r_ft.
 
 Leg odometry, the robot's own state estimator: the stance foot (the one carrying more measured force,
 switching with hysteresis) is assumed not to move; base = stance foot − R·r_stance, with R from the
@@ -27,6 +33,7 @@ from vsfs_cli.model.signals import Channel
 from vsfs_cli.sim.clocks import sample_clock, truth_at
 from vsfs_cli.sim.gait import ACC_LSB, FORCE_LSB, MSGTYPES, QUAT_LSB, TOPICS, ZMP_LSB
 from vsfs_cli.sim.lipm import quat_matrix
+from vsfs_cli.sim.physics import robot
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.run import Record
 
@@ -38,6 +45,10 @@ RATES = {"imu": 1000.0, "ft": 1000.0, "zmp": 500.0, "tf": 200.0, "joints": 200.0
 TORQUE_LSB = 2.0**-8
 STANCE_SWITCH = 0.6  # the other foot becomes the stance foot when it carries this share of the force
 CONTACT_N = 10.0  # N, a foot's force counts in the CoP above this
+TF_LAYOUTS = ("simple", "robot")
+IMU_FRAME, UPPER_FRAME = "imu_link", "base_link"
+ROBOT_TF_LAG_NS = 150_000  # robot_state_publisher's /tf is logged this long after its /joint_states
+STATIC_LAG_NS = 1_000_000  # /tf_static logged 1 ms after the first stamp
 
 
 @dataclass(frozen=True)
@@ -59,6 +70,9 @@ class LogSpec:
     stamp_jitter_ns: int = 20_000
     max_channel_offset_ns: int = 2_000_000
     transport_delay_ns: tuple[int, int] = (200_000, 2_000_000)
+    tf_layout: str = "simple"  # or "robot" (robot.py)
+    tf_transforms: int = robot.MIN_TRANSFORMS  # robot layout: transforms a /tf message
+    tf_rate: float = RATES["tf"]  # Hz; the robot layout's /joint_states too
 
 
 @dataclass(frozen=True)
@@ -123,12 +137,18 @@ def leg_odometry(rec: Record, quat: F64, fz: F64) -> tuple[F64, F64]:
 
 def build_channels(rec: Record, spec: LogSpec) -> tuple[dict[str, Channel], dict[str, Channel], F64]:
     """(channels of the ROS logs, the CSV's channels: world-frame wrenches and a ZMP, odom base (N, 3))."""
+    if spec.tf_layout not in TF_LAYOUTS:
+        raise ValueError(f"TF layout {spec.tf_layout!r}: use one of {', '.join(TF_LAYOUTS)}")
     grid = Grid(spec.start_ns + np.arange(len(rec), dtype=np.int64) * 1_000_000)
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(spec.seed).spawn(8)]
-    # The robot's own orientation estimate (what its IMU reports), on the grid.
+    # The robot's own orientation estimate of its base, on the grid.
     quat = _nquat(rec.quat + streams[0].normal(0.0, 5e-4, rec.quat.shape))
-    imu = _imu(rec, spec, grid, quat, streams[1])
-    feet = {leg: _wrench(rec, spec, grid, i, leg, streams[2 + i]) for i, leg in enumerate(("left", "right"))}
+    turned = spec.tf_layout == "robot"
+    imu = _imu(rec, spec, grid, quat, turned, streams[1])
+    # the F/T sensors' axes in the foot sensor site's (the robot layout's are turned about z)
+    sensor = [_yaw_quat(robot.FT_YAW_DEG[leg] if turned else 0.0, len(rec)) for leg in ("left", "right")]
+    feet = {leg: _wrench(rec, spec, grid, i, leg, sensor[i], streams[2 + i])
+            for i, leg in enumerate(("left", "right"))}  # fmt: skip
     fz = rec.force[:, :, 2] + streams[4].normal(0.0, 2.0, (2, len(rec)))
     base, _ = leg_odometry(rec, quat, fz)
     foot_rot = [quat_matrix(quat) @ quat_matrix(rec.fk_quat[i]) for i in (0, 1)]
@@ -137,37 +157,59 @@ def build_channels(rec: Record, spec: LogSpec) -> tuple[dict[str, Channel], dict
     channels: dict[str, Channel] = {"imu": imu, **feet}
     if spec.publish_zmp:
         channels["zmp"] = zmp
-    channels["tf"] = _tf(rec, spec, grid, base, quat, streams[6])
-    channels["joint_states"] = _joints(rec, spec, grid, streams[7])
-    world = {leg: _to_world(ch, foot_rot[i], grid) for i, (leg, ch) in enumerate(feet.items())}
+    if turned:  # one TF message per joint-state tick, on the clock the simple layout's /tf has
+        channels["tf"] = _robot_tf(rec, spec, grid, base, quat, streams[6])
+        channels["joint_states"] = _joints(rec, spec, grid, streams[7], channels["tf"])
+    else:
+        channels["tf"] = _tf(rec, spec, grid, base, quat, streams[6])
+        channels["joint_states"] = _joints(rec, spec, grid, streams[7])
+    channels["tf_static"] = _tf_static(spec, grid)
+    world = {leg: _to_world(ch, foot_rot[i] @ quat_matrix(sensor[i]), grid)
+             for i, (leg, ch) in enumerate(feet.items())}  # fmt: skip
     return channels, {"imu": imu, **world, "zmp": zmp}, base
 
 
-def _imu(rec: Record, spec: LogSpec, grid: Grid, quat: F64, rng: np.random.Generator) -> Channel:
+def _yaw_quat(deg: float, n: int) -> F64:
+    return np.tile([np.cos(np.radians(deg) / 2), 0.0, 0.0, np.sin(np.radians(deg) / 2)], (n, 1))
+
+
+def _imu(
+    rec: Record, spec: LogSpec, grid: Grid, quat: F64, turned: bool, rng: np.random.Generator
+) -> Channel:
+    """quat (N, 4): the robot's estimate of its base's orientation on the grid. The noise is drawn in the
+    base's axes in either layout (the same draws: the layouts differ only in how they are published);
+    `turned`: the robot layout's IMU (robot.IMU_QUAT, IMU_OFFSET), the specific force at its point."""
     header, log = _sampled(spec, grid, RATES["imu"], rng)
-    acc = (
-        _value(grid, header, rec.acc)
-        + np.asarray(spec.imu_bias)
-        + rng.normal(0, spec.imu_noise, (len(header), 3))
-    )
-    gyro = _value(grid, header, rec.gyro) + rng.normal(0, spec.gyro_noise, (len(header), 3))
-    q = _q(_nquat(_value(grid, header, quat)), QUAT_LSB)
-    acc = _q(acc, ACC_LSB)
+    acc, gyro = rec.acc, rec.gyro
+    if turned:
+        acc = robot.lever_arm(acc, gyro, rec.quat)
+    acc = _value(grid, header, acc) + rng.normal(0, spec.imu_noise, (len(header), 3))
+    gyro = _value(grid, header, gyro) + rng.normal(0, spec.gyro_noise, (len(header), 3))
+    q = _nquat(_value(grid, header, quat))
+    if turned:
+        acc, gyro, q = robot.to_imu_axes(acc, gyro, q)
+    acc = _q(acc + np.asarray(spec.imu_bias), ACC_LSB)  # the bias is the sensor's: in its own axes
+    q = _q(q, QUAT_LSB)
     fields = {k: acc[:, j] for j, k in enumerate(("ax", "ay", "az"))}
     fields |= {k: q[:, j] for j, k in enumerate(("qw", "qx", "qy", "qz"))}
     fields |= {k: _q(gyro[:, j], 2.0**-14) for j, k in enumerate(("gx", "gy", "gz"))}
-    return Channel(TOPICS["imu"], MSGTYPES["imu"], header, log, fields, frame_id="imu_link")
+    return Channel(TOPICS["imu"], MSGTYPES["imu"], header, log, fields, frame_id=IMU_FRAME)
 
 
-def _wrench(rec: Record, spec: LogSpec, grid: Grid, i: int, leg: str, rng: np.random.Generator) -> Channel:
+def _wrench(
+    rec: Record, spec: LogSpec, grid: Grid, i: int, leg: str, sensor: F64, rng: np.random.Generator
+) -> Channel:
+    """The F/T sensor's wrench in its axes `sensor` (N, 4, in the foot sensor site's), about its origin."""
     header, log = _sampled(spec, grid, RATES["ft"], rng)
     f = _value(grid, header, rec.force[i]) + rng.normal(0, spec.force_noise, (len(header), 3))
     t = _value(grid, header, rec.torque[i]) + rng.normal(0, 0.05, (len(header), 3))
-    f, t = _q(f, FORCE_LSB), _q(t, TORQUE_LSB)
+    inv = sensor[: len(header)] * np.array([1.0, -1.0, -1.0, -1.0])  # the same draws in either layout
+    f, t = _q(robot.quat_rotate(inv, f), FORCE_LSB), _q(robot.quat_rotate(inv, t), TORQUE_LSB)
     fields = {k: f[:, j] for j, k in enumerate(("fx", "fy", "fz"))} | {
         k: t[:, j] for j, k in enumerate(("tx", "ty", "tz"))
     }
-    return Channel(TOPICS[leg], MSGTYPES[leg], header, log, fields, frame_id=FRAMES[leg])
+    frame = robot.SENSOR[leg] if spec.tf_layout == "robot" else FRAMES[leg]
+    return Channel(TOPICS[leg], MSGTYPES[leg], header, log, fields, frame_id=frame)
 
 
 def _nearest(grid: Grid, header: F64) -> F64:
@@ -209,7 +251,7 @@ def _zmp(
 
 
 def _tf(rec: Record, spec: LogSpec, grid: Grid, base: F64, quat: F64, rng: np.random.Generator) -> Channel:
-    header, log = _sampled(spec, grid, RATES["tf"], rng)
+    header, log = _sampled(spec, grid, spec.tf_rate, rng)
     k = _nearest(grid, header)
     fields: dict[str, F64] = {}
     for name, p, q in (
@@ -217,33 +259,88 @@ def _tf(rec: Record, spec: LogSpec, grid: Grid, base: F64, quat: F64, rng: np.ra
         ("l", rec.fk_pos[0], rec.fk_quat[0]),
         ("r", rec.fk_pos[1], rec.fk_quat[1]),
     ):
-        qn = _nquat(q[k])
-        for j, axis in enumerate("xyz"):
-            fields[f"{name}_{axis}"] = p[k, j]
-        for j, axis in enumerate(("qw", "qx", "qy", "qz")):
-            fields[f"{name}_{axis}"] = qn[:, j]
+        _put(fields, name, p[k], q[k])
     return Channel("/tf", TF_TYPE, header, log, fields, frame_id="odom")
 
 
-TF_EDGES = (
-    ("base", "odom", "base_link"),
-    ("l", "base_link", FRAMES["left"]),
-    ("r", "base_link", FRAMES["right"]),
+def _put(fields: dict[str, F64], name: str, p: F64, q: F64) -> None:
+    qn = _nquat(q)
+    for j, axis in enumerate("xyz"):
+        fields[f"{name}_{axis}"] = p[:, j]
+    for j, axis in enumerate(("qw", "qx", "qy", "qz")):
+        fields[f"{name}_{axis}"] = qn[:, j]
+
+
+def _robot_tf(
+    rec: Record, spec: LogSpec, grid: Grid, base: F64, quat: F64, rng: np.random.Generator
+) -> Channel:
+    """The robot layout's /tf: at each /joint_states tick, odom -> base_link and every moving joint."""
+    header, log = _sampled(spec, grid, spec.tf_rate, rng)
+    k = _nearest(grid, header)
+    # rec.joints are read after each MuJoCo step, the poses (fk_pos, base, IMU) before it: the angles of
+    # the row before are the ones of this row's poses (the chain then gives fk_pos exactly)
+    before = np.maximum(k - 1, 0)
+    angles = {name: rec.joints[before, j] for j, name in enumerate(rec.joint_names)}
+    t = (header - grid.stamp_ns[0]) / 1e9
+    poses = robot.link_poses(robot.moving_links(spec.tf_transforms), angles, t, (base[k], quat[k]))
+    fields: dict[str, F64] = {}
+    for child, (p, q) in poses.items():
+        _put(fields, child, p, q)
+    return Channel("/tf", TF_TYPE, header, log, fields, frame_id="odom")
+
+
+def _tf_static(spec: LogSpec, grid: Grid) -> Channel:
+    """/tf_static: one message at the log's start (latched)."""
+    fields: dict[str, F64] = {}
+    for name, _, _, origin, q in _static_edges(spec):
+        _put(fields, name, np.array([origin]), np.array([q]))
+    t0 = grid.stamp_ns[:1]
+    return Channel("/tf_static", TF_TYPE, t0, t0 + STATIC_LAG_NS, fields, frame_id=UPPER_FRAME)
+
+
+def _static_edges(
+    spec: LogSpec,
+) -> list[tuple[str, str, str, tuple[float, float, float], tuple[float, float, float, float]]]:
+    if spec.tf_layout == "robot":
+        return [
+            (link.child, link.parent, link.child, link.origin, link.quat) for link in robot.static_links()
+        ]
+    return [("imu", UPPER_FRAME, IMU_FRAME, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))]
+
+
+def edge_names(spec: LogSpec, role: str) -> list[tuple[str, str, str]]:
+    """(field name, parent, child) of every transform in a message of the tf / tf_static channel."""
+    if role == "tf_static":
+        return [(name, parent, child) for name, parent, child, _, _ in _static_edges(spec)]
+    if spec.tf_layout == "robot":
+        return [(link.child, link.parent, link.child) for link in robot.moving_links(spec.tf_transforms)]
+    return list(SIMPLE_TF_EDGES)
+
+
+SIMPLE_TF_EDGES = (
+    ("base", "odom", UPPER_FRAME),
+    ("l", UPPER_FRAME, FRAMES["left"]),
+    ("r", UPPER_FRAME, FRAMES["right"]),
 )
 
 
-def tf_edges(ch: Channel, i: int) -> list[tuple[int, str, str, tuple[float, ...]]]:
-    """(stamp_ns, parent, child, (x, y, z, qw, qx, qy, qz)) of /tf message i."""
+def tf_edges(spec: LogSpec, ch: Channel, role: str, i: int) -> list[tuple[int, str, str, tuple[float, ...]]]:
+    """(stamp_ns, parent, child, (x, y, z, qw, qx, qy, qz)) of message i of the tf / tf_static channel."""
     f, stamp = ch.fields, int(ch.header_ns[i])
     keys = ("x", "y", "z", "qw", "qx", "qy", "qz")
     return [
         (stamp, parent, child, tuple(float(f[f"{name}_{k}"][i]) for k in keys))
-        for name, parent, child in TF_EDGES
+        for name, parent, child in edge_names(spec, role)
     ]
 
 
-def _joints(rec: Record, spec: LogSpec, grid: Grid, rng: np.random.Generator) -> Channel:
-    header, log = _sampled(spec, grid, RATES["joints"], rng)
+def _joints(
+    rec: Record, spec: LogSpec, grid: Grid, rng: np.random.Generator, tf: Channel | None = None
+) -> Channel:
+    if tf is None:
+        header, log = _sampled(spec, grid, RATES["joints"], rng)
+    else:  # the joint states robot_state_publisher turned into `tf`, logged just before it
+        header, log = tf.header_ns, tf.log_ns - ROBOT_TF_LAG_NS
     k = _nearest(grid, header)
     fields: dict[str, F64] = {}
     for kind, values in (("position", rec.joints), ("velocity", rec.joint_vel), ("effort", rec.joint_effort)):

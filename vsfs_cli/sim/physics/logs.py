@@ -20,9 +20,10 @@ import numpy as np
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.signals import Channel
 from vsfs_cli.sim.logfiles import LOG_FORMATS, LOG_WRITERS, _fmt, _refuse_disagreeing_config, _write_table
-from vsfs_cli.sim.physics.channels import LogSpec, build_channels, tf_edges
+from vsfs_cli.sim.physics.channels import RATES, TF_LAYOUTS, LogSpec, build_channels, tf_edges
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.plan import Reference
+from vsfs_cli.sim.physics.robot import MIN_TRANSFORMS
 from vsfs_cli.sim.physics.run import Record, run
 from vsfs_cli.sim.physics.scenario import Scenario
 from vsfs_cli.sim.physics.truth import LEGS, TruthEvent, slip_events, slip_labels, speeds
@@ -56,22 +57,37 @@ class PhysicsSimulation:
 
     @property
     def extra_metadata(self) -> dict[str, str]:
-        return {"generator": "vsfs simulate --engine physics", "scenario": self.scenario.name}
+        return {"generator": "vsfs simulate --engine physics", "scenario": self.scenario.name,
+                "tf_layout": self.spec.tf_layout}  # fmt: skip
 
     def tf_edges(self, role: str, i: int) -> list[tuple[int, str, str, tuple[float, ...]]]:
-        return tf_edges(self.channels[role], i)
+        return tf_edges(self.spec, self.channels[role], role, i)
 
 
-def simulate_physics(scn: Scenario) -> PhysicsSimulation:
-    """Run the scenario in MuJoCo and build its log channels and truth."""
+def simulate_physics(
+    scn: Scenario,
+    tf_layout: str = "simple",
+    tf_transforms: int = MIN_TRANSFORMS,
+    tf_rate: float | None = None,
+) -> PhysicsSimulation:
+    """Run the scenario in MuJoCo and build its log channels and truth. tf_layout: "simple" (base ->
+    feet on /tf) or "robot" (robot.py: joint chains, tf_transforms a /tf message); tf_rate: /tf's Hz
+    (default channels.RATES; the robot layout's /joint_states too)."""
     import time
 
+    if tf_layout not in TF_LAYOUTS:
+        raise ConfigError(f"--tf-layout {tf_layout!r}: use one of {', '.join(TF_LAYOUTS)}")
+    if tf_layout == "robot" and tf_transforms < MIN_TRANSFORMS:
+        raise ConfigError(f"--tf-transforms {tf_transforms}: the robot layout has at least {MIN_TRANSFORMS}")
+    if tf_rate is not None and not 0 < tf_rate <= 1000:
+        raise ConfigError(f"TF rate {tf_rate:g} Hz: must be in (0, 1000]")
     t0 = time.perf_counter()
     rec, ref = run(scn)
     spec = LogSpec(
         mass=rec.mass, com_height=rec.com_height, imu_noise=scn.imu_noise, gyro_noise=scn.gyro_noise,
         force_noise=scn.force_noise, imu_bias=scn.imu_bias, heading_deg=scn.heading_deg, seed=scn.seed,
-        publish_zmp=scn.publish_zmp,
+        publish_zmp=scn.publish_zmp, tf_layout=tf_layout, tf_transforms=tf_transforms,
+        tf_rate=RATES["tf"] if tf_rate is None else tf_rate,
     )  # fmt: skip
     channels, csv_channels, odom = build_channels(rec, spec)
     events = tuple(slip_events(rec))
