@@ -116,3 +116,26 @@ def test_lipm_kinematic_log_still_feet_at_any_tf_rate(rate: float) -> None:
     # v_foot = v_b + d(R r)/dt = 0 in stance; with the trunk turning slowly d(R r)/dt ≈ R ṙ
     v = sim.truth.com_vel[k] + world_rate
     assert np.median(np.abs(v[stance])) < 0.01
+
+
+@pytest.mark.parametrize(
+    ("imu_edge", "lever"),
+    [
+        (("base_link", "imu_link", (0.05, 0.0, 0.2), True), (-0.05, 0.0, -0.2)),  # fixed, offset
+        (("base_link", "imu_link", (0.0, 0.0, 0.0), True), None),  # at the base's origin
+        (("base_link", "imu_link", (0.05, 0.0, 0.2), False), None),  # moving (a head IMU): not fixed
+    ],
+)
+def test_the_lever_arm_is_the_base_origin_seen_from_a_fixed_imu(
+    imu_edge: tuple[str, str, tuple[float, float, float], bool], lever: tuple[float, float, float] | None
+) -> None:
+    kin, warnings = foot_kinematics(
+        _tree([*ROBOT, imu_edge]), STAMPS, ChannelParams(), "imu_link", _wrenches("*_foot"), None, 0.04
+    )
+    assert kin is not None
+    assert warnings == []
+    if lever is None:
+        assert kin.lever is None
+    else:
+        assert kin.lever is not None
+        np.testing.assert_allclose(kin.lever, lever)

@@ -447,5 +447,5 @@ def _kinematics(
     warnings += more
     if kin is not None:
         out.update(left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
-                   right_rate_in_imu=kin.right_rate, kinematics=kin.frames)  # fmt: skip
+                   right_rate_in_imu=kin.right_rate, kinematics=kin.frames, imu_lever=kin.lever)  # fmt: skip
     return out, warnings

@@ -7,7 +7,8 @@ Frames (each can be set under [channels]; the defaults are found from the tree):
   the one frame below the base named like that foot (l_sole, left_foot, r_ankle, ...).
 - IMU: `imu_frame`, else the IMU message's frame_id. Missing from TF, or not below the base: taken as
   the base frame, with a warning (an IMU mounted away from the base link then adds ω × offset to every
-  contact-point velocity).
+  contact-point velocity). Fixed to the base away from its origin: `Kinematics.lever`, with which the
+  fused detector carries the IMU's readings to the base's origin (core.fused).
 Only the edges below the base are used. odom -> base_link is the robot's own estimate, often leg
 odometry that assumes the stance foot is fixed: the very slips we look for fool it, so it is never read.
 The contact point is the foot's centre of pressure, on the sole ft_sensor_height below the foot frame
@@ -60,6 +61,7 @@ class Kinematics:
     right_rate: F64
     frames: str  # "base: imu, left, right"
     tf_period_ns: int  # the longest median interval of the base -> foot edges' samples (0: static)
+    lever: F64 | None = None  # (3,) the base's origin in the IMU frame, m, if TF fixes the IMU away from it
 
 
 def _is_world(frame: str) -> bool:
@@ -157,6 +159,7 @@ def foot_kinematics(
         imu = base
     p_imu, q_imu = tree.pose_below(base, imu, stamps)
     inv = _conj(q_imu)
+    lever = _lever(tree, base, imu, p_imu[:1], inv[:1])
     period = _tf_period(tree, base, [frames["left"], frames["right"], imu])
     step_ns = int(np.median(np.diff(stamps))) if len(stamps) > 1 else 1
     h = max(RATE_ROWS, round(period / step_ns)) if period else RATE_ROWS
@@ -180,8 +183,19 @@ def foot_kinematics(
             warnings.append(f"TF {tree.edges[c].parent} -> {c} covers only {span} of the log: the foot "
                             "kinematics beyond it are held, stale")  # fmt: skip
     described = f"{base}: imu {imu}, left {frames['left']}, right {frames['right']}"
-    kin = Kinematics(points["left"], points["right"], rates["left"], rates["right"], described, period)
+    kin = Kinematics(points["left"], points["right"], rates["left"], rates["right"], described, period, lever)
     return kin, warnings
+
+
+def _lever(tree: TfTree, base: str, imu: str, p_imu: F64, inv: F64) -> F64 | None:
+    """The base frame's origin in the IMU frame (3,) when the IMU is fixed to the base (static edges
+    between them) away from that origin; else None. The fused detector then estimates the velocity of
+    the base's origin, so that where the IMU is mounted does not change what it finds."""
+    fixed = all(len(tree.edges[c].t) == 1 for c in _edges_between(tree, base, imu))
+    if not fixed or not len(p_imu) or not np.any(p_imu[0]):
+        return None
+    lever: F64 = rotate(inv, -p_imu)[0]
+    return lever
 
 
 def _conj(q: F64) -> F64:

@@ -18,6 +18,7 @@ from typing import Literal
 
 import numpy as np
 
+from vsfs_cli.core.frames import rotate
 from vsfs_cli.core.friction import LOADED_SHARE, foot_friction, stance_steps, traction_ratio
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity
 from vsfs_cli.core.runs import runs, schmitt
@@ -161,18 +162,32 @@ def _velocities(
     quat = sig.imu_quat / np.linalg.norm(sig.imu_quat, axis=1, keepdims=True)
     vel = np.full((len(sig), 2, 2), np.nan)
     noise = 0.0
+    lever = sig.imu_lever if sig.imu_gyro is not None else None
     for a, b in sig.segment_ranges():
         gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
+        acc, shift = acc_w[a:b], np.zeros(3)
+        if lever is not None and gyro is not None and b - a > 1:
+            acc, shift = acc + rotate(_lever_acceleration(gyro, lever, T), quat[a:b]), lever
         feet = ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
         u = np.stack(
-            [relative_velocity(quat[a:b], gyro, r[a:b], None if rr is None else rr[a:b], T, p.rate_rows)
-             for r, rr in feet],
+            [relative_velocity(quat[a:b], gyro, r[a:b] - shift, None if rr is None else rr[a:b], T,
+                               p.rate_rows) for r, rr in feet],
             axis=1,
         )  # fmt: skip
-        m = estimate_motion(acc_w[a:b], u, contact[a:b], T, p)
+        m = estimate_motion(acc, u, contact[a:b], T, p)
         vel[a:b] = m.contact_vel[:, :, :2]
         noise = max(noise, m.odometry_noise)
     return vel, noise
+
+
+def _lever_acceleration(gyro: F64, r: F64, T: float) -> F64:
+    """α × r + ω × (ω × r), (N, 3) IMU frame: how much more than the IMU a point r (3,) of its rigid
+    body accelerates (the base's origin: the velocity estimated is then that of the base, wherever the
+    IMU sits). α by central differences: its integral telescopes, so the gyro's noise does not add up
+    in the velocity, and a touchdown's jolt cancels where the IMU felt it."""
+    alpha = np.gradient(gyro, T, axis=0)
+    out: F64 = np.cross(alpha, r) + np.cross(gyro, np.cross(gyro, r))
+    return out
 
 
 def _score_events(

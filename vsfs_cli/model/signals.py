@@ -151,6 +151,8 @@ class Signals:
     left_rate_in_imu, right_rate_in_imu: (N, 3) the velocity of the foot's material point there, IMU
                 frame, m/s (ṙ of v = v_b + R(ω × r + ṙ)).
     kinematics: the TF frames they came from, as "base: imu, left, right" ('' when none).
+    imu_lever:  (3,) the base frame's origin in the IMU frame, m, when TF fixes the IMU to the base away
+                from it, or None: the fused detector then estimates the velocity of the base's origin.
     """
 
     stamp_ns: I64
@@ -172,6 +174,7 @@ class Signals:
     left_rate_in_imu: F64 | None = None
     right_rate_in_imu: F64 | None = None
     kinematics: str = ""
+    imu_lever: F64 | None = None
 
     def __len__(self) -> int:
         return len(self.stamp_ns)
