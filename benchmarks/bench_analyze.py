@@ -4,12 +4,16 @@
     python benchmarks/bench_analyze.py --hour          # also the 1-hour MCAP: time and peak RSS
     python benchmarks/bench_analyze.py --no-peer       # skip (b), which takes about a minute
     python benchmarks/bench_analyze.py --fused-only    # only the fused detector vs paper on the TF log
+    python benchmarks/bench_analyze.py --robot-only    # only (e): the robot-layout logs (--hour: the hour)
 
 (a) `vsfs analyze LOG --format csv` in a fresh process (what a user waits for, imports included);
 (b) the peer script (benchmarks/peer_script.py): mcap-ros2-support + pandas + filterpy;
 (c) the floor (benchmarks/floors.py): read and decompress every chunk / fetch every row, parse nothing.
 (d) the fused detector's cost: the 5-minute log with base -> foot TF at 500 Hz (and a gyro), analysed
     with `--detector paper` and `--detector fused`, interleaved; the ratio fused / paper.
+(e) the robot-layout logs (benchmarks/robot_logs.py: /tf at 500 Hz with 11 or 30 transforms a message,
+    a turned and offset IMU, F/T frames on /tf_static): the 5-minute MCAP (11 and 30), its ROS 1 bag and
+    ROS 2 sqlite3 bag (11), fused and paper on the MCAP (11); with --hour the 1-hour MCAP.
 Times are the best of --repeat runs with a warm page cache; peak RSS from /usr/bin/time -v.
 Logs are generated with the project's simulator and cached in --work.
 """
@@ -110,6 +114,44 @@ def bench_detectors(work: Path, minutes: float, repeat: int) -> dict[str, object
         "fused_over_paper": best_of["fused"] / best_of["paper"],
         "runs": times,
     }
+
+
+def bench_robot(work: Path, repeat: int, hour: bool) -> dict[str, object]:
+    """(e): vsfs analyze --format csv (fused; paper on the 11-transform MCAP) on the robot-layout logs,
+    with the floor of each, time and peak RSS."""
+    from robot_logs import robot_hour, robot_logs
+
+    out = work / "out_robot"
+    res: dict[str, object] = {}
+    cases: list[tuple[str, Path, Callable[[Path], int], tuple[str, ...]]] = []
+    for n in (11, 30):
+        mcap, bag1, bag2 = robot_logs(work, n)
+        cases.append((f"mcap_tf{n}", mcap, floors.floor_mcap, ("fused", "paper") if n == 11 else ("fused",)))
+        if n == 11:
+            cases += [("bag_tf11", bag1, floors.floor_rosbag1, ("fused",)),
+                      ("ros2_tf11", bag2, floors.floor_rosbag2_sqlite, ("fused",))]  # fmt: skip
+    if hour:
+        cases.append(("mcap_tf11_hour", robot_hour(work), floors.floor_mcap, ("fused",)))
+    for name, log, floor, detectors in cases:
+        runs = 1 if name.endswith("hour") else repeat
+        floor(log)  # warm the page cache
+        row: dict[str, object] = {"log": str(log), "floor_s": best(lambda: floor(log), runs)}  # noqa: B023
+        if log.suffix == ".mcap":
+            row["messages"] = _count(log)
+        for det in detectors:
+            args = ["analyze", str(log), "--out", str(out), "--format", "csv", "--detector", det]
+            try:
+                timed = [run_vsfs(args, out) for _ in range(runs)]
+                row[f"{det}_s"], row[f"{det}_rss_mib"] = min(t[0] for t in timed), max(t[1] for t in timed)
+            except RuntimeError as err:
+                row[f"{det}_s"] = f"failed: {str(err).splitlines()[-1][:200]}"
+        if isinstance(row.get("fused_s"), float):
+            row["a_over_c"] = row["fused_s"] / row["floor_s"]  # type: ignore[operator]
+        if isinstance(row.get("paper_s"), float) and isinstance(row.get("fused_s"), float):
+            row["fused_over_paper"] = row["fused_s"] / row["paper_s"]  # type: ignore[operator]
+        res[name] = row
+        print(f"(e) {name}: {_fmt({k: v for k, v in row.items() if k != 'log'})}", flush=True)
+    return res
 
 
 def _mcap_messages(path: Path):
@@ -259,8 +301,16 @@ def main() -> None:
     ap.add_argument("--hour", action="store_true", help="also the 60-minute MCAP (time, peak RSS)")
     ap.add_argument("--json", type=Path, help="write all figures to this file")
     ap.add_argument("--fused-only", action="store_true", help="only (d): fused vs paper on the TF log")
+    ap.add_argument("--robot-only", action="store_true", help="only (e): the robot-layout logs")
+    ap.add_argument("--no-robot", action="store_true", help="skip (e)")
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
+    if args.robot_only:
+        text = json.dumps(bench_robot(args.work, args.repeat, args.hour), indent=2, default=float)
+        if args.json:
+            args.json.write_text(text + "\n")
+        print(text)
+        return
     if args.fused_only:
         d = bench_detectors(args.work, args.minutes, args.repeat)
         print(f"(d) TF log, --detector paper {d['paper_s']:.2f} s, fused {d['fused_s']:.2f} s: "
@@ -361,6 +411,9 @@ def main() -> None:
             f"peak RSS {r:.0f} MiB (goal <= 2560)",
             flush=True,
         )
+
+    if not args.no_robot:
+        res["robot_layout"] = bench_robot(args.work, args.repeat, args.hour)
 
     text = json.dumps(res, indent=2, default=float)
     if args.json:

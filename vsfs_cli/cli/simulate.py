@@ -176,8 +176,7 @@ def _simulate_physics(
 
     from vsfs_cli.sim.logfiles import LOG_WRITERS
     from vsfs_cli.sim.physics import PatchSpec, Scenario, simulate_physics, write_physics
-    from vsfs_cli.sim.physics.channels import TF_LAYOUTS
-    from vsfs_cli.sim.physics.robot import MIN_TRANSFORMS
+    from vsfs_cli.sim.physics.logs import check_layout
     from vsfs_cli.sim.physics.scenarios import load_scenario
 
     if out.suffix.lower() not in LOG_WRITERS:
@@ -186,6 +185,7 @@ def _simulate_physics(
         )
     if clean and scenario:
         raise ConfigError("--clean and --scenario contradict each other; use one")
+    check_layout(*tf)
     if scenario:
         scn = load_scenario(path, scenario)
     elif clean:
@@ -196,12 +196,7 @@ def _simulate_physics(
         scn = replace(scn, **changes)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"invalid simulation settings: {err}") from err
-    layout, transforms = tf
-    if layout not in TF_LAYOUTS:
-        raise ConfigError(f"--tf-layout {layout!r}: use one of {', '.join(TF_LAYOUTS)}")
-    if layout == "robot" and transforms < MIN_TRANSFORMS:
-        raise ConfigError(f"--tf-transforms {transforms}: the robot layout has at least {MIN_TRANSFORMS}")
-    sim = simulate_physics(scn, layout, transforms)
+    sim = simulate_physics(scn, *tf)
     paths = write_physics(sim, out)
     fell = " (the robot fell)" if sim.record.fell else ""
     typer.echo(f"simulated {scn.name}: {len(sim.events)} slips, {sim.generation_s:.1f} s{fell}")

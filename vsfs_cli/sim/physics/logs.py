@@ -75,12 +75,7 @@ def simulate_physics(
     (default channels.RATES; the robot layout's /joint_states too)."""
     import time
 
-    if tf_layout not in TF_LAYOUTS:
-        raise ConfigError(f"--tf-layout {tf_layout!r}: use one of {', '.join(TF_LAYOUTS)}")
-    if tf_layout == "robot" and tf_transforms < MIN_TRANSFORMS:
-        raise ConfigError(f"--tf-transforms {tf_transforms}: the robot layout has at least {MIN_TRANSFORMS}")
-    if tf_rate is not None and not 0 < tf_rate <= 1000:
-        raise ConfigError(f"TF rate {tf_rate:g} Hz: must be in (0, 1000]")
+    check_layout(tf_layout, tf_transforms, tf_rate)
     t0 = time.perf_counter()
     rec, ref = run(scn)
     spec = LogSpec(
@@ -93,6 +88,27 @@ def simulate_physics(
     events = tuple(slip_events(rec))
     return PhysicsSimulation(scn, spec, channels, csv_channels, rec, ref, odom, events,
                              time.perf_counter() - t0)  # fmt: skip
+
+
+def check_layout(tf_layout: str, tf_transforms: int, tf_rate: float | None = None) -> None:
+    """ConfigError unless the TF layout settings are ones build_channels takes."""
+    if tf_layout not in TF_LAYOUTS:
+        raise ConfigError(f"--tf-layout {tf_layout!r}: use one of {', '.join(TF_LAYOUTS)}")
+    if tf_layout == "robot" and tf_transforms < MIN_TRANSFORMS:
+        raise ConfigError(f"--tf-transforms {tf_transforms}: the robot layout has at least {MIN_TRANSFORMS}")
+    if tf_rate is not None and not 0 < tf_rate <= 1000:
+        raise ConfigError(f"TF rate {tf_rate:g} Hz: must be in (0, 1000]")
+
+
+def with_layout(
+    sim: PhysicsSimulation, tf_layout: str, tf_transforms: int = MIN_TRANSFORMS, tf_rate: float | None = None
+) -> PhysicsSimulation:
+    """The same recording published in another TF layout (no new MuJoCo run; the same noise draws)."""
+    check_layout(tf_layout, tf_transforms, tf_rate)
+    spec = dataclasses.replace(sim.spec, tf_layout=tf_layout, tf_transforms=tf_transforms,
+                               tf_rate=sim.spec.tf_rate if tf_rate is None else tf_rate)  # fmt: skip
+    channels, csv_channels, odom = build_channels(sim.record, spec)
+    return dataclasses.replace(sim, spec=spec, channels=channels, csv_channels=csv_channels, odom=odom)
 
 
 def write_physics(sim: PhysicsSimulation, path: Path, fmt: str | None = None) -> list[Path]:

@@ -1,0 +1,167 @@
+"""`vsfs simulate --engine physics --tf-layout robot`: the walk as a robot's robot_state_publisher and
+drivers publish it, and the analysis finds the same slips in it as in the simple layout."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+pytest.importorskip("mujoco")
+
+import vsfs_cli
+from vsfs_cli.align.tftree import TfTree, quat_mul, rotate
+from vsfs_cli.cli.app import app
+from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.readers import read_log
+from vsfs_cli.sim.physics import PhysicsSimulation, robot
+from vsfs_cli.sim.physics.model import JOINTS
+
+SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
+runner = CliRunner()
+
+
+def _yaw(deg: float, n: int) -> np.ndarray:
+    half = np.radians(deg) / 2
+    return np.tile([np.cos(half), 0.0, 0.0, np.sin(half)], (n, 1))
+
+
+@pytest.mark.parametrize(("name", "count"), [("robot", 11), ("robot30", 30)])
+def test_each_tf_message_holds_every_moving_joint(
+    layout_sims: dict[str, PhysicsSimulation], name: str, count: int
+) -> None:
+    sim = layout_sims[name]
+    tf, joints = sim.channels["tf"], sim.channels["joint_states"]
+    np.testing.assert_array_equal(tf.header_ns, joints.header_ns)  # one message per joint-state tick
+    edges = sim.tf_edges("tf", 0)
+    assert len(edges) == count
+    children = [child for _, _, child, _ in edges]
+    assert len(set(children)) == count
+    assert ("odom", "base_link") in {(parent, child) for _, parent, child, _ in edges}
+    # each leg is a chain of moving joint links from the fixed hip frame down to the foot
+    parents = {child: parent for _, parent, child, _ in edges}
+    for p in ("l_", "r_"):
+        node, links = f"{p}foot_link", 0
+        while node != f"{p}hip":
+            node, links = parents[node], links + 1
+        assert links == (6 if count >= robot.FULL_LEGS else 3)
+
+
+def test_the_published_chain_puts_the_ft_sensor_where_mujoco_has_it(
+    layout_sims: dict[str, PhysicsSimulation], layout_logs: dict[str, Path]
+) -> None:
+    """Composed from the log's /tf and /tf_static as read back, base_link -> l_ft / r_ft is MuJoCo's
+    foot sensor site (fk_pos, fk_quat), turned by the sensor's mounting."""
+    sim = layout_sims["robot"]
+    raw = read_log(layout_logs["robot"], ChannelParams())
+    assert raw.transforms is not None
+    tree = TfTree(raw.transforms)
+    stamps = sim.channels["tf"].header_ns[1:]  # the first row has no joint reading before it
+    rows = np.round((stamps - sim.stamp_ns[0]) / 1e6).astype(int)
+    for i, leg in enumerate(("left", "right")):
+        p, q = tree.pose_below("base_link", robot.SENSOR[leg], stamps)
+        np.testing.assert_allclose(p, sim.record.fk_pos[i, rows], atol=1e-9)
+        want = quat_mul(sim.record.fk_quat[i, rows], _yaw(robot.FT_YAW_DEG[leg], len(rows)))
+        np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", q, want)), 1.0, atol=1e-9)
+    assert raw.channels["left"].frame_id == "l_ft"
+    assert raw.channels["imu"].frame_id == "imu_link"
+
+
+def test_the_turned_imu_reads_in_its_own_axes_at_its_own_point(
+    layout_sims: dict[str, PhysicsSimulation],
+) -> None:
+    """The robot layout's IMU, upside down: its z axis points down in the world, and its specific force,
+    rotated to the world with its own orientation, integrates to the velocity change of its own point
+    (base velocity + R(ω × r)), not of the base's origin."""
+    rec = layout_sims["robot"].record
+    acc, gyro, quat = robot.to_imu_axes(robot.lever_arm(rec.acc, rec.gyro, rec.quat), rec.gyro, rec.quat)
+    assert rotate(quat[:1], np.array([[0.0, 0.0, 1.0]]))[0, 2] < -0.99
+    np.testing.assert_allclose(rotate(quat, gyro), rotate(rec.quat, rec.gyro), atol=1e-12)
+    world = rotate(quat, acc) - np.array([0.0, 0.0, 9.806])
+    integral = np.concatenate([np.zeros((1, 3)), np.cumsum(world, axis=0) / 1000])
+    base = np.gradient(rec.base_pos, 0.001, axis=0)
+    point = base + rotate(rec.quat, np.cross(rec.gyro, np.asarray(robot.IMU_OFFSET)))
+    w = 100  # as test_physics_sim's test_the_imu_measures_the_motion: over 100 ms, RMS
+
+    def rms(vel: np.ndarray) -> float:
+        err = (integral[w + 1 :] - integral[1:-w]) - (vel[w:] - vel[:-w])
+        return float(np.sqrt((err**2).mean()))
+
+    assert rms(point) < 0.005
+    assert rms(base) > 2 * rms(point)  # the base's origin moves otherwise: the lever arm is in it
+
+
+def test_the_analysis_finds_base_feet_and_imu_in_the_robot_tree(layout_logs: dict[str, Path]) -> None:
+    result = vsfs_cli.analyze(layout_logs["robot"], detector="fused")
+    assert result.signals.kinematics == "base_link: imu imu_link, left l_ft, right r_ft"
+    assert result.warnings == ()
+    # the base's origin seen from the IMU: −R_biᵀ r, the lever arm the fused detector carries it by
+    q_bi = np.array([robot.IMU_QUAT])
+    want = rotate(q_bi * np.array([1.0, -1.0, -1.0, -1.0]), -np.array([robot.IMU_OFFSET]))[0]
+    assert result.signals.imu_lever is not None
+    np.testing.assert_allclose(result.signals.imu_lever, want, atol=1e-12)
+
+
+def test_the_fused_detector_finds_the_same_slips_in_either_layout(layout_logs: dict[str, Path]) -> None:
+    """The same recording, published as `simple` (IMU at the base's origin, base -> foot) and as
+    `robot` (IMU turned and offset, joint chains, turned F/T frames): the same events, to 3 ms (the
+    IMU samples a touchdown's jolt at its own instants: the lever-arm term differs there for a row)."""
+    simple = vsfs_cli.analyze(layout_logs["simple"], detector="fused").events
+    robot_ = vsfs_cli.analyze(layout_logs["robot"], detector="fused").events
+    assert len(simple) >= 3
+    assert list(robot_["leg"]) == list(simple["leg"])
+    np.testing.assert_allclose(robot_["start_s"], simple["start_s"], atol=0.0031)
+    np.testing.assert_allclose(robot_["end_s"], simple["end_s"], atol=0.0031)
+
+
+def _samples() -> list[Path]:
+    def is_log(p: Path) -> bool:
+        return p.is_dir() or (p.suffix in {".mcap", ".bag", ".csv"} and ".truth" not in p.name)
+
+    return sorted(p for p in SAMPLES.iterdir() if is_log(p))
+
+
+def test_no_imu_frame_warning_on_the_projects_own_logs(layout_logs: dict[str, Path]) -> None:
+    """Issue 21, item 11: the simulator publishes the IMU frame it uses (base_link -> imu_link, in both
+    layouts), and no sample log warns about its IMU frame."""
+    logs = [*layout_logs.values(), *_samples()]
+    assert len(logs) > 6
+    for log in logs:
+        warnings = vsfs_cli.analyze(log, detector="fused").warnings
+        assert not [w for w in warnings if "IMU" in w], (log.name, warnings)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--tf-layout", "urdf"], "use one of simple, robot"),
+        (["--tf-layout", "robot", "--tf-transforms", "5"], "at least 11"),
+    ],
+)
+def test_bad_layouts_are_refused_before_simulating(tmp_path: Path, args: list[str], message: str) -> None:
+    result = runner.invoke(app, ["simulate", str(tmp_path / "x.mcap"), "--engine", "physics", *args])
+    assert result.exit_code == 2
+    assert message in result.output
+    assert not list(tmp_path.iterdir())
+
+
+def test_layouts_are_for_the_physics_engine(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["simulate", str(tmp_path / "x.mcap"), "--tf-layout", "robot"])
+    assert result.exit_code == 2
+    assert "for --engine physics" in result.output
+
+
+def test_simulate_writes_the_robot_layout(tmp_path: Path) -> None:
+    log = tmp_path / "walk.mcap"
+    result = runner.invoke(app, ["simulate", str(log), "--engine", "physics", "--clean", "--steps", "1",
+                                 "--tf-layout", "robot", "--tf-transforms", "20"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    raw = read_log(log, ChannelParams())
+    assert raw.transforms is not None
+    dynamic = ~raw.transforms.static
+    messages = len(np.unique(raw.transforms.log_ns[dynamic]))
+    assert int(dynamic.sum()) == 20 * messages
+    children = set(raw.transforms.child)
+    assert {"imu_link", "l_ft", "r_ft", "l_sole", "r_sole", *(f"l_{j}_link" for j in JOINTS[:2])} <= children
