@@ -107,13 +107,21 @@ def test_the_analysis_finds_base_feet_and_imu_in_the_robot_tree(layout_logs: dic
 def test_the_fused_detector_finds_the_same_slips_in_either_layout(layout_logs: dict[str, Path]) -> None:
     """The same recording, published as `simple` (IMU at the base's origin, base -> foot) and as
     `robot` (IMU turned and offset, joint chains, turned F/T frames): the same events, to 3 ms (the
-    IMU samples a touchdown's jolt at its own instants: the lever-arm term differs there for a row)."""
-    simple = vsfs_cli.analyze(layout_logs["simple"], detector="fused").events
-    robot_ = vsfs_cli.analyze(layout_logs["robot"], detector="fused").events
-    assert len(simple) >= 3
-    assert list(robot_["leg"]) == list(simple["leg"])
-    np.testing.assert_allclose(robot_["start_s"], simple["start_s"], atol=0.0031)
-    np.testing.assert_allclose(robot_["end_s"], simple["end_s"], atol=0.0031)
+    IMU samples a touchdown's jolt at its own instants: the lever-arm term differs there for a row),
+    and the same contact-point velocities to 5 mm/s (with the IMU's point taken for the base's origin,
+    without the lever arm, they differ by 4 cm/s at touchdowns)."""
+    simple = vsfs_cli.analyze(layout_logs["simple"], detector="fused")
+    robot_ = vsfs_cli.analyze(layout_logs["robot"], detector="fused")
+    a, b = simple.events, robot_.events
+    assert len(a) >= 3
+    assert list(b["leg"]) == list(a["leg"])
+    np.testing.assert_allclose(b["start_s"], a["start_s"], atol=0.0031)
+    np.testing.assert_allclose(b["end_s"], a["end_s"], atol=0.0031)
+    columns = ["vel_left_x", "vel_left_y", "vel_right_x", "vel_right_y"]
+    rows = simple.slip.index.intersection(robot_.slip.index)
+    assert len(rows) > 0.9 * len(simple.slip)
+    difference = (robot_.slip.loc[rows, columns] - simple.slip.loc[rows, columns]).abs().max().max()
+    assert difference < 0.005
 
 
 def _samples() -> list[Path]:
