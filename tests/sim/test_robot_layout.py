@@ -173,3 +173,25 @@ def test_simulate_writes_the_robot_layout(tmp_path: Path) -> None:
     assert int(dynamic.sum()) == 20 * messages
     children = set(raw.transforms.child)
     assert {"imu_link", "l_ft", "r_ft", "l_sole", "r_sole", *(f"l_{j}_link" for j in JOINTS[:2])} <= children
+
+
+@pytest.mark.slow
+def test_a_whole_scenario_gives_the_same_slips_in_every_layout(tmp_path: Path) -> None:
+    """patch_one (8 steps, the scenario's own noise, gyro included), as simple and as robot with 11 and
+    30 transforms a message: the same events to 3 ms."""
+    from vsfs_cli.sim.physics import simulate_physics, write_physics
+    from vsfs_cli.sim.physics.logs import with_layout
+    from vsfs_cli.sim.physics.scenarios import load_scenarios
+
+    scenario = load_scenarios(SAMPLES.parent / "benchmarks" / "physics" / "scenarios.toml")["patch_one"]
+    simple = simulate_physics(scenario, "simple", tf_rate=500.0)
+    events = {}
+    for name, sim in (("simple", simple), ("robot", with_layout(simple, "robot", 11)),
+                      ("robot30", with_layout(simple, "robot", 30))):  # fmt: skip
+        log = write_physics(sim, tmp_path / name / "walk.mcap")[0]
+        events[name] = vsfs_cli.analyze(log, detector="fused").events
+    assert len(events["simple"]) >= 3
+    for name in ("robot", "robot30"):
+        assert list(events[name]["leg"]) == list(events["simple"]["leg"])
+        np.testing.assert_allclose(events[name]["start_s"], events["simple"]["start_s"], atol=0.0031)
+        np.testing.assert_allclose(events[name]["end_s"], events["simple"]["end_s"], atol=0.0031)
