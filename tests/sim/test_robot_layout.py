@@ -16,6 +16,7 @@ from vsfs_cli.align.tftree import TfTree, quat_mul, rotate
 from vsfs_cli.cli.app import app
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers import read_log
+from vsfs_cli.sim.logfiles import LOG_FORMATS
 from vsfs_cli.sim.physics import PhysicsSimulation, robot
 from vsfs_cli.sim.physics.model import JOINTS
 
@@ -195,3 +196,20 @@ def test_a_whole_scenario_gives_the_same_slips_in_every_layout(tmp_path: Path) -
         assert list(events[name]["leg"]) == list(events["simple"]["leg"])
         np.testing.assert_allclose(events[name]["start_s"], events["simple"]["start_s"], atol=0.0031)
         np.testing.assert_allclose(events[name]["end_s"], events["simple"]["end_s"], atol=0.0031)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fmt", sorted(set(LOG_FORMATS) - {"csv"}))
+def test_every_ros_format_carries_the_robot_layout(
+    layout_sims: dict[str, PhysicsSimulation], tmp_path: Path, fmt: str
+) -> None:
+    """The robot layout through every ROS writer of `vsfs simulate`: the analysis finds the same frames
+    and warns of nothing (the CSV has no TF: its wrenches are in the world, as in the simple layout)."""
+    from vsfs_cli.sim.physics import write_physics
+
+    suffix = {"mcap": ".mcap", "mcap-ros1": ".mcap", "mcap-json": ".mcap", "db3": ".db3"}.get(fmt, "")
+    suffix = ".bag" if fmt.startswith("bag") else suffix
+    log = write_physics(layout_sims["robot"], tmp_path / f"walk{suffix}", fmt)[0]
+    result = vsfs_cli.analyze(log, detector="fused")
+    assert result.signals.kinematics == "base_link: imu imu_link, left l_ft, right r_ft"
+    assert result.warnings == ()
