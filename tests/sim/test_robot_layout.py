@@ -147,6 +147,7 @@ def test_no_imu_frame_warning_on_the_projects_own_logs(layout_logs: dict[str, Pa
     [
         (["--tf-layout", "urdf"], "use one of simple, robot"),
         (["--tf-layout", "robot", "--tf-transforms", "5"], "at least 11"),
+        (["--tf-layout", "robot", "--tf-transforms", "500"], "at most 122"),
     ],
 )
 def test_bad_layouts_are_refused_before_simulating(tmp_path: Path, args: list[str], message: str) -> None:

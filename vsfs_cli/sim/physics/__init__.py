@@ -8,6 +8,7 @@ physics (low-μ patches, pushes, fast gaits) and are labelled from the contact-p
     run.py         stepping MuJoCo, re-anchoring at touchdowns, recording sensors and truth
     truth.py       slip labels and events from the contact-point velocity
     channels.py    the robot's log: IMU, F/T, CoP, TF with leg odometry, joint states
+    robot.py       the robot TF layout: joint chains, a turned and offset IMU, turned F/T frames
     logs.py        files: the log through vsfs_cli.sim.logfiles' writers, the truth beside it
     scenarios.py   scenarios from TOML
 """

@@ -199,11 +199,12 @@ def _imu(
 def _wrench(
     rec: Record, spec: LogSpec, grid: Grid, i: int, leg: str, sensor: F64, rng: np.random.Generator
 ) -> Channel:
-    """The F/T sensor's wrench in its axes `sensor` (N, 4, in the foot sensor site's), about its origin."""
+    """The F/T sensor's wrench in its axes `sensor` ((N, 4), constant: its mounting in the foot sensor
+    site's axes), about its origin; the noise drawn in the site's axes in either layout."""
     header, log = _sampled(spec, grid, RATES["ft"], rng)
     f = _value(grid, header, rec.force[i]) + rng.normal(0, spec.force_noise, (len(header), 3))
     t = _value(grid, header, rec.torque[i]) + rng.normal(0, 0.05, (len(header), 3))
-    inv = sensor[: len(header)] * np.array([1.0, -1.0, -1.0, -1.0])  # the same draws in either layout
+    inv = np.tile(sensor[0] * np.array([1.0, -1.0, -1.0, -1.0]), (len(header), 1))  # the same draws
     f, t = _q(robot.quat_rotate(inv, f), FORCE_LSB), _q(robot.quat_rotate(inv, t), TORQUE_LSB)
     fields = {k: f[:, j] for j, k in enumerate(("fx", "fy", "fz"))} | {
         k: t[:, j] for j, k in enumerate(("tx", "ty", "tz"))

@@ -23,7 +23,7 @@ from vsfs_cli.sim.logfiles import LOG_FORMATS, LOG_WRITERS, _fmt, _refuse_disagr
 from vsfs_cli.sim.physics.channels import RATES, TF_LAYOUTS, LogSpec, build_channels, tf_edges
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.plan import Reference
-from vsfs_cli.sim.physics.robot import MIN_TRANSFORMS
+from vsfs_cli.sim.physics.robot import MAX_TRANSFORMS, MIN_TRANSFORMS
 from vsfs_cli.sim.physics.run import Record, run
 from vsfs_cli.sim.physics.scenario import Scenario
 from vsfs_cli.sim.physics.truth import LEGS, TruthEvent, slip_events, slip_labels, speeds
@@ -94,8 +94,9 @@ def check_layout(tf_layout: str, tf_transforms: int, tf_rate: float | None = Non
     """ConfigError unless the TF layout settings are ones build_channels takes."""
     if tf_layout not in TF_LAYOUTS:
         raise ConfigError(f"--tf-layout {tf_layout!r}: use one of {', '.join(TF_LAYOUTS)}")
-    if tf_layout == "robot" and tf_transforms < MIN_TRANSFORMS:
-        raise ConfigError(f"--tf-transforms {tf_transforms}: the robot layout has at least {MIN_TRANSFORMS}")
+    if tf_layout == "robot" and not MIN_TRANSFORMS <= tf_transforms <= MAX_TRANSFORMS:
+        raise ConfigError(f"--tf-transforms {tf_transforms}: the robot layout has at least {MIN_TRANSFORMS}"
+                          f" and at most {MAX_TRANSFORMS}")  # fmt: skip
     if tf_rate is not None and not 0 < tf_rate <= 1000:
         raise ConfigError(f"TF rate {tf_rate:g} Hz: must be in (0, 1000]")
 

@@ -27,6 +27,8 @@ from vsfs_cli.sim.physics.model import ANKLE_HEIGHT, FT_HEIGHT, HIP_WIDTH, JOINT
 F64 = np.ndarray
 MIN_TRANSFORMS = 11  # odom -> base, two 3-link legs, two arms, neck and head
 FULL_LEGS = 17  # from here on, one link per leg joint: odom, 2 x 6, arms, neck, head
+FINGERS = 100
+MAX_TRANSFORMS = FULL_LEGS + 5 + FINGERS  # elbows, wrists, a camera and the fingers
 IMU_OFFSET = (0.06, -0.04, 0.15)  # m, the IMU's origin in base_link
 IMU_QUAT = (0.0, math.sqrt(0.5), -math.sqrt(0.5), 0.0)  # upside down (180° about x), then 90° about z
 FT_YAW_DEG = {"left": 90.0, "right": -90.0}  # the F/T sensors' axes, turned about the ankle's z
@@ -97,7 +99,7 @@ def _extras() -> list[Link]:
         Link(f"{p}forearm", f"{p}hand", (0.0, 0.0, -0.22), "z", ("wave:1.8:0.1:0",)) for p in ("l_", "r_")
     ]
     out.append(Link("head_link", "camera_link", (0.08, 0.0, 0.05), "y", ("wave:4:0.02:0.2",)))
-    for k in range(100):
+    for k in range(FINGERS):
         p = ("l_", "r_")[k % 2]
         out.append(Link(f"{p}hand", f"{p}finger{k // 2}_link", (0.02 * (k // 2 % 4), 0.0, -0.08), "y",
                         (f"wave:{1.1 + 0.1 * k:.1f}:0.3:0.4",)))  # fmt: skip
@@ -106,8 +108,8 @@ def _extras() -> list[Link]:
 
 def moving_links(transforms: int) -> tuple[Link, ...]:
     """The links of one /tf message (odom -> base_link first, then `transforms` - 1 joints)."""
-    if transforms < MIN_TRANSFORMS:
-        raise ValueError(f"the robot layout has at least {MIN_TRANSFORMS} transforms a message")
+    if not MIN_TRANSFORMS <= transforms <= MAX_TRANSFORMS:
+        raise ValueError(f"the robot layout has {MIN_TRANSFORMS} to {MAX_TRANSFORMS} transforms a message")
     full = transforms >= FULL_LEGS
     links = [Link("odom", UPPER, sources=("odom",))]
     links += _leg("left", full) + _leg("right", full)
