@@ -68,7 +68,8 @@ def test_outputs_of_the_same_run_are_kept_and_reused(alone: Path, tmp_path: Path
     out = tmp_path / "o"
     analyze_log(alone, AnalyzeOptions(out_dir=out, formats=("csv", "mcap")))
     again = analyze_log(alone, AnalyzeOptions(out_dir=out, formats=("csv",)))
-    assert (out / "walk.slip.mcap") in again.outputs  # same input and configuration: still valid
+    assert (out / "walk.slip.mcap") in again.kept  # same input and configuration: still valid
+    assert (out / "walk.slip.mcap") not in again.outputs  # ... but not written by this run (issue 21)
     assert fresh_outputs(alone, AnalyzeOptions(out_dir=out)) is not None
 
 

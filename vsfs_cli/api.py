@@ -36,9 +36,11 @@ from vsfs_cli.engine import (
     fresh_outputs,
     log_inspection,
     output_job,
+    outputs_at_stake,
     require_log,
     resolve_config,
     summary_of,
+    view_dir,
     write_outputs,
 )
 from vsfs_cli.writers import DEFAULT_FORMATS, output_stem, writer_module
@@ -58,6 +60,8 @@ __all__ = [
     "analyze_log",
     "fresh_outputs",
     "log_inspection",
+    "outputs_at_stake",
+    "view_dir",
 ]
 
 TimeLike = str | float | int | datetime
@@ -95,6 +99,7 @@ class Result:
         self._stage = stage  # told each stage of writing, as of computing (AnalyzeOptions.progress)
         self._warnings = computed.warnings
         self._outputs: tuple[Path, ...] = ()
+        self._kept: tuple[Path, ...] = ()
         self._written: dict[str, Any] | None = None
 
     def __repr__(self) -> str:
@@ -144,6 +149,12 @@ class Result:
     def outputs(self) -> tuple[Path, ...]:
         """The files the last `write` wrote, the summary last; () before."""
         return self._outputs
+
+    @property
+    def kept(self) -> tuple[Path, ...]:
+        """The files of an earlier run of the same input and configuration that the last `write` kept
+        beside its own (the summary and the run record list them too); () before."""
+        return self._kept
 
     @cached_property
     def slip(self) -> pd.DataFrame:
@@ -246,11 +257,12 @@ class Result:
             >>> [p.name for p in r.write(tempfile.mkdtemp(), formats="csv,mcap,foxglove")][-3:]
             ['walk.slip.mcap', 'walk.foxglove.json', 'walk.summary.json']
         """
-        summary, files, warnings = write_outputs(
+        done = write_outputs(
             self._c, out_dir, formats, compression=compression, include_input=include_input, stage=self._stage
         )
-        self._written, self._outputs, self._warnings = _plain(summary), tuple(files), warnings
-        return files
+        self._written, self._warnings = _plain(done.summary), done.warnings
+        self._outputs, self._kept = tuple(done.files), tuple(done.kept)
+        return done.files
 
 
 def analyze(

@@ -9,6 +9,7 @@ them into exit codes. Readers, aligner and core are imported when first used.
 
 from __future__ import annotations
 
+import errno
 import os
 import struct
 from collections.abc import Callable, Sequence
@@ -16,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from vsfs_cli.config.loading import Config, Overrides, as_dict, find_config, load_config
+from vsfs_cli.config.loading import Config, Overrides, as_dict, config_for_log
 from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.meter import ReadMeter
 from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
@@ -30,6 +31,7 @@ from vsfs_cli.writers import (
     planned_outputs,
     writer_module,
 )
+from vsfs_cli.writers.atomic import interrupts_deferred, staging_dir
 from vsfs_cli.writers.base import timeline_name
 from vsfs_cli.writers.csv_writer import OUTPUTS as CSV_OUTPUTS
 from vsfs_cli.writers.csv_writer import write_events_csv
@@ -88,9 +90,8 @@ class Computed:
 
 
 def resolve_config(log: Path, options: AnalyzeOptions) -> Config:
-    """Config file (explicit or discovered) with the command-line flags on top."""
-    path = find_config(log, options.config_path, options.cwd)
-    return load_config(path).with_overrides(options.overrides)
+    """Config file (explicit or discovered, ranked against the log's metadata) with the flags on top."""
+    return config_for_log(log, options.config_path, options.cwd).with_overrides(options.overrides)
 
 
 def config_fingerprint(config: Config, compression: str, include_input: bool) -> str:
@@ -101,6 +102,8 @@ def config_fingerprint(config: Config, compression: str, include_input: bool) ->
 
     effective = as_dict(config)
     effective.pop("config_file", None)  # the content counts, not where it came from
+    if config.below_metadata:  # ... and whether it outranks the log's metadata
+        effective["below_metadata"] = sorted(config.below_metadata)
     effective["_vsfs"] = {
         "version": __version__,
         "compression": compression,
@@ -124,10 +127,39 @@ def fresh_outputs(log: Path | str, options: AnalyzeOptions | None = None) -> lis
     config = resolve_config(log, options)
     out_dir = Path(options.out_dir)
     record = read_record(out_dir, output_stem(log))
-    if not same_run(record, *run_fingerprint(log, config, options)):
+    if record is None or not same_run(record, *run_fingerprint(log, config, options)):  # hash only if needed
         return None
-    assert record is not None
     return intact_outputs(record, out_dir)
+
+
+def outputs_at_stake(log: Path | str, options: AnalyzeOptions | None = None) -> list[Path]:
+    """The files in `options.out_dir` that a run of this log and configuration would remove or
+    replace because they are of another run (or of no recorded run): what `vsfs view` must not touch."""
+    options = options or AnalyzeOptions()
+    log = Path(log)
+    require_log(log)
+    out_dir, stem = Path(options.out_dir), output_stem(log)
+    record = read_record(out_dir, stem)
+    if record is not None:
+        if same_run(record, *run_fingerprint(log, resolve_config(log, options), options)):
+            return []
+        return [out_dir / name for name in sorted(record["outputs"]) if (out_dir / name).is_file()]
+    names = [*_all_outputs(out_dir, stem), out_dir / f"{stem}{SUMMARY_SUFFIX}"]
+    return [p for p in names if p.is_file()]
+
+
+VIEW_DIR = ".vsfs-view"  # in --out: the runs `vsfs view` made beside another run's outputs
+
+
+def view_dir(log: Path | str, options: AnalyzeOptions | None = None) -> Path:
+    """Where `vsfs view` analyses a log when --out holds outputs of another run of its name: a hidden
+    folder in --out named by the configuration's hash, so the next view with the same options reuses it."""
+    options = options or AnalyzeOptions()
+    log = Path(log)
+    require_log(log)
+    config = resolve_config(log, options)
+    fingerprint = config_fingerprint(config, options.compression, options.mcap_include_input)
+    return Path(options.out_dir) / VIEW_DIR / fingerprint[:12]
 
 
 def compute(
@@ -199,8 +231,19 @@ def check_outputs(
         _refuse_overwriting_input(log, outputs)
     else:
         _refuse_overwriting_logs(outputs)
-    _writable(out_dir)
+    require_writable(out_dir)
     return names
+
+
+@dataclass(frozen=True)
+class Written:
+    """What `write_outputs` did: the summary, the files this run wrote (the summary last), the files of
+    an earlier run of the same input and configuration it kept, and the warnings."""
+
+    summary: dict[str, Any]
+    files: list[Path]
+    kept: list[Path]
+    warnings: tuple[str, ...]
 
 
 def write_outputs(
@@ -211,38 +254,73 @@ def write_outputs(
     compression: str = "zstd",
     include_input: bool = False,
     stage: Stage | None = None,
-) -> tuple[dict[str, Any], list[Path], tuple[str, ...]]:
-    """Write the files of `formats`, the events table and `<stem>.summary.json` (last) into out_dir,
-    then the run record: (summary, files, warnings: the computation's and the outputs')."""
+) -> Written:
+    """Write the files of `formats`, the events table and `<stem>.summary.json` into out_dir, then the
+    run record. The files are written into a hidden folder in out_dir first and renamed into place at
+    the end, with Ctrl-C held back meanwhile: a run that fails or is interrupted changes nothing in
+    out_dir (and leaves no out_dir it made), one that ends has all its files there."""
     out_dir = Path(out_dir)
     stage = stage or (lambda name: None)
     names = check_outputs(c.log_path if c.from_file else None, out_dir, c.stem, formats, compression)
     if include_input and "mcap" in names and c.raw is None and not _is_mcap(c):
         raise ConfigError("--mcap-include-input needs the input's channels: analyse with keep_input=True")
-    job = output_job(c, out_dir, compression=compression, include_input=include_input)
     stem = c.stem
-    summary_path = out_dir / f"{stem}{SUMMARY_SUFFIX}"
     fingerprint = (c.input_sha256, config_fingerprint(c.config, compression, include_input))
+    made: list[Path] = []
     try:
-        previous = read_record(out_dir, stem)
-        # From here on the outputs of this name are of no known run until the new record lands.
-        record_path(out_dir, stem).unlink(missing_ok=True)
-        written: list[Path] = []
-        for name in names:
-            stage(f"writing {name}")
-            written.extend(writer_module(name).write(job))
-        if "csv" not in names:
-            written.append(write_events_csv(out_dir / f"{stem}{CSV_OUTPUTS[1]}", c.analysis))
-        kept, stale_warnings = _earlier_outputs(previous, fingerprint, c.log_path, out_dir, stem, written)
-        warnings = _unique([*c.warnings, *stale_warnings])
-        outputs = [*written, *kept, summary_path]
-        summary = summary_of(c, outputs, warnings)
-        write_summary(summary_path, summary)
-        record = {"log": str(c.log_path), "input_sha256": fingerprint[0], "config_sha256": fingerprint[1]}
-        write_record(out_dir, stem, record, outputs)
-    except OSError as err:
-        raise _unwritable(out_dir, err) from err
-    return summary, outputs, tuple(warnings)
+        made = _make_dirs(out_dir)
+        with staging_dir(out_dir, stem) as tmp:
+            job = output_job(c, tmp, compression=compression, include_input=include_input)
+            staged: list[Path] = []
+            for name in names:
+                stage(f"writing {name}")
+                staged.extend(writer_module(name).write(job))
+            if "csv" not in names:
+                staged.append(write_events_csv(tmp / f"{stem}{CSV_OUTPUTS[1]}", c.analysis))
+            with interrupts_deferred():
+                return _commit(c, out_dir, staged, fingerprint)
+    except BaseException as err:
+        _remove_empty(made)
+        if isinstance(err, OSError):
+            raise _unwritable(out_dir, err) from err
+        raise
+
+
+def _commit(c: Computed, out_dir: Path, staged: list[Path], fingerprint: tuple[str, str]) -> Written:
+    """Rename the staged files into out_dir, drop what an earlier run of another configuration left,
+    write the summary and, last, the run record."""
+    stem = c.stem
+    previous = read_record(out_dir, stem)
+    # From here on the outputs of this name are of no known run until the new record lands.
+    record_path(out_dir, stem).unlink(missing_ok=True)
+    written = []
+    for path in staged:
+        os.replace(path, out_dir / path.name)
+        written.append(out_dir / path.name)
+    kept, stale_warnings = _earlier_outputs(previous, fingerprint, c.log_path, out_dir, stem, written)
+    warnings = _unique([*c.warnings, *stale_warnings])
+    summary_path = out_dir / f"{stem}{SUMMARY_SUFFIX}"
+    summary = summary_of(c, [*written, *kept, summary_path], warnings)
+    write_summary(summary_path, summary)
+    record = {"log": str(c.log_path), "input_sha256": fingerprint[0], "config_sha256": fingerprint[1]}
+    write_record(out_dir, stem, record, [*written, *kept, summary_path])
+    return Written(summary, [*written, summary_path], kept, tuple(warnings))
+
+
+def _make_dirs(out_dir: Path) -> list[Path]:
+    """Make out_dir and the folders above it that are missing; the ones made, the top one first."""
+    missing = [p for p in (out_dir, *out_dir.parents) if not p.exists()][::-1]
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return missing
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove the folders a failed run made, the deepest first, if nothing else was put there."""
+    for folder in reversed(folders):
+        try:
+            folder.rmdir()
+        except OSError:
+            return
 
 
 def output_job(
@@ -309,7 +387,8 @@ _METADATA_TOLERANCE = 0.03  # a few percent: more than rounding, less than a dif
 
 def _metadata_disagreements(config: Config, overrides: Overrides, metadata: dict[str, str]) -> list[str]:
     """Warnings for a mass or CoM height given by a flag or a config file that differs from the log's
-    own metadata by more than a few percent: one of them describes another robot."""
+    own metadata by more than a few percent: one of them describes another robot. Each names the value
+    the analysis uses (README, Parameters: a file above the log's folder yields to the metadata)."""
     out = []
     for key, flag, unit in (("mass", "--mass", "kg"), ("com_height", "--com-height", "m")):
         given = getattr(config.robot, key)
@@ -319,12 +398,20 @@ def _metadata_disagreements(config: Config, overrides: Overrides, metadata: dict
             logged = float(metadata[key])
         except ValueError:
             continue
-        if logged > 0 and abs(given - logged) > _METADATA_TOLERANCE * logged:
-            source = flag if getattr(overrides, key) is not None else str(config.source or "the config")
+        if not (logged > 0 and abs(given - logged) > _METADATA_TOLERANCE * logged):
+            continue
+        if key in config.below_metadata:
             out.append(
-                f"{key} {given:g} {unit} from {source} disagrees with the log's metadata ({logged:g} {unit});"
-                f" the analysis uses {given:g} {unit}: check that the config belongs to this robot"
+                f"{key} {given:g} {unit} from {config.source}, found above the log's folder, disagrees with"
+                f" the log's metadata ({logged:g} {unit}); the analysis uses the metadata's {logged:g} {unit}"
+                f" (a vsfs.toml beside the log, --config or {flag} would win)"
             )
+            continue
+        source = flag if getattr(overrides, key) is not None else str(config.source or "the config")
+        out.append(
+            f"{key} {given:g} {unit} from {source} disagrees with the log's metadata ({logged:g} {unit});"
+            f" the analysis uses {given:g} {unit}: check that the config belongs to this robot"
+        )
     return out
 
 
@@ -534,11 +621,15 @@ def _short_log(signals: Signals, config: Config) -> list[str]:
     ]
 
 
-def _writable(out_dir: Path) -> None:
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise _unwritable(out_dir, err) from err
+def require_writable(out_dir: Path) -> None:
+    """ConfigError unless out_dir is, or could be made as, a folder this process may write to. Makes
+    nothing: a run that fails before it writes leaves no output folder behind."""
+    out_dir = Path(out_dir)
+    existing = next((p for p in (out_dir, *out_dir.parents) if p.exists()), Path("."))
+    if not existing.is_dir():
+        raise _unwritable(out_dir, NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR)))
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise _unwritable(out_dir, PermissionError(errno.EACCES, os.strerror(errno.EACCES)))
 
 
 def _unwritable(out_dir: Path, err: OSError) -> ConfigError:

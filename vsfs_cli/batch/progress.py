@@ -18,7 +18,8 @@ class RichProgress(Progress):
 
     def __init__(self, total: int, enabled: bool = True, label: str = "vsfs batch") -> None:
         self.console = Console(stderr=True)
-        self.enabled = enabled
+        # a bar is for a person at a terminal: piped or redirected, stderr carries errors only
+        self.enabled = enabled and self.console.is_terminal
         self._bar = RichBar(
             TextColumn(f"[bold]{label}"),
             BarColumn(),

@@ -15,6 +15,7 @@ from vsfs_cli.batch.pool import default_jobs, local_runner
 from vsfs_cli.batch.progress import RichProgress
 from vsfs_cli.batch.settings import BatchSettings
 from vsfs_cli.batch.tasks import AnalyzeFn, BatchResult, plan, run_batch
+from vsfs_cli.engine import require_writable
 from vsfs_cli.errors import ConfigError
 
 
@@ -34,6 +35,7 @@ def execute(
     """Plan, run (local processes, or the Dask cluster at `scheduler`) and summarise a batch."""
     if jobs is not None and jobs < 1:
         raise ConfigError(f"--jobs {jobs}: must be at least 1")
+    require_writable(out)  # before any log is analysed, as `vsfs analyze` does
     tasks = plan(paths, out, settings, glob=glob, force=force)
     if scheduler is not None:
         runner = dask_runner(scheduler, analyze)

@@ -27,6 +27,7 @@ class TaskSettings:
     """What the analysis of one log is given: its config file and the flags laid over it."""
 
     config_file: Path | None
+    explicit: bool  # config_file is --config, else the discovered one (which may yield to metadata)
     overrides: dict[str, dict[str, Any]]  # TOML tables: robot, detect, channels (the window)
     formats: tuple[str, ...]
 
@@ -43,7 +44,7 @@ def analyze_one(log: Path, out_dir: Path, settings: TaskSettings) -> dict[str, A
     options = AnalyzeOptions(
         out_dir=out_dir,
         formats=settings.formats,
-        config_path=settings.config_file,
+        config_path=settings.config_file if settings.explicit else None,
         overrides=Overrides(
             mass=robot.get("mass"),
             com_height=robot.get("com_height"),
@@ -52,8 +53,9 @@ def analyze_one(log: Path, out_dir: Path, settings: TaskSettings) -> dict[str, A
             start=window.get("start"),
             end=window.get("end"),
         ),
-        # batch found the nearest vsfs.toml itself: never fall back to the process's working directory
-        cwd=log.parent,
+        # discovery finds the file batch found (and ranks it); a file batch found in its working
+        # directory is found there again, whatever a (Dask) worker's own working directory is
+        cwd=settings.config_file.parent if settings.config_file is not None else log.parent,
     )
     result = analyze_log(log, options)
     legs = result.summary["legs"]
@@ -68,7 +70,7 @@ def analyze_one(log: Path, out_dir: Path, settings: TaskSettings) -> dict[str, A
         "peak_slip_right_n": legs["right"]["peak_slip_n"] or 0.0,
         "slip_time_fraction": fraction,
         "warnings": list(result.warnings),
-        "outputs": list(result.outputs),
+        "outputs": [*result.outputs, *result.kept],
         # the summary's "salvage" (null if intact), for the allow_salvaged rule
         "extra": {"channels": _channels(log, result), "salvage": result.summary["salvage"]},
     }

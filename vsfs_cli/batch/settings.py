@@ -1,9 +1,10 @@
 """What a batch needs to know to analyse one log, and the effective configuration it is stamped with.
 
 Robot and detection parameters come from the nearest `vsfs.toml` up the tree from each log, then from
-flags (flags win). The effective configuration, hashed into each log's stamp, is that file's whole
-content with the flags laid over it, plus the output formats and the package version, so a change to any
-of them makes the log out of date.
+flags (flags win); the log's own metadata outranks the robot values of a file above the log's folder
+(config.loading.config_for_log). The effective configuration, hashed into each log's stamp, is that
+file's whole content with the flags laid over it, plus the output formats and the package version, so
+a change to any of them makes the log out of date.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from vsfs_cli.config.discover import in_logs_folder
 from vsfs_cli.config.loading import find_config
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.version import __version__
@@ -57,6 +59,7 @@ class LogConfig:
     """The configuration one log is analysed with."""
 
     config_file: Path | None  # the vsfs.toml that applies, if any
+    explicit: bool = False  # config_file is --config (else discovered: ranked against the metadata)
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     effective: dict[str, Any] = field(default_factory=dict)  # file content with the flags laid over it
 
@@ -71,11 +74,11 @@ def load_toml(path: Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: not valid TOML ({err}); fix the file") from err
 
 
-def resolve(log: Path, settings: BatchSettings) -> LogConfig:
+def resolve(log: Path, settings: BatchSettings, cwd: Path | None = None) -> LogConfig:
     """The configuration for `log`: the explicit --config, else the one discovery rule of every command
-    (config.loading.find_config: the nearest vsfs.toml up the tree, else the working directory's),
-    then the flags."""
-    config_file = find_config(log, settings.config)
+    (config.loading.find_config: the nearest vsfs.toml up the tree, else the one in `cwd`), then the
+    flags."""
+    config_file = find_config(log, settings.config, cwd)
     content = load_toml(config_file) if config_file is not None else {}
     effective: dict[str, Any] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in content.items()}
     overrides = settings.overrides()
@@ -85,4 +88,7 @@ def resolve(log: Path, settings: BatchSettings) -> LogConfig:
             raise ConfigError(f"{config_file}: `{table}` must be a table like [{table}]; fix the file")
         effective[table] = {**(current or {}), **values}
     effective["_vsfs"] = {"version": __version__, "formats": list(settings.formats)}
-    return LogConfig(config_file=config_file, overrides=overrides, effective=effective)
+    explicit = settings.config is not None
+    if config_file is not None and not explicit and not in_logs_folder(log, config_file):
+        effective["_vsfs"]["below_metadata"] = True  # the same file beside the log would rank higher
+    return LogConfig(config_file=config_file, explicit=explicit, overrides=overrides, effective=effective)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import shutil
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -21,6 +22,7 @@ from typing import Any
 from vsfs_cli.batch.runner import TaskSettings, analyze_one
 from vsfs_cli.batch.settings import BatchSettings, resolve
 from vsfs_cli.batch.stamp import (
+    STAMP_SUFFIX,
     config_hash,
     content_hash,
     read_fresh_stamp,
@@ -31,6 +33,7 @@ from vsfs_cli.batch.stamp import (
 from vsfs_cli.config.discover import LogRef, find_logs
 from vsfs_cli.errors import ConfigError, VsfsError
 from vsfs_cli.writers import output_stem
+from vsfs_cli.writers.recognize import OwnOutputs
 
 # analyze(log, out_dir, settings) -> result dict; see runner.analyze_one for the keys.
 AnalyzeFn = Callable[[Path, Path, TaskSettings], dict[str, Any]]
@@ -126,22 +129,32 @@ def _analyze_in_place(task: LogTask, analyze: AnalyzeFn) -> dict[str, Any]:
 
 
 def clean_stale(out: Path) -> int:
-    """Remove the temporary files (`.NAME.XXXX.tmp`) of atomic writes that a kill interrupted."""
-    removed = 0
+    """Remove the temporary files and folders (`.NAME.XXXX.tmp`) of atomic writes and staged runs
+    (engine.write_outputs) that a kill interrupted."""
     if not out.is_dir():
         return 0
-    for path in out.rglob(".*.tmp"):
-        if path.is_file():
+    found = sorted(out.rglob(".*.tmp"))  # a folder sorts before what is in it
+    removed = 0
+    for path in found:
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+            removed += 1
+        elif path.is_file():
             path.unlink(missing_ok=True)
             removed += 1
     return removed
+
+
+def own_outputs() -> OwnOutputs:
+    """What a batch never takes for a log: any analysis' outputs and records, and its own tables."""
+    return OwnOutputs(names=(SUMMARY_CSV, SUMMARY_JSON), records=(STAMP_SUFFIX,))
 
 
 def plan(
     paths: list[Path], out: Path, settings: BatchSettings, glob: str | None = None, force: bool = False
 ) -> list[LogTask]:
     """One task per log found, in a stable order. Raises ConfigError if nothing is found."""
-    refs = find_logs(paths, glob=glob, out=out)
+    refs = find_logs(paths, glob=glob, out=out, exclude=own_outputs())
     if not refs:
         where = ", ".join(str(p) for p in paths)
         hint = f" matching --glob {glob!r}" if glob else ""
@@ -186,7 +199,7 @@ def _task_for(
     except VsfsError as err:
         return replace(base, error=str(err))
     config_file = cfg.config_file.absolute() if cfg.config_file is not None else None
-    task_settings = TaskSettings(config_file, cfg.overrides, settings.formats)
+    task_settings = TaskSettings(config_file, cfg.explicit, cfg.overrides, settings.formats)
     return replace(base, settings=task_settings, cfg_hash=config_hash(cfg.effective))
 
 

@@ -163,4 +163,7 @@ def _analysis_text(result: Result) -> str:
             lines.append(f"  ... {len(events) - MAX_EVENTS_SHOWN} more in the events table")
     lines.append("wrote:")
     lines.extend(f"  {p}" for p in result.outputs)
+    if result.kept:
+        lines.append("kept (from an earlier run with the same input and configuration):")
+        lines.extend(f"  {p}" for p in result.kept)
     return "\n".join(lines)

@@ -48,7 +48,9 @@ def view(
 ) -> None:
     """Open the analysis of a log in the Rerun viewer (servers bind 127.0.0.1 only)."""
     with handled(ctx, debug):
-        from vsfs_cli.api import AnalyzeOptions, analyze_log, fresh_outputs
+        from dataclasses import replace
+
+        from vsfs_cli.api import AnalyzeOptions, analyze_log, fresh_outputs, outputs_at_stake, view_dir
         from vsfs_cli.cli import viewer
         from vsfs_cli.config.loading import Overrides
 
@@ -61,10 +63,24 @@ def view(
         )
 
         def fresh_rrd(log: Path) -> Path | None:
-            return next((p for p in fresh_outputs(log, options) or () if p.suffix == ".rrd"), None)
+            here = replace(options, out_dir=view_dir(log, options))
+            for found in (fresh_outputs(log, options), fresh_outputs(log, here)):
+                rrd = next((p for p in found or () if p.suffix == ".rrd"), None)
+                if rrd is not None:
+                    return rrd
+            return None
 
         def run_analysis(log: Path) -> Path:
-            result = analyze_log(log, options)
+            # Viewing never deletes results: beside another run's outputs, view analyses elsewhere.
+            at_stake = outputs_at_stake(log, options)
+            run = replace(options, out_dir=view_dir(log, options)) if at_stake else options
+            if at_stake:
+                typer.echo(
+                    f"vsfs: {out} holds {len(at_stake)} output(s) of another run of {log.name}"
+                    f" ({at_stake[0].name}, ...), left as they are; analysing into {run.out_dir}",
+                    err=True,
+                )
+            result = analyze_log(log, run)
             for warning in result.warnings:
                 echo_warning(warning)
             return next(p for p in result.outputs if p.suffix == ".rrd")

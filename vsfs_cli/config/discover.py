@@ -3,13 +3,15 @@
 A log is a `.mcap`, `.bag`, `.csv` or bare `.db3` file, or a ROS 2 bag directory (one holding
 `metadata.yaml`), which counts as ONE log: nothing inside it is listed on its own. Our own outputs
 (`*.slip.csv`, `*.events.csv`, `*.slip.mcap`), ground-truth files (`*.truth*.csv`) and batch tables
-are never taken for inputs, nor is anything under the output directory.
+are never taken for inputs, nor is anything under the output directory; `find_logs`' caller can
+name more (`exclude`: batch gives every writer's outputs, writers/recognize.py).
 """
 
 from __future__ import annotations
 
 import fnmatch
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -97,7 +99,10 @@ def _is_input_file(name: str) -> bool:
     return not any(fnmatch.fnmatch(low, pat) for pat in _NOT_INPUTS)
 
 
-def _walk(root: Path, skip: Path | None) -> list[Path]:
+Exclude = Callable[[Path], bool]  # True: a file that is no log (e.g. one of vsfs's own outputs)
+
+
+def _walk(root: Path, skip: Path | None, exclude: Exclude | None = None) -> list[Path]:
     """Every log under `root`, bag directories whole, in sorted order."""
     found: list[Path] = []
     for dirpath, dirnames, filenames in os.walk(root, followlinks=False):
@@ -113,7 +118,8 @@ def _walk(root: Path, skip: Path | None) -> list[Path]:
             found.append(here)
             break
         dirnames[:] = sorted(d for d in dirnames if not d.startswith("."))
-        found.extend(here / f for f in sorted(filenames) if _is_input_file(f))
+        files = (here / f for f in sorted(filenames) if _is_input_file(f))
+        found.extend(f for f in files if exclude is None or not exclude(f))
     return found
 
 
@@ -138,8 +144,11 @@ def _root_prefixes(roots: list[Path]) -> list[str]:
     return out
 
 
-def find_logs(paths: list[Path], glob: str | None = None, out: Path | None = None) -> list[LogRef]:
-    """Logs under `paths` (directories searched recursively, files taken as they are).
+def find_logs(
+    paths: list[Path], glob: str | None = None, out: Path | None = None, exclude: Exclude | None = None
+) -> list[LogRef]:
+    """Logs under `paths` (directories searched recursively, files taken as they are, unless
+    `exclude` says a file is no log: then it is a ConfigError).
 
     `glob` narrows the result: matched (case-sensitive, `*` also crossing folders) against the path
     relative to its root (posix) and against the bare name, so both `*.mcap` and `robot_a/*run_*.csv` work.
@@ -150,11 +159,13 @@ def find_logs(paths: list[Path], glob: str | None = None, out: Path | None = Non
         if not path.exists():
             raise ConfigError(f"{path}: no such file or directory; give a directory of logs or a log file")
         if path.is_file() or is_bag_dir(path):
+            if path.is_file() and exclude is not None and exclude(path):
+                raise ConfigError(f"{path} is an output of vsfs, not a log; give the log it was made from")
             root = path.parent
             logs = [path]
         else:
             root = path
-            logs = _walk(path, out)
+            logs = _walk(path, out, exclude)
         for log in logs:
             rel = log.relative_to(root).as_posix()
             if glob is not None and not _matches(rel, glob):
@@ -182,3 +193,11 @@ def nearest_config(log: Path) -> Path | None:
         if (here / ".git").exists() or here.parent == here:
             return None
         here = here.parent
+
+
+def in_logs_folder(log: Path, config: Path) -> bool:
+    """Whether a config file lies in the log's own folder (for a ROS 2 bag directory: in it, or in the
+    folder that holds it), where it outranks the log's metadata; one further up yields to it."""
+    log = log.resolve()
+    folders = {log, log.parent} if log.is_dir() else {log.parent}
+    return config.resolve().parent in folders

@@ -1,6 +1,7 @@
 """Configuration: `vsfs.toml` loading, validation, discovery and precedence.
 
-Precedence, highest first: command-line flags > config file > log metadata (robot only) > defaults.
+Precedence, highest first: command-line flags > `--config FILE` > a `vsfs.toml` in the log's own folder >
+the log's metadata (robot only) > a `vsfs.toml` found further up (or in the working directory) > defaults.
 Channels, filter and detection parameters are settled before the log is read (`Config.with_overrides`);
 the robot's mass and CoM height may still come from the log's metadata afterwards (`Config.robot_params`).
 
@@ -17,7 +18,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, get_args
 
-from vsfs_cli.config.discover import nearest_config
+from vsfs_cli.config.discover import in_logs_folder, nearest_config
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.params import (
     ChannelParams,
@@ -66,6 +67,8 @@ class Config:
     detect: DetectParams = field(default_factory=DetectParams)
     channels: ChannelParams = field(default_factory=ChannelParams)
     source: Path | None = None
+    # robot keys whose value came from a file found above the log's folder: the log's metadata wins
+    below_metadata: frozenset[str] = frozenset()
 
     def with_overrides(self, overrides: Overrides) -> Config:
         """Apply command-line flags (non-None fields of `overrides`) on top of this config."""
@@ -103,15 +106,25 @@ class Config:
             end=overrides.end,
         )
         channels.window()  # a bound that is not a time fails here, before any log is opened
-        return replace(self, robot=robot, detect=detect, channels=channels)
+        flagged = {k for k in ("mass", "com_height", "c_ymax") if getattr(overrides, k) is not None}
+        return replace(
+            self, robot=robot, detect=detect, channels=channels, below_metadata=self.below_metadata - flagged
+        )
+
+    def yielding_to_metadata(self) -> Config:
+        """This config as one found above the log's folder: its robot values count only where the
+        log's own metadata has none."""
+        given = {k for k in ("mass", "com_height", "c_ymax") if getattr(self.robot, k) is not None}
+        return replace(self, below_metadata=frozenset(given))
 
     def robot_params(self, metadata: Mapping[str, str] | None = None, log: str = "the log") -> RobotParams:
-        """Resolve the robot: flags/config first, then the log's metadata; mass and CoM height required."""
+        """Resolve the robot: flags/config first, then the log's metadata (which outranks a file found
+        above the log's folder: `below_metadata`); mass and CoM height required."""
         metadata = metadata or {}
         values: dict[str, float | None] = {}
         for key in ("mass", "com_height", "c_ymax"):
             value = getattr(self.robot, key)
-            if value is None and key in metadata:
+            if (value is None or key in self.below_metadata) and key in metadata:
                 value = _metadata_number(metadata[key], key, log)
             values[key] = value
         missing = [k for k in ("mass", "com_height") if values[k] is None]
@@ -171,6 +184,16 @@ def find_config(log: Path, explicit: Path | None = None, cwd: Path | None = None
         return found
     candidate = Path(cwd if cwd is not None else Path.cwd()) / CONFIG_NAME
     return candidate if candidate.is_file() else None
+
+
+def config_for_log(log: Path, explicit: Path | None = None, cwd: Path | None = None) -> Config:
+    """The config of `log` by the one rule (`find_config`), ranked: an explicit file or one in the log's
+    own folder outranks the log's metadata; one found further up (or in `cwd`) yields to it."""
+    path = find_config(log, explicit, cwd)
+    config = load_config(path)
+    if path is not None and explicit is None and not in_logs_folder(Path(log), path):
+        return config.yielding_to_metadata()
+    return config
 
 
 def load_config(path: Path | None) -> Config:

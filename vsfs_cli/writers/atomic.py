@@ -8,6 +8,9 @@ from __future__ import annotations
 import contextlib
 import os
 import secrets
+import shutil
+import signal
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -61,3 +64,44 @@ def atomic_write(target: Path | str, mode: str = "w", **open_kwargs: Any) -> Ite
         yield f
         f.flush()
         os.fsync(f.fileno())
+
+
+@contextlib.contextmanager
+def staging_dir(target_dir: Path, name: str) -> Iterator[Path]:
+    """A fresh hidden folder `.NAME.XXXXXXXX.tmp` in `target_dir` (which must exist), removed with what
+    is left in it when the block ends, however it ends. Files written there and renamed into
+    `target_dir` at the end appear together (same file system: a rename each), or not at all."""
+    while True:
+        tmp = Path(target_dir) / f".{name}.{secrets.token_hex(4)}.tmp"
+        try:
+            tmp.mkdir()
+        except FileExistsError:  # pragma: no cover - 32 random bits collided
+            continue
+        break
+    try:
+        yield tmp
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def interrupts_deferred() -> Iterator[None]:
+    """Hold Ctrl-C (SIGINT) and SIGTERM back for a block of renames that must not stop halfway; a
+    signal that came in is raised as KeyboardInterrupt when the block ends. Off the main thread (where
+    no signal arrives) it does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+
+    def hold(signum: int, frame: object) -> None:
+        caught.append(signum)
+
+    previous = {sig: signal.signal(sig, hold) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+    if caught:
+        raise KeyboardInterrupt
