@@ -75,9 +75,10 @@ def view(
             at_stake = outputs_at_stake(log, options)
             run = replace(options, out_dir=view_dir(log, options)) if at_stake else options
             if at_stake:
+                more = f" and {len(at_stake) - 1} more" if len(at_stake) > 1 else ""
                 typer.echo(
-                    f"vsfs: {out} holds {len(at_stake)} output(s) of another run of {log.name}"
-                    f" ({at_stake[0].name}, ...), left as they are; analysing into {run.out_dir}",
+                    f"vsfs: {out} holds outputs of another run of {log.name} ({at_stake[0].name}{more}),"
+                    f" left as they are; this view analyses into {run.out_dir}",
                     err=True,
                 )
             result = analyze_log(log, run)
