@@ -344,3 +344,14 @@ def test_batch_removes_what_a_killed_run_left_staged(tmp_path: Path) -> None:
     kept.write_text("a result\n")
     assert clean_stale(tmp_path / "o") >= 1
     assert sorted((tmp_path / "o").rglob("*")) == [tmp_path / "o" / "a", kept]
+
+
+def test_view_leaves_a_recording_of_no_recorded_run_alone(walk: Path, tmp_path: Path) -> None:
+    """A `walk.rrd` an older vsfs wrote (no run record): view would have replaced it."""
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "walk.rrd").write_bytes(b"an older recording")
+    viewed = vsfs("view", walk, "--out", out, "--no-open")
+    assert viewed.exit_code == 0, viewed.output
+    assert (out / "walk.rrd").read_bytes() == b"an older recording"
+    assert sorted(p.name for p in out.iterdir()) == [".vsfs-view", "walk.rrd"]

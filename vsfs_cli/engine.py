@@ -140,12 +140,12 @@ def outputs_at_stake(log: Path | str, options: AnalyzeOptions | None = None) -> 
     require_log(log)
     out_dir, stem = Path(options.out_dir), output_stem(log)
     record = read_record(out_dir, stem)
-    if record is not None:
-        if same_run(record, *run_fingerprint(log, resolve_config(log, options), options)):
-            return []
-        return [out_dir / name for name in sorted(record["outputs"]) if (out_dir / name).is_file()]
-    names = [*_all_outputs(out_dir, stem), out_dir / f"{stem}{SUMMARY_SUFFIX}"]
-    return [p for p in names if p.is_file()]
+    if record is not None and same_run(record, *run_fingerprint(log, resolve_config(log, options), options)):
+        return []
+    names = set(record["outputs"]) if record is not None else set()
+    names.update(p.name for p in _all_outputs(out_dir, stem))  # also files of no recorded run
+    names.add(f"{stem}{SUMMARY_SUFFIX}")
+    return [out_dir / name for name in sorted(names) if (out_dir / name).is_file()]
 
 
 VIEW_DIR = ".vsfs-view"  # in --out: the runs `vsfs view` made beside another run's outputs
