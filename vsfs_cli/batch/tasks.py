@@ -3,9 +3,9 @@
 The work for one log is a `LogTask` (plain data, picklable) run by `run_task` in a worker process, local
 or on a Dask cluster. `run_task` never raises: a log that cannot be analysed comes back as a failed row
 with its reason, so one bad log never stops the batch. Each log's old stamp is removed first, its
-outputs are written in place (each atomically, by the writers), and a new stamp is written last
-(stamp.py): an interrupted run leaves no half file, and the next run redoes exactly the logs without a
-fresh stamp, after removing the temporary files a kill left behind.
+outputs are written (staged, then renamed into place together: engine.write_outputs), and a new stamp
+is written last (stamp.py): an interrupted run leaves no half file, and the next run redoes exactly the
+logs without a fresh stamp, after removing the temporary files and folders a kill left behind.
 """
 
 from __future__ import annotations

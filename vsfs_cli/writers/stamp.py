@@ -4,8 +4,9 @@ It names the input's content hash, the hash of the effective configuration and e
 size. `vsfs analyze` and `vsfs view` use it to tell outputs of this input and configuration from
 stale ones (removed, or reused by view). `vsfs batch` keeps its own stamp with its result row
 (batch/stamp.py), from the same hashes.
-Because the record is removed before a run writes anything and renamed into place after every
-output is, an interrupted run leaves no record: its outputs count as stale.
+A run writes its files into a staging folder (engine.write_outputs); the record is removed just
+before they are renamed into place and written after them, so a run interrupted there (a kill: Ctrl-C
+waits for the renames) leaves no record, and its outputs count as stale.
 """
 
 from __future__ import annotations
