@@ -4,7 +4,7 @@
     python benchmarks/bench_fused.py [--only clean,patch_one] [--formats mcap,ros1,ros2,csv]
                                      [--out DIR] [--no-results]
 
-Every scenario of benchmarks/physics/scenarios.toml is simulated once, written in every format and run
+Every scenario of vsfs_cli/sim/physics/scenarios.toml is simulated once, written in every format and run
 through `vsfs analyze --detector paper` and `--detector fused` (bench_physics.run_one). MCAP and the two
 bag formats carry /tf (base -> foot from the encoders): the kinematic goals are measured on them. The
 CSV log carries what CSV can hold, no TF: the forces-only goal (fused never worse than paper).
@@ -177,7 +177,7 @@ def _worse(fused: object, paper: object) -> bool:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenarios", type=Path, default=bp.SCENARIOS)
+    ap.add_argument("--scenarios", type=Path, default=None, help="default: the scenarios shipped with vsfs")
     ap.add_argument("--only", default="")
     ap.add_argument("--formats", default=",".join(bp.FORMATS))
     ap.add_argument("--out", type=Path, default=None)

@@ -1,4 +1,4 @@
-"""The detector scored against physics: every scenario of benchmarks/physics/scenarios.toml, simulated
+"""The detector scored against physics: every scenario of vsfs_cli/sim/physics/scenarios.toml, simulated
 in MuJoCo (vsfs_cli.sim.physics), written in every log format, analysed by `vsfs analyze`, scored
 against the contact-point-velocity truth.
 
@@ -36,7 +36,6 @@ from vsfs_cli.sim.physics.score import Event, EventScore, on_truth_grid, roc_auc
 from vsfs_cli.sim.physics.truth import slip_labels
 
 HERE = Path(__file__).resolve().parent
-SCENARIOS = HERE / "physics" / "scenarios.toml"
 RESULTS = HERE / "RESULTS.md"
 START, END = "<!-- physics-bench:start -->", "<!-- physics-bench:end -->"
 # name -> (sim.logfiles format, file name suffix; "" = a ROS 2 bag directory)
@@ -262,7 +261,7 @@ def write_results(text: str) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenarios", type=Path, default=SCENARIOS)
+    ap.add_argument("--scenarios", type=Path, default=None, help="default: the scenarios shipped with vsfs")
     ap.add_argument("--only", default="", help="comma-separated scenario names (default: all)")
     ap.add_argument("--formats", default=",".join(FORMATS))
     ap.add_argument("--detector", default="paper", help="comma-separated: paper, fused")
@@ -277,7 +276,8 @@ def main() -> None:
         missing = [n for n in wanted if n not in scenarios]
         if missing:
             raise SystemExit(
-                f"no scenario {', '.join(missing)} in {args.scenarios}; have {', '.join(scenarios)}"
+                f"no scenario {', '.join(missing)} in {args.scenarios or 'the scenarios shipped with vsfs'};"
+                f" have {', '.join(scenarios)}"
             )
         scenarios = {n: scenarios[n] for n in wanted}
     formats = args.formats.split(",")

@@ -12,7 +12,6 @@ from typer.testing import CliRunner
 from vsfs_cli.cli.app import app
 
 runner = CliRunner()
-SCENARIOS = Path(__file__).resolve().parents[2] / "benchmarks" / "physics" / "scenarios.toml"
 
 
 @pytest.mark.parametrize(
@@ -20,9 +19,9 @@ SCENARIOS = Path(__file__).resolve().parents[2] / "benchmarks" / "physics" / "sc
     [
         (["--engine", "warp"], "use lipm or physics"),
         (["--engine", "physics", "--slip", "left:1:0.2:40"], "--slip and --com-height are for --engine lipm"),
-        (["--engine", "physics", "--scenario", "nope", "--scenarios", str(SCENARIOS)], "no scenario 'nope'"),
+        (["--engine", "physics", "--scenario", "nope"], "no scenario 'nope'"),
         (
-            ["--engine", "physics", "--clean", "--scenario", "clean", "--scenarios", str(SCENARIOS)],
+            ["--engine", "physics", "--clean", "--scenario", "clean"],
             "contradict",
         ),
     ],
@@ -47,7 +46,7 @@ def test_a_scenario_file_with_unknown_keys_is_refused(tmp_path: Path) -> None:
 def test_simulate_then_analyze(tmp_path: Path) -> None:
     log = tmp_path / "walk.mcap"
     result = runner.invoke(app, ["simulate", str(log), "--engine", "physics", "--scenario", "no_zmp",
-                                 "--scenarios", str(SCENARIOS), "--steps", "3"])  # fmt: skip
+                                 "--steps", "3"])  # fmt: skip
     assert result.exit_code == 0, result.output
     truth = pd.read_csv(tmp_path / "walk.truth_events.csv")
     assert len(truth) > 0
@@ -73,3 +72,54 @@ def test_a_vsfs_toml_for_another_robot_is_not_overridden(tmp_path: Path) -> None
     assert heavier.exit_code == 2
     assert "mass 60 (the simulation: 80)" in heavier.output
     assert not (tmp_path / "c.mcap").exists()
+
+
+def test_scenarios_ship_with_the_package_and_load_from_any_folder(tmp_path: Path, monkeypatch) -> None:
+    """Issue 21.6: --scenario NAME with no --scenarios reads the package's own file, wherever vsfs runs
+    (an installed vsfs has no benchmarks/ folder beside it)."""
+    import tomllib
+
+    from vsfs_cli.sim.physics.scenarios import load_scenario
+
+    monkeypatch.chdir(tmp_path)
+    result = runner.invoke(app, ["simulate", "x.mcap", "--engine", "physics", "--scenario", "nope"])
+    assert result.exit_code == 2
+    assert "no scenario 'nope'; scenarios: clean, " in result.stderr, result.stderr  # the file was read
+    assert load_scenario(None, "patch_several").patches
+    pyproject = tomllib.loads((Path(__file__).resolve().parents[2] / "pyproject.toml").read_text())
+    assert "scenarios.toml" in pyproject["tool"]["setuptools"]["package-data"]["vsfs_cli.sim.physics"]
+
+
+def test_a_users_scenarios_file_is_still_taken(tmp_path: Path) -> None:
+    mine = tmp_path / "mine.toml"
+    mine.write_text("[scenario.mine]\nsteps = 2\n")
+    result = runner.invoke(app, ["simulate", str(tmp_path / "x.mcap"), "--engine", "physics",
+                                 "--scenario", "clean", "--scenarios", str(mine)])  # fmt: skip
+    assert result.exit_code == 2
+    assert f"{mine}: no scenario 'clean'; scenarios: mine" in result.stderr
+
+
+def test_a_conflicting_vsfs_toml_is_refused_before_simulating(tmp_path: Path, monkeypatch) -> None:
+    """Issue 21.8: the check comes first, not after the seconds of MuJoCo."""
+    import vsfs_cli.sim.physics as physics
+
+    def never(*args: object) -> None:
+        raise AssertionError("simulated although the vsfs.toml was going to be refused")
+
+    monkeypatch.setattr(physics, "simulate_physics", never)
+    (tmp_path / "vsfs.toml").write_text("[robot]\nmass = 99.0\ncom_height = 0.7\n")
+    result = runner.invoke(app, ["simulate", str(tmp_path / "w.mcap"), "--engine", "physics"])
+    assert result.exit_code == 2, result.output
+    assert "mass 99 (the simulation: 60)" in result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["vsfs.toml"]
+
+
+def test_the_summary_line_gives_the_logs_length_and_the_time_taken(tmp_path: Path) -> None:
+    """Issue 21.8: `simulated clean: log of 4.9 s, ...`: 3 s standing, one 0.9 s step, 1 s standing."""
+    result = runner.invoke(app, ["simulate", str(tmp_path / "w.csv"), "--engine", "physics", "--clean",
+                                 "--steps", "1"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    line = result.stdout.splitlines()[0]
+    assert line.startswith("simulated clean: log of 4.9 s, 0 slips (simulating took "), line
+    stamps = pd.read_csv(tmp_path / "w.truth.csv", usecols=["time_s"])["time_s"]
+    assert stamps.iloc[-1] == pytest.approx(4.9)

@@ -17,7 +17,6 @@ from vsfs_cli.sim.physics import PatchSpec, PhysicsSimulation, Scenario, simulat
 from vsfs_cli.sim.physics.scenarios import load_scenarios
 from vsfs_cli.sim.physics.truth import SLIP_SPEED
 
-SCENARIOS = Path(__file__).resolve().parents[2] / "benchmarks" / "physics" / "scenarios.toml"
 # The right foot stands on ice (mu 0.03) through the first single support, [3.0, 3.6] s; the left foot
 # lands at 3.6 s (a little early: the slide carried it) and skids, which is a real slip too.
 SHORT = Scenario(name="short_patch", steps=2, patches=(PatchSpec(mu=0.03, stance=-1),), seed=4)
@@ -124,7 +123,7 @@ def test_leg_odometry_is_fooled_by_the_slide(sim: PhysicsSimulation) -> None:
 
 @pytest.mark.slow
 def test_clean_walk_does_not_fall_or_slip() -> None:
-    sim = simulate_physics(load_scenarios(SCENARIOS)["clean"])
+    sim = simulate_physics(load_scenarios()["clean"])
     assert not sim.record.fell
     assert sim.events == ()
     # It walked: the CoM advanced by the plan's length (7 x 0.15 m) within 5 cm.
@@ -132,9 +131,9 @@ def test_clean_walk_does_not_fall_or_slip() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", list(load_scenarios(SCENARIOS)))
+@pytest.mark.parametrize("name", list(load_scenarios()))
 def test_every_scenario_does_what_it_says(name: str) -> None:
-    scn = load_scenarios(SCENARIOS)[name]
+    scn = load_scenarios()[name]
     sim = simulate_physics(scn)
     assert not sim.record.fell
     # Truth contacts are ground contacts: their centre of pressure lies on the floor or a 1 mm patch.

@@ -73,14 +73,14 @@ def simulate(
         ),
     ] = None,
     scenarios: Annotated[
-        Path,
+        Optional[Path],  # noqa: UP045
         typer.Option(
             "--scenarios",
             metavar="FILE",
             show_default=False,
-            help="physics: the scenario file (default: benchmarks/physics/scenarios.toml).",
+            help="physics: your own scenario file (default: the bench's scenarios, shipped with vsfs).",
         ),
-    ] = Path("benchmarks/physics/scenarios.toml"),
+    ] = None,
     debug: DebugOpt = False,
 ) -> None:
     """Write a simulated walking log with known slips, its ground truth and a vsfs.toml.
@@ -125,9 +125,10 @@ def simulate(
                 changes[name] = value
         from dataclasses import replace
 
+        from vsfs_cli.config.loading import CONFIG_NAME
         from vsfs_cli.sim.gait import GaitSpec, parse_slip
         from vsfs_cli.sim.lipm import simulate as run_simulation
-        from vsfs_cli.sim.logfiles import LOG_WRITERS, write_simulation
+        from vsfs_cli.sim.logfiles import LOG_WRITERS, refuse_disagreeing_config, write_simulation
 
         if out.suffix.lower() not in LOG_WRITERS:
             raise ConfigError(
@@ -141,6 +142,7 @@ def simulate(
                 spec = replace(spec, slips=tuple(parse_slip(t) for t in default_slips(spec)))
         except (TypeError, ValueError) as err:
             raise ConfigError(f"invalid simulation settings: {err}") from err
+        refuse_disagreeing_config(out.parent / CONFIG_NAME, spec.mass, spec.com_height, out)
         paths = write_simulation(run_simulation(spec), out)
         typer.echo("wrote:")
         for p in paths:
@@ -149,12 +151,14 @@ def simulate(
 
 
 def _simulate_physics(
-    out: Path, clean: bool, scenario: str | None, path: Path, changes: dict[str, Any]
+    out: Path, clean: bool, scenario: str | None, path: Path | None, changes: dict[str, Any]
 ) -> None:
     from dataclasses import replace
 
-    from vsfs_cli.sim.logfiles import LOG_WRITERS
+    from vsfs_cli.config.loading import CONFIG_NAME
+    from vsfs_cli.sim.logfiles import LOG_WRITERS, refuse_disagreeing_config
     from vsfs_cli.sim.physics import PatchSpec, Scenario, simulate_physics, write_physics
+    from vsfs_cli.sim.physics.run import robot_of
     from vsfs_cli.sim.physics.scenarios import load_scenario
 
     if out.suffix.lower() not in LOG_WRITERS:
@@ -173,10 +177,15 @@ def _simulate_physics(
         scn = replace(scn, **changes)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"invalid simulation settings: {err}") from err
+    # a vsfs.toml for another robot is refused now, not after the seconds of simulating
+    refuse_disagreeing_config(out.parent / CONFIG_NAME, *robot_of(scn), out)
     sim = simulate_physics(scn)
     paths = write_physics(sim, out)
-    fell = " (the robot fell)" if sim.record.fell else ""
-    typer.echo(f"simulated {scn.name}: {len(sim.events)} slips, {sim.generation_s:.1f} s{fell}")
+    fell = ", the robot fell" if sim.record.fell else ""
+    typer.echo(
+        f"simulated {scn.name}: log of {sim.duration_s:.1f} s, {len(sim.events)} slips{fell}"
+        f" (simulating took {sim.generation_s:.1f} s)"
+    )
     typer.echo("wrote:")
     for p in paths:
         typer.echo(f"  {p}")

@@ -73,17 +73,22 @@ def write_simulation(sim: Simulation, path: Path, fmt: str | None = None) -> lis
 
 
 def _refuse_disagreeing_config(toml: Path, sim: Simulation, log: Path) -> None:
+    refuse_disagreeing_config(toml, sim.spec.mass, sim.spec.com_height, log)
+
+
+def refuse_disagreeing_config(toml: Path, mass: float, com_height: float, log: Path) -> None:
     """A `vsfs.toml` already beside the log applies to it (config discovery): if its robot is not the
     simulated one, the log would be analysed with the wrong mass or CoM height, silently. Refuse
-    before writing anything; the user moves the log or edits the file."""
+    before writing anything (`vsfs simulate` asks before simulating); the user moves the log or edits
+    the file."""
     if not toml.is_file():
         return
     robot = load_config(toml).robot
     wrong = [
         f"{key} {given:g} (the simulation: {want:g})"
         for key, given, want in (
-            ("mass", robot.mass, sim.spec.mass),
-            ("com_height", robot.com_height, sim.spec.com_height),
+            ("mass", robot.mass, mass),
+            ("com_height", robot.com_height, com_height),
         )
         if given is not None and not math.isclose(given, want, rel_tol=1e-9)
     ]

@@ -51,6 +51,11 @@ class PhysicsSimulation:
         return self.spec.start_ns + np.arange(len(self.record), dtype=np.int64) * 1_000_000
 
     @property
+    def duration_s(self) -> float:
+        """The log's length, s (first to last sample), not the time it took to simulate."""
+        return (len(self.record) - 1) / 1000
+
+    @property
     def metadata(self) -> dict[str, str]:
         return {"mass": f"{self.spec.mass:g}", "com_height": f"{self.spec.com_height:.4f}"}
 

@@ -113,6 +113,13 @@ def _com_height(scn: Scenario) -> float:
     return float((model.body_mass * data.xipos[:, 2]).sum() / model.body_mass.sum())
 
 
+def robot_of(scn: Scenario) -> tuple[float, float]:
+    """The mass and CoM height that `run(scn)` records, from the model alone (no simulation): what a
+    caller checks a vsfs.toml against before the seconds of simulating."""
+    model = mujoco.MjModel.from_xml_string(build_xml(ModelSpec(mass=scn.mass), HIP_HEIGHT))
+    return float(model.body_subtreemass[model.body("base_link").id]), _com_height(scn)
+
+
 def run(scn: Scenario) -> tuple[Record, Reference]:
     """Simulate the scenario; returns the recording and the plan it followed."""
     zc = _com_height(scn)

@@ -1,10 +1,15 @@
 """Scenarios from TOML: one table per scenario under [scenario.<name>], keys as Scenario's fields;
-patches and pushes as arrays of tables ([[scenario.<name>.patches]] mu = 0.05, stance = 3)."""
+patches and pushes as arrays of tables ([[scenario.<name>.patches]] mu = 0.05, stance = 3).
+
+The bench's scenarios ship inside the package (scenarios.toml beside this module, package data), read
+through importlib.resources: an installed vsfs has them whatever the working directory.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import tomllib
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -31,22 +36,36 @@ def _build(name: str, table: dict[str, Any], where: str) -> Scenario:
         raise ConfigError(f"{where}: scenario {name}: {err}") from err
 
 
-def load_scenarios(path: Path) -> dict[str, Scenario]:
-    """All scenarios of the file, in file order."""
+# how messages name the packaged file (no path on disk: it may sit inside a wheel or a zip)
+PACKAGED = "vsfs's scenarios.toml"
+
+
+def packaged_text() -> str:
+    """The text of the scenarios shipped with vsfs."""
+    return resources.files("vsfs_cli.sim.physics").joinpath("scenarios.toml").read_text(encoding="utf-8")
+
+
+def load_scenarios(path: Path | None = None) -> dict[str, Scenario]:
+    """All scenarios of the file (None: those shipped with vsfs), in file order."""
     try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        text = packaged_text() if path is None else Path(path).read_text(encoding="utf-8")
     except OSError as err:
         raise ConfigError(f"cannot read scenarios {path}: {err.strerror}; pass --scenarios FILE") from err
+    where = PACKAGED if path is None else str(path)
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{path}: not valid TOML: {err}") from err
+        raise ConfigError(f"{where}: not valid TOML: {err}") from err
     tables = data.get("scenario")
     if not isinstance(tables, dict) or not tables:
-        raise ConfigError(f"{path}: no [scenario.<name>] tables")
-    return {name: _build(name, t, str(path)) for name, t in tables.items()}
+        raise ConfigError(f"{where}: no [scenario.<name>] tables")
+    return {name: _build(name, t, where) for name, t in tables.items()}
 
 
-def load_scenario(path: Path, name: str) -> Scenario:
+def load_scenario(path: Path | None, name: str) -> Scenario:
+    """The scenario `name` of the file (None: of those shipped with vsfs)."""
     scenarios = load_scenarios(path)
     if name not in scenarios:
-        raise ConfigError(f"{path}: no scenario {name!r}; scenarios: {', '.join(scenarios)}")
+        where = PACKAGED if path is None else str(path)
+        raise ConfigError(f"{where}: no scenario {name!r}; scenarios: {', '.join(scenarios)}")
     return scenarios[name]
