@@ -25,6 +25,7 @@ from vsfs_cli.cli.common import (
     ThresholdOpt,
     TimeSourceOpt,
     ZmpOpt,
+    echo,
     echo_warning,
     handled,
 )
@@ -126,9 +127,9 @@ def analyze(
         if as_json:
             from vsfs_cli.writers.summary import dumps
 
-            typer.echo(dumps(result.summary))
+            echo(dumps(result.summary))
         else:
-            typer.echo(_analysis_text(result))
+            echo(_analysis_text(result))
 
 
 MAX_EVENTS_SHOWN = 20  # more go to the events table only, not the terminal

@@ -22,6 +22,7 @@ from vsfs_cli.cli.common import (
     StartOpt,
     ThresholdOpt,
     batch_settings,
+    echo,
     echo_error,
     handled,
 )
@@ -78,7 +79,7 @@ def batch(
                 error = row["error"]
                 echo_error(error if error.startswith(row["log"]) else f"{row['log']}: {error}")
         ok = len(result.rows) - result.failed
-        typer.echo(
+        echo(
             f"{plural(len(result.rows), 'log')}: {ok} ok ({result.skipped} up to date),"
             f" {result.failed} failed;"
             f" table: {out / SUMMARY_CSV}"

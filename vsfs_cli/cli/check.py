@@ -21,6 +21,7 @@ from vsfs_cli.cli.common import (
     StartOpt,
     ThresholdOpt,
     batch_settings,
+    echo,
     handled,
 )
 from vsfs_cli.errors import ConfigError
@@ -90,6 +91,6 @@ def check(
             write_junit(junit, report.verdicts)
         lines = format_github(report.verdicts) if output_format == "github" else format_text(report.verdicts)
         for line in lines:
-            typer.echo(line)
+            echo(line)
         if report.exit_code:
             raise typer.Exit(report.exit_code)

@@ -4,6 +4,7 @@ errors into one line on stderr and an exit code (the CLI is the only place that 
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 import traceback
 from collections.abc import Iterator
@@ -167,6 +168,20 @@ def batch_settings(
 
 
 # --- error handling ---------------------------------------------------------------------------------
+
+
+def echo(text: str) -> None:
+    """A line (or lines) of a command's output on stdout. A reader that has gone (`vsfs info LOG | head`)
+    is normal use, not an error: the rest of the output is dropped and the command ends as it would
+    have, with its own exit code (a failed `vsfs check` still exits 1), and no traceback."""
+    try:
+        typer.echo(text)
+    except BrokenPipeError:
+        # Python still holds the unwritten bytes; pointed at /dev/null, every later write and the
+        # flush at exit succeed silently
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
 
 
 def echo_error(message: str) -> None:

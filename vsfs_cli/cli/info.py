@@ -16,6 +16,7 @@ from vsfs_cli.cli.common import (
     LogArg,
     RightOpt,
     ZmpOpt,
+    echo,
     handled,
 )
 
@@ -47,13 +48,17 @@ def info(
         if as_json:
             import json
 
-            typer.echo(json.dumps([_topic_dict(t) for t in topics], indent=2))
+            echo(json.dumps([_topic_dict(t) for t in topics], indent=2))
         else:
-            typer.echo(_header(log, found.format, topics))
-            typer.echo(_topics_table(topics))
+            echo(_header(log, found.format, topics))
+            echo(_topics_table(topics))
         if found.salvage is not None:
             # stdout keeps its shape (the table, or the JSON list): the salvage note goes beside it
-            typer.echo(f"{log}: {found.salvage.describe()}", err=as_json)
+            note = f"{log}: {found.salvage.describe()}"
+            if as_json:
+                typer.echo(note, err=True)
+            else:
+                echo(note)
         if found.problems:
             # the mapping is checked exactly as `vsfs analyze` checks it (readers.read_log), same exit code
             from vsfs_cli.errors import InputError

@@ -9,6 +9,7 @@ import typer
 
 from vsfs_cli.cli.common import (
     DebugOpt,
+    echo,
     handled,
 )
 from vsfs_cli.errors import ConfigError, VsfsError
@@ -144,10 +145,10 @@ def simulate(
             raise ConfigError(f"invalid simulation settings: {err}") from err
         refuse_disagreeing_config(out.parent / CONFIG_NAME, spec.mass, spec.com_height, out)
         paths = write_simulation(run_simulation(spec), out)
-        typer.echo("wrote:")
+        echo("wrote:")
         for p in paths:
-            typer.echo(f"  {p}")
-        typer.echo(f"analyse it with: vsfs analyze {out}")
+            echo(f"  {p}")
+        echo(f"analyse it with: vsfs analyze {out}")
 
 
 def _simulate_physics(
@@ -182,14 +183,14 @@ def _simulate_physics(
     sim = simulate_physics(scn)
     paths = write_physics(sim, out)
     fell = ", the robot fell" if sim.record.fell else ""
-    typer.echo(
+    echo(
         f"simulated {scn.name}: log of {sim.duration_s:.1f} s, {len(sim.events)} slips{fell}"
         f" (simulating took {sim.generation_s:.1f} s)"
     )
-    typer.echo("wrote:")
+    echo("wrote:")
     for p in paths:
-        typer.echo(f"  {p}")
-    typer.echo(f"analyse it with: vsfs analyze {out}")
+        echo(f"  {p}")
+    echo(f"analyse it with: vsfs analyze {out}")
 
 
 def default_slips(spec: Any) -> list[str]:

@@ -14,6 +14,7 @@ from vsfs_cli.cli.common import (
     EndOpt,
     MassOpt,
     StartOpt,
+    echo,
     echo_warning,
     handled,
 )
@@ -72,7 +73,7 @@ def view(
         p = viewer.plan(
             target, out, run_analysis, fresh=fresh_rrd, web=web, open_viewer=not no_open, web_port=web_port
         )
-        typer.echo(f"{'reusing' if p.reused else 'wrote'} {p.rrd}")
+        echo(f"{'reusing' if p.reused else 'wrote'} {p.rrd}")
         if p.url:
-            typer.echo(f"web viewer: {p.url}  (Ctrl-C to stop)", err=False)
+            echo(f"web viewer: {p.url}  (Ctrl-C to stop)")
         raise typer.Exit(viewer.run(p))
