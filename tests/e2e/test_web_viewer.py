@@ -73,6 +73,7 @@ def test_web_viewer_shows_the_recording(tmp_path: Path) -> None:
         "--out",
         str(tmp_path),
         "--web",
+        "--no-open",  # serve only: the test's own Chromium opens the page
         "--web-port",
         str(port),
     ]

@@ -38,13 +38,21 @@ def view(
     start: StartOpt = None,
     end: EndOpt = None,
     web: Annotated[
-        bool, typer.Option("--web", help="Serve the web viewer on 127.0.0.1 for a browser.")
+        bool,
+        typer.Option(
+            "--web", help="Serve the web viewer on 127.0.0.1 and print its address (and open a browser)."
+        ),
     ] = False,
     web_port: Annotated[
         Optional[int],  # noqa: UP045
         typer.Option("--web-port", metavar="PORT", help="Port of the web viewer (default: a free one)."),
     ] = None,
-    no_open: Annotated[bool, typer.Option("--no-open", help="Only write the .rrd; open no viewer.")] = False,
+    no_open: Annotated[
+        bool,
+        typer.Option(
+            "--no-open", help="Open no window: only write the .rrd (with --web: serve, no browser)."
+        ),
+    ] = False,
     debug: DebugOpt = False,
 ) -> None:
     """Open the analysis of a log in the Rerun viewer (servers bind 127.0.0.1 only)."""
@@ -54,6 +62,8 @@ def view(
         from vsfs_cli.config.loading import Overrides
 
         viewer.require_display(web, open_viewer=not no_open)
+        if web:
+            viewer.require_free_port(web_port)
         options = AnalyzeOptions(
             out_dir=out,
             formats=("rrd",),

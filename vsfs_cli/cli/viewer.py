@@ -27,7 +27,7 @@ BIND = "127.0.0.1"
 class ViewPlan:
     rrd: Path
     reused: bool  # an up-to-date .rrd was found, no analysis ran
-    command: tuple[str, ...]  # the rerun invocation (empty with open_viewer=False)
+    command: tuple[str, ...]  # the rerun invocation (empty: only the .rrd, no viewer, no server)
     url: str | None = None  # the web viewer's address (web=True)
 
 
@@ -47,9 +47,42 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def require_free_port(port: int | None) -> None:
+    """A --web-port another program listens on: vsfs would print that program's address, then Rerun
+    would fail with its own error. Checked before any analysis, as one line (exit 2)."""
+    if port is None:
+        return
+    if not 0 < port < 65536:
+        raise ConfigError(f"--web-port {port}: give a port from 1 to 65535, or leave it out for a free one")
+    with socket.socket() as s:
+        # SO_REUSEADDR, as servers bind: only a socket bound or listening there counts, not TIME_WAIT
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((BIND, port))
+        except OSError as err:
+            raise ConfigError(
+                f"--web-port {port}: {BIND}:{port} is in use by another program ({err.strerror});"
+                " give another --web-port, or leave it out for a free one"
+            ) from None
+
+
+def has_display() -> bool:
+    """Whether a window (the native viewer, a browser) can be opened here."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 def viewer_command(
-    rrd: Path, *, web: bool, web_port: int | None = None, grpc_port: int | None = None
+    rrd: Path,
+    *,
+    web: bool,
+    web_port: int | None = None,
+    grpc_port: int | None = None,
+    open_browser: bool = False,
 ) -> tuple[tuple[str, ...], str | None]:
+    """The rerun invocation: the native viewer, or the web viewer's server (`--serve-web`), which with
+    open_browser also opens the page in the default browser (`--web-viewer`)."""
     exe = rerun_executable()
     if not web:
         return (exe, str(rrd), "--bind", BIND, "--port", str(grpc_port or free_port())), None
@@ -58,7 +91,7 @@ def viewer_command(
     cmd = (
         exe,
         str(rrd),
-        "--serve-web",
+        "--web-viewer" if open_browser else "--serve-web",
         "--bind",
         BIND,
         "--web-viewer-port",
@@ -73,9 +106,9 @@ def viewer_command(
 def require_display(web: bool, open_viewer: bool) -> None:
     """The native viewer needs a display: without one Rerun fails with a raw windowing error. Checked
     before any analysis, so the user learns it at once (exit 2, a usage problem)."""
-    if web or not open_viewer or not sys.platform.startswith("linux"):
+    if web or not open_viewer:
         return
-    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    if not has_display():
         raise ConfigError(
             "no display to open the Rerun viewer on (DISPLAY and WAYLAND_DISPLAY are unset); use --web"
             " to serve the viewer to a browser, or --no-open to only write the .rrd"
@@ -98,7 +131,10 @@ def plan(
     web_port: int | None = None,
 ) -> ViewPlan:
     """Find or make the .rrd for `target`: `fresh(log)` is the .rrd of a run with this input and
-    configuration, if there is one; `analyze(log) -> rrd` runs the analysis otherwise."""
+    configuration, if there is one; `analyze(log) -> rrd` runs the analysis otherwise.
+
+    open_viewer=False opens no window: without `web` only the .rrd is made; with `web` the server
+    runs and its address is printed, but no browser is opened (nor where there is no display)."""
     target = Path(target)
     if not target.exists():
         raise InputError(f"{target}: no such log or recording")
@@ -108,9 +144,9 @@ def plan(
         found = fresh(target)
         reused = found is not None
         rrd = found if found is not None else analyze(target)
-    if not open_viewer:
+    if not open_viewer and not web:
         return ViewPlan(rrd, reused, ())
-    cmd, url = viewer_command(rrd, web=web, web_port=web_port)
+    cmd, url = viewer_command(rrd, web=web, web_port=web_port, open_browser=open_viewer and has_display())
     return ViewPlan(rrd, reused, cmd, url)
 
 
