@@ -254,3 +254,63 @@ def test_readme_from_python_runs(tmp_path: Path, monkeypatch) -> None:
     scope: dict[str, object] = {}
     exec(compile(code, "README.md (From Python)", "exec"), scope)
     assert os.listdir(tmp_path / "vsfs_out")  # it wrote what it says it writes
+
+
+def _stamped_frame() -> pd.DataFrame:
+    """The sample in the CSV layout, its time as stamp_ns (ns since the epoch)."""
+    return pd.read_csv(ROOT / "sample_logs" / "slow_gait_slips.csv")
+
+
+@pytest.mark.parametrize("kind", ["datetime", "datetime-tz", "timedelta", "seconds"])
+def test_analyze_frame_takes_the_time_from_the_index(kind: str) -> None:
+    """Issue 21.12: a DatetimeIndex, a TimedeltaIndex or a numeric index in seconds is the time."""
+    frame = _stamped_frame()
+    stamps = frame.pop("stamp_ns")
+    index = {
+        "datetime": pd.DatetimeIndex(pd.to_datetime(stamps, unit="ns")),
+        "datetime-tz": pd.DatetimeIndex(pd.to_datetime(stamps, unit="ns", utc=True)).tz_convert("Asia/Tokyo"),
+        "timedelta": pd.TimedeltaIndex(pd.to_timedelta(stamps - stamps.iloc[0], unit="ns")),
+        "seconds": pd.Index((stamps - stamps.iloc[0]).to_numpy() / 1e9),
+    }[kind]
+    by_index = vsfs_cli.analyze_frame(frame.set_axis(index), mass=114.0, com_height=0.8)
+    if kind.startswith("datetime"):  # absolute: the same as the log's own stamps
+        same = _stamped_frame()
+    else:  # relative: the same as a time_s column (the grid starts at 0, not at the stamps' phase)
+        same = frame.assign(time_s=(stamps - stamps.iloc[0]).to_numpy() / 1e9)
+    by_column = vsfs_cli.analyze_frame(same, mass=114.0, com_height=0.8)
+    assert len(by_index.events) == 4
+    pd.testing.assert_frame_equal(by_index.events, by_column.events)
+    pd.testing.assert_frame_equal(by_index.slip, by_column.slip)
+
+
+def test_analyze_frame_without_a_time_names_what_it_takes() -> None:
+    frame = _stamped_frame().drop(columns=["stamp_ns"])
+    for bad in (frame, frame.set_axis(pd.Index([f"row{i}" for i in range(len(frame))]))):
+        with pytest.raises(InputError) as raised:
+            vsfs_cli.analyze_frame(bad, mass=114.0, com_height=0.8)
+        message = str(raised.value)
+        for named in ("time_s", "stamp_ns", "DatetimeIndex", "TimedeltaIndex", "numeric index in seconds"):
+            assert named in message, message
+
+
+@pytest.mark.parametrize(
+    ("mass", "message"),
+    [
+        ("114kg", "--mass '114kg': must be a number"),
+        (-3, "--mass -3: must be greater than 0"),
+        (float("nan"), "--mass nan: must be a finite number"),
+    ],
+)
+def test_a_bad_mass_is_the_clis_error_and_says_nothing_of_a_command_line(
+    log: Path, tmp_path: Path, mass: object, message: str
+) -> None:
+    """Issue 21.12: one rule and one message for a mass in Python and on the command line."""
+    with pytest.raises(ConfigError) as from_frame:
+        vsfs_cli.analyze_frame(_stamped_frame(), mass=mass, com_height=0.8)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError) as from_log:
+        vsfs_cli.analyze(log, mass=mass, com_height=0.8)  # type: ignore[arg-type]
+    cli = runner.invoke(app, ["analyze", str(log), "--out", str(tmp_path), f"--mass={mass}"])
+    assert cli.exit_code == 2
+    assert str(from_frame.value) == str(from_log.value) == message
+    assert cli.stderr.strip() == f"vsfs: error: {message}"
+    assert "command line" not in message

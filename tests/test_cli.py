@@ -191,7 +191,7 @@ def test_unexpected_error_one_line_and_debug_traceback(monkeypatch: pytest.Monke
             "unknown or unavailable output format 'pdf'; available: csv, mcap, rrd, png, parquet",
         ),
         (["--split", "beta"], "--split 'beta': choose one of alpha, fz"),
-        (["--mass", "-2"], "--mass = -2.0: must be greater than 0"),
+        (["--mass", "-2"], "--mass -2: must be greater than 0"),
         (["--config", "missing.toml"], "config file missing.toml not found"),
     ],
 )

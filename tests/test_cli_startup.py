@@ -100,10 +100,10 @@ main()
 def test_bad_value_still_gets_typers_message() -> None:
     done = _run(
         "import sys; from vsfs_cli.cli.app import main; "
-        "sys.argv = ['vsfs', 'analyze', 'x.mcap', '--mass', 'heavy']; main()"
+        "sys.argv = ['vsfs', 'analyze', 'x.mcap', '--slip-threshold', 'heavy']; main()"
     )
     assert done.returncode == 2
-    assert done.stderr.startswith("vsfs: error: --mass 'heavy': ")  # one line, flag and value
+    assert done.stderr.startswith("vsfs: error: --slip-threshold 'heavy': ")  # one line, flag and value
     assert "valid number" in done.stderr  # pydantic's wording: typer's own coercion ran
 
 
@@ -113,7 +113,7 @@ def test_without_typer_internals_nothing_is_changed(monkeypatch) -> None:
 
     monkeypatch.setattr(cli_startup, "_coercion", None)
     assert not any(isinstance(p._runtime_param, cli_startup._FastRuntimeParam) for _, p in _params())
-    done = CliRunner().invoke(app, ["analyze", "x.mcap", "--mass", "heavy"])
+    done = CliRunner().invoke(app, ["analyze", "x.mcap", "--slip-threshold", "heavy"])
     assert done.exit_code == 2
     assert "valid number" in done.output
 

@@ -183,11 +183,11 @@ def test_bad_metadata_value(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("overrides", "expected"),
     [
-        (Overrides(mass=-1.0), r"--mass = -1.0: must be greater than 0"),
-        (Overrides(com_height=0.0), r"--com-height = 0.0: must be greater than 0"),
+        (Overrides(mass=-1.0), r"--mass -1.0: must be greater than 0"),
+        (Overrides(com_height=0.0), r"--com-height 0.0: must be greater than 0"),
         (Overrides(split="beta"), r"--split 'beta': choose one of alpha, fz"),
         (Overrides(time_source="now"), r"--time-source 'now': choose one of header, log"),
-        (Overrides(min_slip_duration=-0.1), r"--min-slip-duration = -0.1: must be 0 or greater"),
+        (Overrides(min_slip_duration=-0.1), r"--min-slip-duration -0.1: must be 0 or greater"),
     ],
 )
 def test_bad_flags(overrides: Overrides, expected: str) -> None:

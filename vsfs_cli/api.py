@@ -302,7 +302,9 @@ def analyze_frame(
 ) -> Result:
     """`analyze` on a pandas DataFrame in memory, in the CSV input layout (README, Inputs).
 
-    time_column: the time in seconds (or "stamp_ns", integer nanoseconds), a column or the index.
+    time_column: the time in seconds (or "stamp_ns", integer nanoseconds), a column or the index. Without
+    such a column the index is the time: a DatetimeIndex (absolute; naive is UTC), a TimedeltaIndex, or
+    a numeric index in seconds (not pandas' default row numbers).
     columns: vsfs names to the frame's (e.g. {"left_fx": "Fx_L"}), as `[channels.columns]`. name: what
     the outputs are named after (`<name>.slip.csv`). config: a vsfs.toml (None: the defaults; a frame
     has no folder to find one in). The other keywords are those of `analyze`.
@@ -314,12 +316,13 @@ def analyze_frame(
         >>> r.stem, len(r.slip) > 6000
         ('frame', True)
     """
-    frame = df
-    if time_column not in frame.columns and frame.index.name == time_column:
-        frame = frame.reset_index()
     mapped = dict(columns or {})
-    if time_column not in ("stamp_ns", "time_s") and time_column not in mapped.values():
-        mapped.setdefault("time_s", time_column)  # seconds; a ns column: columns={"stamp_ns": name}
+    frame = df
+    if time_column in frame.columns or (time_column == "time_s" and "stamp_ns" in frame.columns):
+        if time_column not in ("stamp_ns", "time_s") and time_column not in mapped.values():
+            mapped.setdefault("time_s", time_column)  # seconds; a ns column: columns={"stamp_ns": name}
+    else:
+        frame = _time_from_index(df, time_column, name)
     overrides = _overrides(mass, com_height, start, end, options)
     base = load_config(None if config is None else Path(config))
     if mapped:
@@ -336,6 +339,41 @@ def analyze_frame(
     return Result(
         compute_raw(raw, cfg, Path(name), output_stem(name), unique, from_file=False, overrides=overrides)
     )
+
+
+def _time_from_index(df: pd.DataFrame, time_column: str, name: str) -> pd.DataFrame:
+    """The frame with its index as the time column the CSV reader takes: `stamp_ns` from a
+    DatetimeIndex (ns since the epoch) or a TimedeltaIndex, `time_s` from a numeric index (seconds;
+    `stamp_ns` if it is named so)."""
+    import pandas as pd
+
+    from vsfs_cli.errors import InputError
+
+    index = df.index
+    default = time_column == "time_s"
+    if index.name != time_column and not default:
+        raise InputError(f"{name}: no column or index named {time_column!r}; pass time_column=")
+    if isinstance(index, pd.DatetimeIndex | pd.TimedeltaIndex):
+        column, values = "stamp_ns", index.as_unit("ns").asi8  # tz-aware: UTC; naive: taken as UTC
+    elif (
+        pd.api.types.is_numeric_dtype(index.dtype)
+        and not pd.api.types.is_bool_dtype(index.dtype)
+        and not (isinstance(index, pd.RangeIndex) and index.name is None)
+    ):
+        column = "stamp_ns" if "stamp_ns" in (index.name, time_column) else "time_s"
+        values = index.to_numpy()
+    else:
+        kind = (
+            "pandas' default row numbers" if isinstance(index, pd.RangeIndex) else f"a {type(index).__name__}"
+        )
+        raise InputError(
+            f"{name}: no time column (time_s in seconds, or stamp_ns) and the index is {kind}; give the"
+            " time as a column (time_column=) or as the index: a DatetimeIndex, a TimedeltaIndex, or a"
+            " numeric index in seconds"
+        )
+    frame = df.reset_index(drop=True)
+    frame.insert(0, column, values)
+    return frame
 
 
 def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Result:

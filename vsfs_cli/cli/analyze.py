@@ -28,6 +28,7 @@ from vsfs_cli.cli.common import (
     echo,
     echo_warning,
     handled,
+    robot_flags,
 )
 
 if TYPE_CHECKING:
@@ -98,6 +99,7 @@ def analyze(
         from vsfs_cli.config.loading import Overrides
         from vsfs_cli.writers import DEFAULT_FORMATS
 
+        mass_kg, com_height_m = robot_flags(mass, com_height)
         options = AnalyzeOptions(
             out_dir=out,
             formats=tuple(formats) if formats else DEFAULT_FORMATS,
@@ -105,8 +107,8 @@ def analyze(
             compression=compression,
             mcap_include_input=mcap_include_input,
             overrides=Overrides(
-                mass=mass,
-                com_height=com_height,
+                mass=mass_kg,
+                com_height=com_height_m,
                 slip_threshold=slip_threshold,
                 min_slip_duration=min_slip_duration,
                 split=split,

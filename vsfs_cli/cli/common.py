@@ -29,14 +29,16 @@ ConfigOpt = Annotated[
     ),
 ]
 DebugOpt = Annotated[bool, typer.Option("--debug", help="Show the traceback of an error.")]
+# The robot's numbers are taken as text and read by the one rule of config.loading.option_number, so
+# `--mass 114kg` and `vsfs_cli.analyze(..., mass="114kg")` fail with the same message.
 MassOpt = Annotated[
-    Optional[float],  # noqa: UP045
+    Optional[str],  # noqa: UP045
     typer.Option(
         "--mass", metavar="KG", help="Robot mass, kg (default: [robot] mass, else the log's metadata)."
     ),
 ]
 ComHeightOpt = Annotated[
-    Optional[float],  # noqa: UP045
+    Optional[str],  # noqa: UP045
     typer.Option(
         "--com-height",
         metavar="M",
@@ -130,10 +132,17 @@ NoProgressOpt = Annotated[
 ]
 
 
+def robot_flags(mass: str | None, com_height: str | None) -> tuple[float | None, float | None]:
+    """--mass and --com-height read by the one rule for numbers given as options."""
+    from vsfs_cli.config.loading import option_number
+
+    return option_number("mass", mass), option_number("com_height", com_height)
+
+
 def batch_settings(
     config: Path | None,
-    mass: float | None,
-    com_height: float | None,
+    mass: str | None,
+    com_height: str | None,
     slip_threshold: float | None,
     min_slip_duration: float | None,
     formats: list[str] | None = None,
@@ -147,19 +156,14 @@ def batch_settings(
     Window.parse(start, end)  # a bound that is not a time fails before any log is looked at
     if config is not None and not config.is_file():
         raise ConfigError(f"config file {config} not found; check the --config path")
-    for flag, value in (
-        ("--mass", mass),
-        ("--com-height", com_height),
-        ("--slip-threshold", slip_threshold),
-        ("--min-slip-duration", min_slip_duration),
-    ):
-        if value is not None and not value > 0:
-            raise ConfigError(f"{flag} {value}: must be greater than 0")
+    from vsfs_cli.config.loading import option_number
+
+    mass_kg, com_height_m = robot_flags(mass, com_height)
     return BatchSettings(
-        mass=mass,
-        com_height=com_height,
-        slip_threshold=slip_threshold,
-        min_slip_duration=min_slip_duration,
+        mass=mass_kg,
+        com_height=com_height_m,
+        slip_threshold=option_number("slip_threshold", slip_threshold),
+        min_slip_duration=option_number("min_slip_duration", min_slip_duration),
         config=config,
         formats=parse_formats(formats) if formats else BATCH_FORMATS,
         start=start,

@@ -17,6 +17,7 @@ from vsfs_cli.cli.common import (
     echo,
     echo_warning,
     handled,
+    robot_flags,
 )
 
 
@@ -64,11 +65,12 @@ def view(
         viewer.require_display(web, open_viewer=not no_open)
         if web:
             viewer.require_free_port(web_port)
+        mass_kg, com_height_m = robot_flags(mass, com_height)
         options = AnalyzeOptions(
             out_dir=out,
             formats=("rrd",),
             config_path=config,
-            overrides=Overrides(mass=mass, com_height=com_height, start=start, end=end),
+            overrides=Overrides(mass=mass_kg, com_height=com_height_m, start=start, end=end),
         )
 
         def fresh_rrd(log: Path) -> Path | None:

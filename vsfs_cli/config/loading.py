@@ -9,6 +9,7 @@ Every problem is a `ConfigError` whose message names the file, the key and the f
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import math
 import tomllib
@@ -68,29 +69,26 @@ class Config:
     source: Path | None = None
 
     def with_overrides(self, overrides: Overrides) -> Config:
-        """Apply command-line flags (non-None fields of `overrides`) on top of this config."""
-        where = "command line"
+        """Apply the flags or keyword options (non-None fields of `overrides`) on top of this config."""
         robot = _replace_given(
             self.robot,
-            mass=_check_flag(overrides.mass, "--mass", where, _positive),
-            com_height=_check_flag(overrides.com_height, "--com-height", where, _positive),
-            c_ymax=_check_flag(overrides.c_ymax, "--c-ymax", where, _positive),
+            mass=option_number("mass", overrides.mass),
+            com_height=option_number("com_height", overrides.com_height),
+            c_ymax=option_number("c_ymax", overrides.c_ymax),
         )
         detect = _replace_given(
             self.detect,
-            slip_threshold=_check_flag(overrides.slip_threshold, "--slip-threshold", where, _positive),
-            min_slip_duration=_check_flag(
-                overrides.min_slip_duration, "--min-slip-duration", where, _non_negative
-            ),
-            split=_check_choice(overrides.split, "--split", SPLITS),
-            detector=_check_choice(overrides.detector, "--detector", DETECTORS),
+            slip_threshold=option_number("slip_threshold", overrides.slip_threshold),
+            min_slip_duration=option_number("min_slip_duration", overrides.min_slip_duration),
+            split=option_choice("split", overrides.split),
+            detector=option_choice("detector", overrides.detector),
         )
         release = detect.slip_release
         if release is not None and release > detect.slip_threshold:
             raise ConfigError(
                 f"slip_release {release:g} N exceeds slip_threshold {detect.slip_threshold:g} N"
-                f" (from {self._where()} and the command line); lower [detect] slip_release"
-                " or raise --slip-threshold"
+                f" (from {self._where()} and the options given); lower [detect] slip_release"
+                " or raise the slip threshold"
             )
         channels = _replace_given(
             self.channels,
@@ -98,7 +96,7 @@ class Config:
             left=overrides.left,
             right=overrides.right,
             zmp=overrides.zmp,
-            time_source=_check_choice(overrides.time_source, "--time-source", TIME_SOURCES),
+            time_source=option_choice("time_source", overrides.time_source),
             start=overrides.start,
             end=overrides.end,
         )
@@ -427,21 +425,62 @@ def _replace_given(obj: Any, **changes: Any) -> Any:
     return replace(obj, **given) if given else obj
 
 
-def _check_flag(value: float | None, flag: str, where: str, check: Check) -> float | None:
-    if value is None:
-        return None
-    try:
-        return float(check(value, flag))
-    except ConfigError as err:
-        raise ConfigError(f"{err} (on the {where})") from None
+# --- options: flags on the command line, keywords in Python ------------------------------------------
+
+# The options that take a number, and the least each may be (positive: more than 0)
+NUMBER_OPTIONS: dict[str, str] = {
+    "mass": "positive",
+    "com_height": "positive",
+    "c_ymax": "positive",
+    "slip_threshold": "positive",
+    "min_slip_duration": "non-negative",
+}
+CHOICE_OPTIONS: dict[str, tuple[str, ...]] = {
+    "split": SPLITS,
+    "detector": DETECTORS,
+    "time_source": TIME_SOURCES,
+}
 
 
-def _check_choice(value: str | None, flag: str, options: tuple[str, ...]) -> str | None:
+def _option(name: str, value: Any, number: float | None) -> str:
+    """An option and its value, the same whether a flag gave it as text or Python as a keyword:
+    `--mass -3` for `--mass -3` and `mass=-3`, `--mass '114kg'` for `--mass 114kg` and `mass="114kg"`."""
+    shown = value if number is not None and isinstance(value, str) else repr(value)
+    return f"--{name.replace('_', '-')} {shown}"
+
+
+def option_number(name: str, value: Any) -> float | None:
+    """The one rule for a number given as an option: a flag's text (`--mass 114`, cli/common.py) or a
+    keyword of the Python API (`mass=114.0`), with one message for both. None: not given."""
     if value is None:
         return None
-    if value not in options:
-        raise ConfigError(f"{flag} {value!r}: choose one of " + ", ".join(options))
-    return value
+    number: float | None = None
+    if isinstance(value, str):
+        with contextlib.suppress(ValueError):
+            number = float(value)
+    elif isinstance(value, int | float) and not isinstance(value, bool):
+        number = float(value)
+    if number is None:
+        problem = "must be a number"
+    elif not math.isfinite(number):
+        problem = "must be a finite number"
+    elif NUMBER_OPTIONS[name] == "positive" and number <= 0:
+        problem = "must be greater than 0"
+    elif number < 0:
+        problem = "must be 0 or greater"
+    else:
+        return number
+    raise ConfigError(f"{_option(name, value, number)}: {problem}")
+
+
+def option_choice(name: str, value: Any) -> str | None:
+    """A choice option (`--split fz`, `split="fz"`) checked against its choices; None: not given."""
+    if value is None:
+        return None
+    choices = CHOICE_OPTIONS[name]
+    if value not in choices:
+        raise ConfigError(f"--{name.replace('_', '-')} {value!r}: choose one of " + ", ".join(choices))
+    return str(value)
 
 
 def _metadata_number(text: str, key: str, log: str) -> float:
