@@ -79,11 +79,17 @@ _CACHE: list[Path] = []  # made on first use, so the pool's workers (which impor
 
 
 def _cache() -> Path:
-    """The session's folder of simulated logs, removed when the process that made it exits."""
+    """The session's folder of simulated logs: removed by remove_cache at the end of the session
+    (tests/conftest.py), else when the process that made it exits."""
     if not _CACHE:
         _CACHE.append(Path(tempfile.mkdtemp(prefix="vsfs-test-logs-")))
         atexit.register(shutil.rmtree, _CACHE[0], ignore_errors=True)
     return _CACHE[0]
+
+
+def remove_cache() -> None:
+    while _CACHE:
+        shutil.rmtree(_CACHE.pop(), ignore_errors=True)
 
 
 def simulated(slips: bool, suffix: str) -> Path:

@@ -219,7 +219,10 @@ def test_analyze_frame_is_analyze_on_the_csv(tmp_path: Path) -> None:
     ["vsfs_cli", "vsfs_cli.api", "vsfs_cli.errors", "vsfs_cli.model.window", "vsfs_cli.sim.logfiles"],
 )
 def test_docstring_examples_run(module: str, tmp_path: Path, monkeypatch) -> None:
-    monkeypatch.chdir(tmp_path)
+    import tempfile
+
+    monkeypatch.chdir(tmp_path)  # their outputs (vsfs_out)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # example_log()'s folders, gone with tmp_path
     outcome = doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS)
     assert outcome.attempted > 0
     assert outcome.failed == 0

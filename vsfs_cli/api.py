@@ -240,10 +240,10 @@ class Result:
         `<stem>.summary.json` into out_dir; the same bytes as `vsfs analyze --format ...`. Returns the
         files, the summary last. `include_input` is `--mcap-include-input`.
 
-            >>> import tempfile, vsfs_cli
+            >>> import vsfs_cli
             >>> from vsfs_cli.sim.logfiles import example_log
             >>> r = vsfs_cli.analyze(example_log(), mass=114.0, com_height=0.8)
-            >>> [p.name for p in r.write(tempfile.mkdtemp(), formats="csv,mcap,foxglove")][-3:]
+            >>> [p.name for p in r.write("vsfs_out", formats="csv,mcap,foxglove")][-3:]
             ['walk.slip.mcap', 'walk.foxglove.json', 'walk.summary.json']
         """
         summary, files, warnings = write_outputs(
@@ -380,10 +380,9 @@ def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Resul
     """What `vsfs analyze` (and each log of `vsfs batch`) does: the outputs are checked first (formats,
     --out writable, no log overwritten), then `analyze`, then `Result.write`.
 
-        >>> import tempfile
         >>> from vsfs_cli.sim.logfiles import example_log
         >>> window = Overrides(start="1")
-        >>> options = AnalyzeOptions(out_dir=tempfile.mkdtemp(), formats=("csv",), overrides=window)
+        >>> options = AnalyzeOptions(out_dir="vsfs_out", formats=("csv",), overrides=window)
         >>> [p.name for p in analyze_log(example_log(), options).outputs]
         ['walk.slip.csv', 'walk.events.csv', 'walk.steps.csv', 'walk.summary.json']
     """

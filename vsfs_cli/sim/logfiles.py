@@ -237,15 +237,25 @@ LOG_FORMATS: dict[str, Callable[[Simulation, Path], None]] = {
 
 def example_log(directory: Path | str | None = None, suffix: str = ".csv") -> Path:
     """A short simulated walk (2 steps, about 7 s; 114 kg, CoM at 0.8 m, with its `vsfs.toml`) written
-    as `walk<suffix>` into `directory` (None: a new temporary folder): for examples and quick tries.
+    as `walk<suffix>` into `directory` (None: a new temporary folder, removed when Python exits): for
+    examples and quick tries.
 
         >>> example_log().name
         'walk.csv'
     """
-    import tempfile
-
     from vsfs_cli.sim.gait import GaitSpec
     from vsfs_cli.sim.lipm import simulate
 
-    folder = Path(tempfile.mkdtemp(prefix="vsfs-example-") if directory is None else directory)
+    folder = _temporary_folder() if directory is None else Path(directory)
     return write_simulation(simulate(GaitSpec(steps=2)), folder / f"walk{suffix}")[0]
+
+
+def _temporary_folder() -> Path:
+    """A new folder in the temp dir that goes when the interpreter does: examples leave nothing behind."""
+    import atexit
+    import shutil
+    import tempfile
+
+    folder = Path(tempfile.mkdtemp(prefix="vsfs-example-"))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return folder
