@@ -92,3 +92,99 @@ def test_info_opens_with_a_header_like_mcap_info() -> None:
     assert head["duration"].strip() == "7.000 s"
     assert head["messages"].strip() == "12250"
     assert head["metadata"].strip() == "mass 114, com_height 0.8"
+
+
+# --- the README's own examples and tables, against what vsfs does (issue 21, item 18) ---------------
+
+README = (SAMPLES.parent / "README.md").read_text(encoding="utf-8")
+
+
+def _section(title: str) -> str:
+    """The README's text from the heading `title` to the next heading of its level or above."""
+    found = re.search(rf"^(#+) {re.escape(title)}\n", README, flags=re.M)
+    assert found, f"README has no heading {title!r}"
+    rest = README[found.end() :]
+    end = re.search(rf"^#{{1,{len(found.group(1))}}} ", rest, flags=re.M)
+    return rest[: end.start()] if end else rest
+
+
+def _simulate_lines(title: str) -> list[list[str]]:
+    import shlex
+
+    block = re.findall(r"```bash\n(.*?)```", _section(title), flags=re.S)[0]  # the section's first
+    return [shlex.split(line, comments=True)[1:] for line in block.splitlines() if line.startswith("vsfs ")]
+
+
+def _run_in_sequence(lines: list[list[str]], folder: Path, monkeypatch) -> None:
+    monkeypatch.chdir(folder)
+    for args in lines:
+        done = _vsfs(*args)
+        assert done.exit_code == 0, f"vsfs {' '.join(args)}: {done.output}"
+        assert Path(args[1]).exists(), args
+
+
+def test_the_readme_simulate_examples_run_in_sequence_in_one_folder(tmp_path: Path, monkeypatch) -> None:
+    lines = _simulate_lines("`vsfs simulate OUT`")
+    assert len(lines) == 4
+    _run_in_sequence(lines, tmp_path, monkeypatch)
+
+
+@pytest.mark.slow
+def test_the_readme_physics_examples_run_in_sequence_in_one_folder(tmp_path: Path, monkeypatch) -> None:
+    pytest.importorskip("mujoco")
+    lines = _simulate_lines("`--engine physics`: slips from real contact physics")
+    assert len(lines) == 4
+    _run_in_sequence(_simulate_lines("`vsfs simulate OUT`") + lines, tmp_path, monkeypatch)
+
+
+def test_the_analyze_option_table_lists_every_option() -> None:
+    import typer.main
+
+    command = typer.main.get_command(app).commands["analyze"]  # type: ignore[attr-defined]
+    options = {max(p.opts, key=len) for p in command.params if p.param_type_name == "option"}
+    options -= {"--debug", "--help"}  # every command's, described above the table
+    table = _section("`vsfs analyze LOG`").split("| option | meaning |", 1)[1].split("\n\n", 1)[0]
+    listed = {
+        flag for row in table.splitlines()[2:] for flag in re.findall(r"--[a-z][a-z-]*", row.split(" | ")[0])
+    }
+    listed |= {f"--{role}" for role in ("imu", "left", "right", "zmp")}  # one row: `--imu/--left/...`
+    assert options - listed == set(), "options missing from the README's analyze table"
+    assert listed - options == set(), "the README's analyze table lists options vsfs does not have"
+
+
+def test_the_slip_mcap_topics_are_the_readmes(tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+
+    done = _vsfs(
+        "analyze", SAMPLES / "tf_feet.mcap", "--out", tmp_path, "--format", "mcap", "--detector", "fused"
+    )
+    assert done.exit_code == 0, done.output
+    with open(tmp_path / "tf_feet.slip.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    written = {c.topic for c in summary.channels.values()}
+    (row,) = [line for line in README.splitlines() if line.startswith("| `<stem>.slip.mcap` |")]
+    named = set()
+    for topic in re.findall(r"`(/vsfs/[^`]*)`", row):
+        stem, _, legs = topic.partition("{")
+        named |= {stem + leg for leg in legs.rstrip("}").split(",")} if legs else {topic}
+    assert written - named == set(), "topics the README does not name"
+    assert named - written == set(), "topics the README names that vsfs does not write"
+
+
+def test_the_github_annotation_example_is_what_check_prints(tmp_path: Path, monkeypatch) -> None:
+    (tmp_path / "logs").mkdir()
+    (tmp_path / "logs" / "walk.mcap").write_bytes((SAMPLES / "slow_gait_slips.mcap").read_bytes())
+    (tmp_path / "rules.toml").write_text("[rules]\nmax_slip_events = 2\n")
+    monkeypatch.chdir(tmp_path)
+    done = _vsfs(
+        "check", "logs", "--rules", "rules.toml", "--report", "github", "--no-progress", "--jobs", "1"
+    )
+    assert done.exit_code == 1, done.output
+    printed = done.stdout.splitlines()[0]
+    example = re.search(
+        r"\(`(::error [^`]*)`", " ".join(_section("`vsfs check PATH... --rules RULES.toml`").split())
+    )
+    assert example, "no ::error example in the README"
+    shape = re.sub(r"\d+", r"\\d+", re.escape(example.group(1)))  # the counts differ, nothing else
+    assert re.fullmatch(shape, printed), (example.group(1), printed)
