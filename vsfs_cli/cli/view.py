@@ -14,8 +14,10 @@ from vsfs_cli.cli.common import (
     EndOpt,
     MassOpt,
     StartOpt,
+    echo,
     echo_warning,
     handled,
+    robot_flags,
 )
 
 
@@ -37,13 +39,21 @@ def view(
     start: StartOpt = None,
     end: EndOpt = None,
     web: Annotated[
-        bool, typer.Option("--web", help="Serve the web viewer on 127.0.0.1 for a browser.")
+        bool,
+        typer.Option(
+            "--web", help="Serve the web viewer on 127.0.0.1 and print its address (and open a browser)."
+        ),
     ] = False,
     web_port: Annotated[
         Optional[int],  # noqa: UP045
         typer.Option("--web-port", metavar="PORT", help="Port of the web viewer (default: a free one)."),
     ] = None,
-    no_open: Annotated[bool, typer.Option("--no-open", help="Only write the .rrd; open no viewer.")] = False,
+    no_open: Annotated[
+        bool,
+        typer.Option(
+            "--no-open", help="Open no window: only write the .rrd (with --web: serve, no browser)."
+        ),
+    ] = False,
     debug: DebugOpt = False,
 ) -> None:
     """Open the analysis of a log in the Rerun viewer (servers bind 127.0.0.1 only)."""
@@ -55,11 +65,14 @@ def view(
         from vsfs_cli.config.loading import Overrides
 
         viewer.require_display(web, open_viewer=not no_open)
+        if web:
+            viewer.require_free_port(web_port)
+        mass_kg, com_height_m = robot_flags(mass, com_height)
         options = AnalyzeOptions(
             out_dir=out,
             formats=("rrd",),
             config_path=config,
-            overrides=Overrides(mass=mass, com_height=com_height, start=start, end=end),
+            overrides=Overrides(mass=mass_kg, com_height=com_height_m, start=start, end=end),
         )
 
         def fresh_rrd(log: Path) -> Path | None:
@@ -89,7 +102,7 @@ def view(
         p = viewer.plan(
             target, out, run_analysis, fresh=fresh_rrd, web=web, open_viewer=not no_open, web_port=web_port
         )
-        typer.echo(f"{'reusing' if p.reused else 'wrote'} {p.rrd}")
+        echo(f"{'reusing' if p.reused else 'wrote'} {p.rrd}")
         if p.url:
-            typer.echo(f"web viewer: {p.url}  (Ctrl-C to stop)", err=False)
+            echo(f"web viewer: {p.url}  (Ctrl-C to stop)")
         raise typer.Exit(viewer.run(p))
