@@ -174,7 +174,7 @@ def test_steps_are_the_steps_csv(result: api.Result, tmp_path: Path) -> None:
 
 def test_plot_is_the_png_reports_figure(result: api.Result, tmp_path: Path) -> None:
     fig = result.plot()
-    assert len(fig.axes) == 5  # lateral CoM/ZMP, slip, slip speed, friction used, vertical forces
+    assert len(fig.axes) == 5  # slip force, friction used, lateral CoM/ZMP, vertical forces, contact
     fig.savefig(tmp_path / "api.png", format="png", dpi=110)
     result.write(tmp_path, formats="png")
     assert (tmp_path / "api.png").read_bytes() == (tmp_path / "walk.png").read_bytes()

@@ -22,11 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vsfs_cli.model.params import SCORE_OFF, SCORE_ON, SCORE_RELEASE_ODDS
 from vsfs_cli.model.signals import F64, Bool
 
 W_FRICTION = 1.0  # largest friction log-odds (e¹: moves v_on by half a v_scale)
 W_VSFS = 0.5  # largest VSFS log-odds beside kinematics
-RELEASE_ODDS = -2.0  # log-odds at the release level (score 0.12)
+RELEASE_ODDS = SCORE_RELEASE_ODDS  # log-odds at the release level (score 0.12)
 MIN_SPEED_FOR_DIRECTION = 0.01  # m/s: below it the velocity's direction is noise
 
 
@@ -47,7 +48,7 @@ def logit(p: float) -> float:
     return float(np.log(p / (1.0 - p)))
 
 
-LEVELS = Levels(on=0.5, off=float(sigmoid(np.array(RELEASE_ODDS))))
+LEVELS = Levels(on=SCORE_ON, off=SCORE_OFF)
 
 
 def kinematic_odds(speed: F64, v_on: float, v_release: float) -> F64:

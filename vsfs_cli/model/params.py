@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -10,6 +11,13 @@ from vsfs_cli.model.window import Window
 
 Split = Literal["alpha", "fz"]
 Detector = Literal["auto", "paper", "fused"]
+
+# The fused detector's slip score levels (core/score.py), here so that plots draw the lines it uses:
+# an event starts where a foot's score reaches SCORE_ON and extends while it stays above SCORE_OFF, the
+# score at the log-odds SCORE_RELEASE_ODDS.
+SCORE_ON = 0.5
+SCORE_RELEASE_ODDS = -2.0
+SCORE_OFF = 0.5 * (1.0 + math.tanh(0.5 * SCORE_RELEASE_ODDS))  # sigmoid(SCORE_RELEASE_ODDS), 0.12
 
 
 @dataclass(frozen=True)
