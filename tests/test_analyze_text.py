@@ -1,0 +1,62 @@
+"""Issue 21, item 15: the text summary of `vsfs analyze` says what each detector found: the fused one
+how far, how fast and where to each contact point slid (the paper's force beside), the paper's one its
+peak force, as the README shows."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+from types import SimpleNamespace
+
+from typer.testing import CliRunner
+from writers.conftest import make_analysis
+
+from vsfs_cli.cli.analyze import _analysis_text
+from vsfs_cli.cli.app import app
+from vsfs_cli.model.params import RobotParams
+from vsfs_cli.writers.summary import build_summary
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _text(detector: str, evidence: tuple[str, ...]) -> str:
+    analysis = dataclasses.replace(make_analysis(), detector=detector, evidence=evidence)
+    summary = build_summary(analysis, log_path="walk.mcap", split="fz")
+    result = SimpleNamespace(
+        summary=summary, log_path=Path("walk.mcap"), robot=RobotParams(60.0, 0.8), outputs=[]
+    )
+    return _analysis_text(result)  # type: ignore[arg-type]
+
+
+def test_fused_events_give_distance_speed_direction_and_the_force_beside() -> None:
+    text = _text("fused", ("kinematic", "friction", "vsfs"))
+    lines = text.splitlines()
+    header = lines[lines.index("events:") + 1].split()
+    assert " ".join(header) == "leg start s duration s distance mm peak m/s direction peak F_slip N"
+    # make_analysis: left 30 mm at 0.40 m/s towards 170° (back), 41.5 N; right 12.5 mm, 0.21 m/s, -35.5°
+    left = next(line for line in lines if line.lstrip().startswith("left") and "0.010" in line).split()
+    assert left == ["left", "0.010", "0.019", "30.0", "0.40", "+170°", "back", "41.5"]
+    right = next(line for line in lines if line.lstrip().startswith("right") and "0.120" in line).split()
+    assert right == ["right", "0.120", "0.004", "12.5", "0.21", "-36°", "forward", "33.2"]
+    assert re.search(r"left\s+1 slip event\s+up to 30 mm, 0.40 m/s\s+in contact", text), text
+
+
+def test_paper_events_keep_their_peak_force_lines() -> None:
+    text = _text("paper", ("vsfs",))
+    lines = text.splitlines()
+    assert lines[lines.index("events:") + 1].split() == ["leg", "start", "s", "duration", "s", "peak", "N"]
+    assert re.search(r"left\s+1 slip event\s+peak 41.5 N\s+in contact", text), text
+    assert "mm" not in text
+
+
+def test_the_readme_sample_is_what_analyze_prints(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The Quick start's sample, up to the files written (their listing is another section's)."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = readme.split("$ vsfs analyze sample_logs/slow_gait_slips.mcap\n", 1)[1].split("```", 1)[0]
+    expected = block.split("wrote:")[0].rstrip().splitlines()
+    monkeypatch.chdir(ROOT)
+    out = CliRunner().invoke(app, ["analyze", "sample_logs/slow_gait_slips.mcap", "--out", str(tmp_path),
+                                   "--format", "csv", "--no-progress"])  # fmt: skip
+    assert out.exit_code == 0, out.output
+    assert out.stdout.split("wrote:")[0].rstrip().splitlines() == expected
