@@ -4,7 +4,8 @@ A panel is a title and its series; a series is one field of one topic of the MCA
 by its topic and its field path (`("wrench", "force", "x")`). Each tool spells a path its own way:
 Foxglove's message path is `/topic.wrench.force.x`, PlotJuggler's curve `/topic/wrench/force/x`.
 Only topics the MCAP of this analysis holds are listed (the slip score and speed exist only where the
-detector made them).
+detector made them), and only series with data: a line whose values are all NaN (the contact-point
+speed of a log without kinematics) is left out, and a panel left without lines with it.
 """
 
 from __future__ import annotations
@@ -64,7 +65,12 @@ def panels(analysis: Analysis) -> list[Panel]:
                 Line(f"/vsfs/estimated/{leg}", ("wrench", "force", axis), f"estimated {axis}", shade)
             )
             lines.append(
-                Line(f"/vsfs/measured/{leg}", ("wrench", "force", axis), f"measured {axis}", "#7f7f7f")
+                Line(
+                    f"/vsfs/measured/{leg}",
+                    ("wrench", "force", axis),
+                    f"measured {axis}",
+                    MEASURED_COLORS[axis],
+                )
             )
         out.append(Panel(f"{leg} foot: estimated vs measured force (N)", tuple(lines)))
     scalars = {s.topic for s in magnitude_series(analysis, np.zeros(0, dtype=np.int64))}
@@ -73,15 +79,18 @@ def panels(analysis: Analysis) -> list[Panel]:
         for leg in LEGS
     ]
     mags.append(Line(THRESHOLD_TOPIC, ("data",), "threshold", THRESHOLD_COLOR))
-    out.append(Panel("|F_slip| and the slip threshold (N)", tuple(mags)))
+    score_speed = []
     for topic, title in ((SCORE_TOPIC, "slip score (0-1)"), (SPEED_TOPIC, "contact point speed (m/s)")):
         lines = [
             Line(topic.format(leg=leg), ("data",), f"{leg}", LEG_COLORS[leg][0])
             for leg in LEGS
             if topic.format(leg=leg) in scalars
         ]
-        if lines:
-            out.append(Panel(title, tuple(lines)))
+        score_speed.append(Panel(title, tuple(lines)))
+    if analysis.detector == "fused" and "kinematic" in analysis.evidence:  # the score decided: it leads
+        out += [*score_speed, Panel("|F_slip| (supporting evidence) and the paper's threshold", tuple(mags))]
+    else:
+        out += [Panel("|F_slip| and the slip threshold (N)", tuple(mags)), *score_speed]
     out.append(
         Panel(
             "lateral CoM and ZMP, world y (m)",
@@ -106,28 +115,48 @@ def panels(analysis: Analysis) -> list[Panel]:
             states=True,
         )
     )
-    return out
+    return [panel for panel in (_with_data(analysis, p) for p in out) if panel.lines]
+
+
+def _with_data(analysis: Analysis, panel: Panel) -> Panel:
+    """The panel without its lines whose every value is NaN (a viewer would draw them empty)."""
+    kept = []
+    for line in panel.lines:
+        values = line_values(analysis, line)
+        if values is None or np.isfinite(values).any():
+            kept.append(line)
+    return Panel(panel.title, tuple(kept), panel.states)
+
+
+def line_values(analysis: Analysis, line: Line) -> NDArray[np.float64] | None:
+    """The values a line plots, from the analysis the MCAP was written from (None: not a per-row
+    series of numbers, like the contact states and the threshold)."""
+    e = analysis.estimate
+    leg = line.topic.rsplit("/", 1)[-1]
+    axis = {"x": 0, "y": 1}.get(line.path[-1], 0)
+    if line.topic.startswith(("/vsfs/estimated/", "/vsfs/measured/")):
+        forces = e.leg(leg)
+        return (forces.est if "estimated" in line.topic else forces.meas)[:, axis]
+    if line.topic == MAGNITUDE_TOPIC.format(leg=leg):
+        slip = e.leg(leg).slip
+        return np.hypot(slip[:, 0], slip[:, 1])
+    if line.topic == SCORE_TOPIC.format(leg=leg) and e.score is not None:
+        return e.score[:, LEGS.index(leg)]
+    if line.topic == SPEED_TOPIC.format(leg=leg):
+        vel = e.vel_left if leg == "left" else e.vel_right
+        return None if vel is None else np.hypot(vel[:, 0], vel[:, 1])
+    if line.topic == "/vsfs/com":
+        return e.com[:, 1]
+    if line.topic == "/vsfs/zmp":
+        return e.zmp[:, 1]
+    return None
 
 
 def extent(analysis: Analysis, panel: Panel, threshold: float | None) -> tuple[float, float]:
     """The y range a panel's lines span (for a tool that saves a starting view), with a 5 % margin."""
     if panel.states:
         return -0.1, 1.1
-    e = analysis.estimate
-    parts: list[NDArray[np.float64]] = []
-    for line in panel.lines:
-        leg = line.topic.rsplit("/", 1)[-1]
-        axis = {"x": 0, "y": 1}.get(line.path[-1], 0)
-        if line.topic.startswith(("/vsfs/estimated/", "/vsfs/measured/")):
-            forces = e.leg(leg)
-            parts.append((forces.est if "estimated" in line.topic else forces.meas)[:, axis])
-        elif line.topic.startswith(MAGNITUDE_TOPIC.split("{")[0]):
-            slip = e.leg(leg).slip
-            parts.append(np.hypot(slip[:, 0], slip[:, 1]))
-        elif line.topic == "/vsfs/com":
-            parts.append(e.com[:, 1])
-        elif line.topic == "/vsfs/zmp":
-            parts.append(e.zmp[:, 1])
+    parts = [v for v in (line_values(analysis, line) for line in panel.lines) if v is not None]
     if threshold is not None and any(line.topic == THRESHOLD_TOPIC for line in panel.lines):
         parts.append(np.array([0.0, threshold]))
     values = np.concatenate(parts) if parts else np.zeros(0)
