@@ -84,10 +84,58 @@ def _range(*arrays: NDArray[np.float64], floor: float = 1.0) -> tuple[float, flo
     return (-1.1 * peak, 1.1 * peak)
 
 
-def blueprint(job: OutputJob, threshold: float) -> Any:
-    """The default layout. Plot y ranges are set explicitly so the threshold is always in view."""
+def optional_entities(job: OutputJob) -> frozenset[str]:
+    """The entities written only when the analysis has their data (the rest always are): the writer
+    logs exactly these and the blueprint shows only what is written, so a log without kinematics gets
+    no empty speed plot and a foot without a kinetic μ no μ line."""
+    analysis, e = job.analysis, job.analysis.estimate
+    if not len(e.stamp_ns):
+        return frozenset()
+    out = set()
+    sig = job.signals
+    for leg in ("left", "right"):
+        if sig is not None and len(sig) == len(e.stamp_ns):
+            out.add(f"forces/{leg}/vertical")
+        vel = e.vel_left if leg == "left" else e.vel_right
+        if vel is not None and np.isfinite(vel).any():
+            out.add(f"motion/{leg}/speed")
+        if e.score is not None:
+            out.add(f"motion/{leg}/score")
+        if any(ev.leg == leg and np.isfinite(ev.peak_speed_mps) for ev in analysis.events):
+            out.add(f"motion/{leg}/events")
+        if e.traction is not None and np.isfinite(e.traction[:, 0 if leg == "left" else 1]).any():
+            out.add(f"friction/{leg}/traction")
+        f = analysis.friction.get(leg)
+        for name in ("mu_kinetic", "mu_static_min"):
+            if f is not None and np.isfinite(getattr(f, name)):
+                out.add(f"friction/{leg}/{name}")
+    if analysis.events:
+        out.add("events")
+    if analysis.steps:
+        out.add("steps")
+    return frozenset(out)
+
+
+def _friction_range(job: OutputJob) -> tuple[float, float]:
+    """The friction plots' y range: the traction used (its 99th percentile, so that the touch-down
+    spikes of a nearly unloaded foot do not set it) and every μ estimate, with a margin."""
+    e = job.analysis.estimate
+    finite = e.traction[np.isfinite(e.traction)] if e.traction is not None else np.zeros(0)
+    values = [float(np.percentile(finite, 99))] if finite.size else []
+    for f in job.analysis.friction.values():
+        values += [
+            v for v in (f.mu_kinetic + np.nan_to_num(f.mu_kinetic_sd), f.mu_static_min) if np.isfinite(v)
+        ]
+    top = 1.15 * max(values, default=0.0)
+    return (0.0, top if top > 0 else 1.0)
+
+
+def blueprint(job: OutputJob, threshold: float, written: frozenset[str] | None = None) -> Any:
+    """The default layout, of the entities written (`optional_entities` besides those always there).
+    Plot y ranges are set explicitly so the threshold is always in view."""
     import rerun.blueprint as rrb
 
+    have = optional_entities(job) if written is None else written
     legs = []
     e = job.analysis.estimate
     for leg in ("left", "right"):
@@ -115,25 +163,24 @@ def blueprint(job: OutputJob, threshold: float) -> Any:
         )
     physical = []  # the fused detector's evidence: slip speed beside |F_slip|, friction used vs μ
     for leg in ("left", "right"):
-        physical.append(
-            rrb.TimeSeriesView(
-                name=f"{leg} foot: contact-point speed (m/s) and slip score",
-                origin=f"motion/{leg}",
-                contents=[f"motion/{leg}/speed", f"motion/{leg}/score", f"motion/{leg}/events"],
+        motion = [p for p in (f"motion/{leg}/{k}" for k in ("speed", "score", "events")) if p in have]
+        if motion:
+            named = (("contact-point speed (m/s)", "speed"), ("slip score", "score"))
+            what = " and ".join(k for k, p in named if f"motion/{leg}/{p}" in have) or "slips"
+            physical.append(
+                rrb.TimeSeriesView(name=f"{leg} foot: {what}", origin=f"motion/{leg}", contents=motion)
             )
-        )
-        physical.append(
-            rrb.TimeSeriesView(
-                name=f"{leg} foot: friction used |F_t|/F_n vs the μ estimates",
-                origin=f"friction/{leg}",
-                contents=[
-                    f"friction/{leg}/traction",
-                    f"friction/{leg}/mu_kinetic",
-                    f"friction/{leg}/mu_static_min",
-                ],
-                axis_y=rrb.ScalarAxis(range=(0.0, 1.0)),
+        friction = [p for p in (f"friction/{leg}/{k}" for k in ("traction", "mu_kinetic", "mu_static_min"))
+                    if p in have]  # fmt: skip
+        if f"friction/{leg}/traction" in have:
+            physical.append(
+                rrb.TimeSeriesView(
+                    name=f"{leg} foot: friction used |F_t|/F_n vs the μ estimates",
+                    origin=f"friction/{leg}",
+                    contents=friction,
+                    axis_y=rrb.ScalarAxis(range=_friction_range(job)),
+                )
             )
-        )
     (cx, cy), height = _frame_on_feet(e)
     top = rrb.Spatial3DView(
         name="top-down: CoM, ZMP, feet, forces",
@@ -146,26 +193,27 @@ def blueprint(job: OutputJob, threshold: float) -> Any:
     # the events as a table (one static document: readable at any time cursor); the time-stamped
     # WARN log entries of each event are on `events` too
     events = rrb.TextDocumentView(name="slip events", origin="events_table")
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                top,
-                rrb.TimeSeriesView(
-                    name="lateral CoM and ZMP (m)",
-                    origin="lateral",
-                    axis_y=rrb.ScalarAxis(range=_range(e.com[:, 1], e.zmp[:, 1], floor=0.01))
-                    if e is not None and len(e.stamp_ns)
-                    else None,
-                ),
-                rrb.StateTimelineView(name="contact and support phase", contents=["contact/**", "phase"]),
-                events,
-                rrb.TextLogView(name="steps", origin="steps"),
-                row_shares=[2.2, 1.1, 1.3, 1.2, 0.9],
-            ),
-            rrb.Vertical(*legs),
-            rrb.Vertical(*physical),
-            column_shares=[1.15, 1.3, 1.3],
+    overview = [
+        top,
+        rrb.TimeSeriesView(
+            name="lateral CoM and ZMP (m)",
+            origin="lateral",
+            axis_y=rrb.ScalarAxis(range=_range(e.com[:, 1], e.zmp[:, 1], floor=0.01))
+            if len(e.stamp_ns)
+            else None,
         ),
+        rrb.StateTimelineView(name="contact and support phase", contents=["contact/**", "phase"]),
+        events,
+    ]
+    shares = [2.2, 1.1, 1.3, 1.2]
+    if "steps" in have:
+        overview.append(rrb.TextLogView(name="steps", origin="steps"))
+        shares.append(0.9)
+    columns = [rrb.Vertical(*overview, row_shares=shares), rrb.Vertical(*legs)]
+    if physical:
+        columns.append(rrb.Vertical(*physical))
+    return rrb.Blueprint(
+        rrb.Horizontal(*columns, column_shares=[1.15, 1.3, 1.3][: len(columns)]),
         rrb.TimePanel(timeline=job.timeline, state="collapsed"),
         collapse_panels=True,
     )
@@ -203,9 +251,10 @@ def write(job: OutputJob) -> list[Path]:
     threshold = job.threshold()
     with atomic_target(path) as tmp:
         rec = rr.RecordingStream(APP_ID, send_properties=True)
-        rec.save(tmp, default_blueprint=blueprint(job, threshold))
+        have = optional_entities(job)
+        rec.save(tmp, default_blueprint=blueprint(job, threshold, have))
         rec.send_recording_name(job.stem)
-        _log_all(rr, rec, job, threshold)
+        _log_all(rr, rec, job, threshold, have)
         rec.flush()
         rec.disconnect()
     return [path]
@@ -225,9 +274,10 @@ def log_into(job: OutputJob, recording: Any = None) -> Any:
         rec = rr.get_global_data_recording()
     assert rec is not None
     threshold = job.threshold()
-    rec.send_blueprint(blueprint(job, threshold))
+    have = optional_entities(job)
+    rec.send_blueprint(blueprint(job, threshold, have))
     rec.send_recording_name(job.stem)
-    _log_all(rr, rec, job, threshold)
+    _log_all(rr, rec, job, threshold, have)
     return rec
 
 
@@ -254,7 +304,7 @@ class _Sink:
         )
 
 
-def _log_all(rr: Any, rec: Any, job: OutputJob, threshold: float) -> None:
+def _log_all(rr: Any, rec: Any, job: OutputJob, threshold: float, have: frozenset[str]) -> None:
     analysis = job.analysis
     e = analysis.estimate
     if len(e.stamp_ns) == 0:
@@ -264,11 +314,11 @@ def _log_all(rr: Any, rec: Any, job: OutputJob, threshold: float) -> None:
     feet = dict(zip(("left", "right"), footprints(e), strict=True))
     for i, leg in enumerate(("left", "right")):
         _log_foot(sink, e, leg, i, feet[leg])
-        _log_forces(sink, analysis, leg, threshold)
+        _log_forces(sink, analysis, leg, threshold, have)
         _states(rr, rec, job, e.stamp_ns, np.where(e.contact[:, i], "stance", "swing"), f"contact/{leg}")
     _log_lateral(sink, e)
     _log_events(sink, analysis)
-    _log_physical(rr, rec, analysis, job, sink.send)
+    _log_physical(rr, rec, analysis, job, sink.send, have)
 
 
 def _log_top(sink: _Sink, e: Estimate) -> None:
@@ -309,7 +359,7 @@ def _log_foot(sink: _Sink, e: Estimate, leg: str, i: int, foot: F64) -> None:
     )
 
 
-def _log_forces(sink: _Sink, analysis: Analysis, leg: str, threshold: float) -> None:
+def _log_forces(sink: _Sink, analysis: Analysis, leg: str, threshold: float, have: frozenset[str]) -> None:
     """One leg's plots: estimated and measured force, |slip force| with the threshold, the vertical
     force (when the signals are there) and the slip events' peaks."""
     rr, e = sink.rr, analysis.estimate
@@ -339,7 +389,7 @@ def _log_forces(sink: _Sink, analysis: Analysis, leg: str, threshold: float) -> 
         times=sink.at(e.stamp_ns[[0, -1]]),
     )
     sig = sink.job.signals
-    if sig is not None and len(sig) == len(e.stamp_ns):
+    if sig is not None and f"{base}/vertical" in have:
         sink.static(f"{base}/vertical", rr.SeriesLines(names=["vertical force"], colors=[(150, 150, 150)]))
         sink.send(f"{base}/vertical", rr.Scalars.columns(scalars=sig.force(leg)[:, 2]))
     events = [ev for ev in analysis.events if ev.leg == leg]
@@ -394,46 +444,45 @@ def _log_events(sink: _Sink, analysis: Analysis) -> None:
     )
 
 
-def _log_physical(rr: Any, rec: Any, analysis: Analysis, job: OutputJob, send: Any) -> None:
-    """Contact-point speed and slip score, friction used against the μ estimates, the step table."""
+def _log_physical(
+    rr: Any, rec: Any, analysis: Analysis, job: OutputJob, send: Any, have: frozenset[str]
+) -> None:
+    """Contact-point speed and slip score, friction used against the μ estimates, the step table:
+    the entities of `have` (optional_entities) only."""
     e = analysis.estimate
-    n = len(e.stamp_ns)
     ends = [_time_column(rr, job.timeline, e.stamp_ns[[0, -1]])]
     for i, leg in enumerate(("left", "right")):
         color = np.array(LEG_COLORS[leg], dtype=np.uint8)
         vel = getattr(e, f"vel_{leg}")
-        if vel is not None and np.isfinite(vel).any():
+        if f"motion/{leg}/speed" in have:
             rec.log(f"motion/{leg}/speed", rr.SeriesLines(names=["contact-point speed"], colors=[color]),
                     static=True)  # fmt: skip
             send(f"motion/{leg}/speed", rr.Scalars.columns(scalars=np.hypot(vel[:, 0], vel[:, 1])))
-        if e.score is not None:
+        if f"motion/{leg}/score" in have and e.score is not None:
             rec.log(
                 f"motion/{leg}/score", rr.SeriesLines(names=["slip score"], colors=[SLIP_COLOR]), static=True
             )
             send(f"motion/{leg}/score", rr.Scalars.columns(scalars=e.score[:, i]))
-        events = [ev for ev in analysis.events if ev.leg == leg and np.isfinite(ev.peak_speed_mps)]
-        if events:
+        if f"motion/{leg}/events" in have:
+            events = [ev for ev in analysis.events if ev.leg == leg and np.isfinite(ev.peak_speed_mps)]
             rec.log(f"motion/{leg}/events", rr.SeriesPoints(names=["slip (peak speed)"], colors=[SLIP_COLOR],
                     markers=["cross"], marker_sizes=[6.0]), static=True)  # fmt: skip
             peaks = np.array([ev.start_ns for ev in events], dtype=np.int64)
             send(f"motion/{leg}/events", rr.Scalars.columns(scalars=[ev.peak_speed_mps for ev in events]),
                  times=[_time_column(rr, job.timeline, peaks)])  # fmt: skip
-        if e.traction is not None and n:
+        if f"friction/{leg}/traction" in have and e.traction is not None:
             rec.log(
                 f"friction/{leg}/traction", rr.SeriesLines(names=["|F_t|/F_n"], colors=[color]), static=True
             )
             send(f"friction/{leg}/traction", rr.Scalars.columns(scalars=e.traction[:, i]))
         f = analysis.friction.get(leg)
-        estimates = (
-            ("mu_kinetic", f.mu_kinetic if f else np.nan, (200, 60, 60)),
-            ("mu_static_min", f.mu_static_min if f else np.nan, (60, 60, 200)),
-        )
-        for name, value, shade in estimates:
-            if np.isfinite(value):
+        for name, shade in (("mu_kinetic", (200, 60, 60)), ("mu_static_min", (60, 60, 200))):
+            if f"friction/{leg}/{name}" in have:
+                value = getattr(f, name)
                 line = rr.SeriesLines(names=[name.replace("_", " ")], colors=[shade])
                 rec.log(f"friction/{leg}/{name}", line, static=True)
                 send(f"friction/{leg}/{name}", rr.Scalars.columns(scalars=[value, value]), times=ends)
-    if analysis.steps:
+    if "steps" in have:
         steps = analysis.steps
         texts = [
             f"{s.leg} step {s.step}: {(s.end_ns - s.start_ns) / 1e6:.0f} ms, mean Fz {s.mean_fz_n:.0f} N, "
