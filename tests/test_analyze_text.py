@@ -9,6 +9,7 @@ import re
 from pathlib import Path
 from types import SimpleNamespace
 
+import pytest
 from typer.testing import CliRunner
 from writers.conftest import make_analysis
 
@@ -50,13 +51,33 @@ def test_paper_events_keep_their_peak_force_lines() -> None:
     assert "mm" not in text
 
 
+def _readme_sample(command: str) -> list[str]:
+    """The lines a README block shows after `$ {command}`, up to the files written."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = readme.split(f"$ {command}", 1)[1].split("\n", 1)[1].split("```", 1)[0]
+    return block.split("wrote:")[0].rstrip().splitlines()
+
+
+def _printed(*args: str) -> list[str]:
+    out = CliRunner().invoke(app, ["analyze", *args, "--format", "csv", "--no-progress"])
+    assert out.exit_code == 0, out.output
+    return out.stdout.split("wrote:")[0].rstrip().splitlines()
+
+
+@pytest.mark.slow
+def test_the_readme_fused_sample_is_what_analyze_prints(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The fused sample: the physics scenario patch_single (simulated here, 5-10 s; the fast tests
+    above cover the same lines)."""
+    monkeypatch.chdir(tmp_path)
+    scenarios = ROOT / "benchmarks" / "physics" / "scenarios.toml"
+    simulate = ["simulate", "walk.mcap", "--engine", "physics", "--scenario", "patch_single"]
+    made = CliRunner().invoke(app, [*simulate, "--scenarios", str(scenarios)])
+    assert made.exit_code == 0, made.output
+    assert _printed("walk.mcap", "--out", "o") == _readme_sample("vsfs analyze walk.mcap")
+
+
 def test_the_readme_sample_is_what_analyze_prints(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     """The Quick start's sample, up to the files written (their listing is another section's)."""
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    block = readme.split("$ vsfs analyze sample_logs/slow_gait_slips.mcap\n", 1)[1].split("```", 1)[0]
-    expected = block.split("wrote:")[0].rstrip().splitlines()
     monkeypatch.chdir(ROOT)
-    out = CliRunner().invoke(app, ["analyze", "sample_logs/slow_gait_slips.mcap", "--out", str(tmp_path),
-                                   "--format", "csv", "--no-progress"])  # fmt: skip
-    assert out.exit_code == 0, out.output
-    assert out.stdout.split("wrote:")[0].rstrip().splitlines() == expected
+    printed = _printed("sample_logs/slow_gait_slips.mcap", "--out", str(tmp_path))
+    assert printed == _readme_sample("vsfs analyze sample_logs/slow_gait_slips.mcap")
