@@ -118,10 +118,14 @@ def optional_entities(job: OutputJob) -> frozenset[str]:
 
 def _friction_range(job: OutputJob) -> tuple[float, float]:
     """The friction plots' y range: the traction used (its 99th percentile, so that the touch-down
-    spikes of a nearly unloaded foot do not set it) and every μ estimate, with a margin."""
+    spikes of a nearly unloaded foot do not set it; while sliding, its 95th) and every μ estimate,
+    with a margin."""
     e = job.analysis.estimate
     finite = e.traction[np.isfinite(e.traction)] if e.traction is not None else np.zeros(0)
     values = [float(np.percentile(finite, 99))] if finite.size else []
+    if e.traction is not None:  # the traction while sliding is the evidence of μ kinetic: keep it in view
+        sliding = e.traction[e.slipping & np.isfinite(e.traction)]
+        values += [float(np.percentile(sliding, 95))] if sliding.size else []
     for f in job.analysis.friction.values():
         values += [
             v for v in (f.mu_kinetic + np.nan_to_num(f.mu_kinetic_sd), f.mu_static_min) if np.isfinite(v)
@@ -167,8 +171,12 @@ def blueprint(job: OutputJob, threshold: float, written: frozenset[str] | None =
         if motion:
             named = (("contact-point speed (m/s)", "speed"), ("slip score", "score"))
             what = " and ".join(k for k, p in named if f"motion/{leg}/{p}" in have) or "slips"
+            score_only = f"motion/{leg}/speed" not in have  # a score alone: its whole 0-1 range
+            axis = rrb.ScalarAxis(range=(0.0, 1.05)) if score_only else None
             physical.append(
-                rrb.TimeSeriesView(name=f"{leg} foot: {what}", origin=f"motion/{leg}", contents=motion)
+                rrb.TimeSeriesView(
+                    name=f"{leg} foot: {what}", origin=f"motion/{leg}", contents=motion, axis_y=axis
+                )
             )
         friction = [p for p in (f"friction/{leg}/{k}" for k in ("traction", "mu_kinetic", "mu_static_min"))
                     if p in have]  # fmt: skip
