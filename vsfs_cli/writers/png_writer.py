@@ -244,9 +244,12 @@ def _clipped_line(ax: Any, t: NDArray[np.float64], y: NDArray[np.float64], top: 
 
 
 def _clip_note(top: float, runs: int, peak: float, unit: str, fmt: str = ".0f") -> str:
+    """The title's note on what `_clipped_line` cut off."""
     if not runs:
         return ""
-    return f" — clipped at {top:{fmt}} {unit}: ▲ {runs} above, up to {peak:{fmt}} {unit}"
+    u = f" {unit}" if unit else ""
+    excursions = f"{runs} excursion{'s' if runs > 1 else ''}"
+    return f" — clipped at {top:{fmt}}{u} (▲: {excursions} above, up to {peak:{fmt}}{u})"
 
 
 def _score_panel(ax: Any, report: _Report) -> Labels:
@@ -319,8 +322,8 @@ def _slip_force_panel(ax: Any, report: _Report) -> Labels | None:
     ax.set_ylabel("slip force (N)")
     ax.set_ylim(0, top)
     if fused:
-        ax.set_title("|F_slip|, the paper's model residual — supporting evidence only (it cannot tell a "
-                     "slide in single support)" + note, loc="left", fontsize=10)  # fmt: skip
+        ax.set_title("|F_slip|, the paper's residual — supporting evidence only (blind to a slide in "
+                     "single support)" + note, loc="left", fontsize=10)  # fmt: skip
         _legend(ax)
         return None
     ax.axhline(thr, color=THRESHOLD_COLOR, ls="--", lw=1.2, label=f"threshold {thr:g} N")
