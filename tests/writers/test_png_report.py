@@ -196,3 +196,13 @@ def test_paper_labels_give_the_peak_force(gait_analysis: Analysis, gait_signals:
         assert texts == sorted(f"{ev.leg[0].upper()} {ev.peak_n:.1f} N" for ev in gait_analysis.events)
     finally:
         plt.close(fig)
+
+
+@pytest.mark.parametrize("rows", [0, 1, 5])
+def test_a_log_of_a_few_rows_draws_without_warnings(rows: int, build_analysis, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        [path] = png_writer.write(OutputJob(build_analysis(rows), tmp_path, "short"))
+    assert path.stat().st_size > 0

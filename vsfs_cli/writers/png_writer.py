@@ -243,6 +243,12 @@ def _clipped_line(ax: Any, t: NDArray[np.float64], y: NDArray[np.float64], top: 
     return len(peaks)
 
 
+def _peak(values: NDArray[np.float64]) -> float:
+    """The largest finite value (0 if there is none)."""
+    finite = values[np.isfinite(values)]
+    return float(finite.max()) if finite.size else 0.0
+
+
 def _clip_note(top: float, runs: int, peak: float, unit: str, fmt: str = ".0f") -> str:
     """The title's note on what `_clipped_line` cut off."""
     if not runs:
@@ -292,7 +298,7 @@ def _speed_panel(ax: Any, report: _Report) -> None:
         clipped += _clipped_line(
             ax, report.t, s, top, color=LEG_COLORS[leg], lw=0.9, label=f"{leg} (in contact)"
         )
-        peak = max(peak, float(np.nanmax(s)))
+        peak = max(peak, _peak(s))
     if fused_view(report.analysis):
         ax.axhline(d.slip_speed, color=THRESHOLD_COLOR, ls="--", lw=1.0,
                    label=f"score ½ from speed alone: {d.slip_speed:g} m/s")  # fmt: skip
@@ -317,7 +323,7 @@ def _slip_force_panel(ax: Any, report: _Report) -> Labels | None:
         clipped += _clipped_line(
             ax, report.t, mag, top, color=LEG_COLORS[leg], lw=0.9, label=f"|F_slip| {leg}"
         )
-        peak = max(peak, float(np.nanmax(mag)) if np.isfinite(mag).any() else 0.0)
+        peak = max(peak, _peak(mag))
     note = _clip_note(top, clipped, peak, "N")
     ax.set_ylabel("slip force (N)")
     ax.set_ylim(0, top)
@@ -347,7 +353,7 @@ def _friction_panel(ax: Any, report: _Report) -> None:
     if sliding.size:  # the traction while sliding is the evidence of μ kinetic: keep it in view
         keep.append(float(np.percentile(sliding, 95)))
     top = _robust_top([e.traction[:, 0], e.traction[:, 1]], keep, quantile=99.0)
-    clipped, peak = 0, float(np.nanmax(e.traction))
+    clipped, peak = 0, _peak(e.traction)
     for j, leg in enumerate(LEGS):
         clipped += _clipped_line(ax, report.t, e.traction[:, j], top, color=LEG_COLORS[leg], lw=0.8,
                                  label=f"|F_t|/F_n {leg}")  # fmt: skip
@@ -384,7 +390,7 @@ def _vertical_panel(ax: Any, report: _Report) -> None:
     assert sig is not None
     fz = {leg: sig.force(leg)[:, 2] for leg in LEGS}
     top = _robust_top(list(fz.values()), [])
-    clipped, peak = 0, max(float(np.nanmax(v)) if np.isfinite(v).any() else 0.0 for v in fz.values())
+    clipped, peak = 0, max(_peak(v) for v in fz.values())
     for leg, v in fz.items():
         clipped += _clipped_line(ax, report.t, v, top, color=LEG_COLORS[leg], lw=1.0, label=f"F_z {leg}")
     bottom = min(0.0, *(float(np.nanmin(v)) for v in fz.values() if np.isfinite(v).any()))
