@@ -25,7 +25,7 @@ def _text(detector: str, evidence: tuple[str, ...]) -> str:
     analysis = dataclasses.replace(make_analysis(), detector=detector, evidence=evidence)
     summary = build_summary(analysis, log_path="walk.mcap", split="fz")
     result = SimpleNamespace(
-        summary=summary, log_path=Path("walk.mcap"), robot=RobotParams(60.0, 0.8), outputs=[]
+        summary=summary, log_path=Path("walk.mcap"), robot=RobotParams(60.0, 0.8), outputs=[], kept=[]
     )
     return _analysis_text(result)  # type: ignore[arg-type]
 
