@@ -90,3 +90,28 @@ def test_a_fused_analysis_keeps_every_view(tmp_path: Path, analysis: Analysis) -
     for leg in ("left", "right"):
         assert {f"/motion/{leg}/speed", f"/motion/{leg}/score", f"/friction/{leg}/traction"} <= named
     assert {"/motion/left/events", "/friction/left/mu_kinetic", "/friction/left/mu_static_min"} <= named
+
+
+def _top(view: Any) -> float:
+    return float(view.properties["ScalarAxis"].range.as_arrow_array().to_pylist()[0][1])
+
+
+def test_fused_plots_are_not_scaled_by_a_touchdown_spike(tmp_path: Path, gait_analysis: Analysis) -> None:
+    """The fused detector's events come from the contact point's motion: |F_slip| is scaled to its
+    bulk in contact, and the speed plot shows the speed in contact (a swinging foot's is no slip)."""
+    analysis, e = gait_analysis, gait_analysis.estimate
+    k = int(np.flatnonzero(e.contact[:, 0])[5])
+    slip_left = e.slip_left.copy()
+    slip_left[k] = [700.0, 0.0]
+    vel_left = np.where(e.contact[:, :1], 0.01, 3.0) * np.array([1.0, 0.0])  # 3 m/s in swing
+    est = dataclasses.replace(e, slip_left=slip_left, vel_left=vel_left, score=np.zeros((len(e.stamp_ns), 2)))
+    fused = dataclasses.replace(
+        analysis, detector="fused", evidence=("kinematic", "friction", "vsfs"), estimate=est
+    )
+    views = {v.name: v for v in _views(rerun_writer.blueprint(OutputJob(fused, tmp_path, "w"), 15.0))}
+    assert _top(views["left foot: |slip force| (N), threshold 15 N"]) < 350
+    assert _top(views["left foot: contact-point speed (m/s) and slip score"]) < 2.0
+    paper = dataclasses.replace(fused, detector="paper", evidence=("vsfs",))
+    views = {v.name: v for v in _views(rerun_writer.blueprint(OutputJob(paper, tmp_path, "w"), 15.0))}
+    peak = max(ev.peak_n for ev in paper.events if ev.leg == "left")
+    assert _top(views["left foot: |slip force| (N), threshold 15 N"]) >= 1.15 * peak  # its events' peaks

@@ -293,6 +293,12 @@ class Analysis:
     friction: dict[str, Friction] = field(default_factory=dict)  # per leg
     odometry_noise: float | None = None  # m/s, leg-odometry noise measured in double support (fused)
 
+    @property
+    def from_score(self) -> bool:
+        """True when the events came from the fused slip score with kinematic evidence, so views lead
+        with the contact point's motion; else they came from |F_slip| against its threshold."""
+        return self.detector == "fused" and "kinematic" in self.evidence
+
 
 @dataclass(frozen=True)
 class Step:

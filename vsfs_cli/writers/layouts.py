@@ -87,7 +87,7 @@ def panels(analysis: Analysis) -> list[Panel]:
             if topic.format(leg=leg) in scalars
         ]
         score_speed.append(Panel(title, tuple(lines)))
-    if analysis.detector == "fused" and "kinematic" in analysis.evidence:  # the score decided: it leads
+    if analysis.from_score:  # the score decided: it leads
         out += [*score_speed, Panel("|F_slip| (supporting evidence) and the paper's threshold", tuple(mags))]
     else:
         out += [Panel("|F_slip| and the slip threshold (N)", tuple(mags)), *score_speed]

@@ -102,11 +102,7 @@ class _Report:
 
 def fused_view(analysis: Analysis) -> bool:
     """True when the events came from the slip score with kinematic evidence (else from |F_slip|)."""
-    return (
-        analysis.detector == "fused"
-        and "kinematic" in analysis.evidence
-        and analysis.estimate.score is not None
-    )
+    return analysis.from_score and analysis.estimate.score is not None
 
 
 SUFFIX = ".png"

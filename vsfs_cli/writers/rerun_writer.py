@@ -134,6 +134,36 @@ def _friction_range(job: OutputJob) -> tuple[float, float]:
     return (0.0, top if top > 0 else 1.0)
 
 
+def _speed_top(e: Estimate, leg: str) -> float:
+    """The top of a foot's contact-point speed in contact (its 99.9th percentile), with a margin."""
+    speed = _speed_in_contact(e, leg)
+    finite = speed[np.isfinite(speed)] if speed is not None else np.zeros(0)
+    return 1.15 * float(np.percentile(finite, 99.9)) if finite.size else 0.0
+
+
+def _speed_in_contact(e: Estimate, leg: str) -> NDArray[np.float64] | None:
+    """A foot's contact-point speed while in contact (NaN in swing, where its speed says nothing
+    about slipping), or None without kinematics."""
+    vel = e.vel_left if leg == "left" else e.vel_right
+    if vel is None:
+        return None
+    in_contact = e.contact[:, 0 if leg == "left" else 1]
+    out: NDArray[np.float64] = np.where(in_contact, np.hypot(vel[:, 0], vel[:, 1]), np.nan)
+    return out
+
+
+def _slip_top(analysis: Analysis, i: int, threshold: float) -> float:
+    """The |slip force| plot's top: the threshold with a margin, the bulk of |F_slip| in contact (its
+    99.9th percentile, not a touch-down spike) and, where |F_slip| made the events, their peaks."""
+    e, leg = analysis.estimate, ("left", "right")[i]
+    slip = e.leg(leg).slip
+    in_contact = np.hypot(slip[:, 0], slip[:, 1])[e.contact[:, i]]
+    in_contact = in_contact[np.isfinite(in_contact)]
+    bulk = float(np.percentile(in_contact, 99.9)) if in_contact.size else 0.0
+    peaks = [] if analysis.from_score else [ev.peak_n for ev in analysis.events if ev.leg == leg]
+    return max(1.6 * threshold, 1.15 * bulk, 1.15 * max(peaks, default=0.0))
+
+
 def blueprint(job: OutputJob, threshold: float, written: frozenset[str] | None = None) -> Any:
     """The default layout, of the entities written (`optional_entities` besides those always there).
     Plot y ranges are set explicitly so the threshold is always in view."""
@@ -142,13 +172,11 @@ def blueprint(job: OutputJob, threshold: float, written: frozenset[str] | None =
     have = optional_entities(job) if written is None else written
     legs = []
     e = job.analysis.estimate
-    for leg in ("left", "right"):
+    for i, leg in enumerate(("left", "right")):
         force_axis = slip_axis = None
         if len(e.stamp_ns):
             force_axis = rrb.ScalarAxis(range=_range(e.leg(leg).est, e.leg(leg).meas))
-            slip = e.leg(leg).slip
-            y_max = max(1.6 * threshold, 1.15 * float(np.nanmax(np.hypot(slip[:, 0], slip[:, 1]))))
-            slip_axis = rrb.ScalarAxis(range=(0.0, y_max))
+            slip_axis = rrb.ScalarAxis(range=(0.0, _slip_top(job.analysis, i, threshold)))
         legs.append(
             rrb.TimeSeriesView(
                 name=f"{leg} foot: estimated vs measured force (N)",
@@ -171,8 +199,7 @@ def blueprint(job: OutputJob, threshold: float, written: frozenset[str] | None =
         if motion:
             named = (("contact-point speed (m/s)", "speed"), ("slip score", "score"))
             what = " and ".join(k for k, p in named if f"motion/{leg}/{p}" in have) or "slips"
-            score_only = f"motion/{leg}/speed" not in have  # a score alone: its whole 0-1 range
-            axis = rrb.ScalarAxis(range=(0.0, 1.05)) if score_only else None
+            axis = rrb.ScalarAxis(range=(0.0, max(1.05, _speed_top(e, leg))))  # the score's 0-1 and speeds
             physical.append(
                 rrb.TimeSeriesView(
                     name=f"{leg} foot: {what}", origin=f"motion/{leg}", contents=motion, axis_y=axis
@@ -461,11 +488,10 @@ def _log_physical(
     ends = [_time_column(rr, job.timeline, e.stamp_ns[[0, -1]])]
     for i, leg in enumerate(("left", "right")):
         color = np.array(LEG_COLORS[leg], dtype=np.uint8)
-        vel = getattr(e, f"vel_{leg}")
         if f"motion/{leg}/speed" in have:
-            rec.log(f"motion/{leg}/speed", rr.SeriesLines(names=["contact-point speed"], colors=[color]),
-                    static=True)  # fmt: skip
-            send(f"motion/{leg}/speed", rr.Scalars.columns(scalars=np.hypot(vel[:, 0], vel[:, 1])))
+            line = rr.SeriesLines(names=["contact-point speed (in contact)"], colors=[color])
+            rec.log(f"motion/{leg}/speed", line, static=True)
+            send(f"motion/{leg}/speed", rr.Scalars.columns(scalars=_speed_in_contact(e, leg)))
         if f"motion/{leg}/score" in have and e.score is not None:
             rec.log(
                 f"motion/{leg}/score", rr.SeriesLines(names=["slip score"], colors=[SLIP_COLOR]), static=True
