@@ -185,7 +185,7 @@ def test_a_whole_scenario_gives_the_same_slips_in_every_layout(tmp_path: Path) -
     from vsfs_cli.sim.physics.logs import with_layout
     from vsfs_cli.sim.physics.scenarios import load_scenarios
 
-    scenario = load_scenarios(SAMPLES.parent / "benchmarks" / "physics" / "scenarios.toml")["patch_one"]
+    scenario = load_scenarios()["patch_one"]
     simple = simulate_physics(scenario, "simple", tf_rate=500.0)
     events = {}
     for name, sim in (("simple", simple), ("robot", with_layout(simple, "robot", 11)),

@@ -9,6 +9,7 @@ import typer
 
 from vsfs_cli.cli.common import (
     DebugOpt,
+    echo,
     handled,
 )
 from vsfs_cli.errors import ConfigError, VsfsError
@@ -73,14 +74,14 @@ def simulate(
         ),
     ] = None,
     scenarios: Annotated[
-        Path,
+        Optional[Path],  # noqa: UP045
         typer.Option(
             "--scenarios",
             metavar="FILE",
             show_default=False,
-            help="physics: the scenario file (default: benchmarks/physics/scenarios.toml).",
+            help="physics: your own scenario file (default: the bench's scenarios, shipped with vsfs).",
         ),
-    ] = Path("benchmarks/physics/scenarios.toml"),
+    ] = None,
     tf_layout: Annotated[
         str,
         typer.Option(
@@ -146,9 +147,10 @@ def simulate(
                 changes[name] = value
         from dataclasses import replace
 
+        from vsfs_cli.config.loading import CONFIG_NAME
         from vsfs_cli.sim.gait import GaitSpec, parse_slip
         from vsfs_cli.sim.lipm import simulate as run_simulation
-        from vsfs_cli.sim.logfiles import LOG_WRITERS, write_simulation
+        from vsfs_cli.sim.logfiles import LOG_WRITERS, refuse_disagreeing_config, write_simulation
 
         if out.suffix.lower() not in LOG_WRITERS:
             raise ConfigError(
@@ -162,21 +164,29 @@ def simulate(
                 spec = replace(spec, slips=tuple(parse_slip(t) for t in default_slips(spec)))
         except (TypeError, ValueError) as err:
             raise ConfigError(f"invalid simulation settings: {err}") from err
+        refuse_disagreeing_config(out.parent / CONFIG_NAME, spec.mass, spec.com_height, out)
         paths = write_simulation(run_simulation(spec), out)
-        typer.echo("wrote:")
+        echo("wrote:")
         for p in paths:
-            typer.echo(f"  {p}")
-        typer.echo(f"analyse it with: vsfs analyze {out}")
+            echo(f"  {p}")
+        echo(f"analyse it with: vsfs analyze {out}")
 
 
 def _simulate_physics(
-    out: Path, clean: bool, scenario: str | None, path: Path, changes: dict[str, Any], tf: tuple[str, int]
+    out: Path,
+    clean: bool,
+    scenario: str | None,
+    path: Path | None,
+    changes: dict[str, Any],
+    tf: tuple[str, int],
 ) -> None:
     from dataclasses import replace
 
-    from vsfs_cli.sim.logfiles import LOG_WRITERS
+    from vsfs_cli.config.loading import CONFIG_NAME
+    from vsfs_cli.sim.logfiles import LOG_WRITERS, refuse_disagreeing_config
     from vsfs_cli.sim.physics import PatchSpec, Scenario, simulate_physics, write_physics
     from vsfs_cli.sim.physics.logs import check_layout
+    from vsfs_cli.sim.physics.run import robot_of
     from vsfs_cli.sim.physics.scenarios import load_scenario
 
     if out.suffix.lower() not in LOG_WRITERS:
@@ -196,14 +206,19 @@ def _simulate_physics(
         scn = replace(scn, **changes)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"invalid simulation settings: {err}") from err
+    # a vsfs.toml for another robot is refused now, not after the seconds of simulating
+    refuse_disagreeing_config(out.parent / CONFIG_NAME, *robot_of(scn), out)
     sim = simulate_physics(scn, *tf)
     paths = write_physics(sim, out)
-    fell = " (the robot fell)" if sim.record.fell else ""
-    typer.echo(f"simulated {scn.name}: {len(sim.events)} slips, {sim.generation_s:.1f} s{fell}")
-    typer.echo("wrote:")
+    fell = ", the robot fell" if sim.record.fell else ""
+    echo(
+        f"simulated {scn.name}: log of {sim.duration_s:.1f} s, {len(sim.events)} slips{fell}"
+        f" (simulating took {sim.generation_s:.1f} s)"
+    )
+    echo("wrote:")
     for p in paths:
-        typer.echo(f"  {p}")
-    typer.echo(f"analyse it with: vsfs analyze {out}")
+        echo(f"  {p}")
+    echo(f"analyse it with: vsfs analyze {out}")
 
 
 def default_slips(spec: Any) -> list[str]:
