@@ -32,6 +32,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from vsfs_cli.sim.physics import PatchSpec, Scenario  # noqa: E402
+
 TF_RATE = 500.0
 FIVE_MINUTES_S = 300.0
 HOUR_S = 3600.0
@@ -40,8 +42,7 @@ _STAMPED = ("sensor_msgs/msg/Imu", "geometry_msgs/msg/WrenchStamped", "sensor_ms
 TF_TYPE = "tf2_msgs/msg/TFMessage"
 
 
-def block_scenario():  # type: ignore[no-untyped-def]
-    from vsfs_cli.sim.physics import PatchSpec, Scenario
+def block_scenario() -> Scenario:
 
     return Scenario(name="bench_robot", description="17 steps, a mu 0.05 patch under the 6th footstep",
                     steps=17, patches=(PatchSpec(mu=0.05, stance=6),), publish_zmp=False, seed=6)  # fmt: skip
