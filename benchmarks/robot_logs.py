@@ -43,7 +43,6 @@ TF_TYPE = "tf2_msgs/msg/TFMessage"
 
 
 def block_scenario() -> Scenario:
-
     return Scenario(name="bench_robot", description="17 steps, a mu 0.05 patch under the 6th footstep",
                     steps=17, patches=(PatchSpec(mu=0.05, stance=6),), publish_zmp=False, seed=6)  # fmt: skip
 
