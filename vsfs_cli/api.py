@@ -36,9 +36,11 @@ from vsfs_cli.engine import (
     fresh_outputs,
     log_inspection,
     output_job,
+    outputs_at_stake,
     require_log,
     resolve_config,
     summary_of,
+    view_dir,
     write_outputs,
 )
 from vsfs_cli.writers import DEFAULT_FORMATS, output_stem, writer_module
@@ -58,6 +60,8 @@ __all__ = [
     "analyze_log",
     "fresh_outputs",
     "log_inspection",
+    "outputs_at_stake",
+    "view_dir",
 ]
 
 TimeLike = str | float | int | datetime
@@ -95,6 +99,7 @@ class Result:
         self._stage = stage  # told each stage of writing, as of computing (AnalyzeOptions.progress)
         self._warnings = computed.warnings
         self._outputs: tuple[Path, ...] = ()
+        self._kept: tuple[Path, ...] = ()
         self._written: dict[str, Any] | None = None
 
     def __repr__(self) -> str:
@@ -144,6 +149,12 @@ class Result:
     def outputs(self) -> tuple[Path, ...]:
         """The files the last `write` wrote, the summary last; () before."""
         return self._outputs
+
+    @property
+    def kept(self) -> tuple[Path, ...]:
+        """The files of an earlier run of the same input and configuration that the last `write` kept
+        beside its own (the summary and the run record list them too); () before."""
+        return self._kept
 
     @cached_property
     def slip(self) -> pd.DataFrame:
@@ -240,17 +251,18 @@ class Result:
         `<stem>.summary.json` into out_dir; the same bytes as `vsfs analyze --format ...`. Returns the
         files, the summary last. `include_input` is `--mcap-include-input`.
 
-            >>> import tempfile, vsfs_cli
+            >>> import vsfs_cli
             >>> from vsfs_cli.sim.logfiles import example_log
             >>> r = vsfs_cli.analyze(example_log(), mass=114.0, com_height=0.8)
-            >>> [p.name for p in r.write(tempfile.mkdtemp(), formats="csv,mcap,foxglove")][-3:]
+            >>> [p.name for p in r.write("vsfs_out", formats="csv,mcap,foxglove")][-3:]
             ['walk.slip.mcap', 'walk.foxglove.json', 'walk.summary.json']
         """
-        summary, files, warnings = write_outputs(
+        done = write_outputs(
             self._c, out_dir, formats, compression=compression, include_input=include_input, stage=self._stage
         )
-        self._written, self._outputs, self._warnings = _plain(summary), tuple(files), warnings
-        return files
+        self._written, self._warnings = _plain(done.summary), done.warnings
+        self._outputs, self._kept = tuple(done.files), tuple(done.kept)
+        return done.files
 
 
 def analyze(
@@ -302,7 +314,9 @@ def analyze_frame(
 ) -> Result:
     """`analyze` on a pandas DataFrame in memory, in the CSV input layout (README, Inputs).
 
-    time_column: the time in seconds (or "stamp_ns", integer nanoseconds), a column or the index.
+    time_column: the time in seconds (or "stamp_ns", integer nanoseconds), a column or the index. Without
+    such a column the index is the time: a DatetimeIndex (absolute; naive is UTC), a TimedeltaIndex, or
+    a numeric index in seconds (not pandas' default row numbers).
     columns: vsfs names to the frame's (e.g. {"left_fx": "Fx_L"}), as `[channels.columns]`. name: what
     the outputs are named after (`<name>.slip.csv`). config: a vsfs.toml (None: the defaults; a frame
     has no folder to find one in). The other keywords are those of `analyze`.
@@ -314,12 +328,13 @@ def analyze_frame(
         >>> r.stem, len(r.slip) > 6000
         ('frame', True)
     """
-    frame = df
-    if time_column not in frame.columns and frame.index.name == time_column:
-        frame = frame.reset_index()
     mapped = dict(columns or {})
-    if time_column not in ("stamp_ns", "time_s") and time_column not in mapped.values():
-        mapped.setdefault("time_s", time_column)  # seconds; a ns column: columns={"stamp_ns": name}
+    frame = df
+    if time_column in frame.columns or (time_column == "time_s" and "stamp_ns" in frame.columns):
+        if time_column not in ("stamp_ns", "time_s") and time_column not in mapped.values():
+            mapped.setdefault("time_s", time_column)  # seconds; a ns column: columns={"stamp_ns": name}
+    else:
+        frame = _time_from_index(df, time_column, name)
     overrides = _overrides(mass, com_height, start, end, options)
     base = load_config(None if config is None else Path(config))
     if mapped:
@@ -338,14 +353,48 @@ def analyze_frame(
     )
 
 
+def _time_from_index(df: pd.DataFrame, time_column: str, name: str) -> pd.DataFrame:
+    """The frame with its index as the time column the CSV reader takes: `stamp_ns` from a
+    DatetimeIndex (ns since the epoch) or a TimedeltaIndex, `time_s` from a numeric index (seconds;
+    `stamp_ns` if it is named so)."""
+    import pandas as pd
+
+    from vsfs_cli.errors import InputError
+
+    index = df.index
+    default = time_column == "time_s"
+    if index.name != time_column and not default:
+        raise InputError(f"{name}: no column or index named {time_column!r}; pass time_column=")
+    if isinstance(index, pd.DatetimeIndex | pd.TimedeltaIndex):
+        column, values = "stamp_ns", index.as_unit("ns").asi8  # tz-aware: UTC; naive: taken as UTC
+    elif (
+        pd.api.types.is_numeric_dtype(index.dtype)
+        and not pd.api.types.is_bool_dtype(index.dtype)
+        and not (isinstance(index, pd.RangeIndex) and index.name is None)
+    ):
+        column = "stamp_ns" if "stamp_ns" in (index.name, time_column) else "time_s"
+        values = index.to_numpy()
+    else:
+        kind = (
+            "pandas' default row numbers" if isinstance(index, pd.RangeIndex) else f"a {type(index).__name__}"
+        )
+        raise InputError(
+            f"{name}: no time column (time_s in seconds, or stamp_ns) and the index is {kind}; give the"
+            " time as a column (time_column=) or as the index: a DatetimeIndex, a TimedeltaIndex, or a"
+            " numeric index in seconds"
+        )
+    frame = df.reset_index(drop=True)
+    frame.insert(0, column, values)
+    return frame
+
+
 def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Result:
     """What `vsfs analyze` (and each log of `vsfs batch`) does: the outputs are checked first (formats,
     --out writable, no log overwritten), then `analyze`, then `Result.write`.
 
-        >>> import tempfile
         >>> from vsfs_cli.sim.logfiles import example_log
         >>> window = Overrides(start="1")
-        >>> options = AnalyzeOptions(out_dir=tempfile.mkdtemp(), formats=("csv",), overrides=window)
+        >>> options = AnalyzeOptions(out_dir="vsfs_out", formats=("csv",), overrides=window)
         >>> [p.name for p in analyze_log(example_log(), options).outputs]
         ['walk.slip.csv', 'walk.events.csv', 'walk.steps.csv', 'walk.summary.json']
     """

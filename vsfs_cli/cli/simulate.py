@@ -9,6 +9,7 @@ import typer
 
 from vsfs_cli.cli.common import (
     DebugOpt,
+    echo,
     handled,
 )
 from vsfs_cli.errors import ConfigError, VsfsError
@@ -73,14 +74,33 @@ def simulate(
         ),
     ] = None,
     scenarios: Annotated[
-        Path,
+        Optional[Path],  # noqa: UP045
         typer.Option(
             "--scenarios",
             metavar="FILE",
             show_default=False,
-            help="physics: the scenario file (default: benchmarks/physics/scenarios.toml).",
+            help="physics: your own scenario file (default: the bench's scenarios, shipped with vsfs).",
         ),
-    ] = Path("benchmarks/physics/scenarios.toml"),
+    ] = None,
+    tf_layout: Annotated[
+        str,
+        typer.Option(
+            "--tf-layout",
+            metavar="LAYOUT",
+            show_default=False,
+            help="physics: simple (base -> feet on /tf) or robot (as robot_state_publisher: joint chains, "
+            "turned IMU and F/T frames) (default: simple).",
+        ),
+    ] = "simple",
+    tf_transforms: Annotated[
+        int,
+        typer.Option(
+            "--tf-transforms",
+            metavar="N",
+            help="physics, --tf-layout robot: transforms a /tf message (at least 11; more add arm, "
+            "finger and camera links).",
+        ),
+    ] = 11,
     debug: DebugOpt = False,
 ) -> None:
     """Write a simulated walking log with known slips, its ground truth and a vsfs.toml.
@@ -97,6 +117,8 @@ def simulate(
         changes: dict[str, Any] = {}
         if imu_bias is not None:
             changes["imu_bias"] = _triple(imu_bias, "--imu-bias")
+        if engine != "physics" and (tf_layout != "simple" or tf_transforms != 11):
+            raise ConfigError("--tf-layout and --tf-transforms are for --engine physics")
         if engine == "physics":
             if slips or com_height is not None:
                 raise ConfigError(
@@ -110,7 +132,7 @@ def simulate(
             ):
                 if value is not None:
                     changes[name] = value
-            _simulate_physics(out, clean, scenario, scenarios, changes)
+            _simulate_physics(out, clean, scenario, scenarios, changes, (tf_layout, tf_transforms))
             return
         for name, value, positive in (
             ("heading_deg", heading_deg, False),
@@ -125,9 +147,10 @@ def simulate(
                 changes[name] = value
         from dataclasses import replace
 
+        from vsfs_cli.config.loading import CONFIG_NAME
         from vsfs_cli.sim.gait import GaitSpec, parse_slip
         from vsfs_cli.sim.lipm import simulate as run_simulation
-        from vsfs_cli.sim.logfiles import LOG_WRITERS, write_simulation
+        from vsfs_cli.sim.logfiles import LOG_WRITERS, refuse_disagreeing_config, write_simulation
 
         if out.suffix.lower() not in LOG_WRITERS:
             raise ConfigError(
@@ -141,20 +164,29 @@ def simulate(
                 spec = replace(spec, slips=tuple(parse_slip(t) for t in default_slips(spec)))
         except (TypeError, ValueError) as err:
             raise ConfigError(f"invalid simulation settings: {err}") from err
+        refuse_disagreeing_config(out.parent / CONFIG_NAME, spec.mass, spec.com_height, out)
         paths = write_simulation(run_simulation(spec), out)
-        typer.echo("wrote:")
+        echo("wrote:")
         for p in paths:
-            typer.echo(f"  {p}")
-        typer.echo(f"analyse it with: vsfs analyze {out}")
+            echo(f"  {p}")
+        echo(f"analyse it with: vsfs analyze {out}")
 
 
 def _simulate_physics(
-    out: Path, clean: bool, scenario: str | None, path: Path, changes: dict[str, Any]
+    out: Path,
+    clean: bool,
+    scenario: str | None,
+    path: Path | None,
+    changes: dict[str, Any],
+    tf: tuple[str, int],
 ) -> None:
     from dataclasses import replace
 
-    from vsfs_cli.sim.logfiles import LOG_WRITERS
+    from vsfs_cli.config.loading import CONFIG_NAME
+    from vsfs_cli.sim.logfiles import LOG_WRITERS, refuse_disagreeing_config
     from vsfs_cli.sim.physics import PatchSpec, Scenario, simulate_physics, write_physics
+    from vsfs_cli.sim.physics.logs import check_layout
+    from vsfs_cli.sim.physics.run import robot_of
     from vsfs_cli.sim.physics.scenarios import load_scenario
 
     if out.suffix.lower() not in LOG_WRITERS:
@@ -163,6 +195,7 @@ def _simulate_physics(
         )
     if clean and scenario:
         raise ConfigError("--clean and --scenario contradict each other; use one")
+    check_layout(*tf)
     if scenario:
         scn = load_scenario(path, scenario)
     elif clean:
@@ -173,14 +206,19 @@ def _simulate_physics(
         scn = replace(scn, **changes)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"invalid simulation settings: {err}") from err
-    sim = simulate_physics(scn)
+    # a vsfs.toml for another robot is refused now, not after the seconds of simulating
+    refuse_disagreeing_config(out.parent / CONFIG_NAME, *robot_of(scn), out)
+    sim = simulate_physics(scn, *tf)
     paths = write_physics(sim, out)
-    fell = " (the robot fell)" if sim.record.fell else ""
-    typer.echo(f"simulated {scn.name}: {len(sim.events)} slips, {sim.generation_s:.1f} s{fell}")
-    typer.echo("wrote:")
+    fell = ", the robot fell" if sim.record.fell else ""
+    echo(
+        f"simulated {scn.name}: log of {sim.duration_s:.1f} s, {len(sim.events)} slips{fell}"
+        f" (simulating took {sim.generation_s:.1f} s)"
+    )
+    echo("wrote:")
     for p in paths:
-        typer.echo(f"  {p}")
-    typer.echo(f"analyse it with: vsfs analyze {out}")
+        echo(f"  {p}")
+    echo(f"analyse it with: vsfs analyze {out}")
 
 
 def default_slips(spec: Any) -> list[str]:

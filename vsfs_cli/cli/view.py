@@ -14,8 +14,10 @@ from vsfs_cli.cli.common import (
     EndOpt,
     MassOpt,
     StartOpt,
+    echo,
     echo_warning,
     handled,
+    robot_flags,
 )
 
 
@@ -37,34 +39,62 @@ def view(
     start: StartOpt = None,
     end: EndOpt = None,
     web: Annotated[
-        bool, typer.Option("--web", help="Serve the web viewer on 127.0.0.1 for a browser.")
+        bool,
+        typer.Option(
+            "--web", help="Serve the web viewer on 127.0.0.1 and print its address (and open a browser)."
+        ),
     ] = False,
     web_port: Annotated[
         Optional[int],  # noqa: UP045
         typer.Option("--web-port", metavar="PORT", help="Port of the web viewer (default: a free one)."),
     ] = None,
-    no_open: Annotated[bool, typer.Option("--no-open", help="Only write the .rrd; open no viewer.")] = False,
+    no_open: Annotated[
+        bool,
+        typer.Option(
+            "--no-open", help="Open no window: only write the .rrd (with --web: serve, no browser)."
+        ),
+    ] = False,
     debug: DebugOpt = False,
 ) -> None:
     """Open the analysis of a log in the Rerun viewer (servers bind 127.0.0.1 only)."""
     with handled(ctx, debug):
-        from vsfs_cli.api import AnalyzeOptions, analyze_log, fresh_outputs
+        from dataclasses import replace
+
+        from vsfs_cli.api import AnalyzeOptions, analyze_log, fresh_outputs, outputs_at_stake, view_dir
         from vsfs_cli.cli import viewer
         from vsfs_cli.config.loading import Overrides
 
         viewer.require_display(web, open_viewer=not no_open)
+        if web:
+            viewer.require_free_port(web_port)
+        mass_kg, com_height_m = robot_flags(mass, com_height)
         options = AnalyzeOptions(
             out_dir=out,
             formats=("rrd",),
             config_path=config,
-            overrides=Overrides(mass=mass, com_height=com_height, start=start, end=end),
+            overrides=Overrides(mass=mass_kg, com_height=com_height_m, start=start, end=end),
         )
 
         def fresh_rrd(log: Path) -> Path | None:
-            return next((p for p in fresh_outputs(log, options) or () if p.suffix == ".rrd"), None)
+            here = replace(options, out_dir=view_dir(log, options))
+            for found in (fresh_outputs(log, options), fresh_outputs(log, here)):
+                rrd = next((p for p in found or () if p.suffix == ".rrd"), None)
+                if rrd is not None:
+                    return rrd
+            return None
 
         def run_analysis(log: Path) -> Path:
-            result = analyze_log(log, options)
+            # Viewing never deletes results: beside another run's outputs, view analyses elsewhere.
+            at_stake = outputs_at_stake(log, options)
+            run = replace(options, out_dir=view_dir(log, options)) if at_stake else options
+            if at_stake:
+                more = f" and {len(at_stake) - 1} more" if len(at_stake) > 1 else ""
+                typer.echo(
+                    f"vsfs: {out} holds outputs of another run of {log.name} ({at_stake[0].name}{more}),"
+                    f" left as they are; this view analyses into {run.out_dir}",
+                    err=True,
+                )
+            result = analyze_log(log, run)
             for warning in result.warnings:
                 echo_warning(warning)
             return next(p for p in result.outputs if p.suffix == ".rrd")
@@ -72,7 +102,7 @@ def view(
         p = viewer.plan(
             target, out, run_analysis, fresh=fresh_rrd, web=web, open_viewer=not no_open, web_port=web_port
         )
-        typer.echo(f"{'reusing' if p.reused else 'wrote'} {p.rrd}")
+        echo(f"{'reusing' if p.reused else 'wrote'} {p.rrd}")
         if p.url:
-            typer.echo(f"web viewer: {p.url}  (Ctrl-C to stop)", err=False)
+            echo(f"web viewer: {p.url}  (Ctrl-C to stop)")
         raise typer.Exit(viewer.run(p))

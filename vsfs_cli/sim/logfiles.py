@@ -73,17 +73,22 @@ def write_simulation(sim: Simulation, path: Path, fmt: str | None = None) -> lis
 
 
 def _refuse_disagreeing_config(toml: Path, sim: Simulation, log: Path) -> None:
+    refuse_disagreeing_config(toml, sim.spec.mass, sim.spec.com_height, log)
+
+
+def refuse_disagreeing_config(toml: Path, mass: float, com_height: float, log: Path) -> None:
     """A `vsfs.toml` already beside the log applies to it (config discovery): if its robot is not the
     simulated one, the log would be analysed with the wrong mass or CoM height, silently. Refuse
-    before writing anything; the user moves the log or edits the file."""
+    before writing anything (`vsfs simulate` asks before simulating); the user moves the log or edits
+    the file."""
     if not toml.is_file():
         return
     robot = load_config(toml).robot
     wrong = [
         f"{key} {given:g} (the simulation: {want:g})"
         for key, given, want in (
-            ("mass", robot.mass, sim.spec.mass),
-            ("com_height", robot.com_height, sim.spec.com_height),
+            ("mass", robot.mass, mass),
+            ("com_height", robot.com_height, com_height),
         )
         if given is not None and not math.isclose(given, want, rel_tol=1e-9)
     ]
@@ -232,15 +237,25 @@ LOG_FORMATS: dict[str, Callable[[Simulation, Path], None]] = {
 
 def example_log(directory: Path | str | None = None, suffix: str = ".csv") -> Path:
     """A short simulated walk (2 steps, about 7 s; 114 kg, CoM at 0.8 m, with its `vsfs.toml`) written
-    as `walk<suffix>` into `directory` (None: a new temporary folder): for examples and quick tries.
+    as `walk<suffix>` into `directory` (None: a new temporary folder, removed when Python exits): for
+    examples and quick tries.
 
         >>> example_log().name
         'walk.csv'
     """
-    import tempfile
-
     from vsfs_cli.sim.gait import GaitSpec
     from vsfs_cli.sim.lipm import simulate
 
-    folder = Path(tempfile.mkdtemp(prefix="vsfs-example-") if directory is None else directory)
+    folder = _temporary_folder() if directory is None else Path(directory)
     return write_simulation(simulate(GaitSpec(steps=2)), folder / f"walk{suffix}")[0]
+
+
+def _temporary_folder() -> Path:
+    """A new folder in the temp dir that goes when the interpreter does: examples leave nothing behind."""
+    import atexit
+    import shutil
+    import tempfile
+
+    folder = Path(tempfile.mkdtemp(prefix="vsfs-example-"))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return folder
