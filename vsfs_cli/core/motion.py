@@ -261,9 +261,10 @@ def _pass(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, p: Motion
     g = np.zeros((K, 2, 3))
     g[0, 0] = meas[0, first].mean(axis=0) if first.any() else 0.0
     g[:, 0] += np.einsum("kj,kja->ka", weight, meas) / sigma**2
-    s = steps[1:, None, :] * np.array([[iv], [0.0]])  # Q⁻¹ [s_k, 0]: on x_k, and −Fᵀ of it on x_{k−1}
-    g[1:] += s
-    g[:-1] -= _matmul(np.broadcast_to(F.T, (K - 1, 2, 2)), s)
+    s = iv * steps[1:]  # Q⁻¹ [s_k, 0] on x_k, and −Fᵀ Q⁻¹ [s_k, 0] = [−iv s_k, dt iv s_k] on x_{k−1}
+    g[1:, 0] += s
+    g[:-1, 0] -= s
+    g[:-1, 1] += dt * s
     upper = np.broadcast_to(-F.T @ Qi, (K - 1, 2, 2))  # H's block (k − 1, k)
     return solve_block_tridiagonal(diag, upper, g).reshape(K, 6)
 
@@ -277,40 +278,53 @@ def solve_block_tridiagonal(diag: F64, upper: F64, g: F64) -> F64:
     neighbours. That is Cholesky of H with its blocks in odd-even order, so, H being positive definite,
     it needs no pivoting; each of the log2(n) levels is a few vectorised numpy operations (no Python
     loop over the knots, and no scipy import: solveh_banded cost ~0.5 s of imports for ~0.05 s of work)."""
-    n = len(diag)
+    x = _reduce(np.moveaxis(diag, 0, -1), np.moveaxis(upper, 0, -1), np.moveaxis(g, 0, -1))
+    return np.ascontiguousarray(np.moveaxis(x, -1, 0))
+
+
+def _reduce(diag: F64, upper: F64, g: F64) -> F64:
+    """solve_block_tridiagonal with the blocks' index last, diag (2, 2, n), upper (2, 2, n − 1),
+    g (2, m, n): every operation then runs along the knots (3x faster than on (n, 2, 2) stacks)."""
+    n = diag.shape[-1]
     if n == 1:
         return _matmul(_inverse(diag), g)
     ne, no = (n + 1) // 2, n // 2
-    d_odd = _inverse(diag[1::2])
-    left = upper[0::2][:no]  # (o − 1, o) for the odd blocks o = 1, 3, ...
-    right = np.concatenate([upper[1::2], np.zeros((no - len(upper[1::2]), 2, 2))])  # (o, o + 1); 0 at n − 1
+    d_odd = _inverse(diag[..., 1::2])
+    left = upper[..., 0::2][..., :no]  # (o − 1, o) for the odd blocks o = 1, 3, ...
+    right = np.zeros((2, 2, no))  # (o, o + 1); zero for o = n − 1
+    right[..., : (n - 1) // 2] = upper[..., 1::2]
     pl = _matmul(left, d_odd)  # the odd block's share in its left even neighbour's equation
-    pr = _matmul(np.swapaxes(right, 1, 2), d_odd)[: ne - 1]  # ... in its right one's
-    d2, g2 = diag[0::2].copy(), g[0::2].copy()
-    d2[:no] -= _matmul(pl, np.swapaxes(left, 1, 2))
-    d2[1:] -= _matmul(pr, right[: ne - 1])
-    g2[:no] -= _matmul(pl, g[1::2])
-    g2[1:] -= _matmul(pr, g[1::2][: ne - 1])
-    x_even = solve_block_tridiagonal(d2, -_matmul(pl, right)[: ne - 1], g2)
-    after = np.concatenate([x_even[1:], np.zeros((no - (ne - 1), *g.shape[1:]))])
-    x = np.empty_like(g)
-    x[0::2] = x_even
-    x[1::2] = _matmul(d_odd, g[1::2] - _matmul(np.swapaxes(left, 1, 2), x_even[:no]) - _matmul(right, after))
+    pr = _matmul(_transpose(right), d_odd)[..., : ne - 1]  # ... in its right one's
+    d2, g2, g_odd = diag[..., 0::2].copy(), g[..., 0::2].copy(), g[..., 1::2]
+    d2[..., :no] -= _matmul(pl, _transpose(left))
+    d2[..., 1:] -= _matmul(pr, right[..., : ne - 1])
+    g2[..., :no] -= _matmul(pl, g_odd)
+    g2[..., 1:] -= _matmul(pr, g_odd[..., : ne - 1])
+    x_even = _reduce(d2, -_matmul(pl, right)[..., : ne - 1], g2)
+    after = np.zeros(g_odd.shape)  # each odd block's right neighbour (none for o = n − 1)
+    after[..., : ne - 1] = x_even[..., 1:]
+    x: F64 = np.empty(g.shape)
+    x[..., 0::2] = x_even
+    x[..., 1::2] = _matmul(d_odd, g_odd - _matmul(_transpose(left), x_even[..., :no]) - _matmul(right, after))
     return x
 
 
+def _transpose(a: F64) -> F64:
+    out: F64 = a.swapaxes(0, 1)
+    return out
+
+
 def _matmul(a: F64, b: F64) -> F64:
-    """a @ b for stacks of 2 × 2 matrices a (n, 2, 2) and b (n, 2, m), as two broadcast products
-    (numpy's matmul loops per matrix: twice as slow on 2 × 2)."""
-    out: F64 = a[:, :, :1] * b[:, None, 0] + a[:, :, 1:] * b[:, None, 1]
+    """a @ b for each knot: a (2, 2, n), b (2, m, n) -> (2, m, n)."""
+    out: F64 = a[:, 0, None] * b[None, 0] + a[:, 1, None] * b[None, 1]
     return out
 
 
 def _inverse(a: F64) -> F64:
-    """The inverses of a stack of 2 × 2 matrices (n, 2, 2), by the adjugate."""
-    det = a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] * a[:, 1, 0]
-    adj = np.stack([a[:, 1, 1], -a[:, 0, 1], -a[:, 1, 0], a[:, 0, 0]], axis=1).reshape(-1, 2, 2)
-    out: F64 = adj / det[:, None, None]
+    """The inverse of each knot's 2 × 2 matrix, a (2, 2, n), by the adjugate."""
+    det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+    out: F64 = np.empty(a.shape)
+    out[0, 0], out[0, 1], out[1, 0], out[1, 1] = a[1, 1] / det, -a[0, 1] / det, -a[1, 0] / det, a[0, 0] / det
     return out
 
 
