@@ -1,5 +1,5 @@
 """The test oracle of core/motion.py's smoother, kept apart from the production code: the base-velocity
-Kalman filter and RTS smoother as plain loops over the knots (the implementation the banded solve
+Kalman filter and RTS smoother as plain loops over the knots (the implementation the one-solve form
 replaced), with the same Huber reweighting and chi-square drop rounds. Used by
 tests/core/test_core_motion_solve.py and benchmarks/bench_smoother.py."""
 
