@@ -11,38 +11,34 @@ from vsfs_cli import readers
 from vsfs_cli.align.grid import to_grid
 from vsfs_cli.core.pipeline import analyze_signals
 from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
-from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
-from vsfs_cli.sim.lipm import simulate
-from vsfs_cli.sim.logfiles import write_simulation
 
-SPEC = GaitSpec(steps=2, stand_start=0.8, stand_end=0.5, imu_rate=500.0, ft_rate=500.0, zmp_rate=250.0,
-                seed=7, slips=(InjectedSlip("right", 0.9, 0.2, 40.0),))  # fmt: skip
-ROS_FORMATS = {
-    "mcap": "log.mcap", "mcap-ros1": "log.ros1.mcap", "mcap-json": "log.json.mcap", "bag": "log.bag",
-    "bag-bz2": "log.bz2.bag", "bag-plain": "log.plain.bag", "rosbag2-sqlite3": "bag_sqlite",
-    "rosbag2-mcap": "bag_mcap", "db3": "log.db3",
-}  # fmt: skip
+ROS_FORMATS = ["mcap", "mcap-ros1", "mcap-json", "bag", "bag-bz2", "bag-plain", "rosbag2-sqlite3",
+               "rosbag2-mcap", "db3"]  # fmt: skip
 
 
 @pytest.fixture(scope="module")
-def written(tmp_path_factory) -> dict[str, Path]:
-    sim = simulate(SPEC)
-    out = tmp_path_factory.mktemp("formats")
-    return {fmt: write_simulation(sim, out / name, fmt)[0] for fmt, name in ROS_FORMATS.items()}
+def written(short_walk) -> dict[str, Path]:
+    """The session's short walk (tests/conftest.py) in every ROS format."""
+    return short_walk.logs(ROS_FORMATS)
 
 
-def _slip(path: Path) -> tuple[np.ndarray, np.ndarray]:
+@pytest.fixture(scope="module")
+def robot(short_walk) -> RobotParams:
+    return RobotParams(short_walk.spec.mass, short_walk.spec.com_height)
+
+
+def _slip(path: Path, robot: RobotParams) -> tuple[np.ndarray, np.ndarray]:
     raw = readers.read_log(path, ChannelParams())
     sig = to_grid(raw)
-    a = analyze_signals(sig, RobotParams(SPEC.mass, SPEC.com_height), FilterParams(), DetectParams())
+    a = analyze_signals(sig, robot, FilterParams(), DetectParams())
     e = a.estimate
     return e.stamp_ns, np.column_stack([e.slip_left, e.slip_right, e.com, e.zmp])
 
 
-def test_every_ros_format_gives_the_same_slip(written) -> None:
-    stamps, ref = _slip(written["mcap"])
+def test_every_ros_format_gives_the_same_slip(written, robot) -> None:
+    stamps, ref = _slip(written["mcap"], robot)
     for fmt, path in written.items():
-        s, v = _slip(path)
+        s, v = _slip(path, robot)
         np.testing.assert_array_equal(s, stamps, err_msg=fmt)
         assert np.max(np.abs(v - ref)) <= 1e-6, fmt
 

@@ -17,12 +17,6 @@ from vsfs_cli.sim.lipm import simulate
 from vsfs_cli.sim.logfiles import LOG_FORMATS, write_simulation
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
-SPEC = GaitSpec(steps=2, stand_start=0.8, stand_end=0.5, seed=3)
-NAMES = {"mcap": "log.mcap", "mcap-ros1": "log.ros1.mcap", "mcap-json": "log.json.mcap", "csv": "log.csv",
-         "bag": "log.bag", "bag-bz2": "log.bz2.bag", "bag-plain": "log.plain.bag",
-         "rosbag2-sqlite3": "bag_sqlite", "rosbag2-mcap": "bag_mcap",
-         "rosbag2-sqlite3-zstd": "bag_sqlite_zstd", "rosbag2-mcap-zstd": "bag_mcap_zstd",
-         "db3": "log.db3"}  # fmt: skip
 # sqlite3 reads its pages itself: the payloads fetched stand for them, short of the page overhead
 SQLITE = {"rosbag2-sqlite3", "rosbag2-sqlite3-zstd", "db3"}
 
@@ -48,14 +42,6 @@ class Recording(ReadMeter):
         self.told_while_reading &= self.reading
 
 
-@pytest.fixture(scope="module")
-def written(tmp_path_factory) -> dict[str, Path]:
-    assert set(NAMES) == set(LOG_FORMATS)  # a new format gets a row here
-    sim = simulate(SPEC)
-    out = tmp_path_factory.mktemp("metered")
-    return {fmt: write_simulation(sim, out / name, fmt)[0] for fmt, name in NAMES.items()}
-
-
 def _read(path: Path) -> Recording:
     meter = Recording()
     channels = load_config(find_config(path, None, None)).channels
@@ -73,9 +59,9 @@ def _size(path: Path) -> int:
     return sum(p.stat().st_size for p in path.iterdir() if p.name != "metadata.yaml")
 
 
-@pytest.mark.parametrize("fmt", sorted(NAMES))
-def test_every_format_counts_its_bytes(written, fmt) -> None:
-    path = written[fmt]
+@pytest.mark.parametrize("fmt", sorted(LOG_FORMATS))
+def test_every_format_counts_its_bytes(short_walk, fmt) -> None:
+    path = short_walk.log(fmt)  # the session's short walk (tests/conftest.py)
     meter = _read(path)
     assert meter.history, f"{fmt}: nothing counted"
     if fmt.endswith("-zstd"):

@@ -25,8 +25,6 @@ from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams
 from vsfs_cli.readers import inspect
 from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
-from vsfs_cli.sim.lipm import simulate
-from vsfs_cli.sim.logfiles import write_simulation
 from vsfs_cli.writers import output_stem
 
 runner = CliRunner()
@@ -41,7 +39,7 @@ MIN_SPAN_S = FilterParams().tau1  # what a salvaged log needs of all channels to
 
 FULL = tuple(float(x) for x in np.linspace(0.05, 0.99, 20))
 QUICK = (FULL[0], FULL[6], FULL[13], FULL[19])  # too short, early, late, nearly whole
-FORMATS = {"mcap": "walk.mcap", "bag": "walk.bag", "rosbag2-sqlite3": "walk_ros2"}
+FORMATS = ["mcap", "bag", "rosbag2-sqlite3"]
 
 # The bias lock looks ahead through the standing start; standing 0.6 s (0.5 s are needed) puts its
 # decision inside the first second, so every cut that is analysed keeps the uncut bias (asserted).
@@ -49,16 +47,14 @@ SPEC = GaitSpec(stand_start=0.6, seed=16, slips=(InjectedSlip("left", 3.0, 0.2, 
 
 
 @pytest.fixture(scope="module")
-def walks(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, pd.DataFrame, dict]]:
-    """format -> (the uncut log, its slip CSV as text cells, its summary)."""
+def walks(walk_logs, tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, pd.DataFrame, dict]]:
+    """format -> (the uncut log, its slip CSV as text cells, its summary). The logs are the session's
+    (tests/conftest.py): every cut is a copy."""
     import json
 
     root = tmp_path_factory.mktemp("walks")
-    sim = simulate(SPEC)
     out = {}
-    for fmt, name in FORMATS.items():
-        log = root / name
-        write_simulation(sim, log, fmt)
+    for fmt, log in walk_logs(SPEC).logs(FORMATS).items():
         res = runner.invoke(app, ["analyze", str(log), "--out", str(root / f"out_{fmt}"), "--format", "csv"])
         assert res.exit_code == 0, res.output
         stem = output_stem(log)

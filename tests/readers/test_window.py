@@ -15,22 +15,16 @@ from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.window import LogWindow, TimeBound, Window, parse_bound
 from vsfs_cli.sim.gait import GaitSpec
-from vsfs_cli.sim.lipm import simulate
-from vsfs_cli.sim.logfiles import write_simulation
 
 S = 1_000_000_000
-FORMATS = {
-    "mcap": "log.mcap", "mcap-ros1": "log.ros1.mcap", "bag": "log.bag", "bag-plain": "log.plain.bag",
-    "rosbag2-sqlite3": "bag_sqlite", "rosbag2-mcap": "bag_mcap", "db3": "log.db3", "csv": "log.csv",
-}  # fmt: skip
+FORMATS = ["mcap", "mcap-ros1", "bag", "bag-plain", "rosbag2-sqlite3", "rosbag2-mcap", "db3", "csv"]
 SPEC = GaitSpec(steps=8, stand_start=1.0, seed=3)  # ~15 s: the MCAP and the bag have many chunks
 
 
 @pytest.fixture(scope="module")
-def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    sim = simulate(SPEC)
-    out = tmp_path_factory.mktemp("window")
-    return {fmt: write_simulation(sim, out / name, fmt)[0] for fmt, name in FORMATS.items()}
+def logs(walk_logs) -> dict[str, Path]:
+    """This spec's walk in FORMATS, shared through the session (tests/conftest.py)."""
+    return walk_logs(SPEC).logs(FORMATS)
 
 
 # --- parsing and resolving -------------------------------------------------------------------------

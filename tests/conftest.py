@@ -1,0 +1,75 @@
+"""Simulated walks shared by the whole session.
+
+Writing a simulated walk costs about a second per format (every message built and serialised), and
+several modules want the same walk in many formats. `walk_logs(spec)` simulates each spec once per
+session and writes each (spec, format) once, on first use, into a folder of that spec's own (with
+the `vsfs.toml` write_simulation puts beside it). The logs are shared: a test reads them, and one
+that changes a log works on a copy in its own tmp_path.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+import pytest
+
+from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
+from vsfs_cli.sim.lipm import Simulation, simulate
+from vsfs_cli.sim.logfiles import LOG_FORMATS, write_simulation
+
+# One file (or bag folder) name per format of vsfs_cli.sim.logfiles.LOG_FORMATS.
+LOG_NAMES = {
+    "mcap": "log.mcap", "mcap-ros1": "log.ros1.mcap", "mcap-json": "log.json.mcap", "csv": "log.csv",
+    "bag": "log.bag", "bag-bz2": "log.bz2.bag", "bag-plain": "log.plain.bag",
+    "rosbag2-sqlite3": "bag_sqlite", "rosbag2-mcap": "bag_mcap",
+    "rosbag2-sqlite3-zstd": "bag_sqlite_zstd", "rosbag2-mcap-zstd": "bag_mcap_zstd", "db3": "log.db3",
+}  # fmt: skip
+assert set(LOG_NAMES) == set(LOG_FORMATS), "a new log format gets a name here"
+
+# A short walk (about 4.3 s, half the default rates) with one slip: the walk the reader tests write in
+# every format to compare the formats' reads and byte counts.
+SHORT_WALK = GaitSpec(steps=2, stand_start=0.8, stand_end=0.5, imu_rate=500.0, ft_rate=500.0, zmp_rate=250.0,
+                      seed=7, slips=(InjectedSlip("right", 0.9, 0.2, 40.0),))  # fmt: skip
+
+
+class Walk:
+    """One spec's simulation and its logs, each format written on first use."""
+
+    def __init__(self, spec: GaitSpec, folder: Path) -> None:
+        self.spec = spec
+        self.folder = folder
+        self.sim: Simulation = simulate(spec)
+        self._logs: dict[str, Path] = {}
+
+    def log(self, fmt: str) -> Path:
+        if fmt not in self._logs:
+            self._logs[fmt] = write_simulation(self.sim, self.folder / LOG_NAMES[fmt], fmt)[0]
+        return self._logs[fmt]
+
+    def logs(self, formats: Iterable[str]) -> dict[str, Path]:
+        """format -> its log, in the order given."""
+        return {fmt: self.log(fmt) for fmt in formats}
+
+
+class Walks:
+    """walk_logs(spec) -> the session's Walk of that spec."""
+
+    def __init__(self, factory: pytest.TempPathFactory) -> None:
+        self._factory = factory
+        self._walks: dict[GaitSpec, Walk] = {}
+
+    def __call__(self, spec: GaitSpec) -> Walk:
+        if spec not in self._walks:
+            self._walks[spec] = Walk(spec, self._factory.mktemp("walk"))
+        return self._walks[spec]
+
+
+@pytest.fixture(scope="session")
+def walk_logs(tmp_path_factory: pytest.TempPathFactory) -> Walks:
+    return Walks(tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def short_walk(walk_logs: Walks) -> Walk:
+    return walk_logs(SHORT_WALK)
