@@ -43,7 +43,7 @@ from vsfs_cli.engine import (
     view_dir,
     write_outputs,
 )
-from vsfs_cli.writers import DEFAULT_FORMATS, output_stem, writer_module
+from vsfs_cli.writers import DEFAULT_FORMATS, output_stem, recording_writer
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -237,7 +237,7 @@ class Result:
             True
         """
         # through the writer registry, as every output: only the rrd writer knows rerun
-        return writer_module("rrd").log_into(output_job(self._c, Path(".")), recording)
+        return recording_writer().log_into(output_job(self._c, Path(".")), recording)
 
     def write(
         self,

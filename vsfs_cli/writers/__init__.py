@@ -1,8 +1,9 @@
 """Output writers: one module per format, chosen from a plain dict.
 
-A format module provides `OUTPUTS` (the file-name suffixes it writes after the log's stem) and
-`write(job: OutputJob) -> list[Path]`. Modules are imported only when their format is used, so a
-format whose optional dependency is missing fails only when asked for. The summary JSON is written
+A format module implements `base.Writer`: `OUTPUTS` (the file-name suffixes it writes after the log's
+stem) and `write(job: OutputJob) -> list[Path]`; the rrd one also `base.RecordingWriter.log_into`.
+Modules are imported only when their format is used, so a format whose optional dependency is missing
+fails only when asked for. The summary JSON is written
 for every analysis, whatever the formats (see `summary.py`).
 """
 
@@ -12,20 +13,23 @@ import importlib
 import re
 from collections.abc import Iterable
 from pathlib import Path
-from types import ModuleType
+from typing import TYPE_CHECKING, cast
 
 from vsfs_cli.config.discover import output_name
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.writers.base import OutputJob
+from vsfs_cli.writers.base import OutputJob, RecordingWriter, Writer
 
 __all__ = [
     "DEFAULT_FORMATS",
     "FORMATS",
     "MCAP_COMPRESSIONS",
     "OutputJob",
+    "RecordingWriter",
+    "Writer",
     "output_stem",
     "parse_formats",
     "planned_outputs",
+    "recording_writer",
     "safe_name",
     "writer_module",
 ]
@@ -43,6 +47,7 @@ FORMATS: dict[str, str] = {
 }
 # formats that describe another format's file of the same run (a viewer layout names the MCAP's topics)
 REQUIRES: dict[str, tuple[str, ...]] = {"foxglove": ("mcap",), "plotjuggler": ("mcap",)}
+RECORDING_FORMAT = "rrd"  # the one format that can also log into a live recording (RecordingWriter)
 DEFAULT_FORMATS: tuple[str, ...] = ("csv", "mcap", "rrd")
 MCAP_COMPRESSIONS: tuple[str, ...] = ("zstd", "lz4", "none")
 
@@ -93,17 +98,47 @@ def parse_formats(spec: str | Iterable[str]) -> tuple[str, ...]:
     return tuple(names)
 
 
-def writer_module(name: str) -> ModuleType:
+if TYPE_CHECKING:
+    # mypy checks here that every format module implements Writer (the registry imports them by name,
+    # which mypy cannot follow); tests/writers check that this table and FORMATS name the same modules
+    from vsfs_cli.writers import (
+        csv_writer,
+        foxglove_writer,
+        mcap_writer,
+        parquet_writer,
+        plotjuggler_writer,
+        png_writer,
+        rerun_writer,
+    )
+
+    _CHECKED: dict[str, Writer] = {
+        "csv": csv_writer,
+        "mcap": mcap_writer,
+        "rrd": rerun_writer,
+        "png": png_writer,
+        "parquet": parquet_writer,
+        "foxglove": foxglove_writer,
+        "plotjuggler": plotjuggler_writer,
+    }
+    _RECORDING: RecordingWriter = rerun_writer
+
+
+def writer_module(name: str) -> Writer:
     """The module of a format; ConfigError when it is unknown or its dependencies are missing."""
     if name not in FORMATS:
         raise ConfigError(f"unknown or unavailable output format {name!r}; available: " + ", ".join(FORMATS))
     try:
-        return importlib.import_module(FORMATS[name])
+        return cast(Writer, importlib.import_module(FORMATS[name]))  # checked statically in _CHECKED
     except ModuleNotFoundError as err:
         raise ConfigError(
             f"output format {name!r} needs the Python package {err.name!r}, which is not installed;"
             " install it or choose another --format"
         ) from err
+
+
+def recording_writer() -> RecordingWriter:
+    """The format module that also logs into a live recording (`Result.to_rerun`)."""
+    return cast(RecordingWriter, writer_module(RECORDING_FORMAT))  # checked statically in _RECORDING
 
 
 def planned_outputs(formats: Iterable[str], out_dir: Path, stem: str) -> list[Path]:

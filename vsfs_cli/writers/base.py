@@ -1,10 +1,12 @@
 """What every writer shares: the job a format writer gets (`OutputJob`, the one type every writer and
-test builds), the time-base name, and atomic replacement of a file (writers/atomic.py)."""
+test builds), the Protocol every format module implements (`Writer`), the time-base name, and atomic
+replacement of a file (writers/atomic.py)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Protocol
 
 from vsfs_cli.model.params import DetectParams, RobotParams
 from vsfs_cli.model.signals import Analysis, RawLog, Signals
@@ -42,6 +44,27 @@ class OutputJob:
 
     def threshold(self) -> float:
         return (self.detect or DetectParams()).slip_threshold
+
+
+class Writer(Protocol):
+    """A format module (writers/__init__.py `FORMATS`): what it writes and how."""
+
+    @property
+    def OUTPUTS(self) -> tuple[str, ...]:  # a module constant: read-only here, so tuple[str] fits
+        """The file-name suffixes it writes after the log's stem, in the order `write` returns them."""
+        ...
+
+    def write(self, job: OutputJob) -> list[Path]:
+        """Write the format's files for job (each atomically); returns them."""
+        ...
+
+
+class RecordingWriter(Writer, Protocol):
+    """A format that can also log into a live recording instead of a file (rrd: Rerun)."""
+
+    def log_into(self, job: OutputJob, recording: Any = None) -> Any:
+        """Log what `write` saves into `recording` (None: the current or a new one); returns it."""
+        ...
 
 
 def timeline_name(time_source: str) -> str:
