@@ -48,7 +48,7 @@ from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
 from vsfs_cli.writers.summary import build_summary, write_summary
 
 if TYPE_CHECKING:
-    from vsfs_cli.model.signals import Analysis, RawLog, Salvage, Signals, TopicInfo
+    from vsfs_cli.model.signals import Analysis, RawLog, Salvage, Signals
     from vsfs_cli.readers import Inspection
 
 
@@ -454,11 +454,6 @@ def _earlier_outputs(
 def _all_outputs(out_dir: Path, stem: str) -> list[Path]:
     suffixes = {s for name in FORMATS for s in writer_module(name).OUTPUTS}
     return [out_dir / f"{stem}{suffix}" for suffix in sorted(suffixes)]
-
-
-def log_inventory(log: Path | str, options: AnalyzeOptions | None = None) -> list[TopicInfo]:
-    """Every channel of a log with the role it maps to (or why not), for `vsfs info`."""
-    return list(log_inspection(log, options).topics)
 
 
 def log_inspection(log: Path | str, options: AnalyzeOptions | None = None) -> Inspection:
