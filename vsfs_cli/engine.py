@@ -574,7 +574,7 @@ def _looks_like_log(path: Path) -> bool:
     return _CSV_LOG_COLUMNS.issubset(columns)
 
 
-OWN_MCAP_LIBRARY = "vsfs"  # writers/mcap_writer.py's Header.library
+OWN_MCAP_LIBRARY = "vsfs"  # the Header.library of what vsfs writes (writers/mcap_file.py, BulkWriter.start)
 
 
 def _mcap_library(head: bytes) -> str | None:

@@ -1,6 +1,6 @@
 """Reading logs: one module per format behind `base.OpenLog`, chosen from the `READERS` dict.
 
-The CLI calls `inventory` (what is in a log and how it maps) and `read_log` (the mapped channels).
+The engine calls `inspect` (what is in a log and how it maps) and `read_log` (the mapped channels).
 Formats: MCAP, ROS 1 .bag, ROS 2 bag directories and bare .db3 files, CSV. Adding one is one module
 and one `READERS` entry. A reader module is imported when a log of its format is opened: rosbags'
 rosbag2 package alone takes ~0.1 s to import, which an MCAP or CSV log need not pay.
