@@ -97,8 +97,8 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
     heading = np.zeros(n)
     for a, b in segs:
         heading[a:b] = frames.moving_average(yaw[a:b], window)
-    fz = fuse(sig, acc_w, bias, contact, phase, heading, (slip_l, slip_r), tuple(events), slipping,
-              robot.mass, detect)  # fmt: skip
+    detection = fuse(sig, acc_w, bias, contact, phase, heading, (slip_l, slip_r), tuple(events), slipping,
+                     robot.mass, detect)  # fmt: skip
 
     est = Estimate(
         stamp_ns=sig.stamp_ns,
@@ -117,14 +117,24 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
         meas_right=np.asarray(sig.right_force[:, :2], dtype=float),
         slip_left=slip_l,
         slip_right=slip_r,
-        slipping=fz.slipping,
-        vel_left=fz.vel[:, 0],
-        vel_right=fz.vel[:, 1],
-        traction=fz.traction,
-        score=fz.score,
+        slipping=detection.slipping,
+        vel_left=detection.vel[:, 0],
+        vel_right=detection.vel[:, 1],
+        traction=detection.traction,
+        score=detection.score,
     )
-    return Analysis(est, fz.events, bias, c_ymax, tuple(warnings), detector=fz.detector, evidence=fz.evidence,
-                    steps=fz.steps, friction=fz.friction, odometry_noise=fz.odometry_noise)  # fmt: skip
+    return Analysis(
+        est,
+        detection.events,
+        bias,
+        c_ymax,
+        tuple(warnings),
+        detector=detection.detector,
+        evidence=detection.evidence,
+        steps=detection.steps,
+        friction=detection.friction,
+        odometry_noise=detection.odometry_noise,
+    )
 
 
 def _c_ymax(
