@@ -60,6 +60,19 @@ def test_the_package_names_the_api_and_it_is_typed() -> None:
     assert callable(analyze)
 
 
+def test_one_public_api_without_plumbing_or_typing_names() -> None:
+    assert api.__all__ == vsfs_cli.__all__
+    assert dir(vsfs_cli) == sorted(vsfs_cli.__all__)
+    for leaked in ("Any", "TYPE_CHECKING", "annotations", "importlib"):
+        assert leaked not in vars(vsfs_cli), leaked
+    for plumbing in ("AnalyzeOptions", "analyze_log", "fresh_outputs", "log_inspection", "outputs_at_stake",
+                     "view_dir"):  # fmt: skip
+        assert plumbing not in api.__all__, plumbing
+        assert callable(getattr(api, plumbing)), plumbing  # what cli/ and batch/ import from here still is
+    for name in api.__all__:
+        assert getattr(vsfs_cli, name) is getattr(api, name), name
+
+
 def _cli(log: Path, out: Path, *args: str) -> None:
     got = runner.invoke(app, ["analyze", str(log), "--out", str(out), "--mass", str(SPEC.mass),
                               "--com-height", str(SPEC.com_height), *args])  # fmt: skip

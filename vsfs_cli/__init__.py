@@ -12,9 +12,7 @@ The names below are loaded on first use, so `vsfs --help` does not pay for panda
 The engine that runs a log through the stages is `vsfs_cli.engine`; the CLI is `vsfs_cli.cli`.
 """
 
-from __future__ import annotations
-
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from vsfs_cli.version import __version__
 
@@ -22,6 +20,9 @@ if TYPE_CHECKING:
     from vsfs_cli.api import Result, analyze, analyze_frame
     from vsfs_cli.errors import ConfigError, InputError, VsfsError
 
+del TYPE_CHECKING  # no typing names in the package's namespace (nor `annotations`: no __future__ import)
+
+# the public API: api.__all__ is the same list (tests/test_api.py checks it)
 __all__ = ["ConfigError", "InputError", "Result", "VsfsError", "__version__", "analyze", "analyze_frame"]
 
 _LAZY = {
@@ -34,7 +35,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'vsfs_cli' has no attribute {name!r}")
@@ -46,4 +47,5 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})
+    """The public names only (not the loader's own `importlib`, `_LAZY`, module dunders)."""
+    return sorted(__all__)

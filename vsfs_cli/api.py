@@ -27,22 +27,26 @@ from typing import TYPE_CHECKING, Any
 
 from vsfs_cli.config.loading import Config, Overrides, load_config
 from vsfs_cli.engine import (
-    AnalyzeOptions,
+    AnalyzeOptions as AnalyzeOptions,  # the CLI's and batch's way in (analyze_log), not the public API
+)
+from vsfs_cli.engine import (
     Computed,
     Stage,
     check_outputs,
     compute,
     compute_raw,
-    fresh_outputs,
-    log_inspection,
     output_job,
-    outputs_at_stake,
     require_log,
     resolve_config,
     summary_of,
-    view_dir,
     write_outputs,
 )
+from vsfs_cli.engine import fresh_outputs as fresh_outputs  # for cli/view.py, as the next three
+from vsfs_cli.engine import log_inspection as log_inspection
+from vsfs_cli.engine import outputs_at_stake as outputs_at_stake
+from vsfs_cli.engine import view_dir as view_dir
+from vsfs_cli.errors import ConfigError, InputError, VsfsError
+from vsfs_cli.version import __version__
 from vsfs_cli.writers import DEFAULT_FORMATS, output_stem, recording_writer
 
 if TYPE_CHECKING:
@@ -52,17 +56,9 @@ if TYPE_CHECKING:
     from vsfs_cli.model.params import RobotParams
     from vsfs_cli.model.signals import Analysis, Signals
 
-__all__ = [
-    "AnalyzeOptions",
-    "Result",
-    "analyze",
-    "analyze_frame",
-    "analyze_log",
-    "fresh_outputs",
-    "log_inspection",
-    "outputs_at_stake",
-    "view_dir",
-]
+# the public API, the same list as the package's (vsfs_cli.__all__, which loads these lazily); what the
+# CLI imports from here beyond it (AnalyzeOptions, analyze_log, ...) is plumbing, re-exported by name
+__all__ = ["ConfigError", "InputError", "Result", "VsfsError", "__version__", "analyze", "analyze_frame"]
 
 TimeLike = str | float | int | datetime
 # the keyword options of analyze / analyze_frame beyond the robot and the window: Overrides' fields
@@ -358,8 +354,6 @@ def _time_from_index(df: pd.DataFrame, time_column: str, name: str) -> pd.DataFr
     DatetimeIndex (ns since the epoch) or a TimedeltaIndex, `time_s` from a numeric index (seconds;
     `stamp_ns` if it is named so)."""
     import pandas as pd
-
-    from vsfs_cli.errors import InputError
 
     index = df.index
     default = time_column == "time_s"
