@@ -166,6 +166,35 @@ def test_events_and_summary_are_the_files(result: api.Result, tmp_path: Path) ->
     assert result.summary["outputs"] == [str(p) for p in files]
 
 
+def _types(value: object) -> object:
+    """value's shape with each leaf replaced by its type (dict keys kept, list items in order)."""
+    if isinstance(value, dict):
+        return {k: _types(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_types(v) for v in value]
+    return type(value)
+
+
+@pytest.mark.parametrize("threshold", [1.0, 1e6])  # many events, none
+def test_events_and_summary_are_the_files_value_for_value(
+    log: Path, tmp_path: Path, threshold: float
+) -> None:
+    """Built once, not written and parsed back: still exactly what the files read back as."""
+    r = vsfs_cli.analyze(log, **ROBOT, slip_threshold=threshold)
+    before = r.summary
+    assert _types(before) == _types(json.loads(json.dumps(before)))  # plain JSON data already
+    r.write(tmp_path, formats="csv")
+    from_file = pd.read_csv(tmp_path / "walk.events.csv", dtype={"leg": str})
+    pd.testing.assert_frame_equal(r.events, from_file, check_exact=True)
+    assert (len(r.events) > 10) == (threshold == 1.0)
+    loaded = json.loads((tmp_path / "walk.summary.json").read_text())
+    assert r.summary == loaded
+    assert _types(r.summary) == _types(loaded)
+    assert {k: v for k, v in before.items() if k != "outputs"} == {
+        k: v for k, v in loaded.items() if k != "outputs"
+    }
+
+
 def test_summary_before_writing_lists_no_outputs(log: Path) -> None:
     r = vsfs_cli.analyze(log, **ROBOT)
     assert r.summary["outputs"] == []

@@ -16,8 +16,6 @@ or exits.
 from __future__ import annotations
 
 import dataclasses
-import io
-import json
 import uuid
 from collections.abc import Mapping, Sequence
 from datetime import datetime
@@ -167,13 +165,11 @@ class Result:
         """The slip events as `<stem>.events.csv` holds them (empty, with its columns, if none)."""
         import pandas as pd
 
-        from vsfs_cli.writers.csv_writer import write_events
+        from vsfs_cli.writers.csv_writer import EVENT_COLUMNS, event_rows
 
         stamps = self._c.analysis.estimate.stamp_ns
-        text = io.StringIO()
-        write_events(text, self._c.analysis.events, int(stamps[0]) if len(stamps) else 0)
-        text.seek(0)
-        return pd.read_csv(text, dtype={"leg": str})
+        rows = event_rows(self._c.analysis.events, int(stamps[0]) if len(stamps) else 0)
+        return pd.DataFrame(rows, columns=list(EVENT_COLUMNS)).astype({"leg": str})  # str even when empty
 
     @cached_property
     def steps(self) -> pd.DataFrame:
@@ -197,7 +193,7 @@ class Result:
     def summary(self) -> dict[str, Any]:
         """What `<stem>.summary.json` holds; its `outputs` are those of the last `write` ([] before)."""
         if self._written is None:
-            return _plain(summary_of(self._c))
+            return summary_of(self._c)
         return self._written
 
     # --- views ---------------------------------------------------------------------------------
@@ -256,7 +252,7 @@ class Result:
         done = write_outputs(
             self._c, out_dir, formats, compression=compression, include_input=include_input, stage=self._stage
         )
-        self._written, self._warnings = _plain(done.summary), done.warnings
+        self._written, self._warnings = done.summary, done.warnings
         self._outputs, self._kept = tuple(done.files), tuple(done.kept)
         return done.files
 
@@ -421,14 +417,6 @@ def _overrides(
     if unknown:
         raise TypeError(f"unknown option(s) {', '.join(unknown)}; the options are: {', '.join(OPTIONS)}")
     return Overrides(mass=mass, com_height=com_height, start=_bound(start), end=_bound(end), **options)
-
-
-def _plain(summary: dict[str, Any]) -> dict[str, Any]:
-    """The summary as its JSON file holds it (lists, not tuples; no NaN)."""
-    from vsfs_cli.writers.summary import dumps
-
-    plain: dict[str, Any] = json.loads(dumps(summary))
-    return plain
 
 
 def _bound(value: TimeLike | None) -> str | None:

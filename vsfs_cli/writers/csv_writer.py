@@ -162,22 +162,31 @@ def write_events(f: IO[str], events: tuple[SlipEvent, ...], t0_ns: int) -> None:
     """Events in time order (then left before right), times relative to t0_ns (the first row)."""
     writer = csv.writer(f, lineterminator="\n")
     writer.writerow(EVENT_COLUMNS)
-    for ev in sorted(events, key=lambda e: (e.start_ns, e.leg)):
-        writer.writerow(
-            [
-                ev.leg,
-                int(ev.start_ns),
-                int(ev.end_ns),
-                _seconds(ev.start_ns - t0_ns),
-                _seconds(ev.end_ns - t0_ns),
-                _seconds(ev.end_ns - ev.start_ns),
-                repr(round(float(ev.peak_n), 6)),
-                _value(ev.distance_m),
-                _value(ev.peak_speed_mps),
-                _value(ev.direction_deg, 2),
-                ev.phase,
-            ]
+    writer.writerows(event_rows(events, t0_ns))  # csv writes a float as repr(): shortest, exact
+
+
+EventRow = tuple[str, int, int, float, float, float, float, float, float, float, str]
+
+
+def event_rows(events: tuple[SlipEvent, ...], t0_ns: int) -> list[EventRow]:
+    """The rows of `<stem>.events.csv` (EVENT_COLUMNS) as values, rounded as the file holds them: the
+    one source of the file and of the API's events table."""
+    return [
+        (
+            ev.leg,
+            int(ev.start_ns),
+            int(ev.end_ns),
+            (int(ev.start_ns) - t0_ns) / 1e9,
+            (int(ev.end_ns) - t0_ns) / 1e9,
+            (int(ev.end_ns) - int(ev.start_ns)) / 1e9,
+            round(float(ev.peak_n), 6),
+            round(float(ev.distance_m), 6),
+            round(float(ev.peak_speed_mps), 6),
+            round(float(ev.direction_deg), 2),
+            ev.phase,
         )
+        for ev in sorted(events, key=lambda e: (e.start_ns, e.leg))
+    ]
 
 
 def write_steps_csv(path: Path, analysis: Analysis) -> Path:

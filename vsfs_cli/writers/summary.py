@@ -30,8 +30,10 @@ def build_summary(
     warnings: Sequence[str] = (),
     salvage: Salvage | None = None,
 ) -> dict[str, Any]:
-    """A JSON-ready dict. Times in s, forces in N, bias in m/s². `segments` are [start, stop) rows.
-    `salvage`: what the reader recovered of a cut-off recording (the summary's "salvage"; null if intact)."""
+    """The summary as plain JSON data (dicts, lists, str, int, float, bool, None; no NaN), exactly what
+    its file holds when read back. Times in s, forces in N, bias in m/s². `segments` are [start, stop)
+    rows. `salvage`: what the reader recovered of a cut-off recording (the summary's "salvage"; null if
+    intact)."""
     est = analysis.estimate
     stamp = np.asarray(est.stamp_ns, dtype=np.int64)
     n = len(stamp)
@@ -60,7 +62,7 @@ def build_summary(
         }
 
     bias = np.asarray(analysis.bias, dtype=np.float64).ravel()
-    return {
+    summary = {
         "vsfs_version": __version__,
         "log": str(log_path),
         "start_stamp_ns": t0,
@@ -107,6 +109,8 @@ def build_summary(
         "salvage": salvage_dict(salvage, t0),
         "warnings": list(warnings),
     }
+    plain: dict[str, Any] = _plain(summary)
+    return plain
 
 
 def _friction(analysis: Analysis, leg: str) -> dict[str, Any]:
@@ -180,6 +184,24 @@ def _num(value: Any) -> float | None:
     """A float for JSON; NaN/inf become null (JSON has neither)."""
     value = float(value)
     return value if math.isfinite(value) else None
+
+
+def _plain(obj: Any) -> Any:
+    """obj with everything JSON holds differently made what reading it back gives (the parameters come
+    as dataclass fields: tuples, Paths, numpy scalars)."""
+    if isinstance(obj, dict):
+        return {k: _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple | set):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, bool) or obj is None:
+        return obj
+    if isinstance(obj, float):
+        return float(obj)  # NaN stays: the file refuses it (allow_nan=False), as it always did
+    if isinstance(obj, int):
+        return int(obj)
+    if isinstance(obj, str):
+        return str.__str__(obj)
+    return _plain(_default(obj))
 
 
 def _default(obj: Any) -> Any:
