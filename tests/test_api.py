@@ -234,9 +234,37 @@ def test_to_rerun_logs_into_the_given_recording(result: api.Result) -> None:
 def test_window_in_the_api(log: Path, result: api.Result) -> None:
     part = vsfs_cli.analyze(log, **ROBOT, start=2.0, end=5.0)
     assert 2990 <= len(part.slip) <= 3001
-    assert part.summary["parameters"]["channels"]["start"] == "2.0"
+    assert part.summary["parameters"]["channels"]["start"] == 2.0
     first = int(result.slip["stamp_ns"].iloc[0])
     assert int(part.slip["stamp_ns"].iloc[0]) - first == pytest.approx(2e9, abs=5e6)
+
+
+@pytest.mark.parametrize(
+    ("given", "reported"),
+    [(1.5, 1.5), (2, 2), ("1.5", 1.5), ("2", 2), ("1.5s", "1.5s"), ("0002", 2), ("1e0", 1.0)],
+)
+def test_window_bounds_are_reported_as_numbers(given: object, reported: object) -> None:
+    """A bare number of seconds is a number in the summary (as given to the API or as `--start` text);
+    a bound with a unit or an ISO time stays text. The window read is the same either way."""
+    from vsfs_cli.config.loading import Config, Overrides
+
+    channels = Config().with_overrides(Overrides(start=given)).channels
+    assert channels.start == reported
+    assert type(channels.start) is type(reported)
+    assert (
+        channels.window().start
+        == Config().with_overrides(Overrides(start=str(given))).channels.window().start
+    )
+
+
+def test_window_bounds_in_the_summary_are_numbers_from_the_api_and_the_cli(log: Path, tmp_path: Path) -> None:
+    r = vsfs_cli.analyze(log, **ROBOT, start=1.5, end=5)
+    assert r.summary["parameters"]["channels"]["start"] == 1.5
+    assert r.summary["parameters"]["channels"]["end"] == 5
+    _cli(log, tmp_path, "--start", "1.5", "--end", "5", "--format", "csv")
+    written = json.loads((tmp_path / "walk.summary.json").read_text())["parameters"]["channels"]
+    assert (written["start"], written["end"]) == (1.5, 5)
+    assert (type(written["start"]), type(written["end"])) == (float, int)
 
 
 def test_analyze_frame_is_analyze_on_the_csv(tmp_path: Path) -> None:

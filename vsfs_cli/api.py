@@ -419,10 +419,6 @@ def _overrides(
     return Overrides(mass=mass, com_height=com_height, start=_bound(start), end=_bound(end), **options)
 
 
-def _bound(value: TimeLike | None) -> str | None:
-    """A window bound as `--start` / `--end` take it."""
-    if value is None or isinstance(value, str):
-        return value
-    if isinstance(value, datetime):
-        return value.isoformat()
-    return repr(value) if isinstance(value, float) else str(value)
+def _bound(value: TimeLike | None) -> str | float | None:
+    """A window bound as `Overrides` takes it: a datetime as ISO 8601 text, the rest as given."""
+    return value.isoformat() if isinstance(value, datetime) else value

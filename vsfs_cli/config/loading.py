@@ -38,6 +38,7 @@ from vsfs_cli.model.roles import (
     ROLE_KEYS,
     parse_path,
 )
+from vsfs_cli.model.window import bound_value
 
 CONFIG_NAME = "vsfs.toml"
 # The choices are the parameters' own Literals: one list of names, not two.
@@ -100,8 +101,8 @@ class Config:
             right=overrides.right,
             zmp=overrides.zmp,
             time_source=option_choice("time_source", overrides.time_source),
-            start=overrides.start,
-            end=overrides.end,
+            start=None if overrides.start is None else bound_value(overrides.start),
+            end=None if overrides.end is None else bound_value(overrides.end),
         )
         channels.window()  # a bound that is not a time fails here, before any log is opened
         flagged = {k for k in ("mass", "com_height", "c_ymax") if getattr(overrides, k) is not None}
@@ -161,8 +162,8 @@ class Overrides:
     right: str | None = None
     zmp: str | None = None
     time_source: str | None = None
-    start: str | None = None  # --start / --end (model/window.py)
-    end: str | None = None
+    start: str | float | None = None  # --start / --end: text or a number of seconds (model/window.py)
+    end: str | float | None = None
 
 
 # --- discovery ------------------------------------------------------------------------------------

@@ -92,9 +92,10 @@ class ChannelParams:
     paths: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = ()
     # role -> "header" | "log", overriding time_source for that channel.
     time_sources: tuple[tuple[str, str], ...] = ()
-    # --start / --end as given (model/window.py): the part of the log that is read; None: all of it.
-    start: str | None = None
-    end: str | None = None
+    # --start / --end (model/window.py `bound_value`: a bare number as the number, else the text): the
+    # part of the log that is read; None: all of it.
+    start: str | float | None = None
+    end: str | float | None = None
 
     def window(self) -> Window:
         return Window.parse(self.start, self.end)

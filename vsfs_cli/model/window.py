@@ -41,8 +41,10 @@ class TimeBound:
         return first_ns + round(self.seconds * 1e9)
 
 
-def parse_bound(text: str, flag: str) -> TimeBound:
-    """'12.5', '12.5s', '1718000000123456789', '...ns' or ISO 8601 -> TimeBound; ConfigError otherwise."""
+def parse_bound(bound: str | float, flag: str) -> TimeBound:
+    """'12.5', '12.5s', '1718000000123456789', '...ns' or ISO 8601 (or a bare number, read as its text)
+    -> TimeBound; ConfigError otherwise."""
+    text = _text(bound)
     m = _NUMBER.match(text)
     if m is not None:
         value, unit = m["value"], m["unit"]
@@ -69,6 +71,29 @@ def parse_bound(text: str, flag: str) -> TimeBound:
     return TimeBound(epoch_ns=(delta.days * 86400 + delta.seconds) * 10**9 + delta.microseconds * 1000)
 
 
+def bound_value(bound: str | float) -> str | float:
+    """A bound as data (the summary's `start` / `end`): a bare number (seconds, or a whole number of
+    13+ digits: ns since the epoch) as that number, whether given as one or as text; a bound with a
+    unit, an ISO time, or text that is not a time, as given (the window reports the latter)."""
+    if not isinstance(bound, str):
+        return bound
+    m = _NUMBER.match(bound)
+    if m is None or m["unit"] is not None:
+        return bound
+    value = m["value"]
+    number: float = int(value) if re.fullmatch(r"[+-]?\d+", value) else float(value)
+    try:
+        same = parse_bound(number, "") == parse_bound(bound, "")  # e.g. not for leading zeros
+    except ConfigError:
+        return bound
+    return number if same else bound
+
+
+def _text(bound: str | float) -> str:
+    """A bound as `--start` / `--end` text: a number as Python writes it (repr: shortest, exact)."""
+    return bound if isinstance(bound, str) else repr(bound)
+
+
 class LogWindow(NamedTuple):
     """A window resolved on one log: log times start_ns..end_ns, both inclusive."""
 
@@ -93,7 +118,7 @@ class Window:
     end_text: str | None = None
 
     @classmethod
-    def parse(cls, start: str | None, end: str | None) -> Window:
+    def parse(cls, start: str | float | None, end: str | float | None) -> Window:
         """ConfigError for a bound that is not a time, or an end before the start of the same kind."""
         lo = parse_bound(start, "--start") if start is not None else None
         hi = parse_bound(end, "--end") if end is not None else None
@@ -103,7 +128,7 @@ class Window:
                 raise ConfigError(
                     f"--end {end} is not after --start {start}; give an end later than the start"
                 )
-        return cls(lo, hi, start, end)
+        return cls(lo, hi, None if start is None else _text(start), None if end is None else _text(end))
 
     @property
     def whole(self) -> bool:
