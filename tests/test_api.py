@@ -60,6 +60,19 @@ def test_the_package_names_the_api_and_it_is_typed() -> None:
     assert callable(analyze)
 
 
+def test_one_public_api_without_plumbing_or_typing_names() -> None:
+    assert api.__all__ == vsfs_cli.__all__
+    assert dir(vsfs_cli) == sorted(vsfs_cli.__all__)
+    for leaked in ("Any", "TYPE_CHECKING", "annotations", "importlib"):
+        assert leaked not in vars(vsfs_cli), leaked
+    for plumbing in ("AnalyzeOptions", "analyze_log", "fresh_outputs", "log_inspection", "outputs_at_stake",
+                     "view_dir"):  # fmt: skip
+        assert plumbing not in api.__all__, plumbing
+        assert callable(getattr(api, plumbing)), plumbing  # what cli/ and batch/ import from here still is
+    for name in api.__all__:
+        assert getattr(vsfs_cli, name) is getattr(api, name), name
+
+
 def _cli(log: Path, out: Path, *args: str) -> None:
     got = runner.invoke(app, ["analyze", str(log), "--out", str(out), "--mass", str(SPEC.mass),
                               "--com-height", str(SPEC.com_height), *args])  # fmt: skip
@@ -153,6 +166,35 @@ def test_events_and_summary_are_the_files(result: api.Result, tmp_path: Path) ->
     assert result.summary["outputs"] == [str(p) for p in files]
 
 
+def _types(value: object) -> object:
+    """value's shape with each leaf replaced by its type (dict keys kept, list items in order)."""
+    if isinstance(value, dict):
+        return {k: _types(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_types(v) for v in value]
+    return type(value)
+
+
+@pytest.mark.parametrize("threshold", [1.0, 1e6])  # many events, none
+def test_events_and_summary_are_the_files_value_for_value(
+    log: Path, tmp_path: Path, threshold: float
+) -> None:
+    """Built once, not written and parsed back: still exactly what the files read back as."""
+    r = vsfs_cli.analyze(log, **ROBOT, slip_threshold=threshold)
+    before = r.summary
+    assert _types(before) == _types(json.loads(json.dumps(before)))  # plain JSON data already
+    r.write(tmp_path, formats="csv")
+    from_file = pd.read_csv(tmp_path / "walk.events.csv", dtype={"leg": str})
+    pd.testing.assert_frame_equal(r.events, from_file, check_exact=True)
+    assert (len(r.events) > 10) == (threshold == 1.0)
+    loaded = json.loads((tmp_path / "walk.summary.json").read_text())
+    assert r.summary == loaded
+    assert _types(r.summary) == _types(loaded)
+    assert {k: v for k, v in before.items() if k != "outputs"} == {
+        k: v for k, v in loaded.items() if k != "outputs"
+    }
+
+
 def test_summary_before_writing_lists_no_outputs(log: Path) -> None:
     r = vsfs_cli.analyze(log, **ROBOT)
     assert r.summary["outputs"] == []
@@ -192,9 +234,37 @@ def test_to_rerun_logs_into_the_given_recording(result: api.Result) -> None:
 def test_window_in_the_api(log: Path, result: api.Result) -> None:
     part = vsfs_cli.analyze(log, **ROBOT, start=2.0, end=5.0)
     assert 2990 <= len(part.slip) <= 3001
-    assert part.summary["parameters"]["channels"]["start"] == "2.0"
+    assert part.summary["parameters"]["channels"]["start"] == 2.0
     first = int(result.slip["stamp_ns"].iloc[0])
     assert int(part.slip["stamp_ns"].iloc[0]) - first == pytest.approx(2e9, abs=5e6)
+
+
+@pytest.mark.parametrize(
+    ("given", "reported"),
+    [(1.5, 1.5), (2, 2), ("1.5", 1.5), ("2", 2), ("1.5s", "1.5s"), ("0002", 2), ("1e0", 1.0)],
+)
+def test_window_bounds_are_reported_as_numbers(given: object, reported: object) -> None:
+    """A bare number of seconds is a number in the summary (as given to the API or as `--start` text);
+    a bound with a unit or an ISO time stays text. The window read is the same either way."""
+    from vsfs_cli.config.loading import Config, Overrides
+
+    channels = Config().with_overrides(Overrides(start=given)).channels
+    assert channels.start == reported
+    assert type(channels.start) is type(reported)
+    assert (
+        channels.window().start
+        == Config().with_overrides(Overrides(start=str(given))).channels.window().start
+    )
+
+
+def test_window_bounds_in_the_summary_are_numbers_from_the_api_and_the_cli(log: Path, tmp_path: Path) -> None:
+    r = vsfs_cli.analyze(log, **ROBOT, start=1.5, end=5)
+    assert r.summary["parameters"]["channels"]["start"] == 1.5
+    assert r.summary["parameters"]["channels"]["end"] == 5
+    _cli(log, tmp_path, "--start", "1.5", "--end", "5", "--format", "csv")
+    written = json.loads((tmp_path / "walk.summary.json").read_text())["parameters"]["channels"]
+    assert (written["start"], written["end"]) == (1.5, 5)
+    assert (type(written["start"]), type(written["end"])) == (float, int)
 
 
 def test_analyze_frame_is_analyze_on_the_csv(tmp_path: Path) -> None:

@@ -16,8 +16,6 @@ or exits.
 from __future__ import annotations
 
 import dataclasses
-import io
-import json
 import uuid
 from collections.abc import Mapping, Sequence
 from datetime import datetime
@@ -27,23 +25,27 @@ from typing import TYPE_CHECKING, Any
 
 from vsfs_cli.config.loading import Config, Overrides, load_config
 from vsfs_cli.engine import (
-    AnalyzeOptions,
+    AnalyzeOptions as AnalyzeOptions,  # the CLI's and batch's way in (analyze_log), not the public API
+)
+from vsfs_cli.engine import (
     Computed,
     Stage,
     check_outputs,
     compute,
     compute_raw,
-    fresh_outputs,
-    log_inspection,
     output_job,
-    outputs_at_stake,
     require_log,
     resolve_config,
     summary_of,
-    view_dir,
     write_outputs,
 )
-from vsfs_cli.writers import DEFAULT_FORMATS, output_stem, writer_module
+from vsfs_cli.engine import fresh_outputs as fresh_outputs  # for cli/view.py, as the next three
+from vsfs_cli.engine import log_inspection as log_inspection
+from vsfs_cli.engine import outputs_at_stake as outputs_at_stake
+from vsfs_cli.engine import view_dir as view_dir
+from vsfs_cli.errors import ConfigError, InputError, VsfsError
+from vsfs_cli.version import __version__
+from vsfs_cli.writers import DEFAULT_FORMATS, output_stem, recording_writer
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -52,17 +54,9 @@ if TYPE_CHECKING:
     from vsfs_cli.model.params import RobotParams
     from vsfs_cli.model.signals import Analysis, Signals
 
-__all__ = [
-    "AnalyzeOptions",
-    "Result",
-    "analyze",
-    "analyze_frame",
-    "analyze_log",
-    "fresh_outputs",
-    "log_inspection",
-    "outputs_at_stake",
-    "view_dir",
-]
+# the public API, the same list as the package's (vsfs_cli.__all__, which loads these lazily); what the
+# CLI imports from here beyond it (AnalyzeOptions, analyze_log, ...) is plumbing, re-exported by name
+__all__ = ["ConfigError", "InputError", "Result", "VsfsError", "__version__", "analyze", "analyze_frame"]
 
 TimeLike = str | float | int | datetime
 # the keyword options of analyze / analyze_frame beyond the robot and the window: Overrides' fields
@@ -171,13 +165,11 @@ class Result:
         """The slip events as `<stem>.events.csv` holds them (empty, with its columns, if none)."""
         import pandas as pd
 
-        from vsfs_cli.writers.csv_writer import write_events
+        from vsfs_cli.writers.csv_writer import EVENT_COLUMNS, event_rows
 
         stamps = self._c.analysis.estimate.stamp_ns
-        text = io.StringIO()
-        write_events(text, self._c.analysis.events, int(stamps[0]) if len(stamps) else 0)
-        text.seek(0)
-        return pd.read_csv(text, dtype={"leg": str})
+        rows = event_rows(self._c.analysis.events, int(stamps[0]) if len(stamps) else 0)
+        return pd.DataFrame(rows, columns=list(EVENT_COLUMNS)).astype({"leg": str})  # str even when empty
 
     @cached_property
     def steps(self) -> pd.DataFrame:
@@ -201,7 +193,7 @@ class Result:
     def summary(self) -> dict[str, Any]:
         """What `<stem>.summary.json` holds; its `outputs` are those of the last `write` ([] before)."""
         if self._written is None:
-            return _plain(summary_of(self._c))
+            return summary_of(self._c)
         return self._written
 
     # --- views ---------------------------------------------------------------------------------
@@ -237,7 +229,7 @@ class Result:
             True
         """
         # through the writer registry, as every output: only the rrd writer knows rerun
-        return writer_module("rrd").log_into(output_job(self._c, Path(".")), recording)
+        return recording_writer().log_into(output_job(self._c, Path(".")), recording)
 
     def write(
         self,
@@ -260,7 +252,7 @@ class Result:
         done = write_outputs(
             self._c, out_dir, formats, compression=compression, include_input=include_input, stage=self._stage
         )
-        self._written, self._warnings = _plain(done.summary), done.warnings
+        self._written, self._warnings = done.summary, done.warnings
         self._outputs, self._kept = tuple(done.files), tuple(done.kept)
         return done.files
 
@@ -282,7 +274,7 @@ def analyze(
     vsfs.toml (None: the one beside the log, else in the working directory). start / end: the time
     window, seconds since the log's first message or an absolute time (ns since the epoch, ISO 8601,
     a datetime), as `--start` / `--end`. options: the other flags of `vsfs analyze` as keywords
-    (slip_threshold, min_slip_duration, split, c_ymax, imu, left, right, zmp, time_source).
+    (slip_threshold, min_slip_duration, split, detector, c_ymax, imu, left, right, zmp, time_source).
     keep_input: keep the decoded channels for `write(..., include_input=True)`.
 
         >>> import vsfs_cli
@@ -359,8 +351,6 @@ def _time_from_index(df: pd.DataFrame, time_column: str, name: str) -> pd.DataFr
     `stamp_ns` if it is named so)."""
     import pandas as pd
 
-    from vsfs_cli.errors import InputError
-
     index = df.index
     default = time_column == "time_s"
     if index.name != time_column and not default:
@@ -429,18 +419,6 @@ def _overrides(
     return Overrides(mass=mass, com_height=com_height, start=_bound(start), end=_bound(end), **options)
 
 
-def _plain(summary: dict[str, Any]) -> dict[str, Any]:
-    """The summary as its JSON file holds it (lists, not tuples; no NaN)."""
-    from vsfs_cli.writers.summary import dumps
-
-    plain: dict[str, Any] = json.loads(dumps(summary))
-    return plain
-
-
-def _bound(value: TimeLike | None) -> str | None:
-    """A window bound as `--start` / `--end` take it."""
-    if value is None or isinstance(value, str):
-        return value
-    if isinstance(value, datetime):
-        return value.isoformat()
-    return repr(value) if isinstance(value, float) else str(value)
+def _bound(value: TimeLike | None) -> str | float | None:
+    """A window bound as `Overrides` takes it: a datetime as ISO 8601 text, the rest as given."""
+    return value.isoformat() if isinstance(value, datetime) else value

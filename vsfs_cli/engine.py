@@ -48,7 +48,7 @@ from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
 from vsfs_cli.writers.summary import build_summary, write_summary
 
 if TYPE_CHECKING:
-    from vsfs_cli.model.signals import Analysis, RawLog, Salvage, Signals, TopicInfo
+    from vsfs_cli.model.signals import Analysis, RawLog, Salvage, Signals
     from vsfs_cli.readers import Inspection
 
 
@@ -456,11 +456,6 @@ def _all_outputs(out_dir: Path, stem: str) -> list[Path]:
     return [out_dir / f"{stem}{suffix}" for suffix in sorted(suffixes)]
 
 
-def log_inventory(log: Path | str, options: AnalyzeOptions | None = None) -> list[TopicInfo]:
-    """Every channel of a log with the role it maps to (or why not), for `vsfs info`."""
-    return list(log_inspection(log, options).topics)
-
-
 def log_inspection(log: Path | str, options: AnalyzeOptions | None = None) -> Inspection:
     """What `vsfs info` shows: the channels and their roles, and what was salvaged of a cut-off log."""
     options = options or AnalyzeOptions()
@@ -579,7 +574,7 @@ def _looks_like_log(path: Path) -> bool:
     return _CSV_LOG_COLUMNS.issubset(columns)
 
 
-OWN_MCAP_LIBRARY = "vsfs"  # writers/mcap_writer.py's Header.library
+OWN_MCAP_LIBRARY = "vsfs"  # the Header.library of what vsfs writes (writers/mcap_file.py, BulkWriter.start)
 
 
 def _mcap_library(head: bytes) -> str | None:
