@@ -68,8 +68,7 @@ def _tf_cut(raw, end_ns):
     keep = tf.static | (tf.stamp_ns <= end_ns)
     cut = replace(tf, stamp_ns=tf.stamp_ns[keep], log_ns=tf.log_ns[keep], translation=tf.translation[keep],
                   rotation=tf.rotation[keep], static=tf.static[keep],
-                  parent=tuple(p for p, k in zip(tf.parent, keep, strict=True) if k),
-                  child=tuple(c for c, k in zip(tf.child, keep, strict=True) if k))  # fmt: skip
+                  parent=tf.parent[keep], child=tf.child[keep])  # fmt: skip
     return replace(raw, transforms=cut)
 
 

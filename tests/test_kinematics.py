@@ -32,8 +32,8 @@ def _tree(edges: list[tuple[str, str, tuple[float, float, float], bool]], odom_j
                 p = p + rng.normal(0, 5.0, 3)  # an estimator that is nowhere near the truth
             stamp.append(int(t)), par.append(parent), chi.append(child), tr.append(p), rot.append(IDENTITY)
             st.append(static)
-    tf = Transforms(np.array(stamp), np.array(stamp), tuple(par), tuple(chi), np.array(tr), np.array(rot),
-                    np.array(st))  # fmt: skip
+    tf = Transforms.from_names(par, chi, np.array(stamp), np.array(stamp), np.array(tr), np.array(rot),
+                               np.array(st))  # fmt: skip
     return TfTree(tf)
 
 

@@ -107,7 +107,8 @@ def test_the_log_reads_back_with_its_frames(sim: PhysicsSimulation, files: Path)
     np.testing.assert_allclose(raw.channels["left"].fields["fz"], sim.channels["left"].fields["fz"])
     assert raw.metadata["mass"] == "60"
     assert raw.transforms is not None
-    edges = set(zip(raw.transforms.parent, raw.transforms.child, strict=True))
+    tf = raw.transforms
+    edges = set(zip(tf.names(tf.parent), tf.names(tf.child), strict=True))
     assert edges == {("odom", "base_link"), ("base_link", "l_foot"), ("base_link", "r_foot")}
     toml = (files / "vsfs.toml").read_text()
     assert "ft_sensor_height = 0.04" in toml

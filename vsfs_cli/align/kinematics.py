@@ -17,7 +17,6 @@ foot's material point there: a stuck foot that rolls onto its toe has a still to
 
 from __future__ import annotations
 
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -25,19 +24,16 @@ import numpy as np
 
 from vsfs_cli.align.tftree import TfTree, quat_mul, rotate
 from vsfs_cli.errors import InputError
+from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import F64, I64
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
-WORLD_FRAMES = ("", "world", "map", "odom", "earth")
 TF_HOLD_WARN_NS = 50_000_000
 RATE_ROWS = 5  # foot velocities by central differences over at least ±5 rows (10 ms)
 CONTACT_MIN_N = 10.0  # N of F_z: below it the centre of pressure is noise
 MAX_COP_M = 0.3  # a centre of pressure farther than this from the foot frame is noise too
 COARSE_TF_NS = 12_000_000  # TF slower than ~80 Hz: the contact-point velocity is smoothed over its period
-_SIDE = {"left": re.compile(r"(^|[_/])(l|left|lf)([_/]|$)|^left|^l(?=[a-z]*foot)", re.I),
-         "right": re.compile(r"(^|[_/])(r|right|rf)([_/]|$)|^right|^r(?=[a-z]*foot)", re.I)}  # fmt: skip
-_FOOT_WORDS = ("sole", "foot", "ankle", "ft")  # in order of preference
 
 
 @dataclass(frozen=True)
@@ -62,10 +58,6 @@ class Kinematics:
     tf_period_ns: int  # the longest median interval of the base -> foot edges' samples (0: static)
 
 
-def _is_world(frame: str) -> bool:
-    return frame.lower().lstrip("/") in WORLD_FRAMES
-
-
 def _below(tree: TfTree, frame: str, base: str) -> bool:
     return tree.has(frame) and (frame == base or base in tree.ancestors(frame))
 
@@ -80,17 +72,17 @@ def _default_base(tree: TfTree, left: str, right: str) -> str | None:
     above_right = set(tree.chain(right))
     for frame in tree.chain(left):
         if frame in above_right:
-            return None if _is_world(frame) else frame
+            return None if is_world(frame) else frame
     return None
 
 
 def _named_foot(tree: TfTree, leg: str, base: str, exclude: str = "") -> str | None:
-    """The frame below `base` named like the foot of `leg`, by _FOOT_WORDS preference; None if none or
+    """The frame below `base` named like the foot of `leg`, by FOOT_WORDS preference; None if none or
     several of the best kind."""
     frames = sorted(set(tree.edges) | {e.parent for e in tree.edges.values()})
     below = [f for f in frames if f != exclude and f != base and _below(tree, f, base)]
-    for word in _FOOT_WORDS:
-        found = [f for f in below if word in f.lower() and _SIDE[leg].search(f.rsplit("/", 1)[-1])]
+    for word in FOOT_WORDS:
+        found = [f for f in below if named_like_foot(f, leg, word)]
         if len(found) == 1:
             return found[0]
         if len(found) > 1:  # l_foot above l_sole: the lowest one is the contact
@@ -105,7 +97,7 @@ def _foot_frame(tree: TfTree, leg: str, channels: ChannelParams, wrench_frame: s
         if not tree.has(given):
             raise InputError(f"[channels] {leg}_frame = {given!r} is not in the log's TF")
         return str(given)
-    if wrench_frame and tree.has(wrench_frame) and not _is_world(wrench_frame):
+    if wrench_frame and tree.has(wrench_frame) and not is_world(wrench_frame):
         return wrench_frame
     return None
 
@@ -130,7 +122,7 @@ def foot_kinematics(
         base = _default_base(tree, feet["left"], feet["right"])
     if not base:  # find the feet by name below each candidate base: the root links of the robot
         for cand in sorted({e.parent for e in tree.edges.values()}):
-            if _is_world(cand):
+            if is_world(cand):
                 continue
             left, right = _named_foot(tree, "left", cand), _named_foot(tree, "right", cand)
             if left and right and _default_base(tree, left, right) == cand:

@@ -55,15 +55,16 @@ class TfTree:
         stamps = tf.log_ns if use_log_time else tf.stamp_ns
         self.edges: dict[str, _Edge] = {}
         self.reparented: list[str] = []
-        rows: dict[str, list[int]] = {}
-        for i, child in enumerate(tf.child):
-            rows.setdefault(child, []).append(i)
-        for child, idx in rows.items():
-            parents = {tf.parent[i] for i in idx}
-            if len(parents) > 1:
+        by_child = np.argsort(tf.child, kind="stable")  # each child's rows, in the order read
+        cuts = np.flatnonzero(np.diff(tf.child[by_child])) + 1
+        groups = sorted(np.split(by_child, cuts), key=lambda g: int(g[0]))  # by first row, as read
+        for idx in groups if len(by_child) else ():
+            child = tf.frames[int(tf.child[idx[0]])]
+            parents = tf.parent[idx]
+            if bool(np.any(parents != parents[-1])):
                 self.reparented.append(child)
-            parent = tf.parent[idx[-1]]
-            sel = np.array([i for i in idx if tf.parent[i] == parent])
+            parent = int(parents[-1])
+            sel = idx[parents == parent]
             t = stamps[sel]
             static = tf.static[sel]
             if static.all():
@@ -78,7 +79,9 @@ class TfTree:
             flips = np.concatenate(
                 ([1.0], np.cumprod(np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1, 1)))
             )
-            self.edges[child] = _Edge(parent, t[keep], tf.translation[sel[keep]], q * flips[:, None])
+            self.edges[child] = _Edge(
+                tf.frames[parent], t[keep], tf.translation[sel[keep]], q * flips[:, None]
+            )
 
     def has(self, frame: str) -> bool:
         return frame in self.edges or any(e.parent == frame for e in self.edges.values())

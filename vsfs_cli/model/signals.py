@@ -5,6 +5,7 @@ Times are int64 nanoseconds throughout; values are float64 arrays. Nothing here 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
 
@@ -13,6 +14,7 @@ from numpy.typing import NDArray
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
+I32 = NDArray[np.int32]
 Bool = NDArray[np.bool_]
 
 GRID_PERIOD_NS = 1_000_000
@@ -67,21 +69,37 @@ class Channel:
 class Transforms:
     """TF edges as logged (tf2_msgs/TFMessage), one row per transform, in the order read.
 
-    Row i: the pose of frame child[i] in frame parent[i] at stamp_ns[i] (header or log time, as the
-    reader was told): translation (n, 3) m, rotation (n, 4) w, x, y, z. static[i]: from /tf_static,
-    valid at all times.
+    Row i: the pose of frame frames[child[i]] in frame frames[parent[i]] at stamp_ns[i] (header or log
+    time, as the reader was told): translation (n, 3) m, rotation (n, 4) w, x, y, z. static[i]: from
+    /tf_static, valid at all times. Frame names (no leading slash) are stored once, in `frames`.
     """
 
+    frames: tuple[str, ...]
+    parent: I32
+    child: I32
     stamp_ns: I64
     log_ns: I64
-    parent: tuple[str, ...]
-    child: tuple[str, ...]
     translation: F64
     rotation: F64
     static: Bool
 
     def __len__(self) -> int:
         return len(self.stamp_ns)
+
+    @classmethod
+    def from_names(
+        cls, parent: Sequence[str], child: Sequence[str], stamp_ns: I64, log_ns: I64, translation: F64,
+        rotation: F64, static: Bool,
+    ) -> Transforms:  # fmt: skip
+        """The table from one parent and child name per row."""
+        ids: dict[str, int] = {}
+        p = np.array([ids.setdefault(f, len(ids)) for f in parent], dtype=np.int32)
+        c = np.array([ids.setdefault(f, len(ids)) for f in child], dtype=np.int32)
+        return cls(tuple(ids), p, c, stamp_ns, log_ns, translation, rotation, static)
+
+    def names(self, ids: I32) -> list[str]:
+        """The frame names of `ids` (e.g. `parent`, `child`)."""
+        return [self.frames[i] for i in ids.tolist()]
 
 
 @dataclass(frozen=True)

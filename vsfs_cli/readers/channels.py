@@ -1,7 +1,8 @@
 """Raw payloads of the mapped topics -> a RawLog, the same way for every format.
 
 A reader gathers, per mapped topic, a `RawTopic` (payloads, log times, encoding and schema) and calls
-`build_rawlog`. Decoding goes through the one hook, `cdr.decoder_for`; TF topics become `Transforms`.
+`build_rawlog`. Decoding goes through the one hook, `cdr.decoder_for`; TF topics become `Transforms`
+(`readers.transforms`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,15 @@ from vsfs_cli.model.signals import F64, I64, Channel, RawLog, Salvage, Transform
 from vsfs_cli.readers.cdr import Payload, decode_all, decoder_for, first_frame_id, message_decoder
 from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.messages import fill_missing_stamps, normalize_msgtype, resolve_paths
+from vsfs_cli.readers.transforms import (
+    TfCollector,
+    configured_frames,
+    frame,
+    is_tf,
+    prune,
+    standard_tf,
+    transform_row,
+)
 
 TF_ROLES = ("tf", "tf_static")
 UNSTAMPED_OK = ("geometry_msgs/msg/Wrench",)  # types without a header: log time is expected
@@ -85,7 +95,8 @@ def _predecoded(raw: RawTopic, got: tuple[I64, I64, dict[str, F64]]) -> tuple[Ch
 
 
 def decode_transforms(raws: Sequence[tuple[RawTopic, bool]]) -> Transforms:
-    """TFMessage topics (each with: is it static) -> one table of every transform they hold."""
+    """TFMessage topics (each with: is it static) -> one table of every transform they hold, through
+    rosbags' generic decoder (the reference the fast path, `transforms.TfCollector`, is tested against)."""
     stamp: list[int] = []
     log: list[int] = []
     parent: list[str] = []
@@ -98,31 +109,49 @@ def decode_transforms(raws: Sequence[tuple[RawTopic, bool]]) -> Transforms:
         try:
             for msg, t_log in zip(msgs, raw.log_ns.tolist(), strict=True):
                 for tr in msg.transforms:
-                    s, t, q = tr.header.stamp, tr.transform.translation, tr.transform.rotation
-                    nsec = getattr(s, "nanosec", None)
-                    stamp.append(int(s.sec) * 1_000_000_000 + int(nsec if nsec is not None else s.nsec))
+                    p, c, s, row = transform_row(tr)
+                    stamp.append(s)
                     log.append(t_log)
-                    parent.append(_frame(tr.header.frame_id))
-                    child.append(_frame(tr.child_frame_id))
-                    values.append((t.x, t.y, t.z, q.w, q.x, q.y, q.z))
+                    parent.append(frame(p))
+                    child.append(frame(c))
+                    values.append(row)
                     static.append(is_static)
         except (AttributeError, TypeError) as err:
             raise InputError(f"topic {raw.topic!r}: not a tf2_msgs/TFMessage: {err}") from err
     v = np.array(values, dtype=np.float64).reshape(-1, 7)
     stamps = np.array(stamp, dtype=np.int64)
-    return Transforms(
+    return Transforms.from_names(
+        parent,
+        child,
         stamp_ns=np.where(stamps == 0, np.array(log, dtype=np.int64), stamps),
         log_ns=np.array(log, dtype=np.int64),
-        parent=tuple(parent),
-        child=tuple(child),
         translation=v[:, :3],
         rotation=v[:, 3:],
         static=np.array(static, dtype=bool),
     )
 
 
-def _frame(name: str) -> str:
-    return str(name).lstrip("/")  # tf2 frame ids carry no leading slash; ROS 1 logs often do
+def _fast_transforms(raws: Sequence[tuple[RawTopic, bool]], frames: set[str]) -> Transforms | None:
+    """TF topics already in memory through `TfCollector`, as the readers' walks decode them; None
+    where the generic decoder must (a non-standard schema, an edge dropped before it was needed)."""
+    if not all(is_tf(r.msgtype) and standard_tf(r.message_encoding, r.schema_encoding, bytes(r.schema_data))
+               for r, _ in raws):  # fmt: skip
+        return None
+    tf = TfCollector(frames)
+    for raw, static in sorted(raws, key=lambda r: not r[1]):  # /tf_static first: it links the chains
+        decode = message_decoder(raw.message_encoding, raw.msgtype, raw.schema_encoding, raw.schema_data)
+        tf.topic(raw.topic, raw.message_encoding, static, decode)
+        lens = np.fromiter(map(len, raw.payloads), dtype=np.int64, count=len(raw.payloads))
+        offs = np.zeros_like(lens)
+        np.cumsum(lens[:-1], out=offs[1:])
+        buf = np.frombuffer(b"".join(raw.payloads), dtype=np.uint8)
+        tf.add(raw.topic, buf, offs, lens, raw.log_ns, np.arange(len(lens), dtype=np.int64))
+    return tf.finish([r.topic for r, _ in raws])
+
+
+class TfRepass(Exception):
+    """The fast TF read dropped an edge that turned out to be needed (`TfCollector.finish`): the
+    reader must read TF again with the generic decoder."""
 
 
 def build_rawlog(
@@ -135,6 +164,7 @@ def build_rawlog(
     decoded: Mapping[str, tuple[I64, I64, dict[str, F64]]] | None = None,
     fast: bool = True,
     salvage: Salvage | None = None,
+    tf: TfCollector | None = None,
 ) -> RawLog:
     """Decode the mapped topics (role -> topic) from their raw payloads. InputError naming the file.
 
@@ -142,18 +172,24 @@ def build_rawlog(
     their RawTopic needs only the first payload (for the frame_id).
     `fast`: see `decode_channel` (readers pass False to compare against the generic decoder).
     `salvage`: what was recovered, if the log was cut off mid-write (see signals.Salvage).
+    `tf`: the TF topics a fast path collected (then `raws` need no entry for them); TfRepass if it
+    dropped an edge that is needed. Either way only the edges the analysis may use are kept.
     """
     decoded = decoded or {}
     out: dict[str, Channel] = {}
     notes = list(warnings)
-    tf: list[tuple[RawTopic, bool]] = []
+    tf_raws: list[tuple[RawTopic, bool]] = []
     try:
         for role, topic in mapping.items():
+            if role in TF_ROLES and tf is not None:
+                if not tf.count(topic):
+                    raise InputError(f"topic {topic!r} ({role}) has no messages")
+                continue
             raw = raws.get(topic)
             if raw is None or len(raw.payloads) == 0:
                 raise InputError(f"topic {topic!r} ({role}) has no messages")
             if role in TF_ROLES:
-                tf.append((raw, role == "tf_static"))
+                tf_raws.append((raw, role == "tf_static"))
                 continue
             if topic in decoded:
                 out[role], warning = _predecoded(raw, decoded[topic])
@@ -161,7 +197,16 @@ def build_rawlog(
                 out[role], warning = decode_channel(raw, role, channels, fast)
             if warning:
                 notes.append(warning)
-        transforms = decode_transforms(tf) if tf else None
+        frames = configured_frames(channels) | {ch.frame_id for ch in out.values() if ch.frame_id}
+        transforms = None
+        if tf is not None:
+            transforms = tf.finish([t for r, t in mapping.items() if r in TF_ROLES], frames)
+            if transforms is None:
+                raise TfRepass
+        elif tf_raws:
+            transforms = _fast_transforms(tf_raws, frames) if fast else None
+            if transforms is None:
+                transforms = prune(decode_transforms(tf_raws), frames)
     except InputError as err:
         raise InputError(f"{path}: {err}") from err
     return RawLog(path, out, dict(metadata or {}), tuple(notes), transforms, salvage)

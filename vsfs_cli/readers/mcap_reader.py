@@ -34,12 +34,14 @@ from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import I64, RawLog, Salvage, TopicInfo
 from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers import metering
-from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
+from vsfs_cli.readers.cdr import message_decoder
+from vsfs_cli.readers.channels import TF_ROLES, RawTopic, TfRepass, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded, FastTopic, NotFastDecodable, read_fast
 from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.metering import open_read
 from vsfs_cli.readers.salvage import Tally
+from vsfs_cli.readers.transforms import TfCollector, configured_frames, is_tf, standard_tf
 
 # What a damaged or truncated file raises from inside the mcap package (zstd/lz4 raise their own
 # error types, which we cannot name without importing them: they are caught as Exception there).
@@ -238,12 +240,18 @@ class McapLog:
         return _topic_infos(summary.channels, summary.schemas, counts, span)
 
     def read(self, mapping: Mapping[str, str], window: LogWindow | None = None) -> RawLog:
+        try:
+            return self._read(mapping, window, tf_fast=self.fast)
+        except TfRepass:  # the fast TF read dropped an edge found needed later: TF the generic way
+            return self._read(mapping, window, tf_fast=False)
+
+    def _read(self, mapping: Mapping[str, str], window: LogWindow | None, tf_fast: bool) -> RawLog:
         wanted = set(mapping.values())
         # TF is read whole (a static transform may be published once, before the window)
         untimed = {t for r, t in mapping.items() if r in TF_ROLES}
         warnings: list[str] = []
         fast: dict[str, FastTopic | None] = {}
-        # the numpy path takes the known types at their default paths, not TF or custom paths
+        # the numpy path takes the known types at their default paths, not custom paths
         plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
         salvage = None
         if self._summary is None:
@@ -251,15 +259,19 @@ class McapLog:
             schemas, channels, meta, salvage = scan.schemas, scan.channels, scan.metadata, scan.salvage
             if scan.warning:
                 warnings.append(scan.warning)
-            fast = self._read_fast(sorted(plain), channels, schemas, scan.counts, window)
-            generic = {t for t in wanted if fast.get(t) is None}
-            kept = self._scanned_payloads(generic) if generic else {}
+            counts: Mapping[int, int] = scan.counts
         else:
             schemas, channels = self._summary.schemas, self._summary.channels
             assert self._summary.statistics is not None
             counts = self._summary.statistics.channel_message_counts  # sizes the output arrays
-            fast = self._read_fast(sorted(plain), channels, schemas, counts, window)
-            generic = {t for t in wanted if fast.get(t) is None}
+        tf = self._tf_collector(mapping, channels, schemas) if tf_fast and self.fast else None
+        # TF in the walk: every chunk is read (TF is whole), the other channels are cut later
+        walk_window = window if tf is None else None
+        fast = self._read_fast(sorted(plain), channels, schemas, counts, walk_window, tf)
+        generic = {t for t in wanted if fast.get(t) is None and not (tf is not None and t in untimed)}
+        if self._summary is None:
+            kept = self._scanned_payloads(generic) if generic else {}
+        else:
             kept = self._messages(generic - untimed, window) if generic - untimed else {}
             kept |= self._messages(generic & untimed) if generic & untimed else {}
             meta = self._metadata()
@@ -270,6 +282,8 @@ class McapLog:
         decoded: dict[str, Decoded] = {}
         for role, topic in mapping.items():
             got = fast.get(topic)
+            if tf is not None and role in TF_ROLES:
+                continue
             if got is not None:
                 (header_ns, log_ns, fields), first = got
                 if len(log_ns) == 0:
@@ -287,7 +301,34 @@ class McapLog:
             raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, payloads, log_times)
         # fast=False: the topics the numpy path can take went through mcap_fast already
         return build_rawlog(str(self.path), mapping, raws, self.channels, _flatten(meta), warnings, decoded,
-                            fast=False, salvage=salvage)  # fmt: skip
+                            fast=False, salvage=salvage, tf=tf)  # fmt: skip
+
+    def _tf_collector(
+        self, mapping: Mapping[str, str], channels: Mapping[int, McapChannel], schemas: Mapping[int, Schema]
+    ) -> TfCollector | None:
+        """A collector for the TF topics if every channel of them is CDR or ROS 1 with the standard
+        TFMessage schema (one encoding per topic); None: TF goes the generic way."""
+        tf_roles = {t: r for r, t in mapping.items() if r in TF_ROLES}
+        if not tf_roles:
+            return None
+        tf = TfCollector(configured_frames(self.channels))
+        for topic, role in tf_roles.items():
+            mine = [ch for ch in channels.values() if ch.topic == topic]
+            found = [schemas.get(ch.schema_id) for ch in mine]
+            if not mine or len({ch.message_encoding for ch in mine}) != 1:
+                return None
+            for ch, schema in zip(mine, found, strict=True):
+                if (
+                    schema is None
+                    or not is_tf(schema.name)
+                    or not standard_tf(ch.message_encoding, schema.encoding, bytes(schema.data))
+                ):
+                    return None
+            ch, schema = mine[0], found[0]
+            assert schema is not None
+            decode = message_decoder(ch.message_encoding, schema.name, schema.encoding, schema.data)
+            tf.topic(topic, ch.message_encoding, role == "tf_static", decode)
+        return tf
 
     def _read_fast(
         self,
@@ -296,6 +337,7 @@ class McapLog:
         schemas: Mapping[int, Schema],
         counts: Mapping[int, int],
         window: LogWindow | None = None,
+        tf: TfCollector | None = None,
     ) -> dict[str, FastTopic | None]:
         """The numpy path (mcap_fast) for the topics it can take; None marks the ones it cannot.
         Only NotFastDecodable hands everything to the generic decoder; a damaged file is an InputError
@@ -303,10 +345,11 @@ class McapLog:
         if not self.fast:
             return {}
         try:
-            return read_fast(
-                self.path, topics, channels, schemas, counts, salvage=self._summary is None, window=window
-            )
+            return read_fast(self.path, topics, channels, schemas, counts, salvage=self._summary is None,
+                             window=window, tf=tf, tf_topics=tf.topics if tf is not None else ())  # fmt: skip
         except NotFastDecodable:
+            if tf is not None:
+                raise TfRepass from None  # everything the generic way, TF too
             return {}
         except InputError:
             raise

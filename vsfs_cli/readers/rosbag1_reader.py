@@ -22,11 +22,13 @@ from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import RawLog, Salvage, TopicInfo
 from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers import metering
-from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
+from vsfs_cli.readers.cdr import message_decoder
+from vsfs_cli.readers.channels import TF_ROLES, RawTopic, TfRepass, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded
 from vsfs_cli.readers.fast.rosbag1_fast import Declined, IndexReader, conn_times, read_fast
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.rosbag1_salvage import ScannedBag, scan_bag
+from vsfs_cli.readers.transforms import TfCollector, configured_frames, is_tf, standard_tf
 
 # rosbags raises these for damaged bags besides its own ReaderError (struct, lz4/bz2, index errors).
 _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError)
@@ -107,12 +109,20 @@ class Rosbag1Log:
     def read(self, mapping: Mapping[str, str], window: LogWindow | None = None) -> RawLog:
         if self._scan is not None:
             return self._read_scanned(mapping, self._scan)  # no index to skip by: read_log cuts it
+        try:
+            return self._read(mapping, window, tf_fast=True)
+        except TfRepass:  # the fast TF read dropped an edge found needed later: TF the generic way
+            return self._read(mapping, window, tf_fast=False)
+
+    def _read(self, mapping: Mapping[str, str], window: LogWindow | None, tf_fast: bool) -> RawLog:
         wanted = set(mapping.values())
-        # the numpy path takes the known types at their default paths, not TF or custom paths
+        # the numpy path takes the known types at their default paths, not custom paths
         plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
-        fast = self._read_fast(sorted(plain), window) if self.fast and self._index is not None else {}
+        walk = self.fast and self._index is not None
+        tf = self._tf_collector(mapping) if walk and tf_fast else None
+        fast = self._read_fast(sorted(plain), window, tf) if walk else {}
         untimed = {t for r, t in mapping.items() if r in TF_ROLES}  # TF is read whole
-        generic = {t for t in wanted if fast.get(t) is None}
+        generic = {t for t in wanted if fast.get(t) is None and not (tf is not None and t in untimed)}
         conns = [c for c in self._reader.connections if c.topic in wanted]
         payloads: dict[str, list[bytes]] = defaultdict(list)
         times: dict[str, list[int]] = defaultdict(list)
@@ -135,6 +145,8 @@ class Rosbag1Log:
         raws = {}
         decoded = {}
         for topic in wanted:
+            if tf is not None and topic in untimed:
+                continue
             conn = next(c for c in conns if c.topic == topic)
             got = fast.get(topic)
             if got is not None:
@@ -149,7 +161,24 @@ class Rosbag1Log:
                 payloads=payloads.get(topic, []),
                 log_ns=np.array(times.get(topic, []), dtype=np.int64),
             )
-        return build_rawlog(str(self.path), mapping, raws, self.channels, decoded=decoded, fast=self.fast)
+        return build_rawlog(str(self.path), mapping, raws, self.channels, decoded=decoded, fast=self.fast,
+                            tf=tf)  # fmt: skip
+
+    def _tf_collector(self, mapping: Mapping[str, str]) -> TfCollector | None:
+        """A collector for the TF topics if all their connections have the standard TFMessage
+        definition; None: TF goes the generic way."""
+        tf_roles = {t: r for r, t in mapping.items() if r in TF_ROLES}
+        if not tf_roles:
+            return None
+        tf = TfCollector(configured_frames(self.channels))
+        for topic, role in tf_roles.items():
+            mine = [c for c in self._reader.connections if c.topic == topic]
+            if not mine or not all(is_tf(c.msgtype) and standard_tf("ros1", "ros1msg", c.msgdef.data.encode())
+                                   for c in mine):  # fmt: skip
+                return None
+            decode = message_decoder("ros1", mine[0].msgtype, "ros1msg", mine[0].msgdef.data.encode())
+            tf.topic(topic, "ros1", role == "tf_static", decode)
+        return tf
 
     def _read_scanned(self, mapping: Mapping[str, str], scan: ScannedBag) -> RawLog:
         """The mapped topics from the walked records, merged by log time as rosbags merges them (ties
@@ -179,15 +208,17 @@ class Rosbag1Log:
                             salvage=scan.salvage)  # fmt: skip
 
     def _read_fast(
-        self, topics: list[str], window: LogWindow | None = None
+        self, topics: list[str], window: LogWindow | None = None, tf: TfCollector | None = None
     ) -> dict[str, tuple[Decoded, bytes] | None]:
         """The numpy chunk walk (rosbag1_fast) for the topics it can take; None for the others, and
         for all of them if the bag is not laid out as its index says (the generic reader then
         reports what is wrong)."""
         try:
             assert self._index is not None
-            return read_fast(self._index, topics, window)
+            return read_fast(self._index, topics, window, tf)
         except Declined:
+            if tf is not None:
+                raise TfRepass from None  # everything the generic way, TF too
             return {}
         except (*_READ_ERRORS, struct.error) as err:
             raise InputError(

@@ -33,13 +33,14 @@ from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import RawLog, Salvage, TopicInfo
 from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers import metering
-from vsfs_cli.readers.cdr import default_schema
-from vsfs_cli.readers.channels import TF_ROLES, RawTopic, build_rawlog
+from vsfs_cli.readers.cdr import default_schema, message_decoder
+from vsfs_cli.readers.channels import TF_ROLES, RawTopic, TfRepass, build_rawlog
 from vsfs_cli.readers.compat_rosbags import QuickReader
 from vsfs_cli.readers.fast.mcap_fast import Decoded
 from vsfs_cli.readers.fast.rosbag2_sqlite import DB_ERRORS, db3_stats, declared_size, read_fast, salvage_rows
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.salvage import Tally
+from vsfs_cli.readers.transforms import TfCollector, configured_frames, is_tf, standard_tf
 
 _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, *DB_ERRORS)
 
@@ -140,11 +141,18 @@ class _Base:
         return payloads, times
 
     def read(self, mapping: Mapping[str, str], window: LogWindow | None = None) -> RawLog:
+        try:
+            return self._read(mapping, window, tf_fast=True)
+        except TfRepass:  # the fast TF read dropped an edge found needed later: TF the generic way
+            return self._read(mapping, window, tf_fast=False)
+
+    def _read(self, mapping: Mapping[str, str], window: LogWindow | None, tf_fast: bool) -> RawLog:
         wanted = set(mapping.values())
         files = self._sqlite_files() if self.fast else []
-        decoded = self._read_fast(files, mapping, window) if files else {}
-        rest = wanted - set(decoded)
+        tf = self._tf_collector(mapping) if files and tf_fast else None
+        decoded = self._read_fast(files, mapping, window, tf) if files else {}
         untimed = {t for r, t in mapping.items() if r in TF_ROLES}  # TF is read whole
+        rest = wanted - set(decoded) - (untimed if tf is not None else set())
         payloads: dict[str, list[bytes]] = defaultdict(list)
         times: dict[str, list[int]] = defaultdict(list)
 
@@ -166,6 +174,8 @@ class _Base:
         raws = {}
         for topic in wanted:
             c = conns[topic]
+            if tf is not None and topic in untimed:
+                continue
             if not c.schema:
                 raise InputError(
                     f"{self.path}: topic {topic!r} is {c.msgtype} and the bag carries no definition of it; "
@@ -188,11 +198,38 @@ class _Base:
                 log_ns=log_ns if order is None else log_ns[order],
             )
         got_all = {t: d[0] for t, d in decoded.items()}
-        return build_rawlog(str(self.path), mapping, raws, self.channels, decoded=got_all, fast=self.fast)
+        return build_rawlog(str(self.path), mapping, raws, self.channels, decoded=got_all, fast=self.fast,
+                            tf=tf)  # fmt: skip
+
+    def _tf_collector(self, mapping: Mapping[str, str]) -> TfCollector | None:
+        """A collector for the TF topics if they are CDR with the standard TFMessage definition;
+        None: TF goes the generic way."""
+        tf_roles = {t: r for r, t in mapping.items() if r in TF_ROLES}
+        if not tf_roles:
+            return None
+        conns = self._conns()
+        tf = TfCollector(configured_frames(self.channels))
+        for topic, role in tf_roles.items():
+            c = conns[topic]
+            schema = c.schema.encode()
+            if (
+                c.serialization != "cdr"
+                or not is_tf(c.msgtype)
+                or not standard_tf("cdr", c.schema_encoding, schema)
+            ):
+                return None
+            tf.topic(
+                topic,
+                "cdr",
+                role == "tf_static",
+                message_decoder("cdr", c.msgtype, c.schema_encoding, schema),
+            )
+        return tf
 
     def _read_fast(
-        self, files: list[Path], mapping: Mapping[str, str], window: LogWindow | None = None
-    ) -> dict[str, tuple[Decoded, bytes]]:
+        self, files: list[Path], mapping: Mapping[str, str], window: LogWindow | None = None,
+        tf: TfCollector | None = None,
+    ) -> dict[str, tuple[Decoded, bytes]]:  # fmt: skip
         """The topics `rosbag2_sqlite.read_fast` decodes: CDR, with a definition, at the default paths
         of every role they are mapped to (not TF, no custom field paths)."""
         conns = self._conns()
@@ -201,7 +238,7 @@ class _Base:
                  for t in set(mapping.values()) - other
                  if conns[t].schema and conns[t].serialization == "cdr"}  # fmt: skip
         try:
-            got = read_fast(files, plain, window)
+            got = read_fast(files, plain, window, tf)
         except DB_ERRORS as err:
             raise InputError(
                 f"{self.path}: cannot read the bag's messages ({err}); the bag is damaged"

@@ -106,11 +106,11 @@ def transforms(spec: GaitSpec, channels: dict[str, Channel]) -> Transforms:
         for i in range(len(ch)):
             rows += [(e, int(ch.log_ns[i]), role == "tf_static") for e in edges(spec, channels, role, i)]
     values = np.array([e[3] for e, _, _ in rows], dtype=np.float64)
-    return Transforms(
+    return Transforms.from_names(
+        [e[1] for e, _, _ in rows],
+        [e[2] for e, _, _ in rows],
         stamp_ns=np.array([e[0] for e, _, _ in rows], dtype=np.int64),
         log_ns=np.array([t for _, t, _ in rows], dtype=np.int64),
-        parent=tuple(e[1] for e, _, _ in rows),
-        child=tuple(e[2] for e, _, _ in rows),
         translation=values[:, :3],
         rotation=values[:, 3:],
         static=np.array([s for _, _, s in rows], dtype=bool),

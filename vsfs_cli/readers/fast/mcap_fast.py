@@ -20,7 +20,7 @@ from mcap.records import Schema
 from vsfs_cli.model.signals import F64, I64
 from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.fast import fastcdr
-from vsfs_cli.readers.fast.mcap_records import iter_chunks
+from vsfs_cli.readers.fast.mcap_records import ChunkMessages, iter_chunks
 from vsfs_cli.readers.messages import (
     EXTRACTORS,
     IMU,
@@ -30,6 +30,7 @@ from vsfs_cli.readers.messages import (
     normalize_msgtype,
     orientation_fields,
 )
+from vsfs_cli.readers.transforms import TfCollector
 
 Decoded = tuple[I64, I64, dict[str, F64]]  # header_ns (0 where unset), log_ns, fields
 
@@ -204,13 +205,18 @@ def read_fast(
     counts: Mapping[int, int] | None = None,
     salvage: bool = False,
     window: LogWindow | None = None,
+    tf: TfCollector | None = None,
+    tf_topics: Sequence[str] = (),
 ) -> dict[str, FastTopic | None]:
     """Decode `topics` (channels, schemas and message counts from the summary). topic -> FastTopic, or
     None where the generic decoder must be used. Messages in file order, channels of one topic in
     `channels` order. The first payload is that of the first message in file order at the topic's
     minimum log time: the one `McapLog` used to fetch through mcap's iter_messages.
     salvage: a damaged chunk ends the read instead of raising (see `mcap_records.iter_chunks`).
-    window: chunks whose messages all lie outside it are skipped unread (the caller cuts the rest)."""
+    window: chunks whose messages all lie outside it are skipped unread (the caller cuts the rest).
+    tf: the collector of `tf_topics` (registered with it; their channels CDR or ROS 1 with the
+    standard TFMessage schema), fed in the same walk, after each chunk's other channels, which tell
+    it their frames first."""
     by_topic: dict[str, list[int]] = {t: [] for t in topics}
     for cid, ch in channels.items():
         if ch.topic in by_topic:
@@ -230,13 +236,22 @@ def read_fast(
             else:
                 msgtypes[cid] = normalize_msgtype(schema.name)
     wanted = {cid for topic, cids in by_topic.items() if topic not in fallback for cid in cids}
+    # TF: channels of one topic one after the other, each in file order (as the generic path has it)
+    tf_rank = {cid: k for k, cid in enumerate(c for c, ch in channels.items() if ch.topic in tf_topics)}
+    tf_seen = dict.fromkeys(tf_rank, 0)
     # A damaged summary's count must not allocate without bound: at most one message per 16 bytes
     # of file up front (messages beyond that, e.g. extremely well compressed ones, grow the arrays).
     most = Path(path).stat().st_size // 16
     columns = {cid: _Column(msgtypes[cid], min((counts or {}).get(cid, 0), most)) for cid in wanted}
     failed: set[int] = set()
     for k, chunk in enumerate(
-        iter_chunks(path, lambda ch: ch.id in wanted, salvage=salvage, window=window, channels=channels)
+        iter_chunks(
+            path,
+            lambda ch: ch.id in wanted or ch.id in tf_rank,
+            salvage=salvage,
+            window=window,
+            channels=channels,
+        )
     ):
         for cid, (log_ns, offs, lens) in chunk.channels.items():
             if cid in failed or cid not in wanted:
@@ -244,6 +259,10 @@ def read_fast(
             if not columns[cid].add(k, chunk.data, log_ns, offs, lens):
                 failed.add(cid)
                 columns[cid] = _Column(msgtypes[cid], 0)  # free its arrays
+            elif tf is not None and (first := columns[cid].first) is not None:
+                tf.want([fastcdr.header_frame_id(first[3]) or ""])
+        if tf is not None:
+            _add_tf(tf, chunk, channels, tf_rank, tf_seen)
     out: dict[str, FastTopic | None] = {}
     for topic, cids in by_topic.items():
         if topic in fallback or any(c in failed for c in cids) or not cids:
@@ -251,6 +270,26 @@ def read_fast(
         else:
             out[topic] = _merged(msgtypes[cids[0]], [columns[c] for c in cids])
     return out
+
+
+def _add_tf(
+    tf: TfCollector,
+    chunk: ChunkMessages,
+    channels: Mapping[int, McapChannel],
+    rank: dict[int, int],
+    seen: dict[int, int],
+) -> None:
+    """One chunk's TF messages into the collector, keyed (channel rank, message number) so that the
+    table comes out in the generic path's order."""
+    buf = None
+    for cid, (log_ns, offs, lens) in chunk.channels.items():
+        if cid not in rank or not len(log_ns):
+            continue
+        if buf is None:
+            buf = np.frombuffer(chunk.data, dtype=np.uint8)
+        seq = (rank[cid] << 40) + seen[cid] + np.arange(len(log_ns), dtype=np.int64)
+        seen[cid] += len(log_ns)
+        tf.add(channels[cid].topic, buf, offs, lens, log_ns, seq)
 
 
 def _merged(msgtype: str, columns: list[_Column]) -> FastTopic:

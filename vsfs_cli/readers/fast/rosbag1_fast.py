@@ -28,6 +28,7 @@ from vsfs_cli.readers.compat_rosbags import IndexingReader, stream
 from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.fast.mcap_fast import Decoded, role_fields, standard_layout
 from vsfs_cli.readers.messages import normalize_msgtype
+from vsfs_cli.readers.transforms import TfCollector
 
 _OP_INDEX_DATA = 0x04
 
@@ -104,7 +105,10 @@ _First = tuple[int, int, int, bytes]  # a connection's first message: time, chun
 
 
 def read_fast(
-    reader: IndexReader, topics: Sequence[str], window: LogWindow | None = None
+    reader: IndexReader,
+    topics: Sequence[str],
+    window: LogWindow | None = None,
+    tf: TfCollector | None = None,
 ) -> dict[str, tuple[Decoded, bytes] | None]:
     """Decode `topics` of an opened rosbags rosbag1 Reader. topic -> (Decoded, the first message's
     payload, for its frame_id), or None where the generic decoder must be used. Declined if the
@@ -113,9 +117,13 @@ def read_fast(
     The chunks holding wanted messages are read in position order, in groups of about GROUP_BYTES
     joined into one buffer, and each connection's messages of a group are decoded in one batch.
     window: chunks whose time range (the bag's chunk info) misses it are not read (the caller cuts
-    the messages of the chunks that straddle its ends)."""
+    the messages of the chunks that straddle its ends).
+    tf: the collector of the TF topics registered with it (standard definitions: the caller checks),
+    fed in the same walk, each group's other connections first (they tell it their frames); TF is
+    read whole, so with it every chunk is read."""
     conns, out = _standard_connections(reader, topics)
-    pieces, first, failed = _decode_chunks(reader, conns, window)
+    tf_conns = {c.id: c for c in reader.connections if tf is not None and c.topic in tf.topics}
+    pieces, first, failed = _decode_chunks(reader, conns, window if tf is None else None, tf, tf_conns)
     for topic in topics:
         if topic in out:
             continue
@@ -149,19 +157,26 @@ def _standard_connections(
 
 
 def _decode_chunks(
-    reader: IndexReader, conns: dict[int, Any], window: LogWindow | None = None
+    reader: IndexReader,
+    conns: dict[int, Any],
+    window: LogWindow | None = None,
+    tf: TfCollector | None = None,
+    tf_conns: dict[int, Any] | None = None,
 ) -> tuple[dict[int, list[_Piece]], dict[int, _First], set[int]]:
     """Every wanted connection's messages decoded group by group: per connection its pieces, its first
     message, and the connections some batch of which did not decode (their pieces are dropped)."""
     inside = None
     if window is not None:
         inside = {c.pos for c in reader.chunk_infos if window.overlaps(c.start_time, c.end_time)}
+    tf_conns = tf_conns or {}
     positions = sorted(
         pos
         for pos, rows in reader.index_rows.items()
-        if any(c in conns for c in rows) and (inside is None or pos in inside)
+        if any(c in conns or c in tf_conns for c in rows) and (inside is None or pos in inside)
     )
     entries = {cid: _entries(reader, positions, cid) for cid in conns}
+    tf_entries = {cid: _entries(reader, positions, cid) for cid in tf_conns}
+    tf_seq = _generic_order(tf_entries, tf_conns, positions)
     pieces: dict[int, list[_Piece]] = {c: [] for c in conns}
     first: dict[int, _First] = {}
     failed: set[int] = set()
@@ -185,7 +200,36 @@ def _decode_chunks(
             cand = (int(t[a + k]), int(pos[k]), int(offs[a + k]))
             if cid not in first or cand < first[cid][:3]:
                 first[cid] = (*cand, bytes(buf[int(start[k]) : int(start[k] + dlen[k])]))
+            if tf is not None:
+                tf.want([fastcdr.header_frame_id(first[cid][3], "ros1") or ""])
+        for cid, (chunk_no, offs, t) in tf_entries.items() if tf is not None else ():
+            a, b = np.searchsorted(chunk_no, [lo, hi])
+            if a < b:
+                start, dlen = _records(buf, base, end, chunk_no[a:b] - lo, offs[a:b])
+                tf.add(tf_conns[cid].topic, buf, start, dlen, t[a:b], tf_seq[cid][a:b])  # type: ignore[union-attr]
     return pieces, first, failed
+
+
+def _generic_order(
+    entries: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]], conns: dict[int, Any], positions: list[int]
+) -> dict[int, np.ndarray]:
+    """Per connection, each message's place in its topic as rosbags orders them (by log time, ties by
+    connection in the bag's order, then chunk position and offset)."""
+    out: dict[int, np.ndarray] = {}
+    pos = np.asarray(positions, dtype=np.int64)
+    for topic in {c.topic for c in conns.values()}:
+        cids = [c for c in conns if conns[c].topic == topic]
+        t = np.concatenate([entries[c][2] for c in cids])
+        at = np.concatenate([pos[entries[c][0]] if len(pos) else entries[c][0] for c in cids])
+        offs = np.concatenate([entries[c][1] for c in cids])
+        rank = np.concatenate([np.full(len(entries[c][2]), k) for k, c in enumerate(cids)])
+        seq = np.empty(len(t), dtype=np.int64)
+        seq[np.lexsort((offs, at, rank, t))] = np.arange(len(t))
+        for c, part in zip(
+            cids, np.split(seq, np.cumsum([len(entries[c][2]) for c in cids])[:-1]), strict=True
+        ):
+            out[c] = part
+    return out
 
 
 def _merged(
@@ -259,11 +303,11 @@ def _groups(
             datas, lo, size = [], k + 1, 0
 
 
-def _decode_group(
-    buf: np.ndarray, base: np.ndarray, end: np.ndarray, chunk: np.ndarray, offs: np.ndarray, msgtype: str
-) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray] | None:
-    """Decode the message data records at (chunk, offset): (fields, data start, data length), None if
-    fastcdr declines them. Declined if a record reaches past its chunk."""
+def _records(
+    buf: np.ndarray, base: np.ndarray, end: np.ndarray, chunk: np.ndarray, offs: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The data (start, length) of the message data records at (chunk, offset). Declined if a record
+    reaches past its chunk."""
     at, limit = base[chunk] + offs, end[chunk]
     if bool(np.any(at + 8 > limit)):
         raise Declined("index offset beyond the chunk")
@@ -274,5 +318,14 @@ def _decode_group(
     start = at + 8 + hlen
     if bool(np.any(start + dlen > limit)):
         raise Declined("record data beyond the chunk")
+    return start, dlen
+
+
+def _decode_group(
+    buf: np.ndarray, base: np.ndarray, end: np.ndarray, chunk: np.ndarray, offs: np.ndarray, msgtype: str
+) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray] | None:
+    """Decode the message data records at (chunk, offset): (fields, data start, data length), None if
+    fastcdr declines them. Declined if a record reaches past its chunk (`_records`)."""
+    start, dlen = _records(buf, base, end, chunk, offs)
     decoded = fastcdr.decode_batch(msgtype, (buf, start, dlen), "ros1")
     return None if decoded is None else (decoded, start, dlen)

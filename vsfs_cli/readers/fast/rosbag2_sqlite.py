@@ -29,6 +29,7 @@ from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.fast.mcap_fast import Decoded, role_fields, standard_layout
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.metering import count
+from vsfs_cli.readers.transforms import TfCollector
 
 DB_ERRORS = (sqlite3.Error, apsw.Error)  # what a damaged file raises from read_fast or db3_stats
 
@@ -36,13 +37,21 @@ BATCH = 8192  # rows per fetch: per-batch numpy work is noise, and the rows stay
 
 
 def read_fast(
-    files: Sequence[Path], topics: Mapping[str, tuple[str, str, str]], window: LogWindow | None = None
+    files: Sequence[Path],
+    topics: Mapping[str, tuple[str, str, str]],
+    window: LogWindow | None = None,
+    tf: TfCollector | None = None,
 ) -> dict[str, tuple[Decoded, bytes] | None]:
     """topics: name -> (msgtype, schema encoding, schema text). Returns name -> ((header_ns, log_ns,
     fields), the first message's payload), messages by log time (stable: ties in file, then rowid
     order, as the generic path gives them), or None where the generic decoder must run (a
     non-standard definition, a batch outside the fixed layout, no message). window: only the rows
-    stamped inside it are fetched (a WHERE on the bag's timestamp column, which rosbag2 indexes)."""
+    stamped inside it are fetched (a WHERE on the bag's timestamp column, which rosbag2 indexes).
+    tf: the collector of the TF topics registered with it (CDR, standard definitions: the caller
+    checks), fed from the same rows, each batch's other topics first; TF is read whole, so with it
+    the window is left to the caller."""
+    if tf is not None:
+        window = None
     ok = {t: normalize_msgtype(m) for t, (m, enc, text) in topics.items()
           if standard_layout(m, enc, text.encode())}  # fmt: skip
     pieces: dict[str, list[tuple[np.ndarray, dict[str, np.ndarray]]]] = {t: [] for t in ok}
@@ -52,8 +61,8 @@ def read_fast(
         flags = apsw.SQLITE_OPEN_READONLY | apsw.SQLITE_OPEN_URI
         with closing(apsw.Connection(f"file:{path}?immutable=1", flags=flags)) as db:
             names = dict(db.execute("SELECT id, name FROM topics"))
-            ids = {tid: name for tid, name in names.items() if name in ok}
-            _fetch_file(db, ids, ok, pieces, first, every=len(ids) == len(names), window=window)
+            ids = {tid: name for tid, name in names.items() if name in ok or (tf and name in tf.topics)}
+            _fetch_file(db, ids, ok, pieces, first, every=len(ids) == len(names), window=window, tf=tf)
     out: dict[str, tuple[Decoded, bytes] | None] = {t: None for t in topics}
     for topic, parts in pieces.items():
         if parts and topic in ok and topic in first:
@@ -69,6 +78,7 @@ def _fetch_file(
     first: dict[str, tuple[int, bytes]],
     every: bool,
     window: LogWindow | None = None,
+    tf: TfCollector | None = None,
 ) -> None:
     """Decode one file's rows of the topics `ids` (topic id -> name) into `pieces`; a topic whose
     batch does not decode is dropped from `ok` (and `pieces`). every: `ids` are all the file's topics."""
@@ -97,6 +107,8 @@ def _fetch_file(
         buf = np.frombuffer(b"".join(datas), dtype=np.uint8)
         count(len(buf))  # sqlite reads the pages itself: the payload bytes fetched stand for them
         for cid, topic in ids.items():
+            if tf is not None and topic in tf.topics:
+                continue
             if topic not in ok:
                 continue
             idx = np.flatnonzero(tid == cid)
@@ -112,6 +124,13 @@ def _fetch_file(
             k = int(np.argmin(t))  # the first of the earliest: where the stable sort puts it
             if topic not in first or int(t[k]) < first[topic][0]:
                 first[topic] = (int(t[k]), bytes(datas[int(idx[k])]))
+            if tf is not None:
+                tf.want([fastcdr.header_frame_id(first[topic][1]) or ""])
+        for cid, topic in ids.items() if tf is not None else ():
+            if topic in tf.topics:  # type: ignore[union-attr]
+                idx = np.flatnonzero(tid == cid)
+                # key: the log time; the caller's generic path sorts by it, stably, as here
+                tf.add(topic, buf, offs[idx], lens[idx], log_ns[idx], log_ns[idx])  # type: ignore[union-attr]
 
 
 def _merge(msgtype: str, parts: list[tuple[np.ndarray, dict[str, Any]]]) -> Decoded:

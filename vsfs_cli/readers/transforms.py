@@ -1,0 +1,311 @@
+"""TF topics -> the `Transforms` table, batch by batch as a reader walks its file, keeping only the
+edges the analysis uses.
+
+A reader's fast path hands each batch of a TF topic's payloads (one buffer, offsets, lengths, log
+times) to `TfCollector.add` in the same pass as the IMU and the wrenches; `tfcdr` decodes the runs of
+one layout with numpy, and the few payloads that fit none go through rosbags' decoder. Each layout's
+frame names are known before its values are read, so the edges off the chains the analysis may look up
+(`model.frames.needed_edges`: arms, head, cameras) are never stored. That choice is made from the
+names seen so far; should a later message or channel make a dropped edge needed after all (a
+/tf_static published late, an IMU whose frame was not yet known), `finish` returns None and the reader
+reads TF again the generic way, so the table never depends on the path that built it.
+
+Rows come out in the generic path's order (topic by topic as the caller lists them, messages in the
+order that path reads them: `seq`, then transforms in message order), so `TfTree` sees the same table.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vsfs_cli.errors import InputError
+from vsfs_cli.model.frames import needed_edges
+from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import F64, I64, Transforms
+from vsfs_cli.readers.fast import tfcdr
+from vsfs_cli.readers.fast.fastcdr import Encoding
+from vsfs_cli.readers.messages import normalize_msgtype
+
+TF_TYPE = "tf2_msgs/msg/TFMessage"
+MessageDecoder = Callable[[bytes], Any]
+
+
+def configured_frames(channels: ChannelParams) -> set[str]:
+    """The frames [channels] names: kept whatever the log's channels say."""
+    names = (channels.base_frame, channels.left_frame, channels.right_frame, channels.imu_frame,
+             channels.world_frame)  # fmt: skip
+    return {str(f).lstrip("/") for f in names if f}
+
+
+def frame(name: str) -> str:
+    return str(name).lstrip("/")  # tf2 frame ids carry no leading slash; ROS 1 logs often do
+
+
+@lru_cache(maxsize=32)
+def standard_tf(message_encoding: str, schema_encoding: str, schema_data: bytes) -> bool:
+    """Is this TFMessage schema the standard one (the wire layout tfcdr reads)? Parsed, not trusted
+    by name: the same shape as the definition rosbags' own store generates for it."""
+    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+
+    allowed = {"cdr": ("ros2msg", "ros2idl"), "ros1": ("ros1msg",)}.get(message_encoding, ())
+    if schema_encoding not in allowed:
+        return False
+    try:
+        text = schema_data.decode("utf-8")
+        types = (
+            get_types_from_idl(text) if schema_encoding == "ros2idl" else get_types_from_msg(text, TF_TYPE)
+        )
+    except Exception:
+        return False
+    ros1 = message_encoding == "ros1"
+    store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
+    ref_text, _ = store.generate_msgdef("geometry_msgs/msg/TransformStamped", ros_version=1 if ros1 else 2)
+    ref = get_types_from_msg(ref_text, "geometry_msgs/msg/TransformStamped")
+    entry: Any = types.get(TF_TYPE)
+    if entry is None or len(entry[1]) != 1:
+        return False
+    name, (node, desc) = entry[1][0]  # rosbags' field definitions: (name, (node type, details))
+    if name != "transforms" or node.name != "SEQUENCE" or desc[0][0].name != "NAME":
+        return False
+    return _shape(types, desc[0][1]) == _shape(ref, "geometry_msgs/msg/TransformStamped")
+
+
+def _shape(types: Mapping[str, Any], name: str) -> object:
+    """A type's fields, nested types expanded (undefined ones, e.g. ROS 1's time, by name)."""
+    entry = types.get(name)
+    if entry is None:
+        return name
+    out: list[object] = []
+    fields: list[tuple[str, tuple[Any, Any]]] = entry[1]
+    for fname, (node, desc) in fields:
+        if node.name == "BASE":
+            out.append((fname, desc[0], desc[1]))
+        elif node.name == "NAME":
+            out.append((fname, _shape(types, desc)))
+        else:
+            out.append((fname, node.name, repr(desc)))
+    return tuple(out)
+
+
+@dataclass
+class _Block:
+    """Kept rows of one batch, in message order: frame ids, stamps, log times, values, message keys."""
+
+    parent: NDArray[np.int32]
+    child: NDArray[np.int32]
+    stamp: I64
+    log: I64
+    values: F64  # (n, 7): x, y, z, qw, qx, qy, qz
+    seq: I64
+
+
+@dataclass
+class _Topic:
+    encoding: Encoding
+    static: bool
+    generic: MessageDecoder
+    layouts: dict[int, list[tfcdr.Layout]] = field(default_factory=dict)
+    blocks: list[_Block] = field(default_factory=list)
+    messages: int = 0
+
+
+class TfCollector:
+    """The TF topics of one read, decoded batch by batch (see the module doc).
+
+    `frames`: the frames the analysis may look up that are known up front ([channels] names, see
+    `configured_frames`); `want` adds more (a channel's frame_id) as the read finds them."""
+
+    def __init__(self, frames: Iterable[str] = ()) -> None:
+        self._ids: dict[str, int] = {}
+        self._edges: dict[tuple[int, int], None] = {}
+        self._wanted = {frame(f) for f in frames}
+        self._needed: set[int] | None = None  # child ids; None: to recompute
+        self._dropped: set[int] = set()  # child ids whose rows some batch did not store
+        self._topics: dict[str, _Topic] = {}
+        self._layout_ids: dict[int, tuple[NDArray[np.int32], NDArray[np.int32]]] = {}
+
+    def topic(self, name: str, encoding: str, static: bool, generic: MessageDecoder) -> None:
+        """Register a TF topic; `generic`: rosbags' decoder for what tfcdr declines."""
+        self._topics[name] = _Topic(encoding, static, generic)  # type: ignore[arg-type]
+
+    @property
+    def topics(self) -> tuple[str, ...]:
+        return tuple(self._topics)
+
+    def count(self, topic: str) -> int:
+        """The messages of `topic` added so far."""
+        return self._topics[topic].messages if topic in self._topics else 0
+
+    def want(self, frames: Iterable[str]) -> None:
+        new = {frame(f) for f in frames if f} - self._wanted
+        if new:
+            self._wanted |= new
+            self._needed = None
+
+    def _id(self, name: str) -> int:
+        got = self._ids.get(name)
+        if got is None:
+            got = self._ids[name] = len(self._ids)
+        return got
+
+    def _edge_ids(
+        self, parents: Sequence[str], children: Sequence[str]
+    ) -> tuple[NDArray[np.int32], NDArray[np.int32]]:
+        p = np.array([self._id(frame(n)) for n in parents], dtype=np.int32)
+        c = np.array([self._id(frame(n)) for n in children], dtype=np.int32)
+        for e in zip(p.tolist(), c.tolist(), strict=True):
+            if e not in self._edges:
+                self._edges[e] = None
+                self._needed = None
+        return p, c
+
+    def needed(self) -> set[int]:
+        """The child ids of the edges to keep, from every edge and wanted frame seen so far."""
+        if self._needed is None:
+            names = list(self._ids)
+            parents = [names[p] for p, _ in self._edges]
+            children = [names[c] for _, c in self._edges]
+            self._needed = {self._ids[c] for c in needed_edges(parents, children, self._wanted)}
+        return self._needed
+
+    def add(self, topic: str, buf: NDArray[np.uint8], offs: I64, lens: I64, log_ns: I64, seq: I64) -> None:
+        """One batch of `topic`: message i is buf[offs[i] : offs[i] + lens[i]], logged at log_ns[i];
+        seq[i]: its place in the generic path's message order (any increasing key)."""
+        t = self._topics[topic]
+        n = len(offs)
+        t.messages += n
+        if n == 0:
+            return
+        runs, rest = tfcdr.split(buf, offs, lens, t.encoding, t.layouts)
+        decoded: list[tuple[NDArray[np.int64], NDArray[np.int32], NDArray[np.int32], I64, F64]] = []
+        for layout, idx in runs:
+            ids = self._layout_ids.get(id(layout))
+            if ids is None:
+                ids = self._layout_ids[id(layout)] = self._edge_ids(layout.parents, layout.children)
+            decoded.append((idx, *ids, *self._values(*tfcdr.decode(buf, offs[idx], layout))))
+        for i in rest.tolist():
+            decoded.append(self._generic(t, bytes(buf[offs[i] : offs[i] + lens[i]]), i))
+        needed = np.array(sorted(self.needed()), dtype=np.int32)
+        counts = np.zeros(n, dtype=np.int64)
+        kept_cols = []
+        for idx, _, c, _, _ in decoded:
+            kept = np.isin(c, needed)
+            self._dropped.update(c[~kept].tolist())
+            kept_cols.append(np.flatnonzero(kept))
+            counts[idx] = int(kept.sum())
+        total = int(counts.sum())
+        if not total:
+            return
+        start = np.zeros(n, dtype=np.int64)
+        np.cumsum(counts[:-1], out=start[1:])
+        i32, i64 = np.empty(total, np.int32), np.empty(total, np.int64)
+        block = _Block(i32, i32.copy(), i64, i64.copy(), np.empty((total, 7)), i64.copy())
+        for (idx, p, c, stamps, values), cols in zip(decoded, kept_cols, strict=True):
+            if not len(cols):
+                continue
+            # message m's kept transforms go to rows start[m], start[m] + 1, ... in message order
+            at = (start[idx][:, None] + np.arange(len(cols))[None, :]).ravel()
+            block.parent[at] = np.tile(p[cols], len(idx))
+            block.child[at] = np.tile(c[cols], len(idx))
+            logs = np.repeat(log_ns[idx], len(cols))
+            stamp = stamps[:, cols].ravel()
+            block.stamp[at] = np.where(stamp == 0, logs, stamp)  # an unset stamp: the log time stands in
+            block.log[at] = logs
+            block.values[at] = values[:, cols].reshape(-1, 7)
+            block.seq[at] = np.repeat(seq[idx], len(cols))
+        t.blocks.append(block)
+
+    @staticmethod
+    def _values(stamps: I64, trans: F64, rot: F64) -> tuple[I64, F64]:
+        return stamps, np.concatenate([trans, rot], axis=2)
+
+    def _generic(
+        self, t: _Topic, payload: bytes, i: int
+    ) -> tuple[NDArray[np.int64], NDArray[np.int32], NDArray[np.int32], I64, F64]:
+        from rosbags.serde import SerdeError
+        from rosbags.typesys import TypesysError
+
+        try:
+            msg = t.generic(payload)
+            rows = [transform_row(tr) for tr in msg.transforms]
+        except (SerdeError, TypesysError, ValueError, TypeError, IndexError, KeyError, AttributeError) as err:
+            raise InputError(f"a {TF_TYPE} message cannot be decoded: {err}") from err
+        p, c = self._edge_ids([r[0] for r in rows], [r[1] for r in rows])
+        stamps = np.array([[r[2] for r in rows]], dtype=np.int64).reshape(1, -1)
+        values = np.array([[r[3] for r in rows]], dtype=np.float64).reshape(1, -1, 7)
+        return np.array([i], dtype=np.int64), p, c, stamps, values
+
+    def finish(self, order: Sequence[str], frames: Iterable[str] = ()) -> Transforms | None:
+        """The table of `order`'s topics, one after the other; None if an edge some batch dropped is
+        needed now that every frame is known (`frames`: the channels' frame ids): read TF again."""
+        self.want(frames)
+        needed = self.needed()
+        if needed & self._dropped:
+            return None
+        parts: list[_Block] = []
+        statics: list[NDArray[np.bool_]] = []
+        for name in order:
+            t = self._topics[name]
+            blocks = t.blocks
+            t.blocks = []
+            if not blocks:
+                continue
+            b = blocks[0] if len(blocks) == 1 else _Block(*(np.concatenate([getattr(x, f) for x in blocks])
+                                                            for f in _FIELDS))  # fmt: skip
+            del blocks
+            if bool(np.any(np.diff(b.seq) < 0)):
+                order_ = np.argsort(b.seq, kind="stable")
+                b = _Block(*(getattr(b, f)[order_] for f in _FIELDS))
+            parts.append(b)
+            statics.append(np.full(len(b.seq), t.static))
+        if not parts:
+            return _table(tuple(self._ids), [], [])
+        return _table(tuple(self._ids), parts, statics)
+
+
+_FIELDS = ("parent", "child", "stamp", "log", "values", "seq")
+
+
+def _table(frames: tuple[str, ...], parts: list[_Block], statics: list[NDArray[np.bool_]]) -> Transforms:
+    def cat(name: str, dtype: Any, shape: tuple[int, ...] = ()) -> Any:
+        if not parts:
+            return np.empty((0, *shape), dtype=dtype)
+        return (
+            getattr(parts[0], name) if len(parts) == 1 else np.concatenate([getattr(p, name) for p in parts])
+        )
+
+    values = cat("values", np.float64, (7,))
+    static = np.concatenate(statics) if statics else np.empty(0, dtype=bool)
+    return Transforms(frames, cat("parent", np.int32), cat("child", np.int32), cat("stamp", np.int64),
+                      cat("log", np.int64), values[:, :3], values[:, 3:], static)  # fmt: skip
+
+
+def transform_row(tr: Any) -> tuple[str, str, int, tuple[float, ...]]:
+    """One decoded TransformStamped: parent, child (as written), stamp ns (0 if unset), values."""
+    s, t, q = tr.header.stamp, tr.transform.translation, tr.transform.rotation
+    nsec = getattr(s, "nanosec", None)
+    stamp = int(s.sec) * 1_000_000_000 + int(nsec if nsec is not None else s.nsec)
+    return tr.header.frame_id, tr.child_frame_id, stamp, (t.x, t.y, t.z, q.w, q.x, q.y, q.z)
+
+
+def prune(tf: Transforms, frames: Iterable[str]) -> Transforms:
+    """Only the rows on the chains of `frames` and of the frames named like feet (`needed_edges`)."""
+    edges = set(zip(tf.parent.tolist(), tf.child.tolist(), strict=True))
+    wanted = {frame(f) for f in frames}
+    keep_children = needed_edges([tf.frames[p] for p, _ in edges], [tf.frames[c] for _, c in edges], wanted)
+    ids = [i for i, f in enumerate(tf.frames) if f in keep_children]
+    keep = np.isin(tf.child, ids)
+    if keep.all():
+        return tf
+    return Transforms(tf.frames, tf.parent[keep], tf.child[keep], tf.stamp_ns[keep], tf.log_ns[keep],
+                      tf.translation[keep], tf.rotation[keep], tf.static[keep])  # fmt: skip
+
+
+def is_tf(msgtype: str) -> bool:
+    return normalize_msgtype(msgtype) == TF_TYPE
