@@ -158,13 +158,33 @@ class Phases(ReadMeter):
             self.passes.append((self.phase, self.phase_done, self.phase_total))
 
 
-def test_passes_over_the_tf_messages_are_counted(tmp_path) -> None:
-    """After its bytes, an MCAP with TF is read once more by mcap's reader and decoded by the generic
-    decoder: both passes count every TF message, so the bar goes on moving while they run."""
+def _tf_log(tmp_path):
+    sim = simulate(GaitSpec(steps=2, stand_start=0.8, stand_end=0.5, seed=3, publish_tf=True, tf_base=True))
+    return write_simulation(sim, tmp_path / "tf.mcap", "mcap")[0]
+
+
+def test_tf_is_read_in_the_one_pass_over_the_bytes(tmp_path) -> None:
+    """TF decodes in the chunk walk that reads the IMU and the wrenches: the bytes reach the file's
+    size and no second pass over the TF messages is begun (the bar would stop at 100 % for it)."""
+    path = _tf_log(tmp_path)
+    meter = Phases()
+    raw = readers.read_log(path, load_config(find_config(path, None, None)).channels, meter)
+    meter._close()
+    assert raw.transforms is not None
+    assert len(raw.transforms)
+    assert meter.passes == []
+    assert meter.done == meter.total == path.stat().st_size
+
+
+def test_passes_over_the_tf_messages_are_counted(tmp_path, monkeypatch) -> None:
+    """TF the fast path declines (here: every schema taken as non-standard) is read once more by
+    mcap's reader and decoded by the generic decoder: both passes count every TF message, so the bar
+    goes on moving while they run."""
     from mcap.reader import make_reader
 
-    sim = simulate(GaitSpec(steps=2, stand_start=0.8, stand_end=0.5, seed=3, publish_tf=True, tf_base=True))
-    path = write_simulation(sim, tmp_path / "tf.mcap", "mcap")[0]
+    monkeypatch.setattr("vsfs_cli.readers.mcap_reader.standard_tf", lambda *_a: False)
+    monkeypatch.setattr("vsfs_cli.readers.channels.standard_tf", lambda *_a: False)
+    path = _tf_log(tmp_path)
     with path.open("rb") as f:
         summary = make_reader(f).get_summary()
     assert summary is not None
