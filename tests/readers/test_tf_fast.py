@@ -318,29 +318,37 @@ def test_pruned_edges_change_no_kinematics() -> None:
     assert a.warnings == b.warnings
 
 
-def _leg_log(ros: Any, late_static: bool) -> dict[str, Any]:
-    """The biped topics with /tf (base -> l_shank, base -> r_shank, an arm) and /tf_static (the shanks
-    -> the soles): the shanks are on a foot's chain only through /tf_static."""
+def _leg_log(ros: Any, late: str) -> dict[str, Any]:
+    """The biped topics with /tf (base -> l_shank, base -> r_shank, an arm) and the shanks -> the soles
+    either in /tf_static (late="static": published once, at the end) or in a second /tf layout from
+    the middle on (late="layout"): the shanks are on a foot's chain only through those."""
     rng = np.random.default_rng(3)
     topics = ros.biped_topics()
     stamps = [t for t, _ in topics["/imu/data"].messages]
     dyn = [("base_link", "l_shank"), ("base_link", "r_shank"), ("base_link", "l_arm")]
-    static = [("l_shank", "l_sole"), ("r_shank", "r_sole")]
+    legs = [("l_shank", "l_sole"), ("r_shank", "r_sole")]
+    half = len(stamps) // 2
+    frames = [dyn + legs if late == "layout" and k >= half else dyn for k in range(len(stamps))]
     topics["/tf"] = ros.Topic(
-        TF_TYPE, [(t, tf_message(ROS2, [(p, c, t) for p, c in dyn], rng)) for t in stamps]
+        TF_TYPE,
+        [(t, tf_message(ROS2, [(p, c, t) for p, c in f], rng)) for t, f in zip(stamps, frames, strict=True)],
     )
-    at = stamps[-1] if late_static else stamps[0] - 1
+    at = stamps[-1] if late == "static" else stamps[0] - 1
+    static = legs if late == "static" else [("base_link", "imu")]
     topics["/tf_static"] = ros.Topic(TF_TYPE, [(at, tf_message(ROS2, [(p, c, at) for p, c in static], rng))])
     return topics
 
 
-@pytest.mark.parametrize("late_static", [False, True])
-def test_an_edge_dropped_too_early_makes_the_reader_read_tf_again(
-    ros: Any, mcap_file: Any, late_static: bool, monkeypatch: pytest.MonkeyPatch
+@pytest.mark.parametrize(("late", "reads"), [("static", [True]), ("layout", [True, False])])
+def test_a_late_link_keeps_the_result_of_the_generic_path(
+    ros: Any, mcap_file: Any, late: str, reads: list[bool], monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """A /tf_static published late: the rows are kept until it comes (one read). A /tf layout that
+    links a dropped edge to a foot later on: TF is read again the generic way. The generic table
+    either way."""
     from vsfs_cli.readers.mcap_reader import McapLog
 
-    path = mcap_file(_leg_log(ros, late_static), chunk_size=4096)  # many chunks: the walk sees /tf first
+    path = mcap_file(_leg_log(ros, late), chunk_size=4096)  # many chunks: the walk sees /tf first
     calls: list[bool] = []
     real = McapLog._read
 
@@ -350,7 +358,7 @@ def test_an_edge_dropped_too_early_makes_the_reader_read_tf_again(
 
     monkeypatch.setattr(McapLog, "_read", counted)
     fast = _read(path, True)
-    assert calls == ([True, False] if late_static else [True])
+    assert calls == reads
     generic = _read(path, False)
     assert _rows(fast.transforms) == _rows(generic.transforms)
     kept = set(fast.transforms.names(fast.transforms.child))

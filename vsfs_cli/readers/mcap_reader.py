@@ -264,7 +264,7 @@ class McapLog:
             schemas, channels = self._summary.schemas, self._summary.channels
             assert self._summary.statistics is not None
             counts = self._summary.statistics.channel_message_counts  # sizes the output arrays
-        tf = self._tf_collector(mapping, channels, schemas) if tf_fast and self.fast else None
+        tf = self._tf_collector(mapping, channels, schemas, plain) if tf_fast and self.fast else None
         # TF in the walk: every chunk is read (TF is whole), the other channels are cut later
         walk_window = window if tf is None else None
         fast = self._read_fast(sorted(plain), channels, schemas, counts, walk_window, tf)
@@ -304,14 +304,20 @@ class McapLog:
                             fast=False, salvage=salvage, tf=tf)  # fmt: skip
 
     def _tf_collector(
-        self, mapping: Mapping[str, str], channels: Mapping[int, McapChannel], schemas: Mapping[int, Schema]
+        self,
+        mapping: Mapping[str, str],
+        channels: Mapping[int, McapChannel],
+        schemas: Mapping[int, Schema],
+        walked: set[str],
     ) -> TfCollector | None:
         """A collector for the TF topics if every channel of them is CDR or ROS 1 with the standard
-        TFMessage schema (one encoding per topic); None: TF goes the generic way."""
+        TFMessage schema (one encoding per topic); None: TF goes the generic way. `walked`: the
+        other topics of the walk (their frames are awaited)."""
         tf_roles = {t: r for r, t in mapping.items() if r in TF_ROLES}
         if not tf_roles:
             return None
-        tf = TfCollector(configured_frames(self.channels))
+        static = {t for t, r in tf_roles.items() if r == "tf_static"}
+        tf = TfCollector(configured_frames(self.channels), awaiting=walked | static)
         for topic, role in tf_roles.items():
             mine = [ch for ch in channels.values() if ch.topic == topic]
             found = [schemas.get(ch.schema_id) for ch in mine]

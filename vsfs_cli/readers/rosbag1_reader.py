@@ -119,7 +119,7 @@ class Rosbag1Log:
         # the numpy path takes the known types at their default paths, not custom paths
         plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
         walk = self.fast and self._index is not None
-        tf = self._tf_collector(mapping) if walk and tf_fast else None
+        tf = self._tf_collector(mapping, plain) if walk and tf_fast else None
         fast = self._read_fast(sorted(plain), window, tf) if walk else {}
         untimed = {t for r, t in mapping.items() if r in TF_ROLES}  # TF is read whole
         generic = {t for t in wanted if fast.get(t) is None and not (tf is not None and t in untimed)}
@@ -164,13 +164,15 @@ class Rosbag1Log:
         return build_rawlog(str(self.path), mapping, raws, self.channels, decoded=decoded, fast=self.fast,
                             tf=tf)  # fmt: skip
 
-    def _tf_collector(self, mapping: Mapping[str, str]) -> TfCollector | None:
+    def _tf_collector(self, mapping: Mapping[str, str], walked: set[str]) -> TfCollector | None:
         """A collector for the TF topics if all their connections have the standard TFMessage
-        definition; None: TF goes the generic way."""
+        definition; None: TF goes the generic way. `walked`: the other topics of the walk (their
+        frames are awaited)."""
         tf_roles = {t: r for r, t in mapping.items() if r in TF_ROLES}
         if not tf_roles:
             return None
-        tf = TfCollector(configured_frames(self.channels))
+        static = {t for t, r in tf_roles.items() if r == "tf_static"}
+        tf = TfCollector(configured_frames(self.channels), awaiting=walked | static)
         for topic, role in tf_roles.items():
             mine = [c for c in self._reader.connections if c.topic == topic]
             if not mine or not all(is_tf(c.msgtype) and standard_tf("ros1", "ros1msg", c.msgdef.data.encode())

@@ -208,7 +208,9 @@ class _Base:
         if not tf_roles:
             return None
         conns = self._conns()
-        tf = TfCollector(configured_frames(self.channels))
+        walked = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
+        static = {t for t, r in tf_roles.items() if r == "tf_static"}
+        tf = TfCollector(configured_frames(self.channels), awaiting=walked | static)
         for topic, role in tf_roles.items():
             c = conns[topic]
             schema = c.schema.encode()

@@ -119,9 +119,14 @@ class TfCollector:
     """The TF topics of one read, decoded batch by batch (see the module doc).
 
     `frames`: the frames the analysis may look up that are known up front ([channels] names, see
-    `configured_frames`); `want` adds more (a channel's frame_id) as the read finds them."""
+    `configured_frames`); `want` adds more (a channel's frame_id) as the read finds them.
+    `awaiting`: the channels whose frame (`want(..., source=topic)`) and the /tf_static topics whose
+    first message the read expects soon: until they are in, every row is kept (and pruned in
+    `finish`), so an edge is not dropped only because the frame or static edge that links it to a
+    foot comes a few messages later."""
 
-    def __init__(self, frames: Iterable[str] = ()) -> None:
+    def __init__(self, frames: Iterable[str] = (), awaiting: Iterable[str] = ()) -> None:
+        self._awaiting = set(awaiting)
         self._ids: dict[str, int] = {}
         self._edges: dict[tuple[int, int], None] = {}
         self._wanted = {frame(f) for f in frames}
@@ -142,7 +147,9 @@ class TfCollector:
         """The messages of `topic` added so far."""
         return self._topics[topic].messages if topic in self._topics else 0
 
-    def want(self, frames: Iterable[str]) -> None:
+    def want(self, frames: Iterable[str], source: str = "") -> None:
+        """More frames the analysis may look up (e.g. `source`'s frame_id, now that it is read)."""
+        self._awaiting.discard(source)
         new = {frame(f) for f in frames if f} - self._wanted
         if new:
             self._wanted |= new
@@ -191,11 +198,13 @@ class TfCollector:
             decoded.append((idx, *ids, *self._values(*tfcdr.decode(buf, offs[idx], layout))))
         for i in rest.tolist():
             decoded.append(self._generic(t, bytes(buf[offs[i] : offs[i] + lens[i]]), i))
+        if t.static:
+            self._awaiting.discard(topic)
         needed = np.array(sorted(self.needed()), dtype=np.int32)
         counts = np.zeros(n, dtype=np.int64)
         kept_cols = []
         for idx, _, c, _, _ in decoded:
-            kept = np.isin(c, needed)
+            kept = np.isin(c, needed) | bool(self._awaiting)
             self._dropped.update(c[~kept].tolist())
             kept_cols.append(np.flatnonzero(kept))
             counts[idx] = int(kept.sum())
@@ -259,6 +268,9 @@ class TfCollector:
             b = blocks[0] if len(blocks) == 1 else _Block(*(np.concatenate([getattr(x, f) for x in blocks])
                                                             for f in _FIELDS))  # fmt: skip
             del blocks
+            keep = np.isin(b.child, np.array(sorted(needed), dtype=np.int32))
+            if not keep.all():  # rows kept while frames were awaited
+                b = _Block(*(getattr(b, f)[keep] for f in _FIELDS))
             if bool(np.any(np.diff(b.seq) < 0)):
                 order_ = np.argsort(b.seq, kind="stable")
                 b = _Block(*(getattr(b, f)[order_] for f in _FIELDS))

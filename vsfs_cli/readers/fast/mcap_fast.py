@@ -260,7 +260,7 @@ def read_fast(
                 failed.add(cid)
                 columns[cid] = _Column(msgtypes[cid], 0)  # free its arrays
             elif tf is not None and (first := columns[cid].first) is not None:
-                tf.want([fastcdr.header_frame_id(first[3]) or ""])
+                tf.want([fastcdr.header_frame_id(first[3]) or ""], source=channels[cid].topic)
         if tf is not None:
             _add_tf(tf, chunk, channels, tf_rank, tf_seen)
     out: dict[str, FastTopic | None] = {}

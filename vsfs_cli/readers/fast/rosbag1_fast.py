@@ -201,7 +201,7 @@ def _decode_chunks(
             if cid not in first or cand < first[cid][:3]:
                 first[cid] = (*cand, bytes(buf[int(start[k]) : int(start[k] + dlen[k])]))
             if tf is not None:
-                tf.want([fastcdr.header_frame_id(first[cid][3], "ros1") or ""])
+                tf.want([fastcdr.header_frame_id(first[cid][3], "ros1") or ""], source=conns[cid].topic)
         for cid, (chunk_no, offs, t) in tf_entries.items() if tf is not None else ():
             a, b = np.searchsorted(chunk_no, [lo, hi])
             if a < b:

@@ -125,7 +125,7 @@ def _fetch_file(
             if topic not in first or int(t[k]) < first[topic][0]:
                 first[topic] = (int(t[k]), bytes(datas[int(idx[k])]))
             if tf is not None:
-                tf.want([fastcdr.header_frame_id(first[topic][1]) or ""])
+                tf.want([fastcdr.header_frame_id(first[topic][1]) or ""], source=topic)
         for cid, topic in ids.items() if tf is not None else ():
             if topic in tf.topics:  # type: ignore[union-attr]
                 idx = np.flatnonzero(tid == cid)
