@@ -77,6 +77,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("logs", nargs="+", type=Path)
     ap.add_argument("--before", default="main", help="git ref of the baseline (default main)")
+    ap.add_argument("--after", default="", help="git ref to measure (default: this tree as it is)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--paper", action="store_true", help="also --detector paper (fused / paper)")
     ap.add_argument("--timeout", type=float, default=900.0, help="s per run")
@@ -88,9 +89,10 @@ def main() -> None:
             print(profile(log, args.profile))
         return
     with tempfile.TemporaryDirectory(prefix="bench_tf_before_") as tmp:
-        trees = {"after": ROOT}
+        after = extract(args.after, Path(tmp) / "after") if args.after else ROOT
+        trees = {"after": after}
         if not args.only_after:
-            trees = {"before": extract(args.before, Path(tmp)), **trees}
+            trees = {"before": extract(args.before, Path(tmp) / "before"), **trees}
         detectors = ["fused", "paper"] if args.paper else ["fused"]
         print(f"| log | detector | {' | '.join(f'{k} s, MiB' for k in trees)} | before / after |")
         print(f"|---|---|{'---|' * len(trees)}---|")
