@@ -363,3 +363,20 @@ def test_a_late_link_keeps_the_result_of_the_generic_path(
     assert _rows(fast.transforms) == _rows(generic.transforms)
     kept = set(fast.transforms.names(fast.transforms.child))
     assert kept == {"l_shank", "r_shank", "l_sole", "r_sole"}  # the arm dropped, the shanks kept
+
+
+def test_batches_out_of_order_come_out_in_message_order() -> None:
+    """A reader hands batches in file order; `seq` (the generic path's order, e.g. ROS 1 connections
+    merged by time) decides the rows' order."""
+    payloads, _ = odd_payloads(ROS2, "cdr")
+    raw = _raw(ROS2, "cdr", payloads)
+    generic = prune(decode_transforms([(raw, False)]), {"l_hip", "l_knee", "r_hip", "ab", "d", "bb"})
+    tf = TfCollector({"l_hip", "l_knee", "r_hip", "ab", "d", "bb"})
+    tf.topic("/tf", "cdr", False, lambda p: ROS2.deserialize_cdr(p, TF_TYPE))
+    buf, offs, lens = _batch(payloads)
+    odd, even = np.arange(1, len(payloads), 2), np.arange(0, len(payloads), 2)
+    for idx in (odd, even):  # the later messages first
+        tf.add("/tf", buf, offs[idx], lens[idx], raw.log_ns[idx], idx)
+    fast = tf.finish(["/tf"])
+    assert fast is not None
+    assert _rows(fast) == _rows(generic)

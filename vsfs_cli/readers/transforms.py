@@ -257,45 +257,40 @@ class TfCollector:
         needed = self.needed()
         if needed & self._dropped:
             return None
-        parts: list[_Block] = []
-        statics: list[NDArray[np.bool_]] = []
-        for name in order:
+        keep_ids = np.array(sorted(needed), dtype=np.int32)
+        plans = []
+        for name in order:  # rows kept while frames were awaited are pruned here
             t = self._topics[name]
-            blocks = t.blocks
-            t.blocks = []
-            if not blocks:
-                continue
-            b = blocks[0] if len(blocks) == 1 else _Block(*(np.concatenate([getattr(x, f) for x in blocks])
-                                                            for f in _FIELDS))  # fmt: skip
-            del blocks
-            keep = np.isin(b.child, np.array(sorted(needed), dtype=np.int32))
-            if not keep.all():  # rows kept while frames were awaited
-                b = _Block(*(getattr(b, f)[keep] for f in _FIELDS))
-            if bool(np.any(np.diff(b.seq) < 0)):
-                order_ = np.argsort(b.seq, kind="stable")
-                b = _Block(*(getattr(b, f)[order_] for f in _FIELDS))
-            parts.append(b)
-            statics.append(np.full(len(b.seq), t.static))
-        if not parts:
-            return _table(tuple(self._ids), [], [])
-        return _table(tuple(self._ids), parts, statics)
+            blocks, t.blocks = t.blocks, []
+            keeps = [np.isin(b.child, keep_ids) for b in blocks]
+            seq = np.concatenate(
+                [b.seq[k] for b, k in zip(blocks, keeps, strict=True)] or [np.empty(0, np.int64)]
+            )
+            sort = np.argsort(seq, kind="stable") if bool(np.any(np.diff(seq) < 0)) else None
+            plans.append((t.static, blocks, keeps, sort))
+        total = sum(int(k.sum()) for _, _, keeps, _ in plans for k in keeps)
+        out = _Block(np.empty(total, np.int32), np.empty(total, np.int32), np.empty(total, np.int64),
+                     np.empty(total, np.int64), np.empty((total, 7)), np.empty(0, np.int64))  # fmt: skip
+        static = np.empty(total, dtype=bool)
+        at = 0
+        for is_static, blocks, keeps, sort in plans:  # each block copied once, then let go
+            start = at
+            while blocks:
+                block, keep = blocks.pop(0), keeps.pop(0)
+                n = int(keep.sum())
+                for f in _FIELDS[:-1]:
+                    getattr(out, f)[at : at + n] = getattr(block, f)[keep]
+                at += n
+                del block
+            static[start:at] = is_static
+            if sort is not None:  # rows in the generic path's message order (e.g. ROS 1 connections)
+                for f in _FIELDS[:-1]:
+                    getattr(out, f)[start:at] = getattr(out, f)[start:at][sort]
+        return Transforms(tuple(self._ids), out.parent, out.child, out.stamp, out.log, out.values[:, :3],
+                          out.values[:, 3:], static)  # fmt: skip
 
 
 _FIELDS = ("parent", "child", "stamp", "log", "values", "seq")
-
-
-def _table(frames: tuple[str, ...], parts: list[_Block], statics: list[NDArray[np.bool_]]) -> Transforms:
-    def cat(name: str, dtype: Any, shape: tuple[int, ...] = ()) -> Any:
-        if not parts:
-            return np.empty((0, *shape), dtype=dtype)
-        return (
-            getattr(parts[0], name) if len(parts) == 1 else np.concatenate([getattr(p, name) for p in parts])
-        )
-
-    values = cat("values", np.float64, (7,))
-    static = np.concatenate(statics) if statics else np.empty(0, dtype=bool)
-    return Transforms(frames, cat("parent", np.int32), cat("child", np.int32), cat("stamp", np.int64),
-                      cat("log", np.int64), values[:, :3], values[:, 3:], static)  # fmt: skip
 
 
 def transform_row(tr: Any) -> tuple[str, str, int, tuple[float, ...]]:
