@@ -77,11 +77,14 @@ def world_feet(
     world = _world(tree, channels, [foot_frame["left"], foot_frame["right"]])
     out: dict[str, Foot] = {}
     looked_up: list[str] = []  # frames whose TF the results depend on
+    positions: dict[str, F64] = {}  # frame -> its position in the world, looked up once
     for leg, foot in feet.items():
         frame = foot.frame_id
         if tree is not None and frame and frame != world and tree.has(frame):
             looked_up.append(frame)
-            _, q = _pose(tree, world, frame, stamps, raw.path)
+            p, q = _pose(tree, world, frame, stamps, raw.path)
+            if need_zmp:  # the ZMP needs the foot's position: the same lookup, kept for it
+                positions[frame] = p
             torque = rotate(q, foot.torque) if foot.torque is not None else None
             foot = Foot(rotate(q, foot.force), torque, frame, foot.position)
         elif frame not in WORLD_NAMES and frame != world:
@@ -90,7 +93,14 @@ def world_feet(
         out[leg] = foot
     zmp = None
     if need_zmp:
-        pos = {leg: _position(leg, out[leg], foot_frame[leg], world, tree, stamps, raw.path) for leg in out}
+        pos = {}
+        for leg in out:
+            known = positions.pop(foot_frame[leg], None) if out[leg].position is None else None
+            pos[leg] = (
+                known
+                if known is not None
+                else _position(leg, out[leg], foot_frame[leg], world, tree, stamps, raw.path)
+            )
         looked_up += [foot_frame[leg] for leg in out if out[leg].position is None]
         zmp, w = _zmp(out, pos, ft_sensor_height)
         warnings += w
