@@ -380,3 +380,41 @@ def test_batches_out_of_order_come_out_in_message_order() -> None:
     fast = tf.finish(["/tf"])
     assert fast is not None
     assert _rows(fast) == _rows(generic)
+
+
+def test_ros1_tf_from_two_publishers_is_merged_as_rosbags_merges_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """/tf on two connections (two publishers), each message split in two at one log time and the
+    second connection's half written first: rosbags orders ties by connection, so must the walk."""
+    from rosbags.rosbag1 import Writer
+
+    from vsfs_cli.sim.rosmsgs import ros_messages
+
+    sim = simulate(GaitSpec(steps=1, stand_start=0.5, stand_end=0.3, seed=2, publish_tf=True, tf_base=True))
+    store = ROS1
+    path = tmp_path / "two.bag"
+    writer = Writer(path)
+    writer.open()
+    conns = {
+        ch.topic: writer.add_connection(ch.topic, ch.msgtype, typestore=store) for ch in sim.channels.values()
+    }
+    other = writer.add_connection("/tf", TF_TYPE, typestore=store, callerid="/second")
+    heads: list[str] = []  # the first split message's children, in the order rosbags gives them
+    for topic, msgtype, log_ns, msg in ros_messages(sim, store):
+        if topic != "/tf" or len(msg.transforms) < 2:
+            writer.write(conns[topic], log_ns, bytes(store.serialize_ros1(msg, msgtype)))
+            continue
+        first, second = msg.transforms[:1], msg.transforms[1:]
+        heads = heads or [tr.child_frame_id for tr in msg.transforms]
+        for conn, part in ((other, second), (conns[topic], first)):
+            data = store.serialize_ros1(store.types[TF_TYPE](transforms=part), TF_TYPE)
+            writer.write(conn, log_ns, bytes(data))
+    writer.close()
+    generic = _read(path, False)
+    monkeypatch.setattr("vsfs_cli.readers.channels.decode_transforms", None)  # the walk must take TF
+    fast = _read(path, True)
+    assert _rows(fast.transforms) == _rows(generic.transforms)
+    tf = fast.transforms
+    dyn = np.flatnonzero(~tf.static)
+    assert tf.names(tf.child[dyn[: len(heads)]]) == heads  # not the file's order (second half first)
