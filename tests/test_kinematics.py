@@ -139,3 +139,12 @@ def test_the_lever_arm_is_the_base_origin_seen_from_a_fixed_imu(
     else:
         assert kin.lever is not None
         np.testing.assert_allclose(kin.lever, lever)
+
+
+def test_tftree_cross_is_numpys_bit_for_bit() -> None:
+    from vsfs_cli.align.tftree import cross
+
+    rng = np.random.default_rng(5)
+    for sa, sb in (((1000, 3), (1000, 3)), ((3,), (1000, 3)), ((1000, 3), (3,)), ((5, 1, 3), (1, 4, 3))):
+        a, b = rng.normal(size=sa) * 1e3, rng.normal(size=sb)
+        assert np.array_equal(cross(a, b).view(np.uint64), np.cross(a, b).view(np.uint64))

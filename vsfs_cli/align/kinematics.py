@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vsfs_cli.align.tftree import TfTree, quat_mul, rotate
+from vsfs_cli.align.tftree import TfTree, cross, quat_mul, rotate
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
@@ -224,7 +224,7 @@ def _contact_offset(
         qfw = quat_mul(_conj(qf), qw)  # the wrench frame in the foot frame
         offset = rotate(_conj(qf), pw - pf)
         f = rotate(qfw, f)
-        t = rotate(qfw, t) + np.cross(offset, f)
+        t = rotate(qfw, t) + cross(offset, f)
     elif imu_quat is not None:  # world-aligned axes, torque about the foot frame's origin
         to_foot = _conj(quat_mul(imu_quat, q_foot))
         f, t = rotate(to_foot, f), rotate(to_foot, t)

@@ -38,8 +38,24 @@ def quat_mul(a: F64, b: F64) -> F64:
 def rotate(q: F64, v: F64) -> F64:
     """R(q) v for (N, 4) unit quaternions and (N, 3) vectors."""
     u, w = q[..., 1:], q[..., :1]
-    t = 2.0 * np.cross(u, v)
-    out: F64 = np.asarray(v + w * t + np.cross(u, t), dtype=np.float64)
+    t = 2.0 * cross(u, v)
+    out: F64 = np.asarray(v + w * t + cross(u, t), dtype=np.float64)
+    return out
+
+
+def cross(a: F64, b: F64) -> F64:
+    """np.cross of (..., 3) vectors, the same operations in the same order (so the same bits), without
+    its generic axis handling: a third of its time on (N, 3) arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    out = np.empty(shape, dtype=np.result_type(a, b))
+    np.multiply(a1, b2, out=out[..., 0])
+    out[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=out[..., 1])
+    out[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=out[..., 2])
+    out[..., 2] -= a1 * b0
     return out
 
 
