@@ -145,7 +145,7 @@ def _fast_transforms(raws: Sequence[tuple[RawTopic, bool]], frames: set[str]) ->
         offs = np.zeros_like(lens)
         np.cumsum(lens[:-1], out=offs[1:])
         buf = np.frombuffer(b"".join(raw.payloads), dtype=np.uint8)
-        tf.add(raw.topic, buf, offs, lens, raw.log_ns, np.arange(len(lens), dtype=np.int64))
+        tf.add(raw.topic, buf, offs, lens, raw.log_ns)
     return tf.finish([r.topic for r, _ in raws])
 
 

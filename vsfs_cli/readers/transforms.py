@@ -101,8 +101,9 @@ class _Block:
     child: NDArray[np.int32]
     stamp: I64
     log: I64
-    values: F64  # (n, 7): x, y, z, qw, qx, qy, qz
-    seq: I64
+    trans: F64  # (n, 3): x, y, z
+    rot: F64  # (n, 4): w, x, y, z
+    seq: I64 | None  # None: in the order of arrival
 
 
 @dataclass
@@ -181,9 +182,12 @@ class TfCollector:
             self._needed = {self._ids[c] for c in needed_edges(parents, children, self._wanted)}
         return self._needed
 
-    def add(self, topic: str, buf: NDArray[np.uint8], offs: I64, lens: I64, log_ns: I64, seq: I64) -> None:
+    def add(
+        self, topic: str, buf: NDArray[np.uint8], offs: I64, lens: I64, log_ns: I64, seq: I64 | None = None
+    ) -> None:
         """One batch of `topic`: message i is buf[offs[i] : offs[i] + lens[i]], logged at log_ns[i];
-        seq[i]: its place in the generic path's message order (any increasing key)."""
+        seq[i]: its place in the generic path's message order (any increasing key); None: the batches
+        of this topic come in that order (then give None for all of them)."""
         t = self._topics[topic]
         n = len(offs)
         t.messages += n
@@ -214,7 +218,8 @@ class TfCollector:
         start = np.zeros(n, dtype=np.int64)
         np.cumsum(counts[:-1], out=start[1:])
         i32, i64 = np.empty(total, np.int32), np.empty(total, np.int64)
-        block = _Block(i32, i32.copy(), i64, i64.copy(), np.empty((total, 7)), i64.copy())
+        block = _Block(i32, i32.copy(), i64, i64.copy(), np.empty((total, 3)), np.empty((total, 4)),
+                       None if seq is None else i64.copy())  # fmt: skip
         for (idx, p, c, stamps, values), cols in zip(decoded, kept_cols, strict=True):
             if not len(cols):
                 continue
@@ -226,8 +231,10 @@ class TfCollector:
             stamp = stamps[:, cols].ravel()
             block.stamp[at] = np.where(stamp == 0, logs, stamp)  # an unset stamp: the log time stands in
             block.log[at] = logs
-            block.values[at] = values[:, cols].reshape(-1, 7)
-            block.seq[at] = np.repeat(seq[idx], len(cols))
+            rows = values[:, cols].reshape(-1, 7)
+            block.trans[at], block.rot[at] = rows[:, :3], rows[:, 3:]
+            if block.seq is not None and seq is not None:
+                block.seq[at] = np.repeat(seq[idx], len(cols))
         t.blocks.append(block)
 
     @staticmethod
@@ -263,34 +270,38 @@ class TfCollector:
             t = self._topics[name]
             blocks, t.blocks = t.blocks, []
             keeps = [np.isin(b.child, keep_ids) for b in blocks]
-            seq = np.concatenate(
-                [b.seq[k] for b, k in zip(blocks, keeps, strict=True)] or [np.empty(0, np.int64)]
-            )
+            seqs = [b.seq[k] for b, k in zip(blocks, keeps, strict=True) if b.seq is not None]
+            seq = np.concatenate(seqs) if seqs else np.empty(0, np.int64)
             sort = np.argsort(seq, kind="stable") if bool(np.any(np.diff(seq) < 0)) else None
+            for b in blocks:
+                b.seq = None
             plans.append((t.static, blocks, keeps, sort))
         total = sum(int(k.sum()) for _, _, keeps, _ in plans for k in keeps)
-        out = _Block(np.empty(total, np.int32), np.empty(total, np.int32), np.empty(total, np.int64),
-                     np.empty(total, np.int64), np.empty((total, 7)), np.empty(0, np.int64))  # fmt: skip
         static = np.empty(total, dtype=bool)
-        at = 0
-        for is_static, blocks, keeps, sort in plans:  # each block copied once, then let go
-            start = at
-            while blocks:
-                block, keep = blocks.pop(0), keeps.pop(0)
-                n = int(keep.sum())
-                for f in _FIELDS[:-1]:
-                    getattr(out, f)[at : at + n] = getattr(block, f)[keep]
-                at += n
-                del block
-            static[start:at] = is_static
-            if sort is not None:  # rows in the generic path's message order (e.g. ROS 1 connections)
-                for f in _FIELDS[:-1]:
-                    getattr(out, f)[start:at] = getattr(out, f)[start:at][sort]
-        return Transforms(tuple(self._ids), out.parent, out.child, out.stamp, out.log, out.values[:, :3],
-                          out.values[:, 3:], static)  # fmt: skip
+        out: dict[str, np.ndarray] = {}
+        # field by field, each block's field let go once copied: the peak is the blocks and one column
+        for f, dtype, width in _COLUMNS:
+            col = np.empty((total, *width), dtype=dtype)
+            at = 0
+            for is_static, blocks, keeps, sort in plans:
+                start = at
+                for block, keep in zip(blocks, keeps, strict=True):
+                    n = int(keep.sum())
+                    col[at : at + n] = getattr(block, f)[keep]
+                    setattr(block, f, None)
+                    at += n
+                static[start:at] = is_static
+                if sort is not None:  # rows in the generic path's message order (e.g. ROS 1 connections)
+                    col[start:at] = col[start:at][sort]
+            out[f] = col
+        return Transforms(tuple(self._ids), out["parent"], out["child"], out["stamp"], out["log"],
+                          out["trans"], out["rot"], static)  # fmt: skip
 
 
-_FIELDS = ("parent", "child", "stamp", "log", "values", "seq")
+_COLUMNS: tuple[tuple[str, Any, tuple[int, ...]], ...] = (
+    ("parent", np.int32, ()), ("child", np.int32, ()), ("stamp", np.int64, ()), ("log", np.int64, ()),
+    ("trans", np.float64, (3,)), ("rot", np.float64, (4,)),
+)  # fmt: skip
 
 
 def transform_row(tr: Any) -> tuple[str, str, int, tuple[float, ...]]:

@@ -287,9 +287,11 @@ def _add_tf(
             continue
         if buf is None:
             buf = np.frombuffer(chunk.data, dtype=np.uint8)
-        seq = (rank[cid] << 40) + seen[cid] + np.arange(len(log_ns), dtype=np.int64)
+        topic = channels[cid].topic
+        one = sum(channels[c].topic == topic for c in rank) == 1  # then file order is the order
+        seq = None if one else (rank[cid] << 40) + seen[cid] + np.arange(len(log_ns), dtype=np.int64)
         seen[cid] += len(log_ns)
-        tf.add(channels[cid].topic, buf, offs, lens, log_ns, seq)
+        tf.add(topic, buf, offs, lens, log_ns, seq)
 
 
 def _merged(msgtype: str, columns: list[_Column]) -> FastTopic:

@@ -206,16 +206,18 @@ def _decode_chunks(
             a, b = np.searchsorted(chunk_no, [lo, hi])
             if a < b:
                 start, dlen = _records(buf, base, end, chunk_no[a:b] - lo, offs[a:b])
-                tf.add(tf_conns[cid].topic, buf, start, dlen, t[a:b], tf_seq[cid][a:b])  # type: ignore[union-attr]
+                key = tf_seq[cid]
+                tf.add(tf_conns[cid].topic, buf, start, dlen, t[a:b], None if key is None else key[a:b])  # type: ignore[union-attr]
     return pieces, first, failed
 
 
 def _generic_order(
     entries: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]], conns: dict[int, Any], positions: list[int]
-) -> dict[int, np.ndarray]:
+) -> dict[int, np.ndarray | None]:
     """Per connection, each message's place in its topic as rosbags orders them (by log time, ties by
-    connection in the bag's order, then chunk position and offset)."""
-    out: dict[int, np.ndarray] = {}
+    connection in the bag's order, then chunk position and offset); None where that is the walk's
+    order (one connection, time-ordered in the file)."""
+    out: dict[int, np.ndarray | None] = {}
     pos = np.asarray(positions, dtype=np.int64)
     for topic in {c.topic for c in conns.values()}:
         cids = [c for c in conns if conns[c].topic == topic]
@@ -229,6 +231,8 @@ def _generic_order(
             cids, np.split(seq, np.cumsum([len(entries[c][2]) for c in cids])[:-1]), strict=True
         ):
             out[c] = part
+        if len(cids) == 1 and not bool(np.any(np.diff(seq) < 0)):
+            out[cids[0]] = None
     return out
 
 
