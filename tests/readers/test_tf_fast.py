@@ -418,3 +418,21 @@ def test_ros1_tf_from_two_publishers_is_merged_as_rosbags_merges_it(
     tf = fast.transforms
     dyn = np.flatnonzero(~tf.static)
     assert tf.names(tf.child[dyn[: len(heads)]]) == heads  # not the file's order (second half first)
+
+
+def test_columns_grow_past_their_first_size() -> None:
+    """Many batches, no expected count: the columns grow (and keep every row) as the generic path's."""
+    rng = np.random.default_rng(9)
+    msgs = [tf_message(ROS2, [(p, c, T0 + k) for p, c in LEG], rng) for k in range(3000)]
+    payloads = [bytes(ROS2.serialize_cdr(m, TF_TYPE)) for m in msgs]
+    raw = _raw(ROS2, "cdr", payloads)
+    generic = prune(decode_transforms([(raw, False)]), ())
+    tf = TfCollector()
+    tf.topic("/tf", "cdr", False, lambda p: ROS2.deserialize_cdr(p, TF_TYPE))
+    buf, offs, lens = _batch(payloads)
+    for a in range(0, len(payloads), 100):
+        tf.add("/tf", buf, offs[a : a + 100], lens[a : a + 100], raw.log_ns[a : a + 100])
+    fast = tf.finish(["/tf"])
+    assert fast is not None
+    assert len(fast) == 9000
+    assert _rows(fast) == _rows(generic)

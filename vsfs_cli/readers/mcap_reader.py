@@ -265,6 +265,9 @@ class McapLog:
             assert self._summary.statistics is not None
             counts = self._summary.statistics.channel_message_counts  # sizes the output arrays
         tf = self._tf_collector(mapping, channels, schemas, plain) if tf_fast and self.fast else None
+        if tf is not None:  # sizes its columns once
+            for topic in tf.topics:
+                tf.expect(topic, sum(counts.get(cid, 0) for cid, ch in channels.items() if ch.topic == topic))
         # TF in the walk: every chunk is read (TF is whole), the other channels are cut later
         walk_window = window if tf is None else None
         fast = self._read_fast(sorted(plain), channels, schemas, counts, walk_window, tf)

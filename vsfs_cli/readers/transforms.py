@@ -106,14 +106,51 @@ class _Block:
     seq: I64 | None  # None: in the order of arrival
 
 
+_COLUMNS: tuple[tuple[str, Any, tuple[int, ...]], ...] = (
+    ("parent", np.int32, ()), ("child", np.int32, ()), ("stamp", np.int64, ()), ("log", np.int64, ()),
+    ("trans", np.float64, (3,)), ("rot", np.float64, (4,)), ("seq", np.int64, ()),
+)  # fmt: skip
+
+
+class _Store:
+    """One topic's kept rows in columns that grow (by half) when full: the table's own arrays, so the
+    read holds each row once. Sized from the topic's expected message count where the reader knows
+    it; untouched capacity costs address space, not memory."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.cols: dict[str, np.ndarray] = {}
+        self.keyed = False  # some block carried message keys
+
+    def append(self, block: _Block, expect_rows: int = 0) -> None:
+        m = len(block.stamp)
+        if self.n + m > (len(self.cols["stamp"]) if self.cols else 0):
+            self._grow(max(self.n + m, expect_rows, int(1.5 * (len(self.cols["stamp"]) if self.cols else 0))))
+        if block.seq is not None:
+            self.keyed = True
+        for f, _, _ in _COLUMNS:
+            value = getattr(block, f)
+            if value is not None:
+                self.cols[f][self.n : self.n + m] = value
+        self.n += m
+
+    def _grow(self, size: int) -> None:
+        new = {f: np.empty((size, *w), dtype=d) for f, d, w in _COLUMNS}
+        for f, col in self.cols.items():
+            new[f][: self.n] = col[: self.n]
+        self.cols = new
+
+
 @dataclass
 class _Topic:
     encoding: Encoding
     static: bool
     generic: MessageDecoder
     layouts: dict[int, list[tfcdr.Layout]] = field(default_factory=dict)
-    blocks: list[_Block] = field(default_factory=list)
+    provisional: list[_Block] = field(default_factory=list)  # kept whole while frames are awaited
+    store: _Store = field(default_factory=_Store)
     messages: int = 0
+    expected: int = 0  # messages the reader expects (0: unknown)
 
 
 class TfCollector:
@@ -143,6 +180,10 @@ class TfCollector:
     @property
     def topics(self) -> tuple[str, ...]:
         return tuple(self._topics)
+
+    def expect(self, topic: str, messages: int) -> None:
+        """The messages `topic` will have (e.g. from a file's summary): sizes its columns once."""
+        self._topics[topic].expected = messages
 
     def count(self, topic: str) -> int:
         """The messages of `topic` added so far."""
@@ -235,7 +276,24 @@ class TfCollector:
             block.trans[at], block.rot[at] = rows[:, :3], rows[:, 3:]
             if block.seq is not None and seq is not None:
                 block.seq[at] = np.repeat(seq[idx], len(cols))
-        t.blocks.append(block)
+        if self._awaiting:
+            t.provisional.append(block)
+            return
+        self._settle(t)
+        rows_per_message = len(block.stamp) / n
+        room = int(1.02 * rows_per_message * max(t.expected - t.messages, 0)) + len(block.stamp) + 4096
+        t.store.append(block, room)
+
+    def _settle(self, t: _Topic) -> None:
+        """The rows kept while frames were awaited, pruned now, into the store (ahead of later ones)."""
+        keep_ids = np.array(sorted(self.needed()), dtype=np.int32)
+        while t.provisional:
+            b = t.provisional.pop(0)
+            keep = np.isin(b.child, keep_ids)
+            self._dropped.update(b.child[~keep].tolist())
+            pruned = _Block(b.parent[keep], b.child[keep], b.stamp[keep], b.log[keep], b.trans[keep],
+                            b.rot[keep], None if b.seq is None else b.seq[keep])  # fmt: skip
+            t.store.append(pruned)
 
     @staticmethod
     def _values(stamps: I64, trans: F64, rot: F64) -> tuple[I64, F64]:
@@ -264,44 +322,35 @@ class TfCollector:
         needed = self.needed()
         if needed & self._dropped:
             return None
-        keep_ids = np.array(sorted(needed), dtype=np.int32)
-        plans = []
-        for name in order:  # rows kept while frames were awaited are pruned here
-            t = self._topics[name]
-            blocks, t.blocks = t.blocks, []
-            keeps = [np.isin(b.child, keep_ids) for b in blocks]
-            seqs = [b.seq[k] for b, k in zip(blocks, keeps, strict=True) if b.seq is not None]
-            seq = np.concatenate(seqs) if seqs else np.empty(0, np.int64)
-            sort = np.argsort(seq, kind="stable") if bool(np.any(np.diff(seq) < 0)) else None
-            for b in blocks:
-                b.seq = None
-            plans.append((t.static, blocks, keeps, sort))
-        total = sum(int(k.sum()) for _, _, keeps, _ in plans for k in keeps)
-        static = np.empty(total, dtype=bool)
-        out: dict[str, np.ndarray] = {}
-        # field by field, each block's field let go once copied: the peak is the blocks and one column
-        for f, dtype, width in _COLUMNS:
-            col = np.empty((total, *width), dtype=dtype)
-            at = 0
-            for is_static, blocks, keeps, sort in plans:
-                start = at
-                for block, keep in zip(blocks, keeps, strict=True):
-                    n = int(keep.sum())
-                    col[at : at + n] = getattr(block, f)[keep]
-                    setattr(block, f, None)
-                    at += n
-                static[start:at] = is_static
-                if sort is not None:  # rows in the generic path's message order (e.g. ROS 1 connections)
-                    col[start:at] = col[start:at][sort]
-            out[f] = col
-        return Transforms(tuple(self._ids), out["parent"], out["child"], out["stamp"], out["log"],
-                          out["trans"], out["rot"], static)  # fmt: skip
-
-
-_COLUMNS: tuple[tuple[str, Any, tuple[int, ...]], ...] = (
-    ("parent", np.int32, ()), ("child", np.int32, ()), ("stamp", np.int64, ()), ("log", np.int64, ()),
-    ("trans", np.float64, (3,)), ("rot", np.float64, (4,)),
-)  # fmt: skip
+        for name in order:
+            self._settle(self._topics[name])
+        if needed & self._dropped:
+            return None
+        stores = [(self._topics[name].static, self._topics[name].store) for name in order]
+        for _, st in stores:
+            key = st.cols.pop("seq", None)
+            if st.keyed and key is not None and bool(np.any(np.diff(key[: st.n]) < 0)):
+                sort = np.argsort(key[: st.n], kind="stable")  # rows in the generic path's message order
+                for col in st.cols.values():
+                    col[: st.n] = col[: st.n][sort]
+        total = sum(st.n for _, st in stores)
+        static = np.concatenate([np.full(st.n, is_static) for is_static, st in stores] or [np.empty(0, bool)])
+        # the first topic's columns (the big /tf, as the mapping lists it) take the others' rows in
+        # their spare room: the table is built without copying them
+        first = stores[0][1] if stores else None
+        if first is not None and first.cols and len(first.cols["stamp"]) >= total:
+            out, at, rest = first.cols, first.n, stores[1:]
+        else:
+            out, at, rest = {f: np.empty((total, *w), dtype=d) for f, d, w in _COLUMNS[:-1]}, 0, stores
+        for _, st in rest:
+            for f, col in out.items():
+                if st.n:
+                    col[at : at + st.n] = st.cols[f][: st.n]
+            at += st.n
+            st.cols = {}
+        cols = {f: out[f][:total] for f, _, _ in _COLUMNS[:-1]}
+        return Transforms(tuple(self._ids), cols["parent"], cols["child"], cols["stamp"], cols["log"],
+                          cols["trans"], cols["rot"], static)  # fmt: skip
 
 
 def transform_row(tr: Any) -> tuple[str, str, int, tuple[float, ...]]:

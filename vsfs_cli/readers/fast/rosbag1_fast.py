@@ -177,6 +177,9 @@ def _decode_chunks(
     entries = {cid: _entries(reader, positions, cid) for cid in conns}
     tf_entries = {cid: _entries(reader, positions, cid) for cid in tf_conns}
     tf_seq = _generic_order(tf_entries, tf_conns, positions)
+    if tf is not None:  # sizes its columns once
+        for topic in {c.topic for c in tf_conns.values()}:
+            tf.expect(topic, sum(len(tf_entries[c][2]) for c in tf_conns if tf_conns[c].topic == topic))
     pieces: dict[int, list[_Piece]] = {c: [] for c in conns}
     first: dict[int, _First] = {}
     failed: set[int] = set()
