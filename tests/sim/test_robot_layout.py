@@ -170,11 +170,15 @@ def test_simulate_writes_the_robot_layout(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     raw = read_log(log, ChannelParams())
     assert raw.transforms is not None
-    dynamic = ~raw.transforms.static
-    messages = len(np.unique(raw.transforms.log_ns[dynamic]))
-    assert int(dynamic.sum()) == 20 * messages
-    children = set(raw.transforms.child)
+    tf = raw.transforms
+    dynamic = ~tf.static
+    messages = len(np.unique(tf.log_ns[dynamic]))
+    edges = set(zip(tf.parent[dynamic].tolist(), tf.child[dynamic].tolist(), strict=True))
+    assert int(dynamic.sum()) == len(edges) * messages  # each message's kept transforms, every time
+    children = set(tf.names(tf.child))
     assert {"imu_link", "l_ft", "r_ft", "l_sole", "r_sole", *(f"l_{j}_link" for j in JOINTS[:2])} <= children
+    # the reader keeps only the chains the analysis may use: no arm, head or camera
+    assert not {c for c in children if any(w in c for w in ("arm", "hand", "head", "neck", "camera"))}
 
 
 @pytest.mark.slow

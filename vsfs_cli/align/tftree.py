@@ -38,8 +38,24 @@ def quat_mul(a: F64, b: F64) -> F64:
 def rotate(q: F64, v: F64) -> F64:
     """R(q) v for (N, 4) unit quaternions and (N, 3) vectors."""
     u, w = q[..., 1:], q[..., :1]
-    t = 2.0 * np.cross(u, v)
-    out: F64 = np.asarray(v + w * t + np.cross(u, t), dtype=np.float64)
+    t = 2.0 * cross(u, v)
+    out: F64 = np.asarray(v + w * t + cross(u, t), dtype=np.float64)
+    return out
+
+
+def cross(a: F64, b: F64) -> F64:
+    """np.cross of (..., 3) vectors, the same operations in the same order (so the same bits), without
+    its generic axis handling: a third of its time on (N, 3) arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    out = np.empty(shape, dtype=np.result_type(a, b))
+    np.multiply(a1, b2, out=out[..., 0])
+    out[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=out[..., 1])
+    out[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=out[..., 2])
+    out[..., 2] -= a1 * b0
     return out
 
 
@@ -55,15 +71,16 @@ class TfTree:
         stamps = tf.log_ns if use_log_time else tf.stamp_ns
         self.edges: dict[str, _Edge] = {}
         self.reparented: list[str] = []
-        rows: dict[str, list[int]] = {}
-        for i, child in enumerate(tf.child):
-            rows.setdefault(child, []).append(i)
-        for child, idx in rows.items():
-            parents = {tf.parent[i] for i in idx}
-            if len(parents) > 1:
+        by_child = np.argsort(tf.child, kind="stable")  # each child's rows, in the order read
+        cuts = np.flatnonzero(np.diff(tf.child[by_child])) + 1
+        groups = sorted(np.split(by_child, cuts), key=lambda g: int(g[0]))  # by first row, as read
+        for idx in groups if len(by_child) else ():
+            child = tf.frames[int(tf.child[idx[0]])]
+            parents = tf.parent[idx]
+            if bool(np.any(parents != parents[-1])):
                 self.reparented.append(child)
-            parent = tf.parent[idx[-1]]
-            sel = np.array([i for i in idx if tf.parent[i] == parent])
+            parent = int(parents[-1])
+            sel = idx[parents == parent]
             t = stamps[sel]
             static = tf.static[sel]
             if static.all():
@@ -78,7 +95,9 @@ class TfTree:
             flips = np.concatenate(
                 ([1.0], np.cumprod(np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1, 1)))
             )
-            self.edges[child] = _Edge(parent, t[keep], tf.translation[sel[keep]], q * flips[:, None])
+            self.edges[child] = _Edge(
+                tf.frames[parent], t[keep], tf.translation[sel[keep]], q * flips[:, None]
+            )
 
     def has(self, frame: str) -> bool:
         return frame in self.edges or any(e.parent == frame for e in self.edges.values())
