@@ -69,9 +69,8 @@ def test_the_readme_fused_sample_is_what_analyze_prints(tmp_path: Path, monkeypa
     """The fused sample: the physics scenario patch_single (simulated here, 5-10 s; the fast tests
     above cover the same lines)."""
     monkeypatch.chdir(tmp_path)
-    scenarios = ROOT / "benchmarks" / "physics" / "scenarios.toml"
     simulate = ["simulate", "walk.mcap", "--engine", "physics", "--scenario", "patch_single"]
-    made = CliRunner().invoke(app, [*simulate, "--scenarios", str(scenarios)])
+    made = CliRunner().invoke(app, simulate)  # the scenarios shipped with the package
     assert made.exit_code == 0, made.output
     assert _printed("walk.mcap", "--out", "o") == _readme_sample("vsfs analyze walk.mcap")
 
