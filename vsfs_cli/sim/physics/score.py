@@ -1,10 +1,25 @@
 """Scoring a detector against the physics bench's truth (numpy only; the bench and the tests use it).
 
+Strict (the truth as it is: events of >= 3 mm, truth.py):
 - Events match when they are on the same leg and overlap in time, each widened by `slack` (50 ms).
   Precision = matched detections / detections; recall = matched truth events / truth events.
 - Onset latency of a found truth event: the start of its earliest matching detection minus its own start.
 - Per-sample ROC AUC of a per-leg score (e.g. |F_slip|) against the per-sample slip label, both legs
   pooled: the probability that a slipping sample scores above a non-slipping one (ties count half).
+
+Tolerant (score_tolerant), for the label's edge: the truth's runs of slipping samples (in contact,
+faster than 2 cm/s, joined over < 30 ms) without its 3 mm cut, each with its distance:
+- a run of >= 2 mm (TOLERANT_MIN_DISTANCE_M) is required: missing it costs recall;
+- a run under 2 mm is minor motion, within the kinematics' noise: not required, and a detection that
+  matches only minor runs is neutral, neither true nor false (left out of precision);
+- a detection that matches no run at all is false: the foot never slid in contact there.
+
+How much of a slide is found and how well it is measured:
+- slip_time_coverage: per leg, the share of the truth events' slipping samples inside a detection;
+- split_events: truth events overlapped by two or more detections (a slide reported in pieces);
+- slide_errors: per matched slide, detected minus true distance and peak speed. Truth events and the
+  detections that match them form groups (a slide found in pieces, or two slides found as one, is one
+  group); a group's distances add up, its peak speed is the largest.
 """
 
 from __future__ import annotations
@@ -16,13 +31,20 @@ from dataclasses import dataclass
 import numpy as np
 
 SLACK_S = 0.05
+TOLERANT_MIN_DISTANCE_M = 0.002  # truth runs shorter than this are minor motion (kinematic noise)
+DISTANCE_TOLERANCE_M = 0.002  # the distance goal: within 2 mm or 15 %, whichever is larger
+DISTANCE_TOLERANCE_REL = 0.15
 
 
 @dataclass(frozen=True)
 class Event:
+    """A slip on one leg, times in s; distance and peak speed of the contact point (NaN: not known)."""
+
     leg: str
     start_s: float
     end_s: float
+    distance_m: float = math.nan
+    peak_speed_mps: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -73,6 +95,96 @@ def score_events(truth: Sequence[Event], detected: Sequence[Event], slack: float
         if starts:
             latencies.append(min(starts) - t.start_s)
     return EventScore(len(truth), len(detected), tp, len(latencies), tuple(latencies))
+
+
+@dataclass(frozen=True)
+class TolerantScore:
+    score: EventScore  # required runs against the detections that are not neutral
+    neutral: int  # detections that met only minor motion
+
+
+def score_tolerant(
+    runs: Sequence[Event],
+    detected: Sequence[Event],
+    slack: float = SLACK_S,
+    min_distance: float = TOLERANT_MIN_DISTANCE_M,
+) -> TolerantScore:
+    """The tolerant score (module docstring): `runs` are every slipping run of the truth, with distance_m."""
+    if any(math.isnan(r.distance_m) for r in runs):
+        raise ValueError("score_tolerant: every truth run needs its distance_m")
+    required = [r for r in runs if r.distance_m >= min_distance]
+    minor = [r for r in runs if r.distance_m < min_distance]
+
+    def neutral(d: Event) -> bool:
+        return not any(_overlap(d, r, slack) for r in required) and any(_overlap(d, m, slack) for m in minor)
+
+    counted = [d for d in detected if not neutral(d)]
+    return TolerantScore(score_events(required, counted, slack), len(detected) - len(counted))
+
+
+def slip_time_coverage(t_s: np.ndarray, slipping: np.ndarray, detected: Sequence[Event], leg: str) -> float:
+    """Share of one leg's slipping samples (times `t_s`, bool mask `slipping`) that lie inside one of its
+    detections, ends included; NaN when the leg never slips."""
+    t = np.asarray(t_s, dtype=float)[np.asarray(slipping, dtype=bool)]
+    if not len(t):
+        return math.nan
+    inside = np.zeros(len(t), dtype=bool)
+    for d in (d for d in detected if d.leg == leg):
+        inside |= (t >= d.start_s) & (t <= d.end_s)
+    return float(inside.mean())
+
+
+def split_events(truth: Sequence[Event], detected: Sequence[Event]) -> int:
+    """Truth events that two or more detections overlap (no slack: a neighbour's detection is not a piece)."""
+    return sum(sum(_overlap(d, t, 0.0) for d in detected) >= 2 for t in truth)
+
+
+@dataclass(frozen=True)
+class SlideError:
+    """One matched group (module docstring): its true distance and the detected-minus-true errors."""
+
+    truth_m: float
+    distance_error_m: float
+    peak_speed_error_mps: float
+
+    @property
+    def distance_ratio(self) -> float:
+        """|distance error| over what the goal allows (<= 1: within 2 mm or 15 %, whichever is larger)."""
+        allowed = max(DISTANCE_TOLERANCE_M, DISTANCE_TOLERANCE_REL * self.truth_m)
+        return abs(self.distance_error_m) / allowed
+
+
+def slide_errors(
+    truth: Sequence[Event], detected: Sequence[Event], slack: float = SLACK_S
+) -> list[SlideError]:
+    """Per group of truth events and the detections matching them, in the order of their first event.
+    NaN propagates: a detector that measures no distance (paper) gets NaN errors."""
+    group = list(range(len(truth)))  # union-find over truth events that share a detection
+
+    def root(i: int) -> int:
+        while group[i] != i:
+            i = group[i]
+        return i
+
+    hits = [[i for i, t in enumerate(truth) if _overlap(d, t, slack)] for d in detected]
+    for h in hits:
+        for i in h[1:]:
+            group[root(i)] = root(h[0])
+    members: dict[int, tuple[list[Event], list[Event]]] = {}
+    for i, t in enumerate(truth):
+        members.setdefault(root(i), ([], []))[0].append(t)
+    for d, h in zip(detected, hits, strict=True):
+        if h:
+            members[root(h[0])][1].append(d)
+    return [
+        SlideError(
+            sum(t.distance_m for t in ts),
+            sum(d.distance_m for d in ds) - sum(t.distance_m for t in ts),
+            float(np.max([d.peak_speed_mps for d in ds]) - np.max([t.peak_speed_mps for t in ts])),
+        )
+        for ts, ds in members.values()
+        if ds
+    ]
 
 
 def roc_auc(labels: np.ndarray, scores: np.ndarray) -> float:

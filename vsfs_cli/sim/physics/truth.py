@@ -4,7 +4,8 @@ A foot slips at a sample when it is in contact (the ground pushes it with more t
 weight) and the horizontal velocity of its material point at the centre of pressure exceeds
 SLIP_SPEED (2 cm/s). Events are runs of slipping samples, joined across gaps shorter than JOIN_GAP_S;
 an event must travel at least MIN_DISTANCE_M (touchdown chatter of a few samples and < 1 mm is not
-a slip anyone wants reported), and its phase is the support phase at its start.
+a slip anyone wants reported), and its phase is the support phase at its start. With min_distance=0
+slip_events gives every joined run, however short: the tolerant score (score.py) needs the minor ones.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ def _runs(flags: F64) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
 
 
-def slip_events(rec: Record) -> list[TruthEvent]:
+def slip_events(rec: Record, min_distance: float = MIN_DISTANCE_M) -> list[TruthEvent]:
     labels, speed = slip_labels(rec), speeds(rec)
     gap = round(JOIN_GAP_S / PERIOD_S)
     out = []
@@ -66,7 +67,7 @@ def slip_events(rec: Record) -> list[TruthEvent]:
         for a, b in joined:
             moving = labels[i, a:b]
             distance = float(np.sum(speed[i, a:b][moving]) * PERIOD_S)
-            if distance >= MIN_DISTANCE_M:
+            if distance >= min_distance:
                 both = bool(rec.contact[a, 0] and rec.contact[a, 1])
                 peak = float(speed[i, a:b][moving].max())
                 out.append(TruthEvent(leg, a, b, peak, distance, "double" if both else "single"))
