@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -133,3 +134,16 @@ def test_truth_without_its_distance_cut_keeps_every_run() -> None:
     assert [round(e.distance * 1000, 3) for e in slip_events(rec)] == [5.0]  # type: ignore[arg-type]
     runs = slip_events(rec, min_distance=0.0)  # type: ignore[arg-type]
     assert [(e.start, e.end, round(e.distance * 1000, 3)) for e in runs] == [(100, 110, 1.0), (200, 250, 5.0)]
+
+
+def test_same_events_as_must_name_a_scenario_of_the_file(tmp_path: Path) -> None:
+    from vsfs_cli.errors import ConfigError
+    from vsfs_cli.sim.physics.scenarios import load_scenarios
+
+    good = tmp_path / "good.toml"
+    good.write_text('[scenario.a]\nsteps = 2\n[scenario.b]\nsteps = 2\nsame_events_as = "a"\n')
+    assert load_scenarios(good)["b"].same_events_as == "a"
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[scenario.a]\nsteps = 2\n[scenario.b]\nsteps = 2\nsame_events_as = "c"\n')
+    with pytest.raises(ConfigError, match="same_events_as = 'c' names no scenario"):
+        load_scenarios(bad)

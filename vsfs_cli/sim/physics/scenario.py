@@ -68,7 +68,12 @@ class Scenario:
     publish_zmp: bool = True  # False: no /zmp, the analysis must build the CoP from TF and the wrenches
     seed: int = 0
     expect_slip: bool = True  # does the scenario mean to make a foot slide (the tests check it does)
-    tags: tuple[str, ...] = field(default_factory=tuple)
+    tags: tuple[str, ...] = field(
+        default_factory=tuple
+    )  # "micro": a micro-slip scenario (bench_fused's goals)
+    # another scenario of the file whose detected events this one must reproduce (e.g. its copy logged as
+    # /joint_states + URDF instead of /tf); bench_fused compares the two
+    same_events_as: str = ""
 
     def __post_init__(self) -> None:
         for name in ("mass", "mu", "step_width", "single_support", "double_support", "lift"):

@@ -59,7 +59,12 @@ def load_scenarios(path: Path | None = None) -> dict[str, Scenario]:
     tables = data.get("scenario")
     if not isinstance(tables, dict) or not tables:
         raise ConfigError(f"{where}: no [scenario.<name>] tables")
-    return {name: _build(name, t, where) for name, t in tables.items()}
+    scenarios = {name: _build(name, t, where) for name, t in tables.items()}
+    for name, scn in scenarios.items():
+        if scn.same_events_as and scn.same_events_as not in scenarios:
+            raise ConfigError(f"{where}: scenario {name}: same_events_as = {scn.same_events_as!r} names no "
+                              f"scenario of the file; scenarios: {', '.join(scenarios)}")  # fmt: skip
+    return scenarios
 
 
 def load_scenario(path: Path | None, name: str) -> Scenario:
