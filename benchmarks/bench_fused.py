@@ -1,8 +1,12 @@
 # ruff: noqa: E501  (tables are wide; en dashes mark "not measured")
-"""The fused detector's goals (issue 13), measured on the physics bench beside `--detector paper`.
+"""The fused detector's goals (issues 13 and 23), measured on the physics bench beside `--detector paper`.
 
     python benchmarks/bench_fused.py [--only clean,patch_one] [--formats mcap,ros1,ros2,csv]
                                      [--out DIR] [--no-results]
+
+Issue 23's goals (slide_goals.py: strict and tolerant F1, slip-time coverage, whole slides, distance and
+peak-speed errors per matched slide) come first; they go into RESULTS.md and, compact, into the README,
+between the fused-goals markers. Then issue 13's:
 
 Every scenario of vsfs_cli/sim/physics/scenarios.toml is simulated once, written in every format and run
 through `vsfs analyze --detector paper` and `--detector fused` (bench_physics.run_one). MCAP and the two
@@ -32,6 +36,7 @@ from pathlib import Path
 import bench_physics as bp
 import numpy as np
 import pandas as pd
+import slide_goals as sg
 
 from vsfs_cli.sim.physics import simulate_physics
 from vsfs_cli.sim.physics.logs import PhysicsSimulation
@@ -41,6 +46,7 @@ from vsfs_cli.sim.physics.score import on_truth_grid
 from vsfs_cli.sim.physics.truth import slip_labels, speeds
 
 START, END = "<!-- fused-goals:start -->", "<!-- fused-goals:end -->"
+README = bp.HERE.parent / "README.md"
 TF_FORMATS = ("mcap", "ros1", "ros2")
 MU_TOLERANCE = 0.03
 
@@ -50,6 +56,7 @@ class Measured:
     run: bp.Run
     speed_rms: float  # m/s, while sliding
     mu_errors: tuple[float, ...]  # per slipped stance with a mu_kinetic
+    slides: sg.Slides
 
     @property
     def mu_error(self) -> float:
@@ -97,7 +104,7 @@ def measure(sim: PhysicsSimulation, run: bp.Run) -> Measured:
         mu = ground_mu(sim, sim.record.cop[i, k, :2])
         if mu < sim.scenario.mu:  # on a patch
             mu_err.append(abs(float(s.mu_kinetic) - mu))
-    return Measured(run, rms, tuple(mu_err))
+    return Measured(run, rms, tuple(mu_err), sg.measure_slides(sim, run))
 
 
 def _f(x: float, digits: int = 2) -> str:
@@ -164,7 +171,9 @@ def verdicts(measured: list[Measured], no_slip: set[str]) -> list[str]:
         f"{sum(e <= MU_TOLERANCE for e in mu)} of {len(mu)} slipped patch stances within: "
         f"{met(bool(mu) and float(np.median(mu)) <= MU_TOLERANCE)}",
         f"- forces only (CSV), fused never worse than paper: {'worse on ' + ', '.join(worse) if worse else 'never worse'}: "
-        f"{met(not worse)}",
+        f"{met(not worse)}"
+        if any(f == "csv" for (_, f, _) in by)
+        else "- forces only (CSV), fused never worse than paper: not measured (no csv format in this run)",
     ]
 
 
@@ -201,31 +210,52 @@ def main() -> None:
         no_slip = {n for n, s in scenarios.items() if not s.expect_slip}
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                                 cwd=bp.HERE).stdout.strip()  # fmt: skip
+        slides = [m.slides for m in measured]
+        how = (f"`python benchmarks/bench_fused.py --formats {','.join(formats)}` at {commit}, {time.strftime('%Y-%m-%d')}; "
+               "one configuration (the defaults) for every scenario. ")  # fmt: skip
         lines = [
-            "## The fused detector's goals (issue 13)",
+            "## The fused detector's goals (issues 13 and 23)",
             "",
-            f"`python benchmarks/bench_fused.py` at {commit}, {time.strftime('%Y-%m-%d')}; formats {', '.join(formats)}; "
-            "one configuration (the defaults) for every scenario. F1 over the TF logs is given as the range over "
-            "MCAP, ROS 1 and ROS 2 (identical inputs, so nearly always one value); false events, latency and "
-            "speed RMS are the worst of the three. CSV logs carry no TF: the forces-only column.",
+            f"{how}Issue 23's goals first. Strict F1: the truth's events (>= 3 mm), a detection matching one on "
+            "the same leg with 50 ms slack. Tolerant F1: the truth's slipping runs of >= 2 mm are required, a detection "
+            "that meets only smaller motion is neutral (the neutral column), a false one is where the foot never slid "
+            "in contact (vsfs_cli/sim/physics/score.py). Coverage: the share of the truth events' slipping samples "
+            "inside a detection, per leg. Distance error: per matched slide (truth events and the detections matching "
+            "them, pieces added up), |detected - truth| distance_m, with how many are within 2 mm or 15 %. Peak-speed "
+            "RMS: of detected - truth peak speed over those slides. False events (strict): detections matching no "
+            "truth event. Split slides: truth events covered by two or more detections. A range a–b: the formats "
+            "differ; counts are the worst format.",
+            "",
+            *sg.goals_table(slides, scenarios),
+            "",
+            "Goals (issue 23):",
+            "",
+            *sg.verdicts(slides, scenarios),
+            "- speed, whatever the kinematics source: not measured by this bench (see the robot-log sections)",
+            "",
+            "Issue 13's goals, same runs:",
             "",
             *goals_table(measured, no_slip, sims),
-            "",
-            "Goals:",
             "",
             *verdicts(measured, no_slip),
         ]
         text = "\n".join(lines)
         print(text)
         if not args.no_results:
-            old = bp.RESULTS.read_text(encoding="utf-8") if bp.RESULTS.exists() else ""
-            block = f"{START}\n{text}\n{END}"
-            new = (old[: old.index(START)] + block + old[old.index(END) + len(END) :]) if START in old else (
-                old.rstrip("\n") + "\n\n" + block + "\n")  # fmt: skip
-            tmp_path = bp.RESULTS.with_suffix(".md.tmp")
-            tmp_path.write_text(new, encoding="utf-8")
-            tmp_path.replace(bp.RESULTS)
-            print(f"wrote {bp.RESULTS}")
+            bp.write_between(bp.RESULTS, START, END, text)
+            compact = [
+                f"{how}Strict F1 against the truth's >= 3 mm events; tolerant F1 where slides under 2 mm are not "
+                "required and a detection is false only where the foot never slid in contact; coverage: the share of "
+                "slip time inside a detection, per leg; errors per matched slide (benchmarks/RESULTS.md has the full "
+                "table and its definitions):",
+                "",
+                *sg.goals_table(slides, scenarios, compact=True),
+                "",
+                *sg.verdicts(slides, scenarios),
+            ]
+            if not args.only:  # the README shows the whole bench only
+                bp.write_between(README, START, END, "\n".join(compact))
+            print(f"wrote {bp.RESULTS}" + ("" if args.only else f" and {README}"))
 
 
 if __name__ == "__main__":

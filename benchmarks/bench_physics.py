@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,7 +34,8 @@ from vsfs_cli.sim.physics import simulate_physics, write_physics
 from vsfs_cli.sim.physics.logs import PhysicsSimulation
 from vsfs_cli.sim.physics.scenarios import load_scenarios
 from vsfs_cli.sim.physics.score import Event, EventScore, on_truth_grid, roc_auc, score_events
-from vsfs_cli.sim.physics.truth import slip_labels
+from vsfs_cli.sim.physics.truth import TruthEvent, slip_labels
+from vsfs_cli.writers.atomic import atomic_write
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "RESULTS.md"
@@ -66,11 +68,15 @@ def analyze_has_detector() -> bool:
 
 
 def read_events(path: Path, t0_ns: int) -> list[Event]:
+    """events.csv as score.Events, times from t0_ns; distance and peak speed NaN where it has none."""
     table = pd.read_csv(path)
+    nan = pd.Series(math.nan, index=table.index)
+    dist, speed = table.get("distance_m", nan), table.get("peak_speed_mps", nan)
     return [
-        Event(str(r.leg), (int(r.start_stamp_ns) - t0_ns) / 1e9, (int(r.end_stamp_ns) - t0_ns) / 1e9)
-        for r in table.itertuples()
-    ]
+        Event(str(r.leg), (int(r.start_stamp_ns) - t0_ns) / 1e9, (int(r.end_stamp_ns) - t0_ns) / 1e9,
+              float(d), float(v))
+        for r, d, v in zip(table.itertuples(), dist, speed, strict=True)
+    ]  # fmt: skip
 
 
 def slip_magnitude(slip_csv: Path, truth_ns: np.ndarray) -> np.ndarray:
@@ -101,7 +107,7 @@ def run_one(sim: PhysicsSimulation, fmt: str, detector: str, root: Path, pass_de
     if done.returncode != 0:
         raise SystemExit(f"vsfs analyze failed on {log}: {done.stderr.strip()}")
     t0 = int(sim.stamp_ns[0])
-    truth = [Event(e.leg, e.start / 1000, e.end / 1000) for e in sim.events]
+    truth = truth_events(sim.events)
     detected = read_events(out / f"{log.name if not suffix else log.stem}.events.csv", t0)
     slip_csv = out / f"{log.name if not suffix else log.stem}.slip.csv"
     mag = slip_magnitude(slip_csv, sim.stamp_ns)
@@ -110,6 +116,11 @@ def run_one(sim: PhysicsSimulation, fmt: str, detector: str, root: Path, pass_de
     return Run(
         name, fmt, detector, score_events(truth, detected), roc_auc(labels[ok], mag[ok]), elapsed, slip_csv
     )
+
+
+def truth_events(events: Iterable[TruthEvent]) -> list[Event]:
+    """Truth events (1 ms sample indices) as score.Events, times from the log's first sample."""
+    return [Event(e.leg, e.start / 1000, e.end / 1000, e.distance, e.peak_speed) for e in events]
 
 
 def _f(x: float, digits: int = 2) -> str:
@@ -247,16 +258,20 @@ def phase_table(runs: list[Run], sims: dict[str, PhysicsSimulation], detector: s
     return lines
 
 
-def write_results(text: str) -> None:
-    old = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else ""
-    block = f"{START}\n{text}\n{END}"
-    if START in old and END in old:
-        new = old[: old.index(START)] + block + old[old.index(END) + len(END) :]
+def write_between(path: Path, start: str, end: str, text: str) -> None:
+    """Replace what lies between the markers in `path` (appended when they are missing), atomically."""
+    old = path.read_text(encoding="utf-8") if path.exists() else ""
+    block = f"{start}\n{text}\n{end}"
+    if start in old and end in old:
+        new = old[: old.index(start)] + block + old[old.index(end) + len(end) :]
     else:
         new = old.rstrip("\n") + "\n\n" + block + "\n"
-    tmp = RESULTS.with_suffix(".md.tmp")
-    tmp.write_text(new, encoding="utf-8")
-    tmp.replace(RESULTS)
+    with atomic_write(path, encoding="utf-8") as f:
+        f.write(new)
+
+
+def write_results(text: str) -> None:
+    write_between(RESULTS, START, END, text)
 
 
 def main() -> None:

@@ -147,3 +147,25 @@ def test_same_events_as_must_name_a_scenario_of_the_file(tmp_path: Path) -> None
     bad.write_text('[scenario.a]\nsteps = 2\n[scenario.b]\nsteps = 2\nsame_events_as = "c"\n')
     with pytest.raises(ConfigError, match="same_events_as = 'c' names no scenario"):
         load_scenarios(bad)
+
+
+def test_same_events_needs_each_legs_events_within_the_tolerance() -> None:
+    from vsfs_cli.sim.physics.score import same_events
+
+    a = [Event(L, 1.0, 1.2), Event(R, 2.0, 2.3), Event(L, 4.0, 4.1)]
+    assert same_events(a, [Event(L, 4.004, 4.1), Event(R, 2.0, 2.303), Event(L, 1.0, 1.2)])
+    assert not same_events(a, [Event(L, 1.0, 1.2), Event(R, 2.0, 2.3), Event(L, 4.0, 4.107)])  # 7 ms
+    assert not same_events(a, a[:2])  # one missing
+    assert not same_events(a, [Event(L, 1.0, 1.2), Event(L, 2.0, 2.3), Event(L, 4.0, 4.1)])  # other leg
+    assert same_events([], [])
+
+
+def test_a_higher_required_distance_makes_the_runs_below_it_minor() -> None:
+    runs = [run(L, 1.0, 1.2, 40), run(L, 3.0, 3.1, 2.5)]
+    detected = [Event(L, 1.0, 1.1), Event(L, 3.0, 3.1)]
+    at_2 = score_tolerant(runs, detected)  # the 2.5 mm run is required and found
+    assert (at_2.score.truth, at_2.score.true_positives, at_2.neutral) == (2, 2, 0)
+    at_3 = score_tolerant(runs, detected, min_distance=3 * MM)  # now minor: its detection is neutral
+    assert (at_3.score.truth, at_3.score.true_positives, at_3.neutral, at_3.score.f1) == (1, 1, 1, 1.0)
+    missed = score_tolerant(runs, detected[:1], min_distance=3 * MM)
+    assert missed.score.recall == 1.0

@@ -9,10 +9,15 @@ Strict (the truth as it is: events of >= 3 mm, truth.py):
 
 Tolerant (score_tolerant), for the label's edge: the truth's runs of slipping samples (in contact,
 faster than 2 cm/s, joined over < 30 ms) without its 3 mm cut, each with its distance:
-- a run of >= 2 mm (TOLERANT_MIN_DISTANCE_M) is required: missing it costs recall;
-- a run under 2 mm is minor motion, within the kinematics' noise: not required, and a detection that
-  matches only minor runs is neutral, neither true nor false (left out of precision);
+- a run of at least `min_distance` is required: missing it costs recall. The default, 2 mm
+  (TOLERANT_MIN_DISTANCE_M): motion under 2 mm is within the kinematics' noise. The bench
+  (benchmarks/slide_goals.py) passes the larger of 2 mm and the truth's own cut (truth.MIN_DISTANCE_M,
+  3 mm), so that the tolerant score is never stricter than the strict one; the micro-slip goal's recall
+  ("of the >= 2 mm creeps") uses 2 mm itself;
+- a run under `min_distance` is minor motion: not required, and a detection that matches only minor
+  runs is neutral, neither true nor false (left out of precision);
 - a detection that matches no run at all is false: the foot never slid in contact there.
+Matching is the strict one's (same leg, 50 ms slack).
 
 How much of a slide is found and how well it is measured:
 - slip_time_coverage: per leg, the share of the truth events' slipping samples inside a detection;
@@ -185,6 +190,20 @@ def slide_errors(
         for ts, ds in members.values()
         if ds
     ]
+
+
+def same_events(a: Sequence[Event], b: Sequence[Event], tolerance_s: float = 0.005) -> bool:
+    """Do two detections of one recording agree: as many events per leg, in order each starting and
+    ending within `tolerance_s` of its counterpart?"""
+    for leg in {e.leg for e in (*a, *b)}:
+        ea = sorted((e for e in a if e.leg == leg), key=lambda e: e.start_s)
+        eb = sorted((e for e in b if e.leg == leg), key=lambda e: e.start_s)
+        if len(ea) != len(eb):
+            return False
+        for x, y in zip(ea, eb, strict=True):
+            if abs(x.start_s - y.start_s) > tolerance_s or abs(x.end_s - y.end_s) > tolerance_s:
+                return False
+    return True
 
 
 def roc_auc(labels: np.ndarray, scores: np.ndarray) -> float:

@@ -1,0 +1,238 @@
+# ruff: noqa: E501  (tables are wide; en dashes mark "not measured")
+"""Issue 23's goals from bench_fused's runs: whole slides, measured slides, scoring at the label's edge.
+
+Per run (scenario, format, detector), from sim.physics.score:
+- strict F1 (the truth's >= 3 mm events) and tolerant F1 (runs of >= 2 mm required, detections that meet
+  only smaller motion neutral, false only where the foot never slid in contact);
+- slip-time coverage per leg: the share of the truth events' slipping samples inside a detection;
+- whole slides: truth events split into several detections, onset delay of the first detection;
+- per matched slide, distance and peak-speed errors (detected minus truth).
+Scenarios fall into groups by their keys (scenarios.toml): no slip (expect_slip = false), micro-slip
+(tag "micro", or a name starting micro / creep), slip (the rest); `same_events_as` pairs a scenario with
+the one whose events it must reproduce.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import bench_physics as bp
+import numpy as np
+
+from vsfs_cli.sim.physics.logs import PhysicsSimulation
+from vsfs_cli.sim.physics.scenario import Scenario
+from vsfs_cli.sim.physics.score import (
+    TOLERANT_MIN_DISTANCE_M,
+    Event,
+    EventScore,
+    SlideError,
+    TolerantScore,
+    same_events,
+    score_events,
+    score_tolerant,
+    slide_errors,
+    slip_time_coverage,
+    split_events,
+)
+from vsfs_cli.sim.physics.truth import LEGS, MIN_DISTANCE_M, slip_events, slip_labels
+
+GROUPS = ("slip", "micro", "no slip")
+# the tolerant F1 requires the truth's own events (>= 3 mm today, never under 2 mm): never stricter than the
+# strict F1; the micro-slip goal counts the creeps of >= 2 mm
+REQUIRED_M = max(TOLERANT_MIN_DISTANCE_M, MIN_DISTANCE_M)
+F1_GOAL, COVERAGE_GOAL, MICRO_RECALL_GOAL, SPEED_RMS_GOAL = 0.95, 0.9, 0.8, 0.02
+
+
+def goal_group(scn: Scenario) -> str:
+    if not scn.expect_slip:
+        return "no slip"
+    return "micro" if "micro" in scn.tags or scn.name.startswith(("micro", "creep")) else "slip"
+
+
+@dataclass(frozen=True)
+class Slides:
+    scenario: str
+    fmt: str
+    detector: str
+    strict: EventScore
+    tolerant: TolerantScore  # runs of >= REQUIRED_M required
+    creeps: TolerantScore  # runs of >= 2 mm required (the micro-slip goal)
+    coverage: tuple[float, float]  # left, right; NaN: that leg never slips
+    splits: int
+    onsets_double_s: tuple[float, ...]  # onset delays of the found slides that start in double support
+    errors: tuple[SlideError, ...]
+    detected: tuple[Event, ...]
+
+
+def measure_slides(sim: PhysicsSimulation, run: bp.Run) -> Slides:
+    events_csv = run.slip_csv.with_name(run.slip_csv.name.replace(".slip.csv", ".events.csv"))
+    detected = bp.read_events(events_csv, int(sim.stamp_ns[0]))
+    truth = bp.truth_events(sim.events)
+    runs = bp.truth_events(slip_events(sim.record, min_distance=0.0))
+    labels = slip_labels(sim.record)
+    in_event = np.zeros_like(labels)
+    for e in sim.events:
+        in_event[LEGS.index(e.leg), e.start : e.end] = True
+    t_s = np.arange(labels.shape[1]) / 1000
+    cover = [slip_time_coverage(t_s, labels[i] & in_event[i], detected, leg) for i, leg in enumerate(LEGS)]
+    double = [x for e, t in zip(sim.events, truth, strict=True) if e.phase == "double"
+              for x in score_events([t], detected).latencies_s]  # fmt: skip
+    return Slides(run.scenario, run.fmt, run.detector, score_events(truth, detected),
+                  score_tolerant(runs, detected, min_distance=REQUIRED_M), score_tolerant(runs, detected),
+                  (cover[0], cover[1]), split_events(truth, detected),
+                  tuple(double), tuple(slide_errors(truth, detected)), tuple(detected))  # fmt: skip
+
+
+def _f(x: float, digits: int = 2) -> str:
+    return "–" if math.isnan(x) else f"{x:.{digits}f}"
+
+
+def span(values: list[float], digits: int = 2) -> str:
+    """One value, or the range over the formats when they differ at this rounding."""
+    shown = sorted({_f(v, digits) for v in values}, key=lambda c: math.inf if c == "–" else float(c))
+    return shown[0] if len(shown) == 1 else f"{shown[0]}–{shown[-1]}"
+
+
+def _median(xs: list[float]) -> float:
+    return float(np.median(xs)) if xs else math.nan
+
+
+def _rms(xs: list[float]) -> float:
+    return float(np.sqrt(np.mean(np.square(xs)))) if xs else math.nan
+
+
+def _met(ok: bool) -> str:
+    return "met" if ok else "NOT met"
+
+
+def worst(runs: list[Slides], value: Callable[[Slides], list[float]], goal: float) -> tuple[str, bool]:
+    """The lowest value over the runs (NaN left out), where it is, and how many reach the goal."""
+    vals = [(v, f"{r.scenario} {r.fmt}") for r in runs for v in value(r) if not math.isnan(v)]
+    if not vals:
+        return "not measured", False
+    low = min(vals)
+    ok = sum(v >= goal for v, _ in vals)
+    return f"worst {_f(low[0])} ({low[1]}), {ok} of {len(vals)} at or above", low[0] >= goal
+
+
+def _pooled(scores: list[EventScore]) -> EventScore:
+    return EventScore(sum(s.truth for s in scores), sum(s.detected for s in scores),
+                      sum(s.true_positives for s in scores), sum(s.found for s in scores),
+                      tuple(x for s in scores for x in s.latencies_s))  # fmt: skip
+
+
+def ordered(scenarios: dict[str, Scenario]) -> list[str]:
+    """Scenario names by goal group (slip, micro, no slip), file order within a group."""
+    return sorted(scenarios, key=lambda n: GROUPS.index(goal_group(scenarios[n])))
+
+
+def goals_table(slides: list[Slides], scenarios: dict[str, Scenario], compact: bool = False) -> list[str]:
+    by: dict[str, list[Slides]] = {}
+    for s in slides:
+        if s.detector == "fused":
+            by.setdefault(s.scenario, []).append(s)
+    paper = {(s.scenario, s.fmt): s for s in slides if s.detector == "paper"}
+    cols = ["scenario", "paper F1", "strict F1", "tolerant F1", "coverage L / R", "distance error median mm",
+            "peak-speed RMS cm/s", "false events (strict)"]  # fmt: skip
+    if not compact:
+        cols[1:1] = ["truth events (>= 2 mm runs)"]
+        cols[4:4] = ["neutral"]
+        cols += ["split slides", "onset median / worst ms"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for name in ordered(scenarios):
+        runs = by.get(name, [])
+        if not runs:
+            continue
+        group = goal_group(scenarios[name])
+        errs = [list(r.errors) for r in runs]
+        dist = span([_median([1000 * abs(e.distance_error_m) for e in es]) for es in errs], 1)
+        within = min((sum(e.distance_ratio <= 1 for e in es), len(es)) for es in errs)
+        cells = [
+            name + ("" if group == "slip" else f" ({group})"),
+            span([paper[name, r.fmt].strict.f1 if (name, r.fmt) in paper else math.nan for r in runs]),
+            span([r.strict.f1 for r in runs]),
+            span([r.tolerant.score.f1 for r in runs]),
+            f"{span([r.coverage[0] for r in runs])} / {span([r.coverage[1] for r in runs])}",
+            dist + ("" if compact or not within[1] else f" ({within[0]} of {within[1]} within)"),
+            span([100 * _rms([e.peak_speed_error_mps for e in es]) for es in errs], 1),
+            str(max(r.strict.false_events for r in runs)),
+        ]
+        if not compact:
+            cells[1:1] = [f"{runs[0].strict.truth} ({runs[0].creeps.score.truth})"]
+            cells[4:4] = [str(max(r.tolerant.neutral for r in runs))]
+            worst = max(r.strict.worst_latency_s for r in runs)
+            cells += [str(max(r.splits for r in runs)),
+                      f"{span([1000 * r.strict.median_latency_s for r in runs], 0)} / {_f(1000 * worst, 0)}"]  # fmt: skip
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def verdicts(slides: list[Slides], scenarios: dict[str, Scenario]) -> list[str]:
+    fused = [s for s in slides if s.detector == "fused"]
+    group = {n: goal_group(s) for n, s in scenarios.items()}
+    slip = [s for s in fused if group[s.scenario] == "slip"]
+    micro = [s for s in fused if group[s.scenario] == "micro"]
+    still = [s for s in fused if group[s.scenario] == "no slip"]
+    met = _met
+    tolerant, tolerant_ok = worst(slip, lambda r: [r.tolerant.score.f1], F1_GOAL)
+    strict, _ = worst(slip, lambda r: [r.strict.f1], F1_GOAL)
+    cover, cover_ok = worst(slip, lambda r: list(r.coverage), COVERAGE_GOAL)
+    out = [
+        f"- tolerant F1 >= {F1_GOAL} on every slip scenario: {tolerant}: {met(tolerant_ok)} (strict F1: {strict})",
+        f"- slip-time coverage >= {COVERAGE_GOAL} per leg on every slip scenario (legs that slip): {cover}: {met(cover_ok)}",
+    ]
+    events = sum(s.strict.detected for s in still)
+    named = sorted({f"{s.scenario} {s.fmt}" for s in still if s.strict.detected})
+    out.append(f"- no-slip scenarios, 0 events (strict): {events} over {len(still)} runs"
+               f"{' (' + ', '.join(named) + ')' if named else ''}: {met(events == 0)}")  # fmt: skip
+    if micro:
+        pooled = _pooled([s.creeps.score for s in micro])
+        false = sum(s.creeps.score.false_events for s in micro)
+        ok = pooled.recall >= MICRO_RECALL_GOAL and false == 0
+        out.append(f"- micro-slip scenarios, recall >= {MICRO_RECALL_GOAL} of the >= 2 mm creeps with 0 false events: "
+                   f"recall {_f(pooled.recall)} ({pooled.found} of {pooled.truth}), false events {false} tolerant / "
+                   f"{sum(s.strict.false_events for s in micro)} strict: {met(ok)}")  # fmt: skip
+    else:
+        out.append(
+            '- micro-slip scenarios: not measured, none in the scenario file (tag "micro" or a name micro* / creep*)'
+        )
+    errs = [e for s in slip + micro for e in s.errors]
+    ratio = _median([e.distance_ratio for e in errs])
+    out.append(f"- distance error per matched slide, median within 2 mm or 15 % (whichever is larger): median |error| "
+               f"{_f(_median([1000 * abs(e.distance_error_m) for e in errs]), 1)} mm, "
+               f"{_f(_median([100 * abs(e.distance_error_m) / e.truth_m for e in errs]), 0)} % of the slide, "
+               f"{sum(e.distance_ratio <= 1 for e in errs)} of {len(errs)} slides within: {met(ratio <= 1)}")  # fmt: skip
+    rms = _rms([e.peak_speed_error_mps for e in errs])
+    out.append(f"- peak-speed error RMS <= {100 * SPEED_RMS_GOAL:.0f} cm/s: {_f(100 * rms, 1)} cm/s over {len(errs)} "
+               f"slides: {met(rms <= SPEED_RMS_GOAL)}")  # fmt: skip
+    out.append(same_events_line(fused, scenarios))
+    double = [x for s in slip for x in s.onsets_double_s]
+    split = [f"{s.scenario} {s.fmt} ({s.splits})" for s in slip + micro if s.splits]
+    out.append(f"- whole slides (item 4, measured, no goal of its own): truth events split into several detections: "
+               f"{sum(s.splits for s in slip + micro)} over {len(slip + micro)} runs{': ' + ', '.join(split) if split else ''}; "
+               f"onset delay of the first detection, slides starting in double support: median "
+               f"{_f(1000 * _median(double), 0)} ms, worst {_f(1000 * max(double, default=math.nan), 0)} ms ({len(double)} found)")  # fmt: skip
+    return out
+
+
+def same_events_line(fused: list[Slides], scenarios: dict[str, Scenario]) -> str:
+    pairs = [(n, s.same_events_as) for n, s in scenarios.items() if s.same_events_as]
+    if not pairs:
+        return ("- joint_states + URDF logs give the same events as the TF logs: not measured, no scenario declares "
+                "same_events_as")  # fmt: skip
+    by = {(s.scenario, s.fmt): s for s in fused}
+    parts, ok = [], True
+    for name, twin in pairs:
+        same = [
+            same_events(by[name, f].detected, by[twin, f].detected)
+            for (n, f) in by
+            if n == name and (twin, f) in by
+        ]
+        parts.append(
+            f"{name} vs {twin}: " + (f"same in {sum(same)} of {len(same)} formats" if same else "not run")
+        )
+        ok = ok and bool(same) and all(same)
+    return (f"- joint_states + URDF logs give the same events as the TF logs (starts and ends within 5 ms): "
+            f"{'; '.join(parts)}: {_met(ok)}")  # fmt: skip
