@@ -216,15 +216,7 @@ def main() -> None:
         lines = [
             "## The fused detector's goals (issues 13 and 23)",
             "",
-            f"{how}Issue 23's goals first. Strict F1: the truth's events (>= 3 mm), a detection matching one on "
-            "the same leg with 50 ms slack. Tolerant F1: the truth's slipping runs of >= 2 mm are required, a detection "
-            "that meets only smaller motion is neutral (the neutral column), a false one is where the foot never slid "
-            "in contact (vsfs_cli/sim/physics/score.py). Coverage: the share of the truth events' slipping samples "
-            "inside a detection, per leg. Distance error: per matched slide (truth events and the detections matching "
-            "them, pieces added up), |detected - truth| distance_m, with how many are within 2 mm or 15 %. Peak-speed "
-            "RMS: of detected - truth peak speed over those slides. False events (strict): detections matching no "
-            "truth event. Split slides: truth events covered by two or more detections. A range a–b: the formats "
-            "differ; counts are the worst format.",
+            f"{how}Issue 23's goals first. {sg.DEFINITIONS}",
             "",
             *sg.goals_table(slides, scenarios),
             "",
@@ -244,10 +236,7 @@ def main() -> None:
         if not args.no_results:
             bp.write_between(bp.RESULTS, START, END, text)
             compact = [
-                f"{how}Strict F1 against the truth's >= 3 mm events; tolerant F1 where slides under 2 mm are not "
-                "required and a detection is false only where the foot never slid in contact; coverage: the share of "
-                "slip time inside a detection, per leg; errors per matched slide (benchmarks/RESULTS.md has the full "
-                "table and its definitions):",
+                f"{how}{sg.COMPACT_DEFINITIONS}",
                 "",
                 *sg.goals_table(slides, scenarios, compact=True),
                 "",

@@ -6,10 +6,10 @@ against the contact-point-velocity truth.
                                        [--formats mcap,ros1,ros2,csv] [--out DIR] [--no-results]
 
 Per scenario, format and detector: truth and detected events, precision / recall / F1 (same leg,
-overlapping with 50 ms slack), median and worst onset latency, the per-sample ROC AUC of the per-leg
-|F_slip| against the slip label, and the false events. Then, from the MCAP runs, what |F_slip| does on
-a sliding foot in single versus double support. Tables are printed and written into
-benchmarks/RESULTS.md between the physics-bench markers.
+overlapping with 50 ms slack), the tolerant F1 (sim.physics.score), median and worst onset latency, the
+per-sample ROC AUC of the per-leg |F_slip| against the slip label, and the false events. Then, from the
+MCAP runs, what |F_slip| does on a sliding foot in single versus double support. Tables are printed and
+written into benchmarks/RESULTS.md between the physics-bench markers.
 
 `--detector` is passed to `vsfs analyze` when it has that option; without it only `paper` (today's
 detector, §1 of the design) can run, and the others are reported as not available.
@@ -33,13 +33,25 @@ import pandas as pd
 from vsfs_cli.sim.physics import simulate_physics, write_physics
 from vsfs_cli.sim.physics.logs import PhysicsSimulation
 from vsfs_cli.sim.physics.scenarios import load_scenarios
-from vsfs_cli.sim.physics.score import Event, EventScore, on_truth_grid, roc_auc, score_events
-from vsfs_cli.sim.physics.truth import TruthEvent, slip_labels
+from vsfs_cli.sim.physics.score import (
+    TOLERANT_MIN_DISTANCE_M,
+    Event,
+    EventScore,
+    TolerantScore,
+    on_truth_grid,
+    roc_auc,
+    score_events,
+    score_tolerant,
+)
+from vsfs_cli.sim.physics.truth import MIN_DISTANCE_M, TruthEvent, slip_events, slip_labels
 from vsfs_cli.writers.atomic import atomic_write
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "RESULTS.md"
 START, END = "<!-- physics-bench:start -->", "<!-- physics-bench:end -->"
+# the tolerant F1 requires the truth's own events (>= 3 mm today, never under 2 mm), so it is never stricter
+# than the strict F1; detections that meet only smaller slipping runs are neutral (score.py)
+TOLERANT_REQUIRED_M = max(TOLERANT_MIN_DISTANCE_M, MIN_DISTANCE_M)
 # name -> (sim.logfiles format, file name suffix; "" = a ROS 2 bag directory)
 FORMATS = {
     "mcap": ("mcap", ".mcap"),
@@ -55,6 +67,7 @@ class Run:
     fmt: str
     detector: str
     score: EventScore
+    tolerant: TolerantScore  # truth runs of >= TOLERANT_REQUIRED_M required (score.py)
     auc: float
     analyze_s: float
     slip_csv: Path
@@ -113,9 +126,10 @@ def run_one(sim: PhysicsSimulation, fmt: str, detector: str, root: Path, pass_de
     mag = slip_magnitude(slip_csv, sim.stamp_ns)
     labels = slip_labels(sim.record)
     ok = ~np.isnan(mag)
-    return Run(
-        name, fmt, detector, score_events(truth, detected), roc_auc(labels[ok], mag[ok]), elapsed, slip_csv
-    )
+    runs = truth_events(slip_events(sim.record, min_distance=0.0))
+    tolerant = score_tolerant(runs, detected, min_distance=TOLERANT_REQUIRED_M)
+    return Run(name, fmt, detector, score_events(truth, detected), tolerant, roc_auc(labels[ok], mag[ok]),
+               elapsed, slip_csv)  # fmt: skip
 
 
 def truth_events(events: Iterable[TruthEvent]) -> list[Event]:
@@ -163,7 +177,7 @@ def scenario_table(sims: dict[str, PhysicsSimulation]) -> list[str]:
 
 def detector_table(runs: list[Run], detector: str, no_slip: set[str]) -> list[str]:
     lines = [f"Detector `{detector}`:", ""]
-    lines += _header("scenario", "format", "truth", "detected", "precision", "recall", "F1",
+    lines += _header("scenario", "format", "truth", "detected", "precision", "recall", "F1", "tolerant F1",
                      "onset median / worst ms", "AUC", "false events", "analyze s")  # fmt: skip
     for r in (r for r in runs if r.detector == detector):
         s = r.score
@@ -178,6 +192,7 @@ def detector_table(runs: list[Run], detector: str, no_slip: set[str]) -> list[st
                 _f(s.precision),
                 _f(s.recall),
                 _f(s.f1),
+                _f(r.tolerant.score.f1),
                 onset,
                 _f(r.auc),
                 s.false_events,

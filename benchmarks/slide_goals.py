@@ -24,7 +24,6 @@ import numpy as np
 from vsfs_cli.sim.physics.logs import PhysicsSimulation
 from vsfs_cli.sim.physics.scenario import Scenario
 from vsfs_cli.sim.physics.score import (
-    TOLERANT_MIN_DISTANCE_M,
     Event,
     EventScore,
     SlideError,
@@ -35,13 +34,30 @@ from vsfs_cli.sim.physics.score import (
     slide_errors,
     slip_time_coverage,
     split_events,
+    uncovered_slip_time,
 )
-from vsfs_cli.sim.physics.truth import LEGS, MIN_DISTANCE_M, slip_events, slip_labels
+from vsfs_cli.sim.physics.truth import LEGS, slip_events, slip_labels
 
+DEFINITIONS = (
+    "Strict F1: the truth's events (>= 3 mm), a detection matching one on the same leg with 50 ms slack. "
+    "Tolerant F1: the same events are required (never under 2 mm); a detection that meets only smaller slipping "
+    "runs is neutral (the neutral column), a false one is where the foot never slid in contact "
+    "(vsfs_cli/sim/physics/score.py). In brackets beside the truth events: the slipping runs of >= 2 mm, which "
+    "the micro-slip goal counts. Coverage: the share of the truth events' slipping samples inside a detection, "
+    "per leg. Distance error: per matched slide (truth events and the detections matching them, pieces added "
+    "up), |detected - truth| distance_m, and how many are within 2 mm or 15 %, whichever is larger. Peak-speed "
+    "RMS: of detected - truth peak speed over those slides. False events (strict): detections matching no truth "
+    "event. Split slides: truth events overlapped by two or more detections. Uncovered slip time: in missed "
+    "slides, before a slide's first detection, after it. A range a–b: the formats differ; counts are the "
+    "worst format."
+)
+COMPACT_DEFINITIONS = (
+    "Strict F1 against the truth's >= 3 mm events; tolerant F1 where a detection that meets only smaller "
+    "slipping is neutral and one is false only where the foot never slid in contact; coverage: the share of "
+    "slip time inside a detection, per leg; errors per matched slide (benchmarks/RESULTS.md has the full table "
+    "and the definitions):"
+)
 GROUPS = ("slip", "micro", "no slip")
-# the tolerant F1 requires the truth's own events (>= 3 mm today, never under 2 mm): never stricter than the
-# strict F1; the micro-slip goal counts the creeps of >= 2 mm
-REQUIRED_M = max(TOLERANT_MIN_DISTANCE_M, MIN_DISTANCE_M)
 F1_GOAL, COVERAGE_GOAL, MICRO_RECALL_GOAL, SPEED_RMS_GOAL = 0.95, 0.9, 0.8, 0.02
 
 
@@ -57,10 +73,11 @@ class Slides:
     fmt: str
     detector: str
     strict: EventScore
-    tolerant: TolerantScore  # runs of >= REQUIRED_M required
+    tolerant: TolerantScore  # runs of >= bp.TOLERANT_REQUIRED_M required
     creeps: TolerantScore  # runs of >= 2 mm required (the micro-slip goal)
     coverage: tuple[float, float]  # left, right; NaN: that leg never slips
     splits: int
+    uncovered: tuple[float, float, float]  # s, both legs: missed, late start, early end or gaps
     onsets_double_s: tuple[float, ...]  # onset delays of the found slides that start in double support
     errors: tuple[SlideError, ...]
     detected: tuple[Event, ...]
@@ -77,11 +94,13 @@ def measure_slides(sim: PhysicsSimulation, run: bp.Run) -> Slides:
         in_event[LEGS.index(e.leg), e.start : e.end] = True
     t_s = np.arange(labels.shape[1]) / 1000
     cover = [slip_time_coverage(t_s, labels[i] & in_event[i], detected, leg) for i, leg in enumerate(LEGS)]
+    why = [uncovered_slip_time(t_s, labels[i], truth, detected, leg) for i, leg in enumerate(LEGS)]
+    uncovered = tuple(sum(getattr(u, k) for u in why) for k in ("missed_s", "late_s", "rest_s"))
     double = [x for e, t in zip(sim.events, truth, strict=True) if e.phase == "double"
               for x in score_events([t], detected).latencies_s]  # fmt: skip
     return Slides(run.scenario, run.fmt, run.detector, score_events(truth, detected),
-                  score_tolerant(runs, detected, min_distance=REQUIRED_M), score_tolerant(runs, detected),
-                  (cover[0], cover[1]), split_events(truth, detected),
+                  run.tolerant, score_tolerant(runs, detected),
+                  (cover[0], cover[1]), split_events(truth, detected), (uncovered[0], uncovered[1], uncovered[2]),
                   tuple(double), tuple(slide_errors(truth, detected)), tuple(detected))  # fmt: skip
 
 
@@ -139,7 +158,11 @@ def goals_table(slides: list[Slides], scenarios: dict[str, Scenario], compact: b
     if not compact:
         cols[1:1] = ["truth events (>= 2 mm runs)"]
         cols[4:4] = ["neutral"]
-        cols += ["split slides", "onset median / worst ms"]
+        cols += [
+            "split slides",
+            "onset median / worst ms",
+            "uncovered slip ms: missed / late / early end, gaps",
+        ]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for name in ordered(scenarios):
         runs = by.get(name, [])
@@ -164,7 +187,8 @@ def goals_table(slides: list[Slides], scenarios: dict[str, Scenario], compact: b
             cells[4:4] = [str(max(r.tolerant.neutral for r in runs))]
             worst = max(r.strict.worst_latency_s for r in runs)
             cells += [str(max(r.splits for r in runs)),
-                      f"{span([1000 * r.strict.median_latency_s for r in runs], 0)} / {_f(1000 * worst, 0)}"]  # fmt: skip
+                      f"{span([1000 * r.strict.median_latency_s for r in runs], 0)} / {_f(1000 * worst, 0)}",
+                      " / ".join(span([1000 * r.uncovered[k] for r in runs], 0) for k in range(3))]  # fmt: skip
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
@@ -205,15 +229,19 @@ def verdicts(slides: list[Slides], scenarios: dict[str, Scenario]) -> list[str]:
                f"{_f(_median([100 * abs(e.distance_error_m) / e.truth_m for e in errs]), 0)} % of the slide, "
                f"{sum(e.distance_ratio <= 1 for e in errs)} of {len(errs)} slides within: {met(ratio <= 1)}")  # fmt: skip
     rms = _rms([e.peak_speed_error_mps for e in errs])
+    bias = float(np.mean([e.peak_speed_error_mps for e in errs])) if errs else math.nan
     out.append(f"- peak-speed error RMS <= {100 * SPEED_RMS_GOAL:.0f} cm/s: {_f(100 * rms, 1)} cm/s over {len(errs)} "
-               f"slides: {met(rms <= SPEED_RMS_GOAL)}")  # fmt: skip
+               f"slides (mean {_f(100 * bias, 1)} cm/s): {met(rms <= SPEED_RMS_GOAL)}")  # fmt: skip
     out.append(same_events_line(fused, scenarios))
     double = [x for s in slip for x in s.onsets_double_s]
     split = [f"{s.scenario} {s.fmt} ({s.splits})" for s in slip + micro if s.splits]
+    why = [1000 * sum(s.uncovered[k] for s in slip) for k in range(3)]
     out.append(f"- whole slides (item 4, measured, no goal of its own): truth events split into several detections: "
                f"{sum(s.splits for s in slip + micro)} over {len(slip + micro)} runs{': ' + ', '.join(split) if split else ''}; "
                f"onset delay of the first detection, slides starting in double support: median "
-               f"{_f(1000 * _median(double), 0)} ms, worst {_f(1000 * max(double, default=math.nan), 0)} ms ({len(double)} found)")  # fmt: skip
+               f"{_f(1000 * _median(double), 0)} ms, worst {_f(1000 * max(double, default=math.nan), 0)} ms ({len(double)} found); "
+               f"slip time outside detections on the slip scenarios, ms: {why[0]:.0f} in missed slides, {why[1]:.0f} before "
+               f"the first detection, {why[2]:.0f} after it (early ends, gaps between pieces)")  # fmt: skip
     return out
 
 

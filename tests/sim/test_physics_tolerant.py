@@ -169,3 +169,19 @@ def test_a_higher_required_distance_makes_the_runs_below_it_minor() -> None:
     assert (at_3.score.truth, at_3.score.true_positives, at_3.neutral, at_3.score.f1) == (1, 1, 1, 1.0)
     missed = score_tolerant(runs, detected[:1], min_distance=3 * MM)
     assert missed.score.recall == 1.0
+
+
+def test_uncovered_slip_time_says_why_a_slide_was_not_covered() -> None:
+    from vsfs_cli.sim.physics.score import uncovered_slip_time
+
+    t = np.arange(3000) * 1e-3
+    slipping = np.ones(3000, bool)
+    truth = [Event(L, 0.5, 0.7), Event(L, 1.0, 1.3), Event(L, 2.0, 2.1), Event(R, 2.5, 2.6)]
+    detected = [Event(L, 0.55, 0.649), Event(L, 1.0, 1.099), Event(L, 1.2, 1.3), Event(R, 0.0, 3.0)]
+    u = uncovered_slip_time(t, slipping, truth, detected, L)
+    # 0.5-0.7: 50 ms late, 50 ms after its end; 1.0-1.3: a 100 ms gap between two pieces; 2.0-2.1: missed
+    assert (u.late_s, u.rest_s, u.missed_s) == pytest.approx((0.05, 0.05 + 0.1, 0.1))
+    right = uncovered_slip_time(t, slipping, truth, detected, R)
+    assert (right.late_s, right.rest_s, right.missed_s) == (0.0, 0.0, 0.0)
+    still = uncovered_slip_time(t, np.zeros(3000, bool), truth, detected, L)
+    assert (still.late_s, still.rest_s, still.missed_s) == (0.0, 0.0, 0.0)  # only slipping samples count

@@ -21,6 +21,8 @@ Matching is the strict one's (same leg, 50 ms slack).
 
 How much of a slide is found and how well it is measured:
 - slip_time_coverage: per leg, the share of the truth events' slipping samples inside a detection;
+- uncovered_slip_time: the slipping time left outside detections, by why: the slide was missed, its
+  first detection came late, or it ended early / was reported in pieces with a gap between;
 - split_events: truth events overlapped by two or more detections (a slide reported in pieces);
 - slide_errors: per matched slide, detected minus true distance and peak speed. Truth events and the
   detections that match them form groups (a slide found in pieces, or two slides found as one, is one
@@ -137,6 +139,41 @@ def slip_time_coverage(t_s: np.ndarray, slipping: np.ndarray, detected: Sequence
     for d in (d for d in detected if d.leg == leg):
         inside |= (t >= d.start_s) & (t <= d.end_s)
     return float(inside.mean())
+
+
+@dataclass(frozen=True)
+class Uncovered:
+    """Slipping time of truth events outside every detection, s, by why (uncovered_slip_time)."""
+
+    missed_s: float  # of truth events that no detection overlaps
+    late_s: float  # before the start of the first detection that overlaps its event
+    rest_s: float  # after it: the detection ended early, or a gap between the pieces of a split slide
+
+
+def uncovered_slip_time(
+    t_s: np.ndarray, slipping: np.ndarray, truth: Sequence[Event], detected: Sequence[Event], leg: str
+) -> Uncovered:
+    """One leg's slipping samples (times `t_s`, 1 per grid step; mask `slipping`) inside its truth events
+    [start, end) and outside its detections [start, end], attributed as Uncovered says."""
+    t = np.asarray(t_s, dtype=float)
+    period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    mine = [d for d in detected if d.leg == leg]
+    inside = np.zeros(len(t), dtype=bool)
+    for d in mine:
+        inside |= (t >= d.start_s) & (t <= d.end_s)
+    out = np.zeros(len(t), dtype=bool)
+    missed = late = rest = 0
+    for e in (e for e in truth if e.leg == leg):
+        here = np.asarray(slipping, dtype=bool) & (t >= e.start_s) & (t < e.end_s) & ~inside & ~out
+        out |= here  # a sample counts once, should truth events touch
+        starts = [d.start_s for d in mine if _overlap(d, e, 0.0)]
+        if not starts:
+            missed += int(here.sum())
+            continue
+        before = int((here & (t < min(starts))).sum())
+        late += before
+        rest += int(here.sum()) - before
+    return Uncovered(missed * period, late * period, rest * period)
 
 
 def split_events(truth: Sequence[Event], detected: Sequence[Event]) -> int:
