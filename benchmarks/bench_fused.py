@@ -225,7 +225,8 @@ def main() -> None:
             *sg.verdicts(slides, scenarios),
             "- speed, whatever the kinematics source: not measured by this bench (see the robot-log sections)",
             "",
-            "Issue 13's goals, same runs:",
+            "Issue 13's goals, same runs (F1 as the range over the TF formats; false events, latency and speed RMS "
+            "the worst of them; the forces-only column needs the csv format):",
             "",
             *goals_table(measured, no_slip, sims),
             "",

@@ -95,13 +95,12 @@ def measure_slides(sim: PhysicsSimulation, run: bp.Run) -> Slides:
     t_s = np.arange(labels.shape[1]) / 1000
     cover = [slip_time_coverage(t_s, labels[i] & in_event[i], detected, leg) for i, leg in enumerate(LEGS)]
     why = [uncovered_slip_time(t_s, labels[i], truth, detected, leg) for i, leg in enumerate(LEGS)]
-    uncovered = tuple(sum(getattr(u, k) for u in why) for k in ("missed_s", "late_s", "rest_s"))
+    uncovered = (sum(u.missed_s for u in why), sum(u.late_s for u in why), sum(u.rest_s for u in why))
     double = [x for e, t in zip(sim.events, truth, strict=True) if e.phase == "double"
               for x in score_events([t], detected).latencies_s]  # fmt: skip
-    return Slides(run.scenario, run.fmt, run.detector, score_events(truth, detected),
-                  run.tolerant, score_tolerant(runs, detected),
-                  (cover[0], cover[1]), split_events(truth, detected), (uncovered[0], uncovered[1], uncovered[2]),
-                  tuple(double), tuple(slide_errors(truth, detected)), tuple(detected))  # fmt: skip
+    return Slides(run.scenario, run.fmt, run.detector, run.score, run.tolerant, score_tolerant(runs, detected),
+                  (cover[0], cover[1]), split_events(truth, detected), uncovered, tuple(double),
+                  tuple(slide_errors(truth, detected)), tuple(detected))  # fmt: skip
 
 
 def _f(x: float, digits: int = 2) -> str:
