@@ -11,7 +11,7 @@ Tolerant (score_tolerant), for the label's edge: the truth's runs of slipping sa
 faster than 2 cm/s, joined over < 30 ms) without its 3 mm cut, each with its distance:
 - a run of at least `min_distance` is required: missing it costs recall. The default, 2 mm
   (TOLERANT_MIN_DISTANCE_M): motion under 2 mm is within the kinematics' noise. The bench
-  (benchmarks/slide_goals.py) passes the larger of 2 mm and the truth's own cut (truth.MIN_DISTANCE_M,
+  (benchmarks/bench_physics.py, TOLERANT_REQUIRED_M) passes the larger of 2 mm and the truth's own cut (truth.MIN_DISTANCE_M,
   3 mm), so that the tolerant score is never stricter than the strict one; the micro-slip goal's recall
   ("of the >= 2 mm creeps") uses 2 mm itself;
 - a run under `min_distance` is minor motion: not required, and a detection that matches only minor
@@ -27,6 +27,7 @@ How much of a slide is found and how well it is measured:
 - slide_errors: per matched slide, detected minus true distance and peak speed. Truth events and the
   detections that match them form groups (a slide found in pieces, or two slides found as one, is one
   group); a group's distances add up, its peak speed is the largest.
+- same_events: whether two detections of one recording agree (a joint_states + URDF log against its TF twin).
 """
 
 from __future__ import annotations
