@@ -11,9 +11,9 @@ Tolerant (score_tolerant), for the label's edge: the truth's runs of slipping sa
 faster than 2 cm/s, joined over < 30 ms) without its 3 mm cut, each with its distance:
 - a run of at least `min_distance` is required: missing it costs recall. The default, 2 mm
   (TOLERANT_MIN_DISTANCE_M): motion under 2 mm is within the kinematics' noise. The bench
-  (benchmarks/bench_physics.py, TOLERANT_REQUIRED_M) passes the larger of 2 mm and the truth's own cut (truth.MIN_DISTANCE_M,
-  3 mm), so that the tolerant score is never stricter than the strict one; the micro-slip goal's recall
-  ("of the >= 2 mm creeps") uses 2 mm itself;
+  (benchmarks/bench_physics.py, TOLERANT_REQUIRED_M) passes the larger of 2 mm and the truth's own cut
+  (truth.MIN_DISTANCE_M, 3 mm), so that the tolerant score is never stricter than the strict one; the
+  micro-slip goal's recall ("of the >= 2 mm creeps") uses 2 mm itself;
 - a run under `min_distance` is minor motion: not required, and a detection that matches only minor
   runs is neutral, neither true nor false (left out of precision);
 - a detection that matches no run at all is false: the foot never slid in contact there.
