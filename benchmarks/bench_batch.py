@@ -23,8 +23,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from vsfs_cli.batch.run import execute  # noqa: E402
-from vsfs_cli.batch.settings import BatchSettings  # noqa: E402
+from vsfs_cli.batch.execute import execute  # noqa: E402
+from vsfs_cli.config.options import Options  # noqa: E402
 from vsfs_cli.sim.gait import GaitSpec, InjectedSlip  # noqa: E402
 from vsfs_cli.sim.lipm import simulate  # noqa: E402
 from vsfs_cli.sim.logfiles import write_simulation  # noqa: E402
@@ -54,7 +54,7 @@ def timed(label: str, logs: Path, out: Path, **kw: object) -> tuple[str, float, 
     walls = []
     for _ in range(REPEAT):
         t0 = time.perf_counter()
-        result = execute([logs], out, BatchSettings(), show_progress=False, **kw)  # type: ignore[arg-type]
+        result = execute([logs], out, Options(), show_progress=False, **kw)  # type: ignore[arg-type]
         walls.append(time.perf_counter() - t0)
         if result.failed:
             bad = next(r for r in result.rows if r["status"] != "ok")

@@ -29,7 +29,8 @@ BASELINE = "ecaadf1"
 def worker(log: Path, out: Path, repeat: int) -> None:
     """In a fresh process: analyse `log`, keep the mcap writer's job, time writing it `repeat` times."""
     try:
-        from vsfs_cli.api import AnalyzeOptions, analyze_log
+        from vsfs_cli.api import analyze_log
+        from vsfs_cli.config.options import Options
     except ImportError:  # the baseline checkout, before the library module became engine.py + api.py
         from vsfs_cli.analyze import AnalyzeOptions, analyze_log  # type: ignore[no-redef]
     from vsfs_cli.writers import mcap_writer
@@ -41,7 +42,7 @@ def worker(log: Path, out: Path, repeat: int) -> None:
         return real(job)
 
     mcap_writer.write = capture
-    analyze_log(log, AnalyzeOptions(out_dir=out, formats=("mcap",)))
+    analyze_log(log, Options(out_dir=out, formats=("mcap",)))
     mcap_writer.write = real
     times = []
     for _ in range(repeat):

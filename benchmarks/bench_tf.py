@@ -59,13 +59,14 @@ def run(tree: Path, log: Path, detector: str, timeout: float) -> tuple[float, fl
 def profile(log: Path, top: int) -> str:
     """cProfile of this tree's analyze on `log` (in this process), the `top` entries by own time."""
     sys.path.insert(0, str(ROOT))
-    from vsfs_cli.api import AnalyzeOptions, analyze_log
+    from vsfs_cli.api import analyze_log
+    from vsfs_cli.config.options import Options
     from vsfs_cli.config.loading import Overrides
 
     out = Path(tempfile.mkdtemp(prefix="bench_tf_"))
     prof = cProfile.Profile()
     prof.enable()
-    analyze_log(log, AnalyzeOptions(out_dir=out, formats=("csv",), overrides=Overrides(detector="fused")))
+    analyze_log(log, Options(out_dir=out, formats=("csv",), detector="fused"))
     prof.disable()
     shutil.rmtree(out, ignore_errors=True)
     text = io.StringIO()

@@ -1,7 +1,7 @@
 """Helpers for the batch/check tests: real simulated logs, and a stand-in for the analysis seam.
 
 Every test runs the real analysis on short simulated logs, except where a log must behave in a way no
-real log does: `fake_analyze` (the seam's signature, runner.analyze_one(log, out_dir, settings)) can
+real log does: `fake_analyze` (the seam's signature, per_log.analyze_one(log, options, input_sha256)) can
 kill its worker process, to test that a crashing worker fails only its own log.
 """
 
@@ -22,7 +22,7 @@ from vsfs_cli.errors import InputError
 from vsfs_cli.writers import output_stem
 
 
-def fake_analyze(log: Path, out_dir: Path, settings: Any) -> dict[str, Any]:
+def fake_analyze(log: Path, options: Any, input_sha256: str | None = None) -> dict[str, Any]:
     """A log is a CSV `time_s,slip_left,slip_right`; a log containing BROKEN cannot be analysed."""
     delay = float(os.environ.get("VSFS_TEST_DELAY", "0"))
     if delay:
@@ -33,10 +33,14 @@ def fake_analyze(log: Path, out_dir: Path, settings: Any) -> dict[str, Any]:
     if "CRASH" in text:
         os._exit(9)
     rows = [line.split(",") for line in text.strip().splitlines()[1:]]
+    from vsfs_cli.config.loading import find_config
+
+    out_dir = options.out_dir
     mass = None
-    if settings.config_file is not None:
-        mass = tomllib.loads(Path(settings.config_file).read_text()).get("robot", {}).get("mass")
-    mass = settings.overrides.get("robot", {}).get("mass", mass)
+    config_file = find_config(log, options.config, options.cwd)
+    if config_file is not None:
+        mass = tomllib.loads(Path(config_file).read_text()).get("robot", {}).get("mass")
+    mass = options.mass if options.mass is not None else mass
     stem = output_stem(log)
     (out_dir / f"{stem}.slip.csv").write_text(
         "time_s,slip_left,slip_right\n" + "\n".join(",".join(r) for r in rows) + "\n"
@@ -56,7 +60,7 @@ def fake_analyze(log: Path, out_dir: Path, settings: Any) -> dict[str, Any]:
         "slip_time_fraction": (left + right) / max(len(rows), 1),
         "warnings": [],
         "outputs": [out_dir / f"{stem}{s}" for s in (".slip.csv", ".events.csv", ".summary.json")],
-        "extra": {"channels": {"imu": "imu_ax", "left": "left_fx", "right": "right_fx"}},
+        "channels": {"imu": "imu_ax", "left": "left_fx", "right": "right_fx"},
     }
 
 
@@ -72,7 +76,7 @@ def fake_log(path: Path, slips: int = 0, rows: int = 10, broken: bool = False) -
 
 # --- the logs and the analysis the tests run on ----------------------------------------------------
 
-ANALYZE = None  # the real seam, runner.analyze_one
+ANALYZE = None  # the real seam, per_log.analyze_one
 
 MASS, COM_HEIGHT = 114.0, 0.8
 _CACHE: list[Path] = []  # made on first use, so the pool's workers (which import this module) make none

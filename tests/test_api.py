@@ -68,7 +68,9 @@ def test_one_public_api_without_plumbing_or_typing_names() -> None:
     for plumbing in ("AnalyzeOptions", "analyze_log", "fresh_outputs", "log_inspection", "outputs_at_stake",
                      "view_dir"):  # fmt: skip
         assert plumbing not in api.__all__, plumbing
-        assert callable(getattr(api, plumbing)), plumbing  # what cli/ and batch/ import from here still is
+    # the CLI's helpers live in the engine (engine/record.py, engine/inspect.py), not re-exported here
+    for plumbing in ("AnalyzeOptions", "fresh_outputs", "log_inspection", "outputs_at_stake", "view_dir"):
+        assert not hasattr(api, plumbing), plumbing
     for name in api.__all__:
         assert getattr(vsfs_cli, name) is getattr(api, name), name
 
@@ -129,7 +131,7 @@ def test_api_raises_the_clis_errors(log: Path, tmp_path: Path, kwargs, flags, er
 def test_missing_log_and_unknown_option(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="not found; check the path"):
         vsfs_cli.analyze(tmp_path / "none.mcap", **ROBOT)
-    with pytest.raises(TypeError, match=r"unknown option.*slip_treshold"):
+    with pytest.raises(TypeError, match=r"unexpected keyword argument 'slip_treshold'"):
         vsfs_cli.analyze(tmp_path / "none.mcap", slip_treshold=3.0)
 
 
@@ -246,14 +248,15 @@ def test_window_in_the_api(log: Path, result: api.Result) -> None:
 def test_window_bounds_are_reported_as_numbers(given: object, reported: object) -> None:
     """A bare number of seconds is a number in the summary (as given to the API or as `--start` text);
     a bound with a unit or an ISO time stays text. The window read is the same either way."""
-    from vsfs_cli.config.loading import Config, Overrides
+    from vsfs_cli.config.loading import Config
+    from vsfs_cli.config.options import Options
 
-    channels = Config().with_overrides(Overrides(start=given)).channels
+    channels = Config().with_options(Options(start=given)).channels
     assert channels.start == reported
     assert type(channels.start) is type(reported)
     assert (
         channels.window().start
-        == Config().with_overrides(Overrides(start=str(given))).channels.window().start
+        == Config().with_options(Options(start=str(given))).channels.window().start
     )
 
 

@@ -9,16 +9,16 @@ from pathlib import Path
 import pytest
 from batch_support import ANALYZE, batch_command, broken_log, good_log
 
-from vsfs_cli.batch.run import execute
-from vsfs_cli.batch.settings import BatchSettings
-from vsfs_cli.batch.stamp import STAMP_SUFFIX
+from vsfs_cli.batch.execute import execute
+from vsfs_cli.config.options import Options
+from vsfs_cli.writers.stamp import RECORD_SUFFIX as STAMP_SUFFIX
 from vsfs_cli.batch.tasks import COLUMNS
 from vsfs_cli.errors import ConfigError
 
 
 def run(paths, out, settings=None, **kw):
     kw.setdefault("jobs", 2)
-    return execute(list(paths), out, settings or BatchSettings(), show_progress=False, analyze=ANALYZE, **kw)
+    return execute(list(paths), out, settings or Options(), show_progress=False, analyze=ANALYZE, **kw)
 
 
 def table(out: Path) -> list[dict[str, str]]:
@@ -77,8 +77,8 @@ def test_changed_input_or_configuration_is_redone(tree: Path, tmp_path: Path) ->
     run([tree], out)
     good_log(tree / "robot_a" / "day2" / "walk2.csv", slips=True)  # new content
     assert run([tree], out).skipped == 1
-    assert run([tree], out, BatchSettings(slip_threshold=30.0)).skipped == 0
-    assert run([tree], out, BatchSettings(slip_threshold=30.0)).skipped == 2
+    assert run([tree], out, Options(slip_threshold=30.0)).skipped == 0
+    assert run([tree], out, Options(slip_threshold=30.0)).skipped == 2
 
 
 def test_glob_narrows_the_batch(tree: Path, tmp_path: Path) -> None:
@@ -105,7 +105,7 @@ def test_nearest_vsfs_toml_wins_per_subtree(tmp_path: Path) -> None:
     }
     assert mass == {"top.summary.json": 114.0, "h.summary.json": 150.0, "h2.summary.json": 150.0}
     # flags win over every file
-    run([root], out, BatchSettings(mass=99.0))
+    run([root], out, Options(mass=99.0))
     mass = {json.loads(p.read_text())["parameters"]["robot"]["mass"] for p in out.rglob("*.summary.json")}
     assert mass == {99.0}
 
@@ -180,7 +180,7 @@ def test_a_crashing_worker_fails_its_log_only(tmp_path: Path) -> None:
     crashing_log(root / "b.csv")
     crashing_log(root / "d.csv")
     result = execute(
-        [root], tmp_path / "out", BatchSettings(), jobs=2, show_progress=False, analyze=fake_analyze
+        [root], tmp_path / "out", Options(), jobs=2, show_progress=False, analyze=fake_analyze
     )
     status = {Path(r["log"]).stem: (r["status"], r["error"]) for r in result.rows}
     assert {k: v[0] for k, v in status.items()} == {
@@ -219,7 +219,7 @@ def test_a_pool_that_breaks_as_a_task_is_submitted_is_replaced(tmp_path: Path, m
     for name in ("a", "b", "c"):
         fake_log(root / f"{name}.csv", slips=1)
     result = execute(
-        [root], tmp_path / "out", BatchSettings(), jobs=2, show_progress=False, analyze=fake_analyze
+        [root], tmp_path / "out", Options(), jobs=2, show_progress=False, analyze=fake_analyze
     )
     assert [row["status"] for row in result.rows] == ["ok", "ok", "ok"]
     assert len(made) == 2

@@ -6,7 +6,7 @@ from batch_support import ANALYZE, broken_log, good_log
 
 from vsfs_cli.batch.check import format_github, format_text, load_rules, parse_rules, run_check
 from vsfs_cli.batch.junit import junit_xml, write_junit
-from vsfs_cli.batch.settings import BatchSettings
+from vsfs_cli.config.options import Options
 from vsfs_cli.errors import ConfigError
 
 
@@ -28,7 +28,7 @@ def tree(tmp_path: Path) -> Path:
 def check(tree: Path, tmp_path: Path, text: str):
     rules = rules_file(tmp_path, text)
     return run_check(
-        [tree], rules, tmp_path / "out", BatchSettings(), jobs=2, show_progress=False, analyze=ANALYZE
+        [tree], rules, tmp_path / "out", Options(), jobs=2, show_progress=False, analyze=ANALYZE
     )
 
 

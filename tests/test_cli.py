@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from vsfs_cli import engine as analyze_mod
+from vsfs_cli.engine import compute as compute_stage
+from vsfs_cli.engine import inspect as inspect_stage
+from vsfs_cli.engine import read as read_stage
 from vsfs_cli.cli.app import app
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.signals import Analysis, Channel, Estimate, RawLog, Signals, SlipEvent, TopicInfo
@@ -60,9 +62,9 @@ def stages(monkeypatch: pytest.MonkeyPatch) -> dict[str, object]:
         seen["robot"], seen["detect"] = robot, detect
         return _analysis(sig)
 
-    monkeypatch.setattr(analyze_mod, "_read_log", read)
-    monkeypatch.setattr(analyze_mod, "_to_grid", lambda raw, channels, *a: _signals())
-    monkeypatch.setattr(analyze_mod, "_analyze_signals", estimate)
+    monkeypatch.setattr(read_stage, "_read_log", read)
+    monkeypatch.setattr(compute_stage, "_to_grid", lambda raw, channels, *a: _signals())
+    monkeypatch.setattr(compute_stage, "_analyze_signals", estimate)
     return seen
 
 
@@ -156,7 +158,7 @@ def test_missing_channel_exit_3(monkeypatch: pytest.MonkeyPatch, log: Path) -> N
     def read(path: Path, channels: object, meter: object = None) -> RawLog:
         raise InputError(f"{path}: no IMU channel (sensor_msgs/msg/Imu); choose one with --imu TOPIC")
 
-    monkeypatch.setattr(analyze_mod, "_read_log", read)
+    monkeypatch.setattr(read_stage, "_read_log", read)
     result = runner.invoke(app, ["analyze", str(log), "--mass", "40", "--com-height", "0.8"])
     assert result.exit_code == 3
     lines = _stderr_lines(result)
@@ -169,7 +171,7 @@ def test_unexpected_error_one_line_and_debug_traceback(monkeypatch: pytest.Monke
     def read(path: Path, channels: object, meter: object = None) -> RawLog:
         raise ZeroDivisionError("oops\nsecond line")
 
-    monkeypatch.setattr(analyze_mod, "_read_log", read)
+    monkeypatch.setattr(read_stage, "_read_log", read)
     args = ["analyze", str(log), "--mass", "40", "--com-height", "0.8"]
     result = runner.invoke(app, args)
     assert result.exit_code == 3
@@ -228,7 +230,7 @@ def test_info(monkeypatch: pytest.MonkeyPatch, log: Path) -> None:
         seen["channels"] = channels
         return Inspection(str(path), "mcap", tuple(topics), {}, ())
 
-    monkeypatch.setattr(analyze_mod, "_inspect", inspect)
+    monkeypatch.setattr(inspect_stage, "_inspect", inspect)
     result = runner.invoke(app, ["info", str(log), "--imu", "/imu"])
     assert result.exit_code == 0, result.output
     facts, table = result.stdout.split("\n\n", 1)  # the log's facts first (mcap info style)

@@ -81,13 +81,14 @@ def test_scheduler_without_dask_is_exit_2_saying_what_to_install(tmp_path: Path,
 
 
 def test_cli_defaults_are_the_batch_settings_defaults(tmp_path: Path, monkeypatch) -> None:
-    """The stamps hash the settings: `vsfs batch`/`vsfs check` and execute(BatchSettings()) must agree,
+    """The stamps hash the settings: `vsfs batch`/`vsfs check` and execute(Options()) must agree,
     or a log finished by one is redone by the other (the formats once differed: csv,mcap,rrd vs csv)."""
     import types
 
-    from vsfs_cli.batch import check, run
+    from vsfs_cli.batch import check
+    from vsfs_cli.batch import execute as run
     from vsfs_cli.batch import tasks as batch
-    from vsfs_cli.batch.settings import BatchSettings
+    from vsfs_cli.config.options import Options
 
     seen = []
 
@@ -105,5 +106,5 @@ def test_cli_defaults_are_the_batch_settings_defaults(tmp_path: Path, monkeypatc
     assert runner.invoke(app, ["batch", str(tmp_path), "--out", str(tmp_path / "o")]).exit_code == 0
     args = ["check", str(tmp_path), "--rules", str(tmp_path / "r.toml"), "--out", str(tmp_path / "o")]
     assert runner.invoke(app, args).exit_code == 0
-    assert seen == [BatchSettings(), BatchSettings()]
-    assert BatchSettings().formats == ("csv",)  # as `vsfs batch --help` says
+    assert seen == [Options(), Options()]
+    assert batch.BATCH_FORMATS == ("csv",)  # as `vsfs batch --help` says: what formats=None means

@@ -4,7 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from vsfs_cli.config.loading import Config, Overrides, as_dict, find_config, load_config, parse_config
+from vsfs_cli.config.loading import Config, as_dict, find_config, load_config, parse_config
+from vsfs_cli.config.options import Options
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams
 
@@ -155,13 +156,13 @@ def test_precedence_flags_over_file_over_metadata(tmp_path: Path) -> None:
     meta = {"mass": "30", "com_height": "0.7"}
     robot = cfg.robot_params(meta)
     assert (robot.mass, robot.com_height) == (40.0, 0.7)  # file beats metadata; metadata fills the gap
-    flagged = cfg.with_overrides(Overrides(mass=50.0, com_height=0.9, split="alpha", imu="/i"))
+    flagged = cfg.with_options(Options(mass=50.0, com_height=0.9, split="alpha", imu="/i"))
     robot = flagged.robot_params(meta)
     assert (robot.mass, robot.com_height) == (50.0, 0.9)
     assert flagged.detect.slip_threshold == 25.0
     assert flagged.detect.split == "alpha"
     assert flagged.channels.imu == "/i"
-    again = flagged.with_overrides(Overrides(slip_threshold=30.0))
+    again = flagged.with_options(Options(slip_threshold=30.0))
     assert again.detect.slip_threshold == 30.0
     assert Config().robot_params(meta).mass == 30.0  # metadata beats nothing
     assert Config().detect == DetectParams()  # defaults
@@ -176,35 +177,35 @@ def test_missing_mass_is_config_error() -> None:
 
 
 def test_bad_metadata_value(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="metadata mass = 'abc' is not a positive number; pass --mass"):
+    with pytest.raises(ConfigError, match="metadata mass = 'abc': must be a number; pass --mass"):
         Config().robot_params({"mass": "abc", "com_height": "1"}, log="w.mcap")
 
 
 @pytest.mark.parametrize(
     ("overrides", "expected"),
     [
-        (Overrides(mass=-1.0), r"--mass -1.0: must be greater than 0"),
-        (Overrides(com_height=0.0), r"--com-height 0.0: must be greater than 0"),
-        (Overrides(split="beta"), r"--split 'beta': choose one of alpha, fz"),
-        (Overrides(time_source="now"), r"--time-source 'now': choose one of header, log"),
-        (Overrides(min_slip_duration=-0.1), r"--min-slip-duration -0.1: must be 0 or greater"),
+        ({"mass": -1.0}, r"--mass -1.0: must be greater than 0"),
+        ({"com_height": 0.0}, r"--com-height 0.0: must be greater than 0"),
+        ({"split": "beta"}, r"--split 'beta': choose one of alpha, fz"),
+        ({"time_source": "now"}, r"--time-source 'now': choose one of header, log"),
+        ({"min_slip_duration": -0.1}, r"--min-slip-duration -0.1: must be 0 or greater"),
     ],
 )
-def test_bad_flags(overrides: Overrides, expected: str) -> None:
+def test_bad_flags(overrides: dict[str, object], expected: str) -> None:
     with pytest.raises(ConfigError, match=expected):
-        Config().with_overrides(overrides)
+        Config().with_options(Options(**overrides))  # type: ignore[arg-type]
 
 
 def test_threshold_flag_below_file_release(tmp_path: Path) -> None:
     cfg = load_config(write(tmp_path / "vsfs.toml", "[detect]\nslip_release = 10\n"))
-    with pytest.raises(ConfigError, match="slip_release 10 N exceeds slip_threshold 5 N"):
-        cfg.with_overrides(Overrides(slip_threshold=5.0))
+    with pytest.raises(ConfigError, match=r"slip_release = 10 must not exceed slip_threshold = 5"):
+        cfg.with_options(Options(slip_threshold=5.0))
 
 
 def test_analyze_finds_the_nearest_vsfs_toml_up_the_tree_as_batch_does(tmp_path, monkeypatch) -> None:
     """Issue 14, item 5: one discovery rule for every command."""
-    from vsfs_cli.api import AnalyzeOptions, analyze_log
-    from vsfs_cli.batch.settings import BatchSettings, resolve
+    from vsfs_cli.api import analyze_log
+    from vsfs_cli.config.options import Options
 
     sample = Path(__file__).resolve().parent.parent / "sample_logs" / "slow_gait_slips.csv"
     log = tmp_path / "tree" / "robot_a" / "day1" / "log.csv"
@@ -214,7 +215,7 @@ def test_analyze_finds_the_nearest_vsfs_toml_up_the_tree_as_batch_does(tmp_path,
     toml = tmp_path / "tree" / "robot_a" / "vsfs.toml"
     toml.write_text("[robot]\nmass = 114.0\ncom_height = 0.8\n")
     monkeypatch.chdir(tmp_path)
-    result = analyze_log(log, AnalyzeOptions(out_dir=tmp_path / "out", formats=("csv",)))
+    result = analyze_log(log, Options(out_dir=tmp_path / "out", formats=("csv",)))
     assert result.robot.mass == 114.0
     assert result.config.source == toml
-    assert resolve(log, BatchSettings()).config_file == toml
+    assert find_config(log) == toml  # the rule batch uses for each log

@@ -5,8 +5,8 @@ from pathlib import Path
 import pytest
 from batch_support import ANALYZE, broken_log, good_log
 
-from vsfs_cli.batch.run import execute
-from vsfs_cli.batch.settings import BatchSettings
+from vsfs_cli.batch.execute import execute
+from vsfs_cli.config.options import Options
 from vsfs_cli.errors import ConfigError
 
 distributed = pytest.importorskip("distributed", reason="the dask extra is not installed")
@@ -34,8 +34,8 @@ def test_dask_run_matches_local_run(tmp_path: Path, cluster) -> None:
     good_log(root / "b" / "walk3.csv", slips=True)
     broken_log(root / "b" / "bad.csv")
     local, remote = tmp_path / "local", tmp_path / "dask"
-    r_local = execute([root], local, BatchSettings(), jobs=2, show_progress=False, analyze=ANALYZE)
-    r_dask = execute([root], remote, BatchSettings(), scheduler=cluster.scheduler_address,
+    r_local = execute([root], local, Options(), jobs=2, show_progress=False, analyze=ANALYZE)
+    r_dask = execute([root], remote, Options(), scheduler=cluster.scheduler_address,
                      show_progress=False, analyze=ANALYZE)  # fmt: skip
     assert r_local.exit_code == r_dask.exit_code == 1
     assert rows(local) == rows(remote)
@@ -44,7 +44,7 @@ def test_dask_run_matches_local_run(tmp_path: Path, cluster) -> None:
     for rel in slips:
         assert (local / rel).read_bytes() == (remote / rel).read_bytes(), rel
     # and a Dask run resumes from the stamps like a local one
-    again = execute([root], remote, BatchSettings(), scheduler=cluster.scheduler_address,
+    again = execute([root], remote, Options(), scheduler=cluster.scheduler_address,
                     show_progress=False, analyze=ANALYZE)  # fmt: skip
     assert again.skipped == 3
 
@@ -60,7 +60,7 @@ def test_without_dask_the_error_says_how_to_install(tmp_path: Path, monkeypatch:
     monkeypatch.setattr(builtins, "__import__", no_dask)
     good_log(tmp_path / "logs" / "a.csv")
     with pytest.raises(ConfigError, match=r'pip install "vsfs-cli\[dask\]"') as err:
-        execute([tmp_path / "logs"], tmp_path / "out", BatchSettings(), scheduler="tcp://127.0.0.1:1",
+        execute([tmp_path / "logs"], tmp_path / "out", Options(), scheduler="tcp://127.0.0.1:1",
                 show_progress=False)  # fmt: skip
     assert err.value.exit_code == 2
 
@@ -72,7 +72,7 @@ def test_unreachable_scheduler_is_a_usage_error(tmp_path: Path) -> None:
     old, d.CONNECT_TIMEOUT_S = d.CONNECT_TIMEOUT_S, 1
     try:
         with pytest.raises(ConfigError, match="cannot reach"):
-            execute([tmp_path / "logs"], tmp_path / "out", BatchSettings(), scheduler="tcp://127.0.0.1:9",
+            execute([tmp_path / "logs"], tmp_path / "out", Options(), scheduler="tcp://127.0.0.1:9",
                     show_progress=False)  # fmt: skip
     finally:
         d.CONNECT_TIMEOUT_S = old
@@ -84,7 +84,7 @@ def test_relative_paths_work_on_workers_with_another_cwd(
     # The cluster's workers started in another working directory, as remote workers would.
     monkeypatch.chdir(tmp_path)
     good_log(Path("logs") / "walk.csv", slips=True)
-    result = execute([Path("logs")], Path("out"), BatchSettings(), scheduler=cluster.scheduler_address,
+    result = execute([Path("logs")], Path("out"), Options(), scheduler=cluster.scheduler_address,
                      show_progress=False, analyze=ANALYZE)  # fmt: skip
     assert [(r["log"], r["status"]) for r in result.rows] == [("logs/walk.csv", "ok")]
     assert (tmp_path / "out" / "walk.slip.csv").is_file()

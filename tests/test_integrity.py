@@ -13,8 +13,8 @@ from typing import Any
 import pytest
 from typer.testing import CliRunner, Result
 
-from vsfs_cli.api import AnalyzeOptions, analyze_log
-from vsfs_cli.config.loading import Overrides
+from vsfs_cli.api import analyze_log
+from vsfs_cli.config.options import Options
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
 MCAP = SAMPLES / "slow_gait_slips.mcap"  # its metadata: 114 kg, CoM height 0.8 m
@@ -78,15 +78,15 @@ def test_analyze_ranks_the_sources_as_the_readme_says(far_config: Path, tmp_path
     far = tmp_path / "x" / "vsfs.toml"
 
     def mass(**kw: Any) -> float:
-        opts = AnalyzeOptions(out_dir=tmp_path / "o", formats=("csv",), **kw)
+        opts = Options(out_dir=tmp_path / "o", formats=("csv",), **kw)
         return analyze_log(far_config, opts).robot.mass
 
     assert mass() == 114.0  # the metadata over the file further up
-    assert mass(config_path=far) == 60.0  # --config names the file: it outranks the metadata
-    assert mass(config_path=far, overrides=Overrides(mass=80.0)) == 80.0  # flags over everything
+    assert mass(config=far) == 60.0  # --config names the file: it outranks the metadata
+    assert mass(config=far, mass=80.0) == 80.0  # flags over everything
     (far_config.parent / "vsfs.toml").write_text("[robot]\nmass = 70.0\ncom_height = 0.8\n")
     assert mass() == 70.0  # the log's own folder outranks its metadata
-    assert mass(config_path=far) == 60.0
+    assert mass(config=far) == 60.0
 
 
 def test_a_file_further_up_still_gives_what_the_metadata_lacks(tmp_path: Path) -> None:
@@ -95,7 +95,7 @@ def test_a_file_further_up_still_gives_what_the_metadata_lacks(tmp_path: Path) -
     log.parent.mkdir(parents=True)
     shutil.copy(SAMPLES / "slow_gait_slips.csv", log)
     (tmp_path / "x" / "vsfs.toml").write_text("[robot]\nmass = 114.0\ncom_height = 0.8\n")
-    result = analyze_log(log, AnalyzeOptions(out_dir=tmp_path / "o", formats=("csv",)))
+    result = analyze_log(log, Options(out_dir=tmp_path / "o", formats=("csv",)))
     assert result.robot.mass == 114.0
     assert not [w for w in result.warnings if "metadata" in w]
 
@@ -185,10 +185,10 @@ def test_ctrl_c_mid_write_leaves_the_earlier_run_as_it_was(
     from vsfs_cli.writers import mcap_writer
 
     out = tmp_path / "o"
-    analyze_log(walk, AnalyzeOptions(out_dir=out, formats=("csv",)))
+    analyze_log(walk, Options(out_dir=out, formats=("csv",)))
     before = _snapshot(out)
     monkeypatch.setattr(mcap_writer, "write", _interrupt)
-    other = AnalyzeOptions(out_dir=out, formats=("csv", "mcap"), overrides=Overrides(slip_threshold=40.0))
+    other = Options(out_dir=out, formats=("csv", "mcap"), slip_threshold=40.0)
     with pytest.raises(KeyboardInterrupt):
         analyze_log(walk, other)
     assert _snapshot(out) == before
@@ -212,18 +212,18 @@ def test_a_signal_during_the_renames_waits_for_them(
     import os
     import signal
 
-    from vsfs_cli import engine
+    from vsfs_cli.engine import write
 
-    real = engine._earlier_outputs
+    real = write._earlier_outputs
 
     def signalled(*args: Any) -> Any:
         os.kill(os.getpid(), signal.SIGINT)  # between the renames and the summary
         return real(*args)
 
-    monkeypatch.setattr(engine, "_earlier_outputs", signalled)
+    monkeypatch.setattr(write, "_earlier_outputs", signalled)
     out = tmp_path / "o"
     with pytest.raises(KeyboardInterrupt):
-        analyze_log(walk, AnalyzeOptions(out_dir=out, formats=("csv",)))
+        analyze_log(walk, Options(out_dir=out, formats=("csv",)))
     record = json.loads((out / "walk.vsfs-run.json").read_text())
     assert sorted(record["outputs"]) == sorted(
         p.name for p in out.iterdir() if p.name != "walk.vsfs-run.json"

@@ -7,9 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from vsfs_cli.api import AnalyzeOptions, analyze_log
-from vsfs_cli.batch.run import execute
-from vsfs_cli.batch.settings import BatchSettings
+from vsfs_cli.api import analyze_log
+from vsfs_cli.config.options import Options
+from vsfs_cli.batch.execute import execute
+from vsfs_cli.config.options import Options
 from vsfs_cli.config.discover import find_logs
 from vsfs_cli.writers import output_stem
 
@@ -49,7 +50,7 @@ def test_batch_over_the_sample_logs_analyses_every_log(tmp_path: Path) -> None:
     shutil.copytree(SAMPLES, tmp_path / "samples")
     logs = find_logs([tmp_path / "samples"])
     assert len(logs) >= 9
-    result = execute([tmp_path / "samples"], tmp_path / "out", BatchSettings(), show_progress=False, jobs=2)
+    result = execute([tmp_path / "samples"], tmp_path / "out", Options(), show_progress=False, jobs=2)
     assert result.failed == 0, [r["error"] for r in result.rows if r["status"] != "ok"]
     assert len(result.rows) == len(logs)
     slip_tables = sorted(p.name for p in (tmp_path / "out").rglob("*.slip.csv"))
@@ -61,7 +62,7 @@ def test_batch_over_the_sample_logs_analyses_every_log(tmp_path: Path) -> None:
 @pytest.mark.parametrize(("first", "second"), [("slow_gait_slips.bag", "slow_gait_slips.csv")])
 def test_analyze_of_two_logs_with_one_stem_into_one_out_keeps_both(tmp_path: Path, first, second) -> None:
     out = tmp_path / "out"
-    a = analyze_log(SAMPLES / first, AnalyzeOptions(out_dir=out, formats=("csv",)))
-    b = analyze_log(SAMPLES / second, AnalyzeOptions(out_dir=out, formats=("csv",)))
+    a = analyze_log(SAMPLES / first, Options(out_dir=out, formats=("csv",)))
+    b = analyze_log(SAMPLES / second, Options(out_dir=out, formats=("csv",)))
     assert not set(a.outputs) & set(b.outputs)
     assert all(p.is_file() for p in (*a.outputs, *b.outputs))

@@ -68,8 +68,9 @@ def test_sample_log_gives_exactly_the_injected_slips(log: Path, truth_events: Pa
 @pytest.mark.parametrize(("log", "truth_events"), SAMPLE_LOGS, ids=[p.name for p, _ in SAMPLE_LOGS])
 def test_sample_logs_start_standing_and_lock_the_bias(log: Path, truth_events: Path, tmp_path: Path) -> None:
     """Issue 14, item 7: a new user's first run is clean (gap_gait's one warning is its recorder stall)."""
-    from vsfs_cli.api import AnalyzeOptions, analyze_log
+    from vsfs_cli.api import analyze_log
+    from vsfs_cli.config.options import Options
 
-    result = analyze_log(log, AnalyzeOptions(out_dir=tmp_path, formats=("csv",)))
+    result = analyze_log(log, Options(out_dir=tmp_path, formats=("csv",)))
     warnings = [w for w in result.warnings if not (log.stem == "gap_gait" and "fall in gaps" in w)]
     assert warnings == []

@@ -8,13 +8,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from vsfs_cli.api import AnalyzeOptions, analyze_log
+from vsfs_cli.api import analyze_log
+from vsfs_cli.config.options import Options
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
 
 
 def _run(name: str, tmp_path: Path):
-    return analyze_log(SAMPLES / name, AnalyzeOptions(out_dir=tmp_path, formats=("csv",)))
+    return analyze_log(SAMPLES / name, Options(out_dir=tmp_path, formats=("csv",)))
 
 
 def _slip(result) -> np.ndarray:

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vsfs_cli.api import AnalyzeOptions, analyze_log
+from vsfs_cli.api import analyze_log
+from vsfs_cli.config.options import Options
 from vsfs_cli.sim.gait import GaitSpec, InjectedSlip
 from vsfs_cli.sim.lipm import simulate
 from vsfs_cli.sim.logfiles import write_simulation
@@ -27,7 +28,7 @@ def _run(tmp: Path, name: str, offset_ns: int, channels: str) -> tuple[np.ndarra
     (tmp / name).mkdir()
     (tmp / name / "vsfs.toml").write_text(ROBOT + channels, encoding="utf-8")
     path = write_simulation(sim, tmp / name / "log.mcap")[0]
-    result = analyze_log(path, AnalyzeOptions(out_dir=tmp / name / "out", formats=("csv",)))
+    result = analyze_log(path, Options(out_dir=tmp / name / "out", formats=("csv",)))
     e = result.analysis.estimate
     return np.column_stack([e.stamp_ns, e.slip_left, e.slip_right, e.com]), result.warnings
 

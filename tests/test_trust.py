@@ -10,9 +10,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from vsfs_cli.api import AnalyzeOptions, analyze_log
-from vsfs_cli.config.loading import Overrides
-from vsfs_cli.engine import fresh_outputs
+from vsfs_cli.api import analyze_log
+from vsfs_cli.config.options import Options
+from vsfs_cli.engine.record import fresh_outputs
 from vsfs_cli.writers.csv_writer import EVENT_COLUMNS
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
@@ -31,17 +31,17 @@ def alone(tmp_path: Path) -> Path:
 def test_a_config_that_disagrees_with_the_logs_metadata_is_warned_about(alone: Path, tmp_path: Path) -> None:
     """Item 2: a stale vsfs.toml (60 kg) beside a log whose metadata says 114 kg."""
     (alone.parent / "vsfs.toml").write_text("[robot]\nmass = 60.0\ncom_height = 0.8\n")
-    result = analyze_log(alone, AnalyzeOptions(out_dir=tmp_path / "o", formats=("csv",)))
+    result = analyze_log(alone, Options(out_dir=tmp_path / "o", formats=("csv",)))
     [warning] = [w for w in result.warnings if "metadata" in w]
     assert "mass 60 kg" in warning
     assert "114 kg" in warning
     assert str(alone.parent / "vsfs.toml") in warning
     flag = analyze_log(
-        alone, AnalyzeOptions(out_dir=tmp_path / "o", formats=("csv",), overrides=Overrides(mass=100.0))
+        alone, Options(out_dir=tmp_path / "o", formats=("csv",), mass=100.0)
     )
     assert any("mass 100 kg from --mass" in w and "114 kg" in w for w in flag.warnings)
     same = analyze_log(
-        alone, AnalyzeOptions(out_dir=tmp_path / "o", formats=("csv",), overrides=Overrides(mass=115.0))
+        alone, Options(out_dir=tmp_path / "o", formats=("csv",), mass=115.0)
     )
     assert not [w for w in same.warnings if "metadata" in w]  # within a few percent
 
@@ -51,10 +51,10 @@ def test_outputs_of_another_configuration_are_removed_not_left_beside_new_ones(
 ) -> None:
     """Item 3: after `analyze --slip-threshold 40 --format csv`, no 15 N .rrd or .slip.mcap remains."""
     out = tmp_path / "o"
-    first = analyze_log(alone, AnalyzeOptions(out_dir=out, formats=("csv", "mcap")))
+    first = analyze_log(alone, Options(out_dir=out, formats=("csv", "mcap")))
     assert (out / "walk.slip.mcap").is_file()
     second = analyze_log(
-        alone, AnalyzeOptions(out_dir=out, formats=("csv",), overrides=Overrides(slip_threshold=40.0))
+        alone, Options(out_dir=out, formats=("csv",), slip_threshold=40.0)
     )
     assert not (out / "walk.slip.mcap").exists()
     assert any("removed" in w and "walk.slip.mcap" in w for w in second.warnings)
@@ -66,32 +66,32 @@ def test_outputs_of_another_configuration_are_removed_not_left_beside_new_ones(
 
 def test_outputs_of_the_same_run_are_kept_and_reused(alone: Path, tmp_path: Path) -> None:
     out = tmp_path / "o"
-    analyze_log(alone, AnalyzeOptions(out_dir=out, formats=("csv", "mcap")))
-    again = analyze_log(alone, AnalyzeOptions(out_dir=out, formats=("csv",)))
+    analyze_log(alone, Options(out_dir=out, formats=("csv", "mcap")))
+    again = analyze_log(alone, Options(out_dir=out, formats=("csv",)))
     assert (out / "walk.slip.mcap") in again.kept  # same input and configuration: still valid
     assert (out / "walk.slip.mcap") not in again.outputs  # ... but not written by this run (issue 21)
-    assert fresh_outputs(alone, AnalyzeOptions(out_dir=out)) is not None
+    assert fresh_outputs(alone, Options(out_dir=out)) is not None
 
 
 def test_reuse_needs_the_same_input_and_configuration(alone: Path, tmp_path: Path) -> None:
     """Item 3: `vsfs view` reused a recording by file time alone: a new --mass, an edited vsfs.toml,
     another log of the same name."""
     out = tmp_path / "o"
-    analyze_log(alone, AnalyzeOptions(out_dir=out, formats=("rrd",)))
-    assert fresh_outputs(alone, AnalyzeOptions(out_dir=out)) is not None
-    assert fresh_outputs(alone, AnalyzeOptions(out_dir=out, overrides=Overrides(mass=100.0))) is None
+    analyze_log(alone, Options(out_dir=out, formats=("rrd",)))
+    assert fresh_outputs(alone, Options(out_dir=out)) is not None
+    assert fresh_outputs(alone, Options(out_dir=out, mass=100.0)) is None
     (alone.parent / "vsfs.toml").write_text("[detect]\nslip_threshold = 30.0\n")
-    assert fresh_outputs(alone, AnalyzeOptions(out_dir=out)) is None
+    assert fresh_outputs(alone, Options(out_dir=out)) is None
     (alone.parent / "vsfs.toml").unlink()
     other = alone.parent / "elsewhere" / "walk.mcap"
     other.parent.mkdir()
     shutil.copy(SAMPLES / "clean_gait.mcap", other)
-    assert fresh_outputs(other, AnalyzeOptions(out_dir=out)) is None
+    assert fresh_outputs(other, Options(out_dir=out)) is None
 
 
 def test_the_summary_records_the_values_and_topics_used(alone: Path, tmp_path: Path) -> None:
     """Item 6: no `slip_release: null`, `contact_on: null`, `channels.imu: null`."""
-    result = analyze_log(alone, AnalyzeOptions(out_dir=tmp_path / "o", formats=("csv",)))
+    result = analyze_log(alone, Options(out_dir=tmp_path / "o", formats=("csv",)))
     used = json.loads((tmp_path / "o" / "walk.summary.json").read_text())["parameters"]
     assert used["detect"]["slip_release"] == pytest.approx(7.5)
     weight = 114.0 * 9.806
@@ -109,8 +109,8 @@ def test_the_summary_records_the_values_and_topics_used(alone: Path, tmp_path: P
 def test_the_events_table_and_summary_are_always_written(alone: Path, tmp_path: Path) -> None:
     """Item 6: `--format png,parquet` wrote no events table and left an older .parquet in place."""
     out = tmp_path / "o"
-    analyze_log(alone, AnalyzeOptions(out_dir=out, formats=("parquet",), overrides=Overrides(mass=100.0)))
-    result = analyze_log(alone, AnalyzeOptions(out_dir=out, formats=("png",)))
+    analyze_log(alone, Options(out_dir=out, formats=("parquet",), mass=100.0))
+    result = analyze_log(alone, Options(out_dir=out, formats=("png",)))
     assert (out / "walk.events.csv").is_file()
     assert (out / "walk.summary.json").is_file()
     assert not (out / "walk.slip.parquet").exists()
@@ -120,7 +120,7 @@ def test_the_events_table_and_summary_are_always_written(alone: Path, tmp_path: 
 def test_summary_events_use_the_events_csv_names(alone: Path, tmp_path: Path) -> None:
     """Item 6: one set of names for an event, in events.csv and summary.json."""
     out = tmp_path / "o"
-    analyze_log(alone, AnalyzeOptions(out_dir=out, formats=("csv",)))
+    analyze_log(alone, Options(out_dir=out, formats=("csv",)))
     table = pd.read_csv(out / "walk.events.csv")
     events = json.loads((out / "walk.summary.json").read_text())["events"]
     assert len(events) == len(table) > 0

@@ -23,26 +23,11 @@ from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from vsfs_cli.config.loading import Config, Overrides, load_config
-from vsfs_cli.engine import (
-    AnalyzeOptions as AnalyzeOptions,  # the CLI's and batch's way in (analyze_log), not the public API
-)
-from vsfs_cli.engine import (
-    Computed,
-    Stage,
-    check_outputs,
-    compute,
-    compute_raw,
-    output_job,
-    require_log,
-    resolve_config,
-    summary_of,
-    write_outputs,
-)
-from vsfs_cli.engine import fresh_outputs as fresh_outputs  # for cli/view.py, as the next three
-from vsfs_cli.engine import log_inspection as log_inspection
-from vsfs_cli.engine import outputs_at_stake as outputs_at_stake
-from vsfs_cli.engine import view_dir as view_dir
+from vsfs_cli.config.loading import Config, RobotConfig, load_config
+from vsfs_cli.config.options import Options
+from vsfs_cli.engine.compute import Computed, OnPhase, compute, compute_raw
+from vsfs_cli.engine.outputs import plan_outputs
+from vsfs_cli.engine.write import Written, output_job, summary_of, write_outputs
 from vsfs_cli.errors import ConfigError, InputError, VsfsError
 from vsfs_cli.version import __version__
 from vsfs_cli.writers import DEFAULT_FORMATS, output_stem, recording_writer
@@ -51,18 +36,14 @@ if TYPE_CHECKING:
     import pandas as pd
     from matplotlib.figure import Figure
 
-    from vsfs_cli.model.params import RobotParams
+    from vsfs_cli.model.meter import ReadMeter
+    from vsfs_cli.model.params import Detector, RobotParams, Split, TimeSource
     from vsfs_cli.model.signals import Analysis, Signals
 
-# the public API, the same list as the package's (vsfs_cli.__all__, which loads these lazily); what the
-# CLI imports from here beyond it (AnalyzeOptions, analyze_log, ...) is plumbing, re-exported by name
+# the public API, the same list as the package's (vsfs_cli.__all__, which loads these lazily)
 __all__ = ["ConfigError", "InputError", "Result", "VsfsError", "__version__", "analyze", "analyze_frame"]
 
 TimeLike = str | float | int | datetime
-# the keyword options of analyze / analyze_frame beyond the robot and the window: Overrides' fields
-OPTIONS: tuple[str, ...] = tuple(
-    f.name for f in dataclasses.fields(Overrides) if f.name not in ("mass", "com_height", "start", "end")
-)
 
 
 class Result:
@@ -88,9 +69,9 @@ class Result:
         (['leg', 'start_stamp_ns', 'end_stamp_ns'], ['leg', 'step'])
     """
 
-    def __init__(self, computed: Computed, stage: Stage | None = None) -> None:
+    def __init__(self, computed: Computed, on_phase: OnPhase | None = None) -> None:
         self._c = computed
-        self._stage = stage  # told each stage of writing, as of computing (AnalyzeOptions.progress)
+        self._on_phase = on_phase  # told each phase of writing, as of computing
         self._warnings = computed.warnings
         self._outputs: tuple[Path, ...] = ()
         self._kept: tuple[Path, ...] = ()
@@ -113,12 +94,15 @@ class Result:
 
     @property
     def config(self) -> Config:
-        """The configuration used (file, then options); robot values as given."""
-        return self._c.config
+        """The configuration used (file, then options); its robot is `robot`, as resolved."""
+        robot = self._c.robot
+        resolved = RobotConfig(robot.mass, robot.com_height, robot.c_ymax, robot.ft_sensor_height)
+        return dataclasses.replace(self._c.config, robot=resolved)
 
     @property
     def robot(self) -> RobotParams:
-        """Mass (kg), CoM height (m), c_ymax: as resolved (options, config, then the log's metadata)."""
+        """Mass (kg), CoM height (m), c_ymax: as resolved (options, config, then the log's metadata);
+        the same values as `config.robot`."""
         return self._c.robot
 
     # --- what came out -------------------------------------------------------------------------
@@ -249,12 +233,15 @@ class Result:
             >>> [p.name for p in r.write("vsfs_out", formats="csv,mcap,foxglove")][-3:]
             ['walk.slip.mcap', 'walk.foxglove.json', 'walk.summary.json']
         """
-        done = write_outputs(
-            self._c, out_dir, formats, compression=compression, include_input=include_input, stage=self._stage
-        )
+        c = self._c
+        plan = plan_outputs(c.log_path if c.from_file else None, out_dir, c.stem, formats, compression,
+                            include_input)  # fmt: skip
+        self._record(write_outputs(c, plan, on_phase=self._on_phase))
+        return list(self._outputs)
+
+    def _record(self, done: Written) -> None:
         self._written, self._warnings = done.summary, done.warnings
         self._outputs, self._kept = tuple(done.files), tuple(done.kept)
-        return done.files
 
 
 def analyze(
@@ -265,17 +252,27 @@ def analyze(
     config: Path | str | None = None,
     start: TimeLike | None = None,
     end: TimeLike | None = None,
-    keep_input: bool = False,
-    **options: Any,
+    c_ymax: float | None = None,
+    slip_threshold: float | None = None,
+    min_slip_duration: float | None = None,
+    split: Split | None = None,
+    detector: Detector | None = None,
+    imu: str | None = None,
+    left: str | None = None,
+    right: str | None = None,
+    zmp: str | None = None,
+    time_source: TimeSource | None = None,
+    include_input: bool = False,
 ) -> Result:
     """Analyse one log (.mcap, .bag, ROS 2 bag directory, .csv) in memory; write nothing.
 
     mass (kg) and com_height (m) may also come from the config file or the log's metadata. config: a
     vsfs.toml (None: the one beside the log, else in the working directory). start / end: the time
     window, seconds since the log's first message or an absolute time (ns since the epoch, ISO 8601,
-    a datetime), as `--start` / `--end`. options: the other flags of `vsfs analyze` as keywords
-    (slip_threshold, min_slip_duration, split, detector, c_ymax, imu, left, right, zmp, time_source).
-    keep_input: keep the decoded channels for `write(..., include_input=True)`.
+    a datetime), as `--start` / `--end`. The other keywords are the flags of `vsfs analyze` of the same
+    name (`slip_threshold` is `--slip-threshold`, ...; README, Parameters); `c_ymax` (m) fixes the
+    largest lateral CoM excursion. include_input: keep the decoded channels for
+    `write(..., include_input=True)` (`--mcap-include-input`).
 
         >>> import vsfs_cli
         >>> from vsfs_cli.sim.logfiles import example_log
@@ -284,11 +281,13 @@ def analyze(
         >>> float(r.slip.index[-1]) <= 3.0, r.summary["parameters"]["detect"]["slip_threshold"]
         (True, 20.0)
     """
-    opts = AnalyzeOptions(
-        config_path=None if config is None else Path(config),
-        overrides=_overrides(mass, com_height, start, end, options),
-    )
-    return _analyze(Path(log), opts, keep_input=keep_input)
+    options = Options(
+        config=None if config is None else Path(config), mass=mass, com_height=com_height,
+        start=_bound(start), end=_bound(end), c_ymax=c_ymax, slip_threshold=slip_threshold,
+        min_slip_duration=min_slip_duration, split=split, detector=detector, imu=imu, left=left,
+        right=right, zmp=zmp, time_source=time_source,
+    )  # fmt: skip
+    return Result(compute(Path(log), options, include_input=include_input))
 
 
 def analyze_frame(
@@ -302,7 +301,16 @@ def analyze_frame(
     start: TimeLike | None = None,
     end: TimeLike | None = None,
     name: str = "frame",
-    **options: Any,
+    c_ymax: float | None = None,
+    slip_threshold: float | None = None,
+    min_slip_duration: float | None = None,
+    split: Split | None = None,
+    detector: Detector | None = None,
+    imu: str | None = None,
+    left: str | None = None,
+    right: str | None = None,
+    zmp: str | None = None,
+    time_source: TimeSource | None = None,
 ) -> Result:
     """`analyze` on a pandas DataFrame in memory, in the CSV input layout (README, Inputs).
 
@@ -320,6 +328,11 @@ def analyze_frame(
         >>> r.stem, len(r.slip) > 6000
         ('frame', True)
     """
+    options = Options(
+        mass=mass, com_height=com_height, start=_bound(start), end=_bound(end), c_ymax=c_ymax,
+        slip_threshold=slip_threshold, min_slip_duration=min_slip_duration, split=split, detector=detector,
+        imu=imu, left=left, right=right, zmp=zmp, time_source=time_source,
+    )  # fmt: skip
     mapped = dict(columns or {})
     frame = df
     if time_column in frame.columns or (time_column == "time_s" and "stamp_ns" in frame.columns):
@@ -327,21 +340,20 @@ def analyze_frame(
             mapped.setdefault("time_s", time_column)  # seconds; a ns column: columns={"stamp_ns": name}
     else:
         frame = _time_from_index(df, time_column, name)
-    overrides = _overrides(mass, com_height, start, end, options)
     base = load_config(None if config is None else Path(config))
     if mapped:
         merged = {**dict(base.channels.columns), **mapped}
         base = dataclasses.replace(
             base, channels=dataclasses.replace(base.channels, columns=tuple(sorted(merged.items())))
         )
-    cfg = base.with_overrides(overrides)
+    cfg = base.with_options(options)
     from vsfs_cli.readers import read_frame
 
     raw = read_frame(frame, cfg.channels, name)
     # a table has no file to hash: a fresh id, so its outputs never count as those of an earlier run
     unique = uuid.uuid4().hex
     return Result(
-        compute_raw(raw, cfg, Path(name), output_stem(name), unique, from_file=False, overrides=overrides)
+        compute_raw(raw, cfg, Path(name), output_stem(name), unique, from_file=False, options=options)
     )
 
 
@@ -378,47 +390,28 @@ def _time_from_index(df: pd.DataFrame, time_column: str, name: str) -> pd.DataFr
     return frame
 
 
-def analyze_log(log: Path | str, options: AnalyzeOptions | None = None) -> Result:
-    """What `vsfs analyze` (and each log of `vsfs batch`) does: the outputs are checked first (formats,
-    --out writable, no log overwritten), then `analyze`, then `Result.write`.
+def analyze_log(
+    log: Path | str, options: Options, *, on_phase: OnPhase | None = None, meter: ReadMeter | None = None,
+    input_sha256: str | None = None,
+) -> Result:  # fmt: skip
+    """What `vsfs analyze` (and each log of `vsfs batch`) does: the outputs are planned and checked
+    first (formats, --out writable, no log overwritten), then the log is analysed and written
+    (engine/run.py), as a `Result`. Not in `__all__`: the CLI's and batch's way in.
 
+        >>> from vsfs_cli.config.options import Options
         >>> from vsfs_cli.sim.logfiles import example_log
-        >>> window = Overrides(start="1")
-        >>> options = AnalyzeOptions(out_dir="vsfs_out", formats=("csv",), overrides=window)
+        >>> options = Options(out_dir="vsfs_out", formats=("csv",), start="1")
         >>> [p.name for p in analyze_log(example_log(), options).outputs]
         ['walk.slip.csv', 'walk.events.csv', 'walk.steps.csv', 'walk.summary.json']
     """
-    options = options or AnalyzeOptions()
-    log = Path(log)
-    if log.exists():
-        check_outputs(log, Path(options.out_dir), output_stem(log), options.formats, options.compression)
-    keep = options.mcap_include_input
-    result = _analyze(log, options, keep_input=keep)
-    result.write(options.out_dir, options.formats, compression=options.compression, include_input=keep)
+    from vsfs_cli.engine.run import run_log
+
+    done = run_log(log, options, on_phase=on_phase, meter=meter, input_sha256=input_sha256)
+    result = Result(done.computed, on_phase)
+    result._record(done.written)
     return result
 
 
-def _analyze(log: Path, options: AnalyzeOptions, *, keep_input: bool) -> Result:
-    require_log(log)  # before looking for its vsfs.toml
-    config = resolve_config(log, options)
-    computed = compute(log, config, keep_raw=keep_input, overrides=options.overrides, stage=options.progress,
-                       meter=options.read_meter)  # fmt: skip
-    return Result(computed, options.progress)
-
-
-def _overrides(
-    mass: float | None,
-    com_height: float | None,
-    start: TimeLike | None,
-    end: TimeLike | None,
-    options: Mapping[str, Any],
-) -> Overrides:
-    unknown = sorted(set(options) - set(OPTIONS))
-    if unknown:
-        raise TypeError(f"unknown option(s) {', '.join(unknown)}; the options are: {', '.join(OPTIONS)}")
-    return Overrides(mass=mass, com_height=com_height, start=_bound(start), end=_bound(end), **options)
-
-
 def _bound(value: TimeLike | None) -> str | float | None:
-    """A window bound as `Overrides` takes it: a datetime as ISO 8601 text, the rest as given."""
+    """A window bound as `Options` takes it: a datetime as ISO 8601 text, the rest as given."""
     return value.isoformat() if isinstance(value, datetime) else value

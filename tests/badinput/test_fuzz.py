@@ -22,11 +22,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from vsfs_cli.api import AnalyzeOptions, analyze_log
-from vsfs_cli.config.loading import Overrides
+from vsfs_cli.api import analyze_log
+from vsfs_cli.config.options import Options
 from vsfs_cli.errors import VsfsError
 
-ROBOT = Overrides(mass=60.0, com_height=0.7)
+ROBOT = {"mass": 60.0, "com_height": 0.7}
 FAST = settings(max_examples=30, deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])  # fmt: skip
 SLOW = settings(max_examples=500, deadline=None,
@@ -36,7 +36,7 @@ SLOW = settings(max_examples=500, deadline=None,
 def _analyze(log: Path, out: Path) -> None:
     """analyze_log must return or raise VsfsError; outputs all there, or none (and no .tmp)."""
     try:
-        result = analyze_log(log, AnalyzeOptions(out_dir=out, overrides=ROBOT))
+        result = analyze_log(log, Options(out_dir=out, **ROBOT))
     except VsfsError as err:
         message = str(err)
         assert message.strip()
@@ -261,12 +261,12 @@ def test_mutations_reach_the_reader() -> None:
         with tempfile.TemporaryDirectory() as d:
             log = Path(d) / f"seed.{kind}"
             log.write_bytes(_seed(kind))
-            result = analyze_log(log, AnalyzeOptions(out_dir=Path(d) / "out", overrides=ROBOT))
+            result = analyze_log(log, Options(out_dir=Path(d) / "out", **ROBOT))
             assert result.summary["samples"] > 500
     with tempfile.TemporaryDirectory() as d:
         bag = Path(d) / "seed"
         bag.mkdir()
         (bag / "seed.db3").write_bytes(_seed("db3"))
         (bag / "metadata.yaml").write_bytes(_seed("metadata.yaml"))
-        result = analyze_log(bag, AnalyzeOptions(out_dir=Path(d) / "out", overrides=ROBOT))
+        result = analyze_log(bag, Options(out_dir=Path(d) / "out", **ROBOT))
         assert result.summary["samples"] > 500

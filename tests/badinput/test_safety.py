@@ -14,9 +14,9 @@ import make_corpus as mc
 import pytest
 from typer.testing import CliRunner
 
-from vsfs_cli import engine as analyze_mod
-from vsfs_cli.api import AnalyzeOptions, analyze_log
-from vsfs_cli.config.loading import Overrides
+import vsfs_cli
+from vsfs_cli.api import analyze_log
+from vsfs_cli.config.options import Options
 from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers import read_log
@@ -24,8 +24,8 @@ from vsfs_cli.readers.mcap_reader import MAX_CHUNK_BYTES, check_chunk_sizes
 from vsfs_cli.writers import output_stem, safe_name
 
 runner = CliRunner()
-PACKAGE = Path(analyze_mod.__file__).parent
-ROBOT = Overrides(mass=114.0, com_height=0.8)
+PACKAGE = Path(vsfs_cli.__file__).parent
+ROBOT = {"mass": 114.0, "com_height": 0.8}
 
 
 def _copy(src: Path, dst: Path) -> Path:
@@ -90,7 +90,7 @@ def test_a_symlinked_log_whose_target_is_an_output_is_refused(corpus_base, tmp_p
     (link_dir / "walk.csv").symlink_to(target)
     before = target.read_bytes()
     with pytest.raises(ConfigError, match="would overwrite the input log"):
-        analyze_log(link_dir / "walk.csv", AnalyzeOptions(out_dir=out, overrides=ROBOT))
+        analyze_log(link_dir / "walk.csv", Options(out_dir=out, **ROBOT))
     assert target.read_bytes() == before
 
 
@@ -100,7 +100,7 @@ def test_a_hard_linked_log_at_an_output_name_is_refused(corpus_base, tmp_path: P
     out.mkdir()
     os.link(log, out / "walk.events.csv")
     with pytest.raises(ConfigError, match="would overwrite the input log"):
-        analyze_log(log, AnalyzeOptions(out_dir=out, overrides=ROBOT))
+        analyze_log(log, Options(out_dir=out, **ROBOT))
 
 
 def test_out_is_the_log_dir_with_a_csv_log_named_like_an_output(corpus_base, tmp_path: Path) -> None:
@@ -129,18 +129,18 @@ def test_an_mcap_log_named_like_the_mcap_output_is_kept(corpus_base, tmp_path: P
     csv_log = _copy(corpus_base.csv, logs / "walk.csv")
     mcap_log = _copy(corpus_base.mcap, logs / "walk.slip.mcap")
     with pytest.raises(ConfigError, match=r"walk.slip.mcap, which is a log"):
-        analyze_log(csv_log, AnalyzeOptions(out_dir=logs, formats=("csv", "mcap"), overrides=ROBOT))
+        analyze_log(csv_log, Options(out_dir=logs, formats=("csv", "mcap"), **ROBOT))
     assert mcap_log.read_bytes() == corpus_base.mcap.read_bytes()
     # its own earlier .slip.mcap is replaced without complaint
     out = tmp_path / "out"
     for _ in range(2):
-        analyze_log(csv_log, AnalyzeOptions(out_dir=out, formats=("csv", "mcap"), overrides=ROBOT))
+        analyze_log(csv_log, Options(out_dir=out, formats=("csv", "mcap"), **ROBOT))
 
 
 def test_rerunning_replaces_own_outputs(corpus_base, tmp_path: Path) -> None:
     log = _copy(corpus_base.csv, tmp_path / "walk.csv")
     for _ in range(2):
-        result = analyze_log(log, AnalyzeOptions(out_dir=tmp_path, overrides=ROBOT))
+        result = analyze_log(log, Options(out_dir=tmp_path, **ROBOT))
     names = [p.name for p in result.outputs]
     assert names[-1] == "walk.summary.json"
     assert {"walk.slip.csv", "walk.events.csv"} <= set(names)
@@ -194,7 +194,7 @@ def test_odd_log_names_write_only_inside_out(corpus_base, tmp_path: Path, name: 
     logs = tmp_path / "logs"
     log = _copy(corpus_base.csv, logs / name)
     out = tmp_path / "deep" / "out"
-    result = analyze_log(log, AnalyzeOptions(out_dir=out, overrides=ROBOT))
+    result = analyze_log(log, Options(out_dir=out, **ROBOT))
     for path in result.outputs:
         assert path.parent == out
         assert path.is_file()
@@ -215,8 +215,8 @@ def test_topic_names_with_path_parts_stay_inside_out(corpus_base, tmp_path: Path
     (tmp_path / "logs").mkdir()
     log = mc.write_mcap(dataclasses.replace(sim, channels=renamed), tmp_path / "logs" / "t.mcap")
     out = tmp_path / "out"
-    overrides = Overrides(mass=114.0, com_height=0.8, **topics)
-    result = analyze_log(log, AnalyzeOptions(out_dir=out, overrides=overrides))
+    overrides = {"mass": 114.0, "com_height": 0.8, **topics}
+    result = analyze_log(log, Options(out_dir=out, **overrides))
     assert {p.parent for p in result.outputs} == {out}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["logs", "out"]
 

@@ -101,10 +101,14 @@ def test_refuses_bad_input_and_parameters(walk) -> None:
         analyze_signals(replace(walk.sig, imu_acc=acc), ROBOT, FilterParams(), DetectParams())
     with pytest.raises(InputError, match="shape"):
         analyze_signals(replace(walk.sig, zmp=walk.sig.zmp[:-1]), ROBOT, FilterParams(), DetectParams())
+    # the parameters are checked before the core (which trusts them): by config/rules.py and Options
+    from vsfs_cli.config.options import Options
+    from vsfs_cli.config.rules import check_filter
+
     with pytest.raises(ConfigError):
-        analyze_signals(walk.sig, ROBOT, FilterParams(tau1=0.01, tau2=0.05), DetectParams())
+        check_filter(FilterParams(tau1=0.01, tau2=0.05), "vsfs.toml")
     with pytest.raises(ConfigError):
-        analyze_signals(walk.sig, RobotParams(0.0, ZC), FilterParams(), DetectParams())
+        Options(mass=0.0)
 
 
 def test_tiny_segments_and_a_single_row() -> None:

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vsfs_cli.api import AnalyzeOptions, analyze_log
+from vsfs_cli.api import analyze_log
+from vsfs_cli.config.options import Options
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers import open_log
 from vsfs_cli.readers.mapping import plan_mapping
@@ -78,11 +79,11 @@ def test_same_slip_csv_from_fast_and_generic(
     name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     stem = output_stem(SAMPLES / name)
-    opts = AnalyzeOptions(out_dir=tmp_path / "fast", formats=("csv",))
+    opts = Options(out_dir=tmp_path / "fast", formats=("csv",))
     analyze_log(SAMPLES / name, opts)
     monkeypatch.setattr("vsfs_cli.readers.fast.fastcdr.decode_batch", lambda *_a, **_k: None)
     monkeypatch.setattr("vsfs_cli.readers.rosbag2_reader._Base.fast", False)
-    analyze_log(SAMPLES / name, AnalyzeOptions(out_dir=tmp_path / "generic", formats=("csv",)))
+    analyze_log(SAMPLES / name, Options(out_dir=tmp_path / "generic", formats=("csv",)))
     fast_csv = (tmp_path / "fast" / f"{stem}.slip.csv").read_bytes()
     assert fast_csv == (tmp_path / "generic" / f"{stem}.slip.csv").read_bytes()
     assert len(fast_csv) > 1000

@@ -14,8 +14,8 @@ import pytest
 from rosbags.typesys import Stores, get_typestore
 
 from vsfs_cli.align.grid import to_grid
-from vsfs_cli.api import AnalyzeOptions, analyze_log
-from vsfs_cli.config.loading import Overrides
+from vsfs_cli.api import analyze_log
+from vsfs_cli.config.options import Options
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import Transforms
 from vsfs_cli.readers import open_log
@@ -266,7 +266,7 @@ def test_same_fused_events_and_slip_csv_fast_and_generic(
 
     log = tf_logs["mcap"]
     stem = output_stem(log)
-    fused = AnalyzeOptions(out_dir=tmp_path / "fast", formats=("csv",), overrides=Overrides(detector="fused"))
+    fused = Options(out_dir=tmp_path / "fast", formats=("csv",), detector="fused")
     a = analyze_log(log, fused)
     monkeypatch.setattr(mcap_reader, "open_mcap", lambda p, c: mcap_reader.McapLog(p, c, fast=False))
     b = analyze_log(log, replace(fused, out_dir=tmp_path / "generic"))

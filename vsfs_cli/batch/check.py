@@ -21,9 +21,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from vsfs_cli.batch.run import execute
-from vsfs_cli.batch.settings import BatchSettings, load_toml
+from vsfs_cli.batch.execute import execute
 from vsfs_cli.batch.tasks import AnalyzeFn, BatchResult, TaskOutcome, plural
+from vsfs_cli.config.options import Options
+from vsfs_cli.config.rules import read_toml
 from vsfs_cli.errors import ConfigError
 
 _NUMBER_RULES: dict[str, tuple[type, float, float]] = {
@@ -68,7 +69,7 @@ class LogVerdict:
 
 def load_rules(path: Path) -> Rules:
     """Parse and validate a rules file. Raises ConfigError naming the bad key."""
-    doc = load_toml(path)
+    doc = read_toml(path)
     extra = sorted(k for k in doc if k != "rules")
     if extra:
         raise ConfigError(f"{path}: unknown table or key `{extra[0]}`; rules go in a [rules] table")
@@ -248,7 +249,7 @@ def run_check(
     paths: list[Path],
     rules_path: Path,
     out: Path,
-    settings: BatchSettings,
+    options: Options,
     *,
     glob: str | None = None,
     jobs: int | None = None,
@@ -259,7 +260,7 @@ def run_check(
     """Validate the rules (ConfigError before any work), analyse or reuse results, judge every log."""
     rules = load_rules(rules_path)
     result = execute(
-        paths, out, settings, glob=glob, jobs=jobs, scheduler=scheduler,
+        paths, out, options, glob=glob, jobs=jobs, scheduler=scheduler,
         show_progress=show_progress, analyze=analyze, label="vsfs check",
     )  # fmt: skip
     return CheckReport([evaluate(o, rules) for o in result.outcomes], result)

@@ -10,7 +10,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from vsfs_cli.batch.check import LogVerdict
-from vsfs_cli.batch.stamp import write_text_atomic
+from vsfs_cli.writers.stamp import write_text_atomic
 
 SUITE = "vsfs check"
 

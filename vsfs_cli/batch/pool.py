@@ -17,7 +17,7 @@ from concurrent.futures.process import BrokenProcessPool
 from functools import partial
 from multiprocessing.context import BaseContext
 
-from vsfs_cli.batch.runner import PRELOAD
+from vsfs_cli.batch.per_log import PRELOAD
 from vsfs_cli.batch.tasks import AnalyzeFn, LogTask, Progress, TaskOutcome, failed_row, run_task
 
 
@@ -40,7 +40,7 @@ def _executor(jobs: int) -> ProcessPoolExecutor:
     context: BaseContext
     if "forkserver" in multiprocessing.get_all_start_methods():
         server = multiprocessing.get_context("forkserver")
-        server.set_forkserver_preload([*PRELOAD, "vsfs_cli.batch.runner"])
+        server.set_forkserver_preload([*PRELOAD, "vsfs_cli.batch.per_log"])
         context = server
     else:
         context = multiprocessing.get_context("spawn")
@@ -53,7 +53,7 @@ def _ignore_sigint() -> None:
 
 
 def _terminate(executor: ProcessPoolExecutor) -> None:
-    """End the workers now, mid-log if need be: the stamps make the next run redo what they were doing."""
+    """End the workers now, mid-log if need be: the run records make the next run redo those logs."""
     processes = list((getattr(executor, "_processes", None) or {}).values())
     for process in processes:
         process.terminate()

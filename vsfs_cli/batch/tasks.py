@@ -2,10 +2,13 @@
 
 The work for one log is a `LogTask` (plain data, picklable) run by `run_task` in a worker process, local
 or on a Dask cluster. `run_task` never raises: a log that cannot be analysed comes back as a failed row
-with its reason, so one bad log never stops the batch. Each log's old stamp is removed first, its
-outputs are written (staged, then renamed into place together: engine.write_outputs), and a new stamp
-is written last (stamp.py): an interrupted run leaves no half file, and the next run redoes exactly the
-logs without a fresh stamp, after removing the temporary files and folders a kill left behind.
+with its reason, so one bad log never stops the batch. A log is up to date when the run record of its
+last analysis (`<stem>.vsfs-run.json`, the one every analysis writes last: engine/write.py) is of the
+same input and configuration, lists every output the batch asks for, intact: then its row comes from
+the record's facts and the log is not read. Otherwise it is analysed as `vsfs analyze` would (staged,
+renamed into place together, the record last): an interrupted run leaves no half file, and the next
+run redoes exactly the logs without a fresh record, after removing the temporary files and folders a
+kill left behind. Each log is hashed once (the hash that tells freshness is the run's).
 """
 
 from __future__ import annotations
@@ -19,24 +22,23 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from vsfs_cli.batch.runner import TaskSettings, analyze_one
-from vsfs_cli.batch.settings import BatchSettings, resolve
-from vsfs_cli.batch.stamp import (
-    STAMP_SUFFIX,
-    config_hash,
-    content_hash,
-    read_fresh_stamp,
-    stamp_path,
-    write_stamp,
-    write_text_atomic,
-)
+from vsfs_cli.batch.per_log import analyze_one
 from vsfs_cli.config.discover import LogRef, find_logs
+from vsfs_cli.config.loading import find_config
+from vsfs_cli.config.options import Options
+from vsfs_cli.engine.outputs import plan_outputs
+from vsfs_cli.engine.record import up_to_date
 from vsfs_cli.errors import ConfigError, VsfsError
 from vsfs_cli.writers import output_stem
 from vsfs_cli.writers.recognize import OwnOutputs
+from vsfs_cli.writers.stamp import write_text_atomic
 
-# analyze(log, out_dir, settings) -> result dict; see runner.analyze_one for the keys.
-AnalyzeFn = Callable[[Path, Path, TaskSettings], dict[str, Any]]
+# analyze(log, options, input_sha256) -> the run's facts and outputs; see per_log.analyze_one.
+AnalyzeFn = Callable[[Path, Options, str | None], dict[str, Any]]
+
+# What a batch writes per log without --format. Not analyze's default (csv, mcap, rrd): a batch is
+# for tables over many logs.
+BATCH_FORMATS: tuple[str, ...] = ("csv",)
 
 COLUMNS = (
     "log",
@@ -61,8 +63,7 @@ class LogTask:
     path: Path
     out_dir: Path
     stem: str
-    settings: TaskSettings | None  # None: the configuration could not be resolved (see error)
-    cfg_hash: str
+    options: Options  # the batch's, with this log's out_dir (and where its vsfs.toml was found)
     force: bool
     error: str = ""  # set when the log is known to fail before any work
 
@@ -90,22 +91,22 @@ def ok_row(log: str, result: dict[str, Any]) -> dict[str, Any]:
 
 def run_task(task: LogTask, analyze: AnalyzeFn | None = None) -> TaskOutcome:
     """Analyse one log, or reuse its fresh outputs. Never raises for a bad log."""
-    if task.error or task.settings is None:
-        return TaskOutcome(failed_row(task.log, task.error or "configuration could not be resolved"))
+    if task.error:
+        return TaskOutcome(failed_row(task.log, task.error))
     try:
-        input_hash = content_hash(task.path)
+        options = task.options
+        plan = plan_outputs(task.path, task.out_dir, task.stem, options.formats, options.compression,
+                            options.include_input)  # fmt: skip
+        input_sha256 = None
         if not task.force:
-            stored = read_fresh_stamp(task.out_dir, task.stem, input_hash, task.cfg_hash)
-            if stored is not None:
-                row = ok_row(task.log, stored)
-                return TaskOutcome(row, skipped=True, extra=stored.get("extra") or {})
-        if analyze is None:
-            analyze = analyze_one
-        result = _analyze_in_place(task, analyze)
-        row = ok_row(task.log, result)
-        stored = {**{k: row[k] for k in RESULT_KEYS}, "extra": result.get("extra") or {}}
-        write_stamp(task.out_dir, task.stem, input_hash, task.cfg_hash, result["_outputs"], stored)
-        return TaskOutcome(row, extra=stored["extra"])
+            fresh = up_to_date(task.path, options, plan.files())
+            if fresh.facts is not None:
+                return _outcome(task.log, fresh.facts, skipped=True)
+            input_sha256 = fresh.input_sha256
+        result = dict((analyze or analyze_one)(task.path, options, input_sha256))
+        if not result.get("outputs"):
+            raise VsfsError(f"{task.path}: the analysis wrote no output")
+        return _outcome(task.log, result)
     except VsfsError as err:
         return TaskOutcome(failed_row(task.log, str(err)))
     except OSError as err:
@@ -114,18 +115,9 @@ def run_task(task: LogTask, analyze: AnalyzeFn | None = None) -> TaskOutcome:
         return TaskOutcome(failed_row(task.log, f"internal error: {type(err).__name__}: {err}"))
 
 
-def _analyze_in_place(task: LogTask, analyze: AnalyzeFn) -> dict[str, Any]:
-    """Run the analysis into the log's output directory; the stamp goes first and comes back last."""
-    assert task.settings is not None
-    task.out_dir.mkdir(parents=True, exist_ok=True)
-    # From here on the log is out of date until the new stamp lands: a kill in between means a redo.
-    stamp_path(task.out_dir, task.stem).unlink(missing_ok=True)
-    result = dict(analyze(task.path, task.out_dir, task.settings))
-    outputs = [Path(p) for p in result.get("outputs") or ()]
-    if not outputs:
-        raise VsfsError(f"{task.path}: the analysis wrote no output")
-    result["_outputs"] = outputs
-    return result
+def _outcome(log: str, facts: dict[str, Any], skipped: bool = False) -> TaskOutcome:
+    extra = {"channels": facts.get("channels") or {}, "salvage": facts.get("salvage")}
+    return TaskOutcome(ok_row(log, facts), skipped=skipped, extra=extra)
 
 
 def clean_stale(out: Path) -> int:
@@ -147,11 +139,11 @@ def clean_stale(out: Path) -> int:
 
 def own_outputs() -> OwnOutputs:
     """What a batch never takes for a log: any analysis' outputs and records, and its own tables."""
-    return OwnOutputs(names=(SUMMARY_CSV, SUMMARY_JSON), records=(STAMP_SUFFIX,))
+    return OwnOutputs(names=(SUMMARY_CSV, SUMMARY_JSON))  # the run records are known to it already
 
 
 def plan(
-    paths: list[Path], out: Path, settings: BatchSettings, glob: str | None = None, force: bool = False
+    paths: list[Path], out: Path, options: Options, glob: str | None = None, force: bool = False
 ) -> list[LogTask]:
     """One task per log found, in a stable order. Raises ConfigError if nothing is found."""
     refs = find_logs(paths, glob=glob, out=out, exclude=own_outputs())
@@ -165,12 +157,12 @@ def plan(
     tasks: list[LogTask] = []
     claimed: dict[tuple[Path, str], str] = {}
     for ref in refs:
-        tasks.append(_task_for(ref, out, settings, force, claimed))
+        tasks.append(_task_for(ref, out, options, force, claimed))
     return tasks
 
 
 def _task_for(
-    ref: LogRef, out: Path, settings: BatchSettings, force: bool, claimed: dict[tuple[Path, str], str]
+    ref: LogRef, out: Path, options: Options, force: bool, claimed: dict[tuple[Path, str], str]
 ) -> LogTask:
     # Absolute paths: a Dask worker's working directory is not ours. The `log` column keeps the
     # path as the user gave it.
@@ -178,15 +170,10 @@ def _task_for(
     log = str(ref.path)
     stem = output_stem(ref.path)
     key = (out_dir, stem)
-    base = LogTask(
-        log=log,
-        path=ref.path.absolute(),
-        out_dir=out_dir,
-        stem=stem,
-        settings=None,
-        cfg_hash="",
-        force=force,
-    )
+    formats = options.formats if options.formats is not None else BATCH_FORMATS
+    config = options.config.absolute() if options.config is not None else None
+    base = LogTask(log=log, path=ref.path.absolute(), out_dir=out_dir, stem=stem, force=force,
+                   options=replace(options, out_dir=out_dir, formats=formats, config=config))  # fmt: skip
     if key in claimed:
         error = (
             f"{log}: its outputs would overwrite those of {claimed[key]} (same name `{stem}` in one "
@@ -195,12 +182,13 @@ def _task_for(
         return replace(base, error=error)
     claimed[key] = log
     try:
-        cfg = resolve(ref.path, settings)
+        found = find_config(ref.path, config, options.cwd)
     except VsfsError as err:
         return replace(base, error=str(err))
-    config_file = cfg.config_file.absolute() if cfg.config_file is not None else None
-    task_settings = TaskSettings(config_file, cfg.explicit, cfg.overrides, settings.formats)
-    return replace(base, settings=task_settings, cfg_hash=config_hash(cfg.effective))
+    # discovery finds the file batch found (and ranks it); a file batch found in its working
+    # directory is found there again, whatever a (Dask) worker's own working directory is
+    cwd = found.absolute().parent if found is not None else ref.path.absolute().parent
+    return replace(base, options=replace(base.options, cwd=cwd))
 
 
 @dataclass

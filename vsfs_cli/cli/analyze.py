@@ -9,41 +9,28 @@ from typing import TYPE_CHECKING, Annotated, Any, Optional
 import typer
 
 from vsfs_cli.cli.common import (
-    ComHeightOpt,
-    ConfigOpt,
     DebugOpt,
-    EndOpt,
-    ImuOpt,
     JsonOpt,
-    LeftOpt,
     LogArg,
-    MassOpt,
-    MinSlipOpt,
     NoProgressOpt,
-    RightOpt,
-    StartOpt,
-    ThresholdOpt,
-    TimeSourceOpt,
-    ZmpOpt,
     echo,
     echo_warning,
     handled,
-    robot_flags,
 )
+from vsfs_cli.cli.options import analysis_options
+from vsfs_cli.config.options import Options
 
 if TYPE_CHECKING:
     from vsfs_cli.api import Result
 
 
+@analysis_options()
 def analyze(
     ctx: typer.Context,
     log: LogArg,
     out: Annotated[Path, typer.Option("--out", "-o", metavar="DIR", help="Output directory.")] = Path(
         "vsfs_out"
     ),
-    config: ConfigOpt = None,
-    mass: MassOpt = None,
-    com_height: ComHeightOpt = None,
     formats: Annotated[
         Optional[list[str]],  # noqa: UP045
         typer.Option(
@@ -66,64 +53,21 @@ def analyze(
             "--mcap-include-input", help="Copy the input's channels into the .slip.mcap with the estimates."
         ),
     ] = False,
-    slip_threshold: ThresholdOpt = None,
-    min_slip_duration: MinSlipOpt = None,
-    split: Annotated[
-        Optional[str],  # noqa: UP045
-        typer.Option("--split", metavar="alpha|fz", help="How m·c̈ is shared between the legs (default: fz)."),
-    ] = None,
-    detector: Annotated[
-        Optional[str],  # noqa: UP045
-        typer.Option(
-            "--detector",
-            metavar="paper|fused",
-            help="paper: the VSFS slip force alone; fused: with the feet's kinematics (/tf) and friction."
-            " Default: fused when the log has base -> foot TF, else paper.",
-        ),
-    ] = None,
-    imu: ImuOpt = None,
-    left: LeftOpt = None,
-    right: RightOpt = None,
-    zmp: ZmpOpt = None,
-    time_source: TimeSourceOpt = None,
-    start: StartOpt = None,
-    end: EndOpt = None,
+    *,
+    options: Options,  # the analysis options' flags (cli/options.py)
     as_json: JsonOpt = False,
     no_progress: NoProgressOpt = False,
     debug: DebugOpt = False,
 ) -> None:
     """Estimate the slip force of each foot and write the results (by default CSV, MCAP and Rerun)."""
     with handled(ctx, debug):
-        from vsfs_cli.api import AnalyzeOptions, analyze_log
+        from vsfs_cli.api import analyze_log
         from vsfs_cli.cli.progress import StageProgress
-        from vsfs_cli.config.loading import Overrides
-        from vsfs_cli.writers import DEFAULT_FORMATS
 
-        mass_kg, com_height_m = robot_flags(mass, com_height)
-        options = AnalyzeOptions(
-            out_dir=out,
-            formats=tuple(formats) if formats else DEFAULT_FORMATS,
-            config_path=config,
-            compression=compression,
-            mcap_include_input=mcap_include_input,
-            overrides=Overrides(
-                mass=mass_kg,
-                com_height=com_height_m,
-                slip_threshold=slip_threshold,
-                min_slip_duration=min_slip_duration,
-                split=split,
-                detector=detector,
-                imu=imu,
-                left=left,
-                right=right,
-                zmp=zmp,
-                time_source=time_source,
-                start=start,
-                end=end,
-            ),
-        )
+        options = replace(options, out_dir=out, formats=tuple(formats) if formats else None,
+                          compression=compression, include_input=mcap_include_input)  # fmt: skip
         with StageProgress(enabled=not no_progress) as progress:
-            result = analyze_log(log, replace(options, progress=progress, read_meter=progress.meter))
+            result = analyze_log(log, options, on_phase=progress, meter=progress.meter)
         for warning in result.warnings:
             echo_warning(warning)
         if as_json:

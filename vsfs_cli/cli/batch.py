@@ -9,25 +9,21 @@ import typer
 
 from vsfs_cli.cli.common import (
     BatchOutOpt,
-    ComHeightOpt,
     DebugOpt,
-    EndOpt,
     GlobOpt,
     JobsOpt,
-    MassOpt,
-    MinSlipOpt,
     NoProgressOpt,
     PathsArg,
     SchedulerOpt,
-    StartOpt,
-    ThresholdOpt,
-    batch_settings,
     echo,
     echo_error,
     handled,
 )
+from vsfs_cli.cli.options import analysis_options
+from vsfs_cli.config.options import Options
 
 
+@analysis_options()
 def batch(
     ctx: typer.Context,
     dirs: PathsArg,
@@ -38,22 +34,12 @@ def batch(
         bool, typer.Option("--force", help="Analyse even the logs that are up to date.")
     ] = False,
     scheduler: SchedulerOpt = None,
-    config: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option(
-            "--config", metavar="FILE", help="One vsfs.toml for every log (default: the nearest up the tree)."
-        ),
-    ] = None,
-    mass: MassOpt = None,
-    com_height: ComHeightOpt = None,
-    slip_threshold: ThresholdOpt = None,
-    min_slip_duration: MinSlipOpt = None,
-    start: StartOpt = None,
-    end: EndOpt = None,
     formats: Annotated[
         Optional[list[str]],  # noqa: UP045
         typer.Option("--format", "-f", metavar="FMT[,FMT]", help="Output formats per log (default: csv)."),
     ] = None,
+    *,
+    options: Options,  # the analysis options' flags (cli/options.py), the same as `vsfs analyze`'s
     no_progress: NoProgressOpt = False,
     debug: DebugOpt = False,
 ) -> None:
@@ -64,14 +50,16 @@ def batch(
     content, same configuration) are skipped unless --force. Exit 1 if any log failed.
     """
     with handled(ctx, debug):
-        from vsfs_cli.batch.run import execute
-        from vsfs_cli.batch.tasks import SUMMARY_CSV, plural
+        from dataclasses import replace
 
-        settings = batch_settings(
-            config, mass, com_height, slip_threshold, min_slip_duration, formats, start=start, end=end
-        )
+        from vsfs_cli.batch.execute import execute
+        from vsfs_cli.batch.tasks import SUMMARY_CSV, plural
+        from vsfs_cli.writers import parse_formats
+
+        if formats:
+            options = replace(options, formats=parse_formats(formats))
         result = execute(
-            dirs, out, settings, glob=glob, force=force, jobs=jobs, scheduler=scheduler,
+            dirs, out, options, glob=glob, force=force, jobs=jobs, scheduler=scheduler,
             show_progress=not no_progress,
         )  # fmt: skip
         for row in result.rows:

@@ -8,25 +8,21 @@ from typing import Annotated, Optional
 import typer
 
 from vsfs_cli.cli.common import (
-    ComHeightOpt,
     DebugOpt,
-    EndOpt,
     GlobOpt,
     JobsOpt,
-    MassOpt,
-    MinSlipOpt,
     NoProgressOpt,
     PathsArg,
     SchedulerOpt,
-    StartOpt,
-    ThresholdOpt,
-    batch_settings,
     echo,
     handled,
 )
+from vsfs_cli.cli.options import analysis_options
+from vsfs_cli.config.options import Options
 from vsfs_cli.errors import ConfigError
 
 
+@analysis_options()
 def check(
     ctx: typer.Context,
     paths: PathsArg,
@@ -54,18 +50,8 @@ def check(
     glob: GlobOpt = None,
     jobs: JobsOpt = None,
     scheduler: SchedulerOpt = None,
-    config: Annotated[
-        Optional[Path],  # noqa: UP045
-        typer.Option(
-            "--config", metavar="FILE", help="One vsfs.toml for every log (default: the nearest up the tree)."
-        ),
-    ] = None,
-    mass: MassOpt = None,
-    com_height: ComHeightOpt = None,
-    slip_threshold: ThresholdOpt = None,
-    min_slip_duration: MinSlipOpt = None,
-    start: StartOpt = None,
-    end: EndOpt = None,
+    *,
+    options: Options,  # the analysis options' flags (cli/options.py), the same as `vsfs analyze`'s
     no_progress: NoProgressOpt = False,
     debug: DebugOpt = False,
 ) -> None:
@@ -80,11 +66,8 @@ def check(
         if output_format not in ("text", "github"):
             flag = "--report" if report_style else "--format"
             raise ConfigError(f"{flag} {output_format!r}: choose text or github")
-        settings = batch_settings(
-            config, mass, com_height, slip_threshold, min_slip_duration, start=start, end=end
-        )
         report = run_check(
-            paths, rules, out, settings, glob=glob, jobs=jobs, scheduler=scheduler,
+            paths, rules, out, options, glob=glob, jobs=jobs, scheduler=scheduler,
             show_progress=not no_progress,
         )  # fmt: skip
         if junit is not None:

@@ -13,91 +13,16 @@ from typing import Annotated, Any, Optional
 
 import typer
 
-from vsfs_cli.errors import ConfigError, VsfsError
+from vsfs_cli.errors import VsfsError
 
-# --- options of analyze, info, simulate and view ----------------------------------------------------
+# --- arguments and options of analyze, info, simulate and view -------------------------------------
 
 LogArg = Annotated[
     Path, typer.Argument(metavar="LOG", help="Log: .mcap, ROS 1 .bag, ROS 2 bag directory or .csv.")
 ]
-ConfigOpt = Annotated[
-    Optional[Path],  # noqa: UP045 - typer reads the annotation at runtime
-    typer.Option(
-        "--config",
-        metavar="FILE",
-        help="vsfs.toml to use (default: the nearest at or above the log's folder, else the working dir's).",
-    ),
-]
 DebugOpt = Annotated[bool, typer.Option("--debug", help="Show the traceback of an error.")]
-# The robot's numbers are taken as text and read by the one rule of config.loading.option_number, so
-# `--mass 114kg` and `vsfs_cli.analyze(..., mass="114kg")` fail with the same message.
-MassOpt = Annotated[
-    Optional[str],  # noqa: UP045
-    typer.Option(
-        "--mass", metavar="KG", help="Robot mass, kg (default: [robot] mass, else the log's metadata)."
-    ),
-]
-ComHeightOpt = Annotated[
-    Optional[str],  # noqa: UP045
-    typer.Option(
-        "--com-height",
-        metavar="M",
-        help="CoM height z_c of the inverted pendulum, m (default: [robot] com_height, else the log's"
-        " metadata).",
-    ),
-]
-ThresholdOpt = Annotated[
-    Optional[float],  # noqa: UP045
-    typer.Option(
-        "--slip-threshold", metavar="N", help="|F_slip| that starts a slip event, newtons (default: 15)."
-    ),
-]
-MinSlipOpt = Annotated[
-    Optional[float],  # noqa: UP045
-    typer.Option(
-        "--min-slip-duration", metavar="S", help="Shortest slip event kept, seconds (default: 0.02)."
-    ),
-]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON instead of text.")]
-ImuOpt = Annotated[
-    Optional[str],  # noqa: UP045
-    typer.Option("--imu", metavar="TOPIC", help="IMU channel (default: mapped automatically)."),
-]
-LeftOpt = Annotated[
-    Optional[str],  # noqa: UP045
-    typer.Option("--left", metavar="TOPIC", help="Left foot wrench (default: mapped automatically)."),
-]
-RightOpt = Annotated[
-    Optional[str],  # noqa: UP045
-    typer.Option("--right", metavar="TOPIC", help="Right foot wrench (default: mapped automatically)."),
-]
-ZmpOpt = Annotated[
-    Optional[str],  # noqa: UP045
-    typer.Option(
-        "--zmp", metavar="TOPIC", help="Measured ZMP channel (default: mapped, else from the foot wrenches)."
-    ),
-]
-TimeSourceOpt = Annotated[
-    Optional[str],  # noqa: UP045
-    typer.Option(
-        "--time-source",
-        metavar="header|log",
-        help="Message header stamps or log receive times (default: header).",
-    ),
-]
-
-StartOpt = Annotated[
-    Optional[str],  # noqa: UP045
-    typer.Option(
-        "--start",
-        metavar="TIME",
-        help="Read from here: seconds since the log's first message, ns since the epoch, or ISO 8601.",
-    ),
-]
-EndOpt = Annotated[
-    Optional[str],  # noqa: UP045
-    typer.Option("--end", metavar="TIME", help="Read up to here (inclusive); the same forms as --start."),
-]
+# (the analysis options, --config, --mass, ...: one table, config/options.py; flags: cli/options.py)
 
 # --- options of batch and check ---------------------------------------------------------------------
 
@@ -130,45 +55,6 @@ SchedulerOpt = Annotated[
 NoProgressOpt = Annotated[
     bool, typer.Option("--no-progress", help="No progress bar on stderr (shown only on a terminal).")
 ]
-
-
-def robot_flags(mass: str | None, com_height: str | None) -> tuple[float | None, float | None]:
-    """--mass and --com-height read by the one rule for numbers given as options."""
-    from vsfs_cli.config.loading import option_number
-
-    return option_number("mass", mass), option_number("com_height", com_height)
-
-
-def batch_settings(
-    config: Path | None,
-    mass: str | None,
-    com_height: str | None,
-    slip_threshold: float | None,
-    min_slip_duration: float | None,
-    formats: list[str] | None = None,
-    start: str | None = None,
-    end: str | None = None,
-) -> Any:
-    from vsfs_cli.batch.settings import BATCH_FORMATS, BatchSettings
-    from vsfs_cli.model.window import Window
-    from vsfs_cli.writers import parse_formats
-
-    Window.parse(start, end)  # a bound that is not a time fails before any log is looked at
-    if config is not None and not config.is_file():
-        raise ConfigError(f"config file {config} not found; check the --config path")
-    from vsfs_cli.config.loading import option_number
-
-    mass_kg, com_height_m = robot_flags(mass, com_height)
-    return BatchSettings(
-        mass=mass_kg,
-        com_height=com_height_m,
-        slip_threshold=option_number("slip_threshold", slip_threshold),
-        min_slip_duration=option_number("min_slip_duration", min_slip_duration),
-        config=config,
-        formats=parse_formats(formats) if formats else BATCH_FORMATS,
-        start=start,
-        end=end,
-    )
 
 
 # --- error handling ---------------------------------------------------------------------------------

@@ -7,43 +7,28 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
-from vsfs_cli.cli.common import (
-    ConfigOpt,
-    DebugOpt,
-    ImuOpt,
-    JsonOpt,
-    LeftOpt,
-    LogArg,
-    RightOpt,
-    ZmpOpt,
-    echo,
-    handled,
-)
+from vsfs_cli.cli.common import DebugOpt, JsonOpt, LogArg, echo, handled
+from vsfs_cli.cli.options import analysis_options
+from vsfs_cli.config.options import Options
 
 if TYPE_CHECKING:
     from vsfs_cli.model.signals import TopicInfo
 
 
+@analysis_options(only=("config", "imu", "left", "right", "zmp"))
 def info(
     ctx: typer.Context,
     log: LogArg,
-    config: ConfigOpt = None,
-    imu: ImuOpt = None,
-    left: LeftOpt = None,
-    right: RightOpt = None,
-    zmp: ZmpOpt = None,
+    *,
+    options: Options,  # --config and the channel flags (cli/options.py)
     as_json: JsonOpt = False,
     debug: DebugOpt = False,
 ) -> None:
     """List every channel of a log: type, count, rate, span, and the role it maps to (or why not)."""
     with handled(ctx, debug):
-        from vsfs_cli.api import AnalyzeOptions, log_inspection
-        from vsfs_cli.config.loading import Overrides
+        from vsfs_cli.engine.inspect import inspect_log
 
-        options = AnalyzeOptions(
-            config_path=config, overrides=Overrides(imu=imu, left=left, right=right, zmp=zmp)
-        )
-        found = log_inspection(log, options)
+        found = inspect_log(log, options)
         topics = list(found.topics)
         if as_json:
             import json

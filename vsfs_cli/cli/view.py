@@ -7,20 +7,12 @@ from typing import Annotated, Optional
 
 import typer
 
-from vsfs_cli.cli.common import (
-    ComHeightOpt,
-    ConfigOpt,
-    DebugOpt,
-    EndOpt,
-    MassOpt,
-    StartOpt,
-    echo,
-    echo_warning,
-    handled,
-    robot_flags,
-)
+from vsfs_cli.cli.common import DebugOpt, echo, echo_warning, handled
+from vsfs_cli.cli.options import analysis_options
+from vsfs_cli.config.options import Options
 
 
+@analysis_options(only=("config", "mass", "com_height", "start", "end"))
 def view(
     ctx: typer.Context,
     target: Annotated[
@@ -33,11 +25,8 @@ def view(
     out: Annotated[Path, typer.Option("--out", "-o", metavar="DIR", help="Output directory.")] = Path(
         "vsfs_out"
     ),
-    config: ConfigOpt = None,
-    mass: MassOpt = None,
-    com_height: ComHeightOpt = None,
-    start: StartOpt = None,
-    end: EndOpt = None,
+    *,
+    options: Options,  # --config, the robot and the window (cli/options.py)
     web: Annotated[
         bool,
         typer.Option(
@@ -60,20 +49,14 @@ def view(
     with handled(ctx, debug):
         from dataclasses import replace
 
-        from vsfs_cli.api import AnalyzeOptions, analyze_log, fresh_outputs, outputs_at_stake, view_dir
+        from vsfs_cli.api import analyze_log
         from vsfs_cli.cli import viewer
-        from vsfs_cli.config.loading import Overrides
+        from vsfs_cli.engine.record import fresh_outputs, outputs_at_stake, view_dir
 
         viewer.require_display(web, open_viewer=not no_open)
         if web:
             viewer.require_free_port(web_port)
-        mass_kg, com_height_m = robot_flags(mass, com_height)
-        options = AnalyzeOptions(
-            out_dir=out,
-            formats=("rrd",),
-            config_path=config,
-            overrides=Overrides(mass=mass_kg, com_height=com_height_m, start=start, end=end),
-        )
+        options = replace(options, out_dir=out, formats=("rrd",))
 
         def fresh_rrd(log: Path) -> Path | None:
             here = replace(options, out_dir=view_dir(log, options))

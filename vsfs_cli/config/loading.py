@@ -10,26 +10,24 @@ Every problem is a `ConfigError` whose message names the file, the key and the f
 
 from __future__ import annotations
 
-import contextlib
 import difflib
-import math
-import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, get_args
+from typing import Any
 
 from vsfs_cli.config.discover import in_logs_folder, nearest_config
-from vsfs_cli.errors import ConfigError
-from vsfs_cli.model.params import (
-    ChannelParams,
-    Detector,
-    DetectParams,
-    FilterParams,
-    RobotParams,
-    Split,
-    TimeSource,
+from vsfs_cli.config.options import DETECTORS, SPLITS, TIME_SOURCES, Options
+from vsfs_cli.config.rules import (
+    Least,
+    check_detect,
+    check_filter,
+    check_robot_detect,
+    number_problem,
+    read_toml,
 )
+from vsfs_cli.errors import ConfigError
+from vsfs_cli.model.params import ChannelParams, DetectParams, FilterParams, RobotParams
 from vsfs_cli.model.roles import (
     CSV_GYRO_COLUMNS,
     CSV_ROLE_COLUMNS,
@@ -38,13 +36,8 @@ from vsfs_cli.model.roles import (
     ROLE_KEYS,
     parse_path,
 )
-from vsfs_cli.model.window import bound_value
 
 CONFIG_NAME = "vsfs.toml"
-# The choices are the parameters' own Literals: one list of names, not two.
-SPLITS: tuple[str, ...] = get_args(Split)
-TIME_SOURCES: tuple[str, ...] = get_args(TimeSource)
-DETECTORS: tuple[str, ...] = get_args(Detector)
 
 # Column names the CSV reader understands; `[channels.columns]` maps them to a file's own names.
 CSV_COLUMNS: tuple[str, ...] = (*CSV_TIME_COLUMNS, *CSV_ROLE_COLUMNS, *CSV_GYRO_COLUMNS)
@@ -72,40 +65,29 @@ class Config:
     # robot keys whose value came from a file found above the log's folder: the log's metadata wins
     below_metadata: frozenset[str] = frozenset()
 
-    def with_overrides(self, overrides: Overrides) -> Config:
-        """Apply the flags or keyword options (non-None fields of `overrides`) on top of this config."""
-        robot = _replace_given(
-            self.robot,
-            mass=option_number("mass", overrides.mass),
-            com_height=option_number("com_height", overrides.com_height),
-            c_ymax=option_number("c_ymax", overrides.c_ymax),
-        )
+    def with_options(self, options: Options) -> Config:
+        """The analysis options given (validated already: config/options.py) on top of this config."""
+        robot = _replace_given(self.robot, mass=options.mass, com_height=options.com_height,
+                               c_ymax=options.c_ymax)  # fmt: skip
         detect = _replace_given(
             self.detect,
-            slip_threshold=option_number("slip_threshold", overrides.slip_threshold),
-            min_slip_duration=option_number("min_slip_duration", overrides.min_slip_duration),
-            split=option_choice("split", overrides.split),
-            detector=option_choice("detector", overrides.detector),
+            slip_threshold=options.slip_threshold,
+            min_slip_duration=options.min_slip_duration,
+            split=options.split,
+            detector=options.detector,
         )
-        release = detect.slip_release
-        if release is not None and release > detect.slip_threshold:
-            raise ConfigError(
-                f"slip_release {release:g} N exceeds slip_threshold {detect.slip_threshold:g} N"
-                f" (from {self._where()} and the options given); lower [detect] slip_release"
-                " or raise the slip threshold"
-            )
+        check_detect(detect, f"{self._where()} and the options given")
         channels = _replace_given(
             self.channels,
-            imu=overrides.imu,
-            left=overrides.left,
-            right=overrides.right,
-            zmp=overrides.zmp,
-            time_source=option_choice("time_source", overrides.time_source),
-            start=None if overrides.start is None else bound_value(overrides.start),
-            end=None if overrides.end is None else bound_value(overrides.end),
+            imu=options.imu,
+            left=options.left,
+            right=options.right,
+            zmp=options.zmp,
+            time_source=options.time_source,
+            start=options.start,
+            end=options.end,
         )
-        channels.window()  # a bound that is not a time fails here, before any log is opened
-        flagged = {k for k in ("mass", "com_height", "c_ymax") if getattr(overrides, k) is not None}
+        flagged = {k for k in ("mass", "com_height", "c_ymax") if getattr(options, k) is not None}
         return replace(
             self, robot=robot, detect=detect, channels=channels, below_metadata=self.below_metadata - flagged
         )
@@ -137,33 +119,15 @@ class Config:
         mass, com_height = values["mass"], values["com_height"]
         assert mass is not None
         assert com_height is not None
-        return RobotParams(
+        robot = RobotParams(
             mass=mass, com_height=com_height, c_ymax=values["c_ymax"],
             ft_sensor_height=self.robot.ft_sensor_height,
         )  # fmt: skip
+        check_robot_detect(robot, self.detect, f"{self._where()} for {log}")
+        return robot
 
     def _where(self) -> str:
         return str(self.source) if self.source else "defaults"
-
-
-@dataclass(frozen=True)
-class Overrides:
-    """Command-line flags that override the config file. None: not given."""
-
-    mass: float | None = None
-    com_height: float | None = None
-    c_ymax: float | None = None
-    slip_threshold: float | None = None
-    min_slip_duration: float | None = None
-    split: str | None = None
-    detector: str | None = None
-    imu: str | None = None
-    left: str | None = None
-    right: str | None = None
-    zmp: str | None = None
-    time_source: str | None = None
-    start: str | float | None = None  # --start / --end: text or a number of seconds (model/window.py)
-    end: str | float | None = None
 
 
 # --- discovery ------------------------------------------------------------------------------------
@@ -199,13 +163,7 @@ def load_config(path: Path | None) -> Config:
     """Load and validate a config file; None gives the defaults."""
     if path is None:
         return Config()
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as err:
-        raise ConfigError(f"cannot read config file {path}: {err.strerror or err}") from err
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{path}: invalid TOML: {err}; fix the syntax") from err
+    data = read_toml(Path(path))
     return parse_config(data, Path(path))
 
 
@@ -226,27 +184,19 @@ def _show(value: Any) -> str:
     return str(value)
 
 
-def _number(value: Any, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise _fail(where, value, "must be a number")
-    number = float(value)
-    if not math.isfinite(number):
-        raise _fail(where, value, "must be a finite number")
-    return number
+def _least(least: Least) -> Check:
+    def check(value: Any, where: str) -> float:
+        number, problem = number_problem(value, least)
+        if problem is not None:
+            raise _fail(where, value, problem)
+        assert number is not None
+        return number
+
+    return check
 
 
-def _positive(value: Any, where: str) -> float:
-    number = _number(value, where)
-    if number <= 0:
-        raise _fail(where, value, "must be greater than 0")
-    return number
-
-
-def _non_negative(value: Any, where: str) -> float:
-    number = _number(value, where)
-    if number < 0:
-        raise _fail(where, value, "must be 0 or greater")
-    return number
+_positive = _least("positive")
+_non_negative = _least("non-negative")
 
 
 def _boolean(value: Any, where: str) -> bool:
@@ -393,31 +343,9 @@ def parse_config(data: Mapping[str, Any], source: Path | None = None) -> Config:
         sections[section] = values
 
     filt = FilterParams(**sections.get("filter", {}))
-    if filt.tau1 <= filt.tau2:
-        raise ConfigError(
-            f"{name}: [filter] tau1 = {filt.tau1:g} must be greater than tau2 = {filt.tau2:g}"
-            " (tau1 is the slow offset filter); swap or change them"
-        )
+    check_filter(filt, name)
     detect = DetectParams(**sections.get("detect", {}))
-    if detect.slip_speed_release >= detect.slip_speed:
-        raise ConfigError(
-            f"{name}: [detect] slip_speed_release = {detect.slip_speed_release:g} must be below slip_speed"
-            f" = {detect.slip_speed:g}; lower slip_speed_release"
-        )
-    if detect.slip_release is not None and detect.slip_release > detect.slip_threshold:
-        raise ConfigError(
-            f"{name}: [detect] slip_release = {detect.slip_release:g} must not exceed slip_threshold"
-            f" = {detect.slip_threshold:g}; lower slip_release"
-        )
-    if (
-        detect.contact_on is not None
-        and detect.contact_off is not None
-        and detect.contact_off > detect.contact_on
-    ):
-        raise ConfigError(
-            f"{name}: [detect] contact_off = {detect.contact_off:g} must not exceed contact_on"
-            f" = {detect.contact_on:g}; lower contact_off"
-        )
+    check_detect(detect, name)
     return Config(
         robot=RobotConfig(**sections.get("robot", {})),
         filter=filt,
@@ -449,74 +377,12 @@ def _replace_given(obj: Any, **changes: Any) -> Any:
     return replace(obj, **given) if given else obj
 
 
-# --- options: flags on the command line, keywords in Python ------------------------------------------
-
-# The options that take a number, and the least each may be (positive: more than 0)
-NUMBER_OPTIONS: dict[str, str] = {
-    "mass": "positive",
-    "com_height": "positive",
-    "c_ymax": "positive",
-    "slip_threshold": "positive",
-    "min_slip_duration": "non-negative",
-}
-CHOICE_OPTIONS: dict[str, tuple[str, ...]] = {
-    "split": SPLITS,
-    "detector": DETECTORS,
-    "time_source": TIME_SOURCES,
-}
-
-
-def _option(name: str, value: Any, number: float | None) -> str:
-    """An option and its value, the same whether a flag gave it as text or Python as a keyword:
-    `--mass -3` for `--mass -3` and `mass=-3`, `--mass '114kg'` for `--mass 114kg` and `mass="114kg"`."""
-    shown = value if number is not None and isinstance(value, str) else repr(value)
-    return f"--{name.replace('_', '-')} {shown}"
-
-
-def option_number(name: str, value: Any) -> float | None:
-    """The one rule for a number given as an option: a flag's text (`--mass 114`, cli/common.py) or a
-    keyword of the Python API (`mass=114.0`), with one message for both. None: not given."""
-    if value is None:
-        return None
-    number: float | None = None
-    if isinstance(value, str):
-        with contextlib.suppress(ValueError):
-            number = float(value)
-    elif isinstance(value, int | float) and not isinstance(value, bool):
-        number = float(value)
-    if number is None:
-        problem = "must be a number"
-    elif not math.isfinite(number):
-        problem = "must be a finite number"
-    elif NUMBER_OPTIONS[name] == "positive" and number <= 0:
-        problem = "must be greater than 0"
-    elif number < 0:
-        problem = "must be 0 or greater"
-    else:
-        return number
-    raise ConfigError(f"{_option(name, value, number)}: {problem}")
-
-
-def option_choice(name: str, value: Any) -> str | None:
-    """A choice option (`--split fz`, `split="fz"`) checked against its choices; None: not given."""
-    if value is None:
-        return None
-    choices = CHOICE_OPTIONS[name]
-    if value not in choices:
-        raise ConfigError(f"--{name.replace('_', '-')} {value!r}: choose one of " + ", ".join(choices))
-    return str(value)
-
-
 def _metadata_number(text: str, key: str, log: str) -> float:
-    try:
-        value = float(text)
-    except (TypeError, ValueError):
-        value = math.nan
-    if not math.isfinite(value) or value <= 0:
+    value, problem = number_problem(text, "positive")
+    if problem is not None or value is None:
         flag = "--" + key.replace("_", "-")
         raise ConfigError(
-            f"{log}: metadata {key} = {text!r} is not a positive number; pass {flag} or set [robot] {key}"
-            f" in {CONFIG_NAME}"
+            f"{log}: metadata {key} = {text!r}: {problem}; pass {flag} or set [robot] {key} in {CONFIG_NAME}"
         )
     return value
 

@@ -57,10 +57,9 @@ class Fused:
 
 
 def choose_detector(detect: DetectParams, sig: Signals) -> str:
-    """auto: fused when the log has kinematics, else paper (then both give the same events)."""
-    if detect.detector == "auto":
-        return "fused" if sig.has_kinematics else "paper"
-    return detect.detector
+    """The detector that runs (the rule: DetectParams.chosen_detector); without kinematics both give
+    the same events."""
+    return detect.chosen_detector(sig.has_kinematics)
 
 
 def fuse(

@@ -18,7 +18,7 @@ from vsfs_cli.core.forces import alpha, applied_forces, recorded_c_ymax, shares_
 from vsfs_cli.core.fused import fuse
 from vsfs_cli.core.kalman import filter_fast
 from vsfs_cli.core.observer import observe
-from vsfs_cli.errors import ConfigError, InputError
+from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams
 from vsfs_cli.model.signals import F64, Analysis, Estimate, Signals, SlipEvent
 
@@ -160,23 +160,9 @@ def _c_ymax(
 
 
 def _check(sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams) -> None:
-    """Refuse what the method cannot handle, with the fix in the message."""
-    if not (robot.mass > 0 and robot.com_height > 0):
-        raise ConfigError(f"mass and com_height must be positive (got {robot.mass} kg, {robot.com_height} m)")
-    if robot.c_ymax is not None and not robot.c_ymax > 0:
-        raise ConfigError(f"c_ymax must be positive or unset (got {robot.c_ymax} m)")
-    if not (filt.q > 0 and filt.r > 0):
-        raise ConfigError(f"filter q and r must be positive (got q={filt.q}, r={filt.r})")
-    if not filt.tau1 > filt.tau2 > 0:
-        raise ConfigError(f"observer needs tau1 > tau2 > 0 (got tau1={filt.tau1}, tau2={filt.tau2})")
-    on, off = detect.contact_levels(robot.mass)
-    if not on >= off:
-        raise ConfigError(f"contact_on ({on} N) must not be below contact_off ({off} N)")
-    if not detect.slip_threshold >= detect.release() >= 0:
-        raise ConfigError(
-            f"slip release ({detect.release()} N) must lie between 0 and the threshold "
-            f"({detect.slip_threshold} N)"
-        )
+    """Refuse signals the method cannot handle, with the fix in the message. The parameters are
+    trusted: config/rules.py and config/options.py checked them (mass > 0, tau1 > tau2, the contact
+    and release levels) before any log was read."""
     n = len(sig)
     if n == 0:
         raise InputError("no samples to analyse: the signals are empty")

@@ -47,10 +47,28 @@ class DetectParams:
     contact_on: float | None = None  # N of F_z; None: 8 % of the robot's weight
     contact_off: float | None = None  # N of F_z; None: 4 % of the robot's weight
     contact_debounce: float = 0.005  # s
-    # auto: fused when the log has kinematics (base -> foot TF and an IMU orientation), else paper
+    # auto: fused when the log has kinematics (base -> foot TF and an IMU orientation), else paper;
+    # the rule is the three methods below
     detector: Detector = "auto"
     slip_speed: float = 0.035  # m/s, contact-point speed that makes the kinematic score 0.5
     slip_speed_release: float = 0.02  # m/s, the slip label's own speed: an event extends down to it
+
+    @property
+    def tries_kinematics(self) -> bool:
+        """Whether the aligner should look for the feet's kinematics: fused needs them, auto uses them
+        when the log has them."""
+        return self.detector != "paper"
+
+    @property
+    def quiet_without_kinematics(self) -> bool:
+        """auto falls back to the paper's detector without a word when a log has no kinematics."""
+        return self.detector == "auto"
+
+    def chosen_detector(self, has_kinematics: bool) -> Literal["paper", "fused"]:
+        """The detector that runs: auto is fused when the log has kinematics, else paper."""
+        if self.detector == "auto":
+            return "fused" if has_kinematics else "paper"
+        return self.detector
 
     def release(self) -> float:
         return 0.5 * self.slip_threshold if self.slip_release is None else self.slip_release

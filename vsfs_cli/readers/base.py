@@ -40,7 +40,9 @@ class OpenLog(Protocol):
 # (path, channel params) -> an opened log. Raises InputError if the file cannot be opened.
 Opener = Callable[[Path, ChannelParams], OpenLog]
 
-_MAGIC = {
+# The first bytes of each binary log format: the one list (detect_format, and the output checks that
+# no output replaces a log: recording_format)
+LOG_MAGIC = {
     b"\x89MCAP0\r\n": "mcap",
     b"#ROSBAG V2.0": "rosbag1",
     b"SQLite format 3\x00": "rosbag2",
@@ -73,10 +75,31 @@ def detect_format(path: Path) -> str:
             head = f.read(64)
     except OSError as err:
         raise InputError(f"{path}: cannot read: {err.strerror}") from err
-    for magic, fmt in _MAGIC.items():
-        if head.startswith(magic):
-            return fmt
+    fmt = recording_format(head)
+    if fmt is not None:
+        return fmt
     first_line = head.split(b"\n", 1)[0]
     if b"," in first_line and (b"time_s" in first_line or b"stamp_ns" in first_line):
         return "csv"
     raise InputError(f"{path}: unknown log format; give a .mcap, .bag, .csv file or a ROS 2 bag directory")
+
+
+def recording_format(head: bytes) -> str | None:
+    """'mcap', 'rosbag1' or 'rosbag2' if a file's first bytes are those of a binary log, else None."""
+    return next((fmt for magic, fmt in LOG_MAGIC.items() if head.startswith(magic)), None)
+
+
+def mcap_library(head: bytes) -> str | None:
+    """The `library` of an MCAP's Header record (the first record) from the file's first bytes, read
+    by mcap's own stream reader; None if they do not hold it."""
+    import io
+
+    from mcap.exceptions import McapError
+    from mcap.records import Header
+    from mcap.stream_reader import StreamReader
+
+    try:
+        record = next(iter(StreamReader(io.BytesIO(head)).records), None)
+    except (McapError, EOFError, ValueError, IndexError, UnicodeDecodeError):
+        return None
+    return record.library if isinstance(record, Header) else None

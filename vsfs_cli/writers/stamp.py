@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -23,8 +24,9 @@ RECORD_FORMAT = 1
 _CHUNK = 1 << 20
 
 
-def content_hash(log: Path) -> str:
-    """sha256 over the log's bytes; for a bag directory, over every file in it (name and bytes, sorted)."""
+def content_hash(log: Path, stop: Callable[[], bool] | None = None) -> str:
+    """sha256 over the log's bytes; for a bag directory, over every file in it (name and bytes, sorted).
+    `stop`: asked between chunks; True ends the hashing early (the result is then meaningless)."""
     digest = hashlib.sha256()
     files = sorted(p for p in log.rglob("*") if p.is_file()) if log.is_dir() else [log]
     for path in files:
@@ -33,6 +35,8 @@ def content_hash(log: Path) -> str:
         with path.open("rb") as fh:
             while chunk := fh.read(_CHUNK):
                 digest.update(chunk)
+                if stop is not None and stop():
+                    return ""
     return digest.hexdigest()
 
 

@@ -8,11 +8,11 @@ through importlib.resources: an installed vsfs has them whatever the working dir
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from vsfs_cli.config.rules import parse_toml
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.sim.physics.scenario import PatchSpec, PushSpec, Scenario
 
@@ -52,10 +52,7 @@ def load_scenarios(path: Path | None = None) -> dict[str, Scenario]:
     except OSError as err:
         raise ConfigError(f"cannot read scenarios {path}: {err.strerror}; pass --scenarios FILE") from err
     where = PACKAGED if path is None else str(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{where}: not valid TOML: {err}") from err
+    data = parse_toml(text, where)
     tables = data.get("scenario")
     if not isinstance(tables, dict) or not tables:
         raise ConfigError(f"{where}: no [scenario.<name>] tables")

@@ -13,16 +13,16 @@ from pathlib import Path
 from vsfs_cli.batch.distributed import dask_runner
 from vsfs_cli.batch.pool import default_jobs, local_runner
 from vsfs_cli.batch.progress import RichProgress
-from vsfs_cli.batch.settings import BatchSettings
 from vsfs_cli.batch.tasks import AnalyzeFn, BatchResult, plan, run_batch
-from vsfs_cli.engine import require_writable
+from vsfs_cli.config.options import Options
+from vsfs_cli.engine.outputs import require_writable
 from vsfs_cli.errors import ConfigError
 
 
 def execute(
     paths: list[Path],
     out: Path,
-    settings: BatchSettings,
+    options: Options,
     *,
     glob: str | None = None,
     force: bool = False,
@@ -32,11 +32,12 @@ def execute(
     analyze: AnalyzeFn | None = None,
     label: str = "vsfs batch",
 ) -> BatchResult:
-    """Plan, run (local processes, or the Dask cluster at `scheduler`) and summarise a batch."""
+    """Plan, run (local processes, or the Dask cluster at `scheduler`) and summarise a batch; every log
+    is analysed with `options` (its `out_dir` set per log; `formats` None: BATCH_FORMATS)."""
     if jobs is not None and jobs < 1:
         raise ConfigError(f"--jobs {jobs}: must be at least 1")
     require_writable(out)  # before any log is analysed, as `vsfs analyze` does
-    tasks = plan(paths, out, settings, glob=glob, force=force)
+    tasks = plan(paths, out, options, glob=glob, force=force)
     if scheduler is not None:
         runner = dask_runner(scheduler, analyze)
     else:
