@@ -36,6 +36,7 @@ def fake_analyze(log: Path, options: Any, input_sha256: str | None = None) -> di
     from vsfs_cli.config.loading import find_config
 
     out_dir = options.out_dir
+    out_dir.mkdir(parents=True, exist_ok=True)  # as the real analysis makes it (engine/write.py)
     mass = None
     config_file = find_config(log, options.config, options.cwd)
     if config_file is not None:

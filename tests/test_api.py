@@ -110,7 +110,7 @@ def test_rrd_is_written_by_both(log: Path, tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("kwargs", "flags", "error"),
     [
-        ({**ROBOT, "min_slip_duration": -1.0}, ["--min-slip-duration", "-1"], ConfigError),
+        ({**ROBOT, "min_slip_duration": -1.0}, ["--min-slip-duration", "-1.0"], ConfigError),
         ({**ROBOT, "imu": "/nope"}, ["--imu", "/nope"], InputError),
         ({**ROBOT, "start": "99"}, ["--start", "99"], ConfigError),
         ({**ROBOT, "end": "soon"}, ["--end", "soon"], ConfigError),

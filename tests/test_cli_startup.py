@@ -84,8 +84,8 @@ def test_analyze_starts_without_pydantic(tmp_path: Path) -> None:
     code = f"""
 import sys
 import vsfs_cli.api as A
-def stop(log, options):
-    print("pydantic" in sys.modules, options.overrides.mass, options.out_dir, options.formats)
+def stop(log, options, **progress):
+    print("pydantic" in sys.modules, options.mass, options.out_dir, options.formats)
     raise SystemExit(0)
 A.analyze_log = stop
 from vsfs_cli.cli.app import main
@@ -100,10 +100,10 @@ main()
 def test_bad_value_still_gets_typers_message() -> None:
     done = _run(
         "import sys; from vsfs_cli.cli.app import main; "
-        "sys.argv = ['vsfs', 'analyze', 'x.mcap', '--slip-threshold', 'heavy']; main()"
-    )
+        "sys.argv = ['vsfs', 'simulate', 'x.mcap', '--com-height', 'heavy']; main()"
+    )  # a float flag (the analysis options are text, read by the options table's rule)
     assert done.returncode == 2
-    assert done.stderr.startswith("vsfs: error: --slip-threshold 'heavy': ")  # one line, flag and value
+    assert done.stderr.startswith("vsfs: error: --com-height 'heavy': ")  # one line, flag and value
     assert "valid number" in done.stderr  # pydantic's wording: typer's own coercion ran
 
 
@@ -113,7 +113,7 @@ def test_without_typer_internals_nothing_is_changed(monkeypatch) -> None:
 
     monkeypatch.setattr(cli_startup, "_coercion", None)
     assert not any(isinstance(p._runtime_param, cli_startup._FastRuntimeParam) for _, p in _params())
-    done = CliRunner().invoke(app, ["analyze", "x.mcap", "--slip-threshold", "heavy"])
+    done = CliRunner().invoke(app, ["simulate", "x.mcap", "--com-height", "heavy"])
     assert done.exit_code == 2
     assert "valid number" in done.output
 

@@ -186,7 +186,7 @@ def _show(value: Any) -> str:
 
 def _least(least: Least) -> Check:
     def check(value: Any, where: str) -> float:
-        number, problem = number_problem(value, least)
+        number, problem = number_problem(value, least, text=False)
         if problem is not None:
             raise _fail(where, value, problem)
         assert number is not None

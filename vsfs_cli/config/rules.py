@@ -20,11 +20,12 @@ from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams
 Least = Literal["positive", "non-negative"]
 
 
-def number_problem(value: Any, least: Least) -> tuple[float | None, str | None]:
-    """(the number, None) if `value` is a number (or a number's text) that keeps `least`, else (the
-    number or None, what is wrong). One rule for the robot's mass, the thresholds, every number."""
+def number_problem(value: Any, least: Least, text: bool = True) -> tuple[float | None, str | None]:
+    """(the number, None) if `value` is a number (or, with `text`, a number's text: a flag, the log's
+    metadata) that keeps `least`, else (the number or None, what is wrong). One rule for the robot's
+    mass, the thresholds, every number; a TOML file has numbers of its own (`text=False`)."""
     number: float | None = None
-    if isinstance(value, str):
+    if isinstance(value, str) and text:
         with contextlib.suppress(ValueError):
             number = float(value)
     elif isinstance(value, int | float) and not isinstance(value, bool):
