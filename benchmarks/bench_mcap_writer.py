@@ -31,8 +31,12 @@ def worker(log: Path, out: Path, repeat: int) -> None:
     try:
         from vsfs_cli.api import analyze_log
         from vsfs_cli.config.options import Options
+
+        options = Options(out_dir=out, formats=("mcap",))
     except ImportError:  # the baseline checkout, before the library module became engine.py + api.py
         from vsfs_cli.analyze import AnalyzeOptions, analyze_log  # type: ignore[no-redef]
+
+        options = AnalyzeOptions(out_dir=out, formats=("mcap",))
     from vsfs_cli.writers import mcap_writer
 
     real, jobs = mcap_writer.write, []
@@ -42,7 +46,7 @@ def worker(log: Path, out: Path, repeat: int) -> None:
         return real(job)
 
     mcap_writer.write = capture
-    analyze_log(log, Options(out_dir=out, formats=("mcap",)))
+    analyze_log(log, options)
     mcap_writer.write = real
     times = []
     for _ in range(repeat):

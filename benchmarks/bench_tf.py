@@ -61,7 +61,6 @@ def profile(log: Path, top: int) -> str:
     sys.path.insert(0, str(ROOT))
     from vsfs_cli.api import analyze_log
     from vsfs_cli.config.options import Options
-    from vsfs_cli.config.loading import Overrides
 
     out = Path(tempfile.mkdtemp(prefix="bench_tf_"))
     prof = cProfile.Profile()

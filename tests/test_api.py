@@ -254,10 +254,7 @@ def test_window_bounds_are_reported_as_numbers(given: object, reported: object) 
     channels = Config().with_options(Options(start=given)).channels
     assert channels.start == reported
     assert type(channels.start) is type(reported)
-    assert (
-        channels.window().start
-        == Config().with_options(Options(start=str(given))).channels.window().start
-    )
+    assert channels.window().start == Config().with_options(Options(start=str(given))).channels.window().start
 
 
 def test_window_bounds_in_the_summary_are_numbers_from_the_api_and_the_cli(log: Path, tmp_path: Path) -> None:

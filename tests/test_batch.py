@@ -10,10 +10,10 @@ import pytest
 from batch_support import ANALYZE, batch_command, broken_log, good_log
 
 from vsfs_cli.batch.execute import execute
-from vsfs_cli.config.options import Options
-from vsfs_cli.writers.stamp import RECORD_SUFFIX as STAMP_SUFFIX
 from vsfs_cli.batch.tasks import COLUMNS
+from vsfs_cli.config.options import Options
 from vsfs_cli.errors import ConfigError
+from vsfs_cli.writers.stamp import RECORD_SUFFIX as STAMP_SUFFIX
 
 
 def run(paths, out, settings=None, **kw):
@@ -179,9 +179,7 @@ def test_a_crashing_worker_fails_its_log_only(tmp_path: Path) -> None:
         fake_log(root / f"{name}.csv")
     crashing_log(root / "b.csv")
     crashing_log(root / "d.csv")
-    result = execute(
-        [root], tmp_path / "out", Options(), jobs=2, show_progress=False, analyze=fake_analyze
-    )
+    result = execute([root], tmp_path / "out", Options(), jobs=2, show_progress=False, analyze=fake_analyze)
     status = {Path(r["log"]).stem: (r["status"], r["error"]) for r in result.rows}
     assert {k: v[0] for k, v in status.items()} == {
         "a": "ok", "b": "failed", "c": "ok", "d": "failed", "e": "ok", "f": "ok"
@@ -218,8 +216,6 @@ def test_a_pool_that_breaks_as_a_task_is_submitted_is_replaced(tmp_path: Path, m
     root = tmp_path / "logs"
     for name in ("a", "b", "c"):
         fake_log(root / f"{name}.csv", slips=1)
-    result = execute(
-        [root], tmp_path / "out", Options(), jobs=2, show_progress=False, analyze=fake_analyze
-    )
+    result = execute([root], tmp_path / "out", Options(), jobs=2, show_progress=False, analyze=fake_analyze)
     assert [row["status"] for row in result.rows] == ["ok", "ok", "ok"]
     assert len(made) == 2

@@ -27,9 +27,7 @@ def tree(tmp_path: Path) -> Path:
 
 def check(tree: Path, tmp_path: Path, text: str):
     rules = rules_file(tmp_path, text)
-    return run_check(
-        [tree], rules, tmp_path / "out", Options(), jobs=2, show_progress=False, analyze=ANALYZE
-    )
+    return run_check([tree], rules, tmp_path / "out", Options(), jobs=2, show_progress=False, analyze=ANALYZE)
 
 
 def test_rule_breaks_and_unreadable_logs_exit_1_and_go_to_junit(tree: Path, tmp_path: Path) -> None:

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from vsfs_cli.cli.app import app
 from vsfs_cli.engine import compute as compute_stage
 from vsfs_cli.engine import inspect as inspect_stage
 from vsfs_cli.engine import read as read_stage
-from vsfs_cli.cli.app import app
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.signals import Analysis, Channel, Estimate, RawLog, Signals, SlipEvent, TopicInfo
 from vsfs_cli.readers import Inspection

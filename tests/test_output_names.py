@@ -8,10 +8,9 @@ from pathlib import Path
 import pytest
 
 from vsfs_cli.api import analyze_log
-from vsfs_cli.config.options import Options
 from vsfs_cli.batch.execute import execute
-from vsfs_cli.config.options import Options
 from vsfs_cli.config.discover import find_logs
+from vsfs_cli.config.options import Options
 from vsfs_cli.writers import output_stem
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"

@@ -36,13 +36,9 @@ def test_a_config_that_disagrees_with_the_logs_metadata_is_warned_about(alone: P
     assert "mass 60 kg" in warning
     assert "114 kg" in warning
     assert str(alone.parent / "vsfs.toml") in warning
-    flag = analyze_log(
-        alone, Options(out_dir=tmp_path / "o", formats=("csv",), mass=100.0)
-    )
+    flag = analyze_log(alone, Options(out_dir=tmp_path / "o", formats=("csv",), mass=100.0))
     assert any("mass 100 kg from --mass" in w and "114 kg" in w for w in flag.warnings)
-    same = analyze_log(
-        alone, Options(out_dir=tmp_path / "o", formats=("csv",), mass=115.0)
-    )
+    same = analyze_log(alone, Options(out_dir=tmp_path / "o", formats=("csv",), mass=115.0))
     assert not [w for w in same.warnings if "metadata" in w]  # within a few percent
 
 
@@ -53,9 +49,7 @@ def test_outputs_of_another_configuration_are_removed_not_left_beside_new_ones(
     out = tmp_path / "o"
     first = analyze_log(alone, Options(out_dir=out, formats=("csv", "mcap")))
     assert (out / "walk.slip.mcap").is_file()
-    second = analyze_log(
-        alone, Options(out_dir=out, formats=("csv",), slip_threshold=40.0)
-    )
+    second = analyze_log(alone, Options(out_dir=out, formats=("csv",), slip_threshold=40.0))
     assert not (out / "walk.slip.mcap").exists()
     assert any("removed" in w and "walk.slip.mcap" in w for w in second.warnings)
     assert {p.name for p in out.iterdir() if not p.name.endswith(".vsfs-run.json")} == {
