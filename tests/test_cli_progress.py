@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from vsfs_cli.cli import progress as progress_mod
 from vsfs_cli.cli.app import app
-from vsfs_cli.cli.progress import StageProgress
+from vsfs_cli.cli.progress import PhaseProgress
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_logs" / "slow_gait_slips.mcap"
 ERASE_LINE = "\x1b[2K"
@@ -27,7 +27,7 @@ def _terminal() -> tuple[StringIO, Console]:
 
 def test_bytes_while_reading_then_the_stage() -> None:
     buf, console = _terminal()
-    with StageProgress(console=console, delay=0) as p:
+    with PhaseProgress(console=console, delay=0) as p:
         p("reading log.mcap")
         p.meter.total, p.meter.reading = 2_000_000, True
         p.meter.read("log.mcap", 0, 500_000)
@@ -51,7 +51,7 @@ def test_bytes_while_reading_then_the_stage() -> None:
 def test_shown_in_the_middle_of_a_read() -> None:
     """The usual case: the delay ends while the reader reads."""
     buf, console = _terminal()
-    p = StageProgress(console=console, delay=0)
+    p = PhaseProgress(console=console, delay=0)
     p("reading log.mcap")
     p.meter.total, p.meter.reading = 4_000_000, True
     p.meter.read("log.mcap", 0, 1_000_000)
@@ -64,7 +64,7 @@ def test_shown_in_the_middle_of_a_read() -> None:
 def test_nothing_without_a_terminal_or_with_no_progress(enabled, terminal) -> None:
     buf = StringIO()
     console = Console(file=buf, force_terminal=terminal, width=120)
-    with StageProgress(enabled, console=console, delay=0) as p:
+    with PhaseProgress(enabled, console=console, delay=0) as p:
         p("reading log.mcap")
         p.refresh()
     assert buf.getvalue() == ""
@@ -72,13 +72,13 @@ def test_nothing_without_a_terminal_or_with_no_progress(enabled, terminal) -> No
 
 def test_not_shown_before_the_delay() -> None:
     buf, console = _terminal()
-    with StageProgress(console=console, delay=60) as p:
+    with PhaseProgress(console=console, delay=60) as p:
         p("reading log.mcap")
         p.refresh()
     assert buf.getvalue() == ""
 
 
-class _OnTerminal(StageProgress):
+class _OnTerminal(PhaseProgress):
     """What `vsfs analyze` shows, as if stderr were a terminal and the work slow."""
 
     made: list[_OnTerminal] = []  # noqa: RUF012
@@ -92,7 +92,7 @@ class _OnTerminal(StageProgress):
 @pytest.fixture
 def on_terminal(monkeypatch) -> list[_OnTerminal]:
     _OnTerminal.made = []
-    monkeypatch.setattr(progress_mod, "StageProgress", _OnTerminal)
+    monkeypatch.setattr(progress_mod, "PhaseProgress", _OnTerminal)
     return _OnTerminal.made
 
 
@@ -131,7 +131,7 @@ def test_a_pass_over_the_messages_then_fits_80_columns() -> None:
     the counts whole (the description gives way)."""
     buf = StringIO()
     console = Console(file=buf, force_terminal=True, width=80)
-    with StageProgress(console=console, delay=0) as p:
+    with PhaseProgress(console=console, delay=0) as p:
         p("reading a_log_with_a_rather_long_name_from_the_robot_fleet.mcap")
         p.meter.total, p.meter.reading = 70_700_000, True
         p.meter.read("log.mcap", 0, 70_700_000)

@@ -62,11 +62,11 @@ def analyze(
     """Estimate the slip force of each foot and write the results (by default CSV, MCAP and Rerun)."""
     with handled(ctx, debug):
         from vsfs_cli.api import analyze_log
-        from vsfs_cli.cli.progress import StageProgress
+        from vsfs_cli.cli.progress import PhaseProgress
 
         options = replace(options, out_dir=out, formats=tuple(formats) if formats else None,
                           compression=compression, include_input=mcap_include_input)  # fmt: skip
-        with StageProgress(enabled=not no_progress) as progress:
+        with PhaseProgress(enabled=not no_progress) as progress:
             result = analyze_log(log, options, on_phase=progress, meter=progress.meter)
         for warning in result.warnings:
             echo_warning(warning)

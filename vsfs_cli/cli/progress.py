@@ -1,6 +1,6 @@
 """The progress display on stderr for one long analysis: while the log is read, a bar of the bytes
 read (of the log's size, with the time left), then of the messages of any pass over what was read
-(mcap's generic reader, the generic decoder: "decoding /tf 45,000/150,000"); then the stage it is in.
+(mcap's generic reader, the generic decoder: "decoding /tf 45,000/150,000"); then the phase it is in.
 It fits an 80-column terminal.
 
 Shown only when stderr is a terminal and the work has taken longer than `DELAY_S`, so short runs,
@@ -34,8 +34,9 @@ IDLE_WIDTH = 3 + ELAPSED_WIDTH  # after the reading: the three empty columns' sp
 COUNTS_WIDTH = 1 + BAR_WIDTH + 1 + AMOUNT_WIDTH + 1 + 7 + ELAPSED_WIDTH
 
 
-class StageProgress:
-    """Told each stage (`AnalyzeOptions.progress`); its `meter` goes to `AnalyzeOptions.read_meter`.
+class PhaseProgress:
+    """Told each phase of a run (the engine's `OnPhase`: "reading walk.mcap", "writing csv", ...); its
+    `meter` counts the bytes read (the engine's `meter`).
 
     `delay` and `console` are for tests: a console forced onto a fake terminal, shown at once."""
 
@@ -46,20 +47,20 @@ class StageProgress:
         self.meter = ReadMeter()
         self._console = console
         self._delay = delay
-        self._stage = "starting"
+        self._phase = "starting"
         self._started = time.monotonic()
         self._bar: Progress | None = None
         self._lock = threading.Lock()
         self._timer = threading.Timer(delay, self._show)
         self._timer.daemon = True
 
-    def __call__(self, stage: str) -> None:
+    def __call__(self, phase: str) -> None:
         with self._lock:
-            self._stage = stage
+            self._phase = phase
             if self._bar is not None:
-                self._bar.update(self._bar.task_ids[0], description=stage)
+                self._bar.update(self._bar.task_ids[0], description=phase)
 
-    def __enter__(self) -> StageProgress:
+    def __enter__(self) -> PhaseProgress:
         self._started = time.monotonic()
         if self.enabled and self._delay <= 0:
             self._show()
@@ -84,12 +85,12 @@ class StageProgress:
 
     def _show(self) -> None:
         with self._lock:
-            self._bar = _bar(self.meter, self._started, self._console, lambda: self._stage)
-            self._bar.add_task(self._stage, total=None)
+            self._bar = _bar(self.meter, self._started, self._console, lambda: self._phase)
+            self._bar.add_task(self._phase, total=None)
             self._bar.start()
 
 
-def _bar(meter: ReadMeter, started: float, console: Console | None, stage: Callable[[], str]) -> Progress:
+def _bar(meter: ReadMeter, started: float, console: Console | None, phase: Callable[[], str]) -> Progress:
     """`vsfs analyze: reading walk.mcap ━━━━━╺━━━━━━━ 212.4/480.0 MB 0:00:02 0:00:03`, then
     `vsfs analyze: decoding /tf ━━━━╺━━━━━━━━ 45,000/150,000 0:00:08 0:00:05`, then
     `vsfs analyze: estimating the slip forces 0:00:09`."""
@@ -143,9 +144,9 @@ def _bar(meter: ReadMeter, started: float, console: Console | None, stage: Calla
                     self.update(task, description=self._fit(meter.phase), completed=meter.phase_done,
                                 total=meter.phase_total)  # fmt: skip
                 elif meter.reading and meter.total > 0:
-                    self.update(task, description=self._fit(stage()), completed=meter.done, total=meter.total)
+                    self.update(task, description=self._fit(phase()), completed=meter.done, total=meter.total)
                 else:
-                    self.update(task, description=self._fit(stage()))
+                    self.update(task, description=self._fit(phase()))
             yield from super().get_renderables()
 
         def _fit(self, text: str) -> str:

@@ -28,7 +28,7 @@ def output_suffixes() -> tuple[str, ...]:
 
 class OwnOutputs:
     """`own(path)`: whether a file is one vsfs wrote. `names` and `records` add the endings of what
-    the caller itself writes (batch tables, batch stamps: records that name outputs too)."""
+    the caller itself writes (batch tables; records of its own that name outputs too)."""
 
     def __init__(self, names: Iterable[str] = (), records: Iterable[str] = ()) -> None:
         self._records = (RECORD_SUFFIX, *records)

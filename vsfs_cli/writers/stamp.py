@@ -1,10 +1,10 @@
 """The record of one analysis, written last beside its outputs: `<name>.vsfs-run.json`.
 
-It names the input's content hash, the hash of the effective configuration and every output with its
-size. `vsfs analyze` and `vsfs view` use it to tell outputs of this input and configuration from
-stale ones (removed, or reused by view). `vsfs batch` keeps its own stamp with its result row
-(batch/stamp.py), from the same hashes.
-A run writes its files into a staging folder (engine.write_outputs); the record is removed just
+It names the input's content hash, the hash of the effective configuration, every output with its
+size, and the run's facts (a batch table's row). `vsfs analyze`, `vsfs view`, `vsfs batch` and `vsfs
+check` use it, the one record, to tell outputs of this input and configuration from stale ones
+(removed, or reused by view, or a log a batch skips: engine/record.py).
+A run writes its files into a staging folder (engine/write.py); the record is removed just
 before they are renamed into place and written after them, so a run interrupted there (a kill: Ctrl-C
 waits for the renames) leaves no record, and its outputs count as stale.
 """
