@@ -26,7 +26,6 @@ from vsfs_cli.batch.per_log import analyze_one
 from vsfs_cli.config.discover import LogRef, find_logs
 from vsfs_cli.config.loading import find_config
 from vsfs_cli.config.options import Options
-from vsfs_cli.engine.outputs import plan_outputs
 from vsfs_cli.engine.record import up_to_date
 from vsfs_cli.errors import ConfigError, VsfsError
 from vsfs_cli.writers import output_stem
@@ -95,11 +94,9 @@ def run_task(task: LogTask, analyze: AnalyzeFn | None = None) -> TaskOutcome:
         return TaskOutcome(failed_row(task.log, task.error))
     try:
         options = task.options
-        plan = plan_outputs(task.path, task.out_dir, task.stem, options.formats, options.compression,
-                            options.include_input)  # fmt: skip
         input_sha256 = None
         if not task.force:
-            fresh = up_to_date(task.path, options, plan.files())
+            fresh = up_to_date(task.path, options)
             if fresh.facts is not None:
                 return _outcome(task.log, fresh.facts, skipped=True)
             input_sha256 = fresh.input_sha256

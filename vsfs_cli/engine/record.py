@@ -4,16 +4,16 @@ and `vsfs check` skip the log), and which files a run would replace."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from vsfs_cli.config.options import Options
 from vsfs_cli.engine.configure import config_fingerprint, resolve_config
+from vsfs_cli.engine.outputs import Plan
 from vsfs_cli.engine.read import require_log
 from vsfs_cli.engine.write import all_outputs
-from vsfs_cli.writers import output_stem
+from vsfs_cli.writers import DEFAULT_FORMATS, output_stem, parse_formats
 from vsfs_cli.writers.stamp import content_hash, intact_outputs, read_record, same_run
 from vsfs_cli.writers.summary import SUFFIX as SUMMARY_SUFFIX
 
@@ -47,16 +47,18 @@ class Freshness:
     facts: dict[str, Any] | None
 
 
-def up_to_date(log: Path, options: Options, planned: Iterable[Path]) -> Freshness:
-    """Whether the last run in `options.out_dir` is of this input and configuration with every
-    `planned` file among its intact outputs (a batch's freshness). Hashes the log once."""
-    require_log(log)
+def up_to_date(log: Path, options: Options) -> Freshness:
+    """Whether the last run in `options.out_dir` is of this input and configuration with every file
+    of `options.formats` among its intact outputs (a batch's freshness). Hashes the log once; `log` is
+    one the batch found (checked by run.run_log when it is analysed)."""
     sha256, config_sha256 = _fingerprint(log, options)
-    record = read_record(options.out_dir, output_stem(log))
+    stem = output_stem(log)
+    record = read_record(options.out_dir, stem)
     if record is None or not same_run(record, sha256, config_sha256):
         return Freshness(sha256, None)
     intact = intact_outputs(record, options.out_dir)
     facts = record.get("facts")
+    planned = Plan(options.out_dir, stem, parse_formats(options.formats or DEFAULT_FORMATS)).files()
     have = {p.name for p in intact or ()}
     if intact is None or not isinstance(facts, dict) or not {p.name for p in planned} <= have:
         return Freshness(sha256, None)
