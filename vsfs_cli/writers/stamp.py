@@ -1,10 +1,10 @@
 """The record of one analysis, written last beside its outputs: `<name>.vsfs-run.json`.
 
-It names the input's content hash, the hash of the effective configuration and every output with its
-size. `vsfs analyze` and `vsfs view` use it to tell outputs of this input and configuration from
-stale ones (removed, or reused by view). `vsfs batch` keeps its own stamp with its result row
-(batch/stamp.py), from the same hashes.
-A run writes its files into a staging folder (engine.write_outputs); the record is removed just
+It names the input's content hash, the hash of the effective configuration, every output with its
+size, and the run's facts (a batch table's row). `vsfs analyze`, `vsfs view`, `vsfs batch` and `vsfs
+check` use it, the one record, to tell outputs of this input and configuration from stale ones
+(removed, or reused by view, or a log a batch skips: engine/record.py).
+A run writes its files into a staging folder (engine/write.py); the record is removed just
 before they are renamed into place and written after them, so a run interrupted there (a kill: Ctrl-C
 waits for the renames) leaves no record, and its outputs count as stale.
 """
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -23,8 +24,9 @@ RECORD_FORMAT = 1
 _CHUNK = 1 << 20
 
 
-def content_hash(log: Path) -> str:
-    """sha256 over the log's bytes; for a bag directory, over every file in it (name and bytes, sorted)."""
+def content_hash(log: Path, stop: Callable[[], bool] | None = None) -> str:
+    """sha256 over the log's bytes; for a bag directory, over every file in it (name and bytes, sorted).
+    `stop`: asked between chunks; True ends the hashing early (the result is then meaningless)."""
     digest = hashlib.sha256()
     files = sorted(p for p in log.rglob("*") if p.is_file()) if log.is_dir() else [log]
     for path in files:
@@ -33,6 +35,8 @@ def content_hash(log: Path) -> str:
         with path.open("rb") as fh:
             while chunk := fh.read(_CHUNK):
                 digest.update(chunk)
+                if stop is not None and stop():
+                    return ""
     return digest.hexdigest()
 
 
