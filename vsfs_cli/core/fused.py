@@ -19,14 +19,16 @@ from typing import Literal
 import numpy as np
 
 from vsfs_cli.core.frames import rotate
-from vsfs_cli.core.friction import LOADED_SHARE, foot_friction, stance_steps, traction_ratio
+from vsfs_cli.core.friction import LOADED_SHARE, PEAK_ROWS, foot_friction, stance_steps, traction_ratio
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity
 from vsfs_cli.core.runs import runs, schmitt
 from vsfs_cli.core.score import (
     LEVELS,
+    creep_odds,
     friction_odds,
     kinematic_odds,
     slip_score,
+    stance_peak,
     vsfs_odds,
 )
 from vsfs_cli.model.params import DetectParams
@@ -90,13 +92,19 @@ def fuse(
     if kinematic:
         acc = acc_w.copy()
         acc[:, :2] -= bias
-        vel, noise = _velocities(sig, acc, contact, T, motion)
+        vel, speed_sd, noise = _velocities(sig, acc, contact, T, motion)
         del acc
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
         odds = np.zeros((n, 2))
         for j in range(2):
+            loaded_j = forces[j][:, 2] >= LOADED_SHARE * weight
+            peak = stance_peak(traction[:, j], loaded_j, contact[:, j], PEAK_ROWS)
+            creep = creep_odds(
+                speed[:, j], speed_sd, forces[j][:, :2], vel[:, j], forces[j][:, 2], peak, weight,
+                detect.creep_z, detect.creep_share,
+            )  # fmt: skip
             odds[:, j] = (
-                kinematic_odds(speed[:, j], detect.slip_speed, detect.slip_speed_release)
+                np.maximum(kinematic_odds(speed[:, j], detect.slip_speed, detect.slip_speed_release), creep)
                 + friction_odds(forces[j][:, :2], vel[:, j], forces[j][:, 2], weight)
                 + vsfs_odds(mags[j], detect.slip_threshold, detect.release(), bounded=True)
             )
@@ -154,14 +162,16 @@ def _touching(light: Bool, contact: Bool) -> Bool:
 
 def _velocities(
     sig: Signals, acc_w: F64, contact: Bool, T: float, motion: MotionParams | None
-) -> tuple[F64, float]:
-    """Horizontal contact-point velocities (N, 2, 2), segment by segment, and the largest measured
-    leg-odometry noise (m/s)."""
+) -> tuple[F64, F64, float]:
+    """Horizontal contact-point velocities (N, 2, 2), segment by segment; their uncertainty (N,), the
+    standard deviation per axis of v_b + u (the smoother's posterior of v_b and the measured leg-odometry
+    noise for u, both feet alike); and the largest measured leg-odometry noise (m/s)."""
     p = motion or MotionParams()
     assert sig.imu_quat is not None
     assert sig.left_in_imu is not None
     assert sig.right_in_imu is not None
     vel = np.full((len(sig), 2, 2), np.nan)
+    sd = np.full(len(sig), np.nan)
     noise = 0.0
     lever = sig.imu_lever if sig.imu_gyro is not None else None
     for a, b in sig.segment_ranges():  # segment by segment: the (N, 2, 3) temporaries only of one
@@ -179,9 +189,11 @@ def _velocities(
         del quat
         m = estimate_motion(acc, u, contact[a:b], T, p)
         np.add(m.base_vel[:, None, :2], u[:, :, :2], out=vel[a:b])  # the contact points', horizontal
+        base_sd = np.full(b - a, m.odometry_noise) if m.vel_sd is None else m.vel_sd
+        sd[a:b] = np.hypot(base_sd, m.odometry_noise)
         noise = max(noise, m.odometry_noise)
         del m, u, acc
-    return vel, noise
+    return vel, sd, noise
 
 
 def _lever_acceleration(gyro: F64, r: F64, T: float) -> F64:

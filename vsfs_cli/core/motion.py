@@ -52,13 +52,16 @@ class Motion:
     """base_vel (N, 3) world velocity of the IMU, m/s; relative (N, 2, 3) each contact point's velocity
     relative to the IMU (the `u` given); used (N, 2) bool: the foot was taken as fixed by the
     estimator; odometry_noise: the measured leg-odometry noise per axis (m/s) of one knot; accel_noise:
-    the IMU's measured acceleration noise density (m/s^1.5) the filter used."""
+    the IMU's measured acceleration noise density (m/s^1.5) the filter used; vel_sd (N,) the smoother's
+    posterior standard deviation of base_vel per axis (m/s; `velocity_variance`, between knots linear in
+    the variance; None: not computed)."""
 
     base_vel: F64
     relative: F64
     used: Bool
     odometry_noise: float
     accel_noise: float = 0.0
+    vel_sd: F64 | None = None
 
     @property
     def contact_vel(self) -> F64:
@@ -153,7 +156,8 @@ def estimate_motion(
     K = (n - 1) // W
     if K < 2:  # too short for the filter: the IMU's integral from rest
         vb = np.cumsum(acc_w, axis=0) * T
-        return Motion(vb, u, np.zeros((n, 2), dtype=bool), p.default_odometry_noise)
+        return Motion(vb, u, np.zeros((n, 2), dtype=bool), p.default_odometry_noise, p.accel_noise,
+                      np.full(n, p.default_odometry_noise))
     # trapezoid integral of a at every row, and the knots at the windows' centres
     integ = np.zeros((n, 3))  # (in place: every (N, 3) temporary is 86 MB on an hour's grid)
     np.add(acc_w[1:], acc_w[:-1], out=integ[1:])
@@ -171,10 +175,13 @@ def estimate_motion(
     x = _robust_smooth(steps, meas, has, dt, sigma, p)
     vb = _rows(x, integ, centre, W, T, n)
     used_k = has & (_residual(meas, x, sigma) ** 2 <= p.gate)
+    # the covariance of the estimate given the feet it kept (within the gate)
+    var_k = velocity_variance(used_k.astype(np.float64), dt, sigma, p)
+    vel_sd = np.sqrt(np.interp(np.arange(n, dtype=np.float64), centre.astype(np.float64), var_k))
     used = np.zeros((n, 2), dtype=bool)
     for j in range(2):
         used[: K * W, j] = np.repeat(used_k[:, j], W)
-    return Motion(vb, u, used, sigma, p.accel_noise)
+    return Motion(vb, u, used, sigma, p.accel_noise, vel_sd)
 
 
 def _robust_smooth(steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p: MotionParams) -> F64:
@@ -248,6 +255,24 @@ def _pass(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, p: Motion
     weighed by weight / σ² give normal equations H x = g whose H is block tridiagonal in the knots'
     states [v_k, b_k] (2 × 2 blocks); the axes share H, so they are three columns of g."""
     K = len(steps)
+    diag, upper = _normal_matrix(weight, dt, sigma, p)
+    iv = 1.0 / (p.accel_noise**2 * dt)
+    first = weight[0] > 0
+    g = np.zeros((K, 2, 3))
+    # the prior (_normal_matrix): v from the first knot's feet (or rest), bias 0
+    g[0, 0] = meas[0, first].mean(axis=0) if first.any() else 0.0
+    g[:, 0] += np.einsum("kj,kja->ka", weight, meas) / sigma**2
+    s = iv * steps[1:]  # Q⁻¹ [s_k, 0] on x_k, and −Fᵀ Q⁻¹ [s_k, 0] = [−iv s_k, dt iv s_k] on x_{k−1}
+    g[1:, 0] += s
+    g[:-1, 0] -= s
+    g[:-1, 1] += dt * s
+    return solve_block_tridiagonal(diag, upper, g).reshape(K, 6)
+
+
+def _normal_matrix(weight: F64, dt: float, sigma: float, p: MotionParams) -> tuple[F64, F64]:
+    """H of `_pass` for the feet's weights (K, 2): its diagonal blocks (K, 2, 2) and the blocks
+    (k − 1, k) above them (K − 1, 2, 2). H is the inverse of the smoother's covariance (per axis)."""
+    K = len(weight)
     iv, ib = 1.0 / (p.accel_noise**2 * dt), 1.0 / (p.bias_walk**2 * dt)  # Q⁻¹ = diag(iv, ib)
     F = np.array([[1.0, -dt], [0.0, 1.0]])
     Qi = np.diag([iv, ib])
@@ -255,18 +280,64 @@ def _pass(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, p: Motion
     diag[1:] += Qi  # step k's residual on x_k ...
     diag[:-1] += F.T @ Qi @ F  # ... and on x_{k−1}
     diag[:, 0, 0] += weight.sum(axis=1) / sigma**2
-    # the prior: v from the first knot's feet (or rest), unknown to 1 m/s; bias 0, unknown to 0.2 m/s²
+    # the prior: v unknown to 1 m/s; bias 0, unknown to 0.2 m/s²
     diag[0] += np.diag([1.0, 1.0 / 0.04])
-    first = weight[0] > 0
-    g = np.zeros((K, 2, 3))
-    g[0, 0] = meas[0, first].mean(axis=0) if first.any() else 0.0
-    g[:, 0] += np.einsum("kj,kja->ka", weight, meas) / sigma**2
-    s = iv * steps[1:]  # Q⁻¹ [s_k, 0] on x_k, and −Fᵀ Q⁻¹ [s_k, 0] = [−iv s_k, dt iv s_k] on x_{k−1}
-    g[1:, 0] += s
-    g[:-1, 0] -= s
-    g[:-1, 1] += dt * s
     upper = np.broadcast_to(-F.T @ Qi, (K - 1, 2, 2))  # H's block (k − 1, k)
-    return solve_block_tridiagonal(diag, upper, g).reshape(K, 6)
+    return diag, upper
+
+
+def velocity_variance(weight: F64, dt: float, sigma: float, p: MotionParams) -> F64:
+    """(K,) the smoother's posterior variance of v at each knot, per axis (m²/s²), for the feet's
+    weights (K, 2): the [0, 0] entries of H⁻¹'s diagonal blocks (`block_tridiagonal_inverse`). Small
+    where a foot held the base, growing across the knots the IMU alone carried (a slide in single
+    support): how far a contact-point speed must rise before it is more than the estimate's noise."""
+    diag, upper = _normal_matrix(weight, dt, sigma, p)
+    cov = block_tridiagonal_inverse(diag, upper)
+    out: F64 = np.maximum(cov[:, 0, 0], 0.0)
+    return out
+
+
+def block_tridiagonal_inverse(diag: F64, upper: F64) -> F64:
+    """The diagonal blocks (n, 2, 2) of H⁻¹, H as in `solve_block_tridiagonal`: by the same cyclic
+    reduction (the reduced system's inverse is the even blocks' part of H⁻¹; each odd block's row of
+    H⁻¹ follows from its neighbours'), vectorised, O(n)."""
+    d, _ = _inverse_blocks(np.moveaxis(diag, 0, -1), np.moveaxis(upper, 0, -1))
+    return np.ascontiguousarray(np.moveaxis(d, -1, 0))
+
+
+def _inverse_blocks(diag: F64, upper: F64) -> tuple[F64, F64]:
+    """(Σ_kk (2, 2, n), Σ_k,k+1 (2, 2, n − 1)) of H⁻¹, blocks' index last as in `_reduce`. An odd
+    block o with neighbours e = o − 1 and e' = o + 1 (L = H_e,o, R = H_o,e'; R = 0 past the end) has
+    Σ_o,· = D_o⁻¹ (I_o − Lᵀ Σ_e,· − R Σ_e',·)."""
+    n = diag.shape[-1]
+    if n == 1:
+        return _inverse(diag), np.zeros((2, 2, 0))
+    ne, no = (n + 1) // 2, n // 2
+    d_odd = _inverse(diag[..., 1::2])
+    left = upper[..., 0::2][..., :no]
+    right = np.zeros((2, 2, no))
+    right[..., : (n - 1) // 2] = upper[..., 1::2]
+    pl = _matmul(left, d_odd)
+    pr = _matmul(_transpose(right), d_odd)[..., : ne - 1]
+    d2 = diag[..., 0::2].copy()
+    d2[..., :no] -= _matmul(pl, _transpose(left))
+    d2[..., 1:] -= _matmul(pr, right[..., : ne - 1])
+    s_even, c_even = _inverse_blocks(d2, -_matmul(pl, right)[..., : ne - 1])  # Σ_e,e and Σ_e,e+2
+    s_e, s_after = s_even[..., :no], np.zeros((2, 2, no))  # Σ of each odd block's neighbours
+    s_after[..., : ne - 1] = s_even[..., 1:]
+    c_pair = np.zeros((2, 2, no))  # Σ_e,e' (zero where there is no e')
+    c_pair[..., : ne - 1] = c_even
+    lt = _transpose(left)
+    # Σ_o,e and Σ_o,e' (then Σ_o,o from them)
+    s_oe = -_matmul(d_odd, _matmul(lt, s_e) + _matmul(right, _transpose(c_pair)))
+    s_oe2 = -_matmul(d_odd, _matmul(lt, c_pair) + _matmul(right, s_after))
+    s_oo = d_odd - _matmul(d_odd, _matmul(lt, _transpose(s_oe)) + _matmul(right, _transpose(s_oe2)))
+    d_out: F64 = np.empty(diag.shape)
+    d_out[..., 0::2], d_out[..., 1::2] = s_even, s_oo
+    c_out: F64 = np.empty((2, 2, n - 1))
+    c_out[..., 0::2] = _transpose(s_oe)  # Σ_e,o = Σ_o,eᵀ
+    c_out[..., 1::2] = s_oe2[..., : (n - 1) // 2]  # Σ_o,e'
+    return d_out, c_out
 
 
 def solve_block_tridiagonal(diag: F64, upper: F64, g: F64) -> F64:

@@ -13,6 +13,14 @@
   release: events from it are the paper's events. Beside kinematics it is bounded to ±W_VSFS: the
   residual stays small while a foot slides in single support (Newton's law holds), so it can nudge the
   decision but never make or veto one.
+- creep (with kinematics): a foot at its friction limit. Coulomb friction saturates: a foot that
+  creeps holds its traction u = |F_t|/F_n at its kinetic level, the most this stance holds, with the
+  force against the motion. Where that is so (loaded, u ≥ `creep_share` of the stance's peak traction,
+  cos(F_t, −v) ≥ CREEP_COS), a speed that is significant, z = s / σ_s standard deviations of the
+  estimate (the smoother's posterior and the kinematic noise, motion.py), is evidence of a slide even
+  below v_on: L_creep = z − z_on. The kinematic term is then max(L_kin, L_creep): a creep at a few
+  cm/s counts once its speed stands out of the estimate's own noise, a stuck foot's noise does not
+  (its z stays below z_on), and a foot whose friction is not saturated needs v_on as before.
 Out of contact the score is 0.
 """
 
@@ -22,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vsfs_cli.core.runs import runs
 from vsfs_cli.model.params import SCORE_OFF, SCORE_ON, SCORE_RELEASE_ODDS
 from vsfs_cli.model.signals import F64, Bool
 
@@ -29,6 +38,8 @@ W_FRICTION = 1.0  # largest friction log-odds (e¹: moves v_on by half a v_scale
 W_VSFS = 0.5  # largest VSFS log-odds beside kinematics
 RELEASE_ODDS = SCORE_RELEASE_ODDS  # log-odds at the release level (score 0.12)
 MIN_SPEED_FOR_DIRECTION = 0.01  # m/s: below it the velocity's direction is noise
+CREEP_COS = 0.7  # cos(F_t, −v) of a creep: Coulomb friction opposes the sliding (within ±45°)
+CREEP_LOAD = 0.2  # of m·g: a creep's foot carries this much (a light foot's u is its own inertia)
 
 
 @dataclass(frozen=True)
@@ -90,4 +101,43 @@ def vsfs_odds(slip_mag: F64, threshold: float, release: float, bounded: bool) ->
 def slip_score(odds: F64, in_contact: Bool) -> F64:
     """Score (N,) in [0, 1] from summed log-odds (N,); 0 out of contact."""
     out: F64 = np.where(in_contact, sigmoid(odds), 0.0)
+    return out
+
+
+def creep_odds(
+    speed: F64, speed_sd: F64, force_h: F64, vel_h: F64, fz: F64, peak: F64, weight: float, z_on: float,
+    share: float,
+) -> F64:
+    """L_creep (N,): z − z_on where the foot is at its friction limit, −inf elsewhere. speed, speed_sd
+    (N,) m/s (σ per axis of the velocity estimate); force_h (N, 2), vel_h (N, 2), fz (N,) as in
+    friction_odds; peak (N,): the peak traction of the stance each row is in (`stance_peak`)."""
+    ft = np.hypot(force_h[:, 0], force_h[:, 1])
+    dot = -(force_h[:, 0] * vel_h[:, 0] + force_h[:, 1] * vel_h[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = ft / fz
+        limit = (fz >= CREEP_LOAD * weight) & (u >= share * peak) & (dot >= CREEP_COS * ft * speed)
+        z = speed / speed_sd
+    out: F64 = np.where(limit & np.isfinite(z), z - z_on, -np.inf)
+    return out
+
+
+def stance_peak(traction: F64, loaded: Bool, contact: Bool, rows: int) -> F64:
+    """(N,): on each row of a contact run, the largest `rows`-row moving mean of the traction (N,) over
+    the run's loaded rows (NaN without any); NaN out of contact. The moving mean keeps a load transient
+    at touch-down out (friction.PEAK_ROWS)."""
+    u = np.where(loaded & np.isfinite(traction), traction, np.nan)
+    ok = np.isfinite(u)
+    c = np.concatenate([[0.0], np.cumsum(np.where(ok, u, 0.0))])
+    k = np.concatenate([[0], np.cumsum(ok)])
+    h = rows // 2
+    n = len(u)
+    lo, hi = np.maximum(np.arange(n) - h, 0), np.minimum(np.arange(n) + rows - h, n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(k[hi] - k[lo] == rows, (c[hi] - c[lo]) / (k[hi] - k[lo]), np.nan)  # whole windows
+    out: F64 = np.full(n, np.nan)
+    starts, stops = runs(contact)
+    for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
+        m = mean[a:b]
+        if np.isfinite(m).any():
+            out[a:b] = np.nanmax(m)
     return out

@@ -51,6 +51,12 @@ class DetectParams:
     detector: Detector = "auto"
     slip_speed: float = 0.035  # m/s, contact-point speed that makes the kinematic score 0.5
     slip_speed_release: float = 0.02  # m/s, the slip label's own speed: an event extends down to it
+    # A creep (core/score.py creep_odds): a loaded foot at its friction limit (traction at least
+    # creep_share of its stance's peak, the force against the motion) whose contact-point speed is
+    # creep_z standard deviations of its estimate (the smoother's and the kinematics' noise) counts as
+    # sliding below slip_speed.
+    creep_z: float = 5.0
+    creep_share: float = 0.5
 
     def release(self) -> float:
         return 0.5 * self.slip_threshold if self.slip_release is None else self.slip_release
