@@ -360,6 +360,11 @@ SCHEMA: dict[str, dict[str, Check]] = {
         "detector": _choice(DETECTORS),
         "slip_speed": _positive,
         "slip_speed_release": _non_negative,
+        "creep_z": _positive,
+        "creep_share": _non_negative,
+        "slip_z_release": _non_negative,
+        "join_share": _non_negative,
+        "min_slip_distance": _non_negative,
     },
 }
 

@@ -19,8 +19,8 @@ from typing import Literal
 import numpy as np
 
 from vsfs_cli.core.frames import rotate
-from vsfs_cli.core.friction import LOADED_SHARE, PEAK_ROWS, foot_friction, stance_steps, traction_ratio
-from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity
+from vsfs_cli.core.friction import LOADED_SHARE, foot_friction, stance_steps, traction_ratio
+from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity, row_noise
 from vsfs_cli.core.runs import runs, schmitt
 from vsfs_cli.core.score import (
     LEVELS,
@@ -29,14 +29,15 @@ from vsfs_cli.core.score import (
     kinematic_odds,
     slip_score,
     stance_peak,
+    stance_traction,
     vsfs_odds,
 )
 from vsfs_cli.model.params import DetectParams
 from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals, SlipEvent, Step
 
-# The slip label's own definition (physically: what counts as a slip), not a tuned threshold.
+# The slip label's own definition (physically: what counts as a slip), not a tuned threshold; the
+# distance a slip travels is DetectParams.min_slip_distance.
 JOIN_GAP_S = 0.03  # sliding runs closer than this are one slip
-MIN_SLIP_DISTANCE_M = 0.003  # a slip travels at least 3 mm (touch-down chatter of < 1 mm does not)
 TOUCH_SHARE = 0.02  # of m·g: a foot carrying this much touches the ground (its slips count)
 LEGS: tuple[Literal["left", "right"], Literal["left", "right"]] = ("left", "right")
 
@@ -98,7 +99,7 @@ def fuse(
         odds = np.zeros((n, 2))
         for j in range(2):
             loaded_j = forces[j][:, 2] >= LOADED_SHARE * weight
-            peak = stance_peak(traction[:, j], loaded_j, contact[:, j], PEAK_ROWS)
+            peak = stance_peak(traction[:, j], loaded_j, contact[:, j])
             creep = creep_odds(
                 speed[:, j], speed_sd, forces[j][:, :2], vel[:, j], forces[j][:, 2], peak, weight,
                 detect.creep_z, detect.creep_share,
@@ -114,7 +115,10 @@ def fuse(
             [_touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j]) for j, f in enumerate(forces)]
         )
         score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
-        events, slipping = _score_events(sig, score, touch, mags, speed, detect.min_slip_duration)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = speed / speed_sd[:, None]
+        limit = [stance_traction(traction[:, j], forces[j][:, 2] >= LOADED_SHARE * weight) for j in range(2)]
+        events, slipping = _score_events(sig, score, touch, mags, speed, z, limit, detect)
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
         vel = np.full((n, 2, 2), np.nan)
@@ -164,8 +168,9 @@ def _velocities(
     sig: Signals, acc_w: F64, contact: Bool, T: float, motion: MotionParams | None
 ) -> tuple[F64, F64, float]:
     """Horizontal contact-point velocities (N, 2, 2), segment by segment; their uncertainty (N,), the
-    standard deviation per axis of v_b + u (the smoother's posterior of v_b and the measured leg-odometry
-    noise for u, both feet alike); and the largest measured leg-odometry noise (m/s)."""
+    standard deviation per axis of v_b + u (the smoother's posterior of v_b; for u the measured
+    leg-odometry noise of a knot and the rows' noise beyond it, `row_noise`; both feet alike); and the
+    largest measured leg-odometry noise (m/s)."""
     p = motion or MotionParams()
     assert sig.imu_quat is not None
     assert sig.left_in_imu is not None
@@ -190,7 +195,8 @@ def _velocities(
         m = estimate_motion(acc, u, contact[a:b], T, p)
         np.add(m.base_vel[:, None, :2], u[:, :, :2], out=vel[a:b])  # the contact points', horizontal
         base_sd = np.full(b - a, m.odometry_noise) if m.vel_sd is None else m.vel_sd
-        sd[a:b] = np.hypot(base_sd, m.odometry_noise)
+        rows = row_noise(u, contact[a:b], p.knot_rows)
+        sd[a:b] = np.sqrt(base_sd**2 + m.odometry_noise**2 + rows**2)
         noise = max(noise, m.odometry_noise)
         del m, u, acc
     return vel, sd, noise
@@ -207,14 +213,27 @@ def _lever_acceleration(gyro: F64, r: F64, T: float) -> F64:
 
 
 def _score_events(
-    sig: Signals, score: F64, contact: Bool, mags: list[F64], speed: F64, min_duration_s: float
+    sig: Signals,
+    score: F64,
+    contact: Bool,
+    mags: list[F64],
+    speed: F64,
+    z: F64,
+    at_limit: list[F64],
+    detect: DetectParams,
 ) -> tuple[list[SlipEvent], Bool]:
-    """Events where the score reaches LEVELS.on, extended both ways while it stays above LEVELS.off,
-    in contact; runs less than JOIN_GAP_S apart are one slip; kept if they last min_duration_s and the
-    contact point travels MIN_SLIP_DISTANCE_M. Peak: max |F_slip| in the event."""
+    """Events where the score reaches LEVELS.on, in contact (`contact`: the touch mask), extended both
+    ways while it stays above LEVELS.off and then while the contact point's speed stays out of its
+    noise band (z ≥ detect.slip_z_release: offline, a slide starts where the foot first moved, not
+    where the evidence became sure); runs less than JOIN_GAP_S apart are one slip, and so are runs of
+    one stance between which the foot stayed at its friction limit (`_held_at_limit`); kept if they
+    last min_slip_duration and the contact point travels min_slip_distance over the rows the score
+    found (before the growth into the noise band). Peak: max |F_slip| in
+    the event. z (N, 2): speed over its standard deviation; at_limit: per leg (N,) the 20-row mean
+    traction over loaded rows (NaN elsewhere)."""
     events: list[SlipEvent] = []
     slipping = np.zeros(score.shape, dtype=bool)
-    min_ns = round(min_duration_s * 1e9)
+    min_ns = round(detect.min_slip_duration * 1e9)
     gap = round(JOIN_GAP_S / sig.period_s)
     for a, b in sig.segment_ranges():
         stamps = sig.stamp_ns[a:b]
@@ -222,15 +241,14 @@ def _score_events(
             s, off = score[a:b, j], ~contact[a:b, j]
             fwd = schmitt(s, LEVELS.on, LEVELS.off, initial=False, force_off=off)
             bwd = schmitt(s[::-1], LEVELS.on, LEVELS.off, initial=False, force_off=off[::-1])[::-1]
-            on = fwd | bwd
-            starts, stops = runs(on)
-            short = np.flatnonzero(starts[1:] - stops[:-1] < gap)
-            for k in short:  # join: the rows between are the same slip
-                on[stops[k] : starts[k + 1]] = True
-            starts, stops = runs(on)
+            core = fwd | bwd
+            on = _grow(core, ~off & (z[a:b, j] >= detect.slip_z_release))
+            on = _join(on, gap, contact[a:b, j], at_limit[j][a:b], detect.join_share)
+            travel = np.where(core, speed[a:b, j], 0.0)  # the rows the score found: the noise band's
+            starts, stops = runs(on)  # rows are no distance a slip needs (a few mm/s over tens of ms)
             for r0, r1 in zip(starts.tolist(), stops.tolist(), strict=True):
-                travelled = float(speed[a + r0 : a + r1, j].sum() * sig.period_s)
-                if stamps[r1 - 1] - stamps[r0] < min_ns or travelled < MIN_SLIP_DISTANCE_M:
+                travelled = float(travel[r0:r1].sum() * sig.period_s)
+                if stamps[r1 - 1] - stamps[r0] < min_ns or travelled < detect.min_slip_distance:
                     continue
                 slipping[a + r0 : a + r1, j] = True
                 events.append(
@@ -239,6 +257,45 @@ def _score_events(
                     )
                 )
     return events, slipping
+
+
+def _grow(on: Bool, band: Bool) -> Bool:
+    """`on` (N,) grown over the runs of `band` (N,) that touch it: each run of on | band with an on row."""
+    starts, stops = runs(on | band)
+    count = np.concatenate([[0], np.cumsum(on)])
+    out = np.zeros(len(on), dtype=bool)
+    for r0, r1 in zip(starts.tolist(), stops.tolist(), strict=True):
+        if count[r1] > count[r0]:
+            out[r0:r1] = True
+    return out
+
+
+def _join(on: Bool, gap: int, contact: Bool, at_limit: F64, share: float) -> Bool:
+    """`on` (N,) with the rows between two of its runs set when the runs are fewer than `gap` rows
+    apart, or when the foot stayed at its friction limit between them (`_held_at_limit`)."""
+    out = on.copy()
+    starts, stops = runs(on)
+    for k in range(len(starts) - 1):
+        g0, g1 = int(stops[k]), int(starts[k + 1])
+        if g1 - g0 < gap or _held_at_limit(at_limit, contact, (starts[k], g0), (g1, stops[k + 1]), share):
+            out[g0:g1] = True
+    return out
+
+
+def _held_at_limit(
+    at_limit: F64, contact: Bool, first: tuple[int, int], second: tuple[int, int], share: float
+) -> bool:
+    """Did the foot stay at its friction limit between two slips (row ranges) of one stance: in contact
+    and loaded on every row between them, with its traction (a 20-row mean) at least `share` of the
+    kinetic level the two slips held (the median of their traction)? Coulomb friction holds a foot at
+    its kinetic level only while it slides, so that is one slide the speed estimate lost in between."""
+    between = slice(first[1], second[0])
+    u = at_limit[between]
+    if not (contact[between].all() and np.isfinite(u).all()):
+        return False
+    slid = np.concatenate([at_limit[first[0] : first[1]], at_limit[second[0] : second[1]]])
+    slid = slid[np.isfinite(slid)]
+    return bool(len(slid)) and float(u.min()) >= share * float(np.median(slid))
 
 
 def _describe(

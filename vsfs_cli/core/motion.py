@@ -156,8 +156,14 @@ def estimate_motion(
     K = (n - 1) // W
     if K < 2:  # too short for the filter: the IMU's integral from rest
         vb = np.cumsum(acc_w, axis=0) * T
-        return Motion(vb, u, np.zeros((n, 2), dtype=bool), p.default_odometry_noise, p.accel_noise,
-                      np.full(n, p.default_odometry_noise))
+        return Motion(
+            vb,
+            u,
+            np.zeros((n, 2), dtype=bool),
+            p.default_odometry_noise,
+            p.accel_noise,
+            np.full(n, p.default_odometry_noise),
+        )
     # trapezoid integral of a at every row, and the knots at the windows' centres
     integ = np.zeros((n, 3))  # (in place: every (N, 3) temporary is 86 MB on an hour's grid)
     np.add(acc_w[1:], acc_w[:-1], out=integ[1:])
@@ -236,6 +242,25 @@ def _noise_levels(meas: F64, has: Bool, steps: F64, dt: float, p: MotionParams) 
     imu = max(v2 - v1, 0.0)
     sigma = max(p.min_odometry_noise, float(np.sqrt(max(v1 - imu, 0.0) / 2.0)))
     return sigma, max(p.accel_noise, float(np.sqrt(imu / dt)))
+
+
+def row_noise(u: F64, contact: Bool, knot_rows: int) -> float:
+    """The noise per row and axis (m/s) of the horizontal relative velocities u (N, 2, 3) beyond their
+    knot means: the robust spread (1.4826·MAD) of u less its centred mean over a knot's window, on the
+    rows in contact. The leg-odometry noise (`_noise_levels`) is that of the knots' means, in which white
+    encoder noise largely cancels (the mean of central differences telescopes); a row's contact-point
+    speed has both."""
+    h = max(1, knot_rows // 2)
+    parts = []
+    for j in range(u.shape[1]):
+        horizontal = u[:, j, :2]
+        hp = (horizontal - _moving_mean(horizontal, h))[contact[:, j]]
+        if len(hp):
+            parts.append(hp.ravel())
+    if not parts:
+        return 0.0
+    d = np.concatenate(parts)
+    return float(1.4826 * np.median(np.abs(d - np.median(d))))
 
 
 def _robust_var(d: F64) -> float:

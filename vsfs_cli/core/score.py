@@ -1,3 +1,4 @@
+# ruff: noqa: RUF002  (the maths is written as maths: sigma, minus)
 """The slip score of each foot in [0, 1]: the evidence a log has, fused as log-odds.
 
 - kinematic: the contact point's world speed s. L_kin = (s − v_on) / v_scale, with v_on the speed
@@ -30,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vsfs_cli.core.friction import PEAK_ROWS
 from vsfs_cli.core.runs import runs
 from vsfs_cli.model.params import SCORE_OFF, SCORE_ON, SCORE_RELEASE_ODDS
 from vsfs_cli.model.signals import F64, Bool
@@ -105,7 +107,14 @@ def slip_score(odds: F64, in_contact: Bool) -> F64:
 
 
 def creep_odds(
-    speed: F64, speed_sd: F64, force_h: F64, vel_h: F64, fz: F64, peak: F64, weight: float, z_on: float,
+    speed: F64,
+    speed_sd: F64,
+    force_h: F64,
+    vel_h: F64,
+    fz: F64,
+    peak: F64,
+    weight: float,
+    z_on: float,
     share: float,
 ) -> F64:
     """L_creep (N,): z − z_on where the foot is at its friction limit, −inf elsewhere. speed, speed_sd
@@ -121,10 +130,10 @@ def creep_odds(
     return out
 
 
-def stance_peak(traction: F64, loaded: Bool, contact: Bool, rows: int) -> F64:
-    """(N,): on each row of a contact run, the largest `rows`-row moving mean of the traction (N,) over
-    the run's loaded rows (NaN without any); NaN out of contact. The moving mean keeps a load transient
-    at touch-down out (friction.PEAK_ROWS)."""
+def stance_traction(traction: F64, loaded: Bool, rows: int = PEAK_ROWS) -> F64:
+    """(N,): the `rows`-row centred moving mean of the traction (N,) where the whole window is loaded,
+    NaN elsewhere: the traction without its row-to-row noise and without a load transient at touch-down
+    (friction.PEAK_ROWS)."""
     u = np.where(loaded & np.isfinite(traction), traction, np.nan)
     ok = np.isfinite(u)
     c = np.concatenate([[0.0], np.cumsum(np.where(ok, u, 0.0))])
@@ -133,7 +142,15 @@ def stance_peak(traction: F64, loaded: Bool, contact: Bool, rows: int) -> F64:
     n = len(u)
     lo, hi = np.maximum(np.arange(n) - h, 0), np.minimum(np.arange(n) + rows - h, n)
     with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.where(k[hi] - k[lo] == rows, (c[hi] - c[lo]) / (k[hi] - k[lo]), np.nan)  # whole windows
+        out: F64 = np.where(k[hi] - k[lo] == rows, (c[hi] - c[lo]) / rows, np.nan)  # whole windows only
+    return out
+
+
+def stance_peak(traction: F64, loaded: Bool, contact: Bool, rows: int = PEAK_ROWS) -> F64:
+    """(N,): on each row of a contact run, the largest `stance_traction` of the run (NaN without any);
+    NaN out of contact."""
+    mean = stance_traction(traction, loaded, rows)
+    n = len(mean)
     out: F64 = np.full(n, np.nan)
     starts, stops = runs(contact)
     for a, b in zip(starts.tolist(), stops.tolist(), strict=True):

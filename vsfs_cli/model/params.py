@@ -57,6 +57,14 @@ class DetectParams:
     # sliding below slip_speed.
     creep_z: float = 5.0
     creep_share: float = 0.5
+    # An event extends, before and after, while its foot's speed stays slip_z_release standard
+    # deviations above zero (out of the estimate's noise band); two events of one stance are one slide
+    # when the foot's traction stayed at join_share of their kinetic level between them (core/fused.py).
+    slip_z_release: float = 3.0
+    join_share: float = 0.8
+    # m, the least a fused event's contact point travels (over the rows the score found): 2 mm, the
+    # smallest slip the tolerant scoring requires (the kinematic noise is below 1 mm per event)
+    min_slip_distance: float = 0.002
 
     def release(self) -> float:
         return 0.5 * self.slip_threshold if self.slip_release is None else self.slip_release
