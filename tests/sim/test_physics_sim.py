@@ -142,7 +142,10 @@ def test_every_scenario_does_what_it_says(name: str) -> None:
     # In the fast gait the swing toe clips the stance foot; that contact once counted as a slip.
     rec = sim.record
     assert np.abs(rec.cop[:, :, 2][rec.contact.T > 0]).max() < 0.002
-    if scn.expect_slip:
+    if scn.expect_slip and "micro" in scn.tags:  # creeps: a few mm each, never a slide
+        assert sim.events
+        assert max(e.distance for e in sim.events) < 0.008
+    elif scn.expect_slip:
         assert max(e.distance for e in sim.events) > 0.01  # the fast gait's landings skid 6 to 15 mm
     else:
         assert sim.events == ()
