@@ -263,10 +263,11 @@ def _grow(on: Bool, band: Bool) -> Bool:
     """`on` (N,) grown over the runs of `band` (N,) that touch it: each run of on | band with an on row."""
     starts, stops = runs(on | band)
     count = np.concatenate([[0], np.cumsum(on)])
-    out = np.zeros(len(on), dtype=bool)
-    for r0, r1 in zip(starts.tolist(), stops.tolist(), strict=True):
-        if count[r1] > count[r0]:
-            out[r0:r1] = True
+    keep = count[stops] > count[starts]
+    edges = np.zeros(len(on) + 1, dtype=np.int64)  # +1 where a kept run starts, -1 where it stops
+    edges[starts[keep]] += 1
+    edges[stops[keep]] -= 1
+    out: Bool = np.cumsum(edges[:-1]) > 0
     return out
 
 
