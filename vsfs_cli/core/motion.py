@@ -30,6 +30,7 @@ from vsfs_cli.core.frames import rotate
 from vsfs_cli.model.signals import F64, Bool
 
 _ROWS_BLOCK = 65536  # rows per block of the per-row interpolation (`_rows`)
+ROW_NOISE_SAMPLES = 50_000  # rows per foot `row_noise` looks at, at most
 TRIM = 6.0  # robust sigmas: a knot's odometry change beyond it is a slip, not noise
 
 
@@ -251,10 +252,11 @@ def row_noise(u: F64, contact: Bool, knot_rows: int) -> float:
     encoder noise largely cancels (the mean of central differences telescopes); a row's contact-point
     speed has both."""
     h = max(1, knot_rows // 2)
+    stride = max(1, len(u) // ROW_NOISE_SAMPLES)  # a spread needs thousands of rows, not an hour's
     parts = []
     for j in range(u.shape[1]):
-        horizontal = u[:, j, :2]
-        hp = (horizontal - _moving_mean(horizontal, h))[contact[:, j]]
+        horizontal = u[::stride, j, :2] - _moving_mean(u[:, j, :2], h)[::stride]
+        hp = horizontal[contact[::stride, j]]
         if len(hp):
             parts.append(hp.ravel())
     if not parts:
