@@ -19,7 +19,13 @@ from typing import Literal
 import numpy as np
 
 from vsfs_cli.core.frames import rotate
-from vsfs_cli.core.friction import LOADED_SHARE, foot_friction, stance_steps, traction_ratio
+from vsfs_cli.core.friction import (
+    LOADED_SHARE,
+    STANCE_GAP_S,
+    foot_friction,
+    stance_steps,
+    traction_ratio,
+)
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity, row_noise
 from vsfs_cli.core.runs import runs, schmitt
 from vsfs_cli.core.score import (
@@ -225,8 +231,9 @@ def _score_events(
     """Events where the score reaches LEVELS.on, in contact (`contact`: the touch mask), extended both
     ways while it stays above LEVELS.off and then while the contact point's speed stays out of its
     noise band (z ≥ detect.slip_z_release: offline, a slide starts where the foot first moved, not
-    where the evidence became sure); runs less than JOIN_GAP_S apart are one slip, and so are runs of
-    one stance between which the foot stayed at its friction limit (`_held_at_limit`); kept if they
+    where the evidence became sure); runs are one slip unless the foot was seen holding between them
+    (`_join`: the label's own JOIN_GAP_S of rows still, a bounce off the ground saying nothing) or
+    stayed at its friction limit there (`_held_at_limit`); kept if they
     last min_slip_duration and the contact point travels min_slip_distance over the rows the score
     found (before the growth into the noise band). Peak: max |F_slip| in
     the event. z (N, 2): speed over its standard deviation; at_limit: per leg (N,) the 20-row mean
@@ -243,7 +250,8 @@ def _score_events(
             bwd = schmitt(s[::-1], LEVELS.on, LEVELS.off, initial=False, force_off=off[::-1])[::-1]
             core = fwd | bwd
             on = _grow(core, ~off & (z[a:b, j] >= detect.slip_z_release))
-            on = _join(on, gap, contact[a:b, j], at_limit[j][a:b], detect.join_share)
+            still = ~off & (z[a:b, j] < detect.slip_z_release)
+            on = _join(on, gap, contact[a:b, j], still, at_limit[j][a:b], detect.join_share)
             travel = np.where(core, speed[a:b, j], 0.0)  # the rows the score found: the noise band's
             starts, stops = runs(on)  # rows are no distance a slip needs (a few mm/s over tens of ms)
             for r0, r1 in zip(starts.tolist(), stops.tolist(), strict=True):
@@ -271,14 +279,23 @@ def _grow(on: Bool, band: Bool) -> Bool:
     return out
 
 
-def _join(on: Bool, gap: int, contact: Bool, at_limit: F64, share: float) -> Bool:
-    """`on` (N,) with the rows between two of its runs set when the runs are fewer than `gap` rows
-    apart, or when the foot stayed at its friction limit between them (`_held_at_limit`)."""
+def _join(on: Bool, gap: int, contact: Bool, still: Bool, at_limit: F64, share: float) -> Bool:
+    """`on` (N,) with the rows between two of its runs set when the foot was not seen holding between
+    them: fewer than `gap` rows in contact with its speed inside the noise band (`still`), and fewer
+    than STANCE_GAP_S off the ground (touch-down chatter: a bouncing foot says nothing); or when it
+    stayed at its friction limit between them (`_held_at_limit`). Runs fewer than `gap` rows apart
+    always are one slip, as in the label."""
     out = on.copy()
     starts, stops = runs(on)
+    bounce = round(STANCE_GAP_S / JOIN_GAP_S * gap)
     for k in range(len(starts) - 1):
         g0, g1 = int(stops[k]), int(starts[k + 1])
-        if g1 - g0 < gap or _held_at_limit(at_limit, contact, (starts[k], g0), (g1, stops[k + 1]), share):
+        unseen = int(still[g0:g1].sum()) < gap and int((~contact[g0:g1]).sum()) < bounce
+        if (
+            g1 - g0 < gap
+            or unseen
+            or _held_at_limit(at_limit, contact, (starts[k], g0), (g1, stops[k + 1]), share)
+        ):
             out[g0:g1] = True
     return out
 
