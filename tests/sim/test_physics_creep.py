@@ -72,23 +72,23 @@ def test_every_creep_of_the_short_walk_is_found(short: PhysicsSimulation, tmp_pa
     assert all(any(_meets(d, m) for m in moved) for d in detected)  # no event where no foot moved
 
 
+MICRO = [name for name, scn in load_scenarios().items() if "micro" in scn.tags]
+
+
 @pytest.mark.slow
-def test_the_bench_micro_slips_are_found_and_nothing_else(tmp_path: Path) -> None:
-    """The micro_* scenarios: 80 % of the >= 2 mm creeps found, no event where no foot moved, and none
+@pytest.mark.parametrize("name", MICRO)
+def test_the_bench_micro_slips_are_found_and_nothing_else(name: str, tmp_path: Path) -> None:
+    """Each micro_* scenario: 80 % of its >= 2 mm creeps found, no event where no foot moved, and none
     at all on micro_hold (friction used near μ at touch-down, no foot moving 1 mm)."""
-    found = total = 0
-    for scn in load_scenarios().values():
-        if "micro" not in scn.tags:
-            continue
-        sim = simulate_physics(scn)
-        assert not sim.record.fell
-        detected = _detected(sim, tmp_path)
-        if not scn.expect_slip:
-            assert detected == []
-            continue
-        creeps, moved = _motion(sim, 0.002), _motion(sim, 0.0003)
-        assert all(any(_meets(d, m) for m in moved) for d in detected)
-        found += sum(any(_meets(c, d) for d in detected) for c in creeps)
-        total += len(creeps)
-    assert total >= 5
-    assert found >= 0.8 * total
+    scn = load_scenarios()[name]
+    sim = simulate_physics(scn)
+    assert not sim.record.fell
+    detected = _detected(sim, tmp_path)
+    if not scn.expect_slip:
+        assert detected == []
+        return
+    creeps, moved = _motion(sim, 0.002), _motion(sim, 0.0003)
+    assert creeps
+    assert all(any(_meets(d, m) for m in moved) for d in detected)
+    found = sum(any(_meets(c, d) for d in detected) for c in creeps)
+    assert found >= 0.8 * len(creeps)
