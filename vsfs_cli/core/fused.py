@@ -233,11 +233,11 @@ def _score_events(
     noise band (z ≥ detect.slip_z_release: offline, a slide starts where the foot first moved, not
     where the evidence became sure); runs are one slip unless the foot was seen holding between them
     (`_join`: the label's own JOIN_GAP_S of rows still, a bounce off the ground saying nothing) or
-    stayed at its friction limit there (`_held_at_limit`); kept if they
-    last min_slip_duration and the contact point travels min_slip_distance over the rows the score
-    found (before the growth into the noise band). Peak: max |F_slip| in
-    the event. z (N, 2): speed over its standard deviation; at_limit: per leg (N,) the 20-row mean
-    traction over loaded rows (NaN elsewhere)."""
+    stayed at its friction limit there (`_held_at_limit`); kept if they last min_slip_duration and the
+    contact point travels min_slip_distance over the rows the score found (the noise band's rows, a
+    few mm/s over tens of ms, are no distance a slip needs). Peak: max |F_slip| in the event.
+    z (N, 2): speed over its standard deviation; at_limit: per leg (N,) the 20-row mean traction over
+    loaded rows (NaN elsewhere)."""
     events: list[SlipEvent] = []
     slipping = np.zeros(score.shape, dtype=bool)
     min_ns = round(detect.min_slip_duration * 1e9)
@@ -252,8 +252,8 @@ def _score_events(
             on = _grow(core, ~off & (z[a:b, j] >= detect.slip_z_release))
             still = ~off & (z[a:b, j] < detect.slip_z_release)
             on = _join(on, gap, contact[a:b, j], still, at_limit[j][a:b], detect.join_share)
-            travel = np.where(core, speed[a:b, j], 0.0)  # the rows the score found: the noise band's
-            starts, stops = runs(on)  # rows are no distance a slip needs (a few mm/s over tens of ms)
+            travel = np.where(core, speed[a:b, j], 0.0)
+            starts, stops = runs(on)
             for r0, r1 in zip(starts.tolist(), stops.tolist(), strict=True):
                 travelled = float(travel[r0:r1].sum() * sig.period_s)
                 if stamps[r1 - 1] - stamps[r0] < min_ns or travelled < detect.min_slip_distance:
