@@ -2,10 +2,11 @@
 traction, scores, the step table and μ per foot.
 
 Given the paper's results (contact, |F_slip|, its events), per foot and row:
-- with kinematics: the contact point's world velocity (motion.py), the score from kinematic, friction
-  and VSFS evidence (score.py), and events where the score stays above ½, extended on both sides down
-  to the release score (offline: the slip's start is where the speed left the label's 2 cm/s, not
-  where it reached the trigger's speed);
+- with kinematics: the contact point's world velocity and its uncertainty (motion.py), the score from
+  kinematic, creep, friction and VSFS evidence (score.py), and events where the score stays above ½,
+  extended on both sides down to the release score and on while the speed stays out of its noise band
+  (offline: the slip's start is where the foot first moved, not where it reached the trigger's speed),
+  one slide unless the foot was seen holding in between (`_score_events`);
 - without: the paper's events, unchanged, and the VSFS score; there is nothing to fuse them with
   (the traction ratio alone does not say whether a foot slides).
 `detector = "paper"` keeps the paper's events and skips the kinematics altogether.
