@@ -2,10 +2,11 @@
 traction, scores, the step table and μ per foot.
 
 Given the paper's results (contact, |F_slip|, its events), per foot and row:
-- with kinematics: the contact point's world velocity (motion.py), the score from kinematic, friction
-  and VSFS evidence (score.py), and events where the score stays above ½, extended on both sides down
-  to the release score (offline: the slip's start is where the speed left the label's 2 cm/s, not
-  where it reached the trigger's speed);
+- with kinematics: the contact point's world velocity and its uncertainty (motion.py), the score from
+  kinematic, creep, friction and VSFS evidence (score.py), and events where the score stays above ½,
+  extended on both sides down to the release score and on while the speed stays out of its noise band
+  (offline: the slip's start is where the foot first moved, not where it reached the trigger's speed),
+  one slide unless the foot was seen holding in between (`_score_events`);
 - without: the paper's events, unchanged, and the VSFS score; there is nothing to fuse them with
   (the traction ratio alone does not say whether a foot slides).
 `detector = "paper"` keeps the paper's events and skips the kinematics altogether.
@@ -19,22 +20,31 @@ from typing import Literal
 import numpy as np
 
 from vsfs_cli.core.frames import rotate
-from vsfs_cli.core.friction import LOADED_SHARE, foot_friction, stance_steps, traction_ratio
-from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity
+from vsfs_cli.core.friction import (
+    LOADED_SHARE,
+    STANCE_GAP_S,
+    foot_friction,
+    stance_steps,
+    traction_ratio,
+)
+from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity, row_noise
 from vsfs_cli.core.runs import runs, schmitt
 from vsfs_cli.core.score import (
     LEVELS,
+    creep_odds,
     friction_odds,
     kinematic_odds,
     slip_score,
+    stance_peak,
+    stance_traction,
     vsfs_odds,
 )
 from vsfs_cli.model.params import DetectParams
 from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals, SlipEvent, Step
 
-# The slip label's own definition (physically: what counts as a slip), not a tuned threshold.
+# The slip label's own definition (physically: what counts as a slip), not a tuned threshold; the
+# distance a slip travels is DetectParams.min_slip_distance.
 JOIN_GAP_S = 0.03  # sliding runs closer than this are one slip
-MIN_SLIP_DISTANCE_M = 0.003  # a slip travels at least 3 mm (touch-down chatter of < 1 mm does not)
 TOUCH_SHARE = 0.02  # of m·g: a foot carrying this much touches the ground (its slips count)
 LEGS: tuple[Literal["left", "right"], Literal["left", "right"]] = ("left", "right")
 
@@ -89,13 +99,19 @@ def fuse(
     if kinematic:
         acc = acc_w.copy()
         acc[:, :2] -= bias
-        vel, noise = _velocities(sig, acc, contact, T, motion)
+        vel, speed_sd, noise = _velocities(sig, acc, contact, T, motion)
         del acc
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
         odds = np.zeros((n, 2))
         for j in range(2):
+            loaded_j = forces[j][:, 2] >= LOADED_SHARE * weight
+            peak = stance_peak(traction[:, j], loaded_j, contact[:, j])
+            creep = creep_odds(
+                speed[:, j], speed_sd, forces[j][:, :2], vel[:, j], forces[j][:, 2], peak, weight,
+                detect.creep_z, detect.creep_share,
+            )  # fmt: skip
             odds[:, j] = (
-                kinematic_odds(speed[:, j], detect.slip_speed, detect.slip_speed_release)
+                np.maximum(kinematic_odds(speed[:, j], detect.slip_speed, detect.slip_speed_release), creep)
                 + friction_odds(forces[j][:, :2], vel[:, j], forces[j][:, 2], weight)
                 + vsfs_odds(mags[j], detect.slip_threshold, detect.release(), bounded=True)
             )
@@ -105,7 +121,10 @@ def fuse(
             [_touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j]) for j, f in enumerate(forces)]
         )
         score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
-        events, slipping = _score_events(sig, score, touch, mags, speed, detect.min_slip_duration)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = speed / speed_sd[:, None]
+        limit = [stance_traction(traction[:, j], forces[j][:, 2] >= LOADED_SHARE * weight) for j in range(2)]
+        events, slipping = _score_events(sig, score, touch, mags, speed, z, limit, detect)
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
         vel = np.full((n, 2, 2), np.nan)
@@ -153,14 +172,17 @@ def _touching(light: Bool, contact: Bool) -> Bool:
 
 def _velocities(
     sig: Signals, acc_w: F64, contact: Bool, T: float, motion: MotionParams | None
-) -> tuple[F64, float]:
-    """Horizontal contact-point velocities (N, 2, 2), segment by segment, and the largest measured
-    leg-odometry noise (m/s)."""
+) -> tuple[F64, F64, float]:
+    """Horizontal contact-point velocities (N, 2, 2), segment by segment; their uncertainty (N,), the
+    standard deviation per axis of v_b + u (the smoother's posterior of v_b; for u the measured
+    leg-odometry noise of a knot and the rows' noise beyond it, `row_noise`; both feet alike); and the
+    largest measured leg-odometry noise (m/s)."""
     p = motion or MotionParams()
     assert sig.imu_quat is not None
     assert sig.left_in_imu is not None
     assert sig.right_in_imu is not None
     vel = np.full((len(sig), 2, 2), np.nan)
+    sd = np.full(len(sig), np.nan)
     noise = 0.0
     lever = sig.imu_lever if sig.imu_gyro is not None else None
     for a, b in sig.segment_ranges():  # segment by segment: the (N, 2, 3) temporaries only of one
@@ -178,9 +200,12 @@ def _velocities(
         del quat
         m = estimate_motion(acc, u, contact[a:b], T, p)
         np.add(m.base_vel[:, None, :2], u[:, :, :2], out=vel[a:b])  # the contact points', horizontal
+        base_sd = np.full(b - a, m.odometry_noise) if m.vel_sd is None else m.vel_sd
+        rows = row_noise(u, contact[a:b], p.knot_rows)
+        sd[a:b] = np.sqrt(base_sd**2 + m.odometry_noise**2 + rows**2)
         noise = max(noise, m.odometry_noise)
         del m, u, acc
-    return vel, noise
+    return vel, sd, noise
 
 
 def _lever_acceleration(gyro: F64, r: F64, T: float) -> F64:
@@ -194,14 +219,28 @@ def _lever_acceleration(gyro: F64, r: F64, T: float) -> F64:
 
 
 def _score_events(
-    sig: Signals, score: F64, contact: Bool, mags: list[F64], speed: F64, min_duration_s: float
+    sig: Signals,
+    score: F64,
+    contact: Bool,
+    mags: list[F64],
+    speed: F64,
+    z: F64,
+    at_limit: list[F64],
+    detect: DetectParams,
 ) -> tuple[list[SlipEvent], Bool]:
-    """Events where the score reaches LEVELS.on, extended both ways while it stays above LEVELS.off,
-    in contact; runs less than JOIN_GAP_S apart are one slip; kept if they last min_duration_s and the
-    contact point travels MIN_SLIP_DISTANCE_M. Peak: max |F_slip| in the event."""
+    """Events where the score reaches LEVELS.on, in contact (`contact`: the touch mask), extended both
+    ways while it stays above LEVELS.off and then while the contact point's speed stays out of its
+    noise band (z ≥ detect.slip_z_release: offline, a slide starts where the foot first moved, not
+    where the evidence became sure); runs are one slip unless the foot was seen holding between them
+    (`_join`: the label's own JOIN_GAP_S of rows still, a bounce off the ground saying nothing) or
+    stayed at its friction limit there (`_held_at_limit`); kept if they last min_slip_duration and the
+    contact point travels min_slip_distance over the rows the score found (the noise band's rows, a
+    few mm/s over tens of ms, are no distance a slip needs). Peak: max |F_slip| in the event.
+    z (N, 2): speed over its standard deviation; at_limit: per leg (N,) the 20-row mean traction over
+    loaded rows (NaN elsewhere)."""
     events: list[SlipEvent] = []
     slipping = np.zeros(score.shape, dtype=bool)
-    min_ns = round(min_duration_s * 1e9)
+    min_ns = round(detect.min_slip_duration * 1e9)
     gap = round(JOIN_GAP_S / sig.period_s)
     for a, b in sig.segment_ranges():
         stamps = sig.stamp_ns[a:b]
@@ -209,15 +248,15 @@ def _score_events(
             s, off = score[a:b, j], ~contact[a:b, j]
             fwd = schmitt(s, LEVELS.on, LEVELS.off, initial=False, force_off=off)
             bwd = schmitt(s[::-1], LEVELS.on, LEVELS.off, initial=False, force_off=off[::-1])[::-1]
-            on = fwd | bwd
-            starts, stops = runs(on)
-            short = np.flatnonzero(starts[1:] - stops[:-1] < gap)
-            for k in short:  # join: the rows between are the same slip
-                on[stops[k] : starts[k + 1]] = True
+            core = fwd | bwd
+            on = _grow(core, ~off & (z[a:b, j] >= detect.slip_z_release))
+            still = ~off & (z[a:b, j] < detect.slip_z_release)
+            on = _join(on, gap, contact[a:b, j], still, at_limit[j][a:b], detect.join_share)
+            travel = np.where(core, speed[a:b, j], 0.0)
             starts, stops = runs(on)
             for r0, r1 in zip(starts.tolist(), stops.tolist(), strict=True):
-                travelled = float(speed[a + r0 : a + r1, j].sum() * sig.period_s)
-                if stamps[r1 - 1] - stamps[r0] < min_ns or travelled < MIN_SLIP_DISTANCE_M:
+                travelled = float(travel[r0:r1].sum() * sig.period_s)
+                if stamps[r1 - 1] - stamps[r0] < min_ns or travelled < detect.min_slip_distance:
                     continue
                 slipping[a + r0 : a + r1, j] = True
                 events.append(
@@ -226,6 +265,55 @@ def _score_events(
                     )
                 )
     return events, slipping
+
+
+def _grow(on: Bool, band: Bool) -> Bool:
+    """`on` (N,) grown over the runs of `band` (N,) that touch it: each run of on | band with an on row."""
+    starts, stops = runs(on | band)
+    count = np.concatenate([[0], np.cumsum(on)])
+    keep = count[stops] > count[starts]
+    edges = np.zeros(len(on) + 1, dtype=np.int64)  # +1 where a kept run starts, -1 where it stops
+    edges[starts[keep]] += 1
+    edges[stops[keep]] -= 1
+    out: Bool = np.cumsum(edges[:-1]) > 0
+    return out
+
+
+def _join(on: Bool, gap: int, contact: Bool, still: Bool, at_limit: F64, share: float) -> Bool:
+    """`on` (N,) with the rows between two of its runs set when the foot was not seen holding between
+    them: fewer than `gap` rows in contact with its speed inside the noise band (`still`), and fewer
+    than STANCE_GAP_S off the ground (touch-down chatter: a bouncing foot says nothing); or when it
+    stayed at its friction limit between them (`_held_at_limit`). Runs fewer than `gap` rows apart
+    always are one slip, as in the label."""
+    out = on.copy()
+    starts, stops = runs(on)
+    bounce = round(STANCE_GAP_S / JOIN_GAP_S * gap)
+    for k in range(len(starts) - 1):
+        g0, g1 = int(stops[k]), int(starts[k + 1])
+        unseen = int(still[g0:g1].sum()) < gap and int((~contact[g0:g1]).sum()) < bounce
+        if (
+            g1 - g0 < gap
+            or unseen
+            or _held_at_limit(at_limit, contact, (starts[k], g0), (g1, stops[k + 1]), share)
+        ):
+            out[g0:g1] = True
+    return out
+
+
+def _held_at_limit(
+    at_limit: F64, contact: Bool, first: tuple[int, int], second: tuple[int, int], share: float
+) -> bool:
+    """Did the foot stay at its friction limit between two slips (row ranges) of one stance: in contact
+    and loaded on every row between them, with its traction (a 20-row mean) at least `share` of the
+    kinetic level the two slips held (the median of their traction)? Coulomb friction holds a foot at
+    its kinetic level only while it slides, so that is one slide the speed estimate lost in between."""
+    between = slice(first[1], second[0])
+    u = at_limit[between]
+    if not (contact[between].all() and np.isfinite(u).all()):
+        return False
+    slid = np.concatenate([at_limit[first[0] : first[1]], at_limit[second[0] : second[1]]])
+    slid = slid[np.isfinite(slid)]
+    return bool(len(slid)) and float(u.min()) >= share * float(np.median(slid))
 
 
 def _describe(

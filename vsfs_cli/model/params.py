@@ -52,6 +52,20 @@ class DetectParams:
     detector: Detector = "auto"
     slip_speed: float = 0.035  # m/s, contact-point speed that makes the kinematic score 0.5
     slip_speed_release: float = 0.02  # m/s, the slip label's own speed: an event extends down to it
+    # A creep (core/score.py creep_odds): a loaded foot at its friction limit (traction at least
+    # creep_share of its stance's peak, the force against the motion) whose contact-point speed is
+    # creep_z standard deviations of its estimate (the smoother's and the kinematics' noise) counts as
+    # sliding below slip_speed.
+    creep_z: float = 5.0
+    creep_share: float = 0.5
+    # An event extends, before and after, while its foot's speed stays slip_z_release standard
+    # deviations above zero (out of the estimate's noise band); two events of one stance are one slide
+    # when the foot's traction stayed at join_share of their kinetic level between them (core/fused.py).
+    slip_z_release: float = 3.0
+    join_share: float = 0.8
+    # m, the least a fused event's contact point travels (over the rows the score found): 2 mm, the
+    # smallest slip the tolerant scoring requires (the kinematic noise is below 1 mm per event)
+    min_slip_distance: float = 0.002
 
     @property
     def tries_kinematics(self) -> bool:
