@@ -88,6 +88,15 @@ class ChannelParams:
     # The fused detector's kinematics (kinematics.py): None: found from the tree.
     base_frame: str | None = None
     imu_frame: str | None = None  # None: the IMU message's frame_id
+    # Kinematics from /joint_states + a URDF when TF lacks the base -> foot chain (readers/urdf.py):
+    # the topics (None: mapped automatically) and a URDF file (--urdf, [channels] urdf; None: the
+    # log's /robot_description)
+    joint_states: str | None = None
+    robot_description: str | None = None
+    urdf: str | None = None
+    # frames whose TF chains the readers keep beyond the ones above (the URDF's root, so that TF's
+    # odom -> base_link stays beside the joints' edges); set by readers/kinematics_source.py
+    keep_frames: tuple[str, ...] = ()
     # role -> ((key, path), ...): where a custom message keeps its fields (messages.PATH_KEYS).
     paths: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = ()
     # role -> "header" | "log", overriding time_source for that channel.

@@ -150,6 +150,27 @@ class RawLog:
     warnings: tuple[str, ...] = ()
     transforms: Transforms | None = None  # every TF edge of the log's TF topics, if any were mapped
     salvage: Salvage | None = None  # set when the log was recovered from a cut-off recording
+    # where the base -> foot kinematics came from, for `vsfs info` and the summary: "tf",
+    # "joint_states+urdf (URDF from ...)" or "none: <why>" ('' when not decided: no TF or joints read)
+    kinematics_source: str = ""
+    joint_states: JointStates | None = None  # the /joint_states read for kinematics (readers/urdf.py)
+    robot_description: str | None = None  # the URDF text of /robot_description, if it was read
+
+
+@dataclass(frozen=True)
+class JointStates:
+    """sensor_msgs/JointState positions as logged: one column per joint name, message i in row i.
+
+    position[i, j]: joint names[j] in message i (rad or m; NaN where message i did not name it).
+    stamp_ns: header stamps (the log time where unset); log_ns: the log's times."""
+
+    names: tuple[str, ...]
+    stamp_ns: I64
+    log_ns: I64
+    position: F64
+
+    def __len__(self) -> int:
+        return len(self.stamp_ns)
 
 
 @dataclass(frozen=True)

@@ -114,8 +114,17 @@ def read_log(path: str | Path, channels: ChannelParams, meter: ReadMeter | None 
     With a time window (`channels.start` / `end`) the readers skip the chunks outside it and every
     channel is then cut to it exactly; TF topics are read whole (a static transform is published
     once, often before the window). ConfigError if the window holds none of a mapped channel."""
-    with metered(meter, Path(path)), _only_input_errors(path), closing(open_log(path, channels)) as log:
-        return _read_mapped(log, channels, str(path))
+    from vsfs_cli.readers.kinematics_source import urdf_roots
+
+    with metered(meter, Path(path)), _only_input_errors(path):
+        with closing(open_log(path, channels)) as log:
+            roots = urdf_roots(log, channels, str(path))
+            if not roots:
+                return _read_mapped(log, channels, str(path))
+        # TF and a URDF both there: TF's edges above the URDF's root are kept too (odom -> base_link)
+        wider = replace(channels, keep_frames=(*channels.keep_frames, *roots))
+        with closing(open_log(path, wider)) as log:
+            return _read_mapped(log, wider, str(path))
 
 
 def read_frame(frame: pd.DataFrame, channels: ChannelParams, name: str = "frame") -> RawLog:
@@ -128,13 +137,17 @@ def read_frame(frame: pd.DataFrame, channels: ChannelParams, name: str = "frame"
 
 
 def _read_mapped(log: OpenLog, channels: ChannelParams, path: str) -> RawLog:
+    from vsfs_cli.readers import kinematics_source
+
     window = channels.window()
     topics = log.topics()
     mapping = plan_mapping(topics, channels, path).require()
+    first = kinematics_source.first_read(mapping)
     if window.whole:
-        return log.read(mapping)
-    on_log = resolve_window(window, topics, mapping, path)
-    return cut_to_window(log.read(mapping, on_log), on_log, window, path)
+        return kinematics_source.attach(log, log.read(first), mapping, channels, path, None)
+    on_log = resolve_window(window, topics, first, path)
+    raw = kinematics_source.attach(log, log.read(first, on_log), mapping, channels, path, on_log)
+    return cut_to_window(raw, on_log, window, path)
 
 
 def resolve_window(

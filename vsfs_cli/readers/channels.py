@@ -9,15 +9,17 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import F64, I64, Channel, RawLog, Salvage, Transforms
+from vsfs_cli.readers import joint_states
 from vsfs_cli.readers.cdr import Payload, decode_all, decoder_for, first_frame_id, message_decoder
 from vsfs_cli.readers.fast import fastcdr
-from vsfs_cli.readers.messages import fill_missing_stamps, normalize_msgtype, resolve_paths
+from vsfs_cli.readers.messages import JOINT_STATE, fill_missing_stamps, normalize_msgtype, resolve_paths
 from vsfs_cli.readers.transforms import (
     TfCollector,
     configured_frames,
@@ -179,6 +181,7 @@ def build_rawlog(
     out: dict[str, Channel] = {}
     notes = list(warnings)
     tf_raws: list[tuple[RawTopic, bool]] = []
+    extra: dict[str, Any] = {}  # joint_states, robot_description (readers/kinematics_source.py)
     try:
         for role, topic in mapping.items():
             if role in TF_ROLES and tf is not None:
@@ -190,6 +193,9 @@ def build_rawlog(
                 raise InputError(f"topic {topic!r} ({role}) has no messages")
             if role in TF_ROLES:
                 tf_raws.append((raw, role == "tf_static"))
+                continue
+            if role in ("joint_states", "robot_description"):
+                extra[role] = _joint_role(raw, role)
                 continue
             if topic in decoded:
                 out[role], warning = _predecoded(raw, decoded[topic])
@@ -209,4 +215,19 @@ def build_rawlog(
                 transforms = prune(decode_transforms(tf_raws), frames)
     except InputError as err:
         raise InputError(f"{path}: {err}") from err
-    return RawLog(path, out, dict(metadata or {}), tuple(notes), transforms, salvage)
+    return RawLog(path, out, dict(metadata or {}), tuple(notes), transforms, salvage, **extra)
+
+
+def _joint_role(raw: RawTopic, role: str) -> Any:
+    """/joint_states as `JointStates`, /robot_description as its text (the last message: latched)."""
+    decode = message_decoder(raw.message_encoding, raw.msgtype, raw.schema_encoding, raw.schema_data)
+    if role == "joint_states":
+        if normalize_msgtype(raw.msgtype) != JOINT_STATE:
+            raise InputError(f"topic {raw.topic!r} ({role}) is {raw.msgtype}, not {JOINT_STATE}")
+        return joint_states.decode(raw.payloads, raw.log_ns, raw.message_encoding, decode, raw.topic)
+    last = int(np.argmax(raw.log_ns))
+    msg = decode_all(decode, [raw.payloads[last]], raw.msgtype, raw.topic)[0]
+    text = getattr(msg, "data", None)
+    if not isinstance(text, str):
+        raise InputError(f"topic {raw.topic!r} ({role}) is {raw.msgtype}: no text field 'data'")
+    return text

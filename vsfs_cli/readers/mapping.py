@@ -18,9 +18,11 @@ from vsfs_cli.model.roles import SIGNAL_ROLES
 from vsfs_cli.model.signals import TopicInfo
 from vsfs_cli.readers.messages import (
     IMU,
+    JOINT_STATE,
     POINT,
     POSE,
     ROLE_TYPES,
+    STRING,
     TF,
     VECTOR,
     WRENCH,
@@ -36,7 +38,11 @@ CSV_TYPE = "csv"  # CSV "topics" are csv:<role>; the reader already knows their 
 ROLE_LABEL = {
     "imu": "IMU", "left": "left-foot wrench", "right": "right-foot wrench", "zmp": "ZMP",
     "left_pose": "left-foot pose", "right_pose": "right-foot pose", "tf": "TF", "tf_static": "static TF",
+    "joint_states": "joint states", "robot_description": "robot description (URDF)",
 }  # fmt: skip
+# Optional roles of which a log may have several candidates: the one named like the role is taken,
+# else none (never a problem: TF may give the kinematics anyway)
+NAMED_ROLES = ("joint_states", "robot_description")
 
 _FOOT_WORDS = frozenset({"f", "ft", "fs", "foot", "sole", "ankle", "leg", "wrench", "cop", "zmp"})
 _ARM_WORDS = frozenset({"hand", "arm", "wrist", "gripper", "elbow", "shoulder", "finger"})
@@ -129,6 +135,12 @@ def classify(topic: TopicInfo) -> tuple[str | None, str]:
         if where in ("left", "right") and _has_word(toks, _FOOT_WORDS):
             return f"{where}_pose", f"auto: {POSE} named like a {where} foot"
         return None, "pose not named like a left/right foot; set [channels] left_pose/right_pose"
+    if msgtype == JOINT_STATE:
+        return "joint_states", f"auto: {JOINT_STATE}"
+    if msgtype == STRING:
+        if "robot" in toks and "description" in toks:
+            return "robot_description", f"auto: {STRING} named like robot_description"
+        return None, "type not used"
     if msgtype == TF:
         return ("tf_static", f"auto: {TF} named like static") if "static" in toks else ("tf", f"auto: {TF}")
     return None, "type not used"
@@ -197,12 +209,16 @@ def _override(
     return None
 
 
-def _zmp_problem(roles: dict[str, str], topics: Sequence[TopicInfo], source: str, ambiguous: bool) -> str:
+def _zmp_problem(
+    roles: dict[str, str], topics: Sequence[TopicInfo], source: str, ambiguous: bool, channels: ChannelParams
+) -> str:
     """Without a ZMP channel the ZMP is computed from the feet: that needs TF or both foot poses."""
     if ambiguous:
         return ""  # the ambiguity is already a problem
     if "tf" in roles or "tf_static" in roles or ("left_pose" in roles and "right_pose" in roles):
         return ""
+    if "joint_states" in roles and ("robot_description" in roles or channels.urdf):
+        return ""  # the foot frames from the joints and the URDF (readers/urdf.py)
     return (
         _missing("zmp", topics, source)
         + ", or let vsfs compute it from the foot wrenches: log /tf (foot frames) or foot poses "
@@ -254,6 +270,13 @@ def plan_mapping(topics: Sequence[TopicInfo], channels: ChannelParams, source: s
     for role, found in candidates.items():
         if role in roles or getattr(channels, role) is not None:
             continue
+        if len(found) > 1 and role in NAMED_ROLES:
+            found = [t for t in found if "_".join(tokens(t.topic)).endswith(role)] or found
+            if len(found) > 1:
+                for t in found:
+                    reasons[t.topic] = (None, f"one of several {ROLE_LABEL[role]} topics; choose with "
+                                              f"{chooser(role)}")  # fmt: skip
+                continue
         if len(found) == 1:
             roles[role] = found[0].topic
             reasons[found[0].topic] = (role, classify(found[0])[1])
@@ -268,7 +291,7 @@ def plan_mapping(topics: Sequence[TopicInfo], channels: ChannelParams, source: s
         elif role in REQUIRED_ROLES and role != "zmp":
             problems.append(_missing(role, topics, source))
     if "zmp" not in roles and channels.zmp is None:
-        problem = _zmp_problem(roles, topics, source, ambiguous=bool(candidates["zmp"]))
+        problem = _zmp_problem(roles, topics, source, ambiguous=bool(candidates["zmp"]), channels=channels)
         if problem:
             problems.append(problem)
 

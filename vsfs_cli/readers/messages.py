@@ -28,6 +28,8 @@ POINT = "geometry_msgs/msg/PointStamped"
 VECTOR = "geometry_msgs/msg/Vector3Stamped"
 POSE = "geometry_msgs/msg/PoseStamped"
 TF = "tf2_msgs/msg/TFMessage"
+JOINT_STATE = "sensor_msgs/msg/JointState"
+STRING = "std_msgs/msg/String"
 
 DEFAULT_PATHS: dict[str, dict[str, str]] = {
     IMU: {
@@ -55,6 +57,8 @@ ROLE_TYPES: dict[str, tuple[str, ...]] = {
     "right_pose": (POSE,),
     "tf": (TF,),
     "tf_static": (TF,),
+    "joint_states": (JOINT_STATE,),  # kinematics without /tf (readers/urdf.py)
+    "robot_description": (STRING,),
 }
 
 

@@ -40,7 +40,7 @@ def configured_frames(channels: ChannelParams) -> set[str]:
     """The frames [channels] names: kept whatever the log's channels say."""
     names = (channels.base_frame, channels.left_frame, channels.right_frame, channels.imu_frame,
              channels.world_frame)  # fmt: skip
-    return {str(f).lstrip("/") for f in names if f}
+    return {str(f).lstrip("/") for f in (*names, *channels.keep_frames) if f}
 
 
 def frame(name: str) -> str:

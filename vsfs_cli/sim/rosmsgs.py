@@ -82,7 +82,11 @@ def ros_messages(sim: Simulation, store: Any) -> Iterator[tuple[str, str, int, A
             return lambda ch, i: edges_message(store, own(role, i), i, header)
         return lambda ch, i: tf_message(sim.spec, sim.channels, store, role, i, header)
 
+    def robot_description(ch: Channel, i: int) -> Any:
+        return types["std_msgs/msg/String"](data=sim.robot_description)  # type: ignore[attr-defined]
+
     build: dict[str, Callable[[Channel, int], Any]] = {"imu": imu, "left": wrench, "right": wrench}
+    build["robot_description"] = robot_description  # the physics engine's joints layout: its URDF
     build |= {"zmp": point, "tf": tf("tf"), "tf_static": tf("tf_static"), "joint_states": joint_states}
     roles = list(sim.channels)
     order_role = np.concatenate([np.full(len(sim.channels[r]), k) for k, r in enumerate(roles)])

@@ -11,6 +11,9 @@ Two TF layouts (LogSpec.tf_layout). `simple`, the default:
   from the joint encoders (forward kinematics, as robot_state_publisher would publish them).
 - /tf_static: base_link -> imu_link (identity).
 - /joint_states (200 Hz): positions, velocities, efforts.
+`joints`: the robot layout as a robot that records no robot_state_publisher output logs it: /joint_states
+and /robot_description (the URDF, sim/physics/urdf.py), /tf with the odometry's odom -> base_link only,
+no /tf_static.
 `robot` (robot.py): the frames as a real robot publishes them: the IMU turned and offset (its readings
 in its own axes, the specific force at its point), each leg a chain of joint links on /tf (with arms
 and a head, LogSpec.tf_transforms a message, one message per /joint_states tick, LogSpec.tf_rate), the
@@ -45,7 +48,8 @@ RATES = {"imu": 1000.0, "ft": 1000.0, "zmp": 500.0, "tf": 200.0, "joints": 200.0
 TORQUE_LSB = 2.0**-8
 STANCE_SWITCH = 0.6  # the other foot becomes the stance foot when it carries this share of the force
 CONTACT_N = 10.0  # N, a foot's force counts in the CoP above this
-TF_LAYOUTS = ("simple", "robot")
+TF_LAYOUTS = ("simple", "robot", "joints")
+STRING_TYPE = "std_msgs/msg/String"
 IMU_FRAME, UPPER_FRAME = "imu_link", "base_link"
 ROBOT_TF_LAG_NS = 150_000  # robot_state_publisher's /tf is logged this long after its /joint_states
 STATIC_LAG_NS = 1_000_000  # /tf_static logged 1 ms after the first stamp
@@ -143,7 +147,7 @@ def build_channels(rec: Record, spec: LogSpec) -> tuple[dict[str, Channel], dict
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(spec.seed).spawn(8)]
     # The robot's own orientation estimate of its base, on the grid.
     quat = _nquat(rec.quat + streams[0].normal(0.0, 5e-4, rec.quat.shape))
-    turned = spec.tf_layout == "robot"
+    turned = spec.tf_layout in ("robot", "joints")
     imu = _imu(rec, spec, grid, quat, turned, streams[1])
     # the F/T sensors' axes in the foot sensor site's (the robot layout's are turned about z)
     sensor = [_yaw_quat(robot.FT_YAW_DEG[leg] if turned else 0.0, len(rec)) for leg in ("left", "right")]
@@ -163,7 +167,14 @@ def build_channels(rec: Record, spec: LogSpec) -> tuple[dict[str, Channel], dict
     else:
         channels["tf"] = _tf(rec, spec, grid, base, quat, streams[6])
         channels["joint_states"] = _joints(rec, spec, grid, streams[7])
-    channels["tf_static"] = _tf_static(spec, grid)
+    if spec.tf_layout == "joints":  # the joints and the URDF instead: /tf keeps the odometry alone
+        tf = channels["tf"]
+        odom = {k: v for k, v in tf.fields.items() if k.startswith(f"{UPPER_FRAME}_")}
+        channels["tf"] = Channel(tf.topic, tf.msgtype, tf.header_ns, tf.log_ns, odom, tf.frame_id)
+        t0 = grid.stamp_ns[:1]
+        channels["robot_description"] = Channel("/robot_description", STRING_TYPE, t0, t0 + STATIC_LAG_NS, {})
+    else:
+        channels["tf_static"] = _tf_static(spec, grid)
     world = {leg: _to_world(ch, foot_rot[i] @ quat_matrix(sensor[i]), grid)
              for i, (leg, ch) in enumerate(feet.items())}  # fmt: skip
     return channels, {"imu": imu, **world, "zmp": zmp}, base
@@ -209,7 +220,7 @@ def _wrench(
     fields = {k: f[:, j] for j, k in enumerate(("fx", "fy", "fz"))} | {
         k: t[:, j] for j, k in enumerate(("tx", "ty", "tz"))
     }
-    frame = robot.SENSOR[leg] if spec.tf_layout == "robot" else FRAMES[leg]
+    frame = robot.SENSOR[leg] if spec.tf_layout in ("robot", "joints") else FRAMES[leg]
     return Channel(TOPICS[leg], MSGTYPES[leg], header, log, fields, frame_id=frame)
 
 
@@ -313,6 +324,8 @@ def edge_names(spec: LogSpec, role: str) -> list[tuple[str, str, str]]:
     """(field name, parent, child) of every transform in a message of the tf / tf_static channel."""
     if role == "tf_static":
         return [(name, parent, child) for name, parent, child, _, _ in _static_edges(spec)]
+    if spec.tf_layout == "joints":
+        return [(UPPER_FRAME, "odom", UPPER_FRAME)]
     if spec.tf_layout == "robot":
         return [(link.child, link.parent, link.child) for link in robot.moving_links(spec.tf_transforms)]
     return list(SIMPLE_TF_EDGES)
@@ -343,6 +356,8 @@ def _joints(
     else:  # the joint states robot_state_publisher turned into `tf`, logged just before it
         header, log = tf.header_ns, tf.log_ns - ROBOT_TF_LAG_NS
     k = _nearest(grid, header)
+    if tf is not None:  # the angles `tf`'s poses were made of (see _robot_tf)
+        k = np.maximum(k - 1, 0)
     fields: dict[str, F64] = {}
     for kind, values in (("position", rec.joints), ("velocity", rec.joint_vel), ("effort", rec.joint_effort)):
         for j, name in enumerate(rec.joint_names):

@@ -65,6 +65,13 @@ class PhysicsSimulation:
         return {"generator": "vsfs simulate --engine physics", "scenario": self.scenario.name,
                 "tf_layout": self.spec.tf_layout}  # fmt: skip
 
+    @property
+    def robot_description(self) -> str:
+        """The biped's URDF (sim/physics/urdf.py), as the joints layout's /robot_description has it."""
+        from vsfs_cli.sim.physics.urdf import biped_urdf
+
+        return biped_urdf()
+
     def tf_edges(self, role: str, i: int) -> list[tuple[int, str, str, tuple[float, ...]]]:
         return tf_edges(self.spec, self.channels[role], role, i)
 
@@ -76,7 +83,8 @@ def simulate_physics(
     tf_rate: float | None = None,
 ) -> PhysicsSimulation:
     """Run the scenario in MuJoCo and build its log channels and truth. tf_layout: "simple" (base ->
-    feet on /tf) or "robot" (robot.py: joint chains, tf_transforms a /tf message); tf_rate: /tf's Hz
+    feet on /tf), "robot" (robot.py: joint chains, tf_transforms a /tf message) or "joints" (the robot
+    layout's /joint_states and /robot_description, /tf with odom -> base_link only); tf_rate: /tf's Hz
     (default channels.RATES; the robot layout's /joint_states too)."""
     import time
 
@@ -139,6 +147,11 @@ def write_physics(sim: PhysicsSimulation, path: Path, fmt: str | None = None) ->
     writer(view, path)  # type: ignore[arg-type]
     stem = path.parent / (path.name if path.is_dir() else path.stem)
     written = [path, Path(f"{stem}.truth.csv"), Path(f"{stem}.truth_events.csv")]
+    if sim.spec.tf_layout == "joints":  # the URDF beside the log too, for `vsfs analyze --urdf`
+        urdf = Path(f"{stem}.urdf")
+        with atomic_path(urdf) as tmp:
+            tmp.write_text(sim.robot_description, encoding="utf-8")
+        written.append(urdf)
     write_truth(sim, written[1])
     write_truth_events(sim, written[2])
     if not toml.exists():

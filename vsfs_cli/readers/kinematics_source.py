@@ -1,0 +1,176 @@
+"""Where the base -> foot kinematics come from: the log's TF, or /joint_states with a URDF.
+
+`read_log` reads the mapped channels and TF first (without /joint_states when TF is mapped, so a robot
+log with both pays nothing for the joints). If TF holds no frame of either foot, and the log has
+/joint_states and a URDF (`--urdf FILE` / `[channels] urdf`, else the log's /robot_description),
+the joints are read and turned into TF rows (readers/urdf.py) beside the log's own. `RawLog.
+kinematics_source` says which it was and why; `describe` says the same for `vsfs info` from the
+mapping alone, reading TF only when that is what decides.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from vsfs_cli.errors import ConfigError, InputError
+from vsfs_cli.model.frames import SIDE, maybe_foot
+from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.signals import RawLog, Transforms
+from vsfs_cli.model.window import LogWindow
+from vsfs_cli.readers.base import OpenLog
+from vsfs_cli.readers.mapping import plan_mapping
+from vsfs_cli.readers.transforms import configured_frames, frame
+from vsfs_cli.readers.urdf import Urdf, UrdfError, joint_transforms, parse_urdf
+
+JOINT_ROLES = ("joint_states", "robot_description")
+TF = "tf"
+
+
+def first_read(mapping: Mapping[str, str]) -> dict[str, str]:
+    """The roles of the first read: /joint_states only when no TF is mapped (else it is read only if TF
+    lacks the feet), /robot_description never (it is read whole, on its own, when needed)."""
+    has_tf = "tf" in mapping or "tf_static" in mapping
+    return {
+        r: t for r, t in mapping.items() if r != "robot_description" and not (r == "joint_states" and has_tf)
+    }
+
+
+def tf_has_feet(tf: Transforms | None, raw: RawLog, channels: ChannelParams) -> bool:
+    """Does TF hold a frame of each foot: the one [channels] names, the wrench's frame_id, or one named
+    like that foot (the frames align.kinematics would look for)?"""
+    if tf is None or not len(tf):
+        return False
+    children = {tf.frames[i] for i in np.unique(tf.child).tolist()}
+    for leg in SIDE:
+        wrench = raw.channels.get(leg)
+        named = [f for f in (getattr(channels, f"{leg}_frame"), wrench.frame_id if wrench else None) if f]
+        if not any(frame(f) in children for f in named) and not any(
+            maybe_foot(c) and SIDE[leg].search(c.rsplit("/", 1)[-1]) for c in children
+        ):
+            return False
+    return True
+
+
+def _urdf_file(channels: ChannelParams) -> tuple[Urdf, str]:
+    path = Path(str(channels.urdf))
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        why = err.strerror if isinstance(err, OSError) else "not UTF-8 text"
+        raise ConfigError(f"--urdf {path}: cannot read it ({why}); give the robot's URDF file") from err
+    try:
+        return parse_urdf(text), f"--urdf {path}"
+    except UrdfError as err:
+        raise ConfigError(f"--urdf {path}: not a usable URDF: {err}; fix the file or give another") from err
+
+
+def _urdf_topic(log: OpenLog, topic: str, path: str) -> tuple[Urdf, str]:
+    text = log.read({"robot_description": topic}).robot_description or ""
+    try:
+        return parse_urdf(text), topic
+    except UrdfError as err:
+        raise InputError(f"{path}: {topic} is not a usable URDF: {err}; give the robot's URDF with "
+                         "--urdf FILE") from None  # fmt: skip
+
+
+def _urdf(
+    log: OpenLog, mapping: Mapping[str, str], channels: ChannelParams, path: str
+) -> tuple[Urdf, str] | None:
+    """The URDF and where it came from (--urdf / [channels] urdf first), or None."""
+    if channels.urdf:
+        return _urdf_file(channels)
+    if "robot_description" in mapping:
+        return _urdf_topic(log, mapping["robot_description"], path)
+    return None
+
+
+def urdf_roots(log: OpenLog, channels: ChannelParams, path: str) -> tuple[str, ...]:
+    """The URDF's root links when the log maps TF, /joint_states and a URDF source (TF may lack the
+    feet, and then its edges above the URDF's root must be kept); () otherwise, reading nothing."""
+    mapping = plan_mapping(log.topics(), channels, path).roles
+    has_tf = "tf" in mapping or "tf_static" in mapping
+    if not has_tf or "joint_states" not in mapping or not (channels.urdf or "robot_description" in mapping):
+        return ()
+    found = _urdf(log, mapping, channels, path)
+    if found is None:
+        return ()
+    children = {j.child for j in found[0].joints}
+    return tuple(dict.fromkeys(j.parent for j in found[0].joints if j.parent not in children))
+
+
+def attach(
+    log: OpenLog, raw: RawLog, mapping: Mapping[str, str], channels: ChannelParams, path: str,
+    window: LogWindow | None,
+) -> RawLog:  # fmt: skip
+    """`raw` with the kinematics source decided, and the joints' TF rows added when they are the source.
+    ConfigError for a bad --urdf file, InputError for a bad /robot_description or a joint the URDF
+    moves that /joint_states lacks."""
+    if tf_has_feet(raw.transforms, raw, channels):
+        return dataclasses.replace(raw, kinematics_source=f"tf ({_tf_topics(mapping)})")
+    joints = mapping.get("joint_states")
+    why_not = "/tf has no foot frames" if raw.transforms is not None else "the log has no /tf"
+    if joints is None:
+        return dataclasses.replace(raw, kinematics_source=f"none: {why_not} and no /joint_states")
+    found = _urdf(log, mapping, channels, path)
+    if found is None:
+        why = f"none: {why_not}, and {joints} comes without a URDF"
+        why += " (record /robot_description or give --urdf FILE)"
+        return dataclasses.replace(raw, kinematics_source=why)
+    urdf, source = found
+    states = raw.joint_states
+    if states is None:
+        states = log.read({"joint_states": joints}, window).joint_states
+    assert states is not None
+    frames = configured_frames(channels) | {ch.frame_id for ch in raw.channels.values() if ch.frame_id}
+    try:
+        rows = joint_transforms(urdf, states, frames, joints)
+    except UrdfError as err:
+        raise InputError(f"{path}: {err}") from err
+    merged = rows if raw.transforms is None else _merge(raw.transforms, rows)
+    note = f"joint_states+urdf ({joints}, URDF from {source}): {why_not}"
+    return dataclasses.replace(raw, transforms=merged, joint_states=None, kinematics_source=note)
+
+
+def _tf_topics(mapping: Mapping[str, str]) -> str:
+    return ", ".join(t for r, t in mapping.items() if r in ("tf", "tf_static"))
+
+
+def _merge(tf: Transforms, rows: Transforms) -> Transforms:
+    """The log's TF and the joints' rows in one table; an edge TF already has keeps TF's rows."""
+    have = {tf.frames[i] for i in np.unique(tf.child).tolist()}
+    keep = np.array([rows.frames[c] not in have for c in rows.child.tolist()], dtype=bool)
+    names = dict.fromkeys(tf.frames) | dict.fromkeys(rows.frames)
+    index = {n: i for i, n in enumerate(names)}
+    remap = np.array([index[n] for n in rows.frames], dtype=np.int32)
+    return Transforms(tuple(names), np.concatenate([tf.parent, remap[rows.parent[keep]]]),
+                      np.concatenate([tf.child, remap[rows.child[keep]]]),
+                      np.concatenate([tf.stamp_ns, rows.stamp_ns[keep]]),
+                      np.concatenate([tf.log_ns, rows.log_ns[keep]]),
+                      np.concatenate([tf.translation, rows.translation[keep]]),
+                      np.concatenate([tf.rotation, rows.rotation[keep]]),
+                      np.concatenate([tf.static, rows.static[keep]]))  # fmt: skip
+
+
+def describe(mapping: Mapping[str, str], channels: ChannelParams, read_tf: object) -> str:
+    """What `attach` would decide, for `vsfs info`, from the mapping; `read_tf()` -> (RawLog of the TF
+    topics) is called only when TF and joints with a URDF are both there, and TF's frames decide."""
+    has_tf = "tf" in mapping or "tf_static" in mapping
+    joints = mapping.get("joint_states")
+    urdf = f"--urdf {channels.urdf}" if channels.urdf else mapping.get("robot_description")
+    if has_tf and (joints is None or urdf is None):
+        return f"tf ({_tf_topics(mapping)})"
+    if has_tf:
+        raw = read_tf()  # type: ignore[operator]
+        if tf_has_feet(raw.transforms, raw, channels):
+            return f"tf ({_tf_topics(mapping)}): it holds both feet, so {joints} is not read"
+        return f"joint_states+urdf ({joints}, URDF from {urdf}): /tf has no foot frames"
+    if joints is None:
+        return "none: the log has neither /tf nor /joint_states (the fused detector's kinematics)"
+    if urdf is None:
+        return (f"none: the log has no /tf, and {joints} comes without a URDF (record /robot_description "
+                "or give --urdf FILE)")  # fmt: skip
+    return f"joint_states+urdf ({joints}, URDF from {urdf}): the log has no /tf"

@@ -1,0 +1,244 @@
+"""Kinematics without /tf: the URDF's joints and /joint_states -> the same `Transforms` table TF gives.
+
+Many robots log /joint_states and /robot_description (the URDF, a latched std_msgs/String) and leave
+TF out; robot_state_publisher would have turned the two into /tf. Here the same happens offline, for
+every sample at once: `parse_urdf` reads the kinematic tree (joint types, axes, origins, parents, mimic
+joints), `joint_transforms` computes each joint's transform for all the messages with numpy and
+returns them as TF rows (fixed joints as static edges), so align/tftree.py and align/kinematics.py
+read them exactly as they read a robot's TF. Only the joints on the chains above the frames the
+analysis may look up (`model.frames.needed_edges`: the feet, the IMU, the wrench frames) are kept.
+
+The URDF is parsed with the standard library's XML parser: its kinematic part is a handful of
+elements (README, Kinematics from joint states, says why no URDF library is a dependency;
+tests/readers/test_urdf_fk.py checks the parse and the transforms against yourdfpy's).
+
+A joint's transform, child link to parent link (URDF convention): x_parent = T_origin · T_motion(q)
+· x_child, T_origin = (xyz, R = Rz(yaw) Ry(pitch) Rx(roll)); revolute and continuous: a rotation by q
+about the unit axis; prismatic: a translation by q along it; fixed: identity.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from vsfs_cli.model.frames import needed_edges
+from vsfs_cli.model.signals import F64, JointStates, Transforms
+
+MOVING = ("revolute", "continuous", "prismatic")
+JOINT_TYPES = (*MOVING, "fixed", "floating", "planar")
+
+
+class UrdfError(ValueError):
+    """The URDF cannot be used; the message says what and where (the caller adds the source)."""
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One URDF joint: child link `child` in parent link `parent`."""
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    xyz: tuple[float, float, float]
+    quat: tuple[float, float, float, float]  # the origin's rotation, w, x, y, z
+    axis: tuple[float, float, float]  # unit vector in the joint frame
+    mimic: tuple[str, float, float] | None = None  # (joint, multiplier, offset): q = m·q_joint + offset
+
+
+@dataclass(frozen=True)
+class Urdf:
+    name: str
+    joints: tuple[Joint, ...]
+
+    def joint(self, child: str) -> Joint | None:
+        return next((j for j in self.joints if j.child == child), None)
+
+
+def rpy_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """URDF's rpy (fixed axes x, then y, then z: R = Rz Ry Rx) as a w, x, y, z quaternion."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)  # fmt: skip
+
+
+def _floats(text: str | None, n: int, default: tuple[float, ...], where: str) -> tuple[float, ...]:
+    if text is None:
+        return default
+    try:
+        values = tuple(float(v) for v in text.split())
+    except ValueError:
+        values = ()
+    if len(values) != n or not all(math.isfinite(v) for v in values):
+        raise UrdfError(f"{where}: {text!r} is not {n} numbers")
+    return values
+
+
+@lru_cache(maxsize=8)
+def parse_urdf(text: str) -> Urdf:
+    """The kinematic tree of a URDF document. UrdfError naming the bad element."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as err:
+        raise UrdfError(f"not valid XML ({err})") from None
+    if root.tag != "robot":
+        raise UrdfError(f"the root element is <{root.tag}>, a URDF's is <robot>")
+    links = {link.get("name") for link in root.findall("link")}
+    joints: list[Joint] = []
+    parent_of: dict[str, str] = {}
+    for el in root.findall("joint"):
+        name = el.get("name") or ""
+        where = f"joint {name!r}"
+        kind = el.get("type") or ""
+        if not name or kind not in JOINT_TYPES:
+            raise UrdfError(f"{where}: type {kind!r} (use one of {', '.join(JOINT_TYPES)})" if name
+                            else "a <joint> without a name")  # fmt: skip
+        parent, child = el.find("parent"), el.find("child")
+        p = parent.get("link") if parent is not None else None
+        c = child.get("link") if child is not None else None
+        if not p or not c:
+            raise UrdfError(f"{where}: needs <parent link=...> and <child link=...>")
+        for link in (p, c):
+            if link not in links:
+                raise UrdfError(f"{where}: link {link!r} is not a <link> of the robot")
+        if c in parent_of:
+            raise UrdfError(f"link {c!r} is the child of two joints")
+        parent_of[c] = p
+        origin = el.find("origin")
+        xyz = _floats(origin.get("xyz") if origin is not None else None, 3, (0.0, 0.0, 0.0), f"{where} xyz")
+        rpy = _floats(origin.get("rpy") if origin is not None else None, 3, (0.0, 0.0, 0.0), f"{where} rpy")
+        axis_el = el.find("axis")
+        axis = np.asarray(_floats(axis_el.get("xyz") if axis_el is not None else None, 3, (1.0, 0.0, 0.0),
+                                  f"{where} axis"))  # fmt: skip
+        norm = float(np.linalg.norm(axis))
+        if kind in MOVING and norm < 1e-9:
+            raise UrdfError(f"{where}: the axis is zero")
+        mimic_el = el.find("mimic")
+        mimic = None
+        if mimic_el is not None:
+            of = mimic_el.get("joint")
+            if not of:
+                raise UrdfError(f"{where}: <mimic> names no joint")
+            m = _floats(mimic_el.get("multiplier"), 1, (1.0,), f"{where} mimic multiplier")[0]
+            off = _floats(mimic_el.get("offset"), 1, (0.0,), f"{where} mimic offset")[0]
+            mimic = (of, m, off)
+        unit = tuple(float(v) for v in axis / norm) if norm > 0 else (1.0, 0.0, 0.0)
+        joints.append(Joint(name, kind, p, c, xyz, rpy_quat(*rpy), unit, mimic))  # type: ignore[arg-type]
+    for c in parent_of:  # a cycle: walking up never ends at a root
+        seen = {c}
+        while c in parent_of:
+            c = parent_of[c]
+            if c in seen:
+                raise UrdfError(f"the joints form a cycle through link {c!r}")
+            seen.add(c)
+    names = {j.name for j in joints}
+    for j in joints:
+        if j.mimic is not None and j.mimic[0] not in names:
+            raise UrdfError(f"joint {j.name!r} mimics {j.mimic[0]!r}, which is not a joint of the robot")
+    return Urdf(root.get("name") or "", tuple(joints))
+
+
+def needed_joints(urdf: Urdf, frames: Iterable[str]) -> list[Joint]:
+    """The joints on the chains from `frames` (and every link named like a foot) up to the root."""
+    keep = needed_edges([j.parent for j in urdf.joints], [j.child for j in urdf.joints], frames)
+    return [j for j in urdf.joints if j.child in keep]
+
+
+def _quat_mul(a: F64, b: F64) -> F64:
+    """Hamilton product of (n, 4) w, x, y, z quaternions (align.tftree has the same; readers may not
+    import align)."""
+    w1, x1, y1, z1 = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
+    w2, x2, y2, z2 = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    return np.stack([w, x, y, z], axis=1)
+
+
+def _rotate(q: F64, v: F64) -> F64:
+    """R(q) v for (n, 4) unit quaternions and (n, 3) vectors."""
+    u, w = q[:, 1:], q[:, :1]
+    t = 2.0 * np.cross(u, v)
+    out: F64 = v + w * t + np.cross(u, t)
+    return out
+
+
+def _axis_angle(axis: tuple[float, float, float], angle: F64) -> F64:
+    q = np.empty((len(angle), 4))
+    half = angle / 2
+    q[:, 0] = np.cos(half)
+    s = np.sin(half)
+    for k in range(3):
+        q[:, 1 + k] = axis[k] * s
+    return q
+
+
+def _positions(joint: Joint, states: JointStates, column: dict[str, int], where: str) -> F64:
+    source, m, off = joint.mimic if joint.mimic is not None else (joint.name, 1.0, 0.0)
+    j = column.get(source)
+    if j is None:
+        shown = ", ".join(states.names[:12]) + (" ..." if len(states.names) > 12 else "")
+        raise UrdfError(f"joint {source!r} ({joint.parent} -> {joint.child}) moves a foot or the IMU, but "
+                        f"{where} has no such joint (it has: {shown or 'none'}); log it, or give the "
+                        f"URDF that matches the log with --urdf")  # fmt: skip
+    q: F64 = states.position[:, j] * m + off
+    return q
+
+
+def joint_transforms(urdf: Urdf, states: JointStates, frames: Iterable[str], where: str) -> Transforms:
+    """TF rows of the joints on the needed chains (see `needed_joints`): the moving ones at every
+    message that gives their position, the fixed ones as static rows. UrdfError when a moving joint
+    on those chains is not in `states` (`where`: the topic, for the message) or is floating/planar."""
+    joints = needed_joints(urdf, frames)
+    column = {name: j for j, name in enumerate(states.names)}
+    parts: list[tuple[str, str, np.ndarray, np.ndarray, F64, F64, bool]] = []
+    for joint in joints:
+        if joint.type in ("floating", "planar"):
+            raise UrdfError(f"joint {joint.name!r} is {joint.type}: /joint_states cannot give its pose")
+        origin_q = np.asarray(joint.quat)
+        origin_p = np.asarray(joint.xyz)
+        if joint.type == "fixed":
+            t0 = states.stamp_ns[:1] if len(states) else np.zeros(1, np.int64)
+            parts.append((joint.parent, joint.child, t0, states.log_ns[:1], origin_p[None, :],
+                          origin_q[None, :], True))  # fmt: skip
+            continue
+        q = _positions(joint, states, column, where)
+        ok = np.isfinite(q)
+        q = q[ok]
+        n = len(q)
+        oq = np.broadcast_to(origin_q, (n, 4))
+        if joint.type == "prismatic":
+            rot = np.array(oq)
+            trans = origin_p + _rotate(rot, np.outer(q, joint.axis))
+        else:
+            rot = _quat_mul(np.array(oq), _axis_angle(joint.axis, q))
+            trans = np.broadcast_to(origin_p, (n, 3))
+        parts.append((joint.parent, joint.child, states.stamp_ns[ok], states.log_ns[ok], trans, rot, False))
+    names: dict[str, int] = {}
+    for p, c, *_ in parts:
+        names.setdefault(p, len(names))
+        names.setdefault(c, len(names))
+    counts = [len(part[2]) for part in parts]
+    return Transforms(
+        tuple(names),
+        np.concatenate([np.full(k, names[p[0]], np.int32) for p, k in zip(parts, counts, strict=True)]
+                       or [np.empty(0, np.int32)]),
+        np.concatenate([np.full(k, names[p[1]], np.int32) for p, k in zip(parts, counts, strict=True)]
+                       or [np.empty(0, np.int32)]),
+        np.concatenate([p[2] for p in parts] or [np.empty(0, np.int64)]).astype(np.int64),
+        np.concatenate([p[3] for p in parts] or [np.empty(0, np.int64)]).astype(np.int64),
+        np.concatenate([np.broadcast_to(p[4], (k, 3)) for p, k in zip(parts, counts, strict=True)]
+                       or [np.empty((0, 3))]),
+        np.concatenate([np.broadcast_to(p[5], (k, 4)) for p, k in zip(parts, counts, strict=True)]
+                       or [np.empty((0, 4))]),
+        np.concatenate([np.full(k, p[6]) for p, k in zip(parts, counts, strict=True)] or [np.empty(0, bool)]),
+    )  # fmt: skip
