@@ -47,15 +47,20 @@ def block_scenario() -> Scenario:
                     steps=17, patches=(PatchSpec(mu=0.05, stance=6),), publish_zmp=False, seed=6)  # fmt: skip
 
 
-def make_block(work: Path, transforms: int) -> Path:
-    """The simulated walk once, as an MCAP through `vsfs simulate`'s writer (with its truth files)."""
+def _tag(transforms: int, layout: str) -> str:
+    return f"tf{transforms}" if layout == "robot" else layout
+
+
+def make_block(work: Path, transforms: int, layout: str = "robot") -> Path:
+    """The simulated walk once, as an MCAP through `vsfs simulate`'s writer (with its truth files).
+    layout "joints": /joint_states and /robot_description instead of the joints' TF (issue 23)."""
     from vsfs_cli.sim.physics import simulate_physics, write_physics
 
-    path = work / f"robot_block_tf{transforms}" / "block.mcap"
+    path = work / f"robot_block_{_tag(transforms, layout)}" / "block.mcap"
     if path.exists():
         return path
     t = time.perf_counter()
-    sim = simulate_physics(block_scenario(), "robot", transforms, TF_RATE)
+    sim = simulate_physics(block_scenario(), layout, transforms, TF_RATE)
     if sim.record.fell:
         raise RuntimeError("the benchmark block's robot fell")
     write_physics(sim, path)
@@ -115,7 +120,9 @@ class _Block:
         self.offs = np.concatenate([[0], np.cumsum(lens)[:-1]])
         self.ends = self.offs + lens
         self.buf = np.frombuffer(b"".join(r[2] for r in rows), dtype=np.uint8)
-        static = {cid for cid, ch in self.channels.items() if ch.topic == "/tf_static"}
+        static = {
+            cid for cid, ch in self.channels.items() if ch.topic in ("/tf_static", "/robot_description")
+        }
         self.static = np.isin(self.channel, list(static))
         stamps, odom = [], []
         for i, (cid, _, data) in enumerate(rows):
@@ -127,6 +134,8 @@ class _Block:
                     odom.append(self.offs[i] + x)
             elif name in _STAMPED:
                 stamps.append(self.offs[i] + 4)
+            elif name == "std_msgs/msg/String":
+                pass  # /robot_description: no stamp, written once
             else:
                 raise ValueError(f"cannot tile {name}")
         self.stamp_at = np.array(stamps, dtype=np.int64)
@@ -186,7 +195,7 @@ def tile_mcap(block: Path, out: Path, seconds: float) -> Path:
             shift = k * blk.span_ns
             for i, log_ns in enumerate(blk.log_ns.tolist()):
                 if k and blk.static[i]:
-                    continue  # /tf_static: latched, once
+                    continue  # /tf_static, /robot_description: latched, once
                 cid = channel[i]
                 t_ns = log_ns + shift
                 writer.add_message(cid, log_time=t_ns, data=data[offs[i] : ends[i]], publish_time=t_ns,
@@ -210,18 +219,19 @@ def tile_mcap(block: Path, out: Path, seconds: float) -> Path:
 # --- the logs -------------------------------------------------------------------------------------
 
 
-def robot_mcap(work: Path, transforms: int = 11, seconds: float = FIVE_MINUTES_S) -> Path:
+def robot_mcap(
+    work: Path, transforms: int = 11, seconds: float = FIVE_MINUTES_S, layout: str = "robot"
+) -> Path:
     name = "5min" if seconds == FIVE_MINUTES_S else f"{seconds / 60:g}min"
-    return tile_mcap(
-        make_block(work, transforms), work / f"robot_{name}_tf{transforms}" / "walk.mcap", seconds
-    )
+    out = work / f"robot_{name}_{_tag(transforms, layout)}" / "walk.mcap"
+    return tile_mcap(make_block(work, transforms, layout), out, seconds)
 
 
-def robot_logs(work: Path, transforms: int = 11) -> tuple[Path, Path, Path]:
+def robot_logs(work: Path, transforms: int = 11, layout: str = "robot") -> tuple[Path, Path, Path]:
     """The 5-minute robot-layout MCAP, its ROS 1 bag (uncompressed chunks) and ROS 2 sqlite3 bag."""
     from bench_analyze import make_bags
 
-    mcap = robot_mcap(work, transforms)
+    mcap = robot_mcap(work, transforms, layout=layout)
     bag1, _, bag2 = make_bags(mcap, lz4=False)
     return mcap, bag1, bag2
 
@@ -235,10 +245,14 @@ def main() -> None:
     ap.add_argument("--work", type=Path, default=Path("/tmp/vsfs_bench"))
     ap.add_argument("--hour", action="store_true", help="also the 1-hour MCAP")
     ap.add_argument("--transforms", type=int, nargs="*", default=[11, 30])
+    ap.add_argument("--joints", action="store_true",
+                    help="also the 5-minute logs with /joint_states + /robot_description instead of the joints' TF")  # fmt: skip
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     for n in args.transforms:
         print(*robot_logs(args.work, n), sep="\n", flush=True)
+    if args.joints:
+        print(*robot_logs(args.work, 11, "joints"), sep="\n", flush=True)
     if args.hour:
         print(robot_hour(args.work), flush=True)
 

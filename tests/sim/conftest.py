@@ -19,7 +19,8 @@ TF_RATE = 500.0
 
 @pytest.fixture(scope="session")
 def layout_sims() -> dict[str, PhysicsSimulation]:
-    """ "simple", "robot" (11 transforms a /tf message) and "robot30": one recording, three layouts."""
+    """ "simple", "robot" (11 transforms a /tf message), "robot30" and "joints" (/joint_states and
+    /robot_description instead of the joints' TF): one recording, four layouts."""
     pytest.importorskip("mujoco")
     from vsfs_cli.sim.physics import simulate_physics
     from vsfs_cli.sim.physics.logs import with_layout
@@ -29,6 +30,7 @@ def layout_sims() -> dict[str, PhysicsSimulation]:
         "simple": simple,
         "robot": with_layout(simple, "robot", 11),
         "robot30": with_layout(simple, "robot", 30),
+        "joints": with_layout(simple, "joints"),
     }
 
 

@@ -77,6 +77,15 @@ ZmpOpt = Annotated[
         "--zmp", metavar="TOPIC", help="Measured ZMP channel (default: mapped, else from the foot wrenches)."
     ),
 ]
+UrdfOpt = Annotated[
+    Optional[Path],  # noqa: UP045
+    typer.Option(
+        "--urdf",
+        metavar="FILE",
+        help="The robot's URDF, for kinematics from /joint_states when /tf lacks the feet (default: "
+        "[channels] urdf, else the log's /robot_description).",
+    ),
+]
 TimeSourceOpt = Annotated[
     Optional[str],  # noqa: UP045
     typer.Option(

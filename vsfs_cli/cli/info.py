@@ -15,6 +15,7 @@ from vsfs_cli.cli.common import (
     LeftOpt,
     LogArg,
     RightOpt,
+    UrdfOpt,
     ZmpOpt,
     echo,
     handled,
@@ -32,6 +33,7 @@ def info(
     left: LeftOpt = None,
     right: RightOpt = None,
     zmp: ZmpOpt = None,
+    urdf: UrdfOpt = None,
     as_json: JsonOpt = False,
     debug: DebugOpt = False,
 ) -> None:
@@ -41,7 +43,7 @@ def info(
         from vsfs_cli.config.loading import Overrides
 
         options = AnalyzeOptions(
-            config_path=config, overrides=Overrides(imu=imu, left=left, right=right, zmp=zmp)
+            config_path=config, overrides=Overrides(imu=imu, left=left, right=right, zmp=zmp, urdf=urdf)
         )
         found = log_inspection(log, options)
         topics = list(found.topics)
@@ -50,7 +52,7 @@ def info(
 
             echo(json.dumps([_topic_dict(t) for t in topics], indent=2))
         else:
-            echo(_header(log, found.format, topics))
+            echo(_header(log, found.format, topics, found.kinematics))
             echo(_topics_table(topics))
         if found.salvage is not None:
             # stdout keeps its shape (the table, or the JSON list): the salvage note goes beside it
@@ -66,7 +68,7 @@ def info(
             raise InputError("; ".join(found.problems))
 
 
-def _header(log: Path, fmt: str, topics: list[TopicInfo]) -> str:
+def _header(log: Path, fmt: str, topics: list[TopicInfo], kinematics: str = "") -> str:
     """The opening lines, as `mcap info` and `ros2 bag info` give them."""
     from datetime import UTC, datetime
 
@@ -96,6 +98,8 @@ def _header(log: Path, fmt: str, topics: list[TopicInfo]) -> str:
     lines.append(f"messages:     {sum(t.count for t in topics)}")
     robot = [f"{key} {metadata[key]}" for key in ("mass", "com_height") if key in metadata]
     lines.append(f"metadata:     {', '.join(robot) if robot else 'no robot parameters'}")
+    if kinematics:  # the fused detector's base -> foot kinematics: which source, and why
+        lines.append(f"kinematics:   {kinematics}")
     return "\n".join(lines) + "\n"
 
 

@@ -103,6 +103,7 @@ class Config:
             time_source=option_choice("time_source", overrides.time_source),
             start=None if overrides.start is None else bound_value(overrides.start),
             end=None if overrides.end is None else bound_value(overrides.end),
+            urdf=None if overrides.urdf is None else str(Path(overrides.urdf).expanduser().absolute()),
         )
         channels.window()  # a bound that is not a time fails here, before any log is opened
         flagged = {k for k in ("mass", "com_height", "c_ymax") if getattr(overrides, k) is not None}
@@ -164,6 +165,7 @@ class Overrides:
     time_source: str | None = None
     start: str | float | None = None  # --start / --end: text or a number of seconds (model/window.py)
     end: str | float | None = None
+    urdf: str | Path | None = None  # --urdf FILE: the URDF for /joint_states (readers/kinematics_source.py)
 
 
 # --- discovery ------------------------------------------------------------------------------------
@@ -337,6 +339,9 @@ SCHEMA: dict[str, dict[str, Check]] = {
         "world_frame": _string,
         "base_frame": _string,
         "imu_frame": _string,
+        "joint_states": _string,
+        "robot_description": _string,
+        "urdf": _string,  # a path, relative to the config file's folder
         "time_source": _choice(TIME_SOURCES),
         "max_gap": _positive,
         "columns": _columns,
@@ -418,6 +423,9 @@ def parse_config(data: Mapping[str, Any], source: Path | None = None) -> Config:
             f"{name}: [detect] contact_off = {detect.contact_off:g} must not exceed contact_on"
             f" = {detect.contact_on:g}; lower contact_off"
         )
+    chans = sections.get("channels", {})
+    if "urdf" in chans and source is not None:  # relative to the vsfs.toml's folder, as written there
+        chans["urdf"] = str((Path(source).parent / Path(chans["urdf"]).expanduser()).absolute())
     return Config(
         robot=RobotConfig(**sections.get("robot", {})),
         filter=filt,

@@ -73,6 +73,7 @@ class Inspection:
     roles: dict[str, str]
     problems: tuple[str, ...]
     salvage: Salvage | None = None  # the log is a cut-off recording: what of it could be read
+    kinematics: str = ""  # where the base -> foot kinematics would come from, and why (kinematics_source)
 
 
 @contextmanager
@@ -95,11 +96,15 @@ def _only_input_errors(path: str | Path) -> Iterator[None]:
 def inspect(path: str | Path, channels: ChannelParams) -> Inspection:
     """Inventory plus mapping outcome, without decoding any message. Raises only if the file
     cannot be opened at all."""
+    from vsfs_cli.readers.kinematics_source import describe
+
     with _only_input_errors(path), closing(open_log(path, channels)) as log:
         plan = plan_mapping(log.topics(), channels, str(path))
         salvage = log.salvage()
+        tf_only = {r: t for r, t in plan.roles.items() if r in TF_ROLES}
+        kinematics = describe(plan.roles, channels, lambda: log.read(tf_only))
     fmt = detect_format(Path(path))
-    return Inspection(str(path), fmt, plan.topics, plan.roles, plan.problems, salvage)
+    return Inspection(str(path), fmt, plan.topics, plan.roles, plan.problems, salvage, kinematics)
 
 
 def inventory(path: str | Path, channels: ChannelParams) -> list[TopicInfo]:

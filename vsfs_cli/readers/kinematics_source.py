@@ -11,12 +11,12 @@ mapping alone, reading TF only when that is what decides.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
 
-from vsfs_cli.errors import ConfigError, InputError
+from vsfs_cli.errors import ConfigError, InputError, VsfsError
 from vsfs_cli.model.frames import SIDE, maybe_foot
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import RawLog, Transforms
@@ -63,7 +63,7 @@ def _urdf_file(channels: ChannelParams) -> tuple[Urdf, str]:
         why = err.strerror if isinstance(err, OSError) else "not UTF-8 text"
         raise ConfigError(f"--urdf {path}: cannot read it ({why}); give the robot's URDF file") from err
     try:
-        return parse_urdf(text), f"--urdf {path}"
+        return parse_urdf(text), str(path)
     except UrdfError as err:
         raise ConfigError(f"--urdf {path}: not a usable URDF: {err}; fix the file or give another") from err
 
@@ -155,16 +155,19 @@ def _merge(tf: Transforms, rows: Transforms) -> Transforms:
                       np.concatenate([tf.static, rows.static[keep]]))  # fmt: skip
 
 
-def describe(mapping: Mapping[str, str], channels: ChannelParams, read_tf: object) -> str:
+def describe(mapping: Mapping[str, str], channels: ChannelParams, read_tf: Callable[[], RawLog]) -> str:
     """What `attach` would decide, for `vsfs info`, from the mapping; `read_tf()` -> (RawLog of the TF
     topics) is called only when TF and joints with a URDF are both there, and TF's frames decide."""
     has_tf = "tf" in mapping or "tf_static" in mapping
     joints = mapping.get("joint_states")
-    urdf = f"--urdf {channels.urdf}" if channels.urdf else mapping.get("robot_description")
+    urdf = str(channels.urdf) if channels.urdf else mapping.get("robot_description")
     if has_tf and (joints is None or urdf is None):
         return f"tf ({_tf_topics(mapping)})"
     if has_tf:
-        raw = read_tf()  # type: ignore[operator]
+        try:
+            raw = read_tf()
+        except VsfsError as err:
+            return f"not known: the TF topics cannot be read ({err})"
         if tf_has_feet(raw.transforms, raw, channels):
             return f"tf ({_tf_topics(mapping)}): it holds both feet, so {joints} is not read"
         return f"joint_states+urdf ({joints}, URDF from {urdf}): /tf has no foot frames"

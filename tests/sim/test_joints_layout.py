@@ -1,0 +1,165 @@
+"""Issue 23, item 2: a log with /joint_states and /robot_description instead of the joints' TF gives
+the analysis the same kinematics, and so the same events, as the TF version of the same walk."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+pytest.importorskip("mujoco")
+
+import vsfs_cli
+from vsfs_cli.cli.app import app
+from vsfs_cli.config.loading import load_config
+from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.readers import read_log
+from vsfs_cli.sim.physics import PhysicsSimulation
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def joint_logs(
+    layout_sims: dict[str, PhysicsSimulation], tmp_path_factory: pytest.TempPathFactory
+) -> dict[str, Path]:
+    """The robot layouts (11 and 30 transforms a /tf message) and the joints layout, as MCAP, and the
+    joints layout as a ROS 1 and a ROS 2 bag."""
+    from vsfs_cli.sim.physics import write_physics
+
+    root = tmp_path_factory.mktemp("joints")
+    logs = {name: write_physics(layout_sims[name], root / name / "walk.mcap")[0]
+            for name in ("robot", "robot30", "joints")}  # fmt: skip
+    logs["joints_bag"] = write_physics(layout_sims["joints"], root / "joints_bag" / "walk.bag")[0]
+    logs["joints_ros2"] = write_physics(
+        layout_sims["joints"], root / "joints_ros2" / "walk", "rosbag2-sqlite3"
+    )[0]
+    return logs
+
+
+def test_the_joints_layout_has_no_joint_tf(layout_sims: dict[str, PhysicsSimulation]) -> None:
+    sim = layout_sims["joints"]
+    assert "tf_static" not in sim.channels
+    assert [child for _, _, child, _ in sim.tf_edges("tf", 0)] == ["base_link"]  # odom -> base_link only
+    assert sim.channels["robot_description"].msgtype == "std_msgs/msg/String"
+    assert '<robot name="vsfs_biped">' in sim.robot_description
+
+
+def test_the_log_s_own_urdf_rebuilds_the_tf_the_robot_layout_logs(joint_logs: dict[str, Path]) -> None:
+    """Read back, the joints' TF rows and the robot layout's /tf give base_link -> every frame the
+    analysis uses, at every joint-state stamp, to rounding (the same angles, one link per joint)."""
+    from vsfs_cli.align.tftree import TfTree
+
+    tf_raw = read_log(joint_logs["robot30"], ChannelParams())
+    js_raw = read_log(joint_logs["joints"], ChannelParams())
+    assert tf_raw.kinematics_source == "tf (/tf, /tf_static)"
+    assert js_raw.kinematics_source == ("joint_states+urdf (/joint_states, URDF from /robot_description): "
+                                        "/tf has no foot frames")  # fmt: skip
+    assert tf_raw.transforms is not None and js_raw.transforms is not None
+    a, b = TfTree(tf_raw.transforms), TfTree(js_raw.transforms)
+    stamps = js_raw.channels["imu"].header_ns
+    for frame in ("l_ft", "r_ft", "l_sole", "r_sole", "imu_link", "base_link"):
+        pa, qa = a.pose("odom", frame, stamps)
+        pb, qb = b.pose("odom", frame, stamps)
+        np.testing.assert_allclose(pb, pa, atol=1e-12)
+        np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", qa, qb)), 1.0, atol=1e-12)
+
+
+def test_the_same_events_as_the_tf_version(joint_logs: dict[str, Path]) -> None:
+    """Against the robot layout with one link per joint (robot30): the same events and slip table to
+    rounding; against the 11-transform layout (hip and ankle as one link each, interpolated as one
+    rotation between the joint samples): the same events, their values to 0.1 N and 0.1 mm."""
+    js = vsfs_cli.analyze(joint_logs["joints"], detector="fused")
+    tf30 = vsfs_cli.analyze(joint_logs["robot30"], detector="fused")
+    tf11 = vsfs_cli.analyze(joint_logs["robot"], detector="fused")
+    assert len(js.events) >= 3
+    assert (
+        js.signals.kinematics == tf30.signals.kinematics == "base_link: imu imu_link, left l_ft, right r_ft"
+    )
+    close = {"peak_slip_n": 0.1, "distance_m": 1e-4, "peak_speed_mps": 1e-3, "direction_deg": 0.1}
+    for tf, scale in ((tf30, 1e-6), (tf11, 1.0)):
+        assert list(js.events["leg"]) == list(tf.events["leg"])
+        assert list(js.events["phase"]) == list(tf.events["phase"])
+        for col in ("start_stamp_ns", "end_stamp_ns"):
+            np.testing.assert_array_equal(js.events[col], tf.events[col])
+        for col, atol in close.items():
+            np.testing.assert_allclose(js.events[col], tf.events[col], atol=atol * scale, err_msg=col)
+    slip = js.slip.select_dtypes("number")
+    np.testing.assert_allclose(slip, tf30.slip.select_dtypes("number"), rtol=1e-9, atol=1e-6)
+
+
+@pytest.mark.parametrize("fmt", ["joints_bag", "joints_ros2"])
+def test_every_ros_format_reads_the_joints(joint_logs: dict[str, Path], fmt: str) -> None:
+    mcap = vsfs_cli.analyze(joint_logs["joints"], detector="fused")
+    other = vsfs_cli.analyze(joint_logs[fmt], detector="fused")
+    assert other.signals.kinematics == mcap.signals.kinematics
+    np.testing.assert_array_equal(other.events["start_stamp_ns"], mcap.events["start_stamp_ns"])
+    np.testing.assert_allclose(other.events["distance_m"], mcap.events["distance_m"], atol=1e-9)
+
+
+def test_urdf_from_a_file_and_from_the_config(joint_logs: dict[str, Path], tmp_path: Path) -> None:
+    """--urdf FILE (and [channels] urdf, relative to the vsfs.toml's folder) stand in for a log without
+    /robot_description, and outrank the log's own."""
+    log = joint_logs["joints"]
+    urdf = log.with_suffix(".urdf")
+    assert urdf.is_file()  # written beside the log
+    given = vsfs_cli.analyze(log, urdf=str(urdf), detector="fused")
+    own = vsfs_cli.analyze(log, detector="fused")
+    assert given.events.equals(own.events)
+    # a URDF that moves the feet differently wins over the log's: its shank is 2 cm longer
+    longer = tmp_path / "longer.urdf"
+    longer.write_text(urdf.read_text().replace('xyz="0.0 0.0 -0.35"', 'xyz="0.0 0.0 -0.37"'))
+    config = tmp_path / "vsfs.toml"
+    config.write_text((log.parent / "vsfs.toml").read_text() + '\n[channels]\nurdf = "longer.urdf"\n')
+    raw_own = read_log(log, ChannelParams())
+    raw_cfg = read_log(log, load_config(config).channels)
+    assert f"URDF from {longer}" in raw_cfg.kinematics_source
+    from vsfs_cli.align.tftree import TfTree
+
+    stamps = raw_own.channels["imu"].header_ns[:50]
+    p_own, _ = TfTree(raw_own.transforms).pose("base_link", "l_sole", stamps)  # type: ignore[arg-type]
+    p_cfg, _ = TfTree(raw_cfg.transforms).pose("base_link", "l_sole", stamps)  # type: ignore[arg-type]
+    assert np.all(np.linalg.norm(p_cfg - p_own, axis=1) > 0.01)
+
+
+def test_info_says_which_kinematics_and_why(joint_logs: dict[str, Path]) -> None:
+    def line(*args: str) -> str:
+        result = runner.invoke(app, ["info", *args])
+        assert result.exit_code == 0, result.output
+        return next(row for row in result.output.splitlines() if row.startswith("kinematics:"))
+
+    log = joint_logs["joints"]
+    assert line(str(log)) == ("kinematics:   joint_states+urdf (/joint_states, URDF from /robot_description): "
+                              "/tf has no foot frames")  # fmt: skip
+    assert f"URDF from {log.with_suffix('.urdf')}" in line(str(log), "--urdf", str(log.with_suffix(".urdf")))
+    assert line(str(joint_logs["robot"])) == "kinematics:   tf (/tf, /tf_static)"
+
+
+def test_a_bad_urdf_file_is_one_error_line(joint_logs: dict[str, Path], tmp_path: Path) -> None:
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='hinge'/></robot>")
+    for urdf, code, message in ((bad, 2, "type 'hinge'"), (tmp_path / "none.urdf", 2, "cannot read it")):
+        result = runner.invoke(app, ["analyze", str(joint_logs["joints"]), "--out", str(tmp_path / "out"),
+                                     "--urdf", str(urdf), "--format", "csv"])  # fmt: skip
+        assert result.exit_code == code, result.output
+        lines = result.output.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("vsfs: error: --urdf ") and message in lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_joint_missing_from_the_log_is_one_error_line(joint_logs: dict[str, Path], tmp_path: Path) -> None:
+    urdf = tmp_path / "renamed.urdf"
+    urdf.write_text(
+        joint_logs["joints"].with_suffix(".urdf").read_text().replace('"l_knee"', '"l_knee_joint"')
+    )
+    result = runner.invoke(app, ["analyze", str(joint_logs["joints"]), "--out", str(tmp_path / "out"),
+                                 "--urdf", str(urdf), "--format", "csv"])  # fmt: skip
+    assert result.exit_code == 3, result.output
+    lines = result.output.strip().splitlines()
+    assert (
+        len(lines) == 1
+        and "joint 'l_knee_joint'" in lines[0]
+        and "/joint_states has no such joint" in lines[0]
+    )
