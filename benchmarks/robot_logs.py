@@ -245,8 +245,8 @@ def main() -> None:
     ap.add_argument("--work", type=Path, default=Path("/tmp/vsfs_bench"))
     ap.add_argument("--hour", action="store_true", help="also the 1-hour MCAP")
     ap.add_argument("--transforms", type=int, nargs="*", default=[11, 30])
-    ap.add_argument("--joints", action="store_true",
-                    help="also the 5-minute logs with /joint_states + /robot_description instead of the joints' TF")  # fmt: skip
+    joints = "also the 5-minute logs with /joint_states + /robot_description instead of the joints' TF"
+    ap.add_argument("--joints", action="store_true", help=joints)
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     for n in args.transforms:

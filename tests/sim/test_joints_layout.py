@@ -57,7 +57,8 @@ def test_the_log_s_own_urdf_rebuilds_the_tf_the_robot_layout_logs(joint_logs: di
     assert tf_raw.kinematics_source == "tf (/tf, /tf_static)"
     assert js_raw.kinematics_source == ("joint_states+urdf (/joint_states, URDF from /robot_description): "
                                         "/tf has no foot frames")  # fmt: skip
-    assert tf_raw.transforms is not None and js_raw.transforms is not None
+    assert tf_raw.transforms is not None
+    assert js_raw.transforms is not None
     a, b = TfTree(tf_raw.transforms), TfTree(js_raw.transforms)
     stamps = js_raw.channels["imu"].header_ns
     for frame in ("l_ft", "r_ft", "l_sole", "r_sole", "imu_link", "base_link"):
@@ -131,9 +132,10 @@ def test_info_says_which_kinematics_and_why(joint_logs: dict[str, Path]) -> None
         return next(row for row in result.output.splitlines() if row.startswith("kinematics:"))
 
     log = joint_logs["joints"]
-    assert line(str(log)) == ("kinematics:   joint_states+urdf (/joint_states, URDF from /robot_description): "
-                              "/tf has no foot frames")  # fmt: skip
-    assert f"URDF from {log.with_suffix('.urdf')}" in line(str(log), "--urdf", str(log.with_suffix(".urdf")))
+    want = "joint_states+urdf (/joint_states, URDF from /robot_description): /tf has no foot frames"
+    assert line(str(log)) == f"kinematics:   {want}"
+    urdf = str(log.with_suffix(".urdf"))
+    assert f"URDF from {urdf}" in line(str(log), "--urdf", urdf)
     assert line(str(joint_logs["robot"])) == "kinematics:   tf (/tf, /tf_static)"
 
 
@@ -145,7 +147,9 @@ def test_a_bad_urdf_file_is_one_error_line(joint_logs: dict[str, Path], tmp_path
                                      "--urdf", str(urdf), "--format", "csv"])  # fmt: skip
         assert result.exit_code == code, result.output
         lines = result.output.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("vsfs: error: --urdf ") and message in lines[0]
+        assert len(lines) == 1
+        assert lines[0].startswith("vsfs: error: --urdf ")
+        assert message in lines[0]
     assert not (tmp_path / "out").exists()
 
 
@@ -158,8 +162,6 @@ def test_a_joint_missing_from_the_log_is_one_error_line(joint_logs: dict[str, Pa
                                  "--urdf", str(urdf), "--format", "csv"])  # fmt: skip
     assert result.exit_code == 3, result.output
     lines = result.output.strip().splitlines()
-    assert (
-        len(lines) == 1
-        and "joint 'l_knee_joint'" in lines[0]
-        and "/joint_states has no such joint" in lines[0]
-    )
+    assert len(lines) == 1
+    assert "joint 'l_knee_joint'" in lines[0]
+    assert "/joint_states has no such joint" in lines[0]
