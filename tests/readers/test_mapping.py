@@ -35,11 +35,12 @@ def test_standard_names_map_every_role() -> None:
         "left": "/left_foot/wrench",
         "right": "/right_foot/wrench",
         "zmp": "/zmp",
+        "joint_states": "/joint_states",  # read only when TF lacks the feet (kinematics_source.py)
     }
     by_name = {t.topic: t for t in result.topics}
     assert by_name["/left_foot/wrench"].role == "left"
-    assert by_name["/joint_states"].role is None
-    assert by_name["/joint_states"].reason == "type not used"
+    assert by_name["/joint_states"].role == "joint_states"
+    assert by_name["/joint_states"].reason == "auto: sensor_msgs/msg/JointState"
     assert by_name["/imu/data"].count == 100  # annotation keeps the inventory
 
 
