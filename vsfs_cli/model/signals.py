@@ -5,7 +5,7 @@ Times are int64 nanoseconds throughout; values are float64 arrays. Nothing here 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal, NamedTuple
 
@@ -153,7 +153,8 @@ class RawLog:
     # where the base -> foot kinematics came from, for `vsfs info` and the summary: "tf",
     # "joint_states+urdf (URDF from ...)" or "none: <why>" ('' when not decided: no TF or joints read)
     kinematics_source: str = ""
-    joint_states: JointStates | None = None  # the /joint_states read for kinematics (readers/urdf.py)
+    # the /joint_states read for kinematics, decoded when called (readers/kinematics_source.py)
+    joint_states: Callable[[], JointStates] | None = None
     robot_description: str | None = None  # the URDF text of /robot_description, if it was read
 
 

@@ -28,6 +28,8 @@ from vsfs_cli.readers.metering import metered
 if TYPE_CHECKING:
     import pandas as pd
 
+    from vsfs_cli.readers.urdf import Urdf
+
 # format -> "module:opener"
 READERS: dict[str, str] = {
     "mcap": "vsfs_cli.readers.mcap_reader:open_mcap",
@@ -119,17 +121,17 @@ def read_log(path: str | Path, channels: ChannelParams, meter: ReadMeter | None 
     With a time window (`channels.start` / `end`) the readers skip the chunks outside it and every
     channel is then cut to it exactly; TF topics are read whole (a static transform is published
     once, often before the window). ConfigError if the window holds none of a mapped channel."""
-    from vsfs_cli.readers.kinematics_source import urdf_roots
+    from vsfs_cli.readers.kinematics_source import find_urdf, roots
 
     with metered(meter, Path(path)), _only_input_errors(path):
         with closing(open_log(path, channels)) as log:
-            roots = urdf_roots(log, channels, str(path))
-            if not roots:
+            urdf = find_urdf(log, channels, str(path))
+            if urdf is None:
                 return _read_mapped(log, channels, str(path))
-        # TF and a URDF both there: TF's edges above the URDF's root are kept too (odom -> base_link)
-        wider = replace(channels, keep_frames=(*channels.keep_frames, *roots))
+        # joints and a URDF: TF's edges above the URDF's root are kept too (odom -> base_link)
+        wider = replace(channels, keep_frames=(*channels.keep_frames, *roots(urdf[0])))
         with closing(open_log(path, wider)) as log:
-            return _read_mapped(log, wider, str(path))
+            return _read_mapped(log, wider, str(path), urdf)
 
 
 def read_frame(frame: pd.DataFrame, channels: ChannelParams, name: str = "frame") -> RawLog:
@@ -141,17 +143,19 @@ def read_frame(frame: pd.DataFrame, channels: ChannelParams, name: str = "frame"
         return _read_mapped(log, channels, name)
 
 
-def _read_mapped(log: OpenLog, channels: ChannelParams, path: str) -> RawLog:
-    from vsfs_cli.readers import kinematics_source
+def _read_mapped(
+    log: OpenLog, channels: ChannelParams, path: str, urdf: tuple[Urdf, str] | None = None
+) -> RawLog:
+    from vsfs_cli.readers.kinematics_source import attach, first_read
 
     window = channels.window()
     topics = log.topics()
     mapping = plan_mapping(topics, channels, path).require()
-    first = kinematics_source.first_read(mapping)
+    first = first_read(mapping, urdf is not None)
     if window.whole:
-        return kinematics_source.attach(log, log.read(first), mapping, channels, path, None)
+        return attach(log, log.read(first), mapping, channels, path, None, urdf)
     on_log = resolve_window(window, topics, first, path)
-    raw = kinematics_source.attach(log, log.read(first, on_log), mapping, channels, path, on_log)
+    raw = attach(log, log.read(first, on_log), mapping, channels, path, on_log, urdf)
     return cut_to_window(raw, on_log, window, path)
 
 

@@ -224,7 +224,8 @@ def _joint_role(raw: RawTopic, role: str) -> Any:
     if role == "joint_states":
         if normalize_msgtype(raw.msgtype) != JOINT_STATE:
             raise InputError(f"topic {raw.topic!r} ({role}) is {raw.msgtype}, not {JOINT_STATE}")
-        return joint_states.decode(raw.payloads, raw.log_ns, raw.message_encoding, decode, raw.topic)
+        # decoded only if TF turns out to lack the feet (kinematics_source.attach)
+        return lambda: joint_states.decode(raw.payloads, raw.log_ns, raw.message_encoding, decode, raw.topic)
     last = int(np.argmax(raw.log_ns))
     msg = decode_all(decode, [raw.payloads[last]], raw.msgtype, raw.topic)[0]
     text = getattr(msg, "data", None)

@@ -30,13 +30,13 @@ JOINT_ROLES = ("joint_states", "robot_description")
 TF = "tf"
 
 
-def first_read(mapping: Mapping[str, str]) -> dict[str, str]:
-    """The roles of the first read: /joint_states only when no TF is mapped (else it is read only if TF
-    lacks the feet), /robot_description never (it is read whole, on its own, when needed)."""
+def first_read(mapping: Mapping[str, str], urdf: bool = False) -> dict[str, str]:
+    """The roles of the first read: /joint_states when there is a URDF or no TF (else it is read only
+    if TF lacks the feet: a robot log with TF and joints pays nothing for them), /robot_description
+    never (`find_urdf` reads it whole, on its own)."""
     has_tf = "tf" in mapping or "tf_static" in mapping
-    return {
-        r: t for r, t in mapping.items() if r != "robot_description" and not (r == "joint_states" and has_tf)
-    }
+    skip = {"robot_description"} | ({"joint_states"} if has_tf and not urdf else set())
+    return {r: t for r, t in mapping.items() if r not in skip}
 
 
 def tf_has_feet(tf: Transforms | None, raw: RawLog, channels: ChannelParams) -> bool:
@@ -88,43 +88,43 @@ def _urdf(
     return None
 
 
-def urdf_roots(log: OpenLog, channels: ChannelParams, path: str) -> tuple[str, ...]:
-    """The URDF's root links when the log maps TF, /joint_states and a URDF source (TF may lack the
-    feet, and then its edges above the URDF's root must be kept); () otherwise, reading nothing."""
+def find_urdf(log: OpenLog, channels: ChannelParams, path: str) -> tuple[Urdf, str] | None:
+    """The URDF and where it came from when the log maps /joint_states and there is one (--urdf /
+    [channels] urdf, else /robot_description); None otherwise, reading nothing."""
     mapping = plan_mapping(log.topics(), channels, path).roles
-    has_tf = "tf" in mapping or "tf_static" in mapping
-    if not has_tf or "joint_states" not in mapping or not (channels.urdf or "robot_description" in mapping):
-        return ()
-    found = _urdf(log, mapping, channels, path)
-    if found is None:
-        return ()
-    children = {j.child for j in found[0].joints}
-    return tuple(dict.fromkeys(j.parent for j in found[0].joints if j.parent not in children))
+    if "joint_states" not in mapping:
+        return None
+    return _urdf(log, mapping, channels, path)
+
+
+def roots(urdf: Urdf) -> tuple[str, ...]:
+    """The URDF's root links (TF's edges above them are kept beside the joints': odom -> base_link)."""
+    children = {j.child for j in urdf.joints}
+    return tuple(dict.fromkeys(j.parent for j in urdf.joints if j.parent not in children))
 
 
 def attach(
     log: OpenLog, raw: RawLog, mapping: Mapping[str, str], channels: ChannelParams, path: str,
-    window: LogWindow | None,
+    window: LogWindow | None, found: tuple[Urdf, str] | None,
 ) -> RawLog:  # fmt: skip
     """`raw` with the kinematics source decided, and the joints' TF rows added when they are the source.
-    ConfigError for a bad --urdf file, InputError for a bad /robot_description or a joint the URDF
-    moves that /joint_states lacks."""
+    `found`: `find_urdf`'s. InputError for a joint the URDF moves that /joint_states lacks."""
     if tf_has_feet(raw.transforms, raw, channels):
         return dataclasses.replace(raw, kinematics_source=f"tf ({_tf_topics(mapping)})")
     joints = mapping.get("joint_states")
     why_not = "/tf has no foot frames" if raw.transforms is not None else "the log has no /tf"
     if joints is None:
         return dataclasses.replace(raw, kinematics_source=f"none: {why_not} and no /joint_states")
-    found = _urdf(log, mapping, channels, path)
     if found is None:
         why = f"none: {why_not}, and {joints} comes without a URDF"
         why += " (record /robot_description or give --urdf FILE)"
         return dataclasses.replace(raw, kinematics_source=why)
     urdf, source = found
-    states = raw.joint_states
-    if states is None:
-        states = log.read({"joint_states": joints}, window).joint_states
-    assert states is not None
+    decode = raw.joint_states
+    if decode is None:
+        decode = log.read({"joint_states": joints}, window).joint_states
+    assert decode is not None
+    states = decode()
     frames = configured_frames(channels) | {ch.frame_id for ch in raw.channels.values() if ch.frame_id}
     try:
         rows = joint_transforms(urdf, states, frames, joints)
@@ -142,7 +142,7 @@ def _tf_topics(mapping: Mapping[str, str]) -> str:
 def _merge(tf: Transforms, rows: Transforms) -> Transforms:
     """The log's TF and the joints' rows in one table; an edge TF already has keeps TF's rows."""
     have = {tf.frames[i] for i in np.unique(tf.child).tolist()}
-    keep = np.array([rows.frames[c] not in have for c in rows.child.tolist()], dtype=bool)
+    keep = np.array([f not in have for f in rows.frames], dtype=bool)[rows.child]
     names = dict.fromkeys(tf.frames) | dict.fromkeys(rows.frames)
     index = {n: i for i, n in enumerate(names)}
     remap = np.array([index[n] for n in rows.frames], dtype=np.int32)

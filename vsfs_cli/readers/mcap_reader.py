@@ -252,7 +252,14 @@ class McapLog:
         warnings: list[str] = []
         fast: dict[str, FastTopic | None] = {}
         # the numpy path takes the known types at their default paths, not custom paths
-        plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
+        # /robot_description: one message, fetched through the index rather than in the walk; the
+        # joints' payloads (no fixed layout) are gathered in the walk, not in a second pass
+        kinematic = {"robot_description", "joint_states"}
+        plain = {t for r, t in mapping.items()
+                 if r not in TF_ROLES and r not in kinematic and not self.channels.paths_of(r)}  # fmt: skip
+        gathered: dict[str, tuple[list[int], list[bytes]]] = {
+            t: ([], []) for r, t in mapping.items() if r == "joint_states" and self.fast
+        }
         salvage = None
         if self._summary is None:
             scan = self._scanned()
@@ -270,8 +277,9 @@ class McapLog:
                 tf.expect(topic, sum(counts.get(cid, 0) for cid, ch in channels.items() if ch.topic == topic))
         # TF in the walk: every chunk is read (TF is whole), the other channels are cut later
         walk_window = window if tf is None else None
-        fast = self._read_fast(sorted(plain), channels, schemas, counts, walk_window, tf)
+        fast = self._read_fast(sorted(plain), channels, schemas, counts, walk_window, tf, gathered)
         generic = {t for t in wanted if fast.get(t) is None and not (tf is not None and t in untimed)}
+        generic -= set(gathered)
         if self._summary is None:
             kept = self._scanned_payloads(generic) if generic else {}
         else:
@@ -296,8 +304,11 @@ class McapLog:
                 t0 = np.array([log_ns.min()], dtype=np.int64)
                 raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, [first], t0)
                 continue
-            times = [t for cid in by_topic.get(topic, []) for t in kept.get(cid, ([], []))[0]]
-            payloads = [d for cid in by_topic.get(topic, []) for d in kept.get(cid, ([], []))[1]]
+            if topic in gathered:
+                times, payloads = gathered[topic]
+            else:
+                times = [t for cid in by_topic.get(topic, []) for t in kept.get(cid, ([], []))[0]]
+                payloads = [d for cid in by_topic.get(topic, []) for d in kept.get(cid, ([], []))[1]]
             if not payloads:
                 raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
             log_times = np.array(times, dtype=np.int64)
@@ -347,18 +358,22 @@ class McapLog:
         counts: Mapping[int, int],
         window: LogWindow | None = None,
         tf: TfCollector | None = None,
+        raw: dict[str, tuple[list[int], list[bytes]]] | None = None,
     ) -> dict[str, FastTopic | None]:
         """The numpy path (mcap_fast) for the topics it can take; None marks the ones it cannot.
         Only NotFastDecodable hands everything to the generic decoder; a damaged file is an InputError
         (without a summary the walk stops at the damage instead, as `_scanned` does)."""
-        if not self.fast:
-            return {}
+        if not self.fast or not (topics or tf is not None or raw):
+            return {}  # nothing to walk the file for (e.g. /robot_description alone)
         try:
             return read_fast(self.path, topics, channels, schemas, counts, salvage=self._summary is None,
-                             window=window, tf=tf, tf_topics=tf.topics if tf is not None else ())  # fmt: skip
+                             window=window, tf=tf, tf_topics=tf.topics if tf is not None else (),
+                             raw=raw)  # fmt: skip
         except NotFastDecodable:
             if tf is not None:
                 raise TfRepass from None  # everything the generic way, TF too
+            if raw:
+                raw.clear()  # the gathered topics too
             return {}
         except InputError:
             raise

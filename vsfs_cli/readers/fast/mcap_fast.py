@@ -207,6 +207,7 @@ def read_fast(
     window: LogWindow | None = None,
     tf: TfCollector | None = None,
     tf_topics: Sequence[str] = (),
+    raw: dict[str, tuple[list[int], list[bytes]]] | None = None,
 ) -> dict[str, FastTopic | None]:
     """Decode `topics` (channels, schemas and message counts from the summary). topic -> FastTopic, or
     None where the generic decoder must be used. Messages in file order, channels of one topic in
@@ -216,7 +217,9 @@ def read_fast(
     window: chunks whose messages all lie outside it are skipped unread (the caller cuts the rest).
     tf: the collector of `tf_topics` (registered with it; their channels CDR or ROS 1 with the
     standard TFMessage schema), fed in the same walk, after each chunk's other channels, which tell
-    it their frames first."""
+    it their frames first.
+    raw: topic -> ([], []) for topics whose payloads are only gathered in the same walk (log times,
+    payloads, in file order: as mcap's iter_messages gives them), e.g. /joint_states."""
     by_topic: dict[str, list[int]] = {t: [] for t in topics}
     for cid, ch in channels.items():
         if ch.topic in by_topic:
@@ -239,6 +242,7 @@ def read_fast(
     # TF: channels of one topic one after the other, each in file order (as the generic path has it)
     tf_rank = {cid: k for k, cid in enumerate(c for c, ch in channels.items() if ch.topic in tf_topics)}
     tf_seen = dict.fromkeys(tf_rank, 0)
+    gather = {cid: raw[ch.topic] for cid, ch in channels.items() if raw and ch.topic in raw}
     # A damaged summary's count must not allocate without bound: at most one message per 16 bytes
     # of file up front (messages beyond that, e.g. extremely well compressed ones, grow the arrays).
     most = Path(path).stat().st_size // 16
@@ -247,13 +251,18 @@ def read_fast(
     for k, chunk in enumerate(
         iter_chunks(
             path,
-            lambda ch: ch.id in wanted or ch.id in tf_rank,
+            lambda ch: ch.id in wanted or ch.id in tf_rank or ch.id in gather,
             salvage=salvage,
             window=window,
             channels=channels,
         )
     ):
         for cid, (log_ns, offs, lens) in chunk.channels.items():
+            if cid in gather:
+                times, payloads = gather[cid]
+                times += log_ns.tolist()
+                data = chunk.data
+                payloads += [data[o : o + n] for o, n in zip(offs.tolist(), lens.tolist(), strict=True)]
             if cid in failed or cid not in wanted:
                 continue
             if not columns[cid].add(k, chunk.data, log_ns, offs, lens):
