@@ -16,7 +16,7 @@ from vsfs_cli.cli.app import app
 from vsfs_cli.config.loading import load_config
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.readers import read_log
-from vsfs_cli.sim.physics import PhysicsSimulation
+from vsfs_cli.sim.physics import PhysicsSimulation, robot
 
 runner = CliRunner()
 
@@ -25,13 +25,15 @@ runner = CliRunner()
 def joint_logs(
     layout_sims: dict[str, PhysicsSimulation], tmp_path_factory: pytest.TempPathFactory
 ) -> dict[str, Path]:
-    """The robot layouts (11 and 30 transforms a /tf message) and the joints layout, as MCAP, and the
-    joints layout as a ROS 1 and a ROS 2 bag."""
+    """The robot layouts (11 transforms a /tf message, and 17: one link per leg joint, as the URDF has
+    them) and the joints layout, as MCAP, and the joints layout as a ROS 1 and a ROS 2 bag."""
     from vsfs_cli.sim.physics import write_physics
+    from vsfs_cli.sim.physics.logs import with_layout
 
     root = tmp_path_factory.mktemp("joints")
-    logs = {name: write_physics(layout_sims[name], root / name / "walk.mcap")[0]
-            for name in ("robot", "robot30", "joints")}  # fmt: skip
+    sims = {"robot": layout_sims["robot"], "joints": layout_sims["joints"],
+            "robot17": with_layout(layout_sims["simple"], "robot", robot.FULL_LEGS)}  # fmt: skip
+    logs = {name: write_physics(sim, root / name / "walk.mcap")[0] for name, sim in sims.items()}
     logs["joints_bag"] = write_physics(layout_sims["joints"], root / "joints_bag" / "walk.bag")[0]
     logs["joints_ros2"] = write_physics(
         layout_sims["joints"], root / "joints_ros2" / "walk", "rosbag2-sqlite3"
@@ -52,7 +54,7 @@ def test_the_log_s_own_urdf_rebuilds_the_tf_the_robot_layout_logs(joint_logs: di
     analysis uses, at every joint-state stamp, to rounding (the same angles, one link per joint)."""
     from vsfs_cli.align.tftree import TfTree
 
-    tf_raw = read_log(joint_logs["robot30"], ChannelParams())
+    tf_raw = read_log(joint_logs["robot17"], ChannelParams())
     js_raw = read_log(joint_logs["joints"], ChannelParams())
     assert tf_raw.kinematics_source == "tf (/tf, /tf_static)"
     assert js_raw.kinematics_source == ("joint_states+urdf (/joint_states, URDF from /robot_description): "
@@ -69,18 +71,18 @@ def test_the_log_s_own_urdf_rebuilds_the_tf_the_robot_layout_logs(joint_logs: di
 
 
 def test_the_same_events_as_the_tf_version(joint_logs: dict[str, Path]) -> None:
-    """Against the robot layout with one link per joint (robot30): the same events and slip table to
+    """Against the robot layout with one link per joint (robot17): the same events and slip table to
     rounding; against the 11-transform layout (hip and ankle as one link each, interpolated as one
     rotation between the joint samples): the same events, their values to 0.1 N and 0.1 mm."""
     js = vsfs_cli.analyze(joint_logs["joints"], detector="fused")
-    tf30 = vsfs_cli.analyze(joint_logs["robot30"], detector="fused")
+    tf17 = vsfs_cli.analyze(joint_logs["robot17"], detector="fused")
     tf11 = vsfs_cli.analyze(joint_logs["robot"], detector="fused")
     assert len(js.events) >= 3
     assert (
-        js.signals.kinematics == tf30.signals.kinematics == "base_link: imu imu_link, left l_ft, right r_ft"
+        js.signals.kinematics == tf17.signals.kinematics == "base_link: imu imu_link, left l_ft, right r_ft"
     )
     close = {"peak_slip_n": 0.1, "distance_m": 1e-4, "peak_speed_mps": 1e-3, "direction_deg": 0.1}
-    for tf, scale in ((tf30, 1e-6), (tf11, 1.0)):
+    for tf, scale in ((tf17, 1e-6), (tf11, 1.0)):
         assert list(js.events["leg"]) == list(tf.events["leg"])
         assert list(js.events["phase"]) == list(tf.events["phase"])
         for col in ("start_stamp_ns", "end_stamp_ns"):
@@ -88,7 +90,7 @@ def test_the_same_events_as_the_tf_version(joint_logs: dict[str, Path]) -> None:
         for col, atol in close.items():
             np.testing.assert_allclose(js.events[col], tf.events[col], atol=atol * scale, err_msg=col)
     slip = js.slip.select_dtypes("number")
-    np.testing.assert_allclose(slip, tf30.slip.select_dtypes("number"), rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(slip, tf17.slip.select_dtypes("number"), rtol=1e-9, atol=1e-6)
 
 
 @pytest.mark.parametrize("fmt", ["joints_bag", "joints_ros2"])

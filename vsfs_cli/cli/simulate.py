@@ -90,7 +90,7 @@ def simulate(
             show_default=False,
             help="physics: simple (base -> feet on /tf), robot (as robot_state_publisher: joint chains, "
             "turned IMU and F/T frames) or joints (the robot's /joint_states and /robot_description, "
-            "no joint TF; its URDF also as <stem>.urdf beside the log) (default: simple).",
+            "no joint TF; its URDF also as a .urdf file beside the log) (default: simple).",
         ),
     ] = "simple",
     tf_transforms: Annotated[
