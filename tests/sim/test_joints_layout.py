@@ -167,3 +167,26 @@ def test_a_joint_missing_from_the_log_is_one_error_line(joint_logs: dict[str, Pa
     assert len(lines) == 1
     assert "joint 'l_knee_joint'" in lines[0]
     assert "/joint_states has no such joint" in lines[0]
+
+
+@pytest.mark.parametrize("fmt", ["joints", "joints_bag"])
+def test_the_walk_gathers_the_joints_the_generic_reader_reads(joint_logs: dict[str, Path], fmt: str) -> None:
+    """MCAP and ROS 1: /joint_states gathered in the fast chunk walk is what the generic reader reads."""
+    from vsfs_cli.readers.mcap_reader import McapLog
+    from vsfs_cli.readers.rosbag1_reader import Rosbag1Log
+
+    opener = McapLog if fmt == "joints" else Rosbag1Log
+    got = []
+    for fast in (True, False):
+        log = opener(joint_logs[fmt], ChannelParams(), fast=fast)
+        try:
+            decode = log.read({"joint_states": "/joint_states"}).joint_states
+        finally:
+            log.close()
+        assert decode is not None
+        got.append(decode())
+    assert got[0].names == got[1].names
+    assert len(got[0]) > 1000
+    np.testing.assert_array_equal(got[0].log_ns, got[1].log_ns)
+    np.testing.assert_array_equal(got[0].stamp_ns, got[1].stamp_ns)
+    np.testing.assert_array_equal(got[0].position, got[1].position)

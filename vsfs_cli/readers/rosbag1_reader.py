@@ -116,16 +116,26 @@ class Rosbag1Log:
 
     def _read(self, mapping: Mapping[str, str], window: LogWindow | None, tf_fast: bool) -> RawLog:
         wanted = set(mapping.values())
-        # the numpy path takes the known types at their default paths, not custom paths
-        plain = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
-        walk = self.fast and self._index is not None
-        tf = self._tf_collector(mapping, plain) if walk and tf_fast else None
-        fast = self._read_fast(sorted(plain), window, tf) if walk else {}
-        untimed = {t for r, t in mapping.items() if r in TF_ROLES}  # TF is read whole
-        generic = {t for t in wanted if fast.get(t) is None and not (tf is not None and t in untimed)}
         conns = [c for c in self._reader.connections if c.topic in wanted]
         payloads: dict[str, list[bytes]] = defaultdict(list)
         times: dict[str, list[int]] = defaultdict(list)
+        # the numpy path takes the known types at their default paths, not custom paths
+        # /robot_description: one message, read by the index; the joints' payloads (no fixed layout)
+        # are gathered in the walk rather than in a second pass
+        kinematic = ("robot_description", "joint_states")
+        plain = {t for r, t in mapping.items()
+                 if r not in TF_ROLES and r not in kinematic and not self.channels.paths_of(r)}  # fmt: skip
+        walk = self.fast and self._index is not None
+        gathered: dict[str, tuple[list[int], list[bytes]]] = {
+            t: ([], []) for r, t in mapping.items() if r == "joint_states" and walk
+        }
+        tf = self._tf_collector(mapping, plain) if walk and tf_fast else None
+        fast = self._read_fast(sorted(plain), window, tf, gathered) if walk else {}
+        untimed = {t for r, t in mapping.items() if r in TF_ROLES}  # TF is read whole
+        generic = {t for t in wanted if fast.get(t) is None and not (tf is not None and t in untimed)}
+        generic -= set(gathered)
+        for topic, (t_ns, datas) in gathered.items():
+            payloads[topic], times[topic] = datas, t_ns
         try:
             if generic:
                 full = self._open_full()
@@ -210,17 +220,22 @@ class Rosbag1Log:
                             salvage=scan.salvage)  # fmt: skip
 
     def _read_fast(
-        self, topics: list[str], window: LogWindow | None = None, tf: TfCollector | None = None
-    ) -> dict[str, tuple[Decoded, bytes] | None]:
+        self, topics: list[str], window: LogWindow | None = None, tf: TfCollector | None = None,
+        raw: dict[str, tuple[list[int], list[bytes]]] | None = None,
+    ) -> dict[str, tuple[Decoded, bytes] | None]:  # fmt: skip
         """The numpy chunk walk (rosbag1_fast) for the topics it can take; None for the others, and
         for all of them if the bag is not laid out as its index says (the generic reader then
         reports what is wrong)."""
         try:
             assert self._index is not None
-            return read_fast(self._index, topics, window, tf)
+            if not (topics or tf is not None or raw):
+                return {}  # nothing to walk the chunks for (e.g. /robot_description alone)
+            return read_fast(self._index, topics, window, tf, raw)
         except Declined:
             if tf is not None:
                 raise TfRepass from None  # everything the generic way, TF too
+            if raw:
+                raw.clear()  # the gathered topics too
             return {}
         except (*_READ_ERRORS, struct.error) as err:
             raise InputError(

@@ -109,6 +109,7 @@ def read_fast(
     topics: Sequence[str],
     window: LogWindow | None = None,
     tf: TfCollector | None = None,
+    raw: dict[str, tuple[list[int], list[bytes]]] | None = None,
 ) -> dict[str, tuple[Decoded, bytes] | None]:
     """Decode `topics` of an opened rosbags rosbag1 Reader. topic -> (Decoded, the first message's
     payload, for its frame_id), or None where the generic decoder must be used. Declined if the
@@ -120,10 +121,14 @@ def read_fast(
     the messages of the chunks that straddle its ends).
     tf: the collector of the TF topics registered with it (standard definitions: the caller checks),
     fed in the same walk, each group's other connections first (they tell it their frames); TF is
-    read whole, so with it every chunk is read."""
+    read whole, so with it every chunk is read.
+    raw: topic -> ([], []) for topics whose payloads are only gathered in the same walk (log times,
+    payloads, in rosbags' message order), e.g. /joint_states."""
     conns, out = _standard_connections(reader, topics)
     tf_conns = {c.id: c for c in reader.connections if tf is not None and c.topic in tf.topics}
-    pieces, first, failed = _decode_chunks(reader, conns, window if tf is None else None, tf, tf_conns)
+    raw_conns = {c.id: c for c in reader.connections if raw and c.topic in raw}
+    pieces, first, failed = _decode_chunks(reader, conns, window if tf is None else None, tf, tf_conns,
+                                           raw_conns, raw)  # fmt: skip
     for topic in topics:
         if topic in out:
             continue
@@ -162,18 +167,24 @@ def _decode_chunks(
     window: LogWindow | None = None,
     tf: TfCollector | None = None,
     tf_conns: dict[int, Any] | None = None,
+    raw_conns: dict[int, Any] | None = None,
+    raw: dict[str, tuple[list[int], list[bytes]]] | None = None,
 ) -> tuple[dict[int, list[_Piece]], dict[int, _First], set[int]]:
     """Every wanted connection's messages decoded group by group: per connection its pieces, its first
     message, and the connections some batch of which did not decode (their pieces are dropped)."""
     inside = None
     if window is not None:
         inside = {c.pos for c in reader.chunk_infos if window.overlaps(c.start_time, c.end_time)}
-    tf_conns = tf_conns or {}
+    tf_conns, raw_conns = tf_conns or {}, raw_conns or {}
     positions = sorted(
         pos
         for pos, rows in reader.index_rows.items()
-        if any(c in conns or c in tf_conns for c in rows) and (inside is None or pos in inside)
+        if any(c in conns or c in tf_conns or c in raw_conns for c in rows)
+        and (inside is None or pos in inside)
     )
+    raw_entries = {cid: _entries(reader, positions, cid) for cid in raw_conns}
+    raw_seq = _generic_order(raw_entries, raw_conns, positions)
+    gathered: dict[int, tuple[list[np.ndarray], list[bytes]]] = {cid: ([], []) for cid in raw_conns}
     entries = {cid: _entries(reader, positions, cid) for cid in conns}
     tf_entries = {cid: _entries(reader, positions, cid) for cid in tf_conns}
     tf_seq = _generic_order(tf_entries, tf_conns, positions)
@@ -211,6 +222,27 @@ def _decode_chunks(
                 start, dlen = _records(buf, base, end, chunk_no[a:b] - lo, offs[a:b])
                 key = tf_seq[cid]
                 tf.add(tf_conns[cid].topic, buf, start, dlen, t[a:b], None if key is None else key[a:b])  # type: ignore[union-attr]
+        for cid, (chunk_no, offs, t) in raw_entries.items():
+            a, b = np.searchsorted(chunk_no, [lo, hi])
+            if a < b:
+                start, dlen = _records(buf, base, end, chunk_no[a:b] - lo, offs[a:b])
+                gathered[cid][0].append(t[a:b])
+                data = buf.tobytes() if not isinstance(buf, bytes) else buf
+                gathered[cid][1].extend(
+                    data[s : s + n] for s, n in zip(start.tolist(), dlen.tolist(), strict=True)
+                )
+    for topic, (out_times, out_payloads) in (raw or {}).items():
+        cids = [c for c in raw_conns if raw_conns[c].topic == topic]
+        times = np.concatenate([t for c in cids for t in gathered[c][0]] or [np.empty(0, np.int64)])
+        payloads = [p for c in cids for p in gathered[c][1]]
+        keys = [raw_seq[c] for c in cids]
+        if any(k is not None for k in keys):  # into rosbags' order (by time, then connection, position)
+            seq = np.concatenate([np.arange(len(gathered[c][1])) if k is None else k
+                                  for k, c in zip(keys, cids, strict=True)])  # fmt: skip
+            order = np.argsort(seq, kind="stable")
+            times, payloads = times[order], [payloads[i] for i in order.tolist()]
+        out_times.extend(times.tolist())
+        out_payloads.extend(payloads)
     return pieces, first, failed
 
 
