@@ -11,6 +11,7 @@ import pytest
 
 from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.model.signals import JointStates
+from vsfs_cli.readers.kinematics_source import roots
 from vsfs_cli.readers.urdf import UrdfError, joint_transforms, parse_urdf, rpy_quat
 from vsfs_cli.sim.physics.model import JOINTS, PREFIX
 from vsfs_cli.sim.physics.urdf import biped_urdf, quat_rpy
@@ -89,6 +90,16 @@ def test_only_the_chains_to_the_feet_imu_and_sensors_are_kept() -> None:
     tf = joint_transforms(parse_urdf(arm), _states(["j1", "j2", "j3"], np.zeros((3, 3))), (), "/js")
     assert set(tf.names(tf.child)) == {"a", "b", "c", "l_tip_foot"}  # no hand, and no need of "wrist"
     assert tf.static[tf.child == tf.frames.index("l_tip_foot")].all()
+
+
+def test_a_floating_world_joint_is_left_out() -> None:
+    free = '<joint name="free" type="floating"><parent link="world"/><child link="base"/></joint>'
+    floating = GENERIC.replace('<link name="base"/>', f'<link name="world"/><link name="base"/>{free}')
+    states = _states(["j1", "j2", "j3"], np.zeros((3, 3)))
+    tf = joint_transforms(parse_urdf(floating), states, {"l_tip_foot"}, "/js")
+    assert "world" not in tf.names(tf.parent)
+    assert len(tf) == len(joint_transforms(parse_urdf(GENERIC), states, {"l_tip_foot"}, "/js"))
+    assert roots(parse_urdf(floating)) == ("base",)  # TF's edges above it are kept (odom -> base)
 
 
 def test_a_mimic_joint_follows_its_joint() -> None:

@@ -99,8 +99,9 @@ def find_urdf(log: OpenLog, channels: ChannelParams, path: str) -> tuple[Urdf, s
 
 def roots(urdf: Urdf) -> tuple[str, ...]:
     """The URDF's root links (TF's edges above them are kept beside the joints': odom -> base_link)."""
-    children = {j.child for j in urdf.joints}
-    return tuple(dict.fromkeys(j.parent for j in urdf.joints if j.parent not in children))
+    tree = [j for j in urdf.joints if j.type not in ("floating", "planar")]  # left out, as in urdf.py
+    children = {j.child for j in tree}
+    return tuple(dict.fromkeys(j.parent for j in tree if j.parent not in children))
 
 
 def attach(

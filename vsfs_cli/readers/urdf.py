@@ -196,14 +196,15 @@ def _positions(joint: Joint, states: JointStates, column: dict[str, int], where:
 
 def joint_transforms(urdf: Urdf, states: JointStates, frames: Iterable[str], where: str) -> Transforms:
     """TF rows of the joints on the needed chains (see `needed_joints`): the moving ones at every
-    message that gives their position, the fixed ones as static rows. UrdfError when a moving joint
-    on those chains is not in `states` (`where`: the topic, for the message) or is floating/planar."""
+    message that gives their position, the fixed ones as static rows; a floating or planar joint (a
+    world link above the base) is left out. UrdfError when a moving joint on those chains is not in
+    `states` (`where`: the topic, for the message)."""
     joints = needed_joints(urdf, frames)
     column = {name: j for j, name in enumerate(states.names)}
     parts: list[tuple[str, str, np.ndarray, np.ndarray, F64, F64, bool]] = []
     for joint in joints:
         if joint.type in ("floating", "planar"):
-            raise UrdfError(f"joint {joint.name!r} is {joint.type}: /joint_states cannot give its pose")
+            continue  # world -> base: the robot's estimate (TF's odom -> base_link if logged), not a joint
         origin_q = np.asarray(joint.quat)
         origin_p = np.asarray(joint.xyz)
         if joint.type == "fixed":
