@@ -75,7 +75,7 @@ def test_the_joints_tf_is_mujocos_forward_kinematics(
     want = _mujoco_poses(urdf, names, q)
     stamps = _states(names, q).stamp_ns
     links = [f for f in want if f != root and tree.has(f)]
-    assert len(links) >= len(names)
+    assert set(frames) <= set(links)  # and the links on the way that are kept (named like a foot)
     for link in links:
         p, r = tree.pose(root, link, stamps)
         np.testing.assert_allclose(p, want[link][0], atol=1e-9, err_msg=link)
@@ -88,8 +88,9 @@ def test_only_the_chains_to_the_feet_imu_and_sensors_are_kept() -> None:
     arm = GENERIC.replace("</robot>", '<link name="hand"/><joint name="wrist" type="revolute"><parent '
                           'link="a"/><child link="hand"/><axis xyz="0 1 0"/></joint></robot>')  # fmt: skip
     tf = joint_transforms(parse_urdf(arm), _states(["j1", "j2", "j3"], np.zeros((3, 3))), (), "/js")
-    assert set(tf.names(tf.child)) == {"a", "b", "c", "l_tip_foot"}  # no hand, and no need of "wrist"
-    assert tf.static[tf.child == tf.frames.index("l_tip_foot")].all()
+    # no hand (and no need of "wrist"); a, b, c are looked up by nobody: one composed edge
+    assert set(tf.names(tf.child)) == {"l_tip_foot"}
+    assert tf.names(tf.parent) == ["base"] * 3
 
 
 def test_a_floating_world_joint_is_left_out() -> None:
@@ -121,7 +122,9 @@ def test_a_message_without_a_joint_leaves_a_gap_not_a_zero() -> None:
     q = np.zeros((4, 3))
     q[2, 2] = np.nan  # message 2 did not name j3
     tf = joint_transforms(parse_urdf(GENERIC), _states(["j1", "j2", "j3"], q), {"l_tip_foot"}, "/js")
-    assert int((tf.child == tf.frames.index("c")).sum()) == 3
+    # a -> b composed (the same samples), b -> c with its own three, c -> l_tip_foot composed into it
+    assert int((tf.child == tf.frames.index("l_tip_foot")).sum()) == 3
+    assert int((tf.child == tf.frames.index("b")).sum()) == 4
 
 
 def test_the_parse_of_the_biped() -> None:

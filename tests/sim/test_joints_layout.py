@@ -49,9 +49,12 @@ def test_the_joints_layout_has_no_joint_tf(layout_sims: dict[str, PhysicsSimulat
     assert '<robot name="vsfs_biped">' in sim.robot_description
 
 
-def test_the_log_s_own_urdf_rebuilds_the_tf_the_robot_layout_logs(joint_logs: dict[str, Path]) -> None:
-    """Read back, the joints' TF rows and the robot layout's /tf give base_link -> every frame the
-    analysis uses, at every joint-state stamp, to rounding (the same angles, one link per joint)."""
+def test_the_log_s_own_urdf_rebuilds_the_tf_the_robot_layout_logs(
+    joint_logs: dict[str, Path], layout_sims: dict[str, PhysicsSimulation]
+) -> None:
+    """Read back, the joints' TF rows and the robot layout's /tf give odom -> every frame the analysis
+    uses, at every joint-state stamp, to rounding (the same angles); between them, on the IMU's 1 kHz
+    stamps, to 0.1 mm (each TF edge is interpolated, and the joints' edges are composed chains)."""
     from vsfs_cli.align.tftree import TfTree
 
     tf_raw = read_log(joint_logs["robot17"], ChannelParams())
@@ -62,35 +65,36 @@ def test_the_log_s_own_urdf_rebuilds_the_tf_the_robot_layout_logs(joint_logs: di
     assert tf_raw.transforms is not None
     assert js_raw.transforms is not None
     a, b = TfTree(tf_raw.transforms), TfTree(js_raw.transforms)
-    stamps = js_raw.channels["imu"].header_ns
-    for frame in ("l_ft", "r_ft", "l_sole", "r_sole", "imu_link", "base_link"):
-        pa, qa = a.pose("odom", frame, stamps)
-        pb, qb = b.pose("odom", frame, stamps)
-        np.testing.assert_allclose(pb, pa, atol=1e-12)
-        np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", qa, qb)), 1.0, atol=1e-12)
+    samples = layout_sims["joints"].channels["joint_states"].header_ns
+    for stamps, atol in ((samples, 1e-12), (js_raw.channels["imu"].header_ns, 1e-4)):
+        for frame in ("l_ft", "r_ft", "l_sole", "r_sole", "imu_link", "base_link"):
+            pa, qa = a.pose("odom", frame, stamps)
+            pb, qb = b.pose("odom", frame, stamps)
+            np.testing.assert_allclose(pb, pa, atol=atol, err_msg=frame)
+            np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", qa, qb)), 1.0, atol=atol, err_msg=frame)
 
 
 def test_the_same_events_as_the_tf_version(joint_logs: dict[str, Path]) -> None:
-    """Against the robot layout with one link per joint (robot17): the same events and slip table to
-    rounding; against the 11-transform layout (hip and ankle as one link each, interpolated as one
-    rotation between the joint samples): the same events, their values to 0.1 N and 0.1 mm."""
+    """Against the robot layouts' /tf (one link per leg joint, robot17, and hip and ankle as one link
+    each, robot): the same events, their values to 0.1 N and 0.1 mm, and the slip table to 5 mN and
+    5 mm/s. Not to the last bit: between the joint samples the grid interpolates each TF edge, and
+    the joints' edges are composed along the chains (readers/urdf.py `_collapse`)."""
     js = vsfs_cli.analyze(joint_logs["joints"], detector="fused")
     tf17 = vsfs_cli.analyze(joint_logs["robot17"], detector="fused")
     tf11 = vsfs_cli.analyze(joint_logs["robot"], detector="fused")
     assert len(js.events) >= 3
-    assert (
-        js.signals.kinematics == tf17.signals.kinematics == "base_link: imu imu_link, left l_ft, right r_ft"
-    )
+    assert js.signals.kinematics == tf17.signals.kinematics
+    assert js.signals.kinematics == "base_link: imu imu_link, left l_ft, right r_ft"
     close = {"peak_slip_n": 0.1, "distance_m": 1e-4, "peak_speed_mps": 1e-3, "direction_deg": 0.1}
-    for tf, scale in ((tf17, 1e-6), (tf11, 1.0)):
+    for tf in (tf17, tf11):
         assert list(js.events["leg"]) == list(tf.events["leg"])
         assert list(js.events["phase"]) == list(tf.events["phase"])
         for col in ("start_stamp_ns", "end_stamp_ns"):
             np.testing.assert_array_equal(js.events[col], tf.events[col])
         for col, atol in close.items():
-            np.testing.assert_allclose(js.events[col], tf.events[col], atol=atol * scale, err_msg=col)
-    slip = js.slip.select_dtypes("number")
-    np.testing.assert_allclose(slip, tf17.slip.select_dtypes("number"), rtol=1e-9, atol=1e-6)
+            np.testing.assert_allclose(js.events[col], tf.events[col], atol=atol, err_msg=col)
+        slip = js.slip.select_dtypes("number")
+        np.testing.assert_allclose(slip, tf.slip.select_dtypes("number"), rtol=0, atol=5e-3)
 
 
 @pytest.mark.parametrize("fmt", ["joints_bag", "joints_ros2"])

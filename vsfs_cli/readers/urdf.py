@@ -27,7 +27,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from vsfs_cli.model.frames import needed_edges
+from vsfs_cli.model.frames import maybe_foot, needed_edges
 from vsfs_cli.model.signals import F64, JointStates, Transforms
 
 MOVING = ("revolute", "continuous", "prismatic")
@@ -194,6 +194,38 @@ def _positions(joint: Joint, states: JointStates, column: dict[str, int], where:
     return q
 
 
+_Part = tuple[str, str, np.ndarray, np.ndarray, F64, F64, bool]  # parent, child, stamp, log, p, q, static
+
+
+def _collapse(parts: list[_Part], keep: set[str]) -> list[_Part]:
+    """Chains of joints through links nobody looks up (thigh, shank: not in `keep`, one joint below
+    them) composed into one edge at the joints' common samples: the same poses at every sample, and
+    half the edges for align to interpolate and compose on the 1 kHz grid. Between samples the
+    composed rotation is interpolated as one (as a robot's TF of a multi-axis joint link is)."""
+    parts = list(parts)
+    while True:
+        below: dict[str, list[int]] = {}
+        for k, part in enumerate(parts):
+            below.setdefault(part[0], []).append(k)
+        for k, (p1, mid, t1, l1, pos1, q1, s1) in enumerate(parts):
+            under = below.get(mid, [])
+            if mid in keep or len(under) != 1:
+                continue
+            _, c2, t2, l2, pos2, q2, s2 = parts[under[0]]
+            if not (s1 or s2 or np.array_equal(t1, t2)):
+                continue  # samples of their own (a joint some messages leave out): kept apart
+            t, log = (t2, l2) if s1 else (t1, l1)
+            n = len(t)
+            a_p, a_q = np.broadcast_to(pos1, (n, 3)), np.broadcast_to(q1, (n, 4))
+            b_p, b_q = np.broadcast_to(pos2, (n, 3)), np.broadcast_to(q2, (n, 4))
+            merged = (p1, c2, t, log, a_p + _rotate(np.array(a_q), np.array(b_p)),
+                      _quat_mul(np.array(a_q), np.array(b_q)), s1 and s2)  # fmt: skip
+            parts = [x for j, x in enumerate(parts) if j not in (k, under[0])] + [merged]
+            break
+        else:
+            return parts
+
+
 def joint_transforms(urdf: Urdf, states: JointStates, frames: Iterable[str], where: str) -> Transforms:
     """TF rows of the joints on the needed chains (see `needed_joints`): the moving ones at every
     message that gives their position, the fixed ones as static rows; a floating or planar joint (a
@@ -201,7 +233,7 @@ def joint_transforms(urdf: Urdf, states: JointStates, frames: Iterable[str], whe
     `states` (`where`: the topic, for the message)."""
     joints = needed_joints(urdf, frames)
     column = {name: j for j, name in enumerate(states.names)}
-    parts: list[tuple[str, str, np.ndarray, np.ndarray, F64, F64, bool]] = []
+    parts: list[_Part] = []
     for joint in joints:
         if joint.type in ("floating", "planar"):
             continue  # world -> base: the robot's estimate (TF's odom -> base_link if logged), not a joint
@@ -224,6 +256,7 @@ def joint_transforms(urdf: Urdf, states: JointStates, frames: Iterable[str], whe
             rot = _quat_mul(np.array(oq), _axis_angle(joint.axis, q))
             trans = np.broadcast_to(origin_p, (n, 3))
         parts.append((joint.parent, joint.child, states.stamp_ns[ok], states.log_ns[ok], trans, rot, False))
+    parts = _collapse(parts, {*frames, *(j.child for j in joints if maybe_foot(j.child))})
     names: dict[str, int] = {}
     for p, c, *_ in parts:
         names.setdefault(p, len(names))
