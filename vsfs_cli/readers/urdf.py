@@ -253,7 +253,9 @@ def joint_transforms(urdf: Urdf, states: JointStates, frames: Iterable[str], whe
             rot = np.array(oq)
             trans = origin_p + _rotate(rot, np.outer(q, joint.axis))
         else:
-            rot = _quat_mul(np.array(oq), _axis_angle(joint.axis, q))
+            turn = _axis_angle(joint.axis, q)
+            # most joints have no turn of their own at the origin
+            rot = turn if joint.quat == (1.0, 0.0, 0.0, 0.0) else _quat_mul(np.array(oq), turn)
             trans = np.broadcast_to(origin_p, (n, 3))
         parts.append((joint.parent, joint.child, states.stamp_ns[ok], states.log_ns[ok], trans, rot, False))
     parts = _collapse(parts, {*frames, *(j.child for j in joints if maybe_foot(j.child))})
