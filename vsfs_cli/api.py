@@ -274,7 +274,8 @@ def analyze(
     vsfs.toml (None: the one beside the log, else in the working directory). start / end: the time
     window, seconds since the log's first message or an absolute time (ns since the epoch, ISO 8601,
     a datetime), as `--start` / `--end`. options: the other flags of `vsfs analyze` as keywords
-    (slip_threshold, min_slip_duration, split, detector, c_ymax, imu, left, right, zmp, time_source).
+    (slip_threshold, min_slip_duration, split, detector, c_ymax, imu, left, right, zmp, time_source,
+    urdf: a URDF file for /joint_states when /tf lacks the feet).
     keep_input: keep the decoded channels for `write(..., include_input=True)`.
 
         >>> import vsfs_cli
