@@ -262,6 +262,7 @@ def analyze(
     right: str | None = None,
     zmp: str | None = None,
     time_source: TimeSource | None = None,
+    urdf: Path | str | None = None,
     include_input: bool = False,
 ) -> Result:
     """Analyse one log (.mcap, .bag, ROS 2 bag directory, .csv) in memory; write nothing.
@@ -271,8 +272,8 @@ def analyze(
     window, seconds since the log's first message or an absolute time (ns since the epoch, ISO 8601,
     a datetime), as `--start` / `--end`. The other keywords are the flags of `vsfs analyze` of the same
     name (`slip_threshold` is `--slip-threshold`, ...; README, Parameters); `c_ymax` (m) fixes the
-    largest lateral CoM excursion. include_input: keep the decoded channels for
-    `write(..., include_input=True)` (`--mcap-include-input`).
+    largest lateral CoM excursion; `urdf`: a URDF file for /joint_states when /tf lacks the feet.
+    include_input: keep the decoded channels for `write(..., include_input=True)` (`--mcap-include-input`).
 
         >>> import vsfs_cli
         >>> from vsfs_cli.sim.logfiles import example_log
@@ -285,7 +286,7 @@ def analyze(
         config=None if config is None else Path(config), mass=mass, com_height=com_height,
         start=_bound(start), end=_bound(end), c_ymax=c_ymax, slip_threshold=slip_threshold,
         min_slip_duration=min_slip_duration, split=split, detector=detector, imu=imu, left=left,
-        right=right, zmp=zmp, time_source=time_source,
+        right=right, zmp=zmp, time_source=time_source, urdf=None if urdf is None else Path(urdf),
     )  # fmt: skip
     return Result(compute(Path(log), options, include_input=include_input))
 
@@ -311,6 +312,7 @@ def analyze_frame(
     right: str | None = None,
     zmp: str | None = None,
     time_source: TimeSource | None = None,
+    urdf: Path | str | None = None,
 ) -> Result:
     """`analyze` on a pandas DataFrame in memory, in the CSV input layout (README, Inputs).
 
@@ -332,6 +334,7 @@ def analyze_frame(
         mass=mass, com_height=com_height, start=_bound(start), end=_bound(end), c_ymax=c_ymax,
         slip_threshold=slip_threshold, min_slip_duration=min_slip_duration, split=split, detector=detector,
         imu=imu, left=left, right=right, zmp=zmp, time_source=time_source,
+        urdf=None if urdf is None else Path(urdf),
     )  # fmt: skip
     mapped = dict(columns or {})
     frame = df

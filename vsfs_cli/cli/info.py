@@ -15,7 +15,7 @@ if TYPE_CHECKING:
     from vsfs_cli.model.signals import TopicInfo
 
 
-@analysis_options(only=("config", "imu", "left", "right", "zmp"))
+@analysis_options(only=("config", "imu", "left", "right", "zmp", "urdf"))
 def info(
     ctx: typer.Context,
     log: LogArg,
@@ -35,7 +35,7 @@ def info(
 
             echo(json.dumps([_topic_dict(t) for t in topics], indent=2))
         else:
-            echo(_header(log, found.format, topics))
+            echo(_header(log, found.format, topics, found.kinematics))
             echo(_topics_table(topics))
         if found.salvage is not None:
             # stdout keeps its shape (the table, or the JSON list): the salvage note goes beside it
@@ -51,7 +51,7 @@ def info(
             raise InputError("; ".join(found.problems))
 
 
-def _header(log: Path, fmt: str, topics: list[TopicInfo]) -> str:
+def _header(log: Path, fmt: str, topics: list[TopicInfo], kinematics: str = "") -> str:
     """The opening lines, as `mcap info` and `ros2 bag info` give them."""
     from datetime import UTC, datetime
 
@@ -81,6 +81,8 @@ def _header(log: Path, fmt: str, topics: list[TopicInfo]) -> str:
     lines.append(f"messages:     {sum(t.count for t in topics)}")
     robot = [f"{key} {metadata[key]}" for key in ("mass", "com_height") if key in metadata]
     lines.append(f"metadata:     {', '.join(robot) if robot else 'no robot parameters'}")
+    if kinematics:  # the fused detector's base -> foot kinematics: which source, and why
+        lines.append(f"kinematics:   {kinematics}")
     return "\n".join(lines) + "\n"
 
 

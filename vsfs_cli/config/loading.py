@@ -86,6 +86,7 @@ class Config:
             time_source=options.time_source,
             start=options.start,
             end=options.end,
+            urdf=None if options.urdf is None else str(options.urdf.expanduser().absolute()),
         )
         flagged = {k for k in ("mass", "com_height", "c_ymax") if getattr(options, k) is not None}
         return replace(
@@ -287,6 +288,9 @@ SCHEMA: dict[str, dict[str, Check]] = {
         "world_frame": _string,
         "base_frame": _string,
         "imu_frame": _string,
+        "joint_states": _string,
+        "robot_description": _string,
+        "urdf": _string,  # a path, relative to the config file's folder
         "time_source": _choice(TIME_SOURCES),
         "max_gap": _positive,
         "columns": _columns,
@@ -351,6 +355,9 @@ def parse_config(data: Mapping[str, Any], source: Path | None = None) -> Config:
     check_filter(filt, name)
     detect = DetectParams(**sections.get("detect", {}))
     check_detect(detect, name)
+    chans = sections.get("channels", {})
+    if "urdf" in chans and source is not None:  # relative to the vsfs.toml's folder, as written there
+        chans["urdf"] = str((Path(source).parent / Path(chans["urdf"]).expanduser()).absolute())
     return Config(
         robot=RobotConfig(**sections.get("robot", {})),
         filter=filt,

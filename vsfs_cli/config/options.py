@@ -121,6 +121,13 @@ OPTIONS: tuple[Option, ...] = (
         "time",
     ),
     Option("end", "TIME", "Read up to here (inclusive); the same forms as --start.", "time"),
+    Option(
+        "urdf",
+        "FILE",
+        "The robot's URDF, for kinematics from /joint_states when /tf lacks the feet (default: [channels]"
+        " urdf, else the log's /robot_description).",
+        "file",
+    ),
 )
 OPTION_NAMES: tuple[str, ...] = tuple(o.name for o in OPTIONS)
 
@@ -145,6 +152,7 @@ class Options:
     time_source: TimeSource | None = None
     start: str | float | None = None  # a window bound as model/window.py's `bound_value` gives it
     end: str | float | None = None
+    urdf: Path | None = None  # the URDF for /joint_states (readers/kinematics_source.py)
     # --- what is written, and where (the writers check the formats and the compression) -------------
     out_dir: Path = Path("vsfs_out")
     formats: tuple[str, ...] | None = None  # None: the command's default (writers.DEFAULT_FORMATS)

@@ -28,6 +28,8 @@ from vsfs_cli.readers.metering import metered
 if TYPE_CHECKING:
     import pandas as pd
 
+    from vsfs_cli.readers.urdf import Urdf
+
 # format -> "module:opener"
 READERS: dict[str, str] = {
     "mcap": "vsfs_cli.readers.mcap_reader:open_mcap",
@@ -73,6 +75,7 @@ class Inspection:
     roles: dict[str, str]
     problems: tuple[str, ...]
     salvage: Salvage | None = None  # the log is a cut-off recording: what of it could be read
+    kinematics: str = ""  # where the base -> foot kinematics would come from, and why (kinematics_source)
 
 
 @contextmanager
@@ -95,11 +98,15 @@ def _only_input_errors(path: str | Path) -> Iterator[None]:
 def inspect(path: str | Path, channels: ChannelParams) -> Inspection:
     """Inventory plus mapping outcome, without decoding any message. Raises only if the file
     cannot be opened at all."""
+    from vsfs_cli.readers.kinematics_source import describe
+
     with _only_input_errors(path), closing(open_log(path, channels)) as log:
         plan = plan_mapping(log.topics(), channels, str(path))
         salvage = log.salvage()
+        tf_only = {r: t for r, t in plan.roles.items() if r in TF_ROLES}
+        kinematics = describe(plan.roles, channels, lambda: log.read(tf_only))
     fmt = detect_format(Path(path))
-    return Inspection(str(path), fmt, plan.topics, plan.roles, plan.problems, salvage)
+    return Inspection(str(path), fmt, plan.topics, plan.roles, plan.problems, salvage, kinematics)
 
 
 def inventory(path: str | Path, channels: ChannelParams) -> list[TopicInfo]:
@@ -114,8 +121,17 @@ def read_log(path: str | Path, channels: ChannelParams, meter: ReadMeter | None 
     With a time window (`channels.start` / `end`) the readers skip the chunks outside it and every
     channel is then cut to it exactly; TF topics are read whole (a static transform is published
     once, often before the window). ConfigError if the window holds none of a mapped channel."""
-    with metered(meter, Path(path)), _only_input_errors(path), closing(open_log(path, channels)) as log:
-        return _read_mapped(log, channels, str(path))
+    from vsfs_cli.readers.kinematics_source import find_urdf, roots
+
+    with metered(meter, Path(path)), _only_input_errors(path):
+        with closing(open_log(path, channels)) as log:
+            urdf = find_urdf(log, channels, str(path))
+            if urdf is None:
+                return _read_mapped(log, channels, str(path))
+        # joints and a URDF: TF's edges above the URDF's root are kept too (odom -> base_link)
+        wider = replace(channels, keep_frames=(*channels.keep_frames, *roots(urdf[0])))
+        with closing(open_log(path, wider)) as log:
+            return _read_mapped(log, wider, str(path), urdf)
 
 
 def read_frame(frame: pd.DataFrame, channels: ChannelParams, name: str = "frame") -> RawLog:
@@ -127,14 +143,20 @@ def read_frame(frame: pd.DataFrame, channels: ChannelParams, name: str = "frame"
         return _read_mapped(log, channels, name)
 
 
-def _read_mapped(log: OpenLog, channels: ChannelParams, path: str) -> RawLog:
+def _read_mapped(
+    log: OpenLog, channels: ChannelParams, path: str, urdf: tuple[Urdf, str] | None = None
+) -> RawLog:
+    from vsfs_cli.readers.kinematics_source import attach, first_read
+
     window = channels.window()
     topics = log.topics()
     mapping = plan_mapping(topics, channels, path).require()
+    first = first_read(mapping, urdf is not None)
     if window.whole:
-        return log.read(mapping)
-    on_log = resolve_window(window, topics, mapping, path)
-    return cut_to_window(log.read(mapping, on_log), on_log, window, path)
+        return attach(log, log.read(first), mapping, channels, path, None, urdf)
+    on_log = resolve_window(window, topics, first, path)
+    raw = attach(log, log.read(first, on_log), mapping, channels, path, on_log, urdf)
+    return cut_to_window(raw, on_log, window, path)
 
 
 def resolve_window(
