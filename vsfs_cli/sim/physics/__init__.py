@@ -14,6 +14,6 @@ physics (low-μ patches, pushes, fast gaits) and are labelled from the contact-p
 """
 
 from vsfs_cli.sim.physics.logs import PhysicsSimulation, simulate_physics, write_physics
-from vsfs_cli.sim.physics.scenario import PatchSpec, PushSpec, Scenario
+from vsfs_cli.sim.physics.spec import PatchSpec, PushSpec, Scenario
 
 __all__ = ["PatchSpec", "PhysicsSimulation", "PushSpec", "Scenario", "simulate_physics", "write_physics"]

@@ -25,7 +25,7 @@ from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.plan import Reference
 from vsfs_cli.sim.physics.robot import MAX_TRANSFORMS, MIN_TRANSFORMS
 from vsfs_cli.sim.physics.run import Record, run
-from vsfs_cli.sim.physics.scenario import Scenario
+from vsfs_cli.sim.physics.spec import Scenario
 from vsfs_cli.sim.physics.truth import LEGS, TruthEvent, slip_events, slip_labels, speeds
 from vsfs_cli.writers.atomic import atomic_path
 

@@ -16,7 +16,7 @@ from vsfs_cli.sim.gait import GaitSpec
 from vsfs_cli.sim.physics.controller import Anchors, Controller
 from vsfs_cli.sim.physics.model import FT_HEIGHT, PREFIX, ModelSpec, Patch, build_xml
 from vsfs_cli.sim.physics.plan import Reference, reference
-from vsfs_cli.sim.physics.scenario import Scenario
+from vsfs_cli.sim.physics.spec import Scenario
 
 F64 = np.ndarray
 HIP_HEIGHT = 0.69  # m, torso origin above the floor while walking (knees bent)

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.sim.physics.scenario import PatchSpec, PushSpec, Scenario
+from vsfs_cli.sim.physics.spec import PatchSpec, PushSpec, Scenario
 
 
 def _build(name: str, table: dict[str, Any], where: str) -> Scenario:

@@ -1,4 +1,5 @@
-"""A physics scenario: the robot, the gait, the ground and the pushes (a row of scenarios.toml)."""
+"""What a physics scenario is: the robot, the gait, the ground, the pushes and the sensors (one table of
+scenarios.toml; scenarios.py reads the file)."""
 
 from __future__ import annotations
 
