@@ -9,12 +9,15 @@ from vsfs_cli.model.signals import F64, I64
 from vsfs_cli.sim.gait import GaitSpec, Truth
 
 
-def sample_clock(spec: GaitSpec, truth: Truth, rate: float, rng: np.random.Generator) -> tuple[I64, I64]:
-    """Header stamps (sampling instants, with jitter) and log times (+ transport delay, FIFO order)."""
+def sample_clock(
+    spec: GaitSpec, truth: Truth, rate: float, rng: np.random.Generator, jitter_cap_ns: int | None = None
+) -> tuple[I64, I64]:
+    """Header stamps (sampling instants, with jitter clipped at jitter_cap_ns, default 3 sigma) and log
+    times (+ transport delay, FIFO order)."""
     period = round(1e9 / rate)
     offset = int(rng.integers(0, spec.max_channel_offset_ns + 1))
     span = int(truth.stamp_ns[-1] - truth.stamp_ns[0])
-    jitter_cap = 3 * spec.stamp_jitter_ns
+    jitter_cap = 3 * spec.stamp_jitter_ns if jitter_cap_ns is None else jitter_cap_ns
     count = (span - offset - jitter_cap) // period + 1
     k = np.arange(count, dtype=np.int64)
     jitter = np.clip(rng.normal(0.0, spec.stamp_jitter_ns, count), -jitter_cap, jitter_cap)

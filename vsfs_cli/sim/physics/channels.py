@@ -33,7 +33,7 @@ from vsfs_cli.model.signals import Channel
 from vsfs_cli.sim.clocks import sample_clock, truth_at
 from vsfs_cli.sim.gait import ACC_LSB, FORCE_LSB, MSGTYPES, QUAT_LSB, TOPICS, ZMP_LSB
 from vsfs_cli.sim.lipm import quat_matrix
-from vsfs_cli.sim.physics import robot
+from vsfs_cli.sim.physics import robot, sensors
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.run import Record
 
@@ -73,6 +73,14 @@ class LogSpec:
     tf_layout: str = "simple"  # or "robot" (robot.py)
     tf_transforms: int = robot.MIN_TRANSFORMS  # robot layout: transforms a /tf message
     tf_rate: float = RATES["tf"]  # Hz; the robot layout's /joint_states too
+    # imperfect sensors (sensors.py; the scenario keys of the same names)
+    imu_rate: float = RATES["imu"]
+    gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)  # rad/s, IMU frame
+    force_drift: float = 0.0  # N/min
+    tf_jitter_ns: int = 0  # std of the TF sampling instants (0: stamp_jitter_ns)
+    tf_offset_ns: int = 0  # TF stamps behind the IMU's clock
+    encoder_bits: int = 0
+    backlash_deg: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -140,14 +148,16 @@ def build_channels(rec: Record, spec: LogSpec) -> tuple[dict[str, Channel], dict
     if spec.tf_layout not in TF_LAYOUTS:
         raise ValueError(f"TF layout {spec.tf_layout!r}: use one of {', '.join(TF_LAYOUTS)}")
     grid = Grid(spec.start_ns + np.arange(len(rec), dtype=np.int64) * 1_000_000)
-    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(spec.seed).spawn(8)]
+    # children 0-7 as before the imperfect sensors (spawned children do not depend on the count)
+    streams = [np.random.default_rng(s) for s in np.random.SeedSequence(spec.seed).spawn(10)]
+    rec = sensors.with_encoders(rec, spec.encoder_bits, spec.backlash_deg)  # the robot sees its encoders
     # The robot's own orientation estimate of its base, on the grid.
     quat = _nquat(rec.quat + streams[0].normal(0.0, 5e-4, rec.quat.shape))
     turned = spec.tf_layout == "robot"
     imu = _imu(rec, spec, grid, quat, turned, streams[1])
     # the F/T sensors' axes in the foot sensor site's (the robot layout's are turned about z)
     sensor = [_yaw_quat(robot.FT_YAW_DEG[leg] if turned else 0.0, len(rec)) for leg in ("left", "right")]
-    feet = {leg: _wrench(rec, spec, grid, i, leg, sensor[i], streams[2 + i])
+    feet = {leg: _wrench(rec, spec, grid, i, leg, sensor[i], streams[2 + i], streams[8 + i])
             for i, leg in enumerate(("left", "right"))}  # fmt: skip
     fz = rec.force[:, :, 2] + streams[4].normal(0.0, 2.0, (2, len(rec)))
     base, _ = leg_odometry(rec, quat, fz)
@@ -179,7 +189,7 @@ def _imu(
     """quat (N, 4): the robot's estimate of its base's orientation on the grid. The noise is drawn in the
     base's axes in either layout (the same draws: the layouts differ only in how they are published);
     `turned`: the robot layout's IMU (robot.IMU_QUAT, IMU_OFFSET), the specific force at its point."""
-    header, log = _sampled(spec, grid, RATES["imu"], rng)
+    header, log = _sampled(spec, grid, spec.imu_rate, rng)
     acc, gyro = rec.acc, rec.gyro
     if turned:
         acc = robot.lever_arm(acc, gyro, rec.quat)
@@ -188,7 +198,8 @@ def _imu(
     q = _nquat(_value(grid, header, quat))
     if turned:
         acc, gyro, q = robot.to_imu_axes(acc, gyro, q)
-    acc = _q(acc + np.asarray(spec.imu_bias), ACC_LSB)  # the bias is the sensor's: in its own axes
+    acc = _q(acc + np.asarray(spec.imu_bias), ACC_LSB)  # the biases are the sensor's: in its own axes
+    gyro = gyro + np.asarray(spec.gyro_bias)
     q = _q(q, QUAT_LSB)
     fields = {k: acc[:, j] for j, k in enumerate(("ax", "ay", "az"))}
     fields |= {k: q[:, j] for j, k in enumerate(("qw", "qx", "qy", "qz"))}
@@ -197,12 +208,14 @@ def _imu(
 
 
 def _wrench(
-    rec: Record, spec: LogSpec, grid: Grid, i: int, leg: str, sensor: F64, rng: np.random.Generator
-) -> Channel:
+    rec: Record, spec: LogSpec, grid: Grid, i: int, leg: str, sensor: F64, rng: np.random.Generator,
+    drift_rng: np.random.Generator,
+) -> Channel:  # fmt: skip
     """The F/T sensor's wrench in its axes `sensor` ((N, 4), constant: its mounting in the foot sensor
-    site's axes), about its origin; the noise drawn in the site's axes in either layout."""
+    site's axes), about its origin; the noise (and drift) drawn in the site's axes in either layout."""
     header, log = _sampled(spec, grid, RATES["ft"], rng)
     f = _value(grid, header, rec.force[i]) + rng.normal(0, spec.force_noise, (len(header), 3))
+    f += sensors.drift((header - grid.stamp_ns[0]) / 1e9, spec.force_drift, drift_rng)
     t = _value(grid, header, rec.torque[i]) + rng.normal(0, 0.05, (len(header), 3))
     inv = np.tile(sensor[0] * np.array([1.0, -1.0, -1.0, -1.0]), (len(header), 1))  # the same draws
     f, t = _q(robot.quat_rotate(inv, f), FORCE_LSB), _q(robot.quat_rotate(inv, t), TORQUE_LSB)
@@ -251,9 +264,14 @@ def _zmp(
     return Channel(TOPICS["zmp"], MSGTYPES["zmp"], header, log, {"x": p[:, 0], "y": p[:, 1]}, frame_id="odom")
 
 
+def _tf_clock(spec: LogSpec, grid: Grid, rng: np.random.Generator) -> tuple[F64, F64, F64]:
+    """(header stamps, log times, sampling instants) of /tf: its rate, jitter and clock offset."""
+    return sensors.tf_clock(spec, grid, spec.tf_rate, spec.tf_jitter_ns, spec.tf_offset_ns, rng)
+
+
 def _tf(rec: Record, spec: LogSpec, grid: Grid, base: F64, quat: F64, rng: np.random.Generator) -> Channel:
-    header, log = _sampled(spec, grid, spec.tf_rate, rng)
-    k = _nearest(grid, header)
+    header, log, instant = _tf_clock(spec, grid, rng)
+    k = _nearest(grid, instant)
     fields: dict[str, F64] = {}
     for name, p, q in (
         ("base", base, quat),
@@ -276,13 +294,13 @@ def _robot_tf(
     rec: Record, spec: LogSpec, grid: Grid, base: F64, quat: F64, rng: np.random.Generator
 ) -> Channel:
     """The robot layout's /tf: at each /joint_states tick, odom -> base_link and every moving joint."""
-    header, log = _sampled(spec, grid, spec.tf_rate, rng)
-    k = _nearest(grid, header)
+    header, log, instant = _tf_clock(spec, grid, rng)
+    k = _nearest(grid, instant)
     # rec.joints are read after each MuJoCo step, the poses (fk_pos, base, IMU) before it: the angles of
     # the row before are the ones of this row's poses (the chain then gives fk_pos exactly)
     before = np.maximum(k - 1, 0)
     angles = {name: rec.joints[before, j] for j, name in enumerate(rec.joint_names)}
-    t = (header - grid.stamp_ns[0]) / 1e9
+    t = (instant - grid.stamp_ns[0]) / 1e9
     poses = robot.link_poses(robot.moving_links(spec.tf_transforms), angles, t, (base[k], quat[k]))
     fields: dict[str, F64] = {}
     for child, (p, q) in poses.items():
@@ -338,11 +356,13 @@ def tf_edges(spec: LogSpec, ch: Channel, role: str, i: int) -> list[tuple[int, s
 def _joints(
     rec: Record, spec: LogSpec, grid: Grid, rng: np.random.Generator, tf: Channel | None = None
 ) -> Channel:
-    if tf is None:
-        header, log = _sampled(spec, grid, RATES["joints"], rng)
+    if tf is None:  # the encoders' clock: the TF's offset from the IMU's
+        instant, log = _sampled(spec, grid, RATES["joints"], rng)
+        header = instant - np.int64(spec.tf_offset_ns)
     else:  # the joint states robot_state_publisher turned into `tf`, logged just before it
         header, log = tf.header_ns, tf.log_ns - ROBOT_TF_LAG_NS
-    k = _nearest(grid, header)
+        instant = header + np.int64(spec.tf_offset_ns)
+    k = _nearest(grid, instant)
     fields: dict[str, F64] = {}
     for kind, values in (("position", rec.joints), ("velocity", rec.joint_vel), ("effort", rec.joint_effort)):
         for j, name in enumerate(rec.joint_names):

@@ -77,7 +77,7 @@ def simulate_physics(
 ) -> PhysicsSimulation:
     """Run the scenario in MuJoCo and build its log channels and truth. tf_layout: "simple" (base ->
     feet on /tf) or "robot" (robot.py: joint chains, tf_transforms a /tf message); tf_rate: /tf's Hz
-    (default channels.RATES; the robot layout's /joint_states too)."""
+    (default: the scenario's tf_rate, else channels.RATES; the robot layout's /joint_states too)."""
     import time
 
     check_layout(tf_layout, tf_transforms, tf_rate)
@@ -87,7 +87,10 @@ def simulate_physics(
         mass=rec.mass, com_height=rec.com_height, imu_noise=scn.imu_noise, gyro_noise=scn.gyro_noise,
         force_noise=scn.force_noise, imu_bias=scn.imu_bias, heading_deg=scn.heading_deg, seed=scn.seed,
         publish_zmp=scn.publish_zmp, tf_layout=tf_layout, tf_transforms=tf_transforms,
-        tf_rate=RATES["tf"] if tf_rate is None else tf_rate,
+        tf_rate=tf_rate or scn.tf_rate or RATES["tf"], imu_rate=scn.imu_rate, gyro_bias=scn.gyro_bias,
+        force_drift=scn.force_drift, tf_jitter_ns=round(scn.tf_jitter_ms * 1e6),
+        tf_offset_ns=round(scn.tf_offset_ms * 1e6), encoder_bits=scn.encoder_bits,
+        backlash_deg=scn.backlash_deg,
     )  # fmt: skip
     channels, csv_channels, odom = build_channels(rec, spec)
     events = tuple(slip_events(rec))

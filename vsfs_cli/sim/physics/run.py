@@ -6,6 +6,7 @@ Nothing here adds noise or picks rates: that is the log's business (channels.py)
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -95,7 +96,7 @@ def _patches(scn: Scenario, ref: Reference) -> tuple[Patch, ...]:
             k = p.stance + 1  # stance 0/-1 are the starting feet: holds[1]/holds[0]
             index = {0: 0, -1: 1}.get(p.stance, k)
             if not 0 <= index < len(holds):
-                raise ValueError(f"scenario {scn.name}: no stance {p.stance} (1..{len(holds) - 2})")
+                raise ValueError(f"no stance {p.stance} (1..{len(holds) - 2})")
             x, y = holds[index][1]
         else:
             x, y = float(p.x), float(p.y)  # type: ignore[arg-type]
@@ -121,7 +122,22 @@ def robot_of(scn: Scenario) -> tuple[float, float]:
 
 
 def run(scn: Scenario) -> tuple[Record, Reference]:
-    """Simulate the scenario; returns the recording and the plan it followed."""
+    """Simulate the scenario; returns the recording and the plan it followed. Scenarios that differ only
+    in their sensors (spec.SENSOR_FIELDS) share one run: the last few are kept (a bench runs a parent
+    and its imperfect-sensor copies one after another)."""
+    try:
+        return _run(scn.physics)
+    except ValueError as err:
+        raise ValueError(f"scenario {scn.name}: {err}") from err
+
+
+@functools.lru_cache(maxsize=2)
+def _run(scn: Scenario) -> tuple[Record, Reference]:
+    return simulate_walk(scn)
+
+
+def simulate_walk(scn: Scenario) -> tuple[Record, Reference]:
+    """The MuJoCo run itself, never cached (run.run shares it between sensor variants)."""
     zc = _com_height(scn)
     ref = reference(gait_of(scn, zc), scn.lift)
     model = mujoco.MjModel.from_xml_string(

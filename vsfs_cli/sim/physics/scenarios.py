@@ -28,7 +28,7 @@ def _build(name: str, table: dict[str, Any], where: str) -> Scenario:
     try:
         values["patches"] = tuple(PatchSpec(**p) for p in table.get("patches", ()))
         values["pushes"] = tuple(PushSpec(**p) for p in table.get("pushes", ()))
-        for key in ("imu_bias", "tags"):
+        for key in ("imu_bias", "gyro_bias", "tags"):
             if key in values:
                 values[key] = tuple(values[key])
         return Scenario(name=name, **values)

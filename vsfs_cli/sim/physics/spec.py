@@ -3,8 +3,10 @@ scenarios.toml; scenarios.py reads the file)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from vsfs_cli.errors import ConfigError
 
@@ -66,6 +68,15 @@ class Scenario:
     gyro_noise: float = 0.002  # rad/s
     imu_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m/s², IMU frame
     force_noise: float = 0.5  # N
+    # imperfect sensors (sensors.py): they change the log, never the MuJoCo run (SENSOR_FIELDS)
+    tf_rate: float | None = None  # Hz of /tf (and the robot layout's /joint_states); None: 200 Hz
+    tf_jitter_ms: float = 0.0  # std of the TF sampling instants (0: the other channels' 20 µs)
+    tf_offset_ms: float = 0.0  # TF stamps this far behind the IMU's clock
+    encoder_bits: int = 0  # absolute encoders' resolution, 2π / 2^bits (0: exact)
+    backlash_deg: float = 0.0  # the joints' dead band, °
+    imu_rate: float = 1000.0  # Hz
+    gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)  # rad/s, IMU frame
+    force_drift: float = 0.0  # N per minute, each F/T sensor's offset
     publish_zmp: bool = True  # False: no /zmp, the analysis must build the CoP from TF and the wrenches
     seed: int = 0
     expect_slip: bool = True  # does the scenario mean to make a foot slide (the tests check it does)
@@ -82,9 +93,33 @@ class Scenario:
             raise ConfigError(
                 f"scenario {self.name}: {self.duration_s:.1f} s simulated, more than 20 s; use fewer steps"
             )
-        if len(self.imu_bias) != 3:
-            raise ConfigError(f"scenario {self.name}: imu_bias needs 3 values")
+        for name in ("imu_bias", "gyro_bias"):
+            if len(getattr(self, name)) != 3:
+                raise ConfigError(f"scenario {self.name}: {name} needs 3 values")
+        for name in ("tf_jitter_ms", "tf_offset_ms", "backlash_deg", "force_drift", "encoder_bits"):
+            if not getattr(self, name) >= 0:
+                raise ConfigError(f"scenario {self.name}: {name} must be >= 0")
+        for name in ("imu_rate", "tf_rate"):
+            rate = getattr(self, name)
+            if rate is not None and not 0 < rate <= 1000:
+                raise ConfigError(f"scenario {self.name}: {name} must be in (0, 1000] Hz, not {rate!r}")
+
+    @property
+    def physics(self) -> Scenario:
+        """The scenario with every sensor setting at its default: what the MuJoCo run depends on. Two
+        scenarios with equal `physics` walk the same walk (run.run simulates it once)."""
+        defaults: dict[str, Any] = {
+            f.name: f.default for f in dataclasses.fields(Scenario) if f.name in SENSOR_FIELDS
+        }
+        return dataclasses.replace(self, name="", description="", expect_slip=True, tags=(), **defaults)
 
     @property
     def duration_s(self) -> float:
         return self.stand_start + self.steps * (self.single_support + self.double_support) + self.stand_end
+
+
+# the keys that shape the log, not the walk (the noise's seed among them)
+SENSOR_FIELDS = frozenset({
+    "imu_noise", "gyro_noise", "imu_bias", "force_noise", "publish_zmp", "seed", "tf_rate", "tf_jitter_ms",
+    "tf_offset_ms", "encoder_bits", "backlash_deg", "imu_rate", "gyro_bias", "force_drift",
+})  # fmt: skip
