@@ -354,6 +354,7 @@ def summary_of(
         period_ns=c.signals.period_ns,
         split=c.config.detect.split,
         kinematics=c.signals.kinematics,
+        tf_lag=c.signals.tf_lag,
         outputs=list(outputs),
         warnings=c.warnings if warnings is None else warnings,
         salvage=c.salvage,

@@ -404,6 +404,8 @@ def to_grid(
     if kinematics:
         extra, more = _kinematics(raw, chans, tree, stamps, sources["imu"], ft_sensor_height, feet, imu_quat)
         warnings += more
+        extra, more = _without_tf_lag(extra, stamps, segments, imu_acc, imu_quat, feet)
+        warnings += more
     return Signals(
         stamp_ns=stamps,
         imu_acc=imu_acc,
@@ -418,6 +420,29 @@ def to_grid(
         warnings=tuple(warnings),
         **extra,  # type: ignore[arg-type]
     )
+
+
+def _without_tf_lag(
+    extra: dict[str, object], stamps: I64, segments: tuple[tuple[int, int], ...], acc: F64,
+    quat: F64 | None, feet: dict[str, Foot],
+) -> tuple[dict[str, object], list[str]]:  # fmt: skip
+    """The kinematics of `extra` on the IMU's clock: the TF's lag behind it estimated and taken out
+    (lag.py); `tf_lag` beside them (what was found)."""
+    from vsfs_cli.align.kinematics import Kinematics
+    from vsfs_cli.align.lag import estimate_lag, undo_lag
+
+    out = dict(extra)
+    kin = out.pop("kin", None)
+    if not isinstance(kin, Kinematics) or quat is None:
+        return out, []
+    gyro = extra.get("imu_gyro")
+    load = (np.linalg.norm(feet["left"].force, axis=1), np.linalg.norm(feet["right"].force, axis=1))
+    lag = estimate_lag(stamps, segments, acc, quat, gyro if isinstance(gyro, np.ndarray) else None, kin, load)
+    kin = undo_lag(kin, lag, float(np.median(np.diff(stamps))) / 1e9)
+    out.update(left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
+               right_rate_in_imu=kin.right_rate, tf_lag=lag.report())  # fmt: skip
+    note = lag.note()
+    return out, [note] if note else []
 
 
 def _kinematics(
@@ -448,4 +473,5 @@ def _kinematics(
     if kin is not None:
         out.update(left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
                    right_rate_in_imu=kin.right_rate, kinematics=kin.frames, imu_lever=kin.lever)  # fmt: skip
+        out["kin"] = kin  # for _without_tf_lag, which takes it out again
     return out, warnings

@@ -21,6 +21,7 @@ import numpy as np
 from vsfs_cli.core.frames import rotate
 from vsfs_cli.core.friction import LOADED_SHARE, foot_friction, stance_steps, traction_ratio
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity
+from vsfs_cli.core.noise import measure_floors
 from vsfs_cli.core.runs import runs, schmitt
 from vsfs_cli.core.score import (
     LEVELS,
@@ -54,6 +55,7 @@ class Fused:
     steps: tuple[Step, ...]
     friction: dict[str, Friction]
     odometry_noise: float | None
+    noise_floors: dict[str, float] | None = None  # core/noise.py: the floors and thresholds used
 
 
 def choose_detector(detect: DetectParams, sig: Signals) -> str:
@@ -93,6 +95,7 @@ def fuse(
         vel, noise = _velocities(sig, acc, contact, T, motion)
         del acc
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
+        detect, floors = measure_floors(detect, speed, forces, contact)  # thresholds to the log's noise
         odds = np.zeros((n, 2))
         for j in range(2):
             odds[:, j] = (
@@ -109,6 +112,7 @@ def fuse(
         events, slipping = _score_events(sig, score, touch, mags, speed, detect.min_slip_duration)
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
+        floors = None
         vel = np.full((n, 2, 2), np.nan)
         alone = [vsfs_odds(m, detect.slip_threshold, detect.release(), bounded=False) for m in mags]
         score = np.column_stack([slip_score(alone[j], contact[:, j]) for j in range(2)])
@@ -137,7 +141,17 @@ def fuse(
     steps.sort(key=lambda s: (s.start_ns, s.leg))
     events.sort(key=lambda e: (e.start_ns, e.leg))
     return Fused(
-        detector, evidence, tuple(events), slipping, vel, traction, score, tuple(steps), friction, noise
+        detector,
+        evidence,
+        tuple(events),
+        slipping,
+        vel,
+        traction,
+        score,
+        tuple(steps),
+        friction,
+        noise,
+        floors,
     )
 
 

@@ -138,6 +138,7 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
         steps=detection.steps,
         friction=detection.friction,
         odometry_noise=detection.odometry_noise,
+        noise_floors=detection.noise_floors,
     )
 
 

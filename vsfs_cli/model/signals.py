@@ -171,6 +171,9 @@ class Signals:
     kinematics: the TF frames they came from, as "base: imu, left, right" ('' when none).
     imu_lever:  (3,) the base frame's origin in the IMU frame, m, when TF fixes the IMU to the base away
                 from it, or None: the fused detector then estimates the velocity of the base's origin.
+    tf_lag:     the TF stamps' lag behind the IMU's as align/lag.py found it: {"estimate_ms",
+                "correlation", "applied"} (applied: the kinematics above are on the IMU's clock), or None
+                when the log could not tell.
     """
 
     stamp_ns: I64
@@ -193,6 +196,7 @@ class Signals:
     right_rate_in_imu: F64 | None = None
     kinematics: str = ""
     imu_lever: F64 | None = None
+    tf_lag: dict[str, float | bool] | None = None
 
     def __len__(self) -> int:
         return len(self.stamp_ns)
@@ -313,6 +317,7 @@ class Analysis:
     steps: tuple[Step, ...] = ()
     friction: dict[str, Friction] = field(default_factory=dict)  # per leg
     odometry_noise: float | None = None  # m/s, leg-odometry noise measured in double support (fused)
+    noise_floors: dict[str, float] | None = None  # the floors measured and the thresholds used (fused)
 
     @property
     def from_score(self) -> bool:

@@ -26,6 +26,7 @@ def build_summary(
     period_ns: int = GRID_PERIOD_NS,
     split: str | None = None,
     kinematics: str = "",
+    tf_lag: dict[str, float | bool] | None = None,
     outputs: Sequence[Path | str] = (),
     warnings: Sequence[str] = (),
     salvage: Salvage | None = None,
@@ -102,7 +103,11 @@ def build_summary(
         "detector": analysis.detector,
         "evidence": list(analysis.evidence),
         "kinematics": kinematics or None,
+        # the TF stamps' lag behind the IMU's, estimated from their motion and taken out (align/lag.py)
+        "tf_lag": _nums(dict(tf_lag)) if tf_lag else None,
         "odometry_noise_mps": _num(analysis.odometry_noise) if analysis.odometry_noise is not None else None,
+        # the noise floors measured in the log and the fused detector's thresholds scaled to them
+        "noise_floors": _nums(dict(analysis.noise_floors)) if analysis.noise_floors else None,
         "steps": [_step(s, t0) for s in analysis.steps],
         "parameters": parameters or {},
         "outputs": [str(p) for p in outputs],

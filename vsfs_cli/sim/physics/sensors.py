@@ -90,7 +90,7 @@ def tf_clock(spec: Any, grid: Any, rate: float, jitter_ns: float, offset_ns: int
              rng: np.random.Generator) -> tuple[F64, F64, F64]:  # fmt: skip
     """(header stamps, log times, sampling instants) of a TF channel: at `rate` Hz, its sampling
     instants jittered by `jitter_ns` (std, clipped at JITTER_CAP of the period so that messages stay in
-    order: at 200 Hz 2 ms becomes ~1.3 ms; 0: the spec's own stamp jitter), the stamps `offset_ns`
+    order: at 200 Hz 2 ms becomes 1.5 ms; 0: the spec's own stamp jitter), the stamps `offset_ns`
     behind them (the TF clock behind the IMU's). spec, grid: as sim.clocks.sample_clock takes them."""
     cap = None
     if jitter_ns > 0:

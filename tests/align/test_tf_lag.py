@@ -1,0 +1,86 @@
+"""The TF's lag behind the IMU, estimated from their motion (align/lag.py): a base that sways over a
+foot that holds still, the foot's TF stamped a known lag early, and the estimate finds it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vsfs_cli.align.kinematics import Kinematics
+from vsfs_cli.align.lag import APPLY_ABOVE_S, estimate_lag, shifted, undo_lag
+
+T = 0.001
+G = np.array([0.0, 0.0, 9.81])
+
+
+def _walk(lag_s: float, seconds: float = 12.0, seed: int = 0) -> tuple[np.ndarray, ...]:
+    """(stamps, specific force (N, 3), quaternion (N, 4), kinematics, load) of a base swaying over its
+    left foot in single support, the TF's rows `lag_s` ahead of the IMU's (stamped that much early)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(round(seconds / T)) * T
+    # the gait's sway plus quicker weight shifts (m), as smooth functions with known derivatives
+    parts = [(0.04, 0.55), (0.01, 1.7), (0.002, 4.5), (0.0008, 9.0)]
+    phase = rng.uniform(0, 2 * np.pi, (len(parts), 2))
+
+    def base(tt: np.ndarray, order: int) -> np.ndarray:
+        out = np.zeros((len(tt), 3))
+        for (amp, hz), ph in zip(parts, phase, strict=True):
+            w = 2 * np.pi * hz
+            for axis in (0, 1):
+                out[:, axis] += amp * w**order * np.sin(w * tt + ph[axis] + order * np.pi / 2)
+        return out
+
+    acc = base(t, 2) + G + rng.normal(0, 0.1, (len(t), 3)) + [0.05, -0.03, 0.0]  # noise and a bias
+    foot = np.array([0.0, 0.1, -0.7])
+    ahead = t + lag_s
+    r = foot - base(ahead, 0)  # the foot in the (unturned) IMU frame, as the lagging TF has it
+    rate = -base(ahead, 1) + rng.normal(0, 0.003, (len(t), 3))
+    kin = Kinematics(r, r + [0, -0.2, 0], rate, rate * 0.0 + rng.normal(0, 0.003, rate.shape), "b", 5_000_000)
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (len(t), 1))
+    load = (np.full(len(t), 600.0), np.zeros(len(t)))  # the left foot carries the robot
+    stamps = (np.arange(len(t)) * 1_000_000).astype(np.int64)
+    return stamps, acc, quat, kin, load
+
+
+@pytest.mark.parametrize("lag_ms", [8.0, -5.0, 3.0])
+def test_the_lag_injected_is_found_within_a_ms(lag_ms: float) -> None:
+    stamps, acc, quat, kin, load = _walk(lag_ms / 1e3)
+    lag = estimate_lag(stamps, (), acc, quat, None, kin, load)
+    assert lag.lag_s * 1e3 == pytest.approx(lag_ms, abs=1.0)
+    assert lag.applied
+    assert lag.correlation > 0.9
+    side = "behind" if lag_ms > 0 else "ahead of"
+    assert f"{abs(lag.lag_s) * 1e3:.1f} ms {side} the IMU" in (lag.note() or "")
+
+
+def test_no_lag_is_found_as_none_and_changes_nothing() -> None:
+    stamps, acc, quat, kin, load = _walk(0.0)
+    lag = estimate_lag(stamps, (), acc, quat, None, kin, load)
+    assert abs(lag.lag_s) < APPLY_ABOVE_S
+    assert not lag.applied and lag.note() is None
+    assert undo_lag(kin, lag, T) is kin
+
+
+def test_undoing_the_lag_puts_the_kinematics_on_the_imus_clock() -> None:
+    stamps, acc, quat, kin, load = _walk(0.008)
+    truth = _walk(0.0)[3]
+    lag = estimate_lag(stamps, (), acc, quat, None, kin, load)
+    fixed = undo_lag(kin, lag, T)
+    inner = slice(100, -100)
+    before = np.abs(kin.left[inner] - truth.left[inner]).max()
+    after = np.abs(fixed.left[inner] - truth.left[inner]).max()
+    assert after < 0.15 * before
+
+
+def test_a_log_whose_feet_never_stand_alone_gives_no_estimate() -> None:
+    stamps, acc, quat, kin, load = _walk(0.008)
+    both = (load[0] / 2, load[0] / 2)  # double support throughout: which foot holds is unknown
+    lag = estimate_lag(stamps, (), acc, quat, None, kin, both)
+    assert np.isnan(lag.lag_s) and not lag.applied
+
+
+def test_shifted_delays_by_fractional_rows() -> None:
+    x = np.arange(10.0)[:, None]
+    assert shifted(x, 2.5)[5, 0] == pytest.approx(2.5)
+    assert shifted(x, -1.0)[3, 0] == pytest.approx(4.0)
+    assert shifted(x, 3.0)[0, 0] == 0.0  # the ends held

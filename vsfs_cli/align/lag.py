@@ -1,0 +1,205 @@
+"""The lag between the encoders' TF and the IMU, estimated from the log and taken out of the kinematics.
+
+A robot's TF and IMU often run on different clocks: robot_state_publisher stamps the joint states
+when it gets them, a few ms off the IMU driver's stamps. Nobody writes that lag down, and 8 ms of it
+turns every swing of the base over the stance foot into a contact-point velocity.
+
+The two sensors measure one motion: a foot that holds still gives the IMU's velocity as
+v = −R(ω × r + ṙ) (leg odometry, r the foot's contact point in the IMU frame from TF, R the IMU's
+orientation, ω its gyro), and the IMU gives it as ∫ a dt (a its world acceleration). Both are
+band-passed alike (high-passed: the integral drifts and the accelerometer has a bias; smoothed: TF
+steps and noise) and compared as accelerations, their rates: the gait's slow sway would time the
+match only loosely, the quicker motion (weight shifts, touch-downs) times it to about a ms. The lag
+is where their cross-correlation peaks, refined between rows by a parabola, taken in chunks of
+CHUNK_S and their median kept (a sliding stance foot is no leg odometry: it fools only its chunk),
+and applied only when the chunks agree (AGREE). Only single support counts, away from its ends
+(SUPPORT_MARGIN_S): the forces (on the IMU's clock) say which foot stands, and near a switch a
+lagging TF would already show the lifting foot moving, pulling the estimate towards 0. Only the
+first WINDOW_S of the longest segment is read: a clock offset does not wander within a log, and an
+hour's log then costs what a minute's does.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from vsfs_cli.align.kinematics import Kinematics
+from vsfs_cli.align.tftree import cross, rotate
+from vsfs_cli.model.signals import F64, I64
+
+MAX_LAG_S = 0.05  # lags searched within ±50 ms
+WINDOW_S = 120.0  # the estimate reads at most this much of the log
+HIGH_PASS_S = 1.0  # the velocities less their centred 1 s mean: drift and bias out, the gait's sway in
+SMOOTH_S = 0.02  # both smoothed over 20 ms: TF at 100 Hz, encoder steps, accelerometer noise
+MIN_CORRELATION = 0.5  # below it the two velocities do not describe one motion: no estimate
+APPLY_ABOVE_S = 0.002  # a lag under 2 ms is within the estimate's own error (~1 ms on the bench): left
+MIN_WINDOW_S = 2.0  # fewer seconds of single support than this: no estimate
+CHUNK_S = 2.0  # the lag is the median of the estimates of 2 s chunks: a slide fools one or two of them
+MIN_CHUNK_S = 0.5  # a chunk counts with this much single support in it
+AGREE = 1.5  # the chunks' estimates may spread over 1.5 times the lag, no more, for it to be applied
+SINGLE_SHARE = 0.95  # single support: one foot carries this share of the force on both
+SUPPORT_MARGIN_S = 0.05  # rows this close to a change of support are left out
+
+
+@dataclass(frozen=True)
+class Lag:
+    """lag_s: the TF stamps' lag behind the IMU's, s (positive: TF stamped earlier than the IMU for the
+    same instant), NaN when it could not be estimated; correlation: the peak's (normalised); applied:
+    the kinematics were shifted by it."""
+
+    lag_s: float
+    correlation: float
+    applied: bool
+
+    def report(self) -> dict[str, float | bool] | None:
+        """What the summary's "tf_lag" holds (None: the log could not tell)."""
+        if not np.isfinite(self.lag_s):
+            return None
+        return {"estimate_ms": self.lag_s * 1e3, "correlation": self.correlation, "applied": self.applied}
+
+    def note(self) -> str | None:
+        """The warning the analysis reports, or None when there is nothing to say."""
+        if not np.isfinite(self.lag_s):
+            return None
+        if not self.applied and abs(self.lag_s) >= APPLY_ABOVE_S:
+            return (f"TF stamps maybe {self.lag_s * 1e3:.1f} ms off the IMU's, but the parts of the log "
+                    "disagree: kinematics left on their own stamps")  # fmt: skip
+        if self.applied:
+            side = "behind" if self.lag_s > 0 else "ahead of"
+            return (f"TF stamps {abs(self.lag_s) * 1e3:.1f} ms {side} the IMU's (estimated from their "
+                    f"motion, correlation {self.correlation:.2f}): kinematics shifted by it")  # fmt: skip
+        return None
+
+
+def _box(x: F64, rows: int) -> F64:
+    """Centred moving mean over `rows` rows (odd), per column; the ends over what is there."""
+    if rows <= 1:
+        return x
+    c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
+    n = len(x)
+    idx = np.arange(n)
+    hi, lo = np.minimum(idx + rows // 2 + 1, n), np.maximum(idx - rows // 2, 0)
+    out: F64 = (c[hi] - c[lo]) / (hi - lo)[:, None]
+    return out
+
+
+def _band(v: F64, T: float) -> F64:
+    """High-passed over HIGH_PASS_S, smoothed over SMOOTH_S."""
+    hp = v - _box(v, round(HIGH_PASS_S / T) | 1)
+    return _box(hp, round(SMOOTH_S / T) | 1)
+
+
+def velocities(
+    acc: F64, quat: F64, gyro: F64 | None, kin: Kinematics, load: tuple[F64, F64], T: float
+) -> tuple[F64, F64, F64]:
+    """(the IMU's horizontal world velocity from its acceleration, the same from leg odometry, the rows'
+    weights: 1 in single support away from its ends) over the rows given, band-passed alike. acc (N, 3):
+    specific force, IMU frame; quat (N, 4) IMU to world; gyro (N, 3) or None; load: |F| per foot (N,)."""
+    a_w = rotate(quat, acc)[:, :2]
+    v_imu = np.cumsum(a_w, axis=0) * T
+    total = load[0] + load[1]
+    w = [np.divide(f, total, out=np.zeros_like(f), where=total > 0) for f in load]
+    odo = np.zeros((len(acc), 3))
+    for wi, r, rr in ((w[0], kin.left, kin.left_rate), (w[1], kin.right, kin.right_rate)):
+        rel = rr if gyro is None else rr + cross(gyro, r)
+        odo -= wi[:, None] * rotate(quat, rel)
+    # single support on a loaded foot (most of the standing load), away from a change of support
+    loaded = total > 0.5 * np.median(total[total > 0]) if np.any(total > 0) else np.zeros(len(acc), bool)
+    single = (loaded & (np.maximum(w[0], w[1]) > SINGLE_SHARE)).astype(float)
+    margin = round(SUPPORT_MARGIN_S / T)
+    kept = _box(single[:, None], 2 * margin + 1)[:, 0] > 1 - 1e-9
+    return _band(v_imu, T), _band(odo[:, :2], T), kept.astype(float)
+
+
+def cross_lag(a: F64, b: F64, weight: F64, max_rows: int) -> tuple[float, float]:
+    """(rows, peak correlation): the shift k at which a(t + k) best matches b(t), weighted rows, with
+    a parabola through the peak and its neighbours. a, b (N, d); weight (N,)."""
+    n = len(a)
+    best = np.full(2 * max_rows + 1, np.nan)
+    for i, k in enumerate(range(-max_rows, max_rows + 1)):
+        lo, hi = max(0, -k), min(n, n - k)
+        if hi - lo < 2:
+            continue
+        x, y, w = a[lo + k : hi + k], b[lo:hi], weight[lo:hi, None]
+        den = np.sqrt(np.sum(w * x * x) * np.sum(w * y * y))
+        best[i] = np.sum(w * x * y) / den if den > 0 else np.nan
+    if not np.isfinite(best).any():
+        return float("nan"), float("nan")
+    i = int(np.nanargmax(best))
+    peak = float(best[i])
+    shift = float(i - max_rows)
+    if 0 < i < len(best) - 1 and np.isfinite(best[i - 1]) and np.isfinite(best[i + 1]):
+        c0, c1, c2 = best[i - 1], best[i], best[i + 1]
+        curve = c0 - 2 * c1 + c2
+        if curve < 0:
+            shift += 0.5 * (c0 - c2) / curve
+    elif i in (0, len(best) - 1):
+        return float("nan"), peak  # at the edge of the search: no peak inside it
+    return shift, peak
+
+
+def estimate_lag(
+    stamps: I64, segments: tuple[tuple[int, int], ...], acc: F64, quat: F64, gyro: F64 | None,
+    kin: Kinematics, load: tuple[F64, F64],
+) -> Lag:  # fmt: skip
+    """The TF's lag behind the IMU from the first WINDOW_S of the longest segment."""
+    if len(stamps) < 3:
+        return Lag(float("nan"), float("nan"), False)
+    T = float(np.median(np.diff(stamps))) / 1e9
+    a, b = max(segments or ((0, len(stamps)),), key=lambda s: s[1] - s[0])
+    b = min(b, a + int(WINDOW_S / T))
+    if (b - a) * T < MIN_WINDOW_S:
+        return Lag(float("nan"), float("nan"), False)
+    part = replace(kin, left=kin.left[a:b], right=kin.right[a:b], left_rate=kin.left_rate[a:b],
+                   right_rate=kin.right_rate[a:b])  # fmt: skip
+    q = quat[a:b] / np.linalg.norm(quat[a:b], axis=1, keepdims=True)
+    v_imu, v_odo, w = velocities(acc[a:b], q, None if gyro is None else gyro[a:b], part,
+                                 (load[0][a:b], load[1][a:b]), T)  # fmt: skip
+    edge = round(HIGH_PASS_S / T)  # the high-pass's ends are biased
+    w[:edge], w[-edge:] = 0.0, 0.0
+    if w.sum() * T < MIN_WINDOW_S:
+        return Lag(float("nan"), float("nan"), False)
+    rate_imu, rate_odo = np.gradient(v_imu, axis=0), np.gradient(v_odo, axis=0)
+    m, size = round(MAX_LAG_S / T), round(CHUNK_S / T)
+    found = []  # (rows, peak) per chunk
+    for c0 in range(0, len(w), size):
+        c1 = min(c0 + size, len(w))
+        if w[c0:c1].sum() * T < MIN_CHUNK_S:
+            continue
+        lo, hi = max(c0 - m, 0), min(c1 + m, len(w))
+        weight = np.zeros(hi - lo)
+        weight[c0 - lo : c1 - lo] = w[c0:c1]
+        rows, peak = cross_lag(rate_imu[lo:hi], rate_odo[lo:hi], weight, m)
+        if np.isfinite(rows) and peak >= MIN_CORRELATION:
+            found.append((rows, peak))
+    if not found:
+        return Lag(float("nan"), float("nan"), False)
+    each = np.array([r for r, _ in found])
+    lag = float(np.median(each)) * T
+    peak = float(np.median([p for _, p in found]))
+    # the chunks must agree: one sign, spread within AGREE of the lag (coarse encoders' backlash moves
+    # each chunk's estimate by several ms either way; a clock offset moves them all alike)
+    agree = bool(np.all(np.sign(each) == np.sign(lag)) and np.ptp(each) * T <= AGREE * abs(lag))
+    return Lag(lag, peak, bool(abs(lag) >= APPLY_ABOVE_S) and agree)
+
+
+def shifted(x: F64, rows: float) -> F64:
+    """x (N, d) delayed by `rows` (fractional): out[t] = x[t − rows], linear between rows, the ends held."""
+    n = len(x)
+    src = np.clip(np.arange(n) - rows, 0, n - 1)
+    i0 = np.floor(src).astype(np.int64)
+    i1 = np.minimum(i0 + 1, n - 1)
+    f = (src - i0)[:, None]
+    out: F64 = x[i0] * (1 - f) + x[i1] * f
+    return out
+
+
+def undo_lag(kin: Kinematics, lag: Lag, T: float) -> Kinematics:
+    """The kinematics on the IMU's clock: each row from lag_s earlier in the TF's rows."""
+    if not lag.applied:
+        return kin
+    k = lag.lag_s / T
+    return replace(kin, left=shifted(kin.left, k), right=shifted(kin.right, k),
+                   left_rate=shifted(kin.left_rate, k), right_rate=shifted(kin.right_rate, k))  # fmt: skip

@@ -1,0 +1,101 @@
+# ruff: noqa: RUF002, RUF003  (the maths is written as maths: σ)
+"""Noise floors measured in the log, and the fused detector's thresholds scaled to them.
+
+The defaults (DetectParams: slip_speed 3.5 cm/s, release 2 cm/s, F_thr 15 N) suit sensors like the
+bench's. A robot with coarse encoders, backlash or a noisy F/T sensor has a higher floor, and its
+noise then crosses those thresholds. Nobody knows that floor beforehand; the log shows it:
+
+- speed: a foot that stands still has a contact-point speed that is all noise. Slips are brief beside
+  the stance time of a log, so the median speed over the rows in contact is the still foot's. For a
+  2-D velocity noise of σ per axis the speed is Rayleigh, median σ·√(2 ln 2): σ = median / 1.1774.
+- force: the F/T sensor's white noise, from the horizontal force's row-to-row differences in contact
+  (the ground force changes slowly beside 1 kHz noise): σ = 1.4826 · MAD(ΔF) / √2, robust to the
+  touch-downs' jolts.
+
+Each threshold becomes max(its default, K · σ): on a log as quiet as the bench's nothing changes;
+on a noisier one the detector asks the motion to stand out of that log's own noise by as much as it
+does of the bench's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from vsfs_cli.model.params import DetectParams
+from vsfs_cli.model.signals import F64, Bool
+
+RAYLEIGH_MEDIAN = math.sqrt(2 * math.log(2))  # median of a Rayleigh(σ = 1)
+K_ON = 7.0  # slip_speed at least K_ON σ_v: a still foot's speed exceeds it for ~5e-11 of its rows
+K_RELEASE = 3.5  # the release at least K_RELEASE σ_v (~2 % of a still foot's rows above it)
+K_FORCE = 5.0  # F_thr at least K_FORCE σ_F (the bench's 15 N is ~30 σ of its 0.5 N noise)
+MIN_ROWS = 200  # fewer rows in contact than this: no floor measured
+
+
+@dataclass(frozen=True)
+class NoiseFloors:
+    """speed_mps: σ per axis of a still foot's contact-point velocity; force_n: σ of the F/T sensors'
+    horizontal force per axis; NaN: not measured."""
+
+    speed_mps: float
+    force_n: float
+
+
+def speed_floor(speed: F64, contact: Bool) -> float:
+    """σ (m/s) of the contact-point velocity noise from the speeds (N, 2) in contact (N, 2)."""
+    s = speed[contact & np.isfinite(speed)]
+    return float(np.median(s)) / RAYLEIGH_MEDIAN if len(s) >= MIN_ROWS else math.nan
+
+
+def force_floor(forces: tuple[F64, F64], contact: Bool) -> float:
+    """σ (N) of the F/T noise per horizontal axis, from consecutive rows both in contact."""
+    diffs = []
+    for j, f in enumerate(forces):
+        both = contact[1:, j] & contact[:-1, j]
+        d = np.diff(f[:, :2], axis=0)[both]
+        diffs.append(d.ravel())
+    d = np.concatenate(diffs)
+    d = d[np.isfinite(d)]
+    if len(d) < MIN_ROWS:
+        return math.nan
+    mad = float(np.median(np.abs(d - np.median(d))))
+    return 1.4826 * mad / math.sqrt(2)
+
+
+def measure(speed: F64, forces: tuple[F64, F64], contact: Bool) -> NoiseFloors:
+    return NoiseFloors(speed_floor(speed, contact), force_floor(forces, contact))
+
+
+def measure_floors(
+    detect: DetectParams, speed: F64, forces: tuple[F64, F64], contact: Bool
+) -> tuple[DetectParams, dict[str, float]]:
+    """The thresholds scaled to the floors measured (speed (N, 2), world forces (N, 3) per foot, contact
+    (N, 2)), and what the summary reports of them: the floors and the thresholds used."""
+    floors = measure(speed, forces, contact)
+    used = scaled(detect, floors)
+    report = {
+        "speed_mps": floors.speed_mps,
+        "force_n": floors.force_n,
+        "slip_speed_mps": used.slip_speed,
+        "slip_speed_release_mps": used.slip_speed_release,
+        "slip_threshold_n": used.slip_threshold,
+    }
+    return used, report
+
+
+def scaled(detect: DetectParams, floors: NoiseFloors) -> DetectParams:
+    """The thresholds raised to the log's noise floors (never lowered below the defaults given)."""
+    v_on, v_rel, f_thr = detect.slip_speed, detect.slip_speed_release, detect.slip_threshold
+    if math.isfinite(floors.speed_mps):
+        v_on = max(v_on, K_ON * floors.speed_mps)
+        v_rel = max(v_rel, K_RELEASE * floors.speed_mps)
+    if math.isfinite(floors.force_n):
+        f_thr = max(f_thr, K_FORCE * floors.force_n)
+    if (v_on, v_rel, f_thr) == (detect.slip_speed, detect.slip_speed_release, detect.slip_threshold):
+        return detect
+    release = detect.release() * f_thr / detect.slip_threshold  # the paper's release, in proportion
+    return replace(
+        detect, slip_speed=v_on, slip_speed_release=v_rel, slip_threshold=f_thr, slip_release=release
+    )
