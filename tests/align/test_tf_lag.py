@@ -35,7 +35,9 @@ def _walk(lag_s: float, seconds: float = 12.0, seed: int = 0) -> tuple[np.ndarra
     ahead = t + lag_s
     r = foot - base(ahead, 0)  # the foot in the (unturned) IMU frame, as the lagging TF has it
     rate = -base(ahead, 1) + rng.normal(0, 0.003, (len(t), 3))
-    kin = Kinematics(r, r + [0, -0.2, 0], rate, rate * 0.0 + rng.normal(0, 0.003, rate.shape), "b", 5_000_000)
+    kin = Kinematics(
+        r, r + np.array([0, -0.2, 0]), rate, rate * 0.0 + rng.normal(0, 0.003, rate.shape), "b", 5_000_000
+    )
     quat = np.tile([1.0, 0.0, 0.0, 0.0], (len(t), 1))
     load = (np.full(len(t), 600.0), np.zeros(len(t)))  # the left foot carries the robot
     stamps = (np.arange(len(t)) * 1_000_000).astype(np.int64)
@@ -57,7 +59,8 @@ def test_no_lag_is_found_as_none_and_changes_nothing() -> None:
     stamps, acc, quat, kin, load = _walk(0.0)
     lag = estimate_lag(stamps, (), acc, quat, None, kin, load)
     assert abs(lag.lag_s) < APPLY_ABOVE_S
-    assert not lag.applied and lag.note() is None
+    assert not lag.applied
+    assert lag.note() is None
     assert undo_lag(kin, lag, T) is kin
 
 
@@ -76,7 +79,8 @@ def test_a_log_whose_feet_never_stand_alone_gives_no_estimate() -> None:
     stamps, acc, quat, kin, load = _walk(0.008)
     both = (load[0] / 2, load[0] / 2)  # double support throughout: which foot holds is unknown
     lag = estimate_lag(stamps, (), acc, quat, None, kin, both)
-    assert np.isnan(lag.lag_s) and not lag.applied
+    assert np.isnan(lag.lag_s)
+    assert not lag.applied
 
 
 def test_shifted_delays_by_fractional_rows() -> None:
@@ -84,3 +88,40 @@ def test_shifted_delays_by_fractional_rows() -> None:
     assert shifted(x, 2.5)[5, 0] == pytest.approx(2.5)
     assert shifted(x, -1.0)[3, 0] == pytest.approx(4.0)
     assert shifted(x, 3.0)[0, 0] == 0.0  # the ends held
+
+
+def test_to_grids_hook_shifts_the_kinematics_and_reports_the_lag() -> None:
+    from vsfs_cli.align.feet import Foot
+    from vsfs_cli.align.grid import _without_tf_lag
+
+    stamps, acc, quat, kin, load = _walk(0.008)
+    feet = {leg: Foot(force=np.column_stack([0 * f, 0 * f, f]), torque=None, frame_id="", position=None)
+            for leg, f in zip(("left", "right"), load, strict=True)}  # fmt: skip
+    extra = {"left_in_imu": kin.left, "right_in_imu": kin.right, "left_rate_in_imu": kin.left_rate,
+             "right_rate_in_imu": kin.right_rate, "kinematics": kin.frames, "kin": kin}  # fmt: skip
+    out, warnings = _without_tf_lag(extra, stamps, (), acc, quat, feet)
+    assert "kin" not in out
+    assert out["kinematics"] == "b"
+    report = out["tf_lag"]
+    assert report["applied"]
+    assert report["estimate_ms"] == pytest.approx(8.0, abs=1.0)
+    truth = _walk(0.0)[3]
+    inner = slice(100, -100)
+    assert (
+        np.abs(out["left_in_imu"][inner] - truth.left[inner]).max()
+        < 0.15 * np.abs(kin.left - truth.left)[inner].max()
+    )
+    assert len(warnings) == 1
+    assert "behind the IMU" in warnings[0]
+    # no IMU orientation: nothing to estimate with, the kinematics as they were
+    out, warnings = _without_tf_lag(extra, stamps, (), acc, None, feet)
+    assert out["left_in_imu"] is kin.left
+    assert "tf_lag" not in out
+    assert warnings == []
+
+
+def test_the_summarys_tf_lag_is_the_lag_found_or_none() -> None:
+    stamps, acc, quat, kin, load = _walk(0.008)
+    lag = estimate_lag(stamps, (), acc, quat, None, kin, load)
+    assert lag.report() == {"estimate_ms": lag.lag_s * 1e3, "correlation": lag.correlation, "applied": True}
+    assert estimate_lag(stamps[:10], (), acc[:10], quat[:10], None, kin, load).report() is None

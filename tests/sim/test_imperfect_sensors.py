@@ -103,9 +103,10 @@ def _record(n: int = 4000) -> Record:
     z3 = np.zeros((n, 3))
     force = np.zeros((2, n, 3))
     force[:, :, 2] = 294.0
-    return Record(acc=z3 + [0.0, 0.0, 9.81], gyro=z3.copy(), quat=unit, force=force, torque=np.zeros((2, n, 3)),
+    up = np.array([0.0, 0.0, 1.0])
+    return Record(acc=z3 + 9.81 * up, gyro=z3.copy(), quat=unit, force=force, torque=np.zeros((2, n, 3)),
                   joints=joints, joint_vel=np.zeros((n, 12)), joint_effort=np.zeros((n, 12)), fk_pos=pos,
-                  fk_quat=quat, base_pos=z3 + [0.0, 0.0, 0.69], base_quat=unit.copy(), com=z3.copy(),
+                  fk_quat=quat, base_pos=z3 + 0.69 * up, base_quat=unit.copy(), com=z3.copy(),
                   com_vel=z3.copy(), contact=np.ones((n, 2)), grf=force.copy(), cop=np.zeros((2, n, 3)),
                   point_vel=np.zeros((2, n, 3)), sole=np.zeros((2, n, 3)), push=z3.copy(), joint_names=NAMES,
                   com_height=0.7, mass=60.0)  # fmt: skip
@@ -126,9 +127,7 @@ def test_the_channels_carry_each_imperfection() -> None:
     f = np.column_stack([ft.fields[k] for k in ("fx", "fy", "fz")])
     f0 = np.column_stack([clean["left"].fields[k] for k in ("fx", "fy", "fz")])
     n = min(len(f), len(f0))
-    assert np.polyfit(t[:n], np.linalg.norm(f[:n] - f0[:n], axis=1), 1)[0] == pytest.approx(
-        60.0, rel=0.02
-    )
+    assert np.polyfit(t[:n], np.linalg.norm(f[:n] - f0[:n], axis=1), 1)[0] == pytest.approx(60.0, rel=0.02)
     tf = bad["tf"]
     assert np.mean(np.diff(tf.header_ns)) == pytest.approx(1e7, abs=1e4)  # 100 Hz
     # the joint states are the encoders' readings: on 2π / 2^14 steps, and the feet's TF follows them

@@ -1,0 +1,55 @@
+"""Noise floors measured in the log (core/noise.py): a still foot's speed and the F/T noise give the
+sigma they were made with, and the fused detector's thresholds rise with them, never below the defaults."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vsfs_cli.core.noise import K_FORCE, K_ON, NoiseFloors, force_floor, measure_floors, scaled, speed_floor
+from vsfs_cli.model.params import DetectParams
+
+
+def _still_feet(sigma_v: float, sigma_f: float, n: int = 20_000, seed: int = 0) -> tuple[np.ndarray, ...]:
+    rng = np.random.default_rng(seed)
+    vel = rng.normal(0.0, sigma_v, (n, 2, 2))
+    speed = np.hypot(vel[..., 0], vel[..., 1])
+    speed[5000:5300, 0] = 0.3  # a slide: 1.5 % of the rows, far above the noise
+    t = np.arange(n) / 1000
+    forces = []
+    for j in range(2):
+        slow = np.column_stack(
+            [40 * np.sin(2 * np.pi * 0.5 * t + j), 20 * np.cos(2 * np.pi * 0.7 * t), 300 + 0 * t]
+        )
+        forces.append(slow + rng.normal(0.0, sigma_f, (n, 3)))
+    contact = np.ones((n, 2), dtype=bool)
+    contact[8000:9000, 1] = False  # a swing
+    return speed, forces[0], forces[1], contact
+
+
+@pytest.mark.parametrize(("sigma_v", "sigma_f"), [(0.0006, 0.5), (0.008, 3.0)])
+def test_the_floors_are_the_noise_the_log_was_made_with(sigma_v: float, sigma_f: float) -> None:
+    speed, fl, fr, contact = _still_feet(sigma_v, sigma_f)
+    assert speed_floor(speed, contact) == pytest.approx(sigma_v, rel=0.05)
+    assert force_floor((fl, fr), contact) == pytest.approx(sigma_f, rel=0.05)
+
+
+def test_quiet_logs_keep_the_defaults_and_noisy_ones_raise_them() -> None:
+    d = DetectParams()
+    assert scaled(d, NoiseFloors(0.0006, 0.5)) is d  # the bench's sensors: nothing changes
+    noisy = scaled(d, NoiseFloors(0.008, 4.0))
+    assert noisy.slip_speed == pytest.approx(K_ON * 0.008)
+    assert noisy.slip_speed > noisy.slip_speed_release > d.slip_speed_release
+    assert noisy.slip_threshold == pytest.approx(K_FORCE * 4.0)
+    assert noisy.release() / noisy.slip_threshold == pytest.approx(d.release() / d.slip_threshold)
+    assert scaled(d, NoiseFloors(math.nan, math.nan)) is d  # not measured: the defaults
+
+
+def test_the_summary_gets_the_floors_and_the_thresholds_used() -> None:
+    speed, fl, fr, contact = _still_feet(0.008, 0.5)
+    used, report = measure_floors(DetectParams(), speed, (fl, fr), contact)
+    assert report["slip_speed_mps"] == used.slip_speed > DetectParams().slip_speed
+    assert report["speed_mps"] == pytest.approx(0.008, rel=0.05)
+    assert report["slip_threshold_n"] == 15.0
