@@ -31,6 +31,7 @@ from vsfs_cli.model.signals import F64, Bool
 
 _ROWS_BLOCK = 65536  # rows per block of the per-row interpolation (`_rows`)
 TRIM = 6.0  # robust sigmas: a knot's odometry change beyond it is a slip, not noise
+NOISE_GAPS = (3, 4)  # knots apart whose odometry errors are independent (the ±rate_rows means: ±1 knot)
 
 
 @dataclass(frozen=True)
@@ -215,19 +216,31 @@ def _residual(meas: F64, x: F64, sigma: float) -> F64:
 
 def _noise_levels(meas: F64, has: Bool, steps: F64, dt: float, p: MotionParams) -> tuple[float, float]:
     """(leg-odometry noise per axis and knot, IMU acceleration noise density), both measured. A foot
-    down over neighbouring knots sees v_b change by what the IMU integrated in between: the rest of the
-    change over one knot, d1, has variance 2σ_m² + σ_a²·dt (σ_m the odometry's, σ_a the IMU's), over two
-    knots, d2, 2σ_m² + 2σ_a²·dt; a slip shows in few knots, so the median absolute deviations ignore it.
-    Both feet's errors from the gyro are alike, which is why the feet are not compared with each other.
+    down over knots k apart sees v_b change by what the IMU integrated in between: the rest of the
+    change, d_k, has variance 2σ_m² + k·σ_a²·dt (σ_m the odometry's, σ_a the IMU's) while the feet's
+    odometry errors of those knots are independent. They are not from one knot to the next: the gyro's
+    and the TF's ±rate_rows means (and a coarse TF's wider ones) reach into the neighbouring knot, so
+    d_1 would take correlated gyro noise for IMU noise (a gyro 5 times noisier made the IMU look 3
+    times noisier, and the smoother then followed a sliding foot). Hence knots NOISE_GAPS apart; a slip
+    shows in few knots, so the median absolute deviations ignore it. Both feet's errors from the gyro
+    are alike, which is why the feet are not compared with each other.
     Floors: p.min_odometry_noise and p.accel_noise."""
-    both = has[2:] & has[1:-1] & has[:-2]  # (K - 2, 2)
-    if both.sum() < 20:
+    near, far = NOISE_GAPS
+    if len(has) <= far:
         return p.default_odometry_noise, p.accel_noise
-    d1 = (meas[2:] - meas[1:-1] - steps[2:, None, :])[both].ravel()
-    d2 = (meas[2:] - meas[:-2] - (steps[2:] + steps[1:-1])[:, None, :])[both].ravel()
-    v1, v2 = _robust_var(d1), _robust_var(d2)
-    imu = max(v2 - v1, 0.0)
-    sigma = max(p.min_odometry_noise, float(np.sqrt(max(v1 - imu, 0.0) / 2.0)))
+    down = has[far:].copy()  # (K - far, 2): the foot down over the knots `far` apart and all between
+    for i in range(1, far + 1):
+        down &= has[far - i : len(has) - i]
+    if down.sum() < 20:
+        return p.default_odometry_noise, p.accel_noise
+    cum = np.cumsum(steps, axis=0)
+    var = {}
+    for k in (near, far):
+        moved = cum[far:] - cum[far - k : len(cum) - k]  # the IMU's integral over the k knots ending here
+        d = meas[far:] - meas[far - k : len(meas) - k] - moved[:, None, :]
+        var[k] = _robust_var(d[down].ravel())
+    imu = max((var[far] - var[near]) / (far - near), 0.0)
+    sigma = max(p.min_odometry_noise, float(np.sqrt(max(var[near] - near * imu, 0.0) / 2.0)))
     return sigma, max(p.accel_noise, float(np.sqrt(imu / dt)))
 
 
