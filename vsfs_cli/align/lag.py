@@ -12,7 +12,7 @@ steps and noise) and compared as accelerations, their rates: the gait's slow swa
 match only loosely, the quicker motion (weight shifts, touch-downs) times it to about a ms. The lag
 is where their cross-correlation peaks, refined between rows by a parabola, taken in chunks of
 CHUNK_S and their median kept (a sliding stance foot is no leg odometry: it fools only its chunk),
-and applied only when the chunks agree (AGREE). Only single support counts, away from its ends
+and applied only when MIN_CHUNKS or more agree (AGREE). Only single support counts, away from its ends
 (SUPPORT_MARGIN_S): the forces (on the IMU's clock) say which foot stands, and near a switch a
 lagging TF would already show the lifting foot moving, pulling the estimate towards 0. Only the
 first WINDOW_S of the longest segment is read: a clock offset does not wander within a log, and an
@@ -39,6 +39,7 @@ MIN_WINDOW_S = 2.0  # fewer seconds of single support than this: no estimate
 CHUNK_S = 2.0  # the lag is the median of the estimates of 2 s chunks: a slide fools one or two of them
 MIN_CHUNK_S = 0.5  # a chunk counts with this much single support in it
 AGREE = 1.5  # the chunks' estimates may spread over 1.5 times the lag, no more, for it to be applied
+MIN_CHUNKS = 3  # and at least this many must give one (two chunks of a log that slides agreed on -7 ms)
 SINGLE_SHARE = 0.95  # single support: one foot carries this share of the force on both
 SUPPORT_MARGIN_S = 0.05  # rows this close to a change of support are left out
 
@@ -181,7 +182,11 @@ def estimate_lag(
     peak = float(np.median([p for _, p in found]))
     # the chunks must agree: one sign, spread within AGREE of the lag (coarse encoders' backlash moves
     # each chunk's estimate by several ms either way; a clock offset moves them all alike)
-    agree = bool(np.all(np.sign(each) == np.sign(lag)) and np.ptp(each) * T <= AGREE * abs(lag))
+    agree = bool(
+        len(each) >= MIN_CHUNKS
+        and np.all(np.sign(each) == np.sign(lag))
+        and np.ptp(each) * T <= AGREE * abs(lag)
+    )
     return Lag(lag, peak, bool(abs(lag) >= APPLY_ABOVE_S) and agree)
 
 
