@@ -6,10 +6,10 @@ against the contact-point-velocity truth.
                                        [--formats mcap,ros1,ros2,csv] [--out DIR] [--no-results]
 
 Per scenario, format and detector: truth and detected events, precision / recall / F1 (same leg,
-overlapping with 50 ms slack), median and worst onset latency, the per-sample ROC AUC of the per-leg
-|F_slip| against the slip label, and the false events. Then, from the MCAP runs, what |F_slip| does on
-a sliding foot in single versus double support. Tables are printed and written into
-benchmarks/RESULTS.md between the physics-bench markers.
+overlapping with 50 ms slack), the tolerant F1 (sim.physics.score), median and worst onset latency, the
+per-sample ROC AUC of the per-leg |F_slip| against the slip label, and the false events. Then, from the
+MCAP runs, what |F_slip| does on a sliding foot in single versus double support. Tables are printed and
+written into benchmarks/RESULTS.md between the physics-bench markers.
 
 `--detector` is passed to `vsfs analyze` when it has that option; without it only `paper` (today's
 detector, §1 of the design) can run, and the others are reported as not available.
@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,12 +33,25 @@ import pandas as pd
 from vsfs_cli.sim.physics import simulate_physics, write_physics
 from vsfs_cli.sim.physics.logs import PhysicsSimulation
 from vsfs_cli.sim.physics.scenarios import load_scenarios
-from vsfs_cli.sim.physics.score import Event, EventScore, on_truth_grid, roc_auc, score_events
-from vsfs_cli.sim.physics.truth import slip_labels
+from vsfs_cli.sim.physics.score import (
+    TOLERANT_MIN_DISTANCE_M,
+    Event,
+    EventScore,
+    TolerantScore,
+    on_truth_grid,
+    roc_auc,
+    score_events,
+    score_tolerant,
+)
+from vsfs_cli.sim.physics.truth import MIN_DISTANCE_M, TruthEvent, slip_events, slip_labels
+from vsfs_cli.writers.atomic import atomic_write
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "RESULTS.md"
 START, END = "<!-- physics-bench:start -->", "<!-- physics-bench:end -->"
+# the tolerant F1 requires the truth's own events (>= 3 mm today, never under 2 mm), so it is never stricter
+# than the strict F1; detections that meet only smaller slipping runs are neutral (score.py)
+TOLERANT_REQUIRED_M = max(TOLERANT_MIN_DISTANCE_M, MIN_DISTANCE_M)
 # name -> (sim.logfiles format, file name suffix; "" = a ROS 2 bag directory)
 FORMATS = {
     "mcap": ("mcap", ".mcap"),
@@ -53,6 +67,7 @@ class Run:
     fmt: str
     detector: str
     score: EventScore
+    tolerant: TolerantScore  # truth runs of >= TOLERANT_REQUIRED_M required (score.py)
     auc: float
     analyze_s: float
     slip_csv: Path
@@ -66,11 +81,15 @@ def analyze_has_detector() -> bool:
 
 
 def read_events(path: Path, t0_ns: int) -> list[Event]:
+    """events.csv as score.Events, times from t0_ns; distance and peak speed NaN where it has none."""
     table = pd.read_csv(path)
+    nan = pd.Series(math.nan, index=table.index)
+    dist, speed = table.get("distance_m", nan), table.get("peak_speed_mps", nan)
     return [
-        Event(str(r.leg), (int(r.start_stamp_ns) - t0_ns) / 1e9, (int(r.end_stamp_ns) - t0_ns) / 1e9)
-        for r in table.itertuples()
-    ]
+        Event(str(r.leg), (int(r.start_stamp_ns) - t0_ns) / 1e9, (int(r.end_stamp_ns) - t0_ns) / 1e9,
+              float(d), float(v))
+        for r, d, v in zip(table.itertuples(), dist, speed, strict=True)
+    ]  # fmt: skip
 
 
 def slip_magnitude(slip_csv: Path, truth_ns: np.ndarray) -> np.ndarray:
@@ -101,15 +120,21 @@ def run_one(sim: PhysicsSimulation, fmt: str, detector: str, root: Path, pass_de
     if done.returncode != 0:
         raise SystemExit(f"vsfs analyze failed on {log}: {done.stderr.strip()}")
     t0 = int(sim.stamp_ns[0])
-    truth = [Event(e.leg, e.start / 1000, e.end / 1000) for e in sim.events]
+    truth = truth_events(sim.events)
     detected = read_events(out / f"{log.name if not suffix else log.stem}.events.csv", t0)
     slip_csv = out / f"{log.name if not suffix else log.stem}.slip.csv"
     mag = slip_magnitude(slip_csv, sim.stamp_ns)
     labels = slip_labels(sim.record)
     ok = ~np.isnan(mag)
-    return Run(
-        name, fmt, detector, score_events(truth, detected), roc_auc(labels[ok], mag[ok]), elapsed, slip_csv
-    )
+    runs = truth_events(slip_events(sim.record, min_distance=0.0))
+    tolerant = score_tolerant(runs, detected, min_distance=TOLERANT_REQUIRED_M)
+    return Run(name, fmt, detector, score_events(truth, detected), tolerant, roc_auc(labels[ok], mag[ok]),
+               elapsed, slip_csv)  # fmt: skip
+
+
+def truth_events(events: Iterable[TruthEvent]) -> list[Event]:
+    """Truth events (1 ms sample indices) as score.Events, times from the log's first sample."""
+    return [Event(e.leg, e.start / 1000, e.end / 1000, e.distance, e.peak_speed) for e in events]
 
 
 def _f(x: float, digits: int = 2) -> str:
@@ -152,7 +177,7 @@ def scenario_table(sims: dict[str, PhysicsSimulation]) -> list[str]:
 
 def detector_table(runs: list[Run], detector: str, no_slip: set[str]) -> list[str]:
     lines = [f"Detector `{detector}`:", ""]
-    lines += _header("scenario", "format", "truth", "detected", "precision", "recall", "F1",
+    lines += _header("scenario", "format", "truth", "detected", "precision", "recall", "F1", "tolerant F1",
                      "onset median / worst ms", "AUC", "false events", "analyze s")  # fmt: skip
     for r in (r for r in runs if r.detector == detector):
         s = r.score
@@ -167,6 +192,7 @@ def detector_table(runs: list[Run], detector: str, no_slip: set[str]) -> list[st
                 _f(s.precision),
                 _f(s.recall),
                 _f(s.f1),
+                _f(r.tolerant.score.f1),
                 onset,
                 _f(r.auc),
                 s.false_events,
@@ -247,16 +273,20 @@ def phase_table(runs: list[Run], sims: dict[str, PhysicsSimulation], detector: s
     return lines
 
 
-def write_results(text: str) -> None:
-    old = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else ""
-    block = f"{START}\n{text}\n{END}"
-    if START in old and END in old:
-        new = old[: old.index(START)] + block + old[old.index(END) + len(END) :]
+def write_between(path: Path, start: str, end: str, text: str) -> None:
+    """Replace what lies between the markers in `path` (appended when they are missing), atomically."""
+    old = path.read_text(encoding="utf-8") if path.exists() else ""
+    block = f"{start}\n{text}\n{end}"
+    if start in old and end in old:
+        new = old[: old.index(start)] + block + old[old.index(end) + len(end) :]
     else:
         new = old.rstrip("\n") + "\n\n" + block + "\n"
-    tmp = RESULTS.with_suffix(".md.tmp")
-    tmp.write_text(new, encoding="utf-8")
-    tmp.replace(RESULTS)
+    with atomic_write(path, encoding="utf-8") as f:
+        f.write(new)
+
+
+def write_results(text: str) -> None:
+    write_between(RESULTS, START, END, text)
 
 
 def main() -> None:

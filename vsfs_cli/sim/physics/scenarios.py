@@ -8,11 +8,11 @@ through importlib.resources: an installed vsfs has them whatever the working dir
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from vsfs_cli.config.rules import parse_toml
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.sim.physics.spec import PatchSpec, PushSpec, Scenario
 
@@ -52,14 +52,16 @@ def load_scenarios(path: Path | None = None) -> dict[str, Scenario]:
     except OSError as err:
         raise ConfigError(f"cannot read scenarios {path}: {err.strerror}; pass --scenarios FILE") from err
     where = PACKAGED if path is None else str(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{where}: not valid TOML: {err}") from err
+    data = parse_toml(text, where)
     tables = data.get("scenario")
     if not isinstance(tables, dict) or not tables:
         raise ConfigError(f"{where}: no [scenario.<name>] tables")
-    return {name: _build(name, t, where) for name, t in tables.items()}
+    scenarios = {name: _build(name, t, where) for name, t in tables.items()}
+    for name, scn in scenarios.items():
+        if scn.same_events_as and scn.same_events_as not in scenarios:
+            raise ConfigError(f"{where}: scenario {name}: same_events_as = {scn.same_events_as!r} names no "
+                              f"scenario of the file; scenarios: {', '.join(scenarios)}")  # fmt: skip
+    return scenarios
 
 
 def load_scenario(path: Path | None, name: str) -> Scenario:
