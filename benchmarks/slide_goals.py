@@ -22,7 +22,6 @@ import bench_physics as bp
 import numpy as np
 
 from vsfs_cli.sim.physics.logs import PhysicsSimulation
-from vsfs_cli.sim.physics.scenario import Scenario
 from vsfs_cli.sim.physics.score import (
     Event,
     EventScore,
@@ -36,6 +35,7 @@ from vsfs_cli.sim.physics.score import (
     split_events,
     uncovered_slip_time,
 )
+from vsfs_cli.sim.physics.spec import Scenario
 from vsfs_cli.sim.physics.truth import LEGS, slip_events, slip_labels
 
 DEFINITIONS = (

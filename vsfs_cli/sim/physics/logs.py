@@ -25,7 +25,7 @@ from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.plan import Reference
 from vsfs_cli.sim.physics.robot import MAX_TRANSFORMS, MIN_TRANSFORMS
 from vsfs_cli.sim.physics.run import Record, run
-from vsfs_cli.sim.physics.scenario import Scenario
+from vsfs_cli.sim.physics.spec import Scenario
 from vsfs_cli.sim.physics.truth import LEGS, TruthEvent, slip_events, slip_labels, speeds
 from vsfs_cli.writers.atomic import atomic_path
 
@@ -85,7 +85,7 @@ def simulate_physics(
     """Run the scenario in MuJoCo and build its log channels and truth. tf_layout: "simple" (base ->
     feet on /tf), "robot" (robot.py: joint chains, tf_transforms a /tf message) or "joints" (the robot
     layout's /joint_states and /robot_description, /tf with odom -> base_link only); tf_rate: /tf's Hz
-    (default channels.RATES; the robot layout's /joint_states too)."""
+    (default: the scenario's tf_rate, else channels.RATES; the robot layout's /joint_states too)."""
     import time
 
     check_layout(tf_layout, tf_transforms, tf_rate)
@@ -95,7 +95,10 @@ def simulate_physics(
         mass=rec.mass, com_height=rec.com_height, imu_noise=scn.imu_noise, gyro_noise=scn.gyro_noise,
         force_noise=scn.force_noise, imu_bias=scn.imu_bias, heading_deg=scn.heading_deg, seed=scn.seed,
         publish_zmp=scn.publish_zmp, tf_layout=tf_layout, tf_transforms=tf_transforms,
-        tf_rate=RATES["tf"] if tf_rate is None else tf_rate,
+        tf_rate=tf_rate or scn.tf_rate or RATES["tf"], imu_rate=scn.imu_rate, gyro_bias=scn.gyro_bias,
+        force_drift=scn.force_drift, tf_jitter_ns=round(scn.tf_jitter_ms * 1e6),
+        tf_offset_ns=round(scn.tf_offset_ms * 1e6), encoder_bits=scn.encoder_bits,
+        backlash_deg=scn.backlash_deg,
     )  # fmt: skip
     channels, csv_channels, odom = build_channels(rec, spec)
     events = tuple(slip_events(rec))
