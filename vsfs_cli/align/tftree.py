@@ -13,7 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsfs_cli.errors import InputError
-from vsfs_cli.model.signals import F64, I64, Transforms
+from vsfs_cli.model.signals import F64, I32, I64, Transforms
+
+_PASSES_MAX = 64  # children up to which each child's rows are found by one pass over the table
 
 
 @dataclass(frozen=True)
@@ -21,7 +23,8 @@ class _Edge:
     parent: str
     t: I64  # (n,) sorted, unique
     p: F64  # (n, 3)
-    q: F64  # (n, 4), signs continuous
+    q: F64  # (n, 4), unit, signs continuous
+    clock: int  # edges sampled at the same stamps share a clock: their weights are found once a lookup
 
 
 def quat_mul(a: F64, b: F64) -> F64:
@@ -65,39 +68,44 @@ def _conj(q: F64) -> F64:
 
 
 class TfTree:
-    """Frames and their parents from a Transforms table; `pose(target, frame, stamps)` looks up."""
+    """Frames and their parents from a Transforms table; `pose(target, frame, stamps)` looks up.
+
+    The edges are views of the table's rows where a log gives each edge at evenly spaced rows (every TF
+    message with one layout): on the 1-hour robot log, copies would add 0.8 GB while the table lives."""
 
     def __init__(self, tf: Transforms, use_log_time: bool = False) -> None:
         stamps = tf.log_ns if use_log_time else tf.stamp_ns
         self.edges: dict[str, _Edge] = {}
         self.reparented: list[str] = []
-        by_child = np.argsort(tf.child, kind="stable")  # each child's rows, in the order read
-        cuts = np.flatnonzero(np.diff(tf.child[by_child])) + 1
-        groups = sorted(np.split(by_child, cuts), key=lambda g: int(g[0]))  # by first row, as read
-        for idx in groups if len(by_child) else ():
-            child = tf.frames[int(tf.child[idx[0]])]
-            parents = tf.parent[idx]
-            if bool(np.any(parents != parents[-1])):
-                self.reparented.append(child)
+        self._weights: dict[int, tuple[I64, I64, I64, F64]] = {}  # clock -> stamps looked up, i, j, w
+        clocks: list[I64] = []
+        for child_id, rows in _rows_by_child(tf.child):
+            child = tf.frames[child_id]
+            parents = tf.parent[rows]
             parent = int(parents[-1])
-            sel = idx[parents == parent]
+            sel: slice | I64 = rows
+            if bool(np.any(parents != parent)):
+                self.reparented.append(child)
+                sel = _indices(rows, len(tf))[parents == parent]
             t = stamps[sel]
-            static = tf.static[sel]
-            if static.all():
-                t = np.zeros(1, dtype=np.int64)
-                sel = sel[-1:]
-            order = np.argsort(t, kind="stable")
-            t, sel = t[order], sel[order]
-            keep = np.ones(len(t), dtype=bool)
-            keep[1:] = t[1:] != t[:-1]
-            q = tf.rotation[sel[keep]]
+            if tf.static[sel].all():
+                t, sel = np.zeros(1, dtype=np.int64), _indices(sel, len(tf))[-1:]
+            elif not bool((t[1:] > t[:-1]).all()):  # out of order or repeated: sorted, first kept
+                order = np.argsort(t, kind="stable")
+                t, sel = t[order], _indices(sel, len(tf))[order]
+                keep = np.ones(len(t), dtype=bool)
+                keep[1:] = t[1:] != t[:-1]
+                t, sel = t[keep], sel[keep]
+            clock = next((k for k, c in enumerate(clocks) if np.array_equal(c, t)), len(clocks))
+            if clock == len(clocks):
+                clocks.append(t)
+            q = tf.rotation[sel]
             q = q / np.linalg.norm(q, axis=1, keepdims=True)
             flips = np.concatenate(
                 ([1.0], np.cumprod(np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1, 1)))
             )
-            self.edges[child] = _Edge(
-                tf.frames[parent], t[keep], tf.translation[sel[keep]], q * flips[:, None]
-            )
+            self.edges[child] = _Edge(tf.frames[parent], clocks[clock], tf.translation[sel],
+                                      q * flips[:, None], clock)  # fmt: skip
 
     def has(self, frame: str) -> bool:
         return frame in self.edges or any(e.parent == frame for e in self.edges.values())
@@ -115,24 +123,45 @@ class TfTree:
         return self.chain(frame)[-1]
 
     def _edge_at(self, child: str, stamps: I64) -> tuple[F64, F64]:
+        """The edge's pose at the stamps, (N, 3), (N, 4); a static edge's as (1, 3), (1, 4)."""
         e = self.edges[child]
         if len(e.t) == 1:
-            return np.repeat(e.p, len(stamps), axis=0), np.repeat(e.q, len(stamps), axis=0)
+            return e.p, e.q
+        i, j, w = self._weights_at(e, stamps)
+        q = e.q[i] + w * (e.q[j] - e.q[i])
+        return e.p[i] + w * (e.p[j] - e.p[i]), q / np.linalg.norm(q, axis=1, keepdims=True)
+
+    def _weights_at(self, e: _Edge, stamps: I64) -> tuple[I64, I64, F64]:
+        """The samples around each stamp and the weight of the later one, (N, 1); kept for the next
+        edge on the same clock (a robot's joints come in one message: one search for all of them)."""
+        kept = self._weights.get(e.clock)
+        if kept is not None and kept[0] is stamps:
+            return kept[1], kept[2], kept[3]
         i = np.clip(np.searchsorted(e.t, stamps, side="right") - 1, 0, len(e.t) - 1)
         j = np.minimum(i + 1, len(e.t) - 1)
         span = (e.t[j] - e.t[i]).astype(np.float64)
         w = np.divide((stamps - e.t[i]).astype(np.float64), span, out=np.zeros(len(stamps)), where=span > 0)
         w = np.clip(w, 0.0, 1.0)[:, None]
-        q = e.q[i] + w * (e.q[j] - e.q[i])
-        return e.p[i] + w * (e.p[j] - e.p[i]), q / np.linalg.norm(q, axis=1, keepdims=True)
+        self._weights = {e.clock: (stamps, i, j, w)}  # one stamps array at a time: 3 columns held
+        return i, j, w
 
-    def _in_root(self, frame: str, stamps: I64) -> tuple[F64, F64]:
+    def _compose(self, children: Sequence[str], stamps: I64) -> tuple[F64, F64]:
+        """The pose of the first child's frame in the last child's parent: T = T_edge · T from the
+        frame upwards. Static edges stay single rows (numpy broadcasts them: the same values as
+        repeated rows), and the first edge is taken as is (T_edge · identity)."""
         n = len(stamps)
-        p, q = np.zeros((n, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
-        for child in self.chain(frame)[:-1]:  # compose from the frame upwards: T = T_edge · T
+        if not children:
+            return np.zeros((n, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        p, q = self._edge_at(children[0], stamps)
+        for child in children[1:]:
             pe, qe = self._edge_at(child, stamps)
             p, q = rotate(qe, p) + pe, quat_mul(qe, q)
+        if len(p) != n:  # every edge static
+            p, q = np.repeat(p, n, axis=0), np.repeat(q, n, axis=0)
         return p, q
+
+    def _in_root(self, frame: str, stamps: I64) -> tuple[F64, F64]:
+        return self._compose(self.chain(frame)[:-1], stamps)
 
     def held(self, frames: Sequence[str], stamps: I64, slack_ns: int) -> list[str]:
         """Dynamic edges on the chains of `frames` that the stamps outrun by more than slack_ns (or two
@@ -169,12 +198,7 @@ class TfTree:
         chain = self.chain(frame)
         if ancestor not in chain:
             raise InputError(f"frame {ancestor!r} is not above {frame!r} in the log's TF")
-        n = len(stamps)
-        p, q = np.zeros((n, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
-        for child in chain[: chain.index(ancestor)]:
-            pe, qe = self._edge_at(child, stamps)
-            p, q = rotate(qe, p) + pe, quat_mul(qe, q)
-        return p, q
+        return self._compose(chain[: chain.index(ancestor)], stamps)
 
     def pose(self, target: str, frame: str, stamps: I64) -> tuple[F64, F64]:
         """Pose of `frame` in `target` at each stamp: position (N, 3), rotation (N, 4).
@@ -191,3 +215,29 @@ class TfTree:
         pt, qt = self._in_root(target, stamps)
         inv = _conj(qt)
         return rotate(inv, pf - pt), quat_mul(inv, qf)
+
+
+def _rows_by_child(child: I32) -> list[tuple[int, slice | I64]]:
+    """Each child's rows of the table, in the order read, children by their first row. A slice (a view
+    of the table, no copy) where the rows are evenly spaced, as in a log whose TF messages repeat one
+    layout; a sort instead of a pass per child when there are many children."""
+    counts = np.bincount(child) if len(child) else np.zeros(0, dtype=np.int64)
+    ids = np.flatnonzero(counts)
+    if len(ids) > _PASSES_MAX:
+        by_child = np.argsort(child, kind="stable")
+        groups = np.split(by_child, np.cumsum(counts[ids])[:-1])
+    else:
+        groups = [np.flatnonzero(child == c) for c in ids]
+    out: list[tuple[int, slice | I64]] = []
+    for rows in sorted(groups, key=lambda g: int(g[0])):
+        step = int(rows[1] - rows[0]) if len(rows) > 1 else 1
+        even = len(rows) < 2 or bool((np.diff(rows) == step).all())
+        out.append((int(child[rows[0]]), slice(int(rows[0]), int(rows[-1]) + 1, step) if even else rows))
+    return out
+
+
+def _indices(rows: slice | I64, n: int) -> I64:
+    """Row indices of a slice of an n-row table (an index array as it is)."""
+    if isinstance(rows, slice):
+        return np.arange(n)[rows]
+    return rows
