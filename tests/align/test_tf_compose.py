@@ -104,8 +104,8 @@ def test_evenly_spaced_edges_are_read_in_place_and_clocks_shared() -> None:
     tree = TfTree(odd)
     assert not np.shares_memory(tree.edges["knee_l"].p, odd.translation)  # the late sample: sorted, copied
     assert not np.shares_memory(tree.edges["elbow"].p, odd.translation)  # missing from some messages
-    assert tree.edges["base"].clock == tree.edges["elbow"].clock != tree.edges["foot_l"].clock
-    assert tree.edges["knee_l"].clock != tree.edges["base"].clock  # its extra sample: another clock
+    clocks = {c: tree.edges[c].clock for c in ("base", "knee_l", "elbow", "foot_l")}
+    assert len(set(clocks.values())) == 4, clocks  # an extra sample, missing ones, its own rate
 
 
 def test_many_children_take_the_sorting_path() -> None:
