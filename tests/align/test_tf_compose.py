@@ -97,9 +97,9 @@ def test_evenly_spaced_edges_are_read_in_place_and_clocks_shared() -> None:
     assert all(np.shares_memory(tree.edges[c].p, regular.translation) for c in ("base", "knee_l", "elbow"))
     assert tree.edges["base"].clock == tree.edges["knee_l"].clock == tree.edges["elbow"].clock
     stamps = _stamps()
-    for got, want in zip(tree.pose("odom", "ankle_l", stamps), ReferenceTree(regular).pose("odom", "ankle_l", stamps),
-                         strict=True):  # fmt: skip
-        np.testing.assert_array_equal(got, want)
+    want = ReferenceTree(regular).pose("odom", "ankle_l", stamps)
+    for got, wanted in zip(tree.pose("odom", "ankle_l", stamps), want, strict=True):
+        np.testing.assert_array_equal(got, wanted)
     odd = _odd_table()
     tree = TfTree(odd)
     assert not np.shares_memory(tree.edges["knee_l"].p, odd.translation)  # the late sample: sorted, copied

@@ -4,7 +4,6 @@ by row, the tree's edges copied out of the table. Quaternions w, x, y, z; x_pare
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
