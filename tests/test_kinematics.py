@@ -109,10 +109,10 @@ def test_lipm_kinematic_log_still_feet_at_any_tf_rate(rate: float) -> None:
     stance = sim.truth.contact[k, 0]
     # in the IMU frame the foot moves only as the body does: its material rate is the body's motion
     assert np.abs(sig.left_in_imu[stance, 2] + spec.com_height).max() < 0.02
-    from vsfs_cli.core.frames import rotate
+    from vsfs_cli.model.rotation import rotate
 
     q = sig.imu_quat / np.linalg.norm(sig.imu_quat, axis=1, keepdims=True)
-    world_rate = rotate(sig.left_rate_in_imu, q)[:, :2]
+    world_rate = rotate(q, sig.left_rate_in_imu)[:, :2]
     # v_foot = v_b + d(R r)/dt = 0 in stance; with the trunk turning slowly d(R r)/dt ≈ R ṙ
     v = sim.truth.com_vel[k] + world_rate
     assert np.median(np.abs(v[stance])) < 0.01
@@ -141,8 +141,8 @@ def test_the_lever_arm_is_the_base_origin_seen_from_a_fixed_imu(
         np.testing.assert_allclose(kin.lever, lever)
 
 
-def test_tftree_cross_is_numpys_bit_for_bit() -> None:
-    from vsfs_cli.align.tftree import cross
+def test_kinematics_cross_is_numpys_bit_for_bit() -> None:
+    from vsfs_cli.align.kinematics import cross
 
     rng = np.random.default_rng(5)
     for sa, sb in (((1000, 3), (1000, 3)), ((3,), (1000, 3)), ((1000, 3), (3,)), ((5, 1, 3), (1, 4, 3))):

@@ -189,18 +189,20 @@ def compute_raw(
     topics = {role: channel.topic for role, channel in raw.channels.items()}
     stage("aligning the channels")
     kinematic = config.detect.detector != "paper"
-    signals = _to_grid(raw, config.channels, robot.ft_sensor_height, kinematic)
+    # The raw channels are needed after aligning only to copy them into the MCAP output. Handed over
+    # (no reference left here), to_grid frees the samples and the TF table as it aligns them: on the
+    # 1-hour robot log 1.8 GB that would otherwise be held through align's peak.
+    raw_warnings, salvage = raw.warnings, raw.salvage
+    kept_raw = raw if keep_raw else None
+    handed_over = [raw]
+    del raw
+    signals = _to_grid(handed_over, config.channels, robot.ft_sensor_height, kinematic)
     if len(signals) == 0:
         raise InputError(
             f"{log}: no samples left after aligning the channels; check the log and --time-source"
         )
-    # The raw channels are needed after aligning only to copy them into the MCAP output; dropping
-    # them here frees about a third of the peak memory (1-hour log: ~0.9 GB) before the core runs.
-    raw_warnings, salvage = raw.warnings, raw.salvage
     if salvage is not None:
         _enough_salvaged(log, signals, config)
-    kept_raw = raw if keep_raw else None
-    del raw
     stage("estimating the slip forces")
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
     sig_warnings = signals.warnings
@@ -481,13 +483,18 @@ def _inspect(log: Path, channels: ChannelParams) -> Inspection:
 
 
 def _to_grid(
-    raw: RawLog, channels: ChannelParams, ft_sensor_height: float = 0.0, kinematics: bool = False
+    handed_over: list[RawLog],
+    channels: ChannelParams,
+    ft_sensor_height: float = 0.0,
+    kinematics: bool = False,
 ) -> Signals:
+    """The raw log (the one item of `handed_over`, taken out: no reference stays here) on the grid."""
     from vsfs_cli.align.grid import to_grid
     from vsfs_cli.model.signals import GRID_PERIOD_NS
 
-    return to_grid(raw, channels.time_source, period_ns=GRID_PERIOD_NS, max_gap_s=channels.max_gap,
-                   channels=channels, ft_sensor_height=ft_sensor_height, kinematics=kinematics)  # fmt: skip
+    return to_grid(handed_over.pop(), channels.time_source, period_ns=GRID_PERIOD_NS,
+                   max_gap_s=channels.max_gap, channels=channels, ft_sensor_height=ft_sensor_height,
+                   kinematics=kinematics)  # fmt: skip
 
 
 def _analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams) -> Analysis:

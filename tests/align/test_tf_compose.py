@@ -1,6 +1,7 @@
 """TfTree's lookups against the per-row composition they replace (tests/align/tftree_reference.py):
-the same poses on odd tables (several clocks, edges out of order, repeated stamps, flipped and
-unnormalized quaternions, a reparented frame, many children), and the table's rows used in place."""
+the same poses, to rounding (the rotations are written out as matrices, in blocks of rows), on odd
+tables (several clocks, edges out of order, repeated stamps, flipped and unnormalized quaternions, a
+reparented frame, many children), and the table's rows used in place."""
 
 from __future__ import annotations
 
@@ -68,9 +69,14 @@ QUERIES = [("odom", "sole_l"), ("base", "sole_l"), ("knee_l", "sole_l"), ("base"
            ("odom", "cam"), ("imu", "sole_l"), ("sole_l", "elbow"), ("hip_l", "hip_l")]  # fmt: skip
 
 
+def _same(got: np.ndarray, want: np.ndarray, what: str = "") -> None:
+    assert got.shape == want.shape, what
+    np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13, err_msg=what)
+
+
 def _stamps() -> np.ndarray:
     """A 1 ms grid reaching past both ends of every edge (the held poses), and a few odd stamps."""
-    grid = np.arange(T0 - 20 * MS, T0 + 820 * MS, MS, dtype=np.int64)
+    grid = np.arange(T0 - 20 * MS, T0 + 820 * MS, MS // 50, dtype=np.int64)  # more rows than a block
     return np.sort(np.concatenate([grid, [T0 + 66 * MS + 1, T0 + 3_200_000 * 7 + 300_000]]))
 
 
@@ -83,12 +89,11 @@ def test_lookups_are_the_per_row_compositions(use_log_time: bool) -> None:
     stamps = _stamps()
     for target, frame in QUERIES:
         for got, want in zip(tree.pose(target, frame, stamps), ref.pose(target, frame, stamps), strict=True):
-            assert got.shape == want.shape
-            np.testing.assert_array_equal(got, want, err_msg=f"{target} <- {frame}")
+            _same(got, want, f"{target} <- {frame}")
     for ancestor, frame in (("base", "sole_l"), ("hip_l", "sole_l"), ("base", "imu"), ("odom", "cam")):
         got, want = tree.pose_below(ancestor, frame, stamps), ref.pose_below(ancestor, frame, stamps)
         for g, w in zip(got, want, strict=True):
-            np.testing.assert_array_equal(g, w, err_msg=f"{ancestor} <- {frame}")
+            _same(g, w, f"{ancestor} <- {frame}")
 
 
 def test_evenly_spaced_edges_are_read_in_place_and_clocks_shared() -> None:
@@ -99,7 +104,7 @@ def test_evenly_spaced_edges_are_read_in_place_and_clocks_shared() -> None:
     stamps = _stamps()
     want = ReferenceTree(regular).pose("odom", "ankle_l", stamps)
     for got, wanted in zip(tree.pose("odom", "ankle_l", stamps), want, strict=True):
-        np.testing.assert_array_equal(got, wanted)
+        _same(got, wanted)
     odd = _odd_table()
     tree = TfTree(odd)
     assert not np.shares_memory(tree.edges["knee_l"].p, odd.translation)  # the late sample: sorted, copied
@@ -124,4 +129,4 @@ def test_many_children_take_the_sorting_path() -> None:
     assert list(tree.edges) == list(ref.edges)
     grid = np.arange(T0 - 5 * MS, T0 + 300 * MS, MS, dtype=np.int64)
     for got, want in zip(tree.pose("link0", "link80", grid), ref.pose("link0", "link80", grid), strict=True):
-        np.testing.assert_array_equal(got, want)
+        _same(got, want)

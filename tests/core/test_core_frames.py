@@ -7,6 +7,7 @@ import pytest
 from core_gait import quat_zyx, rot_zyx
 
 from vsfs_cli.core import frames
+from vsfs_cli.model.rotation import rotate
 from vsfs_cli.model.signals import GRAVITY
 
 
@@ -31,7 +32,7 @@ def test_rotate_matches_the_rotation_matrix() -> None:
     q = np.array([quat_zyx(*a) for a in angles])
     v = rng.normal(size=(20, 3))
     expect = np.array([rot_zyx(*a) @ x for a, x in zip(angles, v, strict=True)])
-    np.testing.assert_allclose(frames.rotate(v, q), expect, atol=1e-12)
+    np.testing.assert_allclose(rotate(q, v), expect, atol=1e-12)
 
 
 def test_missing_or_invalid_orientation_is_world_aligned_with_a_warning() -> None:
@@ -110,7 +111,7 @@ def test_world_acceleration_in_blocks_equals_one_pass() -> None:
     qn = np.zeros_like(q)
     qn[:, 0] = 1.0
     qn[ok] = q[ok] / np.linalg.norm(q[ok], axis=1, keepdims=True)
-    want = frames.rotate(acc, qn)
+    want = rotate(qn, acc)
     want[:, 2] -= GRAVITY
     np.testing.assert_array_equal(a, want)
 

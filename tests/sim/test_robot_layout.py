@@ -12,9 +12,10 @@ from typer.testing import CliRunner
 pytest.importorskip("mujoco")
 
 import vsfs_cli
-from vsfs_cli.align.tftree import TfTree, quat_mul, rotate
+from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.cli.app import app
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.rotation import quat_mul, rotate
 from vsfs_cli.readers import read_log
 from vsfs_cli.sim.logfiles import LOG_FORMATS
 from vsfs_cli.sim.physics import PhysicsSimulation, robot

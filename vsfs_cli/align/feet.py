@@ -19,9 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vsfs_cli.align.tftree import TfTree, rotate
+from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.rotation import rotate
 from vsfs_cli.model.signals import F64, I64, RawLog
 
 CONTACT_MIN_N = 10.0
@@ -59,15 +60,15 @@ def _world(tree: TfTree | None, channels: ChannelParams, frames: list[str]) -> s
 def world_feet(
     stamps: I64,
     feet: Mapping[str, Foot],
-    raw: RawLog,
+    path: str,
     channels: ChannelParams,
     ft_sensor_height: float,
     need_zmp: bool,
-    tree: TfTree | None = None,
+    tree: TfTree | None,
 ) -> WorldFeet:
     """Rotate the wrenches into the world and, if need_zmp, compute the ZMP. InputError naming what
-    is missing (frames, TF, pose topics) when it cannot. `tree`: the log's TF (see `log_tree`)."""
-    tree = tree if tree is not None else log_tree(raw, channels)
+    is missing (frames, TF, pose topics) when it cannot. `tree`: the log's TF (see `log_tree`), and
+    `path` the log's, for messages."""
     warnings: list[str] = []
     if tree is not None and tree.reparented:
         warnings.append(
@@ -82,7 +83,7 @@ def world_feet(
         frame = foot.frame_id
         if tree is not None and frame and frame != world and tree.has(frame):
             looked_up.append(frame)
-            p, q = _pose(tree, world, frame, stamps, raw.path)
+            p, q = _pose(tree, world, frame, stamps, path)
             if need_zmp:  # the ZMP needs the foot's position: the same lookup, kept for it
                 positions[frame] = p
             torque = rotate(q, foot.torque) if foot.torque is not None else None
@@ -99,7 +100,7 @@ def world_feet(
             pos[leg] = (
                 known
                 if known is not None
-                else _position(leg, out[leg], foot_frame[leg], world, tree, stamps, raw.path)
+                else _position(leg, out[leg], foot_frame[leg], world, tree, stamps, path)
             )
         looked_up += [foot_frame[leg] for leg in out if out[leg].position is None]
         zmp, w = _zmp(out, pos, ft_sensor_height)

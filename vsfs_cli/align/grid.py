@@ -8,7 +8,7 @@ remain form contiguous segments. Everything is vectorized (searchsorted + one we
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -49,6 +49,7 @@ class _Cleaned:
     required: _Series
     optional: _Series | None  # None: the channel has no such fields, or none finite
     warnings: tuple[str, ...]
+    gyro: _Series | None = None  # the IMU's angular velocity, when asked for and valid
 
 
 def _ms(ns: float) -> str:
@@ -87,7 +88,7 @@ def _columns(ch: Channel, names: tuple[str, ...]) -> F64:
     return cols
 
 
-def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
+def _clean(role: str, ch: Channel, time_source: TimeSource, gyro: bool = False) -> _Cleaned:
     t = np.asarray(ch.header_ns if time_source == "header" else ch.log_ns, dtype=np.int64)
     missing = [f for f in _REQUIRED[role] if f not in ch.fields]
     if missing:
@@ -130,7 +131,21 @@ def _clean(role: str, ch: Channel, time_source: TimeSource) -> _Cleaned:
             warnings.append(f"{label}: no valid {what} in any sample, ignored")
         elif bad:
             warnings.append(f"{label}: {bad} samples without valid {what}, interpolated from neighbours")
-    return _Cleaned(role, ch.topic, req, opt, tuple(warnings))
+    rates = _gyro(ch, t, warnings) if gyro and role == "imu" else None
+    return _Cleaned(role, ch.topic, req, opt, tuple(warnings), rates)
+
+
+def _gyro(ch: Channel, t: I64, warnings: list[str]) -> _Series | None:
+    """The IMU's angular velocity, sorted, unique, finite; None (with a warning) if it has none valid."""
+    if not all(f in ch.fields for f in _GYRO):
+        return None
+    v = _columns(ch, _GYRO)
+    v = np.where(_absurd(v, _ABSURD_GYRO)[:, None], np.nan, v)
+    gyro, _, _ = _series(t, v)
+    if len(gyro.t) >= 2:
+        return gyro
+    warnings.append(f"imu ({ch.topic}): no valid angular velocity, ignored")
+    return None
 
 
 def _since(t: I64, t0: np.int64) -> F64:
@@ -300,9 +315,16 @@ def _roles_to_align(raw: RawLog, need_zmp: bool) -> list[str]:
     return roles
 
 
-def _cleaned(raw: RawLog, roles: list[str], sources: dict[str, TimeSource]) -> list[_Cleaned]:
-    """Each role's channel cleaned; InputError if one has fewer than 2 usable samples."""
-    cleaned = [_clean(role, raw.channels[role], sources[role]) for role in roles]
+def _cleaned(raw: RawLog, roles: list[str], sources: dict[str, TimeSource], gyro: bool) -> list[_Cleaned]:
+    """Each role's channel cleaned; InputError if one has fewer than 2 usable samples. Each channel in
+    `raw.channels` loses its fields once cleaned (the cleaned copies replace them; stamps, topic and
+    frame stay), so that the caller's samples and the copies are not held together."""
+    cleaned = []
+    for role in roles:
+        ch = raw.channels[role]
+        cleaned.append(_clean(role, ch, sources[role], gyro))
+        raw.channels[role] = replace(ch, fields={})
+        del ch
     for c in cleaned:
         if len(c.required.t) < 2:
             why = "; ".join(c.warnings)
@@ -379,31 +401,43 @@ def to_grid(
     need_zmp = "zmp" not in raw.channels
     roles = _roles_to_align(raw, need_zmp)
     sources = {role: chans.time_source_of(role) if channels else time_source for role in roles}
-    cleaned = _cleaned(raw, roles, sources)
+    # `raw` is taken apart as alignment goes, in a RawLog and a channel dict of its own (the caller's
+    # is left as it was): each channel's fields go once cleaned, the TF table once the tree has its
+    # edges. When the caller has handed `raw` over (engine.compute_raw does), the 1-hour robot log's
+    # 1.8 GB of samples are freed while aligning, not after.
+    raw = replace(raw, channels=dict(raw.channels))
+    cleaned = _cleaned(raw, roles, sources, gyro=kinematics)
     warnings = [*raw.warnings, *(w for c in cleaned for w in c.warnings)]
     warnings += _clock_warnings(raw, cleaned, sources)
 
     grid = _grid(cleaned, period_ns, raw.path, time_source)
     stamps, segments, gap_warnings = _rows_without_gaps(grid, cleaned, round(max_gap_s * 1e9), raw.path)
     warnings += gap_warnings
+    del grid
+    tree = log_tree(raw, chans)
+    raw = replace(raw, transforms=None)
 
     # each channel's cleaned copy is dropped as soon as it is interpolated: on the 1-hour log the
     # copies of the channels done first (~0.4 GB) would otherwise still be held at align's peak
     by_role = {c.role: c for c in cleaned}
     del cleaned
     feet = _feet(by_role, stamps, raw)
-    tree = log_tree(raw, chans)
-    world = world_feet(stamps, feet, raw, chans, ft_sensor_height, need_zmp, tree)
-    warnings += world.warnings
-    zmp = world.zmp if world.zmp is not None else _interp(by_role.pop("zmp").required, stamps)
     imu = by_role.pop("imu")
-    imu_acc = _interp(imu.required, stamps)
     imu_quat = _interp_quat(imu.optional, stamps) if imu.optional is not None else None
-    del imu
     extra: dict[str, object] = {}
-    if kinematics:
-        extra, more = _kinematics(raw, chans, tree, stamps, sources["imu"], ft_sensor_height, feet, imu_quat)
-        warnings += more
+    kin_warnings: list[str] = []
+    if kinematics:  # before the wrenches are turned into the world: it needs them as measured
+        gyro = imu.gyro
+        if gyro is not None:
+            extra["imu_gyro"] = _interp(gyro, stamps)
+        extra_kin, kin_warnings = _kinematics(raw, chans, tree, stamps, ft_sensor_height, feet, imu_quat)
+        extra.update(extra_kin)
+    world = world_feet(stamps, feet, raw.path, chans, ft_sensor_height, need_zmp, tree)
+    del feet, tree
+    warnings += [*world.warnings, *kin_warnings]
+    zmp = world.zmp if world.zmp is not None else _interp(by_role.pop("zmp").required, stamps)
+    imu_acc = _interp(imu.required, stamps)
+    del imu
     return Signals(
         stamp_ns=stamps,
         imu_acc=imu_acc,
@@ -421,31 +455,19 @@ def to_grid(
 
 
 def _kinematics(
-    raw: RawLog, chans: ChannelParams, tree: TfTree | None, stamps: I64, source: TimeSource, d: float,
-    feet: dict[str, Foot], imu_quat: F64 | None,
+    raw: RawLog, chans: ChannelParams, tree: TfTree | None, stamps: I64, d: float, feet: dict[str, Foot],
+    imu_quat: F64 | None,
 ) -> tuple[dict[str, object], list[str]]:  # fmt: skip
-    """Signals fields of the fused detector's inputs: imu_gyro, left/right_in_imu, their rates and
+    """Signals fields of the fused detector's kinematic inputs: left/right_in_imu, their rates and
     `kinematics`; `feet`: the wrenches on the grid as the sensors gave them."""
     from vsfs_cli.align.kinematics import Wrench, foot_kinematics
 
-    out: dict[str, object] = {}
-    warnings: list[str] = []
-    ch = raw.channels["imu"]
-    if all(f in ch.fields for f in _GYRO):
-        t = np.asarray(ch.header_ns if source == "header" else ch.log_ns, dtype=np.int64)
-        v = _columns(ch, _GYRO)
-        v = np.where(_absurd(v, _ABSURD_GYRO)[:, None], np.nan, v)
-        gyro, _, _ = _series(t, v)
-        if len(gyro.t) >= 2:
-            out["imu_gyro"] = _interp(gyro, stamps)
-        else:
-            warnings.append(f"imu ({ch.topic}): no valid angular velocity, ignored")
     if tree is None:
-        return out, ["kinematic evidence not used: the log has no TF (base -> foot transforms)"]
+        return {}, ["kinematic evidence not used: the log has no TF (base -> foot transforms)"]
     wrenches = {leg: Wrench(f.force, f.torque, f.frame_id) for leg, f in feet.items()}
-    kin, more = foot_kinematics(tree, stamps, chans, ch.frame_id, wrenches, imu_quat, d)
-    warnings += more
-    if kin is not None:
-        out.update(left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
-                   right_rate_in_imu=kin.right_rate, kinematics=kin.frames, imu_lever=kin.lever)  # fmt: skip
+    kin, warnings = foot_kinematics(tree, stamps, chans, raw.channels["imu"].frame_id, wrenches, imu_quat, d)
+    if kin is None:
+        return {}, warnings
+    out = dict(left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
+               right_rate_in_imu=kin.right_rate, kinematics=kin.frames, imu_lever=kin.lever)  # fmt: skip
     return out, warnings

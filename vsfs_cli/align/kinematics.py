@@ -23,10 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vsfs_cli.align.tftree import TfTree, cross, quat_mul, rotate
+from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.rotation import conjugate, quat_mul, rotate
 from vsfs_cli.model.signals import F64, I64
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
@@ -150,8 +151,10 @@ def foot_kinematics(
                         "the IMU sits elsewhere")  # fmt: skip
         imu = base
     p_imu, q_imu = tree.pose_below(base, imu, stamps)
-    inv = _conj(q_imu)
+    inv = conjugate(q_imu)
     lever = _lever(tree, base, imu, p_imu[:1], inv[:1])
+    if all(len(tree.edges[c].t) == 1 for c in _edges_between(tree, base, imu)):
+        p_imu, inv = p_imu[:1], inv[:1]  # fixed to the base: one row, broadcast (the same values)
     period = _tf_period(tree, base, [frames["left"], frames["right"], imu])
     step_ns = int(np.median(np.diff(stamps))) if len(stamps) > 1 else 1
     h = max(RATE_ROWS, round(period / step_ns)) if period else RATE_ROWS
@@ -190,8 +193,19 @@ def _lever(tree: TfTree, base: str, imu: str, p_imu: F64, inv: F64) -> F64 | Non
     return lever
 
 
-def _conj(q: F64) -> F64:
-    out: F64 = q * np.array([1.0, -1.0, -1.0, -1.0])
+def cross(a: F64, b: F64) -> F64:
+    """np.cross of (..., 3) vectors, the same operations in the same order (so the same bits), without
+    its generic axis handling: a third of its time on (N, 3) arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    out = np.empty(shape, dtype=np.result_type(a, b))
+    np.multiply(a1, b2, out=out[..., 0])
+    out[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=out[..., 1])
+    out[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=out[..., 2])
+    out[..., 2] -= a1 * b0
     return out
 
 
@@ -221,12 +235,12 @@ def _contact_offset(
     elif wrench.frame and tree.has(wrench.frame) and _below(tree, wrench.frame, base):
         pf, qf = tree.pose_below(base, foot, stamps)
         pw, qw = tree.pose_below(base, wrench.frame, stamps)
-        qfw = quat_mul(_conj(qf), qw)  # the wrench frame in the foot frame
-        offset = rotate(_conj(qf), pw - pf)
+        qfw = quat_mul(conjugate(qf), qw)  # the wrench frame in the foot frame
+        offset = rotate(conjugate(qf), pw - pf)
         f = rotate(qfw, f)
         t = rotate(qfw, t) + cross(offset, f)
     elif imu_quat is not None:  # world-aligned axes, torque about the foot frame's origin
-        to_foot = _conj(quat_mul(imu_quat, q_foot))
+        to_foot = conjugate(quat_mul(imu_quat, q_foot))
         f, t = rotate(to_foot, f), rotate(to_foot, t)
     else:
         return below

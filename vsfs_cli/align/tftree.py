@@ -13,9 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from vsfs_cli.errors import InputError
+from vsfs_cli.model.rotation import conjugate, quat_mul, rotate
 from vsfs_cli.model.signals import F64, I32, I64, Transforms
 
 _PASSES_MAX = 64  # children up to which each child's rows are found by one pass over the table
+_ROWS = 32768  # stamps per block of a lookup
 
 
 @dataclass(frozen=True)
@@ -25,46 +27,6 @@ class _Edge:
     p: F64  # (n, 3)
     q: F64  # (n, 4), unit, signs continuous
     clock: int  # edges sampled at the same stamps share a clock: their weights are found once a lookup
-
-
-def quat_mul(a: F64, b: F64) -> F64:
-    """Hamilton product of (N, 4) w, x, y, z quaternions."""
-    w1, x1, y1, z1 = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    w2, x2, y2, z2 = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
-    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
-    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
-    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
-    return np.stack([w, x, y, z], axis=-1)
-
-
-def rotate(q: F64, v: F64) -> F64:
-    """R(q) v for (N, 4) unit quaternions and (N, 3) vectors."""
-    u, w = q[..., 1:], q[..., :1]
-    t = 2.0 * cross(u, v)
-    out: F64 = np.asarray(v + w * t + cross(u, t), dtype=np.float64)
-    return out
-
-
-def cross(a: F64, b: F64) -> F64:
-    """np.cross of (..., 3) vectors, the same operations in the same order (so the same bits), without
-    its generic axis handling: a third of its time on (N, 3) arrays."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    shape = np.broadcast_shapes(a.shape, b.shape)
-    out = np.empty(shape, dtype=np.result_type(a, b))
-    np.multiply(a1, b2, out=out[..., 0])
-    out[..., 0] -= a2 * b1
-    np.multiply(a2, b0, out=out[..., 1])
-    out[..., 1] -= a0 * b2
-    np.multiply(a0, b1, out=out[..., 2])
-    out[..., 2] -= a1 * b0
-    return out
-
-
-def _conj(q: F64) -> F64:
-    conj: F64 = q * np.array([1.0, -1.0, -1.0, -1.0])
-    return conj
 
 
 class TfTree:
@@ -142,22 +104,33 @@ class TfTree:
         span = (e.t[j] - e.t[i]).astype(np.float64)
         w = np.divide((stamps - e.t[i]).astype(np.float64), span, out=np.zeros(len(stamps)), where=span > 0)
         w = np.clip(w, 0.0, 1.0)[:, None]
-        self._weights = {e.clock: (stamps, i, j, w)}  # one stamps array at a time: 3 columns held
+        self._weights = {e.clock: (stamps, i, j, w)}  # one block of stamps at a time
         return i, j, w
 
     def _compose(self, children: Sequence[str], stamps: I64) -> tuple[F64, F64]:
-        """The pose of the first child's frame in the last child's parent: T = T_edge · T from the
-        frame upwards. Static edges stay single rows (numpy broadcasts them: the same values as
-        repeated rows), and the first edge is taken as is (T_edge · identity)."""
+        """The pose of the first child's frame in the last child's parent, (N, 3), (N, 4), composed in
+        blocks of rows: the temporaries of every edge stay a block's size (3.6 M rows on the 1-hour
+        log: each whole-column one would be 0.1 GB)."""
         n = len(stamps)
+        if all(len(self.edges[c].t) == 1 for c in children):
+            p, q = self._compose_rows(children, stamps[:1])  # constant: one row, repeated
+            return np.repeat(p, n, axis=0), np.repeat(q, n, axis=0)
+        p, q = np.empty((n, 3)), np.empty((n, 4))
+        for start in range(0, n, _ROWS):
+            rows = slice(start, start + _ROWS)
+            p[rows], q[rows] = self._compose_rows(children, stamps[rows])
+        return p, q
+
+    def _compose_rows(self, children: Sequence[str], stamps: I64) -> tuple[F64, F64]:
+        """T = T_edge · T from the frame upwards, at `stamps` (one array for every edge: the edges on
+        one clock share its weights). Static edges stay single rows (broadcast: the same values as
+        repeated rows); the first edge is taken as is (T_edge · identity)."""
         if not children:
-            return np.zeros((n, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+            return np.zeros((len(stamps), 3)), np.tile([1.0, 0.0, 0.0, 0.0], (len(stamps), 1))
         p, q = self._edge_at(children[0], stamps)
         for child in children[1:]:
             pe, qe = self._edge_at(child, stamps)
             p, q = rotate(qe, p) + pe, quat_mul(qe, q)
-        if len(p) != n:  # every edge static
-            p, q = np.repeat(p, n, axis=0), np.repeat(q, n, axis=0)
         return p, q
 
     def _in_root(self, frame: str, stamps: I64) -> tuple[F64, F64]:
@@ -213,7 +186,7 @@ class TfTree:
         if target == self.root(frame):
             return pf, qf
         pt, qt = self._in_root(target, stamps)
-        inv = _conj(qt)
+        inv = conjugate(qt)
         return rotate(inv, pf - pt), quat_mul(inv, qf)
 
 

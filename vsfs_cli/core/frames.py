@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from vsfs_cli.model.rotation import BLOCK, rotate
 from vsfs_cli.model.signals import F64, GRAVITY, Bool
 
 NO_ORIENTATION = "no orientation: IMU frame taken as world-aligned"
 # Rows per pass of the per-row formulas: a block's dozens of temporaries stay in cache (the same
 # arithmetic row by row, so the same values; ~2.5x faster than whole-column passes at 300k rows)
-_BLOCK = 8192
+_BLOCK = BLOCK
 
 
 def valid_quaternions(quat: F64) -> Bool:
@@ -17,25 +18,6 @@ def valid_quaternions(quat: F64) -> Bool:
     norm2: F64 = np.einsum("ij,ij->i", quat, quat)
     ok: Bool = np.isfinite(norm2) & (norm2 > 1e-12)
     return ok
-
-
-def rotate(vec: F64, quat: F64) -> F64:
-    """Rotate rows of vec (N, 3) by unit quaternions (N, 4) w, x, y, z: v' = R(q) v. -> (N, 3).
-    In blocks of rows: the dozen temporaries of a block stay small on an hour's grid."""
-    out = np.empty_like(vec, dtype=float)
-    for start in range(0, len(vec), _BLOCK):
-        rows = slice(start, start + _BLOCK)
-        _rotate_rows(vec[rows], quat[rows], out[rows])
-    return out
-
-
-def _rotate_rows(vec: F64, quat: F64, out: F64) -> None:
-    w, x, y, z = (np.ascontiguousarray(quat[:, i]) for i in range(4))
-    vx, vy, vz = (np.ascontiguousarray(vec[:, i]) for i in range(3))
-    # R(q) = I + 2w[u]× + 2[u]×², u = (x, y, z), written out row by row
-    out[:, 0] = (1 - 2 * (y * y + z * z)) * vx + 2 * (x * y - w * z) * vy + 2 * (x * z + w * y) * vz
-    out[:, 1] = 2 * (x * y + w * z) * vx + (1 - 2 * (x * x + z * z)) * vy + 2 * (y * z - w * x) * vz
-    out[:, 2] = 2 * (x * z - w * y) * vx + 2 * (y * z + w * x) * vy + (1 - 2 * (x * x + y * y)) * vz
 
 
 def world_acceleration(imu_acc: F64, imu_quat: F64 | None, g: float = GRAVITY) -> tuple[F64, tuple[str, ...]]:
@@ -55,7 +37,7 @@ def world_acceleration(imu_acc: F64, imu_quat: F64 | None, g: float = GRAVITY) -
         a = np.empty_like(f)
         for start in range(0, len(q), _BLOCK):
             rows = slice(start, start + _BLOCK)
-            a[rows] = rotate(f[rows], _unit(q[rows], ok[rows]))
+            a[rows] = rotate(_unit(q[rows], ok[rows]), f[rows])
         bad = int(np.count_nonzero(~ok))
         if bad == len(q) and bad:
             warnings.append(f"{NO_ORIENTATION} (all {bad} quaternions zero or NaN)")

@@ -18,7 +18,6 @@ from typing import Literal
 
 import numpy as np
 
-from vsfs_cli.core.frames import rotate
 from vsfs_cli.core.friction import LOADED_SHARE, foot_friction, stance_steps, traction_ratio
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity
 from vsfs_cli.core.runs import runs, schmitt
@@ -30,6 +29,7 @@ from vsfs_cli.core.score import (
     vsfs_odds,
 )
 from vsfs_cli.model.params import DetectParams
+from vsfs_cli.model.rotation import rotate
 from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals, SlipEvent, Step
 
 # The slip label's own definition (physically: what counts as a slip), not a tuned threshold.
@@ -169,7 +169,7 @@ def _velocities(
         gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
         acc, shift = acc_w[a:b], np.zeros(3)
         if lever is not None and gyro is not None and b - a > 1:
-            acc, shift = acc + rotate(_lever_acceleration(gyro, lever, T), quat), lever
+            acc, shift = acc + rotate(quat, _lever_acceleration(gyro, lever, T)), lever
         feet = ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
         u = np.empty((b - a, 2, 3))
         for j, (r, rr) in enumerate(feet):

@@ -26,7 +26,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from vsfs_cli.core.frames import rotate
+from vsfs_cli.model.rotation import rotate
 from vsfs_cli.model.signals import F64, Bool
 
 _ROWS_BLOCK = 65536  # rows per block of the per-row interpolation (`_rows`)
@@ -100,13 +100,13 @@ def _relative_rows(quat: F64, gyro: F64 | None, r: F64, r_rate: F64 | None, T: f
     rate = _central_rate(r, T, rate_rows) if r_rate is None else r_rate
     if gyro is None:
         out: F64 = (
-            _central_rate(rotate(r, quat), T, rate_rows)
-            + rotate(rate, quat)
-            - rotate(_central_rate(r, T, rate_rows), quat)
+            _central_rate(rotate(quat, r), T, rate_rows)
+            + rotate(quat, rate)
+            - rotate(quat, _central_rate(r, T, rate_rows))
         )
         return out
-    turn = _moving_mean(rotate(np.cross(gyro, r), quat), rate_rows)
-    turn += rotate(rate, quat)
+    turn = _moving_mean(rotate(quat, np.cross(gyro, r)), rate_rows)
+    turn += rotate(quat, rate)
     return turn
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from vsfs_cli.align.tftree import quat_mul, rotate
+from vsfs_cli.model.rotation import quat_mul, rotate
 from vsfs_cli.model.signals import F64, Channel, Transforms
 from vsfs_cli.sim.clocks import sample_clock, truth_at
 from vsfs_cli.sim.gait import GaitSpec, Leg, Truth

@@ -1,0 +1,60 @@
+"""Rotations as unit quaternions w, x, y, z, vectorized over rows: the one set that align (TF lookups),
+core (IMU frame to world) and sim use. A pose (p, q) maps child coordinates to parent: x_p = R(q) x_c + p.
+
+Rows go in blocks of BLOCK: the dozen temporaries of a block stay in cache, and small on an hour's grid
+(3.6 M rows: whole-column temporaries would be 0.1 GB each). Either argument may be a single row, (1, 3)
+or (1, 4), broadcast over the other's rows (the same values as repeated rows).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vsfs_cli.model.signals import F64
+
+BLOCK = 8192
+_CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def rotate(q: F64, v: F64) -> F64:
+    """R(q) v for unit quaternions q (N, 4) and vectors v (N, 3). -> (N, 3)"""
+    n = max(len(q), len(v))
+    out = np.empty((n, 3))
+    for start in range(0, n, BLOCK):
+        rows = slice(start, start + BLOCK)
+        _rotate_rows(q[rows] if len(q) > 1 else q, v[rows] if len(v) > 1 else v, out[rows])
+    return out
+
+
+def _rotate_rows(quat: F64, vec: F64, out: F64) -> None:
+    w, x, y, z = (np.ascontiguousarray(quat[:, i]) for i in range(4))
+    vx, vy, vz = (np.ascontiguousarray(vec[:, i]) for i in range(3))
+    # R(q) = I + 2w[u]× + 2[u]×², u = (x, y, z), written out row by row
+    out[:, 0] = (1 - 2 * (y * y + z * z)) * vx + 2 * (x * y - w * z) * vy + 2 * (x * z + w * y) * vz
+    out[:, 1] = 2 * (x * y + w * z) * vx + (1 - 2 * (x * x + z * z)) * vy + 2 * (y * z - w * x) * vz
+    out[:, 2] = 2 * (x * z - w * y) * vx + 2 * (y * z + w * x) * vy + (1 - 2 * (x * x + y * y)) * vz
+
+
+def quat_mul(a: F64, b: F64) -> F64:
+    """Hamilton product a b of quaternions (N, 4): the rotation b, then a. -> (N, 4)"""
+    n = max(len(a), len(b))
+    out = np.empty((n, 4))
+    for start in range(0, n, BLOCK):
+        rows = slice(start, start + BLOCK)
+        _mul_rows(a[rows] if len(a) > 1 else a, b[rows] if len(b) > 1 else b, out[rows])
+    return out
+
+
+def _mul_rows(a: F64, b: F64, out: F64) -> None:
+    w1, x1, y1, z1 = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
+    w2, x2, y2, z2 = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    out[:, 0] = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    out[:, 1] = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    out[:, 2] = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    out[:, 3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+
+
+def conjugate(q: F64) -> F64:
+    """q* (N, 4): the inverse rotation of a unit quaternion."""
+    out: F64 = q * _CONJUGATE
+    return out
