@@ -16,18 +16,21 @@ MS = 1_000_000
 T0 = 10**18
 
 
-def _random_quats(rng: np.random.Generator, n: int, wobble: float) -> np.ndarray:
-    """Slowly turning quaternions, some rows sign-flipped and scaled (both mean the same rotation)."""
+def _random_quats(rng: np.random.Generator, n: int, wobble: float, unit: bool = False) -> np.ndarray:
+    """Slowly turning quaternions; unless unit, some rows sign-flipped and scaled (the same rotation)."""
     axis = rng.normal(size=3)
     angle = np.cumsum(rng.normal(0, wobble, n)) + rng.normal()
     q = np.column_stack([np.cos(angle / 2), np.outer(np.sin(angle / 2), axis / np.linalg.norm(axis))])
+    if unit:
+        return q
     q[rng.random(n) < 0.2] *= -1.0
     return q * rng.uniform(0.5, 2.0, (n, 1))
 
 
 def _odd_table(seed: int = 0, odd: bool = True) -> Transforms:
     """Messages of a 'robot': odom -> base, a leg and an arm on one clock (500 Hz, one message each)
-    after the static mounts. odd: also a foot on its own offset clock, an arm missing from some
+    after the static mounts; not odd: unit quaternions, continuous. odd: their signs flipped and norms
+    off, and also a foot on its own offset clock, an arm missing from some
     messages, one message repeated, one late, one frame that changes parent."""
     rng = np.random.default_rng(seed)
     rows: list[tuple[str, str, int, tuple[float, ...], tuple[float, ...], bool]] = []
@@ -37,7 +40,7 @@ def _odd_table(seed: int = 0, odd: bool = True) -> Transforms:
 
     for parent, child in (("base", "hip_l"), ("knee_l", "ankle_l"), ("foot_l", "sole_l"), ("base", "imu")):
         edge(parent, child, 0, _random_quats(rng, 1, 0.0)[0], static=True)
-    joint = {c: _random_quats(rng, 400, 0.05) for c in ("base", "knee_l", "elbow")}
+    joint = {c: _random_quats(rng, 400, 0.05, unit=not odd) for c in ("base", "knee_l", "elbow")}
     foot = _random_quats(rng, 250, 0.08)
     k_foot = 0
     for k in range(400):
@@ -99,7 +102,9 @@ def test_lookups_are_the_per_row_compositions(use_log_time: bool) -> None:
 def test_evenly_spaced_edges_are_read_in_place_and_clocks_shared() -> None:
     regular = _odd_table(odd=False)  # every message holds the same edges at the same places
     tree = TfTree(regular)
-    assert all(np.shares_memory(tree.edges[c].p, regular.translation) for c in ("base", "knee_l", "elbow"))
+    for c in ("base", "knee_l", "elbow"):
+        assert np.shares_memory(tree.edges[c].p, regular.translation)
+        assert np.shares_memory(tree.edges[c].q, regular.rotation)  # unit and continuous: as logged
     assert tree.edges["base"].clock == tree.edges["knee_l"].clock == tree.edges["elbow"].clock
     stamps = _stamps()
     want = ReferenceTree(regular).pose("odom", "ankle_l", stamps)
@@ -109,6 +114,7 @@ def test_evenly_spaced_edges_are_read_in_place_and_clocks_shared() -> None:
     tree = TfTree(odd)
     assert not np.shares_memory(tree.edges["knee_l"].p, odd.translation)  # the late sample: sorted, copied
     assert not np.shares_memory(tree.edges["elbow"].p, odd.translation)  # missing from some messages
+    assert not np.shares_memory(tree.edges["base"].q, odd.rotation)  # normalized, signs made continuous
     clocks = {c: tree.edges[c].clock for c in ("base", "knee_l", "elbow", "foot_l")}
     assert len(set(clocks.values())) == 4, clocks  # an extra sample, missing ones, its own rate
 

@@ -26,6 +26,7 @@ _REQUIRED = {**REQUIRED_FIELDS, "left_pose": POSE_FIELDS, "right_pose": POSE_FIE
 _OPTIONAL = OPTIONAL_FIELDS
 _GYRO = GYRO_FIELDS  # the IMU's angular velocity, rad/s: optional, for the fused detector
 _ABSURD_GYRO = 1e3  # rad/s
+_NO_STAMPS = np.zeros(0, dtype=np.int64)
 # Magnitudes no sensor of a walking robot reports (a 100-tonne foot force, 10 000 g, a ZMP 100 km away):
 # such samples are glitches, bit flips or unit mix-ups, treated like NaN (missing) with a warning.
 # Below these limits values are trusted; a whole channel beyond them leaves no usable samples.
@@ -410,6 +411,11 @@ def to_grid(
     warnings = [*raw.warnings, *(w for c in cleaned for w in c.warnings)]
     warnings += _clock_warnings(raw, cleaned, sources)
 
+    # past the clock checks a channel is its topic and frame: its stamps go too (those of the time
+    # source in use stay, in the cleaned series, until interpolated)
+    raw.channels.update(
+        {r: replace(ch, header_ns=_NO_STAMPS, log_ns=_NO_STAMPS) for r, ch in raw.channels.items()}
+    )
     grid = _grid(cleaned, period_ns, raw.path, time_source)
     stamps, segments, gap_warnings = _rows_without_gaps(grid, cleaned, round(max_gap_s * 1e9), raw.path)
     warnings += gap_warnings
@@ -423,21 +429,20 @@ def to_grid(
     del cleaned
     feet = _feet(by_role, stamps, raw)
     imu = by_role.pop("imu")
+    imu_acc = _interp(imu.required, stamps)
     imu_quat = _interp_quat(imu.optional, stamps) if imu.optional is not None else None
     extra: dict[str, object] = {}
+    if kinematics and imu.gyro is not None:
+        extra["imu_gyro"] = _interp(imu.gyro, stamps)
+    del imu
     kin_warnings: list[str] = []
     if kinematics:  # before the wrenches are turned into the world: it needs them as measured
-        gyro = imu.gyro
-        if gyro is not None:
-            extra["imu_gyro"] = _interp(gyro, stamps)
         extra_kin, kin_warnings = _kinematics(raw, chans, tree, stamps, ft_sensor_height, feet, imu_quat)
         extra.update(extra_kin)
     world = world_feet(stamps, feet, raw.path, chans, ft_sensor_height, need_zmp, tree)
     del feet, tree
     warnings += [*world.warnings, *kin_warnings]
     zmp = world.zmp if world.zmp is not None else _interp(by_role.pop("zmp").required, stamps)
-    imu_acc = _interp(imu.required, stamps)
-    del imu
     return Signals(
         stamp_ns=stamps,
         imu_acc=imu_acc,

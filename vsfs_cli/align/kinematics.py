@@ -35,6 +35,7 @@ TF_HOLD_WARN_NS = 50_000_000
 RATE_ROWS = 5  # foot velocities by central differences over at least ±5 rows (10 ms)
 CONTACT_MIN_N = 10.0  # N of F_z: below it the centre of pressure is noise
 MAX_COP_M = 0.3  # a centre of pressure farther than this from the foot frame is noise too
+_RATE_BLOCK = 32768  # rows per block of the contact-point rates
 COARSE_TF_NS = 12_000_000  # TF slower than ~80 Hz: the contact-point velocity is smoothed over its period
 
 
@@ -261,9 +262,11 @@ def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]
     r = p + rotate(q, c)
     if n < 2:
         return r, np.zeros_like(r)
-    idx = np.arange(n)
-    hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
-    ahead = p[hi] + rotate(q[hi], c)
-    behind = p[lo] + rotate(q[lo], c)
-    rate: F64 = (ahead - behind) / ((hi - lo)[:, None] * T)
+    rate = np.empty_like(r)
+    for start in range(0, n, _RATE_BLOCK):  # in blocks: the rows gathered ahead and behind stay small
+        idx = np.arange(start, min(start + _RATE_BLOCK, n))
+        hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
+        ahead = p[hi] + rotate(q[hi], c[idx])
+        behind = p[lo] + rotate(q[lo], c[idx])
+        rate[idx] = (ahead - behind) / ((hi - lo)[:, None] * T)
     return r, rate

@@ -18,6 +18,7 @@ from vsfs_cli.model.signals import F64, I32, I64, Transforms
 
 _PASSES_MAX = 64  # children up to which each child's rows are found by one pass over the table
 _ROWS = 32768  # stamps per block of a lookup
+UNIT_TOLERANCE = 1e-12  # |q|² within this of 1: a logged quaternion used as it is
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,7 @@ class _Edge:
     parent: str
     t: I64  # (n,) sorted, unique
     p: F64  # (n, 3)
-    q: F64  # (n, 4), unit, signs continuous
+    q: F64  # (n, 4), unit (to UNIT_TOLERANCE), signs continuous
     clock: int  # edges sampled at the same stamps share a clock: their weights are found once a lookup
 
 
@@ -33,7 +34,8 @@ class TfTree:
     """Frames and their parents from a Transforms table; `pose(target, frame, stamps)` looks up.
 
     The edges are views of the table's rows where a log gives each edge at evenly spaced rows (every TF
-    message with one layout): on the 1-hour robot log, copies would add 0.8 GB while the table lives."""
+    message with one layout) and its quaternions unit with continuous signs: on the 1-hour robot log,
+    copies would add 0.8 GB while the table lives."""
 
     def __init__(self, tf: Transforms, use_log_time: bool = False) -> None:
         stamps = tf.log_ns if use_log_time else tf.stamp_ns
@@ -61,13 +63,8 @@ class TfTree:
             clock = next((k for k, c in enumerate(clocks) if np.array_equal(c, t)), len(clocks))
             if clock == len(clocks):
                 clocks.append(t)
-            q = tf.rotation[sel]
-            q = q / np.linalg.norm(q, axis=1, keepdims=True)
-            flips = np.concatenate(
-                ([1.0], np.cumprod(np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1, 1)))
-            )
             self.edges[child] = _Edge(tf.frames[parent], clocks[clock], tf.translation[sel],
-                                      q * flips[:, None], clock)  # fmt: skip
+                                      _continuous_unit(tf.rotation[sel]), clock)  # fmt: skip
 
     def has(self, frame: str) -> bool:
         return frame in self.edges or any(e.parent == frame for e in self.edges.values())
@@ -207,6 +204,21 @@ def _rows_by_child(child: I32) -> list[tuple[int, slice | I64]]:
         even = len(rows) < 2 or bool((np.diff(rows) == step).all())
         out.append((int(child[rows[0]]), slice(int(rows[0]), int(rows[-1]) + 1, step) if even else rows))
     return out
+
+
+def _continuous_unit(q: F64) -> F64:
+    """Unit quaternions with signs flipped where needed so that neighbours have a non-negative dot
+    product (what nlerp needs): `q` itself (a view of the table, no copy) when it is so already, to
+    UNIT_TOLERANCE (a lookup normalizes what it blends anyway), else a normalized copy."""
+    dots = np.einsum("ij,ij->i", q[1:], q[:-1])
+    if len(q) and bool((dots >= 0).all()):
+        norm2 = np.einsum("ij,ij->i", q, q)
+        if float(np.abs(norm2 - 1.0).max()) <= UNIT_TOLERANCE:
+            return q
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    flips = np.concatenate(([1.0], np.cumprod(np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1, 1))))
+    unit: F64 = q * flips[:, None]
+    return unit
 
 
 def _indices(rows: slice | I64, n: int) -> I64:
