@@ -66,7 +66,8 @@ def world_feet(
     need_zmp: bool,
     tree: TfTree | None,
 ) -> WorldFeet:
-    """Rotate the wrenches into the world and, if need_zmp, compute the ZMP. InputError naming what
+    """Rotate the wrenches into the world (in place: `feet`' arrays are the world's afterwards, the
+    sensor's frame is not held beside them) and, if need_zmp, compute the ZMP. InputError naming what
     is missing (frames, TF, pose topics) when it cannot. `tree`: the log's TF (see `log_tree`), and
     `path` the log's, for messages."""
     warnings: list[str] = []
@@ -86,8 +87,8 @@ def world_feet(
             p, q = _pose(tree, world, frame, stamps, path)
             if need_zmp:  # the ZMP needs the foot's position: the same lookup, kept for it
                 positions[frame] = p
-            torque = rotate(q, foot.torque) if foot.torque is not None else None
-            foot = Foot(rotate(q, foot.force), torque, frame, foot.position)
+            torque = rotate(q, foot.torque, out=foot.torque) if foot.torque is not None else None
+            foot = Foot(rotate(q, foot.force, out=foot.force), torque, frame, foot.position)
         elif frame not in WORLD_NAMES and frame != world:
             warnings.append(f"{leg} wrench is in frame {frame!r}, which the log's TF does not hold: taken as "
                             "world-aligned; log /tf or /tf_static with that frame")  # fmt: skip

@@ -16,10 +16,11 @@ BLOCK = 8192
 _CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])
 
 
-def rotate(q: F64, v: F64) -> F64:
-    """R(q) v for unit quaternions q (N, 4) and vectors v (N, 3). -> (N, 3)"""
+def rotate(q: F64, v: F64, out: F64 | None = None) -> F64:
+    """R(q) v for unit quaternions q (N, 4) and vectors v (N, 3). -> (N, 3), in `out` if given (it may
+    be v itself: each block is read before it is written)."""
     n = max(len(q), len(v))
-    out = np.empty((n, 3))
+    out = np.empty((n, 3)) if out is None else out
     for start in range(0, n, BLOCK):
         rows = slice(start, start + BLOCK)
         _rotate_rows(q[rows] if len(q) > 1 else q, v[rows] if len(v) > 1 else v, out[rows])
@@ -28,7 +29,7 @@ def rotate(q: F64, v: F64) -> F64:
 
 def _rotate_rows(quat: F64, vec: F64, out: F64) -> None:
     w, x, y, z = (np.ascontiguousarray(quat[:, i]) for i in range(4))
-    vx, vy, vz = (np.ascontiguousarray(vec[:, i]) for i in range(3))
+    vx, vy, vz = (np.array(vec[:, i]) for i in range(3))  # copies: `out` may be `vec`
     # R(q) = I + 2w[u]× + 2[u]×², u = (x, y, z), written out row by row
     out[:, 0] = (1 - 2 * (y * y + z * z)) * vx + 2 * (x * y - w * z) * vy + 2 * (x * z + w * y) * vz
     out[:, 1] = 2 * (x * y + w * z) * vx + (1 - 2 * (x * x + z * z)) * vy + 2 * (y * z - w * x) * vz
