@@ -136,23 +136,3 @@ def test_many_children_take_the_sorting_path() -> None:
     grid = np.arange(T0 - 5 * MS, T0 + 300 * MS, MS, dtype=np.int64)
     for got, want in zip(tree.pose("link0", "link80", grid), ref.pose("link0", "link80", grid), strict=True):
         _same(got, want)
-
-
-def test_a_kept_pose_is_continued_to_the_same_values() -> None:
-    """kinematics keeps base <- foot; the foot's world pose continues from it, bit for bit."""
-    tf = _odd_table()
-    tree, ref = TfTree(tf), ReferenceTree(tf)
-    stamps = _stamps()
-    below = tree.pose_below("base", "sole_l", stamps, keep=True)
-    continued = tree.pose("odom", "sole_l", stamps)
-    again = tree.pose("odom", "sole_l", stamps)  # nothing kept now: composed from the foot
-    for got, want in zip(below, ref.pose_below("base", "sole_l", stamps), strict=True):
-        _same(got, want)
-    for got, composed, want in zip(continued, again, ref.pose("odom", "sole_l", stamps), strict=True):
-        np.testing.assert_array_equal(got, composed)
-        _same(got, want)
-    tree.pose_below("base", "sole_l", stamps[:-1], keep=True)  # kept at other stamps: not used
-    for got, want in zip(
-        tree.pose("odom", "sole_l", stamps), ref.pose("odom", "sole_l", stamps), strict=True
-    ):
-        _same(got, want)

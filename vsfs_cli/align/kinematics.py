@@ -161,7 +161,7 @@ def foot_kinematics(
     h = max(RATE_ROWS, round(period / step_ns)) if period else RATE_ROWS
     points, rates = {}, {}
     for leg in ("left", "right"):
-        p, q = tree.pose_below(base, frames[leg], stamps, keep=True)  # the world pose continues from it
+        p, q = tree.pose_below(base, frames[leg], stamps)
         p, q = rotate(inv, p - p_imu), quat_mul(inv, q)  # the foot frame in the IMU frame
         w = wrenches[leg]
         cop = _contact_offset(tree, base, frames[leg], w, q, imu_quat, ft_sensor_height, stamps)

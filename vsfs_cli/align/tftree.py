@@ -42,7 +42,6 @@ class TfTree:
         self.edges: dict[str, _Edge] = {}
         self.reparented: list[str] = []
         self._weights: dict[int, tuple[I64, I64, I64, F64]] = {}  # clock -> stamps looked up, i, j, w
-        self._kept: dict[tuple[str, str], tuple[I64, F64, F64]] = {}  # see pose_below(keep=True)
         clocks: list[I64] = []
         for child_id, rows in _rows_by_child(tf.child):
             child = tf.frames[child_id]
@@ -105,46 +104,34 @@ class TfTree:
         self._weights = {e.clock: (stamps, i, j, w)}  # one block of stamps at a time
         return i, j, w
 
-    def _compose(
-        self, children: Sequence[str], stamps: I64, start: tuple[F64, F64] | None = None
-    ) -> tuple[F64, F64]:
+    def _compose(self, children: Sequence[str], stamps: I64) -> tuple[F64, F64]:
         """The pose of the first child's frame in the last child's parent, (N, 3), (N, 4), composed in
         blocks of rows: the temporaries of every edge stay a block's size (3.6 M rows on the 1-hour
-        log: each whole-column one would be 0.1 GB). `start`: the pose of the frame the composition
-        starts from, in the first child's frame (else the identity)."""
+        log: each whole-column one would be 0.1 GB)."""
         n = len(stamps)
-        if start is None and all(len(self.edges[c].t) == 1 for c in children):
-            p, q = self._compose_rows(children, stamps[:1], None)  # constant: one row, repeated
+        if all(len(self.edges[c].t) == 1 for c in children):
+            p, q = self._compose_rows(children, stamps[:1])  # constant: one row, repeated
             return np.repeat(p, n, axis=0), np.repeat(q, n, axis=0)
         p, q = np.empty((n, 3)), np.empty((n, 4))
-        for first in range(0, n, _ROWS):
-            rows = slice(first, first + _ROWS)
-            p[rows], q[rows] = self._compose_rows(
-                children, stamps[rows], None if start is None else (start[0][rows], start[1][rows])
-            )
+        for start in range(0, n, _ROWS):
+            rows = slice(start, start + _ROWS)
+            p[rows], q[rows] = self._compose_rows(children, stamps[rows])
         return p, q
 
-    def _compose_rows(
-        self, children: Sequence[str], stamps: I64, start: tuple[F64, F64] | None
-    ) -> tuple[F64, F64]:
+    def _compose_rows(self, children: Sequence[str], stamps: I64) -> tuple[F64, F64]:
         """T = T_edge · T from the frame upwards, at `stamps` (one array for every edge: the edges on
         one clock share its weights). Static edges stay single rows (broadcast: the same values as
-        repeated rows); without a start the first edge is taken as is (T_edge · identity)."""
-        if start is None and not children:
+        repeated rows); the first edge is taken as is (T_edge · identity)."""
+        if not children:
             return np.zeros((len(stamps), 3)), np.tile([1.0, 0.0, 0.0, 0.0], (len(stamps), 1))
-        p, q = start if start is not None else self._edge_at(children[0], stamps)
-        for child in children if start is not None else children[1:]:
+        p, q = self._edge_at(children[0], stamps)
+        for child in children[1:]:
             pe, qe = self._edge_at(child, stamps)
             p, q = rotate(qe, p) + pe, quat_mul(qe, q)
         return p, q
 
     def _in_root(self, frame: str, stamps: I64) -> tuple[F64, F64]:
-        chain = self.chain(frame)
-        for k, ancestor in enumerate(chain[1:-1], start=1):  # a pose kept on the way: continued from
-            kept = self._kept.pop((ancestor, frame), None)
-            if kept is not None and kept[0] is stamps:
-                return self._compose(chain[k:-1], stamps, kept[1:])
-        return self._compose(chain[:-1], stamps)
+        return self._compose(self.chain(frame)[:-1], stamps)
 
     def held(self, frames: Sequence[str], stamps: I64, slack_ns: int) -> list[str]:
         """Dynamic edges on the chains of `frames` that the stamps outrun by more than slack_ns (or two
@@ -171,22 +158,17 @@ class TfTree:
         """The frames above `frame`, nearest first ([] for a root or an unknown frame)."""
         return self.chain(frame)[1:] if self.has(frame) else []
 
-    def pose_below(self, ancestor: str, frame: str, stamps: I64, keep: bool = False) -> tuple[F64, F64]:
+    def pose_below(self, ancestor: str, frame: str, stamps: I64) -> tuple[F64, F64]:
         """Pose of `frame` in `ancestor`, composed only from the edges between them (never an edge
         above `ancestor`, e.g. the robot's own odom -> base_link estimate). (N, 3), (N, 4).
-        InputError if `ancestor` is not above `frame`. keep: the next `pose` of `frame` at the same
-        stamps continues from this one instead of composing these edges again (the same values):
-        the kinematics' base -> foot, then the foot in the world (align.feet)."""
+        InputError if `ancestor` is not above `frame`."""
         if frame == ancestor:
             n = len(stamps)
             return np.zeros((n, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
         chain = self.chain(frame)
         if ancestor not in chain:
             raise InputError(f"frame {ancestor!r} is not above {frame!r} in the log's TF")
-        p, q = self._compose(chain[: chain.index(ancestor)], stamps)
-        if keep:
-            self._kept[(ancestor, frame)] = (stamps, p, q)
-        return p, q
+        return self._compose(chain[: chain.index(ancestor)], stamps)
 
     def pose(self, target: str, frame: str, stamps: I64) -> tuple[F64, F64]:
         """Pose of `frame` in `target` at each stamp: position (N, 3), rotation (N, 4).
