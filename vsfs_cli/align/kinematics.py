@@ -227,9 +227,8 @@ def _contact_offset(
     into the foot frame through TF (a sensor frame) or, given in the world, through the IMU's
     orientation and the kinematics (never through odom)."""
     n = len(stamps)
-    below = np.tile([0.0, 0.0, -d], (n, 1))
     if wrench.torque is None:
-        return below
+        return np.tile([0.0, 0.0, -d], (n, 1))
     f, t = wrench.force, wrench.torque
     if wrench.frame == foot:
         pass
@@ -244,7 +243,7 @@ def _contact_offset(
         to_foot = conjugate(quat_mul(imu_quat, q_foot))
         f, t = rotate(to_foot, f), rotate(to_foot, t)
     else:
-        return below
+        return np.tile([0.0, 0.0, -d], (n, 1))
     fz = f[:, 2]
     ok = fz > CONTACT_MIN_N
     safe = np.where(ok, fz, 1.0)
