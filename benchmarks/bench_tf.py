@@ -110,7 +110,7 @@ def main() -> None:
                         continue
                     best[name] = min(t for t, _ in ok)
                     cells.append(f"{best[name]:.2f} s, {max(m for _, m in ok):.0f} MiB")
-                ratio = f"{best['before'] / best['after']:.1f}x" if len(best) == 2 else "-"
+                ratio = f"{best['before'] / best['after']:.2f}x" if len(best) == 2 else "-"
                 print(f"| {log.name} | {det} | {' | '.join(cells)} | {ratio} |", flush=True)
 
 
