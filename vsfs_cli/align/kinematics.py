@@ -23,10 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vsfs_cli.align.tftree import TfTree, cross, quat_mul, rotate
+from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
+from vsfs_cli.model.rotation import conjugate, quat_mul, rotate
 from vsfs_cli.model.signals import F64, I64
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
@@ -34,6 +35,7 @@ TF_HOLD_WARN_NS = 50_000_000
 RATE_ROWS = 5  # foot velocities by central differences over at least ±5 rows (10 ms)
 CONTACT_MIN_N = 10.0  # N of F_z: below it the centre of pressure is noise
 MAX_COP_M = 0.3  # a centre of pressure farther than this from the foot frame is noise too
+_RATE_BLOCK = 32768  # rows per block of the contact-point rates
 COARSE_TF_NS = 12_000_000  # TF slower than ~80 Hz: the contact-point velocity is smoothed over its period
 
 
@@ -150,8 +152,10 @@ def foot_kinematics(
                         "the IMU sits elsewhere")  # fmt: skip
         imu = base
     p_imu, q_imu = tree.pose_below(base, imu, stamps)
-    inv = _conj(q_imu)
+    inv = conjugate(q_imu)
     lever = _lever(tree, base, imu, p_imu[:1], inv[:1])
+    if all(len(tree.edges[c].t) == 1 for c in _edges_between(tree, base, imu)):
+        p_imu, inv = p_imu[:1], inv[:1]  # fixed to the base: one row, broadcast (the same values)
     period = _tf_period(tree, base, [frames["left"], frames["right"], imu])
     step_ns = int(np.median(np.diff(stamps))) if len(stamps) > 1 else 1
     h = max(RATE_ROWS, round(period / step_ns)) if period else RATE_ROWS
@@ -190,8 +194,19 @@ def _lever(tree: TfTree, base: str, imu: str, p_imu: F64, inv: F64) -> F64 | Non
     return lever
 
 
-def _conj(q: F64) -> F64:
-    out: F64 = q * np.array([1.0, -1.0, -1.0, -1.0])
+def cross(a: F64, b: F64) -> F64:
+    """np.cross of (..., 3) vectors, the same operations in the same order (so the same bits), without
+    its generic axis handling: a third of its time on (N, 3) arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    out = np.empty(shape, dtype=np.result_type(a, b))
+    np.multiply(a1, b2, out=out[..., 0])
+    out[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=out[..., 1])
+    out[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=out[..., 2])
+    out[..., 2] -= a1 * b0
     return out
 
 
@@ -212,24 +227,23 @@ def _contact_offset(
     into the foot frame through TF (a sensor frame) or, given in the world, through the IMU's
     orientation and the kinematics (never through odom)."""
     n = len(stamps)
-    below = np.tile([0.0, 0.0, -d], (n, 1))
     if wrench.torque is None:
-        return below
+        return np.tile([0.0, 0.0, -d], (n, 1))
     f, t = wrench.force, wrench.torque
     if wrench.frame == foot:
         pass
     elif wrench.frame and tree.has(wrench.frame) and _below(tree, wrench.frame, base):
         pf, qf = tree.pose_below(base, foot, stamps)
         pw, qw = tree.pose_below(base, wrench.frame, stamps)
-        qfw = quat_mul(_conj(qf), qw)  # the wrench frame in the foot frame
-        offset = rotate(_conj(qf), pw - pf)
+        qfw = quat_mul(conjugate(qf), qw)  # the wrench frame in the foot frame
+        offset = rotate(conjugate(qf), pw - pf)
         f = rotate(qfw, f)
         t = rotate(qfw, t) + cross(offset, f)
     elif imu_quat is not None:  # world-aligned axes, torque about the foot frame's origin
-        to_foot = _conj(quat_mul(imu_quat, q_foot))
+        to_foot = conjugate(quat_mul(imu_quat, q_foot))
         f, t = rotate(to_foot, f), rotate(to_foot, t)
     else:
-        return below
+        return np.tile([0.0, 0.0, -d], (n, 1))
     fz = f[:, 2]
     ok = fz > CONTACT_MIN_N
     safe = np.where(ok, fz, 1.0)
@@ -247,9 +261,11 @@ def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]
     r = p + rotate(q, c)
     if n < 2:
         return r, np.zeros_like(r)
-    idx = np.arange(n)
-    hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
-    ahead = p[hi] + rotate(q[hi], c)
-    behind = p[lo] + rotate(q[lo], c)
-    rate: F64 = (ahead - behind) / ((hi - lo)[:, None] * T)
+    rate = np.empty_like(r)
+    for start in range(0, n, _RATE_BLOCK):  # in blocks: the rows gathered ahead and behind stay small
+        idx = np.arange(start, min(start + _RATE_BLOCK, n))
+        hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
+        ahead = p[hi] + rotate(q[hi], c[idx])
+        behind = p[lo] + rotate(q[lo], c[idx])
+        rate[idx] = (ahead - behind) / ((hi - lo)[:, None] * T)
     return r, rate

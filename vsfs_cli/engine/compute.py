@@ -57,33 +57,49 @@ def compute(
     config = resolve_config(log, options)
     on_phase(f"reading {log.name}")  # the display shows the bytes read of its size
     raw, sha256 = read_and_hash(log, config.channels, meter, input_sha256)
-    # the raw log is passed on, not kept here: compute_raw frees it once the channels are aligned
-    return compute_raw(raw, config, log, output_stem(log), sha256, include_input=include_input,
-                       options=options, on_phase=on_phase)  # fmt: skip
+    handed_over = [raw]
+    del raw  # no reference may stay in this frame: align frees the samples as it goes
+    return _compute(handed_over, config, log, output_stem(log), sha256, include_input=include_input,
+                    options=options, on_phase=on_phase)  # fmt: skip
 
 
 def compute_raw(
     raw: RawLog, config: Config, log: Path, stem: str, input_sha256: str, *, include_input: bool = False,
     from_file: bool = True, options: Options | None = None, on_phase: OnPhase | None = None,
 ) -> Computed:  # fmt: skip
-    """Align, estimate and detect what a reader (or a table in memory) gave."""
+    """Align, estimate and detect what a reader (or a table in memory) gave. The caller's `raw` is
+    left as it was; handed over (no other reference to it), its samples are freed while aligning."""
+    handed_over = [raw]
+    del raw
+    return _compute(handed_over, config, log, stem, input_sha256, include_input=include_input,
+                    from_file=from_file, options=options, on_phase=on_phase)  # fmt: skip
+
+
+def _compute(
+    handed_over: list[RawLog], config: Config, log: Path, stem: str, input_sha256: str, *,
+    include_input: bool = False, from_file: bool = True, options: Options | None = None,
+    on_phase: OnPhase | None = None,
+) -> Computed:  # fmt: skip
+    """compute_raw on the raw log in `handed_over`, taken out of it. The raw channels are needed after
+    aligning only to copy them into the MCAP output; no reference stays here while align runs, so
+    to_grid frees the samples and the TF table as it aligns them (1-hour robot log: 1.8 GB that would
+    otherwise be held through align's peak)."""
     on_phase = on_phase or _quiet
+    raw = handed_over[0]
     robot = config.robot_params(raw.metadata, log=str(log))
     disagreements = _metadata_disagreements(config, options or Options(), raw.metadata)
     topics = {role: channel.topic for role, channel in raw.channels.items()}
     on_phase("aligning the channels")
-    signals = _to_grid(raw, config.channels, robot.ft_sensor_height, config.detect.tries_kinematics)
+    raw_warnings, salvage = raw.warnings, raw.salvage
+    kept_raw = raw if include_input else None
+    del raw
+    signals = _to_grid(handed_over, config.channels, robot.ft_sensor_height, config.detect.tries_kinematics)
     if len(signals) == 0:
         raise InputError(
             f"{log}: no samples left after aligning the channels; check the log and --time-source"
         )
-    # The raw channels are needed after aligning only to copy them into the MCAP output; dropping
-    # them here frees about a third of the peak memory (1-hour log: ~0.9 GB) before the core runs.
-    raw_warnings, salvage = raw.warnings, raw.salvage
     if salvage is not None:
         _enough_salvaged(log, signals, config)
-    kept_raw = raw if include_input else None
-    del raw
     on_phase("estimating the slip forces")
     analysis = _analyze_signals(signals, robot, config.filter, config.detect)
     sig_warnings = signals.warnings
@@ -102,13 +118,16 @@ def compute_raw(
 
 
 def _to_grid(
-    raw: RawLog, channels: ChannelParams, ft_sensor_height: float = 0.0, kinematics: bool = False
-) -> Signals:
+    handed_over: list[RawLog], channels: ChannelParams, ft_sensor_height: float = 0.0,
+    kinematics: bool = False,
+) -> Signals:  # fmt: skip
+    """The raw log (the one item of `handed_over`, taken out: no reference stays here) on the grid."""
     from vsfs_cli.align.grid import to_grid
     from vsfs_cli.model.signals import GRID_PERIOD_NS
 
-    return to_grid(raw, channels.time_source, period_ns=GRID_PERIOD_NS, max_gap_s=channels.max_gap,
-                   channels=channels, ft_sensor_height=ft_sensor_height, kinematics=kinematics)  # fmt: skip
+    return to_grid(handed_over.pop(), channels.time_source, period_ns=GRID_PERIOD_NS,
+                   max_gap_s=channels.max_gap, channels=channels, ft_sensor_height=ft_sensor_height,
+                   kinematics=kinematics)  # fmt: skip
 
 
 def _analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams) -> Analysis:
