@@ -106,6 +106,19 @@ class _Block:
     seq: I64 | None  # None: in the order of arrival
 
 
+@dataclass
+class _Piece:
+    """The messages of one batch in one layout (or one decoded generically: `values` then holds its
+    stamps, translations and rotations), their edges' frame ids and the transforms kept (`cols`)."""
+
+    idx: I64
+    parent: NDArray[np.int32]
+    child: NDArray[np.int32]
+    layout: tfcdr.Layout | None = None
+    values: tuple[I64, F64, F64] | None = None
+    cols: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, np.intp))
+
+
 _COLUMNS: tuple[tuple[str, Any, tuple[int, ...]], ...] = (
     ("parent", np.int32, ()), ("child", np.int32, ()), ("stamp", np.int64, ()), ("log", np.int64, ()),
     ("trans", np.float64, (3,)), ("rot", np.float64, (4,)), ("seq", np.int64, ()),
@@ -123,16 +136,22 @@ class _Store:
         self.keyed = False  # some block carried message keys
 
     def append(self, block: _Block, expect_rows: int = 0) -> None:
-        m = len(block.stamp)
-        if self.n + m > (len(self.cols["stamp"]) if self.cols else 0):
-            self._grow(max(self.n + m, expect_rows, int(1.5 * (len(self.cols["stamp"]) if self.cols else 0))))
-        if block.seq is not None:
-            self.keyed = True
+        into = self.claim(len(block.stamp), block.seq is not None, expect_rows)
         for f, _, _ in _COLUMNS:
             value = getattr(block, f)
             if value is not None:
-                self.cols[f][self.n : self.n + m] = value
-        self.n += m
+                getattr(into, f)[:] = value
+
+    def claim(self, m: int, keyed: bool, expect_rows: int = 0) -> _Block:
+        """The next m rows, as views of the columns for the caller to fill (seq None unless keyed)."""
+        if self.n + m > (len(self.cols["stamp"]) if self.cols else 0):
+            self._grow(max(self.n + m, expect_rows, int(1.5 * (len(self.cols["stamp"]) if self.cols else 0))))
+        self.keyed |= keyed
+        a, b = self.n, self.n + m
+        self.n = b
+        c = self.cols
+        return _Block(c["parent"][a:b], c["child"][a:b], c["stamp"][a:b], c["log"][a:b], c["trans"][a:b],
+                      c["rot"][a:b], c["seq"][a:b] if keyed else None)  # fmt: skip
 
     def _grow(self, size: int) -> None:
         new = {f: np.empty((size, *w), dtype=d) for f, d, w in _COLUMNS}
@@ -235,54 +254,61 @@ class TfCollector:
         if n == 0:
             return
         runs, rest = tfcdr.split(buf, offs, lens, t.encoding, t.layouts)
-        decoded: list[tuple[NDArray[np.int64], NDArray[np.int32], NDArray[np.int32], I64, F64]] = []
-        for layout, idx in runs:
+        pieces: list[_Piece] = []
+        for layout, idx in runs:  # frames first: every edge of the batch counts for what is kept
             ids = self._layout_ids.get(id(layout))
             if ids is None:
                 ids = self._layout_ids[id(layout)] = self._edge_ids(layout.parents, layout.children)
-            decoded.append((idx, *ids, *self._values(*tfcdr.decode(buf, offs[idx], layout))))
+            pieces.append(_Piece(idx, *ids, layout))
         for i in rest.tolist():
-            decoded.append(self._generic(t, bytes(buf[offs[i] : offs[i] + lens[i]]), i))
+            pieces.append(self._generic(t, bytes(buf[offs[i] : offs[i] + lens[i]]), i))
         if t.static:
             self._awaiting.discard(topic)
         needed = np.array(sorted(self.needed()), dtype=np.int32)
         counts = np.zeros(n, dtype=np.int64)
-        kept_cols = []
-        for idx, _, c, _, _ in decoded:
-            kept = np.isin(c, needed) | bool(self._awaiting)
-            self._dropped.update(c[~kept].tolist())
-            kept_cols.append(np.flatnonzero(kept))
-            counts[idx] = int(kept.sum())
+        for piece in pieces:
+            kept = np.isin(piece.child, needed) | bool(self._awaiting)
+            self._dropped.update(piece.child[~kept].tolist())
+            piece.cols = np.flatnonzero(kept)
+            counts[piece.idx] = len(piece.cols)
         total = int(counts.sum())
         if not total:
             return
+        if self._awaiting:  # kept whole for now, pruned in _settle
+            i32, i64 = np.empty(total, np.int32), np.empty(total, np.int64)
+            block = _Block(i32, i32.copy(), i64, i64.copy(), np.empty((total, 3)), np.empty((total, 4)),
+                           None if seq is None else i64.copy())  # fmt: skip
+            t.provisional.append(block)
+        else:
+            self._settle(t)
+            room = int(1.02 * total / n * max(t.expected - t.messages, 0)) + total + 4096
+            block = t.store.claim(total, seq is not None, room)
+        whole = len(pieces) == 1  # the common batch: one layout, every message in order
         start = np.zeros(n, dtype=np.int64)
-        np.cumsum(counts[:-1], out=start[1:])
-        i32, i64 = np.empty(total, np.int32), np.empty(total, np.int64)
-        block = _Block(i32, i32.copy(), i64, i64.copy(), np.empty((total, 3)), np.empty((total, 4)),
-                       None if seq is None else i64.copy())  # fmt: skip
-        for (idx, p, c, stamps, values), cols in zip(decoded, kept_cols, strict=True):
-            if not len(cols):
+        if not whole:
+            np.cumsum(counts[:-1], out=start[1:])
+        for piece in pieces:
+            k = len(piece.cols)
+            if not k:
                 continue
+            if piece.layout is not None:
+                stamps, trans, rot = tfcdr.decode(buf, offs[piece.idx], piece.layout, piece.cols)
+            else:
+                assert piece.values is not None
+                stamps, trans, rot = (v[:, piece.cols] for v in piece.values)
             # message m's kept transforms go to rows start[m], start[m] + 1, ... in message order
-            at = (start[idx][:, None] + np.arange(len(cols))[None, :]).ravel()
-            block.parent[at] = np.tile(p[cols], len(idx))
-            block.child[at] = np.tile(c[cols], len(idx))
-            logs = np.repeat(log_ns[idx], len(cols))
-            stamp = stamps[:, cols].ravel()
+            at: slice | NDArray[np.int64] = (
+                slice(None) if whole else (start[piece.idx][:, None] + np.arange(k)[None, :]).ravel()
+            )
+            block.parent[at] = np.tile(piece.parent[piece.cols], len(piece.idx))
+            block.child[at] = np.tile(piece.child[piece.cols], len(piece.idx))
+            logs = np.repeat(log_ns[piece.idx], k)
+            stamp = stamps.reshape(-1)
             block.stamp[at] = np.where(stamp == 0, logs, stamp)  # an unset stamp: the log time stands in
             block.log[at] = logs
-            rows = values[:, cols].reshape(-1, 7)
-            block.trans[at], block.rot[at] = rows[:, :3], rows[:, 3:]
+            block.trans[at], block.rot[at] = trans.reshape(-1, 3), rot.reshape(-1, 4)
             if block.seq is not None and seq is not None:
-                block.seq[at] = np.repeat(seq[idx], len(cols))
-        if self._awaiting:
-            t.provisional.append(block)
-            return
-        self._settle(t)
-        rows_per_message = len(block.stamp) / n
-        room = int(1.02 * rows_per_message * max(t.expected - t.messages, 0)) + len(block.stamp) + 4096
-        t.store.append(block, room)
+                block.seq[at] = np.repeat(seq[piece.idx], k)
 
     def _settle(self, t: _Topic) -> None:
         """The rows kept while frames were awaited, pruned now, into the store (ahead of later ones)."""
@@ -295,13 +321,7 @@ class TfCollector:
                             b.rot[keep], None if b.seq is None else b.seq[keep])  # fmt: skip
             t.store.append(pruned)
 
-    @staticmethod
-    def _values(stamps: I64, trans: F64, rot: F64) -> tuple[I64, F64]:
-        return stamps, np.concatenate([trans, rot], axis=2)
-
-    def _generic(
-        self, t: _Topic, payload: bytes, i: int
-    ) -> tuple[NDArray[np.int64], NDArray[np.int32], NDArray[np.int32], I64, F64]:
+    def _generic(self, t: _Topic, payload: bytes, i: int) -> _Piece:
         from rosbags.serde import SerdeError
         from rosbags.typesys import TypesysError
 
@@ -313,7 +333,9 @@ class TfCollector:
         p, c = self._edge_ids([r[0] for r in rows], [r[1] for r in rows])
         stamps = np.array([[r[2] for r in rows]], dtype=np.int64).reshape(1, -1)
         values = np.array([[r[3] for r in rows]], dtype=np.float64).reshape(1, -1, 7)
-        return np.array([i], dtype=np.int64), p, c, stamps, values
+        piece = _Piece(np.array([i], dtype=np.int64), p, c)
+        piece.values = (stamps, values[:, :, :3], values[:, :, 3:])
+        return piece
 
     def finish(self, order: Sequence[str], frames: Iterable[str] = ()) -> Transforms | None:
         """The table of `order`'s topics, one after the other; None if an edge some batch dropped is

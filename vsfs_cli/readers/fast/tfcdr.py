@@ -24,7 +24,6 @@ from numpy.typing import NDArray
 from vsfs_cli.readers.fast.fastcdr import Encoding, _rows
 
 MAX_LAYOUTS_PER_SIZE = 16  # more distinct layouts of one byte length: the rest go the generic way
-_WXYZ = [3, 0, 1, 2]  # wire order x, y, z, w -> w, x, y, z
 
 
 @dataclass(frozen=True)
@@ -170,15 +169,22 @@ def split(
 
 
 def decode(
-    buf: NDArray[np.uint8], offs: NDArray[np.int64], layout: Layout
+    buf: NDArray[np.uint8], offs: NDArray[np.int64], layout: Layout, cols: NDArray[np.intp] | None = None
 ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
     """One run's messages: stamps (n, k) int64 ns (0 where the message says 0), translation (n, k, 3)
-    and rotation (n, k, 4) w, x, y, z, k the transforms a message."""
+    and rotation (n, k, 4) w, x, y, z, for the transforms `cols` of each message (default: all; a
+    reader decodes only the ones it keeps)."""
     rows = _rows(buf, offs, layout.size, layout.dtype)
-    n, k = len(offs), len(layout)
+    picked = range(len(layout)) if cols is None else cols.tolist()
+    n, k = len(offs), len(picked)
     stamps = np.empty((n, k), dtype=np.int64)
-    values = np.empty((n, k, 7), dtype=np.float64)
-    for j in range(k):
-        stamps[:, j] = rows[f"s{j}"].astype(np.int64) * 1_000_000_000 + rows[f"n{j}"]
-        values[:, j] = rows[f"v{j}"]
-    return stamps, values[:, :, :3], values[:, :, 3:][:, :, _WXYZ]
+    trans = np.empty((n, k, 3), dtype=np.float64)
+    rot = np.empty((n, k, 4), dtype=np.float64)
+    for at, j in enumerate(picked):
+        np.multiply(rows[f"s{j}"], 1_000_000_000, out=stamps[:, at], dtype=np.int64)
+        stamps[:, at] += rows[f"n{j}"]
+        v = rows[f"v{j}"]
+        trans[:, at] = v[:, :3]
+        rot[:, at, 0] = v[:, 6]  # wire order x, y, z, w
+        rot[:, at, 1:] = v[:, 3:6]
+    return stamps, trans, rot
