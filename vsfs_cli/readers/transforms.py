@@ -295,7 +295,8 @@ class TfCollector:
                 stamps, trans, rot = tfcdr.decode(buf, offs[piece.idx], piece.layout, piece.cols)
             else:
                 assert piece.values is not None
-                stamps, trans, rot = (v[:, piece.cols] for v in piece.values)
+                stamps, trans, rot = (piece.values[0][:, piece.cols], piece.values[1][:, piece.cols],
+                                      piece.values[2][:, piece.cols])  # fmt: skip
             # message m's kept transforms go to rows start[m], start[m] + 1, ... in message order
             at: slice | NDArray[np.int64] = (
                 slice(None) if whole else (start[piece.idx][:, None] + np.arange(k)[None, :]).ravel()

@@ -5,8 +5,9 @@ publisher (robot_state_publisher, a driver) sends the same frames in the same or
 messages share one byte length and the same string bytes: one *layout*, in which every stamp,
 translation and rotation sits at a fixed offset. `split` groups a batch of payloads into such runs
 (by length, then by the bytes that carry the structure: counts, string lengths, names), `decode`
-reads a run with one structured view. Payloads that fit no layout (malformed, another encapsulation,
-too many layouts of one length) are left over for the generic decoder (rosbags').
+reads a run's kept transforms with one structured cast. Payloads that fit no layout (malformed,
+another encapsulation, too many layouts of one length) are left over for the generic decoder
+(rosbags').
 
 ROS 2 CDR: 4-byte encapsulation header (0x00 0x01 little-endian, 0x00 0x00 big-endian), primitives
 aligned to their size relative to the byte after it (float64 to 8), strings as uint32 length with the
@@ -16,7 +17,9 @@ NUL, then the chars. ROS 1: packed little-endian, Header with a uint32 seq, stri
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,17 +32,28 @@ MAX_LAYOUTS_PER_SIZE = 16  # more distinct layouts of one byte length: the rest 
 @dataclass(frozen=True)
 class Layout:
     """Where the fields of one message layout lie. parents/children: the names as written (a leading
-    slash kept); mask: the bytes that must equal `key` for a payload to have this layout."""
+    slash kept); a payload has this layout where its bytes equal `ref`'s at the structural bytes
+    (`mask` 0xFF there, 0 at the values): counts, string lengths, names, the encapsulation."""
 
     size: int
     parents: tuple[str, ...]
     children: tuple[str, ...]
-    mask: NDArray[np.bool_]
-    key: NDArray[np.uint8]
+    mask: NDArray[np.uint8]
+    ref: NDArray[np.uint8]
     dtype: np.dtype[np.void]
+    picks: dict[tuple[int, ...], tuple[np.dtype[np.void], np.dtype[np.void]]] = field(
+        default_factory=dict, compare=False, repr=False
+    )  # the transforms a reader keeps -> their dtypes in the message and packed (see `decode`)
 
     def __len__(self) -> int:
         return len(self.parents)
+
+    def matches(self, rows: NDArray[np.uint8]) -> NDArray[np.bool_]:
+        """Which payloads (n, size) have this layout: one XOR and AND over the bytes, no gather."""
+        diff = np.bitwise_xor(rows, self.ref)
+        diff &= self.mask
+        out: NDArray[np.bool_] = diff.max(axis=1) == 0
+        return out
 
 
 class _Cursor:
@@ -118,8 +132,9 @@ def parse(payload: bytes, encoding: Encoding) -> Layout | None:
     except (ValueError, UnicodeDecodeError, struct.error):
         return None
     dtype = np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": len(data)})
-    key = np.frombuffer(data, dtype=np.uint8)[cur.mask].copy()
-    return Layout(len(data), tuple(parents), tuple(children), cur.mask, key, dtype)
+    mask = np.where(cur.mask, 0xFF, 0).astype(np.uint8)
+    ref = np.frombuffer(data, dtype=np.uint8) & mask
+    return Layout(len(data), tuple(parents), tuple(children), mask, ref, dtype)
 
 
 def split(
@@ -136,8 +151,8 @@ def split(
     left: list[NDArray[np.int64]] = []
     if len(offs) == 0:
         return runs, np.empty(0, np.int64)
-    sizes = np.unique(lens)
-    for size in sizes.tolist():
+    sizes = [int(lens[0])] if lens.min() == lens.max() else np.unique(lens).tolist()
+    for size in sizes:
         idx = np.flatnonzero(lens == size) if len(sizes) > 1 else np.arange(len(offs))
         layouts = known.setdefault(size, [])
         void = np.dtype((np.void, size))
@@ -147,7 +162,7 @@ def split(
         checked = 0  # layouts[:checked] were tried on every row still to do
         while True:
             for layout in layouts[checked:]:
-                match = todo & np.all(rows[:, layout.mask] == layout.key, axis=1)
+                match = todo & layout.matches(rows)
                 if match.any():
                     runs.append((layout, idx[match]))
                     todo &= ~match
@@ -174,17 +189,38 @@ def decode(
     """One run's messages: stamps (n, k) int64 ns (0 where the message says 0), translation (n, k, 3)
     and rotation (n, k, 4) w, x, y, z, for the transforms `cols` of each message (default: all; a
     reader decodes only the ones it keeps)."""
-    rows = _rows(buf, offs, layout.size, layout.dtype)
-    picked = range(len(layout)) if cols is None else cols.tolist()
-    n, k = len(offs), len(picked)
-    stamps = np.empty((n, k), dtype=np.int64)
-    trans = np.empty((n, k, 3), dtype=np.float64)
-    rot = np.empty((n, k, 4), dtype=np.float64)
-    for at, j in enumerate(picked):
-        np.multiply(rows[f"s{j}"], 1_000_000_000, out=stamps[:, at], dtype=np.int64)
-        stamps[:, at] += rows[f"n{j}"]
-        v = rows[f"v{j}"]
-        trans[:, at] = v[:, :3]
-        rot[:, at, 0] = v[:, 6]  # wire order x, y, z, w
-        rot[:, at, 1:] = v[:, 3:6]
-    return stamps, trans, rot
+    picked = tuple(range(len(layout)) if cols is None else cols.tolist())
+    k = len(picked)
+    if picked not in layout.picks:
+        layout.picks[picked] = _picked_dtypes(layout, picked)
+    inside, packed = layout.picks[picked]
+    # one cast copies every kept field out of the messages into packed rows [sec.., nsec.., values..]
+    flat = _rows(buf, offs, layout.size, inside).astype(packed).view(np.uint8).reshape(len(offs), -1)
+    stamps = flat[:, : 8 * k].view(np.int64) * 1_000_000_000 + flat[:, 8 * k : 16 * k].view(np.int64)
+    values = flat[:, 16 * k :].view(np.float64).reshape(len(offs), k, 7)  # x, y, z, qx, qy, qz, qw
+    return stamps, values[:, :, :3], values[:, :, _WXYZ]
+
+
+_WXYZ = [6, 3, 4, 5]  # the quaternion's w, x, y, z among the wire's x, y, z, qx, qy, qz, qw
+
+
+def _picked_dtypes(layout: Layout, picked: tuple[int, ...]) -> tuple[np.dtype[np.void], np.dtype[np.void]]:
+    """The dtype of the kept fields where they lie in a message, and the packed one they are cast to
+    (int64 seconds, int64 nanoseconds, then the 7 float64 of each transform)."""
+    names = [f"{f}{j}" for f in "snv" for j in picked]
+    k = len(picked)
+    fields: Mapping[str, tuple[Any, ...]] = layout.dtype.fields or {}
+    where: list[object] = [fields[f][0] for f in names]
+    packed_formats: list[object] = [np.int64] * (2 * k) + [(np.float64, 7)] * k
+    inside = np.dtype(
+        {"names": names, "formats": where, "offsets": [fields[f][1] for f in names], "itemsize": layout.size}
+    )
+    packed = np.dtype(
+        {
+            "names": names,
+            "formats": packed_formats,
+            "offsets": [8 * i for i in range(2 * k)] + [16 * k + 56 * i for i in range(k)],
+            "itemsize": 72 * k,
+        }
+    )
+    return inside, packed
