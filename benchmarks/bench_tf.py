@@ -4,8 +4,9 @@ ref (extracted with `git archive`, run from the same venv) and with this tree, i
     python benchmarks/bench_tf.py LOG [LOG ...] --before main --repeat 3
     python benchmarks/bench_tf.py LOG --profile          # cProfile of this tree's analyze, top entries
 
-Per log and detector (fused, and paper with --paper): best wall time of --repeat fresh processes and
-their largest peak RSS (/usr/bin/time -v), before / after, and the ratio. A log a side cannot read (or
+Per log and detector (fused, and paper with --paper): best wall time of --repeat fresh processes, their
+least CPU time (user + sys: steadier than the wall on a loaded machine) and their largest peak RSS
+(/usr/bin/time -v), before / after, and the ratios. A log a side cannot read (or
 that runs past --timeout) is reported as such, not left out.
 """
 
@@ -36,8 +37,8 @@ def extract(ref: str, into: Path) -> Path:
     return into
 
 
-def run(tree: Path, log: Path, detector: str, timeout: float) -> tuple[float, float] | str:
-    """(wall s, peak RSS MiB) of one `vsfs analyze` with the code of `tree`, or why it failed."""
+def run(tree: Path, log: Path, detector: str, timeout: float) -> tuple[float, float, float] | str:
+    """(wall s, peak RSS MiB, CPU s) of one `vsfs analyze` with the code of `tree`, or why it failed."""
     out = Path(tempfile.mkdtemp(prefix="bench_tf_"))
     env = {**os.environ, "PYTHONPATH": str(tree), "PYTHONDONTWRITEBYTECODE": "1"}
     cmd = ["/usr/bin/time", "-v", sys.executable, "-m", "vsfs_cli", "analyze", str(log), "--out", str(out),
@@ -53,7 +54,8 @@ def run(tree: Path, log: Path, detector: str, timeout: float) -> tuple[float, fl
     if proc.returncode != 0:
         return f"exit {proc.returncode}: {proc.stderr.strip().splitlines()[0] if proc.stderr.strip() else ''}"
     rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr)
-    return wall, (int(rss.group(1)) / 1024 if rss else float("nan"))
+    cpu = sum(float(m) for m in re.findall(r"(?:User|System) time \(seconds\): ([\d.]+)", proc.stderr))
+    return wall, (int(rss.group(1)) / 1024 if rss else float("nan")), cpu
 
 
 def profile(log: Path, top: int) -> str:
@@ -94,23 +96,29 @@ def main() -> None:
         if not args.only_after:
             trees = {"before": extract(args.before, Path(tmp) / "before"), **trees}
         detectors = ["fused", "paper"] if args.paper else ["fused"]
-        print(f"| log | detector | {' | '.join(f'{k} s, MiB' for k in trees)} | before / after |")
+        heads = " | ".join(f"{k} s, cpu s, MiB" for k in trees)
+        print(f"| log | detector | {heads} | before / after: wall, cpu |")
         print(f"|---|---|{'---|' * len(trees)}---|")
         for log in args.logs:
             for det in detectors:
-                got: dict[str, list[tuple[float, float] | str]] = {k: [] for k in trees}
+                got: dict[str, list[tuple[float, float, float] | str]] = {k: [] for k in trees}
                 for _ in range(args.repeat):
                     for name, tree in trees.items():  # interleaved: load drifts hit both alike
                         got[name].append(run(tree, log, det, args.timeout))
-                cells, best = [], {}
+                cells, best, cpu = [], {}, {}
                 for name, runs in got.items():
                     ok = [r for r in runs if not isinstance(r, str)]
                     if not ok:
                         cells.append(str(runs[0]))
                         continue
-                    best[name] = min(t for t, _ in ok)
-                    cells.append(f"{best[name]:.2f} s, {max(m for _, m in ok):.0f} MiB")
-                ratio = f"{best['before'] / best['after']:.1f}x" if len(best) == 2 else "-"
+                    best[name], cpu[name] = min(r[0] for r in ok), min(r[2] for r in ok)
+                    rss = max(r[1] for r in ok)
+                    cells.append(f"{best[name]:.2f} s, cpu {cpu[name]:.2f} s, {rss:.0f} MiB")
+                ratio = (
+                    f"{best['before'] / best['after']:.2f}x, {cpu['before'] / cpu['after']:.2f}x"
+                    if len(best) == 2
+                    else "-"
+                )
                 print(f"| {log.name} | {det} | {' | '.join(cells)} | {ratio} |", flush=True)
 
 
