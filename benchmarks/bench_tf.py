@@ -13,6 +13,7 @@ that runs past --timeout) is reported as such, not left out.
 from __future__ import annotations
 
 import argparse
+import compileall
 import cProfile
 import io
 import os
@@ -34,6 +35,9 @@ def extract(ref: str, into: Path) -> Path:
     data = subprocess.run(["git", "-C", str(ROOT), "archive", ref], check=True, capture_output=True).stdout
     with tarfile.open(fileobj=io.BytesIO(data)) as tar:
         tar.extractall(into, filter="data")
+    # byte-compiled once, as the tree measured against it is: else every run of this side compiles
+    # its modules at start (runs set PYTHONDONTWRITEBYTECODE), ~0.2 s and ~40 MiB more
+    compileall.compile_dir(into / "vsfs_cli", quiet=1)
     return into
 
 
