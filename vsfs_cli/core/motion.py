@@ -251,24 +251,22 @@ def _pass(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, p: Motion
     iv, ib = 1.0 / (p.accel_noise**2 * dt), 1.0 / (p.bias_walk**2 * dt)  # Q⁻¹ = diag(iv, ib)
     F = np.array([[1.0, -dt], [0.0, 1.0]])
     Qi = np.diag([iv, ib])
-    # built with the knots' index last, as _reduce takes them: diag (2, 2, K), g (2, 3, K)
-    diag = np.zeros((2, 2, K))
-    diag[..., 1:] += Qi[..., None]  # step k's residual on x_k ...
-    diag[..., :-1] += (F.T @ Qi @ F)[..., None]  # ... and on x_{k−1}
-    diag[0, 0] += (weight[:, 0] + weight[:, 1]) / sigma**2
+    diag = np.zeros((K, 2, 2))
+    diag[1:] += Qi  # step k's residual on x_k ...
+    diag[:-1] += F.T @ Qi @ F  # ... and on x_{k−1}
+    diag[:, 0, 0] += weight.sum(axis=1) / sigma**2
     # the prior: v from the first knot's feet (or rest), unknown to 1 m/s; bias 0, unknown to 0.2 m/s²
-    diag[..., 0] += np.diag([1.0, 1.0 / 0.04])
+    diag[0] += np.diag([1.0, 1.0 / 0.04])
     first = weight[0] > 0
-    g = np.zeros((2, 3, K))
-    g[0, :, 0] = meas[0, first].mean(axis=0) if first.any() else 0.0
-    g[0] += ((weight[:, 0, None] * meas[:, 0] + weight[:, 1, None] * meas[:, 1]) / sigma**2).T
-    s = iv * steps[1:].T  # Q⁻¹ [s_k, 0] on x_k, and −Fᵀ Q⁻¹ [s_k, 0] = [−iv s_k, dt iv s_k] on x_{k−1}
-    g[0, :, 1:] += s
-    g[0, :, :-1] -= s
-    g[1, :, :-1] += dt * s
-    upper = np.broadcast_to((-F.T @ Qi)[..., None], (2, 2, K - 1))  # H's block (k − 1, k)
-    x = _reduce(diag, upper, g)  # (2, 3, K): [v, b] by axis, per knot
-    return x.transpose(2, 0, 1).reshape(K, 6)
+    g = np.zeros((K, 2, 3))
+    g[0, 0] = meas[0, first].mean(axis=0) if first.any() else 0.0
+    g[:, 0] += np.einsum("kj,kja->ka", weight, meas) / sigma**2
+    s = iv * steps[1:]  # Q⁻¹ [s_k, 0] on x_k, and −Fᵀ Q⁻¹ [s_k, 0] = [−iv s_k, dt iv s_k] on x_{k−1}
+    g[1:, 0] += s
+    g[:-1, 0] -= s
+    g[:-1, 1] += dt * s
+    upper = np.broadcast_to(-F.T @ Qi, (K - 1, 2, 2))  # H's block (k − 1, k)
+    return solve_block_tridiagonal(diag, upper, g).reshape(K, 6)
 
 
 def solve_block_tridiagonal(diag: F64, upper: F64, g: F64) -> F64:
