@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 
 del TYPE_CHECKING  # no typing names in the package's namespace (nor `annotations`: no __future__ import)
 
-# the public API: api.__all__ is the same list (tests/test_api.py checks it)
+# the public API: api.__all__ is the same list (tests/api/test_api.py checks it)
 __all__ = ["ConfigError", "InputError", "Result", "VsfsError", "__version__", "analyze", "analyze_frame"]
 
 _LAZY = {

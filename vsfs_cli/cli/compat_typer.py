@@ -3,7 +3,7 @@
 typer (0.29) coerces every parameter through a pydantic TypeAdapter, and importing pydantic for that
 costs ~0.1 s per run (about half of `vsfs analyze`'s start-up). The values vsfs takes are plain: str,
 float, int, Path and lists of them. For those, `FastGroup` gives each parameter a coercion that
-handles the plain spellings directly (the same result the adapter gives; tests/test_cli_startup.py
+handles the plain spellings directly (the same result the adapter gives; tests/cli/test_cli_startup.py
 compares them) and hands everything else (odd spellings, bad values) to typer's own coercion, so
 results and error messages stay typer's. Parameters of any other kind keep typer's coercion.
 
@@ -13,7 +13,7 @@ This is vsfs's one compat module for typer: the only place that uses typer inter
 (`_TyperParameter._runtime_param`, `typer._coercion`, `typer._param_types`,
 `TyperArgument._usage_display_name` and `display_type_rich`; typer pinned <0.30). When
 they are not there, nothing is changed and typer works as usual, only slower; the contract test in
-tests/test_cli_startup.py fails loudly in that case, so a typer upgrade cannot slow vsfs down unseen.
+tests/cli/test_cli_startup.py fails loudly in that case, so a typer upgrade cannot slow vsfs down unseen.
 """
 
 from __future__ import annotations

@@ -206,7 +206,7 @@ def test_analyze_finds_the_nearest_vsfs_toml_up_the_tree_as_batch_does(tmp_path,
     from vsfs_cli.api import AnalyzeOptions, analyze_log
     from vsfs_cli.batch.settings import BatchSettings, resolve
 
-    sample = Path(__file__).resolve().parent.parent / "sample_logs" / "slow_gait_slips.csv"
+    sample = Path(__file__).resolve().parents[2] / "sample_logs" / "slow_gait_slips.csv"
     log = tmp_path / "tree" / "robot_a" / "day1" / "log.csv"
     log.parent.mkdir(parents=True)
     log.write_bytes(sample.read_bytes())

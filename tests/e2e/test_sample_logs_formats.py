@@ -10,7 +10,7 @@ import pytest
 
 from vsfs_cli.api import AnalyzeOptions, analyze_log
 
-SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
+SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 
 
 def _run(name: str, tmp_path: Path):

@@ -15,7 +15,7 @@ from vsfs_cli.config.loading import Overrides
 from vsfs_cli.engine import fresh_outputs
 from vsfs_cli.writers.csv_writer import EVENT_COLUMNS
 
-SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
+SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 MCAP = SAMPLES / "slow_gait_slips.mcap"
 
 

@@ -18,7 +18,7 @@ from vsfs_cli.cli.app import app
 from vsfs_cli.model.params import RobotParams
 from vsfs_cli.writers.summary import build_summary
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _text(detector: str, evidence: tuple[str, ...]) -> str:

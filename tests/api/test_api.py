@@ -28,7 +28,7 @@ from vsfs_cli.sim.lipm import simulate
 from vsfs_cli.sim.logfiles import write_simulation
 from vsfs_cli.writers.csv_writer import EVENT_COLUMNS, SLIP_COLUMNS
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 runner = CliRunner()
 SPEC = GaitSpec(steps=3, stand_start=1.0, seed=5, slips=(InjectedSlip("left", 3.2, 0.2, 45.0),))
 ROBOT = {"mass": SPEC.mass, "com_height": SPEC.com_height}

@@ -15,7 +15,7 @@ from vsfs_cli.cli import progress as progress_mod
 from vsfs_cli.cli.app import app
 from vsfs_cli.cli.progress import StageProgress
 
-SAMPLE = Path(__file__).resolve().parents[1] / "sample_logs" / "slow_gait_slips.mcap"
+SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "slow_gait_slips.mcap"
 ERASE_LINE = "\x1b[2K"
 runner = CliRunner()
 

@@ -15,7 +15,7 @@ from typer._click.exceptions import BadParameter
 from vsfs_cli.cli import compat_typer as cli_startup
 from vsfs_cli.cli.app import app
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 VALUES = ["1", "1.5", "-2", "+3", "1e3", "1E-3", ".5", "5.", "1e999", "-0", "0.0", "1_0", "inf", "nan",
           " 1", "1 ", "0x10", "012", "1e", "", "abc", "12345678901234567890", "csv", "/tmp/x", "a//b/",
           "-", "~/log.mcap", "./walk.mcap", "vsfs_out"]  # fmt: skip

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from vsfs_cli.cli.app import app
 
-SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
+SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 
 
 def _vsfs(*args: object, env: dict[str, str] | None = None):

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from vsfs_cli.cli.app import app
 from vsfs_cli.writers import output_stem
 
-SAMPLES = Path(__file__).resolve().parent.parent / "sample_logs"
+SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 START_TOLERANCE_NS = 50_000_000
 
 
