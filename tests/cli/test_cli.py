@@ -266,33 +266,6 @@ def test_simulate_usage_errors(tmp_path: Path, args: list[str], message: str) ->
     assert not (tmp_path / "w.mcap").exists()
 
 
-def test_default_slips_lie_in_single_support() -> None:
-    from types import SimpleNamespace
-
-    from vsfs_cli.cli.simulate import default_slips
-
-    spec = SimpleNamespace(mass=114.0, steps=4, stand_start=2.0, double_support=0.9, single_support=0.6)
-    assert default_slips(spec) == [
-        "right:3.020:0.300:45:0",
-        "left:4.520:0.300:45:0",
-        "right:6.020:0.300:45:90",
-        "left:7.520:0.300:45:90",
-    ]
-
-
-@pytest.mark.parametrize("steps", [1, 2, 5])
-def test_default_slips_accepted_by_simulator(steps: int) -> None:
-    from dataclasses import replace
-
-    from vsfs_cli.cli.simulate import default_slips
-
-    sim = pytest.importorskip("vsfs_cli.sim.lipm")
-    gait = pytest.importorskip("vsfs_cli.sim.gait")
-    spec = replace(gait.GaitSpec(), steps=steps, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0)
-    slips = tuple(gait.parse_slip(t) for t in default_slips(spec))
-    sim.simulate(replace(spec, slips=slips))  # raises if a slip is outside a stance
-
-
 def test_unwritable_out_exit_2(stages: dict[str, object], log: Path, tmp_path: Path) -> None:
     blocker = tmp_path / "afile"
     blocker.write_text("")

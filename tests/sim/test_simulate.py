@@ -14,7 +14,7 @@ import pytest
 
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.signals import GRAVITY
-from vsfs_cli.sim.gait import FORCE_LSB, GaitSpec, InjectedSlip, parse_slip
+from vsfs_cli.sim.gait import FORCE_LSB, GaitSpec, InjectedSlip, default_slips, parse_slip
 from vsfs_cli.sim.lipm import Simulation, gait_phases, quat_matrix, simulate
 from vsfs_cli.sim.logfiles import CSV_COLUMNS, EVENT_COLUMNS, TRUTH_COLUMNS, write_simulation
 
@@ -359,3 +359,22 @@ def test_a_vsfs_toml_that_disagrees_with_the_simulated_robot_is_refused(
     with pytest.raises(ConfigError, match=r"vsfs.toml sets \[robot\] mass 99 \(the simulation: 114\)"):
         write_simulation(sim, tmp_path / "walk.csv")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["vsfs.toml"]  # nothing written
+
+
+def test_default_slips_lie_in_single_support() -> None:
+    """`vsfs simulate`'s slips without --slip: 20 % into each single support, half of it long, 4 % of
+    the weight; forward in the first two steps, sideways in the next two."""
+    spec = GaitSpec(mass=114.0, steps=4, stand_start=2.0, double_support=0.9, single_support=0.6)
+    assert default_slips(spec) == (
+        InjectedSlip("right", 3.02, 0.3, 45.0, 0.0),
+        InjectedSlip("left", 4.52, 0.3, 45.0, 0.0),
+        InjectedSlip("right", 6.02, 0.3, 45.0, 90.0),
+        InjectedSlip("left", 7.52, 0.3, 45.0, 90.0),
+    )
+
+
+@pytest.mark.parametrize("steps", [1, 2, 5])
+def test_default_slips_accepted_by_simulator(steps: int) -> None:
+    spec = replace(GaitSpec(), steps=steps, imu_rate=200.0, ft_rate=200.0, zmp_rate=100.0)
+    assert len(default_slips(spec)) == min(steps, 4)
+    simulate(replace(spec, slips=default_slips(spec)))  # raises if a slip is outside a stance

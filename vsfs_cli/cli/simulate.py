@@ -12,7 +12,7 @@ from vsfs_cli.cli.common import (
     echo,
     handled,
 )
-from vsfs_cli.errors import ConfigError, VsfsError
+from vsfs_cli.errors import ConfigError
 
 
 def simulate(
@@ -148,20 +148,17 @@ def simulate(
         from dataclasses import replace
 
         from vsfs_cli.config.loading import CONFIG_NAME
-        from vsfs_cli.sim.gait import GaitSpec, parse_slip
+        from vsfs_cli.sim.gait import GaitSpec, default_slips, parse_slip
         from vsfs_cli.sim.lipm import simulate as run_simulation
-        from vsfs_cli.sim.logfiles import LOG_WRITERS, refuse_disagreeing_config, write_simulation
+        from vsfs_cli.sim.logfiles import refuse_disagreeing_config, require_log_name, write_simulation
 
-        if out.suffix.lower() not in LOG_WRITERS:
-            raise ConfigError(
-                f"cannot simulate into {out.name!r}: name OUT with one of {', '.join(sorted(LOG_WRITERS))}"
-            )
+        require_log_name(out)
         if slips:
-            changes["slips"] = tuple(_slip(text, parse_slip) for text in slips)
+            changes["slips"] = tuple(parse_slip(text) for text in slips)
         try:
             spec = replace(GaitSpec(), **changes)
             if not clean and not slips:
-                spec = replace(spec, slips=tuple(parse_slip(t) for t in default_slips(spec)))
+                spec = replace(spec, slips=default_slips(spec))
         except (TypeError, ValueError) as err:
             raise ConfigError(f"invalid simulation settings: {err}") from err
         refuse_disagreeing_config(out.parent / CONFIG_NAME, spec.mass, spec.com_height, out)
@@ -183,16 +180,13 @@ def _simulate_physics(
     from dataclasses import replace
 
     from vsfs_cli.config.loading import CONFIG_NAME
-    from vsfs_cli.sim.logfiles import LOG_WRITERS, refuse_disagreeing_config
+    from vsfs_cli.sim.logfiles import refuse_disagreeing_config, require_log_name
     from vsfs_cli.sim.physics import PatchSpec, Scenario, simulate_physics, write_physics
     from vsfs_cli.sim.physics.logs import check_layout
     from vsfs_cli.sim.physics.run import robot_of
     from vsfs_cli.sim.physics.scenarios import load_scenario
 
-    if out.suffix.lower() not in LOG_WRITERS:
-        raise ConfigError(
-            f"cannot simulate into {out.name!r}: name OUT with one of {', '.join(sorted(LOG_WRITERS))}"
-        )
+    require_log_name(out)
     if clean and scenario:
         raise ConfigError("--clean and --scenario contradict each other; use one")
     check_layout(*tf)
@@ -221,26 +215,6 @@ def _simulate_physics(
     echo(f"analyse it with: vsfs analyze {out}")
 
 
-def default_slips(spec: Any) -> list[str]:
-    """Slips for `vsfs simulate` without --clean or --slip: one in each single-support phase of the
-    first four steps (two per leg), alternating forward and sideways, 4 % of the robot's weight.
-
-    Step j (1-based) swings the left foot when j is odd, so the right foot is the stance foot; its
-    single support starts at stand_start + double_support + (j - 1)·(single_support + double_support).
-    """
-    from vsfs_cli.model.signals import GRAVITY
-
-    force = max(30.0, round(0.04 * spec.mass * GRAVITY))
-    cycle = spec.single_support + spec.double_support
-    out = []
-    for j in range(1, min(spec.steps, 4) + 1):
-        start = spec.stand_start + spec.double_support + (j - 1) * cycle + 0.2 * spec.single_support
-        leg = "right" if j % 2 else "left"
-        direction = 0 if j <= 2 else 90
-        out.append(f"{leg}:{start:.3f}:{0.5 * spec.single_support:.3f}:{force:g}:{direction}")
-    return out
-
-
 def _triple(text: str, flag: str) -> tuple[float, float, float]:
     try:
         values = tuple(float(v) for v in text.split(","))
@@ -249,15 +223,3 @@ def _triple(text: str, flag: str) -> tuple[float, float, float]:
     if len(values) != 3:
         raise ConfigError(f"{flag} {text!r}: give three numbers separated by commas, e.g. 0.05,-0.02,0")
     return values[0], values[1], values[2]
-
-
-def _slip(text: str, parse: Any) -> Any:
-    try:
-        return parse(text)
-    except VsfsError:
-        raise
-    except (TypeError, ValueError) as err:
-        raise ConfigError(
-            f"--slip {text!r}: {err}; write leg:start_s:duration_s:force_n[:direction_deg],"
-            " e.g. left:3.2:0.1:40"
-        ) from err

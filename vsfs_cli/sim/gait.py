@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from vsfs_cli.errors import ConfigError
-from vsfs_cli.model.signals import F64, GRID_PERIOD_NS, I64, Bool
+from vsfs_cli.model.signals import F64, GRAVITY, GRID_PERIOD_NS, I64, Bool
 
 Leg = Literal["left", "right"]
 LEGS: tuple[Leg, Leg] = ("left", "right")
@@ -151,6 +151,25 @@ class GaitSpec:
     def duration_s(self) -> float:
         """Length of the log: stand (ending with the weight shift), steps × (SS + DS), stand."""
         return self.stand_start + self.steps * (self.single_support + self.double_support) + self.stand_end
+
+
+def default_slips(spec: GaitSpec) -> tuple[InjectedSlip, ...]:
+    """The slips of `vsfs simulate` without --clean or --slip: one in each single-support phase of the
+    first four steps (two per leg), alternating forward and sideways, 4 % of the robot's weight.
+
+    Step j (1-based) swings the left foot when j is odd, so the right foot is the stance foot; its
+    single support starts at stand_start + double_support + (j - 1)·(single_support + double_support).
+    Times are rounded to the ms, as a `--slip` would give them.
+    """
+    force = float(max(30.0, round(0.04 * spec.mass * GRAVITY)))
+    cycle = spec.single_support + spec.double_support
+    duration = round(0.5 * spec.single_support, 3)
+    slips = []
+    for j in range(1, min(spec.steps, 4) + 1):
+        start = spec.stand_start + spec.double_support + (j - 1) * cycle + 0.2 * spec.single_support
+        leg: Leg = "right" if j % 2 else "left"
+        slips.append(InjectedSlip(leg, round(start, 3), duration, force, 0.0 if j <= 2 else 90.0))
+    return tuple(slips)
 
 
 @dataclass(frozen=True)

@@ -44,6 +44,14 @@ EVENT_COLUMNS = ("leg", "start_stamp_ns", "end_stamp_ns", "start_s", "end_s", "d
 _DECIMALS = {"imu_a": 3, "imu_q": 5, "force": 1, "torque": 2, "zmp": 4}
 
 
+def require_log_name(out: Path) -> None:
+    """ConfigError unless `out`'s suffix names a log format (checked before any simulating)."""
+    if out.suffix.lower() not in LOG_WRITERS:
+        raise ConfigError(
+            f"cannot simulate into {out.name!r}: name OUT with one of {', '.join(sorted(LOG_WRITERS))}"
+        )
+
+
 def write_simulation(sim: Simulation, path: Path, fmt: str | None = None) -> list[Path]:
     """Write the log at `path` (`fmt`, a key of LOG_FORMATS, or else its suffix chooses the format),
     the truth files beside it and a `vsfs.toml` if the directory has none. Returns the paths
