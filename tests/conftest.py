@@ -42,6 +42,12 @@ assert set(LOG_NAMES) == set(LOG_FORMATS), "a new log format gets a name here"
 SHORT_WALK = GaitSpec(steps=2, stand_start=0.8, stand_end=0.5, imu_rate=500.0, ft_rate=500.0, zmp_rate=250.0,
                       seed=7, slips=(InjectedSlip("right", 0.9, 0.2, 40.0),))  # fmt: skip
 
+# A walk with TF through the base (world -> base_link -> soles) at 200 Hz: the TF reader tests write it
+# in every ROS format to compare the fast and the generic TF decoding, the metering tests count its bytes.
+TF_WALK = GaitSpec(
+    steps=3, stand_start=0.8, stand_end=0.5, seed=4, publish_tf=True, tf_base=True, tf_rate=200.0
+)
+
 
 class Walk:
     """One spec's simulation and its logs, each format written on first use."""
@@ -83,6 +89,11 @@ def walk_logs(tmp_path_factory: pytest.TempPathFactory) -> Walks:
 @pytest.fixture(scope="session")
 def short_walk(walk_logs: Walks) -> Walk:
     return walk_logs(SHORT_WALK)
+
+
+@pytest.fixture(scope="session")
+def tf_walk(walk_logs: Walks) -> Walk:
+    return walk_logs(TF_WALK)
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -12,9 +12,7 @@ from vsfs_cli import readers
 from vsfs_cli.config.loading import find_config, load_config
 from vsfs_cli.model.meter import ReadMeter
 from vsfs_cli.readers import metering
-from vsfs_cli.sim.gait import GaitSpec
-from vsfs_cli.sim.lipm import simulate
-from vsfs_cli.sim.logfiles import LOG_FORMATS, write_simulation
+from vsfs_cli.sim.logfiles import LOG_FORMATS
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 # sqlite3 reads its pages itself: the payloads fetched stand for them, short of the page overhead
@@ -144,15 +142,10 @@ class Phases(ReadMeter):
             self.passes.append((self.phase, self.phase_done, self.phase_total))
 
 
-def _tf_log(tmp_path):
-    sim = simulate(GaitSpec(steps=2, stand_start=0.8, stand_end=0.5, seed=3, publish_tf=True, tf_base=True))
-    return write_simulation(sim, tmp_path / "tf.mcap", "mcap")[0]
-
-
-def test_tf_is_read_in_the_one_pass_over_the_bytes(tmp_path) -> None:
+def test_tf_is_read_in_the_one_pass_over_the_bytes(tf_walk) -> None:
     """TF decodes in the chunk walk that reads the IMU and the wrenches: the bytes reach the file's
     size and no second pass over the TF messages is begun (the bar would stop at 100 % for it)."""
-    path = _tf_log(tmp_path)
+    path = tf_walk.log("mcap")  # the session's TF walk (tests/conftest.py)
     meter = Phases()
     raw = readers.read_log(path, load_config(find_config(path, None, None)).channels, meter)
     meter._close()
@@ -162,7 +155,7 @@ def test_tf_is_read_in_the_one_pass_over_the_bytes(tmp_path) -> None:
     assert meter.done == meter.total == path.stat().st_size
 
 
-def test_passes_over_the_tf_messages_are_counted(tmp_path, monkeypatch) -> None:
+def test_passes_over_the_tf_messages_are_counted(tf_walk, monkeypatch) -> None:
     """TF the fast path declines (here: every schema taken as non-standard) is read once more by
     mcap's reader and decoded by the generic decoder: both passes count every TF message, so the bar
     goes on moving while they run."""
@@ -170,7 +163,7 @@ def test_passes_over_the_tf_messages_are_counted(tmp_path, monkeypatch) -> None:
 
     monkeypatch.setattr("vsfs_cli.readers.mcap_reader.standard_tf", lambda *_a: False)
     monkeypatch.setattr("vsfs_cli.readers.channels.standard_tf", lambda *_a: False)
-    path = _tf_log(tmp_path)
+    path = tf_walk.log("mcap")  # the session's TF walk (tests/conftest.py)
     with path.open("rb") as f:
         summary = make_reader(f).get_summary()
     assert summary is not None

@@ -26,7 +26,6 @@ from vsfs_cli.readers.transforms import TF_TYPE, TfCollector, prune, standard_tf
 from vsfs_cli.sim.bags import _ros1_store
 from vsfs_cli.sim.gait import GaitSpec
 from vsfs_cli.sim.lipm import simulate
-from vsfs_cli.sim.logfiles import write_simulation
 from vsfs_cli.writers import output_stem
 
 ROS2 = get_typestore(Stores.ROS2_HUMBLE)
@@ -201,24 +200,22 @@ def test_changing_frame_sets_keep_message_order() -> None:
 
 # --- the simulator's formats --------------------------------------------------------------------
 
-FORMATS = {
-    "mcap": "log.mcap",
-    "mcap-ros1": "log.mcap",
-    "bag": "log.bag",
-    "bag-bz2": "log.bag",
-    "rosbag2-sqlite3": "log",
-    "rosbag2-sqlite3-zstd": "log",
-    "rosbag2-mcap": "log",
-    "db3": "log.db3",
-}
+FORMATS = [
+    "mcap",
+    "mcap-ros1",
+    "bag",
+    "bag-bz2",
+    "rosbag2-sqlite3",
+    "rosbag2-sqlite3-zstd",
+    "rosbag2-mcap",
+    "db3",
+]
 
 
-@pytest.fixture(scope="session")
-def tf_logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    sim = simulate(GaitSpec(steps=3, stand_start=0.8, stand_end=0.5, seed=4, publish_tf=True, tf_base=True,
-                            tf_rate=200.0))  # fmt: skip
-    root = tmp_path_factory.mktemp("tf_logs")
-    return {fmt: write_simulation(sim, root / fmt / name, fmt)[0] for fmt, name in FORMATS.items()}
+@pytest.fixture(scope="module")
+def tf_logs(tf_walk) -> dict[str, Path]:
+    """The session's TF walk (tests/conftest.py) in FORMATS."""
+    return tf_walk.logs(FORMATS)
 
 
 def _read(path: Path, fast: bool) -> Any:
