@@ -52,7 +52,6 @@ def test_known_answer_interpolation_off_grid() -> None:
     np.testing.assert_allclose(sig.zmp[:, 1], ramp(sig.stamp_ns, 20.0, 1), rtol=0, atol=1e-9)
     assert sig.segments == ((0, len(sig)),)
     assert sig.imu_quat is None
-    assert sig.left_torque is None
     assert sig.warnings == ()
 
 
@@ -170,15 +169,29 @@ def test_invalid_orientation_samples_are_bridged() -> None:
     assert any("10 samples without valid orientation, interpolated" in w for w in sig.warnings)
 
 
-def test_torques_pass_through() -> None:
+def test_torques_reach_the_cop_on_the_grid(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The torques go onto the grid for the CoP (align.feet.world_feet), and no further: Signals does
+    not carry them (nothing after align reads them; an hour's two would be 172 MB)."""
+    import vsfs_cli.align.grid as grid
+
+    seen: dict[str, object] = {}
+    world_feet = grid.world_feet
+
+    def spy(stamps, feet, *args, **kwargs):  # type: ignore[no-untyped-def]
+        seen.update(stamps=stamps.copy(), right=feet["right"].torque)
+        seen["left"] = None if feet["left"].torque is None else feet["left"].torque.copy()
+        return world_feet(stamps, feet, *args, **kwargs)
+
+    monkeypatch.setattr(grid, "world_feet", spy)
     t = T0 + np.arange(100) * MS
     left = channel(
         "left", t, fx=t * 0.0, fy=t * 0.0, fz=t * 0.0 + 1, tx=ramp(t, 1), ty=ramp(t, 2), tz=ramp(t, 3)
     )
     sig = to_grid(log(100, left=left))
-    assert sig.left_torque is not None
-    assert sig.right_torque is None
-    np.testing.assert_allclose(sig.left_torque[:, 2], ramp(sig.stamp_ns, 3), atol=1e-12)
+    assert isinstance(seen["left"], np.ndarray)
+    assert seen["right"] is None
+    np.testing.assert_allclose(seen["left"][:, 2], ramp(seen["stamps"], 3), atol=1e-12)  # type: ignore[arg-type]
+    assert not hasattr(sig, "left_torque")
 
 
 def test_time_source_header_or_log() -> None:

@@ -452,8 +452,6 @@ def to_grid(
         left_force=world.left.force,
         right_force=world.right.force,
         zmp=zmp,
-        left_torque=world.left.torque,
-        right_torque=world.right.torque,
         segments=segments,
         period_ns=period_ns,
         warnings=tuple(warnings),

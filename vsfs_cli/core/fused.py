@@ -46,6 +46,7 @@ from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Si
 # The slip label's own definition (physically: what counts as a slip), not a tuned threshold; the
 # distance a slip travels is DetectParams.min_slip_distance.
 JOIN_GAP_S = 0.03  # sliding runs closer than this are one slip
+_BLOCK = 65536  # rows of the lever-arm temporaries at a time (cache-sized, bounded memory)
 TOUCH_SHARE = 0.02  # of m·g: a foot carrying this much touches the ground (its slips count)
 LEGS: tuple[Literal["left", "right"], Literal["left", "right"]] = ("left", "right")
 
@@ -187,7 +188,8 @@ def _touching(light: Bool, contact: Bool) -> Bool:
 def _velocities(
     sig: Signals, acc_w: F64, contact: Bool, T: float, motion: MotionParams | None
 ) -> tuple[F64, F64, float]:
-    """Horizontal contact-point velocities (N, 2, 2), segment by segment; their uncertainty (N,), the
+    """Horizontal contact-point velocities (N, 2, 2), segment by segment (`acc_w`, the caller's copy,
+    is overwritten: moved to the base); their uncertainty (N,), the
     standard deviation per axis of v_b + u (the smoother's posterior of v_b; for u the measured
     leg-odometry noise of a knot and the rows' noise beyond it, `row_noise`; both feet alike); and the
     largest measured leg-odometry noise (m/s)."""
@@ -204,7 +206,7 @@ def _velocities(
         gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
         acc, shift = acc_w[a:b], np.zeros(3)
         if lever is not None and gyro is not None and b - a > 1:
-            acc, shift = acc + rotate(quat, _lever_acceleration(gyro, lever, T)), lever
+            acc, shift = _at_base(acc, quat, gyro, lever, T, out=acc), lever  # acc_w is fuse's own copy
         feet = ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
         u = np.empty((b - a, 2, 3))
         for j, (r, rr) in enumerate(feet):
@@ -220,6 +222,24 @@ def _velocities(
         noise = max(noise, m.odometry_noise)
         del m, u, acc
     return vel, sd, noise
+
+
+def _at_base(acc: F64, quat: F64, gyro: F64, r: F64, T: float, out: F64 | None = None) -> F64:
+    """acc (N, 3) world, of the IMU, moved to the point r (3,) of its rigid body: acc + R·a_r with
+    a_r the lever's acceleration; into `out` (may be `acc`). In blocks of rows (one row of overlap each
+    side for the central differences), so an hour's segment needs no full-length temporaries; the same
+    values as one pass."""
+    if out is None:
+        out = acc.copy()
+    elif out is not acc:
+        out[:] = acc
+    n = len(acc)
+    for s in range(0, n, _BLOCK):
+        e = min(s + _BLOCK, n)
+        lo, hi = max(s - 1, 0), min(e + 1, n)
+        lever = _lever_acceleration(gyro[lo:hi], r, T)[s - lo : e - lo]
+        out[s:e] += rotate(quat[s:e], lever)
+    return out
 
 
 def _lever_acceleration(gyro: F64, r: F64, T: float) -> F64:

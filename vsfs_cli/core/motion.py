@@ -182,10 +182,12 @@ def estimate_motion(
     p = replace(p, accel_noise=accel)
     x = _robust_smooth(steps, meas, has, dt, sigma, p)
     vb = _rows(x, integ, centre, W, T, n)
+    del integ  # 86 MB on an hour's grid, not needed through the covariance below
     used_k = has & (_residual(meas, x, sigma) ** 2 <= p.gate)
     # the covariance of the estimate given the feet it kept (within the gate)
     var_k = velocity_variance(used_k.astype(np.float64), dt, sigma, p)
-    vel_sd = np.sqrt(np.interp(np.arange(n, dtype=np.float64), centre.astype(np.float64), var_k))
+    vel_sd = np.interp(np.arange(n, dtype=np.float64), centre.astype(np.float64), var_k)
+    np.sqrt(vel_sd, out=vel_sd)
     used = np.zeros((n, 2), dtype=bool)
     for j in range(2):
         used[: K * W, j] = np.repeat(used_k[:, j], W)

@@ -204,8 +204,6 @@ class Signals:
     left_force: F64
     right_force: F64
     zmp: F64
-    left_torque: F64 | None = None
-    right_torque: F64 | None = None
     inertial_left: F64 | None = None
     inertial_right: F64 | None = None
     segments: tuple[tuple[int, int], ...] = ()
