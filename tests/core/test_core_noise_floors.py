@@ -53,3 +53,17 @@ def test_the_summary_gets_the_floors_and_the_thresholds_used() -> None:
     assert report["slip_speed_mps"] == used.slip_speed > DetectParams().slip_speed
     assert report["speed_mps"] == pytest.approx(0.008, rel=0.05)
     assert report["slip_threshold_n"] == 15.0
+
+
+def test_the_speeds_uncertainty_is_at_least_the_measured_floor() -> None:
+    """A creep must stand out of the log's measured noise as the speed threshold does: at creep_z
+    standard deviations the speed is at least K_ON floors; a floor far below the estimate's own
+    uncertainty (the bench's sensors) leaves it as it was, and an unmeasured one too."""
+    from vsfs_cli.core.noise import K_ON, at_least_the_floor
+
+    sd = np.array([0.002, 0.004, 0.010])
+    np.testing.assert_array_equal(at_least_the_floor(sd, 0.0002, 5.0), sd)
+    np.testing.assert_array_equal(at_least_the_floor(sd, float("nan"), 5.0), sd)
+    raised = at_least_the_floor(sd, 0.005, 5.0)
+    np.testing.assert_allclose(raised, [K_ON * 0.005 / 5.0, K_ON * 0.005 / 5.0, 0.010])
+    assert (5.0 * raised >= K_ON * 0.005 - 1e-15).all()

@@ -27,7 +27,7 @@ from vsfs_cli.core.friction import (
     traction_ratio,
 )
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity, row_noise
-from vsfs_cli.core.noise import measure_floors
+from vsfs_cli.core.noise import at_least_the_floor, measure_floors
 from vsfs_cli.core.runs import runs, schmitt
 from vsfs_cli.core.score import (
     LEVELS,
@@ -106,6 +106,7 @@ def fuse(
         del acc
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
         detect, floors = measure_floors(detect, speed, forces, contact)  # thresholds to the log's noise
+        speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
         odds = np.zeros((n, 2))
         for j in range(2):
             loaded_j = forces[j][:, 2] >= LOADED_SHARE * weight

@@ -85,6 +85,17 @@ def measure_floors(
     return used, report
 
 
+def at_least_the_floor(speed_sd: F64, floor: float, creep_z: float) -> F64:
+    """The speed's standard deviation (N,) no lower than the still foot's noise measured, scaled so that
+    a speed creep_z of them is at least K_ON σ_v: the creep evidence (z = s / sd, core.score) must stand
+    out of the log's own noise as the speed threshold does. The smoother's posterior and the rows'
+    noise take the noise as white; an encoder's quantization steps and backlash are not, and would
+    otherwise pass as creeps. On sensors like the bench's (σ_v ≈ 0.6 mm/s) this changes nothing."""
+    if not math.isfinite(floor):
+        return speed_sd
+    return np.maximum(speed_sd, K_ON * floor / creep_z)
+
+
 def scaled(detect: DetectParams, floors: NoiseFloors) -> DetectParams:
     """The thresholds raised to the log's noise floors (never lowered below the defaults given)."""
     v_on, v_rel, f_thr = detect.slip_speed, detect.slip_speed_release, detect.slip_threshold
