@@ -28,6 +28,7 @@ from functools import lru_cache
 import numpy as np
 
 from vsfs_cli.model.frames import maybe_foot, needed_edges
+from vsfs_cli.model.rotation import quat_mul, rotate
 from vsfs_cli.model.signals import F64, JointStates, Transforms
 
 MOVING = ("revolute", "continuous", "prismatic")
@@ -152,26 +153,6 @@ def needed_joints(urdf: Urdf, frames: Iterable[str]) -> list[Joint]:
     return [j for j in urdf.joints if j.child in keep]
 
 
-def _quat_mul(a: F64, b: F64) -> F64:
-    """Hamilton product of (n, 4) w, x, y, z quaternions (align.tftree has the same; readers may not
-    import align)."""
-    w1, x1, y1, z1 = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
-    w2, x2, y2, z2 = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
-    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
-    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
-    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
-    return np.stack([w, x, y, z], axis=1)
-
-
-def _rotate(q: F64, v: F64) -> F64:
-    """R(q) v for (n, 4) unit quaternions and (n, 3) vectors."""
-    u, w = q[:, 1:], q[:, :1]
-    t = 2.0 * np.cross(u, v)
-    out: F64 = v + w * t + np.cross(u, t)
-    return out
-
-
 def _axis_angle(axis: tuple[float, float, float], angle: F64) -> F64:
     q = np.empty((len(angle), 4))
     half = angle / 2
@@ -218,8 +199,8 @@ def _collapse(parts: list[_Part], keep: set[str]) -> list[_Part]:
             n = len(t)
             a_p, a_q = np.broadcast_to(pos1, (n, 3)), np.broadcast_to(q1, (n, 4))
             b_p, b_q = np.broadcast_to(pos2, (n, 3)), np.broadcast_to(q2, (n, 4))
-            merged = (p1, c2, t, log, a_p + _rotate(np.array(a_q), np.array(b_p)),
-                      _quat_mul(np.array(a_q), np.array(b_q)), s1 and s2)  # fmt: skip
+            merged = (p1, c2, t, log, a_p + rotate(np.array(a_q), np.array(b_p)),
+                      quat_mul(np.array(a_q), np.array(b_q)), s1 and s2)  # fmt: skip
             parts = [x for j, x in enumerate(parts) if j not in (k, under[0])] + [merged]
             break
         else:
@@ -251,11 +232,11 @@ def joint_transforms(urdf: Urdf, states: JointStates, frames: Iterable[str], whe
         oq = np.broadcast_to(origin_q, (n, 4))
         if joint.type == "prismatic":
             rot = np.array(oq)
-            trans = origin_p + _rotate(rot, np.outer(q, joint.axis))
+            trans = origin_p + rotate(rot, np.outer(q, joint.axis))
         else:
             turn = _axis_angle(joint.axis, q)
             # most joints have no turn of their own at the origin
-            rot = turn if joint.quat == (1.0, 0.0, 0.0, 0.0) else _quat_mul(np.array(oq), turn)
+            rot = turn if joint.quat == (1.0, 0.0, 0.0, 0.0) else quat_mul(np.array(oq), turn)
             trans = np.broadcast_to(origin_p, (n, 3))
         parts.append((joint.parent, joint.child, states.stamp_ns[ok], states.log_ns[ok], trans, rot, False))
     parts = _collapse(parts, {*frames, *(j.child for j in joints if maybe_foot(j.child))})
