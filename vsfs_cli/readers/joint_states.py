@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.signals import F64, I64, JointStates
 from vsfs_cli.readers.fast.fastcdr import Encoding, _rows
-from vsfs_cli.readers.fast.tfcdr import _Cursor
+from vsfs_cli.readers.fast.tfcdr import open_cursor
 
 MAX_LAYOUTS = 64  # more distinct layouts than this in one log: the rest the generic way
 
@@ -48,16 +48,11 @@ def parse(payload: bytes, encoding: Encoding) -> Layout | None:
     """The layout of one JointState payload, or None if this module cannot read it."""
     data = bytes(payload)
     try:
-        if encoding == "cdr":
-            if len(data) < 8 or data[0] != 0 or data[1] not in (0, 1):
-                return None
-            cur = _Cursor(data, 4, big=data[1] == 0, cdr=True)
-            cur.mask[:2] = True
-        elif encoding == "ros1":
-            cur = _Cursor(data, 0, big=False, cdr=False)
-            cur.u32()  # seq
-        else:
+        cur = open_cursor(data, encoding)
+        if cur is None:
             return None
+        if encoding == "ros1":
+            cur.u32()  # seq
         e = cur.e
         fields: dict[str, tuple[object, int]] = {}
         fields["sec"] = (e + ("i4" if encoding == "cdr" else "u4"), cur.skip(4, 4))

@@ -93,19 +93,27 @@ class _Cursor:
         return at
 
 
+def open_cursor(data: bytes, encoding: Encoding) -> _Cursor | None:
+    """A cursor at the message's first field, or None for an encapsulation this module does not read
+    (CDR other than plain CDR of either byte order; an encoding that is neither)."""
+    if encoding == "cdr":
+        if len(data) < 8 or data[0] != 0 or data[1] not in (0, 1):
+            return None
+        cur = _Cursor(data, 4, big=data[1] == 0, cdr=True)
+        cur.mask[:2] = True  # the encapsulation header is structural
+        return cur
+    if encoding == "ros1":
+        return _Cursor(data, 0, big=False, cdr=False)
+    return None
+
+
 def parse(payload: bytes, encoding: Encoding) -> Layout | None:
     """The layout of one TFMessage payload, or None if this module cannot read it (the generic
     decoder must: another encapsulation, a malformed or cut message, bytes left over)."""
     data = bytes(payload)
     try:
-        if encoding == "cdr":
-            if len(data) < 8 or data[0] != 0 or data[1] not in (0, 1):
-                return None
-            cur = _Cursor(data, 4, big=data[1] == 0, cdr=True)
-            cur.mask[:2] = True
-        elif encoding == "ros1":
-            cur = _Cursor(data, 0, big=False, cdr=False)
-        else:
+        cur = open_cursor(data, encoding)
+        if cur is None:
             return None
         e, sec = cur.e, ("i4" if encoding == "cdr" else "u4")
         n = cur.u32(structural=True)
