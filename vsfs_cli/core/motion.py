@@ -22,6 +22,7 @@ as right-hand sides (`_pass`; the filter and smoother as loops are the tests' or
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -255,9 +256,25 @@ def _noise_levels(meas: F64, has: Bool, steps: F64, dt: float, p: MotionParams) 
         moved = cum[far:] - cum[far - k : len(cum) - k]  # the IMU's integral over the k knots ending here
         d = meas[far:] - meas[far - k : len(meas) - k] - moved[:, None, :]
         var[k] = _robust_var(d[down].ravel())
-    imu = max((var[far] - var[near]) / (far - near), 0.0)
+    # the growth from near to far is the IMU's, but measured through the odometry's scatter: a noisy
+    # gyro widens the trim so far that slips and touch-down bursts count too (5x gyro noise at 200 Hz
+    # read the same accelerometer 3x noisier), hence never more than the IMU's own scatter says
+    imu = min(max((var[far] - var[near]) / (far - near), 0.0), _white_steps_var(steps))
     sigma = max(p.min_odometry_noise, float(np.sqrt(max(var[near] - near * imu, 0.0) / 2.0)))
     return sigma, max(p.accel_noise, float(np.sqrt(imu / dt)))
+
+
+def _white_steps_var(steps: F64) -> float:
+    """An upper bound on the variance of the IMU's white noise in one knot's integral (m²/s²), from the
+    IMU alone: the robust spread of the knots' steps' second differences (6 σ² for independent steps;
+    the body's own acceleration, smooth over tens of ms, adds to it, never takes from it; the touch-downs'
+    jolts are the outliers the MAD ignores). The integral of an IMU sampled at 200 Hz holds 200 Hz worth
+    of samples, so its noise comes out as σ_a² · dt for that rate, whatever the grid."""
+    if len(steps) < 20:
+        return math.inf
+    d = np.diff(steps[1:], n=2, axis=0).ravel()  # steps[0] is zero by construction
+    mad = float(np.median(np.abs(d - np.median(d))))
+    return (1.4826 * mad) ** 2 / 6.0
 
 
 def row_noise(u: F64, contact: Bool, knot_rows: int) -> float:
