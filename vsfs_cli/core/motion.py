@@ -241,7 +241,8 @@ def _noise_levels(meas: F64, has: Bool, steps: F64, dt: float, p: MotionParams) 
     times noisier, and the smoother then followed a sliding foot). Hence knots NOISE_GAPS apart; a slip
     shows in few knots, so the median absolute deviations ignore it. Both feet's errors from the gyro
     are alike, which is why the feet are not compared with each other.
-    Floors: p.min_odometry_noise and p.accel_noise."""
+    The IMU's share is no more than its own steps' scatter (`_white_steps_var`). Floors:
+    p.min_odometry_noise and p.accel_noise."""
     near, far = NOISE_GAPS
     if len(has) <= far:
         return p.default_odometry_noise, p.accel_noise
