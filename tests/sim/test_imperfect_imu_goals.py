@@ -66,12 +66,6 @@ def test_the_left_foots_long_slide_is_one_event(imu_slip: tuple[Any, list[Event]
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="known failure (issue 23): the bench's 200 Hz IMU samples MuJoCo's 1 kHz acceleration without"
-    " a low-pass (37 % of its power above 100 Hz aliases), so its integral drifts ~2 cm/s over the 0.1 s"
-    " double support in which both feet creep (right at 3.5 cm/s, 7.42 s): that creep is missed",
-)
 def test_every_slide_of_the_imu_slip_walk_is_found(imu_slip: tuple[Any, list[Event]]) -> None:
     from vsfs_cli.sim.physics.truth import MIN_DISTANCE_M
 

@@ -204,6 +204,7 @@ def _imu(
     acc, gyro = rec.acc, rec.gyro
     if turned:
         acc = robot.lever_arm(acc, gyro, rec.quat)
+    acc, gyro = sensors.band_limited(acc, spec.imu_rate), sensors.band_limited(gyro, spec.imu_rate)
     acc = _value(grid, header, acc) + rng.normal(0, spec.imu_noise, (len(header), 3))
     gyro = _value(grid, header, gyro) + rng.normal(0, spec.gyro_noise, (len(header), 3))
     q = _nquat(_value(grid, header, quat))

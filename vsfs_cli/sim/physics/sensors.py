@@ -9,6 +9,9 @@ backlash_deg, imu_rate, gyro_bias, force_drift; channels.py applies them).
 - TF clock: messages at tf_rate with their sampling instants jittered (std tf_jitter_ms, clipped so
   that they stay in order) and their stamps tf_offset_ms behind the IMU's clock (a pose sampled at
   true time t is stamped t − offset).
+- IMU rate: a slower IMU reads the mean of its signal over each output period (the decimation filter
+  every MEMS IMU runs before its output rate; sampling the 1 kHz physics without it would alias the
+  contact's vibration into the slow samples, which no real IMU does).
 - F/T drift: an offset growing at force_drift N per minute, in a direction of its own per sensor.
 Numpy only; the MuJoCo run is untouched (the walk is the parent scenario's).
 """
@@ -28,6 +31,19 @@ from vsfs_cli.sim.physics.run import Record
 
 F64 = np.ndarray
 JITTER_CAP = 0.45  # of the period: jittered instants never swap order (two caps stay under a period)
+
+
+def band_limited(values: F64, rate: float, grid_rate: float = 1000.0) -> F64:
+    """(N, 3) readings on the 1 kHz grid as an IMU of output `rate` Hz sees them: each row the mean over
+    one output period centred on it (a boxcar; rates at or above the grid's: unchanged). Centred, so the
+    filter adds no delay of its own (the scenario's clock offsets stay the only ones)."""
+    width = round(grid_rate / rate)
+    if width <= 1:
+        return values
+    pad = np.pad(values, ((width // 2, width - 1 - width // 2), (0, 0)), mode="edge")
+    sums = np.cumsum(np.vstack([np.zeros((1, values.shape[1])), pad]), axis=0)
+    out: F64 = (sums[width:] - sums[:-width]) / width
+    return out
 
 
 def quantize(angle: F64, bits: int) -> F64:
