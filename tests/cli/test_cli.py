@@ -241,7 +241,7 @@ def test_info(monkeypatch: pytest.MonkeyPatch, log: Path) -> None:
     assert imu.split()[:6] == ["/imu", "sensor_msgs/msg/Imu", "1001", "1000.0", "1.00", "imu"]
     assert "not a VSFS input" in cam
     assert seen["channels"].imu == "/imu"  # type: ignore[attr-defined]
-    data = json.loads(runner.invoke(app, ["info", str(log), "--json"]).stdout)
+    data = json.loads(runner.invoke(app, ["info", str(log), "--json"]).stdout)["channels"]
     assert data[0]["rate_hz"] == 1000.0
     assert data[1]["role"] is None
 

@@ -33,12 +33,16 @@ def info(
         if as_json:
             import json
 
-            echo(json.dumps([_topic_dict(t) for t in topics], indent=2))
+            from vsfs_cli.model.signals import kinematics_facts
+
+            doc = {"log": str(log), "format": found.format, "kinematics": kinematics_facts(found.kinematics),
+                   "channels": [_topic_dict(t) for t in topics]}  # fmt: skip
+            echo(json.dumps(doc, indent=2))
         else:
             echo(_header(log, found.format, topics, found.kinematics))
             echo(_topics_table(topics))
         if found.salvage is not None:
-            # stdout keeps its shape (the table, or the JSON list): the salvage note goes beside it
+            # stdout keeps its shape (the table, or the JSON document): the salvage note goes beside it
             note = f"{log}: {found.salvage.describe()}"
             if as_json:
                 typer.echo(note, err=True)

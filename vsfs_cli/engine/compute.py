@@ -43,6 +43,7 @@ class Computed:
     salvage: Salvage | None = None
     raw: RawLog | None = None  # the decoded channels, kept only to copy them into the MCAP output
     from_file: bool = True  # False: a table in memory (nothing on disk to protect or copy)
+    kinematics_source: str = ""  # RawLog.kinematics_source: which kinematics the reader chose, and why
 
 
 def compute(
@@ -90,7 +91,7 @@ def _compute(
     disagreements = _metadata_disagreements(config, options or Options(), raw.metadata)
     topics = {role: channel.topic for role, channel in raw.channels.items()}
     on_phase("aligning the channels")
-    raw_warnings, salvage = raw.warnings, raw.salvage
+    raw_warnings, salvage, kinematics_source = raw.warnings, raw.salvage, raw.kinematics_source
     kept_raw = raw if include_input else None
     del raw
     signals = _to_grid(handed_over, config.channels, robot.ft_sensor_height, config.detect.tries_kinematics)
@@ -111,7 +112,7 @@ def _compute(
         [*disagreements, *raw_warnings, *sig_warnings, *_short_log(signals, config), *analysis.warnings]
     )
     return Computed(log, stem, config, robot, signals, analysis, tuple(warnings), input_sha256, topics,
-                    salvage, kept_raw, from_file)  # fmt: skip
+                    salvage, kept_raw, from_file, kinematics_source)  # fmt: skip
 
 
 # --- the stages, imported lazily (and replaceable in tests) -------------------------------------

@@ -159,6 +159,7 @@ def summary_of(
         period_ns=c.signals.period_ns,
         split=c.config.detect.split,
         kinematics=c.signals.kinematics,
+        kinematics_source=c.kinematics_source,
         tf_lag=c.signals.tf_lag,
         outputs=list(outputs),
         warnings=c.warnings if warnings is None else warnings,

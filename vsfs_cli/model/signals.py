@@ -158,6 +158,20 @@ class RawLog:
     robot_description: str | None = None  # the URDF text of /robot_description, if it was read
 
 
+def kinematics_facts(source: str) -> dict[str, str] | None:
+    """A kinematics source as readers/kinematics_source.py words it ("tf (/tf, /tf_static)",
+    "joint_states+urdf (/joint_states, URDF from F): /tf has no foot frames", "none: <why>", "not
+    known: <why>") as JSON facts for scripts: the source ("tf", "joint_states+urdf", "none", "not
+    known"), the inputs it reads, why it was chosen, and the sentence itself. None for ''."""
+    if not source:
+        return None
+    head, _, why = source.partition(": ")
+    kind, _, inputs = head.partition(" (")
+    if kind == "tf" and not why:
+        why = "TF holds a frame of each foot"
+    return {"source": kind, "inputs": inputs.removesuffix(")"), "why": why, "description": source}
+
+
 @dataclass(frozen=True)
 class JointStates:
     """sensor_msgs/JointState positions as logged: one column per joint name, message i in row i.

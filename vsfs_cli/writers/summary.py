@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from vsfs_cli.model.signals import GRID_PERIOD_NS, Analysis, Salvage, Step
+from vsfs_cli.model.signals import GRID_PERIOD_NS, Analysis, Salvage, Step, kinematics_facts
 from vsfs_cli.version import __version__
 
 SUFFIX = ".summary.json"
@@ -26,6 +26,7 @@ def build_summary(
     period_ns: int = GRID_PERIOD_NS,
     split: str | None = None,
     kinematics: str = "",
+    kinematics_source: str = "",
     tf_lag: dict[str, float | bool] | None = None,
     outputs: Sequence[Path | str] = (),
     warnings: Sequence[str] = (),
@@ -34,7 +35,8 @@ def build_summary(
     """The summary as plain JSON data (dicts, lists, str, int, float, bool, None; no NaN), exactly what
     its file holds when read back. Times in s, forces in N, bias in m/s². `segments` are [start, stop)
     rows. `salvage`: what the reader recovered of a cut-off recording (the summary's "salvage"; null if
-    intact)."""
+    intact). `kinematics_source`: RawLog's, which kinematics the reader chose and why (the summary's
+    "kinematics_source", model.signals.kinematics_facts; null when no reader decided)."""
     est = analysis.estimate
     stamp = np.asarray(est.stamp_ns, dtype=np.int64)
     n = len(stamp)
@@ -103,6 +105,7 @@ def build_summary(
         "detector": analysis.detector,
         "evidence": list(analysis.evidence),
         "kinematics": kinematics or None,
+        "kinematics_source": kinematics_facts(kinematics_source),
         # the TF stamps' lag behind the IMU's, estimated from their motion and taken out (align/lag.py)
         "tf_lag": _nums(dict(tf_lag)) if tf_lag else None,
         "odometry_noise_mps": _num(analysis.odometry_noise) if analysis.odometry_noise is not None else None,
