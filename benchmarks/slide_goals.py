@@ -59,6 +59,7 @@ COMPACT_DEFINITIONS = (
 )
 GROUPS = ("slip", "micro", "no slip")
 F1_GOAL, COVERAGE_GOAL, MICRO_RECALL_GOAL, SPEED_RMS_GOAL = 0.95, 0.9, 0.8, 0.02
+KINEMATIC_FORMATS = ("mcap", "ros1", "ros2")
 
 
 def goal_group(scn: Scenario) -> str:
@@ -249,7 +250,8 @@ def same_events_line(fused: list[Slides], scenarios: dict[str, Scenario]) -> str
     if not pairs:
         return ("- joint_states + URDF logs give the same events as the TF logs: not measured, no scenario declares "
                 "same_events_as")  # fmt: skip
-    by = {(s.scenario, s.fmt): s for s in fused}
+    # the logs that carry kinematics: a CSV log has no /joint_states (nor /tf) to compare
+    by = {(s.scenario, s.fmt): s for s in fused if s.fmt in KINEMATIC_FORMATS}
     parts, ok = [], True
     for name, twin in pairs:
         same = [

@@ -83,16 +83,17 @@ def simulate(
         ),
     ] = None,
     tf_layout: Annotated[
-        str,
+        str | None,
         typer.Option(
             "--tf-layout",
             metavar="LAYOUT",
             show_default=False,
             help="physics: simple (base -> feet on /tf), robot (as robot_state_publisher: joint chains, "
             "turned IMU and F/T frames) or joints (the robot's /joint_states and /robot_description, "
-            "no joint TF; its URDF also as a .urdf file beside the log) (default: simple).",
+            "no joint TF; its URDF also as a .urdf file beside the log) (default: the scenario's "
+            "tf_layout, else simple).",
         ),
-    ] = "simple",
+    ] = None,
     tf_transforms: Annotated[
         int,
         typer.Option(
@@ -118,7 +119,7 @@ def simulate(
         changes: dict[str, Any] = {}
         if imu_bias is not None:
             changes["imu_bias"] = _triple(imu_bias, "--imu-bias")
-        if engine != "physics" and (tf_layout != "simple" or tf_transforms != 11):
+        if engine != "physics" and (tf_layout is not None or tf_transforms != 11):
             raise ConfigError("--tf-layout and --tf-transforms are for --engine physics")
         if engine == "physics":
             if slips or com_height is not None:
@@ -176,7 +177,7 @@ def _simulate_physics(
     scenario: str | None,
     path: Path | None,
     changes: dict[str, Any],
-    tf: tuple[str, int],
+    tf: tuple[str | None, int],
 ) -> None:
     from dataclasses import replace
 
@@ -190,7 +191,6 @@ def _simulate_physics(
     require_log_name(out)
     if clean and scenario:
         raise ConfigError("--clean and --scenario contradict each other; use one")
-    check_layout(*tf)
     if scenario:
         scn = load_scenario(path, scenario)
     elif clean:
@@ -201,6 +201,7 @@ def _simulate_physics(
         scn = replace(scn, **changes)
     except (TypeError, ValueError) as err:
         raise ConfigError(f"invalid simulation settings: {err}") from err
+    check_layout(tf[0] or scn.tf_layout, tf[1])  # --tf-layout outranks the scenario's
     # a vsfs.toml for another robot is refused now, not after the seconds of simulating
     refuse_disagreeing_config(out.parent / CONFIG_NAME, *robot_of(scn), out)
     sim = simulate_physics(scn, *tf)

@@ -39,6 +39,7 @@ from vsfs_cli.sim.lipm import quat_matrix
 from vsfs_cli.sim.physics import robot, sensors
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.run import Record
+from vsfs_cli.sim.physics.spec import TF_LAYOUTS
 
 F64 = np.ndarray
 FRAMES = {"left": "l_foot", "right": "r_foot"}
@@ -48,7 +49,6 @@ RATES = {"imu": 1000.0, "ft": 1000.0, "zmp": 500.0, "tf": 200.0, "joints": 200.0
 TORQUE_LSB = 2.0**-8
 STANCE_SWITCH = 0.6  # the other foot becomes the stance foot when it carries this share of the force
 CONTACT_N = 10.0  # N, a foot's force counts in the CoP above this
-TF_LAYOUTS = ("simple", "robot", "joints")
 STRING_TYPE = "std_msgs/msg/String"
 IMU_FRAME, UPPER_FRAME = "imu_link", "base_link"
 ROBOT_TF_LAG_NS = 150_000  # robot_state_publisher's /tf is logged this long after its /joint_states

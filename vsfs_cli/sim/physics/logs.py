@@ -20,12 +20,12 @@ import numpy as np
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.signals import Channel
 from vsfs_cli.sim.logfiles import LOG_FORMATS, LOG_WRITERS, _fmt, _refuse_disagreeing_config, _write_table
-from vsfs_cli.sim.physics.channels import RATES, TF_LAYOUTS, LogSpec, build_channels, tf_edges
+from vsfs_cli.sim.physics.channels import RATES, LogSpec, build_channels, tf_edges
 from vsfs_cli.sim.physics.model import FT_HEIGHT
 from vsfs_cli.sim.physics.plan import Reference
 from vsfs_cli.sim.physics.robot import MAX_TRANSFORMS, MIN_TRANSFORMS
 from vsfs_cli.sim.physics.run import Record, run
-from vsfs_cli.sim.physics.spec import Scenario
+from vsfs_cli.sim.physics.spec import TF_LAYOUTS, Scenario
 from vsfs_cli.sim.physics.truth import LEGS, TruthEvent, slip_events, slip_labels, speeds
 from vsfs_cli.writers.atomic import atomic_path
 
@@ -78,16 +78,18 @@ class PhysicsSimulation:
 
 def simulate_physics(
     scn: Scenario,
-    tf_layout: str = "simple",
+    tf_layout: str | None = None,
     tf_transforms: int = MIN_TRANSFORMS,
     tf_rate: float | None = None,
 ) -> PhysicsSimulation:
-    """Run the scenario in MuJoCo and build its log channels and truth. tf_layout: "simple" (base ->
-    feet on /tf), "robot" (robot.py: joint chains, tf_transforms a /tf message) or "joints" (the robot
-    layout's /joint_states and /robot_description, /tf with odom -> base_link only); tf_rate: /tf's Hz
-    (default: the scenario's tf_rate, else channels.RATES; the robot layout's /joint_states too)."""
+    """Run the scenario in MuJoCo and build its log channels and truth. tf_layout (default: the
+    scenario's): "simple" (base -> feet on /tf), "robot" (robot.py: joint chains, tf_transforms a /tf
+    message) or "joints" (the robot layout's /joint_states and /robot_description, /tf with odom ->
+    base_link only); tf_rate: /tf's Hz (default: the scenario's tf_rate, else channels.RATES; the
+    robot layout's /joint_states too)."""
     import time
 
+    tf_layout = tf_layout or scn.tf_layout
     check_layout(tf_layout, tf_transforms, tf_rate)
     t0 = time.perf_counter()
     rec, ref = run(scn)

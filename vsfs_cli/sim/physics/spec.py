@@ -10,6 +10,10 @@ from typing import Any
 
 from vsfs_cli.errors import ConfigError
 
+# how a log publishes the kinematics (channels.py): simple (base -> feet on /tf), robot (joint chains, as
+# robot_state_publisher), joints (/joint_states and /robot_description, no joint TF)
+TF_LAYOUTS = ("simple", "robot", "joints")
+
 
 @dataclass(frozen=True)
 class PatchSpec:
@@ -78,6 +82,7 @@ class Scenario:
     gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)  # rad/s, IMU frame
     force_drift: float = 0.0  # N per minute, each F/T sensor's offset
     publish_zmp: bool = True  # False: no /zmp, the analysis must build the CoP from TF and the wrenches
+    tf_layout: str = "simple"  # TF_LAYOUTS: the log's kinematics (`vsfs simulate --tf-layout` outranks it)
     seed: int = 0
     expect_slip: bool = True  # does the scenario mean to make a foot slide (the tests check it does)
     tags: tuple[str, ...] = field(
@@ -94,6 +99,15 @@ class Scenario:
                 raise ConfigError(f"scenario {self.name}: {name} must be > 0, not {value!r}")
         if self.steps < 1:
             raise ConfigError(f"scenario {self.name}: steps must be >= 1")
+        for patch in self.patches:  # footstep k >= 1 is the k-th step's landing: the walk must reach it
+            k = patch.stance
+            if k is not None and not -1 <= k <= self.steps:
+                fix = f"give --steps {k} or more, or" if k > self.steps else "instead"
+                raise ConfigError(
+                    f"scenario {self.name}: a patch lies under footstep {k}, which a walk of {self.steps} "
+                    f"steps never reaches (its footsteps: -1 and 0, the starting feet, and 1..{self.steps}, "
+                    f"the landings); {fix} put the patch under one of those"
+                )
         if self.duration_s > 20.0:
             raise ConfigError(
                 f"scenario {self.name}: {self.duration_s:.1f} s simulated, more than 20 s; use fewer steps"
@@ -104,6 +118,9 @@ class Scenario:
         for name in ("tf_jitter_ms", "tf_offset_ms", "backlash_deg", "force_drift", "encoder_bits"):
             if not getattr(self, name) >= 0:
                 raise ConfigError(f"scenario {self.name}: {name} must be >= 0")
+        if self.tf_layout not in TF_LAYOUTS:
+            raise ConfigError(f"scenario {self.name}: tf_layout {self.tf_layout!r}: use one of "
+                              f"{', '.join(TF_LAYOUTS)}")  # fmt: skip
         for name in ("imu_rate", "tf_rate"):
             rate = getattr(self, name)
             if rate is not None and not 0 < rate <= 1000:
@@ -116,7 +133,10 @@ class Scenario:
         defaults: dict[str, Any] = {
             f.name: f.default for f in dataclasses.fields(Scenario) if f.name in SENSOR_FIELDS
         }
-        return dataclasses.replace(self, name="", description="", expect_slip=True, tags=(), **defaults)
+        # the bench's own keys (name, goal group, twin) shape neither the walk nor the log
+        bench: dict[str, Any] = {"name": "", "description": "", "expect_slip": True, "tags": (),
+                                 "same_events_as": ""}  # fmt: skip
+        return dataclasses.replace(self, **bench, **defaults)
 
     @property
     def duration_s(self) -> float:
@@ -126,5 +146,5 @@ class Scenario:
 # the keys that shape the log, not the walk (the noise's seed among them)
 SENSOR_FIELDS = frozenset({
     "imu_noise", "gyro_noise", "imu_bias", "force_noise", "publish_zmp", "seed", "tf_rate", "tf_jitter_ms",
-    "tf_offset_ms", "encoder_bits", "backlash_deg", "imu_rate", "gyro_bias", "force_drift",
+    "tf_offset_ms", "encoder_bits", "backlash_deg", "imu_rate", "gyro_bias", "force_drift", "tf_layout",
 })  # fmt: skip
