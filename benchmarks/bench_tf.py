@@ -123,7 +123,7 @@ def main() -> None:
                     if len(best) == 2
                     else "-"
                 )
-                print(f"| {log.name} | {det} | {' | '.join(cells)} | {ratio} |", flush=True)
+                print(f"| {log.parent.name}/{log.name} | {det} | {' | '.join(cells)} | {ratio} |", flush=True)
 
 
 if __name__ == "__main__":

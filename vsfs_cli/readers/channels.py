@@ -7,7 +7,7 @@ A reader gathers, per mapped topic, a `RawTopic` (payloads, log times, encoding 
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,7 +15,7 @@ import numpy as np
 
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
-from vsfs_cli.model.signals import F64, I64, Channel, RawLog, Salvage, Transforms
+from vsfs_cli.model.signals import F64, I64, Channel, JointStates, RawLog, Salvage, Transforms
 from vsfs_cli.readers import joint_states
 from vsfs_cli.readers.cdr import Payload, decode_all, decoder_for, first_frame_id, message_decoder
 from vsfs_cli.readers.fast import fastcdr
@@ -218,6 +218,21 @@ def build_rawlog(
     return RawLog(path, out, dict(metadata or {}), tuple(notes), transforms, salvage, **extra)
 
 
+def _decoded_once(raw: RawTopic, decode: Callable[[bytes], Any]) -> Callable[[], JointStates]:
+    """/joint_states decoded on the first call, the result kept; the payloads are let go then, before
+    the URDF's transforms are computed (5 minutes at 500 Hz: ~90 MB of payloads)."""
+    held, done = [raw], list[JointStates]()
+
+    def states() -> JointStates:
+        if not done:
+            topic = held.pop()
+            done.append(joint_states.decode(topic.payloads, topic.log_ns, topic.message_encoding, decode,
+                                            topic.topic))  # fmt: skip
+        return done[0]
+
+    return states
+
+
 def _joint_role(raw: RawTopic, role: str) -> Any:
     """/joint_states as `JointStates`, /robot_description as its text (the last message: latched)."""
     decode = message_decoder(raw.message_encoding, raw.msgtype, raw.schema_encoding, raw.schema_data)
@@ -225,7 +240,7 @@ def _joint_role(raw: RawTopic, role: str) -> Any:
         if normalize_msgtype(raw.msgtype) != JOINT_STATE:
             raise InputError(f"topic {raw.topic!r} ({role}) is {raw.msgtype}, not {JOINT_STATE}")
         # decoded only if TF turns out to lack the feet (kinematics_source.attach)
-        return lambda: joint_states.decode(raw.payloads, raw.log_ns, raw.message_encoding, decode, raw.topic)
+        return _decoded_once(raw, decode)
     last = int(np.argmax(raw.log_ns))
     msg = decode_all(decode, [raw.payloads[last]], raw.msgtype, raw.topic)[0]
     text = getattr(msg, "data", None)

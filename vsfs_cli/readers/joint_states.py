@@ -34,13 +34,13 @@ MAX_LAYOUTS = 64  # more distinct layouts than this in one log: the rest the gen
 
 @dataclass(frozen=True)
 class Layout:
-    """Where one layout's fields lie: names in order; mask/key: the structural bytes."""
+    """Where one layout's fields lie: names in order; mask: the structural bytes (counts, lengths,
+    names), which every payload of the layout repeats."""
 
     size: int
     names: tuple[str, ...]
     positions: int  # the number of positions (0 or len(names))
     mask: NDArray[np.bool_]
-    key: NDArray[np.uint8]
     dtype: np.dtype[np.void]
 
 
@@ -77,8 +77,7 @@ def parse(payload: bytes, encoding: Encoding) -> Layout | None:
         return None
     dtype = np.dtype({"names": list(fields), "formats": [f for f, _ in fields.values()],
                       "offsets": [o for _, o in fields.values()], "itemsize": len(data)})  # fmt: skip
-    key = np.frombuffer(data, dtype=np.uint8)[cur.mask].copy()
-    return Layout(len(data), names, counts[0], cur.mask, key, dtype)
+    return Layout(len(data), names, counts[0], cur.mask, dtype)
 
 
 def _split(
@@ -90,22 +89,35 @@ def _split(
     layouts = 0
     for size in np.unique(lens).tolist():
         idx = np.flatnonzero(lens == size)
-        starts = np.ndarray((len(buf) - size + 1,), dtype=np.dtype((np.void, size)), buffer=buf, strides=(1,))
-        rows = starts[offs[idx]].view(np.uint8).reshape(len(idx), size)
+        at = offs[idx]
         todo = np.ones(len(idx), dtype=bool)
         while todo.any():
             first = int(np.argmax(todo))
-            layout = parse(bytes(rows[first]), encoding) if layouts < MAX_LAYOUTS else None
+            payload = buf[at[first] : at[first] + size].tobytes()
+            layout = parse(payload, encoding) if layouts < MAX_LAYOUTS else None
             if layout is None:
                 left.append(idx[first : first + 1] if layouts < MAX_LAYOUTS else idx[todo])
                 todo[first if layouts < MAX_LAYOUTS else slice(None)] = False
                 continue
             layouts += 1
-            match = todo & np.all(rows[:, layout.mask] == layout.key, axis=1)
+            match = todo & _same_structure(buf, at, layout, payload)
             runs.append((layout, idx[match]))
             todo &= ~match
     rest = np.sort(np.concatenate(left)) if left else np.empty(0, np.int64)
     return runs, rest
+
+
+def _same_structure(buf: NDArray[np.uint8], at: I64, layout: Layout, payload: bytes) -> NDArray[np.bool_]:
+    """Which payloads starting at `at` carry the structural bytes of `layout` (parsed from `payload`):
+    each run of structural bytes compared as one opaque record, in place (no copy of the payloads; the
+    names are one such run, a few hundred bytes of a hundred thousand messages)."""
+    edges = np.diff(np.concatenate([[0], layout.mask.astype(np.int8), [0]]))
+    same = np.ones(len(at), dtype=bool)
+    for a, b in zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True):
+        record = np.dtype((np.void, b - a))
+        starts = np.ndarray((len(buf) - (b - a) + 1,), dtype=record, buffer=buf, strides=(1,))
+        same &= starts[at + a] == np.void(payload[a:b])
+    return same
 
 
 def _generic(
