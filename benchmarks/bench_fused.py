@@ -10,7 +10,8 @@ between the fused-goals markers. Then issue 13's:
 
 Every scenario of vsfs_cli/sim/physics/scenarios.toml is simulated once, written in every format and run
 through `vsfs analyze --detector paper` and `--detector fused` (bench_physics.run_one). MCAP and the two
-bag formats carry /tf (base -> foot from the encoders): the kinematic goals are measured on them. The
+bag formats carry /tf (base -> foot from the encoders; the `*_joints` scenarios /joint_states and the
+URDF instead, their scenario's `tf_layout`): the kinematic goals are measured on them. The
 CSV log carries what CSV can hold, no TF: the forces-only goal (fused never worse than paper).
 Per scenario, over the TF formats (worst of the three) and the CSV:
 - event F1 (same leg, overlapping with 50 ms slack), false events on the no-slip cases, median onset
