@@ -120,14 +120,15 @@ class Rosbag1Log:
         payloads: dict[str, list[bytes]] = defaultdict(list)
         times: dict[str, list[int]] = defaultdict(list)
         # the numpy path takes the known types at their default paths, not custom paths
-        # /robot_description: one message, read by the index; the joints' payloads (no fixed layout)
-        # are gathered in the walk rather than in a second pass
+        # /robot_description (one message) and the joints' payloads (no fixed layout) are gathered in
+        # the walk, which reads only the chunks holding them: rosbags' own reader would first load
+        # every chunk's index as Python objects (~3 s of CPU for a 5-minute bag) to fetch one message
         kinematic = ("robot_description", "joint_states")
         plain = {t for r, t in mapping.items()
                  if r not in TF_ROLES and r not in kinematic and not self.channels.paths_of(r)}  # fmt: skip
         walk = self.fast and self._index is not None
         gathered: dict[str, tuple[list[int], list[bytes]]] = {
-            t: ([], []) for r, t in mapping.items() if r == "joint_states" and walk
+            t: ([], []) for r, t in mapping.items() if r in kinematic and walk
         }
         tf = self._tf_collector(mapping, plain) if walk and tf_fast else None
         fast = self._read_fast(sorted(plain), window, tf, gathered) if walk else {}
