@@ -116,16 +116,26 @@ def velocities(
 
 def cross_lag(a: F64, b: F64, weight: F64, max_rows: int) -> tuple[float, float]:
     """(rows, peak correlation): the shift k at which a(t + k) best matches b(t), weighted rows, with
-    a parabola through the peak and its neighbours. a, b (N, d); weight (N,)."""
-    n = len(a)
-    best = np.full(2 * max_rows + 1, np.nan)
-    for i, k in enumerate(range(-max_rows, max_rows + 1)):
-        lo, hi = max(0, -k), min(n, n - k)
-        if hi - lo < 2:
-            continue
-        x, y, w = a[lo + k : hi + k], b[lo:hi], weight[lo:hi, None]
-        den = np.sqrt(np.sum(w * x * x) * np.sum(w * y * y))
-        best[i] = np.sum(w * x * y) / den if den > 0 else np.nan
+    a parabola through the peak and its neighbours. a, b (N, d); weight (N,).
+
+    Each shift's three weighted sums, over the rows t where both a(t + k) and b(t) exist, are
+    correlations of the whole columns (a zero-padded by max_rows each side, so rows past its ends add
+    nothing): one compiled pass per column and sum instead of a Python loop over 2·max_rows + 1 shifts.
+    The same sums as shift by shift, added in another order (to rounding)."""
+    n, m = len(a), max_rows
+    pad = np.zeros(m)
+    xy, xx, yy = (np.zeros(2 * m + 1) for _ in range(3))
+    inside = np.concatenate([pad, np.ones(n), pad])  # which padded rows are a's
+    for d in range(a.shape[1]):
+        x, y = np.concatenate([pad, a[:, d], pad]), b[:, d]
+        xy += np.correlate(x, weight * y, "valid")
+        xx += np.correlate(x * x, weight, "valid")
+        yy += np.correlate(inside, weight * y * y, "valid")
+    den = np.sqrt(xx * yy)
+    overlap = n - np.abs(np.arange(-m, m + 1))  # rows a shift compares
+    best = np.full(2 * m + 1, np.nan)
+    ok = (overlap >= 2) & (den > 0)
+    best[ok] = xy[ok] / den[ok]
     if not np.isfinite(best).any():
         return float("nan"), float("nan")
     i = int(np.nanargmax(best))
