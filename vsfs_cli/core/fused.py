@@ -89,8 +89,10 @@ def fuse(
     detect: DetectParams,
     motion: MotionParams | None = None,
 ) -> Fused:
-    """acc_w (N, 3): world acceleration, gravity removed; bias (2,): the standing lock's; heading (N,)
-    rad; slip: the paper's F_slip per leg (N, 2); paper_events/paper_slipping: its events, mask (N, 2)."""
+    """acc_w (N, 3): world acceleration, gravity removed, overwritten (the pipeline is done with it: a
+    copy would hold 86 MB more through the smoother on an hour's log); bias (2,): the standing lock's;
+    heading (N,) rad; slip: the paper's F_slip per leg (N, 2); paper_events/paper_slipping: its events,
+    mask (N, 2)."""
     n, T = len(sig), sig.period_s
     detector = choose_detector(detect, sig)
     weight = mass * GRAVITY
@@ -100,7 +102,7 @@ def fuse(
     kinematic = detector == "fused" and sig.has_kinematics
     noise: float | None = None
     if kinematic:
-        acc = acc_w.copy()
+        acc = acc_w  # the caller's, overwritten (see above)
         acc[:, :2] -= bias
         vel, speed_sd, noise = _velocities(sig, acc, contact, T, motion)
         del acc
@@ -198,8 +200,12 @@ def _velocities(
     assert sig.imu_quat is not None
     assert sig.left_in_imu is not None
     assert sig.right_in_imu is not None
-    vel = np.full((len(sig), 2, 2), np.nan)
-    sd = np.full(len(sig), np.nan)
+    # written segment by segment after its smoother: untouched until then, their pages are not yet
+    # resident while it runs (an hour's 0.14 GB off the core's peak); rows in no segment are NaN
+    vel = np.empty((len(sig), 2, 2))
+    sd = np.empty(len(sig))
+    for gap in _outside(sig.segment_ranges(), len(sig)):
+        vel[gap], sd[gap] = np.nan, np.nan
     noise = 0.0
     lever = sig.imu_lever if sig.imu_gyro is not None else None
     for a, b in sig.segment_ranges():  # segment by segment: the (N, 2, 3) temporaries only of one
@@ -223,6 +229,16 @@ def _velocities(
         noise = max(noise, m.odometry_noise)
         del m, u, acc
     return vel, sd, noise
+
+
+def _outside(segments: tuple[tuple[int, int], ...], n: int) -> list[slice]:
+    """The rows of 0..n in none of the (sorted, disjoint) segments, as slices."""
+    out, at = [], 0
+    for a, b in segments:
+        if a > at:
+            out.append(slice(at, a))
+        at = max(at, b)
+    return [*out, slice(at, n)] if at < n else out
 
 
 def _at_base(acc: F64, quat: F64, gyro: F64, r: F64, T: float, out: F64 | None = None) -> F64:
