@@ -47,11 +47,27 @@ def frame(name: str) -> str:
     return str(name).lstrip("/")  # tf2 frame ids carry no leading slash; ROS 1 logs often do
 
 
+_SEP = "=" * 80
+# geometry_msgs/TransformStamped as rosbags' stores define it (`generate_msgdef` of ROS2_HUMBLE and
+# ROS1_NOETIC, pinned by tests/readers/test_tf_reference_def.py): written here, since loading a store
+# imports every ROS 2 distribution's types, 0.2 s of each read of a log with TF
+_VECTORS = (f"MSG: geometry_msgs/Transform\ngeometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion "
+            f"rotation\n{_SEP}\nMSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n{_SEP}\n"
+            "MSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n")  # fmt: skip
+TRANSFORM_STAMPED_DEF = {
+    2: (f"std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n{_SEP}\n"
+        f"MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n{_SEP}\n"
+        f"MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n{_SEP}\n{_VECTORS}"),
+    1: (f"std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n{_SEP}\n"
+        f"MSG: std_msgs/Header\nuint32 seq\ntime stamp\nstring frame_id\n{_SEP}\n{_VECTORS}"),
+}  # fmt: skip
+
+
 @lru_cache(maxsize=32)
 def standard_tf(message_encoding: str, schema_encoding: str, schema_data: bytes) -> bool:
     """Is this TFMessage schema the standard one (the wire layout tfcdr reads)? Parsed, not trusted
     by name: the same shape as the definition rosbags' own store generates for it."""
-    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+    from rosbags.typesys import get_types_from_idl, get_types_from_msg
 
     allowed = {"cdr": ("ros2msg", "ros2idl"), "ros1": ("ros1msg",)}.get(message_encoding, ())
     if schema_encoding not in allowed:
@@ -63,10 +79,7 @@ def standard_tf(message_encoding: str, schema_encoding: str, schema_data: bytes)
         )
     except Exception:
         return False
-    ros1 = message_encoding == "ros1"
-    store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
-    ref_text, _ = store.generate_msgdef("geometry_msgs/msg/TransformStamped", ros_version=1 if ros1 else 2)
-    ref = get_types_from_msg(ref_text, "geometry_msgs/msg/TransformStamped")
+    ref = _reference_types(1 if message_encoding == "ros1" else 2)
     entry: Any = types.get(TF_TYPE)
     if entry is None or len(entry[1]) != 1:
         return False
@@ -74,6 +87,13 @@ def standard_tf(message_encoding: str, schema_encoding: str, schema_data: bytes)
     if name != "transforms" or node.name != "SEQUENCE" or desc[0][0].name != "NAME":
         return False
     return _shape(types, desc[0][1]) == _shape(ref, "geometry_msgs/msg/TransformStamped")
+
+
+@lru_cache(maxsize=2)
+def _reference_types(ros_version: int) -> Mapping[str, Any]:
+    from rosbags.typesys import get_types_from_msg
+
+    return get_types_from_msg(TRANSFORM_STAMPED_DEF[ros_version], "geometry_msgs/msg/TransformStamped")
 
 
 def _shape(types: Mapping[str, Any], name: str) -> object:
