@@ -110,7 +110,7 @@ def slip_columns(est: Estimate) -> dict[str, np.ndarray]:
 
 def write_slip_csv(path: Path, est: Estimate) -> Path:
     cols = slip_columns(est)
-    with atomic_write(path, "wb") as f:
+    with atomic_write(path, "wb", sync_early=True) as f:  # the big one: synced as it is written
         f.write((",".join(SLIP_COLUMNS) + "\n").encode())
         for part in format_rows(_fixed_point(cols)):
             f.write(part)
