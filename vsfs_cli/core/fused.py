@@ -77,7 +77,7 @@ def choose_detector(detect: DetectParams, sig: Signals) -> str:
 
 def fuse(
     sig: Signals,
-    acc_w: F64,
+    acc_w: list[F64],
     bias: F64,
     contact: Bool,
     phase: np.ndarray,
@@ -89,10 +89,11 @@ def fuse(
     detect: DetectParams,
     motion: MotionParams | None = None,
 ) -> Fused:
-    """acc_w (N, 3): world acceleration, gravity removed, overwritten (the pipeline is done with it: a
-    copy would hold 86 MB more through the smoother on an hour's log); bias (2,): the standing lock's;
-    heading (N,) rad; slip: the paper's F_slip per leg (N, 2); paper_events/paper_slipping: its events,
-    mask (N, 2)."""
+    """acc_w: the world acceleration (N, 3), gravity removed, as the one item of a list the caller hands
+    over: taken out, overwritten and let go once the velocities are made (a copy, or the caller's
+    reference, would hold 86 MB more through the fused stage on an hour's log); bias (2,): the standing
+    lock's; heading (N,) rad; slip: the paper's F_slip per leg (N, 2); paper_events/paper_slipping: its
+    events, mask (N, 2)."""
     n, T = len(sig), sig.period_s
     detector = choose_detector(detect, sig)
     weight = mass * GRAVITY
@@ -102,7 +103,7 @@ def fuse(
     kinematic = detector == "fused" and sig.has_kinematics
     noise: float | None = None
     if kinematic:
-        acc = acc_w  # the caller's, overwritten (see above)
+        acc = acc_w.pop()  # handed over: overwritten, then freed (see above)
         acc[:, :2] -= bias
         vel, speed_sd, noise = _velocities(sig, acc, contact, T, motion)
         del acc
@@ -213,7 +214,7 @@ def _velocities(
         gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
         acc, shift = acc_w[a:b], np.zeros(3)
         if lever is not None and gyro is not None and b - a > 1:
-            acc, shift = _at_base(acc, quat, gyro, lever, T, out=acc), lever  # acc_w is fuse's own copy
+            acc, shift = _at_base(acc, quat, gyro, lever, T, out=acc), lever  # acc_w: fuse's own, handed over
         feet = ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
         u = np.empty((b - a, 2, 3))
         for j, (r, rr) in enumerate(feet):

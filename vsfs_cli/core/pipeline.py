@@ -101,8 +101,10 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
             events += ev
             slipping[a:b, j] = mask
     events.sort(key=lambda e: (e.start_ns, e.leg))
-    detection = fuse(sig, acc_w, bias, contact, phase, heading, (slip_l, slip_r), tuple(events), slipping,
-                     robot.mass, detect)  # fmt: skip
+    handed_over = [acc_w]  # fuse takes the world acceleration over: none of it is held here meanwhile
+    del acc_w
+    detection = fuse(sig, handed_over, bias, contact, phase, heading, (slip_l, slip_r), tuple(events),
+                     slipping, robot.mass, detect)  # fmt: skip
 
     est = Estimate(
         stamp_ns=sig.stamp_ns,
