@@ -211,6 +211,7 @@ class TfCollector:
         self._dropped: set[int] = set()  # child ids whose rows some batch did not store
         self._topics: dict[str, _Topic] = {}
         self._layout_ids: dict[int, tuple[NDArray[np.int32], NDArray[np.int32]]] = {}
+        self._kept: dict[int, NDArray[np.intp]] = {}  # layout -> its transforms kept, while `_needed` holds
 
     def topic(self, name: str, encoding: str, static: bool, generic: MessageDecoder) -> None:
         """Register a TF topic; `generic`: rosbags' decoder for what tfcdr declines."""
@@ -256,6 +257,7 @@ class TfCollector:
     def needed(self) -> set[int]:
         """The child ids of the edges to keep, from every edge and wanted frame seen so far."""
         if self._needed is None:
+            self._kept = {}
             names = list(self._ids)
             parents = [names[p] for p, _ in self._edges]
             children = [names[c] for _, c in self._edges]
@@ -287,9 +289,15 @@ class TfCollector:
         needed = np.array(sorted(self.needed()), dtype=np.int32)
         counts = np.zeros(n, dtype=np.int64)
         for piece in pieces:
-            kept = np.isin(piece.child, needed) | bool(self._awaiting)
-            self._dropped.update(piece.child[~kept].tolist())
-            piece.cols = np.flatnonzero(kept)
+            cached = self._kept.get(id(piece.layout)) if piece.layout is not None else None
+            if cached is not None and not self._awaiting:  # a layout's choice holds until `needed` changes
+                piece.cols = cached
+            else:
+                kept = np.isin(piece.child, needed) | bool(self._awaiting)
+                self._dropped.update(piece.child[~kept].tolist())
+                piece.cols = np.flatnonzero(kept)
+                if piece.layout is not None and not self._awaiting:
+                    self._kept[id(piece.layout)] = piece.cols
             counts[piece.idx] = len(piece.cols)
         total = int(counts.sum())
         if not total:
