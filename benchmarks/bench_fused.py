@@ -16,7 +16,9 @@ Per scenario, over the TF formats (worst of the three) and the CSV:
 - event F1 (same leg, overlapping with 50 ms slack), false events on the no-slip cases, median onset
   latency of the found events (bench_physics / sim.physics.score);
 - slip speed: RMS of |v| (slip.csv vel_<leg>) minus the truth's contact-point speed over the samples the
-  truth labels as sliding and vsfs has in contact;
+  truth labels as sliding and vsfs has in contact; the truth at 10 ms (its velocity averaged over a
+  centred 10 ms window, as the fused detector's is: sim.physics.score.PEAK_BAND_S), the raw 1 ms truth
+  in brackets;
 - kinetic μ: per slipped stance of steps.csv with a mu_kinetic whose foot stands on a low-μ patch (its
   centre of pressure at mid-stance), |mu_kinetic − the patch's μ|; stances that skid on the floor are
   counted apart (their F/T reading at touch-down includes the foot's own deceleration).
@@ -42,8 +44,8 @@ from vsfs_cli.sim.physics import simulate_physics
 from vsfs_cli.sim.physics.logs import PhysicsSimulation
 from vsfs_cli.sim.physics.run import _patches
 from vsfs_cli.sim.physics.scenarios import load_scenarios
-from vsfs_cli.sim.physics.score import on_truth_grid
-from vsfs_cli.sim.physics.truth import slip_labels, speeds
+from vsfs_cli.sim.physics.score import band_speed, on_truth_grid
+from vsfs_cli.sim.physics.truth import PERIOD_S, slip_labels, speeds
 
 START, END = "<!-- fused-goals:start -->", "<!-- fused-goals:end -->"
 README = bp.HERE.parent / "README.md"
@@ -54,7 +56,8 @@ MU_TOLERANCE = 0.03
 @dataclass(frozen=True)
 class Measured:
     run: bp.Run
-    speed_rms: float  # m/s, while sliding
+    speed_rms: float  # m/s, while sliding, against the truth at 10 ms
+    speed_rms_raw: float  # m/s, against the truth's 1 ms samples
     mu_errors: tuple[float, ...]  # per slipped stance with a mu_kinetic
     slides: sg.Slides
 
@@ -78,15 +81,17 @@ def measure(sim: PhysicsSimulation, run: bp.Run) -> Measured:
     ns = table["stamp_ns"].to_numpy(np.int64)
     labels = slip_labels(sim.record)
     truth_speed = speeds(sim.record)
-    errors = []
+    errors, band_errors = [], []
     for i, leg in enumerate(("left", "right")):
         v = np.hypot(table[f"vel_{leg}_x"], table[f"vel_{leg}_y"]).to_numpy()
         contact = table[f"contact_{leg}"].to_numpy(np.float64)
         sp = on_truth_grid(sim.stamp_ns, ns, v)
         ok = labels[i] & np.isfinite(sp) & (on_truth_grid(sim.stamp_ns, ns, contact) > 0.5)
         errors.append(sp[ok] - truth_speed[i][ok])
-    e = np.concatenate(errors)
+        band_errors.append(sp[ok] - band_speed(sim.record.point_vel[i], PERIOD_S)[ok])
+    e, eb = np.concatenate(errors), np.concatenate(band_errors)
     rms = float(np.sqrt(np.mean(e**2))) if len(e) else math.nan
+    rms_band = float(np.sqrt(np.mean(eb**2))) if len(eb) else math.nan
     steps = pd.read_csv(run.slip_csv.with_name(run.slip_csv.name.replace(".slip.csv", ".steps.csv")))
     mu_err = []
     t0 = int(sim.stamp_ns[0])
@@ -104,7 +109,7 @@ def measure(sim: PhysicsSimulation, run: bp.Run) -> Measured:
         mu = ground_mu(sim, sim.record.cop[i, k, :2])
         if mu < sim.scenario.mu:  # on a patch
             mu_err.append(abs(float(s.mu_kinetic) - mu))
-    return Measured(run, rms, tuple(mu_err), sg.measure_slides(sim, run))
+    return Measured(run, rms_band, rms, tuple(mu_err), sg.measure_slides(sim, run))
 
 
 def _f(x: float, digits: int = 2) -> str:
@@ -115,7 +120,7 @@ def goals_table(measured: list[Measured], no_slip: set[str], sims: dict[str, Phy
     by = {(m.run.scenario, m.run.fmt, m.run.detector): m for m in measured}
     lines = [
         "| scenario | truth events | paper F1 (TF logs) | fused F1 (TF logs) | false events paper / fused | "
-        "onset median ms fused | slip speed RMS cm/s fused | kinetic μ error fused (patch stances) | "
+        "onset median ms fused | slip speed RMS cm/s fused, 10 ms (1 ms) | kinetic μ error fused (patch stances) | "
         "forces only (CSV) F1 paper / fused |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
@@ -131,6 +136,7 @@ def goals_table(measured: list[Measured], no_slip: set[str], sims: dict[str, Phy
         lat = [by[name, f, "fused"].run.score.median_latency_s for f in tf]
         lat = [x for x in lat if not math.isnan(x)]
         rms = max(by[name, f, "fused"].speed_rms for f in tf)
+        rms_raw = max(by[name, f, "fused"].speed_rms_raw for f in tf)
         mu = [e for f in tf[:1] for e in by[name, f, "fused"].mu_errors]
         csv = ("csv", "csv")
         forces = (
@@ -141,7 +147,7 @@ def goals_table(measured: list[Measured], no_slip: set[str], sims: dict[str, Phy
         tag = " (no slip)" if name in no_slip else ""
         lines.append(
             f"| {name}{tag} | {len(sim.events)} | {span('paper')} | {span('fused')} | {false['paper']} / {false['fused']} | "
-            f"{_f(1000 * max(lat), 0) if lat else '–'} | {_f(100 * rms, 1)} | "
+            f"{_f(1000 * max(lat), 0) if lat else '–'} | {_f(100 * rms, 1)} ({_f(100 * rms_raw, 1)}) | "
             f"{_f(float(np.median(mu)), 3) if mu else '–'} ({len(mu)}) | {forces} |"
         )
     return lines
@@ -154,6 +160,7 @@ def verdicts(measured: list[Measured], no_slip: set[str]) -> list[str]:
     false = sum(m.run.score.false_events for m in fused_tf if m.run.scenario in no_slip)
     lats = [x for m in slip for x in m.run.score.latencies_s]
     rms = [m.speed_rms for m in slip if not math.isnan(m.speed_rms)]
+    raw = [m.speed_rms_raw for m in slip if not math.isnan(m.speed_rms_raw)]
     mu = [e for m in slip if m.run.fmt == "mcap" for e in m.mu_errors]
     by = {(m.run.scenario, m.run.fmt, m.run.detector): m for m in measured}
     worse = [s for (s, f, d) in by if f == "csv" and d == "fused" and (s, f, "paper") in by
@@ -165,8 +172,9 @@ def verdicts(measured: list[Measured], no_slip: set[str]) -> list[str]:
         f"- no false events on the no-slip cases: {false}: {met(false == 0)}",
         f"- median onset latency <= 20 ms: {_f(1000 * float(np.median(lats)), 0)} ms over {len(lats)} found "
         f"events: {met(float(np.median(lats)) <= 0.02)}",
-        f"- slip speed within 2 cm/s RMS while sliding: worst scenario {_f(100 * max(rms), 1)} cm/s, median "
-        f"{_f(100 * float(np.median(rms)), 1)} cm/s: {met(max(rms) <= 0.02)}",
+        f"- slip speed within 2 cm/s RMS while sliding, truth at 10 ms: worst scenario {_f(100 * max(rms), 1)} cm/s, "
+        f"median {_f(100 * float(np.median(rms)), 1)} cm/s (raw 1 ms truth: worst {_f(100 * max(raw), 1)}, median "
+        f"{_f(100 * float(np.median(raw)), 1)}): {met(max(rms) <= 0.02)}",
         f"- kinetic μ within {MU_TOLERANCE} of the patch's: median error {_f(float(np.median(mu)), 3)}, "
         f"{sum(e <= MU_TOLERANCE for e in mu)} of {len(mu)} slipped patch stances within: "
         f"{met(bool(mu) and float(np.median(mu)) <= MU_TOLERANCE)}",

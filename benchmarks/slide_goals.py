@@ -6,7 +6,9 @@ Per run (scenario, format, detector), from sim.physics.score:
   only smaller motion neutral, false only where the foot never slid in contact);
 - slip-time coverage per leg: the share of the truth events' slipping samples inside a detection;
 - whole slides: truth events split into several detections, onset delay of the first detection;
-- per matched slide, distance and peak-speed errors (detected minus truth).
+- per matched slide, distance and peak-speed errors (detected minus truth); peak speeds at 10 ms
+  (score.PEAK_BAND_S: the truth's velocity averaged over 10 ms, as the fused detector's is), the raw
+  1 ms figure beside.
 Scenarios fall into groups by their keys (scenarios.toml): no slip (expect_slip = false), micro-slip
 (tag "micro", or a name starting micro / creep), slip (the rest); `same_events_as` pairs a scenario with
 the one whose events it must reproduce.
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import bench_physics as bp
 import numpy as np
@@ -27,6 +29,8 @@ from vsfs_cli.sim.physics.score import (
     EventScore,
     SlideError,
     TolerantScore,
+    band_peak,
+    band_speed,
     same_events,
     score_events,
     score_tolerant,
@@ -36,7 +40,7 @@ from vsfs_cli.sim.physics.score import (
     uncovered_slip_time,
 )
 from vsfs_cli.sim.physics.spec import Scenario
-from vsfs_cli.sim.physics.truth import LEGS, slip_events, slip_labels
+from vsfs_cli.sim.physics.truth import LEGS, PERIOD_S, slip_events, slip_labels
 
 DEFINITIONS = (
     "Strict F1: the truth's events (>= 3 mm), a detection matching one on the same leg with 50 ms slack. "
@@ -46,7 +50,9 @@ DEFINITIONS = (
     "the micro-slip goal counts. Coverage: the share of the truth events' slipping samples inside a detection, "
     "per leg. Distance error: per matched slide (truth events and the detections matching them, pieces added "
     "up), |detected - truth| distance_m, and how many are within 2 mm or 15 %, whichever is larger. Peak-speed "
-    "RMS: of detected - truth peak speed over those slides. False events (strict): detections matching no truth "
+    "RMS: of detected - truth peak speed over those slides, both at 10 ms (the truth's contact-point velocity "
+    "averaged over a centred 10 ms window, as the fused detector's is: score.PEAK_BAND_S), in brackets the raw "
+    "figure against the truth's single 1 ms sample (impacts and touch-downs included). False events (strict): detections matching no truth "
     "event. Split slides: truth events overlapped by two or more detections. Uncovered slip time: in missed "
     "slides, before a slide's first detection, after it. A range a–b: the formats differ; counts are the "
     "worst format."
@@ -54,7 +60,8 @@ DEFINITIONS = (
 COMPACT_DEFINITIONS = (
     "Strict F1 against the truth's >= 3 mm events; tolerant F1 where a detection that meets only smaller "
     "slipping is neutral and one is false only where the foot never slid in contact; coverage: the share of "
-    "slip time inside a detection, per leg; errors per matched slide (benchmarks/RESULTS.md has the full table "
+    "slip time inside a detection, per leg; errors per matched slide, peak speeds at 10 ms (raw 1 ms in brackets; "
+    "benchmarks/RESULTS.md has the full table "
     "and the definitions):"
 )
 GROUPS = ("slip", "micro", "no slip")
@@ -85,10 +92,16 @@ class Slides:
 
 def measure_slides(sim: PhysicsSimulation, run: bp.Run) -> Slides:
     events_csv = run.slip_csv.with_name(run.slip_csv.name.replace(".slip.csv", ".events.csv"))
-    detected = bp.read_events(events_csv, int(sim.stamp_ns[0]))
-    truth = bp.truth_events(sim.events)
-    runs = bp.truth_events(slip_events(sim.record, min_distance=0.0))
+    # the fused detector's velocity is a central difference over >= ±5 rows of the 1 ms grid: its peak is
+    # the 10 ms one already (score.py: peak speed at a stated bandwidth)
+    detected = [replace(d, peak_speed_band_mps=d.peak_speed_mps)
+                for d in bp.read_events(events_csv, int(sim.stamp_ns[0]))]  # fmt: skip
     labels = slip_labels(sim.record)
+    band = [band_speed(sim.record.point_vel[i], PERIOD_S) for i in range(len(LEGS))]
+    truth = [replace(t, peak_speed_band_mps=band_peak(band[LEGS.index(e.leg)], labels[LEGS.index(e.leg)],
+                                                      e.start, e.end))
+             for e, t in zip(sim.events, bp.truth_events(sim.events), strict=True)]  # fmt: skip
+    runs = bp.truth_events(slip_events(sim.record, min_distance=0.0))
     in_event = np.zeros_like(labels)
     for e in sim.events:
         in_event[LEGS.index(e.leg), e.start : e.end] = True
@@ -153,7 +166,7 @@ def goals_table(slides: list[Slides], scenarios: dict[str, Scenario], compact: b
             by.setdefault(s.scenario, []).append(s)
     paper = {(s.scenario, s.fmt): s for s in slides if s.detector == "paper"}
     cols = ["scenario", "paper F1", "strict F1", "tolerant F1", "coverage L / R", "distance error median mm",
-            "peak-speed RMS cm/s", "false events (strict)"]  # fmt: skip
+            "peak-speed RMS cm/s 10 ms (1 ms)", "false events (strict)"]  # fmt: skip
     if not compact:
         cols[1:1] = ["truth events (>= 2 mm runs)"]
         cols[4:4] = ["neutral"]
@@ -178,7 +191,8 @@ def goals_table(slides: list[Slides], scenarios: dict[str, Scenario], compact: b
             span([r.tolerant.score.f1 for r in runs]),
             f"{span([r.coverage[0] for r in runs])} / {span([r.coverage[1] for r in runs])}",
             dist + ("" if compact or not within[1] else f" ({within[0]} of {within[1]} within)"),
-            span([100 * _rms([e.peak_speed_error_mps for e in es]) for es in errs], 1),
+            span([100 * _rms([e.peak_speed_band_error_mps for e in es]) for es in errs], 1)
+            + f" ({span([100 * _rms([e.peak_speed_error_mps for e in es]) for es in errs], 1)})",
             str(max(r.strict.false_events for r in runs)),
         ]
         if not compact:
@@ -227,10 +241,13 @@ def verdicts(slides: list[Slides], scenarios: dict[str, Scenario]) -> list[str]:
                f"{_f(_median([1000 * abs(e.distance_error_m) for e in errs]), 1)} mm, "
                f"{_f(_median([100 * abs(e.distance_error_m) / e.truth_m for e in errs]), 0)} % of the slide, "
                f"{sum(e.distance_ratio <= 1 for e in errs)} of {len(errs)} slides within: {met(ratio <= 1)}")  # fmt: skip
-    rms = _rms([e.peak_speed_error_mps for e in errs])
-    bias = float(np.mean([e.peak_speed_error_mps for e in errs])) if errs else math.nan
-    out.append(f"- peak-speed error RMS <= {100 * SPEED_RMS_GOAL:.0f} cm/s: {_f(100 * rms, 1)} cm/s over {len(errs)} "
-               f"slides (mean {_f(100 * bias, 1)} cm/s): {met(rms <= SPEED_RMS_GOAL)}")  # fmt: skip
+    rms = _rms([e.peak_speed_band_error_mps for e in errs])
+    bias = float(np.mean([e.peak_speed_band_error_mps for e in errs])) if errs else math.nan
+    raw = _rms([e.peak_speed_error_mps for e in errs])
+    raw_bias = float(np.mean([e.peak_speed_error_mps for e in errs])) if errs else math.nan
+    out.append(f"- peak-speed error RMS <= {100 * SPEED_RMS_GOAL:.0f} cm/s, both at 10 ms: {_f(100 * rms, 1)} cm/s over "
+               f"{len(errs)} slides (mean {_f(100 * bias, 1)} cm/s; against the truth's raw 1 ms sample "
+               f"{_f(100 * raw, 1)}, mean {_f(100 * raw_bias, 1)}): {met(rms <= SPEED_RMS_GOAL)}")  # fmt: skip
     out.append(same_events_line(fused, scenarios))
     double = [x for s in slip for x in s.onsets_double_s]
     split = [f"{s.scenario} {s.fmt} ({s.splits})" for s in slip + micro if s.splits]

@@ -27,6 +27,18 @@ How much of a slide is found and how well it is measured:
 - slide_errors: per matched slide, detected minus true distance and peak speed. Truth events and the
   detections that match them form groups (a slide found in pieces, or two slides found as one, is one
   group); a group's distances add up, its peak speed is the largest.
+
+Peak speed at a stated bandwidth (PEAK_BAND_S, 10 ms). The truth's raw peak is one 1 ms sample of the
+material point at the centre of pressure, and that sample is often no sliding speed: on the bench, 27 of
+127 matched slides have it in the first 2 ms of a touchdown (the swing foot's speed, at 1-20 % of the
+weight) or on a 1 ms impact of 2.5-8 times the weight after which the foot leaves the ground. No sensor
+a detector reads resolves 1 ms: the fused detector's contact-point velocity is a central difference over
+±5 rows of the 1 kHz grid (TF at 200-1000 Hz), the mean velocity over 10 ms. So a slide's peak speed is
+also measured at 10 ms: `band_speed`, the speed of the contact point's velocity averaged over a centred
+10 ms window (its displacement over 10 ms / 10 ms), its largest value over the slide's slipping samples
+(`band_peak`). The estimate's reported peak is already that (its velocity is the 10 ms mean; at TF
+slower than 100 Hz a longer one, which then costs it). Event.peak_speed_band_mps and
+SlideError.peak_speed_band_error_mps carry it; the raw 1 ms figures stay beside them.
 - same_events: whether two detections of one recording agree (a joint_states + URDF log against its TF twin).
 """
 
@@ -42,17 +54,20 @@ SLACK_S = 0.05
 TOLERANT_MIN_DISTANCE_M = 0.002  # truth runs shorter than this are minor motion (kinematic noise)
 DISTANCE_TOLERANCE_M = 0.002  # the distance goal: within 2 mm or 15 %, whichever is larger
 DISTANCE_TOLERANCE_REL = 0.15
+PEAK_BAND_S = 0.010  # peak speeds are compared as the speed of the 10 ms mean velocity (module docstring)
 
 
 @dataclass(frozen=True)
 class Event:
-    """A slip on one leg, times in s; distance and peak speed of the contact point (NaN: not known)."""
+    """A slip on one leg, times in s; distance and peak speed of the contact point, raw and at
+    PEAK_BAND_S (NaN: not known)."""
 
     leg: str
     start_s: float
     end_s: float
     distance_m: float = math.nan
     peak_speed_mps: float = math.nan
+    peak_speed_band_mps: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -188,7 +203,8 @@ class SlideError:
 
     truth_m: float
     distance_error_m: float
-    peak_speed_error_mps: float
+    peak_speed_error_mps: float  # raw: the truth's 1 ms sample
+    peak_speed_band_error_mps: float = math.nan  # both at PEAK_BAND_S
 
     @property
     def distance_ratio(self) -> float:
@@ -224,10 +240,30 @@ def slide_errors(
             sum(t.distance_m for t in ts),
             sum(d.distance_m for d in ds) - sum(t.distance_m for t in ts),
             float(np.max([d.peak_speed_mps for d in ds]) - np.max([t.peak_speed_mps for t in ts])),
+            float(np.max([d.peak_speed_band_mps for d in ds]) - np.max([t.peak_speed_band_mps for t in ts])),
         )
         for ts, ds in members.values()
         if ds
     ]
+
+
+def band_speed(velocity: np.ndarray, period_s: float, band_s: float = PEAK_BAND_S) -> np.ndarray:
+    """(N,) the horizontal speed of the velocity (N, >= 2), m/s, averaged over a centred window of
+    band_s (±band_s / 2: 11 samples at 1 ms for 10 ms; fewer at the ends): the contact point's
+    displacement over the window divided by its duration, what a 1 / band_s measurement of it sees."""
+    v = np.asarray(velocity, dtype=float)[:, :2]
+    n, h = len(v), max(0, round(band_s / period_s / 2))
+    c = np.concatenate([np.zeros((1, 2)), np.cumsum(v, axis=0)])
+    i = np.arange(n)
+    lo, hi = np.maximum(i - h, 0), np.minimum(i + h + 1, n)
+    mean = (c[hi] - c[lo]) / (hi - lo)[:, None]
+    return np.asarray(np.hypot(mean[:, 0], mean[:, 1]))
+
+
+def band_peak(speed: np.ndarray, slipping: np.ndarray, start: int, end: int) -> float:
+    """The largest `speed` (N,; band_speed's) over the slipping samples of rows [start, end); NaN if none."""
+    s = np.asarray(speed, dtype=float)[start:end][np.asarray(slipping, dtype=bool)[start:end]]
+    return float(s.max()) if len(s) else math.nan
 
 
 def same_events(a: Sequence[Event], b: Sequence[Event], tolerance_s: float = 0.005) -> bool:
