@@ -1,6 +1,6 @@
 """The test oracle of core/motion.py's smoother, kept apart from the production code: the base-velocity
 Kalman filter and RTS smoother as plain loops over the knots (the implementation the one-solve form
-replaced), with the same Huber reweighting and chi-square drop rounds. Used by
+replaced), with the same Huber reweighting, chi-square drop rounds and leave-one-foot-out test. Used by
 tests/core/test_core_motion_solve.py and benchmarks/bench_smoother.py."""
 
 from __future__ import annotations
@@ -35,7 +35,49 @@ def robust_smooth_reference(
             break
         bad |= fails
         x = pass_reference(steps, meas, (has & ~bad).astype(np.float64), dt, sigma, p)
+    if p.leave_out:  # each kept foot against the estimate without it, with that estimate's variance
+        kept = has & ~bad
+        fails = np.zeros_like(has)
+        for j in range(has.shape[1]):
+            if not kept[:, j].any():
+                continue
+            w = kept.astype(np.float64)
+            w[:, j] = 0.0
+            xj = pass_reference(steps, meas, w, dt, sigma, p)
+            var = variance_reference(w, dt, sigma, p)
+            chi = np.sum((meas[:, j] - xj[:, :3]) ** 2, axis=1) / (sigma**2 + var)
+            fails[:, j] = kept[:, j] & (chi > p.gate)
+        fails[1:] |= fails[:-1].copy()
+        fails[:-1] |= fails[1:].copy()
+        fails &= kept
+        if fails.any():
+            x = pass_reference(steps, meas, (kept & ~fails).astype(np.float64), dt, sigma, p)
     return x
+
+
+def variance_reference(weight: F64, dt: float, sigma: float, p: MotionParams) -> F64:
+    """(K,) the smoothed variance of v per axis: the filter's covariance recursion as in
+    pass_reference, then the RTS one, P_s,k = P_f,k + C_k (P_s,k+1 − P_p,k+1) C_kᵀ."""
+    K = len(weight)
+    qv, qb = p.accel_noise**2 * dt, p.bias_walk**2 * dt
+    F = np.array([[1.0, -dt], [0.0, 1.0]])
+    Q = np.diag([qv, qb])
+    P = np.diag([1.0, 0.04])
+    Pf, Pp = np.zeros((K, 2, 2)), np.zeros((K, 2, 2))
+    for k in range(K):
+        if k:
+            P = F @ P @ F.T + Q
+        Pp[k] = P
+        for wj in weight[k]:
+            if wj > 0.0:
+                gain = P[:, 0] / (P[0, 0] + sigma**2 / wj)
+                P = P - np.outer(gain, P[0])
+        Pf[k] = P
+    Ps = Pf.copy()
+    for k in range(K - 2, -1, -1):
+        C = Pf[k] @ F.T @ np.linalg.inv(Pp[k + 1])
+        Ps[k] = Pf[k] + C @ (Ps[k + 1] - Pp[k + 1]) @ C.T
+    return Ps[:, 0, 0].copy()
 
 
 def pass_reference(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, p: MotionParams) -> F64:

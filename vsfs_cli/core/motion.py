@@ -11,7 +11,9 @@ orientation error), v_k = v_{k−1} + ∫(a − b) dt between the knots, with th
 Each foot in contact over a knot's window measures the window mean of −u_i. A slipping foot's odometry
 is an outlier: the smoother is reweighted with Huber's loss, which is convex, so no early mistake locks
 good feet out, and then every foot whose residual fails a chi-square test (3 dof) is left out for a last
-pass (`_robust_smooth`). With no foot accepted the IMU alone carries v_b. Between the knots the 1 kHz velocity
+pass (`_robust_smooth`); last, each foot is tested against the estimate made without it (a foot alone on
+the ground that slides gently is otherwise followed: `_left_out_fails`). With no foot accepted the IMU
+alone carries v_b. Between the knots the 1 kHz velocity
 follows the IMU's integral from the neighbouring knots, blended linearly.
 
 The smoother's estimate is a linear least-squares solution; its normal matrix is block tridiagonal, and
@@ -48,6 +50,7 @@ class MotionParams:
     min_odometry_noise: float = 0.003  # m/s, floor of the measured leg-odometry noise per knot
     default_odometry_noise: float = 0.02  # m/s, when the log has no double support to measure it
     rate_rows: int = 5  # ṙ and ω × r averaged over ±rate_rows rows (10 ms): encoder and gyro noise
+    leave_out: bool = True  # test each foot against the estimate made without it (`_left_out_fails`)
 
 
 @dataclass(frozen=True)
@@ -222,7 +225,36 @@ def _robust_smooth(steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p:
             break
         bad |= fails
         x = _pass(steps, meas, (has & ~bad).astype(np.float64), dt, sigma, p)
+    if p.leave_out:
+        fails = _left_out_fails(steps, meas, has & ~bad, dt, sigma, p)
+        if (fails & ~bad).any():
+            bad |= fails
+            x = _pass(steps, meas, (has & ~bad).astype(np.float64), dt, sigma, p)
     return x
+
+
+def _left_out_fails(steps: F64, meas: F64, kept: Bool, dt: float, sigma: float, p: MotionParams) -> Bool:
+    """(K, 2) the kept feet whose odometry fails the chi-square gate against the estimate made without
+    that foot (the other foot's kept knots and the IMU), with that estimate's own variance (±1 knot, as
+    in the drop rounds). The residual against the estimate that used the foot cannot see a foot the
+    smoother followed: alone on the ground (single support) a foot whose slide speeds up gently (0.5 m/s²
+    on the bench's imperfect-sensor walks) costs the IMU's process noise less than Huber's loss of
+    rejecting it, so v_b followed the sliding foot and its slip speed read 5-9 cm/s low for the rest of
+    the stance. Without the foot the IMU bridges the stance between the knots where the feet held, and
+    the foot's odometry is tested against that bridge, widened by how far the IMU's noise lets it stray."""
+    out = np.zeros_like(kept)
+    for j in range(kept.shape[1]):
+        if not kept[:, j].any():
+            continue
+        w = kept.astype(np.float64)
+        w[:, j] = 0.0
+        x = _pass(steps, meas, w, dt, sigma, p)
+        var = velocity_variance(w, dt, sigma, p)  # (K,) per axis
+        chi = np.sum((meas[:, j] - x[:, :3]) ** 2, axis=1) / (sigma**2 + var)
+        out[:, j] = kept[:, j] & (chi > p.gate)
+    out[1:] |= out[:-1].copy()
+    out[:-1] |= out[1:].copy()
+    return out & kept
 
 
 def _residual(meas: F64, x: F64, sigma: float) -> F64:
