@@ -35,18 +35,19 @@ def robust_smooth_reference(
             break
         bad |= fails
         x = pass_reference(steps, meas, (has & ~bad).astype(np.float64), dt, sigma, p)
-    if p.leave_out:  # each kept foot against the estimate without it, with that estimate's variance
+    if p.leave_out:  # each foot kept alone against the estimate without it, with that estimate's variance
         kept = has & ~bad
+        alone = kept.sum(axis=1) == 1
         fails = np.zeros_like(has)
         for j in range(has.shape[1]):
-            if not kept[:, j].any():
+            if not (kept[:, j] & alone).any():
                 continue
             w = kept.astype(np.float64)
             w[:, j] = 0.0
             xj = pass_reference(steps, meas, w, dt, sigma, p)
             var = variance_reference(w, dt, sigma, p)
             chi = np.sum((meas[:, j] - xj[:, :3]) ** 2, axis=1) / (sigma**2 + var)
-            fails[:, j] = kept[:, j] & (chi > p.gate)
+            fails[:, j] = kept[:, j] & alone & (chi > p.leave_out_gate)
         fails[1:] |= fails[:-1].copy()
         fails[:-1] |= fails[1:].copy()
         fails &= kept

@@ -51,6 +51,10 @@ class MotionParams:
     default_odometry_noise: float = 0.02  # m/s, when the log has no double support to measure it
     rate_rows: int = 5  # ṙ and ω × r averaged over ±rate_rows rows (10 ms): encoder and gyro noise
     leave_out: bool = True  # test each foot against the estimate made without it (`_left_out_fails`)
+    # chi-square (3 dof, 99.9 %) of that test: it runs on every knot a foot is alone on the ground, and a
+    # holding foot dropped by chance costs the stance its anchor (at 99 %, one knot of the light walk's
+    # final hop failed at 12 and made a false event)
+    leave_out_gate: float = 16.27
 
 
 @dataclass(frozen=True)
@@ -234,24 +238,27 @@ def _robust_smooth(steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p:
 
 
 def _left_out_fails(steps: F64, meas: F64, kept: Bool, dt: float, sigma: float, p: MotionParams) -> Bool:
-    """(K, 2) the kept feet whose odometry fails the chi-square gate against the estimate made without
-    that foot (the other foot's kept knots and the IMU), with that estimate's own variance (±1 knot, as
-    in the drop rounds). The residual against the estimate that used the foot cannot see a foot the
-    smoother followed: alone on the ground (single support) a foot whose slide speeds up gently (0.5 m/s²
-    on the bench's imperfect-sensor walks) costs the IMU's process noise less than Huber's loss of
-    rejecting it, so v_b followed the sliding foot and its slip speed read 5-9 cm/s low for the rest of
-    the stance. Without the foot the IMU bridges the stance between the knots where the feet held, and
-    the foot's odometry is tested against that bridge, widened by how far the IMU's noise lets it stray."""
+    """(K, 2) the feet kept alone at a knot whose odometry fails the chi-square gate against the
+    estimate made without that foot, with that estimate's own variance (±1 knot, as in the drop
+    rounds). The residual against the estimate that used the foot cannot see a foot the smoother
+    followed: alone on the ground (single support) a foot whose slide speeds up gently (0.5 m/s² on the
+    bench's imperfect-sensor walks) costs the IMU's process noise less than Huber's loss of rejecting
+    it, so v_b followed the sliding foot and its slip speed read 5-9 cm/s low for the rest of the
+    stance. Without the foot the IMU bridges the knots between those where feet held, and the foot's
+    odometry is tested against that bridge, widened by how far the IMU's noise lets it stray. Only a foot
+    alone is tested so: where both feet are kept, either one left out leaves the other to judge it, and
+    a foot sliding there would throw out the one that holds (Huber's reweighting settles those)."""
     out = np.zeros_like(kept)
+    alone = kept.sum(axis=1) == 1
     for j in range(kept.shape[1]):
-        if not kept[:, j].any():
+        if not (kept[:, j] & alone).any():
             continue
         w = kept.astype(np.float64)
         w[:, j] = 0.0
         x = _pass(steps, meas, w, dt, sigma, p)
         var = velocity_variance(w, dt, sigma, p)  # (K,) per axis
         chi = np.sum((meas[:, j] - x[:, :3]) ** 2, axis=1) / (sigma**2 + var)
-        out[:, j] = kept[:, j] & (chi > p.gate)
+        out[:, j] = kept[:, j] & alone & (chi > p.leave_out_gate)
     out[1:] |= out[:-1].copy()
     out[:-1] |= out[1:].copy()
     return out & kept
