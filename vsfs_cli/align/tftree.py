@@ -41,7 +41,8 @@ class TfTree:
         stamps = tf.log_ns if use_log_time else tf.stamp_ns
         self.edges: dict[str, _Edge] = {}
         self.reparented: list[str] = []
-        self._weights: dict[int, tuple[I64, I64, I64, F64]] = {}  # clock -> stamps looked up, i, j, w
+        self._weights: dict[int, tuple[I64, tuple[I64, F64, int, int]]] = {}  # clock -> stamps, weights
+        self._composed: dict[tuple[str, ...], tuple[I64, F64, F64]] = {}  # chain -> stamps, p, q
         clocks: list[I64] = []
         for child_id, rows in _rows_by_child(tf.child):
             child = tf.frames[child_id]
@@ -82,52 +83,89 @@ class TfTree:
         return self.chain(frame)[-1]
 
     def _edge_at(self, child: str, stamps: I64) -> tuple[F64, F64]:
-        """The edge's pose at the stamps, (N, 3), (N, 4); a static edge's as (1, 3), (1, 4)."""
+        """The edge's pose at the stamps, (N, 3), (N, 4) (views of one (N, 7) array); a static edge's as
+        (1, 3), (1, 4). Each sample's step to the next is taken once for the samples the block spans
+        (half the rows on a 1 kHz grid over 500 Hz TF), then gathered: p_i + w (p_j - p_i) as the
+        generic blend has it, with j = i + 1 (or j = i, a step of +0.0, at the last sample)."""
         e = self.edges[child]
         if len(e.t) == 1:
             return e.p, e.q
-        i, j, w = self._weights_at(e, stamps)
-        q = e.q[i] + w * (e.q[j] - e.q[i])
-        return e.p[i] + w * (e.p[j] - e.p[i]), q / np.linalg.norm(q, axis=1, keepdims=True)
+        i, w, lo, hi = self._weights_at(e, stamps)
+        near = np.empty((hi - lo, 7))  # the samples the block spans, p and q side by side, contiguous
+        near[:, :3] = e.p[lo:hi]
+        near[:, 3:] = e.q[lo:hi]
+        step = np.empty_like(near)
+        np.subtract(near[1:], near[:-1], out=step[:-1])
+        step[-1] = 0.0  # only the last sample (i = j) reaches this row: j - i = 0 there
+        out = step.take(i, axis=0)
+        out *= w
+        out += near.take(i, axis=0)
+        q = out[:, 3:]
+        q /= _norms(q)
+        return out[:, :3], q
 
-    def _weights_at(self, e: _Edge, stamps: I64) -> tuple[I64, I64, F64]:
-        """The samples around each stamp and the weight of the later one, (N, 1); kept for the next
-        edge on the same clock (a robot's joints come in one message: one search for all of them)."""
+    def _weights_at(self, e: _Edge, stamps: I64) -> tuple[I64, F64, int, int]:
+        """Per stamp the sample at or before it (relative to `lo`) and the weight of the next one,
+        (N, 1), with the samples [lo, hi) the stamps span; kept for the next edge on the same clock (a
+        robot's joints come in one message: one search for all of them)."""
         kept = self._weights.get(e.clock)
         if kept is not None and kept[0] is stamps:
-            return kept[1], kept[2], kept[3]
+            return kept[1]
         i = np.clip(np.searchsorted(e.t, stamps, side="right") - 1, 0, len(e.t) - 1)
         j = np.minimum(i + 1, len(e.t) - 1)
         span = (e.t[j] - e.t[i]).astype(np.float64)
         w = np.divide((stamps - e.t[i]).astype(np.float64), span, out=np.zeros(len(stamps)), where=span > 0)
         w = np.clip(w, 0.0, 1.0)[:, None]
-        self._weights = {e.clock: (stamps, i, j, w)}  # one block of stamps at a time
-        return i, j, w
+        lo, hi = int(i.min()), int(j.max()) + 1
+        i -= lo
+        self._weights = {e.clock: (stamps, (i, w, lo, hi))}  # one block of stamps at a time
+        return i, w, lo, hi
 
     def _compose(self, children: Sequence[str], stamps: I64) -> tuple[F64, F64]:
-        """The pose of the first child's frame in the last child's parent, (N, 3), (N, 4), composed in
-        blocks of rows: the temporaries of every edge stay a block's size (3.6 M rows on the 1-hour
-        log: each whole-column one would be 0.1 GB)."""
+        """The pose of the first child's frame in the last child's parent, (N, 3), (N, 4), read-only,
+        composed in blocks of rows: the temporaries of every edge stay a block's size (3.6 M rows on
+        the 1-hour log: each whole-column one would be 0.1 GB). A chain composed before at the same
+        stamps is reused, and a longer one starts from it: the world pose of a foot is its base ->
+        foot pose with the base's edge on top, the same operations in the same order."""
         n = len(stamps)
         if all(len(self.edges[c].t) == 1 for c in children):
             p, q = self._compose_rows(children, stamps[:1])  # constant: one row, repeated
             return np.repeat(p, n, axis=0), np.repeat(q, n, axis=0)
+        done = next((k for k in range(len(children), 0, -1) if self._kept(children[:k], stamps)), 0)
+        if done == len(children):
+            _, p, q = self._composed[tuple(children)]
+            return p, q
+        below = self._composed[tuple(children[:done])] if done else None
         p, q = np.empty((n, 3)), np.empty((n, 4))
         for start in range(0, n, _ROWS):
             rows = slice(start, start + _ROWS)
-            p[rows], q[rows] = self._compose_rows(children, stamps[rows])
+            first = (below[1][rows], below[2][rows]) if below is not None else (None, None)
+            p[rows], q[rows] = self._compose_rows(children[done:], stamps[rows], *first)
+        p.flags.writeable = q.flags.writeable = False  # kept for the next lookup: nobody may change it
+        self._composed[tuple(children)] = (stamps, p, q)
         return p, q
 
-    def _compose_rows(self, children: Sequence[str], stamps: I64) -> tuple[F64, F64]:
+    def _kept(self, children: Sequence[str], stamps: I64) -> bool:
+        kept = self._composed.get(tuple(children))
+        return kept is not None and kept[0] is stamps
+
+    def _compose_rows(
+        self, children: Sequence[str], stamps: I64, p: F64 | None = None, q: F64 | None = None
+    ) -> tuple[F64, F64]:
         """T = T_edge · T from the frame upwards, at `stamps` (one array for every edge: the edges on
-        one clock share its weights). Static edges stay single rows (broadcast: the same values as
-        repeated rows); the first edge is taken as is (T_edge · identity)."""
-        if not children:
-            return np.zeros((len(stamps), 3)), np.tile([1.0, 0.0, 0.0, 0.0], (len(stamps), 1))
-        p, q = self._edge_at(children[0], stamps)
-        for child in children[1:]:
+        one clock share its weights), starting from (p, q) if given. Static edges stay single rows
+        (broadcast: the same values as repeated rows); without (p, q) the first edge is taken as is
+        (T_edge · identity)."""
+        if p is None or q is None:
+            if not children:
+                return np.zeros((len(stamps), 3)), np.tile([1.0, 0.0, 0.0, 0.0], (len(stamps), 1))
+            p, q = self._edge_at(children[0], stamps)
+            children = children[1:]
+        for child in children:
             pe, qe = self._edge_at(child, stamps)
-            p, q = rotate(qe, p) + pe, quat_mul(qe, q)
+            moved = rotate(qe, p)
+            moved += pe
+            p, q = moved, quat_mul(qe, q)
         return p, q
 
     def _in_root(self, frame: str, stamps: I64) -> tuple[F64, F64]:
@@ -204,6 +242,16 @@ def _rows_by_child(child: I32) -> list[tuple[int, slice | I64]]:
         even = len(rows) < 2 or bool((np.diff(rows) == step).all())
         out.append((int(child[rows[0]]), slice(int(rows[0]), int(rows[-1]) + 1, step) if even else rows))
     return out
+
+
+def _norms(q: F64) -> F64:
+    """|q| per row, (N, 1): np.linalg.norm(q, axis=1)'s sum of squares in its order, column by column."""
+    out = q[:, 0] * q[:, 0]
+    for k in range(1, 4):
+        out += q[:, k] * q[:, k]
+    np.sqrt(out, out=out)
+    norms: F64 = out[:, None]
+    return norms
 
 
 def _continuous_unit(q: F64) -> F64:

@@ -30,10 +30,19 @@ def rotate(q: F64, v: F64, out: F64 | None = None) -> F64:
 def _rotate_rows(quat: F64, vec: F64, out: F64) -> None:
     w, x, y, z = (np.ascontiguousarray(quat[:, i]) for i in range(4))
     vx, vy, vz = (np.array(vec[:, i]) for i in range(3))  # copies: `out` may be `vec`
-    # R(q) = I + 2w[u]× + 2[u]×², u = (x, y, z), written out row by row
-    out[:, 0] = (1 - 2 * (y * y + z * z)) * vx + 2 * (x * y - w * z) * vy + 2 * (x * z + w * y) * vz
-    out[:, 1] = 2 * (x * y + w * z) * vx + (1 - 2 * (x * x + z * z)) * vy + 2 * (y * z - w * x) * vz
-    out[:, 2] = 2 * (x * z - w * y) * vx + 2 * (y * z + w * x) * vy + (1 - 2 * (x * x + y * y)) * vz
+    # R(q) = I + 2w[u]× + 2[u]×², u = (x, y, z), written out entry by entry (each product made once)
+    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    matrix = (
+        (1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)),
+        (2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)),
+        (2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)),
+    )
+    for k, (a, b, c) in enumerate(matrix):  # a vx + b vy + c vz, summed left to right
+        row = a * vx
+        row += b * vy
+        row += c * vz
+        out[:, k] = row
 
 
 def quat_mul(a: F64, b: F64) -> F64:
