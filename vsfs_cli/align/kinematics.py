@@ -27,7 +27,7 @@ from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
-from vsfs_cli.model.rotation import conjugate, quat_mul, rotate
+from vsfs_cli.model.rotation import apply_matrices, conjugate, matrices, quat_mul, rotate
 from vsfs_cli.model.signals import F64, I64
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
@@ -256,16 +256,20 @@ def _contact_offset(
 def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]:
     """The foot's material point at the contact point c (N, 3, foot frame) in the IMU frame, r = p + R c,
     and its velocity there, ṙ = ṗ + Ṙ c with c held: central differences over ±h rows (the CoP moving
-    across the sole is not motion of the foot). p (N, 3), q (N, 4): the foot frame in the IMU frame."""
+    across the sole is not motion of the foot). p (N, 3), q (N, 4): the foot frame in the IMU frame.
+    Each row's R(q) is made once, for r and for the rows ±h away that use it (`rotate` thrice)."""
     n = len(p)
-    r = p + rotate(q, c)
     if n < 2:
-        return r, np.zeros_like(r)
-    rate = np.empty_like(r)
+        return p + rotate(q, c), np.zeros((n, 3))
+    r, rate = np.empty((n, 3)), np.empty((n, 3))
     for start in range(0, n, _RATE_BLOCK):  # in blocks: the rows gathered ahead and behind stay small
-        idx = np.arange(start, min(start + _RATE_BLOCK, n))
+        rows = slice(start, min(start + _RATE_BLOCK, n))
+        idx = np.arange(rows.start, rows.stop)
+        first = max(start - h, 0)
+        m = matrices(q[first : min(rows.stop + h, n)])  # every row the block reaches
+        r[rows] = p[rows] + apply_matrices(m[:, rows.start - first : rows.stop - first], c[rows])
         hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
-        ahead = p[hi] + rotate(q[hi], c[idx])
-        behind = p[lo] + rotate(q[lo], c[idx])
-        rate[idx] = (ahead - behind) / ((hi - lo)[:, None] * T)
+        ahead = p[hi] + apply_matrices(m.take(hi - first, axis=1), c[rows])
+        behind = p[lo] + apply_matrices(m.take(lo - first, axis=1), c[rows])
+        rate[rows] = (ahead - behind) / ((hi - lo)[:, None] * T)
     return r, rate

@@ -28,21 +28,40 @@ def rotate(q: F64, v: F64, out: F64 | None = None) -> F64:
 
 
 def _rotate_rows(quat: F64, vec: F64, out: F64) -> None:
+    apply_matrices(matrices(quat), vec, out)
+
+
+def matrices(quat: F64) -> F64:
+    """R(q) of unit quaternions (N, 4) as its nine entries row by row, (9, N) (each row contiguous):
+    R(q) = I + 2w[u]× + 2[u]×², u = (x, y, z), written out entry by entry, each product made once.
+    For rotating several vectors by one q (`apply_matrices`), the same values `rotate` uses."""
     w, x, y, z = (np.ascontiguousarray(quat[:, i]) for i in range(4))
-    vx, vy, vz = (np.array(vec[:, i]) for i in range(3))  # copies: `out` may be `vec`
-    # R(q) = I + 2w[u]× + 2[u]×², u = (x, y, z), written out entry by entry (each product made once)
     xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
     wx, wy, wz = w * x, w * y, w * z
-    matrix = (
-        (1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)),
-        (2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)),
-        (2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)),
-    )
-    for k, (a, b, c) in enumerate(matrix):  # a vx + b vy + c vz, summed left to right
-        row = a * vx
-        row += b * vy
-        row += c * vz
+    m = np.empty((9, len(quat)))
+    for k, (a, op, b) in enumerate((
+        (yy, np.add, zz), (xy, np.subtract, wz), (xz, np.add, wy),
+        (xy, np.add, wz), (xx, np.add, zz), (yz, np.subtract, wx),
+        (xz, np.subtract, wy), (yz, np.add, wx), (xx, np.add, yy),
+    )):  # fmt: skip
+        op(a, b, out=m[k])
+        m[k] *= 2
+        if k % 4 == 0:  # the diagonal: 1 - 2 (..)
+            np.subtract(1, m[k], out=m[k])
+    return m
+
+
+def apply_matrices(m: F64, vec: F64, out: F64 | None = None) -> F64:
+    """R v for `matrices` m (9, N) or (9, 1) and vectors (N, 3) or (1, 3): each row's three terms
+    summed left to right, as `rotate` does. -> (N, 3), in `out` if given (it may be `vec`)."""
+    vx, vy, vz = (np.array(vec[:, i]) for i in range(3))  # copies: `out` may be `vec`
+    out = np.empty((max(m.shape[1], len(vec)), 3)) if out is None else out
+    for k in range(3):
+        row = m[3 * k] * vx
+        row += m[3 * k + 1] * vy
+        row += m[3 * k + 2] * vz
         out[:, k] = row
+    return out
 
 
 def quat_mul(a: F64, b: F64) -> F64:
