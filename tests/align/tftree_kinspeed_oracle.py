@@ -1,4 +1,4 @@
-"""main's TfTree and rotations before branch kinspeed, kept as the oracle of
+"""main's TfTree, rotations and kinematics._material_point before branch kinspeed, kept as the oracle of
 tests/align/test_tf_kinspeed.py: every edge interpolated at every stamp by gathering both samples, each
 lookup composed afresh, R(q) v written out term by term. The code as it was, only joined in one module."""
 
@@ -271,3 +271,24 @@ def _indices(rows: slice | I64, n: int) -> I64:
     if isinstance(rows, slice):
         return np.arange(n)[rows]
     return rows
+
+
+RATE_BLOCK = 32768  # kinematics._RATE_BLOCK
+
+
+def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]:
+    """The foot's material point at the contact point c (N, 3, foot frame) in the IMU frame, r = p + R c,
+    and its velocity there, ṙ = ṗ + Ṙ c with c held: central differences over ±h rows (the CoP moving
+    across the sole is not motion of the foot). p (N, 3), q (N, 4): the foot frame in the IMU frame."""
+    n = len(p)
+    r = p + rotate(q, c)
+    if n < 2:
+        return r, np.zeros_like(r)
+    rate = np.empty_like(r)
+    for start in range(0, n, RATE_BLOCK):  # in blocks: the rows gathered ahead and behind stay small
+        idx = np.arange(start, min(start + RATE_BLOCK, n))
+        hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
+        ahead = p[hi] + rotate(q[hi], c[idx])
+        behind = p[lo] + rotate(q[lo], c[idx])
+        rate[idx] = (ahead - behind) / ((hi - lo)[:, None] * T)
+    return r, rate
