@@ -14,7 +14,7 @@ from tftree_kinspeed_oracle import rotate as oracle_rotate
 
 from vsfs_cli.align import kinematics, tftree
 from vsfs_cli.align.tftree import TfTree
-from vsfs_cli.model.rotation import apply_matrices, matrices, quat_mul, rotate
+from vsfs_cli.model.rotation import apply_matrices, matrices, quat_mul, rotate, rotate_in_place
 from vsfs_cli.model.signals import Transforms
 
 MS = 1_000_000
@@ -142,6 +142,11 @@ def test_rotations_are_main_s_bits(n: int) -> None:
     inplace = v.copy()
     rotate(q, inplace, out=inplace)  # `out` may be the vectors themselves
     _same_bits(inplace, oracle_rotate(q, v))
+    for turn in (q, q[:1]):
+        force, torque = v.copy(), v[::-1].copy()
+        rotate_in_place(turn, force, torque)
+        _same_bits(force, oracle_rotate(turn, v))
+        _same_bits(torque, oracle_rotate(turn, v[::-1]))
 
 
 @pytest.mark.parametrize(("n", "h", "block"), [(1, 5, 32768), (4, 5, 32768), (3000, 5, 256), (3000, 40, 1000),

@@ -22,7 +22,7 @@ import numpy as np
 from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
-from vsfs_cli.model.rotation import rotate
+from vsfs_cli.model.rotation import rotate_in_place
 from vsfs_cli.model.signals import F64, I64, RawLog
 
 CONTACT_MIN_N = 10.0
@@ -87,8 +87,8 @@ def world_feet(
             p, q = _pose(tree, world, frame, stamps, path)
             if need_zmp:  # the ZMP needs the foot's position: the same lookup, kept for it
                 positions[frame] = p
-            torque = rotate(q, foot.torque, out=foot.torque) if foot.torque is not None else None
-            foot = Foot(rotate(q, foot.force, out=foot.force), torque, frame, foot.position)
+            rotate_in_place(q, foot.force, *([] if foot.torque is None else [foot.torque]))
+            foot = Foot(foot.force, foot.torque, frame, foot.position)
         elif frame not in WORLD_NAMES and frame != world:
             warnings.append(f"{leg} wrench is in frame {frame!r}, which the log's TF does not hold: taken as "
                             "world-aligned; log /tf or /tf_static with that frame")  # fmt: skip

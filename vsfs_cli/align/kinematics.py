@@ -151,11 +151,10 @@ def foot_kinematics(
         warnings.append(f"the IMU {why}: taken as the base frame {base!r}; set [channels] imu_frame if "
                         "the IMU sits elsewhere")  # fmt: skip
         imu = base
-    p_imu, q_imu = tree.pose_below(base, imu, stamps)
+    fixed = all(len(tree.edges[c].t) == 1 for c in _edges_between(tree, base, imu))
+    p_imu, q_imu = tree.pose_below(base, imu, stamps[:1] if fixed else stamps)  # fixed: one row, broadcast
     inv = conjugate(q_imu)
     lever = _lever(tree, base, imu, p_imu[:1], inv[:1])
-    if all(len(tree.edges[c].t) == 1 for c in _edges_between(tree, base, imu)):
-        p_imu, inv = p_imu[:1], inv[:1]  # fixed to the base: one row, broadcast (the same values)
     period = _tf_period(tree, base, [frames["left"], frames["right"], imu])
     step_ns = int(np.median(np.diff(stamps))) if len(stamps) > 1 else 1
     h = max(RATE_ROWS, round(period / step_ns)) if period else RATE_ROWS

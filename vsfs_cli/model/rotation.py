@@ -27,6 +27,16 @@ def rotate(q: F64, v: F64, out: F64 | None = None) -> F64:
     return out
 
 
+def rotate_in_place(q: F64, *vectors: F64) -> None:
+    """v <- R(q) v for each of `vectors` (N, 3), as `rotate(q, v, out=v)` each, R(q) made once a row
+    (q (N, 4) or (1, 4))."""
+    for start in range(0, len(vectors[0]) if vectors else 0, BLOCK):
+        rows = slice(start, start + BLOCK)
+        m = matrices(q[rows] if len(q) > 1 else q)
+        for v in vectors:
+            apply_matrices(m, v[rows], out=v[rows])
+
+
 def _rotate_rows(quat: F64, vec: F64, out: F64) -> None:
     apply_matrices(matrices(quat), vec, out)
 
