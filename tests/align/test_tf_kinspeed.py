@@ -162,3 +162,11 @@ def test_contact_point_rates_are_main_s_bits(
     want = oracle_material_point(p, q, c, h, 1e-3)
     for g, w in zip(got, want, strict=True):
         _same_bits(g, w)
+
+
+def test_median_step_is_each_edge_s_own() -> None:
+    tree = TfTree(_robot_table(seed=5))
+    for child, edge in tree.edges.items():
+        want = int(np.median(np.diff(edge.t))) if len(edge.t) > 1 else 0
+        assert tree.median_step(child) == want, child
+    assert tree.median_step("foot") != tree.median_step("shank")  # two clocks: each its own

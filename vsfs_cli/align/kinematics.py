@@ -212,7 +212,7 @@ def cross(a: F64, b: F64) -> F64:
 def _tf_period(tree: TfTree, base: str, frames: list[str]) -> int:
     """The longest median sample interval (ns) of the dynamic edges between base and the frames."""
     edges = [c for f in frames for c in _edges_between(tree, base, f)]
-    periods = [int(np.median(np.diff(tree.edges[c].t))) for c in edges if len(tree.edges[c].t) > 2]
+    periods = [tree.median_step(c) for c in edges if len(tree.edges[c].t) > 2]
     return max(periods) if periods else 0
 
 

@@ -43,6 +43,7 @@ class TfTree:
         self.reparented: list[str] = []
         self._weights: dict[int, tuple[I64, tuple[I64, F64, int, int]]] = {}  # clock -> stamps, weights
         self._composed: dict[tuple[str, ...], tuple[I64, F64, F64]] = {}  # chain -> stamps, p, q
+        self._steps: dict[int, int] = {}  # clock -> its median sample interval
         clocks: list[I64] = []
         for child_id, rows in _rows_by_child(tf.child):
             child = tf.frames[child_id]
@@ -78,6 +79,13 @@ class TfTree:
             if len(out) > 1000 or out[-1] in out[:-1]:
                 raise InputError(f"TF has a cycle through frame {frame!r}")
         return out
+
+    def median_step(self, child: str) -> int:
+        """The median interval (ns) of the edge's samples, found once for all edges on its clock."""
+        e = self.edges[child]
+        if e.clock not in self._steps:
+            self._steps[e.clock] = int(np.median(np.diff(e.t))) if len(e.t) > 1 else 0
+        return self._steps[e.clock]
 
     def root(self, frame: str) -> str:
         return self.chain(frame)[-1]
@@ -180,7 +188,7 @@ class TfTree:
             e = self.edges[child]
             if len(e.t) < 2 or not len(stamps):
                 continue  # static (or one sample): constant by design
-            slack = max(slack_ns, 2 * int(np.median(np.diff(e.t))))
+            slack = max(slack_ns, 2 * self.median_step(child))
             for what, late, rows in (
                 ("ends", int(stamps[-1] - e.t[-1]), int((stamps > e.t[-1]).sum())),
                 ("starts", int(e.t[0] - stamps[0]), int((stamps < e.t[0]).sum())),
