@@ -170,3 +170,22 @@ def test_median_step_is_each_edge_s_own() -> None:
         want = int(np.median(np.diff(edge.t))) if len(edge.t) > 1 else 0
         assert tree.median_step(child) == want, child
     assert tree.median_step("foot") != tree.median_step("shank")  # two clocks: each its own
+
+
+def test_kept_chains_stay_within_their_budget(monkeypatch: pytest.MonkeyPatch) -> None:
+    """An extended chain is dropped (its one reuse); past _KEEP_BYTES nothing is kept: the same bits."""
+    tf = _robot_table(seed=6)
+    oracle, stamps = OracleTree(tf), _grid(tf)
+    tree = TfTree(tf)
+    tree.pose_below("base", "sole", stamps)
+    tree.pose("odom", "sole", stamps)
+    assert list(tree._composed) == [("sole", "foot", "shank", "thigh", "hip", "base")]
+    monkeypatch.setattr(tftree, "_KEEP_BYTES", 0)
+    tree = TfTree(tf)
+    for _ in range(2):
+        got = tree.pose_below("base", "sole", stamps), tree.pose("odom", "sole", stamps)
+        assert not tree._composed
+    want = oracle.pose_below("base", "sole", stamps), oracle.pose("odom", "sole", stamps)
+    for g, w in zip(got, want, strict=True):
+        _same_bits(g[0], w[0])
+        _same_bits(g[1], w[1])

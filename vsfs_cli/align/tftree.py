@@ -18,6 +18,9 @@ from vsfs_cli.model.signals import F64, I32, I64, Transforms
 
 _PASSES_MAX = 64  # children up to which each child's rows are found by one pass over the table
 _ROWS = 32768  # stamps per block of a lookup
+# chains kept for the next lookup while they fit in this: the 5-minute robot log's four (17 MB each) do;
+# the hour's (200 MB each) are composed afresh, as its align stage is near its memory goal (2.5 GB)
+_KEEP_BYTES = 128 * 2**20
 UNIT_TOLERANCE = 1e-12  # |q|² within this of 1: a logged quaternion used as it is
 
 
@@ -130,11 +133,11 @@ class TfTree:
         return i, w, lo, hi
 
     def _compose(self, children: Sequence[str], stamps: I64) -> tuple[F64, F64]:
-        """The pose of the first child's frame in the last child's parent, (N, 3), (N, 4), read-only,
-        composed in blocks of rows: the temporaries of every edge stay a block's size (3.6 M rows on
-        the 1-hour log: each whole-column one would be 0.1 GB). A chain composed before at the same
-        stamps is reused, and a longer one starts from it: the world pose of a foot is its base ->
-        foot pose with the base's edge on top, the same operations in the same order."""
+        """The pose of the first child's frame in the last child's parent, (N, 3), (N, 4), composed in
+        blocks of rows: the temporaries of every edge stay a block's size (3.6 M rows on the 1-hour log:
+        each whole-column one would be 0.1 GB). A chain composed before at the same stamps is reused
+        (read-only), and a longer one starts from it: the world pose of a foot is its base -> foot
+        pose with the base's edge on top, the same operations in the same order."""
         n = len(stamps)
         if all(len(self.edges[c].t) == 1 for c in children):
             p, q = self._compose_rows(children, stamps[:1])  # constant: one row, repeated
@@ -149,8 +152,12 @@ class TfTree:
             rows = slice(start, start + _ROWS)
             first = (below[1][rows], below[2][rows]) if below is not None else (None, None)
             p[rows], q[rows] = self._compose_rows(children[done:], stamps[rows], *first)
-        p.flags.writeable = q.flags.writeable = False  # kept for the next lookup: nobody may change it
-        self._composed[tuple(children)] = (stamps, p, q)
+        if done:  # its one reuse: extended once (a foot's world pose), not kept beside the longer chain
+            del self._composed[tuple(children[:done])]
+        kept = sum(k[1].nbytes + k[2].nbytes for k in self._composed.values())
+        if kept + p.nbytes + q.nbytes <= _KEEP_BYTES:
+            p.flags.writeable = q.flags.writeable = False  # kept for the next lookup: nobody may change it
+            self._composed[tuple(children)] = (stamps, p, q)
         return p, q
 
     def _kept(self, children: Sequence[str], stamps: I64) -> bool:
