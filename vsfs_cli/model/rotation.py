@@ -27,13 +27,51 @@ def rotate(q: F64, v: F64, out: F64 | None = None) -> F64:
     return out
 
 
+def rotate_in_place(q: F64, *vectors: F64) -> None:
+    """v <- R(q) v for each of `vectors` (N, 3), as `rotate(q, v, out=v)` each, R(q) made once a row
+    (q (N, 4) or (1, 4))."""
+    for start in range(0, len(vectors[0]) if vectors else 0, BLOCK):
+        rows = slice(start, start + BLOCK)
+        m = matrices(q[rows] if len(q) > 1 else q)
+        for v in vectors:
+            apply_matrices(m, v[rows], out=v[rows])
+
+
 def _rotate_rows(quat: F64, vec: F64, out: F64) -> None:
+    apply_matrices(matrices(quat), vec, out)
+
+
+def matrices(quat: F64) -> F64:
+    """R(q) of unit quaternions (N, 4) as its nine entries row by row, (9, N) (each row contiguous):
+    R(q) = I + 2w[u]× + 2[u]×², u = (x, y, z), written out entry by entry, each product made once.
+    For rotating several vectors by one q (`apply_matrices`), the same values `rotate` uses."""
     w, x, y, z = (np.ascontiguousarray(quat[:, i]) for i in range(4))
+    xx, yy, zz, xy, xz, yz = x * x, y * y, z * z, x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    m = np.empty((9, len(quat)))
+    for k, (a, op, b) in enumerate((
+        (yy, np.add, zz), (xy, np.subtract, wz), (xz, np.add, wy),
+        (xy, np.add, wz), (xx, np.add, zz), (yz, np.subtract, wx),
+        (xz, np.subtract, wy), (yz, np.add, wx), (xx, np.add, yy),
+    )):  # fmt: skip
+        op(a, b, out=m[k])
+        m[k] *= 2
+        if k % 4 == 0:  # the diagonal: 1 - 2 (..)
+            np.subtract(1, m[k], out=m[k])
+    return m
+
+
+def apply_matrices(m: F64, vec: F64, out: F64 | None = None) -> F64:
+    """R v for `matrices` m (9, N) or (9, 1) and vectors (N, 3) or (1, 3): each row's three terms
+    summed left to right, as `rotate` does. -> (N, 3), in `out` if given (it may be `vec`)."""
     vx, vy, vz = (np.array(vec[:, i]) for i in range(3))  # copies: `out` may be `vec`
-    # R(q) = I + 2w[u]× + 2[u]×², u = (x, y, z), written out row by row
-    out[:, 0] = (1 - 2 * (y * y + z * z)) * vx + 2 * (x * y - w * z) * vy + 2 * (x * z + w * y) * vz
-    out[:, 1] = 2 * (x * y + w * z) * vx + (1 - 2 * (x * x + z * z)) * vy + 2 * (y * z - w * x) * vz
-    out[:, 2] = 2 * (x * z - w * y) * vx + 2 * (y * z + w * x) * vy + (1 - 2 * (x * x + y * y)) * vz
+    out = np.empty((max(m.shape[1], len(vec)), 3)) if out is None else out
+    for k in range(3):
+        row = m[3 * k] * vx
+        row += m[3 * k + 1] * vy
+        row += m[3 * k + 2] * vz
+        out[:, k] = row
+    return out
 
 
 def quat_mul(a: F64, b: F64) -> F64:
