@@ -27,9 +27,10 @@ from vsfs_cli.core.friction import (
     traction_ratio,
 )
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity, row_noise
-from vsfs_cli.core.noise import at_least_the_floor, measure_floors
+from vsfs_cli.core.noise import K_POSITION, at_least_the_floor, held_rows, measure_floors, position_floor
 from vsfs_cli.core.runs import runs, schmitt
 from vsfs_cli.core.score import (
+    CREEP_COS,
     LEVELS,
     creep_odds,
     friction_odds,
@@ -48,6 +49,9 @@ from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Si
 JOIN_GAP_S = 0.03  # sliding runs closer than this are one slip
 _BLOCK = 65536  # rows of the lever-arm temporaries at a time (cache-sized, bounded memory)
 TOUCH_SHARE = 0.02  # of m·g: a foot carrying this much touches the ground (its slips count)
+# a slide within the kinematics' reach (core/noise.py) counts when the friction opposed its motion
+# (Coulomb: cos(F_t, −v) >= CREEP_COS) on at least this share of the rows the score found
+OPPOSED_SHARE = 0.5
 LEGS: tuple[Literal["left", "right"], Literal["left", "right"]] = ("left", "right")
 
 
@@ -107,12 +111,19 @@ def fuse(
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
         detect, floors = measure_floors(detect, speed, forces, contact)  # thresholds to the log's noise
         speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
+        loaded_fz = [f[:, 2] >= LOADED_SHARE * weight for f in forces]
+        limit = [stance_traction(traction[:, j], loaded_fz[j]) for j in range(2)]
+        peaks = [stance_peak(traction[:, j], loaded_fz[j], contact[:, j]) for j in range(2)]
+        held = np.column_stack(
+            [held_rows(limit[j], peaks[j], loaded_fz[j] & contact[:, j], detect.creep_share) for j in (0, 1)]
+        )
+        floors["position_m"] = position_floor(vel, held, T)  # how far the kinematics move a held foot
+        floors["kinematic_reach_m"] = K_POSITION * floors["position_m"]
+        del held
         odds = np.zeros((n, 2))
         for j in range(2):
-            loaded_j = forces[j][:, 2] >= LOADED_SHARE * weight
-            peak = stance_peak(traction[:, j], loaded_j, contact[:, j])
             creep = creep_odds(
-                speed[:, j], speed_sd, forces[j][:, :2], vel[:, j], forces[j][:, 2], peak, weight,
+                speed[:, j], speed_sd, forces[j][:, :2], vel[:, j], forces[j][:, 2], peaks[j], weight,
                 detect.creep_z, detect.creep_share,
             )  # fmt: skip
             odds[:, j] = (
@@ -128,8 +139,10 @@ def fuse(
         score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
         with np.errstate(invalid="ignore", divide="ignore"):
             z = speed / speed_sd[:, None]
-        limit = [stance_traction(traction[:, j], forces[j][:, 2] >= LOADED_SHARE * weight) for j in range(2)]
-        events, slipping = _score_events(sig, score, touch, mags, speed, z, limit, detect)
+        opposed = np.column_stack([_against_motion(forces[j][:, :2], vel[:, j]) for j in range(2)])
+        events, slipping = _score_events(
+            sig, score, touch, mags, (vel, speed, z), limit, detect, (opposed, floors["kinematic_reach_m"])
+        )
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
         floors = None
@@ -253,15 +266,26 @@ def _lever_acceleration(gyro: F64, r: F64, T: float) -> F64:
     return out
 
 
+def _against_motion(force_h: F64, vel_h: F64) -> Bool:
+    """(N,): rows where the horizontal force on the robot (N, 2) opposes the contact point's horizontal
+    velocity (N, 2) as Coulomb friction opposes a slide: cos(F_t, −v) >= CREEP_COS."""
+    ft = np.hypot(force_h[:, 0], force_h[:, 1])
+    sp = np.hypot(vel_h[:, 0], vel_h[:, 1])
+    dot = -(force_h[:, 0] * vel_h[:, 0] + force_h[:, 1] * vel_h[:, 1])
+    with np.errstate(invalid="ignore"):
+        out: Bool = (ft > 0) & (sp > 0) & (dot >= CREEP_COS * ft * sp)
+    return out
+
+
 def _score_events(
     sig: Signals,
     score: F64,
     contact: Bool,
     mags: list[F64],
-    speed: F64,
-    z: F64,
+    motion: tuple[F64, F64, F64],
     at_limit: list[F64],
     detect: DetectParams,
+    kinematic_floor: tuple[Bool, float],
 ) -> tuple[list[SlipEvent], Bool]:
     """Events where the score reaches LEVELS.on, in contact (`contact`: the touch mask), extended both
     ways while it stays above LEVELS.off and then while the contact point's speed stays out of its
@@ -271,8 +295,14 @@ def _score_events(
     stayed at its friction limit there (`_held_at_limit`); kept if they last min_slip_duration and the
     contact point travels min_slip_distance over the rows the score found (the noise band's rows, a
     few mm/s over tens of ms, are no distance a slip needs). Peak: max |F_slip| in the event.
-    z (N, 2): speed over its standard deviation; at_limit: per leg (N,) the 20-row mean traction over
-    loaded rows (NaN elsewhere)."""
+    A run whose net displacement is within the kinematics' reach (an encoder's play can fake it) counts
+    only if the friction opposed its motion on OPPOSED_SHARE of the rows the score found (a foot that
+    slides is braked by friction; a backlash's apparent motion is not). motion: the contact points'
+    velocity (N, 2, 2), speed (N, 2), and z (N, 2), the speed over its standard deviation; at_limit:
+    per leg (N,) the 20-row mean traction over loaded rows (NaN elsewhere); kinematic_floor: the rows
+    (N, 2) where the force opposes the motion (`_against_motion`) and the reach (m; NaN: not measured)."""
+    vel, speed, z = motion
+    opposed, reach = kinematic_floor
     events: list[SlipEvent] = []
     slipping = np.zeros(score.shape, dtype=bool)
     min_ns = round(detect.min_slip_duration * 1e9)
@@ -293,6 +323,10 @@ def _score_events(
                 travelled = float(travel[r0:r1].sum() * sig.period_s)
                 if stamps[r1 - 1] - stamps[r0] < min_ns or travelled < detect.min_slip_distance:
                     continue
+                net = float(np.hypot(*np.nansum(vel[a + r0 : a + r1, j], axis=0))) * sig.period_s
+                found = core[r0:r1]
+                if net < reach and opposed[a + r0 : a + r1, j][found].mean() < OPPOSED_SHARE:
+                    continue  # within what the kinematics can fake, and nothing braked it
                 slipping[a + r0 : a + r1, j] = True
                 events.append(
                     SlipEvent(

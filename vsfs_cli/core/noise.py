@@ -12,6 +12,16 @@ noise then crosses those thresholds. Nobody knows that floor beforehand; the log
   (the ground force changes slowly beside 1 kHz noise): σ = 1.4826 · MAD(ΔF) / √2, robust to the
   touch-downs' jolts.
 
+- position: an encoder's backlash and quantization move the foot seen by up to the play through the
+  leg (0.2° at 0.8 m: ~3 mm) wherever a joint's load or motion reverses, and that is no noise a speed
+  threshold sees through: the apparent motion is brief and as fast as a creep. A foot that cannot
+  slide shows it: by Coulomb, |F_t| ≤ μ·F_n on every row, so a stance's peak traction is at most μ and
+  rows loaded at under `creep_share` of it are far below the friction limit (`held_rows`). The
+  apparent travel of the contact point over such a held run (the range of its integrated world
+  velocity) is all kinematics; its median over the log's held runs is the position floor, and
+  K_POSITION of it the reach of the kinematics: a slide of less net displacement than that must show
+  friction opposing it to count (core/fused.py).
+
 Each threshold becomes max(its default, K · σ): on a log as quiet as the bench's nothing changes;
 on a noisier one the detector asks the motion to stand out of that log's own noise by as much as it
 does of the bench's.
@@ -24,6 +34,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from vsfs_cli.core.runs import runs
 from vsfs_cli.model.params import DetectParams
 from vsfs_cli.model.signals import F64, Bool
 
@@ -32,6 +43,12 @@ K_ON = 7.0  # slip_speed at least K_ON σ_v: a still foot's speed exceeds it for
 K_RELEASE = 3.5  # the release at least K_RELEASE σ_v (~2 % of a still foot's rows above it)
 K_FORCE = 5.0  # F_thr at least K_FORCE σ_F (the bench's 15 N is ~30 σ of its 0.5 N noise)
 MIN_ROWS = 200  # fewer rows in contact than this: no floor measured
+# the kinematics' reach: K_POSITION times the median apparent travel of a held foot. A held run with a
+# load reversal shows the encoders' whole play, ~3x the median run's (14-bit encoders with 0.2° of
+# backlash: 3.7 mm at most over 1.1 mm median on the bench's walk); the bench's own encoders: ~0.1 mm
+K_POSITION = 3.0
+MIN_HELD_ROWS = 50  # a held run shorter than this (50 ms) says little of the kinematics' drift
+MIN_HELD_RUNS = 5  # fewer held runs than this in the log: no position floor measured
 
 
 @dataclass(frozen=True)
@@ -62,6 +79,30 @@ def force_floor(forces: tuple[F64, F64], contact: Bool) -> float:
         return math.nan
     mad = float(np.median(np.abs(d - np.median(d))))
     return 1.4826 * mad / math.sqrt(2)
+
+
+def held_rows(mean_traction: F64, peak: F64, loaded: Bool, share: float) -> Bool:
+    """(N,): rows where a foot cannot slide: loaded, its traction (a 20-row mean, core.score's
+    stance_traction) under `share` of its stance's peak (stance_peak; the peak is at most μ)."""
+    with np.errstate(invalid="ignore"):
+        out: Bool = loaded & np.isfinite(mean_traction) & (mean_traction < share * peak)
+    return out
+
+
+def position_floor(vel: F64, held: Bool, period_s: float) -> float:
+    """The median (m) over the held runs (`held_rows`, per foot (N, 2), at least MIN_HELD_ROWS long)
+    of the range of the contact point's apparent position, the integral of its horizontal world
+    velocity vel (N, 2, 2) over the run: how far the kinematics move a foot that does not slide.
+    NaN with fewer than MIN_HELD_RUNS runs."""
+    reach: list[float] = []
+    for j in range(held.shape[1]):
+        starts, stops = runs(held[:, j])
+        for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
+            if b - a < MIN_HELD_ROWS:
+                continue
+            p = np.cumsum(np.nan_to_num(vel[a:b, j]), axis=0) * period_s
+            reach.append(float(np.hypot(*np.ptp(p, axis=0))))
+    return float(np.median(reach)) if len(reach) >= MIN_HELD_RUNS else math.nan
 
 
 def measure(speed: F64, forces: tuple[F64, F64], contact: Bool) -> NoiseFloors:
