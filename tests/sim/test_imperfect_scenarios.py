@@ -80,15 +80,13 @@ def test_the_packaged_tf_offset_scenarios(tmp_path: Path, parent: str) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="known failure (issue 23): 0.2 deg backlash through the leg moves the foot seen by ~3 mm;"
-    " the clean walk gets 2 events of 2.4-3.8 mm",
-)
 def test_coarse_encoders_raise_the_speed_floor_and_make_no_false_slips(tmp_path: Path) -> None:
     summary, events, _ = _simulate_and_analyze(tmp_path, "imperfect_encoders_clean")
     floors = summary["noise_floors"]
     assert floors["speed_mps"] > 0.005  # 14-bit encoders with backlash: ten times the bench's floor
     assert floors["slip_speed_mps"] > 0.035
+    # 0.2 deg of backlash through the leg: the foot seen moves ~1 mm in a held stance's median, up to
+    # the play's ~3 mm; the bench's exact encoders ~0.1 mm
+    assert 0.0005 < floors["position_m"] < 0.003
     assert not summary["tf_lag"]["applied"]
     assert len(events) == 0
