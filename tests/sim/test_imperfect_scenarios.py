@@ -63,8 +63,9 @@ def _lag_found(summary: dict, expected_ms: float) -> None:
             "slip",
             marks=pytest.mark.xfail(
                 strict=True,
-                reason="known failure (issue 23): with the 2 mm events of the creep evidence, one strict"
-                " false event (a run under the label's 3 mm)",
+                reason="known failure (issue 23): one strict false event at 8.08-8.23 s, where the left"
+                " foot really moves ~3 mm in contact (1.5 mm of it above the label's 2 cm/s, so no truth"
+                " event): found with the lag estimated (11 ms) and with it forced to the true 8 ms alike",
             ),
         ),
         "clean",
