@@ -139,9 +139,8 @@ def fuse(
         score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
         with np.errstate(invalid="ignore", divide="ignore"):
             z = speed / speed_sd[:, None]
-        opposed = np.column_stack([_against_motion(forces[j][:, :2], vel[:, j]) for j in range(2)])
         events, slipping = _score_events(
-            sig, score, touch, mags, (vel, speed, z), limit, detect, (opposed, floors["kinematic_reach_m"])
+            sig, score, touch, mags, (vel, speed, z), limit, detect, (forces, floors["kinematic_reach_m"])
         )
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
@@ -285,7 +284,7 @@ def _score_events(
     motion: tuple[F64, F64, F64],
     at_limit: list[F64],
     detect: DetectParams,
-    kinematic_floor: tuple[Bool, float],
+    kinematic_floor: tuple[tuple[F64, F64], float],
 ) -> tuple[list[SlipEvent], Bool]:
     """Events where the score reaches LEVELS.on, in contact (`contact`: the touch mask), extended both
     ways while it stays above LEVELS.off and then while the contact point's speed stays out of its
@@ -299,10 +298,10 @@ def _score_events(
     only if the friction opposed its motion on OPPOSED_SHARE of the rows the score found (a foot that
     slides is braked by friction; a backlash's apparent motion is not). motion: the contact points'
     velocity (N, 2, 2), speed (N, 2), and z (N, 2), the speed over its standard deviation; at_limit:
-    per leg (N,) the 20-row mean traction over loaded rows (NaN elsewhere); kinematic_floor: the rows
-    (N, 2) where the force opposes the motion (`_against_motion`) and the reach (m; NaN: not measured)."""
+    per leg (N,) the 20-row mean traction over loaded rows (NaN elsewhere); kinematic_floor: the world
+    forces on the feet (N, 3) and the kinematics' reach (m; NaN: not measured)."""
     vel, speed, z = motion
-    opposed, reach = kinematic_floor
+    forces, reach = kinematic_floor
     events: list[SlipEvent] = []
     slipping = np.zeros(score.shape, dtype=bool)
     min_ns = round(detect.min_slip_duration * 1e9)
@@ -323,10 +322,13 @@ def _score_events(
                 travelled = float(travel[r0:r1].sum() * sig.period_s)
                 if stamps[r1 - 1] - stamps[r0] < min_ns or travelled < detect.min_slip_distance:
                     continue
-                net = float(np.hypot(*np.nansum(vel[a + r0 : a + r1, j], axis=0))) * sig.period_s
-                found = core[r0:r1]
-                if net < reach and opposed[a + r0 : a + r1, j][found].mean() < OPPOSED_SHARE:
-                    continue  # within what the kinematics can fake, and nothing braked it
+                rows = slice(a + r0, a + r1)
+                net = float(np.hypot(*np.nansum(vel[rows, j], axis=0))) * sig.period_s
+                if net < reach:  # within what the kinematics can fake: did friction brake it?
+                    found = core[r0:r1]
+                    braked = _against_motion(forces[j][rows, :2][found], vel[rows, j][found])
+                    if braked.mean() < OPPOSED_SHARE:
+                        continue
                 slipping[a + r0 : a + r1, j] = True
                 events.append(
                     SlipEvent(
