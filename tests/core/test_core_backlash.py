@@ -44,10 +44,10 @@ def _play(t: np.ndarray, j: int) -> np.ndarray:
     return out
 
 
-def _walk(slides: tuple[Slide, ...] = (), play: bool = True) -> Signals:
+def _walk(slides: tuple[Slide, ...] = (), play: bool = True, braked: bool = True) -> Signals:
     """kin_gait's walk (no turn, one swing of the right foot at 1.0-1.6 s), its held feet's traction
     rising and falling, their kinematics with the backlash's play when `play`; sliding feet keep
-    kin_gait's Coulomb friction against their motion."""
+    kin_gait's Coulomb friction against their motion when `braked`, else the held feet's force."""
     log: KinLog = kin_log(duration=DURATION, slides=slides, yaw_amp=0.0)
     feet = log.feet_imu.copy()
     if play:
@@ -56,7 +56,9 @@ def _walk(slides: tuple[Slide, ...] = (), play: bool = True) -> Signals:
     sig = kin_signals(dataclasses.replace(log, feet_imu=feet), stamp0_ns=T0)
     for j, f in enumerate((sig.left_force, sig.right_force)):
         held = np.hypot(log.foot_vel[:, j, 0], log.foot_vel[:, j, 1]) == 0
-        f[held, 0] = _traction(log.t, j)[held] * f[held, 2]
+        rows = held if braked else np.ones(len(held), dtype=bool)
+        f[rows, 0] = _traction(log.t, j)[rows] * f[rows, 2]
+        f[rows, 1] = 0.0
     return sig
 
 
@@ -118,3 +120,13 @@ def test_a_slide_within_the_plays_reach_is_found_when_friction_brakes_it() -> No
     assert leg == "left"
     assert start == pytest.approx(7.0, abs=0.02)
     assert end == pytest.approx(7.08, abs=0.03)
+
+
+def test_the_reach_is_the_logs_own_not_a_larger_threshold() -> None:
+    """The same 4 mm sideways motion at 5 cm/s with nothing braking it (the foot's force as a held
+    one's): on exact kinematics it is a slide like any other; within the play's reach it is what the
+    encoders can fake, and it is left out."""
+    slide = (Slide(0, 7.0, 7.08, (0.0, 0.05)),)
+    exact = _events(_analyze(_walk(slide, play=False, braked=False)))
+    assert [leg for leg, _, _ in exact] == ["left"]
+    assert _events(_analyze(_walk(slide, braked=False))) == []
