@@ -94,15 +94,21 @@ def position_floor(vel: F64, held: Bool, period_s: float) -> float:
     of the range of the contact point's apparent position, the integral of its horizontal world
     velocity vel (N, 2, 2) over the run: how far the kinematics move a foot that does not slide.
     NaN with fewer than MIN_HELD_RUNS runs."""
-    reach: list[float] = []
+    reach = []
     for j in range(held.shape[1]):
         starts, stops = runs(held[:, j])
-        for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
-            if b - a < MIN_HELD_ROWS:
-                continue
-            p = np.cumsum(np.nan_to_num(vel[a:b, j]), axis=0) * period_s
-            reach.append(float(np.hypot(*np.ptp(p, axis=0))))
-    return float(np.median(reach)) if len(reach) >= MIN_HELD_RUNS else math.nan
+        keep = stops - starts >= MIN_HELD_ROWS
+        if not keep.any():
+            continue
+        # one integral per foot: a run's range does not depend on where the integral started
+        p = np.nan_to_num(vel[:, j])
+        np.cumsum(p, axis=0, out=p)
+        p = np.vstack([p, p[-1:]])  # reduceat's last index may be the end of the rows
+        edges = np.column_stack([starts[keep], stops[keep]]).ravel()
+        span = np.maximum.reduceat(p, edges)[::2] - np.minimum.reduceat(p, edges)[::2]
+        reach.append(np.hypot(span[:, 0], span[:, 1]) * period_s)
+    every = np.concatenate(reach) if reach else np.empty(0)
+    return float(np.median(every)) if len(every) >= MIN_HELD_RUNS else math.nan
 
 
 def measure(speed: F64, forces: tuple[F64, F64], contact: Bool) -> NoiseFloors:
