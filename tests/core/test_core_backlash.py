@@ -130,3 +130,25 @@ def test_the_reach_is_the_logs_own_not_a_larger_threshold() -> None:
     exact = _events(_analyze(_walk(slide, play=False, braked=False)))
     assert [leg for leg, _, _ in exact] == ["left"]
     assert _events(_analyze(_walk(slide, braked=False))) == []
+
+
+def test_the_position_floor_is_each_held_runs_own_range() -> None:
+    """One integral per foot and reduceat over the runs give each run's range as its own integral
+    would (the oracle: a loop over the runs), held runs reaching the log's end included."""
+    from vsfs_cli.core.runs import runs
+
+    rng = np.random.default_rng(1)
+    for trial in range(20):
+        n = 3000
+        vel = rng.normal(size=(n, 2, 2))
+        held = rng.random((n, 2)) < 0.995
+        if trial % 2:
+            held[-100:] = True
+        want = []
+        for j in range(2):
+            starts, stops = runs(held[:, j])
+            for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
+                if b - a >= 50:
+                    p = np.cumsum(vel[a:b, j], axis=0) * 1e-3
+                    want.append(np.hypot(*np.ptp(p, axis=0)))
+        assert position_floor(vel, held, 1e-3) == pytest.approx(float(np.median(want)), rel=1e-12)

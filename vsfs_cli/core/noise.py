@@ -103,8 +103,9 @@ def position_floor(vel: F64, held: Bool, period_s: float) -> float:
         # one integral per foot: a run's range does not depend on where the integral started
         p = np.nan_to_num(vel[:, j])
         np.cumsum(p, axis=0, out=p)
-        p = np.vstack([p, p[-1:]])  # reduceat's last index may be the end of the rows
         edges = np.column_stack([starts[keep], stops[keep]]).ravel()
+        if edges[-1] == len(p):  # reduceat's last slot runs to the end by itself
+            edges = edges[:-1]
         span = np.maximum.reduceat(p, edges)[::2] - np.minimum.reduceat(p, edges)[::2]
         reach.append(np.hypot(span[:, 0], span[:, 1]) * period_s)
     every = np.concatenate(reach) if reach else np.empty(0)
