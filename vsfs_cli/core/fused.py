@@ -131,6 +131,7 @@ def fuse(
                 + friction_odds(forces[j][:, :2], vel[:, j], forces[j][:, 2], weight)
                 + vsfs_odds(mags[j], detect.slip_threshold, detect.release(), bounded=True)
             )
+        del peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
         # trigger's level, since a foot that lands moving skids while it is still lightly loaded
         touch = np.column_stack(
