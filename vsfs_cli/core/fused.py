@@ -14,7 +14,10 @@ Given the paper's results (contact, |F_slip|, its events), per foot and row:
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Literal
 
 import numpy as np
@@ -47,6 +50,7 @@ from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Si
 # distance a slip travels is DetectParams.min_slip_distance.
 JOIN_GAP_S = 0.03  # sliding runs closer than this are one slip
 _BLOCK = 65536  # rows of the lever-arm temporaries at a time (cache-sized, bounded memory)
+NOISE_SPEED = math.sqrt(math.pi / 2)  # a still foot's mean speed, in standard deviations per axis (Rayleigh)
 TOUCH_SHARE = 0.02  # of m·g: a foot carrying this much touches the ground (its slips count)
 LEGS: tuple[Literal["left", "right"], Literal["left", "right"]] = ("left", "right")
 
@@ -121,9 +125,11 @@ def fuse(
                 + vsfs_odds(mags[j], detect.slip_threshold, detect.release(), bounded=True)
             )
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
-        # trigger's level, since a foot that lands moving skids while it is still lightly loaded
+        # trigger's level, since a foot that lands moving skids while it is still lightly loaded, and one
+        # that lifts off drags its toe while it unloads (bouncing off for less than the debounce)
+        bounce = max(1, round(detect.contact_debounce / T))
         touch = np.column_stack(
-            [_touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j]) for j, f in enumerate(forces)]
+            [_touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j], bounce) for j, f in enumerate(forces)]
         )
         score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -175,11 +181,18 @@ def fuse(
     )
 
 
-def _touching(light: Bool, contact: Bool) -> Bool:
+def _touching(light: Bool, contact: Bool, bounce: int) -> Bool:
     """Rows of the runs of `light` load that reach a contact run: the touch-down and lift-off around a
-    stance. A run that never reaches contact is the swing foot's own inertia on the sensor, not ground."""
+    stance. A run that never reaches contact is the swing foot's own inertia on the sensor, not ground.
+    Runs fewer than `bounce` rows apart are one (a toe that drags as the foot lifts off bounces off the
+    ground for a row or two: the contact trigger's own debounce)."""
+    touching = light | contact
+    starts, stops = runs(touching)
+    for a, b in zip(stops[:-1].tolist(), starts[1:].tolist(), strict=True):
+        if b - a < bounce:
+            touching[a:b] = True
     out = np.array(contact, dtype=bool)
-    starts, stops = runs(light | contact)
+    starts, stops = runs(touching)
     for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
         if contact[a:b].any():
             out[a:b] = True
@@ -268,9 +281,11 @@ def _score_events(
     noise band (z ≥ detect.slip_z_release: offline, a slide starts where the foot first moved, not
     where the evidence became sure); runs are one slip unless the foot was seen holding between them
     (`_join`: the label's own JOIN_GAP_S of rows still, a bounce off the ground saying nothing) or
-    stayed at its friction limit there (`_held_at_limit`); kept if they last min_slip_duration and the
-    contact point travels min_slip_distance over the rows the score found (the noise band's rows, a
-    few mm/s over tens of ms, are no distance a slip needs). Peak: max |F_slip| in the event.
+    stayed at its friction limit there (`_held_at_limit`), and two slips of one stance are one unless
+    the foot was seen still and off that limit between them (`_join_slides`); kept if they last
+    min_slip_duration and the contact point travels min_slip_distance beyond its noise band
+    (`_travel_out_of_noise`: a few mm/s of noise over tens of ms are no distance a slip needs). Peak:
+    max |F_slip| in the event.
     z (N, 2): speed over its standard deviation; at_limit: per leg (N,) the 20-row mean traction over
     loaded rows (NaN elsewhere)."""
     events: list[SlipEvent] = []
@@ -286,12 +301,13 @@ def _score_events(
             core = fwd | bwd
             on = _grow(core, ~off & (z[a:b, j] >= detect.slip_z_release))
             still = ~off & (z[a:b, j] < detect.slip_z_release)
+            travel = _travel_out_of_noise(speed[a:b, j], z[a:b, j], ~off)
+            is_slip = partial(_is_slip, stamps, travel * sig.period_s, min_ns, detect.min_slip_distance)
             on = _join(on, gap, contact[a:b, j], still, at_limit[j][a:b], detect.join_share)
-            travel = np.where(core, speed[a:b, j], 0.0)
+            on = _join_slides(on, gap, contact[a:b, j], still, at_limit[j][a:b], detect.join_share, is_slip)
             starts, stops = runs(on)
             for r0, r1 in zip(starts.tolist(), stops.tolist(), strict=True):
-                travelled = float(travel[r0:r1].sum() * sig.period_s)
-                if stamps[r1 - 1] - stamps[r0] < min_ns or travelled < detect.min_slip_distance:
+                if not is_slip(r0, r1):
                     continue
                 slipping[a + r0 : a + r1, j] = True
                 events.append(
@@ -300,6 +316,25 @@ def _score_events(
                     )
                 )
     return events, slipping
+
+
+def _is_slip(stamps: np.ndarray, travel_m: F64, min_ns: int, min_distance: float, r0: int, r1: int) -> bool:
+    """Whether rows r0:r1 last min_ns (stamps (N,) ns) and travel min_distance (travel_m (N,): m a row)."""
+    return bool(stamps[r1 - 1] - stamps[r0] >= min_ns and float(travel_m[r0:r1].sum()) >= min_distance)
+
+
+def _travel_out_of_noise(speed: F64, z: F64, touch: Bool) -> F64:
+    """Per row (N,), m/s: the contact point's speed (N,) beyond the mean speed its noise alone gives
+    (a still foot's speed is Rayleigh: NOISE_SPEED of its standard deviation per axis; z (N,): the
+    speed over that deviation), where the foot touches the ground (`touch`), else 0. Summed over an
+    event it is the distance the foot travelled beyond what the estimate's noise makes: a slide at
+    many deviations loses little, a still foot's noise adds up to little, and the rows counted are
+    every row of the event, not only those the score's hysteresis kept (a nudge of the score near its
+    release level then changes no decision)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        beyond = speed * (1.0 - NOISE_SPEED / z)  # the speed less NOISE_SPEED deviations
+    out: F64 = np.where(touch & (beyond > 0), beyond, 0.0)
+    return out
 
 
 def _grow(on: Bool, band: Bool) -> Bool:
@@ -349,6 +384,49 @@ def _held_at_limit(
     slid = np.concatenate([at_limit[first[0] : first[1]], at_limit[second[0] : second[1]]])
     slid = slid[np.isfinite(slid)]
     return bool(len(slid)) and float(u.min()) >= share * float(np.median(slid))
+
+
+def _join_slides(
+    on: Bool,
+    gap: int,
+    contact: Bool,
+    still: Bool,
+    at_limit: F64,
+    share: float,
+    is_slip: Callable[[int, int], bool],
+) -> Bool:
+    """`on` (N,) with two of its runs that are slips on their own (`is_slip`: the row range lasts and
+    travels enough) in one stance (in contact, `contact`, on every row between) made one unless the
+    foot was seen holding between them: for `gap` rows with its speed inside the noise band (`still`)
+    and its traction off its friction limit (`_off_the_limit`). Coulomb friction holds a sliding foot
+    at its kinetic level, so a foot the speed estimate sees still but at that level is a slide the
+    estimate lost, not a hold (`_held_at_limit` asks that of every row between; a speed estimate
+    biased low for a while, both feet sliding, fails it by a few rows). Pieces too small to be slips
+    are never joined by it: a still foot's noise is not made a slide by its traction."""
+    out = on.copy()
+    starts, stops = runs(on)
+    for k in range(len(starts) - 1):
+        first, second = (int(starts[k]), int(stops[k])), (int(starts[k + 1]), int(stops[k + 1]))
+        g0, g1 = first[1], second[0]
+        if not (contact[g0:g1].all() and is_slip(*first) and is_slip(*second)):
+            continue
+        if int((still[g0:g1] & _off_the_limit(at_limit, first, second, share)).sum()) < gap:
+            out[g0:g1] = True
+    return out
+
+
+def _off_the_limit(at_limit: F64, first: tuple[int, int], second: tuple[int, int], share: float) -> Bool:
+    """The rows between two slips (row ranges) whose traction (a 20-row mean over loaded rows, NaN
+    elsewhere) is below `share` of the kinetic level the two slips held (the median of their traction):
+    a foot there is not held at its limit by a slide. Every row when the slips' level is not known."""
+    between = at_limit[first[1] : second[0]]
+    slid = np.concatenate([at_limit[first[0] : first[1]], at_limit[second[0] : second[1]]])
+    slid = slid[np.isfinite(slid)]
+    if not len(slid):
+        return np.ones(len(between), dtype=bool)
+    with np.errstate(invalid="ignore"):
+        out: Bool = ~(between >= share * float(np.median(slid)))
+    return out
 
 
 def _describe(
