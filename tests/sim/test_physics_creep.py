@@ -73,17 +73,10 @@ def test_every_creep_of_the_short_walk_is_found(short: PhysicsSimulation, tmp_pa
 
 
 MICRO = [name for name, scn in load_scenarios().items() if "micro" in scn.tags]
-# known failure (issue 23): on the merged detector (creep evidence, noise floors, the smoother's
-# IMU-noise fix) micro_turned finds 3 of its 4 creeps of >= 2 mm (the creep branch alone found 4)
-_KNOWN = {"micro_turned": "known failure (issue 23): 3 of micro_turned's 4 creeps found"}
-MICRO_CASES = [
-    pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=_KNOWN[n])) if n in _KNOWN else n
-    for n in MICRO
-]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", MICRO_CASES)
+@pytest.mark.parametrize("name", MICRO)
 def test_the_bench_micro_slips_are_found_and_nothing_else(name: str, tmp_path: Path) -> None:
     """Each micro_* scenario: 80 % of its >= 2 mm creeps found, no event where no foot moved, and none
     at all on micro_hold (friction used near μ at touch-down, no foot moving 1 mm)."""

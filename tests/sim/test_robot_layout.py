@@ -183,11 +183,6 @@ def test_simulate_writes_the_robot_layout(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="known failure (issues 20, 23): since the creep evidence, a 2.7 mm creep of patch_one's left"
-    " foot at 8.1 s, at the detection limit, is found in the simple layout and not in the robot one",
-)
 def test_a_whole_scenario_gives_the_same_slips_in_every_layout(tmp_path: Path) -> None:
     """patch_one (8 steps, the scenario's own noise, gyro included), as simple and as robot with 11 and
     30 transforms a message: the same events to 3 ms."""

@@ -1,0 +1,127 @@
+# ruff: noqa: RUF002  (the maths is written as maths: sigma)
+"""The fused detector's event edges (core/fused.py) where a slide is at the limit of its evidence: a toe
+that bounces off the ground as the foot lifts off, a slide whose speed estimate drops into the noise
+band while the traction stays at the kinetic level, and a creep whose score hovers at the release
+level. Small arrays with a known answer, through the functions that decide."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vsfs_cli.core.fused import NOISE_SPEED, _score_events, _touching, _travel_out_of_noise
+from vsfs_cli.model.params import DetectParams
+from vsfs_cli.model.signals import Signals
+
+T0 = 10**18
+DETECT = DetectParams(detector="fused")
+SD = 0.003  # m/s, the speed estimate's standard deviation per axis
+
+
+def _signals(n: int) -> Signals:
+    zeros3 = np.zeros((n, 3))
+    return Signals(
+        T0 + np.arange(n, dtype=np.int64) * 1_000_000, zeros3, None, zeros3, zeros3, np.zeros((n, 2))
+    )
+
+
+def _events(speed: np.ndarray, score: np.ndarray, traction: np.ndarray) -> list[tuple[float, float]]:
+    """(start s, end s) of the left foot's events; the foot touches the ground on every row, the right
+    one never slips."""
+    n = len(speed)
+    both = np.column_stack([speed, np.zeros(n)])
+    events, _ = _score_events(
+        _signals(n),
+        np.column_stack([score, np.zeros(n)]),
+        np.ones((n, 2), dtype=bool),
+        [np.zeros(n), np.zeros(n)],
+        both,
+        both / SD,
+        [traction, np.full(n, np.nan)],
+        DETECT,
+    )
+    return [((e.start_ns - T0) / 1e9, (e.end_ns - T0) / 1e9) for e in events if e.leg == "left"]
+
+
+def test_a_toe_that_bounces_off_as_it_lifts_off_still_touches() -> None:
+    """A stance to row 100, then the toe dragging with a light load, off the ground for 2 rows (under
+    the 5-row contact debounce), dragging again to row 120: all of it touches. A light run 30 rows
+    later is the swinging foot's own inertia on the sensor."""
+    n = 200
+    contact = np.zeros(n, dtype=bool)
+    contact[:100] = True
+    light = np.zeros(n, dtype=bool)
+    light[100:110] = light[112:120] = light[150:160] = True
+    touch = _touching(light, contact, bounce=5)
+    assert touch[:120].all()
+    assert not touch[120:].any()
+    assert not _touching(light, contact, bounce=2)[110:].any()  # a gap of the debounce's length ends it
+
+
+def test_a_slide_the_speed_estimate_loses_at_the_kinetic_level_is_one_event() -> None:
+    """Two 100-row slides at 5 cm/s with 100 rows between where the estimate sees 0.5 cm/s (inside its
+    noise band) while the traction stays at the slides' kinetic level 0.05 but for a 10-row dip to
+    0.035: Coulomb friction holds a foot there only while it slides, so one slide from its start."""
+    n = 600
+    speed = np.zeros(n)
+    speed[100:200] = speed[300:400] = 0.05
+    speed[200:300] = 0.005
+    score = np.where(speed >= 0.05, 0.99, 0.02)
+    traction = np.full(n, 0.02)
+    traction[100:400] = 0.05
+    traction[200:300] = 0.046
+    traction[240:250] = 0.035
+    assert _events(speed, score, traction) == [(0.1, 0.399)]
+
+
+def test_a_foot_seen_holding_off_its_limit_between_two_slides_gives_two_events() -> None:
+    """The same two slides, the traction falling to 0.02 for 50 of the rows between: the foot held."""
+    n = 600
+    speed = np.zeros(n)
+    speed[100:200] = speed[300:400] = 0.05
+    speed[200:300] = 0.005
+    score = np.where(speed >= 0.05, 0.99, 0.02)
+    traction = np.full(n, 0.02)
+    traction[100:400] = 0.05
+    traction[220:270] = 0.02
+    assert _events(speed, score, traction) == [(0.1, 0.199), (0.3, 0.399)]
+
+
+def test_pieces_of_noise_at_the_friction_limit_are_no_slide() -> None:
+    """Two 25-row blips at 4 cm/s (1 mm each, under the 2 mm a slip travels) with a still gap between
+    at the blips' traction: joining them would make a slide of pieces that are none."""
+    n = 400
+    speed = np.zeros(n)
+    speed[100:125] = speed[200:225] = 0.04
+    score = np.where(speed > 0, 0.99, 0.02)
+    traction = np.full(n, 0.05)
+    traction[150:160] = 0.035  # not at the limit on every row between: the whole-gap test fails
+    assert _events(speed, score, traction) == []
+
+
+def test_a_creep_whose_score_hovers_at_the_release_level_is_decided_by_its_motion() -> None:
+    """2.5 cm/s for 120 rows (3 mm, eight deviations of the estimate): the score is sure for its first
+    30 rows and then hovers around the release level (0.12), just above it in one log, just below in
+    the other (a bounded nudge of the VSFS evidence, as two TF layouts of one recording give). The
+    decision is the motion's: the same event in both."""
+    n = 400
+    speed = np.zeros(n)
+    speed[100:220] = 0.025
+    traction = np.full(n, 0.05)
+    above, below = np.full(n, 0.02), np.full(n, 0.02)
+    above[100:130] = below[100:130] = 0.9
+    above[130:220], below[130:220] = 0.13, 0.10
+    assert _events(speed, above, traction) == _events(speed, below, traction) == [(0.1, 0.219)]
+
+
+def test_a_still_foots_noise_travels_almost_nothing_beyond_its_own_mean() -> None:
+    """A still foot's estimated speed is Rayleigh (σ per axis): its raw sum over a second is 1.25 σ·s,
+    its travel beyond the noise's mean speed a fifth of that (√(2π)·Q(1.25) / 1.25 = 21 %); a slide at
+    10 σ keeps 87 % of its distance."""
+    rng = np.random.default_rng(3)
+    noise = np.hypot(*rng.normal(0.0, SD, (2, 1000)))
+    touch = np.ones(1000, dtype=bool)
+    still = _travel_out_of_noise(noise, noise / SD, touch).sum()
+    assert 0.17 * noise.sum() < still < 0.25 * noise.sum()
+    slide = np.full(1000, 10 * SD)
+    np.testing.assert_allclose(_travel_out_of_noise(slide, slide / SD, touch), slide * (1 - NOISE_SPEED / 10))
+    assert not _travel_out_of_noise(slide, slide / SD, ~touch).any()  # off the ground: no slip distance
