@@ -80,11 +80,6 @@ def test_the_packaged_tf_offset_scenarios(tmp_path: Path, parent: str) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="known failure (issue 23): 0.2 deg backlash through the leg moves the foot seen by ~3 mm;"
-    " the clean walk gets 2 events of 2.4-3.8 mm",
-)
 def test_coarse_encoders_raise_the_speed_floor_and_make_no_false_slips(tmp_path: Path) -> None:
     summary, events, _ = _simulate_and_analyze(tmp_path, "imperfect_encoders_clean")
     floors = summary["noise_floors"]
