@@ -29,15 +29,17 @@ def _events(speed: np.ndarray, score: np.ndarray, traction: np.ndarray) -> list[
     one never slips."""
     n = len(speed)
     both = np.column_stack([speed, np.zeros(n)])
+    vel = np.zeros((n, 2, 2))
+    vel[:, 0, 0] = speed  # the left foot slides along x
     events, _ = _score_events(
         _signals(n),
         np.column_stack([score, np.zeros(n)]),
         np.ones((n, 2), dtype=bool),
         [np.zeros(n), np.zeros(n)],
-        both,
-        both / SD,
+        (vel, both, both / SD),
         [traction, np.full(n, np.nan)],
         DETECT,
+        ([np.zeros((n, 3)), np.zeros((n, 3))], float("nan")),  # the kinematics' reach not measured
     )
     return [((e.start_ns - T0) / 1e9, (e.end_ns - T0) / 1e9) for e in events if e.leg == "left"]
 
