@@ -149,6 +149,9 @@ def _assert_equals_csv(
         assert peak == pytest.approx(row.peak_slip_n, rel=RTOL)
 
 
+# the default run decodes the writer's MCAP so in
+# tests/writers/test_mcap_writer.py::test_mcap_ros2_support_decodes_the_values
+@pytest.mark.slow
 def test_mcap_read_by_mcap_ros2_support_equals_the_csv(
     outputs: Path, slip_csv: pd.DataFrame, events_csv: pd.DataFrame
 ) -> None:
@@ -163,6 +166,9 @@ def test_mcap_read_by_mcap_ros2_support_equals_the_csv(
     _assert_equals_csv(by_topic, slip_csv, events_csv)
 
 
+# the default run decodes the writer's MCAP so in
+# tests/writers/test_mcap_writer.py::test_rosbags_anyreader_decodes_the_values
+@pytest.mark.slow
 def test_mcap_read_by_rosbags_anyreader_equals_the_csv(
     outputs: Path, slip_csv: pd.DataFrame, events_csv: pd.DataFrame
 ) -> None:

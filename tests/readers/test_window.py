@@ -103,8 +103,22 @@ def _first_message(log: Path) -> int:
         return min(t.start_ns for t in opened.topics() if t.count)
 
 
-@pytest.mark.parametrize("fmt", FORMATS)
-@pytest.mark.parametrize("fast", [True, False])
+# the generic path of a variant (ROS 1 in MCAP, an uncompressed bag, a .db3) is its family's generic
+# reader, which the default run covers on mcap, bag and rosbag2-sqlite3: the variants' run with `-m slow`
+GENERIC_VARIANTS = {"mcap-ros1", "bag-plain", "db3"}
+READS = [
+    pytest.param(
+        fast,
+        fmt,
+        id=f"{fast}-{fmt}",
+        marks=[pytest.mark.slow] if not fast and fmt in GENERIC_VARIANTS else [],
+    )
+    for fast in (True, False)
+    for fmt in FORMATS
+]
+
+
+@pytest.mark.parametrize(("fast", "fmt"), READS)
 def test_windowed_read_is_the_whole_read_cut_to_the_window(
     logs: dict[str, Path], fmt: str, fast: bool
 ) -> None:

@@ -17,7 +17,11 @@ from vsfs_cli.sim.physics import PhysicsSimulation, write_physics
 runner = CliRunner()
 
 
-@pytest.mark.parametrize(("layout", "source"), [("joints", "joint_states+urdf"), ("robot", "tf")])
+# the TF source's JSON is covered fast by tests/cli/test_cli_kinematics_json.py (a TF log of its own)
+@pytest.mark.parametrize(
+    ("layout", "source"),
+    [("joints", "joint_states+urdf"), pytest.param("robot", "tf", marks=pytest.mark.slow)],
+)
 def test_info_and_summary_name_the_source(
     layout_sims: dict[str, PhysicsSimulation], tmp_path: Path, layout: str, source: str
 ) -> None:
