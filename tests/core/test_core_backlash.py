@@ -1,8 +1,9 @@
 """The kinematics' position floor (core/noise.py held_rows, position_floor) and what the fused detector
 does with it (core/fused.py): encoders with backlash move the foot seen by up to their play wherever a
 joint's load reverses, as fast as a creep. A foot loaded far below its friction limit cannot slide, so
-its apparent travel measures that play in the log itself; a slide within its reach counts only when the
-friction opposed it, as Coulomb friction opposes a real slide. On a synthetic walk (kin_gait.py) with
+its apparent travel measures that play in the log itself (the reach: the largest held run's travel, the
+outliers beyond Tukey's fence left out); a slide within its reach counts only when the friction opposed
+it, as Coulomb friction opposes a real slide. On a synthetic walk (kin_gait.py) with
 the play shown once in every held stretch and no slip at all, today's main reports the play's jumps as
 slips."""
 
@@ -15,7 +16,7 @@ import numpy as np
 import pytest
 from kin_gait import MASS, KinLog, Slide, kin_log, kin_signals
 
-from vsfs_cli.core.noise import K_POSITION, held_rows, position_floor
+from vsfs_cli.core.noise import held_rows, position_floor
 from vsfs_cli.core.pipeline import analyze_signals
 from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams
 from vsfs_cli.model.signals import Signals
@@ -96,10 +97,12 @@ def test_the_position_floor_is_the_play_a_held_foot_shows() -> None:
 
 def test_the_play_of_backlash_makes_no_slip(clean_walk) -> None:  # type: ignore[no-untyped-def]
     """Eighteen jumps of the whole play at 7.5 cm/s, none braked by friction: no event, and the summary
-    reports the floor measured (the play) and the kinematics' reach."""
+    reports the floor measured (the play: every held stretch shows it here) and the kinematics' reach
+    (the play too)."""
     floors = clean_walk.noise_floors
     assert floors["position_m"] == pytest.approx(PLAY, rel=0.2)
-    assert floors["kinematic_reach_m"] == pytest.approx(K_POSITION * floors["position_m"])
+    assert floors["kinematic_reach_m"] == pytest.approx(PLAY, rel=0.2)
+    assert floors["kinematic_reach_m"] >= floors["position_m"]
     assert _events(clean_walk) == []
 
 
@@ -111,25 +114,28 @@ def test_without_the_play_nothing_is_gated() -> None:
 
 
 def test_a_slide_within_the_plays_reach_is_found_when_friction_brakes_it() -> None:
-    """A 4 mm slide at 5 cm/s (within 3 plays) forward on the left foot, its friction against it, on
-    the walk with the play: found, where it is."""
-    slide = Slide(0, 7.0, 7.08, (0.05, 0.0))
+    """A 2.5 mm slide at 5 cm/s (within the 3 mm play) forward on the left foot, its friction against
+    it, on the walk with the play: found, where it is."""
+    slide = Slide(0, 7.0, 7.05, (0.05, 0.0))
     found = _events(_analyze(_walk((slide,))))
     assert len(found) == 1
     leg, start, end = found[0]
     assert leg == "left"
     assert start == pytest.approx(7.0, abs=0.02)
-    assert end == pytest.approx(7.08, abs=0.03)
+    assert end == pytest.approx(7.05, abs=0.03)
 
 
 def test_the_reach_is_the_logs_own_not_a_larger_threshold() -> None:
-    """The same 4 mm sideways motion at 5 cm/s with nothing braking it (the foot's force as a held
-    one's): on exact kinematics it is a slide like any other; within the play's reach it is what the
-    encoders can fake, and it is left out."""
-    slide = (Slide(0, 7.0, 7.08, (0.0, 0.05)),)
+    """A 2.5 mm sideways motion at 5 cm/s with nothing braking it (the foot's force as a held one's): on
+    exact kinematics it is a slide like any other; within the play's reach it is what the encoders can
+    fake, and it is left out. Twice as far (5 mm, beyond the play) the encoders cannot fake it: found
+    with the play too, braked or not (3x the median held travel, the former reach, would drop it)."""
+    slide = (Slide(0, 7.0, 7.05, (0.0, 0.05)),)
     exact = _events(_analyze(_walk(slide, play=False, braked=False)))
     assert [leg for leg, _, _ in exact] == ["left"]
     assert _events(_analyze(_walk(slide, braked=False))) == []
+    beyond = (Slide(0, 7.0, 7.1, (0.0, 0.05)),)
+    assert [leg for leg, _, _ in _events(_analyze(_walk(beyond, braked=False)))] == ["left"]
 
 
 def test_the_position_floor_is_each_held_runs_own_range() -> None:

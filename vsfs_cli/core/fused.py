@@ -30,7 +30,14 @@ from vsfs_cli.core.friction import (
     traction_ratio,
 )
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity, row_noise
-from vsfs_cli.core.noise import K_POSITION, at_least_the_floor, held_rows, measure_floors, position_floor
+from vsfs_cli.core.noise import (
+    at_least_the_floor,
+    held_ranges,
+    held_rows,
+    kinematic_reach,
+    measure_floors,
+    median_range,
+)
 from vsfs_cli.core.runs import runs, schmitt
 from vsfs_cli.core.score import (
     CREEP_COS,
@@ -124,8 +131,9 @@ def fuse(
         held = np.column_stack(
             [held_rows(limit[j], peaks[j], loaded_fz[j] & contact[:, j], detect.creep_share) for j in (0, 1)]
         )
-        floors["position_m"] = position_floor(vel, held, T)  # how far the kinematics move a held foot
-        floors["kinematic_reach_m"] = K_POSITION * floors["position_m"]
+        ranges = held_ranges(vel, held, T)  # how far the kinematics move a held foot
+        floors["position_m"] = median_range(ranges)
+        floors["kinematic_reach_m"] = kinematic_reach(ranges)
         del held
         odds = np.zeros((n, 2))
         for j in range(2):
@@ -329,10 +337,12 @@ def _score_events(
     max |F_slip| in the event.
     A run whose net displacement is within the kinematics' reach (an encoder's play can fake it) counts
     only if the friction opposed its motion on OPPOSED_SHARE of the rows the score found (a foot that
-    slides is braked by friction; a backlash's apparent motion is not). motion: the contact points'
-    velocity (N, 2, 2), speed (N, 2), and z (N, 2), the speed over its standard deviation; at_limit:
-    per leg (N,) the 20-row mean traction over loaded rows (NaN elsewhere); kinematic_floor: the world
-    forces on the feet (N, 3) and the kinematics' reach (m; NaN: not measured)."""
+    slides is braked by friction; a backlash's apparent motion is not); a run that travels too little
+    beyond the speed's noise counts when it was braked so and its net displacement reaches
+    min_slip_distance (`_is_slide`: a creep at a few deviations of a coarse estimate). motion: the
+    contact points' velocity (N, 2, 2), speed (N, 2), and z (N, 2), the speed over its standard
+    deviation; at_limit: per leg (N,) the 20-row mean traction over loaded rows (NaN elsewhere);
+    kinematic_floor: the world forces on the feet (N, 3) and the kinematics' reach (m; NaN: not measured)."""
     vel, speed, z = motion
     forces, reach = kinematic_floor
     events: list[SlipEvent] = []
@@ -354,15 +364,13 @@ def _score_events(
             on = _join_slides(on, gap, contact[a:b, j], still, at_limit[j][a:b], detect.join_share, is_slip)
             starts, stops = runs(on)
             for r0, r1 in zip(starts.tolist(), stops.tolist(), strict=True):
-                if not is_slip(r0, r1):
+                if stamps[r1 - 1] - stamps[r0] < min_ns:
                     continue
                 rows = slice(a + r0, a + r1)
                 net = float(np.hypot(*np.nansum(vel[rows, j], axis=0))) * sig.period_s
-                if net < reach:  # within what the kinematics can fake: did friction brake it?
-                    found = core[r0:r1]
-                    braked = _against_motion(forces[j][rows, :2][found], vel[rows, j][found])
-                    if braked.mean() < OPPOSED_SHARE:
-                        continue
+                braked = partial(_braked, forces[j][rows, :2], vel[rows, j], core[r0:r1])
+                if not _is_slide(is_slip(r0, r1), net, reach, detect.min_slip_distance, braked):
+                    continue
                 slipping[a + r0 : a + r1, j] = True
                 events.append(
                     SlipEvent(
@@ -375,6 +383,36 @@ def _score_events(
 def _is_slip(stamps: np.ndarray, travel_m: F64, min_ns: int, min_distance: float, r0: int, r1: int) -> bool:
     """Whether rows r0:r1 last min_ns (stamps (N,) ns) and travel min_distance (travel_m (N,): m a row)."""
     return bool(stamps[r1 - 1] - stamps[r0] >= min_ns and float(travel_m[r0:r1].sum()) >= min_distance)
+
+
+def _braked(force_h: F64, vel_h: F64, found: Bool) -> bool:
+    """Did friction brake a run: the horizontal force on the robot (N, 2) against the contact point's
+    velocity (N, 2) (`_against_motion`) on OPPOSED_SHARE of the rows the score found (`found` (N,))?"""
+    if not found.any():
+        return False
+    return float(_against_motion(force_h[found], vel_h[found]).mean()) >= OPPOSED_SHARE
+
+
+def _is_slide(
+    travelled: bool, net_m: float, reach_m: float, min_distance: float, braked: Callable[[], bool]
+) -> bool:
+    """Whether a run that lasts a slip (min_slip_duration) is a slide. `travelled`: it travels
+    min_distance beyond the speed's noise (`_is_slip`); net_m: its net displacement; reach_m: how far
+    the kinematics can fake one (core/noise.py; NaN: not measured); braked(): friction opposed its
+    motion (`_braked`, asked only when needed).
+    - Travelled beyond the reach: a slide.
+    - Within the reach (an encoder's play can fake it): only when braked, as Coulomb friction brakes a
+      real slide and no backlash.
+    - Not travelled: a slide when braked and its net displacement reaches min_distance. A creep at a
+      few standard deviations of a coarse estimate loses most of its travel to the noise's mean speed
+      (at z = 3, 58 % is kept), yet it keeps one direction: white noise adds up to next to no net
+      displacement (the held feet's apparent travel without a load reversal: 0.2-0.7 mm on 14-bit
+      encoders), and the one fake of a net displacement, an encoder's play taken up, is not braked."""
+    if travelled and not net_m < reach_m:
+        return True
+    if not braked():
+        return False
+    return travelled or net_m >= min_distance
 
 
 def _travel_out_of_noise(speed: F64, z: F64, touch: Bool) -> F64:

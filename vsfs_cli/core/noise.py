@@ -18,9 +18,10 @@ noise then crosses those thresholds. Nobody knows that floor beforehand; the log
   slide shows it: by Coulomb, |F_t| ≤ μ·F_n on every row, so a stance's peak traction is at most μ and
   rows loaded at under `creep_share` of it are far below the friction limit (`held_rows`). The
   apparent travel of the contact point over such a held run (the range of its integrated world
-  velocity) is all kinematics; its median over the log's held runs is the position floor, and
-  K_POSITION of it the reach of the kinematics: a slide of less net displacement than that must show
-  friction opposing it to count (core/fused.py).
+  velocity) is all kinematics (`held_ranges`); its median over the log's held runs is the position
+  floor, and the largest of them (outliers beyond Tukey's fence left out: a slide the held rule let
+  through) the reach of the kinematics, the play itself (`kinematic_reach`): a slide of less net
+  displacement than that must show friction opposing it to count (core/fused.py).
 
 Each threshold becomes max(its default, K · σ): on a log as quiet as the bench's nothing changes;
 on a noisier one the detector asks the motion to stand out of that log's own noise by as much as it
@@ -43,10 +44,10 @@ K_ON = 7.0  # slip_speed at least K_ON σ_v: a still foot's speed exceeds it for
 K_RELEASE = 3.5  # the release at least K_RELEASE σ_v (~2 % of a still foot's rows above it)
 K_FORCE = 5.0  # F_thr at least K_FORCE σ_F (the bench's 15 N is ~30 σ of its 0.5 N noise)
 MIN_ROWS = 200  # fewer rows in contact than this: no floor measured
-# the kinematics' reach: K_POSITION times the median apparent travel of a held foot. A held run with a
-# load reversal shows the encoders' whole play, ~3x the median run's (14-bit encoders with 0.2° of
-# backlash: 3.7 mm at most over 1.1 mm median on the bench's walk); the bench's own encoders: ~0.1 mm
-K_POSITION = 3.0
+# the kinematics' reach: the largest apparent travel of a held foot inside Tukey's fence (kinematic_reach;
+# the statistics' customary 1.5 IQR, not fitted to any log): 14-bit encoders with 0.2° of backlash
+# 3.6-4.2 mm on the bench's walks, the bench's own encoders 0.25-0.7 mm
+TUKEY_K = 1.5
 MIN_HELD_ROWS = 50  # a held run shorter than this (50 ms) says little of the kinematics' drift
 MIN_HELD_RUNS = 5  # fewer held runs than this in the log: no position floor measured
 
@@ -89,11 +90,10 @@ def held_rows(mean_traction: F64, peak: F64, loaded: Bool, share: float) -> Bool
     return out
 
 
-def position_floor(vel: F64, held: Bool, period_s: float) -> float:
-    """The median (m) over the held runs (`held_rows`, per foot (N, 2), at least MIN_HELD_ROWS long)
-    of the range of the contact point's apparent position, the integral of its horizontal world
-    velocity vel (N, 2, 2) over the run: how far the kinematics move a foot that does not slide.
-    NaN with fewer than MIN_HELD_RUNS runs."""
+def held_ranges(vel: F64, held: Bool, period_s: float) -> F64:
+    """(R,) m: over each held run (`held_rows`, per foot (N, 2), at least MIN_HELD_ROWS long) the range
+    of the contact point's apparent position, the integral of its horizontal world velocity vel
+    (N, 2, 2) over the run: how far the kinematics move a foot that does not slide."""
     reach = []
     for j in range(held.shape[1]):
         starts, stops = runs(held[:, j])
@@ -108,8 +108,35 @@ def position_floor(vel: F64, held: Bool, period_s: float) -> float:
             edges = edges[:-1]
         span = np.maximum.reduceat(p, edges)[::2] - np.minimum.reduceat(p, edges)[::2]
         reach.append(np.hypot(span[:, 0], span[:, 1]) * period_s)
-    every = np.concatenate(reach) if reach else np.empty(0)
-    return float(np.median(every)) if len(every) >= MIN_HELD_RUNS else math.nan
+    out: F64 = np.concatenate(reach) if reach else np.empty(0)
+    return out
+
+
+def position_floor(vel: F64, held: Bool, period_s: float) -> float:
+    """The median (m) of the held runs' apparent travel (`held_ranges`); NaN with fewer than
+    MIN_HELD_RUNS runs."""
+    return median_range(held_ranges(vel, held, period_s))
+
+
+def median_range(ranges: F64) -> float:
+    """The median of the held runs' ranges (R,) m; NaN with fewer than MIN_HELD_RUNS."""
+    return float(np.median(ranges)) if len(ranges) >= MIN_HELD_RUNS else math.nan
+
+
+def kinematic_reach(ranges: F64) -> float:
+    """The kinematics' reach (m): the largest apparent travel of a held foot (the held runs' ranges
+    (R,)), the runs beyond Tukey's upper fence (Q3 + 1.5 IQR) left out. Backlash shows its whole play
+    only in the held runs where a joint's load reverses; the others show next to nothing (on 14-bit
+    encoders with 0.2° of backlash two clusters, 0.2-0.7 mm and 2.3-4.2 mm), so a median or any one
+    quantile lands between them by the log's mix of runs, and 3x the median overshoots the play where
+    reversals are common. The largest range is the play itself, but a held run can still hold a slide
+    (the held rule bounds the traction, not the motion: 40 mm on the bench's patch walk): those lie far
+    beyond the fence and are dropped as outliers. NaN with fewer than MIN_HELD_RUNS runs."""
+    if len(ranges) < MIN_HELD_RUNS:
+        return math.nan
+    q1, q3 = np.percentile(ranges, [25.0, 75.0])
+    inside = ranges[ranges <= q3 + TUKEY_K * (q3 - q1)]
+    return float(inside.max())
 
 
 def measure(speed: F64, forces: tuple[F64, F64], contact: Bool) -> NoiseFloors:
