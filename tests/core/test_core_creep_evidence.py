@@ -57,41 +57,53 @@ def test_braked_means_friction_against_the_motion_on_most_scored_rows() -> None:
     assert not _braked(half, vel, found)
     assert _braked(half, vel, np.arange(n) >= 6)  # ... but on every row the score found
     assert not _braked(against, vel, np.zeros(n, dtype=bool))
+    light = np.arange(n) < 6  # loaded on 4 rows of 10: braked while loaded on 4 of the 10 found
+    assert not _braked(against, vel, found, ~light)
+    assert _braked(against, vel, found, np.ones(n, dtype=bool))
 
 
 @pytest.mark.parametrize(
-    ("travelled", "net_mm", "braked", "want"),
+    ("travelled", "net_mm", "braked", "loaded", "want"),
     [
-        (True, 5.0, False, True),  # beyond the reach (4 mm): a slide, braked or not
-        (True, 3.0, False, False),  # within it and not braked: what the play fakes
-        (True, 3.0, True, True),
-        (False, 3.0, True, True),  # hidden in the speed's noise, but it went 3 mm and was braked
-        (False, 3.0, False, False),
-        (False, 1.5, True, False),  # braked, but less net displacement than a slip travels
-        (False, 5.0, False, False),  # neither travelled beyond the noise nor braked
+        (True, 5.0, False, False, True),  # beyond the reach (4 mm): a slide, braked or not
+        (True, 3.0, False, False, False),  # within it and not braked: what the play fakes
+        (True, 3.0, True, False, True),
+        (False, 3.0, True, True, True),  # hidden in the speed's noise, but it went 3 mm, braked, loaded
+        (False, 3.0, True, False, False),  # ... braked only while light: the foot's own inertia
+        (False, 3.0, False, False, False),
+        (False, 1.5, True, True, False),  # braked, but less net displacement than a slip travels
+        (False, 5.0, False, False, False),  # neither travelled beyond the noise nor braked
     ],
 )
 def test_a_slide_by_its_travel_its_net_displacement_and_its_friction(
-    travelled: bool, net_mm: float, braked: bool, want: bool
+    travelled: bool, net_mm: float, braked: bool, loaded: bool, want: bool
 ) -> None:
     asked = []
 
     def brake() -> bool:
-        asked.append(True)
+        asked.append("braked")
         return braked
 
-    assert _is_slide(travelled, net_mm / 1000, 0.004, DETECT.min_slip_distance, brake) is want
-    assert _is_slide(travelled, net_mm / 1000, math.nan, DETECT.min_slip_distance, brake) is (
-        travelled or (braked and net_mm >= 2.0)
-    )
+    def creep() -> bool:
+        asked.append("creeps")
+        return braked and loaded
+
+    assert _is_slide(travelled, net_mm / 1000, 0.004, DETECT.min_slip_distance, brake, creep) is want
     if travelled and net_mm >= 4.0:
         assert not asked  # friction is asked only when it decides
+    if travelled:
+        assert "creeps" not in asked
+    asked.clear()
+    assert _is_slide(travelled, net_mm / 1000, math.nan, DETECT.min_slip_distance, brake, creep) is (
+        travelled or (braked and loaded and net_mm >= 2.0)
+    )
 
 
-def _creep_events(brake: float) -> list[tuple[float, float]]:
+def _creep_events(brake: float, loaded: bool = True) -> list[tuple[float, float]]:
     """A 3 mm creep at 3.75 cm/s along x (rows 1000-1080) on the left foot, its speed 3 σ of a coarse
     estimate (σ = 1.25 cm/s per axis), the score above ½ over it, the foot's force `brake` N along x
-    (negative: against the motion); the kinematics' reach 3.6 mm. The left foot's events (s)."""
+    (negative: against the motion), its stance traction known (loaded) on every row or on none; the
+    kinematics' reach 3.6 mm. The left foot's events (s)."""
     n, sd = 2000, 0.0125
     speed = np.zeros(n)
     speed[1000:1080] = 0.0375
@@ -105,9 +117,10 @@ def _creep_events(brake: float) -> list[tuple[float, float]]:
     zeros3 = np.zeros((n, 3))
     stamps = T0 + np.arange(n, dtype=np.int64) * 1_000_000
     sig = Signals(stamps, zeros3, None, zeros3, zeros3, np.zeros((n, 2)))
+    traction = [np.full(n, 0.1 if loaded else np.nan), np.full(n, np.nan)]
     events, _ = _score_events(
         sig, score, np.ones((n, 2), dtype=bool), [np.zeros(n), np.zeros(n)], (vel, both, both / sd),
-        [np.full(n, np.nan), np.full(n, np.nan)], DETECT, ([force, np.zeros((n, 3))], PLAY),
+        traction, DETECT, ([force, np.zeros((n, 3))], PLAY),
     )  # fmt: skip
     return [((e.start_ns - T0) / 1e9, (e.end_ns - T0) / 1e9) for e in events if e.leg == "left"]
 
@@ -115,10 +128,12 @@ def _creep_events(brake: float) -> list[tuple[float, float]]:
 def test_a_creep_in_the_speeds_noise_is_found_when_friction_brakes_it() -> None:
     """The creep travels only 1.7 mm beyond the noise's mean speed, under the 2 mm a slip travels; its net
     displacement is 3 mm, within the play's reach: braked, it is a slide, where it is; pushed along its
-    motion, as a held foot's force is when the play is taken up, it is not."""
+    motion, as a held foot's force is when the play is taken up, it is not; braked by a foot too light
+    for its traction to be known (a lift-off's drag: the sensor reads the foot's own inertia), not."""
     travel = _travel_out_of_noise(np.full(80, 0.0375), np.full(80, 3.0), np.ones(80, dtype=bool)).sum() * 1e-3
     assert travel < DETECT.min_slip_distance
     found = _creep_events(brake=-40.0)
     assert len(found) == 1
     assert found[0] == pytest.approx((1.0, 1.079), abs=0.002)
     assert _creep_events(brake=40.0) == []
+    assert _creep_events(brake=-40.0, loaded=False) == []

@@ -368,8 +368,11 @@ def _score_events(
                     continue
                 rows = slice(a + r0, a + r1)
                 net = float(np.hypot(*np.nansum(vel[rows, j], axis=0))) * sig.period_s
-                braked = partial(_braked, forces[j][rows, :2], vel[rows, j], core[r0:r1])
-                if not _is_slide(is_slip(r0, r1), net, reach, detect.min_slip_distance, braked):
+                found = core[r0:r1]
+                braked = partial(_braked, forces[j][rows, :2], vel[rows, j], found)
+                loaded = np.isfinite(at_limit[j][rows])  # at LOADED_SHARE of m·g: its force is friction
+                creeps = partial(_braked, forces[j][rows, :2], vel[rows, j], found, loaded)
+                if not _is_slide(is_slip(r0, r1), net, reach, detect.min_slip_distance, braked, creeps):
                     continue
                 slipping[a + r0 : a + r1, j] = True
                 events.append(
@@ -385,34 +388,45 @@ def _is_slip(stamps: np.ndarray, travel_m: F64, min_ns: int, min_distance: float
     return bool(stamps[r1 - 1] - stamps[r0] >= min_ns and float(travel_m[r0:r1].sum()) >= min_distance)
 
 
-def _braked(force_h: F64, vel_h: F64, found: Bool) -> bool:
+def _braked(force_h: F64, vel_h: F64, found: Bool, loaded: Bool | None = None) -> bool:
     """Did friction brake a run: the horizontal force on the robot (N, 2) against the contact point's
-    velocity (N, 2) (`_against_motion`) on OPPOSED_SHARE of the rows the score found (`found` (N,))?"""
+    velocity (N, 2) (`_against_motion`) on OPPOSED_SHARE of the rows the score found (`found` (N,))?
+    With `loaded` (N,): only rows where the foot was loaded count as braked (a light foot's force is
+    mostly its own inertia below the sensor: score.py's CREEP_LOAD)."""
     if not found.any():
         return False
-    return float(_against_motion(force_h[found], vel_h[found]).mean()) >= OPPOSED_SHARE
+    against = _against_motion(force_h[found], vel_h[found])
+    if loaded is not None:
+        against &= loaded[found]
+    return float(against.mean()) >= OPPOSED_SHARE
 
 
 def _is_slide(
-    travelled: bool, net_m: float, reach_m: float, min_distance: float, braked: Callable[[], bool]
+    travelled: bool,
+    net_m: float,
+    reach_m: float,
+    min_distance: float,
+    braked: Callable[[], bool],
+    creeps: Callable[[], bool],
 ) -> bool:
     """Whether a run that lasts a slip (min_slip_duration) is a slide. `travelled`: it travels
     min_distance beyond the speed's noise (`_is_slip`); net_m: its net displacement; reach_m: how far
     the kinematics can fake one (core/noise.py; NaN: not measured); braked(): friction opposed its
-    motion (`_braked`, asked only when needed).
+    motion (`_braked`); creeps(): it did so while loaded (a creep at its friction limit); both asked
+    only when they decide.
     - Travelled beyond the reach: a slide.
     - Within the reach (an encoder's play can fake it): only when braked, as Coulomb friction brakes a
       real slide and no backlash.
-    - Not travelled: a slide when braked and its net displacement reaches min_distance. A creep at a
-      few standard deviations of a coarse estimate loses most of its travel to the noise's mean speed
-      (at z = 3, 58 % is kept), yet it keeps one direction: white noise adds up to next to no net
-      displacement (the held feet's apparent travel without a load reversal: 0.2-0.7 mm on 14-bit
-      encoders), and the one fake of a net displacement, an encoder's play taken up, is not braked."""
-    if travelled and not net_m < reach_m:
-        return True
-    if not braked():
-        return False
-    return travelled or net_m >= min_distance
+    - Not travelled: a slide when braked while loaded (`creeps`) and its net displacement reaches
+      min_distance. A creep at a few standard deviations of a coarse estimate loses most of its travel
+      to the noise's mean speed (at z = 3, 58 % is kept), yet it keeps one direction: white noise adds
+      up to next to no net displacement (the held feet's apparent travel without a load reversal:
+      0.2-0.7 mm on 14-bit encoders), and the one fake of a net displacement, an encoder's play taken
+      up, is not braked. Loaded: a light foot's force is mostly its own inertia below the sensor (a
+      toe that drags as it lifts off, a heel that bounces at touch-down)."""
+    if travelled:
+        return not net_m < reach_m or braked()
+    return net_m >= min_distance and creeps()
 
 
 def _travel_out_of_noise(speed: F64, z: F64, touch: Bool) -> F64:
