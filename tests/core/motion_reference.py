@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vsfs_cli.core.motion import MotionParams, _residual
+from vsfs_cli.core.motion import MotionParams, _inverse, _matmul, _residual, _transpose
 from vsfs_cli.model.signals import F64, Bool
 
 
@@ -139,3 +139,36 @@ def pass_reference(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, 
             cur[ax] += c00 * dv + c01 * db
             cur[ax + 3] += c10 * dv + c11 * db
     return np.array(xs)
+
+
+def solve_block_tridiagonal_stacked(diag: F64, upper: F64, g: F64) -> F64:
+    """core/motion.py's `solve_block_tridiagonal` as it was before its blocks went entry by entry
+    (`_reduce_symmetric`): the same cyclic reduction on (2, 2, n) stacks of blocks. diag (n, 2, 2),
+    upper (n − 1, 2, 2), g (n, 2, m) -> x (n, 2, m)."""
+    x = _reduce_stacked(np.moveaxis(diag, 0, -1), np.moveaxis(upper, 0, -1), np.moveaxis(g, 0, -1))
+    return np.ascontiguousarray(np.moveaxis(x, -1, 0))
+
+
+def _reduce_stacked(diag: F64, upper: F64, g: F64) -> F64:
+    n = diag.shape[-1]
+    if n == 1:
+        return _matmul(_inverse(diag), g)
+    ne, no = (n + 1) // 2, n // 2
+    d_odd = _inverse(diag[..., 1::2])
+    left = upper[..., 0::2][..., :no]  # (o − 1, o) for the odd blocks o = 1, 3, ...
+    right = np.zeros((2, 2, no))  # (o, o + 1); zero for o = n − 1
+    right[..., : (n - 1) // 2] = upper[..., 1::2]
+    pl = _matmul(left, d_odd)
+    pr = _matmul(_transpose(right), d_odd)[..., : ne - 1]
+    d2, g2, g_odd = diag[..., 0::2].copy(), g[..., 0::2].copy(), g[..., 1::2]
+    d2[..., :no] -= _matmul(pl, _transpose(left))
+    d2[..., 1:] -= _matmul(pr, right[..., : ne - 1])
+    g2[..., :no] -= _matmul(pl, g_odd)
+    g2[..., 1:] -= _matmul(pr, g_odd[..., : ne - 1])
+    x_even = _reduce_stacked(d2, -_matmul(pl, right)[..., : ne - 1], g2)
+    after = np.zeros(g_odd.shape)
+    after[..., : ne - 1] = x_even[..., 1:]
+    x: F64 = np.empty(g.shape)
+    x[..., 0::2] = x_even
+    x[..., 1::2] = _matmul(d_odd, g_odd - _matmul(_transpose(left), x_even[..., :no]) - _matmul(right, after))
+    return x

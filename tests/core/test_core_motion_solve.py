@@ -1,17 +1,24 @@
 """The smoother's one-solve form (core/motion.py `_pass`, `solve_block_tridiagonal`) against its oracle,
 the Kalman filter + RTS smoother as plain loops (motion_reference.py), and the block-tridiagonal solve
-against a dense one."""
+against a dense one and against its former stacked-blocks form; the per-row velocity and the relative
+velocities of both feet against their per-row and per-foot forms, bit for bit."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from kin_gait import Slide, kin_log
-from motion_reference import pass_reference, robust_smooth_reference
+from motion_reference import pass_reference, robust_smooth_reference, solve_block_tridiagonal_stacked
 
 from vsfs_cli.core import motion
 from vsfs_cli.core.frames import world_acceleration
-from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity, solve_block_tridiagonal
+from vsfs_cli.core.motion import (
+    MotionParams,
+    estimate_motion,
+    relative_velocities,
+    relative_velocity,
+    solve_block_tridiagonal,
+)
 
 T = 1e-3
 TOL = 1e-7  # m/s; the issue asks for 1e-6: ~1e-14 with feet, ~3e-9 with the IMU alone (only the prior pins v)
@@ -57,6 +64,46 @@ def test_block_tridiagonal_solve_matches_a_dense_solve(n: int) -> None:
     g = rng.normal(size=(n, 2, 3))
     want = np.linalg.solve(H, g.reshape(2 * n, 3)).reshape(n, 2, 3)
     np.testing.assert_allclose(solve_block_tridiagonal(diag, upper, g), want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(solve_block_tridiagonal_stacked(diag, upper, g), want, rtol=0, atol=1e-12)
+
+
+def test_the_smoothers_system_solves_as_with_stacked_blocks() -> None:
+    """30 k knots of the smoother's own H (the size of a 5-minute log, ill-conditioned as it is: the
+    bias is barely observed) with Huber-like weights: the entry-by-entry solve gives the stacked
+    form's estimates to 1e-9 of their size."""
+    rng = np.random.default_rng(7)
+    K, dt = 30_000, 0.01
+    weight = rng.uniform(0.0, 1.0, (K, 2)) * (rng.uniform(size=(K, 2)) > 0.2)
+    diag, upper = motion._normal_matrix(weight, dt, 0.004, MotionParams(accel_noise=0.02))
+    g = rng.normal(size=(K, 2, 3))
+    want = solve_block_tridiagonal_stacked(diag, upper, g)
+    got = solve_block_tridiagonal(diag, upper, g)
+    assert np.abs(got - want).max() <= 1e-9 * np.abs(want).max()
+
+
+@pytest.mark.parametrize(("n", "W"), [(21, 10), (25, 10), (1000, 10), (70_001, 10), (999, 4)])
+def test_rows_between_knots_are_the_per_row_form_bit_for_bit(n: int, W: int) -> None:
+    """`_rows` by windows of knots (in blocks of them) against `_rows_of` on every row at once."""
+    rng = np.random.default_rng(n)
+    K = (n - 1) // W
+    centre = np.arange(K) * W + W // 2
+    x, integ = rng.normal(size=(K, 6)), np.cumsum(rng.normal(size=(n, 3)), axis=0)
+    want = motion._rows_of(x, integ, centre, W, T, np.arange(n))
+    np.testing.assert_array_equal(motion._rows(x, integ, centre, W, T, n), want)
+
+
+@pytest.mark.parametrize("gyro", [True, False])
+def test_relative_velocities_of_both_feet_are_each_foots(monkeypatch: pytest.MonkeyPatch, gyro: bool) -> None:
+    """Both feet in one pass (R(q) made once a row), moved to a point of the IMU's body: the bits of
+    `relative_velocity` foot by foot on r − shift, in the same blocks of rows (97)."""
+    log = kin_log(duration=1.0)
+    rng = np.random.default_rng(6)
+    feet = [(log.feet_imu[:, j], rng.normal(0.0, 0.05, (len(log.t), 3))) for j in range(2)]
+    shift = np.array([0.01, -0.02, 0.03])
+    g = log.gyro if gyro else None
+    monkeypatch.setattr(motion, "_ROWS_BLOCK", 97)
+    want = np.stack([relative_velocity(log.quat, g, r - shift, rr, T, 5) for r, rr in feet], axis=1)
+    np.testing.assert_array_equal(relative_velocities(log.quat, g, feet, T, 5, shift), want)
 
 
 def test_one_pass_with_any_weights_matches_the_filter_and_smoother() -> None:

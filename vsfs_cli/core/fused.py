@@ -29,7 +29,7 @@ from vsfs_cli.core.friction import (
     stance_steps,
     traction_ratio,
 )
-from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity, row_noise
+from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocities, row_noise
 from vsfs_cli.core.noise import K_POSITION, at_least_the_floor, held_rows, measure_floors, position_floor
 from vsfs_cli.core.runs import runs, schmitt
 from vsfs_cli.core.score import (
@@ -241,12 +241,11 @@ def _velocities(
         acc, shift = acc_w[a:b], np.zeros(3)
         if lever is not None and gyro is not None and b - a > 1:
             acc, shift = _at_base(acc, quat, gyro, lever, T, out=acc), lever  # acc_w: fuse's own, handed over
-        feet = ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
-        u = np.empty((b - a, 2, 3))
-        for j, (r, rr) in enumerate(feet):
-            u[:, j] = relative_velocity(
-                quat, gyro, r[a:b] - shift, None if rr is None else rr[a:b], T, p.rate_rows
-            )
+        feet = [
+            (r[a:b], None if rr is None else rr[a:b])
+            for r, rr in ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
+        ]
+        u = relative_velocities(quat, gyro, feet, T, p.rate_rows, shift)
         del quat
         m = estimate_motion(acc, u, contact[a:b], T, p)
         np.add(m.base_vel[:, None, :2], u[:, :, :2], out=vel[a:b])  # the contact points', horizontal

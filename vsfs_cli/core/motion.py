@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from vsfs_cli.model.rotation import rotate
+from vsfs_cli.model.rotation import cross, rotate, rotate_in_place
 from vsfs_cli.model.signals import F64, Bool
 
 _ROWS_BLOCK = 65536  # rows per block of the per-row interpolation (`_rows`)
@@ -106,6 +106,34 @@ def relative_velocity(
             h,
         )
         out[start:stop] = part[start - lo : stop - lo]
+    return out
+
+
+def relative_velocities(
+    quat: F64, gyro: F64 | None, feet: list[tuple[F64, F64 | None]], T: float, rate_rows: int,
+    shift: F64 | None = None,
+) -> F64:  # fmt: skip
+    """(N, len(feet), 3): `relative_velocity` of each foot's (r − shift, ṙ), the same values (shift (3,):
+    a point of the IMU's body the r are taken from; None: its origin). With the gyro and every ṙ given
+    (the encoders' TF), in one pass of blocks: each row's R(q) made once for every foot's ω × r and ṙ
+    (`rotate_in_place`), not four times, and r − shift only a block at a time; else foot by foot."""
+    n = len(quat)
+    out: F64 = np.empty((n, len(feet), 3))
+    if gyro is None or any(rate is None for _, rate in feet):
+        for j, (r, rate) in enumerate(feet):
+            out[:, j] = relative_velocity(quat, gyro, r if shift is None else r - shift, rate, T, rate_rows)
+        return out
+    h = rate_rows
+    for start in range(0, n, _ROWS_BLOCK):
+        stop = min(n, start + _ROWS_BLOCK)
+        lo, hi = max(0, start - h), min(n, stop + h)
+        turns = [cross(gyro[lo:hi], r[lo:hi] if shift is None else r[lo:hi] - shift) for r, _ in feet]
+        rates = [np.array(rate[lo:hi]) for _, rate in feet if rate is not None]  # copies: rotated in place
+        rotate_in_place(quat[lo:hi], *turns, *rates)
+        for j, (turn, rate) in enumerate(zip(turns, rates, strict=True)):
+            mean = _moving_mean(turn, h)
+            mean += rate
+            out[start:stop, j] = mean[start - lo : stop - lo]
     return out
 
 
@@ -257,7 +285,7 @@ def _left_out_fails(steps: F64, meas: F64, kept: Bool, dt: float, sigma: float, 
         w[:, j] = 0.0
         x = _pass(steps, meas, w, dt, sigma, p)
         var = velocity_variance(w, dt, sigma, p)  # (K,) per axis
-        chi = np.sum((meas[:, j] - x[:, :3]) ** 2, axis=1) / (sigma**2 + var)
+        chi = _squares(meas[:, j] - x[:, :3]) / (sigma**2 + var)
         out[:, j] = kept[:, j] & alone & (chi > p.leave_out_gate)
     out[1:] |= out[:-1].copy()
     out[:-1] |= out[1:].copy()
@@ -266,7 +294,17 @@ def _left_out_fails(steps: F64, meas: F64, kept: Bool, dt: float, sigma: float, 
 
 def _residual(meas: F64, x: F64, sigma: float) -> F64:
     """(K, 2): each foot's odometry against the smoothed base velocity, in odometry sigmas."""
-    out: F64 = np.linalg.norm(meas - x[:, None, :3], axis=2) / sigma
+    out: F64 = np.sqrt(_squares(meas - x[:, None, :3])) / sigma
+    return out
+
+
+def _squares(d: F64) -> F64:
+    """(..., 3) -> (...): the sum of the squares of the last axis, d₀² + d₁² + d₂² in that order: the
+    bits of np.linalg.norm's (and np.sum's) sum over it, which numpy makes 5x slower on (K, 2, 3)
+    arrays (a reduction along a 3-long axis is a loop per element; the smoother runs it a dozen times)."""
+    out: F64 = d[..., 0] * d[..., 0]
+    out += d[..., 1] * d[..., 1]
+    out += d[..., 2] * d[..., 2]
     return out
 
 
@@ -354,18 +392,51 @@ def _pass(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, p: Motion
     weighed by weight / σ² give normal equations H x = g whose H is block tridiagonal in the knots'
     states [v_k, b_k] (2 × 2 blocks); the axes share H, so they are three columns of g."""
     K = len(steps)
-    diag, upper = _normal_matrix(weight, dt, sigma, p)
     iv = 1.0 / (p.accel_noise**2 * dt)
     first = weight[0] > 0
-    g = np.zeros((K, 2, 3))
+    g = np.zeros((2, 3, K))  # the blocks' index last, as `_reduce_symmetric` takes it
     # the prior (_normal_matrix): v from the first knot's feet (or rest), bias 0
-    g[0, 0] = meas[0, first].mean(axis=0) if first.any() else 0.0
-    g[:, 0] += np.einsum("kj,kja->ka", weight, meas) / sigma**2
-    s = iv * steps[1:]  # Q⁻¹ [s_k, 0] on x_k, and −Fᵀ Q⁻¹ [s_k, 0] = [−iv s_k, dt iv s_k] on x_{k−1}
-    g[1:, 0] += s
-    g[:-1, 0] -= s
-    g[:-1, 1] += dt * s
-    return solve_block_tridiagonal(diag, upper, g).reshape(K, 6)
+    g[0, :, 0] = meas[0, first].mean(axis=0) if first.any() else 0.0
+    g[0] += np.einsum("kj,kja->ak", weight, meas) / sigma**2
+    s = iv * steps[1:].T  # Q⁻¹ [s_k, 0] on x_k, and −Fᵀ Q⁻¹ [s_k, 0] = [−iv s_k, dt iv s_k] on x_{k−1}
+    g[0, :, 1:] += s
+    g[0, :, :-1] -= s
+    g[1, :, :-1] += dt * s
+    x = _reduce_symmetric(*_normal_entries(weight, dt, sigma, p), g)
+    return x.transpose(2, 0, 1).reshape(K, 6)
+
+
+def _normal_entries(weight: F64, dt: float, sigma: float, p: MotionParams) -> tuple[_Sym, _Block]:
+    """`_normal_matrix` as `_reduce_symmetric` takes it, made entry by entry (the same sums in the same
+    order: the same H): the diagonal blocks' (a, b, c) and the upper blocks' entries, which are one
+    block for every knot (broadcast views)."""
+    K = len(weight)
+    iv, ib = 1.0 / (p.accel_noise**2 * dt), 1.0 / (p.bias_walk**2 * dt)
+    F = np.array([[1.0, -dt], [0.0, 1.0]])
+    Qi = np.diag([iv, ib])
+    back = F.T @ Qi @ F
+    entries = []
+    for i, j, prior in ((0, 0, 1.0), (0, 1, 0.0), (1, 1, 1.0 / 0.04)):
+        e = np.zeros(K)
+        e[1:] += Qi[i, j]
+        e[:-1] += back[i, j]
+        if i == j == 0:
+            e += _feet_sum(weight) / sigma**2
+        e[0] += prior
+        entries.append(e)
+    up = -F.T @ Qi
+    upper = tuple(np.broadcast_to(up[i, j], (K - 1,)) for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
+    return (entries[0], entries[1], entries[2]), (upper[0], upper[1], upper[2], upper[3])
+
+
+def _feet_sum(weight: F64) -> F64:
+    """weight.sum(axis=1) of the feet's weights (K, 2), the same bits (the two columns added), without
+    a reduction along a 2-long axis (20x slower)."""
+    if weight.shape[1] != 2:
+        out: F64 = weight.sum(axis=1)
+        return out
+    both: F64 = weight[:, 0] + weight[:, 1]
+    return both
 
 
 def _normal_matrix(weight: F64, dt: float, sigma: float, p: MotionParams) -> tuple[F64, F64]:
@@ -378,7 +449,7 @@ def _normal_matrix(weight: F64, dt: float, sigma: float, p: MotionParams) -> tup
     diag = np.zeros((K, 2, 2))
     diag[1:] += Qi  # step k's residual on x_k ...
     diag[:-1] += F.T @ Qi @ F  # ... and on x_{k−1}
-    diag[:, 0, 0] += weight.sum(axis=1) / sigma**2
+    diag[:, 0, 0] += _feet_sum(weight) / sigma**2
     # the prior: v unknown to 1 m/s; bias 0, unknown to 0.2 m/s²
     diag[0] += np.diag([1.0, 1.0 / 0.04])
     upper = np.broadcast_to(-F.T @ Qi, (K - 1, 2, 2))  # H's block (k − 1, k)
@@ -447,35 +518,85 @@ def solve_block_tridiagonal(diag: F64, upper: F64, g: F64) -> F64:
     block-tridiagonal system half the size; solved the same way, and the odd blocks follow from their
     neighbours. That is Cholesky of H with its blocks in odd-even order, so, H being positive definite,
     it needs no pivoting; each of the log2(n) levels is a few vectorised numpy operations (no Python
-    loop over the knots, and no scipy import: solveh_banded cost ~0.5 s of imports for ~0.05 s of work)."""
-    x = _reduce(np.moveaxis(diag, 0, -1), np.moveaxis(upper, 0, -1), np.moveaxis(g, 0, -1))
+    loop over the knots, and no scipy import: solveh_banded cost ~0.5 s of imports for ~0.05 s of work).
+    The blocks go as their entries, one (n,) array each (`_reduce_symmetric`)."""
+    x = _reduce_symmetric(_symmetric(diag), _components(upper), np.ascontiguousarray(np.moveaxis(g, 0, -1)))
     return np.ascontiguousarray(np.moveaxis(x, -1, 0))
 
 
-def _reduce(diag: F64, upper: F64, g: F64) -> F64:
-    """solve_block_tridiagonal with the blocks' index last, diag (2, 2, n), upper (2, 2, n − 1),
-    g (2, m, n): every operation then runs along the knots (3x faster than on (n, 2, 2) stacks)."""
-    n = diag.shape[-1]
+_Sym = tuple[F64, F64, F64]  # a symmetric 2 × 2 block per knot [[a, b], [b, c]] as (a, b, c), (n,) each
+_Block = tuple[F64, F64, F64, F64]  # a 2 × 2 block per knot as its entries (00, 01, 10, 11), (n,) each
+
+
+def _symmetric(blocks: F64) -> _Sym:
+    """(n, 2, 2) symmetric blocks as (a, b, c), the upper triangle's entries (contiguous copies)."""
+    return (
+        np.ascontiguousarray(blocks[:, 0, 0]),
+        np.ascontiguousarray(blocks[:, 0, 1]),
+        np.ascontiguousarray(blocks[:, 1, 1]),
+    )
+
+
+def _components(blocks: F64) -> _Block:
+    """(n, 2, 2) blocks as their four entries; a block broadcast over the knots (`_normal_matrix`'s
+    upper blocks) stays a broadcast view."""
+    return blocks[:, 0, 0], blocks[:, 0, 1], blocks[:, 1, 0], blocks[:, 1, 1]
+
+
+def _reduce_symmetric(diag: _Sym, upper: _Block, g: F64) -> F64:
+    """The cyclic reduction of `solve_block_tridiagonal` on the blocks' entries: diag (a, b, c) (n,)
+    each, upper (n − 1,) each, g (2, m, n) -> x (2, m, n). A 2 × 2 product is written out entry by
+    entry on (n,) arrays, and the symmetric blocks (diag, D⁻¹, the reduced diag) keep three entries:
+    about half the operations and temporaries of (2, 2, n) stacks (the smoother's IRLS rounds run it
+    a dozen times on 30 k knots for a 5-minute log). Its estimates agree with the stacked form's
+    (tests/core/motion_reference.py) to ~1e-14."""
+    a, b, c = diag
+    n = len(a)
     if n == 1:
-        return _matmul(_inverse(diag), g)
-    ne, no = (n + 1) // 2, n // 2
-    d_odd = _inverse(diag[..., 1::2])
-    left = upper[..., 0::2][..., :no]  # (o − 1, o) for the odd blocks o = 1, 3, ...
-    right = np.zeros((2, 2, no))  # (o, o + 1); zero for o = n − 1
-    right[..., : (n - 1) // 2] = upper[..., 1::2]
-    pl = _matmul(left, d_odd)  # the odd block's share in its left even neighbour's equation
-    pr = _matmul(_transpose(right), d_odd)[..., : ne - 1]  # ... in its right one's
-    d2, g2, g_odd = diag[..., 0::2].copy(), g[..., 0::2].copy(), g[..., 1::2]
-    d2[..., :no] -= _matmul(pl, _transpose(left))
-    d2[..., 1:] -= _matmul(pr, right[..., : ne - 1])
-    g2[..., :no] -= _matmul(pl, g_odd)
-    g2[..., 1:] -= _matmul(pr, g_odd[..., : ne - 1])
-    x_even = _reduce(d2, -_matmul(pl, right)[..., : ne - 1], g2)
-    after = np.zeros(g_odd.shape)  # each odd block's right neighbour (none for o = n − 1)
-    after[..., : ne - 1] = x_even[..., 1:]
+        det = a * c - b * b
+        return np.stack([(c * g[0] - b * g[1]) / det, (a * g[1] - b * g[0]) / det])
+    no, nr = n // 2, (n - 1) // 2  # odd blocks; those with a right neighbour
+    ao, bo, co = a[1::2], b[1::2], c[1::2]
+    r = 1.0 / (ao * co - bo * bo)
+    i00, i01, i11 = co * r, -bo * r, ao * r  # D_o⁻¹ (symmetric)
+    u00, u01, u10, u11 = upper
+    l00, l01, l10, l11 = u00[0::2], u01[0::2], u10[0::2], u11[0::2]  # L = H_(o−1, o), no each
+    r00, r01, r10, r11 = u00[1::2], u01[1::2], u10[1::2], u11[1::2]  # R = H_(o, o+1), nr each
+    pl00, pl01 = l00 * i00 + l01 * i01, l00 * i01 + l01 * i11  # L D_o⁻¹: the odd block's share in ...
+    pl10, pl11 = l10 * i00 + l11 * i01, l10 * i01 + l11 * i11  # ... its left even neighbour's equation
+    j00, j01, j11 = i00[:nr], i01[:nr], i11[:nr]
+    pr00, pr01 = r00 * j00 + r10 * j01, r00 * j01 + r10 * j11  # Rᵀ D_o⁻¹: ... in its right one's
+    pr10, pr11 = r01 * j00 + r11 * j01, r01 * j01 + r11 * j11
+    a2, b2, c2 = a[0::2].copy(), b[0::2].copy(), c[0::2].copy()
+    a2[:no] -= pl00 * l00 + pl01 * l01  # − L D_o⁻¹ Lᵀ
+    b2[:no] -= pl00 * l10 + pl01 * l11
+    c2[:no] -= pl10 * l10 + pl11 * l11
+    a2[1 : 1 + nr] -= pr00 * r00 + pr01 * r10  # − Rᵀ D_o⁻¹ R
+    b2[1 : 1 + nr] -= pr00 * r01 + pr01 * r11
+    c2[1 : 1 + nr] -= pr10 * r01 + pr11 * r11
+    q00, q01, q10, q11 = pl00[:nr], pl01[:nr], pl10[:nr], pl11[:nr]
+    upper2 = (  # − L D_o⁻¹ R: the reduced system's block (e, e + 2)
+        -(q00 * r00 + q01 * r10), -(q00 * r01 + q01 * r11),
+        -(q10 * r00 + q11 * r10), -(q10 * r01 + q11 * r11),
+    )  # fmt: skip
+    go0, go1 = g[0][:, 1::2], g[1][:, 1::2]
+    g2 = g[:, :, 0::2].copy()
+    g2[0, :, :no] -= pl00 * go0 + pl01 * go1
+    g2[1, :, :no] -= pl10 * go0 + pl11 * go1
+    g2[0, :, 1 : 1 + nr] -= pr00 * go0[:, :nr] + pr01 * go1[:, :nr]
+    g2[1, :, 1 : 1 + nr] -= pr10 * go0[:, :nr] + pr11 * go1[:, :nr]
+    x_even = _reduce_symmetric((a2, b2, c2), upper2, g2)
+    # each odd block from its neighbours: x_o = D_o⁻¹ (g_o − Lᵀ x_(o−1) − R x_(o+1))
+    left0, left1 = x_even[0][:, :no], x_even[1][:, :no]
+    h0 = go0 - (l00 * left0 + l10 * left1)
+    h1 = go1 - (l01 * left0 + l11 * left1)
+    right0, right1 = x_even[0][:, 1 : 1 + nr], x_even[1][:, 1 : 1 + nr]
+    h0[:, :nr] -= r00 * right0 + r01 * right1
+    h1[:, :nr] -= r10 * right0 + r11 * right1
     x: F64 = np.empty(g.shape)
-    x[..., 0::2] = x_even
-    x[..., 1::2] = _matmul(d_odd, g_odd - _matmul(_transpose(left), x_even[..., :no]) - _matmul(right, after))
+    x[:, :, 0::2] = x_even
+    x[0, :, 1::2] = i00 * h0 + i01 * h1
+    x[1, :, 1::2] = i01 * h0 + i11 * h1
     return x
 
 
@@ -499,12 +620,34 @@ def _inverse(a: F64) -> F64:
 
 
 def _rows(x: F64, integ: F64, centre: np.ndarray, W: int, T: float, n: int) -> F64:
-    """v_b on every row: from the knots either side along the IMU's integral, blended linearly. In
-    blocks of rows, so that the formula's temporaries stay small on long segments."""
+    """v_b on every row: from the knots either side along the IMU's integral, blended linearly. The rows
+    from the first knot to the last are K − 1 windows of W rows, one per pair of knots: reshaped to
+    (K − 1, W, 3), each term is a broadcast over them (`_between_knots`), not a gather per row; the
+    rows before and after them by `_rows_of` (the per-row form, the same operations: the same bits)."""
     out: F64 = np.empty((n, 3))
-    for start in range(0, n, _ROWS_BLOCK):
-        rows = np.arange(start, min(n, start + _ROWS_BLOCK))
-        out[rows] = _rows_of(x, integ, centre, W, T, rows)
+    first, last = int(centre[0]), int(centre[-1])
+    out[:first] = _rows_of(x, integ, centre, W, T, np.arange(first))
+    per = max(1, _ROWS_BLOCK // W)  # knot pairs per block: the temporaries stay a block's size
+    for k0 in range(0, len(centre) - 1, per):
+        k1 = min(k0 + per, len(centre) - 1)
+        rows = slice(first + k0 * W, first + k1 * W)
+        out[rows] = _between_knots(x[k0 : k1 + 1], integ[rows], integ[centre[k0 : k1 + 1]], W, T)
+    out[last:] = _rows_of(x, integ, centre, W, T, np.arange(last, n))
+    return out
+
+
+def _between_knots(x: F64, at: F64, knots: F64, W: int, T: float) -> F64:
+    """`_rows_of` on the W (K − 1) rows from the first of the knots x (K, 6) to before the last, their
+    integrals `at` (W (K − 1), 3) and the knots' integrals (K, 3): the row t of a window is c0 + t."""
+    pairs = len(x) - 1
+    at3 = at.reshape(pairs, W, 3)
+    t = np.arange(W)
+    w = np.clip(t / W, 0.0, 1.0)[None, :, None]
+    since = (t * T)[None, :, None]  # (rows − c0) T
+    until = ((W - t) * T)[None, :, None]  # (c1 − rows) T
+    fwd = x[:-1, None, :3] + (at3 - knots[:-1, None]) - x[:-1, None, 3:] * since
+    bwd = x[1:, None, :3] - (knots[1:, None] - at3) + x[1:, None, 3:] * until
+    out: F64 = ((1.0 - w) * fwd + w * bwd).reshape(pairs * W, 3)
     return out
 
 

@@ -93,6 +93,21 @@ def _mul_rows(a: F64, b: F64, out: F64) -> None:
     out[:, 3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
 
 
+def cross(a: F64, b: F64) -> F64:
+    """np.cross of (..., 3) vectors, the same operations in the same order (so the same bits), without
+    its generic axis handling: a third of its time on (N, 3) arrays (as align.kinematics.cross)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b))
+    np.multiply(a1, b2, out=out[..., 0])
+    out[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=out[..., 1])
+    out[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=out[..., 2])
+    out[..., 2] -= a1 * b0
+    return out
+
+
 def conjugate(q: F64) -> F64:
     """q* (N, 4): the inverse rotation of a unit quaternion."""
     out: F64 = q * _CONJUGATE
