@@ -263,10 +263,23 @@ def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]
     r, rate = np.empty((n, 3)), np.empty((n, 3))
     for start in range(0, n, _RATE_BLOCK):  # in blocks: the rows gathered ahead and behind stay small
         rows = slice(start, min(start + _RATE_BLOCK, n))
-        idx = np.arange(rows.start, rows.stop)
         first = max(start - h, 0)
         m = matrices(q[first : min(rows.stop + h, n)])  # every row the block reaches
         r[rows] = p[rows] + apply_matrices(m[:, rows.start - first : rows.stop - first], c[rows])
+        if rows.start >= h and rows.stop + h <= n:  # the rows ±h away are there: slices, not gathers
+            ahead_rows, behind_rows = (
+                slice(rows.start + h, rows.stop + h),
+                slice(rows.start - h, rows.stop - h),
+            )
+            ahead = p[ahead_rows] + apply_matrices(
+                m[:, ahead_rows.start - first : ahead_rows.stop - first], c[rows]
+            )
+            behind = p[behind_rows] + apply_matrices(
+                m[:, behind_rows.start - first : behind_rows.stop - first], c[rows]
+            )
+            rate[rows] = (ahead - behind) / (2 * h * T)
+            continue
+        idx = np.arange(rows.start, rows.stop)
         hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
         ahead = p[hi] + apply_matrices(m.take(hi - first, axis=1), c[rows])
         behind = p[lo] + apply_matrices(m.take(lo - first, axis=1), c[rows])

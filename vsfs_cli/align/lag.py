@@ -26,7 +26,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vsfs_cli.align.kinematics import Kinematics, cross
-from vsfs_cli.model.rotation import rotate
+from vsfs_cli.model.rotation import normalized, rotate_in_place
 from vsfs_cli.model.signals import F64, I64
 
 MAX_LAG_S = 0.05  # lags searched within ±50 ms
@@ -79,10 +79,14 @@ def _box(x: F64, rows: int) -> F64:
     if rows <= 1:
         return x
     c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
-    n = len(x)
-    idx = np.arange(n)
-    hi, lo = np.minimum(idx + rows // 2 + 1, n), np.maximum(idx - rows // 2, 0)
-    out: F64 = (c[hi] - c[lo]) / (hi - lo)[:, None]
+    n, h = len(x), rows // 2
+    out: F64 = np.empty(x.shape)
+    inner = max(n - 2 * h, 0)  # rows with the whole window: shifted slices, no gathers (the same values)
+    np.subtract(c[2 * h + 1 : 2 * h + 1 + inner], c[:inner], out=out[h : h + inner])
+    out[h : h + inner] /= 2 * h + 1
+    ends = np.r_[0 : min(h, n), h + inner : n] if inner else np.arange(n)
+    hi, lo = np.minimum(ends + h + 1, n), np.maximum(ends - h, 0)
+    out[ends] = (c[hi] - c[lo]) / (hi - lo)[:, None]
     return out
 
 
@@ -98,14 +102,16 @@ def velocities(
     """(the IMU's horizontal world velocity from its acceleration, the same from leg odometry, the rows'
     weights: 1 in single support away from its ends) over the rows given, band-passed alike. acc (N, 3):
     specific force, IMU frame; quat (N, 4) IMU to world; gyro (N, 3) or None; load: |F| per foot (N,)."""
-    a_w = rotate(quat, acc)[:, :2]
-    v_imu = np.cumsum(a_w, axis=0) * T
+    a_w = np.array(acc)  # R(q) of each row made once for it and both feet's velocities (rotate_in_place)
+    rel = [np.array(rr) if gyro is None else rr + cross(gyro, r)
+           for r, rr in ((kin.left, kin.left_rate), (kin.right, kin.right_rate))]  # fmt: skip
+    rotate_in_place(quat, a_w, *rel)
+    v_imu = np.cumsum(a_w[:, :2], axis=0) * T
     total = load[0] + load[1]
     w = [np.divide(f, total, out=np.zeros_like(f), where=total > 0) for f in load]
     odo = np.zeros((len(acc), 3))
-    for wi, r, rr in ((w[0], kin.left, kin.left_rate), (w[1], kin.right, kin.right_rate)):
-        rel = rr if gyro is None else rr + cross(gyro, r)
-        odo -= wi[:, None] * rotate(quat, rel)
+    for wi, rotated in zip(w, rel, strict=True):
+        odo -= wi[:, None] * rotated
     # single support on a loaded foot (most of the standing load), away from a change of support
     loaded = total > 0.5 * np.median(total[total > 0]) if np.any(total > 0) else np.zeros(len(acc), bool)
     single = (loaded & (np.maximum(w[0], w[1]) > SINGLE_SHARE)).astype(float)
@@ -165,7 +171,7 @@ def estimate_lag(
         return Lag(float("nan"), float("nan"), False)
     part = replace(kin, left=kin.left[a:b], right=kin.right[a:b], left_rate=kin.left_rate[a:b],
                    right_rate=kin.right_rate[a:b])  # fmt: skip
-    q = quat[a:b] / np.linalg.norm(quat[a:b], axis=1, keepdims=True)
+    q = normalized(quat[a:b])
     v_imu, v_odo, w = velocities(acc[a:b], q, None if gyro is None else gyro[a:b], part,
                                  (load[0][a:b], load[1][a:b]), T)  # fmt: skip
     edge = round(HIGH_PASS_S / T)  # the high-pass's ends are biased

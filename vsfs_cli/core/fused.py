@@ -44,7 +44,7 @@ from vsfs_cli.core.score import (
     vsfs_odds,
 )
 from vsfs_cli.model.params import DetectParams
-from vsfs_cli.model.rotation import rotate
+from vsfs_cli.model.rotation import normalized, rotate
 from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals, SlipEvent, Step
 
 # The slip label's own definition (physically: what counts as a slip), not a tuned threshold; the
@@ -236,7 +236,7 @@ def _velocities(
     noise = 0.0
     lever = sig.imu_lever if sig.imu_gyro is not None else None
     for a, b in sig.segment_ranges():  # segment by segment: the (N, 2, 3) temporaries only of one
-        quat = sig.imu_quat[a:b] / np.linalg.norm(sig.imu_quat[a:b], axis=1, keepdims=True)
+        quat = normalized(sig.imu_quat[a:b])
         gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
         acc, shift = acc_w[a:b], np.zeros(3)
         if lever is not None and gyro is not None and b - a > 1:

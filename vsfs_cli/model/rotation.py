@@ -93,6 +93,16 @@ def _mul_rows(a: F64, b: F64, out: F64) -> None:
     out[:, 3] = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
 
 
+def normalized(q: F64) -> F64:
+    """q (N, k) / |q| per row: the bits of q / np.linalg.norm(q, axis=1, keepdims=True), whose sum of
+    squares along the short axis runs 4x slower than these column by column products."""
+    norm2 = q[:, 0] * q[:, 0]
+    for k in range(1, q.shape[1]):
+        norm2 += q[:, k] * q[:, k]
+    out: F64 = q / np.sqrt(norm2)[:, None]
+    return out
+
+
 def cross(a: F64, b: F64) -> F64:
     """np.cross of (..., 3) vectors, the same operations in the same order (so the same bits), without
     its generic axis handling: a third of its time on (N, 3) arrays (as align.kinematics.cross)."""

@@ -1,0 +1,25 @@
+"""The lag estimate's moving mean (align/lag.py `_box`) by shifted slices against its per-row gathers:
+the same bits, at the ends too, for windows longer than the rows."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vsfs_cli.align.lag import _box
+
+
+def _box_gathers(x: np.ndarray, rows: int) -> np.ndarray:
+    """`_box` as it was: every row's window ends gathered from the cumulative sum."""
+    c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
+    idx = np.arange(len(x))
+    hi, lo = np.minimum(idx + rows // 2 + 1, len(x)), np.maximum(idx - rows // 2, 0)
+    out: np.ndarray = (c[hi] - c[lo]) / (hi - lo)[:, None]
+    return out
+
+
+@pytest.mark.parametrize("n", [1, 2, 20, 21, 22, 5000])
+@pytest.mark.parametrize("rows", [3, 21, 1001])
+def test_box_is_the_gathered_mean_bit_for_bit(n: int, rows: int) -> None:
+    x = np.random.default_rng(n + rows).normal(size=(n, 2))
+    np.testing.assert_array_equal(_box(x, rows), _box_gathers(x, rows))
