@@ -176,8 +176,3 @@ def test_relative_velocity_in_blocks_is_one_pass(monkeypatch: pytest.MonkeyPatch
     np.testing.assert_allclose(relative_velocity(*args), whole, rtol=0, atol=1e-12)
     assert np.abs(whole).max() > 0.1
 
-
-@pytest.mark.parametrize(("n", "h", "stride"), [(11, 5, 1), (1000, 5, 6), (30_001, 1, 7), (30_001, 5, 6)])
-def test_row_noise_means_only_on_the_rows_it_samples(n: int, h: int, stride: int) -> None:
-    x = np.random.default_rng(n).normal(size=(n, 3))[:, :2]
-    np.testing.assert_array_equal(motion._moving_mean_at(x, h, stride), motion._moving_mean(x, h)[::stride])

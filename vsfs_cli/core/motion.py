@@ -180,16 +180,6 @@ def _moving_mean(x: F64, h: int) -> F64:
     return out
 
 
-def _moving_mean_at(x: F64, h: int, stride: int) -> F64:
-    """`_moving_mean(x, h)[::stride]`, the same values, the means made only on those rows."""
-    n = len(x)
-    c = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0)])
-    rows = np.arange(0, n, stride)
-    hi, lo = np.minimum(rows + h + 1, n), np.maximum(rows - h, 0)
-    out: F64 = (c[hi] - c[lo]) / (hi - lo)[:, None]
-    return out
-
-
 def estimate_motion(
     acc_w: F64, u: F64, contact: Bool, T: float, params: MotionParams | None = None
 ) -> Motion:
@@ -375,7 +365,7 @@ def row_noise(u: F64, contact: Bool, knot_rows: int) -> float:
     stride = max(1, len(u) // ROW_NOISE_SAMPLES)  # a spread needs thousands of rows, not an hour's
     parts = []
     for j in range(u.shape[1]):
-        horizontal = u[::stride, j, :2] - _moving_mean_at(u[:, j, :2], h, stride)
+        horizontal = u[::stride, j, :2] - _moving_mean(u[:, j, :2], h)[::stride]
         hp = horizontal[contact[::stride, j]]
         if len(hp):
             parts.append(hp.ravel())
