@@ -175,4 +175,3 @@ def test_relative_velocity_in_blocks_is_one_pass(monkeypatch: pytest.MonkeyPatch
     monkeypatch.setattr(motion, "_ROWS_BLOCK", 97)
     np.testing.assert_allclose(relative_velocity(*args), whole, rtol=0, atol=1e-12)
     assert np.abs(whole).max() > 0.1
-
