@@ -120,7 +120,7 @@ def fuse(
         speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
         loaded_fz = [f[:, 2] >= LOADED_SHARE * weight for f in forces]
         limit = [stance_traction(traction[:, j], loaded_fz[j]) for j in range(2)]
-        peaks = [stance_peak(traction[:, j], loaded_fz[j], contact[:, j]) for j in range(2)]
+        peaks = [stance_peak(traction[:, j], loaded_fz[j], contact[:, j], mean=limit[j]) for j in range(2)]
         held = np.column_stack(
             [held_rows(limit[j], peaks[j], loaded_fz[j] & contact[:, j], detect.creep_share) for j in (0, 1)]
         )

@@ -146,15 +146,23 @@ def stance_traction(traction: F64, loaded: Bool, rows: int = PEAK_ROWS) -> F64:
     return out
 
 
-def stance_peak(traction: F64, loaded: Bool, contact: Bool, rows: int = PEAK_ROWS) -> F64:
+def stance_peak(
+    traction: F64, loaded: Bool, contact: Bool, rows: int = PEAK_ROWS, mean: F64 | None = None
+) -> F64:
     """(N,): on each row of a contact run, the largest `stance_traction` of the run (NaN without any);
-    NaN out of contact."""
-    mean = stance_traction(traction, loaded, rows)
+    NaN out of contact. mean: that stance_traction, if the caller has it already. Each run's largest
+    by one np.fmax.reduceat (NaN only where the whole run is: nanmax's answer, without a Python loop
+    over the log's stances)."""
+    if mean is None:
+        mean = stance_traction(traction, loaded, rows)
     n = len(mean)
     out: F64 = np.full(n, np.nan)
     starts, stops = runs(contact)
-    for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
-        m = mean[a:b]
-        if np.isfinite(m).any():
-            out[a:b] = np.nanmax(m)
+    if not len(starts):
+        return out
+    edges = np.column_stack([starts, stops]).ravel()
+    if edges[-1] == n:  # reduceat's last slot runs to the end by itself
+        edges = edges[:-1]
+    peaks = np.fmax.reduceat(mean, edges)[::2]
+    out[np.asarray(contact, dtype=bool)] = np.repeat(peaks, stops - starts)
     return out
