@@ -645,9 +645,17 @@ def _between_knots(x: F64, at: F64, knots: F64, W: int, T: float) -> F64:
     w = np.clip(t / W, 0.0, 1.0)[None, :, None]
     since = (t * T)[None, :, None]  # (rows − c0) T
     until = ((W - t) * T)[None, :, None]  # (c1 − rows) T
-    fwd = x[:-1, None, :3] + (at3 - knots[:-1, None]) - x[:-1, None, 3:] * since
-    bwd = x[1:, None, :3] - (knots[1:, None] - at3) + x[1:, None, 3:] * until
-    out: F64 = ((1.0 - w) * fwd + w * bwd).reshape(pairs * W, 3)
+    # in place, each product and sum as in `_rows_of` (IEEE addition and product commute: the same bits)
+    fwd = at3 - knots[:-1, None]
+    fwd += x[:-1, None, :3]
+    fwd -= x[:-1, None, 3:] * since
+    bwd = knots[1:, None] - at3
+    np.subtract(x[1:, None, :3], bwd, out=bwd)
+    bwd += x[1:, None, 3:] * until
+    fwd *= 1.0 - w
+    bwd *= w
+    fwd += bwd
+    out: F64 = fwd.reshape(pairs * W, 3)
     return out
 
 
