@@ -29,7 +29,7 @@ from vsfs_cli.core.friction import (
     stance_steps,
     traction_ratio,
 )
-from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity, row_noise
+from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocities, row_noise
 from vsfs_cli.core.noise import (
     at_least_the_floor,
     held_ranges,
@@ -51,7 +51,7 @@ from vsfs_cli.core.score import (
     vsfs_odds,
 )
 from vsfs_cli.model.params import DetectParams
-from vsfs_cli.model.rotation import rotate
+from vsfs_cli.model.rotation import normalized, rotate
 from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals, SlipEvent, Step
 
 # The slip label's own definition (physically: what counts as a slip), not a tuned threshold; the
@@ -127,7 +127,7 @@ def fuse(
         speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
         loaded_fz = [f[:, 2] >= LOADED_SHARE * weight for f in forces]
         limit = [stance_traction(traction[:, j], loaded_fz[j]) for j in range(2)]
-        peaks = [stance_peak(traction[:, j], loaded_fz[j], contact[:, j]) for j in range(2)]
+        peaks = [stance_peak(traction[:, j], loaded_fz[j], contact[:, j], mean=limit[j]) for j in range(2)]
         held = np.column_stack(
             [held_rows(limit[j], peaks[j], loaded_fz[j] & contact[:, j], detect.creep_share) for j in (0, 1)]
         )
@@ -244,17 +244,16 @@ def _velocities(
     noise = 0.0
     lever = sig.imu_lever if sig.imu_gyro is not None else None
     for a, b in sig.segment_ranges():  # segment by segment: the (N, 2, 3) temporaries only of one
-        quat = sig.imu_quat[a:b] / np.linalg.norm(sig.imu_quat[a:b], axis=1, keepdims=True)
+        quat = normalized(sig.imu_quat[a:b])
         gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
         acc, shift = acc_w[a:b], np.zeros(3)
         if lever is not None and gyro is not None and b - a > 1:
             acc, shift = _at_base(acc, quat, gyro, lever, T, out=acc), lever  # acc_w: fuse's own, handed over
-        feet = ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
-        u = np.empty((b - a, 2, 3))
-        for j, (r, rr) in enumerate(feet):
-            u[:, j] = relative_velocity(
-                quat, gyro, r[a:b] - shift, None if rr is None else rr[a:b], T, p.rate_rows
-            )
+        feet = [
+            (r[a:b], None if rr is None else rr[a:b])
+            for r, rr in ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
+        ]
+        u = relative_velocities(quat, gyro, feet, T, p.rate_rows, shift)
         del quat
         m = estimate_motion(acc, u, contact[a:b], T, p)
         np.add(m.base_vel[:, None, :2], u[:, :, :2], out=vel[a:b])  # the contact points', horizontal
