@@ -49,6 +49,12 @@ def world_acceleration(imu_acc: F64, imu_quat: F64 | None, g: float = GRAVITY) -
     return a, tuple(warnings)
 
 
+def unit_quaternions(q: F64) -> F64:
+    """Rows of q (N, 4) normalized, the identity where they cannot be (`valid_quaternions`): the
+    orientation world_acceleration uses."""
+    return _unit(q, valid_quaternions(q))
+
+
 def _unit(q: F64, ok: Bool) -> F64:
     """Rows of q (N, 4) normalized where ok, the identity elsewhere."""
     if ok.all():  # the usual log: no masked copies (the same rows, so the same values)

@@ -29,6 +29,7 @@ from vsfs_cli.core.friction import (
     stance_steps,
     traction_ratio,
 )
+from vsfs_cli.core.lever import segment_lever
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocity, row_noise
 from vsfs_cli.core.noise import K_POSITION, at_least_the_floor, held_rows, measure_floors, position_floor
 from vsfs_cli.core.runs import runs, schmitt
@@ -44,13 +45,11 @@ from vsfs_cli.core.score import (
     vsfs_odds,
 )
 from vsfs_cli.model.params import DetectParams
-from vsfs_cli.model.rotation import rotate
 from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals, SlipEvent, Step
 
 # The slip label's own definition (physically: what counts as a slip), not a tuned threshold; the
 # distance a slip travels is DetectParams.min_slip_distance.
 JOIN_GAP_S = 0.03  # sliding runs closer than this are one slip
-_BLOCK = 65536  # rows of the lever-arm temporaries at a time (cache-sized, bounded memory)
 NOISE_SPEED = math.sqrt(math.pi / 2)  # a still foot's mean speed, in standard deviations per axis (Rayleigh)
 TOUCH_SHARE = 0.02  # of m·g: a foot carrying this much touches the ground (its slips count)
 # a slide within the kinematics' reach (core/noise.py) counts when the friction opposed its motion
@@ -97,7 +96,8 @@ def fuse(
     detect: DetectParams,
     motion: MotionParams | None = None,
 ) -> Fused:
-    """acc_w: the world acceleration (N, 3), gravity removed, as the one item of a list the caller hands
+    """acc_w: the base's world acceleration (N, 3), gravity removed (core/lever.py moved it from the
+    IMU's point), as the one item of a list the caller hands
     over: taken out, overwritten and let go once the velocities are made (a copy, or the caller's
     reference, would hold 86 MB more through the fused stage on an hour's log); bias (2,): the standing
     lock's; heading (N,) rad; slip: the paper's F_slip per leg (N, 2); paper_events/paper_slipping: its
@@ -218,8 +218,9 @@ def _touching(light: Bool, contact: Bool, bounce: int) -> Bool:
 def _velocities(
     sig: Signals, acc_w: F64, contact: Bool, T: float, motion: MotionParams | None
 ) -> tuple[F64, F64, float]:
-    """Horizontal contact-point velocities (N, 2, 2), segment by segment (`acc_w`, the caller's copy,
-    is overwritten: moved to the base); their uncertainty (N,), the
+    """Horizontal contact-point velocities (N, 2, 2), segment by segment, from `acc_w` (N, 3), the
+    base's world acceleration (the pipeline moved it there: the feet are then taken from the base's
+    origin, `segment_lever`); their uncertainty (N,), the
     standard deviation per axis of v_b + u (the smoother's posterior of v_b; for u the measured
     leg-odometry noise of a knot and the rows' noise beyond it, `row_noise`; both feet alike); and the
     largest measured leg-odometry noise (m/s)."""
@@ -234,13 +235,11 @@ def _velocities(
     for gap in _outside(sig.segment_ranges(), len(sig)):
         vel[gap], sd[gap] = np.nan, np.nan
     noise = 0.0
-    lever = sig.imu_lever if sig.imu_gyro is not None else None
     for a, b in sig.segment_ranges():  # segment by segment: the (N, 2, 3) temporaries only of one
         quat = sig.imu_quat[a:b] / np.linalg.norm(sig.imu_quat[a:b], axis=1, keepdims=True)
         gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
-        acc, shift = acc_w[a:b], np.zeros(3)
-        if lever is not None and gyro is not None and b - a > 1:
-            acc, shift = _at_base(acc, quat, gyro, lever, T, out=acc), lever  # acc_w: fuse's own, handed over
+        acc, lever = acc_w[a:b], segment_lever(sig, a, b)
+        shift = np.zeros(3) if lever is None else lever  # the feet from the point acc_w is of
         feet = ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
         u = np.empty((b - a, 2, 3))
         for j, (r, rr) in enumerate(feet):
@@ -266,34 +265,6 @@ def _outside(segments: tuple[tuple[int, int], ...], n: int) -> list[slice]:
             out.append(slice(at, a))
         at = max(at, b)
     return [*out, slice(at, n)] if at < n else out
-
-
-def _at_base(acc: F64, quat: F64, gyro: F64, r: F64, T: float, out: F64 | None = None) -> F64:
-    """acc (N, 3) world, of the IMU, moved to the point r (3,) of its rigid body: acc + R·a_r with
-    a_r the lever's acceleration; into `out` (may be `acc`). In blocks of rows (one row of overlap each
-    side for the central differences), so an hour's segment needs no full-length temporaries; the same
-    values as one pass."""
-    if out is None:
-        out = acc.copy()
-    elif out is not acc:
-        out[:] = acc
-    n = len(acc)
-    for s in range(0, n, _BLOCK):
-        e = min(s + _BLOCK, n)
-        lo, hi = max(s - 1, 0), min(e + 1, n)
-        lever = _lever_acceleration(gyro[lo:hi], r, T)[s - lo : e - lo]
-        out[s:e] += rotate(quat[s:e], lever)
-    return out
-
-
-def _lever_acceleration(gyro: F64, r: F64, T: float) -> F64:
-    """α × r + ω × (ω × r), (N, 3) IMU frame: how much more than the IMU a point r (3,) of its rigid
-    body accelerates (the base's origin: the velocity estimated is then that of the base, wherever the
-    IMU sits). α by central differences: its integral telescopes, so the gyro's noise does not add up
-    in the velocity, and a touchdown's jolt cancels where the IMU felt it."""
-    alpha = np.gradient(gyro, T, axis=0)
-    out: F64 = np.cross(alpha, r) + np.cross(gyro, np.cross(gyro, r))
-    return out
 
 
 def _against_motion(force_h: F64, vel_h: F64) -> Bool:

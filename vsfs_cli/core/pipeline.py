@@ -1,7 +1,8 @@
 """The core's one entry point: Signals on the grid in, Analysis out.
 
-frames → contact → bias lock → Kalman filter → observer → forces → events, each segment on its own
-(the filter, the latches and the moving averages restart after every gap).
+frames (the IMU's acceleration moved to the base, core/lever.py) → contact → bias lock → Kalman
+filter → observer → forces → events, each segment on its own (the filter, the latches and the moving
+averages restart after every gap).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from vsfs_cli.core.events import slip_events
 from vsfs_cli.core.forces import alpha, applied_forces, recorded_c_ymax, shares_alpha, shares_fz, slip_force
 from vsfs_cli.core.fused import fuse
 from vsfs_cli.core.kalman import filter_fast
+from vsfs_cli.core.lever import to_base
 from vsfs_cli.core.observer import observe
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams
@@ -33,6 +35,9 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
 
     acc_w, w = frames.world_acceleration(sig.imu_acc, sig.imu_quat)
     warnings += w
+    # the IMU's point to the base's, once, for the bias lock, the filter and fuse alike: an IMU off the
+    # base reads the lever arm's α × r + ω × (ω × r) on a rotating trunk, which is no CoM acceleration
+    to_base(acc_w, sig)
     yaw = np.zeros(n)
     contact = np.zeros((n, 2), dtype=bool)
     on, off = detect.contact_levels(robot.mass)
@@ -101,7 +106,7 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
             events += ev
             slipping[a:b, j] = mask
     events.sort(key=lambda e: (e.start_ns, e.leg))
-    handed_over = [acc_w]  # fuse takes the world acceleration over: none of it is held here meanwhile
+    handed_over = [acc_w]  # fuse takes the base's world acceleration over: none of it is held here meanwhile
     del acc_w
     detection = fuse(sig, handed_over, bias, contact, phase, heading, (slip_l, slip_r), tuple(events),
                      slipping, robot.mass, detect)  # fmt: skip
