@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from vsfs_cli.align.grid import to_grid
-from vsfs_cli.align.kinematics import Wrench, foot_kinematics
+from vsfs_cli.align.kinematics import Wrench, foot_kinematics, imu_lever
 from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import ChannelParams
@@ -134,11 +134,17 @@ def test_the_lever_arm_is_the_base_origin_seen_from_a_fixed_imu(
     )
     assert kin is not None
     assert warnings == []
+    # the paper's detector reads no kinematics: its lever alone, found the same way
+    unnamed = {"left": "", "right": ""}  # the feet found by name, as for the kinematics
+    alone = imu_lever(_tree([*ROBOT, imu_edge]), ChannelParams(), "imu_link", unnamed, STAMPS)
     if lever is None:
         assert kin.lever is None
+        assert alone is None
     else:
         assert kin.lever is not None
         np.testing.assert_allclose(kin.lever, lever)
+        assert alone is not None
+        np.testing.assert_array_equal(alone, kin.lever)
 
 
 def test_kinematics_cross_is_numpys_bit_for_bit() -> None:

@@ -126,6 +126,24 @@ def test_the_fused_detector_finds_the_same_slips_in_either_layout(layout_logs: d
     assert difference < 0.005
 
 
+def test_the_paper_detector_finds_the_same_slips_in_either_layout(layout_logs: dict[str, Path]) -> None:
+    """The paper's detector reads no kinematics, but the IMU's pose on TF still moves its acceleration
+    to the base (the lever arm): the same events in either layout and the same slip forces to 1 N (read
+    as the base's, the 17 cm lever's acceleration on the swaying trunk gave them 66 N apart)."""
+    simple = vsfs_cli.analyze(layout_logs["simple"], detector="paper")
+    robot_ = vsfs_cli.analyze(layout_logs["robot"], detector="paper")
+    assert robot_.signals.imu_lever is not None
+    assert robot_.signals.left_in_imu is None  # no kinematics: the lever alone
+    columns = ["start_s", "end_s"]
+    assert len(simple.events) >= 3
+    assert list(robot_.events["leg"]) == list(simple.events["leg"])
+    np.testing.assert_allclose(robot_.events[columns], simple.events[columns], atol=0.0011)
+    forces = ["slip_left_x", "slip_left_y", "slip_right_x", "slip_right_y"]
+    rows = simple.slip.index.intersection(robot_.slip.index)
+    assert len(rows) > 0.9 * len(simple.slip)
+    assert (robot_.slip.loc[rows, forces] - simple.slip.loc[rows, forces]).abs().max().max() < 1.0
+
+
 def _samples() -> list[Path]:
     def is_log(p: Path) -> bool:
         return p.is_dir() or (p.suffix in {".mcap", ".bag", ".csv"} and ".truth" not in p.name)

@@ -394,6 +394,8 @@ def to_grid(
     ZMP computed from the foot wrenches and foot positions (pose topics or TF).
     kinematics: also the IMU's angular velocity and the feet's contact points in the IMU frame from
     the encoders' TF (kinematics.py), for the fused detector; absent (None) when the log has none.
+    Without: the angular velocity and the IMU's lever arm still, when TF fixes the IMU off the base
+    (the core then gives the paper's filter the base's acceleration).
     Signals.warnings holds raw.warnings first, then what alignment found. InputError if a required
     channel is missing or empty, or fewer than MIN_ROWS rows remain.
     """
@@ -407,7 +409,8 @@ def to_grid(
     # edges. When the caller has handed `raw` over (engine.compute_raw does), the 1-hour robot log's
     # 1.8 GB of samples are freed while aligning, not after.
     raw = replace(raw, channels=dict(raw.channels))
-    cleaned = _cleaned(raw, roles, sources, gyro=kinematics)
+    # the gyro also for the paper's detector when TF may fix the IMU off the base (its lever arm)
+    cleaned = _cleaned(raw, roles, sources, gyro=kinematics or raw.transforms is not None)
     warnings = [*raw.warnings, *(w for c in cleaned for w in c.warnings)]
     warnings += _clock_warnings(raw, cleaned, sources)
 
@@ -432,8 +435,11 @@ def to_grid(
     imu_acc = _interp(imu.required, stamps)
     imu_quat = _interp_quat(imu.optional, stamps) if imu.optional is not None else None
     extra: dict[str, object] = {}
-    if kinematics and imu.gyro is not None:
+    lever = None if kinematics else _paper_lever(raw, chans, tree, stamps, feet)
+    if (kinematics or lever is not None) and imu.gyro is not None:
         extra["imu_gyro"] = _interp(imu.gyro, stamps)
+        if lever is not None:
+            extra["imu_lever"] = lever
     del imu
     kin_warnings: list[str] = []
     if kinematics:  # before the wrenches are turned into the world: it needs them as measured
@@ -480,6 +486,22 @@ def _without_tf_lag(
                right_rate_in_imu=kin.right_rate, tf_lag=lag.report())  # fmt: skip
     note = lag.note()
     return out, [note] if note else []
+
+
+def _paper_lever(
+    raw: RawLog, chans: ChannelParams, tree: TfTree | None, stamps: I64, feet: dict[str, Foot]
+) -> F64 | None:
+    """Without the feet's kinematics (the paper's detector): the IMU's lever arm alone, so that the core
+    moves its acceleration to the base as for the fused detector (kinematics.imu_lever)."""
+    from vsfs_cli.align.kinematics import imu_lever
+
+    if tree is None:
+        return None
+    frames = {leg: f.frame_id for leg, f in feet.items()}
+    try:
+        return imu_lever(tree, chans, raw.channels["imu"].frame_id, frames, stamps)
+    except InputError:  # frames configured for kinematics this detector does not read: no lever, as before
+        return None
 
 
 def _kinematics(

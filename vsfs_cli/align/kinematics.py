@@ -7,8 +7,9 @@ Frames (each can be set under [channels]; the defaults are found from the tree):
   the one frame below the base named like that foot (l_sole, left_foot, r_ankle, ...).
 - IMU: `imu_frame`, else the IMU message's frame_id. Missing from TF, or not below the base: taken as
   the base frame, with a warning (an IMU mounted away from the base link then adds ω × offset to every
-  contact-point velocity). Fixed to the base away from its origin: `Kinematics.lever`, with which the
-  fused detector carries the IMU's readings to the base's origin (core.fused).
+  contact-point velocity). Fixed to the base away from its origin: `Kinematics.lever` (`imu_lever`
+  alone for the paper's detector), with which the core carries the IMU's acceleration to the base's
+  origin (core.lever).
 Only the edges below the base are used. odom -> base_link is the robot's own estimate, often leg
 odometry that assumes the stance foot is fixed: the very slips we look for fool it, so it is never read.
 The contact point is the foot's centre of pressure, on the sole ft_sensor_height below the foot frame
@@ -118,20 +119,7 @@ def foot_kinematics(
     """The contact points on the grid `stamps`, or None (with the reason as a warning) when the tree
     holds no base -> foot transforms. InputError when a configured frame does not fit the tree.
     wrenches: per leg, on the grid, in the sensor's frame; imu_quat (N, 4): for wrenches in the world."""
-    feet = {leg: _foot_frame(tree, leg, channels, wrenches[leg].frame) for leg in ("left", "right")}
-    base = channels.base_frame
-    if base and not tree.has(base):
-        raise InputError(f"[channels] base_frame = {base!r} is not in the log's TF")
-    if not base and feet["left"] and feet["right"]:
-        base = _default_base(tree, feet["left"], feet["right"])
-    if not base:  # find the feet by name below each candidate base: the root links of the robot
-        for cand in sorted({e.parent for e in tree.edges.values()}):
-            if is_world(cand):
-                continue
-            left, right = _named_foot(tree, "left", cand), _named_foot(tree, "right", cand)
-            if left and right and _default_base(tree, left, right) == cand:
-                base, feet = cand, {"left": left, "right": right}
-                break
+    base, feet = _base_and_feet(tree, channels, {leg: w.frame for leg, w in wrenches.items()})
     if not base:
         return None, ["kinematic evidence not used: the log's TF has no base -> foot transforms (set "
                       "[channels] base_frame, left_frame, right_frame if it does)"]  # fmt: skip
@@ -144,13 +132,7 @@ def foot_kinematics(
                               f"set [channels] {leg}_frame"]  # fmt: skip
             feet[leg] = named
     frames = {leg: str(feet[leg]) for leg in ("left", "right")}  # all found by now
-    warnings: list[str] = []
-    imu = channels.imu_frame or imu_frame_id
-    if not imu or not _below(tree, imu, base):
-        why = "has no frame_id" if not imu else f"frame {imu!r} is not below {base!r} in the log's TF"
-        warnings.append(f"the IMU {why}: taken as the base frame {base!r}; set [channels] imu_frame if "
-                        "the IMU sits elsewhere")  # fmt: skip
-        imu = base
+    imu, warnings = _imu_frame(tree, channels, imu_frame_id, base)
     fixed = all(len(tree.edges[c].t) == 1 for c in _edges_between(tree, base, imu))
     p_imu, q_imu = tree.pose_below(base, imu, stamps[:1] if fixed else stamps)  # fixed: one row, broadcast
     inv = conjugate(q_imu)
@@ -180,6 +162,55 @@ def foot_kinematics(
     described = f"{base}: imu {imu}, left {frames['left']}, right {frames['right']}"
     kin = Kinematics(points["left"], points["right"], rates["left"], rates["right"], described, period, lever)
     return kin, warnings
+
+
+def _base_and_feet(
+    tree: TfTree, channels: ChannelParams, wrench_frames: Mapping[str, str]
+) -> tuple[str | None, dict[str, str | None]]:
+    """The base frame (None: the tree has no base -> foot transforms) and each foot's frame as far as
+    found (`_foot_frame`, or by name below the base). InputError when a configured base is not in TF."""
+    feet = {leg: _foot_frame(tree, leg, channels, wrench_frames[leg]) for leg in ("left", "right")}
+    base = channels.base_frame
+    if base and not tree.has(base):
+        raise InputError(f"[channels] base_frame = {base!r} is not in the log's TF")
+    if not base and feet["left"] and feet["right"]:
+        base = _default_base(tree, feet["left"], feet["right"])
+    if not base:  # find the feet by name below each candidate base: the root links of the robot
+        for cand in sorted({e.parent for e in tree.edges.values()}):
+            if is_world(cand):
+                continue
+            left, right = _named_foot(tree, "left", cand), _named_foot(tree, "right", cand)
+            if left and right and _default_base(tree, left, right) == cand:
+                return cand, {"left": left, "right": right}
+    return base or None, feet
+
+
+def _imu_frame(tree: TfTree, channels: ChannelParams, imu_frame_id: str, base: str) -> tuple[str, list[str]]:
+    """The IMU's frame below `base`, or the base itself (with the warning why) when TF does not hold it
+    there."""
+    imu = channels.imu_frame or imu_frame_id
+    if imu and _below(tree, imu, base):
+        return imu, []
+    why = "has no frame_id" if not imu else f"frame {imu!r} is not below {base!r} in the log's TF"
+    return base, [f"the IMU {why}: taken as the base frame {base!r}; set [channels] imu_frame if the IMU "
+                  "sits elsewhere"]  # fmt: skip
+
+
+def imu_lever(
+    tree: TfTree, channels: ChannelParams, imu_frame_id: str, wrench_frames: Mapping[str, str], stamps: I64
+) -> F64 | None:
+    """The base's origin in the IMU frame (3,) when TF fixes the IMU to the base away from it, else
+    None; found as foot_kinematics finds it (the same base and IMU frames; stamps: the grid's, one
+    row used), without the feet's kinematics: the paper's filter wants the base's acceleration too
+    (core.lever), whichever detector runs."""
+    base, _ = _base_and_feet(tree, channels, wrench_frames)
+    if not base:
+        return None
+    imu, _ = _imu_frame(tree, channels, imu_frame_id, base)
+    if imu == base:
+        return None
+    p_imu, q_imu = tree.pose_below(base, imu, stamps[:1])  # _lever: None unless fixed (one row holds)
+    return _lever(tree, base, imu, p_imu[:1], conjugate(q_imu)[:1])
 
 
 def _lever(tree: TfTree, base: str, imu: str, p_imu: F64, inv: F64) -> F64 | None:
