@@ -45,22 +45,31 @@ def test_in_place_gives_the_same_bits() -> None:
     np.testing.assert_array_equal(acc, expected)
 
 
-def _offset_imu(g: Gait, lever: np.ndarray) -> Signals:
+def _offset_imu(
+    g: Gait,
+    lever: np.ndarray,
+    sway: float = 1.0,
+    gyro_noise: float = 0.0,
+    bias: tuple[float, float] = (0.0, 0.0),
+) -> Signals:
     """g's walk read by an IMU fixed to a trunk that sways in yaw and pitch, `lever` (IMU frame) away
     from the base's origin (g's CoM, whose acceleration the paper's filter wants): the IMU's point
     x_b − R r, its acceleration by second differences (not the lever formula under test), its specific
-    force Rᵀ(a + g e_z), its gyro Rᵀ ω from the Euler rates."""
+    force Rᵀ(a + bias + g e_z) (bias: world x, y), its gyro Rᵀ ω from the Euler rates (plus white
+    noise of `gyro_noise` rad/s); `sway` scales the trunk's swaying."""
     t = g.t
     w = 2 * np.pi
-    yaw, yaw_rate = 0.08 * np.sin(w * t), 0.08 * w * np.cos(w * t)
-    pitch, pitch_rate = 0.05 * np.sin(2 * w * t + 0.5), 0.05 * 2 * w * np.cos(2 * w * t + 0.5)
+    yaw, yaw_rate = 0.08 * sway * np.sin(w * t), 0.08 * sway * w * np.cos(w * t)
+    pitch = 0.05 * sway * np.sin(2 * w * t + 0.5)
+    pitch_rate = 0.05 * sway * 2 * w * np.cos(2 * w * t + 0.5)
     R = np.stack([rot_zyx(a, b) for a, b in zip(yaw, pitch, strict=True)])
     a_imu = np.column_stack([g.com_acc, 0 * t]) - second_difference(R @ lever)
     a_imu[:, 2] += GRAVITY
+    a_imu[:, :2] += bias
     f = np.einsum("nji,nj->ni", R, a_imu)  # the specific force
     f += np.random.default_rng(1).normal(0.0, 0.01, f.shape)
     omega = np.column_stack([-pitch_rate * np.sin(yaw), pitch_rate * np.cos(yaw), yaw_rate])  # world
-    gyro = np.einsum("nji,nj->ni", R, omega)
+    gyro = np.einsum("nji,nj->ni", R, omega) + np.random.default_rng(2).normal(0.0, gyro_noise, omega.shape)
     return replace(g.sig, imu_acc=f, imu_quat=quat_zyx(yaw, pitch), imu_gyro=gyro, imu_lever=lever)
 
 
@@ -91,6 +100,19 @@ def test_the_paper_filter_gets_the_base_acceleration_from_an_offset_rotating_imu
             assert rms > 0.2
             assert slip > 30
             assert len(an.events) > 5
+
+
+def test_the_bias_lock_reads_a_still_offset_imu_through_its_noisy_gyro() -> None:
+    """Standing still, the lever's acceleration is nought, but the gyro's central differences bring its
+    noise over 1/T (0.002 rad/s, 17 cm: ~0.2 m/s², past the lock's stillness test): the lock reads the
+    IMU's own point, as without a lever, and finds the accelerometer's bias."""
+    g = gait(duration=4.0, stand=1.5, acc_noise=0.01)
+    sig = _offset_imu(g, np.array([-0.05, 0.03, -0.17]), sway=0.0, gyro_noise=0.002, bias=(0.04, -0.03))
+    moved = analyze_signals(sig, ROBOT, FilterParams(), DetectParams())
+    plain = analyze_signals(replace(sig, imu_lever=None), ROBOT, FilterParams(), DetectParams())
+    assert not [w for w in moved.warnings if "bias lock" in w]
+    np.testing.assert_allclose(moved.bias, [0.04, -0.03], atol=0.003)
+    np.testing.assert_array_equal(moved.bias, plain.bias)
 
 
 @pytest.mark.parametrize("given", ["gyro", "lever"])

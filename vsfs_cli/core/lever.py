@@ -4,9 +4,10 @@ An IMU mounted off the base (Signals.imu_lever, from TF) reads its own point's a
 rotating trunk that point accelerates by α × r + ω × (ω × r) less than the base's origin r away. The
 paper's Kalman filter wants the CoM's acceleration, and the base is the nearest point the log gives
 (the CoM's offset from it is what the disturbance observer corrects); the fused detector's velocity
-is that of the base. So the pipeline moves the world acceleration to the base once, before the bias
-lock, and both detectors use that. Without a gyro or a lever nothing moves (the bench layout: the IMU
-at the base's origin).
+is that of the base. So the pipeline moves the world acceleration to the base once, after the bias
+lock (a robot standing still has no lever acceleration, but the gyro's differences bring their noise),
+and both detectors use that. Without a gyro or a lever nothing moves (the bench layout: the IMU at the
+base's origin).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The core's one entry point: Signals on the grid in, Analysis out.
 
-frames (the IMU's acceleration moved to the base, core/lever.py) → contact → bias lock → Kalman
+frames → contact → bias lock → the IMU's acceleration moved to the base (core/lever.py) → Kalman
 filter → observer → forces → events, each segment on its own (the filter, the latches and the moving
 averages restart after every gap).
 """
@@ -35,9 +35,6 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
 
     acc_w, w = frames.world_acceleration(sig.imu_acc, sig.imu_quat)
     warnings += w
-    # the IMU's point to the base's, once, for the bias lock, the filter and fuse alike: an IMU off the
-    # base reads the lever arm's α × r + ω × (ω × r) on a rotating trunk, which is no CoM acceleration
-    to_base(acc_w, sig)
     yaw = np.zeros(n)
     contact = np.zeros((n, 2), dtype=bool)
     on, off = detect.contact_levels(robot.mass)
@@ -55,6 +52,11 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
         bias = lock.bias
         if not lock.locked:
             warnings.append(lock.reason)
+    # then the IMU's point to the base's, once, for the filter and fuse alike: an IMU off the base reads
+    # the lever arm's α × r + ω × (ω × r) on a rotating trunk, which is no CoM acceleration. Not before
+    # the lock: standing still that term is nought, but its α (the gyro's central differences) carries
+    # the gyro's noise times 1/T (0.002 rad/s, 17 cm: ~0.2 m/s²), past the lock's stillness test
+    to_base(acc_w, sig)
     # Each grid-sized array is 29 MB an axis on an hour's log: the loops below keep only one
     # segment's temporaries alive, and arrays are freed once used (the peak memory is the core's).
     com, vel, acc, offset, ext_force = (np.zeros((n, 2)) for _ in range(5))  # zeros: rows in no segment
