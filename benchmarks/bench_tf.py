@@ -96,6 +96,9 @@ def main() -> None:
         return
     with tempfile.TemporaryDirectory(prefix="bench_tf_before_") as tmp:
         after = extract(args.after, Path(tmp) / "after") if args.after else ROOT
+        # the working tree byte-compiled too, as extract's are: an environment with
+        # PYTHONDONTWRITEBYTECODE set would otherwise leave this side alone compiling at every start
+        compileall.compile_dir(after / "vsfs_cli", quiet=1)
         trees = {"after": after}
         if not args.only_after:
             trees = {"before": extract(args.before, Path(tmp) / "before"), **trees}
