@@ -22,6 +22,7 @@ from typing import Literal
 
 import numpy as np
 
+from vsfs_cli.core.extent import on_ground, vertical_band
 from vsfs_cli.core.friction import (
     LOADED_SHARE,
     STANCE_GAP_S,
@@ -113,7 +114,7 @@ def fuse(
     if kinematic:
         acc = acc_w.pop()  # handed over: overwritten, then freed (see above)
         acc[:, :2] -= bias
-        vel, speed_sd, noise = _velocities(sig, acc, contact, T, motion)
+        vel, vz, speed_sd, noise = _velocities(sig, acc, contact, T, motion)
         del acc
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
         detect, floors = measure_floors(detect, speed, forces, contact)  # thresholds to the log's noise
@@ -126,6 +127,7 @@ def fuse(
         )
         floors["position_m"] = position_floor(vel, held, T)  # how far the kinematics move a held foot
         floors["kinematic_reach_m"] = K_POSITION * floors["position_m"]
+        band_z = vertical_band(vz, held)  # a held foot's vertical velocity (core/extent.py)
         del held
         odds = np.zeros((n, 2))
         for j in range(2):
@@ -149,8 +151,12 @@ def fuse(
         score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
         with np.errstate(invalid="ignore", divide="ignore"):
             z = speed / speed_sd[:, None]
+        # events end where the foot leaves the ground, not where the sensor stops reading its inertia
+        on = partial(on_ground, band=band_z, row_sd=speed_sd, force_sd=floors["force_n"], k=detect.creep_z)
+        ground = np.column_stack([on(touch[:, j], vz[:, j], forces[j][:, 2]) for j in range(2)])
+        del vz
         events, slipping = _score_events(
-            sig, score, touch, mags, (vel, speed, z), limit, detect, (forces, floors["kinematic_reach_m"])
+            sig, score, ground, mags, (vel, speed, z), limit, detect, (forces, floors["kinematic_reach_m"])
         )
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
@@ -161,7 +167,8 @@ def fuse(
         events, slipping = list(paper_events), paper_slipping
         evidence = ("vsfs",)
     speed_or_none = speed if kinematic else None
-    events = [_describe(e, sig, vel, speed_or_none, phase, heading) for e in events]
+    ground_or_none = ground if kinematic else None
+    events = [_describe(e, sig, vel, speed_or_none, phase, heading, ground_or_none) for e in events]
     steps: list[Step] = []
     friction: dict[str, Friction] = {}
     loaded = np.column_stack([f[:, 2] >= LOADED_SHARE * weight for f in forces])
@@ -217,9 +224,9 @@ def _touching(light: Bool, contact: Bool, bounce: int) -> Bool:
 
 def _velocities(
     sig: Signals, acc_w: F64, contact: Bool, T: float, motion: MotionParams | None
-) -> tuple[F64, F64, float]:
-    """Horizontal contact-point velocities (N, 2, 2), segment by segment (`acc_w`, the caller's copy,
-    is overwritten: moved to the base); their uncertainty (N,), the
+) -> tuple[F64, F64, F64, float]:
+    """Horizontal contact-point velocities (N, 2, 2) and their vertical part (N, 2), segment by
+    segment (`acc_w`, the caller's copy, is overwritten: moved to the base); their uncertainty (N,), the
     standard deviation per axis of v_b + u (the smoother's posterior of v_b; for u the measured
     leg-odometry noise of a knot and the rows' noise beyond it, `row_noise`; both feet alike); and the
     largest measured leg-odometry noise (m/s)."""
@@ -230,9 +237,10 @@ def _velocities(
     # written segment by segment after its smoother: untouched until then, their pages are not yet
     # resident while it runs (an hour's 0.14 GB off the core's peak); rows in no segment are NaN
     vel = np.empty((len(sig), 2, 2))
+    vz = np.empty((len(sig), 2))
     sd = np.empty(len(sig))
     for gap in _outside(sig.segment_ranges(), len(sig)):
-        vel[gap], sd[gap] = np.nan, np.nan
+        vel[gap], vz[gap], sd[gap] = np.nan, np.nan, np.nan
     noise = 0.0
     lever = sig.imu_lever if sig.imu_gyro is not None else None
     for a, b in sig.segment_ranges():  # segment by segment: the (N, 2, 3) temporaries only of one
@@ -250,12 +258,13 @@ def _velocities(
         del quat
         m = estimate_motion(acc, u, contact[a:b], T, p)
         np.add(m.base_vel[:, None, :2], u[:, :, :2], out=vel[a:b])  # the contact points', horizontal
+        np.add(m.base_vel[:, None, 2], u[:, :, 2], out=vz[a:b])  # and vertical (core/extent.py)
         base_sd = np.full(b - a, m.odometry_noise) if m.vel_sd is None else m.vel_sd
         rows = row_noise(u, contact[a:b], p.knot_rows)
         sd[a:b] = np.sqrt(base_sd**2 + m.odometry_noise**2 + rows**2)
         noise = max(noise, m.odometry_noise)
         del m, u, acc
-    return vel, sd, noise
+    return vel, vz, sd, noise
 
 
 def _outside(segments: tuple[tuple[int, int], ...], n: int) -> list[slice]:
@@ -484,9 +493,17 @@ def _off_the_limit(at_limit: F64, first: tuple[int, int], second: tuple[int, int
 
 
 def _describe(
-    ev: SlipEvent, sig: Signals, vel: F64, speed: F64 | None, phase: np.ndarray, heading: F64
+    ev: SlipEvent,
+    sig: Signals,
+    vel: F64,
+    speed: F64 | None,
+    phase: np.ndarray,
+    heading: F64,
+    ground: Bool | None = None,
 ) -> SlipEvent:
-    """The event with its support phase, and with kinematics its distance, peak speed and direction."""
+    """The event with its support phase, and with kinematics its distance, peak speed and direction,
+    over the rows where the foot is on the ground (`ground` (N, 2), core/extent.py; None: every row):
+    an event joined over a foot's short flight does not count the flight's speed as the slide's."""
     a = int(np.searchsorted(sig.stamp_ns, ev.start_ns))
     b = int(np.searchsorted(sig.stamp_ns, ev.end_ns)) + 1
     out = replace(ev, phase=PHASE_NAMES[int(phase[a])])
@@ -494,6 +511,8 @@ def _describe(
         return out
     j = LEGS.index(ev.leg)
     s = speed[a:b, j]
+    if ground is not None and ground[a:b, j].any():
+        s = np.where(ground[a:b, j], s, 0.0)
     k = a + int(np.argmax(s))
     v = vel[k, j]
     c, sn = np.cos(heading[k]), np.sin(heading[k])

@@ -1,0 +1,79 @@
+# ruff: noqa: RUF002, RUF003  (the maths is written as maths: σ)
+"""Where a foot is on the ground, for the fused events' extent: the F/T touch mask less the rows where
+the kinematics see the foot lifted.
+
+The ankle F/T reads the ground's force plus the foot's own inertia. After a lift-off kick the foot
+flies while the sensor still reads that inertia (falling from a good share of the weight to nothing
+over the flight), so the touch mask, and an event, last into the flight, where the foot moves fast
+and no slip happens. The kinematics see it: the contact point rises. On the ground it does not
+(beyond the foot rolling on its sole and the estimate's noise), so
+
+- the vertical band is measured in the log: how fast the contact point moves vertically on the rows
+  where a foot is held (core/noise.held_rows: loaded far below its friction limit, it cannot slide,
+  and it stands on the ground), all but the fastest BAND_SHARE of them: the foot rolling on its sole
+  and the kinematics' noise (the bench's held feet: 3–5 cm/s; a kick's flight: 12–26 cm/s);
+- a foot rises where its contact point's vertical velocity is above that band and `k` of the row's
+  own velocity σ (`rising`);
+- it has left the ground there if its load then falls until the touch run ends, never rising out of
+  the F/T noise again (the sensor reading its inertia unload, no ground pushing back): those rows,
+  to the touch run's end, are off the ground (`lifted`); a foot whose load rises again before that
+  was bouncing on its sole, loaded, and keeps its rows.
+A foot that slides and lifts a little without rising fast keeps its rows; one that only lands (its
+contact point coming down) is never cut: the rule is about leaving the ground.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vsfs_cli.core.runs import runs
+from vsfs_cli.model.signals import F64, Bool
+
+BAND_SHARE = 0.001  # of the held rows, the fastest left out of the vertical band (outliers)
+MIN_HELD_ROWS = 1000  # held rows at least (a second of stance), to measure the band from
+
+
+def vertical_band(vz: F64, held: Bool) -> float:
+    """The vertical band (m/s): the (1 − BAND_SHARE) quantile of |vz| (N, 2), the contact points'
+    vertical velocity, over the held rows (N, 2); NaN with fewer than MIN_HELD_ROWS."""
+    v = vz[held & np.isfinite(vz)]
+    if len(v) < MIN_HELD_ROWS:
+        return float("nan")
+    return float(np.quantile(np.abs(v), 1.0 - BAND_SHARE))
+
+
+def rising(vz: F64, touch: Bool, band: float, row_sd: F64, k: float) -> Bool:
+    """(N,): rows in touch where the contact point rises out of its vertical band: vz (N,) above the
+    log's band (NaN: not measured, the rule then left out: a foot's rolling is not known) and above k
+    times the row's own σ per axis (N,)."""
+    if not np.isfinite(band):
+        return np.zeros(len(vz), dtype=bool)
+    with np.errstate(invalid="ignore"):
+        out: Bool = touch & (vz > band) & (vz >= k * row_sd)
+    return out
+
+
+def lifted(up: Bool, touch: Bool, fz: F64, force_sd: float, k: float) -> Bool:
+    """(N,): the rows from a run of rising rows `up` to the end of its touch run when the load fz (N,)
+    falls all the way there: after the run it never rises by more than k · force_sd (N; NaN: not
+    measured, any rise) above the lowest load since. A load that rises again before the touch ends is
+    the ground pushing back (a foot bouncing on its sole while loaded): those rows are kept."""
+    out = np.zeros(len(up), dtype=bool)
+    starts, stops = runs(up)
+    t_stops = runs(touch)[1]
+    ends = t_stops[np.searchsorted(t_stops, starts, side="right")] if len(starts) else stops
+    margin = k * force_sd if np.isfinite(force_sd) else 0.0
+    for s, e, end in zip(starts.tolist(), stops.tolist(), ends.tolist(), strict=True):
+        after = fz[e - 1 : end]  # from where it last rose (the kick that launched it is in the run)
+        if not (after[1:] <= np.minimum.accumulate(after)[:-1] + margin).all():
+            continue
+        out[s:end] = True
+    return out
+
+
+def on_ground(touch: Bool, vz: F64, fz: F64, band: float, row_sd: F64, force_sd: float, k: float) -> Bool:
+    """(N,): the touch rows (N,) where the foot is not lifted (module docstring); vz, fz (N,) the
+    contact point's vertical velocity and the sensor's load, row_sd (N,) the velocity's σ per axis."""
+    off = lifted(rising(vz, touch, band, row_sd, k), touch, fz, force_sd, k)
+    out: Bool = touch & ~off
+    return out
