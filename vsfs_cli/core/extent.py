@@ -18,8 +18,11 @@ and no slip happens. The kinematics see it: the contact point rises. On the grou
   the F/T noise again (the sensor reading its inertia unload, no ground pushing back): those rows,
   to the touch run's end, are off the ground (`lifted`); a foot whose load rises again before that
   was bouncing on its sole, loaded, and keeps its rows.
-A foot that slides and lifts a little without rising fast keeps its rows; one that only lands (its
-contact point coming down) is never cut: the rule is about leaving the ground.
+Only a kicked foot is cut so: one whose load exceeded the robot's weight (the ground launching it, an
+impact of a millisecond) where its contact point rose. A foot its leg lifts off gradually unloads as
+the ground's force falls, and the touch mask follows it (a sliding foot lifting its heel rises at a
+few cm/s with its sole still on the ground). A foot that slides and lifts a little without rising
+fast keeps its rows; one that only lands (its contact point coming down) is never cut.
 """
 
 from __future__ import annotations
@@ -53,17 +56,21 @@ def rising(vz: F64, touch: Bool, band: float, row_sd: F64, k: float) -> Bool:
     return out
 
 
-def lifted(up: Bool, touch: Bool, fz: F64, force_sd: float, k: float) -> Bool:
-    """(N,): the rows from a run of rising rows `up` to the end of its touch run when the load fz (N,)
-    falls all the way there: after the run it never rises by more than k · force_sd (N; NaN: not
-    measured, any rise) above the lowest load since. A load that rises again before the touch ends is
-    the ground pushing back (a foot bouncing on its sole while loaded): those rows are kept."""
+def lifted(up: Bool, touch: Bool, fz: F64, kick: Bool, force_sd: float, k: float) -> Bool:
+    """(N,): the rows from a run of rising rows `up` to the end of its touch run when a kick (`kick`
+    (N,): the rows whose load exceeds the robot's weight) is in the run and the load fz (N,) then falls
+    all the way: after the run it never rises by more than k · force_sd (N; NaN: not measured, any
+    rise) above the lowest load since. A load that rises again before the touch ends is the ground
+    pushing back (a foot bouncing on its sole while loaded); a foot that rises without a kick is
+    lifted by its leg, its load following the ground's (the touch mask holds): those rows are kept."""
     out = np.zeros(len(up), dtype=bool)
     starts, stops = runs(up)
     t_stops = runs(touch)[1]
     ends = t_stops[np.searchsorted(t_stops, starts, side="right")] if len(starts) else stops
     margin = k * force_sd if np.isfinite(force_sd) else 0.0
     for s, e, end in zip(starts.tolist(), stops.tolist(), ends.tolist(), strict=True):
+        if not kick[s:e].any():
+            continue
         after = fz[e - 1 : end]  # from where it last rose (the kick that launched it is in the run)
         if not (after[1:] <= np.minimum.accumulate(after)[:-1] + margin).all():
             continue
@@ -71,9 +78,28 @@ def lifted(up: Bool, touch: Bool, fz: F64, force_sd: float, k: float) -> Bool:
     return out
 
 
-def on_ground(touch: Bool, vz: F64, fz: F64, band: float, row_sd: F64, force_sd: float, k: float) -> Bool:
+def on_ground(
+    touch: Bool,
+    vz: F64,
+    fz: F64,
+    weight: float,
+    smear: int,
+    band: float,
+    row_sd: F64,
+    force_sd: float,
+    k: float,
+) -> Bool:
     """(N,): the touch rows (N,) where the foot is not lifted (module docstring); vz, fz (N,) the
-    contact point's vertical velocity and the sensor's load, row_sd (N,) the velocity's σ per axis."""
-    off = lifted(rising(vz, touch, band, row_sd, k), touch, fz, force_sd, k)
+    contact point's vertical velocity and the sensor's load, row_sd (N,) the velocity's σ per axis,
+    weight (N) the robot's; smear: rows the velocity estimate spreads a change over either side (its
+    central differences' half-width): a rise seen that far from the kick is the kick's."""
+    kick = fz > weight
+    if smear > 0:  # each kick row widened by `smear` rows either side
+        edges = np.zeros(len(fz) + 1, dtype=np.int64)
+        at = np.flatnonzero(kick)
+        np.add.at(edges, np.maximum(at - smear, 0), 1)
+        np.add.at(edges, np.minimum(at + smear + 1, len(fz)), -1)
+        kick = np.cumsum(edges[:-1]) > 0
+    off = lifted(rising(vz, touch, band, row_sd, k), touch, fz, kick, force_sd, k)
     out: Bool = touch & ~off
     return out

@@ -152,8 +152,11 @@ def fuse(
         with np.errstate(invalid="ignore", divide="ignore"):
             z = speed / speed_sd[:, None]
         # events end where the foot leaves the ground, not where the sensor stops reading its inertia
+        smear = (motion or MotionParams()).rate_rows  # the velocity's half-window: a kick's rise smeared
         on = partial(on_ground, band=band_z, row_sd=speed_sd, force_sd=floors["force_n"], k=detect.creep_z)
-        ground = np.column_stack([on(touch[:, j], vz[:, j], forces[j][:, 2]) for j in range(2)])
+        ground = np.column_stack(
+            [on(touch[:, j], vz[:, j], forces[j][:, 2], weight, smear) for j in range(2)]
+        )
         del vz
         events, slipping = _score_events(
             sig, score, ground, mags, (vel, speed, z), limit, detect, (forces, floors["kinematic_reach_m"])
