@@ -96,6 +96,31 @@ def tf_walk(walk_logs: Walks) -> Walk:
     return walk_logs(TF_WALK)
 
 
+# Session fixtures that cost seconds to build (a simulation, its logs): every test file using one of
+# them, and so transitively every file sharing one with those, is one xdist group, run on one worker,
+# so each is built once a run. Any other file is a group of its own (as --dist loadfile had it).
+SHARED_FIXTURES = ("short_walk", "tf_walk", "layout_sims")
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist reads the groups (older xdist reads them in this hook)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    uses: dict[str, set[str]] = {}  # file -> the shared fixtures its tests use
+    for item in items:
+        names = getattr(item, "fixturenames", ())  # the closure: layout_logs brings layout_sims
+        uses.setdefault(item.nodeid.split("::")[0], set()).update(f for f in SHARED_FIXTURES if f in names)
+    group = {file: file for file in uses}
+    for fixture in SHARED_FIXTURES:  # merge the groups of the files using this fixture, transitively
+        users = [f for f, used in uses.items() if fixture in used]
+        merged = {group[f] for f in users}
+        name = "+".join(sorted({fx for f, g in group.items() if g in merged for fx in uses[f]}))
+        for f in group:
+            if group[f] in merged:
+                group[f] = name
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(group[item.nodeid.split("::")[0]]))
+
+
 @pytest.fixture(scope="session", autouse=True)
 def no_temp_folders_left(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     temp = tmp_path_factory.mktemp("tempdir", numbered=False)
