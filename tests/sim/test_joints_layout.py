@@ -23,17 +23,21 @@ runner = CliRunner()
 
 @pytest.fixture(scope="module")
 def joint_logs(
-    layout_sims: dict[str, PhysicsSimulation], tmp_path_factory: pytest.TempPathFactory
+    layout_sims: dict[str, PhysicsSimulation],
+    layout_logs: dict[str, Path],
+    tmp_path_factory: pytest.TempPathFactory,
 ) -> dict[str, Path]:
-    """The robot layouts (11 transforms a /tf message, and 17: one link per leg joint, as the URDF has
-    them) and the joints layout, as MCAP, and the joints layout as a ROS 1 and a ROS 2 bag."""
+    """The robot layouts (11 transforms a /tf message: the session's MCAP of tests/sim/conftest.py, and
+    17: one link per leg joint, as the URDF has them) and the joints layout, as MCAP, and the joints
+    layout as a ROS 1 and a ROS 2 bag."""
     from vsfs_cli.sim.physics import write_physics
     from vsfs_cli.sim.physics.logs import with_layout
 
     root = tmp_path_factory.mktemp("joints")
-    sims = {"robot": layout_sims["robot"], "joints": layout_sims["joints"],
+    sims = {"joints": layout_sims["joints"],
             "robot17": with_layout(layout_sims["simple"], "robot", robot.FULL_LEGS)}  # fmt: skip
     logs = {name: write_physics(sim, root / name / "walk.mcap")[0] for name, sim in sims.items()}
+    logs["robot"] = layout_logs["robot"]  # only read here
     logs["joints_bag"] = write_physics(layout_sims["joints"], root / "joints_bag" / "walk.bag")[0]
     logs["joints_ros2"] = write_physics(
         layout_sims["joints"], root / "joints_ros2" / "walk", "rosbag2-sqlite3"
