@@ -199,6 +199,8 @@ def test_changing_frame_sets_keep_message_order() -> None:
 
 
 # --- the simulator's formats --------------------------------------------------------------------
+# Each test takes its logs from the session's TF walk (tests/conftest.py), which writes a format on its
+# first use: a test run of some formats writes only those.
 
 FORMATS = [
     "mcap",
@@ -212,12 +214,6 @@ FORMATS = [
 ]
 
 
-@pytest.fixture(scope="module")
-def tf_logs(tf_walk) -> dict[str, Path]:
-    """The session's TF walk (tests/conftest.py) in FORMATS."""
-    return tf_walk.logs(FORMATS)
-
-
 def _read(path: Path, fast: bool) -> Any:
     with closing(open_log(path, ChannelParams())) as log:
         log.fast = fast  # type: ignore[attr-defined]
@@ -225,9 +221,18 @@ def _read(path: Path, fast: bool) -> Any:
         return log.read(mapping)
 
 
-@pytest.mark.parametrize("fmt", FORMATS)
-def test_simulated_tf_is_the_generic_paths(fmt: str, tf_logs: dict[str, Path]) -> None:
-    fast, generic = _read(tf_logs[fmt], True), _read(tf_logs[fmt], False)
+# A compressed variant decompresses (bz2 chunks; the zstd file, into a copy rosbags reads) and then
+# takes its family's TF path, which the default run has on "bag" and "rosbag2-sqlite3" here; the
+# decompression itself, fast against generic, is tests/readers/test_rosbag1_fast.py's (bz2) and
+# test_rosbag2_fast.py's (file). The variants run with `-m slow`.
+COMPRESSED_VARIANTS = {"bag-bz2", "rosbag2-sqlite3-zstd"}
+
+
+@pytest.mark.parametrize(
+    "fmt", [pytest.param(f, marks=[pytest.mark.slow] if f in COMPRESSED_VARIANTS else []) for f in FORMATS]
+)
+def test_simulated_tf_is_the_generic_paths(fmt: str, tf_walk: Any) -> None:
+    fast, generic = _read(tf_walk.log(fmt), True), _read(tf_walk.log(fmt), False)
     assert fast.transforms is not None
     assert len(fast.transforms) > 500
     assert _rows(fast.transforms) == _rows(generic.transforms)
@@ -238,9 +243,7 @@ def test_simulated_tf_is_the_generic_paths(fmt: str, tf_logs: dict[str, Path]) -
 
 
 @pytest.mark.parametrize("fmt", ["mcap", "mcap-ros1", "bag", "rosbag2-sqlite3", "rosbag2-mcap"])
-def test_the_walk_decodes_tf_without_rosbags(
-    fmt: str, tf_logs: dict[str, Path], monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_the_walk_decodes_tf_without_rosbags(fmt: str, tf_walk: Any, monkeypatch: pytest.MonkeyPatch) -> None:
     """No generic TF decode and no second read of the TF topics by mcap's reader or rosbags'."""
 
     def boom(*_a: Any, **_k: Any) -> None:
@@ -251,17 +254,17 @@ def test_the_walk_decodes_tf_without_rosbags(
     if fmt != "mcap-ros1":  # its IMU and wrenches are ROS 1 in MCAP: mcap's reader reads those
         monkeypatch.setattr("vsfs_cli.readers.mcap_reader.McapLog._messages", boom)
     monkeypatch.setattr("rosbags.rosbag1.Reader.messages", boom)
-    raw = _read(tf_logs[fmt], True)
+    raw = _read(tf_walk.log(fmt), True)
     assert raw.transforms is not None
     assert len(raw.transforms) > 500
 
 
 def test_same_fused_events_and_slip_csv_fast_and_generic(
-    tf_logs: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tf_walk: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     from vsfs_cli.readers import mcap_reader
 
-    log = tf_logs["mcap"]
+    log = tf_walk.log("mcap")
     stem = output_stem(log)
     fused = Options(out_dir=tmp_path / "fast", formats=("csv",), detector="fused")
     a = analyze_log(log, fused)
