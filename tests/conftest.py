@@ -3,7 +3,8 @@
 Writing a simulated walk costs about a second per format (every message built and serialised), and
 several modules want the same walk in many formats. `walk_logs(spec)` simulates each spec once per
 session and writes each (spec, format) once, on first use, into a folder of that spec's own (with
-the `vsfs.toml` write_simulation puts beside it). The logs are shared: a test reads them, and one
+the `vsfs.toml` and the truth files write_simulation puts beside its first log: the truth of every
+format is the same, and no test reads it there). The logs are shared: a test reads them, and one
 that changes a log works on a copy in its own tmp_path.
 
 For the whole session the temp dir (tempfile's and TMPDIR, which the CLI's subprocesses inherit) is a
@@ -60,7 +61,12 @@ class Walk:
 
     def log(self, fmt: str) -> Path:
         if fmt not in self._logs:
-            self._logs[fmt] = write_simulation(self.sim, self.folder / LOG_NAMES[fmt], fmt)[0]
+            path = self.folder / LOG_NAMES[fmt]
+            if self._logs:  # the folder has its vsfs.toml and the walk's truth files: the log alone
+                LOG_FORMATS[fmt](self.sim, path)
+            else:
+                write_simulation(self.sim, path, fmt)
+            self._logs[fmt] = path
         return self._logs[fmt]
 
     def logs(self, formats: Iterable[str]) -> dict[str, Path]:
@@ -99,7 +105,7 @@ def tf_walk(walk_logs: Walks) -> Walk:
 # Session fixtures that cost seconds to build (a simulation, its logs): every test file using one of
 # them, and so transitively every file sharing one with those, is one xdist group, run on one worker,
 # so each is built once a run. Any other file is a group of its own (as --dist loadfile had it).
-SHARED_FIXTURES = ("short_walk", "tf_walk", "layout_sims")
+SHARED_FIXTURES = ("short_walk", "tf_walk", "layout_sims", "corpus_base")  # corpus_base: tests/badinput
 
 
 @pytest.hookimpl(tryfirst=True)  # before xdist reads the groups (older xdist reads them in this hook)
