@@ -66,7 +66,10 @@ def test_simulate_says_so_in_one_line_with_exit_2(tmp_path: Path) -> None:
 def test_simulate_writes_the_scenario_s_layout_unless_told_otherwise(tmp_path: Path) -> None:
     pytest.importorskip("mujoco")
     scenarios = tmp_path / "s.toml"
-    scenarios.write_text('[scenario.walk]\nsteps = 2\nstand_start = 2.0\ntf_layout = "joints"\n')
+    # a short walk: the test reads which files simulate writes and what info says, it analyses nothing
+    scenarios.write_text(
+        '[scenario.walk]\nsteps = 1\nstand_start = 1.0\nstand_end = 0.5\ntf_layout = "joints"\n'
+    )
 
     def simulate(name: str, *flags: str) -> list[str]:
         out = tmp_path / name / "walk.mcap"
