@@ -3,7 +3,8 @@
 Writing a simulated walk costs about a second per format (every message built and serialised), and
 several modules want the same walk in many formats. `walk_logs(spec)` simulates each spec once per
 session and writes each (spec, format) once, on first use, into a folder of that spec's own (with
-the `vsfs.toml` write_simulation puts beside it). The logs are shared: a test reads them, and one
+the `vsfs.toml` and the truth files write_simulation puts beside its first log: the truth of every
+format is the same, and no test reads it there). The logs are shared: a test reads them, and one
 that changes a log works on a copy in its own tmp_path.
 
 For the whole session the temp dir (tempfile's and TMPDIR, which the CLI's subprocesses inherit) is a
@@ -60,7 +61,12 @@ class Walk:
 
     def log(self, fmt: str) -> Path:
         if fmt not in self._logs:
-            self._logs[fmt] = write_simulation(self.sim, self.folder / LOG_NAMES[fmt], fmt)[0]
+            path = self.folder / LOG_NAMES[fmt]
+            if self._logs:  # the folder has its vsfs.toml and the walk's truth files: the log alone
+                LOG_FORMATS[fmt](self.sim, path)
+            else:
+                write_simulation(self.sim, path, fmt)
+            self._logs[fmt] = path
         return self._logs[fmt]
 
     def logs(self, formats: Iterable[str]) -> dict[str, Path]:
@@ -94,6 +100,31 @@ def short_walk(walk_logs: Walks) -> Walk:
 @pytest.fixture(scope="session")
 def tf_walk(walk_logs: Walks) -> Walk:
     return walk_logs(TF_WALK)
+
+
+# Session fixtures that cost seconds to build (a simulation, its logs): every test file using one of
+# them, and so transitively every file sharing one with those, is one xdist group, run on one worker,
+# so each is built once a run. Any other file is a group of its own (as --dist loadfile had it).
+SHARED_FIXTURES = ("short_walk", "tf_walk", "layout_sims", "corpus_base")  # corpus_base: tests/badinput
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist reads the groups (older xdist reads them in this hook)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    uses: dict[str, set[str]] = {}  # file -> the shared fixtures its tests use
+    for item in items:
+        names = getattr(item, "fixturenames", ())  # the closure: layout_logs brings layout_sims
+        uses.setdefault(item.nodeid.split("::")[0], set()).update(f for f in SHARED_FIXTURES if f in names)
+    group = {file: file for file in uses}
+    for fixture in SHARED_FIXTURES:  # merge the groups of the files using this fixture, transitively
+        users = [f for f, used in uses.items() if fixture in used]
+        merged = {group[f] for f in users}
+        name = "+".join(sorted({fx for f, g in group.items() if g in merged for fx in uses[f]}))
+        for f in group:
+            if group[f] in merged:
+                group[f] = name
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(group[item.nodeid.split("::")[0]]))
 
 
 @pytest.fixture(scope="session", autouse=True)
