@@ -2,6 +2,8 @@
 
     python benchmarks/robot_logs.py --work /tmp/vsfs_bench            # the 5-minute logs (11 and 30)
     python benchmarks/robot_logs.py --work /tmp/vsfs_bench --hour     # and the 1-hour MCAP
+    python benchmarks/robot_logs.py --work /tmp/vsfs_bench --joints   # and the joint_states + URDF logs
+                                                      # (with --hour: their 1-hour MCAP too)
 
 `vsfs simulate --engine physics --tf-layout robot` layout: IMU (turned, offset) and two ankle F/T
 sensors at 1 kHz, /joint_states and /tf at 500 Hz (odom -> base_link and every moving joint: 11 or 30
@@ -16,6 +18,7 @@ Writer: making the hour needs one block in memory, not the hour.
 
     robot_logs(work, transforms)  -> the 5-minute MCAP, its ROS 1 bag and ROS 2 sqlite3 bag
     robot_hour(work)              -> the 1-hour MCAP (11 transforms a message)
+    robot_hour(work, "joints")    -> the 1-hour joint_states + URDF MCAP (the same walk, the same tiling)
 """
 
 from __future__ import annotations
@@ -236,8 +239,9 @@ def robot_logs(work: Path, transforms: int = 11, layout: str = "robot") -> tuple
     return mcap, bag1, bag2
 
 
-def robot_hour(work: Path) -> Path:
-    return robot_mcap(work, 11, HOUR_S)
+def robot_hour(work: Path, layout: str = "robot") -> Path:
+    """robot_60min_tf11/walk.mcap, or robot_60min_joints/walk.mcap (layout "joints")."""
+    return robot_mcap(work, 11, HOUR_S, layout)
 
 
 def main() -> None:
@@ -245,7 +249,10 @@ def main() -> None:
     ap.add_argument("--work", type=Path, default=Path("/tmp/vsfs_bench"))
     ap.add_argument("--hour", action="store_true", help="also the 1-hour MCAP")
     ap.add_argument("--transforms", type=int, nargs="*", default=[11, 30])
-    joints = "also the 5-minute logs with /joint_states + /robot_description instead of the joints' TF"
+    joints = (
+        "also the 5-minute logs with /joint_states + /robot_description instead of the joints' TF"
+        " (with --hour: and their 1-hour MCAP)"
+    )
     ap.add_argument("--joints", action="store_true", help=joints)
     args = ap.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
@@ -255,6 +262,8 @@ def main() -> None:
         print(*robot_logs(args.work, 11, "joints"), sep="\n", flush=True)
     if args.hour:
         print(robot_hour(args.work), flush=True)
+    if args.hour and args.joints:
+        print(robot_hour(args.work, "joints"), flush=True)
 
 
 if __name__ == "__main__":

@@ -167,6 +167,7 @@ def build_rawlog(
     fast: bool = True,
     salvage: Salvage | None = None,
     tf: TfCollector | None = None,
+    joints: Mapping[str, joint_states.JointCollector] | None = None,
 ) -> RawLog:
     """Decode the mapped topics (role -> topic) from their raw payloads. InputError naming the file.
 
@@ -176,6 +177,8 @@ def build_rawlog(
     `salvage`: what was recovered, if the log was cut off mid-write (see signals.Salvage).
     `tf`: the TF topics a fast path collected (then `raws` need no entry for them); TfRepass if it
     dropped an edge that is needed. Either way only the edges the analysis may use are kept.
+    `joints`: the /joint_states topics a reader decoded in its walk (their RawTopic needs only the
+    first payload, for the type).
     """
     decoded = decoded or {}
     out: dict[str, Channel] = {}
@@ -195,7 +198,7 @@ def build_rawlog(
                 tf_raws.append((raw, role == "tf_static"))
                 continue
             if role in ("joint_states", "robot_description"):
-                extra[role] = _joint_role(raw, role)
+                extra[role] = _joint_role(raw, role, (joints or {}).get(topic))
                 continue
             if topic in decoded:
                 out[role], warning = _predecoded(raw, decoded[topic])
@@ -218,29 +221,35 @@ def build_rawlog(
     return RawLog(path, out, dict(metadata or {}), tuple(notes), transforms, salvage, **extra)
 
 
-def _decoded_once(raw: RawTopic, decode: Callable[[bytes], Any]) -> Callable[[], JointStates]:
-    """/joint_states decoded on the first call, the result kept; the payloads are let go then, before
-    the URDF's transforms are computed (5 minutes at 500 Hz: ~90 MB of payloads)."""
+def _decoded_once(
+    raw: RawTopic | joint_states.JointCollector, decode: Callable[[bytes], Any]
+) -> Callable[[], JointStates]:
+    """/joint_states decoded (or, from a reader's collector, finished) on the first call, the result
+    kept; the payloads are let go then, before the URDF's transforms are computed (5 minutes at
+    500 Hz: ~90 MB of payloads)."""
     held, done = [raw], list[JointStates]()
 
     def states() -> JointStates:
         if not done:
             topic = held.pop()
-            done.append(joint_states.decode(topic.payloads, topic.log_ns, topic.message_encoding, decode,
-                                            topic.topic))  # fmt: skip
+            if isinstance(topic, joint_states.JointCollector):
+                done.append(topic.finish(decode))
+            else:
+                done.append(joint_states.decode(topic.payloads, topic.log_ns, topic.message_encoding,
+                                                decode, topic.topic))  # fmt: skip
         return done[0]
 
     return states
 
 
-def _joint_role(raw: RawTopic, role: str) -> Any:
+def _joint_role(raw: RawTopic, role: str, collected: joint_states.JointCollector | None = None) -> Any:
     """/joint_states as `JointStates`, /robot_description as its text (the last message: latched)."""
     decode = message_decoder(raw.message_encoding, raw.msgtype, raw.schema_encoding, raw.schema_data)
     if role == "joint_states":
         if normalize_msgtype(raw.msgtype) != JOINT_STATE:
             raise InputError(f"topic {raw.topic!r} ({role}) is {raw.msgtype}, not {JOINT_STATE}")
         # decoded only if TF turns out to lack the feet (kinematics_source.attach)
-        return _decoded_once(raw, decode)
+        return _decoded_once(raw if collected is None else collected, decode)
     last = int(np.argmax(raw.log_ns))
     msg = decode_all(decode, [raw.payloads[last]], raw.msgtype, raw.topic)[0]
     text = getattr(msg, "data", None)

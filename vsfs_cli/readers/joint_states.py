@@ -35,13 +35,14 @@ MAX_LAYOUTS = 64  # more distinct layouts than this in one log: the rest the gen
 @dataclass(frozen=True)
 class Layout:
     """Where one layout's fields lie: names in order; mask: the structural bytes (counts, lengths,
-    names), which every payload of the layout repeats."""
+    names), which every payload of the layout repeats, as `ref` has them."""
 
     size: int
     names: tuple[str, ...]
     positions: int  # the number of positions (0 or len(names))
     mask: NDArray[np.bool_]
     dtype: np.dtype[np.void]
+    ref: bytes  # the payload it was parsed from
 
 
 def parse(payload: bytes, encoding: Encoding) -> Layout | None:
@@ -77,40 +78,51 @@ def parse(payload: bytes, encoding: Encoding) -> Layout | None:
         return None
     dtype = np.dtype({"names": list(fields), "formats": [f for f, _ in fields.values()],
                       "offsets": [o for _, o in fields.values()], "itemsize": len(data)})  # fmt: skip
-    return Layout(len(data), names, counts[0], cur.mask, dtype)
+    return Layout(len(data), names, counts[0], cur.mask, dtype, data)
 
 
 def _split(
-    buf: NDArray[np.uint8], offs: I64, lens: I64, encoding: Encoding
-) -> tuple[list[tuple[Layout, I64]], I64]:
-    """Runs of one layout ([(layout, indices)]) and the indices that fit none."""
+    buf: NDArray[np.uint8], offs: I64, lens: I64, encoding: Encoding, known: dict[int, list[Layout]],
+    parsed: int,
+) -> tuple[list[tuple[Layout, I64]], I64, int]:  # fmt: skip
+    """Runs of one layout ([(layout, indices)]), the indices that fit none, and the layouts parsed so
+    far. `known`: the layouts of earlier batches by byte length (new ones are added to it); a payload
+    is parsed only if it fits none of them, at most MAX_LAYOUTS in all (`parsed` so far)."""
     runs: list[tuple[Layout, I64]] = []
     left: list[I64] = []
-    layouts = 0
     for size in np.unique(lens).tolist():
         idx = np.flatnonzero(lens == size)
         at = offs[idx]
         todo = np.ones(len(idx), dtype=bool)
+        for seen in known.get(size, []):
+            if not todo.any():
+                break
+            match = todo & _same_structure(buf, at, seen)
+            if match.any():
+                runs.append((seen, idx[match]))
+                todo &= ~match
         while todo.any():
             first = int(np.argmax(todo))
             payload = buf[at[first] : at[first] + size].tobytes()
-            layout = parse(payload, encoding) if layouts < MAX_LAYOUTS else None
+            layout = parse(payload, encoding) if parsed < MAX_LAYOUTS else None
             if layout is None:
-                left.append(idx[first : first + 1] if layouts < MAX_LAYOUTS else idx[todo])
-                todo[first if layouts < MAX_LAYOUTS else slice(None)] = False
+                left.append(idx[first : first + 1] if parsed < MAX_LAYOUTS else idx[todo])
+                todo[first if parsed < MAX_LAYOUTS else slice(None)] = False
                 continue
-            layouts += 1
-            match = todo & _same_structure(buf, at, layout, payload)
+            parsed += 1
+            known.setdefault(size, []).append(layout)
+            match = todo & _same_structure(buf, at, layout)
             runs.append((layout, idx[match]))
             todo &= ~match
     rest = np.sort(np.concatenate(left)) if left else np.empty(0, np.int64)
-    return runs, rest
+    return runs, rest, parsed
 
 
-def _same_structure(buf: NDArray[np.uint8], at: I64, layout: Layout, payload: bytes) -> NDArray[np.bool_]:
-    """Which payloads starting at `at` carry the structural bytes of `layout` (parsed from `payload`):
-    each run of structural bytes compared as one opaque record, in place (no copy of the payloads; the
-    names are one such run, a few hundred bytes of a hundred thousand messages)."""
+def _same_structure(buf: NDArray[np.uint8], at: I64, layout: Layout) -> NDArray[np.bool_]:
+    """Which payloads starting at `at` carry the structural bytes of `layout`: each run of structural
+    bytes compared as one opaque record, in place (no copy of the payloads; the names are one such
+    run, a few hundred bytes a message)."""
+    payload = layout.ref
     edges = np.diff(np.concatenate([[0], layout.mask.astype(np.int8), [0]]))
     same = np.ones(len(at), dtype=bool)
     for a, b in zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True):
@@ -143,6 +155,157 @@ def _generic(
     return stamp, names, position
 
 
+class _Rows:
+    """Rows appended to preallocated columns, grown by half when full: untouched capacity costs
+    address space, not memory, so a reader that knows the message count sizes them once."""
+
+    def __init__(self, width: int, dtype: type, capacity: int) -> None:
+        self.n = 0
+        self.width = width
+        self.data: np.ndarray = np.empty((max(capacity, 16), width), dtype=dtype)
+
+    def claim(self, m: int) -> np.ndarray:
+        """The next m rows, for the caller to fill."""
+        if self.n + m > len(self.data):
+            grown = np.empty((max(self.n + m, int(1.5 * len(self.data))), self.width), self.data.dtype)
+            grown[: self.n] = self.data[: self.n]
+            self.data = grown
+        self.n += m
+        return self.data[self.n - m : self.n]
+
+    def view(self) -> np.ndarray:
+        return self.data[: self.n]
+
+
+class JointCollector:
+    """One /joint_states topic decoded batch by batch, as a reader walks its file: the runs of a known
+    layout with one strided view each (see `parse`), the rest kept as payloads for rosbags' decoder.
+    What is kept is the stamps, log times and positions (~110 bytes a message for 12 joints) instead
+    of the payloads (~530 bytes, and a copy when joined): an hour at 500 Hz is 1.8M messages.
+
+    Rows are in the order the batches give them, or in `seq` order where the reader gives keys (its
+    generic path's message order). `finish` gives what `decode` of all the payloads at once gives:
+    columns in the order the joints first appear, NaN where a message leaves a joint out; payloads no
+    layout fits are decoded (or raise) only then."""
+
+    def __init__(self, topic: str, encoding: str, expected: int = 0) -> None:
+        self.topic = topic
+        self.encoding = encoding
+        self.first: bytes | None = None  # the first payload added (its type and frame for the reader)
+        self._expected = 0
+        self._times = _Rows(2, np.int64, 0)  # header stamp (0 until decoded), log time
+        self.expect(expected)
+        self._seq: _Rows | None = None
+        self._known: dict[int, list[Layout]] = {}
+        self._parsed = 0
+        self._runs: dict[int, tuple[Layout, _Rows, _Rows]] = {}  # id(layout) -> layout, rows, positions
+        self._rest: list[tuple[int, bytes]] = []  # (row, payload) for the generic decoder
+
+    @property
+    def count(self) -> int:
+        return self._times.n
+
+    def expect(self, messages: int) -> None:
+        """The messages the topic will have (e.g. from a file's index): sizes the columns once."""
+        if not self._times.n and messages > self._expected:
+            self._expected = messages
+            self._times = _Rows(2, np.int64, messages)
+
+    def add(self, buf: NDArray[np.uint8], offs: I64, lens: I64, log_ns: I64, seq: I64 | None = None) -> None:
+        """One batch: message i is buf[offs[i] : offs[i] + lens[i]], logged at log_ns[i]; seq[i]: its
+        place in the generic path's order (give it for every batch or for none)."""
+        n = len(offs)
+        if n == 0:
+            return
+        if self.first is None:
+            self.first = buf[int(offs[0]) : int(offs[0] + lens[0])].tobytes()
+        r0 = self._times.n
+        times = self._times.claim(n)
+        times[:, 0] = 0
+        times[:, 1] = log_ns
+        if seq is not None:
+            if self._seq is None:
+                self._seq = _Rows(1, np.int64, self._expected)
+            self._seq.claim(n)[:, 0] = seq
+        if self.encoding in ("cdr", "ros1"):
+            runs, rest, self._parsed = _split(buf, offs, lens, self.encoding, self._known, self._parsed)  # type: ignore[arg-type]
+        else:
+            runs, rest = [], np.arange(n)
+        for layout, idx in runs:
+            rows = _layout_rows(buf, offs[idx], layout)
+            times[idx, 0] = rows["sec"].astype(np.int64) * 1_000_000_000 + rows["nsec"]
+            got = self._runs.get(id(layout))
+            if got is None:
+                # the first layout is the robot's own, as a rule: sized for the whole topic
+                room = max(self._expected - r0, len(idx)) if not self._runs else len(idx)
+                got = self._runs[id(layout)] = (layout, _Rows(1, np.int64, room),
+                                                _Rows(layout.positions, np.float64, room))  # fmt: skip
+            got[1].claim(len(idx))[:, 0] = r0 + idx
+            if layout.positions:
+                got[2].claim(len(idx))[:] = rows["position"].reshape(len(idx), -1)
+        for i in rest.tolist():
+            self._rest.append((r0 + i, buf[int(offs[i]) : int(offs[i] + lens[i])].tobytes()))
+
+    def finish(self, generic: Callable[[bytes], Any]) -> JointStates:
+        """The positions of every joint the messages name (see the class doc). `generic`: rosbags'
+        decoder, for the payloads no layout fits (InputError naming the topic if one fails)."""
+        n = self._times.n
+        times = self._times.view()
+        extra = [(row, *_generic(generic, payload, self.topic)) for row, payload in self._rest]
+        self._rest = []
+        for row, at_ns, _, _ in extra:
+            times[row, 0] = at_ns
+        order = None
+        if self._seq is not None:
+            key = self._seq.view()[:, 0]
+            if bool(np.any(np.diff(key) < 0)):
+                order = np.argsort(key, kind="stable")
+        rank = None
+        if order is not None:
+            rank = np.empty(n, dtype=np.int64)
+            rank[order] = np.arange(n)
+        # the columns in the order the joints first appear (each source at its first message)
+        sources: list[tuple[int, tuple[str, ...]]] = []
+        for layout, rows, _ in self._runs.values():
+            at = rows.view()[:, 0]
+            sources.append((int(at.min() if rank is None else rank[at].min()), layout.names))
+        for row, _, given, _ in extra:
+            sources.append((row if rank is None else int(rank[row]), tuple(given)))
+        columns: dict[str, int] = {}
+        for _, named in sorted(sources, key=lambda s: s[0]):
+            for name in named:
+                columns.setdefault(name, len(columns))
+        position = self._positions(n, columns, extra)
+        log: I64 = np.ascontiguousarray(times[:, 1])
+        stamp: I64 = np.where(times[:, 0] == 0, log, times[:, 0])  # an unset stamp: the log time stands in
+        if order is not None:
+            stamp, log, position = stamp[order], log[order], position[order]
+        self._runs, self._times = {}, _Rows(2, np.int64, 0)
+        return JointStates(tuple(columns), stamp, log, position)
+
+    def _positions(
+        self, n: int, columns: dict[str, int], extra: list[tuple[int, int, list[str], list[float]]]
+    ) -> F64:
+        runs = list(self._runs.values())
+        if len(runs) == 1 and not extra:
+            layout, rows, values = runs[0]
+            if layout.positions and rows.n == n and layout.names == tuple(columns):
+                out: F64 = values.view()  # one layout in every message, in order: no copy
+                return out
+        position = np.full((n, len(columns)), np.nan)
+        for layout, rows, values in runs:
+            if layout.positions:
+                cols = np.array([columns[name] for name in layout.names], dtype=np.int64)
+                position[np.ix_(rows.view()[:, 0], cols)] = values.view()
+        for row, _, names, given in extra:
+            if given:
+                position[row, [columns[name] for name in names]] = given
+        return position
+
+
+BATCH_BYTES = 8 << 20  # payloads joined per batch by `decode`: bounded memory however long the topic
+
+
 def decode(
     payloads: Sequence[bytes | memoryview],
     log_ns: I64,
@@ -154,32 +317,19 @@ def decode(
     not give that joint). `generic`: rosbags' decoder, for the payloads no layout fits."""
     n = len(payloads)
     lens = np.fromiter(map(len, payloads), dtype=np.int64, count=n)
-    offs = np.zeros(n, dtype=np.int64)
-    np.cumsum(lens[:-1], out=offs[1:])
-    buf = np.frombuffer(b"".join(payloads), dtype=np.uint8)
-    runs, rest = _split(buf, offs, lens, encoding) if encoding in ("cdr", "ros1") else ([], np.arange(n))  # type: ignore[arg-type]
-    columns: dict[str, int] = {}
-    for layout, _ in runs:
-        for name in layout.names:
-            columns.setdefault(name, len(columns))
-    extra = [_generic(generic, bytes(payloads[i]), topic) for i in rest.tolist()]
-    for _, names, _ in extra:
-        for name in names:
-            columns.setdefault(name, len(columns))
-    stamp = np.zeros(n, dtype=np.int64)
-    position = np.full((n, len(columns)), np.nan)
-    for layout, idx in runs:
-        rows = _layout_rows(buf, offs[idx], layout)
-        stamp[idx] = rows["sec"].astype(np.int64) * 1_000_000_000 + rows["nsec"]
-        if layout.positions:
-            cols = np.array([columns[name] for name in layout.names], dtype=np.int64)
-            position[np.ix_(idx, cols)] = rows["position"].reshape(len(idx), -1)
-    for i, (s, names, values) in zip(rest.tolist(), extra, strict=True):
-        stamp[i] = s
-        if values:
-            position[i, [columns[name] for name in names]] = values
-    stamp = np.where(stamp == 0, log_ns, stamp)  # an unset stamp: the log time stands in
-    return JointStates(tuple(columns), stamp, np.asarray(log_ns, dtype=np.int64), position)
+    log_ns = np.asarray(log_ns, dtype=np.int64)
+    collector = JointCollector(topic, encoding, n)
+    ends = np.cumsum(lens)
+    start = 0
+    while start < n:
+        stop = max(int(np.searchsorted(ends, ends[start] - lens[start] + BATCH_BYTES, "right")), start + 1)
+        part = lens[start:stop]
+        offs = np.zeros(len(part), dtype=np.int64)
+        np.cumsum(part[:-1], out=offs[1:])
+        buf = np.frombuffer(b"".join(payloads[start:stop]), dtype=np.uint8)
+        collector.add(buf, offs, part, log_ns[start:stop])
+        start = stop
+    return collector.finish(generic)
 
 
 def _layout_rows(buf: NDArray[np.uint8], offs: I64, layout: Layout) -> np.ndarray:

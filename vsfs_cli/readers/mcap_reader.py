@@ -38,6 +38,7 @@ from vsfs_cli.readers.cdr import message_decoder
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, TfRepass, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded, FastTopic, NotFastDecodable, read_fast
 from vsfs_cli.readers.fast.mcap_records import Inventory, iter_chunks
+from vsfs_cli.readers.joint_states import JointCollector
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.metering import open_read
 from vsfs_cli.readers.salvage import Tally
@@ -252,14 +253,12 @@ class McapLog:
         warnings: list[str] = []
         fast: dict[str, FastTopic | None] = {}
         # the numpy path takes the known types at their default paths, not custom paths
-        # /robot_description: one message, fetched through the index rather than in the walk; the
-        # joints' payloads (no fixed layout) are gathered in the walk, not in a second pass
+        # /robot_description: one message, fetched through the index rather than in the walk;
+        # /joint_states is decoded in the walk, batch by batch (its payloads are not kept)
         kinematic = {"robot_description", "joint_states"}
         plain = {t for r, t in mapping.items()
                  if r not in TF_ROLES and r not in kinematic and not self.channels.paths_of(r)}  # fmt: skip
-        gathered: dict[str, tuple[list[int], list[bytes]]] = {
-            t: ([], []) for r, t in mapping.items() if r == "joint_states" and self.fast
-        }
+        gathered: dict[str, JointCollector] = {}
         salvage = None
         if self._summary is None:
             scan = self._scanned()
@@ -272,6 +271,8 @@ class McapLog:
             assert self._summary.statistics is not None
             counts = self._summary.statistics.channel_message_counts  # sizes the output arrays
         tf = self._tf_collector(mapping, channels, schemas, plain) if tf_fast and self.fast else None
+        if self.fast:
+            gathered = self._joint_collectors(mapping, channels, counts)
         if tf is not None:  # sizes its columns once
             for topic in tf.topics:
                 tf.expect(topic, sum(counts.get(cid, 0) for cid, ch in channels.items() if ch.topic == topic))
@@ -305,7 +306,12 @@ class McapLog:
                 raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, [first], t0)
                 continue
             if topic in gathered:
-                times, payloads = gathered[topic]
+                joints = gathered[topic]
+                if not joints.count or joints.first is None:
+                    raise InputError(f"{self.path}: topic {topic!r} ({role}) has no messages")
+                raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, [joints.first],
+                                        np.zeros(1, np.int64))  # fmt: skip
+                continue
             else:
                 times = [t for cid in by_topic.get(topic, []) for t in kept.get(cid, ([], []))[0]]
                 payloads = [d for cid in by_topic.get(topic, []) for d in kept.get(cid, ([], []))[1]]
@@ -315,7 +321,21 @@ class McapLog:
             raws[topic] = self._raw(topic, channels[by_topic[topic][0]], schemas, payloads, log_times)
         # fast=False: the topics the numpy path can take went through mcap_fast already
         return build_rawlog(str(self.path), mapping, raws, self.channels, _flatten(meta), warnings, decoded,
-                            fast=False, salvage=salvage, tf=tf)  # fmt: skip
+                            fast=False, salvage=salvage, tf=tf, joints=gathered)  # fmt: skip
+
+    @staticmethod
+    def _joint_collectors(
+        mapping: Mapping[str, str], channels: Mapping[int, McapChannel], counts: Mapping[int, int]
+    ) -> dict[str, JointCollector]:
+        """A collector for the /joint_states topic, decoded in the chunk walk (the first channel's
+        encoding for all, as the generic path decodes them), sized from the summary's counts."""
+        out = {}
+        for role, topic in mapping.items():
+            mine = [cid for cid, ch in channels.items() if ch.topic == topic]
+            if role == "joint_states" and mine:
+                expected = sum(counts.get(cid, 0) for cid in mine)
+                out[topic] = JointCollector(topic, channels[mine[0]].message_encoding, expected)
+        return out
 
     def _tf_collector(
         self,
@@ -358,22 +378,22 @@ class McapLog:
         counts: Mapping[int, int],
         window: LogWindow | None = None,
         tf: TfCollector | None = None,
-        raw: dict[str, tuple[list[int], list[bytes]]] | None = None,
+        joints: dict[str, JointCollector] | None = None,
     ) -> dict[str, FastTopic | None]:
         """The numpy path (mcap_fast) for the topics it can take; None marks the ones it cannot.
         Only NotFastDecodable hands everything to the generic decoder; a damaged file is an InputError
         (without a summary the walk stops at the damage instead, as `_scanned` does)."""
-        if not self.fast or not (topics or tf is not None or raw):
+        if not self.fast or not (topics or tf is not None or joints):
             return {}  # nothing to walk the file for (e.g. /robot_description alone)
         try:
             return read_fast(self.path, topics, channels, schemas, counts, salvage=self._summary is None,
                              window=window, tf=tf, tf_topics=tf.topics if tf is not None else (),
-                             raw=raw)  # fmt: skip
+                             joints=joints)  # fmt: skip
         except NotFastDecodable:
             if tf is not None:
                 raise TfRepass from None  # everything the generic way, TF too
-            if raw:
-                raw.clear()  # the gathered topics too
+            if joints:
+                joints.clear()  # the joints too
             return {}
         except InputError:
             raise

@@ -26,6 +26,7 @@ from vsfs_cli.readers.cdr import message_decoder
 from vsfs_cli.readers.channels import TF_ROLES, RawTopic, TfRepass, build_rawlog
 from vsfs_cli.readers.fast.mcap_fast import Decoded
 from vsfs_cli.readers.fast.rosbag1_fast import Declined, IndexReader, conn_times, read_fast
+from vsfs_cli.readers.joint_states import JointCollector
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.rosbag1_salvage import ScannedBag, scan_bag
 from vsfs_cli.readers.transforms import TfCollector, configured_frames, is_tf, standard_tf
@@ -127,16 +128,22 @@ class Rosbag1Log:
         plain = {t for r, t in mapping.items()
                  if r not in TF_ROLES and r not in kinematic and not self.channels.paths_of(r)}  # fmt: skip
         walk = self.fast and self._index is not None
+        # (/joint_states decoded batch by batch in the walk: its payloads are not kept)
         gathered: dict[str, tuple[list[int], list[bytes]]] = {
-            t: ([], []) for r, t in mapping.items() if r in kinematic and walk
+            t: ([], []) for r, t in mapping.items() if r == "robot_description" and walk
         }
+        joints = {t: JointCollector(t, "ros1") for r, t in mapping.items() if r == "joint_states" and walk}
         tf = self._tf_collector(mapping, plain) if walk and tf_fast else None
-        fast = self._read_fast(sorted(plain), window, tf, gathered) if walk else {}
+        fast = self._read_fast(sorted(plain), window, tf, gathered, joints) if walk else {}
         untimed = {t for r, t in mapping.items() if r in TF_ROLES}  # TF is read whole
         generic = {t for t in wanted if fast.get(t) is None and not (tf is not None and t in untimed)}
-        generic -= set(gathered)
+        generic -= set(gathered) | set(joints)
         for topic, (t_ns, datas) in gathered.items():
             payloads[topic], times[topic] = datas, t_ns
+        for topic, collector in joints.items():  # the first payload, for the type
+            payloads[topic], times[topic] = (
+                ([collector.first], [0]) if collector.first is not None else ([], [])
+            )
         try:
             if generic:
                 full = self._open_full()
@@ -173,7 +180,7 @@ class Rosbag1Log:
                 log_ns=np.array(times.get(topic, []), dtype=np.int64),
             )
         return build_rawlog(str(self.path), mapping, raws, self.channels, decoded=decoded, fast=self.fast,
-                            tf=tf)  # fmt: skip
+                            tf=tf, joints=joints)  # fmt: skip
 
     def _tf_collector(self, mapping: Mapping[str, str], walked: set[str]) -> TfCollector | None:
         """A collector for the TF topics if all their connections have the standard TFMessage
@@ -223,20 +230,23 @@ class Rosbag1Log:
     def _read_fast(
         self, topics: list[str], window: LogWindow | None = None, tf: TfCollector | None = None,
         raw: dict[str, tuple[list[int], list[bytes]]] | None = None,
+        joints: dict[str, JointCollector] | None = None,
     ) -> dict[str, tuple[Decoded, bytes] | None]:  # fmt: skip
         """The numpy chunk walk (rosbag1_fast) for the topics it can take; None for the others, and
         for all of them if the bag is not laid out as its index says (the generic reader then
         reports what is wrong)."""
         try:
             assert self._index is not None
-            if not (topics or tf is not None or raw):
+            if not (topics or tf is not None or raw or joints):
                 return {}  # nothing to walk the chunks for (e.g. /robot_description alone)
-            return read_fast(self._index, topics, window, tf, raw)
+            return read_fast(self._index, topics, window, tf, raw, joints)
         except Declined:
             if tf is not None:
                 raise TfRepass from None  # everything the generic way, TF too
             if raw:
                 raw.clear()  # the gathered topics too
+            if joints:
+                joints.clear()
             return {}
         except (*_READ_ERRORS, struct.error) as err:
             raise InputError(

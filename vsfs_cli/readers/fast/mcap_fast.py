@@ -21,6 +21,7 @@ from vsfs_cli.model.signals import F64, I64
 from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.fast.mcap_records import ChunkMessages, iter_chunks
+from vsfs_cli.readers.joint_states import JointCollector
 from vsfs_cli.readers.messages import (
     EXTRACTORS,
     IMU,
@@ -207,7 +208,7 @@ def read_fast(
     window: LogWindow | None = None,
     tf: TfCollector | None = None,
     tf_topics: Sequence[str] = (),
-    raw: dict[str, tuple[list[int], list[bytes]]] | None = None,
+    joints: Mapping[str, JointCollector] | None = None,
 ) -> dict[str, FastTopic | None]:
     """Decode `topics` (channels, schemas and message counts from the summary). topic -> FastTopic, or
     None where the generic decoder must be used. Messages in file order, channels of one topic in
@@ -218,8 +219,8 @@ def read_fast(
     tf: the collector of `tf_topics` (registered with it; their channels CDR or ROS 1 with the
     standard TFMessage schema), fed in the same walk, after each chunk's other channels, which tell
     it their frames first.
-    raw: topic -> ([], []) for topics whose payloads are only gathered in the same walk (log times,
-    payloads, in file order: as mcap's iter_messages gives them), e.g. /joint_states."""
+    joints: topic -> the collector of a /joint_states topic, fed each chunk's messages in the same walk
+    (in file order: as mcap's iter_messages gives them), so no payload is kept."""
     by_topic: dict[str, list[int]] = {t: [] for t in topics}
     for cid, ch in channels.items():
         if ch.topic in by_topic:
@@ -242,7 +243,7 @@ def read_fast(
     # TF: channels of one topic one after the other, each in file order (as the generic path has it)
     tf_rank = {cid: k for k, cid in enumerate(c for c, ch in channels.items() if ch.topic in tf_topics)}
     tf_seen = dict.fromkeys(tf_rank, 0)
-    gather = {cid: raw[ch.topic] for cid, ch in channels.items() if raw and ch.topic in raw}
+    gather = {cid: joints[ch.topic] for cid, ch in channels.items() if joints and ch.topic in joints}
     # A damaged summary's count must not allocate without bound: at most one message per 16 bytes
     # of file up front (messages beyond that, e.g. extremely well compressed ones, grow the arrays).
     most = Path(path).stat().st_size // 16
@@ -257,12 +258,11 @@ def read_fast(
             channels=channels,
         )
     ):
+        buf = None
         for cid, (log_ns, offs, lens) in chunk.channels.items():
             if cid in gather:
-                times, payloads = gather[cid]
-                times += log_ns.tolist()
-                data = chunk.data
-                payloads += [data[o : o + n] for o, n in zip(offs.tolist(), lens.tolist(), strict=True)]
+                buf = np.frombuffer(chunk.data, dtype=np.uint8) if buf is None else buf
+                gather[cid].add(buf, offs, lens, log_ns)
             if cid in failed or cid not in wanted:
                 continue
             if not columns[cid].add(k, chunk.data, log_ns, offs, lens):

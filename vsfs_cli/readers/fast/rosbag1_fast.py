@@ -16,7 +16,7 @@ position, offset.
 from __future__ import annotations
 
 import struct
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +27,7 @@ from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.compat_rosbags import IndexingReader, stream
 from vsfs_cli.readers.fast import fastcdr
 from vsfs_cli.readers.fast.mcap_fast import Decoded, role_fields, standard_layout
+from vsfs_cli.readers.joint_states import JointCollector
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.transforms import TfCollector
 
@@ -110,6 +111,7 @@ def read_fast(
     window: LogWindow | None = None,
     tf: TfCollector | None = None,
     raw: dict[str, tuple[list[int], list[bytes]]] | None = None,
+    joints: Mapping[str, JointCollector] | None = None,
 ) -> dict[str, tuple[Decoded, bytes] | None]:
     """Decode `topics` of an opened rosbags rosbag1 Reader. topic -> (Decoded, the first message's
     payload, for its frame_id), or None where the generic decoder must be used. Declined if the
@@ -123,12 +125,15 @@ def read_fast(
     fed in the same walk, each group's other connections first (they tell it their frames); TF is
     read whole, so with it every chunk is read.
     raw: topic -> ([], []) for topics whose payloads are only gathered in the same walk (log times,
-    payloads, in rosbags' message order), e.g. /joint_states."""
+    payloads, in rosbags' message order), e.g. /robot_description.
+    joints: topic -> the collector of a /joint_states topic, fed each group's messages in the same
+    walk (keyed into rosbags' message order where the walk's differs), so no payload is kept."""
     conns, out = _standard_connections(reader, topics)
     tf_conns = {c.id: c for c in reader.connections if tf is not None and c.topic in tf.topics}
     raw_conns = {c.id: c for c in reader.connections if raw and c.topic in raw}
+    joint_conns = {c.id: c for c in reader.connections if joints and c.topic in joints}
     pieces, first, failed = _decode_chunks(reader, conns, window if tf is None else None, tf, tf_conns,
-                                           raw_conns, raw)  # fmt: skip
+                                           raw_conns, raw, joint_conns, joints)  # fmt: skip
     for topic in topics:
         if topic in out:
             continue
@@ -169,21 +174,27 @@ def _decode_chunks(
     tf_conns: dict[int, Any] | None = None,
     raw_conns: dict[int, Any] | None = None,
     raw: dict[str, tuple[list[int], list[bytes]]] | None = None,
+    joint_conns: dict[int, Any] | None = None,
+    joints: Mapping[str, JointCollector] | None = None,
 ) -> tuple[dict[int, list[_Piece]], dict[int, _First], set[int]]:
     """Every wanted connection's messages decoded group by group: per connection its pieces, its first
     message, and the connections some batch of which did not decode (their pieces are dropped)."""
     inside = None
     if window is not None:
         inside = {c.pos for c in reader.chunk_infos if window.overlaps(c.start_time, c.end_time)}
-    tf_conns, raw_conns = tf_conns or {}, raw_conns or {}
+    tf_conns, raw_conns, joint_conns = tf_conns or {}, raw_conns or {}, joint_conns or {}
     positions = sorted(
         pos
         for pos, rows in reader.index_rows.items()
-        if any(c in conns or c in tf_conns or c in raw_conns for c in rows)
+        if any(c in conns or c in tf_conns or c in raw_conns or c in joint_conns for c in rows)
         and (inside is None or pos in inside)
     )
     raw_entries = {cid: _entries(reader, positions, cid) for cid in raw_conns}
     raw_seq = _generic_order(raw_entries, raw_conns, positions)
+    joint_entries = {cid: _entries(reader, positions, cid) for cid in joint_conns}
+    joint_seq = _generic_order(joint_entries, joint_conns, positions)
+    for topic, collector in (joints or {}).items():  # sizes its columns once
+        collector.expect(sum(len(joint_entries[c][2]) for c in joint_conns if joint_conns[c].topic == topic))
     gathered: dict[int, tuple[list[np.ndarray], list[bytes]]] = {cid: ([], []) for cid in raw_conns}
     entries = {cid: _entries(reader, positions, cid) for cid in conns}
     tf_entries = {cid: _entries(reader, positions, cid) for cid in tf_conns}
@@ -222,6 +233,14 @@ def _decode_chunks(
                 start, dlen = _records(buf, base, end, chunk_no[a:b] - lo, offs[a:b])
                 key = tf_seq[cid]
                 tf.add(tf_conns[cid].topic, buf, start, dlen, t[a:b], None if key is None else key[a:b])  # type: ignore[union-attr]
+        for cid, (chunk_no, offs, t) in joint_entries.items():
+            a, b = np.searchsorted(chunk_no, [lo, hi])
+            if a < b:
+                start, dlen = _records(buf, base, end, chunk_no[a:b] - lo, offs[a:b])
+                key = joint_seq[cid]
+                (joints or {})[joint_conns[cid].topic].add(
+                    buf, start, dlen, t[a:b], None if key is None else key[a:b]
+                )
         for cid, (chunk_no, offs, t) in raw_entries.items():
             a, b = np.searchsorted(chunk_no, [lo, hi])
             if a < b:
