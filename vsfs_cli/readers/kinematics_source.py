@@ -24,7 +24,7 @@ from vsfs_cli.model.window import LogWindow
 from vsfs_cli.readers.base import OpenLog
 from vsfs_cli.readers.mapping import plan_mapping
 from vsfs_cli.readers.transforms import configured_frames, frame
-from vsfs_cli.readers.urdf import Urdf, UrdfError, joint_transforms, parse_urdf
+from vsfs_cli.readers.urdf import Urdf, UrdfError, edges_table, joint_edges, parse_urdf
 
 JOINT_ROLES = ("joint_states", "robot_description")
 TF = "tf"
@@ -128,32 +128,17 @@ def attach(
     states = decode()
     frames = configured_frames(channels) | {ch.frame_id for ch in raw.channels.values() if ch.frame_id}
     try:
-        rows = joint_transforms(urdf, states, frames, joints)
+        edges = joint_edges(urdf, states, frames, joints)
     except UrdfError as err:
         raise InputError(f"{path}: {err}") from err
-    merged = rows if raw.transforms is None else _merge(raw.transforms, rows)
+    del states  # the edges hold what they need of it (views of its columns)
+    merged = edges_table(edges, raw.transforms)  # the log's TF and the joints' rows in one table
     note = f"joint_states+urdf ({joints}, URDF from {source}): {why_not}"
     return dataclasses.replace(raw, transforms=merged, joint_states=None, kinematics_source=note)
 
 
 def _tf_topics(mapping: Mapping[str, str]) -> str:
     return ", ".join(t for r, t in mapping.items() if r in ("tf", "tf_static"))
-
-
-def _merge(tf: Transforms, rows: Transforms) -> Transforms:
-    """The log's TF and the joints' rows in one table; an edge TF already has keeps TF's rows."""
-    have = {tf.frames[i] for i in np.unique(tf.child).tolist()}
-    keep = np.array([f not in have for f in rows.frames], dtype=bool)[rows.child]
-    names = dict.fromkeys(tf.frames) | dict.fromkeys(rows.frames)
-    index = {n: i for i, n in enumerate(names)}
-    remap = np.array([index[n] for n in rows.frames], dtype=np.int32)
-    return Transforms(tuple(names), np.concatenate([tf.parent, remap[rows.parent[keep]]]),
-                      np.concatenate([tf.child, remap[rows.child[keep]]]),
-                      np.concatenate([tf.stamp_ns, rows.stamp_ns[keep]]),
-                      np.concatenate([tf.log_ns, rows.log_ns[keep]]),
-                      np.concatenate([tf.translation, rows.translation[keep]]),
-                      np.concatenate([tf.rotation, rows.rotation[keep]]),
-                      np.concatenate([tf.static, rows.static[keep]]))  # fmt: skip
 
 
 def describe(mapping: Mapping[str, str], channels: ChannelParams, read_tf: Callable[[], RawLog]) -> str:

@@ -29,7 +29,7 @@ import numpy as np
 
 from vsfs_cli.model.frames import maybe_foot, needed_edges
 from vsfs_cli.model.rotation import quat_mul, rotate
-from vsfs_cli.model.signals import F64, JointStates, Transforms
+from vsfs_cli.model.signals import F64, I64, JointStates, Transforms
 
 MOVING = ("revolute", "continuous", "prismatic")
 JOINT_TYPES = (*MOVING, "fixed", "floating", "planar")
@@ -163,7 +163,10 @@ def _axis_angle(axis: tuple[float, float, float], angle: F64) -> F64:
     return q
 
 
-def _positions(joint: Joint, states: JointStates, column: dict[str, int], where: str) -> F64:
+def _source(
+    joint: Joint, states: JointStates, column: dict[str, int], where: str
+) -> tuple[F64, float, float]:
+    """The column of `states` that moves `joint` (a view), and its mimic multiplier and offset."""
     source, m, off = joint.mimic if joint.mimic is not None else (joint.name, 1.0, 0.0)
     j = column.get(source)
     if j is None:
@@ -171,91 +174,132 @@ def _positions(joint: Joint, states: JointStates, column: dict[str, int], where:
         raise UrdfError(f"joint {source!r} ({joint.parent} -> {joint.child}) moves a foot or the IMU, but "
                         f"{where} has no such joint (it has: {shown or 'none'}); log it, or give the "
                         f"URDF that matches the log with --urdf")  # fmt: skip
-    q: F64 = states.position[:, j] * m + off
-    return q
+    return states.position[:, j], m, off
 
 
-_Part = tuple[str, str, np.ndarray, np.ndarray, F64, F64, bool]  # parent, child, stamp, log, p, q, static
+FK_BLOCK = 1 << 16  # rows of one edge made at a time: the temporaries stay small on an hour (1.8M rows)
 
 
-def _collapse(parts: list[_Part], keep: set[str]) -> list[_Part]:
+@dataclass(eq=False)
+class JointEdge:
+    """One edge of the joints' TF: a joint, or two edges composed into one (`of`), at its samples
+    (`stamp`, `log`; a static edge has one row). Its values are made on demand, a block of rows at
+    a time, so no joint's transforms are held whole: only the table's rows are (`edges_table`)."""
+
+    parent: str
+    child: str
+    stamp: I64
+    log: I64
+    static: bool
+    joint: Joint | None = None
+    q: tuple[F64, float, float, I64 | None] | None = None  # a moving joint's column, mimic, its rows
+    of: tuple[JointEdge, JointEdge] | None = None
+
+    def values(self, a: int, b: int) -> tuple[F64, F64]:
+        """Translation and rotation of rows a:b, (b - a, 3) and (b - a, 4), or one row of each where
+        they are the same at every row (a static edge, a revolute joint's translation)."""
+        if self.of is not None:
+            first, then = self.of
+            p1, q1 = first.values(0, 1) if first.static else first.values(a, b)
+            p2, q2 = then.values(0, 1) if then.static else then.values(a, b)
+            return p1 + rotate(q1, p2), quat_mul(q1, q2)  # the second edge in the first's frame
+        assert self.joint is not None
+        origin_p, origin_q = np.asarray(self.joint.xyz)[None, :], np.asarray(self.joint.quat)[None, :]
+        if self.q is None:  # fixed
+            return origin_p, origin_q
+        column, m, off, rows = self.q
+        angle: F64 = (column[a:b] if rows is None else column[rows[a:b]]) * m + off
+        if self.joint.type == "prismatic":
+            rot = np.broadcast_to(origin_q, (len(angle), 4))
+            return origin_p + rotate(origin_q, np.outer(angle, self.joint.axis)), rot
+        turn = _axis_angle(self.joint.axis, angle)
+        # most joints have no turn of their own at the origin
+        return origin_p, turn if self.joint.quat == (1.0, 0.0, 0.0, 0.0) else quat_mul(origin_q, turn)
+
+
+def _collapse(edges: list[JointEdge], keep: set[str]) -> list[JointEdge]:
     """Chains of joints through links nobody looks up (thigh, shank: not in `keep`, one joint below
     them) composed into one edge at the joints' common samples: the same poses at every sample, and
     half the edges for align to interpolate and compose on the 1 kHz grid. Between samples the
     composed rotation is interpolated as one (as a robot's TF of a multi-axis joint link is)."""
-    parts = list(parts)
+    edges = list(edges)
     while True:
         below: dict[str, list[int]] = {}
-        for k, part in enumerate(parts):
-            below.setdefault(part[0], []).append(k)
-        for k, (p1, mid, t1, l1, pos1, q1, s1) in enumerate(parts):
-            under = below.get(mid, [])
-            if mid in keep or len(under) != 1:
+        for k, edge in enumerate(edges):
+            below.setdefault(edge.parent, []).append(k)
+        for k, first in enumerate(edges):
+            under = below.get(first.child, [])
+            if first.child in keep or len(under) != 1:
                 continue
-            _, c2, t2, l2, pos2, q2, s2 = parts[under[0]]
-            if not (s1 or s2 or np.array_equal(t1, t2)):
+            then = edges[under[0]]
+            if not (first.static or then.static or np.array_equal(first.stamp, then.stamp)):
                 continue  # samples of their own (a joint some messages leave out): kept apart
-            t, log = (t2, l2) if s1 else (t1, l1)
-            n = len(t)
-            a_p, a_q = np.broadcast_to(pos1, (n, 3)), np.broadcast_to(q1, (n, 4))
-            b_p, b_q = np.broadcast_to(pos2, (n, 3)), np.broadcast_to(q2, (n, 4))
-            merged = (p1, c2, t, log, a_p + rotate(np.array(a_q), np.array(b_p)),
-                      quat_mul(np.array(a_q), np.array(b_q)), s1 and s2)  # fmt: skip
-            parts = [x for j, x in enumerate(parts) if j not in (k, under[0])] + [merged]
+            at = then if first.static else first
+            merged = JointEdge(first.parent, then.child, at.stamp, at.log, first.static and then.static,
+                               of=(first, then))  # fmt: skip
+            edges = [x for j, x in enumerate(edges) if j not in (k, under[0])] + [merged]
             break
         else:
-            return parts
+            return edges
 
 
-def joint_transforms(urdf: Urdf, states: JointStates, frames: Iterable[str], where: str) -> Transforms:
-    """TF rows of the joints on the needed chains (see `needed_joints`): the moving ones at every
-    message that gives their position, the fixed ones as static rows; a floating or planar joint (a
-    world link above the base) is left out. UrdfError when a moving joint on those chains is not in
-    `states` (`where`: the topic, for the message)."""
+def joint_edges(urdf: Urdf, states: JointStates, frames: Iterable[str], where: str) -> list[JointEdge]:
+    """The edges of the joints on the needed chains (see `needed_joints`), composed along the chains
+    (`_collapse`): the moving ones at every message that gives their position, the fixed ones as
+    static rows; a floating or planar joint (a world link above the base) is left out. UrdfError when
+    a moving joint on those chains is not in `states` (`where`: the topic, for the message)."""
     joints = needed_joints(urdf, frames)
     column = {name: j for j, name in enumerate(states.names)}
-    parts: list[_Part] = []
+    edges: list[JointEdge] = []
     for joint in joints:
         if joint.type in ("floating", "planar"):
             continue  # world -> base: the robot's estimate (TF's odom -> base_link if logged), not a joint
-        origin_q = np.asarray(joint.quat)
-        origin_p = np.asarray(joint.xyz)
         if joint.type == "fixed":
             t0 = states.stamp_ns[:1] if len(states) else np.zeros(1, np.int64)
-            parts.append((joint.parent, joint.child, t0, states.log_ns[:1], origin_p[None, :],
-                          origin_q[None, :], True))  # fmt: skip
+            edges.append(JointEdge(joint.parent, joint.child, t0, states.log_ns[:1], True, joint))
             continue
-        q = _positions(joint, states, column, where)
-        ok = np.isfinite(q)
-        q = q[ok]
-        n = len(q)
-        oq = np.broadcast_to(origin_q, (n, 4))
-        if joint.type == "prismatic":
-            rot = np.array(oq)
-            trans = origin_p + rotate(rot, np.outer(q, joint.axis))
-        else:
-            turn = _axis_angle(joint.axis, q)
-            # most joints have no turn of their own at the origin
-            rot = turn if joint.quat == (1.0, 0.0, 0.0, 0.0) else quat_mul(np.array(oq), turn)
-            trans = np.broadcast_to(origin_p, (n, 3))
-        parts.append((joint.parent, joint.child, states.stamp_ns[ok], states.log_ns[ok], trans, rot, False))
-    parts = _collapse(parts, {*frames, *(j.child for j in joints if maybe_foot(j.child))})
-    names: dict[str, int] = {}
-    for p, c, *_ in parts:
-        names.setdefault(p, len(names))
-        names.setdefault(c, len(names))
-    counts = [len(part[2]) for part in parts]
-    return Transforms(
-        tuple(names),
-        np.concatenate([np.full(k, names[p[0]], np.int32) for p, k in zip(parts, counts, strict=True)]
-                       or [np.empty(0, np.int32)]),
-        np.concatenate([np.full(k, names[p[1]], np.int32) for p, k in zip(parts, counts, strict=True)]
-                       or [np.empty(0, np.int32)]),
-        np.concatenate([p[2] for p in parts] or [np.empty(0, np.int64)]).astype(np.int64),
-        np.concatenate([p[3] for p in parts] or [np.empty(0, np.int64)]).astype(np.int64),
-        np.concatenate([np.broadcast_to(p[4], (k, 3)) for p, k in zip(parts, counts, strict=True)]
-                       or [np.empty((0, 3))]),
-        np.concatenate([np.broadcast_to(p[5], (k, 4)) for p, k in zip(parts, counts, strict=True)]
-                       or [np.empty((0, 4))]),
-        np.concatenate([np.full(k, p[6]) for p, k in zip(parts, counts, strict=True)] or [np.empty(0, bool)]),
-    )  # fmt: skip
+        source, m, off = _source(joint, states, column, where)
+        ok = np.isfinite(source * m + off)
+        if ok.all():  # the common case: the joint in every message, its samples the messages'
+            edges.append(JointEdge(joint.parent, joint.child, states.stamp_ns, states.log_ns, False, joint,
+                                   (source, m, off, None)))  # fmt: skip
+            continue
+        rows = np.flatnonzero(ok)
+        edges.append(JointEdge(joint.parent, joint.child, states.stamp_ns[rows], states.log_ns[rows], False,
+                               joint, (source, m, off, rows)))  # fmt: skip
+    return _collapse(edges, {*frames, *(j.child for j in joints if maybe_foot(j.child))})
+
+
+def edges_table(edges: list[JointEdge], tf: Transforms | None = None) -> Transforms:
+    """The edges' rows as a TF table, after `tf`'s rows if given (an edge whose child `tf` already
+    has keeps `tf`'s rows). Built in one allocation, each edge's rows made block by block."""
+    names = dict.fromkeys(n for e in edges for n in (e.parent, e.child))
+    if tf is not None:
+        have = {tf.frames[i] for i in np.unique(tf.child).tolist()}
+        edges = [e for e in edges if e.child not in have]
+        names = dict.fromkeys(tf.frames) | names
+    index = {n: i for i, n in enumerate(names)}
+    first = len(tf) if tf is not None else 0
+    total = first + sum(len(e.stamp) for e in edges)
+    parent, child = np.empty(total, np.int32), np.empty(total, np.int32)
+    stamp, log = np.empty(total, np.int64), np.empty(total, np.int64)
+    trans, rot, static = np.empty((total, 3)), np.empty((total, 4)), np.empty(total, bool)
+    if tf is not None:  # its frames come first, in its order: its ids stand
+        for out, col in ((parent, tf.parent), (child, tf.child), (stamp, tf.stamp_ns), (log, tf.log_ns),
+                         (trans, tf.translation), (rot, tf.rotation), (static, tf.static)):  # fmt: skip
+            out[:first] = col
+    at = first
+    for e in edges:
+        k = len(e.stamp)
+        parent[at : at + k], child[at : at + k] = index[e.parent], index[e.child]
+        stamp[at : at + k], log[at : at + k], static[at : at + k] = e.stamp, e.log, e.static
+        for a in range(0, k, FK_BLOCK):
+            b = min(k, a + FK_BLOCK)
+            trans[at + a : at + b], rot[at + a : at + b] = e.values(a, b)
+        at += k
+    return Transforms(tuple(names), parent, child, stamp, log, trans, rot, static)
+
+
+def joint_transforms(urdf: Urdf, states: JointStates, frames: Iterable[str], where: str) -> Transforms:
+    """TF rows of the joints on the needed chains: `joint_edges` as a table (`edges_table`)."""
+    return edges_table(joint_edges(urdf, states, frames, where))
