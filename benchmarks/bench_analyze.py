@@ -13,7 +13,9 @@
     with `--detector paper` and `--detector fused`, interleaved; the ratio fused / paper.
 (e) the robot-layout logs (benchmarks/robot_logs.py: /tf at 500 Hz with 11 or 30 transforms a message,
     a turned and offset IMU, F/T frames on /tf_static): the 5-minute MCAP (11 and 30), its ROS 1 bag and
-    ROS 2 sqlite3 bag (11), fused and paper on the MCAP (11); with --hour the 1-hour MCAP.
+    ROS 2 sqlite3 bag (11), fused and paper on the MCAP (11); with --hour the 1-hour MCAP. Beside them
+    the same walk as /joint_states + /robot_description without the joints' TF (issue 23): its
+    5-minute MCAP (fused and paper), ROS 1 bag and ROS 2 sqlite3 bag, with --hour its 1-hour MCAP.
 Times are the best of --repeat runs with a warm page cache; peak RSS from /usr/bin/time -v.
 Logs are generated with the project's simulator and cached in --work.
 """
@@ -130,8 +132,13 @@ def bench_robot(work: Path, repeat: int, hour: bool) -> dict[str, object]:
         if n == 11:
             cases += [("bag_tf11", bag1, floors.floor_rosbag1, ("fused",)),
                       ("ros2_tf11", bag2, floors.floor_rosbag2_sqlite, ("fused",))]  # fmt: skip
+    mcap, bag1, bag2 = robot_logs(work, 11, "joints")  # kinematics from /joint_states + the URDF
+    cases += [("mcap_joints", mcap, floors.floor_mcap, ("fused", "paper")),
+              ("bag_joints", bag1, floors.floor_rosbag1, ("fused",)),
+              ("ros2_joints", bag2, floors.floor_rosbag2_sqlite, ("fused",))]  # fmt: skip
     if hour:
         cases.append(("mcap_tf11_hour", robot_hour(work), floors.floor_mcap, ("fused",)))
+        cases.append(("mcap_joints_hour", robot_hour(work, "joints"), floors.floor_mcap, ("fused",)))
     for name, log, floor, detectors in cases:
         runs = 1 if name.endswith("hour") else repeat
         floor(log)  # warm the page cache
