@@ -2,11 +2,15 @@
 
 A robot's driver publishes one layout again and again: the same joint names in the same order, so
 the same byte length and the same string bytes, with every stamp and position at a fixed offset
-(the idea of readers/fast/tfcdr.py). `decode` groups the payloads by byte length, parses the first
-of each group for its layout, checks every other payload of the group carries the same structural
-bytes (counts, string lengths, names) and reads the stamps and positions with one strided view.
-Payloads that fit no layout (another encapsulation, a cut message, a layout of its own) go through
-rosbags' generic decoder, so the result never depends on which path ran (tests compare both).
+(the idea of readers/fast/tfcdr.py). A batch's payloads are grouped by byte length; a group's
+payloads that carry the structural bytes (counts, string lengths, names) of a layout already known
+are read with one strided view, and the first of the rest is parsed for a new layout. Payloads that
+fit no layout (another encapsulation, a cut message, a layout of its own) go through rosbags'
+generic decoder, so the result never depends on which path ran (tests compare both).
+
+`JointCollector` takes a topic batch by batch, as the MCAP and ROS 1 readers walk their chunks, and
+keeps only stamps and positions (an hour at 500 Hz is 1.8M payloads, ~1 GB); `decode` is the same
+over payloads already fetched (the ROS 2 and generic paths), a few MB of them joined at a time.
 
 Wire format: ROS 2 CDR (4-byte encapsulation header, little-endian 0x00 0x01 or big-endian 0x00
 0x00, primitives aligned to their size after it, strings with their NUL) or ROS 1 (packed, a Header
