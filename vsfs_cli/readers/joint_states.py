@@ -47,6 +47,21 @@ class Layout:
     mask: NDArray[np.bool_]
     dtype: np.dtype[np.void]
     ref: bytes  # the payload it was parsed from
+    # the 8-byte words that hold the structural bytes: their offsets, the mask's and ref's bytes in them
+    words: tuple[I64, NDArray[np.uint64], NDArray[np.uint64]] | None = None
+
+
+def _words(mask: NDArray[np.bool_], ref: bytes) -> tuple[I64, NDArray[np.uint64], NDArray[np.uint64]] | None:
+    """`Layout.words`: every structural byte in some word (a word starts at most 8 bytes before
+    the end, so words may overlap); None for a payload under 8 bytes."""
+    size = len(ref)
+    if size < 8:
+        return None
+    starts = np.unique(np.minimum(np.flatnonzero(mask) // 8 * 8, size - 8)).astype(np.int64)
+    at = starts[:, None] + np.arange(8)
+    m = np.where(mask[at], np.uint8(0xFF), np.uint8(0)).view("<u8").ravel()
+    r = np.frombuffer(ref, np.uint8)[at].view("<u8").ravel() & m
+    return starts, m, r
 
 
 def parse(payload: bytes, encoding: Encoding) -> Layout | None:
@@ -82,7 +97,7 @@ def parse(payload: bytes, encoding: Encoding) -> Layout | None:
         return None
     dtype = np.dtype({"names": list(fields), "formats": [f for f, _ in fields.values()],
                       "offsets": [o for _, o in fields.values()], "itemsize": len(data)})  # fmt: skip
-    return Layout(len(data), names, counts[0], cur.mask, dtype, data)
+    return Layout(len(data), names, counts[0], cur.mask, dtype, data, _words(cur.mask, data))
 
 
 def _split(
@@ -123,16 +138,16 @@ def _split(
 
 
 def _same_structure(buf: NDArray[np.uint8], at: I64, layout: Layout) -> NDArray[np.bool_]:
-    """Which payloads starting at `at` carry the structural bytes of `layout`: each run of structural
-    bytes compared as one opaque record, in place (no copy of the payloads; the names are one such
-    run, a few hundred bytes a message)."""
-    payload = layout.ref
-    edges = np.diff(np.concatenate([[0], layout.mask.astype(np.int8), [0]]))
-    same = np.ones(len(at), dtype=bool)
-    for a, b in zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True):
-        record = np.dtype((np.void, b - a))
-        starts = np.ndarray((len(buf) - (b - a) + 1,), dtype=record, buffer=buf, strides=(1,))
-        same &= starts[at + a] == np.void(payload[a:b])
+    """Which payloads starting at `at` carry the structural bytes of `layout`: the words that hold
+    them gathered straight from `buf` (no copy of the payloads: ~30 words of a 530-byte message),
+    masked and compared with the layout's own."""
+    if layout.words is None:
+        return np.array([bytes(buf[a : a + layout.size]) == layout.ref for a in at.tolist()], dtype=bool)
+    starts, mask, ref = layout.words
+    view = np.ndarray((len(buf) - 7,), dtype="<u8", buffer=buf, strides=(1,))  # a word at every byte
+    words = view[at[:, None] + starts[None, :]]
+    words &= mask
+    same: NDArray[np.bool_] = (words == ref).all(axis=1)
     return same
 
 
