@@ -173,16 +173,21 @@ def test_a_joint_missing_from_the_log_is_one_error_line(joint_logs: dict[str, Pa
     assert "/joint_states has no such joint" in lines[0]
 
 
-@pytest.mark.parametrize("fmt", ["joints", "joints_bag"])
+@pytest.mark.parametrize("fmt", ["joints", "joints_bag", "joints_ros2"])
 def test_the_walk_gathers_the_joints_the_generic_reader_reads(joint_logs: dict[str, Path], fmt: str) -> None:
-    """MCAP and ROS 1: /joint_states gathered in the fast chunk walk is what the generic reader reads."""
+    """MCAP, ROS 1 and ROS 2 sqlite3: /joint_states decoded batch by batch in the fast chunk walk (the
+    sqlite3 rows' batches) is what the generic reader reads."""
     from vsfs_cli.readers.mcap_reader import McapLog
     from vsfs_cli.readers.rosbag1_reader import Rosbag1Log
+    from vsfs_cli.readers.rosbag2_reader import open_rosbag2
 
-    opener = McapLog if fmt == "joints" else Rosbag1Log
     got = []
     for fast in (True, False):
-        log = opener(joint_logs[fmt], ChannelParams(), fast=fast)
+        if fmt == "joints_ros2":
+            log = open_rosbag2(joint_logs[fmt], ChannelParams())
+            log.fast = fast
+        else:
+            log = (McapLog if fmt == "joints" else Rosbag1Log)(joint_logs[fmt], ChannelParams(), fast=fast)
         try:
             decode = log.read({"joint_states": "/joint_states"}).joint_states
         finally:

@@ -38,6 +38,7 @@ from vsfs_cli.readers.channels import TF_ROLES, RawTopic, TfRepass, build_rawlog
 from vsfs_cli.readers.compat_rosbags import QuickReader
 from vsfs_cli.readers.fast.mcap_fast import Decoded
 from vsfs_cli.readers.fast.rosbag2_sqlite import DB_ERRORS, db3_stats, declared_size, read_fast, salvage_rows
+from vsfs_cli.readers.joint_states import JointCollector
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.salvage import Tally
 from vsfs_cli.readers.transforms import TfCollector, configured_frames, is_tf, standard_tf
@@ -111,10 +112,13 @@ class _Base:
         return []
 
     def _fetch_sql(
-        self, topics: set[str], windows: Mapping[str, LogWindow | None]
-    ) -> tuple[dict[str, list[bytes]], dict[str, list[int]]]:
+        self, topics: set[str], windows: Mapping[str, LogWindow | None],
+        joints: Mapping[str, JointCollector] | None = None,
+    ) -> tuple[dict[str, list[bytes]], dict[str, list[int]]]:  # fmt: skip
         """One query per topic and file, straight from sqlite (no per-message Python beyond the row);
-        a topic with a window fetches only its rows (WHERE on the indexed timestamp)."""
+        a topic with a window fetches only its rows (WHERE on the indexed timestamp). A topic of
+        `joints` goes to its collector a batch of rows at a time, keyed by time (read() sorts the
+        others by time, stably), so its payloads are not kept."""
         payloads: dict[str, list[bytes]] = defaultdict(list)
         times: dict[str, list[int]] = defaultdict(list)
         for path in self._sqlite_files():
@@ -134,7 +138,12 @@ class _Base:
                         q += " AND timestamp BETWEEN ? AND ?"
                         args += (window.start_ns, window.end_ns)
                     order = " ORDER BY timestamp, id" if window is not None else " ORDER BY id"
-                    rows = db.execute(q + order, args).fetchall()
+                    cursor = db.execute(q + order, args)
+                    if joints and topic in joints:
+                        while rows := cursor.fetchmany(JOINT_BATCH):
+                            _to_collector(joints[topic], rows)
+                        continue
+                    rows = cursor.fetchall()
                     metering.count(sum(len(r[1]) for r in rows))  # the payloads stand for sqlite's pages
                     times[topic] += [r[0] for r in rows]
                     payloads[topic] += [r[1] for r in rows]
@@ -155,14 +164,17 @@ class _Base:
         rest = wanted - set(decoded) - (untimed if tf is not None else set())
         payloads: dict[str, list[bytes]] = defaultdict(list)
         times: dict[str, list[int]] = defaultdict(list)
+        conns = self._conns()
 
         def keep(topic: str, t: int, data: bytes) -> None:
             payloads[topic].append(data)
             times[topic].append(t)
 
+        joints = {t: JointCollector(t, conns[t].serialization) for r, t in mapping.items()
+                  if r == "joint_states" and files and t in rest}  # fmt: skip
         if files:
             try:
-                payloads, times = self._fetch_sql(rest, {t: window for t in rest - untimed})
+                payloads, times = self._fetch_sql(rest, {t: window for t in rest - untimed}, joints)
             except sqlite3.Error as err:
                 raise InputError(
                     f"{self.path}: cannot read the bag's messages ({err}); the bag is damaged"
@@ -170,8 +182,11 @@ class _Base:
         else:
             self._collect(rest - untimed, keep, window)
             self._collect(rest & untimed, keep)
-        conns = self._conns()
         raws = {}
+        for topic, collector in joints.items():  # the first payload, for the type
+            payloads[topic], times[topic] = (
+                ([collector.first], [0]) if collector.first is not None else ([], [])
+            )
         for topic in wanted:
             c = conns[topic]
             if tf is not None and topic in untimed:
@@ -199,7 +214,7 @@ class _Base:
             )
         got_all = {t: d[0] for t, d in decoded.items()}
         return build_rawlog(str(self.path), mapping, raws, self.channels, decoded=got_all, fast=self.fast,
-                            tf=tf)  # fmt: skip
+                            tf=tf, joints=joints)  # fmt: skip
 
     def _tf_collector(self, mapping: Mapping[str, str]) -> TfCollector | None:
         """A collector for the TF topics if they are CDR with the standard TFMessage definition;
@@ -246,6 +261,20 @@ class _Base:
                 f"{self.path}: cannot read the bag's messages ({err}); the bag is damaged"
             ) from err
         return {t: d for t, d in got.items() if d is not None}
+
+
+JOINT_BATCH = 8192  # /joint_states rows fetched and decoded at a time
+
+
+def _to_collector(collector: JointCollector, rows: list[tuple[int, bytes]]) -> None:
+    """One batch of (timestamp, payload) rows into `collector`, keyed by time."""
+    lens = np.fromiter((len(r[1]) for r in rows), dtype=np.int64, count=len(rows))
+    metering.count(int(lens.sum()))  # the payloads stand for sqlite's pages
+    offs = np.zeros(len(rows), dtype=np.int64)
+    np.cumsum(lens[:-1], out=offs[1:])
+    t_ns = np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
+    buf = np.frombuffer(b"".join(r[1] for r in rows), dtype=np.uint8)
+    collector.add(buf, offs, lens, t_ns, seq=t_ns)
 
 
 class Rosbag2Log(_Base):
