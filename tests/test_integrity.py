@@ -333,17 +333,32 @@ def test_no_progress_bar_when_stderr_is_not_a_terminal(walk: Path, tmp_path: Pat
 
 
 def test_batch_removes_what_a_killed_run_left_staged(tmp_path: Path) -> None:
-    """`kill -9` mid-write leaves the hidden staging folder; the next batch into that --out removes it."""
-    from vsfs_cli.batch.tasks import clean_stale
+    """`kill -9` mid-write leaves the hidden staging folder; the next batch into that --out removes it,
+    and not the folder of a run still writing there (another batch, an analyze: this process here)."""
+    import os
+    import subprocess
+    import sys
 
-    staged = tmp_path / "o" / "a" / ".walk.0123abcd.tmp"
+    from vsfs_cli.batch.tasks import clean_stale
+    from vsfs_cli.writers import atomic
+
+    child = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    dead_pid = int(child.stdout)  # a process that runs no more
+    staged = tmp_path / "o" / "a" / f".walk.{atomic._host()}.{dead_pid}.0123abcd.tmp"
     staged.mkdir(parents=True)
     (staged / "walk.slip.csv").write_text("half\n")
     (staged / ".walk.rrd.89abcdef.tmp").write_text("half\n")
     kept = tmp_path / "o" / "a" / "walk.slip.csv"
     kept.write_text("a result\n")
-    assert clean_stale(tmp_path / "o") >= 1
-    assert sorted((tmp_path / "o").rglob("*")) == [tmp_path / "o" / "a", kept]
+    live = tmp_path / "o" / "b" / f".walk.{atomic._host()}.{os.getpid()}.0123abcd.tmp"
+    live.mkdir(parents=True)
+    (live / ".walk.rrd.89abcdef.tmp").write_text("being written\n")
+    assert clean_stale(tmp_path / "o") == 1
+    assert sorted((tmp_path / "o").rglob("*")) == sorted(
+        [tmp_path / "o" / "a", kept, live.parent, live, live / ".walk.rrd.89abcdef.tmp"]
+    )
 
 
 def test_view_leaves_a_recording_of_no_recorded_run_alone(walk: Path, tmp_path: Path) -> None:

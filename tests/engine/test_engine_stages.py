@@ -4,6 +4,7 @@ run record that batch reads for freshness, one robot object in a Result."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -102,3 +103,23 @@ def test_an_mcap_of_another_library_is_a_log_and_ours_is_not(walk: Path, tmp_pat
         w.finish()
     assert mcap_library(theirs.read_bytes()[:4096]) == "rosbag2"
     assert looks_like_log(theirs)
+
+
+def test_a_run_removes_a_killed_runs_staging_folder_keeps_a_live_ones(walk: Path, tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    from vsfs_cli.writers import atomic
+
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()  # its pid: a process that ran no more
+    out = tmp_path / "out"
+    out.mkdir()
+    killed = out / f".walk.{atomic._host()}.{child.pid}.0123abcd.tmp"
+    killed.mkdir()
+    (killed / "walk.events.csv").write_text("partial")
+    live = out / f".other.{atomic._host()}.{os.getpid()}.89abcdef.tmp"
+    live.mkdir()
+    vsfs_cli.analyze(walk, **ROBOT).write(out, "csv")
+    assert not killed.exists()
+    assert live.exists()

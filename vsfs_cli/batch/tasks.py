@@ -16,7 +16,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import shutil
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -29,6 +28,7 @@ from vsfs_cli.config.options import Options
 from vsfs_cli.engine.record import up_to_date
 from vsfs_cli.errors import ConfigError, VsfsError
 from vsfs_cli.writers import output_stem
+from vsfs_cli.writers.atomic import remove_dead_staging
 from vsfs_cli.writers.recognize import OwnOutputs
 from vsfs_cli.writers.stamp import write_text_atomic
 
@@ -118,20 +118,17 @@ def _outcome(log: str, facts: dict[str, Any], skipped: bool = False) -> TaskOutc
 
 
 def clean_stale(out: Path) -> int:
-    """Remove the temporary files and folders (`.NAME.XXXX.tmp`) of atomic writes and staged runs
-    (engine.write_outputs) that a kill interrupted."""
+    """Remove, in `out` and the folders below it, the staging folders and temporary files
+    (`.NAME....tmp`) that runs killed outright left (writers.atomic.remove_dead_staging: only those of
+    runs certainly dead; another batch or analyze may be writing into `out` meanwhile)."""
     if not out.is_dir():
         return 0
-    found = sorted(out.rglob(".*.tmp"))  # a folder sorts before what is in it
-    removed = 0
-    for path in found:
-        if path.is_dir() and not path.is_symlink():
-            shutil.rmtree(path, ignore_errors=True)
-            removed += 1
-        elif path.is_file():
-            path.unlink(missing_ok=True)
-            removed += 1
-    return removed
+    found = out.rglob(".*.tmp")
+    # the folders that hold temporaries, not those inside a staging folder (it goes as a whole)
+    folders = {
+        p.parent for p in found if not any(part.endswith(".tmp") for part in p.parent.relative_to(out).parts)
+    }
+    return sum(len(remove_dead_staging(folder)) for folder in sorted(folders))
 
 
 def own_outputs() -> OwnOutputs:

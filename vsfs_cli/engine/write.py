@@ -19,7 +19,7 @@ from vsfs_cli.engine.outputs import Plan, unwritable
 from vsfs_cli.errors import ConfigError
 from vsfs_cli.model.params import RobotParams
 from vsfs_cli.writers import FORMATS, OutputJob, writer_module
-from vsfs_cli.writers.atomic import interrupts_deferred, staging_dir
+from vsfs_cli.writers.atomic import interrupts_deferred, remove_dead_staging, staging_dir
 from vsfs_cli.writers.base import timeline_name
 from vsfs_cli.writers.csv_writer import OUTPUTS as CSV_OUTPUTS
 from vsfs_cli.writers.csv_writer import write_events_csv
@@ -44,7 +44,8 @@ def write_outputs(c: Computed, plan: Plan, *, on_phase: OnPhase | None = None) -
     """Write the plan's files into its folder, then the run record. The files are written into a
     hidden folder there first and renamed into place at the end, with Ctrl-C held back meanwhile: a
     run that fails or is interrupted changes nothing in out_dir (and leaves no out_dir it made), one
-    that ends has all its files there."""
+    that ends has all its files there. A run killed outright leaves its hidden folder: the next run
+    into out_dir removes it once that run is certainly dead (writers.atomic.remove_dead_staging)."""
     out_dir, stem, names = plan.out_dir, plan.stem, plan.formats
     if plan.include_input and "mcap" in names and c.raw is None and not _is_mcap(c):
         raise ConfigError("--mcap-include-input needs the input's channels: analyse with include_input=True")
@@ -52,6 +53,7 @@ def write_outputs(c: Computed, plan: Plan, *, on_phase: OnPhase | None = None) -
     made: list[Path] = []
     try:
         made = _make_dirs(out_dir)
+        remove_dead_staging(out_dir)  # what runs killed outright (SIGKILL, power loss) left there
         with staging_dir(out_dir, stem) as tmp:
             job = output_job(c, tmp, compression=plan.compression, include_input=plan.include_input)
             staged: list[Path] = []

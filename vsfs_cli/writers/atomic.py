@@ -7,10 +7,13 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import secrets
 import shutil
 import signal
+import socket
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -100,13 +103,27 @@ def _synced_meanwhile(fd: int) -> Iterator[None]:
         thread.join()
 
 
+STALE_AFTER_S = 24 * 3600  # a staging folder untouched this long is a dead run's, whatever its host
+
+
+def _host() -> str:
+    """This host's name, with the pid namespace where the OS has one (containers sharing a host name
+    number their processes apart, so a pid is only looked up in its own), in letters, digits and
+    dashes only: no dot, so that a staging folder's name splits unambiguously from the right."""
+    name = socket.gethostname() or "host"
+    with contextlib.suppress(OSError):
+        name += "-" + os.readlink("/proc/self/ns/pid").strip("pid:[]")
+    return re.sub(r"[^A-Za-z0-9-]", "_", name)[:64]
+
+
 @contextlib.contextmanager
 def staging_dir(target_dir: Path, name: str) -> Iterator[Path]:
-    """A fresh hidden folder `.NAME.XXXXXXXX.tmp` in `target_dir` (which must exist), removed with what
-    is left in it when the block ends, however it ends. Files written there and renamed into
-    `target_dir` at the end appear together (same file system: a rename each), or not at all."""
+    """A fresh hidden folder `.NAME.HOST.PID.XXXXXXXX.tmp` in `target_dir` (which must exist), removed
+    with what is left in it when the block ends, however it ends. Files written there and renamed into
+    `target_dir` at the end appear together (same file system: a rename each), or not at all. The host
+    and pid let `remove_dead_staging` tell a killed run's folder from a live one's."""
     while True:
-        tmp = Path(target_dir) / f".{name}.{secrets.token_hex(4)}.tmp"
+        tmp = Path(target_dir) / f".{name}.{_host()}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
         try:
             tmp.mkdir()
         except FileExistsError:  # pragma: no cover - 32 random bits collided
@@ -116,6 +133,64 @@ def staging_dir(target_dir: Path, name: str) -> Iterator[Path]:
         yield tmp
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+# .NAME.HOST.PID.XXXXXXXX.tmp (staging_dir), or .NAME.XXXXXXXX.tmp (the folders of earlier versions)
+_STAGING = re.compile(r"\.(?P<name>.+?)(?:\.(?P<host>[A-Za-z0-9_-]+)\.(?P<pid>[0-9]+))?\.[0-9a-f]{8}\.tmp")
+
+
+def remove_dead_staging(target_dir: Path, *, now: float | None = None) -> list[Path]:
+    """Remove the staging folders and temporary files in `target_dir` that a run killed outright
+    (SIGKILL, power loss) left behind, and only those: runs on other hosts, processes and threads may
+    write there at once. A staging folder is dead if it is this host's and its pid runs no more; any
+    temporary (a staging folder of any host or of an earlier version, an `atomic_path` file) is dead
+    once neither it nor a file in it has changed for STALE_AFTER_S. Never raises: what cannot be read
+    or removed stays. -> the paths removed."""
+    now = time.time() if now is None else now
+    removed = []
+    try:
+        entries = [e for e in os.scandir(target_dir) if e.name.startswith(".") and e.name.endswith(".tmp")]
+    except OSError:
+        return []
+    host = _host()
+    for entry in entries:
+        match = _STAGING.fullmatch(entry.name)
+        try:
+            if match is None or entry.is_symlink():
+                continue
+            folder = entry.is_dir()
+            ours = folder and match["host"] == host and match["pid"] is not None
+            if (ours and not _runs(int(match["pid"]))) or now - _last_change(entry) > STALE_AFTER_S:
+                shutil.rmtree(entry.path) if folder else os.unlink(entry.path)
+                removed.append(Path(entry.path))
+        except OSError:
+            continue  # gone meanwhile (another run removed it), or not ours to remove
+    return removed
+
+
+def _runs(pid: int) -> bool:
+    """Whether a process of this pid exists (True where that cannot be told: kept is safe)."""
+    if os.name != "posix":  # pragma: no cover - os.kill would end the process there
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process (EPERM): it runs
+        return True
+    return True
+
+
+def _last_change(entry: os.DirEntry[str]) -> float:
+    """The latest modification time of a temporary file, or of a folder and the files in it (a live
+    writer keeps its file's fresh even when no file is added for a long time)."""
+    times = [entry.stat(follow_symlinks=False).st_mtime]
+    if entry.is_dir(follow_symlinks=False):
+        with os.scandir(entry.path) as inside:
+            for e in inside:
+                with contextlib.suppress(OSError):
+                    times.append(e.stat(follow_symlinks=False).st_mtime)
+    return max(times)
 
 
 @contextlib.contextmanager
