@@ -89,14 +89,17 @@ def footsteps(ref: Reference) -> list[tuple[str, F64]]:
 
 
 def _patches(scn: Scenario, ref: Reference) -> tuple[Patch, ...]:
-    holds = footsteps(ref)
+    """The scenario's low-mu patches placed on the ground, each turned to the walk's heading: a patch
+    with a `stance` is centred on that planned foothold of `footsteps(ref)` (0 = where the left foot
+    stands at the start, -1 = the right one, k >= 1 = the k-th step's landing), one without at its
+    world (x, y). A stance the plan does not reach (spec.Scenario refuses it first) is a ValueError."""
+    holds = footsteps(ref)  # [left start, right start, landing 1, landing 2, ...]
     out = []
     for p in scn.patches:
         if p.stance is not None:
-            k = p.stance + 1  # stance 0/-1 are the starting feet: holds[1]/holds[0]
-            index = {0: 0, -1: 1}.get(p.stance, k)
+            index = {0: 0, -1: 1}.get(p.stance, p.stance + 1)  # landing k is holds[k + 1]
             if not 0 <= index < len(holds):
-                raise ValueError(f"no stance {p.stance} (1..{len(holds) - 2})")
+                raise ValueError(f"no stance {p.stance} (-1, 0 or 1..{len(holds) - 2})")
             x, y = holds[index][1]
         else:
             x, y = float(p.x), float(p.y)  # type: ignore[arg-type]
