@@ -13,7 +13,7 @@ import json
 import os
 import secrets
 import shutil
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +55,18 @@ def _atomic_dir(path: Path) -> Iterator[Path]:
         shutil.rmtree(parent, ignore_errors=True)
 
 
+def _fill(writer: Any, sim: Simulation, store: Any, serialize: Callable[[Any, str], Any]) -> None:
+    """Open a rosbags Writer (ROS 1 or 2: the same calls), add a connection per channel, write every
+    message serialized by `serialize` (ROS 1 or CDR), close it."""
+    writer.open()
+    conns = {
+        ch.topic: writer.add_connection(ch.topic, ch.msgtype, typestore=store) for ch in sim.channels.values()
+    }
+    for topic, msgtype, log_ns, msg in ros_messages(sim, store):
+        writer.write(conns[topic], log_ns, bytes(serialize(msg, msgtype)))
+    writer.close()
+
+
 # --- ROS 1 bags -----------------------------------------------------------------------------------
 
 
@@ -66,13 +78,7 @@ def _rosbag1(sim: Simulation, path: Path, compression: str | None) -> None:
         writer = Writer(tmp)
         if compression:
             writer.set_compression(getattr(Writer.CompressionFormat, compression))
-        writer.open()
-        conns = {}
-        for ch in sim.channels.values():
-            conns[ch.topic] = writer.add_connection(ch.topic, ch.msgtype, typestore=store)
-        for topic, msgtype, log_ns, msg in ros_messages(sim, store):
-            writer.write(conns[topic], log_ns, bytes(store.serialize_ros1(msg, msgtype)))
-        writer.close()
+        _fill(writer, sim, store, store.serialize_ros1)
 
 
 def write_rosbag1(sim: Simulation, path: Path) -> None:
@@ -101,13 +107,7 @@ def _rosbag2(sim: Simulation, path: Path, storage: str, compress: bool) -> None:
         writer = Writer(tmp, version=9, storage_plugin=getattr(StoragePlugin, storage))
         if compress:
             writer.set_compression(CompressionMode.FILE, CompressionFormat.ZSTD)
-        writer.open()
-        conns = {}
-        for ch in sim.channels.values():
-            conns[ch.topic] = writer.add_connection(ch.topic, ch.msgtype, typestore=store)
-        for topic, msgtype, log_ns, msg in ros_messages(sim, store):
-            writer.write(conns[topic], log_ns, bytes(store.serialize_cdr(msg, msgtype)))
-        writer.close()
+        _fill(writer, sim, store, store.serialize_cdr)
 
 
 def write_rosbag2_sqlite3(sim: Simulation, path: Path) -> None:
