@@ -271,15 +271,22 @@ def threshold_messages(analysis: Analysis, threshold: float, offset: int = 0) ->
     return [(t, data) for t in times]
 
 
-def event_messages(analysis: Analysis, store: Any, offset: int = 0) -> list[tuple[int, bytes]]:
-    """(log time, CDR) per slip event, stamped at its start, serialized by rosbags (few messages)."""
+def _ros_time(store: Any) -> Callable[[int], Any]:
+    """ns since the epoch -> the store's builtin_interfaces/msg/Time (the events' and steps' stamps)."""
     Time = store.types["builtin_interfaces/msg/Time"]
-    Header = store.types["std_msgs/msg/Header"]
-    Event = store.types[EVENT_TYPE]
 
     def t(ns: int) -> Any:
         sec, nsec = divmod(ns, 1_000_000_000)
         return Time(sec=sec, nanosec=nsec)
+
+    return t
+
+
+def event_messages(analysis: Analysis, store: Any, offset: int = 0) -> list[tuple[int, bytes]]:
+    """(log time, CDR) per slip event, stamped at its start, serialized by rosbags (few messages)."""
+    t = _ros_time(store)
+    Header = store.types["std_msgs/msg/Header"]
+    Event = store.types[EVENT_TYPE]
 
     out = []
     for ev in sorted(analysis.events, key=lambda ev: (ev.start_ns, ev.leg)):
@@ -302,13 +309,9 @@ def event_messages(analysis: Analysis, store: Any, offset: int = 0) -> list[tupl
 
 def step_messages(analysis: Analysis, store: Any, offset: int = 0) -> list[tuple[int, bytes]]:
     """(log time, CDR) per stance (the step table), stamped at its start."""
-    Time = store.types["builtin_interfaces/msg/Time"]
+    t = _ros_time(store)
     Header = store.types["std_msgs/msg/Header"]
     Step = store.types[STEP_TYPE]
-
-    def t(ns: int) -> Any:
-        sec, nsec = divmod(ns, 1_000_000_000)
-        return Time(sec=sec, nanosec=nsec)
 
     out = []
     for s in analysis.steps:
