@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vsfs_cli.model.rotation import conjugate, quat_mul
 from vsfs_cli.sim.physics.model import ANKLE_HEIGHT, FT_HEIGHT, HIP_WIDTH, JOINTS, PREFIX, SHANK, THIGH
 
 F64 = np.ndarray
@@ -121,19 +122,10 @@ def moving_links(transforms: int) -> tuple[Link, ...]:
     return tuple(links)
 
 
-def quat_mul(a: F64, b: F64) -> F64:
-    """Hamilton product of (..., 4) w, x, y, z quaternions."""
-    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
-    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
-    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
-    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
-    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
-    return np.stack([w, x, y, z], axis=-1)
-
-
 def quat_rotate(q: F64, v: F64) -> F64:
-    """R(q) v for (..., 4) unit quaternions and (..., 3) vectors."""
+    """R(q) v for (..., 4) unit quaternions and (..., 3) vectors. Not model.rotation.rotate: that one
+    goes by the rotation matrix, which rounds otherwise (up to 2e-15), and the simulated logs must stay
+    the bytes they were."""
     u, w = q[..., 1:], q[..., :1]
     t = 2.0 * np.cross(u, v)
     return np.asarray(v + w * t + np.cross(u, t))
@@ -200,7 +192,7 @@ def lever_arm(acc: F64, gyro: F64, quat: F64) -> F64:
     r = np.asarray(IMU_OFFSET)
     u = quat_rotate(quat, np.cross(gyro, r))  # world
     du = np.gradient(u, 0.001, axis=0)
-    inv = quat * np.array([1.0, -1.0, -1.0, -1.0])
+    inv = conjugate(quat)
     return np.asarray(acc + quat_rotate(inv, du))
 
 
@@ -208,5 +200,5 @@ def to_imu_axes(acc: F64, gyro: F64, quat: F64) -> tuple[F64, F64, F64]:
     """Readings in the base's axes (acc, gyro (N, 3); quat (N, 4) base to world) as the turned IMU gives
     them: in its own axes, and its own frame's orientation in the world."""
     q_bi = np.tile(np.asarray(IMU_QUAT), (len(acc), 1))
-    inv = q_bi * np.array([1.0, -1.0, -1.0, -1.0])
+    inv = conjugate(q_bi)
     return quat_rotate(inv, acc), quat_rotate(inv, gyro), quat_mul(quat, q_bi)
