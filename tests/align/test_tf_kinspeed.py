@@ -14,6 +14,7 @@ from tftree_kinspeed_oracle import rotate as oracle_rotate
 
 from vsfs_cli.align import kinematics, tftree
 from vsfs_cli.align.tftree import TfTree
+from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.rotation import apply_matrices, matrices, quat_mul, rotate, rotate_in_place
 from vsfs_cli.model.signals import Transforms
 
@@ -189,3 +190,30 @@ def test_kept_chains_stay_within_their_budget(monkeypatch: pytest.MonkeyPatch) -
     for g, w in zip(got, want, strict=True):
         _same_bits(g[0], w[0])
         _same_bits(g[1], w[1])
+
+
+@pytest.mark.parametrize("imu", ["imu", "thigh"])  # fixed to the base; on a moving link
+@pytest.mark.parametrize("rows", [7, 1000])
+def test_foot_kinematics_in_blocks_are_one_pass_s_bits(
+    monkeypatch: pytest.MonkeyPatch, imu: str, rows: int
+) -> None:
+    """Each foot's kinematics in blocks of rows (branch hourmem: align's peak memory on the hour) give
+    the bits of one pass over the grid: the wrench brought from its sensor frame through TF, the rates'
+    differences reaching across the blocks' edges, an IMU fixed or moving."""
+    tf = _robot_table(seed=rows)
+    stamps = _grid(tf)
+    rng = np.random.default_rng(rows)
+    n = len(stamps)
+    wrenches = {
+        leg: kinematics.Wrench(rng.normal([0, 0, 300], 20, (n, 3)), rng.normal(0, 5, (n, 3)), "ft")
+        for leg in ("left", "right")
+    }
+    channels = ChannelParams(base_frame="base", left_frame="sole", right_frame="foot", imu_frame=imu)
+    whole, _ = kinematics.foot_kinematics(TfTree(tf), stamps, channels, "", wrenches, None, 0.04)
+    monkeypatch.setattr(kinematics, "_LEG_ROWS", rows)
+    blocks, _ = kinematics.foot_kinematics(TfTree(tf), stamps, channels, "", wrenches, None, 0.04)
+    assert whole is not None
+    assert blocks is not None
+    for name in ("left", "right", "left_rate", "right_rate"):
+        _same_bits(getattr(blocks, name), getattr(whole, name), name)
+    assert np.abs(whole.left_rate).max() > 0  # the foot moves: the rates are not trivially equal

@@ -219,3 +219,26 @@ def test_every_ros_format_carries_the_robot_layout(
     result = vsfs_cli.analyze(log, detector="fused")
     assert result.signals.kinematics == "base_link: imu imu_link, left l_ft, right r_ft"
     assert result.warnings == ()
+
+
+def test_align_in_blocks_gives_one_pass_s_bits(
+    layout_logs: dict[str, Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """align's lookups in blocks of rows (the feet's kinematics, the wrenches turned into the world, the
+    ZMP: an hour's grid in pieces, for its peak memory) give every aligned array the bits of one pass."""
+    from vsfs_cli.align import feet, kinematics
+    from vsfs_cli.align.grid import to_grid
+
+    def aligned() -> dict[str, np.ndarray]:
+        raw = read_log(layout_logs["robot"], ChannelParams())
+        sig = to_grid(raw, channels=ChannelParams(), ft_sensor_height=0.04, kinematics=True)
+        return {k: v for k, v in vars(sig).items() if isinstance(v, np.ndarray)}
+
+    whole = aligned()
+    monkeypatch.setattr(kinematics, "_LEG_ROWS", 1000)
+    monkeypatch.setattr(feet, "_ROWS", 777)
+    blocks = aligned()
+    assert len(whole["stamp_ns"]) > 3000  # several blocks
+    assert set(blocks) == set(whole) >= {"left_in_imu", "right_rate_in_imu", "zmp", "left_force"}
+    for name, want in whole.items():
+        assert np.array_equal(blocks[name].view(np.uint8), want.view(np.uint8)), name

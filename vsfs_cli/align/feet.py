@@ -28,6 +28,7 @@ from vsfs_cli.model.signals import F64, I64, RawLog
 CONTACT_MIN_N = 10.0
 TF_HOLD_WARN_NS = 50_000_000  # TF ending (or starting) this much beyond the grid gets a warning
 WORLD_NAMES = ("", "world", "map", "odom")  # frame ids taken as the world without TF
+_ROWS = 2**19  # rows per block of the world poses and the ZMP (one block: a grid of 8.7 min)
 
 
 @dataclass(frozen=True)
@@ -84,10 +85,9 @@ def world_feet(
         frame = foot.frame_id
         if tree is not None and frame and frame != world and tree.has(frame):
             looked_up.append(frame)
-            p, q = _pose(tree, world, frame, stamps, path)
-            if need_zmp:  # the ZMP needs the foot's position: the same lookup, kept for it
+            p = _into_world(tree, world, foot, stamps, path, need_zmp)
+            if p is not None:  # the ZMP needs the foot's position: the same lookup, kept for it
                 positions[frame] = p
-            rotate_in_place(q, foot.force, *([] if foot.torque is None else [foot.torque]))
             foot = Foot(foot.force, foot.torque, frame, foot.position)
         elif frame not in WORLD_NAMES and frame != world:
             warnings.append(f"{leg} wrench is in frame {frame!r}, which the log's TF does not hold: taken as "
@@ -120,11 +120,35 @@ def log_tree(raw: RawLog, channels: ChannelParams) -> TfTree | None:
     return TfTree(raw.transforms, channels.time_source_of("tf") == "log")
 
 
-def _pose(tree: TfTree, world: str, frame: str, stamps: I64, path: str) -> tuple[F64, F64]:
+def _pose(
+    tree: TfTree, world: str, frame: str, stamps: I64, path: str, keep: bool = True
+) -> tuple[F64, F64]:  # fmt: skip
     try:
-        return tree.pose(world, frame, stamps)
+        return tree.pose(world, frame, stamps, keep)
     except InputError as err:
         raise InputError(f"{path}: {err}; set [channels] world_frame / left_frame / right_frame") from err
+
+
+def _into_world(
+    tree: TfTree, world: str, foot: Foot, stamps: I64, path: str, position: bool
+) -> F64 | None:  # fmt: skip
+    """Rotate the foot's wrench (in its frame_id) into `world` in place, and return that frame's world
+    position (N, 3) if `position`. In blocks of _ROWS rows: the pose's rotation, 0.1 GB on an hour's
+    grid, is then a block's size (the same bits: each row is its own lookup). A grid of one block is
+    looked up whole, so a chain the kinematics left in the tree is extended, not composed again."""
+    n = len(stamps)
+    out = np.empty((n, 3)) if position and n > _ROWS else None
+    for start in range(0, n, _ROWS):
+        rows = slice(start, start + _ROWS)
+        whole = start == 0 and n <= _ROWS
+        p, q = _pose(tree, world, foot.frame_id, stamps if whole else stamps[rows], path, keep=whole)
+        turned = [foot.force[rows]] + ([] if foot.torque is None else [foot.torque[rows]])
+        rotate_in_place(q, *turned)  # views of the foot's arrays: turned in place
+        if whole:
+            return p if position else None
+        if out is not None:
+            out[rows] = p
+    return out
 
 
 def _position(
@@ -142,23 +166,26 @@ def _position(
 
 
 def _zmp(feet: Mapping[str, Foot], pos: Mapping[str, F64], d: float) -> tuple[F64, list[str]]:
-    fz = {leg: feet[leg].force[:, 2] for leg in feet}
-    n = len(fz["left"])
-    num = np.zeros((n, 2))
-    den = np.zeros(n)
-    warnings = []
-    for leg, foot in feet.items():
-        f = foot.force
-        t = foot.torque if foot.torque is not None else np.zeros_like(f)
-        if foot.torque is None:
-            warnings.append(f"{leg} wrench has no torques: its CoP is taken at its frame's origin")
-        on = fz[leg] > CONTACT_MIN_N
-        moment = np.column_stack([-t[:, 1] - d * f[:, 0], t[:, 0] - d * f[:, 1]])  # f_z·(p − r)
-        num += np.where(on[:, None], fz[leg][:, None] * pos[leg][:, :2] + moment, 0.0)
-        den += np.where(on, fz[leg], 0.0)
-    zmp = np.full((len(den), 2), np.nan)
-    ok = den > 0
-    zmp[ok] = num[ok] / den[ok][:, None]
+    n = len(feet["left"].force)
+    warnings = [f"{leg} wrench has no torques: its CoP is taken at its frame's origin"
+                for leg, foot in feet.items() if foot.torque is None]  # fmt: skip
+    zmp = np.full((n, 2), np.nan)
+    ok = np.zeros(n, dtype=bool)
+    for start in range(0, n, _ROWS):  # in blocks: each temporary a block's size, the same bits
+        rows = slice(start, start + _ROWS)
+        num = np.zeros((len(ok[rows]), 2))
+        den = np.zeros(len(num))
+        for leg, foot in feet.items():
+            f = foot.force[rows]
+            t = foot.torque[rows] if foot.torque is not None else np.zeros_like(f)
+            fz = f[:, 2]
+            on = fz > CONTACT_MIN_N
+            moment = np.column_stack([-t[:, 1] - d * f[:, 0], t[:, 0] - d * f[:, 1]])  # f_z·(p − r)
+            num += np.where(on[:, None], fz[:, None] * pos[leg][rows, :2] + moment, 0.0)
+            den += np.where(on, fz, 0.0)
+        has = den > 0
+        ok[rows] = has
+        zmp[rows][has] = num[has] / den[has][:, None]
     if not ok.all():
         warnings.append(
             f"{int((~ok).sum())} rows with no foot in contact: the computed ZMP holds its last value"
@@ -167,5 +194,5 @@ def _zmp(feet: Mapping[str, Foot], pos: Mapping[str, F64], d: float) -> tuple[F6
         np.maximum.accumulate(idx, out=idx)
         first = int(np.argmax(ok)) if ok.any() else 0
         idx[:first] = first
-        zmp = zmp[idx] if ok.any() else np.zeros((len(den), 2))
+        zmp = zmp[idx] if ok.any() else np.zeros((len(ok), 2))
     return zmp, warnings

@@ -36,6 +36,7 @@ RATE_ROWS = 5  # foot velocities by central differences over at least ±5 rows (
 CONTACT_MIN_N = 10.0  # N of F_z: below it the centre of pressure is noise
 MAX_COP_M = 0.3  # a centre of pressure farther than this from the foot frame is noise too
 _RATE_BLOCK = 32768  # rows per block of the contact-point rates
+_LEG_ROWS = 16 * _RATE_BLOCK  # rows per block of a foot's kinematics (one block: a grid of 8.7 min)
 COARSE_TF_NS = 12_000_000  # TF slower than ~80 Hz: the contact-point velocity is smoothed over its period
 
 
@@ -160,11 +161,8 @@ def foot_kinematics(
     h = max(RATE_ROWS, round(period / step_ns)) if period else RATE_ROWS
     points, rates = {}, {}
     for leg in ("left", "right"):
-        p, q = tree.pose_below(base, frames[leg], stamps)
-        p, q = rotate(inv, p - p_imu), quat_mul(inv, q)  # the foot frame in the IMU frame
-        w = wrenches[leg]
-        cop = _contact_offset(tree, base, frames[leg], w, q, imu_quat, ft_sensor_height, stamps)
-        points[leg], rates[leg] = _material_point(p, q, cop, h, step_ns / 1e9)
+        points[leg], rates[leg] = _leg_points(tree, base, frames[leg], stamps, (p_imu, inv), wrenches[leg],
+                                              imu_quat, ft_sensor_height, h, step_ns / 1e9)  # fmt: skip
     edges = [e for f in (frames["left"], frames["right"], imu) for e in _edges_between(tree, base, f)]
     if period > COARSE_TF_NS:
         warnings.append(f"base -> foot TF at {1e9 / period:.0f} Hz: contact-point velocities are smoothed "
@@ -180,6 +178,44 @@ def foot_kinematics(
     described = f"{base}: imu {imu}, left {frames['left']}, right {frames['right']}"
     kin = Kinematics(points["left"], points["right"], rates["left"], rates["right"], described, period, lever)
     return kin, warnings
+
+
+def _leg_points(
+    tree: TfTree, base: str, foot: str, stamps: I64, imu: tuple[F64, F64], wrench: Wrench,
+    imu_quat: F64 | None, d: float, h: int, T: float,
+) -> tuple[F64, F64]:  # fmt: skip
+    """One foot's contact point in the IMU frame and its material velocity (`_material_point`), in
+    blocks of _LEG_ROWS rows, each with the h rows either side its differences reach: the foot's pose,
+    its turn into the IMU frame and the wrench's into the foot frame are a block's size, not the
+    grid's (on the 1-hour log each whole-grid one was 0.1-0.2 GB, and they made align's peak). Every
+    value is a row's own operations, so the blocks give the same bits as one pass over all rows. A
+    grid of one block is looked up whole, so the tree keeps its chains for world_feet (`_compose`).
+    imu: the IMU's position in the base frame and the inverse of its rotation, (1, k) if fixed, or one
+    row per stamp."""
+    n = len(stamps)
+    p_imu, inv = imu
+    r, rate = np.empty((n, 3)), np.empty((n, 3))
+    for start in range(0, n, _LEG_ROWS):
+        stop = min(start + _LEG_ROWS, n)
+        whole = start == 0 and stop == n
+        near = slice(max(start - h, 0), min(stop + h, n))  # the rows the block's differences reach
+        rows = slice(start, stop)
+        at = stamps if whole else stamps[near]
+        p, q = tree.pose_below(base, foot, at, keep=whole)
+        if len(p_imu) > 1:  # an IMU on a moving link: its pose at the same rows
+            p_imu_near, inv_near = p_imu[near], inv[near]
+        else:
+            p_imu_near, inv_near = p_imu, inv
+        p, q = rotate(inv_near, p - p_imu_near), quat_mul(inv_near, q)  # the foot frame in the IMU frame
+        inner = slice(start - near.start, stop - near.start)  # the block's own rows among `near`
+        torque = None if wrench.torque is None else wrench.torque[rows]
+        block = Wrench(wrench.force[rows], torque, wrench.frame)
+        quat = None if imu_quat is None else imu_quat[rows]
+        cop = _contact_offset(tree, base, foot, block, q[inner], quat, d, stamps if whole else stamps[rows],
+                              keep=whole)  # fmt: skip
+        _material_rows(p, q, cop, h, T, n, near.start, rows, r, rate)
+        del p, q, cop
+    return r, rate
 
 
 def _lever(tree: TfTree, base: str, imu: str, p_imu: F64, inv: F64) -> F64 | None:
@@ -218,13 +254,14 @@ def _tf_period(tree: TfTree, base: str, frames: list[str]) -> int:
 
 def _contact_offset(
     tree: TfTree, base: str, foot: str, wrench: Wrench, q_foot: F64, imu_quat: F64 | None, d: float,
-    stamps: I64,
+    stamps: I64, keep: bool = True,
 ) -> F64:  # fmt: skip
     """The centre of pressure in the foot frame (N, 3): on the sole, d below the frame's origin, where
     a pure force and a free moment about z give the measured torque. Without torques, or with too
     little load to tell (F_z below CONTACT_MIN_N), the point below the origin. The wrench is brought
     into the foot frame through TF (a sensor frame) or, given in the world, through the IMU's
-    orientation and the kinematics (never through odom)."""
+    orientation and the kinematics (never through odom). keep: the tree may keep the chains looked up
+    (`TfTree.pose_below`)."""
     n = len(stamps)
     if wrench.torque is None:
         return np.tile([0.0, 0.0, -d], (n, 1))
@@ -232,8 +269,8 @@ def _contact_offset(
     if wrench.frame == foot:
         pass
     elif wrench.frame and tree.has(wrench.frame) and _below(tree, wrench.frame, base):
-        pf, qf = tree.pose_below(base, foot, stamps)
-        pw, qw = tree.pose_below(base, wrench.frame, stamps)
+        pf, qf = tree.pose_below(base, foot, stamps, keep=keep)
+        pw, qw = tree.pose_below(base, wrench.frame, stamps, keep=keep)
         qfw = quat_mul(conjugate(qf), qw)  # the wrench frame in the foot frame
         offset = rotate(conjugate(qf), pw - pf)
         f = rotate(qfw, f)
@@ -255,20 +292,34 @@ def _contact_offset(
 def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]:
     """The foot's material point at the contact point c (N, 3, foot frame) in the IMU frame, r = p + R c,
     and its velocity there, ṙ = ṗ + Ṙ c with c held: central differences over ±h rows (the CoP moving
-    across the sole is not motion of the foot). p (N, 3), q (N, 4): the foot frame in the IMU frame.
-    Each row's R(q) is made once, for r and for the rows ±h away that use it (`rotate` thrice)."""
+    across the sole is not motion of the foot). p (N, 3), q (N, 4): the foot frame in the IMU frame."""
     n = len(p)
     if n < 2:
         return p + rotate(q, c), np.zeros((n, 3))
     r, rate = np.empty((n, 3)), np.empty((n, 3))
-    for start in range(0, n, _RATE_BLOCK):  # in blocks: the rows gathered ahead and behind stay small
-        rows = slice(start, min(start + _RATE_BLOCK, n))
-        idx = np.arange(rows.start, rows.stop)
-        first = max(start - h, 0)
-        m = matrices(q[first : min(rows.stop + h, n)])  # every row the block reaches
-        r[rows] = p[rows] + apply_matrices(m[:, rows.start - first : rows.stop - first], c[rows])
-        hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
-        ahead = p[hi] + apply_matrices(m.take(hi - first, axis=1), c[rows])
-        behind = p[lo] + apply_matrices(m.take(lo - first, axis=1), c[rows])
-        rate[rows] = (ahead - behind) / ((hi - lo)[:, None] * T)
+    _material_rows(p, q, c, h, T, n, 0, slice(0, n), r, rate)
     return r, rate
+
+
+def _material_rows(
+    p: F64, q: F64, c: F64, h: int, T: float, n: int, first: int, rows: slice, r: F64, rate: F64
+) -> None:  # fmt: skip
+    """`_material_point` of the grid's rows `rows` (of n) into r[rows], rate[rows]: p, q hold the grid's
+    rows from `first` on (at least h rows either side of `rows`, where the grid has them), c those of
+    `rows`. Each row's R(q) is made once, for r and for the rows ±h away that use it (`rotate` thrice)."""
+    if n < 2:
+        r[rows], rate[rows] = p[rows.start - first : rows.stop - first] + rotate(q, c), 0.0
+        return
+    for start in range(rows.start, rows.stop, _RATE_BLOCK):  # the rows gathered ahead and behind stay small
+        block = slice(start, min(start + _RATE_BLOCK, rows.stop))
+        idx = np.arange(block.start, block.stop)
+        lo_row = max(start - h, 0)  # the first row the block reaches, of the grid; `first` is p's
+        m = matrices(q[lo_row - first : min(block.stop + h, n) - first])  # every row the block reaches
+        own = c[block.start - rows.start : block.stop - rows.start]
+        r[block] = p[block.start - first : block.stop - first] + apply_matrices(
+            m[:, block.start - lo_row : block.stop - lo_row], own
+        )
+        hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
+        ahead = p[hi - first] + apply_matrices(m.take(hi - lo_row, axis=1), own)
+        behind = p[lo - first] + apply_matrices(m.take(lo - lo_row, axis=1), own)
+        rate[block] = (ahead - behind) / ((hi - lo)[:, None] * T)

@@ -38,7 +38,8 @@ class TfTree:
 
     The edges are views of the table's rows where a log gives each edge at evenly spaced rows (every TF
     message with one layout) and its quaternions unit with continuous signs: on the 1-hour robot log,
-    copies would add 0.8 GB while the table lives."""
+    copies would add 0.8 GB while the table lives. Their stamps are one copy a clock (the edges of one
+    message share it): a clock's view would keep all the table's stamps alive, 7 times as many."""
 
     def __init__(self, tf: Transforms, use_log_time: bool = False) -> None:
         stamps = tf.log_ns if use_log_time else tf.stamp_ns
@@ -66,8 +67,8 @@ class TfTree:
                 keep[1:] = t[1:] != t[:-1]
                 t, sel = t[keep], sel[keep]
             clock = next((k for k, c in enumerate(clocks) if np.array_equal(c, t)), len(clocks))
-            if clock == len(clocks):
-                clocks.append(t)
+            if clock == len(clocks):  # its own copy: a view every k-th row would hold the table's stamps
+                clocks.append(np.ascontiguousarray(t))
             self.edges[child] = _Edge(tf.frames[parent], clocks[clock], tf.translation[sel],
                                       _continuous_unit(tf.rotation[sel]), clock)  # fmt: skip
 
@@ -132,12 +133,13 @@ class TfTree:
         self._weights = {e.clock: (stamps, (i, w, lo, hi))}  # one block of stamps at a time
         return i, w, lo, hi
 
-    def _compose(self, children: Sequence[str], stamps: I64) -> tuple[F64, F64]:
+    def _compose(self, children: Sequence[str], stamps: I64, keep: bool = True) -> tuple[F64, F64]:
         """The pose of the first child's frame in the last child's parent, (N, 3), (N, 4), composed in
         blocks of rows: the temporaries of every edge stay a block's size (3.6 M rows on the 1-hour log:
         each whole-column one would be 0.1 GB). A chain composed before at the same stamps is reused
         (read-only), and a longer one starts from it: the world pose of a foot is its base -> foot
-        pose with the base's edge on top, the same operations in the same order."""
+        pose with the base's edge on top, the same operations in the same order. keep=False: the chain
+        is not kept (a caller that looks up a long grid in blocks asks for no block twice)."""
         n = len(stamps)
         if all(len(self.edges[c].t) == 1 for c in children):
             p, q = self._compose_rows(children, stamps[:1])  # constant: one row, repeated
@@ -155,7 +157,7 @@ class TfTree:
         if done:  # its one reuse: extended once (a foot's world pose), not kept beside the longer chain
             del self._composed[tuple(children[:done])]
         kept = sum(k[1].nbytes + k[2].nbytes for k in self._composed.values())
-        if kept + p.nbytes + q.nbytes <= _KEEP_BYTES:
+        if keep and kept + p.nbytes + q.nbytes <= _KEEP_BYTES:
             p.flags.writeable = q.flags.writeable = False  # kept for the next lookup: nobody may change it
             self._composed[tuple(children)] = (stamps, p, q)
         return p, q
@@ -183,8 +185,8 @@ class TfTree:
             p, q = moved, quat_mul(qe, q)
         return p, q
 
-    def _in_root(self, frame: str, stamps: I64) -> tuple[F64, F64]:
-        return self._compose(self.chain(frame)[:-1], stamps)
+    def _in_root(self, frame: str, stamps: I64, keep: bool = True) -> tuple[F64, F64]:
+        return self._compose(self.chain(frame)[:-1], stamps, keep)
 
     def held(self, frames: Sequence[str], stamps: I64, slack_ns: int) -> list[str]:
         """Dynamic edges on the chains of `frames` that the stamps outrun by more than slack_ns (or two
@@ -211,31 +213,31 @@ class TfTree:
         """The frames above `frame`, nearest first ([] for a root or an unknown frame)."""
         return self.chain(frame)[1:] if self.has(frame) else []
 
-    def pose_below(self, ancestor: str, frame: str, stamps: I64) -> tuple[F64, F64]:
+    def pose_below(self, ancestor: str, frame: str, stamps: I64, keep: bool = True) -> tuple[F64, F64]:
         """Pose of `frame` in `ancestor`, composed only from the edges between them (never an edge
         above `ancestor`, e.g. the robot's own odom -> base_link estimate). (N, 3), (N, 4).
-        InputError if `ancestor` is not above `frame`."""
+        InputError if `ancestor` is not above `frame`. keep: see `_compose`."""
         if frame == ancestor:
             n = len(stamps)
             return np.zeros((n, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
         chain = self.chain(frame)
         if ancestor not in chain:
             raise InputError(f"frame {ancestor!r} is not above {frame!r} in the log's TF")
-        return self._compose(chain[: chain.index(ancestor)], stamps)
+        return self._compose(chain[: chain.index(ancestor)], stamps, keep)
 
-    def pose(self, target: str, frame: str, stamps: I64) -> tuple[F64, F64]:
+    def pose(self, target: str, frame: str, stamps: I64, keep: bool = True) -> tuple[F64, F64]:
         """Pose of `frame` in `target` at each stamp: position (N, 3), rotation (N, 4).
-        InputError if the frames are not in one tree."""
+        InputError if the frames are not in one tree. keep: see `_compose`."""
         for name in (target, frame):
             if not self.has(name):
                 known = ", ".join(sorted(set(self.edges) | {e.parent for e in self.edges.values()})[:20])
                 raise InputError(f"frame {name!r} is not in the log's TF (frames: {known})")
         if self.root(target) != self.root(frame):
             raise InputError(f"frames {target!r} and {frame!r} are not connected in the log's TF")
-        pf, qf = self._in_root(frame, stamps)
+        pf, qf = self._in_root(frame, stamps, keep)
         if target == self.root(frame):
             return pf, qf
-        pt, qt = self._in_root(target, stamps)
+        pt, qt = self._in_root(target, stamps, keep)
         inv = conjugate(qt)
         return rotate(inv, pf - pt), quat_mul(inv, qf)
 
