@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from vsfs_cli.align.kinematics import Kinematics
-from vsfs_cli.align.lag import APPLY_ABOVE_S, estimate_lag, shifted, undo_lag
+from vsfs_cli.align.lag import APPLY_ABOVE_S, estimate_lag, shift_in_place, shifted, undo_lag
 
 T = 0.001
 G = np.array([0.0, 0.0, 9.81])
@@ -90,6 +90,28 @@ def test_shifted_delays_by_fractional_rows() -> None:
     assert shifted(x, 3.0)[0, 0] == 0.0  # the ends held
 
 
+@pytest.mark.parametrize("rows", [8.3, -5.7, 0.4, -0.4, 3.0, 250.5, -250.5])
+@pytest.mark.parametrize("block", [1, 7, 65536])
+def test_the_shift_in_place_is_the_shifted_copy_s_bits(rows: float, block: int) -> None:
+    """Blocks from the end for a delay, from the start for an advance: no row is read after it was
+    overwritten, whatever the block's size against the shift (one row, less or more than it)."""
+    x = np.random.default_rng(0).normal(size=(200, 3))
+    want = shifted(x, rows)
+    shift_in_place(x, rows, block)
+    assert np.array_equal(x.view(np.int64), want.view(np.int64))
+
+
+def test_undo_lag_in_place_shifts_the_kinematics_own_arrays() -> None:
+    stamps, acc, quat, kin, load = _walk(0.008)
+    lag = estimate_lag(stamps, (), acc, quat, None, kin, load)
+    copied = undo_lag(kin, lag, T)
+    left = kin.left
+    fixed = undo_lag(kin, lag, T, in_place=True)
+    assert fixed.left is left
+    for name in ("left", "right", "left_rate", "right_rate"):
+        np.testing.assert_array_equal(getattr(fixed, name), getattr(copied, name))
+
+
 def test_to_grids_hook_shifts_the_kinematics_and_reports_the_lag() -> None:
     from vsfs_cli.align.feet import Foot
     from vsfs_cli.align.grid import _without_tf_lag
@@ -99,7 +121,9 @@ def test_to_grids_hook_shifts_the_kinematics_and_reports_the_lag() -> None:
             for leg, f in zip(("left", "right"), load, strict=True)}  # fmt: skip
     extra = {"left_in_imu": kin.left, "right_in_imu": kin.right, "left_rate_in_imu": kin.left_rate,
              "right_rate_in_imu": kin.right_rate, "kinematics": kin.frames, "kin": kin}  # fmt: skip
+    before = kin.left.copy()
     out, warnings = _without_tf_lag(extra, stamps, (), acc, quat, feet)
+    assert out["left_in_imu"] is kin.left  # align's own arrays, shifted in place (no copies held beside)
     assert "kin" not in out
     assert out["kinematics"] == "b"
     report = out["tf_lag"]
@@ -109,7 +133,7 @@ def test_to_grids_hook_shifts_the_kinematics_and_reports_the_lag() -> None:
     inner = slice(100, -100)
     assert (
         np.abs(out["left_in_imu"][inner] - truth.left[inner]).max()
-        < 0.15 * np.abs(kin.left - truth.left)[inner].max()
+        < 0.15 * np.abs(before - truth.left)[inner].max()
     )
     assert len(warnings) == 1
     assert "behind the IMU" in warnings[0]

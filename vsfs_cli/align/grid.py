@@ -475,7 +475,7 @@ def _without_tf_lag(
     gyro = extra.get("imu_gyro")
     load = (np.linalg.norm(feet["left"].force, axis=1), np.linalg.norm(feet["right"].force, axis=1))
     lag = estimate_lag(stamps, segments, acc, quat, gyro if isinstance(gyro, np.ndarray) else None, kin, load)
-    kin = undo_lag(kin, lag, float(np.median(np.diff(stamps))) / 1e9)
+    kin = undo_lag(kin, lag, float(np.median(np.diff(stamps))) / 1e9, in_place=True)  # align's own arrays
     out.update(left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
                right_rate_in_imu=kin.right_rate, tf_lag=lag.report())  # fmt: skip
     note = lag.note()

@@ -211,10 +211,31 @@ def shifted(x: F64, rows: float) -> F64:
     return out
 
 
-def undo_lag(kin: Kinematics, lag: Lag, T: float) -> Kinematics:
-    """The kinematics on the IMU's clock: each row from lag_s earlier in the TF's rows."""
+def shift_in_place(x: F64, rows: float, block: int = 65536) -> None:
+    """x <- `shifted(x, rows)`, in blocks of rows, with no copy of x: a block's rows are computed from
+    rows not yet overwritten (a delay reads earlier rows, so the blocks go from the end; an advance
+    from the start) and only then written. The same values as `shifted`, row by row."""
+    n = len(x)
+    starts = list(range(0, n, block))
+    for start in reversed(starts) if rows > 0 else starts:
+        stop = min(start + block, n)
+        src = np.clip(np.arange(start, stop) - rows, 0, n - 1)
+        i0 = np.floor(src).astype(np.int64)
+        i1 = np.minimum(i0 + 1, n - 1)
+        f = (src - i0)[:, None]
+        x[start:stop] = x[i0] * (1 - f) + x[i1] * f
+
+
+def undo_lag(kin: Kinematics, lag: Lag, T: float, in_place: bool = False) -> Kinematics:
+    """The kinematics on the IMU's clock: each row from lag_s earlier in the TF's rows. in_place: the
+    arrays of `kin` are shifted themselves (their owner lets the unshifted ones go: on an hour's log
+    the copies would be 0.35 GB more, beside their temporaries)."""
     if not lag.applied:
         return kin
     k = lag.lag_s / T
+    if in_place:
+        for x in (kin.left, kin.right, kin.left_rate, kin.right_rate):
+            shift_in_place(x, k)
+        return kin
     return replace(kin, left=shifted(kin.left, k), right=shifted(kin.right, k),
                    left_rate=shifted(kin.left_rate, k), right_rate=shifted(kin.right_rate, k))  # fmt: skip
