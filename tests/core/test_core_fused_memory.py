@@ -41,6 +41,39 @@ def test_the_world_acceleration_is_freed_inside_the_fused_stage(monkeypatch: pyt
     assert alive_after_velocities == [False]
 
 
+def test_row_noise_holds_neither_the_acceleration_nor_the_base_velocity(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """By the last segment's `row_noise` (branch hourmem: the hour's core peak), the world acceleration
+    the smoother integrated and the smoother's base velocity (in the contact points' now) are freed."""
+    made: dict[str, weakref.ref[np.ndarray]] = {}
+    alive: list[tuple[bool, bool]] = []
+    real_world, real_motion, real_noise = frames.world_acceleration, fused.estimate_motion, fused.row_noise
+
+    def world(*args, **kwargs):  # type: ignore[no-untyped-def]
+        acc_w, warnings = real_world(*args, **kwargs)
+        made["acc"] = weakref.ref(acc_w)
+        return acc_w, warnings
+
+    def motion(*args, **kwargs):  # type: ignore[no-untyped-def]
+        m = real_motion(*args, **kwargs)
+        made["base_vel"] = weakref.ref(m.base_vel)
+        return m
+
+    def noise(*args, **kwargs):  # type: ignore[no-untyped-def]
+        alive.append((made["acc"]() is not None, made["base_vel"]() is not None))
+        return real_noise(*args, **kwargs)
+
+    monkeypatch.setattr(pipeline.frames, "world_acceleration", world)
+    monkeypatch.setattr(fused, "estimate_motion", motion)
+    monkeypatch.setattr(fused, "row_noise", noise)
+    sig = kin_signals(kin_log())
+    n = len(sig)
+    two = dataclasses.replace(sig, segments=((0, n // 2 - 50), (n // 2 + 50, n)))
+    analyze_signals(two, ROBOT, FilterParams(), DetectParams(detector="fused"))
+    assert alive == [(True, False), (False, False)]  # the first segment's still needs the acceleration
+
+
 def test_rows_in_no_segment_have_no_velocity_and_the_segments_theirs() -> None:
     sig = kin_signals(kin_log(slides=(Slide(0, 3.0, 3.3, (0.2, 0.05)),)))
     n = len(sig)

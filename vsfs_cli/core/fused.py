@@ -113,8 +113,9 @@ def fuse(
     if kinematic:
         acc = acc_w.pop()  # handed over: overwritten, then freed (see above)
         acc[:, :2] -= bias
-        vel, speed_sd, noise = _velocities(sig, acc, contact, T, motion)
+        handed_over = [acc]  # and on to _velocities, which lets it go after the last smoother
         del acc
+        vel, speed_sd, noise = _velocities(sig, handed_over, contact, T, motion)
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
         detect, floors = measure_floors(detect, speed, forces, contact)  # thresholds to the log's noise
         speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
@@ -147,11 +148,13 @@ def fuse(
             [_touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j], bounce) for j, f in enumerate(forces)]
         )
         score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
+        del odds  # each (N, 2) of the fused stage is 58 MB on an hour's grid: freed once used
         with np.errstate(invalid="ignore", divide="ignore"):
             z = speed / speed_sd[:, None]
         events, slipping = _score_events(
             sig, score, touch, mags, (vel, speed, z), limit, detect, (forces, floors["kinematic_reach_m"])
         )
+        del z, limit, touch, speed_sd
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
         floors = None
@@ -216,10 +219,12 @@ def _touching(light: Bool, contact: Bool, bounce: int) -> Bool:
 
 
 def _velocities(
-    sig: Signals, acc_w: F64, contact: Bool, T: float, motion: MotionParams | None
+    sig: Signals, acc_w: list[F64], contact: Bool, T: float, motion: MotionParams | None
 ) -> tuple[F64, F64, float]:
-    """Horizontal contact-point velocities (N, 2, 2), segment by segment (`acc_w`, the caller's copy,
-    is overwritten: moved to the base); their uncertainty (N,), the
+    """Horizontal contact-point velocities (N, 2, 2), segment by segment (`acc_w`: the one item of a
+    list the caller hands over, its world acceleration (N, 3), is overwritten: moved to the base; let
+    go once the last segment's smoother has integrated it, 86 MB on an hour's grid that the contact
+    points' velocities and `row_noise` do not hold beside them); their uncertainty (N,), the
     standard deviation per axis of v_b + u (the smoother's posterior of v_b; for u the measured
     leg-odometry noise of a knot and the rows' noise beyond it, `row_noise`; both feet alike); and the
     largest measured leg-odometry noise (m/s)."""
@@ -235,10 +240,13 @@ def _velocities(
         vel[gap], sd[gap] = np.nan, np.nan
     noise = 0.0
     lever = sig.imu_lever if sig.imu_gyro is not None else None
-    for a, b in sig.segment_ranges():  # segment by segment: the (N, 2, 3) temporaries only of one
+    acc_all: F64 | None = acc_w.pop()
+    segments = sig.segment_ranges()
+    for k, (a, b) in enumerate(segments):  # segment by segment: the (N, 2, 3) temporaries only of one
+        assert acc_all is not None  # let go only after the last segment
         quat = sig.imu_quat[a:b] / np.linalg.norm(sig.imu_quat[a:b], axis=1, keepdims=True)
         gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
-        acc, shift = acc_w[a:b], np.zeros(3)
+        acc, shift = acc_all[a:b], np.zeros(3)
         if lever is not None and gyro is not None and b - a > 1:
             acc, shift = _at_base(acc, quat, gyro, lever, T, out=acc), lever  # acc_w: fuse's own, handed over
         feet = ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
@@ -249,12 +257,17 @@ def _velocities(
             )
         del quat
         m = estimate_motion(acc, u, contact[a:b], T, p)
+        del acc
+        if k == len(segments) - 1:
+            acc_all = None  # the last segment's smoother has integrated it: let it go
         np.add(m.base_vel[:, None, :2], u[:, :, :2], out=vel[a:b])  # the contact points', horizontal
         base_sd = np.full(b - a, m.odometry_noise) if m.vel_sd is None else m.vel_sd
+        odometry_noise = m.odometry_noise
+        del m  # its base velocity is in vel now: not held through row_noise (86 MB on an hour)
         rows = row_noise(u, contact[a:b], p.knot_rows)
-        sd[a:b] = np.sqrt(base_sd**2 + m.odometry_noise**2 + rows**2)
-        noise = max(noise, m.odometry_noise)
-        del m, u, acc
+        sd[a:b] = np.sqrt(base_sd**2 + odometry_noise**2 + rows**2)
+        noise = max(noise, odometry_noise)
+        del u
     return vel, sd, noise
 
 

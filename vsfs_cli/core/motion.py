@@ -152,6 +152,27 @@ def _moving_mean(x: F64, h: int) -> F64:
     return out
 
 
+def _moving_mean_at(x: F64, h: int, rows: np.ndarray) -> F64:
+    """`_moving_mean(x, h)[rows]`, the same bits, without its (N, k) temporaries (0.17 GB on an hour's
+    segment): the running sums go in blocks of _ROWS_BLOCK rows, each carried on from the last one's
+    final sum (every sum the same additions in the same order), kept only where the rows' windows end.
+    A row's mean is (c[hi] − c[lo]) / (hi − lo) inside as at the ends (the count as a float either way)."""
+    n = len(x)
+    hi, lo = np.minimum(rows + h + 1, n), np.maximum(rows - h, 0)
+    need = np.concatenate([hi, lo])  # indices of the running sums c (c[i]: the sum of x[:i])
+    c = np.zeros((len(need), x.shape[1]))  # c[0] = 0
+    carry: F64 | None = None
+    for start in range(0, n, _ROWS_BLOCK):
+        stop = min(start + _ROWS_BLOCK, n)
+        part = x[start:stop] if carry is None else np.concatenate([carry, x[start:stop]])
+        sums = np.cumsum(part, axis=0)[(0 if carry is None else 1) :]  # c[start + 1 : stop + 1]
+        here = (need > start) & (need <= stop)
+        c[here] = sums[need[here] - start - 1]
+        carry = sums[-1:]
+    out: F64 = (c[: len(rows)] - c[len(rows) :]) / (hi - lo)[:, None]
+    return out
+
+
 def estimate_motion(
     acc_w: F64, u: F64, contact: Bool, T: float, params: MotionParams | None = None
 ) -> Motion:
@@ -326,8 +347,9 @@ def row_noise(u: F64, contact: Bool, knot_rows: int) -> float:
     h = max(1, knot_rows // 2)
     stride = max(1, len(u) // ROW_NOISE_SAMPLES)  # a spread needs thousands of rows, not an hour's
     parts = []
+    sampled = np.arange(0, len(u), stride)
     for j in range(u.shape[1]):
-        horizontal = u[::stride, j, :2] - _moving_mean(u[:, j, :2], h)[::stride]
+        horizontal = u[::stride, j, :2] - _moving_mean_at(u[:, j, :2], h, sampled)
         hp = horizontal[contact[::stride, j]]
         if len(hp):
             parts.append(hp.ravel())
