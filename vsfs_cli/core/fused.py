@@ -256,7 +256,7 @@ def _velocities(
                 quat, gyro, r[a:b] - shift, None if rr is None else rr[a:b], T, p.rate_rows
             )
         del quat
-        m = estimate_motion(acc, u, contact[a:b], T, p)
+        m = estimate_motion(acc, u, contact[a:b], T, p, overwrite=True)  # acc: fuse's own, handed over
         del acc
         if k == len(segments) - 1:
             acc_all = None  # the last segment's smoother has integrated it: let it go

@@ -174,12 +174,14 @@ def _moving_mean_at(x: F64, h: int, rows: np.ndarray) -> F64:
 
 
 def estimate_motion(
-    acc_w: F64, u: F64, contact: Bool, T: float, params: MotionParams | None = None
+    acc_w: F64, u: F64, contact: Bool, T: float, params: MotionParams | None = None, overwrite: bool = False
 ) -> Motion:
     """Base and contact-point velocities of one contiguous segment.
 
     acc_w (N, 3): world acceleration of the IMU, gravity removed, m/s²; u (N, 2, 3): each foot's
     contact-point velocity relative to the IMU (`relative_velocity`), world frame; contact (N, 2) bool.
+    overwrite: acc_w is the caller's to lose: its integral is made in its place (on an hour's segment
+    86 MB fewer while the smoother's rows are made), the same values as in an array of its own.
     """
     p = params or MotionParams()
     n = len(acc_w)
@@ -196,8 +198,9 @@ def estimate_motion(
             np.full(n, p.default_odometry_noise),
         )
     # trapezoid integral of a at every row, and the knots at the windows' centres
-    integ = np.zeros((n, 3))  # (in place: every (N, 3) temporary is 86 MB on an hour's grid)
-    np.add(acc_w[1:], acc_w[:-1], out=integ[1:])
+    integ = acc_w if overwrite else np.zeros((n, 3))  # (in place: each (N, 3) is 86 MB on an hour's grid)
+    np.add(acc_w[1:], acc_w[:-1], out=integ[1:])  # (overwriting: numpy reads what it overlaps first)
+    integ[0] = 0.0
     integ[1:] *= 0.5 * T
     np.cumsum(integ[1:], axis=0, out=integ[1:])
     centre = np.arange(K) * W + W // 2
