@@ -67,3 +67,29 @@ def test_a_handed_over_log_is_freed_before_alignment_ends(monkeypatch: pytest.Mo
     computed = engine.compute_raw(made(), load_config(None), Path("walk.mcap"), "walk", "0" * 64)
     assert alive == {"rawlog": False, "channel": False, "table": False}
     assert len(computed.signals) > 0
+
+
+def test_the_tf_table_is_freed_before_the_channels_are_cleaned(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The tree is built first and keeps only its edges' poses (views) and each clock's stamps (a copy):
+    by the first channel's cleaning (which copies its samples beside the raw ones: align's first peak on
+    the hour) the TF table's other columns are gone."""
+    refs: dict[str, weakref.ref[object]] = {}
+
+    def made() -> RawLog:
+        raw = simulate(SPEC).raw_log()
+        assert raw.transforms is not None
+        refs.update(table=weakref.ref(raw.transforms), stamps=weakref.ref(raw.transforms.stamp_ns),
+                    parents=weakref.ref(raw.transforms.parent))  # fmt: skip
+        return raw
+
+    alive: list[dict[str, bool]] = []
+    clean = grid._clean
+
+    def spy(*args: object, **kwargs: object) -> object:
+        gc.collect()
+        alive.append({k: r() is not None for k, r in refs.items()})
+        return clean(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(grid, "_clean", spy)
+    engine.compute_raw(made(), load_config(None), Path("walk.mcap"), "walk", "0" * 64)
+    assert alive[0] == {"table": False, "stamps": False, "parents": False}

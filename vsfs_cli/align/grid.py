@@ -141,7 +141,9 @@ def _gyro(ch: Channel, t: I64, warnings: list[str]) -> _Series | None:
     if not all(f in ch.fields for f in _GYRO):
         return None
     v = _columns(ch, _GYRO)
-    v = np.where(_absurd(v, _ABSURD_GYRO)[:, None], np.nan, v)
+    absurd = _absurd(v, _ABSURD_GYRO)
+    if absurd.any():  # else no copy: 86 MB on an hour's log while its raw fields are still alive
+        v = np.where(absurd[:, None], np.nan, v)
     gyro, _, _ = _series(t, v)
     if len(gyro.t) >= 2:
         return gyro
@@ -407,6 +409,11 @@ def to_grid(
     # edges. When the caller has handed `raw` over (engine.compute_raw does), the 1-hour robot log's
     # 1.8 GB of samples are freed while aligning, not after.
     raw = replace(raw, channels=dict(raw.channels))
+    # the tree first: it keeps of the TF table only its edges' poses and one copy of each clock's
+    # stamps, so the rest (parents, children, the other time source, most stamps: 0.3 GB on the 1-hour
+    # robot log) is gone before the channels are cleaned beside their raw samples
+    tree = log_tree(raw, chans)
+    raw = replace(raw, transforms=None)
     cleaned = _cleaned(raw, roles, sources, gyro=kinematics)
     warnings = [*raw.warnings, *(w for c in cleaned for w in c.warnings)]
     warnings += _clock_warnings(raw, cleaned, sources)
@@ -420,8 +427,6 @@ def to_grid(
     stamps, segments, gap_warnings = _rows_without_gaps(grid, cleaned, round(max_gap_s * 1e9), raw.path)
     warnings += gap_warnings
     del grid
-    tree = log_tree(raw, chans)
-    raw = replace(raw, transforms=None)
 
     # each channel's cleaned copy is dropped as soon as it is interpolated: on the 1-hour log the
     # copies of the channels done first (~0.4 GB) would otherwise still be held at align's peak
