@@ -97,3 +97,19 @@ def test_outside_lists_the_rows_between_and_around_segments(
     segments: tuple[tuple[int, int], ...], n: int, want: list[slice]
 ) -> None:
     assert fused._outside(segments, n) == want
+
+
+def test_the_evidence_in_blocks_of_rows_gives_the_same_scores_and_events(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The slip evidence is each row's own: made in blocks of rows (for its temporaries on an hour's
+    grid) it gives the bits of one pass, the score and so the events."""
+    sig = kin_signals(kin_log(slides=(Slide(0, 3.0, 3.3, (0.2, 0.05)),)))
+    whole = analyze_signals(sig, ROBOT, FilterParams(), DetectParams(detector="fused"))
+    monkeypatch.setattr(fused, "_ODDS_ROWS", 7)
+    blocks = analyze_signals(sig, ROBOT, FilterParams(), DetectParams(detector="fused"))
+    assert whole.estimate.score is not None
+    assert blocks.estimate.score is not None
+    assert np.array_equal(blocks.estimate.score.view(np.uint8), whole.estimate.score.view(np.uint8))
+    assert blocks.events == whole.events
+    assert len(whole.events) >= 1

@@ -51,6 +51,7 @@ from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Si
 # distance a slip travels is DetectParams.min_slip_distance.
 JOIN_GAP_S = 0.03  # sliding runs closer than this are one slip
 _BLOCK = 65536  # rows of the lever-arm temporaries at a time (cache-sized, bounded memory)
+_ODDS_ROWS = 2**18  # rows of the evidence's temporaries at a time (a dozen (N,) on an hour: 0.35 GB)
 NOISE_SPEED = math.sqrt(math.pi / 2)  # a still foot's mean speed, in standard deviations per axis (Rayleigh)
 TOUCH_SHARE = 0.02  # of m·g: a foot carrying this much touches the ground (its slips count)
 # a slide within the kinematics' reach (core/noise.py) counts when the friction opposed its motion
@@ -130,15 +131,18 @@ def fuse(
         del held
         odds = np.zeros((n, 2))
         for j in range(2):
-            creep = creep_odds(
-                speed[:, j], speed_sd, forces[j][:, :2], vel[:, j], forces[j][:, 2], peaks[j], weight,
-                detect.creep_z, detect.creep_share,
-            )  # fmt: skip
-            odds[:, j] = (
-                np.maximum(kinematic_odds(speed[:, j], detect.slip_speed, detect.slip_speed_release), creep)
-                + friction_odds(forces[j][:, :2], vel[:, j], forces[j][:, 2], weight)
-                + vsfs_odds(mags[j], detect.slip_threshold, detect.release(), bounded=True)
-            )
+            for start in range(0, n, _ODDS_ROWS):  # each row its own: in blocks, the same bits
+                r, f = slice(start, start + _ODDS_ROWS), forces[j]
+                creep = creep_odds(
+                    speed[r, j], speed_sd[r], f[r, :2], vel[r, j], f[r, 2], peaks[j][r], weight,
+                    detect.creep_z, detect.creep_share,
+                )  # fmt: skip
+                kin = kinematic_odds(speed[r, j], detect.slip_speed, detect.slip_speed_release)
+                odds[r, j] = (
+                    np.maximum(kin, creep)
+                    + friction_odds(f[r, :2], vel[r, j], f[r, 2], weight)
+                    + vsfs_odds(mags[j][r], detect.slip_threshold, detect.release(), bounded=True)
+                )
         del peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
         # trigger's level, since a foot that lands moving skids while it is still lightly loaded, and one
