@@ -59,6 +59,7 @@ from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Si
 # The slip label's own definition (physically: what counts as a slip), not a tuned threshold; the
 # distance a slip travels is DetectParams.min_slip_distance.
 JOIN_GAP_S = 0.03  # sliding runs closer than this are one slip
+_ODDS_ROWS = 2**18  # rows of the evidence's temporaries at a time (a dozen (N,) on an hour: 0.35 GB)
 NOISE_SPEED = math.sqrt(math.pi / 2)  # a still foot's mean speed, in standard deviations per axis (Rayleigh)
 TOUCH_SHARE = 0.02  # of m·g: a foot carrying this much touches the ground (its slips count)
 # a slide within the kinematics' reach (core/noise.py) counts when the friction opposed its motion
@@ -122,8 +123,9 @@ def fuse(
     if kinematic:
         acc = acc_w.pop()  # handed over: overwritten, then freed (see above)
         acc[:, :2] -= bias
-        vel, vz, speed_sd, noise = _velocities(sig, acc, contact, T, motion)
+        handed_over = [acc]  # and on to _velocities, which lets it go after the last smoother
         del acc
+        vel, vz, speed_sd, noise = _velocities(sig, handed_over, contact, T, motion)
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
         detect, floors = measure_floors(detect, speed, forces, contact)  # thresholds to the log's noise
         speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
@@ -140,15 +142,18 @@ def fuse(
         del held
         odds = np.zeros((n, 2))
         for j in range(2):
-            creep = creep_odds(
-                speed[:, j], speed_sd, forces[j][:, :2], vel[:, j], forces[j][:, 2], peaks[j], weight,
-                detect.creep_z, detect.creep_share,
-            )  # fmt: skip
-            odds[:, j] = (
-                np.maximum(kinematic_odds(speed[:, j], detect.slip_speed, detect.slip_speed_release), creep)
-                + friction_odds(forces[j][:, :2], vel[:, j], forces[j][:, 2], weight)
-                + vsfs_odds(mags[j], detect.slip_threshold, detect.release(), bounded=True)
-            )
+            for start in range(0, n, _ODDS_ROWS):  # each row its own: in blocks, the same bits
+                r, f = slice(start, start + _ODDS_ROWS), forces[j]
+                creep = creep_odds(
+                    speed[r, j], speed_sd[r], f[r, :2], vel[r, j], f[r, 2], peaks[j][r], weight,
+                    detect.creep_z, detect.creep_share,
+                )  # fmt: skip
+                kin = kinematic_odds(speed[r, j], detect.slip_speed, detect.slip_speed_release)
+                odds[r, j] = (
+                    np.maximum(kin, creep)
+                    + friction_odds(f[r, :2], vel[r, j], f[r, 2], weight)
+                    + vsfs_odds(mags[j][r], detect.slip_threshold, detect.release(), bounded=True)
+                )
         del peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
         # trigger's level, since a foot that lands moving skids while it is still lightly loaded, and one
@@ -158,6 +163,7 @@ def fuse(
             [_touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j], bounce) for j, f in enumerate(forces)]
         )
         score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
+        del odds  # each (N, 2) of the fused stage is 58 MB on an hour's grid: freed once used
         with np.errstate(invalid="ignore", divide="ignore"):
             z = speed / speed_sd[:, None]
         # events end where the foot leaves the ground, not where the sensor stops reading its inertia
@@ -170,6 +176,7 @@ def fuse(
         events, slipping = _score_events(
             sig, score, ground, mags, (vel, speed, z), limit, detect, (forces, floors["kinematic_reach_m"])
         )
+        del z, limit, touch, speed_sd
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
         floors = None
@@ -235,11 +242,14 @@ def _touching(light: Bool, contact: Bool, bounce: int) -> Bool:
 
 
 def _velocities(
-    sig: Signals, acc_w: F64, contact: Bool, T: float, motion: MotionParams | None
+    sig: Signals, acc_w: list[F64], contact: Bool, T: float, motion: MotionParams | None
 ) -> tuple[F64, F64, F64, float]:
     """Horizontal contact-point velocities (N, 2, 2) and their vertical part (N, 2), segment by
-    segment, from `acc_w` (N, 3), the base's world acceleration (the pipeline moved it there: the feet
-    are then taken from the base's origin, `segment_lever`); their uncertainty (N,), the
+    segment, from `acc_w`: the one item of a list the caller hands over, the base's world acceleration
+    (N, 3) (the pipeline moved it there: the feet are then taken from the base's origin,
+    `segment_lever`), overwritten by the smoother's integral and let go once the last segment's
+    smoother has integrated it (86 MB on an hour's grid that the contact points' velocities and
+    `row_noise` do not hold beside them); their uncertainty (N,), the
     standard deviation per axis of v_b + u (the smoother's posterior of v_b; for u the measured
     leg-odometry noise of a knot and the rows' noise beyond it, `row_noise`; both feet alike); and the
     largest measured leg-odometry noise (m/s)."""
@@ -255,10 +265,13 @@ def _velocities(
     for gap in _outside(sig.segment_ranges(), len(sig)):
         vel[gap], vz[gap], sd[gap] = np.nan, np.nan, np.nan
     noise = 0.0
-    for a, b in sig.segment_ranges():  # segment by segment: the (N, 2, 3) temporaries only of one
+    acc_all: F64 | None = acc_w.pop()
+    segments = sig.segment_ranges()
+    for k, (a, b) in enumerate(segments):  # segment by segment: the (N, 2, 3) temporaries only of one
+        assert acc_all is not None  # let go only after the last segment
         quat = normalized(sig.imu_quat[a:b])
         gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
-        acc, lever = acc_w[a:b], segment_lever(sig, a, b)
+        acc, lever = acc_all[a:b], segment_lever(sig, a, b)
         shift = np.zeros(3) if lever is None else lever  # the feet from the point acc_w is of
         feet = [
             (r[a:b], None if rr is None else rr[a:b])
@@ -266,14 +279,19 @@ def _velocities(
         ]
         u = relative_velocities(quat, gyro, feet, T, p.rate_rows, shift)
         del quat
-        m = estimate_motion(acc, u, contact[a:b], T, p)
+        m = estimate_motion(acc, u, contact[a:b], T, p, overwrite=True)  # acc: fuse's own, handed over
+        del acc
+        if k == len(segments) - 1:
+            acc_all = None  # the last segment's smoother has integrated it: let it go
         np.add(m.base_vel[:, None, :2], u[:, :, :2], out=vel[a:b])  # the contact points', horizontal
         np.add(m.base_vel[:, None, 2], u[:, :, 2], out=vz[a:b])  # and vertical (core/extent.py)
         base_sd = np.full(b - a, m.odometry_noise) if m.vel_sd is None else m.vel_sd
+        odometry_noise = m.odometry_noise
+        del m  # its base velocity is in vel now: not held through row_noise (86 MB on an hour)
         rows = row_noise(u, contact[a:b], p.knot_rows)
-        sd[a:b] = np.sqrt(base_sd**2 + m.odometry_noise**2 + rows**2)
-        noise = max(noise, m.odometry_noise)
-        del m, u, acc
+        sd[a:b] = np.sqrt(base_sd**2 + odometry_noise**2 + rows**2)
+        noise = max(noise, odometry_noise)
+        del u
     return vel, vz, sd, noise
 
 

@@ -180,13 +180,36 @@ def _moving_mean(x: F64, h: int) -> F64:
     return out
 
 
+def _moving_mean_at(x: F64, h: int, rows: np.ndarray) -> F64:
+    """`_moving_mean(x, h)[rows]`, the same bits, without its (N, k) temporaries (0.17 GB on an hour's
+    segment): the running sums go in blocks of _ROWS_BLOCK rows, each carried on from the last one's
+    final sum (every sum the same additions in the same order), kept only where the rows' windows end.
+    A row's mean is (c[hi] − c[lo]) / (hi − lo) inside as at the ends (the count as a float either way)."""
+    n = len(x)
+    hi, lo = np.minimum(rows + h + 1, n), np.maximum(rows - h, 0)
+    need = np.concatenate([hi, lo])  # indices of the running sums c (c[i]: the sum of x[:i])
+    c = np.zeros((len(need), x.shape[1]))  # c[0] = 0
+    carry: F64 | None = None
+    for start in range(0, n, _ROWS_BLOCK):
+        stop = min(start + _ROWS_BLOCK, n)
+        part = x[start:stop] if carry is None else np.concatenate([carry, x[start:stop]])
+        sums = np.cumsum(part, axis=0)[(0 if carry is None else 1) :]  # c[start + 1 : stop + 1]
+        here = (need > start) & (need <= stop)
+        c[here] = sums[need[here] - start - 1]
+        carry = sums[-1:]
+    out: F64 = (c[: len(rows)] - c[len(rows) :]) / (hi - lo)[:, None]
+    return out
+
+
 def estimate_motion(
-    acc_w: F64, u: F64, contact: Bool, T: float, params: MotionParams | None = None
+    acc_w: F64, u: F64, contact: Bool, T: float, params: MotionParams | None = None, overwrite: bool = False
 ) -> Motion:
     """Base and contact-point velocities of one contiguous segment.
 
     acc_w (N, 3): world acceleration of the IMU, gravity removed, m/s²; u (N, 2, 3): each foot's
     contact-point velocity relative to the IMU (`relative_velocity`), world frame; contact (N, 2) bool.
+    overwrite: acc_w is the caller's to lose: its integral is made in its place (on an hour's segment
+    86 MB fewer while the smoother's rows are made), the same values as in an array of its own.
     """
     p = params or MotionParams()
     n = len(acc_w)
@@ -203,8 +226,9 @@ def estimate_motion(
             np.full(n, p.default_odometry_noise),
         )
     # trapezoid integral of a at every row, and the knots at the windows' centres
-    integ = np.zeros((n, 3))  # (in place: every (N, 3) temporary is 86 MB on an hour's grid)
-    np.add(acc_w[1:], acc_w[:-1], out=integ[1:])
+    integ = acc_w if overwrite else np.zeros((n, 3))  # (in place: each (N, 3) is 86 MB on an hour's grid)
+    np.add(acc_w[1:], acc_w[:-1], out=integ[1:])  # (overwriting: numpy reads what it overlaps first)
+    integ[0] = 0.0
     integ[1:] *= 0.5 * T
     np.cumsum(integ[1:], axis=0, out=integ[1:])
     centre = np.arange(K) * W + W // 2
@@ -364,8 +388,9 @@ def row_noise(u: F64, contact: Bool, knot_rows: int) -> float:
     h = max(1, knot_rows // 2)
     stride = max(1, len(u) // ROW_NOISE_SAMPLES)  # a spread needs thousands of rows, not an hour's
     parts = []
+    sampled = np.arange(0, len(u), stride)
     for j in range(u.shape[1]):
-        horizontal = u[::stride, j, :2] - _moving_mean(u[:, j, :2], h)[::stride]
+        horizontal = u[::stride, j, :2] - _moving_mean_at(u[:, j, :2], h, sampled)
         hp = horizontal[contact[::stride, j]]
         if len(hp):
             parts.append(hp.ravel())
