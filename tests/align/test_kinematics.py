@@ -154,3 +154,45 @@ def test_kinematics_cross_is_numpys_bit_for_bit() -> None:
     for sa, sb in (((1000, 3), (1000, 3)), ((3,), (1000, 3)), ((1000, 3), (3,)), ((5, 1, 3), (1, 4, 3))):
         a, b = rng.normal(size=sa) * 1e3, rng.normal(size=sb)
         assert np.array_equal(cross(a, b).view(np.uint64), np.cross(a, b).view(np.uint64))
+
+
+def test_a_wrench_frame_fixed_beside_the_foot_is_one_constant_pose() -> None:
+    """An F/T frame and the sole both fixed (static) to a moving foot link: the wrench is brought into
+    the sole frame through their one constant relative pose, not per row through the moving joints;
+    within 1e-12 of the per-row lookup (the old path, kept here as the oracle)."""
+    from vsfs_cli.align.kinematics import _contact_offset, _fixed_between
+    from vsfs_cli.model.rotation import conjugate, normalized, quat_mul, rotate
+
+    rng = np.random.default_rng(7)
+    turning = normalized(
+        np.column_stack([np.ones(N), 0.3 * np.sin(np.arange(N) / 9.0), rng.normal(0, 0.2, (N, 2))])
+    )
+    rows = [("base_link", "l_link", STAMPS, rng.normal(0, 0.3, (N, 3)), turning, False),
+            ("l_link", "l_sole", STAMPS[:1], np.array([[0.01, 0.0, -0.08]]), np.array([IDENTITY]), True),
+            ("l_link", "l_ft", STAMPS[:1], np.array([[0.02, -0.01, -0.04]]),
+             normalized(np.array([[0.9, 0.0, 0.1, 0.4]])), True)]  # fmt: skip
+    par = [r[0] for r in rows for _ in r[2]]
+    chi = [r[1] for r in rows for _ in r[2]]
+    stamp = np.concatenate([r[2] for r in rows])
+    static = np.array([r[5] for r in rows for _ in r[2]])
+    tf = Transforms.from_names(par, chi, stamp, stamp, np.concatenate([r[3] for r in rows]),
+                               np.concatenate([r[4] for r in rows]), static)  # fmt: skip
+    tree = TfTree(tf)
+    assert _fixed_between(tree, "l_sole", "l_ft") == "l_link"
+    assert _fixed_between(tree, "l_sole", "base_link") is None  # a moving edge between
+    force = np.column_stack([rng.normal(0, 20, N), rng.normal(0, 20, N), rng.uniform(0, 600, N)])
+    torque = rng.normal(0, 5, (N, 3))
+    got = _contact_offset(tree, "base_link", "l_sole", Wrench(force, torque, "l_ft"), np.zeros((N, 4)), None,
+                          0.04, STAMPS)  # fmt: skip
+    pf, qf = tree.pose_below("base_link", "l_sole", STAMPS)
+    pw, qw = tree.pose_below("base_link", "l_ft", STAMPS)
+    qfw = quat_mul(conjugate(qf), qw)
+    f = rotate(qfw, force)
+    t = rotate(qfw, torque) + np.cross(rotate(conjugate(qf), pw - pf), f)
+    ok = f[:, 2] > 10.0
+    safe = np.where(ok, f[:, 2], 1.0)
+    cx = np.clip((-t[:, 1] - 0.04 * f[:, 0]) / safe, -0.3, 0.3)
+    cy = np.clip((t[:, 0] - 0.04 * f[:, 1]) / safe, -0.3, 0.3)
+    want = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(N, -0.04)])
+    assert ok.sum() > N // 2
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)

@@ -300,8 +300,10 @@ def _contact_offset(
     if wrench.frame == foot:
         pass
     elif wrench.frame and tree.has(wrench.frame) and _below(tree, wrench.frame, base):
-        pf, qf = tree.pose_below(base, foot, stamps, keep=keep)
-        pw, qw = tree.pose_below(base, wrench.frame, stamps, keep=keep)
+        common = _fixed_between(tree, foot, wrench.frame)
+        at = stamps[:1] if common else stamps  # fixed: the one pose for every row (broadcast)
+        pf, qf = tree.pose_below(common or base, foot, at, keep=keep and not common)
+        pw, qw = tree.pose_below(common or base, wrench.frame, at, keep=keep and not common)
         qfw = quat_mul(conjugate(qf), qw)  # the wrench frame in the foot frame
         offset = rotate(conjugate(qf), pw - pf)
         f = rotate(qfw, f)
@@ -318,6 +320,19 @@ def _contact_offset(
     cy = np.clip((t[:, 0] - d * f[:, 1]) / safe, -MAX_COP_M, MAX_COP_M)
     out: F64 = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(n, -d)])
     return out
+
+
+def _fixed_between(tree: TfTree, foot: str, frame: str) -> str | None:
+    """The nearest frame above both `foot` and `frame` when only static edges lie between it and each
+    (an F/T sensor fixed to the foot's link, beside the sole): the wrench frame is then one constant
+    pose in the foot frame, found once rather than through the moving joints on every row (the same
+    pose to rounding, ~1e-16). None if the frames are not in one tree or a moving edge lies between."""
+    above_foot = tree.chain(foot)
+    common = next((c for c in tree.chain(frame) if c in above_foot), None)
+    if common is None:
+        return None
+    between = _edges_between(tree, common, foot) + _edges_between(tree, common, frame)
+    return common if all(len(tree.edges[c].t) == 1 for c in between) else None
 
 
 def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]:
