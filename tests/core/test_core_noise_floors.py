@@ -67,3 +67,41 @@ def test_the_speeds_uncertainty_is_at_least_the_measured_floor() -> None:
     raised = at_least_the_floor(sd, 0.005, 5.0)
     np.testing.assert_allclose(raised, [K_ON * 0.005 / 5.0, K_ON * 0.005 / 5.0, 0.010])
     assert (5.0 * raised >= K_ON * 0.005 - 1e-15).all()
+
+
+def test_the_floors_median_in_place_is_numpys_bit_for_bit() -> None:
+    from vsfs_cli.core.noise import median_in_place
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 3, 10, 1001, 40_000, 40_001):
+        for values in (rng.normal(0, 1e3, n), np.round(rng.normal(0, 2, n), 1)):  # ties too
+            want = np.float64(np.median(values))
+            got = np.float64(median_in_place(values.copy()))
+            assert got.view(np.uint64) == want.view(np.uint64), n
+    # the floors through it: the same bits as np.median's formula
+    speed, left, right, contact = _still_feet(0.002, 1.5)
+    d = np.concatenate([np.diff(f[:, :2], axis=0)[contact[1:, j] & contact[:-1, j]].ravel()
+                        for j, f in enumerate((left, right))])  # fmt: skip
+    want_force = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(2)
+    assert force_floor((left, right), contact) == want_force
+    s = speed[contact]
+    assert speed_floor(speed, contact) == float(np.median(s)) / (math.sqrt(2 * math.log(2)))
+
+
+def test_friction_and_creep_odds_from_shared_terms_are_their_own_bit_for_bit() -> None:
+    from vsfs_cli.core.score import against_motion, creep_odds, friction_odds
+
+    rng = np.random.default_rng(4)
+    n = 5000
+    force, vel = rng.normal(0, 50, (n, 2)), rng.normal(0, 0.05, (n, 2))
+    vel[::7] = 0.0  # still rows: no direction
+    fz, peak = rng.uniform(0, 700, n), rng.uniform(0, 0.6, n)
+    speed, sd = np.hypot(vel[:, 0], vel[:, 1]), rng.uniform(0.001, 0.01, n)
+    terms = against_motion(force, vel)
+    alone = friction_odds(force, vel, fz, 588.6)
+    shared = friction_odds(force, vel, fz, 588.6, terms, speed)
+    assert np.array_equal(alone.view(np.uint64), shared.view(np.uint64))
+    alone = creep_odds(speed, sd, force, vel, fz, peak, 588.6, 3.0, 0.5)
+    shared = creep_odds(speed, sd, force, vel, fz, peak, 588.6, 3.0, 0.5, terms)
+    assert np.array_equal(alone.view(np.uint64), shared.view(np.uint64))
+    assert np.isfinite(alone).sum() > 100  # rows at the friction limit, not only −inf

@@ -44,6 +44,7 @@ from vsfs_cli.core.runs import runs, schmitt
 from vsfs_cli.core.score import (
     CREEP_COS,
     LEVELS,
+    against_motion,
     creep_odds,
     friction_odds,
     kinematic_odds,
@@ -144,14 +145,15 @@ def fuse(
         for j in range(2):
             for start in range(0, n, _ODDS_ROWS):  # each row its own: in blocks, the same bits
                 r, f = slice(start, start + _ODDS_ROWS), forces[j]
+                terms = against_motion(f[r, :2], vel[r, j])  # read by both the creep and friction odds
                 creep = creep_odds(
                     speed[r, j], speed_sd[r], f[r, :2], vel[r, j], f[r, 2], peaks[j][r], weight,
-                    detect.creep_z, detect.creep_share,
+                    detect.creep_z, detect.creep_share, terms,
                 )  # fmt: skip
                 kin = kinematic_odds(speed[r, j], detect.slip_speed, detect.slip_speed_release)
                 odds[r, j] = (
                     np.maximum(kin, creep)
-                    + friction_odds(f[r, :2], vel[r, j], f[r, 2], weight)
+                    + friction_odds(f[r, :2], vel[r, j], f[r, 2], weight, terms, speed[r, j])
                     + vsfs_odds(mags[j][r], detect.slip_threshold, detect.release(), bounded=True)
                 )
         del peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece

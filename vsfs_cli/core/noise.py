@@ -63,8 +63,8 @@ class NoiseFloors:
 
 def speed_floor(speed: F64, contact: Bool) -> float:
     """σ (m/s) of the contact-point velocity noise from the speeds (N, 2) in contact (N, 2)."""
-    s = speed[contact & np.isfinite(speed)]
-    return float(np.median(s)) / RAYLEIGH_MEDIAN if len(s) >= MIN_ROWS else math.nan
+    s = speed[contact & np.isfinite(speed)]  # a copy: reordered in place by the median
+    return median_in_place(s) / RAYLEIGH_MEDIAN if len(s) >= MIN_ROWS else math.nan
 
 
 def force_floor(forces: tuple[F64, F64], contact: Bool) -> float:
@@ -78,8 +78,24 @@ def force_floor(forces: tuple[F64, F64], contact: Bool) -> float:
     d = d[np.isfinite(d)]
     if len(d) < MIN_ROWS:
         return math.nan
-    mad = float(np.median(np.abs(d - np.median(d))))
+    centre = median_in_place(d)  # d is this function's own copy: no further copies of its ~1 M values
+    np.subtract(d, centre, out=d)
+    mad = median_in_place(np.abs(d, out=d))
     return 1.4826 * mad / math.sqrt(2)
+
+
+def median_in_place(a: F64) -> float:
+    """np.median of a finite 1-d array, bit for bit (the middle value, or the two middle ones' mean
+    (a + b) / 2 as np.mean makes it), found by partitioning `a` itself with np.median's pivots (its
+    NaN check's last one too: the same element lands in the middle, to the sign of a zero), not a copy
+    of it: on the floors' ~1 M values the copies are a third of the time. `a` is left reordered."""
+    n = len(a)
+    half = n // 2
+    if n % 2:
+        a.partition((half, -1))
+        return float(a[half])
+    a.partition((half - 1, half, -1))
+    return float((a[half - 1] + a[half]) / 2)
 
 
 def held_rows(mean_traction: F64, peak: F64, loaded: Bool, share: float) -> Bool:

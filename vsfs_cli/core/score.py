@@ -71,13 +71,24 @@ def kinematic_odds(speed: F64, v_on: float, v_release: float) -> F64:
     return out
 
 
-def friction_odds(force_h: F64, vel_h: F64, fz: F64, weight: float) -> F64:
+def against_motion(force_h: F64, vel_h: F64) -> tuple[F64, F64]:
+    """(|F_t|, −F_t · v) (N,) each from the horizontal force (N, 2) and velocity (N, 2): what
+    friction_odds and creep_odds both read, made once when the caller hands them to both."""
+    ft = np.hypot(force_h[:, 0], force_h[:, 1])
+    dot = -(force_h[:, 0] * vel_h[:, 0] + force_h[:, 1] * vel_h[:, 1])
+    return ft, dot
+
+
+def friction_odds(
+    force_h: F64, vel_h: F64, fz: F64, weight: float, terms: tuple[F64, F64] | None = None,
+    speed: F64 | None = None,
+) -> F64:  # fmt: skip
     """L_fric (N,) from the horizontal force on the robot (N, 2), the contact point's horizontal
     velocity (N, 2) and the vertical force (N,): w·cos(F_t, −v)·min(1, F_z / (½ m g)). Zero where the
-    foot barely moves or carries nothing."""
-    ft = np.hypot(force_h[:, 0], force_h[:, 1])
-    sp = np.hypot(vel_h[:, 0], vel_h[:, 1])
-    dot = -(force_h[:, 0] * vel_h[:, 0] + force_h[:, 1] * vel_h[:, 1])
+    foot barely moves or carries nothing. terms: `against_motion` of the same rows, speed: |v| (N,)
+    as np.hypot makes it, if the caller has them (the same values)."""
+    ft, dot = against_motion(force_h, vel_h) if terms is None else terms
+    sp = np.hypot(vel_h[:, 0], vel_h[:, 1]) if speed is None else speed
     with np.errstate(invalid="ignore", divide="ignore"):
         cos = np.where((sp > MIN_SPEED_FOR_DIRECTION) & (ft > 0), dot / (ft * sp), 0.0)
     load = np.clip(fz / (0.5 * weight), 0.0, 1.0)
@@ -116,12 +127,12 @@ def creep_odds(
     weight: float,
     z_on: float,
     share: float,
+    terms: tuple[F64, F64] | None = None,
 ) -> F64:
     """L_creep (N,): z − z_on where the foot is at its friction limit, −inf elsewhere. speed, speed_sd
-    (N,) m/s (σ per axis of the velocity estimate); force_h (N, 2), vel_h (N, 2), fz (N,) as in
+    (N,) m/s (σ per axis of the velocity estimate); force_h (N, 2), vel_h (N, 2), fz (N,), terms as in
     friction_odds; peak (N,): the peak traction of the stance each row is in (`stance_peak`)."""
-    ft = np.hypot(force_h[:, 0], force_h[:, 1])
-    dot = -(force_h[:, 0] * vel_h[:, 0] + force_h[:, 1] * vel_h[:, 1])
+    ft, dot = against_motion(force_h, vel_h) if terms is None else terms
     with np.errstate(invalid="ignore", divide="ignore"):
         u = ft / fz
         limit = (fz >= CREEP_LOAD * weight) & (u >= share * peak) & (dot >= CREEP_COS * ft * speed)
