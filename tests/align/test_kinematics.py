@@ -147,8 +147,8 @@ def test_the_lever_arm_is_the_base_origin_seen_from_a_fixed_imu(
         np.testing.assert_array_equal(alone, kin.lever)
 
 
-def test_kinematics_cross_is_numpys_bit_for_bit() -> None:
-    from vsfs_cli.align.kinematics import cross
+def test_rotation_cross_is_numpys_bit_for_bit() -> None:
+    from vsfs_cli.model.rotation import cross
 
     rng = np.random.default_rng(5)
     for sa, sb in (((1000, 3), (1000, 3)), ((3,), (1000, 3)), ((1000, 3), (3,)), ((5, 1, 3), (1, 4, 3))):

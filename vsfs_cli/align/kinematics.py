@@ -28,7 +28,7 @@ from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
-from vsfs_cli.model.rotation import apply_matrices, conjugate, matrices, quat_mul, rotate
+from vsfs_cli.model.rotation import apply_matrices, conjugate, cross, matrices, quat_mul, rotate
 from vsfs_cli.model.signals import F64, I64
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
@@ -258,22 +258,6 @@ def _lever(tree: TfTree, base: str, imu: str, p_imu: F64, inv: F64) -> F64 | Non
         return None
     lever: F64 = rotate(inv, -p_imu)[0]
     return lever
-
-
-def cross(a: F64, b: F64) -> F64:
-    """np.cross of (..., 3) vectors, the same operations in the same order (so the same bits), without
-    its generic axis handling: a third of its time on (N, 3) arrays."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    shape = np.broadcast_shapes(a.shape, b.shape)
-    out = np.empty(shape, dtype=np.result_type(a, b))
-    np.multiply(a1, b2, out=out[..., 0])
-    out[..., 0] -= a2 * b1
-    np.multiply(a2, b0, out=out[..., 1])
-    out[..., 1] -= a0 * b2
-    np.multiply(a0, b1, out=out[..., 2])
-    out[..., 2] -= a1 * b0
-    return out
 
 
 def _tf_period(tree: TfTree, base: str, frames: list[str]) -> int:

@@ -25,8 +25,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from vsfs_cli.align.kinematics import Kinematics, cross
-from vsfs_cli.model.rotation import normalized, rotate_in_place
+from vsfs_cli.align.kinematics import Kinematics
+from vsfs_cli.model.rotation import cross, normalized, rotate_in_place
 from vsfs_cli.model.signals import F64, I64
 
 MAX_LAG_S = 0.05  # lags searched within ±50 ms

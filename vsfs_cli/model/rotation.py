@@ -105,7 +105,7 @@ def normalized(q: F64) -> F64:
 
 def cross(a: F64, b: F64) -> F64:
     """np.cross of (..., 3) vectors, the same operations in the same order (so the same bits), without
-    its generic axis handling: a third of its time on (N, 3) arrays (as align.kinematics.cross)."""
+    its generic axis handling: a third of its time on (N, 3) arrays."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b))
