@@ -6,7 +6,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from vsfs_cli.core.extent import BAND_SHARE, MIN_HELD_ROWS, lifted, on_ground, rising, vertical_band
+from vsfs_cli.core.extent import (
+    BAND_SHARE,
+    MIN_HELD_ROWS,
+    lifted,
+    on_ground,
+    rising,
+    vertical_band,
+    vertically_still,
+)
 from vsfs_cli.core.fused import _describe, _score_events
 from vsfs_cli.model.params import DetectParams
 from vsfs_cli.model.signals import Signals, SlipEvent
@@ -52,6 +60,14 @@ def test_the_vertical_band_is_how_fast_held_feet_move_vertically() -> None:
     few = np.zeros((4000, 2), dtype=bool)
     few[: MIN_HELD_ROWS - 1, 0] = True
     assert np.isnan(vertical_band(vz, few))
+
+
+def test_a_foot_is_vertically_still_within_the_band_or_its_own_noise() -> None:
+    """Still: |vz| within the band either way, or within K of the row's own sigma; none without a band."""
+    vz = np.array([0.04, -0.05, 0.06, -0.2, 0.2, np.nan])
+    sd = np.array([SD, SD, SD, SD, 0.05, SD])  # the fifth row's own sigma: 0.2 is within K of it
+    np.testing.assert_array_equal(vertically_still(vz, BAND, sd, K), [True, True, False, False, True, False])
+    assert not vertically_still(vz, float("nan"), sd, K).any()
 
 
 def test_a_foot_rises_above_the_band_and_its_own_noise_only_in_touch() -> None:

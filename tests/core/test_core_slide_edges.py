@@ -57,6 +57,59 @@ def test_a_toe_that_bounces_off_as_it_lifts_off_still_touches() -> None:
     assert touch[:120].all()
     assert not touch[120:].any()
     assert not _touching(light, contact, bounce=2)[110:].any()  # a gap of the debounce's length ends it
+    # vertically still, 30 rows after the touch ends is no longer the label's one slip
+    assert not _touching(light, contact, bounce=5, near=30, flat=np.ones(n, dtype=bool))[120:].any()
+
+
+def test_a_toe_that_touches_again_just_after_lift_off_or_before_landing_touches() -> None:
+    """A stance to row 100 and another from row 300. The toe touches again, lightly, at rows 120–126
+    and 130–133 (20 rows after lift-off, the second chained to the first), and before the landing at
+    270–276: with its contact point vertically still, those rows touch. Not: the same load at 112–116
+    while the contact point rises (the swing foot's inertia as the leg jerks it), nor at 200–206, far
+    from either stance, nor anything without `near` (the contact runs' own light rows only)."""
+    n = 400
+    contact = np.zeros(n, dtype=bool)
+    contact[:100] = contact[300:] = True
+    light = np.zeros(n, dtype=bool)
+    light[112:117] = light[120:127] = light[130:134] = light[200:207] = light[270:277] = True
+    flat = np.ones(n, dtype=bool)
+    flat[112:117] = False
+    touch = _touching(light, contact, bounce=5, near=30, flat=flat)
+    expected = contact.copy()
+    expected[120:127] = expected[130:134] = expected[270:277] = True
+    np.testing.assert_array_equal(touch, expected)
+    np.testing.assert_array_equal(_touching(light, contact, bounce=5), contact)
+
+
+def test_a_slide_that_ends_on_the_toe_after_lift_off_ends_there() -> None:
+    """The foot slides at 20 cm/s through its lift-off (row 100) and on in the air; its toe touches
+    the ground again at rows 120–126 still sliding (a 20 ms drag, as on ice): the event runs to the
+    toe's last touching row. Without the toe's touch the slide's 20 rows on the ground last 19 ms,
+    under min_slip_duration: it is missed."""
+    n = 300
+    contact = np.zeros(n, dtype=bool)
+    contact[:100] = True
+    light = np.zeros(n, dtype=bool)
+    light[120:127] = True
+    speed = np.zeros(n)
+    speed[80:140] = 0.2
+    both = np.column_stack([speed, np.zeros(n)])
+    vel = np.zeros((n, 2, 2))
+    vel[:, 0, 0] = speed
+
+    def events(touch: np.ndarray) -> list[tuple[float, float]]:
+        ground = np.column_stack([touch, np.zeros(n, dtype=bool)])
+        score = np.where(ground & (both > 0), 0.99, 0.02)
+        found, _ = _score_events(
+            _signals(n), score, ground, [np.zeros(n), np.zeros(n)], (vel, both, both / SD),
+            [np.full(n, np.nan), np.full(n, np.nan)], DETECT,
+            ([np.zeros((n, 3)), np.zeros((n, 3))], float("nan")),
+        )  # fmt: skip
+        return [((e.start_ns - T0) / 1e9, (e.end_ns - T0) / 1e9) for e in found if e.leg == "left"]
+
+    flat = np.ones(n, dtype=bool)
+    assert events(_touching(light, contact, 5, near=30, flat=flat)) == [(0.08, 0.126)]
+    assert events(_touching(light, contact, 5)) == []  # the lift-off's 20 rows alone: shorter than a slip
 
 
 def test_a_slide_the_speed_estimate_loses_at_the_kinetic_level_is_one_event() -> None:

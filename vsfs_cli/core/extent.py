@@ -56,6 +56,17 @@ def rising(vz: F64, touch: Bool, band: float, row_sd: F64, k: float) -> Bool:
     return out
 
 
+def vertically_still(vz: F64, band: float, row_sd: F64, k: float) -> Bool:
+    """(N,): rows where the contact point moves vertically no faster than a held foot does: |vz| (N,)
+    within the log's vertical band or within k times the row's own σ per axis (N,); none when the
+    band is not measured (NaN). A foot on the ground neither sinks into it nor rises off it."""
+    if not np.isfinite(band):
+        return np.zeros(len(vz), dtype=bool)
+    with np.errstate(invalid="ignore"):
+        out: Bool = (np.abs(vz) <= band) | (np.abs(vz) < k * row_sd)
+    return out
+
+
 def lifted(up: Bool, touch: Bool, fz: F64, kick: Bool, force_sd: float, k: float) -> Bool:
     """(N,): the rows from a run of rising rows `up` to the end of its touch run when a kick (`kick`
     (N,): the rows whose load exceeds the robot's weight) is in the run and the load fz (N,) then falls

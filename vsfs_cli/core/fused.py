@@ -22,7 +22,7 @@ from typing import Literal
 
 import numpy as np
 
-from vsfs_cli.core.extent import on_ground, vertical_band
+from vsfs_cli.core.extent import on_ground, vertical_band, vertically_still
 from vsfs_cli.core.friction import (
     LOADED_SHARE,
     STANCE_GAP_S,
@@ -160,10 +160,18 @@ def fuse(
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
         # trigger's level, since a foot that lands moving skids while it is still lightly loaded, and one
         # that lifts off drags its toe while it unloads (bouncing off for less than the debounce)
+        # that lightly loaded, and vertically still, a toe touching the ground again within the label's
+        # JOIN_GAP_S of the stance touches too: the label makes its sliding one slip with the stance's
         bounce = max(1, round(detect.contact_debounce / T))
+        near = round(JOIN_GAP_S / T)
+        flat = [vertically_still(vz[:, j], band_z, speed_sd, detect.creep_z) for j in range(2)]
         touch = np.column_stack(
-            [_touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j], bounce) for j, f in enumerate(forces)]
+            [
+                _touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j], bounce, near, flat[j])
+                for j, f in enumerate(forces)
+            ]
         )
+        del flat
         score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
         del odds  # each (N, 2) of the fused stage is 58 MB on an hour's grid: freed once used
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -225,11 +233,16 @@ def fuse(
     )
 
 
-def _touching(light: Bool, contact: Bool, bounce: int) -> Bool:
+def _touching(light: Bool, contact: Bool, bounce: int, near: int = 0, flat: Bool | None = None) -> Bool:
     """Rows of the runs of `light` load that reach a contact run: the touch-down and lift-off around a
-    stance. A run that never reaches contact is the swing foot's own inertia on the sensor, not ground.
-    Runs fewer than `bounce` rows apart are one (a toe that drags as the foot lifts off bounces off the
-    ground for a row or two: the contact trigger's own debounce)."""
+    stance. Runs fewer than `bounce` rows apart are one (a toe that drags as the foot lifts off bounces
+    off the ground for a row or two: the contact trigger's own debounce). A light run that reaches no
+    contact run touches on its rows where the contact point is vertically still (`flat` (N,):
+    core/extent.vertically_still) when it is fewer than `near` rows from that touch, or from such a
+    row, either way (`_retouches`): a toe that touches the ground again just after the foot left it,
+    or just before it lands. Elsewhere such a run is the swing foot's own inertia on the sensor (the
+    leg jerking the foot while its contact point rises or falls, or a foot flying far from its
+    stance), not ground."""
     touching = light | contact
     starts, stops = runs(touching)
     for a, b in zip(stops[:-1].tolist(), starts[1:].tolist(), strict=True):
@@ -240,6 +253,35 @@ def _touching(light: Bool, contact: Bool, bounce: int) -> Bool:
     for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
         if contact[a:b].any():
             out[a:b] = True
+    if near > 0 and flat is not None:
+        out |= _retouches(light & flat & ~out, out, near)
+    return out
+
+
+def _retouches(rows: Bool, touch: Bool, near: int) -> Bool:
+    """The runs of `rows` (N,) chained to a run of `touch` (N,) through gaps of fewer than `near` rows,
+    forwards from a touch run's end and backwards from its start (a run so kept carries the chain on)."""
+    out = np.zeros(len(rows), dtype=bool)
+    c0, c1 = runs(rows)
+    t0, t1 = runs(touch)
+    if not len(c0) or not len(t0):
+        return out
+    keep = np.zeros(len(c0), dtype=bool)
+    k = np.searchsorted(t1, c0, side="right") - 1  # the touch run that ends last before each run
+    anchor = -near  # the end of the chain so far
+    for i, (a, b) in enumerate(zip(c0.tolist(), c1.tolist(), strict=True)):
+        anchor = max(anchor, int(t1[k[i]]) if k[i] >= 0 else -near)
+        if a - anchor < near:
+            keep[i], anchor = True, b
+    k = np.searchsorted(t0, c1, side="left")  # the touch run that starts first after each run
+    anchor = len(rows) + near
+    for i in range(len(c0) - 1, -1, -1):
+        a, b = int(c0[i]), int(c1[i])
+        anchor = min(anchor, int(t0[k[i]]) if k[i] < len(t0) else len(rows) + near)
+        if anchor - b < near:
+            keep[i], anchor = True, a
+    for a, b in zip(c0[keep].tolist(), c1[keep].tolist(), strict=True):
+        out[a:b] = True
     return out
 
 
