@@ -159,9 +159,9 @@ def fuse(
         del peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
         # trigger's level, since a foot that lands moving skids while it is still lightly loaded, and one
-        # that lifts off drags its toe while it unloads (bouncing off for less than the debounce)
-        # that lightly loaded, and vertically still, a toe touching the ground again within the label's
-        # JOIN_GAP_S of the stance touches too: the label makes its sliding one slip with the stance's
+        # that lifts off drags its toe while it unloads (bouncing off for less than the debounce);
+        # and off the stance, a toe that touches the ground again within the label's JOIN_GAP_S of it,
+        # the contact point vertically still (the label makes its sliding one slip with the stance's)
         bounce = max(1, round(detect.contact_debounce / T))
         near = round(JOIN_GAP_S / T)
         flat = [vertically_still(vz[:, j], band_z, speed_sd, detect.creep_z) for j in range(2)]
