@@ -149,3 +149,77 @@ def test_the_summarys_tf_lag_is_the_lag_found_or_none() -> None:
     lag = estimate_lag(stamps, (), acc, quat, None, kin, load)
     assert lag.report() == {"estimate_ms": lag.lag_s * 1e3, "correlation": lag.correlation, "applied": True}
     assert estimate_lag(stamps[:10], (), acc[:10], quat[:10], None, kin, load).report() is None
+
+
+def _rocking_walk(lag_s: float, seed: int = 0) -> tuple[np.ndarray, ...]:
+    """(stamps, specific force, quaternion, gyro, kinematics, load) of an IMU 0.85 m above a foot that
+    holds still, swaying and rocking (roll and pitch, quicker at touch-downs) as a biped's base does,
+    the TF's rows `lag_s` ahead of the IMU's. The rocking puts much of the foot's motion relative to the
+    IMU into ω × r: leg odometry's −R(ω × r + ṙ) takes that share on the gyro's clock, not the TF's."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(12_000) * T
+    sway = [(0.04, 0.55), (0.01, 1.7), (0.002, 4.5), (0.0008, 9.0)]  # (m or rad, Hz)
+    rock = [(0.05, 0.55), (0.02, 1.7), (0.01, 4.5), (0.004, 9.0)]
+    phase = rng.uniform(0, 2 * np.pi, (len(sway) + len(rock), 2))
+
+    def wave(tt: np.ndarray, parts: list[tuple[float, float]], ph: np.ndarray, order: int) -> np.ndarray:
+        out = np.zeros((len(tt), 2))
+        for (amp, hz), p in zip(parts, ph, strict=True):
+            w = 2 * np.pi * hz
+            out += amp * w**order * np.sin(w * tt[:, None] + p + order * np.pi / 2)
+        return out
+
+    def turn(tt: np.ndarray) -> np.ndarray:  # R = Ry(pitch) Rx(roll): the IMU's axes in the world
+        roll, pitch = wave(tt, rock, phase[len(sway) :], 0).T
+        cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+        return np.stack([np.stack([cp, sp * sr, sp * cr], -1), np.stack([0 * cr, cr, -sr], -1),
+                         np.stack([-sp, cp * sr, cp * cr], -1)], -2)  # fmt: skip
+
+    def foot_in_imu(tt: np.ndarray) -> np.ndarray:
+        base = np.column_stack([wave(tt, sway, phase[: len(sway)], 0), np.full(len(tt), 0.85)])
+        return np.einsum("nji,nj->ni", turn(tt), np.array([0.0, 0.1, 0.0]) - base)
+
+    d = 1e-5  # s: the derivatives by central differences of the exact motion
+    R = turn(t)
+    spin = np.einsum("nji,njk->nik", R, (turn(t + d) - turn(t - d)) / (2 * d))  # Rᵀ Ṙ = [ω]×
+    gyro = np.column_stack([spin[:, 2, 1], spin[:, 0, 2], spin[:, 1, 0]])
+    world = np.column_stack([wave(t, sway, phase[: len(sway)], 2), np.zeros(len(t))]) + G
+    acc = np.einsum("nji,nj->ni", R, world) + rng.normal(0, 0.02, (len(t), 3))
+    w = np.sqrt(1 + R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]) / 2
+    quat = np.column_stack([w, (R[:, 2, 1] - R[:, 1, 2]) / (4 * w), (R[:, 0, 2] - R[:, 2, 0]) / (4 * w),
+                            (R[:, 1, 0] - R[:, 0, 1]) / (4 * w)])  # fmt: skip
+    ahead = t + lag_s
+    r = foot_in_imu(ahead)
+    rate = (foot_in_imu(ahead + d) - foot_in_imu(ahead - d)) / (2 * d)
+    kin = Kinematics(r, r + np.array([0, -0.2, 0]), rate, rate.copy(), "b", 5_000_000)
+    load = (np.full(len(t), 600.0), np.zeros(len(t)))
+    stamps = (np.arange(len(t)) * 1_000_000).astype(np.int64)
+    return stamps, acc, quat, gyro, kin, load
+
+
+@pytest.mark.parametrize("lag_ms", [8.0, -5.0, 0.0])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_rocking_base_does_not_pull_the_lag_towards_the_gyros_clock(lag_ms: float, seed: int) -> None:
+    """The ω × r share of the foot's motion is compared on the IMU's side, with the IMU's clock: the
+    lag is the TF's alone (leg odometry's mixed clocks read 8 ms as 23-25 ms here)."""
+    stamps, acc, quat, gyro, kin, load = _rocking_walk(lag_ms / 1e3, seed)
+    lag = estimate_lag(stamps, (), acc, quat, gyro, kin, load)
+    assert lag.lag_s * 1e3 == pytest.approx(lag_ms, abs=0.5)
+    assert lag.applied == (lag_ms != 0.0)
+    assert lag.correlation > 0.95
+
+
+@pytest.mark.parametrize("lag_ms", [8.0, 0.0])
+def test_a_stance_foot_that_slides_does_not_move_the_lag(lag_ms: float) -> None:
+    """Once a chunk the standing foot skids forward (0.8 m/s at its peak, 0.3 s): leg odometry there
+    is not the IMU's motion, those rows are left out and the lag is the still foot's."""
+    stamps, acc, quat, kin, load = _walk(lag_ms / 1e3)
+    ahead = np.arange(len(stamps)) * T + lag_ms / 1e3  # the slide on the TF's rows, as the rest
+    phase = np.mod(ahead - 0.7, 2.0)
+    speed = np.zeros((len(stamps), 3))
+    speed[:, 0] = np.where(phase < 0.3, 0.8 * np.sin(np.pi * phase / 0.3) ** 2, 0.0)
+    slid = Kinematics(kin.left + np.cumsum(speed, axis=0) * T, kin.right, kin.left_rate + speed,
+                      kin.right_rate, kin.frames, kin.tf_period_ns)  # fmt: skip
+    lag = estimate_lag(stamps, (), acc, quat, None, slid, load)
+    assert lag.lag_s * 1e3 == pytest.approx(lag_ms, abs=0.5)
+    assert lag.applied == (lag_ms != 0.0)

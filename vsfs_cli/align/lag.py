@@ -4,15 +4,20 @@ A robot's TF and IMU often run on different clocks: robot_state_publisher stamps
 when it gets them, a few ms off the IMU driver's stamps. Nobody writes that lag down, and 8 ms of it
 turns every swing of the base over the stance foot into a contact-point velocity.
 
-The two sensors measure one motion: a foot that holds still gives the IMU's velocity as
-v = −R(ω × r + ṙ) (leg odometry, r the foot's contact point in the IMU frame from TF, R the IMU's
-orientation, ω its gyro), and the IMU gives it as ∫ a dt (a its world acceleration). Both are
+The two sensors measure one motion: a foot that holds still gives v + R(ω × r) = −R ṙ (v the IMU's
+velocity, r the foot's contact point in the IMU frame from TF, R the IMU's orientation, ω its gyro).
+Each side is on one clock: the left on the IMU's (v = ∫ a dt, a its world acceleration; the gyro),
+the right on the TF's (ṙ; R only turns it, a slow factor; r on the left is a position, slow too).
+Leg odometry's usual v = −R(ω × r + ṙ) mixes the clocks: its ω × r matches the IMU at no lag whatever
+the TF's, and the peak lands between the two (the bench's TF 8 ms behind read 11.1 ms; with the
+robot layout's IMU 0.15 m above the base, more of the motion in ω × r, 0.9 ms). Both sides are
 band-passed alike (high-passed: the integral drifts and the accelerometer has a bias; smoothed: TF
 steps and noise) and compared as accelerations, their rates: the gait's slow sway would time the
 match only loosely, the quicker motion (weight shifts, touch-downs) times it to about a ms. The lag
 is where their cross-correlation peaks, refined between rows by a parabola, taken in chunks of
-CHUNK_S and their median kept (a sliding stance foot is no leg odometry: it fools only its chunk),
-and applied only when MIN_CHUNKS or more agree (AGREE). Only single support counts, away from its ends
+CHUNK_S and their median kept, and applied only when MIN_CHUNKS or more agree (AGREE). A sliding
+stance foot is no leg odometry: rows where the two sides part by SLIDE_SPEED at the first estimate
+are left out and the chunks estimated again. Only single support counts, away from its ends
 (SUPPORT_MARGIN_S): the forces (on the IMU's clock) say which foot stands, and near a switch a
 lagging TF would already show the lifting foot moving, pulling the estimate towards 0. Only the
 first WINDOW_S of the longest segment is read: a clock offset does not wander within a log, and an
@@ -32,7 +37,7 @@ from vsfs_cli.model.signals import F64, I64
 MAX_LAG_S = 0.05  # lags searched within ±50 ms
 WINDOW_S = 120.0  # the estimate reads at most this much of the log
 HIGH_PASS_S = 1.0  # the velocities less their centred 1 s mean: drift and bias out, the gait's sway in
-SMOOTH_S = 0.02  # both smoothed over 20 ms: TF at 100 Hz, encoder steps, accelerometer noise
+SMOOTH_S = 0.03  # both smoothed twice over 30 ms (a 60 ms triangle): TF at 100 Hz, encoder steps, noise
 MIN_CORRELATION = 0.5  # below it the two velocities do not describe one motion: no estimate
 APPLY_ABOVE_S = 0.002  # a lag under 2 ms is within the estimate's own error (~1 ms on the bench): left
 MIN_WINDOW_S = 2.0  # fewer seconds of single support than this: no estimate
@@ -42,6 +47,8 @@ AGREE = 1.5  # the chunks' estimates may spread over 1.5 times the lag, no more,
 MIN_CHUNKS = 3  # and at least this many must give one (two chunks of a log that slides agreed on -7 ms)
 SINGLE_SHARE = 0.95  # single support: one foot carries this share of the force on both
 SUPPORT_MARGIN_S = 0.05  # rows this close to a change of support are left out
+SLIDE_SPEED = 0.1  # m/s: the two sides this far apart is a stance foot sliding (sensors part by 3 cm/s)
+SLIDE_MARGIN_S = 0.1  # and the rows this close to it: a slide's start and end, its rates already large
 
 
 @dataclass(frozen=True)
@@ -91,33 +98,42 @@ def _box(x: F64, rows: int) -> F64:
 
 
 def _band(v: F64, T: float) -> F64:
-    """High-passed over HIGH_PASS_S, smoothed over SMOOTH_S."""
+    """High-passed over HIGH_PASS_S, smoothed twice over SMOOTH_S. Twice: the gyro's noise that ω × r
+    brings to the IMU's side, differentiated in the compared rates, leaks through one box's side lobes,
+    and noise on the shifted side moves the normalised correlation's peak (the bench's clean walk with
+    its gyro's noise ×5 read -2.5 ms through one 20 ms box, -0.05 ms through two of 30 ms)."""
     hp = v - _box(v, round(HIGH_PASS_S / T) | 1)
-    return _box(hp, round(SMOOTH_S / T) | 1)
+    rows = round(SMOOTH_S / T) | 1
+    return _box(_box(hp, rows), rows)
 
 
 def velocities(
     acc: F64, quat: F64, gyro: F64 | None, kin: Kinematics, load: tuple[F64, F64], T: float
 ) -> tuple[F64, F64, F64]:
-    """(the IMU's horizontal world velocity from its acceleration, the same from leg odometry, the rows'
-    weights: 1 in single support away from its ends) over the rows given, band-passed alike. acc (N, 3):
-    specific force, IMU frame; quat (N, 4) IMU to world; gyro (N, 3) or None; load: |F| per foot (N,)."""
-    a_w = np.array(acc)  # R(q) of each row made once for it and both feet's velocities (rotate_in_place)
-    rel = [np.array(rr) if gyro is None else rr + cross(gyro, r)
-           for r, rr in ((kin.left, kin.left_rate), (kin.right, kin.right_rate))]  # fmt: skip
-    rotate_in_place(quat, a_w, *rel)
-    v_imu = np.cumsum(a_w[:, :2], axis=0) * T
+    """(the IMU's side, the TF's side, the rows' weights: 1 in single support away from its ends) over
+    the rows given, horizontal, world, band-passed alike: the IMU's velocity from its acceleration plus
+    the stance foot's R(ω × r), and −R ṙ (the module's docstring). acc (N, 3): specific force, IMU
+    frame; quat (N, 4) IMU to world; gyro (N, 3) or None (no ω × r: a still base only); load: |F| per
+    foot (N,)."""
+    a_w = np.array(acc)  # R(q) of each row made once for it and both feet's vectors (rotate_in_place)
+    rates = [np.array(kin.left_rate), np.array(kin.right_rate)]
+    spins = [] if gyro is None else [cross(gyro, r) for r in (kin.left, kin.right)]
+    rotate_in_place(quat, a_w, *rates, *spins)
+    # the velocity at each row, trapezoids: a plain running sum reads it half a row later
+    v_imu = np.cumsum(a_w[:, :2], axis=0) * T - 0.5 * T * a_w[:, :2]
     total = load[0] + load[1]
     w = [np.divide(f, total, out=np.zeros_like(f), where=total > 0) for f in load]
-    odo = np.zeros((len(acc), 3))
-    for wi, rotated in zip(w, rel, strict=True):
-        odo -= wi[:, None] * rotated
+    odo = np.zeros((len(acc), 2))
+    for i, wi in enumerate(w):
+        odo -= wi[:, None] * rates[i][:, :2]
+        if spins:
+            v_imu += wi[:, None] * spins[i][:, :2]
     # single support on a loaded foot (most of the standing load), away from a change of support
     loaded = total > 0.5 * np.median(total[total > 0]) if np.any(total > 0) else np.zeros(len(acc), bool)
     single = (loaded & (np.maximum(w[0], w[1]) > SINGLE_SHARE)).astype(float)
     margin = round(SUPPORT_MARGIN_S / T)
     kept = _box(single[:, None], 2 * margin + 1)[:, 0] > 1 - 1e-9
-    return _band(v_imu, T), _band(odo[:, :2], T), kept.astype(float)
+    return _band(v_imu, T), _band(odo, T), kept.astype(float)
 
 
 def cross_lag(a: F64, b: F64, weight: F64, max_rows: int) -> tuple[float, float]:
@@ -179,18 +195,17 @@ def estimate_lag(
     if w.sum() * T < MIN_WINDOW_S:
         return Lag(float("nan"), float("nan"), False)
     rate_imu, rate_odo = np.gradient(v_imu, axis=0), np.gradient(v_odo, axis=0)
-    m, size = round(MAX_LAG_S / T), round(CHUNK_S / T)
-    found = []  # (rows, peak) per chunk
-    for c0 in range(0, len(w), size):
-        c1 = min(c0 + size, len(w))
-        if w[c0:c1].sum() * T < MIN_CHUNK_S:
-            continue
-        lo, hi = max(c0 - m, 0), min(c1 + m, len(w))
-        weight = np.zeros(hi - lo)
-        weight[c0 - lo : c1 - lo] = w[c0:c1]
-        rows, peak = cross_lag(rate_imu[lo:hi], rate_odo[lo:hi], weight, m)
-        if np.isfinite(rows) and peak >= MIN_CORRELATION:
-            found.append((rows, peak))
+    m = round(MAX_LAG_S / T)
+    found = _chunk_lags(rate_imu, rate_odo, w, m, T)
+    if not found:
+        return Lag(float("nan"), float("nan"), False)
+    # a stance foot sliding is no leg odometry: where the two sides part by SLIDE_SPEED at the lag
+    # found, those rows (and SLIDE_MARGIN_S about them) are left out and the chunks estimated again
+    first = float(np.median([r for r, _ in found]))
+    apart = np.linalg.norm(shifted(v_imu, -first) - v_odo, axis=1) > SLIDE_SPEED
+    if np.any(apart & (w > 0)):
+        near = _box(apart[:, None].astype(float), 2 * round(SLIDE_MARGIN_S / T) + 1)[:, 0] > 0
+        found = _chunk_lags(rate_imu, rate_odo, np.where(near, 0.0, w), m, T)
     if not found:
         return Lag(float("nan"), float("nan"), False)
     each = np.array([r for r, _ in found])
@@ -204,6 +219,24 @@ def estimate_lag(
         and np.ptp(each) * T <= AGREE * abs(lag)
     )
     return Lag(lag, peak, bool(abs(lag) >= APPLY_ABOVE_S) and agree)
+
+
+def _chunk_lags(rate_imu: F64, rate_odo: F64, w: F64, m: int, T: float) -> list[tuple[float, float]]:
+    """(rows, peak) of each CHUNK_S chunk with MIN_CHUNK_S of weighted rows whose peak reaches
+    MIN_CORRELATION; the chunk's rows weighted, the m rows either side only shifted into."""
+    size = round(CHUNK_S / T)
+    found = []
+    for c0 in range(0, len(w), size):
+        c1 = min(c0 + size, len(w))
+        if w[c0:c1].sum() * T < MIN_CHUNK_S:
+            continue
+        lo, hi = max(c0 - m, 0), min(c1 + m, len(w))
+        weight = np.zeros(hi - lo)
+        weight[c0 - lo : c1 - lo] = w[c0:c1]
+        rows, peak = cross_lag(rate_imu[lo:hi], rate_odo[lo:hi], weight, m)
+        if np.isfinite(rows) and peak >= MIN_CORRELATION:
+            found.append((rows, peak))
+    return found
 
 
 def shifted(x: F64, rows: float) -> F64:
