@@ -51,7 +51,7 @@ def _score(events: pd.DataFrame, truth: pd.DataFrame) -> tuple[int, int, int]:
 def _lag_found(summary: dict, expected_ms: float) -> None:
     lag = summary["tf_lag"]
     assert lag["applied"], lag
-    assert lag["estimate_ms"] == pytest.approx(expected_ms, abs=3.5)  # the bench's own ~1 ms on top
+    assert lag["estimate_ms"] == pytest.approx(expected_ms, abs=1.0)  # 7.2 ms on the slip walk, 8.0 clean
     assert any("TF stamps" in w and "behind the IMU" in w for w in summary["warnings"])
 
 
@@ -63,9 +63,10 @@ def _lag_found(summary: dict, expected_ms: float) -> None:
             "slip",
             marks=pytest.mark.xfail(
                 strict=True,
-                reason="known failure (issue 23): one strict false event at 8.08-8.23 s, where the left"
-                " foot really moves ~3 mm in contact (1.5 mm of it above the label's 2 cm/s, so no truth"
-                " event): found with the lag estimated (11 ms) and with it forced to the true 8 ms alike",
+                reason="known failure (issue 23): strict false events at the label's edge: 8.08-8.23 s,"
+                " where the left foot really moves ~3 mm in contact (1.5 mm of it above the label's 2 cm/s,"
+                " so no truth event), with the lag estimated (7.2 ms; 11 ms before) and forced to the true"
+                " 8 ms alike; and with 7.2 ms a 2.5 mm right one at 7.18-7.23 s (tolerant: neutral)",
             ),
         ),
         "clean",
