@@ -182,8 +182,9 @@ def test_a_wrench_frame_fixed_beside_the_foot_is_one_constant_pose() -> None:
     assert _fixed_between(tree, "l_sole", "base_link") is None  # a moving edge between
     force = np.column_stack([rng.normal(0, 20, N), rng.normal(0, 20, N), rng.uniform(0, 600, N)])
     torque = rng.normal(0, 5, (N, 3))
-    got = _contact_offset(tree, "base_link", "l_sole", Wrench(force, torque, "l_ft"), np.zeros((N, 4)), None,
-                          0.04, STAMPS)  # fmt: skip
+    unused = lambda: np.zeros((N, 4))  # noqa: E731  (the foot's turn: only a world wrench asks for it)
+    got = _contact_offset(tree, "base_link", "l_sole", Wrench(force, torque, "l_ft"), unused, None, 0.04,
+                          STAMPS)  # fmt: skip
     pf, qf = tree.pose_below("base_link", "l_sole", STAMPS)
     pw, qw = tree.pose_below("base_link", "l_ft", STAMPS)
     qfw = quat_mul(conjugate(qf), qw)
@@ -196,3 +197,40 @@ def test_a_wrench_frame_fixed_beside_the_foot_is_one_constant_pose() -> None:
     want = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(N, -0.04)])
     assert ok.sum() > N // 2
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("wrench_frame", ["l_sole", ""])  # the foot's own frame; the world's axes
+def test_a_fixed_imus_material_point_turned_once_is_the_row_by_row_turn(wrench_frame: str) -> None:
+    """An IMU fixed to the base, turned and offset: the contact point and its material rate made in the
+    base frame and turned once by the IMU's pose agree within 1e-12 with the foot's pose turned into
+    the IMU frame row by row first (the path an IMU on a moving link takes, given here the IMU's one
+    pose repeated on every row): the oracle of that shortcut."""
+    from vsfs_cli.align.kinematics import _leg_points
+    from vsfs_cli.model.rotation import conjugate, normalized
+
+    rng = np.random.default_rng(11)
+    turning = normalized(
+        np.column_stack([np.ones(N), 0.3 * np.sin(np.arange(N) / 7.0), rng.normal(0, 0.2, (N, 2))])
+    )
+    sway = np.column_stack([0.1 * np.sin(np.arange(N) / 11.0), rng.normal(0, 0.01, (N, 2))])
+    sole = np.array([[0.01, 0.0, -0.08]])
+    rows = [("base_link", "l_link", STAMPS, sway + np.array([0.0, 0.1, -0.5]), turning, False),
+            ("l_link", "l_sole", STAMPS[:1], sole, np.array([IDENTITY]), True)]  # fmt: skip
+    par = [r[0] for r in rows for _ in r[2]]
+    chi = [r[1] for r in rows for _ in r[2]]
+    stamp = np.concatenate([r[2] for r in rows])
+    static = np.array([r[5] for r in rows for _ in r[2]])
+    tf = Transforms.from_names(par, chi, stamp, stamp, np.concatenate([r[3] for r in rows]),
+                               np.concatenate([r[4] for r in rows]), static)  # fmt: skip
+    force = np.column_stack([rng.normal(0, 20, N), rng.normal(0, 20, N), rng.uniform(0, 600, N)])
+    wrench = Wrench(force, rng.normal(0, 5, (N, 3)), wrench_frame)
+    imu_quat = normalized(rng.normal(0, 1, (N, 4)))
+    p_imu = np.array([[0.05, -0.02, 0.12]])
+    inv = conjugate(normalized(np.array([[0.8, 0.1, -0.3, 0.5]])))
+    at = ("base_link", "l_sole", STAMPS)
+    once = _leg_points(TfTree(tf), *at, (p_imu, inv), wrench, imu_quat, 0.04, 5, 1e-3)
+    per_row = (np.repeat(p_imu, N, axis=0), np.repeat(inv, N, axis=0))
+    rows_turned = _leg_points(TfTree(tf), *at, per_row, wrench, imu_quat, 0.04, 5, 1e-3)
+    for got, want in zip(once, rows_turned, strict=True):
+        assert np.abs(want).max() > 0.01  # something to compare
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)

@@ -19,8 +19,9 @@ foot's material point there: a stuck foot that rolls onto its toe has a still to
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -222,7 +223,10 @@ def _leg_points(
     value is a row's own operations, so the blocks give the same bits as one pass over all rows. A
     grid of one block is looked up whole, so the tree keeps its chains for world_feet (`_compose`).
     imu: the IMU's position in the base frame and the inverse of its rotation, (1, k) if fixed, or one
-    row per stamp."""
+    row per stamp. An IMU fixed to the base (the usual mount): the material point and its rate are made
+    in the base frame and turned into the IMU's by its one pose at the end, rather than every row of
+    the foot's pose turned first (a quaternion product a row saved; the same values to rounding, ~1e-16
+    m, tests/align compare them with the row-by-row turn, which an IMU on a moving link still takes)."""
     n = len(stamps)
     p_imu, inv = imu
     r, rate = np.empty((n, 3)), np.empty((n, 3))
@@ -233,20 +237,33 @@ def _leg_points(
         rows = slice(start, stop)
         at = stamps if whole else stamps[near]
         p, q = tree.pose_below(base, foot, at, keep=whole)
-        if len(p_imu) > 1:  # an IMU on a moving link: its pose at the same rows
-            p_imu_near, inv_near = p_imu[near], inv[near]
-        else:
-            p_imu_near, inv_near = p_imu, inv
-        p, q = rotate(inv_near, p - p_imu_near), quat_mul(inv_near, q)  # the foot frame in the IMU frame
         inner = slice(start - near.start, stop - near.start)  # the block's own rows among `near`
+        fixed = len(p_imu) == 1
+        if not fixed:  # an IMU on a moving link: the foot frame in the IMU frame, row by row
+            p, q = rotate(inv[near], p - p_imu[near]), quat_mul(inv[near], q)
         torque = None if wrench.torque is None else wrench.torque[rows]
         block = Wrench(wrench.force[rows], torque, wrench.frame)
         quat = None if imu_quat is None else imu_quat[rows]
-        cop = _contact_offset(tree, base, foot, block, q[inner], quat, d, stamps if whole else stamps[rows],
+        q_foot = partial(_in_imu, inv, q[inner]) if fixed else partial(_as_is, q[inner])
+        cop = _contact_offset(tree, base, foot, block, q_foot, quat, d, stamps if whole else stamps[rows],
                               keep=whole)  # fmt: skip
         _material_rows(p, q, cop, h, T, n, near.start, rows, r, rate)
+        if fixed:  # found in the base frame: the IMU's one pose turns them into its frame
+            np.subtract(r[rows], p_imu, out=r[rows])
+            rotate(inv, r[rows], out=r[rows])
+            rotate(inv, rate[rows], out=rate[rows])
         del p, q, cop
     return r, rate
+
+
+def _in_imu(inv: F64, q: F64) -> F64:
+    """The foot frame's orientation (N, 4) in the base frame turned into the IMU's (inv: the inverse of
+    the IMU's fixed orientation there, (1, 4))."""
+    return quat_mul(inv, q)
+
+
+def _as_is(q: F64) -> F64:
+    return q
 
 
 def _lever(tree: TfTree, base: str, imu: str, p_imu: F64, inv: F64) -> F64 | None:
@@ -268,14 +285,15 @@ def _tf_period(tree: TfTree, base: str, frames: list[str]) -> int:
 
 
 def _contact_offset(
-    tree: TfTree, base: str, foot: str, wrench: Wrench, q_foot: F64, imu_quat: F64 | None, d: float,
-    stamps: I64, keep: bool = True,
+    tree: TfTree, base: str, foot: str, wrench: Wrench, q_foot: Callable[[], F64], imu_quat: F64 | None,
+    d: float, stamps: I64, keep: bool = True,
 ) -> F64:  # fmt: skip
     """The centre of pressure in the foot frame (N, 3): on the sole, d below the frame's origin, where
     a pure force and a free moment about z give the measured torque. Without torques, or with too
     little load to tell (F_z below CONTACT_MIN_N), the point below the origin. The wrench is brought
     into the foot frame through TF (a sensor frame) or, given in the world, through the IMU's
-    orientation and the kinematics (never through odom). keep: the tree may keep the chains looked up
+    orientation and the kinematics (never through odom); q_foot() gives the foot frame's orientation in
+    the IMU frame (N, 4), made only for that. keep: the tree may keep the chains looked up
     (`TfTree.pose_below`)."""
     n = len(stamps)
     if wrench.torque is None:
@@ -293,7 +311,7 @@ def _contact_offset(
         f = rotate(qfw, f)
         t = rotate(qfw, t) + cross(offset, f)
     elif imu_quat is not None:  # world-aligned axes, torque about the foot frame's origin
-        to_foot = conjugate(quat_mul(imu_quat, q_foot))
+        to_foot = conjugate(quat_mul(imu_quat, q_foot()))
         f, t = rotate(to_foot, f), rotate(to_foot, t)
     else:
         return np.tile([0.0, 0.0, -d], (n, 1))
