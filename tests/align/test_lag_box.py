@@ -23,3 +23,15 @@ def _box_gathers(x: np.ndarray, rows: int) -> np.ndarray:
 def test_box_is_the_gathered_mean_bit_for_bit(n: int, rows: int) -> None:
     x = np.random.default_rng(n + rows).normal(size=(n, 2))
     np.testing.assert_array_equal(_box(x, rows), _box_gathers(x, rows))
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 20_000])
+def test_the_lags_loads_are_numpys_norms_bit_for_bit(n: int) -> None:
+    """align/grid.py `_magnitudes` (the lag estimate's |F| per foot) against np.linalg.norm(axis=1),
+    which it replaces: the same bits, over forces of every scale and sign, zeros among them."""
+    from vsfs_cli.align.grid import _magnitudes
+
+    rng = np.random.default_rng(n)
+    f = rng.normal(size=(n, 3)) * 10.0 ** rng.integers(-3, 4, size=(n, 3))
+    f[: n // 5] = 0.0
+    np.testing.assert_array_equal(_magnitudes(f), np.linalg.norm(f, axis=1))

@@ -484,13 +484,23 @@ def _without_tf_lag(
     if not isinstance(kin, Kinematics) or quat is None:
         return out, []
     gyro = extra.get("imu_gyro")
-    load = (np.linalg.norm(feet["left"].force, axis=1), np.linalg.norm(feet["right"].force, axis=1))
+    load = (_magnitudes(feet["left"].force), _magnitudes(feet["right"].force))
     lag = estimate_lag(stamps, segments, acc, quat, gyro if isinstance(gyro, np.ndarray) else None, kin, load)
     kin = undo_lag(kin, lag, float(np.median(np.diff(stamps))) / 1e9, in_place=True)  # align's own arrays
     out.update(left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
                right_rate_in_imu=kin.right_rate, tf_lag=lag.report())  # fmt: skip
     note = lag.note()
     return out, [note] if note else []
+
+
+def _magnitudes(v: F64) -> F64:
+    """|v| per row of (N, k) vectors, the bits of np.linalg.norm(v, axis=1) (its squares summed in
+    column order), column by column: numpy's reduction along a 3-long axis is a loop per row, 5x
+    slower (the lag's loads: 15 ms on a 5-minute grid)."""
+    out: F64 = v[:, 0] * v[:, 0]
+    for k in range(1, v.shape[1]):
+        out += v[:, k] * v[:, k]
+    return np.sqrt(out, out=out)
 
 
 def _paper_lever(
