@@ -467,15 +467,25 @@ def _join(on: Bool, gap: int, contact: Bool, still: Bool, at_limit: F64, share: 
     out = on.copy()
     starts, stops = runs(on)
     bounce = round(STANCE_GAP_S / JOIN_GAP_S * gap)
-    for k in range(len(starts) - 1):
-        g0, g1 = int(stops[k]), int(starts[k + 1])
-        unseen = int(still[g0:g1].sum()) < gap and int((~contact[g0:g1]).sum()) < bounce
-        if (
-            g1 - g0 < gap
-            or unseen
-            or _held_at_limit(at_limit, contact, (starts[k], g0), (g1, stops[k + 1]), share)
-        ):
+    if len(starts) < 2:
+        return out
+    g0s, g1s = stops[:-1], starts[1:]  # the gaps between runs
+    # the still and the off-the-ground rows of every gap at once, from running counts (a sum per gap
+    # was most of this function's time: ~800 gaps on a 5-minute log)
+    n_still = _counts(still, g0s, g1s)
+    n_off = _counts(~contact, g0s, g1s)
+    joined = (g1s - g0s < gap) | ((n_still < gap) & (n_off < bounce))
+    for k in range(len(g0s)):
+        g0, g1 = int(g0s[k]), int(g1s[k])
+        if joined[k] or _held_at_limit(at_limit, contact, (starts[k], g0), (g1, stops[k + 1]), share):
             out[g0:g1] = True
+    return out
+
+
+def _counts(mask: Bool, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The True rows of mask[lo[k]:hi[k]] for each k (int64)."""
+    seen = np.concatenate([[0], np.cumsum(mask, dtype=np.int64)])
+    out: np.ndarray = seen[hi] - seen[lo]
     return out
 
 
