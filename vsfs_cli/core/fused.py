@@ -483,8 +483,11 @@ def _join(on: Bool, gap: int, contact: Bool, still: Bool, at_limit: F64, share: 
 
 
 def _counts(mask: Bool, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The True rows of mask[lo[k]:hi[k]] for each k (int64)."""
-    seen = np.concatenate([[0], np.cumsum(mask, dtype=np.int64)])
+    """The True rows of mask[lo[k]:hi[k]] for each k. The running count in int32 where it fits (an hour's
+    grid: 14 MB beside the detector's peak, not 29)."""
+    kind = np.int32 if len(mask) < 2**31 else np.int64
+    seen = np.zeros(len(mask) + 1, dtype=kind)
+    np.cumsum(mask, dtype=kind, out=seen[1:])
     out: np.ndarray = seen[hi] - seen[lo]
     return out
 
