@@ -175,3 +175,11 @@ def test_relative_velocity_in_blocks_is_one_pass(monkeypatch: pytest.MonkeyPatch
     monkeypatch.setattr(motion, "_ROWS_BLOCK", 97)
     np.testing.assert_allclose(relative_velocity(*args), whole, rtol=0, atol=1e-12)
     assert np.abs(whole).max() > 0.1
+
+
+@pytest.mark.parametrize("W", [1, 2, 10])
+def test_knots_in_contact_are_the_windows_all(W: int) -> None:
+    """`_all_rows` (a knot's window in contact on every row) is numpy's .all(axis=1)."""
+    rng = np.random.default_rng(W)
+    windows = rng.random((500, W, 2)) < 0.9
+    np.testing.assert_array_equal(motion._all_rows(windows), windows.all(axis=1))

@@ -236,7 +236,7 @@ def estimate_motion(
     # leg odometry: −(window mean of u) where the foot is in contact over the whole window
     # (knot k's window: rows kW to kW + W, W + 1 of them; sums of reshaped rows: no (N, 2, 3) cumsum)
     meas = -(u[: K * W].reshape(K, W, 2, 3).sum(axis=1) + u[W : K * W + 1 : W]) / (W + 1)  # (K, 2, 3)
-    has = contact[: K * W].reshape(K, W, 2).all(axis=1) & contact[W : K * W + 1 : W]  # (K, 2)
+    has = _all_rows(contact[: K * W].reshape(K, W, 2)) & contact[W : K * W + 1 : W]  # (K, 2)
     dt = W * T
     sigma, accel = _noise_levels(meas, has, steps, dt, p)
     p = replace(p, accel_noise=accel)
@@ -252,6 +252,15 @@ def estimate_motion(
     for j in range(2):
         used[: K * W, j] = np.repeat(used_k[:, j], W)
     return Motion(vb, u, used, sigma, p.accel_noise, vel_sd)
+
+
+def _all_rows(windows: Bool) -> Bool:
+    """windows (K, W, k) -> (K, k): `.all(axis=1)`, each window's rows and-ed one by one (numpy's
+    reduction over the middle axis of a (K, 10, 2) bool array is 3x slower than W slice-wise ands)."""
+    out: Bool = windows[:, 0].copy()
+    for i in range(1, windows.shape[1]):
+        out &= windows[:, i]
+    return out
 
 
 def _robust_smooth(steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p: MotionParams) -> F64:
