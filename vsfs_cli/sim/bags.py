@@ -11,7 +11,6 @@ import contextlib
 import dataclasses
 import json
 import os
-import secrets
 import shutil
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -21,7 +20,7 @@ import numpy as np
 
 from vsfs_cli.sim.lipm import Simulation
 from vsfs_cli.sim.rosmsgs import ros_messages, simulation_metadata
-from vsfs_cli.writers.atomic import atomic_path
+from vsfs_cli.writers.atomic import atomic_path, staging_dir
 
 
 def _ros1_store() -> Any:
@@ -42,17 +41,15 @@ def _ros1_name(msgtype: str) -> str:
 
 @contextlib.contextmanager
 def _atomic_dir(path: Path) -> Iterator[Path]:
-    """A directory of the same name inside a temporary one beside `path` (rosbag2 names its storage
-    files after the directory), moved onto `path` (replacing it) if the block succeeds."""
-    parent = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    parent.mkdir()
-    try:
+    """A directory of the same name inside a staging folder beside `path` (rosbag2 names its storage
+    files after the directory), moved onto `path` (replacing it) if the block succeeds. The staging
+    folder is writers.atomic's (host and pid in its name), so `remove_dead_staging` tells a killed
+    writer's leftovers from a live one's here as in an analysis's --out."""
+    with staging_dir(path.parent, path.name) as parent:
         yield parent / path.name
         if path.exists():
             shutil.rmtree(path)
         os.replace(parent / path.name, path)
-    finally:
-        shutil.rmtree(parent, ignore_errors=True)
 
 
 def _fill(writer: Any, sim: Simulation, store: Any, serialize: Callable[[Any, str], Any]) -> None:
@@ -98,16 +95,21 @@ def write_rosbag1_plain(sim: Simulation, path: Path) -> None:
 
 
 def _rosbag2(sim: Simulation, path: Path, storage: str, compress: bool) -> None:
+    with _atomic_dir(path) as tmp:
+        _write_rosbag2(sim, tmp, storage, compress)
+
+
+def _write_rosbag2(sim: Simulation, folder: Path, storage: str, compress: bool) -> None:
+    """The bag directory `folder` (not there yet), written in place."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.rosbag2.writer import CompressionFormat, CompressionMode  # type: ignore[attr-defined]
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_HUMBLE)
-    with _atomic_dir(path) as tmp:
-        writer = Writer(tmp, version=9, storage_plugin=getattr(StoragePlugin, storage))
-        if compress:
-            writer.set_compression(CompressionMode.FILE, CompressionFormat.ZSTD)
-        _fill(writer, sim, store, store.serialize_cdr)
+    writer = Writer(folder, version=9, storage_plugin=getattr(StoragePlugin, storage))
+    if compress:
+        writer.set_compression(CompressionMode.FILE, CompressionFormat.ZSTD)
+    _fill(writer, sim, store, store.serialize_cdr)
 
 
 def write_rosbag2_sqlite3(sim: Simulation, path: Path) -> None:
@@ -129,13 +131,9 @@ def write_rosbag2_mcap_zstd(sim: Simulation, path: Path) -> None:
 
 def write_db3(sim: Simulation, path: Path) -> None:
     """A bare .db3 (the sqlite3 file of a ROS 2 bag, without its metadata.yaml)."""
-    bag = path.with_name(f".{path.stem}.{secrets.token_hex(4)}.bag2")
-    try:
-        _rosbag2(sim, bag, "SQLITE3", compress=False)
-        db3 = next(bag.glob("*.db3"))
-        os.replace(db3, path)
-    finally:
-        shutil.rmtree(bag, ignore_errors=True)
+    with staging_dir(path.parent, path.name) as tmp:  # the bag beside its target, then its .db3 moved
+        _write_rosbag2(sim, tmp / path.stem, "SQLITE3", compress=False)
+        os.replace(next((tmp / path.stem).glob("*.db3")), path)
 
 
 # --- MCAP, ROS 1 profile and JSON -----------------------------------------------------------------
