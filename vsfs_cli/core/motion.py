@@ -158,7 +158,7 @@ def _central_rate(x: F64, T: float, h: int) -> F64:
         return np.zeros_like(x)
     out: F64 = np.empty(x.shape)
     inner = max(n - 2 * h, 0)  # rows with h either side: shifted slices, no index arrays (long logs)
-    np.subtract(x[2 * h :], x[: n - 2 * h], out=out[h : h + inner])
+    np.subtract(x[2 * h :], x[:inner], out=out[h : h + inner])  # [:inner]: h < n < 2h has none
     out[h : h + inner] /= 2 * h * T
     ends = np.r_[0 : min(h, n), max(h + inner, min(h, n)) : n]
     hi, lo = np.minimum(ends + h, n - 1), np.maximum(ends - h, 0)
@@ -172,7 +172,7 @@ def _moving_mean(x: F64, h: int) -> F64:
     c = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0)])
     out: F64 = np.empty(x.shape)
     inner = max(n - 2 * h, 0)  # rows with h either side, as shifted slices
-    np.subtract(c[2 * h + 1 :], c[: n - 2 * h], out=out[h : h + inner])
+    np.subtract(c[2 * h + 1 :], c[:inner], out=out[h : h + inner])  # [:inner]: h < n < 2h has none
     out[h : h + inner] /= 2 * h + 1
     ends = np.r_[0 : min(h, n), max(h + inner, min(h, n)) : n]
     hi, lo = np.minimum(ends + h + 1, n), np.maximum(ends - h, 0)
