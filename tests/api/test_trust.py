@@ -42,6 +42,35 @@ def test_a_config_that_disagrees_with_the_logs_metadata_is_warned_about(alone: P
     assert not [w for w in same.warnings if "metadata" in w]  # within a few percent
 
 
+def test_a_flag_that_disagrees_with_the_config_file_is_warned_about(alone: Path, tmp_path: Path) -> None:
+    """Issue 20: the flag wins over the vsfs.toml beside the log, and says so once, with both values."""
+    (alone.parent / "vsfs.toml").write_text("[robot]\nmass = 114.0\ncom_height = 0.8\nc_ymax = 0.09\n")
+    options = Options(out_dir=tmp_path / "o", formats=("csv",), com_height=0.7, c_ymax=0.05, mass=115.0)
+    result = analyze_log(alone, options)
+    toml = alone.parent / "vsfs.toml"
+    [height] = [
+        w for w in result.warnings if w.startswith("com_height 0.7 m from --com-height disagrees with 0.8")
+    ]
+    assert f"in {toml}; the analysis uses --com-height's 0.7 m" in height
+    assert [
+        w for w in result.warnings if w.startswith("c_ymax 0.05 m from the c_ymax option disagrees with 0.09")
+    ]
+    assert not [
+        w for w in result.warnings if w.startswith("mass")
+    ]  # 115 against 114 kg: within a few percent
+    assert result.robot.com_height == 0.7
+    again = analyze_log(alone, Options(out_dir=tmp_path / "o", formats=("csv",), com_height=0.8))
+    assert not [w for w in again.warnings if "disagrees" in w]
+
+
+def test_an_imu_frame_other_than_the_messages_is_warned_about(alone: Path, tmp_path: Path) -> None:
+    (alone.parent / "vsfs.toml").write_text('[channels]\nimu_frame = "imu_mount"\n')
+    result = analyze_log(alone, Options(out_dir=tmp_path / "o", formats=("csv",)))
+    [warning] = [w for w in result.warnings if "imu_frame" in w]
+    assert "'imu_mount'" in warning
+    assert warning.endswith("the analysis uses 'imu_mount'")
+
+
 def test_outputs_of_another_configuration_are_removed_not_left_beside_new_ones(
     alone: Path, tmp_path: Path
 ) -> None:

@@ -119,6 +119,7 @@ def test_urdf_from_a_file_and_from_the_config(joint_logs: dict[str, Path], tmp_p
     given = vsfs_cli.analyze(log, urdf=str(urdf), detector="fused")
     own = vsfs_cli.analyze(log, detector="fused")
     assert given.events.equals(own.events)
+    assert not [w for w in given.warnings if "URDF" in w]  # the log's own robot: nothing to warn about
     # a URDF that moves the feet differently wins over the log's: its shank is 2 cm longer
     longer = tmp_path / "longer.urdf"
     longer.write_text(urdf.read_text().replace('xyz="0.0 0.0 -0.35"', 'xyz="0.0 0.0 -0.37"'))
@@ -127,6 +128,12 @@ def test_urdf_from_a_file_and_from_the_config(joint_logs: dict[str, Path], tmp_p
     raw_own = read_log(log, ChannelParams())
     raw_cfg = read_log(log, load_config(config).channels)
     assert f"URDF from {longer}" in raw_cfg.kinematics_source
+    [warning] = [w for w in raw_cfg.warnings if "URDF" in w]  # issue 20: which robot, and which is used
+    assert warning.startswith(
+        f"the URDF {longer} disagrees with the log's /robot_description (joints that differ: "
+    )
+    assert warning.endswith(f"the analysis uses {longer}")
+    assert not [w for w in raw_own.warnings if "URDF" in w]
     from vsfs_cli.align.tftree import TfTree
 
     stamps = raw_own.channels["imu"].header_ns[:50]

@@ -38,6 +38,7 @@ from vsfs_cli.model.roles import (
 )
 
 CONFIG_NAME = "vsfs.toml"
+ROBOT_KEYS = ("mass", "com_height", "c_ymax")  # the robot values a flag, the file and the log's metadata give
 
 # Column names the CSV reader understands; `[channels.columns]` maps them to a file's own names.
 CSV_COLUMNS: tuple[str, ...] = (*CSV_TIME_COLUMNS, *CSV_ROLE_COLUMNS, *CSV_GYRO_COLUMNS)
@@ -64,6 +65,9 @@ class Config:
     source: Path | None = None
     # robot keys whose value came from a file found above the log's folder: the log's metadata wins
     below_metadata: frozenset[str] = frozenset()
+    # what the options replaced of this config's robot (mass, com_height, c_ymax) and its [channels] urdf:
+    # key -> the file's value, for the warning that a flag disagrees with the file (engine/agreement.py)
+    replaced: tuple[tuple[str, float | str], ...] = ()
 
     def with_options(self, options: Options) -> Config:
         """The analysis options given (validated already: config/options.py) on top of this config."""
@@ -88,15 +92,21 @@ class Config:
             end=options.end,
             urdf=None if options.urdf is None else str(options.urdf.expanduser().absolute()),
         )
-        flagged = {k for k in ("mass", "com_height", "c_ymax") if getattr(options, k) is not None}
+        flagged = {k for k in ROBOT_KEYS if getattr(options, k) is not None}
+        replaced: list[tuple[str, float | str]] = [
+            (k, v) for k in ROBOT_KEYS if k in flagged and (v := getattr(self.robot, k)) is not None
+        ]
+        if options.urdf is not None and self.channels.urdf is not None:
+            replaced.append(("urdf", self.channels.urdf))
         return replace(
-            self, robot=robot, detect=detect, channels=channels, below_metadata=self.below_metadata - flagged
-        )
+            self, robot=robot, detect=detect, channels=channels, below_metadata=self.below_metadata - flagged,
+            replaced=(*self.replaced, *replaced),
+        )  # fmt: skip
 
     def yielding_to_metadata(self) -> Config:
         """This config as one found above the log's folder: its robot values count only where the
         log's own metadata has none."""
-        given = {k for k in ("mass", "com_height", "c_ymax") if getattr(self.robot, k) is not None}
+        given = {k for k in ROBOT_KEYS if getattr(self.robot, k) is not None}
         return replace(self, below_metadata=frozenset(given))
 
     def robot_params(self, metadata: Mapping[str, str] | None = None, log: str = "the log") -> RobotParams:
@@ -104,7 +114,7 @@ class Config:
         above the log's folder: `below_metadata`); mass and CoM height required."""
         metadata = metadata or {}
         values: dict[str, float | None] = {}
-        for key in ("mass", "com_height", "c_ymax"):
+        for key in ROBOT_KEYS:
             value = getattr(self.robot, key)
             if (value is None or key in self.below_metadata) and key in metadata:
                 value = _metadata_number(metadata[key], key, log)

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from vsfs_cli.config.loading import Config
 from vsfs_cli.config.options import Options
+from vsfs_cli.engine import agreement
 from vsfs_cli.engine.configure import resolve_config
 from vsfs_cli.engine.read import read_and_hash, require_log
 from vsfs_cli.errors import InputError
@@ -88,7 +89,10 @@ def _compute(
     on_phase = on_phase or _quiet
     raw = handed_over[0]
     robot = config.robot_params(raw.metadata, log=str(log))
-    disagreements = _metadata_disagreements(config, options or Options(), raw.metadata)
+    imu = raw.channels.get("imu")
+    disagreements = agreement.disagreements(
+        config, options or Options(), raw.metadata, imu.frame_id if imu else ""
+    )
     topics = {role: channel.topic for role, channel in raw.channels.items()}
     on_phase("aligning the channels")
     raw_warnings, salvage, kinematics_source = raw.warnings, raw.salvage, raw.kinematics_source
@@ -138,38 +142,6 @@ def _analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detec
 
 
 # --- what the stages find worth a warning, or too little to analyse -------------------------------
-
-_METADATA_TOLERANCE = 0.03  # a few percent: more than rounding, less than a different robot
-
-
-def _metadata_disagreements(config: Config, options: Options, metadata: dict[str, str]) -> list[str]:
-    """Warnings for a mass or CoM height given by an option or a config file that differs from the log's
-    own metadata by more than a few percent: one of them describes another robot. Each names the value
-    the analysis uses (README, Parameters: a file above the log's folder yields to the metadata)."""
-    out = []
-    for key, flag, unit in (("mass", "--mass", "kg"), ("com_height", "--com-height", "m")):
-        given = getattr(config.robot, key)
-        if given is None or key not in metadata:
-            continue
-        try:
-            logged = float(metadata[key])
-        except ValueError:
-            continue
-        if not (logged > 0 and abs(given - logged) > _METADATA_TOLERANCE * logged):
-            continue
-        if key in config.below_metadata:
-            out.append(
-                f"{key} {given:g} {unit} from {config.source}, found above the log's folder, disagrees with"
-                f" the log's metadata ({logged:g} {unit}); the analysis uses the metadata's {logged:g} {unit}"
-                f" (a vsfs.toml beside the log, --config or {flag} would win)"
-            )
-            continue
-        source = flag if getattr(options, key) is not None else str(config.source or "the config")
-        out.append(
-            f"{key} {given:g} {unit} from {source} disagrees with the log's metadata ({logged:g} {unit});"
-            f" the analysis uses {given:g} {unit}: check that the config belongs to this robot"
-        )
-    return out
 
 
 def _enough_salvaged(log: Path, signals: Signals, config: Config) -> None:

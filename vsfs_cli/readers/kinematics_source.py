@@ -134,7 +134,30 @@ def attach(
     del states  # the edges hold what they need of it (views of its columns)
     merged = edges_table(edges, raw.transforms)  # the log's TF and the joints' rows in one table
     note = f"joint_states+urdf ({joints}, URDF from {source}): {why_not}"
-    return dataclasses.replace(raw, transforms=merged, joint_states=None, kinematics_source=note)
+    warnings = (*raw.warnings, *_urdf_against_log(log, mapping, channels, urdf, path))
+    return dataclasses.replace(
+        raw, transforms=merged, joint_states=None, kinematics_source=note, warnings=warnings
+    )
+
+
+def _urdf_against_log(
+    log: OpenLog, mapping: Mapping[str, str], channels: ChannelParams, urdf: Urdf, path: str
+) -> list[str]:
+    """A warning when the URDF file given (--urdf / [channels] urdf) describes another robot than the
+    log's own /robot_description (one latched message, found by the index: cheap); an unusable
+    description in the log is what the file is for, so it says nothing."""
+    topic = mapping.get("robot_description")
+    if not channels.urdf or topic is None:
+        return []
+    try:
+        logged, _ = _urdf_topic(log, topic, path)
+    except InputError:
+        return []
+    differ = urdf.differences(logged)
+    if not differ:
+        return []
+    return [f"the URDF {channels.urdf} disagrees with the log's {topic} ({'; '.join(differ)});"
+            f" the analysis uses {channels.urdf}"]  # fmt: skip
 
 
 def _tf_topics(mapping: Mapping[str, str]) -> str:

@@ -52,6 +52,19 @@ class Joint:
     axis: tuple[float, float, float]  # unit vector in the joint frame
     mimic: tuple[str, float, float] | None = None  # (joint, multiplier, offset): q = m·q_joint + offset
 
+    def same_as(self, other: Joint, tol: float = 1e-6) -> bool:
+        """The same joint, its numbers to `tol` (text rounding), the origin's rotation up to its sign."""
+        names = (self.name, self.type, self.parent, self.child, self.mimic and self.mimic[0])
+        if names != (other.name, other.type, other.parent, other.child, other.mimic and other.mimic[0]):
+            return False
+
+        def close(a: Iterable[float], b: Iterable[float]) -> bool:
+            return bool(np.allclose(tuple(a), tuple(b), rtol=0, atol=tol))
+
+        mimic = self.mimic is None or other.mimic is None or close(self.mimic[1:], other.mimic[1:])
+        turn = close(self.quat, other.quat) or close(self.quat, (-q for q in other.quat))
+        return mimic and turn and close(self.xyz, other.xyz) and close(self.axis, other.axis)
+
 
 @dataclass(frozen=True)
 class Urdf:
@@ -60,6 +73,19 @@ class Urdf:
 
     def joint(self, child: str) -> Joint | None:
         return next((j for j in self.joints if j.child == child), None)
+
+    def differences(self, other: Urdf) -> list[str]:
+        """What of the kinematics differs from `other`'s, in words (empty: the same robot to 1e-6: a
+        copy written with other rounding or formatting is the same)."""
+        out = [f"robot {self.name!r} against {other.name!r}"] if self.name != other.name else []
+        mine, theirs = {j.name: j for j in self.joints}, {j.name: j for j in other.joints}
+        for what, names in (("joints only here", mine.keys() - theirs.keys()),
+                            ("joints only there", theirs.keys() - mine.keys()),
+                            ("joints that differ", {n for n in mine.keys() & theirs.keys()
+                                                    if not mine[n].same_as(theirs[n])})):  # fmt: skip
+            if names:
+                out.append(f"{what}: {', '.join(sorted(names)[:3])}{' ...' if len(names) > 3 else ''}")
+        return out
 
 
 def rpy_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
