@@ -154,9 +154,11 @@ def goals_table(measured: list[Measured], no_slip: set[str], sims: dict[str, Phy
     return lines
 
 
-def verdicts(measured: list[Measured], no_slip: set[str]) -> list[str]:
+def verdicts(measured: list[Measured], no_slip: set[str], twins: list[str]) -> list[str]:
+    """Issue 13's verdicts; `twins` (slide_goals.twins: scenarios re-logging another's physics) stay out
+    of the pooled slip figures, the no-slip count takes every run."""
     fused_tf = [m for m in measured if m.run.detector == "fused" and m.run.fmt in TF_FORMATS]
-    slip = [m for m in fused_tf if m.run.scenario not in no_slip]
+    slip = [m for m in fused_tf if m.run.scenario not in no_slip and m.run.scenario not in twins]
     f1 = [m.run.score.f1 for m in slip]
     false = sum(m.run.score.false_events for m in fused_tf if m.run.scenario in no_slip)
     lats = [x for m in slip for x in m.run.score.latencies_s]
@@ -167,7 +169,16 @@ def verdicts(measured: list[Measured], no_slip: set[str]) -> list[str]:
     worse = [s for (s, f, d) in by if f == "csv" and d == "fused" and (s, f, "paper") in by
              and _worse(by[s, f, "fused"].run.score, by[s, f, "paper"].run.score)]  # fmt: skip
     met = lambda ok: "met" if ok else "NOT met"  # noqa: E731
+    left_out = sorted({m.run.scenario for m in fused_tf if m.run.scenario in twins})
     return [
+        f"- pooled over the TF-format runs of the slip scenarios ({len(slip)} runs)"
+        + (
+            f", without the re-logged {', '.join(left_out)} (their parents' physics, held to their events on the "
+            "same-events line)"
+            if left_out
+            else ""
+        )
+        + "; the no-slip count takes every run",
         f"- event F1 >= 0.95 on every slip scenario (TF logs): worst {_f(min(f1))}, "
         f"{sum(v >= 0.95 for v in f1)} of {len(f1)} runs: {met(min(f1) >= 0.95)}",
         f"- no false events on the no-slip cases: {false}: {met(false == 0)}",
@@ -239,7 +250,7 @@ def main() -> None:
             "",
             *goals_table(measured, no_slip, sims),
             "",
-            *verdicts(measured, no_slip),
+            *verdicts(measured, no_slip, sg.twins(scenarios)),
         ]
         text = "\n".join(lines)
         print(text)

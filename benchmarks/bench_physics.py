@@ -175,7 +175,10 @@ def scenario_table(sims: dict[str, PhysicsSimulation]) -> list[str]:
     return lines
 
 
-def detector_table(runs: list[Run], detector: str, no_slip: set[str]) -> list[str]:
+def detector_table(runs: list[Run], detector: str, no_slip: set[str], twins: Iterable[str] = ()) -> list[str]:
+    """Per-run rows, then the pooled scores; `twins` (scenarios re-logging another's physics: the
+    *_joints ones, `same_events_as`) are left out of the pooled precision, recall, F1 and AUC, whose
+    slides they would count twice; the no-slip count takes every run."""
     lines = [f"Detector `{detector}`:", ""]
     lines += _header("scenario", "format", "truth", "detected", "precision", "recall", "F1", "tolerant F1",
                      "onset median / worst ms", "AUC", "false events", "analyze s")  # fmt: skip
@@ -200,20 +203,25 @@ def detector_table(runs: list[Run], detector: str, no_slip: set[str]) -> list[st
             )
         )
     mine = [r for r in runs if r.detector == detector]
+    twins = sorted(set(twins))
+    once = [r for r in mine if r.scenario not in twins]
     if mine:
-        tp = sum(r.score.true_positives for r in mine)
-        det = sum(r.score.detected for r in mine)
-        found = sum(r.score.found for r in mine)
-        truth = sum(r.score.truth for r in mine)
+        tp = sum(r.score.true_positives for r in once)
+        det = sum(r.score.detected for r in once)
+        found = sum(r.score.found for r in once)
+        truth = sum(r.score.truth for r in once)
         p = tp / det if det else math.nan
         rc = found / truth if truth else math.nan
         f1 = 2 * p * rc / (p + rc) if det and truth and p + rc > 0 else math.nan
-        aucs = [r.auc for r in mine if not math.isnan(r.auc)]
+        aucs = [r.auc for r in once if not math.isnan(r.auc)]
         false_no_slip = sum(r.score.detected for r in mine if r.scenario in no_slip)
         median_auc = _f(float(np.median(aucs)) if aucs else math.nan)
         no_slip_runs = sum(1 for r in mine if r.scenario in no_slip)
+        left_out = (f" (without the {len(mine) - len(once)} runs of {', '.join(twins)}, which re-log another"
+                    " scenario's physics)" if len(once) < len(mine) else "")  # fmt: skip
         pooled = (
-            f"All runs pooled: precision {_f(p)}, recall {_f(rc)}, F1 {_f(f1)}, median AUC {median_auc}, "
+            f"All {len(once)} runs pooled{left_out}: "
+            f"precision {_f(p)}, recall {_f(rc)}, F1 {_f(f1)}, median AUC {median_auc}, "
             f"events on the no-slip cases {false_no_slip} (over {no_slip_runs} runs)."
         )
         lines += ["", pooled]
@@ -351,7 +359,8 @@ def main() -> None:
             "",
         ]
         for det in runnable:
-            lines += [*detector_table(runs, det, no_slip), "", *phase_table(runs, sims, det), ""]
+            twins = [n for n, s in scenarios.items() if s.same_events_as]
+            lines += [*detector_table(runs, det, no_slip, twins), "", *phase_table(runs, sims, det), ""]
         for det in skipped:
             lines += [
                 f"Detector `{det}`: not run (`vsfs analyze` has no --detector option in this checkout).",

@@ -207,17 +207,36 @@ def goals_table(slides: list[Slides], scenarios: dict[str, Scenario], compact: b
     return lines
 
 
+def twins(scenarios: dict[str, Scenario]) -> list[str]:
+    """The scenarios that re-log another's physics (`same_events_as`: the *_joints ones): one MuJoCo
+    run logged twice, so their slides are their parent's. Pooled figures leave them out (counted
+    twice, they would weigh that run double); the same-events line holds them to their parent's events."""
+    return [n for n, s in scenarios.items() if s.same_events_as]
+
+
+def pools_what(scenarios: dict[str, Scenario]) -> str:
+    """What the pooled verdicts pool, as a line above them."""
+    left_out = twins(scenarios)
+    if not left_out:
+        return "- pooled over every run (scenario × format) of its group"
+    return (f"- pooled over the runs (scenario × format) of each group, without the {len(left_out)} scenario(s) that "
+            f"re-log another's physics ({', '.join(left_out)}: the same slides, held to their parent's events on "
+            "the same-events line); the no-slip count takes every run")  # fmt: skip
+
+
 def verdicts(slides: list[Slides], scenarios: dict[str, Scenario]) -> list[str]:
     fused = [s for s in slides if s.detector == "fused"]
     group = {n: goal_group(s) for n, s in scenarios.items()}
-    slip = [s for s in fused if group[s.scenario] == "slip"]
-    micro = [s for s in fused if group[s.scenario] == "micro"]
+    pooled_once = [s for s in fused if s.scenario not in twins(scenarios)]
+    slip = [s for s in pooled_once if group[s.scenario] == "slip"]
+    micro = [s for s in pooled_once if group[s.scenario] == "micro"]
     still = [s for s in fused if group[s.scenario] == "no slip"]
     met = _met
     tolerant, tolerant_ok = worst(slip, lambda r: [r.tolerant.score.f1], F1_GOAL)
     strict, _ = worst(slip, lambda r: [r.strict.f1], F1_GOAL)
     cover, cover_ok = worst(slip, lambda r: list(r.coverage), COVERAGE_GOAL)
     out = [
+        pools_what(scenarios),
         f"- tolerant F1 >= {F1_GOAL} on every slip scenario: {tolerant}: {met(tolerant_ok)} (strict F1: {strict})",
         f"- slip-time coverage >= {COVERAGE_GOAL} per leg on every slip scenario (legs that slip): {cover}: {met(cover_ok)}",
     ]
