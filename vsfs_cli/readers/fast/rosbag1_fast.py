@@ -142,6 +142,8 @@ def read_fast(
             out[topic] = None
             continue
         out[topic] = _merged(cids, pieces, first, normalize_msgtype(conns[cids[0]].msgtype))
+        for c in cids:  # merged: its pieces go now, not when every topic is (the bag's peak held both)
+            pieces[c] = []
     return out
 
 
@@ -301,7 +303,8 @@ def _merged(
     # rosbags merges the connections' indexes by time only: ties go to the earlier connection
     rank = np.concatenate([np.full(len(p[0]), k) for k, c in enumerate(cids) for p in pieces[c]])
     order = _order((offs, pos, rank, log_ns))
-    merged = {k: np.concatenate([p[3][k] for p in parts]) for k in parts[0][3]}
+    # field by field, each piece's column let go once joined: one field's copy at a time, not the topic's
+    merged = {k: np.concatenate([p[3].pop(k) for p in parts]) for k in list(parts[0][3])}
     if order is not None:
         log_ns, merged = log_ns[order], {k: v[order] for k, v in merged.items()}
     header_ns = merged.pop("header_ns").astype(np.int64)
