@@ -60,8 +60,12 @@ class MotionParams:
 @dataclass(frozen=True)
 class Motion:
     """base_vel (N, 3) world velocity of the IMU, m/s; relative (N, 2, 3) each contact point's velocity
-    relative to the IMU (the `u` given); used (N, 2) bool: the foot was taken as fixed by the
-    estimator; odometry_noise: the measured leg-odometry noise per axis (m/s) of one knot; accel_noise:
+    relative to the IMU (the `u` given); used (N, 2) bool: the foot in contact over its knot and within
+    the chi-square gate of the final estimate, which is not the same as kept by the smoother: a knot
+    the drop rounds (a failing knot's neighbours, ±1) or the leave-out test dropped is marked used
+    when its odometry agrees with the estimate made without it (on the kin_gait walks with 1 cm/s
+    odometry noise, a third to a half of the dropped knots); only tests read it; odometry_noise: the
+    measured leg-odometry noise per axis (m/s) of one knot; accel_noise:
     the IMU's measured acceleration noise density (m/s^1.5) the filter used; vel_sd (N,) the smoother's
     posterior standard deviation of base_vel per axis (m/s; `velocity_variance`, between knots linear in
     the variance; None: not computed)."""
@@ -244,7 +248,8 @@ def estimate_motion(
     vb = _rows(x, integ, centre, W, T, n)
     del integ  # 86 MB on an hour's grid, not needed through the covariance below
     used_k = has & (_residual(meas, x, sigma) ** 2 <= p.gate)
-    # the covariance of the estimate given the feet it kept (within the gate)
+    # the covariance of the estimate given the feet within the gate: that counts the dropped knots
+    # that agree with it (Motion.used), so vel_sd there is what it would be had they been kept
     var_k = velocity_variance(used_k.astype(np.float64), dt, sigma, p)
     vel_sd = np.interp(np.arange(n, dtype=np.float64), centre.astype(np.float64), var_k)
     np.sqrt(vel_sd, out=vel_sd)
