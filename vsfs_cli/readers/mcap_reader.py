@@ -42,7 +42,7 @@ from vsfs_cli.readers.joint_states import JointCollector
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.metering import open_read
 from vsfs_cli.readers.salvage import Tally
-from vsfs_cli.readers.transforms import TfCollector, configured_frames, is_tf, standard_tf
+from vsfs_cli.readers.transforms import TfCollector, is_tf, standard_tf
 
 # What a damaged or truncated file raises from inside the mcap package (zstd/lz4 raise their own
 # error types, which we cannot name without importing them: they are caught as Exception there).
@@ -350,8 +350,7 @@ class McapLog:
         tf_roles = {t: r for r, t in mapping.items() if r in TF_ROLES}
         if not tf_roles:
             return None
-        static = {t for t, r in tf_roles.items() if r == "tf_static"}
-        tf = TfCollector(configured_frames(self.channels), awaiting=walked | static)
+        tf = TfCollector.for_read(tf_roles, self.channels, walked)
         for topic, role in tf_roles.items():
             mine = [ch for ch in channels.values() if ch.topic == topic]
             found = [schemas.get(ch.schema_id) for ch in mine]

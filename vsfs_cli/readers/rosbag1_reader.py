@@ -29,7 +29,7 @@ from vsfs_cli.readers.fast.rosbag1_fast import Declined, IndexReader, conn_times
 from vsfs_cli.readers.joint_states import JointCollector
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.rosbag1_salvage import ScannedBag, scan_bag
-from vsfs_cli.readers.transforms import TfCollector, configured_frames, is_tf, standard_tf
+from vsfs_cli.readers.transforms import TfCollector, is_tf, standard_tf
 
 # rosbags raises these for damaged bags besides its own ReaderError (struct, lz4/bz2, index errors).
 _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError)
@@ -189,8 +189,7 @@ class Rosbag1Log:
         tf_roles = {t: r for r, t in mapping.items() if r in TF_ROLES}
         if not tf_roles:
             return None
-        static = {t for t, r in tf_roles.items() if r == "tf_static"}
-        tf = TfCollector(configured_frames(self.channels), awaiting=walked | static)
+        tf = TfCollector.for_read(tf_roles, self.channels, walked)
         for topic, role in tf_roles.items():
             mine = [c for c in self._reader.connections if c.topic == topic]
             if not mine or not all(is_tf(c.msgtype) and standard_tf("ros1", "ros1msg", c.msgdef.data.encode())

@@ -41,7 +41,7 @@ from vsfs_cli.readers.fast.rosbag2_sqlite import DB_ERRORS, db3_stats, declared_
 from vsfs_cli.readers.joint_states import JointCollector
 from vsfs_cli.readers.messages import normalize_msgtype
 from vsfs_cli.readers.salvage import Tally
-from vsfs_cli.readers.transforms import TfCollector, configured_frames, is_tf, standard_tf
+from vsfs_cli.readers.transforms import TfCollector, is_tf, standard_tf
 
 _READ_ERRORS = (ReaderError, OSError, ValueError, KeyError, IndexError, EOFError, *DB_ERRORS)
 
@@ -224,8 +224,7 @@ class _Base:
             return None
         conns = self._conns()
         walked = {t for r, t in mapping.items() if r not in TF_ROLES and not self.channels.paths_of(r)}
-        static = {t for t, r in tf_roles.items() if r == "tf_static"}
-        tf = TfCollector(configured_frames(self.channels), awaiting=walked | static)
+        tf = TfCollector.for_read(tf_roles, self.channels, walked)
         for topic, role in tf_roles.items():
             c = conns[topic]
             schema = c.schema.encode()

@@ -213,6 +213,16 @@ class TfCollector:
         self._layout_ids: dict[int, tuple[NDArray[np.int32], NDArray[np.int32]]] = {}
         self._kept: dict[int, NDArray[np.intp]] = {}  # layout -> its transforms kept, while `_needed` holds
 
+    @classmethod
+    def for_read(
+        cls, tf_roles: Mapping[str, str], channels: ChannelParams, walked: Iterable[str]
+    ) -> TfCollector:
+        """The collector of a read whose TF topics are `tf_roles` (topic -> "tf" / "tf_static"): the
+        [channels] frames wanted from the start, the frames of the `walked` topics and the first
+        message of every /tf_static awaited (each reader's walk registers its topics after)."""
+        static = {t for t, r in tf_roles.items() if r == "tf_static"}
+        return cls(configured_frames(channels), awaiting={*walked, *static})
+
     def topic(self, name: str, encoding: str, static: bool, generic: MessageDecoder) -> None:
         """Register a TF topic; `generic`: rosbags' decoder for what tfcdr declines."""
         self._topics[name] = _Topic(encoding, static, generic)  # type: ignore[arg-type]
