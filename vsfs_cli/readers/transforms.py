@@ -28,7 +28,7 @@ from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import needed_edges
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.signals import F64, I64, Transforms
-from vsfs_cli.readers.fast import tfcdr
+from vsfs_cli.readers.fast import fastcdr, tfcdr
 from vsfs_cli.readers.fast.fastcdr import Encoding
 from vsfs_cli.readers.messages import normalize_msgtype
 
@@ -67,17 +67,11 @@ TRANSFORM_STAMPED_DEF = {
 def standard_tf(message_encoding: str, schema_encoding: str, schema_data: bytes) -> bool:
     """Is this TFMessage schema the standard one (the wire layout tfcdr reads)? Parsed, not trusted
     by name: the same shape as the definition rosbags' own store generates for it."""
-    from rosbags.typesys import get_types_from_idl, get_types_from_msg
-
     allowed = {"cdr": ("ros2msg", "ros2idl"), "ros1": ("ros1msg",)}.get(message_encoding, ())
     if schema_encoding not in allowed:
         return False
-    try:
-        text = schema_data.decode("utf-8")
-        types = (
-            get_types_from_idl(text) if schema_encoding == "ros2idl" else get_types_from_msg(text, TF_TYPE)
-        )
-    except Exception:
+    types = fastcdr.schema_types(schema_encoding, schema_data, TF_TYPE)
+    if types is None:
         return False
     ref = _reference_types(1 if message_encoding == "ros1" else 2)
     entry: Any = types.get(TF_TYPE)

@@ -18,7 +18,7 @@ uint32 string length (no NUL), chars; then the float64 body.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,6 +52,21 @@ LAYOUTS: dict[str, dict[str, object]] = {
 
 _CDR_PREFIX = 16  # encapsulation (4) + sec (4) + nanosec (4) + string length (4)
 _ROS1_PREFIX = 16  # seq (4) + secs (4) + nsecs (4) + string length (4)
+
+
+def schema_types(schema_encoding: str, schema_data: bytes, msgtype: str) -> dict[str, Any] | None:
+    """rosbags' type definitions from a schema's text (ros2msg or ros1msg naming `msgtype`, or ros2idl,
+    which names its own), for the layout checks that decide a fast path; None if it does not parse
+    (the check then declines, and the generic decoder says what is wrong)."""
+    from rosbags.typesys import get_types_from_idl, get_types_from_msg
+
+    try:
+        text = schema_data.decode("utf-8")
+        return dict(
+            get_types_from_idl(text) if schema_encoding == "ros2idl" else get_types_from_msg(text, msgtype)
+        )
+    except Exception:
+        return None
 
 
 def supports(msgtype: str) -> bool:

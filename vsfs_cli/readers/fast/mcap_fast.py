@@ -93,19 +93,13 @@ def flatten(
 def standard_layout(schema_name: str, schema_encoding: str, schema_data: bytes) -> bool:
     """True if the schema's wire layout for `schema_name` is the one fastcdr decodes (checked by
     parsing the schema text, not trusting its name)."""
-    from rosbags.typesys import get_types_from_idl, get_types_from_msg
-
     msgtype = normalize_msgtype(schema_name)
     if msgtype not in FLAT_LAYOUTS or msgtype not in EXTRACTORS:
         return False
     if schema_encoding not in ("ros2msg", "ros2idl", "ros1msg"):
         return False
-    try:
-        text = schema_data.decode("utf-8")
-        types = (
-            get_types_from_idl(text) if schema_encoding == "ros2idl" else get_types_from_msg(text, msgtype)
-        )
-    except Exception:
+    types = fastcdr.schema_types(schema_encoding, schema_data, msgtype)
+    if types is None:
         return False
     if schema_encoding == "ros1msg":
         want = _ROS1_HEADER + FLAT_LAYOUTS[msgtype][len(_HEADER) :]
