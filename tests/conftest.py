@@ -10,11 +10,17 @@ that changes a log works on a copy in its own tmp_path.
 For the whole session the temp dir (tempfile's and TMPDIR, which the CLI's subprocesses inherit) is a
 folder of pytest's own basetemp, so the check sees only what this run made, not what other programs on
 the machine make in /tmp meanwhile. At the end, a `vsfs*` or `tmp*` folder still in it is a leak (an
-example log, a `tempfile.mkdtemp()` nobody removed): the session fails, naming them.
+example log, a `tempfile.mkdtemp()` nobody removed): the session fails, naming them. One folder is
+made in the machine's temp dir before that: multiprocessing's own (`pymp-*`, the batch pool's
+forkserver socket), which its finaliser removes when the process exits. Made in the session's folder,
+it died with it: pytest unlocks its basetemp when the session ends, and any other pytest session on
+the machine that finishes before this process has exited may remove an unlocked basetemp older than
+its three newest, so the finaliser found it gone and printed a FileNotFoundError.
 """
 
 from __future__ import annotations
 
+import multiprocessing.util
 import shutil
 import sys
 import tempfile
@@ -129,6 +135,7 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 
 @pytest.fixture(scope="session", autouse=True)
 def no_temp_folders_left(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    multiprocessing.util.get_temp_dir()  # made now, in the machine's temp dir (see the module doc)
     temp = tmp_path_factory.mktemp("tempdir", numbered=False)
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(tempfile, "tempdir", str(temp))

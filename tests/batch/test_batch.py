@@ -219,3 +219,14 @@ def test_a_pool_that_breaks_as_a_task_is_submitted_is_replaced(tmp_path: Path, m
     result = execute([root], tmp_path / "out", Options(), jobs=2, show_progress=False, analyze=fake_analyze)
     assert [row["status"] for row in result.rows] == ["ok", "ok", "ok"]
     assert len(made) == 2
+
+
+def test_the_pools_socket_folder_is_not_in_pytests_basetemp(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """The batch pool's forkserver keeps its socket in multiprocessing's temp folder until this process
+    exits; under pytest's basetemp (unlocked when the session ends) another session's clean-up could
+    remove it first, and multiprocessing's finaliser then printed a FileNotFoundError (tests/conftest.py)."""
+    import multiprocessing.util
+
+    folder = Path(multiprocessing.util.get_temp_dir())
+    assert folder.is_dir()
+    assert not folder.is_relative_to(tmp_path_factory.getbasetemp())
