@@ -89,10 +89,9 @@ def _compute(
     on_phase = on_phase or _quiet
     raw = handed_over[0]
     robot = config.robot_params(raw.metadata, log=str(log))
-    imu = raw.channels.get("imu")
-    disagreements = agreement.disagreements(
-        config, options or Options(), raw.metadata, imu.frame_id if imu else ""
-    )
+    imu_frame_id = raw.channels["imu"].frame_id if "imu" in raw.channels else ""  # the name only: no
+    # reference to a channel may stay in this frame (align frees them as it goes)
+    disagreements = agreement.disagreements(config, options or Options(), raw.metadata, imu_frame_id)
     topics = {role: channel.topic for role, channel in raw.channels.items()}
     on_phase("aligning the channels")
     raw_warnings, salvage, kinematics_source = raw.warnings, raw.salvage, raw.kinematics_source
