@@ -425,7 +425,11 @@ CASES: tuple[Case, ...] = (
     ),
     Case("time_backwards.csv", _csv_text("time_backwards.csv", _shuffled_time), 0, "out of order", True),
     Case(
-        "single_row.csv", _csv_text("single_row.csv", lambda lines: lines[:2]), 3, "1 usable samples", False
+        "single_row.csv",
+        _csv_text("single_row.csv", lambda lines: lines[:2]),
+        3,
+        "1 usable samples; a channel needs at least 2 finite samples: check the channel, or analyse a longer",
+        False,
     ),
     Case(
         "header_only.csv", _csv_text("header_only.csv", lambda lines: lines[:1]), 3, "0 usable samples", False

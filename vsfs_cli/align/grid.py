@@ -334,7 +334,8 @@ def _cleaned(raw: RawLog, roles: list[str], sources: dict[str, TimeSource], gyro
             raise InputError(
                 f"{raw.path}: {c.role} ({c.topic}) has {len(c.required.t)} usable samples"
                 + (f" ({why})" if why else "")
-                + "; a channel needs at least 2 finite samples"
+                + "; a channel needs at least 2 finite samples: check the channel, or analyse a longer span"
+                " (--start / --end)"
             )
     return cleaned
 
