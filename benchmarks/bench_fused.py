@@ -169,7 +169,9 @@ def verdicts(measured: list[Measured], no_slip: set[str], twins: list[str]) -> l
     worse = [s for (s, f, d) in by if f == "csv" and d == "fused" and (s, f, "paper") in by
              and _worse(by[s, f, "fused"].run.score, by[s, f, "paper"].run.score)]  # fmt: skip
     met = lambda ok: "met" if ok else "NOT met"  # noqa: E731
-    left_out = sorted({m.run.scenario for m in fused_tf if m.run.scenario in twins})
+    left_out = sorted(
+        {m.run.scenario for m in fused_tf if m.run.scenario in twins and m.run.scenario not in no_slip}
+    )
     return [
         f"- pooled over the TF-format runs of the slip scenarios ({len(slip)} runs)"
         + (
