@@ -36,6 +36,10 @@ TF_HOLD_WARN_NS = 50_000_000
 RATE_ROWS = 5  # foot velocities by central differences over at least ±5 rows (10 ms)
 CONTACT_MIN_N = 10.0  # N of F_z: below it the centre of pressure is noise
 MAX_COP_M = 0.3  # a centre of pressure farther than this from the foot frame is noise too
+# a CoP is placed from the wrench at this share of the foot's stance load or more (about a centimetre
+# off on the bench), else held from the nearest such row within COP_HOLD_NS (`_held_from_load`)
+TRUSTED_SHARE = 0.5
+COP_HOLD_NS = 20_000_000
 _RATE_BLOCK = 32768  # rows per block of the contact-point rates
 _LEG_ROWS = 16 * _RATE_BLOCK  # rows per block of a foot's kinematics (one block: a grid of 8.7 min)
 COARSE_TF_NS = 12_000_000  # TF slower than ~80 Hz: the contact-point velocity is smoothed over its period
@@ -275,8 +279,9 @@ def _contact_offset(
     a pure force and a free moment about z give the measured torque. Without torques, or with too
     little load to tell (F_z below CONTACT_MIN_N), the point below the origin. The wrench is brought
     into the foot frame through TF (a sensor frame) or, given in the world, through the IMU's
-    orientation and the kinematics (never through odom). keep: the tree may keep the chains looked up
-    (`TfTree.pose_below`)."""
+    orientation and the kinematics (never through odom). A row loaded too lightly to place it takes
+    the CoP of the nearest well-loaded row (`_held_from_load`). keep: the tree may keep the chains
+    looked up (`TfTree.pose_below`)."""
     n = len(stamps)
     if wrench.torque is None:
         return np.tile([0.0, 0.0, -d], (n, 1))
@@ -303,6 +308,38 @@ def _contact_offset(
     cx = np.clip((-t[:, 1] - d * f[:, 0]) / safe, -MAX_COP_M, MAX_COP_M)
     cy = np.clip((t[:, 0] - d * f[:, 1]) / safe, -MAX_COP_M, MAX_COP_M)
     out: F64 = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(n, -d)])
+    return _held_from_load(out, fz, stamps)
+
+
+def _held_from_load(cop: F64, fz: F64, stamps: I64) -> F64:
+    """The contact offsets (N, 3) with each row that is loaded too little to place its CoP given the
+    CoP of the nearest row within COP_HOLD_NS that is (F_z at least TRUSTED_SHARE of the foot's stance
+    load: the median F_z of its rows above CONTACT_MIN_N); rows with no such row that near keep their
+    own. Why: the foot hangs below the sensor, so its inertia is in the wrench: its mass times the
+    touch-down's deceleration, the push of a lift-off. That error divided by F_z moves the CoP. On the
+    bench it is 125 mm off below a tenth of the stance load (the point below the frame where the foot
+    lands on its heel), 35-45 mm at 10-25 %, 10 mm at half and 1 mm above 80 %. A foot lands on one
+    point of its sole and rolls off from one. The first well-loaded CoP of a touch-down is that point,
+    and so is the last one before a lift-off. The contact point's velocity over its ±h rows (and
+    the ω × r the core averages over them) is then taken at one point of the sole. Without the hold it
+    jumps by a foot's length across the window where a landing slides fastest."""
+    loaded = fz > CONTACT_MIN_N
+    if not loaded.any():
+        return cop
+    trusted = fz >= TRUSTED_SHARE * float(np.median(fz[loaded]))
+    if trusted.all() or not trusted.any():
+        return cop
+    n = len(fz)
+    rows = np.arange(n)
+    before = np.maximum.accumulate(np.where(trusted, rows, -1))  # the last trusted row at or before
+    after = np.minimum.accumulate(np.where(trusted, rows, n)[::-1])[::-1]  # the first at or after
+    b, a = np.maximum(before, 0), np.minimum(after, n - 1)
+    far = np.iinfo(np.int64).max
+    since = np.where(before >= 0, stamps - stamps[b], far)
+    until = np.where(after < n, stamps[a] - stamps, far)
+    use = ~trusted & (np.minimum(since, until) <= COP_HOLD_NS)
+    out = cop.copy()
+    out[use] = cop[np.where(since <= until, b, a)[use]]
     return out
 
 
