@@ -160,7 +160,7 @@ def test_a_wrench_frame_fixed_beside_the_foot_is_one_constant_pose() -> None:
     """An F/T frame and the sole both fixed (static) to a moving foot link: the wrench is brought into
     the sole frame through their one constant relative pose, not per row through the moving joints;
     within 1e-12 of the per-row lookup (the old path, kept here as the oracle)."""
-    from vsfs_cli.align.kinematics import _contact_offset, _fixed_between, _held_from_load
+    from vsfs_cli.align.kinematics import _contact_offset, _fixed_between
     from vsfs_cli.model.rotation import conjugate, normalized, quat_mul, rotate
 
     rng = np.random.default_rng(7)
@@ -194,6 +194,5 @@ def test_a_wrench_frame_fixed_beside_the_foot_is_one_constant_pose() -> None:
     cx = np.clip((-t[:, 1] - 0.04 * f[:, 0]) / safe, -0.3, 0.3)
     cy = np.clip((t[:, 0] - 0.04 * f[:, 1]) / safe, -0.3, 0.3)
     want = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(N, -0.04)])
-    want = _held_from_load(want, f[:, 2], STAMPS)  # light rows take a loaded row's CoP, as in the code
     assert ok.sum() > N // 2
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)

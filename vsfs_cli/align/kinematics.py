@@ -29,7 +29,7 @@ from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.rotation import apply_matrices, conjugate, cross, matrices, quat_mul, rotate
-from vsfs_cli.model.signals import F64, I64
+from vsfs_cli.model.signals import F64, I64, Bool
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
 TF_HOLD_WARN_NS = 50_000_000
@@ -230,10 +230,14 @@ def _leg_points(
     n = len(stamps)
     p_imu, inv = imu
     r, rate = np.empty((n, 3)), np.empty((n, 3))
+    trusted = _trusted_load(wrench.force)  # over the whole grid: every block holds from the same rows
     for start in range(0, n, _LEG_ROWS):
         stop = min(start + _LEG_ROWS, n)
         whole = start == 0 and stop == n
-        near = slice(max(start - h, 0), min(stop + h, n))  # the rows the block's differences reach
+        # the rows the block's differences reach, and those its CoPs may be held from (`_held_from_load`)
+        lo = min(start - h, int(np.searchsorted(stamps, stamps[start] - COP_HOLD_NS)))
+        hi = max(stop + h, int(np.searchsorted(stamps, stamps[stop - 1] + COP_HOLD_NS, side="right")))
+        near = slice(max(lo, 0), min(hi, n))
         rows = slice(start, stop)
         at = stamps if whole else stamps[near]
         p, q = tree.pose_below(base, foot, at, keep=whole)
@@ -243,11 +247,11 @@ def _leg_points(
             p_imu_near, inv_near = p_imu, inv
         p, q = rotate(inv_near, p - p_imu_near), quat_mul(inv_near, q)  # the foot frame in the IMU frame
         inner = slice(start - near.start, stop - near.start)  # the block's own rows among `near`
-        torque = None if wrench.torque is None else wrench.torque[rows]
-        block = Wrench(wrench.force[rows], torque, wrench.frame)
-        quat = None if imu_quat is None else imu_quat[rows]
-        cop = _contact_offset(tree, base, foot, block, q[inner], quat, d, stamps if whole else stamps[rows],
-                              keep=whole)  # fmt: skip
+        torque = None if wrench.torque is None else wrench.torque[near]
+        block = Wrench(wrench.force[near], torque, wrench.frame)
+        quat = None if imu_quat is None else imu_quat[near]
+        cop = _contact_offset(tree, base, foot, block, q, quat, d, stamps if whole else stamps[near],
+                              keep=whole, trusted=trusted[near])[inner]  # fmt: skip
         _material_rows(p, q, cop, h, T, n, near.start, rows, r, rate)
         del p, q, cop
     return r, rate
@@ -273,15 +277,15 @@ def _tf_period(tree: TfTree, base: str, frames: list[str]) -> int:
 
 def _contact_offset(
     tree: TfTree, base: str, foot: str, wrench: Wrench, q_foot: F64, imu_quat: F64 | None, d: float,
-    stamps: I64, keep: bool = True,
+    stamps: I64, keep: bool = True, trusted: Bool | None = None,
 ) -> F64:  # fmt: skip
     """The centre of pressure in the foot frame (N, 3): on the sole, d below the frame's origin, where
     a pure force and a free moment about z give the measured torque. Without torques, or with too
     little load to tell (F_z below CONTACT_MIN_N), the point below the origin. The wrench is brought
     into the foot frame through TF (a sensor frame) or, given in the world, through the IMU's
-    orientation and the kinematics (never through odom). A row loaded too lightly to place it takes
-    the CoP of the nearest well-loaded row (`_held_from_load`). keep: the tree may keep the chains
-    looked up (`TfTree.pose_below`)."""
+    orientation and the kinematics (never through odom). trusted (N,): the rows loaded well enough to
+    place it (`_trusted_load`); the others take the CoP of the nearest such row (`_held_from_load`);
+    None: every row its own. keep: the tree may keep the chains looked up (`TfTree.pose_below`)."""
     n = len(stamps)
     if wrench.torque is None:
         return np.tile([0.0, 0.0, -d], (n, 1))
@@ -308,28 +312,36 @@ def _contact_offset(
     cx = np.clip((-t[:, 1] - d * f[:, 0]) / safe, -MAX_COP_M, MAX_COP_M)
     cy = np.clip((t[:, 0] - d * f[:, 1]) / safe, -MAX_COP_M, MAX_COP_M)
     out: F64 = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(n, -d)])
-    return _held_from_load(out, fz, stamps)
+    return out if trusted is None else _held_from_load(out, trusted & ok, stamps)
 
 
-def _held_from_load(cop: F64, fz: F64, stamps: I64) -> F64:
-    """The contact offsets (N, 3) with each row that is loaded too little to place its CoP given the
-    CoP of the nearest row within COP_HOLD_NS that is (F_z at least TRUSTED_SHARE of the foot's stance
-    load: the median F_z of its rows above CONTACT_MIN_N); rows with no such row that near keep their
-    own. Why: the foot hangs below the sensor, so its inertia is in the wrench: its mass times the
-    touch-down's deceleration, the push of a lift-off. That error divided by F_z moves the CoP. On the
-    bench it is 125 mm off below a tenth of the stance load (the point below the frame where the foot
-    lands on its heel), 35-45 mm at 10-25 %, 10 mm at half and 1 mm above 80 %. A foot lands on one
-    point of its sole and rolls off from one. The first well-loaded CoP of a touch-down is that point,
-    and so is the last one before a lift-off. The contact point's velocity over its ±h rows (and
-    the ω × r the core averages over them) is then taken at one point of the sole. Without the hold it
-    jumps by a foot's length across the window where a landing slides fastest."""
-    loaded = fz > CONTACT_MIN_N
+def _trusted_load(force: F64) -> Bool:
+    """(N,) the rows whose load places the CoP: |F| (the sensor's reading, (N, 3) in any frame: the
+    same rows whichever frame, and whichever block of rows it is turned in) at least TRUSTED_SHARE of
+    the foot's stance load, the median |F| of its rows above CONTACT_MIN_N. None loaded: no row."""
+    load = np.sqrt(np.einsum("ij,ij->i", force, force))
+    loaded = load > CONTACT_MIN_N
     if not loaded.any():
-        return cop
-    trusted = fz >= TRUSTED_SHARE * float(np.median(fz[loaded]))
+        return np.zeros(len(load), dtype=bool)
+    out: Bool = load >= TRUSTED_SHARE * float(np.median(load[loaded]))
+    return out
+
+
+def _held_from_load(cop: F64, trusted: Bool, stamps: I64) -> F64:
+    """The contact offsets (N, 3) with each row that is not `trusted` (N,: loaded too little to place
+    its CoP, `_trusted_load`) given the CoP of the nearest trusted row within COP_HOLD_NS; rows with
+    no such row that near keep their own. Why: the foot hangs below the sensor, so its inertia is in
+    the wrench: its mass times the touch-down's deceleration, the push of a lift-off. That error
+    divided by F_z moves the CoP. On the bench it is 125 mm off below a tenth of the stance load (the
+    point below the frame, while the foot lands on its heel), 35-45 mm at 10-25 %, 10 mm at half and
+    1 mm above 80 %. A foot lands on one point of its sole and rolls off from one: the first
+    well-loaded CoP of a touch-down is that point, and so is the last one before a lift-off. The
+    contact point's velocity over its ±h rows (and the ω × r the core averages over them) is then
+    taken at one point of the sole. Without the hold it jumps by a foot's length across the window
+    where a landing slides fastest."""
     if trusted.all() or not trusted.any():
         return cop
-    n = len(fz)
+    n = len(trusted)
     rows = np.arange(n)
     before = np.maximum.accumulate(np.where(trusted, rows, -1))  # the last trusted row at or before
     after = np.minimum.accumulate(np.where(trusted, rows, n)[::-1])[::-1]  # the first at or after
