@@ -42,7 +42,7 @@ def _offsets() -> tuple[np.ndarray, np.ndarray]:
     force, torque = _landing()
     # the wrench is in the foot frame itself: no tree lookup, no IMU orientation needed
     held = _contact_offset(None, "base_link", "l_sole", Wrench(force, torque, "l_sole"), np.zeros((N, 4)),  # type: ignore[arg-type]
-                           None, D, STAMPS, trusted=_trusted_load(force))  # fmt: skip
+                           None, D, STAMPS, trusted_n=_trusted_load(force))  # fmt: skip
     ok = force[:, 2] > 10.0
     safe = np.where(ok, force[:, 2], 1.0)
     raw = np.column_stack([np.where(ok, (-torque[:, 1] - D * force[:, 0]) / safe, 0.0),

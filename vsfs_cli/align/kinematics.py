@@ -19,6 +19,7 @@ foot's material point there: a stuck foot that rolls onto its toe has a still to
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -230,7 +231,7 @@ def _leg_points(
     n = len(stamps)
     p_imu, inv = imu
     r, rate = np.empty((n, 3)), np.empty((n, 3))
-    trusted = _trusted_load(wrench.force)  # over the whole grid: every block holds from the same rows
+    trusted_n = _trusted_load(wrench.force)  # of the whole grid: every block trusts the same rows
     for start in range(0, n, _LEG_ROWS):
         stop = min(start + _LEG_ROWS, n)
         whole = start == 0 and stop == n
@@ -251,7 +252,7 @@ def _leg_points(
         block = Wrench(wrench.force[near], torque, wrench.frame)
         quat = None if imu_quat is None else imu_quat[near]
         cop = _contact_offset(tree, base, foot, block, q, quat, d, stamps if whole else stamps[near],
-                              keep=whole, trusted=trusted[near])[inner]  # fmt: skip
+                              keep=whole, trusted_n=trusted_n)[inner]  # fmt: skip
         _material_rows(p, q, cop, h, T, n, near.start, rows, r, rate)
         del p, q, cop
     return r, rate
@@ -277,15 +278,16 @@ def _tf_period(tree: TfTree, base: str, frames: list[str]) -> int:
 
 def _contact_offset(
     tree: TfTree, base: str, foot: str, wrench: Wrench, q_foot: F64, imu_quat: F64 | None, d: float,
-    stamps: I64, keep: bool = True, trusted: Bool | None = None,
+    stamps: I64, keep: bool = True, trusted_n: float | None = None,
 ) -> F64:  # fmt: skip
     """The centre of pressure in the foot frame (N, 3): on the sole, d below the frame's origin, where
     a pure force and a free moment about z give the measured torque. Without torques, or with too
     little load to tell (F_z below CONTACT_MIN_N), the point below the origin. The wrench is brought
     into the foot frame through TF (a sensor frame) or, given in the world, through the IMU's
-    orientation and the kinematics (never through odom). trusted (N,): the rows loaded well enough to
-    place it (`_trusted_load`); the others take the CoP of the nearest such row (`_held_from_load`);
-    None: every row its own. keep: the tree may keep the chains looked up (`TfTree.pose_below`)."""
+    orientation and the kinematics (never through odom). trusted_n: the F_z (N, foot frame) that
+    places it (`_trusted_load`); a row loaded less takes the CoP of the nearest row loaded that much
+    (`_held_from_load`); None: every row its own. keep: the tree may keep the chains looked up
+    (`TfTree.pose_below`)."""
     n = len(stamps)
     if wrench.torque is None:
         return np.tile([0.0, 0.0, -d], (n, 1))
@@ -312,19 +314,17 @@ def _contact_offset(
     cx = np.clip((-t[:, 1] - d * f[:, 0]) / safe, -MAX_COP_M, MAX_COP_M)
     cy = np.clip((t[:, 0] - d * f[:, 1]) / safe, -MAX_COP_M, MAX_COP_M)
     out: F64 = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(n, -d)])
-    return out if trusted is None else _held_from_load(out, trusted & ok, stamps)
+    return out if trusted_n is None else _held_from_load(out, ok & (fz >= trusted_n), stamps)
 
 
-def _trusted_load(force: F64) -> Bool:
-    """(N,) the rows whose load places the CoP: |F| (the sensor's reading, (N, 3) in any frame: the
-    same rows whichever frame, and whichever block of rows it is turned in) at least TRUSTED_SHARE of
-    the foot's stance load, the median |F| of its rows above CONTACT_MIN_N. None loaded: no row."""
+def _trusted_load(force: F64) -> float:
+    """The F_z (N) from which a foot's wrench places its CoP: TRUSTED_SHARE of its stance load, the
+    median |F| of its rows above CONTACT_MIN_N (force (N, 3): the sensor's reading in its own frame;
+    its magnitude is any frame's, so the level is the whole grid's whichever block is turned; in
+    stance |F| is F_z within the friction's 1-2 %). inf when no row is loaded: no CoP is trusted."""
     load = np.sqrt(np.einsum("ij,ij->i", force, force))
     loaded = load > CONTACT_MIN_N
-    if not loaded.any():
-        return np.zeros(len(load), dtype=bool)
-    out: Bool = load >= TRUSTED_SHARE * float(np.median(load[loaded]))
-    return out
+    return TRUSTED_SHARE * float(np.median(load[loaded])) if loaded.any() else math.inf
 
 
 def _held_from_load(cop: F64, trusted: Bool, stamps: I64) -> F64:
