@@ -37,12 +37,19 @@ def _landing() -> tuple[np.ndarray, np.ndarray]:
     return force, torque
 
 
+def _level(force: np.ndarray) -> float:
+    """The level kinematics trusts a CoP from, as _trusted_load gives it for a wrench in the foot frame."""
+    return float(_trusted_load(None, "base_link", "l_sole", Wrench(force, None, "l_sole"), STAMPS[:1]))  # type: ignore[arg-type]
+
+
 def _offsets() -> tuple[np.ndarray, np.ndarray]:
     """The CoP as kinematics places it (held) and as the raw wrench alone gives it."""
     force, torque = _landing()
+    LEVEL = _level(force)  # half the stance median F_z: 0.5 * 600 N here
+    assert 250 < LEVEL < 310
     # the wrench is in the foot frame itself: no tree lookup, no IMU orientation needed
     held = _contact_offset(None, "base_link", "l_sole", Wrench(force, torque, "l_sole"), np.zeros((N, 4)),  # type: ignore[arg-type]
-                           None, D, STAMPS, trusted_n=_trusted_load(force))  # fmt: skip
+                           None, D, STAMPS, trusted_n=LEVEL)  # fmt: skip
     ok = force[:, 2] > 10.0
     safe = np.where(ok, force[:, 2], 1.0)
     raw = np.column_stack([np.where(ok, (-torque[:, 1] - D * force[:, 0]) / safe, 0.0),

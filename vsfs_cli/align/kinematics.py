@@ -231,7 +231,7 @@ def _leg_points(
     n = len(stamps)
     p_imu, inv = imu
     r, rate = np.empty((n, 3)), np.empty((n, 3))
-    trusted_n = _trusted_load(wrench.force)  # of the whole grid: every block trusts the same rows
+    trusted_n = _trusted_load(tree, base, foot, wrench, stamps[:1])  # the whole grid's: blocks alike
     for start in range(0, n, _LEG_ROWS):
         stop = min(start + _LEG_ROWS, n)
         whole = start == 0 and stop == n
@@ -317,12 +317,27 @@ def _contact_offset(
     return out if trusted_n is None else _held_from_load(out, ok & (fz >= trusted_n), stamps)
 
 
-def _trusted_load(force: F64) -> float:
+def _trusted_load(tree: TfTree, base: str, foot: str, wrench: Wrench, at: I64) -> float:
     """The F_z (N) from which a foot's wrench places its CoP: TRUSTED_SHARE of its stance load, the
-    median |F| of its rows above CONTACT_MIN_N (force (N, 3): the sensor's reading in its own frame;
-    its magnitude is any frame's, so the level is the whole grid's whichever block is turned; in
-    stance |F| is F_z within the friction's 1-2 %). inf when no row is loaded: no CoP is trusted."""
-    load = np.sqrt(np.einsum("ij,ij->i", force, force))
+    median load of its rows above CONTACT_MIN_N, over the whole grid (so that every block of rows
+    trusts the same ones). The load: F_z in the foot frame when the wrench is there or in a sensor
+    frame fixed to the foot (one rotation), the vertical force when it is in the world (a standing
+    foot's F_z); else |F|. A swing foot's sensor reads its weight hanging below it, negative there, and
+    |F| counts it: a walk's median |F| fell from 0.48 to 0.25 of the weight on one foot. inf when no
+    row is loaded: no CoP is trusted. at: a stamp (a fixed pose is one for every row)."""
+    f = wrench.force
+    if wrench.frame == foot:
+        load = f[:, 2]
+    elif wrench.frame and tree.has(wrench.frame) and _below(tree, wrench.frame, base):
+        common = _fixed_between(tree, foot, wrench.frame)
+        if common:
+            _, qf = tree.pose_below(common, foot, at, keep=False)
+            _, qw = tree.pose_below(common, wrench.frame, at, keep=False)
+            load = rotate(quat_mul(conjugate(qf), qw), f)[:, 2]
+        else:
+            load = np.sqrt(np.einsum("ij,ij->i", f, f))
+    else:  # world-aligned axes
+        load = f[:, 2]
     loaded = load > CONTACT_MIN_N
     return TRUSTED_SHARE * float(np.median(load[loaded])) if loaded.any() else math.inf
 
