@@ -19,6 +19,7 @@ foot's material point there: a stuck foot that rolls onto its toe has a still to
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import partial
@@ -30,13 +31,17 @@ from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.rotation import apply_matrices, conjugate, cross, matrices, quat_mul, rotate
-from vsfs_cli.model.signals import F64, I64
+from vsfs_cli.model.signals import F64, I64, Bool
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
 TF_HOLD_WARN_NS = 50_000_000
 RATE_ROWS = 5  # foot velocities by central differences over at least ±5 rows (10 ms)
 CONTACT_MIN_N = 10.0  # N of F_z: below it the centre of pressure is noise
 MAX_COP_M = 0.3  # a centre of pressure farther than this from the foot frame is noise too
+# a CoP is placed from the wrench at this share of the foot's stance load or more (about a centimetre
+# off on the bench), else held from the nearest such row within COP_HOLD_NS (`_held_from_load`)
+TRUSTED_SHARE = 0.5
+COP_HOLD_NS = 20_000_000
 _RATE_BLOCK = 32768  # rows per block of the contact-point rates
 _LEG_ROWS = 16 * _RATE_BLOCK  # rows per block of a foot's kinematics (one block: a grid of 8.7 min)
 COARSE_TF_NS = 12_000_000  # TF slower than ~80 Hz: the contact-point velocity is smoothed over its period
@@ -230,10 +235,14 @@ def _leg_points(
     n = len(stamps)
     p_imu, inv = imu
     r, rate = np.empty((n, 3)), np.empty((n, 3))
+    trusted_n = _trusted_load(tree, base, foot, wrench, stamps[:1])  # the whole grid's: blocks alike
     for start in range(0, n, _LEG_ROWS):
         stop = min(start + _LEG_ROWS, n)
         whole = start == 0 and stop == n
-        near = slice(max(start - h, 0), min(stop + h, n))  # the rows the block's differences reach
+        # the rows the block's differences reach, and those its CoPs may be held from (`_held_from_load`)
+        lo = min(start - h, int(np.searchsorted(stamps, stamps[start] - COP_HOLD_NS)))
+        hi = max(stop + h, int(np.searchsorted(stamps, stamps[stop - 1] + COP_HOLD_NS, side="right")))
+        near = slice(max(lo, 0), min(hi, n))
         rows = slice(start, stop)
         at = stamps if whole else stamps[near]
         p, q = tree.pose_below(base, foot, at, keep=whole)
@@ -241,12 +250,12 @@ def _leg_points(
         fixed = len(p_imu) == 1
         if not fixed:  # an IMU on a moving link: the foot frame in the IMU frame, row by row
             p, q = rotate(inv[near], p - p_imu[near]), quat_mul(inv[near], q)
-        torque = None if wrench.torque is None else wrench.torque[rows]
-        block = Wrench(wrench.force[rows], torque, wrench.frame)
-        quat = None if imu_quat is None else imu_quat[rows]
-        q_foot = partial(_in_imu, inv, q[inner]) if fixed else partial(_as_is, q[inner])
-        cop = _contact_offset(tree, base, foot, block, q_foot, quat, d, stamps if whole else stamps[rows],
-                              keep=whole)  # fmt: skip
+        torque = None if wrench.torque is None else wrench.torque[near]
+        block = Wrench(wrench.force[near], torque, wrench.frame)
+        quat = None if imu_quat is None else imu_quat[near]
+        q_foot = partial(_in_imu, inv, q) if fixed else partial(_as_is, q)
+        cop = _contact_offset(tree, base, foot, block, q_foot, quat, d, stamps if whole else stamps[near],
+                              keep=whole, trusted_n=trusted_n)[inner]  # fmt: skip
         _material_rows(p, q, cop, h, T, n, near.start, rows, r, rate)
         if fixed:  # found in the base frame: the IMU's one pose turns them into its frame
             np.subtract(r[rows], p_imu, out=r[rows])
@@ -286,14 +295,16 @@ def _tf_period(tree: TfTree, base: str, frames: list[str]) -> int:
 
 def _contact_offset(
     tree: TfTree, base: str, foot: str, wrench: Wrench, q_foot: Callable[[], F64], imu_quat: F64 | None,
-    d: float, stamps: I64, keep: bool = True,
+    d: float, stamps: I64, keep: bool = True, trusted_n: float | None = None,
 ) -> F64:  # fmt: skip
     """The centre of pressure in the foot frame (N, 3): on the sole, d below the frame's origin, where
     a pure force and a free moment about z give the measured torque. Without torques, or with too
     little load to tell (F_z below CONTACT_MIN_N), the point below the origin. The wrench is brought
     into the foot frame through TF (a sensor frame) or, given in the world, through the IMU's
     orientation and the kinematics (never through odom); q_foot() gives the foot frame's orientation in
-    the IMU frame (N, 4), made only for that. keep: the tree may keep the chains looked up
+    the IMU frame (N, 4), made only for that. trusted_n: the F_z (N, foot frame) that places it
+    (`_trusted_load`); a row loaded less takes the CoP of the nearest row loaded that much
+    (`_held_from_load`); None: every row its own. keep: the tree may keep the chains looked up
     (`TfTree.pose_below`)."""
     n = len(stamps)
     if wrench.torque is None:
@@ -321,6 +332,59 @@ def _contact_offset(
     cx = np.clip((-t[:, 1] - d * f[:, 0]) / safe, -MAX_COP_M, MAX_COP_M)
     cy = np.clip((t[:, 0] - d * f[:, 1]) / safe, -MAX_COP_M, MAX_COP_M)
     out: F64 = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(n, -d)])
+    return out if trusted_n is None else _held_from_load(out, ok & (fz >= trusted_n), stamps)
+
+
+def _trusted_load(tree: TfTree, base: str, foot: str, wrench: Wrench, at: I64) -> float:
+    """The F_z (N) from which a foot's wrench places its CoP: TRUSTED_SHARE of its stance load, the
+    median load of its rows above CONTACT_MIN_N, over the whole grid (so that every block of rows
+    trusts the same ones). The load: F_z in the foot frame when the wrench is there or in a sensor
+    frame fixed to the foot (one rotation), the vertical force when it is in the world (a standing
+    foot's F_z); else |F|. A swing foot's sensor reads its weight hanging below it, negative there, and
+    |F| counts it: a walk's median |F| fell from 0.48 to 0.25 of the weight on one foot. inf when no
+    row is loaded: no CoP is trusted. at: a stamp (a fixed pose is one for every row)."""
+    f = wrench.force
+    if wrench.frame == foot:
+        load = f[:, 2]
+    elif wrench.frame and tree.has(wrench.frame) and _below(tree, wrench.frame, base):
+        common = _fixed_between(tree, foot, wrench.frame)
+        if common:
+            _, qf = tree.pose_below(common, foot, at, keep=False)
+            _, qw = tree.pose_below(common, wrench.frame, at, keep=False)
+            load = rotate(quat_mul(conjugate(qf), qw), f)[:, 2]
+        else:
+            load = np.sqrt(np.einsum("ij,ij->i", f, f))
+    else:  # world-aligned axes
+        load = f[:, 2]
+    loaded = load > CONTACT_MIN_N
+    return TRUSTED_SHARE * float(np.median(load[loaded])) if loaded.any() else math.inf
+
+
+def _held_from_load(cop: F64, trusted: Bool, stamps: I64) -> F64:
+    """The contact offsets (N, 3) with each row that is not `trusted` (N,: loaded too little to place
+    its CoP, `_trusted_load`) given the CoP of the nearest trusted row within COP_HOLD_NS; rows with
+    no such row that near keep their own. Why: the foot hangs below the sensor, so its inertia is in
+    the wrench: its mass times the touch-down's deceleration, the push of a lift-off. That error
+    divided by F_z moves the CoP. On the bench it is 125 mm off below a tenth of the stance load (the
+    point below the frame, while the foot lands on its heel), 35-45 mm at 10-25 %, 10 mm at half and
+    1 mm above 80 %. A foot lands on one point of its sole and rolls off from one: the first
+    well-loaded CoP of a touch-down is that point, and so is the last one before a lift-off. The
+    contact point's velocity over its ±h rows (and the ω × r the core averages over them) is then
+    taken at one point of the sole. Without the hold it jumps by a foot's length across the window
+    where a landing slides fastest."""
+    if trusted.all() or not trusted.any():
+        return cop
+    n = len(trusted)
+    rows = np.arange(n)
+    before = np.maximum.accumulate(np.where(trusted, rows, -1))  # the last trusted row at or before
+    after = np.minimum.accumulate(np.where(trusted, rows, n)[::-1])[::-1]  # the first at or after
+    b, a = np.maximum(before, 0), np.minimum(after, n - 1)
+    far = np.iinfo(np.int64).max
+    since = np.where(before >= 0, stamps - stamps[b], far)
+    until = np.where(after < n, stamps[a] - stamps, far)
+    use = ~trusted & (np.minimum(since, until) <= COP_HOLD_NS)
+    out = cop.copy()
+    out[use] = cop[np.where(since <= until, b, a)[use]]
     return out
 
 
