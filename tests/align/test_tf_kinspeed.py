@@ -216,4 +216,5 @@ def test_foot_kinematics_in_blocks_are_one_pass_s_bits(
     assert blocks is not None
     for name in ("left", "right", "left_rate", "right_rate"):
         _same_bits(getattr(blocks, name), getattr(whole, name), name)
-    assert np.abs(whole.left_rate).max() > 0  # the foot moves: the rates are not trivially equal
+    # the foot moves: the rates are not trivially equal (nanmax: the 40 ms gap is a hole, NaN rows)
+    assert np.nanmax(np.abs(whole.left_rate)) > 0

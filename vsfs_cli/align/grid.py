@@ -9,6 +9,7 @@ remain form contiguous segments. Everything is vectorized (searchsorted + one we
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,6 +19,9 @@ from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams, TimeSource
 from vsfs_cli.model.roles import GYRO_FIELDS, OPTIONAL_FIELDS, POSE_FIELDS, REQUIRED_FIELDS, SIGNAL_ROLES
 from vsfs_cli.model.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
+
+if TYPE_CHECKING:
+    from vsfs_cli.align.kinematics import Holes
 
 MIN_ROWS = 10  # fewer rows than this (a segment or the whole log) cannot be analysed
 OFFSET_WARN_NS = 50_000_000  # start/end or header-vs-log differences above this get a warning
@@ -539,4 +543,41 @@ def _kinematics(
         left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
         right_rate_in_imu=kin.right_rate, kinematics=kin.frames, imu_lever=kin.lever, kin=kin,
     )  # fmt: skip
+    if kin.holes is not None:
+        gaps = _gaps_report(kin.holes, stamps, _kinematics_topic(raw.kinematics_source))
+        out["kinematic_gaps"] = gaps
+        warnings.append(_gaps_warning(gaps))
     return out, warnings
+
+
+def _kinematics_topic(source: str) -> str:
+    """The topic the base -> foot kinematics come from, as the reader named its source ("tf (/tf,
+    /tf_static)": /tf; "joint_states+urdf (/joint_states, ...)": /joint_states); "TF" if it did not."""
+    _, _, inputs = source.partition(": ")[0].partition(" (")
+    return inputs.split(",")[0].removesuffix(")").strip() or "TF"
+
+
+def _gaps_report(holes: Holes, stamps: I64, topic: str) -> dict[str, float | int | str]:
+    """The summary's `kinematic_gaps`: the holes of the kinematics' topic (`kinematics.find_holes`),
+    times in s from the grid's first row."""
+    t0, step = int(stamps[0]), float(np.median(np.diff(stamps))) if len(stamps) > 1 else 0.0
+    lengths = [(b - a + step) / 1e9 for a, b in holes.spans]  # a row stands for its period
+    longest = int(np.argmax(lengths))
+    return {
+        "topic": topic,
+        "gaps": len(holes.spans),
+        "over_s": round(holes.limit_ns / 1e9, 6),
+        "longest_s": lengths[longest],
+        "longest_at_s": (holes.spans[longest][0] - t0) / 1e9,
+        "without_kinematics_s": holes.rows * step / 1e9,
+    }
+
+
+def _gaps_warning(gaps: dict[str, float | int | str]) -> str:
+    n = int(gaps["gaps"])
+    return (
+        f"{gaps['topic']} has {n} gap{'s' if n > 1 else ''} over {float(gaps['over_s']) * 1e3:.0f} ms "
+        f"(longest {float(gaps['longest_s']):.2f} s at {float(gaps['longest_at_s']):.1f} s), "
+        f"{float(gaps['without_kinematics_s']):.1f} s without kinematics: no contact point there, the "
+        "fused detector falls back to the paper's evidence"
+    )

@@ -19,7 +19,7 @@ foot's material point there: a stuck foot that rolls onto its toe has a still to
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from functools import partial
 
@@ -30,7 +30,7 @@ from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
 from vsfs_cli.model.rotation import apply_matrices, conjugate, cross, matrices, quat_mul, rotate
-from vsfs_cli.model.signals import F64, I64
+from vsfs_cli.model.signals import F64, I64, Bool
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
 TF_HOLD_WARN_NS = 50_000_000
@@ -40,6 +40,12 @@ MAX_COP_M = 0.3  # a centre of pressure farther than this from the foot frame is
 _RATE_BLOCK = 32768  # rows per block of the contact-point rates
 _LEG_ROWS = 16 * _RATE_BLOCK  # rows per block of a foot's kinematics (one block: a grid of 8.7 min)
 COARSE_TF_NS = 12_000_000  # TF slower than ~80 Hz: the contact-point velocity is smoothed over its period
+# A gap between an edge's samples longer than this many of its median intervals is a hole (a node's
+# restart, a full queue, a bag split): across it the kinematics would be invented (interpolated or held
+# poses), so its rows get none (NaN). The robot and bench logs' own spread stays below 2 medians (their
+# longest interval: 1.05x the median at 500 Hz, 1.97x on the 5-minute robot log): 8 leaves a bursty
+# publisher room, while a hole that long is still shorter than the shortest slip the label keeps.
+HOLE_PERIODS = 8
 
 
 @dataclass(frozen=True)
@@ -63,6 +69,18 @@ class Kinematics:
     frames: str  # "base: imu, left, right"
     tf_period_ns: int  # the longest median interval of the base -> foot edges' samples (0: static)
     lever: F64 | None = None  # (3,) the base's origin in the IMU frame, m, if TF fixes the IMU away from it
+    holes: Holes | None = None  # the TF's holes, whose rows have no contact point (NaN): `find_holes`
+
+
+@dataclass(frozen=True)
+class Holes:
+    """The TF's holes on the grid: gaps of a base -> foot edge longer than `limit_ns` (HOLE_PERIODS of
+    its median interval), within the log or at its start or end. spans: [first, last] stamp (ns) of the
+    grid rows in each (sorted, disjoint), rows: how many rows they hold."""
+
+    limit_ns: int
+    spans: tuple[tuple[int, int], ...]
+    rows: int
 
 
 def _below(tree: TfTree, frame: str, base: str) -> bool:
@@ -152,15 +170,62 @@ def foot_kinematics(
                         f"over {period / 1e6:.0f} ms")  # fmt: skip
     for c in dict.fromkeys(edges):
         t = tree.edges[c].t
-        if len(t) > 1 and max(int(stamps[-1] - t[-1]), int(t[0] - stamps[0])) > max(
-            TF_HOLD_WARN_NS, 2 * period
-        ):
+        held = max(int(stamps[-1] - t[-1]), int(t[0] - stamps[0]))
+        if len(t) > 2 and held > HOLE_PERIODS * tree.median_step(c):
+            continue  # a hole: no kinematics there, not held ones (the holes' own warning says so)
+        if len(t) > 1 and held > max(TF_HOLD_WARN_NS, 2 * period):
             span = f"{t[0] / 1e9:.3f}..{t[-1] / 1e9:.3f} s"
             warnings.append(f"TF {tree.edges[c].parent} -> {c} covers only {span} of the log: the foot "
                             "kinematics beyond it are held, stale")  # fmt: skip
     described = f"{base}: imu {imu}, left {frames['left']}, right {frames['right']}"
-    kin = Kinematics(points["left"], points["right"], rates["left"], rates["right"], described, period, lever)
+    unseen, holes = find_holes(tree, dict.fromkeys(edges), stamps)
+    if holes is not None:  # no contact point where TF has none; no rate where its differences reach one
+        near = _dilated(unseen, h)
+        for leg in ("left", "right"):
+            points[leg][unseen] = np.nan
+            rates[leg][near] = np.nan
+    kin = Kinematics(points["left"], points["right"], rates["left"], rates["right"], described, period, lever,
+                     holes)  # fmt: skip
     return kin, warnings
+
+
+def find_holes(tree: TfTree, edges: Iterable[str], stamps: I64) -> tuple[Bool, Holes | None]:
+    """The grid rows (N,) inside a hole of any of the dynamic edges (children) given, and the holes
+    (None: there are none). A hole: two samples more than HOLE_PERIODS median intervals apart (its
+    rows strictly between them), or the grid starting (ending) that much before the first (after the
+    last) sample. The limit is each edge's own: the TF's normal spread, whatever its rate."""
+    unseen = np.zeros(len(stamps), dtype=bool)
+    limits = []
+    for c in edges:
+        t = tree.edges[c].t
+        if len(t) < 3 or not len(stamps):
+            continue  # static, or too few samples for an interval: constant by design
+        limit = HOLE_PERIODS * tree.median_step(c)
+        limits.append(limit)
+        gaps = np.flatnonzero(np.diff(t) > limit)
+        first = np.searchsorted(stamps, t[gaps], side="right")  # the first row after the gap's sample
+        stop = np.searchsorted(stamps, t[gaps + 1], side="left")  # the first row on its next one
+        spans = list(zip(first.tolist(), stop.tolist(), strict=True))
+        if t[0] - stamps[0] > limit:  # the grid starts before the TF does: nothing to interpolate from
+            spans.append((0, int(np.searchsorted(stamps, t[0], side="left"))))
+        if stamps[-1] - t[-1] > limit:
+            spans.append((int(np.searchsorted(stamps, t[-1], side="right")), len(stamps)))
+        for a, b in spans:
+            unseen[a:b] = True
+    if not unseen.any():
+        return unseen, None
+    edge = np.diff(unseen.astype(np.int8), prepend=0, append=0)
+    firsts, ends = np.flatnonzero(edge == 1), np.flatnonzero(edge == -1)
+    found = tuple((int(stamps[a]), int(stamps[b - 1])) for a, b in zip(firsts, ends, strict=True))
+    return unseen, Holes(min(limits), found, int(unseen.sum()))
+
+
+def _dilated(rows: Bool, h: int) -> Bool:
+    """rows (N,) widened by h on either side: the rows whose ±h central differences reach one."""
+    c = np.concatenate(([0], np.cumsum(rows)))
+    idx = np.arange(len(rows))
+    out: Bool = (c[np.minimum(idx + h + 1, len(rows))] - c[np.maximum(idx - h, 0)]) > 0
+    return out
 
 
 def _base_and_feet(

@@ -32,7 +32,7 @@ import numpy as np
 
 from vsfs_cli.align.kinematics import Kinematics
 from vsfs_cli.model.rotation import cross, normalized, rotate_in_place
-from vsfs_cli.model.signals import F64, I64
+from vsfs_cli.model.signals import F64, I64, Bool
 
 MAX_LAG_S = 0.05  # lags searched within ±50 ms
 WINDOW_S = 120.0  # the estimate reads at most this much of the log
@@ -187,11 +187,14 @@ def estimate_lag(
         return Lag(float("nan"), float("nan"), False)
     part = replace(kin, left=kin.left[a:b], right=kin.right[a:b], left_rate=kin.left_rate[a:b],
                    right_rate=kin.right_rate[a:b])  # fmt: skip
+    part, unseen = _holes_filled(part)
     q = normalized(quat[a:b])
     v_imu, v_odo, w = velocities(acc[a:b], q, None if gyro is None else gyro[a:b], part,
                                  (load[0][a:b], load[1][a:b]), T)  # fmt: skip
     edge = round(HIGH_PASS_S / T)  # the high-pass's ends are biased
     w[:edge], w[-edge:] = 0.0, 0.0
+    if unseen is not None:  # and so are the rows its window reaches from a hole in the TF
+        w[_box(unseen[:, None].astype(float), 2 * edge + 1)[:, 0] > 0] = 0.0
     if w.sum() * T < MIN_WINDOW_S:
         return Lag(float("nan"), float("nan"), False)
     rate_imu, rate_odo = np.gradient(v_imu, axis=0), np.gradient(v_odo, axis=0)
@@ -219,6 +222,19 @@ def estimate_lag(
         and np.ptp(each) * T <= AGREE * abs(lag)
     )
     return Lag(lag, peak, bool(abs(lag) >= APPLY_ABOVE_S) and agree)
+
+
+def _holes_filled(kin: Kinematics) -> tuple[Kinematics, Bool | None]:
+    """kin with its rows without kinematics (NaN: a hole in the TF, align/kinematics.find_holes) zero,
+    and those rows (None: none): the running sums of the band-pass would carry a NaN to every row."""
+    arrays = (kin.left, kin.right, kin.left_rate, kin.right_rate)
+    unseen = np.zeros(len(kin.left), dtype=bool)
+    for x in arrays:
+        unseen |= ~np.isfinite(x).all(axis=1)
+    if not unseen.any():
+        return kin, None
+    left, right, left_rate, right_rate = (np.where(unseen[:, None], 0.0, x) for x in arrays)
+    return replace(kin, left=left, right=right, left_rate=left_rate, right_rate=right_rate), unseen
 
 
 def _chunk_lags(rate_imu: F64, rate_odo: F64, w: F64, m: int, T: float) -> list[tuple[float, float]]:

@@ -156,6 +156,7 @@ def fuse(
                     + friction_odds(f[r, :2], vel[r, j], f[r, 2], weight, terms, speed[r, j])
                     + vsfs_odds(mags[j][r], detect.slip_threshold, detect.release(), bounded=True)
                 )
+                _paper_where_unseen(odds[r, j], mags[j][r], detect)
         del peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
         # trigger's level, since a foot that lands moving skids while it is still lightly loaded, and one
@@ -231,6 +232,17 @@ def fuse(
         noise,
         floors,
     )
+
+
+def _paper_where_unseen(odds: F64, mag: F64, detect: DetectParams) -> None:
+    """odds (N,) <- the VSFS evidence alone, as a log without kinematics has it, on the rows whose
+    contact point is not known (NaN speed: a hole in the TF, align/kinematics.find_holes): the
+    kinematics neither find a slip nor hold the foot there. Its events still need the contact point
+    to travel (`_is_slip`): a slide the kinematics could not see is not reported from the force alone
+    (the paper's events, beside the fused ones, are where a user finds those)."""
+    unseen = np.isnan(odds)
+    if unseen.any():
+        odds[unseen] = vsfs_odds(mag[unseen], detect.slip_threshold, detect.release(), bounded=False)
 
 
 def _touching(light: Bool, contact: Bool, bounce: int, near: int = 0, flat: Bool | None = None) -> Bool:
@@ -321,22 +333,55 @@ def _velocities(
             (r[a:b], None if rr is None else rr[a:b])
             for r, rr in ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
         ]
+        feet, seen = _holes_filled(feet, p.rate_rows)
         u = relative_velocities(quat, gyro, feet, T, p.rate_rows, shift)
-        del quat
-        m = estimate_motion(acc, u, contact[a:b], T, p, overwrite=True)  # acc: fuse's own, handed over
+        del quat, feet
+        odometry = contact[a:b] if seen is None else contact[a:b] & seen  # no leg odometry from a hole
+        m = estimate_motion(acc, u, odometry, T, p, overwrite=True)  # acc: fuse's own, handed over
         del acc
         if k == len(segments) - 1:
             acc_all = None  # the last segment's smoother has integrated it: let it go
         np.add(m.base_vel[:, None, :2], u[:, :, :2], out=vel[a:b])  # the contact points', horizontal
         np.add(m.base_vel[:, None, 2], u[:, :, 2], out=vz[a:b])  # and vertical (core/extent.py)
+        if seen is not None:  # no contact point, no velocity of it
+            vel[a:b][~seen], vz[a:b][~seen] = np.nan, np.nan
         base_sd = np.full(b - a, m.odometry_noise) if m.vel_sd is None else m.vel_sd
         odometry_noise = m.odometry_noise
         del m  # its base velocity is in vel now: not held through row_noise (86 MB on an hour)
-        rows = row_noise(u, contact[a:b], p.knot_rows)
+        rows = row_noise(u, odometry, p.knot_rows)
         sd[a:b] = np.sqrt(base_sd**2 + odometry_noise**2 + rows**2)
         noise = max(noise, odometry_noise)
         del u
     return vel, vz, sd, noise
+
+
+def _holes_filled(
+    feet: list[tuple[F64, F64 | None]], h: int
+) -> tuple[list[tuple[F64, F64 | None]], Bool | None]:
+    """The feet's (r, ṙ) with the rows that have no contact point (NaN: a hole in the TF,
+    align/kinematics.find_holes) zero, for the running means of `relative_velocities` (a NaN would
+    reach every later row), and per foot (N, 2) the rows whose velocity is known: not within the
+    means' ±h rows of such a row. None (and the feet as given) where every row is known."""
+    unseen: list[Bool] = [np.asarray(~np.isfinite(r).all(axis=1)) for r, _ in feet]
+    for u, (_, rr) in zip(unseen, feet, strict=True):
+        if rr is not None:
+            u |= ~np.isfinite(rr).all(axis=1)
+    if not any(u.any() for u in unseen):
+        return feet, None
+    filled = [
+        (np.where(u[:, None], 0.0, r), None if rr is None else np.where(u[:, None], 0.0, rr))
+        for u, (r, rr) in zip(unseen, feet, strict=True)
+    ]
+    seen = np.column_stack([~_widened(u, h) for u in unseen])
+    return filled, seen
+
+
+def _widened(rows: Bool, h: int) -> Bool:
+    """rows (N,) and the h rows either side of each."""
+    c = np.concatenate(([0], np.cumsum(rows)))
+    idx = np.arange(len(rows))
+    out: Bool = (c[np.minimum(idx + h + 1, len(rows))] - c[np.maximum(idx - h, 0)]) > 0
+    return out
 
 
 def _outside(segments: tuple[tuple[int, int], ...], n: int) -> list[slice]:

@@ -163,6 +163,7 @@ def summary_of(
         kinematics=c.signals.kinematics,
         kinematics_source=c.kinematics_source,
         tf_lag=c.signals.tf_lag,
+        kinematic_gaps=c.signals.kinematic_gaps,
         outputs=list(outputs),
         warnings=c.warnings if warnings is None else warnings,
         salvage=c.salvage,

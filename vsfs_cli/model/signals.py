@@ -210,6 +210,9 @@ class Signals:
     tf_lag:     the TF stamps' lag behind the IMU's as align/lag.py found it: {"estimate_ms",
                 "correlation", "applied"} (applied: the kinematics above are on the IMU's clock), or None
                 when the log could not tell.
+    kinematic_gaps: the holes in the kinematics' topic (align/kinematics.find_holes), whose rows have
+                no contact point (NaN in left/right_in_imu and their rates): {"topic", "gaps", "over_s",
+                "longest_s", "longest_at_s", "without_kinematics_s"}, or None when it has none.
     """
 
     stamp_ns: I64
@@ -231,6 +234,7 @@ class Signals:
     kinematics: str = ""
     imu_lever: F64 | None = None
     tf_lag: dict[str, float | bool] | None = None
+    kinematic_gaps: dict[str, float | int | str] | None = None
 
     def __len__(self) -> int:
         return len(self.stamp_ns)

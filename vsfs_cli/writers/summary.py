@@ -28,6 +28,7 @@ def build_summary(
     kinematics: str = "",
     kinematics_source: str = "",
     tf_lag: dict[str, float | bool] | None = None,
+    kinematic_gaps: dict[str, float | int | str] | None = None,
     outputs: Sequence[Path | str] = (),
     warnings: Sequence[str] = (),
     salvage: Salvage | None = None,
@@ -108,6 +109,8 @@ def build_summary(
         "kinematics_source": kinematics_facts(kinematics_source),
         # the TF stamps' lag behind the IMU's, estimated from their motion and taken out (align/lag.py)
         "tf_lag": _nums(dict(tf_lag)) if tf_lag else None,
+        # the holes in the kinematics' topic, whose rows have no contact point (align/kinematics.py)
+        "kinematic_gaps": dict(kinematic_gaps) if kinematic_gaps else None,
         "odometry_noise_mps": _num(analysis.odometry_noise) if analysis.odometry_noise is not None else None,
         # the noise floors measured in the log and the fused detector's thresholds scaled to them
         "noise_floors": _nums(dict(analysis.noise_floors)) if analysis.noise_floors else None,
