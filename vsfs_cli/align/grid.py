@@ -579,5 +579,5 @@ def _gaps_warning(gaps: dict[str, float | int | str]) -> str:
         f"{gaps['topic']} has {n} gap{'s' if n > 1 else ''} over {float(gaps['over_s']) * 1e3:.0f} ms "
         f"(longest {float(gaps['longest_s']):.2f} s at {float(gaps['longest_at_s']):.1f} s), "
         f"{float(gaps['without_kinematics_s']):.1f} s without kinematics: no contact point there, the "
-        "fused detector falls back to the paper's evidence"
+        "slip score the VSFS evidence alone"
     )
