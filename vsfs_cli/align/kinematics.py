@@ -196,10 +196,12 @@ def find_holes(tree: TfTree, edges: Iterable[str], stamps: I64) -> tuple[Bool, H
     last) sample. The limit is each edge's own: the TF's normal spread, whatever its rate."""
     unseen = np.zeros(len(stamps), dtype=bool)
     limits = []
+    clocks = set()
     for c in edges:
         t = tree.edges[c].t
-        if len(t) < 3 or not len(stamps):
-            continue  # static, or too few samples for an interval: constant by design
+        if len(t) < 3 or not len(stamps) or tree.edges[c].clock in clocks:
+            continue  # static, too few samples for an interval, or a clock already looked at
+        clocks.add(tree.edges[c].clock)
         limit = HOLE_PERIODS * tree.median_step(c)
         limits.append(limit)
         gaps = np.flatnonzero(np.diff(t) > limit)
