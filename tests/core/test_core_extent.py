@@ -121,6 +121,47 @@ def test_a_sliding_foot_that_lifts_a_little_or_lands_keeps_its_rows() -> None:
     assert _ground(touch, vz, fz).all()
 
 
+def _impact(push_rows: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A skidding foot (0.3 W) whose contact point the estimate sees rise over rows 52..58, just before
+    it hits the floor at row 60 (3.5 W for `push_rows` rows: the estimate's rise smeared ahead of the
+    impact, or the kinematics leading the F/T), then bounces off: the sensor rings down with the
+    foot's inertia, halving every 2 rows, to the touch run's end at row 100."""
+    touch, vz, fz = _kick(up=slice(60, 60 + push_rows))
+    fz[:60] = 0.3 * W
+    fz[60 : 60 + push_rows] = 3.5 * W
+    vz[:] = 0.0
+    vz[52:59] = 0.2
+    return touch, vz, fz
+
+
+def test_a_foot_bouncing_off_an_impact_is_off_from_the_row_after_it() -> None:
+    """The load only falls after the impact, the contact point having risen out of the band within
+    SMEAR rows of it: in the air from row 61 to the touch's end; the skid up to the impact is kept."""
+    touch, vz, fz = _impact()
+    ground = _ground(touch, vz, fz)
+    assert ground[:61].all()
+    assert not ground[61:].any()
+    # the ground pushing back before the touch ends (a foot bouncing on its sole, loaded): kept
+    fz[80:] = 0.4 * W
+    assert _ground(touch, vz, fz).all()
+    # no rise out of the band: no flight seen, whatever the load does
+    touch, vz, fz = _impact()
+    vz[52:59] = 0.9 * BAND
+    assert _ground(touch, vz, fz).all()
+
+
+def test_a_load_above_the_weight_for_longer_than_the_velocity_window_is_no_impact() -> None:
+    """A push carrying 3.5 W over 2 SMEAR + 2 rows is the ground's, resolved by the kinematics: the
+    rows after it are kept; over 2 SMEAR + 1 rows it is still an impulse, the flight from the row after
+    its peak (its first row here)."""
+    touch, vz, fz = _impact(push_rows=2 * SMEAR + 2)
+    assert _ground(touch, vz, fz).all()
+    touch, vz, fz = _impact(push_rows=2 * SMEAR + 1)
+    ground = _ground(touch, vz, fz)
+    assert ground[:61].all()
+    assert not ground[61:].any()
+
+
 def test_lifted_ends_with_each_touch_run() -> None:
     """Two touch runs; a kick in the first: the second run, after the swing, is on the ground again."""
     touch = np.ones(50, dtype=bool)

@@ -17,7 +17,12 @@ and no slip happens. The kinematics see it: the contact point rises. On the grou
 - it has left the ground there if its load then falls until the touch run ends, never rising out of
   the F/T noise again (the sensor reading its inertia unload, no ground pushing back): those rows,
   to the touch run's end, are off the ground (`lifted`); a foot whose load rises again before that
-  was bouncing on its sole, loaded, and keeps its rows.
+  was bouncing on its sole, loaded, and keeps its rows;
+- a foot that hits the floor (an impact: several weights for a row or two, shorter than the
+  velocity's window) and bounces off it is in the air from the row after the impact when the load
+  then only falls to the touch run's end (the sensor ringing down with the foot's inertia) and the
+  contact point rose out of the band within the velocity's half-window of it (the rise smeared or
+  seen ahead of the impact): the skid before the impact keeps its rows.
 Only a kicked foot is cut so: one whose load exceeded the robot's weight (the ground launching it, an
 impact of a millisecond) where its contact point rose. A foot its leg lifts off gradually unloads as
 the ground's force falls, and the touch mask follows it (a sliding foot lifting its heel rises at a
@@ -67,13 +72,27 @@ def vertically_still(vz: F64, band: float, row_sd: F64, k: float) -> Bool:
     return out
 
 
-def lifted(up: Bool, touch: Bool, fz: F64, kick: Bool, force_sd: float, k: float) -> Bool:
+def lifted(
+    up: Bool,
+    touch: Bool,
+    fz: F64,
+    kick: Bool,
+    force_sd: float,
+    k: float,
+    weight: float = np.inf,
+    smear: int = 0,
+) -> Bool:
     """(N,): the rows from a run of rising rows `up` to the end of its touch run when a kick (`kick`
     (N,): the rows whose load exceeds the robot's weight) is in the run and the load fz (N,) then falls
     all the way: after the run it never rises by more than k · force_sd (N; NaN: not measured, any
     rise) above the lowest load since. A load that rises again before the touch ends is the ground
     pushing back (a foot bouncing on its sole while loaded); a foot that rises without a kick is
-    lifted by its leg, its load following the ground's (the touch mask holds): those rows are kept."""
+    lifted by its leg, its load following the ground's (the touch mask holds): those rows are kept.
+    A rise seen just before an impact (`_impact`: the foot hitting the floor and bouncing off it, the
+    velocity's window smearing the jump ahead, or the kinematics leading the F/T) is a flight from
+    the row after the impact's peak when the load only falls from that peak to the touch's end (the
+    sensor ringing down with the foot's inertia): the rows before it, a skid, are kept. weight (N)
+    and smear (rows, the velocity's half-window) judge the impact; by default no load is one."""
     out = np.zeros(len(up), dtype=bool)
     starts, stops = runs(up)
     t_stops = runs(touch)[1]
@@ -82,11 +101,38 @@ def lifted(up: Bool, touch: Bool, fz: F64, kick: Bool, force_sd: float, k: float
     for s, e, end in zip(starts.tolist(), stops.tolist(), ends.tolist(), strict=True):
         if not kick[s:e].any():
             continue
-        after = fz[e - 1 : end]  # from where it last rose (the kick that launched it is in the run)
-        if not (after[1:] <= np.minimum.accumulate(after)[:-1] + margin).all():
+        if _falls(fz[e - 1 : end], margin):  # from where it last rose (the kick that launched it)
+            out[s:end] = True
             continue
-        out[s:end] = True
+        hit = _impact(fz, e, end, weight, smear)
+        if hit is not None and _falls(fz[hit:end], margin):
+            out[hit + 1 : end] = True  # in the air from the row after the impact
     return out
+
+
+def _falls(load: F64, margin: float) -> bool:
+    """Whether the load (n,) never rises by more than `margin` (N) above its lowest value so far."""
+    return bool((load[1:] <= np.minimum.accumulate(load)[:-1] + margin).all())
+
+
+def _impact(fz: F64, e: int, end: int, weight: float, smear: int) -> int | None:
+    """The row of an impact that launched a rise ending at row `e`: the largest load from the rise's
+    last row to the touch run's end (`end`), when it is above the weight (N), within `smear` rows of
+    the rise (the velocity spreads the impact's jump that far), and above the weight for no more than
+    the velocity's window (2 · smear + 1 rows: an impulse the kinematics cannot resolve, not a stance's
+    push-off, which carries the weight for tens of rows); None otherwise."""
+    if end <= e - 1:
+        return None
+    hit = e - 1 + int(np.argmax(fz[e - 1 : end]))
+    if fz[hit] <= weight or hit >= e + smear:
+        return None
+    above = fz > weight
+    a, b = hit, hit + 1
+    while a > 0 and above[a - 1]:
+        a -= 1
+    while b < len(fz) and above[b]:
+        b += 1
+    return hit if b - a <= 2 * smear + 1 else None
 
 
 def on_ground(
@@ -111,6 +157,6 @@ def on_ground(
         np.add.at(edges, np.maximum(at - smear, 0), 1)
         np.add.at(edges, np.minimum(at + smear + 1, len(fz)), -1)
         kick = np.cumsum(edges[:-1]) > 0
-    off = lifted(rising(vz, touch, band, row_sd, k), touch, fz, kick, force_sd, k)
+    off = lifted(rising(vz, touch, band, row_sd, k), touch, fz, kick, force_sd, k, weight, smear)
     out: Bool = touch & ~off
     return out
