@@ -171,12 +171,7 @@ def test_a_wrench_frame_fixed_beside_the_foot_is_one_constant_pose() -> None:
             ("l_link", "l_sole", STAMPS[:1], np.array([[0.01, 0.0, -0.08]]), np.array([IDENTITY]), True),
             ("l_link", "l_ft", STAMPS[:1], np.array([[0.02, -0.01, -0.04]]),
              normalized(np.array([[0.9, 0.0, 0.1, 0.4]])), True)]  # fmt: skip
-    par = [r[0] for r in rows for _ in r[2]]
-    chi = [r[1] for r in rows for _ in r[2]]
-    stamp = np.concatenate([r[2] for r in rows])
-    static = np.array([r[5] for r in rows for _ in r[2]])
-    tf = Transforms.from_names(par, chi, stamp, stamp, np.concatenate([r[3] for r in rows]),
-                               np.concatenate([r[4] for r in rows]), static)  # fmt: skip
+    tf = _edges(rows)
     tree = TfTree(tf)
     assert _fixed_between(tree, "l_sole", "l_ft") == "l_link"
     assert _fixed_between(tree, "l_sole", "base_link") is None  # a moving edge between
@@ -216,12 +211,7 @@ def test_a_fixed_imus_material_point_turned_once_is_the_row_by_row_turn(wrench_f
     sole = np.array([[0.01, 0.0, -0.08]])
     rows = [("base_link", "l_link", STAMPS, sway + np.array([0.0, 0.1, -0.5]), turning, False),
             ("l_link", "l_sole", STAMPS[:1], sole, np.array([IDENTITY]), True)]  # fmt: skip
-    par = [r[0] for r in rows for _ in r[2]]
-    chi = [r[1] for r in rows for _ in r[2]]
-    stamp = np.concatenate([r[2] for r in rows])
-    static = np.array([r[5] for r in rows for _ in r[2]])
-    tf = Transforms.from_names(par, chi, stamp, stamp, np.concatenate([r[3] for r in rows]),
-                               np.concatenate([r[4] for r in rows]), static)  # fmt: skip
+    tf = _edges(rows)
     force = np.column_stack([rng.normal(0, 20, N), rng.normal(0, 20, N), rng.uniform(0, 600, N)])
     wrench = Wrench(force, rng.normal(0, 5, (N, 3)), wrench_frame)
     imu_quat = normalized(rng.normal(0, 1, (N, 4)))
@@ -234,3 +224,13 @@ def test_a_fixed_imus_material_point_turned_once_is_the_row_by_row_turn(wrench_f
     for got, want in zip(once, rows_turned, strict=True):
         assert np.abs(want).max() > 0.01  # something to compare
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+def _edges(rows: list[tuple[str, str, np.ndarray, np.ndarray, np.ndarray, bool]]) -> Transforms:
+    """A TF table from (parent, child, stamps, translations, rotations, static) per edge."""
+    par = [r[0] for r in rows for _ in r[2]]
+    chi = [r[1] for r in rows for _ in r[2]]
+    stamp = np.concatenate([r[2] for r in rows])
+    static = np.array([r[5] for r in rows for _ in r[2]])
+    return Transforms.from_names(par, chi, stamp, stamp, np.concatenate([r[3] for r in rows]),
+                                 np.concatenate([r[4] for r in rows]), static)  # fmt: skip
