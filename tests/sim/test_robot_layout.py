@@ -223,6 +223,54 @@ def test_a_whole_scenario_gives_the_same_slips_in_every_layout(tmp_path: Path) -
 
 
 @pytest.mark.slow
+def test_the_smoother_keeps_the_same_knots_from_either_imu_mount(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """patch_one with a noise-free gyro (the same MuJoCo run; the other sensors' noise kept), as simple
+    (the IMU at the base's origin) and robot (turned upside down, 17 cm off): the IMU's acceleration
+    moved to the base (core/lever.py) and the feet taken from the base's origin give the smoother the
+    same evidence, so it uses the same knots (Motion.used), with the same posterior sd, the base's
+    velocity the same to 1.5 mm/s (measured: 1.03 at most, 0.1 RMS) and the events the same to 1 ms.
+    The scenario's own gyro noise (0.002 rad/s) is evidence only the offset IMU has: its lever arm is
+    moved with the gyro, noise and all (0.2 mm/s RMS on the base's velocity there; RESULTS, velsd2)."""
+    import dataclasses
+
+    import vsfs_cli.core.fused as fused
+    from vsfs_cli.core.motion import Motion
+    from vsfs_cli.sim.physics import simulate_physics, write_physics
+    from vsfs_cli.sim.physics.logs import with_layout
+    from vsfs_cli.sim.physics.scenarios import load_scenarios
+
+    motions: list[Motion] = []
+    estimate = fused.estimate_motion
+
+    def recorded(*args: object, **kwargs: object) -> Motion:
+        motions.append(estimate(*args, **kwargs))  # type: ignore[arg-type]
+        return motions[-1]
+
+    monkeypatch.setattr(fused, "estimate_motion", recorded)
+    scenario = dataclasses.replace(load_scenarios()["patch_one"], gyro_noise=0.0)
+    simple = simulate_physics(scenario, "simple", tf_rate=500.0)
+    events = {}
+    for name, sim in (("simple", simple), ("robot", with_layout(simple, "robot", 11))):
+        events[name] = vsfs_cli.analyze(
+            write_physics(sim, tmp_path / name / "walk.mcap")[0], detector="fused"
+        ).events
+    base, turned = motions  # one segment each
+    assert base.used.any(axis=1).mean() > 0.5  # a foot's odometry used on most rows
+    assert (~base.used).any(axis=1).mean() > 0.2  # and not on many (a swing, a dropped slide)
+    np.testing.assert_array_equal(turned.used, base.used)
+    assert base.vel_sd is not None
+    assert turned.vel_sd is not None
+    np.testing.assert_allclose(turned.vel_sd, base.vel_sd, rtol=1e-6)
+    assert float(np.abs(turned.base_vel - base.base_vel).max()) < 0.0015
+    assert len(events["simple"]) >= 3
+    assert list(events["robot"]["leg"]) == list(events["simple"]["leg"])
+    for column in ("start_s", "end_s"):
+        np.testing.assert_allclose(events["robot"][column], events["simple"][column], atol=0.0011)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("fmt", sorted(set(LOG_FORMATS) - {"csv"}))
 def test_every_ros_format_carries_the_robot_layout(
     layout_sims: dict[str, PhysicsSimulation], tmp_path: Path, fmt: str
