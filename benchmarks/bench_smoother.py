@@ -81,13 +81,13 @@ def compare(log: Path, repeat: int, events: bool) -> None:
         knots += len(args[0])
         inner = counting(motion, "_pass", count)
         try:
-            x_new, t = timed(motion._robust_smooth, args, repeat, count)
+            (x_new, _), t = timed(motion._robust_smooth, args, repeat, count)
         finally:
             motion._pass = inner
         t_new, passes_new = t_new + t, passes_new + count[0]
         inner = counting(motion_reference, "pass_reference", count)
         try:
-            x_ref, t = timed(motion_reference.robust_smooth_reference, args, 1, count)
+            (x_ref, _), t = timed(motion_reference.robust_smooth_reference, args, 1, count)
         finally:
             motion_reference.pass_reference = inner
         t_ref, passes_ref = t_ref + t, passes_ref + count[0]

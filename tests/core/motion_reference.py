@@ -13,9 +13,10 @@ from vsfs_cli.model.signals import F64, Bool
 
 def robust_smooth_reference(
     steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p: MotionParams
-) -> F64:
+) -> tuple[F64, F64]:
     """The smoothed knots (K, 6) with the slipping feet left out: Huber reweighting until the weights
-    settle, then drop rounds of the feet failing the gate (one knot either side too)."""
+    settle, then drop rounds of the feet failing the gate (one knot either side too); and the feet's
+    weights (K, 2) in the pass that made them."""
     w = has.astype(np.float64)
     x = pass_reference(steps, meas, w, dt, sigma, p)
     for _ in range(p.iterations):
@@ -34,7 +35,8 @@ def robust_smooth_reference(
         if not (fails & ~bad).any():
             break
         bad |= fails
-        x = pass_reference(steps, meas, (has & ~bad).astype(np.float64), dt, sigma, p)
+        w = (has & ~bad).astype(np.float64)
+        x = pass_reference(steps, meas, w, dt, sigma, p)
     if p.leave_out:  # each foot kept alone against the estimate without it, with that estimate's variance
         kept = has & ~bad
         alone = kept.sum(axis=1) == 1
@@ -42,18 +44,19 @@ def robust_smooth_reference(
         for j in range(has.shape[1]):
             if not (kept[:, j] & alone).any():
                 continue
-            w = kept.astype(np.float64)
-            w[:, j] = 0.0
-            xj = pass_reference(steps, meas, w, dt, sigma, p)
-            var = variance_reference(w, dt, sigma, p)
+            wj = kept.astype(np.float64)
+            wj[:, j] = 0.0
+            xj = pass_reference(steps, meas, wj, dt, sigma, p)
+            var = variance_reference(wj, dt, sigma, p)
             chi = np.sum((meas[:, j] - xj[:, :3]) ** 2, axis=1) / (sigma**2 + var)
             fails[:, j] = kept[:, j] & alone & (chi > p.leave_out_gate)
         fails[1:] |= fails[:-1].copy()
         fails[:-1] |= fails[1:].copy()
         fails &= kept
         if fails.any():
-            x = pass_reference(steps, meas, (kept & ~fails).astype(np.float64), dt, sigma, p)
-    return x
+            w = (kept & ~fails).astype(np.float64)
+            x = pass_reference(steps, meas, w, dt, sigma, p)
+    return x, w
 
 
 def variance_reference(weight: F64, dt: float, sigma: float, p: MotionParams) -> F64:

@@ -60,15 +60,13 @@ class MotionParams:
 @dataclass(frozen=True)
 class Motion:
     """base_vel (N, 3) world velocity of the IMU, m/s; relative (N, 2, 3) each contact point's velocity
-    relative to the IMU (the `u` given); used (N, 2) bool: the foot in contact over its knot and within
-    the chi-square gate of the final estimate, which is not the same as kept by the smoother: a knot
-    the drop rounds (a failing knot's neighbours, ±1) or the leave-out test dropped is marked used
-    when its odometry agrees with the estimate made without it (on the kin_gait walks with 1 cm/s
-    odometry noise, a third to a half of the dropped knots); only tests read it; odometry_noise: the
-    measured leg-odometry noise per axis (m/s) of one knot; accel_noise:
-    the IMU's measured acceleration noise density (m/s^1.5) the filter used; vel_sd (N,) the smoother's
-    posterior standard deviation of base_vel per axis (m/s; `velocity_variance`, between knots linear in
-    the variance; None: not computed)."""
+    relative to the IMU (the `u` given); used (N, 2) bool: the foot's odometry of its knot in the
+    smoother's final solve (weight > 0: in contact, and neither dropped by the drop rounds nor by the
+    leave-out test); only tests read it; odometry_noise: the measured leg-odometry noise per axis (m/s)
+    of one knot; accel_noise: the IMU's measured acceleration noise density (m/s^1.5) the filter used;
+    vel_sd (N,) the smoother's posterior standard deviation of base_vel per axis (m/s;
+    `velocity_variance` of the final solve's weights, Huber's included; between knots linear in the
+    variance; None: not computed)."""
 
     base_vel: F64
     relative: F64
@@ -244,13 +242,14 @@ def estimate_motion(
     dt = W * T
     sigma, accel = _noise_levels(meas, has, steps, dt, p)
     p = replace(p, accel_noise=accel)
-    x = _robust_smooth(steps, meas, has, dt, sigma, p)
+    x, weight = _robust_smooth(steps, meas, has, dt, sigma, p)
     vb = _rows(x, integ, centre, W, T, n)
     del integ  # 86 MB on an hour's grid, not needed through the covariance below
-    used_k = has & (_residual(meas, x, sigma) ** 2 <= p.gate)
-    # the covariance of the estimate given the feet within the gate: that counts the dropped knots
-    # that agree with it (Motion.used), so vel_sd there is what it would be had they been kept
-    var_k = velocity_variance(used_k.astype(np.float64), dt, sigma, p)
+    used_k = weight > 0
+    # the covariance of the estimate the smoother made, from that solve's weights: not of the feet
+    # within the gate of it, which counts dropped knots that happen to agree with the estimate (a
+    # third to a half of them on 1 cm/s noise) as if kept, and reads 35 % low across a dropped slide
+    var_k = velocity_variance(weight, dt, sigma, p)
     vel_sd = np.interp(np.arange(n, dtype=np.float64), centre.astype(np.float64), var_k)
     np.sqrt(vel_sd, out=vel_sd)
     used = np.zeros((n, 2), dtype=bool)
@@ -268,8 +267,12 @@ def _all_rows(windows: Bool) -> Bool:
     return out
 
 
-def _robust_smooth(steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p: MotionParams) -> F64:
-    """The smoothed knots (K, 6) with the slipping feet left out. A slipping foot's odometry is an
+def _robust_smooth(
+    steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p: MotionParams
+) -> tuple[F64, F64]:
+    """The smoothed knots (K, 6) with the slipping feet left out, and the feet's weights (K, 2) in the
+    pass that made them (Huber's when nothing was dropped, else 1 for the kept feet and 0 for the
+    rest): what the smoother kept, and what its covariance is of. A slipping foot's odometry is an
     outlier, so the smoother is reweighted (Huber: a foot's weight is min(1, huber / residual), the
     residual against the last smoothed estimate in odometry sigmas). Huber's loss is convex, so the
     answer does not depend on which foot was believed first: a forward gate, once the estimate has
@@ -294,13 +297,15 @@ def _robust_smooth(steps: F64, meas: F64, has: Bool, dt: float, sigma: float, p:
         if not (fails & ~bad).any():
             break
         bad |= fails
-        x = _pass(steps, meas, (has & ~bad).astype(np.float64), dt, sigma, p)
+        w = (has & ~bad).astype(np.float64)
+        x = _pass(steps, meas, w, dt, sigma, p)
     if p.leave_out:
         fails = _left_out_fails(steps, meas, has & ~bad, dt, sigma, p)
         if (fails & ~bad).any():
             bad |= fails
-            x = _pass(steps, meas, (has & ~bad).astype(np.float64), dt, sigma, p)
-    return x
+            w = (has & ~bad).astype(np.float64)
+            x = _pass(steps, meas, w, dt, sigma, p)
+    return x, w
 
 
 def _left_out_fails(steps: F64, meas: F64, kept: Bool, dt: float, sigma: float, p: MotionParams) -> Bool:
