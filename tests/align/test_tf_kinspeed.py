@@ -192,6 +192,32 @@ def test_kept_chains_stay_within_their_budget(monkeypatch: pytest.MonkeyPatch) -
         _same_bits(g[1], w[1])
 
 
+@pytest.mark.parametrize("rows", [7, 300, 100000])  # blocks of _ROWS: less than one, one, several
+def test_a_chain_composed_with_its_root_chain_gives_both_lookups_bits(
+    monkeypatch: pytest.MonkeyPatch, rows: int
+) -> None:
+    """pose_below(keep_root=True), the kinematics' lookup of a foot whose frame world_feet turns next:
+    the base chain and (kept, then found by `pose`) the root one in one pass, each of the oracle's bits;
+    only the root chain is kept. A chain of static edges only, or an ancestor that is the root: as if
+    keep_root were not given."""
+    monkeypatch.setattr(tftree, "_ROWS", rows)
+    tf = _robot_table(seed=7)
+    oracle, stamps = OracleTree(tf), _grid(tf)
+    tree = TfTree(tf)
+    got = tree.pose_below("base", "sole", stamps, keep_root=True)
+    assert list(tree._composed) == [("sole", "foot", "shank", "thigh", "hip", "base")]
+    world = tree.pose("odom", "sole", stamps)
+    assert world[0] is tree._composed[("sole", "foot", "shank", "thigh", "hip", "base")][1]  # not again
+    for g, w in zip((*got, *world), (*oracle.pose_below("base", "sole", stamps),
+                                     *oracle.pose("odom", "sole", stamps)), strict=True):  # fmt: skip
+        _same_bits(g, w)
+    for ancestor, frame in (("foot", "sole"), ("odom", "sole"), ("thigh", "foot")):
+        tree = TfTree(tf)
+        for g, w in zip(tree.pose_below(ancestor, frame, stamps, keep_root=True),
+                        oracle.pose_below(ancestor, frame, stamps), strict=True):  # fmt: skip
+            _same_bits(g, w, f"{frame} in {ancestor}")
+
+
 @pytest.mark.parametrize("imu", ["imu", "thigh"])  # fixed to the base; on a moving link
 @pytest.mark.parametrize("rows", [7, 1000])
 def test_foot_kinematics_in_blocks_are_one_pass_s_bits(

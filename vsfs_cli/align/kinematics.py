@@ -312,7 +312,8 @@ def _leg_points(
         near = slice(max(lo, 0), min(hi, n))
         rows = slice(start, stop)
         at = stamps if whole else stamps[near]
-        p, q = tree.pose_below(base, foot, at, keep=whole)
+        # the sensor's frame is the foot's: world_feet looks it up in the world next (its chain on top)
+        p, q = tree.pose_below(base, foot, at, keep=whole, keep_root=whole and wrench.frame == foot)
         inner = slice(start - near.start, stop - near.start)  # the block's own rows among `near`
         fixed = len(p_imu) == 1
         if not fixed:  # an IMU on a moving link: the foot frame in the IMU frame, row by row
@@ -396,9 +397,16 @@ def _contact_offset(
     fz = f[:, 2]
     ok = fz > CONTACT_MIN_N
     safe = np.where(ok, fz, 1.0)
-    cx = np.clip((-t[:, 1] - d * f[:, 0]) / safe, -MAX_COP_M, MAX_COP_M)
-    cy = np.clip((t[:, 0] - d * f[:, 1]) / safe, -MAX_COP_M, MAX_COP_M)
-    out: F64 = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(n, -d)])
+    out: F64 = np.empty((n, 3))
+    cx = np.negative(t[:, 1])
+    cx -= d * f[:, 0]
+    cy = t[:, 0] - d * f[:, 1]
+    for k, c in enumerate((cx, cy)):  # each column's operations in place, into the result
+        c /= safe
+        np.clip(c, -MAX_COP_M, MAX_COP_M, out=c)
+        c[~ok] = 0.0
+        out[:, k] = c
+    out[:, 2] = -d
     return out if trusted_n is None else _held_from_load(out, ok & (fz >= trusted_n), stamps)
 
 
@@ -428,31 +436,31 @@ def _trusted_load(tree: TfTree, base: str, foot: str, wrench: Wrench, at: I64) -
 
 
 def _held_from_load(cop: F64, trusted: Bool, stamps: I64) -> F64:
-    """The contact offsets (N, 3) with each row that is not `trusted` (N,: loaded too little to place
-    its CoP, `_trusted_load`) given the CoP of the nearest trusted row within COP_HOLD_NS; rows with
-    no such row that near keep their own. Why: the foot hangs below the sensor, so its inertia is in
-    the wrench: its mass times the touch-down's deceleration, the push of a lift-off. That error
-    divided by F_z moves the CoP. On the bench it is 125 mm off below a tenth of the stance load (the
-    point below the frame, while the foot lands on its heel), 35-45 mm at 10-25 %, 10 mm at half and
-    1 mm above 80 %. A foot lands on one point of its sole and rolls off from one: the first
-    well-loaded CoP of a touch-down is that point, and so is the last one before a lift-off. The
-    contact point's velocity over its ±h rows (and the ω × r the core averages over them) is then
-    taken at one point of the sole. Without the hold it jumps by a foot's length across the window
-    where a landing slides fastest."""
+    """The contact offsets `cop` (N, 3; changed in place, and returned) with each row that is not `trusted`
+    (N,: loaded too little to place its CoP, `_trusted_load`) given the CoP of the nearest trusted row
+    within COP_HOLD_NS; rows with no such row that near keep their own. Why: the foot hangs below the
+    sensor, so its inertia is in the wrench: its mass times the touch-down's deceleration, the push of a
+    lift-off. That error divided by F_z moves the CoP. On the bench it is 125 mm off below a tenth of the
+    stance load (the point below the frame, while the foot lands on its heel), 35-45 mm at 10-25 %, 10 mm
+    at half and 1 mm above 80 %. A foot lands on one point of its sole and rolls off from one: the first
+    well-loaded CoP of a touch-down is that point, and so is the last one before a lift-off. The contact
+    point's velocity over its ±h rows (and the ω × r the core averages over them) is then taken at one
+    point of the sole. Without the hold it jumps by a foot's length across the window where a landing
+    slides fastest."""
     if trusted.all() or not trusted.any():
         return cop
-    n = len(trusted)
-    rows = np.arange(n)
-    before = np.maximum.accumulate(np.where(trusted, rows, -1))  # the last trusted row at or before
-    after = np.minimum.accumulate(np.where(trusted, rows, n)[::-1])[::-1]  # the first at or after
-    b, a = np.maximum(before, 0), np.minimum(after, n - 1)
+    # only the untrusted rows are looked at (a swing is half the grid): each one's trusted neighbours
+    # by a search among the trusted rows, not running maxima and minima over every row
+    good, other = np.flatnonzero(trusted), np.flatnonzero(~trusted)
+    k = np.searchsorted(good, other)  # the first trusted row after each untrusted one, in `good`
+    b, a = good[np.maximum(k - 1, 0)], good[np.minimum(k, len(good) - 1)]
     far = np.iinfo(np.int64).max
-    since = np.where(before >= 0, stamps - stamps[b], far)
-    until = np.where(after < n, stamps[a] - stamps, far)
-    use = ~trusted & (np.minimum(since, until) <= COP_HOLD_NS)
-    out = cop.copy()
-    out[use] = cop[np.where(since <= until, b, a)[use]]
-    return out
+    t = stamps[other]
+    since = np.where(k > 0, t - stamps[b], far)
+    until = np.where(k < len(good), stamps[a] - t, far)
+    use = np.minimum(since, until) <= COP_HOLD_NS
+    cop[other[use]] = cop[np.where(since <= until, b, a)[use]]  # from trusted rows: none overwritten
+    return cop
 
 
 def _fixed_between(tree: TfTree, foot: str, frame: str) -> str | None:

@@ -133,18 +133,24 @@ class TfTree:
         self._weights = {e.clock: (stamps, (i, w, lo, hi))}  # one block of stamps at a time
         return i, w, lo, hi
 
-    def _compose(self, children: Sequence[str], stamps: I64, keep: bool = True) -> tuple[F64, F64]:
+    def _compose(
+        self, children: Sequence[str], stamps: I64, keep: bool = True, then: Sequence[str] = ()
+    ) -> tuple[F64, F64]:
         """The pose of the first child's frame in the last child's parent, (N, 3), (N, 4), composed in
         blocks of rows: the temporaries of every edge stay a block's size (3.6 M rows on the 1-hour log:
         each whole-column one would be 0.1 GB). A chain composed before at the same stamps is reused
         (read-only), and a longer one starts from it: the world pose of a foot is its base -> foot
         pose with the base's edge on top, the same operations in the same order. keep=False: the chain
-        is not kept (a caller that looks up a long grid in blocks asks for no block twice)."""
+        is not kept (a caller that looks up a long grid in blocks asks for no block twice). then: the
+        edges above the last child that the caller's next lookup adds (`pose_below`'s keep_root):
+        composed in the same pass over the rows, and that longer chain kept instead of this one."""
         n = len(stamps)
         if all(len(self.edges[c].t) == 1 for c in children):
             p, q = self._compose_rows(children, stamps[:1])  # constant: one row, repeated
             return np.repeat(p, n, axis=0), np.repeat(q, n, axis=0)
         done = next((k for k in range(len(children), 0, -1) if self._kept(children[:k], stamps)), 0)
+        if then and keep and not done:
+            return self._compose_and_extend(children, then, stamps)
         if done == len(children):
             _, p, q = self._composed[tuple(children)]
             return p, q
@@ -160,6 +166,28 @@ class TfTree:
         if keep and kept + p.nbytes + q.nbytes <= _KEEP_BYTES:
             p.flags.writeable = q.flags.writeable = False  # kept for the next lookup: nobody may change it
             self._composed[tuple(children)] = (stamps, p, q)
+        return p, q
+
+    def _compose_and_extend(
+        self, children: Sequence[str], then: Sequence[str], stamps: I64
+    ) -> tuple[F64, F64]:
+        """`_compose(children)`, and in the same pass over each block of rows `children + then`, the
+        longer chain kept (if it fits) for the next lookup: the block's rows of the shorter chain are
+        its start, as when it is extended later from the kept one (the same operations, the same
+        bits), but the block's stamps are searched once for the edges of one clock, not twice, and the
+        shorter chain is neither stored nor read again."""
+        n = len(stamps)
+        p, q = np.empty((n, 3)), np.empty((n, 4))
+        longer_p, longer_q = np.empty((n, 3)), np.empty((n, 4))
+        for start in range(0, n, _ROWS):
+            rows = slice(start, start + _ROWS)
+            at = stamps[rows]  # one array for both: its weights are found once per clock
+            p[rows], q[rows] = block = self._compose_rows(children, at)
+            longer_p[rows], longer_q[rows] = self._compose_rows(then, at, *block)
+        kept = sum(k[1].nbytes + k[2].nbytes for k in self._composed.values())
+        if kept + longer_p.nbytes + longer_q.nbytes <= _KEEP_BYTES:
+            longer_p.flags.writeable = longer_q.flags.writeable = False
+            self._composed[(*children, *then)] = (stamps, longer_p, longer_q)
         return p, q
 
     def _kept(self, children: Sequence[str], stamps: I64) -> bool:
@@ -213,17 +241,22 @@ class TfTree:
         """The frames above `frame`, nearest first ([] for a root or an unknown frame)."""
         return self.chain(frame)[1:] if self.has(frame) else []
 
-    def pose_below(self, ancestor: str, frame: str, stamps: I64, keep: bool = True) -> tuple[F64, F64]:
+    def pose_below(
+        self, ancestor: str, frame: str, stamps: I64, keep: bool = True, keep_root: bool = False
+    ) -> tuple[F64, F64]:
         """Pose of `frame` in `ancestor`, composed only from the edges between them (never an edge
         above `ancestor`, e.g. the robot's own odom -> base_link estimate). (N, 3), (N, 4).
-        InputError if `ancestor` is not above `frame`. keep: see `_compose`."""
+        InputError if `ancestor` is not above `frame`. keep: see `_compose`. keep_root (with keep):
+        the caller looks up `frame` in the root next (`pose`, the wrench's world turn): its pose there
+        is composed in the same pass and kept, this one is not."""
         if frame == ancestor:
             n = len(stamps)
             return np.zeros((n, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
         chain = self.chain(frame)
         if ancestor not in chain:
             raise InputError(f"frame {ancestor!r} is not above {frame!r} in the log's TF")
-        return self._compose(chain[: chain.index(ancestor)], stamps, keep)
+        below = chain.index(ancestor)
+        return self._compose(chain[:below], stamps, keep, chain[below:-1] if keep_root else ())
 
     def pose(self, target: str, frame: str, stamps: I64, keep: bool = True) -> tuple[F64, F64]:
         """Pose of `frame` in `target` at each stamp: position (N, 3), rotation (N, 4).
