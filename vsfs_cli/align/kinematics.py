@@ -30,7 +30,15 @@ from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
-from vsfs_cli.model.rotation import apply_matrices, conjugate, cross, matrices, quat_mul, rotate
+from vsfs_cli.model.rotation import (
+    apply_matrices,
+    conjugate,
+    cross,
+    matrices,
+    quat_mul,
+    rotate,
+    rotate_in_place,
+)
 from vsfs_cli.model.signals import F64, I64, Bool
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
@@ -324,11 +332,8 @@ def _leg_points(
         q_foot = partial(_in_imu, inv, q) if fixed else partial(_as_is, q)
         cop = _contact_offset(tree, base, foot, block, q_foot, quat, d, stamps if whole else stamps[near],
                               keep=whole, trusted_n=trusted_n)[inner]  # fmt: skip
-        _material_rows(p, q, cop, h, T, n, near.start, rows, r, rate)
-        if fixed:  # found in the base frame: the IMU's one pose turns them into its frame
-            np.subtract(r[rows], p_imu, out=r[rows])
-            rotate(inv, r[rows], out=r[rows])
-            rotate(inv, rate[rows], out=rate[rows])
+        # fixed: found in the base frame, the IMU's one pose turns them into its frame
+        _material_rows(p, q, cop, h, T, n, near.start, rows, r, rate, (p_imu, inv) if fixed else None)
         del p, q, cop
     return r, rate
 
@@ -489,35 +494,50 @@ def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]
 
 
 def _material_rows(
-    p: F64, q: F64, c: F64, h: int, T: float, n: int, first: int, rows: slice, r: F64, rate: F64
+    p: F64, q: F64, c: F64, h: int, T: float, n: int, first: int, rows: slice, r: F64, rate: F64,
+    turn: tuple[F64, F64] | None = None,
 ) -> None:  # fmt: skip
     """`_material_point` of the grid's rows `rows` (of n) into r[rows], rate[rows]: p, q hold the grid's
     rows from `first` on (at least h rows either side of `rows`, where the grid has them), c those of
-    `rows`. Each row's R(q) is made once, for r and for the rows ±h away that use it (`rotate` thrice)."""
+    `rows`. Each row's R(q) is made once, for r and for the rows ±h away that use it (`rotate` thrice).
+    turn: (p₀ (1, 3), q₀* (1, 4)) of a frame fixed in p's: r and its rate are then given in that frame,
+    R(q₀*) (r − p₀) and R(q₀*) ṙ, each block turned while it is in cache (the same bits as afterwards)."""
     if n < 2:
         r[rows], rate[rows] = p[rows.start - first : rows.stop - first] + rotate(q, c), 0.0
+        _turned(turn, r[rows], rate[rows])
         return
     for start in range(rows.start, rows.stop, _RATE_BLOCK):  # the rows gathered ahead and behind stay small
         block = slice(start, min(start + _RATE_BLOCK, rows.stop))
-        lo_row = max(start - h, 0)  # the first row the block reaches, of the grid; `first` is p's
-        m = matrices(q[lo_row - first : min(block.stop + h, n) - first])  # every row the block reaches
-        own = c[block.start - rows.start : block.stop - rows.start]
-        r[block] = p[block.start - first : block.stop - first] + apply_matrices(
-            m[:, block.start - lo_row : block.stop - lo_row], own
-        )
-        if block.start >= h and block.stop + h <= n:  # the rows ±h away are there: slices, not gathers
-            a0, b0 = block.start + h, block.start - h
-            size = block.stop - block.start
-            ahead = p[a0 - first : a0 - first + size] + apply_matrices(
-                m[:, a0 - lo_row : a0 - lo_row + size], own
-            )
-            behind = p[b0 - first : b0 - first + size] + apply_matrices(
-                m[:, b0 - lo_row : b0 - lo_row + size], own
-            )
-            rate[block] = (ahead - behind) / (2 * h * T)
-            continue
-        idx = np.arange(block.start, block.stop)
-        hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
-        ahead = p[hi - first] + apply_matrices(m.take(hi - lo_row, axis=1), own)
-        behind = p[lo - first] + apply_matrices(m.take(lo - lo_row, axis=1), own)
-        rate[block] = (ahead - behind) / ((hi - lo)[:, None] * T)
+        _material_block(p, q, c[block.start - rows.start : block.stop - rows.start], h, T, n, first, block,
+                        r, rate)  # fmt: skip
+        _turned(turn, r[block], rate[block])
+
+
+def _turned(turn: tuple[F64, F64] | None, r: F64, rate: F64) -> None:
+    """r <- R(q₀*) (r − p₀), rate <- R(q₀*) rate, in place, for turn = (p₀, q₀*) (`_material_rows`)."""
+    if turn is not None:
+        np.subtract(r, turn[0], out=r)
+        rotate_in_place(turn[1], r, rate)
+
+
+def _material_block(
+    p: F64, q: F64, own: F64, h: int, T: float, n: int, first: int, block: slice, r: F64, rate: F64
+) -> None:  # fmt: skip
+    """`_material_rows` of the rows `block` (own: their contact points)."""
+    lo_row = max(block.start - h, 0)  # the first row the block reaches, of the grid; `first` is p's
+    m = matrices(q[lo_row - first : min(block.stop + h, n) - first])  # every row the block reaches
+    r[block] = p[block.start - first : block.stop - first] + apply_matrices(
+        m[:, block.start - lo_row : block.stop - lo_row], own
+    )
+    if block.start >= h and block.stop + h <= n:  # the rows ±h away are there: slices, not gathers
+        a0, b0 = block.start + h, block.start - h
+        size = block.stop - block.start
+        ahead = p[a0 - first : a0 - first + size] + apply_matrices(m[:, a0 - lo_row :][:, :size], own)
+        behind = p[b0 - first : b0 - first + size] + apply_matrices(m[:, b0 - lo_row :][:, :size], own)
+        rate[block] = (ahead - behind) / (2 * h * T)
+        return
+    idx = np.arange(block.start, block.stop)
+    hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
+    ahead = p[hi - first] + apply_matrices(m.take(hi - lo_row, axis=1), own)
+    behind = p[lo - first] + apply_matrices(m.take(lo - lo_row, axis=1), own)
+    rate[block] = (ahead - behind) / ((hi - lo)[:, None] * T)

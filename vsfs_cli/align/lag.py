@@ -205,7 +205,8 @@ def estimate_lag(
     # a stance foot sliding is no leg odometry: where the two sides part by SLIDE_SPEED at the lag
     # found, those rows (and SLIDE_MARGIN_S about them) are left out and the chunks estimated again
     first = float(np.median([r for r, _ in found]))
-    apart = np.linalg.norm(shifted(v_imu, -first) - v_odo, axis=1) > SLIDE_SPEED
+    gap = shifted(v_imu, -first) - v_odo
+    apart = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1]) > SLIDE_SPEED  # np.linalg.norm's bits
     if np.any(apart & (w > 0)):
         near = _box(apart[:, None].astype(float), 2 * round(SLIDE_MARGIN_S / T) + 1)[:, 0] > 0
         found = _chunk_lags(rate_imu, rate_odo, np.where(near, 0.0, w), m, T)
@@ -228,6 +229,8 @@ def _holes_filled(kin: Kinematics) -> tuple[Kinematics, Bool | None]:
     """kin with its rows without kinematics (NaN: a hole in the TF, align/kinematics.find_holes) zero,
     and those rows (None: none): the running sums of the band-pass would carry a NaN to every row."""
     arrays = (kin.left, kin.right, kin.left_rate, kin.right_rate)
+    if all(np.isfinite(x.sum()) for x in arrays):  # the usual log: one pass each (a NaN makes the sum
+        return kin, None  # NaN), where the rows' test is a reduction along a 3-long axis, 5x slower
     unseen = np.zeros(len(kin.left), dtype=bool)
     for x in arrays:
         unseen |= ~np.isfinite(x).all(axis=1)
