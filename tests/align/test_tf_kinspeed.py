@@ -165,6 +165,24 @@ def test_contact_point_rates_are_main_s_bits(
         _same_bits(g, w)
 
 
+@pytest.mark.parametrize(("n", "block"), [(1, 32768), (3000, 256), (3000, 7), (3000, 32768)])
+def test_contact_points_turned_block_by_block_are_the_whole_turn_s_bits(
+    monkeypatch: pytest.MonkeyPatch, n: int, block: int
+) -> None:
+    """A fixed IMU's pose turns each block of contact points and rates as it is made (`_material_rows`'
+    turn): the bits of turning the whole grid's afterwards, as main did (rotate)."""
+    monkeypatch.setattr(kinematics, "_RATE_BLOCK", block)
+    rng = np.random.default_rng(n + block)
+    p, q = np.cumsum(rng.normal(0, 1e-3, (n, 3)), axis=0), _unit(rng, n)
+    c = np.column_stack([rng.normal(0, 0.05, (n, 2)), np.full(n, -0.04)])
+    p0, inv = rng.normal(0, 0.2, (1, 3)), _unit(rng, 1) * np.array([1.0, -1.0, -1.0, -1.0])
+    r, rate = np.empty((n, 3)), np.empty((n, 3))
+    kinematics._material_rows(p, q, c, 5, 1e-3, n, 0, slice(0, n), r, rate, (p0, matrices(inv)))
+    want_r, want_rate = kinematics._material_point(p, q, c, 5, 1e-3)
+    _same_bits(r, rotate(inv, want_r - p0))
+    _same_bits(rate, rotate(inv, want_rate))
+
+
 def test_median_step_is_each_edge_s_own() -> None:
     tree = TfTree(_robot_table(seed=5))
     for child, edge in tree.edges.items():

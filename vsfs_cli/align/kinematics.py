@@ -30,15 +30,7 @@ from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
-from vsfs_cli.model.rotation import (
-    apply_matrices,
-    conjugate,
-    cross,
-    matrices,
-    quat_mul,
-    rotate,
-    rotate_in_place,
-)
+from vsfs_cli.model.rotation import apply_matrices, conjugate, cross, matrices, quat_mul, rotate
 from vsfs_cli.model.signals import F64, I64, Bool
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
@@ -333,7 +325,9 @@ def _leg_points(
         cop = _contact_offset(tree, base, foot, block, q_foot, quat, d, stamps if whole else stamps[near],
                               keep=whole, trusted_n=trusted_n)[inner]  # fmt: skip
         # fixed: found in the base frame, the IMU's one pose turns them into its frame
-        _material_rows(p, q, cop, h, T, n, near.start, rows, r, rate, (p_imu, inv) if fixed else None)
+        _material_rows(
+            p, q, cop, h, T, n, near.start, rows, r, rate, (p_imu, matrices(inv)) if fixed else None
+        )
         del p, q, cop
     return r, rate
 
@@ -500,8 +494,9 @@ def _material_rows(
     """`_material_point` of the grid's rows `rows` (of n) into r[rows], rate[rows]: p, q hold the grid's
     rows from `first` on (at least h rows either side of `rows`, where the grid has them), c those of
     `rows`. Each row's R(q) is made once, for r and for the rows ±h away that use it (`rotate` thrice).
-    turn: (p₀ (1, 3), q₀* (1, 4)) of a frame fixed in p's: r and its rate are then given in that frame,
-    R(q₀*) (r − p₀) and R(q₀*) ṙ, each block turned while it is in cache (the same bits as afterwards)."""
+    turn: (p₀ (1, 3), `matrices` of q₀* (9, 1)) of a frame fixed in p's: r and its rate are then given
+    in that frame, R(q₀*) (r − p₀) and R(q₀*) ṙ, each block turned while it is in cache (the same bits
+    as `rotate` afterwards)."""
     if n < 2:
         r[rows], rate[rows] = p[rows.start - first : rows.stop - first] + rotate(q, c), 0.0
         _turned(turn, r[rows], rate[rows])
@@ -514,10 +509,11 @@ def _material_rows(
 
 
 def _turned(turn: tuple[F64, F64] | None, r: F64, rate: F64) -> None:
-    """r <- R(q₀*) (r − p₀), rate <- R(q₀*) rate, in place, for turn = (p₀, q₀*) (`_material_rows`)."""
+    """r <- R(q₀*) (r − p₀), rate <- R(q₀*) rate, in place, for turn = (p₀, R(q₀*)) (`_material_rows`)."""
     if turn is not None:
         np.subtract(r, turn[0], out=r)
-        rotate_in_place(turn[1], r, rate)
+        apply_matrices(turn[1], r, out=r)
+        apply_matrices(turn[1], rate, out=rate)
 
 
 def _material_block(
