@@ -395,16 +395,13 @@ def _contact_offset(
         return np.tile([0.0, 0.0, -d], (n, 1))
     fz = f[:, 2]
     ok = fz > CONTACT_MIN_N
-    safe = np.where(ok, fz, 1.0)
-    out: F64 = np.empty((n, 3))
+    out: F64 = np.zeros((n, 3))  # a row loaded too little: the point below the origin
     cx = np.negative(t[:, 1])
     cx -= d * f[:, 0]
     cy = t[:, 0] - d * f[:, 1]
-    for k, c in enumerate((cx, cy)):  # each column's operations in place, into the result
-        c /= safe
-        np.clip(c, -MAX_COP_M, MAX_COP_M, out=c)
-        c[~ok] = 0.0
-        out[:, k] = c
+    for k, c in enumerate((cx, cy)):  # each column divided and clipped in place, in the result
+        np.divide(c, fz, out=out[:, k], where=ok)
+        np.clip(out[:, k], -MAX_COP_M, MAX_COP_M, out=out[:, k])
     out[:, 2] = -d
     return out if trusted_n is None else _held_from_load(out, ok & (fz >= trusted_n), stamps)
 
