@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vsfs_cli.align.lag import _box
+from vsfs_cli.align.lag import _box, _horizontal
+from vsfs_cli.model.rotation import rotate
 
 
 def _box_gathers(x: np.ndarray, rows: int) -> np.ndarray:
@@ -35,3 +36,17 @@ def test_the_lags_loads_are_numpys_norms_bit_for_bit(n: int) -> None:
     f = rng.normal(size=(n, 3)) * 10.0 ** rng.integers(-3, 4, size=(n, 3))
     f[: n // 5] = 0.0
     np.testing.assert_array_equal(_magnitudes(f), np.linalg.norm(f, axis=1))
+
+
+@pytest.mark.parametrize("n", [1, 8192, 20000])
+def test_horizontal_turn_is_rotate_s_x_and_y_bit_for_bit(n: int) -> None:
+    """The lag's world x, y of several vectors (`_horizontal`, one R(q) a row, no z): rotate's bits."""
+    rng = np.random.default_rng(n)
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    vectors = [rng.normal(0, 3, (n, 3)) for _ in range(3)]
+    vectors[1] = vectors[1][:, ::-1]  # a strided view, as the kinematics' columns can be
+    for got, v in zip(_horizontal(q, *vectors), vectors, strict=True):
+        np.testing.assert_array_equal(
+            got.view(np.int64), rotate(q, np.ascontiguousarray(v))[:, :2].view(np.int64)
+        )

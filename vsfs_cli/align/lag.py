@@ -31,7 +31,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vsfs_cli.align.kinematics import Kinematics
-from vsfs_cli.model.rotation import cross, normalized, rotate_in_place
+from vsfs_cli.model.rotation import BLOCK, cross, matrices, normalized
 from vsfs_cli.model.signals import F64, I64, Bool
 
 MAX_LAG_S = 0.05  # lags searched within ±50 ms
@@ -115,25 +115,43 @@ def velocities(
     the stance foot's R(ω × r), and −R ṙ (the module's docstring). acc (N, 3): specific force, IMU
     frame; quat (N, 4) IMU to world; gyro (N, 3) or None (no ω × r: a still base only); load: |F| per
     foot (N,)."""
-    a_w = np.array(acc)  # R(q) of each row made once for it and both feet's vectors (rotate_in_place)
-    rates = [np.array(kin.left_rate), np.array(kin.right_rate)]
     spins = [] if gyro is None else [cross(gyro, r) for r in (kin.left, kin.right)]
-    rotate_in_place(quat, a_w, *rates, *spins)
+    a_w, *turned = _horizontal(quat, acc, kin.left_rate, kin.right_rate, *spins)
+    rates, spins = turned[:2], turned[2:]
     # the velocity at each row, trapezoids: a plain running sum reads it half a row later
-    v_imu = np.cumsum(a_w[:, :2], axis=0) * T - 0.5 * T * a_w[:, :2]
+    v_imu = np.cumsum(a_w, axis=0) * T - 0.5 * T * a_w
     total = load[0] + load[1]
     w = [np.divide(f, total, out=np.zeros_like(f), where=total > 0) for f in load]
     odo = np.zeros((len(acc), 2))
     for i, wi in enumerate(w):
-        odo -= wi[:, None] * rates[i][:, :2]
+        odo -= wi[:, None] * rates[i]
         if spins:
-            v_imu += wi[:, None] * spins[i][:, :2]
+            v_imu += wi[:, None] * spins[i]
     # single support on a loaded foot (most of the standing load), away from a change of support
     loaded = total > 0.5 * np.median(total[total > 0]) if np.any(total > 0) else np.zeros(len(acc), bool)
     single = (loaded & (np.maximum(w[0], w[1]) > SINGLE_SHARE)).astype(float)
     margin = round(SUPPORT_MARGIN_S / T)
     kept = _box(single[:, None], 2 * margin + 1)[:, 0] > 1 - 1e-9
     return _band(v_imu, T), _band(odo, T), kept.astype(float)
+
+
+def _horizontal(q: F64, *vectors: F64) -> list[F64]:
+    """R(q) v (N, 2) of each of `vectors` (N, 3), its world x and y only (all the estimate reads): R(q) of
+    each row made once for them all, each component's three terms summed as `rotate` sums them (the
+    same bits), the z component not made and the vectors not copied."""
+    n = len(q)
+    out = [np.empty((n, 2)) for _ in vectors]
+    for start in range(0, n, BLOCK):
+        rows = slice(start, start + BLOCK)
+        m = matrices(q[rows])
+        for v, o in zip(vectors, out, strict=True):
+            vx, vy, vz = v[rows, 0], v[rows, 1], v[rows, 2]
+            for k in range(2):
+                row = m[3 * k] * vx
+                row += m[3 * k + 1] * vy
+                row += m[3 * k + 2] * vz
+                o[rows, k] = row
+    return out
 
 
 def cross_lag(a: F64, b: F64, weight: F64, max_rows: int) -> tuple[float, float]:
