@@ -165,6 +165,24 @@ def test_contact_point_rates_are_main_s_bits(
         _same_bits(g, w)
 
 
+@pytest.mark.parametrize(("n", "block"), [(1, 32768), (3000, 256), (3000, 7), (3000, 32768)])
+def test_contact_points_turned_block_by_block_are_the_whole_turn_s_bits(
+    monkeypatch: pytest.MonkeyPatch, n: int, block: int
+) -> None:
+    """A fixed IMU's pose turns each block of contact points and rates as it is made (`_material_rows`'
+    turn): the bits of turning the whole grid's afterwards, as main did (rotate)."""
+    monkeypatch.setattr(kinematics, "_RATE_BLOCK", block)
+    rng = np.random.default_rng(n + block)
+    p, q = np.cumsum(rng.normal(0, 1e-3, (n, 3)), axis=0), _unit(rng, n)
+    c = np.column_stack([rng.normal(0, 0.05, (n, 2)), np.full(n, -0.04)])
+    p0, inv = rng.normal(0, 0.2, (1, 3)), _unit(rng, 1) * np.array([1.0, -1.0, -1.0, -1.0])
+    r, rate = np.empty((n, 3)), np.empty((n, 3))
+    kinematics._material_rows(p, q, c, 5, 1e-3, n, 0, slice(0, n), r, rate, (p0, matrices(inv)))
+    want_r, want_rate = kinematics._material_point(p, q, c, 5, 1e-3)
+    _same_bits(r, rotate(inv, want_r - p0))
+    _same_bits(rate, rotate(inv, want_rate))
+
+
 def test_median_step_is_each_edge_s_own() -> None:
     tree = TfTree(_robot_table(seed=5))
     for child, edge in tree.edges.items():
@@ -190,6 +208,32 @@ def test_kept_chains_stay_within_their_budget(monkeypatch: pytest.MonkeyPatch) -
     for g, w in zip(got, want, strict=True):
         _same_bits(g[0], w[0])
         _same_bits(g[1], w[1])
+
+
+@pytest.mark.parametrize("rows", [7, 300, 100000])  # blocks of _ROWS: less than one, one, several
+def test_a_chain_composed_with_its_root_chain_gives_both_lookups_bits(
+    monkeypatch: pytest.MonkeyPatch, rows: int
+) -> None:
+    """pose_below(keep_root=True), the kinematics' lookup of a foot whose frame world_feet turns next:
+    the base chain and (kept, then found by `pose`) the root one in one pass, each of the oracle's bits;
+    only the root chain is kept. A chain of static edges only, or an ancestor that is the root: as if
+    keep_root were not given."""
+    monkeypatch.setattr(tftree, "_ROWS", rows)
+    tf = _robot_table(seed=7)
+    oracle, stamps = OracleTree(tf), _grid(tf)
+    tree = TfTree(tf)
+    got = tree.pose_below("base", "sole", stamps, keep_root=True)
+    assert list(tree._composed) == [("sole", "foot", "shank", "thigh", "hip", "base")]
+    world = tree.pose("odom", "sole", stamps)
+    assert world[0] is tree._composed[("sole", "foot", "shank", "thigh", "hip", "base")][1]  # not again
+    for g, w in zip((*got, *world), (*oracle.pose_below("base", "sole", stamps),
+                                     *oracle.pose("odom", "sole", stamps)), strict=True):  # fmt: skip
+        _same_bits(g, w)
+    for ancestor, frame in (("foot", "sole"), ("odom", "sole"), ("thigh", "foot")):
+        tree = TfTree(tf)
+        for g, w in zip(tree.pose_below(ancestor, frame, stamps, keep_root=True),
+                        oracle.pose_below(ancestor, frame, stamps), strict=True):  # fmt: skip
+            _same_bits(g, w, f"{frame} in {ancestor}")
 
 
 @pytest.mark.parametrize("imu", ["imu", "thigh"])  # fixed to the base; on a moving link

@@ -312,7 +312,8 @@ def _leg_points(
         near = slice(max(lo, 0), min(hi, n))
         rows = slice(start, stop)
         at = stamps if whole else stamps[near]
-        p, q = tree.pose_below(base, foot, at, keep=whole)
+        # the sensor's frame is the foot's: world_feet looks it up in the world next (its chain on top)
+        p, q = tree.pose_below(base, foot, at, keep=whole, keep_root=whole and wrench.frame == foot)
         inner = slice(start - near.start, stop - near.start)  # the block's own rows among `near`
         fixed = len(p_imu) == 1
         if not fixed:  # an IMU on a moving link: the foot frame in the IMU frame, row by row
@@ -323,11 +324,10 @@ def _leg_points(
         q_foot = partial(_in_imu, inv, q) if fixed else partial(_as_is, q)
         cop = _contact_offset(tree, base, foot, block, q_foot, quat, d, stamps if whole else stamps[near],
                               keep=whole, trusted_n=trusted_n)[inner]  # fmt: skip
-        _material_rows(p, q, cop, h, T, n, near.start, rows, r, rate)
-        if fixed:  # found in the base frame: the IMU's one pose turns them into its frame
-            np.subtract(r[rows], p_imu, out=r[rows])
-            rotate(inv, r[rows], out=r[rows])
-            rotate(inv, rate[rows], out=rate[rows])
+        # fixed: found in the base frame, the IMU's one pose turns them into its frame
+        _material_rows(
+            p, q, cop, h, T, n, near.start, rows, r, rate, (p_imu, matrices(inv)) if fixed else None
+        )
         del p, q, cop
     return r, rate
 
@@ -395,10 +395,14 @@ def _contact_offset(
         return np.tile([0.0, 0.0, -d], (n, 1))
     fz = f[:, 2]
     ok = fz > CONTACT_MIN_N
-    safe = np.where(ok, fz, 1.0)
-    cx = np.clip((-t[:, 1] - d * f[:, 0]) / safe, -MAX_COP_M, MAX_COP_M)
-    cy = np.clip((t[:, 0] - d * f[:, 1]) / safe, -MAX_COP_M, MAX_COP_M)
-    out: F64 = np.column_stack([np.where(ok, cx, 0.0), np.where(ok, cy, 0.0), np.full(n, -d)])
+    out: F64 = np.zeros((n, 3))  # a row loaded too little: the point below the origin
+    cx = np.negative(t[:, 1])
+    cx -= d * f[:, 0]
+    cy = t[:, 0] - d * f[:, 1]
+    for k, c in enumerate((cx, cy)):  # each column divided and clipped in place, in the result
+        np.divide(c, fz, out=out[:, k], where=ok)
+        np.clip(out[:, k], -MAX_COP_M, MAX_COP_M, out=out[:, k])
+    out[:, 2] = -d
     return out if trusted_n is None else _held_from_load(out, ok & (fz >= trusted_n), stamps)
 
 
@@ -428,31 +432,31 @@ def _trusted_load(tree: TfTree, base: str, foot: str, wrench: Wrench, at: I64) -
 
 
 def _held_from_load(cop: F64, trusted: Bool, stamps: I64) -> F64:
-    """The contact offsets (N, 3) with each row that is not `trusted` (N,: loaded too little to place
-    its CoP, `_trusted_load`) given the CoP of the nearest trusted row within COP_HOLD_NS; rows with
-    no such row that near keep their own. Why: the foot hangs below the sensor, so its inertia is in
-    the wrench: its mass times the touch-down's deceleration, the push of a lift-off. That error
-    divided by F_z moves the CoP. On the bench it is 125 mm off below a tenth of the stance load (the
-    point below the frame, while the foot lands on its heel), 35-45 mm at 10-25 %, 10 mm at half and
-    1 mm above 80 %. A foot lands on one point of its sole and rolls off from one: the first
-    well-loaded CoP of a touch-down is that point, and so is the last one before a lift-off. The
-    contact point's velocity over its ±h rows (and the ω × r the core averages over them) is then
-    taken at one point of the sole. Without the hold it jumps by a foot's length across the window
-    where a landing slides fastest."""
+    """The contact offsets `cop` (N, 3; changed in place, and returned) with each row that is not `trusted`
+    (N,: loaded too little to place its CoP, `_trusted_load`) given the CoP of the nearest trusted row
+    within COP_HOLD_NS; rows with no such row that near keep their own. Why: the foot hangs below the
+    sensor, so its inertia is in the wrench: its mass times the touch-down's deceleration, the push of a
+    lift-off. That error divided by F_z moves the CoP. On the bench it is 125 mm off below a tenth of the
+    stance load (the point below the frame, while the foot lands on its heel), 35-45 mm at 10-25 %, 10 mm
+    at half and 1 mm above 80 %. A foot lands on one point of its sole and rolls off from one: the first
+    well-loaded CoP of a touch-down is that point, and so is the last one before a lift-off. The contact
+    point's velocity over its ±h rows (and the ω × r the core averages over them) is then taken at one
+    point of the sole. Without the hold it jumps by a foot's length across the window where a landing
+    slides fastest."""
     if trusted.all() or not trusted.any():
         return cop
-    n = len(trusted)
-    rows = np.arange(n)
-    before = np.maximum.accumulate(np.where(trusted, rows, -1))  # the last trusted row at or before
-    after = np.minimum.accumulate(np.where(trusted, rows, n)[::-1])[::-1]  # the first at or after
-    b, a = np.maximum(before, 0), np.minimum(after, n - 1)
+    # only the untrusted rows are looked at (a swing is half the grid): each one's trusted neighbours
+    # by a search among the trusted rows, not running maxima and minima over every row
+    good, other = np.flatnonzero(trusted), np.flatnonzero(~trusted)
+    k = np.searchsorted(good, other)  # the first trusted row after each untrusted one, in `good`
+    b, a = good[np.maximum(k - 1, 0)], good[np.minimum(k, len(good) - 1)]
     far = np.iinfo(np.int64).max
-    since = np.where(before >= 0, stamps - stamps[b], far)
-    until = np.where(after < n, stamps[a] - stamps, far)
-    use = ~trusted & (np.minimum(since, until) <= COP_HOLD_NS)
-    out = cop.copy()
-    out[use] = cop[np.where(since <= until, b, a)[use]]
-    return out
+    t = stamps[other]
+    since = np.where(k > 0, t - stamps[b], far)
+    until = np.where(k < len(good), stamps[a] - t, far)
+    use = np.minimum(since, until) <= COP_HOLD_NS
+    cop[other[use]] = cop[np.where(since <= until, b, a)[use]]  # from trusted rows: none overwritten
+    return cop
 
 
 def _fixed_between(tree: TfTree, foot: str, frame: str) -> str | None:
@@ -481,35 +485,52 @@ def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]
 
 
 def _material_rows(
-    p: F64, q: F64, c: F64, h: int, T: float, n: int, first: int, rows: slice, r: F64, rate: F64
+    p: F64, q: F64, c: F64, h: int, T: float, n: int, first: int, rows: slice, r: F64, rate: F64,
+    turn: tuple[F64, F64] | None = None,
 ) -> None:  # fmt: skip
     """`_material_point` of the grid's rows `rows` (of n) into r[rows], rate[rows]: p, q hold the grid's
     rows from `first` on (at least h rows either side of `rows`, where the grid has them), c those of
-    `rows`. Each row's R(q) is made once, for r and for the rows ±h away that use it (`rotate` thrice)."""
+    `rows`. Each row's R(q) is made once, for r and for the rows ±h away that use it (`rotate` thrice).
+    turn: (p₀ (1, 3), `matrices` of q₀* (9, 1)) of a frame fixed in p's: r and its rate are then given
+    in that frame, R(q₀*) (r − p₀) and R(q₀*) ṙ, each block turned while it is in cache (the same bits
+    as `rotate` afterwards)."""
     if n < 2:
         r[rows], rate[rows] = p[rows.start - first : rows.stop - first] + rotate(q, c), 0.0
+        _turned(turn, r[rows], rate[rows])
         return
     for start in range(rows.start, rows.stop, _RATE_BLOCK):  # the rows gathered ahead and behind stay small
         block = slice(start, min(start + _RATE_BLOCK, rows.stop))
-        lo_row = max(start - h, 0)  # the first row the block reaches, of the grid; `first` is p's
-        m = matrices(q[lo_row - first : min(block.stop + h, n) - first])  # every row the block reaches
-        own = c[block.start - rows.start : block.stop - rows.start]
-        r[block] = p[block.start - first : block.stop - first] + apply_matrices(
-            m[:, block.start - lo_row : block.stop - lo_row], own
-        )
-        if block.start >= h and block.stop + h <= n:  # the rows ±h away are there: slices, not gathers
-            a0, b0 = block.start + h, block.start - h
-            size = block.stop - block.start
-            ahead = p[a0 - first : a0 - first + size] + apply_matrices(
-                m[:, a0 - lo_row : a0 - lo_row + size], own
-            )
-            behind = p[b0 - first : b0 - first + size] + apply_matrices(
-                m[:, b0 - lo_row : b0 - lo_row + size], own
-            )
-            rate[block] = (ahead - behind) / (2 * h * T)
-            continue
-        idx = np.arange(block.start, block.stop)
-        hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
-        ahead = p[hi - first] + apply_matrices(m.take(hi - lo_row, axis=1), own)
-        behind = p[lo - first] + apply_matrices(m.take(lo - lo_row, axis=1), own)
-        rate[block] = (ahead - behind) / ((hi - lo)[:, None] * T)
+        _material_block(p, q, c[block.start - rows.start : block.stop - rows.start], h, T, n, first, block,
+                        r, rate)  # fmt: skip
+        _turned(turn, r[block], rate[block])
+
+
+def _turned(turn: tuple[F64, F64] | None, r: F64, rate: F64) -> None:
+    """r <- R(q₀*) (r − p₀), rate <- R(q₀*) rate, in place, for turn = (p₀, R(q₀*)) (`_material_rows`)."""
+    if turn is not None:
+        np.subtract(r, turn[0], out=r)
+        apply_matrices(turn[1], r, out=r)
+        apply_matrices(turn[1], rate, out=rate)
+
+
+def _material_block(
+    p: F64, q: F64, own: F64, h: int, T: float, n: int, first: int, block: slice, r: F64, rate: F64
+) -> None:  # fmt: skip
+    """`_material_rows` of the rows `block` (own: their contact points)."""
+    lo_row = max(block.start - h, 0)  # the first row the block reaches, of the grid; `first` is p's
+    m = matrices(q[lo_row - first : min(block.stop + h, n) - first])  # every row the block reaches
+    r[block] = p[block.start - first : block.stop - first] + apply_matrices(
+        m[:, block.start - lo_row : block.stop - lo_row], own
+    )
+    if block.start >= h and block.stop + h <= n:  # the rows ±h away are there: slices, not gathers
+        a0, b0 = block.start + h, block.start - h
+        size = block.stop - block.start
+        ahead = p[a0 - first : a0 - first + size] + apply_matrices(m[:, a0 - lo_row :][:, :size], own)
+        behind = p[b0 - first : b0 - first + size] + apply_matrices(m[:, b0 - lo_row :][:, :size], own)
+        rate[block] = (ahead - behind) / (2 * h * T)
+        return
+    idx = np.arange(block.start, block.stop)
+    hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
+    ahead = p[hi - first] + apply_matrices(m.take(hi - lo_row, axis=1), own)
+    behind = p[lo - first] + apply_matrices(m.take(lo - lo_row, axis=1), own)
+    rate[block] = (ahead - behind) / ((hi - lo)[:, None] * T)
