@@ -202,13 +202,19 @@ def test_simulate_writes_the_robot_layout(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_a_whole_scenario_gives_the_same_slips_in_every_layout(tmp_path: Path) -> None:
-    """patch_one (8 steps, the scenario's own noise, gyro included), as simple and as robot with 11 and
-    30 transforms a message: the same events to 3 ms."""
+    """patch_one (8 steps, the scenario's own noise but a noise-free gyro), as simple and as robot with
+    11 and 30 transforms a message: the same events to 3 ms. The gyro's noise is left out because the
+    offset IMU's lever arm is moved to the base with the gyro, noise and all (core/lever.py): with it the
+    two layouts are not the same evidence, and an edge decided at the score's threshold may move (on
+    sensor seeds 1-6 the largest edge difference was 1-20 ms, main and the vel_sd fix alike; RESULTS,
+    velsd2). The smoother's knots for the two mounts: the next test."""
+    import dataclasses
+
     from vsfs_cli.sim.physics import simulate_physics, write_physics
     from vsfs_cli.sim.physics.logs import with_layout
     from vsfs_cli.sim.physics.scenarios import load_scenarios
 
-    scenario = load_scenarios()["patch_one"]
+    scenario = dataclasses.replace(load_scenarios()["patch_one"], gyro_noise=0.0)
     simple = simulate_physics(scenario, "simple", tf_rate=500.0)
     events = {}
     for name, sim in (("simple", simple), ("robot", with_layout(simple, "robot", 11)),
