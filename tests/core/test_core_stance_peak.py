@@ -38,3 +38,26 @@ def test_stance_peak_is_the_loops(n: int, layout: str) -> None:
     np.testing.assert_array_equal(stance_peak(traction, loaded, contact), want)
     given = stance_traction(traction, loaded)
     np.testing.assert_array_equal(stance_peak(traction, loaded, contact, mean=given), want)
+
+
+def _stance_traction_indexed(traction: np.ndarray, loaded: np.ndarray, rows: int) -> np.ndarray:
+    """stance_traction as it was written with an index array per window end (the oracle)."""
+    u = np.where(loaded & np.isfinite(traction), traction, np.nan)
+    ok = np.isfinite(u)
+    c = np.concatenate([[0.0], np.cumsum(np.where(ok, u, 0.0))])
+    k = np.concatenate([[0], np.cumsum(ok)])
+    h, n = rows // 2, len(u)
+    lo, hi = np.maximum(np.arange(n) - h, 0), np.minimum(np.arange(n) + rows - h, n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(k[hi] - k[lo] == rows, (c[hi] - c[lo]) / rows, np.nan)
+
+
+@pytest.mark.parametrize("n", [0, 1, 19, 20, 21, 5000])
+@pytest.mark.parametrize("rows", [1, 2, 20, 21])
+def test_stance_traction_by_slices_is_the_indexed_form(n: int, rows: int) -> None:
+    rng = np.random.default_rng(n + rows)
+    traction = rng.uniform(0.0, 1.0, n)
+    traction[rng.uniform(size=n) < 0.05] = np.nan
+    loaded = rng.uniform(size=n) < 0.9
+    got = stance_traction(traction, loaded, rows)
+    assert got.tobytes() == _stance_traction_indexed(traction, loaded, rows).tobytes()

@@ -362,6 +362,8 @@ def _holes_filled(
     align/kinematics.find_holes) zero, for the running means of `relative_velocities` (a NaN would
     reach every later row), and per foot (N, 2) the rows whose velocity is known: not within the
     means' ±h rows of such a row. None (and the feet as given) where every row is known."""
+    if all(_all_finite(r) and (rr is None or _all_finite(rr)) for r, rr in feet):
+        return feet, None  # the usual log: no hole, and no (N, 3) scan row by row for one
     unseen: list[Bool] = [np.asarray(~np.isfinite(r).all(axis=1)) for r, _ in feet]
     for u, (_, rr) in zip(unseen, feet, strict=True):
         if rr is not None:
@@ -374,6 +376,15 @@ def _holes_filled(
     ]
     seen = np.column_stack([~_widened(u, h) for u in unseen])
     return filled, seen
+
+
+def _all_finite(a: F64) -> bool:
+    """Whether every entry of `a` is finite, by its sum (a NaN or an infinity makes the sum NaN or
+    infinite; a sum that overflows, all entries finite, falls back to the entry-wise test): one
+    reduction, not an (N, 3) mask and a reduction along its 3-long rows (numpy's slow case)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = a.sum()
+    return bool(np.isfinite(total)) or bool(np.isfinite(a).all())
 
 
 def _widened(rows: Bool, h: int) -> Bool:
@@ -457,7 +468,7 @@ def _score_events(
                 if stamps[r1 - 1] - stamps[r0] < min_ns:
                     continue
                 rows = slice(a + r0, a + r1)
-                net = float(np.hypot(*np.nansum(vel[rows, j], axis=0))) * sig.period_s
+                net = float(np.hypot(*_nansum_rows(vel[rows, j]))) * sig.period_s
                 found = core[r0:r1]
                 braked = partial(_braked, forces[j][rows, :2], vel[rows, j], found)
                 loaded = np.isfinite(at_limit[j][rows])  # at LOADED_SHARE of m·g: its force is friction
@@ -471,6 +482,14 @@ def _score_events(
                     )
                 )
     return events, slipping
+
+
+def _nansum_rows(v: F64) -> F64:
+    """np.nansum(v, axis=0) of rows (L, k), the same bits: their plain sum where none is NaN (nansum
+    sums a copy with the NaN zeroed, along the same axis in the same order), nansum's only where a sum
+    is NaN. Called once per run (~1000 on a 5-minute log): nansum's copy and mask are most of its cost."""
+    out: F64 = v.sum(axis=0)
+    return np.nansum(v, axis=0) if np.isnan(out).any() else out
 
 
 def _is_slip(stamps: np.ndarray, travel_m: F64, min_ns: int, min_distance: float, r0: int, r1: int) -> bool:
@@ -562,7 +581,10 @@ def _join(on: Bool, gap: int, contact: Bool, still: Bool, at_limit: F64, share: 
     n_still = _counts(still, g0s, g1s)
     n_off = _counts(~contact, g0s, g1s)
     joined = (g1s - g0s < gap) | ((n_still < gap) & (n_off < bounce))
-    for k in range(len(g0s)):
+    # `_held_at_limit` asks its gap to be in contact and loaded on every row: the gaps that are not,
+    # from the same running counts, are not asked (most of the ~1100 calls on a 5-minute log)
+    may_hold = ~joined & (n_off == 0) & (_counts(~np.isfinite(at_limit), g0s, g1s) == 0)
+    for k in np.flatnonzero(joined | may_hold).tolist():
         g0, g1 = int(g0s[k]), int(g1s[k])
         if joined[k] or _held_at_limit(at_limit, contact, (starts[k], g0), (g1, stops[k + 1]), share):
             out[g0:g1] = True

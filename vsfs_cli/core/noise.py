@@ -69,13 +69,21 @@ def speed_floor(speed: F64, contact: Bool) -> float:
 
 def force_floor(forces: tuple[F64, F64], contact: Bool) -> float:
     """σ (N) of the F/T noise per horizontal axis, from consecutive rows both in contact."""
-    diffs = []
-    for j, f in enumerate(forces):
-        both = contact[1:, j] & contact[:-1, j]
-        d = np.diff(f[:, :2], axis=0)[both]
-        diffs.append(d.ravel())
-    d = np.concatenate(diffs)
-    d = d[np.isfinite(d)]
+    # each foot's ΔF_x, ΔF_y on its rows both in contact, interleaved per row as np.diff(f[:, :2])[both]
+    # would give them, written straight into one array: the differences only of the rows kept, no
+    # (N, 2) difference masked and copied, nor a concatenation of the feet's (~1 M values)
+    rows = [np.flatnonzero(contact[1:, j] & contact[:-1, j]) for j in range(len(forces))]
+    d = np.empty(2 * sum(len(r) for r in rows))
+    at = 0
+    for f, r in zip(forces, rows, strict=True):
+        part = d[at : at + 2 * len(r)].reshape(-1, 2)
+        for axis in (0, 1):
+            np.subtract(f[r + 1, axis], f[r, axis], out=part[:, axis])
+        at += 2 * len(r)
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = d.sum()
+    if not np.isfinite(total):  # a NaN or infinity among them (a finite sum: none, no copy needed)
+        d = d[np.isfinite(d)]
     if len(d) < MIN_ROWS:
         return math.nan
     centre = median_in_place(d)  # d is this function's own copy: no further copies of its ~1 M values

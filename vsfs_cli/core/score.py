@@ -151,9 +151,13 @@ def stance_traction(traction: F64, loaded: Bool, rows: int = PEAK_ROWS) -> F64:
     k = np.concatenate([[0], np.cumsum(ok)])
     h = rows // 2
     n = len(u)
-    lo, hi = np.maximum(np.arange(n) - h, 0), np.minimum(np.arange(n) + rows - h, n)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out: F64 = np.where(k[hi] - k[lo] == rows, (c[hi] - c[lo]) / rows, np.nan)  # whole windows only
+    # whole windows only: row i's is rows i − h to i − h + rows, the m rows that have one as shifted
+    # slices of the running sums (no index arrays); a window cut short by an end is never whole
+    out: F64 = np.full(n, np.nan)
+    m = n - rows + 1
+    if m > 0:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[h : h + m] = np.where(k[rows:] - k[:m] == rows, (c[rows:] - c[:m]) / rows, np.nan)
     return out
 
 
