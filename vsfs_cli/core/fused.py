@@ -257,14 +257,14 @@ def _touching(light: Bool, contact: Bool, bounce: int, near: int = 0, flat: Bool
     stance), not ground."""
     touching = light | contact
     starts, stops = runs(touching)
-    for a, b in zip(stops[:-1].tolist(), starts[1:].tolist(), strict=True):
-        if b - a < bounce:
-            touching[a:b] = True
+    short = starts[1:] - stops[:-1] < bounce
+    for a, b in zip(stops[:-1][short].tolist(), starts[1:][short].tolist(), strict=True):
+        touching[a:b] = True
     out = np.array(contact, dtype=bool)
     starts, stops = runs(touching)
-    for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
-        if contact[a:b].any():
-            out[a:b] = True
+    reach = _counts(contact, starts, stops) > 0  # the runs with a contact row, found at once
+    for a, b in zip(starts[reach].tolist(), stops[reach].tolist(), strict=True):
+        out[a:b] = True
     if near > 0 and flat is not None:
         out |= _retouches(light & flat & ~out, out, near)
     return out
@@ -581,10 +581,7 @@ def _join(on: Bool, gap: int, contact: Bool, still: Bool, at_limit: F64, share: 
     n_still = _counts(still, g0s, g1s)
     n_off = _counts(~contact, g0s, g1s)
     joined = (g1s - g0s < gap) | ((n_still < gap) & (n_off < bounce))
-    # `_held_at_limit` asks its gap to be in contact and loaded on every row: the gaps that are not,
-    # from the same running counts, are not asked (most of the ~1100 calls on a 5-minute log)
-    may_hold = ~joined & (n_off == 0) & (_counts(~np.isfinite(at_limit), g0s, g1s) == 0)
-    for k in np.flatnonzero(joined | may_hold).tolist():
+    for k in range(len(g0s)):
         g0, g1 = int(g0s[k]), int(g1s[k])
         if joined[k] or _held_at_limit(at_limit, contact, (starts[k], g0), (g1, stops[k + 1]), share):
             out[g0:g1] = True

@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from vsfs_cli.core.noise import median_in_place
 from vsfs_cli.model.rotation import cross, rotate, rotate_in_place
 from vsfs_cli.model.signals import F64, Bool
 
@@ -188,20 +189,23 @@ def _moving_mean_at(x: F64, h: int, rows: np.ndarray) -> F64:
     """`_moving_mean(x, h)[rows]`, the same bits, without its (N, k) temporaries (0.17 GB on an hour's
     segment): the running sums go in blocks of _ROWS_BLOCK rows, each carried on from the last one's
     final sum (every sum the same additions in the same order), kept only where the rows' windows end.
-    A row's mean is (c[hi] − c[lo]) / (hi − lo) inside as at the ends (the count as a float either way)."""
+    A row's mean is (c[hi] − c[lo]) / (hi − lo) inside as at the ends (the count as a float either way).
+    rows ascending: each block's window ends are then one slice of them (found by searchsorted), not
+    a mask over all of them per block (that mask and its gathers were 6x the running sums' cost)."""
     n = len(x)
-    hi, lo = np.minimum(rows + h + 1, n), np.maximum(rows - h, 0)
-    need = np.concatenate([hi, lo])  # indices of the running sums c (c[i]: the sum of x[:i])
-    c = np.zeros((len(need), x.shape[1]))  # c[0] = 0
+    hi, lo = np.minimum(rows + h + 1, n), np.maximum(rows - h, 0)  # both ascending, as rows
+    c_hi = np.zeros((len(rows), x.shape[1]))  # c[i]: the sum of x[:i]; c[0] = 0
+    c_lo = np.zeros((len(rows), x.shape[1]))
     carry: F64 | None = None
     for start in range(0, n, _ROWS_BLOCK):
         stop = min(start + _ROWS_BLOCK, n)
         part = x[start:stop] if carry is None else np.concatenate([carry, x[start:stop]])
         sums = np.cumsum(part, axis=0)[(0 if carry is None else 1) :]  # c[start + 1 : stop + 1]
-        here = (need > start) & (need <= stop)
-        c[here] = sums[need[here] - start - 1]
+        for need, c in ((hi, c_hi), (lo, c_lo)):
+            i0, i1 = np.searchsorted(need, (start, stop), side="right").tolist()  # start < need <= stop
+            c[i0:i1] = sums[need[i0:i1] - start - 1]
         carry = sums[-1:]
-    out: F64 = (c[: len(rows)] - c[len(rows) :]) / (hi - lo)[:, None]
+    out: F64 = (c_hi - c_lo) / (hi - lo)[:, None]
     return out
 
 
@@ -410,8 +414,11 @@ def row_noise(u: F64, contact: Bool, knot_rows: int) -> float:
             parts.append(hp.ravel())
     if not parts:
         return 0.0
-    d = np.concatenate(parts)
-    return float(1.4826 * np.median(np.abs(d - np.median(d))))
+    d = np.concatenate(parts)  # this function's own: its medians reorder it in place, no copies
+    if not np.isfinite(d.sum()):
+        return float(1.4826 * np.median(np.abs(d - np.median(d))))  # NaN, as np.median makes it
+    np.subtract(d, median_in_place(d), out=d)
+    return float(1.4826 * median_in_place(np.abs(d, out=d)))
 
 
 def _robust_var(d: F64) -> float:

@@ -125,7 +125,11 @@ def held_ranges(vel: F64, held: Bool, period_s: float) -> F64:
         if not keep.any():
             continue
         # one integral per foot: a run's range does not depend on where the integral started
-        p = np.nan_to_num(vel[:, j])
+        p = np.array(vel[:, j])  # NaN rows (no contact point known) count as still, as nan_to_num
+        with np.errstate(over="ignore", invalid="ignore"):
+            total = p.sum()
+        if not np.isfinite(total):  # (its four passes over the rows only where they find something)
+            np.nan_to_num(p, copy=False)
         np.cumsum(p, axis=0, out=p)
         edges = np.column_stack([starts[keep], stops[keep]]).ravel()
         if edges[-1] == len(p):  # reduceat's last slot runs to the end by itself
