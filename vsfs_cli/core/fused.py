@@ -40,7 +40,7 @@ from vsfs_cli.core.noise import (
     measure_floors,
     median_range,
 )
-from vsfs_cli.core.runs import runs, schmitt
+from vsfs_cli.core.runs import hold_last, runs
 from vsfs_cli.core.score import (
     CREEP_COS,
     LEVELS,
@@ -454,8 +454,11 @@ def _score_events(
         stamps = sig.stamp_ns[a:b]
         for j, leg in enumerate(LEGS):
             s, off = score[a:b, j], ~contact[a:b, j]
-            fwd = schmitt(s, LEVELS.on, LEVELS.off, initial=False, force_off=off)
-            bwd = schmitt(s[::-1], LEVELS.on, LEVELS.off, initial=False, force_off=off[::-1])[::-1]
+            # the score's trigger both ways (schmitt's set and reset rows made once, latched each way)
+            set_, decided = (s >= LEVELS.on) & ~off, (s < LEVELS.off) | off
+            decided |= set_
+            fwd = hold_last(decided, set_, initial=False)
+            bwd = hold_last(decided[::-1], set_[::-1], initial=False)[::-1]
             core = fwd | bwd
             on = _grow(core, ~off & (z[a:b, j] >= detect.slip_z_release))
             still = ~off & (z[a:b, j] < detect.slip_z_release)
