@@ -40,7 +40,7 @@ from vsfs_cli.core.noise import (
     measure_floors,
     median_range,
 )
-from vsfs_cli.core.runs import runs, schmitt
+from vsfs_cli.core.runs import hold_last, runs
 from vsfs_cli.core.score import (
     CREEP_COS,
     LEVELS,
@@ -257,14 +257,14 @@ def _touching(light: Bool, contact: Bool, bounce: int, near: int = 0, flat: Bool
     stance), not ground."""
     touching = light | contact
     starts, stops = runs(touching)
-    for a, b in zip(stops[:-1].tolist(), starts[1:].tolist(), strict=True):
-        if b - a < bounce:
-            touching[a:b] = True
+    short = starts[1:] - stops[:-1] < bounce
+    for a, b in zip(stops[:-1][short].tolist(), starts[1:][short].tolist(), strict=True):
+        touching[a:b] = True
     out = np.array(contact, dtype=bool)
     starts, stops = runs(touching)
-    for a, b in zip(starts.tolist(), stops.tolist(), strict=True):
-        if contact[a:b].any():
-            out[a:b] = True
+    reach = _counts(contact, starts, stops) > 0  # the runs with a contact row, found at once
+    for a, b in zip(starts[reach].tolist(), stops[reach].tolist(), strict=True):
+        out[a:b] = True
     if near > 0 and flat is not None:
         out |= _retouches(light & flat & ~out, out, near)
     return out
@@ -362,6 +362,8 @@ def _holes_filled(
     align/kinematics.find_holes) zero, for the running means of `relative_velocities` (a NaN would
     reach every later row), and per foot (N, 2) the rows whose velocity is known: not within the
     means' ±h rows of such a row. None (and the feet as given) where every row is known."""
+    if all(_all_finite(r) and (rr is None or _all_finite(rr)) for r, rr in feet):
+        return feet, None  # the usual log: no hole, and no (N, 3) scan row by row for one
     unseen: list[Bool] = [np.asarray(~np.isfinite(r).all(axis=1)) for r, _ in feet]
     for u, (_, rr) in zip(unseen, feet, strict=True):
         if rr is not None:
@@ -374,6 +376,15 @@ def _holes_filled(
     ]
     seen = np.column_stack([~_widened(u, h) for u in unseen])
     return filled, seen
+
+
+def _all_finite(a: F64) -> bool:
+    """Whether every entry of `a` is finite, by its sum (a NaN or an infinity makes the sum NaN or
+    infinite; a sum that overflows, all entries finite, falls back to the entry-wise test): one
+    reduction, not an (N, 3) mask and a reduction along its 3-long rows (numpy's slow case)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = a.sum()
+    return bool(np.isfinite(total)) or bool(np.isfinite(a).all())
 
 
 def _widened(rows: Bool, h: int) -> Bool:
@@ -443,8 +454,11 @@ def _score_events(
         stamps = sig.stamp_ns[a:b]
         for j, leg in enumerate(LEGS):
             s, off = score[a:b, j], ~contact[a:b, j]
-            fwd = schmitt(s, LEVELS.on, LEVELS.off, initial=False, force_off=off)
-            bwd = schmitt(s[::-1], LEVELS.on, LEVELS.off, initial=False, force_off=off[::-1])[::-1]
+            # the score's trigger both ways (schmitt's set and reset rows made once, latched each way)
+            set_, decided = (s >= LEVELS.on) & ~off, (s < LEVELS.off) | off
+            decided |= set_
+            fwd = hold_last(decided, set_, initial=False)
+            bwd = hold_last(decided[::-1], set_[::-1], initial=False)[::-1]
             core = fwd | bwd
             on = _grow(core, ~off & (z[a:b, j] >= detect.slip_z_release))
             still = ~off & (z[a:b, j] < detect.slip_z_release)
@@ -457,7 +471,7 @@ def _score_events(
                 if stamps[r1 - 1] - stamps[r0] < min_ns:
                     continue
                 rows = slice(a + r0, a + r1)
-                net = float(np.hypot(*np.nansum(vel[rows, j], axis=0))) * sig.period_s
+                net = float(np.hypot(*_nansum_rows(vel[rows, j]))) * sig.period_s
                 found = core[r0:r1]
                 braked = partial(_braked, forces[j][rows, :2], vel[rows, j], found)
                 loaded = np.isfinite(at_limit[j][rows])  # at LOADED_SHARE of m·g: its force is friction
@@ -471,6 +485,14 @@ def _score_events(
                     )
                 )
     return events, slipping
+
+
+def _nansum_rows(v: F64) -> F64:
+    """np.nansum(v, axis=0) of rows (L, k), the same bits: their plain sum where none is NaN (nansum
+    sums a copy with the NaN zeroed, along the same axis in the same order), nansum's only where a sum
+    is NaN. Called once per run (~1000 on a 5-minute log): nansum's copy and mask are most of its cost."""
+    out: F64 = v.sum(axis=0)
+    return np.nansum(v, axis=0) if np.isnan(out).any() else out
 
 
 def _is_slip(stamps: np.ndarray, travel_m: F64, min_ns: int, min_distance: float, r0: int, r1: int) -> bool:
