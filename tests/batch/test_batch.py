@@ -134,6 +134,13 @@ def _outputs_valid(out: Path, logs: list[Path], root: Path) -> None:
         json.loads(Path(f"{base}.summary.json").read_text())
 
 
+# python -c _SIGINT_DEFAULT ARGS...: `python ARGS...` with SIGINT's default disposition, whatever this one's
+_SIGINT_DEFAULT = (
+    "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL);"
+    " os.execv(sys.executable, [sys.executable, *sys.argv[1:]])"
+)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["kill-9", "ctrl-c"])
 def test_a_killed_batch_resumes_cleanly(tmp_path: Path, sig: signal.Signals) -> None:
     root = tmp_path / "logs"
@@ -143,6 +150,11 @@ def test_a_killed_batch_resumes_cleanly(tmp_path: Path, sig: signal.Signals) -> 
     # One job: after the first stamp eleven logs remain, one at a time, so a loaded machine that is
     # slow to deliver the signal still kills the batch mid-run rather than after it finished.
     cmd, env = batch_command(root, out, jobs=1)
+    if sig == signal.SIGINT:
+        # Ctrl-C as a terminal's foreground job gets it: a test runner started in the background of a
+        # script (`pytest &`, nohup) ignores SIGINT, its children inherit that, and the batch would
+        # rightly ignore Ctrl-C too and finish with 0.
+        cmd = [cmd[0], "-c", _SIGINT_DEFAULT, *cmd[1:]]
     proc = subprocess.Popen(
         cmd, env=env, start_new_session=True, stderr=subprocess.PIPE, stdout=subprocess.PIPE
     )

@@ -196,8 +196,12 @@ def _last_change(entry: os.DirEntry[str]) -> float:
 @contextlib.contextmanager
 def interrupts_deferred() -> Iterator[None]:
     """Hold Ctrl-C (SIGINT) and SIGTERM back for a block of renames that must not stop halfway; a
-    signal that came in is raised as KeyboardInterrupt when the block ends. Off the main thread (where
-    no signal arrives) it does nothing."""
+    signal that came in is delivered when the block ends, as it would have been: its Python handler
+    is called (Ctrl-C's default raises KeyboardInterrupt), one left to its default action ends the
+    process, and an ignored one stays ignored. A batch worker (batch/pool.py) ignores Ctrl-C and ends
+    on its parent's SIGTERM: both once came out of its commit as KeyboardInterrupt, which the pool
+    catches like any exception, so the worker lived on and the interrupted parent waited for it.
+    Off the main thread (where no signal arrives) it does nothing."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -206,11 +210,19 @@ def interrupts_deferred() -> Iterator[None]:
     def hold(signum: int, frame: object) -> None:
         caught.append(signum)
 
-    previous = {sig: signal.signal(sig, hold) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {
+        sig: signal.signal(sig, hold)
+        for sig in (signal.SIGINT, signal.SIGTERM)
+        if signal.getsignal(sig) != signal.SIG_IGN
+    }
     try:
         yield
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
-    if caught:
-        raise KeyboardInterrupt
+    for signum in dict.fromkeys(caught):  # each once, in the order they came
+        handler = previous[signal.Signals(signum)]
+        if callable(handler):
+            handler(signum, None)
+        else:  # its default action (SIG_DFL, or a handler set outside Python, restored as the default)
+            signal.raise_signal(signum)
