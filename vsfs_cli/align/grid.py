@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vsfs_cli.align.feet import Foot, log_tree, world_feet
+from vsfs_cli.align.sensor_height import tf_sensor_heights
 from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import ConfigError, InputError
 from vsfs_cli.model.params import ChannelParams, TimeSource
@@ -458,6 +459,9 @@ def to_grid(
         extra, lag_warnings = _without_tf_lag(extra, stamps, segments, imu_acc, imu_quat, feet)
         kin_warnings += lag_warnings
     world = world_feet(stamps, feet, raw.path, chans, ft_sensor_height, need_zmp, tree)
+    # the frame ft_sensor_height is measured from, as feet.py takes it
+    sensors = {leg: getattr(chans, f"{leg}_frame") or foot.frame_id for leg, foot in feet.items()}
+    heights = tf_sensor_heights(tree, stamps, sensors)
     del feet, tree
     warnings += [*world.warnings, *kin_warnings]
     zmp = world.zmp if world.zmp is not None else _interp(by_role.pop("zmp").required, stamps)
@@ -471,6 +475,7 @@ def to_grid(
         segments=segments,
         period_ns=period_ns,
         warnings=tuple(warnings),
+        ft_sensor_heights=heights,
         **extra,  # type: ignore[arg-type]
     )
 

@@ -4,7 +4,8 @@ Parameters: flags > a vsfs.toml at the log > the log's metadata > a vsfs.toml fu
 
 What is compared: mass, com_height and c_ymax (a flag against the file it overrides, and whichever
 is used against the log's MCAP metadata record "vsfs"), `--urdf` against `[channels] urdf`, and
-`[channels] imu_frame` against the IMU messages' own frame_id. A URDF file against the log's
+`[channels] imu_frame` against the IMU messages' own frame_id, and `[robot] ft_sensor_height` against
+the sensor's height above the sole in the log's TF (align/sensor_height.py). A URDF file against the log's
 /robot_description is compared where the reader reads both (readers/kinematics_source.py). The
 simulator's second record ("vsfs_simulation": generator, seed, scenario, tf_layout, slips) holds
 nothing a config sets; the foot frames are the soles, which a wrench's frame_id (the F/T sensor's)
@@ -16,8 +17,12 @@ from collections.abc import Mapping
 
 from vsfs_cli.config.loading import Config
 from vsfs_cli.config.options import Options
+from vsfs_cli.model.signals import SensorHeight
 
 TOLERANCE = 0.03  # a few percent: more than rounding, less than a different robot
+# ft_sensor_height against TF, in metres (a sensor 4 cm above the sole: a percentage would be nothing):
+# more than a sensor's mounting or a CAD rounding, and the CoP it moves, 5 mm x f_x/f_z, stays ~1 mm
+FT_HEIGHT_TOLERANCE_M = 0.005
 # each robot value, the option that gives it (c_ymax has no flag: the API's keyword) and its unit
 ROBOT_KEYS = (
     ("mass", "--mass", "kg"),
@@ -92,6 +97,23 @@ def _against_metadata(config: Config, options: Options, metadata: Mapping[str, s
             f" the analysis uses {given:g} {unit}: check that the config belongs to this robot"
         )
     return out
+
+
+def ft_sensor_height(config: Config, heights: tuple[SensorHeight, ...]) -> list[str]:
+    """[robot] ft_sensor_height (the default 0 when no file sets it) against the height of the F/T
+    sensor frame above the sole frame in the log's TF, per leg TF gives it: one warning for the legs
+    off by more than FT_HEIGHT_TOLERANCE_M. The analysis keeps the configured height."""
+    used = config.robot.ft_sensor_height
+    off = [h for h in heights if abs(h.height_m - used) > FT_HEIGHT_TOLERANCE_M]
+    if not off:
+        return []
+    source = f"[robot] ft_sensor_height in {config.source}" if config.source else "the default"
+    logged = ", ".join(f"{h.sole} -> {h.sensor} {h.height_m:.3f} m" for h in off)
+    return [
+        f"ft_sensor_height {used:g} m from {source} disagrees with the log's TF ({logged}); the analysis"
+        f" uses {used:g} m, which places the feet's centres of pressure: check that the config belongs to"
+        " this robot"
+    ]
 
 
 def _imu_frame(config: Config, imu_frame_id: str) -> list[str]:

@@ -102,6 +102,7 @@ def _compute(
         raise InputError(
             f"{log}: no samples left after aligning the channels; check the log and --time-source"
         )
+    disagreements += agreement.ft_sensor_height(config, signals.ft_sensor_heights)
     if salvage is not None:
         _enough_salvaged(log, signals, config)
     on_phase("estimating the slip forces")

@@ -189,6 +189,17 @@ class JointStates:
 
 
 @dataclass(frozen=True)
+class SensorHeight:
+    """A leg's F/T sensor frame, its origin `height_m` above the sole frame's as the log's TF gives it
+    (align/sensor_height.py), for the check against [robot] ft_sensor_height."""
+
+    leg: str
+    sole: str
+    sensor: str
+    height_m: float
+
+
+@dataclass(frozen=True)
 class Signals:
     """Inputs resampled onto the grid. Row k is at stamp_ns[k].
 
@@ -213,6 +224,7 @@ class Signals:
     kinematic_gaps: the holes in the kinematics' topic (align/kinematics.find_holes), whose rows have
                 no contact point (NaN in left/right_in_imu and their rates): {"topic", "gaps", "over_s",
                 "longest_s", "longest_at_s", "without_kinematics_s"}, or None when it has none.
+    ft_sensor_heights: per leg whose TF rigidly joins its sensor frame to a sole frame, that height.
     """
 
     stamp_ns: I64
@@ -235,6 +247,7 @@ class Signals:
     imu_lever: F64 | None = None
     tf_lag: dict[str, float | bool] | None = None
     kinematic_gaps: dict[str, float | int | str] | None = None
+    ft_sensor_heights: tuple[SensorHeight, ...] = ()
 
     def __len__(self) -> int:
         return len(self.stamp_ns)
