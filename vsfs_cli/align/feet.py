@@ -47,6 +47,7 @@ class WorldFeet:
     right: Foot
     zmp: F64 | None  # (N, 2) when computed
     warnings: tuple[str, ...]
+    looked_up: tuple[str, ...] = ()  # the TF frames (and the world) the poses, rotations and ZMP came from
 
 
 def _world(tree: TfTree | None, channels: ChannelParams, frames: list[str]) -> str:
@@ -107,10 +108,11 @@ def world_feet(
         zmp, w = _zmp(out, pos, ft_sensor_height)
         warnings += w
     if tree is not None and looked_up:
-        held = tree.held([*looked_up, world], stamps, TF_HOLD_WARN_NS)
+        looked_up.append(world)
+        held = tree.held(looked_up, stamps, TF_HOLD_WARN_NS)
         warnings += [f"{line}: foot positions and wrench rotations there are stale; log TF for the whole "
                      "run, or trim the log" for line in held]  # fmt: skip
-    return WorldFeet(out["left"], out["right"], zmp, tuple(warnings))
+    return WorldFeet(out["left"], out["right"], zmp, tuple(warnings), tuple(looked_up))
 
 
 def log_tree(raw: RawLog, channels: ChannelParams) -> TfTree | None:

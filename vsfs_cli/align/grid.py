@@ -462,6 +462,11 @@ def to_grid(
     # the frame ft_sensor_height is measured from, as feet.py takes it
     sensors = {leg: getattr(chans, f"{leg}_frame") or foot.frame_id for leg, foot in feet.items()}
     heights = tf_sensor_heights(tree, stamps, sensors)
+    if not kinematics and tree is not None:  # the paper's path: its TF holes, interpolated across
+        paper_gaps = _interpolated_holes(tree, world.looked_up, stamps, raw.kinematics_source, need_zmp)
+        if paper_gaps is not None:
+            extra["kinematic_gaps"], hole_warning = paper_gaps
+            kin_warnings.append(hole_warning)
     del feet, tree
     warnings += [*world.warnings, *kin_warnings]
     zmp = world.zmp if world.zmp is not None else _interp(by_role.pop("zmp").required, stamps)
@@ -553,6 +558,33 @@ def _kinematics(
         out["kinematic_gaps"] = gaps
         warnings.append(_gaps_warning(gaps))
     return out, warnings
+
+
+def _interpolated_holes(
+    tree: TfTree, frames: tuple[str, ...], stamps: I64, source: str, zmp: bool
+) -> tuple[dict[str, float | int | str], str] | None:  # fmt: skip
+    """The paper's detector reads TF only through the feet's world poses and the wrenches' rotations
+    (and the ZMP from them, `zmp`: the log has none): across a hole in the edges above those frames
+    they are interpolated between its two sides. Nothing is dropped there (the slip table keeps its
+    rows, and a standing foot's pose barely changes over a hole), but the summary's `kinematic_gaps`
+    and a warning say where: the holes within the TF, found as the fused detector's are
+    (kinematics.find_holes), or None. TF starting late or ending early is held, not interpolated:
+    feet.py's own warning says so."""
+    from vsfs_cli.align.kinematics import find_holes
+
+    edges = dict.fromkeys(c for f in frames if tree.has(f) for c in tree.chain(f)[:-1])
+    _, holes = find_holes(tree, edges, stamps, at_ends=False)
+    if holes is None:
+        return None
+    gaps = _gaps_report(holes, stamps, _kinematics_topic(source))
+    n = int(gaps["gaps"])
+    what = "the feet's world poses, the wrenches' rotations" + (" and the ZMP from them" if zmp else "")
+    warning = (
+        f"{gaps['topic']} has {n} gap{'s' if n > 1 else ''} over {float(gaps['over_s']) * 1e3:.0f} ms "
+        f"(longest {float(gaps['longest_s']):.2f} s at {float(gaps['longest_at_s']):.1f} s), "
+        f"{float(gaps['without_kinematics_s']):.1f} s: {what} are interpolated across it there"
+    )
+    return gaps, warning
 
 
 def _kinematics_topic(source: str) -> str:

@@ -194,11 +194,13 @@ def foot_kinematics(
     return kin, warnings
 
 
-def find_holes(tree: TfTree, edges: Iterable[str], stamps: I64) -> tuple[Bool, Holes | None]:
+def find_holes(
+    tree: TfTree, edges: Iterable[str], stamps: I64, at_ends: bool = True
+) -> tuple[Bool, Holes | None]:  # fmt: skip
     """The grid rows (N,) inside a hole of any of the dynamic edges (children) given, and the holes
     (None: there are none). A hole: two samples more than HOLE_PERIODS median intervals apart (its
-    rows strictly between them), or the grid starting (ending) that much before the first (after the
-    last) sample. The limit is each edge's own: the TF's normal spread, whatever its rate."""
+    rows strictly between them), or (`at_ends`) the grid starting (ending) that much before the first
+    (after the last) sample. The limit is each edge's own: the TF's normal spread, whatever its rate."""
     unseen = np.zeros(len(stamps), dtype=bool)
     limits = []
     clocks = set()
@@ -213,9 +215,9 @@ def find_holes(tree: TfTree, edges: Iterable[str], stamps: I64) -> tuple[Bool, H
         first = np.searchsorted(stamps, t[gaps], side="right")  # the first row after the gap's sample
         stop = np.searchsorted(stamps, t[gaps + 1], side="left")  # the first row on its next one
         spans = list(zip(first.tolist(), stop.tolist(), strict=True))
-        if t[0] - stamps[0] > limit:  # the grid starts before the TF does: nothing to interpolate from
+        if at_ends and t[0] - stamps[0] > limit:  # the grid starts before the TF: nothing to interpolate from
             spans.append((0, int(np.searchsorted(stamps, t[0], side="left"))))
-        if stamps[-1] - t[-1] > limit:
+        if at_ends and stamps[-1] - t[-1] > limit:
             spans.append((int(np.searchsorted(stamps, t[-1], side="right")), len(stamps)))
         for a, b in spans:
             unseen[a:b] = True

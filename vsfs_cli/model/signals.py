@@ -223,7 +223,9 @@ class Signals:
                 when the log could not tell.
     kinematic_gaps: the holes in the kinematics' topic (align/kinematics.find_holes), whose rows have
                 no contact point (NaN in left/right_in_imu and their rates): {"topic", "gaps", "over_s",
-                "longest_s", "longest_at_s", "without_kinematics_s"}, or None when it has none.
+                "longest_s", "longest_at_s", "without_kinematics_s"}, or None when it has none. For the
+                paper's detector: the holes above the feet's frames, across which their world poses,
+                the wrenches' rotations and a ZMP computed from them are interpolated.
     ft_sensor_heights: per leg whose TF rigidly joins its sensor frame to a sole frame, that height.
     """
 
