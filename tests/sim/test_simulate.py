@@ -345,6 +345,20 @@ def test_vsfs_toml_is_written_when_missing(tmp_path: Path) -> None:
     assert events == [",".join(EVENT_COLUMNS)]
 
 
+def test_the_written_vsfs_toml_gives_the_sensors_height_above_the_soles(tmp_path: Path) -> None:
+    """A log whose /tf_static puts the F/T sensors above the soles: its vsfs.toml says how high, so
+    the analysis takes the CoP from the right point and has nothing to warn about (align/sensor_height)."""
+    import tomllib
+
+    import vsfs_cli
+
+    spec = replace(SHORT, publish_zmp=False, publish_tf=True, ft_height=0.1, wrench_frame="foot")
+    log = write_simulation(simulate(spec), tmp_path / "walk.mcap")[0]
+    robot = tomllib.loads((tmp_path / "vsfs.toml").read_text())["robot"]
+    assert robot == {"mass": 114.0, "com_height": 0.8, "ft_sensor_height": 0.1}
+    assert not [w for w in vsfs_cli.analyze(log).warnings if "ft_sensor_height" in w]
+
+
 def test_unknown_suffix_is_a_config_error(tmp_path: Path, sim: Simulation) -> None:
     with pytest.raises(ConfigError, match=r"\.mcap"):
         write_simulation(sim, tmp_path / "walk.txt")

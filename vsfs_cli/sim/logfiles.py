@@ -71,6 +71,8 @@ def write_simulation(sim: Simulation, path: Path, fmt: str | None = None) -> lis
     _write_truth_events(sim, written[2])
     if not toml.exists():
         robot = f"mass = {sim.spec.mass!r}\ncom_height = {sim.spec.com_height!r}\n"
+        if sim.spec.ft_height:  # its sensors sit above the soles (/tf_static): the analysis needs it
+            robot += f"ft_sensor_height = {sim.spec.ft_height!r}\n"
         text = (
             f"# Robot parameters for the logs in this directory (written by vsfs simulate).\n[robot]\n{robot}"
         )
