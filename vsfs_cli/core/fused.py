@@ -87,6 +87,9 @@ class Fused:
     noise_floors: dict[str, float] | None = None  # core/noise.py: the floors and thresholds used
 
 
+Velocities = tuple[F64, F64, F64, float]  # (N, 2, 2) horizontal, (N, 2) vertical, (N,) sd, noise m/s
+
+
 def choose_detector(detect: DetectParams, sig: Signals) -> str:
     """The detector that runs (the rule: DetectParams.chosen_detector); without kinematics both give
     the same events."""
@@ -106,13 +109,15 @@ def fuse(
     mass: float,
     detect: DetectParams,
     motion: MotionParams | None = None,
+    velocities: list[Velocities] | None = None,
 ) -> Fused:
     """acc_w: the base's world acceleration (N, 3), gravity removed (core/lever.py moved it from the
     IMU's point), as the one item of a list the caller hands
     over: taken out, overwritten and let go once the velocities are made (a copy, or the caller's
     reference, would hold 86 MB more through the fused stage on an hour's log); bias (2,): the standing
     lock's; heading (N,) rad; slip: the paper's F_slip per leg (N, 2); paper_events/paper_slipping: its
-    events, mask (N, 2)."""
+    events, mask (N, 2). velocities: `contact_velocities`' result when the caller made them already,
+    as the one item of a list it hands over (acc_w is then not read)."""
     n, T = len(sig), sig.period_s
     detector = choose_detector(detect, sig)
     weight = mass * GRAVITY
@@ -122,11 +127,9 @@ def fuse(
     kinematic = detector == "fused" and sig.has_kinematics
     noise: float | None = None
     if kinematic:
-        acc = acc_w.pop()  # handed over: overwritten, then freed (see above)
-        acc[:, :2] -= bias
-        handed_over = [acc]  # and on to _velocities, which lets it go after the last smoother
-        del acc
-        vel, vz, speed_sd, noise = _velocities(sig, handed_over, contact, T, motion)
+        made = velocities.pop() if velocities else contact_velocities(sig, acc_w, bias, contact, motion)
+        vel, vz, speed_sd, noise = made
+        del made  # each array is let go where it is used last
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
         detect, floors = measure_floors(detect, speed, forces, contact)  # thresholds to the log's noise
         speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
@@ -234,6 +237,19 @@ def fuse(
     )
 
 
+def contact_velocities(
+    sig: Signals, acc_w: list[F64], bias: F64, contact: Bool, motion: MotionParams | None = None
+) -> Velocities:
+    """The feet's contact-point velocities, their vertical part, their uncertainty and the largest
+    leg-odometry noise (`_velocities`), from acc_w (N, 3): the one item of a list the caller hands
+    over, taken out, its horizontal part less the standing lock's bias (2,), overwritten and let go."""
+    acc = acc_w.pop()  # handed over: overwritten, then freed (see fuse)
+    acc[:, :2] -= bias
+    handed_over = [acc]  # and on to _velocities, which lets it go after the last smoother
+    del acc
+    return _velocities(sig, handed_over, contact, sig.period_s, motion)
+
+
 def _paper_where_unseen(odds: F64, mag: F64, detect: DetectParams) -> None:
     """odds (N,) <- the VSFS evidence alone, as a log without kinematics has it, on the rows whose
     contact point is not known (NaN speed: a hole in the TF, align/kinematics.find_holes): the
@@ -299,7 +315,7 @@ def _retouches(rows: Bool, touch: Bool, near: int) -> Bool:
 
 def _velocities(
     sig: Signals, acc_w: list[F64], contact: Bool, T: float, motion: MotionParams | None
-) -> tuple[F64, F64, F64, float]:
+) -> Velocities:
     """Horizontal contact-point velocities (N, 2, 2) and their vertical part (N, 2), segment by
     segment, from `acc_w`: the one item of a list the caller hands over, the base's world acceleration
     (N, 3) (the pipeline moved it there: the feet are then taken from the base's origin,

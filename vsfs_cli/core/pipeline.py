@@ -7,6 +7,7 @@ averages restart after every gap).
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Literal
 
 import numpy as np
@@ -16,7 +17,7 @@ from vsfs_cli.core.bias import standing_bias
 from vsfs_cli.core.contact import contact_states, single_support_starts, support_phase
 from vsfs_cli.core.events import slip_events
 from vsfs_cli.core.forces import alpha, applied_forces, recorded_c_ymax, shares_alpha, shares_fz, slip_force
-from vsfs_cli.core.fused import fuse
+from vsfs_cli.core.fused import Velocities, choose_detector, contact_velocities, fuse
 from vsfs_cli.core.kalman import filter_fast
 from vsfs_cli.core.lever import to_base
 from vsfs_cli.core.observer import observe
@@ -57,6 +58,26 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
     # the lock: standing still that term is nought, but its α (the gyro's central differences) carries
     # the gyro's noise times 1/T (0.002 rad/s, 17 cm: ~0.2 m/s²), past the lock's stillness test
     to_base(acc_w, sig)
+    handed_over = [acc_w]  # taken out by contact_velocities, or by fuse: none of it is held here
+    del acc_w
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        return _estimate(sig, robot, filt, detect, handed_over, bias, contact, phase, yaw, warnings, pool)
+
+
+def _estimate(
+    sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams, acc_w: list[F64],
+    bias: F64, contact: np.ndarray, phase: np.ndarray, yaw: F64, warnings: list[str],
+    pool: ThreadPoolExecutor,
+) -> Analysis:  # fmt: skip
+    """analyze_signals from the base's world acceleration on (acc_w: its one item, handed over): the
+    fused detector's contact-point velocities (its smoother, fused-only and the costliest of its
+    stages) on `pool`'s thread while the paper's filter, observer and events run here; numpy's and
+    LAPACK's loops let go of the GIL, so the two share the machine's cores."""
+    n, T, segs = len(sig), sig.period_s, sig.segment_ranges()
+    acc_h = acc_w[0][:, :2] - bias  # the filter's own: the velocities overwrite acc_w
+    velocities: Future[Velocities] | None = None
+    if choose_detector(detect, sig) == "fused" and sig.has_kinematics:
+        velocities = pool.submit(contact_velocities, sig, acc_w, bias, contact)
     # Each grid-sized array is 29 MB an axis on an hour's log: the loops below keep only one
     # segment's temporaries alive, and arrays are freed once used (the peak memory is the core's).
     com, vel, acc, offset, ext_force = (np.zeros((n, 2)) for _ in range(5))  # zeros: rows in no segment
@@ -64,14 +85,14 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
     window = max(1, round(filt.walking_line_window / T))
     for a, b in segs:
         for ax in range(2):
-            acc_h = acc_w[a:b, ax] - bias[ax]
-            s = filter_fast(sig.zmp[a:b, ax], acc_h, T, robot.com_height, filt.q, filt.r)
+            s = filter_fast(sig.zmp[a:b, ax], acc_h[a:b, ax], T, robot.com_height, filt.q, filt.r)
             o = observe(s, robot.com_height, T, filt.tau1, filt.tau2)
             com[a:b, ax], vel[a:b, ax], acc[a:b, ax] = o.com, s.cd, s.cdd
             offset[a:b, ax], ext_force[a:b, ax] = o.com_offset, o.acc_error
-            del acc_h, s, o
+            del s, o
         c_lat[a:b] = frames.lateral_offset(com[a:b], yaw[a:b], window)
         yaw[a:b] = frames.moving_average(yaw[a:b], window)  # from here on the heading
+    del acc_h
     heading = yaw
     ext_force *= robot.mass  # m · the acceleration error
 
@@ -108,10 +129,10 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
             events += ev
             slipping[a:b, j] = mask
     events.sort(key=lambda e: (e.start_ns, e.leg))
-    handed_over = [acc_w]  # fuse takes the base's world acceleration over: none of it is held here meanwhile
-    del acc_w
-    detection = fuse(sig, handed_over, bias, contact, phase, heading, (slip_l, slip_r), tuple(events),
-                     slipping, robot.mass, detect)  # fmt: skip
+    made = None if velocities is None else [velocities.result()]  # handed over: fuse lets each go
+    del velocities  # nor may the future hold them
+    detection = fuse(sig, acc_w, bias, contact, phase, heading, (slip_l, slip_r), tuple(events), slipping,
+                     robot.mass, detect, velocities=made)  # fmt: skip
 
     est = Estimate(
         stamp_ns=sig.stamp_ns,
