@@ -1,0 +1,57 @@
+"""The fused contact-point velocities run on a second thread beside the paper's filter (core/pipeline.py
+`_estimate`): the analysis must be the one the stages give run one after the other, with a slide the
+fused detector finds on the leg that slid."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from concurrent.futures import Future
+from typing import Any
+
+import numpy as np
+import pytest
+from kin_gait import MASS, Slide, kin_log, kin_signals
+
+import vsfs_cli.core.pipeline as pipeline
+from vsfs_cli.core.pipeline import analyze_signals
+from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams
+
+
+class _InPlace:
+    """An executor that runs what it is given at once, on the caller's thread."""
+
+    def __init__(self, max_workers: int) -> None:
+        self.calls = 0
+
+    def __enter__(self) -> _InPlace:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Future[Any]:
+        self.calls += 1
+        done: Future[Any] = Future()
+        done.set_result(fn(*args))
+        return done
+
+
+def test_the_threaded_velocities_give_the_serial_analysis(monkeypatch: pytest.MonkeyPatch) -> None:
+    log = kin_log(duration=4.0, slides=(Slide(0, 2.2, 2.5, (0.15, 0.0)),))
+    robot, filt, detect = RobotParams(MASS, 0.9), FilterParams(), DetectParams(detector="fused")
+    threaded = analyze_signals(kin_signals(log), robot, filt, detect)
+    pools: list[_InPlace] = []
+
+    def in_place(max_workers: int) -> _InPlace:
+        pools.append(_InPlace(max_workers))
+        return pools[-1]
+
+    monkeypatch.setattr(pipeline, "ThreadPoolExecutor", in_place)
+    serial = analyze_signals(kin_signals(log), robot, filt, detect)
+    assert [p.calls for p in pools] == [1]  # the velocities went through the executor
+    assert [(e.leg, e.start_ns, e.end_ns) for e in threaded.events] == [
+        (e.leg, e.start_ns, e.end_ns) for e in serial.events
+    ]
+    assert {e.leg for e in threaded.events} == {"left"}
+    for name in ("vel_left", "vel_right", "score", "slipping", "com", "slip_left"):
+        np.testing.assert_array_equal(getattr(threaded.estimate, name), getattr(serial.estimate, name))
