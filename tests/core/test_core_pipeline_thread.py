@@ -1,6 +1,6 @@
 """The fused contact-point velocities run on a second thread beside the paper's filter (core/pipeline.py
-`_estimate`): the analysis must be the one the stages give run one after the other, with a slide the
-fused detector finds on the leg that slid."""
+`_estimate`), on a grid up to BESIDE_ROWS: the analysis must be the one the stages give run one after
+the other, in either case, with a slide the fused detector finds on the leg that slid."""
 
 from __future__ import annotations
 
@@ -36,7 +36,10 @@ class _InPlace:
         return done
 
 
-def test_the_threaded_velocities_give_the_serial_analysis(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("long_grid", [False, True], ids=["in-place executor", "past BESIDE_ROWS"])
+def test_the_threaded_velocities_give_the_serial_analysis(
+    monkeypatch: pytest.MonkeyPatch, long_grid: bool
+) -> None:
     log = kin_log(duration=4.0, slides=(Slide(0, 2.2, 2.5, (0.15, 0.0)),))
     robot, filt, detect = RobotParams(MASS, 0.9), FilterParams(), DetectParams(detector="fused")
     threaded = analyze_signals(kin_signals(log), robot, filt, detect)
@@ -47,8 +50,10 @@ def test_the_threaded_velocities_give_the_serial_analysis(monkeypatch: pytest.Mo
         return pools[-1]
 
     monkeypatch.setattr(pipeline, "ThreadPoolExecutor", in_place)
+    if long_grid:  # a grid longer than BESIDE_ROWS: the velocities after the filter, on this thread
+        monkeypatch.setattr(pipeline, "BESIDE_ROWS", len(log.t) - 1)
     serial = analyze_signals(kin_signals(log), robot, filt, detect)
-    assert [p.calls for p in pools] == [1]  # the velocities went through the executor
+    assert [p.calls for p in pools] == [0 if long_grid else 1]
     assert [(e.leg, e.start_ns, e.end_ns) for e in threaded.events] == [
         (e.leg, e.start_ns, e.end_ns) for e in serial.events
     ]

@@ -25,6 +25,11 @@ from vsfs_cli.errors import InputError
 from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams
 from vsfs_cli.model.signals import F64, Analysis, Estimate, Signals, SlipEvent
 
+# The velocities beside the filter hold both stages' temporaries at once: 65 bytes a row more at the
+# core's peak (0.23 GB on the 1-hour robot log, measured, past its 2.5 GB bound). A grid longer than
+# this (35 min at 1 kHz) runs them one after the other: there memory is the limit, not the 3-5 %.
+BESIDE_ROWS = 2**21
+
 
 def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams) -> Analysis:
     """Run the VSFS on aligned signals. Returns one Estimate row per Signals row, the slip events, the
@@ -69,14 +74,16 @@ def _estimate(
     bias: F64, contact: np.ndarray, phase: np.ndarray, yaw: F64, warnings: list[str],
     pool: ThreadPoolExecutor,
 ) -> Analysis:  # fmt: skip
-    """analyze_signals from the base's world acceleration on (acc_w: its one item, handed over): the
+    """analyze_signals from the base's world acceleration on (acc_w: its one item, handed over). The
     fused detector's contact-point velocities (its smoother, fused-only and the costliest of its
-    stages) on `pool`'s thread while the paper's filter, observer and events run here; numpy's and
-    LAPACK's loops let go of the GIL, so the two share the machine's cores."""
+    stages) run on `pool`'s thread while the paper's filter, observer and events run here: numpy's and
+    LAPACK's loops let go of the GIL, so the two share the machine's cores (0.07-0.15 s of the
+    5-minute robot log's 2.8-3.1 s, RESULTS). Past BESIDE_ROWS they run after them, as before."""
     n, T, segs = len(sig), sig.period_s, sig.segment_ranges()
-    acc_h = acc_w[0][:, :2] - bias  # the filter's own: the velocities overwrite acc_w
+    horizontal = acc_w[0][:, :2]  # the filter's input (less the bias, segment by segment)
     velocities: Future[Velocities] | None = None
-    if choose_detector(detect, sig) == "fused" and sig.has_kinematics:
+    if choose_detector(detect, sig) == "fused" and sig.has_kinematics and n <= BESIDE_ROWS:
+        horizontal = horizontal.copy()  # the velocities overwrite acc_w
         velocities = pool.submit(contact_velocities, sig, acc_w, bias, contact)
     # Each grid-sized array is 29 MB an axis on an hour's log: the loops below keep only one
     # segment's temporaries alive, and arrays are freed once used (the peak memory is the core's).
@@ -85,14 +92,15 @@ def _estimate(
     window = max(1, round(filt.walking_line_window / T))
     for a, b in segs:
         for ax in range(2):
-            s = filter_fast(sig.zmp[a:b, ax], acc_h[a:b, ax], T, robot.com_height, filt.q, filt.r)
+            acc_h = horizontal[a:b, ax] - bias[ax]
+            s = filter_fast(sig.zmp[a:b, ax], acc_h, T, robot.com_height, filt.q, filt.r)
             o = observe(s, robot.com_height, T, filt.tau1, filt.tau2)
             com[a:b, ax], vel[a:b, ax], acc[a:b, ax] = o.com, s.cd, s.cdd
             offset[a:b, ax], ext_force[a:b, ax] = o.com_offset, o.acc_error
-            del s, o
+            del acc_h, s, o
         c_lat[a:b] = frames.lateral_offset(com[a:b], yaw[a:b], window)
         yaw[a:b] = frames.moving_average(yaw[a:b], window)  # from here on the heading
-    del acc_h
+    del horizontal
     heading = yaw
     ext_force *= robot.mass  # m · the acceleration error
 
