@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from vsfs_cli.core.extent import level_across, vertically_still
 from vsfs_cli.core.fused import NOISE_SPEED, _score_events, _touching, _travel_out_of_noise
 from vsfs_cli.model.params import DetectParams
 from vsfs_cli.model.signals import Signals
@@ -180,3 +181,29 @@ def test_a_still_foots_noise_travels_almost_nothing_beyond_its_own_mean() -> Non
     slide = np.full(1000, 10 * SD)
     np.testing.assert_allclose(_travel_out_of_noise(slide, slide / SD, touch), slide * (1 - NOISE_SPEED / 10))
     assert not _travel_out_of_noise(slide, slide / SD, ~touch).any()  # off the ground: no slip distance
+
+
+def test_a_foot_that_reads_light_in_the_air_before_it_lands_does_not_touch() -> None:
+    """A stance to row 100 and a landing at row 300. At 270–276 the sensor reads the swing foot's
+    inertia (the leg slowing it to land) while its contact point looks vertically still; from 277 the
+    foot comes down at 0.2 m/s onto the ground (the contact point 4.6 mm lower at the landing): it was
+    in the air, not touching. The toe's touch after the lift-off (120–126: it rises 10 rows at 0.1 m/s
+    and comes down as fast onto the floor's height) still touches."""
+    n = 400
+    contact = np.zeros(n, dtype=bool)
+    contact[:100] = contact[300:] = True
+    light = np.zeros(n, dtype=bool)
+    light[120:127] = light[270:277] = True
+    vz = np.zeros(n)
+    vz[100:110], vz[110:120] = 0.1, -0.1  # off the floor and back onto it before the toe's touch
+    vz[277:300] = -0.2  # coming down onto the floor after the light rows
+    flat = vertically_still(vz, 0.04, np.full(n, 0.003), 3.0)
+    assert flat[270:277].all()
+    assert not flat[277:300].any()
+    level = level_across(vz, 0.04, np.full(n, 0.003), 3.0)
+    touch = _touching(light, contact, bounce=5, near=30, flat=flat, level=level)
+    expected = contact.copy()
+    expected[120:127] = True
+    np.testing.assert_array_equal(touch, expected)
+    # without the height across the gap the flight's rows joined the landing (as before)
+    assert _touching(light, contact, bounce=5, near=30, flat=flat)[270:277].all()

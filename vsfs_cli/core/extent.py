@@ -32,6 +32,8 @@ fast keeps its rows; one that only lands (its contact point coming down) is neve
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from vsfs_cli.core.runs import runs
@@ -70,6 +72,26 @@ def vertically_still(vz: F64, band: float, row_sd: F64, k: float) -> Bool:
     with np.errstate(invalid="ignore"):
         out: Bool = (np.abs(vz) <= band) | (np.abs(vz) < k * row_sd)
     return out
+
+
+def level_across(vz: F64, band: float, row_sd: F64, k: float) -> Callable[[int, int], bool]:
+    """Whether the contact point ends a gap of rows [a, b) at the height it began it: its mean vertical
+    velocity vz (N,) over the gap within the log's vertical band or k times the gap's mean σ per axis
+    (row_sd (N,)); true where none of the gap's rows is measured or the band is not (NaN). A foot that
+    touches the ground at both ends of the gap is at the floor's height at both (it lifted and came
+    down again); one that comes down from a flight onto the ground at its end is not, however still
+    it looked before (the sensor reading the swing foot's inertia while the leg slows it to land)."""
+    # asked only for the few gaps shorter than the chain's reach (rows, not the grid): no (N,) sums held
+
+    def level(a: int, b: int) -> bool:
+        v, sd = vz[a:b], row_sd[a:b]
+        seen = np.isfinite(v)
+        if not np.isfinite(band) or not seen.any():
+            return True
+        mean, spread = abs(float(v[seen].mean())), sd[seen & np.isfinite(sd)]
+        return mean <= band or (len(spread) > 0 and mean < k * float(spread.mean()))
+
+    return level
 
 
 def lifted(

@@ -22,7 +22,7 @@ from typing import Literal
 
 import numpy as np
 
-from vsfs_cli.core.extent import on_ground, vertical_band, vertically_still
+from vsfs_cli.core.extent import level_across, on_ground, vertical_band, vertically_still
 from vsfs_cli.core.friction import (
     LOADED_SHARE,
     STANCE_GAP_S,
@@ -163,12 +163,20 @@ def fuse(
         # that lifts off drags its toe while it unloads (bouncing off for less than the debounce);
         # and off the stance, a toe that touches the ground again within the label's JOIN_GAP_S of it,
         # the contact point vertically still (the label makes its sliding one slip with the stance's)
+        # and at the stance's height across the gap (not a flight coming down onto it)
         bounce = max(1, round(detect.contact_debounce / T))
         near = round(JOIN_GAP_S / T)
         flat = [vertically_still(vz[:, j], band_z, speed_sd, detect.creep_z) for j in range(2)]
         touch = np.column_stack(
             [
-                _touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j], bounce, near, flat[j])
+                _touching(
+                    f[:, 2] > TOUCH_SHARE * weight,
+                    contact[:, j],
+                    bounce,
+                    near,
+                    flat[j],
+                    level_across(vz[:, j], band_z, speed_sd, detect.creep_z),
+                )
                 for j, f in enumerate(forces)
             ]
         )
@@ -245,16 +253,21 @@ def _paper_where_unseen(odds: F64, mag: F64, detect: DetectParams) -> None:
         odds[unseen] = vsfs_odds(mag[unseen], detect.slip_threshold, detect.release(), bounded=False)
 
 
-def _touching(light: Bool, contact: Bool, bounce: int, near: int = 0, flat: Bool | None = None) -> Bool:
-    """Rows of the runs of `light` load that reach a contact run: the touch-down and lift-off around a
-    stance. Runs fewer than `bounce` rows apart are one (a toe that drags as the foot lifts off bounces
-    off the ground for a row or two: the contact trigger's own debounce). A light run that reaches no
-    contact run touches on its rows where the contact point is vertically still (`flat` (N,):
-    core/extent.vertically_still) when it is fewer than `near` rows from that touch, or from such a
-    row, either way (`_retouches`): a toe that touches the ground again just after the foot left it,
-    or just before it lands. Elsewhere such a run is the swing foot's own inertia on the sensor (the
-    leg jerking the foot while its contact point rises or falls, or a foot flying far from its
-    stance), not ground."""
+def _touching(
+    light: Bool, contact: Bool, bounce: int, near: int = 0, flat: Bool | None = None,
+    level: Callable[[int, int], bool] | None = None,
+) -> Bool:  # fmt: skip
+    """Rows of the runs of `light` load that reach a contact run: the touch-down and lift-off around a stance.
+    Runs fewer than `bounce` rows apart are one (a toe that drags as the foot lifts off bounces off the ground
+    for a row or two: the contact trigger's own debounce). A light run that reaches no contact run touches on
+    its rows where the contact point is vertically still (`flat` (N,): core/extent.vertically_still) when it
+    is fewer than `near` rows from that touch, or from such a row, either way (`_retouches`), and back at that
+    touch's height across the gap (`level(a, b)`: the gap of rows [a, b); core/extent.level_across; None: not
+    asked): a toe that touches the ground again just after the foot left it, or just before it lands. A foot
+    that reads light and still in the air and then comes down onto the ground is not touching before it (the
+    leg slowing the swing foot to land: the sensor reads its inertia while the sole is still above the floor).
+    Elsewhere such a run is the swing foot's own inertia on the sensor (the leg jerking the foot while its
+    contact point rises or falls, or a foot flying far from its stance), not ground."""
     touching = light | contact
     starts, stops = runs(touching)
     short = starts[1:] - stops[:-1] < bounce
@@ -266,13 +279,15 @@ def _touching(light: Bool, contact: Bool, bounce: int, near: int = 0, flat: Bool
     for a, b in zip(starts[reach].tolist(), stops[reach].tolist(), strict=True):
         out[a:b] = True
     if near > 0 and flat is not None:
-        out |= _retouches(light & flat & ~out, out, near)
+        out |= _retouches(light & flat & ~out, out, near, level)
     return out
 
 
-def _retouches(rows: Bool, touch: Bool, near: int) -> Bool:
-    """The runs of `rows` (N,) chained to a run of `touch` (N,) through gaps of fewer than `near` rows,
-    forwards from a touch run's end and backwards from its start (a run so kept carries the chain on)."""
+def _retouches(rows: Bool, touch: Bool, near: int, level: Callable[[int, int], bool] | None = None) -> Bool:
+    """The runs of `rows` (N,) chained to a run of `touch` (N,) through gaps of fewer than `near` rows
+    across which `level(a, b)` holds (rows [a, b); None: every gap), forwards from a touch run's end and
+    backwards from its start (a run so kept carries the chain on)."""
+    across = level or (lambda a, b: True)
     out = np.zeros(len(rows), dtype=bool)
     c0, c1 = runs(rows)
     t0, t1 = runs(touch)
@@ -283,14 +298,14 @@ def _retouches(rows: Bool, touch: Bool, near: int) -> Bool:
     anchor = -near  # the end of the chain so far
     for i, (a, b) in enumerate(zip(c0.tolist(), c1.tolist(), strict=True)):
         anchor = max(anchor, int(t1[k[i]]) if k[i] >= 0 else -near)
-        if a - anchor < near:
+        if a - anchor < near and across(max(anchor, 0), a):
             keep[i], anchor = True, b
     k = np.searchsorted(t0, c1, side="left")  # the touch run that starts first after each run
     anchor = len(rows) + near
     for i in range(len(c0) - 1, -1, -1):
         a, b = int(c0[i]), int(c1[i])
         anchor = min(anchor, int(t0[k[i]]) if k[i] < len(t0) else len(rows) + near)
-        if anchor - b < near:
+        if anchor - b < near and across(b, min(anchor, len(rows))):
             keep[i], anchor = True, a
     for a, b in zip(c0[keep].tolist(), c1[keep].tolist(), strict=True):
         out[a:b] = True
