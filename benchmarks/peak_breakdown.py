@@ -133,7 +133,7 @@ def main() -> None:
                 )
         table = pd.DataFrame(errors, columns=["scenario", "error"])
         e = table["error"].to_numpy()
-        print(f"all: peak-speed RMS {100 * np.sqrt(np.mean(e**2)):.2f} cm/s over {len(e)} slides")
+        print(f"all: peak-speed RMS {100 * np.sqrt(np.mean(e**2)):.3f} cm/s over {len(e)} slides")
 
 
 if __name__ == "__main__":
