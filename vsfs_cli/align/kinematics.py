@@ -308,11 +308,9 @@ def _leg_points(
     for start in range(0, n, _LEG_ROWS):
         stop = min(start + _LEG_ROWS, n)
         whole = start == 0 and stop == n
-        # the rows the block's differences reach (±h, and one more for `_add_cop_turn`'s), and those their
-        # CoPs may be held from (`_held_from_load`)
-        first_row, last_row = max(start - h - 1, 0), min(stop + h, n - 1)
-        lo = min(start - h - 1, int(np.searchsorted(stamps, stamps[first_row] - COP_HOLD_NS)))
-        hi = max(stop + h + 1, int(np.searchsorted(stamps, stamps[last_row] + COP_HOLD_NS, side="right")))
+        # the rows the block's differences reach, and those its CoPs may be held from (`_held_from_load`)
+        lo = min(start - h, int(np.searchsorted(stamps, stamps[start] - COP_HOLD_NS)))
+        hi = max(stop + h, int(np.searchsorted(stamps, stamps[stop - 1] + COP_HOLD_NS, side="right")))
         near = slice(max(lo, 0), min(hi, n))
         rows = slice(start, stop)
         at = stamps if whole else stamps[near]
@@ -326,14 +324,13 @@ def _leg_points(
         block = Wrench(wrench.force[near], torque, wrench.frame)
         quat = None if imu_quat is None else imu_quat[near]
         q_foot = partial(_in_imu, inv, q) if fixed else partial(_as_is, q)
-        cops = _contact_offset(tree, base, foot, block, q_foot, quat, d, stamps if whole else stamps[near],
-                               keep=whole, trusted_n=trusted_n)  # fmt: skip
-        cop = cops[inner]
-        _material_rows(p, q, cop, h, T, n, near.start, rows, r, rate)
-        _add_cop_turn(rate[rows], q, cops, inner, h, T)
+        cop = _contact_offset(tree, base, foot, block, q_foot, quat, d, stamps if whole else stamps[near],
+                              keep=whole, trusted_n=trusted_n)[inner]  # fmt: skip
         # fixed: found in the base frame, the IMU's one pose turns them into its frame
-        _turned((p_imu, matrices(inv)) if fixed else None, r[rows], rate[rows])
-        del p, q, cop, cops
+        _material_rows(
+            p, q, cop, h, T, n, near.start, rows, r, rate, (p_imu, matrices(inv)) if fixed else None
+        )
+        del p, q, cop
     return r, rate
 
 
@@ -437,17 +434,17 @@ def _trusted_load(tree: TfTree, base: str, foot: str, wrench: Wrench, at: I64) -
 
 
 def _held_from_load(cop: F64, trusted: Bool, stamps: I64) -> F64:
-    """The contact offsets `cop` (N, 3; changed in place, and returned) with each row that is not
-    `trusted` (N,: loaded too little to place its CoP, `_trusted_load`) given the CoP of the nearest
-    trusted row within COP_HOLD_NS; rows with no such row that near keep their own. Why: the foot hangs
-    below the sensor, so its inertia is in the wrench: its mass times the touch-down's deceleration, the
-    push of a lift-off. That error divided by F_z moves the CoP. On the bench it is 125 mm off below a
-    tenth of the stance load (the point below the frame, while the foot lands on its heel), 35-45 mm at
-    10-25 %, 10 mm at half and 1 mm above 80 %. A foot lands on one point of its sole and rolls off from
-    one: the first well-loaded CoP of a touch-down is that point, and so is the last one before a
-    lift-off. Without the hold the contact point jumps by a foot's length across the window where a
-    landing slides fastest (the velocity, `_add_cop_turn`, is each row's own point's over the ±h rows;
-    the ω × r the core averages over them, too)."""
+    """The contact offsets `cop` (N, 3; changed in place, and returned) with each row that is not `trusted`
+    (N,: loaded too little to place its CoP, `_trusted_load`) given the CoP of the nearest trusted row
+    within COP_HOLD_NS; rows with no such row that near keep their own. Why: the foot hangs below the
+    sensor, so its inertia is in the wrench: its mass times the touch-down's deceleration, the push of a
+    lift-off. That error divided by F_z moves the CoP. On the bench it is 125 mm off below a tenth of the
+    stance load (the point below the frame, while the foot lands on its heel), 35-45 mm at 10-25 %, 10 mm
+    at half and 1 mm above 80 %. A foot lands on one point of its sole and rolls off from one: the first
+    well-loaded CoP of a touch-down is that point, and so is the last one before a lift-off. The contact
+    point's velocity over its ±h rows (and the ω × r the core averages over them) is then taken at one
+    point of the sole. Without the hold it jumps by a foot's length across the window where a landing
+    slides fastest."""
     if trusted.all() or not trusted.any():
         return cop
     # only the untrusted rows are looked at (a swing is half the grid): each one's trusted neighbours
@@ -486,48 +483,7 @@ def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]
         return p + rotate(q, c), np.zeros((n, 3))
     r, rate = np.empty((n, 3)), np.empty((n, 3))
     _material_rows(p, q, c, h, T, n, 0, slice(0, n), r, rate)
-    _add_cop_turn(rate, q, c, slice(0, n), h, T)
     return r, rate
-
-
-def _add_cop_turn(rate: F64, q: F64, c: F64, rows: slice, h: int, T: float) -> None:
-    """Adds to rate (len(rows), 3), the ±h central differences of the material point at each row's
-    contact point c_k, the turn's part of the contact point moving on the sole within the window:
-    the mean over i in [k − h, k + h] of Ṙ_i (c_i − c_k), Ṙ_i from R's ±1-row differences. With it
-    the rate is the window's mean of each row's own material-point velocity, ṗ_i + Ṙ_i c_i (the
-    foot's velocity where it touched then), as a 10 ms measurement of a contact point sees it;
-    without it a row's window takes the one point c_k over rows whose contact was elsewhere: across a
-    touch-down the heel it lands on over the flight's rows, while the foot pitches at 2-3 rad/s.
-    q (M, 4), c (M, 3): the foot frame's orientation and the contact points of M rows, `rows` among
-    them with h + 1 more either side where the grid has them; the rows without (the grid's first and
-    last h + 1) and those whose window holds one contact point are left as they are. The sum of Ṙ_i
-    over the window telescopes: (R_{k+h+1} + R_{k+h} − R_{k−h} − R_{k−h−1}) / 2T."""
-    m_rows = len(q)
-    k0, k1 = max(rows.start, h + 1), min(rows.stop, m_rows - h - 1)
-    if k1 <= k0:
-        return
-    moved = np.concatenate(([0], np.cumsum(np.any(c[1:] != c[:-1], axis=1))))  # changes up to each row
-    varies = moved[k0 + h : k1 + h] > moved[k0 - h : k1 - h]  # another point in the window
-    if not varies.any():
-        return
-    lo, hi = k0 - h, k1 + h  # the rows the windows reach
-    m = matrices(q[lo - 1 : hi + 1])  # R of rows lo - 1 .. hi
-    own = c[lo:hi]
-    turned = apply_matrices(m[:, 2:], own)
-    turned -= apply_matrices(m[:, :-2], own)  # (R_{i+1} − R_{i−1}) c_i of rows lo .. hi - 1
-    size = k1 - k0
-    total = turned[:size].copy()
-    for j in range(1, 2 * h + 1):  # each row sums its window in one order: blocks give the same bits
-        total += turned[j : j + size]
-    at = c[k0:k1]
-    base = k0 - (lo - 1)  # row k's index in m
-    total -= apply_matrices(m[:, base + h + 1 : base + h + 1 + size], at)
-    total -= apply_matrices(m[:, base + h : base + h + size], at)
-    total += apply_matrices(m[:, base - h : base - h + size], at)
-    total += apply_matrices(m[:, base - h - 1 : base - h - 1 + size], at)
-    total /= 2 * T * (2 * h + 1)
-    out = rate[k0 - rows.start : k1 - rows.start]
-    out[varies] += total[varies]
 
 
 def _material_rows(
