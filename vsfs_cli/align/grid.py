@@ -577,14 +577,8 @@ def _interpolated_holes(
     if holes is None:
         return None
     gaps = _gaps_report(holes, stamps, _kinematics_topic(source))
-    n = int(gaps["gaps"])
     what = "the feet's world poses, the wrenches' rotations" + (" and the ZMP from them" if zmp else "")
-    warning = (
-        f"{gaps['topic']} has {n} gap{'s' if n > 1 else ''} over {float(gaps['over_s']) * 1e3:.0f} ms "
-        f"(longest {float(gaps['longest_s']):.2f} s at {float(gaps['longest_at_s']):.1f} s), "
-        f"{float(gaps['without_kinematics_s']):.1f} s: {what} are interpolated across it there"
-    )
-    return gaps, warning
+    return gaps, _gaps_warning(gaps, f": {what} are interpolated across it there")
 
 
 def _kinematics_topic(source: str) -> str:
@@ -610,11 +604,14 @@ def _gaps_report(holes: Holes, stamps: I64, topic: str) -> dict[str, float | int
     }
 
 
-def _gaps_warning(gaps: dict[str, float | int | str]) -> str:
+def _gaps_warning(
+    gaps: dict[str, float | int | str],
+    there: str = " without kinematics: no contact point there, the slip score the VSFS evidence alone",
+) -> str:
+    """The warning for a `_gaps_report`: where the holes are, and what they mean `there`."""
     n = int(gaps["gaps"])
     return (
         f"{gaps['topic']} has {n} gap{'s' if n > 1 else ''} over {float(gaps['over_s']) * 1e3:.0f} ms "
         f"(longest {float(gaps['longest_s']):.2f} s at {float(gaps['longest_at_s']):.1f} s), "
-        f"{float(gaps['without_kinematics_s']):.1f} s without kinematics: no contact point there, the "
-        "slip score the VSFS evidence alone"
+        f"{float(gaps['without_kinematics_s']):.1f} s{there}"
     )
