@@ -1,5 +1,6 @@
-"""Shortcuts of the fused stage that must give the bits of the forms they replace: core/fused.py
-`_all_finite` and `_nansum_rows`, core/noise.py `force_floor` (its differences only of the rows kept)."""
+"""Shortcuts of the fused stage that must give the bits of the forms they replace: model/finite.py
+`all_finite`, core/fused.py `_nansum_rows`, core/noise.py `force_floor` (its differences only of the
+rows kept)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import pytest
 
 from vsfs_cli.core import fused
 from vsfs_cli.core.noise import force_floor, median_in_place
+from vsfs_cli.model.finite import all_finite
 
 
 @pytest.mark.parametrize(
@@ -20,7 +22,7 @@ def test_all_finite_is_the_entrywise_test(bad: float | None, want: bool) -> None
     if bad is not None:
         a[17, 1] = bad
         a[400, 2] = bad  # two 1e308: their sum overflows, every entry still finite
-    assert fused._all_finite(a) is want
+    assert all_finite(a) is want
     assert want == bool(np.isfinite(a).all())
 
 

@@ -17,6 +17,7 @@ from vsfs_cli.align.feet import Foot, log_tree, world_feet
 from vsfs_cli.align.sensor_height import tf_sensor_heights
 from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import ConfigError, InputError
+from vsfs_cli.model.finite import all_finite
 from vsfs_cli.model.params import ChannelParams, TimeSource
 from vsfs_cli.model.roles import GYRO_FIELDS, OPTIONAL_FIELDS, POSE_FIELDS, REQUIRED_FIELDS, SIGNAL_ROLES
 from vsfs_cli.model.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
@@ -74,9 +75,8 @@ def _absurd(v: F64, limit: float) -> Bool:
 def _series(t: I64, v: F64) -> tuple[_Series, int, int]:
     """Finite rows of (t, v), sorted by t (stable), first sample of each stamp kept.
     Returns the series, the number of non-finite rows, the number of duplicates dropped."""
-    # the usual log: all finite (a NaN or inf anywhere makes the sum non-finite; one pass, where a
-    # per-row mask takes five) and strictly increasing: nothing to drop or sort, no copies
-    if np.isfinite(v.sum()) and (len(t) < 2 or bool((t[1:] > t[:-1]).all())):
+    # the usual log: all finite and strictly increasing: nothing to drop or sort, no copies
+    if all_finite(v) and (len(t) < 2 or bool((t[1:] > t[:-1]).all())):
         return _Series(t, v), 0, 0
     finite = np.isfinite(v).all(axis=1)
     t, v = t[finite], v[finite]

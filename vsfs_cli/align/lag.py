@@ -31,6 +31,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vsfs_cli.align.kinematics import Kinematics
+from vsfs_cli.model.finite import all_finite
 from vsfs_cli.model.rotation import BLOCK, cross, matrices, normalized
 from vsfs_cli.model.signals import F64, I64, Bool
 
@@ -247,8 +248,8 @@ def _holes_filled(kin: Kinematics) -> tuple[Kinematics, Bool | None]:
     """kin with its rows without kinematics (NaN: a hole in the TF, align/kinematics.find_holes) zero,
     and those rows (None: none): the running sums of the band-pass would carry a NaN to every row."""
     arrays = (kin.left, kin.right, kin.left_rate, kin.right_rate)
-    if all(np.isfinite(x.sum()) for x in arrays):  # the usual log: one pass each (a NaN makes the sum
-        return kin, None  # NaN), where the rows' test is a reduction along a 3-long axis, 5x slower
+    if all(all_finite(x) for x in arrays):  # the usual log: one pass each
+        return kin, None
     unseen = np.zeros(len(kin.left), dtype=bool)
     for x in arrays:
         unseen |= ~np.isfinite(x).all(axis=1)

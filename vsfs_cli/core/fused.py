@@ -53,6 +53,7 @@ from vsfs_cli.core.score import (
     stance_traction,
     vsfs_odds,
 )
+from vsfs_cli.model.finite import all_finite
 from vsfs_cli.model.params import DetectParams
 from vsfs_cli.model.rotation import normalized
 from vsfs_cli.model.signals import F64, GRAVITY, PHASE_NAMES, Bool, Friction, Signals, SlipEvent, Step
@@ -393,7 +394,7 @@ def _holes_filled(
     align/kinematics.find_holes) zero, for the running means of `relative_velocities` (a NaN would
     reach every later row), and per foot (N, 2) the rows whose velocity is known: not within the
     means' ±h rows of such a row. None (and the feet as given) where every row is known."""
-    if all(_all_finite(r) and (rr is None or _all_finite(rr)) for r, rr in feet):
+    if all(all_finite(r) and (rr is None or all_finite(rr)) for r, rr in feet):
         return feet, None  # the usual log: no hole, and no (N, 3) scan row by row for one
     unseen: list[Bool] = [np.asarray(~np.isfinite(r).all(axis=1)) for r, _ in feet]
     for u, (_, rr) in zip(unseen, feet, strict=True):
@@ -407,15 +408,6 @@ def _holes_filled(
     ]
     seen = np.column_stack([~_widened(u, h) for u in unseen])
     return filled, seen
-
-
-def _all_finite(a: F64) -> bool:
-    """Whether every entry of `a` is finite, by its sum (a NaN or an infinity makes the sum NaN or
-    infinite; a sum that overflows, all entries finite, falls back to the entry-wise test): one
-    reduction, not an (N, 3) mask and a reduction along its 3-long rows (numpy's slow case)."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        total = a.sum()
-    return bool(np.isfinite(total)) or bool(np.isfinite(a).all())
 
 
 def _widened(rows: Bool, h: int) -> Bool:

@@ -30,6 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vsfs_cli.core.noise import median_in_place
+from vsfs_cli.model.finite import all_finite
 from vsfs_cli.model.rotation import cross, rotate, rotate_in_place
 from vsfs_cli.model.signals import F64, Bool
 
@@ -420,7 +421,7 @@ def row_noise(u: F64, contact: Bool, knot_rows: int) -> float:
     if not parts:
         return 0.0
     d = np.concatenate(parts)  # this function's own: its medians reorder it in place, no copies
-    if not np.isfinite(d.sum()):
+    if not all_finite(d):
         return float(1.4826 * np.median(np.abs(d - np.median(d))))  # NaN, as np.median makes it
     np.subtract(d, median_in_place(d), out=d)
     return float(1.4826 * median_in_place(np.abs(d, out=d)))

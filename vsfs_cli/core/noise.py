@@ -36,6 +36,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vsfs_cli.core.runs import runs
+from vsfs_cli.model.finite import all_finite
 from vsfs_cli.model.params import DetectParams
 from vsfs_cli.model.signals import F64, Bool
 
@@ -80,9 +81,7 @@ def force_floor(forces: tuple[F64, F64], contact: Bool) -> float:
         for axis in (0, 1):
             np.subtract(f[r + 1, axis], f[r, axis], out=part[:, axis])
         at += 2 * len(r)
-    with np.errstate(over="ignore", invalid="ignore"):
-        total = d.sum()
-    if not np.isfinite(total):  # a NaN or infinity among them (a finite sum: none, no copy needed)
+    if not all_finite(d):  # a NaN or infinity among them (else no copy needed)
         d = d[np.isfinite(d)]
     if len(d) < MIN_ROWS:
         return math.nan
@@ -126,9 +125,7 @@ def held_ranges(vel: F64, held: Bool, period_s: float) -> F64:
             continue
         # one integral per foot: a run's range does not depend on where the integral started
         p = np.array(vel[:, j])  # NaN rows (no contact point known) count as still, as nan_to_num
-        with np.errstate(over="ignore", invalid="ignore"):
-            total = p.sum()
-        if not np.isfinite(total):  # (its four passes over the rows only where they find something)
+        if not all_finite(p):  # (its four passes over the rows only where they find something)
             np.nan_to_num(p, copy=False)
         np.cumsum(p, axis=0, out=p)
         edges = np.column_stack([starts[keep], stops[keep]]).ravel()
