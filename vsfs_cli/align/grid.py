@@ -462,7 +462,9 @@ def to_grid(
     # the frame ft_sensor_height is measured from, as feet.py takes it
     sensors = {leg: getattr(chans, f"{leg}_frame") or foot.frame_id for leg, foot in feet.items()}
     heights = tf_sensor_heights(tree, stamps, sensors)
-    if not kinematics and tree is not None:  # the paper's path: its TF holes, interpolated across
+    # the paper's path (asked for, or the fused detector's without a base -> foot chain): its TF holes,
+    # interpolated across
+    if tree is not None and "left_in_imu" not in extra:
         paper_gaps = _interpolated_holes(tree, world.looked_up, stamps, raw.kinematics_source, need_zmp)
         if paper_gaps is not None:
             extra["kinematic_gaps"], hole_warning = paper_gaps
