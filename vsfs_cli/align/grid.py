@@ -23,7 +23,9 @@ from vsfs_cli.model.roles import GYRO_FIELDS, OPTIONAL_FIELDS, POSE_FIELDS, REQU
 from vsfs_cli.model.signals import F64, GRID_PERIOD_NS, I64, Bool, Channel, RawLog, Signals
 
 if TYPE_CHECKING:
-    from vsfs_cli.align.kinematics import Holes
+    from collections.abc import Callable
+
+    from vsfs_cli.align.kinematics import Holes, Kinematics
 
 MIN_ROWS = 10  # fewer rows than this (a segment or the whole log) cannot be analysed
 OFFSET_WARN_NS = 50_000_000  # start/end or header-vs-log differences above this get a warning
@@ -456,8 +458,11 @@ def to_grid(
     if kinematics:  # before the wrenches are turned into the world: it needs them as measured
         extra_kin, kin_warnings = _kinematics(raw, chans, tree, stamps, ft_sensor_height, feet, imu_quat)
         extra.update(extra_kin)
-        extra, lag_warnings = _without_tf_lag(extra, stamps, segments, imu_acc, imu_quat, feet)
+        imu_frame = raw.channels["imu"].frame_id
+        redo = _kinematics_on(tree, chans, imu_frame, stamps, ft_sensor_height, feet, imu_quat)
+        extra, lag_warnings = _without_tf_lag(extra, stamps, segments, imu_acc, imu_quat, feet, redo)
         kin_warnings += lag_warnings
+        del redo
     world = world_feet(stamps, feet, raw.path, chans, ft_sensor_height, need_zmp, tree)
     # the frame ft_sensor_height is measured from, as feet.py takes it
     sensors = {leg: getattr(chans, f"{leg}_frame") or foot.frame_id for leg, foot in feet.items()}
@@ -487,27 +492,78 @@ def to_grid(
     )
 
 
+_KIN_KEYS = ("left_in_imu", "right_in_imu", "left_rate_in_imu", "right_rate_in_imu", "kin")
+
+
 def _without_tf_lag(
     extra: dict[str, object], stamps: I64, segments: tuple[tuple[int, int], ...], acc: F64,
-    quat: F64 | None, feet: dict[str, Foot],
+    quat: F64 | None, feet: dict[str, Foot], redo: Callable[[int], Kinematics | None] | None = None,
 ) -> tuple[dict[str, object], list[str]]:  # fmt: skip
     """The kinematics of `extra` on the IMU's clock: the TF's lag behind it estimated and taken out
-    (lag.py); `tf_lag` beside them (what was found)."""
+    (lag.py); `tf_lag` beside them (what was found).
+
+    A contact point is the foot's pose from TF (the TF's clock) with the centre of pressure from the
+    wrench (the F/T sensors', the IMU's clock) on it. Shifting the made points by the lag would move
+    the CoP, and the hold that gives a flight's rows the point the foot lands on (kinematics.
+    _held_from_load), by the lag too: on the bench's 8 ms walk the touch-downs' speeds were then
+    6-7 cm/s off even at the true lag. So, given `redo` (the kinematics made again with each row's TF
+    looked up that many ns earlier, the wrenches as they are), the points are made again with the TF
+    on the IMU's clock; and on those the lag is estimated once more: the first estimate read the mixed
+    clocks (8 ms as 7.15), the second only what is left (+0.4), which is added and shifted out (a CoP
+    a fraction of a ms off its clock moves nothing). `extra`'s kinematics are let go of first: the
+    second pass's arrays are not held beside them (an hour's are 0.35 GB). Without `redo` the made
+    points are shifted (`undo_lag`)."""
     from vsfs_cli.align.kinematics import Kinematics
-    from vsfs_cli.align.lag import estimate_lag, undo_lag
+    from vsfs_cli.align.lag import Lag, estimate_lag, undo_lag
 
     out = dict(extra)
     kin = out.pop("kin", None)
     if not isinstance(kin, Kinematics) or quat is None:
         return out, []
     gyro = extra.get("imu_gyro")
+    gyro = gyro if isinstance(gyro, np.ndarray) else None
     load = (_magnitudes(feet["left"].force), _magnitudes(feet["right"].force))
-    lag = estimate_lag(stamps, segments, acc, quat, gyro if isinstance(gyro, np.ndarray) else None, kin, load)
-    kin = undo_lag(kin, lag, float(np.median(np.diff(stamps))) / 1e9, in_place=True)  # align's own arrays
+    lag = estimate_lag(stamps, segments, acc, quat, gyro, kin, load)
+    T = float(np.median(np.diff(stamps))) / 1e9
+    if not lag.applied or redo is None:
+        kin = undo_lag(kin, lag, T, in_place=True)  # align's own arrays
+    else:
+        for key in _KIN_KEYS:
+            extra.pop(key, None)
+            out.pop(key, None)
+        del kin
+        again = redo(round(lag.lag_s * 1e9))
+        if again is None:  # the tree that gave the first pass gives this one: not on a real log
+            return out, []
+        kin = again
+        rest = estimate_lag(stamps, segments, acc, quat, gyro, kin, load)
+        if np.isfinite(rest.lag_s):
+            kin = undo_lag(kin, Lag(rest.lag_s, rest.correlation, True), T, in_place=True)
+            lag = Lag(lag.lag_s + rest.lag_s, rest.correlation, True)
     out.update(left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
                right_rate_in_imu=kin.right_rate, tf_lag=lag.report())  # fmt: skip
     note = lag.note()
     return out, [note] if note else []
+
+
+def _kinematics_on(
+    tree: TfTree | None, chans: ChannelParams, imu_frame: str, stamps: I64, d: float, feet: dict[str, Foot],
+    imu_quat: F64 | None,
+) -> Callable[[int], Kinematics | None]:  # fmt: skip
+    """The `redo` of `_without_tf_lag`: the feet's kinematics with each row's TF looked up lag_ns
+    before its stamp (a TF stamped lag_ns behind the IMU holds the pose of the IMU's instant there),
+    the wrenches on the grid's rows as measured (their own clock, the IMU's); None when there are none."""
+    from vsfs_cli.align.kinematics import Wrench, foot_kinematics
+
+    def redo(lag_ns: int) -> Kinematics | None:
+        if tree is None:
+            return None
+        wrenches = {leg: Wrench(f.force, f.torque, f.frame_id) for leg, f in feet.items()}
+        at = stamps - np.int64(lag_ns)
+        kin, _ = foot_kinematics(tree, at, chans, imu_frame, wrenches, imu_quat, d, keep=False)
+        return kin
+
+    return redo
 
 
 def _magnitudes(v: F64) -> F64:

@@ -140,10 +140,14 @@ def foot_kinematics(
     wrenches: Mapping[str, Wrench],
     imu_quat: F64 | None,
     ft_sensor_height: float,
+    keep: bool = True,
 ) -> tuple[Kinematics | None, list[str]]:
     """The contact points on the grid `stamps`, or None (with the reason as a warning) when the tree
     holds no base -> foot transforms. InputError when a configured frame does not fit the tree.
-    wrenches: per leg, on the grid, in the sensor's frame; imu_quat (N, 4): for wrenches in the world."""
+    wrenches: per leg, on the grid, in the sensor's frame; imu_quat (N, 4): for wrenches in the world.
+    stamps: where the TF is looked up, one per row of the wrenches (the grid's own, or the grid's on
+    the TF's clock: grid.py's second pass once the TF's lag is known). keep: the tree may keep the
+    chains looked up for world_feet (not for a second pass at other stamps)."""
     base, feet = _base_and_feet(tree, channels, {leg: w.frame for leg, w in wrenches.items()})
     if not base:
         return None, ["kinematic evidence not used: the log's TF has no base -> foot transforms (set "
@@ -159,7 +163,7 @@ def foot_kinematics(
     frames = {leg: str(feet[leg]) for leg in ("left", "right")}  # all found by now
     imu, warnings = _imu_frame(tree, channels, imu_frame_id, base)
     fixed = all(len(tree.edges[c].t) == 1 for c in _edges_between(tree, base, imu))
-    p_imu, q_imu = tree.pose_below(base, imu, stamps[:1] if fixed else stamps)  # fixed: one row, broadcast
+    p_imu, q_imu = tree.pose_below(base, imu, stamps[:1] if fixed else stamps, keep=keep)  # fixed: one row
     inv = conjugate(q_imu)
     lever = _lever(tree, base, imu, p_imu[:1], inv[:1])
     period = _tf_period(tree, base, [frames["left"], frames["right"], imu])
@@ -168,7 +172,7 @@ def foot_kinematics(
     points, rates = {}, {}
     for leg in ("left", "right"):
         points[leg], rates[leg] = _leg_points(tree, base, frames[leg], stamps, (p_imu, inv), wrenches[leg],
-                                              imu_quat, ft_sensor_height, h, step_ns / 1e9)  # fmt: skip
+                                              imu_quat, ft_sensor_height, h, step_ns / 1e9, keep)  # fmt: skip
     edges = [e for f in (frames["left"], frames["right"], imu) for e in _edges_between(tree, base, f)]
     if period > COARSE_TF_NS:
         warnings.append(f"base -> foot TF at {1e9 / period:.0f} Hz: contact-point velocities are smoothed "
@@ -288,14 +292,15 @@ def imu_lever(
 
 def _leg_points(
     tree: TfTree, base: str, foot: str, stamps: I64, imu: tuple[F64, F64], wrench: Wrench,
-    imu_quat: F64 | None, d: float, h: int, T: float,
+    imu_quat: F64 | None, d: float, h: int, T: float, keep: bool = True,
 ) -> tuple[F64, F64]:  # fmt: skip
     """One foot's contact point in the IMU frame and its material velocity (`_material_point`), in
     blocks of _LEG_ROWS rows, each with the h rows either side its differences reach: the foot's pose,
     its turn into the IMU frame and the wrench's into the foot frame are a block's size, not the
     grid's (on the 1-hour log each whole-grid one was 0.1-0.2 GB, and they made align's peak). Every
     value is a row's own operations, so the blocks give the same bits as one pass over all rows. A
-    grid of one block is looked up whole, so the tree keeps its chains for world_feet (`_compose`).
+    grid of one block is looked up whole, so the tree keeps its chains for world_feet (`_compose`;
+    keep=False: it does not).
     imu: the IMU's position in the base frame and the inverse of its rotation, (1, k) if fixed, or one
     row per stamp. An IMU fixed to the base (the usual mount): the material point and its rate are made
     in the base frame and turned into the IMU's by its one pose at the end, rather than every row of
@@ -315,7 +320,8 @@ def _leg_points(
         rows = slice(start, stop)
         at = stamps if whole else stamps[near]
         # the sensor's frame is the foot's: world_feet looks it up in the world next (its chain on top)
-        p, q = tree.pose_below(base, foot, at, keep=whole, keep_root=whole and wrench.frame == foot)
+        kept = keep and whole
+        p, q = tree.pose_below(base, foot, at, keep=kept, keep_root=kept and wrench.frame == foot)
         inner = slice(start - near.start, stop - near.start)  # the block's own rows among `near`
         fixed = len(p_imu) == 1
         if not fixed:  # an IMU on a moving link: the foot frame in the IMU frame, row by row
@@ -325,7 +331,7 @@ def _leg_points(
         quat = None if imu_quat is None else imu_quat[near]
         q_foot = partial(_in_imu, inv, q) if fixed else partial(_as_is, q)
         cop = _contact_offset(tree, base, foot, block, q_foot, quat, d, stamps if whole else stamps[near],
-                              keep=whole, trusted_n=trusted_n)[inner]  # fmt: skip
+                              keep=kept, trusted_n=trusted_n)[inner]  # fmt: skip
         # fixed: found in the base frame, the IMU's one pose turns them into its frame
         _material_rows(
             p, q, cop, h, T, n, near.start, rows, r, rate, (p_imu, matrices(inv)) if fixed else None
