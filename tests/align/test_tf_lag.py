@@ -223,3 +223,30 @@ def test_a_stance_foot_that_slides_does_not_move_the_lag(lag_ms: float) -> None:
     lag = estimate_lag(stamps, (), acc, quat, None, slid, load)
     assert lag.lag_s * 1e3 == pytest.approx(lag_ms, abs=0.5)
     assert lag.applied == (lag_ms != 0.0)
+
+
+@pytest.mark.parametrize("lag_ms", [8.0, 0.0])
+def test_a_stance_foot_dragged_slowly_by_the_base_does_not_move_the_lag(lag_ms: float) -> None:
+    """Once a chunk, for 0.3 s, the standing foot is dragged along by half the base's quick motion
+    20 ms late (7 cm/s at most, under SLIDE_SPEED): those rows part from the log's own level by far
+    more than its sensors do, are left out, and the lag is the still foot's (with only SLIDE_SPEED as
+    the limit: 9.5 ms for 8, 1.5 ms for none)."""
+    stamps, acc, quat, kin, load = _walk(lag_ms / 1e3)
+    n, late = len(stamps), 20
+    base = -kin.left_rate  # the base's velocity on the TF's rows, its quick part: smoothed, high-passed
+
+    def mean(x: np.ndarray, rows: int) -> np.ndarray:
+        return np.column_stack([np.convolve(c, np.ones(rows) / rows, "same") for c in x.T])
+
+    quick = mean(base, 21)
+    quick -= mean(quick, 301)
+    drag = np.zeros((n, 3))
+    drag[late:, :2] = 0.5 * quick[:-late, :2]
+    phase = np.mod(np.arange(n) * T + lag_ms / 1e3 - 0.7, 2.0)
+    speed = np.where((phase < 0.3)[:, None], drag, 0.0)
+    assert 0.03 < np.abs(speed).max() < 0.1
+    slid = Kinematics(kin.left + np.cumsum(speed, axis=0) * T, kin.right, kin.left_rate + speed,
+                      kin.right_rate, kin.frames, kin.tf_period_ns)  # fmt: skip
+    lag = estimate_lag(stamps, (), acc, quat, None, slid, load)
+    assert lag.lag_s * 1e3 == pytest.approx(lag_ms, abs=0.2)
+    assert lag.applied == (lag_ms != 0.0)

@@ -16,8 +16,9 @@ steps and noise) and compared as accelerations, their rates: the gait's slow swa
 match only loosely, the quicker motion (weight shifts, touch-downs) times it to about a ms. The lag
 is where their cross-correlation peaks, refined between rows by a parabola, taken in chunks of
 CHUNK_S and their median kept, and applied only when MIN_CHUNKS or more agree (AGREE). A sliding
-stance foot is no leg odometry: rows where the two sides part by SLIDE_SPEED at the first estimate
-are left out and the chunks estimated again. Only single support counts, away from its ends
+stance foot is no leg odometry: rows where the two sides part by SLIDE_PARTS times their median
+parting (the log's own sensor level; at most SLIDE_SPEED) at the first estimate are left out and the
+chunks estimated again. Only single support counts, away from its ends
 (SUPPORT_MARGIN_S): the forces (on the IMU's clock) say which foot stands, and near a switch a
 lagging TF would already show the lifting foot moving, pulling the estimate towards 0. Only the
 first WINDOW_S of the longest segment is read: a clock offset does not wander within a log, and an
@@ -49,7 +50,13 @@ MIN_CHUNKS = 3  # and at least this many must give one (two chunks of a log that
 SINGLE_SHARE = 0.95  # single support: one foot carries this share of the force on both
 SUPPORT_MARGIN_S = 0.05  # rows this close to a change of support are left out
 SLIDE_SPEED = 0.1  # m/s: the two sides this far apart is a stance foot sliding (sensors part by 3 cm/s)
-SLIDE_MARGIN_S = 0.1  # and the rows this close to it: a slide's start and end, its rates already large
+# or this many times the median parting of the log's single-support rows, if less: the bench's clean
+# walk parts by at most 2.4 times its median (0.4 cm/s), patch_one's slow stance slides by up to 10
+# times its (0.6 cm/s); 0.1 m/s left those in, and the slip walks read 0.4-0.9 ms short
+SLIDE_PARTS = 4.0
+# and the rows this close to them, as near a change of support: a slide's start and end, its rates
+# already large, and the band's reach (two 30 ms boxes); 0.1 s lost whole chunks once the level was the log's
+SLIDE_MARGIN_S = 0.05
 
 
 @dataclass(frozen=True)
@@ -218,17 +225,25 @@ def estimate_lag(
         return Lag(float("nan"), float("nan"), False)
     rate_imu, rate_odo = np.gradient(v_imu, axis=0), np.gradient(v_odo, axis=0)
     m = round(MAX_LAG_S / T)
-    found = _chunk_lags(rate_imu, rate_odo, w, m, T)
+    chunks = _chunk_lags(rate_imu, rate_odo, w, m, T)
+    found = [c for c in chunks.values() if c is not None]
     if not found:
         return Lag(float("nan"), float("nan"), False)
-    # a stance foot sliding is no leg odometry: where the two sides part by SLIDE_SPEED at the lag
-    # found, those rows (and SLIDE_MARGIN_S about them) are left out and the chunks estimated again
+    # a stance foot sliding is no leg odometry: where the two sides part by SLIDE_PARTS times their
+    # median parting (at most SLIDE_SPEED) at the lag found, those rows (and SLIDE_MARGIN_S about them)
+    # are left out and the chunks estimated again
     first = float(np.median([r for r, _ in found]))
     gap = shifted(v_imu, -first) - v_odo
-    apart = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1]) > SLIDE_SPEED  # np.linalg.norm's bits
+    parting = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1])  # np.linalg.norm's bits
+    apart = parting > min(SLIDE_SPEED, SLIDE_PARTS * float(np.median(parting[w > 0])))
     if np.any(apart & (w > 0)):
         near = _box(apart[:, None].astype(float), 2 * round(SLIDE_MARGIN_S / T) + 1)[:, 0] > 0
-        found = _chunk_lags(rate_imu, rate_odo, np.where(near, 0.0, w), m, T)
+        # only the chunks that lose rows are estimated again: the others' weights are as they were
+        size = round(CHUNK_S / T)
+        lost = near & (w > 0)
+        changed = [c0 for c0 in chunks if lost[c0 : c0 + size].any()]
+        chunks.update(_chunk_lags(rate_imu, rate_odo, np.where(near, 0.0, w), m, T, changed))
+        found = [c for c in chunks.values() if c is not None]
     if not found:
         return Lag(float("nan"), float("nan"), False)
     each = np.array([r for r, _ in found])
@@ -259,13 +274,17 @@ def _holes_filled(kin: Kinematics) -> tuple[Kinematics, Bool | None]:
     return replace(kin, left=left, right=right, left_rate=left_rate, right_rate=right_rate), unseen
 
 
-def _chunk_lags(rate_imu: F64, rate_odo: F64, w: F64, m: int, T: float) -> list[tuple[float, float]]:
-    """(rows, peak) of each CHUNK_S chunk with MIN_CHUNK_S of weighted rows whose peak reaches
-    MIN_CORRELATION; the chunk's rows weighted, the m rows either side only shifted into."""
+def _chunk_lags(
+    rate_imu: F64, rate_odo: F64, w: F64, m: int, T: float, starts: list[int] | None = None
+) -> dict[int, tuple[float, float] | None]:
+    """Per CHUNK_S chunk (its first row; those of `starts` only, if given) its (rows, peak), or None
+    when it has less than MIN_CHUNK_S of weighted rows or its peak is under MIN_CORRELATION; the
+    chunk's rows weighted, the m rows either side only shifted into."""
     size = round(CHUNK_S / T)
-    found = []
-    for c0 in range(0, len(w), size):
+    found: dict[int, tuple[float, float] | None] = {}
+    for c0 in range(0, len(w), size) if starts is None else starts:
         c1 = min(c0 + size, len(w))
+        found[c0] = None
         if w[c0:c1].sum() * T < MIN_CHUNK_S:
             continue
         lo, hi = max(c0 - m, 0), min(c1 + m, len(w))
@@ -273,7 +292,7 @@ def _chunk_lags(rate_imu: F64, rate_odo: F64, w: F64, m: int, T: float) -> list[
         weight[c0 - lo : c1 - lo] = w[c0:c1]
         rows, peak = cross_lag(rate_imu[lo:hi], rate_odo[lo:hi], weight, m)
         if np.isfinite(rows) and peak >= MIN_CORRELATION:
-            found.append((rows, peak))
+            found[c0] = (rows, peak)
     return found
 
 
