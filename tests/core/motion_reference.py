@@ -1,13 +1,16 @@
 """The test oracle of core/motion.py's smoother, kept apart from the production code: the base-velocity
 Kalman filter and RTS smoother as plain loops over the knots (the implementation the one-solve form
 replaced), with the same Huber reweighting, chi-square drop rounds and leave-one-foot-out test. Used by
-tests/core/test_core_motion_solve.py and benchmarks/bench_smoother.py."""
+tests/core/test_core_motion_solve.py and benchmarks/bench_smoother.py. Also the row-wise form of the
+contact points' relative velocities (`relative_velocities_rows`), test_motion_memory.py's oracle."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from vsfs_cli.core import motion
 from vsfs_cli.core.motion import MotionParams, _inverse, _matmul, _residual, _transpose
+from vsfs_cli.model.rotation import cross, rotate_in_place
 from vsfs_cli.model.signals import F64, Bool
 
 
@@ -175,3 +178,25 @@ def _reduce_stacked(diag: F64, upper: F64, g: F64) -> F64:
     x[..., 0::2] = x_even
     x[..., 1::2] = _matmul(d_odd, g_odd - _matmul(_transpose(left), x_even[..., :no]) - _matmul(right, after))
     return x
+
+
+def relative_velocities_rows(
+    quat: F64, gyro: F64, feet: list[tuple[F64, F64]], T: float, rate_rows: int, shift: F64 | None = None
+) -> F64:
+    """core/motion.py's `relative_velocities` with the gyro and every ṙ given, as it was before its blocks
+    went column by column (`_relative_block`): (N, 3) rows, ω × (r − shift) by `cross`, turned in place
+    with the copies of ṙ (`rotate_in_place`), the moving mean of each whole block."""
+    n = len(quat)
+    out: F64 = np.empty((n, len(feet), 3))
+    h = rate_rows
+    for start in range(0, n, motion._ROWS_BLOCK):
+        stop = min(n, start + motion._ROWS_BLOCK)
+        lo, hi = max(0, start - h), min(n, stop + h)
+        turns = [cross(gyro[lo:hi], r[lo:hi] if shift is None else r[lo:hi] - shift) for r, _ in feet]
+        rates = [np.array(rate[lo:hi]) for _, rate in feet]
+        rotate_in_place(quat[lo:hi], *turns, *rates)
+        for j, (turn, rate) in enumerate(zip(turns, rates, strict=True)):
+            mean = motion._moving_mean(turn, h)
+            mean += rate
+            out[start:stop, j] = mean[start - lo : stop - lo]
+    return out

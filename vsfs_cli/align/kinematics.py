@@ -503,8 +503,7 @@ def _material_rows(
     for start in range(rows.start, rows.stop, _RATE_BLOCK):  # the rows gathered ahead and behind stay small
         block = slice(start, min(start + _RATE_BLOCK, rows.stop))
         _material_block(p, q, c[block.start - rows.start : block.stop - rows.start], h, T, n, first, block,
-                        r, rate)  # fmt: skip
-        _turned(turn, r[block], rate[block])
+                        r, rate, turn)  # fmt: skip
 
 
 def _turned(turn: tuple[F64, F64] | None, r: F64, rate: F64) -> None:
@@ -516,23 +515,59 @@ def _turned(turn: tuple[F64, F64] | None, r: F64, rate: F64) -> None:
 
 
 def _material_block(
-    p: F64, q: F64, own: F64, h: int, T: float, n: int, first: int, block: slice, r: F64, rate: F64
+    p: F64, q: F64, own: F64, h: int, T: float, n: int, first: int, block: slice, r: F64, rate: F64,
+    turn: tuple[F64, F64] | None = None,
 ) -> None:  # fmt: skip
-    """`_material_rows` of the rows `block` (own: their contact points)."""
+    """`_material_rows` of the rows `block` (own: their contact points): p + R c at the block's rows and
+    at the rows ±h away, column by column (`_moved`: apply_matrices' terms in its order, c's columns
+    copied once for the three), the rate their difference, both turned (`_turned_columns`) before the
+    one write of each into r and rate: the same operations as whole (N, 3) rows, the same bits."""
     lo_row = max(block.start - h, 0)  # the first row the block reaches, of the grid; `first` is p's
     m = matrices(q[lo_row - first : min(block.stop + h, n) - first])  # every row the block reaches
-    r[block] = p[block.start - first : block.stop - first] + apply_matrices(
-        m[:, block.start - lo_row : block.stop - lo_row], own
-    )
+    c = [np.ascontiguousarray(own[:, k]) for k in range(3)]
+    size = block.stop - block.start
+    at = _moved(p[block.start - first : block.stop - first], m[:, block.start - lo_row :][:, :size], c)
     if block.start >= h and block.stop + h <= n:  # the rows ±h away are there: slices, not gathers
         a0, b0 = block.start + h, block.start - h
-        size = block.stop - block.start
-        ahead = p[a0 - first : a0 - first + size] + apply_matrices(m[:, a0 - lo_row :][:, :size], own)
-        behind = p[b0 - first : b0 - first + size] + apply_matrices(m[:, b0 - lo_row :][:, :size], own)
-        rate[block] = (ahead - behind) / (2 * h * T)
-        return
-    idx = np.arange(block.start, block.stop)
-    hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
-    ahead = p[hi - first] + apply_matrices(m.take(hi - lo_row, axis=1), own)
-    behind = p[lo - first] + apply_matrices(m.take(lo - lo_row, axis=1), own)
-    rate[block] = (ahead - behind) / ((hi - lo)[:, None] * T)
+        ahead = _moved(p[a0 - first : a0 - first + size], m[:, a0 - lo_row :][:, :size], c)
+        behind = _moved(p[b0 - first : b0 - first + size], m[:, b0 - lo_row :][:, :size], c)
+        span: float | F64 = 2 * h * T
+    else:
+        idx = np.arange(block.start, block.stop)
+        hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
+        ahead = _moved(p[hi - first], m.take(hi - lo_row, axis=1), c)
+        behind = _moved(p[lo - first], m.take(lo - lo_row, axis=1), c)
+        span = (hi - lo) * T
+    for k in range(3):
+        ahead[k] -= behind[k]
+        ahead[k] /= span
+    if turn is not None:
+        at = _turned_columns(turn, [a - turn[0][0, k] for k, a in enumerate(at)])
+        ahead = _turned_columns(turn, ahead)
+    for k in range(3):
+        r[block, k] = at[k]
+        rate[block, k] = ahead[k]
+
+
+def _moved(p: F64, m: F64, c: list[F64]) -> list[F64]:
+    """The columns of p + R c, R by `matrices` m (9, N), p (N, 3), c three columns (N,)."""
+    out = []
+    for k in range(3):
+        row = m[3 * k] * c[0]
+        row += m[3 * k + 1] * c[1]
+        row += m[3 * k + 2] * c[2]
+        np.add(p[:, k], row, out=row)
+        out.append(row)
+    return out
+
+
+def _turned_columns(turn: tuple[F64, F64], v: list[F64]) -> list[F64]:
+    """R(q₀*) v of three columns (N,), by turn's `matrices` (9, 1) (apply_matrices' terms in its order)."""
+    m = turn[1]
+    out = []
+    for k in range(3):
+        row = m[3 * k] * v[0]
+        row += m[3 * k + 1] * v[1]
+        row += m[3 * k + 2] * v[2]
+        out.append(row)
+    return out

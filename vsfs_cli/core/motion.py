@@ -31,7 +31,7 @@ import numpy as np
 
 from vsfs_cli.core.noise import median_in_place
 from vsfs_cli.model.finite import all_finite
-from vsfs_cli.model.rotation import cross, rotate, rotate_in_place
+from vsfs_cli.model.rotation import BLOCK, matrices, rotate
 from vsfs_cli.model.signals import F64, Bool
 
 _ROWS_BLOCK = 65536  # rows per block of the per-row interpolation (`_rows`)
@@ -119,8 +119,7 @@ def relative_velocities(
 ) -> F64:  # fmt: skip
     """(N, len(feet), 3): `relative_velocity` of each foot's (r − shift, ṙ), the same values (shift (3,):
     a point of the IMU's body the r are taken from; None: its origin). With the gyro and every ṙ given
-    (the encoders' TF), in one pass of blocks: each row's R(q) made once for every foot's ω × r and ṙ
-    (`rotate_in_place`), not four times, and r − shift only a block at a time; else foot by foot."""
+    (the encoders' TF), in one pass of blocks, column by column (`_relative_block`); else foot by foot."""
     n = len(quat)
     out: F64 = np.empty((n, len(feet), 3))
     if gyro is None or any(rate is None for _, rate in feet):
@@ -131,13 +130,69 @@ def relative_velocities(
     for start in range(0, n, _ROWS_BLOCK):
         stop = min(n, start + _ROWS_BLOCK)
         lo, hi = max(0, start - h), min(n, stop + h)
-        turns = [cross(gyro[lo:hi], r[lo:hi] if shift is None else r[lo:hi] - shift) for r, _ in feet]
-        rates = [np.array(rate[lo:hi]) for _, rate in feet if rate is not None]  # copies: rotated in place
-        rotate_in_place(quat[lo:hi], *turns, *rates)
-        for j, (turn, rate) in enumerate(zip(turns, rates, strict=True)):
-            mean = _moving_mean(turn, h)
-            mean += rate
-            out[start:stop, j] = mean[start - lo : stop - lo]
+        blocks = [(r[lo:hi], rate[lo:hi]) for r, rate in feet if rate is not None]
+        _relative_block(quat[lo:hi], gyro[lo:hi], blocks, shift, h, out[start:stop], start - lo)
+    return out
+
+
+def _relative_block(
+    quat: F64, gyro: F64, feet: list[tuple[F64, F64]], shift: F64 | None, h: int, out: F64, first: int
+) -> None:
+    """out[:, j] <- rows first.. of the moving mean over ±h rows of R(ω × (r − shift)) plus R ṙ, each
+    foot j of `feet` (r, ṙ) over the block's rows: `rotate`'s, `cross`'s and `_moving_mean`'s operations
+    in their order (the same bits), on contiguous columns rather than (N, 3) rows: no copies of ṙ to
+    rotate in place, no interleaved (N, 3) temporaries, each row's R(q) made once for every foot (the
+    rows of a 3-long axis cost numpy a pass per column anyway)."""
+    n = len(quat)
+    g0, g1, g2 = (np.ascontiguousarray(gyro[:, k]) for k in range(3))
+    turns, rates = [], []
+    for r, _ in feet:
+        b0, b1, b2 = (r[:, k] if shift is None else r[:, k] - shift[k] for k in range(3))
+        c0 = g1 * b2
+        c0 -= g2 * b1
+        c1 = g2 * b0
+        c1 -= g0 * b2
+        c2 = g0 * b1
+        c2 -= g1 * b0
+        turns.append((c0, c1, c2))
+        rates.append(tuple(np.empty(n) for _ in range(3)))
+    spun = [tuple(np.empty(n) for _ in range(3)) for _ in feet]
+    for s in range(0, n, BLOCK):  # R(q) in rotate's blocks (its nine entries stay in cache)
+        rows = slice(s, s + BLOCK)
+        m = matrices(quat[rows])
+        for (_, rate), turn, turned, rated in zip(feet, turns, spun, rates, strict=True):
+            _apply_columns(m, [c[rows] for c in turn], [c[rows] for c in turned])
+            _apply_columns(m, [rate[rows, k] for k in range(3)], [c[rows] for c in rated])
+    rows_out = slice(first, first + len(out))
+    for j, (turned, rated) in enumerate(zip(spun, rates, strict=True)):
+        for k in range(3):
+            np.add(_moving_mean_column(turned[k], h)[rows_out], rated[k][rows_out], out=out[:, j, k])
+
+
+def _apply_columns(m: F64, v: list[F64], into: list[F64]) -> None:
+    """into[k] <- row k of R v for `matrices` m (9, N), v and into as three columns (N,): apply_matrices'
+    terms summed left to right (its bits)."""
+    for k in range(3):
+        np.multiply(m[3 * k], v[0], out=into[k])
+        into[k] += m[3 * k + 1] * v[1]
+        into[k] += m[3 * k + 2] * v[2]
+
+
+def _moving_mean_column(x: F64, h: int) -> F64:
+    """`_moving_mean` of one column (N,) (N >= 1), its operations on a 1-D array: the running sums after
+    a leading zero, the inner rows' shifted slices, the ends' shorter windows (the same bits)."""
+    n = len(x)
+    c = np.empty(n + 1)
+    c[0] = 0.0
+    np.cumsum(x, out=c[1:])
+    out: F64 = np.empty(n)
+    inner = max(n - 2 * h, 0)
+    np.subtract(c[2 * h + 1 :], c[:inner], out=out[h : h + inner])
+    out[h : h + inner] /= 2 * h + 1
+    head, tail = np.arange(min(h, n)), np.arange(max(h + inner, min(h, n)), n)
+    for ends in (head, tail):
+        hi, lo = np.minimum(ends + h + 1, n), np.maximum(ends - h, 0)
+        out[ends] = (c[hi] - c[lo]) / (hi - lo)
     return out
 
 
@@ -190,20 +245,24 @@ def _moving_mean_at(x: F64, h: int, rows: np.ndarray) -> F64:
     final sum (every sum the same additions in the same order), kept only where the rows' windows end.
     A row's mean is (c[hi] − c[lo]) / (hi − lo) inside as at the ends (the count as a float either way).
     rows ascending: each block's window ends are then one slice of them (found by searchsorted), not
-    a mask over all of them per block (that mask and its gathers were 6x the running sums' cost)."""
+    a mask over all of them per block (that mask and its gathers were 6x the running sums' cost). The
+    blocks' sums share one block's room, the carried sum in its first row (no concatenation a block)."""
     n = len(x)
     hi, lo = np.minimum(rows + h + 1, n), np.maximum(rows - h, 0)  # both ascending, as rows
     c_hi = np.zeros((len(rows), x.shape[1]))  # c[i]: the sum of x[:i]; c[0] = 0
     c_lo = np.zeros((len(rows), x.shape[1]))
-    carry: F64 | None = None
+    room = np.empty((min(n, _ROWS_BLOCK) + 1, x.shape[1]))  # one block's sums after the last one's
     for start in range(0, n, _ROWS_BLOCK):
         stop = min(start + _ROWS_BLOCK, n)
-        part = x[start:stop] if carry is None else np.concatenate([carry, x[start:stop]])
-        sums = np.cumsum(part, axis=0)[(0 if carry is None else 1) :]  # c[start + 1 : stop + 1]
+        if start == 0:
+            sums = np.cumsum(x[start:stop], axis=0, out=room[: stop - start])  # c[start + 1 : stop + 1]
+        else:  # carried on: the last block's final sum first (in room's first row), then this block's
+            room[0] = sums[-1]
+            room[1 : stop - start + 1] = x[start:stop]
+            sums = np.cumsum(room[: stop - start + 1], axis=0, out=room[: stop - start + 1])[1:]
         for need, c in ((hi, c_hi), (lo, c_lo)):
             i0, i1 = np.searchsorted(need, (start, stop), side="right").tolist()  # start < need <= stop
             c[i0:i1] = sums[need[i0:i1] - start - 1]
-        carry = sums[-1:]
     out: F64 = (c_hi - c_lo) / (hi - lo)[:, None]
     return out
 
@@ -242,7 +301,7 @@ def estimate_motion(
     steps = np.diff(integ[centre], axis=0, prepend=integ[centre[:1]])  # (K, 3); the first is zero
     # leg odometry: −(window mean of u) where the foot is in contact over the whole window
     # (knot k's window: rows kW to kW + W, W + 1 of them; sums of reshaped rows: no (N, 2, 3) cumsum)
-    meas = -(u[: K * W].reshape(K, W, 2, 3).sum(axis=1) + u[W : K * W + 1 : W]) / (W + 1)  # (K, 2, 3)
+    meas = -(_window_sums(u[: K * W].reshape(K, W, 2, 3)) + u[W : K * W + 1 : W]) / (W + 1)  # (K, 2, 3)
     has = _all_rows(contact[: K * W].reshape(K, W, 2)) & contact[W : K * W + 1 : W]  # (K, 2)
     dt = W * T
     sigma, accel = _noise_levels(meas, has, steps, dt, p)
@@ -261,6 +320,16 @@ def estimate_motion(
     for j in range(2):
         used[: K * W, j] = np.repeat(used_k[:, j], W)
     return Motion(vb, u, used, sigma, p.accel_noise, vel_sd)
+
+
+def _window_sums(windows: F64) -> F64:
+    """windows (K, W, ...) -> (K, ...): `.sum(axis=1)`, each window's rows added one by one in their
+    order, as numpy's reduction over a middle axis adds them (its bits), without that reduction's loop
+    per window over the few entries after the axis (a third slower on the knots' (K, 10, 2, 3) rows)."""
+    out: F64 = windows[:, 0].copy()
+    for i in range(1, windows.shape[1]):
+        out += windows[:, i]
+    return out
 
 
 def _all_rows(windows: Bool) -> Bool:
