@@ -607,7 +607,10 @@ def _join(on: Bool, gap: int, contact: Bool, still: Bool, at_limit: F64, share: 
     n_still = _counts(still, g0s, g1s)
     n_off = _counts(~contact, g0s, g1s)
     joined = (g1s - g0s < gap) | ((n_still < gap) & (n_off < bounce))
-    for k in range(len(g0s)):
+    # `_held_at_limit` asks for contact on every row between: the gaps off the ground for a row (their
+    # n_off, counted already) are not held, and need not be asked
+    asked = ~joined & (n_off == 0)
+    for k in np.flatnonzero(joined | asked).tolist():
         g0, g1 = int(g0s[k]), int(g1s[k])
         if joined[k] or _held_at_limit(at_limit, contact, (starts[k], g0), (g1, stops[k + 1]), share):
             out[g0:g1] = True
