@@ -3,10 +3,12 @@ the same bits, at the ends too, for windows longer than the rows."""
 
 from __future__ import annotations
 
+import lag_reference
 import numpy as np
 import pytest
 
-from vsfs_cli.align.lag import _box, _horizontal
+from vsfs_cli.align.kinematics import Kinematics
+from vsfs_cli.align.lag import _box, _horizontal, velocities
 from vsfs_cli.model.rotation import rotate
 
 
@@ -50,3 +52,20 @@ def test_horizontal_turn_is_rotate_s_x_and_y_bit_for_bit(n: int) -> None:
         np.testing.assert_array_equal(
             got.view(np.int64), rotate(q, np.ascontiguousarray(v))[:, :2].view(np.int64)
         )
+
+
+@pytest.mark.parametrize("gyro", [True, False])
+def test_the_lag_s_velocities_axis_by_axis_are_the_broadcast_s_bits(gyro: bool) -> None:
+    """lag.velocities adds the feet's weighted rates and spins axis by axis: the bits of wi[:, None]
+    times the (N, 2) rows (lag_reference.velocities)."""
+    rng = np.random.default_rng(4)
+    n = 5000
+    points = (rng.normal(0.0, 0.3, (n, 3)) for _ in range(4))
+    kin = Kinematics(*points, frames="base: imu, l, r", tf_period_ns=0)
+    acc, q = rng.normal(size=(n, 3)), rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    g = rng.normal(size=(n, 3)) if gyro else None
+    load = (np.abs(rng.normal(500.0, 400.0, n)), np.abs(rng.normal(500.0, 400.0, n)))
+    want = lag_reference.velocities(acc, q, g, kin, load, 1e-3)
+    for got, old in zip(velocities(acc, q, g, kin, load, 1e-3), want, strict=True):
+        assert np.array_equal(got.view(np.uint64), old.view(np.uint64))

@@ -89,7 +89,8 @@ def test_rows_between_knots_are_the_per_row_form_bit_for_bit(n: int, W: int) -> 
     centre = np.arange(K) * W + W // 2
     x, integ = rng.normal(size=(K, 6)), np.cumsum(rng.normal(size=(n, 3)), axis=0)
     want = motion._rows_of(x, integ, centre, W, T, np.arange(n))
-    np.testing.assert_array_equal(motion._rows(x, integ, centre, W, T, n), want)
+    got = motion._rows(x, integ, centre, W, T, n)
+    assert np.array_equal(got.view(np.uint64), want.view(np.uint64))  # bit for bit, zeros' signs too
 
 
 @pytest.mark.parametrize("gyro", [True, False])
@@ -213,4 +214,20 @@ def test_the_last_levels_in_python_floats_are_numpy_s_bits(monkeypatch: pytest.M
         monkeypatch.setattr(motion, "SMALL_LEVEL", 1)
         want = motion._reduce_symmetric(diag, ups, g)
         monkeypatch.undo()
+        assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
+
+
+def test_the_feet_s_residuals_column_by_column_are_the_broadcast_s_bits() -> None:
+    rng = np.random.default_rng(11)
+    meas, x = rng.normal(size=(5000, 2, 3)), rng.normal(size=(5000, 6))
+    want = np.sqrt(motion._squares(meas - x[:, None, :3])) / 0.004
+    got = motion._residual(meas, x, 0.004)
+    assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
+
+
+def test_a_foot_s_squares_by_columns_are_the_rows_bits() -> None:
+    rng = np.random.default_rng(12)
+    meas, x = rng.normal(size=(3000, 2, 3)), rng.normal(size=(3000, 6))
+    for j in (0, 1):
+        got, want = motion._foot_squares(meas, x, j), motion._squares(meas[:, j] - x[:, :3])
         assert np.array_equal(got.view(np.uint64), want.view(np.uint64))

@@ -124,10 +124,12 @@ def velocities(
     total = load[0] + load[1]
     w = [np.divide(f, total, out=np.zeros_like(f), where=total > 0) for f in load]
     odo = np.zeros((len(acc), 2))
+    # axis by axis: wi[:, None] times the (N, 2) rows runs numpy's loop 2 entries at a time
     for i, wi in enumerate(w):
-        odo -= wi[:, None] * rates[i]
-        if spins:
-            v_imu += wi[:, None] * spins[i]
+        for k in range(2):
+            odo[:, k] -= wi * rates[i][:, k]
+            if spins:
+                v_imu[:, k] += wi * spins[i][:, k]
     # single support on a loaded foot (most of the standing load), away from a change of support
     loaded = total > 0.5 * np.median(total[total > 0]) if np.any(total > 0) else np.zeros(len(acc), bool)
     single = (loaded & (np.maximum(w[0], w[1]) > SINGLE_SHARE)).astype(float)

@@ -246,24 +246,32 @@ def _moving_mean_at(x: F64, h: int, rows: np.ndarray) -> F64:
     A row's mean is (c[hi] − c[lo]) / (hi − lo) inside as at the ends (the count as a float either way).
     rows ascending: each block's window ends are then one slice of them (found by searchsorted), not
     a mask over all of them per block (that mask and its gathers were 6x the running sums' cost). The
-    blocks' sums share one block's room, the carried sum in its first row (no concatenation a block)."""
+    blocks' sums share one block's room, the carried sum in its first entry (no concatenation a block),
+    and go column by column (x's columns are strided views: as (N, k) rows numpy's loops run k long)."""
     n = len(x)
     hi, lo = np.minimum(rows + h + 1, n), np.maximum(rows - h, 0)  # both ascending, as rows
-    c_hi = np.zeros((len(rows), x.shape[1]))  # c[i]: the sum of x[:i]; c[0] = 0
-    c_lo = np.zeros((len(rows), x.shape[1]))
-    room = np.empty((min(n, _ROWS_BLOCK) + 1, x.shape[1]))  # one block's sums after the last one's
+    blocks = []  # (start, stop, and the slices of hi and of lo that end in the block: start < need <= stop)
     for start in range(0, n, _ROWS_BLOCK):
         stop = min(start + _ROWS_BLOCK, n)
-        if start == 0:
-            sums = np.cumsum(x[start:stop], axis=0, out=room[: stop - start])  # c[start + 1 : stop + 1]
-        else:  # carried on: the last block's final sum first (in room's first row), then this block's
-            room[0] = sums[-1]
-            room[1 : stop - start + 1] = x[start:stop]
-            sums = np.cumsum(room[: stop - start + 1], axis=0, out=room[: stop - start + 1])[1:]
-        for need, c in ((hi, c_hi), (lo, c_lo)):
-            i0, i1 = np.searchsorted(need, (start, stop), side="right").tolist()  # start < need <= stop
-            c[i0:i1] = sums[need[i0:i1] - start - 1]
-    out: F64 = (c_hi - c_lo) / (hi - lo)[:, None]
+        ends = [np.searchsorted(need, (start, stop), side="right").tolist() for need in (hi, lo)]
+        blocks.append((start, stop, ends))
+    out: F64 = np.empty((len(rows), x.shape[1]))
+    room = np.empty(min(n, _ROWS_BLOCK) + 1)  # one block's sums after the last one's
+    for k in range(x.shape[1]):
+        c_hi, c_lo = np.zeros(len(rows)), np.zeros(len(rows))  # c[i]: the sum of x[:i]; c[0] = 0
+        column = x[:, k]
+        for start, stop, ends in blocks:
+            m = stop - start
+            if start == 0:
+                sums = np.cumsum(column[start:stop], out=room[:m])  # c[start + 1 : stop + 1]
+            else:  # carried on: the last block's final sum first, then this block's
+                room[0] = sums[-1]
+                room[1 : m + 1] = column[start:stop]
+                sums = np.cumsum(room[: m + 1], out=room[: m + 1])[1:]
+            for need, c, (i0, i1) in zip((hi, lo), (c_hi, c_lo), ends, strict=True):
+                c[i0:i1] = sums[need[i0:i1] - start - 1]
+        c_hi -= c_lo
+        np.divide(c_hi, hi - lo, out=out[:, k])
     return out
 
 
@@ -402,7 +410,7 @@ def _left_out_fails(steps: F64, meas: F64, kept: Bool, dt: float, sigma: float, 
         w[:, j] = 0.0
         x = _pass(steps, meas, w, dt, sigma, p)
         var = velocity_variance(w, dt, sigma, p)  # (K,) per axis
-        chi = _squares(meas[:, j] - x[:, :3]) / (sigma**2 + var)
+        chi = _foot_squares(meas, x, j) / (sigma**2 + var)
         out[:, j] = kept[:, j] & alone & (chi > p.leave_out_gate)
     out[1:] |= out[:-1].copy()
     out[:-1] |= out[1:].copy()
@@ -410,9 +418,28 @@ def _left_out_fails(steps: F64, meas: F64, kept: Bool, dt: float, sigma: float, 
 
 
 def _residual(meas: F64, x: F64, sigma: float) -> F64:
-    """(K, 2): each foot's odometry against the smoothed base velocity, in odometry sigmas."""
-    out: F64 = np.sqrt(_squares(meas - x[:, None, :3])) / sigma
+    """(K, 2): each foot's odometry against the smoothed base velocity, in odometry sigmas: for each
+    foot, √(Σ (meas − v)²) / σ over the axes in their order (`_squares`' sum, the same bits), one (K,)
+    column at a time: meas − v as a (K, 2, 3) broadcast runs numpy's loop 3 entries at a time (the
+    drop rounds and the reweighting ask for it 10-20 times a segment)."""
+    out: F64 = np.empty(meas.shape[:2])
+    for j in range(meas.shape[1]):
+        sq = _foot_squares(meas, x, j)
+        np.sqrt(sq, out=sq)
+        sq /= sigma
+        out[:, j] = sq
     return out
+
+
+def _foot_squares(meas: F64, x: F64, j: int) -> F64:
+    """(K,): `_squares(meas[:, j] − x[:, :3])` (the same bits), axis by axis on (K,) columns."""
+    d = meas[:, j, 0] - x[:, 0]
+    sq: F64 = d * d
+    for axis in (1, 2):
+        d = meas[:, j, axis] - x[:, axis]
+        d *= d
+        sq += d
+    return sq
 
 
 def _squares(d: F64) -> F64:
@@ -449,7 +476,10 @@ def _noise_levels(meas: F64, has: Bool, steps: F64, dt: float, p: MotionParams) 
     var = {}
     for k in (near, far):
         moved = cum[far:] - cum[far - k : len(cum) - k]  # the IMU's integral over the k knots ending here
-        d = meas[far:] - meas[far - k : len(meas) - k] - moved[:, None, :]
+        d = meas[far:] - meas[far - k : len(meas) - k]
+        for j in range(d.shape[1]):  # − moved, axis by axis: as a (K, 1, 3) broadcast numpy's loop is 3 long
+            for axis in range(3):
+                d[:, j, axis] -= moved[:, axis]
         var[k] = _robust_var(d[down].ravel())
     # the growth from near to far is the IMU's, but measured through the odometry's scatter: a noisy
     # gyro widens the trim so far that slips and touch-down bursts count too (5x gyro noise at 200 Hz
@@ -919,32 +949,42 @@ def _rows(x: F64, integ: F64, centre: np.ndarray, W: int, T: float, n: int) -> F
     for k0 in range(0, len(centre) - 1, per):
         k1 = min(k0 + per, len(centre) - 1)
         rows = slice(first + k0 * W, first + k1 * W)
-        out[rows] = _between_knots(x[k0 : k1 + 1], integ[rows], integ[centre[k0 : k1 + 1]], W, T)
+        _between_knots(x[k0 : k1 + 1], integ[rows], integ[centre[k0 : k1 + 1]], W, T, out=out[rows])
     out[last:] = _rows_of(x, integ, centre, W, T, np.arange(last, n))
     return out
 
 
-def _between_knots(x: F64, at: F64, knots: F64, W: int, T: float) -> F64:
+def _between_knots(x: F64, at: F64, knots: F64, W: int, T: float, out: F64 | None = None) -> F64:
     """`_rows_of` on the W (K − 1) rows from the first of the knots x (K, 6) to before the last, their
-    integrals `at` (W (K − 1), 3) and the knots' integrals (K, 3): the row t of a window is c0 + t."""
+    integrals `at` (W (K − 1), 3) and the knots' integrals (K, 3): the row t of a window is c0 + t. Into
+    `out` (W (K − 1), 3) if given. A window's W rows go as one run of W · 3 entries (pairs, W · 3), each
+    pair's terms tiled along it and each row's repeated for its three axes: every operation then runs
+    over 30 contiguous entries, not over (pairs, W, 3) broadcasts whose innermost loops are 3 long
+    (a third faster), each entry the same operands and operations (the same bits)."""
     pairs = len(x) - 1
-    at3 = at.reshape(pairs, W, 3)
+    at3 = at.reshape(pairs, W * 3)
     t = np.arange(W)
-    w = np.clip(t / W, 0.0, 1.0)[None, :, None]
-    since = (t * T)[None, :, None]  # (rows − c0) T
-    until = ((W - t) * T)[None, :, None]  # (c1 − rows) T
+    w = np.repeat(np.clip(t / W, 0.0, 1.0), 3)[None, :]
+    since = np.repeat(t * T, 3)[None, :]  # (rows − c0) T
+    until = np.repeat((W - t) * T, 3)[None, :]  # (c1 − rows) T
+
+    def tiled(a: F64) -> F64:  # (pairs, 3) -> (pairs, W · 3): each pair's entries for each of its rows
+        out: F64 = np.tile(a, (1, W))
+        return out
+
     # in place, each product and sum as in `_rows_of` (IEEE addition and product commute: the same bits)
-    fwd = at3 - knots[:-1, None]
-    fwd += x[:-1, None, :3]
-    fwd -= x[:-1, None, 3:] * since
-    bwd = knots[1:, None] - at3
-    np.subtract(x[1:, None, :3], bwd, out=bwd)
-    bwd += x[1:, None, 3:] * until
+    fwd = np.subtract(at3, tiled(knots[:-1]), out=None if out is None else out.reshape(pairs, W * 3))
+    fwd += tiled(x[:-1, :3])
+    fwd -= tiled(x[:-1, 3:]) * since
+    bwd = tiled(knots[1:])
+    bwd -= at3
+    np.subtract(tiled(x[1:, :3]), bwd, out=bwd)
+    bwd += tiled(x[1:, 3:]) * until
     fwd *= 1.0 - w
     bwd *= w
     fwd += bwd
-    out: F64 = fwd.reshape(pairs * W, 3)
-    return out
+    rows: F64 = fwd.reshape(pairs * W, 3)
+    return rows
 
 
 def _rows_of(x: F64, integ: F64, centre: np.ndarray, W: int, T: float, rows: np.ndarray) -> F64:
