@@ -223,3 +223,15 @@ def test_a_stance_foot_that_slides_does_not_move_the_lag(lag_ms: float) -> None:
     lag = estimate_lag(stamps, (), acc, quat, None, slid, load)
     assert lag.lag_s * 1e3 == pytest.approx(lag_ms, abs=0.5)
     assert lag.applied == (lag_ms != 0.0)
+
+
+@pytest.mark.parametrize("rows", [2.5, -1.0, 0.3, -40.7, 0.0])
+def test_the_shift_column_by_column_is_the_rows_blend_s_bits(rows: float) -> None:
+    """shifted blends each column on its own: the bits of the (N, d) rows' x[i0] (1 − f) + x[i1] f."""
+    x = np.random.default_rng(9).normal(size=(3000, 3))
+    src = np.clip(np.arange(len(x)) - rows, 0, len(x) - 1)
+    i0 = np.floor(src).astype(np.int64)
+    i1 = np.minimum(i0 + 1, len(x) - 1)
+    f = (src - i0)[:, None]
+    want = x[i0] * (1 - f) + x[i1] * f
+    assert np.array_equal(shifted(x, rows).view(np.uint64), want.view(np.uint64))

@@ -285,9 +285,19 @@ def shifted(x: F64, rows: float) -> F64:
     src = np.clip(np.arange(n) - rows, 0, n - 1)
     i0 = np.floor(src).astype(np.int64)
     i1 = np.minimum(i0 + 1, n - 1)
-    f = (src - i0)[:, None]
-    out: F64 = x[i0] * (1 - f) + x[i1] * f
+    out: F64 = np.empty(x.shape)
+    _blend(x, i0, i1, src - i0, out)
     return out
+
+
+def _blend(x: F64, i0: np.ndarray, i1: np.ndarray, f: F64, out: F64) -> None:
+    """out[:, k] <- x[i0, k] (1 − f) + x[i1, k] f for each column k: the (N, d) rows' products and sum
+    (the same bits), column by column (f as an (N, 1) broadcast runs numpy's loop d entries at a time)."""
+    g = 1 - f
+    for k in range(x.shape[1]):
+        part = x[i0, k] * g
+        part += x[i1, k] * f
+        out[:, k] = part
 
 
 def shift_in_place(x: F64, rows: float, block: int = 65536) -> None:
@@ -301,8 +311,7 @@ def shift_in_place(x: F64, rows: float, block: int = 65536) -> None:
         src = np.clip(np.arange(start, stop) - rows, 0, n - 1)
         i0 = np.floor(src).astype(np.int64)
         i1 = np.minimum(i0 + 1, n - 1)
-        f = (src - i0)[:, None]
-        x[start:stop] = x[i0] * (1 - f) + x[i1] * f
+        _blend(x, i0, i1, src - i0, x[start:stop])  # a column's rows gathered before it is written
 
 
 def undo_lag(kin: Kinematics, lag: Lag, T: float, in_place: bool = False) -> Kinematics:
