@@ -131,10 +131,12 @@ def velocities(
     total = load[0] + load[1]
     w = [np.divide(f, total, out=np.zeros_like(f), where=total > 0) for f in load]
     odo = np.zeros((len(acc), 2))
+    # axis by axis: wi[:, None] times the (N, 2) rows runs numpy's loop 2 entries at a time
     for i, wi in enumerate(w):
-        odo -= wi[:, None] * rates[i]
-        if spins:
-            v_imu += wi[:, None] * spins[i]
+        for k in range(2):
+            odo[:, k] -= wi * rates[i][:, k]
+            if spins:
+                v_imu[:, k] += wi * spins[i][:, k]
     # single support on a loaded foot (most of the standing load), away from a change of support
     loaded = total > 0.5 * np.median(total[total > 0]) if np.any(total > 0) else np.zeros(len(acc), bool)
     single = (loaded & (np.maximum(w[0], w[1]) > SINGLE_SHARE)).astype(float)
@@ -302,9 +304,19 @@ def shifted(x: F64, rows: float) -> F64:
     src = np.clip(np.arange(n) - rows, 0, n - 1)
     i0 = np.floor(src).astype(np.int64)
     i1 = np.minimum(i0 + 1, n - 1)
-    f = (src - i0)[:, None]
-    out: F64 = x[i0] * (1 - f) + x[i1] * f
+    out: F64 = np.empty(x.shape)
+    _blend(x, i0, i1, src - i0, out)
     return out
+
+
+def _blend(x: F64, i0: np.ndarray, i1: np.ndarray, f: F64, out: F64) -> None:
+    """out[:, k] <- x[i0, k] (1 − f) + x[i1, k] f for each column k: the (N, d) rows' products and sum
+    (the same bits), column by column (f as an (N, 1) broadcast runs numpy's loop d entries at a time)."""
+    g = 1 - f
+    for k in range(x.shape[1]):
+        part = x[i0, k] * g
+        part += x[i1, k] * f
+        out[:, k] = part
 
 
 def shift_in_place(x: F64, rows: float, block: int = 65536) -> None:
@@ -318,8 +330,7 @@ def shift_in_place(x: F64, rows: float, block: int = 65536) -> None:
         src = np.clip(np.arange(start, stop) - rows, 0, n - 1)
         i0 = np.floor(src).astype(np.int64)
         i1 = np.minimum(i0 + 1, n - 1)
-        f = (src - i0)[:, None]
-        x[start:stop] = x[i0] * (1 - f) + x[i1] * f
+        _blend(x, i0, i1, src - i0, x[start:stop])  # a column's rows gathered before it is written
 
 
 def undo_lag(kin: Kinematics, lag: Lag, T: float, in_place: bool = False) -> Kinematics:

@@ -31,7 +31,7 @@ import numpy as np
 
 from vsfs_cli.core.noise import median_in_place
 from vsfs_cli.model.finite import all_finite
-from vsfs_cli.model.rotation import cross, rotate, rotate_in_place
+from vsfs_cli.model.rotation import BLOCK, matrices, rotate
 from vsfs_cli.model.signals import F64, Bool
 
 _ROWS_BLOCK = 65536  # rows per block of the per-row interpolation (`_rows`)
@@ -119,8 +119,7 @@ def relative_velocities(
 ) -> F64:  # fmt: skip
     """(N, len(feet), 3): `relative_velocity` of each foot's (r − shift, ṙ), the same values (shift (3,):
     a point of the IMU's body the r are taken from; None: its origin). With the gyro and every ṙ given
-    (the encoders' TF), in one pass of blocks: each row's R(q) made once for every foot's ω × r and ṙ
-    (`rotate_in_place`), not four times, and r − shift only a block at a time; else foot by foot."""
+    (the encoders' TF), in one pass of blocks, column by column (`_relative_block`); else foot by foot."""
     n = len(quat)
     out: F64 = np.empty((n, len(feet), 3))
     if gyro is None or any(rate is None for _, rate in feet):
@@ -131,13 +130,69 @@ def relative_velocities(
     for start in range(0, n, _ROWS_BLOCK):
         stop = min(n, start + _ROWS_BLOCK)
         lo, hi = max(0, start - h), min(n, stop + h)
-        turns = [cross(gyro[lo:hi], r[lo:hi] if shift is None else r[lo:hi] - shift) for r, _ in feet]
-        rates = [np.array(rate[lo:hi]) for _, rate in feet if rate is not None]  # copies: rotated in place
-        rotate_in_place(quat[lo:hi], *turns, *rates)
-        for j, (turn, rate) in enumerate(zip(turns, rates, strict=True)):
-            mean = _moving_mean(turn, h)
-            mean += rate
-            out[start:stop, j] = mean[start - lo : stop - lo]
+        blocks = [(r[lo:hi], rate[lo:hi]) for r, rate in feet if rate is not None]
+        _relative_block(quat[lo:hi], gyro[lo:hi], blocks, shift, h, out[start:stop], start - lo)
+    return out
+
+
+def _relative_block(
+    quat: F64, gyro: F64, feet: list[tuple[F64, F64]], shift: F64 | None, h: int, out: F64, first: int
+) -> None:
+    """out[:, j] <- rows first.. of the moving mean over ±h rows of R(ω × (r − shift)) plus R ṙ, each
+    foot j of `feet` (r, ṙ) over the block's rows: `rotate`'s, `cross`'s and `_moving_mean`'s operations
+    in their order (the same bits), on contiguous columns rather than (N, 3) rows: no copies of ṙ to
+    rotate in place, no interleaved (N, 3) temporaries, each row's R(q) made once for every foot (the
+    rows of a 3-long axis cost numpy a pass per column anyway)."""
+    n = len(quat)
+    g0, g1, g2 = (np.ascontiguousarray(gyro[:, k]) for k in range(3))
+    turns, rates = [], []
+    for r, _ in feet:
+        b0, b1, b2 = (r[:, k] if shift is None else r[:, k] - shift[k] for k in range(3))
+        c0 = g1 * b2
+        c0 -= g2 * b1
+        c1 = g2 * b0
+        c1 -= g0 * b2
+        c2 = g0 * b1
+        c2 -= g1 * b0
+        turns.append((c0, c1, c2))
+        rates.append(tuple(np.empty(n) for _ in range(3)))
+    spun = [tuple(np.empty(n) for _ in range(3)) for _ in feet]
+    for s in range(0, n, BLOCK):  # R(q) in rotate's blocks (its nine entries stay in cache)
+        rows = slice(s, s + BLOCK)
+        m = matrices(quat[rows])
+        for (_, rate), turn, turned, rated in zip(feet, turns, spun, rates, strict=True):
+            _apply_columns(m, [c[rows] for c in turn], [c[rows] for c in turned])
+            _apply_columns(m, [rate[rows, k] for k in range(3)], [c[rows] for c in rated])
+    rows_out = slice(first, first + len(out))
+    for j, (turned, rated) in enumerate(zip(spun, rates, strict=True)):
+        for k in range(3):
+            np.add(_moving_mean_column(turned[k], h)[rows_out], rated[k][rows_out], out=out[:, j, k])
+
+
+def _apply_columns(m: F64, v: list[F64], into: list[F64]) -> None:
+    """into[k] <- row k of R v for `matrices` m (9, N), v and into as three columns (N,): apply_matrices'
+    terms summed left to right (its bits)."""
+    for k in range(3):
+        np.multiply(m[3 * k], v[0], out=into[k])
+        into[k] += m[3 * k + 1] * v[1]
+        into[k] += m[3 * k + 2] * v[2]
+
+
+def _moving_mean_column(x: F64, h: int) -> F64:
+    """`_moving_mean` of one column (N,) (N >= 1), its operations on a 1-D array: the running sums after
+    a leading zero, the inner rows' shifted slices, the ends' shorter windows (the same bits)."""
+    n = len(x)
+    c = np.empty(n + 1)
+    c[0] = 0.0
+    np.cumsum(x, out=c[1:])
+    out: F64 = np.empty(n)
+    inner = max(n - 2 * h, 0)
+    np.subtract(c[2 * h + 1 :], c[:inner], out=out[h : h + inner])
+    out[h : h + inner] /= 2 * h + 1
+    head, tail = np.arange(min(h, n)), np.arange(max(h + inner, min(h, n)), n)
+    for ends in (head, tail):
+        hi, lo = np.minimum(ends + h + 1, n), np.maximum(ends - h, 0)
+        out[ends] = (c[hi] - c[lo]) / (hi - lo)
     return out
 
 
@@ -190,21 +245,33 @@ def _moving_mean_at(x: F64, h: int, rows: np.ndarray) -> F64:
     final sum (every sum the same additions in the same order), kept only where the rows' windows end.
     A row's mean is (c[hi] − c[lo]) / (hi − lo) inside as at the ends (the count as a float either way).
     rows ascending: each block's window ends are then one slice of them (found by searchsorted), not
-    a mask over all of them per block (that mask and its gathers were 6x the running sums' cost)."""
+    a mask over all of them per block (that mask and its gathers were 6x the running sums' cost). The
+    blocks' sums share one block's room, the carried sum in its first entry (no concatenation a block),
+    and go column by column (x's columns are strided views: as (N, k) rows numpy's loops run k long)."""
     n = len(x)
     hi, lo = np.minimum(rows + h + 1, n), np.maximum(rows - h, 0)  # both ascending, as rows
-    c_hi = np.zeros((len(rows), x.shape[1]))  # c[i]: the sum of x[:i]; c[0] = 0
-    c_lo = np.zeros((len(rows), x.shape[1]))
-    carry: F64 | None = None
+    blocks = []  # (start, stop, and the slices of hi and of lo that end in the block: start < need <= stop)
     for start in range(0, n, _ROWS_BLOCK):
         stop = min(start + _ROWS_BLOCK, n)
-        part = x[start:stop] if carry is None else np.concatenate([carry, x[start:stop]])
-        sums = np.cumsum(part, axis=0)[(0 if carry is None else 1) :]  # c[start + 1 : stop + 1]
-        for need, c in ((hi, c_hi), (lo, c_lo)):
-            i0, i1 = np.searchsorted(need, (start, stop), side="right").tolist()  # start < need <= stop
-            c[i0:i1] = sums[need[i0:i1] - start - 1]
-        carry = sums[-1:]
-    out: F64 = (c_hi - c_lo) / (hi - lo)[:, None]
+        ends = [np.searchsorted(need, (start, stop), side="right").tolist() for need in (hi, lo)]
+        blocks.append((start, stop, ends))
+    out: F64 = np.empty((len(rows), x.shape[1]))
+    room = np.empty(min(n, _ROWS_BLOCK) + 1)  # one block's sums after the last one's
+    for k in range(x.shape[1]):
+        c_hi, c_lo = np.zeros(len(rows)), np.zeros(len(rows))  # c[i]: the sum of x[:i]; c[0] = 0
+        column = x[:, k]
+        for start, stop, ends in blocks:
+            m = stop - start
+            if start == 0:
+                sums = np.cumsum(column[start:stop], out=room[:m])  # c[start + 1 : stop + 1]
+            else:  # carried on: the last block's final sum first, then this block's
+                room[0] = sums[-1]
+                room[1 : m + 1] = column[start:stop]
+                sums = np.cumsum(room[: m + 1], out=room[: m + 1])[1:]
+            for need, c, (i0, i1) in zip((hi, lo), (c_hi, c_lo), ends, strict=True):
+                c[i0:i1] = sums[need[i0:i1] - start - 1]
+        c_hi -= c_lo
+        np.divide(c_hi, hi - lo, out=out[:, k])
     return out
 
 
@@ -242,7 +309,7 @@ def estimate_motion(
     steps = np.diff(integ[centre], axis=0, prepend=integ[centre[:1]])  # (K, 3); the first is zero
     # leg odometry: −(window mean of u) where the foot is in contact over the whole window
     # (knot k's window: rows kW to kW + W, W + 1 of them; sums of reshaped rows: no (N, 2, 3) cumsum)
-    meas = -(u[: K * W].reshape(K, W, 2, 3).sum(axis=1) + u[W : K * W + 1 : W]) / (W + 1)  # (K, 2, 3)
+    meas = -(_window_sums(u[: K * W].reshape(K, W, 2, 3)) + u[W : K * W + 1 : W]) / (W + 1)  # (K, 2, 3)
     has = _all_rows(contact[: K * W].reshape(K, W, 2)) & contact[W : K * W + 1 : W]  # (K, 2)
     dt = W * T
     sigma, accel = _noise_levels(meas, has, steps, dt, p)
@@ -261,6 +328,16 @@ def estimate_motion(
     for j in range(2):
         used[: K * W, j] = np.repeat(used_k[:, j], W)
     return Motion(vb, u, used, sigma, p.accel_noise, vel_sd)
+
+
+def _window_sums(windows: F64) -> F64:
+    """windows (K, W, ...) -> (K, ...): `.sum(axis=1)`, each window's rows added one by one in their
+    order, as numpy's reduction over a middle axis adds them (its bits), without that reduction's loop
+    per window over the few entries after the axis (a third slower on the knots' (K, 10, 2, 3) rows)."""
+    out: F64 = windows[:, 0].copy()
+    for i in range(1, windows.shape[1]):
+        out += windows[:, i]
+    return out
 
 
 def _all_rows(windows: Bool) -> Bool:
@@ -333,7 +410,7 @@ def _left_out_fails(steps: F64, meas: F64, kept: Bool, dt: float, sigma: float, 
         w[:, j] = 0.0
         x = _pass(steps, meas, w, dt, sigma, p)
         var = velocity_variance(w, dt, sigma, p)  # (K,) per axis
-        chi = _squares(meas[:, j] - x[:, :3]) / (sigma**2 + var)
+        chi = _foot_squares(meas, x, j) / (sigma**2 + var)
         out[:, j] = kept[:, j] & alone & (chi > p.leave_out_gate)
     out[1:] |= out[:-1].copy()
     out[:-1] |= out[1:].copy()
@@ -341,9 +418,28 @@ def _left_out_fails(steps: F64, meas: F64, kept: Bool, dt: float, sigma: float, 
 
 
 def _residual(meas: F64, x: F64, sigma: float) -> F64:
-    """(K, 2): each foot's odometry against the smoothed base velocity, in odometry sigmas."""
-    out: F64 = np.sqrt(_squares(meas - x[:, None, :3])) / sigma
+    """(K, 2): each foot's odometry against the smoothed base velocity, in odometry sigmas: for each
+    foot, √(Σ (meas − v)²) / σ over the axes in their order (`_squares`' sum, the same bits), one (K,)
+    column at a time: meas − v as a (K, 2, 3) broadcast runs numpy's loop 3 entries at a time (the
+    drop rounds and the reweighting ask for it 10-20 times a segment)."""
+    out: F64 = np.empty(meas.shape[:2])
+    for j in range(meas.shape[1]):
+        sq = _foot_squares(meas, x, j)
+        np.sqrt(sq, out=sq)
+        sq /= sigma
+        out[:, j] = sq
     return out
+
+
+def _foot_squares(meas: F64, x: F64, j: int) -> F64:
+    """(K,): `_squares(meas[:, j] − x[:, :3])` (the same bits), axis by axis on (K,) columns."""
+    d = meas[:, j, 0] - x[:, 0]
+    sq: F64 = d * d
+    for axis in (1, 2):
+        d = meas[:, j, axis] - x[:, axis]
+        d *= d
+        sq += d
+    return sq
 
 
 def _squares(d: F64) -> F64:
@@ -380,7 +476,10 @@ def _noise_levels(meas: F64, has: Bool, steps: F64, dt: float, p: MotionParams) 
     var = {}
     for k in (near, far):
         moved = cum[far:] - cum[far - k : len(cum) - k]  # the IMU's integral over the k knots ending here
-        d = meas[far:] - meas[far - k : len(meas) - k] - moved[:, None, :]
+        d = meas[far:] - meas[far - k : len(meas) - k]
+        for j in range(d.shape[1]):  # − moved, axis by axis: as a (K, 1, 3) broadcast numpy's loop is 3 long
+            for axis in range(3):
+                d[:, j, axis] -= moved[:, axis]
         var[k] = _robust_var(d[down].ravel())
     # the growth from near to far is the IMU's, but measured through the odometry's scatter: a noisy
     # gyro widens the trim so far that slips and touch-down bursts count too (5x gyro noise at 200 Hz
@@ -512,10 +611,79 @@ def velocity_variance(weight: F64, dt: float, sigma: float, p: MotionParams) -> 
     """(K,) the smoother's posterior variance of v at each knot, per axis (m²/s²), for the feet's
     weights (K, 2): the [0, 0] entries of H⁻¹'s diagonal blocks (`block_tridiagonal_inverse`). Small
     where a foot held the base, growing across the knots the IMU alone carried (a slide in single
-    support): how far a contact-point speed must rise before it is more than the estimate's noise."""
-    diag, upper = _normal_matrix(weight, dt, sigma, p)
-    cov = block_tridiagonal_inverse(diag, upper)
-    out: F64 = np.maximum(cov[:, 0, 0], 0.0)
+    support): how far a contact-point speed must rise before it is more than the estimate's noise.
+    H's entries from `_normal_entries` (the same H), and of the inverse's top level only what those
+    [0, 0] entries need (`_first_entries_of_inverse`): the same bits as all of the inverse."""
+    out: F64 = np.maximum(_first_entries_of_inverse(*_normal_entries(weight, dt, sigma, p)), 0.0)
+    return out
+
+
+def _first_entries_of_inverse(diag: _Sym, upper: _Block) -> F64:
+    """(n,) the [0, 0] entries of H⁻¹'s diagonal blocks, H's diagonal blocks as (a, b, c) and those above
+    them as their entries (`_reduce_symmetric`'s form). `_inverse_blocks`' top level written out entry by
+    entry (each entry of a 2 × 2 product the same two products and sum as `_matmul`'s), the levels below
+    it by `_inverse_blocks` itself; of the top level's odd blocks o only the first rows of Σ_o,e and
+    Σ_o,e' and the [0, 0] entry of Σ_o,o are made (nothing else reads into those), and no block off the
+    diagonal: half its work, on (n / 2,) arrays rather than (2, 2, n / 2) stacks. The same bits."""
+    a, b, c = diag
+    n = len(a)
+    if n == 1:
+        first: F64 = _inverse(np.array([[a, b], [b, c]]))[0, 0]
+        return first
+    ne, no, nr = (n + 1) // 2, n // 2, (n - 1) // 2
+    ao, bo, co = a[1::2], b[1::2], c[1::2]
+    det = ao * co - bo * bo
+    i00, i01, i10, i11 = co / det, -bo / det, -bo / det, ao / det  # D_o⁻¹ as `_inverse` makes it
+    l00, l01, l10, l11 = (u[0::2][:no] for u in upper)  # L = H_(o−1, o)
+    r00, r01, r10, r11 = (_padded(u[1::2], no) for u in upper)  # R = H_(o, o+1), zero past the end
+    pl00, pl01 = l00 * i00 + l01 * i10, l00 * i01 + l01 * i11  # L D_o⁻¹
+    pl10, pl11 = l10 * i00 + l11 * i10, l10 * i01 + l11 * i11
+    q00, q01, q10, q11 = r00[:nr], r01[:nr], r10[:nr], r11[:nr]
+    j00, j01, j10, j11 = i00[:nr], i01[:nr], i10[:nr], i11[:nr]
+    pr00, pr01 = q00 * j00 + q10 * j10, q00 * j01 + q10 * j11  # Rᵀ D_o⁻¹
+    pr10, pr11 = q01 * j00 + q11 * j10, q01 * j01 + q11 * j11
+    d2 = np.empty((2, 2, ne))
+    d2[0, 0], d2[0, 1], d2[1, 0], d2[1, 1] = a[0::2], b[0::2], b[0::2], c[0::2]
+    d2[0, 0, :no] -= pl00 * l00 + pl01 * l01  # − L D_o⁻¹ Lᵀ
+    d2[0, 1, :no] -= pl00 * l10 + pl01 * l11
+    d2[1, 0, :no] -= pl10 * l00 + pl11 * l01
+    d2[1, 1, :no] -= pl10 * l10 + pl11 * l11
+    d2[0, 0, 1:] -= pr00 * q00 + pr01 * q10  # − Rᵀ D_o⁻¹ R
+    d2[0, 1, 1:] -= pr00 * q01 + pr01 * q11
+    d2[1, 0, 1:] -= pr10 * q00 + pr11 * q10
+    d2[1, 1, 1:] -= pr10 * q01 + pr11 * q11
+    p00, p01, p10, p11 = pl00[:nr], pl01[:nr], pl10[:nr], pl11[:nr]
+    up2 = np.empty((2, 2, nr))  # − L D_o⁻¹ R
+    up2[0, 0], up2[0, 1] = -(p00 * q00 + p01 * q10), -(p00 * q01 + p01 * q11)
+    up2[1, 0], up2[1, 1] = -(p10 * q00 + p11 * q10), -(p10 * q01 + p11 * q11)
+    s_even, c_even = _inverse_blocks(d2, up2)
+    s00, s01, s10, s11 = s_even[0, 0, :no], s_even[0, 1, :no], s_even[1, 0, :no], s_even[1, 1, :no]
+    t00, t01, t10, t11 = (_padded(s_even[i, j, 1:], no) for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
+    e00, e01, e10, e11 = (_padded(c_even[i, j], no) for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
+    # the first rows of Σ_o,e = −D_o⁻¹ (Lᵀ Σ_e + R Σ_e,e'ᵀ) and Σ_o,e' = −D_o⁻¹ (Lᵀ Σ_e,e' + R Σ_e')
+    a00 = l00 * s00 + l10 * s10 + (r00 * e00 + r01 * e01)
+    a01 = l00 * s01 + l10 * s11 + (r00 * e10 + r01 * e11)
+    a10 = l01 * s00 + l11 * s10 + (r10 * e00 + r11 * e01)
+    a11 = l01 * s01 + l11 * s11 + (r10 * e10 + r11 * e11)
+    oe0, oe1 = -(i00 * a00 + i01 * a10), -(i00 * a01 + i01 * a11)
+    a00 = l00 * e00 + l10 * e10 + (r00 * t00 + r01 * t10)
+    a01 = l00 * e01 + l10 * e11 + (r00 * t01 + r01 * t11)
+    a10 = l01 * e00 + l11 * e10 + (r10 * t00 + r11 * t10)
+    a11 = l01 * e01 + l11 * e11 + (r10 * t01 + r11 * t11)
+    oe20, oe21 = -(i00 * a00 + i01 * a10), -(i00 * a01 + i01 * a11)
+    # Σ_o,o[0, 0] = (D_o⁻¹ − D_o⁻¹ (Lᵀ Σ_o,eᵀ + R Σ_o,e'ᵀ))[0, 0]: those rows' first column
+    col0 = l00 * oe0 + l10 * oe1 + (r00 * oe20 + r01 * oe21)
+    col1 = l01 * oe0 + l11 * oe1 + (r10 * oe20 + r11 * oe21)
+    out: F64 = np.empty(n)
+    out[0::2] = s_even[0, 0]
+    out[1::2] = i00 - (i00 * col0 + i01 * col1)
+    return out
+
+
+def _padded(x: F64, n: int) -> F64:
+    """x (m <= n,) followed by zeros to n entries."""
+    out: F64 = np.zeros(n)
+    out[: len(x)] = x
     return out
 
 
@@ -604,9 +772,14 @@ def _reduce_symmetric(diag: _Sym, upper: _Block, g: F64) -> F64:
     (tests/core/motion_reference.py) to ~1e-14."""
     a, b, c = diag
     n = len(a)
-    if n == 1:
-        det = a * c - b * b
-        return np.stack([(c * g[0] - b * g[1]) / det, (a * g[1] - b * g[0]) / det])
+    if n <= max(SMALL_LEVEL, 1):  # the last few levels: Python's floats, not a hundred numpy calls a level
+        small = _reduce_floats(
+            (a.tolist(), b.tolist(), c.tolist()),
+            tuple(np.broadcast_to(u, (n - 1,)).tolist() for u in upper),
+            g[0].tolist(),
+            g[1].tolist(),
+        )
+        return np.array(small).reshape(g.shape)
     no, nr = n // 2, (n - 1) // 2  # odd blocks; those with a right neighbour
     ao, bo, co = a[1::2], b[1::2], c[1::2]
     r = 1.0 / (ao * co - bo * bo)
@@ -652,6 +825,99 @@ def _reduce_symmetric(diag: _Sym, upper: _Block, g: F64) -> F64:
     return x
 
 
+SMALL_LEVEL = 32  # blocks at most of a level `_reduce_symmetric` leaves to `_reduce_floats`
+
+_Floats = list[float]
+
+
+def _reduce_floats(
+    diag: tuple[_Floats, _Floats, _Floats], upper: tuple[_Floats, ...], g0: list[_Floats], g1: list[_Floats]
+) -> tuple[list[_Floats], list[_Floats]]:
+    """`_reduce_symmetric` on lists of Python floats, for the few blocks of its last levels: each entry
+    the same IEEE operations in the same order as its (n,) arrays' (Python's float is numpy's float64;
+    a product and a sum each rounded), so the same bits, without numpy's per-call cost that makes
+    those levels a third of a solve on 30 k knots. g0, g1: the m right-hand sides' first and second
+    entries (m lists of n); returns x's the same way."""
+    a, b, c = diag
+    n = len(a)
+    if n == 1:
+        det = a[0] * c[0] - b[0] * b[0]
+        return (
+            [[(c[0] * v0[0] - b[0] * v1[0]) / det] for v0, v1 in zip(g0, g1, strict=True)],
+            [[(a[0] * v1[0] - b[0] * v0[0]) / det] for v0, v1 in zip(g0, g1, strict=True)],
+        )
+    no, nr = n // 2, (n - 1) // 2
+    u00, u01, u10, u11 = upper
+    i00: _Floats = []
+    i01: _Floats = []
+    i11: _Floats = []
+    for o in range(1, n, 2):
+        r = 1.0 / (a[o] * c[o] - b[o] * b[o])
+        i00.append(c[o] * r)
+        i01.append(-b[o] * r)
+        i11.append(a[o] * r)
+    a2, b2, c2 = a[0::2], b[0::2], c[0::2]  # copies
+    pl: list[tuple[float, float, float, float]] = []
+    pr: list[tuple[float, float, float, float]] = []
+    upper2: tuple[_Floats, _Floats, _Floats, _Floats] = ([], [], [], [])
+    for k in range(no):
+        l00, l01, l10, l11 = u00[2 * k], u01[2 * k], u10[2 * k], u11[2 * k]
+        p00, p01 = l00 * i00[k] + l01 * i01[k], l00 * i01[k] + l01 * i11[k]
+        p10, p11 = l10 * i00[k] + l11 * i01[k], l10 * i01[k] + l11 * i11[k]
+        pl.append((p00, p01, p10, p11))
+        a2[k] = a2[k] - (p00 * l00 + p01 * l01)
+        b2[k] = b2[k] - (p00 * l10 + p01 * l11)
+        c2[k] = c2[k] - (p10 * l10 + p11 * l11)
+    for k in range(nr):
+        r00, r01, r10, r11 = u00[2 * k + 1], u01[2 * k + 1], u10[2 * k + 1], u11[2 * k + 1]
+        q00, q01 = r00 * i00[k] + r10 * i01[k], r00 * i01[k] + r10 * i11[k]
+        q10, q11 = r01 * i00[k] + r11 * i01[k], r01 * i01[k] + r11 * i11[k]
+        pr.append((q00, q01, q10, q11))
+        a2[k + 1] = a2[k + 1] - (q00 * r00 + q01 * r10)
+        b2[k + 1] = b2[k + 1] - (q00 * r01 + q01 * r11)
+        c2[k + 1] = c2[k + 1] - (q10 * r01 + q11 * r11)
+        p00, p01, p10, p11 = pl[k]
+        upper2[0].append(-(p00 * r00 + p01 * r10))
+        upper2[1].append(-(p00 * r01 + p01 * r11))
+        upper2[2].append(-(p10 * r00 + p11 * r10))
+        upper2[3].append(-(p10 * r01 + p11 * r11))
+    h2: tuple[list[_Floats], list[_Floats]] = ([], [])  # the reduced right-hand sides
+    for v0, v1 in zip(g0, g1, strict=True):
+        e0, e1 = v0[0::2], v1[0::2]
+        for k in range(no):
+            p00, p01, p10, p11 = pl[k]
+            o0, o1 = v0[2 * k + 1], v1[2 * k + 1]
+            e0[k] = e0[k] - (p00 * o0 + p01 * o1)
+            e1[k] = e1[k] - (p10 * o0 + p11 * o1)
+        for k in range(nr):
+            q00, q01, q10, q11 = pr[k]
+            o0, o1 = v0[2 * k + 1], v1[2 * k + 1]
+            e0[k + 1] = e0[k + 1] - (q00 * o0 + q01 * o1)
+            e1[k + 1] = e1[k + 1] - (q10 * o0 + q11 * o1)
+        h2[0].append(e0)
+        h2[1].append(e1)
+    x0_even, x1_even = _reduce_floats((a2, b2, c2), upper2, h2[0], h2[1])
+    x0: list[_Floats] = []
+    x1: list[_Floats] = []
+    for v0, v1, e0, e1 in zip(g0, g1, x0_even, x1_even, strict=True):
+        y0, y1 = [0.0] * n, [0.0] * n
+        y0[0::2], y1[0::2] = e0, e1
+        for k in range(no):
+            o = 2 * k + 1
+            l00, l01, l10, l11 = u00[2 * k], u01[2 * k], u10[2 * k], u11[2 * k]
+            h0 = v0[o] - (l00 * e0[k] + l10 * e1[k])
+            h1 = v1[o] - (l01 * e0[k] + l11 * e1[k])
+            if k < nr:
+                r00, r01, r10, r11 = u00[o], u01[o], u10[o], u11[o]
+                h0 = h0 - (r00 * e0[k + 1] + r01 * e1[k + 1])
+                h1 = h1 - (r10 * e0[k + 1] + r11 * e1[k + 1])
+            y0[o] = i00[k] * h0 + i01[k] * h1
+            y1[o] = i01[k] * h0 + i11[k] * h1
+        x0.append(y0)
+        x1.append(y1)
+    return x0, x1
+
+
 def _transpose(a: F64) -> F64:
     out: F64 = a.swapaxes(0, 1)
     return out
@@ -683,32 +949,42 @@ def _rows(x: F64, integ: F64, centre: np.ndarray, W: int, T: float, n: int) -> F
     for k0 in range(0, len(centre) - 1, per):
         k1 = min(k0 + per, len(centre) - 1)
         rows = slice(first + k0 * W, first + k1 * W)
-        out[rows] = _between_knots(x[k0 : k1 + 1], integ[rows], integ[centre[k0 : k1 + 1]], W, T)
+        _between_knots(x[k0 : k1 + 1], integ[rows], integ[centre[k0 : k1 + 1]], W, T, out=out[rows])
     out[last:] = _rows_of(x, integ, centre, W, T, np.arange(last, n))
     return out
 
 
-def _between_knots(x: F64, at: F64, knots: F64, W: int, T: float) -> F64:
+def _between_knots(x: F64, at: F64, knots: F64, W: int, T: float, out: F64 | None = None) -> F64:
     """`_rows_of` on the W (K − 1) rows from the first of the knots x (K, 6) to before the last, their
-    integrals `at` (W (K − 1), 3) and the knots' integrals (K, 3): the row t of a window is c0 + t."""
+    integrals `at` (W (K − 1), 3) and the knots' integrals (K, 3): the row t of a window is c0 + t. Into
+    `out` (W (K − 1), 3) if given. A window's W rows go as one run of W · 3 entries (pairs, W · 3), each
+    pair's terms tiled along it and each row's repeated for its three axes: every operation then runs
+    over 30 contiguous entries, not over (pairs, W, 3) broadcasts whose innermost loops are 3 long
+    (a third faster), each entry the same operands and operations (the same bits)."""
     pairs = len(x) - 1
-    at3 = at.reshape(pairs, W, 3)
+    at3 = at.reshape(pairs, W * 3)
     t = np.arange(W)
-    w = np.clip(t / W, 0.0, 1.0)[None, :, None]
-    since = (t * T)[None, :, None]  # (rows − c0) T
-    until = ((W - t) * T)[None, :, None]  # (c1 − rows) T
+    w = np.repeat(np.clip(t / W, 0.0, 1.0), 3)[None, :]
+    since = np.repeat(t * T, 3)[None, :]  # (rows − c0) T
+    until = np.repeat((W - t) * T, 3)[None, :]  # (c1 − rows) T
+
+    def tiled(a: F64) -> F64:  # (pairs, 3) -> (pairs, W · 3): each pair's entries for each of its rows
+        out: F64 = np.tile(a, (1, W))
+        return out
+
     # in place, each product and sum as in `_rows_of` (IEEE addition and product commute: the same bits)
-    fwd = at3 - knots[:-1, None]
-    fwd += x[:-1, None, :3]
-    fwd -= x[:-1, None, 3:] * since
-    bwd = knots[1:, None] - at3
-    np.subtract(x[1:, None, :3], bwd, out=bwd)
-    bwd += x[1:, None, 3:] * until
+    fwd = np.subtract(at3, tiled(knots[:-1]), out=None if out is None else out.reshape(pairs, W * 3))
+    fwd += tiled(x[:-1, :3])
+    fwd -= tiled(x[:-1, 3:]) * since
+    bwd = tiled(knots[1:])
+    bwd -= at3
+    np.subtract(tiled(x[1:, :3]), bwd, out=bwd)
+    bwd += tiled(x[1:, 3:]) * until
     fwd *= 1.0 - w
     bwd *= w
     fwd += bwd
-    out: F64 = fwd.reshape(pairs * W, 3)
-    return out
+    rows: F64 = fwd.reshape(pairs * W, 3)
+    return rows
 
 
 def _rows_of(x: F64, integ: F64, centre: np.ndarray, W: int, T: float, rows: np.ndarray) -> F64:
