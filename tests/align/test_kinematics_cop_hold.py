@@ -80,9 +80,7 @@ def test_a_swing_far_from_any_load_keeps_the_point_below_the_frame() -> None:
 def test_the_contact_point_velocity_at_the_touch_down_is_the_heel_slide() -> None:
     """The foot slides on its heel at SLIDE and pitches about it: the heel's material velocity is the
     slide; a point off the heel adds the pitch rate times that lever: 4.5 cm/s at the held CoP's
-    15 mm, up to 0.23 m/s at the raw CoP's first loaded rows (each row's rate is the mean of its
-    window's steps at their own points, `_cop_turn`, which spreads the raw CoP's jumps over the
-    window: with one row's point carried over it, 0.1-1.2 m/s)."""
+    15 mm, 0.1-1.2 m/s at the raw CoP's first loaded rows."""
     held, raw = _offsets()
     t = np.arange(N) * T
     theta = 0.3 + PITCH_RATE * t
@@ -96,5 +94,5 @@ def test_the_contact_point_velocity_at_the_touch_down_is_the_heel_slide() -> Non
     err_held = np.hypot(v_held[rows, 0] - SLIDE, v_held[rows, 2])
     err_raw = np.hypot(v_raw[rows, 0] - SLIDE, v_raw[rows, 2])
     assert err_held.max() < 0.05
-    assert err_raw.max() > 0.15
-    assert err_raw.max() > 3 * err_held.max()
+    assert err_raw.max() > 0.5
+    assert (err_raw[:7] > 1.5 * err_held[:7]).all()  # the touch-down's first rows

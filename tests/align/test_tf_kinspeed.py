@@ -156,9 +156,6 @@ def test_contact_point_rates_are_main_s_bits(
     monkeypatch: pytest.MonkeyPatch, n: int, h: int, block: int
 ) -> None:
     monkeypatch.setattr(kinematics, "_RATE_BLOCK", block)
-    # the ±h differences at each row's point, as main made them; the turn of the point moving within
-    # the window (added since, `_cop_turn`) has its own tests (test_kinematics_cop_turn.py)
-    monkeypatch.setattr(kinematics, "_cop_turn", lambda *_: None)
     rng = np.random.default_rng(n + h)
     p, q = np.cumsum(rng.normal(0, 1e-3, (n, 3)), axis=0), _unit(rng, n)
     c = np.column_stack([rng.normal(0, 0.05, (n, 2)), np.full(n, -0.04)])
@@ -175,7 +172,6 @@ def test_contact_points_turned_block_by_block_are_the_whole_turn_s_bits(
     """A fixed IMU's pose turns each block of contact points and rates as it is made (`_material_rows`'
     turn): the bits of turning the whole grid's afterwards, as main did (rotate)."""
     monkeypatch.setattr(kinematics, "_RATE_BLOCK", block)
-    monkeypatch.setattr(kinematics, "_cop_turn", lambda *_: None)  # its own tests: the turn's bits here
     rng = np.random.default_rng(n + block)
     p, q = np.cumsum(rng.normal(0, 1e-3, (n, 3)), axis=0), _unit(rng, n)
     c = np.column_stack([rng.normal(0, 0.05, (n, 2)), np.full(n, -0.04)])

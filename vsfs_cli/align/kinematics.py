@@ -308,10 +308,9 @@ def _leg_points(
     for start in range(0, n, _LEG_ROWS):
         stop = min(start + _LEG_ROWS, n)
         whole = start == 0 and stop == n
-        # the rows the block's differences reach (and one more, `_cop_turn`), and those its CoPs may be
-        # held from (`_held_from_load`)
-        lo = min(start - h - 1, int(np.searchsorted(stamps, stamps[start] - COP_HOLD_NS)))
-        hi = max(stop + h + 1, int(np.searchsorted(stamps, stamps[stop - 1] + COP_HOLD_NS, side="right")))
+        # the rows the block's differences reach, and those its CoPs may be held from (`_held_from_load`)
+        lo = min(start - h, int(np.searchsorted(stamps, stamps[start] - COP_HOLD_NS)))
+        hi = max(stop + h, int(np.searchsorted(stamps, stamps[stop - 1] + COP_HOLD_NS, side="right")))
         near = slice(max(lo, 0), min(hi, n))
         rows = slice(start, stop)
         at = stamps if whole else stamps[near]
@@ -325,12 +324,13 @@ def _leg_points(
         block = Wrench(wrench.force[near], torque, wrench.frame)
         quat = None if imu_quat is None else imu_quat[near]
         q_foot = partial(_in_imu, inv, q) if fixed else partial(_as_is, q)
-        cops = _contact_offset(tree, base, foot, block, q_foot, quat, d, stamps if whole else stamps[near],
-                               keep=whole, trusted_n=trusted_n)  # fmt: skip
+        cop = _contact_offset(tree, base, foot, block, q_foot, quat, d, stamps if whole else stamps[near],
+                              keep=whole, trusted_n=trusted_n)[inner]  # fmt: skip
         # fixed: found in the base frame, the IMU's one pose turns them into its frame
-        _material_rows(p, q, cops[inner], h, T, n, near.start, rows, r, rate,
-                       (p_imu, matrices(inv)) if fixed else None, cops)  # fmt: skip
-        del p, q, cops
+        _material_rows(
+            p, q, cop, h, T, n, near.start, rows, r, rate, (p_imu, matrices(inv)) if fixed else None
+        )
+        del p, q, cop
     return r, rate
 
 
@@ -476,29 +476,26 @@ def _fixed_between(tree: TfTree, foot: str, frame: str) -> str | None:
 
 def _material_point(p: F64, q: F64, c: F64, h: int, T: float) -> tuple[F64, F64]:
     """The foot's material point at the contact point c (N, 3, foot frame) in the IMU frame, r = p + R c,
-    and its velocity there, ṙ = ṗ + Ṙ c: central differences over ±h rows (the CoP moving across the
-    sole is not motion of the foot), each one-row step at its own row's point where a point carried
-    over rows meets another within the window (`_cop_turn`). p (N, 3), q (N, 4): the foot frame in
-    the IMU frame."""
+    and its velocity there, ṙ = ṗ + Ṙ c with c held: central differences over ±h rows (the CoP moving
+    across the sole is not motion of the foot). p (N, 3), q (N, 4): the foot frame in the IMU frame."""
     n = len(p)
     if n < 2:
         return p + rotate(q, c), np.zeros((n, 3))
     r, rate = np.empty((n, 3)), np.empty((n, 3))
-    _material_rows(p, q, c, h, T, n, 0, slice(0, n), r, rate, c_near=c)
+    _material_rows(p, q, c, h, T, n, 0, slice(0, n), r, rate)
     return r, rate
 
 
 def _material_rows(
     p: F64, q: F64, c: F64, h: int, T: float, n: int, first: int, rows: slice, r: F64, rate: F64,
-    turn: tuple[F64, F64] | None = None, c_near: F64 | None = None,
+    turn: tuple[F64, F64] | None = None,
 ) -> None:  # fmt: skip
     """`_material_point` of the grid's rows `rows` (of n) into r[rows], rate[rows]: p, q hold the grid's
     rows from `first` on (at least h rows either side of `rows`, where the grid has them), c those of
     `rows`. Each row's R(q) is made once, for r and for the rows ±h away that use it (`rotate` thrice).
     turn: (p₀ (1, 3), `matrices` of q₀* (9, 1)) of a frame fixed in p's: r and its rate are then given
     in that frame, R(q₀*) (r − p₀) and R(q₀*) ṙ, each block turned while it is in cache (the same bits
-    as `rotate` afterwards). c_near: the contact points of p's rows, to add the turn of a point that
-    moves within the window (`_cop_turn`); None: row k's point over the whole window."""
+    as `rotate` afterwards)."""
     if n < 2:
         r[rows], rate[rows] = p[rows.start - first : rows.stop - first] + rotate(q, c), 0.0
         _turned(turn, r[rows], rate[rows])
@@ -506,53 +503,8 @@ def _material_rows(
     for start in range(rows.start, rows.stop, _RATE_BLOCK):  # the rows gathered ahead and behind stay small
         block = slice(start, min(start + _RATE_BLOCK, rows.stop))
         _material_block(p, q, c[block.start - rows.start : block.stop - rows.start], h, T, n, first, block,
-                        r, rate, c_near)  # fmt: skip
+                        r, rate)  # fmt: skip
         _turned(turn, r[block], rate[block])
-
-
-def _cop_turn(rate: F64, m: F64, c_ext: F64, held: F64, at: int, h: int, T: float) -> None:
-    """Adds to rate (K, 3), the ±h differences of K rows' material points at their own contact points
-    c_k, the part of the point moving on the sole within the window: the mean over the window's 2h
-    one-row steps i of (R_{i+1} − R_i)(c_i − c_k) / T. With it the rate is the mean of each step's
-    material-point velocity at that step's own point (the foot's velocity where it touched then), as
-    a 10 ms measurement of a contact point sees it and as the judge's band is made; without it row
-    k's point is carried over steps whose contact was elsewhere: across a landing the toe a flight
-    held, or the heel it lands on, while the foot pitches at 2-3 rad/s. m: `matrices` of the rows
-    from the window's first on (column `at`: row k − h of the first row); c_ext (K + 2h + 1, 3): the
-    points of the rows from k − h − 1 (NaN for a row past the grid); held (K, 3): (R_{k+h} − R_{k−h})
-    c_k, which the steps' sum at c_k telescopes to. Only rows whose window holds another point, one of
-    them carried over rows, are changed; the rest keep their bits."""
-    size = len(rate)
-    next_same = c_ext[1:, 0] == c_ext[:-1, 0]  # a row's point is the next one's: carried
-    for axis in (1, 2):  # column by column: a reduction over each row's three is 5x slower
-        next_same &= c_ext[1:, axis] == c_ext[:-1, axis]
-    c = c_ext[1:-1]
-    same = next_same[1:-1]
-    moved = np.concatenate(([0], np.cumsum(~same)))  # changes up to each row
-    carried = next_same[:-1] | next_same[1:]  # equal to the row before or after: not measured there
-    held_rows = np.concatenate(([0], np.cumsum(carried)))
-    # rows k - h .. k + h - 1 (k among them) with another point, one of them carried (held from a
-    # trusted row or the point below the frame): a CoP rolling on the sole under load moves by
-    # millimetres across 10 ms, a held or default point jumps by centimetres where it meets another
-    fix = (moved[2 * h - 1 : 2 * h - 1 + size] > moved[:size]) & (
-        held_rows[2 * h : 2 * h + size] > held_rows[:size]
-    )
-    rows = np.flatnonzero(fix)
-    if not len(rows):
-        return
-    need = np.zeros(len(c) + 1, dtype=np.int64)  # the steps those rows' windows reach
-    np.add.at(need, rows, 1)
-    np.add.at(need, rows + 2 * h, -1)
-    at_steps = np.flatnonzero(np.cumsum(need[:-1]) > 0)
-    steps = np.zeros((len(c), 3))
-    steps[at_steps] = apply_matrices(m[:, at + 1 + at_steps], c[at_steps])
-    steps[at_steps] -= apply_matrices(m[:, at + at_steps], c[at_steps])  # (R_{i+1} − R_i) c_i
-    total = steps[rows].copy()
-    for j in range(1, 2 * h):  # each row sums its window in one order: blocks give the same bits
-        total += steps[rows + j]
-    total -= held[rows]
-    total /= 2 * h * T
-    rate[rows] += total
 
 
 def _turned(turn: tuple[F64, F64] | None, r: F64, rate: F64) -> None:
@@ -564,38 +516,23 @@ def _turned(turn: tuple[F64, F64] | None, r: F64, rate: F64) -> None:
 
 
 def _material_block(
-    p: F64, q: F64, own: F64, h: int, T: float, n: int, first: int, block: slice, r: F64, rate: F64,
-    c_near: F64 | None = None,
+    p: F64, q: F64, own: F64, h: int, T: float, n: int, first: int, block: slice, r: F64, rate: F64
 ) -> None:  # fmt: skip
-    """`_material_rows` of the rows `block` (own: their contact points; c_near: p's rows', or None)."""
+    """`_material_rows` of the rows `block` (own: their contact points)."""
     lo_row = max(block.start - h, 0)  # the first row the block reaches, of the grid; `first` is p's
     m = matrices(q[lo_row - first : min(block.stop + h, n) - first])  # every row the block reaches
     r[block] = p[block.start - first : block.stop - first] + apply_matrices(
         m[:, block.start - lo_row : block.stop - lo_row], own
     )
-    size = block.stop - block.start
     if block.start >= h and block.stop + h <= n:  # the rows ±h away are there: slices, not gathers
         a0, b0 = block.start + h, block.start - h
-        turn_ahead = apply_matrices(m[:, a0 - lo_row :][:, :size], own)
-        turn_behind = apply_matrices(m[:, b0 - lo_row :][:, :size], own)
-        ahead = p[a0 - first : a0 - first + size] + turn_ahead
-        behind = p[b0 - first : b0 - first + size] + turn_behind
+        size = block.stop - block.start
+        ahead = p[a0 - first : a0 - first + size] + apply_matrices(m[:, a0 - lo_row :][:, :size], own)
+        behind = p[b0 - first : b0 - first + size] + apply_matrices(m[:, b0 - lo_row :][:, :size], own)
         rate[block] = (ahead - behind) / (2 * h * T)
-    else:
-        idx = np.arange(block.start, block.stop)
-        hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
-        turn_ahead = apply_matrices(m.take(hi - lo_row, axis=1), own)
-        turn_behind = apply_matrices(m.take(lo - lo_row, axis=1), own)
-        ahead = p[hi - first] + turn_ahead
-        behind = p[lo - first] + turn_behind
-        rate[block] = (ahead - behind) / ((hi - lo)[:, None] * T)
-    k0, k1 = max(block.start, h), min(block.stop, n - h)  # the rows whose whole window is on the grid
-    if c_near is None or k1 <= k0:
         return
-    sub = slice(k0 - block.start, k1 - block.start)
-    # the windows' points and one row more either side (NaN past the grid's ends: a point no other equals)
-    lo_c, hi_c = k0 - h - 1, k1 + h
-    c = c_near[max(lo_c, 0) - first : min(hi_c, n) + 1 - first]
-    if lo_c < 0 or hi_c >= n:
-        c = np.concatenate([np.full((int(lo_c < 0), 3), np.nan), c, np.full((int(hi_c >= n), 3), np.nan)])
-    _cop_turn(rate[block][sub], m, c, (turn_ahead - turn_behind)[sub], k0 - h - lo_row, h, T)
+    idx = np.arange(block.start, block.stop)
+    hi, lo = np.minimum(idx + h, n - 1), np.maximum(idx - h, 0)
+    ahead = p[hi - first] + apply_matrices(m.take(hi - lo_row, axis=1), own)
+    behind = p[lo - first] + apply_matrices(m.take(lo - lo_row, axis=1), own)
+    rate[block] = (ahead - behind) / ((hi - lo)[:, None] * T)
