@@ -186,37 +186,6 @@ def test_knots_in_contact_are_the_windows_all(W: int) -> None:
     np.testing.assert_array_equal(motion._all_rows(windows), windows.all(axis=1))
 
 
-@pytest.mark.parametrize("K", [2, 3, 4, 7, 64, 1001, 30_001])
-def test_the_variance_s_first_entries_are_the_whole_inverse_s_bits(K: int) -> None:
-    """velocity_variance makes only the [0, 0] entries of the inverse's top level (entry by entry from
-    H's entries): the bits of all of `block_tridiagonal_inverse` of `_normal_matrix`'s H."""
-    rng = np.random.default_rng(K)
-    weight = rng.uniform(0.0, 1.0, (K, 2)) * (rng.uniform(size=(K, 2)) > 0.3)
-    weight[: K // 3] = np.round(weight[: K // 3])  # the drop rounds' 0 / 1 weights too
-    p = MotionParams(accel_noise=0.013)
-    diag, upper = motion._normal_matrix(weight, 0.01, 0.004, p)
-    want = np.maximum(motion.block_tridiagonal_inverse(diag, upper)[:, 0, 0], 0.0)
-    got = motion.velocity_variance(weight, 0.01, 0.004, p)
-    assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
-
-
-@pytest.mark.parametrize("n", [1, 2, 3, 5, 16, 31, 32, 33, 64, 65, 127, 1000])
-def test_the_last_levels_in_python_floats_are_numpy_s_bits(monkeypatch: pytest.MonkeyPatch, n: int) -> None:
-    """`_reduce_floats` on the levels of at most SMALL_LEVEL blocks: the bits of the (n,) arrays' levels
-    all the way down, with the smoother's constant upper blocks (broadcast) and with full ones."""
-    rng = np.random.default_rng(n)
-    weight = rng.uniform(0.0, 1.0, (n, 2)) * (rng.uniform(size=(n, 2)) > 0.3)
-    diag, upper = motion._normal_entries(weight, 0.01, 0.004, MotionParams(accel_noise=0.02))
-    full = tuple(u + rng.normal(0.0, 0.1 * abs(float(u[0])) if len(u) else 0.0, len(u)) for u in upper)
-    g = rng.normal(size=(2, 3, n))
-    for ups in (upper, full):
-        got = motion._reduce_symmetric(diag, ups, g)
-        monkeypatch.setattr(motion, "SMALL_LEVEL", 1)
-        want = motion._reduce_symmetric(diag, ups, g)
-        monkeypatch.undo()
-        assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
-
-
 def test_the_feet_s_residuals_column_by_column_are_the_broadcast_s_bits() -> None:
     rng = np.random.default_rng(11)
     meas, x = rng.normal(size=(5000, 2, 3)), rng.normal(size=(5000, 6))

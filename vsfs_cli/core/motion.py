@@ -611,79 +611,10 @@ def velocity_variance(weight: F64, dt: float, sigma: float, p: MotionParams) -> 
     """(K,) the smoother's posterior variance of v at each knot, per axis (m²/s²), for the feet's
     weights (K, 2): the [0, 0] entries of H⁻¹'s diagonal blocks (`block_tridiagonal_inverse`). Small
     where a foot held the base, growing across the knots the IMU alone carried (a slide in single
-    support): how far a contact-point speed must rise before it is more than the estimate's noise.
-    H's entries from `_normal_entries` (the same H), and of the inverse's top level only what those
-    [0, 0] entries need (`_first_entries_of_inverse`): the same bits as all of the inverse."""
-    out: F64 = np.maximum(_first_entries_of_inverse(*_normal_entries(weight, dt, sigma, p)), 0.0)
-    return out
-
-
-def _first_entries_of_inverse(diag: _Sym, upper: _Block) -> F64:
-    """(n,) the [0, 0] entries of H⁻¹'s diagonal blocks, H's diagonal blocks as (a, b, c) and those above
-    them as their entries (`_reduce_symmetric`'s form). `_inverse_blocks`' top level written out entry by
-    entry (each entry of a 2 × 2 product the same two products and sum as `_matmul`'s), the levels below
-    it by `_inverse_blocks` itself; of the top level's odd blocks o only the first rows of Σ_o,e and
-    Σ_o,e' and the [0, 0] entry of Σ_o,o are made (nothing else reads into those), and no block off the
-    diagonal: half its work, on (n / 2,) arrays rather than (2, 2, n / 2) stacks. The same bits."""
-    a, b, c = diag
-    n = len(a)
-    if n == 1:
-        first: F64 = _inverse(np.array([[a, b], [b, c]]))[0, 0]
-        return first
-    ne, no, nr = (n + 1) // 2, n // 2, (n - 1) // 2
-    ao, bo, co = a[1::2], b[1::2], c[1::2]
-    det = ao * co - bo * bo
-    i00, i01, i10, i11 = co / det, -bo / det, -bo / det, ao / det  # D_o⁻¹ as `_inverse` makes it
-    l00, l01, l10, l11 = (u[0::2][:no] for u in upper)  # L = H_(o−1, o)
-    r00, r01, r10, r11 = (_padded(u[1::2], no) for u in upper)  # R = H_(o, o+1), zero past the end
-    pl00, pl01 = l00 * i00 + l01 * i10, l00 * i01 + l01 * i11  # L D_o⁻¹
-    pl10, pl11 = l10 * i00 + l11 * i10, l10 * i01 + l11 * i11
-    q00, q01, q10, q11 = r00[:nr], r01[:nr], r10[:nr], r11[:nr]
-    j00, j01, j10, j11 = i00[:nr], i01[:nr], i10[:nr], i11[:nr]
-    pr00, pr01 = q00 * j00 + q10 * j10, q00 * j01 + q10 * j11  # Rᵀ D_o⁻¹
-    pr10, pr11 = q01 * j00 + q11 * j10, q01 * j01 + q11 * j11
-    d2 = np.empty((2, 2, ne))
-    d2[0, 0], d2[0, 1], d2[1, 0], d2[1, 1] = a[0::2], b[0::2], b[0::2], c[0::2]
-    d2[0, 0, :no] -= pl00 * l00 + pl01 * l01  # − L D_o⁻¹ Lᵀ
-    d2[0, 1, :no] -= pl00 * l10 + pl01 * l11
-    d2[1, 0, :no] -= pl10 * l00 + pl11 * l01
-    d2[1, 1, :no] -= pl10 * l10 + pl11 * l11
-    d2[0, 0, 1:] -= pr00 * q00 + pr01 * q10  # − Rᵀ D_o⁻¹ R
-    d2[0, 1, 1:] -= pr00 * q01 + pr01 * q11
-    d2[1, 0, 1:] -= pr10 * q00 + pr11 * q10
-    d2[1, 1, 1:] -= pr10 * q01 + pr11 * q11
-    p00, p01, p10, p11 = pl00[:nr], pl01[:nr], pl10[:nr], pl11[:nr]
-    up2 = np.empty((2, 2, nr))  # − L D_o⁻¹ R
-    up2[0, 0], up2[0, 1] = -(p00 * q00 + p01 * q10), -(p00 * q01 + p01 * q11)
-    up2[1, 0], up2[1, 1] = -(p10 * q00 + p11 * q10), -(p10 * q01 + p11 * q11)
-    s_even, c_even = _inverse_blocks(d2, up2)
-    s00, s01, s10, s11 = s_even[0, 0, :no], s_even[0, 1, :no], s_even[1, 0, :no], s_even[1, 1, :no]
-    t00, t01, t10, t11 = (_padded(s_even[i, j, 1:], no) for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
-    e00, e01, e10, e11 = (_padded(c_even[i, j], no) for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
-    # the first rows of Σ_o,e = −D_o⁻¹ (Lᵀ Σ_e + R Σ_e,e'ᵀ) and Σ_o,e' = −D_o⁻¹ (Lᵀ Σ_e,e' + R Σ_e')
-    a00 = l00 * s00 + l10 * s10 + (r00 * e00 + r01 * e01)
-    a01 = l00 * s01 + l10 * s11 + (r00 * e10 + r01 * e11)
-    a10 = l01 * s00 + l11 * s10 + (r10 * e00 + r11 * e01)
-    a11 = l01 * s01 + l11 * s11 + (r10 * e10 + r11 * e11)
-    oe0, oe1 = -(i00 * a00 + i01 * a10), -(i00 * a01 + i01 * a11)
-    a00 = l00 * e00 + l10 * e10 + (r00 * t00 + r01 * t10)
-    a01 = l00 * e01 + l10 * e11 + (r00 * t01 + r01 * t11)
-    a10 = l01 * e00 + l11 * e10 + (r10 * t00 + r11 * t10)
-    a11 = l01 * e01 + l11 * e11 + (r10 * t01 + r11 * t11)
-    oe20, oe21 = -(i00 * a00 + i01 * a10), -(i00 * a01 + i01 * a11)
-    # Σ_o,o[0, 0] = (D_o⁻¹ − D_o⁻¹ (Lᵀ Σ_o,eᵀ + R Σ_o,e'ᵀ))[0, 0]: those rows' first column
-    col0 = l00 * oe0 + l10 * oe1 + (r00 * oe20 + r01 * oe21)
-    col1 = l01 * oe0 + l11 * oe1 + (r10 * oe20 + r11 * oe21)
-    out: F64 = np.empty(n)
-    out[0::2] = s_even[0, 0]
-    out[1::2] = i00 - (i00 * col0 + i01 * col1)
-    return out
-
-
-def _padded(x: F64, n: int) -> F64:
-    """x (m <= n,) followed by zeros to n entries."""
-    out: F64 = np.zeros(n)
-    out[: len(x)] = x
+    support): how far a contact-point speed must rise before it is more than the estimate's noise."""
+    diag, upper = _normal_matrix(weight, dt, sigma, p)
+    cov = block_tridiagonal_inverse(diag, upper)
+    out: F64 = np.maximum(cov[:, 0, 0], 0.0)
     return out
 
 
@@ -772,14 +703,9 @@ def _reduce_symmetric(diag: _Sym, upper: _Block, g: F64) -> F64:
     (tests/core/motion_reference.py) to ~1e-14."""
     a, b, c = diag
     n = len(a)
-    if n <= max(SMALL_LEVEL, 1):  # the last few levels: Python's floats, not a hundred numpy calls a level
-        small = _reduce_floats(
-            (a.tolist(), b.tolist(), c.tolist()),
-            tuple(np.broadcast_to(u, (n - 1,)).tolist() for u in upper),
-            g[0].tolist(),
-            g[1].tolist(),
-        )
-        return np.array(small).reshape(g.shape)
+    if n == 1:
+        det = a * c - b * b
+        return np.stack([(c * g[0] - b * g[1]) / det, (a * g[1] - b * g[0]) / det])
     no, nr = n // 2, (n - 1) // 2  # odd blocks; those with a right neighbour
     ao, bo, co = a[1::2], b[1::2], c[1::2]
     r = 1.0 / (ao * co - bo * bo)
@@ -823,99 +749,6 @@ def _reduce_symmetric(diag: _Sym, upper: _Block, g: F64) -> F64:
     x[0, :, 1::2] = i00 * h0 + i01 * h1
     x[1, :, 1::2] = i01 * h0 + i11 * h1
     return x
-
-
-SMALL_LEVEL = 32  # blocks at most of a level `_reduce_symmetric` leaves to `_reduce_floats`
-
-_Floats = list[float]
-
-
-def _reduce_floats(
-    diag: tuple[_Floats, _Floats, _Floats], upper: tuple[_Floats, ...], g0: list[_Floats], g1: list[_Floats]
-) -> tuple[list[_Floats], list[_Floats]]:
-    """`_reduce_symmetric` on lists of Python floats, for the few blocks of its last levels: each entry
-    the same IEEE operations in the same order as its (n,) arrays' (Python's float is numpy's float64;
-    a product and a sum each rounded), so the same bits, without numpy's per-call cost that makes
-    those levels a third of a solve on 30 k knots. g0, g1: the m right-hand sides' first and second
-    entries (m lists of n); returns x's the same way."""
-    a, b, c = diag
-    n = len(a)
-    if n == 1:
-        det = a[0] * c[0] - b[0] * b[0]
-        return (
-            [[(c[0] * v0[0] - b[0] * v1[0]) / det] for v0, v1 in zip(g0, g1, strict=True)],
-            [[(a[0] * v1[0] - b[0] * v0[0]) / det] for v0, v1 in zip(g0, g1, strict=True)],
-        )
-    no, nr = n // 2, (n - 1) // 2
-    u00, u01, u10, u11 = upper
-    i00: _Floats = []
-    i01: _Floats = []
-    i11: _Floats = []
-    for o in range(1, n, 2):
-        r = 1.0 / (a[o] * c[o] - b[o] * b[o])
-        i00.append(c[o] * r)
-        i01.append(-b[o] * r)
-        i11.append(a[o] * r)
-    a2, b2, c2 = a[0::2], b[0::2], c[0::2]  # copies
-    pl: list[tuple[float, float, float, float]] = []
-    pr: list[tuple[float, float, float, float]] = []
-    upper2: tuple[_Floats, _Floats, _Floats, _Floats] = ([], [], [], [])
-    for k in range(no):
-        l00, l01, l10, l11 = u00[2 * k], u01[2 * k], u10[2 * k], u11[2 * k]
-        p00, p01 = l00 * i00[k] + l01 * i01[k], l00 * i01[k] + l01 * i11[k]
-        p10, p11 = l10 * i00[k] + l11 * i01[k], l10 * i01[k] + l11 * i11[k]
-        pl.append((p00, p01, p10, p11))
-        a2[k] = a2[k] - (p00 * l00 + p01 * l01)
-        b2[k] = b2[k] - (p00 * l10 + p01 * l11)
-        c2[k] = c2[k] - (p10 * l10 + p11 * l11)
-    for k in range(nr):
-        r00, r01, r10, r11 = u00[2 * k + 1], u01[2 * k + 1], u10[2 * k + 1], u11[2 * k + 1]
-        q00, q01 = r00 * i00[k] + r10 * i01[k], r00 * i01[k] + r10 * i11[k]
-        q10, q11 = r01 * i00[k] + r11 * i01[k], r01 * i01[k] + r11 * i11[k]
-        pr.append((q00, q01, q10, q11))
-        a2[k + 1] = a2[k + 1] - (q00 * r00 + q01 * r10)
-        b2[k + 1] = b2[k + 1] - (q00 * r01 + q01 * r11)
-        c2[k + 1] = c2[k + 1] - (q10 * r01 + q11 * r11)
-        p00, p01, p10, p11 = pl[k]
-        upper2[0].append(-(p00 * r00 + p01 * r10))
-        upper2[1].append(-(p00 * r01 + p01 * r11))
-        upper2[2].append(-(p10 * r00 + p11 * r10))
-        upper2[3].append(-(p10 * r01 + p11 * r11))
-    h2: tuple[list[_Floats], list[_Floats]] = ([], [])  # the reduced right-hand sides
-    for v0, v1 in zip(g0, g1, strict=True):
-        e0, e1 = v0[0::2], v1[0::2]
-        for k in range(no):
-            p00, p01, p10, p11 = pl[k]
-            o0, o1 = v0[2 * k + 1], v1[2 * k + 1]
-            e0[k] = e0[k] - (p00 * o0 + p01 * o1)
-            e1[k] = e1[k] - (p10 * o0 + p11 * o1)
-        for k in range(nr):
-            q00, q01, q10, q11 = pr[k]
-            o0, o1 = v0[2 * k + 1], v1[2 * k + 1]
-            e0[k + 1] = e0[k + 1] - (q00 * o0 + q01 * o1)
-            e1[k + 1] = e1[k + 1] - (q10 * o0 + q11 * o1)
-        h2[0].append(e0)
-        h2[1].append(e1)
-    x0_even, x1_even = _reduce_floats((a2, b2, c2), upper2, h2[0], h2[1])
-    x0: list[_Floats] = []
-    x1: list[_Floats] = []
-    for v0, v1, e0, e1 in zip(g0, g1, x0_even, x1_even, strict=True):
-        y0, y1 = [0.0] * n, [0.0] * n
-        y0[0::2], y1[0::2] = e0, e1
-        for k in range(no):
-            o = 2 * k + 1
-            l00, l01, l10, l11 = u00[2 * k], u01[2 * k], u10[2 * k], u11[2 * k]
-            h0 = v0[o] - (l00 * e0[k] + l10 * e1[k])
-            h1 = v1[o] - (l01 * e0[k] + l11 * e1[k])
-            if k < nr:
-                r00, r01, r10, r11 = u00[o], u01[o], u10[o], u11[o]
-                h0 = h0 - (r00 * e0[k + 1] + r01 * e1[k + 1])
-                h1 = h1 - (r10 * e0[k + 1] + r11 * e1[k + 1])
-            y0[o] = i00[k] * h0 + i01[k] * h1
-            y1[o] = i01[k] * h0 + i11[k] * h1
-        x0.append(y0)
-        x1.append(y1)
-    return x0, x1
 
 
 def _transpose(a: F64) -> F64:
