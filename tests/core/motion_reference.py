@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from vsfs_cli.core import motion
-from vsfs_cli.core.motion import MotionParams, _inverse, _matmul, _residual, _transpose
+from vsfs_cli.core.blocktri import _inverse, _matmul, _transpose
+from vsfs_cli.core.motion import MotionParams, _residual
 from vsfs_cli.model.rotation import cross, rotate_in_place
 from vsfs_cli.model.signals import F64, Bool
 
@@ -148,8 +149,8 @@ def pass_reference(steps: F64, meas: F64, weight: F64, dt: float, sigma: float, 
 
 
 def solve_block_tridiagonal_stacked(diag: F64, upper: F64, g: F64) -> F64:
-    """core/motion.py's `solve_block_tridiagonal` as it was before its blocks went entry by entry
-    (`_reduce_symmetric`): the same cyclic reduction on (2, 2, n) stacks of blocks. diag (n, 2, 2),
+    """core/blocktri.py's `solve_block_tridiagonal` as it was before its blocks went entry by entry
+    (`reduce_symmetric`): the same cyclic reduction on (2, 2, n) stacks of blocks. diag (n, 2, 2),
     upper (n − 1, 2, 2), g (n, 2, m) -> x (n, 2, m)."""
     x = _reduce_stacked(np.moveaxis(diag, 0, -1), np.moveaxis(upper, 0, -1), np.moveaxis(g, 0, -1))
     return np.ascontiguousarray(np.moveaxis(x, -1, 0))

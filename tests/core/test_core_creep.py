@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from kin_gait import MASS, KinLog, Slide, kin_log, kin_signals
 
-from vsfs_cli.core.motion import block_tridiagonal_inverse
+from vsfs_cli.core.blocktri import block_tridiagonal_inverse
 from vsfs_cli.core.pipeline import analyze_signals
 from vsfs_cli.core.score import creep_odds
 from vsfs_cli.model.params import DetectParams, FilterParams, RobotParams

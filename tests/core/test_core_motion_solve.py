@@ -1,6 +1,6 @@
-"""The smoother's one-solve form (core/motion.py `_pass`, `solve_block_tridiagonal`) against its oracle,
-the Kalman filter + RTS smoother as plain loops (motion_reference.py), and the block-tridiagonal solve
-against a dense one and against its former stacked-blocks form; the per-row velocity and the relative
+"""The smoother's one-solve form (core/motion.py `_pass`) against its oracle, the Kalman filter + RTS
+smoother as plain loops (motion_reference.py), and the block-tridiagonal solve (core/blocktri.py) against
+a dense one and against its former stacked-blocks form; the per-row velocity and the relative
 velocities of both feet against their per-row and per-foot forms, bit for bit."""
 
 from __future__ import annotations
@@ -11,13 +11,13 @@ from kin_gait import Slide, kin_log
 from motion_reference import pass_reference, robust_smooth_reference, solve_block_tridiagonal_stacked
 
 from vsfs_cli.core import motion
+from vsfs_cli.core.blocktri import solve_block_tridiagonal
 from vsfs_cli.core.frames import world_acceleration
 from vsfs_cli.core.motion import (
     MotionParams,
     estimate_motion,
     relative_velocities,
     relative_velocity,
-    solve_block_tridiagonal,
 )
 
 T = 1e-3
