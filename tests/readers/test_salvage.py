@@ -224,6 +224,24 @@ def test_ros2_directory_without_metadata(walks: dict, tmp_path: Path) -> None:
     assert "salvaged (no metadata.yaml)" in res.stdout
 
 
+def test_ros2_db3_cut_short_beside_its_metadata(walks: dict, tmp_path: Path) -> None:
+    """A bag directory whose metadata.yaml is intact but whose .db3 is cut short (a copy or a transfer
+    that stopped): salvaged as without metadata.yaml, not refused as 'not a readable ROS 2 bag'."""
+    log = walks["rosbag2-sqlite3"][0]
+    bag = tmp_path / "bag"
+    shutil.copytree(log, bag)
+    db3 = next(bag.glob("*.db3"))
+    data = db3.read_bytes()
+    db3.write_bytes(data[: int(len(data) * 0.8)])  # sqlite reads rows of a cut at 65-89 %
+    found = inspect(bag, ChannelParams())
+    assert found.salvage is not None
+    assert found.salvage.reason.startswith(f"{db3.name} is cut short: {int(len(data) * 0.8)} of the")
+    assert 0 < found.salvage.messages < sum(t.count for t in inspect(log, ChannelParams()).topics)
+    res = runner.invoke(app, ["info", str(bag)])
+    assert res.exit_code == 0, res.output
+    assert "is cut short" in res.stdout
+
+
 def test_check_rule_allow_salvaged() -> None:
     salvage = {"reason": "no index", "bytes_read": 10, "bytes_present": 20, "messages": 5,
                "last_good_stamp_ns": 7, "last_good_s": 0.0}  # fmt: skip

@@ -615,4 +615,18 @@ def open_rosbag2(path: Path, channels: ChannelParams) -> Rosbag2Log | Db3Log | R
         return Db3Log(path, channels)
     if not (path / "metadata.yaml").is_file():
         return _open_without_metadata(path, channels)
+    cut = _cut_sqlite_files(path)
+    if cut:  # a copy cut short (a transfer or a disk that ran out): sqlite cannot open it as a whole
+        file, size = cut[0], cut[0].stat().st_size
+        reason = f"{file.name} is cut short: {size} of the {declared_size(file)} bytes its header declares"
+        return RowsLog(path, [f for f in storage_files(path) if f.suffix == ".db3"], reason, channels)
     return Rosbag2Log(path, channels)
+
+
+def _cut_sqlite_files(bag: Path) -> list[Path]:
+    """The sqlite3 storage files of a bag directory shorter than their headers declare."""
+    return [
+        f
+        for f in storage_files(bag)
+        if f.suffix == ".db3" and _is_sqlite(f) and f.stat().st_size < declared_size(f)
+    ]
