@@ -261,3 +261,29 @@ def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory, budget) ->
     job = OutputJob(analysis, tmp_path, "big", signals=signals)
     elapsed = budget(lambda: mcap_writer.write(job), 2.0, "mcap 300k steps")
     assert elapsed <= 2.0
+
+
+def _traced_peak(job: OutputJob) -> int:
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        mcap_writer.write(job)
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def test_the_writers_memory_per_row_is_not_a_dozen_vector_columns(
+    tmp_path: Path, gait_factory, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The per-step vectors are laid out a chunk of rows at a time (cdr.Planar): building each
+    series' (N, 3) column first cost 12-15 of them (280-365 bytes a row; +0.6 GB on an hour's grid),
+    now about 4 (the scalars' own columns). The slope between two lengths leaves fixed costs out."""
+    monkeypatch.setattr(mcap_writer, "CHUNK_BYTES", 1 << 16)  # a chunk's buffer well below the columns
+    peaks = []
+    for n in (10_000, 30_000):
+        analysis, signals = gait_factory(n)
+        peaks.append(_traced_peak(OutputJob(analysis, tmp_path / str(n), "walk", signals=signals)))
+    per_row = (peaks[1] - peaks[0]) / 20_000
+    assert per_row < 8 * 24, per_row  # 8 columns of (N, 3) float64

@@ -10,6 +10,7 @@ encapsulation header, then each primitive aligned to min(size, 8) relative to th
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -95,6 +96,24 @@ def xyz(xy: NDArray[np.float64], z: NDArray[np.float64] | float = 0.0) -> NDArra
     out[:, :2] = xy
     out[:, 2] = z
     return out
+
+
+@dataclass(frozen=True)
+class Planar:
+    """(N, 2) horizontal vectors and a z (an (N,) column or one value) for a Vector3 / Point field,
+    laid out a block of rows at a time (`rows`): `xyz` of an hour's grid is 86 MB a series, and the
+    writer has a dozen of them."""
+
+    xy: NDArray[np.float64]
+    z: NDArray[np.float64] | float = 0.0
+
+    def __len__(self) -> int:
+        return len(self.xy)
+
+    def rows(self, a: int, b: int) -> NDArray[np.float64]:
+        """`xyz(xy, z)[a:b]`, built for those rows only."""
+        z = self.z if isinstance(self.z, float | int) else self.z[a:b]
+        return xyz(self.xy[a:b], z)
 
 
 def wrench(stamp_ns: NDArray[np.int64], frame_id: str, force: NDArray[np.float64]) -> NDArray[np.void]:

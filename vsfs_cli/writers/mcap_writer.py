@@ -117,7 +117,8 @@ def typestore() -> Any:
 class Series:
     """One topic of fixed-layout stamped messages: row k is logged at log_ns[k], stamped stamp_ns[k].
 
-    values: body field (see cdr.*_BODY) -> (n,) or (n, count) array; absent fields stay zero.
+    values: body field (see cdr.*_BODY) -> (n,) or (n, count) array, a constant, or a cdr.Planar
+    (a Vector3 laid out block by block); absent fields stay zero.
     """
 
     topic: str
@@ -150,7 +151,7 @@ def series(job: OutputJob, offset: int = 0) -> list[Series]:
     com_z = job.robot.com_height if job.robot else 0.0
     newton = (("unit", "N"), ("frame", FRAME))
 
-    def w(topic: str, force: NDArray[np.float64], note: str) -> Series:
+    def w(topic: str, force: cdr.Planar, note: str) -> Series:
         return Series(
             topic,
             WRENCH,
@@ -167,9 +168,9 @@ def series(job: OutputJob, offset: int = 0) -> list[Series]:
         ("left", e.slip_left, e.est_left, e.meas_left),
         ("right", e.slip_right, e.est_right, e.meas_right),
     ):
-        out.append(w(f"/vsfs/slip/{leg}", cdr.xyz(slip), "slip force F_slip (x, y)"))
-        out.append(w(f"/vsfs/estimated/{leg}", cdr.xyz(est), "estimated applied force F_hat (x, y)"))
-        out.append(w(f"/vsfs/measured/{leg}", cdr.xyz(meas, fz[leg]), "measured ground reaction force"))
+        out.append(w(f"/vsfs/slip/{leg}", cdr.Planar(slip), "slip force F_slip (x, y)"))
+        out.append(w(f"/vsfs/estimated/{leg}", cdr.Planar(est), "estimated applied force F_hat (x, y)"))
+        out.append(w(f"/vsfs/measured/{leg}", cdr.Planar(meas, fz[leg]), "measured ground reaction force"))
     pos = (("unit", "m"), ("frame", FRAME))
     out.append(
         Series(
@@ -179,7 +180,7 @@ def series(job: OutputJob, offset: int = 0) -> list[Series]:
             stamp,
             FRAME,
             cdr.POINT_BODY,
-            {"point": cdr.xyz(e.com, com_z)},
+            {"point": cdr.Planar(e.com, com_z)},
             (*pos, ("content", "corrected CoM c_hat; z is the model's CoM height")),
         )
     )
@@ -191,11 +192,11 @@ def series(job: OutputJob, offset: int = 0) -> list[Series]:
             stamp,
             FRAME,
             cdr.POINT_BODY,
-            {"point": cdr.xyz(e.zmp)},
+            {"point": cdr.Planar(e.zmp)},
             (*pos, ("content", "measured ZMP")),
         )
     )
-    out.append(w("/vsfs/external_force", cdr.xyz(e.ext_force), "external force estimate m*dc_ddot"))
+    out.append(w("/vsfs/external_force", cdr.Planar(e.ext_force), "external force estimate m*dc_ddot"))
     out += magnitude_series(analysis, stamp)
     contact = {
         "left": e.contact[:, 0],
@@ -223,7 +224,7 @@ def series(job: OutputJob, offset: int = 0) -> list[Series]:
         vel = nan2 if vel is None else vel
         traction = nan2[:, 0] if e.traction is None else e.traction[:, j]
         score = nan2[:, 0] if e.score is None else e.score[:, j]
-        values = {"velocity": cdr.xyz(vel), "speed": np.hypot(vel[:, 0], vel[:, 1]), "traction": traction,
+        values = {"velocity": cdr.Planar(vel), "speed": np.hypot(vel[:, 0], vel[:, 1]), "traction": traction,
                   "score": score, "slipping": e.slipping[:, j]}  # fmt: skip
         out.append(
             Series(f"/vsfs/foot/{leg}", FOOT_SLIP_TYPE, stamp, stamp, FRAME, cdr.FOOT_SLIP_BODY, values,
@@ -532,7 +533,10 @@ class BulkWriter(McapFile):
                     view[f"{i}sec"] = sec[a:b]
                     view[f"{i}nanosec"] = nsec[a:b]
                 for name, v in s.values.items():
-                    view[f"{i}{name}"] = v[a:b] if np.ndim(v) else v
+                    if isinstance(v, cdr.Planar):
+                        view[f"{i}{name}"] = v.rows(a, b)
+                    else:
+                        view[f"{i}{name}"] = v[a:b] if np.ndim(v) else v
                 offset = _fields(layout)[f"{i}op"][1]
                 index[cid] = (s.log_ns[a:b], np.arange(b - a, dtype=np.uint64) * width + offset)
             lo = min(int(s.log_ns[a:b].min()) for s in rows)
