@@ -118,3 +118,28 @@ def test_300k_steps_write_within_budget(tmp_path: Path, gait_factory, budget) ->
     job = OutputJob(analysis, tmp_path, "big", signals=signals)
     elapsed = budget(lambda: rerun_writer.write(job), 3.0, "rrd 300k steps")
     assert elapsed <= 3.0
+
+
+PER_STEP = (("/top/com", "Points3D:positions"), ("/top/feet/left", "Boxes3D:centers"),
+            ("/top/force/right", "Arrows3D:origins"), ("/forces/left/estimated", "Scalars:scalars"),
+            ("/forces/right/slip", "Scalars:scalars"), ("/lateral/com_y", "Scalars:scalars"))  # fmt: skip
+
+
+def test_per_step_entities_go_in_blocks_of_rows(
+    tmp_path: Path, analysis: Analysis, signals: Signals, rrd: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """An hour's grid sent whole per entity held ~2.5 GB beside the analysis: each per-step entity
+    goes in chunks of at most SEND_ROWS rows, and the rows are those of one whole send."""
+    monkeypatch.setattr(rerun_writer, "SEND_ROWS", 1000)
+    job = OutputJob(analysis, tmp_path, "walk", signals=signals, timeline="header_time")
+    [path] = rerun_writer.write(job)
+    printed = subprocess.run([RERUN, "rrd", "print", str(path)], capture_output=True, text=True, check=True)
+    sizes: dict[tuple[str, str], list[int]] = {}
+    for n, entity, cols in CHUNK.findall(printed.stdout):
+        sizes.setdefault((entity, cols.split()[0]), []).append(int(n))
+    n = len(analysis.estimate.stamp_ns)
+    assert n > 3000  # several blocks
+    for key in PER_STEP:
+        assert len(sizes[key]) == -(-n // 1000), (key, sizes[key])
+        assert max(sizes[key]) <= 1000, (key, sizes[key])
+    assert rows_by_entity(path) == rows_by_entity(rrd)

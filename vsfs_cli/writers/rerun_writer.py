@@ -14,6 +14,7 @@ foot's next single support (the log carries no foot poses).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,6 +35,10 @@ ARROW_M_PER_N = 0.004  # top-down arrows: 100 N draws 0.4 m
 FOOT_HALF_SIZE = (0.11, 0.05, 0.005)
 ABSOLUTE_AFTER_NS = 10**17  # stamps beyond ~1973: an epoch time base, shown as dates
 PATH_POINTS = 20_000  # decimated static CoM path in the top view
+# Per-step entities go in blocks of rows, each flushed to the file before the next is built: Rerun
+# encodes a whole send at once, so an hour's grid sent whole per entity held ~2.5 GB more than the
+# analysis itself; blocks of this size keep the writer's own memory flat whatever the log's length.
+SEND_ROWS = 1 << 16
 
 
 def footprints(e: Estimate) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -323,7 +328,6 @@ class _Sink:
     rr: Any
     rec: Any
     job: OutputJob
-    times: list[Any]
 
     def at(self, stamps: NDArray[np.int64]) -> list[Any]:
         return [_time_column(self.rr, self.job.timeline, stamps)]
@@ -331,12 +335,18 @@ class _Sink:
     def static(self, entity: str, archetype: Any) -> None:
         self.rec.log(entity, archetype, static=True)
 
-    def send(self, entity: str, *columns: Any, times: list[Any] | None = None) -> None:
-        self.rec.send_columns(
-            entity,
-            indexes=self.times if times is None else times,
-            columns=[c for cols in columns for c in cols],
-        )
+    def send(self, entity: str, *columns: Any, times: list[Any]) -> None:
+        """A few rows at the given times (events, the ends of a constant line)."""
+        self.rec.send_columns(entity, indexes=times, columns=[c for cols in columns for c in cols])
+
+    def rows(self, entity: str, build: Callable[[slice], Any]) -> None:
+        """One value per grid step: build(rows) makes the columns of a block of rows, sent in blocks
+        of SEND_ROWS, each flushed (SEND_ROWS: why)."""
+        stamp = self.job.analysis.estimate.stamp_ns
+        for a in range(0, len(stamp), SEND_ROWS):
+            part = slice(a, min(a + SEND_ROWS, len(stamp)))
+            self.rec.send_columns(entity, indexes=self.at(stamp[part]), columns=build(part))
+            self.rec.flush()
 
 
 def _log_all(rr: Any, rec: Any, job: OutputJob, threshold: float, have: frozenset[str]) -> None:
@@ -344,7 +354,7 @@ def _log_all(rr: Any, rec: Any, job: OutputJob, threshold: float, have: frozense
     e = analysis.estimate
     if len(e.stamp_ns) == 0:
         return
-    sink = _Sink(rr, rec, job, [_time_column(rr, job.timeline, e.stamp_ns)])
+    sink = _Sink(rr, rec, job)
     _log_top(sink, e)
     feet = dict(zip(("left", "right"), footprints(e), strict=True))
     for i, leg in enumerate(("left", "right")):
@@ -353,7 +363,7 @@ def _log_all(rr: Any, rec: Any, job: OutputJob, threshold: float, have: frozense
         _states(rr, rec, job, e.stamp_ns, np.where(e.contact[:, i], "stance", "swing"), f"contact/{leg}")
     _log_lateral(sink, e)
     _log_events(sink, analysis)
-    _log_physical(rr, rec, analysis, job, sink.send, have)
+    _log_physical(sink, analysis, have)
 
 
 def _log_top(sink: _Sink, e: Estimate) -> None:
@@ -366,32 +376,29 @@ def _log_top(sink: _Sink, e: Estimate) -> None:
         rr.LineStrips3D([_xyz(e.com[::step], -0.002)], colors=[(120, 120, 120)], radii=[0.003]),
     )
     sink.static("top/com", rr.Points3D.from_fields(radii=[0.025], colors=[COM_COLOR], labels=["CoM"]))
-    sink.send("top/com", rr.Points3D.columns(positions=_xyz(e.com, 0.01)))
+    sink.rows("top/com", lambda r: rr.Points3D.columns(positions=_xyz(e.com[r], 0.01)))
     sink.static("top/zmp", rr.Points3D.from_fields(radii=[0.018], colors=[ZMP_COLOR], labels=["ZMP"]))
-    sink.send("top/zmp", rr.Points3D.columns(positions=_xyz(e.zmp, 0.012)))
+    sink.rows("top/zmp", lambda r: rr.Points3D.columns(positions=_xyz(e.zmp[r], 0.012)))
 
 
 def _log_foot(sink: _Sink, e: Estimate, leg: str, i: int, foot: F64) -> None:
     """One foot from above: its box (coloured while in contact), measured force and slip arrows."""
     rr = sink.rr
     color = np.array(LEG_COLORS[leg], dtype=np.uint8)
-    colors = np.where(e.contact[:, i, None], color, np.array(SWING_COLOR, dtype=np.uint8))
+    swing = np.array(SWING_COLOR, dtype=np.uint8)
     sink.static(
         f"top/feet/{leg}",
         rr.Boxes3D.from_fields(half_sizes=[FOOT_HALF_SIZE], labels=[leg], fill_mode="solid"),
     )
-    sink.send(f"top/feet/{leg}", rr.Boxes3D.columns(centers=_xyz(foot), colors=colors))
+    sink.rows(f"top/feet/{leg}", lambda r: rr.Boxes3D.columns(
+        centers=_xyz(foot[r]), colors=np.where(e.contact[r, i, None], color, swing)))  # fmt: skip
     forces = e.leg(leg)
     sink.static(f"top/force/{leg}", rr.Arrows3D.from_fields(colors=[LEG_COLORS[leg]], radii=[0.006]))
-    sink.send(
-        f"top/force/{leg}",
-        rr.Arrows3D.columns(vectors=_xyz(forces.meas * ARROW_M_PER_N), origins=_xyz(foot, 0.02)),
-    )
+    sink.rows(f"top/force/{leg}", lambda r: rr.Arrows3D.columns(
+        vectors=_xyz(forces.meas[r] * ARROW_M_PER_N), origins=_xyz(foot[r], 0.02)))  # fmt: skip
     sink.static(f"top/slip/{leg}", rr.Arrows3D.from_fields(colors=[SLIP_COLOR], radii=[0.008]))
-    sink.send(
-        f"top/slip/{leg}",
-        rr.Arrows3D.columns(vectors=_xyz(forces.slip * ARROW_M_PER_N), origins=_xyz(foot, 0.03)),
-    )
+    sink.rows(f"top/slip/{leg}", lambda r: rr.Arrows3D.columns(
+        vectors=_xyz(forces.slip[r] * ARROW_M_PER_N), origins=_xyz(foot[r], 0.03)))  # fmt: skip
 
 
 def _log_forces(sink: _Sink, analysis: Analysis, leg: str, threshold: float, have: frozenset[str]) -> None:
@@ -407,16 +414,17 @@ def _log_forces(sink: _Sink, analysis: Analysis, leg: str, threshold: float, hav
             names=["estimated x", "estimated y"], colors=[color, _lighter(color)], widths=[2.0, 2.0]
         ),
     )
-    sink.send(f"{base}/estimated", rr.Scalars.columns(scalars=forces.est))
+    sink.rows(f"{base}/estimated", lambda r: rr.Scalars.columns(scalars=forces.est[r]))
     sink.static(
         f"{base}/measured",
         rr.SeriesLines(
             names=["measured x", "measured y"], colors=[(150, 150, 150), (220, 220, 220)], widths=[1.0, 1.0]
         ),
     )
-    sink.send(f"{base}/measured", rr.Scalars.columns(scalars=forces.meas))
+    sink.rows(f"{base}/measured", lambda r: rr.Scalars.columns(scalars=forces.meas[r]))
     sink.static(f"{base}/slip", rr.SeriesLines(names=["|slip force|"], colors=[SLIP_COLOR], widths=[1.5]))
-    sink.send(f"{base}/slip", rr.Scalars.columns(scalars=np.hypot(forces.slip[:, 0], forces.slip[:, 1])))
+    slip = forces.slip
+    sink.rows(f"{base}/slip", lambda r: rr.Scalars.columns(scalars=np.hypot(slip[r, 0], slip[r, 1])))
     sink.static(f"{base}/threshold", rr.SeriesLines(names=["threshold"], colors=[(120, 120, 120)]))
     sink.send(
         f"{base}/threshold",
@@ -426,7 +434,8 @@ def _log_forces(sink: _Sink, analysis: Analysis, leg: str, threshold: float, hav
     sig = sink.job.signals
     if sig is not None and f"{base}/vertical" in have:
         sink.static(f"{base}/vertical", rr.SeriesLines(names=["vertical force"], colors=[(150, 150, 150)]))
-        sink.send(f"{base}/vertical", rr.Scalars.columns(scalars=sig.force(leg)[:, 2]))
+        fz = sig.force(leg)
+        sink.rows(f"{base}/vertical", lambda r: rr.Scalars.columns(scalars=fz[r, 2]))
     events = [ev for ev in analysis.events if ev.leg == leg]
     sink.static(
         f"{base}/events",
@@ -446,9 +455,9 @@ def _log_lateral(sink: _Sink, e: Estimate) -> None:
     """Lateral CoM and ZMP, and the support phase."""
     rr = sink.rr
     sink.static("lateral/com_y", rr.SeriesLines(names=["CoM y"], colors=[COM_COLOR]))
-    sink.send("lateral/com_y", rr.Scalars.columns(scalars=e.com[:, 1]))
+    sink.rows("lateral/com_y", lambda r: rr.Scalars.columns(scalars=e.com[r, 1]))
     sink.static("lateral/zmp_y", rr.SeriesLines(names=["ZMP y"], colors=[ZMP_COLOR]))
-    sink.send("lateral/zmp_y", rr.Scalars.columns(scalars=e.zmp[:, 1]))
+    sink.rows("lateral/zmp_y", lambda r: rr.Scalars.columns(scalars=e.zmp[r, 1]))
     names = np.array([PHASE_NAMES[c] for c in (DOUBLE, LEFT, RIGHT, FLIGHT)])
     _states(rr, sink.rec, sink.job, e.stamp_ns, names[np.clip(e.phase, 0, 3)], "phase")
 
@@ -479,11 +488,10 @@ def _log_events(sink: _Sink, analysis: Analysis) -> None:
     )
 
 
-def _log_physical(
-    rr: Any, rec: Any, analysis: Analysis, job: OutputJob, send: Any, have: frozenset[str]
-) -> None:
+def _log_physical(sink: _Sink, analysis: Analysis, have: frozenset[str]) -> None:
     """Contact-point speed and slip score, friction used against the μ estimates, the step table:
     the entities of `have` (optional_entities) only."""
+    rr, rec, job, send = sink.rr, sink.rec, sink.job, sink.send
     e = analysis.estimate
     ends = [_time_column(rr, job.timeline, e.stamp_ns[[0, -1]])]
     for i, leg in enumerate(("left", "right")):
@@ -491,12 +499,14 @@ def _log_physical(
         if f"motion/{leg}/speed" in have:
             line = rr.SeriesLines(names=["contact-point speed (in contact)"], colors=[color])
             rec.log(f"motion/{leg}/speed", line, static=True)
-            send(f"motion/{leg}/speed", rr.Scalars.columns(scalars=_speed_in_contact(e, leg)))
+            speed = _speed_in_contact(e, leg)
+            assert speed is not None  # in `have`: the leg has a velocity
+            sink.rows(f"motion/{leg}/speed", _scalars(rr, speed))
         if f"motion/{leg}/score" in have and e.score is not None:
             rec.log(
                 f"motion/{leg}/score", rr.SeriesLines(names=["slip score"], colors=[SLIP_COLOR]), static=True
             )
-            send(f"motion/{leg}/score", rr.Scalars.columns(scalars=e.score[:, i]))
+            sink.rows(f"motion/{leg}/score", _scalars(rr, e.score[:, i]))
         if f"motion/{leg}/events" in have:
             events = [ev for ev in analysis.events if ev.leg == leg and np.isfinite(ev.peak_speed_mps)]
             rec.log(f"motion/{leg}/events", rr.SeriesPoints(names=["slip (peak speed)"], colors=[SLIP_COLOR],
@@ -508,7 +518,7 @@ def _log_physical(
             rec.log(
                 f"friction/{leg}/traction", rr.SeriesLines(names=["|F_t|/F_n"], colors=[color]), static=True
             )
-            send(f"friction/{leg}/traction", rr.Scalars.columns(scalars=e.traction[:, i]))
+            sink.rows(f"friction/{leg}/traction", _scalars(rr, e.traction[:, i]))
         f = analysis.friction.get(leg)
         for name, shade in (("mu_kinetic", (200, 60, 60)), ("mu_static_min", (60, 60, 200))):
             if f"friction/{leg}/{name}" in have:
@@ -532,6 +542,11 @@ def _log_physical(
             rr.TextLog.columns(text=texts, level=levels),
             times=[_time_column(rr, job.timeline, starts)],
         )
+
+
+def _scalars(rr: Any, values: F64) -> Callable[[slice], Any]:
+    """The builder of a block of one per-step scalar's rows (for _Sink.rows)."""
+    return lambda rows: rr.Scalars.columns(scalars=values[rows])
 
 
 def _lighter(color: NDArray[np.uint8]) -> NDArray[np.uint8]:
