@@ -102,6 +102,19 @@ def test_duplicates_and_out_of_order_are_counted_and_fixed() -> None:
     assert "left (/left): 5 duplicate header stamps" in warnings
 
 
+def test_a_clock_stepping_back_is_refused_with_what_to_do() -> None:
+    """A sensor's header clock reset 200 ms back at sample 300 (its driver re-synced): sorting would
+    interleave two stretches of the walk, so it is one error naming --time-source log; the log time,
+    steady, analyses. Messages merely stored out of order (the test above) are still sorted."""
+    t = T0 + np.arange(1000) * MS
+    stepped = np.concatenate([t[:300], t[300:] - 200 * MS])
+    with pytest.raises(InputError, match=r"imu \(/imu\): its header time steps back 0\.200 s after sample"
+                       r" 300 of 1000.*--time-source log"):  # fmt: skip
+        to_grid(log(1000, imu=channel("imu", stepped, log=t)))
+    sig = to_grid(log(1000, imu=channel("imu", stepped, log=t)), "log")
+    assert len(sig) == 1000
+
+
 def test_nan_short_gap_is_interpolated() -> None:
     t = T0 + np.arange(500) * MS
     fx = ramp(t, 10.0)

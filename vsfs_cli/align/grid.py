@@ -94,6 +94,35 @@ def _columns(ch: Channel, names: tuple[str, ...]) -> F64:
     return cols
 
 
+# A channel's stamps that step back onto a span holding RESTAMPED times as many samples as its rate
+# gives were stamped twice: its clock was reset or stepped back, and sorting would interleave two
+# stretches of the walk. Messages merely stored out of order fill the span at the usual rate.
+STEP_BACK_PERIODS = 10  # a step back of more than this many median periods is looked at
+RESTAMPED = 1.5
+
+
+def _refuse_clock_step(label: str, t: I64, time_source: TimeSource) -> None:
+    """InputError, saying what to do, when the channel's clock steps back over samples it already
+    stamped; nothing for messages only out of order (sorted by the caller)."""
+    d = np.diff(t)
+    ahead = d[d > 0]
+    if not len(ahead):
+        return
+    period = float(np.median(ahead))
+    for k in np.flatnonzero(d < -STEP_BACK_PERIODS * period):
+        lo, hi = int(t[k + 1]), int(t[k])
+        inside = int(np.count_nonzero((t >= lo) & (t <= hi)))
+        if inside > RESTAMPED * ((hi - lo) / period + 1):
+            fix = ("analyse it with --time-source log (the recorder's clock)" if time_source == "header"
+                   else "analyse the parts before and after it with --start / --end")  # fmt: skip
+            back = (hi + period - lo) / 1e9  # the next stamp expected minus the one it got
+            raise InputError(
+                f"{label}: its {time_source} time steps back {back:.3f} s after sample {k + 1} of {len(t)},"
+                f" onto times it had already stamped (a clock reset or step): its samples cannot be put"
+                f" in order; {fix}"
+            )
+
+
 def _clean(role: str, ch: Channel, time_source: TimeSource, gyro: bool = False) -> _Cleaned:
     t = np.asarray(ch.header_ns if time_source == "header" else ch.log_ns, dtype=np.int64)
     missing = [f for f in _REQUIRED[role] if f not in ch.fields]
@@ -103,6 +132,7 @@ def _clean(role: str, ch: Channel, time_source: TimeSource, gyro: bool = False) 
     warnings = []
     backwards = int((np.diff(t) < 0).sum())
     if backwards:
+        _refuse_clock_step(label, t, time_source)
         warnings.append(f"{label}: {backwards} samples out of order ({time_source} time), sorted")
     values = _columns(ch, _REQUIRED[role])
     if len(values) != len(t):
