@@ -55,6 +55,8 @@ def test_defaults_from_the_tree_and_the_imu_missing_from_tf() -> None:
     np.testing.assert_allclose(kin.left, np.tile([0.0, 0.1, -0.84], (N, 1)))  # the sole, 4 cm below
     np.testing.assert_allclose(kin.right_rate, 0.0, atol=1e-12)
     assert any("imu_link" in w and "taken as the base frame" in w for w in warnings)
+    # a frame TF lacks altogether: the warning says what a wrong guess costs and the transform to publish
+    assert any("slips invented: publish base_link -> imu_link (/tf_static)" in w for w in warnings)
 
 
 def test_odom_to_base_link_is_never_read() -> None:

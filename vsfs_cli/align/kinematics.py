@@ -265,8 +265,12 @@ def _imu_frame(tree: TfTree, channels: ChannelParams, imu_frame_id: str, base: s
     if imu and _below(tree, imu, base):
         return imu, []
     why = "has no frame_id" if not imu else f"frame {imu!r} is not below {base!r} in the log's TF"
-    return base, [f"the IMU {why}: taken as the base frame {base!r}; set [channels] imu_frame if the IMU "
-                  "sits elsewhere"]  # fmt: skip
+    fix = "set [channels] imu_frame if the IMU sits elsewhere"
+    if imu and not tree.has(imu):  # a mount the log lost (a recorder that missed /tf_static): say the stake
+        why = f"frame {imu!r} is not in the log's TF"
+        fix = (f"if it is mounted turned or away from {base!r}, the feet's velocities are wrong and slips"
+               f" invented: publish {base} -> {imu} (/tf_static) or set [channels] imu_frame")  # fmt: skip
+    return base, [f"the IMU {why}: taken as the base frame {base!r}; {fix}"]
 
 
 def imu_lever(
