@@ -43,6 +43,24 @@ def test_fused_events_give_distance_speed_direction_and_the_force_beside() -> No
     assert re.search(r"left\s+1 slip event\s+up to 30 mm, 0.40 m/s\s+in contact", text), text
 
 
+def test_the_fused_text_says_the_kinematics_source_and_the_tf_lag() -> None:
+    """Second line of a fused analysis: the kinematics' source and the lag (summary's facts); the paper
+    detector's text has no such line."""
+    analysis = dataclasses.replace(make_analysis(), detector="fused", evidence=("kinematic", "vsfs"))
+    summary = build_summary(analysis, log_path="walk.mcap", split="fz")
+    summary["kinematics_source"] = {"description": "joint_states+urdf (/joint_states, URDF from robot.urdf)"}
+    summary["tf_lag"] = {"estimate_ms": -12.34, "correlation": 0.987, "applied": True}
+    result = SimpleNamespace(
+        summary=summary, log_path=Path("walk.mcap"), robot=RobotParams(60.0, 0.8), outputs=[], kept=[]
+    )
+    line = _analysis_text(result).splitlines()[1]  # type: ignore[arg-type]
+    assert line == ("  kinematics joint_states+urdf (/joint_states, URDF from robot.urdf); TF lag -12.3 ms"
+                    " (correlation 0.99, undone)")  # fmt: skip
+    summary["tf_lag"] = None
+    assert "TF lag not estimated" in _analysis_text(result).splitlines()[1]  # type: ignore[arg-type]
+    assert "kinematics" not in _text("paper", ("vsfs",))
+
+
 def test_paper_events_keep_their_peak_force_lines() -> None:
     text = _text("paper", ("vsfs",))
     lines = text.splitlines()

@@ -92,6 +92,8 @@ def _analysis_text(result: Result) -> str:
         f" mass {result.robot.mass:g} kg,"
         f" CoM height {result.robot.com_height:g} m, bias ({bias['x']:.3g}, {bias['y']:.3g}) m/s²",
     ]
+    if fused:  # where the kinematic evidence came from, and how far TF lagged the IMU
+        lines.append(f"  kinematics {_kinematics_line(s)}")
     for leg, facts in s["legs"].items():
         n = facts["events"]
         if fused:
@@ -114,6 +116,16 @@ def _analysis_text(result: Result) -> str:
         lines.append("kept (from an earlier run with the same input and configuration):")
         lines.extend(f"  {p}" for p in result.kept)
     return "\n".join(lines)
+
+
+def _kinematics_line(s: dict[str, Any]) -> str:
+    """The kinematics' source and why (`vsfs info`'s line) and the TF lag estimated and whether undone."""
+    source = (s.get("kinematics_source") or {}).get("description") or s.get("kinematics") or "from TF"
+    lag = s.get("tf_lag")
+    if lag is None:
+        return f"{source}; TF lag not estimated (too short a walk, or the IMU and the feet's TF disagree)"
+    done = "undone" if lag["applied"] else "not applied"
+    return f"{source}; TF lag {lag['estimate_ms']:+.1f} ms (correlation {lag['correlation']:.2f}, {done})"
 
 
 def _paper_events(events: list[dict[str, Any]]) -> list[str]:
