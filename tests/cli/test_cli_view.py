@@ -108,3 +108,16 @@ def test_web_no_open_really_serves(tmp_path: Path) -> None:
     finally:
         server.terminate()
         server.wait(timeout=20)
+
+
+def test_view_takes_the_analysis_flags_a_robot_log_needs(tmp_path: Path) -> None:
+    """A log whose kinematics need a URDF beside it, or another detector or time source, is viewed as
+    it is analysed: --urdf (and --detector, --time-source, the channel flags) reach the analysis."""
+    help_text = CliRunner().invoke(app, ["view", "--help"]).stdout
+    for flag in ("--urdf", "--detector", "--time-source", "--imu", "--left", "--right", "--zmp"):
+        assert flag in help_text, flag
+    log = Path(__file__).resolve().parents[2] / "sample_logs" / "tf_feet.mcap"
+    res = CliRunner().invoke(app, ["view", str(log), "--no-open", "--out", str(tmp_path), "--imu", "/nope"])
+    assert res.exit_code == 3, res.output  # the analysis' own error for a topic the log lacks
+    assert "/nope" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1

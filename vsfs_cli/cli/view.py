@@ -12,7 +12,22 @@ from vsfs_cli.cli.options import analysis_options
 from vsfs_cli.config.options import Options
 
 
-@analysis_options(only=("config", "mass", "com_height", "start", "end"))
+@analysis_options(
+    only=(
+        "config",
+        "mass",
+        "com_height",
+        "detector",
+        "imu",
+        "left",
+        "right",
+        "zmp",
+        "time_source",
+        "start",
+        "end",
+        "urdf",
+    )
+)
 def view(
     ctx: typer.Context,
     target: Annotated[
