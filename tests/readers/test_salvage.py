@@ -9,6 +9,7 @@ The default run takes a few cuts per format; `-m slow` the full sweep of 20 from
 from __future__ import annotations
 
 import hashlib
+import re
 import shutil
 import struct
 from pathlib import Path
@@ -173,6 +174,19 @@ def test_bag_without_index_is_read_whole(walks: dict, tmp_path: Path) -> None:
         (t.topic, t.count, t.start_ns, t.end_ns) for t in whole.topics
     ]
     assert found.salvage.bytes_read == found.salvage.bytes_present == index
+
+
+def test_a_cut_bag_names_the_cut_record_and_reads_past_its_start(walks: dict, tmp_path: Path) -> None:
+    """The reason names where the cut record starts; the readable part, its complete messages
+    included, ends after that byte, which the old wording ('cut inside a record at byte X ... the
+    readable part ends at byte Y', Y > X) left to look like a contradiction."""
+    cut = cut_copy(walks["bag"][0], FULL[13], tmp_path / "cut.bag")
+    salvage = inspect(cut, ChannelParams()).salvage
+    assert salvage is not None
+    found = re.fullmatch(r"cut inside the record that starts at byte (\d+), its complete messages read",
+                         salvage.reason)  # fmt: skip
+    assert found, salvage.reason
+    assert int(found[1]) <= salvage.bytes_read
 
 
 def test_mcap_cut_chunk_gives_its_complete_records(walks: dict, tmp_path: Path) -> None:

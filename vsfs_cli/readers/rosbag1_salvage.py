@@ -161,7 +161,9 @@ class _Walk:
         if end == len(raw):
             return "no index"  # every record complete: the recorder stopped before writing the index
         self._cut_chunk(raw, end, base)
-        return f"cut inside a record at byte {base + end}"
+        # the record that starts there is the cut one; its complete messages were read, so the
+        # readable part (Tally.good_end) may end past this byte
+        return f"cut inside the record that starts at byte {base + end}, its complete messages read"
 
     def _cut_chunk(self, raw: memoryview, at: int, base: int) -> None:
         """The complete records of a chunk the end of the file cuts (its record starts at `at`)."""
