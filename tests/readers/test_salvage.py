@@ -9,6 +9,7 @@ The default run takes a few cuts per format; `-m slow` the full sweep of 20 from
 from __future__ import annotations
 
 import hashlib
+import re
 import shutil
 import struct
 from pathlib import Path
@@ -175,6 +176,19 @@ def test_bag_without_index_is_read_whole(walks: dict, tmp_path: Path) -> None:
     assert found.salvage.bytes_read == found.salvage.bytes_present == index
 
 
+def test_a_cut_bag_names_the_cut_record_and_reads_past_its_start(walks: dict, tmp_path: Path) -> None:
+    """The reason names where the cut record starts; the readable part, its complete messages
+    included, ends after that byte, which the old wording ('cut inside a record at byte X ... the
+    readable part ends at byte Y', Y > X) left to look like a contradiction."""
+    cut = cut_copy(walks["bag"][0], FULL[13], tmp_path / "cut.bag")
+    salvage = inspect(cut, ChannelParams()).salvage
+    assert salvage is not None
+    found = re.fullmatch(r"cut inside the record that starts at byte (\d+), its complete messages read",
+                         salvage.reason)  # fmt: skip
+    assert found, salvage.reason
+    assert int(found[1]) <= salvage.bytes_read
+
+
 def test_mcap_cut_chunk_gives_its_complete_records(walks: dict, tmp_path: Path) -> None:
     """Half of a zstd chunk decompresses: more messages than the complete chunks before it hold."""
     log = walks["mcap"][0]
@@ -222,6 +236,24 @@ def test_ros2_directory_without_metadata(walks: dict, tmp_path: Path) -> None:
     res = runner.invoke(app, ["info", str(bag)])
     assert res.exit_code == 0
     assert "salvaged (no metadata.yaml)" in res.stdout
+
+
+def test_ros2_db3_cut_short_beside_its_metadata(walks: dict, tmp_path: Path) -> None:
+    """A bag directory whose metadata.yaml is intact but whose .db3 is cut short (a copy or a transfer
+    that stopped): salvaged as without metadata.yaml, not refused as 'not a readable ROS 2 bag'."""
+    log = walks["rosbag2-sqlite3"][0]
+    bag = tmp_path / "bag"
+    shutil.copytree(log, bag)
+    db3 = next(bag.glob("*.db3"))
+    data = db3.read_bytes()
+    db3.write_bytes(data[: int(len(data) * 0.8)])  # sqlite reads rows of a cut at 65-89 %
+    found = inspect(bag, ChannelParams())
+    assert found.salvage is not None
+    assert found.salvage.reason.startswith(f"{db3.name} is cut short: {int(len(data) * 0.8)} of the")
+    assert 0 < found.salvage.messages < sum(t.count for t in inspect(log, ChannelParams()).topics)
+    res = runner.invoke(app, ["info", str(bag)])
+    assert res.exit_code == 0, res.output
+    assert "is cut short" in res.stdout
 
 
 def test_check_rule_allow_salvaged() -> None:
