@@ -67,6 +67,9 @@ def test_row_noise_holds_neither_the_acceleration_nor_the_base_velocity(
     monkeypatch.setattr(pipeline.frames, "world_acceleration", world)
     monkeypatch.setattr(fused, "estimate_motion", motion)
     monkeypatch.setattr(fused, "row_noise", noise)
+    # the hour's path: past BESIDE_ROWS the velocities are made serially, row_noise after each smoother
+    # (beside the paper's filter, on a shorter grid, it runs on the pipeline's thread meanwhile)
+    monkeypatch.setattr(pipeline, "BESIDE_ROWS", 0)
     sig = kin_signals(kin_log())
     n = len(sig)
     two = dataclasses.replace(sig, segments=((0, n // 2 - 50), (n // 2 + 50, n)))

@@ -4,6 +4,7 @@ the other, in either case, with a slide the fused detector finds on the leg that
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from concurrent.futures import Future
 from typing import Any
@@ -36,13 +37,37 @@ class _InPlace:
         return done
 
 
+def _assert_same_analysis(got: Any, want: Any) -> None:
+    """Every field of two Analyses the same, the estimate's arrays bit for bit (NaN where NaN)."""
+    for field in dataclasses.fields(want.estimate):
+        np.testing.assert_array_equal(getattr(got.estimate, field.name), getattr(want.estimate, field.name))
+    for name in ("events", "bias", "c_ymax", "warnings", "detector", "evidence", "steps", "friction",
+                 "odometry_noise", "noise_floors"):  # fmt: skip
+        g, w = getattr(got, name), getattr(want, name)
+        if isinstance(w, np.ndarray):
+            np.testing.assert_array_equal(g, w)
+        else:
+            assert g == w, name
+
+
+@pytest.mark.parametrize("split", [False, True], ids=["one segment", "two segments, a TF hole"])
 @pytest.mark.parametrize("long_grid", [False, True], ids=["in-place executor", "past BESIDE_ROWS"])
 def test_the_threaded_velocities_give_the_serial_analysis(
-    monkeypatch: pytest.MonkeyPatch, long_grid: bool
+    monkeypatch: pytest.MonkeyPatch, long_grid: bool, split: bool
 ) -> None:
     log = kin_log(duration=4.0, slides=(Slide(0, 2.2, 2.5, (0.15, 0.0)),))
     robot, filt, detect = RobotParams(MASS, 0.9), FilterParams(), DetectParams(detector="fused")
-    threaded = analyze_signals(kin_signals(log), robot, filt, detect)
+
+    def signals() -> Any:
+        sig = kin_signals(log)
+        if not split:
+            return sig
+        n = len(sig)
+        left = sig.left_in_imu.copy()
+        left[3000:3004] = np.nan  # a hole in the TF: rows without a contact point, nor leg odometry
+        return dataclasses.replace(sig, segments=((0, n // 2 - 50), (n // 2 + 50, n)), left_in_imu=left)
+
+    threaded = analyze_signals(signals(), robot, filt, detect)
     pools: list[_InPlace] = []
 
     def in_place(max_workers: int) -> _InPlace:
@@ -52,11 +77,10 @@ def test_the_threaded_velocities_give_the_serial_analysis(
     monkeypatch.setattr(pipeline, "ThreadPoolExecutor", in_place)
     if long_grid:  # a grid longer than BESIDE_ROWS: the velocities after the filter, on this thread
         monkeypatch.setattr(pipeline, "BESIDE_ROWS", len(log.t) - 1)
-    serial = analyze_signals(kin_signals(log), robot, filt, detect)
-    assert [p.calls for p in pools] == [0 if long_grid else 1]
-    assert [(e.leg, e.start_ns, e.end_ns) for e in threaded.events] == [
-        (e.leg, e.start_ns, e.end_ns) for e in serial.events
-    ]
+    serial = analyze_signals(signals(), robot, filt, detect)
+    # beside: the relative velocities, then the smoother after them
+    assert [p.calls for p in pools] == [0 if long_grid else 2]
     assert {e.leg for e in threaded.events} == {"left"}
-    for name in ("vel_left", "vel_right", "score", "slipping", "com", "slip_left"):
-        np.testing.assert_array_equal(getattr(threaded.estimate, name), getattr(serial.estimate, name))
+    if split:
+        assert np.isnan(threaded.estimate.vel_left[3000:3004]).all()
+    _assert_same_analysis(threaded, serial)

@@ -34,6 +34,7 @@ from vsfs_cli.core.lever import segment_lever
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocities, row_noise
 from vsfs_cli.core.noise import (
     at_least_the_floor,
+    force_floor,
     held_ranges,
     held_rows,
     kinematic_reach,
@@ -91,6 +92,51 @@ class Fused:
 Velocities = tuple[F64, F64, F64, float]  # (N, 2, 2) horizontal, (N, 2) vertical, (N,) sd, noise m/s
 
 
+@dataclass(frozen=True)
+class ForceTerms:
+    """What `fuse` reads of the forces and the paper's F_slip alone, before any velocity: the pipeline
+    makes them on its thread while the velocities are made beside it (`force_terms`); without them
+    fuse makes each where it is first needed. traction (N, 2); per foot (N,): mags |F_slip|, loaded
+    (F_z at LOADED_SHARE of m·g), limit (the stance's 20-row mean traction, `stance_traction`), peaks
+    (`stance_peak`); force_n: the F/T noise floor (noise.force_floor)."""
+
+    traction: F64
+    mags: list[F64]
+    loaded: list[Bool]
+    limit: list[F64]
+    peaks: list[F64]
+    force_n: float
+
+
+def force_terms(sig: Signals, contact: Bool, slip: tuple[F64, F64], mass: float) -> ForceTerms:
+    """fuse's force-only terms (ForceTerms) of the signals' world forces, contact (N, 2) and the
+    paper's F_slip per leg (N, 2)."""
+    forces = (sig.left_force, sig.right_force)
+    traction, mags = _traction(forces, contact), _magnitudes(slip)
+    loaded, limit, peaks = _stance_limits(traction, forces, contact, mass * GRAVITY)
+    return ForceTerms(traction, mags, loaded, limit, peaks, force_floor(forces, contact))
+
+
+def _traction(forces: tuple[F64, F64], contact: Bool) -> F64:
+    """(N, 2): each foot's traction ratio (friction.traction_ratio)."""
+    return np.column_stack([traction_ratio(forces[j], contact[:, j]) for j in range(2)])
+
+
+def _magnitudes(slip: tuple[F64, F64]) -> list[F64]:
+    """|F_slip| per leg (N,)."""
+    return [np.hypot(s[:, 0], s[:, 1]) for s in slip]
+
+
+def _stance_limits(
+    traction: F64, forces: tuple[F64, F64], contact: Bool, weight: float
+) -> tuple[list[Bool], list[F64], list[F64]]:
+    """Per foot (N,): the loaded rows, the stance's mean traction over them and its peak (ForceTerms)."""
+    loaded_fz = [f[:, 2] >= LOADED_SHARE * weight for f in forces]
+    limit = [stance_traction(traction[:, j], loaded_fz[j]) for j in range(2)]
+    peaks = [stance_peak(traction[:, j], loaded_fz[j], contact[:, j], mean=limit[j]) for j in range(2)]
+    return loaded_fz, limit, peaks
+
+
 def choose_detector(detect: DetectParams, sig: Signals) -> str:
     """The detector that runs (the rule: DetectParams.chosen_detector); without kinematics both give
     the same events."""
@@ -111,6 +157,7 @@ def fuse(
     detect: DetectParams,
     motion: MotionParams | None = None,
     velocities: list[Velocities] | None = None,
+    made: ForceTerms | None = None,
 ) -> Fused:
     """acc_w: the base's world acceleration (N, 3), gravity removed (core/lever.py moved it from the
     IMU's point), as the one item of a list the caller hands
@@ -118,25 +165,32 @@ def fuse(
     reference, would hold 86 MB more through the fused stage on an hour's log); bias (2,): the standing
     lock's; heading (N,) rad; slip: the paper's F_slip per leg (N, 2); paper_events/paper_slipping: its
     events, mask (N, 2). velocities: `contact_velocities`' result when the caller made them already,
-    as the one item of a list it hands over (acc_w is then not read)."""
+    as the one item of a list it hands over (acc_w is then not read). made: `force_terms` of these
+    signals when the caller made them already (None: made here, each where first needed: an hour's
+    grid holds none of them through the velocities' making)."""
     n, T = len(sig), sig.period_s
     detector = choose_detector(detect, sig)
     weight = mass * GRAVITY
     forces = (sig.left_force, sig.right_force)
-    traction = np.column_stack([traction_ratio(forces[j], contact[:, j]) for j in range(2)])
-    mags = [np.hypot(s[:, 0], s[:, 1]) for s in slip]
+    traction = _traction(forces, contact) if made is None else made.traction
+    mags = _magnitudes(slip) if made is None else made.mags
     kinematic = detector == "fused" and sig.has_kinematics
     noise: float | None = None
     if kinematic:
-        made = velocities.pop() if velocities else contact_velocities(sig, acc_w, bias, contact, motion)
-        vel, vz, speed_sd, noise = made
-        del made  # each array is let go where it is used last
+        given = velocities.pop() if velocities else contact_velocities(sig, acc_w, bias, contact, motion)
+        vel, vz, speed_sd, noise = given
+        del given  # each array is let go where it is used last
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
-        detect, floors = measure_floors(detect, speed, forces, contact)  # thresholds to the log's noise
+        force_n = None if made is None else made.force_n
+        detect, floors = measure_floors(
+            detect, speed, forces, contact, force_n
+        )  # thresholds to the log's noise
         speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
-        loaded_fz = [f[:, 2] >= LOADED_SHARE * weight for f in forces]
-        limit = [stance_traction(traction[:, j], loaded_fz[j]) for j in range(2)]
-        peaks = [stance_peak(traction[:, j], loaded_fz[j], contact[:, j], mean=limit[j]) for j in range(2)]
+        if made is None:
+            loaded_fz, limit, peaks = _stance_limits(traction, forces, contact, weight)
+        else:
+            loaded_fz, limit, peaks = made.loaded, made.limit, made.peaks
+        del made  # fuse's own references only: each list is let go where it is used last
         held = np.column_stack(
             [held_rows(limit[j], peaks[j], loaded_fz[j] & contact[:, j], detect.creep_share) for j in (0, 1)]
         )
@@ -247,16 +301,49 @@ def fuse(
 
 
 def contact_velocities(
-    sig: Signals, acc_w: list[F64], bias: F64, contact: Bool, motion: MotionParams | None = None
-) -> Velocities:
+    sig: Signals, acc_w: list[F64], bias: F64, contact: Bool, motion: MotionParams | None = None,
+    relative: list[Relative] | None = None, rows_here: bool = True,
+) -> Velocities:  # fmt: skip
     """The feet's contact-point velocities, their vertical part, their uncertainty and the largest
     leg-odometry noise (`_velocities`), from acc_w (N, 3): the one item of a list the caller hands
-    over, taken out, its horizontal part less the standing lock's bias (2,), overwritten and let go."""
+    over, taken out, its horizontal part less the standing lock's bias (2,), overwritten and let go.
+    relative: `relative_motion`'s result when the caller made it already (handed over, its items
+    taken out segment by segment); None: made here, a segment at a time. rows_here: as `_velocities`."""
     acc = acc_w.pop()  # handed over: overwritten, then freed (see fuse)
     acc[:, :2] -= bias
     handed_over = [acc]  # and on to _velocities, which lets it go after the last smoother
     del acc
-    return _velocities(sig, handed_over, contact, sig.period_s, motion)
+    return _velocities(sig, handed_over, contact, sig.period_s, motion, relative, rows_here)
+
+
+Relative = tuple[F64, Bool | None]  # a segment's u (n, 2, 3) and its rows whose velocity is known (None: all)
+
+
+def relative_motion(sig: Signals, motion: MotionParams | None = None) -> list[Relative]:
+    """Per segment, the feet's contact-point velocities relative to the IMU (`_segment_relative`). They
+    need neither the world acceleration nor the contact states: the pipeline makes them first, beside
+    the stages that make those (every segment's at once: only on a grid it keeps short, BESIDE_ROWS)."""
+    p = motion or MotionParams()
+    return [_segment_relative(sig, a, b, p) for a, b in sig.segment_ranges()]
+
+
+def _segment_relative(sig: Signals, a: int, b: int, p: MotionParams) -> Relative:
+    """Rows a:b's u (n, 2, 3), each foot's contact-point velocity relative to the IMU in the world
+    frame (motion.relative_velocities; the feet from the point the base's acceleration is of,
+    `segment_lever`), and (n, 2) the rows whose velocity is known (`_holes_filled`; None: every row)."""
+    assert sig.imu_quat is not None
+    assert sig.left_in_imu is not None
+    assert sig.right_in_imu is not None
+    quat = normalized(sig.imu_quat[a:b])
+    gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
+    lever = segment_lever(sig, a, b)
+    shift = np.zeros(3) if lever is None else lever  # the feet from the point acc_w is of
+    feet = [
+        (r[a:b], None if rr is None else rr[a:b])
+        for r, rr in ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
+    ]
+    feet, seen = _holes_filled(feet, p.rate_rows)
+    return relative_velocities(quat, gyro, feet, sig.period_s, p.rate_rows, shift), seen
 
 
 def _paper_where_unseen(odds: F64, mag: F64, detect: DetectParams) -> None:
@@ -330,8 +417,9 @@ def _retouches(rows: Bool, touch: Bool, near: int, level: Callable[[int, int], b
 
 
 def _velocities(
-    sig: Signals, acc_w: list[F64], contact: Bool, T: float, motion: MotionParams | None
-) -> Velocities:
+    sig: Signals, acc_w: list[F64], contact: Bool, T: float, motion: MotionParams | None,
+    relative: list[Relative] | None = None, rows_here: bool = True,
+) -> Velocities:  # fmt: skip
     """Horizontal contact-point velocities (N, 2, 2) and their vertical part (N, 2), segment by
     segment, from `acc_w`: the one item of a list the caller hands over, the base's world acceleration
     (N, 3) (the pipeline moved it there: the feet are then taken from the base's origin,
@@ -340,11 +428,10 @@ def _velocities(
     `row_noise` do not hold beside them); their uncertainty (N,), the
     standard deviation per axis of v_b + u (the smoother's posterior of v_b; for u the measured
     leg-odometry noise of a knot and the rows' noise beyond it, `row_noise`; both feet alike); and the
-    largest measured leg-odometry noise (m/s)."""
+    largest measured leg-odometry noise (m/s). relative: each segment's `_segment_relative`, made
+    already (handed over: each taken out for its segment); None: made here, one segment's at a time.
+    rows_here False: the sd is left a variance without the rows' noise, for `with_row_noise`."""
     p = motion or MotionParams()
-    assert sig.imu_quat is not None
-    assert sig.left_in_imu is not None
-    assert sig.right_in_imu is not None
     # written segment by segment after its smoother: untouched until then, their pages are not yet
     # resident while it runs (an hour's 0.14 GB off the core's peak); rows in no segment are NaN
     vel = np.empty((len(sig), 2, 2))
@@ -357,18 +444,9 @@ def _velocities(
     segments = sig.segment_ranges()
     for k, (a, b) in enumerate(segments):  # segment by segment: the (N, 2, 3) temporaries only of one
         assert acc_all is not None  # let go only after the last segment
-        quat = normalized(sig.imu_quat[a:b])
-        gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
-        acc, lever = acc_all[a:b], segment_lever(sig, a, b)
-        shift = np.zeros(3) if lever is None else lever  # the feet from the point acc_w is of
-        feet = [
-            (r[a:b], None if rr is None else rr[a:b])
-            for r, rr in ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
-        ]
-        feet, seen = _holes_filled(feet, p.rate_rows)
-        u = relative_velocities(quat, gyro, feet, T, p.rate_rows, shift)
-        del quat, feet
-        odometry = contact[a:b] if seen is None else contact[a:b] & seen  # no leg odometry from a hole
+        acc = acc_all[a:b]
+        u, seen = _segment_relative(sig, a, b, p) if relative is None else relative.pop(0)
+        odometry = _odometry(contact[a:b], seen)  # no leg odometry from a hole
         m = estimate_motion(acc, u, odometry, T, p, overwrite=True)  # acc: fuse's own, handed over
         del acc
         if k == len(segments) - 1:
@@ -380,11 +458,46 @@ def _velocities(
         base_sd = np.full(b - a, m.odometry_noise) if m.vel_sd is None else m.vel_sd
         odometry_noise = m.odometry_noise
         del m  # its base velocity is in vel now: not held through row_noise (86 MB on an hour)
-        rows = row_noise(u, odometry, p.knot_rows)
-        sd[a:b] = np.sqrt(base_sd**2 + odometry_noise**2 + rows**2)
+        sd[a:b] = base_sd**2 + odometry_noise**2  # a variance until the rows' noise is in
+        del base_sd
+        if rows_here:
+            _with_row_noise(sd[a:b], row_noise(u, odometry, p.knot_rows))
         noise = max(noise, odometry_noise)
         del u
     return vel, vz, sd, noise
+
+
+def segment_row_noise(
+    sig: Signals, relative: list[Relative], contact: Bool, motion: MotionParams | None = None
+) -> list[float]:
+    """Per segment, motion.row_noise of its relative velocities (`relative_motion`'s result, read, not
+    taken) on its rows of leg odometry: what `_velocities(rows_here=False)` leaves out of the sd, made
+    beside its smoother (it needs none of the smoother's results)."""
+    p = motion or MotionParams()
+    return [
+        row_noise(u, _odometry(contact[a:b], seen), p.knot_rows)
+        for (a, b), (u, seen) in zip(sig.segment_ranges(), relative, strict=True)
+    ]
+
+
+def with_row_noise(sig: Signals, made: Velocities, rows: list[float]) -> Velocities:
+    """`_velocities(rows_here=False)`'s result with each segment's rows' noise (`segment_row_noise`) in
+    its sd, in place: the values `_velocities` gives with rows_here."""
+    for (a, b), r in zip(sig.segment_ranges(), rows, strict=True):
+        _with_row_noise(made[2][a:b], r)
+    return made
+
+
+def _with_row_noise(var: F64, rows: float) -> None:
+    """var (n,) <- sqrt(var + rows²): a row's sd from the smoother's and the odometry's variance and the
+    rows' noise, in `np.sqrt(base_sd**2 + odometry_noise**2 + rows**2)`'s order (the same bits)."""
+    var += rows**2
+    np.sqrt(var, out=var)
+
+
+def _odometry(contact: Bool, seen: Bool | None) -> Bool:
+    """A segment's rows (n, 2) of leg odometry: in contact, and not by a hole in the TF (`seen`)."""
+    return contact if seen is None else contact & seen
 
 
 def _holes_filled(

@@ -164,16 +164,20 @@ def kinematic_reach(ranges: F64) -> float:
     return float(inside.max())
 
 
-def measure(speed: F64, forces: tuple[F64, F64], contact: Bool) -> NoiseFloors:
-    return NoiseFloors(speed_floor(speed, contact), force_floor(forces, contact))
+def measure(speed: F64, forces: tuple[F64, F64], contact: Bool, force_n: float | None = None) -> NoiseFloors:
+    """The floors; force_n: `force_floor(forces, contact)` when the caller made it already."""
+    return NoiseFloors(
+        speed_floor(speed, contact), force_floor(forces, contact) if force_n is None else force_n
+    )
 
 
 def measure_floors(
-    detect: DetectParams, speed: F64, forces: tuple[F64, F64], contact: Bool
+    detect: DetectParams, speed: F64, forces: tuple[F64, F64], contact: Bool, force_n: float | None = None
 ) -> tuple[DetectParams, dict[str, float]]:
     """The thresholds scaled to the floors measured (speed (N, 2), world forces (N, 3) per foot, contact
-    (N, 2)), and what the summary reports of them: the floors and the thresholds used."""
-    floors = measure(speed, forces, contact)
+    (N, 2)), and what the summary reports of them: the floors and the thresholds used. force_n: the
+    force floor (`force_floor`) when made already (it needs no velocity: made beside them)."""
+    floors = measure(speed, forces, contact, force_n)
     used = scaled(detect, floors)
     report = {
         "speed_mps": floors.speed_mps,

@@ -17,7 +17,17 @@ from vsfs_cli.core.bias import standing_bias
 from vsfs_cli.core.contact import contact_states, single_support_starts, support_phase
 from vsfs_cli.core.events import slip_events
 from vsfs_cli.core.forces import alpha, applied_forces, recorded_c_ymax, shares_alpha, shares_fz, slip_force
-from vsfs_cli.core.fused import Velocities, choose_detector, contact_velocities, fuse
+from vsfs_cli.core.fused import (
+    Relative,
+    Velocities,
+    choose_detector,
+    contact_velocities,
+    force_terms,
+    fuse,
+    relative_motion,
+    segment_row_noise,
+    with_row_noise,
+)
 from vsfs_cli.core.kalman import filter_fast
 from vsfs_cli.core.lever import to_base
 from vsfs_cli.core.observer import observe
@@ -36,7 +46,20 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
     bias removed, the c_ymax used (the given one, or the latest recorded) and the core's warnings
     (Signals.warnings are not repeated)."""
     _check(sig, robot, filt, detect)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        return _analyze(sig, robot, filt, detect, pool)
+
+
+def _analyze(
+    sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams, pool: ThreadPoolExecutor
+) -> Analysis:
+    """analyze_signals with `pool`'s one thread beside this one. On a grid up to BESIDE_ROWS the fused
+    detector's contact-point velocities relative to the IMU (fused.relative_motion: they need neither
+    the world acceleration nor the contact states) start on it at once, beside the frames, the contact
+    states and the bias lock here; the smoother follows them there (`_estimate`)."""
     n, T, segs = len(sig), sig.period_s, sig.segment_ranges()
+    beside = choose_detector(detect, sig) == "fused" and sig.has_kinematics and n <= BESIDE_ROWS
+    relative = pool.submit(relative_motion, sig) if beside else None
     warnings: list[str] = []
 
     acc_w, w = frames.world_acceleration(sig.imu_acc, sig.imu_quat)
@@ -65,26 +88,27 @@ def analyze_signals(sig: Signals, robot: RobotParams, filt: FilterParams, detect
     to_base(acc_w, sig)
     handed_over = [acc_w]  # taken out by contact_velocities, or by fuse: none of it is held here
     del acc_w
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        return _estimate(sig, robot, filt, detect, handed_over, bias, contact, phase, yaw, warnings, pool)
+    return _estimate(
+        sig, robot, filt, detect, handed_over, bias, contact, phase, yaw, warnings, pool, relative
+    )
 
 
 def _estimate(
     sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams, acc_w: list[F64],
     bias: F64, contact: np.ndarray, phase: np.ndarray, yaw: F64, warnings: list[str],
-    pool: ThreadPoolExecutor,
+    pool: ThreadPoolExecutor, relative: Future[list[Relative]] | None,
 ) -> Analysis:  # fmt: skip
     """analyze_signals from the base's world acceleration on (acc_w: its one item, handed over). The
     fused detector's contact-point velocities (its smoother, fused-only and the costliest of its
-    stages) run on `pool`'s thread while the paper's filter, observer and events run here: numpy's and
-    LAPACK's loops let go of the GIL, so the two share the machine's cores (0.07-0.15 s of the
-    5-minute robot log's 2.8-3.1 s, RESULTS). Past BESIDE_ROWS they run after them, as before."""
+    stages) run on `pool`'s thread, after the relative velocities `relative` it is making there, while
+    the paper's filter, observer and events run here: numpy's and LAPACK's loops let go of the GIL, so
+    the two share the machine's cores. None: past BESIDE_ROWS they run after them, as before."""
     n, T, segs = len(sig), sig.period_s, sig.segment_ranges()
     horizontal = acc_w[0][:, :2]  # the filter's input (less the bias, segment by segment)
     velocities: Future[Velocities] | None = None
-    if choose_detector(detect, sig) == "fused" and sig.has_kinematics and n <= BESIDE_ROWS:
+    if relative is not None:
         horizontal = horizontal.copy()  # the velocities overwrite acc_w
-        velocities = pool.submit(contact_velocities, sig, acc_w, bias, contact)
+        velocities = pool.submit(_velocities_after, relative, sig, acc_w, bias, contact)
     # Each grid-sized array is 29 MB an axis on an hour's log: the loops below keep only one
     # segment's temporaries alive, and arrays are freed once used (the peak memory is the core's).
     com, vel, acc, offset, ext_force = (np.zeros((n, 2)) for _ in range(5))  # zeros: rows in no segment
@@ -137,10 +161,18 @@ def _estimate(
             events += ev
             slipping[a:b, j] = mask
     events.sort(key=lambda e: (e.start_ns, e.leg))
-    made = None if velocities is None else [velocities.result()]  # handed over: fuse lets each go
+    terms, made = None, None
+    if relative is not None and velocities is not None:
+        # while the smoother runs beside: fuse's force-only terms and the rows' noise of the relative
+        # velocities (made by now), then its result, handed over (fuse lets each array go)
+        terms = force_terms(sig, contact, (slip_l, slip_r), robot.mass)
+        rows = segment_row_noise(sig, relative.result(), contact)
+        del relative  # its arrays are the smoother's now
+        made = [with_row_noise(sig, velocities.result(), rows)]
     del velocities  # nor may the future hold them
     detection = fuse(sig, acc_w, bias, contact, phase, heading, (slip_l, slip_r), tuple(events), slipping,
-                     robot.mass, detect, velocities=made)  # fmt: skip
+                     robot.mass, detect, velocities=made, made=terms)  # fmt: skip
+    del terms
 
     est = Estimate(
         stamp_ns=sig.stamp_ns,
@@ -178,6 +210,15 @@ def _estimate(
         odometry_noise=detection.odometry_noise,
         noise_floors=detection.noise_floors,
     )
+
+
+def _velocities_after(
+    relative: Future[list[Relative]], sig: Signals, acc_w: list[F64], bias: F64, contact: np.ndarray
+) -> Velocities:
+    """fused.contact_velocities from the relative velocities `relative` makes (submitted before this to
+    the pool's one thread, so done by now), their sd without the rows' noise (fused.with_row_noise)."""
+    # a list of its own to take them out of: the pipeline reads them too (their rows' noise)
+    return contact_velocities(sig, acc_w, bias, contact, relative=list(relative.result()), rows_here=False)
 
 
 def _c_ymax(
