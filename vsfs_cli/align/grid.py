@@ -8,6 +8,7 @@ remain form contiguous segments. Everything is vectorized (searchsorted + one we
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -453,15 +454,23 @@ def to_grid(
             extra["imu_lever"] = lever
     del imu
     kin_warnings: list[str] = []
-    if kinematics:  # before the wrenches are turned into the world: it needs them as measured
-        extra_kin, kin_warnings = _kinematics(raw, chans, tree, stamps, ft_sensor_height, feet, imu_quat)
-        extra.update(extra_kin)
-        extra, lag_warnings = _without_tf_lag(extra, stamps, segments, imu_acc, imu_quat, feet)
-        kin_warnings += lag_warnings
-    world = world_feet(stamps, feet, raw.path, chans, ft_sensor_height, need_zmp, tree)
-    # the frame ft_sensor_height is measured from, as feet.py takes it
-    sensors = {leg: getattr(chans, f"{leg}_frame") or foot.frame_id for leg, foot in feet.items()}
-    heights = tf_sensor_heights(tree, stamps, sensors)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        lag: Future[tuple[dict[str, object], list[str]]] | None = None
+        if kinematics:  # before the wrenches are turned into the world: it needs them as measured
+            extra_kin, kin_warnings = _kinematics(raw, chans, tree, stamps, ft_sensor_height, feet, imu_quat)
+            extra.update(extra_kin)
+            # the TF's lag (arrays only: no TfTree, whose caches are not thread-safe) on the pool's
+            # thread, beside the wrenches' turn into the world and the sensors' heights (the tree's)
+            load = (_magnitudes(feet["left"].force), _magnitudes(feet["right"].force))  # as measured
+            lag = pool.submit(_without_tf_lag, extra, stamps, segments, imu_acc, imu_quat, load)
+        world = world_feet(stamps, feet, raw.path, chans, ft_sensor_height, need_zmp, tree)
+        # the frame ft_sensor_height is measured from, as feet.py takes it
+        sensors = {leg: getattr(chans, f"{leg}_frame") or foot.frame_id for leg, foot in feet.items()}
+        heights = tf_sensor_heights(tree, stamps, sensors)
+        if lag is not None:
+            extra, lag_warnings = lag.result()
+            kin_warnings += lag_warnings
+        del lag
     # the paper's path (asked for, or the fused detector's without a base -> foot chain): its TF holes,
     # interpolated across
     if tree is not None and "left_in_imu" not in extra:
@@ -489,10 +498,11 @@ def to_grid(
 
 def _without_tf_lag(
     extra: dict[str, object], stamps: I64, segments: tuple[tuple[int, int], ...], acc: F64,
-    quat: F64 | None, feet: dict[str, Foot],
+    quat: F64 | None, load: tuple[F64, F64],
 ) -> tuple[dict[str, object], list[str]]:  # fmt: skip
-    """The kinematics of `extra` on the IMU's clock: the TF's lag behind it estimated and taken out
-    (lag.py); `tf_lag` beside them (what was found)."""
+    """The kinematics of `extra` (a dict of its own returned) on the IMU's clock: the TF's lag behind
+    it estimated and taken out (lag.py); `tf_lag` beside them (what was found). load: each foot's |F|
+    per row as the sensors measured it."""
     from vsfs_cli.align.kinematics import Kinematics
     from vsfs_cli.align.lag import estimate_lag, undo_lag
 
@@ -501,7 +511,6 @@ def _without_tf_lag(
     if not isinstance(kin, Kinematics) or quat is None:
         return out, []
     gyro = extra.get("imu_gyro")
-    load = (_magnitudes(feet["left"].force), _magnitudes(feet["right"].force))
     lag = estimate_lag(stamps, segments, acc, quat, gyro if isinstance(gyro, np.ndarray) else None, kin, load)
     kin = undo_lag(kin, lag, float(np.median(np.diff(stamps))) / 1e9, in_place=True)  # align's own arrays
     out.update(left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
