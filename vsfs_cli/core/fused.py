@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from concurrent.futures import Executor
 from dataclasses import dataclass, replace
 from functools import partial
 from typing import Literal
@@ -158,6 +159,7 @@ def fuse(
     motion: MotionParams | None = None,
     velocities: list[Velocities] | None = None,
     made: ForceTerms | None = None,
+    pool: Executor | None = None,
 ) -> Fused:
     """acc_w: the base's world acceleration (N, 3), gravity removed (core/lever.py moved it from the
     IMU's point), as the one item of a list the caller hands
@@ -167,7 +169,8 @@ def fuse(
     events, mask (N, 2). velocities: `contact_velocities`' result when the caller made them already,
     as the one item of a list it hands over (acc_w is then not read). made: `force_terms` of these
     signals when the caller made them already (None: made here, each where first needed: an hour's
-    grid holds none of them through the velocities' making)."""
+    grid holds none of them through the velocities' making). pool: a thread to make one foot's evidence
+    on beside the other's (None: one after the other)."""
     n, T = len(sig), sig.period_s
     detector = choose_detector(detect, sig)
     weight = mass * GRAVITY
@@ -199,57 +202,28 @@ def fuse(
         floors["kinematic_reach_m"] = kinematic_reach(ranges)
         band_z = vertical_band(vz, held)  # a held foot's vertical velocity (core/extent.py)
         del held
-        odds = np.zeros((n, 2))
-        for j in range(2):
-            for start in range(0, n, _ODDS_ROWS):  # each row its own: in blocks, the same bits
-                r, f = slice(start, start + _ODDS_ROWS), forces[j]
-                terms = against_motion(f[r, :2], vel[r, j])  # read by both the creep and friction odds
-                creep = creep_odds(
-                    speed[r, j], speed_sd[r], f[r, :2], vel[r, j], f[r, 2], peaks[j][r], weight,
-                    detect.creep_z, detect.creep_share, terms,
-                )  # fmt: skip
-                kin = kinematic_odds(speed[r, j], detect.slip_speed, detect.slip_speed_release)
-                odds[r, j] = (
-                    np.maximum(kin, creep)
-                    + friction_odds(f[r, :2], vel[r, j], f[r, 2], weight, terms, speed[r, j])
-                    + vsfs_odds(mags[j][r], detect.slip_threshold, detect.release(), bounded=True)
-                )
-                _paper_where_unseen(odds[r, j], mags[j][r], detect)
-        del peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
         # trigger's level, since a foot that lands moving skids while it is still lightly loaded, and one
         # that lifts off drags its toe while it unloads (bouncing off for less than the debounce);
         # and off the stance, a toe that touches the ground again within the label's JOIN_GAP_S of it,
         # the contact point vertically still (the label makes its sliding one slip with the stance's)
         # and at the stance's height across the gap (not a flight coming down onto it)
-        bounce = max(1, round(detect.contact_debounce / T))
-        near = round(JOIN_GAP_S / T)
-        flat = [vertically_still(vz[:, j], band_z, speed_sd, detect.creep_z) for j in range(2)]
-        touch = np.column_stack(
-            [
-                _touching(
-                    f[:, 2] > TOUCH_SHARE * weight,
-                    contact[:, j],
-                    bounce,
-                    near,
-                    flat[j],
-                    level_across(vz[:, j], band_z, speed_sd, detect.creep_z),
-                )
-                for j, f in enumerate(forces)
-            ]
-        )
-        del flat
-        score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
-        del odds  # each (N, 2) of the fused stage is 58 MB on an hour's grid: freed once used
-        with np.errstate(invalid="ignore", divide="ignore"):
-            z = speed / speed_sd[:, None]
         # events end where the foot leaves the ground, not where the sensor stops reading its inertia
         smear = (motion or MotionParams()).rate_rows  # the velocity's half-window: a kick's rise smeared
-        on = partial(on_ground, band=band_z, row_sd=speed_sd, force_sd=floors["force_n"], k=detect.creep_z)
-        ground = np.column_stack(
-            [on(touch[:, j], vz[:, j], forces[j][:, 2], weight, smear) for j in range(2)]
-        )
-        del vz
+        rows = (max(1, round(detect.contact_debounce / T)), round(JOIN_GAP_S / T), smear)
+        each = partial(_foot_evidence, forces, contact, (vel, speed, speed_sd, vz), mags, peaks, band_z,
+                       floors["force_n"], weight, detect, rows)  # fmt: skip
+        # each foot's own: the right's on the pool's thread (numpy's loops let go of the GIL) when given
+        right = None if pool is None else pool.submit(each, 1)
+        left = each(0)
+        feet = (left, each(1) if right is None else right.result())
+        del right, each, peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece
+        score: F64 = np.column_stack([foot[0] for foot in feet])
+        touch: Bool = np.column_stack([foot[1] for foot in feet])
+        ground: Bool = np.column_stack([foot[2] for foot in feet])
+        del feet, left, vz
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = speed / speed_sd[:, None]
         events, slipping = _score_events(
             sig, score, ground, mags, (vel, speed, z), limit, detect, (forces, floors["kinematic_reach_m"])
         )
@@ -298,6 +272,44 @@ def fuse(
         noise,
         floors,
     )
+
+
+def _foot_evidence(
+    forces: tuple[F64, F64], contact: Bool, motion: tuple[F64, F64, F64, F64], mags: list[F64],
+    peaks: list[F64], band_z: float, force_sd: float, weight: float, detect: DetectParams,
+    rows: tuple[int, int, int], j: int,
+) -> tuple[F64, Bool, Bool]:  # fmt: skip
+    """Foot j's score (N,), touch mask (`_touching`) and rows on the ground (extent.on_ground), from its
+    log-odds of slipping (kinematic, creep, friction and VSFS evidence, made in blocks of _ODDS_ROWS).
+    motion: the contact points' velocity (N, 2, 2), speed (N, 2), its sd (N,) and vertical velocity
+    (N, 2); rows: the contact debounce's, the label's JOIN_GAP_S and the velocity's half-window. Reads
+    its arguments only: the two feet's may be made at once."""
+    vel, speed, speed_sd, vz = motion
+    bounce, near, smear = rows
+    f, n = forces[j], len(speed)
+    odds = np.zeros(n)
+    for start in range(0, n, _ODDS_ROWS):  # each row its own: in blocks, the same bits
+        r = slice(start, start + _ODDS_ROWS)
+        terms = against_motion(f[r, :2], vel[r, j])  # read by both the creep and friction odds
+        creep = creep_odds(
+            speed[r, j], speed_sd[r], f[r, :2], vel[r, j], f[r, 2], peaks[j][r], weight,
+            detect.creep_z, detect.creep_share, terms,
+        )  # fmt: skip
+        kin = kinematic_odds(speed[r, j], detect.slip_speed, detect.slip_speed_release)
+        odds[r] = (
+            np.maximum(kin, creep)
+            + friction_odds(f[r, :2], vel[r, j], f[r, 2], weight, terms, speed[r, j])
+            + vsfs_odds(mags[j][r], detect.slip_threshold, detect.release(), bounded=True)
+        )
+        _paper_where_unseen(odds[r], mags[j][r], detect)
+    flat = vertically_still(vz[:, j], band_z, speed_sd, detect.creep_z)
+    level = level_across(vz[:, j], band_z, speed_sd, detect.creep_z)
+    touch = _touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j], bounce, near, flat, level)
+    del flat
+    score = slip_score(odds, touch)
+    del odds
+    ground = on_ground(touch, vz[:, j], f[:, 2], weight, smear, band_z, speed_sd, force_sd, detect.creep_z)
+    return score, touch, ground
 
 
 def contact_velocities(

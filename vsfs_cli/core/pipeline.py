@@ -102,7 +102,8 @@ def _estimate(
     fused detector's contact-point velocities (its smoother, fused-only and the costliest of its
     stages) run on `pool`'s thread, after the relative velocities `relative` it is making there, while
     the paper's filter, observer and events run here: numpy's and LAPACK's loops let go of the GIL, so
-    the two share the machine's cores. None: past BESIDE_ROWS they run after them, as before."""
+    the two share the machine's cores; fuse then makes one foot's evidence there beside the other's.
+    None: past BESIDE_ROWS they run after them, as before, and fuse's feet one after the other."""
     n, T, segs = len(sig), sig.period_s, sig.segment_ranges()
     horizontal = acc_w[0][:, :2]  # the filter's input (less the bias, segment by segment)
     velocities: Future[Velocities] | None = None
@@ -161,7 +162,7 @@ def _estimate(
             events += ev
             slipping[a:b, j] = mask
     events.sort(key=lambda e: (e.start_ns, e.leg))
-    terms, made = None, None
+    terms, made, beside = None, None, velocities is not None
     if relative is not None and velocities is not None:
         # while the smoother runs beside: fuse's force-only terms and the rows' noise of the relative
         # velocities (made by now), then its result, handed over (fuse lets each array go)
@@ -171,7 +172,8 @@ def _estimate(
         made = [with_row_noise(sig, velocities.result(), rows)]
     del velocities  # nor may the future hold them
     detection = fuse(sig, acc_w, bias, contact, phase, heading, (slip_l, slip_r), tuple(events), slipping,
-                     robot.mass, detect, velocities=made, made=terms)  # fmt: skip
+                     robot.mass, detect, velocities=made, made=terms,
+                     pool=pool if beside else None)  # fmt: skip
     del terms
 
     est = Estimate(
