@@ -1,7 +1,7 @@
 """The fused contact-point velocities run on a second thread beside the paper's filter (core/pipeline.py
-`_estimate`), and fuse's feet's evidence one beside the other, on a grid up to BESIDE_ROWS: the analysis
-must be the one the stages give run one after the other, in either case, with a slide the fused
-detector finds on the leg that slid."""
+`_estimate`), and fuse's feet's evidence, events and steps one beside the other, on a grid up to
+BESIDE_ROWS: the analysis must be the one the stages give run one after the other, in either case,
+with a slide the fused detector finds on the leg that slid."""
 
 from __future__ import annotations
 
@@ -79,8 +79,9 @@ def test_the_threaded_velocities_give_the_serial_analysis(
     if long_grid:  # a grid longer than BESIDE_ROWS: the velocities after the filter, on this thread
         monkeypatch.setattr(pipeline, "BESIDE_ROWS", len(log.t) - 1)
     serial = analyze_signals(signals(), robot, filt, detect)
-    # beside: the relative velocities, the smoother after them, and fuse's right foot's evidence
-    assert [p.calls for p in pools] == [0 if long_grid else 3]
+    # beside: the relative velocities, the smoother after them, and fuse's right foot's evidence, events
+    # and steps
+    assert [p.calls for p in pools] == [0 if long_grid else 5]
     assert {e.leg for e in threaded.events} == {"left"}
     if split:
         assert np.isnan(threaded.estimate.vel_left[3000:3004]).all()

@@ -19,7 +19,7 @@ from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
 from functools import partial
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 
@@ -70,6 +70,7 @@ TOUCH_SHARE = 0.02  # of m·g: a foot carrying this much touches the ground (its
 # (Coulomb: cos(F_t, −v) >= CREEP_COS) on at least this share of the rows the score found
 OPPOSED_SHARE = 0.5
 LEGS: tuple[Literal["left", "right"], Literal["left", "right"]] = ("left", "right")
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True)
@@ -213,21 +214,20 @@ def fuse(
         rows = (max(1, round(detect.contact_debounce / T)), round(JOIN_GAP_S / T), smear)
         each = partial(_foot_evidence, forces, contact, (vel, speed, speed_sd, vz), mags, peaks, band_z,
                        floors["force_n"], weight, detect, rows)  # fmt: skip
-        # each foot's own: the right's on the pool's thread (numpy's loops let go of the GIL) when given
-        right = None if pool is None else pool.submit(each, 1)
-        left = each(0)
-        feet = (left, each(1) if right is None else right.result())
-        del right, each, peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece
+        feet = _per_foot(pool, each)  # each foot's own
+        del each, peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece
         score: F64 = np.column_stack([foot[0] for foot in feet])
         touch: Bool = np.column_stack([foot[1] for foot in feet])
         ground: Bool = np.column_stack([foot[2] for foot in feet])
-        del feet, left, vz
+        del feet, vz
         with np.errstate(invalid="ignore", divide="ignore"):
             z = speed / speed_sd[:, None]
-        events, slipping = _score_events(
-            sig, score, ground, mags, (vel, speed, z), limit, detect, (forces, floors["kinematic_reach_m"])
-        )
-        del z, limit, touch, speed_sd
+        reach = floors["kinematic_reach_m"]
+        found = _per_foot(pool, lambda j: _score_events(sig, score, ground, mags, (vel, speed, z), limit,
+                                                         detect, (forces, reach), legs=(j,)))  # fmt: skip
+        events = found[0][0] + found[1][0]
+        slipping = np.column_stack([found[0][1][:, 0], found[1][1][:, 1]])
+        del found, z, limit, touch, speed_sd
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
         floors = None
@@ -238,11 +238,13 @@ def fuse(
         evidence = ("vsfs",)
     speed_or_none = speed if kinematic else None
     ground_or_none = ground if kinematic else None
-    events = [_describe(e, sig, vel, speed_or_none, phase, heading, ground_or_none) for e in events]
-    steps: list[Step] = []
-    friction: dict[str, Friction] = {}
     loaded = np.column_stack([f[:, 2] >= LOADED_SHARE * weight for f in forces])
-    for j, leg in enumerate(LEGS):
+
+    def leg_results(j: int) -> tuple[list[SlipEvent], list[Step], Friction]:
+        """Foot j's events described, its steps and its μ (foot_friction)."""
+        leg = LEGS[j]
+        described = [_describe(e, sig, vel, speed_or_none, phase, heading, ground_or_none)
+                     for e in events if e.leg == leg]  # fmt: skip
         leg_steps: list[Step] = []
         for a, b in sig.segment_ranges():
             leg_steps += stance_steps(
@@ -255,8 +257,12 @@ def fuse(
             if speed_or_none is not None
             else np.zeros(n, dtype=bool)
         )
-        friction[leg] = foot_friction(traction[:, j], loaded[:, j], sliding, leg_steps)
-        steps += leg_steps
+        return described, leg_steps, foot_friction(traction[:, j], loaded[:, j], sliding, leg_steps)
+
+    results = _per_foot(pool, leg_results)
+    events = [e for r in results for e in r[0]]
+    steps = [s for r in results for s in r[1]]
+    friction: dict[str, Friction] = {leg: r[2] for leg, r in zip(LEGS, results, strict=True)}
     steps.sort(key=lambda s: (s.start_ns, s.leg))
     events.sort(key=lambda e: (e.start_ns, e.leg))
     return Fused(
@@ -272,6 +278,14 @@ def fuse(
         noise,
         floors,
     )
+
+
+def _per_foot(pool: Executor | None, fn: Callable[[int], _T]) -> list[_T]:
+    """[fn(0), fn(1)]: the left foot's and the right's, fn(1) on `pool`'s thread beside fn(0) here when
+    given (numpy's loops let go of the GIL). fn reads what it shares with the other foot, never writes it."""
+    right = None if pool is None else pool.submit(fn, 1)
+    left = fn(0)
+    return [left, fn(1) if right is None else right.result()]
 
 
 def _foot_evidence(
@@ -573,6 +587,7 @@ def _score_events(
     at_limit: list[F64],
     detect: DetectParams,
     kinematic_floor: tuple[tuple[F64, F64], float],
+    legs: tuple[int, ...] = (0, 1),
 ) -> tuple[list[SlipEvent], Bool]:
     """Events where the score reaches LEVELS.on, in contact (`contact`: the touch mask), extended both
     ways while it stays above LEVELS.off and then while the contact point's speed stays out of its
@@ -591,7 +606,8 @@ def _score_events(
     min_slip_distance (`_is_slide`: a creep at a few deviations of a coarse estimate). motion: the
     contact points' velocity (N, 2, 2), speed (N, 2), and z (N, 2), the speed over its standard
     deviation; at_limit: per leg (N,) the 20-row mean traction over loaded rows (NaN elsewhere);
-    kinematic_floor: the world forces on the feet (N, 3) and the kinematics' reach (m; NaN: not measured)."""
+    kinematic_floor: the world forces on the feet (N, 3) and the kinematics' reach (m; NaN: not measured).
+    legs: the feet (0: left, 1: right) whose events are made (slipping's other columns stay False)."""
     vel, speed, z = motion
     forces, reach = kinematic_floor
     events: list[SlipEvent] = []
@@ -600,7 +616,8 @@ def _score_events(
     gap = round(JOIN_GAP_S / sig.period_s)
     for a, b in sig.segment_ranges():
         stamps = sig.stamp_ns[a:b]
-        for j, leg in enumerate(LEGS):
+        for j in legs:
+            leg = LEGS[j]
             s, off = score[a:b, j], ~contact[a:b, j]
             # the score's trigger both ways (schmitt's set and reset rows made once, latched each way)
             set_, decided = (s >= LEVELS.on) & ~off, (s < LEVELS.off) | off
