@@ -55,8 +55,8 @@ def _analyze(
 ) -> Analysis:
     """analyze_signals with `pool`'s one thread beside this one. On a grid up to BESIDE_ROWS the fused
     detector's contact-point velocities relative to the IMU (fused.relative_motion: they need neither
-    the world acceleration nor the contact states) start on it at once, beside the frames, the contact
-    states and the bias lock here; the smoother follows them there (`_estimate`)."""
+    the world acceleration nor the contact states) start on it at once, beside the world acceleration,
+    the contact states and the bias lock here; the smoother follows them there (`_estimate`)."""
     n, T, segs = len(sig), sig.period_s, sig.segment_ranges()
     beside = choose_detector(detect, sig) == "fused" and sig.has_kinematics and n <= BESIDE_ROWS
     relative = pool.submit(relative_motion, sig) if beside else None
@@ -64,15 +64,12 @@ def _analyze(
 
     acc_w, w = frames.world_acceleration(sig.imu_acc, sig.imu_quat)
     warnings += w
-    yaw = np.zeros(n)
     contact = np.zeros((n, 2), dtype=bool)
     on, off = detect.contact_levels(robot.mass)
     for a, b in segs:
-        yaw[a:b] = frames.heading_yaw(None if sig.imu_quat is None else sig.imu_quat[a:b], b - a)
         contact[a:b] = contact_states(
             sig.left_force[a:b, 2], sig.right_force[a:b, 2], on, off, round(detect.contact_debounce / T)
         )
-    phase = support_phase(contact)
 
     bias = np.zeros(2)
     if filt.bias_lock:  # the log's start; a bias is the sensor's, so it holds for every segment
@@ -88,15 +85,13 @@ def _analyze(
     to_base(acc_w, sig)
     handed_over = [acc_w]  # taken out by contact_velocities, or by fuse: none of it is held here
     del acc_w
-    return _estimate(
-        sig, robot, filt, detect, handed_over, bias, contact, phase, yaw, warnings, pool, relative
-    )
+    return _estimate(sig, robot, filt, detect, handed_over, bias, contact, warnings, pool, relative)
 
 
 def _estimate(
     sig: Signals, robot: RobotParams, filt: FilterParams, detect: DetectParams, acc_w: list[F64],
-    bias: F64, contact: np.ndarray, phase: np.ndarray, yaw: F64, warnings: list[str],
-    pool: ThreadPoolExecutor, relative: Future[list[Relative]] | None,
+    bias: F64, contact: np.ndarray, warnings: list[str], pool: ThreadPoolExecutor,
+    relative: Future[list[Relative]] | None,
 ) -> Analysis:  # fmt: skip
     """analyze_signals from the base's world acceleration on (acc_w: its one item, handed over). The
     fused detector's contact-point velocities (its smoother, fused-only and the costliest of its
@@ -110,6 +105,11 @@ def _estimate(
     if relative is not None:
         horizontal = horizontal.copy()  # the velocities overwrite acc_w
         velocities = pool.submit(_velocities_after, relative, sig, acc_w, bias, contact)
+    # the heading and the support phase after that: the smoother needs neither
+    yaw = np.zeros(n)
+    for a, b in segs:
+        yaw[a:b] = frames.heading_yaw(None if sig.imu_quat is None else sig.imu_quat[a:b], b - a)
+    phase = support_phase(contact)
     # Each grid-sized array is 29 MB an axis on an hour's log: the loops below keep only one
     # segment's temporaries alive, and arrays are freed once used (the peak memory is the core's).
     com, vel, acc, offset, ext_force = (np.zeros((n, 2)) for _ in range(5))  # zeros: rows in no segment
