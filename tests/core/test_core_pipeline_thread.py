@@ -79,9 +79,9 @@ def test_the_threaded_velocities_give_the_serial_analysis(
     if long_grid:  # a grid longer than BESIDE_ROWS: the velocities after the filter, on this thread
         monkeypatch.setattr(pipeline, "BESIDE_ROWS", len(log.t) - 1)
     serial = analyze_signals(signals(), robot, filt, detect)
-    # beside: the relative velocities, the smoother after them, and fuse's right foot's evidence, events
-    # and steps
-    assert [p.calls for p in pools] == [0 if long_grid else 5]
+    # beside: the relative velocities, the smoother after them, and in fuse the held feet's motion, the
+    # right foot's evidence, and its events and steps
+    assert [p.calls for p in pools] == [0 if long_grid else 6]
     assert {e.leg for e in threaded.events} == {"left"}
     if split:
         assert np.isnan(threaded.estimate.vel_left[3000:3004]).all()

@@ -184,25 +184,25 @@ def fuse(
         given = velocities.pop() if velocities else contact_velocities(sig, acc_w, bias, contact, motion)
         vel, vz, speed_sd, noise = given
         del given  # each array is let go where it is used last
-        speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
-        force_n = None if made is None else made.force_n
-        detect, floors = measure_floors(
-            detect, speed, forces, contact, force_n
-        )  # thresholds to the log's noise
-        speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
         if made is None:
             loaded_fz, limit, peaks = _stance_limits(traction, forces, contact, weight)
         else:
             loaded_fz, limit, peaks = made.loaded, made.limit, made.peaks
+        force_n = None if made is None else made.force_n
         del made  # fuse's own references only: each list is let go where it is used last
         held = np.column_stack(
             [held_rows(limit[j], peaks[j], loaded_fz[j] & contact[:, j], detect.creep_share) for j in (0, 1)]
         )
-        ranges = held_ranges(vel, held, T)  # how far the kinematics move a held foot
+        # how far the kinematics move a held foot, and a held foot's vertical velocity (core/extent.py):
+        # on the pool's thread when given, beside the noise floors (neither reads the other)
+        beside = None if pool is None else pool.submit(_held_motion, vel, vz, held, T)
+        speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
+        detect, floors = measure_floors(detect, speed, forces, contact, force_n)  # thresholds to the noise
+        speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
+        ranges, band_z = _held_motion(vel, vz, held, T) if beside is None else beside.result()
         floors["position_m"] = median_range(ranges)
         floors["kinematic_reach_m"] = kinematic_reach(ranges)
-        band_z = vertical_band(vz, held)  # a held foot's vertical velocity (core/extent.py)
-        del held
+        del held, beside, ranges
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
         # trigger's level, since a foot that lands moving skids while it is still lightly loaded, and one
         # that lifts off drags its toe while it unloads (bouncing off for less than the debounce);
@@ -278,6 +278,12 @@ def fuse(
         noise,
         floors,
     )
+
+
+def _held_motion(vel: F64, vz: F64, held: Bool, T: float) -> tuple[F64, float]:
+    """The held runs' apparent ranges (noise.held_ranges) and the held rows' vertical band
+    (extent.vertical_band) of the contact points' velocity (N, 2, 2) and vertical velocity (N, 2)."""
+    return held_ranges(vel, held, T), vertical_band(vz, held)
 
 
 def _per_foot(pool: Executor | None, fn: Callable[[int], _T]) -> list[_T]:
