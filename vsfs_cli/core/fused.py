@@ -170,8 +170,9 @@ def fuse(
     events, mask (N, 2). velocities: `contact_velocities`' result when the caller made them already,
     as the one item of a list it hands over (acc_w is then not read). made: `force_terms` of these
     signals when the caller made them already (None: made here, each where first needed: an hour's
-    grid holds none of them through the velocities' making). pool: a thread to make one foot's evidence
-    on beside the other's (None: one after the other)."""
+    grid holds none of them through the velocities' making). pool: a thread beside this one for the held
+    feet's motion (beside the noise floors) and the right foot's evidence, events and steps (beside the
+    left's); None: one after the other."""
     n, T = len(sig), sig.period_s
     detector = choose_detector(detect, sig)
     weight = mass * GRAVITY

@@ -96,9 +96,11 @@ def _estimate(
     """analyze_signals from the base's world acceleration on (acc_w: its one item, handed over). The
     fused detector's contact-point velocities (its smoother, fused-only and the costliest of its
     stages) run on `pool`'s thread, after the relative velocities `relative` it is making there, while
-    the paper's filter, observer and events run here: numpy's and LAPACK's loops let go of the GIL, so
-    the two share the machine's cores; fuse then makes one foot's evidence there beside the other's.
-    None: past BESIDE_ROWS they run after them, as before, and fuse's feet one after the other."""
+    the paper's filter, observer and events run here, then the rows' noise of the relative velocities
+    and fuse's force-only terms (fused.force_terms): numpy's and LAPACK's loops let go of the GIL, so
+    the two share the machine's cores. fuse is then handed the pool (the right foot's evidence, events
+    and steps there beside the left's). None: past BESIDE_ROWS (memory: two stages' temporaries at
+    once) the velocities are made in fuse, after the filter, and its feet one after the other."""
     n, T, segs = len(sig), sig.period_s, sig.segment_ranges()
     horizontal = acc_w[0][:, :2]  # the filter's input (less the bias, segment by segment)
     velocities: Future[Velocities] | None = None
@@ -162,19 +164,17 @@ def _estimate(
             events += ev
             slipping[a:b, j] = mask
     events.sort(key=lambda e: (e.start_ns, e.leg))
-    terms, made, beside = None, None, velocities is not None
+    terms, made, beside = None, None, None
     if relative is not None and velocities is not None:
         # while the smoother runs beside: fuse's force-only terms and the rows' noise of the relative
         # velocities (made by now), then its result, handed over (fuse lets each array go)
         terms = force_terms(sig, contact, (slip_l, slip_r), robot.mass)
         rows = segment_row_noise(sig, relative.result(), contact)
         del relative  # its arrays are the smoother's now
-        made = [with_row_noise(sig, velocities.result(), rows)]
+        made, beside = [with_row_noise(sig, velocities.result(), rows)], pool
     del velocities  # nor may the future hold them
     detection = fuse(sig, acc_w, bias, contact, phase, heading, (slip_l, slip_r), tuple(events), slipping,
-                     robot.mass, detect, velocities=made, made=terms,
-                     pool=pool if beside else None)  # fmt: skip
-    del terms
+                     robot.mass, detect, velocities=made, made=terms, pool=beside)  # fmt: skip
 
     est = Estimate(
         stamp_ns=sig.stamp_ns,
