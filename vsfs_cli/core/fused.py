@@ -185,25 +185,30 @@ def fuse(
         given = velocities.pop() if velocities else contact_velocities(sig, acc_w, bias, contact, motion)
         vel, vz, speed_sd, noise = given
         del given  # each array is let go where it is used last
-        if made is None:
-            loaded_fz, limit, peaks = _stance_limits(traction, forces, contact, weight)
-        else:
-            loaded_fz, limit, peaks = made.loaded, made.limit, made.peaks
         force_n = None if made is None else made.force_n
+        stance = None if made is None else (made.loaded, made.limit, made.peaks)
         del made  # fuse's own references only: each list is let go where it is used last
-        held = np.column_stack(
-            [held_rows(limit[j], peaks[j], loaded_fz[j] & contact[:, j], detect.creep_share) for j in (0, 1)]
-        )
         # how far the kinematics move a held foot, and a held foot's vertical velocity (core/extent.py):
-        # on the pool's thread when given, beside the noise floors (neither reads the other)
-        beside = None if pool is None else pool.submit(_held_motion, vel, vz, held, T)
+        # with the stance's limits made already and a pool, on its thread beside the noise floors (neither
+        # reads the other); else after them, the limits made then (an hour's grid: not held through the
+        # floors' temporaries, 0.08 GB of its peak)
+        beside = None
+        if stance is not None and pool is not None:
+            beside = pool.submit(_held_motion, vel, vz, _held(stance, contact, detect.creep_share), T)
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
         detect, floors = measure_floors(detect, speed, forces, contact, force_n)  # thresholds to the noise
         speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
-        ranges, band_z = _held_motion(vel, vz, held, T) if beside is None else beside.result()
+        loaded_fz, limit, peaks = stance or _stance_limits(traction, forces, contact, weight)
+        del stance
+        if beside is None:
+            ranges, band_z = _held_motion(
+                vel, vz, _held((loaded_fz, limit, peaks), contact, detect.creep_share), T
+            )
+        else:
+            ranges, band_z = beside.result()
         floors["position_m"] = median_range(ranges)
         floors["kinematic_reach_m"] = kinematic_reach(ranges)
-        del held, beside, ranges
+        del beside, ranges
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
         # trigger's level, since a foot that lands moving skids while it is still lightly loaded, and one
         # that lifts off drags its toe while it unloads (bouncing off for less than the debounce);
@@ -278,6 +283,15 @@ def fuse(
         friction,
         noise,
         floors,
+    )
+
+
+def _held(stance: tuple[list[Bool], list[F64], list[F64]], contact: Bool, share: float) -> Bool:
+    """(N, 2): the rows where each foot cannot slide (noise.held_rows) from its loaded rows, stance
+    traction and peak (`_stance_limits`) and contact (N, 2)."""
+    loaded_fz, limit, peaks = stance
+    return np.column_stack(
+        [held_rows(limit[j], peaks[j], loaded_fz[j] & contact[:, j], share) for j in (0, 1)]
     )
 
 
