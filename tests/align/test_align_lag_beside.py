@@ -51,7 +51,10 @@ def _signals() -> Any:
     return to_grid(raw, channels=ChannelParams(), ft_sensor_height=SPEC.ft_height, kinematics=True)
 
 
-def test_the_lag_beside_the_wrenches_gives_the_serial_signals(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("long_grid", [False, True], ids=["in-place executor", "past LAG_BESIDE_ROWS"])
+def test_the_lag_beside_the_wrenches_gives_the_serial_signals(
+    monkeypatch: pytest.MonkeyPatch, long_grid: bool
+) -> None:
     # the LIPM walk gives one chunk of single support long enough, fewer than lag.py asks of a robot's
     # log: enough here, so that the lag is taken out of the kinematics (in place, on the pool's thread)
     monkeypatch.setattr(lag, "MIN_CHUNKS", 1)
@@ -63,8 +66,10 @@ def test_the_lag_beside_the_wrenches_gives_the_serial_signals(monkeypatch: pytes
         return pools[-1]
 
     monkeypatch.setattr(grid, "ThreadPoolExecutor", in_place)
+    if long_grid:  # a grid longer than LAG_BESIDE_ROWS: the lag here, before the wrenches are turned
+        monkeypatch.setattr(grid, "LAG_BESIDE_ROWS", 0)
     serial = _signals()
-    assert [p.calls for p in pools] == [1]
+    assert [p.calls for p in pools] == [0 if long_grid else 1]
     assert beside.tf_lag is not None
     assert beside.tf_lag["applied"]
     for field in dataclasses.fields(serial):

@@ -34,6 +34,10 @@ _OPTIONAL = OPTIONAL_FIELDS
 _GYRO = GYRO_FIELDS  # the IMU's angular velocity, rad/s: optional, for the fused detector
 _ABSURD_GYRO = 1e3  # rad/s
 _NO_STAMPS = np.zeros(0, dtype=np.int64)
+# the TF's lag is estimated on a second thread beside the wrenches' turn only on grids up to this many
+# rows (35 min at 1 kHz, as the core's BESIDE_ROWS): the thread's own malloc arena keeps what its
+# temporaries freed resident, tens of MB on the 1-hour robot log's peak, which is memory-bound
+LAG_BESIDE_ROWS = 2**21
 # Magnitudes no sensor of a walking robot reports (a 100-tonne foot force, 10 000 g, a ZMP 100 km away):
 # such samples are glitches, bit flips or unit mix-ups, treated like NaN (missing) with a warning.
 # Below these limits values are trusted; a whole channel beyond them leaves no usable samples.
@@ -462,7 +466,12 @@ def to_grid(
             # the TF's lag (arrays only: no TfTree, whose caches are not thread-safe) on the pool's
             # thread, beside the wrenches' turn into the world and the sensors' heights (the tree's)
             load = (_magnitudes(feet["left"].force), _magnitudes(feet["right"].force))  # as measured
-            lag = pool.submit(_without_tf_lag, extra, stamps, segments, imu_acc, imu_quat, load)
+            if len(stamps) <= LAG_BESIDE_ROWS:
+                lag = pool.submit(_without_tf_lag, extra, stamps, segments, imu_acc, imu_quat, load)
+            else:  # here, before the wrenches are turned
+                extra, lag_warnings = _without_tf_lag(extra, stamps, segments, imu_acc, imu_quat, load)
+                kin_warnings += lag_warnings
+            del load  # 58 MB on an hour's grid: the lag's alone
         world = world_feet(stamps, feet, raw.path, chans, ft_sensor_height, need_zmp, tree)
         # the frame ft_sensor_height is measured from, as feet.py takes it
         sensors = {leg: getattr(chans, f"{leg}_frame") or foot.frame_id for leg, foot in feet.items()}
