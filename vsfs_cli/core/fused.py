@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from concurrent.futures import Executor
 from dataclasses import dataclass, replace
 from functools import partial
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 
@@ -34,6 +35,7 @@ from vsfs_cli.core.lever import segment_lever
 from vsfs_cli.core.motion import MotionParams, estimate_motion, relative_velocities, row_noise
 from vsfs_cli.core.noise import (
     at_least_the_floor,
+    force_floor,
     held_ranges,
     held_rows,
     kinematic_reach,
@@ -68,6 +70,7 @@ TOUCH_SHARE = 0.02  # of m·g: a foot carrying this much touches the ground (its
 # (Coulomb: cos(F_t, −v) >= CREEP_COS) on at least this share of the rows the score found
 OPPOSED_SHARE = 0.5
 LEGS: tuple[Literal["left", "right"], Literal["left", "right"]] = ("left", "right")
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True)
@@ -91,6 +94,51 @@ class Fused:
 Velocities = tuple[F64, F64, F64, float]  # (N, 2, 2) horizontal, (N, 2) vertical, (N,) sd, noise m/s
 
 
+@dataclass(frozen=True)
+class ForceTerms:
+    """What `fuse` reads of the forces and the paper's F_slip alone, before any velocity: the pipeline
+    makes them on its thread while the velocities are made beside it (`force_terms`); without them
+    fuse makes each where it is first needed. traction (N, 2); per foot (N,): mags |F_slip|, loaded
+    (F_z at LOADED_SHARE of m·g), limit (the stance's 20-row mean traction, `stance_traction`), peaks
+    (`stance_peak`); force_n: the F/T noise floor (noise.force_floor)."""
+
+    traction: F64
+    mags: list[F64]
+    loaded: list[Bool]
+    limit: list[F64]
+    peaks: list[F64]
+    force_n: float
+
+
+def force_terms(sig: Signals, contact: Bool, slip: tuple[F64, F64], mass: float) -> ForceTerms:
+    """fuse's force-only terms (ForceTerms) of the signals' world forces, contact (N, 2) and the
+    paper's F_slip per leg (N, 2)."""
+    forces = (sig.left_force, sig.right_force)
+    traction, mags = _traction(forces, contact), _magnitudes(slip)
+    loaded, limit, peaks = _stance_limits(traction, forces, contact, mass * GRAVITY)
+    return ForceTerms(traction, mags, loaded, limit, peaks, force_floor(forces, contact))
+
+
+def _traction(forces: tuple[F64, F64], contact: Bool) -> F64:
+    """(N, 2): each foot's traction ratio (friction.traction_ratio)."""
+    return np.column_stack([traction_ratio(forces[j], contact[:, j]) for j in range(2)])
+
+
+def _magnitudes(slip: tuple[F64, F64]) -> list[F64]:
+    """|F_slip| per leg (N,)."""
+    return [np.hypot(s[:, 0], s[:, 1]) for s in slip]
+
+
+def _stance_limits(
+    traction: F64, forces: tuple[F64, F64], contact: Bool, weight: float
+) -> tuple[list[Bool], list[F64], list[F64]]:
+    """Per foot (N,): the loaded rows, the stance's mean traction over them and its peak (ForceTerms)."""
+    loaded_fz = [f[:, 2] >= LOADED_SHARE * weight for f in forces]
+    limit = [stance_traction(traction[:, j], loaded_fz[j]) for j in range(2)]
+    peaks = [stance_peak(traction[:, j], loaded_fz[j], contact[:, j], mean=limit[j]) for j in range(2)]
+    return loaded_fz, limit, peaks
+
+
 def choose_detector(detect: DetectParams, sig: Signals) -> str:
     """The detector that runs (the rule: DetectParams.chosen_detector); without kinematics both give
     the same events."""
@@ -111,6 +159,8 @@ def fuse(
     detect: DetectParams,
     motion: MotionParams | None = None,
     velocities: list[Velocities] | None = None,
+    made: ForceTerms | None = None,
+    pool: Executor | None = None,
 ) -> Fused:
     """acc_w: the base's world acceleration (N, 3), gravity removed (core/lever.py moved it from the
     IMU's point), as the one item of a list the caller hands
@@ -118,88 +168,72 @@ def fuse(
     reference, would hold 86 MB more through the fused stage on an hour's log); bias (2,): the standing
     lock's; heading (N,) rad; slip: the paper's F_slip per leg (N, 2); paper_events/paper_slipping: its
     events, mask (N, 2). velocities: `contact_velocities`' result when the caller made them already,
-    as the one item of a list it hands over (acc_w is then not read)."""
+    as the one item of a list it hands over (acc_w is then not read). made: `force_terms` of these
+    signals when the caller made them already (None: made here, each where first needed: an hour's
+    grid holds none of them through the velocities' making). pool: a thread beside this one for the held
+    feet's motion (beside the noise floors) and the right foot's evidence, events and steps (beside the
+    left's); None: one after the other."""
     n, T = len(sig), sig.period_s
     detector = choose_detector(detect, sig)
     weight = mass * GRAVITY
     forces = (sig.left_force, sig.right_force)
-    traction = np.column_stack([traction_ratio(forces[j], contact[:, j]) for j in range(2)])
-    mags = [np.hypot(s[:, 0], s[:, 1]) for s in slip]
+    traction = _traction(forces, contact) if made is None else made.traction
+    mags = _magnitudes(slip) if made is None else made.mags
     kinematic = detector == "fused" and sig.has_kinematics
     noise: float | None = None
     if kinematic:
-        made = velocities.pop() if velocities else contact_velocities(sig, acc_w, bias, contact, motion)
-        vel, vz, speed_sd, noise = made
-        del made  # each array is let go where it is used last
+        given = velocities.pop() if velocities else contact_velocities(sig, acc_w, bias, contact, motion)
+        vel, vz, speed_sd, noise = given
+        del given  # each array is let go where it is used last
+        force_n = None if made is None else made.force_n
+        stance = None if made is None else (made.loaded, made.limit, made.peaks)
+        del made  # fuse's own references only: each list is let go where it is used last
+        # how far the kinematics move a held foot, and a held foot's vertical velocity (core/extent.py):
+        # with the stance's limits made already and a pool, on its thread beside the noise floors (neither
+        # reads the other); else after them, the limits made then (an hour's grid: not held through the
+        # floors' temporaries, 0.08 GB of its peak)
+        beside = None
+        if stance is not None and pool is not None:
+            beside = pool.submit(_held_motion, vel, vz, _held(stance, contact, detect.creep_share), T)
         speed = np.hypot(vel[:, :, 0], vel[:, :, 1])
-        detect, floors = measure_floors(detect, speed, forces, contact)  # thresholds to the log's noise
+        detect, floors = measure_floors(detect, speed, forces, contact, force_n)  # thresholds to the noise
         speed_sd = at_least_the_floor(speed_sd, floors["speed_mps"], detect.creep_z)
-        loaded_fz = [f[:, 2] >= LOADED_SHARE * weight for f in forces]
-        limit = [stance_traction(traction[:, j], loaded_fz[j]) for j in range(2)]
-        peaks = [stance_peak(traction[:, j], loaded_fz[j], contact[:, j], mean=limit[j]) for j in range(2)]
-        held = np.column_stack(
-            [held_rows(limit[j], peaks[j], loaded_fz[j] & contact[:, j], detect.creep_share) for j in (0, 1)]
-        )
-        ranges = held_ranges(vel, held, T)  # how far the kinematics move a held foot
+        loaded_fz, limit, peaks = stance or _stance_limits(traction, forces, contact, weight)
+        del stance
+        if beside is None:
+            ranges, band_z = _held_motion(
+                vel, vz, _held((loaded_fz, limit, peaks), contact, detect.creep_share), T
+            )
+        else:
+            ranges, band_z = beside.result()
         floors["position_m"] = median_range(ranges)
         floors["kinematic_reach_m"] = kinematic_reach(ranges)
-        band_z = vertical_band(vz, held)  # a held foot's vertical velocity (core/extent.py)
-        del held
-        odds = np.zeros((n, 2))
-        for j in range(2):
-            for start in range(0, n, _ODDS_ROWS):  # each row its own: in blocks, the same bits
-                r, f = slice(start, start + _ODDS_ROWS), forces[j]
-                terms = against_motion(f[r, :2], vel[r, j])  # read by both the creep and friction odds
-                creep = creep_odds(
-                    speed[r, j], speed_sd[r], f[r, :2], vel[r, j], f[r, 2], peaks[j][r], weight,
-                    detect.creep_z, detect.creep_share, terms,
-                )  # fmt: skip
-                kin = kinematic_odds(speed[r, j], detect.slip_speed, detect.slip_speed_release)
-                odds[r, j] = (
-                    np.maximum(kin, creep)
-                    + friction_odds(f[r, :2], vel[r, j], f[r, 2], weight, terms, speed[r, j])
-                    + vsfs_odds(mags[j][r], detect.slip_threshold, detect.release(), bounded=True)
-                )
-                _paper_where_unseen(odds[r, j], mags[j][r], detect)
-        del peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece
+        del beside, ranges
         # a foot touches the ground while it carries TOUCH_SHARE of the weight: lower than the contact
         # trigger's level, since a foot that lands moving skids while it is still lightly loaded, and one
         # that lifts off drags its toe while it unloads (bouncing off for less than the debounce);
         # and off the stance, a toe that touches the ground again within the label's JOIN_GAP_S of it,
         # the contact point vertically still (the label makes its sliding one slip with the stance's)
         # and at the stance's height across the gap (not a flight coming down onto it)
-        bounce = max(1, round(detect.contact_debounce / T))
-        near = round(JOIN_GAP_S / T)
-        flat = [vertically_still(vz[:, j], band_z, speed_sd, detect.creep_z) for j in range(2)]
-        touch = np.column_stack(
-            [
-                _touching(
-                    f[:, 2] > TOUCH_SHARE * weight,
-                    contact[:, j],
-                    bounce,
-                    near,
-                    flat[j],
-                    level_across(vz[:, j], band_z, speed_sd, detect.creep_z),
-                )
-                for j, f in enumerate(forces)
-            ]
-        )
-        del flat
-        score = np.column_stack([slip_score(odds[:, j], touch[:, j]) for j in range(2)])
-        del odds  # each (N, 2) of the fused stage is 58 MB on an hour's grid: freed once used
-        with np.errstate(invalid="ignore", divide="ignore"):
-            z = speed / speed_sd[:, None]
         # events end where the foot leaves the ground, not where the sensor stops reading its inertia
         smear = (motion or MotionParams()).rate_rows  # the velocity's half-window: a kick's rise smeared
-        on = partial(on_ground, band=band_z, row_sd=speed_sd, force_sd=floors["force_n"], k=detect.creep_z)
-        ground = np.column_stack(
-            [on(touch[:, j], vz[:, j], forces[j][:, 2], weight, smear) for j in range(2)]
-        )
-        del vz
-        events, slipping = _score_events(
-            sig, score, ground, mags, (vel, speed, z), limit, detect, (forces, floors["kinematic_reach_m"])
-        )
-        del z, limit, touch, speed_sd
+        rows = (max(1, round(detect.contact_debounce / T)), round(JOIN_GAP_S / T), smear)
+        each = partial(_foot_evidence, forces, contact, (vel, speed, speed_sd, vz), mags, peaks, band_z,
+                       floors["force_n"], weight, detect, rows)  # fmt: skip
+        feet = _per_foot(pool, each)  # each foot's own
+        del each, peaks, loaded_fz  # (N,) each per foot: on an hour's grid 29 MB apiece
+        score: F64 = np.column_stack([foot[0] for foot in feet])
+        touch: Bool = np.column_stack([foot[1] for foot in feet])
+        ground: Bool = np.column_stack([foot[2] for foot in feet])
+        del feet, vz
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z = speed / speed_sd[:, None]
+        reach = floors["kinematic_reach_m"]
+        found = _per_foot(pool, lambda j: _score_events(sig, score, ground, mags, (vel, speed, z), limit,
+                                                         detect, (forces, reach), legs=(j,)))  # fmt: skip
+        events = found[0][0] + found[1][0]
+        slipping = np.column_stack([found[0][1][:, 0], found[1][1][:, 1]])
+        del found, z, limit, touch, speed_sd
         evidence: tuple[str, ...] = ("kinematic", "friction", "vsfs")
     else:
         floors = None
@@ -210,11 +244,13 @@ def fuse(
         evidence = ("vsfs",)
     speed_or_none = speed if kinematic else None
     ground_or_none = ground if kinematic else None
-    events = [_describe(e, sig, vel, speed_or_none, phase, heading, ground_or_none) for e in events]
-    steps: list[Step] = []
-    friction: dict[str, Friction] = {}
     loaded = np.column_stack([f[:, 2] >= LOADED_SHARE * weight for f in forces])
-    for j, leg in enumerate(LEGS):
+
+    def leg_results(j: int) -> tuple[list[SlipEvent], list[Step], Friction]:
+        """Foot j's events described, its steps and its μ (foot_friction)."""
+        leg = LEGS[j]
+        described = [_describe(e, sig, vel, speed_or_none, phase, heading, ground_or_none)
+                     for e in events if e.leg == leg]  # fmt: skip
         leg_steps: list[Step] = []
         for a, b in sig.segment_ranges():
             leg_steps += stance_steps(
@@ -227,8 +263,12 @@ def fuse(
             if speed_or_none is not None
             else np.zeros(n, dtype=bool)
         )
-        friction[leg] = foot_friction(traction[:, j], loaded[:, j], sliding, leg_steps)
-        steps += leg_steps
+        return described, leg_steps, foot_friction(traction[:, j], loaded[:, j], sliding, leg_steps)
+
+    results = _per_foot(pool, leg_results)
+    events = [e for r in results for e in r[0]]
+    steps = [s for r in results for s in r[1]]
+    friction: dict[str, Friction] = {leg: r[2] for leg, r in zip(LEGS, results, strict=True)}
     steps.sort(key=lambda s: (s.start_ns, s.leg))
     events.sort(key=lambda e: (e.start_ns, e.leg))
     return Fused(
@@ -246,17 +286,111 @@ def fuse(
     )
 
 
+def _held(stance: tuple[list[Bool], list[F64], list[F64]], contact: Bool, share: float) -> Bool:
+    """(N, 2): the rows where each foot cannot slide (noise.held_rows) from its loaded rows, stance
+    traction and peak (`_stance_limits`) and contact (N, 2)."""
+    loaded_fz, limit, peaks = stance
+    return np.column_stack(
+        [held_rows(limit[j], peaks[j], loaded_fz[j] & contact[:, j], share) for j in (0, 1)]
+    )
+
+
+def _held_motion(vel: F64, vz: F64, held: Bool, T: float) -> tuple[F64, float]:
+    """The held runs' apparent ranges (noise.held_ranges) and the held rows' vertical band
+    (extent.vertical_band) of the contact points' velocity (N, 2, 2) and vertical velocity (N, 2)."""
+    return held_ranges(vel, held, T), vertical_band(vz, held)
+
+
+def _per_foot(pool: Executor | None, fn: Callable[[int], _T]) -> list[_T]:
+    """[fn(0), fn(1)]: the left foot's and the right's, fn(1) on `pool`'s thread beside fn(0) here when
+    given (numpy's loops let go of the GIL). fn reads what it shares with the other foot, never writes it."""
+    right = None if pool is None else pool.submit(fn, 1)
+    left = fn(0)
+    return [left, fn(1) if right is None else right.result()]
+
+
+def _foot_evidence(
+    forces: tuple[F64, F64], contact: Bool, motion: tuple[F64, F64, F64, F64], mags: list[F64],
+    peaks: list[F64], band_z: float, force_sd: float, weight: float, detect: DetectParams,
+    rows: tuple[int, int, int], j: int,
+) -> tuple[F64, Bool, Bool]:  # fmt: skip
+    """Foot j's score (N,), touch mask (`_touching`) and rows on the ground (extent.on_ground), from its
+    log-odds of slipping (kinematic, creep, friction and VSFS evidence, made in blocks of _ODDS_ROWS).
+    motion: the contact points' velocity (N, 2, 2), speed (N, 2), its sd (N,) and vertical velocity
+    (N, 2); rows: the contact debounce's, the label's JOIN_GAP_S and the velocity's half-window. Reads
+    its arguments only: the two feet's may be made at once."""
+    vel, speed, speed_sd, vz = motion
+    bounce, near, smear = rows
+    f, n = forces[j], len(speed)
+    odds = np.zeros(n)
+    for start in range(0, n, _ODDS_ROWS):  # each row its own: in blocks, the same bits
+        r = slice(start, start + _ODDS_ROWS)
+        terms = against_motion(f[r, :2], vel[r, j])  # read by both the creep and friction odds
+        creep = creep_odds(
+            speed[r, j], speed_sd[r], f[r, :2], vel[r, j], f[r, 2], peaks[j][r], weight,
+            detect.creep_z, detect.creep_share, terms,
+        )  # fmt: skip
+        kin = kinematic_odds(speed[r, j], detect.slip_speed, detect.slip_speed_release)
+        odds[r] = (
+            np.maximum(kin, creep)
+            + friction_odds(f[r, :2], vel[r, j], f[r, 2], weight, terms, speed[r, j])
+            + vsfs_odds(mags[j][r], detect.slip_threshold, detect.release(), bounded=True)
+        )
+        _paper_where_unseen(odds[r], mags[j][r], detect)
+    flat = vertically_still(vz[:, j], band_z, speed_sd, detect.creep_z)
+    level = level_across(vz[:, j], band_z, speed_sd, detect.creep_z)
+    touch = _touching(f[:, 2] > TOUCH_SHARE * weight, contact[:, j], bounce, near, flat, level)
+    del flat
+    score = slip_score(odds, touch)
+    del odds
+    ground = on_ground(touch, vz[:, j], f[:, 2], weight, smear, band_z, speed_sd, force_sd, detect.creep_z)
+    return score, touch, ground
+
+
 def contact_velocities(
-    sig: Signals, acc_w: list[F64], bias: F64, contact: Bool, motion: MotionParams | None = None
-) -> Velocities:
+    sig: Signals, acc_w: list[F64], bias: F64, contact: Bool, motion: MotionParams | None = None,
+    relative: list[Relative] | None = None, rows_here: bool = True,
+) -> Velocities:  # fmt: skip
     """The feet's contact-point velocities, their vertical part, their uncertainty and the largest
     leg-odometry noise (`_velocities`), from acc_w (N, 3): the one item of a list the caller hands
-    over, taken out, its horizontal part less the standing lock's bias (2,), overwritten and let go."""
+    over, taken out, its horizontal part less the standing lock's bias (2,), overwritten and let go.
+    relative: `relative_motion`'s result when the caller made it already (handed over, its items
+    taken out segment by segment); None: made here, a segment at a time. rows_here: as `_velocities`."""
     acc = acc_w.pop()  # handed over: overwritten, then freed (see fuse)
     acc[:, :2] -= bias
     handed_over = [acc]  # and on to _velocities, which lets it go after the last smoother
     del acc
-    return _velocities(sig, handed_over, contact, sig.period_s, motion)
+    return _velocities(sig, handed_over, contact, sig.period_s, motion, relative, rows_here)
+
+
+Relative = tuple[F64, Bool | None]  # a segment's u (n, 2, 3) and its rows whose velocity is known (None: all)
+
+
+def relative_motion(sig: Signals, motion: MotionParams | None = None) -> list[Relative]:
+    """Per segment, the feet's contact-point velocities relative to the IMU (`_segment_relative`). They
+    need neither the world acceleration nor the contact states: the pipeline makes them first, beside
+    the stages that make those (every segment's at once: only on a grid it keeps short, BESIDE_ROWS)."""
+    p = motion or MotionParams()
+    return [_segment_relative(sig, a, b, p) for a, b in sig.segment_ranges()]
+
+
+def _segment_relative(sig: Signals, a: int, b: int, p: MotionParams) -> Relative:
+    """Rows a:b's u (n, 2, 3), each foot's contact-point velocity relative to the IMU in the world
+    frame (motion.relative_velocities; the feet from the point the base's acceleration is of,
+    `segment_lever`), and (n, 2) the rows whose velocity is known (`_holes_filled`; None: every row)."""
+    assert sig.imu_quat is not None
+    assert sig.left_in_imu is not None
+    assert sig.right_in_imu is not None
+    quat = normalized(sig.imu_quat[a:b])
+    gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
+    lever = segment_lever(sig, a, b)
+    shift = np.zeros(3) if lever is None else lever  # the feet from the point acc_w is of
+    feet = [
+        (r[a:b], None if rr is None else rr[a:b])
+        for r, rr in ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
+    ]
+    feet, seen = _holes_filled(feet, p.rate_rows)
+    return relative_velocities(quat, gyro, feet, sig.period_s, p.rate_rows, shift), seen
 
 
 def _paper_where_unseen(odds: F64, mag: F64, detect: DetectParams) -> None:
@@ -330,8 +464,9 @@ def _retouches(rows: Bool, touch: Bool, near: int, level: Callable[[int, int], b
 
 
 def _velocities(
-    sig: Signals, acc_w: list[F64], contact: Bool, T: float, motion: MotionParams | None
-) -> Velocities:
+    sig: Signals, acc_w: list[F64], contact: Bool, T: float, motion: MotionParams | None,
+    relative: list[Relative] | None = None, rows_here: bool = True,
+) -> Velocities:  # fmt: skip
     """Horizontal contact-point velocities (N, 2, 2) and their vertical part (N, 2), segment by
     segment, from `acc_w`: the one item of a list the caller hands over, the base's world acceleration
     (N, 3) (the pipeline moved it there: the feet are then taken from the base's origin,
@@ -340,11 +475,10 @@ def _velocities(
     `row_noise` do not hold beside them); their uncertainty (N,), the
     standard deviation per axis of v_b + u (the smoother's posterior of v_b; for u the measured
     leg-odometry noise of a knot and the rows' noise beyond it, `row_noise`; both feet alike); and the
-    largest measured leg-odometry noise (m/s)."""
+    largest measured leg-odometry noise (m/s). relative: each segment's `_segment_relative`, made
+    already (handed over: each taken out for its segment); None: made here, one segment's at a time.
+    rows_here False: the sd is left a variance without the rows' noise, for `with_row_noise`."""
     p = motion or MotionParams()
-    assert sig.imu_quat is not None
-    assert sig.left_in_imu is not None
-    assert sig.right_in_imu is not None
     # written segment by segment after its smoother: untouched until then, their pages are not yet
     # resident while it runs (an hour's 0.14 GB off the core's peak); rows in no segment are NaN
     vel = np.empty((len(sig), 2, 2))
@@ -357,18 +491,9 @@ def _velocities(
     segments = sig.segment_ranges()
     for k, (a, b) in enumerate(segments):  # segment by segment: the (N, 2, 3) temporaries only of one
         assert acc_all is not None  # let go only after the last segment
-        quat = normalized(sig.imu_quat[a:b])
-        gyro = None if sig.imu_gyro is None else sig.imu_gyro[a:b]
-        acc, lever = acc_all[a:b], segment_lever(sig, a, b)
-        shift = np.zeros(3) if lever is None else lever  # the feet from the point acc_w is of
-        feet = [
-            (r[a:b], None if rr is None else rr[a:b])
-            for r, rr in ((sig.left_in_imu, sig.left_rate_in_imu), (sig.right_in_imu, sig.right_rate_in_imu))
-        ]
-        feet, seen = _holes_filled(feet, p.rate_rows)
-        u = relative_velocities(quat, gyro, feet, T, p.rate_rows, shift)
-        del quat, feet
-        odometry = contact[a:b] if seen is None else contact[a:b] & seen  # no leg odometry from a hole
+        acc = acc_all[a:b]
+        u, seen = _segment_relative(sig, a, b, p) if relative is None else relative.pop(0)
+        odometry = _odometry(contact[a:b], seen)  # no leg odometry from a hole
         m = estimate_motion(acc, u, odometry, T, p, overwrite=True)  # acc: fuse's own, handed over
         del acc
         if k == len(segments) - 1:
@@ -380,11 +505,46 @@ def _velocities(
         base_sd = np.full(b - a, m.odometry_noise) if m.vel_sd is None else m.vel_sd
         odometry_noise = m.odometry_noise
         del m  # its base velocity is in vel now: not held through row_noise (86 MB on an hour)
-        rows = row_noise(u, odometry, p.knot_rows)
-        sd[a:b] = np.sqrt(base_sd**2 + odometry_noise**2 + rows**2)
+        sd[a:b] = base_sd**2 + odometry_noise**2  # a variance until the rows' noise is in
+        del base_sd
+        if rows_here:
+            _with_row_noise(sd[a:b], row_noise(u, odometry, p.knot_rows))
         noise = max(noise, odometry_noise)
         del u
     return vel, vz, sd, noise
+
+
+def segment_row_noise(
+    sig: Signals, relative: list[Relative], contact: Bool, motion: MotionParams | None = None
+) -> list[float]:
+    """Per segment, motion.row_noise of its relative velocities (`relative_motion`'s result, read, not
+    taken) on its rows of leg odometry: what `_velocities(rows_here=False)` leaves out of the sd, made
+    beside its smoother (it needs none of the smoother's results)."""
+    p = motion or MotionParams()
+    return [
+        row_noise(u, _odometry(contact[a:b], seen), p.knot_rows)
+        for (a, b), (u, seen) in zip(sig.segment_ranges(), relative, strict=True)
+    ]
+
+
+def with_row_noise(sig: Signals, made: Velocities, rows: list[float]) -> Velocities:
+    """`_velocities(rows_here=False)`'s result with each segment's rows' noise (`segment_row_noise`) in
+    its sd, in place: the values `_velocities` gives with rows_here."""
+    for (a, b), r in zip(sig.segment_ranges(), rows, strict=True):
+        _with_row_noise(made[2][a:b], r)
+    return made
+
+
+def _with_row_noise(var: F64, rows: float) -> None:
+    """var (n,) <- sqrt(var + rows²): a row's sd from the smoother's and the odometry's variance and the
+    rows' noise, in `np.sqrt(base_sd**2 + odometry_noise**2 + rows**2)`'s order (the same bits)."""
+    var += rows**2
+    np.sqrt(var, out=var)
+
+
+def _odometry(contact: Bool, seen: Bool | None) -> Bool:
+    """A segment's rows (n, 2) of leg odometry: in contact, and not by a hole in the TF (`seen`)."""
+    return contact if seen is None else contact & seen
 
 
 def _holes_filled(
@@ -448,6 +608,7 @@ def _score_events(
     at_limit: list[F64],
     detect: DetectParams,
     kinematic_floor: tuple[tuple[F64, F64], float],
+    legs: tuple[int, ...] = (0, 1),
 ) -> tuple[list[SlipEvent], Bool]:
     """Events where the score reaches LEVELS.on, in contact (`contact`: the touch mask), extended both
     ways while it stays above LEVELS.off and then while the contact point's speed stays out of its
@@ -466,7 +627,8 @@ def _score_events(
     min_slip_distance (`_is_slide`: a creep at a few deviations of a coarse estimate). motion: the
     contact points' velocity (N, 2, 2), speed (N, 2), and z (N, 2), the speed over its standard
     deviation; at_limit: per leg (N,) the 20-row mean traction over loaded rows (NaN elsewhere);
-    kinematic_floor: the world forces on the feet (N, 3) and the kinematics' reach (m; NaN: not measured)."""
+    kinematic_floor: the world forces on the feet (N, 3) and the kinematics' reach (m; NaN: not measured).
+    legs: the feet (0: left, 1: right) whose events are made (slipping's other columns stay False)."""
     vel, speed, z = motion
     forces, reach = kinematic_floor
     events: list[SlipEvent] = []
@@ -475,7 +637,8 @@ def _score_events(
     gap = round(JOIN_GAP_S / sig.period_s)
     for a, b in sig.segment_ranges():
         stamps = sig.stamp_ns[a:b]
-        for j, leg in enumerate(LEGS):
+        for j in legs:
+            leg = LEGS[j]
             s, off = score[a:b, j], ~contact[a:b, j]
             # the score's trigger both ways (schmitt's set and reset rows made once, latched each way)
             set_, decided = (s >= LEVELS.on) & ~off, (s < LEVELS.off) | off
