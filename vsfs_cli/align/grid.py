@@ -493,11 +493,13 @@ def to_grid(
 
 
 _KIN_KEYS = ("left_in_imu", "right_in_imu", "left_rate_in_imu", "right_rate_in_imu", "kin")
+FootPoses = dict[str, tuple[F64, F64]]  # per leg the base -> foot pose on the grid (the first pass's)
 
 
 def _without_tf_lag(
     extra: dict[str, object], stamps: I64, segments: tuple[tuple[int, int], ...], acc: F64,
-    quat: F64 | None, feet: dict[str, Foot], redo: Callable[[int], Kinematics | None] | None = None,
+    quat: F64 | None, feet: dict[str, Foot],
+    redo: Callable[[int, FootPoses | None], Kinematics | None] | None = None,
 ) -> tuple[dict[str, object], list[str]]:  # fmt: skip
     """The kinematics of `extra` on the IMU's clock: the TF's lag behind it estimated and taken out
     (lag.py); `tf_lag` beside them (what was found).
@@ -512,11 +514,14 @@ def _without_tf_lag(
     clocks (8 ms as 7.15), the second only what is left (+0.4), which is added and shifted out (a CoP
     a fraction of a ms off its clock moves nothing). `extra`'s kinematics are let go of first: the
     second pass's arrays are not held beside them (an hour's are 0.35 GB). Without `redo` the made
-    points are shifted (`undo_lag`)."""
+    points are shifted (`undo_lag`). `extra`'s foot_poses (the first pass's, if it kept them) are
+    handed to `redo`: shifted on the grid, they spare it composing the feet's chains again."""
     from vsfs_cli.align.kinematics import Kinematics
     from vsfs_cli.align.lag import Lag, estimate_lag, undo_lag
 
     out = dict(extra)
+    poses = out.pop("foot_poses", None)
+    extra.pop("foot_poses", None)
     kin = out.pop("kin", None)
     if not isinstance(kin, Kinematics) or quat is None:
         return out, []
@@ -527,12 +532,14 @@ def _without_tf_lag(
     T = float(np.median(np.diff(stamps))) / 1e9
     if not lag.applied or redo is None:
         kin = undo_lag(kin, lag, T, in_place=True)  # align's own arrays
+        del poses
     else:
         for key in _KIN_KEYS:
             extra.pop(key, None)
             out.pop(key, None)
         del kin
-        again = redo(round(lag.lag_s * 1e9))
+        again = redo(round(lag.lag_s * 1e9), poses if isinstance(poses, dict) else None)
+        del poses
         if again is None:  # the tree that gave the first pass gives this one: not on a real log
             return out, []
         kin = again
@@ -549,18 +556,27 @@ def _without_tf_lag(
 def _kinematics_on(
     tree: TfTree | None, chans: ChannelParams, imu_frame: str, stamps: I64, d: float, feet: dict[str, Foot],
     imu_quat: F64 | None,
-) -> Callable[[int], Kinematics | None]:  # fmt: skip
+) -> Callable[[int, FootPoses | None], Kinematics | None]:  # fmt: skip
     """The `redo` of `_without_tf_lag`: the feet's kinematics with each row's TF looked up lag_ns
     before its stamp (a TF stamped lag_ns behind the IMU holds the pose of the IMU's instant there),
-    the wrenches on the grid's rows as measured (their own clock, the IMU's); None when there are none."""
-    from vsfs_cli.align.kinematics import Wrench, foot_kinematics
+    the wrenches on the grid's rows as measured (their own clock, the IMU's); None when there are none.
+    Given the first pass's foot poses on an evenly spaced grid, those poses are read lag_ns earlier
+    between the grid's rows (kinematics.poses_delayed) instead of composing the feet's chains again (most
+    of a pass: 0.3 of 0.4 s on a 5-minute robot log); a grid with gaps (segments) looks them up, as
+    the blend would bridge the gap."""
+    from vsfs_cli.align.kinematics import Wrench, foot_kinematics, poses_delayed
 
-    def redo(lag_ns: int) -> Kinematics | None:
+    def redo(lag_ns: int, poses: FootPoses | None = None) -> Kinematics | None:
         if tree is None:
             return None
         wrenches = {leg: Wrench(f.force, f.torque, f.frame_id) for leg, f in feet.items()}
         at = stamps - np.int64(lag_ns)
-        kin, _ = foot_kinematics(tree, at, chans, imu_frame, wrenches, imu_quat, d, keep=False)
+        given = None
+        steps = np.diff(stamps)
+        even = len(steps) > 0 and steps.min() == steps.max()
+        if poses is not None and set(poses) == {"left", "right"} and even:
+            given = {leg: poses_delayed(p, q, lag_ns / float(steps[0])) for leg, (p, q) in poses.items()}
+        kin, _ = foot_kinematics(tree, at, chans, imu_frame, wrenches, imu_quat, d, keep=False, given=given)
         return kin
 
     return redo
@@ -603,13 +619,16 @@ def _kinematics(
     if tree is None:
         return {}, ["kinematic evidence not used: the log has no TF (base -> foot transforms)"]
     wrenches = {leg: Wrench(f.force, f.torque, f.frame_id) for leg, f in feet.items()}
-    kin, warnings = foot_kinematics(tree, stamps, chans, raw.channels["imu"].frame_id, wrenches, imu_quat, d)
+    poses: dict[str, tuple[F64, F64]] = {}
+    kin, warnings = foot_kinematics(tree, stamps, chans, raw.channels["imu"].frame_id, wrenches, imu_quat, d,
+                                    poses=poses)  # fmt: skip
     if kin is None:
         return {}, warnings
-    # `kin` itself too: _without_tf_lag takes it out again
+    # `kin` and the feet's poses too: _without_tf_lag takes them out again
     out: dict[str, object] = dict(
         left_in_imu=kin.left, right_in_imu=kin.right, left_rate_in_imu=kin.left_rate,
         right_rate_in_imu=kin.right_rate, kinematics=kin.frames, imu_lever=kin.lever, kin=kin,
+        foot_poses=poses,
     )  # fmt: skip
     if kin.holes is not None:
         gaps = _gaps_report(kin.holes, stamps, _kinematics_topic(raw.kinematics_source))

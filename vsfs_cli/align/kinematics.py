@@ -30,7 +30,7 @@ from vsfs_cli.align.tftree import TfTree
 from vsfs_cli.errors import InputError
 from vsfs_cli.model.frames import FOOT_WORDS, is_world, named_like_foot
 from vsfs_cli.model.params import ChannelParams
-from vsfs_cli.model.rotation import apply_matrices, conjugate, cross, matrices, quat_mul, rotate
+from vsfs_cli.model.rotation import apply_matrices, conjugate, cross, matrices, normalized, quat_mul, rotate
 from vsfs_cli.model.signals import F64, I64, Bool
 
 NO_KINEMATICS = "kinematic evidence not used"  # how every such warning starts
@@ -141,13 +141,18 @@ def foot_kinematics(
     imu_quat: F64 | None,
     ft_sensor_height: float,
     keep: bool = True,
+    poses: dict[str, tuple[F64, F64]] | None = None,
+    given: Mapping[str, tuple[F64, F64]] | None = None,
 ) -> tuple[Kinematics | None, list[str]]:
     """The contact points on the grid `stamps`, or None (with the reason as a warning) when the tree
     holds no base -> foot transforms. InputError when a configured frame does not fit the tree.
     wrenches: per leg, on the grid, in the sensor's frame; imu_quat (N, 4): for wrenches in the world.
     stamps: where the TF is looked up, one per row of the wrenches (the grid's own, or the grid's on
     the TF's clock: grid.py's second pass once the TF's lag is known). keep: the tree may keep the
-    chains looked up for world_feet (not for a second pass at other stamps)."""
+    chains looked up for world_feet (not for a second pass at other stamps). poses: filled with each
+    leg's base -> foot pose on `stamps` when the grid is looked up in one block (`_leg_points`), for
+    that second pass; given: each leg's base -> foot pose at `stamps`, used instead of composing the
+    foot's chain there (the second pass's: the first pass's poses shifted, `poses_delayed`)."""
     base, feet = _base_and_feet(tree, channels, {leg: w.frame for leg, w in wrenches.items()})
     if not base:
         return None, ["kinematic evidence not used: the log's TF has no base -> foot transforms (set "
@@ -172,7 +177,8 @@ def foot_kinematics(
     points, rates = {}, {}
     for leg in ("left", "right"):
         points[leg], rates[leg] = _leg_points(tree, base, frames[leg], stamps, (p_imu, inv), wrenches[leg],
-                                              imu_quat, ft_sensor_height, h, step_ns / 1e9, keep)  # fmt: skip
+                                              imu_quat, ft_sensor_height, h, step_ns / 1e9, keep, poses,
+                                              None if given is None else given[leg], leg)  # fmt: skip
     edges = [e for f in (frames["left"], frames["right"], imu) for e in _edges_between(tree, base, f)]
     if period > COARSE_TF_NS:
         warnings.append(f"base -> foot TF at {1e9 / period:.0f} Hz: contact-point velocities are smoothed "
@@ -293,6 +299,7 @@ def imu_lever(
 def _leg_points(
     tree: TfTree, base: str, foot: str, stamps: I64, imu: tuple[F64, F64], wrench: Wrench,
     imu_quat: F64 | None, d: float, h: int, T: float, keep: bool = True,
+    poses: dict[str, tuple[F64, F64]] | None = None, given: tuple[F64, F64] | None = None, leg: str = "",
 ) -> tuple[F64, F64]:  # fmt: skip
     """One foot's contact point in the IMU frame and its material velocity (`_material_point`), in
     blocks of _LEG_ROWS rows, each with the h rows either side its differences reach: the foot's pose,
@@ -300,7 +307,9 @@ def _leg_points(
     grid's (on the 1-hour log each whole-grid one was 0.1-0.2 GB, and they made align's peak). Every
     value is a row's own operations, so the blocks give the same bits as one pass over all rows. A
     grid of one block is looked up whole, so the tree keeps its chains for world_feet (`_compose`;
-    keep=False: it does not).
+    keep=False: it does not). poses: the whole grid's foot pose (base frame) stored there under `leg`
+    (a grid of one block only: a longer one's would be a whole-grid array again); given: the foot's
+    pose on every row of the grid, read instead of the tree's.
     imu: the IMU's position in the base frame and the inverse of its rotation, (1, k) if fixed, or one
     row per stamp. An IMU fixed to the base (the usual mount): the material point and its rate are made
     in the base frame and turned into the IMU's by its one pose at the end, rather than every row of
@@ -321,7 +330,12 @@ def _leg_points(
         at = stamps if whole else stamps[near]
         # the sensor's frame is the foot's: world_feet looks it up in the world next (its chain on top)
         kept = keep and whole
-        p, q = tree.pose_below(base, foot, at, keep=kept, keep_root=kept and wrench.frame == foot)
+        if given is not None:
+            p, q = given[0][near], given[1][near]
+        else:
+            p, q = tree.pose_below(base, foot, at, keep=kept, keep_root=kept and wrench.frame == foot)
+            if poses is not None and whole:
+                poses[leg] = (p, q)  # read-only from here on: the next lines make new arrays
         inner = slice(start - near.start, stop - near.start)  # the block's own rows among `near`
         fixed = len(p_imu) == 1
         if not fixed:  # an IMU on a moving link: the foot frame in the IMU frame, row by row
@@ -338,6 +352,38 @@ def _leg_points(
         )
         del p, q, cop
     return r, rate
+
+
+def poses_delayed(p: F64, q: F64, rows: float) -> tuple[F64, F64]:
+    """A pose known on an evenly spaced grid (p (N, 3), q (N, 4)) `rows` (fractional) earlier on each
+    row: linear in p, q blended linearly and normalised, between the two rows about that instant (the
+    ends held). The TF itself is blended so between its samples, so this differs from looking the
+    chain up there only where a TF sample falls between two grid rows (the chain's slope changes
+    within that row: at most a quarter of its change in velocity times the grid's period) and by the
+    composition's curvature, second order in a row's motion. Adjacent rows' q must be on one side (a
+    composed chain of continuous edges is)."""
+    return _delayed(p, rows), normalized(_delayed(q, rows))
+
+
+def _delayed(x: F64, rows: float) -> F64:
+    """lag.shifted's values (out[k] = x[k − rows], linear between rows, the ends held), the rows away
+    from the ends by slices rather than gathers: one weight for all of them on an even grid."""
+    n = len(x)
+    m = math.floor(rows)
+    f = rows - m
+    out: F64 = np.empty_like(x)
+    lo, hi = max(m + 1, 0), min(n + m, n)  # rows whose k − m − 1 and k − m are both on the grid
+    if lo < hi:
+        np.multiply(x[lo - m : hi - m], 1.0 - f, out=out[lo:hi])
+        out[lo:hi] += f * x[lo - m - 1 : hi - m - 1]
+    ends = np.r_[0 : min(lo, n), max(hi, lo, 0) : n]
+    if len(ends):
+        src = np.clip(ends - rows, 0, n - 1)
+        i0 = np.floor(src).astype(np.int64)
+        i1 = np.minimum(i0 + 1, n - 1)
+        g = (src - i0)[:, None]
+        out[ends] = x[i0] * (1 - g) + x[i1] * g
+    return out
 
 
 def _in_imu(inv: F64, q: F64) -> F64:
