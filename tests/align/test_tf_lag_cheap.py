@@ -121,14 +121,14 @@ def test_the_hook_reads_the_first_pass_poses_only_on_an_even_grid() -> None:
     poses: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     foot_kinematics(tree, STAMPS, ChannelParams(), "base_link", wrenches, QUAT, D, poses=poses)
     redo = _kinematics_on(tree, ChannelParams(), "base_link", STAMPS, D, feet, QUAT)
-    exact, cheap = redo(LAG_NS, None), redo(LAG_NS, poses)
+    exact, cheap = redo(LAG_NS, None), redo(LAG_NS, dict(poses))  # redo takes them out of its dict
     assert exact is not None
     assert cheap is not None
     assert 0 < np.abs(cheap.left - exact.left)[50:-50].max() < 1e-4
     gapped = STAMPS.copy()
     gapped[N // 2 :] += 50_000_000
     redo = _kinematics_on(tree, ChannelParams(), "base_link", gapped, D, feet, QUAT)
-    gap_cheap, gap_exact = redo(LAG_NS, poses), redo(LAG_NS, None)
+    gap_cheap, gap_exact = redo(LAG_NS, dict(poses)), redo(LAG_NS, None)
     assert gap_cheap is not None
     assert gap_exact is not None
     assert np.array_equal(gap_cheap.left, gap_exact.left, equal_nan=True)

@@ -458,6 +458,7 @@ def to_grid(
     if kinematics:  # before the wrenches are turned into the world: it needs them as measured
         extra_kin, kin_warnings = _kinematics(raw, chans, tree, stamps, ft_sensor_height, feet, imu_quat)
         extra.update(extra_kin)
+        del extra_kin  # `extra` holds them: _without_tf_lag lets them go before its second pass
         imu_frame = raw.channels["imu"].frame_id
         redo = _kinematics_on(tree, chans, imu_frame, stamps, ft_sensor_height, feet, imu_quat)
         extra, lag_warnings = _without_tf_lag(extra, stamps, segments, imu_acc, imu_quat, feet, redo)
@@ -563,7 +564,7 @@ def _kinematics_on(
     Given the first pass's foot poses on an evenly spaced grid, those poses are read lag_ns earlier
     between the grid's rows (kinematics.poses_delayed) instead of composing the feet's chains again (most
     of a pass: 0.3 of 0.4 s on a 5-minute robot log); a grid with gaps (segments) looks them up, as
-    the blend would bridge the gap."""
+    the blend would bridge the gap. The poses are taken out of `poses` as they are read."""
     from vsfs_cli.align.kinematics import Wrench, foot_kinematics, poses_delayed
 
     def redo(lag_ns: int, poses: FootPoses | None = None) -> Kinematics | None:
@@ -575,7 +576,9 @@ def _kinematics_on(
         steps = np.diff(stamps)
         even = len(steps) > 0 and steps.min() == steps.max()
         if poses is not None and set(poses) == {"left", "right"} and even:
-            given = {leg: poses_delayed(p, q, lag_ns / float(steps[0])) for leg, (p, q) in poses.items()}
+            # each leg's first-pass poses let go of as its shifted ones are made (the caller's too)
+            rows = lag_ns / float(steps[0])
+            given = {leg: poses_delayed(*poses.pop(leg), rows) for leg in ("left", "right")}
         kin, _ = foot_kinematics(tree, at, chans, imu_frame, wrenches, imu_quat, d, keep=False, given=given)
         return kin
 
