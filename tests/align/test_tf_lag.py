@@ -113,13 +113,16 @@ def test_undo_lag_in_place_shifts_the_kinematics_own_arrays() -> None:
 
 
 def test_to_grids_hook_shifts_the_kinematics_and_reports_the_lag() -> None:
+    from vsfs_cli.align.feet import Foot
     from vsfs_cli.align.grid import _without_tf_lag
 
     stamps, acc, quat, kin, load = _walk(0.008)
+    feet = {leg: Foot(force=np.column_stack([0 * f, 0 * f, f]), torque=None, frame_id="", position=None)
+            for leg, f in zip(("left", "right"), load, strict=True)}  # fmt: skip
     extra = {"left_in_imu": kin.left, "right_in_imu": kin.right, "left_rate_in_imu": kin.left_rate,
              "right_rate_in_imu": kin.right_rate, "kinematics": kin.frames, "kin": kin}  # fmt: skip
     before = kin.left.copy()
-    out, warnings = _without_tf_lag(extra, stamps, (), acc, quat, load)
+    out, warnings = _without_tf_lag(extra, stamps, (), acc, quat, feet)
     assert out["left_in_imu"] is kin.left  # align's own arrays, shifted in place (no copies held beside)
     assert "kin" not in out
     assert out["kinematics"] == "b"
@@ -135,7 +138,7 @@ def test_to_grids_hook_shifts_the_kinematics_and_reports_the_lag() -> None:
     assert len(warnings) == 1
     assert "behind the IMU" in warnings[0]
     # no IMU orientation: nothing to estimate with, the kinematics as they were
-    out, warnings = _without_tf_lag(extra, stamps, (), acc, None, load)
+    out, warnings = _without_tf_lag(extra, stamps, (), acc, None, feet)
     assert out["left_in_imu"] is kin.left
     assert "tf_lag" not in out
     assert warnings == []

@@ -89,8 +89,7 @@ def _undone(second_pass: bool) -> tuple[dict[str, object], Kinematics]:
                                 "left_rate_in_imu": kin.left_rate,
                                 "right_rate_in_imu": kin.right_rate}  # fmt: skip
     redo = _kinematics_on(tree, ChannelParams(), "base_link", STAMPS, D, feet, QUAT) if second_pass else None
-    load = (np.linalg.norm(feet["left"].force, axis=1), np.linalg.norm(feet["right"].force, axis=1))
-    out, _ = _without_tf_lag(extra, STAMPS, (), acc, QUAT, load, redo)
+    out, _ = _without_tf_lag(extra, STAMPS, (), acc, QUAT, feet, redo)
     return out, _kin(_tree(0), feet)
 
 

@@ -8,7 +8,6 @@ remain form contiguous segments. Everything is vectorized (searchsorted + one we
 
 from __future__ import annotations
 
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -27,7 +26,6 @@ if TYPE_CHECKING:
     from collections.abc import Callable
 
     from vsfs_cli.align.kinematics import Holes, Kinematics
-    from vsfs_cli.align.lag import Lag
 
 MIN_ROWS = 10  # fewer rows than this (a segment or the whole log) cannot be analysed
 OFFSET_WARN_NS = 50_000_000  # start/end or header-vs-log differences above this get a warning
@@ -37,10 +35,6 @@ _OPTIONAL = OPTIONAL_FIELDS
 _GYRO = GYRO_FIELDS  # the IMU's angular velocity, rad/s: optional, for the fused detector
 _ABSURD_GYRO = 1e3  # rad/s
 _NO_STAMPS = np.zeros(0, dtype=np.int64)
-# the TF's lag is estimated on a second thread beside the wrenches' turn into the world only on grids up
-# to this many rows (35 min at 1 kHz, as the core's BESIDE_ROWS): beyond, the copies of the measured
-# wrenches that thread needs, and its temporaries beside world_feet's, would add to an hour's peak
-LAG_BESIDE_ROWS = 2**21
 # Magnitudes no sensor of a walking robot reports (a 100-tonne foot force, 10 000 g, a ZMP 100 km away):
 # such samples are glitches, bit flips or unit mix-ups, treated like NaN (missing) with a warning.
 # Below these limits values are trusted; a whole channel beyond them leaves no usable samples.
@@ -491,35 +485,19 @@ def to_grid(
             extra["imu_lever"] = lever
     del imu
     kin_warnings: list[str] = []
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        first: Future[Lag | None] | None = None
-        if kinematics:  # before the wrenches are turned into the world: it needs them as measured
-            extra_kin, kin_warnings = _kinematics(raw, chans, tree, stamps, ft_sensor_height, feet, imu_quat)
-            extra.update(extra_kin)
-            del extra_kin  # `extra` holds them: _without_tf_lag lets them go before its second pass
-            load = (_magnitudes(feet["left"].force), _magnitudes(feet["right"].force))  # as measured
-            imu_frame = raw.channels["imu"].frame_id
-            if len(stamps) <= LAG_BESIDE_ROWS:
-                # the lag's estimate (arrays only: the TfTree's caches are not thread-safe) on the pool's
-                # thread beside the wrenches' turn and the sensors' heights; taken out after them, a
-                # second pass then from copies of the wrenches as measured (world_feet turns them in place)
-                first = pool.submit(_tf_lag, extra, stamps, segments, imu_acc, imu_quat, load)
-                measured = {leg: _copy(foot) for leg, foot in feet.items()}
-            else:  # an hour's grid: here, before the wrenches are turned (no copies of them held)
-                redo = _kinematics_on(tree, chans, imu_frame, stamps, ft_sensor_height, feet, imu_quat)
-                extra, lag_warnings = _without_tf_lag(extra, stamps, segments, imu_acc, imu_quat, load, redo)
-                kin_warnings += lag_warnings
-                del redo, load
-        world = world_feet(stamps, feet, raw.path, chans, ft_sensor_height, need_zmp, tree)
-        # the frame ft_sensor_height is measured from, as feet.py takes it
-        sensors = {leg: getattr(chans, f"{leg}_frame") or foot.frame_id for leg, foot in feet.items()}
-        heights = tf_sensor_heights(tree, stamps, sensors)
-        if first is not None:
-            redo = _kinematics_on(tree, chans, imu_frame, stamps, ft_sensor_height, measured, imu_quat)
-            extra, lag_warnings = _without_tf_lag(extra, stamps, segments, imu_acc, imu_quat, load, redo,
-                                                  first.result())  # fmt: skip
-            kin_warnings += lag_warnings
-            del redo, load, measured, first
+    if kinematics:  # before the wrenches are turned into the world: it needs them as measured
+        extra_kin, kin_warnings = _kinematics(raw, chans, tree, stamps, ft_sensor_height, feet, imu_quat)
+        extra.update(extra_kin)
+        del extra_kin  # `extra` holds them: _without_tf_lag lets them go before its second pass
+        imu_frame = raw.channels["imu"].frame_id
+        redo = _kinematics_on(tree, chans, imu_frame, stamps, ft_sensor_height, feet, imu_quat)
+        extra, lag_warnings = _without_tf_lag(extra, stamps, segments, imu_acc, imu_quat, feet, redo)
+        kin_warnings += lag_warnings
+        del redo
+    world = world_feet(stamps, feet, raw.path, chans, ft_sensor_height, need_zmp, tree)
+    # the frame ft_sensor_height is measured from, as feet.py takes it
+    sensors = {leg: getattr(chans, f"{leg}_frame") or foot.frame_id for leg, foot in feet.items()}
+    heights = tf_sensor_heights(tree, stamps, sensors)
     # the paper's path (asked for, or the fused detector's without a base -> foot chain): its TF holes,
     # interpolated across
     if tree is not None and "left_in_imu" not in extra:
@@ -549,35 +527,13 @@ _KIN_KEYS = ("left_in_imu", "right_in_imu", "left_rate_in_imu", "right_rate_in_i
 FootPoses = dict[str, tuple[F64, F64]]  # per leg the base -> foot pose on the grid (the first pass's)
 
 
-def _tf_lag(
-    extra: dict[str, object], stamps: I64, segments: tuple[tuple[int, int], ...], acc: F64,
-    quat: F64 | None, load: tuple[F64, F64],
-) -> Lag | None:  # fmt: skip
-    """The TF's lag behind the IMU (lag.estimate_lag) on the kinematics of `extra` (read only), load:
-    each foot's |F| per row as measured; None without kinematics or IMU orientation."""
-    from vsfs_cli.align.kinematics import Kinematics
-    from vsfs_cli.align.lag import estimate_lag
-
-    kin, gyro = extra.get("kin"), extra.get("imu_gyro")
-    if not isinstance(kin, Kinematics) or quat is None:
-        return None
-    gyro = gyro if isinstance(gyro, np.ndarray) else None
-    return estimate_lag(stamps, segments, acc, quat, gyro, kin, load)
-
-
-def _copy(foot: Foot) -> Foot:
-    """foot with copies of its wrench's arrays."""
-    return replace(foot, force=foot.force.copy(), torque=None if foot.torque is None else foot.torque.copy())
-
-
 def _without_tf_lag(
     extra: dict[str, object], stamps: I64, segments: tuple[tuple[int, int], ...], acc: F64,
-    quat: F64 | None, load: tuple[F64, F64],
-    redo: Callable[[int, FootPoses | None], Kinematics | None] | None = None, first: Lag | None = None,
+    quat: F64 | None, feet: dict[str, Foot],
+    redo: Callable[[int, FootPoses | None], Kinematics | None] | None = None,
 ) -> tuple[dict[str, object], list[str]]:  # fmt: skip
     """The kinematics of `extra` on the IMU's clock: the TF's lag behind it estimated and taken out
-    (lag.py); `tf_lag` beside them (what was found). load: each foot's |F| per row as measured;
-    first: `_tf_lag` of `extra` when the caller estimated it already.
+    (lag.py); `tf_lag` beside them (what was found).
 
     A contact point is the foot's pose from TF (the TF's clock) with the centre of pressure from the
     wrench (the F/T sensors', the IMU's clock) on it. Shifting the made points by the lag would move
@@ -602,7 +558,8 @@ def _without_tf_lag(
         return out, []
     gyro = extra.get("imu_gyro")
     gyro = gyro if isinstance(gyro, np.ndarray) else None
-    lag = estimate_lag(stamps, segments, acc, quat, gyro, kin, load) if first is None else first
+    load = (_magnitudes(feet["left"].force), _magnitudes(feet["right"].force))
+    lag = estimate_lag(stamps, segments, acc, quat, gyro, kin, load)
     T = float(np.median(np.diff(stamps))) / 1e9
     if not lag.applied or redo is None:
         kin = undo_lag(kin, lag, T, in_place=True)  # align's own arrays
