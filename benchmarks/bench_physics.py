@@ -26,6 +26,7 @@ import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -45,6 +46,9 @@ from vsfs_cli.sim.physics.score import (
 )
 from vsfs_cli.sim.physics.truth import MIN_DISTANCE_M, TruthEvent, slip_events, slip_labels
 from vsfs_cli.writers.atomic import atomic_write
+
+if TYPE_CHECKING:
+    from vsfs_cli.api import Result
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "RESULTS.md"
@@ -102,6 +106,25 @@ def slip_magnitude(slip_csv: Path, truth_ns: np.ndarray) -> np.ndarray:
         on_truth_grid(truth_ns, ns, np.hypot(table[f"slip_{leg}_x"], table[f"slip_{leg}_y"]).to_numpy())
         for leg in ("left", "right")
     ])  # fmt: skip
+
+
+def slide_window(doc: str) -> tuple[argparse.Namespace, PhysicsSimulation, Result]:
+    """The per-slide tools' start (touch_rows.py, flight_terms.py): their arguments (scenario, leg,
+    start_s, stop_s), the scenario simulated, and its MCAP analysed in process (`--detector fused`)."""
+    import vsfs_cli
+
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("scenario")
+    ap.add_argument("leg", choices=["left", "right"])
+    ap.add_argument("start_s", type=float, help="from this time (s since the log's start)")
+    ap.add_argument("stop_s", type=float)
+    args = ap.parse_args()
+    sim = simulate_physics(load_scenarios()[args.scenario])
+    with tempfile.TemporaryDirectory() as tmp:
+        kind, suffix = FORMATS["mcap"]
+        log = Path(tmp) / f"{args.scenario}{suffix}"
+        write_physics(sim, log, kind)
+        return args, sim, vsfs_cli.analyze(log, detector="fused")
 
 
 def run_one(sim: PhysicsSimulation, fmt: str, detector: str, root: Path, pass_detector: bool) -> Run:

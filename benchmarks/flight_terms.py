@@ -26,20 +26,14 @@ keep their inputs (kinematics._held_from_load, fused.relative_velocities, fused.
 
 from __future__ import annotations
 
-import argparse
-import tempfile
-from pathlib import Path
 from typing import Any
 
 import bench_physics as bp
 import numpy as np
 
-import vsfs_cli
 import vsfs_cli.align.kinematics as kinematics
 import vsfs_cli.core.fused as fused
 from vsfs_cli.model.rotation import conjugate, cross, quat_mul, rotate
-from vsfs_cli.sim.physics import simulate_physics, write_physics
-from vsfs_cli.sim.physics.scenarios import load_scenarios
 from vsfs_cli.sim.physics.score import band_speed, on_truth_grid
 from vsfs_cli.sim.physics.truth import PERIOD_S
 
@@ -77,20 +71,9 @@ def _window_mean(x: np.ndarray, h: int) -> np.ndarray:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("scenario")
-    ap.add_argument("leg", choices=["left", "right"])
-    ap.add_argument("start_s", type=float, help="from this time (s since the log's start)")
-    ap.add_argument("stop_s", type=float)
-    args = ap.parse_args()
     captured: dict[str, Any] = {}
     _kept(captured)
-    sim = simulate_physics(load_scenarios()[args.scenario])
-    with tempfile.TemporaryDirectory() as tmp:
-        kind, suffix = bp.FORMATS["mcap"]
-        log = Path(tmp) / f"{args.scenario}{suffix}"
-        write_physics(sim, log, kind)
-        r = vsfs_cli.analyze(log, detector="fused")
+    args, sim, r = bp.slide_window(__doc__)
     leg, i, T = args.leg, ("left", "right").index(args.leg), PERIOD_S
     rec = sim.record
     ns = r.slip["stamp_ns"].to_numpy(np.int64)

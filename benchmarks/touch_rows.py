@@ -13,33 +13,15 @@ the estimate's horizontal speed, the detector's contact and score.
 
 from __future__ import annotations
 
-import argparse
-import tempfile
-from pathlib import Path
-
 import bench_physics as bp
 import numpy as np
 
-import vsfs_cli
-from vsfs_cli.sim.physics import simulate_physics, write_physics
-from vsfs_cli.sim.physics.scenarios import load_scenarios
 from vsfs_cli.sim.physics.score import band_speed, on_truth_grid
 from vsfs_cli.sim.physics.truth import PERIOD_S, slip_labels
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("scenario")
-    ap.add_argument("leg", choices=["left", "right"])
-    ap.add_argument("start_s", type=float, help="from this time (s since the log's start)")
-    ap.add_argument("stop_s", type=float)
-    args = ap.parse_args()
-    sim = simulate_physics(load_scenarios()[args.scenario])
-    with tempfile.TemporaryDirectory() as tmp:
-        kind, suffix = bp.FORMATS["mcap"]
-        log = Path(tmp) / f"{args.scenario}{suffix}"
-        write_physics(sim, log, kind)
-        r = vsfs_cli.analyze(log, detector="fused")
+    args, sim, r = bp.slide_window(__doc__)
     leg, i = args.leg, ("left", "right").index(args.leg)
     rec, t0, weight = sim.record, int(sim.stamp_ns[0]), sim.spec.mass * 9.81
     ns = r.slip["stamp_ns"].to_numpy(np.int64)
