@@ -179,6 +179,22 @@ def test_zero_based_stamps_are_shifted_never_zero(tmp_path: Path, gait_factory) 
     assert meta["vsfs"]["stamp_offset_ns"] == "1"
 
 
+def test_stamps_past_a_ros_time_s_int32_seconds_are_refused_in_one_line(tmp_path: Path, gait_factory) -> None:
+    """A log stamped past 2038-01-19 (2^31 s): a ROS 2 Time cannot hold it. The bulk layout wrapped its
+    seconds silently and the steps' serializer failed with struct.error; now one error, nothing left."""
+    from vsfs_cli.errors import InputError
+
+    analysis, _ = gait_factory(200)
+    e = analysis.estimate
+    late = replace(analysis, estimate=replace(e, stamp_ns=e.stamp_ns - e.stamp_ns[0] + 2**31 * 10**9))
+    with pytest.raises(InputError, match=r"2\^31 s \(2038-01-19\).*--format csv,rrd") as err:
+        mcap_writer.write(OutputJob(late, tmp_path, "late"))
+    assert "\n" not in str(err.value)
+    assert list(tmp_path.iterdir()) == []
+    just_in = replace(analysis, estimate=replace(e, stamp_ns=e.stamp_ns - e.stamp_ns[-1] + 2**31 * 10**9 - 1))
+    assert mcap_writer.write(OutputJob(replace(just_in, events=(), steps=()), tmp_path, "in"))
+
+
 def test_include_input_copies_an_mcap_input_as_is(tmp_path: Path, analysis: Analysis) -> None:
     from mcap.writer import Writer
 

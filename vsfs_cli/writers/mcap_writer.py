@@ -18,6 +18,7 @@ import numpy as np
 from mcap.opcode import Opcode
 from numpy.typing import NDArray
 
+from vsfs_cli.errors import InputError
 from vsfs_cli.model.signals import Analysis
 from vsfs_cli.writers import cdr
 from vsfs_cli.writers.base import OutputJob, atomic_target
@@ -137,6 +138,21 @@ class Series:
 def stamp_offset(stamp_ns: NDArray[np.int64]) -> int:
     """Shift that keeps every MCAP time positive: tools read a zero log time as 'unset'."""
     return 0 if len(stamp_ns) == 0 or int(stamp_ns.min()) > 0 else 1 - int(stamp_ns.min())
+
+
+ROS_TIME_END_NS = 2**31 * 1_000_000_000  # builtin_interfaces/Time's int32 seconds end here (2038-01-19)
+
+
+def check_ros_time(*stamps: NDArray[np.int64]) -> None:
+    """InputError when a stamp (the MCAP's, after `stamp_offset`) is past what a ROS 2 Time holds: the
+    messages' int32 seconds would wrap (the bulk layout) or fail (rosbags' serializer)."""
+    last = max((int(s.max()) for s in stamps if len(s)), default=0)
+    if last >= ROS_TIME_END_NS:
+        raise InputError(
+            f"the log's stamps reach {last / 1e9:.0f} s after 1970, past the 2^31 s (2038-01-19) a ROS 2 "
+            "Time (builtin_interfaces/Time) holds: the MCAP output cannot stamp them; write --format csv,rrd "
+            "or fix the log's clock"
+        )
 
 
 def series(job: OutputJob, offset: int = 0) -> list[Series]:
@@ -383,9 +399,10 @@ def write(job: OutputJob) -> list[Path]:
     store = typestore()
     offset = stamp_offset(analysis.estimate.stamp_ns)
     rows = series(job, offset)
-    events = event_messages(analysis, store, offset)
     mcap_input = job.include_input and job.log_path is not None and job.log_path.suffix.lower() == ".mcap"
     raw = raw_series(job, offset) if job.include_input and not mcap_input else []
+    check_ros_time(*(s.stamp_ns for s in (*rows, *raw)))  # the events and steps lie within the rows'
+    events = event_messages(analysis, store, offset)
     with atomic_target(path) as tmp, open(tmp, "wb") as f:
         w = BulkWriter(f, job.compression)
         w.start()
